@@ -1,0 +1,1413 @@
+//! Stages 3–5: compiled match network, working memory, agenda and firing.
+//!
+//! The network is of the Rete family: facts pass through shared alpha memories (constant
+//! tests, dispatched by a hash on one slot) into per-rule chains of join nodes whose left
+//! memories and right inputs are hashed on the first equality test between the new fact and
+//! earlier bindings; `not` conditions are negative nodes with a blocker count per partial
+//! match; `test` conditions are filter nodes. Only the changed fact is propagated, so a cycle
+//! costs what the change touches, not rules × facts.
+
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::fmt::Write as _;
+
+use crate::eval::{self, Env, EvalError};
+use crate::frames::{AttrValue, Frames};
+use crate::resolve::{
+    FACT_SLOT, OBJECT, OPERATION, Pred, RAction, RCond, RExpr, RuleBase, SENSOR, STATE, SlotTest, TemplateId, VarLoc,
+};
+use crate::syntax::{CmpOp, RuleKind};
+use crate::value::{Sym, Symbols, Value};
+
+/// Identifies a fact in working memory. Ids increase with assertion order (the fact's recency).
+pub type FactId = u32;
+
+const NONE: u32 = u32::MAX;
+
+/// An error of the engine.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// No rule of that name.
+    #[error("no rule named `{0}`")]
+    UnknownRule(String),
+    /// No template of that name.
+    #[error("no template named `{0}`")]
+    UnknownTemplate(String),
+    /// A slot that the template does not have.
+    #[error("template `{template}` has no slot `{slot}`")]
+    UnknownSlot {
+        /// Template.
+        template: String,
+        /// Slot.
+        slot: String,
+    },
+    /// A right-hand side could not be evaluated.
+    #[error("rule `{rule}`: {message}")]
+    Eval {
+        /// Rule.
+        rule: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// A fact id that is not (or no longer) in working memory.
+    #[error("fact f-{0} is not in working memory")]
+    NoSuchFact(FactId),
+}
+
+/// A right-hand-side effect, produced as a value; the caller performs it (see [`Engine::apply`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Effect {
+    /// Select the next elementary action type (`action open_gripper`).
+    Action {
+        /// Action type.
+        action: Sym,
+    },
+    /// An action parameter (`param target = grip(?g)`).
+    Param {
+        /// Parameter name.
+        name: Sym,
+        /// Its value.
+        value: Value,
+    },
+    /// A symbolic state update (`set gripper.state = open`).
+    Set {
+        /// Object.
+        object: Value,
+        /// Attribute.
+        attribute: Sym,
+        /// New value.
+        value: Value,
+    },
+    /// Assert a fact.
+    Assert {
+        /// Template.
+        template: TemplateId,
+        /// Slot values in template order.
+        slots: Vec<Value>,
+    },
+    /// Retract a fact.
+    Retract {
+        /// The fact.
+        fact: FactId,
+    },
+    /// Replace some slots of a fact (retract and assert).
+    Modify {
+        /// The fact.
+        fact: FactId,
+        /// `(slot index, value)` pairs.
+        slots: Vec<(u16, Value)>,
+    },
+    /// Stop the run.
+    Halt,
+}
+
+/// One rule firing: the rule, the facts it matched, and the effects its right-hand side produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Firing {
+    /// Index of the rule in the rule base.
+    pub rule: usize,
+    /// Facts matched by the positive conditions, in condition order (`None` for `not`/`test`).
+    pub facts: Vec<Option<FactId>>,
+    /// Effects, in right-hand-side order.
+    pub effects: Vec<Effect>,
+}
+
+/// A firing explained: rule, bindings and the facts matched, rendered as text.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Explanation {
+    /// Rule name.
+    pub rule: String,
+    /// Rule kind.
+    pub kind: RuleKind,
+    /// Variable bindings, sorted by variable name.
+    pub bindings: Vec<(String, String)>,
+    /// For each condition: its text and the fact that matched it (if positive).
+    pub matched: Vec<(String, Option<String>)>,
+    /// Effects as text.
+    pub effects: Vec<String>,
+}
+
+/// The answer to "why did rule R not fire?".
+#[derive(Clone, Debug, PartialEq)]
+pub enum WhyNot {
+    /// The rule is on the agenda and will fire unless something else changes first.
+    OnAgenda {
+        /// Number of its activations.
+        activations: usize,
+    },
+    /// Every match of the rule has already fired; refraction keeps it from firing again on the
+    /// same facts.
+    AlreadyFired {
+        /// Number of matches that fired.
+        matches: usize,
+    },
+    /// No complete match: the first condition that failed and the closest partial match.
+    Failed {
+        /// Index of the first condition no partial match gets past.
+        condition: usize,
+        /// Its text.
+        condition_text: String,
+        /// Facts of that condition's template that pass its constant tests.
+        candidates: usize,
+        /// For a failed `not`: a fact that blocks the closest partial match.
+        blocking: Option<String>,
+        /// The most recent partial match reaching that condition: bindings and matched facts.
+        closest: Vec<(String, String)>,
+    },
+}
+
+// ---------------------------------------------------------------------------------------------
+// Network data
+// ---------------------------------------------------------------------------------------------
+
+#[derive(Clone, Debug)]
+struct FactRec {
+    template: TemplateId,
+    slots: Box<[Value]>,
+    alive: bool,
+    /// Head of the intrusive list of tokens that matched this fact.
+    tokens: u32,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Buckets<T> {
+    /// Bucket for each key; `NONE` key (unindexed) uses bucket 0.
+    index: HashMap<Value, u32>,
+    lists: Vec<Vec<T>>,
+}
+
+impl<T> Buckets<T> {
+    fn bucket(&mut self, key: &Value) -> u32 {
+        if let Some(b) = self.index.get(key) {
+            return *b;
+        }
+        let b = self.lists.len() as u32;
+        self.lists.push(Vec::new());
+        self.index.insert(key.clone(), b);
+        b
+    }
+
+    fn find(&self, key: &Value) -> Option<u32> {
+        self.index.get(key).copied()
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Alpha {
+    template: TemplateId,
+    tests: Vec<SlotTest>,
+    /// Facts in assertion order.
+    all: Vec<FactId>,
+    dead: usize,
+    /// Hash indexes on a slot, shared by the nodes that join on it.
+    indexes: Vec<(u16, Buckets<FactId>)>,
+    /// Nodes fed by this memory, deepest node of a rule first.
+    subscribers: Vec<u32>,
+    text: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum NodeKind {
+    Positive,
+    Negative,
+    Test,
+}
+
+#[derive(Clone, Debug)]
+struct Node {
+    rule: u32,
+    pos: u16,
+    kind: NodeKind,
+    alpha: u32,
+    /// The hashed equality join: (index into the alpha's indexes, variable giving the left key).
+    join: Option<(usize, VarLoc)>,
+    /// Variable-dependent tests on the candidate fact (the hashed one included; it is cheap).
+    tests: Vec<SlotTest>,
+    test_expr: Option<RExpr>,
+    /// Left memory: partial matches from the previous node, hashed on the join key.
+    left: Buckets<(u32, u32)>,
+    terminal: bool,
+}
+
+#[derive(Clone, Debug)]
+struct Token {
+    parent: u32,
+    fact: u32,
+    /// The node that produced this token (`NONE` for a rule's root token).
+    node: u32,
+    generation: u32,
+    alive: bool,
+    first_child: u32,
+    next_sib: u32,
+    prev_sib: u32,
+    next_in_fact: u32,
+    prev_in_fact: u32,
+    blockers: u32,
+    /// Agenda key while the token is an activation on the agenda.
+    activation: Option<(Reverse<i64>, Reverse<u64>)>,
+    fired: bool,
+}
+
+struct Static {
+    symbols: Symbols,
+    templates: Vec<crate::resolve::Template>,
+    functions: Vec<crate::resolve::Function>,
+    rules: Vec<crate::resolve::Rule>,
+    attrs: HashMap<(Sym, Sym), Value>,
+    subclass: HashSet<(Sym, Sym)>,
+}
+
+/// The inference engine: rules compiled to a match network, working memory and agenda.
+pub struct Engine {
+    st: Static,
+    initial: Vec<(TemplateId, Vec<Value>)>,
+    object_facts: Vec<Vec<Value>>,
+    facts: Vec<FactRec>,
+    dup: HashMap<(TemplateId, Box<[Value]>), FactId>,
+    state_index: HashMap<(Value, Sym), FactId>,
+    alphas: Vec<Alpha>,
+    alpha_key: HashMap<(TemplateId, String), u32>,
+    /// Per template: the dispatch slot, alphas keyed by that slot's constant, and the rest.
+    dispatch: Vec<(Option<u16>, HashMap<Value, Vec<u32>>, Vec<u32>)>,
+    nodes: Vec<Node>,
+    rule_nodes: Vec<(u32, u32)>,
+    rule_roots: Vec<u32>,
+    tokens: Vec<Token>,
+    free: Vec<u32>,
+    agenda: BTreeMap<(Reverse<i64>, Reverse<u64>), u32>,
+    seq: u64,
+    fired: u64,
+}
+
+struct MatchEnv<'a> {
+    eng: &'a Engine,
+    tok: u32,
+    cand: Option<(u16, FactId)>,
+}
+
+impl Env for MatchEnv<'_> {
+    fn var(&self, cond: u16, slot: u16) -> Value {
+        let fact = match self.cand {
+            Some((c, f)) if c == cond => f,
+            _ => self.eng.token_fact(self.tok, cond),
+        };
+        if fact == NONE {
+            return Value::Nil;
+        }
+        if slot == FACT_SLOT {
+            return Value::Int(fact as i64);
+        }
+        self.eng.facts[fact as usize].slots.get(slot as usize).cloned().unwrap_or(Value::Nil)
+    }
+
+    fn attr(&self, object: &Value, attr: Sym) -> Value {
+        match object {
+            Value::Sym(o) => self.eng.st.attrs.get(&(*o, attr)).cloned().unwrap_or(Value::Nil),
+            _ => Value::Nil,
+        }
+    }
+
+    fn function(&self, id: u32) -> Option<(&RExpr, u16)> {
+        self.eng.st.functions.get(id as usize).map(|f| (&f.body, f.locals))
+    }
+}
+
+fn attr_to_value(v: &AttrValue, symbols: &mut Symbols) -> Value {
+    match v {
+        AttrValue::Int(i) => Value::Int(*i),
+        AttrValue::Float(x) => Value::Float(*x),
+        AttrValue::Symbol(s) => Value::Sym(symbols.intern(s)),
+    }
+}
+
+impl Engine {
+    /// Compiles a rule base against a frame model and resets working memory (see [`Engine::reset`]).
+    pub fn new(rules: &RuleBase, frames: &Frames) -> Engine {
+        let mut symbols = rules.symbols.clone();
+        let mut attrs = HashMap::new();
+        let mut subclass = HashSet::new();
+        for c in frames.classes() {
+            let cs = symbols.intern(&c.name);
+            for a in frames.ancestors(&c.name) {
+                let a = symbols.intern(a);
+                subclass.insert((cs, a));
+            }
+        }
+        let mut object_facts = Vec::new();
+        for inst in frames.instances() {
+            let name = symbols.intern(&inst.name);
+            for (k, v) in frames.attributes(&inst.name) {
+                let k = symbols.intern(&k);
+                let v = attr_to_value(&v, &mut symbols);
+                attrs.insert((name, k), v);
+            }
+            let class = Value::Sym(symbols.intern(&inst.class));
+            let part_of = inst.part_of.as_ref().map_or(Value::Nil, |p| Value::Sym(symbols.intern(p)));
+            object_facts.push(vec![Value::Sym(name), class, part_of]);
+        }
+        let mut eng = Engine {
+            st: Static {
+                symbols,
+                templates: rules.templates.clone(),
+                functions: rules.functions.clone(),
+                rules: rules.rules.clone(),
+                attrs,
+                subclass,
+            },
+            initial: rules.facts.clone(),
+            object_facts,
+            facts: Vec::new(),
+            dup: HashMap::new(),
+            state_index: HashMap::new(),
+            alphas: Vec::new(),
+            alpha_key: HashMap::new(),
+            dispatch: Vec::new(),
+            nodes: Vec::new(),
+            rule_nodes: Vec::new(),
+            rule_roots: Vec::new(),
+            tokens: Vec::new(),
+            free: Vec::new(),
+            agenda: BTreeMap::new(),
+            seq: 0,
+            fired: 0,
+        };
+        eng.compile();
+        eng.reset();
+        eng
+    }
+
+    /// Compiles a rule base with the frames declared in its own files.
+    pub fn from_rule_base(rules: &RuleBase) -> Engine {
+        Engine::new(rules, &rules.frames)
+    }
+
+    fn compile(&mut self) {
+        let rules = std::mem::take(&mut self.st.rules);
+        for (ri, rule) in rules.iter().enumerate() {
+            let first = self.nodes.len() as u32;
+            for (pos, cond) in rule.conds.iter().enumerate() {
+                let terminal = pos + 1 == rule.conds.len();
+                let node = match cond {
+                    RCond::Pattern { template, negated, alpha, beta } => {
+                        let a = self.alpha_for(*template, alpha, &rule.cond_text[pos]);
+                        // The hashed join: the first equality test against an earlier condition.
+                        let mut join = None;
+                        for t in beta {
+                            if let Pred::Eq(RExpr::Var(loc)) = &t.pred {
+                                if (loc.cond as usize) < pos && loc.slot != FACT_SLOT {
+                                    let idx = self.alpha_index(a, t.slot);
+                                    join = Some((idx, *loc));
+                                    break;
+                                }
+                            }
+                        }
+                        Node {
+                            rule: ri as u32,
+                            pos: pos as u16,
+                            kind: if *negated { NodeKind::Negative } else { NodeKind::Positive },
+                            alpha: a,
+                            join,
+                            tests: beta.clone(),
+                            test_expr: None,
+                            left: Buckets::default(),
+                            terminal,
+                        }
+                    }
+                    RCond::Test(e) => Node {
+                        rule: ri as u32,
+                        pos: pos as u16,
+                        kind: NodeKind::Test,
+                        alpha: NONE,
+                        join: None,
+                        tests: Vec::new(),
+                        test_expr: Some(e.clone()),
+                        left: Buckets::default(),
+                        terminal,
+                    },
+                };
+                let id = self.nodes.len() as u32;
+                if node.alpha != NONE {
+                    self.alphas[node.alpha as usize].subscribers.push(id);
+                }
+                self.nodes.push(node);
+            }
+            self.rule_nodes.push((first, self.nodes.len() as u32));
+        }
+        // Deepest node of a rule first, so that a fact joining with itself at two conditions
+        // of one rule produces each combination exactly once; rules in definition order.
+        for a in &mut self.alphas {
+            let nodes = &self.nodes;
+            a.subscribers.sort_by_key(|n| (nodes[*n as usize].rule, Reverse(nodes[*n as usize].pos)));
+        }
+        // Alpha dispatch: per template, hash on the slot most alphas test for equality.
+        self.dispatch = vec![(None, HashMap::new(), Vec::new()); self.st.templates.len()];
+        for t in 0..self.st.templates.len() {
+            let mut counts: BTreeMap<u16, usize> = BTreeMap::new();
+            for a in self.alphas.iter().filter(|a| a.template as usize == t) {
+                for test in &a.tests {
+                    if let Pred::Eq(RExpr::Lit(_)) = test.pred {
+                        *counts.entry(test.slot).or_default() += 1;
+                    }
+                }
+            }
+            let slot = counts.iter().max_by_key(|(s, c)| (**c, Reverse(**s))).map(|(s, _)| *s);
+            let mut keyed: HashMap<Value, Vec<u32>> = HashMap::new();
+            let mut rest = Vec::new();
+            for (ai, a) in self.alphas.iter().enumerate().filter(|(_, a)| a.template as usize == t) {
+                let key = a.tests.iter().find_map(|test| match &test.pred {
+                    Pred::Eq(RExpr::Lit(v)) if Some(test.slot) == slot => Some(v.clone()),
+                    _ => None,
+                });
+                match key {
+                    Some(k) => keyed.entry(k).or_default().push(ai as u32),
+                    None => rest.push(ai as u32),
+                }
+            }
+            self.dispatch[t] = (slot, keyed, rest);
+        }
+        self.st.rules = rules;
+    }
+
+    fn alpha_for(&mut self, template: TemplateId, tests: &[SlotTest], text: &str) -> u32 {
+        let key = (template, format!("{tests:?}"));
+        if let Some(a) = self.alpha_key.get(&key) {
+            return *a;
+        }
+        let id = self.alphas.len() as u32;
+        let tname = self.st.symbols.name(self.st.templates[template as usize].name).to_string();
+        self.alphas.push(Alpha {
+            template,
+            tests: tests.to_vec(),
+            all: Vec::new(),
+            dead: 0,
+            indexes: Vec::new(),
+            subscribers: Vec::new(),
+            text: format!("{tname} [{} constant test(s)] first used by: {text}", tests.len()),
+        });
+        self.alpha_key.insert(key, id);
+        id
+    }
+
+    fn alpha_index(&mut self, alpha: u32, slot: u16) -> usize {
+        let a = &mut self.alphas[alpha as usize];
+        if let Some(i) = a.indexes.iter().position(|(s, _)| *s == slot) {
+            return i;
+        }
+        a.indexes.push((slot, Buckets::default()));
+        a.indexes.len() - 1
+    }
+
+    /// Clears working memory and the agenda, then asserts one `object` fact per frame instance
+    /// and the `facts` blocks of the rule files, in that order.
+    pub fn reset(&mut self) {
+        self.facts.clear();
+        self.dup.clear();
+        self.state_index.clear();
+        for a in &mut self.alphas {
+            a.all.clear();
+            a.dead = 0;
+            for (_, b) in &mut a.indexes {
+                *b = Buckets::default();
+            }
+        }
+        for n in &mut self.nodes {
+            n.left = Buckets::default();
+        }
+        self.tokens.clear();
+        self.free.clear();
+        self.agenda.clear();
+        self.seq = 0;
+        self.fired = 0;
+        self.rule_roots.clear();
+        for ri in 0..self.st.rules.len() {
+            let root = self.new_token(NONE, NONE, NONE);
+            self.rule_roots.push(root);
+            let (first, last) = self.rule_nodes[ri];
+            if first == last {
+                self.add_activation(ri as u32, root);
+            } else {
+                self.insert_left(first, root);
+                self.left_activate(first, root);
+            }
+        }
+        for slots in std::mem::take(&mut self.object_facts).iter() {
+            self.assert_values(OBJECT, slots.clone());
+            self.object_facts.push(slots.clone());
+        }
+        for (t, slots) in self.initial.clone() {
+            self.assert_values(t, slots);
+        }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Tokens
+    // -----------------------------------------------------------------------------------------
+
+    fn new_token(&mut self, parent: u32, fact: u32, node: u32) -> u32 {
+        let tok = Token {
+            parent,
+            fact,
+            node,
+            generation: 0,
+            alive: true,
+            first_child: NONE,
+            next_sib: NONE,
+            prev_sib: NONE,
+            next_in_fact: NONE,
+            prev_in_fact: NONE,
+            blockers: 0,
+            activation: None,
+            fired: false,
+        };
+        let id = if let Some(id) = self.free.pop() {
+            let generation = self.tokens[id as usize].generation;
+            self.tokens[id as usize] = Token { generation, ..tok };
+            id
+        } else {
+            self.tokens.push(tok);
+            (self.tokens.len() - 1) as u32
+        };
+        if parent != NONE {
+            let head = self.tokens[parent as usize].first_child;
+            self.tokens[id as usize].next_sib = head;
+            if head != NONE {
+                self.tokens[head as usize].prev_sib = id;
+            }
+            self.tokens[parent as usize].first_child = id;
+        }
+        if fact != NONE {
+            let head = self.facts[fact as usize].tokens;
+            self.tokens[id as usize].next_in_fact = head;
+            if head != NONE {
+                self.tokens[head as usize].prev_in_fact = id;
+            }
+            self.facts[fact as usize].tokens = id;
+        }
+        id
+    }
+
+    /// The fact matched at condition `cond` by the partial match ending in `tok`.
+    fn token_fact(&self, mut tok: u32, cond: u16) -> u32 {
+        while tok != NONE {
+            let t = &self.tokens[tok as usize];
+            if t.node == NONE {
+                return NONE;
+            }
+            let pos = self.nodes[t.node as usize].pos;
+            if pos == cond {
+                return t.fact;
+            }
+            if pos < cond {
+                return NONE;
+            }
+            tok = t.parent;
+        }
+        NONE
+    }
+
+    /// Removes a token and everything derived from it.
+    fn remove_token(&mut self, root: u32) {
+        // Unlink the root from its parent's child list; descendants go with it.
+        let (parent, prev, next) = {
+            let t = &self.tokens[root as usize];
+            (t.parent, t.prev_sib, t.next_sib)
+        };
+        if prev != NONE {
+            self.tokens[prev as usize].next_sib = next;
+        } else if parent != NONE {
+            self.tokens[parent as usize].first_child = next;
+        }
+        if next != NONE {
+            self.tokens[next as usize].prev_sib = prev;
+        }
+        let mut stack = vec![root];
+        while let Some(t) = stack.pop() {
+            let mut c = self.tokens[t as usize].first_child;
+            while c != NONE {
+                stack.push(c);
+                c = self.tokens[c as usize].next_sib;
+            }
+            let tok = &self.tokens[t as usize];
+            let (fact, pf, nf, act) = (tok.fact, tok.prev_in_fact, tok.next_in_fact, tok.activation);
+            if fact != NONE {
+                if pf != NONE {
+                    self.tokens[pf as usize].next_in_fact = nf;
+                } else {
+                    self.facts[fact as usize].tokens = nf;
+                }
+                if nf != NONE {
+                    self.tokens[nf as usize].prev_in_fact = pf;
+                }
+            }
+            if let Some(key) = act {
+                self.agenda.remove(&key);
+            }
+            let tok = &mut self.tokens[t as usize];
+            tok.alive = false;
+            tok.activation = None;
+            tok.generation = tok.generation.wrapping_add(1);
+            self.free.push(t);
+        }
+    }
+
+    fn left_key(&self, node: u32, tok: u32) -> Value {
+        match self.nodes[node as usize].join {
+            Some((_, loc)) => {
+                let f = self.token_fact(tok, loc.cond);
+                if f == NONE {
+                    Value::Nil
+                } else {
+                    self.facts[f as usize].slots[loc.slot as usize].clone()
+                }
+            }
+            None => Value::Nil,
+        }
+    }
+
+    fn insert_left(&mut self, node: u32, tok: u32) {
+        let key = self.left_key(node, tok);
+        let generation = self.tokens[tok as usize].generation;
+        let n = &mut self.nodes[node as usize];
+        let b = n.left.bucket(&key);
+        n.left.lists[b as usize].push((tok, generation));
+    }
+
+    fn add_activation(&mut self, rule: u32, tok: u32) {
+        self.seq += 1;
+        let key = (Reverse(self.st.rules[rule as usize].salience), Reverse(self.seq));
+        self.agenda.insert(key, tok);
+        self.tokens[tok as usize].activation = Some(key);
+    }
+
+    /// Passes a new token produced by `node` on: to the agenda or to the next node.
+    fn emit(&mut self, node: u32, tok: u32) {
+        let n = &self.nodes[node as usize];
+        if n.terminal {
+            let rule = n.rule;
+            self.add_activation(rule, tok);
+        } else {
+            self.insert_left(node + 1, tok);
+            self.left_activate(node + 1, tok);
+        }
+    }
+
+    fn tests_pass(&self, node: u32, tok: u32, fact: FactId) -> bool {
+        let n = &self.nodes[node as usize];
+        let env = MatchEnv { eng: self, tok, cand: Some((n.pos, fact)) };
+        let slots = &self.facts[fact as usize].slots;
+        n.tests.iter().all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
+    }
+
+    fn pred_holds(&self, p: &Pred, v: &Value, env: &dyn Env) -> bool {
+        match p {
+            Pred::Eq(e) => match e {
+                RExpr::Lit(c) => c == v,
+                RExpr::Var(l) => env.var(l.cond, l.slot) == *v,
+                _ => eval::eval(e, env, &mut Vec::new(), 0).is_ok_and(|x| x == *v),
+            },
+            Pred::Cmp(op, e) => eval::eval(e, env, &mut Vec::new(), 0).is_ok_and(|x| eval::compare(*op, v, &x)),
+            Pred::Not(p) => !self.pred_holds(p, v, env),
+            Pred::Or(ps) => ps.iter().any(|p| self.pred_holds(p, v, env)),
+            Pred::And(ps) => ps.iter().all(|p| self.pred_holds(p, v, env)),
+            Pred::IsA(class) => matches!(v, Value::Sym(c) if self.st.subclass.contains(&(*c, *class))),
+        }
+    }
+
+    /// Candidate facts for a token at a node: the hashed bucket or the whole alpha memory.
+    fn candidates(&self, node: u32, tok: u32) -> Option<(u32, Option<(usize, u32)>)> {
+        let n = &self.nodes[node as usize];
+        match n.join {
+            Some((idx, _)) => {
+                let key = self.left_key(node, tok);
+                let b = self.alphas[n.alpha as usize].indexes[idx].1.find(&key)?;
+                Some((n.alpha, Some((idx, b))))
+            }
+            None => Some((n.alpha, None)),
+        }
+    }
+
+    fn candidate_at(&self, alpha: u32, bucket: Option<(usize, u32)>, k: usize) -> Option<FactId> {
+        let a = &self.alphas[alpha as usize];
+        match bucket {
+            Some((idx, b)) => a.indexes[idx].1.lists[b as usize].get(k).copied(),
+            None => a.all.get(k).copied(),
+        }
+    }
+
+    fn left_activate(&mut self, node: u32, tok: u32) {
+        let kind = self.nodes[node as usize].kind;
+        match kind {
+            NodeKind::Test => {
+                let pass = {
+                    let env = MatchEnv { eng: self, tok, cand: None };
+                    let e = self.nodes[node as usize].test_expr.as_ref();
+                    e.is_some_and(|e| eval::eval(e, &env, &mut Vec::new(), 0).is_ok_and(|v| eval::truthy(&v)))
+                };
+                if pass {
+                    let child = self.new_token(tok, NONE, node);
+                    self.emit(node, child);
+                }
+            }
+            NodeKind::Positive => {
+                let Some((alpha, bucket)) = self.candidates(node, tok) else { return };
+                let mut k = 0;
+                while let Some(f) = self.candidate_at(alpha, bucket, k) {
+                    k += 1;
+                    if !self.facts[f as usize].alive || !self.tests_pass(node, tok, f) {
+                        continue;
+                    }
+                    let child = self.new_token(tok, f, node);
+                    self.emit(node, child);
+                    if !self.tokens[tok as usize].alive {
+                        return;
+                    }
+                }
+            }
+            NodeKind::Negative => {
+                let mut count = 0;
+                if let Some((alpha, bucket)) = self.candidates(node, tok) {
+                    let mut k = 0;
+                    while let Some(f) = self.candidate_at(alpha, bucket, k) {
+                        k += 1;
+                        if self.facts[f as usize].alive && self.tests_pass(node, tok, f) {
+                            count += 1;
+                        }
+                    }
+                }
+                self.tokens[tok as usize].blockers = count;
+                if count == 0 {
+                    let child = self.new_token(tok, NONE, node);
+                    self.emit(node, child);
+                }
+            }
+        }
+    }
+
+    /// Alive tokens of a node's left memory bucket matching the key of `fact`, compacted.
+    fn left_tokens_for(&mut self, node: u32, fact: FactId) -> Vec<u32> {
+        let n = &self.nodes[node as usize];
+        let key = match n.join {
+            Some((idx, _)) => {
+                let slot = self.alphas[n.alpha as usize].indexes[idx].0;
+                self.facts[fact as usize].slots[slot as usize].clone()
+            }
+            None => Value::Nil,
+        };
+        let Some(b) = n.left.find(&key) else { return Vec::new() };
+        let tokens = &self.tokens;
+        let list = &mut self.nodes[node as usize].left.lists[b as usize];
+        list.retain(|(t, g)| {
+            let tok = &tokens[*t as usize];
+            tok.generation == *g && tok.alive
+        });
+        list.iter().map(|(t, _)| *t).collect()
+    }
+
+    fn right_assert(&mut self, node: u32, fact: FactId) {
+        let kind = self.nodes[node as usize].kind;
+        let toks = self.left_tokens_for(node, fact);
+        for tok in toks {
+            if !self.tokens[tok as usize].alive || !self.tests_pass(node, tok, fact) {
+                continue;
+            }
+            match kind {
+                NodeKind::Positive => {
+                    let child = self.new_token(tok, fact, node);
+                    self.emit(node, child);
+                }
+                NodeKind::Negative => {
+                    self.tokens[tok as usize].blockers += 1;
+                    if self.tokens[tok as usize].blockers == 1 {
+                        // Remove the pass-through child (and all derived from it).
+                        let mut c = self.tokens[tok as usize].first_child;
+                        while c != NONE {
+                            let next = self.tokens[c as usize].next_sib;
+                            if self.tokens[c as usize].node == node {
+                                self.remove_token(c);
+                            }
+                            c = next;
+                        }
+                    }
+                }
+                NodeKind::Test => {}
+            }
+        }
+    }
+
+    fn right_retract_negative(&mut self, node: u32, fact: FactId) {
+        let toks = self.left_tokens_for(node, fact);
+        for tok in toks {
+            if !self.tokens[tok as usize].alive || !self.tests_pass(node, tok, fact) {
+                continue;
+            }
+            let t = &mut self.tokens[tok as usize];
+            t.blockers = t.blockers.saturating_sub(1);
+            if t.blockers == 0 {
+                let child = self.new_token(tok, NONE, node);
+                self.emit(node, child);
+            }
+        }
+    }
+
+    fn alpha_matches(&self, alpha: &Alpha, slots: &[Value]) -> bool {
+        let env = MatchEnv { eng: self, tok: NONE, cand: None };
+        alpha.tests.iter().all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
+    }
+
+    fn matching_alphas(&self, template: TemplateId, slots: &[Value]) -> Vec<u32> {
+        let Some((slot, keyed, rest)) = self.dispatch.get(template as usize) else { return Vec::new() };
+        let mut out: Vec<u32> = Vec::new();
+        if let Some(s) = slot {
+            if let Some(list) = keyed.get(&slots[*s as usize]) {
+                out.extend(list.iter().copied().filter(|a| self.alpha_matches(&self.alphas[*a as usize], slots)));
+            }
+        }
+        out.extend(rest.iter().copied().filter(|a| self.alpha_matches(&self.alphas[*a as usize], slots)));
+        out.sort_unstable();
+        out
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Working memory
+    // -----------------------------------------------------------------------------------------
+
+    fn assert_values(&mut self, template: TemplateId, slots: Vec<Value>) -> Option<FactId> {
+        let slots: Box<[Value]> = slots.into_boxed_slice();
+        let key = (template, slots.clone());
+        if self.dup.contains_key(&key) {
+            // As in CLIPS, asserting a duplicate fact does nothing.
+            return None;
+        }
+        let id = self.facts.len() as FactId;
+        self.dup.insert(key, id);
+        if template == STATE {
+            if let Value::Sym(attr) = slots[1] {
+                self.state_index.insert((slots[0].clone(), attr), id);
+            }
+        }
+        let alphas = self.matching_alphas(template, &slots);
+        self.facts.push(FactRec { template, slots, alive: true, tokens: NONE });
+        for &a in &alphas {
+            let alpha = &mut self.alphas[a as usize];
+            alpha.all.push(id);
+            let slots = &self.facts[id as usize].slots;
+            for (slot, b) in &mut alpha.indexes {
+                let bucket = b.bucket(&slots[*slot as usize]);
+                b.lists[bucket as usize].push(id);
+            }
+        }
+        for &a in &alphas {
+            let subs = self.alphas[a as usize].subscribers.clone();
+            for node in subs {
+                self.right_assert(node, id);
+            }
+        }
+        Some(id)
+    }
+
+    fn retract_id(&mut self, id: FactId) -> Result<(), EngineError> {
+        let Some(f) = self.facts.get(id as usize) else { return Err(EngineError::NoSuchFact(id)) };
+        if !f.alive {
+            return Err(EngineError::NoSuchFact(id));
+        }
+        let template = f.template;
+        let slots = f.slots.clone();
+        self.dup.remove(&(template, slots.clone()));
+        if template == STATE {
+            if let Value::Sym(attr) = slots[1] {
+                if self.state_index.get(&(slots[0].clone(), attr)) == Some(&id) {
+                    self.state_index.remove(&(slots[0].clone(), attr));
+                }
+            }
+        }
+        self.facts[id as usize].alive = false;
+        let alphas = self.matching_alphas(template, &slots);
+        for &a in &alphas {
+            let alpha = &mut self.alphas[a as usize];
+            alpha.dead += 1;
+            for (slot, b) in &mut alpha.indexes {
+                if let Some(bucket) = b.find(&slots[*slot as usize]) {
+                    let list = &mut b.lists[bucket as usize];
+                    if let Some(p) = list.iter().position(|x| *x == id) {
+                        list.remove(p);
+                    }
+                }
+            }
+            if alpha.dead * 2 > alpha.all.len() {
+                let facts = &self.facts;
+                alpha.all.retain(|f| facts[*f as usize].alive);
+                alpha.dead = 0;
+            }
+        }
+        // Remove every partial match that used the fact.
+        while self.facts[id as usize].tokens != NONE {
+            let t = self.facts[id as usize].tokens;
+            self.remove_token(t);
+        }
+        // Unblock partial matches of negative nodes.
+        for &a in &alphas {
+            let subs = self.alphas[a as usize].subscribers.clone();
+            for node in subs {
+                if self.nodes[node as usize].kind == NodeKind::Negative {
+                    self.right_retract_negative(node, id);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Public working-memory API
+    // -----------------------------------------------------------------------------------------
+
+    /// Interns a symbol and returns it as a value.
+    pub fn sym(&mut self, name: &str) -> Value {
+        Value::Sym(self.st.symbols.intern(name))
+    }
+
+    /// The symbol table (to render values).
+    pub fn symbols(&self) -> &Symbols {
+        &self.st.symbols
+    }
+
+    /// Asserts a fact of a template with named slots; unnamed slots are `nil`. Returns `None`
+    /// if an identical fact is already in working memory.
+    pub fn assert_fact(&mut self, template: &str, slots: &[(&str, Value)]) -> Result<Option<FactId>, EngineError> {
+        let tsym = self.st.symbols.get(template).ok_or_else(|| EngineError::UnknownTemplate(template.to_string()))?;
+        let tid = self
+            .st
+            .templates
+            .iter()
+            .position(|t| t.name == tsym)
+            .ok_or_else(|| EngineError::UnknownTemplate(template.to_string()))?;
+        let t = &self.st.templates[tid];
+        let mut values = vec![Value::Nil; t.slots.len()];
+        for (name, v) in slots {
+            let pos = self
+                .st
+                .symbols
+                .get(name)
+                .and_then(|s| t.slots.iter().position(|x| *x == s))
+                .ok_or_else(|| EngineError::UnknownSlot { template: template.to_string(), slot: name.to_string() })?;
+            values[pos] = v.clone();
+        }
+        Ok(self.assert_values(tid as TemplateId, values))
+    }
+
+    /// Retracts a fact.
+    pub fn retract(&mut self, fact: FactId) -> Result<(), EngineError> {
+        self.retract_id(fact)
+    }
+
+    /// Sets the symbolic state `object.attribute = value`, replacing the previous value.
+    pub fn set_state(&mut self, object: &str, attribute: &str, value: Value) {
+        let o = self.sym(object);
+        let a = self.st.symbols.intern(attribute);
+        self.set_state_sym(o, a, value);
+    }
+
+    fn set_state_sym(&mut self, object: Value, attribute: Sym, value: Value) {
+        if let Some(old) = self.state_index.get(&(object.clone(), attribute)).copied() {
+            if self.facts[old as usize].slots[2] == value {
+                return;
+            }
+            let _ = self.retract_id(old);
+        }
+        self.assert_values(STATE, vec![object, Value::Sym(attribute), value]);
+    }
+
+    /// The current value of `object.attribute`.
+    pub fn state(&self, object: &str, attribute: &str) -> Option<&Value> {
+        let o = Value::Sym(self.st.symbols.get(object)?);
+        let a = self.st.symbols.get(attribute)?;
+        let id = self.state_index.get(&(o, a))?;
+        Some(&self.facts[*id as usize].slots[2])
+    }
+
+    /// Replaces the current operation (operator, gripped object, target object).
+    pub fn set_operation(&mut self, operator: &str, gripped: &str, target: &str) {
+        self.retract_all(OPERATION);
+        let v = vec![self.sym(operator), self.sym(gripped), self.sym(target)];
+        self.assert_values(OPERATION, v);
+    }
+
+    /// Replaces the sensor batch with new readings.
+    pub fn set_sensors(&mut self, readings: &[(&str, Value)]) {
+        self.retract_all(SENSOR);
+        for (name, v) in readings {
+            let n = self.sym(name);
+            self.assert_values(SENSOR, vec![n, v.clone()]);
+        }
+    }
+
+    fn retract_all(&mut self, template: TemplateId) {
+        let ids: Vec<FactId> = self
+            .facts
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.alive && f.template == template)
+            .map(|(i, _)| i as FactId)
+            .collect();
+        for id in ids {
+            let _ = self.retract_id(id);
+        }
+    }
+
+    /// Live facts in assertion order.
+    pub fn facts(&self) -> impl Iterator<Item = FactId> + '_ {
+        self.facts.iter().enumerate().filter(|(_, f)| f.alive).map(|(i, _)| i as FactId)
+    }
+
+    /// Renders a fact as `template(slot: value, …)`.
+    pub fn fact_text(&self, fact: FactId) -> String {
+        let Some(f) = self.facts.get(fact as usize) else { return format!("f-{fact}?") };
+        let t = &self.st.templates[f.template as usize];
+        let mut s = format!("{}(", self.st.symbols.name(t.name));
+        let mut first = true;
+        for (slot, v) in t.slots.iter().zip(f.slots.iter()) {
+            if v.is_nil() {
+                continue;
+            }
+            if !first {
+                s.push_str(", ");
+            }
+            first = false;
+            let _ = write!(s, "{}: {}", self.st.symbols.name(*slot), v.display(&self.st.symbols));
+        }
+        s.push(')');
+        s
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Agenda and firing
+    // -----------------------------------------------------------------------------------------
+
+    /// Number of activations on the agenda.
+    pub fn agenda_len(&self) -> usize {
+        self.agenda.len()
+    }
+
+    /// The agenda in firing order: rule names with salience.
+    pub fn agenda(&self) -> Vec<(String, i64)> {
+        self.agenda
+            .iter()
+            .map(|((s, _), tok)| (self.st.rules[self.token_rule(*tok) as usize].name.clone(), s.0))
+            .collect()
+    }
+
+    fn token_rule(&self, tok: u32) -> u32 {
+        let node = self.tokens[tok as usize].node;
+        if node == NONE {
+            self.rule_roots.iter().position(|r| *r == tok).map_or(0, |p| p as u32)
+        } else {
+            self.nodes[node as usize].rule
+        }
+    }
+
+    /// Number of rules fired since the last reset.
+    pub fn fired(&self) -> u64 {
+        self.fired
+    }
+
+    /// Selects the top activation (salience, then most recent first), fires it and returns the
+    /// firing with its effects. The effects are *not* performed: see [`Engine::apply`].
+    /// Returns `None` when the agenda is empty.
+    pub fn fire_next(&mut self) -> Result<Option<Firing>, EngineError> {
+        let Some((&key, &tok)) = self.agenda.iter().next() else { return Ok(None) };
+        self.agenda.remove(&key);
+        let t = &mut self.tokens[tok as usize];
+        t.activation = None;
+        t.fired = true;
+        self.fired += 1;
+        let rule = self.token_rule(tok) as usize;
+        let ncond = self.st.rules[rule].conds.len();
+        let facts: Vec<Option<FactId>> = (0..ncond as u16)
+            .map(|c| {
+                let f = self.token_fact(tok, c);
+                (f != NONE).then_some(f)
+            })
+            .collect();
+        let mut effects = Vec::with_capacity(self.st.rules[rule].actions.len());
+        let env = MatchEnv { eng: self, tok, cand: None };
+        let ev = |e: &RExpr| {
+            eval::eval(e, &env, &mut Vec::new(), 0).map_err(|EvalError(m)| EngineError::Eval {
+                rule: self.st.rules[rule].name.clone(),
+                message: m,
+            })
+        };
+        for a in &self.st.rules[rule].actions {
+            effects.push(match a {
+                RAction::Action(s) => Effect::Action { action: *s },
+                RAction::Param(n, e) => Effect::Param { name: *n, value: ev(e)? },
+                RAction::Set(o, a, e) => Effect::Set { object: ev(o)?, attribute: *a, value: ev(e)? },
+                RAction::Assert(t, slots) => {
+                    let mut values = vec![Value::Nil; self.st.templates[*t as usize].slots.len()];
+                    for (s, e) in slots {
+                        values[*s as usize] = ev(e)?;
+                    }
+                    Effect::Assert { template: *t, slots: values }
+                }
+                RAction::Retract(c) => Effect::Retract { fact: facts[*c as usize].unwrap_or(NONE) },
+                RAction::Modify(c, slots) => {
+                    let mut out = Vec::with_capacity(slots.len());
+                    for (s, e) in slots {
+                        out.push((*s, ev(e)?));
+                    }
+                    Effect::Modify { fact: facts[*c as usize].unwrap_or(NONE), slots: out }
+                }
+                RAction::Halt => Effect::Halt,
+            });
+        }
+        Ok(Some(Firing { rule, facts, effects }))
+    }
+
+    /// Performs a working-memory effect: `Assert`, `Retract`, `Modify` and `Set` (which replaces
+    /// the `state` fact of the object and attribute). `Action`, `Param` and `Halt` are for the
+    /// caller and do nothing here. Returns the asserted fact, if any.
+    pub fn apply(&mut self, effect: &Effect) -> Result<Option<FactId>, EngineError> {
+        match effect {
+            Effect::Assert { template, slots } => Ok(self.assert_values(*template, slots.clone())),
+            Effect::Retract { fact } => self.retract_id(*fact).map(|_| None),
+            Effect::Modify { fact, slots } => {
+                let Some(f) = self.facts.get(*fact as usize).filter(|f| f.alive) else {
+                    return Err(EngineError::NoSuchFact(*fact));
+                };
+                let template = f.template;
+                let mut values = f.slots.to_vec();
+                for (s, v) in slots {
+                    values[*s as usize] = v.clone();
+                }
+                self.retract_id(*fact)?;
+                Ok(self.assert_values(template, values))
+            }
+            Effect::Set { object, attribute, value } => {
+                self.set_state_sym(object.clone(), *attribute, value.clone());
+                Ok(None)
+            }
+            Effect::Action { .. } | Effect::Param { .. } | Effect::Halt => Ok(None),
+        }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Explanations
+    // -----------------------------------------------------------------------------------------
+
+    /// Name of a rule by index.
+    pub fn rule_name(&self, rule: usize) -> &str {
+        self.st.rules.get(rule).map_or("?", |r| r.name.as_str())
+    }
+
+    fn rule_index(&self, name: &str) -> Result<usize, EngineError> {
+        self.st.rules.iter().position(|r| r.name == name).ok_or_else(|| EngineError::UnknownRule(name.to_string()))
+    }
+
+    /// Renders an effect as text.
+    pub fn effect_text(&self, e: &Effect) -> String {
+        let sy = &self.st.symbols;
+        match e {
+            Effect::Action { action } => format!("action {}", sy.name(*action)),
+            Effect::Param { name, value } => format!("param {} = {}", sy.name(*name), value.display(sy)),
+            Effect::Set { object, attribute, value } => {
+                format!("set {}.{} = {}", object.display(sy), sy.name(*attribute), value.display(sy))
+            }
+            Effect::Assert { template, slots } => {
+                let t = &self.st.templates[*template as usize];
+                let parts: Vec<String> = t
+                    .slots
+                    .iter()
+                    .zip(slots)
+                    .filter(|(_, v)| !v.is_nil())
+                    .map(|(s, v)| format!("{}: {}", sy.name(*s), v.display(sy)))
+                    .collect();
+                format!("assert {}({})", sy.name(t.name), parts.join(", "))
+            }
+            Effect::Retract { fact } => format!("retract f-{fact}"),
+            Effect::Modify { fact, slots } => {
+                let template = self.facts.get(*fact as usize).map(|f| f.template).unwrap_or(0);
+                let t = &self.st.templates[template as usize];
+                let parts: Vec<String> = slots
+                    .iter()
+                    .map(|(s, v)| {
+                        let name = t.slots.get(*s as usize).map_or("?", |x| sy.name(*x));
+                        format!("{name}: {}", v.display(sy))
+                    })
+                    .collect();
+                format!("modify f-{fact}({})", parts.join(", "))
+            }
+            Effect::Halt => "halt".to_string(),
+        }
+    }
+
+    fn bindings_of(&self, rule: usize, facts: &[Option<FactId>]) -> Vec<(String, String)> {
+        let r = &self.st.rules[rule];
+        r.vars
+            .iter()
+            .filter_map(|(name, loc)| {
+                let f = facts.get(loc.cond as usize).copied().flatten()?;
+                let text = if loc.slot == FACT_SLOT {
+                    format!("f-{f}")
+                } else {
+                    self.facts[f as usize].slots[loc.slot as usize].display(&self.st.symbols).to_string()
+                };
+                Some((format!("?{name}"), text))
+            })
+            .collect()
+    }
+
+    /// Explains a firing: rule, bindings, the fact matched by each condition, and effects.
+    pub fn explain(&self, firing: &Firing) -> Explanation {
+        let r = &self.st.rules[firing.rule];
+        Explanation {
+            rule: r.name.clone(),
+            kind: r.kind,
+            bindings: self.bindings_of(firing.rule, &firing.facts),
+            matched: r
+                .cond_text
+                .iter()
+                .zip(&firing.facts)
+                .map(|(c, f)| (c.clone(), f.map(|f| format!("f-{f} {}", self.fact_text(f)))))
+                .collect(),
+            effects: firing.effects.iter().map(|e| self.effect_text(e)).collect(),
+        }
+    }
+
+    /// Why has rule `name` not fired (or not fired again)? Names the first condition no partial
+    /// match gets past and the closest (most recent) partial match.
+    pub fn why_not(&self, name: &str) -> Result<WhyNot, EngineError> {
+        let rule = self.rule_index(name)?;
+        let (first, last) = self.rule_nodes[rule];
+        let root = self.rule_roots[rule];
+        let alive = |t: &(u32, u32)| {
+            let tok = &self.tokens[t.0 as usize];
+            tok.generation == t.1 && tok.alive
+        };
+        // Complete matches are the tokens produced by the last node (or the root).
+        let mut complete: Vec<u32> = Vec::new();
+        if first == last {
+            complete.push(root);
+        } else {
+            let lastn = last - 1;
+            for b in &self.nodes[lastn as usize].left.lists {
+                for t in b.iter().filter(|t| alive(t)) {
+                    let mut c = self.tokens[t.0 as usize].first_child;
+                    while c != NONE {
+                        if self.tokens[c as usize].node == lastn {
+                            complete.push(c);
+                        }
+                        c = self.tokens[c as usize].next_sib;
+                    }
+                }
+            }
+        }
+        let on_agenda = complete.iter().filter(|t| self.tokens[**t as usize].activation.is_some()).count();
+        if on_agenda > 0 {
+            return Ok(WhyNot::OnAgenda { activations: on_agenda });
+        }
+        if !complete.is_empty() {
+            return Ok(WhyNot::AlreadyFired { matches: complete.len() });
+        }
+        // The deepest node with a non-empty left memory is where every partial match stops.
+        let mut deepest = first;
+        let mut best: Option<u32> = None;
+        for n in first..last {
+            let newest = self.nodes[n as usize]
+                .left
+                .lists
+                .iter()
+                .flat_map(|b| b.iter().filter(|t| alive(t)))
+                .map(|t| t.0)
+                .max_by_key(|t| self.token_recency(*t));
+            if let Some(t) = newest {
+                deepest = n;
+                best = Some(t);
+            }
+        }
+        let node = &self.nodes[deepest as usize];
+        let cond = node.pos as usize;
+        let r = &self.st.rules[rule];
+        let candidates = if node.alpha == NONE {
+            0
+        } else {
+            self.alphas[node.alpha as usize].all.iter().filter(|f| self.facts[**f as usize].alive).count()
+        };
+        let mut blocking = None;
+        let mut closest = Vec::new();
+        if let Some(tok) = best {
+            let facts: Vec<Option<FactId>> = (0..r.conds.len() as u16)
+                .map(|c| {
+                    let f = self.token_fact(tok, c);
+                    (f != NONE).then_some(f)
+                })
+                .collect();
+            closest = self.bindings_of(rule, &facts);
+            for (i, f) in facts.iter().enumerate() {
+                if let Some(f) = f {
+                    closest.push((format!("#{i} {}", r.cond_text[i]), format!("f-{f} {}", self.fact_text(*f))));
+                }
+            }
+            if node.kind == NodeKind::Negative {
+                blocking = self.alphas[node.alpha as usize]
+                    .all
+                    .iter()
+                    .copied()
+                    .find(|f| self.facts[*f as usize].alive && self.tests_pass(deepest, tok, *f))
+                    .map(|f| format!("f-{f} {}", self.fact_text(f)));
+            }
+        }
+        Ok(WhyNot::Failed { condition: cond, condition_text: r.cond_text[cond].clone(), candidates, blocking, closest })
+    }
+
+    fn token_recency(&self, mut tok: u32) -> u32 {
+        let mut best = 0;
+        while tok != NONE {
+            let t = &self.tokens[tok as usize];
+            if t.fact != NONE {
+                best = best.max(t.fact + 1);
+            }
+            tok = t.parent;
+        }
+        best
+    }
+
+    /// A deterministic text dump of the compiled network, for snapshot tests.
+    pub fn network_dump(&self) -> String {
+        let mut out = String::new();
+        for (i, a) in self.alphas.iter().enumerate() {
+            let idx: Vec<String> = a
+                .indexes
+                .iter()
+                .map(|(s, _)| self.st.symbols.name(self.st.templates[a.template as usize].slots[*s as usize]).to_string())
+                .collect();
+            let _ = writeln!(out, "alpha {i}: {} hashed on [{}] -> nodes {:?}", a.text, idx.join(", "), a.subscribers);
+        }
+        for (ri, r) in self.st.rules.iter().enumerate() {
+            let _ = writeln!(out, "rule {} (salience {})", r.name, r.salience);
+            let (first, last) = self.rule_nodes[ri];
+            for n in first..last {
+                let node = &self.nodes[n as usize];
+                let kind = match node.kind {
+                    NodeKind::Positive => "join",
+                    NodeKind::Negative => "not",
+                    NodeKind::Test => "test",
+                };
+                let join = match node.join {
+                    Some((_, loc)) => format!(" hash on @{}.{}", loc.cond, loc.slot),
+                    None => String::new(),
+                };
+                let alpha = if node.alpha == NONE { String::new() } else { format!(" alpha {}", node.alpha) };
+                let _ = writeln!(
+                    out,
+                    "  node {n}: {kind}{alpha}{join} tests={}{}",
+                    node.tests.len(),
+                    if node.terminal { " -> agenda" } else { "" }
+                );
+            }
+        }
+        out
+    }
+
+    /// Compares two values like the rule language's comparison operators.
+    pub fn compare(op: CmpOp, a: &Value, b: &Value) -> bool {
+        eval::compare(op, a, b)
+    }
+}

@@ -1,0 +1,50 @@
+//! Frames, the WISMO rule language and a Rete-family forward-chaining inference engine with explanations.
+//!
+//! This crate holds WISMO's knowledge: the *static* facts (a frame model of classes with
+//! inherited attributes and positions, instances and part-of links, see [`Frames`]), the
+//! *dynamic* facts (symbolic state, the current operation, the sensor batch, and any
+//! template facts, held in the [`Engine`]'s working memory), and the *strategic* knowledge as
+//! production rules in text files (`rules/*.rules`, syntax in `rules/README.md`).
+//!
+//! The engine is a small compiler, one private module per stage:
+//!
+//! 1. `syntax`: text → AST with spans; a printer such that parse → print → parse is the
+//!    identity; errors are [`Diagnostic`]s (file:line:col, expected, found) and never stop
+//!    the parse of the following items.
+//! 2. `resolve`: AST → [`RuleBase`] (templates, slots and variables resolved; kinds checked).
+//! 3. `engine`: the compiled match network (shared alpha memories with hashed dispatch,
+//!    per-rule join chains with hashed equality joins, negative and test nodes), working
+//!    memory and the agenda.
+//! 4. `run`: a runner that performs working-memory effects until quiescence, with a firing cap.
+//!
+//! Conflict resolution is CLIPS's *depth* strategy: the activation with the highest salience
+//! fires first; among equal salience, the most recently created activation fires first. When
+//! one change creates several activations, they are created (and so ordered) as the network
+//! produces them: alpha memories in creation order, the nodes an alpha memory feeds by rule in
+//! definition order (and deeper nodes of a rule first), partial matches and facts in
+//! insertion order. Refraction: an activation fires at most once; only a new partial match
+//! (new facts) can activate a rule again.
+//!
+//! *Architecture invariant:* no IO, no geometry, no async. Right-hand sides produce
+//! [`Effect`]s as values; the caller performs them (the runner [`run`] performs only the
+//! working-memory ones). Same input, same firings: no hash-map order reaches the output.
+
+mod diag;
+mod engine;
+mod eval;
+mod frames;
+mod resolve;
+mod run;
+mod syntax;
+mod value;
+
+pub use diag::{Diagnostic, Span};
+pub use engine::{Effect, Engine, EngineError, Explanation, FactId, Firing, WhyNot};
+pub use frames::{AttrValue, Class, FrameError, Frames, Instance};
+pub use resolve::{Loaded, RuleBase, TemplateId, load};
+pub use run::{RunError, RunOptions, RunReport, run};
+pub use syntax::{
+    Action, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl, FactsDecl, FunctionDecl, InstanceDecl,
+    Item, Literal, Name, RuleDecl, RuleKind, SourceFile, TemplateDecl, Term, parse, print,
+};
+pub use value::{Position, Sym, Symbols, Value};
