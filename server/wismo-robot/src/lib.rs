@@ -1,0 +1,42 @@
+//! Robot and world model: URDF loading, kinematics, collision shapes and world files.
+//!
+//! # Concepts
+//!
+//! - **Robot** ([`Robot`]): a serial 6R arm with a spherical wrist and no shoulder offset (the
+//!   MANUTEC r3 of the paper), a two-jaw gripper and collision primitives per link, loaded from
+//!   a URDF. Forward kinematics for every link ([`Robot::link_poses`]); inverse kinematics for the
+//!   **wrist centre** (the intersection of the J4–J6 axes, the paper's TCP) with the hand fixed —
+//!   gripper pointing down, yaw following the azimuth φ ([`Robot::ik_wrist`]) — on an explicit
+//!   [`KinematicState`] (shoulder, elbow and wrist branch). The closed form applies to PUMA-type
+//!   arms without offsets; other 6R spherical-wrist arms fall back to a numeric solver.
+//! - **World** ([`World`]): a robot plus a work cell, read from `worlds/<name>/world.json`: the
+//!   frame-based object model of WISMO — classes with inheritance of attributes and typed
+//!   positions, instances with geometry, the initial symbolic state, and example operation plans.
+//! - **Math** ([`math`]): the one vocabulary module (nalgebra aliases, cylindrical coordinates and
+//!   every conversion to parry or to plain arrays).
+//!
+//! # Invariants
+//!
+//! - Architecture invariant: the robot's base frame is the world frame. J1's axis is the world z
+//!   axis, the floor is z = 0, and for a fixed hand orientation the arm lies in the vertical
+//!   half-plane at azimuth J1 — the rotational symmetry the c-space relies on.
+//! - Architecture invariant: `urdf_rs` types are seen by the private `urdf` module only; world
+//!   files are parsed into private serde structs (`deny_unknown_fields`) and converted to the
+//!   domain types here. None of these types is `Serialize`: wire types belong to the server.
+//! - Units and frames are in names: `_m`, `_rad`, `_deg`, `_kg`, `world_from_link`.
+
+pub mod math;
+
+mod ik;
+mod robot;
+mod urdf;
+mod world;
+
+pub use ik::{Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state};
+pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
+pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
+#[cfg(any())]
+pub use world::{
+    Class, Geometry, Object, Operation, Plan, PositionKind, PositionSpec, Problem, SymbolicState,
+    Value, World, WorldError,
+};
