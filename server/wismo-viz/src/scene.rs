@@ -1,0 +1,219 @@
+//! What the viewer shows of the cell, and how it is laid out in Rerun's entity tree.
+//!
+//! Entity tree (Z up, metres):
+//! - `world/floor`: the floor plate.
+//! - `world/robot/<link>`: one entity per link; its `Transform3D` is `world_from_link` on the
+//!   `sim_time` timeline, logged again for every arm state. Collision shapes are children
+//!   `world/robot/<link>/collision/<i>` with a static `link_from_shape` transform.
+//! - `robot/…`: scalar plots (joint angles, gripper width).
+//! - `world/objects/<name>`: one entity per modelled object with `world_from_object`; its shapes
+//!   are children `…/shape/<i>`.
+//!
+//! Flat link entities (all relative to `world`) keep the layout independent of the URDF tree;
+//! the kinematics stays in the robot crate.
+
+use std::sync::Arc;
+
+use rerun::RecordingStream;
+use wismo_robot::math::{Iso3, f32x3, quat_xyzw_f32};
+use wismo_robot::{Collider, Joints, Robot, Shape};
+
+use crate::VizError;
+
+/// One modelled object of the work cell, as the viewer draws it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectScene {
+    /// Instance name (`freezer`, `probe_1`).
+    pub name: String,
+    /// Its class (picks the colour, so all instances of a class look alike).
+    pub class: String,
+    /// `world_from_object`.
+    pub world_from_object: Iso3,
+    /// Geometry in the object frame.
+    pub shapes: Vec<Collider>,
+}
+
+/// Everything static about the cell: the robot model (links, collision shapes, kinematics) and
+/// the objects.
+#[derive(Clone, Debug)]
+pub struct WorldScene {
+    /// World name.
+    pub name: String,
+    /// The robot; its forward kinematics places the links for every arm state.
+    pub robot: Arc<Robot>,
+    /// Modelled objects.
+    pub objects: Vec<ObjectScene>,
+    /// Half extents of the floor plate in x and y, metres (drawn just below z = 0).
+    pub floor_half_extents_m: [f64; 2],
+}
+
+/// Logs scenes onto one `RecordingStream`; lives on the logger thread.
+pub(crate) struct SceneLogger {
+    rec: RecordingStream,
+    /// The robot of the last logged world, for forward kinematics of arm states.
+    robot: Option<Arc<Robot>>,
+}
+
+const ROBOT_COLOR: [u8; 4] = [235, 140, 52, 255];
+const GRIPPER_COLOR: [u8; 4] = [150, 150, 160, 255];
+const FLOOR_COLOR: [u8; 4] = [90, 90, 100, 255];
+/// Object colours, picked by class name.
+const PALETTE: [[u8; 4]; 6] = [
+    [66, 135, 245, 255],
+    [72, 199, 116, 255],
+    [222, 78, 95, 255],
+    [164, 104, 230, 255],
+    [240, 200, 60, 255],
+    [64, 196, 206, 255],
+];
+
+type Result<T> = std::result::Result<T, VizError>;
+
+fn transform(pose: &Iso3) -> rerun::Transform3D {
+    rerun::Transform3D::from_translation_rotation(
+        f32x3(&pose.translation.vector),
+        rerun::Quaternion::from_xyzw(quat_xyzw_f32(&pose.rotation)),
+    )
+}
+
+impl SceneLogger {
+    pub(crate) fn new(rec: RecordingStream) -> SceneLogger {
+        SceneLogger { rec, robot: None }
+    }
+
+    /// Axes convention, logged once.
+    pub(crate) fn log_setup(&mut self) -> Result<()> {
+        self.rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        Ok(())
+    }
+
+    /// The static scene, with the arm in its home pose (gripper open).
+    pub(crate) fn log_world(&mut self, world: &WorldScene) -> Result<()> {
+        let rec = &self.rec;
+        let [fx, fy] = world.floor_half_extents_m;
+        rec.log_static(
+            "world/floor",
+            &rerun::Boxes3D::from_centers_and_half_sizes(
+                [[0.0, 0.0, -0.005]],
+                [[fx as f32, fy as f32, 0.005]],
+            )
+            .with_colors([FLOOR_COLOR])
+            .with_fill_mode(rerun::FillMode::Solid),
+        )?;
+
+        let robot = &world.robot;
+        let jaws = &robot.gripper().jaw_links;
+        let home = robot.link_poses(&robot.home(), robot.gripper().max_width_m);
+        for (index, (link, world_from_link)) in robot.links().iter().zip(&home).enumerate() {
+            let path = link_path(&link.name);
+            // The home pose goes on the timeline's start rather than as static data, so that
+            // later arm states (logged on `sim_time`) can move the link.
+            rec.set_duration_secs("sim_time", 0.0);
+            rec.log(path.as_str(), &transform(world_from_link))?;
+            let color = if jaws.contains(&index) { GRIPPER_COLOR } else { ROBOT_COLOR };
+            for (i, collider) in link.colliders.iter().enumerate() {
+                let shape_path = format!("{path}/collision/{i}");
+                log_shape(rec, &shape_path, collider, color, None)?;
+            }
+        }
+        self.robot = Some(Arc::clone(robot));
+
+        for object in &world.objects {
+            let path = format!("world/objects/{}", object.name);
+            rec.log_static(path.as_str(), &transform(&object.world_from_object))?;
+            let color = class_color(&object.class);
+            for (i, collider) in object.shapes.iter().enumerate() {
+                let label = (i == 0).then_some(object.name.as_str());
+                log_shape(rec, &format!("{path}/shape/{i}"), collider, color, label)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The arm at `joints` with the gripper `gripper_width_m` open, at `sim_time_secs`.
+    pub(crate) fn log_arm_state(
+        &mut self,
+        sim_time_secs: f64,
+        joints: &Joints,
+        gripper_width_m: f64,
+    ) -> Result<()> {
+        let Some(robot) = &self.robot else { return Err(VizError::NoWorld) };
+        let rec = &self.rec;
+        rec.set_duration_secs("sim_time", sim_time_secs);
+        let poses = robot.link_poses(joints, gripper_width_m);
+        for (link, world_from_link) in robot.links().iter().zip(&poses) {
+            rec.log(link_path(&link.name), &transform(world_from_link))?;
+        }
+        rec.log("robot/gripper_width_m", &rerun::Scalars::single(gripper_width_m))?;
+        for (i, q) in joints.iter().enumerate() {
+            rec.log(format!("robot/joints/q{}_rad", i + 1), &rerun::Scalars::single(*q))?;
+        }
+        Ok(())
+    }
+}
+
+/// The entity of a robot link.
+fn link_path(link: &str) -> String {
+    format!("world/robot/{link}")
+}
+
+fn class_color(class: &str) -> [u8; 4] {
+    // FNV-1a: a stable hash, so the colours do not change between runs.
+    let mut h: u32 = 0x811c_9dc5;
+    for b in class.bytes() {
+        h ^= u32::from(b);
+        h = h.wrapping_mul(0x0100_0193);
+    }
+    PALETTE[h as usize % PALETTE.len()]
+}
+
+fn log_shape(
+    rec: &RecordingStream,
+    path: &str,
+    collider: &Collider,
+    color: [u8; 4],
+    label: Option<&str>,
+) -> Result<()> {
+    rec.log_static(path, &transform(&collider.link_from_shape))?;
+    let labels: Vec<&str> = label.into_iter().collect();
+    match collider.shape {
+        Shape::Box { half_extents_m } => rec.log_static(
+            path,
+            &rerun::Boxes3D::from_half_sizes([f32x3(&half_extents_m)])
+                .with_colors([color])
+                .with_fill_mode(rerun::FillMode::Solid)
+                .with_labels(labels),
+        )?,
+        Shape::Cylinder { radius_m, half_length_m } => rec.log_static(
+            path,
+            // Rerun's cylinders are centred on the origin along z, like ours.
+            &rerun::Cylinders3D::from_lengths_and_radii(
+                [2.0 * half_length_m as f32],
+                [radius_m as f32],
+            )
+            .with_colors([color])
+            .with_fill_mode(rerun::FillMode::Solid)
+            .with_labels(labels),
+        )?,
+        Shape::Capsule { radius_m, half_length_m } => rec.log_static(
+            path,
+            // Rerun's capsules start at the origin and extend along +z; ours are centred.
+            &rerun::Capsules3D::from_lengths_and_radii(
+                [2.0 * half_length_m as f32],
+                [radius_m as f32],
+            )
+            .with_translations([[0.0, 0.0, -(half_length_m as f32)]])
+            .with_colors([color])
+            .with_fill_mode(rerun::FillMode::Solid)
+            .with_labels(labels),
+        )?,
+        Shape::Sphere { radius_m } => rec.log_static(
+            path,
+            &rerun::Ellipsoids3D::from_radii([radius_m as f32])
+                .with_colors([color])
+                .with_fill_mode(rerun::FillMode::Solid)
+                .with_labels(labels),
+        )?,
+    }
+    Ok(())
+}

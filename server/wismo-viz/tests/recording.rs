@@ -1,0 +1,135 @@
+//! The logger thread writes a readable `.rrd`, and the live gRPC server listens where it says.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use wismo_robot::{Collider, Iso3, Robot, Shape, Vec3};
+use wismo_viz::{GrpcConfig, ObjectScene, Viz, VizCommand, VizConfig, VizError, WorldScene};
+
+fn robot() -> Arc<Robot> {
+    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/robots/manutec_r3.urdf");
+    Arc::new(Robot::from_urdf_file(&urdf).unwrap())
+}
+
+fn scene() -> WorldScene {
+    WorldScene {
+        name: "test".to_owned(),
+        robot: robot(),
+        objects: vec![ObjectScene {
+            name: "box_1".to_owned(),
+            class: "container".to_owned(),
+            world_from_object: Iso3::translation(1.0, 0.0, 0.1),
+            shapes: vec![Collider {
+                shape: Shape::Box { half_extents_m: Vec3::new(0.1, 0.1, 0.1) },
+                link_from_shape: Iso3::identity(),
+            }],
+        }],
+        floor_half_extents_m: [2.0, 2.0],
+    }
+}
+
+/// Entity paths of all data in an `.rrd` file.
+fn entity_paths(rrd: &Path) -> BTreeSet<String> {
+    let file = std::io::BufReader::new(std::fs::File::open(rrd).unwrap());
+    let mut paths = BTreeSet::new();
+    for msg in DecoderApp::decode_lazy(file) {
+        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
+            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+            paths.insert(chunk.entity_path().to_string());
+        }
+    }
+    paths
+}
+
+#[test]
+fn records_the_world_and_arm_states_to_an_rrd() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("session.rrd");
+    let viz = Viz::spawn(VizConfig {
+        application_id: "wismo-test".to_owned(),
+        recording_name: "test".to_owned(),
+        grpc: None,
+        recording_path: Some(path.clone()),
+    })
+    .unwrap();
+    let scene = scene();
+    let home = scene.robot.home();
+    viz.send(VizCommand::LogWorld(Arc::new(scene)));
+    let mut q = home;
+    q[0] += 0.5;
+    viz.send(VizCommand::LogArmState { sim_time_secs: 1.0, joints: q, gripper_width_m: 0.02 });
+    viz.flush_blocking(Duration::from_secs(30)).unwrap();
+    drop(viz);
+
+    let paths = entity_paths(&path);
+    for expected in [
+        "/world",
+        "/world/floor",
+        "/world/robot/base_link",
+        "/world/robot/link3",
+        "/world/robot/link3/collision/0",
+        "/world/robot/jaw_left",
+        "/world/objects/box_1",
+        "/world/objects/box_1/shape/0",
+        "/robot/gripper_width_m",
+        "/robot/joints/q1_rad",
+    ] {
+        assert!(paths.contains(expected), "{expected} missing from {paths:?}");
+    }
+}
+
+#[test]
+fn arm_state_before_world_is_reported_not_fatal() {
+    let viz = Viz::spawn(VizConfig {
+        application_id: "wismo-test".to_owned(),
+        recording_name: "test".to_owned(),
+        grpc: None,
+        recording_path: None,
+    })
+    .unwrap();
+    viz.send(VizCommand::LogArmState { sim_time_secs: 0.0, joints: [0.0; 6], gripper_width_m: 0.0 });
+    // The thread logged the error and is still serving commands.
+    viz.flush_blocking(Duration::from_secs(30)).unwrap();
+}
+
+#[test]
+fn serves_grpc_on_a_free_port_and_refuses_a_taken_one() {
+    let viz = Viz::spawn(VizConfig {
+        application_id: "wismo-test".to_owned(),
+        recording_name: "test".to_owned(),
+        grpc: Some(GrpcConfig::loopback_auto()),
+        recording_path: None,
+    })
+    .unwrap();
+    let url = viz.grpc_url().unwrap().to_owned();
+    let port: u16 = url
+        .strip_prefix("rerun+http://127.0.0.1:")
+        .and_then(|rest| rest.strip_suffix("/proxy"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+
+    let second = Viz::spawn(VizConfig {
+        application_id: "wismo-test".to_owned(),
+        recording_name: "test".to_owned(),
+        grpc: Some(GrpcConfig { port, ..GrpcConfig::loopback_auto() }),
+        recording_path: None,
+    });
+    assert!(matches!(second, Err(VizError::GrpcBind { .. })), "{second:?}");
+}
+
+#[test]
+fn unwritable_recording_is_an_error() {
+    let result = Viz::spawn(VizConfig {
+        application_id: "wismo-test".to_owned(),
+        recording_name: "test".to_owned(),
+        grpc: None,
+        recording_path: Some("/nonexistent/folder/x.rrd".into()),
+    });
+    assert!(matches!(result, Err(VizError::Recording { .. })), "{result:?}");
+}

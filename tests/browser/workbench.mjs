@@ -1,0 +1,99 @@
+// Loads the workbench page in headless Debian Chromium and checks what a person would see:
+// the world panel lists every object of the world, and the embedded Rerun viewer has started
+// (WebGL2 canvas) and draws the arm. Saves screenshots to $WISMO_OUTPUT_DIR.
+//
+// Usage: WISMO_URL=http://127.0.0.1:PORT/ WISMO_OUTPUT_DIR=tests/output node tests/browser/workbench.mjs
+// (the Rust test `wismo-tests/tests/browser.rs` starts the server and runs this).
+import assert from 'node:assert/strict';
+import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { chromium } from 'playwright-core';
+import { decodePng } from './png.mjs';
+
+const url = process.env.WISMO_URL;
+const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
+const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
+assert.ok(url, 'set WISMO_URL to the workbench URL');
+mkdirSync(outDir, { recursive: true });
+
+const step = (msg) => console.log(`browser: ${msg}`);
+
+const world = await (await fetch(new URL('/api/world', url))).json();
+assert.ok(world.objects.length > 0, 'the world has objects');
+
+const profile = mkdtempSync(join(tmpdir(), 'wismo-chromium-'));
+const context = await chromium.launchPersistentContext(profile, {
+  executablePath: chromiumPath,
+  headless: true,
+  viewport: { width: 1400, height: 860 },
+  args: [
+    '--headless', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader',
+    '--enable-unsafe-swiftshader', '--disable-background-networking',
+    '--disable-component-update', '--disable-sync', '--no-first-run',
+  ],
+});
+
+try {
+  const page = context.pages()[0] ?? (await context.newPage());
+  const consoleErrors = [];
+  page.on('pageerror', (err) => consoleErrors.push(String(err)));
+
+  await page.goto(url, { waitUntil: 'domcontentloaded' });
+  await page.waitForSelector('body[data-ready]', { timeout: 30_000 });
+  assert.equal(await page.getAttribute('body', 'data-ready'), 'true',
+    `page failed: ${await page.textContent('#status')}`);
+  step('page loaded');
+
+  // The world panel: every object, with its class; every class in the tree.
+  for (const o of world.objects) {
+    const item = page.locator(`#objects [data-object="${o.name}"]`);
+    assert.equal(await item.count(), 1, `object ${o.name} listed once`);
+    assert.match(await item.textContent(), new RegExp(o.class));
+  }
+  for (const c of world.classes) {
+    assert.equal(await page.locator(`#classes [data-class="${c.name}"]`).count(), 1, `class ${c.name} in the tree`);
+  }
+  assert.equal(await page.locator('#initial-state li').count(), world.initial_state.length);
+  step(`world panel lists ${world.objects.length} objects and ${world.classes.length} classes`);
+
+  // The embedded viewer: our server's copy, pointed at our gRPC server.
+  const src = await page.getAttribute('#viewer', 'src');
+  assert.match(src, /^\/viewer\/index\.html\?url=rerun%2Bhttp%3A%2F%2F127\.0\.0\.1%3A\d+%2Fproxy/);
+  const frame = page.frame({ url: /\/viewer\/index\.html/ });
+  assert.ok(frame, 'viewer iframe loaded');
+  assert.ok(await frame.evaluate(() => !!document.createElement('canvas').getContext('webgl2')),
+    'WebGL2 available in the viewer frame');
+  // `window._handle` is set by the viewer's index.html once the Wasm app has started.
+  await frame.waitForFunction(() => window._handle !== undefined, null, { timeout: 120_000 });
+  const canvas = frame.locator('#the_canvas_id');
+  await canvas.waitFor({ state: 'visible', timeout: 30_000 });
+  const box = await canvas.boundingBox();
+  assert.ok(box && box.width > 300 && box.height > 300, `viewer canvas is large (${JSON.stringify(box)})`);
+  step('viewer started');
+
+  // Wait until the arm is drawn: the robot's orange is a colour the viewer's own UI never uses.
+  let orange = 0;
+  let shot;
+  const deadline = Date.now() + 90_000;
+  while (Date.now() < deadline) {
+    await page.waitForTimeout(2_000);
+    shot = await page.locator('#viewer').screenshot();
+    const { width, height, channels, pixels } = decodePng(shot);
+    orange = 0;
+    for (let i = 0; i < width * height; i++) {
+      const [r, g, b] = [pixels[i * channels], pixels[i * channels + 1], pixels[i * channels + 2]];
+      if (r > 150 && g > 60 && g < 170 && b < 80 && r - g > 50) orange++;
+    }
+    if (orange > 400) break;
+  }
+  writeFileSync(join(outDir, 'viewer.png'), shot);
+  await page.screenshot({ path: join(outDir, 'workbench.png') });
+  step(`screenshots in ${outDir}; ${orange} arm-coloured pixels in the viewer`);
+  assert.ok(orange > 400, `the viewer draws the arm (${orange} arm-coloured pixels)`);
+  assert.deepEqual(consoleErrors, [], 'no uncaught errors on the page');
+  console.log('browser: 1 passed, 0 failed');
+} finally {
+  await context.close();
+  rmSync(profile, { recursive: true, force: true });
+}

@@ -1,0 +1,152 @@
+//! Shared helpers for the workspace-level tests: paths, and a `wismo` server process started on
+//! a free port.
+//!
+//! The CLI and browser tests spawn the real `wismo` binary from the target folder. `cargo test
+//! --workspace` builds it (the `wismo` crate's own integration test depends on it); the helper
+//! refuses a binary older than the sources rather than testing stale code.
+
+// Test support: a failed setup should stop the test loudly.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdout, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, SystemTime};
+
+/// The repository root.
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The `wismo` binary of this build (`$WISMO_BIN` overrides).
+///
+/// Panics with instructions if it is missing or older than any source file of the server.
+pub fn wismo_bin() -> PathBuf {
+    if let Some(bin) = std::env::var_os("WISMO_BIN") {
+        return PathBuf::from(bin);
+    }
+    // Test binaries live in `target/<profile>/deps/`; the `wismo` binary one folder up.
+    let exe = std::env::current_exe().expect("path of the test binary");
+    let profile_dir = exe.parent().and_then(Path::parent).expect("target/<profile>");
+    let bin = profile_dir.join(format!("wismo{}", std::env::consts::EXE_SUFFIX));
+    let built = std::fs::metadata(&bin).and_then(|m| m.modified()).unwrap_or_else(|_| {
+        panic!("{} is missing: run `cargo test --workspace` (it builds the binary)", bin.display())
+    });
+    if let Some(newer) = newest_source(&repo_root().join("server"), built) {
+        panic!(
+            "{} is older than {}: run `cargo test --workspace` (or `cargo build -p wismo`) first",
+            bin.display(),
+            newer.display()
+        );
+    }
+    bin
+}
+
+/// Some `.rs` or `Cargo.toml` under `dir` modified after `than`, if any.
+fn newest_source(dir: &Path, than: SystemTime) -> Option<PathBuf> {
+    for entry in std::fs::read_dir(dir).ok()?.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            if let Some(p) = newest_source(&path, than) {
+                return Some(p);
+            }
+        } else if path.extension().is_some_and(|e| e == "rs") || path.ends_with("Cargo.toml") {
+            let modified = entry.metadata().and_then(|m| m.modified()).ok()?;
+            if modified > than {
+                return Some(path);
+            }
+        }
+    }
+    None
+}
+
+/// A `wismo serve` child process; killed on drop.
+pub struct Server {
+    child: Child,
+    /// The URL it printed, e.g. `http://127.0.0.1:41234/`.
+    pub url: String,
+    /// Its recordings folder (a temporary folder unless the caller chose one).
+    pub recordings: PathBuf,
+    _temp: Option<tempfile::TempDir>,
+}
+
+impl Server {
+    /// Starts `wismo serve --port 0 --world <world>` with recordings in a fresh temporary folder
+    /// and waits (up to 60 s) for it to print its URL.
+    pub fn start(world: &str, extra_args: &[&str]) -> Server {
+        let temp = tempfile::tempdir().expect("temporary folder");
+        let recordings = temp.path().to_path_buf();
+        let mut server = Server::start_in(world, &recordings, extra_args);
+        server._temp = Some(temp);
+        server
+    }
+
+    /// Like [`Server::start`], recording into `recordings`.
+    pub fn start_in(world: &str, recordings: &Path, extra_args: &[&str]) -> Server {
+        let mut child = Command::new(wismo_bin())
+            .current_dir(repo_root())
+            .args(["serve", "--port", "0", "--world", world, "--recordings"])
+            .arg(recordings)
+            .args(extra_args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn wismo");
+        let stdout = child.stdout.take().expect("stdout");
+        let url = match read_url(stdout, Duration::from_secs(60)) {
+            Ok(url) => url,
+            Err(e) => {
+                let _ = child.kill();
+                let status = child.wait();
+                panic!("wismo did not start: {e} (exit: {status:?})");
+            }
+        };
+        Server { child, url, recordings: recordings.to_path_buf(), _temp: None }
+    }
+
+    /// Sends SIGTERM-like shutdown (Ctrl-C handling) and waits for a clean exit.
+    #[cfg(unix)]
+    pub fn stop(mut self) -> std::process::ExitStatus {
+        let pid = self.child.id().to_string();
+        let _ = Command::new("kill").args(["-TERM", &pid]).status();
+        self.child.wait().expect("wait for wismo")
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Reads the first stdout line (`WISMO workbench on http://…/`) and keeps draining the rest
+/// so the child never blocks on a full pipe.
+fn read_url(stdout: ChildStdout, timeout: Duration) -> Result<String, String> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let mut lines = BufReader::new(stdout).lines();
+        let first = lines.next();
+        let _ = tx.send(first);
+        for line in lines.map_while(Result::ok) {
+            println!("wismo: {line}");
+        }
+    });
+    match rx.recv_timeout(timeout) {
+        Ok(Some(Ok(line))) => line
+            .split_whitespace()
+            .find(|w| w.starts_with("http://"))
+            .map(str::to_owned)
+            .ok_or_else(|| format!("unexpected first line {line:?}")),
+        Ok(_) => Err("stdout closed before the URL was printed".to_owned()),
+        Err(_) => Err(format!("no URL within {timeout:?}")),
+    }
+}
+
+/// `tests/output/`, the git-ignored folder for screenshots and other artefacts.
+pub fn output_dir() -> PathBuf {
+    let dir = repo_root().join("tests/output");
+    std::fs::create_dir_all(&dir).expect("create tests/output");
+    dir
+}

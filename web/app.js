@@ -1,0 +1,114 @@
+// The workbench page: fetches the world from the REST API, renders the world panel and embeds
+// the Rerun web viewer (served by our server under /viewer/, streaming from its gRPC server).
+
+/** Creates an element with optional class, text and children. */
+function el(tag, { cls, text, attrs } = {}, ...children) {
+  const node = document.createElement(tag);
+  if (cls) node.className = cls;
+  if (text !== undefined) node.textContent = text;
+  for (const [k, v] of Object.entries(attrs ?? {})) node.setAttribute(k, v);
+  for (const child of children) if (child) node.append(child);
+  return node;
+}
+
+async function getJson(path) {
+  const response = await fetch(path);
+  const body = await response.json();
+  if (!response.ok) throw new Error(`${path}: ${body.error ?? response.status}`);
+  return body;
+}
+
+const fmt = (x) => (Math.abs(x) < 5e-4 ? '0' : x.toFixed(3));
+const fmtVec = (v) => `(${v.map(fmt).join(', ')})`;
+const fmtValue = (v) => (typeof v === 'string' ? v : JSON.stringify(v));
+
+function renderRobot(robot, state) {
+  const rows = robot.joints.map((j, i) =>
+    el('tr', {},
+      el('td', { cls: 'mono', text: j.name }),
+      el('td', { cls: 'mono', text: fmt(state.joints[i]?.position_rad ?? 0) }),
+      el('td', { cls: 'mono dim', text: `[${fmt(j.lower_rad)}, ${fmt(j.upper_rad)}]` }),
+      el('td', { cls: 'mono dim', text: fmt(j.max_velocity_rad_s) })));
+  return el('div', {},
+    el('p', {}, el('b', { text: robot.name }),
+      el('span', { cls: 'dim', text: ` · ${robot.links.length} links · gripper ${fmt(state.gripper_width_m)} m` })),
+    el('table', {},
+      el('tr', {}, el('th', { text: 'joint' }), el('th', { text: 'q / rad' }),
+        el('th', { text: 'limits / rad' }), el('th', { text: 'v max' })),
+      ...rows),
+    el('p', { cls: 'mono dim', text: `TCP ${fmtVec(state.tcp.position_m)} m · wrist centre ${fmtVec(state.wrist_centre_m)} m` }));
+}
+
+function renderClasses(classes) {
+  // A forest: roots are classes without a parent (or whose parent is unknown).
+  const names = new Set(classes.map((c) => c.name));
+  const children = new Map();
+  for (const c of classes) {
+    const parent = c.parent && names.has(c.parent) ? c.parent : null;
+    if (!children.has(parent)) children.set(parent, []);
+    children.get(parent).push(c);
+  }
+  const branch = (parent) => (children.get(parent) ?? []).map((c) => {
+    const attrs = Object.entries(c.attributes ?? {}).map(([k, v]) => `${k}=${fmtValue(v)}`);
+    const sub = branch(c.name);
+    return el('li', { attrs: { 'data-class': c.name } },
+      el('span', { cls: 'mono', text: c.name }),
+      attrs.length ? el('span', { cls: 'dim', text: `  ${attrs.join(' ')}` }) : null,
+      sub.length ? el('ul', {}, ...sub) : null);
+  });
+  return branch(null);
+}
+
+function renderObject(o) {
+  const positions = (o.positions ?? []).map((p) =>
+    el('tr', {},
+      el('td', { cls: 'mono', text: p.name }),
+      el('td', { cls: 'kind', text: p.kind + (p.relative_to ? ` ${p.relative_to}` : '') }),
+      el('td', { cls: 'mono', text: fmtVec(p.world.position_m) }),
+      el('td', { cls: 'dim', text: p.inherited_from ? `from ${p.inherited_from}` : '' })));
+  const attrs = Object.entries(o.attributes ?? {}).map(([k, v]) =>
+    el('tr', {}, el('td', { cls: 'mono', text: k }), el('td', { cls: 'mono', text: fmtValue(v) })));
+  return el('details', { cls: 'object', attrs: { 'data-object': o.name } },
+    el('summary', {}, el('span', { cls: 'mono', text: o.name }),
+      el('span', { cls: 'class-tag', text: o.class })),
+    el('p', { cls: 'dim', text: `is-a ${[o.class, ...(o.ancestors ?? [])].join(' › ')}` }),
+    positions.length ? el('table', {},
+      el('tr', {}, el('th', { text: 'position' }), el('th', { text: 'type' }),
+        el('th', { text: 'in world / m' }), el('th', {})),
+      ...positions) : null,
+    attrs.length ? el('table', {}, el('tr', {}, el('th', { text: 'attribute' }), el('th', { text: 'value' })), ...attrs) : null);
+}
+
+async function main() {
+  const status = document.getElementById('status');
+  try {
+    const [world, viz, state] = await Promise.all([
+      getJson('/api/world'), getJson('/api/viz'), getJson('/api/robot/state'),
+    ]);
+    document.getElementById('world-name').textContent = world.name;
+    document.getElementById('world-description').textContent = world.description ?? '';
+    document.getElementById('robot').replaceChildren(renderRobot(world.robot, state));
+    document.getElementById('classes').replaceChildren(...renderClasses(world.classes));
+    document.getElementById('objects').replaceChildren(...world.objects.map(renderObject));
+    document.getElementById('initial-state').replaceChildren(
+      ...world.initial_state.map((f) => el('li', { text: f })));
+
+    const viewer = document.getElementById('viewer');
+    const note = document.getElementById('viewer-note');
+    if (viz.viewer_url) {
+      viewer.src = viz.viewer_url;
+      note.textContent = `Rerun ${viz.rerun_version} · live ${viz.grpc_url}` +
+        (viz.recording ? ` · recording ${viz.recording}` : '');
+    } else {
+      note.textContent = 'This server runs without a live stream.';
+    }
+    status.textContent = `session ${viz.session}`;
+    document.body.dataset.ready = 'true';
+  } catch (err) {
+    status.textContent = String(err.message ?? err);
+    status.classList.add('error');
+    document.body.dataset.ready = 'error';
+  }
+}
+
+main();
