@@ -35,7 +35,7 @@ mod world;
 pub use ik::{Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state};
 pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
-#[cfg(any())]
+
 pub use world::{
     Class, Geometry, Object, Operation, Plan, PositionKind, PositionSpec, Problem, SymbolicState,
     Value, World, WorldError,

@@ -399,7 +399,7 @@ impl Robot {
         for &ji in &arm_joints {
             let j = &model.joints[ji];
             let acc = accelerations.get(&j.name).copied().unwrap_or(f64::INFINITY);
-            if !(j.max_velocity > 0.0) {
+            if j.max_velocity.is_nan() || j.max_velocity <= 0.0 {
                 return Err(bad(format!(
                     "joint `{}`: velocity limit must be positive",
                     j.name
@@ -572,14 +572,14 @@ impl Robot {
         let poses = self.link_poses(q, 0.0);
         let mut out = [(Point3::origin(), Vec3::z()); 6];
         for (i, lj) in self.link_joints.iter().enumerate() {
-            if let (Some(lj), Some(parent)) = (lj, self.links[i].parent) {
-                if let Motion::Arm { index, axis } = lj.motion {
-                    let world_from_joint = poses[parent] * lj.parent_from_joint;
-                    out[index] = (
-                        world_from_joint * Point3::origin(),
-                        world_from_joint * axis.into_inner(),
-                    );
-                }
+            if let (Some(lj), Some(parent)) = (lj, self.links[i].parent)
+                && let Motion::Arm { index, axis } = lj.motion
+            {
+                let world_from_joint = poses[parent] * lj.parent_from_joint;
+                out[index] = (
+                    world_from_joint * Point3::origin(),
+                    world_from_joint * axis.into_inner(),
+                );
             }
         }
         out

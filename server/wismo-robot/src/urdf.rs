@@ -124,7 +124,9 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
                 j.name
             )));
         }
-        if kind != UrdfJointKind::Fixed && !(j.limit.lower <= j.limit.upper) {
+        if kind != UrdfJointKind::Fixed
+            && (j.limit.lower.is_nan() || j.limit.upper.is_nan() || j.limit.lower > j.limit.upper)
+        {
             return Err(bad(format!(
                 "joint `{}`: lower limit {} is above upper limit {}",
                 j.name, j.limit.lower, j.limit.upper

@@ -1,5 +1,7 @@
 //! Forward/inverse kinematics properties of the MANUTEC r3 and of a numerically solved variant.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
@@ -199,4 +201,58 @@ fn self_collision_is_detected_when_the_hand_folds_back() {
     // Forearm folded down against the upper arm at J3's limit.
     let folded = [0.0, 0.0, 2.86, 0.0, 0.0, 0.0];
     assert!(robot.self_collision(&folded, 0.05).is_some());
+}
+
+/// Malformed or unusable URDFs are errors that name the file and the reason.
+#[test]
+fn bad_urdfs_are_rejected_with_a_reason() {
+    let good = std::fs::read_to_string(r3_path()).expect("read URDF");
+    let acc = std::collections::BTreeMap::new();
+    let check = |text: &str, expected: &str| {
+        let err = Robot::from_urdf_str(text, Path::new("bad.urdf"), &acc).expect_err("must fail");
+        let msg = err.to_string();
+        assert!(msg.starts_with("bad.urdf: bad URDF: "), "{msg}");
+        assert!(msg.contains(expected), "expected `{expected}` in: {msg}");
+    };
+    check("<robot name=\"x\"><link name=\"a\"></robot>", "");
+    check(
+        &good
+            .replace("<link name=\"tool\"/>", "<link name=\"tcp\"/>")
+            .replace("link=\"tool\"", "link=\"tcp\""),
+        "no link named `tool`",
+    );
+    check(
+        &good.replace(
+            "type=\"revolute\">\n    <parent link=\"link5\"/>",
+            "type=\"fixed\">\n    <parent link=\"link5\"/>",
+        ),
+        "expected 6 revolute joints",
+    );
+    check(
+        &good.replace(
+            "<sphere radius=\"0.07\"/>",
+            "<mesh filename=\"wrist.stl\"/>",
+        ),
+        "mesh collision geometry",
+    );
+    check(
+        &good.replace("<parent link=\"link3\"/>", "<parent link=\"link9\"/>"),
+        "unknown parent link `link9`",
+    );
+    check(
+        &good.replace(
+            "<origin xyz=\"0 0 0.37\" rpy=\"0 0 0\"/>",
+            "<origin xyz=\"0.05 0 0.37\" rpy=\"0 0 0\"/>",
+        ),
+        "not spherical",
+    );
+    check(
+        &good.replace(
+            "lower=\"-2.01\" upper=\"2.01\"",
+            "lower=\"2.01\" upper=\"-2.01\"",
+        ),
+        "lower limit",
+    );
+    let missing = Robot::from_urdf_file(Path::new("/nonexistent/r3.urdf")).expect_err("missing");
+    assert!(missing.to_string().contains("cannot read"), "{missing}");
 }

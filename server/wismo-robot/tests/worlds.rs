@@ -1,0 +1,187 @@
+//! Loading the shipped worlds, inheritance, typed positions, and the must-fail world files.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+
+use wismo_robot::{KinematicState, Point3, PositionKind, Value, World};
+
+fn worlds_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds")
+}
+
+fn load(name: &str) -> World {
+    let path = World::locate(name, &worlds_root()).expect("located");
+    World::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn the_shipped_worlds_are_listed() {
+    assert_eq!(World::list(&worlds_root()), ["assembly", "space-lab"]);
+}
+
+#[test]
+fn unknown_world_names_the_known_ones() {
+    let err = World::locate("moon-base", &worlds_root()).expect_err("unknown");
+    let text = err.to_string();
+    assert!(text.contains("no world named `moon-base`"), "{text}");
+    assert!(text.contains("assembly, space-lab"), "{text}");
+}
+
+#[test]
+fn space_lab_classes_inherit_attributes_and_positions() {
+    let w = load("space-lab");
+    assert_eq!(w.ancestors("probe"), ["probe", "part", "object"]);
+    assert!(w.is_a("probe_1", "part"));
+    assert!(w.is_a("probe_1", "object"));
+    assert!(!w.is_a("probe_1", "container"));
+    assert!(w.is_a("freezer_b", "container"));
+    let attrs = w.attributes_of("probe_1");
+    assert_eq!(
+        attrs.get("movable"),
+        Some(&Value::Bool(true)),
+        "inherited from part"
+    );
+    assert_eq!(
+        attrs.get("grip_width_m"),
+        Some(&Value::Number(0.04)),
+        "own class"
+    );
+    let positions = w.positions_of("probe_2");
+    assert_eq!(positions["pre"].defined_by, "part");
+    assert_eq!(positions["pre"].kind, PositionKind::Object);
+}
+
+#[test]
+fn part_of_placements_chain_to_the_world() {
+    let w = load("space-lab");
+    let probe = w.object("probe_1").expect("probe_1");
+    assert_eq!(probe.part_of.as_deref(), Some("rack_1"));
+    // table (0.85, 0, 0) + rack (-0.05, 0.35, 0.72) + probe (0, -0.11, 0.04).
+    let p = probe.world_from_object.translation.vector;
+    assert!(
+        (p - wismo_robot::Vec3::new(0.80, 0.24, 0.76)).norm() < 1e-12,
+        "{p}"
+    );
+}
+
+#[test]
+fn typed_positions_resolve_to_hand_down_tool_poses() {
+    let w = load("space-lab");
+    let grip = w.resolve("probe_1", "grip").expect("grip");
+    assert!((grip.translation.vector - wismo_robot::Vec3::new(0.80, 0.24, 0.84)).norm() < 1e-12);
+    let down = grip.rotation * wismo_robot::Vec3::z();
+    assert!((down + wismo_robot::Vec3::z()).norm() < 1e-12);
+    // The satellite is yawed by 30°: its port offset turns with it.
+    let port = w.resolve("satellite", "pre").expect("pre");
+    let expected = wismo_robot::Vec3::new(
+        -0.55 + 0.18 * 30f64.to_radians().cos(),
+        0.65 + 0.18 * 30f64.to_radians().sin(),
+        0.80,
+    );
+    assert!((port.translation.vector - expected).norm() < 1e-12);
+    let err = w.resolve("probe_1", "dock").expect_err("no such position");
+    assert!(
+        err.to_string()
+            .contains("has no position `dock` (it has: grip, pre)"),
+        "{err}"
+    );
+}
+
+#[test]
+fn tool_corrections_are_not_targets() {
+    let w = load("assembly");
+    let err = w
+        .resolve("screwdriver", "tip")
+        .expect_err("tool correction");
+    assert!(err.to_string().contains("is a tool correction"), "{err}");
+}
+
+#[test]
+fn every_handling_position_in_the_shipped_worlds_is_reachable() {
+    for name in ["space-lab", "assembly"] {
+        let w = load(name);
+        let robot = w.robot();
+        for o in w.objects() {
+            for (pos, spec) in w.positions_of(&o.name) {
+                if spec.kind == PositionKind::ToolCorrection {
+                    continue;
+                }
+                let tool = w.resolve(&o.name, &pos).expect("resolves");
+                let wrist = robot.wrist_for_tool(&tool);
+                let q = robot
+                    .ik_wrist(&wrist, KinematicState::default())
+                    .unwrap_or_else(|e| panic!("{name}: {}.{pos}: {e}", o.name));
+                let reached = robot.tool_pose(&q).translation.vector;
+                assert!((reached - tool.translation.vector).norm() < 1e-9);
+            }
+        }
+        // Home is within limits and free of self-collision.
+        assert!(robot.check_limits(&w.home_joints()).is_ok());
+        assert_eq!(robot.self_collision(&w.home_joints(), 0.0), None);
+        let home_wrist = robot.wrist_centre(&w.home_joints());
+        assert!(
+            (home_wrist - Point3::new(0.55, 0.0, 1.45)).norm() < 1e-3,
+            "{home_wrist}"
+        );
+    }
+}
+
+#[test]
+fn plans_and_initial_state_are_loaded() {
+    let w = load("space-lab");
+    let stow = &w.plans()[0];
+    assert_eq!(stow.operations[0].operator, "put");
+    assert_eq!(stow.operations[0].gripped, "probe_1");
+    assert_eq!(stow.operations[0].target, "freezer");
+    assert_eq!(
+        w.initial_state()["gripper"]["state"],
+        Value::Symbol("closed".into())
+    );
+    let a = load("assembly");
+    assert!(
+        a.plans()
+            .iter()
+            .any(|p| p.operations.iter().any(|o| o.operator == "mate"))
+    );
+    assert!(
+        a.plans()
+            .iter()
+            .any(|p| p.operations.iter().any(|o| o.operator == "screw"))
+    );
+    assert!(
+        a.object("hole_3").expect("hole_3").geometry.is_none(),
+        "holes are features"
+    );
+}
+
+/// Every `tests/must-fail/*.json` fails to load with the message in its `.expected` sibling.
+#[test]
+fn must_fail_world_files() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/must-fail");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("must-fail folder")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 15, "only {} must-fail files", files.len());
+    for file in files {
+        let expected = std::fs::read_to_string(file.with_extension("expected")).expect("expected");
+        let err = World::load(&file)
+            .map(|_| ())
+            .expect_err(&format!("{} must fail", file.display()));
+        let text = err.to_string();
+        assert!(
+            text.contains(expected.trim()),
+            "{}:\n  expected to contain: {}\n  got: {text}",
+            file.display(),
+            expected.trim()
+        );
+        assert!(
+            text.starts_with(&file.display().to_string()),
+            "names the file: {text}"
+        );
+    }
+}
