@@ -1,0 +1,64 @@
+//! C-space engine: conservative OCMEM obstacle mapping, the MINPOT planner and path-to-trajectory.
+//!
+//! # Concepts
+//!
+//! - **C-space** (the paper's): the wrist-centre position in cylindrical coordinates (r, φ, z) of
+//!   the robot base, the hand pointing down with its yaw following φ, on the default kinematic
+//!   branch, so each cell is one family of arm shapes. Cells are [`CCell`]s on a [`GridSpec`]
+//!   (default 5 cm × 5 cm × 2°).
+//! - **Workspace elementary cells** ([`WCell`]) use the same cylindrical grid, so the rotational
+//!   symmetry about J1 is an index shift in φ.
+//! - **OCMEM table** ([`OcmemTable`]): for each workspace cell *e* at φ = 0, the set *V_a(e)* of
+//!   c-space cells whose arm collides with *e*, stored as runs along φ ([`Entry`]); a workspace cell
+//!   at azimuth index p forbids the same runs shifted by p. A run of obstacle cells along φ maps to
+//!   one widened run per entry. Built off-line in parallel ([`OcmemTable::build`]), cached in
+//!   `worlds/<world>/cache/` keyed by arm, grid and padding ([`TableKey`]).
+//! - **Static mask**: cells forbidden whatever the obstacles ([`StaticReason`]: out of reach,
+//!   joint limits, floor, pedestal, self-collision).
+//! - **C-space map** ([`CSpaceMap`]): the static mask plus one layer per named obstacle,
+//!   `C(O) = ∪ V_a(e_i)`; obstacles are added, moved and removed at run time.
+//! - **Planners** ([`Planner`]): MINPOT as in the paper and an optimal A* reference, both over a
+//!   [`GridView`] only; they know nothing of geometry.
+//! - **Motion**: cell path → smoothed waypoints that stay in free cells ([`smooth_path`]) →
+//!   joint trajectory within speed and acceleration limits ([`trajectory`]).
+//! - **Exact check** ([`exact_check`]): the trajectory against the world's exact geometry (parry).
+//! - **Scene** ([`Scene`]): robot + map + exact obstacles, the entry point for the action level.
+//!
+//! # Invariants
+//!
+//! - *Conservative by construction*: a c-space cell is free only if the arm, inflated by the
+//!   padding, is collision-free for **every** wrist position in the closed cell (hence also for
+//!   the move into each face neighbour, which stays inside the two closed cells). The link sweep
+//!   over a cell is bounded by rigorous interval bounds of the planar IK
+//!   ([`ArmModel`]), covered by sampled balls whose radii include the sampling gap, and mapped to
+//!   every workspace cell each ball touches over the cell's φ width. Obstacles mark every
+//!   workspace cell they touch.
+//! - *Waypoints stay in free cells*: smoothing accepts a shortcut only if a voxel traversal of the
+//!   straight (r, φ, z) segment meets free cells only.
+//! - *Deterministic*: no hash-ordered output, no randomness; the same world gives the same path.
+//! - Architecture invariant: depends on `wismo-robot` only (plus math/parallel crates). Knows
+//!   nothing of rules, the web, rerun or async.
+//! - API boundary: planners see a [`GridView`]; only the map and the exact check see geometry.
+
+mod arm;
+mod cover;
+mod exact;
+mod grid;
+mod map;
+mod motion;
+mod obstacle;
+mod plan;
+mod robot_arm;
+mod scene;
+mod table;
+
+pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason};
+pub use exact::{ExactHit, ExactObstacle, ExactReport, exact_check};
+pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
+pub use map::CSpaceMap;
+pub use motion::{JointTrajectory, MotionError, MotionOptions, Waypoint, segment_free, smooth_path, trajectory};
+pub use obstacle::{BoxObstacle, ObstacleCells, box_cells};
+pub use plan::{CellPath, FnGrid, Forbidden, GridView, PlanError, Planner, PlannerKind};
+pub use robot_arm::{ArmModelError, Load};
+pub use scene::{CSpaceConfig, MotionPlan, PlanTimings, Scene, SceneError, TableInfo, object_obstacle};
+pub use table::{Entry, FORMAT_VERSION, OcmemTable, TableError, TableKey, TableStats, timed_build};

@@ -1,0 +1,155 @@
+//! The c-space map: static mask plus one layer per obstacle.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use nalgebra::Isometry3;
+
+use crate::arm::StaticReason;
+use crate::grid::{CCell, CellSet, GridSpec};
+use crate::obstacle::{BoxObstacle, ObstacleCells, box_cells};
+use crate::plan::{Forbidden, GridView};
+use crate::table::OcmemTable;
+
+/// The c-space of one robot in one world: which cells are forbidden, and why.
+///
+/// Each obstacle keeps its own layer `C(O) = ∪ V_a(e_i)`, so removing or moving one obstacle never
+/// disturbs another; `combined` is the union of the static mask and all layers.
+#[derive(Clone, Debug)]
+pub struct CSpaceMap {
+    table: Arc<OcmemTable>,
+    base_from_world: Isometry3<f64>,
+    static_mask: CellSet,
+    layers: BTreeMap<String, Layer>,
+    combined: CellSet,
+}
+
+#[derive(Clone, Debug)]
+struct Layer {
+    obstacle: BoxObstacle,
+    cells: CellSet,
+}
+
+impl CSpaceMap {
+    /// An empty map (static mask only). `base_from_world` takes world points into the robot base.
+    pub fn new(table: Arc<OcmemTable>, base_from_world: Isometry3<f64>) -> Self {
+        let static_mask = table.static_mask();
+        let combined = static_mask.clone();
+        Self { table, base_from_world, static_mask, layers: BTreeMap::new(), combined }
+    }
+
+    /// The table behind the map.
+    pub fn table(&self) -> &OcmemTable {
+        &self.table
+    }
+
+    /// World → robot base frame.
+    pub fn base_from_world(&self) -> &Isometry3<f64> {
+        &self.base_from_world
+    }
+
+    /// Maps `cells` into a fresh set: `C(O) = ∪ V_a(e_i)`.
+    pub fn map_cells(&self, cells: &ObstacleCells, out: &mut CellSet) {
+        for &(ring, start, len) in &cells.runs {
+            self.table.map_ring_run(ring as usize, start, len, out);
+        }
+    }
+
+    /// Adds (or replaces) the obstacle `name`.
+    pub fn add_obstacle(&mut self, name: &str, obstacle: BoxObstacle) {
+        let cells = box_cells(self.table.spec(), &self.base_from_world, &obstacle);
+        let mut set = CellSet::new(self.table.spec());
+        self.map_cells(&cells, &mut set);
+        let replaced = self.layers.insert(name.to_owned(), Layer { obstacle, cells: set }).is_some();
+        if replaced {
+            self.recombine();
+        } else if let Some(layer) = self.layers.get(name) {
+            self.combined.union_with(&layer.cells);
+        }
+    }
+
+    /// Moves obstacle `name` to a new pose; returns false if there is no such obstacle.
+    pub fn move_obstacle(&mut self, name: &str, world_from_box: Isometry3<f64>) -> bool {
+        let Some(layer) = self.layers.get(name) else { return false };
+        let obstacle = BoxObstacle { world_from_box, ..layer.obstacle };
+        self.add_obstacle(name, obstacle);
+        true
+    }
+
+    /// Removes obstacle `name`; returns false if there is no such obstacle.
+    pub fn remove_obstacle(&mut self, name: &str) -> bool {
+        let removed = self.layers.remove(name).is_some();
+        if removed {
+            self.recombine();
+        }
+        removed
+    }
+
+    /// Names of the obstacles, sorted.
+    pub fn obstacle_names(&self) -> impl Iterator<Item = &str> {
+        self.layers.keys().map(String::as_str)
+    }
+
+    /// The obstacle `name`, if present.
+    pub fn obstacle(&self, name: &str) -> Option<&BoxObstacle> {
+        self.layers.get(name).map(|l| &l.obstacle)
+    }
+
+    /// The c-space cells obstacle `name` forbids.
+    pub fn obstacle_layer(&self, name: &str) -> Option<&CellSet> {
+        self.layers.get(name).map(|l| &l.cells)
+    }
+
+    /// All forbidden cells (static and obstacles).
+    pub fn forbidden(&self) -> &CellSet {
+        &self.combined
+    }
+
+    /// The static mask.
+    pub fn static_mask(&self) -> &CellSet {
+        &self.static_mask
+    }
+
+    fn recombine(&mut self) {
+        self.combined = self.static_mask.clone();
+        for layer in self.layers.values() {
+            self.combined.union_with(&layer.cells);
+        }
+    }
+
+    /// Why `c` is forbidden, or `None` if it is free.
+    pub fn explain(&self, c: CCell) -> Option<Forbidden> {
+        let spec = self.table.spec();
+        if !spec.contains(c) {
+            return Some(Forbidden::OutsideGrid);
+        }
+        let row = spec.row(c.r, c.z);
+        if let Some(reason) = self.table.static_reason(row, c.phi) {
+            return Some(Forbidden::Static(reason));
+        }
+        let names: Vec<String> = self.layers.iter().filter(|(_, l)| l.cells.get(row, c.phi)).map(|(n, _)| n.clone()).collect();
+        (!names.is_empty()).then_some(Forbidden::Obstacles(names))
+    }
+
+    /// The static reason of a cell, if any.
+    pub fn static_reason(&self, c: CCell) -> Option<StaticReason> {
+        let spec = self.table.spec();
+        self.table.static_reason(spec.row(c.r, c.z), c.phi)
+    }
+}
+
+impl GridView for CSpaceMap {
+    fn spec(&self) -> &GridSpec {
+        self.table.spec()
+    }
+
+    #[inline]
+    fn is_free(&self, c: CCell) -> bool {
+        let spec = self.table.spec();
+        !self.combined.get(spec.row(c.r, c.z), c.phi)
+    }
+
+    fn why_forbidden(&self, c: CCell) -> Forbidden {
+        self.explain(c).unwrap_or(Forbidden::Blocked)
+    }
+}

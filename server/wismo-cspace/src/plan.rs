@@ -1,0 +1,444 @@
+//! Grid planners: MINPOT (the paper's) and an optimal reference (A* on the same grid).
+//!
+//! Both see the c-space only through [`GridView`]; they know nothing of geometry.
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
+
+use crate::arm::StaticReason;
+use crate::grid::{CCell, GridSpec};
+
+/// A read-only view of a c-space grid: the planners' only contact with the world.
+pub trait GridView {
+    /// The grid.
+    fn spec(&self) -> &GridSpec;
+    /// Whether the cell may be entered.
+    fn is_free(&self, c: CCell) -> bool;
+    /// Why a cell is forbidden (for error messages).
+    fn why_forbidden(&self, _c: CCell) -> Forbidden {
+        Forbidden::Blocked
+    }
+}
+
+/// Why a cell may not be entered.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Forbidden {
+    /// The position is outside the grid.
+    OutsideGrid,
+    /// Forbidden regardless of obstacles.
+    Static(StaticReason),
+    /// Forbidden by these obstacles (sorted names).
+    Obstacles(Vec<String>),
+    /// Forbidden in a grid that gives no reason.
+    Blocked,
+}
+
+impl std::fmt::Display for Forbidden {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::OutsideGrid => f.write_str("outside the c-space grid"),
+            Self::Static(r) => write!(f, "unreachable: {r}"),
+            Self::Obstacles(names) => write!(f, "the arm would collide with {}", names.join(", ")),
+            Self::Blocked => f.write_str("blocked"),
+        }
+    }
+}
+
+/// Why planning failed.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PlanError {
+    /// The start cell is forbidden.
+    #[error("start cell {cell:?} is forbidden: {reason}")]
+    StartForbidden {
+        /// The start cell.
+        cell: CCell,
+        /// Why.
+        reason: Forbidden,
+    },
+    /// The goal cell is forbidden.
+    #[error("goal cell {cell:?} is forbidden: {reason}")]
+    GoalForbidden {
+        /// The goal cell.
+        cell: CCell,
+        /// Why.
+        reason: Forbidden,
+    },
+    /// No path was found.
+    #[error("no path from {start:?} to {goal:?}: {why} ({expanded} cells labelled)")]
+    Unreachable {
+        /// Start cell.
+        start: CCell,
+        /// Goal cell.
+        goal: CCell,
+        /// Cells labelled before giving up.
+        expanded: usize,
+        /// What the planner ran out of.
+        why: String,
+    },
+}
+
+/// A planned cell path from start to goal (both included; face neighbours in sequence).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellPath {
+    /// The cells.
+    pub cells: Vec<CCell>,
+    /// Length between consecutive cell centres in the workspace, metres.
+    pub length_m: f64,
+    /// Cells labelled or expanded while planning.
+    pub expanded: usize,
+    /// Azimuth sectors in which MINPOT grew its field, in order (empty for the reference).
+    pub sectors: Vec<u16>,
+}
+
+/// Which planner to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlannerKind {
+    /// The paper's MINPOT.
+    Minpot,
+    /// A* with workspace distance as cost: optimal on the grid.
+    Optimal,
+}
+
+/// Reusable planner scratch (generation-stamped, so a plan never clears the whole grid).
+#[derive(Clone, Debug, Default)]
+pub struct Planner {
+    stamp: Vec<u32>,
+    epoch: u32,
+    dist: Vec<u32>,
+    cost: Vec<f64>,
+    parent: Vec<u32>,
+    closed: Vec<u32>,
+    queue: VecDeque<u32>,
+}
+
+fn check_ends(view: &impl GridView, start: CCell, goal: CCell) -> Result<(), PlanError> {
+    let spec = view.spec();
+    if !spec.contains(start) {
+        return Err(PlanError::StartForbidden { cell: start, reason: Forbidden::OutsideGrid });
+    }
+    if !spec.contains(goal) {
+        return Err(PlanError::GoalForbidden { cell: goal, reason: Forbidden::OutsideGrid });
+    }
+    if !view.is_free(start) {
+        return Err(PlanError::StartForbidden { cell: start, reason: view.why_forbidden(start) });
+    }
+    if !view.is_free(goal) {
+        return Err(PlanError::GoalForbidden { cell: goal, reason: view.why_forbidden(goal) });
+    }
+    Ok(())
+}
+
+impl Planner {
+    /// A planner with empty scratch.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn begin(&mut self, n: usize) {
+        if self.stamp.len() != n {
+            self.stamp = vec![0; n];
+            self.dist = vec![0; n];
+            self.cost = vec![0.0; n];
+            self.parent = vec![0; n];
+            self.closed = vec![0; n];
+            self.epoch = 0;
+        }
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            self.stamp.fill(0);
+            self.closed.fill(0);
+            self.epoch = 1;
+        }
+    }
+
+    /// MINPOT's distance value of a cell from the last [`Planner::minpot`] call.
+    pub fn distance(&self, spec: &GridSpec, c: CCell) -> Option<u32> {
+        let i = spec.index(c);
+        (self.stamp.get(i) == Some(&self.epoch)).then(|| self.dist[i])
+    }
+
+    /// Plans with the chosen planner.
+    pub fn plan(&mut self, kind: PlannerKind, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+        match kind {
+            PlannerKind::Minpot => self.minpot(view, start, goal),
+            PlannerKind::Optimal => self.optimal(view, start, goal),
+        }
+    }
+
+    /// The paper's MINPOT.
+    ///
+    /// 1. A breadth-first distance field grows from the goal inside the goal's φ-sector (an
+    ///    (r, z)-slice, 4-neighbour steps).
+    /// 2. Every cell that gets a value starts a linear expansion along φ towards the start's
+    ///    sector, labelling free cells with value + steps until blocked.
+    /// 3. The first expansion to reach the start sector seeds a breadth-first field there, which
+    ///    runs until the start is labelled.
+    /// 4. If the goal sector's field is exhausted first, the farthest sector reached by any
+    ///    expansion becomes an intermediate sector: its labelled cells seed a new field (step 1
+    ///    again), and so on towards the start. Both directions around J1 are tried, the shorter first.
+    /// 5. The path descends the field from the start (steepest neighbour, fixed tie order).
+    pub fn minpot(&mut self, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+        check_ends(view, start, goal)?;
+        let spec = *view.spec();
+        let n = i32::from(spec.n_phi);
+        let fwd = (i32::from(start.phi) - i32::from(goal.phi)).rem_euclid(n);
+        let dirs: Vec<i32> = if fwd == 0 { vec![1] } else if fwd <= n - fwd { vec![1, -1] } else { vec![-1, 1] };
+        let mut expanded_total = 0;
+        for dir in dirs {
+            let steps = if dir == 1 { fwd } else { (n - fwd) % n };
+            match self.minpot_dir(view, &spec, start, goal, dir, steps) {
+                Ok((expanded, sectors)) => {
+                    let cells = self.descend(view, &spec, start)?;
+                    let length_m = spec.path_length_m(&cells);
+                    return Ok(CellPath { cells, length_m, expanded: expanded_total + expanded, sectors });
+                }
+                Err(expanded) => expanded_total += expanded,
+            }
+        }
+        Err(PlanError::Unreachable {
+            start,
+            goal,
+            expanded: expanded_total,
+            why: "MINPOT's sector fields found no monotone sweep in φ towards the start sector".into(),
+        })
+    }
+
+    /// One direction of MINPOT; Ok((labelled, sectors)) when the start got a value.
+    fn minpot_dir(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, goal: CCell, dir: i32, steps: i32) -> Result<(usize, Vec<u16>), usize> {
+        self.begin(spec.n_cells());
+        let epoch = self.epoch;
+        let mut labelled = 0usize;
+        let gi = spec.index(goal);
+        self.stamp[gi] = epoch;
+        self.dist[gi] = 0;
+        labelled += 1;
+        let mut sectors = vec![goal.phi];
+        let mut seeds = vec![gi as u32];
+        let mut done_sector = vec![false; usize::from(spec.n_phi)];
+        let mut step_of_sector = 0i32;
+        loop {
+            done_sector[usize::from(spec.phi_add(goal.phi, dir * step_of_sector))] = true;
+            if self.sector_field(view, spec, start, dir, steps, step_of_sector, &seeds, &mut labelled) {
+                return Ok((labelled, sectors));
+            }
+            if steps == 0 {
+                return Err(labelled);
+            }
+            // Choose the next intermediate sector: the farthest one any expansion reached that has
+            // not been a field sector yet; its labelled cells seed the next field.
+            let mut next = None;
+            for s in (step_of_sector + 1..steps).rev() {
+                let phi = spec.phi_add(goal.phi, dir * s);
+                if done_sector[usize::from(phi)] {
+                    continue;
+                }
+                let cells = self.labelled_in_sector(spec, phi);
+                if !cells.is_empty() {
+                    next = Some((s, cells));
+                    break;
+                }
+            }
+            let Some((s, cells)) = next else { return Err(labelled) };
+            step_of_sector = s;
+            sectors.push(spec.phi_add(goal.phi, dir * s));
+            seeds = cells;
+        }
+    }
+
+    fn labelled_in_sector(&self, spec: &GridSpec, phi: u16) -> Vec<u32> {
+        let mut cells: Vec<u32> = (0..spec.n_rows())
+            .map(|row| (row * usize::from(spec.n_phi) + usize::from(phi)) as u32)
+            .filter(|&i| self.stamp[i as usize] == self.epoch)
+            .collect();
+        cells.sort_by_key(|&i| (self.dist[i as usize], i));
+        cells
+    }
+
+    /// Grows the field in the sector `goal.phi + dir·at` from `seeds`, shooting φ expansions.
+    /// Returns true once the start has a value.
+    #[allow(clippy::too_many_arguments)]
+    fn sector_field(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, dir: i32, steps: i32, at: i32, seeds: &[u32], labelled: &mut usize) -> bool {
+        let epoch = self.epoch;
+        self.queue.clear();
+        self.queue.extend(seeds.iter().copied());
+        let start_i = spec.index(start) as u32;
+        while let Some(i) = self.queue.pop_front() {
+            if i == start_i {
+                return true;
+            }
+            let c = spec.cell(i as usize);
+            let d = self.dist[i as usize];
+            // Linear expansion along φ towards the start sector.
+            let mut reached_start_sector = None;
+            for k in 1..=(steps - at) {
+                let cc = CCell { phi: spec.phi_add(c.phi, dir * k), ..c };
+                let j = spec.index(cc);
+                if self.stamp[j] == epoch || !view.is_free(cc) {
+                    break;
+                }
+                self.stamp[j] = epoch;
+                self.dist[j] = d + k as u32;
+                *labelled += 1;
+                if at + k == steps {
+                    reached_start_sector = Some(j as u32);
+                }
+            }
+            if let Some(j) = reached_start_sector
+                && self.start_field(view, spec, start_i, j, labelled)
+            {
+                return true;
+            }
+            // Breadth-first step inside the sector (r and z neighbours only).
+            for nb in [
+                (c.r > 0).then(|| CCell { r: c.r - 1, ..c }),
+                (c.r + 1 < spec.n_r).then(|| CCell { r: c.r + 1, ..c }),
+                (c.z > 0).then(|| CCell { z: c.z - 1, ..c }),
+                (c.z + 1 < spec.n_z).then(|| CCell { z: c.z + 1, ..c }),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                let j = spec.index(nb);
+                if self.stamp[j] != epoch && view.is_free(nb) {
+                    self.stamp[j] = epoch;
+                    self.dist[j] = d + 1;
+                    *labelled += 1;
+                    self.queue.push_back(j as u32);
+                }
+            }
+        }
+        false
+    }
+
+    /// Breadth-first field in the start sector from `seed` until the start is labelled.
+    fn start_field(&mut self, view: &impl GridView, spec: &GridSpec, start_i: u32, seed: u32, labelled: &mut usize) -> bool {
+        let epoch = self.epoch;
+        let mut q = VecDeque::new();
+        q.push_back(seed);
+        while let Some(i) = q.pop_front() {
+            if i == start_i {
+                return true;
+            }
+            let c = spec.cell(i as usize);
+            let d = self.dist[i as usize];
+            for nb in [
+                (c.r > 0).then(|| CCell { r: c.r - 1, ..c }),
+                (c.r + 1 < spec.n_r).then(|| CCell { r: c.r + 1, ..c }),
+                (c.z > 0).then(|| CCell { z: c.z - 1, ..c }),
+                (c.z + 1 < spec.n_z).then(|| CCell { z: c.z + 1, ..c }),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                let j = spec.index(nb);
+                if self.stamp[j] != epoch && view.is_free(nb) {
+                    self.stamp[j] = epoch;
+                    self.dist[j] = d + 1;
+                    *labelled += 1;
+                    q.push_back(j as u32);
+                }
+            }
+        }
+        false
+    }
+
+    /// Follows the negative gradient from `start` to the 0-valued goal.
+    fn descend(&self, view: &impl GridView, spec: &GridSpec, start: CCell) -> Result<Vec<CCell>, PlanError> {
+        let mut cells = vec![start];
+        let mut cur = start;
+        let mut d = self.dist[spec.index(start)];
+        while d > 0 {
+            let mut best: Option<(u32, CCell)> = None;
+            for nb in spec.neighbours(cur) {
+                let j = spec.index(nb);
+                if self.stamp[j] == self.epoch && view.is_free(nb) && self.dist[j] < d && best.is_none_or(|(bd, _)| self.dist[j] < bd) {
+                    best = Some((self.dist[j], nb));
+                }
+            }
+            // Every labelled cell except the goal has a lower-valued neighbour (the cell it was
+            // labelled from), so descent cannot get stuck; this is an invariant, not a fallback.
+            let Some((bd, nb)) = best else {
+                return Err(PlanError::Unreachable { start, goal: cur, expanded: 0, why: "distance field has a local minimum (bug)".into() });
+            };
+            cells.push(nb);
+            cur = nb;
+            d = bd;
+        }
+        Ok(cells)
+    }
+
+    /// The optimal path on the grid: A* over face neighbours with the workspace distance between
+    /// cell centres as edge cost and the straight-line distance to the goal as heuristic
+    /// (consistent by the triangle inequality).
+    pub fn optimal(&mut self, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+        check_ends(view, start, goal)?;
+        let spec = *view.spec();
+        self.begin(spec.n_cells());
+        let epoch = self.epoch;
+        let goal_xyz = spec.centre(goal).to_xyz();
+        let h = |c: CCell| {
+            let p = spec.centre(c).to_xyz();
+            ((p[0] - goal_xyz[0]).powi(2) + (p[1] - goal_xyz[1]).powi(2) + (p[2] - goal_xyz[2]).powi(2)).sqrt()
+        };
+        let mut heap = BinaryHeap::new();
+        let si = spec.index(start);
+        self.stamp[si] = epoch;
+        self.cost[si] = 0.0;
+        self.parent[si] = si as u32;
+        heap.push(Reverse((h(start).to_bits(), si as u32)));
+        let gi = spec.index(goal);
+        let mut expanded = 0;
+        while let Some(Reverse((_, i))) = heap.pop() {
+            let i = i as usize;
+            if self.closed[i] == epoch {
+                continue;
+            }
+            self.closed[i] = epoch;
+            expanded += 1;
+            if i == gi {
+                let mut cells = vec![goal];
+                let mut k = gi;
+                while k != si {
+                    k = self.parent[k] as usize;
+                    cells.push(spec.cell(k));
+                }
+                cells.reverse();
+                let length_m = spec.path_length_m(&cells);
+                return Ok(CellPath { cells, length_m, expanded, sectors: Vec::new() });
+            }
+            let c = spec.cell(i);
+            let g = self.cost[i];
+            for nb in spec.neighbours(c) {
+                let j = spec.index(nb);
+                if self.closed[j] == epoch || !view.is_free(nb) {
+                    continue;
+                }
+                let ng = g + spec.centre_distance_m(c, nb);
+                if self.stamp[j] != epoch || ng < self.cost[j] {
+                    self.stamp[j] = epoch;
+                    self.cost[j] = ng;
+                    self.parent[j] = i as u32;
+                    heap.push(Reverse(((ng + h(nb)).to_bits(), j as u32)));
+                }
+            }
+        }
+        Err(PlanError::Unreachable { start, goal, expanded, why: "the goal is not connected to the start in the free c-space".into() })
+    }
+}
+
+/// A grid given by a predicate, for tests and synthetic benchmarks.
+pub struct FnGrid<F: Fn(CCell) -> bool> {
+    /// The grid.
+    pub spec: GridSpec,
+    /// Free-cell predicate.
+    pub free: F,
+}
+
+impl<F: Fn(CCell) -> bool> GridView for FnGrid<F> {
+    fn spec(&self) -> &GridSpec {
+        &self.spec
+    }
+    fn is_free(&self, c: CCell) -> bool {
+        (self.free)(c)
+    }
+}

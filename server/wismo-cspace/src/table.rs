@@ -1,0 +1,607 @@
+//! The OCMEM table: for each workspace ring at φ = 0, the c-space runs its cell forbids.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::arm::{ArmModel, Interval, Part, StaticReason};
+use crate::cover::{Sample, dist_to_hull, convex_hull, mark_sample, sample_blob};
+use crate::grid::{CellSet, GridSpec};
+
+/// One OCMEM entry: c-space cells `(row, start .. start+len)` (φ cyclic) that a workspace cell at
+/// φ = 0 forbids. For a workspace cell at azimuth index p the run starts at `start + p`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Entry {
+    /// C-space row `(r, z)` as [`GridSpec::row`].
+    pub row: u32,
+    /// First azimuth index of the run.
+    pub start: u16,
+    /// Run length in cells.
+    pub len: u16,
+}
+
+/// What a table depends on; two tables with equal keys are interchangeable.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableKey {
+    /// Stable hash of the arm model (geometry, limits, hand, load).
+    pub arm_hash: u64,
+    /// The grid.
+    pub spec: GridSpec,
+    /// Safety padding added around every link, metres.
+    pub padding_m: f64,
+}
+
+impl TableKey {
+    /// The key for an arm, grid and padding.
+    pub fn new(arm: &ArmModel, spec: GridSpec, padding_m: f64) -> Self {
+        Self { arm_hash: fnv1a(format!("{arm:?}").as_bytes()), spec, padding_m }
+    }
+
+    /// File name of the cached table, unique per key.
+    pub fn file_name(&self) -> String {
+        let s = &self.spec;
+        format!(
+            "ocmem-v{FORMAT_VERSION}-{:016x}-{}x{}x{}-{}x{}-z{}-p{}.bin",
+            self.arm_hash,
+            (s.dr_m * 1e4).round() as i64,
+            (s.dz_m * 1e4).round() as i64,
+            s.n_phi,
+            s.n_r,
+            s.n_z,
+            (s.z0_m * 1e4).round() as i64,
+            (self.padding_m * 1e4).round() as i64,
+        )
+    }
+}
+
+/// Stable 64-bit FNV-1a (std's hasher is not stable across releases, file keys must be).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// Errors loading or storing a table.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    /// Reading or writing the file failed.
+    #[error("OCMEM table file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file is not a table of this format version, is truncated or corrupt.
+    #[error("OCMEM table file {path} is invalid: {reason}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong.
+        reason: String,
+    },
+    /// The file holds a table for another robot, grid or padding.
+    #[error("OCMEM table file {path} was built for another key")]
+    KeyMismatch {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// Size figures of a table, bytes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableStats {
+    /// Workspace rings (cells at φ = 0) with at least one entry.
+    pub rings_used: usize,
+    /// Total OCMEM runs.
+    pub entries: usize,
+    /// Naive table without symmetry: one c-space bitmap per workspace cell.
+    pub naive_bytes: u64,
+    /// One c-space bitmap per workspace ring (symmetry only).
+    pub symmetric_bitmap_bytes: u64,
+    /// Runs in memory (8 bytes each).
+    pub runs_bytes: u64,
+    /// The encoded file.
+    pub file_bytes: u64,
+}
+
+/// The OCMEM table with the static mask it was built with.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OcmemTable {
+    key: TableKey,
+    /// CSR offsets into `entries` per workspace ring (`n_rows + 1`).
+    ring_start: Vec<u32>,
+    entries: Vec<Entry>,
+    /// Static reason per c-space row, if every cell of the row is forbidden.
+    row_reason: Vec<Option<StaticReason>>,
+    /// Whether each azimuth index is within the J1 limits.
+    phi_allowed: Vec<bool>,
+}
+
+/// Current file format version.
+pub const FORMAT_VERSION: u32 = 1;
+const MAGIC: &[u8; 8] = b"WISMOCM\0";
+
+/// Result of building one c-space row.
+struct RowResult {
+    reason: Option<StaticReason>,
+    /// (workspace ring, c-space run start, run length) for this c-space row.
+    hits: Vec<(u32, u16, u16)>,
+}
+
+impl OcmemTable {
+    /// Builds the table for `arm` on `spec` with `padding_m` (in parallel; `progress` shows a bar).
+    pub fn build(arm: &ArmModel, spec: GridSpec, padding_m: f64, progress: bool) -> Self {
+        let key = TableKey::new(arm, spec, padding_m);
+        let bar = if progress {
+            let b = ProgressBar::new(spec.n_rows() as u64);
+            if let Ok(style) = ProgressStyle::with_template("OCMEM {bar:40} {pos}/{len} rows {elapsed_precise}") {
+                b.set_style(style);
+            }
+            b
+        } else {
+            ProgressBar::hidden()
+        };
+        // Lattice spacing of the conservative sampling: finer costs time, coarser costs free cells.
+        let h_m = spec.dr_m.min(spec.dz_m) * 0.4;
+        let results: Vec<RowResult> = (0..spec.n_rows())
+            .into_par_iter()
+            .map_init(
+                || (CellSet::new(&spec), vec![false; spec.n_rows()], Vec::new(), Vec::new()),
+                |(rings, seen, touched, samples), row| {
+                    let r = build_row(arm, &spec, padding_m, h_m, row, rings, seen, touched, samples);
+                    bar.inc(1);
+                    r
+                },
+            )
+            .collect();
+        bar.finish_and_clear();
+        let row_reason: Vec<Option<StaticReason>> = results.iter().map(|r| r.reason).collect();
+        let mut per_ring: Vec<Vec<Entry>> = vec![Vec::new(); spec.n_rows()];
+        for (row, res) in results.iter().enumerate() {
+            for &(ring, start, len) in &res.hits {
+                per_ring[ring as usize].push(Entry { row: row as u32, start, len });
+            }
+        }
+        let mut ring_start = Vec::with_capacity(spec.n_rows() + 1);
+        let mut entries = Vec::new();
+        for mut list in per_ring {
+            ring_start.push(entries.len() as u32);
+            list.sort_unstable();
+            entries.extend(list);
+        }
+        ring_start.push(entries.len() as u32);
+        let phi_allowed = (0..spec.n_phi).map(|k| phi_within_j1(arm, &spec, k)).collect();
+        Self { key, ring_start, entries, row_reason, phi_allowed }
+    }
+
+    /// The key the table was built for.
+    pub fn key(&self) -> &TableKey {
+        &self.key
+    }
+
+    /// The grid.
+    pub fn spec(&self) -> &GridSpec {
+        &self.key.spec
+    }
+
+    /// The entries V_a(e) of the workspace cell at ring `ring` (row index), φ = 0.
+    pub fn entries(&self, ring: usize) -> &[Entry] {
+        &self.entries[self.ring_start[ring] as usize..self.ring_start[ring + 1] as usize]
+    }
+
+    /// The static reason of a c-space cell, if it is forbidden regardless of obstacles.
+    pub fn static_reason(&self, row: usize, phi: u16) -> Option<StaticReason> {
+        self.row_reason[row].or((!self.phi_allowed[usize::from(phi)]).then_some(StaticReason::JointLimit))
+    }
+
+    /// The static mask as a cell set.
+    pub fn static_mask(&self) -> CellSet {
+        let spec = self.spec();
+        let mut set = CellSet::new(spec);
+        for row in 0..spec.n_rows() {
+            if self.row_reason[row].is_some() {
+                set.fill_row(row);
+            } else {
+                for k in 0..spec.n_phi {
+                    if !self.phi_allowed[usize::from(k)] {
+                        set.set(row, k);
+                    }
+                }
+            }
+        }
+        set
+    }
+
+    /// Adds the c-space cells forbidden by the workspace cells of ring `ring` at azimuth indices
+    /// `p_start .. p_start + p_len` (cyclic) to `out`. The union of shifted runs is again one run
+    /// per entry, which is why the table stores runs along φ.
+    #[inline]
+    pub fn map_ring_run(&self, ring: usize, p_start: u16, p_len: u16, out: &mut CellSet) {
+        let extra = u32::from(p_len.max(1)) - 1;
+        for e in self.entries(ring) {
+            out.set_run(e.row as usize, u32::from(e.start) + u32::from(p_start), u32::from(e.len) + extra);
+        }
+    }
+
+    /// Size figures, with the encoded file size.
+    pub fn stats(&self) -> TableStats {
+        let s = self.spec();
+        let cells = s.n_cells() as u64;
+        let rings = s.n_rows() as u64;
+        TableStats {
+            rings_used: (0..s.n_rows()).filter(|&r| !self.entries(r).is_empty()).count(),
+            entries: self.entries.len(),
+            naive_bytes: cells * cells.div_ceil(8),
+            symmetric_bitmap_bytes: rings * cells.div_ceil(8),
+            runs_bytes: self.entries.len() as u64 * 8,
+            file_bytes: self.encode().len() as u64,
+        }
+    }
+
+    /// Path of the cached table for `key` under a world directory: `<world>/cache/<file>`.
+    pub fn cache_path(world_dir: &Path, key: &TableKey) -> PathBuf {
+        world_dir.join("cache").join(key.file_name())
+    }
+
+    /// Loads the cached table for `key`, or builds and stores it. Returns the table and whether it
+    /// was loaded from the cache.
+    pub fn load_or_build(world_dir: &Path, arm: &ArmModel, spec: GridSpec, padding_m: f64, progress: bool) -> Result<(Self, bool), TableError> {
+        let key = TableKey::new(arm, spec, padding_m);
+        let path = Self::cache_path(world_dir, &key);
+        if path.exists() {
+            match Self::load(&path, Some(&key)) {
+                Ok(t) => return Ok((t, true)),
+                // A stale or corrupt cache is rebuilt, not fatal: it is derived data.
+                Err(TableError::Invalid { .. } | TableError::KeyMismatch { .. }) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        let t = Self::build(arm, spec, padding_m, progress);
+        t.save(&path)?;
+        Ok((t, false))
+    }
+
+    /// Writes the table (atomically: a temporary file renamed into place).
+    pub fn save(&self, path: &Path) -> Result<(), TableError> {
+        let io = |source| TableError::Io { path: path.to_path_buf(), source };
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let tmp = path.with_extension("tmp");
+        let mut f = std::fs::File::create(&tmp).map_err(io)?;
+        f.write_all(&self.encode()).map_err(io)?;
+        f.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    /// Reads a table; with `expect` the key must match.
+    pub fn load(path: &Path, expect: Option<&TableKey>) -> Result<Self, TableError> {
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_to_end(&mut bytes))
+            .map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
+        let t = Self::decode(&bytes).map_err(|reason| TableError::Invalid { path: path.to_path_buf(), reason })?;
+        if let Some(k) = expect
+            && t.key != *k
+        {
+            return Err(TableError::KeyMismatch { path: path.to_path_buf() });
+        }
+        Ok(t)
+    }
+
+    /// The file encoding: header, static mask, then per ring its runs grouped into blocks of
+    /// consecutive c-space rows with equal (start, len), each field delta-coded against the previous
+    /// block as zig-zag varints (the paper's difference coding between neighbouring cells), and a
+    /// CRC-32 of everything before it.
+    pub fn encode(&self) -> Vec<u8> {
+        let s = &self.key.spec;
+        let mut out = Vec::new();
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&self.key.arm_hash.to_le_bytes());
+        for v in [s.dr_m, s.dz_m, s.z0_m, self.key.padding_m] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [s.n_phi, s.n_r, s.n_z] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend(self.row_reason.iter().map(|r| reason_code(*r)));
+        out.extend(self.phi_allowed.iter().map(|&a| u8::from(a)));
+        let mut prev = [0i64; 3];
+        for ring in 0..s.n_rows() {
+            let mut sorted: Vec<Entry> = self.entries(ring).to_vec();
+            sorted.sort_unstable_by_key(|e| (e.start, e.len, e.row));
+            let mut blocks: Vec<(u32, u32, u16, u16)> = Vec::new();
+            for e in sorted {
+                match blocks.last_mut() {
+                    Some(b) if b.2 == e.start && b.3 == e.len && b.0 + b.1 == e.row => b.1 += 1,
+                    _ => blocks.push((e.row, 1, e.start, e.len)),
+                }
+            }
+            put_varint(&mut out, blocks.len() as u64);
+            for (row, count, start, len) in blocks {
+                let cur = [i64::from(row), i64::from(start), i64::from(len)];
+                for i in 0..3 {
+                    put_varint(&mut out, zigzag(cur[i] - prev[i]));
+                }
+                put_varint(&mut out, u64::from(count - 1));
+                prev = cur;
+            }
+        }
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
+    }
+
+    /// Decodes [`OcmemTable::encode`]'s output.
+    pub fn decode(bytes: &[u8]) -> Result<Self, String> {
+        if bytes.len() < MAGIC.len() + 4 + 4 {
+            return Err("truncated".into());
+        }
+        let (body, crc) = bytes.split_at(bytes.len() - 4);
+        let crc = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
+        if crc32fast::hash(body) != crc {
+            return Err("checksum mismatch (truncated or corrupt)".into());
+        }
+        let mut rd = Reader { b: body, i: 0 };
+        if rd.take(8)? != MAGIC {
+            return Err("not an OCMEM table".into());
+        }
+        let version = u32::from_le_bytes(rd.arr()?);
+        if version != FORMAT_VERSION {
+            return Err(format!("format version {version}, expected {FORMAT_VERSION}"));
+        }
+        let arm_hash = u64::from_le_bytes(rd.arr()?);
+        let dr_m = f64::from_le_bytes(rd.arr()?);
+        let dz_m = f64::from_le_bytes(rd.arr()?);
+        let z0_m = f64::from_le_bytes(rd.arr()?);
+        let padding_m = f64::from_le_bytes(rd.arr()?);
+        let n_phi = u16::from_le_bytes(rd.arr()?);
+        let n_r = u16::from_le_bytes(rd.arr()?);
+        let n_z = u16::from_le_bytes(rd.arr()?);
+        if n_phi == 0 || n_r == 0 || n_z == 0 {
+            return Err("empty grid".into());
+        }
+        let spec = GridSpec { dr_m, dz_m, n_phi, n_r, n_z, z0_m };
+        let n_rows = spec.n_rows();
+        let row_reason = rd.take(n_rows)?.iter().map(|&c| reason_from_code(c)).collect::<Result<Vec<_>, _>>()?;
+        let phi_allowed = rd.take(usize::from(n_phi))?.iter().map(|&a| a != 0).collect();
+        let mut ring_start = Vec::with_capacity(n_rows + 1);
+        let mut entries = Vec::new();
+        let mut prev = [0i64; 3];
+        for _ in 0..n_rows {
+            ring_start.push(entries.len() as u32);
+            let first = entries.len();
+            let n_blocks = rd.varint()?;
+            for _ in 0..n_blocks {
+                let mut cur = [0i64; 3];
+                for i in 0..3 {
+                    cur[i] = prev[i] + unzigzag(rd.varint()?);
+                }
+                let count = rd.varint()? + 1;
+                let (row, start, len) = (cur[0], cur[1], cur[2]);
+                if row < 0 || row as u64 + count > n_rows as u64 || !(0..i64::from(n_phi)).contains(&start) || !(1..=i64::from(n_phi)).contains(&len) {
+                    return Err("entry out of range".into());
+                }
+                for k in 0..count {
+                    entries.push(Entry { row: (row as u64 + k) as u32, start: start as u16, len: len as u16 });
+                }
+                prev = cur;
+            }
+            entries[first..].sort_unstable();
+        }
+        ring_start.push(entries.len() as u32);
+        if rd.i != body.len() {
+            return Err("trailing bytes".into());
+        }
+        Ok(Self { key: TableKey { arm_hash, spec, padding_m }, ring_start, entries, row_reason, phi_allowed })
+    }
+}
+
+/// Builds one c-space row: its static reason, or the workspace rings its swept arm touches.
+#[allow(clippy::too_many_arguments)]
+fn build_row(
+    arm: &ArmModel,
+    spec: &GridSpec,
+    padding_m: f64,
+    h_m: f64,
+    row: usize,
+    rings: &mut CellSet,
+    seen: &mut [bool],
+    touched: &mut Vec<u32>,
+    samples: &mut Vec<Sample>,
+) -> RowResult {
+    let (r, z) = spec.row_rz(row);
+    let (x0, x1) = spec.r_bounds(r);
+    let (z0, z1) = spec.z_bounds(z);
+    let x = Interval { lo: x0, hi: x1 };
+    let zi = Interval { lo: z0, hi: z1 };
+    let forbid = |reason| RowResult { reason: Some(reason), hits: Vec::new() };
+    let bounds = match arm.cell_bounds(x, zi) {
+        Ok(b) => b,
+        Err(reason) => return forbid(reason),
+    };
+    if !arm.limits_hold(&bounds) {
+        return forbid(StaticReason::JointLimit);
+    }
+    let blobs = arm.swept_blobs(x, zi, &bounds, padding_m);
+    // Static checks use the same conservative samples as the table.
+    let upper: Vec<(Vec<[f64; 2]>, f64)> =
+        blobs.iter().filter(|b| b.part == Part::UpperArm).map(|b| (convex_hull(&b.pts_xz), b.radius_m)).collect();
+    samples.clear();
+    let mut reason = None;
+    for blob in &blobs {
+        let first = samples.len();
+        sample_blob(blob, h_m, samples);
+        for s in &samples[first..] {
+            if s.p[2] - s.eps < arm.floor_z_m {
+                reason = reason.or(Some(StaticReason::Floor));
+            }
+            let attached = matches!(blob.part, Part::Column | Part::UpperArm);
+            if !attached && s.p[0].hypot(s.p[1]) - s.eps < arm.pedestal_radius_m && s.p[2] - s.eps < arm.pedestal_top_z_m {
+                reason = reason.or(Some(StaticReason::Pedestal));
+            }
+            if blob.part == Part::Hand {
+                for (hull, rad) in &upper {
+                    // The upper arm lies in the plane y = 0; padding counts once, not twice.
+                    let d = dist_to_hull(hull, [s.p[0], s.p[2]]).hypot(s.p[1]);
+                    if d < s.eps + rad - padding_m {
+                        reason = reason.or(Some(StaticReason::SelfCollision));
+                    }
+                }
+            }
+        }
+    }
+    if let Some(reason) = reason {
+        return forbid(reason);
+    }
+    touched.clear();
+    for s in samples.iter() {
+        if !mark_sample(spec, *s, rings, touched, seen) {
+            // The arm may leave the grid here, where obstacles cannot be represented.
+            reason = Some(StaticReason::Unreachable);
+        }
+    }
+    let mut hits = Vec::new();
+    if reason.is_none() {
+        touched.sort_unstable();
+        let n = u32::from(spec.n_phi);
+        for &ring in touched.iter() {
+            // Offsets o covered by the arm at c-φ 0 mean the workspace cell at φ = 0 is hit by the
+            // arm at c-φ −o; a run [o_a, o_b] becomes the run starting at −o_b.
+            for (oa, len) in cyclic_runs(rings, ring as usize, n) {
+                let start = (n - (oa + len - 1) % n) % n;
+                hits.push((ring, start as u16, len as u16));
+            }
+        }
+    }
+    for &ring in touched.iter() {
+        seen[ring as usize] = false;
+        clear_row(rings, ring as usize);
+    }
+    RowResult { reason, hits }
+}
+
+fn clear_row(set: &mut CellSet, row: usize) {
+    // Clearing through the public API would need a mutable words accessor; rebuild via xor.
+    set.clear_row(row);
+}
+
+/// Maximal cyclic runs of set bits in a row: (start, len); a full row is one run (0, n).
+fn cyclic_runs(set: &CellSet, row: usize, n: u32) -> Vec<(u32, u32)> {
+    let bit = |k: u32| set.get(row, k as u16);
+    let mut runs = Vec::new();
+    let Some(first_gap) = (0..n).find(|&k| !bit(k)) else {
+        return vec![(0, n)];
+    };
+    // Start scanning just after a gap so no run is split by the wrap.
+    let mut k = 0;
+    while k < n {
+        let i = (first_gap + k) % n;
+        if bit(i) {
+            let start = i;
+            let mut len = 0;
+            while k < n && bit((first_gap + k) % n) {
+                len += 1;
+                k += 1;
+            }
+            runs.push((start, len));
+        } else {
+            k += 1;
+        }
+    }
+    runs
+}
+
+/// Whether azimuth cell `k` lies within the J1 limits over its whole width.
+fn phi_within_j1(arm: &ArmModel, spec: &GridSpec, k: u16) -> bool {
+    use std::f64::consts::{PI, TAU};
+    let (lo, hi) = spec.phi_bounds(k);
+    let (lo, hi) = if hi <= PI { (lo, hi) } else if lo >= PI { (lo - TAU, hi - TAU) } else { (lo, hi) };
+    let (s, o) = (arm.joints.sign[0], arm.joints.offset_rad[0]);
+    let (a, b) = (s * lo + o, s * hi + o);
+    let (qlo, qhi) = (a.min(b), a.max(b));
+    // A cell straddling φ = ±π is allowed only if J1 may turn through π.
+    let straddles = lo < PI && hi > PI;
+    let (llo, lhi) = arm.limits_rad[0];
+    qlo >= llo && qhi <= lhi && (!straddles || (llo <= -PI && lhi >= PI))
+}
+
+fn reason_code(r: Option<StaticReason>) -> u8 {
+    match r {
+        None => 0,
+        Some(StaticReason::Unreachable) => 1,
+        Some(StaticReason::JointLimit) => 2,
+        Some(StaticReason::Floor) => 3,
+        Some(StaticReason::Pedestal) => 4,
+        Some(StaticReason::SelfCollision) => 5,
+    }
+}
+
+fn reason_from_code(c: u8) -> Result<Option<StaticReason>, String> {
+    Ok(match c {
+        0 => None,
+        1 => Some(StaticReason::Unreachable),
+        2 => Some(StaticReason::JointLimit),
+        3 => Some(StaticReason::Floor),
+        4 => Some(StaticReason::Pedestal),
+        5 => Some(StaticReason::SelfCollision),
+        _ => return Err(format!("unknown static reason code {c}")),
+    })
+}
+
+fn zigzag(v: i64) -> u64 {
+    ((v << 1) ^ (v >> 63)) as u64
+}
+
+fn unzigzag(v: u64) -> i64 {
+    ((v >> 1) as i64) ^ -((v & 1) as i64)
+}
+
+fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    i: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        let end = self.i.checked_add(n).filter(|&e| e <= self.b.len()).ok_or("truncated")?;
+        let s = &self.b[self.i..end];
+        self.i = end;
+        Ok(s)
+    }
+    fn arr<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let s = self.take(N)?;
+        let mut a = [0u8; N];
+        a.copy_from_slice(s);
+        Ok(a)
+    }
+    fn varint(&mut self) -> Result<u64, String> {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let b = self.take(1)?[0];
+            v |= u64::from(b & 0x7f) << shift;
+            if b & 0x80 == 0 {
+                return Ok(v);
+            }
+        }
+        Err("varint too long".into())
+    }
+}
+
+/// Wall-clock helper for the CLI and benches: builds and reports seconds.
+pub fn timed_build(arm: &ArmModel, spec: GridSpec, padding_m: f64, progress: bool) -> (OcmemTable, f64) {
+    let t = Instant::now();
+    let table = OcmemTable::build(arm, spec, padding_m, progress);
+    (table, t.elapsed().as_secs_f64())
+}
