@@ -269,7 +269,11 @@ impl OcmemTable {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(io)?;
         }
-        let tmp = path.with_extension("tmp");
+        // A name of its own per writer: parallel tests (threads and processes) may build the
+        // same table at once, and each must rename a complete file of its own into place.
+        static WRITERS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = WRITERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = path.with_extension(format!("tmp.{}.{n}", std::process::id()));
         let mut f = std::fs::File::create(&tmp).map_err(io)?;
         f.write_all(&self.encode()).map_err(io)?;
         f.sync_all().map_err(io)?;
