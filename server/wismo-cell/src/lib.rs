@@ -1,0 +1,32 @@
+//! The action level: the interface a robot controller implements, and a simulated cell with sensors and fault injection.
+//!
+//! # Concepts
+//!
+//! - **Elementary actions** ([`Action`]): gross motions between pre-positions (planned
+//!   collision-free through the c-space path planner), fine motions (straight, no avoidance,
+//!   optionally stopped by a [`ForceGuard`]), gripper and manipulation commands, sensor functions.
+//! - **Sensor batch** ([`SensorBatch`]): gathered after every action — wrist force/torque, joints
+//!   and tool pose, gripper width, grip force, object presence and slip — with the
+//!   [`ActionState`] (completed, stopped on contact, blocked, failed with a reason).
+//! - **[`ActionLevel`]**: the trait between the S&P level and the cell, the paper's client/server
+//!   line. [`SimulatedCell`] implements it; a real controller could too.
+//! - **Simulation** ([`SimulatedCell`]): contact forces are penetration × stiffness against the
+//!   exact geometry of the *actual* bodies; gripping attaches the object to the gripper (the
+//!   planner switches to the c-space of the world's load envelope), releasing settles it on the
+//!   surface below; weight against friction decides slip. [`Fault`]s make the actual cell differ
+//!   from the model: missing or displaced objects, slippery objects, unmodelled obstacles.
+//!
+//! # Invariants
+//!
+//! - API boundary: the planning crate uses [`ActionLevel`] and the value types only.
+//! - The planner's c-space is built from the *modelled* world and changed only by what the cell
+//!   does itself (picking, placing); faults reach the S&P level only through the sensors.
+
+mod action;
+mod sim;
+
+pub use action::{
+    Action, ActionLevel, ActionState, Component, ForceGuard, PlannedPath, SensorBatch,
+    SensorFunction, Target,
+};
+pub use sim::{CellConfig, CellError, Fault, SimulatedCell, target};

@@ -1,0 +1,827 @@
+//! The simulated cell: a kinematic arm, a parallel-jaw gripper, contact forces from penetration
+//! against the exact geometry, grip and slip physics, and fault injection.
+//!
+//! The cell keeps two worlds apart on purpose: the **actual** bodies (what is really there,
+//! faults included) drive the sensors, while the path planner's c-space is built from the
+//! **modelled** world and updated only by what the cell itself does (gripping and placing).
+
+use parry3d_f64::query;
+use parry3d_f64::shape::SharedShape;
+use wismo_cspace::{CSpaceConfig, Load, PlannerKind, Scene, SceneError};
+use wismo_robot::math::rot_z;
+use wismo_robot::{Geometry, Iso3, Joints, Point3, Value, Vec3, World, kinematic_state};
+
+use crate::action::{Action, ActionLevel, ActionState, PlannedPath, SensorBatch, SensorFunction};
+
+/// Settings of the simulated cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellConfig {
+    /// The c-space the path planner uses.
+    pub cspace: CSpaceConfig,
+    /// Contact stiffness: wrist force per metre of penetration, N/m.
+    pub stiffness_n_per_m: f64,
+    /// Friction coefficient between jaws and objects.
+    pub friction: f64,
+    /// Step of a fine motion, metres.
+    pub fine_step_m: f64,
+    /// Speed of a fine motion, m/s.
+    pub fine_speed_m_s: f64,
+    /// A gross or unguarded fine motion stops when the wrist force exceeds this, newtons.
+    pub safety_force_n: f64,
+    /// Thread pitch of the screws, metres per turn.
+    pub screw_pitch_m: f64,
+}
+
+impl Default for CellConfig {
+    fn default() -> Self {
+        CellConfig {
+            cspace: CSpaceConfig::default(),
+            stiffness_n_per_m: 20_000.0,
+            friction: 0.5,
+            fine_step_m: 0.002,
+            fine_speed_m_s: 0.05,
+            safety_force_n: 150.0,
+            screw_pitch_m: 0.00125,
+        }
+    }
+}
+
+/// A deviation injected into the simulated cell, for tests and demonstrations.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Fault {
+    /// The object is not there at all.
+    MissingObject {
+        /// The object.
+        object: String,
+    },
+    /// The object slips out of any grip (its surface is slippery).
+    Slip {
+        /// The object.
+        object: String,
+    },
+    /// An unmodelled box stands in the cell (the planner does not know it).
+    UnexpectedObstacle {
+        /// A name for it.
+        name: String,
+        /// Pose of the box centre.
+        world_from_box: Iso3,
+        /// Half extents, metres.
+        half_extents_m: Vec3,
+    },
+    /// The object stands elsewhere than modelled.
+    Displaced {
+        /// The object.
+        object: String,
+        /// Offset from the modelled position, world frame, metres.
+        offset_m: Vec3,
+    },
+}
+
+/// Errors setting up or changing the simulated cell.
+#[derive(Debug, thiserror::Error)]
+pub enum CellError {
+    /// The c-space could not be built or loaded.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A fault names an object the cell does not have.
+    #[error("no object named `{0}` in the cell")]
+    UnknownObject(String),
+    /// The home pose is unusable.
+    #[error("home pose: {0}")]
+    Home(String),
+}
+
+/// A body as it really is in the cell.
+#[derive(Clone, Debug)]
+struct Body {
+    name: String,
+    world_from_object: Iso3,
+    geometry: Geometry,
+    mass_kg: f64,
+    movable: bool,
+    slippery: bool,
+    /// Unmodelled bodies are not in the planner's c-space.
+    modelled: bool,
+}
+
+impl Body {
+    fn parry(&self) -> (Iso3, SharedShape) {
+        let (object_from_parry, shape) = self.geometry.to_parry();
+        (self.world_from_object * object_from_parry, shape)
+    }
+
+    fn radius_m(&self) -> f64 {
+        match self.geometry {
+            Geometry::Box { size_m } => 0.5 * size_m.x.max(size_m.y),
+            Geometry::Cylinder { radius_m, .. } => radius_m,
+        }
+    }
+}
+
+/// A hole (a feature with `diameter_m` and `depth_m`) cut into the top of its parent body.
+#[derive(Clone, Debug)]
+struct Cavity {
+    parent: String,
+    /// Centre of the opening, on the parent's top face.
+    opening: Point3,
+    radius_m: f64,
+    depth_m: f64,
+}
+
+#[derive(Clone, Debug)]
+struct Held {
+    body: usize,
+    tool_from_object: Iso3,
+}
+
+/// The simulated work cell behind the [`ActionLevel`] interface.
+pub struct SimulatedCell {
+    cfg: CellConfig,
+    robot: wismo_robot::Robot,
+    /// The planner's c-space without a load and with the world's load envelope.
+    free_scene: Scene,
+    loaded_scene: Scene,
+    bodies: Vec<Body>,
+    cavities: Vec<Cavity>,
+    q: Joints,
+    width_m: f64,
+    grip_force_n: f64,
+    held: Option<Held>,
+    time_s: f64,
+}
+
+/// The envelope of every movable object of the world when held at its grip position: a box in
+/// the tool frame (tool z points down), so one loaded c-space serves every load.
+fn load_envelope(world: &World) -> Option<Load> {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for o in world.objects().iter().filter(|o| !o.fixed) {
+        let Some(g) = o.geometry else { continue };
+        let Some(grip) = world
+            .positions_of(&o.name)
+            .get("grip")
+            .map(|p| p.offset_m.z)
+        else {
+            continue;
+        };
+        let radius = match g {
+            Geometry::Box { size_m } => 0.5 * size_m.x.hypot(size_m.y),
+            Geometry::Cylinder { radius_m, .. } => radius_m,
+        };
+        // In the tool frame z points down: the object's bottom is `grip` below the tool point.
+        lo = lo.inf(&Vec3::new(-radius, -radius, grip - g.height_m()));
+        hi = hi.sup(&Vec3::new(radius, radius, grip));
+    }
+    (lo.x.is_finite()).then(|| Load {
+        centre_in_tool_m: (lo + hi) * 0.5,
+        half_extents_m: (hi - lo) * 0.5,
+    })
+}
+
+impl SimulatedCell {
+    /// A cell with the world's objects where the model says, the arm at home, the gripper
+    /// closed and empty. Builds (or loads from the world's cache) the planner's tables.
+    pub fn new(world: &World, cfg: CellConfig) -> Result<SimulatedCell, CellError> {
+        let (free_scene, _) = Scene::from_world(world, &cfg.cspace, false)?;
+        let loaded_cfg = CSpaceConfig {
+            load: load_envelope(world),
+            ..cfg.cspace
+        };
+        let (loaded_scene, _) = Scene::from_world(world, &loaded_cfg, false)?;
+        let mut bodies = Vec::new();
+        let mut cavities = Vec::new();
+        for o in world.objects() {
+            let attrs = world.attributes_of(&o.name);
+            let number = |k: &str| match attrs.get(k) {
+                Some(Value::Number(n)) => Some(*n),
+                _ => None,
+            };
+            match o.geometry {
+                Some(geometry) => bodies.push(Body {
+                    name: o.name.clone(),
+                    world_from_object: o.world_from_object,
+                    geometry,
+                    mass_kg: o.mass_kg,
+                    movable: !o.fixed,
+                    slippery: false,
+                    modelled: true,
+                }),
+                None => {
+                    if let (Some(parent), Some(d), Some(depth)) =
+                        (o.part_of.clone(), number("diameter_m"), number("depth_m"))
+                    {
+                        cavities.push(Cavity {
+                            parent,
+                            opening: o.world_from_object * Point3::origin(),
+                            radius_m: d * 0.5,
+                            depth_m: depth,
+                        });
+                    }
+                }
+            }
+        }
+        let robot = world.robot().clone();
+        let q = world.home_joints();
+        let cell = SimulatedCell {
+            cfg,
+            robot,
+            free_scene,
+            loaded_scene,
+            bodies,
+            cavities,
+            q,
+            width_m: 0.0,
+            grip_force_n: 0.0,
+            held: None,
+            time_s: 0.0,
+        };
+        if let Some((name, depth)) = cell.deepest_contact(&cell.q.clone(), 0.0) {
+            return Err(CellError::Home(format!(
+                "the arm at home touches `{name}` ({depth:.4} m)"
+            )));
+        }
+        Ok(cell)
+    }
+
+    /// Injects a fault into the actual cell (the planner's model is not told).
+    pub fn inject(&mut self, fault: Fault) -> Result<(), CellError> {
+        let find = |bodies: &[Body], name: &str| {
+            bodies
+                .iter()
+                .position(|b| b.name == name)
+                .ok_or_else(|| CellError::UnknownObject(name.into()))
+        };
+        match fault {
+            Fault::MissingObject { object } => {
+                let i = find(&self.bodies, &object)?;
+                self.bodies.remove(i);
+            }
+            Fault::Slip { object } => {
+                let i = find(&self.bodies, &object)?;
+                self.bodies[i].slippery = true;
+            }
+            Fault::Displaced { object, offset_m } => {
+                let i = find(&self.bodies, &object)?;
+                let b = &mut self.bodies[i];
+                b.world_from_object = Iso3::from_parts(
+                    (b.world_from_object.translation.vector + offset_m).into(),
+                    b.world_from_object.rotation,
+                );
+            }
+            Fault::UnexpectedObstacle {
+                name,
+                world_from_box,
+                half_extents_m,
+            } => {
+                let size_m = half_extents_m * 2.0;
+                let world_from_object =
+                    world_from_box * Iso3::translation(0.0, 0.0, -half_extents_m.z);
+                self.bodies.push(Body {
+                    name,
+                    world_from_object,
+                    geometry: Geometry::Box { size_m },
+                    mass_kg: 0.0,
+                    movable: false,
+                    slippery: false,
+                    modelled: false,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The actual bodies: name, geometry and pose (for snapshots and the viewer).
+    pub fn bodies(&self) -> impl Iterator<Item = (&str, &Geometry, Iso3)> {
+        self.bodies
+            .iter()
+            .map(|b| (b.name.as_str(), &b.geometry, self.body_pose(b)))
+    }
+
+    /// Current joints.
+    pub fn joints(&self) -> Joints {
+        self.q
+    }
+
+    /// Current gripper opening, metres.
+    pub fn gripper_width_m(&self) -> f64 {
+        self.width_m
+    }
+
+    /// The held object, if any.
+    pub fn holding(&self) -> Option<&str> {
+        self.held
+            .as_ref()
+            .map(|h| self.bodies[h.body].name.as_str())
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &wismo_robot::Robot {
+        &self.robot
+    }
+
+    /// The planner's scene for the current load.
+    pub fn scene(&self) -> &Scene {
+        if self.held.is_some() {
+            &self.loaded_scene
+        } else {
+            &self.free_scene
+        }
+    }
+
+    fn body_pose(&self, b: &Body) -> Iso3 {
+        match &self.held {
+            Some(h) if self.bodies[h.body].name == b.name => {
+                self.robot.tool_pose(&self.q) * h.tool_from_object
+            }
+            _ => b.world_from_object,
+        }
+    }
+
+    fn tool(&self) -> Iso3 {
+        self.robot.tool_pose(&self.q)
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Contact.
+
+    /// The wrist force and torque (about the tool point) at configuration `q`, the deepest
+    /// contact and what it is with. Every robot primitive and the held object are tested against
+    /// every other body; a held object inside a hole touches only the hole's bottom.
+    fn wrench(&self, q: &Joints, width_m: f64) -> (Vec3, Vec3, Option<(String, f64)>) {
+        let tool = self.robot.tool_pose(q);
+        let tool_point = tool * Point3::origin();
+        let mut force = Vec3::zeros();
+        let mut torque = Vec3::zeros();
+        let mut deepest: Option<(String, f64)> = None;
+        let mut add = |name: &str, depth: f64, normal_on_robot: Vec3, at: Point3| {
+            if depth <= 1e-6 {
+                return;
+            }
+            let f = -normal_on_robot * (self.cfg.stiffness_n_per_m * depth);
+            force += f;
+            torque += (at - tool_point).cross(&f);
+            if deepest.as_ref().is_none_or(|(_, d)| depth > *d) {
+                deepest = Some((name.to_owned(), depth));
+            }
+        };
+        let held_body = self.held.as_ref().map(|h| h.body);
+        let robot_shapes: Vec<(Iso3, SharedShape)> = self
+            .robot
+            .placed_shapes(q, width_m)
+            .iter()
+            .map(|s| {
+                let (shape_from_parry, p) = s.shape.to_parry();
+                (s.world_from_shape * shape_from_parry, p)
+            })
+            .collect();
+        for (bi, body) in self.bodies.iter().enumerate() {
+            if Some(bi) == held_body {
+                continue;
+            }
+            let (pose, shape) = body.parry();
+            for (rp, rs) in &robot_shapes {
+                if let Ok(Some(c)) = query::contact(rp, rs.as_ref(), &pose, shape.as_ref(), 0.0) {
+                    add(&body.name, -c.dist, c.normal1.into_inner(), c.point1);
+                }
+            }
+            if let Some(h) = &self.held {
+                let held = &self.bodies[h.body];
+                let held_pose = tool * h.tool_from_object;
+                if let Some(cavity) = self.cavity_holding(held, &held_pose, &body.name) {
+                    let bottom_z = held_pose.translation.vector.z;
+                    let floor_z = cavity.opening.z - cavity.depth_m;
+                    add(
+                        &body.name,
+                        floor_z - bottom_z,
+                        -Vec3::z(),
+                        held_pose * Point3::origin(),
+                    );
+                    continue;
+                }
+                let (object_from_parry, hs) = held.geometry.to_parry();
+                let hp = held_pose * object_from_parry;
+                if let Ok(Some(c)) = query::contact(&hp, hs.as_ref(), &pose, shape.as_ref(), 0.0) {
+                    add(&body.name, -c.dist, c.normal1.into_inner(), c.point1);
+                }
+            }
+        }
+        (force, torque, deepest)
+    }
+
+    /// A hole of `parent` that the held object's axis is inside of, with room for it.
+    fn cavity_holding(&self, held: &Body, held_pose: &Iso3, parent: &str) -> Option<&Cavity> {
+        let axis = held_pose * Point3::origin();
+        self.cavities.iter().find(|c| {
+            c.parent == parent
+                && (axis.xy() - c.opening.xy()).norm() + held.radius_m() <= c.radius_m + 1e-9
+        })
+    }
+
+    fn deepest_contact(&self, q: &Joints, width_m: f64) -> Option<(String, f64)> {
+        self.wrench(q, width_m).2
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Actions.
+
+    fn gross_motion(
+        &mut self,
+        target: &crate::Target,
+    ) -> (ActionState, Vec<(f64, Joints)>, Option<PlannedPath>) {
+        let from = self.tool();
+        let width = self.width_m;
+        let scene = if self.held.is_some() {
+            &mut self.loaded_scene
+        } else {
+            &mut self.free_scene
+        };
+        scene.gripper_width_m = width;
+        let plan = match scene.plan_tool(&from, &target.world_from_tool, PlannerKind::Minpot) {
+            Ok(plan) => plan,
+            Err(e) => {
+                return (
+                    ActionState::Blocked {
+                        reason: format!("no path to {}: {e}", target.name),
+                    },
+                    Vec::new(),
+                    None,
+                );
+            }
+        };
+        let planned = PlannedPath {
+            wrist_waypoints_m: plan.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
+            cells: plan.path.cells.len(),
+            planning_s: plan.timings.search_s + plan.timings.smooth_s + plan.timings.trajectory_s,
+            min_clearance_m: plan.exact.min_clearance_m,
+        };
+        let traj = plan.trajectory;
+        let duration = traj.duration_s();
+        // Execute at 100 Hz, watching the wrist force: an unmodelled obstacle stops the arm.
+        let steps = ((duration / 0.01).ceil() as usize).max(1);
+        let mut motion = Vec::with_capacity(steps + 1);
+        let t0 = self.time_s;
+        for k in 0..=steps {
+            let t = duration * k as f64 / steps as f64;
+            let q = traj.sample(t);
+            let (f, _, with) = self.wrench(&q, width);
+            self.q = q;
+            motion.push((t0 + t, q));
+            if f.norm() > 1.0 {
+                self.time_s = t0 + t;
+                let state = ActionState::StoppedOnContact {
+                    force_n: f.norm(),
+                    with: with.map(|w| w.0),
+                };
+                return (state, motion, Some(planned));
+            }
+        }
+        self.time_s = t0 + duration;
+        (ActionState::Completed, motion, Some(planned))
+    }
+
+    fn fine_motion(
+        &mut self,
+        target: &crate::Target,
+        guard: Option<crate::ForceGuard>,
+    ) -> (ActionState, Vec<(f64, Joints)>) {
+        let from = self.tool();
+        let to = target.world_from_tool;
+        let delta = to.translation.vector - from.translation.vector;
+        let dist = delta.norm();
+        let steps = ((dist / self.cfg.fine_step_m).ceil() as usize).max(1);
+        let state = kinematic_state(&self.robot, &self.q);
+        let t0 = self.time_s;
+        let mut motion = vec![(t0, self.q)];
+        for k in 1..=steps {
+            let s = k as f64 / steps as f64;
+            let pose = Iso3::from_parts(
+                (from.translation.vector + delta * s).into(),
+                from.rotation.slerp(&to.rotation, s),
+            );
+            let q = match self.robot.ik_tool(&pose, state) {
+                Ok(q) => continuous(&self.q, q),
+                Err(e) => {
+                    let reason =
+                        format!("fine motion to {} leaves the workspace: {e}", target.name);
+                    return if k == 1 {
+                        (ActionState::Blocked { reason }, motion)
+                    } else {
+                        (ActionState::Failed { reason }, motion)
+                    };
+                }
+            };
+            let (f, _, with) = self.wrench(&q, self.width_m);
+            self.q = q;
+            self.time_s = t0 + dist * s / self.cfg.fine_speed_m_s;
+            motion.push((self.time_s, q));
+            let limit = guard.map_or(self.cfg.safety_force_n, |g| g.max_force_n);
+            if f.norm() >= limit {
+                let with = with.map(|w| w.0);
+                return if guard.is_some() {
+                    (
+                        ActionState::StoppedOnContact {
+                            force_n: f.norm(),
+                            with,
+                        },
+                        motion,
+                    )
+                } else {
+                    let reason = format!(
+                        "collision with {} at {:.0} N during an unguarded fine motion",
+                        with.as_deref().unwrap_or("something"),
+                        f.norm()
+                    );
+                    (ActionState::Failed { reason }, motion)
+                };
+            }
+        }
+        (ActionState::Completed, motion)
+    }
+
+    /// The movable body between the jaws, if any: its axis within the jaws' depth and its width
+    /// within the opening, overlapping the jaws' height.
+    fn body_between_jaws(&self) -> Option<usize> {
+        let tool = self.tool();
+        let tool_from_world = tool.inverse();
+        self.bodies.iter().enumerate().position(|(i, b)| {
+            if !b.movable || self.held.as_ref().is_some_and(|h| h.body == i) {
+                return false;
+            }
+            let bottom = tool_from_world * (b.world_from_object * Point3::origin());
+            let top = tool_from_world
+                * (b.world_from_object * Point3::new(0.0, 0.0, b.geometry.height_m()));
+            // Tool z points down; the jaws span z ∈ [-0.08, 0.02] in the tool frame.
+            let (z_lo, z_hi) = (top.z.min(bottom.z), top.z.max(bottom.z));
+            bottom.x.abs() < 0.015
+                && bottom.y.abs() + b.radius_m() <= self.width_m * 0.5 + 1e-9
+                && z_hi > -0.08
+                && z_lo < 0.02
+        })
+    }
+
+    fn grip(&mut self, force_n: f64) -> (ActionState, bool) {
+        let gripper = self.robot.gripper().max_width_m;
+        match self.body_between_jaws() {
+            Some(i) => {
+                let b = &self.bodies[i];
+                let width = 2.0 * b.radius_m();
+                let mu = if b.slippery { 0.02 } else { self.cfg.friction };
+                let holding_force = 2.0 * mu * force_n;
+                let weight = b.mass_kg * 9.81;
+                self.width_m = width.min(gripper);
+                if holding_force < weight {
+                    // The object slips out as soon as the arm lifts: it stays where it stands.
+                    self.grip_force_n = force_n;
+                    self.held = None;
+                    return (ActionState::Completed, true);
+                }
+                self.grip_force_n = force_n;
+                let tool_from_object = self.tool().inverse() * b.world_from_object;
+                let name = b.name.clone();
+                self.free_scene.remove_obstacle(&name);
+                self.loaded_scene.remove_obstacle(&name);
+                self.held = Some(Held {
+                    body: i,
+                    tool_from_object,
+                });
+                (ActionState::Completed, false)
+            }
+            None => {
+                self.width_m = 0.0;
+                self.grip_force_n = 0.0;
+                (ActionState::Completed, false)
+            }
+        }
+    }
+
+    fn open(&mut self) {
+        self.width_m = self.robot.gripper().max_width_m;
+        self.grip_force_n = 0.0;
+        let Some(h) = self.held.take() else { return };
+        let pose = self.robot.tool_pose(&self.q) * h.tool_from_object;
+        let settled = self.settle(h.body, pose);
+        let b = &mut self.bodies[h.body];
+        b.world_from_object = settled;
+        if b.modelled {
+            let (name, geometry) = (b.name.clone(), b.geometry);
+            self.free_scene.add_object(&name, &settled, &geometry);
+            self.loaded_scene.add_object(&name, &settled, &geometry);
+        }
+    }
+
+    /// Where a released body comes to rest: upright, on the highest surface below its footprint
+    /// (or the bottom of a hole it is in), or the floor.
+    fn settle(&self, body: usize, pose: Iso3) -> Iso3 {
+        let b = &self.bodies[body];
+        let centre = pose * Point3::origin();
+        let r = b.radius_m();
+        let mut rest_z: f64 = 0.0;
+        for (i, other) in self.bodies.iter().enumerate() {
+            if i == body {
+                continue;
+            }
+            let (op, os) = other.parry();
+            let aabb = os.compute_aabb(&op);
+            let overlaps = centre.x + r > aabb.mins.x
+                && centre.x - r < aabb.maxs.x
+                && centre.y + r > aabb.mins.y
+                && centre.y - r < aabb.maxs.y;
+            if !overlaps {
+                continue;
+            }
+            let mut top = aabb.maxs.z;
+            if let Some(c) = self.cavity_holding(b, &pose, &other.name) {
+                top = c.opening.z - c.depth_m;
+            }
+            // A support may be slightly above the released bottom: a guarded motion stops
+            // after the object has pressed into it by a millimetre or so.
+            if top <= centre.z + 0.005 {
+                rest_z = rest_z.max(top);
+            }
+        }
+        let yaw = pose.rotation.euler_angles().2;
+        Iso3::from_parts(Vec3::new(centre.x, centre.y, rest_z).into(), rot_z(yaw))
+    }
+
+    fn screw(&mut self, turns: f64, max_torque_nm: f64) -> (ActionState, f64) {
+        let Some(h) = &self.held else {
+            return (
+                ActionState::Failed {
+                    reason: "no screwdriver in the gripper".into(),
+                },
+                0.0,
+            );
+        };
+        // The tip is the held tool's bottom (its tool correction points there).
+        let tool_pose = self.tool() * h.tool_from_object;
+        let tip = tool_pose * Point3::origin();
+        let screw = self.bodies.iter().position(|b| {
+            let top = b.world_from_object * Point3::new(0.0, 0.0, b.geometry.height_m());
+            b.movable && (top.xy() - tip.xy()).norm() < 0.003 && (top.z - tip.z).abs() < 0.006
+        });
+        let Some(si) = screw else {
+            return (
+                ActionState::Failed {
+                    reason: "no screw head under the screwdriver tip".into(),
+                },
+                0.0,
+            );
+        };
+        // Drive until the head seats on the surface below (the thread's depth is in the part).
+        let seat_depth = self
+            .cavities
+            .iter()
+            .find(|c| {
+                (c.opening.coords.xy() - self.bodies[si].world_from_object.translation.vector.xy())
+                    .norm()
+                    < 0.003
+            })
+            .map_or(0.0, |c| c.depth_m);
+        let b = &mut self.bodies[si];
+        let driven = b.world_from_object.translation.vector.z;
+        let floor = driven - seat_depth.max(0.0);
+        let advance = (turns * self.cfg.screw_pitch_m).min(driven - floor);
+        b.world_from_object.translation.vector.z -= advance;
+        self.time_s += turns.min(advance / self.cfg.screw_pitch_m) * 0.5;
+        let seated = b.world_from_object.translation.vector.z <= floor + 1e-9 && seat_depth > 0.0;
+        if seated {
+            (
+                ActionState::StoppedOnContact {
+                    force_n: 0.0,
+                    with: Some(b.name.clone()),
+                },
+                max_torque_nm,
+            )
+        } else {
+            (ActionState::Completed, 0.1 * max_torque_nm)
+        }
+    }
+
+    fn batch(
+        &self,
+        action: &'static str,
+        state: ActionState,
+        slip: bool,
+        motion: Vec<(f64, Joints)>,
+        planned: Option<PlannedPath>,
+        extra_torque_z_nm: f64,
+    ) -> SensorBatch {
+        let (force_n, mut torque_nm, _) = self.wrench(&self.q, self.width_m);
+        torque_nm.z += extra_torque_z_nm;
+        let holding = self.holding().map(str::to_owned);
+        SensorBatch {
+            action,
+            state,
+            force_n,
+            torque_nm,
+            joints: self.q,
+            world_from_tool: self.tool(),
+            gripper_width_m: self.width_m,
+            grip_force_n: self.grip_force_n,
+            object_present: holding.is_some() || self.body_between_jaws().is_some(),
+            holding,
+            slip,
+            time_s: self.time_s,
+            motion,
+            planned,
+        }
+    }
+}
+
+/// Keeps joint values continuous with the previous configuration (no whole-turn jumps).
+fn continuous(prev: &Joints, mut q: Joints) -> Joints {
+    for i in 0..6 {
+        let tau = std::f64::consts::TAU;
+        while q[i] - prev[i] > std::f64::consts::PI {
+            q[i] -= tau;
+        }
+        while q[i] - prev[i] < -std::f64::consts::PI {
+            q[i] += tau;
+        }
+    }
+    q
+}
+
+impl ActionLevel for SimulatedCell {
+    fn execute(&mut self, action: &Action) -> SensorBatch {
+        let kind = action.kind();
+        match action {
+            Action::GrossMotion { target } => {
+                let (state, motion, planned) = self.gross_motion(target);
+                self.batch(kind, state, false, motion, planned, 0.0)
+            }
+            Action::FineMotion { target, guard } => {
+                let (state, motion) = self.fine_motion(target, *guard);
+                self.batch(kind, state, false, motion, None, 0.0)
+            }
+            Action::OpenGripper => {
+                self.open();
+                self.time_s += 0.5;
+                self.batch(kind, ActionState::Completed, false, Vec::new(), None, 0.0)
+            }
+            Action::CloseGripper | Action::Grip { .. } => {
+                if self.held.is_some() {
+                    self.time_s += 0.1;
+                    return self.batch(kind, ActionState::Completed, false, Vec::new(), None, 0.0);
+                }
+                let force = if let Action::Grip { force_n } = action {
+                    *force_n
+                } else {
+                    10.0
+                };
+                let (state, slip) = self.grip(force);
+                self.time_s += 0.5;
+                self.batch(kind, state, slip, Vec::new(), None, 0.0)
+            }
+            Action::Screw {
+                turns,
+                max_torque_nm,
+            } => {
+                let (state, torque) = self.screw(*turns, *max_torque_nm);
+                self.batch(kind, state, false, Vec::new(), None, torque)
+            }
+            Action::Sense(SensorFunction::ForceTorque | SensorFunction::Presence) => {
+                self.time_s += 0.05;
+                self.batch(kind, ActionState::Completed, false, Vec::new(), None, 0.0)
+            }
+        }
+    }
+
+    fn sense(&self) -> SensorBatch {
+        self.batch(
+            "sense",
+            ActionState::Completed,
+            false,
+            Vec::new(),
+            None,
+            0.0,
+        )
+    }
+
+    fn time_s(&self) -> f64 {
+        self.time_s
+    }
+}
+
+/// Resolves a world position to an action target, with an optional offset in metres.
+pub fn target(
+    world: &World,
+    object: &str,
+    position: &str,
+    offset_m: Vec3,
+) -> Result<crate::Target, String> {
+    let pose = world.resolve(object, position).map_err(|e| e.to_string())?;
+    let moved = Iso3::from_parts((pose.translation.vector + offset_m).into(), pose.rotation);
+    let name = if offset_m == Vec3::zeros() {
+        format!("{object}.{position}")
+    } else {
+        format!(
+            "{object}.{position} + ({:.3}, {:.3}, {:.3})",
+            offset_m.x, offset_m.y, offset_m.z
+        )
+    };
+    Ok(crate::Target {
+        name,
+        world_from_tool: moved,
+    })
+}
