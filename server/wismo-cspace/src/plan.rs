@@ -104,7 +104,7 @@ pub enum PlannerKind {
 pub struct Planner {
     stamp: Vec<u32>,
     epoch: u32,
-    dist: Vec<u32>,
+    dist: Vec<f32>,
     cost: Vec<f64>,
     parent: Vec<u32>,
     closed: Vec<u32>,
@@ -137,7 +137,7 @@ impl Planner {
     fn begin(&mut self, n: usize) {
         if self.stamp.len() != n {
             self.stamp = vec![0; n];
-            self.dist = vec![0; n];
+            self.dist = vec![0.0; n];
             self.cost = vec![0.0; n];
             self.parent = vec![0; n];
             self.closed = vec![0; n];
@@ -152,7 +152,7 @@ impl Planner {
     }
 
     /// MINPOT's distance value of a cell from the last [`Planner::minpot`] call.
-    pub fn distance(&self, spec: &GridSpec, c: CCell) -> Option<u32> {
+    pub fn distance(&self, spec: &GridSpec, c: CCell) -> Option<f32> {
         let i = spec.index(c);
         (self.stamp.get(i) == Some(&self.epoch)).then(|| self.dist[i])
     }
@@ -210,7 +210,7 @@ impl Planner {
         let mut labelled = 0usize;
         let gi = spec.index(goal);
         self.stamp[gi] = epoch;
-        self.dist[gi] = 0;
+        self.dist[gi] = 0.0;
         labelled += 1;
         let mut sectors = vec![goal.phi];
         let mut seeds = vec![gi as u32];
@@ -250,7 +250,7 @@ impl Planner {
             .map(|row| (row * usize::from(spec.n_phi) + usize::from(phi)) as u32)
             .filter(|&i| self.stamp[i as usize] == self.epoch)
             .collect();
-        cells.sort_by_key(|&i| (self.dist[i as usize], i));
+        cells.sort_by(|&a, &b| self.dist[a as usize].total_cmp(&self.dist[b as usize]).then(a.cmp(&b)));
         cells
     }
 
@@ -270,6 +270,7 @@ impl Planner {
             let d = self.dist[i as usize];
             // Linear expansion along φ towards the start sector.
             let mut reached_start_sector = None;
+            let ray_step = phi_step_m(spec, c.r);
             for k in 1..=(steps - at) {
                 let cc = CCell { phi: spec.phi_add(c.phi, dir * k), ..c };
                 let j = spec.index(cc);
@@ -277,7 +278,7 @@ impl Planner {
                     break;
                 }
                 self.stamp[j] = epoch;
-                self.dist[j] = d + k as u32;
+                self.dist[j] = d + ray_step * k as f32;
                 *labelled += 1;
                 if at + k == steps {
                     reached_start_sector = Some(j as u32);
@@ -289,19 +290,11 @@ impl Planner {
                 return true;
             }
             // Breadth-first step inside the sector (r and z neighbours only).
-            for nb in [
-                (c.r > 0).then(|| CCell { r: c.r - 1, ..c }),
-                (c.r + 1 < spec.n_r).then(|| CCell { r: c.r + 1, ..c }),
-                (c.z > 0).then(|| CCell { z: c.z - 1, ..c }),
-                (c.z + 1 < spec.n_z).then(|| CCell { z: c.z + 1, ..c }),
-            ]
-            .into_iter()
-            .flatten()
-            {
+            for (nb, w) in slice_neighbours(spec, c) {
                 let j = spec.index(nb);
                 if self.stamp[j] != epoch && view.is_free(nb) {
                     self.stamp[j] = epoch;
-                    self.dist[j] = d + 1;
+                    self.dist[j] = d + w;
                     *labelled += 1;
                     self.queue.push_back(j as u32);
                 }
@@ -321,19 +314,11 @@ impl Planner {
             }
             let c = spec.cell(i as usize);
             let d = self.dist[i as usize];
-            for nb in [
-                (c.r > 0).then(|| CCell { r: c.r - 1, ..c }),
-                (c.r + 1 < spec.n_r).then(|| CCell { r: c.r + 1, ..c }),
-                (c.z > 0).then(|| CCell { z: c.z - 1, ..c }),
-                (c.z + 1 < spec.n_z).then(|| CCell { z: c.z + 1, ..c }),
-            ]
-            .into_iter()
-            .flatten()
-            {
+            for (nb, w) in slice_neighbours(spec, c) {
                 let j = spec.index(nb);
                 if self.stamp[j] != epoch && view.is_free(nb) {
                     self.stamp[j] = epoch;
-                    self.dist[j] = d + 1;
+                    self.dist[j] = d + w;
                     *labelled += 1;
                     q.push_back(j as u32);
                 }
@@ -347,8 +332,8 @@ impl Planner {
         let mut cells = vec![start];
         let mut cur = start;
         let mut d = self.dist[spec.index(start)];
-        while d > 0 {
-            let mut best: Option<(u32, CCell)> = None;
+        while d > 0.0 {
+            let mut best: Option<(f32, CCell)> = None;
             for nb in spec.neighbours(cur) {
                 let j = spec.index(nb);
                 if self.stamp[j] == self.epoch && view.is_free(nb) && self.dist[j] < d && best.is_none_or(|(bd, _)| self.dist[j] < bd) {
@@ -424,6 +409,25 @@ impl Planner {
         }
         Err(PlanError::Unreachable { start, goal, expanded, why: "the goal is not connected to the start in the free c-space".into() })
     }
+}
+
+/// Neighbours inside an (r, z)-slice with their step lengths, metres.
+fn slice_neighbours(spec: &GridSpec, c: CCell) -> impl Iterator<Item = (CCell, f32)> {
+    let (dr, dz) = (spec.dr_m as f32, spec.dz_m as f32);
+    [
+        (c.r > 0).then(|| (CCell { r: c.r - 1, ..c }, dr)),
+        (c.r + 1 < spec.n_r).then(|| (CCell { r: c.r + 1, ..c }, dr)),
+        (c.z > 0).then(|| (CCell { z: c.z - 1, ..c }, dz)),
+        (c.z + 1 < spec.n_z).then(|| (CCell { z: c.z + 1, ..c }, dz)),
+    ]
+    .into_iter()
+    .flatten()
+}
+
+/// Length of one φ step at radial index `r` (chord between cell centres), metres.
+fn phi_step_m(spec: &GridSpec, r: u16) -> f32 {
+    let rc = (f64::from(r) + 0.5) * spec.dr_m;
+    (2.0 * rc * (spec.dphi_rad() / 2.0).sin()) as f32
 }
 
 /// A grid given by a predicate, for tests and synthetic benchmarks.
