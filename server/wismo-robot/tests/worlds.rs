@@ -17,7 +17,7 @@ fn load(name: &str) -> World {
 
 #[test]
 fn the_shipped_worlds_are_listed() {
-    assert_eq!(World::list(&worlds_root()), ["assembly", "space-lab"]);
+    assert_eq!(World::list(&worlds_root()), ["assembly", "paper-assembly", "space-lab"]);
 }
 
 #[test]
@@ -25,7 +25,7 @@ fn unknown_world_names_the_known_ones() {
     let err = World::locate("moon-base", &worlds_root()).expect_err("unknown");
     let text = err.to_string();
     assert!(text.contains("no world named `moon-base`"), "{text}");
-    assert!(text.contains("assembly, space-lab"), "{text}");
+    assert!(text.contains("assembly, paper-assembly, space-lab"), "{text}");
 }
 
 #[test]
@@ -99,7 +99,7 @@ fn tool_corrections_are_not_targets() {
 
 #[test]
 fn every_handling_position_in_the_shipped_worlds_is_reachable() {
-    for name in ["space-lab", "assembly"] {
+    for name in ["space-lab", "assembly", "paper-assembly"] {
         let w = load(name);
         let robot = w.robot();
         for o in w.objects() {
