@@ -1,7 +1,5 @@
 //! Building the planar [`ArmModel`] from a [`Robot`] loaded from its URDF.
 
-use std::f64::consts::FRAC_PI_2;
-
 use wismo_robot::{Iso3, KinematicState, Point3, Robot, Shape, Vec3};
 
 use crate::arm::{ArmModel, AxialCapsule, HandBody, JointMap};
@@ -212,9 +210,32 @@ impl ArmModel {
         // The IK's default branch keeps J5 ≥ 0; near 0 the wrist is singular, so the c-space
         // keeps a small margin and never asks the IK to switch branches.
         let (lo, hi) = self.limits_rad[4];
-        self.limits_rad[4] = (lo.max(0.05), hi);
-        let _ = FRAC_PI_2;
+        self.limits_rad[4] = (lo.max(0.05), hi.min(self.hand_fold_limit(robot)));
         Ok(())
+    }
+}
+
+impl ArmModel {
+    /// The J5 bend at which the hand first touches the forearm (over every J6 angle and gripper
+    /// width), less a margin: cells that would bend the wrist further are forbidden.
+    fn hand_fold_limit(&self, robot: &Robot) -> f64 {
+        let (_, hi) = self.limits_rad[4];
+        let q4 = self.joints.q4_q6_rad[0];
+        let widths = [0.0, robot.gripper().max_width_m];
+        let mut q5 = 0.0;
+        while q5 <= hi {
+            for k in 0..36 {
+                let q6 = -std::f64::consts::PI + k as f64 * std::f64::consts::TAU / 36.0;
+                for &w in &widths {
+                    let q = [0.0, 0.0, 0.0, q4, q5, q6];
+                    if robot.self_collision(&q, w).is_some() {
+                        return q5 - 0.1;
+                    }
+                }
+            }
+            q5 += 0.01;
+        }
+        hi
     }
 }
 

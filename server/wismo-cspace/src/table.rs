@@ -434,6 +434,14 @@ fn build_row(
     // Static checks use the same conservative samples as the table.
     let upper: Vec<(Vec<[f64; 2]>, f64)> =
         blobs.iter().filter(|b| b.part == Part::UpperArm).map(|b| (convex_hull(&b.pts_xz), b.radius_m)).collect();
+    let column: Vec<([f64; 3], [f64; 3], f64)> = arm
+        .column
+        .iter()
+        .filter_map(|b| match *b {
+            crate::arm::HandBody::Capsule { a_m, b_m, radius_m } => Some((a_m, b_m, radius_m)),
+            crate::arm::HandBody::Cuboid { .. } => None,
+        })
+        .collect();
     samples.clear();
     let mut reason = None;
     for blob in &blobs {
@@ -446,6 +454,13 @@ fn build_row(
             let attached = matches!(blob.part, Part::Column | Part::UpperArm);
             if !attached && s.p[0].hypot(s.p[1]) - s.eps < arm.pedestal_radius_m && s.p[2] - s.eps < arm.pedestal_top_z_m {
                 reason = reason.or(Some(StaticReason::Pedestal));
+            }
+            if matches!(blob.part, Part::Forearm | Part::Wrist | Part::Hand) {
+                for &(a, b, rad) in &column {
+                    if seg_dist3(a, b, s.p) < s.eps - padding_m + rad {
+                        reason = reason.or(Some(StaticReason::SelfCollision));
+                    }
+                }
             }
             if blob.part == Part::Hand {
                 for (hull, rad) in &upper {
@@ -486,6 +501,13 @@ fn build_row(
         clear_row(rings, ring as usize);
     }
     RowResult { reason, hits }
+}
+
+fn seg_dist3(a: [f64; 3], b: [f64; 3], p: [f64; 3]) -> f64 {
+    let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let t = if l2 == 0.0 { 0.0 } else { (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1] + (p[2] - a[2]) * d[2]) / l2).clamp(0.0, 1.0) };
+    ((p[0] - a[0] - t * d[0]).powi(2) + (p[1] - a[1] - t * d[1]).powi(2) + (p[2] - a[2] - t * d[2]).powi(2)).sqrt()
 }
 
 fn clear_row(set: &mut CellSet, row: usize) {
