@@ -437,7 +437,7 @@ impl Engine {
         // of one rule produces each combination exactly once; rules in definition order.
         for a in &mut self.alphas {
             let nodes = &self.nodes;
-            a.subscribers.sort_by_key(|n| (nodes[*n as usize].rule, Reverse(nodes[*n as usize].pos)));
+            a.subscribers.sort_by_key(|n| (Reverse(nodes[*n as usize].rule), Reverse(nodes[*n as usize].pos)));
         }
         // Alpha dispatch: per template, hash on the slot most alphas test for equality.
         self.dispatch = vec![(None, HashMap::new(), Vec::new()); self.st.templates.len()];

@@ -29,6 +29,7 @@
 //! [`Effect`]s as values; the caller performs them (the runner [`run`] performs only the
 //! working-memory ones). Same input, same firings: no hash-map order reaches the output.
 
+mod clips;
 mod diag;
 mod engine;
 mod eval;
@@ -38,6 +39,7 @@ mod run;
 mod syntax;
 mod value;
 
+pub use clips::{ClipsFactsError, assert_clips_facts};
 pub use diag::{Diagnostic, Span};
 pub use engine::{Effect, Engine, EngineError, Explanation, FactId, Firing, WhyNot};
 pub use frames::{AttrValue, Class, FrameError, Frames, Instance};
