@@ -446,3 +446,83 @@ impl<F: Fn(CCell) -> bool> GridView for FnGrid<F> {
         (self.free)(c)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> GridSpec {
+        GridSpec { dr_m: 0.05, dz_m: 0.05, n_phi: 60, n_r: 12, n_z: 10, z0_m: 0.0 }
+    }
+
+    fn check_path(view: &impl GridView, p: &CellPath, start: CCell, goal: CCell) {
+        assert_eq!(p.cells.first(), Some(&start));
+        assert_eq!(p.cells.last(), Some(&goal));
+        for c in &p.cells {
+            assert!(view.is_free(*c), "{c:?} is blocked");
+        }
+        for w in p.cells.windows(2) {
+            assert!(view.spec().neighbours(w[0]).any(|n| n == w[1]));
+        }
+    }
+
+    #[test]
+    fn free_grid_minpot_is_optimal_at_equal_radius() {
+        let g = FnGrid { spec: spec(), free: |_| true };
+        let mut pl = Planner::new();
+        let s = CCell { r: 6, phi: 5, z: 3 };
+        let t = CCell { r: 6, phi: 15, z: 3 };
+        let m = pl.minpot(&g, s, t).expect("path");
+        let o = pl.optimal(&g, s, t).expect("path");
+        check_path(&g, &m, s, t);
+        assert_eq!(m.cells.len(), 11);
+        assert!((m.length_m - o.length_m).abs() < 1e-9);
+    }
+
+    #[test]
+    fn wall_with_a_gap_up_high_is_passed_over() {
+        // A wall at φ = 10 everywhere except z = 9: the field must climb in the goal's sector.
+        let g = FnGrid { spec: spec(), free: |c: CCell| c.phi != 10 || c.z == 9 };
+        let mut pl = Planner::new();
+        let s = CCell { r: 6, phi: 5, z: 2 };
+        let t = CCell { r: 6, phi: 15, z: 2 };
+        let m = pl.minpot(&g, s, t).expect("path");
+        check_path(&g, &m, s, t);
+        assert!(m.cells.iter().any(|c| c.phi == 10 && c.z == 9));
+    }
+
+    #[test]
+    fn two_staggered_walls_need_an_intermediate_sector() {
+        // Wall A (φ = 10) open only at r = 11, wall B (φ = 20) open only at r = 0, and the goal
+        // sector itself split so that no single ray from it passes both walls.
+        let g = FnGrid { spec: spec(), free: |c: CCell| !((c.phi == 10 && c.r != 11) || (c.phi == 20 && c.r != 0)) };
+        let mut pl = Planner::new();
+        let s = CCell { r: 5, phi: 25, z: 4 };
+        let t = CCell { r: 5, phi: 5, z: 4 };
+        let m = pl.minpot(&g, s, t).expect("path");
+        check_path(&g, &m, s, t);
+        assert!(m.sectors.len() >= 2, "intermediate sectors used: {:?}", m.sectors);
+        let o = pl.optimal(&g, s, t).expect("path");
+        assert!(o.length_m <= m.length_m + 1e-9);
+    }
+
+    #[test]
+    fn enclosed_goal_is_unreachable_for_both() {
+        let t = CCell { r: 5, phi: 30, z: 5 };
+        let g = FnGrid { spec: spec(), free: move |c: CCell| c == t || (c.r.abs_diff(t.r) + c.phi.abs_diff(t.phi) + c.z.abs_diff(t.z)) != 1 };
+        let mut pl = Planner::new();
+        let s = CCell { r: 1, phi: 1, z: 1 };
+        assert!(matches!(pl.minpot(&g, s, t), Err(PlanError::Unreachable { .. })));
+        assert!(matches!(pl.optimal(&g, s, t), Err(PlanError::Unreachable { .. })));
+    }
+
+    #[test]
+    fn blocked_ends_are_reported_first() {
+        let g = FnGrid { spec: spec(), free: |c: CCell| c.z != 0 };
+        let mut pl = Planner::new();
+        let bad = CCell { r: 1, phi: 1, z: 0 };
+        let ok = CCell { r: 1, phi: 1, z: 1 };
+        assert!(matches!(pl.minpot(&g, bad, ok), Err(PlanError::StartForbidden { .. })));
+        assert!(matches!(pl.optimal(&g, ok, bad), Err(PlanError::GoalForbidden { .. })));
+    }
+}
