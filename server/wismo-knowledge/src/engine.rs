@@ -169,26 +169,69 @@ struct FactRec {
     tokens: u32,
 }
 
+/// A fast, deterministic hasher for the network's internal `u64` keys (Fx-style).
+#[derive(Clone, Copy, Default)]
+struct FxHasher(u64);
+
+impl std::hash::Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_u64(u64::from(*b));
+        }
+    }
+    fn write_u8(&mut self, i: u8) {
+        self.write_u64(u64::from(i));
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.write_u64(u64::from(i));
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.0 = (self.0.rotate_left(5) ^ i).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+    fn write_i64(&mut self, i: i64) {
+        self.write_u64(i as u64);
+    }
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+}
+
+type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
+
+/// Combines the hashes of join values into one bucket key. Buckets may collide; every join
+/// test is still checked, so a collision costs time, never correctness.
+fn key_of<'a>(values: impl Iterator<Item = &'a Value>) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = FxHasher(0);
+    for v in values {
+        v.hash(&mut h);
+    }
+    h.finish()
+}
+
 #[derive(Clone, Debug, Default)]
 struct Buckets<T> {
-    /// Bucket for each key; `NONE` key (unindexed) uses bucket 0.
-    index: HashMap<Value, u32>,
+    /// Bucket for each key; unindexed memories use key 0.
+    index: HashMap<u64, u32, FxBuild>,
     lists: Vec<Vec<T>>,
 }
 
 impl<T> Buckets<T> {
-    fn bucket(&mut self, key: &Value) -> u32 {
-        if let Some(b) = self.index.get(key) {
+    fn bucket(&mut self, key: u64) -> u32 {
+        if let Some(b) = self.index.get(&key) {
             return *b;
         }
         let b = self.lists.len() as u32;
         self.lists.push(Vec::new());
-        self.index.insert(key.clone(), b);
+        self.index.insert(key, b);
         b
     }
 
-    fn find(&self, key: &Value) -> Option<u32> {
-        self.index.get(key).copied()
+    fn find(&self, key: u64) -> Option<u32> {
+        self.index.get(&key).copied()
     }
 }
 
@@ -199,8 +242,8 @@ struct Alpha {
     /// Facts in assertion order.
     all: Vec<FactId>,
     dead: usize,
-    /// Hash indexes on a slot, shared by the nodes that join on it.
-    indexes: Vec<(u16, Buckets<FactId>)>,
+    /// Hash indexes on a list of slots, shared by the nodes that join on them.
+    indexes: Vec<(Vec<u16>, Buckets<FactId>)>,
     /// Nodes fed by this memory, deepest node of a rule first.
     subscribers: Vec<u32>,
     text: String,
@@ -219,8 +262,8 @@ struct Node {
     pos: u16,
     kind: NodeKind,
     alpha: u32,
-    /// The hashed equality join: (index into the alpha's indexes, variable giving the left key).
-    join: Option<(usize, VarLoc)>,
+    /// The hashed equality join: (index into the alpha's indexes, variables giving the left key).
+    join: Option<(usize, Vec<VarLoc>)>,
     /// Variable-dependent tests on the candidate fact (the hashed one included; it is cheap).
     tests: Vec<SlotTest>,
     test_expr: Option<RExpr>,
@@ -235,6 +278,8 @@ struct Token {
     fact: u32,
     /// The node that produced this token (`NONE` for a rule's root token).
     node: u32,
+    /// Condition index of that node (`u16::MAX` for a root token), kept here for fast lookups.
+    pos: u16,
     generation: u32,
     alive: bool,
     first_child: u32,
@@ -243,8 +288,8 @@ struct Token {
     next_in_fact: u32,
     prev_in_fact: u32,
     blockers: u32,
-    /// Agenda key while the token is an activation on the agenda.
-    activation: Option<(Reverse<i64>, Reverse<u64>)>,
+    /// Sequence number while the token is an activation on the agenda.
+    activation: Option<u64>,
     fired: bool,
 }
 
@@ -274,7 +319,10 @@ pub struct Engine {
     rule_roots: Vec<u32>,
     tokens: Vec<Token>,
     free: Vec<u32>,
-    agenda: BTreeMap<(Reverse<i64>, Reverse<u64>), u32>,
+    /// The agenda: per salience (highest first), a stack of activations, newest on top.
+    /// Activations whose token died stay until popped (checked by generation).
+    agenda: BTreeMap<Reverse<i64>, Vec<(u32, u32)>>,
+    agenda_live: usize,
     seq: u64,
     fired: u64,
 }
@@ -368,6 +416,7 @@ impl Engine {
             tokens: Vec::new(),
             free: Vec::new(),
             agenda: BTreeMap::new(),
+            agenda_live: 0,
             seq: 0,
             fired: 0,
         };
@@ -390,17 +439,18 @@ impl Engine {
                 let node = match cond {
                     RCond::Pattern { template, negated, alpha, beta } => {
                         let a = self.alpha_for(*template, alpha, &rule.cond_text[pos]);
-                        // The hashed join: the first equality test against an earlier condition.
-                        let mut join = None;
+                        // The hashed join: every equality test against an earlier condition.
+                        let mut slots = Vec::new();
+                        let mut locs = Vec::new();
                         for t in beta {
                             if let Pred::Eq(RExpr::Var(loc)) = &t.pred {
                                 if (loc.cond as usize) < pos && loc.slot != FACT_SLOT {
-                                    let idx = self.alpha_index(a, t.slot);
-                                    join = Some((idx, *loc));
-                                    break;
+                                    slots.push(t.slot);
+                                    locs.push(*loc);
                                 }
                             }
                         }
+                        let join = if slots.is_empty() { None } else { Some((self.alpha_index(a, slots), locs)) };
                         Node {
                             rule: ri as u32,
                             pos: pos as u16,
@@ -488,12 +538,12 @@ impl Engine {
         id
     }
 
-    fn alpha_index(&mut self, alpha: u32, slot: u16) -> usize {
+    fn alpha_index(&mut self, alpha: u32, slots: Vec<u16>) -> usize {
         let a = &mut self.alphas[alpha as usize];
-        if let Some(i) = a.indexes.iter().position(|(s, _)| *s == slot) {
+        if let Some(i) = a.indexes.iter().position(|(s, _)| *s == slots) {
             return i;
         }
-        a.indexes.push((slot, Buckets::default()));
+        a.indexes.push((slots, Buckets::default()));
         a.indexes.len() - 1
     }
 
@@ -516,6 +566,7 @@ impl Engine {
         self.tokens.clear();
         self.free.clear();
         self.agenda.clear();
+        self.agenda_live = 0;
         self.seq = 0;
         self.fired = 0;
         self.rule_roots.clear();
@@ -544,10 +595,12 @@ impl Engine {
     // -----------------------------------------------------------------------------------------
 
     fn new_token(&mut self, parent: u32, fact: u32, node: u32) -> u32 {
+        let pos = if node == NONE { u16::MAX } else { self.nodes[node as usize].pos };
         let tok = Token {
             parent,
             fact,
             node,
+            pos,
             generation: 0,
             alive: true,
             first_child: NONE,
@@ -590,10 +643,10 @@ impl Engine {
     fn token_fact(&self, mut tok: u32, cond: u16) -> u32 {
         while tok != NONE {
             let t = &self.tokens[tok as usize];
-            if t.node == NONE {
+            let pos = t.pos;
+            if pos == u16::MAX {
                 return NONE;
             }
-            let pos = self.nodes[t.node as usize].pos;
             if pos == cond {
                 return t.fact;
             }
@@ -639,8 +692,8 @@ impl Engine {
                     self.tokens[nf as usize].prev_in_fact = pf;
                 }
             }
-            if let Some(key) = act {
-                self.agenda.remove(&key);
+            if act.is_some() {
+                self.agenda_live -= 1;
             }
             let tok = &mut self.tokens[t as usize];
             tok.alive = false;
@@ -650,33 +703,45 @@ impl Engine {
         }
     }
 
-    fn left_key(&self, node: u32, tok: u32) -> Value {
-        match self.nodes[node as usize].join {
-            Some((_, loc)) => {
-                let f = self.token_fact(tok, loc.cond);
-                if f == NONE {
-                    Value::Nil
-                } else {
-                    self.facts[f as usize].slots[loc.slot as usize].clone()
+    fn left_key(&self, node: u32, tok: u32) -> u64 {
+        match &self.nodes[node as usize].join {
+            Some((_, locs)) => {
+                use std::hash::{Hash, Hasher};
+                let mut h = FxHasher(0);
+                for loc in locs {
+                    let f = self.token_fact(tok, loc.cond);
+                    if f == NONE {
+                        Value::Nil.hash(&mut h);
+                    } else {
+                        self.facts[f as usize].slots[loc.slot as usize].hash(&mut h);
+                    }
                 }
+                h.finish()
             }
-            None => Value::Nil,
+            None => 0,
         }
+    }
+
+    fn right_key(&self, alpha: u32, idx: usize, fact: FactId) -> u64 {
+        let slots = &self.facts[fact as usize].slots;
+        key_of(self.alphas[alpha as usize].indexes[idx].0.iter().map(|s| &slots[*s as usize]))
     }
 
     fn insert_left(&mut self, node: u32, tok: u32) {
         let key = self.left_key(node, tok);
         let generation = self.tokens[tok as usize].generation;
         let n = &mut self.nodes[node as usize];
-        let b = n.left.bucket(&key);
+        let b = n.left.bucket(key);
         n.left.lists[b as usize].push((tok, generation));
     }
 
     fn add_activation(&mut self, rule: u32, tok: u32) {
         self.seq += 1;
-        let key = (Reverse(self.st.rules[rule as usize].salience), Reverse(self.seq));
-        self.agenda.insert(key, tok);
-        self.tokens[tok as usize].activation = Some(key);
+        let salience = self.st.rules[rule as usize].salience;
+        let generation = self.tokens[tok as usize].generation;
+        self.agenda.entry(Reverse(salience)).or_default().push((tok, generation));
+        self.agenda_live += 1;
+        self.tokens[tok as usize].activation = Some(self.seq);
     }
 
     /// Passes a new token produced by `node` on: to the agenda or to the next node.
@@ -705,6 +770,8 @@ impl Engine {
                 RExpr::Var(l) => env.var(l.cond, l.slot) == *v,
                 _ => eval::eval(e, env, &mut Vec::new(), 0).is_ok_and(|x| x == *v),
             },
+            Pred::Cmp(op, RExpr::Var(l)) => eval::compare(*op, v, &env.var(l.cond, l.slot)),
+            Pred::Cmp(op, RExpr::Lit(c)) => eval::compare(*op, v, c),
             Pred::Cmp(op, e) => eval::eval(e, env, &mut Vec::new(), 0).is_ok_and(|x| eval::compare(*op, v, &x)),
             Pred::Not(p) => !self.pred_holds(p, v, env),
             Pred::Or(ps) => ps.iter().any(|p| self.pred_holds(p, v, env)),
@@ -716,10 +783,11 @@ impl Engine {
     /// Candidate facts for a token at a node: the hashed bucket or the whole alpha memory.
     fn candidates(&self, node: u32, tok: u32) -> Option<(u32, Option<(usize, u32)>)> {
         let n = &self.nodes[node as usize];
-        match n.join {
+        match &n.join {
             Some((idx, _)) => {
+                let idx = *idx;
                 let key = self.left_key(node, tok);
-                let b = self.alphas[n.alpha as usize].indexes[idx].1.find(&key)?;
+                let b = self.alphas[n.alpha as usize].indexes[idx].1.find(key)?;
                 Some((n.alpha, Some((idx, b))))
             }
             None => Some((n.alpha, None)),
@@ -786,14 +854,11 @@ impl Engine {
     /// Alive tokens of a node's left memory bucket matching the key of `fact`, compacted.
     fn left_tokens_for(&mut self, node: u32, fact: FactId) -> Vec<u32> {
         let n = &self.nodes[node as usize];
-        let key = match n.join {
-            Some((idx, _)) => {
-                let slot = self.alphas[n.alpha as usize].indexes[idx].0;
-                self.facts[fact as usize].slots[slot as usize].clone()
-            }
-            None => Value::Nil,
+        let key = match &n.join {
+            Some((idx, _)) => self.right_key(n.alpha, *idx, fact),
+            None => 0,
         };
-        let Some(b) = n.left.find(&key) else { return Vec::new() };
+        let Some(b) = self.nodes[node as usize].left.find(key) else { return Vec::new() };
         let tokens = &self.tokens;
         let list = &mut self.nodes[node as usize].left.lists[b as usize];
         list.retain(|(t, g)| {
@@ -891,8 +956,8 @@ impl Engine {
             let alpha = &mut self.alphas[a as usize];
             alpha.all.push(id);
             let slots = &self.facts[id as usize].slots;
-            for (slot, b) in &mut alpha.indexes {
-                let bucket = b.bucket(&slots[*slot as usize]);
+            for (ss, b) in &mut alpha.indexes {
+                let bucket = b.bucket(key_of(ss.iter().map(|s| &slots[*s as usize])));
                 b.lists[bucket as usize].push(id);
             }
         }
@@ -925,8 +990,8 @@ impl Engine {
         for &a in &alphas {
             let alpha = &mut self.alphas[a as usize];
             alpha.dead += 1;
-            for (slot, b) in &mut alpha.indexes {
-                if let Some(bucket) = b.find(&slots[*slot as usize]) {
+            for (ss, b) in &mut alpha.indexes {
+                if let Some(bucket) = b.find(key_of(ss.iter().map(|s| &slots[*s as usize]))) {
                     let list = &mut b.lists[bucket as usize];
                     if let Some(p) = list.iter().position(|x| *x == id) {
                         list.remove(p);
@@ -1084,15 +1149,23 @@ impl Engine {
 
     /// Number of activations on the agenda.
     pub fn agenda_len(&self) -> usize {
-        self.agenda.len()
+        self.agenda_live
+    }
+
+    fn is_activation(&self, entry: &(u32, u32)) -> bool {
+        let t = &self.tokens[entry.0 as usize];
+        t.generation == entry.1 && t.alive && t.activation.is_some()
     }
 
     /// The agenda in firing order: rule names with salience.
     pub fn agenda(&self) -> Vec<(String, i64)> {
-        self.agenda
-            .iter()
-            .map(|((s, _), tok)| (self.st.rules[self.token_rule(*tok) as usize].name.clone(), s.0))
-            .collect()
+        let mut out = Vec::new();
+        for (s, stack) in &self.agenda {
+            for e in stack.iter().rev().filter(|e| self.is_activation(e)) {
+                out.push((self.st.rules[self.token_rule(e.0) as usize].name.clone(), s.0));
+            }
+        }
+        out
     }
 
     fn token_rule(&self, tok: u32) -> u32 {
@@ -1113,8 +1186,52 @@ impl Engine {
     /// firing with its effects. The effects are *not* performed: see [`Engine::apply`].
     /// Returns `None` when the agenda is empty.
     pub fn fire_next(&mut self) -> Result<Option<Firing>, EngineError> {
-        let Some((&key, &tok)) = self.agenda.iter().next() else { return Ok(None) };
-        self.agenda.remove(&key);
+        let mut found = None;
+        while let Some(mut group) = self.agenda.first_entry() {
+            let stack = group.get_mut();
+            while let Some(e) = stack.pop() {
+                let t = &self.tokens[e.0 as usize];
+                if t.generation == e.1 && t.alive && t.activation.is_some() {
+                    found = Some(e.0);
+                    break;
+                }
+            }
+            if found.is_some() {
+                break;
+            }
+            group.remove();
+        }
+        let Some(tok) = found else { return Ok(None) };
+        self.fire_entry(tok)
+    }
+
+    /// Like [`Engine::fire_next`], but only activations of rules of the given kinds compete: the
+    /// S&P cycle runs its phases (select, parameters, classify/update) this way, leaving the
+    /// other kinds' activations on the agenda in their order.
+    pub fn fire_next_of(&mut self, kinds: &[RuleKind]) -> Result<Option<Firing>, EngineError> {
+        let mut found = None;
+        'groups: for (s, stack) in &self.agenda {
+            for (i, e) in stack.iter().enumerate().rev() {
+                if self.is_activation(e) && kinds.contains(&self.st.rules[self.token_rule(e.0) as usize].kind) {
+                    found = Some((*s, i, e.0));
+                    break 'groups;
+                }
+            }
+        }
+        let Some((s, i, tok)) = found else { return Ok(None) };
+        if let Some(stack) = self.agenda.get_mut(&s) {
+            stack.remove(i);
+        }
+        self.fire_entry(tok)
+    }
+
+    /// Names of the rules of one kind, in definition order.
+    pub fn rule_names_of(&self, kind: RuleKind) -> Vec<String> {
+        self.st.rules.iter().filter(|r| r.kind == kind).map(|r| r.name.clone()).collect()
+    }
+
+    fn fire_entry(&mut self, tok: u32) -> Result<Option<Firing>, EngineError> {
+        self.agenda_live -= 1;
         let t = &mut self.tokens[tok as usize];
         t.activation = None;
         t.fired = true;
@@ -1376,7 +1493,13 @@ impl Engine {
             let idx: Vec<String> = a
                 .indexes
                 .iter()
-                .map(|(s, _)| self.st.symbols.name(self.st.templates[a.template as usize].slots[*s as usize]).to_string())
+                .map(|(ss, _)| {
+                    let names: Vec<&str> = ss
+                        .iter()
+                        .map(|s| self.st.symbols.name(self.st.templates[a.template as usize].slots[*s as usize]))
+                        .collect();
+                    format!("({})", names.join(" "))
+                })
                 .collect();
             let _ = writeln!(out, "alpha {i}: {} hashed on [{}] -> nodes {:?}", a.text, idx.join(", "), a.subscribers);
         }
@@ -1390,8 +1513,11 @@ impl Engine {
                     NodeKind::Negative => "not",
                     NodeKind::Test => "test",
                 };
-                let join = match node.join {
-                    Some((_, loc)) => format!(" hash on @{}.{}", loc.cond, loc.slot),
+                let join = match &node.join {
+                    Some((_, locs)) => {
+                        let l: Vec<String> = locs.iter().map(|l| format!("@{}.{}", l.cond, l.slot)).collect();
+                        format!(" hash on {}", l.join(" "))
+                    }
                     None => String::new(),
                 };
                 let alpha = if node.alpha == NONE { String::new() } else { format!(" alpha {}", node.alpha) };
