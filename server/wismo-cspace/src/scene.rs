@@ -261,7 +261,13 @@ impl Scene {
     pub fn plan_tool(&mut self, from: &Iso3, to: &Iso3, kind: PlannerKind) -> Result<MotionPlan, SceneError> {
         let wa = self.robot.wrist_for_tool(from);
         let wb = self.robot.wrist_for_tool(to);
-        let yaw = |t: &Iso3, w: &Point3| wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
+        // A two-jaw gripper is symmetric under a half turn about its axis, so a position's yaw is
+        // taken modulo π: the offset from φ then stays within ±π/2 and J6 far from its limits.
+        let yaw = |t: &Iso3, w: &Point3| {
+            let off = wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
+            let half = std::f64::consts::FRAC_PI_2;
+            if off > half { off - std::f64::consts::PI } else if off <= -half { off + std::f64::consts::PI } else { off }
+        };
         let opts = MotionOptions { yaw_offset_rad: (yaw(from, &wa), yaw(to, &wb)), ..MotionOptions::default() };
         self.plan_wrist(&wa, &wb, kind, &opts)
     }

@@ -1,0 +1,245 @@
+//! Prints the c-space benchmark table (the figures in BENCHMARKS.md), side by side with OMPL
+//! RRT-Connect on the same grid and queries.
+//!
+//! `cargo run --release -p wismo-cspace --example bench_table` — needs `python3` with PyPI
+//! `ompl==2.0.1` for the OMPL column (skipped with a note if missing).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use wismo_cspace::*;
+use wismo_robot::{Iso3, Point3, World};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn time_n(n: usize, mut f: impl FnMut()) -> f64 {
+    median((0..n).map(|_| {
+        let t = Instant::now();
+        f();
+        t.elapsed().as_secs_f64()
+    }).collect())
+}
+
+struct Query {
+    world: String,
+    name: String,
+    start: CCell,
+    goal: CCell,
+    minpot_s: f64,
+    optimal_s: f64,
+    minpot_m: f64,
+    optimal_m: f64,
+    minpot_smooth_m: f64,
+    optimal_smooth_m: f64,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
+    let cfg = CSpaceConfig::default();
+    let mut rows: Vec<(String, String, String)> = Vec::new();
+    let mut queries: Vec<Query> = Vec::new();
+    let mut export = None;
+    for world_name in ["space-lab", "assembly"] {
+        let world = World::load(&World::locate(world_name, &root)?)?;
+        let arm = ArmModel::from_robot(world.robot(), None)?;
+        let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
+        if world_name == "space-lab" {
+            let build = median((0..5).map(|_| timed_build(&arm, spec, cfg.padding_m, false).1).collect());
+            let table = OcmemTable::build(&arm, spec, cfg.padding_m, false);
+            let path = OcmemTable::cache_path(world.dir(), table.key());
+            table.save(&path)?;
+            let load = time_n(20, || {
+                let _ = OcmemTable::load(&path, Some(table.key()));
+            });
+            let st = table.stats();
+            rows.push(("OCMEM table build (5 cm × 5 cm × 2°, rayon on 2 cores)".into(), "≤ 10 s".into(), format!("{build:.2} s")));
+            rows.push(("OCMEM table load (read + decode + CRC)".into(), "≤ 50 ms".into(), format!("{:.1} ms", load * 1e3)));
+            rows.push((
+                "OCMEM table file".into(),
+                "≤ 1 MB".into(),
+                format!(
+                    "{:.0} kB ({} runs, {} of {} workspace rings used); naive {:.1} GB, symmetry-only bitmap {:.1} MB, runs in memory {:.2} MB",
+                    st.file_bytes as f64 / 1e3,
+                    st.entries,
+                    st.rings_used,
+                    spec.n_rows(),
+                    st.naive_bytes as f64 / 1e9,
+                    st.symmetric_bitmap_bytes as f64 / 1e6,
+                    st.runs_bytes as f64 / 1e6
+                ),
+            ));
+        }
+        let (mut scene, _) = Scene::from_world(&world, &cfg, false)?;
+        if world_name == "space-lab" {
+            // Map a 30 cm box at several places across the cell: discretise + OCMEM union into a layer.
+            let map = scene.map().clone();
+            let mut layer = CellSet::new(&spec);
+            let mut times = Vec::new();
+            for k in 0..8 {
+                let phi = -2.5 + k as f64 * 0.7;
+                let b = BoxObstacle {
+                    world_from_box: Iso3::translation(0.9 * phi.cos(), 0.9 * phi.sin(), 0.9 + 0.05 * k as f64) * Iso3::rotation(nalgebra::Vector3::z() * (0.3 * k as f64)),
+                    half_extents_m: nalgebra::Vector3::new(0.15, 0.15, 0.15),
+                };
+                times.push(time_n(400, || {
+                    layer.clear();
+                    let cells = box_cells(&spec, map.base_from_world(), &b);
+                    map.map_cells(&cells, &mut layer);
+                }));
+            }
+            rows.push(("map a 30 cm box obstacle (cells + C(O) layer), median of 8 poses".into(), "≤ 50 µs".into(), format!("{:.1} µs", median(times) * 1e6)));
+        }
+        let pairs: Vec<(&str, &str)> = if world_name == "space-lab" {
+            vec![("probe_1.pre", "freezer.pre"), ("probe_2.pre", "satellite.pre"), ("freezer.pre", "probe_3.pre"), ("satellite.pre", "freezer_b.pre"), ("probe_3.pre", "freezer_b.pre")]
+        } else {
+            vec![("peg_1.pre", "hole_1.pre"), ("screw_1.pre", "thread_1.pre"), ("screwdriver.pre", "thread_2.pre"), ("peg_2.pre", "hole_3.pre")]
+        };
+        let mut planner = Planner::new();
+        for (a, b) in pairs {
+            let resolve = |s: &str| -> Result<Iso3, Box<dyn std::error::Error>> {
+                let (o, p) = s.split_once('.').ok_or("object.position")?;
+                Ok(world.resolve(o, p)?)
+            };
+            let (ta, tb) = (resolve(a)?, resolve(b)?);
+            let wa = scene.robot().wrist_for_tool(&ta);
+            let wb = scene.robot().wrist_for_tool(&tb);
+            let (Some(s), Some(g)) = (scene.cell_of(&wa), scene.cell_of(&wb)) else { continue };
+            let (m, o) = match (planner.minpot(scene.map(), s, g), planner.optimal(scene.map(), s, g)) {
+                (Ok(m), Ok(o)) => (m, o),
+                (m, o) => {
+                    eprintln!("{world_name} {a} → {b}: MINPOT {:?} / optimal {:?}", m.err(), o.err());
+                    continue;
+                }
+            };
+            let minpot_s = time_n(300, || {
+                let _ = planner.minpot(scene.map(), s, g);
+            });
+            let optimal_s = time_n(40, || {
+                let _ = planner.optimal(scene.map(), s, g);
+            });
+            let plan_m = scene.plan_tool(&ta, &tb, PlannerKind::Minpot)?;
+            let plan_o = scene.plan_tool(&ta, &tb, PlannerKind::Optimal)?;
+            assert!(plan_m.exact.is_free() && plan_o.exact.is_free(), "exact check");
+            queries.push(Query {
+                world: world_name.into(),
+                name: format!("{a} → {b}"),
+                start: s,
+                goal: g,
+                minpot_s,
+                optimal_s,
+                minpot_m: m.length_m,
+                optimal_m: o.length_m,
+                minpot_smooth_m: plan_m.waypoint_length_m,
+                optimal_smooth_m: plan_o.waypoint_length_m,
+            });
+        }
+        if world_name == "space-lab" {
+            // A new obstacle dropped on the table: map it, replan MINPOT.
+            let (ta, tb) = (world.resolve("probe_1", "pre")?, world.resolve("freezer", "pre")?);
+            let (wa, wb) = (scene.robot().wrist_for_tool(&ta), scene.robot().wrist_for_tool(&tb));
+            let (s, g) = (scene.cell_of(&wa).ok_or("start")?, scene.cell_of(&wb).ok_or("goal")?);
+            let mut map = scene.map().clone();
+            let b = BoxObstacle { world_from_box: Iso3::translation(0.75, -0.45, 0.85), half_extents_m: nalgebra::Vector3::new(0.1, 0.1, 0.1) };
+            let replan = time_n(200, || {
+                map.add_obstacle("dropped", b);
+                let _ = planner.minpot(&map, s, g);
+                map.remove_obstacle("dropped");
+            });
+            rows.push(("new obstacle seen → mapped + MINPOT replanned (probe_1.pre → freezer.pre; includes the layer removal)".into(), "≤ 2 ms".into(), format!("{:.2} ms", replan * 1e3)));
+            export = Some(export_grid(&scene, &queries));
+            let _ = &mut scene;
+        }
+    }
+    let minpot_med = median(queries.iter().map(|q| q.minpot_s).collect());
+    let worst_ratio = queries.iter().map(|q| q.minpot_m / q.optimal_m).fold(0.0, f64::max);
+    rows.push((
+        format!("MINPOT plan, {} typical gross motions (pre-position → pre-position), median of medians", queries.len()),
+        "≤ 0.5 ms".into(),
+        format!("{:.3} ms", minpot_med * 1e3),
+    ));
+    rows.push(("MINPOT path length / grid optimum (A*), worst query".into(), "≤ 1.15".into(), format!("{worst_ratio:.3}")));
+
+    // OMPL on the space-lab grid and queries.
+    let ompl = match export {
+        Some(p) => run_ompl(&p),
+        None => Err("no export".into()),
+    };
+
+    println!("## Measured (this run)\n");
+    println!("| what | target | measured |\n|---|---|---|");
+    for (w, t, m) in &rows {
+        println!("| {w} | {t} | {m} |");
+    }
+    println!("| paper (Intel i860, 32 MHz): mapping one obstacle | — | 50–100 ms |");
+    println!("| paper: global path planning | — | 15–100 ms |");
+    println!("| paper: table size naive / with symmetry | — | ≈100 MB / ×180 smaller |");
+    println!("\n## Per query\n");
+    println!("| world | query | MINPOT ms | A* ms | MINPOT m (cells) | A* m (cells) | ratio | MINPOT m (smoothed) | A* m (smoothed) | OMPL RRT-Connect ms (median, first path) | OMPL m (first path) | OMPL time / MINPOT time |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let ompl_res = ompl.as_ref().ok();
+    for (i, q) in queries.iter().enumerate() {
+        let o = ompl_res.and_then(|v: &serde_json::Value| v.get("queries")).and_then(|v| v.get(i));
+        let (ot, ol) = match o {
+            Some(o) => (o["median_time_s"].as_f64().unwrap_or(f64::NAN), o["median_length_m"].as_f64().unwrap_or(f64::NAN)),
+            None => (f64::NAN, f64::NAN),
+        };
+        let ratio = if ot.is_nan() { "—".to_string() } else { format!("{:.0}×", ot / q.minpot_s) };
+        let fmt = |v: f64, scale: f64, prec: usize| if v.is_nan() { "—".to_string() } else { format!("{:.*}", prec, v * scale) };
+        println!(
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} |",
+            q.world, q.name, q.minpot_s * 1e3, q.optimal_s * 1e3, q.minpot_m, q.optimal_m, q.minpot_m / q.optimal_m, q.minpot_smooth_m, q.optimal_smooth_m,
+            fmt(ot, 1e3, 2), fmt(ol, 1.0, 3), ratio
+        );
+    }
+    match &ompl {
+        Ok(v) => println!("\nOMPL: {} (validity checker: a Python callback reading the same grid bitmap; {} runs per query, seeds 0..)", v["version"], v["runs"]),
+        Err(e) => println!("\nOMPL column skipped: {e}"),
+    }
+    println!("Start/goal cells: {}", queries.iter().map(|q| format!("{:?}→{:?}", (q.start.r, q.start.phi, q.start.z), (q.goal.r, q.goal.phi, q.goal.z))).collect::<Vec<_>>().join("; "));
+    Ok(())
+}
+
+/// Writes the space-lab grid (free bitmap) and the space-lab queries for the OMPL script.
+fn export_grid(scene: &Scene, queries: &[Query]) -> PathBuf {
+    let spec = *scene.spec();
+    let mut bits = vec![0u8; spec.n_cells().div_ceil(8)];
+    for i in 0..spec.n_cells() {
+        if scene.map().is_free(spec.cell(i)) {
+            bits[i / 8] |= 1 << (i % 8);
+        }
+    }
+    let hex: String = bits.iter().map(|b| format!("{b:02x}")).collect();
+    let qs: Vec<serde_json::Value> = queries
+        .iter()
+        .filter(|q| q.world == "space-lab")
+        .map(|q| serde_json::json!({"name": q.name, "start": [q.start.r, q.start.phi, q.start.z], "goal": [q.goal.r, q.goal.phi, q.goal.z]}))
+        .collect();
+    let doc = serde_json::json!({
+        "n_r": spec.n_r, "n_phi": spec.n_phi, "n_z": spec.n_z, "dr_m": spec.dr_m, "dz_m": spec.dz_m, "z0_m": spec.z0_m,
+        "index": "((z * n_r + r) * n_phi + phi), bit i of byte i/8 = free",
+        "free_hex": hex, "queries": qs,
+    });
+    let path = std::env::temp_dir().join("wismo_cspace_grid.json");
+    if let Err(e) = std::fs::write(&path, doc.to_string()) {
+        eprintln!("cannot write {}: {e}", path.display());
+    }
+    path
+}
+
+fn run_ompl(grid: &Path) -> Result<serde_json::Value, String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/ompl_compare.py");
+    let out = Command::new("python3").arg(&script).arg(grid).output().map_err(|e| format!("python3: {e}"))?;
+    if !out.status.success() {
+        return Err(format!("{} failed: {}", script.display(), String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().rev().find(|l| l.starts_with('{')).ok_or("no JSON from the OMPL script")?;
+    serde_json::from_str(line).map_err(|e| e.to_string())
+}
+
+#[allow(dead_code)]
+fn unused(_: Point3) {}
