@@ -128,6 +128,14 @@ struct Cavity {
     depth_m: f64,
 }
 
+/// A threaded hole (a feature with `depth_m` and no diameter): screws standing on it can be
+/// driven in by up to its depth.
+#[derive(Clone, Debug)]
+struct ThreadSite {
+    opening: Point3,
+    depth_m: f64,
+}
+
 #[derive(Clone, Debug)]
 struct Held {
     body: usize,
@@ -143,6 +151,7 @@ pub struct SimulatedCell {
     loaded_scene: Scene,
     bodies: Vec<Body>,
     cavities: Vec<Cavity>,
+    threads: Vec<ThreadSite>,
     q: Joints,
     width_m: f64,
     grip_force_n: f64,
@@ -190,6 +199,7 @@ impl SimulatedCell {
         let (loaded_scene, _) = Scene::from_world(world, &loaded_cfg, false)?;
         let mut bodies = Vec::new();
         let mut cavities = Vec::new();
+        let mut threads = Vec::new();
         for o in world.objects() {
             let attrs = world.attributes_of(&o.name);
             let number = |k: &str| match attrs.get(k) {
@@ -207,6 +217,12 @@ impl SimulatedCell {
                     modelled: true,
                 }),
                 None => {
+                    if let (None, Some(depth)) = (number("diameter_m"), number("depth_m")) {
+                        threads.push(ThreadSite {
+                            opening: o.world_from_object * Point3::origin(),
+                            depth_m: depth,
+                        });
+                    }
                     if let (Some(parent), Some(d), Some(depth)) =
                         (o.part_of.clone(), number("diameter_m"), number("depth_m"))
                     {
@@ -229,6 +245,7 @@ impl SimulatedCell {
             loaded_scene,
             bodies,
             cavities,
+            threads,
             q,
             width_m: 0.0,
             grip_force_n: 0.0,
@@ -667,28 +684,34 @@ impl SimulatedCell {
                 0.0,
             );
         };
-        // Drive until the head seats on the surface below (the thread's depth is in the part).
-        let seat_depth = self
-            .cavities
+        // A screw standing on a thread site moves between the site's surface (loose) and the
+        // site's depth (seated); driving past the seat raises the torque to the limit.
+        let here = self.bodies[si].world_from_object.translation.vector;
+        let Some(site) = self
+            .threads
             .iter()
-            .find(|c| {
-                (c.opening.coords.xy() - self.bodies[si].world_from_object.translation.vector.xy())
-                    .norm()
-                    < 0.003
-            })
-            .map_or(0.0, |c| c.depth_m);
+            .find(|t| (t.opening.coords.xy() - here.xy()).norm() < 0.003)
+        else {
+            return (
+                ActionState::Failed {
+                    reason: "the screw is not on a thread".into(),
+                },
+                0.0,
+            );
+        };
+        let (surface, seat) = (site.opening.z, site.opening.z - site.depth_m);
         let b = &mut self.bodies[si];
-        let driven = b.world_from_object.translation.vector.z;
-        let floor = driven - seat_depth.max(0.0);
-        let advance = (turns * self.cfg.screw_pitch_m).min(driven - floor);
-        b.world_from_object.translation.vector.z -= advance;
-        self.time_s += turns.min(advance / self.cfg.screw_pitch_m) * 0.5;
-        let seated = b.world_from_object.translation.vector.z <= floor + 1e-9 && seat_depth > 0.0;
-        if seated {
+        let z = b.world_from_object.translation.vector.z;
+        let new_z = (z - turns * self.cfg.screw_pitch_m).clamp(seat, surface);
+        b.world_from_object.translation.vector.z = new_z;
+        let turned = ((z - new_z) / self.cfg.screw_pitch_m).abs();
+        self.time_s += turned * 0.25;
+        let name = b.name.clone();
+        if turns > 0.0 && new_z <= seat + 1e-9 {
             (
                 ActionState::StoppedOnContact {
                     force_n: 0.0,
-                    with: Some(b.name.clone()),
+                    with: Some(name),
                 },
                 max_torque_nm,
             )

@@ -566,6 +566,18 @@ impl World {
     /// Resolves a typed position of an object to the tool pose it stands for, `world_from_tool`
     /// (the gripper pointing down, yawed as the position says).
     pub fn resolve(&self, object: &str, position: &str) -> Result<Iso3, WorldError> {
+        self.resolve_with(object, position, |_| None)
+    }
+
+    /// Like [`World::resolve`], with object poses that may differ from the file's: `pose_of`
+    /// returns an object's current `world_from_object` where the S&P level has tracked it
+    /// (objects that handling has moved), `None` for the modelled one.
+    pub fn resolve_with(
+        &self,
+        object: &str,
+        position: &str,
+        pose_of: impl Fn(&str) -> Option<Iso3>,
+    ) -> Result<Iso3, WorldError> {
         let not_found = |reason: String| WorldError::one(&self.file, "", reason);
         let o = self
             .object(object)
@@ -578,8 +590,9 @@ impl World {
                 known.join(", ")
             ))
         })?;
+        let pose = |name: &str, modelled: Iso3| pose_of(name).unwrap_or(modelled);
         let anchor = match &spec.kind {
-            PositionKind::Object => o.world_from_object,
+            PositionKind::Object => pose(object, o.world_from_object),
             PositionKind::World => Iso3::identity(),
             PositionKind::Relative { object } => self
                 .object(object)

@@ -1,0 +1,772 @@
+//! The planning–acting–perception cycle: per operation, rules select the next action type, rules
+//! compute its parameters, the action level executes it, rules classify the outcome from the
+//! sensor batch and update the model; repeat until the operator's goal holds.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use wismo_cell::{
+    Action, ActionLevel, ActionState, ForceGuard, SensorBatch, SensorFunction, Target,
+};
+use wismo_knowledge::{Effect, Engine, Explanation, RuleBase, RuleKind, Value, WhyNot};
+use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
+
+use crate::frames::{engine_value, frames_from_world};
+use crate::operators::{Goal, Operator, Role, Want, check_operation};
+
+/// Limits that end a runaway cycle with an error instead of looping.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Caps {
+    /// Rule firings allowed in one phase (classification, parameters) of one step.
+    pub firings_per_phase: usize,
+    /// Elementary actions allowed for one operation.
+    pub actions_per_operation: usize,
+}
+
+impl Default for Caps {
+    fn default() -> Self {
+        Caps {
+            firings_per_phase: 500,
+            actions_per_operation: 60,
+        }
+    }
+}
+
+/// Where a session stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// Executing (or ready to execute) the current operation.
+    Running,
+    /// Stopped by the operator between actions; `step` or `run` continues.
+    Paused,
+    /// No action rule applies: the operator must teach the next action.
+    NeedsInstruction(Question),
+    /// Every operation's goal holds.
+    Completed,
+    /// Something no rule handles went wrong.
+    Failed {
+        /// Index of the operation.
+        operation: usize,
+        /// What went wrong.
+        reason: String,
+    },
+    /// Stopped for good by the operator.
+    Aborted {
+        /// Index of the operation it stopped in.
+        operation: usize,
+    },
+}
+
+impl Status {
+    /// The state's name on the wire.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Status::Running => "running",
+            Status::Paused => "paused",
+            Status::NeedsInstruction(_) => "needs_instruction",
+            Status::Completed => "completed",
+            Status::Failed { .. } => "failed",
+            Status::Aborted { .. } => "aborted",
+        }
+    }
+
+    /// Whether the session can still make progress.
+    pub fn is_final(&self) -> bool {
+        matches!(
+            self,
+            Status::Completed | Status::Failed { .. } | Status::Aborted { .. }
+        )
+    }
+}
+
+/// What the operator is asked when no action rule applies.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Question {
+    /// Index of the operation.
+    pub operation: usize,
+    /// The operation.
+    pub op: Operation,
+    /// The symbolic state, `subject.attribute = value`, sorted.
+    pub state: Vec<(String, String)>,
+    /// Why no action rule applied: the rules that got furthest, with the condition that failed.
+    pub why: Vec<String>,
+}
+
+/// Something that happened, for the log, the WebSocket and the recording.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Event {
+    /// An operation began.
+    OperationStarted {
+        /// Its index.
+        index: usize,
+        /// The operation.
+        op: Operation,
+    },
+    /// A rule fired.
+    RuleFired(Explanation),
+    /// The action that the rules selected, with its parameters, about to be executed.
+    ActionSelected {
+        /// The action.
+        action: Action,
+        /// The rule that selected it.
+        rule: String,
+    },
+    /// The action level executed the action.
+    ActionExecuted {
+        /// The sensor batch.
+        batch: Box<SensorBatch>,
+    },
+    /// A symbolic state change made by a rule.
+    StateChanged {
+        /// Subject.
+        subject: String,
+        /// Attribute.
+        attribute: String,
+        /// New value.
+        value: String,
+    },
+    /// The operation's goal holds.
+    GoalReached {
+        /// Its index.
+        index: usize,
+    },
+    /// The session's status changed.
+    Status(Status),
+}
+
+/// Errors setting up a session.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// The world's classes could not become frames.
+    #[error("world model: {0}")]
+    Frames(#[from] wismo_knowledge::FrameError),
+    /// An operation does not fit the world (index, reason).
+    #[error("operation {}: {reason}", index + 1)]
+    Operation {
+        /// Index of the operation.
+        index: usize,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// One planning–acting–perception session over an operation plan.
+pub struct Session<A: ActionLevel> {
+    world: Arc<World>,
+    engine: Engine,
+    cell: A,
+    plan: Vec<Operation>,
+    operators: Vec<&'static Operator>,
+    index: usize,
+    started: bool,
+    actions_in_operation: usize,
+    status: Status,
+    events: Vec<Event>,
+    caps: Caps,
+    /// Objects that handling has moved: their current pose in the S&P model (dynamic facts).
+    poses: BTreeMap<String, Iso3>,
+    /// The held object and its pose in the tool frame, from the grip.
+    held: Option<(String, Iso3)>,
+}
+
+impl<A: ActionLevel> Session<A> {
+    /// A session executing `plan` in `world` with `rules` on the action level `cell`. Every
+    /// operation is checked against the world first; nothing runs if one does not fit.
+    pub fn new(
+        world: Arc<World>,
+        rules: &RuleBase,
+        cell: A,
+        plan: Vec<Operation>,
+        caps: Caps,
+    ) -> Result<Self, SessionError> {
+        let mut operators = Vec::with_capacity(plan.len());
+        for (index, op) in plan.iter().enumerate() {
+            let operator =
+                check_operation(&world, &op.operator, &op.gripped, &op.target).map_err(|e| {
+                    SessionError::Operation {
+                        index,
+                        reason: e.to_string(),
+                    }
+                })?;
+            operators.push(operator);
+        }
+        let frames = frames_from_world(&world)?;
+        let mut engine = Engine::new(rules, &frames);
+        for (subject, attrs) in world.initial_state() {
+            for (attribute, value) in attrs {
+                let v = engine_value(&mut engine, value);
+                engine.set_state(subject, attribute, v);
+            }
+        }
+        Ok(Session {
+            world,
+            engine,
+            cell,
+            plan,
+            operators,
+            index: 0,
+            started: false,
+            actions_in_operation: 0,
+            status: Status::Running,
+            events: Vec::new(),
+            caps,
+            poses: BTreeMap::new(),
+            held: None,
+        })
+    }
+
+    /// The status.
+    pub fn status(&self) -> &Status {
+        &self.status
+    }
+
+    /// Every event so far, oldest first.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+
+    /// Index of the current operation (equal to the plan's length when done).
+    pub fn operation_index(&self) -> usize {
+        self.index
+    }
+
+    /// The plan.
+    pub fn plan(&self) -> &[Operation] {
+        &self.plan
+    }
+
+    /// The action level.
+    pub fn cell(&self) -> &A {
+        &self.cell
+    }
+
+    /// The action level, mutably (fault injection in tests and demos).
+    pub fn cell_mut(&mut self) -> &mut A {
+        &mut self.cell
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The engine (for explanations).
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    /// The symbolic state as sorted `subject.attribute = value` pairs.
+    pub fn state(&self) -> Vec<(String, String)> {
+        let mut out: Vec<(String, String)> = self
+            .engine
+            .facts()
+            .filter_map(|f| {
+                let text = self.engine.fact_text(f);
+                let inner = text.strip_prefix("state(")?.strip_suffix(')')?;
+                let mut object = None;
+                let mut attribute = None;
+                let mut value = None;
+                for part in split_top(inner) {
+                    let (k, v) = part.split_once(':')?;
+                    match k.trim() {
+                        "object" => object = Some(v.trim().to_owned()),
+                        "attribute" => attribute = Some(v.trim().to_owned()),
+                        "value" => value = Some(v.trim().to_owned()),
+                        _ => {}
+                    }
+                }
+                Some((format!("{}.{}", object?, attribute?), value?))
+            })
+            .filter(|(k, _)| !k.starts_with("action."))
+            .collect();
+        out.sort();
+        out
+    }
+
+    /// Pauses between actions.
+    pub fn pause(&mut self) {
+        if self.status == Status::Running {
+            self.set_status(Status::Paused);
+        }
+    }
+
+    /// Aborts; the session says where it stopped.
+    pub fn abort(&mut self) {
+        if !self.status.is_final() {
+            self.set_status(Status::Aborted {
+                operation: self.index,
+            });
+        }
+    }
+
+    /// Resumes a paused session.
+    pub fn resume(&mut self) {
+        if self.status == Status::Paused {
+            self.set_status(Status::Running);
+        }
+    }
+
+    fn set_status(&mut self, status: Status) {
+        self.status = status.clone();
+        self.events.push(Event::Status(status));
+    }
+
+    /// Runs until the plan completes, fails, needs instruction, is paused or aborted.
+    pub fn run(&mut self) -> &Status {
+        if self.status == Status::Paused {
+            self.resume();
+        }
+        while self.status == Status::Running {
+            self.step_action();
+        }
+        &self.status
+    }
+
+    /// Executes one elementary action (or finishes an operation whose goal holds).
+    pub fn step(&mut self) -> &Status {
+        if self.status == Status::Paused {
+            self.status = Status::Running;
+        }
+        if self.status == Status::Running {
+            self.step_action();
+            if self.status == Status::Running {
+                self.set_status(Status::Paused);
+            }
+        }
+        &self.status
+    }
+
+    fn fail(&mut self, reason: String) {
+        self.set_status(Status::Failed {
+            operation: self.index,
+            reason,
+        });
+    }
+
+    fn step_action(&mut self) {
+        if self.index >= self.plan.len() {
+            self.set_status(Status::Completed);
+            return;
+        }
+        let op = self.plan[self.index].clone();
+        if !self.started {
+            self.started = true;
+            self.actions_in_operation = 0;
+            self.engine
+                .set_operation(&op.operator, &op.gripped, &op.target);
+            self.events.push(Event::OperationStarted {
+                index: self.index,
+                op: op.clone(),
+            });
+        }
+        if self.goal_holds() {
+            self.events.push(Event::GoalReached { index: self.index });
+            self.index += 1;
+            self.started = false;
+            if self.index >= self.plan.len() {
+                self.set_status(Status::Completed);
+            }
+            return;
+        }
+        if self.actions_in_operation >= self.caps.actions_per_operation {
+            let reason = format!(
+                "operation {} ({}, {}, {}) took {} actions without reaching its goal: the rules loop",
+                self.index + 1,
+                op.operator,
+                op.gripped,
+                op.target,
+                self.actions_in_operation
+            );
+            self.fail(reason);
+            return;
+        }
+
+        // 1. Select the action type.
+        let none = self.engine.sym("none");
+        self.engine.set_state("action", "type", none);
+        let selected = match self.fire_phase(&[RuleKind::Action], true) {
+            Ok(s) => s,
+            Err(reason) => return self.fail(reason),
+        };
+        let Some((action_type, rule)) = selected.action else {
+            let question = self.question();
+            self.set_status(Status::NeedsInstruction(question));
+            return;
+        };
+        let t = self.engine.sym(&action_type);
+        self.engine.set_state("action", "type", t);
+
+        // 2. Compute its parameters.
+        let params = match self.fire_phase(&[RuleKind::Parameter], false) {
+            Ok(p) => p.params,
+            Err(reason) => return self.fail(reason),
+        };
+        let action = match self.build_action(&action_type, &params) {
+            Ok(a) => a,
+            Err(reason) => {
+                return self.fail(format!("rule `{rule}` selected `{action_type}`: {reason}"));
+            }
+        };
+        if let Some(target) = params
+            .iter()
+            .find(|(n, _)| n == "target")
+            .map(|(_, v)| v.clone())
+        {
+            self.engine.set_state("action", "target", target);
+        } else {
+            let none = self.engine.sym("none");
+            self.engine.set_state("action", "target", none);
+        }
+        self.events.push(Event::ActionSelected {
+            action: action.clone(),
+            rule,
+        });
+
+        // 3. Act.
+        let batch = self.cell.execute(&action);
+        self.actions_in_operation += 1;
+        self.track_poses(&batch);
+        self.sense(&batch);
+        self.events.push(Event::ActionExecuted {
+            batch: Box::new(batch),
+        });
+
+        // 4. Classify and update.
+        if let Err(reason) = self.fire_phase(&[RuleKind::Classify, RuleKind::Update], false) {
+            self.fail(reason);
+        }
+    }
+
+    /// Keeps the geometric model of moved objects: a grip fixes the object in the tool frame, a
+    /// release leaves it where the tool put it.
+    fn track_poses(&mut self, b: &SensorBatch) {
+        match (&self.held, &b.holding) {
+            (None, Some(name)) => {
+                let modelled = self.pose_of(name);
+                self.held = Some((name.clone(), b.world_from_tool.inverse() * modelled));
+            }
+            (Some((name, tool_from_object)), None) => {
+                let pose = b.world_from_tool * tool_from_object;
+                // Objects stand upright: keep the yaw only.
+                let yaw = pose.rotation.euler_angles().2;
+                let upright = Iso3::from_parts(pose.translation, wismo_robot::math::rot_z(yaw));
+                self.poses.insert(name.clone(), upright);
+                self.held = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// The model's current pose of an object.
+    fn pose_of(&self, name: &str) -> Iso3 {
+        self.poses
+            .get(name)
+            .copied()
+            .or_else(|| self.world.object(name).map(|o| o.world_from_object))
+            .unwrap_or_else(Iso3::identity)
+    }
+
+    /// Puts the sensor batch into working memory as `sensor` facts.
+    fn sense(&mut self, b: &SensorBatch) {
+        let sym = |e: &mut Engine, s: &str| e.sym(s);
+        let yes_no = |e: &mut Engine, b: bool| e.sym(if b { "yes" } else { "no" });
+        let readings = vec![
+            ("action_state", sym(&mut self.engine, b.state.name())),
+            ("force_n", Value::Float(b.force_n.norm())),
+            ("force_z_n", Value::Float(b.force_n.z)),
+            ("torque_z_nm", Value::Float(b.torque_nm.z)),
+            ("gripper_width_m", Value::Float(b.gripper_width_m)),
+            ("grip_force_n", Value::Float(b.grip_force_n)),
+            ("object_present", yes_no(&mut self.engine, b.object_present)),
+            ("slip", yes_no(&mut self.engine, b.slip)),
+            (
+                "contact_with",
+                match &b.state {
+                    ActionState::StoppedOnContact { with: Some(w), .. } => sym(&mut self.engine, w),
+                    _ => sym(&mut self.engine, "none"),
+                },
+            ),
+        ];
+        let readings: Vec<(&str, Value)> = readings.into_iter().collect();
+        self.engine.set_sensors(&readings);
+        let state = self.engine.sym(b.state.name());
+        self.engine.set_state("action", "state", state);
+    }
+
+    /// Fires rules of the given kinds until none is left (or, with `first_action`, until the
+    /// first `action` effect), performing state updates and collecting parameters.
+    fn fire_phase(
+        &mut self,
+        kinds: &[RuleKind],
+        first_action: bool,
+    ) -> Result<PhaseResult, String> {
+        let mut out = PhaseResult::default();
+        let mut fired_rules: Vec<String> = Vec::new();
+        loop {
+            if fired_rules.len() >= self.caps.firings_per_phase {
+                let mut names = fired_rules.clone();
+                names.sort();
+                names.dedup();
+                return Err(format!(
+                    "rule firing cap of {} reached in one phase; rules involved: {}",
+                    self.caps.firings_per_phase,
+                    names.join(", ")
+                ));
+            }
+            let firing = match self.engine.fire_next_of(kinds) {
+                Ok(Some(f)) => f,
+                Ok(None) => break,
+                Err(e) => return Err(e.to_string()),
+            };
+            let explanation = self.engine.explain(&firing);
+            let rule = explanation.rule.clone();
+            fired_rules.push(rule.clone());
+            self.events.push(Event::RuleFired(explanation));
+            let mut selected = false;
+            for effect in &firing.effects {
+                match effect {
+                    Effect::Action { action } => {
+                        if out.action.is_none() {
+                            out.action = Some((
+                                self.engine.symbols().name(*action).to_owned(),
+                                rule.clone(),
+                            ));
+                            selected = true;
+                        }
+                    }
+                    Effect::Param { name, value } => {
+                        let name = self.engine.symbols().name(*name).to_owned();
+                        // Higher-priority rules fire first; their parameters win.
+                        if !out.params.iter().any(|(n, _)| *n == name) {
+                            out.params.push((name, value.clone()));
+                        }
+                    }
+                    Effect::Set {
+                        object,
+                        attribute,
+                        value,
+                    } => {
+                        let subject = text(&self.engine, object);
+                        let attribute_name = self.engine.symbols().name(*attribute).to_owned();
+                        let value_text = text(&self.engine, value);
+                        self.engine.apply(effect).map_err(|e| e.to_string())?;
+                        self.events.push(Event::StateChanged {
+                            subject,
+                            attribute: attribute_name,
+                            value: value_text,
+                        });
+                    }
+                    Effect::Halt => {}
+                    _ => {
+                        self.engine.apply(effect).map_err(|e| e.to_string())?;
+                    }
+                }
+            }
+            if first_action && selected {
+                break;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Turns the selected action type and its parameters into an elementary action.
+    fn build_action(
+        &self,
+        action_type: &str,
+        params: &[(String, Value)],
+    ) -> Result<Action, String> {
+        let get = |n: &str| params.iter().find(|(k, _)| k == n).map(|(_, v)| v);
+        let number = |n: &str| -> Result<Option<f64>, String> {
+            match get(n) {
+                None => Ok(None),
+                Some(v) => v
+                    .as_f64()
+                    .map(Some)
+                    .ok_or_else(|| format!("parameter `{n}` must be a number")),
+            }
+        };
+        let target = || -> Result<Target, String> {
+            let v = get("target").ok_or("no `target` parameter")?;
+            let mut t = self.resolve_target(v)?;
+            if let Some(tool) = get("tool") {
+                t = self.apply_tool_correction(t, tool)?;
+            }
+            Ok(t)
+        };
+        Ok(match action_type {
+            "gross_motion" => Action::GrossMotion { target: target()? },
+            "fine_motion" => Action::FineMotion {
+                target: target()?,
+                guard: number("force_limit_n")?.map(|max_force_n| ForceGuard { max_force_n }),
+            },
+            "open_gripper" => Action::OpenGripper,
+            "close_gripper" => Action::CloseGripper,
+            "grip" => Action::Grip {
+                force_n: number("force_n")?.ok_or("no `force_n` parameter")?,
+            },
+            "screw" => Action::Screw {
+                turns: number("turns")?.ok_or("no `turns` parameter")?,
+                max_torque_nm: number("max_torque_nm")?.ok_or("no `max_torque_nm` parameter")?,
+            },
+            "sense_force" => Action::Sense(SensorFunction::ForceTorque),
+            "sense_presence" => Action::Sense(SensorFunction::Presence),
+            other => return Err(format!("unknown action type `{other}`")),
+        })
+    }
+
+    /// Shifts a target for the tool point so that a held tool's working point (its tool
+    /// correction, e.g. `tip(?g)`) reaches it instead.
+    fn apply_tool_correction(&self, mut t: Target, tool: &Value) -> Result<Target, String> {
+        let Value::Pos(p) = tool else {
+            return Err(format!(
+                "`tool` must be a tool correction such as tip(?g), found {}",
+                text(&self.engine, tool)
+            ));
+        };
+        let object = self.engine.symbols().name(p.object).to_owned();
+        let kind = self.engine.symbols().name(p.kind).to_owned();
+        let spec = self
+            .world
+            .positions_of(&object)
+            .get(&kind)
+            .cloned()
+            .ok_or_else(|| format!("`{object}` has no `{kind}`"))?;
+        if spec.kind != wismo_robot::PositionKind::ToolCorrection {
+            return Err(format!("`{object}.{kind}` is not a tool correction"));
+        }
+        let object_in_world = self.pose_of(&object).rotation;
+        let shift = object_in_world * spec.offset_m;
+        t.world_from_tool.translation.vector -= shift;
+        t.name = format!("{} with {}", t.name, text(&self.engine, tool));
+        Ok(t)
+    }
+
+    /// A symbolic position `kind(object) + offset` resolved through the world model; the offset
+    /// is in the object's frame.
+    fn resolve_target(&self, v: &Value) -> Result<Target, String> {
+        let Value::Pos(p) = v else {
+            return Err(format!(
+                "`target` must be a position such as pre(?g), found {}",
+                text(&self.engine, v)
+            ));
+        };
+        let object = self.engine.symbols().name(p.object).to_owned();
+        let kind = self.engine.symbols().name(p.kind).to_owned();
+        let pose = self
+            .world
+            .resolve_with(&object, &kind, |name| self.poses.get(name).copied())
+            .map_err(|e| e.to_string())?;
+        let object_yaw = self.pose_of(&object).rotation.euler_angles().2;
+        let offset = wismo_robot::math::rot_z(object_yaw) * Vec3::from(p.offset_m);
+        let point = Point3::from(pose.translation.vector + offset);
+        Ok(Target {
+            name: text(&self.engine, v),
+            world_from_tool: Iso3::from_parts(point.coords.into(), pose.rotation),
+        })
+    }
+
+    /// Whether the current operation's goal holds in the symbolic state.
+    fn goal_holds(&self) -> bool {
+        let op = &self.plan[self.index];
+        self.operators[self.index]
+            .goal
+            .iter()
+            .all(|g| self.goal_condition_holds(op, g))
+    }
+
+    fn goal_condition_holds(&self, op: &Operation, g: &Goal) -> bool {
+        let name_of = |r: Role| -> &str {
+            match r {
+                Role::Gripped => &op.gripped,
+                Role::Target => &op.target,
+                Role::Subject(s) => s,
+            }
+        };
+        let Some(value) = self.engine.state(name_of(g.subject), g.attribute) else {
+            return false;
+        };
+        let symbols = self.engine.symbols();
+        match (g.value, value) {
+            (Want::Symbol(s), Value::Sym(v)) => symbols.name(*v) == s,
+            (Want::Object(r), Value::Sym(v)) => symbols.name(*v) == name_of(r),
+            (Want::Position(kind, r), Value::Pos(p)) => {
+                symbols.name(p.kind) == kind
+                    && symbols.name(p.object) == name_of(r)
+                    && p.offset_m == [0.0; 3]
+            }
+            _ => false,
+        }
+    }
+
+    /// The question for the operator: the operation, the state, and why no action rule applied.
+    fn question(&self) -> Question {
+        let mut why: Vec<(usize, String)> = Vec::new();
+        for name in self.engine.rule_names_of(RuleKind::Action) {
+            match self.engine.why_not(&name) {
+                Ok(WhyNot::Failed {
+                    condition,
+                    condition_text,
+                    ..
+                }) => {
+                    why.push((
+                        condition,
+                        format!(
+                            "`{name}`: condition {} failed: {condition_text}",
+                            condition + 1
+                        ),
+                    ));
+                }
+                Ok(WhyNot::AlreadyFired { .. }) => {
+                    why.push((
+                        usize::MAX,
+                        format!("`{name}`: already fired on the same facts (refraction)"),
+                    ));
+                }
+                Ok(WhyNot::OnAgenda { .. }) | Err(_) => {}
+            }
+        }
+        // The rules that got furthest first; ties by name for determinism.
+        why.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut why: Vec<String> = why.into_iter().take(5).map(|(_, w)| w).collect();
+        if why.is_empty() {
+            why.push("the rule base has no action rules".into());
+        }
+        Question {
+            operation: self.index,
+            op: self.plan[self.index].clone(),
+            state: self.state(),
+            why,
+        }
+    }
+}
+
+#[derive(Default)]
+struct PhaseResult {
+    action: Option<(String, String)>,
+    params: Vec<(String, Value)>,
+}
+
+/// A value as rules print it.
+fn text(engine: &Engine, v: &Value) -> String {
+    v.display(engine.symbols()).to_string()
+}
+
+/// Splits `a: x, b: f(y, z)` at top-level commas.
+fn split_top(s: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let mut depth = 0i32;
+    let mut start = 0;
+    for (i, c) in s.char_indices() {
+        match c {
+            '(' => depth += 1,
+            ')' => depth -= 1,
+            ',' if depth == 0 => {
+                out.push(&s[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    out.push(&s[start..]);
+    out
+}

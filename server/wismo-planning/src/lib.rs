@@ -1,0 +1,34 @@
+//! The strategy & planning level: operators and their goals, the planning-acting-perception cycle, instruction mode and the recorder.
+//!
+//! # Concepts
+//!
+//! - **Operation** (`put, probe_1, freezer`) and **operation plan**: parsed from the paper's text
+//!   form ([`parse_plan_text`]) or given as values, and checked against the world before anything
+//!   runs ([`check_plan`]): operator known, objects known, their classes fitting the operator.
+//! - **Operators** ([`OPERATORS`]): each states declaratively the classes of its objects and the
+//!   symbolic goal that holds when it is done (`put ?g ?t`: `?g.location == ?t`,
+//!   `gripper.holding == none`, `robot.at == pre(?t)`).
+//! - **The cycle** ([`Session`]): per elementary action, rules of kind `action` select the action
+//!   type, rules of kind `parameter` compute its parameters (positions relative to objects such
+//!   as `pre(?g)`, resolved through the world model), the action level executes it, the sensor
+//!   batch becomes `sensor` facts, and rules of kind `classify` and `update` change the symbolic
+//!   state. When no action rule applies the session asks ([`Status::NeedsInstruction`]) with the
+//!   operation, the state and why each rule failed.
+//!
+//! # Invariants
+//!
+//! - API boundary: the cycle talks to the action level through [`wismo_cell::ActionLevel`] only.
+//! - Deterministic: the same world, plan and rules give the same actions and events.
+//! - Runaway rules end at a cap ([`Caps`]) with an error naming the rules involved.
+
+mod cycle;
+mod frames;
+mod operators;
+mod plan;
+
+pub use cycle::{Caps, Event, Question, Session, SessionError, Status};
+pub use frames::{attr_value, frames_from_world};
+pub use operators::{
+    Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,
+};
+pub use plan::{PlanLineError, check_plan, parse_plan_text};

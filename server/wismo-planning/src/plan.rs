@@ -1,0 +1,89 @@
+//! Operation plans: the paper's text form (`put, probe_1, freezer`, one per line) and checking a
+//! plan against a world before anything is executed.
+
+use wismo_robot::{Operation, World};
+
+use crate::operators::{OperationError, check_operation};
+
+/// A problem with one line of a plan.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: {reason}")]
+pub struct PlanLineError {
+    /// 1-based line (or operation index + 1 for plans not given as text).
+    pub line: usize,
+    /// The line's text, as given.
+    pub text: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+/// Parses the text form: one `operator, gripped, target` per line; blank lines and lines
+/// starting with `#` are skipped. Every bad line is reported, not just the first.
+pub fn parse_plan_text(text: &str) -> Result<Vec<(usize, Operation)>, Vec<PlanLineError>> {
+    let mut ops = Vec::new();
+    let mut errors = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let parts: Vec<&str> = line.split(',').map(str::trim).collect();
+        let valid = |s: &str| {
+            !s.is_empty()
+                && s.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        };
+        if parts.len() != 3 || !parts.iter().all(|p| valid(p)) {
+            errors.push(PlanLineError {
+                line: i + 1,
+                text: raw.to_owned(),
+                reason: format!(
+                    "expected `operator, gripped, target` (three names separated by commas), found `{line}`"
+                ),
+            });
+            continue;
+        }
+        ops.push((
+            i + 1,
+            Operation {
+                operator: parts[0].into(),
+                gripped: parts[1].into(),
+                target: parts[2].into(),
+            },
+        ));
+    }
+    if errors.is_empty() {
+        Ok(ops)
+    } else {
+        Err(errors)
+    }
+}
+
+/// Checks every operation of a plan against the world; `lines` are the source lines (or
+/// indices + 1). Returns every problem.
+pub fn check_plan(world: &World, ops: &[(usize, Operation)]) -> Result<(), Vec<PlanLineError>> {
+    let errors: Vec<PlanLineError> = ops
+        .iter()
+        .filter_map(|(line, op)| {
+            check_operation(world, &op.operator, &op.gripped, &op.target)
+                .err()
+                .map(|e: OperationError| PlanLineError {
+                    line: *line,
+                    text: format!("{}, {}, {}", op.operator, op.gripped, op.target),
+                    reason: e.to_string(),
+                })
+        })
+        .collect();
+    if ops.is_empty() {
+        return Err(vec![PlanLineError {
+            line: 0,
+            text: String::new(),
+            reason: "the plan has no operations".into(),
+        }]);
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors)
+    }
+}
