@@ -30,6 +30,8 @@ struct Query {
     start: CCell,
     goal: CCell,
     minpot_s: f64,
+    refined_s: f64,
+    refined_m: f64,
     optimal_s: f64,
     minpot_m: f64,
     optimal_m: f64,
@@ -108,15 +110,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let wa = scene.robot().wrist_for_tool(&ta);
             let wb = scene.robot().wrist_for_tool(&tb);
             let (Some(s), Some(g)) = (scene.cell_of(&wa), scene.cell_of(&wb)) else { continue };
-            let (m, o) = match (planner.minpot(scene.map(), s, g), planner.optimal(scene.map(), s, g)) {
-                (Ok(m), Ok(o)) => (m, o),
-                (m, o) => {
+            let (m, o, rf) = match (planner.minpot(scene.map(), s, g), planner.optimal(scene.map(), s, g), planner.minpot_refined(scene.map(), s, g)) {
+                (Ok(m), Ok(o), Ok(rf)) => (m, o, rf),
+                (m, o, _) => {
                     eprintln!("{world_name} {a} → {b}: MINPOT {:?} / optimal {:?}", m.err(), o.err());
                     continue;
                 }
             };
             let minpot_s = time_n(300, || {
                 let _ = planner.minpot(scene.map(), s, g);
+            });
+            let refined_s = time_n(300, || {
+                let _ = planner.minpot_refined(scene.map(), s, g);
             });
             let optimal_s = time_n(40, || {
                 let _ = planner.optimal(scene.map(), s, g);
@@ -130,6 +135,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 start: s,
                 goal: g,
                 minpot_s,
+                refined_s,
+                refined_m: rf.length_m,
                 optimal_s,
                 minpot_m: m.length_m,
                 optimal_m: o.length_m,
@@ -161,7 +168,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "≤ 0.5 ms".into(),
         format!("{:.3} ms", minpot_med * 1e3),
     ));
-    rows.push(("MINPOT path length / grid optimum (A*), worst query".into(), "≤ 1.15".into(), format!("{worst_ratio:.3}")));
+    let med_ratio = median(queries.iter().map(|q| q.minpot_m / q.optimal_m).collect());
+    rows.push(("MINPOT path length / grid optimum (A*), median / worst query".into(), "≤ 1.15".into(), format!("{med_ratio:.3} / {worst_ratio:.3}")));
+    let refined_med = median(queries.iter().map(|q| q.refined_s).collect());
+    let refined_worst = queries.iter().map(|q| q.refined_m / q.optimal_m).fold(0.0, f64::max);
+    rows.push(("MINPOT refined (field continued until no later φ-expansion can do better): plan time median / worst length ratio".into(), "≤ 0.5 ms / ≤ 1.15".into(), format!("{:.3} ms / {refined_worst:.3}", refined_med * 1e3)));
+    let optimal_med = median(queries.iter().map(|q| q.optimal_s).collect());
+    rows.push(("reference A* (optimal on the grid), plan time median".into(), "—".into(), format!("{:.3} ms", optimal_med * 1e3)));
 
     // OMPL on the space-lab grid and queries.
     let ompl = match export {
@@ -178,8 +191,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| paper: global path planning | — | 15–100 ms |");
     println!("| paper: table size naive / with symmetry | — | ≈100 MB / ×180 smaller |");
     println!("\n## Per query\n");
-    println!("| world | query | MINPOT ms | A* ms | MINPOT m (cells) | A* m (cells) | ratio | MINPOT m (smoothed) | A* m (smoothed) | OMPL RRT-Connect ms (median, first path) | OMPL m (first path) | OMPL time / MINPOT time |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| world | query | MINPOT ms | refined ms | A* ms | MINPOT m | refined m | A* m | MINPOT / A* | refined / A* | MINPOT m smoothed | A* m smoothed | OMPL RRT-Connect ms (median, first path) | OMPL m (first path) | OMPL / MINPOT time | OMPL / A* length |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let ompl_res = ompl.as_ref().ok();
     for (i, q) in queries.iter().enumerate() {
         let o = ompl_res.and_then(|v: &serde_json::Value| v.get("queries")).and_then(|v| v.get(i));
@@ -188,11 +201,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             None => (f64::NAN, f64::NAN),
         };
         let ratio = if ot.is_nan() { "—".to_string() } else { format!("{:.0}×", ot / q.minpot_s) };
+        let lratio = if ol.is_nan() { "—".to_string() } else { format!("{:.2}", ol / q.optimal_m) };
         let fmt = |v: f64, scale: f64, prec: usize| if v.is_nan() { "—".to_string() } else { format!("{:.*}", prec, v * scale) };
         println!(
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} |",
-            q.world, q.name, q.minpot_s * 1e3, q.optimal_s * 1e3, q.minpot_m, q.optimal_m, q.minpot_m / q.optimal_m, q.minpot_smooth_m, q.optimal_smooth_m,
-            fmt(ot, 1e3, 2), fmt(ol, 1.0, 3), ratio
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
+            q.world, q.name, q.minpot_s * 1e3, q.refined_s * 1e3, q.optimal_s * 1e3, q.minpot_m, q.refined_m, q.optimal_m, q.minpot_m / q.optimal_m, q.refined_m / q.optimal_m, q.minpot_smooth_m, q.optimal_smooth_m,
+            fmt(ot, 1e3, 2), fmt(ol, 1.0, 3), ratio, lratio
         );
     }
     match &ompl {

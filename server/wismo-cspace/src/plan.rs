@@ -95,6 +95,8 @@ pub struct CellPath {
 pub enum PlannerKind {
     /// The paper's MINPOT.
     Minpot,
+    /// MINPOT with the field continued until no later φ-expansion can do better.
+    MinpotRefined,
     /// A* with workspace distance as cost: optimal on the grid.
     Optimal,
 }
@@ -161,8 +163,19 @@ impl Planner {
     pub fn plan(&mut self, kind: PlannerKind, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
         match kind {
             PlannerKind::Minpot => self.minpot(view, start, goal),
+            PlannerKind::MinpotRefined => self.minpot_refined(view, start, goal),
             PlannerKind::Optimal => self.optimal(view, start, goal),
         }
+    }
+
+    /// MINPOT refined: as [`Planner::minpot`], but once a φ-expansion reaches the start sector the
+    /// field keeps growing in the current sector until no later expansion could reach the start
+    /// with a lower value (its value plus the Manhattan distance to the start in the start sector is
+    /// a lower bound), and the start-sector field grows from every arrival, cheapest first. The
+    /// path is then the shortest among those the paper's field structure allows (one φ sweep per
+    /// sector stage), at a somewhat higher cost.
+    pub fn minpot_refined(&mut self, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+        self.minpot_impl(view, start, goal, true)
     }
 
     /// The paper's MINPOT.
@@ -178,6 +191,10 @@ impl Planner {
     ///    again), and so on towards the start. Both directions around J1 are tried, the shorter first.
     /// 5. The path descends the field from the start (steepest neighbour, fixed tie order).
     pub fn minpot(&mut self, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+        self.minpot_impl(view, start, goal, false)
+    }
+
+    fn minpot_impl(&mut self, view: &impl GridView, start: CCell, goal: CCell, refine: bool) -> Result<CellPath, PlanError> {
         check_ends(view, start, goal)?;
         let spec = *view.spec();
         let n = i32::from(spec.n_phi);
@@ -186,7 +203,7 @@ impl Planner {
         let mut expanded_total = 0;
         for dir in dirs {
             let steps = if dir == 1 { fwd } else { (n - fwd) % n };
-            match self.minpot_dir(view, &spec, start, goal, dir, steps) {
+            match self.minpot_dir(view, &spec, start, goal, dir, steps, refine) {
                 Ok((expanded, sectors)) => {
                     let cells = self.descend(view, &spec, start)?;
                     let length_m = spec.path_length_m(&cells);
@@ -204,7 +221,8 @@ impl Planner {
     }
 
     /// One direction of MINPOT; Ok((labelled, sectors)) when the start got a value.
-    fn minpot_dir(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, goal: CCell, dir: i32, steps: i32) -> Result<(usize, Vec<u16>), usize> {
+    #[allow(clippy::too_many_arguments)]
+    fn minpot_dir(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, goal: CCell, dir: i32, steps: i32, refine: bool) -> Result<(usize, Vec<u16>), usize> {
         self.begin(spec.n_cells());
         let epoch = self.epoch;
         let mut labelled = 0usize;
@@ -218,7 +236,7 @@ impl Planner {
         let mut step_of_sector = 0i32;
         loop {
             done_sector[usize::from(spec.phi_add(goal.phi, dir * step_of_sector))] = true;
-            if self.sector_field(view, spec, start, dir, steps, step_of_sector, &seeds, &mut labelled) {
+            if self.sector_field(view, spec, start, dir, steps, step_of_sector, &seeds, &mut labelled, refine) {
                 return Ok((labelled, sectors));
             }
             if steps == 0 {
@@ -257,9 +275,11 @@ impl Planner {
     /// Grows the field in the sector `goal.phi + dir·at` from `seeds`, shooting φ expansions.
     /// Returns true once the start has a value.
     #[allow(clippy::too_many_arguments)]
-    fn sector_field(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, dir: i32, steps: i32, at: i32, seeds: &[u32], labelled: &mut usize) -> bool {
+    fn sector_field(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, dir: i32, steps: i32, at: i32, seeds: &[u32], labelled: &mut usize, refine: bool) -> bool {
         let epoch = self.epoch;
         self.queue.clear();
+        let mut arrivals: Vec<u32> = Vec::new();
+        let mut bound = f32::INFINITY;
         self.queue.extend(seeds.iter().copied());
         let start_i = spec.index(start) as u32;
         while let Some(i) = self.queue.pop_front() {
@@ -268,6 +288,15 @@ impl Planner {
             }
             let c = spec.cell(i as usize);
             let d = self.dist[i as usize];
+            if refine && d >= bound {
+                // No later expansion can beat the arrivals so far: grow the start sector from them.
+                // If the start is not in their part of the sector, carry on as plain MINPOT would.
+                if self.start_field_multi(view, spec, start_i, &arrivals, labelled) {
+                    return true;
+                }
+                bound = f32::INFINITY;
+                arrivals.clear();
+            }
             // Linear expansion along φ towards the start sector.
             let mut reached_start_sector = None;
             let ray_step = phi_step_m(spec, c.r);
@@ -284,10 +313,15 @@ impl Planner {
                     reached_start_sector = Some(j as u32);
                 }
             }
-            if let Some(j) = reached_start_sector
-                && self.start_field(view, spec, start_i, j, labelled)
-            {
-                return true;
+            if let Some(j) = reached_start_sector {
+                if refine {
+                    let a = spec.cell(j as usize);
+                    let lb = f32::from(a.r.abs_diff(start.r)) * spec.dr_m as f32 + f32::from(a.z.abs_diff(start.z)) * spec.dz_m as f32;
+                    bound = bound.min(self.dist[j as usize] + lb);
+                    arrivals.push(j);
+                } else if self.start_field(view, spec, start_i, j, labelled) {
+                    return true;
+                }
             }
             // Breadth-first step inside the sector (r and z neighbours only).
             for (nb, w) in slice_neighbours(spec, c) {
@@ -297,6 +331,38 @@ impl Planner {
                     self.dist[j] = d + w;
                     *labelled += 1;
                     self.queue.push_back(j as u32);
+                }
+            }
+        }
+        if refine && !arrivals.is_empty() {
+            return self.start_field_multi(view, spec, start_i, &arrivals, labelled);
+        }
+        false
+    }
+
+    /// Cheapest-first field in the start sector from several arrivals until the start is settled.
+    fn start_field_multi(&mut self, view: &impl GridView, spec: &GridSpec, start_i: u32, seeds: &[u32], labelled: &mut usize) -> bool {
+        let epoch = self.epoch;
+        let mut heap: BinaryHeap<Reverse<(u32, u32)>> = seeds.iter().map(|&j| Reverse((self.dist[j as usize].to_bits(), j))).collect();
+        while let Some(Reverse((bits, i))) = heap.pop() {
+            let d = f32::from_bits(bits);
+            if d > self.dist[i as usize] {
+                continue;
+            }
+            if i == start_i {
+                return true;
+            }
+            let c = spec.cell(i as usize);
+            for (nb, w) in slice_neighbours(spec, c) {
+                let j = spec.index(nb);
+                let nd = d + w;
+                if (self.stamp[j] != epoch || nd < self.dist[j]) && view.is_free(nb) {
+                    if self.stamp[j] != epoch {
+                        *labelled += 1;
+                    }
+                    self.stamp[j] = epoch;
+                    self.dist[j] = nd;
+                    heap.push(Reverse((nd.to_bits(), j as u32)));
                 }
             }
         }
@@ -333,16 +399,21 @@ impl Planner {
         let mut cur = start;
         let mut d = self.dist[spec.index(start)];
         while d > 0.0 {
-            let mut best: Option<(f32, CCell)> = None;
+            // The discrete negative gradient: the neighbour that minimises step length plus value
+            // (so the path is never longer than the start's value), among strictly lower ones.
+            let mut best: Option<(f32, f32, CCell)> = None;
             for nb in spec.neighbours(cur) {
                 let j = spec.index(nb);
-                if self.stamp[j] == self.epoch && view.is_free(nb) && self.dist[j] < d && best.is_none_or(|(bd, _)| self.dist[j] < bd) {
-                    best = Some((self.dist[j], nb));
+                if self.stamp[j] == self.epoch && view.is_free(nb) && self.dist[j] < d {
+                    let via = self.dist[j] + spec.centre_distance_m(cur, nb) as f32;
+                    if best.is_none_or(|(bv, _, _)| via < bv) {
+                        best = Some((via, self.dist[j], nb));
+                    }
                 }
             }
             // Every labelled cell except the goal has a lower-valued neighbour (the cell it was
             // labelled from), so descent cannot get stuck; this is an invariant, not a fallback.
-            let Some((bd, nb)) = best else {
+            let Some((_, bd, nb)) = best else {
                 return Err(PlanError::Unreachable { start, goal: cur, expanded: 0, why: "distance field has a local minimum (bug)".into() });
             };
             cells.push(nb);

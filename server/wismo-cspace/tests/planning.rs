@@ -37,18 +37,29 @@ struct Tally {
     neither: usize,
     minpot_failed: usize,
     worst_ratio: f64,
+    refined_worse: usize,
 }
 
 /// Plans on random worlds with both planners and checks every claim on the cell level.
 fn run_cell_level(n_worlds: usize, seed0: u64) -> Tally {
     let mut tally = Tally::default();
     let mut planner = Planner::new();
+    let mut refined_worse = 0;
     for seed in seed0..seed0 + n_worlds as u64 {
         let scene = random_scene(seed, 2 + (seed % 8) as usize, (seed % 4) as usize);
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
         let (Some(start), Some(goal)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng)) else { continue };
         let optimal = planner.optimal(scene.map(), start, goal);
         let minpot = planner.minpot(scene.map(), start, goal);
+        let refined = planner.minpot_refined(scene.map(), start, goal);
+        match (&refined, &minpot) {
+            (Ok(r), Ok(m)) => {
+                assert_valid_path(&scene, &r.cells, start, goal);
+                refined_worse += usize::from(r.length_m > m.length_m + 1e-6);
+            }
+            (Err(_), Err(_)) | (Ok(_), Err(_)) => {}
+            (Err(e), Ok(_)) => panic!("world {seed}: refined MINPOT failed where MINPOT did not: {e}"),
+        }
         match (&optimal, &minpot) {
             (Ok(o), Ok(m)) => {
                 assert_valid_path(&scene, &o.cells, start, goal);
@@ -69,6 +80,7 @@ fn run_cell_level(n_worlds: usize, seed0: u64) -> Tally {
             (a, b) => panic!("world {seed}: unexpected results {a:?} / {b:?}"),
         }
     }
+    tally.refined_worse = refined_worse;
     tally
 }
 
