@@ -620,9 +620,10 @@ pub fn parse(file: &str, src: &str) -> (SourceFile, Vec<Diagnostic>) {
     let mut p = Parser { toks, pos: 0, file, diags, depth: 0 };
     let mut items = Vec::new();
     while !p.at_eof() {
+        let start = p.pos;
         match p.item() {
             Ok(item) => items.push(item),
-            Err(()) => p.recover(),
+            Err(()) => p.recover(start),
         }
     }
     (SourceFile { items }, p.diags)
@@ -717,9 +718,12 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn recover(&mut self) {
-        // Skip at least one token so that recovery always makes progress.
-        self.bump();
+    fn recover(&mut self, start: usize) {
+        // Skip at least one token so that recovery always makes progress, but do not skip the
+        // keyword of the next item if the error was found there.
+        if self.pos == start {
+            self.bump();
+        }
         while !self.at_item_start() {
             self.bump();
         }
@@ -962,6 +966,7 @@ impl<'a> Parser<'a> {
                 }
                 self.error("`<-`, `isa` or `.` after a variable")
             }
+            Tok::Ident(_) if !matches!(self.peek_at(1), Tok::Punct("(")) => self.error("a condition or `then`"),
             Tok::Ident(_) => {
                 let template = self.ident("a condition")?;
                 let slots = self.slot_constraints()?;
