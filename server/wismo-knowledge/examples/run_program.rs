@@ -5,11 +5,12 @@
 use std::process::ExitCode;
 
 fn cpu_seconds() -> f64 {
-    // Process CPU time from /proc (Linux); falls back to 0 elsewhere.
-    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
-    let fields: Vec<&str> = stat.rsplit(')').next().unwrap_or("").split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
-    (ticks(11) + ticks(12)) / 100.0
+    // CPU time of this (single-threaded) process in nanoseconds from the Linux scheduler
+    // statistics; 0 elsewhere, in which case callers fall back to wall time.
+    std::fs::read_to_string("/proc/self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|x| x.parse::<f64>().ok()))
+        .map_or(0.0, |ns| ns / 1e9)
 }
 
 fn main() -> ExitCode {
