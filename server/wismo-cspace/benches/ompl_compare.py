@@ -5,19 +5,20 @@ Usage: python3 ompl_compare.py grid.json  ->  prints one JSON line with per-quer
 The state is the wrist centre (r [m], phi [rad] in (-pi, pi], z [m]); J1's limits make the free
 c-space non-cyclic, so a plain real-vector space is exact here. A state is valid iff its grid cell
 is free in the exported bitmap (the same map MINPOT plans on). Motions are checked by OMPL's
-discrete validator at 0.2 % of the space extent (about 1.5 cm). Time is OMPL's own plan computation
-time to the first solution; length is the first path's wrist travel in metres (not simplified).
+discrete validator at 0.2 % of the space extent (about 1.5 cm). Time is the wall-clock time of `solve()` after
+`setup()` to the first solution (OMPL's own figure is reported too); length is the first path's wrist travel in metres (not simplified).
 """
 import json
 import math
 import statistics
 import sys
+import time
 
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-RUNS = 20
+RUNS = 50
 
 
 def main(path):
@@ -62,7 +63,7 @@ def main(path):
     ou.setLogLevel(ou.LOG_NONE)
     results = []
     for q in g["queries"]:
-        times, lengths = [], []
+        times, lengths, own = [], [], []
         for seed in range(RUNS):
             ou.RNG.setSeed(seed + 1)
             sp = ob.RealVectorStateSpace(3)
@@ -84,10 +85,14 @@ def main(path):
                 t[i] = v
             ss.setStartAndGoalStates(s, t)
             ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
-            solved = ss.solve(5.0)
+            ss.setup()
+            t0 = time.perf_counter()
+            ss.solve(5.0)
+            wall = time.perf_counter() - t0
             if not ss.haveExactSolutionPath():
                 continue
-            times.append(ss.getLastPlanComputationTime())
+            times.append(wall)
+            own.append(ss.getLastPlanComputationTime())
             p = ss.getSolutionPath()
             states = [[p.getState(i)[k] for k in range(3)] for i in range(p.getStateCount())]
             lengths.append(length(states))
@@ -96,6 +101,8 @@ def main(path):
             "solved": len(times),
             "median_time_s": statistics.median(times) if times else None,
             "median_length_m": statistics.median(lengths) if lengths else None,
+            "median_ompl_reported_s": statistics.median(own) if own else None,
+            "min_time_s": min(times) if times else None,
         })
     import importlib.metadata as md
     print(json.dumps({"version": "ompl " + md.version("ompl"), "runs": RUNS, "queries": results}))

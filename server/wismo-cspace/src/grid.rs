@@ -235,13 +235,17 @@ impl CellSet {
     #[inline]
     pub fn set_run(&mut self, row: usize, start: u32, len: u32) {
         let n = u32::from(self.n_phi);
-        let base = row * self.words_per_row;
         if len >= n {
             self.fill_row(row);
             return;
         }
-        let start = start % n;
+        // Callers pass start < 2n (an entry start plus an azimuth index), so one subtraction wraps.
+        let mut start = start;
+        while start >= n {
+            start -= n;
+        }
         let end = start + len;
+        let base = row * self.words_per_row;
         if end <= n {
             self.set_linear(base, start, end);
         } else {
@@ -252,15 +256,16 @@ impl CellSet {
 
     #[inline]
     fn set_linear(&mut self, base: usize, start: u32, end: u32) {
-        // Sets bits [start, end) of the row starting at word `base`.
-        let mut s = start;
-        while s < end {
-            let w = (s / 64) as usize;
-            let bit = s % 64;
-            let take = (64 - bit).min(end - s);
-            let mask = if take == 64 { u64::MAX } else { ((1u64 << take) - 1) << bit };
+        // Sets bits [start, end) of the row starting at word `base`, one masked OR per word, with
+        // no loop over bits.
+        let first = (start / 64) as usize;
+        let last = ((end - 1) / 64) as usize;
+        for w in first..=last {
+            let lo = start.saturating_sub(64 * w as u32).min(64);
+            let hi = (end - 64 * w as u32).min(64);
+            let width = hi - lo;
+            let mask = if width == 64 { u64::MAX } else { ((1u64 << width) - 1) << lo };
             self.words[base + w] |= mask;
-            s += take;
         }
     }
 

@@ -50,8 +50,18 @@ impl CSpaceMap {
 
     /// Maps `cells` into a fresh set: `C(O) = ∪ V_a(e_i)`.
     pub fn map_cells(&self, cells: &ObstacleCells, out: &mut CellSet) {
+        let n_r = u32::from(self.table.spec().n_r);
+        let mut prev: Option<(u32, u16, u16)> = None;
         for &(ring, start, len) in &cells.runs {
-            self.table.map_ring_run(ring as usize, start, len, out);
+            // Runs come column by column (z ascending); a ring directly above the previous one
+            // with the same azimuth run needs only its difference entries.
+            let above_prev = prev.is_some_and(|(pr, ps, pl)| pr + n_r == ring && ps == start && pl == len);
+            if above_prev {
+                self.table.map_ring_run_after_below(ring as usize, start, len, out);
+            } else {
+                self.table.map_ring_run(ring as usize, start, len, out);
+            }
+            prev = Some((ring, start, len));
         }
     }
 

@@ -14,7 +14,7 @@ pub struct BoxObstacle {
 }
 
 /// The workspace elementary cells an obstacle touches, as azimuth runs per ring:
-/// `(ring row, φ start, φ length)`, sorted.
+/// `(ring row, φ start, φ length)`, column by column (radius ascending, then height ascending).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ObstacleCells {
     /// Runs of workspace cells, one or more per touched ring.
@@ -106,12 +106,12 @@ pub fn box_cells(spec: &GridSpec, base_from_world: &Isometry3<f64>, obstacle: &B
         let len = (b - a + 1).min(i64::from(n)) as u32;
         ring_runs.push((r, a.rem_euclid(i64::from(n)) as u32, len));
     }
-    for z in (z_lo as u16)..=(z_hi as u16) {
-        for &(r, start, len) in &ring_runs {
+    // Column by column, z ascending, so that mapping can use the difference coding.
+    for &(r, start, len) in &ring_runs {
+        for z in (z_lo as u16)..=(z_hi as u16) {
             out.runs.push((spec.row(r, z) as u32, start as u16, len as u16));
         }
     }
-    out.runs.sort_unstable();
     out
 }
 

@@ -117,6 +117,10 @@ pub struct OcmemTable {
     row_reason: Vec<Option<StaticReason>>,
     /// Whether each azimuth index is within the J1 limits.
     phi_allowed: Vec<bool>,
+    /// Difference coding between neighbouring cells: per ring, the entries not already covered by
+    /// an entry of the ring one cell below (same row, containing run). Derived, not stored.
+    delta_start: Vec<u32>,
+    delta: Vec<Entry>,
 }
 
 /// Current file format version.
@@ -173,7 +177,56 @@ impl OcmemTable {
         }
         ring_start.push(entries.len() as u32);
         let phi_allowed = (0..spec.n_phi).map(|k| phi_within_j1(arm, &spec, k)).collect();
-        Self { key, ring_start, entries, row_reason, phi_allowed }
+        Self::assemble(key, ring_start, entries, row_reason, phi_allowed)
+    }
+
+    fn assemble(key: TableKey, ring_start: Vec<u32>, entries: Vec<Entry>, row_reason: Vec<Option<StaticReason>>, phi_allowed: Vec<bool>) -> Self {
+        let mut t = Self { key, ring_start, entries, row_reason, phi_allowed, delta_start: Vec::new(), delta: Vec::new() };
+        let spec = t.key.spec;
+        let n = u32::from(spec.n_phi);
+        let mut delta_start = Vec::with_capacity(spec.n_rows() + 1);
+        let mut delta = Vec::new();
+        for ring in 0..spec.n_rows() {
+            delta_start.push(delta.len() as u32);
+            let (r, z) = spec.row_rz(ring);
+            let below: &[Entry] = if z == 0 { &[] } else { t.entries(spec.row(r, z - 1)) };
+            let mut k = 0;
+            for e in t.entries(ring) {
+                // Both lists are sorted by row; walk `below` along.
+                while k < below.len() && below[k].row < e.row {
+                    k += 1;
+                }
+                let covered = below[k..].iter().take_while(|b| b.row == e.row).any(|b| {
+                    let off = (u32::from(e.start) + n - u32::from(b.start)) % n;
+                    u32::from(b.len) >= n || off + u32::from(e.len) <= u32::from(b.len)
+                });
+                if !covered {
+                    delta.push(*e);
+                }
+            }
+        }
+        delta_start.push(delta.len() as u32);
+        t.delta_start = delta_start;
+        t.delta = delta;
+        t
+    }
+
+    /// The entries of `ring` not covered by the ring one cell below it (see
+    /// [`OcmemTable::map_ring_run_after_below`]).
+    pub fn delta_entries(&self, ring: usize) -> &[Entry] {
+        &self.delta[self.delta_start[ring] as usize..self.delta_start[ring + 1] as usize]
+    }
+
+    /// As [`OcmemTable::map_ring_run`], for a ring whose neighbour one cell below was just mapped
+    /// with the same azimuth run: only the entries that neighbour did not already cover are
+    /// applied. A shifted and widened run of a covered entry stays inside the shifted and widened
+    /// run of its cover, so the union is unchanged — the paper's difference coding.
+    #[inline]
+    pub fn map_ring_run_after_below(&self, ring: usize, p_start: u16, p_len: u16, out: &mut CellSet) {
+        let extra = u32::from(p_len.max(1)) - 1;
+        for e in self.delta_entries(ring) {
+            out.set_run(e.row as usize, u32::from(e.start) + u32::from(p_start), u32::from(e.len) + extra);
+        }
     }
 
     /// The key the table was built for.
@@ -400,7 +453,7 @@ impl OcmemTable {
         if rd.i != body.len() {
             return Err("trailing bytes".into());
         }
-        Ok(Self { key: TableKey { arm_hash, spec, padding_m }, ring_start, entries, row_reason, phi_allowed })
+        Ok(Self::assemble(TableKey { arm_hash, spec, padding_m }, ring_start, entries, row_reason, phi_allowed))
     }
 }
 

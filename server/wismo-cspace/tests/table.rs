@@ -105,3 +105,24 @@ fn layers_add_move_and_remove() {
     assert_eq!(*map.forbidden(), empty);
     assert!(!map.remove_obstacle("b"));
 }
+
+#[test]
+fn difference_coding_maps_the_same_cells_as_full_entries() {
+    use rand::SeedableRng;
+    for table in [coarse_table(), paper_table()] {
+        let spec = *table.spec();
+        let map = CSpaceMap::new(table.clone(), nalgebra::Isometry3::identity());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..cases(200) {
+            let b = random_box(&mut rng, false);
+            let cells = box_cells(&spec, &nalgebra::Isometry3::identity(), &b);
+            let mut fast = CellSet::new(&spec);
+            map.map_cells(&cells, &mut fast);
+            let mut full = CellSet::new(&spec);
+            for &(ring, start, len) in &cells.runs {
+                table.map_ring_run(ring as usize, start, len, &mut full);
+            }
+            assert_eq!(fast, full);
+        }
+    }
+}
