@@ -1,0 +1,127 @@
+//! `wismo rules …`: check rule files and explain why a rule did (not) fire.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use wismo_knowledge::{Engine, RunOptions, WhyNot, load, run as run_rules};
+
+/// Subcommands of `wismo rules`.
+#[derive(Debug, clap::Subcommand)]
+pub enum RulesCommand {
+    /// Parse and resolve rule files; print every diagnostic as `file:line:col: error: …`.
+    Check {
+        /// Rule files (`*.rules`).
+        files: Vec<PathBuf>,
+    },
+    /// Run rule files on a facts file to quiescence, print the firings, and explain why the
+    /// named rule did not fire (or did).
+    Why {
+        /// The rule to explain.
+        #[arg(long)]
+        rule: String,
+        /// A facts file in the rule language (`class`, `instance` and `facts` blocks).
+        #[arg(long)]
+        facts: PathBuf,
+        /// The most rules that may fire before the run counts as a runaway cycle.
+        #[arg(long, default_value_t = 10_000)]
+        max_firings: usize,
+        /// Rule files (`*.rules`).
+        files: Vec<PathBuf>,
+    },
+}
+
+fn read_all(files: &[PathBuf]) -> anyhow::Result<Vec<(String, String)>> {
+    files
+        .iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+            Ok((f.display().to_string(), text))
+        })
+        .collect()
+}
+
+/// Runs a `wismo rules` subcommand. Exit code 1 if any file has an error.
+pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
+    match cmd {
+        RulesCommand::Check { files } => {
+            let sources = read_all(&files)?;
+            let refs: Vec<(&str, &str)> = sources.iter().map(|(n, t)| (n.as_str(), t.as_str())).collect();
+            let loaded = load(&refs);
+            for d in &loaded.diagnostics {
+                println!("{d}");
+            }
+            if loaded.diagnostics.is_empty() {
+                println!("ok: {} rule(s) in {} file(s)", loaded.rules.len(), files.len());
+                Ok(ExitCode::SUCCESS)
+            } else {
+                println!("{} error(s)", loaded.diagnostics.len());
+                Ok(ExitCode::from(1))
+            }
+        }
+        RulesCommand::Why { rule, facts, max_firings, files } => {
+            let mut sources = read_all(&files)?;
+            sources.extend(read_all(std::slice::from_ref(&facts))?);
+            let refs: Vec<(&str, &str)> = sources.iter().map(|(n, t)| (n.as_str(), t.as_str())).collect();
+            let loaded = load(&refs);
+            for d in &loaded.diagnostics {
+                println!("{d}");
+            }
+            if !loaded.diagnostics.is_empty() {
+                return Ok(ExitCode::from(1));
+            }
+            let mut engine = Engine::from_rule_base(&loaded.rules);
+            let report = run_rules(&mut engine, RunOptions { max_firings, record: true });
+            let report = match report {
+                Ok(r) => r,
+                Err(e) => {
+                    println!("error: {e}");
+                    return Ok(ExitCode::from(1));
+                }
+            };
+            for (i, f) in report.firings.iter().enumerate() {
+                let e = engine.explain(f);
+                println!("{:>4}. {} [{}]", i + 1, e.rule, e.kind.keyword());
+                for (v, x) in &e.bindings {
+                    println!("        {v} = {x}");
+                }
+                for (c, m) in &e.matched {
+                    println!("        {c}  <=  {}", m.as_deref().unwrap_or("-"));
+                }
+                for x in &e.effects {
+                    println!("        => {x}");
+                }
+            }
+            println!("{} rule(s) fired{}", report.fired, if report.halted { ", halted" } else { "" });
+            match engine.why_not(&rule)? {
+                WhyNot::OnAgenda { activations } => {
+                    println!("{rule}: on the agenda ({activations} activation(s)), not fired yet");
+                }
+                WhyNot::AlreadyFired { matches } => {
+                    println!("{rule}: fired; refraction keeps its {matches} match(es) from firing again");
+                }
+                WhyNot::Failed { condition, condition_text, candidates, blocking, closest } => {
+                    println!("{rule}: did not fire: condition #{condition} `{condition_text}` failed");
+                    println!("  facts passing its constant tests: {candidates}");
+                    if let Some(b) = blocking {
+                        println!("  blocked by: {b}");
+                    }
+                    if closest.is_empty() {
+                        println!("  no partial match");
+                    } else {
+                        println!("  closest partial match:");
+                        for (k, v) in closest {
+                            println!("    {k} = {v}");
+                        }
+                    }
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Entry point used by the binary's dispatch.
+pub fn run(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
+    run_command(cmd)
+}
