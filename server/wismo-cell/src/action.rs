@@ -163,6 +163,9 @@ pub struct SensorBatch {
     pub state: ActionState,
     /// Wrist force in the world frame, newtons.
     pub force_n: Vec3,
+    /// The body in deepest contact with the arm or the held object, if any (the simulation
+    /// knows; a real cell would report forces only).
+    pub touching: Option<String>,
     /// Wrist torque about the tool point in the world frame, newton-metres.
     pub torque_nm: Vec3,
     /// Joint positions, radians.

@@ -148,7 +148,10 @@ pub struct SimulatedCell {
     robot: wismo_robot::Robot,
     /// The planner's c-space without a load and with the world's load envelope.
     free_scene: Scene,
-    loaded_scene: Scene,
+    /// One loaded c-space per kind of load: parts, and tools (which reach much further below
+    /// the tool point); `load_kind[body]` says which a body uses.
+    loaded_scenes: Vec<Scene>,
+    load_kind: Vec<usize>,
     bodies: Vec<Body>,
     cavities: Vec<Cavity>,
     threads: Vec<ThreadSite>,
@@ -159,12 +162,16 @@ pub struct SimulatedCell {
     time_s: f64,
 }
 
-/// The envelope of every movable object of the world when held at its grip position: a box in
-/// the tool frame (tool z points down), so one loaded c-space serves every load.
-fn load_envelope(world: &World) -> Option<Load> {
+/// The envelope of the movable objects of one load kind when held at their grip position: a
+/// box in the tool frame (tool z points down), so one loaded c-space serves every such load.
+fn load_envelope(world: &World, tools: bool) -> Option<Load> {
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-    for o in world.objects().iter().filter(|o| !o.fixed) {
+    for o in world
+        .objects()
+        .iter()
+        .filter(|o| !o.fixed && world.is_a(&o.name, "tool") == tools)
+    {
         let Some(g) = o.geometry else { continue };
         let Some(grip) = world
             .positions_of(&o.name)
@@ -192,11 +199,14 @@ impl SimulatedCell {
     /// closed and empty. Builds (or loads from the world's cache) the planner's tables.
     pub fn new(world: &World, cfg: CellConfig) -> Result<SimulatedCell, CellError> {
         let (free_scene, _) = Scene::from_world(world, &cfg.cspace, false)?;
-        let loaded_cfg = CSpaceConfig {
-            load: load_envelope(world),
-            ..cfg.cspace
-        };
-        let (loaded_scene, _) = Scene::from_world(world, &loaded_cfg, false)?;
+        let mut loaded_scenes = Vec::new();
+        for tools in [false, true] {
+            let loaded_cfg = CSpaceConfig {
+                load: load_envelope(world, tools),
+                ..cfg.cspace
+            };
+            loaded_scenes.push(Scene::from_world(world, &loaded_cfg, false)?.0);
+        }
         let mut bodies = Vec::new();
         let mut cavities = Vec::new();
         let mut threads = Vec::new();
@@ -236,13 +246,18 @@ impl SimulatedCell {
                 }
             }
         }
+        let load_kind = bodies
+            .iter()
+            .map(|b| usize::from(world.is_a(&b.name, "tool")))
+            .collect();
         let robot = world.robot().clone();
         let q = world.home_joints();
         let cell = SimulatedCell {
             cfg,
             robot,
             free_scene,
-            loaded_scene,
+            loaded_scenes,
+            load_kind,
             bodies,
             cavities,
             threads,
@@ -272,6 +287,7 @@ impl SimulatedCell {
             Fault::MissingObject { object } => {
                 let i = find(&self.bodies, &object)?;
                 self.bodies.remove(i);
+                self.load_kind.remove(i);
             }
             Fault::Slip { object } => {
                 let i = find(&self.bodies, &object)?;
@@ -302,6 +318,7 @@ impl SimulatedCell {
                     slippery: false,
                     modelled: false,
                 });
+                self.load_kind.push(0);
             }
         }
         Ok(())
@@ -338,10 +355,9 @@ impl SimulatedCell {
 
     /// The planner's scene for the current load.
     pub fn scene(&self) -> &Scene {
-        if self.held.is_some() {
-            &self.loaded_scene
-        } else {
-            &self.free_scene
+        match &self.held {
+            Some(h) => &self.loaded_scenes[self.load_kind.get(h.body).copied().unwrap_or(0)],
+            None => &self.free_scene,
         }
     }
 
@@ -447,10 +463,9 @@ impl SimulatedCell {
     ) -> (ActionState, Vec<(f64, Joints)>, Option<PlannedPath>) {
         let from = self.tool();
         let width = self.width_m;
-        let scene = if self.held.is_some() {
-            &mut self.loaded_scene
-        } else {
-            &mut self.free_scene
+        let scene = match &self.held {
+            Some(h) => &mut self.loaded_scenes[self.load_kind.get(h.body).copied().unwrap_or(0)],
+            None => &mut self.free_scene,
         };
         scene.gripper_width_m = width;
         let plan = match scene.plan_tool(&from, &target.world_from_tool, PlannerKind::Minpot) {
@@ -596,7 +611,9 @@ impl SimulatedCell {
                 let tool_from_object = self.tool().inverse() * b.world_from_object;
                 let name = b.name.clone();
                 self.free_scene.remove_obstacle(&name);
-                self.loaded_scene.remove_obstacle(&name);
+                for scene in &mut self.loaded_scenes {
+                    scene.remove_obstacle(&name);
+                }
                 self.held = Some(Held {
                     body: i,
                     tool_from_object,
@@ -622,7 +639,9 @@ impl SimulatedCell {
         if b.modelled {
             let (name, geometry) = (b.name.clone(), b.geometry);
             self.free_scene.add_object(&name, &settled, &geometry);
-            self.loaded_scene.add_object(&name, &settled, &geometry);
+            for scene in &mut self.loaded_scenes {
+                scene.add_object(&name, &settled, &geometry);
+            }
         }
     }
 
@@ -707,6 +726,19 @@ impl SimulatedCell {
         let turned = ((z - new_z) / self.cfg.screw_pitch_m).abs();
         self.time_s += turned * 0.25;
         let name = b.name.clone();
+        // The arm follows the screw axially (the controller's compliance along the tool axis),
+        // so the bit stays on the head without pressing into it.
+        let tool = self.tool();
+        let followed = Iso3::from_parts(
+            (tool.translation.vector + Vec3::new(0.0, 0.0, new_z - z)).into(),
+            tool.rotation,
+        );
+        if let Ok(q) = self
+            .robot
+            .ik_tool(&followed, kinematic_state(&self.robot, &self.q))
+        {
+            self.q = continuous(&self.q, q);
+        }
         if turns > 0.0 && new_z <= seat + 1e-9 {
             (
                 ActionState::StoppedOnContact {
@@ -729,13 +761,14 @@ impl SimulatedCell {
         planned: Option<PlannedPath>,
         extra_torque_z_nm: f64,
     ) -> SensorBatch {
-        let (force_n, mut torque_nm, _) = self.wrench(&self.q, self.width_m);
+        let (force_n, mut torque_nm, touching) = self.wrench(&self.q, self.width_m);
         torque_nm.z += extra_torque_z_nm;
         let holding = self.holding().map(str::to_owned);
         SensorBatch {
             action,
             state,
             force_n,
+            touching: touching.map(|t| t.0),
             torque_nm,
             joints: self.q,
             world_from_tool: self.tool(),
