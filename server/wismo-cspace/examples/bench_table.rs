@@ -182,7 +182,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => Err("no export".into()),
     };
 
-    println!("## Measured (this run)\n");
+    if let Ok(v) = &ompl {
+        let qs = v["queries"].as_array().cloned().unwrap_or_default();
+        let times: Vec<f64> = qs.iter().filter_map(|q| q["median_time_s"].as_f64()).collect();
+        let lens: Vec<f64> = qs.iter().zip(queries.iter().filter(|q| q.world == "space-lab")).filter_map(|(o, q)| o["median_length_m"].as_f64().map(|l| l / q.optimal_m)).collect();
+        let ours: Vec<f64> = queries.iter().filter(|q| q.world == "space-lab").map(|q| q.minpot_s).collect();
+        if !times.is_empty() && !ours.is_empty() {
+            let (t_ompl, t_ours) = (median(times), median(ours));
+            rows.push((
+                "OMPL RRT-Connect 2.0.1 (Python validity callback on the same grid), space-lab queries: time to first path, median of medians; length / A*, median".into(),
+                "ratio measured".into(),
+                format!("{:.2} ms ({:.0}× MINPOT's {:.3} ms); length {:.2} × A*", t_ompl * 1e3, t_ompl / t_ours, t_ours * 1e3, median(lens)),
+            ));
+        }
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("## Measured (this run; load average at the end: {})\n", load.split_whitespace().take(3).collect::<Vec<_>>().join(" "));
     println!("| what | target | measured |\n|---|---|---|");
     for (w, t, m) in &rows {
         println!("| {w} | {t} | {m} |");
