@@ -9,10 +9,19 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use wismo_knowledge::{Engine, Frames, RuleKind, Value, load};
 
-const OPERATORS: &[&str] = &["put", "mate", "screw", "pick", "place", "insert", "remove", "turn", "open", "close"];
+const OPERATORS: &[&str] = &[
+    "put", "mate", "screw", "pick", "place", "insert", "remove", "turn", "open", "close",
+];
 const POSITIONS: &[&str] = &["pre", "grip", "place", "approach", "retreat"];
 const GRIPPER: &[&str] = &["open", "closed", "holding"];
-const ACTIONS: &[&str] = &["gross_motion", "fine_motion", "open_gripper", "close_gripper", "grip", "sense_force"];
+const ACTIONS: &[&str] = &[
+    "gross_motion",
+    "fine_motion",
+    "open_gripper",
+    "close_gripper",
+    "grip",
+    "sense_force",
+];
 
 /// Rules of the shape the teach-in recorder produces: the operation, class tests on the
 /// gripped and target objects, and state tests on robot and gripper.
@@ -55,8 +64,14 @@ pub fn recorder_frames() -> Frames {
 }
 
 fn pos(e: &mut Engine, kind: &str, object: &str) -> Value {
-    let (Value::Sym(kind), Value::Sym(object)) = (e.sym(kind), e.sym(object)) else { unreachable!() };
-    Value::Pos(std::sync::Arc::new(wismo_knowledge::Position { kind, object, offset_m: [0.0; 3] }))
+    let (Value::Sym(kind), Value::Sym(object)) = (e.sym(kind), e.sym(object)) else {
+        unreachable!()
+    };
+    Value::Pos(std::sync::Arc::new(wismo_knowledge::Position {
+        kind,
+        object,
+        offset_m: [0.0; 3],
+    }))
 }
 
 fn bench_cycle(c: &mut Criterion) {
@@ -65,7 +80,10 @@ fn bench_cycle(c: &mut Criterion) {
     assert!(loaded.diagnostics.is_empty());
     let mut e = Engine::new(&loaded.rules, &recorder_frames());
     e.set_operation("put", "p0", "f0");
-    let states = [(pos(&mut e, "pre", "p0"), "open"), (pos(&mut e, "grip", "p0"), "closed")];
+    let states = [
+        (pos(&mut e, "pre", "p0"), "open"),
+        (pos(&mut e, "grip", "p0"), "closed"),
+    ];
     for (p, g) in &states {
         e.set_state("robot", "at", p.clone());
         let g = e.sym(g);
@@ -89,7 +107,8 @@ fn bench_cycle(c: &mut Criterion) {
 }
 
 fn bench_manners(c: &mut Criterion) {
-    let dir = std::env::var("WISMO_CLIPS_FACTS").unwrap_or_else(|_| "/work/shared/benchmarks/clips-facts".into());
+    let dir = std::env::var("WISMO_CLIPS_FACTS")
+        .unwrap_or_else(|_| "/work/shared/benchmarks/clips-facts".into());
     let Ok(facts) = std::fs::read_to_string(format!("{dir}/manners64.fct")) else {
         eprintln!("manners64.fct not found in {dir}; set WISMO_CLIPS_FACTS");
         return;

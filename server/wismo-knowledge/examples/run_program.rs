@@ -9,7 +9,11 @@ fn cpu_seconds() -> f64 {
     // statistics; 0 elsewhere, in which case callers fall back to wall time.
     std::fs::read_to_string("/proc/self/schedstat")
         .ok()
-        .and_then(|s| s.split_whitespace().next().and_then(|x| x.parse::<f64>().ok()))
+        .and_then(|s| {
+            s.split_whitespace()
+                .next()
+                .and_then(|x| x.parse::<f64>().ok())
+        })
         .map_or(0.0, |ns| ns / 1e9)
 }
 
@@ -20,7 +24,10 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let trace = args.iter().any(|a| a == "--trace");
-    let (Ok(program), Ok(facts)) = (std::fs::read_to_string(&args[1]), std::fs::read_to_string(&args[2])) else {
+    let (Ok(program), Ok(facts)) = (
+        std::fs::read_to_string(&args[1]),
+        std::fs::read_to_string(&args[2]),
+    ) else {
         eprintln!("cannot read inputs");
         return ExitCode::from(2);
     };
@@ -38,16 +45,30 @@ fn main() -> ExitCode {
         eprintln!("{e}");
         return ExitCode::from(1);
     }
-    let options = wismo_knowledge::RunOptions { max_firings: std::env::var("CAP").ok().and_then(|c| c.parse().ok()).unwrap_or(10_000_000), record: trace };
+    let options = wismo_knowledge::RunOptions {
+        max_firings: std::env::var("CAP")
+            .ok()
+            .and_then(|c| c.parse().ok())
+            .unwrap_or(10_000_000),
+        record: trace,
+    };
     match wismo_knowledge::run(&mut engine, options) {
         Ok(report) => {
             let wall = w0.elapsed().as_secs_f64();
             let cpu = cpu_seconds() - t0;
             if trace {
                 for (i, f) in report.firings.iter().enumerate() {
-                    let facts: Vec<String> =
-                        f.facts.iter().map(|x| x.map_or("*".to_string(), |x| format!("f-{x}"))).collect();
-                    println!("FIRE {} {}: {}", i + 1, engine.rule_name(f.rule), facts.join(","));
+                    let facts: Vec<String> = f
+                        .facts
+                        .iter()
+                        .map(|x| x.map_or("*".to_string(), |x| format!("f-{x}")))
+                        .collect();
+                    println!(
+                        "FIRE {} {}: {}",
+                        i + 1,
+                        engine.rule_name(f.rule),
+                        facts.join(",")
+                    );
                 }
             }
             println!("{} {:.4} {:.4}", report.fired, cpu, wall);

@@ -37,7 +37,9 @@ pub fn assert_clips_facts(engine: &mut Engine, text: &str) -> Result<usize, Clip
                 rest = &rest[1..];
                 continue;
             }
-            let end = rest.find(|c: char| c.is_whitespace() || c == '(' || c == ')').unwrap_or(rest.len());
+            let end = rest
+                .find(|c: char| c.is_whitespace() || c == '(' || c == ')')
+                .unwrap_or(rest.len());
             tokens.push((i + 1, &rest[..end]));
             rest = &rest[end..];
         }
@@ -47,10 +49,16 @@ pub fn assert_clips_facts(engine: &mut Engine, text: &str) -> Result<usize, Clip
     let line_of = |i: usize| tokens.get(i).map_or(0, |t| t.0);
     while i < tokens.len() {
         if tokens[i].1 != "(" {
-            return Err(ClipsFactsError::Syntax { line: line_of(i), expected: "`(` starting a fact" });
+            return Err(ClipsFactsError::Syntax {
+                line: line_of(i),
+                expected: "`(` starting a fact",
+            });
         }
         let Some((_, template)) = tokens.get(i + 1).copied() else {
-            return Err(ClipsFactsError::Syntax { line: line_of(i), expected: "a template name" });
+            return Err(ClipsFactsError::Syntax {
+                line: line_of(i),
+                expected: "a template name",
+            });
         };
         i += 2;
         let mut slots: Vec<(&str, Value)> = Vec::new();
@@ -61,10 +69,15 @@ pub fn assert_clips_facts(engine: &mut Engine, text: &str) -> Result<usize, Clip
                     break;
                 }
                 Some("(") => {
-                    let (Some(name), Some(value), Some(")")) =
-                        (tokens.get(i + 1).map(|t| t.1), tokens.get(i + 2).map(|t| t.1), tokens.get(i + 3).map(|t| t.1))
-                    else {
-                        return Err(ClipsFactsError::Syntax { line: line_of(i), expected: "`(slot value)`" });
+                    let (Some(name), Some(value), Some(")")) = (
+                        tokens.get(i + 1).map(|t| t.1),
+                        tokens.get(i + 2).map(|t| t.1),
+                        tokens.get(i + 3).map(|t| t.1),
+                    ) else {
+                        return Err(ClipsFactsError::Syntax {
+                            line: line_of(i),
+                            expected: "`(slot value)`",
+                        });
                     };
                     let v = if let Ok(x) = value.parse::<i64>() {
                         Value::Int(x)
@@ -76,7 +89,12 @@ pub fn assert_clips_facts(engine: &mut Engine, text: &str) -> Result<usize, Clip
                     slots.push((name, v));
                     i += 4;
                 }
-                _ => return Err(ClipsFactsError::Syntax { line: line_of(i), expected: "`(slot value)` or `)`" }),
+                _ => {
+                    return Err(ClipsFactsError::Syntax {
+                        line: line_of(i),
+                        expected: "`(slot value)` or `)`",
+                    });
+                }
             }
         }
         engine.assert_fact(template, &slots)?;

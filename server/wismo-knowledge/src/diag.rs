@@ -49,6 +49,10 @@ impl Diagnostic {
 
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}: error: expected {}, found {}", self.file, self.line, self.col, self.expected, self.found)
+        write!(
+            f,
+            "{}:{}:{}: error: expected {}, found {}",
+            self.file, self.line, self.col, self.expected, self.found
+        )
     }
 }

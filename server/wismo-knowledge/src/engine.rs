@@ -14,7 +14,8 @@ use std::fmt::Write as _;
 use crate::eval::{self, Env, EvalError};
 use crate::frames::{AttrValue, Frames};
 use crate::resolve::{
-    FACT_SLOT, OBJECT, OPERATION, Pred, RAction, RCond, RExpr, RuleBase, SENSOR, STATE, SlotTest, TemplateId, VarLoc,
+    FACT_SLOT, OBJECT, OPERATION, Pred, RAction, RCond, RExpr, RuleBase, SENSOR, STATE, SlotTest,
+    TemplateId, VarLoc,
 };
 use crate::syntax::{CmpOp, RuleKind};
 use crate::value::{Sym, Symbols, Value};
@@ -302,6 +303,9 @@ struct Static {
     subclass: HashSet<(Sym, Sym)>,
 }
 
+/// Alpha dispatch of one template: the hashed slot, alphas keyed by its constant, the rest.
+type Dispatch = (Option<u16>, HashMap<Value, Vec<u32>>, Vec<u32>);
+
 /// The inference engine: rules compiled to a match network, working memory and agenda.
 pub struct Engine {
     st: Static,
@@ -313,7 +317,7 @@ pub struct Engine {
     alphas: Vec<Alpha>,
     alpha_key: HashMap<(TemplateId, String), u32>,
     /// Per template: the dispatch slot, alphas keyed by that slot's constant, and the rest.
-    dispatch: Vec<(Option<u16>, HashMap<Value, Vec<u32>>, Vec<u32>)>,
+    dispatch: Vec<Dispatch>,
     nodes: Vec<Node>,
     rule_nodes: Vec<(u32, u32)>,
     rule_roots: Vec<u32>,
@@ -345,18 +349,32 @@ impl Env for MatchEnv<'_> {
         if slot == FACT_SLOT {
             return Value::Int(fact as i64);
         }
-        self.eng.facts[fact as usize].slots.get(slot as usize).cloned().unwrap_or(Value::Nil)
+        self.eng.facts[fact as usize]
+            .slots
+            .get(slot as usize)
+            .cloned()
+            .unwrap_or(Value::Nil)
     }
 
     fn attr(&self, object: &Value, attr: Sym) -> Value {
         match object {
-            Value::Sym(o) => self.eng.st.attrs.get(&(*o, attr)).cloned().unwrap_or(Value::Nil),
+            Value::Sym(o) => self
+                .eng
+                .st
+                .attrs
+                .get(&(*o, attr))
+                .cloned()
+                .unwrap_or(Value::Nil),
             _ => Value::Nil,
         }
     }
 
     fn function(&self, id: u32) -> Option<(&RExpr, u16)> {
-        self.eng.st.functions.get(id as usize).map(|f| (&f.body, f.locals))
+        self.eng
+            .st
+            .functions
+            .get(id as usize)
+            .map(|f| (&f.body, f.locals))
     }
 }
 
@@ -390,7 +408,10 @@ impl Engine {
                 attrs.insert((name, k), v);
             }
             let class = Value::Sym(symbols.intern(&inst.class));
-            let part_of = inst.part_of.as_ref().map_or(Value::Nil, |p| Value::Sym(symbols.intern(p)));
+            let part_of = inst
+                .part_of
+                .as_ref()
+                .map_or(Value::Nil, |p| Value::Sym(symbols.intern(p)));
             object_facts.push(vec![Value::Sym(name), class, part_of]);
         }
         let mut eng = Engine {
@@ -437,24 +458,38 @@ impl Engine {
             for (pos, cond) in rule.conds.iter().enumerate() {
                 let terminal = pos + 1 == rule.conds.len();
                 let node = match cond {
-                    RCond::Pattern { template, negated, alpha, beta } => {
+                    RCond::Pattern {
+                        template,
+                        negated,
+                        alpha,
+                        beta,
+                    } => {
                         let a = self.alpha_for(*template, alpha, &rule.cond_text[pos]);
                         // The hashed join: every equality test against an earlier condition.
                         let mut slots = Vec::new();
                         let mut locs = Vec::new();
                         for t in beta {
-                            if let Pred::Eq(RExpr::Var(loc)) = &t.pred {
-                                if (loc.cond as usize) < pos && loc.slot != FACT_SLOT {
-                                    slots.push(t.slot);
-                                    locs.push(*loc);
-                                }
+                            if let Pred::Eq(RExpr::Var(loc)) = &t.pred
+                                && (loc.cond as usize) < pos
+                                && loc.slot != FACT_SLOT
+                            {
+                                slots.push(t.slot);
+                                locs.push(*loc);
                             }
                         }
-                        let join = if slots.is_empty() { None } else { Some((self.alpha_index(a, slots), locs)) };
+                        let join = if slots.is_empty() {
+                            None
+                        } else {
+                            Some((self.alpha_index(a, slots), locs))
+                        };
                         Node {
                             rule: ri as u32,
                             pos: pos as u16,
-                            kind: if *negated { NodeKind::Negative } else { NodeKind::Positive },
+                            kind: if *negated {
+                                NodeKind::Negative
+                            } else {
+                                NodeKind::Positive
+                            },
                             alpha: a,
                             join,
                             tests: beta.clone(),
@@ -487,7 +522,12 @@ impl Engine {
         // of one rule produces each combination exactly once; rules in definition order.
         for a in &mut self.alphas {
             let nodes = &self.nodes;
-            a.subscribers.sort_by_key(|n| (Reverse(nodes[*n as usize].rule), Reverse(nodes[*n as usize].pos)));
+            a.subscribers.sort_by_key(|n| {
+                (
+                    Reverse(nodes[*n as usize].rule),
+                    Reverse(nodes[*n as usize].pos),
+                )
+            });
         }
         // Alpha dispatch: per template, hash on the slot most alphas test for equality.
         self.dispatch = vec![(None, HashMap::new(), Vec::new()); self.st.templates.len()];
@@ -500,10 +540,18 @@ impl Engine {
                     }
                 }
             }
-            let slot = counts.iter().max_by_key(|(s, c)| (**c, Reverse(**s))).map(|(s, _)| *s);
+            let slot = counts
+                .iter()
+                .max_by_key(|(s, c)| (**c, Reverse(**s)))
+                .map(|(s, _)| *s);
             let mut keyed: HashMap<Value, Vec<u32>> = HashMap::new();
             let mut rest = Vec::new();
-            for (ai, a) in self.alphas.iter().enumerate().filter(|(_, a)| a.template as usize == t) {
+            for (ai, a) in self
+                .alphas
+                .iter()
+                .enumerate()
+                .filter(|(_, a)| a.template as usize == t)
+            {
                 let key = a.tests.iter().find_map(|test| match &test.pred {
                     Pred::Eq(RExpr::Lit(v)) if Some(test.slot) == slot => Some(v.clone()),
                     _ => None,
@@ -524,7 +572,11 @@ impl Engine {
             return *a;
         }
         let id = self.alphas.len() as u32;
-        let tname = self.st.symbols.name(self.st.templates[template as usize].name).to_string();
+        let tname = self
+            .st
+            .symbols
+            .name(self.st.templates[template as usize].name)
+            .to_string();
         self.alphas.push(Alpha {
             template,
             tests: tests.to_vec(),
@@ -532,7 +584,10 @@ impl Engine {
             dead: 0,
             indexes: Vec::new(),
             subscribers: Vec::new(),
-            text: format!("{tname} [{} constant test(s)] first used by: {text}", tests.len()),
+            text: format!(
+                "{tname} [{} constant test(s)] first used by: {text}",
+                tests.len()
+            ),
         });
         self.alpha_key.insert(key, id);
         id
@@ -595,7 +650,11 @@ impl Engine {
     // -----------------------------------------------------------------------------------------
 
     fn new_token(&mut self, parent: u32, fact: u32, node: u32) -> u32 {
-        let pos = if node == NONE { u16::MAX } else { self.nodes[node as usize].pos };
+        let pos = if node == NONE {
+            u16::MAX
+        } else {
+            self.nodes[node as usize].pos
+        };
         let tok = Token {
             parent,
             fact,
@@ -681,7 +740,8 @@ impl Engine {
                 c = self.tokens[c as usize].next_sib;
             }
             let tok = &self.tokens[t as usize];
-            let (fact, pf, nf, act) = (tok.fact, tok.prev_in_fact, tok.next_in_fact, tok.activation);
+            let (fact, pf, nf, act) =
+                (tok.fact, tok.prev_in_fact, tok.next_in_fact, tok.activation);
             if fact != NONE {
                 if pf != NONE {
                     self.tokens[pf as usize].next_in_fact = nf;
@@ -724,7 +784,12 @@ impl Engine {
 
     fn right_key(&self, alpha: u32, idx: usize, fact: FactId) -> u64 {
         let slots = &self.facts[fact as usize].slots;
-        key_of(self.alphas[alpha as usize].indexes[idx].0.iter().map(|s| &slots[*s as usize]))
+        key_of(
+            self.alphas[alpha as usize].indexes[idx]
+                .0
+                .iter()
+                .map(|s| &slots[*s as usize]),
+        )
     }
 
     fn insert_left(&mut self, node: u32, tok: u32) {
@@ -739,7 +804,10 @@ impl Engine {
         self.seq += 1;
         let salience = self.st.rules[rule as usize].salience;
         let generation = self.tokens[tok as usize].generation;
-        self.agenda.entry(Reverse(salience)).or_default().push((tok, generation));
+        self.agenda
+            .entry(Reverse(salience))
+            .or_default()
+            .push((tok, generation));
         self.agenda_live += 1;
         self.tokens[tok as usize].activation = Some(self.seq);
     }
@@ -758,9 +826,15 @@ impl Engine {
 
     fn tests_pass(&self, node: u32, tok: u32, fact: FactId) -> bool {
         let n = &self.nodes[node as usize];
-        let env = MatchEnv { eng: self, tok, cand: Some((n.pos, fact)) };
+        let env = MatchEnv {
+            eng: self,
+            tok,
+            cand: Some((n.pos, fact)),
+        };
         let slots = &self.facts[fact as usize].slots;
-        n.tests.iter().all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
+        n.tests
+            .iter()
+            .all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
     }
 
     fn pred_holds(&self, p: &Pred, v: &Value, env: &dyn Env) -> bool {
@@ -772,11 +846,15 @@ impl Engine {
             },
             Pred::Cmp(op, RExpr::Var(l)) => eval::compare(*op, v, &env.var(l.cond, l.slot)),
             Pred::Cmp(op, RExpr::Lit(c)) => eval::compare(*op, v, c),
-            Pred::Cmp(op, e) => eval::eval(e, env, &mut Vec::new(), 0).is_ok_and(|x| eval::compare(*op, v, &x)),
+            Pred::Cmp(op, e) => {
+                eval::eval(e, env, &mut Vec::new(), 0).is_ok_and(|x| eval::compare(*op, v, &x))
+            }
             Pred::Not(p) => !self.pred_holds(p, v, env),
             Pred::Or(ps) => ps.iter().any(|p| self.pred_holds(p, v, env)),
             Pred::And(ps) => ps.iter().all(|p| self.pred_holds(p, v, env)),
-            Pred::IsA(class) => matches!(v, Value::Sym(c) if self.st.subclass.contains(&(*c, *class))),
+            Pred::IsA(class) => {
+                matches!(v, Value::Sym(c) if self.st.subclass.contains(&(*c, *class)))
+            }
         }
     }
 
@@ -807,9 +885,15 @@ impl Engine {
         match kind {
             NodeKind::Test => {
                 let pass = {
-                    let env = MatchEnv { eng: self, tok, cand: None };
+                    let env = MatchEnv {
+                        eng: self,
+                        tok,
+                        cand: None,
+                    };
                     let e = self.nodes[node as usize].test_expr.as_ref();
-                    e.is_some_and(|e| eval::eval(e, &env, &mut Vec::new(), 0).is_ok_and(|v| eval::truthy(&v)))
+                    e.is_some_and(|e| {
+                        eval::eval(e, &env, &mut Vec::new(), 0).is_ok_and(|v| eval::truthy(&v))
+                    })
                 };
                 if pass {
                     let child = self.new_token(tok, NONE, node);
@@ -817,7 +901,9 @@ impl Engine {
                 }
             }
             NodeKind::Positive => {
-                let Some((alpha, bucket)) = self.candidates(node, tok) else { return };
+                let Some((alpha, bucket)) = self.candidates(node, tok) else {
+                    return;
+                };
                 let mut k = 0;
                 while let Some(f) = self.candidate_at(alpha, bucket, k) {
                     k += 1;
@@ -858,7 +944,9 @@ impl Engine {
             Some((idx, _)) => self.right_key(n.alpha, *idx, fact),
             None => 0,
         };
-        let Some(b) = self.nodes[node as usize].left.find(key) else { return Vec::new() };
+        let Some(b) = self.nodes[node as usize].left.find(key) else {
+            return Vec::new();
+        };
         let tokens = &self.tokens;
         let list = &mut self.nodes[node as usize].left.lists[b as usize];
         list.retain(|(t, g)| {
@@ -915,19 +1003,36 @@ impl Engine {
     }
 
     fn alpha_matches(&self, alpha: &Alpha, slots: &[Value]) -> bool {
-        let env = MatchEnv { eng: self, tok: NONE, cand: None };
-        alpha.tests.iter().all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
+        let env = MatchEnv {
+            eng: self,
+            tok: NONE,
+            cand: None,
+        };
+        alpha
+            .tests
+            .iter()
+            .all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
     }
 
     fn matching_alphas(&self, template: TemplateId, slots: &[Value]) -> Vec<u32> {
-        let Some((slot, keyed, rest)) = self.dispatch.get(template as usize) else { return Vec::new() };
+        let Some((slot, keyed, rest)) = self.dispatch.get(template as usize) else {
+            return Vec::new();
+        };
         let mut out: Vec<u32> = Vec::new();
-        if let Some(s) = slot {
-            if let Some(list) = keyed.get(&slots[*s as usize]) {
-                out.extend(list.iter().copied().filter(|a| self.alpha_matches(&self.alphas[*a as usize], slots)));
-            }
+        if let Some(s) = slot
+            && let Some(list) = keyed.get(&slots[*s as usize])
+        {
+            out.extend(
+                list.iter()
+                    .copied()
+                    .filter(|a| self.alpha_matches(&self.alphas[*a as usize], slots)),
+            );
         }
-        out.extend(rest.iter().copied().filter(|a| self.alpha_matches(&self.alphas[*a as usize], slots)));
+        out.extend(
+            rest.iter()
+                .copied()
+                .filter(|a| self.alpha_matches(&self.alphas[*a as usize], slots)),
+        );
         out.sort_unstable();
         out
     }
@@ -945,13 +1050,18 @@ impl Engine {
         }
         let id = self.facts.len() as FactId;
         self.dup.insert(key, id);
-        if template == STATE {
-            if let Value::Sym(attr) = slots[1] {
-                self.state_index.insert((slots[0].clone(), attr), id);
-            }
+        if template == STATE
+            && let Value::Sym(attr) = slots[1]
+        {
+            self.state_index.insert((slots[0].clone(), attr), id);
         }
         let alphas = self.matching_alphas(template, &slots);
-        self.facts.push(FactRec { template, slots, alive: true, tokens: NONE });
+        self.facts.push(FactRec {
+            template,
+            slots,
+            alive: true,
+            tokens: NONE,
+        });
         for &a in &alphas {
             let alpha = &mut self.alphas[a as usize];
             alpha.all.push(id);
@@ -971,19 +1081,20 @@ impl Engine {
     }
 
     fn retract_id(&mut self, id: FactId) -> Result<(), EngineError> {
-        let Some(f) = self.facts.get(id as usize) else { return Err(EngineError::NoSuchFact(id)) };
+        let Some(f) = self.facts.get(id as usize) else {
+            return Err(EngineError::NoSuchFact(id));
+        };
         if !f.alive {
             return Err(EngineError::NoSuchFact(id));
         }
         let template = f.template;
         let slots = f.slots.clone();
         self.dup.remove(&(template, slots.clone()));
-        if template == STATE {
-            if let Value::Sym(attr) = slots[1] {
-                if self.state_index.get(&(slots[0].clone(), attr)) == Some(&id) {
-                    self.state_index.remove(&(slots[0].clone(), attr));
-                }
-            }
+        if template == STATE
+            && let Value::Sym(attr) = slots[1]
+            && self.state_index.get(&(slots[0].clone(), attr)) == Some(&id)
+        {
+            self.state_index.remove(&(slots[0].clone(), attr));
         }
         self.facts[id as usize].alive = false;
         let alphas = self.matching_alphas(template, &slots);
@@ -1037,8 +1148,16 @@ impl Engine {
 
     /// Asserts a fact of a template with named slots; unnamed slots are `nil`. Returns `None`
     /// if an identical fact is already in working memory.
-    pub fn assert_fact(&mut self, template: &str, slots: &[(&str, Value)]) -> Result<Option<FactId>, EngineError> {
-        let tsym = self.st.symbols.get(template).ok_or_else(|| EngineError::UnknownTemplate(template.to_string()))?;
+    pub fn assert_fact(
+        &mut self,
+        template: &str,
+        slots: &[(&str, Value)],
+    ) -> Result<Option<FactId>, EngineError> {
+        let tsym = self
+            .st
+            .symbols
+            .get(template)
+            .ok_or_else(|| EngineError::UnknownTemplate(template.to_string()))?;
         let tid = self
             .st
             .templates
@@ -1053,7 +1172,10 @@ impl Engine {
                 .symbols
                 .get(name)
                 .and_then(|s| t.slots.iter().position(|x| *x == s))
-                .ok_or_else(|| EngineError::UnknownSlot { template: template.to_string(), slot: name.to_string() })?;
+                .ok_or_else(|| EngineError::UnknownSlot {
+                    template: template.to_string(),
+                    slot: name.to_string(),
+                })?;
             values[pos] = v.clone();
         }
         Ok(self.assert_values(tid as TemplateId, values))
@@ -1120,12 +1242,18 @@ impl Engine {
 
     /// Live facts in assertion order.
     pub fn facts(&self) -> impl Iterator<Item = FactId> + '_ {
-        self.facts.iter().enumerate().filter(|(_, f)| f.alive).map(|(i, _)| i as FactId)
+        self.facts
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.alive)
+            .map(|(i, _)| i as FactId)
     }
 
     /// Renders a fact as `template(slot: value, …)`.
     pub fn fact_text(&self, fact: FactId) -> String {
-        let Some(f) = self.facts.get(fact as usize) else { return format!("f-{fact}?") };
+        let Some(f) = self.facts.get(fact as usize) else {
+            return format!("f-{fact}?");
+        };
         let t = &self.st.templates[f.template as usize];
         let mut s = format!("{}(", self.st.symbols.name(t.name));
         let mut first = true;
@@ -1137,7 +1265,12 @@ impl Engine {
                 s.push_str(", ");
             }
             first = false;
-            let _ = write!(s, "{}: {}", self.st.symbols.name(*slot), v.display(&self.st.symbols));
+            let _ = write!(
+                s,
+                "{}: {}",
+                self.st.symbols.name(*slot),
+                v.display(&self.st.symbols)
+            );
         }
         s.push(')');
         s
@@ -1162,7 +1295,10 @@ impl Engine {
         let mut out = Vec::new();
         for (s, stack) in &self.agenda {
             for e in stack.iter().rev().filter(|e| self.is_activation(e)) {
-                out.push((self.st.rules[self.token_rule(e.0) as usize].name.clone(), s.0));
+                out.push((
+                    self.st.rules[self.token_rule(e.0) as usize].name.clone(),
+                    s.0,
+                ));
             }
         }
         out
@@ -1171,7 +1307,10 @@ impl Engine {
     fn token_rule(&self, tok: u32) -> u32 {
         let node = self.tokens[tok as usize].node;
         if node == NONE {
-            self.rule_roots.iter().position(|r| *r == tok).map_or(0, |p| p as u32)
+            self.rule_roots
+                .iter()
+                .position(|r| *r == tok)
+                .map_or(0, |p| p as u32)
         } else {
             self.nodes[node as usize].rule
         }
@@ -1212,13 +1351,17 @@ impl Engine {
         let mut found = None;
         'groups: for (s, stack) in &self.agenda {
             for (i, e) in stack.iter().enumerate().rev() {
-                if self.is_activation(e) && kinds.contains(&self.st.rules[self.token_rule(e.0) as usize].kind) {
+                if self.is_activation(e)
+                    && kinds.contains(&self.st.rules[self.token_rule(e.0) as usize].kind)
+                {
                     found = Some((*s, i, e.0));
                     break 'groups;
                 }
             }
         }
-        let Some((s, i, tok)) = found else { return Ok(None) };
+        let Some((s, i, tok)) = found else {
+            return Ok(None);
+        };
         if let Some(stack) = self.agenda.get_mut(&s) {
             stack.remove(i);
         }
@@ -1227,7 +1370,12 @@ impl Engine {
 
     /// Names of the rules of one kind, in definition order.
     pub fn rule_names_of(&self, kind: RuleKind) -> Vec<String> {
-        self.st.rules.iter().filter(|r| r.kind == kind).map(|r| r.name.clone()).collect()
+        self.st
+            .rules
+            .iter()
+            .filter(|r| r.kind == kind)
+            .map(|r| r.name.clone())
+            .collect()
     }
 
     fn fire_entry(&mut self, tok: u32) -> Result<Option<Firing>, EngineError> {
@@ -1245,7 +1393,11 @@ impl Engine {
             })
             .collect();
         let mut effects = Vec::with_capacity(self.st.rules[rule].actions.len());
-        let env = MatchEnv { eng: self, tok, cand: None };
+        let env = MatchEnv {
+            eng: self,
+            tok,
+            cand: None,
+        };
         let ev = |e: &RExpr| {
             eval::eval(e, &env, &mut Vec::new(), 0).map_err(|EvalError(m)| EngineError::Eval {
                 rule: self.st.rules[rule].name.clone(),
@@ -1255,27 +1407,46 @@ impl Engine {
         for a in &self.st.rules[rule].actions {
             effects.push(match a {
                 RAction::Action(s) => Effect::Action { action: *s },
-                RAction::Param(n, e) => Effect::Param { name: *n, value: ev(e)? },
-                RAction::Set(o, a, e) => Effect::Set { object: ev(o)?, attribute: *a, value: ev(e)? },
+                RAction::Param(n, e) => Effect::Param {
+                    name: *n,
+                    value: ev(e)?,
+                },
+                RAction::Set(o, a, e) => Effect::Set {
+                    object: ev(o)?,
+                    attribute: *a,
+                    value: ev(e)?,
+                },
                 RAction::Assert(t, slots) => {
                     let mut values = vec![Value::Nil; self.st.templates[*t as usize].slots.len()];
                     for (s, e) in slots {
                         values[*s as usize] = ev(e)?;
                     }
-                    Effect::Assert { template: *t, slots: values }
+                    Effect::Assert {
+                        template: *t,
+                        slots: values,
+                    }
                 }
-                RAction::Retract(c) => Effect::Retract { fact: facts[*c as usize].unwrap_or(NONE) },
+                RAction::Retract(c) => Effect::Retract {
+                    fact: facts[*c as usize].unwrap_or(NONE),
+                },
                 RAction::Modify(c, slots) => {
                     let mut out = Vec::with_capacity(slots.len());
                     for (s, e) in slots {
                         out.push((*s, ev(e)?));
                     }
-                    Effect::Modify { fact: facts[*c as usize].unwrap_or(NONE), slots: out }
+                    Effect::Modify {
+                        fact: facts[*c as usize].unwrap_or(NONE),
+                        slots: out,
+                    }
                 }
                 RAction::Halt => Effect::Halt,
             });
         }
-        Ok(Some(Firing { rule, facts, effects }))
+        Ok(Some(Firing {
+            rule,
+            facts,
+            effects,
+        }))
     }
 
     /// Performs a working-memory effect: `Assert`, `Retract`, `Modify` and `Set` (which replaces
@@ -1297,7 +1468,11 @@ impl Engine {
                 self.retract_id(*fact)?;
                 Ok(self.assert_values(template, values))
             }
-            Effect::Set { object, attribute, value } => {
+            Effect::Set {
+                object,
+                attribute,
+                value,
+            } => {
                 self.set_state_sym(object.clone(), *attribute, value.clone());
                 Ok(None)
             }
@@ -1315,7 +1490,11 @@ impl Engine {
     }
 
     fn rule_index(&self, name: &str) -> Result<usize, EngineError> {
-        self.st.rules.iter().position(|r| r.name == name).ok_or_else(|| EngineError::UnknownRule(name.to_string()))
+        self.st
+            .rules
+            .iter()
+            .position(|r| r.name == name)
+            .ok_or_else(|| EngineError::UnknownRule(name.to_string()))
     }
 
     /// Renders an effect as text.
@@ -1323,9 +1502,20 @@ impl Engine {
         let sy = &self.st.symbols;
         match e {
             Effect::Action { action } => format!("action {}", sy.name(*action)),
-            Effect::Param { name, value } => format!("param {} = {}", sy.name(*name), value.display(sy)),
-            Effect::Set { object, attribute, value } => {
-                format!("set {}.{} = {}", object.display(sy), sy.name(*attribute), value.display(sy))
+            Effect::Param { name, value } => {
+                format!("param {} = {}", sy.name(*name), value.display(sy))
+            }
+            Effect::Set {
+                object,
+                attribute,
+                value,
+            } => {
+                format!(
+                    "set {}.{} = {}",
+                    object.display(sy),
+                    sy.name(*attribute),
+                    value.display(sy)
+                )
             }
             Effect::Assert { template, slots } => {
                 let t = &self.st.templates[*template as usize];
@@ -1340,7 +1530,11 @@ impl Engine {
             }
             Effect::Retract { fact } => format!("retract f-{fact}"),
             Effect::Modify { fact, slots } => {
-                let template = self.facts.get(*fact as usize).map(|f| f.template).unwrap_or(0);
+                let template = self
+                    .facts
+                    .get(*fact as usize)
+                    .map(|f| f.template)
+                    .unwrap_or(0);
                 let t = &self.st.templates[template as usize];
                 let parts: Vec<String> = slots
                     .iter()
@@ -1364,7 +1558,9 @@ impl Engine {
                 let text = if loc.slot == FACT_SLOT {
                     format!("f-{f}")
                 } else {
-                    self.facts[f as usize].slots[loc.slot as usize].display(&self.st.symbols).to_string()
+                    self.facts[f as usize].slots[loc.slot as usize]
+                        .display(&self.st.symbols)
+                        .to_string()
                 };
                 Some((format!("?{name}"), text))
             })
@@ -1416,12 +1612,19 @@ impl Engine {
                 }
             }
         }
-        let on_agenda = complete.iter().filter(|t| self.tokens[**t as usize].activation.is_some()).count();
+        let on_agenda = complete
+            .iter()
+            .filter(|t| self.tokens[**t as usize].activation.is_some())
+            .count();
         if on_agenda > 0 {
-            return Ok(WhyNot::OnAgenda { activations: on_agenda });
+            return Ok(WhyNot::OnAgenda {
+                activations: on_agenda,
+            });
         }
         if !complete.is_empty() {
-            return Ok(WhyNot::AlreadyFired { matches: complete.len() });
+            return Ok(WhyNot::AlreadyFired {
+                matches: complete.len(),
+            });
         }
         // The deepest node with a non-empty left memory is where every partial match stops.
         let mut deepest = first;
@@ -1445,7 +1648,11 @@ impl Engine {
         let candidates = if node.alpha == NONE {
             0
         } else {
-            self.alphas[node.alpha as usize].all.iter().filter(|f| self.facts[**f as usize].alive).count()
+            self.alphas[node.alpha as usize]
+                .all
+                .iter()
+                .filter(|f| self.facts[**f as usize].alive)
+                .count()
         };
         let mut blocking = None;
         let mut closest = Vec::new();
@@ -1459,7 +1666,10 @@ impl Engine {
             closest = self.bindings_of(rule, &facts);
             for (i, f) in facts.iter().enumerate() {
                 if let Some(f) = f {
-                    closest.push((format!("#{i} {}", r.cond_text[i]), format!("f-{f} {}", self.fact_text(*f))));
+                    closest.push((
+                        format!("#{i} {}", r.cond_text[i]),
+                        format!("f-{f} {}", self.fact_text(*f)),
+                    ));
                 }
             }
             if node.kind == NodeKind::Negative {
@@ -1471,7 +1681,13 @@ impl Engine {
                     .map(|f| format!("f-{f} {}", self.fact_text(f)));
             }
         }
-        Ok(WhyNot::Failed { condition: cond, condition_text: r.cond_text[cond].clone(), candidates, blocking, closest })
+        Ok(WhyNot::Failed {
+            condition: cond,
+            condition_text: r.cond_text[cond].clone(),
+            candidates,
+            blocking,
+            closest,
+        })
     }
 
     fn token_recency(&self, mut tok: u32) -> u32 {
@@ -1496,12 +1712,22 @@ impl Engine {
                 .map(|(ss, _)| {
                     let names: Vec<&str> = ss
                         .iter()
-                        .map(|s| self.st.symbols.name(self.st.templates[a.template as usize].slots[*s as usize]))
+                        .map(|s| {
+                            self.st
+                                .symbols
+                                .name(self.st.templates[a.template as usize].slots[*s as usize])
+                        })
                         .collect();
                     format!("({})", names.join(" "))
                 })
                 .collect();
-            let _ = writeln!(out, "alpha {i}: {} hashed on [{}] -> nodes {:?}", a.text, idx.join(", "), a.subscribers);
+            let _ = writeln!(
+                out,
+                "alpha {i}: {} hashed on [{}] -> nodes {:?}",
+                a.text,
+                idx.join(", "),
+                a.subscribers
+            );
         }
         for (ri, r) in self.st.rules.iter().enumerate() {
             let _ = writeln!(out, "rule {} (salience {})", r.name, r.salience);
@@ -1515,12 +1741,19 @@ impl Engine {
                 };
                 let join = match &node.join {
                     Some((_, locs)) => {
-                        let l: Vec<String> = locs.iter().map(|l| format!("@{}.{}", l.cond, l.slot)).collect();
+                        let l: Vec<String> = locs
+                            .iter()
+                            .map(|l| format!("@{}.{}", l.cond, l.slot))
+                            .collect();
                         format!(" hash on {}", l.join(" "))
                     }
                     None => String::new(),
                 };
-                let alpha = if node.alpha == NONE { String::new() } else { format!(" alpha {}", node.alpha) };
+                let alpha = if node.alpha == NONE {
+                    String::new()
+                } else {
+                    format!(" alpha {}", node.alpha)
+                };
                 let _ = writeln!(
                     out,
                     "  node {n}: {kind}{alpha}{join} tests={}{}",

@@ -38,7 +38,8 @@ pub(crate) struct EvalError(pub String);
 type R = Result<Value, EvalError>;
 
 fn num(v: &Value, what: &str) -> Result<f64, EvalError> {
-    v.as_f64().ok_or_else(|| EvalError(format!("{what} expects a number")))
+    v.as_f64()
+        .ok_or_else(|| EvalError(format!("{what} expects a number")))
 }
 
 /// Compares two values: numbers numerically, anything else structurally (only `==`, `!=`).
@@ -63,7 +64,9 @@ pub(crate) fn compare(op: CmpOp, a: &Value, b: &Value) -> bool {
 /// Evaluates an expression. `locals` holds function parameters and `let` bindings.
 pub(crate) fn eval(e: &RExpr, env: &dyn Env, locals: &mut Vec<Value>, depth: u32) -> R {
     if depth > 256 {
-        return Err(EvalError("function calls nested more than 256 deep".to_string()));
+        return Err(EvalError(
+            "function calls nested more than 256 deep".to_string(),
+        ));
     }
     Ok(match e {
         RExpr::Lit(v) => v.clone(),
@@ -74,7 +77,11 @@ pub(crate) fn eval(e: &RExpr, env: &dyn Env, locals: &mut Vec<Value>, depth: u32
             env.attr(&o, *a)
         }
         RExpr::Pos(kind, obj) => match eval(obj, env, locals, depth)? {
-            Value::Sym(object) => Value::Pos(Arc::new(Position { kind: *kind, object, offset_m: [0.0; 3] })),
+            Value::Sym(object) => Value::Pos(Arc::new(Position {
+                kind: *kind,
+                object,
+                offset_m: [0.0; 3],
+            })),
             _ => return Err(EvalError("a position needs an object name".to_string())),
         },
         RExpr::Builtin(b, args) => {
@@ -196,7 +203,11 @@ fn builtin(b: Builtin, v: &[Value]) -> R {
         Builtin::Min | Builtin::Max => {
             let (a, c) = (arg(0), arg(1));
             let less = compare(CmpOp::Lt, &a, &c);
-            let pick_a = if b == Builtin::Min { less || !compare(CmpOp::Lt, &c, &a) } else { !less };
+            let pick_a = if b == Builtin::Min {
+                less || !compare(CmpOp::Lt, &c, &a)
+            } else {
+                !less
+            };
             if pick_a { a } else { c }
         }
         Builtin::Mod => arith(BinOp::Rem, &arg(0), &arg(1))?,
@@ -216,7 +227,11 @@ fn builtin(b: Builtin, v: &[Value]) -> R {
                 }
                 Value::Pos(Arc::new(p))
             }
-            _ => return Err(EvalError("offset expects a position such as `pre(?g)`".to_string())),
+            _ => {
+                return Err(EvalError(
+                    "offset expects a position such as `pre(?g)`".to_string(),
+                ));
+            }
         },
     })
 }

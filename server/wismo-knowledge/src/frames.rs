@@ -120,17 +120,23 @@ impl Frames {
         if self.classes.contains_key(name) || self.instances.contains_key(name) {
             return Err(FrameError::Duplicate(name.to_string()));
         }
-        if let Some(p) = parent {
-            if !self.classes.contains_key(p) {
-                return Err(FrameError::UnknownParent { class: name.to_string(), parent: p.to_string() });
-            }
+        if let Some(p) = parent
+            && !self.classes.contains_key(p)
+        {
+            return Err(FrameError::UnknownParent {
+                class: name.to_string(),
+                parent: p.to_string(),
+            });
         }
         self.classes.insert(
             name.to_string(),
             Class {
                 name: name.to_string(),
                 parent: parent.map(str::to_string),
-                attributes: attributes.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
+                attributes: attributes
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), v.clone()))
+                    .collect(),
                 positions: positions.iter().map(|p| p.to_string()).collect(),
             },
         );
@@ -149,19 +155,28 @@ impl Frames {
             return Err(FrameError::Duplicate(name.to_string()));
         }
         if !self.classes.contains_key(class) {
-            return Err(FrameError::UnknownClass { instance: name.to_string(), class: class.to_string() });
+            return Err(FrameError::UnknownClass {
+                instance: name.to_string(),
+                class: class.to_string(),
+            });
         }
-        if let Some(w) = part_of {
-            if !self.instances.contains_key(w) {
-                return Err(FrameError::UnknownWhole { instance: name.to_string(), whole: w.to_string() });
-            }
+        if let Some(w) = part_of
+            && !self.instances.contains_key(w)
+        {
+            return Err(FrameError::UnknownWhole {
+                instance: name.to_string(),
+                whole: w.to_string(),
+            });
         }
         self.instances.insert(
             name.to_string(),
             Instance {
                 name: name.to_string(),
                 class: class.to_string(),
-                attributes: attributes.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
+                attributes: attributes
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), v.clone()))
+                    .collect(),
                 part_of: part_of.map(str::to_string),
             },
         );
@@ -195,13 +210,19 @@ impl Frames {
         if let Some(v) = inst.attributes.get(attribute) {
             return Some(v);
         }
-        self.ancestors(&inst.class).find_map(|c| self.classes.get(c).and_then(|c| c.attributes.get(attribute)))
+        self.ancestors(&inst.class).find_map(|c| {
+            self.classes
+                .get(c)
+                .and_then(|c| c.attributes.get(attribute))
+        })
     }
 
     /// All attributes of an instance with inheritance applied, sorted by name.
     pub fn attributes(&self, instance: &str) -> BTreeMap<String, AttrValue> {
         let mut out = BTreeMap::new();
-        let Some(inst) = self.instances.get(instance) else { return out };
+        let Some(inst) = self.instances.get(instance) else {
+            return out;
+        };
         let chain: Vec<&str> = self.ancestors(&inst.class).collect();
         for c in chain.iter().rev() {
             if let Some(c) = self.classes.get(*c) {
@@ -215,7 +236,9 @@ impl Frames {
     /// Position names of an instance, inherited along its class chain (root first, no duplicates).
     pub fn positions(&self, instance: &str) -> Vec<String> {
         let mut out: Vec<String> = Vec::new();
-        let Some(inst) = self.instances.get(instance) else { return out };
+        let Some(inst) = self.instances.get(instance) else {
+            return out;
+        };
         let chain: Vec<&str> = self.ancestors(&inst.class).collect();
         for c in chain.iter().rev() {
             if let Some(c) = self.classes.get(*c) {

@@ -46,7 +46,8 @@ pub use frames::{AttrValue, Class, FrameError, Frames, Instance};
 pub use resolve::{Loaded, RuleBase, TemplateId, load};
 pub use run::{RunError, RunOptions, RunReport, run};
 pub use syntax::{
-    Action, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl, FactsDecl, FunctionDecl, InstanceDecl,
-    Item, Literal, Name, RuleDecl, RuleKind, SourceFile, TemplateDecl, Term, parse, print,
+    Action, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl, FactsDecl,
+    FunctionDecl, InstanceDecl, Item, Literal, Name, RuleDecl, RuleKind, SourceFile, TemplateDecl,
+    Term, parse, print,
 };
 pub use value::{Position, Sym, Symbols, Value};

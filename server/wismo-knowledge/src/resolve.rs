@@ -8,7 +8,8 @@ use std::fmt::Write as _;
 use crate::diag::{Diagnostic, Span};
 use crate::frames::{AttrValue, Frames};
 use crate::syntax::{
-    self, Action, BinOp, CmpOp, Condition, Constraint, Expr, FactDecl, Item, Literal, Name, RuleKind, Term,
+    self, Action, BinOp, CmpOp, Condition, Constraint, Expr, FactDecl, Item, Literal, Name,
+    RuleKind, Term,
 };
 use crate::value::{Sym, Symbols, Value};
 
@@ -231,13 +232,30 @@ impl RuleBase {
         let mut out = String::new();
         for t in &self.templates {
             let slots: Vec<&str> = t.slots.iter().map(|s| self.symbols.name(*s)).collect();
-            let _ = writeln!(out, "template {}({})", self.symbols.name(t.name), slots.join(", "));
+            let _ = writeln!(
+                out,
+                "template {}({})",
+                self.symbols.name(t.name),
+                slots.join(", ")
+            );
         }
         for r in &self.rules {
-            let _ = writeln!(out, "rule {} kind={} salience={} @{}", r.name, r.kind.keyword(), r.salience, r.origin);
+            let _ = writeln!(
+                out,
+                "rule {} kind={} salience={} @{}",
+                r.name,
+                r.kind.keyword(),
+                r.salience,
+                r.origin
+            );
             for (i, c) in r.conds.iter().enumerate() {
                 match c {
-                    RCond::Pattern { template, negated, alpha, beta } => {
+                    RCond::Pattern {
+                        template,
+                        negated,
+                        alpha,
+                        beta,
+                    } => {
                         let _ = writeln!(
                             out,
                             "  {i}: {}{} alpha={} beta={}  # {}",
@@ -257,7 +275,11 @@ impl RuleBase {
                 .vars
                 .iter()
                 .map(|(n, l)| {
-                    if l.slot == FACT_SLOT { format!("?{n}=fact@{}", l.cond) } else { format!("?{n}=@{}.{}", l.cond, l.slot) }
+                    if l.slot == FACT_SLOT {
+                        format!("?{n}=fact@{}", l.cond)
+                    } else {
+                        format!("?{n}=@{}.{}", l.cond, l.slot)
+                    }
                 })
                 .collect();
             let _ = writeln!(out, "  vars: {}", vars.join(" "));
@@ -311,8 +333,12 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
         ("operation", &["operator", "gripped", "target"][..]),
         ("sensor", &["name", "value"][..]),
     ] {
-        let t = Template { name: r.symbols.intern(name), slots: slots.iter().map(|s| r.symbols.intern(s)).collect() };
-        r.template_index.insert(name.to_string(), r.templates.len() as TemplateId);
+        let t = Template {
+            name: r.symbols.intern(name),
+            slots: slots.iter().map(|s| r.symbols.intern(s)).collect(),
+        };
+        r.template_index
+            .insert(name.to_string(), r.templates.len() as TemplateId);
         r.templates.push(t);
     }
     // Pass 1: templates and function signatures, so that order in the files does not matter.
@@ -321,29 +347,50 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
             match item {
                 Item::Template(t) => {
                     if r.template_index.contains_key(&t.name.text) {
-                        r.err(file, t.name.span, "a new template name", &format!("`{}`, already defined", t.name.text));
+                        r.err(
+                            file,
+                            t.name.span,
+                            "a new template name",
+                            &format!("`{}`, already defined", t.name.text),
+                        );
                         continue;
                     }
                     let mut slots = Vec::new();
                     for s in &t.slots {
                         let sym = r.symbols.intern(&s.text);
                         if slots.contains(&sym) {
-                            r.err(file, s.span, "a new slot name", &format!("`{}`, already in this template", s.text));
+                            r.err(
+                                file,
+                                s.span,
+                                "a new slot name",
+                                &format!("`{}`, already in this template", s.text),
+                            );
                         }
                         slots.push(sym);
                     }
                     let id = r.templates.len() as TemplateId;
-                    r.templates.push(Template { name: r.symbols.intern(&t.name.text), slots });
+                    r.templates.push(Template {
+                        name: r.symbols.intern(&t.name.text),
+                        slots,
+                    });
                     r.template_index.insert(t.name.text.clone(), id);
                 }
                 Item::Function(f) => {
-                    if r.function_index.contains_key(&f.name.text) || Builtin::lookup(&f.name.text).is_some() {
-                        r.err(file, f.name.span, "a new function name", &format!("`{}`, already defined", f.name.text));
+                    if r.function_index.contains_key(&f.name.text)
+                        || Builtin::lookup(&f.name.text).is_some()
+                    {
+                        r.err(
+                            file,
+                            f.name.span,
+                            "a new function name",
+                            &format!("`{}`, already defined", f.name.text),
+                        );
                         continue;
                     }
                     let id = r.functions.len() as u32;
                     r.functions.push(None);
-                    r.function_index.insert(f.name.text.clone(), (id, f.params.len()));
+                    r.function_index
+                        .insert(f.name.text.clone(), (id, f.params.len()));
                 }
                 _ => {}
             }
@@ -358,7 +405,9 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
         for item in &ast.items {
             match item {
                 Item::Function(f) => {
-                    let Some((id, _)) = r.function_index.get(&f.name.text).copied() else { continue };
+                    let Some((id, _)) = r.function_index.get(&f.name.text).copied() else {
+                        continue;
+                    };
                     if r.functions[id as usize].is_some() {
                         continue;
                     }
@@ -370,7 +419,10 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
                     let before = r.diags.len();
                     let body = r.expr(file, &f.body, &mut scope, None);
                     if r.diags.len() == before {
-                        r.functions[id as usize] = Some(Function { body, locals: scope.max_locals });
+                        r.functions[id as usize] = Some(Function {
+                            body,
+                            locals: scope.max_locals,
+                        });
                     }
                 }
                 Item::Rule(rule) => {
@@ -397,21 +449,34 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
                     }
                 }
                 Item::Class(c) => {
-                    let attrs: Vec<(&str, AttrValue)> =
-                        c.attributes.iter().map(|(n, l)| (n.text.as_str(), attr_value(l))).collect();
-                    let positions: Vec<&str> = c.positions.iter().map(|p| p.text.as_str()).collect();
-                    if let Err(e) =
-                        frames.add_class(&c.name.text, c.parent.as_ref().map(|p| p.text.as_str()), &attrs, &positions)
-                    {
+                    let attrs: Vec<(&str, AttrValue)> = c
+                        .attributes
+                        .iter()
+                        .map(|(n, l)| (n.text.as_str(), attr_value(l)))
+                        .collect();
+                    let positions: Vec<&str> =
+                        c.positions.iter().map(|p| p.text.as_str()).collect();
+                    if let Err(e) = frames.add_class(
+                        &c.name.text,
+                        c.parent.as_ref().map(|p| p.text.as_str()),
+                        &attrs,
+                        &positions,
+                    ) {
                         r.err(file, c.name.span, "a valid class", &e.to_string());
                     }
                 }
                 Item::Instance(i) => {
-                    let attrs: Vec<(&str, AttrValue)> =
-                        i.attributes.iter().map(|(n, l)| (n.text.as_str(), attr_value(l))).collect();
-                    if let Err(e) =
-                        frames.add_instance(&i.name.text, &i.class.text, &attrs, i.part_of.as_ref().map(|p| p.text.as_str()))
-                    {
+                    let attrs: Vec<(&str, AttrValue)> = i
+                        .attributes
+                        .iter()
+                        .map(|(n, l)| (n.text.as_str(), attr_value(l)))
+                        .collect();
+                    if let Err(e) = frames.add_instance(
+                        &i.name.text,
+                        &i.class.text,
+                        &attrs,
+                        i.part_of.as_ref().map(|p| p.text.as_str()),
+                    ) {
                         r.err(file, i.name.span, "a valid instance", &e.to_string());
                     }
                 }
@@ -424,10 +489,22 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
     let functions = r
         .functions
         .into_iter()
-        .map(|f| f.unwrap_or(Function { body: RExpr::Lit(Value::Nil), locals: 0 }))
+        .map(|f| {
+            f.unwrap_or(Function {
+                body: RExpr::Lit(Value::Nil),
+                locals: 0,
+            })
+        })
         .collect();
     Loaded {
-        rules: RuleBase { symbols: r.symbols, templates: r.templates, functions, rules, facts, frames },
+        rules: RuleBase {
+            symbols: r.symbols,
+            templates: r.templates,
+            functions,
+            rules,
+            facts,
+            frames,
+        },
         diagnostics: diags,
     }
 }
@@ -443,7 +520,8 @@ fn attr_value(l: &Literal) -> AttrValue {
 
 impl Resolver {
     fn err(&mut self, file: &str, span: Span, expected: &str, found: &str) {
-        self.diags.push(Diagnostic::new(file, span, expected, found));
+        self.diags
+            .push(Diagnostic::new(file, span, expected, found));
     }
 
     fn lit(&mut self, l: &Literal) -> Value {
@@ -459,7 +537,12 @@ impl Resolver {
         match self.template_index.get(&name.text) {
             Some(t) => Some(*t),
             None => {
-                self.err(file, name.span, "a declared template", &format!("`{}`", name.text));
+                self.err(
+                    file,
+                    name.span,
+                    "a declared template",
+                    &format!("`{}`", name.text),
+                );
                 None
             }
         }
@@ -524,16 +607,30 @@ impl Resolver {
         match (op, value) {
             (CmpOp::Eq, Expr::Var(n)) => Constraint::Var(n.clone()),
             (CmpOp::Eq, Expr::Lit(l, s)) => Constraint::Lit(l.clone(), *s),
-            (CmpOp::Ne, Expr::Lit(l, s)) => Constraint::Not(Box::new(Constraint::Lit(l.clone(), *s))),
+            (CmpOp::Ne, Expr::Lit(l, s)) => {
+                Constraint::Not(Box::new(Constraint::Lit(l.clone(), *s)))
+            }
             _ => Constraint::Cmp(op, value.clone()),
         }
     }
 
-    fn condition(&mut self, file: &str, c: &Condition, idx: u16, scope: &mut Scope, negated: bool) -> Option<RCond> {
+    fn condition(
+        &mut self,
+        file: &str,
+        c: &Condition,
+        idx: u16,
+        scope: &mut Scope,
+        negated: bool,
+    ) -> Option<RCond> {
         let (template, slots): (TemplateId, Vec<(u16, Constraint)>) = match c {
             Condition::Not(span, inner) => {
                 if negated || matches!(**inner, Condition::Test(..) | Condition::Attribute { .. }) {
-                    self.err(file, *span, "`not` followed by a pattern", "a nested `not` or a test");
+                    self.err(
+                        file,
+                        *span,
+                        "`not` followed by a pattern",
+                        "a nested `not` or a test",
+                    );
                     return None;
                 }
                 // Variables first bound inside `not` are local to it.
@@ -545,7 +642,12 @@ impl Resolver {
             Condition::Test(_, e) => {
                 return Some(RCond::Test(self.expr(file, e, scope, Some(idx))));
             }
-            Condition::Attribute { var, attribute, op, value } => {
+            Condition::Attribute {
+                var,
+                attribute,
+                op,
+                value,
+            } => {
                 let e = Expr::Bin(
                     BinOp::Cmp(*op),
                     Box::new(Expr::Attr(var.clone(), attribute.clone())),
@@ -553,15 +655,35 @@ impl Resolver {
                 );
                 return Some(RCond::Test(self.expr(file, &e, scope, Some(idx))));
             }
-            Condition::Pattern { binding, template, slots } => {
+            Condition::Pattern {
+                binding,
+                template,
+                slots,
+            } => {
                 let t = self.template(file, template)?;
                 if let Some(b) = binding {
                     if negated {
-                        self.err(file, b.span, "a pattern without a fact variable inside `not`", &format!("`?{}`", b.text));
+                        self.err(
+                            file,
+                            b.span,
+                            "a pattern without a fact variable inside `not`",
+                            &format!("`?{}`", b.text),
+                        );
                     } else if scope.vars.contains_key(&b.text) {
-                        self.err(file, b.span, "a new fact variable", &format!("`?{}`, already bound", b.text));
+                        self.err(
+                            file,
+                            b.span,
+                            "a new fact variable",
+                            &format!("`?{}`, already bound", b.text),
+                        );
                     } else {
-                        scope.vars.insert(b.text.clone(), VarLoc { cond: idx, slot: FACT_SLOT });
+                        scope.vars.insert(
+                            b.text.clone(),
+                            VarLoc {
+                                cond: idx,
+                                slot: FACT_SLOT,
+                            },
+                        );
                     }
                 }
                 let mut out = Vec::new();
@@ -580,28 +702,50 @@ impl Resolver {
                 }
                 (OPERATION, out)
             }
-            Condition::State { object, attribute, op, value, .. } => {
+            Condition::State {
+                object,
+                attribute,
+                op,
+                value,
+                ..
+            } => {
                 let mut out = Vec::new();
                 if let Some(c) = self.term_constraint(object) {
                     out.push((0, c));
                 }
-                out.push((1, Constraint::Lit(Literal::Sym(attribute.text.clone()), attribute.span)));
+                out.push((
+                    1,
+                    Constraint::Lit(Literal::Sym(attribute.text.clone()), attribute.span),
+                ));
                 out.push((2, Self::cmp_constraint(*op, value)));
                 (STATE, out)
             }
-            Condition::Sensor { name, op, value, .. } => {
+            Condition::Sensor {
+                name, op, value, ..
+            } => {
                 let out = vec![
-                    (0, Constraint::Lit(Literal::Sym(name.text.clone()), name.span)),
+                    (
+                        0,
+                        Constraint::Lit(Literal::Sym(name.text.clone()), name.span),
+                    ),
                     (1, Self::cmp_constraint(*op, value)),
                 ];
                 (SENSOR, out)
             }
             Condition::Isa { var, class } => {
                 let sym = self.symbols.intern(&class.text);
-                let mut alpha = vec![SlotTest { slot: 1, pred: Pred::IsA(sym) }];
+                let mut alpha = vec![SlotTest {
+                    slot: 1,
+                    pred: Pred::IsA(sym),
+                }];
                 let mut beta = Vec::new();
                 self.bind_or_test(file, var, 0, idx, scope, &mut alpha, &mut beta, negated);
-                return Some(RCond::Pattern { template: OBJECT, negated, alpha, beta });
+                return Some(RCond::Pattern {
+                    template: OBJECT,
+                    negated,
+                    alpha,
+                    beta,
+                });
             }
         };
         let mut alpha = Vec::new();
@@ -609,7 +753,12 @@ impl Resolver {
         for (slot, c) in &slots {
             self.slot_constraint(file, c, *slot, idx, scope, &mut alpha, &mut beta, negated);
         }
-        Some(RCond::Pattern { template, negated, alpha, beta })
+        Some(RCond::Pattern {
+            template,
+            negated,
+            alpha,
+            beta,
+        })
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -626,11 +775,19 @@ impl Resolver {
     ) {
         match scope.vars.get(&var.text) {
             Some(loc) if loc.slot == FACT_SLOT => {
-                beta.push(SlotTest { slot, pred: Pred::Eq(RExpr::Var(*loc)) });
+                beta.push(SlotTest {
+                    slot,
+                    pred: Pred::Eq(RExpr::Var(*loc)),
+                });
             }
-            Some(loc) => beta.push(SlotTest { slot, pred: Pred::Eq(RExpr::Var(*loc)) }),
+            Some(loc) => beta.push(SlotTest {
+                slot,
+                pred: Pred::Eq(RExpr::Var(*loc)),
+            }),
             None => {
-                scope.vars.insert(var.text.clone(), VarLoc { cond: idx, slot });
+                scope
+                    .vars
+                    .insert(var.text.clone(), VarLoc { cond: idx, slot });
             }
         }
     }
@@ -648,7 +805,9 @@ impl Resolver {
         negated: bool,
     ) {
         match c {
-            Constraint::Var(v) => self.bind_or_test(file, v, slot, idx, scope, alpha, beta, negated),
+            Constraint::Var(v) => {
+                self.bind_or_test(file, v, slot, idx, scope, alpha, beta, negated)
+            }
             Constraint::And(parts) => {
                 for p in parts {
                     self.slot_constraint(file, p, slot, idx, scope, alpha, beta, negated);
@@ -657,7 +816,11 @@ impl Resolver {
             other => {
                 let pred = self.pred(file, other, scope, idx);
                 let test = SlotTest { slot, pred };
-                if test.pred.is_const() { alpha.push(test) } else { beta.push(test) }
+                if test.pred.is_const() {
+                    alpha.push(test)
+                } else {
+                    beta.push(test)
+                }
             }
         }
     }
@@ -679,13 +842,18 @@ impl Resolver {
             Constraint::Lit(l, _) => Pred::Eq(RExpr::Lit(self.lit(l))),
             Constraint::Not(inner) => Pred::Not(Box::new(self.pred(file, inner, scope, idx))),
             Constraint::Cmp(op, e) => Pred::Cmp(*op, self.expr(file, e, scope, Some(idx))),
-            Constraint::Or(ps) => Pred::Or(ps.iter().map(|p| self.pred(file, p, scope, idx)).collect()),
-            Constraint::And(ps) => Pred::And(ps.iter().map(|p| self.pred(file, p, scope, idx)).collect()),
+            Constraint::Or(ps) => {
+                Pred::Or(ps.iter().map(|p| self.pred(file, p, scope, idx)).collect())
+            }
+            Constraint::And(ps) => {
+                Pred::And(ps.iter().map(|p| self.pred(file, p, scope, idx)).collect())
+            }
         }
     }
 
     /// Resolves an expression. `cond` is the index of the condition being resolved (variables
     /// bound by it are visible: they read the candidate fact), or `None` on the right-hand side.
+    #[allow(clippy::only_used_in_recursion)]
     fn expr(&mut self, file: &str, e: &Expr, scope: &mut Scope, cond: Option<u16>) -> RExpr {
         match e {
             Expr::Lit(l, _) => RExpr::Lit(self.lit(l)),
@@ -695,16 +863,29 @@ impl Resolver {
                 RExpr::Attr(Box::new(obj), self.symbols.intern(&a.text))
             }
             Expr::Call(n, args) => {
-                let rargs: Vec<RExpr> = args.iter().map(|a| self.expr(file, a, scope, cond)).collect();
+                let rargs: Vec<RExpr> = args
+                    .iter()
+                    .map(|a| self.expr(file, a, scope, cond))
+                    .collect();
                 if let Some((b, arity)) = Builtin::lookup(&n.text) {
                     if arity != rargs.len() {
-                        self.err(file, n.span, &format!("{arity} argument(s) to `{}`", n.text), &rargs.len().to_string());
+                        self.err(
+                            file,
+                            n.span,
+                            &format!("{arity} argument(s) to `{}`", n.text),
+                            &rargs.len().to_string(),
+                        );
                     }
                     return RExpr::Builtin(b, rargs);
                 }
                 if let Some((id, arity)) = self.function_index.get(&n.text).copied() {
                     if arity != rargs.len() {
-                        self.err(file, n.span, &format!("{arity} argument(s) to `{}`", n.text), &rargs.len().to_string());
+                        self.err(
+                            file,
+                            n.span,
+                            &format!("{arity} argument(s) to `{}`", n.text),
+                            &rargs.len().to_string(),
+                        );
                     }
                     return RExpr::User(id, rargs);
                 }
@@ -714,7 +895,12 @@ impl Resolver {
                     let mut it = rargs.into_iter();
                     return RExpr::Pos(kind, Box::new(it.next().unwrap_or(RExpr::Lit(Value::Nil))));
                 }
-                self.err(file, n.span, "a built-in, a declared function or a position `name(?object)`", &format!("`{}`", n.text));
+                self.err(
+                    file,
+                    n.span,
+                    "a built-in, a declared function or a position `name(?object)`",
+                    &format!("`{}`", n.text),
+                );
                 RExpr::Lit(Value::Nil)
             }
             Expr::Bin(op, a, b) => {
@@ -749,7 +935,12 @@ impl Resolver {
         match scope.vars.get(&n.text) {
             Some(loc) => RExpr::Var(*loc),
             None => {
-                self.err(file, n.span, "a variable bound by an earlier condition", &format!("unbound `?{}`", n.text));
+                self.err(
+                    file,
+                    n.span,
+                    "a variable bound by an earlier condition",
+                    &format!("unbound `?{}`", n.text),
+                );
                 RExpr::Lit(Value::Nil)
             }
         }
@@ -759,7 +950,12 @@ impl Resolver {
         match scope.vars.get(&n.text) {
             Some(loc) if loc.slot == FACT_SLOT => Some(loc.cond),
             _ => {
-                self.err(file, n.span, "a fact variable bound with `?f <- pattern`", &format!("`?{}`", n.text));
+                self.err(
+                    file,
+                    n.span,
+                    "a fact variable bound with `?f <- pattern`",
+                    &format!("`?{}`", n.text),
+                );
                 None
             }
         }
@@ -776,7 +972,12 @@ impl Resolver {
         Some(match a {
             Action::Action(n) => {
                 if kind != RuleKind::Action {
-                    self.err(file, n.span, "`action` only in rules of kind action", &format!("a rule of kind {}", kind.keyword()));
+                    self.err(
+                        file,
+                        n.span,
+                        "`action` only in rules of kind action",
+                        &format!("a rule of kind {}", kind.keyword()),
+                    );
                     return None;
                 }
                 RAction::Action(self.symbols.intern(&n.text))
@@ -819,7 +1020,9 @@ impl Resolver {
             Action::Modify(v, slots) => {
                 let cond = self.fact_var(file, v, scope)?;
                 // The slots are those of the template of the pattern the variable is bound to.
-                let Some(RCond::Pattern { template, .. }) = conds.get(cond as usize) else { return None };
+                let Some(RCond::Pattern { template, .. }) = conds.get(cond as usize) else {
+                    return None;
+                };
                 let template = *template;
                 let mut out = Vec::new();
                 for (n, e) in slots {
@@ -849,11 +1052,23 @@ impl Resolver {
                 let v = match crate::eval::eval_const(&v, &self.symbols) {
                     Some(v) => v,
                     None => {
-                        self.err(file, e.span(), "a constant or a position such as `pre(probe_1)`", "an expression");
+                        self.err(
+                            file,
+                            e.span(),
+                            "a constant or a position such as `pre(probe_1)`",
+                            "an expression",
+                        );
                         return None;
                     }
                 };
-                Some((STATE, vec![Value::Sym(self.symbols.intern(&o.text)), Value::Sym(self.symbols.intern(&a.text)), v]))
+                Some((
+                    STATE,
+                    vec![
+                        Value::Sym(self.symbols.intern(&o.text)),
+                        Value::Sym(self.symbols.intern(&a.text)),
+                        v,
+                    ],
+                ))
             }
             FactDecl::Operation(_, [a, b, c]) => Some((
                 OPERATION,
@@ -863,7 +1078,10 @@ impl Resolver {
                     Value::Sym(self.symbols.intern(&c.text)),
                 ],
             )),
-            FactDecl::Sensor(n, l) => Some((SENSOR, vec![Value::Sym(self.symbols.intern(&n.text)), self.lit(l)])),
+            FactDecl::Sensor(n, l) => Some((
+                SENSOR,
+                vec![Value::Sym(self.symbols.intern(&n.text)), self.lit(l)],
+            )),
         }
     }
 }

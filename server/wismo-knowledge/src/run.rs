@@ -51,7 +51,10 @@ pub struct RunOptions {
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { max_firings: 1_000_000, record: false }
+        RunOptions {
+            max_firings: 1_000_000,
+            record: false,
+        }
     }
 }
 
@@ -61,7 +64,8 @@ impl Default for RunOptions {
 pub fn run(engine: &mut Engine, options: RunOptions) -> Result<RunReport, RunError> {
     let mut report = RunReport::default();
     let window = options.max_firings.clamp(1, 1000);
-    let mut recent: std::collections::VecDeque<usize> = std::collections::VecDeque::with_capacity(window);
+    let mut recent: std::collections::VecDeque<usize> =
+        std::collections::VecDeque::with_capacity(window);
     loop {
         if report.fired >= options.max_firings {
             if engine.agenda_len() == 0 {
@@ -71,11 +75,19 @@ pub fn run(engine: &mut Engine, options: RunOptions) -> Result<RunReport, RunErr
             for r in &recent {
                 *counts.entry(engine.rule_name(*r)).or_default() += 1;
             }
-            let mut rules: Vec<(String, usize)> = counts.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+            let mut rules: Vec<(String, usize)> = counts
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect();
             rules.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
-            return Err(RunError::FiringCap { cap: options.max_firings, rules });
+            return Err(RunError::FiringCap {
+                cap: options.max_firings,
+                rules,
+            });
         }
-        let Some(firing) = engine.fire_next()? else { break };
+        let Some(firing) = engine.fire_next()? else {
+            break;
+        };
         report.fired += 1;
         if recent.len() == window {
             recent.pop_front();
@@ -85,7 +97,9 @@ pub fn run(engine: &mut Engine, options: RunOptions) -> Result<RunReport, RunErr
         for e in &firing.effects {
             match e {
                 Effect::Halt => halt = true,
-                Effect::Action { .. } | Effect::Param { .. } => report.caller_effects.push(e.clone()),
+                Effect::Action { .. } | Effect::Param { .. } => {
+                    report.caller_effects.push(e.clone())
+                }
                 _ => {
                     engine.apply(e)?;
                 }

@@ -7,18 +7,21 @@
 use crate::diag::{Diagnostic, Span};
 
 /// Top-level keywords; they start an item and cannot be used as bare symbols.
-pub(crate) const ITEM_KEYWORDS: &[&str] = &["rule", "template", "function", "facts", "class", "instance"];
+pub(crate) const ITEM_KEYWORDS: &[&str] =
+    &["rule", "template", "function", "facts", "class", "instance"];
 
 /// Words with a fixed meaning inside rules; they cannot be used as bare symbols either.
 const RESERVED: &[&str] = &[
-    "rule", "template", "function", "facts", "class", "instance", "when", "then", "not", "test", "isa",
-    "kind", "salience", "if", "else", "let", "in", "and", "or", "nil",
+    "rule", "template", "function", "facts", "class", "instance", "when", "then", "not", "test",
+    "isa", "kind", "salience", "if", "else", "let", "in", "and", "or", "nil",
 ];
 
 /// True if `name` can be written without quotes.
 pub(crate) fn is_plain_ident(name: &str) -> bool {
     let mut chars = name.chars();
-    let Some(first) = chars.next() else { return false };
+    let Some(first) = chars.next() else {
+        return false;
+    };
     (first.is_ascii_alphabetic() || first == '_')
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
         && !RESERVED.contains(&name)
@@ -452,7 +455,8 @@ impl Tok {
 }
 
 const PUNCTS: &[&str] = &[
-    "<-", "==", "!=", "<=", ">=", "(", ")", ",", ":", ".", "=", "<", ">", "+", "-", "*", "/", "%", "&", "|", "~",
+    "<-", "==", "!=", "<=", ">=", "(", ")", ",", ":", ".", "=", "<", ">", "+", "-", "*", "/", "%",
+    "&", "|", "~",
 ];
 
 fn lex(src: &str, file: &str, diags: &mut Vec<Diagnostic>) -> Vec<(Tok, Span)> {
@@ -499,7 +503,12 @@ fn lex(src: &str, file: &str, diags: &mut Vec<Diagnostic>) -> Vec<(Tok, Span)> {
                 i += 1;
             }
             if i == start {
-                diags.push(Diagnostic::new(file, span, "a variable name after `?`", "`?` alone"));
+                diags.push(Diagnostic::new(
+                    file,
+                    span,
+                    "a variable name after `?`",
+                    "`?` alone",
+                ));
                 continue;
             }
             out.push((Tok::Var(src[start..i].to_string()), span));
@@ -537,7 +546,12 @@ fn lex(src: &str, file: &str, diags: &mut Vec<Diagnostic>) -> Vec<(Tok, Span)> {
             if is_float {
                 match text.parse::<f64>() {
                     Ok(x) => out.push((Tok::Float(x), span)),
-                    Err(_) => diags.push(Diagnostic::new(file, span, "a number", &format!("`{text}`"))),
+                    Err(_) => diags.push(Diagnostic::new(
+                        file,
+                        span,
+                        "a number",
+                        &format!("`{text}`"),
+                    )),
                 }
             } else {
                 match text.parse::<i64>() {
@@ -591,7 +605,12 @@ fn lex(src: &str, file: &str, diags: &mut Vec<Diagnostic>) -> Vec<(Tok, Span)> {
             continue;
         }
         let ch = src[i..].chars().next().unwrap_or('\0');
-        diags.push(Diagnostic::new(file, span, "a token", &format!("character {ch:?}")));
+        diags.push(Diagnostic::new(
+            file,
+            span,
+            "a token",
+            &format!("character {ch:?}"),
+        ));
         i += ch.len_utf8().max(1);
     }
     let span = span_at(bytes.len(), line, line_start);
@@ -617,7 +636,13 @@ type PResult<T> = Result<T, ()>;
 pub fn parse(file: &str, src: &str) -> (SourceFile, Vec<Diagnostic>) {
     let mut diags = Vec::new();
     let toks = lex(src, file, &mut diags);
-    let mut p = Parser { toks, pos: 0, file, diags, depth: 0 };
+    let mut p = Parser {
+        toks,
+        pos: 0,
+        file,
+        diags,
+        depth: 0,
+    };
     let mut items = Vec::new();
     while !p.at_eof() {
         let start = p.pos;
@@ -657,7 +682,8 @@ impl<'a> Parser<'a> {
     fn error<T>(&mut self, expected: &str) -> PResult<T> {
         let found = self.peek().describe();
         let span = self.span();
-        self.diags.push(Diagnostic::new(self.file, span, expected, &found));
+        self.diags
+            .push(Diagnostic::new(self.file, span, expected, &found));
         Err(())
     }
 
@@ -788,7 +814,8 @@ impl<'a> Parser<'a> {
         loop {
             if self.is_kw("kind") {
                 self.bump();
-                let k = self.ident("a rule kind (`action`, `parameter`, `classify`, `update`, `general`)");
+                let k = self
+                    .ident("a rule kind (`action`, `parameter`, `classify`, `update`, `general`)");
                 let k = match k {
                     Ok(k) => k,
                     Err(()) => return Err(()),
@@ -834,7 +861,13 @@ impl<'a> Parser<'a> {
             actions.push(self.action()?);
             self.eat_punct(",");
         }
-        Ok(RuleDecl { name, kind, salience, conditions, actions })
+        Ok(RuleDecl {
+            name,
+            kind,
+            salience,
+            conditions,
+            actions,
+        })
     }
 
     fn term(&mut self, what: &str) -> PResult<Term> {
@@ -922,7 +955,10 @@ impl<'a> Parser<'a> {
                 let a = self.term("an operator, variable or `_`")?;
                 let b = self.term("a gripped object, variable or `_`")?;
                 let c = self.term("a target object, variable or `_`")?;
-                Ok(Condition::Operation { span, terms: [a, b, c] })
+                Ok(Condition::Operation {
+                    span,
+                    terms: [a, b, c],
+                })
             }
             Tok::Ident(s) if s == "state" && !matches!(self.peek_at(1), Tok::Punct("(")) => {
                 let span = self.bump().1;
@@ -933,7 +969,13 @@ impl<'a> Parser<'a> {
                     return self.error("a comparison (`==`, `!=`, `<`, `<=`, `>`, `>=`)");
                 };
                 let value = self.expr_no_cmp()?;
-                Ok(Condition::State { span, object, attribute, op, value })
+                Ok(Condition::State {
+                    span,
+                    object,
+                    attribute,
+                    op,
+                    value,
+                })
             }
             Tok::Ident(s) if s == "sensor" && !matches!(self.peek_at(1), Tok::Punct("(")) => {
                 let span = self.bump().1;
@@ -942,14 +984,26 @@ impl<'a> Parser<'a> {
                     return self.error("a comparison (`==`, `!=`, `<`, `<=`, `>`, `>=`)");
                 };
                 let value = self.expr_no_cmp()?;
-                Ok(Condition::Sensor { span, name, op, value })
+                Ok(Condition::Sensor {
+                    span,
+                    name,
+                    op,
+                    value,
+                })
             }
             Tok::Var(v) => {
-                let var = Name { text: v, span: self.bump().1 };
+                let var = Name {
+                    text: v,
+                    span: self.bump().1,
+                };
                 if self.eat_punct("<-") {
                     let template = self.ident("a template name")?;
                     let slots = self.slot_constraints()?;
-                    return Ok(Condition::Pattern { binding: Some(var), template, slots });
+                    return Ok(Condition::Pattern {
+                        binding: Some(var),
+                        template,
+                        slots,
+                    });
                 }
                 if self.is_kw("isa") {
                     self.bump();
@@ -962,15 +1016,26 @@ impl<'a> Parser<'a> {
                         return self.error("a comparison (`==`, `!=`, `<`, `<=`, `>`, `>=`)");
                     };
                     let value = self.expr_no_cmp()?;
-                    return Ok(Condition::Attribute { var, attribute, op, value });
+                    return Ok(Condition::Attribute {
+                        var,
+                        attribute,
+                        op,
+                        value,
+                    });
                 }
                 self.error("`<-`, `isa` or `.` after a variable")
             }
-            Tok::Ident(_) if !matches!(self.peek_at(1), Tok::Punct("(")) => self.error("a condition or `then`"),
+            Tok::Ident(_) if !matches!(self.peek_at(1), Tok::Punct("(")) => {
+                self.error("a condition or `then`")
+            }
             Tok::Ident(_) => {
                 let template = self.ident("a condition")?;
                 let slots = self.slot_constraints()?;
-                Ok(Condition::Pattern { binding: None, template, slots })
+                Ok(Condition::Pattern {
+                    binding: None,
+                    template,
+                    slots,
+                })
             }
             _ => self.error("a condition"),
         }
@@ -1015,7 +1080,11 @@ impl<'a> Parser<'a> {
         while self.eat_punct("&") {
             parts.push(self.constraint_or()?);
         }
-        Ok(if parts.len() == 1 { parts.remove(0) } else { Constraint::And(parts) })
+        Ok(if parts.len() == 1 {
+            parts.remove(0)
+        } else {
+            Constraint::And(parts)
+        })
     }
 
     fn constraint_or(&mut self) -> PResult<Constraint> {
@@ -1023,7 +1092,11 @@ impl<'a> Parser<'a> {
         while self.eat_punct("|") {
             parts.push(self.constraint_unit()?);
         }
-        Ok(if parts.len() == 1 { parts.remove(0) } else { Constraint::Or(parts) })
+        Ok(if parts.len() == 1 {
+            parts.remove(0)
+        } else {
+            Constraint::Or(parts)
+        })
     }
 
     fn constraint_unit(&mut self) -> PResult<Constraint> {
@@ -1048,7 +1121,8 @@ impl<'a> Parser<'a> {
             }
             _ => {
                 let span = self.span();
-                let lit = self.literal("a slot constraint (variable, constant, `~`, comparison or `(`)")?;
+                let lit =
+                    self.literal("a slot constraint (variable, constant, `~`, comparison or `(`)")?;
                 Ok(Constraint::Lit(lit, span))
             }
         }
@@ -1090,9 +1164,13 @@ impl<'a> Parser<'a> {
                     Ok(Action::Modify(var, self.slot_exprs()?))
                 }
                 "halt" => Ok(Action::Halt(self.bump().1)),
-                _ => self.error("an action (`action`, `param`, `set`, `assert`, `retract`, `modify`, `halt`)"),
+                _ => self.error(
+                    "an action (`action`, `param`, `set`, `assert`, `retract`, `modify`, `halt`)",
+                ),
             },
-            _ => self.error("an action (`action`, `param`, `set`, `assert`, `retract`, `modify`, `halt`)"),
+            _ => self.error(
+                "an action (`action`, `param`, `set`, `assert`, `retract`, `modify`, `halt`)",
+            ),
         }
     }
 
@@ -1187,7 +1265,11 @@ impl<'a> Parser<'a> {
     fn class(&mut self) -> PResult<ClassDecl> {
         self.bump();
         let name = self.ident("a class name")?;
-        let parent = if self.eat_punct("<") { Some(self.ident("a parent class name")?) } else { None };
+        let parent = if self.eat_punct("<") {
+            Some(self.ident("a parent class name")?)
+        } else {
+            None
+        };
         let mut attributes = Vec::new();
         let mut positions = Vec::new();
         loop {
@@ -1210,7 +1292,12 @@ impl<'a> Parser<'a> {
                 break;
             }
         }
-        Ok(ClassDecl { name, parent, attributes, positions })
+        Ok(ClassDecl {
+            name,
+            parent,
+            attributes,
+            positions,
+        })
     }
 
     fn instance(&mut self) -> PResult<InstanceDecl> {
@@ -1231,7 +1318,12 @@ impl<'a> Parser<'a> {
                 break;
             }
         }
-        Ok(InstanceDecl { name, class, part_of, attributes })
+        Ok(InstanceDecl {
+            name,
+            class,
+            part_of,
+            attributes,
+        })
     }
 
     // Expressions -------------------------------------------------------------------------
@@ -1343,7 +1435,10 @@ impl<'a> Parser<'a> {
                 Ok(e)
             }
             Tok::Var(v) => {
-                let name = Name { text: v, span: self.bump().1 };
+                let name = Name {
+                    text: v,
+                    span: self.bump().1,
+                };
                 if self.is_punct(".") && matches!(self.peek_at(1), Tok::Ident(_)) {
                     self.bump();
                     let attr = self.ident("an attribute name")?;
@@ -1351,8 +1446,14 @@ impl<'a> Parser<'a> {
                 }
                 Ok(Expr::Var(name))
             }
-            Tok::Ident(s) if !RESERVED.contains(&s.as_str()) && matches!(self.peek_at(1), Tok::Punct("(")) => {
-                let name = Name { text: s, span: self.bump().1 };
+            Tok::Ident(s)
+                if !RESERVED.contains(&s.as_str())
+                    && matches!(self.peek_at(1), Tok::Punct("(")) =>
+            {
+                let name = Name {
+                    text: s,
+                    span: self.bump().1,
+                };
                 self.bump();
                 let mut args = Vec::new();
                 if !self.is_punct(")") {
@@ -1420,7 +1521,12 @@ fn print_item(out: &mut String, item: &Item) {
         }
         Item::Function(f) => {
             let params: Vec<String> = f.params.iter().map(|p| format!("?{}", p.text)).collect();
-            out.push_str(&format!("function {}({}) =\n  {}\n", f.name.text, params.join(", "), expr(&f.body)));
+            out.push_str(&format!(
+                "function {}({}) =\n  {}\n",
+                f.name.text,
+                params.join(", "),
+                expr(&f.body)
+            ));
         }
         Item::Rule(r) => {
             out.push_str(&format!("rule {}", r.name.text));
@@ -1454,14 +1560,21 @@ fn print_item(out: &mut String, item: &Item) {
                 out.push_str("  ");
                 match fact {
                     FactDecl::Template(t, slots) => {
-                        let s: Vec<String> = slots.iter().map(|(n, l)| format!("{}: {}", n.text, lit(l))).collect();
+                        let s: Vec<String> = slots
+                            .iter()
+                            .map(|(n, l)| format!("{}: {}", n.text, lit(l)))
+                            .collect();
                         out.push_str(&format!("{}({})", t.text, s.join(", ")));
                     }
-                    FactDecl::State(o, a, v) => out.push_str(&format!("state {}.{} = {}", o.text, a.text, expr(v))),
+                    FactDecl::State(o, a, v) => {
+                        out.push_str(&format!("state {}.{} = {}", o.text, a.text, expr(v)))
+                    }
                     FactDecl::Operation(_, [a, b, c]) => {
                         out.push_str(&format!("operation {} {} {}", a.text, b.text, c.text))
                     }
-                    FactDecl::Sensor(n, v) => out.push_str(&format!("sensor {} = {}", n.text, lit(v))),
+                    FactDecl::Sensor(n, v) => {
+                        out.push_str(&format!("sensor {} = {}", n.text, lit(v)))
+                    }
                 }
                 out.push('\n');
             }
@@ -1494,33 +1607,73 @@ fn print_item(out: &mut String, item: &Item) {
 }
 
 fn attrs(a: &[(Name, Literal)]) -> String {
-    let v: Vec<String> = a.iter().map(|(n, l)| format!("{} = {}", n.text, lit(l))).collect();
+    let v: Vec<String> = a
+        .iter()
+        .map(|(n, l)| format!("{} = {}", n.text, lit(l)))
+        .collect();
     v.join(", ")
 }
 
 pub(crate) fn condition(c: &Condition) -> String {
     match c {
-        Condition::Pattern { binding, template, slots } => {
+        Condition::Pattern {
+            binding,
+            template,
+            slots,
+        } => {
             let mut s = String::new();
             if let Some(b) = binding {
                 s.push_str(&format!("?{} <- ", b.text));
             }
-            let sl: Vec<String> = slots.iter().map(|(n, c)| format!("{}: {}", n.text, constraint(c, 0))).collect();
+            let sl: Vec<String> = slots
+                .iter()
+                .map(|(n, c)| format!("{}: {}", n.text, constraint(c, 0)))
+                .collect();
             s.push_str(&format!("{}({})", template.text, sl.join(", ")));
             s
         }
         Condition::Operation { terms, .. } => {
-            format!("operation {} {} {}", term(&terms[0]), term(&terms[1]), term(&terms[2]))
+            format!(
+                "operation {} {} {}",
+                term(&terms[0]),
+                term(&terms[1]),
+                term(&terms[2])
+            )
         }
-        Condition::State { object, attribute, op, value, .. } => {
-            format!("state {}.{} {} {}", term(object), attribute.text, op.text(), expr_prec(value, 5))
+        Condition::State {
+            object,
+            attribute,
+            op,
+            value,
+            ..
+        } => {
+            format!(
+                "state {}.{} {} {}",
+                term(object),
+                attribute.text,
+                op.text(),
+                expr_prec(value, 5)
+            )
         }
-        Condition::Sensor { name, op, value, .. } => {
+        Condition::Sensor {
+            name, op, value, ..
+        } => {
             format!("sensor {} {} {}", name.text, op.text(), expr_prec(value, 5))
         }
         Condition::Isa { var, class } => format!("?{} isa {}", var.text, class.text),
-        Condition::Attribute { var, attribute, op, value } => {
-            format!("?{}.{} {} {}", var.text, attribute.text, op.text(), expr_prec(value, 5))
+        Condition::Attribute {
+            var,
+            attribute,
+            op,
+            value,
+        } => {
+            format!(
+                "?{}.{} {} {}",
+                var.text,
+                attribute.text,
+                op.text(),
+                expr_prec(value, 5)
+            )
         }
         Condition::Not(_, inner) => format!("not {}", condition(inner)),
         Condition::Test(_, e) => format!("test {}", expr(e)),
@@ -1552,7 +1705,10 @@ fn constraint(c: &Constraint, level: u8) -> String {
 
 fn action(a: &Action) -> String {
     let slots = |s: &[(Name, Expr)]| {
-        let v: Vec<String> = s.iter().map(|(n, e)| format!("{}: {}", n.text, expr(e))).collect();
+        let v: Vec<String> = s
+            .iter()
+            .map(|(n, e)| format!("{}: {}", n.text, expr(e)))
+            .collect();
         v.join(", ")
     };
     match a {

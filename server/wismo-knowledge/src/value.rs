@@ -94,7 +94,10 @@ impl Value {
 
     /// Renders the value with the given symbol table.
     pub fn display<'a>(&'a self, symbols: &'a Symbols) -> DisplayValue<'a> {
-        DisplayValue { value: self, symbols }
+        DisplayValue {
+            value: self,
+            symbols,
+        }
     }
 }
 
@@ -110,7 +113,10 @@ impl PartialEq for Value {
             (Value::Pos(a), Value::Pos(b)) => {
                 a.kind == b.kind
                     && a.object == b.object
-                    && a.offset_m.iter().zip(b.offset_m.iter()).all(|(x, y)| x.to_bits() == y.to_bits())
+                    && a.offset_m
+                        .iter()
+                        .zip(b.offset_m.iter())
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
             }
             _ => false,
         }
@@ -162,7 +168,12 @@ impl fmt::Display for DisplayValue<'_> {
             Value::Sym(s) => write_symbol(f, self.symbols.name(*s)),
             Value::Pos(p) => {
                 if p.offset_m == [0.0; 3] {
-                    write!(f, "{}({})", self.symbols.name(p.kind), self.symbols.name(p.object))
+                    write!(
+                        f,
+                        "{}({})",
+                        self.symbols.name(p.kind),
+                        self.symbols.name(p.object)
+                    )
                 } else {
                     write!(
                         f,

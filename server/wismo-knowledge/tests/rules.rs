@@ -1,9 +1,11 @@
 //! Golden, must-fail, round-trip and behaviour tests over the rule files.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
 
 use wismo_knowledge::{
-    Effect, Engine, RuleKind, RunError, RunOptions, Value, WhyNot, assert_clips_facts, load, parse, print, run,
+    Effect, Engine, RuleKind, RunError, RunOptions, Value, WhyNot, assert_clips_facts, load, parse,
+    print, run,
 };
 
 fn repo_root() -> PathBuf {
@@ -12,7 +14,10 @@ fn repo_root() -> PathBuf {
 
 fn rule_files() -> Vec<PathBuf> {
     let mut files = Vec::new();
-    for dir in [repo_root().join("rules/examples"), Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/programs")] {
+    for dir in [
+        repo_root().join("rules/examples"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/programs"),
+    ] {
         for e in std::fs::read_dir(&dir).expect("rule directory exists") {
             let p = e.expect("dir entry").path();
             if p.extension().is_some_and(|x| x == "rules") {
@@ -21,12 +26,18 @@ fn rule_files() -> Vec<PathBuf> {
         }
     }
     files.sort();
-    assert!(files.len() >= 5, "expected the shipped rule files, found {files:?}");
+    assert!(
+        files.len() >= 5,
+        "expected the shipped rule files, found {files:?}"
+    );
     files
 }
 
 fn name_of(p: &Path) -> String {
-    p.file_stem().expect("file name").to_string_lossy().to_string()
+    p.file_stem()
+        .expect("file name")
+        .to_string_lossy()
+        .to_string()
 }
 
 fn read(p: &Path) -> String {
@@ -38,7 +49,12 @@ fn shipped_rule_files_load_without_diagnostics() {
     for f in rule_files() {
         let text = read(&f);
         let loaded = load(&[(&name_of(&f), &text)]);
-        assert!(loaded.diagnostics.is_empty(), "{}: {:?}", f.display(), loaded.diagnostics);
+        assert!(
+            loaded.diagnostics.is_empty(),
+            "{}: {:?}",
+            f.display(),
+            loaded.diagnostics
+        );
         assert!(!loaded.rules.is_empty(), "{} has rules", f.display());
     }
 }
@@ -68,7 +84,11 @@ fn parse_print_parse_is_identity() {
         let (ast, _) = parse("a", &read(&f));
         let printed = print(&ast);
         let (again, diags) = parse("b", &printed);
-        assert!(diags.is_empty(), "{}: printed text reparses: {diags:?}\n{printed}", f.display());
+        assert!(
+            diags.is_empty(),
+            "{}: printed text reparses: {diags:?}\n{printed}",
+            f.display()
+        );
         assert_eq!(ast, again, "{}", f.display());
         assert_eq!(printed, print(&again), "printing is a fixpoint");
     }
@@ -78,10 +98,15 @@ fn parse_print_parse_is_identity() {
 fn must_fail_files_give_their_expected_diagnostics() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/must-fail");
     let mut seen = 0;
-    let mut entries: Vec<PathBuf> =
-        std::fs::read_dir(&dir).expect("must-fail dir").map(|e| e.expect("entry").path()).collect();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("must-fail dir")
+        .map(|e| e.expect("entry").path())
+        .collect();
     entries.sort();
-    for p in entries.iter().filter(|p| p.extension().is_some_and(|x| x == "rules")) {
+    for p in entries
+        .iter()
+        .filter(|p| p.extension().is_some_and(|x| x == "rules"))
+    {
         let file = p.file_name().expect("name").to_string_lossy().to_string();
         let loaded = load(&[(&file, &read(p))]);
         let got: Vec<String> = loaded.diagnostics.iter().map(|d| d.to_string()).collect();
@@ -110,7 +135,14 @@ fn engine_for(file: &str) -> Engine {
 }
 
 fn trace(engine: &mut Engine, cap: usize) -> String {
-    let report = run(engine, RunOptions { max_firings: cap, record: true }).expect("run ends");
+    let report = run(
+        engine,
+        RunOptions {
+            max_firings: cap,
+            record: true,
+        },
+    )
+    .expect("run ends");
     let mut out = String::new();
     for f in &report.firings {
         let e = engine.explain(f);
@@ -139,18 +171,43 @@ fn golden_firing_traces() {
 #[test]
 fn refraction_fires_each_match_once() {
     let mut e = engine_for("refraction.rules");
-    let report = run(&mut e, RunOptions { max_firings: 100, record: true }).expect("quiescence");
-    let greets = report.firings.iter().filter(|f| e.rule_name(f.rule) == "greet").count();
-    let counts = report.firings.iter().filter(|f| e.rule_name(f.rule) == "count_up").count();
+    let report = run(
+        &mut e,
+        RunOptions {
+            max_firings: 100,
+            record: true,
+        },
+    )
+    .expect("quiescence");
+    let greets = report
+        .firings
+        .iter()
+        .filter(|f| e.rule_name(f.rule) == "greet")
+        .count();
+    let counts = report
+        .firings
+        .iter()
+        .filter(|f| e.rule_name(f.rule) == "count_up")
+        .count();
     // ada plus the three persons 0, 1, 2 created by count_up: each greeted exactly once.
     assert_eq!((greets, counts), (4, 3));
-    assert_eq!(e.why_not("greet").expect("rule exists"), WhyNot::AlreadyFired { matches: 4 });
+    assert_eq!(
+        e.why_not("greet").expect("rule exists"),
+        WhyNot::AlreadyFired { matches: 4 }
+    );
 }
 
 #[test]
 fn runaway_cycle_ends_at_the_cap_naming_the_rules() {
     let mut e = engine_for("runaway.rules");
-    let err = run(&mut e, RunOptions { max_firings: 50, record: false }).expect_err("runaway");
+    let err = run(
+        &mut e,
+        RunOptions {
+            max_firings: 50,
+            record: false,
+        },
+    )
+    .expect_err("runaway");
     match err {
         RunError::FiringCap { cap, rules } => {
             assert_eq!(cap, 50);
@@ -179,7 +236,14 @@ fn class_tests_honour_inheritance() {
     let loaded = load(&[("inherit.rules", src)]);
     assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
     let mut e = Engine::from_rule_base(&loaded.rules);
-    let report = run(&mut e, RunOptions { max_firings: 100, record: true }).expect("run");
+    let report = run(
+        &mut e,
+        RunOptions {
+            max_firings: 100,
+            record: true,
+        },
+    )
+    .expect("run");
     let mut seen: Vec<String> = report
         .firings
         .iter()
@@ -210,54 +274,113 @@ fn attribute_tests_use_inherited_values() {
     let loaded = load(&[("attrs.rules", src)]);
     assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
     let mut e = Engine::from_rule_base(&loaded.rules);
-    let report = run(&mut e, RunOptions { max_firings: 10, record: true }).expect("run");
+    let report = run(
+        &mut e,
+        RunOptions {
+            max_firings: 10,
+            record: true,
+        },
+    )
+    .expect("run");
     assert_eq!(report.fired, 1);
-    assert_eq!(e.effect_text(&report.firings[0].effects[0]), "assert light(name: p)");
+    assert_eq!(
+        e.effect_text(&report.firings[0].effects[0]),
+        "assert light(name: p)"
+    );
 }
 
 #[test]
 fn wismo_cycle_selects_actions_and_parameters_by_kind() {
     let mut e = engine_for("put-probe.rules");
-    let f = e.fire_next_of(&[RuleKind::Action]).expect("fires").expect("an action rule applies");
+    let f = e
+        .fire_next_of(&[RuleKind::Action])
+        .expect("fires")
+        .expect("an action rule applies");
     assert_eq!(e.rule_name(f.rule), "approach_probe");
     assert_eq!(e.effect_text(&f.effects[0]), "action gross_motion");
-    let p = e.fire_next_of(&[RuleKind::Parameter]).expect("fires").expect("a parameter rule applies");
+    let p = e
+        .fire_next_of(&[RuleKind::Parameter])
+        .expect("fires")
+        .expect("a parameter rule applies");
     assert_eq!(e.effect_text(&p.effects[0]), "param target = pre(probe_1)");
     // The action level reaches the pre-position; the update is the caller's to perform.
     let at = e.sym("probe_1");
     let pre = e.sym("pre");
-    let (Value::Sym(obj), Value::Sym(kind)) = (at, pre) else { panic!("symbols") };
-    let pos = Value::Pos(std::sync::Arc::new(wismo_knowledge::Position { kind, object: obj, offset_m: [0.0; 3] }));
+    let (Value::Sym(obj), Value::Sym(kind)) = (at, pre) else {
+        panic!("symbols")
+    };
+    let pos = Value::Pos(std::sync::Arc::new(wismo_knowledge::Position {
+        kind,
+        object: obj,
+        offset_m: [0.0; 3],
+    }));
     e.set_state("robot", "at", pos);
-    let f = e.fire_next_of(&[RuleKind::Action]).expect("fires").expect("next action");
+    let f = e
+        .fire_next_of(&[RuleKind::Action])
+        .expect("fires")
+        .expect("next action");
     assert_eq!(e.rule_name(f.rule), "open_before_grip");
     // Classification from the sensor batch.
     let contact = e.sym("stopped_on_contact");
-    e.set_sensors(&[("action_state", contact), ("grip_force_n", Value::Float(7.5))]);
-    let c = e.fire_next_of(&[RuleKind::Classify]).expect("fires").expect("classify rule applies");
+    e.set_sensors(&[
+        ("action_state", contact),
+        ("grip_force_n", Value::Float(7.5)),
+    ]);
+    let c = e
+        .fire_next_of(&[RuleKind::Classify])
+        .expect("fires")
+        .expect("classify rule applies");
     let texts: Vec<String> = c.effects.iter().map(|x| e.effect_text(x)).collect();
-    assert_eq!(texts, ["set robot.at = grip(probe_1)", "set gripper.holding = probe_1"]);
+    assert_eq!(
+        texts,
+        [
+            "set robot.at = grip(probe_1)",
+            "set gripper.holding = probe_1"
+        ]
+    );
     for x in &c.effects {
         e.apply(x).expect("apply");
     }
-    assert_eq!(e.state("gripper", "holding").map(|v| v.display(e.symbols()).to_string()).as_deref(), Some("probe_1"));
-    let u = e.fire_next_of(&[RuleKind::Update]).expect("fires").expect("update applies");
+    assert_eq!(
+        e.state("gripper", "holding")
+            .map(|v| v.display(e.symbols()).to_string())
+            .as_deref(),
+        Some("probe_1")
+    );
+    let u = e
+        .fire_next_of(&[RuleKind::Update])
+        .expect("fires")
+        .expect("update applies");
     assert!(matches!(&u.effects[0], Effect::Set { .. }));
-    assert_eq!(e.effect_text(&u.effects[0]), "set probe_1.location = gripper");
+    assert_eq!(
+        e.effect_text(&u.effects[0]),
+        "set probe_1.location = gripper"
+    );
 }
 
 #[test]
 fn why_not_names_the_first_failed_condition_and_closest_match() {
     let e = engine_for("put-probe.rules");
     match e.why_not("open_before_grip").expect("rule exists") {
-        WhyNot::Failed { condition, condition_text, closest, .. } => {
+        WhyNot::Failed {
+            condition,
+            condition_text,
+            closest,
+            ..
+        } => {
             assert_eq!(condition, 2);
             assert_eq!(condition_text, "state robot.at == pre(?g)");
-            assert!(closest.iter().any(|(v, x)| v == "?g" && x == "probe_1"), "{closest:?}");
+            assert!(
+                closest.iter().any(|(v, x)| v == "?g" && x == "probe_1"),
+                "{closest:?}"
+            );
         }
         other => panic!("unexpected {other:?}"),
     }
-    assert!(matches!(e.why_not("approach_probe"), Ok(WhyNot::OnAgenda { activations: 1 })));
+    assert!(matches!(
+        e.why_not("approach_probe"),
+        Ok(WhyNot::OnAgenda { activations: 1 })
+    ));
     assert!(e.why_not("no_such_rule").is_err());
 }
 
@@ -272,7 +395,11 @@ fn why_not_reports_a_blocking_fact_for_negation() {
     let loaded = load(&[("neg.rules", src)]);
     let e = Engine::from_rule_base(&loaded.rules);
     match e.why_not("r").expect("rule") {
-        WhyNot::Failed { condition, blocking, .. } => {
+        WhyNot::Failed {
+            condition,
+            blocking,
+            ..
+        } => {
             assert_eq!(condition, 1);
             assert_eq!(blocking.as_deref(), Some("f-1 b(x: 1)"));
         }
@@ -303,10 +430,15 @@ fn generated_manners(n: usize) -> String {
     for i in 0..n {
         let sex = if i % 2 == 0 { "m" } else { "f" };
         for h in 0..(1 + i % 3) {
-            s.push_str(&format!("(guest (name g{i}) (sex {sex}) (hobby h{}))\n", (i + h) % 3));
+            s.push_str(&format!(
+                "(guest (name g{i}) (sex {sex}) (hobby h{}))\n",
+                (i + h) % 3
+            ));
         }
     }
-    s.push_str(&format!("(last_seat (seat {n}))\n(count (c 1))\n(context (state start))\n"));
+    s.push_str(&format!(
+        "(last_seat (seat {n}))\n(count (c 1))\n(context (state start))\n"
+    ));
     s
 }
 
@@ -315,8 +447,19 @@ fn run_manners(facts: &str) -> Vec<String> {
     let loaded = load(&[("manners.rules", &read(&path))]);
     let mut e = Engine::from_rule_base(&loaded.rules);
     assert_clips_facts(&mut e, facts).expect("facts load");
-    let report = run(&mut e, RunOptions { max_firings: 1_000_000, record: true }).expect("run");
-    report.firings.iter().map(|f| format!("{} {:?}", e.rule_name(f.rule), f.facts)).collect()
+    let report = run(
+        &mut e,
+        RunOptions {
+            max_firings: 1_000_000,
+            record: true,
+        },
+    )
+    .expect("run");
+    report
+        .firings
+        .iter()
+        .map(|f| format!("{} {:?}", e.rule_name(f.rule), f.facts))
+        .collect()
 }
 
 #[test]
@@ -337,14 +480,28 @@ fn clips_facts_dir() -> PathBuf {
 }
 
 fn fired(program: &str, facts: &str) -> usize {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/programs").join(program);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("benches/programs")
+        .join(program);
     let loaded = load(&[(program, &read(&path))]);
     let mut e = Engine::from_rule_base(&loaded.rules);
     let fct = clips_facts_dir().join(facts);
-    let text = std::fs::read_to_string(&fct)
-        .unwrap_or_else(|err| panic!("{}: {err}; set WISMO_CLIPS_FACTS to the CLIPS fact files", fct.display()));
+    let text = std::fs::read_to_string(&fct).unwrap_or_else(|err| {
+        panic!(
+            "{}: {err}; set WISMO_CLIPS_FACTS to the CLIPS fact files",
+            fct.display()
+        )
+    });
     assert_clips_facts(&mut e, &text).expect("facts load");
-    run(&mut e, RunOptions { max_firings: 10_000_000, record: false }).expect("run").fired
+    run(
+        &mut e,
+        RunOptions {
+            max_firings: 10_000_000,
+            record: false,
+        },
+    )
+    .expect("run")
+    .fired
 }
 
 #[test]
