@@ -35,7 +35,8 @@ fn read_all(files: &[PathBuf]) -> anyhow::Result<Vec<(String, String)>> {
     files
         .iter()
         .map(|f| {
-            let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+            let text =
+                std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
             Ok((f.display().to_string(), text))
         })
         .collect()
@@ -46,23 +47,38 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
     match cmd {
         RulesCommand::Check { files } => {
             let sources = read_all(&files)?;
-            let refs: Vec<(&str, &str)> = sources.iter().map(|(n, t)| (n.as_str(), t.as_str())).collect();
+            let refs: Vec<(&str, &str)> = sources
+                .iter()
+                .map(|(n, t)| (n.as_str(), t.as_str()))
+                .collect();
             let loaded = load(&refs);
             for d in &loaded.diagnostics {
                 println!("{d}");
             }
             if loaded.diagnostics.is_empty() {
-                println!("ok: {} rule(s) in {} file(s)", loaded.rules.len(), files.len());
+                println!(
+                    "ok: {} rule(s) in {} file(s)",
+                    loaded.rules.len(),
+                    files.len()
+                );
                 Ok(ExitCode::SUCCESS)
             } else {
                 println!("{} error(s)", loaded.diagnostics.len());
                 Ok(ExitCode::from(1))
             }
         }
-        RulesCommand::Why { rule, facts, max_firings, files } => {
+        RulesCommand::Why {
+            rule,
+            facts,
+            max_firings,
+            files,
+        } => {
             let mut sources = read_all(&files)?;
             sources.extend(read_all(std::slice::from_ref(&facts))?);
-            let refs: Vec<(&str, &str)> = sources.iter().map(|(n, t)| (n.as_str(), t.as_str())).collect();
+            let refs: Vec<(&str, &str)> = sources
+                .iter()
+                .map(|(n, t)| (n.as_str(), t.as_str()))
+                .collect();
             let loaded = load(&refs);
             for d in &loaded.diagnostics {
                 println!("{d}");
@@ -71,7 +87,13 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
                 return Ok(ExitCode::from(1));
             }
             let mut engine = Engine::from_rule_base(&loaded.rules);
-            let report = run_rules(&mut engine, RunOptions { max_firings, record: true });
+            let report = run_rules(
+                &mut engine,
+                RunOptions {
+                    max_firings,
+                    record: true,
+                },
+            );
             let report = match report {
                 Ok(r) => r,
                 Err(e) => {
@@ -92,16 +114,30 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
                     println!("        => {x}");
                 }
             }
-            println!("{} rule(s) fired{}", report.fired, if report.halted { ", halted" } else { "" });
+            println!(
+                "{} rule(s) fired{}",
+                report.fired,
+                if report.halted { ", halted" } else { "" }
+            );
             match engine.why_not(&rule)? {
                 WhyNot::OnAgenda { activations } => {
                     println!("{rule}: on the agenda ({activations} activation(s)), not fired yet");
                 }
                 WhyNot::AlreadyFired { matches } => {
-                    println!("{rule}: fired; refraction keeps its {matches} match(es) from firing again");
+                    println!(
+                        "{rule}: fired; refraction keeps its {matches} match(es) from firing again"
+                    );
                 }
-                WhyNot::Failed { condition, condition_text, candidates, blocking, closest } => {
-                    println!("{rule}: did not fire: condition #{condition} `{condition_text}` failed");
+                WhyNot::Failed {
+                    condition,
+                    condition_text,
+                    candidates,
+                    blocking,
+                    closest,
+                } => {
+                    println!(
+                        "{rule}: did not fire: condition #{condition} `{condition_text}` failed"
+                    );
                     println!("  facts passing its constant tests: {candidates}");
                     if let Some(b) = blocking {
                         println!("  blocked by: {b}");
