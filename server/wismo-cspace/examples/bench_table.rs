@@ -17,11 +17,15 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn time_n(n: usize, mut f: impl FnMut()) -> f64 {
-    median((0..n).map(|_| {
-        let t = Instant::now();
-        f();
-        t.elapsed().as_secs_f64()
-    }).collect())
+    median(
+        (0..n)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
 }
 
 struct Query {
@@ -50,7 +54,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let arm = ArmModel::from_robot(world.robot(), None)?;
         let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
         if world_name == "space-lab" {
-            let build = median((0..5).map(|_| timed_build(&arm, spec, cfg.padding_m, false).1).collect());
+            let build = median(
+                (0..5)
+                    .map(|_| timed_build(&arm, spec, cfg.padding_m, false).1)
+                    .collect(),
+            );
             let table = OcmemTable::build(&arm, spec, cfg.padding_m, false);
             let path = OcmemTable::cache_path(world.dir(), table.key());
             table.save(&path)?;
@@ -58,8 +66,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let _ = OcmemTable::load(&path, Some(table.key()));
             });
             let st = table.stats();
-            rows.push(("OCMEM table build (5 cm × 5 cm × 2°, rayon on 2 cores)".into(), "≤ 10 s".into(), format!("{build:.2} s")));
-            rows.push(("OCMEM table load (read + decode + CRC)".into(), "≤ 50 ms".into(), format!("{:.1} ms", load * 1e3)));
+            rows.push((
+                "OCMEM table build (5 cm × 5 cm × 2°, rayon on 2 cores)".into(),
+                "≤ 10 s".into(),
+                format!("{build:.2} s"),
+            ));
+            rows.push((
+                "OCMEM table load (read + decode + CRC)".into(),
+                "≤ 50 ms".into(),
+                format!("{:.1} ms", load * 1e3),
+            ));
             rows.push((
                 "OCMEM table file".into(),
                 "≤ 1 MB".into(),
@@ -84,7 +100,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for k in 0..8 {
                 let phi = -2.5 + k as f64 * 0.7;
                 let b = BoxObstacle {
-                    world_from_box: Iso3::translation(0.9 * phi.cos(), 0.9 * phi.sin(), 0.9 + 0.05 * k as f64) * Iso3::rotation(nalgebra::Vector3::z() * (0.3 * k as f64)),
+                    world_from_box: Iso3::translation(
+                        0.9 * phi.cos(),
+                        0.9 * phi.sin(),
+                        0.9 + 0.05 * k as f64,
+                    ) * Iso3::rotation(nalgebra::Vector3::z() * (0.3 * k as f64)),
                     half_extents_m: nalgebra::Vector3::new(0.15, 0.15, 0.15),
                 };
                 times.push(time_n(400, || {
@@ -93,12 +113,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     map.map_cells(&cells, &mut layer);
                 }));
             }
-            rows.push(("map a 30 cm box obstacle (cells + C(O) layer), median of 8 poses".into(), "≤ 50 µs".into(), format!("{:.1} µs", median(times) * 1e6)));
+            rows.push((
+                "map a 30 cm box obstacle (cells + C(O) layer), median of 8 poses".into(),
+                "≤ 50 µs".into(),
+                format!("{:.1} µs", median(times) * 1e6),
+            ));
         }
         let pairs: Vec<(&str, &str)> = if world_name == "space-lab" {
-            vec![("probe_1.pre", "freezer.pre"), ("probe_2.pre", "satellite.pre"), ("freezer.pre", "probe_3.pre"), ("satellite.pre", "freezer_b.pre"), ("probe_3.pre", "freezer_b.pre")]
+            vec![
+                ("probe_1.pre", "freezer.pre"),
+                ("probe_2.pre", "satellite.pre"),
+                ("freezer.pre", "probe_3.pre"),
+                ("satellite.pre", "freezer_b.pre"),
+                ("probe_3.pre", "freezer_b.pre"),
+            ]
         } else {
-            vec![("peg_1.pre", "hole_1.pre"), ("screw_1.pre", "thread_1.pre"), ("screwdriver.pre", "thread_2.pre"), ("peg_2.pre", "hole_3.pre")]
+            vec![
+                ("peg_1.pre", "hole_1.pre"),
+                ("screw_1.pre", "thread_1.pre"),
+                ("screwdriver.pre", "thread_2.pre"),
+                ("peg_2.pre", "hole_3.pre"),
+            ]
         };
         let mut planner = Planner::new();
         for (a, b) in pairs {
@@ -109,11 +144,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (ta, tb) = (resolve(a)?, resolve(b)?);
             let wa = scene.robot().wrist_for_tool(&ta);
             let wb = scene.robot().wrist_for_tool(&tb);
-            let (Some(s), Some(g)) = (scene.cell_of(&wa), scene.cell_of(&wb)) else { continue };
-            let (m, o, rf) = match (planner.minpot(scene.map(), s, g), planner.optimal(scene.map(), s, g), planner.minpot_refined(scene.map(), s, g)) {
+            let (Some(s), Some(g)) = (scene.cell_of(&wa), scene.cell_of(&wb)) else {
+                continue;
+            };
+            let (m, o, rf) = match (
+                planner.minpot(scene.map(), s, g),
+                planner.optimal(scene.map(), s, g),
+                planner.minpot_refined(scene.map(), s, g),
+            ) {
                 (Ok(m), Ok(o), Ok(rf)) => (m, o, rf),
                 (m, o, _) => {
-                    eprintln!("{world_name} {a} → {b}: MINPOT {:?} / optimal {:?}", m.err(), o.err());
+                    eprintln!(
+                        "{world_name} {a} → {b}: MINPOT {:?} / optimal {:?}",
+                        m.err(),
+                        o.err()
+                    );
                     continue;
                 }
             };
@@ -128,7 +173,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             });
             let plan_m = scene.plan_tool(&ta, &tb, PlannerKind::Minpot)?;
             let plan_o = scene.plan_tool(&ta, &tb, PlannerKind::Optimal)?;
-            assert!(plan_m.exact.is_free() && plan_o.exact.is_free(), "exact check");
+            assert!(
+                plan_m.exact.is_free() && plan_o.exact.is_free(),
+                "exact check"
+            );
             queries.push(Query {
                 world: world_name.into(),
                 name: format!("{a} → {b}"),
@@ -146,11 +194,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         if world_name == "space-lab" {
             // A new obstacle dropped on the table: map it, replan MINPOT.
-            let (ta, tb) = (world.resolve("probe_1", "pre")?, world.resolve("freezer", "pre")?);
-            let (wa, wb) = (scene.robot().wrist_for_tool(&ta), scene.robot().wrist_for_tool(&tb));
-            let (s, g) = (scene.cell_of(&wa).ok_or("start")?, scene.cell_of(&wb).ok_or("goal")?);
+            let (ta, tb) = (
+                world.resolve("probe_1", "pre")?,
+                world.resolve("freezer", "pre")?,
+            );
+            let (wa, wb) = (
+                scene.robot().wrist_for_tool(&ta),
+                scene.robot().wrist_for_tool(&tb),
+            );
+            let (s, g) = (
+                scene.cell_of(&wa).ok_or("start")?,
+                scene.cell_of(&wb).ok_or("goal")?,
+            );
             let mut map = scene.map().clone();
-            let b = BoxObstacle { world_from_box: Iso3::translation(0.75, -0.45, 0.85), half_extents_m: nalgebra::Vector3::new(0.1, 0.1, 0.1) };
+            let b = BoxObstacle {
+                world_from_box: Iso3::translation(0.75, -0.45, 0.85),
+                half_extents_m: nalgebra::Vector3::new(0.1, 0.1, 0.1),
+            };
             let replan = time_n(200, || {
                 map.add_obstacle("dropped", b);
                 let _ = planner.minpot(&map, s, g);
@@ -162,19 +222,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let minpot_med = median(queries.iter().map(|q| q.minpot_s).collect());
-    let worst_ratio = queries.iter().map(|q| q.minpot_m / q.optimal_m).fold(0.0, f64::max);
+    let worst_ratio = queries
+        .iter()
+        .map(|q| q.minpot_m / q.optimal_m)
+        .fold(0.0, f64::max);
     rows.push((
         format!("MINPOT plan, {} typical gross motions (pre-position → pre-position), median of medians", queries.len()),
         "≤ 0.5 ms".into(),
         format!("{:.3} ms", minpot_med * 1e3),
     ));
     let med_ratio = median(queries.iter().map(|q| q.minpot_m / q.optimal_m).collect());
-    rows.push(("MINPOT path length / grid optimum (A*), median / worst query".into(), "≤ 1.15".into(), format!("{med_ratio:.3} / {worst_ratio:.3}")));
+    rows.push((
+        "MINPOT path length / grid optimum (A*), median / worst query".into(),
+        "≤ 1.15".into(),
+        format!("{med_ratio:.3} / {worst_ratio:.3}"),
+    ));
     let refined_med = median(queries.iter().map(|q| q.refined_s).collect());
-    let refined_worst = queries.iter().map(|q| q.refined_m / q.optimal_m).fold(0.0, f64::max);
+    let refined_worst = queries
+        .iter()
+        .map(|q| q.refined_m / q.optimal_m)
+        .fold(0.0, f64::max);
     rows.push(("MINPOT refined (field continued until no later φ-expansion can do better): plan time median / worst length ratio".into(), "≤ 0.5 ms / ≤ 1.15".into(), format!("{:.3} ms / {refined_worst:.3}", refined_med * 1e3)));
     let optimal_med = median(queries.iter().map(|q| q.optimal_s).collect());
-    rows.push(("reference A* (optimal on the grid), plan time median".into(), "—".into(), format!("{:.3} ms", optimal_med * 1e3)));
+    rows.push((
+        "reference A* (optimal on the grid), plan time median".into(),
+        "—".into(),
+        format!("{:.3} ms", optimal_med * 1e3),
+    ));
 
     // OMPL on the space-lab grid and queries.
     let ompl = match export {
@@ -184,9 +258,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     if let Ok(v) = &ompl {
         let qs = v["queries"].as_array().cloned().unwrap_or_default();
-        let times: Vec<f64> = qs.iter().filter_map(|q| q["median_time_s"].as_f64()).collect();
-        let lens: Vec<f64> = qs.iter().zip(queries.iter().filter(|q| q.world == "space-lab")).filter_map(|(o, q)| o["median_length_m"].as_f64().map(|l| l / q.optimal_m)).collect();
-        let ours: Vec<f64> = queries.iter().filter(|q| q.world == "space-lab").map(|q| q.minpot_s).collect();
+        let times: Vec<f64> = qs
+            .iter()
+            .filter_map(|q| q["median_time_s"].as_f64())
+            .collect();
+        let lens: Vec<f64> = qs
+            .iter()
+            .zip(queries.iter().filter(|q| q.world == "space-lab"))
+            .filter_map(|(o, q)| o["median_length_m"].as_f64().map(|l| l / q.optimal_m))
+            .collect();
+        let ours: Vec<f64> = queries
+            .iter()
+            .filter(|q| q.world == "space-lab")
+            .map(|q| q.minpot_s)
+            .collect();
         if !times.is_empty() && !ours.is_empty() {
             let (t_ompl, t_ours) = (median(times), median(ours));
             rows.push((
@@ -197,7 +282,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    println!("## Measured (this run; load average at the end: {})\n", load.split_whitespace().take(3).collect::<Vec<_>>().join(" "));
+    println!(
+        "## Measured (this run; load average at the end: {})\n",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
     println!("| what | target | measured |\n|---|---|---|");
     for (w, t, m) in &rows {
         println!("| {w} | {t} | {m} |");
@@ -206,29 +297,78 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| paper: global path planning | — | 15–100 ms |");
     println!("| paper: table size naive / with symmetry | — | ≈100 MB / ×180 smaller |");
     println!("\n## Per query\n");
-    println!("| world | query | MINPOT ms | refined ms | A* ms | MINPOT m | refined m | A* m | MINPOT / A* | refined / A* | MINPOT m smoothed | A* m smoothed | OMPL RRT-Connect ms (median, first path) | OMPL m (first path) | OMPL / MINPOT time | OMPL / A* length |");
+    println!(
+        "| world | query | MINPOT ms | refined ms | A* ms | MINPOT m | refined m | A* m | MINPOT / A* | refined / A* | MINPOT m smoothed | A* m smoothed | OMPL RRT-Connect ms (median, first path) | OMPL m (first path) | OMPL / MINPOT time | OMPL / A* length |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let ompl_res = ompl.as_ref().ok();
     for (i, q) in queries.iter().enumerate() {
-        let o = ompl_res.and_then(|v: &serde_json::Value| v.get("queries")).and_then(|v| v.get(i));
+        let o = ompl_res
+            .and_then(|v: &serde_json::Value| v.get("queries"))
+            .and_then(|v| v.get(i));
         let (ot, ol) = match o {
-            Some(o) => (o["median_time_s"].as_f64().unwrap_or(f64::NAN), o["median_length_m"].as_f64().unwrap_or(f64::NAN)),
+            Some(o) => (
+                o["median_time_s"].as_f64().unwrap_or(f64::NAN),
+                o["median_length_m"].as_f64().unwrap_or(f64::NAN),
+            ),
             None => (f64::NAN, f64::NAN),
         };
-        let ratio = if ot.is_nan() { "—".to_string() } else { format!("{:.0}×", ot / q.minpot_s) };
-        let lratio = if ol.is_nan() { "—".to_string() } else { format!("{:.2}", ol / q.optimal_m) };
-        let fmt = |v: f64, scale: f64, prec: usize| if v.is_nan() { "—".to_string() } else { format!("{:.*}", prec, v * scale) };
+        let ratio = if ot.is_nan() {
+            "—".to_string()
+        } else {
+            format!("{:.0}×", ot / q.minpot_s)
+        };
+        let lratio = if ol.is_nan() {
+            "—".to_string()
+        } else {
+            format!("{:.2}", ol / q.optimal_m)
+        };
+        let fmt = |v: f64, scale: f64, prec: usize| {
+            if v.is_nan() {
+                "—".to_string()
+            } else {
+                format!("{:.*}", prec, v * scale)
+            }
+        };
         println!(
             "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
-            q.world, q.name, q.minpot_s * 1e3, q.refined_s * 1e3, q.optimal_s * 1e3, q.minpot_m, q.refined_m, q.optimal_m, q.minpot_m / q.optimal_m, q.refined_m / q.optimal_m, q.minpot_smooth_m, q.optimal_smooth_m,
-            fmt(ot, 1e3, 2), fmt(ol, 1.0, 3), ratio, lratio
+            q.world,
+            q.name,
+            q.minpot_s * 1e3,
+            q.refined_s * 1e3,
+            q.optimal_s * 1e3,
+            q.minpot_m,
+            q.refined_m,
+            q.optimal_m,
+            q.minpot_m / q.optimal_m,
+            q.refined_m / q.optimal_m,
+            q.minpot_smooth_m,
+            q.optimal_smooth_m,
+            fmt(ot, 1e3, 2),
+            fmt(ol, 1.0, 3),
+            ratio,
+            lratio
         );
     }
     match &ompl {
-        Ok(v) => println!("\nOMPL: {} (validity checker: a Python callback reading the same grid bitmap; {} runs per query, seeds 0..)", v["version"], v["runs"]),
+        Ok(v) => println!(
+            "\nOMPL: {} (validity checker: a Python callback reading the same grid bitmap; {} runs per query, seeds 0..)",
+            v["version"], v["runs"]
+        ),
         Err(e) => println!("\nOMPL column skipped: {e}"),
     }
-    println!("Start/goal cells: {}", queries.iter().map(|q| format!("{:?}→{:?}", (q.start.r, q.start.phi, q.start.z), (q.goal.r, q.goal.phi, q.goal.z))).collect::<Vec<_>>().join("; "));
+    println!(
+        "Start/goal cells: {}",
+        queries
+            .iter()
+            .map(|q| format!(
+                "{:?}→{:?}",
+                (q.start.r, q.start.phi, q.start.z),
+                (q.goal.r, q.goal.phi, q.goal.z)
+            ))
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
     Ok(())
 }
 
@@ -261,12 +401,27 @@ fn export_grid(scene: &Scene, queries: &[Query]) -> PathBuf {
 
 fn run_ompl(grid: &Path) -> Result<serde_json::Value, String> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/ompl_compare.py");
-    let out = Command::new("python3").arg(&script).arg(grid).output().map_err(|e| format!("python3: {e}"))?;
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(grid)
+        .output()
+        .map_err(|e| format!("python3: {e}"))?;
     if !out.status.success() {
-        return Err(format!("{} failed: {}", script.display(), String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")));
+        return Err(format!(
+            "{} failed: {}",
+            script.display(),
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ));
     }
     let text = String::from_utf8_lossy(&out.stdout);
-    let line = text.lines().rev().find(|l| l.starts_with('{')).ok_or("no JSON from the OMPL script")?;
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .ok_or("no JSON from the OMPL script")?;
     serde_json::from_str(line).map_err(|e| e.to_string())
 }
 

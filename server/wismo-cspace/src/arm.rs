@@ -121,19 +121,45 @@ impl ArmModel {
             shoulder_z_m: 0.9,
             upper_arm_m: 0.5,
             forearm_m: 0.73,
-            upper_arm: vec![AxialCapsule { t0_m: -0.05, t1_m: 0.5, radius_m: 0.08 }],
-            forearm: vec![AxialCapsule { t0_m: -0.1, t1_m: 0.73, radius_m: 0.06 }],
+            upper_arm: vec![AxialCapsule {
+                t0_m: -0.05,
+                t1_m: 0.5,
+                radius_m: 0.08,
+            }],
+            forearm: vec![AxialCapsule {
+                t0_m: -0.1,
+                t1_m: 0.73,
+                radius_m: 0.06,
+            }],
             wrist_radius_m: 0.07,
             hand: vec![
-                HandBody::Capsule { a_m: [0.0, 0.0, 0.0], b_m: [0.0, 0.0, -0.15], radius_m: 0.05 },
-                HandBody::Cuboid { centre_m: [0.0, 0.0, -0.2], half_m: [0.03, 0.06, 0.05] },
+                HandBody::Capsule {
+                    a_m: [0.0, 0.0, 0.0],
+                    b_m: [0.0, 0.0, -0.15],
+                    radius_m: 0.05,
+                },
+                HandBody::Cuboid {
+                    centre_m: [0.0, 0.0, -0.2],
+                    half_m: [0.03, 0.06, 0.05],
+                },
             ],
-            column: vec![HandBody::Capsule { a_m: [0.0, 0.0, 0.55], b_m: [0.0, 0.0, 0.9], radius_m: 0.12 }],
+            column: vec![HandBody::Capsule {
+                a_m: [0.0, 0.0, 0.55],
+                b_m: [0.0, 0.0, 0.9],
+                radius_m: 0.12,
+            }],
             pedestal_radius_m: 0.2,
             pedestal_top_z_m: 0.55,
             floor_z_m: 0.0,
             joints: JointMap::default(),
-            limits_rad: [(-2.97, 2.97), (-2.01, 2.01), (-2.86, 2.86), (-2.7, 2.7), (-2.0, 2.0), (-4.5, 4.5)],
+            limits_rad: [
+                (-2.97, 2.97),
+                (-2.01, 2.01),
+                (-2.86, 2.86),
+                (-2.7, 2.7),
+                (-2.0, 2.0),
+                (-4.5, 4.5),
+            ],
             max_speed_rad_s: [3.0, 1.5, 5.2, 3.1, 3.1, 4.1],
             max_accel_rad_s2: [15.0, 15.0, 15.0, 60.0, 60.0, 60.0],
             reach_margin_m: 0.01,
@@ -154,7 +180,14 @@ impl ArmModel {
         let top = self.shoulder_z_m + reach + extra;
         let z0 = self.floor_z_m;
         let n_z = ((top - z0) / dz_m).ceil() as u16;
-        GridSpec { dr_m, dz_m, n_phi, n_r, n_z, z0_m: z0 }
+        GridSpec {
+            dr_m,
+            dz_m,
+            n_phi,
+            n_r,
+            n_z,
+            z0_m: z0,
+        }
     }
 
     /// Farthest point of the hand bodies from the wrist centre, metres.
@@ -179,7 +212,9 @@ impl ArmModel {
             return None;
         }
         let alpha = dz.atan2(dx);
-        let gamma = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d)).clamp(-1.0, 1.0).acos();
+        let gamma = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
+            .clamp(-1.0, 1.0)
+            .acos();
         let theta_e = alpha + gamma;
         let ex = l1 * theta_e.cos();
         let ez = self.shoulder_z_m + l1 * theta_e.sin();
@@ -213,8 +248,14 @@ impl ArmModel {
     /// Shoulder, elbow and wrist centre in the plane frame (x, z) for planar angles.
     pub fn planar_points(&self, theta_e: f64, theta_f: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
         let s = [0.0, self.shoulder_z_m];
-        let e = [s[0] + self.upper_arm_m * theta_e.cos(), s[1] + self.upper_arm_m * theta_e.sin()];
-        let w = [e[0] + self.forearm_m * theta_f.cos(), e[1] + self.forearm_m * theta_f.sin()];
+        let e = [
+            s[0] + self.upper_arm_m * theta_e.cos(),
+            s[1] + self.upper_arm_m * theta_e.sin(),
+        ];
+        let w = [
+            e[0] + self.forearm_m * theta_f.cos(),
+            e[1] + self.forearm_m * theta_f.sin(),
+        ];
         (s, e, w)
     }
 }
@@ -301,7 +342,10 @@ impl ArmModel {
         let nx = 0.0f64.clamp(x.lo, x.hi);
         let nz = sz.clamp(z.lo, z.hi);
         let d_lo = nx.hypot(nz - sz);
-        let d_hi = corners.iter().map(|c| c[0].hypot(c[1] - sz)).fold(0.0, f64::max);
+        let d_hi = corners
+            .iter()
+            .map(|c| c[0].hypot(c[1] - sz))
+            .fold(0.0, f64::max);
         if d_hi > l1 + l2 - self.reach_margin_m || d_lo < (l1 - l2).abs() + self.reach_margin_m {
             return Err(StaticReason::Unreachable);
         }
@@ -312,8 +356,16 @@ impl ArmModel {
             a_lo = a_lo.min(a);
             a_hi = a_hi.max(a);
         }
-        let gamma = |d: f64| ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d)).clamp(-1.0, 1.0).acos();
-        let beta = |d: f64| ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2)).clamp(-1.0, 1.0).acos();
+        let gamma = |d: f64| {
+            ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
+                .clamp(-1.0, 1.0)
+                .acos()
+        };
+        let beta = |d: f64| {
+            ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2))
+                .clamp(-1.0, 1.0)
+                .acos()
+        };
         let mut g = [gamma(d_lo), gamma(d_hi)].to_vec();
         let d_star2 = l1 * l1 - l2 * l2;
         if d_star2 > 0.0 {
@@ -324,11 +376,24 @@ impl ArmModel {
         }
         let g_lo = g.iter().copied().fold(f64::INFINITY, f64::min);
         let g_hi = g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let theta_e = Interval { lo: a_lo + g_lo, hi: a_hi + g_hi };
+        let theta_e = Interval {
+            lo: a_lo + g_lo,
+            hi: a_hi + g_hi,
+        };
         // β grows with d, so the fold π − β shrinks with d.
-        let fold = Interval { lo: PI - beta(d_hi), hi: PI - beta(d_lo) };
-        let theta_f = Interval { lo: theta_e.lo - fold.hi, hi: theta_e.hi - fold.lo };
-        Ok(CellBounds { theta_e, theta_f, fold })
+        let fold = Interval {
+            lo: PI - beta(d_hi),
+            hi: PI - beta(d_lo),
+        };
+        let theta_f = Interval {
+            lo: theta_e.lo - fold.hi,
+            hi: theta_e.hi - fold.lo,
+        };
+        Ok(CellBounds {
+            theta_e,
+            theta_f,
+            fold,
+        })
     }
 
     /// Whether the joint limits of J2, J3 and J5 hold everywhere in the bounds.
@@ -336,18 +401,32 @@ impl ArmModel {
         let m = &self.joints;
         let map = |s: f64, o: f64, i: Interval| {
             let (a, c) = (s * i.lo + o, s * i.hi + o);
-            Interval { lo: a.min(c), hi: a.max(c) }
+            Interval {
+                lo: a.min(c),
+                hi: a.max(c),
+            }
         };
         let q2 = map(m.sign[1], m.offset_rad[1], b.theta_e);
         let q3 = map(m.sign[2], m.offset_rad[2], b.fold);
-        let tf_h = Interval { lo: b.theta_f.lo - m.hand_elevation_rad, hi: b.theta_f.hi - m.hand_elevation_rad };
+        let tf_h = Interval {
+            lo: b.theta_f.lo - m.hand_elevation_rad,
+            hi: b.theta_f.hi - m.hand_elevation_rad,
+        };
         let q5 = map(m.sign[3], m.offset_rad[3], tf_h);
         let within = |i: Interval, (lo, hi): (f64, f64)| i.lo >= lo && i.hi <= hi;
-        within(q2, self.limits_rad[1]) && within(q3, self.limits_rad[2]) && within(q5, self.limits_rad[4])
+        within(q2, self.limits_rad[1])
+            && within(q3, self.limits_rad[2])
+            && within(q5, self.limits_rad[4])
     }
 
     /// Conservative bodies covering every link for every wrist centre in the rectangle.
-    pub(crate) fn swept_blobs(&self, x: Interval, z: Interval, b: &CellBounds, pad_m: f64) -> Vec<Blob> {
+    pub(crate) fn swept_blobs(
+        &self,
+        x: Interval,
+        z: Interval,
+        b: &CellBounds,
+        pad_m: f64,
+    ) -> Vec<Blob> {
         let s = [0.0, self.shoulder_z_m];
         let mut blobs = Vec::new();
         for body in &self.column {
@@ -357,7 +436,13 @@ impl ArmModel {
         for cap in &self.upper_arm {
             let mut pts = arc(cap.t0_m);
             pts.extend(arc(cap.t1_m));
-            blobs.push(Blob { pts_xz: pts, y_lo: 0.0, y_hi: 0.0, radius_m: cap.radius_m + pad_m, part: Part::UpperArm });
+            blobs.push(Blob {
+                pts_xz: pts,
+                y_lo: 0.0,
+                y_hi: 0.0,
+                radius_m: cap.radius_m + pad_m,
+                part: Part::UpperArm,
+            });
         }
         let elbow = arc(self.upper_arm_m);
         let corners = [[x.lo, z.lo], [x.hi, z.lo], [x.lo, z.hi], [x.hi, z.hi]];
@@ -369,13 +454,28 @@ impl ArmModel {
                 let lam = t / self.forearm_m;
                 for e in &elbow {
                     for w in &corners {
-                        pts.push([(1.0 - lam) * e[0] + lam * w[0], (1.0 - lam) * e[1] + lam * w[1]]);
+                        pts.push([
+                            (1.0 - lam) * e[0] + lam * w[0],
+                            (1.0 - lam) * e[1] + lam * w[1],
+                        ]);
                     }
                 }
             }
-            blobs.push(Blob { pts_xz: pts, y_lo: 0.0, y_hi: 0.0, radius_m: cap.radius_m + pad_m, part: Part::Forearm });
+            blobs.push(Blob {
+                pts_xz: pts,
+                y_lo: 0.0,
+                y_hi: 0.0,
+                radius_m: cap.radius_m + pad_m,
+                part: Part::Forearm,
+            });
         }
-        blobs.push(Blob { pts_xz: corners.to_vec(), y_lo: 0.0, y_hi: 0.0, radius_m: self.wrist_radius_m + pad_m, part: Part::Wrist });
+        blobs.push(Blob {
+            pts_xz: corners.to_vec(),
+            y_lo: 0.0,
+            y_hi: 0.0,
+            radius_m: self.wrist_radius_m + pad_m,
+            part: Part::Wrist,
+        });
         for body in &self.hand {
             blobs.push(hand_blob(body, &corners, pad_m, Part::Hand));
         }
@@ -386,11 +486,22 @@ impl ArmModel {
 /// The blob of a rigid hand body translated by every wrist position of `offsets` (their hull).
 fn hand_blob(body: &HandBody, offsets: &[[f64; 2]], pad_m: f64, part: Part) -> Blob {
     let (vs, y_lo, y_hi, radius): (Vec<[f64; 2]>, f64, f64, f64) = match *body {
-        HandBody::Capsule { a_m, b_m, radius_m } => {
-            (vec![[a_m[0], a_m[2]], [b_m[0], b_m[2]]], a_m[1].min(b_m[1]), a_m[1].max(b_m[1]), radius_m)
-        }
-        HandBody::Cuboid { centre_m: c, half_m: h } => (
-            vec![[c[0] - h[0], c[2] - h[2]], [c[0] + h[0], c[2] - h[2]], [c[0] - h[0], c[2] + h[2]], [c[0] + h[0], c[2] + h[2]]],
+        HandBody::Capsule { a_m, b_m, radius_m } => (
+            vec![[a_m[0], a_m[2]], [b_m[0], b_m[2]]],
+            a_m[1].min(b_m[1]),
+            a_m[1].max(b_m[1]),
+            radius_m,
+        ),
+        HandBody::Cuboid {
+            centre_m: c,
+            half_m: h,
+        } => (
+            vec![
+                [c[0] - h[0], c[2] - h[2]],
+                [c[0] + h[0], c[2] - h[2]],
+                [c[0] - h[0], c[2] + h[2]],
+                [c[0] + h[0], c[2] + h[2]],
+            ],
             c[1] - h[1],
             c[1] + h[1],
             0.0,
@@ -402,7 +513,13 @@ fn hand_blob(body: &HandBody, offsets: &[[f64; 2]], pad_m: f64, part: Part) -> B
             pts.push([v[0] + o[0], v[1] + o[1]]);
         }
     }
-    Blob { pts_xz: pts, y_lo, y_hi, radius_m: radius + pad_m, part }
+    Blob {
+        pts_xz: pts,
+        y_lo,
+        y_hi,
+        radius_m: radius + pad_m,
+        part,
+    }
 }
 
 /// Points whose convex hull contains the arc of radius `|t|` about `centre` for directions in
@@ -416,7 +533,12 @@ pub(crate) fn arc_hull(centre: [f64; 2], t: f64, theta: Interval) -> Vec<[f64; 2
     let span = theta.hi - theta.lo;
     let pieces = ((span / 0.5).ceil() as usize).max(1);
     let step = span / pieces as f64;
-    let at = |a: f64, rr: f64| [centre[0] + rr * (a + shift).cos(), centre[1] + rr * (a + shift).sin()];
+    let at = |a: f64, rr: f64| {
+        [
+            centre[0] + rr * (a + shift).cos(),
+            centre[1] + rr * (a + shift).sin(),
+        ]
+    };
     let mut pts = Vec::with_capacity(2 * pieces + 1);
     pts.push(at(theta.lo, radius));
     for i in 0..pieces {

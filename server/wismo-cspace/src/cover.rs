@@ -18,7 +18,9 @@ pub(crate) fn convex_hull(pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
     if p.len() < 3 {
         return p;
     }
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
     let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
     for &q in &p {
         while h.len() >= 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
@@ -63,7 +65,11 @@ pub(crate) fn dist_to_hull(hull: &[[f64; 2]], q: [f64; 2]) -> f64 {
 fn seg_dist(a: [f64; 2], b: [f64; 2], q: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l2 = dx * dx + dy * dy;
-    let t = if l2 == 0.0 { 0.0 } else { (((q[0] - a[0]) * dx + (q[1] - a[1]) * dy) / l2).clamp(0.0, 1.0) };
+    let t = if l2 == 0.0 {
+        0.0
+    } else {
+        (((q[0] - a[0]) * dx + (q[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    };
     (q[0] - a[0] - t * dx).hypot(q[1] - a[1] - t * dy)
 }
 
@@ -74,7 +80,12 @@ fn seg_dist(a: [f64; 2], b: [f64; 2], q: [f64; 2]) -> f64 {
 pub(crate) fn sample_blob(blob: &Blob, h_m: f64, out: &mut Vec<Sample>) {
     let hull = convex_hull(&blob.pts_xz);
     let keep = h_m * std::f64::consts::FRAC_1_SQRT_2;
-    let (mut x0, mut x1, mut z0, mut z1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut z0, mut z1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in &hull {
         x0 = x0.min(p[0]);
         x1 = x1.max(p[0]);
@@ -84,7 +95,9 @@ pub(crate) fn sample_blob(blob: &Blob, h_m: f64, out: &mut Vec<Sample>) {
     let nx = ((x1 - x0) / h_m).ceil() as usize + 1;
     let nz = ((z1 - z0) / h_m).ceil() as usize + 1;
     let span_y = blob.y_hi - blob.y_lo;
-    let (ny, hy) = if span_y <= 1e-12 { (1, 0.0) } else {
+    let (ny, hy) = if span_y <= 1e-12 {
+        (1, 0.0)
+    } else {
         let n = (span_y / h_m).ceil() as usize + 1;
         (n, span_y / (n - 1) as f64)
     };
@@ -97,7 +110,10 @@ pub(crate) fn sample_blob(blob: &Blob, h_m: f64, out: &mut Vec<Sample>) {
                 continue;
             }
             for k in 0..ny {
-                out.push(Sample { p: [x, blob.y_lo + k as f64 * hy, z], eps });
+                out.push(Sample {
+                    p: [x, blob.y_lo + k as f64 * hy, z],
+                    eps,
+                });
             }
         }
     }
@@ -115,13 +131,27 @@ fn idx_range(lo: f64, hi: f64, d: f64, n: u16) -> Option<(u16, u16)> {
 
 /// Marks in `rings` (a workspace cell set) every workspace cell that the ball of `s` touches while
 /// the plane turns through the azimuth cell `[0, dφ]`. Returns false if the ball leaves the grid.
-pub(crate) fn mark_sample(spec: &GridSpec, s: Sample, rings: &mut CellSet, touched: &mut Vec<u32>, seen: &mut [bool]) -> bool {
+pub(crate) fn mark_sample(
+    spec: &GridSpec,
+    s: Sample,
+    rings: &mut CellSet,
+    touched: &mut Vec<u32>,
+    seen: &mut [bool],
+) -> bool {
     let rho = s.p[0].hypot(s.p[1]);
     let inside = rho + s.eps <= f64::from(spec.n_r) * spec.dr_m
         && s.p[2] - s.eps >= spec.z0_m
         && s.p[2] + s.eps <= spec.z0_m + f64::from(spec.n_z) * spec.dz_m;
-    let Some((r_lo, r_hi)) = idx_range((rho - s.eps).max(0.0), rho + s.eps, spec.dr_m, spec.n_r) else { return inside };
-    let Some((z_lo, z_hi)) = idx_range(s.p[2] - s.eps - spec.z0_m, s.p[2] + s.eps - spec.z0_m, spec.dz_m, spec.n_z) else {
+    let Some((r_lo, r_hi)) = idx_range((rho - s.eps).max(0.0), rho + s.eps, spec.dr_m, spec.n_r)
+    else {
+        return inside;
+    };
+    let Some((z_lo, z_hi)) = idx_range(
+        s.p[2] - s.eps - spec.z0_m,
+        s.p[2] + s.eps - spec.z0_m,
+        spec.dz_m,
+        spec.n_z,
+    ) else {
         return inside;
     };
     let n = u32::from(spec.n_phi);

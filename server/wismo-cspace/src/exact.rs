@@ -20,7 +20,10 @@ pub struct ExactObstacle {
 
 impl std::fmt::Debug for ExactObstacle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ExactObstacle").field("name", &self.name).field("world_from_shape", &self.world_from_shape).finish_non_exhaustive()
+        f.debug_struct("ExactObstacle")
+            .field("name", &self.name)
+            .field("world_from_shape", &self.world_from_shape)
+            .finish_non_exhaustive()
     }
 }
 
@@ -63,7 +66,13 @@ impl ExactReport {
 /// any arm point's distance from any joint axis, a step of `Σ|Δq| ≤ d / lever_m` moves no point by
 /// more than `d`, so the motion between two configurations with clearances `d_a`, `d_b` is free when
 /// the step's displacement bound is below `d_a + d_b`. Steps never exceed `max_step_rad` either.
-pub fn exact_check(robot: &Robot, gripper_width_m: f64, obstacles: &[ExactObstacle], traj: &JointTrajectory, max_step_rad: f64) -> ExactReport {
+pub fn exact_check(
+    robot: &Robot,
+    gripper_width_m: f64,
+    obstacles: &[ExactObstacle],
+    traj: &JointTrajectory,
+    max_step_rad: f64,
+) -> ExactReport {
     let seg = link_segments(robot);
     let lever_m = 2.5;
     let clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
@@ -75,9 +84,15 @@ pub fn exact_check(robot: &Robot, gripper_width_m: f64, obstacles: &[ExactObstac
             let (shape_from_parry, shape) = p.shape.to_parry();
             let pose = p.world_from_shape * shape_from_parry;
             for o in obstacles {
-                let d = query::distance(&pose, shape.as_ref(), &o.world_from_shape, o.shape.as_ref()).unwrap_or(0.0);
+                let d =
+                    query::distance(&pose, shape.as_ref(), &o.world_from_shape, o.shape.as_ref())
+                        .unwrap_or(0.0);
                 if d <= 0.0 {
-                    hits.push(ExactHit { at_sample: at, link: robot.links()[p.link].name.clone(), obstacle: o.name.clone() });
+                    hits.push(ExactHit {
+                        at_sample: at,
+                        link: robot.links()[p.link].name.clone(),
+                        obstacle: o.name.clone(),
+                    });
                 }
                 best = best.min(d);
             }
@@ -90,7 +105,12 @@ pub fn exact_check(robot: &Robot, gripper_width_m: f64, obstacles: &[ExactObstac
     let mut continuous = true;
     let qs = &traj.q_rad;
     if qs.is_empty() {
-        return ExactReport { configurations, hits, min_clearance_m: min_clearance, continuous };
+        return ExactReport {
+            configurations,
+            hits,
+            min_clearance_m: min_clearance,
+            continuous,
+        };
     }
     let mut d_prev = clearance(&qs[0], 0.0, &mut hits);
     configurations += 1;
@@ -102,7 +122,11 @@ pub fn exact_check(robot: &Robot, gripper_width_m: f64, obstacles: &[ExactObstac
         while s < 1.0 {
             // Step so the displacement stays below the current clearance (or the cap).
             let room = if d_prev > 0.0 { d_prev / lever_m } else { 1e-4 };
-            let ds = if total > 0.0 { (room.min(max_step_rad) / total).max(1e-4) } else { 1.0 };
+            let ds = if total > 0.0 {
+                (room.min(max_step_rad) / total).max(1e-4)
+            } else {
+                1.0
+            };
             let s_next = (s + ds).min(1.0);
             let q: Joints = std::array::from_fn(|j| qa[j] + s_next * (qb[j] - qa[j]));
             let d = clearance(&q, i as f64 + s_next, &mut hits);
@@ -116,5 +140,10 @@ pub fn exact_check(robot: &Robot, gripper_width_m: f64, obstacles: &[ExactObstac
             s = s_next;
         }
     }
-    ExactReport { configurations, hits, min_clearance_m: min_clearance, continuous }
+    ExactReport {
+        configurations,
+        hits,
+        min_clearance_m: min_clearance,
+        continuous,
+    }
 }

@@ -45,12 +45,20 @@ impl Cyl {
     pub fn from_xyz(p_in_base: [f64; 3]) -> Self {
         let r_m = p_in_base[0].hypot(p_in_base[1]);
         let phi_rad = p_in_base[1].atan2(p_in_base[0]).rem_euclid(TAU);
-        Self { r_m, phi_rad, z_m: p_in_base[2] }
+        Self {
+            r_m,
+            phi_rad,
+            z_m: p_in_base[2],
+        }
     }
 
     /// The Cartesian point in the base frame.
     pub fn to_xyz(self) -> [f64; 3] {
-        [self.r_m * self.phi_rad.cos(), self.r_m * self.phi_rad.sin(), self.z_m]
+        [
+            self.r_m * self.phi_rad.cos(),
+            self.r_m * self.phi_rad.sin(),
+            self.z_m,
+        ]
     }
 }
 
@@ -77,7 +85,14 @@ pub struct GridSpec {
 impl GridSpec {
     /// The paper's resolution (5 cm × 5 cm × 2°) with the given extent.
     pub fn paper(n_r: u16, n_z: u16, z0_m: f64) -> Self {
-        Self { dr_m: 0.05, dz_m: 0.05, n_phi: 180, n_r, n_z, z0_m }
+        Self {
+            dr_m: 0.05,
+            dz_m: 0.05,
+            n_phi: 180,
+            n_r,
+            n_z,
+            z0_m,
+        }
     }
 
     /// Azimuth cell size, radians.
@@ -116,7 +131,11 @@ impl GridSpec {
     pub fn cell(&self, index: usize) -> CCell {
         let n_phi = usize::from(self.n_phi);
         let (r, z) = self.row_rz(index / n_phi);
-        CCell { r, phi: (index % n_phi) as u16, z }
+        CCell {
+            r,
+            phi: (index % n_phi) as u16,
+            z,
+        }
     }
 
     /// Whether the indices lie inside the grid.
@@ -133,7 +152,11 @@ impl GridSpec {
             return None;
         }
         let phi = (phi as u16).min(self.n_phi - 1);
-        Some(CCell { r: r as u16, phi, z: z as u16 })
+        Some(CCell {
+            r: r as u16,
+            phi,
+            z: z as u16,
+        })
     }
 
     /// Centre of a cell in cylindrical coordinates.
@@ -152,12 +175,18 @@ impl GridSpec {
 
     /// Height bounds of height index `z`, metres.
     pub fn z_bounds(&self, z: u16) -> (f64, f64) {
-        (self.z0_m + f64::from(z) * self.dz_m, self.z0_m + f64::from(z + 1) * self.dz_m)
+        (
+            self.z0_m + f64::from(z) * self.dz_m,
+            self.z0_m + f64::from(z + 1) * self.dz_m,
+        )
     }
 
     /// Azimuth bounds of azimuth index `phi`, radians (upper bound may reach 2π).
     pub fn phi_bounds(&self, phi: u16) -> (f64, f64) {
-        (f64::from(phi) * self.dphi_rad(), f64::from(phi + 1) * self.dphi_rad())
+        (
+            f64::from(phi) * self.dphi_rad(),
+            f64::from(phi + 1) * self.dphi_rad(),
+        )
     }
 
     /// The azimuth index `phi + delta`, wrapped.
@@ -170,8 +199,14 @@ impl GridSpec {
         let n = [
             (c.r > 0).then(|| CCell { r: c.r - 1, ..c }),
             (c.r + 1 < self.n_r).then(|| CCell { r: c.r + 1, ..c }),
-            Some(CCell { phi: self.phi_add(c.phi, -1), ..c }),
-            Some(CCell { phi: self.phi_add(c.phi, 1), ..c }),
+            Some(CCell {
+                phi: self.phi_add(c.phi, -1),
+                ..c
+            }),
+            Some(CCell {
+                phi: self.phi_add(c.phi, 1),
+                ..c
+            }),
             (c.z > 0).then(|| CCell { z: c.z - 1, ..c }),
             (c.z + 1 < self.n_z).then(|| CCell { z: c.z + 1, ..c }),
         ];
@@ -187,7 +222,10 @@ impl GridSpec {
 
     /// Length of a cell path measured between consecutive cell centres, metres.
     pub fn path_length_m(&self, cells: &[CCell]) -> f64 {
-        cells.windows(2).map(|w| self.centre_distance_m(w[0], w[1])).sum()
+        cells
+            .windows(2)
+            .map(|w| self.centre_distance_m(w[0], w[1]))
+            .sum()
     }
 }
 
@@ -206,7 +244,11 @@ impl CellSet {
     /// An empty set sized for `spec`.
     pub fn new(spec: &GridSpec) -> Self {
         let words_per_row = usize::from(spec.n_phi).div_ceil(64);
-        Self { n_phi: spec.n_phi, words_per_row, words: vec![0; spec.n_rows() * words_per_row] }
+        Self {
+            n_phi: spec.n_phi,
+            words_per_row,
+            words: vec![0; spec.n_rows() * words_per_row],
+        }
     }
 
     /// Words per row.
@@ -264,7 +306,11 @@ impl CellSet {
             let lo = start.saturating_sub(64 * w as u32).min(64);
             let hi = (end - 64 * w as u32).min(64);
             let width = hi - lo;
-            let mask = if width == 64 { u64::MAX } else { ((1u64 << width) - 1) << lo };
+            let mask = if width == 64 {
+                u64::MAX
+            } else {
+                ((1u64 << width) - 1) << lo
+            };
             self.words[base + w] |= mask;
         }
     }

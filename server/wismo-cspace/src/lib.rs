@@ -56,9 +56,13 @@ pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason};
 pub use exact::{ExactHit, ExactObstacle, ExactReport, exact_check};
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
 pub use map::CSpaceMap;
-pub use motion::{JointTrajectory, MotionError, MotionOptions, Waypoint, segment_free, smooth_path, trajectory};
+pub use motion::{
+    JointTrajectory, MotionError, MotionOptions, Waypoint, segment_free, smooth_path, trajectory,
+};
 pub use obstacle::{BoxObstacle, ObstacleCells, box_cells};
 pub use plan::{CellPath, FnGrid, Forbidden, GridView, PlanError, Planner, PlannerKind};
 pub use robot_arm::{ArmModelError, Load};
-pub use scene::{CSpaceConfig, MotionPlan, PlanTimings, Scene, SceneError, TableInfo, object_obstacle};
+pub use scene::{
+    CSpaceConfig, MotionPlan, PlanTimings, Scene, SceneError, TableInfo, object_obstacle,
+};
 pub use table::{Entry, FORMAT_VERSION, OcmemTable, TableError, TableKey, TableStats, timed_build};

@@ -35,7 +35,13 @@ impl CSpaceMap {
     pub fn new(table: Arc<OcmemTable>, base_from_world: Isometry3<f64>) -> Self {
         let static_mask = table.static_mask();
         let combined = static_mask.clone();
-        Self { table, base_from_world, static_mask, layers: BTreeMap::new(), combined }
+        Self {
+            table,
+            base_from_world,
+            static_mask,
+            layers: BTreeMap::new(),
+            combined,
+        }
     }
 
     /// The table behind the map.
@@ -55,9 +61,11 @@ impl CSpaceMap {
         for &(ring, start, len) in &cells.runs {
             // Runs come column by column (z ascending); a ring directly above the previous one
             // with the same azimuth run needs only its difference entries.
-            let above_prev = prev.is_some_and(|(pr, ps, pl)| pr + n_r == ring && ps == start && pl == len);
+            let above_prev =
+                prev.is_some_and(|(pr, ps, pl)| pr + n_r == ring && ps == start && pl == len);
             if above_prev {
-                self.table.map_ring_run_after_below(ring as usize, start, len, out);
+                self.table
+                    .map_ring_run_after_below(ring as usize, start, len, out);
             } else {
                 self.table.map_ring_run(ring as usize, start, len, out);
             }
@@ -70,7 +78,16 @@ impl CSpaceMap {
         let cells = box_cells(self.table.spec(), &self.base_from_world, &obstacle);
         let mut set = CellSet::new(self.table.spec());
         self.map_cells(&cells, &mut set);
-        let replaced = self.layers.insert(name.to_owned(), Layer { obstacle, cells: set }).is_some();
+        let replaced = self
+            .layers
+            .insert(
+                name.to_owned(),
+                Layer {
+                    obstacle,
+                    cells: set,
+                },
+            )
+            .is_some();
         if replaced {
             self.recombine();
         } else if let Some(layer) = self.layers.get(name) {
@@ -80,8 +97,13 @@ impl CSpaceMap {
 
     /// Moves obstacle `name` to a new pose; returns false if there is no such obstacle.
     pub fn move_obstacle(&mut self, name: &str, world_from_box: Isometry3<f64>) -> bool {
-        let Some(layer) = self.layers.get(name) else { return false };
-        let obstacle = BoxObstacle { world_from_box, ..layer.obstacle };
+        let Some(layer) = self.layers.get(name) else {
+            return false;
+        };
+        let obstacle = BoxObstacle {
+            world_from_box,
+            ..layer.obstacle
+        };
         self.add_obstacle(name, obstacle);
         true
     }
@@ -137,7 +159,12 @@ impl CSpaceMap {
         if let Some(reason) = self.table.static_reason(row, c.phi) {
             return Some(Forbidden::Static(reason));
         }
-        let names: Vec<String> = self.layers.iter().filter(|(_, l)| l.cells.get(row, c.phi)).map(|(n, _)| n.clone()).collect();
+        let names: Vec<String> = self
+            .layers
+            .iter()
+            .filter(|(_, l)| l.cells.get(row, c.phi))
+            .map(|(n, _)| n.clone())
+            .collect();
         (!names.is_empty()).then_some(Forbidden::Obstacles(names))
     }
 

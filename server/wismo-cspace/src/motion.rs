@@ -18,7 +18,11 @@ pub struct Waypoint {
 
 /// Continuous grid coordinates (cell units) of a cylindrical point, φ unwrapped as given.
 fn grid_coords(spec: &GridSpec, p: Cyl) -> [f64; 3] {
-    [p.r_m / spec.dr_m, p.phi_rad / spec.dphi_rad(), (p.z_m - spec.z0_m) / spec.dz_m]
+    [
+        p.r_m / spec.dr_m,
+        p.phi_rad / spec.dphi_rad(),
+        (p.z_m - spec.z0_m) / spec.dz_m,
+    ]
 }
 
 /// Whether the straight segment a → b in (r, φ, z) crosses only free cells.
@@ -31,8 +35,16 @@ pub fn segment_free(view: &impl GridView, a: Cyl, b: Cyl) -> bool {
     let pa = grid_coords(&spec, a);
     let pb = grid_coords(&spec, b);
     let n_phi = i64::from(spec.n_phi);
-    let mut cell = [pa[0].floor() as i64, pa[1].floor() as i64, pa[2].floor() as i64];
-    let end = [pb[0].floor() as i64, pb[1].floor() as i64, pb[2].floor() as i64];
+    let mut cell = [
+        pa[0].floor() as i64,
+        pa[1].floor() as i64,
+        pa[2].floor() as i64,
+    ];
+    let end = [
+        pb[0].floor() as i64,
+        pb[1].floor() as i64,
+        pb[2].floor() as i64,
+    ];
     let d = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
     let mut step = [0i64; 3];
     let mut t_max = [f64::INFINITY; 3];
@@ -52,7 +64,11 @@ pub fn segment_free(view: &impl GridView, a: Cyl, b: Cyl) -> bool {
         if c[0] < 0 || c[2] < 0 || c[0] >= i64::from(spec.n_r) || c[2] >= i64::from(spec.n_z) {
             return false;
         }
-        view.is_free(CCell { r: c[0] as u16, phi: c[1].rem_euclid(n_phi) as u16, z: c[2] as u16 })
+        view.is_free(CCell {
+            r: c[0] as u16,
+            phi: c[1].rem_euclid(n_phi) as u16,
+            z: c[2] as u16,
+        })
     };
     let max_steps = (d[0].abs() + d[1].abs() + d[2].abs()) as usize + 4;
     for _ in 0..=max_steps {
@@ -62,7 +78,13 @@ pub fn segment_free(view: &impl GridView, a: Cyl, b: Cyl) -> bool {
         if cell == end {
             return true;
         }
-        let k = if t_max[0] <= t_max[1] && t_max[0] <= t_max[2] { 0 } else if t_max[1] <= t_max[2] { 1 } else { 2 };
+        let k = if t_max[0] <= t_max[1] && t_max[0] <= t_max[2] {
+            0
+        } else if t_max[1] <= t_max[2] {
+            1
+        } else {
+            2
+        };
         if t_max[k] > 1.0 {
             return true;
         }
@@ -143,20 +165,26 @@ impl JointTrajectory {
 
     /// The largest ratio of joint speed and of joint acceleration to their limits, by finite
     /// differences over the samples (≤ 1 means within limits).
-    pub fn limit_ratios(&self, max_speed_rad_s: &[f64; 6], max_accel_rad_s2: &[f64; 6]) -> (f64, f64) {
+    pub fn limit_ratios(
+        &self,
+        max_speed_rad_s: &[f64; 6],
+        max_accel_rad_s2: &[f64; 6],
+    ) -> (f64, f64) {
         let n = self.t_s.len();
         let mut v_ratio = 0.0f64;
         let mut a_ratio = 0.0f64;
-        let vel = |i: usize, j: usize| (self.q_rad[i + 1][j] - self.q_rad[i][j]) / (self.t_s[i + 1] - self.t_s[i]);
+        let vel = |i: usize, j: usize| {
+            (self.q_rad[i + 1][j] - self.q_rad[i][j]) / (self.t_s[i + 1] - self.t_s[i])
+        };
         for i in 0..n.saturating_sub(1) {
-            for j in 0..6 {
-                v_ratio = v_ratio.max(vel(i, j).abs() / max_speed_rad_s[j]);
+            for (j, vmax) in max_speed_rad_s.iter().enumerate() {
+                v_ratio = v_ratio.max(vel(i, j).abs() / vmax);
             }
         }
         for i in 1..n.saturating_sub(1) {
             let dt = 0.5 * (self.t_s[i + 1] - self.t_s[i - 1]);
-            for j in 0..6 {
-                a_ratio = a_ratio.max(((vel(i, j) - vel(i - 1, j)) / dt).abs() / max_accel_rad_s2[j]);
+            for (j, amax) in max_accel_rad_s2.iter().enumerate() {
+                a_ratio = a_ratio.max(((vel(i, j) - vel(i - 1, j)) / dt).abs() / amax);
             }
         }
         (v_ratio, a_ratio)
@@ -200,7 +228,10 @@ pub struct MotionOptions {
 
 impl Default for MotionOptions {
     fn default() -> Self {
-        Self { sample_step_m: 0.005, yaw_offset_rad: (0.0, 0.0) }
+        Self {
+            sample_step_m: 0.005,
+            yaw_offset_rad: (0.0, 0.0),
+        }
     }
 }
 
@@ -211,17 +242,30 @@ fn ik_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> Result<Joints, MotionEr
     let world_from_tool = Iso3::from_parts((wrist.coords - rot * tool_from_wrist).into(), rot);
     robot
         .ik_tool(&world_from_tool, KinematicState::default())
-        .map_err(|e| MotionError::Ik { x: wrist.x, y: wrist.y, z: wrist.z, reason: e.to_string() })
+        .map_err(|e| MotionError::Ik {
+            x: wrist.x,
+            y: wrist.y,
+            z: wrist.z,
+            reason: e.to_string(),
+        })
 }
 
 /// The joint trajectory through `waypoints` (base frame = world frame): each straight
 /// (r, φ, z) segment is sampled every `sample_step_m`, solved by IK on the default branch, and
 /// timed rest-to-rest with a trapezoidal profile scaled until every joint keeps its speed and
 /// acceleration limits (checked by finite differences).
-pub fn trajectory(robot: &Robot, waypoints: &[Waypoint], opts: &MotionOptions) -> Result<JointTrajectory, MotionError> {
+pub fn trajectory(
+    robot: &Robot,
+    waypoints: &[Waypoint],
+    opts: &MotionOptions,
+) -> Result<JointTrajectory, MotionError> {
     let vmax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_velocity_rad_s);
-    let amax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
-    let seg_len: Vec<f64> = waypoints.windows(2).map(|w| cyl_segment_length(w[0].wrist, w[1].wrist)).collect();
+    let amax: [f64; 6] =
+        std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let seg_len: Vec<f64> = waypoints
+        .windows(2)
+        .map(|w| cyl_segment_length(w[0].wrist, w[1].wrist))
+        .collect();
     let total: f64 = seg_len.iter().sum::<f64>().max(1e-12);
     let mut out = JointTrajectory::default();
     let mut travelled = 0.0;
@@ -234,9 +278,14 @@ pub fn trajectory(robot: &Robot, waypoints: &[Waypoint], opts: &MotionOptions) -
         let mut ps = Vec::with_capacity(n + 1);
         for i in 0..=n {
             let s = i as f64 / n as f64;
-            let c = Cyl { r_m: a.r_m + s * (b.r_m - a.r_m), phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad), z_m: a.z_m + s * (b.z_m - a.z_m) };
+            let c = Cyl {
+                r_m: a.r_m + s * (b.r_m - a.r_m),
+                phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad),
+                z_m: a.z_m + s * (b.z_m - a.z_m),
+            };
             let frac = (travelled + s * seg_len[k]) / total;
-            let yaw_off = opts.yaw_offset_rad.0 + frac * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
+            let yaw_off = opts.yaw_offset_rad.0
+                + frac * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
             let xyz = c.to_xyz();
             let p = Point3::new(xyz[0], xyz[1], xyz[2]);
             let mut q = ik_at(robot, &p, c.phi_rad + yaw_off)?;
@@ -245,14 +294,20 @@ pub fn trajectory(robot: &Robot, waypoints: &[Waypoint], opts: &MotionOptions) -
                 for turn in [-TAU, TAU] {
                     let alt = q[5] + turn;
                     let j6 = &robot.joints()[5];
-                    if (alt - pq[5]).abs() < (q[5] - pq[5]).abs() && alt >= j6.lower_rad && alt <= j6.upper_rad {
+                    if (alt - pq[5]).abs() < (q[5] - pq[5]).abs()
+                        && alt >= j6.lower_rad
+                        && alt <= j6.upper_rad
+                    {
                         q[5] = alt;
                     }
                 }
                 for j in 0..6 {
                     let jump = (q[j] - pq[j]).abs();
                     if jump > 0.25 {
-                        return Err(MotionError::Discontinuous { joint: j + 1, jump_rad: jump });
+                        return Err(MotionError::Discontinuous {
+                            joint: j + 1,
+                            jump_rad: jump,
+                        });
                     }
                 }
             }
@@ -272,8 +327,16 @@ pub fn trajectory(robot: &Robot, waypoints: &[Waypoint], opts: &MotionOptions) -
     }
     if waypoints.len() == 1 {
         let c = waypoints[0].wrist.to_xyz();
-        let q = ik_at(robot, &Point3::new(c[0], c[1], c[2]), waypoints[0].wrist.phi_rad + opts.yaw_offset_rad.0)?;
-        out = JointTrajectory { t_s: vec![0.0], q_rad: vec![q], wrist_m: vec![c] };
+        let q = ik_at(
+            robot,
+            &Point3::new(c[0], c[1], c[2]),
+            waypoints[0].wrist.phi_rad + opts.yaw_offset_rad.0,
+        )?;
+        out = JointTrajectory {
+            t_s: vec![0.0],
+            q_rad: vec![q],
+            wrist_m: vec![c],
+        };
     }
     Ok(out)
 }
@@ -282,7 +345,12 @@ pub fn trajectory(robot: &Robot, waypoints: &[Waypoint], opts: &MotionOptions) -
 fn cyl_segment_length(a: Cyl, b: Cyl) -> f64 {
     let n = 16;
     let at = |s: f64| {
-        Cyl { r_m: a.r_m + s * (b.r_m - a.r_m), phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad), z_m: a.z_m + s * (b.z_m - a.z_m) }.to_xyz()
+        Cyl {
+            r_m: a.r_m + s * (b.r_m - a.r_m),
+            phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad),
+            z_m: a.z_m + s * (b.z_m - a.z_m),
+        }
+        .to_xyz()
     };
     (0..n)
         .map(|i| {
@@ -331,7 +399,11 @@ fn time_segment(qs: &[Joints], vmax: &[f64; 6], amax: &[f64; 6]) -> Vec<f64> {
     let profile = |v: f64, a: f64| -> Vec<f64> {
         // Trapezoid (or triangle) in s: accelerate at a to v, cruise, decelerate.
         let s_acc = v * v / (2.0 * a);
-        let (v_peak, s_acc) = if 2.0 * s_acc > len { ((a * len).sqrt(), len / 2.0) } else { (v, s_acc) };
+        let (v_peak, s_acc) = if 2.0 * s_acc > len {
+            ((a * len).sqrt(), len / 2.0)
+        } else {
+            (v, s_acc)
+        };
         let t_acc = v_peak / a;
         let t_cruise = (len - 2.0 * s_acc) / v_peak;
         (0..=n)
@@ -350,7 +422,11 @@ fn time_segment(qs: &[Joints], vmax: &[f64; 6], amax: &[f64; 6]) -> Vec<f64> {
     };
     let mut times = profile(v_s, a_s);
     for _ in 0..20 {
-        let traj = JointTrajectory { t_s: times.clone(), q_rad: qs.to_vec(), wrist_m: Vec::new() };
+        let traj = JointTrajectory {
+            t_s: times.clone(),
+            q_rad: qs.to_vec(),
+            wrist_m: Vec::new(),
+        };
         let (vr, ar) = traj.limit_ratios(vmax, amax);
         if vr <= 1.0 && ar <= 1.0 {
             break;
@@ -363,4 +439,3 @@ fn time_segment(qs: &[Joints], vmax: &[f64; 6], amax: &[f64; 6]) -> Vec<f64> {
     }
     times
 }
-

@@ -33,7 +33,11 @@ impl ObstacleCells {
 /// Per height slab the box is replaced by its whole horizontal footprint (exact for boxes that
 /// are only yawed), and per ring the azimuth range of footprint ∩ annulus is taken from its
 /// extreme points: footprint vertices inside the annulus and edge–circle intersections.
-pub fn box_cells(spec: &GridSpec, base_from_world: &Isometry3<f64>, obstacle: &BoxObstacle) -> ObstacleCells {
+pub fn box_cells(
+    spec: &GridSpec,
+    base_from_world: &Isometry3<f64>,
+    obstacle: &BoxObstacle,
+) -> ObstacleCells {
     let base_from_box = base_from_world * obstacle.world_from_box;
     let h = obstacle.half_extents_m;
     let mut verts = Vec::with_capacity(8);
@@ -46,16 +50,22 @@ pub fn box_cells(spec: &GridSpec, base_from_world: &Isometry3<f64>, obstacle: &B
     }
     let zmin = verts.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
     let zmax = verts.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
-    let footprint = crate::cover::convex_hull(&verts.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>());
+    let footprint =
+        crate::cover::convex_hull(&verts.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>());
     let mut out = ObstacleCells::default();
     let eps = 1e-9;
     let z_lo = ((zmin - eps - spec.z0_m) / spec.dz_m).floor().max(0.0);
-    let z_hi = ((zmax + eps - spec.z0_m) / spec.dz_m).floor().min(f64::from(spec.n_z) - 1.0);
+    let z_hi = ((zmax + eps - spec.z0_m) / spec.dz_m)
+        .floor()
+        .min(f64::from(spec.n_z) - 1.0);
     if z_hi < z_lo || footprint.is_empty() {
         return out;
     }
     let contains_origin = crate::cover::dist_to_hull(&footprint, [0.0, 0.0]) <= eps;
-    let far = footprint.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max);
+    let far = footprint
+        .iter()
+        .map(|p| p[0].hypot(p[1]))
+        .fold(0.0, f64::max);
     let near = crate::cover::dist_to_hull(&footprint, [0.0, 0.0]);
     let n = u32::from(spec.n_phi);
     let dphi = spec.dphi_rad();
@@ -72,13 +82,16 @@ pub fn box_cells(spec: &GridSpec, base_from_world: &Isometry3<f64>, obstacle: &B
             ring_runs.push((r, 0, n));
             continue;
         }
-        let c = footprint.iter().fold([0.0, 0.0], |s, p| [s[0] + p[0], s[1] + p[1]]);
+        let c = footprint
+            .iter()
+            .fold([0.0, 0.0], |s, p| [s[0] + p[0], s[1] + p[1]]);
         let theta_ref = c[1].atan2(c[0]);
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
         let mut add = |p: [f64; 2]| {
             let d = p[1].atan2(p[0]) - theta_ref;
-            let d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let d =
+                (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
             lo = lo.min(d);
             hi = hi.max(d);
         };
@@ -109,7 +122,8 @@ pub fn box_cells(spec: &GridSpec, base_from_world: &Isometry3<f64>, obstacle: &B
     // Column by column, z ascending, so that mapping can use the difference coding.
     for &(r, start, len) in &ring_runs {
         for z in (z_lo as u16)..=(z_hi as u16) {
-            out.runs.push((spec.row(r, z) as u32, start as u16, len as u16));
+            out.runs
+                .push((spec.row(r, z) as u32, start as u16, len as u16));
         }
     }
     out
@@ -128,5 +142,7 @@ fn segment_circle(p: [f64; 2], q: [f64; 2], radius: f64) -> impl Iterator<Item =
         ts.push((-b - s) / (2.0 * a));
         ts.push((-b + s) / (2.0 * a));
     }
-    ts.into_iter().filter(|t| (0.0..=1.0).contains(t)).map(move |t| [p[0] + t * d[0], p[1] + t * d[1]])
+    ts.into_iter()
+        .filter(|t| (0.0..=1.0).contains(t))
+        .map(move |t| [p[0] + t * d[0], p[1] + t * d[1]])
 }

@@ -116,16 +116,28 @@ pub struct Planner {
 fn check_ends(view: &impl GridView, start: CCell, goal: CCell) -> Result<(), PlanError> {
     let spec = view.spec();
     if !spec.contains(start) {
-        return Err(PlanError::StartForbidden { cell: start, reason: Forbidden::OutsideGrid });
+        return Err(PlanError::StartForbidden {
+            cell: start,
+            reason: Forbidden::OutsideGrid,
+        });
     }
     if !spec.contains(goal) {
-        return Err(PlanError::GoalForbidden { cell: goal, reason: Forbidden::OutsideGrid });
+        return Err(PlanError::GoalForbidden {
+            cell: goal,
+            reason: Forbidden::OutsideGrid,
+        });
     }
     if !view.is_free(start) {
-        return Err(PlanError::StartForbidden { cell: start, reason: view.why_forbidden(start) });
+        return Err(PlanError::StartForbidden {
+            cell: start,
+            reason: view.why_forbidden(start),
+        });
     }
     if !view.is_free(goal) {
-        return Err(PlanError::GoalForbidden { cell: goal, reason: view.why_forbidden(goal) });
+        return Err(PlanError::GoalForbidden {
+            cell: goal,
+            reason: view.why_forbidden(goal),
+        });
     }
     Ok(())
 }
@@ -160,7 +172,13 @@ impl Planner {
     }
 
     /// Plans with the chosen planner.
-    pub fn plan(&mut self, kind: PlannerKind, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+    pub fn plan(
+        &mut self,
+        kind: PlannerKind,
+        view: &impl GridView,
+        start: CCell,
+        goal: CCell,
+    ) -> Result<CellPath, PlanError> {
         match kind {
             PlannerKind::Minpot => self.minpot(view, start, goal),
             PlannerKind::MinpotRefined => self.minpot_refined(view, start, goal),
@@ -174,7 +192,12 @@ impl Planner {
     /// a lower bound), and the start-sector field grows from every arrival, cheapest first. The
     /// path is then the shortest among those the paper's field structure allows (one φ sweep per
     /// sector stage), at a somewhat higher cost.
-    pub fn minpot_refined(&mut self, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+    pub fn minpot_refined(
+        &mut self,
+        view: &impl GridView,
+        start: CCell,
+        goal: CCell,
+    ) -> Result<CellPath, PlanError> {
         self.minpot_impl(view, start, goal, true)
     }
 
@@ -190,16 +213,33 @@ impl Planner {
     ///    expansion becomes an intermediate sector: its labelled cells seed a new field (step 1
     ///    again), and so on towards the start. Both directions around J1 are tried, the shorter first.
     /// 5. The path descends the field from the start (steepest neighbour, fixed tie order).
-    pub fn minpot(&mut self, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+    pub fn minpot(
+        &mut self,
+        view: &impl GridView,
+        start: CCell,
+        goal: CCell,
+    ) -> Result<CellPath, PlanError> {
         self.minpot_impl(view, start, goal, false)
     }
 
-    fn minpot_impl(&mut self, view: &impl GridView, start: CCell, goal: CCell, refine: bool) -> Result<CellPath, PlanError> {
+    fn minpot_impl(
+        &mut self,
+        view: &impl GridView,
+        start: CCell,
+        goal: CCell,
+        refine: bool,
+    ) -> Result<CellPath, PlanError> {
         check_ends(view, start, goal)?;
         let spec = *view.spec();
         let n = i32::from(spec.n_phi);
         let fwd = (i32::from(start.phi) - i32::from(goal.phi)).rem_euclid(n);
-        let dirs: Vec<i32> = if fwd == 0 { vec![1] } else if fwd <= n - fwd { vec![1, -1] } else { vec![-1, 1] };
+        let dirs: Vec<i32> = if fwd == 0 {
+            vec![1]
+        } else if fwd <= n - fwd {
+            vec![1, -1]
+        } else {
+            vec![-1, 1]
+        };
         let mut expanded_total = 0;
         for dir in dirs {
             let steps = if dir == 1 { fwd } else { (n - fwd) % n };
@@ -207,7 +247,12 @@ impl Planner {
                 Ok((expanded, sectors)) => {
                     let cells = self.descend(view, &spec, start)?;
                     let length_m = spec.path_length_m(&cells);
-                    return Ok(CellPath { cells, length_m, expanded: expanded_total + expanded, sectors });
+                    return Ok(CellPath {
+                        cells,
+                        length_m,
+                        expanded: expanded_total + expanded,
+                        sectors,
+                    });
                 }
                 Err(expanded) => expanded_total += expanded,
             }
@@ -216,13 +261,23 @@ impl Planner {
             start,
             goal,
             expanded: expanded_total,
-            why: "MINPOT's sector fields found no monotone sweep in φ towards the start sector".into(),
+            why: "MINPOT's sector fields found no monotone sweep in φ towards the start sector"
+                .into(),
         })
     }
 
     /// One direction of MINPOT; Ok((labelled, sectors)) when the start got a value.
     #[allow(clippy::too_many_arguments)]
-    fn minpot_dir(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, goal: CCell, dir: i32, steps: i32, refine: bool) -> Result<(usize, Vec<u16>), usize> {
+    fn minpot_dir(
+        &mut self,
+        view: &impl GridView,
+        spec: &GridSpec,
+        start: CCell,
+        goal: CCell,
+        dir: i32,
+        steps: i32,
+        refine: bool,
+    ) -> Result<(usize, Vec<u16>), usize> {
         self.begin(spec.n_cells());
         let epoch = self.epoch;
         let mut labelled = 0usize;
@@ -236,7 +291,17 @@ impl Planner {
         let mut step_of_sector = 0i32;
         loop {
             done_sector[usize::from(spec.phi_add(goal.phi, dir * step_of_sector))] = true;
-            if self.sector_field(view, spec, start, dir, steps, step_of_sector, &seeds, &mut labelled, refine) {
+            if self.sector_field(
+                view,
+                spec,
+                start,
+                dir,
+                steps,
+                step_of_sector,
+                &seeds,
+                &mut labelled,
+                refine,
+            ) {
                 return Ok((labelled, sectors));
             }
             if steps == 0 {
@@ -256,7 +321,9 @@ impl Planner {
                     break;
                 }
             }
-            let Some((s, cells)) = next else { return Err(labelled) };
+            let Some((s, cells)) = next else {
+                return Err(labelled);
+            };
             step_of_sector = s;
             sectors.push(spec.phi_add(goal.phi, dir * s));
             seeds = cells;
@@ -268,14 +335,29 @@ impl Planner {
             .map(|row| (row * usize::from(spec.n_phi) + usize::from(phi)) as u32)
             .filter(|&i| self.stamp[i as usize] == self.epoch)
             .collect();
-        cells.sort_by(|&a, &b| self.dist[a as usize].total_cmp(&self.dist[b as usize]).then(a.cmp(&b)));
+        cells.sort_by(|&a, &b| {
+            self.dist[a as usize]
+                .total_cmp(&self.dist[b as usize])
+                .then(a.cmp(&b))
+        });
         cells
     }
 
     /// Grows the field in the sector `goal.phi + dir·at` from `seeds`, shooting φ expansions.
     /// Returns true once the start has a value.
     #[allow(clippy::too_many_arguments)]
-    fn sector_field(&mut self, view: &impl GridView, spec: &GridSpec, start: CCell, dir: i32, steps: i32, at: i32, seeds: &[u32], labelled: &mut usize, refine: bool) -> bool {
+    fn sector_field(
+        &mut self,
+        view: &impl GridView,
+        spec: &GridSpec,
+        start: CCell,
+        dir: i32,
+        steps: i32,
+        at: i32,
+        seeds: &[u32],
+        labelled: &mut usize,
+        refine: bool,
+    ) -> bool {
         let epoch = self.epoch;
         self.queue.clear();
         let mut arrivals: Vec<u32> = Vec::new();
@@ -301,7 +383,10 @@ impl Planner {
             let mut reached_start_sector = None;
             let ray_step = phi_step_m(spec, c.r);
             for k in 1..=(steps - at) {
-                let cc = CCell { phi: spec.phi_add(c.phi, dir * k), ..c };
+                let cc = CCell {
+                    phi: spec.phi_add(c.phi, dir * k),
+                    ..c
+                };
                 let j = spec.index(cc);
                 if self.stamp[j] == epoch || !view.is_free(cc) {
                     break;
@@ -316,7 +401,8 @@ impl Planner {
             if let Some(j) = reached_start_sector {
                 if refine {
                     let a = spec.cell(j as usize);
-                    let lb = f32::from(a.r.abs_diff(start.r)) * spec.dr_m as f32 + f32::from(a.z.abs_diff(start.z)) * spec.dz_m as f32;
+                    let lb = f32::from(a.r.abs_diff(start.r)) * spec.dr_m as f32
+                        + f32::from(a.z.abs_diff(start.z)) * spec.dz_m as f32;
                     bound = bound.min(self.dist[j as usize] + lb);
                     arrivals.push(j);
                 } else if self.start_field(view, spec, start_i, j, labelled) {
@@ -341,9 +427,19 @@ impl Planner {
     }
 
     /// Cheapest-first field in the start sector from several arrivals until the start is settled.
-    fn start_field_multi(&mut self, view: &impl GridView, spec: &GridSpec, start_i: u32, seeds: &[u32], labelled: &mut usize) -> bool {
+    fn start_field_multi(
+        &mut self,
+        view: &impl GridView,
+        spec: &GridSpec,
+        start_i: u32,
+        seeds: &[u32],
+        labelled: &mut usize,
+    ) -> bool {
         let epoch = self.epoch;
-        let mut heap: BinaryHeap<Reverse<(u32, u32)>> = seeds.iter().map(|&j| Reverse((self.dist[j as usize].to_bits(), j))).collect();
+        let mut heap: BinaryHeap<Reverse<(u32, u32)>> = seeds
+            .iter()
+            .map(|&j| Reverse((self.dist[j as usize].to_bits(), j)))
+            .collect();
         while let Some(Reverse((bits, i))) = heap.pop() {
             let d = f32::from_bits(bits);
             if d > self.dist[i as usize] {
@@ -370,7 +466,14 @@ impl Planner {
     }
 
     /// Breadth-first field in the start sector from `seed` until the start is labelled.
-    fn start_field(&mut self, view: &impl GridView, spec: &GridSpec, start_i: u32, seed: u32, labelled: &mut usize) -> bool {
+    fn start_field(
+        &mut self,
+        view: &impl GridView,
+        spec: &GridSpec,
+        start_i: u32,
+        seed: u32,
+        labelled: &mut usize,
+    ) -> bool {
         let epoch = self.epoch;
         let mut q = VecDeque::new();
         q.push_back(seed);
@@ -394,7 +497,12 @@ impl Planner {
     }
 
     /// Follows the negative gradient from `start` to the 0-valued goal.
-    fn descend(&self, view: &impl GridView, spec: &GridSpec, start: CCell) -> Result<Vec<CCell>, PlanError> {
+    fn descend(
+        &self,
+        view: &impl GridView,
+        spec: &GridSpec,
+        start: CCell,
+    ) -> Result<Vec<CCell>, PlanError> {
         let mut cells = vec![start];
         let mut cur = start;
         let mut d = self.dist[spec.index(start)];
@@ -414,7 +522,12 @@ impl Planner {
             // Every labelled cell except the goal has a lower-valued neighbour (the cell it was
             // labelled from), so descent cannot get stuck; this is an invariant, not a fallback.
             let Some((_, bd, nb)) = best else {
-                return Err(PlanError::Unreachable { start, goal: cur, expanded: 0, why: "distance field has a local minimum (bug)".into() });
+                return Err(PlanError::Unreachable {
+                    start,
+                    goal: cur,
+                    expanded: 0,
+                    why: "distance field has a local minimum (bug)".into(),
+                });
             };
             cells.push(nb);
             cur = nb;
@@ -426,7 +539,12 @@ impl Planner {
     /// The optimal path on the grid: A* over face neighbours with the workspace distance between
     /// cell centres as edge cost and the straight-line distance to the goal as heuristic
     /// (consistent by the triangle inequality).
-    pub fn optimal(&mut self, view: &impl GridView, start: CCell, goal: CCell) -> Result<CellPath, PlanError> {
+    pub fn optimal(
+        &mut self,
+        view: &impl GridView,
+        start: CCell,
+        goal: CCell,
+    ) -> Result<CellPath, PlanError> {
         check_ends(view, start, goal)?;
         let spec = *view.spec();
         self.begin(spec.n_cells());
@@ -434,7 +552,10 @@ impl Planner {
         let goal_xyz = spec.centre(goal).to_xyz();
         let h = |c: CCell| {
             let p = spec.centre(c).to_xyz();
-            ((p[0] - goal_xyz[0]).powi(2) + (p[1] - goal_xyz[1]).powi(2) + (p[2] - goal_xyz[2]).powi(2)).sqrt()
+            ((p[0] - goal_xyz[0]).powi(2)
+                + (p[1] - goal_xyz[1]).powi(2)
+                + (p[2] - goal_xyz[2]).powi(2))
+            .sqrt()
         };
         let mut heap = BinaryHeap::new();
         let si = spec.index(start);
@@ -460,7 +581,12 @@ impl Planner {
                 }
                 cells.reverse();
                 let length_m = spec.path_length_m(&cells);
-                return Ok(CellPath { cells, length_m, expanded, sectors: Vec::new() });
+                return Ok(CellPath {
+                    cells,
+                    length_m,
+                    expanded,
+                    sectors: Vec::new(),
+                });
             }
             let c = spec.cell(i);
             let g = self.cost[i];
@@ -478,7 +604,12 @@ impl Planner {
                 }
             }
         }
-        Err(PlanError::Unreachable { start, goal, expanded, why: "the goal is not connected to the start in the free c-space".into() })
+        Err(PlanError::Unreachable {
+            start,
+            goal,
+            expanded,
+            why: "the goal is not connected to the start in the free c-space".into(),
+        })
     }
 }
 
@@ -523,7 +654,14 @@ mod tests {
     use super::*;
 
     fn spec() -> GridSpec {
-        GridSpec { dr_m: 0.05, dz_m: 0.05, n_phi: 60, n_r: 12, n_z: 10, z0_m: 0.0 }
+        GridSpec {
+            dr_m: 0.05,
+            dz_m: 0.05,
+            n_phi: 60,
+            n_r: 12,
+            n_z: 10,
+            z0_m: 0.0,
+        }
     }
 
     fn check_path(view: &impl GridView, p: &CellPath, start: CCell, goal: CCell) {
@@ -539,10 +677,17 @@ mod tests {
 
     #[test]
     fn free_grid_minpot_is_optimal_at_equal_radius() {
-        let g = FnGrid { spec: spec(), free: |_| true };
+        let g = FnGrid {
+            spec: spec(),
+            free: |_| true,
+        };
         let mut pl = Planner::new();
         let s = CCell { r: 6, phi: 5, z: 3 };
-        let t = CCell { r: 6, phi: 15, z: 3 };
+        let t = CCell {
+            r: 6,
+            phi: 15,
+            z: 3,
+        };
         let m = pl.minpot(&g, s, t).expect("path");
         let o = pl.optimal(&g, s, t).expect("path");
         check_path(&g, &m, s, t);
@@ -553,10 +698,17 @@ mod tests {
     #[test]
     fn wall_with_a_gap_up_high_is_passed_over() {
         // A wall at φ = 10 everywhere except z = 9: the field must climb in the goal's sector.
-        let g = FnGrid { spec: spec(), free: |c: CCell| c.phi != 10 || c.z == 9 };
+        let g = FnGrid {
+            spec: spec(),
+            free: |c: CCell| c.phi != 10 || c.z == 9,
+        };
         let mut pl = Planner::new();
         let s = CCell { r: 6, phi: 5, z: 2 };
-        let t = CCell { r: 6, phi: 15, z: 2 };
+        let t = CCell {
+            r: 6,
+            phi: 15,
+            z: 2,
+        };
         let m = pl.minpot(&g, s, t).expect("path");
         check_path(&g, &m, s, t);
         assert!(m.cells.iter().any(|c| c.phi == 10 && c.z == 9));
@@ -566,34 +718,69 @@ mod tests {
     fn two_staggered_walls_need_an_intermediate_sector() {
         // Wall A (φ = 10) open only at r = 11, wall B (φ = 20) open only at r = 0, and the goal
         // sector itself split so that no single ray from it passes both walls.
-        let g = FnGrid { spec: spec(), free: |c: CCell| !((c.phi == 10 && c.r != 11) || (c.phi == 20 && c.r != 0)) };
+        let g = FnGrid {
+            spec: spec(),
+            free: |c: CCell| !((c.phi == 10 && c.r != 11) || (c.phi == 20 && c.r != 0)),
+        };
         let mut pl = Planner::new();
-        let s = CCell { r: 5, phi: 25, z: 4 };
+        let s = CCell {
+            r: 5,
+            phi: 25,
+            z: 4,
+        };
         let t = CCell { r: 5, phi: 5, z: 4 };
         let m = pl.minpot(&g, s, t).expect("path");
         check_path(&g, &m, s, t);
-        assert!(m.sectors.len() >= 2, "intermediate sectors used: {:?}", m.sectors);
+        assert!(
+            m.sectors.len() >= 2,
+            "intermediate sectors used: {:?}",
+            m.sectors
+        );
         let o = pl.optimal(&g, s, t).expect("path");
         assert!(o.length_m <= m.length_m + 1e-9);
     }
 
     #[test]
     fn enclosed_goal_is_unreachable_for_both() {
-        let t = CCell { r: 5, phi: 30, z: 5 };
-        let g = FnGrid { spec: spec(), free: move |c: CCell| c == t || (c.r.abs_diff(t.r) + c.phi.abs_diff(t.phi) + c.z.abs_diff(t.z)) != 1 };
+        let t = CCell {
+            r: 5,
+            phi: 30,
+            z: 5,
+        };
+        let g = FnGrid {
+            spec: spec(),
+            free: move |c: CCell| {
+                c == t || (c.r.abs_diff(t.r) + c.phi.abs_diff(t.phi) + c.z.abs_diff(t.z)) != 1
+            },
+        };
         let mut pl = Planner::new();
         let s = CCell { r: 1, phi: 1, z: 1 };
-        assert!(matches!(pl.minpot(&g, s, t), Err(PlanError::Unreachable { .. })));
-        assert!(matches!(pl.optimal(&g, s, t), Err(PlanError::Unreachable { .. })));
+        assert!(matches!(
+            pl.minpot(&g, s, t),
+            Err(PlanError::Unreachable { .. })
+        ));
+        assert!(matches!(
+            pl.optimal(&g, s, t),
+            Err(PlanError::Unreachable { .. })
+        ));
     }
 
     #[test]
     fn blocked_ends_are_reported_first() {
-        let g = FnGrid { spec: spec(), free: |c: CCell| c.z != 0 };
+        let g = FnGrid {
+            spec: spec(),
+            free: |c: CCell| c.z != 0,
+        };
         let mut pl = Planner::new();
         let bad = CCell { r: 1, phi: 1, z: 0 };
         let ok = CCell { r: 1, phi: 1, z: 1 };
-        assert!(matches!(pl.minpot(&g, bad, ok), Err(PlanError::StartForbidden { .. })));
-        assert!(matches!(pl.optimal(&g, ok, bad), Err(PlanError::GoalForbidden { .. })));
+        assert!(matches!(
+            pl.minpot(&g, bad, ok),
+            Err(PlanError::StartForbidden { .. })
+        ));
+        assert!(matches!(
+            pl.optimal(&g, ok, bad),
+            Err(PlanError::GoalForbidden { .. })
+        ));
     }
 }

@@ -29,9 +29,18 @@ pub struct Load {
 /// The capsule enclosing a shape, as world endpoints and radius.
 fn enclosing_capsule(shape: &Shape, world_from_shape: &Iso3) -> (Point3, Point3, f64) {
     let (a, b, r) = match *shape {
-        Shape::Capsule { radius_m, half_length_m } | Shape::Cylinder { radius_m, half_length_m } => {
-            (Vec3::new(0.0, 0.0, -half_length_m), Vec3::new(0.0, 0.0, half_length_m), radius_m)
+        Shape::Capsule {
+            radius_m,
+            half_length_m,
         }
+        | Shape::Cylinder {
+            radius_m,
+            half_length_m,
+        } => (
+            Vec3::new(0.0, 0.0, -half_length_m),
+            Vec3::new(0.0, 0.0, half_length_m),
+            radius_m,
+        ),
         Shape::Box { half_extents_m: h } => {
             let (axis, r) = if h.x >= h.y && h.x >= h.z {
                 (Vec3::new(h.x, 0.0, 0.0), h.y.hypot(h.z))
@@ -44,7 +53,11 @@ fn enclosing_capsule(shape: &Shape, world_from_shape: &Iso3) -> (Point3, Point3,
         }
         Shape::Sphere { radius_m } => (Vec3::zeros(), Vec3::zeros(), radius_m),
     };
-    (world_from_shape * Point3::from(a), world_from_shape * Point3::from(b), r)
+    (
+        world_from_shape * Point3::from(a),
+        world_from_shape * Point3::from(b),
+        r,
+    )
 }
 
 /// Points whose hull (inflated by the returned radius) contains the shape; used for the hand's
@@ -79,7 +92,9 @@ pub(crate) fn link_segments(robot: &Robot) -> Vec<usize> {
         q[j] = 0.3;
         let p = robot.link_poses(&q, 0.0);
         for (i, (a, b)) in p0.iter().zip(&p).enumerate() {
-            if (a.translation.vector - b.translation.vector).norm() > 1e-9 || a.rotation.angle_to(&b.rotation) > 1e-9 {
+            if (a.translation.vector - b.translation.vector).norm() > 1e-9
+                || a.rotation.angle_to(&b.rotation) > 1e-9
+            {
                 seg[i] = j + 1;
             }
         }
@@ -92,11 +107,18 @@ impl ArmModel {
     /// shapes (each enclosed by a capsule; the hand by a yaw-free envelope over every J6 angle and
     /// gripper width, so the table holds for any hand yaw), joint conventions fitted to its IK.
     pub fn from_robot(robot: &Robot, load: Option<Load>) -> Result<Self, ArmModelError> {
-        let fail = |reason: String| ArmModelError::Unsupported { robot: robot.name().to_owned(), reason };
+        let fail = |reason: String| ArmModelError::Unsupported {
+            robot: robot.name().to_owned(),
+            reason,
+        };
         let q0 = [0.0; 6];
         let poses = robot.link_poses(&q0, 0.0);
         let seg = link_segments(robot);
-        let first = |k: usize| seg.iter().position(|&s| s == k).ok_or_else(|| fail(format!("no link moved by J{k}")));
+        let first = |k: usize| {
+            seg.iter()
+                .position(|&s| s == k)
+                .ok_or_else(|| fail(format!("no link moved by J{k}")))
+        };
         let s = poses[first(2)?].translation.vector;
         let e = poses[first(3)?].translation.vector;
         let w = robot.wrist_centre(&q0).coords;
@@ -130,21 +152,39 @@ impl ArmModel {
                 let world_from_shape = poses[i] * c.link_from_shape;
                 let (a, b, r) = enclosing_capsule(&c.shape, &world_from_shape);
                 let axial = |origin: Vec3, axis: Vec3| {
-                    let ts = [(a.coords - origin).dot(&axis), (b.coords - origin).dot(&axis)];
-                    let perp = [(a.coords - origin - axis * ts[0]).norm(), (b.coords - origin - axis * ts[1]).norm()];
-                    AxialCapsule { t0_m: ts[0].min(ts[1]), t1_m: ts[0].max(ts[1]), radius_m: r + perp[0].max(perp[1]) }
+                    let ts = [
+                        (a.coords - origin).dot(&axis),
+                        (b.coords - origin).dot(&axis),
+                    ];
+                    let perp = [
+                        (a.coords - origin - axis * ts[0]).norm(),
+                        (b.coords - origin - axis * ts[1]).norm(),
+                    ];
+                    AxialCapsule {
+                        t0_m: ts[0].min(ts[1]),
+                        t1_m: ts[0].max(ts[1]),
+                        radius_m: r + perp[0].max(perp[1]),
+                    }
                 };
                 match seg[i] {
                     0 => {
-                        arm.pedestal_radius_m = arm.pedestal_radius_m.max(a.x.hypot(a.y).max(b.x.hypot(b.y)) + r);
+                        arm.pedestal_radius_m = arm
+                            .pedestal_radius_m
+                            .max(a.x.hypot(a.y).max(b.x.hypot(b.y)) + r);
                         arm.pedestal_top_z_m = arm.pedestal_top_z_m.max(a.z.max(b.z) + r);
                     }
-                    1 => arm.column.push(HandBody::Capsule { a_m: [a.x, a.y, a.z], b_m: [b.x, b.y, b.z], radius_m: r }),
+                    1 => arm.column.push(HandBody::Capsule {
+                        a_m: [a.x, a.y, a.z],
+                        b_m: [b.x, b.y, b.z],
+                        radius_m: r,
+                    }),
                     2 => arm.upper_arm.push(axial(s, u)),
                     3 | 4 => arm.forearm.push(axial(e, v)),
                     5 => {
                         let c_w = world_from_shape.translation.vector - w;
-                        arm.wrist_radius_m = arm.wrist_radius_m.max(c_w.norm() + c.shape.bounding_radius_m());
+                        arm.wrist_radius_m = arm
+                            .wrist_radius_m
+                            .max(c_w.norm() + c.shape.bounding_radius_m());
                     }
                     _ => {}
                 }
@@ -152,7 +192,9 @@ impl ArmModel {
         }
         // The hand in the hand-down orientation at φ = 0, for both extreme gripper widths.
         let w_ref = Point3::new(0.7, 0.0, arm.shoulder_z_m);
-        let q_ref = robot.ik_wrist(&w_ref, KinematicState::default()).map_err(|e| fail(format!("IK at a reference point: {e}")))?;
+        let q_ref = robot
+            .ik_wrist(&w_ref, KinematicState::default())
+            .map_err(|e| fail(format!("IK at a reference point: {e}")))?;
         for width in [0.0, robot.gripper().max_width_m] {
             let placed = robot.placed_shapes(&q_ref, width);
             for p in placed.iter().filter(|p| seg[p.link] == 6) {
@@ -162,8 +204,18 @@ impl ArmModel {
         }
         if let Some(load) = load {
             let world_from_tool = robot.tool_pose(&q_ref);
-            let world_from_load = world_from_tool * Iso3::translation(load.centre_in_tool_m.x, load.centre_in_tool_m.y, load.centre_in_tool_m.z);
-            let (pts, r) = hull_points(&Shape::Box { half_extents_m: load.half_extents_m }, &world_from_load);
+            let world_from_load = world_from_tool
+                * Iso3::translation(
+                    load.centre_in_tool_m.x,
+                    load.centre_in_tool_m.y,
+                    load.centre_in_tool_m.z,
+                );
+            let (pts, r) = hull_points(
+                &Shape::Box {
+                    half_extents_m: load.half_extents_m,
+                },
+                &world_from_load,
+            );
             arm.hand.push(yaw_free_envelope(&pts, r, &w_ref));
         }
         for (k, j) in robot.joints().iter().enumerate() {
@@ -178,10 +230,17 @@ impl ArmModel {
     /// Fits signs and offsets of the joint map to the robot's own IK and verifies them.
     fn fit_joint_map(&mut self, robot: &Robot) -> Result<(), String> {
         let sz = self.shoulder_z_m;
-        let probes = [(0.55, sz + 0.35), (0.95, sz - 0.25), (0.6, sz - 0.55), (0.3, sz + 0.6)];
+        let probes = [
+            (0.55, sz + 0.35),
+            (0.95, sz - 0.25),
+            (0.6, sz - 0.55),
+            (0.3, sz + 0.6),
+        ];
         let mut samples = Vec::new();
         for &(x, z) in &probes {
-            let q = robot.ik_wrist(&Point3::new(x, 0.0, z), KinematicState::default()).map_err(|e| format!("IK probe at ({x}, {z}): {e}"))?;
+            let q = robot
+                .ik_wrist(&Point3::new(x, 0.0, z), KinematicState::default())
+                .map_err(|e| format!("IK probe at ({x}, {z}): {e}"))?;
             let (te, tf) = self.planar_ik(x, z).ok_or("probe out of planar reach")?;
             samples.push((q, [te, te - tf, tf - self.joints.hand_elevation_rad]));
         }
@@ -199,11 +258,21 @@ impl ArmModel {
         for &(x, z) in &probes {
             for phi in [-1.0f64, 0.5] {
                 let p = Point3::new(x * phi.cos(), x * phi.sin(), z);
-                let q = robot.ik_wrist(&p, KinematicState::default()).map_err(|e| e.to_string())?;
-                let mine = self.joints_for(phi, x, z).ok_or("probe out of planar reach")?;
-                let bad = (0..6).find(|&k| (wismo_robot::math::wrap_angle(q[k] - mine[k])).abs() > 1e-6);
+                let q = robot
+                    .ik_wrist(&p, KinematicState::default())
+                    .map_err(|e| e.to_string())?;
+                let mine = self
+                    .joints_for(phi, x, z)
+                    .ok_or("probe out of planar reach")?;
+                let bad =
+                    (0..6).find(|&k| (wismo_robot::math::wrap_angle(q[k] - mine[k])).abs() > 1e-6);
                 if let Some(k) = bad {
-                    return Err(format!("joint J{} does not follow the planar model: IK {:.4}, model {:.4}", k + 1, q[k], mine[k]));
+                    return Err(format!(
+                        "joint J{} does not follow the planar model: IK {:.4}, model {:.4}",
+                        k + 1,
+                        q[k],
+                        mine[k]
+                    ));
                 }
             }
         }
@@ -250,5 +319,8 @@ fn yaw_free_envelope(pts: &[Point3], r: f64, w: &Point3) -> HandBody {
         z_lo = z_lo.min(p.z - w.z - r);
         z_hi = z_hi.max(p.z - w.z + r);
     }
-    HandBody::Cuboid { centre_m: [0.0, 0.0, 0.5 * (z_lo + z_hi)], half_m: [rad, rad, 0.5 * (z_hi - z_lo)] }
+    HandBody::Cuboid {
+        centre_m: [0.0, 0.0, 0.5 * (z_lo + z_hi)],
+        half_m: [rad, rad, 0.5 * (z_hi - z_lo)],
+    }
 }

@@ -12,7 +12,9 @@ use crate::arm::ArmModel;
 use crate::exact::{ExactObstacle, ExactReport, exact_check};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::map::CSpaceMap;
-use crate::motion::{JointTrajectory, MotionError, MotionOptions, Waypoint, smooth_path, trajectory};
+use crate::motion::{
+    JointTrajectory, MotionError, MotionOptions, Waypoint, smooth_path, trajectory,
+};
 use crate::obstacle::BoxObstacle;
 use crate::plan::{CellPath, Forbidden, PlanError, Planner, PlannerKind};
 use crate::robot_arm::{ArmModelError, Load};
@@ -35,7 +37,13 @@ pub struct CSpaceConfig {
 
 impl Default for CSpaceConfig {
     fn default() -> Self {
-        Self { dr_m: 0.05, dz_m: 0.05, n_phi: 180, padding_m: 0.02, load: None }
+        Self {
+            dr_m: 0.05,
+            dz_m: 0.05,
+            n_phi: 180,
+            padding_m: 0.02,
+            load: None,
+        }
     }
 }
 
@@ -123,31 +131,55 @@ pub struct Scene {
 }
 
 /// The box obstacle and exact shape of a world object's geometry.
-pub fn object_obstacle(world_from_object: &Iso3, geometry: &Geometry) -> (BoxObstacle, Iso3, parry3d_f64::shape::SharedShape) {
+pub fn object_obstacle(
+    world_from_object: &Iso3,
+    geometry: &Geometry,
+) -> (BoxObstacle, Iso3, parry3d_f64::shape::SharedShape) {
     let (half, h) = match *geometry {
         Geometry::Box { size_m } => (size_m * 0.5, size_m.z),
-        Geometry::Cylinder { radius_m, height_m } => (Vector3::new(radius_m, radius_m, height_m * 0.5), height_m),
+        Geometry::Cylinder { radius_m, height_m } => {
+            (Vector3::new(radius_m, radius_m, height_m * 0.5), height_m)
+        }
     };
     let world_from_box = world_from_object * Iso3::translation(0.0, 0.0, h * 0.5);
     let (object_from_parry, shape) = geometry.to_parry();
-    (BoxObstacle { world_from_box, half_extents_m: half }, world_from_object * object_from_parry, shape)
+    (
+        BoxObstacle {
+            world_from_box,
+            half_extents_m: half,
+        },
+        world_from_object * object_from_parry,
+        shape,
+    )
 }
 
 impl Scene {
     /// A scene for `robot` with an already loaded table (no obstacles yet).
     pub fn new(robot: Robot, arm: ArmModel, table: Arc<OcmemTable>) -> Self {
         let map = CSpaceMap::new(table, Iso3::identity());
-        Self { robot, arm, map, planner: Planner::new(), exact: Vec::new(), gripper_width_m: 0.0 }
+        Self {
+            robot,
+            arm,
+            map,
+            planner: Planner::new(),
+            exact: Vec::new(),
+            gripper_width_m: 0.0,
+        }
     }
 
     /// The table for `world`'s robot (loaded from `<world>/cache/` or built and stored there) and a
     /// scene with every object of the world that has geometry as an obstacle.
-    pub fn from_world(world: &World, cfg: &CSpaceConfig, progress: bool) -> Result<(Self, TableInfo), SceneError> {
+    pub fn from_world(
+        world: &World,
+        cfg: &CSpaceConfig,
+        progress: bool,
+    ) -> Result<(Self, TableInfo), SceneError> {
         let robot = world.robot().clone();
         let arm = ArmModel::from_robot(&robot, cfg.load)?;
         let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
         let t = Instant::now();
-        let (table, loaded) = OcmemTable::load_or_build(world.dir(), &arm, spec, cfg.padding_m, progress)?;
+        let (table, loaded) =
+            OcmemTable::load_or_build(world.dir(), &arm, spec, cfg.padding_m, progress)?;
         let seconds = t.elapsed().as_secs_f64();
         let stats = table.stats();
         let mut scene = Self::new(robot, arm, Arc::new(table));
@@ -156,11 +188,23 @@ impl Scene {
                 scene.add_object(&o.name, &o.world_from_object, g);
             }
         }
-        Ok((scene, TableInfo { loaded, seconds, stats }))
+        Ok((
+            scene,
+            TableInfo {
+                loaded,
+                seconds,
+                stats,
+            },
+        ))
     }
 
     /// Builds (or loads) only the table of a world, for `wismo table build`.
-    pub fn table_for_world(world: &World, cfg: &CSpaceConfig, progress: bool, rebuild: bool) -> Result<(Arc<OcmemTable>, TableInfo), SceneError> {
+    pub fn table_for_world(
+        world: &World,
+        cfg: &CSpaceConfig,
+        progress: bool,
+        rebuild: bool,
+    ) -> Result<(Arc<OcmemTable>, TableInfo), SceneError> {
         let arm = ArmModel::from_robot(world.robot(), cfg.load)?;
         let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
         let t = Instant::now();
@@ -173,7 +217,14 @@ impl Scene {
         };
         let seconds = t.elapsed().as_secs_f64();
         let stats = table.stats();
-        Ok((Arc::new(table), TableInfo { loaded, seconds, stats }))
+        Ok((
+            Arc::new(table),
+            TableInfo {
+                loaded,
+                seconds,
+                stats,
+            },
+        ))
     }
 
     /// Cache directory of a world's tables.
@@ -186,7 +237,11 @@ impl Scene {
         let (b, world_from_shape, shape) = object_obstacle(world_from_object, geometry);
         self.map.add_obstacle(name, b);
         self.exact.retain(|o| o.name != name);
-        self.exact.push(ExactObstacle { name: name.to_owned(), world_from_shape, shape });
+        self.exact.push(ExactObstacle {
+            name: name.to_owned(),
+            world_from_shape,
+            shape,
+        });
     }
 
     /// Adds (or replaces) a box obstacle given by its centre pose and half extents.
@@ -194,12 +249,18 @@ impl Scene {
         self.map.add_obstacle(name, obstacle);
         self.exact.retain(|o| o.name != name);
         let h = obstacle.half_extents_m;
-        self.exact.push(ExactObstacle { name: name.to_owned(), world_from_shape: obstacle.world_from_box, shape: parry3d_f64::shape::SharedShape::cuboid(h.x, h.y, h.z) });
+        self.exact.push(ExactObstacle {
+            name: name.to_owned(),
+            world_from_shape: obstacle.world_from_box,
+            shape: parry3d_f64::shape::SharedShape::cuboid(h.x, h.y, h.z),
+        });
     }
 
     /// Moves an obstacle; false if unknown.
     pub fn move_obstacle(&mut self, name: &str, world_from_box: Iso3) -> bool {
-        let Some(old) = self.map.obstacle(name).copied() else { return false };
+        let Some(old) = self.map.obstacle(name).copied() else {
+            return false;
+        };
         let delta = world_from_box * old.world_from_box.inverse();
         self.map.move_obstacle(name, world_from_box);
         for o in self.exact.iter_mut().filter(|o| o.name == name) {
@@ -246,7 +307,11 @@ impl Scene {
 
     /// The c-space cell of a wrist centre (world frame).
     pub fn cell_of(&self, wrist_in_world: &Point3) -> Option<CCell> {
-        self.spec().ccell_at(Cyl::from_xyz([wrist_in_world.x, wrist_in_world.y, wrist_in_world.z]))
+        self.spec().ccell_at(Cyl::from_xyz([
+            wrist_in_world.x,
+            wrist_in_world.y,
+            wrist_in_world.z,
+        ]))
     }
 
     /// Why a wrist position's cell is forbidden, or `None` if it is free.
@@ -258,7 +323,12 @@ impl Scene {
     }
 
     /// Plans a gross motion between two tool poses (hand pointing down, any yaw).
-    pub fn plan_tool(&mut self, from: &Iso3, to: &Iso3, kind: PlannerKind) -> Result<MotionPlan, SceneError> {
+    pub fn plan_tool(
+        &mut self,
+        from: &Iso3,
+        to: &Iso3,
+        kind: PlannerKind,
+    ) -> Result<MotionPlan, SceneError> {
         let wa = self.robot.wrist_for_tool(from);
         let wb = self.robot.wrist_for_tool(to);
         // A two-jaw gripper is symmetric under a half turn about its axis, so a position's yaw is
@@ -266,15 +336,35 @@ impl Scene {
         let yaw = |t: &Iso3, w: &Point3| {
             let off = wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
             let half = std::f64::consts::FRAC_PI_2;
-            if off > half { off - std::f64::consts::PI } else if off <= -half { off + std::f64::consts::PI } else { off }
+            if off > half {
+                off - std::f64::consts::PI
+            } else if off <= -half {
+                off + std::f64::consts::PI
+            } else {
+                off
+            }
         };
-        let opts = MotionOptions { yaw_offset_rad: (yaw(from, &wa), yaw(to, &wb)), ..MotionOptions::default() };
+        let opts = MotionOptions {
+            yaw_offset_rad: (yaw(from, &wa), yaw(to, &wb)),
+            ..MotionOptions::default()
+        };
         self.plan_wrist(&wa, &wb, kind, &opts)
     }
 
     /// Plans a gross motion between two wrist-centre positions (world frame).
-    pub fn plan_wrist(&mut self, from: &Point3, to: &Point3, kind: PlannerKind, opts: &MotionOptions) -> Result<MotionPlan, SceneError> {
-        let outside = |what, p: &Point3| SceneError::OutsideGrid { what, x: p.x, y: p.y, z: p.z };
+    pub fn plan_wrist(
+        &mut self,
+        from: &Point3,
+        to: &Point3,
+        kind: PlannerKind,
+        opts: &MotionOptions,
+    ) -> Result<MotionPlan, SceneError> {
+        let outside = |what, p: &Point3| SceneError::OutsideGrid {
+            what,
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        };
         let start = self.cell_of(from).ok_or_else(|| outside("start", from))?;
         let goal = self.cell_of(to).ok_or_else(|| outside("goal", to))?;
         let t0 = Instant::now();
@@ -282,11 +372,20 @@ impl Scene {
         let t1 = Instant::now();
         let cyl = |p: &Point3| Cyl::from_xyz([p.x, p.y, p.z]);
         let waypoints = smooth_path(&self.map, &path.cells, cyl(from), cyl(to));
-        let waypoint_length_m = waypoints.windows(2).map(|w| dist(w[0].wrist, w[1].wrist)).sum();
+        let waypoint_length_m = waypoints
+            .windows(2)
+            .map(|w| dist(w[0].wrist, w[1].wrist))
+            .sum();
         let t2 = Instant::now();
         let trajectory = trajectory(&self.robot, &waypoints, opts)?;
         let t3 = Instant::now();
-        let exact = exact_check(&self.robot, self.gripper_width_m, &self.exact, &trajectory, 0.02);
+        let exact = exact_check(
+            &self.robot,
+            self.gripper_width_m,
+            &self.exact,
+            &trajectory,
+            0.02,
+        );
         let t4 = Instant::now();
         let timings = PlanTimings {
             search_s: (t1 - t0).as_secs_f64(),
@@ -294,7 +393,15 @@ impl Scene {
             trajectory_s: (t3 - t2).as_secs_f64(),
             exact_s: (t4 - t3).as_secs_f64(),
         };
-        Ok(MotionPlan { planner: kind, path, waypoints, waypoint_length_m, trajectory, exact, timings })
+        Ok(MotionPlan {
+            planner: kind,
+            path,
+            waypoints,
+            waypoint_length_m,
+            trajectory,
+            exact,
+            timings,
+        })
     }
 
     /// Exact check of any trajectory against the scene's obstacles.

@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::arm::{ArmModel, Interval, Part, StaticReason};
-use crate::cover::{Sample, dist_to_hull, convex_hull, mark_sample, sample_blob};
+use crate::cover::{Sample, convex_hull, dist_to_hull, mark_sample, sample_blob};
 use crate::grid::{CellSet, GridSpec};
 
 /// One OCMEM entry: c-space cells `(row, start .. start+len)` (φ cyclic) that a workspace cell at
@@ -37,7 +37,11 @@ pub struct TableKey {
 impl TableKey {
     /// The key for an arm, grid and padding.
     pub fn new(arm: &ArmModel, spec: GridSpec, padding_m: f64) -> Self {
-        Self { arm_hash: fnv1a(format!("{arm:?}").as_bytes()), spec, padding_m }
+        Self {
+            arm_hash: fnv1a(format!("{arm:?}").as_bytes()),
+            spec,
+            padding_m,
+        }
     }
 
     /// File name of the cached table, unique per key.
@@ -59,7 +63,9 @@ impl TableKey {
 
 /// Stable 64-bit FNV-1a (std's hasher is not stable across releases, file keys must be).
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// Errors loading or storing a table.
@@ -140,7 +146,9 @@ impl OcmemTable {
         let key = TableKey::new(arm, spec, padding_m);
         let bar = if progress {
             let b = ProgressBar::new(spec.n_rows() as u64);
-            if let Ok(style) = ProgressStyle::with_template("OCMEM {bar:40} {pos}/{len} rows {elapsed_precise}") {
+            if let Ok(style) =
+                ProgressStyle::with_template("OCMEM {bar:40} {pos}/{len} rows {elapsed_precise}")
+            {
                 b.set_style(style);
             }
             b
@@ -152,9 +160,18 @@ impl OcmemTable {
         let results: Vec<RowResult> = (0..spec.n_rows())
             .into_par_iter()
             .map_init(
-                || (CellSet::new(&spec), vec![false; spec.n_rows()], Vec::new(), Vec::new()),
+                || {
+                    (
+                        CellSet::new(&spec),
+                        vec![false; spec.n_rows()],
+                        Vec::new(),
+                        Vec::new(),
+                    )
+                },
                 |(rings, seen, touched, samples), row| {
-                    let r = build_row(arm, &spec, padding_m, h_m, row, rings, seen, touched, samples);
+                    let r = build_row(
+                        arm, &spec, padding_m, h_m, row, rings, seen, touched, samples,
+                    );
                     bar.inc(1);
                     r
                 },
@@ -165,7 +182,11 @@ impl OcmemTable {
         let mut per_ring: Vec<Vec<Entry>> = vec![Vec::new(); spec.n_rows()];
         for (row, res) in results.iter().enumerate() {
             for &(ring, start, len) in &res.hits {
-                per_ring[ring as usize].push(Entry { row: row as u32, start, len });
+                per_ring[ring as usize].push(Entry {
+                    row: row as u32,
+                    start,
+                    len,
+                });
             }
         }
         let mut ring_start = Vec::with_capacity(spec.n_rows() + 1);
@@ -176,12 +197,28 @@ impl OcmemTable {
             entries.extend(list);
         }
         ring_start.push(entries.len() as u32);
-        let phi_allowed = (0..spec.n_phi).map(|k| phi_within_j1(arm, &spec, k)).collect();
+        let phi_allowed = (0..spec.n_phi)
+            .map(|k| phi_within_j1(arm, &spec, k))
+            .collect();
         Self::assemble(key, ring_start, entries, row_reason, phi_allowed)
     }
 
-    fn assemble(key: TableKey, ring_start: Vec<u32>, entries: Vec<Entry>, row_reason: Vec<Option<StaticReason>>, phi_allowed: Vec<bool>) -> Self {
-        let mut t = Self { key, ring_start, entries, row_reason, phi_allowed, delta_start: Vec::new(), delta: Vec::new() };
+    fn assemble(
+        key: TableKey,
+        ring_start: Vec<u32>,
+        entries: Vec<Entry>,
+        row_reason: Vec<Option<StaticReason>>,
+        phi_allowed: Vec<bool>,
+    ) -> Self {
+        let mut t = Self {
+            key,
+            ring_start,
+            entries,
+            row_reason,
+            phi_allowed,
+            delta_start: Vec::new(),
+            delta: Vec::new(),
+        };
         let spec = t.key.spec;
         let n = u32::from(spec.n_phi);
         let mut delta_start = Vec::with_capacity(spec.n_rows() + 1);
@@ -189,7 +226,11 @@ impl OcmemTable {
         for ring in 0..spec.n_rows() {
             delta_start.push(delta.len() as u32);
             let (r, z) = spec.row_rz(ring);
-            let below: &[Entry] = if z == 0 { &[] } else { t.entries(spec.row(r, z - 1)) };
+            let below: &[Entry] = if z == 0 {
+                &[]
+            } else {
+                t.entries(spec.row(r, z - 1))
+            };
             let mut k = 0;
             for e in t.entries(ring) {
                 // Both lists are sorted by row; walk `below` along.
@@ -222,10 +263,20 @@ impl OcmemTable {
     /// applied. A shifted and widened run of a covered entry stays inside the shifted and widened
     /// run of its cover, so the union is unchanged — the paper's difference coding.
     #[inline]
-    pub fn map_ring_run_after_below(&self, ring: usize, p_start: u16, p_len: u16, out: &mut CellSet) {
+    pub fn map_ring_run_after_below(
+        &self,
+        ring: usize,
+        p_start: u16,
+        p_len: u16,
+        out: &mut CellSet,
+    ) {
         let extra = u32::from(p_len.max(1)) - 1;
         for e in self.delta_entries(ring) {
-            out.set_run(e.row as usize, u32::from(e.start) + u32::from(p_start), u32::from(e.len) + extra);
+            out.set_run(
+                e.row as usize,
+                u32::from(e.start) + u32::from(p_start),
+                u32::from(e.len) + extra,
+            );
         }
     }
 
@@ -246,7 +297,8 @@ impl OcmemTable {
 
     /// The static reason of a c-space cell, if it is forbidden regardless of obstacles.
     pub fn static_reason(&self, row: usize, phi: u16) -> Option<StaticReason> {
-        self.row_reason[row].or((!self.phi_allowed[usize::from(phi)]).then_some(StaticReason::JointLimit))
+        self.row_reason[row]
+            .or((!self.phi_allowed[usize::from(phi)]).then_some(StaticReason::JointLimit))
     }
 
     /// The static mask as a cell set.
@@ -274,7 +326,11 @@ impl OcmemTable {
     pub fn map_ring_run(&self, ring: usize, p_start: u16, p_len: u16, out: &mut CellSet) {
         let extra = u32::from(p_len.max(1)) - 1;
         for e in self.entries(ring) {
-            out.set_run(e.row as usize, u32::from(e.start) + u32::from(p_start), u32::from(e.len) + extra);
+            out.set_run(
+                e.row as usize,
+                u32::from(e.start) + u32::from(p_start),
+                u32::from(e.len) + extra,
+            );
         }
     }
 
@@ -284,7 +340,9 @@ impl OcmemTable {
         let cells = s.n_cells() as u64;
         let rings = s.n_rows() as u64;
         TableStats {
-            rings_used: (0..s.n_rows()).filter(|&r| !self.entries(r).is_empty()).count(),
+            rings_used: (0..s.n_rows())
+                .filter(|&r| !self.entries(r).is_empty())
+                .count(),
             entries: self.entries.len(),
             naive_bytes: cells * cells.div_ceil(8),
             symmetric_bitmap_bytes: rings * cells.div_ceil(8),
@@ -300,7 +358,13 @@ impl OcmemTable {
 
     /// Loads the cached table for `key`, or builds and stores it. Returns the table and whether it
     /// was loaded from the cache.
-    pub fn load_or_build(world_dir: &Path, arm: &ArmModel, spec: GridSpec, padding_m: f64, progress: bool) -> Result<(Self, bool), TableError> {
+    pub fn load_or_build(
+        world_dir: &Path,
+        arm: &ArmModel,
+        spec: GridSpec,
+        padding_m: f64,
+        progress: bool,
+    ) -> Result<(Self, bool), TableError> {
         let key = TableKey::new(arm, spec, padding_m);
         let path = Self::cache_path(world_dir, &key);
         if path.exists() {
@@ -318,7 +382,10 @@ impl OcmemTable {
 
     /// Writes the table (atomically: a temporary file renamed into place).
     pub fn save(&self, path: &Path) -> Result<(), TableError> {
-        let io = |source| TableError::Io { path: path.to_path_buf(), source };
+        let io = |source| TableError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(io)?;
         }
@@ -338,12 +405,20 @@ impl OcmemTable {
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
-        let t = Self::decode(&bytes).map_err(|reason| TableError::Invalid { path: path.to_path_buf(), reason })?;
+            .map_err(|source| TableError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        let t = Self::decode(&bytes).map_err(|reason| TableError::Invalid {
+            path: path.to_path_buf(),
+            reason,
+        })?;
         if let Some(k) = expect
             && t.key != *k
         {
-            return Err(TableError::KeyMismatch { path: path.to_path_buf() });
+            return Err(TableError::KeyMismatch {
+                path: path.to_path_buf(),
+            });
         }
         Ok(t)
     }
@@ -408,7 +483,9 @@ impl OcmemTable {
         }
         let version = u32::from_le_bytes(rd.arr()?);
         if version != FORMAT_VERSION {
-            return Err(format!("format version {version}, expected {FORMAT_VERSION}"));
+            return Err(format!(
+                "format version {version}, expected {FORMAT_VERSION}"
+            ));
         }
         let arm_hash = u64::from_le_bytes(rd.arr()?);
         let dr_m = f64::from_le_bytes(rd.arr()?);
@@ -421,10 +498,25 @@ impl OcmemTable {
         if n_phi == 0 || n_r == 0 || n_z == 0 {
             return Err("empty grid".into());
         }
-        let spec = GridSpec { dr_m, dz_m, n_phi, n_r, n_z, z0_m };
+        let spec = GridSpec {
+            dr_m,
+            dz_m,
+            n_phi,
+            n_r,
+            n_z,
+            z0_m,
+        };
         let n_rows = spec.n_rows();
-        let row_reason = rd.take(n_rows)?.iter().map(|&c| reason_from_code(c)).collect::<Result<Vec<_>, _>>()?;
-        let phi_allowed = rd.take(usize::from(n_phi))?.iter().map(|&a| a != 0).collect();
+        let row_reason = rd
+            .take(n_rows)?
+            .iter()
+            .map(|&c| reason_from_code(c))
+            .collect::<Result<Vec<_>, _>>()?;
+        let phi_allowed = rd
+            .take(usize::from(n_phi))?
+            .iter()
+            .map(|&a| a != 0)
+            .collect();
         let mut ring_start = Vec::with_capacity(n_rows + 1);
         let mut entries = Vec::new();
         let mut prev = [0i64; 3];
@@ -439,11 +531,19 @@ impl OcmemTable {
                 }
                 let count = rd.varint()? + 1;
                 let (row, start, len) = (cur[0], cur[1], cur[2]);
-                if row < 0 || row as u64 + count > n_rows as u64 || !(0..i64::from(n_phi)).contains(&start) || !(1..=i64::from(n_phi)).contains(&len) {
+                if row < 0
+                    || row as u64 + count > n_rows as u64
+                    || !(0..i64::from(n_phi)).contains(&start)
+                    || !(1..=i64::from(n_phi)).contains(&len)
+                {
                     return Err("entry out of range".into());
                 }
                 for k in 0..count {
-                    entries.push(Entry { row: (row as u64 + k) as u32, start: start as u16, len: len as u16 });
+                    entries.push(Entry {
+                        row: (row as u64 + k) as u32,
+                        start: start as u16,
+                        len: len as u16,
+                    });
                 }
                 prev = cur;
             }
@@ -453,7 +553,17 @@ impl OcmemTable {
         if rd.i != body.len() {
             return Err("trailing bytes".into());
         }
-        Ok(Self::assemble(TableKey { arm_hash, spec, padding_m }, ring_start, entries, row_reason, phi_allowed))
+        Ok(Self::assemble(
+            TableKey {
+                arm_hash,
+                spec,
+                padding_m,
+            },
+            ring_start,
+            entries,
+            row_reason,
+            phi_allowed,
+        ))
     }
 }
 
@@ -475,7 +585,10 @@ fn build_row(
     let (z0, z1) = spec.z_bounds(z);
     let x = Interval { lo: x0, hi: x1 };
     let zi = Interval { lo: z0, hi: z1 };
-    let forbid = |reason| RowResult { reason: Some(reason), hits: Vec::new() };
+    let forbid = |reason| RowResult {
+        reason: Some(reason),
+        hits: Vec::new(),
+    };
     let bounds = match arm.cell_bounds(x, zi) {
         Ok(b) => b,
         Err(reason) => return forbid(reason),
@@ -485,8 +598,11 @@ fn build_row(
     }
     let blobs = arm.swept_blobs(x, zi, &bounds, padding_m);
     // Static checks use the same conservative samples as the table.
-    let upper: Vec<(Vec<[f64; 2]>, f64)> =
-        blobs.iter().filter(|b| b.part == Part::UpperArm).map(|b| (convex_hull(&b.pts_xz), b.radius_m)).collect();
+    let upper: Vec<(Vec<[f64; 2]>, f64)> = blobs
+        .iter()
+        .filter(|b| b.part == Part::UpperArm)
+        .map(|b| (convex_hull(&b.pts_xz), b.radius_m))
+        .collect();
     let column: Vec<([f64; 3], [f64; 3], f64)> = arm
         .column
         .iter()
@@ -505,7 +621,10 @@ fn build_row(
                 reason = reason.or(Some(StaticReason::Floor));
             }
             let attached = matches!(blob.part, Part::Column | Part::UpperArm);
-            if !attached && s.p[0].hypot(s.p[1]) - s.eps < arm.pedestal_radius_m && s.p[2] - s.eps < arm.pedestal_top_z_m {
+            if !attached
+                && s.p[0].hypot(s.p[1]) - s.eps < arm.pedestal_radius_m
+                && s.p[2] - s.eps < arm.pedestal_top_z_m
+            {
                 reason = reason.or(Some(StaticReason::Pedestal));
             }
             if matches!(blob.part, Part::Forearm | Part::Wrist | Part::Hand) {
@@ -559,8 +678,15 @@ fn build_row(
 fn seg_dist3(a: [f64; 3], b: [f64; 3], p: [f64; 3]) -> f64 {
     let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
     let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    let t = if l2 == 0.0 { 0.0 } else { (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1] + (p[2] - a[2]) * d[2]) / l2).clamp(0.0, 1.0) };
-    ((p[0] - a[0] - t * d[0]).powi(2) + (p[1] - a[1] - t * d[1]).powi(2) + (p[2] - a[2] - t * d[2]).powi(2)).sqrt()
+    let t = if l2 == 0.0 {
+        0.0
+    } else {
+        (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1] + (p[2] - a[2]) * d[2]) / l2).clamp(0.0, 1.0)
+    };
+    ((p[0] - a[0] - t * d[0]).powi(2)
+        + (p[1] - a[1] - t * d[1]).powi(2)
+        + (p[2] - a[2] - t * d[2]).powi(2))
+    .sqrt()
 }
 
 fn clear_row(set: &mut CellSet, row: usize) {
@@ -598,7 +724,13 @@ fn cyclic_runs(set: &CellSet, row: usize, n: u32) -> Vec<(u32, u32)> {
 fn phi_within_j1(arm: &ArmModel, spec: &GridSpec, k: u16) -> bool {
     use std::f64::consts::{PI, TAU};
     let (lo, hi) = spec.phi_bounds(k);
-    let (lo, hi) = if hi <= PI { (lo, hi) } else if lo >= PI { (lo - TAU, hi - TAU) } else { (lo, hi) };
+    let (lo, hi) = if hi <= PI {
+        (lo, hi)
+    } else if lo >= PI {
+        (lo - TAU, hi - TAU)
+    } else {
+        (lo, hi)
+    };
     let (s, o) = (arm.joints.sign[0], arm.joints.offset_rad[0]);
     let (a, b) = (s * lo + o, s * hi + o);
     let (qlo, qhi) = (a.min(b), a.max(b));
@@ -654,7 +786,11 @@ struct Reader<'a> {
 
 impl<'a> Reader<'a> {
     fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
-        let end = self.i.checked_add(n).filter(|&e| e <= self.b.len()).ok_or("truncated")?;
+        let end = self
+            .i
+            .checked_add(n)
+            .filter(|&e| e <= self.b.len())
+            .ok_or("truncated")?;
         let s = &self.b[self.i..end];
         self.i = end;
         Ok(s)
@@ -679,7 +815,12 @@ impl<'a> Reader<'a> {
 }
 
 /// Wall-clock helper for the CLI and benches: builds and reports seconds.
-pub fn timed_build(arm: &ArmModel, spec: GridSpec, padding_m: f64, progress: bool) -> (OcmemTable, f64) {
+pub fn timed_build(
+    arm: &ArmModel,
+    spec: GridSpec,
+    padding_m: f64,
+    progress: bool,
+) -> (OcmemTable, f64) {
     let t = Instant::now();
     let table = OcmemTable::build(arm, spec, padding_m, progress);
     (table, t.elapsed().as_secs_f64())

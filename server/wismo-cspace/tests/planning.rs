@@ -1,20 +1,27 @@
 //! Planning properties over random worlds of boxes: paths stay in free cells, executed
 //! trajectories pass the exact check, thin plates are never tunnelled, MINPOT finds a path whenever
 //! the optimal planner does (or says why not), and results repeat exactly.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
 
 use common::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use wismo_cspace::{CCell, GridView, MotionOptions, PlanError, Planner, PlannerKind, Scene, segment_free};
+use wismo_cspace::{
+    CCell, GridView, MotionOptions, PlanError, Planner, PlannerKind, Scene, segment_free,
+};
 use wismo_robot::Point3;
 
 /// A random free cell of the scene, if one is found quickly.
 fn random_free(scene: &Scene, rng: &mut ChaCha8Rng) -> Option<CCell> {
     let spec = *scene.spec();
     (0..2000).find_map(|_| {
-        let c = CCell { r: rng.random_range(0..spec.n_r), phi: rng.random_range(0..spec.n_phi), z: rng.random_range(0..spec.n_z) };
+        let c = CCell {
+            r: rng.random_range(0..spec.n_r),
+            phi: rng.random_range(0..spec.n_phi),
+            z: rng.random_range(0..spec.n_z),
+        };
         scene.map().is_free(c).then_some(c)
     })
 }
@@ -24,10 +31,19 @@ fn assert_valid_path(scene: &Scene, cells: &[CCell], start: CCell, goal: CCell) 
     assert_eq!(cells.first(), Some(&start));
     assert_eq!(cells.last(), Some(&goal));
     for c in cells {
-        assert!(scene.map().is_free(*c), "path enters forbidden cell {c:?}: {:?}", scene.map().explain(*c));
+        assert!(
+            scene.map().is_free(*c),
+            "path enters forbidden cell {c:?}: {:?}",
+            scene.map().explain(*c)
+        );
     }
     for w in cells.windows(2) {
-        assert!(spec.neighbours(w[0]).any(|n| n == w[1]), "{:?} → {:?} are not face neighbours", w[0], w[1]);
+        assert!(
+            spec.neighbours(w[0]).any(|n| n == w[1]),
+            "{:?} → {:?} are not face neighbours",
+            w[0],
+            w[1]
+        );
     }
 }
 
@@ -48,7 +64,11 @@ fn run_cell_level(n_worlds: usize, seed0: u64) -> Tally {
     for seed in seed0..seed0 + n_worlds as u64 {
         let scene = random_scene(seed, 2 + (seed % 8) as usize, (seed % 4) as usize);
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-        let (Some(start), Some(goal)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng)) else { continue };
+        let (Some(start), Some(goal)) =
+            (random_free(&scene, &mut rng), random_free(&scene, &mut rng))
+        else {
+            continue;
+        };
         let optimal = planner.optimal(scene.map(), start, goal);
         let minpot = planner.minpot(scene.map(), start, goal);
         let refined = planner.minpot_refined(scene.map(), start, goal);
@@ -58,25 +78,36 @@ fn run_cell_level(n_worlds: usize, seed0: u64) -> Tally {
                 refined_worse += usize::from(r.length_m > m.length_m + 1e-6);
             }
             (Err(_), Err(_)) | (Ok(_), Err(_)) => {}
-            (Err(e), Ok(_)) => panic!("world {seed}: refined MINPOT failed where MINPOT did not: {e}"),
+            (Err(e), Ok(_)) => {
+                panic!("world {seed}: refined MINPOT failed where MINPOT did not: {e}")
+            }
         }
         match (&optimal, &minpot) {
             (Ok(o), Ok(m)) => {
                 assert_valid_path(&scene, &o.cells, start, goal);
                 assert_valid_path(&scene, &m.cells, start, goal);
-                assert!(o.length_m <= m.length_m + 1e-9, "world {seed}: the optimum {} is longer than MINPOT's {}", o.length_m, m.length_m);
+                assert!(
+                    o.length_m <= m.length_m + 1e-9,
+                    "world {seed}: the optimum {} is longer than MINPOT's {}",
+                    o.length_m,
+                    m.length_m
+                );
                 if o.length_m > 0.0 {
                     tally.worst_ratio = tally.worst_ratio.max(m.length_m / o.length_m);
                 }
                 tally.both += 1;
             }
-            (Err(PlanError::Unreachable { .. }), Err(PlanError::Unreachable { .. })) => tally.neither += 1,
+            (Err(PlanError::Unreachable { .. }), Err(PlanError::Unreachable { .. })) => {
+                tally.neither += 1
+            }
             (Ok(o), Err(PlanError::Unreachable { why, .. })) => {
                 assert_valid_path(&scene, &o.cells, start, goal);
                 assert!(!why.is_empty());
                 tally.minpot_failed += 1;
             }
-            (Err(e), Ok(_)) => panic!("world {seed}: MINPOT found a path the optimal planner did not: {e}"),
+            (Err(e), Ok(_)) => {
+                panic!("world {seed}: MINPOT found a path the optimal planner did not: {e}")
+            }
             (a, b) => panic!("world {seed}: unexpected results {a:?} / {b:?}"),
         }
     }
@@ -92,7 +123,10 @@ fn paths_stay_in_free_cells_and_minpot_matches_the_optimum_on_reachability() {
     assert!(t.both > n / 2, "too few solvable queries: {t:?}");
     // MINPOT only explores φ-monotone sweeps, so it may fail where A* detours backwards in φ;
     // each such case must be rare and reported as Unreachable with a reason.
-    assert!(t.minpot_failed * 20 <= t.both, "MINPOT failed too often: {t:?}");
+    assert!(
+        t.minpot_failed * 20 <= t.both,
+        "MINPOT failed too often: {t:?}"
+    );
 }
 
 #[test]
@@ -103,36 +137,73 @@ fn executed_trajectories_pass_the_exact_check() {
         let mut scene = random_scene(seed, 2 + (seed % 6) as usize, (seed % 3) as usize);
         let spec = *scene.spec();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let (Some(a), Some(b)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng)) else { continue };
+        let (Some(a), Some(b)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng))
+        else {
+            continue;
+        };
         let at = |c: CCell, rng: &mut ChaCha8Rng| {
             let (r0, r1) = spec.r_bounds(c.r);
             let (p0, p1) = spec.phi_bounds(c.phi);
             let (z0, z1) = spec.z_bounds(c.z);
-            let p = wismo_cspace::Cyl { r_m: rng.random_range(r0..r1), phi_rad: rng.random_range(p0..p1), z_m: rng.random_range(z0..z1) }.to_xyz();
+            let p = wismo_cspace::Cyl {
+                r_m: rng.random_range(r0..r1),
+                phi_rad: rng.random_range(p0..p1),
+                z_m: rng.random_range(z0..z1),
+            }
+            .to_xyz();
             Point3::new(p[0], p[1], p[2])
         };
         let (pa, pb) = (at(a, &mut rng), at(b, &mut rng));
-        let kind = if seed % 2 == 0 { PlannerKind::Minpot } else { PlannerKind::Optimal };
-        let opts = MotionOptions { yaw_offset_rad: (rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)), ..MotionOptions::default() };
+        let kind = if seed % 2 == 0 {
+            PlannerKind::Minpot
+        } else {
+            PlannerKind::Optimal
+        };
+        let opts = MotionOptions {
+            yaw_offset_rad: (rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)),
+            ..MotionOptions::default()
+        };
         scene.gripper_width_m = rng.random_range(0.0..=scene.robot().gripper().max_width_m);
         match scene.plan_wrist(&pa, &pb, kind, &opts) {
             Ok(plan) => {
                 assert_valid_path(&scene, &plan.path.cells, a, b);
                 for w in plan.waypoints.windows(2) {
-                    assert!(segment_free(scene.map(), w[0].wrist, w[1].wrist), "world {seed}: smoothed segment leaves the free cells");
+                    assert!(
+                        segment_free(scene.map(), w[0].wrist, w[1].wrist),
+                        "world {seed}: smoothed segment leaves the free cells"
+                    );
                 }
-                assert!(plan.exact.hits.is_empty(), "world {seed}: exact check found contacts {:?}", plan.exact.hits);
-                assert!(plan.exact.continuous, "world {seed}: exact check could not prove the motion between samples");
-                assert!(plan.exact.min_clearance_m >= PAD_M - 1e-9, "world {seed}: clearance {}", plan.exact.min_clearance_m);
-                let (v, acc) = plan.trajectory.limit_ratios(&scene.arm().max_speed_rad_s, &scene.arm().max_accel_rad_s2);
-                assert!(v <= 1.0 + 1e-9 && acc <= 1.0 + 1e-9, "world {seed}: limits exceeded: speed ×{v:.3}, accel ×{acc:.3}");
+                assert!(
+                    plan.exact.hits.is_empty(),
+                    "world {seed}: exact check found contacts {:?}",
+                    plan.exact.hits
+                );
+                assert!(
+                    plan.exact.continuous,
+                    "world {seed}: exact check could not prove the motion between samples"
+                );
+                assert!(
+                    plan.exact.min_clearance_m >= PAD_M - 1e-9,
+                    "world {seed}: clearance {}",
+                    plan.exact.min_clearance_m
+                );
+                let (v, acc) = plan
+                    .trajectory
+                    .limit_ratios(&scene.arm().max_speed_rad_s, &scene.arm().max_accel_rad_s2);
+                assert!(
+                    v <= 1.0 + 1e-9 && acc <= 1.0 + 1e-9,
+                    "world {seed}: limits exceeded: speed ×{v:.3}, accel ×{acc:.3}"
+                );
                 executed += 1;
             }
             Err(wismo_cspace::SceneError::Plan(PlanError::Unreachable { .. })) => {}
             Err(e) => panic!("world {seed}: {e}"),
         }
     }
-    assert!(executed > n / 3, "too few trajectories executed: {executed}");
+    assert!(
+        executed > n / 3,
+        "too few trajectories executed: {executed}"
+    );
 }
 
 #[test]
@@ -148,10 +219,18 @@ fn thin_plates_are_never_tunnelled() {
         let r = rng.random_range(0.6..1.1);
         let plate = wismo_cspace::BoxObstacle {
             world_from_box: nalgebra::Isometry3::from_parts(
-                nalgebra::Translation3::new(r * phi.cos(), r * phi.sin(), rng.random_range(0.8..1.3)),
+                nalgebra::Translation3::new(
+                    r * phi.cos(),
+                    r * phi.sin(),
+                    rng.random_range(0.8..1.3),
+                ),
                 nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, phi),
             ),
-            half_extents_m: nalgebra::Vector3::new(rng.random_range(0.15..0.4), 0.005, rng.random_range(0.2..0.5)),
+            half_extents_m: nalgebra::Vector3::new(
+                rng.random_range(0.15..0.4),
+                0.005,
+                rng.random_range(0.2..0.5),
+            ),
         };
         scene.add_box("plate", plate);
         let z = rng.random_range(0.9..1.4);
@@ -160,7 +239,11 @@ fn thin_plates_are_never_tunnelled() {
         let pb = Point3::new(r * (phi + d).cos(), r * (phi + d).sin(), z);
         match scene.plan_wrist(&pa, &pb, PlannerKind::Minpot, &MotionOptions::default()) {
             Ok(plan) => {
-                assert!(plan.exact.is_free(), "plate {seed}: tunnelled: {:?}", plan.exact.hits);
+                assert!(
+                    plan.exact.is_free(),
+                    "plate {seed}: tunnelled: {:?}",
+                    plan.exact.hits
+                );
                 detours += 1;
             }
             Err(wismo_cspace::SceneError::Plan(_)) => {}
@@ -177,13 +260,22 @@ fn forbidden_start_and_goal_are_typed_errors() {
     let below_floor = Point3::new(0.7, 0.0, 0.05);
     let mut planner = Planner::new();
     let spec = *scene.spec();
-    let cell = |p: &Point3| spec.ccell_at(wismo_cspace::Cyl::from_xyz([p.x, p.y, p.z])).expect("inside the grid");
+    let cell = |p: &Point3| {
+        spec.ccell_at(wismo_cspace::Cyl::from_xyz([p.x, p.y, p.z]))
+            .expect("inside the grid")
+    };
     match planner.minpot(scene.map(), cell(&below_floor), cell(&free)) {
-        Err(PlanError::StartForbidden { reason: wismo_cspace::Forbidden::Static(_), .. }) => {}
+        Err(PlanError::StartForbidden {
+            reason: wismo_cspace::Forbidden::Static(_),
+            ..
+        }) => {}
         other => panic!("expected StartForbidden, got {other:?}"),
     }
     match planner.optimal(scene.map(), cell(&free), cell(&below_floor)) {
-        Err(PlanError::GoalForbidden { reason: wismo_cspace::Forbidden::Static(_), .. }) => {}
+        Err(PlanError::GoalForbidden {
+            reason: wismo_cspace::Forbidden::Static(_),
+            ..
+        }) => {}
         other => panic!("expected GoalForbidden, got {other:?}"),
     }
     let block = wismo_cspace::BoxObstacle {
@@ -192,11 +284,17 @@ fn forbidden_start_and_goal_are_typed_errors() {
     };
     scene.add_box("block", block);
     match planner.minpot(scene.map(), cell(&free), CCell { r: 1, phi: 0, z: 1 }) {
-        Err(PlanError::StartForbidden { reason: wismo_cspace::Forbidden::Obstacles(names), .. }) => assert_eq!(names, vec!["block".to_owned()]),
+        Err(PlanError::StartForbidden {
+            reason: wismo_cspace::Forbidden::Obstacles(names),
+            ..
+        }) => assert_eq!(names, vec!["block".to_owned()]),
         other => panic!("expected StartForbidden by the block, got {other:?}"),
     }
     assert!(scene.remove_obstacle("block"));
-    assert!(scene.map().is_free(cell(&free)), "removing the obstacle frees its cells again");
+    assert!(
+        scene.map().is_free(cell(&free)),
+        "removing the obstacle frees its cells again"
+    );
 }
 
 #[test]
@@ -206,13 +304,24 @@ fn plans_are_identical_across_runs() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut out = Vec::new();
         for _ in 0..20 {
-            let (Some(a), Some(b)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng)) else { continue };
+            let (Some(a), Some(b)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng))
+            else {
+                continue;
+            };
             let s = *scene.spec();
             let pa = s.centre(a).to_xyz();
             let pb = s.centre(b).to_xyz();
             for kind in [PlannerKind::Minpot, PlannerKind::Optimal] {
-                let r = scene.plan_wrist(&Point3::new(pa[0], pa[1], pa[2]), &Point3::new(pb[0], pb[1], pb[2]), kind, &MotionOptions::default());
-                out.push(r.map(|p| (p.path.cells, p.trajectory.q_rad, p.trajectory.t_s)).map_err(|e| e.to_string()));
+                let r = scene.plan_wrist(
+                    &Point3::new(pa[0], pa[1], pa[2]),
+                    &Point3::new(pb[0], pb[1], pb[2]),
+                    kind,
+                    &MotionOptions::default(),
+                );
+                out.push(
+                    r.map(|p| (p.path.cells, p.trajectory.q_rad, p.trajectory.t_s))
+                        .map_err(|e| e.to_string()),
+                );
             }
         }
         out

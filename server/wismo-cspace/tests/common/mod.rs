@@ -1,6 +1,6 @@
 //! Shared fixtures: the real MANUTEC r3 from `worlds/robots/`, a coarse table built once per test
 //! binary, and random worlds of boxes.
-#![allow(dead_code)]
+#![allow(clippy::expect_used, clippy::unwrap_used, dead_code)]
 
 use std::path::PathBuf;
 use std::sync::{Arc, OnceLock};
@@ -13,7 +13,10 @@ use wismo_robot::Robot;
 
 /// Number of random cases: `WISMO_CASES` overrides the debug-friendly default.
 pub fn cases(default: usize) -> usize {
-    std::env::var("WISMO_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+    std::env::var("WISMO_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
 }
 
 pub fn worlds_dir() -> PathBuf {
@@ -22,7 +25,10 @@ pub fn worlds_dir() -> PathBuf {
 
 pub fn robot() -> &'static Robot {
     static R: OnceLock<Robot> = OnceLock::new();
-    R.get_or_init(|| Robot::from_urdf_file(&worlds_dir().join("robots/manutec_r3.urdf")).expect("the r3 URDF loads"))
+    R.get_or_init(|| {
+        Robot::from_urdf_file(&worlds_dir().join("robots/manutec_r3.urdf"))
+            .expect("the r3 URDF loads")
+    })
 }
 
 pub fn arm() -> &'static ArmModel {
@@ -63,14 +69,25 @@ pub fn random_box(rng: &mut ChaCha8Rng, thin: bool) -> BoxObstacle {
     let r = rng.random_range(0.45..1.5);
     let phi = rng.random_range(-3.1..3.1f64);
     let half = if thin {
-        Vector3::new(0.005, rng.random_range(0.1..0.6), rng.random_range(0.1..0.6))
+        Vector3::new(
+            0.005,
+            rng.random_range(0.1..0.6),
+            rng.random_range(0.1..0.6),
+        )
     } else {
-        Vector3::new(rng.random_range(0.01..0.2), rng.random_range(0.01..0.2), rng.random_range(0.01..0.3))
+        Vector3::new(
+            rng.random_range(0.01..0.2),
+            rng.random_range(0.01..0.2),
+            rng.random_range(0.01..0.3),
+        )
     };
     let z = rng.random_range(0.0..1.9);
     let yaw = rng.random_range(-3.1..3.1f64);
     BoxObstacle {
-        world_from_box: Isometry3::from_parts(Translation3::new(r * phi.cos(), r * phi.sin(), z), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw)),
+        world_from_box: Isometry3::from_parts(
+            Translation3::new(r * phi.cos(), r * phi.sin(), z),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+        ),
         half_extents_m: half,
     }
 }
