@@ -1,0 +1,50 @@
+//! The REST handlers under `/api`.
+//!
+//! To add an endpoint: write a handler here (or in its own module) returning
+//! `Result<Json<SomeDto>, AppError>`, and add one `.route(...)` line to [`routes`].
+
+use axum::extract::{OriginalUri, State};
+use axum::http::Method;
+use axum::routing::get;
+use axum::{Json, Router};
+
+use crate::dto::{RobotStateDto, VizDto, WorldDto};
+use crate::error::AppError;
+use crate::state::AppState;
+
+/// The `/api` routes (nested under `/api` by [`crate::router`]).
+pub(crate) fn routes() -> Router<AppState> {
+    Router::new()
+        .route("/world", get(world))
+        .route("/robot/state", get(robot_state))
+        .route("/viz", get(viz))
+        .route("/plan", axum::routing::post(crate::api_plan::plan))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+}
+
+/// `GET /api/world`: classes, objects with resolved positions, robot joints and limits, and
+/// the initial symbolic state.
+async fn world(State(state): State<AppState>) -> Json<WorldDto> {
+    Json(state.world_dto().clone())
+}
+
+/// `GET /api/robot/state`: joints, TCP and wrist pose, gripper width.
+async fn robot_state(State(state): State<AppState>) -> Json<RobotStateDto> {
+    Json(state.robot_state_dto())
+}
+
+/// `GET /api/viz`: the embedded viewer's URL, the live stream and the recording.
+async fn viz(State(state): State<AppState>) -> Json<VizDto> {
+    Json(state.viz_dto().clone())
+}
+
+/// Every unknown `/api/...` path: a JSON 404, not the static file server's HTML.
+async fn not_found(OriginalUri(uri): OriginalUri) -> AppError {
+    AppError::NotFound(format!("no API endpoint {}", uri.path()))
+}
+
+/// A known path with the wrong method: a JSON 405.
+async fn method_not_allowed(method: Method, OriginalUri(uri): OriginalUri) -> AppError {
+    AppError::MethodNotAllowed(format!("{method} is not allowed on {}", uri.path()))
+}

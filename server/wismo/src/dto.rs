@@ -1,0 +1,376 @@
+//! Wire types: the JSON the browser and REST clients see.
+//!
+//! *API boundary:* this module is the only place that defines `Serialize` types; domain types
+//! of the other crates are converted here (`from_*` functions), never serialised directly.
+//! Units are in field names (`_m`, `_rad`, `_rad_s`), angles are radians, poses are a position
+//! in metres plus a unit quaternion `[x, y, z, w]`.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use wismo_robot::math::{f64x3, quat_xyzw};
+use wismo_robot::{Geometry, Iso3, Joints, PositionKind, Robot, Value, World};
+
+/// `{"error": "..."}`, the body of every failed request.
+#[derive(Debug, Serialize)]
+pub struct ErrorDto {
+    /// What went wrong, one line.
+    pub error: String,
+}
+
+/// A pose in the world frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct PoseDto {
+    /// Position, metres.
+    pub position_m: [f64; 3],
+    /// Orientation, unit quaternion `[x, y, z, w]`.
+    pub orientation_xyzw: [f64; 4],
+}
+
+impl PoseDto {
+    /// The wire form of `world_from_x`.
+    pub fn from_iso(pose: &Iso3) -> PoseDto {
+        PoseDto {
+            position_m: f64x3(&pose.translation.vector),
+            orientation_xyzw: quat_xyzw(&pose.rotation),
+        }
+    }
+}
+
+/// One arm axis and its limits.
+#[derive(Clone, Debug, Serialize)]
+pub struct JointDto {
+    /// URDF joint name.
+    pub name: String,
+    /// Lower position limit, radians.
+    pub lower_rad: f64,
+    /// Upper position limit, radians.
+    pub upper_rad: f64,
+    /// Speed limit, rad/s.
+    pub max_velocity_rad_s: f64,
+    /// Acceleration limit, rad/s².
+    pub max_acceleration_rad_s2: f64,
+}
+
+/// The robot model as `GET /api/world` reports it.
+#[derive(Clone, Debug, Serialize)]
+pub struct RobotDto {
+    /// Robot name from the URDF.
+    pub name: String,
+    /// The six arm axes.
+    pub joints: Vec<JointDto>,
+    /// Link names, root first.
+    pub links: Vec<String>,
+    /// The home configuration, radians.
+    pub home_rad: Vec<f64>,
+    /// Fully open gripper, metres.
+    pub gripper_max_width_m: f64,
+}
+
+impl RobotDto {
+    /// The wire form of a robot model.
+    pub fn from_robot(robot: &Robot) -> RobotDto {
+        RobotDto {
+            name: robot.name().to_owned(),
+            joints: robot
+                .joints()
+                .iter()
+                .map(|j| JointDto {
+                    name: j.name.clone(),
+                    lower_rad: j.lower_rad,
+                    upper_rad: j.upper_rad,
+                    max_velocity_rad_s: j.max_velocity_rad_s,
+                    max_acceleration_rad_s2: j.max_acceleration_rad_s2,
+                })
+                .collect(),
+            links: robot.links().iter().map(|l| l.name.clone()).collect(),
+            home_rad: robot.home().to_vec(),
+            gripper_max_width_m: robot.gripper().max_width_m,
+        }
+    }
+}
+
+/// One joint's current value.
+#[derive(Clone, Debug, Serialize)]
+pub struct JointStateDto {
+    /// URDF joint name.
+    pub name: String,
+    /// Position, radians.
+    pub position_rad: f64,
+}
+
+/// `GET /api/robot/state`: where the arm is.
+#[derive(Clone, Debug, Serialize)]
+pub struct RobotStateDto {
+    /// The six arm axes.
+    pub joints: Vec<JointStateDto>,
+    /// `world_from_tool`: the tool point between the jaws.
+    pub tcp: PoseDto,
+    /// The wrist centre (intersection of the J4–J6 axes; the paper's TCP), metres.
+    pub wrist_centre_m: [f64; 3],
+    /// Gripper opening, metres.
+    pub gripper_width_m: f64,
+}
+
+impl RobotStateDto {
+    /// The wire form of the arm at `q` with the gripper `gripper_width_m` open.
+    pub fn from_state(robot: &Robot, q: &Joints, gripper_width_m: f64) -> RobotStateDto {
+        let wrist = robot.wrist_centre(q);
+        RobotStateDto {
+            joints: robot
+                .joints()
+                .iter()
+                .zip(q)
+                .map(|(j, q)| JointStateDto { name: j.name.clone(), position_rad: *q })
+                .collect(),
+            tcp: PoseDto::from_iso(&robot.tool_pose(q)),
+            wrist_centre_m: [wrist.x, wrist.y, wrist.z],
+            gripper_width_m,
+        }
+    }
+}
+
+/// `GET /api/viz`: how the page embeds the viewer.
+#[derive(Clone, Debug, Serialize)]
+pub struct VizDto {
+    /// The session id (also the recording's file stem).
+    pub session: String,
+    /// The embedded viewer page showing the live stream, relative to the server root;
+    /// `null` when the server runs without a live stream.
+    pub viewer_url: Option<String>,
+    /// The live stream's gRPC URL (`rerun+http://HOST:PORT/proxy`).
+    pub grpc_url: Option<String>,
+    /// The `.rrd` file of this session, if recording.
+    pub recording: Option<String>,
+    /// The Rerun SDK (and viewer) version.
+    pub rerun_version: String,
+}
+
+/// `GET /api/world`: the robot and the work cell, with inheritance already applied.
+#[derive(Clone, Debug, Serialize)]
+pub struct WorldDto {
+    /// World name (`space-lab`).
+    pub name: String,
+    /// What the cell is.
+    pub description: String,
+    /// The world file.
+    pub file: String,
+    /// The robot model.
+    pub robot: RobotDto,
+    /// The class hierarchy, each class after its parent.
+    pub classes: Vec<ClassDto>,
+    /// The modelled objects.
+    pub objects: Vec<ObjectDto>,
+    /// The initial symbolic state, sorted by subject and attribute.
+    pub initial_state: Vec<FactDto>,
+    /// Example operation plans shipped with the world.
+    pub plans: Vec<PlanDto>,
+}
+
+/// One class of the hierarchy (its own attributes and positions; objects show inherited ones).
+#[derive(Clone, Debug, Serialize)]
+pub struct ClassDto {
+    /// Class name.
+    pub name: String,
+    /// The superclass; `null` for a root.
+    pub parent: Option<String>,
+    /// Attributes the class sets.
+    pub attributes: BTreeMap<String, serde_json::Value>,
+    /// Names of the positions the class defines.
+    pub positions: Vec<String>,
+}
+
+/// An object's shape (the object frame is the centre of the bottom face, z up).
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum GeometryDto {
+    /// A box.
+    Box {
+        /// Edge lengths x, y, z, metres.
+        size_m: [f64; 3],
+    },
+    /// An upright cylinder.
+    Cylinder {
+        /// Radius, metres.
+        radius_m: f64,
+        /// Height, metres.
+        height_m: f64,
+    },
+}
+
+/// A typed position of an object, resolved.
+#[derive(Clone, Debug, Serialize)]
+pub struct PositionDto {
+    /// Position name (`pre`, `grip`, …).
+    pub name: String,
+    /// Position type: `object`, `world`, `relative` or `tool_correction`.
+    pub kind: &'static str,
+    /// For `relative`: the reference object.
+    pub relative_to: Option<String>,
+    /// Offset from the anchor in the anchor's frame, metres.
+    pub offset_m: [f64; 3],
+    /// Yaw relative to the anchor, radians.
+    pub yaw_rad: f64,
+    /// The class or object that defines it.
+    pub defined_by: String,
+    /// Set when the position is inherited: the class it comes from.
+    pub inherited_from: Option<String>,
+    /// The tool pose it stands for (`world_from_tool`, gripper pointing down); `null` for a
+    /// tool correction, which is not a place.
+    pub world: Option<PoseDto>,
+}
+
+/// One modelled object, with inherited attributes and positions applied.
+#[derive(Clone, Debug, Serialize)]
+pub struct ObjectDto {
+    /// Instance name.
+    pub name: String,
+    /// Its class.
+    pub class: String,
+    /// The class's superclasses, nearest first.
+    pub ancestors: Vec<String>,
+    /// The object it is part of.
+    pub part_of: Option<String>,
+    /// Never handled (tables, the freezer body).
+    pub fixed: bool,
+    /// Mass, kilograms.
+    pub mass_kg: f64,
+    /// Its shape.
+    pub geometry: GeometryDto,
+    /// `world_from_object`.
+    pub pose: PoseDto,
+    /// Attributes, inherited ones included (the object's own win).
+    pub attributes: BTreeMap<String, serde_json::Value>,
+    /// Typed positions, inherited ones included, sorted by name.
+    pub positions: Vec<PositionDto>,
+}
+
+/// One attribute of the symbolic state: `subject.attribute = value`.
+#[derive(Clone, Debug, Serialize)]
+pub struct FactDto {
+    /// An object, `robot` or `gripper`.
+    pub subject: String,
+    /// The attribute.
+    pub attribute: String,
+    /// Its value (a string for symbols).
+    pub value: serde_json::Value,
+}
+
+/// An example operation plan.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlanDto {
+    /// Name.
+    pub name: String,
+    /// What it is for.
+    pub description: String,
+    /// The operations as `operator, gripped, target` triples.
+    pub operations: Vec<[String; 3]>,
+}
+
+fn value_json(value: &Value) -> serde_json::Value {
+    match value {
+        Value::Symbol(s) => serde_json::Value::String(s.clone()),
+        Value::Number(n) => serde_json::json!(n),
+        Value::Bool(b) => serde_json::Value::Bool(*b),
+    }
+}
+
+fn values_json(values: &BTreeMap<String, Value>) -> BTreeMap<String, serde_json::Value> {
+    values.iter().map(|(k, v)| (k.clone(), value_json(v))).collect()
+}
+
+impl WorldDto {
+    /// The wire form of a world.
+    pub fn from_world(world: &World) -> WorldDto {
+        let classes = world
+            .classes()
+            .iter()
+            .map(|c| ClassDto {
+                name: c.name.clone(),
+                parent: c.parent.clone(),
+                attributes: values_json(&c.attributes),
+                positions: c.positions.keys().cloned().collect(),
+            })
+            .collect();
+        let objects = world.objects().iter().map(|o| object_dto(world, o)).collect();
+        let initial_state = world
+            .initial_state()
+            .iter()
+            .flat_map(|(subject, attrs)| {
+                attrs.iter().map(move |(attribute, value)| FactDto {
+                    subject: subject.clone(),
+                    attribute: attribute.clone(),
+                    value: value_json(value),
+                })
+            })
+            .collect();
+        let plans = world
+            .plans()
+            .iter()
+            .map(|p| PlanDto {
+                name: p.name.clone(),
+                description: p.description.clone(),
+                operations: p
+                    .operations
+                    .iter()
+                    .map(|op| [op.operator.clone(), op.gripped.clone(), op.target.clone()])
+                    .collect(),
+            })
+            .collect();
+        WorldDto {
+            name: world.name().to_owned(),
+            description: world.description().to_owned(),
+            file: world.file().display().to_string(),
+            robot: RobotDto::from_robot(world.robot()),
+            classes,
+            objects,
+            initial_state,
+            plans,
+        }
+    }
+}
+
+fn object_dto(world: &World, o: &wismo_robot::Object) -> ObjectDto {
+    let positions = world
+        .positions_of(&o.name)
+        .into_iter()
+        .map(|(name, spec)| {
+            let (kind, relative_to) = match &spec.kind {
+                PositionKind::Object => ("object", None),
+                PositionKind::World => ("world", None),
+                PositionKind::Relative { object } => ("relative", Some(object.clone())),
+                PositionKind::ToolCorrection => ("tool_correction", None),
+            };
+            let world_pose = match spec.kind {
+                PositionKind::ToolCorrection => None,
+                _ => world.resolve(&o.name, &name).ok().map(|p| PoseDto::from_iso(&p)),
+            };
+            PositionDto {
+                inherited_from: (spec.defined_by != o.name).then(|| spec.defined_by.clone()),
+                name,
+                kind,
+                relative_to,
+                offset_m: f64x3(&spec.offset_m),
+                yaw_rad: spec.yaw_rad,
+                defined_by: spec.defined_by,
+                world: world_pose,
+            }
+        })
+        .collect();
+    let geometry = match o.geometry {
+        Geometry::Box { size_m } => GeometryDto::Box { size_m: f64x3(&size_m) },
+        Geometry::Cylinder { radius_m, height_m } => GeometryDto::Cylinder { radius_m, height_m },
+    };
+    ObjectDto {
+        name: o.name.clone(),
+        class: o.class.clone(),
+        ancestors: world.ancestors(&o.class).iter().skip(1).map(|s| (*s).to_owned()).collect(),
+        part_of: o.part_of.clone(),
+        fixed: o.fixed,
+        mass_kg: o.mass_kg,
+        geometry,
+        pose: PoseDto::from_iso(&o.world_from_object),
+        attributes: values_json(&world.attributes_of(&o.name)),
+        positions,
+        }
+}

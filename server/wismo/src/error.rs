@@ -1,0 +1,45 @@
+//! The one error type of the HTTP API: every failure becomes a status and `{"error": "..."}`.
+
+use axum::Json;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+
+use crate::dto::ErrorDto;
+
+/// An API failure. Handlers return `Result<_, AppError>`; the body is always JSON.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    /// No such resource (also every unknown `/api/...` path).
+    #[error("{0}")]
+    NotFound(String),
+    /// The request is malformed or asks for something impossible.
+    #[error("{0}")]
+    BadRequest(String),
+    /// The path exists but not with this method.
+    #[error("{0}")]
+    MethodNotAllowed(String),
+    /// A bug or an environment failure; logged, and reported without internals.
+    #[error("internal error: {0:#}")]
+    Internal(#[from] anyhow::Error),
+}
+
+impl AppError {
+    fn status(&self) -> StatusCode {
+        match self {
+            AppError::NotFound(_) => StatusCode::NOT_FOUND,
+            AppError::BadRequest(_) => StatusCode::BAD_REQUEST,
+            AppError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
+            AppError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+}
+
+impl IntoResponse for AppError {
+    fn into_response(self) -> Response {
+        let status = self.status();
+        if status.is_server_error() {
+            tracing::error!("{self}");
+        }
+        (status, Json(ErrorDto { error: self.to_string() })).into_response()
+    }
+}

@@ -1,0 +1,128 @@
+//! Bad input to the `wismo` binary: a clear one-line error on stderr, a non-zero exit code, no
+//! panic.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use std::net::TcpListener;
+use std::path::Path;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+use wismo_tests::{repo_root, wismo_bin};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(wismo_bin())
+        .current_dir(repo_root())
+        .args(args)
+        .output()
+        .expect("run wismo")
+}
+
+/// Checks that `output` is a failure with exactly one line on stderr containing every `needle`.
+#[track_caller]
+fn check_error(output: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "wismo should fail; stderr: {stderr}");
+    assert_eq!(output.status.code(), Some(1), "exit code; stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "no panic: {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line on stderr, got: {stderr}");
+    assert!(lines[0].starts_with("error: "), "starts with `error: `: {stderr}");
+    for needle in needles {
+        assert!(lines[0].contains(needle), "stderr mentions {needle:?}: {stderr}");
+    }
+}
+
+#[test]
+fn unknown_world_name_lists_the_known_worlds() {
+    let out = run(&["serve", "--port", "0", "--no-recording", "--world", "no-such-world"]);
+    check_error(&out, &["no world named `no-such-world`", "space-lab"]);
+}
+
+#[test]
+fn missing_world_path_is_an_error() {
+    let out = run(&["--port", "0", "--no-recording", "--world", "/nonexistent/world"]);
+    check_error(&out, &["/nonexistent/world"]);
+}
+
+#[test]
+fn port_in_use_is_an_error() {
+    let taken = TcpListener::bind("127.0.0.1:0").expect("bind a port");
+    let port = taken.local_addr().expect("address").port().to_string();
+    let recordings = tempfile::tempdir().expect("temporary folder");
+    let out = Command::new(wismo_bin())
+        .current_dir(repo_root())
+        .args(["serve", "--port", &port, "--recordings"])
+        .arg(recordings.path())
+        .output()
+        .expect("run wismo");
+    check_error(&out, &["cannot listen on 127.0.0.1:", &port]);
+    // Failing early leaves no recording behind.
+    assert_eq!(std::fs::read_dir(recordings.path()).expect("read folder").count(), 0);
+}
+
+#[test]
+fn grpc_port_in_use_is_an_error() {
+    let taken = TcpListener::bind("127.0.0.1:0").expect("bind a port");
+    let port = taken.local_addr().expect("address").port().to_string();
+    let out = run(&["--port", "0", "--no-recording", "--grpc-port", &port]);
+    check_error(&out, &["Rerun gRPC server", &port]);
+}
+
+#[test]
+fn unknown_option_is_a_usage_error() {
+    let out = run(&["serve", "--no-such-option"]);
+    // clap's usage errors exit with 2 and explain themselves.
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--no-such-option"));
+}
+
+/// A copy of `worlds/space-lab/world.json` in a temporary folder, with its URDF path made
+/// absolute and `edit` applied to the JSON.
+fn broken_world(edit: impl FnOnce(&mut Value, &Path)) -> tempfile::TempDir {
+    let src = repo_root().join("worlds/space-lab/world.json");
+    let mut world: Value =
+        serde_json::from_str(&std::fs::read_to_string(&src).expect("read world")).expect("JSON");
+    let urdf = src.parent().expect("folder").join(world["robot"]["urdf"].as_str().expect("urdf"));
+    world["robot"]["urdf"] = Value::String(urdf.canonicalize().expect("urdf").display().to_string());
+    let dir = tempfile::tempdir().expect("temporary folder");
+    edit(&mut world, dir.path());
+    let text = serde_json::to_string_pretty(&world).expect("JSON");
+    std::fs::write(dir.path().join("world.json"), text).expect("write world");
+    dir
+}
+
+#[test]
+fn the_unbroken_copy_loads() {
+    // The fixture itself is sound, so the failures below are caused by the breakage alone.
+    let dir = broken_world(|_, _| {});
+    wismo::load_world(dir.path()).expect("an unedited copy of space-lab loads");
+}
+
+#[test]
+fn malformed_world_file_names_file_field_and_reason() {
+    let dir = broken_world(|world, _| {
+        world["objects"][0]["colour"] = Value::String("red".to_owned());
+    });
+    let out = run(&["--port", "0", "--no-recording", "--world", &dir.path().display().to_string()]);
+    check_error(&out, &["world.json", "objects[0]", "colour"]);
+}
+
+#[test]
+fn world_file_that_is_not_json_is_an_error() {
+    let dir = broken_world(|_, _| {});
+    std::fs::write(dir.path().join("world.json"), "{ \"name\": \"x\", ").expect("write");
+    let out = run(&["--port", "0", "--no-recording", "--world", &dir.path().display().to_string()]);
+    check_error(&out, &["world.json"]);
+}
+
+#[test]
+fn malformed_urdf_names_the_urdf() {
+    let dir = broken_world(|world, dir| {
+        let urdf = dir.join("broken.urdf");
+        std::fs::write(&urdf, "<robot name=\"r3\"><link name=\"base_link\">").expect("write");
+        world["robot"]["urdf"] = Value::String(urdf.display().to_string());
+    });
+    let out = run(&["--port", "0", "--no-recording", "--world", &dir.path().display().to_string()]);
+    check_error(&out, &["broken.urdf", "URDF"]);
+}

@@ -1,0 +1,194 @@
+//! The HTTP API and static serving, through `tower::ServiceExt::oneshot` on the router (no
+//! socket, no Rerun thread).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use axum::Router;
+use axum::body::{Body, to_bytes};
+use axum::http::{Request, StatusCode, header};
+use serde_json::Value;
+use tower::ServiceExt as _;
+use wismo::{AppParts, AppState, router};
+use wismo_tests::repo_root;
+use wismo_viz::{ViewerAssets, VizHandle};
+
+fn app() -> Router {
+    let world = wismo::load_world(&repo_root().join("worlds/space-lab")).expect("load space-lab");
+    router(AppState::new(AppParts {
+        world,
+        viz: VizHandle::disabled(),
+        viewer: Some(ViewerAssets::load().expect("viewer assets")),
+        web_dir: repo_root().join("web"),
+        session: "session-test".to_owned(),
+    }))
+}
+
+struct Reply {
+    status: StatusCode,
+    content_type: String,
+    body: Vec<u8>,
+}
+
+impl Reply {
+    fn json(&self) -> Value {
+        serde_json::from_slice(&self.body).unwrap_or_else(|e| {
+            panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body))
+        })
+    }
+    fn text(&self) -> String {
+        String::from_utf8_lossy(&self.body).into_owned()
+    }
+}
+
+async fn call(method: &str, uri: &str) -> Reply {
+    let request = Request::builder().method(method).uri(uri).body(Body::empty()).unwrap();
+    let response = app().oneshot(request).await.unwrap();
+    let status = response.status();
+    let content_type = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("")
+        .to_owned();
+    let body = to_bytes(response.into_body(), 64 * 1024 * 1024).await.unwrap().to_vec();
+    Reply { status, content_type, body }
+}
+
+async fn get(uri: &str) -> Reply {
+    call("GET", uri).await
+}
+
+#[tokio::test]
+async fn world_lists_robot_classes_objects_and_initial_state() {
+    let reply = get("/api/world").await;
+    assert_eq!(reply.status, StatusCode::OK);
+    assert!(reply.content_type.starts_with("application/json"));
+    let world = reply.json();
+    assert_eq!(world["name"], "space-lab");
+
+    // The MANUTEC r3's published limits for J1–J3.
+    let joints = world["robot"]["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 6);
+    let upper: Vec<f64> = joints.iter().map(|j| j["upper_rad"].as_f64().unwrap()).collect();
+    assert_eq!(&upper[..3], &[2.97, 2.01, 2.86]);
+
+    let objects = world["objects"].as_array().unwrap();
+    let names: Vec<&str> = objects.iter().map(|o| o["name"].as_str().unwrap()).collect();
+    for expected in ["freezer", "probe_1"] {
+        assert!(names.contains(&expected), "{expected} in {names:?}");
+    }
+    for o in objects {
+        let positions = o["positions"].as_array().unwrap();
+        assert!(!positions.is_empty(), "{} has positions", o["name"]);
+        for p in positions {
+            assert_eq!(p["world"]["position_m"].as_array().unwrap().len(), 3);
+            assert_eq!(p["world"]["orientation_xyzw"].as_array().unwrap().len(), 4);
+        }
+    }
+
+    let classes = world["classes"].as_array().unwrap();
+    let class_names: Vec<&str> = classes.iter().map(|c| c["name"].as_str().unwrap()).collect();
+    for o in objects {
+        assert!(class_names.contains(&o["class"].as_str().unwrap()), "class of {}", o["name"]);
+    }
+    // Every parent is a class too: the tree is closed.
+    for c in classes {
+        if let Some(parent) = c["parent"].as_str() {
+            assert!(class_names.contains(&parent), "parent {parent} of {}", c["name"]);
+        }
+    }
+    assert!(!world["initial_state"].as_array().unwrap().is_empty());
+}
+
+#[tokio::test]
+async fn robot_state_is_the_home_pose() {
+    let world = get("/api/world").await.json();
+    let state = get("/api/robot/state").await.json();
+    let home = world["robot"]["home_rad"].as_array().unwrap();
+    let joints = state["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 6);
+    for (j, h) in joints.iter().zip(home) {
+        assert_eq!(&j["position_rad"], h);
+    }
+    let width = state["gripper_width_m"].as_f64().unwrap();
+    assert_eq!(width, world["robot"]["gripper_max_width_m"].as_f64().unwrap());
+    // The TCP is above the floor and within reach (upper arm 0.50 m + forearm 0.73 m + tool
+    // 0.25 m, on a pedestal).
+    let tcp = state["tcp"]["position_m"].as_array().unwrap();
+    let z = tcp[2].as_f64().unwrap();
+    assert!(z > 0.0 && z < 3.0, "tcp z = {z}");
+    let q = state["tcp"]["orientation_xyzw"].as_array().unwrap();
+    let norm: f64 = q.iter().map(|c| c.as_f64().unwrap().powi(2)).sum();
+    assert!((norm - 1.0).abs() < 1e-9);
+}
+
+#[tokio::test]
+async fn unknown_api_path_is_a_json_404() {
+    let reply = get("/api/no/such/thing").await;
+    assert_eq!(reply.status, StatusCode::NOT_FOUND);
+    assert!(reply.content_type.starts_with("application/json"));
+    assert_eq!(reply.json()["error"], "no API endpoint /api/no/such/thing");
+}
+
+#[tokio::test]
+async fn wrong_method_is_a_json_405() {
+    let reply = call("POST", "/api/world").await;
+    assert_eq!(reply.status, StatusCode::METHOD_NOT_ALLOWED);
+    assert!(reply.json()["error"].as_str().unwrap().contains("POST"));
+}
+
+#[tokio::test]
+async fn serves_the_page_from_web() {
+    let reply = get("/").await;
+    assert_eq!(reply.status, StatusCode::OK);
+    assert!(reply.content_type.starts_with("text/html"));
+    assert!(reply.text().contains("WISMO"));
+    let js = get("/app.js").await;
+    assert_eq!(js.status, StatusCode::OK);
+    assert!(js.content_type.contains("javascript"), "{}", js.content_type);
+}
+
+#[tokio::test]
+async fn static_serving_cannot_escape_web() {
+    for uri in [
+        "/../Cargo.toml",
+        "/%2e%2e/Cargo.toml",
+        "/..%2fCargo.toml",
+        "/%2e%2e%2fCargo.toml",
+        "/web/../../Cargo.toml",
+        "//etc/passwd",
+        "/%2Fetc%2Fpasswd",
+    ] {
+        let reply = get(uri).await;
+        assert!(
+            reply.status.is_client_error(),
+            "{uri} answered {} with {}",
+            reply.status,
+            reply.text()
+        );
+        assert!(!reply.text().contains("[workspace]"), "{uri} leaked Cargo.toml");
+        assert!(!reply.text().contains("root:"), "{uri} leaked /etc/passwd");
+    }
+}
+
+#[tokio::test]
+async fn serves_the_embedded_viewer() {
+    let wasm = get("/viewer/re_viewer_bg.wasm").await;
+    assert_eq!(wasm.status, StatusCode::OK);
+    assert_eq!(wasm.content_type, "application/wasm");
+    assert_eq!(&wasm.body[..4], b"\0asm");
+    let index = get("/viewer/").await;
+    assert_eq!(index.status, StatusCode::OK);
+    assert!(index.text().contains("re_viewer.js"));
+    let missing = get("/viewer/nope.js").await;
+    assert_eq!(missing.status, StatusCode::NOT_FOUND);
+    assert!(missing.json()["error"].as_str().unwrap().contains("nope.js"));
+}
+
+#[tokio::test]
+async fn viz_without_a_live_stream_has_no_viewer_url() {
+    let viz = get("/api/viz").await.json();
+    assert_eq!(viz["session"], "session-test");
+    assert!(viz["viewer_url"].is_null());
+    assert_eq!(viz["rerun_version"], "0.36.3");
+}
