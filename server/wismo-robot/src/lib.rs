@@ -37,6 +37,6 @@ pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
 
 pub use world::{
-    Class, Geometry, Object, Operation, Plan, PositionKind, PositionSpec, Problem, SymbolicState,
-    Value, World, WorldError,
+    Class, Geometry, Object, Operation, Plan, PositionKind, PositionSpec, Problem, RadarSpec,
+    SymbolicState, Value, World, WorldError,
 };

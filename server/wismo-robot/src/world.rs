@@ -174,6 +174,26 @@ pub struct Plan {
     pub operations: Vec<Operation>,
 }
 
+/// The radar sensor of a work cell (the paper's infrared radar over a table): which region it
+/// surveys, how often, and how precisely. Fixed objects are modelled in advance; the radar only
+/// reports what changes inside the region.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RadarSpec {
+    /// The object whose top the radar surveys (e.g. `table`).
+    pub surveys: String,
+    /// Lower corner of the surveyed region (axis-aligned, world frame), metres: the surveyed
+    /// object's footprint from its top surface upwards.
+    pub region_min_m: Point3,
+    /// Upper corner of the surveyed region, metres.
+    pub region_max_m: Point3,
+    /// Time between two scans, seconds.
+    pub scan_period_s: f64,
+    /// Bound of the measurement error of each box face, metres (the noise is uniform within it).
+    pub noise_m: f64,
+    /// Seed of the simulated noise (the same seed gives the same reports).
+    pub seed: u64,
+}
+
 /// One thing wrong with a world file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Problem {
@@ -237,6 +257,7 @@ pub struct World {
     objects: Vec<Object>,
     initial_state: SymbolicState,
     plans: Vec<Plan>,
+    radar: Option<RadarSpec>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -255,6 +276,21 @@ struct WorldFile {
     initial_state: BTreeMap<String, BTreeMap<String, ValueFile>>,
     #[serde(default)]
     plans: Vec<PlanFile>,
+    #[serde(default)]
+    radar: Option<RadarFile>,
+}
+
+/// The optional radar section: `{"surveys": "table", "survey_height_m": 0.6, "scan_period_s":
+/// 0.04, "noise_m": 0.005, "seed": 1}`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RadarFile {
+    surveys: String,
+    survey_height_m: f64,
+    scan_period_s: f64,
+    noise_m: f64,
+    #[serde(default)]
+    seed: u64,
 }
 
 #[derive(Deserialize)]
@@ -623,6 +659,11 @@ impl World {
     pub fn plans(&self) -> &[Plan] {
         &self.plans
     }
+
+    /// The radar sensor, if the world has one.
+    pub fn radar(&self) -> Option<&RadarSpec> {
+        self.radar.as_ref()
+    }
 }
 
 fn finite3(v: &[f64; 3]) -> bool {
@@ -908,6 +949,14 @@ fn convert(
             operations,
         });
     }
+    let radar = f.radar.and_then(|r| {
+        radar(r, &objects, &mut |p, m| {
+            problems_local.push(Problem {
+                json_path: p,
+                reason: m,
+            })
+        })
+    });
     problems.extend(problems_local);
 
     World {
@@ -920,5 +969,60 @@ fn convert(
         objects,
         initial_state,
         plans,
+        radar,
     }
+}
+
+/// Checks the radar section and derives its surveyed region from the surveyed object.
+fn radar(
+    r: RadarFile,
+    objects: &[Object],
+    push: &mut impl FnMut(String, String),
+) -> Option<RadarSpec> {
+    let mut ok = true;
+    let mut check = |field: &str, good: bool, reason: &str| {
+        if !good {
+            push(format!("radar.{field}"), reason.into());
+            ok = false;
+        }
+    };
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    check(
+        "scan_period_s",
+        positive(r.scan_period_s),
+        "the scan period must be a positive finite number",
+    );
+    check(
+        "survey_height_m",
+        positive(r.survey_height_m),
+        "the survey height must be a positive finite number",
+    );
+    check(
+        "noise_m",
+        r.noise_m.is_finite() && r.noise_m >= 0.0,
+        "the noise bound must be a non-negative finite number",
+    );
+    let surveyed = objects.iter().find(|o| o.name == r.surveys);
+    let Some((o, g)) = surveyed.and_then(|o| o.geometry.map(|g| (o, g))) else {
+        let reason = if surveyed.is_some() {
+            format!("`{}` has no geometry to survey", r.surveys)
+        } else {
+            format!("unknown object `{}`", r.surveys)
+        };
+        push("radar.surveys".into(), reason);
+        return None;
+    };
+    if !ok {
+        return None;
+    }
+    let (object_from_shape, shape) = g.to_parry();
+    let aabb = shape.compute_aabb(&(o.world_from_object * object_from_shape));
+    Some(RadarSpec {
+        surveys: r.surveys,
+        region_min_m: Point3::new(aabb.mins.x, aabb.mins.y, aabb.maxs.z),
+        region_max_m: Point3::new(aabb.maxs.x, aabb.maxs.y, aabb.maxs.z + r.survey_height_m),
+        scan_period_s: r.scan_period_s,
+        noise_m: r.noise_m,
+        seed: r.seed,
+    })
 }
