@@ -266,12 +266,56 @@ struct Node {
     /// The hashed equality join: (index into the alpha's indexes, variables giving the left key).
     join: Option<(usize, Vec<VarLoc>)>,
     /// Variable-dependent tests on the candidate fact (the hashed one included; it is cheap).
-    tests: Vec<SlotTest>,
+    tests: Vec<BetaTest>,
     test_expr: Option<RExpr>,
     /// Left memory: partial matches from the previous node, hashed on the join key.
     left: Buckets<(u32, u32)>,
     terminal: bool,
 }
+
+/// A join test compiled for speed: the common forms (a slot equal to, different from or
+/// compared with a variable of an earlier condition) read both values in place; the rest go
+/// through the general evaluator.
+#[derive(Clone, Debug)]
+enum BetaTest {
+    /// `slot == var`.
+    Eq { slot: u16, var: VarLoc },
+    /// `slot != var` (`~?var`).
+    Ne { slot: u16, var: VarLoc },
+    /// `slot op var` with a comparison operator.
+    Cmp { op: CmpOp, slot: u16, var: VarLoc },
+    /// Any other test.
+    General(SlotTest),
+}
+
+impl BetaTest {
+    /// Compiles a test of the condition at `pos`.
+    fn compile(t: &SlotTest, pos: u16) -> BetaTest {
+        let earlier = |l: &VarLoc| l.cond < pos && l.slot != FACT_SLOT;
+        match &t.pred {
+            Pred::Eq(RExpr::Var(l)) if earlier(l) => BetaTest::Eq {
+                slot: t.slot,
+                var: *l,
+            },
+            Pred::Not(p) => match &**p {
+                Pred::Eq(RExpr::Var(l)) if earlier(l) => BetaTest::Ne {
+                    slot: t.slot,
+                    var: *l,
+                },
+                _ => BetaTest::General(t.clone()),
+            },
+            Pred::Cmp(op, RExpr::Var(l)) if earlier(l) => BetaTest::Cmp {
+                op: *op,
+                slot: t.slot,
+                var: *l,
+            },
+            _ => BetaTest::General(t.clone()),
+        }
+    }
+}
+
+/// The value of an absent variable or slot.
+static NIL: Value = Value::Nil;
 
 #[derive(Clone, Debug)]
 struct Token {
@@ -289,8 +333,8 @@ struct Token {
     next_in_fact: u32,
     prev_in_fact: u32,
     blockers: u32,
-    /// Sequence number while the token is an activation on the agenda.
-    activation: Option<u64>,
+    /// True while the token is an activation on the agenda.
+    activation: bool,
     fired: bool,
 }
 
@@ -322,6 +366,12 @@ pub struct Engine {
     rule_nodes: Vec<(u32, u32)>,
     rule_roots: Vec<u32>,
     tokens: Vec<Token>,
+    /// The facts of every token's partial match, `stride` entries per token (conditions
+    /// `0..=pos` are meaningful): finding the fact of a condition is one load, not a walk up
+    /// the parent chain.
+    tok_facts: Vec<u32>,
+    /// The most conditions of any rule.
+    stride: usize,
     free: Vec<u32>,
     /// The agenda: per salience (highest first), a stack of activations, newest on top.
     /// Activations whose token died stay until popped (checked by generation).
@@ -435,6 +485,8 @@ impl Engine {
             rule_nodes: Vec::new(),
             rule_roots: Vec::new(),
             tokens: Vec::new(),
+            tok_facts: Vec::new(),
+            stride: 1,
             free: Vec::new(),
             agenda: BTreeMap::new(),
             agenda_live: 0,
@@ -453,6 +505,7 @@ impl Engine {
 
     fn compile(&mut self) {
         let rules = std::mem::take(&mut self.st.rules);
+        self.stride = rules.iter().map(|r| r.conds.len()).max().unwrap_or(0).max(1);
         for (ri, rule) in rules.iter().enumerate() {
             let first = self.nodes.len() as u32;
             for (pos, cond) in rule.conds.iter().enumerate() {
@@ -492,7 +545,10 @@ impl Engine {
                             },
                             alpha: a,
                             join,
-                            tests: beta.clone(),
+                            tests: beta
+                                .iter()
+                                .map(|t| BetaTest::compile(t, pos as u16))
+                                .collect(),
                             test_expr: None,
                             left: Buckets::default(),
                             terminal,
@@ -619,6 +675,7 @@ impl Engine {
             n.left = Buckets::default();
         }
         self.tokens.clear();
+        self.tok_facts.clear();
         self.free.clear();
         self.agenda.clear();
         self.agenda_live = 0;
@@ -632,8 +689,8 @@ impl Engine {
             if first == last {
                 self.add_activation(ri as u32, root);
             } else {
-                self.insert_left(first, root);
-                self.left_activate(first, root);
+                let key = self.insert_left(first, root);
+                self.left_activate(first, root, key);
             }
         }
         for slots in std::mem::take(&mut self.object_facts).iter() {
@@ -668,7 +725,7 @@ impl Engine {
             next_in_fact: NONE,
             prev_in_fact: NONE,
             blockers: 0,
-            activation: None,
+            activation: false,
             fired: false,
         };
         let id = if let Some(id) = self.free.pop() {
@@ -677,8 +734,18 @@ impl Engine {
             id
         } else {
             self.tokens.push(tok);
+            self.tok_facts.resize(self.tok_facts.len() + self.stride, NONE);
             (self.tokens.len() - 1) as u32
         };
+        if pos != u16::MAX {
+            let base = id as usize * self.stride;
+            let p = pos as usize;
+            if p > 0 {
+                let pbase = parent as usize * self.stride;
+                self.tok_facts.copy_within(pbase..pbase + p, base);
+            }
+            self.tok_facts[base + p] = fact;
+        }
         if parent != NONE {
             let head = self.tokens[parent as usize].first_child;
             self.tokens[id as usize].next_sib = head;
@@ -699,22 +766,16 @@ impl Engine {
     }
 
     /// The fact matched at condition `cond` by the partial match ending in `tok`.
-    fn token_fact(&self, mut tok: u32, cond: u16) -> u32 {
-        while tok != NONE {
-            let t = &self.tokens[tok as usize];
-            let pos = t.pos;
-            if pos == u16::MAX {
-                return NONE;
-            }
-            if pos == cond {
-                return t.fact;
-            }
-            if pos < cond {
-                return NONE;
-            }
-            tok = t.parent;
+    #[inline]
+    fn token_fact(&self, tok: u32, cond: u16) -> u32 {
+        if tok == NONE {
+            return NONE;
         }
-        NONE
+        let pos = self.tokens[tok as usize].pos;
+        if pos == u16::MAX || cond > pos {
+            return NONE;
+        }
+        self.tok_facts[tok as usize * self.stride + cond as usize]
     }
 
     /// Removes a token and everything derived from it.
@@ -752,12 +813,12 @@ impl Engine {
                     self.tokens[nf as usize].prev_in_fact = pf;
                 }
             }
-            if act.is_some() {
+            if act {
                 self.agenda_live -= 1;
             }
             let tok = &mut self.tokens[t as usize];
             tok.alive = false;
-            tok.activation = None;
+            tok.activation = false;
             tok.generation = tok.generation.wrapping_add(1);
             self.free.push(t);
         }
@@ -792,12 +853,14 @@ impl Engine {
         )
     }
 
-    fn insert_left(&mut self, node: u32, tok: u32) {
+    /// Stores a token in a node's left memory; returns its join key (for the left activation).
+    fn insert_left(&mut self, node: u32, tok: u32) -> u64 {
         let key = self.left_key(node, tok);
         let generation = self.tokens[tok as usize].generation;
         let n = &mut self.nodes[node as usize];
         let b = n.left.bucket(key);
         n.left.lists[b as usize].push((tok, generation));
+        key
     }
 
     fn add_activation(&mut self, rule: u32, tok: u32) {
@@ -809,7 +872,7 @@ impl Engine {
             .or_default()
             .push((tok, generation));
         self.agenda_live += 1;
-        self.tokens[tok as usize].activation = Some(self.seq);
+        self.tokens[tok as usize].activation = true;
     }
 
     /// Passes a new token produced by `node` on: to the agenda or to the next node.
@@ -819,22 +882,42 @@ impl Engine {
             let rule = n.rule;
             self.add_activation(rule, tok);
         } else {
-            self.insert_left(node + 1, tok);
-            self.left_activate(node + 1, tok);
+            let key = self.insert_left(node + 1, tok);
+            self.left_activate(node + 1, tok, key);
         }
+    }
+
+    /// The value of variable `var` in the partial match ending in `tok` (`nil` if absent).
+    #[inline]
+    fn var_value(&self, tok: u32, var: VarLoc) -> &Value {
+        let f = self.token_fact(tok, var.cond);
+        if f == NONE {
+            return &NIL;
+        }
+        self.facts[f as usize]
+            .slots
+            .get(var.slot as usize)
+            .unwrap_or(&NIL)
     }
 
     fn tests_pass(&self, node: u32, tok: u32, fact: FactId) -> bool {
         let n = &self.nodes[node as usize];
-        let env = MatchEnv {
-            eng: self,
-            tok,
-            cand: Some((n.pos, fact)),
-        };
         let slots = &self.facts[fact as usize].slots;
-        n.tests
-            .iter()
-            .all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
+        n.tests.iter().all(|t| match t {
+            BetaTest::Eq { slot, var } => slots[*slot as usize] == *self.var_value(tok, *var),
+            BetaTest::Ne { slot, var } => slots[*slot as usize] != *self.var_value(tok, *var),
+            BetaTest::Cmp { op, slot, var } => {
+                eval::compare(*op, &slots[*slot as usize], self.var_value(tok, *var))
+            }
+            BetaTest::General(t) => {
+                let env = MatchEnv {
+                    eng: self,
+                    tok,
+                    cand: Some((n.pos, fact)),
+                };
+                self.pred_holds(&t.pred, &slots[t.slot as usize], &env)
+            }
+        })
     }
 
     fn pred_holds(&self, p: &Pred, v: &Value, env: &dyn Env) -> bool {
@@ -859,12 +942,11 @@ impl Engine {
     }
 
     /// Candidate facts for a token at a node: the hashed bucket or the whole alpha memory.
-    fn candidates(&self, node: u32, tok: u32) -> Option<(u32, Option<(usize, u32)>)> {
+    fn candidates(&self, node: u32, key: u64) -> Option<(u32, Option<(usize, u32)>)> {
         let n = &self.nodes[node as usize];
         match &n.join {
             Some((idx, _)) => {
                 let idx = *idx;
-                let key = self.left_key(node, tok);
                 let b = self.alphas[n.alpha as usize].indexes[idx].1.find(key)?;
                 Some((n.alpha, Some((idx, b))))
             }
@@ -880,7 +962,7 @@ impl Engine {
         }
     }
 
-    fn left_activate(&mut self, node: u32, tok: u32) {
+    fn left_activate(&mut self, node: u32, tok: u32, key: u64) {
         let kind = self.nodes[node as usize].kind;
         match kind {
             NodeKind::Test => {
@@ -901,7 +983,7 @@ impl Engine {
                 }
             }
             NodeKind::Positive => {
-                let Some((alpha, bucket)) = self.candidates(node, tok) else {
+                let Some((alpha, bucket)) = self.candidates(node, key) else {
                     return;
                 };
                 let mut k = 0;
@@ -919,7 +1001,7 @@ impl Engine {
             }
             NodeKind::Negative => {
                 let mut count = 0;
-                if let Some((alpha, bucket)) = self.candidates(node, tok) {
+                if let Some((alpha, bucket)) = self.candidates(node, key) {
                     let mut k = 0;
                     while let Some(f) = self.candidate_at(alpha, bucket, k) {
                         k += 1;
@@ -1287,7 +1369,7 @@ impl Engine {
 
     fn is_activation(&self, entry: &(u32, u32)) -> bool {
         let t = &self.tokens[entry.0 as usize];
-        t.generation == entry.1 && t.alive && t.activation.is_some()
+        t.generation == entry.1 && t.alive && t.activation
     }
 
     /// The agenda in firing order: rule names with salience.
@@ -1330,7 +1412,7 @@ impl Engine {
             let stack = group.get_mut();
             while let Some(e) = stack.pop() {
                 let t = &self.tokens[e.0 as usize];
-                if t.generation == e.1 && t.alive && t.activation.is_some() {
+                if t.generation == e.1 && t.alive && t.activation {
                     found = Some(e.0);
                     break;
                 }
@@ -1381,7 +1463,7 @@ impl Engine {
     fn fire_entry(&mut self, tok: u32) -> Result<Option<Firing>, EngineError> {
         self.agenda_live -= 1;
         let t = &mut self.tokens[tok as usize];
-        t.activation = None;
+        t.activation = false;
         t.fired = true;
         self.fired += 1;
         let rule = self.token_rule(tok) as usize;
@@ -1614,7 +1696,7 @@ impl Engine {
         }
         let on_agenda = complete
             .iter()
-            .filter(|t| self.tokens[**t as usize].activation.is_some())
+            .filter(|t| self.tokens[**t as usize].activation)
             .count();
         if on_agenda > 0 {
             return Ok(WhyNot::OnAgenda {

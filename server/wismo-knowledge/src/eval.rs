@@ -43,6 +43,7 @@ fn num(v: &Value, what: &str) -> Result<f64, EvalError> {
 }
 
 /// Compares two values: numbers numerically, anything else structurally (only `==`, `!=`).
+#[inline]
 pub(crate) fn compare(op: CmpOp, a: &Value, b: &Value) -> bool {
     if let (Some(x), Some(y)) = (a.as_f64(), b.as_f64()) {
         return match op {
