@@ -1,0 +1,519 @@
+//! Online replanning without stopping: a trajectory that starts at the arm's *current* joints with
+//! its *current* joint velocity, follows a freshly planned free path with rounded corners, and
+//! comes to rest at the goal within the joint speed and acceleration limits; and, when no path
+//! exists, a safe stop along the path the arm is on.
+//!
+//! The splice is built in the c-space's own coordinates (wrist centre in (r, φ, z), hand down,
+//! yaw offset ψ from φ), so every sample is an IK solution on the default branch, exactly as the
+//! planner's cells assume, and joint velocity is continuous because wrist velocity is:
+//!
+//! 1. a *lead-in*: the straight continuation of the current wrist motion, long enough to turn
+//!    from, checked free in the c-space;
+//! 2. the planned cell path from the lead-in's end, smoothed ([`smooth_path`]);
+//! 3. every corner rounded by a quadratic Bézier arc whose chords are checked free
+//!    ([`segment_free`]), shrunk until it is, so the arm need not stop at corners;
+//! 4. resampled every `sample_step_m` of wrist path, solved by IK, and timed by a forward/backward
+//!    pass over the samples (speed and acceleration bounds per sample) from the current path
+//!    speed to rest.
+
+use std::f64::consts::TAU;
+
+use wismo_robot::math::{hand_down, wrap_angle};
+use wismo_robot::{Iso3, Joints, KinematicState, Point3, Robot};
+
+use crate::grid::Cyl;
+use crate::motion::{JointTrajectory, MotionError, Waypoint, segment_free, smooth_path};
+use crate::plan::{CellPath, GridView, PlanError, Planner, PlannerKind};
+
+/// The arm's state at the splice instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmState {
+    /// Joint positions, radians.
+    pub q_rad: Joints,
+    /// Joint velocities, rad/s.
+    pub qdot_rad_s: Joints,
+}
+
+/// Settings of [`splice`] and [`brake_along`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpliceOptions {
+    /// Wrist path length between IK samples, metres.
+    pub sample_step_m: f64,
+    /// Fraction of the joint speed and acceleration limits the new trajectory may use (the rest
+    /// absorbs the discretisation).
+    pub limit_fraction: f64,
+    /// Largest distance from a corner at which its rounding arc may start, metres.
+    pub max_round_m: f64,
+}
+
+impl Default for SpliceOptions {
+    fn default() -> Self {
+        Self {
+            sample_step_m: 0.005,
+            limit_fraction: 0.9,
+            max_round_m: 0.15,
+        }
+    }
+}
+
+/// Why no splice could be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpliceError {
+    /// The arm's current position lies outside the c-space grid.
+    #[error("the arm's wrist ({x:.3}, {y:.3}, {z:.3}) is outside the c-space grid")]
+    OutsideGrid {
+        /// World x, metres.
+        x: f64,
+        /// World y.
+        y: f64,
+        /// World z.
+        z: f64,
+    },
+    /// The planner found no path (or the current cell is forbidden).
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// The path could not become joint samples.
+    #[error(transparent)]
+    Motion(#[from] MotionError),
+    /// The arm moves too fast to take any of the new paths within the acceleration limits.
+    #[error("at {speed_m_s:.2} m/s the arm cannot take the new path within its limits")]
+    TooFast {
+        /// Wrist speed at the splice instant, m/s.
+        speed_m_s: f64,
+    },
+}
+
+/// A spliced motion.
+#[derive(Clone, Debug)]
+pub struct Splice {
+    /// The planned cell path (from the lead-in's end to the goal).
+    pub path: CellPath,
+    /// The corner points of the new wrist path: the current wrist, the lead-in's end, then the
+    /// smoothed waypoints (base = world frame).
+    pub waypoints: Vec<Waypoint>,
+    /// Length of the lead-in, metres.
+    pub lead_in_m: f64,
+    /// The trajectory; its first sample is the current joints, its time starts at 0.
+    pub trajectory: JointTrajectory,
+}
+
+fn cyl_lerp(a: Cyl, b: Cyl, s: f64) -> Cyl {
+    Cyl {
+        r_m: a.r_m + s * (b.r_m - a.r_m),
+        phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad),
+        z_m: a.z_m + s * (b.z_m - a.z_m),
+    }
+}
+
+fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// The hand's yaw in the world for joints `q`, in the convention of [`hand_down`].
+fn hand_yaw(robot: &Robot, q: &Joints) -> f64 {
+    let x = robot.tool_pose(q).rotation * wismo_robot::Vec3::x();
+    // hand_down(yaw) maps x to (-cos yaw, -sin yaw, 0).
+    (-x.y).atan2(-x.x)
+}
+
+/// Wrist (cylindrical, φ unwrapped near `phi_near`) and yaw offset ψ = yaw − φ of joints `q`.
+fn wrist_state(robot: &Robot, q: &Joints, phi_near: f64) -> (Cyl, f64) {
+    let w = robot.wrist_centre(q);
+    let mut c = Cyl::from_xyz([w.x, w.y, w.z]);
+    c.phi_rad = phi_near + wrap_angle(c.phi_rad - phi_near);
+    let psi = wrap_angle(hand_yaw(robot, q) - c.phi_rad);
+    (c, psi)
+}
+
+fn ik_at(robot: &Robot, c: Cyl, yaw_rad: f64) -> Result<Joints, MotionError> {
+    let xyz = c.to_xyz();
+    let wrist = Point3::new(xyz[0], xyz[1], xyz[2]);
+    let rot = hand_down(yaw_rad);
+    let tool_from_wrist = robot.wrist_in_tool().coords;
+    let world_from_tool = Iso3::from_parts((wrist.coords - rot * tool_from_wrist).into(), rot);
+    robot
+        .ik_tool(&world_from_tool, KinematicState::default())
+        .map_err(|e| MotionError::Ik {
+            x: xyz[0],
+            y: xyz[1],
+            z: xyz[2],
+            reason: e.to_string(),
+        })
+}
+
+/// Plans from the arm's current state to the wrist position `goal` (world = base frame, hand
+/// yawed by `goal_yaw_offset_rad` from φ there) and returns a trajectory that starts with the
+/// arm's current joints and joint velocity and ends at rest at the goal.
+///
+/// The lead-in is tried at a few lengths (longest first, it gives the most room to turn); each
+/// try plans once. Errors are those of the last try.
+pub fn splice(
+    robot: &Robot,
+    view: &impl GridView,
+    planner: &mut Planner,
+    kind: PlannerKind,
+    state: &ArmState,
+    goal: Point3,
+    goal_yaw_offset_rad: f64,
+    opts: &SpliceOptions,
+) -> Result<Splice, SpliceError> {
+    let spec = *view.spec();
+    let q0 = state.q_rad;
+    let w0 = robot.wrist_centre(&q0);
+    let (c0, psi0) = wrist_state(robot, &q0, Cyl::from_xyz([w0.x, w0.y, w0.z]).phi_rad);
+    // Wrist and yaw-offset velocity by a central difference of the kinematics.
+    let h = 1e-4;
+    let qa: Joints = std::array::from_fn(|j| q0[j] - h * state.qdot_rad_s[j]);
+    let qb: Joints = std::array::from_fn(|j| q0[j] + h * state.qdot_rad_s[j]);
+    let (ca, psia) = wrist_state(robot, &qa, c0.phi_rad);
+    let (cb, psib) = wrist_state(robot, &qb, c0.phi_rad);
+    let speed = xyz_dist(ca.to_xyz(), cb.to_xyz()) / (2.0 * h);
+    let psi_rate_per_m = if speed > 1e-6 {
+        wrap_angle(psib - psia) / (2.0 * h) / speed
+    } else {
+        0.0
+    };
+    let goal_c = {
+        let mut g = Cyl::from_xyz([goal.x, goal.y, goal.z]);
+        g.phi_rad = c0.phi_rad + wrap_angle(g.phi_rad - c0.phi_rad);
+        g
+    };
+    let outside = || SpliceError::OutsideGrid {
+        x: w0.x,
+        y: w0.y,
+        z: w0.z,
+    };
+    let goal_cell = spec.ccell_at(goal_c).ok_or_else(outside)?;
+    // Lead-in candidates: the distance covered in 0.3 s, 0.15 s and 0.05 s at the current
+    // speed (none when the arm is practically at rest).
+    let leads: Vec<f64> = if speed < 1e-3 {
+        vec![0.0]
+    } else {
+        [0.3, 0.15, 0.05]
+            .iter()
+            .map(|t| (speed * t).max(0.01))
+            .collect()
+    };
+    let mut last_err = SpliceError::TooFast { speed_m_s: speed };
+    for lead in leads {
+        let j_pt = if lead > 0.0 {
+            // Extrapolate the (r, φ, z) velocity: the current segment is straight in these
+            // coordinates.
+            let scale = lead / (speed * 2.0 * h);
+            let j = Cyl {
+                r_m: c0.r_m + (cb.r_m - ca.r_m) * scale,
+                phi_rad: c0.phi_rad + (cb.phi_rad - ca.phi_rad) * scale,
+                z_m: c0.z_m + (cb.z_m - ca.z_m) * scale,
+            };
+            if !segment_free(view, c0, j) {
+                continue;
+            }
+            j
+        } else {
+            c0
+        };
+        let Some(start_cell) = spec.ccell_at(j_pt) else {
+            continue;
+        };
+        let path = match planner.plan(kind, view, start_cell, goal_cell) {
+            Ok(p) => p,
+            Err(e) => {
+                last_err = e.into();
+                continue;
+            }
+        };
+        let mut corners: Vec<Cyl> = vec![c0];
+        for w in smooth_path(view, &path.cells, j_pt, goal_c) {
+            let prev = corners.last().map_or(0.0, |c| c.phi_rad);
+            let mut c = w.wrist;
+            c.phi_rad = prev + wrap_angle(c.phi_rad - prev);
+            if xyz_dist(c.to_xyz(), corners[corners.len() - 1].to_xyz()) > 1e-9 {
+                corners.push(c);
+            }
+        }
+        match time_corners(
+            robot,
+            view,
+            &corners,
+            (psi0, psi_rate_per_m, goal_yaw_offset_rad),
+            state,
+            opts,
+        ) {
+            Ok(trajectory) => {
+                return Ok(Splice {
+                    path,
+                    waypoints: corners
+                        .into_iter()
+                        .map(|wrist| Waypoint { wrist })
+                        .collect(),
+                    lead_in_m: lead,
+                    trajectory,
+                });
+            }
+            Err(e) => last_err = e,
+        }
+    }
+    Err(last_err)
+}
+
+/// Rounds the corners of the polyline, resamples it, solves IK and times it from the arm's state.
+fn time_corners(
+    robot: &Robot,
+    view: &impl GridView,
+    corners: &[Cyl],
+    (psi0, psi_rate_per_m, psi_goal): (f64, f64, f64),
+    state: &ArmState,
+    opts: &SpliceOptions,
+) -> Result<JointTrajectory, SpliceError> {
+    let dense = rounded_polyline(view, corners, opts.max_round_m);
+    // Cumulative wrist path length over the dense points.
+    let xyz: Vec<[f64; 3]> = dense.iter().map(|c| c.to_xyz()).collect();
+    let mut cum = vec![0.0];
+    for w in xyz.windows(2) {
+        let l = cum[cum.len() - 1] + xyz_dist(w[0], w[1]);
+        cum.push(l);
+    }
+    let total = cum[cum.len() - 1];
+    let n = ((total / opts.sample_step_m).ceil() as usize).max(1);
+    // ψ(ℓ) = ψ0 + ψ'0 ℓ + k ℓ²: the current yaw rate at the start, the goal's offset at the end.
+    let dpsi = wrap_angle(psi_goal - psi0);
+    let k = if total > 1e-9 {
+        (dpsi - psi_rate_per_m * total) / (total * total)
+    } else {
+        0.0
+    };
+    let mut qs: Vec<Joints> = Vec::with_capacity(n + 1);
+    let mut ps: Vec<[f64; 3]> = Vec::with_capacity(n + 1);
+    let mut seg = 0;
+    for i in 0..=n {
+        let l = total * i as f64 / n as f64;
+        while seg + 2 < cum.len() && cum[seg + 1] < l {
+            seg += 1;
+        }
+        let span = (cum[seg + 1] - cum[seg]).max(1e-12);
+        let c = if dense.len() == 1 {
+            dense[0]
+        } else {
+            cyl_lerp(
+                dense[seg],
+                dense[seg + 1],
+                ((l - cum[seg]) / span).clamp(0.0, 1.0),
+            )
+        };
+        let psi = psi0 + psi_rate_per_m * l + k * l * l;
+        let mut q = if i == 0 {
+            state.q_rad
+        } else {
+            ik_at(robot, c, c.phi_rad + psi)?
+        };
+        if let Some(pq) = qs.last() {
+            let j6 = &robot.joints()[5];
+            for turn in [-TAU, TAU] {
+                let alt = q[5] + turn;
+                if (alt - pq[5]).abs() < (q[5] - pq[5]).abs()
+                    && alt >= j6.lower_rad
+                    && alt <= j6.upper_rad
+                {
+                    q[5] = alt;
+                }
+            }
+            for j in 0..6 {
+                let jump = (q[j] - pq[j]).abs();
+                if jump > 0.25 {
+                    return Err(MotionError::Discontinuous {
+                        joint: j + 1,
+                        jump_rad: jump,
+                    }
+                    .into());
+                }
+            }
+        }
+        qs.push(q);
+        ps.push(c.to_xyz());
+    }
+    let speed_m_s = {
+        let w = robot.wrist_centre(&state.q_rad);
+        let h = 1e-4;
+        let qb: Joints = std::array::from_fn(|j| state.q_rad[j] + h * state.qdot_rad_s[j]);
+        let wb = robot.wrist_centre(&qb);
+        (wb - w).norm() / h
+    };
+    let t_s = time_samples(robot, &qs, &state.qdot_rad_s, opts.limit_fraction)
+        .ok_or(SpliceError::TooFast { speed_m_s })?;
+    Ok(JointTrajectory {
+        t_s,
+        q_rad: qs,
+        wrist_m: ps,
+    })
+}
+
+/// The polyline through `corners` with every interior corner replaced by a quadratic Bézier arc
+/// (control point at the corner) whose sampled chords stay in free cells; densely sampled.
+fn rounded_polyline(view: &impl GridView, corners: &[Cyl], max_round_m: f64) -> Vec<Cyl> {
+    let m = corners.len();
+    if m <= 2 {
+        return corners.to_vec();
+    }
+    let len: Vec<f64> = corners
+        .windows(2)
+        .map(|w| xyz_dist(w[0].to_xyz(), w[1].to_xyz()).max(1e-9))
+        .collect();
+    let mut out = vec![corners[0]];
+    for k in 1..m - 1 {
+        let (a, v, b) = (corners[k - 1], corners[k], corners[k + 1]);
+        let mut d = max_round_m.min(0.45 * len[k - 1]).min(0.45 * len[k]);
+        let mut arc: Option<Vec<Cyl>> = None;
+        while d > 0.002 {
+            let p = cyl_lerp(v, a, d / len[k - 1]);
+            let q = cyl_lerp(v, b, d / len[k]);
+            let pts: Vec<Cyl> = (0..=16)
+                .map(|i| {
+                    let s = f64::from(i) / 16.0;
+                    let (u, w) = ((1.0 - s) * (1.0 - s), s * s);
+                    let c = 2.0 * s * (1.0 - s);
+                    Cyl {
+                        r_m: u * p.r_m + c * v.r_m + w * q.r_m,
+                        phi_rad: u * p.phi_rad + c * v.phi_rad + w * q.phi_rad,
+                        z_m: u * p.z_m + c * v.z_m + w * q.z_m,
+                    }
+                })
+                .collect();
+            if pts.windows(2).all(|w| segment_free(view, w[0], w[1])) {
+                arc = Some(pts);
+                break;
+            }
+            d *= 0.5;
+        }
+        match arc {
+            Some(pts) => out.extend(pts),
+            None => out.push(v),
+        }
+    }
+    out.push(corners[m - 1]);
+    out
+}
+
+/// Times joint samples (uniform in path parameter) from the initial joint velocity `qdot0` to
+/// rest: per sample a speed bound from the velocity limits and the curvature term, a tangential
+/// acceleration bound, then a backward pass (rest at the end) and a forward pass (the given
+/// start speed). `None` if the start speed exceeds what the backward pass allows.
+fn time_samples(robot: &Robot, qs: &[Joints], qdot0: &Joints, fraction: f64) -> Option<Vec<f64>> {
+    let n = qs.len() - 1;
+    if n == 0 {
+        return Some(vec![0.0]);
+    }
+    let vmax: [f64; 6] = std::array::from_fn(|j| fraction * robot.joints()[j].max_velocity_rad_s);
+    let amax: [f64; 6] =
+        std::array::from_fn(|j| fraction * robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let d1 = |i: usize| -> Joints { std::array::from_fn(|j| qs[i + 1][j] - qs[i][j]) };
+    // Speed bound per sample (in samples per second) and acceleration bound per segment.
+    let mut u_max = vec![f64::INFINITY; n + 1];
+    let mut alpha = vec![f64::INFINITY; n];
+    for i in 0..n {
+        let d = d1(i);
+        for j in 0..6 {
+            if d[j].abs() > 0.0 {
+                let seg_v = vmax[j] / d[j].abs();
+                u_max[i] = u_max[i].min(seg_v);
+                u_max[i + 1] = u_max[i + 1].min(seg_v);
+                alpha[i] = alpha[i].min(0.5 * amax[j] / d[j].abs());
+            }
+        }
+        if i > 0 {
+            let dp = d1(i - 1);
+            for j in 0..6 {
+                let dd = (d[j] - dp[j]).abs();
+                if dd > 0.0 {
+                    u_max[i] = u_max[i].min((0.5 * amax[j] / dd).sqrt());
+                }
+            }
+        }
+    }
+    for a in &mut alpha {
+        if !a.is_finite() {
+            *a = 1e6;
+        }
+    }
+    // The start speed: the joint velocity projected on the first step.
+    let d0 = d1(0);
+    let dd0: f64 = d0.iter().map(|x| x * x).sum();
+    let u0 = if dd0 > 0.0 {
+        (0..6).map(|j| qdot0[j] * d0[j]).sum::<f64>() / dd0
+    } else {
+        0.0
+    }
+    .max(0.0);
+    let mut w = vec![0.0; n + 1];
+    for i in (0..n).rev() {
+        let cap = if i == 0 { f64::INFINITY } else { u_max[i] };
+        w[i] = cap.min((w[i + 1] * w[i + 1] + 2.0 * alpha[i]).sqrt());
+    }
+    if u0 > w[0] * 1.0001 {
+        return None;
+    }
+    let mut u = vec![0.0; n + 1];
+    u[0] = u0;
+    for i in 0..n {
+        u[i + 1] = w[i + 1].min((u[i] * u[i] + 2.0 * alpha[i]).sqrt());
+    }
+    let mut t = vec![0.0; n + 1];
+    for i in 0..n {
+        let mean = 0.5 * (u[i] + u[i + 1]);
+        t[i + 1] = t[i] + 1.0 / mean.max(1e-9);
+    }
+    Some(t)
+}
+
+/// A safe stop: the arm keeps to the path of `traj` from time `from_s` and decelerates along it
+/// to rest, as fast as the joint acceleration limits (times `opts.limit_fraction`) allow.
+///
+/// The path is followed through a time warp τ(t) with τ' falling from 1 to 0, so the stop stays
+/// on the path that was checked; each 1 ms step takes the largest τ'' the limits leave after the
+/// path's own curvature term.
+pub fn brake_along(
+    robot: &Robot,
+    traj: &JointTrajectory,
+    from_s: f64,
+    opts: &SpliceOptions,
+) -> JointTrajectory {
+    let amax: [f64; 6] = std::array::from_fn(|j| {
+        opts.limit_fraction * robot.joints()[j].max_acceleration_rad_s2.min(1e6)
+    });
+    let dt = 1e-3;
+    let h = 5e-3;
+    let mut tau = from_s;
+    let mut rate = 1.0f64;
+    let mut out = JointTrajectory::default();
+    let mut t = 0.0;
+    let end = traj.duration_s();
+    loop {
+        let q = traj.sample(tau);
+        let w = robot.wrist_centre(&q);
+        out.t_s.push(t);
+        out.q_rad.push(q);
+        out.wrist_m.push([w.x, w.y, w.z]);
+        if rate <= 0.0 || tau >= end {
+            break;
+        }
+        // Path velocity and acceleration (in trajectory time) around τ.
+        let qm = traj.sample((tau - h).max(0.0));
+        let qp = traj.sample(tau + h);
+        let mut beta = f64::INFINITY;
+        for j in 0..6 {
+            let v = (qp[j] - qm[j]) / (2.0 * h);
+            let a = (qp[j] - 2.0 * q[j] + qm[j]) / (h * h);
+            if v.abs() > 1e-9 {
+                let room = (amax[j] - a.abs() * rate * rate).max(0.1 * amax[j]);
+                beta = beta.min(room / v.abs());
+            }
+        }
+        if !beta.is_finite() {
+            beta = 1e3;
+        }
+        let new_rate = (rate - beta * dt).max(0.0);
+        tau += 0.5 * (rate + new_rate) * dt;
+        rate = new_rate;
+        t += dt;
+    }
+    out
+}
