@@ -168,6 +168,8 @@ struct FactRec {
     alive: bool,
     /// Head of the intrusive list of tokens that matched this fact.
     tokens: u32,
+    /// The next live fact in this fact's duplicate-detection chain (`NONE` at the end).
+    dup_next: u32,
 }
 
 /// A fast, deterministic hasher for the network's internal `u64` keys (Fx-style).
@@ -213,6 +215,27 @@ fn key_of<'a>(values: impl Iterator<Item = &'a Value>) -> u64 {
     h.finish()
 }
 
+/// The duplicate-detection hash of a fact.
+fn fact_hash(template: TemplateId, slots: &[Value]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = FxHasher(0);
+    template.hash(&mut h);
+    for v in slots {
+        v.hash(&mut h);
+    }
+    h.finish()
+}
+
+/// The key of a slot value in an ordered index: numbers (as `compare` sees them), not NaN.
+fn ordered_key(v: &Value) -> Option<f64> {
+    v.as_f64().filter(|x| !x.is_nan())
+}
+
+/// The total order of ordered-index entries: by number, then by fact.
+fn ordered_before(a: (f64, FactId), b: (f64, FactId)) -> bool {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt()
+}
+
 #[derive(Clone, Debug, Default)]
 struct Buckets<T> {
     /// Bucket for each key; unindexed memories use key 0.
@@ -245,6 +268,10 @@ struct Alpha {
     dead: usize,
     /// Hash indexes on a list of slots, shared by the nodes that join on them.
     indexes: Vec<(Vec<u16>, Buckets<FactId>)>,
+    /// Ordered indexes on one numeric slot: the live facts whose slot holds a number (not NaN),
+    /// sorted by that number. They answer "how many facts have `slot > x`" by binary search,
+    /// for negative nodes whose only join test is such a comparison.
+    ordered: Vec<(u16, Vec<(f64, FactId)>)>,
     /// Nodes fed by this memory, deepest node of a rule first.
     subscribers: Vec<u32>,
     text: String,
@@ -265,6 +292,10 @@ struct Node {
     alpha: u32,
     /// The hashed equality join: (index into the alpha's indexes, variables giving the left key).
     join: Option<(usize, Vec<VarLoc>)>,
+    /// For a negative node whose only test is `slot op ?var` with `<`, `<=`, `>` or `>=`:
+    /// (index into the alpha's ordered indexes, the operator, the variable). Blockers are then
+    /// counted by binary search instead of a scan of the alpha memory.
+    ordered: Option<(usize, CmpOp, VarLoc)>,
     /// Variable-dependent tests on the candidate fact (the hashed one included; it is cheap).
     tests: Vec<BetaTest>,
     test_expr: Option<RExpr>,
@@ -356,7 +387,11 @@ pub struct Engine {
     initial: Vec<(TemplateId, Vec<Value>)>,
     object_facts: Vec<Vec<Value>>,
     facts: Vec<FactRec>,
-    dup: HashMap<(TemplateId, Box<[Value]>), FactId>,
+    /// Duplicate detection: hash of (template, slots) → the newest live fact with that hash;
+    /// older ones follow through [`FactRec::dup_next`].
+    dup: HashMap<u64, FactId, FxBuild>,
+    /// Reused buffer for the alpha memories a fact enters or leaves.
+    scratch_alphas: Vec<u32>,
     state_index: HashMap<(Value, Sym), FactId>,
     alphas: Vec<Alpha>,
     alpha_key: HashMap<(TemplateId, String), u32>,
@@ -476,7 +511,8 @@ impl Engine {
             initial: rules.facts.clone(),
             object_facts,
             facts: Vec::new(),
-            dup: HashMap::new(),
+            dup: HashMap::default(),
+            scratch_alphas: Vec::new(),
             state_index: HashMap::new(),
             alphas: Vec::new(),
             alpha_key: HashMap::new(),
@@ -535,6 +571,23 @@ impl Engine {
                         } else {
                             Some((self.alpha_index(a, slots), locs))
                         };
+                        let tests: Vec<BetaTest> = beta
+                            .iter()
+                            .map(|t| BetaTest::compile(t, pos as u16))
+                            .collect();
+                        let ordered = match tests.as_slice() {
+                            [BetaTest::Cmp { op, slot, var }]
+                                if *negated
+                                    && join.is_none()
+                                    && matches!(
+                                        op,
+                                        CmpOp::Lt | CmpOp::Le | CmpOp::Gt | CmpOp::Ge
+                                    ) =>
+                            {
+                                Some((self.alpha_ordered(a, *slot), *op, *var))
+                            }
+                            _ => None,
+                        };
                         Node {
                             rule: ri as u32,
                             pos: pos as u16,
@@ -545,10 +598,8 @@ impl Engine {
                             },
                             alpha: a,
                             join,
-                            tests: beta
-                                .iter()
-                                .map(|t| BetaTest::compile(t, pos as u16))
-                                .collect(),
+                            ordered,
+                            tests,
                             test_expr: None,
                             left: Buckets::default(),
                             terminal,
@@ -560,6 +611,7 @@ impl Engine {
                         kind: NodeKind::Test,
                         alpha: NONE,
                         join: None,
+                        ordered: None,
                         tests: Vec::new(),
                         test_expr: Some(e.clone()),
                         left: Buckets::default(),
@@ -639,6 +691,7 @@ impl Engine {
             all: Vec::new(),
             dead: 0,
             indexes: Vec::new(),
+            ordered: Vec::new(),
             subscribers: Vec::new(),
             text: format!(
                 "{tname} [{} constant test(s)] first used by: {text}",
@@ -658,6 +711,15 @@ impl Engine {
         a.indexes.len() - 1
     }
 
+    fn alpha_ordered(&mut self, alpha: u32, slot: u16) -> usize {
+        let a = &mut self.alphas[alpha as usize];
+        if let Some(i) = a.ordered.iter().position(|(s, _)| *s == slot) {
+            return i;
+        }
+        a.ordered.push((slot, Vec::new()));
+        a.ordered.len() - 1
+    }
+
     /// Clears working memory and the agenda, then asserts one `object` fact per frame instance
     /// and the `facts` blocks of the rule files, in that order.
     pub fn reset(&mut self) {
@@ -669,6 +731,9 @@ impl Engine {
             a.dead = 0;
             for (_, b) in &mut a.indexes {
                 *b = Buckets::default();
+            }
+            for (_, o) in &mut a.ordered {
+                o.clear();
             }
         }
         for n in &mut self.nodes {
@@ -1001,7 +1066,10 @@ impl Engine {
             }
             NodeKind::Negative => {
                 let mut count = 0;
-                if let Some((alpha, bucket)) = self.candidates(node, key) {
+                if let Some((idx, op, var)) = self.nodes[node as usize].ordered {
+                    let alpha = self.nodes[node as usize].alpha;
+                    count = self.count_ordered(alpha, idx, op, self.var_value(tok, var));
+                } else if let Some((alpha, bucket)) = self.candidates(node, key) {
                     let mut k = 0;
                     while let Some(f) = self.candidate_at(alpha, bucket, k) {
                         k += 1;
@@ -1017,6 +1085,23 @@ impl Engine {
                 }
             }
         }
+    }
+
+    /// Number of live facts of an alpha memory whose ordered slot `v` satisfies `v op x`
+    /// (as [`eval::compare`] decides it: numbers only).
+    fn count_ordered(&self, alpha: u32, idx: usize, op: CmpOp, x: &Value) -> u32 {
+        let Some(x) = ordered_key(x) else {
+            return 0;
+        };
+        let o = &self.alphas[alpha as usize].ordered[idx].1;
+        let n = match op {
+            CmpOp::Gt => o.len() - o.partition_point(|e| e.0 <= x),
+            CmpOp::Ge => o.len() - o.partition_point(|e| e.0 < x),
+            CmpOp::Lt => o.partition_point(|e| e.0 < x),
+            CmpOp::Le => o.partition_point(|e| e.0 <= x),
+            CmpOp::Eq | CmpOp::Ne => 0,
+        };
+        n as u32
     }
 
     /// Alive tokens of a node's left memory bucket matching the key of `fact`, compacted.
@@ -1096,11 +1181,12 @@ impl Engine {
             .all(|t| self.pred_holds(&t.pred, &slots[t.slot as usize], &env))
     }
 
-    fn matching_alphas(&self, template: TemplateId, slots: &[Value]) -> Vec<u32> {
+    /// The alpha memories a fact passes, ascending, into `out` (cleared first).
+    fn matching_alphas(&self, template: TemplateId, slots: &[Value], out: &mut Vec<u32>) {
+        out.clear();
         let Some((slot, keyed, rest)) = self.dispatch.get(template as usize) else {
-            return Vec::new();
+            return;
         };
-        let mut out: Vec<u32> = Vec::new();
         if let Some(s) = slot
             && let Some(list) = keyed.get(&slots[*s as usize])
         {
@@ -1116,49 +1202,71 @@ impl Engine {
                 .filter(|a| self.alpha_matches(&self.alphas[*a as usize], slots)),
         );
         out.sort_unstable();
-        out
     }
 
     // -----------------------------------------------------------------------------------------
     // Working memory
     // -----------------------------------------------------------------------------------------
 
+    /// The live fact with this template and these slots, if any (`hash` from [`fact_hash`]).
+    fn find_dup(&self, hash: u64, template: TemplateId, slots: &[Value]) -> Option<FactId> {
+        let mut f = self.dup.get(&hash).copied().unwrap_or(NONE);
+        while f != NONE {
+            let r = &self.facts[f as usize];
+            if r.template == template && *r.slots == *slots {
+                return Some(f);
+            }
+            f = r.dup_next;
+        }
+        None
+    }
+
     fn assert_values(&mut self, template: TemplateId, slots: Vec<Value>) -> Option<FactId> {
         let slots: Box<[Value]> = slots.into_boxed_slice();
-        let key = (template, slots.clone());
-        if self.dup.contains_key(&key) {
+        let hash = fact_hash(template, &slots);
+        if self.find_dup(hash, template, &slots).is_some() {
             // As in CLIPS, asserting a duplicate fact does nothing.
             return None;
         }
         let id = self.facts.len() as FactId;
-        self.dup.insert(key, id);
+        let dup_next = self.dup.insert(hash, id).unwrap_or(NONE);
         if template == STATE
             && let Value::Sym(attr) = slots[1]
         {
             self.state_index.insert((slots[0].clone(), attr), id);
         }
-        let alphas = self.matching_alphas(template, &slots);
+        let mut alphas = std::mem::take(&mut self.scratch_alphas);
+        self.matching_alphas(template, &slots, &mut alphas);
         self.facts.push(FactRec {
             template,
             slots,
             alive: true,
             tokens: NONE,
+            dup_next,
         });
+        let slots = &self.facts[id as usize].slots;
         for &a in &alphas {
             let alpha = &mut self.alphas[a as usize];
             alpha.all.push(id);
-            let slots = &self.facts[id as usize].slots;
             for (ss, b) in &mut alpha.indexes {
                 let bucket = b.bucket(key_of(ss.iter().map(|s| &slots[*s as usize])));
                 b.lists[bucket as usize].push(id);
             }
+            for (s, o) in &mut alpha.ordered {
+                if let Some(x) = ordered_key(&slots[*s as usize]) {
+                    let p = o.partition_point(|e| ordered_before(*e, (x, id)));
+                    o.insert(p, (x, id));
+                }
+            }
         }
         for &a in &alphas {
-            let subs = self.alphas[a as usize].subscribers.clone();
-            for node in subs {
+            // Subscribers never change after compilation: index instead of cloning the list.
+            for i in 0..self.alphas[a as usize].subscribers.len() {
+                let node = self.alphas[a as usize].subscribers[i];
                 self.right_assert(node, id);
             }
         }
+        self.scratch_alphas = alphas;
         Some(id)
     }
 
@@ -1170,8 +1278,32 @@ impl Engine {
             return Err(EngineError::NoSuchFact(id));
         }
         let template = f.template;
-        let slots = f.slots.clone();
-        self.dup.remove(&(template, slots.clone()));
+        // Take the slots out while the indexes are updated (no clone); they go back before
+        // any join test can read them.
+        let slots = std::mem::take(&mut self.facts[id as usize].slots);
+        let hash = fact_hash(template, &slots);
+        // Unlink the fact from its duplicate-detection chain.
+        let next = self.facts[id as usize].dup_next;
+        match self.dup.get(&hash).copied() {
+            Some(head) if head == id => {
+                if next == NONE {
+                    self.dup.remove(&hash);
+                } else {
+                    self.dup.insert(hash, next);
+                }
+            }
+            Some(mut f) => {
+                while f != NONE {
+                    let n = self.facts[f as usize].dup_next;
+                    if n == id {
+                        self.facts[f as usize].dup_next = next;
+                        break;
+                    }
+                    f = n;
+                }
+            }
+            None => {}
+        }
         if template == STATE
             && let Value::Sym(attr) = slots[1]
             && self.state_index.get(&(slots[0].clone(), attr)) == Some(&id)
@@ -1179,7 +1311,8 @@ impl Engine {
             self.state_index.remove(&(slots[0].clone(), attr));
         }
         self.facts[id as usize].alive = false;
-        let alphas = self.matching_alphas(template, &slots);
+        let mut alphas = std::mem::take(&mut self.scratch_alphas);
+        self.matching_alphas(template, &slots, &mut alphas);
         for &a in &alphas {
             let alpha = &mut self.alphas[a as usize];
             alpha.dead += 1;
@@ -1191,12 +1324,21 @@ impl Engine {
                     }
                 }
             }
+            for (s, o) in &mut alpha.ordered {
+                if let Some(x) = ordered_key(&slots[*s as usize]) {
+                    let p = o.partition_point(|e| ordered_before(*e, (x, id)));
+                    if o.get(p).is_some_and(|e| e.1 == id) {
+                        o.remove(p);
+                    }
+                }
+            }
             if alpha.dead * 2 > alpha.all.len() {
                 let facts = &self.facts;
                 alpha.all.retain(|f| facts[*f as usize].alive);
                 alpha.dead = 0;
             }
         }
+        self.facts[id as usize].slots = slots;
         // Remove every partial match that used the fact.
         while self.facts[id as usize].tokens != NONE {
             let t = self.facts[id as usize].tokens;
@@ -1204,13 +1346,14 @@ impl Engine {
         }
         // Unblock partial matches of negative nodes.
         for &a in &alphas {
-            let subs = self.alphas[a as usize].subscribers.clone();
-            for node in subs {
+            for i in 0..self.alphas[a as usize].subscribers.len() {
+                let node = self.alphas[a as usize].subscribers[i];
                 if self.nodes[node as usize].kind == NodeKind::Negative {
                     self.right_retract_negative(node, id);
                 }
             }
         }
+        self.scratch_alphas = alphas;
         Ok(())
     }
 
