@@ -66,5 +66,5 @@ pub use robot_arm::{ArmModelError, Load};
 pub use scene::{
     CSpaceConfig, MotionPlan, PlanTimings, Scene, SceneError, TableInfo, object_obstacle,
 };
-pub use splice::{ArmState, Splice, SpliceError, SpliceOptions, brake_along, splice};
+pub use splice::{ArmState, Splice, SpliceError, SpliceGoal, SpliceOptions, brake_along, splice};
 pub use table::{Entry, FORMAT_VERSION, OcmemTable, TableError, TableKey, TableStats, timed_build};

@@ -111,6 +111,8 @@ pub struct Planner {
     parent: Vec<u32>,
     closed: Vec<u32>,
     queue: VecDeque<u32>,
+    /// Whether the last search was MINPOT (only then is `dist` a distance field).
+    field_valid: bool,
 }
 
 fn check_ends(view: &impl GridView, start: CCell, goal: CCell) -> Result<(), PlanError> {
@@ -165,10 +167,11 @@ impl Planner {
         }
     }
 
-    /// MINPOT's distance value of a cell from the last [`Planner::minpot`] call.
+    /// MINPOT's distance value of a cell (metres to the goal along the field) from the last
+    /// search, if that search was MINPOT and gave the cell a value.
     pub fn distance(&self, spec: &GridSpec, c: CCell) -> Option<f32> {
         let i = spec.index(c);
-        (self.stamp.get(i) == Some(&self.epoch)).then(|| self.dist[i])
+        (self.field_valid && self.stamp.get(i) == Some(&self.epoch)).then(|| self.dist[i])
     }
 
     /// Plans with the chosen planner.
@@ -230,6 +233,7 @@ impl Planner {
         refine: bool,
     ) -> Result<CellPath, PlanError> {
         check_ends(view, start, goal)?;
+        self.field_valid = true;
         let spec = *view.spec();
         let n = i32::from(spec.n_phi);
         let fwd = (i32::from(start.phi) - i32::from(goal.phi)).rem_euclid(n);
@@ -546,6 +550,7 @@ impl Planner {
         goal: CCell,
     ) -> Result<CellPath, PlanError> {
         check_ends(view, start, goal)?;
+        self.field_valid = false;
         let spec = *view.spec();
         self.begin(spec.n_cells());
         let epoch = self.epoch;

@@ -56,6 +56,16 @@ impl Default for SpliceOptions {
     }
 }
 
+/// Where a splice goes: the wrist centre (world = base frame) and the hand's yaw offset from φ
+/// there, radians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpliceGoal {
+    /// Wrist centre at the goal.
+    pub wrist: Point3,
+    /// Hand yaw relative to φ at the goal.
+    pub yaw_offset_rad: f64,
+}
+
 /// Why no splice could be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SpliceError {
@@ -141,8 +151,7 @@ fn ik_at(robot: &Robot, c: Cyl, yaw_rad: f64) -> Result<Joints, MotionError> {
         })
 }
 
-/// Plans from the arm's current state to the wrist position `goal` (world = base frame, hand
-/// yawed by `goal_yaw_offset_rad` from φ there) and returns a trajectory that starts with the
+/// Plans from the arm's current state to `goal` and returns a trajectory that starts with the
 /// arm's current joints and joint velocity and ends at rest at the goal.
 ///
 /// The lead-in is tried at a few lengths (longest first, it gives the most room to turn); each
@@ -153,10 +162,11 @@ pub fn splice(
     planner: &mut Planner,
     kind: PlannerKind,
     state: &ArmState,
-    goal: Point3,
-    goal_yaw_offset_rad: f64,
+    goal: &SpliceGoal,
     opts: &SpliceOptions,
 ) -> Result<Splice, SpliceError> {
+    let goal_yaw_offset_rad = goal.yaw_offset_rad;
+    let goal = goal.wrist;
     let spec = *view.spec();
     let q0 = state.q_rad;
     let w0 = robot.wrist_centre(&q0);

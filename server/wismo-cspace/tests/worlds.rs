@@ -8,8 +8,10 @@ use wismo_cspace::{CSpaceConfig, PlannerKind, Scene};
 use wismo_robot::World;
 
 fn check_world(name: &str) -> (usize, usize) {
-    let world = World::load(&World::locate(name, &common::worlds_dir()).expect("world exists")).expect("world loads");
-    let (mut scene, info) = Scene::from_world(&world, &CSpaceConfig::default(), false).expect("scene");
+    let world = World::load(&World::locate(name, &common::worlds_dir()).expect("world exists"))
+        .expect("world loads");
+    let (mut scene, info) =
+        Scene::from_world(&world, &CSpaceConfig::default(), false).expect("scene");
     assert!(info.stats.file_bytes > 0);
     let mut pres: Vec<String> = world
         .objects()
@@ -25,11 +27,18 @@ fn check_world(name: &str) -> (usize, usize) {
             if a == b {
                 continue;
             }
-            let (ta, tb) = (world.resolve(a, "pre").expect("pre"), world.resolve(b, "pre").expect("pre"));
+            let (ta, tb) = (
+                world.resolve(a, "pre").expect("pre"),
+                world.resolve(b, "pre").expect("pre"),
+            );
             for kind in [PlannerKind::Minpot, PlannerKind::Optimal] {
                 match scene.plan_tool(&ta, &tb, kind) {
                     Ok(plan) => {
-                        assert!(plan.exact.is_free(), "{name}: {a}.pre → {b}.pre ({kind:?}) collides: {:?}", plan.exact.hits);
+                        assert!(
+                            plan.exact.is_free(),
+                            "{name}: {a}.pre → {b}.pre ({kind:?}) collides: {:?}",
+                            plan.exact.hits
+                        );
                         planned += 1;
                     }
                     Err(e) => {
@@ -48,11 +57,17 @@ fn check_world(name: &str) -> (usize, usize) {
 #[test]
 fn space_lab_pre_positions_plan_collision_free() {
     let (planned, refused) = check_world("space-lab");
-    assert!(planned > 0 && refused * 4 <= planned, "planned {planned}, refused {refused}");
+    assert!(
+        planned > 0 && refused * 4 <= planned,
+        "planned {planned}, refused {refused}"
+    );
 }
 
 #[test]
 fn assembly_pre_positions_plan_collision_free() {
     let (planned, refused) = check_world("assembly");
-    assert!(planned > 0 && refused * 4 <= planned, "planned {planned}, refused {refused}");
+    assert!(
+        planned > 0 && refused * 4 <= planned,
+        "planned {planned}, refused {refused}"
+    );
 }
