@@ -188,6 +188,25 @@ pub struct SensorBatch {
     pub motion: Vec<(f64, Joints)>,
     /// For gross motions, the planned path.
     pub planned: Option<PlannedPath>,
+    /// For gross motions, the radar reports with changes received while the arm moved.
+    pub radar: Vec<crate::RadarReport>,
+    /// For gross motions, every online replan: a new path spliced in, or a safe stop.
+    pub replans: Vec<Replan>,
+}
+
+/// One online replan during a gross motion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replan {
+    /// Simulated time of the radar report that caused it, seconds.
+    pub time_s: f64,
+    /// The radar tracks the report changed.
+    pub tracks: Vec<String>,
+    /// Why the rest of the path was blocked (e.g. "the arm would collide with radar:box_1").
+    pub blocked_by: String,
+    /// `None` if a new path was spliced in; else why the arm stopped instead.
+    pub stopped: Option<String>,
+    /// The new path's corner points (wrist centre, world frame), empty for a stop.
+    pub wrist_waypoints_m: Vec<[f64; 3]>,
 }
 
 /// What a robot controller (or the simulated cell) offers the S&P level.

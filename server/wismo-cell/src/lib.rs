@@ -23,10 +23,12 @@
 //!   does itself (picking, placing); faults reach the S&P level only through the sensors.
 
 mod action;
+mod radar;
 mod sim;
 
 pub use action::{
-    Action, ActionLevel, ActionState, Component, ForceGuard, PlannedPath, SensorBatch,
+    Action, ActionLevel, ActionState, Component, ForceGuard, PlannedPath, Replan, SensorBatch,
     SensorFunction, Target,
 };
-pub use sim::{CellConfig, CellError, Fault, SimulatedCell, target};
+pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
+pub use sim::{CellConfig, CellError, Fault, ObstacleChange, SimulatedCell, target};

@@ -7,11 +7,17 @@
 
 use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
-use wismo_cspace::{CSpaceConfig, Load, PlannerKind, Scene, SceneError};
+use wismo_cspace::{
+    ArmState, BoxObstacle, CSpaceConfig, Cyl, JointTrajectory, Load, Planner, PlannerKind, Scene,
+    SceneError, SpliceGoal, SpliceOptions, brake_along, segment_free, splice,
+};
 use wismo_robot::math::rot_z;
 use wismo_robot::{Geometry, Iso3, Joints, Point3, Value, Vec3, World, kinematic_state};
 
-use crate::action::{Action, ActionLevel, ActionState, PlannedPath, SensorBatch, SensorFunction};
+use crate::action::{
+    Action, ActionLevel, ActionState, PlannedPath, Replan, SensorBatch, SensorFunction,
+};
+use crate::radar::{Radar, RadarBox, RadarEvent, RadarReport};
 
 /// Settings of the simulated cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,6 +36,10 @@ pub struct CellConfig {
     pub safety_force_n: f64,
     /// Thread pitch of the screws, metres per turn.
     pub screw_pitch_m: f64,
+    /// Whether the world's radar (if it has one) runs during gross motions.
+    pub radar: bool,
+    /// How replanned motions are spliced in.
+    pub splice: SpliceOptions,
 }
 
 impl Default for CellConfig {
@@ -42,6 +52,8 @@ impl Default for CellConfig {
             fine_speed_m_s: 0.05,
             safety_force_n: 150.0,
             screw_pitch_m: 0.00125,
+            radar: true,
+            splice: SpliceOptions::default(),
         }
     }
 }
@@ -89,6 +101,44 @@ pub enum CellError {
     /// The home pose is unusable.
     #[error("home pose: {0}")]
     Home(String),
+    /// A body of that name is already in the cell.
+    #[error("there is already a body named `{0}` in the cell")]
+    Duplicate(String),
+    /// A box to drop is malformed or would land on the arm.
+    #[error("cannot drop `{name}`: {reason}")]
+    BadObstacle {
+        /// The box's name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// A change users make to the actual cell: boxes dropped, moved and removed (the radar, not the
+/// planner, then sees them).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ObstacleChange {
+    /// A box appears, axis-aligned, centred at `centre_m`.
+    Drop {
+        /// Its name.
+        name: String,
+        /// Edge lengths, metres.
+        size_m: Vec3,
+        /// Centre, world frame, metres.
+        centre_m: Point3,
+    },
+    /// A dropped box is put elsewhere.
+    Move {
+        /// Its name.
+        name: String,
+        /// New centre, world frame, metres.
+        centre_m: Point3,
+    },
+    /// A dropped box is taken away.
+    Remove {
+        /// Its name.
+        name: String,
+    },
 }
 
 /// A body as it really is in the cell.
@@ -160,6 +210,13 @@ pub struct SimulatedCell {
     grip_force_n: f64,
     held: Option<Held>,
     time_s: f64,
+    /// Boxes users dropped into the actual cell (never modelled).
+    user: Vec<Body>,
+    /// Changes scheduled for a simulated time, in order.
+    scheduled: Vec<(f64, ObstacleChange)>,
+    radar: Option<Radar>,
+    /// The planner for online replanning.
+    replanner: Planner,
 }
 
 /// The envelope of the movable objects of one load kind when held at their grip position: a
@@ -266,6 +323,13 @@ impl SimulatedCell {
             grip_force_n: 0.0,
             held: None,
             time_s: 0.0,
+            user: Vec::new(),
+            scheduled: Vec::new(),
+            radar: world
+                .radar()
+                .filter(|_| cfg.radar)
+                .map(|r| Radar::new(r.clone())),
+            replanner: Planner::new(),
         };
         if let Some((name, depth)) = cell.deepest_contact(&cell.q.clone(), 0.0) {
             return Err(CellError::Home(format!(
@@ -324,11 +388,198 @@ impl SimulatedCell {
         Ok(())
     }
 
-    /// The actual bodies: name, geometry and pose (for snapshots and the viewer).
+    /// The actual bodies: name, geometry and pose (for snapshots and the viewer), dropped boxes
+    /// last.
     pub fn bodies(&self) -> impl Iterator<Item = (&str, &Geometry, Iso3)> {
         self.bodies
             .iter()
+            .chain(&self.user)
             .map(|b| (b.name.as_str(), &b.geometry, self.body_pose(b)))
+    }
+
+    /// Drops a box into the actual cell now (axis-aligned, centred at `centre_m`). Only the
+    /// radar reports it to the planner. Refused if the name is taken, the size is not positive
+    /// or the box would land on the arm.
+    pub fn drop_obstacle(
+        &mut self,
+        name: &str,
+        size_m: Vec3,
+        centre_m: Point3,
+    ) -> Result<(), CellError> {
+        let bad = |reason: &str| CellError::BadObstacle {
+            name: name.to_owned(),
+            reason: reason.to_owned(),
+        };
+        if !size_m.iter().all(|x| x.is_finite() && *x > 0.0) {
+            return Err(bad("sizes must be positive finite numbers"));
+        }
+        if !centre_m.iter().all(|x| x.is_finite()) {
+            return Err(bad("the centre must be finite"));
+        }
+        let body = user_box(name, size_m, centre_m);
+        if self.arm_overlaps(&body) {
+            return Err(bad("it would land on the arm"));
+        }
+        self.apply(ObstacleChange::Drop {
+            name: name.to_owned(),
+            size_m,
+            centre_m,
+        })
+    }
+
+    /// Puts a dropped box elsewhere now; refused if unknown or if it would land on the arm.
+    pub fn move_obstacle(&mut self, name: &str, centre_m: Point3) -> Result<(), CellError> {
+        let Some(b) = self.user.iter().find(|b| b.name == name) else {
+            return Err(CellError::UnknownObject(name.to_owned()));
+        };
+        let Geometry::Box { size_m } = b.geometry else {
+            return Err(CellError::UnknownObject(name.to_owned()));
+        };
+        if !centre_m.iter().all(|x| x.is_finite()) {
+            return Err(CellError::BadObstacle {
+                name: name.to_owned(),
+                reason: "the centre must be finite".into(),
+            });
+        }
+        if self.arm_overlaps(&user_box(name, size_m, centre_m)) {
+            return Err(CellError::BadObstacle {
+                name: name.to_owned(),
+                reason: "it would land on the arm".into(),
+            });
+        }
+        self.apply(ObstacleChange::Move {
+            name: name.to_owned(),
+            centre_m,
+        })
+    }
+
+    /// Takes a dropped box away now; refused if unknown.
+    pub fn remove_obstacle(&mut self, name: &str) -> Result<(), CellError> {
+        self.apply(ObstacleChange::Remove {
+            name: name.to_owned(),
+        })
+    }
+
+    /// The boxes users dropped: name, edge lengths and centre.
+    pub fn dropped_obstacles(&self) -> impl Iterator<Item = (&str, Vec3, Point3)> {
+        self.user.iter().filter_map(|b| match b.geometry {
+            Geometry::Box { size_m } => Some((
+                b.name.as_str(),
+                size_m,
+                b.world_from_object * Point3::new(0.0, 0.0, size_m.z * 0.5),
+            )),
+            Geometry::Cylinder { .. } => None,
+        })
+    }
+
+    /// Schedules a change for simulated time `at_s` (applied at the first 10 ms step of a motion,
+    /// or the start of an action, at or after it). For scripted scenarios and tests; the arm
+    /// check of [`SimulatedCell::drop_obstacle`] is not made.
+    pub fn schedule(&mut self, at_s: f64, change: ObstacleChange) {
+        let i = self.scheduled.partition_point(|(t, _)| *t <= at_s);
+        self.scheduled.insert(i, (at_s, change));
+    }
+
+    /// The radar, if the world has one and the configuration runs it.
+    pub fn radar(&self) -> Option<&Radar> {
+        self.radar.as_ref()
+    }
+
+    fn apply(&mut self, change: ObstacleChange) -> Result<(), CellError> {
+        match change {
+            ObstacleChange::Drop {
+                name,
+                size_m,
+                centre_m,
+            } => {
+                if self.bodies.iter().chain(&self.user).any(|b| b.name == name) {
+                    return Err(CellError::Duplicate(name));
+                }
+                self.user.push(user_box(&name, size_m, centre_m));
+            }
+            ObstacleChange::Move { name, centre_m } => {
+                let b = self
+                    .user
+                    .iter_mut()
+                    .find(|b| b.name == name)
+                    .ok_or_else(|| CellError::UnknownObject(name.clone()))?;
+                let h = b.geometry.height_m();
+                b.world_from_object =
+                    Iso3::translation(centre_m.x, centre_m.y, centre_m.z - 0.5 * h);
+            }
+            ObstacleChange::Remove { name } => {
+                let i = self
+                    .user
+                    .iter()
+                    .position(|b| b.name == name)
+                    .ok_or_else(|| CellError::UnknownObject(name.clone()))?;
+                self.user.remove(i);
+            }
+        }
+        Ok(())
+    }
+
+    fn arm_overlaps(&self, body: &Body) -> bool {
+        let (pose, shape) = body.parry();
+        self.robot
+            .placed_shapes(&self.q, self.width_m)
+            .iter()
+            .any(|s| {
+                let (shape_from_parry, p) = s.shape.to_parry();
+                query::intersection_test(
+                    &(s.world_from_shape * shape_from_parry),
+                    p.as_ref(),
+                    &pose,
+                    shape.as_ref(),
+                )
+                .unwrap_or(true)
+            })
+    }
+
+    /// Applies the scheduled changes that are due.
+    fn apply_due(&mut self) {
+        while self
+            .scheduled
+            .first()
+            .is_some_and(|(t, _)| *t <= self.time_s + 1e-9)
+        {
+            let (_, change) = self.scheduled.remove(0);
+            // A scripted change that does not apply (unknown name) changes nothing.
+            let _ = self.apply(change);
+        }
+    }
+
+    /// Scans with the radar if a scan is due and maps its report into every c-space: each
+    /// track is one obstacle layer `radar:<track>`, added, moved or removed.
+    fn radar_tick(&mut self) -> Option<RadarReport> {
+        let radar = self.radar.as_mut()?;
+        if !radar.due(self.time_s) {
+            return None;
+        }
+        let seen: Vec<(String, RadarBox)> = self
+            .bodies
+            .iter()
+            .chain(&self.user)
+            .filter(|b| !b.modelled)
+            .map(|b| {
+                let (pose, shape) = b.parry();
+                let aabb = shape.compute_aabb(&pose);
+                (
+                    b.name.clone(),
+                    RadarBox {
+                        min_m: aabb.mins,
+                        max_m: aabb.maxs,
+                    },
+                )
+            })
+            .collect();
+        let report = radar.scan(self.time_s, &seen);
+        for e in &report.events {
+            for scene in std::iter::once(&mut self.free_scene).chain(&mut self.loaded_scenes) {
+                map_event(scene, e);
+            }
+        }
+        Some(report)
     }
 
     /// Current joints.
@@ -370,6 +621,14 @@ impl SimulatedCell {
         }
     }
 
+    /// The active scene, mutably.
+    fn scene_mut(&mut self) -> &mut Scene {
+        match &self.held {
+            Some(h) => &mut self.loaded_scenes[self.load_kind.get(h.body).copied().unwrap_or(0)],
+            None => &mut self.free_scene,
+        }
+    }
+
     fn tool(&self) -> Iso3 {
         self.robot.tool_pose(&self.q)
     }
@@ -407,7 +666,7 @@ impl SimulatedCell {
                 (s.world_from_shape * shape_from_parry, p)
             })
             .collect();
-        for (bi, body) in self.bodies.iter().enumerate() {
+        for (bi, body) in self.bodies.iter().chain(&self.user).enumerate() {
             if Some(bi) == held_body {
                 continue;
             }
@@ -457,27 +716,30 @@ impl SimulatedCell {
     // -----------------------------------------------------------------------------------------
     // Actions.
 
-    fn gross_motion(
-        &mut self,
-        target: &crate::Target,
-    ) -> (ActionState, Vec<(f64, Joints)>, Option<PlannedPath>) {
+    fn gross_motion(&mut self, target: &crate::Target) -> GrossOutcome {
         let from = self.tool();
         let width = self.width_m;
-        let scene = match &self.held {
-            Some(h) => &mut self.loaded_scenes[self.load_kind.get(h.body).copied().unwrap_or(0)],
-            None => &mut self.free_scene,
-        };
+        // The radar's latest picture first, so the plan knows what already stands on the table.
+        self.apply_due();
+        let mut reports: Vec<RadarReport> = self
+            .radar_tick()
+            .into_iter()
+            .filter(|r| !r.events.is_empty())
+            .collect();
+        let scene = self.scene_mut();
         scene.gripper_width_m = width;
         let plan = match scene.plan_tool(&from, &target.world_from_tool, PlannerKind::Minpot) {
             Ok(plan) => plan,
             Err(e) => {
-                return (
-                    ActionState::Blocked {
+                return GrossOutcome {
+                    state: ActionState::Blocked {
                         reason: format!("no path to {}: {e}", target.name),
                     },
-                    Vec::new(),
-                    None,
-                );
+                    motion: Vec::new(),
+                    planned: None,
+                    reports,
+                    replans: Vec::new(),
+                };
             }
         };
         let planned = PlannedPath {
@@ -486,29 +748,148 @@ impl SimulatedCell {
             planning_s: plan.timings.search_s + plan.timings.smooth_s + plan.timings.trajectory_s,
             min_clearance_m: plan.exact.min_clearance_m,
         };
-        let traj = plan.trajectory;
-        let duration = traj.duration_s();
-        // Execute at 100 Hz, watching the wrist force: an unmodelled obstacle stops the arm.
-        let steps = ((duration / 0.01).ceil() as usize).max(1);
-        let mut motion = Vec::with_capacity(steps + 1);
-        let t0 = self.time_s;
-        for k in 0..=steps {
-            let t = duration * k as f64 / steps as f64;
-            let q = traj.sample(t);
+        let goal_wrist = self.robot.wrist_for_tool(&target.world_from_tool);
+        let goal = SpliceGoal {
+            wrist: goal_wrist,
+            yaw_offset_rad: yaw_offset(&target.world_from_tool, &goal_wrist),
+        };
+        let mut traj = plan.trajectory;
+        let mut replans = Vec::new();
+        let mut stopping: Option<String> = None;
+        // Execute at 100 Hz, watching the wrist force (an obstacle no sensor saw stops the arm)
+        // and the radar: a report that blocks the rest of the path is answered by a new path
+        // spliced in from the arm's current state, or by a safe stop along the current path.
+        let dt = 0.01;
+        let mut t = 0.0;
+        let mut motion = vec![(self.time_s, self.q)];
+        loop {
+            let duration = traj.duration_s();
+            if t >= duration - 1e-12 {
+                break;
+            }
+            let t_next = (t + dt).min(duration);
+            let q = traj.sample(t_next);
             let (f, _, with) = self.wrench(&q, width);
             self.q = q;
-            motion.push((t0 + t, q));
+            self.time_s += t_next - t;
+            t = t_next;
+            motion.push((self.time_s, q));
             if f.norm() > 1.0 {
-                self.time_s = t0 + t;
                 let state = ActionState::StoppedOnContact {
                     force_n: f.norm(),
                     with: with.map(|w| w.0),
                 };
-                return (state, motion, Some(planned));
+                return GrossOutcome {
+                    state,
+                    motion,
+                    planned: Some(planned),
+                    reports,
+                    replans,
+                };
+            }
+            self.apply_due();
+            let Some(report) = self.radar_tick() else {
+                continue;
+            };
+            if report.events.is_empty() {
+                continue;
+            }
+            let tracks: Vec<String> = report
+                .events
+                .iter()
+                .map(|e| event_track(e).to_owned())
+                .collect();
+            reports.push(report);
+            if stopping.is_some() || t >= traj.duration_s() - 1e-12 {
+                continue;
+            }
+            let Some(blocked_by) = self.remaining_blocked(&traj, t) else {
+                continue;
+            };
+            let back = (t - 0.005).max(0.0);
+            let q_back = traj.sample(back);
+            let h = (t - back).max(1e-9);
+            let state = ArmState {
+                q_rad: q,
+                qdot_rad_s: std::array::from_fn(|j| (q[j] - q_back[j]) / h),
+            };
+            let opts = self.cfg.splice;
+            let robot = self.robot.clone();
+            let mut replanner = std::mem::take(&mut self.replanner);
+            let result = splice(
+                &robot,
+                self.scene().map(),
+                &mut replanner,
+                PlannerKind::Minpot,
+                &state,
+                &goal,
+                &opts,
+            );
+            self.replanner = replanner;
+            match result {
+                Ok(sp) => {
+                    replans.push(Replan {
+                        time_s: self.time_s,
+                        tracks,
+                        blocked_by,
+                        stopped: None,
+                        wrist_waypoints_m: sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
+                    });
+                    traj = sp.trajectory;
+                    t = 0.0;
+                }
+                Err(e) => {
+                    let reason = format!(
+                        "stopped safely at {:.2} s: {blocked_by} blocks the path to {} and no \
+                         other path exists ({e})",
+                        self.time_s, target.name
+                    );
+                    replans.push(Replan {
+                        time_s: self.time_s,
+                        tracks,
+                        blocked_by,
+                        stopped: Some(reason.clone()),
+                        wrist_waypoints_m: Vec::new(),
+                    });
+                    traj = brake_along(&robot, &traj, t, &opts);
+                    t = 0.0;
+                    stopping = Some(reason);
+                }
             }
         }
-        self.time_s = t0 + duration;
-        (ActionState::Completed, motion, Some(planned))
+        let state = match stopping {
+            Some(reason) => ActionState::Blocked { reason },
+            None => ActionState::Completed,
+        };
+        GrossOutcome {
+            state,
+            motion,
+            planned: Some(planned),
+            reports,
+            replans,
+        }
+    }
+
+    /// The first forbidden cell on the rest of `traj` after time `t` (in the active c-space),
+    /// named by what forbids it.
+    fn remaining_blocked(&self, traj: &JointTrajectory, t: f64) -> Option<String> {
+        let map = self.scene().map();
+        let k = traj.t_s.partition_point(|&s| s <= t);
+        let w = self.robot.wrist_centre(&traj.sample(t));
+        let mut prev = Cyl::from_xyz([w.x, w.y, w.z]);
+        for p in traj.wrist_m.iter().skip(k) {
+            let mut c = Cyl::from_xyz(*p);
+            c.phi_rad = prev.phi_rad + wismo_robot::math::wrap_angle(c.phi_rad - prev.phi_rad);
+            if !segment_free(map, prev, c) {
+                let why = self
+                    .scene()
+                    .why_forbidden(&Point3::new(p[0], p[1], p[2]))
+                    .map_or_else(|| "an obstacle".to_owned(), |f| f.to_string());
+                return Some(why);
+            }
+            prev = c;
+        }
+        None
     }
 
     fn fine_motion(
@@ -652,7 +1033,7 @@ impl SimulatedCell {
         let centre = pose * Point3::origin();
         let r = b.radius_m();
         let mut rest_z: f64 = 0.0;
-        for (i, other) in self.bodies.iter().enumerate() {
+        for (i, other) in self.bodies.iter().chain(&self.user).enumerate() {
             if i == body {
                 continue;
             }
@@ -780,7 +1161,82 @@ impl SimulatedCell {
             time_s: self.time_s,
             motion,
             planned,
+            radar: Vec::new(),
+            replans: Vec::new(),
         }
+    }
+}
+
+/// What a gross motion produced.
+struct GrossOutcome {
+    state: ActionState,
+    motion: Vec<(f64, Joints)>,
+    planned: Option<PlannedPath>,
+    reports: Vec<RadarReport>,
+    replans: Vec<Replan>,
+}
+
+/// A dropped box as a body: axis-aligned, its frame at the bottom face's centre.
+fn user_box(name: &str, size_m: Vec3, centre_m: Point3) -> Body {
+    Body {
+        name: name.to_owned(),
+        world_from_object: Iso3::translation(centre_m.x, centre_m.y, centre_m.z - 0.5 * size_m.z),
+        geometry: Geometry::Box { size_m },
+        mass_kg: 0.0,
+        movable: false,
+        slippery: false,
+        modelled: false,
+    }
+}
+
+fn event_track(e: &RadarEvent) -> &str {
+    match e {
+        RadarEvent::Appeared { track, .. }
+        | RadarEvent::Moved { track, .. }
+        | RadarEvent::Vanished { track } => track,
+    }
+}
+
+/// Maps one radar event into a scene's c-space: layer `radar:<track>`.
+fn map_event(scene: &mut Scene, e: &RadarEvent) {
+    match e {
+        RadarEvent::Appeared { track, reported } | RadarEvent::Moved { track, reported } => {
+            let name = format!("radar:{track}");
+            let c = reported.centre();
+            let half = reported.half_extents_m();
+            let same_size = scene
+                .map()
+                .obstacle(&name)
+                .is_some_and(|o| (o.half_extents_m - half).norm() < 1e-12);
+            if same_size {
+                scene.move_obstacle(&name, Iso3::translation(c.x, c.y, c.z));
+            } else {
+                scene.add_box(
+                    &name,
+                    BoxObstacle {
+                        world_from_box: Iso3::translation(c.x, c.y, c.z),
+                        half_extents_m: half,
+                    },
+                );
+            }
+        }
+        RadarEvent::Vanished { track } => {
+            scene.remove_obstacle(&format!("radar:{track}"));
+        }
+    }
+}
+
+/// The hand's yaw offset from φ at a tool pose, taken modulo π (the two-jaw gripper is symmetric
+/// under a half turn), as the scene plans it.
+fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
+    let off = wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
+    let half = std::f64::consts::FRAC_PI_2;
+    if off > half {
+        off - std::f64::consts::PI
+    } else if off <= -half {
+        off + std::f64::consts::PI
+    } else {
+        off
     }
 }
 
@@ -801,10 +1257,14 @@ fn continuous(prev: &Joints, mut q: Joints) -> Joints {
 impl ActionLevel for SimulatedCell {
     fn execute(&mut self, action: &Action) -> SensorBatch {
         let kind = action.kind();
+        self.apply_due();
         match action {
             Action::GrossMotion { target } => {
-                let (state, motion, planned) = self.gross_motion(target);
-                self.batch(kind, state, false, motion, planned, 0.0)
+                let g = self.gross_motion(target);
+                let mut b = self.batch(kind, g.state, false, g.motion, g.planned, 0.0);
+                b.radar = g.reports;
+                b.replans = g.replans;
+                b
             }
             Action::FineMotion { target, guard } => {
                 let (state, motion) = self.fine_motion(target, *guard);

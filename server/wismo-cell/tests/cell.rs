@@ -168,7 +168,12 @@ fn displaced_object_stops_a_guarded_approach() {
 #[test]
 fn unexpected_obstacle_stops_a_gross_motion() {
     let w = world();
-    let mut c = cell(&w);
+    // With the radar off, nothing reports the box: the wrist force stops the arm.
+    let cfg = CellConfig {
+        radar: false,
+        ..CellConfig::default()
+    };
+    let mut c = SimulatedCell::new(&w, cfg).unwrap();
     // An unmodelled box right over the rack, where the arm will arrive.
     let pre = w.resolve("probe_1", "pre").unwrap();
     let wrist = c.robot().wrist_for_tool(&pre);
