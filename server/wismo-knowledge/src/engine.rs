@@ -259,6 +259,22 @@ impl<T> Buckets<T> {
     }
 }
 
+/// A node's left memory: its partial matches, hashed on the join key. Each bucket is an
+/// intrusive doubly-linked list through the tokens in insertion order, so that storing and
+/// removing a partial match is O(1) and allocates nothing.
+#[derive(Clone, Debug, Default)]
+struct LeftMemory {
+    index: HashMap<u64, u32, FxBuild>,
+    /// (first, last) token of each bucket, buckets in creation order.
+    ends: Vec<(u32, u32)>,
+}
+
+impl LeftMemory {
+    fn find(&self, key: u64) -> Option<u32> {
+        self.index.get(&key).copied()
+    }
+}
+
 #[derive(Clone, Debug)]
 struct Alpha {
     template: TemplateId,
@@ -300,7 +316,7 @@ struct Node {
     tests: Vec<BetaTest>,
     test_expr: Option<RExpr>,
     /// Left memory: partial matches from the previous node, hashed on the join key.
-    left: Buckets<(u32, u32)>,
+    left: LeftMemory,
     terminal: bool,
 }
 
@@ -364,6 +380,12 @@ struct Token {
     next_in_fact: u32,
     prev_in_fact: u32,
     blockers: u32,
+    /// The node whose left memory holds the token (`NONE` if none), its bucket there, and
+    /// the neighbours in that bucket.
+    mem_node: u32,
+    mem_bucket: u32,
+    next_in_mem: u32,
+    prev_in_mem: u32,
     /// True while the token is an activation on the agenda.
     activation: bool,
     fired: bool,
@@ -392,6 +414,10 @@ pub struct Engine {
     dup: HashMap<u64, FactId, FxBuild>,
     /// Reused buffer for the alpha memories a fact enters or leaves.
     scratch_alphas: Vec<u32>,
+    /// Reused buffer for the left-memory tokens a right activation visits.
+    scratch_toks: Vec<u32>,
+    /// Reused stack of [`Engine::remove_token`].
+    scratch_stack: Vec<u32>,
     state_index: HashMap<(Value, Sym), FactId>,
     alphas: Vec<Alpha>,
     alpha_key: HashMap<(TemplateId, String), u32>,
@@ -513,6 +539,8 @@ impl Engine {
             facts: Vec::new(),
             dup: HashMap::default(),
             scratch_alphas: Vec::new(),
+            scratch_toks: Vec::new(),
+            scratch_stack: Vec::new(),
             state_index: HashMap::new(),
             alphas: Vec::new(),
             alpha_key: HashMap::new(),
@@ -601,7 +629,7 @@ impl Engine {
                             ordered,
                             tests,
                             test_expr: None,
-                            left: Buckets::default(),
+                            left: LeftMemory::default(),
                             terminal,
                         }
                     }
@@ -614,7 +642,7 @@ impl Engine {
                         ordered: None,
                         tests: Vec::new(),
                         test_expr: Some(e.clone()),
-                        left: Buckets::default(),
+                        left: LeftMemory::default(),
                         terminal,
                     },
                 };
@@ -737,7 +765,7 @@ impl Engine {
             }
         }
         for n in &mut self.nodes {
-            n.left = Buckets::default();
+            n.left = LeftMemory::default();
         }
         self.tokens.clear();
         self.tok_facts.clear();
@@ -790,6 +818,10 @@ impl Engine {
             next_in_fact: NONE,
             prev_in_fact: NONE,
             blockers: 0,
+            mem_node: NONE,
+            mem_bucket: NONE,
+            next_in_mem: NONE,
+            prev_in_mem: NONE,
             activation: false,
             fired: false,
         };
@@ -858,13 +890,15 @@ impl Engine {
         if next != NONE {
             self.tokens[next as usize].prev_sib = prev;
         }
-        let mut stack = vec![root];
+        let mut stack = std::mem::take(&mut self.scratch_stack);
+        stack.push(root);
         while let Some(t) = stack.pop() {
             let mut c = self.tokens[t as usize].first_child;
             while c != NONE {
                 stack.push(c);
                 c = self.tokens[c as usize].next_sib;
             }
+            self.unlink_left(t);
             let tok = &self.tokens[t as usize];
             let (fact, pf, nf, act) =
                 (tok.fact, tok.prev_in_fact, tok.next_in_fact, tok.activation);
@@ -887,6 +921,7 @@ impl Engine {
             tok.generation = tok.generation.wrapping_add(1);
             self.free.push(t);
         }
+        self.scratch_stack = stack;
     }
 
     fn left_key(&self, node: u32, tok: u32) -> u64 {
@@ -921,11 +956,49 @@ impl Engine {
     /// Stores a token in a node's left memory; returns its join key (for the left activation).
     fn insert_left(&mut self, node: u32, tok: u32) -> u64 {
         let key = self.left_key(node, tok);
-        let generation = self.tokens[tok as usize].generation;
-        let n = &mut self.nodes[node as usize];
-        let b = n.left.bucket(key);
-        n.left.lists[b as usize].push((tok, generation));
+        let left = &mut self.nodes[node as usize].left;
+        let b = match left.index.entry(key) {
+            std::collections::hash_map::Entry::Occupied(e) => *e.get(),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                let b = left.ends.len() as u32;
+                left.ends.push((NONE, NONE));
+                *e.insert(b)
+            }
+        };
+        let last = left.ends[b as usize].1;
+        if last == NONE {
+            left.ends[b as usize].0 = tok;
+        } else {
+            self.tokens[last as usize].next_in_mem = tok;
+        }
+        left.ends[b as usize].1 = tok;
+        let t = &mut self.tokens[tok as usize];
+        t.mem_node = node;
+        t.mem_bucket = b;
+        t.prev_in_mem = last;
+        t.next_in_mem = NONE;
         key
+    }
+
+    /// Unlinks a token from the left memory that holds it, if any.
+    fn unlink_left(&mut self, tok: u32) {
+        let t = &self.tokens[tok as usize];
+        let (node, b, prev, next) = (t.mem_node, t.mem_bucket, t.prev_in_mem, t.next_in_mem);
+        if node == NONE {
+            return;
+        }
+        let ends = &mut self.nodes[node as usize].left.ends[b as usize];
+        if prev == NONE {
+            ends.0 = next;
+        } else {
+            self.tokens[prev as usize].next_in_mem = next;
+        }
+        if next == NONE {
+            ends.1 = prev;
+        } else {
+            self.tokens[next as usize].prev_in_mem = prev;
+        }
+        self.tokens[tok as usize].mem_node = NONE;
     }
 
     fn add_activation(&mut self, rule: u32, tok: u32) {
@@ -1104,29 +1177,30 @@ impl Engine {
         n as u32
     }
 
-    /// Alive tokens of a node's left memory bucket matching the key of `fact`, compacted.
-    fn left_tokens_for(&mut self, node: u32, fact: FactId) -> Vec<u32> {
+    /// The tokens of a node's left memory bucket matching the key of `fact`, in insertion
+    /// order, into `out` (cleared first).
+    fn left_tokens_for(&self, node: u32, fact: FactId, out: &mut Vec<u32>) {
+        out.clear();
         let n = &self.nodes[node as usize];
         let key = match &n.join {
             Some((idx, _)) => self.right_key(n.alpha, *idx, fact),
             None => 0,
         };
-        let Some(b) = self.nodes[node as usize].left.find(key) else {
-            return Vec::new();
+        let Some(b) = n.left.find(key) else {
+            return;
         };
-        let tokens = &self.tokens;
-        let list = &mut self.nodes[node as usize].left.lists[b as usize];
-        list.retain(|(t, g)| {
-            let tok = &tokens[*t as usize];
-            tok.generation == *g && tok.alive
-        });
-        list.iter().map(|(t, _)| *t).collect()
+        let mut t = n.left.ends[b as usize].0;
+        while t != NONE {
+            out.push(t);
+            t = self.tokens[t as usize].next_in_mem;
+        }
     }
 
     fn right_assert(&mut self, node: u32, fact: FactId) {
         let kind = self.nodes[node as usize].kind;
-        let toks = self.left_tokens_for(node, fact);
-        for tok in toks {
+        let mut toks = std::mem::take(&mut self.scratch_toks);
+        self.left_tokens_for(node, fact, &mut toks);
+        for &tok in &toks {
             if !self.tokens[tok as usize].alive || !self.tests_pass(node, tok, fact) {
                 continue;
             }
@@ -1152,11 +1226,13 @@ impl Engine {
                 NodeKind::Test => {}
             }
         }
+        self.scratch_toks = toks;
     }
 
     fn right_retract_negative(&mut self, node: u32, fact: FactId) {
-        let toks = self.left_tokens_for(node, fact);
-        for tok in toks {
+        let mut toks = std::mem::take(&mut self.scratch_toks);
+        self.left_tokens_for(node, fact, &mut toks);
+        for &tok in &toks {
             if !self.tokens[tok as usize].alive || !self.tests_pass(node, tok, fact) {
                 continue;
             }
@@ -1167,6 +1243,7 @@ impl Engine {
                 self.emit(node, child);
             }
         }
+        self.scratch_toks = toks;
     }
 
     fn alpha_matches(&self, alpha: &Alpha, slots: &[Value]) -> bool {
@@ -1815,19 +1892,15 @@ impl Engine {
         let rule = self.rule_index(name)?;
         let (first, last) = self.rule_nodes[rule];
         let root = self.rule_roots[rule];
-        let alive = |t: &(u32, u32)| {
-            let tok = &self.tokens[t.0 as usize];
-            tok.generation == t.1 && tok.alive
-        };
         // Complete matches are the tokens produced by the last node (or the root).
         let mut complete: Vec<u32> = Vec::new();
         if first == last {
             complete.push(root);
         } else {
             let lastn = last - 1;
-            for b in &self.nodes[lastn as usize].left.lists {
-                for t in b.iter().filter(|t| alive(t)) {
-                    let mut c = self.tokens[t.0 as usize].first_child;
+            for t in self.left_memory(lastn) {
+                {
+                    let mut c = self.tokens[t as usize].first_child;
                     while c != NONE {
                         if self.tokens[c as usize].node == lastn {
                             complete.push(c);
@@ -1855,12 +1928,8 @@ impl Engine {
         let mut deepest = first;
         let mut best: Option<u32> = None;
         for n in first..last {
-            let newest = self.nodes[n as usize]
-                .left
-                .lists
-                .iter()
-                .flat_map(|b| b.iter().filter(|t| alive(t)))
-                .map(|t| t.0)
+            let newest = self
+                .left_memory(n)
                 .max_by_key(|t| self.token_recency(*t));
             if let Some(t) = newest {
                 deepest = n;
@@ -1913,6 +1982,20 @@ impl Engine {
             blocking,
             closest,
         })
+    }
+
+    /// The tokens of a node's left memory: buckets in creation order, each in insertion order.
+    fn left_memory(&self, node: u32) -> impl Iterator<Item = u32> + '_ {
+        self.nodes[node as usize]
+            .left
+            .ends
+            .iter()
+            .flat_map(move |&(first, _)| {
+                std::iter::successors((first != NONE).then_some(first), move |t| {
+                    let n = self.tokens[*t as usize].next_in_mem;
+                    (n != NONE).then_some(n)
+                })
+            })
     }
 
     fn token_recency(&self, mut tok: u32) -> u32 {
