@@ -424,6 +424,77 @@ fn negation_retracting_the_blocker_activates() {
     assert_eq!(e.agenda_len(), 1);
 }
 
+#[test]
+fn negated_comparisons_count_their_blockers_through_assert_and_retract() {
+    // `not b(v: > ?x)` and the like are answered from an ordered index when a new `a` arrives,
+    // and by the join tests when a `b` comes or goes; check both against a brute-force count
+    // over a deterministic stream of assertions and retractions of `a` and `b` facts mixing
+    // integers, floats, symbols and nil (only numbers compare; anything else never blocks).
+    let src = "
+        template a(x)
+        template b(v)
+        rule gt when a(x: ?x)  not b(v: > ?x) then halt
+        rule ge when a(x: ?x)  not b(v: >= ?x) then halt
+        rule lt when a(x: ?x)  not b(v: < ?x) then halt
+        rule le when a(x: ?x)  not b(v: <= ?x) then halt
+    ";
+    let loaded = load(&[("cmp.rules", src)]);
+    assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
+    let mut e = Engine::from_rule_base(&loaded.rules);
+    let mut xs: Vec<(u32, Option<f64>)> = Vec::new();
+    let mut live: Vec<(u32, Option<f64>)> = Vec::new();
+    let mut seed: u64 = 7;
+    let mut next = || {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        (seed >> 33) as i64
+    };
+    for step in 0..600 {
+        let a_side = next() % 3 == 0;
+        let (facts, template, slot) = if a_side {
+            (&mut xs, "a", "x")
+        } else {
+            (&mut live, "b", "v")
+        };
+        if facts.is_empty() || next() % 3 != 0 {
+            let k = next() % 14;
+            let (v, num) = match k {
+                0..=6 => (Value::Int(k - 3), Some((k - 3) as f64)),
+                7..=10 => {
+                    let x = (k - 9) as f64 + 0.5;
+                    (Value::Float(x), Some(x))
+                }
+                11 => (Value::Float(1.0), Some(1.0)),
+                12 => (e.sym("zed"), None),
+                _ => (Value::Nil, None),
+            };
+            if let Some(id) = e.assert_fact(template, &[(slot, v)]).expect("template") {
+                facts.push((id, num));
+            }
+        } else {
+            let i = (next() as usize) % facts.len();
+            let (id, _) = facts.remove(i);
+            e.retract(id).expect("live fact");
+        }
+        let agenda = e.agenda();
+        for (rule, blocks) in [
+            ("gt", (|v: f64, x: f64| v > x) as fn(f64, f64) -> bool),
+            ("ge", |v, x| v >= x),
+            ("lt", |v, x| v < x),
+            ("le", |v, x| v <= x),
+        ] {
+            let expected = xs
+                .iter()
+                .filter(|(_, x)| match x {
+                    Some(x) => !live.iter().any(|(_, v)| v.is_some_and(|v| blocks(v, *x))),
+                    None => true,
+                })
+                .count();
+            let got = agenda.iter().filter(|(r, _)| r == rule).count();
+            assert_eq!(got, expected, "step {step}, rule {rule}, live {live:?}");
+        }
+    }
+}
+
 /// A Manners-shaped input generated here, so the determinism check needs no outside files.
 fn generated_manners(n: usize) -> String {
     let mut s = String::new();
