@@ -1,0 +1,266 @@
+//! Moving obstacles (issue #7): boxes dropped on the table mid-motion are seen by the radar,
+//! mapped into the c-space and avoided without stopping the arm; a box that blocks every route
+//! stops the arm safely before contact; random drops never end in a collision.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+
+use parry3d_f64::shape::SharedShape;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use wismo_cell::{
+    Action, ActionLevel, ActionState, CellConfig, ObstacleChange, SensorBatch, SimulatedCell,
+    target,
+};
+use wismo_cspace::{ExactObstacle, JointTrajectory, exact_check};
+use wismo_robot::{Iso3, Joints, Point3, Vec3, World};
+
+fn world() -> World {
+    World::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab")).unwrap()
+}
+
+fn go(w: &World, object: &str, position: &str) -> Action {
+    Action::GrossMotion {
+        target: target(w, object, position, Vec3::zeros()).unwrap(),
+    }
+}
+
+/// A cell with the arm at the freezer's pre-position, ready for the motion across the table to
+/// probe_1's pre-position.
+fn cell_at_freezer(w: &World) -> SimulatedCell {
+    let mut c = SimulatedCell::new(w, CellConfig::default()).unwrap();
+    assert_eq!(c.execute(&go(w, "freezer", "pre")).state, ActionState::Completed);
+    c
+}
+
+/// The motion across the table without any drop: (time since start, joints).
+fn nominal(w: &World) -> Vec<(f64, Joints)> {
+    let mut c = cell_at_freezer(w);
+    let t0 = c.time_s();
+    let b = c.execute(&go(w, "probe_1", "pre"));
+    assert_eq!(b.state, ActionState::Completed);
+    b.motion.iter().map(|(t, q)| (t - t0, *q)).collect()
+}
+
+fn trajectory(samples: &[(f64, Joints)]) -> JointTrajectory {
+    let mut t = JointTrajectory::default();
+    for (ts, q) in samples {
+        if t.t_s.last().is_some_and(|l| ts - l < 1e-9) {
+            continue;
+        }
+        t.t_s.push(*ts);
+        t.q_rad.push(*q);
+    }
+    t
+}
+
+fn exact_box(name: &str, size_m: Vec3, centre_m: Point3) -> ExactObstacle {
+    ExactObstacle {
+        name: name.into(),
+        world_from_shape: Iso3::translation(centre_m.x, centre_m.y, centre_m.z),
+        shape: SharedShape::cuboid(size_m.x / 2.0, size_m.y / 2.0, size_m.z / 2.0),
+    }
+}
+
+/// The modelled objects as the planner's scene has them (the radar's boxes left out).
+fn modelled(c: &SimulatedCell) -> Vec<ExactObstacle> {
+    c.scene()
+        .exact_obstacles()
+        .iter()
+        .filter(|o| !o.name.starts_with("radar:"))
+        .cloned()
+        .collect()
+}
+
+/// The executed motion from `from_s` on is free of the box (and of the modelled objects) by the
+/// exact check, which also proves the motion between the 100 Hz samples free.
+fn free_after(c: &SimulatedCell, b: &SensorBatch, from_s: f64, obstacle: &ExactObstacle) -> bool {
+    let after: Vec<(f64, Joints)> = b
+        .motion
+        .iter()
+        .filter(|(t, _)| *t >= from_s - 0.011)
+        .copied()
+        .collect();
+    let mut obstacles = modelled(c);
+    obstacles.push(obstacle.clone());
+    exact_check(c.robot(), 0.0, &obstacles, &trajectory(&after), 0.02).is_free()
+}
+
+fn limits(c: &SimulatedCell) -> ([f64; 6], [f64; 6]) {
+    let j = c.robot().joints();
+    (
+        std::array::from_fn(|i| j[i].max_velocity_rad_s),
+        std::array::from_fn(|i| j[i].max_acceleration_rad_s2),
+    )
+}
+
+fn speed(a: &(f64, Joints), b: &(f64, Joints)) -> f64 {
+    (0..6).map(|j| (b.1[j] - a.1[j]).powi(2)).sum::<f64>().sqrt() / (b.0 - a.0)
+}
+
+#[test]
+fn the_radar_surveys_the_table() {
+    let w = world();
+    let r = w.radar().expect("space-lab has a radar");
+    assert_eq!(r.surveys, "table");
+    assert!((r.region_min_m - Point3::new(0.55, -0.6, 0.72)).norm() < 1e-9);
+    assert!((r.region_max_m - Point3::new(1.15, 0.6, 1.52)).norm() < 1e-9);
+}
+
+#[test]
+fn a_box_dropped_on_the_path_is_avoided_without_stopping() {
+    let w = world();
+    let nom = nominal(&w);
+    let duration = nom.last().unwrap().0;
+    let mut c = cell_at_freezer(&w);
+    let t0 = c.time_s();
+    // Where the tool will be at 60 % of the motion: the box goes there at 25 %.
+    let q_hit = nom[(nom.len() as f64 * 0.6) as usize].1;
+    let hit = c.robot().tool_pose(&q_hit) * Point3::origin();
+    let size = Vec3::new(0.15, 0.15, 0.15);
+    assert!(hit.z > 0.72 && hit.x > 0.55, "the path crosses the table: {hit}");
+    let t_drop = t0 + 0.25 * duration;
+    c.schedule(
+        t_drop,
+        ObstacleChange::Drop {
+            name: "box_1".into(),
+            size_m: size,
+            centre_m: hit,
+        },
+    );
+    let b = c.execute(&go(&w, "probe_1", "pre"));
+    assert_eq!(b.state, ActionState::Completed, "{:?}", b.state);
+    assert!(!b.radar.is_empty(), "the radar reported the box");
+    let replan = b.replans.first().expect("the motion was replanned");
+    assert!(replan.stopped.is_none(), "{replan:?}");
+    assert!(replan.blocked_by.contains("radar:box_1"), "{}", replan.blocked_by);
+    assert!(replan.time_s >= t_drop && replan.time_s <= t_drop + 0.05);
+    // The arm never stops between the replan and the goal.
+    let from = b.motion.iter().position(|(t, _)| *t >= replan.time_s).unwrap();
+    let min_speed = b.motion[from.saturating_sub(1)..]
+        .windows(2)
+        .take(b.motion.len() - from - 1)
+        .map(|w| speed(&w[0], &w[1]))
+        .fold(f64::INFINITY, f64::min);
+    assert!(min_speed > 1e-3, "joint speed fell to {min_speed} rad/s");
+    // Within the joint limits all the way, the splice included.
+    let (vmax, amax) = limits(&c);
+    let (vr, ar) = trajectory(&b.motion).limit_ratios(&vmax, &amax);
+    assert!(vr <= 1.0 && ar <= 1.0, "speed ×{vr:.3}, acceleration ×{ar:.3}");
+    // Exactly free of the box from the moment it was there.
+    assert!(free_after(&c, &b, t_drop, &exact_box("box_1", size, hit)));
+    // The goal was reached.
+    let goal = target(&w, "probe_1", "pre", Vec3::zeros()).unwrap();
+    let end = b.world_from_tool.translation.vector - goal.world_from_tool.translation.vector;
+    assert!(end.norm() < 1e-3, "ended {:.4} m from the goal", end.norm());
+}
+
+#[test]
+fn a_box_over_the_goal_stops_the_arm_before_contact() {
+    let w = world();
+    let nom = nominal(&w);
+    let duration = nom.last().unwrap().0;
+    let mut c = cell_at_freezer(&w);
+    let t0 = c.time_s();
+    // A box over the whole goal: every route ends in it.
+    let goal = target(&w, "probe_1", "pre", Vec3::zeros()).unwrap();
+    let g = goal.world_from_tool * Point3::origin();
+    let size = Vec3::new(0.3, 0.3, 0.5);
+    let centre = Point3::new(g.x, g.y, g.z + 0.1);
+    let t_drop = t0 + 0.2 * duration;
+    c.schedule(
+        t_drop,
+        ObstacleChange::Drop {
+            name: "box_1".into(),
+            size_m: size,
+            centre_m: centre,
+        },
+    );
+    let b = c.execute(&go(&w, "probe_1", "pre"));
+    let ActionState::Blocked { reason } = &b.state else {
+        panic!("expected a safe stop, got {:?}", b.state);
+    };
+    assert!(reason.contains("stopped safely"), "{reason}");
+    assert!(b.replans.iter().any(|r| r.stopped.is_some()));
+    let (vmax, amax) = limits(&c);
+    let (vr, ar) = trajectory(&b.motion).limit_ratios(&vmax, &amax);
+    assert!(vr <= 1.0 && ar <= 1.0, "speed ×{vr:.3}, acceleration ×{ar:.3}");
+    let n = b.motion.len();
+    assert!(speed(&b.motion[n - 2], &b.motion[n - 1]) < 0.2, "at rest at the end");
+    assert!(free_after(&c, &b, t_drop, &exact_box("box_1", size, centre)));
+    assert!(b.touching.is_none());
+}
+
+/// 200 seeded runs: a box dropped at a random time, half of them on the arm's coming path and
+/// half anywhere over the table. Drops that land where the arm will be before the radar's next
+/// scan plus a stop could react are physically unavoidable; they are counted, not judged.
+#[test]
+fn random_drops_never_collide() {
+    let w = world();
+    let nom = nominal(&w);
+    let duration = nom.last().unwrap().0;
+    let probe = SimulatedCell::new(&w, CellConfig::default()).unwrap();
+    let robot = probe.robot().clone();
+    let period = w.radar().unwrap().scan_period_s;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (mut admissible, mut replanned, mut stopped, mut collisions) = (0, 0, 0, Vec::new());
+    for run in 0..200 {
+        let frac: f64 = rng.random_range(0.05..0.8);
+        let size = Vec3::new(
+            rng.random_range(0.08..0.25),
+            rng.random_range(0.08..0.25),
+            rng.random_range(0.08..0.25),
+        );
+        let centre = if run % 2 == 0 {
+            let k = ((frac + rng.random_range(0.05..0.4_f64)).min(0.98) * nom.len() as f64) as usize;
+            let p = robot.tool_pose(&nom[k].1) * Point3::origin();
+            p + Vec3::new(
+                rng.random_range(-0.08..0.08),
+                rng.random_range(-0.08..0.08),
+                rng.random_range(-0.08..0.08),
+            )
+        } else {
+            Point3::new(
+                rng.random_range(0.6..1.1),
+                rng.random_range(-0.55..0.55),
+                rng.random_range(0.8..1.4),
+            )
+        };
+        let obstacle = exact_box("box", size, centre);
+        // Unavoidable: the nominal arm meets the box within two scans and a 0.3 s stop.
+        let t_rel = frac * duration;
+        let window: Vec<(f64, Joints)> = nom
+            .iter()
+            .filter(|(t, _)| *t >= t_rel - 0.011 && *t <= t_rel + 2.0 * period + 0.3)
+            .copied()
+            .collect();
+        if !exact_check(&robot, 0.0, std::slice::from_ref(&obstacle), &trajectory(&window), 0.02)
+            .is_free()
+        {
+            continue;
+        }
+        admissible += 1;
+        let mut c = cell_at_freezer(&w);
+        let t_drop = c.time_s() + t_rel;
+        c.schedule(
+            t_drop,
+            ObstacleChange::Drop {
+                name: "box".into(),
+                size_m: size,
+                centre_m: centre,
+            },
+        );
+        let b = c.execute(&go(&w, "probe_1", "pre"));
+        replanned += usize::from(b.replans.iter().any(|r| r.stopped.is_none()));
+        stopped += usize::from(matches!(b.state, ActionState::Blocked { .. }));
+        let contact = matches!(b.state, ActionState::StoppedOnContact { .. });
+        if contact || !free_after(&c, &b, t_drop, &obstacle) {
+            collisions.push((run, frac, size, centre, b.state.clone()));
+        }
+    }
+    println!("admissible {admissible}, replanned {replanned}, stopped {stopped}");
+    assert!(admissible >= 120, "only {admissible} admissible drops");
+    assert!(replanned >= 30, "only {replanned} replans");
+    assert!(collisions.is_empty(), "{} collisions: {collisions:#?}", collisions.len());
+}
