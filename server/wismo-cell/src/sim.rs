@@ -759,12 +759,17 @@ impl SimulatedCell {
         // Execute at 100 Hz, watching the wrist force (an obstacle no sensor saw stops the arm)
         // and the radar: a report that blocks the rest of the path is answered by a new path
         // spliced in from the arm's current state, or by a safe stop along the current path.
-        let dt = 0.01;
+        // Steps of at most 10 ms, equal within each trajectory (no sliver at the end).
+        let step_of = |traj: &JointTrajectory| {
+            let d = traj.duration_s();
+            d / (d / 0.01).ceil().max(1.0)
+        };
+        let mut dt = step_of(&traj);
         let mut t = 0.0;
         let mut motion = vec![(self.time_s, self.q)];
         loop {
             let duration = traj.duration_s();
-            if t >= duration - 1e-12 {
+            if t >= duration - 1e-9 {
                 break;
             }
             let t_next = (t + dt).min(duration);
@@ -836,6 +841,7 @@ impl SimulatedCell {
                         wrist_waypoints_m: sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
                     });
                     traj = sp.trajectory;
+                    dt = step_of(&traj);
                     t = 0.0;
                 }
                 Err(e) => {
@@ -852,6 +858,7 @@ impl SimulatedCell {
                         wrist_waypoints_m: Vec::new(),
                     });
                     traj = brake_along(&robot, &traj, t, &opts);
+                    dt = step_of(&traj);
                     t = 0.0;
                     stopping = Some(reason);
                 }

@@ -51,7 +51,7 @@ impl Default for SpliceOptions {
         Self {
             sample_step_m: 0.005,
             limit_fraction: 0.9,
-            max_round_m: 0.15,
+            max_round_m: 0.3,
         }
     }
 }
@@ -194,12 +194,12 @@ pub fn splice(
         z: w0.z,
     };
     let goal_cell = spec.ccell_at(goal_c).ok_or_else(outside)?;
-    // Lead-in candidates: the distance covered in 0.3 s, 0.15 s and 0.05 s at the current
+    // Lead-in candidates: the distance covered in 0.45 s down to 0.06 s at the current
     // speed (none when the arm is practically at rest).
     let leads: Vec<f64> = if speed < 1e-3 {
         vec![0.0]
     } else {
-        [0.3, 0.15, 0.05]
+        [0.45, 0.3, 0.2, 0.12, 0.06]
             .iter()
             .map(|t| (speed * t).max(0.01))
             .collect()
@@ -348,13 +348,35 @@ fn time_corners(
         let wb = robot.wrist_centre(&qb);
         (wb - w).norm() / h
     };
-    let t_s = time_samples(robot, &qs, &state.qdot_rad_s, opts.limit_fraction)
-        .ok_or(SpliceError::TooFast { speed_m_s })?;
-    Ok(JointTrajectory {
-        t_s,
-        q_rad: qs,
-        wrist_m: ps,
-    })
+    // The per-sample bounds are local estimates: check the result by finite differences, with
+    // the arm's motion of the last 10 ms in front (the junction counts), and tighten if needed.
+    let vmax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_velocity_rad_s);
+    let amax: [f64; 6] =
+        std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let mut fraction = opts.limit_fraction;
+    for _ in 0..6 {
+        let t_s = time_samples(robot, &qs, &state.qdot_rad_s, fraction)
+            .ok_or(SpliceError::TooFast { speed_m_s })?;
+        let mut check = JointTrajectory {
+            t_s: vec![-0.01],
+            q_rad: vec![std::array::from_fn(|j| {
+                state.q_rad[j] - 0.01 * state.qdot_rad_s[j]
+            })],
+            wrist_m: Vec::new(),
+        };
+        check.t_s.extend(&t_s);
+        check.q_rad.extend(&qs);
+        let (vr, ar) = check.limit_ratios(&vmax, &amax);
+        if vr <= 1.0 && ar <= 1.0 {
+            return Ok(JointTrajectory {
+                t_s,
+                q_rad: qs,
+                wrist_m: ps,
+            });
+        }
+        fraction *= 0.75 / ar.max(vr).max(1.0).sqrt();
+    }
+    Err(SpliceError::TooFast { speed_m_s })
 }
 
 /// The polyline through `corners` with every interior corner replaced by a quadratic Bézier arc
