@@ -8,11 +8,14 @@ use std::sync::Arc;
 use wismo_cell::{
     Action, ActionLevel, ActionState, ForceGuard, SensorBatch, SensorFunction, Target,
 };
-use wismo_knowledge::{Effect, Engine, Explanation, RuleBase, RuleKind, Value, WhyNot};
+use wismo_knowledge::{
+    Effect, Engine, Explanation, Position, RuleBase, RuleKind, Value, WhyNot,
+};
 use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
 use crate::frames::{engine_value, frames_from_world};
 use crate::operators::{Goal, Operator, Role, Want, check_operation};
+use crate::state::{StateFact, StateValue};
 
 /// Limits that end a runaway cycle with an error instead of looping.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -167,6 +170,67 @@ pub struct Session<A: ActionLevel> {
     poses: BTreeMap<String, Iso3>,
     /// The held object and its pose in the tool frame, from the grip.
     held: Option<(String, Iso3)>,
+    /// The rule base the engine was compiled from (kept to recompile after learning or undo).
+    rules: RuleBase,
+    /// Firings and successes per rule.
+    stats: BTreeMap<String, RuleStats>,
+    /// Action rules fired in the current operation since the operator last intervened.
+    fired_in_operation: Vec<String>,
+    /// The last executed step, for the recorder.
+    last_step: Option<ExecutedStep>,
+}
+
+/// How often a rule fired and how often its firing led to the operation's goal without the
+/// operator stepping in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RuleStats {
+    /// Firings.
+    pub fired: u64,
+    /// Firings of an action rule after which the operation reached its goal with no question.
+    pub succeeded: u64,
+}
+
+/// One executed elementary action as the recorder sees it: the symbolic state before, the
+/// action type and parameters (as values of the model), who chose it, the sensor batch and the
+/// state changes the classification made.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExecutedStep {
+    /// Index of the operation.
+    pub operation: usize,
+    /// The symbolic state before the action (without `action.*`), sorted.
+    pub before: Vec<StateFact>,
+    /// The action type.
+    pub action: String,
+    /// Its parameters, in the order given.
+    pub params: Vec<(String, StateValue)>,
+    /// The rule that selected it, or `None` for a taught action.
+    pub rule: Option<String>,
+    /// The elementary action sent to the action level.
+    pub executed: Action,
+    /// The tool pose before the action (for undo).
+    pub world_from_tool_before: Iso3,
+    /// The sensor batch.
+    pub batch: SensorBatch,
+    /// State changes made by the classification and update rules, in order.
+    pub changes: Vec<StateFact>,
+}
+
+/// A copy of everything the S&P level knows, to roll back to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    facts: Vec<StateFact>,
+    poses: BTreeMap<String, Iso3>,
+    held: Option<(String, Iso3)>,
+    index: usize,
+    started: bool,
+    actions_in_operation: usize,
+}
+
+impl Snapshot {
+    /// The symbolic state in the snapshot.
+    pub fn facts(&self) -> &[StateFact] {
+        &self.facts
+    }
 }
 
 impl<A: ActionLevel> Session<A> {
@@ -199,6 +263,10 @@ impl<A: ActionLevel> Session<A> {
             }
         }
         Ok(Session {
+            rules: rules.clone(),
+            stats: BTreeMap::new(),
+            fired_in_operation: Vec::new(),
+            last_step: None,
             world,
             engine,
             cell,
@@ -352,6 +420,7 @@ impl<A: ActionLevel> Session<A> {
         if !self.started {
             self.started = true;
             self.actions_in_operation = 0;
+            self.fired_in_operation.clear();
             self.engine
                 .set_operation(&op.operator, &op.gripped, &op.target);
             self.events.push(Event::OperationStarted {
@@ -360,6 +429,9 @@ impl<A: ActionLevel> Session<A> {
             });
         }
         if self.goal_holds() {
+            for rule in std::mem::take(&mut self.fired_in_operation) {
+                self.stats.entry(rule).or_default().succeeded += 1;
+            }
             self.events.push(Event::GoalReached { index: self.index });
             self.index += 1;
             self.started = false;
@@ -390,9 +462,11 @@ impl<A: ActionLevel> Session<A> {
         };
         let Some((action_type, rule)) = selected.action else {
             let question = self.question();
+            self.fired_in_operation.clear();
             self.set_status(Status::NeedsInstruction(question));
             return;
         };
+        self.fired_in_operation.push(rule.clone());
         let t = self.engine.sym(&action_type);
         self.engine.set_state("action", "type", t);
 
@@ -401,12 +475,24 @@ impl<A: ActionLevel> Session<A> {
             Ok(p) => p.params,
             Err(reason) => return self.fail(reason),
         };
-        let action = match self.build_action(&action_type, &params) {
-            Ok(a) => a,
-            Err(reason) => {
-                return self.fail(format!("rule `{rule}` selected `{action_type}`: {reason}"));
-            }
-        };
+        if let Err(reason) = self.act(&action_type, &params, Some(rule.clone())) {
+            self.fail(format!("rule `{rule}` selected `{action_type}`: {reason}"));
+        }
+    }
+
+    /// Phases 3 and 4 for a selected action type with its parameters: build the action, send
+    /// it to the action level, sense, classify and update. `rule` is `None` for a taught action.
+    fn act(
+        &mut self,
+        action_type: &str,
+        params: &[(String, Value)],
+        rule: Option<String>,
+    ) -> Result<(), String> {
+        let before = self.state_facts();
+        let world_from_tool_before = self.cell.sense().world_from_tool;
+        let action = self.build_action(action_type, params)?;
+        let t = self.engine.sym(action_type);
+        self.engine.set_state("action", "type", t);
         if let Some(target) = params
             .iter()
             .find(|(n, _)| n == "target")
@@ -419,7 +505,7 @@ impl<A: ActionLevel> Session<A> {
         }
         self.events.push(Event::ActionSelected {
             action: action.clone(),
-            rule,
+            rule: rule.clone().unwrap_or_else(|| "instruction".to_owned()),
         });
 
         // 3. Act.
@@ -428,13 +514,45 @@ impl<A: ActionLevel> Session<A> {
         self.track_poses(&batch);
         self.sense(&batch);
         self.events.push(Event::ActionExecuted {
-            batch: Box::new(batch),
+            batch: Box::new(batch.clone()),
         });
 
         // 4. Classify and update.
-        if let Err(reason) = self.fire_phase(&[RuleKind::Classify, RuleKind::Update], false) {
-            self.fail(reason);
-        }
+        let first_event = self.events.len();
+        let result = self.fire_phase(&[RuleKind::Classify, RuleKind::Update], false);
+        let changes = self.changes_since(first_event);
+        let params = params
+            .iter()
+            .map(|(n, v)| (n.clone(), self.state_value(v)))
+            .collect();
+        self.last_step = Some(ExecutedStep {
+            operation: self.index,
+            before,
+            action: action_type.to_owned(),
+            params,
+            rule,
+            executed: action,
+            world_from_tool_before,
+            batch,
+            changes,
+        });
+        result.map(|_| ())
+    }
+
+    /// The state changes recorded as events since `first_event`.
+    fn changes_since(&self, first_event: usize) -> Vec<StateFact> {
+        self.events[first_event..]
+            .iter()
+            .filter_map(|e| match e {
+                Event::StateChanged {
+                    subject, attribute, ..
+                } if subject != "action" => self
+                    .engine
+                    .state(subject, attribute)
+                    .map(|v| StateFact::new(subject, attribute, self.state_value(v))),
+                _ => None,
+            })
+            .collect()
     }
 
     /// Keeps the geometric model of moved objects: a grip fixes the object in the tool frame, a
@@ -520,6 +638,7 @@ impl<A: ActionLevel> Session<A> {
             };
             let explanation = self.engine.explain(&firing);
             let rule = explanation.rule.clone();
+            self.stats.entry(rule.clone()).or_default().fired += 1;
             fired_rules.push(rule.clone());
             self.events.push(Event::RuleFired(explanation));
             let mut selected = false;
@@ -698,6 +817,175 @@ impl<A: ActionLevel> Session<A> {
         }
     }
 
+    /// The symbolic state as plain facts (without the cycle's own `action.*`), sorted by
+    /// subject and attribute.
+    pub fn state_facts(&self) -> Vec<StateFact> {
+        let mut out: Vec<StateFact> = self
+            .state()
+            .into_iter()
+            .filter_map(|(key, _)| {
+                let (subject, attribute) = key.split_once('.')?;
+                let v = self.engine.state(subject, attribute)?;
+                Some(StateFact::new(subject, attribute, self.state_value(v)))
+            })
+            .collect();
+        out.sort_by(|a, b| a.key().cmp(&b.key()));
+        out
+    }
+
+    /// An engine value as a plain state value.
+    pub(crate) fn state_value(&self, v: &Value) -> StateValue {
+        let symbols = self.engine.symbols();
+        match v {
+            Value::Nil => StateValue::sym("nil"),
+            Value::Int(i) => StateValue::Int(*i),
+            Value::Float(f) => StateValue::Float(*f),
+            Value::Sym(s) => StateValue::Sym(symbols.name(*s).to_owned()),
+            Value::Pos(p) => StateValue::Pos {
+                kind: symbols.name(p.kind).to_owned(),
+                object: symbols.name(p.object).to_owned(),
+                offset_m: p.offset_m,
+            },
+        }
+    }
+
+    /// A plain state value as an engine value.
+    pub(crate) fn engine_value_of(&mut self, v: &StateValue) -> Value {
+        engine_value_in(&mut self.engine, v)
+    }
+
+    /// Firings and successes per rule, sorted by rule name.
+    pub fn rule_stats(&self) -> &BTreeMap<String, RuleStats> {
+        &self.stats
+    }
+
+    /// The rule base the engine runs.
+    pub fn rules(&self) -> &RuleBase {
+        &self.rules
+    }
+
+    /// The last executed step, taken (the recorder consumes it).
+    pub(crate) fn take_last_step(&mut self) -> Option<ExecutedStep> {
+        self.last_step.take()
+    }
+
+    /// Whether the operation at `index` has started (its goal is being worked on).
+    pub(crate) fn operation_started(&self) -> bool {
+        self.started
+    }
+
+    /// Executes one step of the cycle (one action, or finishing an operation), whatever the
+    /// status, unless it is final or a question.
+    pub(crate) fn advance(&mut self) {
+        if self.status == Status::Paused {
+            self.status = Status::Running;
+        }
+        if self.status == Status::Running {
+            self.step_action();
+        }
+    }
+
+    /// Executes an action the operator chose (phases 3 and 4 of the cycle) in the current
+    /// operation. On success the session is running again.
+    pub(crate) fn execute_taught(
+        &mut self,
+        action_type: &str,
+        params: &[(String, StateValue)],
+    ) -> Result<(), String> {
+        let params: Vec<(String, Value)> = params
+            .iter()
+            .map(|(n, v)| (n.clone(), self.engine_value_of(v)))
+            .collect();
+        self.status = Status::Running;
+        self.act(action_type, &params, None)
+    }
+
+    /// Executes an elementary action outside the rules (the reverse motion of an undo); the
+    /// symbolic state is not touched.
+    pub(crate) fn execute_raw(&mut self, action: &Action) -> SensorBatch {
+        let batch = self.cell.execute(action);
+        self.track_poses(&batch);
+        self.events.push(Event::ActionSelected {
+            action: action.clone(),
+            rule: "undo".to_owned(),
+        });
+        self.events.push(Event::ActionExecuted {
+            batch: Box::new(batch.clone()),
+        });
+        batch
+    }
+
+    /// Sets state facts given by the operator (a corrected classification).
+    pub(crate) fn set_facts(&mut self, facts: &[StateFact]) {
+        for f in facts {
+            let v = self.engine_value_of(&f.value);
+            self.engine.set_state(&f.subject, &f.attribute, v);
+            self.events.push(Event::StateChanged {
+                subject: f.subject.clone(),
+                attribute: f.attribute.clone(),
+                value: f.value.to_string(),
+            });
+        }
+    }
+
+    /// Everything the S&P level knows, to roll back to.
+    pub(crate) fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            facts: self.state_facts(),
+            poses: self.poses.clone(),
+            held: self.held.clone(),
+            index: self.index,
+            started: self.started,
+            actions_in_operation: self.actions_in_operation,
+        }
+    }
+
+    /// Rolls the model back to a snapshot (the action level is not moved: see the undo of
+    /// the instruction session). The engine is compiled anew, so no activation survives.
+    pub(crate) fn restore(&mut self, snapshot: &Snapshot) -> Result<(), SessionError> {
+        self.poses = snapshot.poses.clone();
+        self.held = snapshot.held.clone();
+        self.index = snapshot.index;
+        self.started = snapshot.started;
+        self.actions_in_operation = snapshot.actions_in_operation;
+        let rules = self.rules.clone();
+        self.recompile(&rules, &snapshot.facts)
+    }
+
+    /// Replaces the rule base (after learning), keeping the symbolic state.
+    pub(crate) fn install_rules(&mut self, rules: RuleBase) -> Result<(), SessionError> {
+        let facts = self.state_facts();
+        self.recompile(&rules, &facts)?;
+        self.rules = rules;
+        Ok(())
+    }
+
+    fn recompile(&mut self, rules: &RuleBase, facts: &[StateFact]) -> Result<(), SessionError> {
+        let frames = frames_from_world(&self.world)?;
+        let mut engine = Engine::new(rules, &frames);
+        for f in facts {
+            let v = engine_value_in(&mut engine, &f.value);
+            engine.set_state(&f.subject, &f.attribute, v);
+        }
+        if self.started && self.index < self.plan.len() {
+            let op = &self.plan[self.index];
+            engine.set_operation(&op.operator, &op.gripped, &op.target);
+        }
+        self.engine = engine;
+        Ok(())
+    }
+
+    /// Sets the status (the instruction session drives it).
+    pub(crate) fn force_status(&mut self, status: Status) {
+        self.set_status(status);
+    }
+
+    /// The current question, asked again (after an undo).
+    pub(crate) fn ask(&mut self) {
+        let question = self.question();
+        self.set_status(Status::NeedsInstruction(question));
+    }
+
     /// The question for the operator: the operation, the state, and why no action rule applied.
     fn question(&self) -> Question {
         let mut why: Vec<(usize, String)> = Vec::new();
@@ -744,6 +1032,30 @@ impl<A: ActionLevel> Session<A> {
 struct PhaseResult {
     action: Option<(String, String)>,
     params: Vec<(String, Value)>,
+}
+
+/// A plain state value as a value of `engine`.
+fn engine_value_in(engine: &mut Engine, v: &StateValue) -> Value {
+    match v {
+        StateValue::Sym(s) => engine.sym(s),
+        StateValue::Int(i) => Value::Int(*i),
+        StateValue::Float(f) => Value::Float(*f),
+        StateValue::Pos {
+            kind,
+            object,
+            offset_m,
+        } => {
+            let (Value::Sym(kind), Value::Sym(object)) = (engine.sym(kind), engine.sym(object))
+            else {
+                unreachable!("Engine::sym returns symbols")
+            };
+            Value::Pos(Arc::new(Position {
+                kind,
+                object,
+                offset_m: *offset_m,
+            }))
+        }
+    }
 }
 
 /// A value as rules print it.

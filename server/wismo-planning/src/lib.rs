@@ -23,10 +23,28 @@
 
 mod cycle;
 mod frames;
+mod hygiene;
+mod library;
+mod log;
 mod operators;
 mod plan;
+mod recorder;
+mod state;
+mod teach;
 
-pub use cycle::{Caps, Event, Question, Session, SessionError, Status};
+pub use cycle::{
+    Caps, Event, ExecutedStep, Question, RuleStats, Session, SessionError, Snapshot, Status,
+};
+pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules};
+pub use library::{LearnedRule, Library, LibraryError, Provenance};
+pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record};
+pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
+pub use hygiene::Existing;
+pub use state::{StateFact, StateValue};
+pub use teach::{
+    Acceptance, ConflictPolicy, Correction, InstructionSession, Involved, Offer, Outcome,
+    ParamOffer, ParamOption, ParamValue, Proposal, TeachError, TeachState, Chosen, AcceptReport, Answers,
+};
 pub use frames::{attr_value, frames_from_world};
 pub use operators::{
     Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,

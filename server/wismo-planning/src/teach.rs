@@ -1,0 +1,1425 @@
+//! Instruction sessions: the S&P cycle with an operator in the loop, as an explicit state
+//! machine independent of any user interface.
+//!
+//! ```text
+//!            run/step                      choose                 confirm(corrections)
+//!  Running ───────────▶ Asking(question) ─────────▶ Confirming ─────────────────────────▶ Running
+//!     │  ▲                 ▲   │ undo                  │ undo
+//!     │  │ accept/reject   │   └───────────────────────┘ (reverse motion, symbolic rollback)
+//!     │  └────────────── Reviewing(proposal) ◀── a taught operation reached its goal
+//!     └──▶ Completed | Failed | Aborted (abort from any state that is not final)
+//! ```
+//!
+//! One operator controls the arm at a time ([`InstructionSession::take_control`]); every call
+//! that moves the arm or changes what is learned names the operator and is refused for anyone
+//! else. Reading (state, offers, proposal, log) is open to watchers.
+//!
+//! Every acknowledged step appends [`Record`]s to the session's instruction log; the caller
+//! makes them durable ([`InstructionSession::take_unsynced`], fsync) before acknowledging.
+//! [`InstructionSession::resume`] rebuilds a session from its log.
+
+use std::sync::Arc;
+
+use wismo_cell::{Action, ActionLevel, SensorBatch, Target};
+use wismo_knowledge::{Diagnostic, Item, RuleDecl, load, parse};
+use wismo_robot::{Operation, PositionKind, World};
+
+use crate::cycle::{Caps, ExecutedStep, Question, Session, SessionError, Snapshot, Status};
+use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
+use crate::library::{LearnedRule, Library};
+use crate::log::Record;
+use crate::recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
+pub use crate::recorder::{Involved, ParamValue};
+use crate::state::{StateFact, StateValue};
+
+/// Where an instruction session stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TeachState {
+    /// The cycle runs (or may run: `run`/`step`).
+    Running,
+    /// Stopped between actions by `step` or `pause`.
+    Paused,
+    /// No action rule applies: the operator picks one of the [`InstructionSession::offers`].
+    Asking(Question),
+    /// The chosen action was executed: the operator confirms or corrects its classification.
+    Confirming(Box<Outcome>),
+    /// An operation with taught steps reached its goal: the generated rules await acceptance.
+    Reviewing(Box<Proposal>),
+    /// Every operation's goal holds.
+    Completed,
+    /// Something went wrong that no rule and no operator answer handles.
+    Failed {
+        /// Operation index.
+        operation: usize,
+        /// Why.
+        reason: String,
+    },
+    /// Stopped for good.
+    Aborted {
+        /// Operation index.
+        operation: usize,
+    },
+}
+
+impl TeachState {
+    /// Name on the wire.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TeachState::Running => "running",
+            TeachState::Paused => "paused",
+            TeachState::Asking(_) => "asking",
+            TeachState::Confirming(_) => "confirming",
+            TeachState::Reviewing(_) => "reviewing",
+            TeachState::Completed => "completed",
+            TeachState::Failed { .. } => "failed",
+            TeachState::Aborted { .. } => "aborted",
+        }
+    }
+
+    /// Whether nothing more can happen.
+    pub fn is_final(&self) -> bool {
+        matches!(
+            self,
+            TeachState::Completed | TeachState::Failed { .. } | TeachState::Aborted { .. }
+        )
+    }
+}
+
+/// One choice for a parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamOption {
+    /// The value.
+    pub value: ParamValue,
+    /// As rules write it (`pre(?g)`).
+    pub text: String,
+    /// What it is for this operation (`pre(probe_1)`, `20.0`).
+    pub resolved: String,
+}
+
+/// A parameter of an offered action.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamOffer {
+    /// Parameter name (`target`, `force_limit_n`, …).
+    pub name: String,
+    /// Whether the action needs it.
+    pub required: bool,
+    /// The choices, the usual one first.
+    pub options: Vec<ParamOption>,
+    /// Whether a position may be offset (in the object's frame).
+    pub offset_allowed: bool,
+    /// Whether a plain number may be given instead.
+    pub number_allowed: bool,
+}
+
+/// An elementary action the operator may choose, with its parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Offer {
+    /// Action type (`gross_motion`).
+    pub action: String,
+    /// What it does.
+    pub summary: String,
+    /// Its parameters.
+    pub params: Vec<ParamOffer>,
+}
+
+/// The operator's choice: an action type and its parameters relative to the objects.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chosen {
+    /// Action type.
+    pub action: String,
+    /// Parameters.
+    pub params: Vec<(String, ParamValue)>,
+}
+
+/// A corrected classification: the state fact the operator sets.
+pub type Correction = StateFact;
+
+/// What the executed action did, shown for confirmation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    /// Operation index.
+    pub operation: usize,
+    /// The choice.
+    pub chosen: Chosen,
+    /// The elementary action sent to the action level.
+    pub executed: Action,
+    /// The sensor batch.
+    pub batch: SensorBatch,
+    /// The classification the rules made: the state facts they changed.
+    pub classification: Vec<StateFact>,
+    /// The symbolic state now.
+    pub state: Vec<StateFact>,
+}
+
+/// The rules generated from a demonstration, with what the checks found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Proposal {
+    /// The demonstration.
+    pub demonstration: Demonstration,
+    /// The class level the rules are generalised to.
+    pub level: ClassLevel,
+    /// The generated rules.
+    pub rules: Vec<LearnedRule>,
+    /// Conflicts, redundancies, subsumptions, merge candidates.
+    pub findings: Vec<Finding>,
+    /// The substrategy as a graph.
+    pub graph: Graph,
+}
+
+impl Proposal {
+    /// The generated rules as one rule text.
+    pub fn text(&self) -> String {
+        self.rules
+            .iter()
+            .map(LearnedRule::text)
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    /// The conflicts found (certain and possible).
+    pub fn conflicts(&self) -> Vec<&Finding> {
+        self.findings
+            .iter()
+            .filter(|f| matches!(f.kind, FindingKind::Conflict | FindingKind::PossibleConflict))
+            .collect()
+    }
+}
+
+/// What to do with conflicting learned rules on acceptance.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ConflictPolicy {
+    /// Refuse to accept while there is a conflict (the default).
+    #[default]
+    Refuse,
+    /// Replace the conflicting learned rules by the new ones (hand-written rules are never
+    /// replaced: a conflict with one is always refused).
+    ReplaceLearned,
+}
+
+/// The operator's acceptance of a proposal.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Acceptance {
+    /// Lift `?g` to this superclass of the instance's class.
+    pub gripped_class: Option<String>,
+    /// Lift `?t` to this superclass.
+    pub target_class: Option<String>,
+    /// Conflicts.
+    pub on_conflict: ConflictPolicy,
+    /// Merge rules equal but for one object's class into one at their common superclass.
+    pub merge: bool,
+    /// Time stamp for the provenance (the caller's clock; tests give a fixed one).
+    pub at: String,
+}
+
+/// What acceptance did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AcceptReport {
+    /// Rules added to the library.
+    pub installed: Vec<String>,
+    /// New rules not added because an equivalent or more general rule exists (new, existing).
+    pub redundant: Vec<(String, String)>,
+    /// Learned rules removed because a new rule subsumes or replaces them (existing, new).
+    pub replaced: Vec<(String, String)>,
+    /// Learned rules lifted to a common superclass by a merge (existing, new, class).
+    pub merged: Vec<(String, String, String)>,
+}
+
+/// Operator answers given in this session.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Answers {
+    /// Actions chosen.
+    pub choices: usize,
+    /// Classifications confirmed as proposed.
+    pub confirmations: usize,
+    /// Classifications corrected.
+    pub corrections: usize,
+    /// Proposals accepted or rejected.
+    pub reviews: usize,
+    /// Steps undone.
+    pub undos: usize,
+}
+
+impl Answers {
+    /// Every answer.
+    pub fn total(&self) -> usize {
+        self.choices + self.confirmations + self.corrections + self.reviews + self.undos
+    }
+}
+
+/// Why an instruction call was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum TeachError {
+    /// Someone else controls the arm (or nobody has taken control).
+    #[error("the arm is controlled by {}", controller.as_deref().unwrap_or("nobody: take control first"))]
+    NotController {
+        /// The controller.
+        controller: Option<String>,
+    },
+    /// The call does not fit the state.
+    #[error("cannot {call} while {state}")]
+    WrongState {
+        /// The call.
+        call: &'static str,
+        /// The state's name.
+        state: &'static str,
+    },
+    /// The choice is not one of the offers, or a parameter is wrong.
+    #[error("{0}")]
+    BadChoice(String),
+    /// The action could not be executed.
+    #[error("the action could not be executed: {0}")]
+    Execution(String),
+    /// The class level is not a superclass of the instance's class.
+    #[error("`{class}` is not `{object}`'s class or a superclass of it")]
+    BadClass {
+        /// The object.
+        object: String,
+        /// The class given.
+        class: String,
+    },
+    /// The learned rules conflict with the rule base.
+    #[error("the learned rules conflict with the rule base:\n{}", .0.iter().map(|f| f.to_string()).collect::<Vec<_>>().join("\n"))]
+    Conflicts(Vec<Finding>),
+    /// The rule base with the learned rules did not load.
+    #[error("the rule base does not load: {}", .0.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; "))]
+    Rules(Vec<Diagnostic>),
+    /// Nothing taught to undo in this operation.
+    #[error("nothing taught to undo in this operation")]
+    NothingToUndo,
+    /// A log could not be replayed.
+    #[error("resume: {0}")]
+    Resume(String),
+    /// Setting up the session.
+    #[error(transparent)]
+    Session(#[from] SessionError),
+}
+
+/// The steps of the current operation so far.
+struct Trace {
+    operation: usize,
+    initial: Vec<StateFact>,
+    steps: Vec<DemoStep>,
+    executed: Vec<ExecutedStep>,
+    snapshots: Vec<Snapshot>,
+}
+
+/// An instruction session: a [`Session`] with the operator in the loop and the recorder.
+pub struct InstructionSession<A: ActionLevel> {
+    session: Session<A>,
+    world: Arc<World>,
+    base: Vec<(String, String)>,
+    base_rules: Vec<RuleDecl>,
+    library: Library,
+    recorder: RecorderKind,
+    id: String,
+    state: TeachState,
+    controller: Option<String>,
+    log: Vec<Record>,
+    synced: usize,
+    trace: Option<Trace>,
+    pending: Option<(DemoStep, ExecutedStep, Snapshot)>,
+    demonstrations: Vec<Demonstration>,
+    answers: Answers,
+}
+
+fn rule_base(
+    base: &[(String, String)],
+    library: &Library,
+) -> Result<wismo_knowledge::RuleBase, TeachError> {
+    let lib = library.to_text();
+    let mut sources: Vec<(&str, &str)> = base.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    sources.push(("rules/learned", &lib));
+    let loaded = load(&sources);
+    if loaded.diagnostics.is_empty() {
+        Ok(loaded.rules)
+    } else {
+        Err(TeachError::Rules(loaded.diagnostics))
+    }
+}
+
+impl<A: ActionLevel> InstructionSession<A> {
+    /// A session over `plan` with the hand-written rule files `base` (`(name, text)`) and the
+    /// learned `library`, both active; `id` names the session in the log and in provenance.
+    pub fn new(
+        world: Arc<World>,
+        base: Vec<(String, String)>,
+        library: Library,
+        cell: A,
+        plan: Vec<Operation>,
+        caps: Caps,
+        recorder: RecorderKind,
+        id: &str,
+    ) -> Result<Self, TeachError> {
+        let rules = rule_base(&base, &library)?;
+        let session = Session::new(world.clone(), &rules, cell, plan.clone(), caps)?;
+        let base_rules = base
+            .iter()
+            .flat_map(|(n, t)| parse(n, t).0.items)
+            .filter_map(|i| match i {
+                Item::Rule(r) => Some(r),
+                _ => None,
+            })
+            .collect();
+        let initial = session.state_facts();
+        let mut s = InstructionSession {
+            session,
+            world: world.clone(),
+            base,
+            base_rules,
+            library,
+            recorder,
+            id: id.to_owned(),
+            state: TeachState::Running,
+            controller: None,
+            log: Vec::new(),
+            synced: 0,
+            trace: None,
+            pending: None,
+            demonstrations: Vec::new(),
+            answers: Answers::default(),
+        };
+        s.log.push(Record::Started {
+            session: id.to_owned(),
+            world: world.name().to_owned(),
+            plan,
+            recorder,
+            initial,
+        });
+        Ok(s)
+    }
+
+    // ----- reading (anyone) -------------------------------------------------------------
+
+    /// The state.
+    pub fn state(&self) -> &TeachState {
+        &self.state
+    }
+
+    /// The underlying S&P session (events, symbolic state, cell, rule statistics).
+    pub fn session(&self) -> &Session<A> {
+        &self.session
+    }
+
+    /// Who controls the arm.
+    pub fn controller(&self) -> Option<&str> {
+        self.controller.as_deref()
+    }
+
+    /// The learned library (what the server writes to `rules/learned/`).
+    pub fn library(&self) -> &Library {
+        &self.library
+    }
+
+    /// The whole instruction log.
+    pub fn records(&self) -> &[Record] {
+        &self.log
+    }
+
+    /// Records appended since the last call: write and fsync them, then acknowledge.
+    pub fn take_unsynced(&mut self) -> Vec<Record> {
+        let out = self.log[self.synced..].to_vec();
+        self.synced = self.log.len();
+        out
+    }
+
+    /// The demonstrations finished so far.
+    pub fn demonstrations(&self) -> &[Demonstration] {
+        &self.demonstrations
+    }
+
+    /// The operator answers so far.
+    pub fn answers(&self) -> Answers {
+        self.answers
+    }
+
+    /// The session id.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// The elementary actions the operator may choose now, with parameters relative to the
+    /// operation's objects (empty unless asking).
+    pub fn offers(&self) -> Vec<Offer> {
+        let TeachState::Asking(q) = &self.state else {
+            return Vec::new();
+        };
+        offers_for(&self.world, &q.op)
+    }
+
+    // ----- control --------------------------------------------------------------------------
+
+    /// Takes control of the arm; refused while someone else has it.
+    pub fn take_control(&mut self, operator: &str) -> Result<(), TeachError> {
+        match &self.controller {
+            Some(c) if c != operator => Err(TeachError::NotController {
+                controller: Some(c.clone()),
+            }),
+            Some(_) => Ok(()),
+            None => {
+                self.controller = Some(operator.to_owned());
+                self.log.push(Record::Control {
+                    operator: operator.to_owned(),
+                    taken: true,
+                });
+                Ok(())
+            }
+        }
+    }
+
+    /// Gives control back.
+    pub fn release_control(&mut self, operator: &str) -> Result<(), TeachError> {
+        self.check(operator)?;
+        self.controller = None;
+        self.log.push(Record::Control {
+            operator: operator.to_owned(),
+            taken: false,
+        });
+        Ok(())
+    }
+
+    fn check(&self, operator: &str) -> Result<(), TeachError> {
+        if self.controller.as_deref() == Some(operator) {
+            Ok(())
+        } else {
+            Err(TeachError::NotController {
+                controller: self.controller.clone(),
+            })
+        }
+    }
+
+    fn wrong(&self, call: &'static str) -> TeachError {
+        TeachError::WrongState {
+            call,
+            state: self.state.name(),
+        }
+    }
+
+    // ----- running --------------------------------------------------------------------------
+
+    /// Runs until a question, a review, the end, or a failure.
+    pub fn run(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
+        self.check(operator)?;
+        self.drive(false)
+    }
+
+    /// Executes one action (or finishes an operation) and pauses.
+    pub fn step(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
+        self.check(operator)?;
+        self.drive(true)
+    }
+
+    /// Pauses between actions.
+    pub fn pause(&mut self, operator: &str) -> Result<(), TeachError> {
+        self.check(operator)?;
+        if self.state == TeachState::Running {
+            self.state = TeachState::Paused;
+        }
+        Ok(())
+    }
+
+    /// Aborts the session.
+    pub fn abort(&mut self, operator: &str) -> Result<(), TeachError> {
+        self.check(operator)?;
+        if !self.state.is_final() {
+            self.session.abort();
+            self.state = TeachState::Aborted {
+                operation: self.session.operation_index(),
+            };
+            self.log.push(Record::Finished {
+                status: "aborted".into(),
+            });
+        }
+        Ok(())
+    }
+
+    fn drive(&mut self, single: bool) -> Result<&TeachState, TeachError> {
+        match self.state {
+            TeachState::Running | TeachState::Paused => {}
+            _ => return Err(self.wrong("run")),
+        }
+        self.state = TeachState::Running;
+        loop {
+            match self.session.status().clone() {
+                Status::NeedsInstruction(q) => {
+                    self.ensure_trace();
+                    self.state = TeachState::Asking(q);
+                    break;
+                }
+                Status::Completed => {
+                    self.state = TeachState::Completed;
+                    self.log.push(Record::Finished {
+                        status: "completed".into(),
+                    });
+                    break;
+                }
+                Status::Failed { operation, reason } => {
+                    self.state = TeachState::Failed { operation, reason };
+                    self.log.push(Record::Finished {
+                        status: "failed".into(),
+                    });
+                    break;
+                }
+                Status::Aborted { operation } => {
+                    self.state = TeachState::Aborted { operation };
+                    break;
+                }
+                Status::Running | Status::Paused => {}
+            }
+            self.ensure_trace();
+            let before = self.session.operation_index();
+            let snapshot = self.session.snapshot();
+            self.session.advance();
+            let acted = if let Some(step) = self.session.take_last_step() {
+                self.record_auto(step, snapshot);
+                true
+            } else {
+                false
+            };
+            if self.session.operation_index() > before {
+                if let Some(p) = self.finish_operation() {
+                    self.state = TeachState::Reviewing(Box::new(p));
+                    break;
+                }
+            }
+            if single && acted {
+                if self.session.status() == &Status::Running {
+                    self.state = TeachState::Paused;
+                    break;
+                }
+            }
+        }
+        Ok(&self.state)
+    }
+
+    fn ensure_trace(&mut self) {
+        let index = self.session.operation_index();
+        if self.trace.as_ref().is_none_or(|t| t.operation != index) {
+            self.trace = Some(Trace {
+                operation: index,
+                initial: self.session.state_facts(),
+                steps: Vec::new(),
+                executed: Vec::new(),
+                snapshots: Vec::new(),
+            });
+        }
+    }
+
+    fn record_auto(&mut self, step: ExecutedStep, snapshot: Snapshot) {
+        let rule = step.rule.clone().unwrap_or_default();
+        let op = self.session.plan()[step.operation].clone();
+        self.log.push(Record::Auto {
+            operation: step.operation,
+            rule: rule.clone(),
+            action: step.action.clone(),
+            params: step.params.clone(),
+            outcome: step.batch.state.name().to_owned(),
+            changes: step.changes.clone(),
+        });
+        let demo_step = DemoStep {
+            before: step.before.clone(),
+            action: step.action.clone(),
+            params: step
+                .params
+                .iter()
+                .map(|(n, v)| (n.clone(), generalise_param(v, &op)))
+                .collect(),
+            rule: Some(rule),
+            outcome: step.batch.state.name().to_owned(),
+            proposed: step.changes.clone(),
+            corrections: Vec::new(),
+        };
+        if let Some(t) = self.trace.as_mut().filter(|t| t.operation == step.operation) {
+            t.steps.push(demo_step);
+            t.executed.push(step);
+            t.snapshots.push(snapshot);
+        }
+    }
+
+    /// At the goal of an operation: a proposal if the operator taught something in it.
+    fn finish_operation(&mut self) -> Option<Proposal> {
+        let t = self.trace.take()?;
+        if !t.steps.iter().any(DemoStep::taught) {
+            return None;
+        }
+        let op = self.session.plan()[t.operation].clone();
+        let demo = Demonstration {
+            id: format!("{}/op{}", self.id, t.operation + 1),
+            operation_index: t.operation,
+            op: op.clone(),
+            initial: t.initial,
+            steps: t.steps,
+            final_state: self.session.state_facts(),
+            operator: self.controller.clone().unwrap_or_default(),
+        };
+        let level = ClassLevel::of_instances(&self.world, &op)?;
+        Some(self.propose(demo, level, ""))
+    }
+
+    fn propose(&self, demo: Demonstration, level: ClassLevel, at: &str) -> Proposal {
+        let mut rules = generalise(&demo, &self.world, &level, self.recorder, at);
+        // Keep names unique against the library.
+        for r in &mut rules {
+            let base = r.decl.name.text.clone();
+            let mut n = base.clone();
+            let mut k = 1;
+            while self.library.get(&n).is_some() {
+                k += 1;
+                n = format!("{base}_v{k}");
+            }
+            r.decl.name.text = n;
+        }
+        let findings = self.check_new(&rules);
+        let graph = demo.graph(&self.world);
+        Proposal {
+            demonstration: demo,
+            level,
+            rules,
+            findings,
+            graph,
+        }
+    }
+
+    fn check_new(&self, rules: &[LearnedRule]) -> Vec<Finding> {
+        let new: Vec<&RuleDecl> = rules.iter().map(|r| &r.decl).collect();
+        let mut existing: Vec<Existing<'_>> = self
+            .base_rules
+            .iter()
+            .map(|d| Existing {
+                decl: d,
+                learned: false,
+            })
+            .collect();
+        existing.extend(self.library.rules().iter().map(|r| Existing {
+            decl: &r.decl,
+            learned: true,
+        }));
+        let world = &self.world;
+        let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
+        let common = |a: &str, b: &str| common_class(world, a, b);
+        check_rules(&new, &existing, &is_subclass, &common)
+    }
+
+    /// The proposal under review regenerated at another class level (a preview; nothing is
+    /// accepted).
+    pub fn preview(&self, gripped_class: Option<&str>, target_class: Option<&str>) -> Result<Proposal, TeachError> {
+        let TeachState::Reviewing(p) = &self.state else {
+            return Err(self.wrong("preview"));
+        };
+        let level = self.level_for(&p.demonstration.op, gripped_class, target_class)?;
+        Ok(self.propose(p.demonstration.clone(), level, ""))
+    }
+
+    fn level_for(
+        &self,
+        op: &Operation,
+        gripped: Option<&str>,
+        target: Option<&str>,
+    ) -> Result<ClassLevel, TeachError> {
+        let mut level = ClassLevel::of_instances(&self.world, op)
+            .ok_or_else(|| TeachError::BadChoice("unknown objects".into()))?;
+        for (object, class, slot) in [
+            (&op.gripped, gripped, &mut level.gripped),
+            (&op.target, target, &mut level.target),
+        ] {
+            if let Some(c) = class {
+                if !self.world.is_a(object, c) {
+                    return Err(TeachError::BadClass {
+                        object: object.clone(),
+                        class: c.to_owned(),
+                    });
+                }
+                *slot = c.to_owned();
+            }
+        }
+        Ok(level)
+    }
+
+    // ----- teaching -------------------------------------------------------------------------
+
+    /// Executes the operator's choice (asking → confirming).
+    pub fn choose(&mut self, operator: &str, chosen: Chosen) -> Result<&Outcome, TeachError> {
+        self.check(operator)?;
+        let TeachState::Asking(q) = &self.state else {
+            return Err(self.wrong("choose an action"));
+        };
+        let op = q.op.clone();
+        validate(&self.world, &op, &chosen)?;
+        let params: Vec<(String, StateValue)> = chosen
+            .params
+            .iter()
+            .map(|(n, p)| {
+                p.resolve(&op, &self.world)
+                    .map(|v| (n.clone(), v))
+                    .ok_or_else(|| TeachError::BadChoice(format!("parameter `{n}`: {} does not resolve", p.text())))
+            })
+            .collect::<Result<_, _>>()?;
+        let snapshot = self.session.snapshot();
+        if let Err(e) = self.session.execute_taught(&chosen.action, &params) {
+            // Nothing moved (the action did not build): back to the question.
+            self.session.restore(&snapshot)?;
+            self.session.ask();
+            return Err(TeachError::Execution(e));
+        }
+        let Some(executed) = self.session.take_last_step() else {
+            return Err(TeachError::Execution("no step recorded".into()));
+        };
+        self.answers.choices += 1;
+        let step = DemoStep {
+            before: executed.before.clone(),
+            action: chosen.action.clone(),
+            params: chosen.params.clone(),
+            rule: None,
+            outcome: executed.batch.state.name().to_owned(),
+            proposed: executed.changes.clone(),
+            corrections: Vec::new(),
+        };
+        let outcome = Outcome {
+            operation: executed.operation,
+            chosen,
+            executed: executed.executed.clone(),
+            batch: executed.batch.clone(),
+            classification: executed.changes.clone(),
+            state: self.session.state_facts(),
+        };
+        self.pending = Some((step, executed, snapshot));
+        self.state = TeachState::Confirming(Box::new(outcome));
+        match &self.state {
+            TeachState::Confirming(o) => Ok(o),
+            _ => Err(self.wrong("choose an action")),
+        }
+    }
+
+    /// Confirms the classification, with the operator's corrections (empty: as proposed);
+    /// confirming → running. The step is logged: sync the log before acknowledging.
+    pub fn confirm(&mut self, operator: &str, corrections: Vec<Correction>) -> Result<(), TeachError> {
+        self.check(operator)?;
+        if !matches!(self.state, TeachState::Confirming(_)) {
+            return Err(self.wrong("confirm"));
+        }
+        let Some((mut step, executed, snapshot)) = self.pending.take() else {
+            return Err(self.wrong("confirm"));
+        };
+        let corrections: Vec<StateFact> = corrections
+            .into_iter()
+            .filter(|c| {
+                // A correction equal to the state already is a confirmation.
+                !self
+                    .session
+                    .state_facts()
+                    .iter()
+                    .any(|f| f == c)
+            })
+            .collect();
+        self.session.set_facts(&corrections);
+        if corrections.is_empty() {
+            self.answers.confirmations += 1;
+        } else {
+            self.answers.corrections += 1;
+        }
+        step.corrections = corrections.clone();
+        let b = &executed.batch;
+        let sensor = vec![
+            ("action_state".to_owned(), StateValue::sym(b.state.name())),
+            ("force_n".to_owned(), StateValue::Float(b.force_n.norm())),
+            ("torque_z_nm".to_owned(), StateValue::Float(b.torque_nm.z)),
+            ("gripper_width_m".to_owned(), StateValue::Float(b.gripper_width_m)),
+            ("grip_force_n".to_owned(), StateValue::Float(b.grip_force_n)),
+            ("object_present".to_owned(), StateValue::sym(if b.object_present { "yes" } else { "no" })),
+            ("slip".to_owned(), StateValue::sym(if b.slip { "yes" } else { "no" })),
+        ];
+        self.log.push(Record::Taught {
+            operation: executed.operation,
+            operator: operator.to_owned(),
+            action: step.action.clone(),
+            params: step.params.clone(),
+            outcome: step.outcome.clone(),
+            sensor,
+            proposed: step.proposed.clone(),
+            corrections,
+            state_after: self.session.state_facts(),
+        });
+        self.ensure_trace();
+        if let Some(t) = self.trace.as_mut() {
+            t.steps.push(step);
+            t.executed.push(executed);
+            t.snapshots.push(snapshot);
+        }
+        self.session.force_status(Status::Running);
+        self.state = TeachState::Running;
+        Ok(())
+    }
+
+    /// Undoes the last taught step: while confirming, the step just executed; while asking,
+    /// the last taught step of this operation and every step the rules took after it. The arm
+    /// moves back (a motion of the same class to the previous tool pose; gripper actions are
+    /// reversed) and the symbolic state rolls back. Ends asking.
+    pub fn undo(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
+        self.check(operator)?;
+        let operation = self.session.operation_index();
+        match &self.state {
+            TeachState::Confirming(_) => {
+                let Some((_, executed, snapshot)) = self.pending.take() else {
+                    return Err(self.wrong("undo"));
+                };
+                self.reverse(&executed);
+                self.session.restore(&snapshot)?;
+            }
+            TeachState::Asking(_) => {
+                let Some(t) = self.trace.as_mut() else {
+                    return Err(TeachError::NothingToUndo);
+                };
+                let Some(last) = t.steps.iter().rposition(DemoStep::taught) else {
+                    return Err(TeachError::NothingToUndo);
+                };
+                let executed: Vec<ExecutedStep> = t.executed.drain(last..).collect();
+                let snapshot = t.snapshots.drain(last..).next();
+                t.steps.truncate(last);
+                for e in executed.iter().rev() {
+                    self.reverse(e);
+                }
+                if let Some(s) = snapshot {
+                    self.session.restore(&s)?;
+                }
+            }
+            _ => return Err(self.wrong("undo")),
+        }
+        self.answers.undos += 1;
+        self.log.push(Record::Undone {
+            operation,
+            operator: operator.to_owned(),
+        });
+        self.session.ask();
+        if let Status::NeedsInstruction(q) = self.session.status().clone() {
+            self.state = TeachState::Asking(q);
+        }
+        Ok(&self.state)
+    }
+
+    fn reverse(&mut self, e: &ExecutedStep) {
+        let back = Target {
+            name: "undo: back to the previous tool pose".to_owned(),
+            world_from_tool: e.world_from_tool_before,
+        };
+        let held_before = e
+            .before
+            .iter()
+            .find(|f| f.subject == "gripper" && f.attribute == "holding")
+            .and_then(|f| f.value.object_ref().map(str::to_owned))
+            .filter(|h| h != "none");
+        let reverse = match &e.executed {
+            Action::GrossMotion { .. } => Some(Action::GrossMotion { target: back }),
+            Action::FineMotion { .. } => Some(Action::FineMotion {
+                target: back,
+                guard: None,
+            }),
+            Action::Grip { .. } | Action::CloseGripper => Some(Action::OpenGripper),
+            Action::OpenGripper => match held_before {
+                Some(h) => {
+                    let force_n = match self.world.attributes_of(&h).get("grip_force_n") {
+                        Some(wismo_robot::Value::Number(n)) => *n,
+                        _ => 20.0,
+                    };
+                    Some(Action::Grip { force_n })
+                }
+                None => {
+                    let closed = e.before.iter().any(|f| {
+                        f.subject == "gripper"
+                            && f.attribute == "state"
+                            && f.value == StateValue::sym("closed")
+                    });
+                    closed.then_some(Action::CloseGripper)
+                }
+            },
+            Action::Screw {
+                turns,
+                max_torque_nm,
+            } => Some(Action::Screw {
+                turns: -turns,
+                max_torque_nm: *max_torque_nm,
+            }),
+            Action::Sense(_) => None,
+        };
+        if let Some(a) = reverse {
+            self.session.execute_raw(&a);
+        }
+    }
+
+    // ----- reviewing ------------------------------------------------------------------------
+
+    /// The proposal under review.
+    pub fn proposal(&self) -> Option<&Proposal> {
+        match &self.state {
+            TeachState::Reviewing(p) => Some(p),
+            _ => None,
+        }
+    }
+
+    /// Accepts the generated rules at the class level given (reviewing → running): checks
+    /// them, merges, installs them in the library and the running engine. Refused with the
+    /// conflicting rules shown when there is a conflict the policy does not resolve.
+    pub fn accept(&mut self, operator: &str, acceptance: Acceptance) -> Result<AcceptReport, TeachError> {
+        self.check(operator)?;
+        let TeachState::Reviewing(p) = &self.state else {
+            return Err(self.wrong("accept"));
+        };
+        let demo = p.demonstration.clone();
+        let level = self.level_for(
+            &demo.op,
+            acceptance.gripped_class.as_deref(),
+            acceptance.target_class.as_deref(),
+        )?;
+        let proposal = self.propose(demo.clone(), level.clone(), &acceptance.at);
+        let blocking: Vec<Finding> = proposal
+            .findings
+            .iter()
+            .filter(|f| match f.kind {
+                FindingKind::Conflict | FindingKind::PossibleConflict => {
+                    acceptance.on_conflict == ConflictPolicy::Refuse
+                        || !f.existing_learned
+                        || proposal.rules.iter().any(|r| r.name() == f.existing_rule)
+                }
+                _ => false,
+            })
+            .cloned()
+            .collect();
+        if !blocking.is_empty() {
+            return Err(TeachError::Conflicts(blocking));
+        }
+        let mut library = self.library.clone();
+        let mut report = AcceptReport::default();
+        for rule in proposal.rules {
+            let mine: Vec<&Finding> = proposal
+                .findings
+                .iter()
+                .filter(|f| f.new_rule == rule.name())
+                .collect();
+            if let Some(f) = mine
+                .iter()
+                .find(|f| matches!(f.kind, FindingKind::Redundant | FindingKind::Subsumed))
+            {
+                if let Some(existing) = library.get_mut(&f.existing_rule) {
+                    for p in &rule.provenance {
+                        if !existing.provenance.contains(p)
+                            && !existing.provenance.iter().any(|q| q.demonstration == p.demonstration && q.step == p.step)
+                        {
+                            existing.provenance.push(p.clone());
+                        }
+                    }
+                }
+                report
+                    .redundant
+                    .push((rule.name().to_owned(), f.existing_rule.clone()));
+                continue;
+            }
+            let mut rule = rule;
+            for f in &mine {
+                let replace = match f.kind {
+                    FindingKind::Subsumes => f.existing_learned,
+                    FindingKind::Conflict | FindingKind::PossibleConflict => {
+                        f.existing_learned && acceptance.on_conflict == ConflictPolicy::ReplaceLearned
+                    }
+                    _ => false,
+                };
+                if replace {
+                    if let Some(old) = library.remove(&f.existing_rule) {
+                        if f.kind == FindingKind::Subsumes {
+                            let mut p = old.provenance;
+                            p.extend(rule.provenance);
+                            rule.provenance = p;
+                        }
+                        report
+                            .replaced
+                            .push((f.existing_rule.clone(), rule.name().to_owned()));
+                    }
+                }
+                if f.kind == FindingKind::Mergeable && acceptance.merge {
+                    if let (Some((role, class)), Some(old)) =
+                        (&f.merged_class, library.remove(&f.existing_rule))
+                    {
+                        let merged = crate::recorder::canonical(lift_class(&old.decl, role, class));
+                        let mut p = old.provenance;
+                        p.extend(rule.provenance.clone());
+                        report.merged.push((
+                            f.existing_rule.clone(),
+                            rule.name().to_owned(),
+                            class.clone(),
+                        ));
+                        rule = LearnedRule {
+                            decl: merged,
+                            provenance: p,
+                        };
+                    }
+                }
+            }
+            if library.get(rule.name()).is_none() {
+                report.installed.push(rule.name().to_owned());
+                library.push(rule);
+            }
+        }
+        let rules = rule_base(&self.base, &library)?;
+        self.session.install_rules(rules)?;
+        self.library = library;
+        self.answers.reviews += 1;
+        self.log.push(Record::Accepted {
+            operation: demo.operation_index,
+            operator: operator.to_owned(),
+            gripped_class: level.gripped,
+            target_class: level.target,
+            merge: acceptance.merge,
+            replace: acceptance.on_conflict == ConflictPolicy::ReplaceLearned,
+            at: acceptance.at,
+            rules: report.installed.clone(),
+        });
+        self.demonstrations.push(demo);
+        self.state = TeachState::Running;
+        Ok(report)
+    }
+
+    /// Rejects the generated rules (reviewing → running); the demonstration stays in the log.
+    pub fn reject(&mut self, operator: &str) -> Result<(), TeachError> {
+        self.check(operator)?;
+        let TeachState::Reviewing(p) = &self.state else {
+            return Err(self.wrong("reject"));
+        };
+        let demo = p.demonstration.clone();
+        self.answers.reviews += 1;
+        self.log.push(Record::Rejected {
+            operation: demo.operation_index,
+            operator: operator.to_owned(),
+        });
+        self.demonstrations.push(demo);
+        self.state = TeachState::Running;
+        Ok(())
+    }
+
+    /// Replaces the library (another session accepted rules); the running engine gets them
+    /// too. Only between actions.
+    pub fn set_library(&mut self, library: Library) -> Result<(), TeachError> {
+        if matches!(self.state, TeachState::Confirming(_)) {
+            return Err(self.wrong("change the rule base"));
+        }
+        let rules = rule_base(&self.base, &library)?;
+        self.session.install_rules(rules)?;
+        self.library = library;
+        if let TeachState::Reviewing(p) = &self.state {
+            let p = self.propose(p.demonstration.clone(), p.level.clone(), "");
+            self.state = TeachState::Reviewing(Box::new(p));
+        }
+        Ok(())
+    }
+
+    // ----- resume ---------------------------------------------------------------------------
+
+    /// Rebuilds an interrupted session from its log: a fresh session is driven through the
+    /// same operator inputs (the cycle and the simulated cell are deterministic, so every
+    /// step repeats) and each taught step's resulting state is checked against the log. The
+    /// library given should be the one on disk: rules accepted before the crash are found
+    /// redundant and not duplicated.
+    pub fn resume(
+        world: Arc<World>,
+        base: Vec<(String, String)>,
+        library: Library,
+        cell: A,
+        caps: Caps,
+        records: &[Record],
+    ) -> Result<Self, TeachError> {
+        let Some(Record::Started {
+            session,
+            plan,
+            recorder,
+            ..
+        }) = records.first()
+        else {
+            return Err(TeachError::Resume("the log does not start with `started`".into()));
+        };
+        let mut s = InstructionSession::new(world, base, library, cell, plan.clone(), caps, *recorder, session)?;
+        let mut controller: Option<String> = None;
+        for (i, r) in records.iter().enumerate().skip(1) {
+            let at = |e: TeachError| TeachError::Resume(format!("record {}: {e}", i + 1));
+            let who = controller.clone().unwrap_or_default();
+            match r {
+                Record::Control { operator, taken } => {
+                    if *taken {
+                        s.take_control(operator).map_err(at)?;
+                        controller = Some(operator.clone());
+                    } else {
+                        s.release_control(operator).map_err(at)?;
+                        controller = None;
+                    }
+                }
+                Record::Auto { .. } | Record::Finished { .. } => {}
+                Record::Taught {
+                    action,
+                    params,
+                    corrections,
+                    state_after,
+                    operator,
+                    ..
+                } => {
+                    s.drive_to_question(operator).map_err(at)?;
+                    s.choose(
+                        operator,
+                        Chosen {
+                            action: action.clone(),
+                            params: params.clone(),
+                        },
+                    )
+                    .map_err(at)?;
+                    s.confirm(operator, corrections.clone()).map_err(at)?;
+                    if s.session.state_facts() != *state_after {
+                        return Err(TeachError::Resume(format!(
+                            "record {}: the replayed state differs from the logged one",
+                            i + 1
+                        )));
+                    }
+                }
+                Record::Undone { operator, .. } => {
+                    if !matches!(s.state, TeachState::Asking(_) | TeachState::Confirming(_)) {
+                        s.drive_to_question(operator).map_err(at)?;
+                    }
+                    s.undo(operator).map_err(at)?;
+                }
+                Record::Accepted {
+                    operator,
+                    gripped_class,
+                    target_class,
+                    merge,
+                    replace,
+                    at: stamp,
+                    ..
+                } => {
+                    s.drive_to_question(operator).map_err(at)?;
+                    s.accept(
+                        operator,
+                        Acceptance {
+                            gripped_class: Some(gripped_class.clone()),
+                            target_class: Some(target_class.clone()),
+                            on_conflict: if *replace {
+                                ConflictPolicy::ReplaceLearned
+                            } else {
+                                ConflictPolicy::Refuse
+                            },
+                            merge: *merge,
+                            at: stamp.clone(),
+                        },
+                    )
+                    .map_err(at)?;
+                }
+                Record::Rejected { operator, .. } => {
+                    s.drive_to_question(operator).map_err(at)?;
+                    s.reject(operator).map_err(at)?;
+                }
+                Record::Started { .. } => {
+                    return Err(TeachError::Resume(format!("record {}: a second `started`", i + 1)));
+                }
+            }
+            let _ = who;
+        }
+        // The log is what it was: nothing replayed is new.
+        s.log = records.to_vec();
+        s.synced = s.log.len();
+        Ok(s)
+    }
+
+    /// Runs until the session waits for the operator (asking, reviewing) or ends.
+    fn drive_to_question(&mut self, operator: &str) -> Result<(), TeachError> {
+        if matches!(self.state, TeachState::Running | TeachState::Paused) {
+            self.run(operator)?;
+        }
+        Ok(())
+    }
+}
+
+/// A model value as a parameter relative to the operation's objects.
+fn generalise_param(v: &StateValue, op: &Operation) -> ParamValue {
+    match v {
+        StateValue::Pos {
+            kind,
+            object,
+            offset_m,
+        } if object == &op.gripped || object == &op.target => ParamValue::Position {
+            kind: kind.clone(),
+            of: if object == &op.gripped {
+                Involved::Gripped
+            } else {
+                Involved::Target
+            },
+            offset_m: *offset_m,
+        },
+        other => ParamValue::Number(other.as_f64().unwrap_or(f64::NAN)),
+    }
+}
+
+/// The most specific common superclass of two classes, unless it is the root.
+fn common_class(world: &World, a: &str, b: &str) -> Option<String> {
+    let aa = world.ancestors(a);
+    let bb = world.ancestors(b);
+    let c = aa.iter().find(|c| bb.contains(c))?;
+    let root = aa.last()?;
+    (c != root).then(|| (*c).to_owned())
+}
+
+/// The rule with the class test of `?<role>` replaced.
+fn lift_class(decl: &RuleDecl, role: &str, class: &str) -> RuleDecl {
+    let mut d = decl.clone();
+    for c in &mut d.conditions {
+        if let wismo_knowledge::Condition::Isa { var, class: cl } = c {
+            if var.text == role {
+                cl.text = class.to_owned();
+            }
+        }
+    }
+    d
+}
+
+const FORCE_LIMITS_N: [f64; 4] = [5.0, 10.0, 15.0, 20.0];
+
+fn position_options(world: &World, op: &Operation, pre_only: bool, tool: bool) -> Vec<ParamOption> {
+    let mut out = Vec::new();
+    for role in [Involved::Gripped, Involved::Target] {
+        let object = role.of(op);
+        for (kind, spec) in world.positions_of(object) {
+            let is_tool = spec.kind == PositionKind::ToolCorrection;
+            if is_tool != tool || (pre_only && !kind.starts_with("pre")) {
+                continue;
+            }
+            let value = ParamValue::Position {
+                kind: kind.clone(),
+                of: role,
+                offset_m: [0.0; 3],
+            };
+            out.push(ParamOption {
+                text: value.text(),
+                resolved: format!("{kind}({object})"),
+                value,
+            });
+        }
+    }
+    out
+}
+
+fn attribute_options(world: &World, op: &Operation, suffix: &str, factors: &[f64]) -> Vec<ParamOption> {
+    let mut out = Vec::new();
+    for role in [Involved::Gripped, Involved::Target] {
+        let object = role.of(op);
+        for (a, v) in world.attributes_of(object) {
+            let wismo_robot::Value::Number(n) = v else {
+                continue;
+            };
+            if !a.ends_with(suffix) {
+                continue;
+            }
+            for f in factors {
+                let value = ParamValue::Attribute {
+                    of: role,
+                    attribute: a.clone(),
+                    factor: *f,
+                };
+                out.push(ParamOption {
+                    text: value.text(),
+                    resolved: crate::state::number_text(n * f),
+                    value,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn numbers(xs: &[f64]) -> Vec<ParamOption> {
+    xs.iter()
+        .map(|x| {
+            let value = ParamValue::Number(*x);
+            ParamOption {
+                text: value.text(),
+                resolved: crate::state::number_text(*x),
+                value,
+            }
+        })
+        .collect()
+}
+
+/// The actions offered for an operation, parameters relative to its objects.
+pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
+    let p = |name: &str, required: bool, options: Vec<ParamOption>, offset_allowed: bool, number_allowed: bool| ParamOffer {
+        name: name.to_owned(),
+        required,
+        options,
+        offset_allowed,
+        number_allowed,
+    };
+    let mut force = numbers(&FORCE_LIMITS_N);
+    force.extend(attribute_options(world, op, "force_limit_n", &[1.0]));
+    let mut grip = attribute_options(world, op, "grip_force_n", &[1.0, 2.0]);
+    grip.extend(numbers(&[10.0, 20.0]));
+    let mut torque = attribute_options(world, op, "torque_nm", &[1.0]);
+    torque.extend(numbers(&[4.0]));
+    let tools = position_options(world, op, false, true);
+    let mut fine = vec![
+        p("target", true, position_options(world, op, false, false), true, false),
+        p("force_limit_n", false, force, false, true),
+    ];
+    if !tools.is_empty() {
+        fine.push(p("tool", false, tools.clone(), false, false));
+    }
+    let mut gross = vec![p("target", true, position_options(world, op, true, false), true, false)];
+    if !tools.is_empty() {
+        gross.push(p("tool", false, tools, false, false));
+    }
+    let o = |action: &str, summary: &str, params: Vec<ParamOffer>| Offer {
+        action: action.to_owned(),
+        summary: summary.to_owned(),
+        params,
+    };
+    vec![
+        o("gross_motion", "move between pre-positions, collision-free through the path planner", gross),
+        o("fine_motion", "move straight (pre-position ↔ grip or place position), optionally stopped by force", fine),
+        o("open_gripper", "open the jaws (releases what is held)", vec![]),
+        o("close_gripper", "close the jaws without force control", vec![]),
+        o("grip", "close the jaws on the object with a grip force", vec![p("force_n", true, grip, false, true)]),
+        o("screw", "drive the screw with the held screwdriver", vec![
+            p("turns", true, numbers(&[20.0, -20.0]), false, true),
+            p("max_torque_nm", true, torque, false, true),
+        ]),
+        o("sense_force", "read the wrist force/torque sensor", vec![]),
+        o("sense_presence", "check whether an object is between the jaws", vec![]),
+    ]
+}
+
+fn validate(world: &World, op: &Operation, chosen: &Chosen) -> Result<(), TeachError> {
+    let offers = offers_for(world, op);
+    let Some(offer) = offers.iter().find(|o| o.action == chosen.action) else {
+        return Err(TeachError::BadChoice(format!(
+            "unknown action `{}` (offered: {})",
+            chosen.action,
+            offers.iter().map(|o| o.action.as_str()).collect::<Vec<_>>().join(", ")
+        )));
+    };
+    for p in &offer.params {
+        if p.required && !chosen.params.iter().any(|(n, _)| *n == p.name) {
+            return Err(TeachError::BadChoice(format!("`{}` needs `{}`", offer.action, p.name)));
+        }
+    }
+    for (n, v) in &chosen.params {
+        let Some(p) = offer.params.iter().find(|p| p.name == *n) else {
+            return Err(TeachError::BadChoice(format!("`{}` has no parameter `{n}`", offer.action)));
+        };
+        let ok = match v {
+            ParamValue::Position { kind, of, offset_m } => {
+                p.options.iter().any(|o| matches!(&o.value, ParamValue::Position { kind: k, of: r, .. } if k == kind && r == of))
+                    && (p.offset_allowed || *offset_m == [0.0; 3])
+                    && offset_m.iter().all(|x| x.is_finite() && x.abs() <= 0.5)
+            }
+            ParamValue::Number(x) => p.number_allowed && x.is_finite(),
+            ParamValue::Attribute { .. } => v.resolve(op, world).is_some() && p.options.iter().any(|o| o.value == *v),
+        };
+        if !ok {
+            return Err(TeachError::BadChoice(format!(
+                "`{}`: {} is not a valid `{n}`",
+                offer.action,
+                v.text()
+            )));
+        }
+    }
+    Ok(())
+}
