@@ -382,6 +382,29 @@ struct Group {
 }
 
 impl Group {
+    /// Whether some value satisfies both groups' literals.
+    fn compatible(&self, other: &Group) -> bool {
+        let eq = |g: &Group| {
+            g.literals
+                .iter()
+                .find(|(c, _, _)| *c == CmpOp::Eq)
+                .map(|(_, t, _)| t.clone())
+        };
+        let ne = |g: &Group| -> Vec<String> {
+            g.literals
+                .iter()
+                .filter(|(c, _, _)| *c == CmpOp::Ne)
+                .map(|(_, t, _)| t.clone())
+                .collect()
+        };
+        match (eq(self), eq(other)) {
+            (Some(x), Some(y)) => x == y,
+            (Some(x), None) => !ne(other).contains(&x),
+            (None, Some(y)) => !ne(self).contains(&y),
+            (None, None) => true,
+        }
+    }
+
     fn holds_in(&self, state: &[StateFact], op: &Operation, world: &World) -> bool {
         let Some(f) = state
             .iter()
@@ -455,7 +478,10 @@ fn group_for(
             // A foreign value: the situation is "none of ours".
             let mut ne: Vec<(CmpOp, String, Expr)> = Vec::new();
             for s in all {
-                if let Some(e) = value_of(s, key).and_then(|w| gen_value(w, op, world)) {
+                let ours = value_of(s, key)
+                    .filter(|w| !takes_positions || matches!(w, StateValue::Pos { .. }))
+                    .filter(|w| *w != v);
+                if let Some(e) = ours.and_then(|w| gen_value(w, op, world)) {
                     let t = expr_text(&e);
                     if !ne.iter().any(|(_, x, _)| *x == t) {
                         ne.push((CmpOp::Ne, t, e));
@@ -542,34 +568,98 @@ pub fn generalise(
             class: name(&level.target),
         },
     ];
+    // Per step: the candidate group of every relevant attribute, and the fewest that tell the
+    // step's situation from those where something else was done.
+    let taught: Vec<usize> = (0..demo.steps.len()).filter(|i| demo.steps[*i].taught()).collect();
+    let groups: Vec<Vec<Option<Group>>> = demo
+        .steps
+        .iter()
+        .map(|step| {
+            keys.iter()
+                .map(|k| group_for(k, &step.before, &states, op, world))
+                .collect()
+        })
+        .collect();
+    let mut chosen: Vec<Vec<usize>> = vec![Vec::new(); demo.steps.len()];
+    if kind == RecorderKind::Relevant {
+        for &i in &taught {
+            let step = &demo.steps[i];
+            let avail: Vec<usize> = (0..keys.len()).filter(|k| groups[i][*k].is_some()).collect();
+            let gs: Vec<Group> = avail.iter().filter_map(|k| groups[i][*k].clone()).collect();
+            let mut negatives: Vec<&[StateFact]> = demo
+                .steps
+                .iter()
+                .filter(|o| !o.same_decision(step))
+                .map(|o| o.before.as_slice())
+                .collect();
+            negatives.push(&demo.final_state);
+            let min = minimal(&gs, &negatives, op, world);
+            chosen[i] = avail
+                .iter()
+                .copied()
+                .filter(|k| {
+                    groups[i][*k]
+                        .as_ref()
+                        .is_some_and(|g| min.iter().any(|m| m.subject == g.subject && m.attribute == g.attribute))
+                })
+                .collect();
+        }
+        // Rules of different decisions must also be disjoint as rules (the checks compare
+        // conditions, not the demonstration): where two would overlap, both get the first
+        // attribute on which their situations differ.
+        loop {
+            let mut changed = false;
+            for a in 0..taught.len() {
+                for b in (a + 1)..taught.len() {
+                    let (i, j) = (taught[a], taught[b]);
+                    if demo.steps[i].same_decision(&demo.steps[j]) {
+                        continue;
+                    }
+                    let overlap = chosen[i].iter().filter(|k| chosen[j].contains(k)).all(|k| {
+                        match (&groups[i][*k], &groups[j][*k]) {
+                            (Some(x), Some(y)) => x.compatible(y),
+                            _ => true,
+                        }
+                    });
+                    if !overlap {
+                        continue;
+                    }
+                    let split = (0..keys.len()).find(|k| match (&groups[i][*k], &groups[j][*k]) {
+                        (Some(x), Some(y)) => !x.compatible(y),
+                        _ => false,
+                    });
+                    if let Some(k) = split {
+                        for s in [i, j] {
+                            if !chosen[s].contains(&k) {
+                                chosen[s].push(k);
+                                chosen[s].sort_unstable();
+                                changed = true;
+                            }
+                        }
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+    }
     let mut out = Vec::new();
     for (i, step) in demo.steps.iter().enumerate() {
         if !step.taught() {
             continue;
         }
         let situation: Vec<Condition> = match kind {
-            RecorderKind::Relevant => {
-                let groups: Vec<Group> = keys
-                    .iter()
-                    .filter_map(|k| group_for(k, &step.before, &states, op, world))
-                    .collect();
-                let mut negatives: Vec<&[StateFact]> = demo
-                    .steps
-                    .iter()
-                    .filter(|o| !o.same_decision(step))
-                    .map(|o| o.before.as_slice())
-                    .collect();
-                negatives.push(&demo.final_state);
-                minimal(&groups, &negatives, op, world)
-                    .into_iter()
-                    .flat_map(|g| {
-                        let (s, a) = (g.subject.clone(), g.attribute.clone());
-                        g.literals
-                            .into_iter()
-                            .map(move |(cmp, _, e)| state_cond(&s, &a, cmp, e, op))
-                    })
-                    .collect()
-            }
+            RecorderKind::Relevant => chosen[i]
+                .iter()
+                .filter_map(|k| groups[i][*k].clone())
+                .flat_map(|g| {
+                    let (s, a) = (g.subject.clone(), g.attribute.clone());
+                    g.literals
+                        .into_iter()
+                        .map(move |(cmp, _, e)| state_cond(&s, &a, cmp, e, op))
+                })
+                .collect(),
             RecorderKind::Naive => step
                 .before
                 .iter()
