@@ -6,6 +6,14 @@
 //! earlier bindings; `not` conditions are negative nodes with a blocker count per partial
 //! match; `test` conditions are filter nodes. Only the changed fact is propagated, so a cycle
 //! costs what the change touches, not rules × facts.
+//!
+//! Layout, for speed (see the "Rule engine" section of `BENCHMARKS.md`): a partial match
+//! (token) lives in one arena with its facts in a flat array beside it, so reading a variable
+//! is two loads; left memories are intrusive lists through the tokens, one per hash bucket, in
+//! insertion order (O(1) to store or drop a token, no allocation); a negated pattern whose
+//! only join test is `slot < ?var` (or `<=`, `>`, `>=`) counts its blockers by binary search
+//! in an ordered index of the alpha memory instead of scanning it. None of this changes what
+//! is matched or the order in which activations are created.
 
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, HashMap, HashSet};
@@ -267,6 +275,8 @@ struct LeftMemory {
     index: HashMap<u64, u32, FxBuild>,
     /// (first, last) token of each bucket, buckets in creation order.
     ends: Vec<(u32, u32)>,
+    /// Number of tokens held: a right activation of an empty memory costs one load.
+    len: u32,
 }
 
 impl LeftMemory {
@@ -290,6 +300,8 @@ struct Alpha {
     ordered: Vec<(u16, Vec<(f64, FactId)>)>,
     /// Nodes fed by this memory, deepest node of a rule first.
     subscribers: Vec<u32>,
+    /// The negative nodes among them, in the same order (visited when a fact leaves).
+    neg_subscribers: Vec<u32>,
     text: String,
 }
 
@@ -664,6 +676,12 @@ impl Engine {
                     Reverse(nodes[*n as usize].pos),
                 )
             });
+            a.neg_subscribers = a
+                .subscribers
+                .iter()
+                .copied()
+                .filter(|n| nodes[*n as usize].kind == NodeKind::Negative)
+                .collect();
         }
         // Alpha dispatch: per template, hash on the slot most alphas test for equality.
         self.dispatch = vec![(None, HashMap::new(), Vec::new()); self.st.templates.len()];
@@ -721,6 +739,7 @@ impl Engine {
             indexes: Vec::new(),
             ordered: Vec::new(),
             subscribers: Vec::new(),
+            neg_subscribers: Vec::new(),
             text: format!(
                 "{tname} [{} constant test(s)] first used by: {text}",
                 tests.len()
@@ -972,6 +991,7 @@ impl Engine {
             self.tokens[last as usize].next_in_mem = tok;
         }
         left.ends[b as usize].1 = tok;
+        left.len += 1;
         let t = &mut self.tokens[tok as usize];
         t.mem_node = node;
         t.mem_bucket = b;
@@ -987,7 +1007,9 @@ impl Engine {
         if node == NONE {
             return;
         }
-        let ends = &mut self.nodes[node as usize].left.ends[b as usize];
+        let left = &mut self.nodes[node as usize].left;
+        left.len -= 1;
+        let ends = &mut left.ends[b as usize];
         if prev == NONE {
             ends.0 = next;
         } else {
@@ -1197,6 +1219,9 @@ impl Engine {
     }
 
     fn right_assert(&mut self, node: u32, fact: FactId) {
+        if self.nodes[node as usize].left.len == 0 {
+            return;
+        }
         let kind = self.nodes[node as usize].kind;
         let mut toks = std::mem::take(&mut self.scratch_toks);
         self.left_tokens_for(node, fact, &mut toks);
@@ -1230,6 +1255,9 @@ impl Engine {
     }
 
     fn right_retract_negative(&mut self, node: u32, fact: FactId) {
+        if self.nodes[node as usize].left.len == 0 {
+            return;
+        }
         let mut toks = std::mem::take(&mut self.scratch_toks);
         self.left_tokens_for(node, fact, &mut toks);
         for &tok in &toks {
@@ -1423,11 +1451,9 @@ impl Engine {
         }
         // Unblock partial matches of negative nodes.
         for &a in &alphas {
-            for i in 0..self.alphas[a as usize].subscribers.len() {
-                let node = self.alphas[a as usize].subscribers[i];
-                if self.nodes[node as usize].kind == NodeKind::Negative {
-                    self.right_retract_negative(node, id);
-                }
+            for i in 0..self.alphas[a as usize].neg_subscribers.len() {
+                let node = self.alphas[a as usize].neg_subscribers[i];
+                self.right_retract_negative(node, id);
             }
         }
         self.scratch_alphas = alphas;

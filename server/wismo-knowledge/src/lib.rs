@@ -13,8 +13,8 @@
 //!    the parse of the following items.
 //! 2. `resolve`: AST → [`RuleBase`] (templates, slots and variables resolved; kinds checked).
 //! 3. `engine`: the compiled match network (shared alpha memories with hashed dispatch,
-//!    per-rule join chains with hashed equality joins, negative and test nodes), working
-//!    memory and the agenda.
+//!    per-rule join chains with hashed equality joins, negative nodes (with an ordered index
+//!    when their only join test is `<`/`>`-like) and test nodes), working memory and the agenda.
 //! 4. `run`: a runner that performs working-memory effects until quiescence, with a firing cap.
 //!
 //! Conflict resolution is CLIPS's *depth* strategy: the activation with the highest salience
