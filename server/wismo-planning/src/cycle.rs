@@ -8,9 +8,7 @@ use std::sync::Arc;
 use wismo_cell::{
     Action, ActionLevel, ActionState, ForceGuard, SensorBatch, SensorFunction, Target,
 };
-use wismo_knowledge::{
-    Effect, Engine, Explanation, Position, RuleBase, RuleKind, Value, WhyNot,
-};
+use wismo_knowledge::{Effect, Engine, Explanation, Position, RuleBase, RuleKind, Value, WhyNot};
 use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
 use crate::frames::{engine_value, frames_from_world};
@@ -870,6 +868,7 @@ impl<A: ActionLevel> Session<A> {
     }
 
     /// Whether the operation at `index` has started (its goal is being worked on).
+    #[allow(dead_code)]
     pub(crate) fn operation_started(&self) -> bool {
         self.started
     }

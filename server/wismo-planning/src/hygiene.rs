@@ -243,11 +243,23 @@ fn situation(r: &RuleDecl) -> Situation {
                         continue;
                     }
                 };
-                add_fact(&mut s, (subject, attribute.text.clone()), *op, value, &roles);
+                add_fact(
+                    &mut s,
+                    (subject, attribute.text.clone()),
+                    *op,
+                    value,
+                    &roles,
+                );
             }
             Condition::Sensor {
                 name, op, value, ..
-            } => add_fact(&mut s, ("sensor".into(), name.text.clone()), *op, value, &roles),
+            } => add_fact(
+                &mut s,
+                ("sensor".into(), name.text.clone()),
+                *op,
+                value,
+                &roles,
+            ),
             Condition::Test(_, e) if !op_var.is_empty() => {
                 let mut t = s.clone();
                 if op_test(e, &op_var, &mut t) {
@@ -306,7 +318,11 @@ fn add_fact(
             }
             s.facts.insert(key, Lit::Eq(text));
         }
-        CmpOp::Ne => match s.facts.entry(key).or_insert_with(|| Lit::Ne(BTreeSet::new())) {
+        CmpOp::Ne => match s
+            .facts
+            .entry(key)
+            .or_insert_with(|| Lit::Ne(BTreeSet::new()))
+        {
             Lit::Ne(set) => {
                 set.insert(text);
             }
@@ -361,8 +377,7 @@ impl Ctx<'_> {
     fn overlaps(&self, a: &Situation, b: &Situation) -> bool {
         operator_compatible(a, b)
             && self.classes_compatible(a, b)
-            && a
-                .facts
+            && a.facts
                 .iter()
                 .all(|(k, la)| b.facts.get(k).is_none_or(|lb| lit_compatible(la, lb)))
     }
@@ -383,12 +398,10 @@ impl Ctx<'_> {
                 (Some(g), Some(s)) => (self.is_subclass)(s, g),
                 (Some(_), None) => false,
             })
-            && general.facts.iter().all(|(k, lg)| {
-                specific
-                    .facts
-                    .get(k)
-                    .is_some_and(|ls| lit_implies(ls, lg))
-            })
+            && general
+                .facts
+                .iter()
+                .all(|(k, lg)| specific.facts.get(k).is_some_and(|ls| lit_implies(ls, lg)))
     }
 }
 
@@ -425,15 +438,12 @@ pub fn check_rules(
     let mut out = Vec::new();
     for (i, (n, ns)) in new.iter().zip(&new_s).enumerate() {
         let mut found = Vec::new();
-        let others = existing
-            .iter()
-            .map(|e| (e.decl, e.learned, false))
-            .chain(
-                new.iter()
-                    .enumerate()
-                    .filter(|(j, _)| *j > i)
-                    .map(|(_, d)| (*d, true, true)),
-            );
+        let others = existing.iter().map(|e| (e.decl, e.learned, false)).chain(
+            new.iter()
+                .enumerate()
+                .filter(|(j, _)| *j > i)
+                .map(|(_, d)| (*d, true, true)),
+        );
         for (e, learned, is_new) in others {
             if e.name.text == n.name.text && !is_new {
                 continue;
@@ -459,8 +469,7 @@ pub fn check_rules(
             } else if same_effects && ctx.subsumes(ns, &es) {
                 found.push(finding(FindingKind::Subsumes, None));
             } else if ctx.overlaps(ns, &es) && effects_differ(ns, &es) {
-                let kind = if matches!(ns.kind, RuleKind::Classify | RuleKind::Update) && !learned
-                {
+                let kind = if matches!(ns.kind, RuleKind::Classify | RuleKind::Update) && !learned {
                     FindingKind::Overrides
                 } else if ns.open || es.open {
                     FindingKind::PossibleConflict
@@ -476,7 +485,9 @@ pub fn check_rules(
                 && ns.facts == es.facts
             {
                 // Equal but for one class.
-                let diff: Vec<usize> = (0..2).filter(|k| ns.classes[*k] != es.classes[*k]).collect();
+                let diff: Vec<usize> = (0..2)
+                    .filter(|k| ns.classes[*k] != es.classes[*k])
+                    .collect();
                 if let [k] = diff[..] {
                     if let (Some(a), Some(b)) = (&ns.classes[k], &es.classes[k]) {
                         if let Some(c) = common(a, b) {
@@ -529,13 +540,26 @@ pub struct Graph {
 impl Graph {
     /// Graphviz DOT text.
     pub fn dot(&self, title: &str) -> String {
-        let esc = |s: &str| s.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n");
-        let mut out = format!("digraph \"{}\" {{\n  rankdir=TB;\n  node [shape=box, fontname=\"monospace\"];\n", esc(title));
+        let esc = |s: &str| {
+            s.replace('\\', "\\\\")
+                .replace('"', "\\\"")
+                .replace('\n', "\\n")
+        };
+        let mut out = format!(
+            "digraph \"{}\" {{\n  rankdir=TB;\n  node [shape=box, fontname=\"monospace\"];\n",
+            esc(title)
+        );
         for n in &self.nodes {
             let _ = writeln!(out, "  {} [label=\"{}\"];", n.id, esc(&n.label));
         }
         for e in &self.edges {
-            let _ = writeln!(out, "  {} -> {} [label=\"{}\"];", e.from, e.to, esc(&e.label));
+            let _ = writeln!(
+                out,
+                "  {} -> {} [label=\"{}\"];",
+                e.from,
+                e.to,
+                esc(&e.label)
+            );
         }
         out.push_str("}\n");
         out

@@ -35,18 +35,19 @@ mod teach;
 pub use cycle::{
     Caps, Event, ExecutedStep, Question, RuleStats, Session, SessionError, Snapshot, Status,
 };
+pub use frames::{attr_value, frames_from_world};
+pub use hygiene::Existing;
 pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules};
 pub use library::{LearnedRule, Library, LibraryError, Provenance};
 pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record};
-pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
-pub use hygiene::Existing;
-pub use state::{StateFact, StateValue};
-pub use teach::{
-    Acceptance, ConflictPolicy, Correction, InstructionSession, Involved, Offer, Outcome,
-    ParamOffer, ParamOption, ParamValue, Proposal, TeachError, TeachState, Chosen, AcceptReport, Answers,
-};
-pub use frames::{attr_value, frames_from_world};
 pub use operators::{
     Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,
 };
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
+pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
+pub use state::{StateFact, StateValue};
+pub use teach::{
+    AcceptReport, Acceptance, Answers, Chosen, ConflictPolicy, Correction, InstructionSession,
+    Involved, Offer, Outcome, ParamOffer, ParamOption, ParamValue, Proposal, TeachError,
+    TeachState,
+};

@@ -232,7 +232,11 @@ impl Library {
                 if let Some(p) = Provenance::parse_line(line) {
                     pending.push(p);
                 } else if let Some(rest) = line.strip_prefix("rule ") {
-                    let name = rest.split_whitespace().next().unwrap_or_default().to_owned();
+                    let name = rest
+                        .split_whitespace()
+                        .next()
+                        .unwrap_or_default()
+                        .to_owned();
                     provenance.insert(name, std::mem::take(&mut pending));
                 }
             }

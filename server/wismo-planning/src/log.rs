@@ -444,7 +444,9 @@ pub struct LogTail {
 
 /// A log that cannot be trusted: a bad record followed by good ones is not a torn append.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("instruction log line {line}: {reason} (and valid records follow, so this is not a torn last record)")]
+#[error(
+    "instruction log line {line}: {reason} (and valid records follow, so this is not a torn last record)"
+)]
 pub struct LogDecodeError {
     /// 1-based line.
     pub line: usize,

@@ -9,8 +9,8 @@
 //! recorder: every rule's conditions are a copy of the whole symbolic state, for comparison.
 
 use wismo_knowledge::{
-    Action as RAction, CmpOp, Condition, Expr, Item, Literal, Name, RuleDecl, RuleKind,
-    SourceFile, Span, Term, parse, print,
+    Action as RAction, CmpOp, Condition, Expr, Item, Literal, Name, RuleDecl, RuleKind, SourceFile,
+    Span, Term, parse, print,
 };
 use wismo_robot::{Operation, World};
 
@@ -103,7 +103,11 @@ impl ParamValue {
                 if *factor == 1.0 {
                     a
                 } else {
-                    Expr::Bin(wismo_knowledge::BinOp::Mul, Box::new(num(*factor)), Box::new(a))
+                    Expr::Bin(
+                        wismo_knowledge::BinOp::Mul,
+                        Box::new(num(*factor)),
+                        Box::new(a),
+                    )
                 }
             }
         }
@@ -363,7 +367,13 @@ fn subject_term(subject: &str, op: &Operation) -> Term {
     }
 }
 
-fn state_cond(subject: &str, attribute: &str, cmp: CmpOp, value: Expr, op: &Operation) -> Condition {
+fn state_cond(
+    subject: &str,
+    attribute: &str,
+    cmp: CmpOp,
+    value: Expr,
+    op: &Operation,
+) -> Condition {
     Condition::State {
         span: span(),
         object: subject_term(subject, op),
@@ -502,12 +512,17 @@ fn group_for(
 }
 
 /// The fewest groups (then the earliest in priority order) that fail in every negative state.
-fn minimal(groups: &[Group], negatives: &[&[StateFact]], op: &Operation, world: &World) -> Vec<Group> {
+fn minimal(
+    groups: &[Group],
+    negatives: &[&[StateFact]],
+    op: &Operation,
+    world: &World,
+) -> Vec<Group> {
     let n = groups.len().min(16);
     let rejects_all = |mask: u32| {
-        negatives.iter().all(|s| {
-            (0..n).any(|i| mask & (1 << i) != 0 && !groups[i].holds_in(s, op, world))
-        })
+        negatives
+            .iter()
+            .all(|s| (0..n).any(|i| mask & (1 << i) != 0 && !groups[i].holds_in(s, op, world)))
     };
     let mut masks: Vec<u32> = (0..(1u32 << n)).collect();
     // By size, then by the priority of the groups chosen (lexicographic on indices).
@@ -570,7 +585,9 @@ pub fn generalise(
     ];
     // Per step: the candidate group of every relevant attribute, and the fewest that tell the
     // step's situation from those where something else was done.
-    let taught: Vec<usize> = (0..demo.steps.len()).filter(|i| demo.steps[*i].taught()).collect();
+    let taught: Vec<usize> = (0..demo.steps.len())
+        .filter(|i| demo.steps[*i].taught())
+        .collect();
     let groups: Vec<Vec<Option<Group>>> = demo
         .steps
         .iter()
@@ -584,7 +601,9 @@ pub fn generalise(
     if kind == RecorderKind::Relevant {
         for &i in &taught {
             let step = &demo.steps[i];
-            let avail: Vec<usize> = (0..keys.len()).filter(|k| groups[i][*k].is_some()).collect();
+            let avail: Vec<usize> = (0..keys.len())
+                .filter(|k| groups[i][*k].is_some())
+                .collect();
             let gs: Vec<Group> = avail.iter().filter_map(|k| groups[i][*k].clone()).collect();
             let mut negatives: Vec<&[StateFact]> = demo
                 .steps
@@ -598,9 +617,10 @@ pub fn generalise(
                 .iter()
                 .copied()
                 .filter(|k| {
-                    groups[i][*k]
-                        .as_ref()
-                        .is_some_and(|g| min.iter().any(|m| m.subject == g.subject && m.attribute == g.attribute))
+                    groups[i][*k].as_ref().is_some_and(|g| {
+                        min.iter()
+                            .any(|m| m.subject == g.subject && m.attribute == g.attribute)
+                    })
                 })
                 .collect();
         }
@@ -615,12 +635,13 @@ pub fn generalise(
                     if demo.steps[i].same_decision(&demo.steps[j]) {
                         continue;
                     }
-                    let overlap = chosen[i].iter().filter(|k| chosen[j].contains(k)).all(|k| {
-                        match (&groups[i][*k], &groups[j][*k]) {
-                            (Some(x), Some(y)) => x.compatible(y),
-                            _ => true,
-                        }
-                    });
+                    let overlap =
+                        chosen[i].iter().filter(|k| chosen[j].contains(k)).all(|k| {
+                            match (&groups[i][*k], &groups[j][*k]) {
+                                (Some(x), Some(y)) => x.compatible(y),
+                                _ => true,
+                            }
+                        });
                     if !overlap {
                         continue;
                     }
@@ -775,7 +796,8 @@ impl Demonstration {
     /// the recorder found relevant, objects as `?g`/`?t`), edges the actions between them.
     pub fn graph(&self, world: &World) -> crate::hygiene::Graph {
         let op = &self.op;
-        let mut states: Vec<&[StateFact]> = self.steps.iter().map(|s| s.before.as_slice()).collect();
+        let mut states: Vec<&[StateFact]> =
+            self.steps.iter().map(|s| s.before.as_slice()).collect();
         states.push(&self.final_state);
         let keys = relevant_keys(&states, op);
         let label = |s: &[StateFact]| -> String {

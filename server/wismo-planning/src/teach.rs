@@ -180,7 +180,12 @@ impl Proposal {
     pub fn conflicts(&self) -> Vec<&Finding> {
         self.findings
             .iter()
-            .filter(|f| matches!(f.kind, FindingKind::Conflict | FindingKind::PossibleConflict))
+            .filter(|f| {
+                matches!(
+                    f.kind,
+                    FindingKind::Conflict | FindingKind::PossibleConflict
+                )
+            })
             .collect()
     }
 }
@@ -327,7 +332,8 @@ fn rule_base(
     library: &Library,
 ) -> Result<wismo_knowledge::RuleBase, TeachError> {
     let lib = library.to_text();
-    let mut sources: Vec<(&str, &str)> = base.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let mut sources: Vec<(&str, &str)> =
+        base.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
     sources.push(("rules/learned", &lib));
     let loaded = load(&sources);
     if loaded.diagnostics.is_empty() {
@@ -628,7 +634,11 @@ impl<A: ActionLevel> InstructionSession<A> {
             proposed: step.changes.clone(),
             corrections: Vec::new(),
         };
-        if let Some(t) = self.trace.as_mut().filter(|t| t.operation == step.operation) {
+        if let Some(t) = self
+            .trace
+            .as_mut()
+            .filter(|t| t.operation == step.operation)
+        {
             t.steps.push(demo_step);
             t.executed.push(step);
             t.snapshots.push(snapshot);
@@ -701,7 +711,11 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     /// The proposal under review regenerated at another class level (a preview; nothing is
     /// accepted).
-    pub fn preview(&self, gripped_class: Option<&str>, target_class: Option<&str>) -> Result<Proposal, TeachError> {
+    pub fn preview(
+        &self,
+        gripped_class: Option<&str>,
+        target_class: Option<&str>,
+    ) -> Result<Proposal, TeachError> {
         let TeachState::Reviewing(p) = &self.state else {
             return Err(self.wrong("preview"));
         };
@@ -750,7 +764,12 @@ impl<A: ActionLevel> InstructionSession<A> {
             .map(|(n, p)| {
                 p.resolve(&op, &self.world)
                     .map(|v| (n.clone(), v))
-                    .ok_or_else(|| TeachError::BadChoice(format!("parameter `{n}`: {} does not resolve", p.text())))
+                    .ok_or_else(|| {
+                        TeachError::BadChoice(format!(
+                            "parameter `{n}`: {} does not resolve",
+                            p.text()
+                        ))
+                    })
             })
             .collect::<Result<_, _>>()?;
         let snapshot = self.session.snapshot();
@@ -791,7 +810,11 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     /// Confirms the classification, with the operator's corrections (empty: as proposed);
     /// confirming → running. The step is logged: sync the log before acknowledging.
-    pub fn confirm(&mut self, operator: &str, corrections: Vec<Correction>) -> Result<(), TeachError> {
+    pub fn confirm(
+        &mut self,
+        operator: &str,
+        corrections: Vec<Correction>,
+    ) -> Result<(), TeachError> {
         self.check(operator)?;
         if !matches!(self.state, TeachState::Confirming(_)) {
             return Err(self.wrong("confirm"));
@@ -803,11 +826,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             .into_iter()
             .filter(|c| {
                 // A correction equal to the state already is a confirmation.
-                !self
-                    .session
-                    .state_facts()
-                    .iter()
-                    .any(|f| f == c)
+                !self.session.state_facts().iter().any(|f| f == c)
             })
             .collect();
         self.session.set_facts(&corrections);
@@ -822,10 +841,19 @@ impl<A: ActionLevel> InstructionSession<A> {
             ("action_state".to_owned(), StateValue::sym(b.state.name())),
             ("force_n".to_owned(), StateValue::Float(b.force_n.norm())),
             ("torque_z_nm".to_owned(), StateValue::Float(b.torque_nm.z)),
-            ("gripper_width_m".to_owned(), StateValue::Float(b.gripper_width_m)),
+            (
+                "gripper_width_m".to_owned(),
+                StateValue::Float(b.gripper_width_m),
+            ),
             ("grip_force_n".to_owned(), StateValue::Float(b.grip_force_n)),
-            ("object_present".to_owned(), StateValue::sym(if b.object_present { "yes" } else { "no" })),
-            ("slip".to_owned(), StateValue::sym(if b.slip { "yes" } else { "no" })),
+            (
+                "object_present".to_owned(),
+                StateValue::sym(if b.object_present { "yes" } else { "no" }),
+            ),
+            (
+                "slip".to_owned(),
+                StateValue::sym(if b.slip { "yes" } else { "no" }),
+            ),
         ];
         self.log.push(Record::Taught {
             operation: executed.operation,
@@ -957,7 +985,11 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// Accepts the generated rules at the class level given (reviewing → running): checks
     /// them, merges, installs them in the library and the running engine. Refused with the
     /// conflicting rules shown when there is a conflict the policy does not resolve.
-    pub fn accept(&mut self, operator: &str, acceptance: Acceptance) -> Result<AcceptReport, TeachError> {
+    pub fn accept(
+        &mut self,
+        operator: &str,
+        acceptance: Acceptance,
+    ) -> Result<AcceptReport, TeachError> {
         self.check(operator)?;
         let TeachState::Reviewing(p) = &self.state else {
             return Err(self.wrong("accept"));
@@ -1000,7 +1032,10 @@ impl<A: ActionLevel> InstructionSession<A> {
                 if let Some(existing) = library.get_mut(&f.existing_rule) {
                     for p in &rule.provenance {
                         if !existing.provenance.contains(p)
-                            && !existing.provenance.iter().any(|q| q.demonstration == p.demonstration && q.step == p.step)
+                            && !existing
+                                .provenance
+                                .iter()
+                                .any(|q| q.demonstration == p.demonstration && q.step == p.step)
                         {
                             existing.provenance.push(p.clone());
                         }
@@ -1016,7 +1051,8 @@ impl<A: ActionLevel> InstructionSession<A> {
                 let replace = match f.kind {
                     FindingKind::Subsumes => f.existing_learned,
                     FindingKind::Conflict | FindingKind::PossibleConflict => {
-                        f.existing_learned && acceptance.on_conflict == ConflictPolicy::ReplaceLearned
+                        f.existing_learned
+                            && acceptance.on_conflict == ConflictPolicy::ReplaceLearned
                     }
                     _ => false,
                 };
@@ -1130,9 +1166,20 @@ impl<A: ActionLevel> InstructionSession<A> {
             ..
         }) = records.first()
         else {
-            return Err(TeachError::Resume("the log does not start with `started`".into()));
+            return Err(TeachError::Resume(
+                "the log does not start with `started`".into(),
+            ));
         };
-        let mut s = InstructionSession::new(world, base, library, cell, plan.clone(), caps, *recorder, session)?;
+        let mut s = InstructionSession::new(
+            world,
+            base,
+            library,
+            cell,
+            plan.clone(),
+            caps,
+            *recorder,
+            session,
+        )?;
         let mut controller: Option<String> = None;
         for (i, r) in records.iter().enumerate().skip(1) {
             let at = |e: TeachError| TeachError::Resume(format!("record {}: {e}", i + 1));
@@ -1210,7 +1257,10 @@ impl<A: ActionLevel> InstructionSession<A> {
                     s.reject(operator).map_err(at)?;
                 }
                 Record::Started { .. } => {
-                    return Err(TeachError::Resume(format!("record {}: a second `started`", i + 1)));
+                    return Err(TeachError::Resume(format!(
+                        "record {}: a second `started`",
+                        i + 1
+                    )));
                 }
             }
             let _ = who;
@@ -1298,7 +1348,12 @@ fn position_options(world: &World, op: &Operation, pre_only: bool, tool: bool) -
     out
 }
 
-fn attribute_options(world: &World, op: &Operation, suffix: &str, factors: &[f64]) -> Vec<ParamOption> {
+fn attribute_options(
+    world: &World,
+    op: &Operation,
+    suffix: &str,
+    factors: &[f64],
+) -> Vec<ParamOption> {
     let mut out = Vec::new();
     for role in [Involved::Gripped, Involved::Target] {
         let object = role.of(op);
@@ -1341,7 +1396,11 @@ fn numbers(xs: &[f64]) -> Vec<ParamOption> {
 
 /// The actions offered for an operation, parameters relative to its objects.
 pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
-    let p = |name: &str, required: bool, options: Vec<ParamOption>, offset_allowed: bool, number_allowed: bool| ParamOffer {
+    let p = |name: &str,
+             required: bool,
+             options: Vec<ParamOption>,
+             offset_allowed: bool,
+             number_allowed: bool| ParamOffer {
         name: name.to_owned(),
         required,
         options,
@@ -1356,13 +1415,25 @@ pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
     torque.extend(numbers(&[4.0]));
     let tools = position_options(world, op, false, true);
     let mut fine = vec![
-        p("target", true, position_options(world, op, false, false), true, false),
+        p(
+            "target",
+            true,
+            position_options(world, op, false, false),
+            true,
+            false,
+        ),
         p("force_limit_n", false, force, false, true),
     ];
     if !tools.is_empty() {
         fine.push(p("tool", false, tools.clone(), false, false));
     }
-    let mut gross = vec![p("target", true, position_options(world, op, true, false), true, false)];
+    let mut gross = vec![p(
+        "target",
+        true,
+        position_options(world, op, true, false),
+        true,
+        false,
+    )];
     if !tools.is_empty() {
         gross.push(p("tool", false, tools, false, false));
     }
@@ -1372,17 +1443,45 @@ pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
         params,
     };
     vec![
-        o("gross_motion", "move between pre-positions, collision-free through the path planner", gross),
-        o("fine_motion", "move straight (pre-position ↔ grip or place position), optionally stopped by force", fine),
-        o("open_gripper", "open the jaws (releases what is held)", vec![]),
-        o("close_gripper", "close the jaws without force control", vec![]),
-        o("grip", "close the jaws on the object with a grip force", vec![p("force_n", true, grip, false, true)]),
-        o("screw", "drive the screw with the held screwdriver", vec![
-            p("turns", true, numbers(&[20.0, -20.0]), false, true),
-            p("max_torque_nm", true, torque, false, true),
-        ]),
+        o(
+            "gross_motion",
+            "move between pre-positions, collision-free through the path planner",
+            gross,
+        ),
+        o(
+            "fine_motion",
+            "move straight (pre-position ↔ grip or place position), optionally stopped by force",
+            fine,
+        ),
+        o(
+            "open_gripper",
+            "open the jaws (releases what is held)",
+            vec![],
+        ),
+        o(
+            "close_gripper",
+            "close the jaws without force control",
+            vec![],
+        ),
+        o(
+            "grip",
+            "close the jaws on the object with a grip force",
+            vec![p("force_n", true, grip, false, true)],
+        ),
+        o(
+            "screw",
+            "drive the screw with the held screwdriver",
+            vec![
+                p("turns", true, numbers(&[20.0, -20.0]), false, true),
+                p("max_torque_nm", true, torque, false, true),
+            ],
+        ),
         o("sense_force", "read the wrist force/torque sensor", vec![]),
-        o("sense_presence", "check whether an object is between the jaws", vec![]),
+        o(
+            "sense_presence",
+            "check whether an object is between the jaws",
+            vec![],
+        ),
     ]
 }
 
@@ -1392,17 +1491,27 @@ fn validate(world: &World, op: &Operation, chosen: &Chosen) -> Result<(), TeachE
         return Err(TeachError::BadChoice(format!(
             "unknown action `{}` (offered: {})",
             chosen.action,
-            offers.iter().map(|o| o.action.as_str()).collect::<Vec<_>>().join(", ")
+            offers
+                .iter()
+                .map(|o| o.action.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         )));
     };
     for p in &offer.params {
         if p.required && !chosen.params.iter().any(|(n, _)| *n == p.name) {
-            return Err(TeachError::BadChoice(format!("`{}` needs `{}`", offer.action, p.name)));
+            return Err(TeachError::BadChoice(format!(
+                "`{}` needs `{}`",
+                offer.action, p.name
+            )));
         }
     }
     for (n, v) in &chosen.params {
         let Some(p) = offer.params.iter().find(|p| p.name == *n) else {
-            return Err(TeachError::BadChoice(format!("`{}` has no parameter `{n}`", offer.action)));
+            return Err(TeachError::BadChoice(format!(
+                "`{}` has no parameter `{n}`",
+                offer.action
+            )));
         };
         let ok = match v {
             ParamValue::Position { kind, of, offset_m } => {
