@@ -759,10 +759,12 @@ impl SimulatedCell {
         // Execute at 100 Hz, watching the wrist force (an obstacle no sensor saw stops the arm)
         // and the radar: a report that blocks the rest of the path is answered by a new path
         // spliced in from the arm's current state, or by a safe stop along the current path.
-        // Steps of at most 10 ms, equal within each trajectory (no sliver at the end).
+        // Steps of at most one control step, equal within each trajectory (no sliver at the
+        // end); a splice is already sampled at the control step, so its samples are the steps.
+        let control_s = self.cfg.splice.control_step_s;
         let step_of = |traj: &JointTrajectory| {
             let d = traj.duration_s();
-            d / (d / 0.01).ceil().max(1.0)
+            d / (d / control_s - 1e-9).ceil().max(1.0)
         };
         let mut dt = step_of(&traj);
         let mut t = 0.0;
@@ -811,12 +813,13 @@ impl SimulatedCell {
             let Some(blocked_by) = self.remaining_blocked(&traj, t) else {
                 continue;
             };
-            let back = (t - 0.005).max(0.0);
-            let q_back = traj.sample(back);
-            let h = (t - back).max(1e-9);
+            // The arm's velocity is that of its last executed step: the splice's first step
+            // must follow it within the acceleration limits.
+            let (t_prev, q_prev) = motion[motion.len() - 2];
+            let h = (self.time_s - t_prev).max(1e-9);
             let state = ArmState {
                 q_rad: q,
-                qdot_rad_s: std::array::from_fn(|j| (q[j] - q_back[j]) / h),
+                qdot_rad_s: std::array::from_fn(|j| (q[j] - q_prev[j]) / h),
             };
             let opts = self.cfg.splice;
             let robot = self.robot.clone();

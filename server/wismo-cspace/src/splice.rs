@@ -44,6 +44,9 @@ pub struct SpliceOptions {
     pub limit_fraction: f64,
     /// Largest distance from a corner at which its rounding arc may start, metres.
     pub max_round_m: f64,
+    /// The controller's cycle: a splice is sampled uniformly at this step from its start, and
+    /// its limits are checked on exactly these samples, seconds.
+    pub control_step_s: f64,
 }
 
 impl Default for SpliceOptions {
@@ -52,6 +55,7 @@ impl Default for SpliceOptions {
             sample_step_m: 0.005,
             limit_fraction: 0.9,
             max_round_m: 0.3,
+            control_step_s: 0.01,
         }
     }
 }
@@ -194,27 +198,48 @@ pub fn splice(
         z: w0.z,
     };
     let goal_cell = spec.ccell_at(goal_c).ok_or_else(outside)?;
-    // Lead-in candidates: the distance covered in 0.45 s down to 0.06 s at the current
-    // speed (none when the arm is practically at rest).
+    // The straight continuation of the current (r, φ, z) velocity, `lead` metres ahead.
+    let ahead = |lead: f64| {
+        let scale = lead / (speed * 2.0 * h);
+        Cyl {
+            r_m: c0.r_m + (cb.r_m - ca.r_m) * scale,
+            phi_rad: c0.phi_rad + (cb.phi_rad - ca.phi_rad) * scale,
+            z_m: c0.z_m + (cb.z_m - ca.z_m) * scale,
+        }
+    };
+    // Lead-in candidates: fractions of the longest free continuation (up to the distance covered
+    // in 0.45 s), longest first: it gives the most room to slow down before turning, and the
+    // timing slows along it only as much as the turn needs. None when the arm is at rest.
     let leads: Vec<f64> = if speed < 1e-3 {
         vec![0.0]
     } else {
-        [0.45, 0.3, 0.2, 0.12, 0.06]
+        let (mut lo, mut hi) = (0.0, speed * 0.45);
+        if !segment_free(view, c0, ahead(hi)) {
+            for _ in 0..12 {
+                let mid = 0.5 * (lo + hi);
+                if segment_free(view, c0, ahead(mid)) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            hi = lo;
+        }
+        let mut v: Vec<f64> = [0.95, 0.7, 0.45, 0.25, 0.1]
             .iter()
-            .map(|t| (speed * t).max(0.01))
-            .collect()
+            .map(|f| f * hi)
+            .filter(|l| *l >= 0.01)
+            .collect();
+        if v.is_empty() {
+            v.push(0.0);
+        }
+        v
     };
     let mut last_err = SpliceError::TooFast { speed_m_s: speed };
     for lead in leads {
         let j_pt = if lead > 0.0 {
-            // Extrapolate the (r, φ, z) velocity: the current segment is straight in these
-            // coordinates.
-            let scale = lead / (speed * 2.0 * h);
-            let j = Cyl {
-                r_m: c0.r_m + (cb.r_m - ca.r_m) * scale,
-                phi_rad: c0.phi_rad + (cb.phi_rad - ca.phi_rad) * scale,
-                z_m: c0.z_m + (cb.z_m - ca.z_m) * scale,
-            };
+            // The current segment is straight in these coordinates.
+            let j = ahead(lead);
             if !segment_free(view, c0, j) {
                 continue;
             }
@@ -348,35 +373,78 @@ fn time_corners(
         let wb = robot.wrist_centre(&qb);
         (wb - w).norm() / h
     };
-    // The per-sample bounds are local estimates: check the result by finite differences, with
-    // the arm's motion of the last 10 ms in front (the junction counts), and tighten if needed.
+    // The per-sample bounds are local estimates: check the trajectory as the controller will
+    // run it (sampled every control step), with the arm's last step in front (the junction
+    // counts), and tighten if needed.
     let vmax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_velocity_rad_s);
     let amax: [f64; 6] =
         std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let step_s = opts.control_step_s;
     let mut fraction = opts.limit_fraction;
     for _ in 0..6 {
-        let t_s = time_samples(robot, &qs, &state.qdot_rad_s, fraction)
+        let u = speed_profile(robot, &qs, &state.qdot_rad_s, fraction)
             .ok_or(SpliceError::TooFast { speed_m_s })?;
+        let traj = uniform_in_time(&qs, &ps, &u, step_s);
         let mut check = JointTrajectory {
-            t_s: vec![-0.01],
+            t_s: vec![-step_s],
             q_rad: vec![std::array::from_fn(|j| {
-                state.q_rad[j] - 0.01 * state.qdot_rad_s[j]
+                state.q_rad[j] - step_s * state.qdot_rad_s[j]
             })],
             wrist_m: Vec::new(),
         };
-        check.t_s.extend(&t_s);
-        check.q_rad.extend(&qs);
+        check.t_s.extend(&traj.t_s);
+        check.q_rad.extend(&traj.q_rad);
         let (vr, ar) = check.limit_ratios(&vmax, &amax);
         if vr <= 1.0 && ar <= 1.0 {
-            return Ok(JointTrajectory {
-                t_s,
-                q_rad: qs,
-                wrist_m: ps,
-            });
+            return Ok(traj);
         }
-        fraction *= 0.75 / ar.max(vr).max(1.0).sqrt();
+        fraction *= 0.9 / ar.max(vr).max(1.0).sqrt();
     }
     Err(SpliceError::TooFast { speed_m_s })
+}
+
+/// The timed samples resampled every `step_s` from time 0 (the controller's cycle), the last
+/// sample at rest at the end at the first whole step after arrival. Between two path samples the
+/// path speed changes at a constant rate (as [`speed_profile`] assumes), so the path position at
+/// any time is exact; joints and wrist are interpolated linearly in the path parameter.
+fn uniform_in_time(qs: &[Joints], ps: &[[f64; 3]], u: &[f64], step_s: f64) -> JointTrajectory {
+    let n = qs.len() - 1;
+    let mut out = JointTrajectory {
+        t_s: vec![0.0],
+        q_rad: vec![qs[0]],
+        wrist_m: vec![ps[0]],
+    };
+    if n == 0 {
+        return out;
+    }
+    let mut seg = 0;
+    let mut seg_start_s = 0.0;
+    let mut k = 1u32;
+    loop {
+        let t = f64::from(k) * step_s;
+        // Advance to the sample interval holding t.
+        while seg < n && seg_start_s + 2.0 / (u[seg] + u[seg + 1]).max(1e-12) <= t {
+            seg_start_s += 2.0 / (u[seg] + u[seg + 1]).max(1e-12);
+            seg += 1;
+        }
+        if seg >= n {
+            out.t_s.push(t);
+            out.q_rad.push(qs[n]);
+            out.wrist_m.push(ps[n]);
+            return out;
+        }
+        let tau = t - seg_start_s;
+        let alpha = 0.5 * (u[seg + 1] * u[seg + 1] - u[seg] * u[seg]);
+        let s = (u[seg] * tau + 0.5 * alpha * tau * tau).clamp(0.0, 1.0);
+        let (qa, qb) = (qs[seg], qs[seg + 1]);
+        let (pa, pb) = (ps[seg], ps[seg + 1]);
+        out.t_s.push(t);
+        out.q_rad
+            .push(std::array::from_fn(|j| qa[j] + s * (qb[j] - qa[j])));
+        out.wrist_m
+            .push(std::array::from_fn(|j| pa[j] + s * (pb[j] - pa[j])));
+        k += 1;
+    }
 }
 
 /// The polyline through `corners` with every interior corner replaced by a quadratic Bézier arc
@@ -425,11 +493,12 @@ fn rounded_polyline(view: &impl GridView, corners: &[Cyl], max_round_m: f64) -> 
     out
 }
 
-/// Times joint samples (uniform in path parameter) from the initial joint velocity `qdot0` to
-/// rest: per sample a speed bound from the velocity limits and the curvature term, a tangential
-/// acceleration bound, then a backward pass (rest at the end) and a forward pass (the given
-/// start speed). `None` if the start speed exceeds what the backward pass allows.
-fn time_samples(robot: &Robot, qs: &[Joints], qdot0: &Joints, fraction: f64) -> Option<Vec<f64>> {
+/// The path speed (samples per second) at each of the joint samples `qs` (uniform in path
+/// parameter) from the initial joint velocity `qdot0` to rest: per sample a speed bound from the
+/// velocity limits and the curvature term, a tangential acceleration bound, then a backward pass
+/// (rest at the end) and a forward pass (the given start speed). `None` if the start speed
+/// exceeds what the backward pass allows.
+fn speed_profile(robot: &Robot, qs: &[Joints], qdot0: &Joints, fraction: f64) -> Option<Vec<f64>> {
     let n = qs.len() - 1;
     if n == 0 {
         return Some(vec![0.0]);
@@ -488,12 +557,7 @@ fn time_samples(robot: &Robot, qs: &[Joints], qdot0: &Joints, fraction: f64) -> 
     for i in 0..n {
         u[i + 1] = w[i + 1].min((u[i] * u[i] + 2.0 * alpha[i]).sqrt());
     }
-    let mut t = vec![0.0; n + 1];
-    for i in 0..n {
-        let mean = 0.5 * (u[i] + u[i + 1]);
-        t[i + 1] = t[i] + 1.0 / mean.max(1e-9);
-    }
-    Some(t)
+    Some(u)
 }
 
 /// A safe stop: the arm keeps to the path of `traj` from time `from_s` and decelerates along it
