@@ -20,10 +20,12 @@
 //! reserved (the file sink truncates).
 
 mod assets;
+mod cspace;
 mod scene;
 mod stream;
 
 pub use assets::{ViewerAsset, ViewerAssets};
+pub use cspace::CSpaceViz;
 pub use scene::{ObjectScene, WorldScene};
 pub use stream::{GrpcConfig, Viz, VizCommand, VizConfig, VizHandle};
 

@@ -64,6 +64,8 @@ pub enum VizCommand {
         /// Gripper opening, metres.
         gripper_width_m: f64,
     },
+    /// Log a c-space snapshot: forbidden cells, sector images, distance field, a planned path.
+    LogCSpace(std::sync::Arc<crate::cspace::CSpaceViz>),
     /// Flush all sinks, then answer on the channel (used by tests and on shutdown).
     Flush(mpsc::Sender<Result<(), String>>),
 }
@@ -217,6 +219,7 @@ fn run_logger(rec: RecordingStream, rx: mpsc::Receiver<VizCommand>) {
             VizCommand::LogArmState { sim_time_secs, joints, gripper_width_m } => {
                 scene.log_arm_state(sim_time_secs, &joints, gripper_width_m)
             }
+            VizCommand::LogCSpace(v) => crate::cspace::log_cspace(&rec, &v),
             VizCommand::Flush(done) => {
                 let flushed = rec.flush_blocking().map_err(|e| e.to_string());
                 // The asker may have given up waiting; that is fine.
