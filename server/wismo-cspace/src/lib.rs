@@ -11,14 +11,18 @@
 //! - **OCMEM table** ([`OcmemTable`]): for each workspace cell *e* at φ = 0, the set *V_a(e)* of
 //!   c-space cells whose arm collides with *e*, stored as runs along φ ([`Entry`]); a workspace cell
 //!   at azimuth index p forbids the same runs shifted by p. A run of obstacle cells along φ maps to
-//!   one widened run per entry. Built off-line in parallel ([`OcmemTable::build`]), cached in
+//!   one widened run per entry, and a ring directly above an already mapped ring with the same
+//!   run needs only its *difference entries* (those the ring below does not cover: the paper's
+//!   difference coding). Built off-line in parallel ([`OcmemTable::build`]), cached in
 //!   `worlds/<world>/cache/` keyed by arm, grid and padding ([`TableKey`]).
 //! - **Static mask**: cells forbidden whatever the obstacles ([`StaticReason`]: out of reach,
 //!   joint limits, floor, pedestal, self-collision).
 //! - **C-space map** ([`CSpaceMap`]): the static mask plus one layer per named obstacle,
 //!   `C(O) = ∪ V_a(e_i)`; obstacles are added, moved and removed at run time.
-//! - **Planners** ([`Planner`]): MINPOT as in the paper and an optimal A* reference, both over a
-//!   [`GridView`] only; they know nothing of geometry.
+//! - **Planners** ([`Planner`]): MINPOT as in the paper (field values are metres of wrist travel,
+//!   so the descent prefers short sweeps), a refined MINPOT that keeps growing the field until no
+//!   later φ-expansion can arrive cheaper, and an optimal A* reference, all over a [`GridView`]
+//!   only; they know nothing of geometry. Start and goal are checked first ([`PlanError`]).
 //! - **Motion**: cell path → smoothed waypoints that stay in free cells ([`smooth_path`]) →
 //!   joint trajectory within speed and acceleration limits ([`trajectory`]).
 //! - **Exact check** ([`exact_check`]): the trajectory against the world's exact geometry (parry).
