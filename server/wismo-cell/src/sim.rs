@@ -756,6 +756,9 @@ impl SimulatedCell {
         let mut traj = plan.trajectory;
         let mut replans = Vec::new();
         let mut stopping: Option<String> = None;
+        // Tracks reported since the last replan, and whether a blocked path awaits a splice.
+        let mut pending_tracks: Vec<String> = Vec::new();
+        let mut deferred = false;
         // Execute at 100 Hz, watching the wrist force (an obstacle no sensor saw stops the arm)
         // and the radar: a report that blocks the rest of the path is answered by a new path
         // spliced in from the arm's current state, or by a safe stop along the current path.
@@ -795,22 +798,28 @@ impl SimulatedCell {
                 };
             }
             self.apply_due();
-            let Some(report) = self.radar_tick() else {
-                continue;
-            };
-            if report.events.is_empty() {
-                continue;
+            let mut fresh = false;
+            if let Some(report) = self.radar_tick().filter(|r| !r.events.is_empty()) {
+                for e in &report.events {
+                    let track = event_track(e).to_owned();
+                    if !pending_tracks.contains(&track) {
+                        pending_tracks.push(track);
+                    }
+                }
+                reports.push(report);
+                fresh = true;
             }
-            let tracks: Vec<String> = report
-                .events
-                .iter()
-                .map(|e| event_track(e).to_owned())
-                .collect();
-            reports.push(report);
             if stopping.is_some() || t >= traj.duration_s() - 1e-12 {
                 continue;
             }
+            // A fresh report, or a block whose splice was deferred, is looked at.
+            if !fresh && !deferred {
+                pending_tracks.clear();
+                continue;
+            }
             let Some(blocked_by) = self.remaining_blocked(&traj, t) else {
+                deferred = false;
+                pending_tracks.clear();
                 continue;
             };
             // The arm's velocity is that of its last executed step: the splice's first step
@@ -821,7 +830,12 @@ impl SimulatedCell {
                 q_rad: q,
                 qdot_rad_s: std::array::from_fn(|j| (q[j] - q_prev[j]) / h),
             };
-            let opts = self.cfg.splice;
+            // Without a load the cell can check a splice exactly, so it may leave and enter
+            // the cells' conservative margins.
+            let opts = SpliceOptions {
+                exact_ends: self.held.is_none(),
+                ..self.cfg.splice
+            };
             let robot = self.robot.clone();
             let mut replanner = std::mem::take(&mut self.replanner);
             let result = splice(
@@ -832,13 +846,21 @@ impl SimulatedCell {
                 &state,
                 &goal,
                 &opts,
-            );
+            )
+            .map_err(|e| e.to_string())
+            .and_then(|sp| {
+                if sp.exact_check_needed && !self.scene().exact_check(&sp.trajectory).is_free() {
+                    Err("the new path leaves or enters an obstacle's margin and is not exactly free".to_owned())
+                } else {
+                    Ok(sp)
+                }
+            });
             self.replanner = replanner;
             match result {
                 Ok(sp) => {
                     replans.push(Replan {
                         time_s: self.time_s,
-                        tracks,
+                        tracks: std::mem::take(&mut pending_tracks),
                         blocked_by,
                         stopped: None,
                         wrist_waypoints_m: sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
@@ -846,6 +868,13 @@ impl SimulatedCell {
                     traj = sp.trajectory;
                     dt = step_of(&traj);
                     t = 0.0;
+                    deferred = false;
+                }
+                Err(_) if self.stop_stays_free(&traj, t, t + dt, &opts) => {
+                    // No splice from here, but one more step keeps a safe stop open (checked
+                    // exactly against what the radar reported): go on and try again from there,
+                    // where the arm may have left the obstacle's margin or have room to turn.
+                    deferred = true;
                 }
                 Err(e) => {
                     let reason = format!(
@@ -855,7 +884,7 @@ impl SimulatedCell {
                     );
                     replans.push(Replan {
                         time_s: self.time_s,
-                        tracks,
+                        tracks: std::mem::take(&mut pending_tracks),
                         blocked_by,
                         stopped: Some(reason.clone()),
                         wrist_waypoints_m: Vec::new(),
@@ -878,6 +907,37 @@ impl SimulatedCell {
             reports,
             replans,
         }
+    }
+
+    /// Whether going on along `traj` from `t_s` to `t_next_s` and then stopping along it
+    /// ([`brake_along`]) stays free of every obstacle the active scene has, the radar's reported
+    /// boxes included, by the exact check. Only without a load (the exact check does not model
+    /// held objects).
+    fn stop_stays_free(
+        &self,
+        traj: &JointTrajectory,
+        t_s: f64,
+        t_next_s: f64,
+        opts: &SpliceOptions,
+    ) -> bool {
+        if self.held.is_some() || t_next_s >= traj.duration_s() {
+            return false;
+        }
+        let stop = brake_along(&self.robot, traj, t_next_s, opts);
+        let mut check = JointTrajectory::default();
+        check.t_s.push(t_s);
+        check.q_rad.push(traj.sample(t_s));
+        for (ts, q) in traj.t_s.iter().zip(&traj.q_rad) {
+            if *ts > t_s + 1e-9 && *ts < t_next_s - 1e-9 {
+                check.t_s.push(*ts);
+                check.q_rad.push(*q);
+            }
+        }
+        for (ts, q) in stop.t_s.iter().zip(&stop.q_rad) {
+            check.t_s.push(t_next_s + ts);
+            check.q_rad.push(*q);
+        }
+        self.scene().exact_check(&check).is_free()
     }
 
     /// The first forbidden cell on the rest of `traj` after time `t` (in the active c-space),

@@ -232,9 +232,11 @@ fn a_box_over_the_goal_stops_the_arm_before_contact() {
     assert!(b.touching.is_none());
 }
 
-/// 200 seeded runs: a box dropped at a random time, half of them on the arm's coming path and
+/// 250 seeded runs: a box dropped at a random time, half of them on the arm's coming path and
 /// half anywhere over the table. Drops that land where the arm will be before the radar's next
-/// scan plus a stop could react are physically unavoidable; they are counted, not judged.
+/// scan plus a stop could react are physically unavoidable; they are counted, not judged. (Which
+/// drops are admissible depends only on the seed and the nominal motion: 200 runs give 106, so
+/// 250 runs are drawn to reach the 120 admissible drops asserted.)
 #[test]
 fn random_drops_never_collide() {
     let w = world();
@@ -245,7 +247,7 @@ fn random_drops_never_collide() {
     let period = w.radar().unwrap().scan_period_s;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let (mut admissible, mut replanned, mut stopped, mut collisions) = (0, 0, 0, Vec::new());
-    for run in 0..200 {
+    for run in 0..250 {
         let frac: f64 = rng.random_range(0.05..0.8);
         let size = Vec3::new(
             rng.random_range(0.08..0.25),
@@ -306,7 +308,10 @@ fn random_drops_never_collide() {
             collisions.push((run, frac, size, centre, b.state.clone()));
         }
     }
-    println!("admissible {admissible}, replanned {replanned}, stopped {stopped}");
+    println!(
+        "admissible {admissible}, replanned {replanned}, stopped {stopped}, collisions {}",
+        collisions.len()
+    );
     assert!(admissible >= 120, "only {admissible} admissible drops");
     assert!(replanned >= 30, "only {replanned} replans");
     assert!(

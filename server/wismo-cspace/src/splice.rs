@@ -21,7 +21,7 @@ use std::f64::consts::TAU;
 use wismo_robot::math::{hand_down, wrap_angle};
 use wismo_robot::{Iso3, Joints, KinematicState, Point3, Robot};
 
-use crate::grid::Cyl;
+use crate::grid::{CCell, Cyl};
 use crate::motion::{JointTrajectory, MotionError, Waypoint, segment_free, smooth_path};
 use crate::plan::{CellPath, GridView, PlanError, Planner, PlannerKind};
 
@@ -47,6 +47,11 @@ pub struct SpliceOptions {
     /// The controller's cycle: a splice is sampled uniformly at this step from its start, and
     /// its limits are checked on exactly these samples, seconds.
     pub control_step_s: f64,
+    /// Whether the new path may leave a forbidden start cell along the current motion and
+    /// reach a forbidden goal cell from its nearest free neighbour. The cells are conservative;
+    /// such a splice is marked [`Splice::exact_check_needed`] and the caller must check it
+    /// against the exact obstacles before running it.
+    pub exact_ends: bool,
 }
 
 impl Default for SpliceOptions {
@@ -56,6 +61,7 @@ impl Default for SpliceOptions {
             limit_fraction: 0.9,
             max_round_m: 0.3,
             control_step_s: 0.01,
+            exact_ends: false,
         }
     }
 }
@@ -109,6 +115,10 @@ pub struct Splice {
     pub lead_in_m: f64,
     /// The trajectory; its first sample is the current joints, its time starts at 0.
     pub trajectory: JointTrajectory,
+    /// Whether part of the path (leaving a forbidden start cell, entering a forbidden goal
+    /// cell) lies outside free cells, so only an exact check can accept it
+    /// ([`SpliceOptions::exact_ends`]).
+    pub exact_check_needed: bool,
 }
 
 fn cyl_lerp(a: Cyl, b: Cyl, s: f64) -> Cyl {
@@ -197,7 +207,20 @@ pub fn splice(
         y: w0.y,
         z: w0.z,
     };
-    let goal_cell = spec.ccell_at(goal_c).ok_or_else(outside)?;
+    let mut goal_cell = spec.ccell_at(goal_c).ok_or_else(outside)?;
+    let mut exact_check_needed = false;
+    // A forbidden goal cell: plan to the nearest free cell around it, then straight on.
+    let mut approach: Option<Cyl> = None;
+    if opts.exact_ends
+        && !view.is_free(goal_cell)
+        && let Some(c) = nearest_free(view, goal_cell, goal_c)
+    {
+        let mut a = spec.centre(c);
+        a.phi_rad = goal_c.phi_rad + wrap_angle(a.phi_rad - goal_c.phi_rad);
+        approach = Some(a);
+        goal_cell = c;
+        exact_check_needed = true;
+    }
     // The straight continuation of the current (r, φ, z) velocity, `lead` metres ahead.
     let ahead = |lead: f64| {
         let scale = lead / (speed * 2.0 * h);
@@ -210,14 +233,30 @@ pub fn splice(
     // Lead-in candidates: fractions of the longest free continuation (up to the distance covered
     // in 0.45 s), longest first: it gives the most room to slow down before turning, and the
     // timing slows along it only as much as the turn needs. None when the arm is at rest.
+    // A forbidden start cell (the arm inside an obstacle's conservative margin): the lead-in
+    // first leaves it along the current motion, up to the first free cell.
+    let mut skip = 0.0;
+    if opts.exact_ends && speed >= 1e-3 && spec.ccell_at(c0).is_none_or(|c| !view.is_free(c)) {
+        let step = 0.5 * spec.dr_m.min(spec.dz_m);
+        let limit = speed * 0.45;
+        while skip < limit && spec.ccell_at(ahead(skip)).is_none_or(|c| !view.is_free(c)) {
+            skip += step;
+        }
+        if skip < limit {
+            exact_check_needed = true;
+        } else {
+            skip = 0.0;
+        }
+    }
     let leads: Vec<f64> = if speed < 1e-3 {
         vec![0.0]
     } else {
-        let (mut lo, mut hi) = (0.0, speed * 0.45);
-        if !segment_free(view, c0, ahead(hi)) {
+        let from = ahead(skip);
+        let (mut lo, mut hi) = (skip, speed * 0.45);
+        if !segment_free(view, from, ahead(hi)) {
             for _ in 0..12 {
                 let mid = 0.5 * (lo + hi);
-                if segment_free(view, c0, ahead(mid)) {
+                if segment_free(view, from, ahead(mid)) {
                     lo = mid;
                 } else {
                     hi = mid;
@@ -227,9 +266,12 @@ pub fn splice(
         }
         let mut v: Vec<f64> = [0.95, 0.7, 0.45, 0.25, 0.1]
             .iter()
-            .map(|f| f * hi)
+            .map(|f| skip + f * (hi - skip))
             .filter(|l| *l >= 0.01)
             .collect();
+        if skip > 0.0 {
+            v.push(skip);
+        }
         if v.is_empty() {
             v.push(0.0);
         }
@@ -240,7 +282,7 @@ pub fn splice(
         let j_pt = if lead > 0.0 {
             // The current segment is straight in these coordinates.
             let j = ahead(lead);
-            if !segment_free(view, c0, j) {
+            if !segment_free(view, ahead(skip), j) {
                 continue;
             }
             j
@@ -258,7 +300,12 @@ pub fn splice(
             }
         };
         let mut corners: Vec<Cyl> = vec![c0];
-        for w in smooth_path(view, &path.cells, j_pt, goal_c) {
+        let mut ends: Vec<Waypoint> =
+            smooth_path(view, &path.cells, j_pt, approach.unwrap_or(goal_c));
+        if approach.is_some() {
+            ends.push(Waypoint { wrist: goal_c });
+        }
+        for w in ends {
             let prev = corners.last().map_or(0.0, |c| c.phi_rad);
             let mut c = w.wrist;
             c.phi_rad = prev + wrap_angle(c.phi_rad - prev);
@@ -283,12 +330,46 @@ pub fn splice(
                         .collect(),
                     lead_in_m: lead,
                     trajectory,
+                    exact_check_needed,
                 });
             }
             Err(e) => last_err = e,
         }
     }
     Err(last_err)
+}
+
+/// The free cell nearest to `p` (by centre distance) within two cells of `cell`.
+fn nearest_free(view: &impl GridView, cell: CCell, p: Cyl) -> Option<CCell> {
+    let spec = *view.spec();
+    let mut best: Option<(f64, CCell)> = None;
+    for dr in -2i32..=2 {
+        for dphi in -2i32..=2 {
+            for dz in -2i32..=2 {
+                let r = i32::from(cell.r) + dr;
+                let z = i32::from(cell.z) + dz;
+                if r < 0 || z < 0 || r >= i32::from(spec.n_r) || z >= i32::from(spec.n_z) {
+                    continue;
+                }
+                let phi = (i32::from(cell.phi) + dphi).rem_euclid(i32::from(spec.n_phi));
+                let c = CCell {
+                    r: r as u16,
+                    phi: phi as u16,
+                    z: z as u16,
+                };
+                if !view.is_free(c) {
+                    continue;
+                }
+                let mut q = spec.centre(c);
+                q.phi_rad = p.phi_rad + wrap_angle(q.phi_rad - p.phi_rad);
+                let d = xyz_dist(q.to_xyz(), p.to_xyz());
+                if best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, c));
+                }
+            }
+        }
+    }
+    best.map(|(_, c)| c)
 }
 
 /// Rounds the corners of the polyline, resamples it, solves IK and times it from the arm's state.
