@@ -42,15 +42,25 @@ fn workbench_page_lists_the_world_and_renders_the_arm() {
         .env("CHROMIUM", chromium())
         .status()
         .expect("run node");
-    assert!(status.success(), "the browser checks failed ({status}); see the output above");
+    assert!(
+        status.success(),
+        "the browser checks failed ({status}); see the output above"
+    );
 
     // Stopping the server flushes the session recording.
     let recordings = server.recordings.clone();
     let exit = server.stop();
     assert!(exit.success(), "wismo exits cleanly on SIGTERM: {exit}");
-    let files: Vec<_> = std::fs::read_dir(&recordings).expect("recordings").flatten().collect();
+    let files: Vec<_> = std::fs::read_dir(&recordings)
+        .expect("recordings")
+        .flatten()
+        .collect();
     assert_eq!(files.len(), 1, "one recording per session");
     let rrd = std::fs::read(files[0].path()).expect("read recording");
     assert_eq!(&rrd[..4], b"RRF2", "an .rrd file");
-    assert!(rrd.len() > 1000, "the recording has data ({} bytes)", rrd.len());
+    assert!(
+        rrd.len() > 1000,
+        "the recording has data ({} bytes)",
+        rrd.len()
+    );
 }

@@ -22,26 +22,48 @@ fn run(args: &[&str]) -> Output {
 #[track_caller]
 fn check_error(output: &Output, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(!output.status.success(), "wismo should fail; stderr: {stderr}");
+    assert!(
+        !output.status.success(),
+        "wismo should fail; stderr: {stderr}"
+    );
     assert_eq!(output.status.code(), Some(1), "exit code; stderr: {stderr}");
     assert!(!stderr.contains("panicked"), "no panic: {stderr}");
     let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "one line on stderr, got: {stderr}");
-    assert!(lines[0].starts_with("error: "), "starts with `error: `: {stderr}");
+    assert!(
+        lines[0].starts_with("error: "),
+        "starts with `error: `: {stderr}"
+    );
     for needle in needles {
-        assert!(lines[0].contains(needle), "stderr mentions {needle:?}: {stderr}");
+        assert!(
+            lines[0].contains(needle),
+            "stderr mentions {needle:?}: {stderr}"
+        );
     }
 }
 
 #[test]
 fn unknown_world_name_lists_the_known_worlds() {
-    let out = run(&["serve", "--port", "0", "--no-recording", "--world", "no-such-world"]);
+    let out = run(&[
+        "serve",
+        "--port",
+        "0",
+        "--no-recording",
+        "--world",
+        "no-such-world",
+    ]);
     check_error(&out, &["no world named `no-such-world`", "space-lab"]);
 }
 
 #[test]
 fn missing_world_path_is_an_error() {
-    let out = run(&["--port", "0", "--no-recording", "--world", "/nonexistent/world"]);
+    let out = run(&[
+        "--port",
+        "0",
+        "--no-recording",
+        "--world",
+        "/nonexistent/world",
+    ]);
     check_error(&out, &["/nonexistent/world"]);
 }
 
@@ -58,7 +80,12 @@ fn port_in_use_is_an_error() {
         .expect("run wismo");
     check_error(&out, &["cannot listen on 127.0.0.1:", &port]);
     // Failing early leaves no recording behind.
-    assert_eq!(std::fs::read_dir(recordings.path()).expect("read folder").count(), 0);
+    assert_eq!(
+        std::fs::read_dir(recordings.path())
+            .expect("read folder")
+            .count(),
+        0
+    );
 }
 
 #[test]
@@ -83,8 +110,12 @@ fn broken_world(edit: impl FnOnce(&mut Value, &Path)) -> tempfile::TempDir {
     let src = repo_root().join("worlds/space-lab/world.json");
     let mut world: Value =
         serde_json::from_str(&std::fs::read_to_string(&src).expect("read world")).expect("JSON");
-    let urdf = src.parent().expect("folder").join(world["robot"]["urdf"].as_str().expect("urdf"));
-    world["robot"]["urdf"] = Value::String(urdf.canonicalize().expect("urdf").display().to_string());
+    let urdf = src
+        .parent()
+        .expect("folder")
+        .join(world["robot"]["urdf"].as_str().expect("urdf"));
+    world["robot"]["urdf"] =
+        Value::String(urdf.canonicalize().expect("urdf").display().to_string());
     let dir = tempfile::tempdir().expect("temporary folder");
     edit(&mut world, dir.path());
     let text = serde_json::to_string_pretty(&world).expect("JSON");
@@ -104,7 +135,13 @@ fn malformed_world_file_names_file_field_and_reason() {
     let dir = broken_world(|world, _| {
         world["objects"][0]["colour"] = Value::String("red".to_owned());
     });
-    let out = run(&["--port", "0", "--no-recording", "--world", &dir.path().display().to_string()]);
+    let out = run(&[
+        "--port",
+        "0",
+        "--no-recording",
+        "--world",
+        &dir.path().display().to_string(),
+    ]);
     check_error(&out, &["world.json", "objects[0]", "colour"]);
 }
 
@@ -112,7 +149,13 @@ fn malformed_world_file_names_file_field_and_reason() {
 fn world_file_that_is_not_json_is_an_error() {
     let dir = broken_world(|_, _| {});
     std::fs::write(dir.path().join("world.json"), "{ \"name\": \"x\", ").expect("write");
-    let out = run(&["--port", "0", "--no-recording", "--world", &dir.path().display().to_string()]);
+    let out = run(&[
+        "--port",
+        "0",
+        "--no-recording",
+        "--world",
+        &dir.path().display().to_string(),
+    ]);
     check_error(&out, &["world.json"]);
 }
 
@@ -123,6 +166,12 @@ fn malformed_urdf_names_the_urdf() {
         std::fs::write(&urdf, "<robot name=\"r3\"><link name=\"base_link\">").expect("write");
         world["robot"]["urdf"] = Value::String(urdf.display().to_string());
     });
-    let out = run(&["--port", "0", "--no-recording", "--world", &dir.path().display().to_string()]);
+    let out = run(&[
+        "--port",
+        "0",
+        "--no-recording",
+        "--world",
+        &dir.path().display().to_string(),
+    ]);
     check_error(&out, &["broken.urdf", "URDF"]);
 }

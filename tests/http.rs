@@ -77,12 +77,22 @@ async fn world_lists_robot_classes_objects_and_initial_state() {
     for expected in ["freezer", "probe_1"] {
         assert!(names.contains(&expected), "{expected} in {names:?}");
     }
+    // Handled objects have a pre-position and a grip position, inherited or their own, resolved
+    // to tool poses in the world.
+    let probe = objects.iter().find(|o| o["name"] == "probe_1").unwrap();
+    let probe_positions: Vec<&str> =
+        probe["positions"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
+    for expected in ["pre", "grip"] {
+        assert!(probe_positions.contains(&expected), "probe_1 has {expected}: {probe_positions:?}");
+    }
     for o in objects {
-        let positions = o["positions"].as_array().unwrap();
-        assert!(!positions.is_empty(), "{} has positions", o["name"]);
-        for p in positions {
-            assert_eq!(p["world"]["position_m"].as_array().unwrap().len(), 3);
-            assert_eq!(p["world"]["orientation_xyzw"].as_array().unwrap().len(), 4);
+        for p in o["positions"].as_array().unwrap() {
+            if p["kind"] == "tool_correction" {
+                assert!(p["world"].is_null());
+                continue;
+            }
+            assert_eq!(p["world"]["position_m"].as_array().unwrap().len(), 3, "{p}");
+            assert_eq!(p["world"]["orientation_xyzw"].as_array().unwrap().len(), 4, "{p}");
         }
     }
 

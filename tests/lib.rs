@@ -3,7 +3,8 @@
 //!
 //! The CLI and browser tests spawn the real `wismo` binary from the target folder. `cargo test
 //! --workspace` builds it (the `wismo` crate's own integration test depends on it); the helper
-//! refuses a binary older than the sources rather than testing stale code.
+//! refuses a binary older than any of its sources (per cargo's dep-info file) rather than test
+//! stale code.
 
 // Test support: a failed setup should stop the test loudly.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
@@ -28,12 +29,20 @@ pub fn wismo_bin() -> PathBuf {
     }
     // Test binaries live in `target/<profile>/deps/`; the `wismo` binary one folder up.
     let exe = std::env::current_exe().expect("path of the test binary");
-    let profile_dir = exe.parent().and_then(Path::parent).expect("target/<profile>");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>");
     let bin = profile_dir.join(format!("wismo{}", std::env::consts::EXE_SUFFIX));
-    let built = std::fs::metadata(&bin).and_then(|m| m.modified()).unwrap_or_else(|_| {
-        panic!("{} is missing: run `cargo test --workspace` (it builds the binary)", bin.display())
-    });
-    if let Some(newer) = newest_source(&repo_root().join("server"), built) {
+    let built = std::fs::metadata(&bin)
+        .and_then(|m| m.modified())
+        .unwrap_or_else(|_| {
+            panic!(
+                "{} is missing: run `cargo test --workspace` (it builds the binary)",
+                bin.display()
+            )
+        });
+    if let Some(newer) = newer_source(&bin.with_extension("d"), built) {
         panic!(
             "{} is older than {}: run `cargo test --workspace` (or `cargo build -p wismo`) first",
             bin.display(),
@@ -43,22 +52,38 @@ pub fn wismo_bin() -> PathBuf {
     bin
 }
 
-/// Some `.rs` or `Cargo.toml` under `dir` modified after `than`, if any.
-fn newest_source(dir: &Path, than: SystemTime) -> Option<PathBuf> {
-    for entry in std::fs::read_dir(dir).ok()?.flatten() {
-        let path = entry.path();
-        if path.is_dir() {
-            if let Some(p) = newest_source(&path, than) {
-                return Some(p);
+/// A source file of the binary modified after `than`, read from cargo's dep-info file
+/// (`target/<profile>/wismo.d`: `target: source source …`, spaces in paths escaped).
+fn newer_source(dep_info: &Path, than: SystemTime) -> Option<PathBuf> {
+    let text = std::fs::read_to_string(dep_info).ok()?;
+    let (_, sources) = text.split_once(": ")?;
+    let mut path = String::new();
+    let mut chars = sources.chars().peekable();
+    let mut paths = Vec::new();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&' ') => {
+                chars.next();
+                path.push(' ');
             }
-        } else if path.extension().is_some_and(|e| e == "rs") || path.ends_with("Cargo.toml") {
-            let modified = entry.metadata().and_then(|m| m.modified()).ok()?;
-            if modified > than {
-                return Some(path);
+            ' ' | '\n' => {
+                if !path.is_empty() {
+                    paths.push(std::mem::take(&mut path));
+                }
             }
+            c => path.push(c),
         }
     }
-    None
+    paths.push(path);
+    paths
+        .into_iter()
+        .filter(|p| !p.is_empty())
+        .map(PathBuf::from)
+        .find(|p| {
+            std::fs::metadata(p)
+                .and_then(|m| m.modified())
+                .is_ok_and(|modified| modified > than)
+        })
 }
 
 /// A `wismo serve` child process; killed on drop.
@@ -102,7 +127,12 @@ impl Server {
                 panic!("wismo did not start: {e} (exit: {status:?})");
             }
         };
-        Server { child, url, recordings: recordings.to_path_buf(), _temp: None }
+        Server {
+            child,
+            url,
+            recordings: recordings.to_path_buf(),
+            _temp: None,
+        }
     }
 
     /// Sends SIGTERM-like shutdown (Ctrl-C handling) and waits for a clean exit.

@@ -64,14 +64,16 @@ function renderObject(o) {
     el('tr', {},
       el('td', { cls: 'mono', text: p.name }),
       el('td', { cls: 'kind', text: p.kind + (p.relative_to ? ` ${p.relative_to}` : '') }),
-      el('td', { cls: 'mono', text: fmtVec(p.world.position_m) }),
+      el('td', { cls: 'mono', text: p.world ? fmtVec(p.world.position_m) : `Δ ${fmtVec(p.offset_m)}` }),
       el('td', { cls: 'dim', text: p.inherited_from ? `from ${p.inherited_from}` : '' })));
   const attrs = Object.entries(o.attributes ?? {}).map(([k, v]) =>
     el('tr', {}, el('td', { cls: 'mono', text: k }), el('td', { cls: 'mono', text: fmtValue(v) })));
   return el('details', { cls: 'object', attrs: { 'data-object': o.name } },
     el('summary', {}, el('span', { cls: 'mono', text: o.name }),
       el('span', { cls: 'class-tag', text: o.class })),
-    el('p', { cls: 'dim', text: `is-a ${[o.class, ...(o.ancestors ?? [])].join(' › ')}` }),
+    el('p', { cls: 'dim', text: `is-a ${[o.class, ...(o.ancestors ?? [])].join(' › ')}` +
+      (o.part_of ? ` · part of ${o.part_of}` : '') + (o.fixed ? ' · fixed' : '') +
+      ` · at ${fmtVec(o.pose.position_m)} m` }),
     positions.length ? el('table', {},
       el('tr', {}, el('th', { text: 'position' }), el('th', { text: 'type' }),
         el('th', { text: 'in world / m' }), el('th', {})),
@@ -91,7 +93,7 @@ async function main() {
     document.getElementById('classes').replaceChildren(...renderClasses(world.classes));
     document.getElementById('objects').replaceChildren(...world.objects.map(renderObject));
     document.getElementById('initial-state').replaceChildren(
-      ...world.initial_state.map((f) => el('li', { text: f })));
+      ...world.initial_state.map((f) => el('li', { text: `${f.subject}.${f.attribute} = ${fmtValue(f.value)}` })));
 
     const viewer = document.getElementById('viewer');
     const note = document.getElementById('viewer-note');

@@ -83,7 +83,8 @@ impl SceneLogger {
 
     /// Axes convention, logged once.
     pub(crate) fn log_setup(&mut self) -> Result<()> {
-        self.rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        self.rec
+            .log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         Ok(())
     }
 
@@ -110,7 +111,11 @@ impl SceneLogger {
             // later arm states (logged on `sim_time`) can move the link.
             rec.set_duration_secs("sim_time", 0.0);
             rec.log(path.as_str(), &transform(world_from_link))?;
-            let color = if jaws.contains(&index) { GRIPPER_COLOR } else { ROBOT_COLOR };
+            let color = if jaws.contains(&index) {
+                GRIPPER_COLOR
+            } else {
+                ROBOT_COLOR
+            };
             for (i, collider) in link.colliders.iter().enumerate() {
                 let shape_path = format!("{path}/collision/{i}");
                 log_shape(rec, &shape_path, collider, color, None)?;
@@ -137,16 +142,24 @@ impl SceneLogger {
         joints: &Joints,
         gripper_width_m: f64,
     ) -> Result<()> {
-        let Some(robot) = &self.robot else { return Err(VizError::NoWorld) };
+        let Some(robot) = &self.robot else {
+            return Err(VizError::NoWorld);
+        };
         let rec = &self.rec;
         rec.set_duration_secs("sim_time", sim_time_secs);
         let poses = robot.link_poses(joints, gripper_width_m);
         for (link, world_from_link) in robot.links().iter().zip(&poses) {
             rec.log(link_path(&link.name), &transform(world_from_link))?;
         }
-        rec.log("robot/gripper_width_m", &rerun::Scalars::single(gripper_width_m))?;
+        rec.log(
+            "robot/gripper_width_m",
+            &rerun::Scalars::single(gripper_width_m),
+        )?;
         for (i, q) in joints.iter().enumerate() {
-            rec.log(format!("robot/joints/q{}_rad", i + 1), &rerun::Scalars::single(*q))?;
+            rec.log(
+                format!("robot/joints/q{}_rad", i + 1),
+                &rerun::Scalars::single(*q),
+            )?;
         }
         Ok(())
     }
@@ -184,7 +197,10 @@ fn log_shape(
                 .with_fill_mode(rerun::FillMode::Solid)
                 .with_labels(labels),
         )?,
-        Shape::Cylinder { radius_m, half_length_m } => rec.log_static(
+        Shape::Cylinder {
+            radius_m,
+            half_length_m,
+        } => rec.log_static(
             path,
             // Rerun's cylinders are centred on the origin along z, like ours.
             &rerun::Cylinders3D::from_lengths_and_radii(
@@ -195,7 +211,10 @@ fn log_shape(
             .with_fill_mode(rerun::FillMode::Solid)
             .with_labels(labels),
         )?,
-        Shape::Capsule { radius_m, half_length_m } => rec.log_static(
+        Shape::Capsule {
+            radius_m,
+            half_length_m,
+        } => rec.log_static(
             path,
             // Rerun's capsules start at the origin and extend along +z; ours are centred.
             &rerun::Capsules3D::from_lengths_and_radii(

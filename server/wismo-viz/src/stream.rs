@@ -2,7 +2,7 @@
 
 use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::{Arc, mpsc};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -106,18 +106,22 @@ impl Viz {
         };
 
         if let Some(path) = &config.recording_path {
-            let sink = rerun::sink::FileSink::new(path.clone()).map_err(|e| {
-                VizError::Recording { path: path.clone(), reason: e.to_string() }
-            })?;
+            let sink =
+                rerun::sink::FileSink::new(path.clone()).map_err(|e| VizError::Recording {
+                    path: path.clone(),
+                    reason: e.to_string(),
+                })?;
             sinks.push(Box::new(sink));
         }
 
-        let rec = rerun::RecordingStreamBuilder::new(config.application_id.as_str())
-            .recording_name(config.recording_name.as_str())
-            .default_enabled(true)
-            .batcher_config(rerun::log::ChunkBatcherConfig::LOW_LATENCY)
-            .set_sinks(sinks)
-            .map_err(|e| VizError::Grpc(e.to_string()))?;
+        let rec = rerun::RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(
+            config.application_id.clone(),
+        ))
+        .recording_name(config.recording_name.clone())
+        .default_enabled(true)
+        .batcher_config(rerun::log::ChunkBatcherConfig::LOW_LATENCY)
+        .set_sinks(sinks)
+        .map_err(|e| VizError::Grpc(e.to_string()))?;
 
         let (tx, rx) = mpsc::channel();
         let thread = std::thread::Builder::new()
@@ -126,17 +130,25 @@ impl Viz {
             .map_err(|e| VizError::Thread(e.to_string()))?;
 
         Ok(VizHandle {
-            tx: Some(tx),
-            thread: Some(thread),
-            grpc_url,
-            recording_path: config.recording_path,
+            inner: Arc::new(HandleInner {
+                tx: Some(tx),
+                thread: Some(thread),
+                grpc_url,
+                recording_path: config.recording_path,
+            }),
         })
     }
 }
 
-/// The caller's end of the logger thread. Cheap to share behind an `Arc`; sending never blocks,
-/// so it may be used from async code. Dropping it flushes and closes the sinks.
+/// The caller's end of the logger thread. Cheap to clone (all clones feed the same thread);
+/// sending never blocks, so it may be used from async code. When the last clone is dropped,
+/// the thread flushes and closes the sinks.
+#[derive(Clone)]
 pub struct VizHandle {
+    inner: Arc<HandleInner>,
+}
+
+struct HandleInner {
     tx: Option<mpsc::Sender<VizCommand>>,
     thread: Option<JoinHandle<()>>,
     grpc_url: Option<String>,
@@ -146,9 +158,9 @@ pub struct VizHandle {
 impl std::fmt::Debug for VizHandle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("VizHandle")
-            .field("enabled", &self.tx.is_some())
-            .field("grpc_url", &self.grpc_url)
-            .field("recording_path", &self.recording_path)
+            .field("enabled", &self.inner.tx.is_some())
+            .field("grpc_url", &self.inner.grpc_url)
+            .field("recording_path", &self.inner.recording_path)
             .finish()
     }
 }
@@ -156,12 +168,19 @@ impl std::fmt::Debug for VizHandle {
 impl VizHandle {
     /// A handle that drops every command: no thread, no sinks (for tests of other parts).
     pub fn disabled() -> VizHandle {
-        VizHandle { tx: None, thread: None, grpc_url: None, recording_path: None }
+        VizHandle {
+            inner: Arc::new(HandleInner {
+                tx: None,
+                thread: None,
+                grpc_url: None,
+                recording_path: None,
+            }),
+        }
     }
 
     /// Queues a command for the logger thread. Never blocks.
     pub fn send(&self, command: VizCommand) {
-        if let Some(tx) = &self.tx
+        if let Some(tx) = &self.inner.tx
             && tx.send(command).is_err()
         {
             tracing::warn!("the visualisation thread has stopped; dropping a command");
@@ -172,9 +191,12 @@ impl VizHandle {
     ///
     /// Blocks the calling thread: from async code, call it inside `spawn_blocking`.
     pub fn flush_blocking(&self, timeout: Duration) -> Result<(), VizError> {
-        let Some(tx) = &self.tx else { return Ok(()) };
+        let Some(tx) = &self.inner.tx else {
+            return Ok(());
+        };
         let (done_tx, done_rx) = mpsc::channel();
-        tx.send(VizCommand::Flush(done_tx)).map_err(|_| VizError::Stopped)?;
+        tx.send(VizCommand::Flush(done_tx))
+            .map_err(|_| VizError::Stopped)?;
         match done_rx.recv_timeout(timeout) {
             Ok(Ok(())) => Ok(()),
             Ok(Err(reason)) => Err(VizError::Flush(reason)),
@@ -184,16 +206,16 @@ impl VizHandle {
 
     /// The URL a viewer connects to for the live stream (`rerun+http://HOST:PORT/proxy`).
     pub fn grpc_url(&self) -> Option<&str> {
-        self.grpc_url.as_deref()
+        self.inner.grpc_url.as_deref()
     }
 
     /// The `.rrd` file this session records to.
     pub fn recording_path(&self) -> Option<&Path> {
-        self.recording_path.as_deref()
+        self.inner.recording_path.as_deref()
     }
 }
 
-impl Drop for VizHandle {
+impl Drop for HandleInner {
     fn drop(&mut self) {
         // Closing the channel ends the logger loop; the thread then drops the stream, which
         // flushes the file and stops the gRPC server.
@@ -216,9 +238,11 @@ fn run_logger(rec: RecordingStream, rx: mpsc::Receiver<VizCommand>) {
     while let Ok(command) = rx.recv() {
         let result = match command {
             VizCommand::LogWorld(world) => scene.log_world(&world),
-            VizCommand::LogArmState { sim_time_secs, joints, gripper_width_m } => {
-                scene.log_arm_state(sim_time_secs, &joints, gripper_width_m)
-            }
+            VizCommand::LogArmState {
+                sim_time_secs,
+                joints,
+                gripper_width_m,
+            } => scene.log_arm_state(sim_time_secs, &joints, gripper_width_m),
             VizCommand::LogCSpace(v) => crate::cspace::log_cspace(&rec, &v),
             VizCommand::Flush(done) => {
                 let flushed = rec.flush_blocking().map_err(|e| e.to_string());
@@ -242,11 +266,17 @@ fn run_logger(rec: RecordingStream, rx: mpsc::Receiver<VizCommand>) {
 /// here first to report "port in use" as an error. The short window between this check and
 /// Rerun's bind is closed by [`wait_until_listening`].
 fn free_or_given_port(ip: IpAddr, port: u16) -> Result<u16, VizError> {
-    let listener = TcpListener::bind(SocketAddr::new(ip, port))
-        .map_err(|e| VizError::GrpcBind { addr: SocketAddr::new(ip, port), reason: e.to_string() })?;
+    let listener =
+        TcpListener::bind(SocketAddr::new(ip, port)).map_err(|e| VizError::GrpcBind {
+            addr: SocketAddr::new(ip, port),
+            reason: e.to_string(),
+        })?;
     let port = listener
         .local_addr()
-        .map_err(|e| VizError::GrpcBind { addr: SocketAddr::new(ip, port), reason: e.to_string() })?
+        .map_err(|e| VizError::GrpcBind {
+            addr: SocketAddr::new(ip, port),
+            reason: e.to_string(),
+        })?
         .port();
     drop(listener);
     Ok(port)

@@ -1,5 +1,7 @@
 //! The logger thread writes a readable `.rrd`, and the live gRPC server listens where it says.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::Arc;
@@ -24,7 +26,9 @@ fn scene() -> WorldScene {
             class: "container".to_owned(),
             world_from_object: Iso3::translation(1.0, 0.0, 0.1),
             shapes: vec![Collider {
-                shape: Shape::Box { half_extents_m: Vec3::new(0.1, 0.1, 0.1) },
+                shape: Shape::Box {
+                    half_extents_m: Vec3::new(0.1, 0.1, 0.1),
+                },
                 link_from_shape: Iso3::identity(),
             }],
         }],
@@ -61,7 +65,11 @@ fn records_the_world_and_arm_states_to_an_rrd() {
     viz.send(VizCommand::LogWorld(Arc::new(scene)));
     let mut q = home;
     q[0] += 0.5;
-    viz.send(VizCommand::LogArmState { sim_time_secs: 1.0, joints: q, gripper_width_m: 0.02 });
+    viz.send(VizCommand::LogArmState {
+        sim_time_secs: 1.0,
+        joints: q,
+        gripper_width_m: 0.02,
+    });
     viz.flush_blocking(Duration::from_secs(30)).unwrap();
     drop(viz);
 
@@ -78,7 +86,10 @@ fn records_the_world_and_arm_states_to_an_rrd() {
         "/robot/gripper_width_m",
         "/robot/joints/q1_rad",
     ] {
-        assert!(paths.contains(expected), "{expected} missing from {paths:?}");
+        assert!(
+            paths.contains(expected),
+            "{expected} missing from {paths:?}"
+        );
     }
 }
 
@@ -91,7 +102,11 @@ fn arm_state_before_world_is_reported_not_fatal() {
         recording_path: None,
     })
     .unwrap();
-    viz.send(VizCommand::LogArmState { sim_time_secs: 0.0, joints: [0.0; 6], gripper_width_m: 0.0 });
+    viz.send(VizCommand::LogArmState {
+        sim_time_secs: 0.0,
+        joints: [0.0; 6],
+        gripper_width_m: 0.0,
+    });
     // The thread logged the error and is still serving commands.
     viz.flush_blocking(Duration::from_secs(30)).unwrap();
 }
@@ -117,10 +132,16 @@ fn serves_grpc_on_a_free_port_and_refuses_a_taken_one() {
     let second = Viz::spawn(VizConfig {
         application_id: "wismo-test".to_owned(),
         recording_name: "test".to_owned(),
-        grpc: Some(GrpcConfig { port, ..GrpcConfig::loopback_auto() }),
+        grpc: Some(GrpcConfig {
+            port,
+            ..GrpcConfig::loopback_auto()
+        }),
         recording_path: None,
     });
-    assert!(matches!(second, Err(VizError::GrpcBind { .. })), "{second:?}");
+    assert!(
+        matches!(second, Err(VizError::GrpcBind { .. })),
+        "{second:?}"
+    );
 }
 
 #[test]
@@ -131,5 +152,8 @@ fn unwritable_recording_is_an_error() {
         grpc: None,
         recording_path: Some("/nonexistent/folder/x.rrd".into()),
     });
-    assert!(matches!(result, Err(VizError::Recording { .. })), "{result:?}");
+    assert!(
+        matches!(result, Err(VizError::Recording { .. })),
+        "{result:?}"
+    );
 }

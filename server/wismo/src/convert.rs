@@ -15,12 +15,24 @@ pub fn load_world(path: &Path) -> anyhow::Result<World> {
 /// centre of the bottom face).
 pub(crate) fn collider_of(geometry: &Geometry) -> Collider {
     let (shape, height_m) = match *geometry {
-        Geometry::Box { size_m } => (Shape::Box { half_extents_m: size_m * 0.5 }, size_m.z),
-        Geometry::Cylinder { radius_m, height_m } => {
-            (Shape::Cylinder { radius_m, half_length_m: height_m * 0.5 }, height_m)
-        }
+        Geometry::Box { size_m } => (
+            Shape::Box {
+                half_extents_m: size_m * 0.5,
+            },
+            size_m.z,
+        ),
+        Geometry::Cylinder { radius_m, height_m } => (
+            Shape::Cylinder {
+                radius_m,
+                half_length_m: height_m * 0.5,
+            },
+            height_m,
+        ),
     };
-    Collider { shape, link_from_shape: Iso3::translation(0.0, 0.0, height_m * 0.5) }
+    Collider {
+        shape,
+        link_from_shape: Iso3::translation(0.0, 0.0, height_m * 0.5),
+    }
 }
 
 /// The viewer's scene of a world: its robot, its objects, a floor that covers them.
@@ -32,7 +44,7 @@ pub(crate) fn scene_from_world(world: &World) -> WorldScene {
             name: o.name.clone(),
             class: o.class.clone(),
             world_from_object: o.world_from_object,
-            shapes: vec![collider_of(&o.geometry)],
+            shapes: o.geometry.iter().map(collider_of).collect(),
         })
         .collect();
     // The floor reaches half a metre past the farthest object, and at least 1.5 m.

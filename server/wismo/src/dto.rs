@@ -121,7 +121,10 @@ impl RobotStateDto {
                 .joints()
                 .iter()
                 .zip(q)
-                .map(|(j, q)| JointStateDto { name: j.name.clone(), position_rad: *q })
+                .map(|(j, q)| JointStateDto {
+                    name: j.name.clone(),
+                    position_rad: *q,
+                })
                 .collect(),
             tcp: PoseDto::from_iso(&robot.tool_pose(q)),
             wrist_centre_m: [wrist.x, wrist.y, wrist.z],
@@ -235,8 +238,8 @@ pub struct ObjectDto {
     pub fixed: bool,
     /// Mass, kilograms.
     pub mass_kg: f64,
-    /// Its shape.
-    pub geometry: GeometryDto,
+    /// Its shape; `null` for an object without one of its own (e.g. a hole, part of a body).
+    pub geometry: Option<GeometryDto>,
     /// `world_from_object`.
     pub pose: PoseDto,
     /// Attributes, inherited ones included (the object's own win).
@@ -276,7 +279,10 @@ fn value_json(value: &Value) -> serde_json::Value {
 }
 
 fn values_json(values: &BTreeMap<String, Value>) -> BTreeMap<String, serde_json::Value> {
-    values.iter().map(|(k, v)| (k.clone(), value_json(v))).collect()
+    values
+        .iter()
+        .map(|(k, v)| (k.clone(), value_json(v)))
+        .collect()
 }
 
 impl WorldDto {
@@ -292,7 +298,11 @@ impl WorldDto {
                 positions: c.positions.keys().cloned().collect(),
             })
             .collect();
-        let objects = world.objects().iter().map(|o| object_dto(world, o)).collect();
+        let objects = world
+            .objects()
+            .iter()
+            .map(|o| object_dto(world, o))
+            .collect();
         let initial_state = world
             .initial_state()
             .iter()
@@ -343,7 +353,10 @@ fn object_dto(world: &World, o: &wismo_robot::Object) -> ObjectDto {
             };
             let world_pose = match spec.kind {
                 PositionKind::ToolCorrection => None,
-                _ => world.resolve(&o.name, &name).ok().map(|p| PoseDto::from_iso(&p)),
+                _ => world
+                    .resolve(&o.name, &name)
+                    .ok()
+                    .map(|p| PoseDto::from_iso(&p)),
             };
             PositionDto {
                 inherited_from: (spec.defined_by != o.name).then(|| spec.defined_by.clone()),
@@ -357,14 +370,21 @@ fn object_dto(world: &World, o: &wismo_robot::Object) -> ObjectDto {
             }
         })
         .collect();
-    let geometry = match o.geometry {
-        Geometry::Box { size_m } => GeometryDto::Box { size_m: f64x3(&size_m) },
+    let geometry = o.geometry.map(|g| match g {
+        Geometry::Box { size_m } => GeometryDto::Box {
+            size_m: f64x3(&size_m),
+        },
         Geometry::Cylinder { radius_m, height_m } => GeometryDto::Cylinder { radius_m, height_m },
-    };
+    });
     ObjectDto {
         name: o.name.clone(),
         class: o.class.clone(),
-        ancestors: world.ancestors(&o.class).iter().skip(1).map(|s| (*s).to_owned()).collect(),
+        ancestors: world
+            .ancestors(&o.class)
+            .iter()
+            .skip(1)
+            .map(|s| (*s).to_owned())
+            .collect(),
         part_of: o.part_of.clone(),
         fixed: o.fixed,
         mass_kg: o.mass_kg,
@@ -372,5 +392,5 @@ fn object_dto(world: &World, o: &wismo_robot::Object) -> ObjectDto {
         pose: PoseDto::from_iso(&o.world_from_object),
         attributes: values_json(&world.attributes_of(&o.name)),
         positions,
-        }
+    }
 }

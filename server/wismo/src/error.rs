@@ -40,6 +40,12 @@ impl IntoResponse for AppError {
         if status.is_server_error() {
             tracing::error!("{self}");
         }
-        (status, Json(ErrorDto { error: self.to_string() })).into_response()
+        (
+            status,
+            Json(ErrorDto {
+                error: self.to_string(),
+            }),
+        )
+            .into_response()
     }
 }

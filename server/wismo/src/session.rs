@@ -14,7 +14,11 @@ pub fn reserve_recording(dir: &Path, session_id: &str) -> anyhow::Result<PathBuf
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the recordings folder {}", dir.display()))?;
     for n in 1..1000 {
-        let name = if n == 1 { format!("{session_id}.rrd") } else { format!("{session_id}-{n}.rrd") };
+        let name = if n == 1 {
+            format!("{session_id}.rrd")
+        } else {
+            format!("{session_id}-{n}.rrd")
+        };
         let path = dir.join(name);
         match OpenOptions::new().write(true).create_new(true).open(&path) {
             Ok(_) => return Ok(path),
@@ -24,12 +28,18 @@ pub fn reserve_recording(dir: &Path, session_id: &str) -> anyhow::Result<PathBuf
             }
         }
     }
-    anyhow::bail!("cannot find a free recording name for session {session_id} in {}", dir.display())
+    anyhow::bail!(
+        "cannot find a free recording name for session {session_id} in {}",
+        dir.display()
+    )
 }
 
 /// A session id from the current UTC time: `session-YYYYMMDD-HHMMSS`.
 pub fn new_session_id() -> String {
-    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
     session_id_at(secs)
 }
 
@@ -37,7 +47,12 @@ fn session_id_at(unix_secs: u64) -> String {
     let days = (unix_secs / 86_400) as i64;
     let rem = unix_secs % 86_400;
     let (y, m, d) = civil_from_days(days);
-    format!("session-{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
+    format!(
+        "session-{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// The proleptic Gregorian date of a day count since 1970-01-01 (Howard Hinnant's algorithm).
