@@ -20,6 +20,9 @@ fn app() -> Router {
         viewer: Some(ViewerAssets::load().expect("viewer assets")),
         web_dir: repo_root().join("web"),
         session: "session-test".to_owned(),
+        rules: std::sync::Arc::new(
+            wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")]).expect("rules"),
+        ),
     }))
 }
 

@@ -15,6 +15,10 @@
 //! `Serialize`; they are converted here.
 
 mod api;
+pub mod cli_rules;
+pub mod plans;
+pub mod rulebase;
+pub mod run;
 pub mod api_plan;
 mod app;
 pub mod cli_cspace;

@@ -21,6 +21,14 @@ struct Cli {
 enum Command {
     /// Serve the workbench (the default): `wismo serve --world space-lab --port 8080`.
     Serve(ServeArgs),
+    /// Execute an operation plan headless on the simulated cell: `wismo run --plan stow-probe`.
+    Run(wismo::run::RunArgs),
+    /// Check rule files, or explain why a rule did (not) fire.
+    Rules {
+        /// What to do.
+        #[command(subcommand)]
+        cmd: wismo::cli_rules::RulesCommand,
+    },
     #[command(flatten)]
     Cspace(wismo::cli_cspace::CspaceCommand),
 }
@@ -31,6 +39,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => serve(cli.serve),
         Some(Command::Serve(args)) => serve(args),
+        Some(Command::Run(args)) => wismo::run::run(args),
+        Some(Command::Rules { cmd }) => wismo::cli_rules::run(cmd),
         Some(Command::Cspace(cmd)) => wismo::cli_cspace::run_command(cmd),
     };
     match result {

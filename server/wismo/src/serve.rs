@@ -37,6 +37,10 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     let root = paths::project_root();
     let world_path = wismo_robot::World::locate(&args.world, &root.join("worlds"))?;
     let world = crate::convert::load_world(&world_path)?;
+    let rule_dirs: Vec<std::path::PathBuf> =
+        crate::rulebase::DEFAULT_RULE_DIRS.iter().map(|d| root.join(d)).collect();
+    let rules = crate::rulebase::load_rule_dirs(&rule_dirs)
+        .map_err(|d| anyhow::anyhow!("rule base: {}", d.join("; ")))?;
 
     // Bind before anything else starts, so that "port in use" fails fast and leaves no
     // empty recording behind.
@@ -67,6 +71,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         viewer: Some(viewer),
         web_dir: root.join("web"),
         session,
+        rules: std::sync::Arc::new(rules),
     });
     let url = http_url(local);
     // The first line on stdout is the URL; the browser test reads it.

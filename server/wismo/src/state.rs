@@ -30,6 +30,8 @@ pub struct AppParts {
     pub web_dir: PathBuf,
     /// The session id.
     pub session: String,
+    /// The rule base plan sessions execute with.
+    pub rules: Arc<wismo_knowledge::RuleBase>,
 }
 
 /// Cheap to clone; one per server.
@@ -48,12 +50,13 @@ struct Inner {
     viz_dto: VizDto,
     viewer: Option<ViewerAssets>,
     web_dir: PathBuf,
+    sessions: Arc<crate::plans::Sessions>,
 }
 
 impl AppState {
     /// Builds the state with the arm at home, and logs the world to the viewer.
     pub fn new(parts: AppParts) -> AppState {
-        let AppParts { world, viz, viewer, web_dir, session } = parts;
+        let AppParts { world, viz, viewer, web_dir, session, rules } = parts;
         let robot = world.robot();
         let arm = ArmState { joints: robot.home(), gripper_width_m: robot.gripper().max_width_m };
         viz.send(VizCommand::LogWorld(Arc::new(crate::convert::scene_from_world(&world))));
@@ -70,6 +73,7 @@ impl AppState {
             rerun_version: wismo_viz::rerun_version(),
         };
         let world_dto = WorldDto::from_world(&world);
+        let sessions = Arc::new(crate::plans::Sessions::new(Arc::new(world.clone()), rules, viz.clone()));
         AppState {
             inner: Arc::new(Inner {
                 world,
@@ -79,6 +83,7 @@ impl AppState {
                 viz_dto,
                 viewer,
                 web_dir,
+                sessions,
             }),
         }
     }
@@ -124,6 +129,11 @@ impl AppState {
     /// The embedded viewer's files.
     pub fn viewer(&self) -> Option<ViewerAssets> {
         self.inner.viewer
+    }
+
+    /// The plan sessions.
+    pub fn sessions(&self) -> Arc<crate::plans::Sessions> {
+        self.inner.sessions.clone()
     }
 
     /// The folder served at `/`.

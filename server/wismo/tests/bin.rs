@@ -8,7 +8,10 @@ use std::process::Command;
 
 #[test]
 fn help_lists_serve_and_its_options() {
-    let out = Command::new(env!("CARGO_BIN_EXE_wismo")).arg("--help").output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_wismo"))
+        .arg("--help")
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let help = String::from_utf8_lossy(&out.stdout);
     for word in ["serve", "--world", "--port", "--bind"] {

@@ -1,0 +1,532 @@
+//! Plan sessions over REST and WebSocket: `POST /api/plans` starts a session, `GET
+//! /api/sessions/{id}` reports it, `POST /api/sessions/{id}/step|run|pause|abort` drives it, and
+//! `GET /api/sessions/{id}/events` (WebSocket) streams every event.
+//!
+//! Each session runs on its own OS thread that owns the [`Session`] and its simulated cell (the
+//! cycle is synchronous, CPU-bound work); handlers talk to it through a command channel and read
+//! a snapshot the thread publishes after every action. Events go out as JSON on a broadcast
+//! channel and are kept in the snapshot, so a client that connects late misses nothing.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex, PoisonError};
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::Response;
+use serde::{Deserialize, Serialize};
+use tokio::sync::broadcast;
+use wismo_cell::{Action, ActionLevel, CellConfig, SensorBatch, SimulatedCell};
+use wismo_knowledge::RuleBase;
+use wismo_planning::{Caps, Event, Session, Status, check_plan, parse_plan_text};
+use wismo_robot::{Operation, World};
+use wismo_viz::{VizCommand, VizHandle};
+
+use crate::dto::PoseDto;
+use crate::error::AppError;
+use crate::state::AppState;
+
+/// Most sessions kept at once; the oldest finished one is dropped to make room.
+pub const MAX_SESSIONS: usize = 32;
+
+/// The sessions of one server.
+pub struct Sessions {
+    world: Arc<World>,
+    rules: Arc<RuleBase>,
+    viz: VizHandle,
+    inner: Mutex<SessionsInner>,
+}
+
+#[derive(Default)]
+struct SessionsInner {
+    next_id: u64,
+    sessions: BTreeMap<u64, Arc<Handle>>,
+}
+
+/// One running session as the handlers see it.
+struct Handle {
+    commands: mpsc::Sender<Command>,
+    pause: Arc<AtomicBool>,
+    snapshot: Arc<Mutex<SnapshotDto>>,
+    events: broadcast::Sender<String>,
+}
+
+enum Command {
+    Step,
+    Run,
+    Abort,
+}
+
+/// `POST /api/plans` body (JSON form).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanRequest {
+    /// The world the plan is for; must be the server's world if given.
+    #[serde(default)]
+    pub world: Option<String>,
+    /// The operations.
+    pub operations: Vec<OperationDto>,
+    /// Start running at once (default) or wait for `step`/`run`.
+    #[serde(default = "yes")]
+    pub run: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// One operation on the wire.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperationDto {
+    /// What is to be done.
+    pub operator: String,
+    /// The gripped object.
+    pub gripped: String,
+    /// The target object.
+    pub target: String,
+}
+
+/// The answer to `POST /api/plans`.
+#[derive(Serialize)]
+pub struct CreatedDto {
+    /// The session id.
+    pub session: u64,
+    /// Its state.
+    pub state: &'static str,
+    /// Number of operations.
+    pub operations: usize,
+    /// Where to read it.
+    pub url: String,
+    /// Where its events stream (WebSocket).
+    pub events_url: String,
+}
+
+/// What `GET /api/sessions/{id}` reports.
+#[derive(Clone, Debug, Serialize)]
+pub struct SnapshotDto {
+    /// The session id.
+    pub session: u64,
+    /// `running`, `paused`, `needs_instruction`, `completed`, `failed` or `aborted`.
+    pub state: &'static str,
+    /// The plan.
+    pub plan: Vec<OperationDto>,
+    /// Index of the current operation (equal to the plan's length when done).
+    pub operation_index: usize,
+    /// The current operation, if any.
+    pub current_operation: Option<OperationDto>,
+    /// Why the session stopped, if it did.
+    pub reason: Option<String>,
+    /// When it needs instruction: why no action rule applied.
+    pub why: Vec<String>,
+    /// The symbolic state, `subject.attribute` → value.
+    pub symbolic_state: BTreeMap<String, String>,
+    /// Elementary actions executed.
+    pub actions: usize,
+    /// Simulated time, seconds.
+    pub simulated_s: f64,
+    /// Every event so far, oldest first.
+    pub log: Vec<serde_json::Value>,
+}
+
+/// A sensor batch on the wire.
+#[derive(Serialize)]
+struct BatchDto<'a> {
+    action: &'a str,
+    state: &'static str,
+    detail: Option<String>,
+    force_n: [f64; 3],
+    torque_nm: [f64; 3],
+    joints_rad: [f64; 6],
+    tool: PoseDto,
+    gripper_width_m: f64,
+    grip_force_n: f64,
+    object_present: bool,
+    holding: Option<&'a str>,
+    slip: bool,
+    time_s: f64,
+}
+
+fn batch_json(seq: usize, b: &SensorBatch) -> serde_json::Value {
+    let detail = match &b.state {
+        wismo_cell::ActionState::Completed => None,
+        wismo_cell::ActionState::StoppedOnContact { force_n, with } => {
+            Some(format!("{force_n:.1} N against {}", with.as_deref().unwrap_or("something")))
+        }
+        wismo_cell::ActionState::Blocked { reason } | wismo_cell::ActionState::Failed { reason } => Some(reason.clone()),
+    };
+    let dto = BatchDto {
+        action: b.action,
+        state: b.state.name(),
+        detail,
+        force_n: [b.force_n.x, b.force_n.y, b.force_n.z],
+        torque_nm: [b.torque_nm.x, b.torque_nm.y, b.torque_nm.z],
+        joints_rad: b.joints,
+        tool: PoseDto::from_iso(&b.world_from_tool),
+        gripper_width_m: b.gripper_width_m,
+        grip_force_n: b.grip_force_n,
+        object_present: b.object_present,
+        holding: b.holding.as_deref(),
+        slip: b.slip,
+        time_s: b.time_s,
+    };
+    serde_json::json!({ "seq": seq, "kind": "sensor_batch", "batch": dto })
+}
+
+fn action_text(a: &Action) -> (String, serde_json::Value) {
+    match a {
+        Action::GrossMotion { target } => ("gross_motion".into(), serde_json::json!({ "target": target.name })),
+        Action::FineMotion { target, guard } => (
+            "fine_motion".into(),
+            serde_json::json!({ "target": target.name, "force_limit_n": guard.map(|g| g.max_force_n) }),
+        ),
+        Action::Grip { force_n } => ("grip".into(), serde_json::json!({ "force_n": force_n })),
+        Action::Screw { turns, max_torque_nm } => {
+            ("screw".into(), serde_json::json!({ "turns": turns, "max_torque_nm": max_torque_nm }))
+        }
+        other => (other.kind().into(), serde_json::json!({})),
+    }
+}
+
+/// An event as JSON, numbered.
+fn event_json(seq: usize, e: &Event) -> serde_json::Value {
+    match e {
+        Event::OperationStarted { index, op } => serde_json::json!({
+            "seq": seq, "kind": "operation_started", "index": index,
+            "operation": { "operator": op.operator, "gripped": op.gripped, "target": op.target },
+        }),
+        Event::RuleFired(x) => serde_json::json!({
+            "seq": seq, "kind": "rule_fired", "rule": x.rule, "rule_kind": format!("{:?}", x.kind).to_lowercase(),
+            "bindings": x.bindings, "matched": x.matched.iter().map(|(c, f)| serde_json::json!({"condition": c, "fact": f})).collect::<Vec<_>>(),
+            "effects": x.effects,
+        }),
+        Event::ActionSelected { action, rule } => {
+            let (kind, params) = action_text(action);
+            serde_json::json!({ "seq": seq, "kind": "action_selected", "action": kind, "parameters": params, "rule": rule })
+        }
+        Event::ActionExecuted { batch } => batch_json(seq, batch),
+        Event::StateChanged { subject, attribute, value } => serde_json::json!({
+            "seq": seq, "kind": "state_changed", "subject": subject, "attribute": attribute, "value": value,
+        }),
+        Event::GoalReached { index } => serde_json::json!({ "seq": seq, "kind": "goal_reached", "index": index }),
+        Event::Status(s) => serde_json::json!({ "seq": seq, "kind": "status", "state": s.name() }),
+    }
+}
+
+fn op_dto(o: &Operation) -> OperationDto {
+    OperationDto { operator: o.operator.clone(), gripped: o.gripped.clone(), target: o.target.clone() }
+}
+
+impl Sessions {
+    /// Sessions for `world` with `rules`, recorded through `viz`.
+    pub fn new(world: Arc<World>, rules: Arc<RuleBase>, viz: VizHandle) -> Sessions {
+        Sessions { world, rules, viz, inner: Mutex::new(SessionsInner::default()) }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, SessionsInner> {
+        // The map is only ever changed whole-entry at a time; a panic elsewhere cannot leave it
+        // half-updated.
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn get(&self, id: u64) -> Result<Arc<Handle>, AppError> {
+        self.lock().sessions.get(&id).cloned().ok_or_else(|| AppError::NotFound(format!("no session {id}")))
+    }
+
+    /// Checks and starts a plan; every rejected line is reported.
+    fn start(&self, ops: Vec<(usize, Operation)>, run: bool) -> Result<CreatedDto, AppError> {
+        check_plan(&self.world, &ops).map_err(|errors| {
+            AppError::BadRequest(
+                errors.iter().map(|e| format!("plan line {}: {}", e.line, e.reason)).collect::<Vec<_>>().join("; "),
+            )
+        })?;
+        let cell = SimulatedCell::new(&self.world, CellConfig::default())
+            .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
+        let plan: Vec<Operation> = ops.into_iter().map(|(_, o)| o).collect();
+        let session = Session::new(self.world.clone(), &self.rules, cell, plan.clone(), Caps::default())
+            .map_err(|e| AppError::BadRequest(e.to_string()))?;
+
+        let mut inner = self.lock();
+        if inner.sessions.len() >= MAX_SESSIONS {
+            // Drop the oldest finished session; refuse if every session is still live.
+            let finished = inner.sessions.iter().find(|(_, h)| {
+                let s = h.snapshot.lock().unwrap_or_else(PoisonError::into_inner);
+                matches!(s.state, "completed" | "failed" | "aborted")
+            });
+            match finished.map(|(id, _)| *id) {
+                Some(id) => {
+                    inner.sessions.remove(&id);
+                }
+                None => {
+                    return Err(AppError::BadRequest(format!(
+                        "too many live sessions ({MAX_SESSIONS}); abort one first"
+                    )));
+                }
+            }
+        }
+        inner.next_id += 1;
+        let id = inner.next_id;
+        let (commands, rx) = mpsc::channel();
+        let (events, _) = broadcast::channel(4096);
+        let pause = Arc::new(AtomicBool::new(false));
+        let snapshot = Arc::new(Mutex::new(SnapshotDto {
+            session: id,
+            state: session.status().name(),
+            plan: plan.iter().map(op_dto).collect(),
+            operation_index: 0,
+            current_operation: plan.first().map(op_dto),
+            reason: None,
+            why: Vec::new(),
+            symbolic_state: session.state().into_iter().collect(),
+            actions: 0,
+            simulated_s: 0.0,
+            log: Vec::new(),
+        }));
+        let handle = Arc::new(Handle { commands, pause: pause.clone(), snapshot: snapshot.clone(), events: events.clone() });
+        let worker = Worker { session, snapshot, events, pause, viz: self.viz.clone(), published: 0, actions: 0 };
+        std::thread::Builder::new()
+            .name(format!("session-{id}"))
+            .spawn(move || worker.serve(rx))
+            .map_err(|e| AppError::Internal(anyhow::anyhow!("cannot start the session thread: {e}")))?;
+        inner.sessions.insert(id, handle.clone());
+        drop(inner);
+        if run {
+            let _ = handle.commands.send(Command::Run);
+        }
+        Ok(CreatedDto {
+            session: id,
+            state: if run { "running" } else { "paused" },
+            operations: plan.len(),
+            url: format!("/api/sessions/{id}"),
+            events_url: format!("/api/sessions/{id}/events"),
+        })
+    }
+}
+
+/// The thread that owns a session.
+struct Worker {
+    session: Session<SimulatedCell>,
+    snapshot: Arc<Mutex<SnapshotDto>>,
+    events: broadcast::Sender<String>,
+    pause: Arc<AtomicBool>,
+    viz: VizHandle,
+    published: usize,
+    actions: usize,
+}
+
+impl Worker {
+    fn serve(mut self, rx: mpsc::Receiver<Command>) {
+        // Start paused: `run` or `step` set it going.
+        if *self.session.status() == Status::Running {
+            self.session.pause();
+        }
+        self.publish();
+        while let Ok(cmd) = rx.recv() {
+            match cmd {
+                Command::Step => {
+                    self.session.step();
+                    self.publish();
+                }
+                Command::Run => {
+                    self.pause.store(false, Ordering::SeqCst);
+                    loop {
+                        self.session.step();
+                        self.publish();
+                        if *self.session.status() != Status::Paused || self.pause.load(Ordering::SeqCst) {
+                            break;
+                        }
+                        // An abort queued meanwhile ends the run.
+                        if let Ok(Command::Abort) = rx.try_recv() {
+                            self.session.abort();
+                            self.publish();
+                            break;
+                        }
+                    }
+                    if self.pause.swap(false, Ordering::SeqCst) {
+                        self.session.pause();
+                        self.publish();
+                    }
+                }
+                Command::Abort => {
+                    self.session.abort();
+                    self.publish();
+                }
+            }
+        }
+    }
+
+    /// Publishes new events (broadcast + log) and the snapshot; streams motions to the viewer.
+    fn publish(&mut self) {
+        let new: Vec<(usize, Event)> =
+            self.session.events()[self.published..].iter().cloned().enumerate().map(|(i, e)| (self.published + i, e)).collect();
+        let mut lines = Vec::with_capacity(new.len());
+        for (seq, e) in &new {
+            if let Event::ActionExecuted { batch } = e {
+                self.actions += 1;
+                for (t, q) in &batch.motion {
+                    self.viz.send(VizCommand::LogArmState { sim_time_secs: *t, joints: *q, gripper_width_m: batch.gripper_width_m });
+                }
+                self.viz.send(VizCommand::LogArmState {
+                    sim_time_secs: batch.time_s,
+                    joints: batch.joints,
+                    gripper_width_m: batch.gripper_width_m,
+                });
+            }
+            lines.push(event_json(*seq, e));
+        }
+        self.published += new.len();
+        let status = self.session.status().clone();
+        let (reason, why) = match &status {
+            Status::NeedsInstruction(q) => (Some("no action rule applies: the operation needs instruction".to_owned()), q.why.clone()),
+            Status::Failed { reason, .. } => (Some(reason.clone()), Vec::new()),
+            Status::Aborted { operation } => (Some(format!("aborted by the operator in operation {}", operation + 1)), Vec::new()),
+            _ => (None, Vec::new()),
+        };
+        let index = self.session.operation_index();
+        {
+            let mut s = self.snapshot.lock().unwrap_or_else(PoisonError::into_inner);
+            s.state = status.name();
+            s.operation_index = index;
+            s.current_operation = self.session.plan().get(index).map(op_dto);
+            s.reason = reason;
+            s.why = why;
+            s.symbolic_state = self.session.state().into_iter().collect();
+            s.actions = self.actions;
+            s.simulated_s = self.session.cell().time_s();
+            s.log.extend(lines.iter().cloned());
+        }
+        for l in lines {
+            // No receiver is fine: the log keeps everything.
+            let _ = self.events.send(l.to_string());
+        }
+    }
+}
+
+/// Parses a plan body: JSON (`application/json`) or the paper's text form (`text/plain`).
+fn parse_body(world: &World, headers: &HeaderMap, body: &Bytes) -> Result<(Vec<(usize, Operation)>, bool), AppError> {
+    let content_type = headers.get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
+    let text = std::str::from_utf8(body).map_err(|_| AppError::BadRequest("the body is not valid UTF-8".into()))?;
+    if content_type.starts_with("text/plain") {
+        let ops = parse_plan_text(text).map_err(|errors| {
+            AppError::BadRequest(errors.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))
+        })?;
+        return Ok((ops, true));
+    }
+    if !content_type.starts_with("application/json") {
+        return Err(AppError::BadRequest(format!(
+            "unsupported content type `{content_type}`: send application/json or text/plain"
+        )));
+    }
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let req: PlanRequest = serde_path_to_error::deserialize(de)
+        .map_err(|e| AppError::BadRequest(format!("at `{}`: {}", e.path(), e.inner())))?;
+    if let Some(w) = &req.world
+        && w != world.name()
+    {
+        return Err(AppError::BadRequest(format!("this server runs world `{}`, not `{w}`", world.name())));
+    }
+    let ops = req
+        .operations
+        .into_iter()
+        .enumerate()
+        .map(|(i, o)| (i + 1, Operation { operator: o.operator, gripped: o.gripped, target: o.target }))
+        .collect();
+    Ok((ops, req.run))
+}
+
+/// `POST /api/plans`.
+pub async fn create(State(state): State<AppState>, headers: HeaderMap, body: Bytes) -> Result<(StatusCode, Json<CreatedDto>), AppError> {
+    let sessions = state.sessions();
+    let (ops, run) = parse_body(state.world(), &headers, &body)?;
+    // Setting up the cell may load the c-space tables from disk: not on the async runtime.
+    let created = tokio::task::spawn_blocking(move || sessions.start(ops, run))
+        .await
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("session setup: {e}")))??;
+    Ok((StatusCode::CREATED, Json(created)))
+}
+
+/// `GET /api/sessions/{id}`.
+pub async fn get(State(state): State<AppState>, Path(id): Path<u64>) -> Result<Json<SnapshotDto>, AppError> {
+    let h = state.sessions().get(id)?;
+    let s = h.snapshot.lock().unwrap_or_else(PoisonError::into_inner).clone();
+    Ok(Json(s))
+}
+
+/// `POST /api/sessions/{id}/{command}` with `step`, `run`, `pause` or `abort`.
+pub async fn command(
+    State(state): State<AppState>,
+    Path((id, command)): Path<(u64, String)>,
+) -> Result<(StatusCode, Json<serde_json::Value>), AppError> {
+    let h = state.sessions().get(id)?;
+    let send = |c| h.commands.send(c).map_err(|_| AppError::BadRequest(format!("session {id} has ended")));
+    match command.as_str() {
+        "step" => send(Command::Step)?,
+        "run" => send(Command::Run)?,
+        "pause" => h.pause.store(true, Ordering::SeqCst),
+        "abort" => {
+            h.pause.store(true, Ordering::SeqCst);
+            send(Command::Abort)?;
+        }
+        other => {
+            return Err(AppError::NotFound(format!("no session command `{other}` (step, run, pause, abort)")));
+        }
+    }
+    Ok((StatusCode::ACCEPTED, Json(serde_json::json!({ "session": id, "command": command }))))
+}
+
+/// `GET /api/sessions/{id}/events`: a WebSocket of every event as JSON, the past ones first.
+pub async fn events(State(state): State<AppState>, Path(id): Path<u64>, ws: WebSocketUpgrade) -> Result<Response, AppError> {
+    let h = state.sessions().get(id)?;
+    Ok(ws.max_message_size(64 * 1024).on_upgrade(move |socket| stream_events(socket, h)))
+}
+
+async fn stream_events(mut socket: WebSocket, h: Arc<Handle>) {
+    // Subscribe before reading the log, then skip what the log already had: nothing is lost or
+    // sent twice.
+    let mut rx = h.events.subscribe();
+    let past: Vec<serde_json::Value> = h.snapshot.lock().unwrap_or_else(PoisonError::into_inner).log.clone();
+    let mut next_seq = past.len();
+    for e in past {
+        if socket.send(Message::Text(e.to_string().into())).await.is_err() {
+            return;
+        }
+    }
+    loop {
+        match rx.recv().await {
+            Ok(text) => {
+                let seq = serde_json::from_str::<serde_json::Value>(&text)
+                    .ok()
+                    .and_then(|v| v.get("seq").and_then(serde_json::Value::as_u64))
+                    .map_or(usize::MAX, |s| s as usize);
+                if seq != usize::MAX && seq < next_seq {
+                    continue;
+                }
+                next_seq = seq.saturating_add(1);
+                if socket.send(Message::Text(text.into())).await.is_err() {
+                    return;
+                }
+            }
+            Err(broadcast::error::RecvError::Lagged(_)) => {
+                // Catch up from the log instead of dropping events.
+                let log: Vec<serde_json::Value> = h.snapshot.lock().unwrap_or_else(PoisonError::into_inner).log.clone();
+                for e in log.into_iter().skip(next_seq) {
+                    next_seq += 1;
+                    if socket.send(Message::Text(e.to_string().into())).await.is_err() {
+                        return;
+                    }
+                }
+            }
+            Err(broadcast::error::RecvError::Closed) => return,
+        }
+    }
+}
+
+/// Whether the cell reports a time (keeps the trait in use for the snapshot).
+#[allow(dead_code)]
+fn _time(cell: &impl ActionLevel) -> f64 {
+    cell.time_s()
+}

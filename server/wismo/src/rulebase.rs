@@ -1,0 +1,60 @@
+//! Loading rule bases from `rules/`: every `*.rules` file under the given folders, in sorted
+//! path order so the same files always give the same rule base.
+
+use std::path::{Path, PathBuf};
+
+use wismo_knowledge::{RuleBase, load};
+
+/// The rule folders the workbench executes plans with by default.
+pub const DEFAULT_RULE_DIRS: &[&str] = &["rules/handling"];
+
+/// Every `*.rules` file under `dirs` (recursively), sorted.
+pub fn rule_files(dirs: &[PathBuf]) -> std::io::Result<Vec<PathBuf>> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+        for entry in std::fs::read_dir(dir)? {
+            let path = entry?.path();
+            if path.is_dir() {
+                walk(&path, out)?;
+            } else if path.extension().is_some_and(|e| e == "rules") {
+                out.push(path);
+            }
+        }
+        Ok(())
+    }
+    let mut out = Vec::new();
+    for d in dirs {
+        if d.is_file() {
+            out.push(d.clone());
+        } else {
+            walk(d, &mut out).map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", d.display())))?;
+        }
+    }
+    out.sort();
+    out.dedup();
+    Ok(out)
+}
+
+/// Loads the rule files under `dirs`. Every diagnostic is returned as a
+/// `file:line:col: error: …` line; any diagnostic makes the load fail, so a plan never runs on
+/// a half-loaded rule base.
+pub fn load_rule_dirs(dirs: &[PathBuf]) -> Result<RuleBase, Vec<String>> {
+    let files = rule_files(dirs).map_err(|e| vec![e.to_string()])?;
+    if files.is_empty() {
+        return Err(vec![format!(
+            "no *.rules files under {}",
+            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+        )]);
+    }
+    let mut texts = Vec::with_capacity(files.len());
+    for f in &files {
+        let text = std::fs::read_to_string(f).map_err(|e| vec![format!("{}: cannot read: {e}", f.display())])?;
+        texts.push((f.display().to_string(), text));
+    }
+    let sources: Vec<(&str, &str)> = texts.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let loaded = load(&sources);
+    if loaded.diagnostics.is_empty() {
+        Ok(loaded.rules)
+    } else {
+        Err(loaded.diagnostics.iter().map(ToString::to_string).collect())
+    }
+}

@@ -1,0 +1,223 @@
+//! Plan sessions over REST and WebSocket, and `wismo run` headless.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use std::time::{Duration, Instant};
+
+use axum::Router;
+use axum::body::{Body, to_bytes};
+use axum::http::{Request, StatusCode, header};
+use serde_json::{Value, json};
+use tower::ServiceExt as _;
+use wismo::{AppParts, AppState, router};
+use wismo_tests::{Server, repo_root, wismo_bin};
+use wismo_viz::VizHandle;
+
+fn app() -> Router {
+    let world = wismo::load_world(&repo_root().join("worlds/space-lab")).expect("load space-lab");
+    router(AppState::new(AppParts {
+        world,
+        viz: VizHandle::disabled(),
+        viewer: None,
+        web_dir: repo_root().join("web"),
+        session: "session-test".to_owned(),
+        rules: std::sync::Arc::new(
+            wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")]).expect("rules"),
+        ),
+    }))
+}
+
+async fn call(app: &Router, method: &str, uri: &str, content_type: &str, body: &str) -> (StatusCode, Value) {
+    let req = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header(header::CONTENT_TYPE, content_type)
+        .body(Body::from(body.to_owned()))
+        .unwrap();
+    let res = app.clone().oneshot(req).await.unwrap();
+    let status = res.status();
+    let bytes = to_bytes(res.into_body(), 1 << 24).await.unwrap();
+    let v = serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&bytes)));
+    (status, v)
+}
+
+async fn wait_final(app: &Router, id: u64) -> Value {
+    let start = Instant::now();
+    loop {
+        let (status, v) = call(app, "GET", &format!("/api/sessions/{id}"), "application/json", "").await;
+        assert_eq!(status, StatusCode::OK);
+        let state = v["state"].as_str().unwrap().to_owned();
+        if !matches!(state.as_str(), "running" | "paused") || start.elapsed() > Duration::from_secs(120) {
+            return v;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_json_plan_runs_to_completion() {
+    let app = app();
+    let body = json!({"world": "space-lab", "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]});
+    let (status, created) = call(&app, "POST", "/api/plans", "application/json", &body.to_string()).await;
+    assert_eq!(status, StatusCode::CREATED, "{created}");
+    let id = created["session"].as_u64().unwrap();
+    let v = wait_final(&app, id).await;
+    assert_eq!(v["state"], "completed", "{v}");
+    assert_eq!(v["symbolic_state"]["probe_1.location"], "freezer");
+    let log = v["log"].as_array().unwrap();
+    for kind in ["operation_started", "rule_fired", "action_selected", "sensor_batch", "state_changed", "goal_reached"] {
+        assert!(log.iter().any(|e| e["kind"] == kind), "no {kind} event");
+    }
+    // Events are numbered without gaps.
+    for (i, e) in log.iter().enumerate() {
+        assert_eq!(e["seq"].as_u64().unwrap() as usize, i);
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_papers_text_form_is_accepted() {
+    let app = app();
+    let (status, created) = call(&app, "POST", "/api/plans", "text/plain", "# stow\nput, probe_2, freezer_b\n").await;
+    assert_eq!(status, StatusCode::CREATED, "{created}");
+    let v = wait_final(&app, created["session"].as_u64().unwrap()).await;
+    assert_eq!(v["state"], "completed", "{v}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn bad_plans_are_rejected_with_the_line_and_reason() {
+    let app = app();
+    let (s, v) = call(&app, "POST", "/api/plans", "text/plain", "put, probe_1, freezer\nput probe_2 freezer\n").await;
+    assert_eq!(s, StatusCode::BAD_REQUEST);
+    assert!(v["error"].as_str().unwrap().starts_with("line 2: expected `operator, gripped, target`"), "{v}");
+    let (s, v) = call(&app, "POST", "/api/plans", "text/plain", "put, probe_1, freezer\njuggle, probe_1, freezer\n").await;
+    assert_eq!(s, StatusCode::BAD_REQUEST);
+    assert!(v["error"].as_str().unwrap().contains("plan line 2: unknown operator `juggle`"), "{v}");
+    let (s, v) = call(&app, "POST", "/api/plans", "application/json", r#"{"operations": [{"operator": "put", "gripped": "freezer", "target": "probe_1"}]}"#).await;
+    assert_eq!(s, StatusCode::BAD_REQUEST);
+    assert!(v["error"].as_str().unwrap().contains("needs a gripped object of class `part`"), "{v}");
+    let (s, v) = call(&app, "POST", "/api/plans", "application/json", r#"{"operations": [{"operator": "put"}]}"#).await;
+    assert_eq!(s, StatusCode::BAD_REQUEST);
+    assert!(v["error"].as_str().unwrap().contains("missing field `gripped`"), "{v}");
+    let (s, v) = call(&app, "POST", "/api/plans", "application/json", r#"{"world": "moon", "operations": []}"#).await;
+    assert_eq!(s, StatusCode::BAD_REQUEST, "{v}");
+    let (s, _) = call(&app, "POST", "/api/plans", "application/xml", "<plan/>").await;
+    assert_eq!(s, StatusCode::BAD_REQUEST);
+    let (s, v) = call(&app, "GET", "/api/sessions/999", "application/json", "").await;
+    assert_eq!(s, StatusCode::NOT_FOUND);
+    assert_eq!(v["error"], "no session 999");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn step_pause_and_abort() {
+    let app = app();
+    let body = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
+    let (_, created) = call(&app, "POST", "/api/plans", "application/json", &body.to_string()).await;
+    let id = created["session"].as_u64().unwrap();
+    assert_eq!(created["state"], "paused");
+    let (s, _) = call(&app, "POST", &format!("/api/sessions/{id}/step"), "application/json", "").await;
+    assert_eq!(s, StatusCode::ACCEPTED);
+    // One step executes one elementary action and pauses again.
+    let start = Instant::now();
+    let v = loop {
+        let (_, v) = call(&app, "GET", &format!("/api/sessions/{id}"), "application/json", "").await;
+        if v["actions"].as_u64() == Some(1) || start.elapsed() > Duration::from_secs(30) {
+            break v;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert_eq!(v["actions"], 1);
+    assert_eq!(v["state"], "paused");
+    let (s, _) = call(&app, "POST", &format!("/api/sessions/{id}/abort"), "application/json", "").await;
+    assert_eq!(s, StatusCode::ACCEPTED);
+    let v = wait_final(&app, id).await;
+    assert_eq!(v["state"], "aborted");
+    assert!(v["reason"].as_str().unwrap().contains("operation 1"), "{v}");
+    let (s, v) = call(&app, "POST", &format!("/api/sessions/{id}/dance"), "application/json", "").await;
+    assert_eq!(s, StatusCode::NOT_FOUND, "{v}");
+}
+
+#[test]
+fn websocket_streams_every_event_in_order() {
+    let server = Server::start("space-lab", &["--no-recording"]);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    rt.block_on(async {
+        let http = server.url.trim_end_matches('/').to_owned();
+        let client = |path: &str| format!("{http}{path}");
+        let body = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
+        let created: Value = post_json(&client("/api/plans"), &body.to_string()).await;
+        let id = created["session"].as_u64().unwrap();
+        let ws_url = format!("{}/api/sessions/{id}/events", http.replacen("http://", "ws://", 1));
+        let (mut ws, _) = tokio_tungstenite::connect_async(ws_url).await.expect("websocket");
+        let _: Value = post_json(&client(&format!("/api/sessions/{id}/run")), "").await;
+        use futures_util::StreamExt as _;
+        let mut seqs = Vec::new();
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
+        loop {
+            let msg = tokio::time::timeout_at(deadline, ws.next()).await.expect("events in time").unwrap().unwrap();
+            let v: Value = serde_json::from_str(msg.to_text().unwrap()).unwrap();
+            seqs.push(v["seq"].as_u64().unwrap());
+            if v["kind"] == "status" && v["state"] == "completed" {
+                break;
+            }
+        }
+        let expected: Vec<u64> = (0..seqs.len() as u64).collect();
+        assert_eq!(seqs, expected, "no event lost, duplicated or reordered");
+    });
+}
+
+async fn post_json(url: &str, body: &str) -> Value {
+    let url: axum::http::Uri = url.parse().unwrap();
+    let host = url.authority().unwrap().as_str().to_owned();
+    let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
+    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+    let req = format!(
+        "POST {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        url.path(),
+        body.len()
+    );
+    stream.write_all(req.as_bytes()).await.unwrap();
+    let mut out = Vec::new();
+    stream.read_to_end(&mut out).await.unwrap();
+    let text = String::from_utf8(out).unwrap();
+    let (_, body) = text.split_once("\r\n\r\n").unwrap();
+    serde_json::from_str(body.trim()).unwrap_or(Value::Null)
+}
+
+#[test]
+fn wismo_run_executes_plans_headless() {
+    let out = std::process::Command::new(wismo_bin())
+        .current_dir(repo_root())
+        .args(["run", "--world", "assembly", "--plan", "peg-in-hole", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["state"], "completed");
+    assert_eq!(v["operations_completed"], 2);
+
+    // A rule base that knows nothing: the first operation needs instruction, exit code 2.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("empty.rules"), "rule noop kind classify\n  when sensor slip == yes\n  then set robot.note = slipped\n").unwrap();
+    let plan = dir.path().join("plan.txt");
+    std::fs::write(&plan, "put, probe_1, freezer\n").unwrap();
+    let out = std::process::Command::new(wismo_bin())
+        .current_dir(repo_root())
+        .args(["run", "--world", "space-lab", "--json", "--plan"])
+        .arg(&plan)
+        .arg("--rules")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["state"], "needs_instruction");
+    assert_eq!(v["stopped_at"]["operation"], 1);
+    assert_eq!(v["stopped_at"]["gripped"], "probe_1");
+
+    // A plan line that does not parse is rejected before execution.
+    std::fs::write(&plan, "put probe_1 freezer\n").unwrap();
+    let out = std::process::Command::new(wismo_bin()).current_dir(repo_root()).args(["run", "--plan"]).arg(&plan).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(":1: expected `operator, gripped, target`"), "{err}");
+}
