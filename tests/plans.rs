@@ -27,7 +27,13 @@ fn app() -> Router {
     }))
 }
 
-async fn call(app: &Router, method: &str, uri: &str, content_type: &str, body: &str) -> (StatusCode, Value) {
+async fn call(
+    app: &Router,
+    method: &str,
+    uri: &str,
+    content_type: &str,
+    body: &str,
+) -> (StatusCode, Value) {
     let req = Request::builder()
         .method(method)
         .uri(uri)
@@ -37,17 +43,27 @@ async fn call(app: &Router, method: &str, uri: &str, content_type: &str, body: &
     let res = app.clone().oneshot(req).await.unwrap();
     let status = res.status();
     let bytes = to_bytes(res.into_body(), 1 << 24).await.unwrap();
-    let v = serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&bytes)));
+    let v = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&bytes)));
     (status, v)
 }
 
 async fn wait_final(app: &Router, id: u64) -> Value {
     let start = Instant::now();
     loop {
-        let (status, v) = call(app, "GET", &format!("/api/sessions/{id}"), "application/json", "").await;
+        let (status, v) = call(
+            app,
+            "GET",
+            &format!("/api/sessions/{id}"),
+            "application/json",
+            "",
+        )
+        .await;
         assert_eq!(status, StatusCode::OK);
         let state = v["state"].as_str().unwrap().to_owned();
-        if !matches!(state.as_str(), "running" | "paused") || start.elapsed() > Duration::from_secs(120) {
+        if !matches!(state.as_str(), "running" | "paused")
+            || start.elapsed() > Duration::from_secs(120)
+        {
             return v;
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
@@ -58,14 +74,28 @@ async fn wait_final(app: &Router, id: u64) -> Value {
 async fn a_json_plan_runs_to_completion() {
     let app = app();
     let body = json!({"world": "space-lab", "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]});
-    let (status, created) = call(&app, "POST", "/api/plans", "application/json", &body.to_string()).await;
+    let (status, created) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "application/json",
+        &body.to_string(),
+    )
+    .await;
     assert_eq!(status, StatusCode::CREATED, "{created}");
     let id = created["session"].as_u64().unwrap();
     let v = wait_final(&app, id).await;
     assert_eq!(v["state"], "completed", "{v}");
     assert_eq!(v["symbolic_state"]["probe_1.location"], "freezer");
     let log = v["log"].as_array().unwrap();
-    for kind in ["operation_started", "rule_fired", "action_selected", "sensor_batch", "state_changed", "goal_reached"] {
+    for kind in [
+        "operation_started",
+        "rule_fired",
+        "action_selected",
+        "sensor_batch",
+        "state_changed",
+        "goal_reached",
+    ] {
         assert!(log.iter().any(|e| e["kind"] == kind), "no {kind} event");
     }
     // Events are numbered without gaps.
@@ -77,7 +107,14 @@ async fn a_json_plan_runs_to_completion() {
 #[tokio::test(flavor = "multi_thread")]
 async fn the_papers_text_form_is_accepted() {
     let app = app();
-    let (status, created) = call(&app, "POST", "/api/plans", "text/plain", "# stow\nput, probe_2, freezer_b\n").await;
+    let (status, created) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "text/plain",
+        "# stow\nput, probe_2, freezer_b\n",
+    )
+    .await;
     assert_eq!(status, StatusCode::CREATED, "{created}");
     let v = wait_final(&app, created["session"].as_u64().unwrap()).await;
     assert_eq!(v["state"], "completed", "{v}");
@@ -86,19 +123,78 @@ async fn the_papers_text_form_is_accepted() {
 #[tokio::test(flavor = "multi_thread")]
 async fn bad_plans_are_rejected_with_the_line_and_reason() {
     let app = app();
-    let (s, v) = call(&app, "POST", "/api/plans", "text/plain", "put, probe_1, freezer\nput probe_2 freezer\n").await;
+    let (s, v) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "text/plain",
+        "put, probe_1, freezer\nput probe_2 freezer\n",
+    )
+    .await;
     assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(v["error"].as_str().unwrap().starts_with("line 2: expected `operator, gripped, target`"), "{v}");
-    let (s, v) = call(&app, "POST", "/api/plans", "text/plain", "put, probe_1, freezer\njuggle, probe_1, freezer\n").await;
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("line 2: expected `operator, gripped, target`"),
+        "{v}"
+    );
+    let (s, v) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "text/plain",
+        "put, probe_1, freezer\njuggle, probe_1, freezer\n",
+    )
+    .await;
     assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(v["error"].as_str().unwrap().contains("plan line 2: unknown operator `juggle`"), "{v}");
-    let (s, v) = call(&app, "POST", "/api/plans", "application/json", r#"{"operations": [{"operator": "put", "gripped": "freezer", "target": "probe_1"}]}"#).await;
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("plan line 2: unknown operator `juggle`"),
+        "{v}"
+    );
+    let (s, v) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "application/json",
+        r#"{"operations": [{"operator": "put", "gripped": "freezer", "target": "probe_1"}]}"#,
+    )
+    .await;
     assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(v["error"].as_str().unwrap().contains("needs a gripped object of class `part`"), "{v}");
-    let (s, v) = call(&app, "POST", "/api/plans", "application/json", r#"{"operations": [{"operator": "put"}]}"#).await;
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("needs a gripped object of class `part`"),
+        "{v}"
+    );
+    let (s, v) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "application/json",
+        r#"{"operations": [{"operator": "put"}]}"#,
+    )
+    .await;
     assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(v["error"].as_str().unwrap().contains("missing field `gripped`"), "{v}");
-    let (s, v) = call(&app, "POST", "/api/plans", "application/json", r#"{"world": "moon", "operations": []}"#).await;
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("missing field `gripped`"),
+        "{v}"
+    );
+    let (s, v) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "application/json",
+        r#"{"world": "moon", "operations": []}"#,
+    )
+    .await;
     assert_eq!(s, StatusCode::BAD_REQUEST, "{v}");
     let (s, _) = call(&app, "POST", "/api/plans", "application/xml", "<plan/>").await;
     assert_eq!(s, StatusCode::BAD_REQUEST);
@@ -111,15 +207,36 @@ async fn bad_plans_are_rejected_with_the_line_and_reason() {
 async fn step_pause_and_abort() {
     let app = app();
     let body = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-    let (_, created) = call(&app, "POST", "/api/plans", "application/json", &body.to_string()).await;
+    let (_, created) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "application/json",
+        &body.to_string(),
+    )
+    .await;
     let id = created["session"].as_u64().unwrap();
     assert_eq!(created["state"], "paused");
-    let (s, _) = call(&app, "POST", &format!("/api/sessions/{id}/step"), "application/json", "").await;
+    let (s, _) = call(
+        &app,
+        "POST",
+        &format!("/api/sessions/{id}/step"),
+        "application/json",
+        "",
+    )
+    .await;
     assert_eq!(s, StatusCode::ACCEPTED);
     // One step executes one elementary action and pauses again.
     let start = Instant::now();
     let v = loop {
-        let (_, v) = call(&app, "GET", &format!("/api/sessions/{id}"), "application/json", "").await;
+        let (_, v) = call(
+            &app,
+            "GET",
+            &format!("/api/sessions/{id}"),
+            "application/json",
+            "",
+        )
+        .await;
         if v["actions"].as_u64() == Some(1) || start.elapsed() > Duration::from_secs(30) {
             break v;
         }
@@ -127,12 +244,26 @@ async fn step_pause_and_abort() {
     };
     assert_eq!(v["actions"], 1);
     assert_eq!(v["state"], "paused");
-    let (s, _) = call(&app, "POST", &format!("/api/sessions/{id}/abort"), "application/json", "").await;
+    let (s, _) = call(
+        &app,
+        "POST",
+        &format!("/api/sessions/{id}/abort"),
+        "application/json",
+        "",
+    )
+    .await;
     assert_eq!(s, StatusCode::ACCEPTED);
     let v = wait_final(&app, id).await;
     assert_eq!(v["state"], "aborted");
     assert!(v["reason"].as_str().unwrap().contains("operation 1"), "{v}");
-    let (s, v) = call(&app, "POST", &format!("/api/sessions/{id}/dance"), "application/json", "").await;
+    let (s, v) = call(
+        &app,
+        "POST",
+        &format!("/api/sessions/{id}/dance"),
+        "application/json",
+        "",
+    )
+    .await;
     assert_eq!(s, StatusCode::NOT_FOUND, "{v}");
 }
 
@@ -187,17 +318,32 @@ async fn post_json(url: &str, body: &str) -> Value {
 fn wismo_run_executes_plans_headless() {
     let out = std::process::Command::new(wismo_bin())
         .current_dir(repo_root())
-        .args(["run", "--world", "assembly", "--plan", "peg-in-hole", "--json"])
+        .args([
+            "run",
+            "--world",
+            "assembly",
+            "--plan",
+            "peg-in-hole",
+            "--json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["state"], "completed");
     assert_eq!(v["operations_completed"], 2);
 
     // A rule base that knows nothing: the first operation needs instruction, exit code 2.
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("empty.rules"), "rule noop kind classify\n  when sensor slip == yes\n  then set robot.note = slipped\n").unwrap();
+    std::fs::write(
+        dir.path().join("empty.rules"),
+        "rule noop kind classify\n  when sensor slip == yes\n  then set robot.note = slipped\n",
+    )
+    .unwrap();
     let plan = dir.path().join("plan.txt");
     std::fs::write(&plan, "put, probe_1, freezer\n").unwrap();
     let out = std::process::Command::new(wismo_bin())
@@ -208,7 +354,12 @@ fn wismo_run_executes_plans_headless() {
         .arg(dir.path())
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["state"], "needs_instruction");
     assert_eq!(v["stopped_at"]["operation"], 1);
@@ -216,8 +367,95 @@ fn wismo_run_executes_plans_headless() {
 
     // A plan line that does not parse is rejected before execution.
     std::fs::write(&plan, "put probe_1 freezer\n").unwrap();
-    let out = std::process::Command::new(wismo_bin()).current_dir(repo_root()).args(["run", "--plan"]).arg(&plan).output().unwrap();
+    let out = std::process::Command::new(wismo_bin())
+        .current_dir(repo_root())
+        .args(["run", "--plan"])
+        .arg(&plan)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(":1: expected `operator, gripped, target`"), "{err}");
+    assert!(
+        err.contains(":1: expected `operator, gripped, target`"),
+        "{err}"
+    );
+}
+
+/// Entity paths of all data in an `.rrd` file.
+fn rrd_entities(rrd: &std::path::Path) -> std::collections::BTreeSet<String> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::log::{Chunk, LogMsg};
+    let file = std::io::BufReader::new(std::fs::File::open(rrd).unwrap());
+    let mut paths = std::collections::BTreeSet::new();
+    for msg in DecoderApp::decode_lazy(file) {
+        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
+            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+            paths.insert(chunk.entity_path().to_string());
+        }
+    }
+    paths
+}
+
+#[test]
+fn a_session_is_recorded_for_the_viewer() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start_in("space-lab", dir.path(), &[]);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    rt.block_on(async {
+        let http = server.url.trim_end_matches('/').to_owned();
+        let body =
+            json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]});
+        let created: Value = post_json(&format!("{http}/api/plans"), &body.to_string()).await;
+        let id = created["session"].as_u64().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            let v: Value = get_json(&format!("{http}/api/sessions/{id}")).await;
+            if v["state"] == "completed" {
+                break;
+            }
+            assert!(Instant::now() < deadline, "session did not complete: {v}");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    });
+    let recordings = server.recordings.clone();
+    let status = server.stop();
+    assert!(status.success(), "{status:?}");
+    let rrd = std::fs::read_dir(&recordings)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "rrd"))
+        .expect("an .rrd");
+    let entities = rrd_entities(&rrd);
+    for e in [
+        "/world/robot/link2",
+        "/world/objects/probe_1",
+        "/world/planned_path",
+        "/sensors/force_n/z",
+        "/sensors/grip_force_n",
+        "/log",
+        "/robot/gripper_width_m",
+    ] {
+        assert!(
+            entities.contains(e),
+            "{e} missing from the recording: {entities:?}"
+        );
+    }
+}
+
+async fn get_json(url: &str) -> Value {
+    let url: axum::http::Uri = url.parse().unwrap();
+    let host = url.authority().unwrap().as_str().to_owned();
+    let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
+    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+    let req = format!(
+        "GET {} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n",
+        url.path()
+    );
+    stream.write_all(req.as_bytes()).await.unwrap();
+    let mut out = Vec::new();
+    stream.read_to_end(&mut out).await.unwrap();
+    let text = String::from_utf8(out).unwrap();
+    let (_, body) = text.split_once("\r\n\r\n").unwrap();
+    serde_json::from_str(body.trim()).unwrap_or(Value::Null)
 }

@@ -22,11 +22,13 @@
 mod assets;
 mod cspace;
 mod scene;
+mod session;
 mod stream;
 
 pub use assets::{ViewerAsset, ViewerAssets};
 pub use cspace::CSpaceViz;
 pub use scene::{ObjectScene, WorldScene};
+pub use session::SessionStep;
 pub use stream::{GrpcConfig, Viz, VizCommand, VizConfig, VizHandle};
 
 /// What can go wrong in visualisation.

@@ -125,7 +125,9 @@ impl SceneLogger {
 
         for object in &world.objects {
             let path = format!("world/objects/{}", object.name);
-            rec.log_static(path.as_str(), &transform(&object.world_from_object))?;
+            // On the timeline's start, not static: plan sessions move objects later.
+            rec.set_duration_secs("sim_time", 0.0);
+            rec.log(path.as_str(), &transform(&object.world_from_object))?;
             let color = class_color(&object.class);
             for (i, collider) in object.shapes.iter().enumerate() {
                 let label = (i == 0).then_some(object.name.as_str());

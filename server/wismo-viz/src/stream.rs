@@ -66,6 +66,8 @@ pub enum VizCommand {
     },
     /// Log a c-space snapshot: forbidden cells, sector images, distance field, a planned path.
     LogCSpace(std::sync::Arc<crate::cspace::CSpaceViz>),
+    /// Log one step of a plan session: moved objects, planned path, sensor plots, text log.
+    LogSessionStep(Box<crate::session::SessionStep>),
     /// Flush all sinks, then answer on the channel (used by tests and on shutdown).
     Flush(mpsc::Sender<Result<(), String>>),
 }
@@ -244,6 +246,9 @@ fn run_logger(rec: RecordingStream, rx: mpsc::Receiver<VizCommand>) {
                 gripper_width_m,
             } => scene.log_arm_state(sim_time_secs, &joints, gripper_width_m),
             VizCommand::LogCSpace(v) => crate::cspace::log_cspace(&rec, &v),
+            VizCommand::LogSessionStep(s) => {
+                crate::session::log_session_step(&rec, &s).map_err(Into::into)
+            }
             VizCommand::Flush(done) => {
                 let flushed = rec.flush_blocking().map_err(|e| e.to_string());
                 // The asker may have given up waiting; that is fine.

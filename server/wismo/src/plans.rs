@@ -154,10 +154,12 @@ struct BatchDto<'a> {
 fn batch_json(seq: usize, b: &SensorBatch) -> serde_json::Value {
     let detail = match &b.state {
         wismo_cell::ActionState::Completed => None,
-        wismo_cell::ActionState::StoppedOnContact { force_n, with } => {
-            Some(format!("{force_n:.1} N against {}", with.as_deref().unwrap_or("something")))
-        }
-        wismo_cell::ActionState::Blocked { reason } | wismo_cell::ActionState::Failed { reason } => Some(reason.clone()),
+        wismo_cell::ActionState::StoppedOnContact { force_n, with } => Some(format!(
+            "{force_n:.1} N against {}",
+            with.as_deref().unwrap_or("something")
+        )),
+        wismo_cell::ActionState::Blocked { reason }
+        | wismo_cell::ActionState::Failed { reason } => Some(reason.clone()),
     };
     let dto = BatchDto {
         action: b.action,
@@ -179,15 +181,22 @@ fn batch_json(seq: usize, b: &SensorBatch) -> serde_json::Value {
 
 fn action_text(a: &Action) -> (String, serde_json::Value) {
     match a {
-        Action::GrossMotion { target } => ("gross_motion".into(), serde_json::json!({ "target": target.name })),
+        Action::GrossMotion { target } => (
+            "gross_motion".into(),
+            serde_json::json!({ "target": target.name }),
+        ),
         Action::FineMotion { target, guard } => (
             "fine_motion".into(),
             serde_json::json!({ "target": target.name, "force_limit_n": guard.map(|g| g.max_force_n) }),
         ),
         Action::Grip { force_n } => ("grip".into(), serde_json::json!({ "force_n": force_n })),
-        Action::Screw { turns, max_torque_nm } => {
-            ("screw".into(), serde_json::json!({ "turns": turns, "max_torque_nm": max_torque_nm }))
-        }
+        Action::Screw {
+            turns,
+            max_torque_nm,
+        } => (
+            "screw".into(),
+            serde_json::json!({ "turns": turns, "max_torque_nm": max_torque_nm }),
+        ),
         other => (other.kind().into(), serde_json::json!({})),
     }
 }
@@ -209,22 +218,37 @@ fn event_json(seq: usize, e: &Event) -> serde_json::Value {
             serde_json::json!({ "seq": seq, "kind": "action_selected", "action": kind, "parameters": params, "rule": rule })
         }
         Event::ActionExecuted { batch } => batch_json(seq, batch),
-        Event::StateChanged { subject, attribute, value } => serde_json::json!({
+        Event::StateChanged {
+            subject,
+            attribute,
+            value,
+        } => serde_json::json!({
             "seq": seq, "kind": "state_changed", "subject": subject, "attribute": attribute, "value": value,
         }),
-        Event::GoalReached { index } => serde_json::json!({ "seq": seq, "kind": "goal_reached", "index": index }),
+        Event::GoalReached { index } => {
+            serde_json::json!({ "seq": seq, "kind": "goal_reached", "index": index })
+        }
         Event::Status(s) => serde_json::json!({ "seq": seq, "kind": "status", "state": s.name() }),
     }
 }
 
 fn op_dto(o: &Operation) -> OperationDto {
-    OperationDto { operator: o.operator.clone(), gripped: o.gripped.clone(), target: o.target.clone() }
+    OperationDto {
+        operator: o.operator.clone(),
+        gripped: o.gripped.clone(),
+        target: o.target.clone(),
+    }
 }
 
 impl Sessions {
     /// Sessions for `world` with `rules`, recorded through `viz`.
     pub fn new(world: Arc<World>, rules: Arc<RuleBase>, viz: VizHandle) -> Sessions {
-        Sessions { world, rules, viz, inner: Mutex::new(SessionsInner::default()) }
+        Sessions {
+            world,
+            rules,
+            viz,
+            inner: Mutex::new(SessionsInner::default()),
+        }
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, SessionsInner> {
@@ -234,21 +258,35 @@ impl Sessions {
     }
 
     fn get(&self, id: u64) -> Result<Arc<Handle>, AppError> {
-        self.lock().sessions.get(&id).cloned().ok_or_else(|| AppError::NotFound(format!("no session {id}")))
+        self.lock()
+            .sessions
+            .get(&id)
+            .cloned()
+            .ok_or_else(|| AppError::NotFound(format!("no session {id}")))
     }
 
     /// Checks and starts a plan; every rejected line is reported.
     fn start(&self, ops: Vec<(usize, Operation)>, run: bool) -> Result<CreatedDto, AppError> {
         check_plan(&self.world, &ops).map_err(|errors| {
             AppError::BadRequest(
-                errors.iter().map(|e| format!("plan line {}: {}", e.line, e.reason)).collect::<Vec<_>>().join("; "),
+                errors
+                    .iter()
+                    .map(|e| format!("plan line {}: {}", e.line, e.reason))
+                    .collect::<Vec<_>>()
+                    .join("; "),
             )
         })?;
         let cell = SimulatedCell::new(&self.world, CellConfig::default())
             .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
         let plan: Vec<Operation> = ops.into_iter().map(|(_, o)| o).collect();
-        let session = Session::new(self.world.clone(), &self.rules, cell, plan.clone(), Caps::default())
-            .map_err(|e| AppError::BadRequest(e.to_string()))?;
+        let session = Session::new(
+            self.world.clone(),
+            &self.rules,
+            cell,
+            plan.clone(),
+            Caps::default(),
+        )
+        .map_err(|e| AppError::BadRequest(e.to_string()))?;
 
         let mut inner = self.lock();
         if inner.sessions.len() >= MAX_SESSIONS {
@@ -286,12 +324,27 @@ impl Sessions {
             simulated_s: 0.0,
             log: Vec::new(),
         }));
-        let handle = Arc::new(Handle { commands, pause: pause.clone(), snapshot: snapshot.clone(), events: events.clone() });
-        let worker = Worker { session, snapshot, events, pause, viz: self.viz.clone(), published: 0, actions: 0 };
+        let handle = Arc::new(Handle {
+            commands,
+            pause: pause.clone(),
+            snapshot: snapshot.clone(),
+            events: events.clone(),
+        });
+        let worker = Worker {
+            session,
+            snapshot,
+            events,
+            pause,
+            viz: self.viz.clone(),
+            published: 0,
+            actions: 0,
+        };
         std::thread::Builder::new()
             .name(format!("session-{id}"))
             .spawn(move || worker.serve(rx))
-            .map_err(|e| AppError::Internal(anyhow::anyhow!("cannot start the session thread: {e}")))?;
+            .map_err(|e| {
+                AppError::Internal(anyhow::anyhow!("cannot start the session thread: {e}"))
+            })?;
         inner.sessions.insert(id, handle.clone());
         drop(inner);
         if run {
@@ -336,7 +389,9 @@ impl Worker {
                     loop {
                         self.session.step();
                         self.publish();
-                        if *self.session.status() != Status::Paused || self.pause.load(Ordering::SeqCst) {
+                        if *self.session.status() != Status::Paused
+                            || self.pause.load(Ordering::SeqCst)
+                        {
                             break;
                         }
                         // An abort queued meanwhile ends the run.
@@ -361,29 +416,103 @@ impl Worker {
 
     /// Publishes new events (broadcast + log) and the snapshot; streams motions to the viewer.
     fn publish(&mut self) {
-        let new: Vec<(usize, Event)> =
-            self.session.events()[self.published..].iter().cloned().enumerate().map(|(i, e)| (self.published + i, e)).collect();
+        let new: Vec<(usize, Event)> = self.session.events()[self.published..]
+            .iter()
+            .cloned()
+            .enumerate()
+            .map(|(i, e)| (self.published + i, e))
+            .collect();
         let mut lines = Vec::with_capacity(new.len());
+        let mut text_log: Vec<String> = Vec::new();
         for (seq, e) in &new {
+            match e {
+                Event::RuleFired(x) => text_log.push(format!(
+                    "rule {} ({:?}) fired: {}",
+                    x.rule,
+                    x.kind,
+                    x.effects.join("; ")
+                )),
+                Event::ActionSelected { action, rule } => {
+                    let (kind, params) = action_text(action);
+                    text_log.push(format!("action {kind} {params} selected by {rule}"));
+                }
+                Event::OperationStarted { index, op } => {
+                    text_log.push(format!(
+                        "operation {}: {}, {}, {}",
+                        index + 1,
+                        op.operator,
+                        op.gripped,
+                        op.target
+                    ));
+                }
+                Event::GoalReached { index } => {
+                    text_log.push(format!("operation {} done: goal holds", index + 1))
+                }
+                Event::Status(s) => text_log.push(format!("session {}", s.name())),
+                _ => {}
+            }
             if let Event::ActionExecuted { batch } = e {
                 self.actions += 1;
                 for (t, q) in &batch.motion {
-                    self.viz.send(VizCommand::LogArmState { sim_time_secs: *t, joints: *q, gripper_width_m: batch.gripper_width_m });
+                    self.viz.send(VizCommand::LogArmState {
+                        sim_time_secs: *t,
+                        joints: *q,
+                        gripper_width_m: batch.gripper_width_m,
+                    });
                 }
                 self.viz.send(VizCommand::LogArmState {
                     sim_time_secs: batch.time_s,
                     joints: batch.joints,
                     gripper_width_m: batch.gripper_width_m,
                 });
+                text_log.push(format!("{} → {}", batch.action, batch.state.name()));
+                let step = wismo_viz::SessionStep {
+                    sim_time_secs: batch.time_s,
+                    objects: self
+                        .session
+                        .cell()
+                        .bodies()
+                        .filter(|(name, _, _)| {
+                            self.session.world().object(name).is_some_and(|o| !o.fixed)
+                        })
+                        .map(|(name, _, pose)| (name.to_owned(), pose))
+                        .collect(),
+                    planned_path_m: batch.planned.as_ref().map(|p| p.wrist_waypoints_m.clone()),
+                    wrench: Some((
+                        [batch.force_n.x, batch.force_n.y, batch.force_n.z],
+                        [batch.torque_nm.x, batch.torque_nm.y, batch.torque_nm.z],
+                    )),
+                    grip_force_n: Some(batch.grip_force_n),
+                    log: std::mem::take(&mut text_log),
+                };
+                self.viz.send(VizCommand::LogSessionStep(Box::new(step)));
             }
             lines.push(event_json(*seq, e));
+        }
+        if !text_log.is_empty() {
+            self.viz.send(VizCommand::LogSessionStep(Box::new(
+                wismo_viz::SessionStep {
+                    sim_time_secs: self.session.cell().time_s(),
+                    log: text_log,
+                    ..Default::default()
+                },
+            )));
         }
         self.published += new.len();
         let status = self.session.status().clone();
         let (reason, why) = match &status {
-            Status::NeedsInstruction(q) => (Some("no action rule applies: the operation needs instruction".to_owned()), q.why.clone()),
+            Status::NeedsInstruction(q) => (
+                Some("no action rule applies: the operation needs instruction".to_owned()),
+                q.why.clone(),
+            ),
             Status::Failed { reason, .. } => (Some(reason.clone()), Vec::new()),
-            Status::Aborted { operation } => (Some(format!("aborted by the operator in operation {}", operation + 1)), Vec::new()),
+            Status::Aborted { operation } => (
+                Some(format!(
+                    "aborted by the operator in operation {}",
+                    operation + 1
+                )),
+                Vec::new(),
+            ),
             _ => (None, Vec::new()),
         };
         let index = self.session.operation_index();
@@ -407,12 +536,26 @@ impl Worker {
 }
 
 /// Parses a plan body: JSON (`application/json`) or the paper's text form (`text/plain`).
-fn parse_body(world: &World, headers: &HeaderMap, body: &Bytes) -> Result<(Vec<(usize, Operation)>, bool), AppError> {
-    let content_type = headers.get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
-    let text = std::str::from_utf8(body).map_err(|_| AppError::BadRequest("the body is not valid UTF-8".into()))?;
+fn parse_body(
+    world: &World,
+    headers: &HeaderMap,
+    body: &Bytes,
+) -> Result<(Vec<(usize, Operation)>, bool), AppError> {
+    let content_type = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let text = std::str::from_utf8(body)
+        .map_err(|_| AppError::BadRequest("the body is not valid UTF-8".into()))?;
     if content_type.starts_with("text/plain") {
         let ops = parse_plan_text(text).map_err(|errors| {
-            AppError::BadRequest(errors.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))
+            AppError::BadRequest(
+                errors
+                    .iter()
+                    .map(|e| e.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            )
         })?;
         return Ok((ops, true));
     }
@@ -427,19 +570,35 @@ fn parse_body(world: &World, headers: &HeaderMap, body: &Bytes) -> Result<(Vec<(
     if let Some(w) = &req.world
         && w != world.name()
     {
-        return Err(AppError::BadRequest(format!("this server runs world `{}`, not `{w}`", world.name())));
+        return Err(AppError::BadRequest(format!(
+            "this server runs world `{}`, not `{w}`",
+            world.name()
+        )));
     }
     let ops = req
         .operations
         .into_iter()
         .enumerate()
-        .map(|(i, o)| (i + 1, Operation { operator: o.operator, gripped: o.gripped, target: o.target }))
+        .map(|(i, o)| {
+            (
+                i + 1,
+                Operation {
+                    operator: o.operator,
+                    gripped: o.gripped,
+                    target: o.target,
+                },
+            )
+        })
         .collect();
     Ok((ops, req.run))
 }
 
 /// `POST /api/plans`.
-pub async fn create(State(state): State<AppState>, headers: HeaderMap, body: Bytes) -> Result<(StatusCode, Json<CreatedDto>), AppError> {
+pub async fn create(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<(StatusCode, Json<CreatedDto>), AppError> {
     let sessions = state.sessions();
     let (ops, run) = parse_body(state.world(), &headers, &body)?;
     // Setting up the cell may load the c-space tables from disk: not on the async runtime.
@@ -450,9 +609,16 @@ pub async fn create(State(state): State<AppState>, headers: HeaderMap, body: Byt
 }
 
 /// `GET /api/sessions/{id}`.
-pub async fn get(State(state): State<AppState>, Path(id): Path<u64>) -> Result<Json<SnapshotDto>, AppError> {
+pub async fn get(
+    State(state): State<AppState>,
+    Path(id): Path<u64>,
+) -> Result<Json<SnapshotDto>, AppError> {
     let h = state.sessions().get(id)?;
-    let s = h.snapshot.lock().unwrap_or_else(PoisonError::into_inner).clone();
+    let s = h
+        .snapshot
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .clone();
     Ok(Json(s))
 }
 
@@ -462,7 +628,11 @@ pub async fn command(
     Path((id, command)): Path<(u64, String)>,
 ) -> Result<(StatusCode, Json<serde_json::Value>), AppError> {
     let h = state.sessions().get(id)?;
-    let send = |c| h.commands.send(c).map_err(|_| AppError::BadRequest(format!("session {id} has ended")));
+    let send = |c| {
+        h.commands
+            .send(c)
+            .map_err(|_| AppError::BadRequest(format!("session {id} has ended")))
+    };
     match command.as_str() {
         "step" => send(Command::Step)?,
         "run" => send(Command::Run)?,
@@ -472,26 +642,46 @@ pub async fn command(
             send(Command::Abort)?;
         }
         other => {
-            return Err(AppError::NotFound(format!("no session command `{other}` (step, run, pause, abort)")));
+            return Err(AppError::NotFound(format!(
+                "no session command `{other}` (step, run, pause, abort)"
+            )));
         }
     }
-    Ok((StatusCode::ACCEPTED, Json(serde_json::json!({ "session": id, "command": command }))))
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(serde_json::json!({ "session": id, "command": command })),
+    ))
 }
 
 /// `GET /api/sessions/{id}/events`: a WebSocket of every event as JSON, the past ones first.
-pub async fn events(State(state): State<AppState>, Path(id): Path<u64>, ws: WebSocketUpgrade) -> Result<Response, AppError> {
+pub async fn events(
+    State(state): State<AppState>,
+    Path(id): Path<u64>,
+    ws: WebSocketUpgrade,
+) -> Result<Response, AppError> {
     let h = state.sessions().get(id)?;
-    Ok(ws.max_message_size(64 * 1024).on_upgrade(move |socket| stream_events(socket, h)))
+    Ok(ws
+        .max_message_size(64 * 1024)
+        .on_upgrade(move |socket| stream_events(socket, h)))
 }
 
 async fn stream_events(mut socket: WebSocket, h: Arc<Handle>) {
     // Subscribe before reading the log, then skip what the log already had: nothing is lost or
     // sent twice.
     let mut rx = h.events.subscribe();
-    let past: Vec<serde_json::Value> = h.snapshot.lock().unwrap_or_else(PoisonError::into_inner).log.clone();
+    let past: Vec<serde_json::Value> = h
+        .snapshot
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .log
+        .clone();
     let mut next_seq = past.len();
     for e in past {
-        if socket.send(Message::Text(e.to_string().into())).await.is_err() {
+        if socket
+            .send(Message::Text(e.to_string().into()))
+            .await
+            .is_err()
+        {
             return;
         }
     }
@@ -512,10 +702,19 @@ async fn stream_events(mut socket: WebSocket, h: Arc<Handle>) {
             }
             Err(broadcast::error::RecvError::Lagged(_)) => {
                 // Catch up from the log instead of dropping events.
-                let log: Vec<serde_json::Value> = h.snapshot.lock().unwrap_or_else(PoisonError::into_inner).log.clone();
+                let log: Vec<serde_json::Value> = h
+                    .snapshot
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .log
+                    .clone();
                 for e in log.into_iter().skip(next_seq) {
                     next_seq += 1;
-                    if socket.send(Message::Text(e.to_string().into())).await.is_err() {
+                    if socket
+                        .send(Message::Text(e.to_string().into()))
+                        .await
+                        .is_err()
+                    {
                         return;
                     }
                 }
@@ -523,10 +722,4 @@ async fn stream_events(mut socket: WebSocket, h: Arc<Handle>) {
             Err(broadcast::error::RecvError::Closed) => return,
         }
     }
-}
-
-/// Whether the cell reports a time (keeps the trait in use for the snapshot).
-#[allow(dead_code)]
-fn _time(cell: &impl ActionLevel) -> f64 {
-    cell.time_s()
 }
