@@ -10,8 +10,8 @@ use parry3d_f64::shape::SharedShape;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wismo_cell::{
-    Action, ActionLevel, ActionState, CellConfig, ObstacleChange, SensorBatch, SimulatedCell,
-    target,
+    Action, ActionLevel, ActionState, CellConfig, ObstacleChange, RadarBox, RadarEvent,
+    SensorBatch, SimulatedCell, target,
 };
 use wismo_cspace::{ExactObstacle, JointTrajectory, exact_check};
 use wismo_robot::{Iso3, Joints, Point3, Vec3, World};
@@ -230,6 +230,105 @@ fn a_box_over_the_goal_stops_the_arm_before_contact() {
         &exact_box("box_1", size, centre)
     ));
     assert!(b.touching.is_none());
+}
+
+/// A box pushed across the far side of the table while the arm moves: every scan that sees it
+/// leave its last report sends a new one, so at every 10 ms step the latest report still
+/// contains the box, the c-space follows the track, and the arm never touches the box.
+#[test]
+fn a_moving_box_keeps_being_tracked() {
+    let w = world();
+    let mut c = cell_at_freezer(&w);
+    let t0 = c.time_s();
+    let size = Vec3::new(0.1, 0.1, 0.1);
+    let speed_m_s = 0.3;
+    let centre_at = |t: f64| Point3::new(1.05, -0.4 + speed_m_s * (t - t0).max(0.0), 0.8);
+    c.schedule(
+        t0,
+        ObstacleChange::Drop {
+            name: "box_1".into(),
+            size_m: size,
+            centre_m: centre_at(t0),
+        },
+    );
+    // Pushed every 10 ms for 2 s (the motion takes about 1.8 s).
+    let steps: Vec<f64> = (1..=200).map(|k| t0 + 0.01 * f64::from(k)).collect();
+    for &t in &steps {
+        c.schedule(
+            t,
+            ObstacleChange::Move {
+                name: "box_1".into(),
+                centre_m: centre_at(t),
+            },
+        );
+    }
+    let b = c.execute(&go(&w, "probe_1", "pre"));
+    assert!(
+        !matches!(b.state, ActionState::StoppedOnContact { .. }),
+        "{:?}",
+        b.state
+    );
+    assert!(b.touching.is_none());
+    // The reports for the box: one appearance, then moves.
+    let mut reports: Vec<(f64, RadarBox)> = Vec::new();
+    for r in &b.radar {
+        for e in &r.events {
+            match e {
+                RadarEvent::Appeared { track, reported }
+                | RadarEvent::Moved { track, reported }
+                    if track == "box_1" =>
+                {
+                    reports.push((r.time_s, *reported));
+                }
+                RadarEvent::Vanished { track } => panic!("{track} vanished at {}", r.time_s),
+                _ => {}
+            }
+        }
+    }
+    let moved = b
+        .radar
+        .iter()
+        .flat_map(|r| &r.events)
+        .filter(|e| matches!(e, RadarEvent::Moved { track, .. } if track == "box_1"))
+        .count();
+    assert!(
+        matches!(b.radar.first().and_then(|r| r.events.first()), Some(RadarEvent::Appeared { track, .. }) if track == "box_1"),
+        "{:?}",
+        b.radar.first()
+    );
+    // 0.3 m/s for ~1.8 s is ~0.5 m: far beyond one report's hysteresis.
+    assert!(moved >= 5, "only {moved} moves reported");
+    // At every executed step, the box as it was then (the last move applied at or before the
+    // step) lies inside the latest report.
+    let half = size * 0.5;
+    for (t, _) in &b.motion {
+        let Some((_, rep)) = reports.iter().rev().find(|(rt, _)| *rt <= t + 1e-9) else {
+            continue;
+        };
+        let applied = steps
+            .iter()
+            .rev()
+            .find(|s| **s <= t + 1e-9)
+            .copied()
+            .unwrap_or(t0);
+        let p = centre_at(applied);
+        let inside = (0..3).all(|k| {
+            rep.min_m[k] <= p[k] - half[k] + 1e-9 && p[k] + half[k] <= rep.max_m[k] + 1e-9
+        });
+        assert!(inside, "at {t:.3} s the box at {p} left its report {rep:?}");
+    }
+    // The c-space follows the track: its radar layer is the latest report.
+    let (_, last) = reports.last().unwrap();
+    let layer = c
+        .scene()
+        .exact_obstacles()
+        .iter()
+        .find(|o| o.name == "radar:box_1")
+        .expect("the box is mapped");
+    let centre = layer.world_from_shape.translation.vector;
+    assert!((Point3::from(centre) - last.centre()).norm() < 1e-9);
+    let (_, tracked) = c.radar().unwrap().tracks().next().unwrap();
+    assert_eq!(tracked, last);
 }
 
 /// 250 seeded runs: a box dropped at a random time, half of them on the arm's coming path and

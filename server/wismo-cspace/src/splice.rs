@@ -339,13 +339,13 @@ pub fn splice(
     Err(last_err)
 }
 
-/// The free cell nearest to `p` (by centre distance) within two cells of `cell`.
+/// The free cell nearest to `p` (by centre distance) within four cells of `cell`.
 fn nearest_free(view: &impl GridView, cell: CCell, p: Cyl) -> Option<CCell> {
     let spec = *view.spec();
     let mut best: Option<(f64, CCell)> = None;
-    for dr in -2i32..=2 {
-        for dphi in -2i32..=2 {
-            for dz in -2i32..=2 {
+    for dr in -4i32..=4 {
+        for dphi in -4i32..=4 {
+            for dz in -4i32..=4 {
                 let r = i32::from(cell.r) + dr;
                 let z = i32::from(cell.z) + dz;
                 if r < 0 || z < 0 || r >= i32::from(spec.n_r) || z >= i32::from(spec.n_z) {
