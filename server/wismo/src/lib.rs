@@ -15,17 +15,18 @@
 //! `Serialize`; they are converted here.
 
 mod api;
-pub mod cli_rules;
-pub mod plans;
-pub mod rulebase;
-pub mod run;
 pub mod api_plan;
 mod app;
 pub mod cli_cspace;
+pub mod cli_rules;
 mod convert;
 pub mod dto;
 mod error;
 mod paths;
+pub mod persist;
+pub mod plans;
+pub mod rulebase;
+pub mod run;
 pub mod serve;
 mod session;
 mod state;
