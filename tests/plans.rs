@@ -340,10 +340,21 @@ fn wismo_run_executes_plans_headless() {
     // The paper-scale assembly: 60 operations over 12 objects, tool handling and screwing.
     let out = std::process::Command::new(wismo_bin())
         .current_dir(repo_root())
-        .args(["run", "--world", "paper-assembly", "--plan", "full-assembly", "--json"])
+        .args([
+            "run",
+            "--world",
+            "paper-assembly",
+            "--plan",
+            "full-assembly",
+            "--json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["state"], "completed");
     assert_eq!(v["operations_completed"], 60);

@@ -581,7 +581,12 @@ impl Engine {
 
     fn compile(&mut self) {
         let rules = std::mem::take(&mut self.st.rules);
-        self.stride = rules.iter().map(|r| r.conds.len()).max().unwrap_or(0).max(1);
+        self.stride = rules
+            .iter()
+            .map(|r| r.conds.len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
         for (ri, rule) in rules.iter().enumerate() {
             let first = self.nodes.len() as u32;
             for (pos, cond) in rule.conds.iter().enumerate() {
@@ -850,7 +855,8 @@ impl Engine {
             id
         } else {
             self.tokens.push(tok);
-            self.tok_facts.resize(self.tok_facts.len() + self.stride, NONE);
+            self.tok_facts
+                .resize(self.tok_facts.len() + self.stride, NONE);
             (self.tokens.len() - 1) as u32
         };
         if pos != u16::MAX {
@@ -1954,9 +1960,7 @@ impl Engine {
         let mut deepest = first;
         let mut best: Option<u32> = None;
         for n in first..last {
-            let newest = self
-                .left_memory(n)
-                .max_by_key(|t| self.token_recency(*t));
+            let newest = self.left_memory(n).max_by_key(|t| self.token_recency(*t));
             if let Some(t) = newest {
                 deepest = n;
                 best = Some(t);

@@ -17,7 +17,10 @@ fn load(name: &str) -> World {
 
 #[test]
 fn the_shipped_worlds_are_listed() {
-    assert_eq!(World::list(&worlds_root()), ["assembly", "paper-assembly", "space-lab"]);
+    assert_eq!(
+        World::list(&worlds_root()),
+        ["assembly", "paper-assembly", "space-lab"]
+    );
 }
 
 #[test]
@@ -25,7 +28,10 @@ fn unknown_world_names_the_known_ones() {
     let err = World::locate("moon-base", &worlds_root()).expect_err("unknown");
     let text = err.to_string();
     assert!(text.contains("no world named `moon-base`"), "{text}");
-    assert!(text.contains("assembly, paper-assembly, space-lab"), "{text}");
+    assert!(
+        text.contains("assembly, paper-assembly, space-lab"),
+        "{text}"
+    );
 }
 
 #[test]
