@@ -49,7 +49,7 @@ fn workbench_page_lists_the_world_and_renders_the_arm() {
 
     // Stopping the server flushes the session recording.
     let recordings = server.recordings.clone();
-    let exit = server.stop();
+    let (exit, _recordings_dir) = server.stop();
     assert!(exit.success(), "wismo exits cleanly on SIGTERM: {exit}");
     let files: Vec<_> = std::fs::read_dir(&recordings)
         .expect("recordings")

@@ -135,12 +135,14 @@ impl Server {
         }
     }
 
-    /// Sends SIGTERM-like shutdown (Ctrl-C handling) and waits for a clean exit.
+    /// Sends SIGTERM (handled like Ctrl-C) and waits for the exit. Returns the exit status and
+    /// the temporary recordings folder, which lives as long as the caller keeps it.
     #[cfg(unix)]
-    pub fn stop(mut self) -> std::process::ExitStatus {
+    pub fn stop(mut self) -> (std::process::ExitStatus, Option<tempfile::TempDir>) {
         let pid = self.child.id().to_string();
         let _ = Command::new("kill").args(["-TERM", &pid]).status();
-        self.child.wait().expect("wait for wismo")
+        let status = self.child.wait().expect("wait for wismo");
+        (status, self._temp.take())
     }
 }
 

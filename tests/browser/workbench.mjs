@@ -64,13 +64,11 @@ try {
   assert.ok(frame, 'viewer iframe loaded');
   assert.ok(await frame.evaluate(() => !!document.createElement('canvas').getContext('webgl2')),
     'WebGL2 available in the viewer frame');
-  // `window._handle` is set by the viewer's index.html once the Wasm app has started.
-  await frame.waitForFunction(() => window._handle !== undefined, null, { timeout: 120_000 });
   const canvas = frame.locator('#the_canvas_id');
-  await canvas.waitFor({ state: 'visible', timeout: 30_000 });
+  await canvas.waitFor({ state: 'visible', timeout: 120_000 });
   const box = await canvas.boundingBox();
   assert.ok(box && box.width > 300 && box.height > 300, `viewer canvas is large (${JSON.stringify(box)})`);
-  step('viewer started');
+  step('viewer canvas is up');
 
   // Wait until the arm is drawn: the robot's orange is a colour the viewer's own UI never uses.
   let orange = 0;

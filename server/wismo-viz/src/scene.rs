@@ -5,7 +5,7 @@
 //! - `world/robot/<link>`: one entity per link; its `Transform3D` is `world_from_link` on the
 //!   `sim_time` timeline, logged again for every arm state. Collision shapes are children
 //!   `world/robot/<link>/collision/<i>` with a static `link_from_shape` transform.
-//! - `robot/…`: scalar plots (joint angles, gripper width).
+//! - `robot/joints_rad` (six series) and `robot/gripper_width_m`: scalar plots.
 //! - `world/objects/<name>`: one entity per modelled object with `world_from_object`; its shapes
 //!   are children `…/shape/<i>`.
 //!
@@ -157,12 +157,8 @@ impl SceneLogger {
             "robot/gripper_width_m",
             &rerun::Scalars::single(gripper_width_m),
         )?;
-        for (i, q) in joints.iter().enumerate() {
-            rec.log(
-                format!("robot/joints/q{}_rad", i + 1),
-                &rerun::Scalars::single(*q),
-            )?;
-        }
+        // One plot with six series, so the 3-D view keeps most of the viewer.
+        rec.log("robot/joints_rad", &rerun::Scalars::new(*joints))?;
         Ok(())
     }
 }

@@ -84,7 +84,7 @@ fn records_the_world_and_arm_states_to_an_rrd() {
         "/world/objects/box_1",
         "/world/objects/box_1/shape/0",
         "/robot/gripper_width_m",
-        "/robot/joints/q1_rad",
+        "/robot/joints_rad",
     ] {
         assert!(
             paths.contains(expected),
