@@ -21,8 +21,18 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/plans", axum::routing::post(crate::plans::create))
         .route("/sessions/{id}", get(crate::plans::get))
         .route("/sessions/{id}/events", get(crate::plans::events))
-        .route("/sessions/{id}/{command}", axum::routing::post(crate::plans::command))
+        .route(
+            "/sessions/{id}/{command}",
+            axum::routing::post(crate::plans::command),
+        )
         .route("/plan", axum::routing::post(crate::api_plan::plan))
+        .route("/teach", axum::routing::post(crate::teach_api::create))
+        .route("/teach/{id}", get(crate::teach_api::get))
+        .route("/teach/{id}/events", get(crate::teach_api::events))
+        .route(
+            "/teach/{id}/{command}",
+            axum::routing::post(crate::teach_api::command),
+        )
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
 }

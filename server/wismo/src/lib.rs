@@ -30,6 +30,7 @@ pub mod run;
 pub mod serve;
 mod session;
 mod state;
+pub mod teach_api;
 
 pub use app::router;
 pub use convert::load_world;

@@ -30,6 +30,9 @@ pub struct ServeArgs {
     /// Do not write a recording (the live stream still runs).
     #[arg(long)]
     pub no_recording: bool,
+    /// Folder of learned rules that teaching reads and writes; default `rules/learned/`.
+    #[arg(long, value_name = "DIR")]
+    pub learned: Option<PathBuf>,
 }
 
 /// Runs the server until Ctrl-C or SIGTERM.
@@ -37,8 +40,10 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     let root = paths::project_root();
     let world_path = wismo_robot::World::locate(&args.world, &root.join("worlds"))?;
     let world = crate::convert::load_world(&world_path)?;
-    let rule_dirs: Vec<std::path::PathBuf> =
-        crate::rulebase::DEFAULT_RULE_DIRS.iter().map(|d| root.join(d)).collect();
+    let rule_dirs: Vec<std::path::PathBuf> = crate::rulebase::DEFAULT_RULE_DIRS
+        .iter()
+        .map(|d| root.join(d))
+        .collect();
     let rules = crate::rulebase::load_rule_dirs(&rule_dirs)
         .map_err(|d| anyhow::anyhow!("rule base: {}", d.join("; ")))?;
 
@@ -48,19 +53,28 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::bind(addr)
         .await
         .with_context(|| format!("cannot listen on {addr}"))?;
-    let local = listener.local_addr().context("cannot read the listening address")?;
+    let local = listener
+        .local_addr()
+        .context("cannot read the listening address")?;
 
     let session = session::new_session_id();
     let recording_path = if args.no_recording {
         None
     } else {
-        let dir = args.recordings.clone().unwrap_or_else(|| root.join("recordings"));
+        let dir = args
+            .recordings
+            .clone()
+            .unwrap_or_else(|| root.join("recordings"));
         Some(session::reserve_recording(&dir, &session)?)
     };
     let viz = Viz::spawn(VizConfig {
         application_id: "wismo".to_owned(),
         recording_name: session.clone(),
-        grpc: Some(GrpcConfig { bind_ip: args.bind, port: args.grpc_port, ..GrpcConfig::loopback_auto() }),
+        grpc: Some(GrpcConfig {
+            bind_ip: args.bind,
+            port: args.grpc_port,
+            ..GrpcConfig::loopback_auto()
+        }),
         recording_path,
     })?;
     let viewer = ViewerAssets::load()?;
@@ -73,6 +87,9 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         session,
         rules: std::sync::Arc::new(rules),
     });
+    if let Some(dir) = &args.learned {
+        state.teach().set_learned_dir(dir.clone());
+    }
     let url = http_url(local);
     // The first line on stdout is the URL; the browser test reads it.
     println!("WISMO workbench on {url}");
@@ -95,7 +112,11 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
 
 /// The URL to open for a listening address (loopback for an unspecified bind address).
 fn http_url(addr: SocketAddr) -> String {
-    let host = if addr.ip().is_unspecified() { IpAddr::from([127, 0, 0, 1]) } else { addr.ip() };
+    let host = if addr.ip().is_unspecified() {
+        IpAddr::from([127, 0, 0, 1])
+    } else {
+        addr.ip()
+    };
     format!("http://{}/", SocketAddr::new(host, addr.port()))
 }
 

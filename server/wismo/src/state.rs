@@ -8,7 +8,6 @@ use wismo_viz::{ViewerAssets, VizCommand, VizHandle};
 
 use crate::dto::{RobotStateDto, VizDto, WorldDto};
 
-
 /// The simulated arm's current configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArmState {
@@ -51,15 +50,28 @@ struct Inner {
     viewer: Option<ViewerAssets>,
     web_dir: PathBuf,
     sessions: Arc<crate::plans::Sessions>,
+    teach: Arc<crate::teach_api::Teach>,
 }
 
 impl AppState {
     /// Builds the state with the arm at home, and logs the world to the viewer.
     pub fn new(parts: AppParts) -> AppState {
-        let AppParts { world, viz, viewer, web_dir, session, rules } = parts;
+        let AppParts {
+            world,
+            viz,
+            viewer,
+            web_dir,
+            session,
+            rules,
+        } = parts;
         let robot = world.robot();
-        let arm = ArmState { joints: robot.home(), gripper_width_m: robot.gripper().max_width_m };
-        viz.send(VizCommand::LogWorld(Arc::new(crate::convert::scene_from_world(&world))));
+        let arm = ArmState {
+            joints: robot.home(),
+            gripper_width_m: robot.gripper().max_width_m,
+        };
+        viz.send(VizCommand::LogWorld(Arc::new(
+            crate::convert::scene_from_world(&world),
+        )));
         viz.send(VizCommand::LogArmState {
             sim_time_secs: 0.0,
             joints: arm.joints,
@@ -67,13 +79,29 @@ impl AppState {
         });
         let viz_dto = VizDto {
             session,
-            viewer_url: viz.grpc_url().map(|url| format!("/viewer/{}", ViewerAssets::index_url_for(url))),
+            viewer_url: viz
+                .grpc_url()
+                .map(|url| format!("/viewer/{}", ViewerAssets::index_url_for(url))),
             grpc_url: viz.grpc_url().map(str::to_owned),
             recording: viz.recording_path().map(|p| p.display().to_string()),
             rerun_version: wismo_viz::rerun_version(),
         };
         let world_dto = WorldDto::from_world(&world);
-        let sessions = Arc::new(crate::plans::Sessions::new(Arc::new(world.clone()), rules, viz.clone()));
+        // Instruction logs go beside the session recording.
+        let recordings = viz
+            .recording_path()
+            .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
+            .unwrap_or_else(|| crate::paths::project_root().join("recordings"));
+        let teach = Arc::new(crate::teach_api::Teach::new(
+            Arc::new(world.clone()),
+            viz.clone(),
+            recordings,
+        ));
+        let sessions = Arc::new(crate::plans::Sessions::new(
+            Arc::new(world.clone()),
+            rules,
+            viz.clone(),
+        ));
         AppState {
             inner: Arc::new(Inner {
                 world,
@@ -84,6 +112,7 @@ impl AppState {
                 viewer,
                 web_dir,
                 sessions,
+                teach,
             }),
         }
     }
@@ -107,7 +136,11 @@ impl AppState {
     pub fn arm(&self) -> ArmState {
         // A panic while holding this lock cannot leave an `ArmState` half-written (it is
         // `Copy` and replaced whole), so a poisoned lock is still good.
-        *self.inner.arm.lock().unwrap_or_else(PoisonError::into_inner)
+        *self
+            .inner
+            .arm
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
     }
 
     /// The arm's state on the wire.
@@ -134,6 +167,11 @@ impl AppState {
     /// The plan sessions.
     pub fn sessions(&self) -> Arc<crate::plans::Sessions> {
         self.inner.sessions.clone()
+    }
+
+    /// The instruction (teach-in) sessions.
+    pub fn teach(&self) -> Arc<crate::teach_api::Teach> {
+        self.inner.teach.clone()
     }
 
     /// The folder served at `/`.
