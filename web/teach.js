@@ -63,11 +63,11 @@ function fillTable(table, rows) {
 }
 
 function render(d) {
-  // Snapshots come over HTTP and WebSocket; keep the newest (more records = later).
-  if (doc && doc.session === d.session && d.records.length < doc.records.length) return;
+  // Snapshots come over HTTP and WebSocket in any order; keep the newest.
+  if (doc && doc.session === d.session && d.version < doc.version) return;
   const fresh = !doc || doc.session !== d.session || doc.state !== d.state ||
     JSON.stringify(doc.question?.op) !== JSON.stringify(d.question?.op) ||
-    doc.records.length !== d.records.length;
+    doc.version !== d.version;
   doc = d;
   const status = $('status');
   status.dataset.state = d.state;

@@ -186,6 +186,7 @@ impl Teach {
             snapshot: Arc::new(Mutex::new(J::Null)),
             events: events.clone(),
             published: 0,
+            version: 0,
             questions: 0,
             last_batch: None,
             report: None,
@@ -249,6 +250,8 @@ struct Worker {
     snapshot: Arc<Mutex<J>>,
     events: broadcast::Sender<String>,
     published: usize,
+    /// Snapshot number: clients keep the highest they have seen.
+    version: u64,
     questions: usize,
     last_batch: Option<J>,
     report: Option<J>,
@@ -404,8 +407,10 @@ impl Worker {
             _ => (None, None),
         };
         let answers = s.answers();
+        self.version += 1;
         let doc = json!({
             "kind": "snapshot",
+            "version": self.version,
             "session": self.id,
             "name": self.name,
             "log_path": self.log.path().display().to_string(),
