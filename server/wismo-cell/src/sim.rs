@@ -753,7 +753,12 @@ impl SimulatedCell {
             wrist: goal_wrist,
             yaw_offset_rad: yaw_offset(&target.world_from_tool, &goal_wrist),
         };
-        let mut traj = plan.trajectory;
+        // Re-timed for the 100 Hz controller, so the limits hold on the steps it runs.
+        let mut traj = self
+            .cfg
+            .splice
+            .retime_for_control(&self.robot, &plan.trajectory)
+            .unwrap_or(plan.trajectory);
         let mut replans = Vec::new();
         let mut stopping: Option<String> = None;
         // Tracks reported since the last replan, and whether a blocked path awaits a splice.

@@ -332,7 +332,7 @@ fn a_moving_box_keeps_being_tracked() {
 }
 
 /// 250 seeded runs: a box dropped at a random time, half of them on the arm's coming path and
-/// half anywhere over the table. Drops that land where the arm will be before the radar's next
+/// half anywhere over the table; from the first replan on the arm keeps its joint limits. Drops that land where the arm will be before the radar's next
 /// scan plus a stop could react are physically unavoidable; they are counted, not judged. (Which
 /// drops are admissible depends only on the seed and the nominal motion: 200 runs give 106, so
 /// 250 runs are drawn to reach the 120 admissible drops asserted.)
@@ -346,6 +346,8 @@ fn random_drops_never_collide() {
     let period = w.radar().unwrap().scan_period_s;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let (mut admissible, mut replanned, mut stopped, mut collisions) = (0, 0, 0, Vec::new());
+    let (vmax, amax) = limits(&probe);
+    let (mut over_limits, mut worst_ratio) = (Vec::new(), 0.0f64);
     for run in 0..250 {
         let frac: f64 = rng.random_range(0.05..0.8);
         let size = Vec3::new(
@@ -402,17 +404,33 @@ fn random_drops_never_collide() {
         let b = c.execute(&go(&w, "probe_1", "pre"));
         replanned += usize::from(b.replans.iter().any(|r| r.stopped.is_none()));
         stopped += usize::from(matches!(b.state, ActionState::Blocked { .. }));
+        // From the first replan on (its junction included), within the joint limits.
+        if let Some(first) = b.replans.first() {
+            let from = b
+                .motion
+                .iter()
+                .position(|(t, _)| *t >= first.time_s)
+                .unwrap();
+            let (vr, ar) =
+                trajectory(&b.motion[from.saturating_sub(2)..]).limit_ratios(&vmax, &amax);
+            worst_ratio = worst_ratio.max(vr).max(ar);
+            if vr > 1.0 || ar > 1.0 {
+                over_limits.push((run, vr, ar));
+            }
+        }
         let contact = matches!(b.state, ActionState::StoppedOnContact { .. });
         if contact || !free_after(&c, &b, t_drop, &obstacle) {
             collisions.push((run, frac, size, centre, b.state.clone()));
         }
     }
     println!(
-        "admissible {admissible}, replanned {replanned}, stopped {stopped}, collisions {}",
+        "admissible {admissible}, replanned {replanned}, stopped {stopped}, collisions {}, \
+         worst limit ratio after a replan {worst_ratio:.3}",
         collisions.len()
     );
     assert!(admissible >= 120, "only {admissible} admissible drops");
     assert!(replanned >= 30, "only {replanned} replans");
+    assert!(over_limits.is_empty(), "over the limits: {over_limits:?}");
     assert!(
         collisions.is_empty(),
         "{} collisions: {collisions:#?}",

@@ -76,6 +76,23 @@ pub struct SpliceGoal {
     pub yaw_offset_rad: f64,
 }
 
+impl SpliceOptions {
+    /// A rest-to-rest trajectory (such as [`crate::trajectory`] makes) re-timed for a
+    /// controller that runs it every [`SpliceOptions::control_step_s`]: the joint path is kept
+    /// sample for sample, the arm still comes to rest wherever the path turns a corner, and
+    /// between rests the samples are timed by the same forward/backward pass as a splice and
+    /// sampled at the control step, so the speed and acceleration limits hold on exactly the
+    /// samples the controller runs (linear interpolation of the long sample intervals near a rest
+    /// breaks them). `None` if no fraction of the limits passes that check.
+    pub fn retime_for_control(
+        &self,
+        robot: &Robot,
+        traj: &JointTrajectory,
+    ) -> Option<JointTrajectory> {
+        retime_for_control(robot, traj, self)
+    }
+}
+
 /// Why no splice could be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SpliceError {
@@ -390,7 +407,8 @@ fn time_corners(
         cum.push(l);
     }
     let total = cum[cum.len() - 1];
-    let n = ((total / opts.sample_step_m).ceil() as usize).max(1);
+    // At least two intervals: a splice from rest needs a sample to speed up and slow down.
+    let n = ((total / opts.sample_step_m).ceil() as usize).max(2);
     // ψ(ℓ) = ψ0 + ψ'0 ℓ + k ℓ²: the current yaw rate at the start, the goal's offset at the end.
     let dpsi = wrap_angle(psi_goal - psi0);
     let k = if total > 1e-9 {
@@ -465,7 +483,8 @@ fn time_corners(
     for _ in 0..6 {
         let u = speed_profile(robot, &qs, &state.qdot_rad_s, fraction)
             .ok_or(SpliceError::TooFast { speed_m_s })?;
-        let traj = uniform_in_time(&qs, &ps, &u, step_s);
+        let traj =
+            uniform_in_time(&qs, &ps, &u, step_s).ok_or(SpliceError::TooFast { speed_m_s })?;
         let mut check = JointTrajectory {
             t_s: vec![-step_s],
             q_rad: vec![std::array::from_fn(|j| {
@@ -484,11 +503,87 @@ fn time_corners(
     Err(SpliceError::TooFast { speed_m_s })
 }
 
+/// See [`SpliceOptions::retime_for_control`]: the joint path is kept sample for
+/// sample, the arm still comes to rest wherever the path turns a corner, and between rests the
+/// samples are timed by the same forward/backward pass as a splice and sampled at the control
+/// step, so the speed and acceleration limits hold on exactly the samples the controller runs
+/// (linear interpolation of long sample intervals near a rest would break them). `None` if no
+/// fraction of the limits passes that check.
+fn retime_for_control(
+    robot: &Robot,
+    traj: &JointTrajectory,
+    opts: &SpliceOptions,
+) -> Option<JointTrajectory> {
+    let qs = &traj.q_rad;
+    let n = qs.len();
+    if n < 2 || traj.wrist_m.len() != n {
+        return None;
+    }
+    // Corners: the joint step turns by more than ~25° (within a straight (r, φ, z) segment
+    // consecutive steps are nearly parallel).
+    let step = |i: usize| -> Joints { std::array::from_fn(|j| qs[i + 1][j] - qs[i][j]) };
+    let mut cuts = vec![0];
+    for i in 1..n - 1 {
+        let (a, b) = (step(i - 1), step(i));
+        let dot: f64 = (0..6).map(|j| a[j] * b[j]).sum();
+        let na: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let nb: f64 = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if na > 0.0 && nb > 0.0 && dot < 0.9 * na * nb {
+            cuts.push(i);
+        }
+    }
+    cuts.push(n - 1);
+    let vmax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_velocity_rad_s);
+    let amax: [f64; 6] =
+        std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let step_s = opts.control_step_s;
+    let mut fraction = opts.limit_fraction;
+    for _ in 0..6 {
+        let mut out = JointTrajectory {
+            t_s: vec![0.0],
+            q_rad: vec![qs[0]],
+            wrist_m: vec![traj.wrist_m[0]],
+        };
+        for w in cuts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (mut piece, mut wrists) = (qs[a..=b].to_vec(), traj.wrist_m[a..=b].to_vec());
+            if piece.len() == 2 {
+                // Rest to rest needs a sample in between to speed up and slow down.
+                let (q0, q1, p0, p1) = (piece[0], piece[1], wrists[0], wrists[1]);
+                piece.insert(1, std::array::from_fn(|j| 0.5 * (q0[j] + q1[j])));
+                wrists.insert(1, std::array::from_fn(|j| 0.5 * (p0[j] + p1[j])));
+            }
+            let u = speed_profile(robot, &piece, &[0.0; 6], fraction)?;
+            let part = uniform_in_time(&piece, &wrists, &u, step_s)?;
+            let offset = out.duration_s();
+            for k in 1..part.t_s.len() {
+                out.t_s.push(offset + part.t_s[k]);
+                out.q_rad.push(part.q_rad[k]);
+                out.wrist_m.push(part.wrist_m[k]);
+            }
+        }
+        let (vr, ar) = out.limit_ratios(&vmax, &amax);
+        if vr <= 1.0 && ar <= 1.0 {
+            return Some(out);
+        }
+        fraction *= 0.9 / ar.max(vr).max(1.0).sqrt();
+    }
+    None
+}
+
 /// The timed samples resampled every `step_s` from time 0 (the controller's cycle), the last
 /// sample at rest at the end at the first whole step after arrival. Between two path samples the
 /// path speed changes at a constant rate (as [`speed_profile`] assumes), so the path position at
 /// any time is exact; joints and wrist are interpolated linearly in the path parameter.
-fn uniform_in_time(qs: &[Joints], ps: &[[f64; 3]], u: &[f64], step_s: f64) -> JointTrajectory {
+///
+/// `None` if the profile (nearly) stands still between two samples (a rest-to-rest single
+/// interval), which no sampling in time can run.
+fn uniform_in_time(
+    qs: &[Joints],
+    ps: &[[f64; 3]],
+    u: &[f64],
+    step_s: f64,
+) -> Option<JointTrajectory> {
     let n = qs.len() - 1;
     let mut out = JointTrajectory {
         t_s: vec![0.0],
@@ -496,7 +591,12 @@ fn uniform_in_time(qs: &[Joints], ps: &[[f64; 3]], u: &[f64], step_s: f64) -> Jo
         wrist_m: vec![ps[0]],
     };
     if n == 0 {
-        return out;
+        return Some(out);
+    }
+    // A motion of more than an hour is a profile that (nearly) stands still somewhere.
+    let duration_s: f64 = u.windows(2).map(|w| 2.0 / (w[0] + w[1])).sum();
+    if !duration_s.is_finite() || duration_s > 3600.0 {
+        return None;
     }
     let mut seg = 0;
     let mut seg_start_s = 0.0;
@@ -512,7 +612,7 @@ fn uniform_in_time(qs: &[Joints], ps: &[[f64; 3]], u: &[f64], step_s: f64) -> Jo
             out.t_s.push(t);
             out.q_rad.push(qs[n]);
             out.wrist_m.push(ps[n]);
-            return out;
+            return Some(out);
         }
         let tau = t - seg_start_s;
         let alpha = 0.5 * (u[seg + 1] * u[seg + 1] - u[seg] * u[seg]);
