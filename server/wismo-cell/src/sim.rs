@@ -767,6 +767,8 @@ impl SimulatedCell {
         // Execute at 100 Hz, watching the wrist force (an obstacle no sensor saw stops the arm)
         // and the radar: a report that blocks the rest of the path is answered by a new path
         // spliced in from the arm's current state, or by a safe stop along the current path.
+        // While no splice can be made but one more step still leaves a stop that is exactly
+        // free of the reported boxes, the arm goes on and the splice is tried again each step.
         // Steps of at most one control step, equal within each trajectory (no sliver at the
         // end); a splice is already sampled at the control step, so its samples are the steps.
         let control_s = self.cfg.splice.control_step_s;

@@ -7,14 +7,23 @@
 //! yaw offset ψ from φ), so every sample is an IK solution on the default branch, exactly as the
 //! planner's cells assume, and joint velocity is continuous because wrist velocity is:
 //!
-//! 1. a *lead-in*: the straight continuation of the current wrist motion, long enough to turn
-//!    from, checked free in the c-space;
+//! 1. a *lead-in*: the straight continuation of the current wrist motion, a fraction of the
+//!    longest continuation that is free in the c-space (longest first: the timing slows along it
+//!    only as much as the turn that follows needs);
 //! 2. the planned cell path from the lead-in's end, smoothed ([`smooth_path`]);
 //! 3. every corner rounded by a quadratic Bézier arc whose chords are checked free
 //!    ([`segment_free`]), shrunk until it is, so the arm need not stop at corners;
-//! 4. resampled every `sample_step_m` of wrist path, solved by IK, and timed by a forward/backward
+//! 4. resampled every `sample_step_m` of wrist path, solved by IK, timed by a forward/backward
 //!    pass over the samples (speed and acceleration bounds per sample) from the current path
-//!    speed to rest.
+//!    speed to rest, and sampled in time at the controller's step (the path position is exact
+//!    under the pass's constant path acceleration per interval). The limits are checked on
+//!    exactly those samples, with the arm's last step in front, and tightened until they hold:
+//!    what the controller runs is what was checked.
+//!
+//! The cells are conservative. With [`SpliceOptions::exact_ends`] a splice may leave a forbidden
+//! start cell along the current motion and reach a forbidden goal from the nearest free cell;
+//! it is then marked for an exact check by the caller. [`SpliceOptions::retime_for_control`]
+//! gives planned rest-to-rest motions the same control-step timing.
 
 use std::f64::consts::TAU;
 
