@@ -34,9 +34,8 @@ struct Reply {
 
 impl Reply {
     fn json(&self) -> Value {
-        serde_json::from_slice(&self.body).unwrap_or_else(|e| {
-            panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body))
-        })
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
     }
     fn text(&self) -> String {
         String::from_utf8_lossy(&self.body).into_owned()
@@ -44,7 +43,11 @@ impl Reply {
 }
 
 async fn call(method: &str, uri: &str) -> Reply {
-    let request = Request::builder().method(method).uri(uri).body(Body::empty()).unwrap();
+    let request = Request::builder()
+        .method(method)
+        .uri(uri)
+        .body(Body::empty())
+        .unwrap();
     let response = app().oneshot(request).await.unwrap();
     let status = response.status();
     let content_type = response
@@ -53,8 +56,15 @@ async fn call(method: &str, uri: &str) -> Reply {
         .and_then(|v| v.to_str().ok())
         .unwrap_or("")
         .to_owned();
-    let body = to_bytes(response.into_body(), 64 * 1024 * 1024).await.unwrap().to_vec();
-    Reply { status, content_type, body }
+    let body = to_bytes(response.into_body(), 64 * 1024 * 1024)
+        .await
+        .unwrap()
+        .to_vec();
+    Reply {
+        status,
+        content_type,
+        body,
+    }
 }
 
 async fn get(uri: &str) -> Reply {
@@ -72,21 +82,34 @@ async fn world_lists_robot_classes_objects_and_initial_state() {
     // The MANUTEC r3's published limits for J1–J3.
     let joints = world["robot"]["joints"].as_array().unwrap();
     assert_eq!(joints.len(), 6);
-    let upper: Vec<f64> = joints.iter().map(|j| j["upper_rad"].as_f64().unwrap()).collect();
+    let upper: Vec<f64> = joints
+        .iter()
+        .map(|j| j["upper_rad"].as_f64().unwrap())
+        .collect();
     assert_eq!(&upper[..3], &[2.97, 2.01, 2.86]);
 
     let objects = world["objects"].as_array().unwrap();
-    let names: Vec<&str> = objects.iter().map(|o| o["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> = objects
+        .iter()
+        .map(|o| o["name"].as_str().unwrap())
+        .collect();
     for expected in ["freezer", "probe_1"] {
         assert!(names.contains(&expected), "{expected} in {names:?}");
     }
     // Handled objects have a pre-position and a grip position, inherited or their own, resolved
     // to tool poses in the world.
     let probe = objects.iter().find(|o| o["name"] == "probe_1").unwrap();
-    let probe_positions: Vec<&str> =
-        probe["positions"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
+    let probe_positions: Vec<&str> = probe["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
     for expected in ["pre", "grip"] {
-        assert!(probe_positions.contains(&expected), "probe_1 has {expected}: {probe_positions:?}");
+        assert!(
+            probe_positions.contains(&expected),
+            "probe_1 has {expected}: {probe_positions:?}"
+        );
     }
     for o in objects {
         for p in o["positions"].as_array().unwrap() {
@@ -95,19 +118,34 @@ async fn world_lists_robot_classes_objects_and_initial_state() {
                 continue;
             }
             assert_eq!(p["world"]["position_m"].as_array().unwrap().len(), 3, "{p}");
-            assert_eq!(p["world"]["orientation_xyzw"].as_array().unwrap().len(), 4, "{p}");
+            assert_eq!(
+                p["world"]["orientation_xyzw"].as_array().unwrap().len(),
+                4,
+                "{p}"
+            );
         }
     }
 
     let classes = world["classes"].as_array().unwrap();
-    let class_names: Vec<&str> = classes.iter().map(|c| c["name"].as_str().unwrap()).collect();
+    let class_names: Vec<&str> = classes
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
     for o in objects {
-        assert!(class_names.contains(&o["class"].as_str().unwrap()), "class of {}", o["name"]);
+        assert!(
+            class_names.contains(&o["class"].as_str().unwrap()),
+            "class of {}",
+            o["name"]
+        );
     }
     // Every parent is a class too: the tree is closed.
     for c in classes {
         if let Some(parent) = c["parent"].as_str() {
-            assert!(class_names.contains(&parent), "parent {parent} of {}", c["name"]);
+            assert!(
+                class_names.contains(&parent),
+                "parent {parent} of {}",
+                c["name"]
+            );
         }
     }
     assert!(!world["initial_state"].as_array().unwrap().is_empty());
@@ -124,7 +162,10 @@ async fn robot_state_is_the_home_pose() {
         assert_eq!(&j["position_rad"], h);
     }
     let width = state["gripper_width_m"].as_f64().unwrap();
-    assert_eq!(width, world["robot"]["gripper_max_width_m"].as_f64().unwrap());
+    assert_eq!(
+        width,
+        world["robot"]["gripper_max_width_m"].as_f64().unwrap()
+    );
     // The TCP is above the floor and within reach (upper arm 0.50 m + forearm 0.73 m + tool
     // 0.25 m, on a pedestal).
     let tcp = state["tcp"]["position_m"].as_array().unwrap();
@@ -158,7 +199,11 @@ async fn serves_the_page_from_web() {
     assert!(reply.text().contains("WISMO"));
     let js = get("/app.js").await;
     assert_eq!(js.status, StatusCode::OK);
-    assert!(js.content_type.contains("javascript"), "{}", js.content_type);
+    assert!(
+        js.content_type.contains("javascript"),
+        "{}",
+        js.content_type
+    );
 }
 
 #[tokio::test]
@@ -179,7 +224,10 @@ async fn static_serving_cannot_escape_web() {
             reply.status,
             reply.text()
         );
-        assert!(!reply.text().contains("[workspace]"), "{uri} leaked Cargo.toml");
+        assert!(
+            !reply.text().contains("[workspace]"),
+            "{uri} leaked Cargo.toml"
+        );
         assert!(!reply.text().contains("root:"), "{uri} leaked /etc/passwd");
     }
 }
@@ -195,7 +243,12 @@ async fn serves_the_embedded_viewer() {
     assert!(index.text().contains("re_viewer.js"));
     let missing = get("/viewer/nope.js").await;
     assert_eq!(missing.status, StatusCode::NOT_FOUND);
-    assert!(missing.json()["error"].as_str().unwrap().contains("nope.js"));
+    assert!(
+        missing.json()["error"]
+            .as_str()
+            .unwrap()
+            .contains("nope.js")
+    );
 }
 
 #[tokio::test]

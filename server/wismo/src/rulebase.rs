@@ -26,7 +26,8 @@ pub fn rule_files(dirs: &[PathBuf]) -> std::io::Result<Vec<PathBuf>> {
         if d.is_file() {
             out.push(d.clone());
         } else {
-            walk(d, &mut out).map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", d.display())))?;
+            walk(d, &mut out)
+                .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", d.display())))?;
         }
     }
     out.sort();
@@ -42,15 +43,22 @@ pub fn load_rule_dirs(dirs: &[PathBuf]) -> Result<RuleBase, Vec<String>> {
     if files.is_empty() {
         return Err(vec![format!(
             "no *.rules files under {}",
-            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+            dirs.iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         )]);
     }
     let mut texts = Vec::with_capacity(files.len());
     for f in &files {
-        let text = std::fs::read_to_string(f).map_err(|e| vec![format!("{}: cannot read: {e}", f.display())])?;
+        let text = std::fs::read_to_string(f)
+            .map_err(|e| vec![format!("{}: cannot read: {e}", f.display())])?;
         texts.push((f.display().to_string(), text));
     }
-    let sources: Vec<(&str, &str)> = texts.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let sources: Vec<(&str, &str)> = texts
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
     let loaded = load(&sources);
     if loaded.diagnostics.is_empty() {
         Ok(loaded.rules)

@@ -87,12 +87,23 @@ fn read_plan(world: &World, arg: &str) -> anyhow::Result<Vec<(usize, Operation)>
     let path = PathBuf::from(arg);
     if !path.is_file() {
         if let Some(p) = world.plans().iter().find(|p| p.name == arg) {
-            return Ok(p.operations.iter().cloned().enumerate().map(|(i, o)| (i + 1, o)).collect());
+            return Ok(p
+                .operations
+                .iter()
+                .cloned()
+                .enumerate()
+                .map(|(i, o)| (i + 1, o))
+                .collect());
         }
         let names: Vec<&str> = world.plans().iter().map(|p| p.name.as_str()).collect();
-        bail!("no plan file `{arg}` and no plan of that name in `{}` (its plans: {})", world.name(), names.join(", "));
+        bail!(
+            "no plan file `{arg}` and no plan of that name in `{}` (its plans: {})",
+            world.name(),
+            names.join(", ")
+        );
     }
-    let text = std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
     if text.trim_start().starts_with('{') {
         let de = &mut serde_json::Deserializer::from_str(&text);
         let plan: PlanJson = serde_path_to_error::deserialize(de)
@@ -100,17 +111,33 @@ fn read_plan(world: &World, arg: &str) -> anyhow::Result<Vec<(usize, Operation)>
         if let Some(w) = &plan.world
             && w != world.name()
         {
-            bail!("{}: the plan is for world `{w}`, not `{}`", path.display(), world.name());
+            bail!(
+                "{}: the plan is for world `{w}`, not `{}`",
+                path.display(),
+                world.name()
+            );
         }
         Ok(plan
             .operations
             .into_iter()
             .enumerate()
-            .map(|(i, o)| (i + 1, Operation { operator: o.operator, gripped: o.gripped, target: o.target }))
+            .map(|(i, o)| {
+                (
+                    i + 1,
+                    Operation {
+                        operator: o.operator,
+                        gripped: o.gripped,
+                        target: o.target,
+                    },
+                )
+            })
             .collect())
     } else {
         parse_plan_text(&text).map_err(|errors| {
-            let lines: Vec<String> = errors.iter().map(|e| format!("{}:{}: {}", path.display(), e.line, e.reason)).collect();
+            let lines: Vec<String> = errors
+                .iter()
+                .map(|e| format!("{}:{}: {}", path.display(), e.line, e.reason))
+                .collect();
             anyhow::anyhow!("{}", lines.join("; "))
         })
     }
@@ -123,20 +150,38 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let world = Arc::new(World::load(&world_path)?);
     let plan = read_plan(&world, &args.plan)?;
     if let Err(errors) = check_plan(&world, &plan) {
-        let lines: Vec<String> = errors.iter().map(|e| format!("plan line {}: {}", e.line, e.reason)).collect();
+        let lines: Vec<String> = errors
+            .iter()
+            .map(|e| format!("plan line {}: {}", e.line, e.reason))
+            .collect();
         bail!("{}", lines.join("; "));
     }
-    let dirs: Vec<PathBuf> =
-        if args.rules.is_empty() { DEFAULT_RULE_DIRS.iter().map(|d| root.join(d)).collect() } else { args.rules.clone() };
+    let dirs: Vec<PathBuf> = if args.rules.is_empty() {
+        DEFAULT_RULE_DIRS.iter().map(|d| root.join(d)).collect()
+    } else {
+        args.rules.clone()
+    };
     let rules = load_rule_dirs(&dirs).map_err(|d| anyhow::anyhow!("{}", d.join("; ")))?;
-    let cell = SimulatedCell::new(&world, CellConfig::default()).context("setting up the simulated cell")?;
-    let caps = Caps { actions_per_operation: args.max_actions, ..Caps::default() };
+    let cell = SimulatedCell::new(&world, CellConfig::default())
+        .context("setting up the simulated cell")?;
+    let caps = Caps {
+        actions_per_operation: args.max_actions,
+        ..Caps::default()
+    };
     let ops: Vec<Operation> = plan.into_iter().map(|(_, o)| o).collect();
     let mut session = Session::new(world.clone(), &rules, cell, ops, caps)?;
     session.run();
 
-    let actions = session.events().iter().filter(|e| matches!(e, Event::ActionExecuted { .. })).count();
-    let rule_firings = session.events().iter().filter(|e| matches!(e, Event::RuleFired(_))).count();
+    let actions = session
+        .events()
+        .iter()
+        .filter(|e| matches!(e, Event::ActionExecuted { .. }))
+        .count();
+    let rule_firings = session
+        .events()
+        .iter()
+        .filter(|e| matches!(e, Event::RuleFired(_)))
+        .count();
     let stopped_at = match session.status() {
         Status::NeedsInstruction(q) => Some(StoppedAt {
             operation: q.operation + 1,
@@ -175,10 +220,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         println!(
             "{}: {} of {} operations completed, {} actions, {} rule firings, {:.1} s simulated: {}",
-            report.world, report.operations_completed, report.operations, report.actions, report.rule_firings, report.simulated_s, report.state
+            report.world,
+            report.operations_completed,
+            report.operations,
+            report.actions,
+            report.rule_firings,
+            report.simulated_s,
+            report.state
         );
         if let Some(s) = &report.stopped_at {
-            println!("stopped at operation {} ({}, {}, {}): {}", s.operation, s.operator, s.gripped, s.target, s.reason);
+            println!(
+                "stopped at operation {} ({}, {}, {}): {}",
+                s.operation, s.operator, s.gripped, s.target, s.reason
+            );
             for w in &s.why {
                 println!("  {w}");
             }

@@ -37,8 +37,8 @@ use tokio::sync::{broadcast, oneshot};
 use wismo_cell::{Action, CellConfig, SensorBatch, SimulatedCell};
 use wismo_planning::{
     Acceptance, Caps, Chosen, ConflictPolicy, Event, InstructionSession, Involved, Library,
-    ParamValue, Proposal, RecorderKind, StateFact, StateValue, TeachError, TeachState,
-    check_plan, parse_plan_text,
+    ParamValue, Proposal, RecorderKind, StateFact, StateValue, TeachError, TeachState, check_plan,
+    parse_plan_text,
 };
 use wismo_robot::{Operation, World};
 use wismo_viz::{VizCommand, VizHandle};
@@ -236,8 +236,7 @@ fn load_library(dir: &std::path::Path) -> Result<Library, AppError> {
         .iter()
         .map(|(a, b)| (a.as_str(), b.as_str()))
         .collect();
-    Library::parse(&sources)
-        .map_err(|e| AppError::Internal(anyhow::anyhow!("learned rules: {e}")))
+    Library::parse(&sources).map_err(|e| AppError::Internal(anyhow::anyhow!("learned rules: {e}")))
 }
 
 struct Worker {
@@ -465,7 +464,9 @@ fn param_json(p: &ParamValue) -> J {
             of,
             attribute,
             factor,
-        } => json!({ "attribute": { "of": involved(*of), "attribute": attribute, "factor": factor } }),
+        } => {
+            json!({ "attribute": { "of": involved(*of), "attribute": attribute, "factor": factor } })
+        }
     }
 }
 
@@ -809,10 +810,7 @@ pub async fn create(
 }
 
 /// `GET /api/teach/{id}`.
-pub async fn get(
-    State(state): State<AppState>,
-    Path(id): Path<u64>,
-) -> Result<Json<J>, AppError> {
+pub async fn get(State(state): State<AppState>, Path(id): Path<u64>) -> Result<Json<J>, AppError> {
     let h = state.teach().get(id)?;
     let doc = h
         .snapshot
