@@ -123,81 +123,56 @@ async fn the_papers_text_form_is_accepted() {
 #[tokio::test(flavor = "multi_thread")]
 async fn bad_plans_are_rejected_with_the_line_and_reason() {
     let app = app();
-    let (s, v) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "text/plain",
-        "put, probe_1, freezer\nput probe_2 freezer\n",
-    )
-    .await;
-    assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(
-        v["error"]
-            .as_str()
-            .unwrap()
-            .starts_with("line 2: expected `operator, gripped, target`"),
-        "{v}"
-    );
-    let (s, v) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "text/plain",
-        "put, probe_1, freezer\njuggle, probe_1, freezer\n",
-    )
-    .await;
-    assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(
-        v["error"]
-            .as_str()
-            .unwrap()
-            .contains("plan line 2: unknown operator `juggle`"),
-        "{v}"
-    );
-    let (s, v) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "application/json",
-        r#"{"operations": [{"operator": "put", "gripped": "freezer", "target": "probe_1"}]}"#,
-    )
-    .await;
-    assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(
-        v["error"]
-            .as_str()
-            .unwrap()
-            .contains("needs a gripped object of class `part`"),
-        "{v}"
-    );
-    let (s, v) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "application/json",
-        r#"{"operations": [{"operator": "put"}]}"#,
-    )
-    .await;
-    assert_eq!(s, StatusCode::BAD_REQUEST);
-    assert!(
-        v["error"]
-            .as_str()
-            .unwrap()
-            .contains("missing field `gripped`"),
-        "{v}"
-    );
-    let (s, v) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "application/json",
-        r#"{"world": "moon", "operations": []}"#,
-    )
-    .await;
-    assert_eq!(s, StatusCode::BAD_REQUEST, "{v}");
-    let (s, _) = call(&app, "POST", "/api/plans", "application/xml", "<plan/>").await;
-    assert_eq!(s, StatusCode::BAD_REQUEST);
+    // (content type, body, status, a part of the JSON error)
+    let cases = [
+        (
+            "text/plain",
+            "put, probe_1, freezer\nput probe_2 freezer\n",
+            400,
+            "line 2: expected `operator, gripped, target`",
+        ),
+        (
+            "text/plain",
+            "put, probe_1, freezer\njuggle, probe_1, freezer\n",
+            400,
+            "plan line 2: unknown operator `juggle`",
+        ),
+        (
+            "application/json",
+            r#"{"operations": [{"operator": "put", "gripped": "freezer", "target": "probe_1"}]}"#,
+            400,
+            "needs a gripped object of class `part`",
+        ),
+        (
+            "application/json",
+            r#"{"operations": [{"operator": "put"}]}"#,
+            400,
+            "missing field `gripped`",
+        ),
+        (
+            "application/json",
+            r#"{"world": "moon", "operations": []}"#,
+            400,
+            "not `moon`",
+        ),
+        (
+            "application/json",
+            r#"{"operations": []}"#,
+            400,
+            "the plan has no operations",
+        ),
+        (
+            "application/xml",
+            "<plan/>",
+            400,
+            "unsupported content type",
+        ),
+    ];
+    for (content_type, body, status, error) in cases {
+        let (s, v) = call(&app, "POST", "/api/plans", content_type, body).await;
+        assert_eq!(s.as_u16(), status, "{body}: {v}");
+        assert!(v["error"].as_str().unwrap().contains(error), "{body}: {v}");
+    }
     let (s, v) = call(&app, "GET", "/api/sessions/999", "application/json", "").await;
     assert_eq!(s, StatusCode::NOT_FOUND);
     assert_eq!(v["error"], "no session 999");
