@@ -415,7 +415,7 @@ fn a_session_is_recorded_for_the_viewer() {
         }
     });
     let recordings = server.recordings.clone();
-    let status = server.stop();
+    let (status, _recordings_dir) = server.stop();
     assert!(status.success(), "{status:?}");
     let rrd = std::fs::read_dir(&recordings)
         .unwrap()
