@@ -271,13 +271,14 @@ fn websocket_streams_every_event_in_order() {
     });
 }
 
-async fn post_json(url: &str, body: &str) -> Value {
+/// One HTTP/1.1 request over a fresh connection; the JSON body of the answer.
+async fn http_json(method: &str, url: &str, body: &str) -> Value {
     let url: axum::http::Uri = url.parse().unwrap();
     let host = url.authority().unwrap().as_str().to_owned();
     let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
     use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
     let req = format!(
-        "POST {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        "{method} {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
         url.path(),
         body.len()
     );
@@ -287,6 +288,14 @@ async fn post_json(url: &str, body: &str) -> Value {
     let text = String::from_utf8(out).unwrap();
     let (_, body) = text.split_once("\r\n\r\n").unwrap();
     serde_json::from_str(body.trim()).unwrap_or(Value::Null)
+}
+
+async fn post_json(url: &str, body: &str) -> Value {
+    http_json("POST", url, body).await
+}
+
+async fn get_json(url: &str) -> Value {
+    http_json("GET", url, "").await
 }
 
 #[test]
@@ -438,21 +447,4 @@ fn a_session_is_recorded_for_the_viewer() {
             "{e} missing from the recording: {entities:?}"
         );
     }
-}
-
-async fn get_json(url: &str) -> Value {
-    let url: axum::http::Uri = url.parse().unwrap();
-    let host = url.authority().unwrap().as_str().to_owned();
-    let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
-    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
-    let req = format!(
-        "GET {} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n",
-        url.path()
-    );
-    stream.write_all(req.as_bytes()).await.unwrap();
-    let mut out = Vec::new();
-    stream.read_to_end(&mut out).await.unwrap();
-    let text = String::from_utf8(out).unwrap();
-    let (_, body) = text.split_once("\r\n\r\n").unwrap();
-    serde_json::from_str(body.trim()).unwrap_or(Value::Null)
 }
