@@ -16,6 +16,10 @@
 //!   surface below; weight against friction decides slip. [`Fault`]s make the actual cell differ
 //!   from the model: missing or displaced objects, slippery objects, unmodelled obstacles.
 //!
+//! - **Shared table** ([`SharedTable`]): the boxes users put into the actual cell while it
+//!   runs (from the workbench page or REST); attached cells pick changes up at every control
+//!   step, and only the radar reports them to the planner.
+//!
 //! # Invariants
 //!
 //! - API boundary: the planning crate uses [`ActionLevel`] and the value types only.
@@ -25,10 +29,12 @@
 mod action;
 mod radar;
 mod sim;
+mod table;
 
 pub use action::{
     Action, ActionLevel, ActionState, Component, ForceGuard, PlannedPath, Replan, SensorBatch,
     SensorFunction, Target,
 };
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
-pub use sim::{CellConfig, CellError, Fault, ObstacleChange, SimulatedCell, target};
+pub use sim::{CellConfig, CellError, Fault, MotionSample, ObstacleChange, SimulatedCell, target};
+pub use table::{SharedTable, TableBox, TableError};

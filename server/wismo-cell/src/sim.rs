@@ -18,6 +18,7 @@ use crate::action::{
     Action, ActionLevel, ActionState, PlannedPath, Replan, SensorBatch, SensorFunction,
 };
 use crate::radar::{Radar, RadarBox, RadarEvent, RadarReport};
+use crate::table::{SharedTable, overlaps_arm};
 
 /// Settings of the simulated cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,6 +41,9 @@ pub struct CellConfig {
     pub radar: bool,
     /// How replanned motions are spliced in.
     pub splice: SpliceOptions,
+    /// Simulated seconds per wall-clock second while an action runs (1.0 = real time, so that
+    /// people can watch the arm and put boxes in its way); `None` runs as fast as it can.
+    pub pace: Option<f64>,
 }
 
 impl Default for CellConfig {
@@ -54,6 +58,7 @@ impl Default for CellConfig {
             screw_pitch_m: 0.00125,
             radar: true,
             splice: SpliceOptions::default(),
+            pace: None,
         }
     }
 }
@@ -217,6 +222,44 @@ pub struct SimulatedCell {
     radar: Option<Radar>,
     /// The planner for online replanning.
     replanner: Planner,
+    /// The shared table this cell's unmodelled boxes come from, if attached.
+    table: Option<Attached>,
+    /// Called with every control step of a motion.
+    tap: Option<MotionTap>,
+    /// Wall-clock and simulated time at the start of the current action (for pacing).
+    paced_from: Option<(std::time::Instant, f64)>,
+}
+
+/// A [`SimulatedCell::set_tap`] callback.
+type MotionTap = Box<dyn FnMut(&MotionSample) + Send>;
+
+/// One control step of a motion, as a [`SimulatedCell::set_tap`] callback sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionSample {
+    /// Simulated time, seconds.
+    pub time_s: f64,
+    /// Joint angles, radians.
+    pub joints: Joints,
+    /// Gripper opening, metres.
+    pub gripper_width_m: f64,
+}
+
+/// A cell's link to a [`SharedTable`].
+struct Attached {
+    table: SharedTable,
+    id: u64,
+    /// The table version the cell's bodies reflect.
+    seen: u64,
+    /// The names of the boxes that came from the table.
+    names: Vec<String>,
+}
+
+impl Drop for SimulatedCell {
+    fn drop(&mut self) {
+        if let Some(a) = &self.table {
+            a.table.unregister_cell(a.id);
+        }
+    }
 }
 
 /// The envelope of the movable objects of one load kind when held at their grip position: a
@@ -330,6 +373,9 @@ impl SimulatedCell {
                 .filter(|_| cfg.radar)
                 .map(|r| Radar::new(r.clone())),
             replanner: Planner::new(),
+            table: None,
+            tap: None,
+            paced_from: None,
         };
         if let Some((name, depth)) = cell.deepest_contact(&cell.q.clone(), 0.0) {
             return Err(CellError::Home(format!(
@@ -520,24 +566,96 @@ impl SimulatedCell {
     }
 
     fn arm_overlaps(&self, body: &Body) -> bool {
-        let (pose, shape) = body.parry();
-        self.robot
-            .placed_shapes(&self.q, self.width_m)
-            .iter()
-            .any(|s| {
-                let (shape_from_parry, p) = s.shape.to_parry();
-                query::intersection_test(
-                    &(s.world_from_shape * shape_from_parry),
-                    p.as_ref(),
-                    &pose,
-                    shape.as_ref(),
-                )
-                .unwrap_or(true)
-            })
+        overlaps_arm(
+            &self.robot,
+            &self.q,
+            self.width_m,
+            &body.geometry,
+            &body.world_from_object,
+        )
     }
 
-    /// Applies the scheduled changes that are due.
+    /// Attaches the cell to a shared table: from now on its unmodelled boxes are the table's,
+    /// brought up to date at the start of every action and every control step of a motion, and
+    /// the cell publishes its arm there so that no box is put down on it.
+    pub fn attach_table(&mut self, table: SharedTable) {
+        if let Some(old) = self.table.take() {
+            old.table.unregister_cell(old.id);
+        }
+        let id = table.register_cell();
+        self.table = Some(Attached {
+            table,
+            id,
+            seen: u64::MAX,
+            names: Vec::new(),
+        });
+        self.sync_table();
+    }
+
+    /// Calls `tap` with every control step of every motion (e.g. to stream the arm to a
+    /// viewer while it moves).
+    pub fn set_tap(&mut self, tap: impl FnMut(&MotionSample) + Send + 'static) {
+        self.tap = Some(Box::new(tap));
+    }
+
+    /// Brings the boxes that came from the table up to date with it, and publishes the arm.
+    fn sync_table(&mut self) {
+        let Some(a) = self.table.as_mut() else {
+            return;
+        };
+        let Some((version, boxes)) = a.table.sync(a.id, self.q, self.width_m, a.seen) else {
+            return;
+        };
+        a.seen = version;
+        let gone: Vec<String> = a
+            .names
+            .iter()
+            .filter(|n| !boxes.iter().any(|b| &b.name == *n))
+            .cloned()
+            .collect();
+        self.user.retain(|b| !gone.contains(&b.name) || b.modelled);
+        for b in &boxes {
+            let body = user_box(&b.name, b.size_m, b.centre_m);
+            match self.user.iter_mut().find(|u| u.name == b.name) {
+                Some(u) => *u = body,
+                // A name the cell already has (a modelled body) is not the table's to change.
+                None if self.bodies.iter().any(|x| x.name == b.name) => {}
+                None => self.user.push(body),
+            }
+        }
+        a.names = boxes.into_iter().map(|b| b.name).collect();
+    }
+
+    /// After each control step: the tap sees it, and a paced cell waits for the wall clock.
+    fn stepped(&mut self) {
+        if let Some(tap) = self.tap.as_mut() {
+            tap(&MotionSample {
+                time_s: self.time_s,
+                joints: self.q,
+                gripper_width_m: self.width_m,
+            });
+        }
+        self.wait_for_wall_clock();
+    }
+
+    /// A paced cell sleeps until the wall clock has caught up with the simulated time since
+    /// the action began.
+    fn wait_for_wall_clock(&mut self) {
+        let (Some(factor), Some((wall0, sim0))) = (self.cfg.pace, self.paced_from) else {
+            return;
+        };
+        if !(factor.is_finite() && factor > 0.0) {
+            return;
+        }
+        let due = std::time::Duration::from_secs_f64(((self.time_s - sim0) / factor).max(0.0));
+        if let Some(wait) = due.checked_sub(wall0.elapsed()) {
+            std::thread::sleep(wait);
+        }
+    }
+
+    /// Applies the scheduled changes that are due, and the table's.
     fn apply_due(&mut self) {
+        self.sync_table();
         while self
             .scheduled
             .first()
@@ -791,6 +909,7 @@ impl SimulatedCell {
             self.time_s += t_next - t;
             t = t_next;
             motion.push((self.time_s, q));
+            self.stepped();
             if f.norm() > 1.0 {
                 let state = ActionState::StoppedOnContact {
                     force_n: f.norm(),
@@ -1004,6 +1123,8 @@ impl SimulatedCell {
             self.q = q;
             self.time_s = t0 + dist * s / self.cfg.fine_speed_m_s;
             motion.push((self.time_s, q));
+            self.apply_due();
+            self.stepped();
             let limit = guard.map_or(self.cfg.safety_force_n, |g| g.max_force_n);
             if f.norm() >= limit {
                 let with = with.map(|w| w.0);
@@ -1331,8 +1452,9 @@ fn continuous(prev: &Joints, mut q: Joints) -> Joints {
     q
 }
 
-impl ActionLevel for SimulatedCell {
-    fn execute(&mut self, action: &Action) -> SensorBatch {
+impl SimulatedCell {
+    /// Executes one action, unpaced.
+    fn execute_now(&mut self, action: &Action) -> SensorBatch {
         let kind = action.kind();
         self.apply_due();
         match action {
@@ -1378,6 +1500,17 @@ impl ActionLevel for SimulatedCell {
                 self.batch(kind, ActionState::Completed, false, Vec::new(), None, 0.0)
             }
         }
+    }
+}
+
+impl ActionLevel for SimulatedCell {
+    fn execute(&mut self, action: &Action) -> SensorBatch {
+        self.paced_from = Some((std::time::Instant::now(), self.time_s));
+        let batch = self.execute_now(action);
+        // Gripper and sensor actions take their time too.
+        self.wait_for_wall_clock();
+        self.paced_from = None;
+        batch
     }
 
     fn sense(&self) -> SensorBatch {
