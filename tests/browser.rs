@@ -54,6 +54,7 @@ fn workbench_page_lists_the_world_and_renders_the_arm() {
     let files: Vec<_> = std::fs::read_dir(&recordings)
         .expect("recordings")
         .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "rrd"))
         .collect();
     assert_eq!(files.len(), 1, "one recording per session");
     let rrd = std::fs::read(files[0].path()).expect("read recording");

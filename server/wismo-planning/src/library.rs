@@ -183,6 +183,13 @@ impl Library {
         Some(self.rules.remove(i))
     }
 
+    /// The rules for which `keep` holds, in the same order, with their provenance.
+    pub fn filtered(&self, keep: impl Fn(&LearnedRule) -> bool) -> Library {
+        Library {
+            rules: self.rules.iter().filter(|r| keep(r)).cloned().collect(),
+        }
+    }
+
     /// Rules of a substrategy: those for one operator word.
     pub fn for_operator(&self, operator: &str) -> Vec<&LearnedRule> {
         self.rules

@@ -33,6 +33,14 @@ pub(crate) fn routes() -> Router<AppState> {
             "/teach/{id}/{command}",
             axum::routing::post(crate::teach_api::command),
         )
+        .route("/rules", get(crate::rules_api::index))
+        .route("/rules/graph", get(crate::rules_api::graph))
+        .route("/recordings", get(crate::recordings::index))
+        .route("/recordings/{file}", get(crate::recordings::download))
+        .route(
+            "/recordings/{log}/rrd",
+            axum::routing::post(crate::recordings::recreate),
+        )
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
 }

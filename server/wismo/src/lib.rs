@@ -14,6 +14,7 @@
 //! *API boundary:* [`dto`] is the wire format. Domain types of the other crates are not
 //! `Serialize`; they are converted here.
 
+pub mod activity;
 mod api;
 pub mod api_plan;
 mod app;
@@ -25,7 +26,10 @@ mod error;
 mod paths;
 pub mod persist;
 pub mod plans;
+pub mod recordings;
+mod replay;
 pub mod rulebase;
+pub mod rules_api;
 pub mod run;
 pub mod serve;
 mod session;

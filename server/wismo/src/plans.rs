@@ -532,6 +532,7 @@ impl Worker {
             // No receiver is fine: the log keeps everything.
             let _ = self.events.send(l.to_string());
         }
+        crate::activity::plan_published(&self.viz, &self.session);
     }
 }
 

@@ -67,6 +67,9 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
             .unwrap_or_else(|| root.join("recordings"));
         Some(session::reserve_recording(&dir, &session)?)
     };
+    if let Some(path) = &recording_path {
+        crate::activity::begin(path, &session, world.name())?;
+    }
     let viz = Viz::spawn(VizConfig {
         application_id: "wismo".to_owned(),
         recording_name: session.clone(),
@@ -107,6 +110,18 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         .await
         .context("the HTTP server failed")?;
     tracing::info!("shutting down");
+    // The journal says "ended" only once everything logged so far is in the recording.
+    if let Some(path) = state.viz().recording_path() {
+        let viz = state.viz().clone();
+        let flushed = tokio::task::spawn_blocking(move || {
+            viz.flush_blocking(std::time::Duration::from_secs(10))
+        })
+        .await;
+        if !matches!(flushed, Ok(Ok(()))) {
+            tracing::warn!("the recording could not be flushed before shutdown");
+        }
+        crate::activity::end(path)?;
+    }
     Ok(())
 }
 

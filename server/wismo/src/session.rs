@@ -43,6 +43,27 @@ pub fn new_session_id() -> String {
     session_id_at(secs)
 }
 
+/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ`.
+pub(crate) fn utc_now_text() -> String {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    utc_text(secs)
+}
+
+/// A Unix time as `YYYY-MM-DDTHH:MM:SSZ`.
+pub(crate) fn utc_text(unix_secs: u64) -> String {
+    let (y, m, d) = civil_from_days((unix_secs / 86_400) as i64);
+    let rem = unix_secs % 86_400;
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
 fn session_id_at(unix_secs: u64) -> String {
     let days = (unix_secs / 86_400) as i64;
     let rem = unix_secs % 86_400;
@@ -80,6 +101,7 @@ mod tests {
         assert_eq!(session_id_at(1_797_053_415), "session-20261212-053015");
         // A leap day.
         assert_eq!(session_id_at(951_782_400), "session-20000229-000000");
+        assert_eq!(utc_text(1_797_053_415), "2026-12-12T05:30:15Z");
     }
 
     #[test]

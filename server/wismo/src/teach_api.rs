@@ -113,7 +113,13 @@ impl Teach {
         *self.learned.lock().unwrap_or_else(PoisonError::into_inner) = dir;
     }
 
-    fn learned_dir(&self) -> PathBuf {
+    /// Where instruction logs are written.
+    pub(crate) fn recordings_dir(&self) -> &std::path::Path {
+        &self.recordings
+    }
+
+    /// Where learned rules are read from and written to.
+    pub(crate) fn learned_dir(&self) -> PathBuf {
         self.learned
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -439,6 +445,7 @@ impl Worker {
         let text = doc.to_string();
         *self.snapshot.lock().unwrap_or_else(PoisonError::into_inner) = doc;
         let _ = self.events.send(text);
+        crate::activity::teach_published(&self.viz, &self.name, &self.session);
     }
 }
 

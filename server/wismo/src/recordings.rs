@@ -1,0 +1,482 @@
+//! The recordings folder over REST: `GET /api/recordings` lists every session in it,
+//! `GET /api/recordings/{name}.rrd|.log` downloads a file, and `POST /api/recordings/{log}/rrd`
+//! re-creates the `.rrd` of a teaching session from its instruction log.
+//!
+//! The folder holds, per server run, `<session>.rrd` (everything the server showed in the
+//! viewer) and its journal `<session>.json` ([`crate::activity`]), and per teaching session
+//! `<session>-teach-N.log` (the durable record) with, once re-created, `<session>-teach-N.rrd`.
+//! What a listing says comes from those files only: a server run's world, plans and outcome from
+//! its journal (no end time: the server did not shut down cleanly, the run is *interrupted*), a
+//! teaching session's from its log's `started` and `finished` records (none: *interrupted*,
+//! unless this server is still running it).
+//!
+//! Names are checked before any file is touched: letters, digits, `-` and `_` only, so no name
+//! reaches outside the folder.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use axum::Json;
+use axum::body::Body;
+use axum::extract::{Path as UrlPath, State};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use wismo_planning::Record;
+use wismo_viz::{Viz, VizCommand, VizConfig};
+
+use crate::activity::{Journal, JournalEntry};
+use crate::error::AppError;
+use crate::state::AppState;
+
+/// A file of a recording.
+#[derive(Serialize)]
+pub struct FileDto {
+    /// File name.
+    pub file: String,
+    /// Where to download it.
+    pub url: String,
+    /// Size, bytes.
+    pub bytes: u64,
+}
+
+/// One session of the recordings folder.
+#[derive(Serialize)]
+pub struct RecordingDto {
+    /// The name all its files share.
+    pub name: String,
+    /// `server` (a server run's recording) or `teach` (a teaching session's log).
+    pub kind: &'static str,
+    /// When it started, UTC, from its name.
+    pub started: Option<String>,
+    /// When its newest file was last written, UTC.
+    pub modified: Option<String>,
+    /// The world.
+    pub world: Option<String>,
+    /// The operations, `put, probe_1, freezer` each.
+    pub plan: Vec<String>,
+    /// `completed`, `aborted`, `failed`, `interrupted`, `live`, … (see the module docs).
+    pub outcome: String,
+    /// A server run's plan and teaching sessions with their last states.
+    pub sessions: Vec<JournalEntry>,
+    /// A teaching session's taught actions.
+    pub taught: usize,
+    /// Rules accepted in a teaching session.
+    pub accepted: Vec<String>,
+    /// Who taught.
+    pub operators: Vec<String>,
+    /// The recording, if there is one.
+    pub rrd: Option<FileDto>,
+    /// The instruction log, if there is one.
+    pub log: Option<FileDto>,
+    /// Where to `POST` to re-create the `.rrd` from the log (a log without an `.rrd` only).
+    pub recreate_url: Option<String>,
+    /// What could not be read, if anything.
+    pub note: Option<String>,
+}
+
+/// `GET /api/recordings`.
+#[derive(Serialize)]
+pub struct RecordingsDto {
+    /// The recordings folder.
+    pub folder: String,
+    /// The recording this server is writing now, if any.
+    pub live: Option<String>,
+    /// Every session, newest first.
+    pub recordings: Vec<RecordingDto>,
+}
+
+/// A name of a recording: 1–128 letters, digits, `-` and `_`, not starting with `-`.
+pub(crate) fn check_name(name: &str) -> Result<&str, AppError> {
+    let ok = !name.is_empty()
+        && name.len() <= 128
+        && !name.starts_with('-')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(name)
+    } else {
+        Err(AppError::BadRequest(format!(
+            "bad recording name {name:?}: letters, digits, `-` and `_` only"
+        )))
+    }
+}
+
+/// The recordings folder of this server.
+pub(crate) fn folder(state: &AppState) -> PathBuf {
+    state.teach().recordings_dir().to_path_buf()
+}
+
+fn file_dto(dir: &Path, name: &str, ext: &str) -> Option<FileDto> {
+    let file = format!("{name}.{ext}");
+    let meta = std::fs::metadata(dir.join(&file)).ok()?;
+    meta.is_file().then(|| FileDto {
+        url: format!("/api/recordings/{file}"),
+        file,
+        bytes: meta.len(),
+    })
+}
+
+/// `session-YYYYMMDD-HHMMSS…` → `YYYY-MM-DDTHH:MM:SSZ`.
+fn started_of(name: &str) -> Option<String> {
+    let rest = name.strip_prefix("session-")?;
+    let (date, rest) = rest.split_at_checked(8)?;
+    let time = rest.strip_prefix('-')?.get(..6)?;
+    if !date.chars().chain(time.chars()).all(|c| c.is_ascii_digit()) {
+        return None;
+    }
+    Some(format!(
+        "{}-{}-{}T{}:{}:{}Z",
+        &date[..4],
+        &date[4..6],
+        &date[6..],
+        &time[..2],
+        &time[2..4],
+        &time[4..]
+    ))
+}
+
+fn modified_of(dir: &Path, name: &str) -> Option<String> {
+    ["rrd", "log", "json"]
+        .iter()
+        .filter_map(|ext| std::fs::metadata(dir.join(format!("{name}.{ext}"))).ok())
+        .filter_map(|m| m.modified().ok())
+        .max()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map(|d| crate::session::utc_text(d.as_secs()))
+}
+
+fn plan_lines(plan: &[wismo_robot::Operation]) -> Vec<String> {
+    plan.iter()
+        .map(|o| format!("{}, {}, {}", o.operator, o.gripped, o.target))
+        .collect()
+}
+
+/// What a teaching session's log says.
+fn describe_log(dir: &Path, r: &mut RecordingDto) {
+    let records = match crate::replay::read_log(&dir.join(format!("{}.log", r.name))) {
+        Ok(records) => records,
+        Err(e) => {
+            r.outcome = "damaged".into();
+            r.note = Some(e.to_string());
+            return;
+        }
+    };
+    let mut finished = None;
+    for rec in &records {
+        match rec {
+            Record::Started { world, plan, .. } => {
+                r.world = Some(world.clone());
+                r.plan = plan_lines(plan);
+            }
+            Record::Taught { operator, .. } => {
+                r.taught += 1;
+                if !r.operators.contains(operator) {
+                    r.operators.push(operator.clone());
+                }
+            }
+            Record::Undone { .. } => r.taught = r.taught.saturating_sub(1),
+            Record::Accepted { rules, .. } => r.accepted.extend(rules.iter().cloned()),
+            Record::Finished { status } => finished = Some(status.clone()),
+            _ => {}
+        }
+    }
+    r.outcome = match finished {
+        Some(status) => status,
+        None => match crate::activity::teach_state(&r.name) {
+            Some(state) if !matches!(state.as_str(), "completed" | "failed" | "aborted") => {
+                "live".into()
+            }
+            _ => "interrupted".into(),
+        },
+    };
+}
+
+/// What a server run's journal says.
+fn describe_run(dir: &Path, live: Option<&str>, r: &mut RecordingDto) {
+    let is_live = live == Some(r.name.as_str());
+    let journal: Option<Journal> = if is_live {
+        crate::activity::live_journal(&dir.join(format!("{}.rrd", r.name)))
+    } else {
+        None
+    }
+    .or_else(|| crate::activity::read_journal(&dir.join(format!("{}.json", r.name))));
+    let Some(j) = journal else {
+        r.outcome = if is_live { "live" } else { "unknown" }.into();
+        r.note = Some("no session journal beside this recording".into());
+        return;
+    };
+    r.world = Some(j.world.clone());
+    r.plan = j.sessions.iter().flat_map(|s| s.plan.clone()).collect();
+    r.outcome = if is_live {
+        "live".into()
+    } else if j.ended.is_none() {
+        "interrupted".into()
+    } else if j.sessions.is_empty() {
+        "no sessions".into()
+    } else {
+        let mut by_state: BTreeMap<&str, usize> = BTreeMap::new();
+        for s in &j.sessions {
+            *by_state.entry(s.state.as_str()).or_default() += 1;
+        }
+        by_state
+            .iter()
+            .map(|(s, n)| format!("{n} {s}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    r.sessions = j.sessions;
+}
+
+/// Every session in `dir`, newest first; `live` is the recording this server writes.
+pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
+    let mut names: BTreeMap<String, ()> = BTreeMap::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        if let Some((stem, ext)) = file.rsplit_once('.')
+            && matches!(ext, "rrd" | "log")
+            && check_name(stem).is_ok()
+        {
+            names.insert(stem.to_owned(), ());
+        }
+    }
+    let mut out: Vec<RecordingDto> = names
+        .into_keys()
+        .rev()
+        .map(|name| {
+            let rrd = file_dto(dir, &name, "rrd");
+            let log = file_dto(dir, &name, "log");
+            let mut r = RecordingDto {
+                kind: if log.is_some() { "teach" } else { "server" },
+                started: started_of(&name),
+                modified: modified_of(dir, &name),
+                world: None,
+                plan: Vec::new(),
+                outcome: String::new(),
+                sessions: Vec::new(),
+                taught: 0,
+                accepted: Vec::new(),
+                operators: Vec::new(),
+                recreate_url: (log.is_some() && rrd.is_none())
+                    .then(|| format!("/api/recordings/{name}/rrd")),
+                rrd,
+                log,
+                note: None,
+                name,
+            };
+            if r.log.is_some() {
+                describe_log(dir, &mut r);
+            } else {
+                describe_run(dir, live, &mut r);
+            }
+            r
+        })
+        .collect();
+    out.sort_by(|a, b| b.name.cmp(&a.name));
+    out
+}
+
+fn live_name(state: &AppState) -> Option<String> {
+    state
+        .viz()
+        .recording_path()
+        .and_then(Path::file_stem)
+        .map(|s| s.to_string_lossy().into_owned())
+}
+
+/// `GET /api/recordings`.
+pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>, AppError> {
+    let dir = folder(&state);
+    let live = live_name(&state);
+    let recordings = {
+        let (dir, live) = (dir.clone(), live.clone());
+        tokio::task::spawn_blocking(move || list(&dir, live.as_deref()))
+            .await
+            .map_err(|e| AppError::Internal(anyhow::anyhow!("listing recordings: {e}")))?
+    };
+    Ok(Json(RecordingsDto {
+        folder: dir.display().to_string(),
+        live,
+        recordings,
+    }))
+}
+
+/// `GET /api/recordings/{name}.rrd` or `{name}.log`.
+pub async fn download(
+    State(state): State<AppState>,
+    UrlPath(file): UrlPath<String>,
+) -> Result<Response, AppError> {
+    let Some((stem, ext)) = file.rsplit_once('.') else {
+        return Err(AppError::BadRequest(format!(
+            "bad recording file {file:?}: ask for `<name>.rrd` or `<name>.log`"
+        )));
+    };
+    check_name(stem)?;
+    let mime = match ext {
+        "rrd" => "application/octet-stream",
+        "log" => "text/plain; charset=utf-8",
+        _ => {
+            return Err(AppError::BadRequest(format!(
+                "bad recording file {file:?}: ask for `<name>.rrd` or `<name>.log`"
+            )));
+        }
+    };
+    let path = folder(&state).join(&file);
+    let bytes = match tokio::fs::read(&path).await {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(AppError::NotFound(format!("no recording file {file}")));
+        }
+        Err(e) => {
+            return Err(AppError::Internal(anyhow::anyhow!(
+                "cannot read {file}: {e}"
+            )));
+        }
+    };
+    let mut response = (StatusCode::OK, Body::from(bytes)).into_response();
+    let headers = response.headers_mut();
+    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(mime));
+    headers.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{file}\"")) {
+        headers.insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(response)
+}
+
+/// What `POST /api/recordings/{log}/rrd` answers.
+#[derive(Serialize)]
+pub struct RecreatedDto {
+    /// The session's name.
+    pub name: String,
+    /// The new recording.
+    pub rrd: FileDto,
+    /// Elementary actions replayed (undone ones and their reverse motions included).
+    pub actions: usize,
+    /// The replayed session's final state.
+    pub state: String,
+}
+
+/// `POST /api/recordings/{log}/rrd`: replays the instruction log `<log>.log` on a fresh
+/// simulated cell and records it as `<log>.rrd`. An existing `.rrd` is never overwritten (409).
+pub async fn recreate(
+    State(state): State<AppState>,
+    UrlPath(log): UrlPath<String>,
+) -> Result<(StatusCode, Json<RecreatedDto>), AppError> {
+    let name = check_name(log.strip_suffix(".log").unwrap_or(&log))?.to_owned();
+    let dir = folder(&state);
+    let log_path = dir.join(format!("{name}.log"));
+    if !log_path.is_file() {
+        return Err(AppError::NotFound(format!("no instruction log {name}.log")));
+    }
+    let rrd_path = dir.join(format!("{name}.rrd"));
+    if rrd_path.exists() {
+        return Err(AppError::Conflict(format!(
+            "{name}.rrd exists; a recording is never overwritten"
+        )));
+    }
+    let world = std::sync::Arc::new(state.world().clone());
+    let learned = crate::rules_api::learned_library(&state.teach().learned_dir());
+    let job = {
+        let name = name.clone();
+        move || recreate_blocking(&world, &name, &log_path, &rrd_path, &learned)
+    };
+    let (actions, final_state) = tokio::task::spawn_blocking(job)
+        .await
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))??;
+    let rrd = file_dto(&dir, &name, "rrd")
+        .ok_or_else(|| AppError::Internal(anyhow::anyhow!("{name}.rrd vanished")))?;
+    Ok((
+        StatusCode::CREATED,
+        Json(RecreatedDto {
+            name,
+            rrd,
+            actions,
+            state: final_state,
+        }),
+    ))
+}
+
+fn recreate_blocking(
+    world: &std::sync::Arc<wismo_robot::World>,
+    name: &str,
+    log_path: &Path,
+    rrd_path: &Path,
+    learned: &wismo_planning::Library,
+) -> Result<(usize, String), AppError> {
+    let records = crate::replay::read_log(log_path)?;
+    // Written beside the final name and linked there only when complete, so a failed or
+    // concurrent replay never leaves a partial recording under the real name.
+    static REPLAYS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = REPLAYS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = rrd_path.with_file_name(format!(".{name}.rrd.replay-{}-{n}", std::process::id()));
+    let result = (|| {
+        let viz = Viz::spawn(VizConfig {
+            application_id: "wismo".to_owned(),
+            recording_name: name.to_owned(),
+            grpc: None,
+            recording_path: Some(tmp.clone()),
+        })
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("{e}")))?;
+        let robot = world.robot();
+        viz.send(VizCommand::LogWorld(std::sync::Arc::new(
+            crate::convert::scene_from_world(world),
+        )));
+        viz.send(VizCommand::LogArmState {
+            sim_time_secs: 0.0,
+            joints: robot.home(),
+            gripper_width_m: robot.gripper().max_width_m,
+        });
+        let session = crate::replay::replay(world, &records, learned, viz.clone())?;
+        let actions = session.session().cell().actions();
+        let final_state = session.state().name().to_owned();
+        viz.send(VizCommand::LogSessionStep(Box::new(
+            wismo_viz::SessionStep {
+                sim_time_secs: wismo_cell::ActionLevel::time_s(session.session().cell()),
+                log: vec![format!("replayed from {name}.log: {final_state}")],
+                ..Default::default()
+            },
+        )));
+        drop(session);
+        viz.flush_blocking(std::time::Duration::from_secs(30))
+            .map_err(|e| AppError::Internal(anyhow::anyhow!("{e}")))?;
+        // The last handle: dropping it closes the file.
+        drop(viz);
+        match std::fs::hard_link(&tmp, rrd_path) {
+            Ok(()) => Ok((actions, final_state)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Err(AppError::Conflict(
+                format!("{name}.rrd exists; a recording is never overwritten"),
+            )),
+            Err(e) => Err(AppError::Internal(anyhow::anyhow!(
+                "cannot create {name}.rrd: {e}"
+            ))),
+        }
+    })();
+    let _ = std::fs::remove_file(&tmp);
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_stay_inside_the_folder() {
+        for bad in [
+            "", "..", "../x", "a/b", "a\\b", ".hidden", "-x", "a b", "a%2fb",
+        ] {
+            assert!(check_name(bad).is_err(), "{bad:?}");
+        }
+        assert!(check_name("session-20261212-074240-teach-1").is_ok());
+    }
+
+    #[test]
+    fn the_start_time_comes_from_the_name() {
+        assert_eq!(
+            started_of("session-20261212-074240-teach-3").as_deref(),
+            Some("2026-12-12T07:42:40Z")
+        );
+        assert_eq!(started_of("session-2026"), None);
+        assert_eq!(started_of("other"), None);
+    }
+}
