@@ -151,7 +151,7 @@ pub fn replay(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let cell = RecordingCell::new(world, viz)?;
-    InstructionSession::resume(
+    let mut s = InstructionSession::resume(
         world.clone(),
         base,
         library_before(learned, session),
@@ -159,7 +159,34 @@ pub fn replay(
         Caps::default(),
         records,
     )
-    .map_err(|e| AppError::Unprocessable(format!("the log cannot be replayed: {e}")))
+    .map_err(|e| AppError::Unprocessable(format!("the log cannot be replayed: {e}")))?;
+    // The inputs are replayed; what the session did after the last one (the rules running on
+    // to the end, or the abort) is not an input. Do it the same way.
+    if let Some(Record::Finished { status }) = records.last()
+        && !s.state().is_final()
+    {
+        let who = s.controller().map(str::to_owned).or_else(|| {
+            records.iter().rev().find_map(|r| match r {
+                Record::Control {
+                    operator,
+                    taken: true,
+                } => Some(operator.clone()),
+                _ => None,
+            })
+        });
+        if let Some(who) = who {
+            let _ = s.take_control(&who);
+            let done = if status == "aborted" {
+                s.abort(&who)
+            } else {
+                s.run(&who).map(|_| ())
+            };
+            done.map_err(|e| {
+                AppError::Unprocessable(format!("the log cannot be replayed to its end: {e}"))
+            })?;
+        }
+    }
+    Ok(s)
 }
 
 /// The demonstrations of the instruction log at `path` (accepted or rejected ones), by replay.

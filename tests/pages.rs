@@ -1,0 +1,371 @@
+//! The rules and recordings endpoints against a real server with a temporary recordings folder:
+//! `GET /api/rules` (files, lines, sources, provenance, firing counts), `GET /api/rules/graph`,
+//! `GET /api/recordings` (world, plan, outcome; interrupted runs), downloads, re-creating a
+//! teaching session's `.rrd` from its log, and bad names answered with JSON 4xx.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+mod pages_support;
+
+use std::collections::BTreeSet;
+
+use pages_support::{get_json, post_json, request, run_plan, teach_put};
+use serde_json::Value;
+use wismo_tests::Server;
+
+/// Entity paths of all data in an `.rrd` file.
+fn rrd_entities(bytes: &[u8]) -> BTreeSet<String> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::log::{Chunk, LogMsg};
+    let mut paths = BTreeSet::new();
+    for msg in DecoderApp::decode_lazy(std::io::Cursor::new(bytes)) {
+        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
+            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+            paths.insert(chunk.entity_path().to_string());
+        }
+    }
+    paths
+}
+
+fn recording<'a>(list: &'a Value, name: &str) -> &'a Value {
+    list["recordings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == name)
+        .unwrap_or_else(|| panic!("{name} not listed: {list}"))
+}
+
+fn stem(path: &str) -> String {
+    std::path::Path::new(path)
+        .file_stem()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn bad_names_get_json_errors_and_nothing_outside_the_folder() {
+    let server = Server::start("space-lab", &[]);
+    let url = &server.url;
+    // (method, path, status, part of the error)
+    let cases = [
+        (
+            "GET",
+            "/api/recordings/..%2f..%2fCargo.toml.log",
+            400,
+            "bad recording name",
+        ),
+        (
+            "GET",
+            "/api/recordings/..%2F..%2Fetc%2Fpasswd",
+            400,
+            "bad recording",
+        ),
+        (
+            "GET",
+            "/api/recordings/%2e%2e.rrd",
+            400,
+            "bad recording name",
+        ),
+        (
+            "GET",
+            "/api/recordings/.hidden.rrd",
+            400,
+            "bad recording name",
+        ),
+        (
+            "GET",
+            "/api/recordings/session-1.json",
+            400,
+            "bad recording file",
+        ),
+        (
+            "GET",
+            "/api/recordings/session-19990101-000000.rrd",
+            404,
+            "no recording file",
+        ),
+        (
+            "GET",
+            "/api/recordings/nothing.log",
+            404,
+            "no recording file",
+        ),
+        (
+            "POST",
+            "/api/recordings/..%2fx/rrd",
+            400,
+            "bad recording name",
+        ),
+        (
+            "POST",
+            "/api/recordings/nothing/rrd",
+            404,
+            "no instruction log nothing.log",
+        ),
+        ("GET", "/api/rules/graph", 400, "?demonstration="),
+        (
+            "GET",
+            "/api/rules/graph?demonstration=..%2F..%2Fx%2Fop1",
+            400,
+            "bad",
+        ),
+        (
+            "GET",
+            "/api/rules/graph?demonstration=session-1-teach-1%2Fstep1",
+            400,
+            "bad demonstration",
+        ),
+        (
+            "GET",
+            "/api/rules/graph?demonstration=session-1-teach-1%2Fop1",
+            404,
+            "no instruction log",
+        ),
+        ("DELETE", "/api/recordings", 405, "not allowed"),
+    ];
+    for (method, path, status, error) in cases {
+        let a = request(url, method, path, "application/json", "");
+        let v = a.json();
+        assert_eq!(a.status, status, "{method} {path}: {v}");
+        assert!(
+            v["error"].as_str().unwrap().contains(error),
+            "{method} {path}: {v}"
+        );
+        assert!(a.content_type.starts_with("application/json"), "{path}");
+    }
+}
+
+#[test]
+fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = Server::start_in("space-lab", dir.path(), &[]);
+    let done = run_plan(&first.url, "put, probe_1, freezer\n");
+    assert_eq!(done["state"], "completed", "{done}");
+
+    // The running server lists its own recording as live, with the plan it ran.
+    let list = get_json(&first.url, "/api/recordings");
+    let live = list["live"].as_str().unwrap().to_owned();
+    let r = recording(&list, &live);
+    assert_eq!(r["kind"], "server");
+    assert_eq!(r["outcome"], "live");
+    assert_eq!(r["world"], "space-lab");
+    assert_eq!(r["plan"][0], "put, probe_1, freezer");
+    assert_eq!(r["sessions"][0]["state"], "completed");
+    assert!(r["started"].as_str().unwrap().starts_with("20"), "{r}");
+
+    // Every rule with its file, line and text; the plan's rules fired and some succeeded.
+    let rules = get_json(&first.url, "/api/rules");
+    let all = rules["rules"].as_array().unwrap();
+    assert!(all.len() > 10, "{rules}");
+    for rule in all {
+        let name = rule["name"].as_str().unwrap();
+        assert!(
+            rule["file"]
+                .as_str()
+                .unwrap()
+                .starts_with("rules/handling/"),
+            "{rule}"
+        );
+        assert!(rule["line"].as_u64().unwrap() >= 1);
+        assert!(
+            rule["source"]
+                .as_str()
+                .unwrap()
+                .starts_with(&format!("rule {name}")),
+            "{rule}"
+        );
+        assert_eq!(rule["origin"], "hand-written");
+    }
+    let approach = all.iter().find(|r| r["name"] == "pick_approach").unwrap();
+    assert_eq!(approach["kind"], "action");
+    assert!(approach["fired"].as_u64().unwrap() >= 1, "{approach}");
+    assert!(
+        all.iter().any(|r| r["succeeded"].as_u64().unwrap() >= 1),
+        "some action rule led to the goal"
+    );
+    assert!(
+        all.iter()
+            .any(|r| r["kind"] == "classify" && r["fired"].as_u64().unwrap() >= 1),
+        "classification rules are counted too"
+    );
+    let fired_total: u64 = all.iter().map(|r| r["fired"].as_u64().unwrap()).sum();
+    let events = done["log"].as_array().unwrap();
+    let fired_events = events.iter().filter(|e| e["kind"] == "rule_fired").count() as u64;
+    assert_eq!(fired_total, fired_events, "one count per rule_fired event");
+
+    let (status, _) = first.stop();
+    assert!(status.success(), "{status}");
+
+    // A second server sees the first run as ended, and downloads its recording.
+    let second = Server::start_in("space-lab", dir.path(), &[]);
+    let list = get_json(&second.url, "/api/recordings");
+    let r = recording(&list, &live);
+    assert_eq!(r["outcome"], "1 completed", "{r}");
+    let bytes = r["rrd"]["bytes"].as_u64().unwrap();
+    let a = request(
+        &second.url,
+        "GET",
+        r["rrd"]["url"].as_str().unwrap(),
+        "",
+        "",
+    );
+    assert_eq!(a.status, 200);
+    assert_eq!(a.body.len() as u64, bytes);
+    assert_eq!(&a.body[..4], b"RRF2");
+    let entities = rrd_entities(&a.body);
+    assert!(entities.contains("/world/objects/probe_1"), "{entities:?}");
+    assert_eq!(r["log"], Value::Null);
+    assert_eq!(r["recreate_url"], Value::Null);
+    // Rule counts belong to the server that ran the sessions.
+    let rules = get_json(&second.url, "/api/rules");
+    assert!(
+        rules["rules"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["fired"] == 0)
+    );
+
+    // Killed without a shutdown: listed as interrupted by the next server.
+    let second_name = list["live"].as_str().unwrap().to_owned();
+    assert_ne!(second_name, live);
+    drop(second);
+    let third = Server::start_in("space-lab", dir.path(), &[]);
+    let list = get_json(&third.url, "/api/recordings");
+    assert_eq!(recording(&list, &second_name)["outcome"], "interrupted");
+    assert_eq!(recording(&list, &live)["outcome"], "1 completed");
+    assert_eq!(list["recordings"].as_array().unwrap().len(), 3, "{list}");
+}
+
+#[test]
+fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_its_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let learned = tempfile::tempdir().unwrap();
+    let learned_arg = learned.path().to_str().unwrap().to_owned();
+    let server = Server::start_in("space-lab", dir.path(), &["--learned", &learned_arg]);
+    let url = &server.url;
+    let snap = teach_put(url);
+    let name = stem(snap["log_path"].as_str().unwrap());
+
+    // Learned rules with their demonstration, and the hand-written ones beside them.
+    let rules = get_json(url, "/api/rules");
+    let all = rules["rules"].as_array().unwrap();
+    let learned_rules: Vec<&Value> = all.iter().filter(|r| r["origin"] == "learned").collect();
+    assert!(learned_rules.len() >= 8, "{rules}");
+    let demo = format!("{name}/op1");
+    for r in &learned_rules {
+        let p = &r["provenance"][0];
+        assert_eq!(p["demonstration"], demo.as_str(), "{r}");
+        assert_eq!(p["operator"], "ada");
+        assert_eq!(p["operation"], "put, probe_1, freezer");
+        assert_eq!(p["log"], format!("/api/recordings/{name}.log"));
+        assert!(r["file"].as_str().unwrap().ends_with("put.rules"), "{r}");
+        let text = std::fs::read_to_string(learned.path().join("put.rules")).unwrap();
+        let line = text
+            .lines()
+            .nth(r["line"].as_u64().unwrap() as usize - 1)
+            .unwrap();
+        assert!(line.starts_with(&format!("rule {}", r["name"].as_str().unwrap())));
+    }
+    assert!(all.iter().any(|r| r["origin"] == "hand-written"));
+    assert_eq!(rules["demonstrations"][0]["id"], demo.as_str());
+    // The teaching session fired the classification rules.
+    assert!(
+        all.iter()
+            .any(|r| r["kind"] == "classify" && r["fired"].as_u64().unwrap() > 0)
+    );
+
+    // The substrategy as a graph of situations and actions.
+    let graph = get_json(
+        url,
+        rules["demonstrations"][0]["graph_url"].as_str().unwrap(),
+    );
+    let nodes = graph["nodes"].as_array().unwrap();
+    let edges = graph["edges"].as_array().unwrap();
+    assert!(nodes.len() >= 4, "{graph}");
+    assert_eq!(
+        graph["steps"].as_u64().unwrap(),
+        snap["answers"]["choices"].as_u64().unwrap()
+    );
+    assert!(edges.len() >= 4, "{graph}");
+    assert!(
+        nodes
+            .iter()
+            .any(|n| n["label"].as_str().unwrap().starts_with("goal"))
+    );
+    assert!(
+        edges
+            .iter()
+            .all(|e| e["label"].as_str().unwrap().contains("[taught]"))
+    );
+    let ids: BTreeSet<&str> = nodes.iter().map(|n| n["id"].as_str().unwrap()).collect();
+    assert!(
+        edges
+            .iter()
+            .all(|e| ids.contains(e["from"].as_str().unwrap())
+                && ids.contains(e["to"].as_str().unwrap()))
+    );
+    assert!(graph["dot"].as_str().unwrap().starts_with("digraph"));
+
+    // The teaching session in the listing, and its log to download.
+    let list = get_json(url, "/api/recordings");
+    let r = recording(&list, &name);
+    assert_eq!(r["kind"], "teach");
+    assert_eq!(r["outcome"], "completed", "{r}");
+    assert_eq!(r["world"], "space-lab");
+    assert_eq!(r["plan"][0], "put, probe_1, freezer");
+    assert_eq!(r["operators"][0], "ada");
+    assert!(r["taught"].as_u64().unwrap() >= 8);
+    assert_eq!(r["accepted"].as_array().unwrap().len(), learned_rules.len());
+    assert_eq!(r["rrd"], Value::Null);
+    let a = request(url, "GET", r["log"]["url"].as_str().unwrap(), "", "");
+    assert_eq!(a.status, 200);
+    assert_eq!(
+        a.body,
+        std::fs::read(dir.path().join(format!("{name}.log"))).unwrap()
+    );
+
+    // Re-created from the log: a recording of the replayed session that the viewer can read.
+    let (status, made) = post_json(url, r["recreate_url"].as_str().unwrap(), &Value::Null);
+    assert_eq!(status, 201, "{made}");
+    assert_eq!(made["state"], "completed");
+    assert!(made["actions"].as_u64().unwrap() >= 8, "{made}");
+    let bytes = std::fs::read(dir.path().join(format!("{name}.rrd"))).unwrap();
+    assert_eq!(bytes.len() as u64, made["rrd"]["bytes"].as_u64().unwrap());
+    let entities = rrd_entities(&bytes);
+    for e in [
+        "/world/robot/link2",
+        "/world/objects/probe_1",
+        "/world/planned_path",
+        "/sensors/grip_force_n",
+        "/log",
+    ] {
+        assert!(entities.contains(e), "{e} missing: {entities:?}");
+    }
+    // Never overwritten; the listing now offers the recording instead of re-creating it.
+    let (status, again) = post_json(
+        url,
+        &format!("/api/recordings/{name}.log/rrd"),
+        &Value::Null,
+    );
+    assert_eq!(status, 409, "{again}");
+    assert!(
+        again["error"]
+            .as_str()
+            .unwrap()
+            .contains("never overwritten")
+    );
+    let list = get_json(url, "/api/recordings");
+    let r = recording(&list, &name);
+    assert_eq!(r["rrd"]["url"], format!("/api/recordings/{name}.rrd"));
+    assert_eq!(r["recreate_url"], Value::Null);
+    // No temporary replay file is left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
