@@ -195,6 +195,29 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     let fired_events = events.iter().filter(|e| e["kind"] == "rule_fired").count() as u64;
     assert_eq!(fired_total, fired_events, "one count per rule_fired event");
 
+    // A teaching session left asking: live while its server runs.
+    let (status, teach) = post_json(
+        &first.url,
+        "/api/teach",
+        &serde_json::json!({ "operations": [{ "operator": "put", "gripped": "probe_2", "target": "freezer_b" }],
+                             "operator": "ada" }),
+    );
+    assert_eq!(status, 201, "{teach}");
+    let (status, asking) = post_json(
+        &first.url,
+        &format!("/api/teach/{}/run", teach["session"]),
+        &serde_json::json!({ "operator": "ada" }),
+    );
+    assert_eq!(status, 200, "{asking}");
+    assert_eq!(asking["state"], "asking");
+    let teach_name = stem(teach["log_path"].as_str().unwrap());
+    let list = get_json(&first.url, "/api/recordings");
+    let t = recording(&list, &teach_name);
+    assert_eq!(t["kind"], "teach");
+    assert_eq!(t["outcome"], "live", "{t}");
+    assert_eq!(t["plan"][0], "put, probe_2, freezer_b");
+    assert!(t["recreate_url"].is_string());
+
     let (status, _) = first.stop();
     assert!(status.success(), "{status}");
 
@@ -202,7 +225,11 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     let second = Server::start_in("space-lab", dir.path(), &[]);
     let list = get_json(&second.url, "/api/recordings");
     let r = recording(&list, &live);
-    assert_eq!(r["outcome"], "1 completed", "{r}");
+    assert_eq!(r["outcome"], "1 asking, 1 completed", "{r}");
+    assert_eq!(r["sessions"][1]["kind"], "teach");
+    assert_eq!(r["sessions"][1]["log"], teach_name.as_str());
+    // The teaching session never finished: its log is listed as interrupted.
+    assert_eq!(recording(&list, &teach_name)["outcome"], "interrupted");
     let bytes = r["rrd"]["bytes"].as_u64().unwrap();
     let a = request(
         &second.url,
@@ -235,8 +262,8 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     let third = Server::start_in("space-lab", dir.path(), &[]);
     let list = get_json(&third.url, "/api/recordings");
     assert_eq!(recording(&list, &second_name)["outcome"], "interrupted");
-    assert_eq!(recording(&list, &live)["outcome"], "1 completed");
-    assert_eq!(list["recordings"].as_array().unwrap().len(), 3, "{list}");
+    assert_eq!(recording(&list, &live)["outcome"], "1 asking, 1 completed");
+    assert_eq!(list["recordings"].as_array().unwrap().len(), 4, "{list}");
 }
 
 #[test]
