@@ -108,11 +108,19 @@ impl Server {
     }
 
     /// Like [`Server::start`], recording into `recordings`.
+    ///
+    /// The cell runs unpaced (`--speed 0`) unless `extra_args` sets `--speed`.
     pub fn start_in(world: &str, recordings: &Path, extra_args: &[&str]) -> Server {
+        let speed: &[&str] = if extra_args.contains(&"--speed") {
+            &[]
+        } else {
+            &["--speed", "0"]
+        };
         let mut child = Command::new(wismo_bin())
             .current_dir(repo_root())
             .args(["serve", "--port", "0", "--world", world, "--recordings"])
             .arg(recordings)
+            .args(speed)
             .args(extra_args)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -181,4 +189,47 @@ pub fn output_dir() -> PathBuf {
     let dir = repo_root().join("tests/output");
     std::fs::create_dir_all(&dir).expect("create tests/output");
     dir
+}
+
+/// One HTTP/1.1 request over a fresh connection (JSON body): the status and the JSON answer
+/// (`null` if the answer is empty or not JSON).
+pub async fn http(method: &str, url: &str, body: &str) -> (u16, serde_json::Value) {
+    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+    let url: axum::http::Uri = url.parse().unwrap();
+    let host = url.authority().unwrap().as_str().to_owned();
+    let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
+    let req = format!(
+        "{method} {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        url.path_and_query().map_or("/", |p| p.as_str()),
+        body.len()
+    );
+    stream.write_all(req.as_bytes()).await.unwrap();
+    let mut out = Vec::new();
+    stream.read_to_end(&mut out).await.unwrap();
+    let text = String::from_utf8_lossy(&out).into_owned();
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    let status = head
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    (
+        status,
+        serde_json::from_str(body.trim()).unwrap_or(serde_json::Value::Null),
+    )
+}
+
+/// Entity paths of all data in an `.rrd` file.
+pub fn rrd_entities(rrd: &Path) -> std::collections::BTreeSet<String> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::log::{Chunk, LogMsg};
+    let file = BufReader::new(std::fs::File::open(rrd).unwrap());
+    let mut paths = std::collections::BTreeSet::new();
+    for msg in DecoderApp::decode_lazy(file) {
+        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
+            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+            paths.insert(chunk.entity_path().to_string());
+        }
+    }
+    paths
 }

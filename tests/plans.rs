@@ -10,7 +10,7 @@ use axum::http::{Request, StatusCode, header};
 use serde_json::{Value, json};
 use tower::ServiceExt as _;
 use wismo::{AppParts, AppState, router};
-use wismo_tests::{Server, repo_root, wismo_bin};
+use wismo_tests::{Server, repo_root, rrd_entities, wismo_bin};
 use wismo_viz::VizHandle;
 
 fn app() -> Router {
@@ -271,23 +271,8 @@ fn websocket_streams_every_event_in_order() {
     });
 }
 
-/// One HTTP/1.1 request over a fresh connection; the JSON body of the answer.
 async fn http_json(method: &str, url: &str, body: &str) -> Value {
-    let url: axum::http::Uri = url.parse().unwrap();
-    let host = url.authority().unwrap().as_str().to_owned();
-    let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
-    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
-    let req = format!(
-        "{method} {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        url.path(),
-        body.len()
-    );
-    stream.write_all(req.as_bytes()).await.unwrap();
-    let mut out = Vec::new();
-    stream.read_to_end(&mut out).await.unwrap();
-    let text = String::from_utf8(out).unwrap();
-    let (_, body) = text.split_once("\r\n\r\n").unwrap();
-    serde_json::from_str(body.trim()).unwrap_or(Value::Null)
+    wismo_tests::http(method, url, body).await.1
 }
 
 async fn post_json(url: &str, body: &str) -> Value {
@@ -385,21 +370,6 @@ fn wismo_run_executes_plans_headless() {
         err.contains(":1: expected `operator, gripped, target`"),
         "{err}"
     );
-}
-
-/// Entity paths of all data in an `.rrd` file.
-fn rrd_entities(rrd: &std::path::Path) -> std::collections::BTreeSet<String> {
-    use rerun::external::re_log_encoding::DecoderApp;
-    use rerun::log::{Chunk, LogMsg};
-    let file = std::io::BufReader::new(std::fs::File::open(rrd).unwrap());
-    let mut paths = std::collections::BTreeSet::new();
-    for msg in DecoderApp::decode_lazy(file) {
-        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
-            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
-            paths.insert(chunk.entity_path().to_string());
-        }
-    }
-    paths
 }
 
 #[test]

@@ -28,7 +28,7 @@ mod stream;
 pub use assets::{ViewerAsset, ViewerAssets};
 pub use cspace::CSpaceViz;
 pub use scene::{ObjectScene, WorldScene};
-pub use session::SessionStep;
+pub use session::{RadarViz, ReplanViz, SessionStep};
 pub use stream::{GrpcConfig, Viz, VizCommand, VizConfig, VizHandle};
 
 /// What can go wrong in visualisation.

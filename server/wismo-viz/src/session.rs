@@ -21,12 +21,122 @@ pub struct SessionStep {
     pub grip_force_n: Option<f64>,
     /// Log lines: rules fired, actions selected and their outcome.
     pub log: Vec<String>,
+    /// What the radar reported during the step, each at its scan time.
+    pub radar: Vec<RadarViz>,
+    /// Online replans during the step: the path replaced and the one spliced in.
+    pub replans: Vec<ReplanViz>,
+    /// The c-space after the step's radar updates (forbidden cells, with the new path).
+    pub cspace: Option<std::sync::Arc<crate::CSpaceViz>>,
+}
+
+/// One radar track as reported at one scan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RadarViz {
+    /// Scan time, seconds.
+    pub time_s: f64,
+    /// The track's name.
+    pub track: String,
+    /// The reported (inflated) box, world frame, metres; `None` when the track vanished.
+    pub min_max_m: Option<([f64; 3], [f64; 3])>,
+}
+
+/// One online replan of a gross motion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplanViz {
+    /// When, seconds.
+    pub time_s: f64,
+    /// The wrist path that was being followed, world frame, metres.
+    pub old_path_m: Vec<[f64; 3]>,
+    /// The wrist path spliced in (empty when the arm stopped instead).
+    pub new_path_m: Vec<[f64; 3]>,
+    /// Why the arm stopped, if it did.
+    pub stopped: Option<String>,
+}
+
+fn strip(path: &[[f64; 3]]) -> Vec<[f32; 3]> {
+    path.iter()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect()
+}
+
+/// The boxes users put on the table, as they are now: logged static (they are not on any
+/// session's timeline), replacing the previous set.
+pub(crate) fn log_table_boxes(
+    rec: &RecordingStream,
+    boxes: &[(String, [f64; 3], [f64; 3])],
+) -> Result<(), rerun::RecordingStreamError> {
+    rec.log_static("world/table_boxes", &rerun::Clear::recursive())?;
+    for (name, centre, size) in boxes {
+        let half = [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0];
+        rec.log_static(
+            format!("world/table_boxes/{name}"),
+            &rerun::Boxes3D::from_centers_and_half_sizes(
+                [[centre[0] as f32, centre[1] as f32, centre[2] as f32]],
+                [[half[0] as f32, half[1] as f32, half[2] as f32]],
+            )
+            .with_colors([[230, 80, 40, 255]])
+            .with_labels([name.as_str()]),
+        )?;
+    }
+    Ok(())
+}
+
+fn log_radar_and_replans(
+    rec: &RecordingStream,
+    s: &SessionStep,
+) -> Result<(), rerun::RecordingStreamError> {
+    for r in &s.radar {
+        rec.set_duration_secs("sim_time", r.time_s);
+        let path = format!("world/radar/{}", r.track);
+        match r.min_max_m {
+            Some((lo, hi)) => rec.log(
+                path,
+                &rerun::Boxes3D::from_mins_and_sizes(
+                    [[lo[0] as f32, lo[1] as f32, lo[2] as f32]],
+                    [[
+                        (hi[0] - lo[0]) as f32,
+                        (hi[1] - lo[1]) as f32,
+                        (hi[2] - lo[2]) as f32,
+                    ]],
+                )
+                .with_colors([[255, 120, 60, 120]])
+                .with_labels([format!("radar: {}", r.track)]),
+            )?,
+            None => rec.log(path, &rerun::Clear::recursive())?,
+        }
+    }
+    for r in &s.replans {
+        rec.set_duration_secs("sim_time", r.time_s);
+        rec.log(
+            "world/replanned/old_path",
+            &rerun::LineStrips3D::new([strip(&r.old_path_m)])
+                .with_colors([[150, 150, 150, 255]])
+                .with_radii([0.004]),
+        )?;
+        if r.new_path_m.is_empty() {
+            rec.log("world/replanned/new_path", &rerun::Clear::flat())?;
+        } else {
+            rec.log(
+                "world/replanned/new_path",
+                &rerun::LineStrips3D::new([strip(&r.new_path_m)])
+                    .with_colors([[40, 200, 255, 255]])
+                    .with_radii([0.006]),
+            )?;
+        }
+        let what = match &r.stopped {
+            Some(why) => format!("replan: {why}"),
+            None => format!("replan: new path spliced in at {:.2} s", r.time_s),
+        };
+        rec.log("log", &rerun::TextLog::new(what))?;
+    }
+    Ok(())
 }
 
 pub(crate) fn log_session_step(
     rec: &RecordingStream,
     s: &SessionStep,
-) -> Result<(), rerun::RecordingStreamError> {
+) -> Result<(), crate::VizError> {
+    log_radar_and_replans(rec, s)?;
     rec.set_duration_secs("sim_time", s.sim_time_secs);
     for (name, pose) in &s.objects {
         let t = pose.translation.vector;
@@ -39,13 +149,9 @@ pub(crate) fn log_session_step(
         )?;
     }
     if let Some(path) = &s.planned_path_m {
-        let points: Vec<[f32; 3]> = path
-            .iter()
-            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-            .collect();
         rec.log(
             "world/planned_path",
-            &rerun::LineStrips3D::new([points])
+            &rerun::LineStrips3D::new([strip(path)])
                 .with_colors([[255, 200, 40, 255]])
                 .with_radii([0.006]),
         )?;
@@ -67,6 +173,9 @@ pub(crate) fn log_session_step(
     }
     for line in &s.log {
         rec.log("log", &rerun::TextLog::new(line.as_str()))?;
+    }
+    if let Some(c) = &s.cspace {
+        crate::cspace::log_cspace(rec, c)?;
     }
     Ok(())
 }

@@ -68,6 +68,9 @@ pub enum VizCommand {
     LogCSpace(std::sync::Arc<crate::cspace::CSpaceViz>),
     /// Log one step of a plan session: moved objects, planned path, sensor plots, text log.
     LogSessionStep(Box<crate::session::SessionStep>),
+    /// Log the boxes users put on the table now: name, centre and edge lengths (world frame,
+    /// metres); replaces the previous set.
+    LogTableBoxes(Vec<(String, [f64; 3], [f64; 3])>),
     /// Flush all sinks, then answer on the channel (used by tests and on shutdown).
     Flush(mpsc::Sender<Result<(), String>>),
 }
@@ -246,8 +249,9 @@ fn run_logger(rec: RecordingStream, rx: mpsc::Receiver<VizCommand>) {
                 gripper_width_m,
             } => scene.log_arm_state(sim_time_secs, &joints, gripper_width_m),
             VizCommand::LogCSpace(v) => crate::cspace::log_cspace(&rec, &v),
-            VizCommand::LogSessionStep(s) => {
-                crate::session::log_session_step(&rec, &s).map_err(Into::into)
+            VizCommand::LogSessionStep(s) => crate::session::log_session_step(&rec, &s),
+            VizCommand::LogTableBoxes(b) => {
+                crate::session::log_table_boxes(&rec, &b).map_err(Into::into)
             }
             VizCommand::Flush(done) => {
                 let flushed = rec.flush_blocking().map_err(|e| e.to_string());

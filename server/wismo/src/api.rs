@@ -16,6 +16,15 @@ use crate::state::AppState;
 pub(crate) fn routes() -> Router<AppState> {
     Router::new()
         .route("/world", get(world))
+        .route(
+            "/world/obstacles",
+            get(crate::obstacles::list).post(crate::obstacles::drop_obstacle),
+        )
+        .route(
+            "/world/obstacles/{name}",
+            axum::routing::put(crate::obstacles::move_obstacle)
+                .delete(crate::obstacles::remove_obstacle),
+        )
         .route("/robot/state", get(robot_state))
         .route("/viz", get(viz))
         .route("/plans", axum::routing::post(crate::plans::create))
@@ -45,10 +54,12 @@ pub(crate) fn routes() -> Router<AppState> {
         .method_not_allowed_fallback(method_not_allowed)
 }
 
-/// `GET /api/world`: classes, objects with resolved positions, robot joints and limits, and
-/// the initial symbolic state.
+/// `GET /api/world`: classes, objects with resolved positions, robot joints and limits, the
+/// initial symbolic state, the radar and the boxes users have put into the cell.
 async fn world(State(state): State<AppState>) -> Json<WorldDto> {
-    Json(state.world_dto().clone())
+    let mut world = state.world_dto().clone();
+    world.obstacles = crate::obstacles::obstacle_dtos(&state);
+    Json(world)
 }
 
 /// `GET /api/robot/state`: joints, TCP and wrist pose, gripper width.

@@ -168,6 +168,25 @@ pub struct WorldDto {
     pub initial_state: Vec<FactDto>,
     /// Example operation plans shipped with the world.
     pub plans: Vec<PlanDto>,
+    /// The radar that surveys part of the cell, if the world has one.
+    pub radar: Option<RadarDto>,
+    /// The boxes users have put into the cell (not modelled; only the radar sees them).
+    pub obstacles: Vec<crate::obstacles::ObstacleDto>,
+}
+
+/// The world's radar: the surveyed region (where boxes may be dropped) and its scan.
+#[derive(Clone, Debug, Serialize)]
+pub struct RadarDto {
+    /// The object whose top it surveys.
+    pub surveys: String,
+    /// Lower corner of the surveyed region, world frame, metres.
+    pub region_min_m: [f64; 3],
+    /// Upper corner, metres.
+    pub region_max_m: [f64; 3],
+    /// Time between two scans, seconds.
+    pub scan_period_s: f64,
+    /// Bound of the measurement error of each box face, metres.
+    pub noise_m: f64,
 }
 
 /// One class of the hierarchy (its own attributes and positions; objects show inherited ones).
@@ -336,6 +355,14 @@ impl WorldDto {
             objects,
             initial_state,
             plans,
+            radar: world.radar().map(|r| RadarDto {
+                surveys: r.surveys.clone(),
+                region_min_m: r.region_min_m.coords.into(),
+                region_max_m: r.region_max_m.coords.into(),
+                scan_period_s: r.scan_period_s,
+                noise_m: r.noise_m,
+            }),
+            obstacles: Vec::new(),
         }
     }
 }

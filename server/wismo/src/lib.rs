@@ -23,6 +23,7 @@ pub mod cli_rules;
 mod convert;
 pub mod dto;
 mod error;
+pub mod obstacles;
 mod paths;
 pub mod persist;
 pub mod plans;

@@ -1,21 +1,22 @@
-//! `POST /api/world/obstacles` and `DELETE /api/world/obstacles/{name}`: users drop boxes on the
-//! table and take them away; the simulated cell's radar then reports them to the path planner.
+//! `GET|POST /api/world/obstacles`, `PUT|DELETE /api/world/obstacles/{name}`: users drop boxes on
+//! the table, move them and take them away while the arm works.
 //!
-//! The handlers are written against [`ObstacleControl`], so they mount on any state: the server
-//! implements it by forwarding to its `SimulatedCell` (`drop_obstacle`, `remove_obstacle`).
-//! Bodies are parsed here once (`deny_unknown_fields`, units in names) and every failure answers
-//! `{"error": "..."}` with a 4xx status.
-
-use std::sync::Arc;
+//! The boxes go onto the server's [`SharedTable`], the actual cell's ground truth: every
+//! simulated cell attached to it (each plan session's) picks a change up at its next 10 ms
+//! control step, and its radar reports it to the path planner at the next scan. Bodies are parsed
+//! here once (`deny_unknown_fields`, units in names); every failure answers `{"error": "..."}`
+//! with a 4xx status.
 
 use axum::Json;
-use axum::Router;
 use axum::body::Bytes;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use axum::routing::{delete, post};
 use serde::{Deserialize, Serialize};
+use wismo_cell::{SharedTable, TableBox, TableError};
+use wismo_robot::{Point3, Vec3};
+
+use crate::state::AppState;
 
 /// `POST /api/world/obstacles` body: a box, axis-aligned, centre in the world frame.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -29,7 +30,15 @@ pub struct DropObstacleRequest {
     pub position_m: [f64; 3],
 }
 
-/// A dropped box as the API reports it.
+/// `PUT /api/world/obstacles/{name}` body: the box's new centre.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MoveObstacleRequest {
+    /// New centre, world frame, metres.
+    pub position_m: [f64; 3],
+}
+
+/// A box in the cell as the API reports it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ObstacleDto {
     /// Name.
@@ -38,25 +47,9 @@ pub struct ObstacleDto {
     pub size_m: [f64; 3],
     /// Centre, world frame, metres.
     pub position_m: [f64; 3],
-}
-
-/// Why the cell refused a change.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ObstacleRefusal {
-    /// A body of that name exists (409).
-    Duplicate(String),
-    /// No dropped box of that name (404).
-    Unknown(String),
-    /// The cell cannot take it, e.g. it would land on the arm (422).
-    Rejected(String),
-}
-
-/// What the handlers need from the server: the cell behind a lock, or a channel to it.
-pub trait ObstacleControl: Send + Sync + 'static {
-    /// Drops the box into the actual cell (e.g. `SimulatedCell::drop_obstacle`).
-    fn drop_obstacle(&self, request: &DropObstacleRequest) -> Result<(), ObstacleRefusal>;
-    /// Removes a dropped box (e.g. `SimulatedCell::remove_obstacle`).
-    fn remove_obstacle(&self, name: &str) -> Result<(), ObstacleRefusal>;
+    /// Whether the box is (partly) inside the radar's surveyed region, so that the planner
+    /// learns of it; a box outside is only found by the force sensor.
+    pub surveyed: bool,
 }
 
 /// An obstacle API failure: a 4xx status and `{"error": "..."}`.
@@ -75,13 +68,14 @@ impl ObstacleError {
     }
 }
 
-impl From<ObstacleRefusal> for ObstacleError {
-    fn from(r: ObstacleRefusal) -> Self {
-        match r {
-            ObstacleRefusal::Duplicate(m) => Self::new(StatusCode::CONFLICT, m),
-            ObstacleRefusal::Unknown(m) => Self::new(StatusCode::NOT_FOUND, m),
-            ObstacleRefusal::Rejected(m) => Self::new(StatusCode::UNPROCESSABLE_ENTITY, m),
-        }
+impl From<TableError> for ObstacleError {
+    fn from(e: TableError) -> Self {
+        let status = match e {
+            TableError::Duplicate(_) => StatusCode::CONFLICT,
+            TableError::Unknown(_) => StatusCode::NOT_FOUND,
+            TableError::Rejected { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+        };
+        Self::new(status, e.to_string())
     }
 }
 
@@ -95,15 +89,42 @@ impl IntoResponse for ObstacleError {
     }
 }
 
-/// The obstacle routes, relative to `/api` (merge them into the `/api` router).
-pub fn routes<S, C: ObstacleControl>(control: Arc<C>) -> Router<S>
-where
-    S: Clone + Send + Sync + 'static,
-{
-    Router::new()
-        .route("/world/obstacles", post(drop_obstacle::<C>))
-        .route("/world/obstacles/{name}", delete(remove_obstacle::<C>))
-        .with_state(control)
+/// The boxes on the table as the API reports them.
+pub fn obstacle_dtos(state: &AppState) -> Vec<ObstacleDto> {
+    state
+        .table()
+        .boxes()
+        .iter()
+        .map(|b| obstacle_dto(state, b))
+        .collect()
+}
+
+fn obstacle_dto(state: &AppState, b: &TableBox) -> ObstacleDto {
+    let half = b.size_m * 0.5;
+    let surveyed = state.world().radar().is_some_and(|r| {
+        (0..3).all(|k| {
+            b.centre_m[k] + half[k] >= r.region_min_m[k]
+                && b.centre_m[k] - half[k] <= r.region_max_m[k]
+        })
+    });
+    ObstacleDto {
+        name: b.name.clone(),
+        size_m: b.size_m.into(),
+        position_m: b.centre_m.coords.into(),
+        surveyed,
+    }
+}
+
+/// Shows the table's boxes in the viewer as they are now.
+fn show(state: &AppState, table: &SharedTable) {
+    let boxes = table
+        .boxes()
+        .into_iter()
+        .map(|b| (b.name, b.centre_m.coords.into(), b.size_m.into()))
+        .collect();
+    state
+        .viz()
+        .send(wismo_viz::VizCommand::LogTableBoxes(boxes));
 }
 
 fn valid_name(name: &str) -> Result<(), ObstacleError> {
@@ -137,117 +158,74 @@ pub fn parse_drop(body: &[u8]) -> Result<DropObstacleRequest, ObstacleError> {
             "`size_m`: each edge must be a finite number in (0, 2] metres".into(),
         ));
     }
-    if !r
-        .position_m
-        .iter()
-        .all(|p| p.is_finite() && p.abs() <= 10.0)
-    {
-        return Err(bad(
-            "`position_m`: coordinates must be finite and within 10 m of the origin".into(),
-        ));
-    }
+    valid_position(&r.position_m)?;
     Ok(r)
 }
 
-/// `POST /api/world/obstacles`: 201 with the box, or 400/409/422.
-pub async fn drop_obstacle<C: ObstacleControl>(
-    State(control): State<Arc<C>>,
+fn valid_position(p: &[f64; 3]) -> Result<(), ObstacleError> {
+    if p.iter().all(|x| x.is_finite() && x.abs() <= 10.0) {
+        Ok(())
+    } else {
+        Err(ObstacleError::new(
+            StatusCode::BAD_REQUEST,
+            "`position_m`: coordinates must be finite and within 10 m of the origin",
+        ))
+    }
+}
+
+/// `GET /api/world/obstacles`: the boxes in the cell.
+pub async fn list(State(state): State<AppState>) -> Json<Vec<ObstacleDto>> {
+    Json(obstacle_dtos(&state))
+}
+
+/// `POST /api/world/obstacles`: 201 with the box, or 400 (malformed), 409 (name taken), 422
+/// (it would land on the arm).
+pub async fn drop_obstacle(
+    State(state): State<AppState>,
     body: Bytes,
 ) -> Result<(StatusCode, Json<ObstacleDto>), ObstacleError> {
     let r = parse_drop(&body)?;
-    control.drop_obstacle(&r)?;
-    Ok((
-        StatusCode::CREATED,
-        Json(ObstacleDto {
-            name: r.name,
-            size_m: r.size_m,
-            position_m: r.position_m,
-        }),
-    ))
+    let b = TableBox {
+        name: r.name,
+        size_m: Vec3::from(r.size_m),
+        centre_m: Point3::from(r.position_m),
+    };
+    let table = state.table();
+    table.drop_box(state.robot(), b.clone())?;
+    tracing::info!("box `{}` dropped at {:?}", b.name, r.position_m);
+    show(&state, &table);
+    Ok((StatusCode::CREATED, Json(obstacle_dto(&state, &b))))
+}
+
+/// `PUT /api/world/obstacles/{name}`: moves a box; 200 with it, or 400/404/422.
+pub async fn move_obstacle(
+    State(state): State<AppState>,
+    Path(name): Path<String>,
+    body: Bytes,
+) -> Result<Json<ObstacleDto>, ObstacleError> {
+    valid_name(&name)?;
+    let r: MoveObstacleRequest = serde_json::from_slice(&body)
+        .map_err(|e| ObstacleError::new(StatusCode::BAD_REQUEST, format!("invalid body: {e}")))?;
+    valid_position(&r.position_m)?;
+    let table = state.table();
+    table.move_box(state.robot(), &name, Point3::from(r.position_m))?;
+    show(&state, &table);
+    let moved = table
+        .boxes()
+        .into_iter()
+        .find(|b| b.name == name)
+        .ok_or_else(|| ObstacleError::from(TableError::Unknown(name.clone())))?;
+    Ok(Json(obstacle_dto(&state, &moved)))
 }
 
 /// `DELETE /api/world/obstacles/{name}`: 204, or 400/404.
-pub async fn remove_obstacle<C: ObstacleControl>(
-    State(control): State<Arc<C>>,
+pub async fn remove_obstacle(
+    State(state): State<AppState>,
     Path(name): Path<String>,
 ) -> Result<StatusCode, ObstacleError> {
     valid_name(&name)?;
-    control.remove_obstacle(&name)?;
+    let table = state.table();
+    table.remove_box(&name)?;
+    show(&state, &table);
     Ok(StatusCode::NO_CONTENT)
-}
-
-#[cfg(test)]
-mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
-
-    use std::sync::Mutex;
-
-    use super::*;
-
-    #[derive(Default)]
-    struct Fake(Mutex<Vec<String>>);
-
-    impl ObstacleControl for Fake {
-        fn drop_obstacle(&self, r: &DropObstacleRequest) -> Result<(), ObstacleRefusal> {
-            let mut names = self.0.lock().unwrap();
-            if names.contains(&r.name) {
-                return Err(ObstacleRefusal::Duplicate(format!("`{}` exists", r.name)));
-            }
-            names.push(r.name.clone());
-            Ok(())
-        }
-        fn remove_obstacle(&self, name: &str) -> Result<(), ObstacleRefusal> {
-            let mut names = self.0.lock().unwrap();
-            let i = names
-                .iter()
-                .position(|n| n == name)
-                .ok_or_else(|| ObstacleRefusal::Unknown(format!("no `{name}`")))?;
-            names.remove(i);
-            Ok(())
-        }
-    }
-
-    async fn post(c: &Arc<Fake>, body: &str) -> (StatusCode, serde_json::Value) {
-        let resp = match drop_obstacle(State(c.clone()), Bytes::from(body.to_owned())).await {
-            Ok(ok) => ok.into_response(),
-            Err(e) => e.into_response(),
-        };
-        let status = resp.status();
-        let bytes = axum::body::to_bytes(resp.into_body(), 1 << 16)
-            .await
-            .unwrap();
-        (status, serde_json::from_slice(&bytes).unwrap())
-    }
-
-    #[tokio::test]
-    async fn drop_then_remove() {
-        let c = Arc::new(Fake::default());
-        let body = r#"{"name": "box_1", "size_m": [0.2, 0.2, 0.2], "position_m": [0.6, 0.3, 0.9]}"#;
-        let (s, v) = post(&c, body).await;
-        assert_eq!(s, StatusCode::CREATED);
-        assert_eq!(v["name"], "box_1");
-        assert_eq!(post(&c, body).await.0, StatusCode::CONFLICT);
-        let r = remove_obstacle(State(c.clone()), Path("box_1".into())).await;
-        assert_eq!(r, Ok(StatusCode::NO_CONTENT));
-        let r = remove_obstacle(State(c.clone()), Path("box_1".into())).await;
-        assert_eq!(r.unwrap_err().status, StatusCode::NOT_FOUND);
-    }
-
-    #[tokio::test]
-    async fn malformed_bodies_are_400_with_a_json_error() {
-        let c = Arc::new(Fake::default());
-        for body in [
-            "",
-            "{",
-            r#"{"name": "b", "size_m": [0.2, 0.2], "position_m": [0, 0, 1]}"#,
-            r#"{"name": "b", "size_m": [0.2, 0.2, -1], "position_m": [0, 0, 1]}"#,
-            r#"{"name": "b", "size_m": [0.2, 0.2, 0.2], "position_m": [0, 0, 1e9]}"#,
-            r#"{"name": "a b", "size_m": [0.2, 0.2, 0.2], "position_m": [0, 0, 1]}"#,
-            r#"{"name": "b", "size": [0.2, 0.2, 0.2], "position_m": [0, 0, 1]}"#,
-        ] {
-            let (s, v) = post(&c, body).await;
-            assert_eq!(s, StatusCode::BAD_REQUEST, "{body}");
-            assert!(v["error"].is_string(), "{body}: {v}");
-        }
-    }
 }

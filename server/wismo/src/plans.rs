@@ -20,7 +20,9 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::Response;
 use serde::{Deserialize, Serialize};
 use tokio::sync::broadcast;
-use wismo_cell::{Action, ActionLevel, CellConfig, SensorBatch, SimulatedCell};
+use wismo_cell::{
+    Action, ActionLevel, CellConfig, RadarEvent, SensorBatch, SharedTable, SimulatedCell,
+};
 use wismo_knowledge::RuleBase;
 use wismo_planning::{Caps, Event, Session, Status, check_plan, parse_plan_text};
 use wismo_robot::{Operation, World};
@@ -38,6 +40,11 @@ pub struct Sessions {
     world: Arc<World>,
     rules: Arc<RuleBase>,
     viz: VizHandle,
+    table: SharedTable,
+    /// The arm as the server reports it (`GET /api/robot/state`): the latest cell's.
+    arm: Arc<Mutex<crate::state::ArmState>>,
+    /// Simulated seconds per wall-clock second of the sessions' cells (`None`: unpaced).
+    pace: Mutex<Option<f64>>,
     inner: Mutex<SessionsInner>,
 }
 
@@ -149,6 +156,54 @@ struct BatchDto<'a> {
     holding: Option<&'a str>,
     slip: bool,
     time_s: f64,
+    /// The radar's reports during the action.
+    radar: Vec<serde_json::Value>,
+    /// Online replans of a gross motion.
+    replans: Vec<ReplanDto<'a>>,
+}
+
+/// An online replan on the wire.
+#[derive(Serialize)]
+struct ReplanDto<'a> {
+    time_s: f64,
+    tracks: &'a [String],
+    blocked_by: &'a str,
+    /// Why the arm stopped instead, if it did.
+    stopped: Option<&'a str>,
+    /// The new wrist path, world frame, metres.
+    wrist_waypoints_m: &'a [[f64; 3]],
+    /// The lowest joint-space speed of the executed motion from the replan until it starts
+    /// its final braking into the goal, rad/s: above zero means the arm never stopped.
+    min_joint_speed_after_rad_s: f64,
+    /// When that lowest speed was, seconds.
+    min_joint_speed_at_s: f64,
+}
+
+/// The lowest joint-space speed over the motion's steps from `from_s` until the final braking
+/// (the steps after the last speed maximum), and when it was.
+fn min_speed_after(motion: &[(f64, wismo_robot::Joints)], from_s: f64) -> (f64, f64) {
+    let first = motion
+        .partition_point(|(t, _)| *t < from_s)
+        .saturating_sub(1);
+    let speeds: Vec<(f64, f64)> = motion[first..]
+        .windows(2)
+        .filter(|w| w[1].0 > w[0].0)
+        .map(|w| {
+            let d: f64 = (0..6).map(|j| (w[1].1[j] - w[0].1[j]).powi(2)).sum();
+            (w[1].0, d.sqrt() / (w[1].0 - w[0].0))
+        })
+        .collect();
+    // The final braking: the monotone decrease at the end.
+    let mut end = speeds.len();
+    while end > 1 && speeds[end - 2].1 >= speeds[end - 1].1 {
+        end -= 1;
+    }
+    speeds[..end]
+        .iter()
+        .copied()
+        .fold((f64::INFINITY, from_s), |(v, t), (ts, s)| {
+            if s < v { (s, ts) } else { (v, t) }
+        })
 }
 
 fn batch_json(seq: usize, b: &SensorBatch) -> serde_json::Value {
@@ -175,6 +230,48 @@ fn batch_json(seq: usize, b: &SensorBatch) -> serde_json::Value {
         holding: b.holding.as_deref(),
         slip: b.slip,
         time_s: b.time_s,
+        radar: b
+            .radar
+            .iter()
+            .map(|r| {
+                let events: Vec<serde_json::Value> = r
+                    .events
+                    .iter()
+                    .map(|e| match e {
+                        RadarEvent::Appeared { track, reported } => serde_json::json!({
+                            "kind": "appeared", "track": track,
+                            "min_m": <[f64; 3]>::from(reported.min_m.coords),
+                            "max_m": <[f64; 3]>::from(reported.max_m.coords),
+                        }),
+                        RadarEvent::Moved { track, reported } => serde_json::json!({
+                            "kind": "moved", "track": track,
+                            "min_m": <[f64; 3]>::from(reported.min_m.coords),
+                            "max_m": <[f64; 3]>::from(reported.max_m.coords),
+                        }),
+                        RadarEvent::Vanished { track } => {
+                            serde_json::json!({ "kind": "vanished", "track": track })
+                        }
+                    })
+                    .collect();
+                serde_json::json!({ "time_s": r.time_s, "events": events })
+            })
+            .collect(),
+        replans: b
+            .replans
+            .iter()
+            .map(|r| {
+                let (min_speed, min_at) = min_speed_after(&b.motion, r.time_s);
+                ReplanDto {
+                    time_s: r.time_s,
+                    tracks: &r.tracks,
+                    blocked_by: &r.blocked_by,
+                    stopped: r.stopped.as_deref(),
+                    wrist_waypoints_m: &r.wrist_waypoints_m,
+                    min_joint_speed_after_rad_s: min_speed,
+                    min_joint_speed_at_s: min_at,
+                }
+            })
+            .collect(),
     };
     serde_json::json!({ "seq": seq, "kind": "sensor_batch", "batch": dto })
 }
@@ -232,6 +329,50 @@ fn event_json(seq: usize, e: &Event) -> serde_json::Value {
     }
 }
 
+/// The radar's reports of one action, for the viewer.
+fn radar_viz(batch: &SensorBatch) -> Vec<wismo_viz::RadarViz> {
+    batch
+        .radar
+        .iter()
+        .flat_map(|r| {
+            r.events.iter().map(|e| {
+                let (track, reported) = match e {
+                    RadarEvent::Appeared { track, reported }
+                    | RadarEvent::Moved { track, reported } => (track, Some(reported)),
+                    RadarEvent::Vanished { track } => (track, None),
+                };
+                wismo_viz::RadarViz {
+                    time_s: r.time_s,
+                    track: track.clone(),
+                    min_max_m: reported.map(|b| (b.min_m.coords.into(), b.max_m.coords.into())),
+                }
+            })
+        })
+        .collect()
+}
+
+/// The online replans of one action (each replaces the path followed until then).
+fn replan_viz(batch: &SensorBatch) -> Vec<wismo_viz::ReplanViz> {
+    let mut followed = batch
+        .planned
+        .as_ref()
+        .map(|p| p.wrist_waypoints_m.clone())
+        .unwrap_or_default();
+    batch
+        .replans
+        .iter()
+        .map(|r| {
+            let old = std::mem::replace(&mut followed, r.wrist_waypoints_m.clone());
+            wismo_viz::ReplanViz {
+                time_s: r.time_s,
+                old_path_m: old,
+                new_path_m: r.wrist_waypoints_m.clone(),
+                stopped: r.stopped.clone(),
+            }
+        })
+        .collect()
+}
+
 fn op_dto(o: &Operation) -> OperationDto {
     OperationDto {
         operator: o.operator.clone(),
@@ -242,13 +383,28 @@ fn op_dto(o: &Operation) -> OperationDto {
 
 impl Sessions {
     /// Sessions for `world` with `rules`, recorded through `viz`.
-    pub fn new(world: Arc<World>, rules: Arc<RuleBase>, viz: VizHandle) -> Sessions {
+    pub fn new(
+        world: Arc<World>,
+        rules: Arc<RuleBase>,
+        viz: VizHandle,
+        table: SharedTable,
+        arm: Arc<Mutex<crate::state::ArmState>>,
+    ) -> Sessions {
         Sessions {
             world,
             rules,
             viz,
+            table,
+            arm,
+            pace: Mutex::new(None),
             inner: Mutex::new(SessionsInner::default()),
         }
+    }
+
+    /// Paces new sessions' cells: `Some(1.0)` runs motions in real time (so people can watch
+    /// and put boxes in the arm's way), `None` as fast as the CPU allows.
+    pub fn set_pace(&self, pace: Option<f64>) {
+        *self.pace.lock().unwrap_or_else(PoisonError::into_inner) = pace;
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, SessionsInner> {
@@ -276,8 +432,28 @@ impl Sessions {
                     .join("; "),
             )
         })?;
-        let cell = SimulatedCell::new(&self.world, CellConfig::default())
+        let cfg = CellConfig {
+            pace: *self.pace.lock().unwrap_or_else(PoisonError::into_inner),
+            ..CellConfig::default()
+        };
+        let mut cell = SimulatedCell::new(&self.world, cfg)
             .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
+        cell.attach_table(self.table.clone());
+        // The viewer and `GET /api/robot/state` follow the arm at every control step, not only
+        // after each action.
+        let viz = self.viz.clone();
+        let arm = self.arm.clone();
+        cell.set_tap(move |s| {
+            *arm.lock().unwrap_or_else(PoisonError::into_inner) = crate::state::ArmState {
+                joints: s.joints,
+                gripper_width_m: s.gripper_width_m,
+            };
+            viz.send(VizCommand::LogArmState {
+                sim_time_secs: s.time_s,
+                joints: s.joints,
+                gripper_width_m: s.gripper_width_m,
+            });
+        });
         let plan: Vec<Operation> = ops.into_iter().map(|(_, o)| o).collect();
         let session = Session::new(
             self.world.clone(),
@@ -453,13 +629,7 @@ impl Worker {
             }
             if let Event::ActionExecuted { batch } = e {
                 self.actions += 1;
-                for (t, q) in &batch.motion {
-                    self.viz.send(VizCommand::LogArmState {
-                        sim_time_secs: *t,
-                        joints: *q,
-                        gripper_width_m: batch.gripper_width_m,
-                    });
-                }
+                // The motion itself went to the viewer step by step (the cell's tap).
                 self.viz.send(VizCommand::LogArmState {
                     sim_time_secs: batch.time_s,
                     joints: batch.joints,
@@ -484,6 +654,19 @@ impl Worker {
                     )),
                     grip_force_n: Some(batch.grip_force_n),
                     log: std::mem::take(&mut text_log),
+                    radar: radar_viz(batch),
+                    replans: replan_viz(batch),
+                    cspace: (!batch.radar.is_empty()).then(|| {
+                        let scene = self.session.cell().scene();
+                        let label = format!("after the radar report at {:.2} s", batch.time_s);
+                        Arc::new(wismo_viz::CSpaceViz::new(
+                            scene.map(),
+                            scene.planner(),
+                            None,
+                            &[],
+                            &label,
+                        ))
+                    }),
                 };
                 self.viz.send(VizCommand::LogSessionStep(Box::new(step)));
             }

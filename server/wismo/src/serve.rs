@@ -33,6 +33,21 @@ pub struct ServeArgs {
     /// Folder of learned rules that teaching reads and writes; default `rules/learned/`.
     #[arg(long, value_name = "DIR")]
     pub learned: Option<PathBuf>,
+    /// Speed of the simulated cell: simulated seconds per second. 1 is real time (watch the arm
+    /// and put boxes in its way); 0 runs as fast as the CPU allows.
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_speed)]
+    pub speed: f64,
+}
+
+fn parse_speed(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|e| format!("{s:?} is not a number: {e}"))?;
+    if v.is_finite() && (0.0..=1000.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{s} is outside 0..=1000"))
+    }
 }
 
 /// Runs the server until Ctrl-C or SIGTERM.
@@ -90,6 +105,9 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         session,
         rules: std::sync::Arc::new(rules),
     });
+    state
+        .sessions()
+        .set_pace((args.speed > 0.0).then_some(args.speed));
     if let Some(dir) = &args.learned {
         state.teach().set_learned_dir(dir.clone());
     }

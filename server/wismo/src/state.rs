@@ -43,14 +43,17 @@ struct Inner {
     world: wismo_robot::World,
     /// Computed once: the world does not change in this walking skeleton.
     world_dto: WorldDto,
-    /// Held only for short, synchronous sections (never across an `.await`).
-    arm: Mutex<ArmState>,
+    /// Held only for short, synchronous sections (never across an `.await`); the latest
+    /// session's cell writes it at every control step.
+    arm: Arc<Mutex<ArmState>>,
     viz: VizHandle,
     viz_dto: VizDto,
     viewer: Option<ViewerAssets>,
     web_dir: PathBuf,
     sessions: Arc<crate::plans::Sessions>,
     teach: Arc<crate::teach_api::Teach>,
+    /// The boxes users put into the cell; every session's cell is attached to it.
+    table: wismo_cell::SharedTable,
 }
 
 impl AppState {
@@ -97,22 +100,27 @@ impl AppState {
             viz.clone(),
             recordings,
         ));
+        let table = wismo_cell::SharedTable::new(world.objects().iter().map(|o| o.name.clone()));
+        let arm = Arc::new(Mutex::new(arm));
         let sessions = Arc::new(crate::plans::Sessions::new(
             Arc::new(world.clone()),
             rules,
             viz.clone(),
+            table.clone(),
+            arm.clone(),
         ));
         AppState {
             inner: Arc::new(Inner {
                 world,
                 world_dto,
-                arm: Mutex::new(arm),
+                arm,
                 viz,
                 viz_dto,
                 viewer,
                 web_dir,
                 sessions,
                 teach,
+                table,
             }),
         }
     }
@@ -172,6 +180,11 @@ impl AppState {
     /// The instruction (teach-in) sessions.
     pub fn teach(&self) -> Arc<crate::teach_api::Teach> {
         self.inner.teach.clone()
+    }
+
+    /// The boxes users put into the cell.
+    pub fn table(&self) -> wismo_cell::SharedTable {
+        self.inner.table.clone()
     }
 
     /// The folder served at `/`.
