@@ -135,6 +135,22 @@ fn bad_names_get_json_errors_and_nothing_outside_the_folder() {
         );
         assert!(a.content_type.starts_with("application/json"), "{path}");
     }
+
+    // A damaged log is listed as such and cannot be replayed: 422, not a crash.
+    std::fs::write(
+        server
+            .recordings
+            .join("session-20000101-000000-teach-1.log"),
+        "not a record\nnor this\n",
+    )
+    .unwrap();
+    let list = get_json(url, "/api/recordings");
+    let r = recording(&list, "session-20000101-000000-teach-1");
+    assert_eq!(r["outcome"], "damaged", "{r}");
+    assert!(r["note"].as_str().unwrap().contains("`started`"), "{r}");
+    let (status, v) = post_json(url, r["recreate_url"].as_str().unwrap(), &Value::Null);
+    assert_eq!(status, 422, "{v}");
+    assert!(v["error"].as_str().unwrap().contains("`started`"), "{v}");
 }
 
 #[test]

@@ -235,3 +235,32 @@ pub fn live_journal(recording: &Path) -> Option<Journal> {
         .get(recording)
         .map(|o| o.journal.clone())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stats(fired: u64, succeeded: u64) -> BTreeMap<String, RuleStats> {
+        BTreeMap::from([("counted_rule".to_owned(), RuleStats { fired, succeeded })])
+    }
+
+    #[test]
+    fn each_session_counts_once_and_sessions_add_up() {
+        let viz = VizHandle::disabled();
+        let session = |reports: Vec<(u64, u64)>| {
+            let viz = viz.clone();
+            std::thread::spawn(move || {
+                for (f, s) in reports {
+                    report(&viz, &stats(f, s), "plan", None, &[], "paused");
+                }
+            })
+            .join()
+            .unwrap();
+        };
+        // Cumulative reports of one session replace each other; two sessions add up.
+        session(vec![(1, 0), (3, 1), (4, 1)]);
+        session(vec![(2, 2)]);
+        let t = rule_totals()["counted_rule"];
+        assert_eq!((t.fired, t.succeeded), (6, 3));
+    }
+}

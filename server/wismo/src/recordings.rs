@@ -163,6 +163,11 @@ fn describe_log(dir: &Path, r: &mut RecordingDto) {
             return;
         }
     };
+    if !matches!(records.first(), Some(Record::Started { .. })) {
+        r.outcome = "damaged".into();
+        r.note = Some("the log has no readable `started` record".into());
+        return;
+    }
     let mut finished = None;
     for rec in &records {
         match rec {
@@ -243,7 +248,6 @@ pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
     }
     let mut out: Vec<RecordingDto> = names
         .into_keys()
-        .rev()
         .map(|name| {
             let rrd = file_dto(dir, &name, "rrd");
             let log = file_dto(dir, &name, "log");

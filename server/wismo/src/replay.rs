@@ -136,11 +136,22 @@ pub fn replay(
     learned: &Library,
     viz: VizHandle,
 ) -> Result<InstructionSession<RecordingCell>, AppError> {
-    let Some(Record::Started { session, .. }) = records.first() else {
+    let Some(Record::Started {
+        session,
+        world: logged_world,
+        ..
+    }) = records.first()
+    else {
         return Err(AppError::Unprocessable(
             "the log does not start with a `started` record".into(),
         ));
     };
+    if logged_world != world.name() {
+        return Err(AppError::Unprocessable(format!(
+            "the log is of world `{logged_world}`; this server runs `{}`",
+            world.name()
+        )));
+    }
     let root = crate::paths::project_root();
     let base = crate::teach_api::TEACHING_BASE
         .iter()
