@@ -9,7 +9,7 @@ mod pages_support;
 
 use std::collections::BTreeSet;
 
-use pages_support::{get_json, post_json, request, run_plan, teach_put};
+use pages_support::{get_json, post_json, request, run_plan, run_teach, teach_put};
 use serde_json::Value;
 use wismo_tests::Server;
 
@@ -219,12 +219,7 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
                              "operator": "ada" }),
     );
     assert_eq!(status, 201, "{teach}");
-    let (status, asking) = post_json(
-        &first.url,
-        &format!("/api/teach/{}/run", teach["session"]),
-        &serde_json::json!({ "operator": "ada" }),
-    );
-    assert_eq!(status, 200, "{asking}");
+    let asking = run_teach(&first.url, teach["session"].as_u64().unwrap());
     assert_eq!(asking["state"], "asking");
     let teach_name = stem(teach["log_path"].as_str().unwrap());
     let list = get_json(&first.url, "/api/recordings");
@@ -319,6 +314,28 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
         all.iter()
             .any(|r| r["kind"] == "classify" && r["fired"].as_u64().unwrap() > 0)
     );
+
+    // Taught once, the substrategy runs by itself for another probe: its rules are counted.
+    let (status, second) = post_json(
+        url,
+        "/api/teach",
+        &serde_json::json!({ "operations": [{ "operator": "put", "gripped": "probe_2", "target": "freezer_b" }],
+                             "operator": "ada" }),
+    );
+    assert_eq!(status, 201, "{second}");
+    let ran = run_teach(url, second["session"].as_u64().unwrap());
+    assert_eq!(ran["state"], "completed", "no question: {ran}");
+    assert_eq!(ran["questions"], 0, "{ran}");
+    let counted = get_json(url, "/api/rules");
+    let first_rule = learned_rules[0]["name"].as_str().unwrap();
+    let r = counted["rules"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == first_rule)
+        .unwrap();
+    assert_eq!(r["fired"], 1, "{r}");
+    assert_eq!(r["succeeded"], 1, "{r}");
 
     // The substrategy as a graph of situations and actions.
     let graph = get_json(

@@ -229,3 +229,28 @@ pub fn teach_put(base: &str) -> Value {
     }
     panic!("teaching did not complete: {snap}");
 }
+
+/// Runs instruction session `id` until it stops; returns the snapshot then (`completed`, or
+/// wherever it asks or fails).
+pub fn run_teach(base: &str, id: u64) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(300);
+    loop {
+        let snap = get_json(base, &format!("/api/teach/{id}"));
+        match snap["state"].as_str().unwrap() {
+            "running" => std::thread::sleep(Duration::from_millis(50)),
+            "paused" => {
+                let (status, v) = post_json(
+                    base,
+                    &format!("/api/teach/{id}/run"),
+                    &json!({ "operator": ADA }),
+                );
+                assert!(status == 200 || status == 409, "run: {v}");
+            }
+            _ => return snap,
+        }
+        assert!(
+            Instant::now() < deadline,
+            "session {id} did not stop: {snap}"
+        );
+    }
+}
