@@ -62,13 +62,22 @@ pub(crate) fn compare(op: CmpOp, a: &Value, b: &Value) -> bool {
     }
 }
 
-/// Evaluates an expression. `locals` holds function parameters and `let` bindings.
+/// How deep evaluation may nest, counting every subexpression and every function call. The
+/// parser bounds the depth of one expression; this bounds a chain of calls (a recursive
+/// function), so that evaluation ends with an error instead of overflowing the stack. One
+/// level takes about 4.3 KiB of stack in a debug build, so 200 levels stay well inside a
+/// 2 MiB thread stack.
+const MAX_EVAL_DEPTH: u32 = 200;
+
+/// Evaluates an expression. `locals` holds function parameters and `let` bindings; `depth` is
+/// the nesting of the evaluation that asks (0 at the top).
 pub(crate) fn eval(e: &RExpr, env: &dyn Env, locals: &mut Vec<Value>, depth: u32) -> R {
-    if depth > 256 {
-        return Err(EvalError(
-            "function calls nested more than 256 deep".to_string(),
-        ));
+    if depth > MAX_EVAL_DEPTH {
+        return Err(EvalError(format!(
+            "expressions and function calls nested more than {MAX_EVAL_DEPTH} deep"
+        )));
     }
+    let depth = depth + 1;
     Ok(match e {
         RExpr::Lit(v) => v.clone(),
         RExpr::Var(l) => env.var(l.cond, l.slot),
@@ -101,7 +110,7 @@ pub(crate) fn eval(e: &RExpr, env: &dyn Env, locals: &mut Vec<Value>, depth: u32
                 frame.push(eval(a, env, locals, depth)?);
             }
             frame.resize(nlocals as usize, Value::Nil);
-            eval(body, env, &mut frame, depth + 1)?
+            eval(body, env, &mut frame, depth)?
         }
         RExpr::Bin(op, a, b) => match op {
             BinOp::And => {

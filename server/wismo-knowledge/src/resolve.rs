@@ -19,6 +19,14 @@ pub type TemplateId = u32;
 /// The slot index that stands for "the fact itself" in a [`VarLoc`].
 pub(crate) const FACT_SLOT: u16 = u16::MAX;
 
+/// The most slots a template may have, and the most parameters a function may have: indices
+/// are `u16` (with [`FACT_SLOT`] reserved), and no rule base comes near.
+const MAX_SLOTS: usize = 1024;
+
+/// The most conditions a rule may have. The match network activates a rule's nodes one from
+/// the other, one stack frame each, so this bounds the stack a rule needs.
+const MAX_CONDITIONS: usize = 512;
+
 /// Where a variable's value comes from: a slot of the fact matched by a condition.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(crate) struct VarLoc {
@@ -355,6 +363,15 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
                         );
                         continue;
                     }
+                    if r.too_many(
+                        file,
+                        t.name.span,
+                        "slots in a template",
+                        t.slots.len(),
+                        MAX_SLOTS,
+                    ) {
+                        continue;
+                    }
                     let mut slots = Vec::new();
                     for s in &t.slots {
                         let sym = r.symbols.intern(&s.text);
@@ -385,6 +402,10 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
                             "a new function name",
                             &format!("`{}`, already defined", f.name.text),
                         );
+                        continue;
+                    }
+                    let n = f.params.len();
+                    if r.too_many(file, f.name.span, "parameters of a function", n, MAX_SLOTS) {
                         continue;
                     }
                     let id = r.functions.len() as u32;
@@ -524,6 +545,15 @@ impl Resolver {
             .push(Diagnostic::new(file, span, expected, found));
     }
 
+    /// Reports `n` `what` (e.g. "slots in a template") if that is more than `max`, and says
+    /// whether it was.
+    fn too_many(&mut self, file: &str, span: Span, what: &str, n: usize, max: usize) -> bool {
+        if n > max {
+            self.err(file, span, &format!("at most {max} {what}"), &n.to_string());
+        }
+        n > max
+    }
+
     fn lit(&mut self, l: &Literal) -> Value {
         match l {
             Literal::Nil => Value::Nil,
@@ -564,6 +594,16 @@ impl Resolver {
     }
 
     fn rule(&mut self, file: &str, rule: &syntax::RuleDecl, origin: String) -> Option<Rule> {
+        let n = rule.conditions.len();
+        if self.too_many(
+            file,
+            rule.name.span,
+            "conditions in a rule",
+            n,
+            MAX_CONDITIONS,
+        ) {
+            return None;
+        }
         let before = self.diags.len();
         let mut scope = Scope::default();
         let mut conds = Vec::new();

@@ -465,9 +465,16 @@ fn lex(src: &str, file: &str, diags: &mut Vec<Diagnostic>) -> Vec<(Tok, Span)> {
     let mut i = 0;
     let mut line = 1u32;
     let mut line_start = 0usize;
-    let span_at = |pos: usize, line: u32, line_start: usize| Span {
-        line,
-        col: (src[line_start..pos].chars().count() + 1) as u32,
+    // Columns count characters. They are counted on from the previous span of the same line,
+    // so that a long line costs linear time.
+    let mut last = (0usize, 1u32);
+    let mut span_at = |pos: usize, line: u32, line_start: usize| {
+        if last.0 < line_start {
+            last = (line_start, 1);
+        }
+        last.1 += src[last.0..pos].chars().count() as u32;
+        last.0 = pos;
+        Span { line, col: last.1 }
     };
     while i < bytes.len() {
         let c = bytes[i];
@@ -544,12 +551,13 @@ fn lex(src: &str, file: &str, diags: &mut Vec<Diagnostic>) -> Vec<(Tok, Span)> {
             }
             let text = &src[start..i];
             if is_float {
+                // `1e999` reads as infinity, which has no literal to print back as.
                 match text.parse::<f64>() {
-                    Ok(x) => out.push((Tok::Float(x), span)),
-                    Err(_) => diags.push(Diagnostic::new(
+                    Ok(x) if x.is_finite() => out.push((Tok::Float(x), span)),
+                    _ => diags.push(Diagnostic::new(
                         file,
                         span,
-                        "a number",
+                        "a finite number",
                         &format!("`{text}`"),
                     )),
                 }
@@ -580,7 +588,9 @@ fn lex(src: &str, file: &str, diags: &mut Vec<Diagnostic>) -> Vec<(Tok, Span)> {
                 if ch == '\n' {
                     break;
                 }
-                if ch == '\\' && i + 1 < bytes.len() {
+                // A backslash escapes the next character, but not the end of the line: a
+                // string ends at the line (and the line count must see the newline).
+                if ch == '\\' && i + 1 < bytes.len() && bytes[i + 1] != b'\n' {
                     let esc = src[i + 1..].chars().next().unwrap_or('\0');
                     s.push(match esc {
                         'n' => '\n',
@@ -1365,22 +1375,35 @@ impl<'a> Parser<'a> {
 
     fn expr_inner(&mut self, min_prec: u8) -> PResult<Expr> {
         let mut lhs = self.unary()?;
-        while let Some(op) = self.peek_binop() {
+        // Each operator folded into `lhs` makes the tree one level deeper, so a chain such as
+        // `1 + 1 + … + 1` counts against the nesting limit like parentheses do: every later
+        // stage (resolver, printer, evaluator) recurses over the tree.
+        let mut folded = 0;
+        let result = loop {
+            let Some(op) = self.peek_binop() else {
+                break Ok(lhs);
+            };
             let prec = op.precedence();
             if prec < min_prec {
-                break;
+                break Ok(lhs);
             }
+            if self.enter().is_err() {
+                break Err(());
+            }
+            folded += 1;
             self.bump();
-            self.enter()?;
-            let rhs = self.expr_inner(prec + 1);
-            self.depth -= 1;
-            lhs = Expr::Bin(op, Box::new(lhs), Box::new(rhs?));
+            let rhs = match self.expr_inner(prec + 1) {
+                Ok(rhs) => rhs,
+                Err(()) => break Err(()),
+            };
+            lhs = Expr::Bin(op, Box::new(lhs), Box::new(rhs));
             // Comparisons do not chain.
             if matches!(op, BinOp::Cmp(_)) && matches!(self.peek_binop(), Some(BinOp::Cmp(_))) {
-                return self.error("`and`, `or` or `)` (comparisons do not chain)");
+                break self.error("`and`, `or` or `)` (comparisons do not chain)");
             }
-        }
-        Ok(lhs)
+        };
+        self.depth -= folded;
+        result
     }
 
     fn unary(&mut self) -> PResult<Expr> {
@@ -1739,7 +1762,18 @@ fn expr_prec(e: &Expr, min_prec: u8) -> String {
         }
         Expr::Bin(op, a, b) => {
             let p = op.precedence();
-            let s = format!("{} {} {}", expr_prec(a, p), op.text(), expr_prec(b, p + 1));
+            // Comparisons do not chain, so one on the left of another keeps its parentheses.
+            let left = if matches!(op, BinOp::Cmp(_)) {
+                p + 1
+            } else {
+                p
+            };
+            let s = format!(
+                "{} {} {}",
+                expr_prec(a, left),
+                op.text(),
+                expr_prec(b, p + 1)
+            );
             if p < min_prec { format!("({s})") } else { s }
         }
         // A negated numeric literal is parenthesised so that it does not read back as a
