@@ -84,6 +84,16 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
     a
 }
 
+/// The largest length or coordinate a robot or world file may give, metres. A work cell is
+/// metres across; the bound keeps every product, square and sum of lengths that geometry
+/// computes finite (a 1e300 m box has an infinite diagonal).
+pub const MAX_LENGTH_M: f64 = 1.0e3;
+
+/// Whether `x` is a usable length or coordinate: finite and within ±[`MAX_LENGTH_M`].
+pub fn is_length(x: f64) -> bool {
+    x.is_finite() && x.abs() <= MAX_LENGTH_M
+}
+
 /// An isometry from a translation in metres and a yaw about z in radians.
 pub fn iso_from_xyz_yaw(xyz_m: [f64; 3], yaw_rad: f64) -> Iso3 {
     Iso3::from_parts(

@@ -49,14 +49,15 @@ impl Shape {
         crate::math::parry_shape(self)
     }
 
-    /// Whether every size is positive and finite.
+    /// Whether every size is positive (a capsule's length may be zero) and a usable length
+    /// ([`crate::math::is_length`]).
     pub fn is_valid(&self) -> bool {
-        let ok = |v: f64| v.is_finite() && v > 0.0;
+        let ok = |v: f64| crate::math::is_length(v) && v > 0.0;
         match *self {
             Shape::Capsule {
                 radius_m,
                 half_length_m,
-            } => ok(radius_m) && half_length_m >= 0.0,
+            } => ok(radius_m) && crate::math::is_length(half_length_m) && half_length_m >= 0.0,
             Shape::Cylinder {
                 radius_m,
                 half_length_m,
@@ -399,9 +400,9 @@ impl Robot {
         for &ji in &arm_joints {
             let j = &model.joints[ji];
             let acc = accelerations.get(&j.name).copied().unwrap_or(f64::INFINITY);
-            if j.max_velocity.is_nan() || j.max_velocity <= 0.0 {
+            if !(j.max_velocity.is_finite() && j.max_velocity > 0.0) {
                 return Err(bad(format!(
-                    "joint `{}`: velocity limit must be positive",
+                    "joint `{}`: velocity limit must be a positive finite number",
                     j.name
                 )));
             }

@@ -58,6 +58,9 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
         file: path.to_path_buf(),
         reason,
     };
+    // The XML reader recurses once per level of nesting, and says neither where an element is
+    // left open nor which closing tag does not match: check the tags first.
+    check_tags(text).map_err(bad)?;
     let urdf = urdf_rs::read_from_string(text).map_err(|e| bad(e.to_string()))?;
 
     let mut links = Vec::with_capacity(urdf.links.len());
@@ -87,13 +90,16 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
             };
             if !shape.is_valid() {
                 return Err(bad(format!(
-                    "link `{}`: collision geometry has a non-positive or non-finite size",
-                    link.name
+                    "link `{}`: collision geometry needs positive sizes of at most {} m",
+                    link.name,
+                    crate::math::MAX_LENGTH_M
                 )));
             }
+            let link_from_shape = origin(&c.origin)
+                .map_err(|e| bad(format!("link `{}`: collision origin {e}", link.name)))?;
             colliders.push(Collider {
                 shape,
-                link_from_shape: origin(&c.origin),
+                link_from_shape,
             });
         }
         links.push(UrdfLink {
@@ -116,28 +122,31 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
             }
         };
         let axis = Vec3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-        if kind != UrdfJointKind::Fixed
-            && !(axis.norm() > 1e-9 && axis.iter().all(|a| a.is_finite()))
-        {
+        // The norm, not just the components, must be finite: `1e300 0 0` normalises to NaN.
+        if kind != UrdfJointKind::Fixed && !(axis.norm().is_finite() && axis.norm() > 1e-9) {
             return Err(bad(format!(
-                "joint `{}`: axis must be a non-zero vector",
+                "joint `{}`: axis must be a non-zero vector of finite length",
                 j.name
             )));
         }
         if kind != UrdfJointKind::Fixed
-            && (j.limit.lower.is_nan() || j.limit.upper.is_nan() || j.limit.lower > j.limit.upper)
+            && !(j.limit.lower.is_finite()
+                && j.limit.upper.is_finite()
+                && j.limit.lower <= j.limit.upper)
         {
             return Err(bad(format!(
-                "joint `{}`: lower limit {} is above upper limit {}",
+                "joint `{}`: limits must be finite, the lower limit {} at most the upper limit {}",
                 j.name, j.limit.lower, j.limit.upper
             )));
         }
+        let parent_from_joint =
+            origin(&j.origin).map_err(|e| bad(format!("joint `{}`: origin {e}", j.name)))?;
         joints.push(UrdfJoint {
             name: j.name.clone(),
             kind,
             parent: j.parent.link.clone(),
             child: j.child.link.clone(),
-            parent_from_joint: origin(&j.origin),
+            parent_from_joint,
             axis: if kind == UrdfJointKind::Fixed {
                 Vec3::z()
             } else {
@@ -155,9 +164,106 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
     })
 }
 
-fn origin(pose: &urdf_rs::Pose) -> Iso3 {
-    iso_from_xyz_rpy(
-        [pose.xyz[0], pose.xyz[1], pose.xyz[2]],
-        [pose.rpy[0], pose.rpy[1], pose.rpy[2]],
-    )
+/// How deep URDF elements may nest; a URDF needs five levels (robot, link, collision,
+/// geometry, box).
+const MAX_XML_DEPTH: usize = 64;
+
+/// Checks that elements nest at most [`MAX_XML_DEPTH`] deep and that every element is closed
+/// by its own closing tag; the error starts with the line. A scan of tags only, skipping
+/// comments, CDATA, declarations and quoted attribute values: everything else about the
+/// document is the XML reader's business.
+fn check_tags(text: &str) -> Result<(), String> {
+    let line_at = |i: usize| text[..i].matches('\n').count() + 1;
+    // The open elements: name and where the opening tag starts.
+    let mut open: Vec<(&str, usize)> = Vec::new();
+    let mut i = 0;
+    while let Some(off) = text[i..].find('<') {
+        let start = i + off;
+        let rest = &text[start..];
+        let skip_to = |end: &str| rest.find(end).map_or(text.len(), |e| start + e + end.len());
+        if rest.starts_with("<!--") {
+            i = skip_to("-->");
+        } else if rest.starts_with("<![CDATA[") {
+            i = skip_to("]]>");
+        } else if rest.starts_with("<?") {
+            i = skip_to("?>");
+        } else if rest.starts_with("<!") {
+            i = skip_to(">");
+        } else if let Some(tag) = rest.strip_prefix("</") {
+            let name = tag_name(tag);
+            match open.pop() {
+                Some((opened, _)) if opened == name => {}
+                Some((opened, at)) => {
+                    return Err(format!(
+                        "line {}: `</{name}>` closes `<{opened}>` of line {}",
+                        line_at(start),
+                        line_at(at)
+                    ));
+                }
+                None => {
+                    return Err(format!(
+                        "line {}: `</{name}>` closes no element",
+                        line_at(start)
+                    ));
+                }
+            }
+            i = skip_to(">");
+        } else {
+            // An opening tag: find its end outside quoted values.
+            let mut quote = None;
+            let mut end = None;
+            for (k, c) in rest.char_indices().skip(1) {
+                match (quote, c) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, '"' | '\'') => quote = Some(c),
+                    (None, '>') => {
+                        end = Some(k);
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+            let Some(end) = end else {
+                return Err(format!(
+                    "line {}: a tag is not closed by `>`",
+                    line_at(start)
+                ));
+            };
+            if !rest[..end].ends_with('/') {
+                open.push((tag_name(&rest[1..end]), start));
+                if open.len() > MAX_XML_DEPTH {
+                    return Err(format!(
+                        "line {}: elements nested more than {MAX_XML_DEPTH} deep",
+                        line_at(start)
+                    ));
+                }
+            }
+            i = start + end + 1;
+        }
+    }
+    match open.last() {
+        Some((name, at)) => Err(format!("line {}: `<{name}>` is not closed", line_at(*at))),
+        None => Ok(()),
+    }
+}
+
+/// The element name at the start of a tag's text (after `<` or `</`).
+fn tag_name(tag: &str) -> &str {
+    tag.split(|c: char| c.is_whitespace() || c == '/' || c == '>')
+        .next()
+        .unwrap_or("")
+}
+
+/// An origin's pose; the error completes "origin …".
+fn origin(pose: &urdf_rs::Pose) -> Result<Iso3, String> {
+    let xyz = [pose.xyz[0], pose.xyz[1], pose.xyz[2]];
+    let rpy = [pose.rpy[0], pose.rpy[1], pose.rpy[2]];
+    if !xyz.iter().all(|x| crate::math::is_length(*x)) || !rpy.iter().all(|a| a.is_finite()) {
+        return Err(format!(
+            "must have finite xyz within {} m and finite rpy, found xyz {xyz:?} rpy {rpy:?}",
+            crate::math::MAX_LENGTH_M
+        ));
+    }
+    Ok(iso_from_xyz_rpy(xyz, rpy))
 }

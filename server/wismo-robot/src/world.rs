@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use parry3d_f64::shape::SharedShape;
 use serde::Deserialize;
 
-use crate::math::{Iso3, Point3, Vec3, hand_down, iso_from_xyz_yaw};
+use crate::math::{Iso3, MAX_LENGTH_M, Point3, Vec3, hand_down, is_length, iso_from_xyz_yaw};
 use crate::{Joints, Robot};
 
 /// A symbolic attribute value.
@@ -405,6 +405,11 @@ struct OperationFile {
     target: String,
 }
 
+/// What is wrong with a placement or position whose numbers are not usable.
+fn coordinates_problem() -> String {
+    format!("coordinates must be finite numbers within ±{MAX_LENGTH_M} m and the yaw finite")
+}
+
 /// Subjects of the symbolic state that are not objects.
 const SYSTEM_SUBJECTS: [&str; 2] = ["robot", "gripper"];
 
@@ -666,8 +671,15 @@ impl World {
     }
 }
 
-fn finite3(v: &[f64; 3]) -> bool {
-    v.iter().all(|x| x.is_finite())
+/// Whether every coordinate is a usable length ([`is_length`]): finite, and small enough that
+/// placements chained through parts stay finite.
+fn lengths3(v: &[f64; 3]) -> bool {
+    v.iter().all(|x| is_length(*x))
+}
+
+/// Whether `x` is a positive usable length.
+fn positive_length(x: f64) -> bool {
+    is_length(x) && x > 0.0
 }
 
 fn value(v: ValueFile) -> Value {
@@ -699,10 +711,10 @@ fn position(
             (PositionKind::ToolCorrection, offset_m, yaw_deg)
         }
     };
-    if !finite3(&xyz) || !yaw_deg.is_finite() {
+    if !lengths3(&xyz) || !yaw_deg.is_finite() {
         problems.push(Problem {
             json_path: path.into(),
-            reason: "coordinates must be finite numbers".into(),
+            reason: coordinates_problem(),
         });
     }
     PositionSpec {
@@ -811,10 +823,12 @@ fn convert(
         }
         let geometry = o.geometry.map(|g| match g {
             GeometryFile::Box { size_m } => {
-                if !size_m.iter().all(|s| s.is_finite() && *s > 0.0) {
+                if !size_m.iter().all(|s| positive_length(*s)) {
                     push(
                         at("geometry.box.size_m"),
-                        "sizes must be positive finite numbers".into(),
+                        format!(
+                            "sizes must be positive finite numbers of at most {MAX_LENGTH_M} m"
+                        ),
                     );
                 }
                 Geometry::Box {
@@ -822,14 +836,13 @@ fn convert(
                 }
             }
             GeometryFile::Cylinder { radius_m, height_m } => {
-                if !(radius_m.is_finite()
-                    && radius_m > 0.0
-                    && height_m.is_finite()
-                    && height_m > 0.0)
-                {
+                if !(positive_length(radius_m) && positive_length(height_m)) {
                     push(
                         at("geometry.cylinder"),
-                        "radius and height must be positive finite numbers".into(),
+                        format!(
+                            "radius and height must be positive finite numbers of at most \
+                             {MAX_LENGTH_M} m"
+                        ),
                     );
                 }
                 Geometry::Cylinder { radius_m, height_m }
@@ -840,8 +853,8 @@ fn convert(
                 position_m,
                 yaw_deg,
             } => {
-                if !finite3(&position_m) || !yaw_deg.is_finite() {
-                    push(at("placement"), "coordinates must be finite numbers".into());
+                if !lengths3(&position_m) || !yaw_deg.is_finite() {
+                    push(at("placement"), coordinates_problem());
                 }
                 (iso_from_xyz_yaw(position_m, yaw_deg.to_radians()), None)
             }
@@ -850,8 +863,8 @@ fn convert(
                 offset_m,
                 yaw_deg,
             } => {
-                if !finite3(&offset_m) || !yaw_deg.is_finite() {
-                    push(at("placement"), "coordinates must be finite numbers".into());
+                if !lengths3(&offset_m) || !yaw_deg.is_finite() {
+                    push(at("placement"), coordinates_problem());
                 }
                 let base = match objects.iter().find(|p| p.name == parent) {
                     Some(p) => p.world_from_object,
@@ -994,13 +1007,15 @@ fn radar(
     );
     check(
         "survey_height_m",
-        positive(r.survey_height_m),
-        "the survey height must be a positive finite number",
+        positive_length(r.survey_height_m),
+        &format!("the survey height must be a positive finite number of at most {MAX_LENGTH_M} m"),
     );
     check(
         "noise_m",
-        r.noise_m.is_finite() && r.noise_m >= 0.0,
-        "the noise bound must be a non-negative finite number",
+        is_length(r.noise_m) && r.noise_m >= 0.0,
+        &format!(
+            "the noise bound must be a non-negative finite number of at most {MAX_LENGTH_M} m"
+        ),
     );
     let surveyed = objects.iter().find(|o| o.name == r.surveys);
     let Some((o, g)) = surveyed.and_then(|o| o.geometry.map(|g| (o, g))) else {
