@@ -52,7 +52,10 @@ async fn wait_final(base: &str, id: u64) -> Value {
 /// Runs `put probe_1 → freezer, put probe_2 → freezer_b` and, once the arm has left the
 /// freezer on its way across the table to probe_2, drops `box_1` (edge `edge_m`) at the tool
 /// point the nominal path has at `fraction` of its length, shifted by `offset_m`. Returns the
-/// final session and the sensor batch of that motion.
+/// final session and the sensor batch of the crossing.
+/// The paced scenarios run one at a time: their timing should not depend on each other's load.
+static PACED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 async fn drop_during_the_crossing(
     base: &str,
     fraction: f64,
@@ -94,7 +97,7 @@ async fn drop_during_the_crossing(
     }
     loop {
         let (_, arm) = http("GET", &format!("{base}/api/robot/state"), "").await;
-        if dist(&arm["wrist_centre_m"], &start) > 0.05 {
+        if dist(&arm["wrist_centre_m"], &start) > 0.02 {
             break;
         }
         assert!(
@@ -114,19 +117,30 @@ async fn drop_during_the_crossing(
     assert_eq!(dropped["surveyed"], true, "{dropped}");
 
     let session = wait_final(base, id).await;
-    let crossing = session["log"]
-        .as_array()
-        .unwrap()
+    // The crossing: the second operation's first action.
+    let log = session["log"].as_array().unwrap();
+    let op2 = log
         .iter()
-        .filter(|e| e["kind"] == "sensor_batch" && e["batch"]["action"] == "gross_motion")
-        .find(|e| !e["batch"]["radar"].as_array().unwrap().is_empty())
+        .position(|e| e["kind"] == "operation_started" && e["index"] == 1)
+        .unwrap_or_else(|| panic!("no second operation: {session}"));
+    let crossing = log[op2..]
+        .iter()
+        .find(|e| e["kind"] == "sensor_batch")
         .map(|e| e["batch"].clone())
-        .unwrap_or_else(|| panic!("no gross motion saw the box: {session}"));
+        .unwrap();
+    assert_eq!(crossing["action"], "gross_motion", "{crossing}");
+    assert!(
+        !crossing["radar"].as_array().unwrap().is_empty(),
+        "the radar saw nothing during the crossing: {crossing}"
+    );
     (session, crossing)
 }
 
 #[test]
 fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
+    let _one_at_a_time = PACED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let dir = tempfile::tempdir().unwrap();
     let server = Server::start_in("space-lab", dir.path(), &["--speed", "2"]);
     let base = server.url.trim_end_matches('/').to_owned();
@@ -189,6 +203,9 @@ fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
 
 #[test]
 fn a_box_over_the_goal_stops_the_arm_safely_and_the_session_says_why() {
+    let _one_at_a_time = PACED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let server = Server::start("space-lab", &["--speed", "2", "--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();

@@ -1,5 +1,8 @@
 // The workbench page: fetches the world from the REST API, renders the world panel and embeds
 // the Rerun web viewer (served by our server under /viewer/, streaming from its gRPC server).
+// The plan runner and the table's top view live in workbench-run.js.
+
+import { setupLivePanels } from './workbench-run.js';
 
 /** Creates an element with optional class, text and children. */
 function el(tag, { cls, text, attrs } = {}, ...children) {
@@ -94,6 +97,8 @@ async function main() {
     document.getElementById('objects').replaceChildren(...world.objects.map(renderObject));
     document.getElementById('initial-state').replaceChildren(
       ...world.initial_state.map((f) => el('li', { text: `${f.subject}.${f.attribute} = ${fmtValue(f.value)}` })));
+
+    setupLivePanels(world);
 
     const viewer = document.getElementById('viewer');
     const note = document.getElementById('viewer-note');

@@ -1,0 +1,137 @@
+// Drops a box on the table from the workbench page while the arm crosses it, in headless Debian
+// Chromium: runs `put probe_1 → freezer, put probe_2 → freezer_b` from the page's plan panel,
+// waits until the arm has left the freezer for probe_2, clicks the table's top view where the
+// nominal path will pass (centre height typed into the form), and checks that the page reports
+// the new path spliced in without a stop and the plan completing. Then drags the box elsewhere
+// and removes it. Screenshots go to $WISMO_OUTPUT_DIR.
+//
+// Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/obstacles.mjs (run by
+// tests/obstacles_browser.rs, with the server at --speed 2).
+import assert from 'node:assert/strict';
+import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { chromium } from 'playwright-core';
+
+const url = process.env.WISMO_URL;
+const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
+const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
+assert.ok(url, 'set WISMO_URL');
+mkdirSync(outDir, { recursive: true });
+const log = (m) => console.log(`obstacles: ${m}`);
+const api = async (method, path, body) => {
+  const res = await fetch(new URL(path, url), {
+    method, headers: { 'Content-Type': 'application/json' }, body: body && JSON.stringify(body),
+  });
+  return { status: res.status, json: await res.json().catch(() => null) };
+};
+
+// Where the crossing will pass: the nominal path from the freezer to probe_2, half-way along.
+const nominal = (await api('POST', '/api/plan', { from: 'freezer.pre', to: 'probe_2.pre' })).json;
+const pts = nominal.waypoints_m;
+const seg = pts.slice(1).map((p, i) => Math.hypot(...p.map((v, k) => v - pts[i][k])));
+let left = 0.5 * seg.reduce((a, b) => a + b, 0);
+let wrist = pts[pts.length - 1];
+for (let i = 0; i < seg.length; i += 1) {
+  if (seg[i] >= left) { wrist = pts[i].map((v, k) => v + (pts[i + 1][k] - v) * (left / seg[i])); break; }
+  left -= seg[i];
+}
+const hit = [wrist[0], wrist[1], wrist[2] - 0.25]; // the tool point, 0.25 m below the wrist
+const start = nominal.from.wrist_m;
+
+const profile = mkdtempSync(join(tmpdir(), 'wismo-chromium-'));
+const context = await chromium.launchPersistentContext(profile, {
+  executablePath: chromiumPath,
+  headless: true,
+  viewport: { width: 1400, height: 1000 },
+  args: [
+    '--headless', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader',
+    '--enable-unsafe-swiftshader', '--disable-background-networking',
+    '--disable-component-update', '--disable-sync', '--no-first-run',
+  ],
+});
+
+try {
+  const page = context.pages()[0] ?? (await context.newPage());
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  // The embedded viewer is tested elsewhere (tests/browser/workbench.mjs); here its software
+  // WebGL would starve the 2-core test machine and delay the click by seconds.
+  await page.route('**/viewer/**', (route) => route.abort());
+  await page.goto(url, { waitUntil: 'domcontentloaded' });
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 30_000 });
+  assert.equal(await page.getAttribute('#table-view', 'data-surveys'), 'table');
+
+  // Click position of a world point in the top view (square viewBox in world metres, y flipped).
+  const clickAt = async (x, y) => {
+    const p = await page.evaluate(([wx, wy]) => {
+      const svg = document.getElementById('table-view');
+      const r = svg.getBoundingClientRect();
+      const vb = svg.viewBox.baseVal;
+      return [r.left + ((wx - vb.x) / vb.width) * r.width, r.top + ((-wy - vb.y) / vb.height) * r.height];
+    }, [x, y]);
+    return p;
+  };
+
+  await page.fill('#box-edge', '0.1');
+  await page.fill('#box-z', hit[2].toFixed(3));
+  await page.fill('#plan-text', 'put, probe_1, freezer\nput, probe_2, freezer_b');
+  await page.click('#plan-run');
+  // The crossing is the first action after the first operation's goal holds.
+  await page.waitForFunction(() => /operation 1 done/.test(document.getElementById('plan-events').textContent),
+    null, { timeout: 120_000 });
+  log('operation 1 done');
+  for (;;) {
+    const arm = (await api('GET', '/api/robot/state')).json;
+    if (Math.hypot(...arm.wrist_centre_m.map((v, k) => v - start[k])) > 0.02) break;
+    await new Promise((r) => setTimeout(r, 5));
+  }
+  const [px, py] = await clickAt(hit[0], hit[1]);
+  await page.mouse.click(px, py);
+  log(`clicked the top view at (${hit[0].toFixed(3)}, ${hit[1].toFixed(3)})`);
+  await page.waitForSelector('#table-view rect.box[data-box="box_1"]', { timeout: 5_000 });
+  const put = (await api('GET', '/api/world/obstacles')).json[0].position_m;
+  assert.ok(Math.hypot(put[0] - hit[0], put[1] - hit[1]) < 0.01 && Math.abs(put[2] - hit[2]) < 1e-3,
+    `the box is where the click was: ${put} vs ${hit}`);
+  await page.screenshot({ path: join(outDir, 'obstacle-dropped.png') });
+
+  await page.waitForFunction(() => ['completed', 'failed', 'aborted', 'needs_instruction']
+    .includes(document.getElementById('plan-state').dataset.state), null, { timeout: 180_000 });
+  const state = await page.getAttribute('#plan-state', 'data-state');
+  const events = await page.textContent('#plan-events');
+  assert.equal(state, 'completed', events);
+  const replans = await page.locator('#plan-events li.replan').allTextContents();
+  assert.ok(replans.length >= 1, `no replan shown: ${events}`);
+  assert.match(replans[0], /radar:box_1: new path spliced in .* never stopped/);
+  assert.match(events, /radar: box_1 appeared/);
+  assert.equal(await page.locator('#plan-events li.stop').count(), 0, events);
+  log(`page shows: ${replans[0]}`);
+  await page.screenshot({ path: join(outDir, 'obstacle-avoided.png') });
+
+  // Drag the box 10 cm along x, then remove it with the button.
+  const before = (await api('GET', '/api/world/obstacles')).json[0].position_m;
+  const [bx, by] = await clickAt(before[0], before[1]);
+  const [tx] = await clickAt(before[0] + 0.1, before[1]);
+  await page.mouse.move(bx, by);
+  await page.mouse.down();
+  await page.mouse.move((bx + tx) / 2, by, { steps: 3 });
+  await page.mouse.move(tx, by, { steps: 3 });
+  await page.mouse.up();
+  let moved;
+  for (let i = 0; i < 50; i += 1) {
+    moved = (await api('GET', '/api/world/obstacles')).json[0].position_m;
+    if (Math.abs(moved[0] - before[0] - 0.1) < 0.01) break;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  assert.ok(Math.abs(moved[0] - before[0] - 0.1) < 0.01, `dragged to ${moved}, from ${before}`);
+  assert.ok(Math.abs(moved[2] - before[2]) < 1e-9, 'the height is kept');
+  log('box dragged 10 cm');
+  await page.click('#box-remove');
+  await page.waitForFunction(() => document.getElementById('table-view').dataset.boxes === '0', null, { timeout: 5_000 });
+  assert.equal((await api('GET', '/api/world/obstacles')).json.length, 0);
+  log('box removed');
+  assert.deepEqual(errors, [], 'no page errors');
+} finally {
+  await context.close();
+  rmSync(profile, { recursive: true, force: true });
+}
