@@ -114,21 +114,23 @@ try {
   step('viewer canvas is up');
 
   // The viewer draws the arm from the recording: the robot's orange, a colour the viewer's
-  // own UI never uses.
+  // own UI uses only in its top bar (the software-rasterizer warning), which is not counted:
+  // the viewer without data has none. The 3-D view shares the viewer with eight plots here,
+  // so the arm is small.
   let orange = 0;
   const deadline = Date.now() + 90_000;
   while (Date.now() < deadline) {
     await page.waitForTimeout(2_000);
     const { width, height, channels, pixels } = decodePng(await page.locator('#viewer').screenshot());
     orange = 0;
-    for (let i = 0; i < width * height; i++) {
+    for (let i = width * 40; i < width * height; i++) {
       const [r, g, b] = [pixels[i * channels], pixels[i * channels + 1], pixels[i * channels + 2]];
       if (r > 150 && g > 60 && g < 170 && b < 80 && r - g > 50) orange++;
     }
-    if (orange > 400) break;
+    if (orange > 150) break;
   }
   await page.screenshot({ path: join(outDir, 'recordings.png') });
-  assert.ok(orange > 400, `the viewer draws the arm from the re-created recording (${orange} arm-coloured pixels)`);
+  assert.ok(orange > 150, `the viewer draws the arm from the re-created recording (${orange} arm-coloured pixels)`);
   step(`recording opened in the viewer; ${orange} arm-coloured pixels`);
   assert.deepEqual(errors, [], 'no uncaught errors on the pages');
   console.log('pages: 1 passed, 0 failed');
