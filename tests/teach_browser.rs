@@ -1,7 +1,10 @@
-//! Teach-in through the browser: `tests/browser/teach.mjs` teaches `put, probe_1, freezer` on
-//! the teach-in page (headless Debian Chromium) and then checks that `put, probe_2, freezer_b`
-//! runs with no question. The learned rules go to a temporary folder (`--learned`), never into
-//! the repository; the instruction log to the temporary recordings folder.
+//! Teach-in through the browser: `tests/browser/teach.mjs` drives the teach-in page in headless
+//! Debian Chromium. ada teaches `put, probe_1, freezer` while bob watches and is refused
+//! control; bob, in a session started before ada's rules existed, teaches the same substrategy
+//! with a contradictory grip force, and his review shows the conflict with both rules once ada
+//! accepts; finally `put, probe_2, freezer_b` runs with no question. The learned rules go to a
+//! temporary folder (`--learned`), never into the repository; the instruction logs to the
+//! temporary recordings folder. Screenshots: `tests/output/teach-*.png`.
 //!
 //! Fails, rather than skips, when node, Chromium or `playwright-core` is missing.
 
@@ -19,7 +22,10 @@ fn chromium() -> String {
 #[test]
 fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
     let node = Command::new("node").arg("--version").output();
-    assert!(node.as_ref().is_ok_and(|o| o.status.success()), "node is missing ({node:?})");
+    assert!(
+        node.as_ref().is_ok_and(|o| o.status.success()),
+        "node is missing ({node:?})"
+    );
     assert!(Path::new(&chromium()).exists(), "{} is missing", chromium());
     let browser_dir = repo_root().join("tests/browser");
     assert!(
@@ -40,17 +46,35 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
         .expect("run node");
     assert!(status.success(), "the browser teach-in failed ({status})");
 
-    // The accepted rules were written to the learned folder, and both sessions left a log.
+    // ada's accepted rules were written to the learned folder; bob's rejected ones were not.
     let put = std::fs::read_to_string(learned.path().join("put.rules")).expect("put.rules");
     assert!(put.contains("?g isa probe"), "{put}");
-    let logs: Vec<_> = std::fs::read_dir(&server.recordings)
+    assert!(put.contains("param force_n = ?g.grip_force_n"), "{put}");
+    assert!(!put.contains("force_n = 12"), "{put}");
+    // Three sessions, each with a log that says how it ended.
+    let mut logs: Vec<String> = std::fs::read_dir(&server.recordings)
         .unwrap()
         .flatten()
         .filter(|e| e.path().extension().is_some_and(|x| x == "log"))
+        .map(|e| std::fs::read_to_string(e.path()).unwrap())
         .collect();
-    assert_eq!(logs.len(), 2, "one instruction log per session");
-    for l in &logs {
-        let text = std::fs::read_to_string(l.path()).unwrap();
-        assert!(text.contains("finished"), "{}: {text}", l.path().display());
-    }
+    logs.sort_by_key(|text| text.lines().next().map(str::to_owned));
+    assert_eq!(logs.len(), 3, "one instruction log per session");
+    assert!(
+        logs.iter().all(|text| text.contains("finished")),
+        "{logs:#?}"
+    );
+    assert_eq!(
+        logs.iter()
+            .filter(|text| text.contains(r#""type":"accepted""#))
+            .count(),
+        1,
+        "ada accepted, bob rejected"
+    );
+    assert_eq!(
+        logs.iter()
+            .filter(|text| text.contains(r#""type":"rejected""#))
+            .count(),
+        1
+    );
 }

@@ -1,7 +1,9 @@
 // The teach-in page: starts an instruction session (`POST /api/teach`), drives it through the
 // REST commands, answers questions with parameters relative to the operation's objects, reviews
 // the proposed rules and shows the substrategy graph. A WebSocket (`/api/teach/{id}/events`)
-// keeps the page current, so a second browser can watch. The Rerun viewer is embedded beside.
+// keeps the page current; `teach.html?session=N` (or "Open") watches a session someone else
+// drives, and "Take control" takes it over once they release it. The Rerun viewer is embedded
+// beside.
 
 const $ = (id) => document.getElementById(id);
 let doc = null; // the session's latest snapshot
@@ -72,8 +74,11 @@ function render(d) {
   const status = $('status');
   status.dataset.state = d.state;
   status.dataset.questions = d.questions;
-  status.textContent = `session ${d.session} · ${d.state} · controlled by ${d.controller ?? 'nobody'}` +
-    ` · questions ${d.questions}`;
+  status.dataset.session = d.session;
+  status.dataset.driving = d.driving;
+  status.textContent = `session ${d.session} · ${d.state}` +
+    (d.state === 'paused' && d.driving === 'run' ? ' (running on)' : '') +
+    ` · controlled by ${d.controller ?? 'nobody'} · questions ${d.questions}`;
   $('session-name').textContent = `${d.name} · log ${d.log_path}`;
   const cur = d.current_operation;
   $('summary').textContent = (cur ? `operation ${d.operation_index + 1}/${d.plan.length}: ` +
@@ -96,28 +101,32 @@ function render(d) {
   if (d.state === 'reviewing') renderProposal(d.proposal);
 }
 
-// The "why" of each action: the action rule that selected it, its bindings and the matched
-// facts, from the session's events; taught steps from the instruction log.
+// The "why" of each action, in the order executed: the action rule that selected it with its
+// bindings and the facts it matched, or the operator who taught it; then the outcome.
 function renderWhy(d) {
   const items = [];
-  let lastFiring = {};
+  const lastFiring = {};
+  let current = null;
   for (const e of d.events) {
     if (e.kind === 'rule_fired') lastFiring[e.rule] = e;
     if (e.kind === 'action_selected') {
-      const f = lastFiring[e.rule];
-      const li = el('li', { class: 'auto' });
-      li.append(el('b', { text: `${e.action.action}` }), ` ${JSON.stringify(e.action).slice(0, 120)} — rule `,
-        el('code', { text: e.rule }));
+      const taught = e.rule === 'instruction', undo = e.rule === 'undo';
+      const li = el('li', { class: taught ? 'taught' : undo ? 'undo' : 'auto' });
+      li.append(el('b', { text: e.action.action }), ` ${JSON.stringify(e.action).slice(0, 120)} — `);
+      if (taught) li.append(`taught by the operator`);
+      else if (undo) li.append('undo (back to the previous tool pose)');
+      else li.append('rule ', el('code', { text: e.rule }));
+      const f = !taught && !undo ? lastFiring[e.rule] : null;
       if (f) {
         li.append(el('div', { class: 'dim', text: 'bindings: ' + f.bindings.map(([k, v]) => `${k}=${v}`).join(', ') }));
         li.append(el('div', { class: 'dim', text: 'because: ' + f.matched.map((m) => m.fact ?? `(${m.condition})`).join('; ') }));
       }
       items.push(li);
+      current = li;
     }
-  }
-  for (const r of d.records) {
-    if (r.type === 'taught') {
-      items.push(el('li', { class: 'taught', text: `${r.action} ${JSON.stringify(r.params)} — taught by ${r.operator} (op ${r.operation + 1}, ${r.outcome})` }));
+    if (e.kind === 'action_executed' && current) {
+      current.append(el('div', { class: 'outcome', text: `→ ${e.state}` }));
+      current = null;
     }
   }
   $('why').replaceChildren(...items);
@@ -192,12 +201,19 @@ function addCorrection() {
   $('corrections').append(row);
 }
 
+// Conflicts first: they block acceptance. Each finding shows both rules.
+const FINDING_ORDER = ['conflict', 'possible_conflict', 'subsumes', 'mergeable', 'subsumed', 'redundant'];
+
 function renderFindings(findings) {
   const box = $('findings');
-  box.replaceChildren(...findings.map((f) => {
+  const rank = (f) => { const i = FINDING_ORDER.indexOf(f.kind); return i < 0 ? FINDING_ORDER.length : i; };
+  const sorted = [...findings].sort((a, b) => rank(a) - rank(b));
+  box.replaceChildren(...sorted.map((f) => {
     const d = el('div', { class: `finding ${f.kind}`, 'data-kind': f.kind });
-    d.append(el('b', { text: `${f.kind}: ` }), `new ${f.new_rule} vs ${f.existing_learned ? 'learned' : 'hand-written/new'} ${f.existing_rule}`);
-    d.append(el('pre', { class: 'new-rule', text: f.new_text }), el('pre', { class: 'existing-rule', text: f.existing_text }));
+    d.append(el('b', { text: `${f.kind.replace('_', ' ')}: ` }),
+      `new ${f.new_rule} vs ${f.existing_learned ? 'learned' : 'hand-written or new'} ${f.existing_rule}`);
+    d.append(el('div', { class: 'dim', text: 'new rule' }), el('pre', { class: 'new-rule', text: f.new_text }),
+      el('div', { class: 'dim', text: `existing rule ${f.existing_rule}` }), el('pre', { class: 'existing-rule', text: f.existing_text }));
     return d;
   }));
   if (!findings.length) box.append(el('div', { class: 'dim', text: 'no conflicts, redundancies or merges found' }));
@@ -248,6 +264,17 @@ function renderGraph(g) {
   $('graph').replaceChildren(svg);
 }
 
+// Watches (and, after "Take control", drives) an existing session.
+async function open(id) {
+  const res = await fetch(`/api/teach/${encodeURIComponent(id)}`);
+  const d = await res.json().catch(() => ({ error: `HTTP ${res.status}` }));
+  if (!res.ok) { showError(d.error ?? `HTTP ${res.status}`); return; }
+  showError('');
+  doc = null;
+  render(d);
+  connect(d.session);
+}
+
 async function start() {
   const text = $('plan').value;
   const d = await post(`/api/teach?operator=${encodeURIComponent(operator())}`, text, 'text/plain');
@@ -259,6 +286,9 @@ async function start() {
 
 async function init() {
   $('create').onclick = start;
+  $('open').onclick = () => open($('open-id').value.trim());
+  // Whose buttons are enabled depends on who is at the keyboard.
+  $('operator').oninput = () => { if (doc) render(doc); };
   for (const c of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'reject']) {
     $(c).onclick = () => command(c);
   }
@@ -295,15 +325,19 @@ async function init() {
       const p = (world.plans ?? []).find((x) => x.name === pick.value);
       if (p) $('plan').value = p.operations.map((o) => o.join(', ')).join('\n');
     };
-    if (viz.viewer_url) {
+    // `?viewer=off` leaves the viewer out (a second screen, a slow machine).
+    const viewer = new URLSearchParams(location.search).get('viewer') !== 'off';
+    if (viz.viewer_url && viewer) {
       $('viewer').src = viz.viewer_url;
       $('viewer-note').textContent = `Rerun ${viz.rerun_version} · live ${viz.grpc_url}`;
     } else {
-      $('viewer-note').textContent = 'no live viewer';
+      $('viewer-note').textContent = viewer ? 'no live viewer' : 'viewer off';
     }
   } catch (e) {
     showError(`cannot load the world: ${e}`);
   }
+  const watch = new URLSearchParams(location.search).get('session');
+  if (watch) { $('open-id').value = watch; await open(watch); }
   document.body.dataset.ready = 'yes';
 }
 

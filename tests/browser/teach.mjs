@@ -1,10 +1,19 @@
-// Teaches `put, probe_1, freezer` through the teach-in page in headless Debian Chromium, from a
-// rule base without action rules: every question is answered in the instruction dialog with the
-// offer the hand-written rules (`rules/handling/pick.rules`, `place.rules`) would choose, read
-// off the symbolic state shown on the page; the proposal is accepted. Then `put, probe_2,
-// freezer_b` must run to completion without a question. Screenshots go to $WISMO_OUTPUT_DIR.
+// Teach-in through the teach-in page in headless Debian Chromium, from a rule base without
+// action rules (run by tests/teach_browser.rs):
 //
-// Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/teach.mjs (run by tests/teach_browser.rs).
+// 1. ada teaches `put, probe_1, freezer`: every question is answered in the instruction dialog
+//    with the offer the hand-written rules (`rules/handling/pick.rules`, `place.rules`) would
+//    choose, read off the symbolic state shown on the page. bob watches in a second tab and is
+//    refused control.
+// 2. Meanwhile bob, in a session of his own started before ada's rules exist, teaches
+//    `put, probe_3, freezer_b` but grips with a fixed 12 N. When ada accepts her proposal, bob's
+//    review shows the conflict with both rules; his accept is refused and he rejects.
+// 3. `put, probe_2, freezer_b` then runs to completion without a question, each action shown
+//    with the learned rule that selected it.
+//
+// Screenshots go to $WISMO_OUTPUT_DIR.
+//
+// Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/teach.mjs
 import assert from 'node:assert/strict';
 import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -17,6 +26,7 @@ const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL');
 mkdirSync(outDir, { recursive: true });
 const log = (m) => console.log(`teach: ${m}`);
+const shot = (page, name) => page.screenshot({ path: join(outDir, `teach-${name}.png`), fullPage: true });
 
 // What the hand-written rules would do in this state (pick.rules, place.rules).
 function oracle(st, g, t) {
@@ -48,111 +58,168 @@ const context = await chromium.launchPersistentContext(profile, {
   ],
 });
 
-let pageErrors = [];
-const settled = async (page) => {
+const errors = [];
+async function openPage(operator, query = '') {
+  const page = await context.newPage();
+  page.on('pageerror', (e) => errors.push(`${operator}: ${e}`));
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(`${operator}: ${m.text()}`); });
+  await page.goto(new URL(`/teach.html${query}`, url).href);
+  await page.waitForSelector('body[data-ready="yes"]');
+  await page.fill('#operator', operator);
+  return page;
+}
+
+const stateOf = (page) => page.$eval('#status', (e) => e.dataset.state);
+const sessionOf = (page) => page.$eval('#status', (e) => e.dataset.session);
+
+// Waits until the session waits for someone: not running, and not paused while running on.
+async function settled(page) {
   try {
     await page.waitForFunction(() => {
-      const s = document.getElementById('status').dataset.state;
-      return s && s !== 'none' && s !== 'running';
-    }, null, { timeout: 60000 });
+      const d = document.getElementById('status').dataset;
+      return d.state && d.state !== 'none' && d.state !== 'running' &&
+        !(d.state === 'paused' && d.driving === 'run');
+    }, null, { timeout: 120000 });
   } catch (e) {
     const why = await page.evaluate(() => [document.getElementById('status').textContent, document.getElementById('error').textContent]);
-    const server = await (await fetch(new URL('/api/teach/1', url))).json().catch(() => ({}));
-    const mine = pageErrors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED/.test(x));
-    throw new Error(`the session did not settle: page says ${why.join(' | ')}; server says ${server.state} v${server.version}; page errors ${mine.join('; ')}`);
+    const id = await sessionOf(page);
+    const server = await (await fetch(new URL(`/api/teach/${id}`, url))).json().catch(() => ({}));
+    throw new Error(`session ${id} did not settle: page says ${why.join(' | ')}; server says ${server.state} (${server.driving}) v${server.version}`);
   }
-};
-const stateOf = (page) => page.$eval('#status', (e) => e.dataset.state);
+  return stateOf(page);
+}
+
+// Clicks `button` in state `from` and waits for the session to leave it and settle.
+async function press(page, button, from) {
+  await page.click(button);
+  await page.waitForFunction((f) => document.getElementById('status').dataset.state !== f, from);
+  return settled(page);
+}
 
 async function startSession(page, plan) {
   await page.fill('#plan', plan);
   const prev = await page.$eval('#status', (e) => e.textContent);
   await page.click('#create');
   await page.waitForFunction((p) => document.getElementById('status').textContent !== p, prev);
-  await page.click('#run');
-  await page.waitForFunction(() => document.getElementById('status').dataset.state !== 'paused');
-  await settled(page);
+  assert.equal(await stateOf(page), 'paused', 'a new session waits for Run or Step');
+  return press(page, '#run', 'paused');
+}
+
+// Answers one question in the dialog; `tweak` may change the hand-written answer.
+async function answer(page, g, t, n, tweak = (a) => a) {
+  const st = await page.$$eval('#state tr', (rows) => Object.fromEntries(rows.map((r) => [r.dataset.key, r.children[1].textContent])));
+  const [action, params] = tweak(oracle(st, g, t));
+  log(`${g} question ${n}: robot.at=${st['robot.at']} holding=${st['gripper.holding']} → ${action} ${JSON.stringify(params)}`);
+  await page.selectOption('#action', action);
+  for (const [name, want] of Object.entries(params)) {
+    if (name === 'offset') continue;
+    const row = `#params [data-param="${name}"]`;
+    if (typeof want === 'number') {
+      await page.selectOption(`${row} select`, 'number');
+      await page.fill(`${row} input.number`, String(want));
+      continue;
+    }
+    const value = await page.$eval(`${row} select`, (sel, w) =>
+      [...sel.options].find((o) => o.textContent === w || o.textContent.startsWith(`${w} =`))?.value, want);
+    assert.ok(value !== undefined, `option ${want} for ${name}`);
+    await page.selectOption(`${row} select`, value);
+    if (name === 'target' && params.offset) {
+      for (const [i, a] of ['x', 'y', 'z'].entries()) await page.fill(`${row} .offset-${a}`, String(params.offset[i]));
+    }
+  }
+  await page.click('#execute');
+  await page.waitForFunction(() => document.getElementById('status').dataset.state === 'confirming');
+  const outcome = await page.$eval('#o-action', (e) => e.textContent);
+  assert.match(outcome, new RegExp(`^${action}\\(`), outcome);
+  if (n === 1) await shot(page, `outcome-${g}`);
+  return press(page, '#confirm', 'confirming');
+}
+
+// Answers questions until the proposal review; returns the number of questions.
+async function teachUntilReview(page, g, t, tweak) {
+  let asked = 0;
+  let s = await stateOf(page);
+  while (s === 'asking') {
+    asked++;
+    if (asked === 1) await shot(page, `question-${g}`);
+    assert.ok(asked <= 20, 'too many questions');
+    s = await answer(page, g, t, asked, tweak);
+  }
+  assert.equal(s, 'reviewing', await page.$eval('#error', (e) => e.textContent));
+  return asked;
 }
 
 try {
-  const page = context.pages()[0] ?? (await context.newPage());
-  const errors = pageErrors;
-  page.on('pageerror', (e) => errors.push(String(e)));
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
-  await page.goto(new URL('/teach.html', url).href);
-  await page.waitForSelector('body[data-ready="yes"]');
-
-  // 1. Teach put, probe_1, freezer.
-  await startSession(page, 'put, probe_1, freezer');
-  const sessionId = await page.evaluate(() => document.getElementById('status').textContent.match(/session (\d+)/)[1]);
-  // A second operator is refused while ada controls the arm, and can still read.
-  const refused = await fetch(new URL(`/api/teach/${sessionId}/run`, url), {
+  // 1. ada starts teaching; bob watches and is refused control.
+  const ada = await openPage('ada');
+  assert.equal(await startSession(ada, 'put, probe_1, freezer'), 'asking');
+  const idA = await sessionOf(ada);
+  // bob's tabs leave the Rerun viewer out: two software-rendered viewers would starve the
+  // machine.
+  const watcher = await openPage('bob', `?session=${idA}&viewer=off`);
+  assert.equal(await stateOf(watcher), 'asking');
+  assert.ok(await watcher.$eval('#run', (b) => b.disabled), 'a watcher cannot run');
+  await watcher.click('#control');
+  await watcher.waitForFunction(() => /controlled by ada/.test(document.getElementById('error').textContent));
+  await shot(watcher, 'watcher-refused');
+  const refused = await fetch(new URL(`/api/teach/${idA}/run`, url), {
     method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ operator: 'bob' }),
   });
   assert.equal(refused.status, 409);
   assert.match((await refused.json()).error, /controlled by ada/);
-  assert.equal((await fetch(new URL(`/api/teach/${sessionId}`, url))).status, 200);
 
-  let asked = 0, reviewed = 0;
-  for (let guard = 0; guard < 40; guard++) {
-    const s = await stateOf(page);
-    if (s === 'completed') break;
-    if (s === 'asking') {
-      asked++;
-      const st = await page.$$eval('#state tr', (rows) => Object.fromEntries(rows.map((r) => [r.dataset.key, r.children[1].textContent])));
-      const [action, params] = oracle(st, 'probe_1', 'freezer');
-      log(`question ${asked}: robot.at=${st['robot.at']} holding=${st['gripper.holding']} → ${action} ${JSON.stringify(params)}`);
-      if (asked === 1) await page.screenshot({ path: join(outDir, 'teach-question.png') });
-      await page.selectOption('#action', action);
-      for (const [name, want] of Object.entries(params)) {
-        if (name === 'offset') continue;
-        const row = `#params [data-param="${name}"]`;
-        const value = await page.$eval(`${row} select`, (sel, w) =>
-          [...sel.options].find((o) => o.textContent === w || o.textContent.startsWith(`${w} =`))?.value, want);
-        assert.ok(value !== undefined, `option ${want} for ${name}`);
-        await page.selectOption(`${row} select`, value);
-        if (name === 'target' && params.offset) {
-          for (const [i, a] of ['x', 'y', 'z'].entries()) await page.fill(`${row} .offset-${a}`, String(params.offset[i]));
-        }
-      }
-      await page.click('#execute');
-      await page.waitForFunction(() => document.getElementById('status').dataset.state === 'confirming');
-      if (asked === 1) await page.screenshot({ path: join(outDir, 'teach-outcome.png') });
-      await page.click('#confirm');
-      await page.waitForFunction(() => document.getElementById('status').dataset.state === 'running');
-      await page.click('#run');
-      await settled(page);
-    } else if (s === 'reviewing') {
-      reviewed++;
-      const rules = await page.$eval('#rules-text', (e) => e.textContent);
-      assert.match(rules, /\?g isa probe/);
-      assert.ok(await page.$('#graph svg rect'), 'the substrategy graph is drawn');
-      await page.screenshot({ path: join(outDir, 'teach-review.png'), fullPage: true });
-      await page.click('#accept');
-      await page.waitForFunction(() => document.getElementById('status').dataset.state !== 'reviewing');
-      await settled(page);
-      if ((await stateOf(page)) === 'running') { await page.click('#run'); await settled(page); }
-    } else if (s === 'paused') {
-      await page.click('#run');
-      await settled(page);
-    } else {
-      throw new Error(`unexpected state ${s}: ${await page.$eval('#error', (e) => e.textContent)}`);
-    }
+  const askedA = await teachUntilReview(ada, 'probe_1', 'freezer');
+  assert.equal(askedA, 9, 'the hand-written put takes nine actions');
+  assert.match(await ada.$eval('#rules-text', (e) => e.textContent), /\?g isa probe/);
+  assert.ok(await ada.$('#graph svg rect'), 'the substrategy graph is drawn');
+  assert.ok((await ada.$$('#why li.taught')).length === 9, 'each taught action is listed');
+  // The watcher saw it all over the WebSocket.
+  await watcher.waitForFunction(() => document.getElementById('status').dataset.state === 'reviewing');
+  await shot(ada, 'review');
+
+  // 2. bob's own session, started before ada's rules exist, grips with a fixed 12 N.
+  await watcher.close();
+  const bob = await openPage('bob', '?viewer=off');
+  assert.equal(await startSession(bob, 'put, probe_3, freezer_b'), 'asking');
+  const askedB = await teachUntilReview(bob, 'probe_3', 'freezer_b',
+    ([a, p]) => (a === 'grip' ? [a, { force_n: 12 }] : [a, p]));
+  assert.equal(askedB, 9);
+
+  // ada accepts: her rules are saved and handed to bob's session.
+  assert.equal(await press(ada, '#accept', 'reviewing'), 'completed');
+  log(`ada taught put with ${askedA} questions; proposal accepted`);
+
+  // bob's review now shows the conflict, with both rules.
+  await bob.waitForSelector('#findings .finding.conflict');
+  const conflict = await bob.$eval('#findings .finding.conflict', (f) => ({
+    head: f.querySelector('b').textContent,
+    mine: f.querySelector('pre.new-rule').textContent,
+    theirs: f.querySelector('pre.existing-rule').textContent,
+  }));
+  assert.match(conflict.mine, /param force_n = 12\.0/, conflict.mine);
+  assert.match(conflict.theirs, /param force_n = \?g\.grip_force_n/, conflict.theirs);
+  await shot(bob, 'conflict');
+  await bob.click('#accept');
+  await bob.waitForFunction(() => /conflict/.test(document.getElementById('error').textContent));
+  assert.equal(await stateOf(bob), 'reviewing', 'a conflicting proposal is not accepted');
+  assert.ok(await bob.$('#findings .finding.conflict pre.existing-rule'), 'the refusal shows both rules');
+  assert.equal(await press(bob, '#reject', 'reviewing'), 'completed');
+  log('the contradictory demonstration was caught and rejected');
+
+  // 3. Another instance of the same classes: no question.
+  assert.equal(await startSession(ada, 'put, probe_2, freezer_b'), 'completed');
+  assert.equal(await ada.$eval('#status', (e) => e.dataset.questions), '0');
+  const why = await ada.$$eval('#why li', (l) => l.map((x) => [x.className, x.textContent]));
+  assert.ok(why.length >= 9, why.join('\n'));
+  for (const [cls, text] of why) {
+    assert.equal(cls, 'auto', text);
+    assert.match(text, /— rule put_probe_freezer_unit_\d+.*bindings: .*because: .*→ /s, text);
   }
-  assert.equal(await stateOf(page), 'completed');
-  assert.equal(reviewed, 1, 'one proposal reviewed');
-  assert.ok(asked >= 8, `asked ${asked} questions`);
-  log(`taught with ${asked} questions; proposal accepted`);
-
-  // 2. Another instance of the same classes: no question.
-  await startSession(page, 'put, probe_2, freezer_b');
-  assert.equal(await stateOf(page), 'completed');
-  assert.equal(await page.$eval('#status', (e) => e.dataset.questions), '0');
-  const why = await page.$$eval('#why li.auto', (l) => l.map((x) => x.textContent));
-  assert.ok(why.length >= 8 && why.every((w) => /rule put_/.test(w) || / — rule /.test(w)), why.join('\n'));
-  await page.screenshot({ path: join(outDir, 'teach-autonomous.png'), fullPage: true });
+  await shot(ada, 'autonomous');
   log(`put, probe_2, freezer_b ran with no question (${why.length} actions)`);
-  assert.deepEqual(errors, [], 'no page errors');
+  // The browser logs the two refusals (bob's Take control, bob's Accept) as failed loads.
+  const unexpected = errors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED|ERR_CONNECTION_REFUSED/.test(x));
+  assert.deepEqual(unexpected, Array(2).fill('bob: Failed to load resource: the server responded with a status of 409 (Conflict)'), 'no other page errors');
 } finally {
   await context.close();
   rmSync(profile, { recursive: true, force: true });

@@ -1034,7 +1034,7 @@ struct PhaseResult {
 }
 
 /// A plain state value as a value of `engine`.
-fn engine_value_in(engine: &mut Engine, v: &StateValue) -> Value {
+pub(crate) fn engine_value_in(engine: &mut Engine, v: &StateValue) -> Value {
     match v {
         StateValue::Sym(s) => engine.sym(s),
         StateValue::Int(i) => Value::Int(*i),

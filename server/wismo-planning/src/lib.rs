@@ -27,6 +27,7 @@ mod hygiene;
 mod library;
 mod log;
 mod operators;
+mod oracle;
 mod plan;
 mod recorder;
 mod state;
@@ -43,6 +44,7 @@ pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record};
 pub use operators::{
     Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,
 };
+pub use oracle::{OracleError, RuleOracle};
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
 pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
 pub use state::{StateFact, StateValue};

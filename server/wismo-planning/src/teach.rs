@@ -3,12 +3,17 @@
 //!
 //! ```text
 //!            run/step                      choose                 confirm(corrections)
-//!  Running ───────────▶ Asking(question) ─────────▶ Confirming ─────────────────────────▶ Running
+//!  Paused ────────────▶ Asking(question) ─────────▶ Confirming ─────────────────────────▶ Paused
 //!     │  ▲                 ▲   │ undo                  │ undo
 //!     │  │ accept/reject   │   └───────────────────────┘ (reverse motion, symbolic rollback)
 //!     │  └────────────── Reviewing(proposal) ◀── a taught operation reached its goal
 //!     └──▶ Completed | Failed | Aborted (abort from any state that is not final)
 //! ```
+//!
+//! `Running` is the state inside `run` and `step` only; every call returns with the session
+//! waiting for someone: paused (for `run`/`step`), asking, confirming, reviewing, or final.
+//! Going on after an answer is the caller's decision (the server goes on running when the
+//! operator last pressed Run).
 //!
 //! One operator controls the arm at a time ([`InstructionSession::take_control`]); every call
 //! that moves the arm or changes what is learned names the operator and is refused for anyone
@@ -35,9 +40,11 @@ use crate::state::{StateFact, StateValue};
 /// Where an instruction session stands.
 #[derive(Clone, Debug, PartialEq)]
 pub enum TeachState {
-    /// The cycle runs (or may run: `run`/`step`).
+    /// The cycle executes actions (inside `run` and `step` only: between calls a session is
+    /// never running).
     Running,
-    /// Stopped between actions by `step` or `pause`.
+    /// Between actions, waiting for `run` or `step`: a new session, after `step`, and after
+    /// an answer (confirm, accept, reject).
     Paused,
     /// No action rule applies: the operator picks one of the [`InstructionSession::offers`].
     Asking(Question),
@@ -375,7 +382,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             library,
             recorder,
             id: id.to_owned(),
-            state: TeachState::Running,
+            state: TeachState::Paused,
             controller: None,
             log: Vec::new(),
             synced: 0,
@@ -809,7 +816,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     }
 
     /// Confirms the classification, with the operator's corrections (empty: as proposed);
-    /// confirming → running. The step is logged: sync the log before acknowledging.
+    /// confirming → paused. The step is logged: sync the log before acknowledging.
     pub fn confirm(
         &mut self,
         operator: &str,
@@ -873,7 +880,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             t.snapshots.push(snapshot);
         }
         self.session.force_status(Status::Running);
-        self.state = TeachState::Running;
+        self.state = TeachState::Paused;
         Ok(())
     }
 
@@ -982,7 +989,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         }
     }
 
-    /// Accepts the generated rules at the class level given (reviewing → running): checks
+    /// Accepts the generated rules at the class level given (reviewing → paused): checks
     /// them, merges, installs them in the library and the running engine. Refused with the
     /// conflicting rules shown when there is a conflict the policy does not resolve.
     pub fn accept(
@@ -1107,11 +1114,11 @@ impl<A: ActionLevel> InstructionSession<A> {
             rules: report.installed.clone(),
         });
         self.demonstrations.push(demo);
-        self.state = TeachState::Running;
+        self.state = TeachState::Paused;
         Ok(report)
     }
 
-    /// Rejects the generated rules (reviewing → running); the demonstration stays in the log.
+    /// Rejects the generated rules (reviewing → paused); the demonstration stays in the log.
     pub fn reject(&mut self, operator: &str) -> Result<(), TeachError> {
         self.check(operator)?;
         let TeachState::Reviewing(p) = &self.state else {
@@ -1124,7 +1131,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             operator: operator.to_owned(),
         });
         self.demonstrations.push(demo);
-        self.state = TeachState::Running;
+        self.state = TeachState::Paused;
         Ok(())
     }
 

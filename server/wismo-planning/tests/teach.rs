@@ -13,11 +13,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use wismo_cell::{ActionLevel, CellConfig, SimulatedCell};
-use wismo_knowledge::{Effect, Engine, Position, RuleKind, Value, load};
 use wismo_planning::{
-    Acceptance, Caps, Chosen, FindingKind, InstructionSession, Involved, Library, ParamValue,
-    Question, Record, RecorderKind, StateFact, StateValue, TeachError, TeachState, decode_log,
-    encode_record, frames_from_world,
+    Acceptance, Caps, Chosen, FindingKind, InstructionSession, Library, ParamValue, Question,
+    Record, RecorderKind, RuleOracle, StateFact, StateValue, TeachError, TeachState, decode_log,
+    encode_record,
 };
 use wismo_robot::{Operation, World};
 
@@ -80,110 +79,18 @@ fn session(
 }
 
 /// The oracle operator: what the hand-written rules would do in the question's state.
-struct Teacher {
-    world: Arc<World>,
-    rules: wismo_knowledge::RuleBase,
-}
+struct Teacher(RuleOracle);
 
 impl Teacher {
     fn new(world: &Arc<World>) -> Teacher {
         let texts = handling(&["classify.rules", "pick.rules", "place.rules", "tools.rules"]);
-        let sources: Vec<(&str, &str)> = texts
-            .iter()
-            .map(|(a, b)| (a.as_str(), b.as_str()))
-            .collect();
-        let loaded = load(&sources);
-        assert!(loaded.diagnostics.is_empty());
-        Teacher {
-            world: world.clone(),
-            rules: loaded.rules,
-        }
+        Teacher(RuleOracle::new(world.clone(), &texts).unwrap())
     }
 
     fn answer(&self, q: &Question, state: &[StateFact]) -> Chosen {
-        let frames = frames_from_world(&self.world).unwrap();
-        let mut e = Engine::new(&self.rules, &frames);
-        let value = |e: &mut Engine, v: &StateValue| match v {
-            StateValue::Sym(s) => e.sym(s),
-            StateValue::Int(i) => Value::Int(*i),
-            StateValue::Float(f) => Value::Float(*f),
-            StateValue::Pos {
-                kind,
-                object,
-                offset_m,
-            } => {
-                let (Value::Sym(kind), Value::Sym(object)) = (e.sym(kind), e.sym(object)) else {
-                    unreachable!()
-                };
-                Value::Pos(Arc::new(Position {
-                    kind,
-                    object,
-                    offset_m: *offset_m,
-                }))
-            }
-        };
-        for f in state {
-            let v = value(&mut e, &f.value);
-            e.set_state(&f.subject, &f.attribute, v);
-        }
-        let none = e.sym("none");
-        e.set_state("action", "type", none);
-        e.set_operation(&q.op.operator, &q.op.gripped, &q.op.target);
-        let mut action = None;
-        while let Some(f) = e.fire_next_of(&[RuleKind::Action]).unwrap() {
-            if let Some(Effect::Action { action: a }) = f.effects.first() {
-                action = Some(e.symbols().name(*a).to_owned());
-                break;
-            }
-        }
-        let action = action.expect("the hand-written rules know an action");
-        let t = e.sym(&action);
-        e.set_state("action", "type", t);
-        let mut params: Vec<(String, ParamValue)> = Vec::new();
-        while let Some(f) = e.fire_next_of(&[RuleKind::Parameter]).unwrap() {
-            for eff in &f.effects {
-                if let Effect::Param { name, value } = eff {
-                    let n = e.symbols().name(*name).to_owned();
-                    if params.iter().any(|(m, _)| *m == n) {
-                        continue;
-                    }
-                    let p = match value {
-                        Value::Pos(p) => {
-                            let object = e.symbols().name(p.object);
-                            ParamValue::Position {
-                                kind: e.symbols().name(p.kind).to_owned(),
-                                of: if object == q.op.gripped {
-                                    Involved::Gripped
-                                } else {
-                                    Involved::Target
-                                },
-                                offset_m: p.offset_m,
-                            }
-                        }
-                        v => {
-                            let x = v.as_f64().unwrap();
-                            // Prefer the object's attribute when it gives the same number.
-                            let attr = ["grip_force_n"].iter().find_map(|a| {
-                                let g = self.world.attributes_of(&q.op.gripped);
-                                match g.get(*a) {
-                                    Some(wismo_robot::Value::Number(n)) if *n == x => {
-                                        Some(ParamValue::Attribute {
-                                            of: Involved::Gripped,
-                                            attribute: (*a).to_owned(),
-                                            factor: 1.0,
-                                        })
-                                    }
-                                    _ => None,
-                                }
-                            });
-                            attr.unwrap_or(ParamValue::Number(x))
-                        }
-                    };
-                    params.push((n, p));
-                }
-            }
-        }
-        Chosen { action, params }
+        self.0
+            .answer(&q.op, state)
+            .expect("the hand-written rules know an action")
     }
 }
 
@@ -344,7 +251,7 @@ fn the_same_demonstration_gives_the_same_rules_byte_for_byte() {
     assert_eq!(back.to_text(), a.to_text());
     assert!(back.rules().iter().all(|r| r.provenance.len() == 1 && r.provenance[0].demonstration == "test-session/op1"));
     // And they load as rules without diagnostics.
-    let loaded = load(&sources);
+    let loaded = wismo_knowledge::load(&sources);
     assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
 }
 
@@ -489,7 +396,7 @@ fn a_contradictory_demonstration_is_caught_with_both_rules_shown() {
     let teacher = Teacher::new(&w);
     loop {
         match s.state().clone() {
-            TeachState::Running => {
+            TeachState::Running | TeachState::Paused => {
                 s.run(ADA).unwrap();
             }
             TeachState::Asking(q) => {
@@ -655,7 +562,7 @@ fn a_corrected_classification_becomes_a_classification_rule() {
     let mut corrected = false;
     loop {
         match s.state().clone() {
-            TeachState::Running => {
+            TeachState::Running | TeachState::Paused => {
                 s.run(ADA).unwrap();
             }
             TeachState::Asking(q) => {

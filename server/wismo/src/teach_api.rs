@@ -27,6 +27,8 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use axum::Json;
 use axum::body::Bytes;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
@@ -57,7 +59,7 @@ pub struct Teach {
     viz: VizHandle,
     recordings: PathBuf,
     learned: Mutex<PathBuf>,
-    inner: Mutex<Inner>,
+    inner: Arc<Mutex<Inner>>,
 }
 
 #[derive(Default)]
@@ -93,7 +95,30 @@ enum Cmd {
     Preview(Option<String>, Option<String>),
     Accept(Acceptance),
     Reject,
+    /// Another session accepted rules: the shared library now (not an operator's command).
+    Library(Library),
 }
+
+/// How the operator last drove the cycle. After an answer (confirm, accept, reject) a
+/// session that was running goes on to the next question, review or end; one that was
+/// stepping stays paused.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Driving {
+    Run,
+    Step,
+}
+
+impl Driving {
+    fn name(self) -> &'static str {
+        match self {
+            Driving::Run => "run",
+            Driving::Step => "step",
+        }
+    }
+}
+
+/// While running, progress snapshots at most this often (the final one always).
+const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_millis(250);
 
 impl Teach {
     /// Sessions for `world`; logs go to `recordings`, learned rules to `rules/learned/` of the
@@ -104,7 +129,7 @@ impl Teach {
             viz,
             recordings,
             learned: Mutex::new(crate::paths::project_root().join("rules/learned")),
-            inner: Mutex::new(Inner::default()),
+            inner: Arc::new(Mutex::new(Inner::default())),
         }
     }
 
@@ -191,6 +216,9 @@ impl Teach {
             viz: self.viz.clone(),
             snapshot: Arc::new(Mutex::new(J::Null)),
             events: events.clone(),
+            peers: self.inner.clone(),
+            driving: Driving::Step,
+            pending_library: None,
             published: 0,
             version: 0,
             questions: 0,
@@ -254,6 +282,11 @@ struct Worker {
     viz: VizHandle,
     snapshot: Arc<Mutex<J>>,
     events: broadcast::Sender<String>,
+    /// The server's sessions, to hand accepted rules to the others.
+    peers: Arc<Mutex<Inner>>,
+    driving: Driving,
+    /// A library from another session, installed as soon as this one is between actions.
+    pending_library: Option<Library>,
     published: usize,
     /// Snapshot number: clients keep the highest they have seen.
     version: u64,
@@ -286,21 +319,72 @@ fn refusal(e: &TeachError) -> (StatusCode, J) {
 impl Worker {
     fn serve(mut self, rx: mpsc::Receiver<Job>) {
         while let Ok(job) = rx.recv() {
-            let reply = self.handle(&job.operator, job.command);
+            let mut reply = self.handle(&job.operator, job.command);
+            if let Ok(doc) = &mut reply
+                && doc["kind"] == "snapshot"
+            {
+                // Answered with where the session stopped, after running on.
+                match self.keep_running(&rx) {
+                    Ok(()) => {
+                        *doc = self
+                            .snapshot
+                            .lock()
+                            .unwrap_or_else(PoisonError::into_inner)
+                            .clone();
+                    }
+                    Err(e) => reply = Err(e),
+                }
+            }
             let _ = job.reply.send(reply);
         }
+    }
+
+    /// Runs on, one action at a time, while the operator's last drive command was Run and
+    /// the session is between actions. Commands arriving meanwhile (Pause, Abort, a watcher's
+    /// Take control) are answered between two actions.
+    fn keep_running(&mut self, rx: &mpsc::Receiver<Job>) -> Result<(), (StatusCode, J)> {
+        let mut last_publish = std::time::Instant::now();
+        let mut stepped_any = false;
+        while self.driving == Driving::Run && *self.session.state() == TeachState::Paused {
+            stepped_any = true;
+            let Some(operator) = self.session.controller().map(str::to_owned) else {
+                break;
+            };
+            let stepped = self.session.step(&operator).map(|_| ());
+            if matches!(self.session.state(), TeachState::Asking(_)) {
+                self.questions += 1;
+            }
+            self.persist()?;
+            if stepped.is_err() || *self.session.state() != TeachState::Paused {
+                break;
+            }
+            if last_publish.elapsed() >= PROGRESS_EVERY {
+                self.publish();
+                last_publish = std::time::Instant::now();
+            }
+            while let Ok(job) = rx.try_recv() {
+                let reply = self.handle(&job.operator, job.command);
+                let _ = job.reply.send(reply);
+            }
+        }
+        if stepped_any {
+            self.publish();
+        }
+        Ok(())
     }
 
     fn handle(&mut self, op: &str, cmd: Cmd) -> Reply {
         let s = &mut self.session;
         let was_asking = matches!(s.state(), TeachState::Asking(_));
         let mut extra = J::Null;
+        let mut driving = self.driving;
         let result: Result<(), TeachError> = match cmd {
             Cmd::Control => s.take_control(op),
             Cmd::Release => s.release_control(op),
-            Cmd::Run => s.run(op).map(|_| ()),
-            Cmd::Step => s.step(op).map(|_| ()),
-            Cmd::Pause => s.pause(op),
+            // The first action now, the rest in `keep_running`.
+            Cmd::Run => s.step(op).map(|_| driving = Driving::Run),
+            Cmd::Step => s.step(op).map(|_| driving = Driving::Step),
+            Cmd::Pause => s.pause(op).map(|()| driving = Driving::Step),
             Cmd::Abort => s.abort(op),
             Cmd::Choose(c) => s.choose(op, c).map(|_| ()),
             Cmd::Confirm(c) => s.confirm(op, c),
@@ -315,29 +399,20 @@ impl Worker {
                 }));
             }),
             Cmd::Reject => s.reject(op),
+            Cmd::Library(library) => {
+                self.pending_library = Some(library);
+                Ok(())
+            }
         };
+        self.driving = driving;
         if !was_asking && matches!(self.session.state(), TeachState::Asking(_)) {
             self.questions += 1;
         }
-        // Durable before acknowledged: the records of this step, then learned rules.
-        let records = self.session.take_unsynced();
-        let accepted = records
-            .iter()
-            .any(|r| matches!(r, wismo_planning::Record::Accepted { .. }));
-        if let Err(e) = self.log.append(&records) {
-            self.publish();
-            return Err((
-                StatusCode::INTERNAL_SERVER_ERROR,
-                json!({ "error": format!("{e:#}") }),
-            ));
+        let accepted = self.persist()?;
+        if accepted {
+            self.share_library();
         }
-        if accepted && let Err(e) = save_learned(&self.learned, &self.session.library().files()) {
-            self.publish();
-            return Err((
-                StatusCode::INTERNAL_SERVER_ERROR,
-                json!({ "error": format!("{e:#}") }),
-            ));
-        }
+        self.install_pending_library();
         self.publish();
         match result {
             Err(e) => Err(refusal(&e)),
@@ -347,6 +422,68 @@ impl Worker {
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner)
                 .clone()),
+        }
+    }
+
+    /// Durable before acknowledged: appends and fsyncs the records of the last step, then
+    /// writes the learned rules if some were accepted (returned `true`).
+    fn persist(&mut self) -> Result<bool, (StatusCode, J)> {
+        let records = self.session.take_unsynced();
+        let accepted = records
+            .iter()
+            .any(|r| matches!(r, wismo_planning::Record::Accepted { .. }));
+        let saved = self.log.append(&records).and_then(|()| {
+            if accepted {
+                save_learned(&self.learned, &self.session.library().files())
+            } else {
+                Ok(())
+            }
+        });
+        if let Err(e) = saved {
+            self.publish();
+            return Err((
+                StatusCode::INTERNAL_SERVER_ERROR,
+                json!({ "error": format!("{e:#}") }),
+            ));
+        }
+        Ok(accepted)
+    }
+
+    /// Hands this session's library (just saved) to every other session of the server, so
+    /// that their reviews check against it and their rules do not overwrite it.
+    fn share_library(&self) {
+        let peers: Vec<Arc<Handle>> = self
+            .peers
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .sessions
+            .iter()
+            .filter(|(id, _)| **id != self.id)
+            .map(|(_, h)| h.clone())
+            .collect();
+        for h in peers {
+            let (reply, _) = oneshot::channel();
+            let _ = h.commands.send(Job {
+                operator: String::new(),
+                command: Cmd::Library(self.session.library().clone()),
+                reply,
+            });
+        }
+    }
+
+    /// Installs a library another session shared, unless an outcome awaits confirmation (then
+    /// after it).
+    fn install_pending_library(&mut self) {
+        if matches!(self.session.state(), TeachState::Confirming(_)) {
+            return;
+        }
+        if let Some(library) = self.pending_library.take()
+            && let Err(e) = self.session.set_library(library)
+        {
+            tracing::warn!(
+                "instruction session {}: shared rules not installed: {e}",
+                self.id
+            );
         }
     }
 
@@ -421,6 +558,7 @@ impl Worker {
             "log_path": self.log.path().display().to_string(),
             "state": state.name(),
             "controller": s.controller(),
+            "driving": self.driving.name(),
             "plan": plan.iter().map(op_json).collect::<Vec<_>>(),
             "operation_index": index,
             "current_operation": plan.get(index).map(op_json),
@@ -758,7 +896,7 @@ fn check_operator(name: &str) -> Result<(), AppError> {
 /// `POST /api/teach`.
 pub async fn create(
     State(state): State<AppState>,
-    Query(q): Query<OperatorQuery>,
+    q: Result<Query<OperatorQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Bytes,
 ) -> Result<(StatusCode, Json<J>), AppError> {
@@ -778,6 +916,7 @@ pub async fn create(
                     .join("; "),
             )
         })?;
+        let Query(q) = q.map_err(|e| AppError::BadRequest(e.body_text()))?;
         let operator = q
             .operator
             .ok_or_else(|| AppError::BadRequest("`?operator=` is required".into()))?;
@@ -816,9 +955,18 @@ pub async fn create(
     Ok((StatusCode::CREATED, Json(doc)))
 }
 
+/// A session number from the path: a JSON 400, not the extractor's plain-text one.
+fn session_id(text: &str) -> Result<u64, AppError> {
+    text.parse()
+        .map_err(|_| AppError::BadRequest(format!("`{text}` is not a session number")))
+}
+
 /// `GET /api/teach/{id}`.
-pub async fn get(State(state): State<AppState>, Path(id): Path<u64>) -> Result<Json<J>, AppError> {
-    let h = state.teach().get(id)?;
+pub async fn get(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<J>, AppError> {
+    let h = state.teach().get(session_id(&id)?)?;
     let doc = h
         .snapshot
         .lock()
@@ -830,9 +978,10 @@ pub async fn get(State(state): State<AppState>, Path(id): Path<u64>) -> Result<J
 /// `POST /api/teach/{id}/{command}`.
 pub async fn command(
     State(state): State<AppState>,
-    Path((id, command)): Path<(u64, String)>,
+    Path((id, command)): Path<(String, String)>,
     body: Bytes,
 ) -> Result<Response, AppError> {
+    let id = session_id(&id)?;
     let h = state.teach().get(id)?;
     let b: CommandBody = parse_json(&body)?;
     check_operator(&b.operator)?;
@@ -900,10 +1049,16 @@ pub async fn command(
 /// `GET /api/teach/{id}/events`: a WebSocket of snapshots, the current one first.
 pub async fn events(
     State(state): State<AppState>,
-    Path(id): Path<u64>,
-    ws: WebSocketUpgrade,
+    Path(id): Path<String>,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, AppError> {
-    let h = state.teach().get(id)?;
+    let ws = ws.map_err(|e| {
+        AppError::BadRequest(format!(
+            "the event stream is a WebSocket: {}",
+            e.body_text()
+        ))
+    })?;
+    let h = state.teach().get(session_id(&id)?)?;
     Ok(ws
         .max_message_size(64 * 1024)
         .on_upgrade(move |socket| stream(socket, h)))

@@ -1,0 +1,783 @@
+//! Instruction sessions over HTTP (`/api/teach`) and their WebSocket, against a real `wismo
+//! serve` on port 0 with the learned rules in a temporary folder.
+//!
+//! The operator is scripted: [`RuleOracle`] answers each question the way the hand-written
+//! rules of `rules/handling/` would, and the answer is sent as the page sends it (the action
+//! and parameters relative to `?g` and `?t`).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use std::io::{Read as _, Write as _};
+use std::net::TcpStream;
+use std::sync::Arc;
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use wismo_planning::{Chosen, Involved, ParamValue, RuleOracle, StateFact, StateValue};
+use wismo_robot::{Operation, World};
+use wismo_tests::{Server, repo_root};
+
+/// A server with its learned-rules folder.
+struct Teach {
+    server: Server,
+    learned: tempfile::TempDir,
+}
+
+impl Teach {
+    fn start(world: &str) -> Teach {
+        let learned = tempfile::tempdir().unwrap();
+        let dir = learned.path().to_str().unwrap().to_owned();
+        let server = Server::start(world, &["--learned", &dir]);
+        Teach { server, learned }
+    }
+
+    /// One HTTP/1.1 request on a fresh connection: the status and the JSON body.
+    fn call(&self, method: &str, path: &str, content_type: &str, body: &str) -> (u16, Value) {
+        let url: axum::http::Uri = self.server.url.parse().unwrap();
+        let host = url.authority().unwrap().as_str().to_owned();
+        let mut stream = TcpStream::connect(&host).unwrap();
+        stream
+            .set_read_timeout(Some(Duration::from_secs(600)))
+            .unwrap();
+        let request = format!(
+            "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n\
+             Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+            body.len()
+        );
+        stream.write_all(request.as_bytes()).unwrap();
+        let mut out = Vec::new();
+        stream.read_to_end(&mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let (head, body) = text.split_once("\r\n\r\n").unwrap();
+        let status: u16 = head.split_whitespace().nth(1).unwrap().parse().unwrap();
+        let value = serde_json::from_str(body.trim())
+            .unwrap_or_else(|e| panic!("{method} {path}: not JSON ({e}): {head}\n{body}"));
+        (status, value)
+    }
+
+    fn get(&self, path: &str) -> (u16, Value) {
+        self.call("GET", path, "application/json", "")
+    }
+
+    /// `POST /api/teach/{id}/{command}` as `operator` with the command's own fields.
+    fn command(&self, id: u64, command: &str, operator: &str, mut fields: Value) -> (u16, Value) {
+        fields["operator"] = json!(operator);
+        self.call(
+            "POST",
+            &format!("/api/teach/{id}/{command}"),
+            "application/json",
+            &fields.to_string(),
+        )
+    }
+
+    /// Like [`Teach::command`], which must succeed.
+    fn ok(&self, id: u64, command: &str, operator: &str, fields: Value) -> Value {
+        let (status, v) = self.command(id, command, operator, fields);
+        assert_eq!(status, 200, "{command}: {v}");
+        v
+    }
+
+    /// Starts a session over a text plan; it waits, paused, for Run or Step.
+    fn create(&self, plan: &str, operator: &str) -> Value {
+        let (status, v) = self.call(
+            "POST",
+            &format!("/api/teach?operator={operator}"),
+            "text/plain",
+            plan,
+        );
+        assert_eq!(status, 201, "{v}");
+        assert_eq!(v["state"], "paused", "{v}");
+        v
+    }
+}
+
+fn world(name: &str) -> Arc<World> {
+    Arc::new(World::load(&repo_root().join("worlds").join(name)).unwrap())
+}
+
+/// The operator who answers as all of `rules/handling/` would.
+fn oracle(world: &Arc<World>) -> RuleOracle {
+    let files = ["classify.rules", "pick.rules", "place.rules", "tools.rules"];
+    let texts: Vec<(String, String)> = files
+        .iter()
+        .map(|f| {
+            let path = repo_root().join("rules/handling").join(f);
+            (f.to_string(), std::fs::read_to_string(path).unwrap())
+        })
+        .collect();
+    RuleOracle::new(world.clone(), &texts).unwrap()
+}
+
+/// A value of the snapshot's `symbolic_state` as the session holds it.
+fn state_value(text: &str) -> StateValue {
+    if let Ok(i) = text.parse::<i64>() {
+        return StateValue::Int(i);
+    }
+    if let Ok(x) = text.parse::<f64>() {
+        return StateValue::Float(x);
+    }
+    assert!(
+        !text.starts_with("offset("),
+        "an offset position in the state: {text}"
+    );
+    match text.strip_suffix(')').and_then(|t| t.split_once('(')) {
+        Some((kind, object)) => StateValue::pos(kind, object),
+        None => StateValue::sym(text),
+    }
+}
+
+/// The question of a snapshot as the oracle reads it: the operation and the state.
+fn question(doc: &Value) -> (Operation, Vec<StateFact>) {
+    let op = &doc["question"]["op"];
+    let op = Operation {
+        operator: op["operator"].as_str().unwrap().to_owned(),
+        gripped: op["gripped"].as_str().unwrap().to_owned(),
+        target: op["target"].as_str().unwrap().to_owned(),
+    };
+    let state = doc["symbolic_state"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .map(|(key, v)| {
+            let (subject, attribute) = key.split_once('.').unwrap();
+            StateFact::new(subject, attribute, state_value(v.as_str().unwrap()))
+        })
+        .collect();
+    (op, state)
+}
+
+/// A choice as the page sends it with `choose`.
+fn choice_json(c: &Chosen) -> Value {
+    let role = |i: &Involved| match i {
+        Involved::Gripped => "gripped",
+        Involved::Target => "target",
+    };
+    let params: Vec<Value> = c
+        .params
+        .iter()
+        .map(|(name, p)| {
+            let value = match p {
+                ParamValue::Position { kind, of, offset_m } => {
+                    json!({ "position": { "kind": kind, "of": role(of), "offset_m": offset_m } })
+                }
+                ParamValue::Number(x) => json!({ "number": x }),
+                ParamValue::Attribute {
+                    of,
+                    attribute,
+                    factor,
+                } => json!({ "attribute": { "of": role(of), "attribute": attribute, "factor": factor } }),
+            };
+            json!({ "name": name, "value": value })
+        })
+        .collect();
+    json!({ "action": c.action, "params": params })
+}
+
+/// How a session taught through the API went.
+#[derive(Debug, Default)]
+struct Taught {
+    questions: usize,
+    reviews: usize,
+    last: Value,
+}
+
+/// Runs session `id` to its end as `operator`: answers every question with the oracle's choice
+/// (after `tweak`), confirms every outcome as classified and accepts every proposal at the
+/// instances' classes.
+fn teach_to_the_end(
+    t: &Teach,
+    id: u64,
+    operator: &str,
+    oracle: &RuleOracle,
+    tweak: &dyn Fn(Chosen) -> Chosen,
+) -> Taught {
+    let mut out = Taught::default();
+    let mut doc = t.ok(id, "run", operator, json!({}));
+    for _ in 0..2000 {
+        match doc["state"].as_str().unwrap() {
+            "asking" => {
+                out.questions += 1;
+                let (op, state) = question(&doc);
+                let chosen = tweak(oracle.answer(&op, &state).expect("the oracle knows"));
+                let outcome = t.ok(id, "choose", operator, choice_json(&chosen));
+                assert_eq!(outcome["state"], "confirming", "{}", outcome["error"]);
+                assert_eq!(
+                    outcome["outcome"]["chosen"]["action"],
+                    chosen.action.as_str()
+                );
+                doc = t.ok(id, "confirm", operator, json!({ "corrections": [] }));
+            }
+            "reviewing" => {
+                out.reviews += 1;
+                doc = t.ok(id, "accept", operator, json!({}));
+            }
+            "completed" => {
+                out.last = doc;
+                return out;
+            }
+            other => panic!("unexpected state {other}: {doc}"),
+        }
+    }
+    panic!("no end in sight: {doc}");
+}
+
+/// The names of the learned rules in the folder, with the rules' count per substrategy (the
+/// rule name up to its step number).
+fn learned_rules(dir: &std::path::Path) -> (usize, std::collections::BTreeMap<String, usize>) {
+    let mut per = std::collections::BTreeMap::new();
+    let mut total = 0;
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let text = std::fs::read_to_string(e.path()).unwrap();
+        for line in text.lines() {
+            let Some(rest) = line.strip_prefix("rule ") else {
+                continue;
+            };
+            let name = rest.split_whitespace().next().unwrap();
+            let key = name
+                .split('_')
+                .take_while(|p| p.parse::<u32>().is_err())
+                .collect::<Vec<_>>()
+                .join("_");
+            *per.entry(key).or_insert(0) += 1;
+            total += 1;
+        }
+    }
+    (total, per)
+}
+
+#[test]
+fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches() {
+    let t = Teach::start("space-lab");
+    let w = world("space-lab");
+    let oracle = oracle(&w);
+    let created = t.create("put, probe_1, freezer", "ada");
+    let id = created["session"].as_u64().unwrap();
+    assert_eq!(created["controller"], "ada");
+
+    // bob watches over the WebSocket from the start.
+    let ws_url = format!(
+        "{}api/teach/{id}/events",
+        t.server.url.replacen("http://", "ws://", 1)
+    );
+    let (mut socket, _) = tokio_tungstenite::tungstenite::connect(ws_url.as_str()).unwrap();
+    let watcher = std::thread::spawn(move || {
+        let mut seen: Vec<(u64, String)> = Vec::new();
+        loop {
+            let msg = socket.read().expect("the event stream stays open");
+            let Ok(text) = msg.to_text() else { continue };
+            if text.is_empty() {
+                continue;
+            }
+            let v: Value = serde_json::from_str(text).unwrap();
+            let state = v["state"].as_str().unwrap().to_owned();
+            seen.push((v["version"].as_u64().unwrap(), state.clone()));
+            if state == "completed" {
+                return seen;
+            }
+        }
+    });
+
+    // The first question: what the page shows.
+    let doc = t.ok(id, "run", "ada", json!({}));
+    assert_eq!(doc["state"], "asking", "{doc}");
+    assert_eq!(doc["questions"], 1);
+    let q = &doc["question"];
+    assert_eq!(q["op"]["gripped"], "probe_1");
+    assert!(!q["why"].as_array().unwrap().is_empty() || q["why"].is_array());
+    let gross = q["offers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["action"] == "gross_motion")
+        .expect("a gross motion is offered");
+    let targets: Vec<&str> = gross["params"][0]["options"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o["text"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        targets,
+        ["pre(?g)", "pre(?t)"],
+        "targets relative to the objects"
+    );
+    assert_eq!(doc["symbolic_state"]["robot.at"], "home");
+
+    // bob can read but not drive.
+    let (status, v) = t.command(id, "run", "bob", json!({}));
+    assert_eq!(status, 409, "{v}");
+    assert_eq!(v["controller"], "ada");
+    assert!(
+        v["error"].as_str().unwrap().contains("controlled by ada"),
+        "{v}"
+    );
+    let (status, v) = t.command(id, "control", "bob", json!({}));
+    assert_eq!(status, 409, "{v}");
+    let (status, v) = t.get(&format!("/api/teach/{id}"));
+    assert_eq!(status, 200);
+    assert_eq!(v["state"], "asking");
+
+    // ada answers the rest; the last confirm leads straight to the review (she pressed Run).
+    let first = {
+        let (op, state) = question(&doc);
+        oracle.answer(&op, &state).unwrap()
+    };
+    let outcome = t.ok(id, "choose", "ada", choice_json(&first));
+    assert_eq!(outcome["state"], "confirming");
+    let o = &outcome["outcome"];
+    assert_eq!(o["batch"]["state"], "completed", "{o}");
+    assert!(
+        o["classification"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f["subject"] == "robot" && f["value"] == "pre(probe_1)"),
+        "{o}"
+    );
+    let mut doc = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+    let mut asked = 1;
+    while doc["state"] == "asking" {
+        asked += 1;
+        let (op, state) = question(&doc);
+        let chosen = oracle.answer(&op, &state).unwrap();
+        assert_eq!(
+            t.ok(id, "choose", "ada", choice_json(&chosen))["state"],
+            "confirming"
+        );
+        doc = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+    }
+    assert_eq!(doc["state"], "reviewing", "{doc}");
+    assert_eq!(asked, 9);
+    let p = &doc["proposal"];
+    assert_eq!(p["level"]["gripped"], "probe");
+    assert!(p["text"].as_str().unwrap().contains("?g isa probe"));
+    assert!(p["graph"]["dot"].as_str().unwrap().starts_with("digraph"));
+    assert_eq!(p["conflicts"], 0);
+
+    // A preview at another class level changes nothing.
+    let preview = t.ok(id, "preview", "ada", json!({ "gripped_class": "object" }));
+    assert_eq!(preview["level"]["gripped"], "object", "{preview}");
+    assert!(preview["text"].as_str().unwrap().contains("?g isa object"));
+    let (status, v) = t.command(
+        id,
+        "preview",
+        "ada",
+        json!({ "gripped_class": "freezer_unit" }),
+    );
+    assert_eq!(status, 400, "{v}");
+    assert!(v["error"].as_str().unwrap().contains("superclass"), "{v}");
+
+    let done = t.ok(id, "accept", "ada", json!({}));
+    assert_eq!(done["state"], "completed", "{done}");
+    assert_eq!(
+        done["last_accept"]["installed"].as_array().unwrap().len(),
+        16
+    );
+    let (rules, _) = learned_rules(t.learned.path());
+    assert_eq!(rules, 16);
+    assert!(
+        done["library"]
+            .as_str()
+            .unwrap()
+            .contains("rule put_probe_freezer_unit_01")
+    );
+
+    // bob saw every state on the stream, in order, without gaps in what matters.
+    let seen = watcher.join().unwrap();
+    let versions: Vec<u64> = seen.iter().map(|(v, _)| *v).collect();
+    assert!(versions.windows(2).all(|w| w[0] < w[1]), "{versions:?}");
+    let mut states: Vec<&str> = seen.iter().map(|(_, s)| s.as_str()).collect();
+    states.dedup();
+    let mut expected = vec!["paused", "asking"];
+    for _ in 0..8 {
+        expected.extend(["confirming", "paused", "asking"]);
+    }
+    expected.extend(["confirming", "paused", "reviewing", "paused", "completed"]);
+    assert_eq!(
+        states, expected,
+        "each confirm runs on to the next question"
+    );
+
+    // Another probe into another freezer: no question.
+    let second = t.create("put, probe_2, freezer_b", "bob");
+    let id2 = second["session"].as_u64().unwrap();
+    let end = t.ok(id2, "run", "bob", json!({}));
+    assert_eq!(end["state"], "completed", "{end}");
+    assert_eq!(end["questions"], 0);
+    assert_eq!(end["symbolic_state"]["probe_2.location"], "freezer_b");
+    let rules_fired: Vec<&str> = end["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["kind"] == "action_selected")
+        .map(|e| e["rule"].as_str().unwrap())
+        .collect();
+    assert_eq!(rules_fired.len(), 9, "{rules_fired:?}");
+    assert!(
+        rules_fired
+            .iter()
+            .all(|r| r.starts_with("put_probe_freezer_unit_")),
+        "{rules_fired:?}"
+    );
+}
+
+#[test]
+fn step_pause_undo_and_abort() {
+    let t = Teach::start("space-lab");
+    let w = world("space-lab");
+    let oracle = oracle(&w);
+    let id = t.create("put, probe_1, freezer", "ada")["session"]
+        .as_u64()
+        .unwrap();
+    // Nothing to undo before the first question; nothing to confirm.
+    let (status, v) = t.command(id, "undo", "ada", json!({}));
+    assert_eq!(status, 409, "{v}");
+    let (status, v) = t.command(id, "confirm", "ada", json!({}));
+    assert_eq!(status, 409, "{v}");
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("cannot confirm while paused"),
+        "{v}"
+    );
+
+    let asking = t.ok(id, "step", "ada", json!({}));
+    assert_eq!(asking["state"], "asking");
+    assert_eq!(asking["driving"], "step");
+    let state0 = asking["symbolic_state"].clone();
+    let (op, state) = question(&asking);
+    let first = oracle.answer(&op, &state).unwrap();
+    assert_eq!(first.action, "gross_motion");
+
+    // Undo while confirming: back to the question, the state as before.
+    let confirming = t.ok(id, "choose", "ada", choice_json(&first));
+    assert_ne!(confirming["symbolic_state"], state0);
+    let back = t.ok(id, "undo", "ada", json!({}));
+    assert_eq!(back["state"], "asking");
+    assert_eq!(back["symbolic_state"], state0);
+    assert_eq!(back["answers"]["undos"], 1);
+
+    // Stepping: after the confirm the session pauses; the next step asks again.
+    t.ok(id, "choose", "ada", choice_json(&first));
+    let paused = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+    assert_eq!(paused["state"], "paused", "{paused}");
+    assert_eq!(paused["symbolic_state"]["robot.at"], "pre(probe_1)");
+    let asking = t.ok(id, "step", "ada", json!({}));
+    assert_eq!(asking["state"], "asking");
+    // Undo after confirming: the last taught step, the arm moves back.
+    let back = t.ok(id, "undo", "ada", json!({}));
+    assert_eq!(back["state"], "asking");
+    assert_eq!(back["symbolic_state"], state0);
+    let (status, v) = t.command(id, "undo", "ada", json!({}));
+    assert_eq!(status, 409, "{v}");
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("nothing taught to undo"),
+        "{v}"
+    );
+
+    // Pause is accepted between actions; release lets bob take over, then bob aborts.
+    let p = t.ok(id, "pause", "ada", json!({}));
+    assert_eq!(p["state"], "asking");
+    t.ok(id, "release", "ada", json!({}));
+    let (status, _) = t.command(id, "choose", "ada", choice_json(&first));
+    assert_eq!(status, 409);
+    let taken = t.ok(id, "control", "bob", json!({}));
+    assert_eq!(taken["controller"], "bob");
+    let aborted = t.ok(id, "abort", "bob", json!({}));
+    assert_eq!(aborted["state"], "aborted");
+    let (status, v) = t.command(id, "run", "bob", json!({}));
+    assert_eq!(status, 409, "{v}");
+    // The log ends with the abort.
+    let log = std::fs::read_to_string(aborted["log_path"].as_str().unwrap()).unwrap();
+    assert_eq!(log.matches(r#""type":"undone""#).count(), 2, "{log}");
+    assert!(
+        log.lines()
+            .last()
+            .unwrap()
+            .contains(r#""status":"aborted""#),
+        "{log}"
+    );
+}
+
+#[test]
+fn bad_input_is_a_4xx_with_a_json_error() {
+    let t = Teach::start("space-lab");
+    let id = t.create("put, probe_1, freezer", "ada")["session"]
+        .as_u64()
+        .unwrap();
+    let s = |cmd: &str| format!("/api/teach/{id}/{cmd}");
+    let json_ct = "application/json";
+    // (method, path, content type, body, status, part of the error)
+    let cases: Vec<(&str, String, &str, &str, u16, &str)> = vec![
+        (
+            "POST",
+            "/api/teach?operator=ada".into(),
+            "text/plain",
+            "put, probe_1\n",
+            400,
+            "line 1",
+        ),
+        (
+            "POST",
+            "/api/teach?operator=ada".into(),
+            "text/plain",
+            "put, probe_1, nowhere\n",
+            400,
+            "nowhere",
+        ),
+        (
+            "POST",
+            "/api/teach?operator=ada".into(),
+            "text/plain",
+            "# nothing\n",
+            400,
+            "no operations",
+        ),
+        (
+            "POST",
+            "/api/teach".into(),
+            "text/plain",
+            "put, probe_1, freezer\n",
+            400,
+            "?operator=",
+        ),
+        (
+            "POST",
+            "/api/teach?operator=a%20b".into(),
+            "text/plain",
+            "put, probe_1, freezer\n",
+            400,
+            "operator",
+        ),
+        (
+            "POST",
+            "/api/teach".into(),
+            "application/xml",
+            "<plan/>",
+            400,
+            "content type",
+        ),
+        ("POST", "/api/teach".into(), json_ct, "{", 400, "EOF"),
+        (
+            "POST",
+            "/api/teach".into(),
+            json_ct,
+            r#"{"operations": [], "operator": "ada", "x": 1}"#,
+            400,
+            "unknown field",
+        ),
+        (
+            "POST",
+            "/api/teach".into(),
+            json_ct,
+            r#"{"operations": [], "operator": "ada"}"#,
+            400,
+            "no operations",
+        ),
+        (
+            "GET",
+            "/api/teach/999".into(),
+            json_ct,
+            "",
+            404,
+            "no instruction session 999",
+        ),
+        (
+            "GET",
+            "/api/teach/abc".into(),
+            json_ct,
+            "",
+            400,
+            "not a session number",
+        ),
+        ("GET", s("events"), json_ct, "", 400, "WebSocket"),
+        (
+            "POST",
+            "/api/teach?operator=%ZZ".into(),
+            "text/plain",
+            "put, probe_1, freezer\n",
+            400,
+            "operator",
+        ),
+        (
+            "POST",
+            "/api/teach/999/run".into(),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            404,
+            "999",
+        ),
+        (
+            "POST",
+            s("fly"),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            404,
+            "no instruction command `fly`",
+        ),
+        ("POST", s("run"), json_ct, "", 400, ""),
+        (
+            "POST",
+            s("run"),
+            json_ct,
+            r#"{"operator": ""}"#,
+            400,
+            "operator",
+        ),
+        (
+            "POST",
+            s("run"),
+            json_ct,
+            r#"{"operator": "ada", "speed": 3}"#,
+            400,
+            "unknown field",
+        ),
+        (
+            "POST",
+            s("choose"),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            400,
+            "needs `action`",
+        ),
+        (
+            "POST",
+            s("choose"),
+            json_ct,
+            r#"{"operator": "ada", "action": "fly"}"#,
+            409,
+            "cannot choose",
+        ),
+        (
+            "POST",
+            s("confirm"),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            409,
+            "cannot confirm",
+        ),
+        (
+            "POST",
+            s("accept"),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            409,
+            "cannot accept",
+        ),
+        (
+            "POST",
+            s("reject"),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            409,
+            "cannot reject",
+        ),
+        (
+            "POST",
+            s("preview"),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            409,
+            "cannot preview",
+        ),
+        (
+            "PUT",
+            s("run"),
+            json_ct,
+            r#"{"operator": "ada"}"#,
+            405,
+            "PUT",
+        ),
+        ("DELETE", "/api/teach".into(), json_ct, "", 405, "DELETE"),
+    ];
+    let check = |(method, path, ct, body, want, needle): &(&str, String, &str, &str, u16, &str)| {
+        let (status, v) = t.call(method, path, ct, body);
+        assert_eq!(status, *want, "{method} {path} {body}: {v}");
+        let error = v["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{method} {path}: no error in {v}"));
+        assert!(error.contains(needle), "{method} {path} {body}: {error}");
+    };
+    cases.iter().for_each(check);
+
+    // Asking: bad choices are refused and the question stays.
+    assert_eq!(t.ok(id, "run", "ada", json!({}))["state"], "asking");
+    let choose = |body: &str| ("POST", s("choose"), json_ct, body.to_owned());
+    for (body, want, needle) in [
+        (r#"{"operator": "ada", "action": "fly"}"#, 400, "fly"),
+        (
+            r#"{"operator": "ada", "action": "gross_motion", "params": [{"name": "target", "value": {"number": 0.5}}]}"#,
+            400,
+            "target",
+        ),
+        (
+            r#"{"operator": "ada", "action": "gross_motion", "params": [{"name": "target", "value": {"position": {"kind": "pre", "of": "elsewhere"}}}]}"#,
+            400,
+            "unknown variant",
+        ),
+        (
+            r#"{"operator": "ada", "action": "gross_motion", "params": [{"name": "target", "value": {"position": {"kind": "nowhere", "of": "target"}}}]}"#,
+            400,
+            "nowhere",
+        ),
+        (
+            r#"{"operator": "ada", "action": "gross_motion", "params": []}"#,
+            400,
+            "target",
+        ),
+        (
+            r#"{"operator": "bob", "action": "open_gripper"}"#,
+            409,
+            "controlled by ada",
+        ),
+    ] {
+        let (method, path, ct, body) = choose(body);
+        check(&(method, path, ct, &body, want, needle));
+    }
+    let (status, v) = t.get(&format!("/api/teach/{id}"));
+    assert_eq!(status, 200);
+    assert_eq!(v["state"], "asking", "a refused choice leaves the question");
+    assert_eq!(v["answers"]["choices"], 0);
+}
+
+#[test]
+fn the_paper_scale_assembly_is_taught_once_per_substrategy_over_http() {
+    let t = Teach::start("paper-assembly");
+    let w = world("paper-assembly");
+    let oracle = oracle(&w);
+    let plan: Vec<String> = w.plans()[0]
+        .operations
+        .iter()
+        .map(|o| format!("{}, {}, {}", o.operator, o.gripped, o.target))
+        .collect();
+    assert_eq!(plan.len(), 60);
+    let id = t.create(&plan.join("\n"), "ada")["session"]
+        .as_u64()
+        .unwrap();
+    let taught = teach_to_the_end(&t, id, "ada", &oracle, &|c| c);
+    let answers = &taught.last["answers"];
+    let (rules, per) = learned_rules(t.learned.path());
+    eprintln!(
+        "paper-assembly over HTTP: {} questions, {} answers ({answers}), {} reviews, {rules} rules: {per:?}",
+        taught.questions, answers["total"], taught.reviews
+    );
+    // The same figures as the engine alone (BENCHMARKS.md, `wismo-planning --test teach`).
+    assert_eq!(taught.reviews, 9);
+    assert_eq!(answers["total"], 111);
+    assert_eq!(rules, 81);
+    assert_eq!(
+        taught.last["questions"].as_u64().unwrap() as usize,
+        taught.questions
+    );
+    // Every operation after the last taught one ran on learned rules alone.
+    let events = taught.last["events"].as_array().unwrap();
+    let auto = events
+        .iter()
+        .filter(|e| e["kind"] == "action_selected" && e["rule"] != "instruction")
+        .count();
+    assert!(auto > 200, "{auto} actions selected by learned rules");
+}
