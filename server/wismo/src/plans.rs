@@ -699,6 +699,8 @@ impl Worker {
             _ => (None, Vec::new()),
         };
         let index = self.session.operation_index();
+        // Counts and journal first: whoever sees the new snapshot sees them too.
+        crate::activity::plan_published(&self.viz, &self.session);
         {
             let mut s = self.snapshot.lock().unwrap_or_else(PoisonError::into_inner);
             s.state = status.name();
@@ -715,7 +717,6 @@ impl Worker {
             // No receiver is fine: the log keeps everything.
             let _ = self.events.send(l.to_string());
         }
-        crate::activity::plan_published(&self.viz, &self.session);
     }
 }
 

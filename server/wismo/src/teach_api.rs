@@ -581,9 +581,10 @@ impl Worker {
             "library": s.library().to_text(),
         });
         let text = doc.to_string();
+        // Counts and journal first: whoever sees the new snapshot sees them too.
+        crate::activity::teach_published(&self.viz, &self.name, &self.session);
         *self.snapshot.lock().unwrap_or_else(PoisonError::into_inner) = doc;
         let _ = self.events.send(text);
-        crate::activity::teach_published(&self.viz, &self.name, &self.session);
     }
 }
 
