@@ -58,8 +58,15 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
         file: path.to_path_buf(),
         reason,
     };
-    // The XML reader recurses once per level of nesting, and says neither where an element is
-    // left open nor which closing tag does not match: check the tags first.
+    // The XML reader recurses once per level of nesting, is quadratic in the attributes of a
+    // tag (RUSTSEC-2026-0194, quick-xml before 0.41, which urdf-rs requires), and says neither
+    // where an element is left open nor which closing tag does not match: check the tags first.
+    if text.len() > MAX_URDF_BYTES {
+        return Err(bad(format!(
+            "{} bytes; a URDF may have at most {MAX_URDF_BYTES}",
+            text.len()
+        )));
+    }
     check_tags(text).map_err(bad)?;
     let urdf = urdf_rs::read_from_string(text).map_err(|e| bad(e.to_string()))?;
 
@@ -168,8 +175,15 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
 /// geometry, box).
 const MAX_XML_DEPTH: usize = 64;
 
-/// Checks that elements nest at most [`MAX_XML_DEPTH`] deep and that every element is closed
-/// by its own closing tag; the error starts with the line. A scan of tags only, skipping
+/// The most attributes a URDF tag may have; URDF's own tags have at most four.
+const MAX_XML_ATTRIBUTES: usize = 64;
+
+/// The largest URDF text, bytes (a six-axis arm with primitive shapes takes a few kilobytes).
+const MAX_URDF_BYTES: usize = 4 << 20;
+
+/// Checks that elements nest at most [`MAX_XML_DEPTH`] deep, that tags have at most
+/// [`MAX_XML_ATTRIBUTES`] attributes and that every element is closed by its own closing tag;
+/// the error starts with the line. A scan of tags only, skipping
 /// comments, CDATA, declarations and quoted attribute values: everything else about the
 /// document is the XML reader's business.
 fn check_tags(text: &str) -> Result<(), String> {
@@ -209,20 +223,28 @@ fn check_tags(text: &str) -> Result<(), String> {
             }
             i = skip_to(">");
         } else {
-            // An opening tag: find its end outside quoted values.
+            // An opening tag: find its end outside quoted values, counting the attributes.
             let mut quote = None;
             let mut end = None;
+            let mut attributes = 0;
             for (k, c) in rest.char_indices().skip(1) {
                 match (quote, c) {
                     (Some(q), c) if c == q => quote = None,
                     (Some(_), _) => {}
                     (None, '"' | '\'') => quote = Some(c),
+                    (None, '=') => attributes += 1,
                     (None, '>') => {
                         end = Some(k);
                         break;
                     }
                     _ => {}
                 }
+            }
+            if attributes > MAX_XML_ATTRIBUTES {
+                return Err(format!(
+                    "line {}: a tag with more than {MAX_XML_ATTRIBUTES} attributes",
+                    line_at(start)
+                ));
             }
             let Some(end) = end else {
                 return Err(format!(

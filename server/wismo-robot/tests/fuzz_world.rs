@@ -855,7 +855,7 @@ fn urdf_error(text: &str) -> Option<String> {
 }
 
 #[test]
-fn deeply_nested_urdf_elements_are_an_error_not_a_stack_overflow() {
+fn xml_the_urdf_reader_cannot_take_is_an_error_before_it_reads() {
     // The XML reader recurses per element: 5 000 nested elements overflowed the stack.
     let nest = |n: usize| format!("{}{}\n", "<x>".repeat(n), "</x>".repeat(n));
     let deep = r3_urdf().replace("<link name=\"tool\"/>", &nest(5_000));
@@ -869,6 +869,20 @@ fn deeply_nested_urdf_elements_are_an_error_not_a_stack_overflow() {
         &format!("<link name=\"tool\"/>{}", nest(60)),
     );
     assert_eq!(urdf_error(&shallow), None);
+    // A tag with very many attributes (the XML reader checks them for duplicates in quadratic
+    // time) and an oversized file are errors before the reader sees them.
+    let attrs: String = (0..100).map(|i| format!(" a{i}=\"{i}\"")).collect();
+    let wide = r3_urdf().replace(
+        "<link name=\"tool\"/>",
+        &format!("<link name=\"tool\"{attrs}/>"),
+    );
+    assert_eq!(
+        urdf_error(&wide).as_deref(),
+        Some("r3.urdf: bad URDF: line 158: a tag with more than 64 attributes")
+    );
+    let huge = r3_urdf().replace("-->", &format!("{}-->", " ".repeat(5 << 20)));
+    let err = urdf_error(&huge).expect("too large");
+    assert!(err.ends_with("a URDF may have at most 4194304"), "{err}");
     // Comments, declarations and quoted `>` do not count as elements.
     let quoted = r3_urdf().replace(
         "<robot name=\"manutec_r3\">",
