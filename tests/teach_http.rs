@@ -17,18 +17,35 @@ use wismo_planning::{Chosen, Involved, ParamValue, RuleOracle, StateFact, StateV
 use wismo_robot::{Operation, World};
 use wismo_tests::{Server, repo_root};
 
-/// A server with its learned-rules folder.
+/// A server with its recordings and learned-rules folders.
 struct Teach {
     server: Server,
+    world: String,
+    recordings: tempfile::TempDir,
     learned: tempfile::TempDir,
 }
 
 impl Teach {
     fn start(world: &str) -> Teach {
+        let recordings = tempfile::tempdir().unwrap();
         let learned = tempfile::tempdir().unwrap();
-        let dir = learned.path().to_str().unwrap().to_owned();
-        let server = Server::start(world, &["--learned", &dir]);
-        Teach { server, learned }
+        let server = Teach::serve(world, recordings.path(), learned.path());
+        Teach {
+            server,
+            world: world.to_owned(),
+            recordings,
+            learned,
+        }
+    }
+
+    fn serve(world: &str, recordings: &std::path::Path, learned: &std::path::Path) -> Server {
+        let dir = learned.to_str().unwrap().to_owned();
+        Server::start_in(world, recordings, &["--learned", &dir])
+    }
+
+    /// Kills the server (as a crash would) and starts another on the same folders.
+    fn crash_and_restart(&mut self) {
+        self.server = Teach::serve(&self.world, self.recordings.path(), self.learned.path());
     }
 
     /// One HTTP/1.1 request on a fresh connection: the status and the JSON body.
@@ -41,7 +58,8 @@ impl Teach {
             .unwrap();
         let request = format!(
             "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n\
-             Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+             {}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+            wismo_tests::auth_line(),
             body.len()
         );
         stream.write_all(request.as_bytes()).unwrap();
@@ -191,8 +209,20 @@ fn teach_to_the_end(
     oracle: &RuleOracle,
     tweak: &dyn Fn(Chosen) -> Chosen,
 ) -> Taught {
+    let doc = t.ok(id, "run", operator, json!({}));
+    answer_from(t, id, operator, oracle, tweak, doc)
+}
+
+/// Like [`teach_to_the_end`], from the snapshot `doc` on.
+fn answer_from(
+    t: &Teach,
+    id: u64,
+    operator: &str,
+    oracle: &RuleOracle,
+    tweak: &dyn Fn(Chosen) -> Chosen,
+    mut doc: Value,
+) -> Taught {
     let mut out = Taught::default();
-    let mut doc = t.ok(id, "run", operator, json!({}));
     for _ in 0..2000 {
         match doc["state"].as_str().unwrap() {
             "asking" => {
@@ -780,4 +810,137 @@ fn the_paper_scale_assembly_is_taught_once_per_substrategy_over_http() {
         .filter(|e| e["kind"] == "action_selected" && e["rule"] != "instruction")
         .count();
     assert!(auto > 200, "{auto} actions selected by learned rules");
+}
+
+/// Teaches `teach` in one session, then runs `then` in a second one on the learned rules
+/// alone: it must need no question. Returns the first session's questions and answers, and
+/// the rules learned.
+fn teach_then_run(world_name: &str, teach: &str, then: &str) -> (usize, u64, usize) {
+    let t = Teach::start(world_name);
+    let w = world(world_name);
+    let oracle = oracle(&w);
+    let id = t.create(teach, "ada")["session"].as_u64().unwrap();
+    let taught = teach_to_the_end(&t, id, "ada", &oracle, &|c| c);
+    let (rules, _) = learned_rules(t.learned.path());
+    let id2 = t.create(then, "ada")["session"].as_u64().unwrap();
+    let end = t.ok(id2, "run", "ada", json!({}));
+    assert_eq!(end["state"], "completed", "{end}");
+    assert_eq!(end["questions"], 0, "{then}: asked");
+    (
+        taught.questions,
+        taught.last["answers"]["total"].as_u64().unwrap(),
+        rules,
+    )
+}
+
+#[test]
+fn peg_in_hole_and_screwing_taught_once_run_on_other_pairs() {
+    // The same figures as the engine alone (BENCHMARKS.md).
+    let mate = teach_then_run("assembly", "mate, peg_1, hole_3", "mate, peg_2, hole_1");
+    assert_eq!(
+        mate,
+        (9, 19, 16),
+        "peg-in-hole: (questions, answers, rules)"
+    );
+    let screwing = teach_then_run(
+        "assembly",
+        "place, screw_1, thread_1\npick_tool, screwdriver, tool_holder\n\
+         screw, screwdriver, thread_1\nreturn_tool, screwdriver, tool_holder",
+        "place, screw_2, thread_2\npick_tool, screwdriver, tool_holder\n\
+         screw, screwdriver, thread_2\nreturn_tool, screwdriver, tool_holder",
+    );
+    assert_eq!(
+        screwing,
+        (22, 48, 41),
+        "screwing: (questions, answers, rules)"
+    );
+}
+
+#[test]
+fn an_interrupted_session_resumes_where_it_was_acknowledged() {
+    let mut t = Teach::start("space-lab");
+    let w = world("space-lab");
+    let oracle = oracle(&w);
+    let created = t.create("put, probe_1, freezer", "ada");
+    let id = created["session"].as_u64().unwrap();
+    let name = created["name"].as_str().unwrap().to_owned();
+    let mut doc = t.ok(id, "run", "ada", json!({}));
+    for _ in 0..3 {
+        let (op, state) = question(&doc);
+        t.ok(
+            id,
+            "choose",
+            "ada",
+            choice_json(&oracle.answer(&op, &state).unwrap()),
+        );
+        doc = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+    }
+    assert_eq!(doc["state"], "asking");
+    let fourth = doc["symbolic_state"].clone();
+    // The fourth action is executed but never confirmed: it was not acknowledged as taught.
+    let (op, state) = question(&doc);
+    let confirming = t.ok(
+        id,
+        "choose",
+        "ada",
+        choice_json(&oracle.answer(&op, &state).unwrap()),
+    );
+    assert_eq!(confirming["state"], "confirming");
+    t.crash_and_restart();
+
+    let resume = |body: Value| t.call("POST", "/api/teach", "application/json", &body.to_string());
+    for (body, want, needle) in [
+        (
+            json!({ "resume": "session-19990101-000000-teach-1", "operator": "bob" }),
+            404,
+            "no instruction log",
+        ),
+        (
+            json!({ "resume": "../escape", "operator": "bob" }),
+            400,
+            "not a session name",
+        ),
+        (
+            json!({ "resume": name, "operations": [], "operator": "bob" }),
+            400,
+            "either",
+        ),
+        (json!({ "operator": "bob" }), 400, "either"),
+    ] {
+        let (status, v) = resume(body.clone());
+        assert_eq!(status, want, "{body}: {v}");
+        assert!(v["error"].as_str().unwrap().contains(needle), "{body}: {v}");
+    }
+
+    // bob resumes it: three taught steps replayed, control passes to him.
+    let (status, resumed) = resume(json!({ "resume": name, "operator": "bob" }));
+    assert_eq!(status, 201, "{resumed}");
+    assert_eq!(resumed["name"], name.as_str());
+    assert_eq!(resumed["controller"], "bob");
+    assert_eq!(resumed["answers"]["choices"], 3);
+    let id = resumed["session"].as_u64().unwrap();
+    let (status, v) = resume(json!({ "resume": name, "operator": "bob" }));
+    assert_eq!(status, 409, "{v}");
+    assert!(v["error"].as_str().unwrap().contains("is open"), "{v}");
+    let (status, v) = t.command(id, "run", "ada", json!({}));
+    assert_eq!(status, 409, "{v}");
+
+    // The same question as before the crash.
+    let asking = t.ok(id, "run", "bob", json!({}));
+    assert_eq!(asking["state"], "asking", "{asking}");
+    assert_eq!(asking["symbolic_state"], fourth);
+    let taught = answer_from(&t, id, "bob", &oracle, &|c| c, asking).last;
+    assert_eq!(taught["state"], "completed", "{taught}");
+    let (rules, _) = learned_rules(t.learned.path());
+    assert_eq!(
+        rules, 16,
+        "the resumed demonstration gives the whole substrategy"
+    );
+
+    // One log, appended to: ada's control, bob's, nine taught steps, one end.
+    let log = std::fs::read_to_string(t.recordings.path().join(format!("{name}.log"))).unwrap();
+    assert_eq!(log.matches(r#""type":"started""#).count(), 1);
+    assert_eq!(log.matches(r#""type":"taught""#).count(), 9, "{log}");
+    assert_eq!(log.matches(r#""type":"finished""#).count(), 1);
+    assert!(log.contains(r#""operator":"bob","taken":true"#), "{log}");
 }

@@ -264,8 +264,19 @@ function renderGraph(g) {
   $('graph').replaceChildren(svg);
 }
 
-// Watches (and, after "Take control", drives) an existing session.
+// Resumes an interrupted session (a log without an end) by its name; the operator takes control.
+async function resume(name) {
+  const d = await post('/api/teach', { resume: name, operator: operator() });
+  if (!d) return;
+  doc = null;
+  render(d);
+  connect(d.session);
+}
+
+// Watches (and, after "Take control", drives) an existing session; a session name (not a
+// number) is an interrupted session to resume.
 async function open(id) {
+  if (!/^\d+$/.test(id)) return resume(id);
   const res = await fetch(`/api/teach/${encodeURIComponent(id)}`);
   const d = await res.json().catch(() => ({ error: `HTTP ${res.status}` }));
   if (!res.ok) { showError(d.error ?? `HTTP ${res.status}`); return; }
@@ -336,7 +347,8 @@ async function init() {
   } catch (e) {
     showError(`cannot load the world: ${e}`);
   }
-  const watch = new URLSearchParams(location.search).get('session');
+  const query = new URLSearchParams(location.search);
+  const watch = query.get('session') ?? query.get('resume');
   if (watch) { $('open-id').value = watch; await open(watch); }
   document.body.dataset.ready = 'yes';
 }

@@ -5,7 +5,9 @@
 //!   `rules/handling/classify.rules` (classification and model update only: every action and
 //!   parameter rule is what teaching supplies) plus the learned library read from the learned
 //!   folder (`rules/learned/` of the project, or `wismo serve --learned DIR`). The operator
-//!   named takes control at once.
+//!   named takes control at once. JSON `{"resume": "<session name>", "operator": "ada"}`
+//!   instead resumes an interrupted session (its log has no `finished` record; a server that
+//!   stopped or crashed) by replaying its log; it goes on appending to the same log.
 //! - `GET /api/teach/{id}`: the state, the question with its offers, the outcome, the proposal
 //!   (rules, findings, graph with DOT), the symbolic state, the last sensor batch, the events
 //!   and the instruction log. Open to everyone (watchers).
@@ -13,7 +15,12 @@
 //!   `abort`, `choose`, `confirm`, `undo`, `preview`, `accept`, `reject`; the body is JSON with
 //!   `operator` and whatever the command needs. Anyone but the controller gets a 409.
 //! - `GET /api/teach/{id}/events`: a WebSocket sending `{"kind":"snapshot", ...}` after every
-//!   command (the same document as `GET`).
+//!   command (the same document as `GET`), and while running at most four times a second.
+//!
+//! After Run, an answer (confirm, accept, reject) runs on to the next question, review or end;
+//! after Step it pauses. Running goes one action at a time, so commands sent meanwhile (Pause,
+//! Abort) are answered between two actions. Accepted rules are handed to every other session,
+//! so that their reviews check against them and their own accepts keep them.
 //!
 //! Each session runs on its own OS thread that owns the [`InstructionSession`], its simulated
 //! cell and its instruction log, like plan sessions ([`crate::plans`]). A command is answered
@@ -69,6 +76,8 @@ struct Inner {
 }
 
 struct Handle {
+    /// The session's name (its log is `<recordings>/<name>.log`).
+    name: String,
     commands: mpsc::Sender<Job>,
     snapshot: Arc<Mutex<J>>,
     events: broadcast::Sender<String>,
@@ -171,23 +180,13 @@ impl Teach {
                     .join("; "),
             )
         })?;
-        let root = crate::paths::project_root();
-        let base = TEACHING_BASE
-            .iter()
-            .map(|f| {
-                std::fs::read_to_string(root.join(f))
-                    .map(|t| ((*f).to_owned(), t))
-                    .map_err(|e| AppError::Internal(anyhow::anyhow!("cannot read {f}: {e}")))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let base = teaching_base()?;
         let library = load_library(&self.learned_dir())?;
-        let cell = SimulatedCell::new(&self.world, CellConfig::default())
-            .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
+        let cell = self.cell()?;
         let plan: Vec<Operation> = ops.into_iter().map(|(_, o)| o).collect();
 
         let mut inner = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
-        inner.next_id += 1;
-        let id = inner.next_id;
+        let id = inner.next_id + 1;
         let name = format!("{}-teach-{id}", crate::session::new_session_id());
         let mut session = InstructionSession::new(
             self.world.clone(),
@@ -205,11 +204,107 @@ impl Teach {
             .map_err(|e| AppError::BadRequest(e.to_string()))?;
         let mut log = InstructionLog::create(&self.recordings, &name)?;
         log.append(&session.take_unsynced())?;
+        self.spawn(&mut inner, name, session, log, 0)
+    }
+
+    /// Resumes the interrupted session `name` (a log in the recordings folder without a
+    /// `finished` record) for `operator`: the log is replayed on a fresh cell with the learned
+    /// rules on disk, and the session goes on appending to the same log. Whoever had control
+    /// when it was interrupted loses it to `operator`.
+    fn resume(&self, name: &str, operator: &str) -> Result<J, AppError> {
+        if name.is_empty()
+            || name.starts_with('.')
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(AppError::BadRequest(format!(
+                "`{name}` is not a session name (letters, digits, `_` and `-`)"
+            )));
+        }
+        let path = self.recordings.join(format!("{name}.log"));
+        if !path.is_file() {
+            return Err(AppError::NotFound(format!("no instruction log {name}.log")));
+        }
+        let mut inner = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
+        if inner.sessions.values().any(|h| h.name == name) {
+            return Err(AppError::Conflict(format!(
+                "session {name} is open: take control of it instead"
+            )));
+        }
+        let (mut log, records) =
+            InstructionLog::reopen(&path).map_err(|e| AppError::Unprocessable(format!("{e:#}")))?;
+        if records
+            .iter()
+            .any(|r| matches!(r, wismo_planning::Record::Finished { .. }))
+        {
+            return Err(AppError::Conflict(format!(
+                "session {name} has finished: there is nothing to resume"
+            )));
+        }
+        match records.first() {
+            Some(wismo_planning::Record::Started { world, .. }) if world == self.world.name() => {}
+            Some(wismo_planning::Record::Started { world, .. }) => {
+                return Err(AppError::Unprocessable(format!(
+                    "session {name} ran in world `{world}`; this server runs `{}`",
+                    self.world.name()
+                )));
+            }
+            _ => {
+                return Err(AppError::Unprocessable(format!(
+                    "{name}.log does not start with a `started` record"
+                )));
+            }
+        }
+        let mut session = InstructionSession::resume(
+            self.world.clone(),
+            teaching_base()?,
+            load_library(&self.learned_dir())?,
+            self.cell()?,
+            Caps::default(),
+            &records,
+        )
+        .map_err(|e| AppError::Unprocessable(format!("{name}.log cannot be resumed: {e}")))?;
+        if let Some(holder) = session.controller().map(str::to_owned)
+            && holder != operator
+        {
+            session
+                .release_control(&holder)
+                .map_err(|e| AppError::Internal(anyhow::anyhow!("{e}")))?;
+        }
+        if session.controller().is_none() {
+            session
+                .take_control(operator)
+                .map_err(|e| AppError::Internal(anyhow::anyhow!("{e}")))?;
+        }
+        log.append(&session.take_unsynced())?;
+        // Questions asked so far: every choice answered one, and one may be open.
+        let questions = session.answers().choices
+            + usize::from(matches!(session.state(), TeachState::Asking(_)));
+        self.spawn(&mut inner, name.to_owned(), session, log, questions)
+    }
+
+    fn cell(&self) -> Result<SimulatedCell, AppError> {
+        SimulatedCell::new(&self.world, CellConfig::default())
+            .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))
+    }
+
+    /// Starts the thread of a session and registers it; its first snapshot.
+    fn spawn(
+        &self,
+        inner: &mut Inner,
+        name: String,
+        session: InstructionSession<SimulatedCell>,
+        log: InstructionLog,
+        questions: usize,
+    ) -> Result<J, AppError> {
+        inner.next_id += 1;
+        let id = inner.next_id;
         let (commands, rx) = mpsc::channel();
         let (events, _) = broadcast::channel(256);
         let mut worker = Worker {
             id,
-            name,
+            name: name.clone(),
             session,
             log,
             learned: self.learned_dir(),
@@ -221,7 +316,7 @@ impl Teach {
             pending_library: None,
             published: 0,
             version: 0,
-            questions: 0,
+            questions,
             last_batch: None,
             report: None,
         };
@@ -238,6 +333,7 @@ impl Teach {
         inner.sessions.insert(
             id,
             Arc::new(Handle {
+                name,
                 commands,
                 snapshot,
                 events,
@@ -245,6 +341,19 @@ impl Teach {
         );
         Ok(first)
     }
+}
+
+/// The hand-written rule files a teaching session starts from, read from the project.
+fn teaching_base() -> Result<Vec<(String, String)>, AppError> {
+    let root = crate::paths::project_root();
+    TEACHING_BASE
+        .iter()
+        .map(|f| {
+            std::fs::read_to_string(root.join(f))
+                .map(|t| ((*f).to_owned(), t))
+                .map_err(|e| AppError::Internal(anyhow::anyhow!("cannot read {f}: {e}")))
+        })
+        .collect()
 }
 
 /// Reads every `*.rules` file of the learned folder (a missing folder is an empty library).
@@ -739,7 +848,12 @@ fn event_json(seq: usize, e: &Event) -> J {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CreateRequest {
-    operations: Vec<crate::plans::OperationDto>,
+    /// The plan of a new session.
+    #[serde(default)]
+    operations: Option<Vec<crate::plans::OperationDto>>,
+    /// Or the name of an interrupted session to resume.
+    #[serde(default)]
+    resume: Option<String>,
     operator: String,
 }
 
@@ -924,8 +1038,25 @@ pub async fn create(
         (ops, operator)
     } else if content_type.starts_with("application/json") {
         let req: CreateRequest = parse_json(&body)?;
-        let ops = req
-            .operations
+        let operations = match (req.operations, req.resume) {
+            (Some(ops), None) => ops,
+            (None, Some(name)) => {
+                check_operator(&req.operator)?;
+                let teach = state.teach();
+                let operator = req.operator;
+                let doc = tokio::task::spawn_blocking(move || teach.resume(&name, &operator))
+                    .await
+                    .map_err(|e| AppError::Internal(anyhow::anyhow!("resume: {e}")))??;
+                return Ok((StatusCode::CREATED, Json(doc)));
+            }
+            _ => {
+                return Err(AppError::BadRequest(
+                    "give either `operations` (a new session) or `resume` (an interrupted one)"
+                        .into(),
+                ));
+            }
+        };
+        let ops = operations
             .into_iter()
             .enumerate()
             .map(|(i, o)| {
