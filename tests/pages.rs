@@ -377,6 +377,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
     assert_eq!(r["world"], "space-lab");
     assert_eq!(r["plan"][0], "put, probe_1, freezer");
     assert_eq!(r["operators"][0], "ada");
+    assert_eq!(r["demonstrations"], serde_json::json!([demo]));
     assert!(r["taught"].as_u64().unwrap() >= 8);
     assert_eq!(r["accepted"].as_array().unwrap().len(), learned_rules.len());
     assert_eq!(r["rrd"], Value::Null);

@@ -133,7 +133,10 @@ async function init() {
     }
     $('status').textContent = `${d.rules.length} rules from ${d.files.length} files; counts since this server started`;
     document.body.dataset.ready = 'true';
-    if (d.demonstrations.length > 0) await showGraph(d.demonstrations[0].id, d.demonstrations[0].graph_url);
+    // A demonstration named in the address (from the recordings page), else the first one.
+    const asked = new URLSearchParams(window.location.search).get('demonstration');
+    if (asked) await showGraph(asked, `/api/rules/graph?demonstration=${encodeURIComponent(asked)}`);
+    else if (d.demonstrations.length > 0) await showGraph(d.demonstrations[0].id, d.demonstrations[0].graph_url);
   } catch (e) {
     $('status').textContent = e.message;
     $('status').classList.add('error');

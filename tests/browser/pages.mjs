@@ -132,6 +132,15 @@ try {
   await page.screenshot({ path: join(outDir, 'recordings.png') });
   assert.ok(orange > 150, `the viewer draws the arm from the re-created recording (${orange} arm-coloured pixels)`);
   step(`recording opened in the viewer; ${orange} arm-coloured pixels`);
+
+  // From the teaching session to its substrategy graph on the rules page.
+  await page.goto(new URL('/recordings.html', url).href);
+  await page.waitForSelector('body[data-ready="true"]');
+  await page.locator(`#recordings tr[data-name="${teach.name}"] a.graph`).first().click();
+  await page.waitForSelector('body[data-graph="ready"], body[data-graph="error"]', { timeout: 120_000 });
+  assert.equal(await page.getAttribute('body', 'data-graph'), 'ready', await page.textContent('#graph-error'));
+  assert.match(await page.textContent('#graph-title'), new RegExp(`^${teach.name}/op1: put, probe_1, freezer`));
+  step('the recordings page links the teaching session to its graph');
   assert.deepEqual(errors, [], 'no uncaught errors on the pages');
   console.log('pages: 1 passed, 0 failed');
 } finally {

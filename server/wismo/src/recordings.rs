@@ -63,6 +63,9 @@ pub struct RecordingDto {
     pub taught: usize,
     /// Rules accepted in a teaching session.
     pub accepted: Vec<String>,
+    /// A teaching session's finished demonstrations (`<name>/op<N>`, accepted or rejected),
+    /// each with its substrategy graph (`GET /api/rules/graph?demonstration=…`).
+    pub demonstrations: Vec<String>,
     /// Who taught.
     pub operators: Vec<String>,
     /// The recording, if there is one.
@@ -182,7 +185,17 @@ fn describe_log(dir: &Path, r: &mut RecordingDto) {
                 }
             }
             Record::Undone { .. } => r.taught = r.taught.saturating_sub(1),
-            Record::Accepted { rules, .. } => r.accepted.extend(rules.iter().cloned()),
+            Record::Accepted {
+                rules, operation, ..
+            } => {
+                r.accepted.extend(rules.iter().cloned());
+                r.demonstrations
+                    .push(format!("{}/op{}", r.name, operation + 1));
+            }
+            Record::Rejected { operation, .. } => {
+                r.demonstrations
+                    .push(format!("{}/op{}", r.name, operation + 1));
+            }
             Record::Finished { status } => finished = Some(status.clone()),
             _ => {}
         }
@@ -261,6 +274,7 @@ pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
                 sessions: Vec::new(),
                 taught: 0,
                 accepted: Vec::new(),
+                demonstrations: Vec::new(),
                 operators: Vec::new(),
                 recreate_url: (log.is_some() && rrd.is_none())
                     .then(|| format!("/api/recordings/{name}/rrd")),
