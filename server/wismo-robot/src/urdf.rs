@@ -183,9 +183,9 @@ const MAX_URDF_BYTES: usize = 4 << 20;
 
 /// Checks that elements nest at most [`MAX_XML_DEPTH`] deep, that tags have at most
 /// [`MAX_XML_ATTRIBUTES`] attributes and that every element is closed by its own closing tag;
-/// the error starts with the line. A scan of tags only, skipping
-/// comments, CDATA, declarations and quoted attribute values: everything else about the
-/// document is the XML reader's business.
+/// the error starts with the line. A scan of tags only, skipping comments, CDATA, declarations
+/// and quoted attribute values: everything else about the document is the XML reader's
+/// business.
 fn check_tags(text: &str) -> Result<(), String> {
     let line_at = |i: usize| text[..i].matches('\n').count() + 1;
     // The open elements: name and where the opening tag starts.
