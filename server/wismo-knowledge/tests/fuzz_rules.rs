@@ -18,8 +18,9 @@
 //! Deterministic: case `i` uses the seed `WISMO_FUZZ_SEED + i` (default seed 0), so a failure
 //! names the case that reproduces it. The input of the running case is kept in the cargo
 //! temporary directory (`fuzz-rules-current.rules`, its case in `fuzz-rules-current.case`), so
-//! that even an abort leaves it behind. `WISMO_FUZZ_CASES=N` runs N cases instead of the default, which is sized so that
-//! the test runs in well under a minute in a debug build on a 2-core machine.
+//! that even an abort leaves it behind. `WISMO_FUZZ_CASES=N` runs N cases instead of the
+//! default, which is sized so that the test runs in well under a minute in a debug build on a
+//! 2-core machine.
 
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 

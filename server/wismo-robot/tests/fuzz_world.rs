@@ -18,9 +18,12 @@
 //!
 //! Deterministic: case `i` uses the seed `WISMO_FUZZ_SEED + i` (default seed 0). The input of
 //! the running case is kept in the cargo temporary directory (`fuzz-world-current`,
-//! `fuzz-urdf-current`, its case beside it), so that even an abort leaves it behind. `WISMO_FUZZ_CASES=N` runs N cases per
-//! test instead of the default, which is sized so that each test runs in well under a minute
-//! in a debug build on a 2-core machine.
+//! `fuzz-urdf-current`, its case beside it), so that even an abort leaves it behind.
+//! `WISMO_FUZZ_CASES=N` runs N cases per test instead of the default, which is sized so that
+//! each test runs in well under a minute in a debug build on a 2-core machine.
+//!
+//! The URDF checks also cover what the loader must refuse before urdf-rs reads the text
+//! (nesting, attributes per tag, size), and the accepted robot's link poses, limits and shapes.
 
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
