@@ -2,7 +2,8 @@
 //! Debian Chromium. ada teaches `put, probe_1, freezer` while bob watches and is refused
 //! control; bob, in a session started before ada's rules existed, teaches the same substrategy
 //! with a contradictory grip force, and his review shows the conflict with both rules once ada
-//! accepts; finally `put, probe_2, freezer_b` runs with no question. The learned rules go to a
+//! accepts; then `put, probe_2, freezer_b` runs with no question (a Step, then Run), and a last
+//! session is stepped once and aborted. The learned rules go to a
 //! temporary folder (`--learned`), never into the repository; the instruction logs to the
 //! temporary recordings folder. Screenshots: `tests/output/teach-*.png`.
 //!
@@ -51,7 +52,7 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
     assert!(put.contains("?g isa probe"), "{put}");
     assert!(put.contains("param force_n = ?g.grip_force_n"), "{put}");
     assert!(!put.contains("force_n = 12"), "{put}");
-    // Three sessions, each with a log that says how it ended.
+    // Four sessions, each with a log that says how it ended.
     let mut logs: Vec<String> = std::fs::read_dir(&server.recordings)
         .unwrap()
         .flatten()
@@ -59,7 +60,7 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
         .map(|e| std::fs::read_to_string(e.path()).unwrap())
         .collect();
     logs.sort_by_key(|text| text.lines().next().map(str::to_owned));
-    assert_eq!(logs.len(), 3, "one instruction log per session");
+    assert_eq!(logs.len(), 4, "one instruction log per session");
     assert!(
         logs.iter().all(|text| text.contains("finished")),
         "{logs:#?}"
@@ -74,6 +75,12 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
     assert_eq!(
         logs.iter()
             .filter(|text| text.contains(r#""type":"rejected""#))
+            .count(),
+        1
+    );
+    assert_eq!(
+        logs.iter()
+            .filter(|text| text.contains(r#""status":"aborted""#))
             .count(),
         1
     );

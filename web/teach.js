@@ -76,6 +76,7 @@ function render(d) {
   status.dataset.questions = d.questions;
   status.dataset.session = d.session;
   status.dataset.driving = d.driving;
+  status.dataset.version = `${d.session}/${d.version}`;
   status.textContent = `session ${d.session} · ${d.state}` +
     (d.state === 'paused' && d.driving === 'run' ? ' (running on)' : '') +
     ` · controlled by ${d.controller ?? 'nobody'} · questions ${d.questions}`;

@@ -8,8 +8,9 @@
 // 2. Meanwhile bob, in a session of his own started before ada's rules exist, teaches
 //    `put, probe_3, freezer_b` but grips with a fixed 12 N. When ada accepts her proposal, bob's
 //    review shows the conflict with both rules; his accept is refused and he rejects.
-// 3. `put, probe_2, freezer_b` then runs to completion without a question, each action shown
-//    with the learned rule that selected it.
+// 3. `put, probe_2, freezer_b` then runs to completion without a question (one Step, then
+//    Run), each action shown with the learned rule that selected it; a last session is stepped
+//    once and aborted.
 //
 // Screenshots go to $WISMO_OUTPUT_DIR.
 //
@@ -89,10 +90,13 @@ async function settled(page) {
   return stateOf(page);
 }
 
-// Clicks `button` in state `from` and waits for the session to leave it and settle.
+// Clicks `button` and waits for a newer snapshot of the session (or a new session), then for
+// it to settle. `from` is the state the click starts from.
 async function press(page, button, from) {
+  const before = await page.$eval('#status', (e) => e.dataset.version);
+  assert.equal(await stateOf(page), from);
   await page.click(button);
-  await page.waitForFunction((f) => document.getElementById('status').dataset.state !== f, from);
+  await page.waitForFunction((b) => document.getElementById('status').dataset.version !== b, before);
   return settled(page);
 }
 
@@ -131,6 +135,10 @@ async function answer(page, g, t, n, tweak = (a) => a) {
   await page.waitForFunction(() => document.getElementById('status').dataset.state === 'confirming');
   const outcome = await page.$eval('#o-action', (e) => e.textContent);
   assert.match(outcome, new RegExp(`^${action}\\(`), outcome);
+  // The sensor batch panel shows what the action level reported.
+  const batch = await page.$$eval('#batch tr', (rows) => Object.fromEntries(rows.map((r) => [r.dataset.key, r.children[1].textContent])));
+  assert.equal(batch.action, action, JSON.stringify(batch));
+  assert.ok(['completed', 'stopped_on_contact'].includes(batch.state), JSON.stringify(batch));
   if (n === 1) await shot(page, `outcome-${g}`);
   return press(page, '#confirm', 'confirming');
 }
@@ -172,6 +180,14 @@ try {
   assert.equal(askedA, 9, 'the hand-written put takes nine actions');
   assert.match(await ada.$eval('#rules-text', (e) => e.textContent), /\?g isa probe/);
   assert.ok(await ada.$('#graph svg rect'), 'the substrategy graph is drawn');
+  // A preview at another class level, then back to the instances' classes.
+  const levels = await ada.$$eval('#level-g option', (o) => o.map((x) => x.value));
+  assert.ok(levels.includes('object'), levels.join());
+  await ada.selectOption('#level-g', 'object');
+  await ada.waitForFunction(() => /\?g isa object/.test(document.getElementById('rules-text').textContent));
+  await shot(ada, 'review-object-level');
+  await ada.selectOption('#level-g', 'probe');
+  await ada.waitForFunction(() => /\?g isa probe/.test(document.getElementById('rules-text').textContent));
   assert.ok((await ada.$$('#why li.taught')).length === 9, 'each taught action is listed');
   // The watcher saw it all over the WebSocket.
   await watcher.waitForFunction(() => document.getElementById('status').dataset.state === 'reviewing');
@@ -206,8 +222,12 @@ try {
   assert.equal(await press(bob, '#reject', 'reviewing'), 'completed');
   log('the contradictory demonstration was caught and rejected');
 
-  // 3. Another instance of the same classes: no question.
-  assert.equal(await startSession(ada, 'put, probe_2, freezer_b'), 'completed');
+  // 3. Another instance of the same classes: no question. One Step first: one action, paused.
+  await ada.fill('#plan', 'put, probe_2, freezer_b');
+  await press(ada, '#create', 'completed');
+  assert.equal(await press(ada, '#step', 'paused'), 'paused');
+  assert.equal((await ada.$$('#why li.auto')).length, 1, 'Step executes one action');
+  assert.equal(await press(ada, '#run', 'paused'), 'completed');
   assert.equal(await ada.$eval('#status', (e) => e.dataset.questions), '0');
   const why = await ada.$$eval('#why li', (l) => l.map((x) => [x.className, x.textContent]));
   assert.ok(why.length >= 9, why.join('\n'));
@@ -217,6 +237,13 @@ try {
   }
   await shot(ada, 'autonomous');
   log(`put, probe_2, freezer_b ran with no question (${why.length} actions)`);
+
+  // Step once, then abort.
+  await ada.fill('#plan', 'put, probe_3, freezer');
+  await press(ada, '#create', 'completed');
+  assert.equal(await press(ada, '#step', 'paused'), 'paused');
+  assert.equal(await press(ada, '#abort', 'paused'), 'aborted');
+  assert.match(await ada.$eval('#summary', (e) => e.textContent), /aborted/);
   // The browser logs the two refusals (bob's Take control, bob's Accept) as failed loads.
   const unexpected = errors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED|ERR_CONNECTION_REFUSED/.test(x));
   assert.deepEqual(unexpected, Array(2).fill('bob: Failed to load resource: the server responded with a status of 409 (Conflict)'), 'no other page errors');

@@ -487,6 +487,7 @@ impl Worker {
         let was_asking = matches!(s.state(), TeachState::Asking(_));
         let mut extra = J::Null;
         let mut driving = self.driving;
+        let read_only = matches!(cmd, Cmd::Preview(..));
         let result: Result<(), TeachError> = match cmd {
             Cmd::Control => s.take_control(op),
             Cmd::Release => s.release_control(op),
@@ -521,8 +522,22 @@ impl Worker {
         if accepted {
             self.share_library();
         }
-        self.install_pending_library();
-        self.publish();
+        let library_changed = self.install_pending_library();
+        // A preview, or a refusal that changed nothing, is no news for watchers (and a new
+        // snapshot would replace the preview on the operator's page).
+        let unchanged = read_only
+            || matches!(
+                result,
+                Err(TeachError::NotController { .. }
+                    | TeachError::WrongState { .. }
+                    | TeachError::BadChoice(_)
+                    | TeachError::BadClass { .. }
+                    | TeachError::NothingToUndo
+                    | TeachError::Conflicts(_))
+            );
+        if !unchanged || library_changed {
+            self.publish();
+        }
         match result {
             Err(e) => Err(refusal(&e)),
             Ok(()) if !extra.is_null() => Ok(extra),
@@ -582,17 +597,23 @@ impl Worker {
 
     /// Installs a library another session shared, unless an outcome awaits confirmation (then
     /// after it).
-    fn install_pending_library(&mut self) {
+    /// Whether a library was installed.
+    fn install_pending_library(&mut self) -> bool {
         if matches!(self.session.state(), TeachState::Confirming(_)) {
-            return;
+            return false;
         }
-        if let Some(library) = self.pending_library.take()
-            && let Err(e) = self.session.set_library(library)
-        {
-            tracing::warn!(
-                "instruction session {}: shared rules not installed: {e}",
-                self.id
-            );
+        let Some(library) = self.pending_library.take() else {
+            return false;
+        };
+        match self.session.set_library(library) {
+            Ok(()) => true,
+            Err(e) => {
+                tracing::warn!(
+                    "instruction session {}: shared rules not installed: {e}",
+                    self.id
+                );
+                false
+            }
         }
     }
 
