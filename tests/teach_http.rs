@@ -540,233 +540,70 @@ fn bad_input_is_a_4xx_with_a_json_error() {
         .as_u64()
         .unwrap();
     let s = |cmd: &str| format!("/api/teach/{id}/{cmd}");
-    let json_ct = "application/json";
+    let plan = "put, probe_1, freezer\n";
+    let text = "text/plain";
+    let json = "application/json";
+    let ada = r#"{"operator": "ada"}"#;
     // (method, path, content type, body, status, part of the error)
+    #[rustfmt::skip]
     let cases: Vec<(&str, String, &str, &str, u16, &str)> = vec![
-        (
-            "POST",
-            "/api/teach?operator=ada".into(),
-            "text/plain",
-            "put, probe_1\n",
-            400,
-            "line 1",
-        ),
-        (
-            "POST",
-            "/api/teach?operator=ada".into(),
-            "text/plain",
-            "put, probe_1, nowhere\n",
-            400,
-            "nowhere",
-        ),
-        (
-            "POST",
-            "/api/teach?operator=ada".into(),
-            "text/plain",
-            "# nothing\n",
-            400,
-            "no operations",
-        ),
-        (
-            "POST",
-            "/api/teach".into(),
-            "text/plain",
-            "put, probe_1, freezer\n",
-            400,
-            "?operator=",
-        ),
-        (
-            "POST",
-            "/api/teach?operator=a%20b".into(),
-            "text/plain",
-            "put, probe_1, freezer\n",
-            400,
-            "operator",
-        ),
-        (
-            "POST",
-            "/api/teach".into(),
-            "application/xml",
-            "<plan/>",
-            400,
-            "content type",
-        ),
-        ("POST", "/api/teach".into(), json_ct, "{", 400, "EOF"),
-        (
-            "POST",
-            "/api/teach".into(),
-            json_ct,
-            r#"{"operations": [], "operator": "ada", "x": 1}"#,
-            400,
-            "unknown field",
-        ),
-        (
-            "POST",
-            "/api/teach".into(),
-            json_ct,
-            r#"{"operations": [], "operator": "ada"}"#,
-            400,
-            "no operations",
-        ),
-        (
-            "GET",
-            "/api/teach/999".into(),
-            json_ct,
-            "",
-            404,
-            "no instruction session 999",
-        ),
-        (
-            "GET",
-            "/api/teach/abc".into(),
-            json_ct,
-            "",
-            400,
-            "not a session number",
-        ),
-        ("GET", s("events"), json_ct, "", 400, "WebSocket"),
-        (
-            "POST",
-            "/api/teach?operator=%ZZ".into(),
-            "text/plain",
-            "put, probe_1, freezer\n",
-            400,
-            "operator",
-        ),
-        (
-            "POST",
-            "/api/teach/999/run".into(),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            404,
-            "999",
-        ),
-        (
-            "POST",
-            s("fly"),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            404,
-            "no instruction command `fly`",
-        ),
-        ("POST", s("run"), json_ct, "", 400, ""),
-        (
-            "POST",
-            s("run"),
-            json_ct,
-            r#"{"operator": ""}"#,
-            400,
-            "operator",
-        ),
-        (
-            "POST",
-            s("run"),
-            json_ct,
-            r#"{"operator": "ada", "speed": 3}"#,
-            400,
-            "unknown field",
-        ),
-        (
-            "POST",
-            s("choose"),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            400,
-            "needs `action`",
-        ),
-        (
-            "POST",
-            s("choose"),
-            json_ct,
-            r#"{"operator": "ada", "action": "fly"}"#,
-            409,
-            "cannot choose",
-        ),
-        (
-            "POST",
-            s("confirm"),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            409,
-            "cannot confirm",
-        ),
-        (
-            "POST",
-            s("accept"),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            409,
-            "cannot accept",
-        ),
-        (
-            "POST",
-            s("reject"),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            409,
-            "cannot reject",
-        ),
-        (
-            "POST",
-            s("preview"),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            409,
-            "cannot preview",
-        ),
-        (
-            "PUT",
-            s("run"),
-            json_ct,
-            r#"{"operator": "ada"}"#,
-            405,
-            "PUT",
-        ),
-        ("DELETE", "/api/teach".into(), json_ct, "", 405, "DELETE"),
+        ("POST", "/api/teach?operator=ada".into(), text, "put, probe_1\n", 400, "line 1"),
+        ("POST", "/api/teach?operator=ada".into(), text, "put, probe_1, nowhere\n", 400, "nowhere"),
+        ("POST", "/api/teach?operator=ada".into(), text, "# nothing\n", 400, "no operations"),
+        ("POST", "/api/teach".into(), text, plan, 400, "?operator="),
+        ("POST", "/api/teach?operator=a%20b".into(), text, plan, 400, "operator"),
+        ("POST", "/api/teach?operator=%ZZ".into(), text, plan, 400, "operator"),
+        ("POST", "/api/teach".into(), "application/xml", "<plan/>", 400, "content type"),
+        ("POST", "/api/teach".into(), json, "{", 400, "EOF"),
+        ("POST", "/api/teach".into(), json, r#"{"operations": [], "operator": "ada", "x": 1}"#, 400, "unknown field"),
+        ("POST", "/api/teach".into(), json, r#"{"operations": [], "operator": "ada"}"#, 400, "no operations"),
+        ("GET", "/api/teach/999".into(), json, "", 404, "no instruction session 999"),
+        ("GET", "/api/teach/abc".into(), json, "", 400, "not a session number"),
+        ("GET", s("events"), json, "", 400, "WebSocket"),
+        ("POST", "/api/teach/999/run".into(), json, ada, 404, "999"),
+        ("POST", s("fly"), json, ada, 404, "no instruction command `fly`"),
+        ("POST", s("run"), json, "", 400, "EOF"),
+        ("POST", s("run"), json, r#"{"operator": ""}"#, 400, "operator"),
+        ("POST", s("run"), json, r#"{"operator": "ada", "speed": 3}"#, 400, "unknown field"),
+        ("POST", s("choose"), json, ada, 400, "needs `action`"),
+        ("POST", s("choose"), json, r#"{"operator": "ada", "action": "fly"}"#, 409, "cannot choose"),
+        ("POST", s("confirm"), json, ada, 409, "cannot confirm"),
+        ("POST", s("accept"), json, ada, 409, "cannot accept"),
+        ("POST", s("reject"), json, ada, 409, "cannot reject"),
+        ("POST", s("preview"), json, ada, 409, "cannot preview"),
+        ("PUT", s("run"), json, ada, 405, "PUT"),
+        ("DELETE", "/api/teach".into(), json, "", 405, "DELETE"),
     ];
-    let check = |(method, path, ct, body, want, needle): &(&str, String, &str, &str, u16, &str)| {
+    let check = |method: &str, path: &str, ct: &str, body: &str, want: u16, needle: &str| {
         let (status, v) = t.call(method, path, ct, body);
-        assert_eq!(status, *want, "{method} {path} {body}: {v}");
+        assert_eq!(status, want, "{method} {path} {body}: {v}");
         let error = v["error"]
             .as_str()
             .unwrap_or_else(|| panic!("{method} {path}: no error in {v}"));
         assert!(error.contains(needle), "{method} {path} {body}: {error}");
     };
-    cases.iter().for_each(check);
+    for (method, path, ct, body, want, needle) in &cases {
+        check(method, path, ct, body, *want, needle);
+    }
 
     // Asking: bad choices are refused and the question stays.
     assert_eq!(t.ok(id, "run", "ada", json!({}))["state"], "asking");
-    let choose = |body: &str| ("POST", s("choose"), json_ct, body.to_owned());
-    for (body, want, needle) in [
-        (r#"{"operator": "ada", "action": "fly"}"#, 400, "fly"),
-        (
-            r#"{"operator": "ada", "action": "gross_motion", "params": [{"name": "target", "value": {"number": 0.5}}]}"#,
-            400,
-            "target",
-        ),
-        (
-            r#"{"operator": "ada", "action": "gross_motion", "params": [{"name": "target", "value": {"position": {"kind": "pre", "of": "elsewhere"}}}]}"#,
-            400,
-            "unknown variant",
-        ),
-        (
-            r#"{"operator": "ada", "action": "gross_motion", "params": [{"name": "target", "value": {"position": {"kind": "nowhere", "of": "target"}}}]}"#,
-            400,
-            "nowhere",
-        ),
-        (
-            r#"{"operator": "ada", "action": "gross_motion", "params": []}"#,
-            400,
-            "target",
-        ),
-        (
-            r#"{"operator": "bob", "action": "open_gripper"}"#,
-            409,
-            "controlled by ada",
-        ),
-    ] {
-        let (method, path, ct, body) = choose(body);
-        check(&(method, path, ct, &body, want, needle));
+    let target = |value: &str| {
+        format!(
+            r#"{{"operator": "ada", "action": "gross_motion", "params": [{{"name": "target", "value": {value}}}]}}"#
+        )
+    };
+    #[rustfmt::skip]
+    let choices = [
+        (r#"{"operator": "ada", "action": "fly"}"#.to_owned(), 400, "unknown action `fly`"),
+        (target(r#"{"number": 0.5}"#), 400, "not a valid `target`"),
+        (target(r#"{"position": {"kind": "pre", "of": "elsewhere"}}"#), 400, "unknown variant"),
+        (target(r#"{"position": {"kind": "nowhere", "of": "target"}}"#), 400, "nowhere"),
+        (r#"{"operator": "ada", "action": "gross_motion", "params": []}"#.to_owned(), 400, "needs `target`"),
+        (r#"{"operator": "bob", "action": "open_gripper"}"#.to_owned(), 409, "controlled by ada"),
+    ];
+    for (body, want, needle) in &choices {
+        check("POST", &s("choose"), json, body, *want, needle);
     }
     let (status, v) = t.get(&format!("/api/teach/{id}"));
     assert_eq!(status, 200);
