@@ -324,6 +324,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
     );
     assert_eq!(status, 201, "{second}");
     let ran = run_teach(url, second["session"].as_u64().unwrap());
+    let second_name = stem(second["log_path"].as_str().unwrap());
     assert_eq!(ran["state"], "completed", "no question: {ran}");
     assert_eq!(ran["questions"], 0, "{ran}");
     let counted = get_json(url, "/api/rules");
@@ -422,6 +423,32 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
     let r = recording(&list, &name);
     assert_eq!(r["rrd"]["url"], format!("/api/recordings/{name}.rrd"));
     assert_eq!(r["recreate_url"], Value::Null);
+    // Not waiting: 202 at once, the replay goes on in the background (the learned rules from
+    // the earlier session drive it, as they drove the session), and nothing is made twice.
+    let path = format!("/api/recordings/{second_name}/rrd?wait=0");
+    let (status, pending) = post_json(url, &path, &Value::Null);
+    assert_eq!(status, 202, "{pending}");
+    assert_eq!(pending["state"], "recreating");
+    let (status, again) = post_json(url, &path, &Value::Null);
+    assert_eq!(status, 409, "{again}");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let r = loop {
+        let list = get_json(url, "/api/recordings");
+        let r = recording(&list, &second_name).clone();
+        if !r["recreating"].as_bool().unwrap() {
+            break r;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "still re-creating: {r}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    assert_eq!(r["note"], Value::Null, "{r}");
+    let bytes = std::fs::read(dir.path().join(format!("{second_name}.rrd"))).unwrap();
+    assert_eq!(bytes.len() as u64, r["rrd"]["bytes"].as_u64().unwrap());
+    assert!(rrd_entities(&bytes).contains("/world/objects/probe_2"));
+
     // No temporary replay file is left behind.
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()

@@ -23,6 +23,19 @@ async function recreate(r, button) {
   $('status').textContent = `re-creating ${r.name}.rrd from its log…`;
   try {
     const body = await getJson(r.recreate_url, { method: 'POST' });
+    if (body.state === 'recreating') {
+      // Long sessions replay in the background: follow the listing until it is done.
+      $('status').textContent = `re-creating ${r.name}.rrd in the background…`;
+      let d = await load();
+      while (d.recordings.some((x) => x.name === r.name && x.recreating)) {
+        await new Promise((done) => setTimeout(done, 2000));
+        d = await load();
+      }
+      const now = d.recordings.find((x) => x.name === r.name);
+      if (now && !now.rrd) throw new Error(now.note ?? 'the recording was not made');
+      $('status').textContent = `${r.name}.rrd re-created`;
+      return;
+    }
     $('status').textContent = `${body.rrd.file}: ${body.actions} actions replayed, ${body.state}`;
     await load();
   } catch (e) {
@@ -38,7 +51,9 @@ function row(r) {
   const actions = el('span', {});
   if (r.rrd) actions.append(el('button', { class: 'open', onclick: () => open(r) }, 'open'));
   if (r.recreate_url) {
-    const b = el('button', { class: 'recreate', title: 'replay the instruction log on a fresh simulated cell and record it' }, 're-create .rrd');
+    const b = el('button', { class: 'recreate', title: 'replay the instruction log on a fresh simulated cell and record it' },
+      r.recreating ? 're-creating…' : 're-create .rrd');
+    b.disabled = r.recreating;
     b.addEventListener('click', () => recreate(r, b));
     actions.append(b);
   }

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use axum::Json;
 use axum::body::Body;
-use axum::extract::{Path as UrlPath, State};
+use axum::extract::{Path as UrlPath, Query, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
@@ -74,6 +74,8 @@ pub struct RecordingDto {
     pub log: Option<FileDto>,
     /// Where to `POST` to re-create the `.rrd` from the log (a log without an `.rrd` only).
     pub recreate_url: Option<String>,
+    /// Whether its `.rrd` is being re-created now.
+    pub recreating: bool,
     /// What could not be read, if anything.
     pub note: Option<String>,
 }
@@ -278,6 +280,7 @@ pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
                 operators: Vec::new(),
                 recreate_url: (log.is_some() && rrd.is_none())
                     .then(|| format!("/api/recordings/{name}/rrd")),
+                recreating: replays().running.contains(&name),
                 rrd,
                 log,
                 note: None,
@@ -287,6 +290,11 @@ pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
                 describe_log(dir, &mut r);
             } else {
                 describe_run(dir, live, &mut r);
+            }
+            if r.rrd.is_none()
+                && let Some(e) = replays().failed.get(&r.name)
+            {
+                r.note = Some(format!("re-creating the .rrd failed: {e}"));
             }
             r
         })
@@ -362,7 +370,7 @@ pub async fn download(
     Ok(response)
 }
 
-/// What `POST /api/recordings/{log}/rrd` answers.
+/// What `POST /api/recordings/{log}/rrd` answers when the recording is made.
 #[derive(Serialize)]
 pub struct RecreatedDto {
     /// The session's name.
@@ -375,12 +383,44 @@ pub struct RecreatedDto {
     pub state: String,
 }
 
-/// `POST /api/recordings/{log}/rrd`: replays the instruction log `<log>.log` on a fresh
-/// simulated cell and records it as `<log>.rrd`. An existing `.rrd` is never overwritten (409).
+/// `?wait=` of `POST /api/recordings/{log}/rrd`.
+#[derive(serde::Deserialize)]
+pub struct RecreateQuery {
+    /// Seconds to wait for the recording before answering 202 (default and most
+    /// [`MAX_RECREATE_WAIT_S`]).
+    pub wait: Option<u64>,
+}
+
+/// How long `POST /api/recordings/{log}/rrd` waits for the replay at most before it answers
+/// 202 and lets it finish in the background (below the API's request timeout).
+pub const MAX_RECREATE_WAIT_S: u64 = 20;
+
+/// Re-creations running now (by log name) and the last failure of one that ran in the
+/// background.
+#[derive(Default)]
+struct Replays {
+    running: std::collections::BTreeSet<String>,
+    failed: BTreeMap<String, String>,
+}
+
+fn replays() -> std::sync::MutexGuard<'static, Replays> {
+    static REPLAYS: std::sync::LazyLock<std::sync::Mutex<Replays>> =
+        std::sync::LazyLock::new(Default::default);
+    REPLAYS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// `POST /api/recordings/{log}/rrd[?wait=S]`: replays the instruction log `<log>.log` on a
+/// fresh simulated cell and records it as `<log>.rrd`; 201 with the recording when it is done
+/// within the wait, else 202 while it goes on in the background (the listing says
+/// `recreating`, then shows the `.rrd` or, in `note`, why it failed). An existing `.rrd`, or one
+/// being made, is never overwritten (409).
 pub async fn recreate(
     State(state): State<AppState>,
     UrlPath(log): UrlPath<String>,
-) -> Result<(StatusCode, Json<RecreatedDto>), AppError> {
+    Query(q): Query<RecreateQuery>,
+) -> Result<Response, AppError> {
     let name = check_name(log.strip_suffix(".log").unwrap_or(&log))?.to_owned();
     let dir = folder(&state);
     let log_path = dir.join(format!("{name}.log"));
@@ -393,15 +433,49 @@ pub async fn recreate(
             "{name}.rrd exists; a recording is never overwritten"
         )));
     }
+    {
+        let mut r = replays();
+        if !r.running.insert(name.clone()) {
+            return Err(AppError::Conflict(format!(
+                "{name}.rrd is being re-created"
+            )));
+        }
+        r.failed.remove(&name);
+    }
     let world = std::sync::Arc::new(state.world().clone());
     let learned = crate::rules_api::learned_library(&state.teach().learned_dir());
     let job = {
         let name = name.clone();
-        move || recreate_blocking(&world, &name, &log_path, &rrd_path, &learned)
+        move || {
+            let result = recreate_blocking(&world, &name, &log_path, &rrd_path, &learned);
+            let mut r = replays();
+            r.running.remove(&name);
+            if let Err(e) = &result {
+                r.failed.insert(name.clone(), e.to_string());
+            }
+            result
+        }
     };
-    let (actions, final_state) = tokio::task::spawn_blocking(job)
-        .await
-        .map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))??;
+    let wait = std::time::Duration::from_secs(
+        q.wait
+            .unwrap_or(MAX_RECREATE_WAIT_S)
+            .min(MAX_RECREATE_WAIT_S),
+    );
+    let handle = tokio::task::spawn_blocking(job);
+    let Ok(joined) = tokio::time::timeout(wait, handle).await else {
+        return Ok((
+            StatusCode::ACCEPTED,
+            Json(serde_json::json!({
+                "name": name,
+                "state": "recreating",
+                "poll": "/api/recordings",
+            })),
+        )
+            .into_response());
+    };
+    let (actions, final_state) =
+        joined.map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))??;
+    replays().failed.remove(&name);
     let rrd = file_dto(&dir, &name, "rrd")
         .ok_or_else(|| AppError::Internal(anyhow::anyhow!("{name}.rrd vanished")))?;
     Ok((
@@ -412,7 +486,8 @@ pub async fn recreate(
             actions,
             state: final_state,
         }),
-    ))
+    )
+        .into_response())
 }
 
 fn recreate_blocking(
