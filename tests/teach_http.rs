@@ -48,6 +48,14 @@ impl Teach {
         self.server = Teach::serve(&self.world, self.recordings.path(), self.learned.path());
     }
 
+    /// The WebSocket of session `id`.
+    fn events_url(&self, id: u64) -> String {
+        format!(
+            "{}api/teach/{id}/events",
+            self.server.url.replacen("http://", "ws://", 1)
+        )
+    }
+
     /// One HTTP/1.1 request on a fresh connection: the status and the JSON body.
     fn call(&self, method: &str, path: &str, content_type: &str, body: &str) -> (u16, Value) {
         let url: axum::http::Uri = self.server.url.parse().unwrap();
@@ -285,11 +293,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     assert_eq!(created["controller"], "ada");
 
     // bob watches over the WebSocket from the start.
-    let ws_url = format!(
-        "{}api/teach/{id}/events",
-        t.server.url.replacen("http://", "ws://", 1)
-    );
-    let (mut socket, _) = tokio_tungstenite::tungstenite::connect(ws_url.as_str()).unwrap();
+    let (mut socket, _) = tokio_tungstenite::tungstenite::connect(t.events_url(id)).unwrap();
     let watcher = std::thread::spawn(move || {
         let mut seen: Vec<(u64, String)> = Vec::new();
         loop {
@@ -780,4 +784,67 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
     assert_eq!(log.matches(r#""type":"taught""#).count(), 9, "{log}");
     assert_eq!(log.matches(r#""type":"finished""#).count(), 1);
     assert!(log.contains(r#""operator":"bob","taken":true"#), "{log}");
+}
+
+#[test]
+fn pause_stops_a_run_between_actions() {
+    let t = Teach::start("space-lab");
+    let w = world("space-lab");
+    let oracle = oracle(&w);
+    let id = t.create("put, probe_1, freezer", "ada")["session"]
+        .as_u64()
+        .unwrap();
+    teach_to_the_end(&t, id, "ada", &oracle, &|c| c);
+    // Three operations on the learned rules, run once without a pause.
+    let plan = "put, probe_2, freezer_b\nput, probe_3, freezer\nput, probe_1, freezer_b";
+    let id = t.create(plan, "ada")["session"].as_u64().unwrap();
+    let whole = t.ok(id, "run", "ada", json!({}));
+    assert_eq!(
+        whole["state"], "completed",
+        "{}",
+        whole["current_operation"]
+    );
+    let id = t.create(plan, "ada")["session"].as_u64().unwrap();
+    let (mut socket, _) = tokio_tungstenite::tungstenite::connect(t.events_url(id)).unwrap();
+    let (paused, ran) = std::thread::scope(|scope| {
+        let run = scope.spawn(|| t.ok(id, "run", "ada", json!({})));
+        // The first action of the run is published as it goes on running; the pause then
+        // comes between two of the actions still to go.
+        loop {
+            let msg = socket.read().unwrap();
+            let v: Value = serde_json::from_str(msg.to_text().unwrap()).unwrap();
+            if v["driving"] == "run" {
+                break;
+            }
+        }
+        let paused = t.ok(id, "pause", "ada", json!({}));
+        (paused, run.join().unwrap())
+    });
+    let actions = |doc: &Value| {
+        doc["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["kind"] == "action_executed")
+            .count()
+    };
+    assert_eq!(paused["state"], "paused", "{}", paused["state"]);
+    assert_eq!(paused["driving"], "step");
+    assert_eq!(ran["state"], "paused", "the run stopped at the pause");
+    let at_pause = actions(&ran);
+    assert!(
+        (1..actions(&whole)).contains(&at_pause),
+        "{at_pause} of {} actions before the pause",
+        actions(&whole)
+    );
+    // Run goes on from there to the end.
+    let end = t.ok(id, "run", "ada", json!({}));
+    assert_eq!(end["state"], "completed", "{}", end["current_operation"]);
+    assert_eq!(
+        actions(&end),
+        actions(&whole),
+        "the same actions as without the pause"
+    );
+    assert_eq!(end["symbolic_state"], whole["symbolic_state"]);
+    assert_eq!(end["questions"], 0);
 }
