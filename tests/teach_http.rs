@@ -96,6 +96,29 @@ impl Teach {
         )
     }
 
+    /// The snapshot of session `id` once it waits for someone: not running on after Run.
+    fn settle(&self, id: u64) -> Value {
+        let deadline = std::time::Instant::now() + Duration::from_secs(600);
+        loop {
+            let (status, v) = self.get(&format!("/api/teach/{id}"));
+            assert_eq!(status, 200, "{v}");
+            if !(v["state"] == "paused" && v["driving"] == "run") {
+                return v;
+            }
+            assert!(
+                std::time::Instant::now() < deadline,
+                "session {id} runs on: {v}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// A command that must succeed, and the snapshot once the session waits for someone again.
+    fn act(&self, id: u64, command: &str, operator: &str, fields: Value) -> Value {
+        self.ok(id, command, operator, fields);
+        self.settle(id)
+    }
+
     /// Like [`Teach::command`], which must succeed.
     fn ok(&self, id: u64, command: &str, operator: &str, fields: Value) -> Value {
         let (status, v) = self.command(id, command, operator, fields);
@@ -217,7 +240,7 @@ fn teach_to_the_end(
     oracle: &RuleOracle,
     tweak: &dyn Fn(Chosen) -> Chosen,
 ) -> Taught {
-    let doc = t.ok(id, "run", operator, json!({}));
+    let doc = t.act(id, "run", operator, json!({}));
     answer_from(t, id, operator, oracle, tweak, doc)
 }
 
@@ -243,11 +266,11 @@ fn answer_from(
                     outcome["outcome"]["chosen"]["action"],
                     chosen.action.as_str()
                 );
-                doc = t.ok(id, "confirm", operator, json!({ "corrections": [] }));
+                doc = t.act(id, "confirm", operator, json!({ "corrections": [] }));
             }
             "reviewing" => {
                 out.reviews += 1;
-                doc = t.ok(id, "accept", operator, json!({}));
+                doc = t.act(id, "accept", operator, json!({}));
             }
             "completed" => {
                 out.last = doc;
@@ -312,7 +335,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     });
 
     // The first question: what the page shows.
-    let doc = t.ok(id, "run", "ada", json!({}));
+    let doc = t.act(id, "run", "ada", json!({}));
     assert_eq!(doc["state"], "asking", "{doc}");
     assert_eq!(doc["questions"], 1);
     let q = &doc["question"];
@@ -368,7 +391,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
             .any(|f| f["subject"] == "robot" && f["value"] == "pre(probe_1)"),
         "{o}"
     );
-    let mut doc = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+    let mut doc = t.act(id, "confirm", "ada", json!({ "corrections": [] }));
     let mut asked = 1;
     while doc["state"] == "asking" {
         asked += 1;
@@ -378,7 +401,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
             t.ok(id, "choose", "ada", choice_json(&chosen))["state"],
             "confirming"
         );
-        doc = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+        doc = t.act(id, "confirm", "ada", json!({ "corrections": [] }));
     }
     assert_eq!(doc["state"], "reviewing", "{doc}");
     assert_eq!(asked, 9);
@@ -401,7 +424,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     assert_eq!(status, 400, "{v}");
     assert!(v["error"].as_str().unwrap().contains("superclass"), "{v}");
 
-    let done = t.ok(id, "accept", "ada", json!({}));
+    let done = t.act(id, "accept", "ada", json!({}));
     assert_eq!(done["state"], "completed", "{done}");
     assert_eq!(
         done["last_accept"]["installed"].as_array().unwrap().len(),
@@ -435,7 +458,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     // Another probe into another freezer: no question.
     let second = t.create("put, probe_2, freezer_b", "bob");
     let id2 = second["session"].as_u64().unwrap();
-    let end = t.ok(id2, "run", "bob", json!({}));
+    let end = t.act(id2, "run", "bob", json!({}));
     assert_eq!(end["state"], "completed", "{end}");
     assert_eq!(end["questions"], 0);
     assert_eq!(end["symbolic_state"]["probe_2.location"], "freezer_b");
@@ -494,7 +517,7 @@ fn step_pause_undo_and_abort() {
 
     // Stepping: after the confirm the session pauses; the next step asks again.
     t.ok(id, "choose", "ada", choice_json(&first));
-    let paused = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+    let paused = t.act(id, "confirm", "ada", json!({ "corrections": [] }));
     assert_eq!(paused["state"], "paused", "{paused}");
     assert_eq!(paused["symbolic_state"]["robot.at"], "pre(probe_1)");
     let asking = t.ok(id, "step", "ada", json!({}));
@@ -591,7 +614,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
     }
 
     // Asking: bad choices are refused and the question stays.
-    assert_eq!(t.ok(id, "run", "ada", json!({}))["state"], "asking");
+    assert_eq!(t.act(id, "run", "ada", json!({}))["state"], "asking");
     let target = |value: &str| {
         format!(
             r#"{{"operator": "ada", "action": "gross_motion", "params": [{{"name": "target", "value": {value}}}]}}"#
@@ -664,7 +687,7 @@ fn teach_then_run(world_name: &str, teach: &str, then: &str) -> (usize, u64, usi
     let taught = teach_to_the_end(&t, id, "ada", &oracle, &|c| c);
     let (rules, _) = learned_rules(t.learned.path());
     let id2 = t.create(then, "ada")["session"].as_u64().unwrap();
-    let end = t.ok(id2, "run", "ada", json!({}));
+    let end = t.act(id2, "run", "ada", json!({}));
     assert_eq!(end["state"], "completed", "{end}");
     assert_eq!(end["questions"], 0, "{then}: asked");
     (
@@ -705,7 +728,7 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
     let created = t.create("put, probe_1, freezer", "ada");
     let id = created["session"].as_u64().unwrap();
     let name = created["name"].as_str().unwrap().to_owned();
-    let mut doc = t.ok(id, "run", "ada", json!({}));
+    let mut doc = t.act(id, "run", "ada", json!({}));
     for _ in 0..3 {
         let (op, state) = question(&doc);
         t.ok(
@@ -714,7 +737,7 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
             "ada",
             choice_json(&oracle.answer(&op, &state).unwrap()),
         );
-        doc = t.ok(id, "confirm", "ada", json!({ "corrections": [] }));
+        doc = t.act(id, "confirm", "ada", json!({ "corrections": [] }));
     }
     assert_eq!(doc["state"], "asking");
     let fourth = doc["symbolic_state"].clone();
@@ -767,7 +790,7 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
     assert_eq!(status, 409, "{v}");
 
     // The same question as before the crash.
-    let asking = t.ok(id, "run", "bob", json!({}));
+    let asking = t.act(id, "run", "bob", json!({}));
     assert_eq!(asking["state"], "asking", "{asking}");
     assert_eq!(asking["symbolic_state"], fourth);
     let taught = answer_from(&t, id, "bob", &oracle, &|c| c, asking).last;
@@ -798,7 +821,7 @@ fn pause_stops_a_run_between_actions() {
     // Three operations on the learned rules, run once without a pause.
     let plan = "put, probe_2, freezer_b\nput, probe_3, freezer\nput, probe_1, freezer_b";
     let id = t.create(plan, "ada")["session"].as_u64().unwrap();
-    let whole = t.ok(id, "run", "ada", json!({}));
+    let whole = t.act(id, "run", "ada", json!({}));
     assert_eq!(
         whole["state"], "completed",
         "{}",
@@ -818,7 +841,8 @@ fn pause_stops_a_run_between_actions() {
             }
         }
         let paused = t.ok(id, "pause", "ada", json!({}));
-        (paused, run.join().unwrap())
+        run.join().unwrap();
+        (paused, t.settle(id))
     });
     let actions = |doc: &Value| {
         doc["events"]
@@ -838,7 +862,7 @@ fn pause_stops_a_run_between_actions() {
         actions(&whole)
     );
     // Run goes on from there to the end.
-    let end = t.ok(id, "run", "ada", json!({}));
+    let end = t.act(id, "run", "ada", json!({}));
     assert_eq!(end["state"], "completed", "{}", end["current_operation"]);
     assert_eq!(
         actions(&end),

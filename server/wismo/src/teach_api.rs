@@ -18,8 +18,11 @@
 //!   command (the same document as `GET`), and while running at most four times a second.
 //!
 //! After Run, an answer (confirm, accept, reject) runs on to the next question, review or end;
-//! after Step it pauses. Running goes one action at a time, so commands sent meanwhile (Pause,
-//! Abort) are answered between two actions. Accepted rules are handed to every other session,
+//! after Step it pauses. The command is answered first (a snapshot saying `paused` with
+//! `driving: "run"`); running on is reported by the snapshots that follow, the last of which
+//! waits for someone (asking, reviewing, a final state, or `paused` with `driving: "step"`).
+//! Running goes one action at a time, so commands sent meanwhile (Pause, Abort) are answered
+//! between two actions. Accepted rules are handed to every other session,
 //! so that their reviews check against them and their own accepts keep them.
 //!
 //! Each session runs on its own OS thread that owns the [`InstructionSession`], its simulated
@@ -428,30 +431,22 @@ fn refusal(e: &TeachError) -> (StatusCode, J) {
 impl Worker {
     fn serve(mut self, rx: mpsc::Receiver<Job>) {
         while let Ok(job) = rx.recv() {
-            let mut reply = self.handle(&job.operator, job.command);
-            if let Ok(doc) = &mut reply
-                && doc["kind"] == "snapshot"
-            {
-                // Answered with where the session stopped, after running on.
-                match self.keep_running(&rx) {
-                    Ok(()) => {
-                        *doc = self
-                            .snapshot
-                            .lock()
-                            .unwrap_or_else(PoisonError::into_inner)
-                            .clone();
-                    }
-                    Err(e) => reply = Err(e),
-                }
-            }
+            let reply = self.handle(&job.operator, job.command);
+            let go_on = reply.is_ok();
+            // Answered once the command is done and durable; running on may take long, and its
+            // progress goes to the snapshot and the WebSocket.
             let _ = job.reply.send(reply);
+            if go_on {
+                self.keep_running(&rx);
+            }
         }
     }
 
     /// Runs on, one action at a time, while the operator's last drive command was Run and
     /// the session is between actions. Commands arriving meanwhile (Pause, Abort, a watcher's
-    /// Take control) are answered between two actions.
-    fn keep_running(&mut self, rx: &mpsc::Receiver<Job>) -> Result<(), (StatusCode, J)> {
+    /// Take control) are answered between two actions. A session left between actions is no
+    /// longer running on (a snapshot says `paused` with `driving: "step"`).
+    fn keep_running(&mut self, rx: &mpsc::Receiver<Job>) {
         let mut last_publish = std::time::Instant::now();
         let mut stepped_any = false;
         while self.driving == Driving::Run && *self.session.state() == TeachState::Paused {
@@ -463,7 +458,10 @@ impl Worker {
             if matches!(self.session.state(), TeachState::Asking(_)) {
                 self.questions += 1;
             }
-            self.persist()?;
+            if let Err((_, e)) = self.persist() {
+                tracing::error!("instruction session {}: {}", self.id, e["error"]);
+                break;
+            }
             if stepped.is_err() || *self.session.state() != TeachState::Paused {
                 break;
             }
@@ -476,10 +474,12 @@ impl Worker {
                 let _ = job.reply.send(reply);
             }
         }
+        if *self.session.state() == TeachState::Paused {
+            self.driving = Driving::Step;
+        }
         if stepped_any {
             self.publish();
         }
-        Ok(())
     }
 
     fn handle(&mut self, op: &str, cmd: Cmd) -> Reply {
