@@ -872,3 +872,45 @@ fn pause_stops_a_run_between_actions() {
     assert_eq!(end["symbolic_state"], whole["symbolic_state"]);
     assert_eq!(end["questions"], 0);
 }
+
+#[test]
+fn a_corrected_classification_is_learned_and_applied_to_the_next_probe() {
+    let t = Teach::start("space-lab");
+    let w = world("space-lab");
+    let oracle = oracle(&w);
+    let id = t.create("put, probe_1, freezer", "ada")["session"]
+        .as_u64()
+        .unwrap();
+    let mut doc = t.act(id, "run", "ada", json!({}));
+    let mut corrected = 0;
+    while doc["state"] == "asking" {
+        let (op, state) = question(&doc);
+        let chosen = oracle.answer(&op, &state).unwrap();
+        let releases = chosen.action == "open_gripper"
+            && doc["symbolic_state"]["gripper.holding"] == "probe_1";
+        t.ok(id, "choose", "ada", choice_json(&chosen));
+        // On the release the operator says: the freezer now holds one probe.
+        let corrections = if releases {
+            corrected += 1;
+            json!([{ "subject": "freezer", "attribute": "contents", "value": "1" }])
+        } else {
+            json!([])
+        };
+        doc = t.act(id, "confirm", "ada", json!({ "corrections": corrections }));
+    }
+    assert_eq!(corrected, 1);
+    assert_eq!(doc["state"], "reviewing", "{doc}");
+    assert_eq!(doc["answers"]["corrections"], 1);
+    assert_eq!(doc["symbolic_state"]["freezer.contents"], "1");
+    let text = doc["proposal"]["text"].as_str().unwrap();
+    assert!(text.contains("set ?t.contents = 1"), "{text}");
+    assert_eq!(t.act(id, "accept", "ada", json!({}))["state"], "completed");
+
+    let id = t.create("put, probe_2, freezer_b", "ada")["session"]
+        .as_u64()
+        .unwrap();
+    let end = t.act(id, "run", "ada", json!({}));
+    assert_eq!(end["state"], "completed", "{}", end["current_operation"]);
+    assert_eq!(end["questions"], 0);
+    assert_eq!(end["symbolic_state"]["freezer_b.contents"], "1");
+}

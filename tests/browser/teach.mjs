@@ -109,8 +109,9 @@ async function startSession(page, plan) {
   return press(page, '#run', 'paused');
 }
 
-// Answers one question in the dialog; `tweak` may change the hand-written answer.
-async function answer(page, g, t, n, tweak = (a) => a) {
+// Answers one question in the dialog; `tweak` may change the hand-written answer, `correct`
+// may return corrections ([subject, attribute, value]) of the outcome's classification.
+async function answer(page, g, t, n, tweak = (a) => a, correct = () => []) {
   const st = await page.$$eval('#state tr', (rows) => Object.fromEntries(rows.map((r) => [r.dataset.key, r.children[1].textContent])));
   const [action, params] = tweak(oracle(st, g, t));
   log(`${g} question ${n}: robot.at=${st['robot.at']} holding=${st['gripper.holding']} → ${action} ${JSON.stringify(params)}`);
@@ -140,18 +141,27 @@ async function answer(page, g, t, n, tweak = (a) => a) {
   assert.equal(batch.action, action, JSON.stringify(batch));
   assert.ok(['completed', 'stopped_on_contact'].includes(batch.state), JSON.stringify(batch));
   if (n === 1) await shot(page, `outcome-${g}`);
+  const corrections = correct(action, st);
+  for (const [i, [subject, attribute, value]] of corrections.entries()) {
+    await page.click('#add-correction');
+    const row = `#corrections .correction:nth-child(${i + 1})`;
+    await page.fill(`${row} .c-subject`, subject);
+    await page.fill(`${row} .c-attribute`, attribute);
+    await page.fill(`${row} .c-value`, value);
+  }
+  if (corrections.length) await shot(page, `correction-${g}`);
   return press(page, '#confirm', 'confirming');
 }
 
 // Answers questions until the proposal review; returns the number of questions.
-async function teachUntilReview(page, g, t, tweak) {
+async function teachUntilReview(page, g, t, tweak, correct) {
   let asked = 0;
   let s = await stateOf(page);
   while (s === 'asking') {
     asked++;
     if (asked === 1) await shot(page, `question-${g}`);
     assert.ok(asked <= 20, 'too many questions');
-    s = await answer(page, g, t, asked, tweak);
+    s = await answer(page, g, t, asked, tweak, correct);
   }
   assert.equal(s, 'reviewing', await page.$eval('#error', (e) => e.textContent));
   return asked;
@@ -193,13 +203,17 @@ try {
   await watcher.waitForFunction(() => document.getElementById('status').dataset.state === 'reviewing');
   await shot(ada, 'review');
 
-  // 2. bob's own session, started before ada's rules exist, grips with a fixed 12 N.
+  // 2. bob's own session, started before ada's rules exist, grips with a fixed 12 N; he also
+  // corrects the release's classification: the freezer then holds one probe.
   await watcher.close();
   const bob = await openPage('bob', '?viewer=off');
   assert.equal(await startSession(bob, 'put, probe_3, freezer_b'), 'asking');
   const askedB = await teachUntilReview(bob, 'probe_3', 'freezer_b',
-    ([a, p]) => (a === 'grip' ? [a, { force_n: 12 }] : [a, p]));
+    ([a, p]) => (a === 'grip' ? [a, { force_n: 12 }] : [a, p]),
+    (a, st) => (a === 'open_gripper' && st['gripper.holding'] === 'probe_3' ? [['freezer_b', 'contents', '1']] : []));
   assert.equal(askedB, 9);
+  assert.equal(await bob.$eval('#state tr[data-key="freezer_b.contents"] td:last-child', (e) => e.textContent), '1');
+  assert.match(await bob.$eval('#rules-text', (e) => e.textContent), /set \?t\.contents = 1/, 'the correction became a rule');
 
   // ada accepts: her rules are saved and handed to bob's session.
   assert.equal(await press(ada, '#accept', 'reviewing'), 'completed');
