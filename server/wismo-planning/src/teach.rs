@@ -521,7 +521,9 @@ impl<A: ActionLevel> InstructionSession<A> {
         self.drive(true)
     }
 
-    /// Pauses between actions.
+    /// Checks that `operator` may pause. Every call returns between actions, so the session
+    /// is paused already when it is not waiting for an answer; a caller that runs on action by
+    /// action (the server after Run) stops doing so.
     pub fn pause(&mut self, operator: &str) -> Result<(), TeachError> {
         self.check(operator)?;
         if self.state == TeachState::Running {
