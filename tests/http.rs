@@ -8,22 +8,26 @@ use axum::body::{Body, to_bytes};
 use axum::http::{Request, StatusCode, header};
 use serde_json::Value;
 use tower::ServiceExt as _;
-use wismo::{AppParts, AppState, router};
+use wismo::{Access, AppParts, AppState, router};
 use wismo_tests::repo_root;
 use wismo_viz::{ViewerAssets, VizHandle};
 
 fn app() -> Router {
     let world = wismo::load_world(&repo_root().join("worlds/space-lab")).expect("load space-lab");
-    router(AppState::new(AppParts {
-        world,
-        viz: VizHandle::disabled(),
-        viewer: Some(ViewerAssets::load().expect("viewer assets")),
-        web_dir: repo_root().join("web"),
-        session: "session-test".to_owned(),
-        rules: std::sync::Arc::new(
-            wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")]).expect("rules"),
-        ),
-    }))
+    router(
+        AppState::new(AppParts {
+            world,
+            viz: VizHandle::disabled(),
+            viewer: Some(ViewerAssets::load().expect("viewer assets")),
+            web_dir: repo_root().join("web"),
+            session: "session-test".to_owned(),
+            rules: std::sync::Arc::new(
+                wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")])
+                    .expect("rules"),
+            ),
+        }),
+        Access::new(wismo_tests::TEST_TOKEN, false),
+    )
 }
 
 struct Reply {
@@ -46,6 +50,10 @@ async fn call(method: &str, uri: &str) -> Reply {
     let request = Request::builder()
         .method(method)
         .uri(uri)
+        .header(
+            header::AUTHORIZATION,
+            format!("Bearer {}", wismo_tests::TEST_TOKEN),
+        )
         .body(Body::empty())
         .unwrap();
     let response = app().oneshot(request).await.unwrap();

@@ -86,6 +86,14 @@ fn newer_source(dep_info: &Path, than: SystemTime) -> Option<PathBuf> {
         })
 }
 
+/// The access token every test server runs with (`$WISMO_TOKEN` of the child).
+pub const TEST_TOKEN: &str = "test-token-0123456789abcdef0123456789abcdef";
+
+/// The request header line that carries [`TEST_TOKEN`], CRLF included.
+pub fn auth_line() -> String {
+    format!("Authorization: Bearer {TEST_TOKEN}\r\n")
+}
+
 /// A `wismo serve` child process; killed on drop.
 pub struct Server {
     child: Child,
@@ -118,6 +126,7 @@ impl Server {
         };
         let mut child = Command::new(wismo_bin())
             .current_dir(repo_root())
+            .env("WISMO_TOKEN", TEST_TOKEN)
             .args(["serve", "--port", "0", "--world", world, "--recordings"])
             .arg(recordings)
             .args(speed)
@@ -141,6 +150,11 @@ impl Server {
             recordings: recordings.to_path_buf(),
             _temp: None,
         }
+    }
+
+    /// The URL a user opens: the workbench with the access token in the fragment.
+    pub fn page_url(&self) -> String {
+        format!("{}#token={TEST_TOKEN}", self.url)
     }
 
     /// Sends SIGTERM (handled like Ctrl-C) and waits for the exit. Returns the exit status and
@@ -191,15 +205,25 @@ pub fn output_dir() -> PathBuf {
     dir
 }
 
-/// One HTTP/1.1 request over a fresh connection (JSON body): the status and the JSON answer
-/// (`null` if the answer is empty or not JSON).
+/// One HTTP/1.1 request over a fresh connection (JSON body, with [`TEST_TOKEN`]): the status and
+/// the JSON answer (`null` if the answer is empty or not JSON).
 pub async fn http(method: &str, url: &str, body: &str) -> (u16, serde_json::Value) {
+    http_with(method, url, &auth_line(), body).await
+}
+
+/// Like [`http`], with `extra_headers` (each line ending in CRLF) instead of the token.
+pub async fn http_with(
+    method: &str,
+    url: &str,
+    extra_headers: &str,
+    body: &str,
+) -> (u16, serde_json::Value) {
     use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
     let url: axum::http::Uri = url.parse().unwrap();
     let host = url.authority().unwrap().as_str().to_owned();
     let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
     let req = format!(
-        "{method} {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        "{method} {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\n{extra_headers}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
         url.path_and_query().map_or("/", |p| p.as_str()),
         body.len()
     );

@@ -142,7 +142,7 @@ fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     let dir = tempfile::tempdir().unwrap();
-    let server = Server::start_in("space-lab", dir.path(), &["--speed", "2"]);
+    let server = Server::start_in("space-lab", dir.path(), &["--speed", "1"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
@@ -206,7 +206,7 @@ fn a_box_over_the_goal_stops_the_arm_safely_and_the_session_says_why() {
     let _one_at_a_time = PACED
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
-    let server = Server::start("space-lab", &["--speed", "2", "--no-recording"]);
+    let server = Server::start("space-lab", &["--speed", "1", "--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {

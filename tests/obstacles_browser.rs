@@ -1,6 +1,5 @@
 //! Moving obstacles from the browser: `tests/browser/obstacles.mjs` drops a box from the
-//! workbench page's top view of the table while the arm crosses it (server at twice real
-//! time), checks the page reports the new path spliced in without a stop and the plan
+//! workbench page's top view of the table while the arm crosses it (server in real time), checks the page reports the new path spliced in without a stop and the plan
 //! completing, then drags and removes the box. Screenshots: `tests/output/obstacle-*.png`.
 //!
 //! Fails, rather than skips, when node, Chromium or `playwright-core` is missing.
@@ -21,11 +20,12 @@ fn a_box_dropped_from_the_page_is_avoided_and_can_be_moved_and_removed() {
         browser_dir.join("node_modules/playwright-core").is_dir(),
         "playwright-core is missing: run `npm ci` in tests/browser"
     );
-    let server = Server::start("space-lab", &["--speed", "2", "--no-recording"]);
+    let server = Server::start("space-lab", &["--speed", "1", "--no-recording"]);
     let status = Command::new("node")
         .arg(browser_dir.join("obstacles.mjs"))
         .current_dir(repo_root())
-        .env("WISMO_URL", &server.url)
+        .env("WISMO_URL", server.page_url())
+        .env("WISMO_TOKEN", wismo_tests::TEST_TOKEN)
         .env("WISMO_OUTPUT_DIR", output_dir())
         .env("CHROMIUM", &chromium)
         .status()

@@ -43,7 +43,8 @@ pub fn request(base: &str, method: &str, path: &str, content_type: &str, body: &
         .set_read_timeout(Some(Duration::from_secs(300)))
         .unwrap();
     let req = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n{}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        wismo_tests::auth_line(),
         body.len()
     );
     stream.write_all(req.as_bytes()).unwrap();

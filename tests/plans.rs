@@ -9,22 +9,26 @@ use axum::body::{Body, to_bytes};
 use axum::http::{Request, StatusCode, header};
 use serde_json::{Value, json};
 use tower::ServiceExt as _;
-use wismo::{AppParts, AppState, router};
+use wismo::{Access, AppParts, AppState, router};
 use wismo_tests::{Server, repo_root, rrd_entities, wismo_bin};
 use wismo_viz::VizHandle;
 
 fn app() -> Router {
     let world = wismo::load_world(&repo_root().join("worlds/space-lab")).expect("load space-lab");
-    router(AppState::new(AppParts {
-        world,
-        viz: VizHandle::disabled(),
-        viewer: None,
-        web_dir: repo_root().join("web"),
-        session: "session-test".to_owned(),
-        rules: std::sync::Arc::new(
-            wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")]).expect("rules"),
-        ),
-    }))
+    router(
+        AppState::new(AppParts {
+            world,
+            viz: VizHandle::disabled(),
+            viewer: None,
+            web_dir: repo_root().join("web"),
+            session: "session-test".to_owned(),
+            rules: std::sync::Arc::new(
+                wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")])
+                    .expect("rules"),
+            ),
+        }),
+        Access::new(wismo_tests::TEST_TOKEN, false),
+    )
 }
 
 async fn call(
@@ -37,6 +41,10 @@ async fn call(
     let req = Request::builder()
         .method(method)
         .uri(uri)
+        .header(
+            header::AUTHORIZATION,
+            format!("Bearer {}", wismo_tests::TEST_TOKEN),
+        )
         .header(header::CONTENT_TYPE, content_type)
         .body(Body::from(body.to_owned()))
         .unwrap();

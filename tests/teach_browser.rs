@@ -3,7 +3,8 @@
 //! control; bob, in a session started before ada's rules existed, teaches the same substrategy
 //! with a contradictory grip force, and his review shows the conflict with both rules once ada
 //! accepts; then `put, probe_2, freezer_b` runs with no question (a Step, then Run), and a last
-//! session is stepped once and aborted. The learned rules go to a
+//! session is stepped once and aborted. Before all that, carl's session is interrupted by a
+//! server crash and resumed on the page of the next server. The learned rules go to a
 //! temporary folder (`--learned`), never into the repository; the instruction logs to the
 //! temporary recordings folder. Screenshots: `tests/output/teach-*.png`.
 //!
@@ -34,25 +35,48 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
         "playwright-core is missing: run `npm ci` in tests/browser"
     );
 
+    let recordings = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();
     let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let server = Server::start("space-lab", &["--learned", &learned_arg]);
-    let status = Command::new("node")
-        .arg(browser_dir.join("teach.mjs"))
-        .current_dir(repo_root())
-        .env("WISMO_URL", &server.url)
-        .env("WISMO_OUTPUT_DIR", output_dir())
-        .env("CHROMIUM", chromium())
-        .status()
-        .expect("run node");
-    assert!(status.success(), "the browser teach-in failed ({status})");
+    let start = || Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    let page = |server: &Server, env: &[(&str, &str)]| {
+        let status = Command::new("node")
+            .arg(browser_dir.join("teach.mjs"))
+            .current_dir(repo_root())
+            .env("WISMO_URL", server.page_url())
+            .env("WISMO_TOKEN", wismo_tests::TEST_TOKEN)
+            .env("WISMO_OUTPUT_DIR", output_dir())
+            .env("CHROMIUM", chromium())
+            .envs(env.iter().copied())
+            .status()
+            .expect("run node");
+        assert!(
+            status.success(),
+            "the browser teach-in failed ({status}, {env:?})"
+        );
+    };
+    // carl's session is left asking when the server goes down.
+    let server = start();
+    page(&server, &[("WISMO_PHASE", "interrupt")]);
+    drop(server);
+    let interrupted: Vec<String> = std::fs::read_dir(recordings.path())
+        .unwrap()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.strip_suffix(".log").map(str::to_owned)
+        })
+        .collect();
+    assert_eq!(interrupted.len(), 1, "{interrupted:?}");
+    let server = start();
+    page(&server, &[("WISMO_RESUME", interrupted[0].as_str())]);
 
     // ada's accepted rules were written to the learned folder; bob's rejected ones were not.
     let put = std::fs::read_to_string(learned.path().join("put.rules")).expect("put.rules");
     assert!(put.contains("?g isa probe"), "{put}");
     assert!(put.contains("param force_n = ?g.grip_force_n"), "{put}");
     assert!(!put.contains("force_n = 12"), "{put}");
-    // Four sessions, each with a log that says how it ended.
+    // Five sessions (carl's resumed), each with a log that says how it ended.
     let mut logs: Vec<String> = std::fs::read_dir(&server.recordings)
         .unwrap()
         .flatten()
@@ -60,7 +84,7 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
         .map(|e| std::fs::read_to_string(e.path()).unwrap())
         .collect();
     logs.sort_by_key(|text| text.lines().next().map(str::to_owned));
-    assert_eq!(logs.len(), 4, "one instruction log per session");
+    assert_eq!(logs.len(), 5, "one instruction log per session");
     assert!(
         logs.iter().all(|text| text.contains("finished")),
         "{logs:#?}"
@@ -82,6 +106,6 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
         logs.iter()
             .filter(|text| text.contains(r#""status":"aborted""#))
             .count(),
-        1
+        2
     );
 }

@@ -66,7 +66,8 @@ impl Teach {
             .unwrap();
         let request = format!(
             "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n\
-             Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+             {}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+            wismo_tests::auth_line(),
             body.len()
         );
         stream.write_all(request.as_bytes()).unwrap();

@@ -6,7 +6,7 @@
 // and removes it. Screenshots go to $WISMO_OUTPUT_DIR.
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/obstacles.mjs (run by
-// tests/obstacles_browser.rs, with the server at --speed 2).
+// tests/obstacles_browser.rs, with the server in real time).
 import assert from 'node:assert/strict';
 import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -21,7 +21,9 @@ mkdirSync(outDir, { recursive: true });
 const log = (m) => console.log(`obstacles: ${m}`);
 const api = async (method, path, body) => {
   const res = await fetch(new URL(path, url), {
-    method, headers: { 'Content-Type': 'application/json' }, body: body && JSON.stringify(body),
+    method,
+    headers: { 'Content-Type': 'application/json', Authorization: `Bearer ${process.env.WISMO_TOKEN}` },
+    body: body && JSON.stringify(body),
   });
   return { status: res.status, json: await res.json().catch(() => null) };
 };

@@ -14,6 +14,8 @@ import { chromium } from 'playwright-core';
 import { decodePng } from './png.mjs';
 
 const url = process.env.WISMO_URL;
+// The page takes the access token from the URL's fragment, as a user opens the printed URL.
+const withToken = (u) => (process.env.WISMO_TOKEN ? `${u}#token=${process.env.WISMO_TOKEN}` : u);
 const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
 const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL');
@@ -40,7 +42,7 @@ try {
 
   // ----- rules -----
   const rules = await api('/api/rules');
-  await page.goto(new URL('/rules.html', url).href);
+  await page.goto(withToken(new URL('/rules.html', url).href));
   await page.waitForSelector('body[data-ready]');
   assert.equal(await page.getAttribute('body', 'data-ready'), 'true', await page.textContent('#status'));
   assert.equal(await page.locator('#rules tbody tr').count(), rules.rules.length, 'one row per rule');
@@ -83,7 +85,7 @@ try {
 
   // ----- recordings -----
   const before = await api('/api/recordings');
-  await page.goto(new URL('/recordings.html', url).href);
+  await page.goto(withToken(new URL('/recordings.html', url).href));
   await page.waitForSelector('body[data-ready]');
   assert.equal(await page.getAttribute('body', 'data-ready'), 'true', await page.textContent('#status'));
   assert.equal(await page.locator('#recordings tbody tr').count(), before.recordings.length);
@@ -134,7 +136,7 @@ try {
   step(`recording opened in the viewer; ${orange} arm-coloured pixels`);
 
   // From the teaching session to its substrategy graph on the rules page.
-  await page.goto(new URL('/recordings.html', url).href);
+  await page.goto(withToken(new URL('/recordings.html', url).href));
   await page.waitForSelector('body[data-ready="true"]');
   await page.locator(`#recordings tr[data-name="${teach.name}"] a.graph`).first().click();
   await page.waitForSelector('body[data-graph="ready"], body[data-graph="error"]', { timeout: 120_000 });

@@ -12,6 +12,11 @@
 //    Run), each action shown with the learned rule that selected it; a last session is stepped
 //    once and aborted.
 //
+// Before all that, with WISMO_PHASE=interrupt, carl answers one question of `put, probe_1,
+// freezer` and leaves the session asking; the caller then kills the server and starts another
+// on the same folders, and the main run first resumes carl's session from its log on the page
+// (WISMO_RESUME=<session name>), checks it is where it was acknowledged, and aborts it.
+//
 // Screenshots go to $WISMO_OUTPUT_DIR.
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/teach.mjs
@@ -22,6 +27,8 @@ import { join } from 'node:path';
 import { chromium } from 'playwright-core';
 
 const url = process.env.WISMO_URL;
+// The page takes the access token from the URL's fragment, as a user opens the printed URL.
+const withToken = (u) => (process.env.WISMO_TOKEN ? `${u}#token=${process.env.WISMO_TOKEN}` : u);
 const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
 const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL');
@@ -64,7 +71,7 @@ async function openPage(operator, query = '') {
   const page = await context.newPage();
   page.on('pageerror', (e) => errors.push(`${operator}: ${e}`));
   page.on('console', (m) => { if (m.type() === 'error') errors.push(`${operator}: ${m.text()}`); });
-  await page.goto(new URL(`/teach.html${query}`, url).href);
+  await page.goto(withToken(new URL(`/teach.html${query}`, url).href));
   await page.waitForSelector('body[data-ready="yes"]');
   await page.fill('#operator', operator);
   return page;
@@ -168,6 +175,29 @@ async function teachUntilReview(page, g, t, tweak, correct) {
 }
 
 try {
+main: {
+  if (process.env.WISMO_PHASE === 'interrupt') {
+    const carl = await openPage('carl', '?viewer=off');
+    assert.equal(await startSession(carl, 'put, probe_1, freezer'), 'asking');
+    assert.equal(await answer(carl, 'probe_1', 'freezer', 2), 'asking');
+    log(`carl's session ${await carl.$eval('#session-name', (e) => e.textContent)} left asking`);
+    break main;
+  }
+  if (process.env.WISMO_RESUME) {
+    // Resumed on the page: the taught step replayed, the same question as before the stop.
+    const carl = await openPage('carl', `?resume=${process.env.WISMO_RESUME}&operator=carl&viewer=off`);
+    assert.equal(await stateOf(carl), 'paused', await carl.$eval('#error', (e) => e.textContent));
+    assert.match(await carl.$eval('#status', (e) => e.textContent), /controlled by carl/);
+    assert.match(await carl.$eval('#summary', (e) => e.textContent), /answers 2/);
+    assert.equal(await press(carl, '#run', 'paused'), 'asking');
+    const at = await carl.$eval('#state tr[data-key="robot.at"] td:last-child', (e) => e.textContent);
+    assert.equal(at, 'pre(probe_1)');
+    await shot(carl, 'resumed');
+    assert.equal(await press(carl, '#abort', 'asking'), 'aborted');
+    await carl.close();
+    log('carl resumed his interrupted session on the page and aborted it');
+  }
+
   // 1. ada starts teaching; bob watches and is refused control.
   const ada = await openPage('ada');
   assert.equal(await startSession(ada, 'put, probe_1, freezer'), 'asking');
@@ -181,7 +211,9 @@ try {
   await watcher.waitForFunction(() => /controlled by ada/.test(document.getElementById('error').textContent));
   await shot(watcher, 'watcher-refused');
   const refused = await fetch(new URL(`/api/teach/${idA}/run`, url), {
-    method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ operator: 'bob' }),
+    method: 'POST',
+    headers: { 'content-type': 'application/json', authorization: `Bearer ${process.env.WISMO_TOKEN}` },
+    body: JSON.stringify({ operator: 'bob' }),
   });
   assert.equal(refused.status, 409);
   assert.match((await refused.json()).error, /controlled by ada/);
@@ -261,6 +293,7 @@ try {
   // The browser logs the two refusals (bob's Take control, bob's Accept) as failed loads.
   const unexpected = errors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED|ERR_CONNECTION_REFUSED/.test(x));
   assert.deepEqual(unexpected, Array(2).fill('bob: Failed to load resource: the server responded with a status of 409 (Conflict)'), 'no other page errors');
+}
 } finally {
   await context.close();
   rmSync(profile, { recursive: true, force: true });

@@ -28,6 +28,10 @@ pub struct PlanRequestDto {
     /// Gripper opening for the exact check, metres (default: fully open).
     #[serde(default)]
     pub gripper_width_m: Option<f64>,
+    /// Time allowed for planning, milliseconds (default 5 000, at most 30 000); a plan not
+    /// found by then is answered 503.
+    #[serde(default)]
+    pub time_limit_ms: Option<u64>,
 }
 
 /// One end of the motion as resolved.
@@ -307,9 +311,21 @@ pub async fn plan(
     State(state): State<AppState>,
     Json(req): Json<PlanRequestDto>,
 ) -> Result<Json<PlanResponseDto>, AppError> {
-    // Planning is synchronous CPU work (and may build the table once): keep it off the reactor.
+    let limit_ms = req.time_limit_ms.unwrap_or(5_000);
+    if !(1..=30_000).contains(&limit_ms) {
+        return Err(AppError::BadRequest(format!(
+            "at `time_limit_ms`: {limit_ms} is outside 1..=30000"
+        )));
+    }
+    // Planning is CPU work: a few at a time, the rest are told to come back.
+    let Ok(_permit) = PLANNING.try_acquire() else {
+        return Err(AppError::TooManyRequests(format!(
+            "{MAX_CONCURRENT_PLANS} motions are being planned; try again shortly"
+        )));
+    };
+    // Synchronous work (it may build the table once): keep it off the reactor.
     let st = state.clone();
-    let result = tokio::task::spawn_blocking(move || {
+    let task = tokio::task::spawn_blocking(move || {
         let (dto, scene, plan) = plan_in_world(st.world(), &req)?;
         // The viewer shows the c-space, the fields and the path of the latest plan.
         let label = format!("{} → {}", dto.from.spec, dto.to.spec);
@@ -323,8 +339,14 @@ pub async fn plan(
         st.viz()
             .send(VizCommand::LogCSpace(std::sync::Arc::new(snapshot)));
         Ok::<_, PlanFailure>(dto)
-    })
-    .await
-    .map_err(|e| AppError::Internal(anyhow::anyhow!("planning task failed: {e}")))?;
+    });
+    let result = tokio::time::timeout(std::time::Duration::from_millis(limit_ms), task)
+        .await
+        .map_err(|_| AppError::Unavailable(format!("no plan within {limit_ms} ms")))?
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("planning task failed: {e}")))?;
     Ok(Json(result?))
 }
+
+/// Most motions planned at once over the API.
+pub const MAX_CONCURRENT_PLANS: usize = 2;
+static PLANNING: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(MAX_CONCURRENT_PLANS);

@@ -1,25 +1,44 @@
 //! The router: `/api` (REST), `/viewer/` (the embedded Rerun web viewer) and `/` (`web/`).
 
+use std::time::Duration;
+
 use axum::Router;
 use axum::body::Body;
-use axum::extract::{Path, State};
+use axum::extract::{DefaultBodyLimit, Path, Request, State};
 use axum::http::{HeaderValue, StatusCode, header};
+use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Redirect, Response};
 use axum::routing::get;
 use tower_http::services::ServeDir;
+use tower_http::timeout::TimeoutLayer;
 
+use crate::access::Access;
 use crate::error::AppError;
 use crate::state::AppState;
+
+/// Largest request body the API reads: plans and rule files are a few kilobytes.
+pub const MAX_BODY_BYTES: usize = 256 * 1024;
+/// Longest time one API request may take (planning and setting up a cell included).
+pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// The whole HTTP application.
 ///
 /// *Architecture invariant:* static files come only from `web/` (`ServeDir` rejects `..` and
 /// absolute paths), viewer files only from the embedded viewer, and every `/api` response,
-/// errors included, is JSON.
-pub fn router(state: AppState) -> Router {
+/// errors included, is JSON. `/api` is behind [`crate::access::guard`] (token, Origin), a body
+/// limit and a request timeout.
+pub fn router(state: AppState, access: Access) -> Router {
     let web = ServeDir::new(state.web_dir()).append_index_html_on_directories(true);
+    let api = crate::api::routes()
+        .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            REQUEST_TIMEOUT,
+        ))
+        .layer(middleware::from_fn_with_state(access, crate::access::guard))
+        .layer(middleware::from_fn(json_errors));
     Router::new()
-        .nest("/api", crate::api::routes())
+        .nest("/api", api)
         .route("/viewer", get(|| async { Redirect::permanent("/viewer/") }))
         .route("/viewer/", get(viewer_index))
         .route("/viewer/{file}", get(viewer_file))
@@ -49,4 +68,38 @@ async fn viewer_file(
         headers.insert("rerun-final-length", len);
     }
     Ok(response)
+}
+
+/// Every `/api` error answer is JSON: a rejection the framework wrote as text (a body over the
+/// limit, a timeout, a malformed path) becomes `{"error": "<that text>"}` with the same status.
+async fn json_errors(request: Request, next: Next) -> Response {
+    let response = next.run(request).await;
+    let status = response.status();
+    let is_json = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .is_some_and(|v| v.as_bytes().starts_with(b"application/json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return response;
+    }
+    let (parts, body) = response.into_parts();
+    let text = axum::body::to_bytes(body, 4096)
+        .await
+        .map(|b| String::from_utf8_lossy(&b).trim().to_owned())
+        .unwrap_or_default();
+    let message = if text.is_empty() {
+        status
+            .canonical_reason()
+            .unwrap_or("request failed")
+            .to_owned()
+    } else {
+        text
+    };
+    let mut out = (status, axum::Json(crate::dto::ErrorDto { error: message })).into_response();
+    for (name, value) in &parts.headers {
+        if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
+            out.headers_mut().insert(name.clone(), value.clone());
+        }
+    }
+    out
 }

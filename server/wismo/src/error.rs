@@ -21,6 +21,18 @@ pub enum AppError {
     /// The request is well-formed but its data cannot be processed (e.g. an unreadable log).
     #[error("{0}")]
     Unprocessable(String),
+    /// The request needs the access token.
+    #[error("{0}")]
+    Unauthorized(String),
+    /// The request is refused whoever sends it (e.g. a WebSocket from another origin).
+    #[error("{0}")]
+    Forbidden(String),
+    /// A bound is reached (sessions, queued commands): try again later.
+    #[error("{0}")]
+    TooManyRequests(String),
+    /// The server could not answer in time (a planning time limit).
+    #[error("{0}")]
+    Unavailable(String),
     /// The path exists but not with this method.
     #[error("{0}")]
     MethodNotAllowed(String),
@@ -37,6 +49,10 @@ impl AppError {
             AppError::Conflict(_) => StatusCode::CONFLICT,
             AppError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
             AppError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
+            AppError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
+            AppError::Forbidden(_) => StatusCode::FORBIDDEN,
+            AppError::TooManyRequests(_) => StatusCode::TOO_MANY_REQUESTS,
+            AppError::Unavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             AppError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }

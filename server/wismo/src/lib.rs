@@ -14,6 +14,7 @@
 //! *API boundary:* [`dto`] is the wire format. Domain types of the other crates are not
 //! `Serialize`; they are converted here.
 
+pub mod access;
 pub mod activity;
 mod api;
 pub mod api_plan;
@@ -36,8 +37,10 @@ pub mod serve;
 mod session;
 mod state;
 pub mod teach_api;
+mod ws;
 
-pub use app::router;
+pub use access::Access;
+pub use app::{MAX_BODY_BYTES, router};
 pub use convert::load_world;
 pub use error::AppError;
 pub use paths::project_root;

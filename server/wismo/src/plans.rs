@@ -34,6 +34,8 @@ use crate::state::AppState;
 
 /// Most sessions kept at once; the oldest finished one is dropped to make room.
 pub const MAX_SESSIONS: usize = 32;
+/// Most commands waiting for one session's thread; more are refused with 429.
+pub const MAX_QUEUED_COMMANDS: usize = 16;
 
 /// The sessions of one server.
 pub struct Sessions {
@@ -56,7 +58,7 @@ struct SessionsInner {
 
 /// One running session as the handlers see it.
 struct Handle {
-    commands: mpsc::Sender<Command>,
+    commands: mpsc::SyncSender<Command>,
     pause: Arc<AtomicBool>,
     snapshot: Arc<Mutex<SnapshotDto>>,
     events: broadcast::Sender<String>,
@@ -80,6 +82,47 @@ pub struct PlanRequest {
     /// Start running at once (default) or wait for `step`/`run`.
     #[serde(default = "yes")]
     pub run: bool,
+    /// Bounds on the rule engine and the cycle (defaults: 500 firings per phase, 60 actions per
+    /// operation).
+    #[serde(default)]
+    pub caps: Option<CapsDto>,
+}
+
+/// `caps` of a plan request.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CapsDto {
+    /// Rule firings allowed in one phase of one step, 1–10 000.
+    pub firings_per_phase: Option<usize>,
+    /// Elementary actions allowed for one operation, 1–1 000.
+    pub actions_per_operation: Option<usize>,
+}
+
+impl CapsDto {
+    fn caps(&self) -> Result<Caps, AppError> {
+        let d = Caps::default();
+        let bounded = |name: &str, v: Option<usize>, max: usize, default: usize| match v {
+            None => Ok(default),
+            Some(v) if (1..=max).contains(&v) => Ok(v),
+            Some(v) => Err(AppError::BadRequest(format!(
+                "at `caps.{name}`: {v} is outside 1..={max}"
+            ))),
+        };
+        Ok(Caps {
+            firings_per_phase: bounded(
+                "firings_per_phase",
+                self.firings_per_phase,
+                10_000,
+                d.firings_per_phase,
+            )?,
+            actions_per_operation: bounded(
+                "actions_per_operation",
+                self.actions_per_operation,
+                1_000,
+                d.actions_per_operation,
+            )?,
+        })
+    }
 }
 
 fn yes() -> bool {
@@ -422,7 +465,12 @@ impl Sessions {
     }
 
     /// Checks and starts a plan; every rejected line is reported.
-    fn start(&self, ops: Vec<(usize, Operation)>, run: bool) -> Result<CreatedDto, AppError> {
+    fn start(
+        &self,
+        ops: Vec<(usize, Operation)>,
+        run: bool,
+        caps: Caps,
+    ) -> Result<CreatedDto, AppError> {
         check_plan(&self.world, &ops).map_err(|errors| {
             AppError::BadRequest(
                 errors
@@ -455,14 +503,8 @@ impl Sessions {
             });
         });
         let plan: Vec<Operation> = ops.into_iter().map(|(_, o)| o).collect();
-        let session = Session::new(
-            self.world.clone(),
-            &self.rules,
-            cell,
-            plan.clone(),
-            Caps::default(),
-        )
-        .map_err(|e| AppError::BadRequest(e.to_string()))?;
+        let session = Session::new(self.world.clone(), &self.rules, cell, plan.clone(), caps)
+            .map_err(|e| AppError::BadRequest(e.to_string()))?;
 
         let mut inner = self.lock();
         if inner.sessions.len() >= MAX_SESSIONS {
@@ -484,7 +526,7 @@ impl Sessions {
         }
         inner.next_id += 1;
         let id = inner.next_id;
-        let (commands, rx) = mpsc::channel();
+        let (commands, rx) = mpsc::sync_channel(MAX_QUEUED_COMMANDS);
         let (events, _) = broadcast::channel(4096);
         let pause = Arc::new(AtomicBool::new(false));
         let snapshot = Arc::new(Mutex::new(SnapshotDto {
@@ -524,7 +566,7 @@ impl Sessions {
         inner.sessions.insert(id, handle.clone());
         drop(inner);
         if run {
-            let _ = handle.commands.send(Command::Run);
+            let _ = handle.commands.try_send(Command::Run);
         }
         Ok(CreatedDto {
             session: id,
@@ -725,7 +767,7 @@ fn parse_body(
     world: &World,
     headers: &HeaderMap,
     body: &Bytes,
-) -> Result<(Vec<(usize, Operation)>, bool), AppError> {
+) -> Result<(Vec<(usize, Operation)>, bool, Caps), AppError> {
     let content_type = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
@@ -742,7 +784,7 @@ fn parse_body(
                     .join("; "),
             )
         })?;
-        return Ok((ops, true));
+        return Ok((ops, true, Caps::default()));
     }
     if !content_type.starts_with("application/json") {
         return Err(AppError::BadRequest(format!(
@@ -775,7 +817,11 @@ fn parse_body(
             )
         })
         .collect();
-    Ok((ops, req.run))
+    let caps = req
+        .caps
+        .as_ref()
+        .map_or(Ok(Caps::default()), CapsDto::caps)?;
+    Ok((ops, req.run, caps))
 }
 
 /// `POST /api/plans`.
@@ -785,9 +831,9 @@ pub async fn create(
     body: Bytes,
 ) -> Result<(StatusCode, Json<CreatedDto>), AppError> {
     let sessions = state.sessions();
-    let (ops, run) = parse_body(state.world(), &headers, &body)?;
+    let (ops, run, caps) = parse_body(state.world(), &headers, &body)?;
     // Setting up the cell may load the c-space tables from disk: not on the async runtime.
-    let created = tokio::task::spawn_blocking(move || sessions.start(ops, run))
+    let created = tokio::task::spawn_blocking(move || sessions.start(ops, run, caps))
         .await
         .map_err(|e| AppError::Internal(anyhow::anyhow!("session setup: {e}")))??;
     Ok((StatusCode::CREATED, Json(created)))
@@ -814,9 +860,15 @@ pub async fn command(
 ) -> Result<(StatusCode, Json<serde_json::Value>), AppError> {
     let h = state.sessions().get(id)?;
     let send = |c| {
-        h.commands
-            .send(c)
-            .map_err(|_| AppError::BadRequest(format!("session {id} has ended")))
+        h.commands.try_send(c).map_err(|e| match e {
+            mpsc::TrySendError::Full(_) => AppError::TooManyRequests(format!(
+                "session {id} has {MAX_QUEUED_COMMANDS} commands waiting; try again when it \
+                 has caught up"
+            )),
+            mpsc::TrySendError::Disconnected(_) => {
+                AppError::BadRequest(format!("session {id} has ended"))
+            }
+        })
     };
     match command.as_str() {
         "step" => send(Command::Step)?,
@@ -846,7 +898,7 @@ pub async fn events(
 ) -> Result<Response, AppError> {
     let h = state.sessions().get(id)?;
     Ok(ws
-        .max_message_size(64 * 1024)
+        .max_message_size(crate::ws::MAX_MESSAGE_BYTES)
         .on_upgrade(move |socket| stream_events(socket, h)))
 }
 
@@ -871,7 +923,16 @@ async fn stream_events(mut socket: WebSocket, h: Arc<Handle>) {
         }
     }
     loop {
-        match rx.recv().await {
+        let next = tokio::select! {
+            e = rx.recv() => e,
+            incoming = socket.recv() => {
+                if crate::ws::answer_input(&mut socket, incoming).await {
+                    continue;
+                }
+                return;
+            }
+        };
+        match next {
             Ok(text) => {
                 let seq = serde_json::from_str::<serde_json::Value>(&text)
                     .ok()

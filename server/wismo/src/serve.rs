@@ -37,6 +37,10 @@ pub struct ServeArgs {
     /// and put boxes in its way); 0 runs as fast as the CPU allows.
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_speed)]
     pub speed: f64,
+    /// The access token's file (created at first start, owner-only); `$WISMO_TOKEN` overrides.
+    /// Default `$XDG_CONFIG_HOME/wismo/token` or `~/.config/wismo/token`.
+    #[arg(long, value_name = "PATH")]
+    pub token_file: Option<PathBuf>,
 }
 
 fn parse_speed(s: &str) -> Result<f64, String> {
@@ -61,6 +65,25 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         .collect();
     let rules = crate::rulebase::load_rule_dirs(&rule_dirs)
         .map_err(|d| anyhow::anyhow!("rule base: {}", d.join("; ")))?;
+
+    let token_file = args
+        .token_file
+        .clone()
+        .or_else(crate::access::default_token_file)
+        .context("no token file: set $WISMO_TOKEN, $HOME or --token-file")?;
+    let (token, token_source) =
+        crate::access::load_or_create_token(std::env::var("WISMO_TOKEN").ok(), &token_file)?;
+    let loopback = args.bind.is_loopback();
+    if !loopback && token.len() < crate::access::MIN_TOKEN_LEN {
+        anyhow::bail!(
+            "refusing to listen on {} (not loopback) with a token of {} characters: use at \
+             least {} (the generated token has 64)",
+            args.bind,
+            token.len(),
+            crate::access::MIN_TOKEN_LEN
+        );
+    }
+    let access = crate::access::Access::new(token, !loopback);
 
     // Bind before anything else starts, so that "port in use" fails fast and leaves no
     // empty recording behind.
@@ -114,6 +137,24 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     let url = http_url(local);
     // The first line on stdout is the URL; the browser test reads it.
     println!("WISMO workbench on {url}");
+    match token_source {
+        // The page takes the token from the fragment, which browsers never send to a server.
+        crate::access::TokenSource::Generated | crate::access::TokenSource::File => {
+            println!("  open       {url}#token={}", access.token());
+            if token_source == crate::access::TokenSource::Generated {
+                println!(
+                    "  token      new, saved in {} (owner only)",
+                    token_file.display()
+                );
+            }
+        }
+        crate::access::TokenSource::Environment => {
+            println!("  open       {url}#token=$WISMO_TOKEN");
+        }
+    }
+    if !loopback {
+        println!("  access     not loopback: reads need the token too");
+    }
     println!("  world      {}", world_path.display());
     if let Some(rec) = &state.viz_dto().recording {
         println!("  recording  {rec}");
@@ -122,11 +163,8 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         println!("  live data  {grpc}");
     }
 
-    let app = crate::router(state.clone());
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown_signal())
-        .await
-        .context("the HTTP server failed")?;
+    let app = crate::router(state.clone(), access);
+    serve_http(listener, app).await;
     tracing::info!("shutting down");
     // The journal says "ended" only once everything logged so far is in the recording.
     if let Some(path) = state.viz().recording_path() {
@@ -151,6 +189,55 @@ fn http_url(addr: SocketAddr) -> String {
         addr.ip()
     };
     format!("http://{}/", SocketAddr::new(host, addr.port()))
+}
+
+/// How long a client may take to send a request's headers.
+pub const HEADER_READ_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+/// Largest request head (request line and headers) read.
+pub const MAX_HEADER_BYTES: usize = 16 * 1024;
+
+/// Accepts connections until Ctrl-C or SIGTERM. Each is served by hyper with a header-read
+/// timeout and a bounded header buffer (`axum::serve` sets neither), upgrades included.
+async fn serve_http(listener: tokio::net::TcpListener, app: axum::Router) {
+    use hyper_util::rt::{TokioExecutor, TokioIo, TokioTimer};
+    use tower::ServiceExt as _;
+
+    let mut builder = hyper_util::server::conn::auto::Builder::new(TokioExecutor::new());
+    builder
+        .http1()
+        .timer(TokioTimer::new())
+        .header_read_timeout(HEADER_READ_TIMEOUT)
+        .max_buf_size(MAX_HEADER_BYTES.max(8192));
+    builder
+        .http2()
+        .timer(TokioTimer::new())
+        .max_header_list_size(MAX_HEADER_BYTES as u32);
+    let shutdown = shutdown_signal();
+    tokio::pin!(shutdown);
+    loop {
+        let (stream, _peer) = tokio::select! {
+            accepted = listener.accept() => match accepted {
+                Ok(conn) => conn,
+                Err(e) => {
+                    // Out of file descriptors and the like: wait a little, keep serving.
+                    tracing::warn!("accept failed: {e}");
+                    tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            () = &mut shutdown => return,
+        };
+        let service = hyper_util::service::TowerToHyperService::new(app.clone().map_request(
+            |r: axum::http::Request<hyper::body::Incoming>| r.map(axum::body::Body::new),
+        ));
+        let builder = builder.clone();
+        tokio::spawn(async move {
+            // A client that goes away mid-request is no error of ours.
+            let _ = builder
+                .serve_connection_with_upgrades(TokioIo::new(stream), service)
+                .await;
+        });
+    }
 }
 
 async fn shutdown_signal() {

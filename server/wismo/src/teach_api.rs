@@ -1213,7 +1213,7 @@ pub async fn events(
     })?;
     let h = state.teach().get(session_id(&id)?)?;
     Ok(ws
-        .max_message_size(64 * 1024)
+        .max_message_size(crate::ws::MAX_MESSAGE_BYTES)
         .on_upgrade(move |socket| stream(socket, h)))
 }
 
@@ -1228,7 +1228,16 @@ async fn stream(mut socket: WebSocket, h: Arc<Handle>) {
         return;
     }
     loop {
-        match rx.recv().await {
+        let next = tokio::select! {
+            e = rx.recv() => e,
+            incoming = socket.recv() => {
+                if crate::ws::answer_input(&mut socket, incoming).await {
+                    continue;
+                }
+                return;
+            }
+        };
+        match next {
             Ok(text) => {
                 if socket.send(Message::Text(text.into())).await.is_err() {
                     return;
