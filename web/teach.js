@@ -349,6 +349,7 @@ async function init() {
     showError(`cannot load the world: ${e}`);
   }
   const query = new URLSearchParams(location.search);
+  if (query.get('operator')) $('operator').value = query.get('operator');
   const watch = query.get('session') ?? query.get('resume');
   if (watch) { $('open-id').value = watch; await open(watch); }
   document.body.dataset.ready = 'yes';
