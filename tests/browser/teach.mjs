@@ -27,6 +27,8 @@ import { join } from 'node:path';
 import { chromium } from 'playwright-core';
 
 const url = process.env.WISMO_URL;
+// The page takes the access token from the URL's fragment, as a user opens the printed URL.
+const withToken = (u) => (process.env.WISMO_TOKEN ? `${u}#token=${process.env.WISMO_TOKEN}` : u);
 const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
 const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL');
@@ -69,7 +71,7 @@ async function openPage(operator, query = '') {
   const page = await context.newPage();
   page.on('pageerror', (e) => errors.push(`${operator}: ${e}`));
   page.on('console', (m) => { if (m.type() === 'error') errors.push(`${operator}: ${m.text()}`); });
-  await page.goto(new URL(`/teach.html${query}`, url).href);
+  await page.goto(withToken(new URL(`/teach.html${query}`, url).href));
   await page.waitForSelector('body[data-ready="yes"]');
   await page.fill('#operator', operator);
   return page;
@@ -209,7 +211,9 @@ main: {
   await watcher.waitForFunction(() => /controlled by ada/.test(document.getElementById('error').textContent));
   await shot(watcher, 'watcher-refused');
   const refused = await fetch(new URL(`/api/teach/${idA}/run`, url), {
-    method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ operator: 'bob' }),
+    method: 'POST',
+    headers: { 'content-type': 'application/json', authorization: `Bearer ${process.env.WISMO_TOKEN}` },
+    body: JSON.stringify({ operator: 'bob' }),
   });
   assert.equal(refused.status, 409);
   assert.match((await refused.json()).error, /controlled by ada/);
