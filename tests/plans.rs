@@ -426,3 +426,57 @@ fn a_session_is_recorded_for_the_viewer() {
         );
     }
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn caps_in_a_plan_request_bound_the_cycle() {
+    let app = app();
+    let op = json!([{"operator": "put", "gripped": "probe_1", "target": "freezer"}]);
+    // Two actions per operation cannot put a probe away: the cap ends the session, saying so.
+    let body = json!({"operations": op, "caps": {"actions_per_operation": 2}});
+    let (status, created) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        "application/json",
+        &body.to_string(),
+    )
+    .await;
+    assert_eq!(status, StatusCode::CREATED, "{created}");
+    let v = wait_final(&app, created["session"].as_u64().unwrap()).await;
+    assert_eq!(v["state"], "failed", "{v}");
+    assert!(v["reason"].as_str().unwrap().contains('2'), "{v}");
+    assert_eq!(v["actions"], 2, "{v}");
+    // Out-of-range and unknown caps are refused before anything runs.
+    for caps in [
+        json!({"actions_per_operation": 0}),
+        json!({"firings_per_phase": 1_000_000}),
+        json!({"firings_per_phase": -1}),
+        json!({"max_time": 5}),
+    ] {
+        let body = json!({"operations": op, "caps": caps});
+        let (status, v) = call(
+            &app,
+            "POST",
+            "/api/plans",
+            "application/json",
+            &body.to_string(),
+        )
+        .await;
+        assert_eq!(status, StatusCode::BAD_REQUEST, "{caps}: {v}");
+        assert!(v["error"].as_str().unwrap().contains("caps"), "{caps}: {v}");
+    }
+    // The planner's time limit is bounded too.
+    for limit in [json!(0), json!(60_000), json!("soon")] {
+        let body = json!({"from": "probe_1.pre", "to": "freezer.pre", "time_limit_ms": limit});
+        let (status, v) = call(
+            &app,
+            "POST",
+            "/api/plan",
+            "application/json",
+            &body.to_string(),
+        )
+        .await;
+        assert!(status.is_client_error(), "{limit}: {status} {v}");
+        assert!(v["error"].is_string(), "{v}");
+    }
+}
