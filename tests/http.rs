@@ -8,26 +8,9 @@ use axum::body::{Body, to_bytes};
 use axum::http::{Request, StatusCode, header};
 use serde_json::Value;
 use tower::ServiceExt as _;
-use wismo::{Access, AppParts, AppState, router};
-use wismo_tests::repo_root;
-use wismo_viz::{ViewerAssets, VizHandle};
 
 fn app() -> Router {
-    let world = wismo::load_world(&repo_root().join("worlds/space-lab")).expect("load space-lab");
-    router(
-        AppState::new(AppParts {
-            world,
-            viz: VizHandle::disabled(),
-            viewer: Some(ViewerAssets::load().expect("viewer assets")),
-            web_dir: repo_root().join("web"),
-            session: "session-test".to_owned(),
-            rules: std::sync::Arc::new(
-                wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")])
-                    .expect("rules"),
-            ),
-        }),
-        Access::new(wismo_tests::TEST_TOKEN, false),
-    )
+    wismo_tests::in_process_app(true)
 }
 
 struct Reply {

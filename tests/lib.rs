@@ -257,3 +257,73 @@ pub fn rrd_entities(rrd: &Path) -> std::collections::BTreeSet<String> {
     }
     paths
 }
+
+/// Runs `tests/browser/<script>` with node against `server` (headless Debian Chromium through
+/// `playwright-core`): `WISMO_URL` is the page URL with the token, `WISMO_TOKEN` the token,
+/// screenshots go to [`output_dir`]. Panics with instructions if node, Chromium or
+/// `playwright-core` is missing, and if the script fails.
+pub fn run_browser_script(script: &str, server: &Server) {
+    run_browser_script_with(script, server, &[]);
+}
+
+/// [`run_browser_script`] with more environment variables for the script.
+pub fn run_browser_script_with(script: &str, server: &Server, env: &[(&str, &str)]) {
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".to_owned());
+    let node = Command::new("node").arg("--version").output();
+    assert!(
+        node.as_ref().is_ok_and(|o| o.status.success()),
+        "node is missing ({node:?}): run .ci/run or install nodejs"
+    );
+    assert!(
+        Path::new(&chromium).exists(),
+        "{chromium} is missing: run .ci/run or `apt-get install chromium`"
+    );
+    let browser_dir = repo_root().join("tests/browser");
+    assert!(
+        browser_dir.join("node_modules/playwright-core").is_dir(),
+        "playwright-core is missing: run `npm ci` in tests/browser (or .ci/run)"
+    );
+    let status = Command::new("node")
+        .arg(browser_dir.join(script))
+        .current_dir(repo_root())
+        .env("WISMO_URL", server.page_url())
+        .env("WISMO_TOKEN", TEST_TOKEN)
+        .env("WISMO_OUTPUT_DIR", output_dir())
+        .env("CHROMIUM", &chromium)
+        .envs(env.iter().copied())
+        .status()
+        .expect("run node");
+    assert!(
+        status.success(),
+        "{script} failed ({status}, {env:?}); see its output above"
+    );
+}
+
+/// The one `.rrd` recording in `dir`.
+pub fn find_rrd(dir: &Path) -> PathBuf {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "rrd"))
+        .unwrap_or_else(|| panic!("no .rrd in {}", dir.display()))
+}
+
+/// The workbench router in this process on `space-lab` with the handling rules, no Rerun
+/// thread, and [`TEST_TOKEN`]; `viewer` embeds the web viewer's files.
+pub fn in_process_app(viewer: bool) -> axum::Router {
+    let root = repo_root();
+    let world = wismo::load_world(&root.join("worlds/space-lab")).expect("load space-lab");
+    let rules = wismo::rulebase::load_rule_dirs(&[root.join("rules/handling")]).expect("rule base");
+    wismo::router(
+        wismo::AppState::new(wismo::AppParts {
+            world,
+            viz: wismo_viz::VizHandle::disabled(),
+            viewer: viewer.then(|| wismo_viz::ViewerAssets::load().expect("viewer assets")),
+            web_dir: root.join("web"),
+            session: "session-test".to_owned(),
+            rules: std::sync::Arc::new(rules),
+        }),
+        wismo::Access::new(TEST_TOKEN, false),
+    )
+}

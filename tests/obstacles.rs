@@ -180,12 +180,7 @@ fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
     let recordings = server.recordings.clone();
     let (status, _dir) = server.stop();
     assert!(status.success(), "{status:?}");
-    let rrd = std::fs::read_dir(&recordings)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "rrd"))
-        .expect("an .rrd");
+    let rrd = wismo_tests::find_rrd(&recordings);
     let entities = rrd_entities(&rrd);
     for e in [
         "/world/table_boxes/box_1",

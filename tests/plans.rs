@@ -9,26 +9,10 @@ use axum::body::{Body, to_bytes};
 use axum::http::{Request, StatusCode, header};
 use serde_json::{Value, json};
 use tower::ServiceExt as _;
-use wismo::{Access, AppParts, AppState, router};
 use wismo_tests::{Server, repo_root, rrd_entities, wismo_bin};
-use wismo_viz::VizHandle;
 
 fn app() -> Router {
-    let world = wismo::load_world(&repo_root().join("worlds/space-lab")).expect("load space-lab");
-    router(
-        AppState::new(AppParts {
-            world,
-            viz: VizHandle::disabled(),
-            viewer: None,
-            web_dir: repo_root().join("web"),
-            session: "session-test".to_owned(),
-            rules: std::sync::Arc::new(
-                wismo::rulebase::load_rule_dirs(&[repo_root().join("rules/handling")])
-                    .expect("rules"),
-            ),
-        }),
-        Access::new(wismo_tests::TEST_TOKEN, false),
-    )
+    wismo_tests::in_process_app(false)
 }
 
 async fn call(
@@ -404,12 +388,7 @@ fn a_session_is_recorded_for_the_viewer() {
     let recordings = server.recordings.clone();
     let (status, _recordings_dir) = server.stop();
     assert!(status.success(), "{status:?}");
-    let rrd = std::fs::read_dir(&recordings)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "rrd"))
-        .expect("an .rrd");
+    let rrd = wismo_tests::find_rrd(&recordings);
     let entities = rrd_entities(&rrd);
     for e in [
         "/world/robot/link2",

@@ -12,48 +12,16 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-use std::path::Path;
-use std::process::Command;
-
-use wismo_tests::{Server, output_dir, repo_root};
-
-fn chromium() -> String {
-    std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".to_owned())
-}
+use wismo_tests::{Server, run_browser_script_with};
 
 #[test]
 fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
-    let node = Command::new("node").arg("--version").output();
-    assert!(
-        node.as_ref().is_ok_and(|o| o.status.success()),
-        "node is missing ({node:?})"
-    );
-    assert!(Path::new(&chromium()).exists(), "{} is missing", chromium());
-    let browser_dir = repo_root().join("tests/browser");
-    assert!(
-        browser_dir.join("node_modules/playwright-core").is_dir(),
-        "playwright-core is missing: run `npm ci` in tests/browser"
-    );
-
     let recordings = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();
     let learned_arg = learned.path().to_str().unwrap().to_owned();
     let start = || Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
     let page = |server: &Server, env: &[(&str, &str)]| {
-        let status = Command::new("node")
-            .arg(browser_dir.join("teach.mjs"))
-            .current_dir(repo_root())
-            .env("WISMO_URL", server.page_url())
-            .env("WISMO_TOKEN", wismo_tests::TEST_TOKEN)
-            .env("WISMO_OUTPUT_DIR", output_dir())
-            .env("CHROMIUM", chromium())
-            .envs(env.iter().copied())
-            .status()
-            .expect("run node");
-        assert!(
-            status.success(),
-            "the browser teach-in failed ({status}, {env:?})"
-        );
+        run_browser_script_with("teach.mjs", server, env);
     };
     // carl's session is left asking when the server goes down.
     let server = start();

@@ -8,14 +8,12 @@
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/obstacles.mjs (run by
 // tests/obstacles_browser.rs, with the server in real time).
 import assert from 'node:assert/strict';
-import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launch } from './launch.mjs';
 
 const url = process.env.WISMO_URL;
 const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
-const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL');
 mkdirSync(outDir, { recursive: true });
 const log = (m) => console.log(`obstacles: ${m}`);
@@ -41,20 +39,10 @@ for (let i = 0; i < seg.length; i += 1) {
 const hit = [wrist[0], wrist[1], wrist[2] - 0.25]; // the tool point, 0.25 m below the wrist
 const start = nominal.from.wrist_m;
 
-const profile = mkdtempSync(join(tmpdir(), 'wismo-chromium-'));
-const context = await chromium.launchPersistentContext(profile, {
-  executablePath: chromiumPath,
-  headless: true,
-  viewport: { width: 1400, height: 1000 },
-  args: [
-    '--headless', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader',
-    '--enable-unsafe-swiftshader', '--disable-background-networking',
-    '--disable-component-update', '--disable-sync', '--no-first-run',
-  ],
-});
+const browser = await launch({ width: 1400, height: 1000 });
 
 try {
-  const page = context.pages()[0] ?? (await context.newPage());
+  const { page } = browser;
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
   // The embedded viewer is tested elsewhere (tests/browser/workbench.mjs); here its software
@@ -134,6 +122,5 @@ try {
   log('box removed');
   assert.deepEqual(errors, [], 'no page errors');
 } finally {
-  await context.close();
-  rmSync(profile, { recursive: true, force: true });
+  await browser.close();
 }

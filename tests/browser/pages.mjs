@@ -7,36 +7,24 @@
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/pages.mjs
 import assert from 'node:assert/strict';
-import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launch } from './launch.mjs';
 import { decodePng } from './png.mjs';
 
 const url = process.env.WISMO_URL;
 // The page takes the access token from the URL's fragment, as a user opens the printed URL.
 const withToken = (u) => (process.env.WISMO_TOKEN ? `${u}#token=${process.env.WISMO_TOKEN}` : u);
 const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
-const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL');
 mkdirSync(outDir, { recursive: true });
 const step = (msg) => console.log(`pages: ${msg}`);
 const api = async (path) => (await fetch(new URL(path, url))).json();
 
-const profile = mkdtempSync(join(tmpdir(), 'wismo-chromium-'));
-const context = await chromium.launchPersistentContext(profile, {
-  executablePath: chromiumPath,
-  headless: true,
-  viewport: { width: 1800, height: 1100 },
-  args: [
-    '--headless', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader',
-    '--enable-unsafe-swiftshader', '--disable-background-networking',
-    '--disable-component-update', '--disable-sync', '--no-first-run',
-  ],
-});
+const browser = await launch({ width: 1800, height: 1100 });
 
 try {
-  const page = context.pages()[0] ?? (await context.newPage());
+  const { page } = browser;
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
 
@@ -146,6 +134,5 @@ try {
   assert.deepEqual(errors, [], 'no uncaught errors on the pages');
   console.log('pages: 1 passed, 0 failed');
 } finally {
-  await context.close();
-  rmSync(profile, { recursive: true, force: true });
+  await browser.close();
 }

@@ -21,16 +21,14 @@
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/teach.mjs
 import assert from 'node:assert/strict';
-import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launch } from './launch.mjs';
 
 const url = process.env.WISMO_URL;
 // The page takes the access token from the URL's fragment, as a user opens the printed URL.
 const withToken = (u) => (process.env.WISMO_TOKEN ? `${u}#token=${process.env.WISMO_TOKEN}` : u);
 const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
-const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL');
 mkdirSync(outDir, { recursive: true });
 const log = (m) => console.log(`teach: ${m}`);
@@ -54,17 +52,8 @@ function oracle(st, g, t) {
   throw new Error(`no hand-written answer for ${JSON.stringify(st)}`);
 }
 
-const profile = mkdtempSync(join(tmpdir(), 'wismo-chromium-'));
-const context = await chromium.launchPersistentContext(profile, {
-  executablePath: chromiumPath,
-  headless: true,
-  viewport: { width: 1500, height: 1000 },
-  args: [
-    '--headless', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader',
-    '--enable-unsafe-swiftshader', '--disable-background-networking',
-    '--disable-component-update', '--disable-sync', '--no-first-run',
-  ],
-});
+const browser = await launch({ width: 1500, height: 1000 });
+const { context } = browser;
 
 const errors = [];
 async function openPage(operator, query = '') {
@@ -295,6 +284,5 @@ main: {
   assert.deepEqual(unexpected, Array(2).fill('bob: Failed to load resource: the server responded with a status of 409 (Conflict)'), 'no other page errors');
 }
 } finally {
-  await context.close();
-  rmSync(profile, { recursive: true, force: true });
+  await browser.close();
 }

@@ -5,15 +5,13 @@
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ WISMO_OUTPUT_DIR=tests/output node tests/browser/workbench.mjs
 // (the Rust test `wismo-tests/tests/browser.rs` starts the server and runs this).
 import assert from 'node:assert/strict';
-import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launch } from './launch.mjs';
 import { decodePng } from './png.mjs';
 
 const url = process.env.WISMO_URL;
 const outDir = process.env.WISMO_OUTPUT_DIR ?? 'tests/output';
-const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 assert.ok(url, 'set WISMO_URL to the workbench URL');
 mkdirSync(outDir, { recursive: true });
 
@@ -22,20 +20,10 @@ const step = (msg) => console.log(`browser: ${msg}`);
 const world = await (await fetch(new URL('/api/world', url))).json();
 assert.ok(world.objects.length > 0, 'the world has objects');
 
-const profile = mkdtempSync(join(tmpdir(), 'wismo-chromium-'));
-const context = await chromium.launchPersistentContext(profile, {
-  executablePath: chromiumPath,
-  headless: true,
-  viewport: { width: 1400, height: 860 },
-  args: [
-    '--headless', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader',
-    '--enable-unsafe-swiftshader', '--disable-background-networking',
-    '--disable-component-update', '--disable-sync', '--no-first-run',
-  ],
-});
+const browser = await launch({ width: 1400, height: 860 });
 
 try {
-  const page = context.pages()[0] ?? (await context.newPage());
+  const { page } = browser;
   const consoleErrors = [];
   page.on('pageerror', (err) => consoleErrors.push(String(err)));
 
@@ -92,6 +80,5 @@ try {
   assert.deepEqual(consoleErrors, [], 'no uncaught errors on the page');
   console.log('browser: 1 passed, 0 failed');
 } finally {
-  await context.close();
-  rmSync(profile, { recursive: true, force: true });
+  await browser.close();
 }

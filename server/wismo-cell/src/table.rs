@@ -74,6 +74,15 @@ struct Inner {
     reserved: Vec<String>,
 }
 
+impl Inner {
+    fn index_of(&self, name: &str) -> Result<usize, TableError> {
+        self.boxes
+            .iter()
+            .position(|b| b.name == name)
+            .ok_or_else(|| TableError::Unknown(name.to_owned()))
+    }
+}
+
 /// The shared table; cheap to clone (all clones are the same table).
 #[derive(Clone, Debug, Default)]
 pub struct SharedTable {
@@ -121,11 +130,7 @@ impl SharedTable {
     /// Moves a box to a new centre (refused like [`SharedTable::drop_box`]).
     pub fn move_box(&self, robot: &Robot, name: &str, centre_m: Point3) -> Result<(), TableError> {
         let mut inner = self.lock();
-        let i = inner
-            .boxes
-            .iter()
-            .position(|b| b.name == name)
-            .ok_or_else(|| TableError::Unknown(name.to_owned()))?;
+        let i = inner.index_of(name)?;
         let moved = TableBox {
             centre_m,
             ..inner.boxes[i].clone()
@@ -140,11 +145,7 @@ impl SharedTable {
     /// Takes a box away.
     pub fn remove_box(&self, name: &str) -> Result<TableBox, TableError> {
         let mut inner = self.lock();
-        let i = inner
-            .boxes
-            .iter()
-            .position(|b| b.name == name)
-            .ok_or_else(|| TableError::Unknown(name.to_owned()))?;
+        let i = inner.index_of(name)?;
         let b = inner.boxes.remove(i);
         inner.version += 1;
         Ok(b)

@@ -923,14 +923,8 @@ async fn stream_events(mut socket: WebSocket, h: Arc<Handle>) {
         }
     }
     loop {
-        let next = tokio::select! {
-            e = rx.recv() => e,
-            incoming = socket.recv() => {
-                if crate::ws::answer_input(&mut socket, incoming).await {
-                    continue;
-                }
-                return;
-            }
+        let Some(next) = crate::ws::next_event(&mut socket, &mut rx).await else {
+            return;
         };
         match next {
             Ok(text) => {

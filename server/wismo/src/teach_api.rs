@@ -1228,14 +1228,8 @@ async fn stream(mut socket: WebSocket, h: Arc<Handle>) {
         return;
     }
     loop {
-        let next = tokio::select! {
-            e = rx.recv() => e,
-            incoming = socket.recv() => {
-                if crate::ws::answer_input(&mut socket, incoming).await {
-                    continue;
-                }
-                return;
-            }
+        let Some(next) = crate::ws::next_event(&mut socket, &mut rx).await else {
+            return;
         };
         match next {
             Ok(text) => {

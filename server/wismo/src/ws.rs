@@ -5,12 +5,31 @@
 //! floods the stream from filling the server's buffers unread.
 
 use axum::extract::ws::{CloseFrame, Message, WebSocket, close_code};
+use tokio::sync::broadcast;
 
 /// Largest message a client may send on an event stream.
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
 
+/// The next event to send, answering what the client sends meanwhile; `None` when the stream
+/// is over.
+pub(crate) async fn next_event(
+    socket: &mut WebSocket,
+    rx: &mut broadcast::Receiver<String>,
+) -> Option<Result<String, broadcast::error::RecvError>> {
+    loop {
+        tokio::select! {
+            e = rx.recv() => return Some(e),
+            incoming = socket.recv() => {
+                if !answer_input(socket, incoming).await {
+                    return None;
+                }
+            }
+        }
+    }
+}
+
 /// Handles one incoming message; `false` when the stream is over.
-pub(crate) async fn answer_input(
+async fn answer_input(
     socket: &mut WebSocket,
     incoming: Option<Result<Message, axum::Error>>,
 ) -> bool {
