@@ -1158,8 +1158,10 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// Rebuilds an interrupted session from its log: a fresh session is driven through the
     /// same operator inputs (the cycle and the simulated cell are deterministic, so every
     /// step repeats) and each taught step's resulting state is checked against the log. The
-    /// library given should be the one on disk: rules accepted before the crash are found
-    /// redundant and not duplicated.
+    /// library given should be the one on disk. The rules this session itself learned (every
+    /// demonstration of their provenance is one of its own) are set aside: the replay runs on
+    /// the library as it was before, or they would answer the very questions they were learned
+    /// from, and its accepts install them again.
     pub fn resume(
         world: Arc<World>,
         base: Vec<(String, String)>,
@@ -1179,6 +1181,11 @@ impl<A: ActionLevel> InstructionSession<A> {
                 "the log does not start with `started`".into(),
             ));
         };
+        let own = |p: &crate::library::Provenance| {
+            p.demonstration.split('/').next() == Some(session.as_str())
+        };
+        let library =
+            library.filtered(|r| r.provenance.is_empty() || !r.provenance.iter().all(own));
         let mut s = InstructionSession::new(
             world,
             base,

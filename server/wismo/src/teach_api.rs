@@ -259,15 +259,28 @@ impl Teach {
                 )));
             }
         }
+        let library = load_library(&self.learned_dir())?;
+        // A crash after an accept's record was fsynced but before its rule files were renamed
+        // leaves the log saying what the folder lacks: the replay installs them, and they are
+        // written below.
+        let unsaved = records.iter().any(|r| match r {
+            wismo_planning::Record::Accepted { rules, .. } => {
+                rules.iter().any(|n| library.get(n).is_none())
+            }
+            _ => false,
+        });
         let mut session = InstructionSession::resume(
             self.world.clone(),
             teaching_base()?,
-            load_library(&self.learned_dir())?,
+            library,
             self.cell()?,
             Caps::default(),
             &records,
         )
         .map_err(|e| AppError::Unprocessable(format!("{name}.log cannot be resumed: {e}")))?;
+        if unsaved {
+            save_learned(&self.learned_dir(), &session.library().files())?;
+        }
         if let Some(holder) = session.controller().map(str::to_owned)
             && holder != operator
         {
