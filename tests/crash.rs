@@ -704,6 +704,20 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
                 log.len()
             );
         }
+        // A command killed in flight may still have finished the session durably: the log then
+        // ends with `finished`, and there is nothing left to resume.
+        if unanswered
+            && current.as_ref().is_some_and(|cur| {
+                logs[&cur.name]
+                    .last()
+                    .is_some_and(|r| r["type"] == "finished")
+            })
+        {
+            figures.in_flight_durable_unanswered += 1;
+            figures.sessions_completed += 1;
+            println!("round {round}: the unanswered command finished the session");
+            current = None;
+        }
         log_at_last_question = match current.as_ref() {
             Some(cur) => {
                 let log = &logs[&cur.name];
