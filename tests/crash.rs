@@ -500,8 +500,16 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
             .collect();
         let expected: Vec<&str> = current.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(
-            interrupted, expected,
-            "interrupted teaching sessions offered"
+            interrupted,
+            expected,
+            "interrupted teaching sessions offered; the teaching entries: {:?}",
+            listing["recordings"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|r| r["kind"] == "teach")
+                .map(|r| (&r["name"], &r["outcome"], &r["note"]))
+                .collect::<Vec<_>>()
         );
 
         if let Some(cur) = current.as_mut() {
@@ -704,18 +712,19 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
                 log.len()
             );
         }
-        // A command killed in flight may still have finished the session durably: the log then
-        // ends with `finished`, and there is nothing left to resume.
-        if unanswered
-            && current.as_ref().is_some_and(|cur| {
-                logs[&cur.name]
-                    .last()
-                    .is_some_and(|r| r["type"] == "finished")
-            })
-        {
-            figures.in_flight_durable_unanswered += 1;
+        // The session may have finished durably after the last answer the test saw: a command
+        // killed in flight, or a server running on after an answer, wrote `finished`. Then
+        // there is nothing left to resume.
+        if current.as_ref().is_some_and(|cur| {
+            logs[&cur.name]
+                .last()
+                .is_some_and(|r| r["type"] == "finished")
+        }) {
+            if unanswered {
+                figures.in_flight_durable_unanswered += 1;
+            }
             figures.sessions_completed += 1;
-            println!("round {round}: the unanswered command finished the session");
+            println!("round {round}: the session finished after the last answer seen");
             current = None;
         }
         log_at_last_question = match current.as_ref() {
