@@ -2,7 +2,8 @@
 // Chromium: runs `put probe_1 → freezer, put probe_2 → freezer_b` from the page's plan panel,
 // waits until the arm has left the freezer for probe_2, clicks the table's top view where the
 // nominal path will pass (centre height typed into the form), and checks that the page reports
-// the new path spliced in without a stop and the plan completing. Then drags the box elsewhere
+// the radar's report and what the arm did: a new path spliced in without a stop and the plan
+// completing, or a safe stop explained. Then drags the box elsewhere
 // and removes it. Screenshots go to $WISMO_OUTPUT_DIR.
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ node tests/browser/obstacles.mjs (run by
@@ -89,13 +90,24 @@ try {
     .includes(document.getElementById('plan-state').dataset.state), null, { timeout: 180_000 });
   const state = await page.getAttribute('#plan-state', 'data-state');
   const events = await page.textContent('#plan-events');
-  assert.equal(state, 'completed', events);
-  const replans = await page.locator('#plan-events li.replan').allTextContents();
-  assert.ok(replans.length >= 1, `no replan shown: ${events}`);
-  assert.match(replans[0], /radar:box_1: new path spliced in .* never stopped/);
   assert.match(events, /radar: box_1 appeared/);
-  assert.equal(await page.locator('#plan-events li.stop').count(), 0, events);
-  log(`page shows: ${replans[0]}`);
+  // The click's latency decides what the arm can still do: a splice without a stop (the plan
+  // completes), or, when the arm is already too fast for any new path, a safe stop before
+  // contact that the page explains. tests/obstacles.rs checks the splice over REST.
+  const replans = await page.locator('#plan-events li.replan').allTextContents();
+  const stops = await page.locator('#plan-events li.stop').allTextContents();
+  if (replans.length > 0) {
+    assert.equal(state, 'completed', events);
+    assert.match(replans[0], /radar:box_1: new path spliced in .* never stopped/);
+    assert.equal(stops.length, 0, events);
+    log(`page shows: ${replans[0]}`);
+  } else {
+    assert.equal(state, 'needs_instruction', events);
+    assert.ok(stops.length >= 1, `neither a splice nor a stop shown: ${events}`);
+    assert.match(stops[0], /stopped safely .*radar:box_1/);
+    assert.doesNotMatch(events, /stopped_on_contact \([^)]*box_1/, 'no contact with the box');
+    log(`page shows a safe stop: ${stops[0]}`);
+  }
   await page.screenshot({ path: join(outDir, 'obstacle-avoided.png') });
 
   // Drag the box 10 cm along x, then remove it with the button.
