@@ -18,6 +18,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
+mod teach_support;
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Read as _, Write as _};
 use std::net::TcpStream;
@@ -26,10 +28,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
-use wismo_planning::{
-    Chosen, Involved, Library, ParamValue, Record, RuleOracle, StateFact, StateValue, decode_log,
-};
-use wismo_robot::{Operation, World};
+use teach_support::{choice_json, oracle, question};
+use wismo_planning::{Library, Record, RuleOracle, decode_log};
+use wismo_robot::World;
 use wismo_tests::{Server, repo_root};
 
 const WORLD: &str = "assembly";
@@ -118,80 +119,6 @@ fn settle(base: &str, id: u64) -> Value {
 
 fn world() -> Arc<World> {
     Arc::new(World::load(&repo_root().join("worlds").join(WORLD)).unwrap())
-}
-
-/// The operator who answers as all of `rules/handling/` would.
-fn oracle(world: &Arc<World>) -> RuleOracle {
-    let files = ["classify.rules", "pick.rules", "place.rules", "tools.rules"];
-    let texts: Vec<(String, String)> = files
-        .iter()
-        .map(|f| {
-            let path = repo_root().join("rules/handling").join(f);
-            (f.to_string(), std::fs::read_to_string(path).unwrap())
-        })
-        .collect();
-    RuleOracle::new(world.clone(), &texts).unwrap()
-}
-
-/// A value of the snapshot's `symbolic_state` as the session holds it.
-fn state_value(text: &str) -> StateValue {
-    if let Ok(i) = text.parse::<i64>() {
-        return StateValue::Int(i);
-    }
-    if let Ok(x) = text.parse::<f64>() {
-        return StateValue::Float(x);
-    }
-    match text.strip_suffix(')').and_then(|t| t.split_once('(')) {
-        Some((kind, object)) => StateValue::pos(kind, object),
-        None => StateValue::sym(text),
-    }
-}
-
-/// The question of a snapshot as the oracle reads it: the operation and the state.
-fn question(doc: &Value) -> (Operation, Vec<StateFact>) {
-    let op = &doc["question"]["op"];
-    let op = Operation {
-        operator: op["operator"].as_str().unwrap().to_owned(),
-        gripped: op["gripped"].as_str().unwrap().to_owned(),
-        target: op["target"].as_str().unwrap().to_owned(),
-    };
-    let state = doc["symbolic_state"]
-        .as_object()
-        .unwrap()
-        .iter()
-        .map(|(key, v)| {
-            let (subject, attribute) = key.split_once('.').unwrap();
-            StateFact::new(subject, attribute, state_value(v.as_str().unwrap()))
-        })
-        .collect();
-    (op, state)
-}
-
-/// A choice as the page sends it with `choose`.
-fn choice_json(c: &Chosen) -> Value {
-    let role = |i: &Involved| match i {
-        Involved::Gripped => "gripped",
-        Involved::Target => "target",
-    };
-    let params: Vec<Value> = c
-        .params
-        .iter()
-        .map(|(name, p)| {
-            let value = match p {
-                ParamValue::Position { kind, of, offset_m } => {
-                    json!({ "position": { "kind": kind, "of": role(of), "offset_m": offset_m } })
-                }
-                ParamValue::Number(x) => json!({ "number": x }),
-                ParamValue::Attribute {
-                    of,
-                    attribute,
-                    factor,
-                } => json!({ "attribute": { "of": role(of), "attribute": attribute, "factor": factor } }),
-            };
-            json!({ "name": name, "value": value })
-        })
-        .collect();
-    json!({ "action": c.action, "params": params })
 }
 
 /// The command the operator sends next in the state of `doc` (`None`: the session is over),
