@@ -141,6 +141,21 @@ pub struct OperationDto {
     pub target: String,
 }
 
+/// Operations as the plan checker takes them: each with its 1-based line.
+pub fn numbered(ops: Vec<OperationDto>) -> Vec<(usize, Operation)> {
+    ops.into_iter()
+        .enumerate()
+        .map(|(i, o)| {
+            let op = Operation {
+                operator: o.operator,
+                gripped: o.gripped,
+                target: o.target,
+            };
+            (i + 1, op)
+        })
+        .collect()
+}
+
 /// The answer to `POST /api/plans`.
 #[derive(Serialize)]
 pub struct CreatedDto {
@@ -802,21 +817,7 @@ fn parse_body(
             world.name()
         )));
     }
-    let ops = req
-        .operations
-        .into_iter()
-        .enumerate()
-        .map(|(i, o)| {
-            (
-                i + 1,
-                Operation {
-                    operator: o.operator,
-                    gripped: o.gripped,
-                    target: o.target,
-                },
-            )
-        })
-        .collect();
+    let ops = numbered(req.operations);
     let caps = req
         .caps
         .as_ref()

@@ -1090,20 +1090,7 @@ pub async fn create(
                 ));
             }
         };
-        let ops = operations
-            .into_iter()
-            .enumerate()
-            .map(|(i, o)| {
-                (
-                    i + 1,
-                    Operation {
-                        operator: o.operator,
-                        gripped: o.gripped,
-                        target: o.target,
-                    },
-                )
-            })
-            .collect();
+        let ops = crate::plans::numbered(operations);
         (ops, req.operator)
     } else {
         return Err(AppError::BadRequest(format!(
