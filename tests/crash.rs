@@ -109,7 +109,7 @@ fn settle(base: &str, id: u64) -> Value {
             "",
             200,
         );
-        if !(v["state"] == "paused" && v["driving"] == "run") {
+        if !(v["state"] == "running" || (v["state"] == "paused" && v["driving"] == "run")) {
             return v;
         }
         assert!(Instant::now() < deadline, "session {id} runs on: {v}");
@@ -126,7 +126,7 @@ fn world() -> Arc<World> {
 fn next_command(doc: &Value, oracle: &RuleOracle) -> Option<(&'static str, Value, bool)> {
     match doc["state"].as_str().unwrap() {
         "paused" => Some(("run", json!({}), false)),
-        "asking" => {
+        "needs_instruction" => {
             let (op, state) = question(doc);
             let chosen = oracle.answer(&op, &state).expect("the oracle knows");
             Some(("choose", choice_json(&chosen), true))
@@ -188,7 +188,7 @@ struct Current {
 
 impl Current {
     fn saw(&mut self, doc: Value) {
-        if matches!(doc["state"].as_str(), Some("asking" | "reviewing")) {
+        if matches!(doc["state"].as_str(), Some("needs_instruction" | "reviewing")) {
             self.pending = Some((shown(&doc), doc["records"].as_array().unwrap().clone()));
         }
         self.doc = doc;
@@ -422,7 +422,7 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
             .as_array()
             .unwrap()
             .iter()
-            .filter(|r| r["kind"] == "teach" && r["outcome"] == "interrupted")
+            .filter(|r| r["kind"] == "session" && r["outcome"] == "interrupted")
             .map(|r| r["name"].as_str().unwrap())
             .collect();
         let expected: Vec<&str> = current.iter().map(|c| c.name.as_str()).collect();
@@ -434,7 +434,7 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
                 .as_array()
                 .unwrap()
                 .iter()
-                .filter(|r| r["kind"] == "teach")
+                .filter(|r| r["kind"] == "session")
                 .map(|r| (&r["name"], &r["outcome"], &r["note"]))
                 .collect::<Vec<_>>()
         );
@@ -480,7 +480,7 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
                 assert!(
                     matches!(
                         doc["state"].as_str(),
-                        Some("asking" | "reviewing" | "completed")
+                        Some("needs_instruction" | "reviewing" | "completed")
                     ),
                     "{doc}"
                 );

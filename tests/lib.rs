@@ -102,6 +102,9 @@ pub struct Server {
     /// Its recordings folder (a temporary folder unless the caller chose one).
     pub recordings: PathBuf,
     _temp: Option<tempfile::TempDir>,
+    /// The learned folder of its rule library when the caller named none (a fresh temporary
+    /// one, so that no test reads or writes the checkout's `rules/learned/`).
+    _learned: Option<tempfile::TempDir>,
 }
 
 impl Server {
@@ -117,19 +120,28 @@ impl Server {
 
     /// Like [`Server::start`], recording into `recordings`.
     ///
-    /// The cell runs unpaced (`--speed 0`) unless `extra_args` sets `--speed`.
+    /// The cell runs unpaced (`--speed 0`) unless `extra_args` sets `--speed`, and the learned
+    /// folder is a fresh temporary one unless `extra_args` sets `--learned`.
     pub fn start_in(world: &str, recordings: &Path, extra_args: &[&str]) -> Server {
         let speed: &[&str] = if extra_args.contains(&"--speed") {
             &[]
         } else {
             &["--speed", "0"]
         };
+        let learned_temp =
+            (!extra_args.contains(&"--learned")).then(|| tempfile::tempdir().expect("temporary folder"));
+        let learned: Vec<String> = learned_temp
+            .iter()
+            .map(|t| t.path().display().to_string())
+            .flat_map(|p| ["--learned".to_owned(), p])
+            .collect();
         let mut child = Command::new(wismo_bin())
             .current_dir(repo_root())
             .env("WISMO_TOKEN", TEST_TOKEN)
             .args(["serve", "--port", "0", "--world", world, "--recordings"])
             .arg(recordings)
             .args(speed)
+            .args(&learned)
             .args(extra_args)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -149,6 +161,7 @@ impl Server {
             url,
             recordings: recordings.to_path_buf(),
             _temp: None,
+            _learned: learned_temp,
         }
     }
 
@@ -309,12 +322,26 @@ pub fn find_rrd(dir: &Path) -> PathBuf {
         .unwrap_or_else(|| panic!("no .rrd in {}", dir.display()))
 }
 
-/// The workbench router in this process on `space-lab` with the handling rules, no Rerun
-/// thread, and [`TEST_TOKEN`]; `viewer` embeds the web viewer's files.
+/// The workbench router in this process on `space-lab` with the whole rule library (the
+/// handling rules and an empty learned folder of its own), recordings in a temporary folder,
+/// no Rerun thread, and [`TEST_TOKEN`]; `viewer` embeds the web viewer's files.
 pub fn in_process_app(viewer: bool) -> axum::Router {
     let root = repo_root();
     let world = wismo::load_world(&root.join("worlds/space-lab")).expect("load space-lab");
-    let rules = wismo::rulebase::load_rule_dirs(&[root.join("rules/handling")]).expect("rule base");
+    // The folders live as long as the test process: the router may be used until it ends.
+    let scratch = Box::leak(Box::new(tempfile::tempdir().expect("temporary folder")));
+    let library = wismo::RuleLibrary::load(
+        &root.join("rules/handling"),
+        &scratch.path().join("learned"),
+    )
+    .expect("rule library");
+    let store = wismo::Store::open(
+        scratch.path().join("recordings"),
+        None,
+        "session-test",
+        world.name(),
+    )
+    .expect("recordings store");
     wismo::router(
         wismo::AppState::new(wismo::AppParts {
             world,
@@ -322,7 +349,8 @@ pub fn in_process_app(viewer: bool) -> axum::Router {
             viewer: viewer.then(|| wismo_viz::ViewerAssets::load().expect("viewer assets")),
             web_dir: root.join("web"),
             session: "session-test".to_owned(),
-            rules: std::sync::Arc::new(rules),
+            library,
+            store,
         }),
         wismo::Access::new(TEST_TOKEN, false),
     )

@@ -324,14 +324,17 @@ fn ten_thousand_malformed_inputs_get_json_4xx_and_the_server_keeps_serving() {
         );
         let (mut watcher, _) = tokio_tungstenite::connect_async(url).await.unwrap();
         let (status, _) = http("POST", &format!("{base}/api/sessions/{live}/step"), "").await;
-        assert_eq!(status, 202);
+        assert_eq!(status, 200);
         let mut seen = Vec::new();
         while let Ok(Some(Ok(m))) =
             tokio::time::timeout(Duration::from_secs(30), watcher.next()).await
         {
             let v: Value = serde_json::from_str(m.to_text().unwrap()).unwrap();
+            if v["kind"] == "snapshot" {
+                continue;
+            }
             seen.push(v["seq"].as_u64().unwrap());
-            if v["kind"] == "sensor_batch" {
+            if v["kind"] == "action_executed" {
                 break;
             }
         }
@@ -392,7 +395,7 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
                     let body = json!({"operations": plan, "run": false});
                     let (status, v) =
                         http("POST", &format!("{base}/api/plans"), &body.to_string()).await;
-                    if status == 400 && v["error"].as_str().unwrap_or("").contains("too many") {
+                    if (status == 400 || status == 429) && v["error"].as_str().unwrap_or("").contains("too many") {
                         tokio::time::sleep(Duration::from_millis(50)).await;
                         continue;
                     }
@@ -410,7 +413,7 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
                         let t = Instant::now();
                         let (status, v) =
                             http("POST", &format!("{base}/api/sessions/{id}/step"), "").await;
-                        assert_eq!(status, 202, "{v}");
+                        assert_eq!(status, 200, "{v}");
                         loop {
                             let m = tokio::time::timeout(Duration::from_secs(60), ws.next())
                                 .await
@@ -418,6 +421,9 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
                                 .unwrap()
                                 .unwrap();
                             let e: Value = serde_json::from_str(m.to_text().unwrap()).unwrap();
+                            if e["kind"] == "snapshot" {
+                                continue;
+                            }
                             assert_eq!(
                                 e["seq"].as_u64().unwrap(),
                                 next,
@@ -463,6 +469,9 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
                 {
                     let Ok(text) = m.to_text() else { continue };
                     let e: Value = serde_json::from_str(text).unwrap();
+                    if e["kind"] == "snapshot" {
+                        continue;
+                    }
                     assert_eq!(e["seq"].as_u64().unwrap(), next, "watcher {w} session {id}");
                     next += 1;
                     if e["kind"] == "status"

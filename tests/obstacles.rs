@@ -118,14 +118,14 @@ async fn drop_during_the_crossing(
 
     let session = wait_final(base, id).await;
     // The crossing: the second operation's first action.
-    let log = session["log"].as_array().unwrap();
+    let log = session["events"].as_array().unwrap();
     let op2 = log
         .iter()
         .position(|e| e["kind"] == "operation_started" && e["index"] == 1)
         .unwrap_or_else(|| panic!("no second operation: {session}"));
     let crossing = log[op2..]
         .iter()
-        .find(|e| e["kind"] == "sensor_batch")
+        .find(|e| e["kind"] == "action_executed")
         .map(|e| e["batch"].clone())
         .unwrap();
     assert_eq!(crossing["action"], "gross_motion", "{crossing}");

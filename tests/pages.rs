@@ -207,7 +207,7 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
         "classification rules are counted too"
     );
     let fired_total: u64 = all.iter().map(|r| r["fired"].as_u64().unwrap()).sum();
-    let events = done["log"].as_array().unwrap();
+    let events = done["events"].as_array().unwrap();
     let fired_events = events.iter().filter(|e| e["kind"] == "rule_fired").count() as u64;
     assert_eq!(fired_total, fired_events, "one count per rule_fired event");
 
@@ -220,11 +220,11 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     );
     assert_eq!(status, 201, "{teach}");
     let asking = run_teach(&first.url, teach["session"].as_u64().unwrap());
-    assert_eq!(asking["state"], "asking");
-    let teach_name = stem(teach["log_path"].as_str().unwrap());
+    assert_eq!(asking["state"], "needs_instruction");
+    let teach_name = teach["name"].as_str().unwrap().to_owned();
     let list = get_json(&first.url, "/api/recordings");
     let t = recording(&list, &teach_name);
-    assert_eq!(t["kind"], "teach");
+    assert_eq!(t["kind"], "session");
     assert_eq!(t["outcome"], "live", "{t}");
     assert_eq!(t["plan"][0], "put, probe_2, freezer_b");
     assert!(t["recreate_url"].is_string());
@@ -236,8 +236,8 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     let second = Server::start_in("space-lab", dir.path(), &[]);
     let list = get_json(&second.url, "/api/recordings");
     let r = recording(&list, &live);
-    assert_eq!(r["outcome"], "1 asking, 1 completed", "{r}");
-    assert_eq!(r["sessions"][1]["kind"], "teach");
+    assert_eq!(r["outcome"], "1 completed, 1 needs_instruction", "{r}");
+    assert_eq!(r["sessions"][1]["kind"], "session");
     assert_eq!(r["sessions"][1]["log"], teach_name.as_str());
     // The teaching session never finished: its log is listed as interrupted.
     assert_eq!(recording(&list, &teach_name)["outcome"], "interrupted");
@@ -273,7 +273,7 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     let third = Server::start_in("space-lab", dir.path(), &[]);
     let list = get_json(&third.url, "/api/recordings");
     assert_eq!(recording(&list, &second_name)["outcome"], "interrupted");
-    assert_eq!(recording(&list, &live)["outcome"], "1 asking, 1 completed");
+    assert_eq!(recording(&list, &live)["outcome"], "1 completed, 1 needs_instruction");
     assert_eq!(list["recordings"].as_array().unwrap().len(), 4, "{list}");
 }
 
@@ -285,7 +285,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
     let server = Server::start_in("space-lab", dir.path(), &["--learned", &learned_arg]);
     let url = &server.url;
     let snap = teach_put(url);
-    let name = stem(snap["log_path"].as_str().unwrap());
+    let name = snap["name"].as_str().unwrap().to_owned();
 
     // Learned rules with their demonstration, and the hand-written ones beside them.
     let rules = get_json(url, "/api/rules");
@@ -324,7 +324,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
     );
     assert_eq!(status, 201, "{second}");
     let ran = run_teach(url, second["session"].as_u64().unwrap());
-    let second_name = stem(second["log_path"].as_str().unwrap());
+    let second_name = second["name"].as_str().unwrap().to_owned();
     assert_eq!(ran["state"], "completed", "no question: {ran}");
     assert_eq!(ran["questions"], 0, "{ran}");
     let counted = get_json(url, "/api/rules");
@@ -373,7 +373,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
     // The teaching session in the listing, and its log to download.
     let list = get_json(url, "/api/recordings");
     let r = recording(&list, &name);
-    assert_eq!(r["kind"], "teach");
+    assert_eq!(r["kind"], "session");
     assert_eq!(r["outcome"], "completed", "{r}");
     assert_eq!(r["world"], "space-lab");
     assert_eq!(r["plan"][0], "put, probe_1, freezer");

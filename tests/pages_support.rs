@@ -216,7 +216,7 @@ pub fn teach_put(base: &str) -> Value {
                 // Refused only when the session has moved on meanwhile.
                 assert!(status == 200 || status == 409, "run: {v}");
             }
-            "asking" => {
+            "needs_instruction" => {
                 let (action, params) = oracle(&snap["symbolic_state"], "probe_1", "freezer");
                 must(
                     "choose",

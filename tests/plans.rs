@@ -79,12 +79,12 @@ async fn a_json_plan_runs_to_completion() {
     let v = wait_final(&app, id).await;
     assert_eq!(v["state"], "completed", "{v}");
     assert_eq!(v["symbolic_state"]["probe_1.location"], "freezer");
-    let log = v["log"].as_array().unwrap();
+    let log = v["events"].as_array().unwrap();
     for kind in [
         "operation_started",
         "rule_fired",
         "action_selected",
-        "sensor_batch",
+        "action_executed",
         "state_changed",
         "goal_reached",
     ] {
@@ -192,7 +192,7 @@ async fn step_pause_and_abort() {
         "",
     )
     .await;
-    assert_eq!(s, StatusCode::ACCEPTED);
+    assert_eq!(s, StatusCode::OK);
     // One step executes one elementary action and pauses again.
     let start = Instant::now();
     let v = loop {
@@ -219,7 +219,7 @@ async fn step_pause_and_abort() {
         "",
     )
     .await;
-    assert_eq!(s, StatusCode::ACCEPTED);
+    assert_eq!(s, StatusCode::OK);
     let v = wait_final(&app, id).await;
     assert_eq!(v["state"], "aborted");
     assert!(v["reason"].as_str().unwrap().contains("operation 1"), "{v}");
@@ -253,6 +253,9 @@ fn websocket_streams_every_event_in_order() {
         loop {
             let msg = tokio::time::timeout_at(deadline, ws.next()).await.expect("events in time").unwrap().unwrap();
             let v: Value = serde_json::from_str(msg.to_text().unwrap()).unwrap();
+            if v["kind"] == "snapshot" {
+                continue;
+            }
             seqs.push(v["seq"].as_u64().unwrap());
             if v["kind"] == "status" && v["state"] == "completed" {
                 break;

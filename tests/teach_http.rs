@@ -105,7 +105,7 @@ impl Teach {
         loop {
             let (status, v) = self.get(&format!("/api/teach/{id}"));
             assert_eq!(status, 200, "{v}");
-            if !(v["state"] == "paused" && v["driving"] == "run") {
+            if !(v["state"] == "running" || (v["state"] == "paused" && v["driving"] == "run")) {
                 return v;
             }
             assert!(
@@ -181,7 +181,7 @@ fn answer_from(
     let mut out = Taught::default();
     for _ in 0..2000 {
         match doc["state"].as_str().unwrap() {
-            "asking" => {
+            "needs_instruction" => {
                 out.questions += 1;
                 let (op, state) = question(&doc);
                 let chosen = tweak(oracle.answer(&op, &state).expect("the oracle knows"));
@@ -251,6 +251,10 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
                 continue;
             }
             let v: Value = serde_json::from_str(text).unwrap();
+            // Numbered events come in between the snapshots the watcher follows here.
+            if v["kind"] != "snapshot" {
+                continue;
+            }
             let state = v["state"].as_str().unwrap().to_owned();
             seen.push((v["version"].as_u64().unwrap(), state.clone()));
             if state == "completed" {
@@ -261,7 +265,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
 
     // The first question: what the page shows.
     let doc = t.act(id, "run", "ada", json!({}));
-    assert_eq!(doc["state"], "asking", "{doc}");
+    assert_eq!(doc["state"], "needs_instruction", "{doc}");
     assert_eq!(doc["questions"], 1);
     let q = &doc["question"];
     assert_eq!(q["op"]["gripped"], "probe_1");
@@ -297,7 +301,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     assert_eq!(status, 409, "{v}");
     let (status, v) = t.get(&format!("/api/teach/{id}"));
     assert_eq!(status, 200);
-    assert_eq!(v["state"], "asking");
+    assert_eq!(v["state"], "needs_instruction");
 
     // ada answers the rest; the last confirm leads straight to the review (she pressed Run).
     let first = {
@@ -318,7 +322,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     );
     let mut doc = t.act(id, "confirm", "ada", json!({ "corrections": [] }));
     let mut asked = 1;
-    while doc["state"] == "asking" {
+    while doc["state"] == "needs_instruction" {
         asked += 1;
         let (op, state) = question(&doc);
         let chosen = oracle.answer(&op, &state).unwrap();
@@ -370,11 +374,12 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     assert!(versions.windows(2).all(|w| w[0] < w[1]), "{versions:?}");
     let mut states: Vec<&str> = seen.iter().map(|(_, s)| s.as_str()).collect();
     states.dedup();
-    let mut expected = vec!["paused", "asking"];
+    // A session that runs on after an answer says so (`running`) until it waits again.
+    let mut expected = vec!["paused", "running", "needs_instruction"];
     for _ in 0..8 {
-        expected.extend(["confirming", "paused", "asking"]);
+        expected.extend(["confirming", "running", "needs_instruction"]);
     }
-    expected.extend(["confirming", "paused", "reviewing", "paused", "completed"]);
+    expected.extend(["confirming", "running", "reviewing", "running", "completed"]);
     assert_eq!(
         states, expected,
         "each confirm runs on to the next question"
@@ -425,7 +430,7 @@ fn step_pause_undo_and_abort() {
     );
 
     let asking = t.ok(id, "step", "ada", json!({}));
-    assert_eq!(asking["state"], "asking");
+    assert_eq!(asking["state"], "needs_instruction");
     assert_eq!(asking["driving"], "step");
     let state0 = asking["symbolic_state"].clone();
     let (op, state) = question(&asking);
@@ -436,7 +441,7 @@ fn step_pause_undo_and_abort() {
     let confirming = t.ok(id, "choose", "ada", choice_json(&first));
     assert_ne!(confirming["symbolic_state"], state0);
     let back = t.ok(id, "undo", "ada", json!({}));
-    assert_eq!(back["state"], "asking");
+    assert_eq!(back["state"], "needs_instruction");
     assert_eq!(back["symbolic_state"], state0);
     assert_eq!(back["answers"]["undos"], 1);
 
@@ -446,10 +451,10 @@ fn step_pause_undo_and_abort() {
     assert_eq!(paused["state"], "paused", "{paused}");
     assert_eq!(paused["symbolic_state"]["robot.at"], "pre(probe_1)");
     let asking = t.ok(id, "step", "ada", json!({}));
-    assert_eq!(asking["state"], "asking");
+    assert_eq!(asking["state"], "needs_instruction");
     // Undo after confirming: the last taught step, the arm moves back.
     let back = t.ok(id, "undo", "ada", json!({}));
-    assert_eq!(back["state"], "asking");
+    assert_eq!(back["state"], "needs_instruction");
     assert_eq!(back["symbolic_state"], state0);
     let (status, v) = t.command(id, "undo", "ada", json!({}));
     assert_eq!(status, 409, "{v}");
@@ -463,7 +468,7 @@ fn step_pause_undo_and_abort() {
 
     // Pause is accepted between actions; release lets bob take over, then bob aborts.
     let p = t.ok(id, "pause", "ada", json!({}));
-    assert_eq!(p["state"], "asking");
+    assert_eq!(p["state"], "needs_instruction");
     t.ok(id, "release", "ada", json!({}));
     let (status, _) = t.command(id, "choose", "ada", choice_json(&first));
     assert_eq!(status, 409);
@@ -474,7 +479,12 @@ fn step_pause_undo_and_abort() {
     let (status, v) = t.command(id, "run", "bob", json!({}));
     assert_eq!(status, 409, "{v}");
     // The log ends with the abort.
-    let log = std::fs::read_to_string(aborted["log_path"].as_str().unwrap()).unwrap();
+    let log = std::fs::read_to_string(
+        t.recordings
+            .path()
+            .join(format!("{}.log", aborted["name"].as_str().unwrap())),
+    )
+    .unwrap();
     assert_eq!(log.matches(r#""type":"undone""#).count(), 2, "{log}");
     assert!(
         log.lines()
@@ -539,7 +549,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
     }
 
     // Asking: bad choices are refused and the question stays.
-    assert_eq!(t.act(id, "run", "ada", json!({}))["state"], "asking");
+    assert_eq!(t.act(id, "run", "ada", json!({}))["state"], "needs_instruction");
     let target = |value: &str| {
         format!(
             r#"{{"operator": "ada", "action": "gross_motion", "params": [{{"name": "target", "value": {value}}}]}}"#
@@ -559,7 +569,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
     }
     let (status, v) = t.get(&format!("/api/teach/{id}"));
     assert_eq!(status, 200);
-    assert_eq!(v["state"], "asking", "a refused choice leaves the question");
+    assert_eq!(v["state"], "needs_instruction", "a refused choice leaves the question");
     assert_eq!(v["answers"]["choices"], 0);
 }
 
@@ -664,7 +674,7 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
         );
         doc = t.act(id, "confirm", "ada", json!({ "corrections": [] }));
     }
-    assert_eq!(doc["state"], "asking");
+    assert_eq!(doc["state"], "needs_instruction");
     let fourth = doc["symbolic_state"].clone();
     // The fourth action is executed but never confirmed: it was not acknowledged as taught.
     let (op, state) = question(&doc);
@@ -716,7 +726,7 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
 
     // The same question as before the crash.
     let asking = t.act(id, "run", "bob", json!({}));
-    assert_eq!(asking["state"], "asking", "{asking}");
+    assert_eq!(asking["state"], "needs_instruction", "{asking}");
     assert_eq!(asking["symbolic_state"], fourth);
     let taught = answer_from(&t, id, "bob", &oracle, &|c| c, asking).last;
     assert_eq!(taught["state"], "completed", "{taught}");
@@ -808,7 +818,7 @@ fn a_corrected_classification_is_learned_and_applied_to_the_next_probe() {
         .unwrap();
     let mut doc = t.act(id, "run", "ada", json!({}));
     let mut corrected = 0;
-    while doc["state"] == "asking" {
+    while doc["state"] == "needs_instruction" {
         let (op, state) = question(&doc);
         let chosen = oracle.answer(&op, &state).unwrap();
         let releases = chosen.action == "open_gripper"

@@ -415,6 +415,29 @@ fn effects_differ(a: &Situation, b: &Situation) -> bool {
         .any(|(k, v)| b.effects.get(k).is_some_and(|w| w != v))
 }
 
+/// The hand-written rules a learned rule wins over: those of the same kind that could apply in
+/// a situation where it applies (operator, classes and state conditions compatible) and that
+/// do something else there. `is_subclass(c, a)` says whether class `c` is `a` or below it.
+pub fn overridden_by(
+    learned: &crate::library::LearnedRule,
+    hand_written: &[RuleDecl],
+    is_subclass: &dyn Fn(&str, &str) -> bool,
+) -> Vec<String> {
+    let ctx = Ctx { is_subclass };
+    let ls = situation(&learned.decl);
+    let mut out: Vec<String> = hand_written
+        .iter()
+        .filter(|h| {
+            let hs = situation(h);
+            hs.kind == ls.kind && ctx.overlaps(&ls, &hs) && effects_differ(&ls, &hs)
+        })
+        .map(|h| h.name.text.clone())
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}
+
 /// A rule already in the rule base, for [`check_rules`].
 pub struct Existing<'a> {
     /// The rule.

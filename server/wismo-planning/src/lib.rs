@@ -38,9 +38,9 @@ pub use cycle::{
 };
 pub use frames::{attr_value, frames_from_world};
 pub use hygiene::Existing;
-pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules};
+pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules, overridden_by};
 pub use library::{LearnedRule, Library, LibraryError, Provenance};
-pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record};
+pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record, rule_set_of};
 pub use operators::{
     Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,
 };

@@ -65,7 +65,13 @@ pub struct LearnedRule {
     pub decl: RuleDecl,
     /// Its provenance, oldest first.
     pub provenance: Vec<Provenance>,
+    /// Disabled by the operator: kept in its file (with a `# disabled` line above it), not
+    /// loaded into any session.
+    pub disabled: bool,
 }
+
+/// The comment line that marks a disabled learned rule.
+const DISABLED_LINE: &str = "# disabled";
 
 impl LearnedRule {
     /// A rule from one demonstration.
@@ -73,7 +79,13 @@ impl LearnedRule {
         LearnedRule {
             decl,
             provenance: vec![provenance],
+            disabled: false,
         }
+    }
+
+    /// Whether sessions load it.
+    pub fn is_enabled(&self) -> bool {
+        !self.disabled
     }
 
     /// The rule's name.
@@ -183,6 +195,16 @@ impl Library {
         Some(self.rules.remove(i))
     }
 
+    /// Adds the rules of `other` this library does not have (by name), in `other`'s order,
+    /// with their provenance.
+    pub fn adopt_missing(&mut self, other: &Library) {
+        for r in &other.rules {
+            if self.get(r.name()).is_none() {
+                self.rules.push(r.clone());
+            }
+        }
+    }
+
     /// The rules for which `keep` holds, in the same order, with their provenance.
     pub fn filtered(&self, keep: impl Fn(&LearnedRule) -> bool) -> Library {
         Library {
@@ -198,9 +220,51 @@ impl Library {
             .collect()
     }
 
-    /// The whole library as one rule text, provenance lines above each rule.
+    /// The whole library as one rule text, provenance lines above each rule (disabled rules
+    /// included, marked).
     pub fn to_text(&self) -> String {
         render(self.rules.iter())
+    }
+
+    /// The rules sessions load: every enabled rule, as one rule text.
+    pub fn active_text(&self) -> String {
+        render(self.rules.iter().filter(|r| r.is_enabled()))
+    }
+
+    /// The library with rule `name` enabled or disabled (unchanged if it has no such rule).
+    pub fn with_enabled(&self, name: &str, enabled: bool) -> Library {
+        let mut out = self.clone();
+        if let Some(r) = out.get_mut(name) {
+            r.disabled = !enabled;
+        }
+        out
+    }
+
+    /// The library without what demonstration `id` taught: a rule whose only provenance it is
+    /// goes (its name is returned); a rule merged from several demonstrations keeps the others.
+    pub fn without_demonstration(&self, id: &str) -> (Library, Vec<String>) {
+        let mut gone = Vec::new();
+        let mut rules = Vec::new();
+        for r in &self.rules {
+            if !r.provenance.iter().any(|p| p.demonstration == id) {
+                rules.push(r.clone());
+                continue;
+            }
+            let rest: Vec<Provenance> = r
+                .provenance
+                .iter()
+                .filter(|p| p.demonstration != id)
+                .cloned()
+                .collect();
+            if rest.is_empty() {
+                gone.push(r.name().to_owned());
+            } else {
+                let mut kept = r.clone();
+                kept.provenance = rest;
+                rules.push(kept);
+            }
+        }
+        (Library { rules }, gone)
     }
 
     /// One file per operator word (`put.rules`, …; `other.rules` for rules without one), sorted
@@ -233,17 +297,22 @@ impl Library {
                 });
             }
             let mut provenance: BTreeMap<String, Vec<Provenance>> = BTreeMap::new();
+            let mut disabled: BTreeMap<String, bool> = BTreeMap::new();
             let mut pending = Vec::new();
+            let mut pending_disabled = false;
             for line in text.lines() {
                 let line = line.trim();
                 if let Some(p) = Provenance::parse_line(line) {
                     pending.push(p);
+                } else if line == DISABLED_LINE {
+                    pending_disabled = true;
                 } else if let Some(rest) = line.strip_prefix("rule ") {
                     let name = rest
                         .split_whitespace()
                         .next()
                         .unwrap_or_default()
                         .to_owned();
+                    disabled.insert(name.clone(), std::mem::take(&mut pending_disabled));
                     provenance.insert(name, std::mem::take(&mut pending));
                 }
             }
@@ -260,9 +329,11 @@ impl Library {
                     });
                 }
                 let p = provenance.remove(&decl.name.text).unwrap_or_default();
+                let off = disabled.remove(&decl.name.text).unwrap_or(false);
                 lib.rules.push(LearnedRule {
                     decl,
                     provenance: p,
+                    disabled: off,
                 });
             }
         }
@@ -279,6 +350,10 @@ fn render<'a>(rules: impl Iterator<Item = &'a LearnedRule>) -> String {
         out.push('\n');
         for p in &r.provenance {
             out.push_str(&p.line());
+            out.push('\n');
+        }
+        if r.disabled {
+            out.push_str(DISABLED_LINE);
             out.push('\n');
         }
         out.push_str(&r.text());

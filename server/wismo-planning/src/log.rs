@@ -110,6 +110,20 @@ pub enum Record {
         /// Final status name.
         status: String,
     },
+    /// The rule set the session runs on, by the library's names (right after `started`; a log
+    /// without it ran on the teaching rule set).
+    RuleSet {
+        /// The names (`rules/handling/classify.rules`, `rules/learned`, …).
+        rules: Vec<String>,
+    },
+}
+
+/// The rule set a log's session ran on, if the log names it.
+pub fn rule_set_of(records: &[Record]) -> Option<Vec<String>> {
+    records.iter().find_map(|r| match r {
+        Record::RuleSet { rules } => Some(rules.clone()),
+        _ => None,
+    })
 }
 
 fn value_json(v: &StateValue) -> J {
@@ -217,6 +231,7 @@ impl Record {
                 operator,
             } => json!({"type": "rejected", "operation": operation, "operator": operator}),
             Record::Finished { status } => json!({"type": "finished", "status": status}),
+            Record::RuleSet { rules } => json!({"type": "rule_set", "rules": rules}),
         }
     }
 
@@ -299,6 +314,12 @@ impl Record {
             },
             "finished" => Record::Finished {
                 status: str_of(o, "status")?,
+            },
+            "rule_set" => Record::RuleSet {
+                rules: arr_of(o, "rules")?
+                    .iter()
+                    .map(|x| x.as_str().map(str::to_owned).ok_or("a rule set name"))
+                    .collect::<Result<_, _>>()?,
             },
             other => return Err(format!("unknown record type `{other}`")),
         })

@@ -338,7 +338,7 @@ fn rule_base(
     base: &[(String, String)],
     library: &Library,
 ) -> Result<wismo_knowledge::RuleBase, TeachError> {
-    let lib = library.to_text();
+    let lib = library.active_text();
     let mut sources: Vec<(&str, &str)> =
         base.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
     sources.push(("rules/learned", &lib));
@@ -500,6 +500,23 @@ impl<A: ActionLevel> InstructionSession<A> {
         }
     }
 
+    /// Driving (run, step, pause, abort) is for the controller, or for anyone while nobody
+    /// controls the session: an autonomous plan session is driven by whoever submitted it.
+    fn check_drive(&self, operator: &str) -> Result<(), TeachError> {
+        match &self.controller {
+            None => Ok(()),
+            Some(_) => self.check(operator),
+        }
+    }
+
+    /// Records the rule set the session runs on (by the library's names), so that resuming and
+    /// replaying its log load the same rules.
+    pub fn note_rule_set(&mut self, rules: &[String]) {
+        self.log.push(Record::RuleSet {
+            rules: rules.to_vec(),
+        });
+    }
+
     fn wrong(&self, call: &'static str) -> TeachError {
         TeachError::WrongState {
             call,
@@ -511,13 +528,13 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     /// Runs until a question, a review, the end, or a failure.
     pub fn run(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
-        self.check(operator)?;
+        self.check_drive(operator)?;
         self.drive(false)
     }
 
     /// Executes one action (or finishes an operation) and pauses.
     pub fn step(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
-        self.check(operator)?;
+        self.check_drive(operator)?;
         self.drive(true)
     }
 
@@ -525,7 +542,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// is paused already when it is not waiting for an answer; a caller that runs on action by
     /// action (the server after Run) stops doing so.
     pub fn pause(&mut self, operator: &str) -> Result<(), TeachError> {
-        self.check(operator)?;
+        self.check_drive(operator)?;
         if self.state == TeachState::Running {
             self.state = TeachState::Paused;
         }
@@ -534,7 +551,7 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     /// Aborts the session.
     pub fn abort(&mut self, operator: &str) -> Result<(), TeachError> {
-        self.check(operator)?;
+        self.check_drive(operator)?;
         if !self.state.is_final() {
             self.session.abort();
             self.state = TeachState::Aborted {
@@ -1092,6 +1109,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                         rule = LearnedRule {
                             decl: merged,
                             provenance: p,
+                            disabled: false,
                         };
                     }
                 }
@@ -1210,7 +1228,26 @@ impl<A: ActionLevel> InstructionSession<A> {
                         controller = None;
                     }
                 }
-                Record::Auto { .. } | Record::Finished { .. } => {}
+                Record::Finished { .. } | Record::RuleSet { .. } => {}
+                // An action the rules chose: the cycle and the cell are deterministic, so one
+                // step repeats it. Taught records later drive to their question from here.
+                Record::Auto { rule, .. } => {
+                    if matches!(s.state, TeachState::Paused | TeachState::Running) {
+                        let driver = controller.clone().unwrap_or_else(|| "api".to_owned());
+                        s.step(&driver).map_err(at)?;
+                        let replayed = s.session.events().iter().rev().find_map(|e| match e {
+                            crate::cycle::Event::ActionSelected { rule, .. } => Some(rule.clone()),
+                            _ => None,
+                        });
+                        if replayed.as_deref() != Some(rule.as_str()) {
+                            return Err(TeachError::Resume(format!(
+                                "record {}: the replay chose {} where the log has `{rule}`",
+                                i + 1,
+                                replayed.map_or("nothing".to_owned(), |r| format!("`{r}`"))
+                            )));
+                        }
+                    }
+                }
                 Record::Taught {
                     action,
                     params,

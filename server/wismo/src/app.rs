@@ -29,7 +29,7 @@ pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
 /// limit and a request timeout.
 pub fn router(state: AppState, access: Access) -> Router {
     let web = ServeDir::new(state.web_dir()).append_index_html_on_directories(true);
-    let api = crate::api::routes()
+    let api = crate::routes::routes()
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
         .layer(TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,
@@ -95,7 +95,7 @@ async fn json_errors(request: Request, next: Next) -> Response {
     } else {
         text
     };
-    let mut out = (status, axum::Json(crate::dto::ErrorDto { error: message })).into_response();
+    let mut out = (status, axum::Json(crate::wire::ErrorDto { error: message })).into_response();
     for (name, value) in &parts.headers {
         if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
             out.headers_mut().insert(name.clone(), value.clone());

@@ -6,7 +6,7 @@ use anyhow::Context as _;
 use wismo_cspace::{CSpaceConfig, OcmemTable, Scene};
 use wismo_robot::World;
 
-use crate::api_plan::{PlanFailure, PlanRequestDto, plan_in_world};
+use crate::motion::{PlanFailure, PlanRequestDto, plan_in_world};
 
 /// The c-space subcommands (flattened into the top level: `wismo table …`, `wismo plan …`).
 #[derive(Debug, clap::Subcommand)]

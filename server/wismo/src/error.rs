@@ -1,10 +1,7 @@
-//! The one error type of the HTTP API: every failure becomes a status and `{"error": "..."}`.
-
-use axum::Json;
-use axum::http::StatusCode;
-use axum::response::{IntoResponse, Response};
-
-use crate::dto::ErrorDto;
+//! The one error type of the workbench's services and its HTTP API: every failure becomes a
+//! status and `{"error": "..."}` (plus what the failure names: the field, the controller, the
+//! conflicting rules). This module knows nothing of axum; the routes turn an [`AppError`] into a
+//! response.
 
 /// An API failure. Handlers return `Result<_, AppError>`; the body is always JSON.
 #[derive(Debug, thiserror::Error)]
@@ -15,6 +12,23 @@ pub enum AppError {
     /// The request is malformed or asks for something impossible.
     #[error("{0}")]
     BadRequest(String),
+    /// A field of the request is wrong: the message names the field and the reason.
+    #[error("{message}")]
+    BadField {
+        /// The field, as a JSON path (`params[1].value.number`).
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The request conflicts with the resource's state; `detail` carries what the client needs
+    /// to see (who has control, the conflicting rules).
+    #[error("{message}")]
+    ConflictWith {
+        /// What is wrong.
+        message: String,
+        /// Extra fields of the JSON body.
+        detail: serde_json::Map<String, serde_json::Value>,
+    },
     /// The request conflicts with what exists (e.g. a file that is never overwritten).
     #[error("{0}")]
     Conflict(String),
@@ -42,34 +56,42 @@ pub enum AppError {
 }
 
 impl AppError {
-    fn status(&self) -> StatusCode {
+    /// The HTTP status code.
+    pub fn status(&self) -> u16 {
         match self {
-            AppError::NotFound(_) => StatusCode::NOT_FOUND,
-            AppError::BadRequest(_) => StatusCode::BAD_REQUEST,
-            AppError::Conflict(_) => StatusCode::CONFLICT,
-            AppError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
-            AppError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
-            AppError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
-            AppError::Forbidden(_) => StatusCode::FORBIDDEN,
-            AppError::TooManyRequests(_) => StatusCode::TOO_MANY_REQUESTS,
-            AppError::Unavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
-            AppError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+            AppError::NotFound(_) => 404,
+            AppError::BadRequest(_) | AppError::BadField { .. } => 400,
+            AppError::Conflict(_) | AppError::ConflictWith { .. } => 409,
+            AppError::Unprocessable(_) => 422,
+            AppError::MethodNotAllowed(_) => 405,
+            AppError::Unauthorized(_) => 401,
+            AppError::Forbidden(_) => 403,
+            AppError::TooManyRequests(_) => 429,
+            AppError::Unavailable(_) => 503,
+            AppError::Internal(_) => 500,
         }
     }
-}
 
-impl IntoResponse for AppError {
-    fn into_response(self) -> Response {
-        let status = self.status();
-        if status.is_server_error() {
-            tracing::error!("{self}");
+    /// The JSON body: `{"error": ...}` and what the failure names.
+    pub fn body(&self) -> serde_json::Value {
+        let mut body = serde_json::Map::new();
+        body.insert("error".into(), self.to_string().into());
+        match self {
+            AppError::BadField { field, .. } => {
+                body.insert("field".into(), field.clone().into());
+            }
+            AppError::ConflictWith { detail, .. } => {
+                for (k, v) in detail {
+                    body.insert(k.clone(), v.clone());
+                }
+            }
+            _ => {}
         }
-        (
-            status,
-            Json(ErrorDto {
-                error: self.to_string(),
-            }),
-        )
-            .into_response()
+        serde_json::Value::Object(body)
+    }
+
+    /// An internal error from a message.
+    pub fn internal(message: impl std::fmt::Display) -> AppError {
+        AppError::Internal(anyhow::anyhow!("{message}"))
     }
 }

@@ -137,7 +137,9 @@ pub fn write_atomically(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
 }
 
 /// Saves a learned-rule library (`file name → text`, from `Library::files`) under `dir`, each
-/// file atomically. File names must be plain (no folders).
+/// file atomically; a `*.rules` file of the folder that the library no longer has (every rule
+/// of it deleted) is emptied the same way, so that a crash at any point leaves every file
+/// whole, old or new. File names must be plain (no folders).
 pub fn save_learned(dir: &Path, files: &BTreeMap<String, String>) -> anyhow::Result<()> {
     for (name, text) in files {
         if name.contains('/') || name.contains('\\') || name.starts_with('.') || name.is_empty() {
@@ -145,7 +147,36 @@ pub fn save_learned(dir: &Path, files: &BTreeMap<String, String>) -> anyhow::Res
         }
         write_atomically(&dir.join(name), text.as_bytes())?;
     }
+    let stale: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "rules"))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| !files.contains_key(n.to_string_lossy().as_ref()))
+        })
+        .collect();
+    for p in &stale {
+        write_atomically(p, b"# Learned by demonstration: every rule of this file was deleted.\n")?;
+    }
     Ok(())
+}
+
+/// Appends one line to a journal file and fsyncs it (the file is created if missing).
+pub fn append_line(path: &Path, line: &str) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let mut f = OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .with_context(|| format!("cannot open {}", path.display()))?;
+    f.write_all(format!("{line}\n").as_bytes())
+        .and_then(|()| f.sync_data())
+        .with_context(|| format!("cannot append to {}", path.display()))
 }
 
 fn sync_dir(dir: &Path) -> anyhow::Result<()> {

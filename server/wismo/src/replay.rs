@@ -1,17 +1,20 @@
-//! Replaying an instruction log on a fresh simulated cell: a teaching session's recording
-//! re-created from its log, and its demonstrations (for the substrategy graph).
+//! Replaying an instruction log on a fresh simulated cell: a session's recording re-created
+//! from its log, and its demonstrations (for the substrategy graph).
 //!
 //! The log is the durable record; everything else is derived from it. The replay drives an
 //! [`InstructionSession::resume`] through the logged operator inputs (the cycle and the
 //! simulated cell are deterministic, so every step repeats and the resumed session checks each
-//! taught step's resulting state against the log) on a cell wrapped in [`RecordingCell`], which
-//! logs every executed action to the viewer as the live session did.
+//! step against the log) on a cell wrapped in [`RecordingCell`], which logs to the viewer
+//! through the same path as a live session ([`crate::session::log_batch`], and the arm at every
+//! control step through the cell's tap).
 //!
-//! The rule base is the one the session started from: the hand-written teaching base and the
-//! learned rules some earlier session's demonstration produced. Rules learned in this session or
-//! later are left out, so that the replay asks where the session asked.
+//! The rule base is the one the session started from: its rule set's hand-written files (the
+//! log's `rule_set` record; the teaching rule set for older logs) and the learned rules some
+//! earlier session's demonstration produced. Rules learned in this session or later are left
+//! out, so that the replay asks where the session asked.
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use wismo_cell::{Action, ActionLevel, CellConfig, SensorBatch, SimulatedCell};
@@ -20,31 +23,38 @@ use wismo_robot::World;
 use wismo_viz::{VizCommand, VizHandle};
 
 use crate::error::AppError;
+use crate::library::LibraryVersion;
 
-/// A [`SimulatedCell`] that logs each executed action to the viewer: the arm's motion, the
-/// poses of the objects that can move, the planned path, the wrench and grip-force plots.
+/// Substrategy graphs of the logs replayed so far, by log file and its length (logs only
+/// grow), as the rules page shows them.
+pub type GraphCache = BTreeMap<(PathBuf, u64), Vec<crate::wire::GraphDto>>;
+
+/// A [`SimulatedCell`] that logs each executed action to the viewer the way a live session
+/// does.
 pub struct RecordingCell {
     cell: SimulatedCell,
     viz: VizHandle,
-    movable: Vec<String>,
+    world: Arc<World>,
     actions: usize,
 }
 
 impl RecordingCell {
     /// A fresh cell for `world`, logging to `viz` (a disabled handle logs nothing).
-    pub fn new(world: &World, viz: VizHandle) -> Result<RecordingCell, AppError> {
-        let cell = SimulatedCell::new(world, CellConfig::default())
+    pub fn new(world: &Arc<World>, viz: VizHandle) -> Result<RecordingCell, AppError> {
+        let mut cell = SimulatedCell::new(world, CellConfig::default())
             .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
-        let movable = world
-            .objects()
-            .iter()
-            .filter(|o| !o.fixed)
-            .map(|o| o.name.clone())
-            .collect();
+        let tap = viz.clone();
+        cell.set_tap(move |s| {
+            tap.send(VizCommand::LogArmState {
+                sim_time_secs: s.time_s,
+                joints: s.joints,
+                gripper_width_m: s.gripper_width_m,
+            });
+        });
         Ok(RecordingCell {
             cell,
             viz,
-            movable,
+            world: world.clone(),
             actions: 0,
         })
     }
@@ -59,40 +69,8 @@ impl ActionLevel for RecordingCell {
     fn execute(&mut self, action: &Action) -> SensorBatch {
         let batch = self.cell.execute(action);
         self.actions += 1;
-        let arm = |t: f64, joints| VizCommand::LogArmState {
-            sim_time_secs: t,
-            joints,
-            gripper_width_m: batch.gripper_width_m,
-        };
-        for (t, q) in &batch.motion {
-            self.viz.send(arm(*t, *q));
-        }
-        self.viz.send(arm(batch.time_s, batch.joints));
-        let objects = self
-            .cell
-            .bodies()
-            .filter(|(name, _, _)| self.movable.iter().any(|m| m == name))
-            .map(|(name, _, pose)| (name.to_owned(), pose))
-            .collect();
-        self.viz.send(VizCommand::LogSessionStep(Box::new(
-            wismo_viz::SessionStep {
-                sim_time_secs: batch.time_s,
-                objects,
-                planned_path_m: batch.planned.as_ref().map(|p| p.wrist_waypoints_m.clone()),
-                wrench: Some((
-                    [batch.force_n.x, batch.force_n.y, batch.force_n.z],
-                    [batch.torque_nm.x, batch.torque_nm.y, batch.torque_nm.z],
-                )),
-                grip_force_n: Some(batch.grip_force_n),
-                log: vec![format!(
-                    "action {}: {} → {}",
-                    self.actions,
-                    batch.action,
-                    batch.state.name()
-                )],
-                ..Default::default()
-            },
-        )));
+        let line = format!("action {}: {}", self.actions, action.kind());
+        crate::session::log_batch(&self.viz, &self.world, &self.cell, &batch, vec![line]);
         batch
     }
 
@@ -106,11 +84,13 @@ impl ActionLevel for RecordingCell {
 }
 
 /// The session part of a demonstration id or log name, split into its start time and the
-/// instruction session's number (`session-20261212-074240-teach-3` → `("20261212-074240", 3)`),
-/// to order sessions.
+/// session's number (`session-20261217-074240-s3` → `("20261217-074240", 3)`; older logs are
+/// named `…-teach-3`), to order sessions.
 fn session_order(name: &str) -> Option<(String, u64)> {
     let rest = name.strip_prefix("session-")?;
-    let (time, n) = rest.split_once("-teach-")?;
+    let (time, n) = rest
+        .split_once("-teach-")
+        .or_else(|| rest.rsplit_once("-s"))?;
     Some((time.to_owned(), n.parse().ok()?))
 }
 
@@ -128,12 +108,12 @@ fn library_before(library: &Library, session: &str) -> Library {
     })
 }
 
-/// Replays the instruction log `records` of session `session` on a fresh cell logging to `viz`.
-/// `learned` is the library on disk now.
+/// Replays the instruction log `records` of session `session` on a fresh cell logging to `viz`,
+/// with the server's library as it is now.
 pub fn replay(
     world: &Arc<World>,
     records: &[Record],
-    learned: &Library,
+    library: &LibraryVersion,
     viz: VizHandle,
 ) -> Result<InstructionSession<RecordingCell>, AppError> {
     let Some(Record::Started {
@@ -152,20 +132,33 @@ pub fn replay(
             world.name()
         )));
     }
-    let root = crate::paths::project_root();
-    let base = crate::teach_api::TEACHING_BASE
+    let names: Vec<String> = wismo_planning::rule_set_of(records).unwrap_or_else(|| {
+        crate::library::TEACHING_RULES
+            .iter()
+            .map(|s| (*s).to_owned())
+            .collect()
+    });
+    let base: Vec<(String, String)> = library
+        .handwritten
         .iter()
-        .map(|f| {
-            std::fs::read_to_string(root.join(f))
-                .map(|t| ((*f).to_owned(), t))
-                .map_err(|e| AppError::Internal(anyhow::anyhow!("cannot read {f}: {e}")))
+        .filter(|(n, _)| {
+            names.iter().any(|want| {
+                let want = want.trim_end_matches('/');
+                n == want || n.starts_with(&format!("{want}/"))
+            })
         })
-        .collect::<Result<Vec<_>, _>>()?;
+        .cloned()
+        .collect();
+    let learned = if names.iter().any(|n| n == crate::library::LEARNED) {
+        library_before(&library.learned, session)
+    } else {
+        Library::new()
+    };
     let cell = RecordingCell::new(world, viz)?;
     let mut s = InstructionSession::resume(
         world.clone(),
         base,
-        library_before(learned, session),
+        learned,
         cell,
         Caps::default(),
         records,
@@ -176,26 +169,31 @@ pub fn replay(
     if let Some(Record::Finished { status }) = records.last()
         && !s.state().is_final()
     {
-        let who = s.controller().map(str::to_owned).or_else(|| {
-            records.iter().rev().find_map(|r| match r {
-                Record::Control {
-                    operator,
-                    taken: true,
-                } => Some(operator.clone()),
-                _ => None,
+        // Whoever drove it last; a session nobody controlled was driven by its REST client.
+        let who = s
+            .controller()
+            .map(str::to_owned)
+            .or_else(|| {
+                records.iter().rev().find_map(|r| match r {
+                    Record::Control {
+                        operator,
+                        taken: true,
+                    } => Some(operator.clone()),
+                    _ => None,
+                })
             })
-        });
-        if let Some(who) = who {
+            .unwrap_or_else(|| "api".to_owned());
+        if s.controller().is_none() && who != "api" {
             let _ = s.take_control(&who);
-            let done = if status == "aborted" {
-                s.abort(&who)
-            } else {
-                s.run(&who).map(|_| ())
-            };
-            done.map_err(|e| {
-                AppError::Unprocessable(format!("the log cannot be replayed to its end: {e}"))
-            })?;
         }
+        let done = if status == "aborted" {
+            s.abort(&who)
+        } else {
+            s.run(&who).map(|_| ())
+        };
+        done.map_err(|e| {
+            AppError::Unprocessable(format!("the log cannot be replayed to its end: {e}"))
+        })?;
     }
     Ok(s)
 }
@@ -204,10 +202,10 @@ pub fn replay(
 pub fn demonstrations(
     world: &Arc<World>,
     path: &Path,
-    learned: &Library,
+    library: &LibraryVersion,
 ) -> Result<Vec<Demonstration>, AppError> {
     let records = read_log(path)?;
-    let s = replay(world, &records, learned, VizHandle::disabled())?;
+    let s = replay(world, &records, library, VizHandle::disabled())?;
     Ok(s.demonstrations().to_vec())
 }
 
@@ -235,6 +233,9 @@ mod tests {
         let b = session_order("session-20261212-074240-teach-10").unwrap();
         let c = session_order("session-20261212-080000-teach-1").unwrap();
         assert!(a < b && b < c);
+        let d = session_order("session-20261217-031500-s2").unwrap();
+        let e = session_order("session-20261217-031500-s12").unwrap();
+        assert!(c < d && d < e);
         assert_eq!(session_order("session-20261212-074240"), None);
         assert_eq!(session_order("../etc"), None);
     }

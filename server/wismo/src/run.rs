@@ -8,11 +8,14 @@ use std::sync::Arc;
 use anyhow::{Context, bail};
 use serde::Serialize;
 use wismo_cell::{CellConfig, SimulatedCell};
-use wismo_planning::{Caps, Event, Session, Status, check_plan, parse_plan_text};
+use wismo_planning::{
+    Caps, Event, InstructionSession, Library, RecorderKind, TeachState, check_plan,
+    parse_plan_text,
+};
 use wismo_robot::{Operation, World};
 
 use crate::project_root;
-use crate::rulebase::{DEFAULT_RULE_DIRS, load_rule_dirs};
+use crate::wire::{ActionDto, ChosenByDto, EventBody, FailureDto, event_body, failure_of};
 
 /// Exit code when an operation needs instruction (no rule knew the next action).
 pub const EXIT_NEEDS_INSTRUCTION: u8 = 2;
@@ -30,9 +33,13 @@ pub struct RunArgs {
     /// the world's plans.
     #[arg(long)]
     pub plan: String,
-    /// Rule folders or files (default: rules/handling).
+    /// Rule folders or files (default: the whole library, `rules/handling` and the learned
+    /// folder). Name the learned folder among them to include it.
     #[arg(long = "rules")]
     pub rules: Vec<PathBuf>,
+    /// The learned folder of the library (default `rules/learned/`).
+    #[arg(long, value_name = "DIR")]
+    pub learned: Option<PathBuf>,
     /// Print a JSON report instead of text.
     #[arg(long)]
     pub json: bool,
@@ -54,6 +61,21 @@ struct Report {
     #[serde(skip_serializing_if = "Option::is_none")]
     stopped_at: Option<StoppedAt>,
     final_state: Vec<(String, String)>,
+    /// The rule files it ran on.
+    rules: Vec<String>,
+    /// Learned rules loaded.
+    learned_rules: usize,
+    /// Every executed action in order, with the rule that chose it.
+    report: Vec<ReportedAction>,
+}
+
+#[derive(Serialize)]
+struct ReportedAction {
+    operation: usize,
+    action: ActionDto,
+    chosen_by: ChosenByDto,
+    state: &'static str,
+    failure: Option<FailureDto>,
 }
 
 #[derive(Serialize)]
@@ -63,6 +85,8 @@ struct StoppedAt {
     gripped: String,
     target: String,
     reason: String,
+    /// The last action's failure, if it failed.
+    failure: Option<FailureDto>,
     why: Vec<String>,
 }
 
@@ -156,12 +180,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             .collect();
         bail!("{}", lines.join("; "));
     }
-    let dirs: Vec<PathBuf> = if args.rules.is_empty() {
-        DEFAULT_RULE_DIRS.iter().map(|d| root.join(d)).collect()
-    } else {
-        args.rules.clone()
-    };
-    let rules = load_rule_dirs(&dirs).map_err(|d| anyhow::anyhow!("{}", d.join("; ")))?;
+    let learned_dir = args
+        .learned
+        .clone()
+        .unwrap_or_else(|| root.join("rules/learned"));
+    let (base, learned) = rule_set(&root, &args.rules, &learned_dir)?;
+    let rule_names: Vec<String> = base.iter().map(|(n, _)| n.clone()).collect();
     let cell = SimulatedCell::new(&world, CellConfig::default())
         .context("setting up the simulated cell")?;
     let caps = Caps {
@@ -169,51 +193,115 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         ..Caps::default()
     };
     let ops: Vec<Operation> = plan.into_iter().map(|(_, o)| o).collect();
-    let mut session = Session::new(world.clone(), &rules, cell, ops, caps)?;
-    session.run();
+    let learned_rules = learned.rules().iter().filter(|r| r.is_enabled()).count();
+    // The one session runtime, with nobody in control: it runs on its rules until it is done
+    // or would have to ask.
+    let mut session = InstructionSession::new(
+        world.clone(),
+        base,
+        learned,
+        cell,
+        ops,
+        caps,
+        RecorderKind::Relevant,
+        "cli-run",
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    session.run("cli").map_err(|e| anyhow::anyhow!("{e}"))?;
+    let events = session.session().events();
 
-    let actions = session
-        .events()
+    let actions = events
         .iter()
         .filter(|e| matches!(e, Event::ActionExecuted { .. }))
         .count();
-    let rule_firings = session
-        .events()
+    let rule_firings = events
         .iter()
         .filter(|e| matches!(e, Event::RuleFired(_)))
         .count();
-    let stopped_at = match session.status() {
-        Status::NeedsInstruction(q) => Some(StoppedAt {
+    let mut report_actions = Vec::new();
+    let mut operation = 0;
+    let mut selected = None;
+    let mut last_failure = None;
+    for e in events {
+        match e {
+            Event::OperationStarted { index, .. } => operation = *index,
+            Event::ActionSelected { .. } => {
+                if let EventBody::ActionSelected {
+                    action, chosen_by, ..
+                } = event_body(e, None)
+                {
+                    selected = Some((action, chosen_by));
+                }
+            }
+            Event::ActionExecuted { batch } => {
+                last_failure = failure_of(batch);
+                if let Some((action, chosen_by)) = selected.take() {
+                    report_actions.push(ReportedAction {
+                        operation,
+                        action,
+                        chosen_by,
+                        state: batch.state.name(),
+                        failure: last_failure.clone(),
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    let plan_of = session.session().plan();
+    let stopped_at = match session.state() {
+        TeachState::Asking(q) => Some(StoppedAt {
             operation: q.operation + 1,
             operator: q.op.operator.clone(),
             gripped: q.op.gripped.clone(),
             target: q.op.target.clone(),
-            reason: "no action rule applies: the operation needs instruction".into(),
+            reason: match &last_failure {
+                Some(f) => format!(
+                    "the last action failed ({}: {}) and no rule knows what to do next: the \
+                     operation needs instruction",
+                    f.cause, f.reason
+                ),
+                None => "no action rule applies: the operation needs instruction".into(),
+            },
+            failure: last_failure.clone(),
             why: q.why.clone(),
         }),
-        Status::Failed { operation, reason } => {
-            let op = &session.plan()[*operation];
+        TeachState::Failed { operation, reason } => {
+            let op = &plan_of[*operation];
             Some(StoppedAt {
                 operation: operation + 1,
                 operator: op.operator.clone(),
                 gripped: op.gripped.clone(),
                 target: op.target.clone(),
                 reason: reason.clone(),
+                failure: last_failure.clone(),
                 why: Vec::new(),
             })
         }
         _ => None,
     };
+    let state = match session.state() {
+        TeachState::Asking(_) => "needs_instruction",
+        s => s.name(),
+    };
+    let operations = plan_of.len();
     let report = Report {
         world: world.name().to_owned(),
-        operations: session.plan().len(),
-        state: session.status().name(),
-        operations_completed: session.operation_index().min(session.plan().len()),
+        operations,
+        state,
+        operations_completed: if state == "completed" {
+            operations
+        } else {
+            session.session().operation_index().min(operations)
+        },
         actions,
         rule_firings,
-        simulated_s: wismo_cell::ActionLevel::time_s(session.cell()),
+        simulated_s: wismo_cell::ActionLevel::time_s(session.session().cell()),
         stopped_at,
-        final_state: session.state(),
+        final_state: session.session().state(),
+        rules: rule_names,
+        learned_rules,
+        report: report_actions,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -238,9 +326,75 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    Ok(match session.status() {
-        Status::Completed => ExitCode::SUCCESS,
-        Status::NeedsInstruction(_) => ExitCode::from(EXIT_NEEDS_INSTRUCTION),
+    Ok(match session.state() {
+        TeachState::Completed => ExitCode::SUCCESS,
+        TeachState::Asking(_) => ExitCode::from(EXIT_NEEDS_INSTRUCTION),
         _ => ExitCode::from(EXIT_FAILED),
     })
+}
+
+/// The hand-written sources and the learned library a run uses: by default every file under
+/// `rules/handling/` and the learned folder; with `--rules`, the files and folders named
+/// (the learned folder among them, if named, as the learned library).
+fn rule_set(
+    root: &std::path::Path,
+    given: &[PathBuf],
+    learned_dir: &std::path::Path,
+) -> anyhow::Result<(Vec<(String, String)>, Library)> {
+    let canonical = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let learned_canon = canonical(learned_dir);
+    let (hand_paths, with_learned): (Vec<PathBuf>, bool) = if given.is_empty() {
+        (vec![root.join("rules/handling")], true)
+    } else {
+        let mut hand = Vec::new();
+        let mut learned = false;
+        for p in given {
+            if canonical(p) == learned_canon {
+                learned = true;
+            } else {
+                hand.push(p.clone());
+            }
+        }
+        (hand, learned)
+    };
+    let files = crate::rulebase::rule_files(&hand_paths)?;
+    if files.is_empty() && !with_learned {
+        bail!(
+            "no *.rules files under {}",
+            hand_paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let mut base = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f)
+            .with_context(|| format!("{}: cannot read", f.display()))?;
+        let name = f
+            .strip_prefix(root)
+            .map(|r| r.display().to_string())
+            .unwrap_or_else(|_| f.display().to_string());
+        base.push((name, text));
+    }
+    let sources: Vec<(&str, &str)> = base.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let loaded = wismo_knowledge::load(&sources);
+    if !loaded.diagnostics.is_empty() {
+        bail!(
+            "{}",
+            loaded
+                .diagnostics
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+    }
+    let learned = if with_learned {
+        crate::library::read_learned(learned_dir).map_err(|e| anyhow::anyhow!("{e}"))?
+    } else {
+        Library::new()
+    };
+    Ok((base, learned))
 }

@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use wismo_viz::{GrpcConfig, ViewerAssets, Viz, VizConfig};
 
 use crate::state::{AppParts, AppState};
-use crate::{paths, session};
+use crate::{paths, session_id};
 
 /// Options of `wismo serve` (also accepted without the subcommand).
 #[derive(clap::Args, Clone, Debug)]
@@ -30,7 +30,8 @@ pub struct ServeArgs {
     /// Do not write a recording (the live stream still runs).
     #[arg(long)]
     pub no_recording: bool,
-    /// Folder of learned rules that teaching reads and writes; default `rules/learned/`.
+    /// Folder of learned rules, part of the one rule library every session uses; default
+    /// `rules/learned/`.
     #[arg(long, value_name = "DIR")]
     pub learned: Option<PathBuf>,
     /// Speed of the simulated cell: simulated seconds per second. 1 is real time (watch the arm
@@ -59,12 +60,12 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     let root = paths::project_root();
     let world_path = wismo_robot::World::locate(&args.world, &root.join("worlds"))?;
     let world = crate::convert::load_world(&world_path)?;
-    let rule_dirs: Vec<std::path::PathBuf> = crate::rulebase::DEFAULT_RULE_DIRS
-        .iter()
-        .map(|d| root.join(d))
-        .collect();
-    let rules = crate::rulebase::load_rule_dirs(&rule_dirs)
-        .map_err(|d| anyhow::anyhow!("rule base: {}", d.join("; ")))?;
+    let learned_dir = args
+        .learned
+        .clone()
+        .unwrap_or_else(|| root.join("rules/learned"));
+    let library = crate::library::RuleLibrary::load(&root.join("rules/handling"), &learned_dir)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
 
     let token_file = args
         .token_file
@@ -95,19 +96,22 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         .local_addr()
         .context("cannot read the listening address")?;
 
-    let session = session::new_session_id();
+    let session = session_id::new_session_id();
+    let recordings_dir = args
+        .recordings
+        .clone()
+        .unwrap_or_else(|| root.join("recordings"));
     let recording_path = if args.no_recording {
         None
     } else {
-        let dir = args
-            .recordings
-            .clone()
-            .unwrap_or_else(|| root.join("recordings"));
-        Some(session::reserve_recording(&dir, &session)?)
+        Some(session_id::reserve_recording(&recordings_dir, &session)?)
     };
-    if let Some(path) = &recording_path {
-        crate::activity::begin(path, &session, world.name())?;
-    }
+    let store = crate::store::Store::open(
+        recordings_dir,
+        recording_path.clone(),
+        &session,
+        world.name(),
+    )?;
     let viz = Viz::spawn(VizConfig {
         application_id: "wismo".to_owned(),
         recording_name: session.clone(),
@@ -126,14 +130,10 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         viewer: Some(viewer),
         web_dir: root.join("web"),
         session,
-        rules: std::sync::Arc::new(rules),
+        library,
+        store,
     });
-    state
-        .sessions()
-        .set_pace((args.speed > 0.0).then_some(args.speed));
-    if let Some(dir) = &args.learned {
-        state.teach().set_learned_dir(dir.clone());
-    }
+    state.set_pace((args.speed > 0.0).then_some(args.speed));
     let url = http_url(local);
     // The first line on stdout is the URL; the browser test reads it.
     println!("WISMO workbench on {url}");
@@ -156,8 +156,8 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         println!("  access     not loopback: reads need the token too");
     }
     println!("  world      {}", world_path.display());
-    if let Some(rec) = &state.viz_dto().recording {
-        println!("  recording  {rec}");
+    if let Some(rec) = state.store().recording() {
+        println!("  recording  {}", rec.display());
     }
     if let Some(grpc) = &state.viz_dto().grpc_url {
         println!("  live data  {grpc}");
@@ -167,7 +167,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     serve_http(listener, app).await;
     tracing::info!("shutting down");
     // The journal says "ended" only once everything logged so far is in the recording.
-    if let Some(path) = state.viz().recording_path() {
+    if state.viz().recording_path().is_some() {
         let viz = state.viz().clone();
         let flushed = tokio::task::spawn_blocking(move || {
             viz.flush_blocking(std::time::Duration::from_secs(10))
@@ -176,7 +176,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         if !matches!(flushed, Ok(Ok(()))) {
             tracing::warn!("the recording could not be flushed before shutdown");
         }
-        crate::activity::end(path)?;
+        state.store().end()?;
     }
     Ok(())
 }

@@ -1,21 +1,17 @@
-//! The shared state behind every request.
+//! The shared state behind every request: the world, the one rule library, the one session
+//! runtime, the shared table, the recordings store and the viewer — one per server, nothing
+//! process-wide.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 
-use wismo_robot::{Joints, Robot};
+use wismo_robot::Robot;
 use wismo_viz::{ViewerAssets, VizCommand, VizHandle};
 
-use crate::dto::{RobotStateDto, VizDto, WorldDto};
-
-/// The simulated arm's current configuration.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ArmState {
-    /// The six arm joint angles, radians.
-    pub joints: Joints,
-    /// Gripper opening, metres.
-    pub gripper_width_m: f64,
-}
+use crate::library::RuleLibrary;
+use crate::session::{ArmState, Sessions};
+use crate::store::Store;
+use crate::wire::{RobotStateDto, VizDto, WorldDto};
 
 /// What [`AppState::new`] needs.
 pub struct AppParts {
@@ -27,11 +23,17 @@ pub struct AppParts {
     pub viewer: Option<ViewerAssets>,
     /// The folder served at `/`.
     pub web_dir: PathBuf,
-    /// The session id.
+    /// The server run's id.
     pub session: String,
-    /// The rule base plan sessions execute with.
-    pub rules: Arc<wismo_knowledge::RuleBase>,
+    /// The rule library.
+    pub library: RuleLibrary,
+    /// The recordings folder.
+    pub store: Store,
 }
+
+/// Recordings being re-created from their logs, by log name: `None` while running, else why
+/// it failed.
+pub type Replays = Mutex<std::collections::BTreeMap<String, Option<String>>>;
 
 /// Cheap to clone; one per server.
 #[derive(Clone)]
@@ -40,8 +42,8 @@ pub struct AppState {
 }
 
 struct Inner {
-    world: wismo_robot::World,
-    /// Computed once: the world does not change in this walking skeleton.
+    world: Arc<wismo_robot::World>,
+    /// Computed once: the world model does not change while serving.
     world_dto: WorldDto,
     /// Held only for short, synchronous sections (never across an `.await`); the latest
     /// session's cell writes it at every control step.
@@ -50,11 +52,21 @@ struct Inner {
     viz_dto: VizDto,
     viewer: Option<ViewerAssets>,
     web_dir: PathBuf,
-    sessions: Arc<crate::plans::Sessions>,
-    teach: Arc<crate::teach_api::Teach>,
+    library: Arc<RuleLibrary>,
+    store: Arc<Store>,
+    sessions: Arc<Sessions>,
     /// The boxes users put into the cell; every session's cell is attached to it.
     table: wismo_cell::SharedTable,
+    /// Recordings being re-created.
+    replays: Replays,
+    /// Substrategy graphs of instruction logs, by log name and size (logs only grow).
+    graphs: Mutex<crate::replay::GraphCache>,
+    /// Bounds concurrent single-motion planning requests.
+    planning: tokio::sync::Semaphore,
 }
+
+/// At most this many `POST /api/plan` requests plan at once.
+pub const MAX_CONCURRENT_PLANS: usize = 2;
 
 impl AppState {
     /// Builds the state with the arm at home, and logs the world to the viewer.
@@ -65,7 +77,8 @@ impl AppState {
             viewer,
             web_dir,
             session,
-            rules,
+            library,
+            store,
         } = parts;
         let robot = world.robot();
         let arm = ArmState {
@@ -81,33 +94,31 @@ impl AppState {
             gripper_width_m: arm.gripper_width_m,
         });
         let viz_dto = VizDto {
-            session,
+            session: session.clone(),
             viewer_url: viz
                 .grpc_url()
                 .map(|url| format!("/viewer/{}", ViewerAssets::index_url_for(url))),
             grpc_url: viz.grpc_url().map(str::to_owned),
-            recording: viz.recording_path().map(|p| p.display().to_string()),
+            recording: viz
+                .recording_path()
+                .and_then(|p| p.file_name())
+                .map(|n| n.to_string_lossy().into_owned()),
             rerun_version: wismo_viz::rerun_version(),
         };
         let world_dto = WorldDto::from_world(&world);
-        // Instruction logs go beside the session recording.
-        let recordings = viz
-            .recording_path()
-            .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
-            .unwrap_or_else(|| crate::paths::project_root().join("recordings"));
-        let teach = Arc::new(crate::teach_api::Teach::new(
-            Arc::new(world.clone()),
-            viz.clone(),
-            recordings,
-        ));
+        let world = Arc::new(world);
         let table = wismo_cell::SharedTable::new(world.objects().iter().map(|o| o.name.clone()));
         let arm = Arc::new(Mutex::new(arm));
-        let sessions = Arc::new(crate::plans::Sessions::new(
-            Arc::new(world.clone()),
-            rules,
+        let library = Arc::new(library);
+        let store = Arc::new(store);
+        let sessions = Arc::new(Sessions::new(
+            world.clone(),
             viz.clone(),
             table.clone(),
             arm.clone(),
+            library.clone(),
+            store.clone(),
+            session,
         ));
         AppState {
             inner: Arc::new(Inner {
@@ -118,9 +129,13 @@ impl AppState {
                 viz_dto,
                 viewer,
                 web_dir,
+                library,
+                store,
                 sessions,
-                teach,
                 table,
+                replays: Replays::default(),
+                graphs: Mutex::default(),
+                planning: tokio::sync::Semaphore::new(MAX_CONCURRENT_PLANS),
             }),
         }
     }
@@ -128,6 +143,11 @@ impl AppState {
     /// The loaded world.
     pub fn world(&self) -> &wismo_robot::World {
         &self.inner.world
+    }
+
+    /// The loaded world, shared.
+    pub fn world_arc(&self) -> Arc<wismo_robot::World> {
+        self.inner.world.clone()
     }
 
     /// The robot of the loaded world.
@@ -172,14 +192,19 @@ impl AppState {
         self.inner.viewer
     }
 
-    /// The plan sessions.
-    pub fn sessions(&self) -> Arc<crate::plans::Sessions> {
-        self.inner.sessions.clone()
+    /// The sessions.
+    pub fn sessions(&self) -> &Arc<Sessions> {
+        &self.inner.sessions
     }
 
-    /// The instruction (teach-in) sessions.
-    pub fn teach(&self) -> Arc<crate::teach_api::Teach> {
-        self.inner.teach.clone()
+    /// The rule library.
+    pub fn library(&self) -> &Arc<RuleLibrary> {
+        &self.inner.library
+    }
+
+    /// The recordings folder.
+    pub fn store(&self) -> &Arc<Store> {
+        &self.inner.store
     }
 
     /// The boxes users put into the cell.
@@ -190,5 +215,25 @@ impl AppState {
     /// The folder served at `/`.
     pub fn web_dir(&self) -> &std::path::Path {
         &self.inner.web_dir
+    }
+
+    /// Recordings being re-created.
+    pub fn replays(&self) -> &Replays {
+        &self.inner.replays
+    }
+
+    /// The substrategy graphs computed so far.
+    pub fn graphs(&self) -> &Mutex<crate::replay::GraphCache> {
+        &self.inner.graphs
+    }
+
+    /// The single-motion planning bound.
+    pub fn planning(&self) -> &tokio::sync::Semaphore {
+        &self.inner.planning
+    }
+
+    /// Sets how fast new sessions' cells run (`None`: as fast as the CPU allows).
+    pub fn set_pace(&self, pace: Option<f64>) {
+        self.inner.sessions.set_pace(pace);
     }
 }

@@ -1,17 +1,15 @@
-//! `POST /api/plan`: plan a gross motion in the loaded world with the c-space planner, and the
-//! wire types of that request and its answer (also printed by `wismo plan --json`).
+//! Planning one gross motion in the loaded world with the c-space planner (`POST /api/plan`,
+//! `wismo plan`), and the wire types of that request and its answer (also printed by `wismo
+//! plan --json`).
 
 use std::time::Instant;
 
-use axum::Json;
-use axum::extract::State;
 use serde::{Deserialize, Serialize};
 use wismo_cspace::{CSpaceConfig, CellPath, MotionPlan, PlannerKind, Scene, SceneError};
 use wismo_robot::math::hand_down;
 use wismo_robot::{Iso3, World};
-use wismo_viz::{CSpaceViz, VizCommand};
 
-use crate::{AppError, AppState};
+use crate::AppError;
 
 /// A plan request. `from` and `to` are `x,y,z` (the tool point in the world frame, metres,
 /// gripper pointing down) or `<object>.<position>` (e.g. `probe_1.pre`, `freezer.pre`).
@@ -303,50 +301,3 @@ fn response(
         },
     }
 }
-
-/// `POST /api/plan`: plans in the loaded world (its obstacles as modelled), answers the cell
-/// path, waypoints, trajectory, timings and the exact check. 400 with the reason if there is no
-/// motion (start or goal forbidden, unreachable) or the request is malformed.
-pub async fn plan(
-    State(state): State<AppState>,
-    Json(req): Json<PlanRequestDto>,
-) -> Result<Json<PlanResponseDto>, AppError> {
-    let limit_ms = req.time_limit_ms.unwrap_or(5_000);
-    if !(1..=30_000).contains(&limit_ms) {
-        return Err(AppError::BadRequest(format!(
-            "at `time_limit_ms`: {limit_ms} is outside 1..=30000"
-        )));
-    }
-    // Planning is CPU work: a few at a time, the rest are told to come back.
-    let Ok(_permit) = PLANNING.try_acquire() else {
-        return Err(AppError::TooManyRequests(format!(
-            "{MAX_CONCURRENT_PLANS} motions are being planned; try again shortly"
-        )));
-    };
-    // Synchronous work (it may build the table once): keep it off the reactor.
-    let st = state.clone();
-    let task = tokio::task::spawn_blocking(move || {
-        let (dto, scene, plan) = plan_in_world(st.world(), &req)?;
-        // The viewer shows the c-space, the fields and the path of the latest plan.
-        let label = format!("{} → {}", dto.from.spec, dto.to.spec);
-        let snapshot = CSpaceViz::new(
-            scene.map(),
-            scene.planner(),
-            Some(&plan.path),
-            &plan.waypoints,
-            &label,
-        );
-        st.viz()
-            .send(VizCommand::LogCSpace(std::sync::Arc::new(snapshot)));
-        Ok::<_, PlanFailure>(dto)
-    });
-    let result = tokio::time::timeout(std::time::Duration::from_millis(limit_ms), task)
-        .await
-        .map_err(|_| AppError::Unavailable(format!("no plan within {limit_ms} ms")))?
-        .map_err(|e| AppError::Internal(anyhow::anyhow!("planning task failed: {e}")))?;
-    Ok(Json(result?))
-}
-
-/// Most motions planned at once over the API.
-pub const MAX_CONCURRENT_PLANS: usize = 2;
-static PLANNING: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(MAX_CONCURRENT_PLANS);

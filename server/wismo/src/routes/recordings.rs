@@ -25,7 +25,7 @@ use serde::Serialize;
 use wismo_planning::Record;
 use wismo_viz::{Viz, VizCommand, VizConfig};
 
-use crate::activity::{Journal, JournalEntry};
+use crate::store::{Journal, JournalEntry, check_name};
 use crate::error::AppError;
 use crate::state::AppState;
 
@@ -91,26 +91,21 @@ pub struct RecordingsDto {
     pub recordings: Vec<RecordingDto>,
 }
 
-/// A name of a recording: 1–128 letters, digits, `-` and `_`, not starting with `-`.
-pub(crate) fn check_name(name: &str) -> Result<&str, AppError> {
-    let ok = !name.is_empty()
-        && name.len() <= 128
-        && !name.starts_with('-')
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if ok {
-        Ok(name)
-    } else {
-        Err(AppError::BadRequest(format!(
-            "bad recording name {name:?}: letters, digits, `-` and `_` only"
-        )))
-    }
+/// The recordings folder of this server.
+fn folder(state: &AppState) -> PathBuf {
+    state.store().dir().to_path_buf()
 }
 
-/// The recordings folder of this server.
-pub(crate) fn folder(state: &AppState) -> PathBuf {
-    state.teach().recordings_dir().to_path_buf()
+/// What listing needs to know of the running server.
+struct Live {
+    /// The recording this server writes.
+    name: Option<String>,
+    /// Its journal as kept now.
+    journal: Option<Journal>,
+    /// The state of each session this server runs, by log name.
+    states: BTreeMap<String, &'static str>,
+    /// Re-creations: running (`None`) or failed (why).
+    replays: BTreeMap<String, Option<String>>,
 }
 
 fn file_dto(dir: &Path, name: &str, ext: &str) -> Option<FileDto> {
@@ -149,7 +144,7 @@ fn modified_of(dir: &Path, name: &str) -> Option<String> {
         .filter_map(|m| m.modified().ok())
         .max()
         .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
-        .map(|d| crate::session::utc_text(d.as_secs()))
+        .map(|d| crate::session_id::utc_text(d.as_secs()))
 }
 
 fn plan_lines(plan: &[wismo_robot::Operation]) -> Vec<String> {
@@ -158,8 +153,8 @@ fn plan_lines(plan: &[wismo_robot::Operation]) -> Vec<String> {
         .collect()
 }
 
-/// What a teaching session's log says.
-fn describe_log(dir: &Path, r: &mut RecordingDto) {
+/// What a session's log says.
+fn describe_log(dir: &Path, live: &Live, r: &mut RecordingDto) {
     let records = match crate::replay::read_log(&dir.join(format!("{}.log", r.name))) {
         Ok(records) => records,
         Err(e) => {
@@ -204,8 +199,8 @@ fn describe_log(dir: &Path, r: &mut RecordingDto) {
     }
     r.outcome = match finished {
         Some(status) => status,
-        None => match crate::activity::teach_state(&r.name) {
-            Some(state) if !matches!(state.as_str(), "completed" | "failed" | "aborted") => {
+        None => match live.states.get(&r.name) {
+            Some(state) if !matches!(*state, "completed" | "failed" | "aborted") => {
                 "live".into()
             }
             _ => "interrupted".into(),
@@ -214,14 +209,14 @@ fn describe_log(dir: &Path, r: &mut RecordingDto) {
 }
 
 /// What a server run's journal says.
-fn describe_run(dir: &Path, live: Option<&str>, r: &mut RecordingDto) {
-    let is_live = live == Some(r.name.as_str());
+fn describe_run(dir: &Path, live: &Live, r: &mut RecordingDto) {
+    let is_live = live.name.as_deref() == Some(r.name.as_str());
     let journal: Option<Journal> = if is_live {
-        crate::activity::live_journal(&dir.join(format!("{}.rrd", r.name)))
+        live.journal.clone()
     } else {
         None
     }
-    .or_else(|| crate::activity::read_journal(&dir.join(format!("{}.json", r.name))));
+    .or_else(|| crate::store::read_journal(&dir.join(format!("{}.json", r.name))));
     let Some(j) = journal else {
         r.outcome = if is_live { "live" } else { "unknown" }.into();
         r.note = Some("no session journal beside this recording".into());
@@ -249,8 +244,8 @@ fn describe_run(dir: &Path, live: Option<&str>, r: &mut RecordingDto) {
     r.sessions = j.sessions;
 }
 
-/// Every session in `dir`, newest first; `live` is the recording this server writes.
-pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
+/// Every session in `dir`, newest first.
+fn list(dir: &Path, live: &Live) -> Vec<RecordingDto> {
     let mut names: BTreeMap<String, ()> = BTreeMap::new();
     for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
         let file = e.file_name().to_string_lossy().into_owned();
@@ -267,7 +262,7 @@ pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
             let rrd = file_dto(dir, &name, "rrd");
             let log = file_dto(dir, &name, "log");
             let mut r = RecordingDto {
-                kind: if log.is_some() { "teach" } else { "server" },
+                kind: if log.is_some() { "session" } else { "server" },
                 started: started_of(&name),
                 modified: modified_of(dir, &name),
                 world: None,
@@ -280,19 +275,19 @@ pub fn list(dir: &Path, live: Option<&str>) -> Vec<RecordingDto> {
                 operators: Vec::new(),
                 recreate_url: (log.is_some() && rrd.is_none())
                     .then(|| format!("/api/recordings/{name}/rrd")),
-                recreating: replays().running.contains(&name),
+                recreating: matches!(live.replays.get(&name), Some(None)),
                 rrd,
                 log,
                 note: None,
                 name,
             };
             if r.log.is_some() {
-                describe_log(dir, &mut r);
+                describe_log(dir, live, &mut r);
             } else {
                 describe_run(dir, live, &mut r);
             }
             if r.rrd.is_none()
-                && let Some(e) = replays().failed.get(&r.name)
+                && let Some(Some(e)) = live.replays.get(&r.name)
             {
                 r.note = Some(format!("re-creating the .rrd failed: {e}"));
             }
@@ -314,16 +309,39 @@ fn live_name(state: &AppState) -> Option<String> {
 /// `GET /api/recordings`.
 pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>, AppError> {
     let dir = folder(&state);
-    let live = live_name(&state);
+    let name = live_name(&state);
+    let st = state.clone();
     let recordings = {
-        let (dir, live) = (dir.clone(), live.clone());
-        tokio::task::spawn_blocking(move || list(&dir, live.as_deref()))
-            .await
-            .map_err(|e| AppError::Internal(anyhow::anyhow!("listing recordings: {e}")))?
+        let (dir, name) = (dir.clone(), name.clone());
+        tokio::task::spawn_blocking(move || {
+            let states = st
+                .sessions()
+                .list()
+                .sessions
+                .into_iter()
+                .map(|s| (s.name, s.state))
+                .collect();
+            let live = Live {
+                name,
+                journal: st.store().live_journal(),
+                states,
+                replays: st
+                    .replays()
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .clone(),
+            };
+            list(&dir, &live)
+        })
+        .await
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("listing recordings: {e}")))?
     };
     Ok(Json(RecordingsDto {
-        folder: dir.display().to_string(),
-        live,
+        // The folder's name, not the server's path to it.
+        folder: dir
+            .file_name()
+            .map_or_else(|| "recordings".into(), |n| n.to_string_lossy().into_owned()),
+        live: name,
         recordings,
     }))
 }
@@ -395,22 +413,6 @@ pub struct RecreateQuery {
 /// 202 and lets it finish in the background (below the API's request timeout).
 pub const MAX_RECREATE_WAIT_S: u64 = 20;
 
-/// Re-creations running now (by log name) and the last failure of one that ran in the
-/// background.
-#[derive(Default)]
-struct Replays {
-    running: std::collections::BTreeSet<String>,
-    failed: BTreeMap<String, String>,
-}
-
-fn replays() -> std::sync::MutexGuard<'static, Replays> {
-    static REPLAYS: std::sync::LazyLock<std::sync::Mutex<Replays>> =
-        std::sync::LazyLock::new(Default::default);
-    REPLAYS
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-}
-
 /// `POST /api/recordings/{log}/rrd[?wait=S]`: replays the instruction log `<log>.log` on a
 /// fresh simulated cell and records it as `<log>.rrd`; 201 with the recording when it is done
 /// within the wait, else 202 while it goes on in the background (the listing says
@@ -434,25 +436,32 @@ pub async fn recreate(
         )));
     }
     {
-        let mut r = replays();
-        if !r.running.insert(name.clone()) {
+        let mut r = state
+            .replays()
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if matches!(r.get(&name), Some(None)) {
             return Err(AppError::Conflict(format!(
                 "{name}.rrd is being re-created"
             )));
         }
-        r.failed.remove(&name);
+        r.insert(name.clone(), None);
     }
-    let world = std::sync::Arc::new(state.world().clone());
-    let learned = crate::rules_api::learned_library(&state.teach().learned_dir());
+    let world = state.world_arc();
+    let library = state.library().current();
     let job = {
         let name = name.clone();
+        let st = state.clone();
         move || {
-            let result = recreate_blocking(&world, &name, &log_path, &rrd_path, &learned);
-            let mut r = replays();
-            r.running.remove(&name);
-            if let Err(e) = &result {
-                r.failed.insert(name.clone(), e.to_string());
-            }
+            let result = recreate_blocking(&world, &name, &log_path, &rrd_path, &library);
+            let mut r = st
+                .replays()
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            match &result {
+                Ok(_) => r.remove(&name),
+                Err(e) => r.insert(name.clone(), Some(e.to_string())),
+            };
             result
         }
     };
@@ -475,7 +484,6 @@ pub async fn recreate(
     };
     let (actions, final_state) =
         joined.map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))??;
-    replays().failed.remove(&name);
     let rrd = file_dto(&dir, &name, "rrd")
         .ok_or_else(|| AppError::Internal(anyhow::anyhow!("{name}.rrd vanished")))?;
     Ok((
@@ -495,7 +503,7 @@ fn recreate_blocking(
     name: &str,
     log_path: &Path,
     rrd_path: &Path,
-    learned: &wismo_planning::Library,
+    library: &crate::library::LibraryVersion,
 ) -> Result<(usize, String), AppError> {
     let records = crate::replay::read_log(log_path)?;
     // Written beside the final name and linked there only when complete, so a failed or
@@ -520,7 +528,7 @@ fn recreate_blocking(
             joints: robot.home(),
             gripper_width_m: robot.gripper().max_width_m,
         });
-        let session = crate::replay::replay(world, &records, learned, viz.clone())?;
+        let session = crate::replay::replay(world, &records, library, viz.clone())?;
         let actions = session.session().cell().actions();
         let final_state = session.state().name().to_owned();
         viz.send(VizCommand::LogSessionStep(Box::new(

@@ -12,45 +12,11 @@ use axum::body::Bytes;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use serde::{Deserialize, Serialize};
 use wismo_cell::{SharedTable, TableBox, TableError};
 use wismo_robot::{Point3, Vec3};
 
 use crate::state::AppState;
-
-/// `POST /api/world/obstacles` body: a box, axis-aligned, centre in the world frame.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DropObstacleRequest {
-    /// Name, 1–64 characters of `[A-Za-z0-9_-]`.
-    pub name: String,
-    /// Edge lengths, metres, each in (0, 2].
-    pub size_m: [f64; 3],
-    /// Centre, world frame, metres.
-    pub position_m: [f64; 3],
-}
-
-/// `PUT /api/world/obstacles/{name}` body: the box's new centre.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MoveObstacleRequest {
-    /// New centre, world frame, metres.
-    pub position_m: [f64; 3],
-}
-
-/// A box in the cell as the API reports it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct ObstacleDto {
-    /// Name.
-    pub name: String,
-    /// Edge lengths, metres.
-    pub size_m: [f64; 3],
-    /// Centre, world frame, metres.
-    pub position_m: [f64; 3],
-    /// Whether the box is (partly) inside the radar's surveyed region, so that the planner
-    /// learns of it; a box outside is only found by the force sensor.
-    pub surveyed: bool,
-}
+use crate::wire::{DropObstacleRequest, MoveObstacleRequest, ObstacleDto};
 
 /// An obstacle API failure: a 4xx status and `{"error": "..."}`.
 #[derive(Debug, PartialEq)]

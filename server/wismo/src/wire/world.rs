@@ -1,13 +1,8 @@
-//! Wire types: the JSON the browser and REST clients see.
-//!
-//! *API boundary:* this module is the only place that defines `Serialize` types; domain types
-//! of the other crates are converted here (`from_*` functions), never serialised directly.
-//! Units are in field names (`_m`, `_rad`, `_rad_s`), angles are radians, poses are a position
-//! in metres plus a unit quaternion `[x, y, z, w]`.
+//! The world, the robot, the viewer and the boxes on the table on the wire.
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use wismo_robot::math::{f64x3, quat_xyzw};
 use wismo_robot::{Geometry, Iso3, Joints, PositionKind, Robot, Value, World};
 
@@ -25,14 +20,24 @@ pub struct PoseDto {
     pub position_m: [f64; 3],
     /// Orientation, unit quaternion `[x, y, z, w]`.
     pub orientation_xyzw: [f64; 4],
+    /// The same orientation as roll, pitch, yaw about the fixed x, y, z axes, degrees (for
+    /// people; rounded to 1e-6°).
+    pub rpy_deg: [f64; 3],
 }
 
 impl PoseDto {
     /// The wire form of `world_from_x`.
     pub fn from_iso(pose: &Iso3) -> PoseDto {
+        let (r, p, y) = pose.rotation.euler_angles();
+        let deg = |a: f64| {
+            let d = (a.to_degrees() * 1e6).round() / 1e6;
+            // No negative zero, and -180 reads as 180.
+            if d == 0.0 { 0.0 } else if d == -180.0 { 180.0 } else { d }
+        };
         PoseDto {
             position_m: f64x3(&pose.translation.vector),
             orientation_xyzw: quat_xyzw(&pose.rotation),
+            rpy_deg: [deg(r), deg(p), deg(y)],
         }
     }
 }
@@ -171,7 +176,7 @@ pub struct WorldDto {
     /// The radar that surveys part of the cell, if the world has one.
     pub radar: Option<RadarDto>,
     /// The boxes users have put into the cell (not modelled; only the radar sees them).
-    pub obstacles: Vec<crate::obstacles::ObstacleDto>,
+    pub obstacles: Vec<ObstacleDto>,
 }
 
 /// The world's radar: the surveyed region (where boxes may be dropped) and its scan.
@@ -420,4 +425,38 @@ fn object_dto(world: &World, o: &wismo_robot::Object) -> ObjectDto {
         attributes: values_json(&world.attributes_of(&o.name)),
         positions,
     }
+}
+
+/// `POST /api/world/obstacles` body: a box, axis-aligned, centre in the world frame.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DropObstacleRequest {
+    /// Name, 1–64 characters of `[A-Za-z0-9_-]`.
+    pub name: String,
+    /// Edge lengths, metres, each in (0, 2].
+    pub size_m: [f64; 3],
+    /// Centre, world frame, metres.
+    pub position_m: [f64; 3],
+}
+
+/// `PUT /api/world/obstacles/{name}` body: the box's new centre.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MoveObstacleRequest {
+    /// New centre, world frame, metres.
+    pub position_m: [f64; 3],
+}
+
+/// A box in the cell as the API reports it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ObstacleDto {
+    /// Name.
+    pub name: String,
+    /// Edge lengths, metres.
+    pub size_m: [f64; 3],
+    /// Centre, world frame, metres.
+    pub position_m: [f64; 3],
+    /// Whether the box is (partly) inside the radar's surveyed region, so that the planner
+    /// learns of it; a box outside is only found by the force sensor.
+    pub surveyed: bool,
 }

@@ -12,10 +12,10 @@ pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
 
 /// The next event to send, answering what the client sends meanwhile; `None` when the stream
 /// is over.
-pub(crate) async fn next_event(
+pub(crate) async fn next_event<T: Clone>(
     socket: &mut WebSocket,
-    rx: &mut broadcast::Receiver<String>,
-) -> Option<Result<String, broadcast::error::RecvError>> {
+    rx: &mut broadcast::Receiver<T>,
+) -> Option<Result<T, broadcast::error::RecvError>> {
     loop {
         tokio::select! {
             e = rx.recv() => return Some(e),

@@ -1,0 +1,324 @@
+//! The one rule library of a server: the hand-written rule files (`rules/handling/`) plus the
+//! learned folder, loaded once and replaced atomically when rules are accepted, disabled,
+//! enabled or deleted. Every new session and every running session (at its next action) uses
+//! the current library; a session may run on a named subset of it (its *rule set*).
+//!
+//! On the wire a rule set is a list of names: a hand-written file (`rules/handling/pick.rules`),
+//! the hand-written folder (`rules/handling`), or the learned folder, which is always called
+//! `rules/learned` whatever folder the server keeps it in.
+//!
+//! Learned rules are written atomically (temporary file, fsync, rename, fsync of the folder);
+//! every change is appended to the folder's journal `changes.log` (one JSON line, fsynced), so
+//! what was taught, disabled or deleted, and when, stays on record.
+//!
+//! *Architecture invariant:* knows nothing of HTTP; the library changes only through
+//! [`RuleLibrary::change`], under one lock, so two accepts never lose each other's rules.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
+
+use wismo_planning::Library;
+
+use crate::error::AppError;
+
+/// The wire name of the learned folder.
+pub const LEARNED: &str = "rules/learned";
+/// The wire name of the hand-written folder.
+pub const HANDWRITTEN: &str = "rules/handling";
+/// The rule set teaching starts from: classification and model updates only, so every action
+/// is the operator's — plus what was learned.
+pub const TEACHING_RULES: &[&str] = &["rules/handling/classify.rules", LEARNED];
+
+/// The library as it is at one moment; cheap to share.
+#[derive(Clone, Debug)]
+pub struct LibraryVersion {
+    /// Bumped by every change.
+    pub version: u64,
+    /// The hand-written files: wire name (`rules/handling/pick.rules`) and text, sorted.
+    pub handwritten: Vec<(String, String)>,
+    /// The learned rules (disabled ones included; see [`Library`]).
+    pub learned: Library,
+}
+
+/// Which parts of the library a session runs on.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RuleSet {
+    /// The names as given (or the default), for the wire.
+    pub names: Vec<String>,
+    /// The hand-written files it includes (wire names).
+    pub files: Vec<String>,
+    /// Whether the learned folder is included.
+    pub learned: bool,
+}
+
+impl RuleSet {
+    /// The hand-written sources of this set in `v`.
+    pub fn base(&self, v: &LibraryVersion) -> Vec<(String, String)> {
+        v.handwritten
+            .iter()
+            .filter(|(n, _)| self.files.contains(n))
+            .cloned()
+            .collect()
+    }
+
+    /// The learned rules of this set in `v` (none when the folder is not included).
+    pub fn learned(&self, v: &LibraryVersion) -> Library {
+        if self.learned {
+            v.learned.clone()
+        } else {
+            Library::new()
+        }
+    }
+}
+
+/// One change of the learned rules, as journalled.
+#[derive(Clone, Debug)]
+pub struct Change {
+    /// What happened (`accepted`, `disabled`, `enabled`, `deleted`, `deleted_demonstration`,
+    /// `undo_accept`).
+    pub kind: String,
+    /// Who (an operator, or `api`).
+    pub by: String,
+    /// The rules concerned.
+    pub rules: Vec<String>,
+    /// Extra detail (the demonstration).
+    pub detail: Option<String>,
+}
+
+impl Change {
+    /// A change of `kind` by `by` of `rules`.
+    pub fn new(kind: &str, by: &str, rules: Vec<String>, detail: Option<String>) -> Change {
+        Change {
+            kind: kind.to_owned(),
+            by: by.to_owned(),
+            rules,
+            detail,
+        }
+    }
+}
+
+/// The server's rule library.
+pub struct RuleLibrary {
+    learned_dir: PathBuf,
+    current: RwLock<Arc<LibraryVersion>>,
+    /// Held while a change is computed and written.
+    writer: Mutex<()>,
+}
+
+impl RuleLibrary {
+    /// Loads the hand-written files under `handwritten_dir` and the learned folder. Every
+    /// problem (a parse error in any file) fails the load with `file:line:col` diagnostics.
+    pub fn load(handwritten_dir: &Path, learned_dir: &Path) -> Result<RuleLibrary, AppError> {
+        let files = crate::rulebase::rule_files(&[handwritten_dir.to_path_buf()])
+            .map_err(|e| AppError::internal(format!("rule base: {e}")))?;
+        let mut handwritten = Vec::new();
+        for f in files {
+            let text = std::fs::read_to_string(&f)
+                .map_err(|e| AppError::internal(format!("cannot read {}: {e}", f.display())))?;
+            let rel = f
+                .strip_prefix(handwritten_dir)
+                .map(|r| r.to_string_lossy().replace('\\', "/"))
+                .unwrap_or_else(|_| f.display().to_string());
+            handwritten.push((format!("{HANDWRITTEN}/{rel}"), text));
+        }
+        let sources: Vec<(&str, &str)> = handwritten
+            .iter()
+            .map(|(a, b)| (a.as_str(), b.as_str()))
+            .collect();
+        let loaded = wismo_knowledge::load(&sources);
+        if !loaded.diagnostics.is_empty() {
+            return Err(AppError::internal(format!(
+                "rule base: {}",
+                loaded
+                    .diagnostics
+                    .iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )));
+        }
+        let learned = read_learned(learned_dir)?;
+        Ok(RuleLibrary {
+            learned_dir: learned_dir.to_path_buf(),
+            current: RwLock::new(Arc::new(LibraryVersion {
+                version: 1,
+                handwritten,
+                learned,
+            })),
+            writer: Mutex::new(()),
+        })
+    }
+
+    /// The library now.
+    pub fn current(&self) -> Arc<LibraryVersion> {
+        self.current
+            .read()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// The folder learned rules are kept in.
+    pub fn learned_dir(&self) -> &Path {
+        &self.learned_dir
+    }
+
+    /// The rule set named by `names` (`None`: the whole library). Unknown names are refused,
+    /// naming the entry.
+    pub fn rule_set(&self, names: Option<&[String]>) -> Result<RuleSet, AppError> {
+        let v = self.current();
+        let all: Vec<String> = v.handwritten.iter().map(|(n, _)| n.clone()).collect();
+        let Some(names) = names else {
+            return Ok(RuleSet {
+                names: vec![HANDWRITTEN.to_owned(), LEARNED.to_owned()],
+                files: all,
+                learned: true,
+            });
+        };
+        if names.is_empty() {
+            return Err(AppError::BadField {
+                field: "rules".into(),
+                message: "at `rules`: the rule set is empty".into(),
+            });
+        }
+        let mut files = Vec::new();
+        let mut learned = false;
+        for (i, n) in names.iter().enumerate() {
+            let n = n.trim_end_matches('/');
+            if n == LEARNED {
+                learned = true;
+            } else if n == HANDWRITTEN {
+                files.extend(all.iter().cloned());
+            } else if all.iter().any(|f| f == n) {
+                files.push(n.to_owned());
+            } else if let Some(dir) = Some(format!("{n}/"))
+                && all.iter().any(|f| f.starts_with(&dir))
+            {
+                files.extend(all.iter().filter(|f| f.starts_with(&dir)).cloned());
+            } else {
+                return Err(AppError::BadField {
+                    field: format!("rules[{i}]"),
+                    message: format!(
+                        "at `rules[{i}]`: no rule file or folder `{n}` (the library has {}, \
+                         {HANDWRITTEN} and {LEARNED})",
+                        all.join(", ")
+                    ),
+                });
+            }
+        }
+        files.sort();
+        files.dedup();
+        Ok(RuleSet {
+            names: names.to_vec(),
+            files,
+            learned,
+        })
+    }
+
+    /// Changes the learned rules: `f` gets the current learned library and returns the new one
+    /// with what it did (or refuses). The new rules are written atomically and journalled before
+    /// the library is replaced; the whole change holds the library's write lock, so concurrent
+    /// changes are applied one after the other on each other's results.
+    pub fn change<T>(
+        &self,
+        f: impl FnOnce(&Library) -> Result<(Library, Change, T), AppError>,
+    ) -> Result<(Arc<LibraryVersion>, T), AppError> {
+        let _writer = self.lock_writer();
+        let now = self.current();
+        let (learned, change, out) = f(&now.learned)?;
+        crate::persist::save_learned(&self.learned_dir, &learned.files())?;
+        // An accept keeps the library before it in the journal, so that it can be undone.
+        let before = (change.kind == "accepted").then(|| now.learned.to_text());
+        self.journal(&change, before)?;
+        let next = Arc::new(LibraryVersion {
+            version: now.version + 1,
+            handwritten: now.handwritten.clone(),
+            learned,
+        });
+        *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
+        Ok((next, out))
+    }
+
+    fn lock_writer(&self) -> MutexGuard<'_, ()> {
+        // The guard protects no data of its own: a panic while holding it leaves nothing
+        // half-done that the next writer could see.
+        self.writer.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Appends one change to the learned folder's journal (fsynced).
+    fn journal(&self, change: &Change, before: Option<String>) -> Result<(), AppError> {
+        let line = serde_json::json!({
+            "at": crate::session_id::utc_now_text(),
+            "change": change.kind,
+            "by": change.by,
+            "rules": change.rules,
+            "detail": change.detail,
+            "before": before,
+        });
+        crate::persist::append_line(&self.learned_dir.join("changes.log"), &line.to_string())
+            .map_err(AppError::Internal)
+    }
+
+    /// The hand-written rule names with the file they are in (for the rules page).
+    pub fn handwritten_rule_names(v: &LibraryVersion) -> BTreeMap<String, String> {
+        let mut out = BTreeMap::new();
+        for (file, text) in &v.handwritten {
+            let (ast, _) = wismo_knowledge::parse(file, text);
+            for item in ast.items {
+                if let wismo_knowledge::Item::Rule(r) = item {
+                    out.insert(r.name.text.clone(), file.clone());
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The learned rules as they were before the last accept recorded in the journal at `path`,
+/// if the last change was that accept (a later change, or an undo, makes it a 409).
+pub fn before_last_accept(path: &Path, _current: &Library) -> Result<Library, AppError> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let Some(last) = text.lines().rev().find(|l| !l.trim().is_empty()) else {
+        return Err(AppError::Conflict("no accept to undo: the library has no changes".into()));
+    };
+    let v: serde_json::Value = serde_json::from_str(last)
+        .map_err(|e| AppError::internal(format!("{}: the last line is damaged: {e}", path.display())))?;
+    let kind = v["change"].as_str().unwrap_or_default();
+    if kind != "accepted" {
+        return Err(AppError::Conflict(format!(
+            "the last change of the learned rules was `{kind}` at {}, not an accept: only the \
+             last accept, with nothing changed since, can be undone",
+            v["at"].as_str().unwrap_or("?")
+        )));
+    }
+    let before = v["before"].as_str().ok_or_else(|| {
+        AppError::Conflict("the last accept was recorded without the library before it".into())
+    })?;
+    Library::parse(&[("before", before)])
+        .map_err(|e| AppError::internal(format!("the library before the last accept: {e}")))
+}
+
+/// Reads the learned folder (missing: empty).
+pub fn read_learned(dir: &Path) -> Result<Library, AppError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(Library::new());
+    };
+    let mut texts = Vec::new();
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "rules"))
+        .collect();
+    paths.sort();
+    for p in paths {
+        let text = std::fs::read_to_string(&p)
+            .map_err(|e| AppError::internal(format!("cannot read {}: {e}", p.display())))?;
+        let name = p
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        texts.push((name, text));
+    }
+    let sources: Vec<(&str, &str)> = texts.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    Library::parse(&sources)
+        .map_err(|e| AppError::internal(format!("learned rules in {}: {e}", dir.display())))
+}

@@ -1,0 +1,103 @@
+//! The REST and WebSocket routes under `/api`: one module per resource, thin — parse the
+//! request, call a service, answer with a wire type.
+//!
+//! To add an endpoint: a handler in its resource's module returning `Result<Json<SomeDto>,
+//! AppError>`, and one `.route(...)` line in [`routes`].
+
+mod obstacles;
+mod plan;
+mod recordings;
+mod rules;
+mod sessions;
+mod world;
+pub(crate) mod ws;
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::OriginalUri;
+use axum::http::{Method, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{delete, get, post, put};
+
+use crate::error::AppError;
+use crate::state::AppState;
+
+impl IntoResponse for AppError {
+    fn into_response(self) -> Response {
+        let status =
+            StatusCode::from_u16(self.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+        if status.is_server_error() {
+            tracing::error!("{self}");
+        }
+        (status, axum::Json(self.body())).into_response()
+    }
+}
+
+/// The `/api` routes (nested under `/api` by [`crate::router`]).
+pub(crate) fn routes() -> Router<AppState> {
+    Router::new()
+        .route("/world", get(world::world))
+        .route(
+            "/world/obstacles",
+            get(obstacles::list).post(obstacles::drop_obstacle),
+        )
+        .route(
+            "/world/obstacles/{name}",
+            put(obstacles::move_obstacle).delete(obstacles::remove_obstacle),
+        )
+        .route("/robot/state", get(world::robot_state))
+        .route("/viz", get(world::viz))
+        .route("/plans", post(sessions::create))
+        .route("/sessions", get(sessions::list))
+        .route("/sessions/{id}", get(sessions::get))
+        .route("/sessions/{id}/events", get(sessions::events))
+        .route("/sessions/{id}/{command}", post(sessions::command))
+        // `/api/teach` is the documented alias of the one session runtime for teaching:
+        // paused, with the teaching rule set, an operator in control.
+        .route("/teach", post(sessions::create_teaching))
+        .route("/teach/{id}", get(sessions::get))
+        .route("/teach/{id}/events", get(sessions::events))
+        .route("/teach/{id}/{command}", post(sessions::command))
+        .route("/plan", post(plan::plan))
+        .route("/rules", get(rules::index))
+        .route("/rules/graph", get(rules::graph))
+        .route("/rules/undo-accept", post(rules::undo_accept))
+        .route(
+            "/rules/demonstrations/{demonstration}",
+            delete(rules::delete_demonstration),
+        )
+        .route("/rules/{name}", delete(rules::delete_rule))
+        .route("/rules/{name}/{change}", post(rules::change_rule))
+        .route("/recordings", get(recordings::index))
+        .route("/recordings/{file}", get(recordings::download))
+        .route("/recordings/{log}/rrd", post(recordings::recreate))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+}
+
+/// Every unknown `/api/...` path: a JSON 404, not the static file server's HTML.
+async fn not_found(OriginalUri(uri): OriginalUri) -> AppError {
+    AppError::NotFound(format!("no API endpoint {}", uri.path()))
+}
+
+/// A known path with the wrong method: a JSON 405.
+async fn method_not_allowed(method: Method, OriginalUri(uri): OriginalUri) -> AppError {
+    AppError::MethodNotAllowed(format!("{method} is not allowed on {}", uri.path()))
+}
+
+/// A JSON body, with the path of the first bad field in the error (`at `x.y`: …`).
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(body: &Bytes) -> Result<T, AppError> {
+    if body.is_empty() {
+        return parse_json(&Bytes::from_static(b"{}"));
+    }
+    let text = std::str::from_utf8(body)
+        .map_err(|_| AppError::BadRequest("the body is not valid UTF-8".into()))?;
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let field = e.path().to_string();
+        AppError::BadField {
+            message: format!("at `{field}`: {}", e.inner()),
+            field,
+        }
+    })
+}

@@ -1,0 +1,474 @@
+//! The rule base over REST: `GET /api/rules` lists every rule with where it is written, its
+//! provenance and how often it fired; `GET /api/rules/graph?demonstration=<session>/op<N>` draws
+//! the substrategy a demonstration showed as a graph of situations and actions.
+//!
+//! The rules are the server's one library ([`crate::library`]): the hand-written files under
+//! `rules/handling/` and the learned folder, whose provenance comments say which demonstration
+//! produced each rule, who taught it and when it was accepted. Firing and success counts are
+//! those of the sessions this server ran. Learned rules are managed here too: disable, enable,
+//! delete a rule or a whole demonstration, undo the last accept (writes need the token).
+//!
+//! A graph comes from replaying the demonstration's instruction log ([`crate::replay`]), so it
+//! shows what was done, step by step, generalised to `?g` and `?t` as the recorder saw it.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::PoisonError;
+
+use axum::Json;
+use axum::extract::{Path as UrlPath, Query, State};
+use serde::Deserialize;
+use wismo_knowledge::{Item, parse};
+use wismo_planning::{Demonstration, Library, RuleStats};
+
+use crate::error::AppError;
+use crate::library::{Change, LEARNED, LibraryVersion};
+use crate::state::AppState;
+use crate::wire::{
+    DemonstrationDto, EdgeDto, GraphDto, LibraryChangeDto, NodeDto, ProvenanceDto, RuleDto,
+    RuleFileDto, RulesDto,
+};
+
+/// Whether a line starts a new item of a rule file.
+fn starts_item(line: &str) -> bool {
+    matches!(
+        line.split_whitespace().next(),
+        Some("rule" | "template" | "function" | "facts" | "class" | "instance")
+    )
+}
+
+/// The text of the rule starting at 1-based `line`: up to the next item, without the blank and
+/// comment lines before it (they belong to the next item, like provenance comments).
+fn source_at(lines: &[&str], line: u32) -> String {
+    let start = (line as usize).saturating_sub(1).min(lines.len());
+    let mut end = lines[start..]
+        .iter()
+        .skip(1)
+        .position(|l| starts_item(l))
+        .map_or(lines.len(), |i| start + 1 + i);
+    while end > start + 1 {
+        let l = lines[end - 1].trim();
+        if l.is_empty() || l.starts_with('#') || l.starts_with(';') {
+            end -= 1;
+        } else {
+            break;
+        }
+    }
+    lines[start..end].join("\n")
+}
+
+fn log_url(recordings: &Path, demonstration: &str) -> Option<String> {
+    let session = demonstration.split('/').next()?;
+    crate::store::check_name(session).ok()?;
+    recordings
+        .join(format!("{session}.log"))
+        .is_file()
+        .then(|| format!("/api/recordings/{session}.log"))
+}
+
+fn graph_url(demonstration: &str) -> String {
+    format!(
+        "/api/rules/graph?demonstration={}",
+        demonstration.replace('/', "%2F")
+    )
+}
+
+/// Every rule of the library; see the module docs.
+fn rules(
+    library: &LibraryVersion,
+    counts: &BTreeMap<String, RuleStats>,
+    recordings: &Path,
+    world: &wismo_robot::World,
+) -> RulesDto {
+    let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
+    let mut diagnostics = Vec::new();
+    let mut sources: Vec<(String, String, &'static str)> = library
+        .handwritten
+        .iter()
+        .map(|(n, t)| (n.clone(), t.clone(), "hand-written"))
+        .collect();
+    for (name, text) in library.learned.files() {
+        sources.push((format!("{LEARNED}/{name}"), text, "learned"));
+    }
+    let hand: Vec<wismo_knowledge::RuleDecl> = library
+        .handwritten
+        .iter()
+        .flat_map(|(n, t)| parse(n, t).0.items)
+        .filter_map(|i| match i {
+            Item::Rule(r) => Some(r),
+            _ => None,
+        })
+        .collect();
+    let mut rules = Vec::new();
+    let mut files = Vec::new();
+    let mut demonstrations: Vec<DemonstrationDto> = Vec::new();
+    for (file, text, origin) in &sources {
+        let (ast, diags) = parse(file, text);
+        diagnostics.extend(diags.iter().map(ToString::to_string));
+        let lines: Vec<&str> = text.lines().collect();
+        let mut n = 0;
+        for item in ast.items {
+            let Item::Rule(decl) = item else { continue };
+            n += 1;
+            let name = decl.name.text.clone();
+            let learned = library.learned.get(&name).filter(|_| *origin == "learned");
+            let provenance: Vec<ProvenanceDto> = learned
+                .map(|r| {
+                    r.provenance
+                        .iter()
+                        .map(|p| ProvenanceDto {
+                            demonstration: p.demonstration.clone(),
+                            operation: p.operation.clone(),
+                            step: p.step,
+                            operator: p.operator.clone(),
+                            at: p.at.clone(),
+                            log: log_url(recordings, &p.demonstration),
+                            graph_url: graph_url(&p.demonstration),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            for p in &provenance {
+                match demonstrations.iter_mut().find(|d| d.id == p.demonstration) {
+                    Some(d) => {
+                        if !d.rules.contains(&name) {
+                            d.rules.push(name.clone());
+                        }
+                    }
+                    None => demonstrations.push(DemonstrationDto {
+                        id: p.demonstration.clone(),
+                        operation: p.operation.clone(),
+                        operator: p.operator.clone(),
+                        at: p.at.clone(),
+                        rules: vec![name.clone()],
+                        log: p.log.clone(),
+                        graph_url: p.graph_url.clone(),
+                    }),
+                }
+            }
+            let stats = counts.get(&name).copied().unwrap_or_default();
+            let overrides = learned
+                .map(|r| wismo_planning::overridden_by(r, &hand, &is_subclass))
+                .unwrap_or_default();
+            rules.push(RuleDto {
+                kind: decl.kind.keyword(),
+                salience: decl.salience,
+                origin,
+                file: file.clone(),
+                line: decl.name.span.line,
+                source: source_at(&lines, decl.name.span.line),
+                provenance,
+                fired: stats.fired,
+                succeeded: stats.succeeded,
+                enabled: learned.is_none_or(|r| r.is_enabled()),
+                overrides,
+                name,
+            });
+        }
+        files.push(RuleFileDto {
+            file: file.clone(),
+            origin,
+            rules: n,
+        });
+    }
+    RulesDto {
+        rules,
+        files,
+        learned_folder: LEARNED.to_owned(),
+        demonstrations,
+        diagnostics,
+    }
+}
+
+/// `GET /api/rules`.
+pub(super) async fn index(State(state): State<AppState>) -> Result<Json<RulesDto>, AppError> {
+    let library = state.library().current();
+    let counts = state.sessions().rule_totals();
+    let recordings = state.store().dir().to_path_buf();
+    let world = state.world_arc();
+    let dto = tokio::task::spawn_blocking(move || rules(&library, &counts, &recordings, &world))
+        .await
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("reading the rules: {e}")))?;
+    Ok(Json(dto))
+}
+
+/// Who changes the library: `?operator=` or the REST client.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ByQuery {
+    operator: Option<String>,
+}
+
+fn by(q: &ByQuery) -> String {
+    q.operator.clone().unwrap_or_else(|| "api".to_owned())
+}
+
+async fn change(
+    state: &AppState,
+    f: impl FnOnce(&Library) -> Result<(Library, Change, ()), AppError> + Send + 'static,
+) -> Result<Json<LibraryChangeDto>, AppError> {
+    let library = state.library().clone();
+    let (version, change) = tokio::task::spawn_blocking(move || {
+        let mut seen = None;
+        let (v, ()) = library.change(|current| {
+            let (next, change, ()) = f(current)?;
+            seen = Some(change.clone());
+            Ok((next, change, ()))
+        })?;
+        Ok::<_, AppError>((v, seen))
+    })
+    .await
+    .map_err(|e| AppError::internal(format!("changing the library: {e}")))??;
+    let change = change.ok_or_else(|| AppError::internal("no change recorded"))?;
+    Ok(Json(LibraryChangeDto {
+        change: change.kind,
+        changed: change.rules,
+        learned: version.learned.len(),
+        version: version.version,
+    }))
+}
+
+fn learned_rule<'a>(
+    current: &'a Library,
+    name: &str,
+) -> Result<&'a wismo_planning::LearnedRule, AppError> {
+    current.get(name).ok_or_else(|| {
+        AppError::NotFound(format!(
+            "no learned rule `{name}` (hand-written rules are changed in their files)"
+        ))
+    })
+}
+
+/// `POST /api/rules/{name}/{disable|enable}`.
+pub(super) async fn change_rule(
+    State(state): State<AppState>,
+    UrlPath((name, what)): UrlPath<(String, String)>,
+    Query(q): Query<ByQuery>,
+) -> Result<Json<LibraryChangeDto>, AppError> {
+    let enable = match what.as_str() {
+        "disable" => false,
+        "enable" => true,
+        other => {
+            return Err(AppError::NotFound(format!(
+                "no rule change `{other}` (disable, enable)"
+            )));
+        }
+    };
+    let who = by(&q);
+    change(&state, move |current| {
+        learned_rule(current, &name)?;
+        let next = current.with_enabled(&name, enable);
+        Ok((
+            next,
+            Change {
+                kind: if enable { "enabled" } else { "disabled" }.into(),
+                by: who,
+                rules: vec![name],
+                detail: None,
+            },
+            (),
+        ))
+    })
+    .await
+}
+
+/// `DELETE /api/rules/{name}`.
+pub(super) async fn delete_rule(
+    State(state): State<AppState>,
+    UrlPath(name): UrlPath<String>,
+    Query(q): Query<ByQuery>,
+) -> Result<Json<LibraryChangeDto>, AppError> {
+    let who = by(&q);
+    change(&state, move |current| {
+        learned_rule(current, &name)?;
+        Ok((
+            current.filtered(|r| r.name() != name),
+            Change {
+                kind: "deleted".into(),
+                by: who,
+                rules: vec![name],
+                detail: None,
+            },
+            (),
+        ))
+    })
+    .await
+}
+
+/// `DELETE /api/rules/demonstrations/{demonstration}`: every rule a demonstration produced
+/// (a rule that other demonstrations were merged into keeps them as its provenance).
+pub(super) async fn delete_demonstration(
+    State(state): State<AppState>,
+    UrlPath(demonstration): UrlPath<String>,
+    Query(q): Query<ByQuery>,
+) -> Result<Json<LibraryChangeDto>, AppError> {
+    let who = by(&q);
+    change(&state, move |current| {
+        let (next, gone) = current.without_demonstration(&demonstration);
+        if gone.is_empty() && next == *current {
+            return Err(AppError::NotFound(format!(
+                "no learned rule comes from demonstration `{demonstration}`"
+            )));
+        }
+        Ok((
+            next,
+            Change {
+                kind: "deleted_demonstration".into(),
+                by: who,
+                rules: gone,
+                detail: Some(demonstration),
+            },
+            (),
+        ))
+    })
+    .await
+}
+
+/// `POST /api/rules/undo-accept`: the library as it was before the last accept, if nothing
+/// changed it since.
+pub(super) async fn undo_accept(
+    State(state): State<AppState>,
+    Query(q): Query<ByQuery>,
+) -> Result<Json<LibraryChangeDto>, AppError> {
+    let who = by(&q);
+    let journal = state.library().learned_dir().join("changes.log");
+    change(&state, move |current| {
+        let before = crate::library::before_last_accept(&journal, current)?;
+        let gone: Vec<String> = current
+            .rules()
+            .iter()
+            .filter(|r| before.get(r.name()).is_none())
+            .map(|r| r.name().to_owned())
+            .collect();
+        Ok((
+            before,
+            Change {
+                kind: "undo_accept".into(),
+                by: who,
+                rules: gone,
+                detail: None,
+            },
+            (),
+        ))
+    })
+    .await
+}
+
+fn graph_dto(demo: &Demonstration, world: &wismo_robot::World) -> GraphDto {
+    let g = demo.graph(world);
+    GraphDto {
+        demonstration: demo.id.clone(),
+        operation: format!(
+            "{}, {}, {}",
+            demo.op.operator, demo.op.gripped, demo.op.target
+        ),
+        operator: demo.operator.clone(),
+        steps: demo.steps.len(),
+        taught_steps: demo.taught_steps(),
+        nodes: g
+            .nodes
+            .iter()
+            .map(|n| NodeDto {
+                id: n.id.clone(),
+                label: n.label.clone(),
+            })
+            .collect(),
+        edges: g
+            .edges
+            .iter()
+            .map(|e| EdgeDto {
+                from: e.from.clone(),
+                to: e.to.clone(),
+                label: e.label.clone(),
+            })
+            .collect(),
+        dot: g.dot(&demo.id),
+    }
+}
+
+/// `?demonstration=` of `GET /api/rules/graph`.
+#[derive(Deserialize)]
+pub(super) struct GraphQuery {
+    /// `<session>/op<N>`.
+    demonstration: Option<String>,
+}
+
+fn graphs_of(state: &AppState, log: &Path) -> Result<Vec<GraphDto>, AppError> {
+    let len = std::fs::metadata(log).map(|m| m.len()).unwrap_or(0);
+    let key = (log.to_path_buf(), len);
+    if let Some(g) = state
+        .graphs()
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .get(&key)
+    {
+        return Ok(g.clone());
+    }
+    let world = state.world_arc();
+    let demos = crate::replay::demonstrations(&world, log, &state.library().current())?;
+    let graphs: Vec<GraphDto> = demos.iter().map(|d| graph_dto(d, &world)).collect();
+    state
+        .graphs()
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .insert(key, graphs.clone());
+    Ok(graphs)
+}
+
+/// `GET /api/rules/graph?demonstration=<session>/op<N>`.
+pub(super) async fn graph(
+    State(state): State<AppState>,
+    Query(q): Query<GraphQuery>,
+) -> Result<Json<GraphDto>, AppError> {
+    let Some(id) = q.demonstration else {
+        return Err(AppError::BadRequest(
+            "give `?demonstration=<session>/op<N>` (GET /api/rules lists them)".into(),
+        ));
+    };
+    let bad = || AppError::BadRequest(format!("bad demonstration {id:?}: `<session>/op<N>`"));
+    let (session, op) = id.split_once('/').ok_or_else(bad)?;
+    let n = op.strip_prefix("op").ok_or_else(bad)?;
+    if n.is_empty() || !n.chars().all(|c| c.is_ascii_digit()) {
+        return Err(bad());
+    }
+    crate::store::check_name(session)?;
+    let log = state.store().log_path(session);
+    if !log.is_file() {
+        return Err(AppError::NotFound(format!(
+            "no instruction log {session}.log for demonstration {id}"
+        )));
+    }
+    let st = state.clone();
+    let graphs = tokio::task::spawn_blocking(move || graphs_of(&st, &log))
+        .await
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))??;
+    graphs
+        .into_iter()
+        .find(|g| g.demonstration == id)
+        .map(Json)
+        .ok_or_else(|| {
+            AppError::NotFound(format!(
+                "{session}.log has no finished demonstration {op} (its rules were neither \
+                 accepted nor rejected)"
+            ))
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rules_source_ends_before_the_next_items_comments() {
+        let text = "# header\nrule a kind action\n  when state x.y == z\n  then action open_gripper\n\n# provenance: …\nrule b\n  when state x.y == w then halt\n";
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            source_at(&lines, 2),
+            "rule a kind action\n  when state x.y == z\n  then action open_gripper"
+        );
+        assert_eq!(
+            source_at(&lines, 7),
+            "rule b\n  when state x.y == w then halt"
+        );
+    }
+}

@@ -1,0 +1,543 @@
+//! Sessions: `POST /api/plans` (and its teaching alias `POST /api/teach`), `GET /api/sessions`,
+//! `GET /api/sessions/{id}`, `POST /api/sessions/{id}/{command}` and the event stream
+//! `GET /api/sessions/{id}/events` (WebSocket).
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::rejection::{QueryRejection, WebSocketUpgradeRejection};
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use tokio::sync::broadcast;
+use wismo_planning::{
+    Acceptance, Caps, Chosen, ConflictPolicy, RecorderKind, StateFact, StateValue, parse_plan_text,
+};
+
+use super::parse_json;
+use crate::error::AppError;
+use crate::session::{Command, Handle, Reply, StartRequest, StreamItem};
+use crate::state::AppState;
+use crate::wire::{CreatedDto, OperationDto, ParamValueDto, SessionListDto, numbered};
+
+/// `caps` of a plan request.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CapsDto {
+    /// Rule firings allowed in one phase of one step, 1–10 000.
+    firings_per_phase: Option<usize>,
+    /// Elementary actions allowed for one operation, 1–1 000.
+    actions_per_operation: Option<usize>,
+}
+
+impl CapsDto {
+    fn caps(&self) -> Result<Caps, AppError> {
+        let d = Caps::default();
+        let bounded = |name: &str, v: Option<usize>, max: usize, default: usize| match v {
+            None => Ok(default),
+            Some(v) if (1..=max).contains(&v) => Ok(v),
+            Some(v) => Err(AppError::BadField {
+                field: format!("caps.{name}"),
+                message: format!("at `caps.{name}`: {v} is outside 1..={max}"),
+            }),
+        };
+        Ok(Caps {
+            firings_per_phase: bounded(
+                "firings_per_phase",
+                self.firings_per_phase,
+                10_000,
+                d.firings_per_phase,
+            )?,
+            actions_per_operation: bounded(
+                "actions_per_operation",
+                self.actions_per_operation,
+                1_000,
+                d.actions_per_operation,
+            )?,
+        })
+    }
+}
+
+/// `POST /api/plans` (JSON form).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanRequest {
+    /// The world the plan is for; must be the server's world if given.
+    #[serde(default)]
+    world: Option<String>,
+    /// The operations of a new session.
+    #[serde(default)]
+    operations: Option<Vec<OperationDto>>,
+    /// Or the name of an interrupted session to resume.
+    #[serde(default)]
+    resume: Option<String>,
+    /// Start running at once, or wait for `step`/`run`.
+    #[serde(default)]
+    run: Option<bool>,
+    /// An operator who takes control at once.
+    #[serde(default)]
+    operator: Option<String>,
+    /// The rule set (default: the whole library; teaching: classification + learned).
+    #[serde(default)]
+    rules: Option<Vec<String>>,
+    /// Bounds on the rule engine and the cycle.
+    #[serde(default)]
+    caps: Option<CapsDto>,
+    /// `relevant` (default) or `naive`.
+    #[serde(default)]
+    recorder: Option<String>,
+}
+
+/// The query of a text-form plan.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanQuery {
+    run: Option<bool>,
+    operator: Option<String>,
+    /// Comma-separated rule set names.
+    rules: Option<String>,
+}
+
+/// What a create request asks for, after parsing.
+enum Create {
+    New(StartRequest),
+    Resume { name: String, operator: Option<String> },
+}
+
+/// Defaults that differ between `/api/plans` and `/api/teach`.
+#[derive(Clone, Copy)]
+struct Defaults {
+    run: bool,
+    teaching: bool,
+}
+
+fn check_operator(field: &str, name: &str) -> Result<(), AppError> {
+    if name.is_empty()
+        || name.len() > 64
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        return Err(AppError::BadField {
+            field: field.into(),
+            message: format!("at `{field}`: operator `{name}`: 1–64 letters, digits, `_` or `-`"),
+        });
+    }
+    Ok(())
+}
+
+fn recorder_of(name: Option<&str>) -> Result<RecorderKind, AppError> {
+    match name {
+        None | Some("relevant") => Ok(RecorderKind::Relevant),
+        Some("naive") => Ok(RecorderKind::Naive),
+        Some(other) => Err(AppError::BadField {
+            field: "recorder".into(),
+            message: format!("at `recorder`: `{other}` is not a recorder (relevant, naive)"),
+        }),
+    }
+}
+
+fn parse_create(
+    state: &AppState,
+    headers: &HeaderMap,
+    query: Result<Query<PlanQuery>, QueryRejection>,
+    body: &Bytes,
+    defaults: Defaults,
+) -> Result<Create, AppError> {
+    let content_type = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let teaching_rules = || {
+        defaults.teaching.then(|| {
+            crate::library::TEACHING_RULES
+                .iter()
+                .map(|s| (*s).to_owned())
+                .collect::<Vec<_>>()
+        })
+    };
+    let (ops, run, operator, rules, caps, recorder) = if content_type.starts_with("text/plain") {
+        let text = std::str::from_utf8(body)
+            .map_err(|_| AppError::BadRequest("the body is not valid UTF-8".into()))?;
+        let ops = parse_plan_text(text).map_err(|errors| {
+            AppError::BadRequest(
+                errors
+                    .iter()
+                    .map(|e| e.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            )
+        })?;
+        let Query(q) = query.map_err(|e| AppError::BadRequest(e.body_text()))?;
+        let rules = q
+            .rules
+            .map(|r| r.split(',').map(|s| s.trim().to_owned()).collect());
+        (
+            ops,
+            q.run.unwrap_or(defaults.run),
+            q.operator,
+            rules.or_else(teaching_rules),
+            Caps::default(),
+            RecorderKind::Relevant,
+        )
+    } else if content_type.starts_with("application/json") {
+        let req: PlanRequest = parse_json(body)?;
+        if let Some(w) = &req.world
+            && w != state.world().name()
+        {
+            return Err(AppError::BadField {
+                field: "world".into(),
+                message: format!(
+                    "this server runs world `{}`, not `{w}`",
+                    state.world().name()
+                ),
+            });
+        }
+        let operations = match (req.operations, req.resume) {
+            (Some(ops), None) => ops,
+            (None, Some(name)) => {
+                if let Some(op) = &req.operator {
+                    check_operator("operator", op)?;
+                }
+                return Ok(Create::Resume {
+                    name,
+                    operator: req.operator,
+                });
+            }
+            _ => {
+                return Err(AppError::BadRequest(
+                    "give either `operations` (a new session) or `resume` (an interrupted one)"
+                        .into(),
+                ));
+            }
+        };
+        let caps = req
+            .caps
+            .as_ref()
+            .map_or(Ok(Caps::default()), CapsDto::caps)?;
+        (
+            numbered(&operations),
+            req.run.unwrap_or(defaults.run),
+            req.operator,
+            req.rules.or_else(teaching_rules),
+            caps,
+            recorder_of(req.recorder.as_deref())?,
+        )
+    } else {
+        return Err(AppError::BadRequest(format!(
+            "unsupported content type `{content_type}`: send application/json or text/plain"
+        )));
+    };
+    if let Some(op) = &operator {
+        check_operator("operator", op)?;
+    } else if defaults.teaching {
+        return Err(AppError::BadField {
+            field: "operator".into(),
+            message: "a teaching session needs the `operator` who takes control".into(),
+        });
+    }
+    Ok(Create::New(StartRequest {
+        operations: ops,
+        rules,
+        operator,
+        run,
+        caps,
+        recorder,
+    }))
+}
+
+async fn start(state: &AppState, create: Create) -> Result<std::sync::Arc<Handle>, AppError> {
+    let sessions = state.sessions().clone();
+    // Setting up the cell may load the c-space tables from disk, and resuming replays a log:
+    // not on the async runtime.
+    tokio::task::spawn_blocking(move || match create {
+        Create::New(req) => sessions.start(req),
+        Create::Resume { name, operator } => sessions.resume(&name, operator.as_deref()),
+    })
+    .await
+    .map_err(|e| AppError::internal(format!("session setup: {e}")))?
+}
+
+/// `POST /api/plans`: a session over the plan, on the whole library unless `rules` names a
+/// subset, running at once unless `run: false`.
+pub(super) async fn create(
+    State(state): State<AppState>,
+    query: Result<Query<PlanQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<(StatusCode, Json<CreatedDto>), AppError> {
+    let create = parse_create(
+        &state,
+        &headers,
+        query,
+        &body,
+        Defaults {
+            run: true,
+            teaching: false,
+        },
+    )?;
+    let h = start(&state, create).await?;
+    let snapshot = h.snapshot();
+    Ok((
+        StatusCode::CREATED,
+        Json(CreatedDto {
+            session: h.id,
+            name: h.name.clone(),
+            state: snapshot.state,
+            operations: snapshot.plan.len(),
+            url: format!("/api/sessions/{}", h.id),
+            events_url: format!("/api/sessions/{}/events", h.id),
+            snapshot: (*snapshot).clone(),
+        }),
+    ))
+}
+
+/// `POST /api/teach`: the teaching alias — paused, the teaching rule set (classification and
+/// model updates plus the learned folder), the operator in control; answers the document.
+pub(super) async fn create_teaching(
+    State(state): State<AppState>,
+    query: Result<Query<PlanQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<Response, AppError> {
+    let create = parse_create(
+        &state,
+        &headers,
+        query,
+        &body,
+        Defaults {
+            run: false,
+            teaching: true,
+        },
+    )?;
+    let h = start(&state, create).await?;
+    Ok((StatusCode::CREATED, Json(h.full_document())).into_response())
+}
+
+/// `GET /api/sessions`.
+pub(super) async fn list(State(state): State<AppState>) -> Json<SessionListDto> {
+    let sessions = state.sessions().clone();
+    // Listing interrupted sessions reads the logs of the recordings folder.
+    let list = tokio::task::spawn_blocking(move || sessions.list()).await;
+    Json(list.unwrap_or(SessionListDto {
+        sessions: Vec::new(),
+        interrupted: Vec::new(),
+    }))
+}
+
+/// A session number from the path: a JSON 400, not the extractor's plain-text one.
+fn session_id(text: &str) -> Result<u64, AppError> {
+    text.parse()
+        .map_err(|_| AppError::BadRequest(format!("`{text}` is not a session number")))
+}
+
+/// `GET /api/sessions/{id}`: the document with every event so far.
+pub(super) async fn get(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, AppError> {
+    let h = state.sessions().get(session_id(&id)?)?;
+    Ok(Json(h.full_document()).into_response())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NamedParam {
+    name: String,
+    value: ParamValueDto,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CorrectionWire {
+    subject: String,
+    attribute: String,
+    value: String,
+}
+
+/// The body of every command: who takes part, and the command's own fields.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CommandBody {
+    #[serde(default)]
+    operator: Option<String>,
+    #[serde(default)]
+    action: Option<String>,
+    #[serde(default)]
+    params: Vec<NamedParam>,
+    #[serde(default)]
+    corrections: Vec<CorrectionWire>,
+    #[serde(default)]
+    gripped_class: Option<String>,
+    #[serde(default)]
+    target_class: Option<String>,
+    #[serde(default)]
+    replace_learned: bool,
+    #[serde(default = "yes")]
+    merge: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A corrected value as the operator types it: a number, a position `kind(object)`, or a
+/// symbol.
+fn state_value(text: &str) -> StateValue {
+    let t = text.trim();
+    if let Ok(i) = t.parse::<i64>() {
+        return StateValue::Int(i);
+    }
+    if let Ok(x) = t.parse::<f64>() {
+        return StateValue::Float(x);
+    }
+    if let Some((kind, rest)) = t.split_once('(')
+        && let Some(object) = rest.strip_suffix(')')
+        && !kind.is_empty()
+        && !object.contains(['(', ',', ')'])
+    {
+        return StateValue::pos(kind.trim(), object.trim());
+    }
+    StateValue::sym(t)
+}
+
+/// `POST /api/sessions/{id}/{command}`.
+pub(super) async fn command(
+    State(state): State<AppState>,
+    Path((id, command)): Path<(String, String)>,
+    body: Bytes,
+) -> Result<Response, AppError> {
+    let id = session_id(&id)?;
+    let h = state.sessions().get(id)?;
+    let b: CommandBody = parse_json(&body)?;
+    if let Some(op) = &b.operator {
+        check_operator("operator", op)?;
+    }
+    let cmd = match command.as_str() {
+        "control" => Command::Control,
+        "release" => Command::Release,
+        "run" => Command::Run,
+        "step" => Command::Step,
+        "pause" => Command::Pause,
+        "abort" => Command::Abort,
+        "undo" => Command::Undo,
+        "reject" => Command::Reject,
+        "choose" => Command::Choose(Chosen {
+            action: b.action.ok_or_else(|| AppError::BadField {
+                field: "action".into(),
+                message: "`choose` needs `action`".into(),
+            })?,
+            params: b
+                .params
+                .into_iter()
+                .map(|p| (p.name, p.value.into()))
+                .collect(),
+        }),
+        "confirm" => Command::Confirm(
+            b.corrections
+                .iter()
+                .map(|c| StateFact::new(&c.subject, &c.attribute, state_value(&c.value)))
+                .collect(),
+        ),
+        "preview" => Command::Preview(b.gripped_class, b.target_class),
+        "accept" => Command::Accept(Acceptance {
+            gripped_class: b.gripped_class,
+            target_class: b.target_class,
+            on_conflict: if b.replace_learned {
+                ConflictPolicy::ReplaceLearned
+            } else {
+                ConflictPolicy::Refuse
+            },
+            merge: b.merge,
+            at: String::new(),
+        }),
+        other => {
+            return Err(AppError::NotFound(format!(
+                "no session command `{other}` (control, release, run, step, pause, abort, \
+                 choose, confirm, undo, preview, accept, reject)"
+            )));
+        }
+    };
+    Ok(match h.command(b.operator, cmd).await? {
+        Reply::Session(_) => Json(h.full_document()).into_response(),
+        Reply::Proposal(p) => Json(&*p).into_response(),
+    })
+}
+
+/// `GET /api/sessions/{id}/events`: a WebSocket of every numbered event, the past ones first,
+/// and the session's snapshots.
+pub(super) async fn events(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Result<Response, AppError> {
+    let ws = ws.map_err(|e| {
+        AppError::BadRequest(format!(
+            "the event stream is a WebSocket: {}",
+            e.body_text()
+        ))
+    })?;
+    let h = state.sessions().get(session_id(&id)?)?;
+    Ok(ws
+        .max_message_size(super::ws::MAX_MESSAGE_BYTES)
+        .on_upgrade(move |socket| stream(socket, h)))
+}
+
+async fn send(socket: &mut WebSocket, text: &str) -> bool {
+    socket
+        .send(Message::Text(text.to_owned().into()))
+        .await
+        .is_ok()
+}
+
+async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>) {
+    // Subscribe before reading the past, then skip what the past already had: nothing is lost
+    // or sent twice.
+    let (mut rx, past, snapshot) = h.subscribe();
+    let mut next_seq = past.len();
+    for e in &past {
+        if !send(&mut socket, e).await {
+            return;
+        }
+    }
+    if !send(&mut socket, &snapshot).await {
+        return;
+    }
+    loop {
+        let Some(next) = super::ws::next_event(&mut socket, &mut rx).await else {
+            return;
+        };
+        match next {
+            Ok(StreamItem::Event { seq, text }) => {
+                if seq < next_seq {
+                    continue;
+                }
+                next_seq = seq + 1;
+                if !send(&mut socket, &text).await {
+                    return;
+                }
+            }
+            Ok(StreamItem::Snapshot(text)) => {
+                if !send(&mut socket, &text).await {
+                    return;
+                }
+            }
+            Err(broadcast::error::RecvError::Lagged(_)) => {
+                // Catch up from the past instead of dropping events; a snapshot is whole, so
+                // the newest is all a lagging client needs.
+                for e in h.events().iter().skip(next_seq) {
+                    next_seq += 1;
+                    if !send(&mut socket, e).await {
+                        return;
+                    }
+                }
+                let now = serde_json::to_string(&*h.snapshot()).unwrap_or_default();
+                if !send(&mut socket, &now).await {
+                    return;
+                }
+            }
+            Err(broadcast::error::RecvError::Closed) => return,
+        }
+    }
+}

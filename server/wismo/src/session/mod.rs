@@ -1,0 +1,676 @@
+//! The one session runtime: every session — an operation plan submitted over REST, the page's
+//! Run panel, a teaching session — is the paper's planning–acting–perception cycle with
+//! instruction mode inline ([`wismo_planning::InstructionSession`]). It runs autonomously on
+//! its rule set; when no rule knows the next action it asks, any operator takes control and
+//! answers, and the same session goes on.
+//!
+//! Each session runs on an OS thread of its own ([`worker`]) that owns the session, its
+//! simulated cell (attached to the server's shared table, paced, tapped for the viewer) and its
+//! instruction log. Commands reach it through a bounded queue and are answered once done and
+//! durable (records appended and fsynced; accepted rules written to the library). Between two
+//! actions the worker answers queued commands, so Pause and Abort take effect at once, and it
+//! installs the library's newest version, so rules accepted anywhere are used at the next
+//! action.
+//!
+//! Everything a session publishes goes through one stream per session: numbered events (no
+//! gaps, never repeated, the past ones first for a late subscriber) and snapshots of the session
+//! document.
+//!
+//! *Architecture invariant:* knows nothing of HTTP; the routes parse requests into
+//! [`Command`]s and turn replies into responses.
+
+mod viz;
+mod worker;
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex, PoisonError, mpsc};
+
+use tokio::sync::{broadcast, oneshot};
+use wismo_cell::{CellConfig, SharedTable, SimulatedCell};
+use wismo_planning::{
+    Acceptance, Caps, Chosen, InstructionSession, RecorderKind, Record, RuleStats, StateFact,
+    check_plan,
+};
+use wismo_robot::{Joints, Operation, World};
+use wismo_viz::{VizCommand, VizHandle};
+
+use crate::error::AppError;
+use crate::library::{RuleLibrary, RuleSet};
+use crate::store::Store;
+use crate::wire::{InterruptedDto, ProposalDto, SessionDto, SessionListDto, SessionSummaryDto};
+
+pub use viz::{log_batch, log_event, log_lines};
+
+/// Sessions kept at most (finished ones are dropped first).
+pub const MAX_SESSIONS: usize = 32;
+/// Commands queued per session at most.
+pub const MAX_QUEUED_COMMANDS: usize = 16;
+
+/// The simulated arm's current configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmState {
+    /// The six arm joint angles, radians.
+    pub joints: Joints,
+    /// Gripper opening, metres.
+    pub gripper_width_m: f64,
+}
+
+/// What starts a session.
+pub struct StartRequest {
+    /// The plan, each operation with its 1-based line.
+    pub operations: Vec<(usize, Operation)>,
+    /// The rule set by name (`None`: the whole library).
+    pub rules: Option<Vec<String>>,
+    /// An operator who takes control at once.
+    pub operator: Option<String>,
+    /// Start running autonomously (else paused).
+    pub run: bool,
+    /// Bounds on the rule engine and the cycle.
+    pub caps: Caps,
+    /// The recorder that generalises demonstrations.
+    pub recorder: RecorderKind,
+}
+
+/// A command to a session.
+#[derive(Clone, Debug)]
+pub enum Command {
+    /// Take control of the arm.
+    Control,
+    /// Give control back.
+    Release,
+    /// Run on until a question, a review or the end.
+    Run,
+    /// One action.
+    Step,
+    /// Stop running on.
+    Pause,
+    /// Stop for good.
+    Abort,
+    /// Teach the next action.
+    Choose(Chosen),
+    /// Confirm (or correct) the taught action's classification.
+    Confirm(Vec<StateFact>),
+    /// Undo the last taught step.
+    Undo,
+    /// Preview the proposal at other class levels (changes nothing).
+    Preview(Option<String>, Option<String>),
+    /// Accept the proposal.
+    Accept(Acceptance),
+    /// Reject the proposal.
+    Reject,
+}
+
+impl Command {
+    /// The command's name on the wire.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Command::Control => "control",
+            Command::Release => "release",
+            Command::Run => "run",
+            Command::Step => "step",
+            Command::Pause => "pause",
+            Command::Abort => "abort",
+            Command::Choose(_) => "choose",
+            Command::Confirm(_) => "confirm",
+            Command::Undo => "undo",
+            Command::Preview(..) => "preview",
+            Command::Accept(_) => "accept",
+            Command::Reject => "reject",
+        }
+    }
+}
+
+/// What a command answers.
+#[derive(Debug)]
+pub enum Reply {
+    /// The session document after the command.
+    Session(Arc<SessionDto>),
+    /// A preview of the proposal.
+    Proposal(Box<ProposalDto>),
+}
+
+struct Job {
+    operator: Option<String>,
+    command: Command,
+    reply: oneshot::Sender<Result<Reply, AppError>>,
+}
+
+/// One message of a session's stream.
+#[derive(Clone, Debug)]
+pub enum StreamItem {
+    /// A numbered event (JSON text).
+    Event {
+        /// Its number.
+        seq: usize,
+        /// The JSON.
+        text: Arc<str>,
+    },
+    /// A snapshot of the session document (JSON text).
+    Snapshot(Arc<str>),
+}
+
+/// What a session's worker shares with the readers.
+struct Shared {
+    snapshot: Mutex<Arc<SessionDto>>,
+    /// Every event so far, as JSON text (the stream's past).
+    events: Mutex<Vec<Arc<str>>>,
+    /// The instruction log's records so far, as JSON (what was acknowledged).
+    records: Mutex<Vec<serde_json::Value>>,
+    stream: broadcast::Sender<StreamItem>,
+    stats: Mutex<BTreeMap<String, RuleStats>>,
+}
+
+/// A session of the server, as readers and the routes see it.
+pub struct Handle {
+    /// Its number in this server.
+    pub id: u64,
+    /// Its name (its log's stem).
+    pub name: String,
+    commands: mpsc::SyncSender<Job>,
+    shared: Arc<Shared>,
+}
+
+impl Handle {
+    /// The session document now.
+    pub fn snapshot(&self) -> Arc<SessionDto> {
+        self.shared
+            .snapshot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Every event so far, as JSON text.
+    pub fn events(&self) -> Vec<Arc<str>> {
+        self.shared
+            .events
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// The instruction log's records so far, as JSON.
+    pub fn records(&self) -> Vec<serde_json::Value> {
+        self.shared
+            .records
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// The whole document: the snapshot with every event and every record of the log so far
+    /// (`GET /api/sessions/{id}` and command replies).
+    pub fn full_document(&self) -> serde_json::Value {
+        let snapshot = self.snapshot();
+        let mut doc = serde_json::to_value(&*snapshot).unwrap_or_default();
+        let events: Vec<serde_json::Value> = self
+            .events()
+            .iter()
+            .filter_map(|t| serde_json::from_str(t).ok())
+            .collect();
+        doc["events"] = serde_json::Value::Array(events);
+        doc["records"] = serde_json::Value::Array(self.records());
+        doc
+    }
+
+    /// Subscribes to the stream, and the events before the subscription (nothing is lost or
+    /// sent twice: events in both carry the same `seq`, and the caller skips those it sent).
+    pub fn subscribe(&self) -> (broadcast::Receiver<StreamItem>, Vec<Arc<str>>, Arc<str>) {
+        let rx = self.shared.stream.subscribe();
+        let past = self.events();
+        let snapshot = serde_json::to_string(&*self.snapshot())
+            .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+            .into();
+        (rx, past, snapshot)
+    }
+
+    /// Sends a command and waits for its answer. A full queue is a 429; a session whose worker
+    /// has ended answers that it has.
+    pub async fn command(
+        &self,
+        operator: Option<String>,
+        command: Command,
+    ) -> Result<Reply, AppError> {
+        let (tx, rx) = oneshot::channel();
+        self.commands
+            .try_send(Job {
+                operator,
+                command,
+                reply: tx,
+            })
+            .map_err(|e| match e {
+                mpsc::TrySendError::Full(_) => AppError::TooManyRequests(format!(
+                    "session {} has {MAX_QUEUED_COMMANDS} commands queued; try again",
+                    self.id
+                )),
+                mpsc::TrySendError::Disconnected(_) => {
+                    AppError::Conflict(format!("session {} has ended", self.id))
+                }
+            })?;
+        rx.await
+            .map_err(|_| AppError::internal(format!("session {} stopped", self.id)))?
+    }
+
+    fn is_final(&self) -> bool {
+        matches!(self.snapshot().state, "completed" | "failed" | "aborted")
+    }
+}
+
+#[derive(Default)]
+struct Inner {
+    next_id: u64,
+    sessions: BTreeMap<u64, Arc<Handle>>,
+    /// Rule counts of sessions dropped from the registry.
+    retired: BTreeMap<String, RuleStats>,
+}
+
+/// The sessions of one server.
+pub struct Sessions {
+    world: Arc<World>,
+    viz: VizHandle,
+    table: SharedTable,
+    arm: Arc<Mutex<ArmState>>,
+    library: Arc<RuleLibrary>,
+    store: Arc<Store>,
+    server_session: String,
+    pace: Mutex<Option<f64>>,
+    inner: Mutex<Inner>,
+}
+
+impl Sessions {
+    /// The sessions of a server running `world`.
+    pub fn new(
+        world: Arc<World>,
+        viz: VizHandle,
+        table: SharedTable,
+        arm: Arc<Mutex<ArmState>>,
+        library: Arc<RuleLibrary>,
+        store: Arc<Store>,
+        server_session: String,
+    ) -> Sessions {
+        Sessions {
+            world,
+            viz,
+            table,
+            arm,
+            library,
+            store,
+            server_session,
+            pace: Mutex::new(None),
+            inner: Mutex::new(Inner::default()),
+        }
+    }
+
+    /// Paces new sessions' cells: `Some(1.0)` runs motions in real time (so people can watch
+    /// and put boxes in the arm's way), `None` as fast as the CPU allows.
+    pub fn set_pace(&self, pace: Option<f64>) {
+        *self.pace.lock().unwrap_or_else(PoisonError::into_inner) = pace;
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        // The map is only ever changed whole-entry at a time; a panic elsewhere cannot leave it
+        // half-updated.
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// The session numbered `id`.
+    pub fn get(&self, id: u64) -> Result<Arc<Handle>, AppError> {
+        self.lock()
+            .sessions
+            .get(&id)
+            .cloned()
+            .ok_or_else(|| AppError::NotFound(format!("no session {id}")))
+    }
+
+    /// The library.
+    pub fn library(&self) -> &Arc<RuleLibrary> {
+        &self.library
+    }
+
+    /// The sessions of this server, and the interrupted ones of the recordings folder.
+    pub fn list(&self) -> SessionListDto {
+        let handles: Vec<Arc<Handle>> = self.lock().sessions.values().cloned().collect();
+        let open: Vec<String> = handles.iter().map(|h| h.name.clone()).collect();
+        let sessions = handles
+            .iter()
+            .map(|h| {
+                let s = h.snapshot();
+                SessionSummaryDto {
+                    session: h.id,
+                    name: h.name.clone(),
+                    state: s.state,
+                    controller: s.controller.clone(),
+                    operation_index: s.operation_index,
+                    operations: s.plan.len(),
+                    current_operation: s.current_operation.clone(),
+                    rules: s.rules.clone(),
+                }
+            })
+            .collect();
+        let interrupted = self
+            .store
+            .interrupted()
+            .iter()
+            .filter_map(|p| {
+                let name = p.file_stem()?.to_string_lossy().into_owned();
+                if open.contains(&name) {
+                    return None;
+                }
+                let records = crate::replay::read_log(p).ok()?;
+                match records.first() {
+                    Some(Record::Started { world, plan, .. }) => Some(InterruptedDto {
+                        name,
+                        world: world.clone(),
+                        plan: plan
+                            .iter()
+                            .map(|o| format!("{}, {}, {}", o.operator, o.gripped, o.target))
+                            .collect(),
+                    }),
+                    _ => None,
+                }
+            })
+            .collect();
+        SessionListDto {
+            sessions,
+            interrupted,
+        }
+    }
+
+    /// The state of the session writing log `name`, if this server runs it.
+    pub fn state_of(&self, name: &str) -> Option<&'static str> {
+        let handles: Vec<Arc<Handle>> = self.lock().sessions.values().cloned().collect();
+        handles
+            .iter()
+            .find(|h| h.name == name)
+            .map(|h| h.snapshot().state)
+    }
+
+    /// Firings and successes per rule, summed over every session of this server.
+    pub fn rule_totals(&self) -> BTreeMap<String, RuleStats> {
+        let inner = self.lock();
+        let mut out = inner.retired.clone();
+        for h in inner.sessions.values() {
+            let stats = h.shared.stats.lock().unwrap_or_else(PoisonError::into_inner);
+            for (rule, s) in stats.iter() {
+                let t = out.entry(rule.clone()).or_default();
+                t.fired += s.fired;
+                t.succeeded += s.succeeded;
+            }
+        }
+        out
+    }
+
+    fn cell(&self) -> Result<SimulatedCell, AppError> {
+        let cfg = CellConfig {
+            pace: *self.pace.lock().unwrap_or_else(PoisonError::into_inner),
+            ..CellConfig::default()
+        };
+        let mut cell = SimulatedCell::new(&self.world, cfg)
+            .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
+        cell.attach_table(self.table.clone());
+        // The viewer and `GET /api/robot/state` follow the arm at every control step, not only
+        // after each action.
+        let viz = self.viz.clone();
+        let arm = self.arm.clone();
+        cell.set_tap(move |s| {
+            *arm.lock().unwrap_or_else(PoisonError::into_inner) = ArmState {
+                joints: s.joints,
+                gripper_width_m: s.gripper_width_m,
+            };
+            viz.send(VizCommand::LogArmState {
+                sim_time_secs: s.time_s,
+                joints: s.joints,
+                gripper_width_m: s.gripper_width_m,
+            });
+        });
+        Ok(cell)
+    }
+
+    /// Makes room for one more session: the oldest finished one goes.
+    fn make_room(&self, inner: &mut Inner) -> Result<(), AppError> {
+        if inner.sessions.len() < MAX_SESSIONS {
+            return Ok(());
+        }
+        let finished = inner
+            .sessions
+            .iter()
+            .find(|(_, h)| h.is_final())
+            .map(|(id, _)| *id);
+        match finished {
+            Some(id) => {
+                if let Some(h) = inner.sessions.remove(&id) {
+                    let stats = h.shared.stats.lock().unwrap_or_else(PoisonError::into_inner);
+                    for (rule, s) in stats.iter() {
+                        let t = inner.retired.entry(rule.clone()).or_default();
+                        t.fired += s.fired;
+                        t.succeeded += s.succeeded;
+                    }
+                }
+                Ok(())
+            }
+            None => Err(AppError::TooManyRequests(format!(
+                "too many live sessions ({MAX_SESSIONS}); abort one first"
+            ))),
+        }
+    }
+
+    /// Checks and starts a session; every rejected plan line is reported.
+    pub fn start(&self, req: StartRequest) -> Result<Arc<Handle>, AppError> {
+        if req.operations.is_empty() {
+            return Err(AppError::BadRequest("the plan has no operations".into()));
+        }
+        check_plan(&self.world, &req.operations).map_err(|errors| {
+            AppError::BadRequest(
+                errors
+                    .iter()
+                    .map(|e| format!("plan line {}: {}", e.line, e.reason))
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            )
+        })?;
+        let rules = self.library.rule_set(req.rules.as_deref())?;
+        let version = self.library.current();
+        let plan: Vec<Operation> = req.operations.into_iter().map(|(_, o)| o).collect();
+
+        let mut inner = self.lock();
+        self.make_room(&mut inner)?;
+        let id = inner.next_id + 1;
+        let name = format!("{}-s{id}", self.server_session);
+        let mut session = InstructionSession::new(
+            self.world.clone(),
+            rules.base(&version),
+            rules.learned(&version),
+            self.cell()?,
+            plan,
+            req.caps,
+            req.recorder,
+            &name,
+        )
+        .map_err(|e| AppError::BadRequest(e.to_string()))?;
+        session.note_rule_set(&rules.names);
+        if let Some(op) = &req.operator {
+            session
+                .take_control(op)
+                .map_err(|e| AppError::BadRequest(e.to_string()))?;
+        }
+        let mut log = self.store.create_log(&name)?;
+        log.append(&session.take_unsynced())?;
+        self.spawn(&mut inner, id, name, session, log, rules, version.version, 0, req.run)
+    }
+
+    /// Resumes the interrupted session `name` (a log in the recordings folder without a
+    /// `finished` record) for `operator`: the log is replayed on a fresh cell with the library
+    /// as it is now, and the session goes on appending to the same log. Whoever had control
+    /// when it was interrupted loses it to `operator`.
+    pub fn resume(&self, name: &str, operator: Option<&str>) -> Result<Arc<Handle>, AppError> {
+        if name.is_empty()
+            || name.starts_with('.')
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(AppError::BadField {
+                field: "resume".into(),
+                message: format!("`{name}` is not a session name (letters, digits, `_` and `-`)"),
+            });
+        }
+        if !self.store.log_path(name).is_file() {
+            return Err(AppError::NotFound(format!("no instruction log {name}.log")));
+        }
+        let mut inner = self.lock();
+        if inner.sessions.values().any(|h| h.name == name) {
+            return Err(AppError::Conflict(format!(
+                "session {name} is open: take control of it instead"
+            )));
+        }
+        self.make_room(&mut inner)?;
+        let (mut log, records) = self
+            .store
+            .reopen_log(name)
+            .map_err(|e| AppError::Unprocessable(format!("{e:#}")))?;
+        if records.iter().any(|r| matches!(r, Record::Finished { .. })) {
+            return Err(AppError::Conflict(format!(
+                "session {name} has finished: there is nothing to resume"
+            )));
+        }
+        match records.first() {
+            Some(Record::Started { world, .. }) if world == self.world.name() => {}
+            Some(Record::Started { world, .. }) => {
+                return Err(AppError::Unprocessable(format!(
+                    "session {name} ran in world `{world}`; this server runs `{}`",
+                    self.world.name()
+                )));
+            }
+            _ => {
+                return Err(AppError::Unprocessable(format!(
+                    "{name}.log does not start with a `started` record"
+                )));
+            }
+        }
+        let names = wismo_planning::rule_set_of(&records)
+            .unwrap_or_else(|| crate::library::TEACHING_RULES.iter().map(|s| (*s).to_owned()).collect());
+        let rules = self.library.rule_set(Some(&names))?;
+        let version = self.library.current();
+        let learned = rules.learned(&version);
+        // A crash after an accept's record was fsynced but before its rule files were renamed
+        // leaves the log saying what the folder lacks: the replay installs them, and they are
+        // saved below.
+        let unsaved = records.iter().any(|r| match r {
+            Record::Accepted { rules, .. } => rules.iter().any(|n| version.learned.get(n).is_none()),
+            _ => false,
+        });
+        let mut session = InstructionSession::resume(
+            self.world.clone(),
+            rules.base(&version),
+            learned,
+            self.cell()?,
+            Caps::default(),
+            &records,
+        )
+        .map_err(|e| AppError::Unprocessable(format!("{name}.log cannot be resumed: {e}")))?;
+        if unsaved {
+            let mine = session.library().clone();
+            self.library.change(|current| {
+                let mut merged = current.clone();
+                merged.adopt_missing(&mine);
+                Ok((
+                    merged,
+                    crate::library::Change {
+                        kind: "accepted".into(),
+                        by: operator.unwrap_or("resume").to_owned(),
+                        rules: mine.rules().iter().map(|r| r.name().to_owned()).collect(),
+                        detail: Some(format!("recovered from {name}.log")),
+                    },
+                    (),
+                ))
+            })?;
+        }
+        if let Some(holder) = session.controller().map(str::to_owned)
+            && operator.is_some_and(|o| o != holder)
+        {
+            session
+                .release_control(&holder)
+                .map_err(|e| AppError::internal(e.to_string()))?;
+        }
+        if let Some(op) = operator
+            && session.controller().is_none()
+        {
+            session
+                .take_control(op)
+                .map_err(|e| AppError::internal(e.to_string()))?;
+        }
+        log.append(&session.take_unsynced())?;
+        // Questions asked so far: every choice answered one, and one may be open.
+        let questions = session.answers().choices
+            + usize::from(matches!(
+                session.state(),
+                wismo_planning::TeachState::Asking(_)
+            ));
+        let id = inner.next_id + 1;
+        let version = self.library.current().version;
+        self.spawn(
+            &mut inner,
+            id,
+            name.to_owned(),
+            session,
+            log,
+            rules,
+            version,
+            questions,
+            false,
+        )
+    }
+
+    /// Starts the worker thread of a session and registers it.
+    #[allow(clippy::too_many_arguments)]
+    fn spawn(
+        &self,
+        inner: &mut Inner,
+        id: u64,
+        name: String,
+        session: InstructionSession<SimulatedCell>,
+        log: crate::persist::InstructionLog,
+        rules: RuleSet,
+        library_version: u64,
+        questions: usize,
+        run: bool,
+    ) -> Result<Arc<Handle>, AppError> {
+        inner.next_id = id;
+        let (commands, rx) = mpsc::sync_channel(MAX_QUEUED_COMMANDS);
+        let (stream, _) = broadcast::channel(4096);
+        let shared = Arc::new(Shared {
+            snapshot: Mutex::new(Arc::new(worker::placeholder(id, &name))),
+            events: Mutex::new(Vec::new()),
+            records: Mutex::new(session.records().iter().map(Record::to_json).collect()),
+            stream,
+            stats: Mutex::new(BTreeMap::new()),
+        });
+        let mut w = worker::Worker::new(worker::Parts {
+            id,
+            name: name.clone(),
+            session,
+            log,
+            rules,
+            library: self.library.clone(),
+            library_version,
+            viz: self.viz.clone(),
+            store: self.store.clone(),
+            shared: shared.clone(),
+            questions,
+            run,
+        });
+        w.publish();
+        std::thread::Builder::new()
+            .name(format!("session-{id}"))
+            .spawn(move || w.serve(rx))
+            .map_err(|e| AppError::internal(format!("cannot start the session thread: {e}")))?;
+        let handle = Arc::new(Handle {
+            id,
+            name,
+            commands,
+            shared,
+        });
+        inner.sessions.insert(id, handle.clone());
+        Ok(handle)
+    }
+}

@@ -1,0 +1,663 @@
+//! The thread that owns one session: it drives the cycle, answers commands between actions,
+//! makes every step durable before acknowledging it, and publishes events and snapshots.
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, PoisonError, mpsc};
+use std::time::{Duration, Instant};
+
+use wismo_cell::SimulatedCell;
+use wismo_cell::ActionLevel as _;
+use wismo_planning::{Event, InstructionSession, TeachError, TeachState};
+
+use super::{Command, Job, Reply, Shared, StreamItem};
+use crate::error::AppError;
+use crate::library::{Change, RuleLibrary, RuleSet};
+use crate::persist::InstructionLog;
+use crate::store::Store;
+use crate::wire::{
+    AcceptReportDto, ActionDto, AnswersDto, BatchDto, ChosenByDto, EventBody, EventDto,
+    FailureDto, OfferDto, OperationDto, OutcomeDto, ProposalDto, QuestionDto, ReportedActionDto,
+    SessionDto, event_body, failure_of,
+};
+
+/// While running on, snapshots at most this often (the last one always).
+const PROGRESS_EVERY: Duration = Duration::from_millis(250);
+
+/// How the session was last driven. After an answer (confirm, accept, reject) a session that
+/// was running goes on to the next question, review or end; one that was stepping pauses.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Driving {
+    Run,
+    Step,
+}
+
+impl Driving {
+    fn name(self) -> &'static str {
+        match self {
+            Driving::Run => "run",
+            Driving::Step => "step",
+        }
+    }
+}
+
+/// What a worker is made of.
+pub(super) struct Parts {
+    pub id: u64,
+    pub name: String,
+    pub session: InstructionSession<SimulatedCell>,
+    pub log: InstructionLog,
+    pub rules: RuleSet,
+    pub library: Arc<RuleLibrary>,
+    pub library_version: u64,
+    pub viz: wismo_viz::VizHandle,
+    pub store: Arc<Store>,
+    pub shared: Arc<Shared>,
+    pub questions: usize,
+    pub run: bool,
+}
+
+/// An action selected and not yet reported executed.
+struct Selected {
+    operation: usize,
+    action: ActionDto,
+    chosen_by: ChosenByDto,
+}
+
+pub(super) struct Worker {
+    id: u64,
+    name: String,
+    session: InstructionSession<SimulatedCell>,
+    log: InstructionLog,
+    rules: RuleSet,
+    library: Arc<RuleLibrary>,
+    library_version: u64,
+    viz: wismo_viz::VizHandle,
+    store: Arc<Store>,
+    shared: Arc<Shared>,
+    driving: Driving,
+    /// Cycle events already published.
+    published: usize,
+    /// The next event number of the stream.
+    seq: usize,
+    version: u64,
+    questions: usize,
+    operation: usize,
+    selected: Option<Selected>,
+    report: Vec<ReportedActionDto>,
+    last_batch: Option<BatchDto>,
+    last_failure: Option<FailureDto>,
+    last_accept: Option<AcceptReportDto>,
+    pending_log: Vec<String>,
+    /// The state the last `status` event announced.
+    announced: Option<&'static str>,
+    /// A step ended: announce the state even if it did not change.
+    step_ended: bool,
+}
+
+/// A document for the moment between registering a session and its first snapshot.
+pub(super) fn placeholder(id: u64, name: &str) -> SessionDto {
+    SessionDto {
+        kind: "snapshot",
+        version: 0,
+        session: id,
+        name: name.to_owned(),
+        state: "paused",
+        controller: None,
+        driving: "step",
+        rules: Vec::new(),
+        plan: Vec::new(),
+        operation_index: 0,
+        current_operation: None,
+        operations_completed: 0,
+        reason: None,
+        failed_operation: None,
+        failure: None,
+        questions: 0,
+        answers: AnswersDto::from_answers(wismo_planning::Answers::default()),
+        question: None,
+        outcome: None,
+        proposal: None,
+        last_accept: None,
+        faults: Vec::new(),
+        symbolic_state: BTreeMap::new(),
+        batch: None,
+        actions: 0,
+        simulated_s: 0.0,
+        report: Vec::new(),
+        library: String::new(),
+        events: None,
+    }
+}
+
+/// The HTTP status family of a refusal by the session.
+fn refusal(e: TeachError) -> AppError {
+    match e {
+        TeachError::NotController { controller } => {
+            let mut detail = serde_json::Map::new();
+            detail.insert("controller".into(), serde_json::json!(controller));
+            AppError::ConflictWith {
+                message: TeachError::NotController {
+                    controller: controller.clone(),
+                }
+                .to_string(),
+                detail,
+            }
+        }
+        TeachError::Conflicts(findings) => {
+            let mut detail = serde_json::Map::new();
+            let list: Vec<serde_json::Value> = findings
+                .iter()
+                .map(|f| {
+                    serde_json::to_value(crate::wire::FindingDto::from_finding(f))
+                        .unwrap_or_default()
+                })
+                .collect();
+            detail.insert("conflicts".into(), serde_json::Value::Array(list));
+            AppError::ConflictWith {
+                message: TeachError::Conflicts(findings).to_string(),
+                detail,
+            }
+        }
+        e @ (TeachError::WrongState { .. } | TeachError::NothingToUndo) => {
+            AppError::Conflict(e.to_string())
+        }
+        e @ (TeachError::BadChoice(_) | TeachError::BadClass { .. }) => {
+            AppError::BadRequest(e.to_string())
+        }
+        e @ TeachError::Execution(_) => AppError::Unprocessable(e.to_string()),
+        e => AppError::internal(e),
+    }
+}
+
+/// Whether a refusal changed nothing (no news for watchers).
+fn changed_nothing(e: &AppError) -> bool {
+    matches!(
+        e,
+        AppError::BadRequest(_)
+            | AppError::BadField { .. }
+            | AppError::Conflict(_)
+            | AppError::ConflictWith { .. }
+    )
+}
+
+impl Worker {
+    pub(super) fn new(p: Parts) -> Worker {
+        Worker {
+            id: p.id,
+            name: p.name,
+            session: p.session,
+            log: p.log,
+            rules: p.rules,
+            library: p.library,
+            library_version: p.library_version,
+            viz: p.viz,
+            store: p.store,
+            shared: p.shared,
+            driving: if p.run { Driving::Run } else { Driving::Step },
+            published: 0,
+            seq: 0,
+            version: 0,
+            questions: p.questions,
+            operation: 0,
+            selected: None,
+            report: Vec::new(),
+            last_batch: None,
+            last_failure: None,
+            last_accept: None,
+            pending_log: Vec::new(),
+            announced: None,
+            step_ended: false,
+        }
+    }
+
+    pub(super) fn serve(mut self, rx: mpsc::Receiver<Job>) {
+        self.keep_running(&rx);
+        while let Ok(job) = rx.recv() {
+            let reply = self.handle(job.operator.as_deref(), job.command);
+            let go_on = reply.is_ok();
+            // Answered once the command is done and durable; running on may take long, and its
+            // progress goes to the snapshots and the event stream.
+            let _ = job.reply.send(reply);
+            if go_on {
+                self.keep_running(&rx);
+            }
+        }
+    }
+
+    /// Who drives the cycle for a command: the named operator, else whoever controls the
+    /// session, else the REST client (`api`), which may drive a session nobody controls.
+    fn driver(&self, operator: Option<&str>) -> String {
+        operator
+            .map(str::to_owned)
+            .or_else(|| self.session.controller().map(str::to_owned))
+            .unwrap_or_else(|| "api".to_owned())
+    }
+
+    /// Runs on, one action at a time, while the last drive command was Run and the session is
+    /// between actions. Commands arriving meanwhile are answered between two actions.
+    fn keep_running(&mut self, rx: &mpsc::Receiver<Job>) {
+        let mut last_publish = Instant::now();
+        let mut stepped_any = false;
+        while self.driving == Driving::Run && *self.session.state() == TeachState::Paused {
+            stepped_any = true;
+            self.refresh_library();
+            let driver = self.driver(None);
+            let was_asking = matches!(self.session.state(), TeachState::Asking(_));
+            let stepped = self.session.step(&driver).map(|_| ());
+            if !was_asking && matches!(self.session.state(), TeachState::Asking(_)) {
+                self.questions += 1;
+            }
+            if let Err(e) = self.persist_log() {
+                tracing::error!("session {}: {e}", self.id);
+                break;
+            }
+            if stepped.is_err() || *self.session.state() != TeachState::Paused {
+                break;
+            }
+            if last_publish.elapsed() >= PROGRESS_EVERY {
+                self.publish();
+                last_publish = Instant::now();
+            }
+            while let Ok(job) = rx.try_recv() {
+                let reply = self.handle(job.operator.as_deref(), job.command);
+                let _ = job.reply.send(reply);
+            }
+        }
+        if *self.session.state() == TeachState::Paused {
+            self.driving = Driving::Step;
+        }
+        if stepped_any {
+            self.publish();
+        }
+    }
+
+    /// Installs the library's newest version if this session uses the learned rules and is
+    /// between actions (an outcome awaiting confirmation keeps its rule base until confirmed).
+    fn refresh_library(&mut self) -> bool {
+        let now = self.library.current();
+        if now.version == self.library_version || !self.rules.learned {
+            return false;
+        }
+        if matches!(self.session.state(), TeachState::Confirming(_)) {
+            return false;
+        }
+        match self.session.set_library(self.rules.learned(&now)) {
+            Ok(()) => {
+                self.library_version = now.version;
+                true
+            }
+            Err(e) => {
+                tracing::warn!("session {}: new library not installed: {e}", self.id);
+                false
+            }
+        }
+    }
+
+    fn handle(&mut self, operator: Option<&str>, cmd: Command) -> Result<Reply, AppError> {
+        let was_asking = matches!(self.session.state(), TeachState::Asking(_));
+        let mut driving = self.driving;
+        let read_only = matches!(cmd, Command::Preview(..));
+        let needs_operator = !matches!(
+            cmd,
+            Command::Run | Command::Step | Command::Pause | Command::Abort
+        );
+        if needs_operator && operator.is_none() {
+            return Err(AppError::BadField {
+                field: "operator".into(),
+                message: format!("`{}` needs the `operator` taking part", cmd.name()),
+            });
+        }
+        let op = self.driver(operator);
+        let mut preview = None;
+        let mut step_ended = false;
+        if matches!(cmd, Command::Run | Command::Step) {
+            self.refresh_library();
+        }
+        let result: Result<(), AppError> = match cmd {
+            Command::Control => self.session.take_control(&op).map_err(refusal),
+            Command::Release => self.session.release_control(&op).map_err(refusal),
+            // Answered at once; `keep_running` goes on one action at a time.
+            Command::Run if *self.session.state() == TeachState::Paused => self
+                .session
+                .pause(&op)
+                .map(|()| driving = Driving::Run)
+                .map_err(refusal),
+            Command::Run => self
+                .session
+                .step(&op)
+                .map(|_| driving = Driving::Run)
+                .map_err(refusal),
+            Command::Step => self
+                .session
+                .step(&op)
+                .map(|_| {
+                    driving = Driving::Step;
+                    step_ended = true;
+                })
+                .map_err(refusal),
+            Command::Pause => self
+                .session
+                .pause(&op)
+                .map(|()| driving = Driving::Step)
+                .map_err(refusal),
+            Command::Abort => self.session.abort(&op).map_err(refusal),
+            Command::Choose(c) => self.session.choose(&op, c).map(|_| ()).map_err(refusal),
+            Command::Confirm(c) => self.session.confirm(&op, c).map_err(refusal),
+            Command::Undo => self.session.undo(&op).map(|_| ()).map_err(refusal),
+            Command::Preview(g, t) => self
+                .session
+                .preview(g.as_deref(), t.as_deref())
+                .map(|p| {
+                    preview = Some(ProposalDto::from_proposal(&p, self.session.session().world()));
+                })
+                .map_err(refusal),
+            Command::Accept(a) => self.accept(&op, a),
+            Command::Reject => self.session.reject(&op).map_err(refusal),
+        };
+        self.driving = driving;
+        self.step_ended |= step_ended;
+        if !was_asking && matches!(self.session.state(), TeachState::Asking(_)) {
+            self.questions += 1;
+        }
+        self.persist_log()?;
+        // A preview, or a refusal that changed nothing, is no news for watchers (and a new
+        // snapshot would replace the preview on the operator's page).
+        let unchanged = read_only || result.as_ref().err().is_some_and(changed_nothing);
+        if !unchanged {
+            self.publish();
+        }
+        result?;
+        Ok(match preview {
+            Some(p) => Reply::Proposal(Box::new(p)),
+            None => Reply::Session(self.snapshot()),
+        })
+    }
+
+    /// Accepts the proposal into the library: under the library's write lock the session first
+    /// takes the library's newest version (so the checks see every rule accepted meanwhile),
+    /// accepts, makes its log durable, and only then are the rule files written (a crash
+    /// between the two leaves the log saying what the folder lacks; resuming recovers it).
+    fn accept(&mut self, op: &str, mut a: wismo_planning::Acceptance) -> Result<(), AppError> {
+        a.at = crate::session_id::new_session_id();
+        let uses_learned = self.rules.learned;
+        let (version, report) = self.library.change(|current| {
+            if uses_learned {
+                self.session
+                    .set_library(current.clone())
+                    .map_err(refusal)?;
+            }
+            let report = self.session.accept(op, a).map_err(refusal)?;
+            self.persist_log()?;
+            let mut next = if uses_learned {
+                self.session.library().clone()
+            } else {
+                current.clone()
+            };
+            if !uses_learned {
+                next.adopt_missing(self.session.library());
+            }
+            let change = Change {
+                kind: "accepted".into(),
+                by: op.to_owned(),
+                rules: report.installed.clone(),
+                detail: self
+                    .session
+                    .demonstrations()
+                    .last()
+                    .map(|d| d.id.clone()),
+            };
+            Ok((next, change, report))
+        })?;
+        if uses_learned {
+            self.library_version = version.version;
+        }
+        self.last_accept = Some(AcceptReportDto {
+            installed: report.installed,
+            redundant: report.redundant,
+            replaced: report.replaced,
+            merged: report.merged,
+        });
+        Ok(())
+    }
+
+    /// Durable before acknowledged: appends and fsyncs the records of the last step.
+    fn persist_log(&mut self) -> Result<(), AppError> {
+        let records = self.session.take_unsynced();
+        if let Err(e) = self.log.append(&records) {
+            self.publish();
+            return Err(AppError::Internal(e));
+        }
+        self.shared
+            .records
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .extend(records.iter().map(wismo_planning::Record::to_json));
+        Ok(())
+    }
+
+    /// The state as the session really is: `running` while it runs on after a reply.
+    fn state_name(&self) -> &'static str {
+        match self.session.state() {
+            TeachState::Paused if self.driving == Driving::Run => "running",
+            TeachState::Asking(_) => "needs_instruction",
+            s => s.name(),
+        }
+    }
+
+    fn snapshot(&self) -> Arc<SessionDto> {
+        self.shared
+            .snapshot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    fn emit(&mut self, body: EventBody) {
+        let dto = EventDto {
+            seq: self.seq,
+            body,
+        };
+        let text: Arc<str> = serde_json::to_string(&dto)
+            .unwrap_or_else(|e| format!("{{\"seq\":{},\"error\":\"{e}\"}}", self.seq))
+            .into();
+        self.shared
+            .events
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push(text.clone());
+        // No receiver is fine: the events list keeps everything.
+        let _ = self.shared.stream.send(StreamItem::Event {
+            seq: self.seq,
+            text,
+        });
+        self.seq += 1;
+    }
+
+    /// Publishes the new events, the report and the snapshot; logs to the viewer.
+    pub(super) fn publish(&mut self) {
+        let events: Vec<Event> = self.session.session().events()[self.published..].to_vec();
+        self.published += events.len();
+        let controller = self.session.controller().map(str::to_owned);
+        for e in &events {
+            crate::session::log_event(
+                &self.viz,
+                self.session.session().world(),
+                self.session.session().cell(),
+                e,
+                &mut self.pending_log,
+            );
+            match e {
+                Event::OperationStarted { index, .. } => self.operation = *index,
+                Event::ActionSelected { .. } => {
+                    if let EventBody::ActionSelected {
+                        action, chosen_by, ..
+                    } = event_body(e, controller.as_deref())
+                    {
+                        self.selected = Some(Selected {
+                            operation: self.operation,
+                            action,
+                            chosen_by,
+                        });
+                    }
+                }
+                Event::ActionExecuted { batch } => {
+                    let failure = failure_of(batch);
+                    let dto = BatchDto::from_batch(batch);
+                    if let Some(s) = self.selected.take() {
+                        self.report.push(ReportedActionDto {
+                            operation: s.operation,
+                            action: s.action,
+                            chosen_by: s.chosen_by,
+                            state: batch.state.name(),
+                            failure: failure.clone(),
+                            time_s: batch.time_s,
+                        });
+                    }
+                    self.last_failure = failure.clone();
+                    self.last_batch = Some(dto);
+                    self.emit(event_body(e, controller.as_deref()));
+                    if let Some(f) = failure {
+                        self.emit(EventBody::ActionFailed {
+                            action: batch.action.to_owned(),
+                            failure: f,
+                        });
+                    }
+                    continue;
+                }
+                // The session's own status events say what the session really does (the
+                // cycle's status is one part of it).
+                Event::Status(_) => continue,
+                _ => {}
+            }
+            self.emit(event_body(e, controller.as_deref()));
+        }
+        crate::session::log_lines(
+            &self.viz,
+            self.session.session().cell(),
+            std::mem::take(&mut self.pending_log),
+        );
+        let doc = self.document();
+        if self.announced != Some(doc.state) || std::mem::take(&mut self.step_ended) {
+            self.announced = Some(doc.state);
+            self.emit(EventBody::Status {
+                state: doc.state,
+                reason: doc.reason.clone(),
+            });
+        }
+        *self
+            .shared
+            .stats
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner) = self.session.session().rule_stats().clone();
+        let plan_lines: Vec<String> = doc
+            .plan
+            .iter()
+            .map(|o| format!("{}, {}, {}", o.operator, o.gripped, o.target))
+            .collect();
+        self.store.session_state(&self.name, &plan_lines, doc.state);
+        let text: Arc<str> = serde_json::to_string(&doc)
+            .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+            .into();
+        *self
+            .shared
+            .snapshot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner) = Arc::new(doc);
+        let _ = self.shared.stream.send(StreamItem::Snapshot(text));
+    }
+
+    fn document(&mut self) -> SessionDto {
+        self.version += 1;
+        let s = &self.session;
+        let world = s.session().world();
+        let plan = s.session().plan();
+        let index = s.session().operation_index();
+        let state = s.state();
+        let question = match state {
+            TeachState::Asking(q) => Some(QuestionDto {
+                operation: q.operation,
+                op: OperationDto::from_op(&q.op),
+                state: q.state.clone(),
+                why: q.why.clone(),
+                failure: self.last_failure.clone(),
+                offers: s.offers().iter().map(OfferDto::from_offer).collect(),
+            }),
+            _ => None,
+        };
+        let outcome = match state {
+            TeachState::Confirming(o) => Some(OutcomeDto::from_outcome(o)),
+            _ => None,
+        };
+        let proposal = s
+            .proposal()
+            .map(|p| ProposalDto::from_proposal(p, world));
+        let (reason, failed_operation) = match state {
+            TeachState::Failed { operation, reason } => (Some(reason.clone()), Some(*operation)),
+            TeachState::Aborted { operation } => (
+                Some(format!(
+                    "aborted by the operator in operation {}",
+                    operation + 1
+                )),
+                Some(*operation),
+            ),
+            TeachState::Asking(q) => (
+                Some(match &self.last_failure {
+                    Some(f) => format!(
+                        "operation {} ({}, {}, {}) needs instruction: the last action failed \
+                         ({}: {}) and no rule knows what to do next",
+                        q.operation + 1,
+                        q.op.operator,
+                        q.op.gripped,
+                        q.op.target,
+                        f.cause,
+                        f.reason
+                    ),
+                    None => format!(
+                        "operation {} ({}, {}, {}) needs instruction: no action rule applies",
+                        q.operation + 1,
+                        q.op.operator,
+                        q.op.gripped,
+                        q.op.target
+                    ),
+                }),
+                None,
+            ),
+            _ => (None, None),
+        };
+        let operations_completed = match state {
+            TeachState::Completed => plan.len(),
+            _ => index.min(plan.len()),
+        };
+        SessionDto {
+            kind: "snapshot",
+            version: self.version,
+            session: self.id,
+            name: self.name.clone(),
+            state: self.state_name(),
+            controller: s.controller().map(str::to_owned),
+            driving: self.driving.name(),
+            rules: self.rules.names.clone(),
+            plan: plan.iter().map(OperationDto::from_op).collect(),
+            operation_index: index,
+            current_operation: plan.get(index).map(OperationDto::from_op),
+            operations_completed,
+            reason,
+            failed_operation,
+            failure: self.last_failure.clone(),
+            questions: self.questions,
+            answers: AnswersDto::from_answers(s.answers()),
+            question,
+            outcome,
+            proposal,
+            last_accept: self.last_accept.clone(),
+            faults: Vec::new(),
+            symbolic_state: s.session().state().into_iter().collect(),
+            batch: self.last_batch.clone(),
+            actions: self.report.len(),
+            simulated_s: s.session().cell().time_s(),
+            report: self.report.clone(),
+            library: s.library().to_text(),
+            events: None,
+        }
+    }
+}

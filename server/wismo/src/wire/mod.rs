@@ -1,0 +1,17 @@
+//! Wire types: every JSON shape the browser and REST clients see, by resource.
+//!
+//! *API boundary:* domain types of the other crates are converted here (`from_*` functions),
+//! never serialised directly. Units are in field names (`_m`, `_rad`, `_rad_s`, `_n`), angles
+//! are radians, poses are a position in metres plus a unit quaternion `[x, y, z, w]` and, for
+//! people, roll-pitch-yaw in degrees.
+//!
+//! *Architecture invariant:* depends on nothing of this crate; services and routes depend on
+//! it.
+
+mod rules;
+mod session;
+mod world;
+
+pub use rules::*;
+pub use session::*;
+pub use world::*;

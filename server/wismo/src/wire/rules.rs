@@ -1,0 +1,152 @@
+//! The rule library on the wire: rules with where they are written, their provenance and
+//! counts; demonstrations and their substrategy graphs.
+
+use serde::Serialize;
+
+/// Where a learned rule came from.
+#[derive(Clone, Debug, Serialize)]
+pub struct ProvenanceDto {
+    /// The demonstration, `<session>/op<N>`.
+    pub demonstration: String,
+    /// The operation shown.
+    pub operation: String,
+    /// The step of the demonstration (1-based).
+    pub step: usize,
+    /// Who taught it.
+    pub operator: String,
+    /// When it was accepted.
+    pub at: String,
+    /// The instruction log, if it is in the recordings folder.
+    pub log: Option<String>,
+    /// The demonstration's substrategy graph.
+    pub graph_url: String,
+}
+
+/// One rule.
+#[derive(Debug, Serialize)]
+pub struct RuleDto {
+    /// Its name.
+    pub name: String,
+    /// `action`, `parameter`, `classify`, `update` or `general`.
+    pub kind: &'static str,
+    /// Salience.
+    pub salience: i64,
+    /// `hand-written` or `learned`.
+    pub origin: &'static str,
+    /// The file, relative to the project where it is inside it.
+    pub file: String,
+    /// The line of `rule NAME`.
+    pub line: u32,
+    /// The rule as written in the file.
+    pub source: String,
+    /// Learned rules: every demonstration that produced (or was merged into) it, oldest first.
+    pub provenance: Vec<ProvenanceDto>,
+    /// Firings in this server's sessions.
+    pub fired: u64,
+    /// Firings of an action rule after which the operation reached its goal with no question.
+    pub succeeded: u64,
+    /// Whether sessions use it (a disabled learned rule stays in its file, unused).
+    pub enabled: bool,
+    /// Learned rules: the hand-written rules it wins over where both apply.
+    pub overrides: Vec<String>,
+}
+
+/// A rule file.
+#[derive(Debug, Serialize)]
+pub struct RuleFileDto {
+    /// The file.
+    pub file: String,
+    /// `hand-written` or `learned`.
+    pub origin: &'static str,
+    /// Number of rules in it.
+    pub rules: usize,
+}
+
+/// A demonstration that produced learned rules.
+#[derive(Clone, Debug, Serialize)]
+pub struct DemonstrationDto {
+    /// `<session>/op<N>`.
+    pub id: String,
+    /// The operation shown.
+    pub operation: String,
+    /// Who taught it.
+    pub operator: String,
+    /// When its rules were accepted.
+    pub at: String,
+    /// The rules it produced.
+    pub rules: Vec<String>,
+    /// The instruction log, if it is in the recordings folder.
+    pub log: Option<String>,
+    /// Its substrategy graph.
+    pub graph_url: String,
+}
+
+/// `GET /api/rules`.
+#[derive(Debug, Serialize)]
+pub struct RulesDto {
+    /// Every rule: hand-written files first (sorted by path), then the learned ones.
+    pub rules: Vec<RuleDto>,
+    /// The files read.
+    pub files: Vec<RuleFileDto>,
+    /// The learned folder.
+    pub learned_folder: String,
+    /// Demonstrations named in the learned rules' provenance, in order of first mention.
+    pub demonstrations: Vec<DemonstrationDto>,
+    /// Every problem reading the files, `file:line:col: error: …`.
+    pub diagnostics: Vec<String>,
+}
+
+/// A node of a substrategy graph on the wire.
+#[derive(Clone, Debug, Serialize)]
+pub struct NodeDto {
+    /// `s0`, `s1`, … in order of first visit.
+    pub id: String,
+    /// The situation, one `subject.attribute = value` per line; `goal` first for the goal.
+    pub label: String,
+}
+
+/// An edge on the wire.
+#[derive(Clone, Debug, Serialize)]
+pub struct EdgeDto {
+    /// From node.
+    pub from: String,
+    /// To node.
+    pub to: String,
+    /// The action with its parameters and who chose it (`[taught]` or the rule).
+    pub label: String,
+}
+
+/// `GET /api/rules/graph`.
+#[derive(Clone, Debug, Serialize)]
+pub struct GraphDto {
+    /// The demonstration.
+    pub demonstration: String,
+    /// Its operation, `put, probe_1, freezer`.
+    pub operation: String,
+    /// Who taught it.
+    pub operator: String,
+    /// Steps in all, and how many of them the operator taught.
+    pub steps: usize,
+    /// Taught steps.
+    pub taught_steps: usize,
+    /// Situations.
+    pub nodes: Vec<NodeDto>,
+    /// Actions between them.
+    pub edges: Vec<EdgeDto>,
+    /// The same graph as Graphviz DOT.
+    pub dot: String,
+}
+
+
+/// What a change of the learned rules answers.
+#[derive(Clone, Debug, Serialize)]
+pub struct LibraryChangeDto {
+    /// What happened (`disabled`, `enabled`, `deleted`, `deleted_demonstration`, `undo_accept`).
+    pub change: String,
+    /// The rules it concerned.
+    pub changed: Vec<String>,
+    /// Learned rules now.
+    pub learned: usize,
+    /// The library's version now (every session uses it from its next action).
+    pub version: u64,
+}
