@@ -11,6 +11,7 @@ use wismo_cell::{
 use wismo_knowledge::{Effect, Engine, Explanation, Position, RuleBase, RuleKind, Value, WhyNot};
 use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
+use crate::containers::{Fill, puts_into_target};
 use crate::frames::{engine_value, frames_from_world};
 use crate::operators::{Goal, Operator, Role, Want, check_operation};
 use crate::state::{StateFact, StateValue};
@@ -438,6 +439,10 @@ impl<A: ActionLevel> Session<A> {
             }
             return;
         }
+        if let Err(reason) = self.room_for_operation() {
+            self.fail(reason);
+            return;
+        }
         if self.actions_in_operation >= self.caps.actions_per_operation {
             let reason = format!(
                 "operation {} ({}, {}, {}) took {} actions without reaching its goal: the rules loop",
@@ -769,10 +774,18 @@ impl<A: ActionLevel> Session<A> {
         };
         let object = self.engine.symbols().name(p.object).to_owned();
         let kind = self.engine.symbols().name(p.kind).to_owned();
-        let pose = self
-            .world
-            .resolve_with(&object, &kind, |name| self.poses.get(name).copied())
-            .map_err(|e| e.to_string())?;
+        let gripped = self
+            .plan
+            .get(self.index)
+            .map_or("", |op| op.gripped.as_str());
+        let pose = match self.fill().resolve(&object, &kind, gripped) {
+            // A container's place follows what it holds.
+            Some(pose) => pose?,
+            None => self
+                .world
+                .resolve_with(&object, &kind, |name| self.poses.get(name).copied())
+                .map_err(|e| e.to_string())?,
+        };
         let object_yaw = self.pose_of(&object).rotation.euler_angles().2;
         let offset = wismo_robot::math::rot_z(object_yaw) * Vec3::from(p.offset_m);
         let point = Point3::from(pose.translation.vector + offset);
@@ -1024,6 +1037,51 @@ impl<A: ActionLevel> Session<A> {
             state: self.state(),
             why,
         }
+    }
+}
+
+/// Containers that fill up: the model's view of what they hold, and the refusal of an
+/// operation that would put an object into a full one.
+impl<A: ActionLevel> Session<A> {
+    /// What containers hold, by the symbolic state and the tracked poses.
+    fn fill(&self) -> Fill<'_> {
+        let symbol = |subject: &str, attribute: &str| match self.engine.state(subject, attribute) {
+            Some(Value::Sym(s)) => Some(self.engine.symbols().name(*s).to_owned()),
+            _ => None,
+        };
+        let held = symbol("gripper", "holding");
+        Fill::new(
+            &self.world,
+            |o| symbol(o, "location"),
+            |o| match self.engine.state(o, "contents") {
+                Some(Value::Int(n)) => usize::try_from(*n).ok(),
+                _ => None,
+            },
+            held.as_deref(),
+            &self.poses,
+        )
+    }
+
+    /// Refuses the current operation, before it moves anything, when it would put its object
+    /// into a full container.
+    fn room_for_operation(&self) -> Result<(), String> {
+        let (Some(op), Some(operator)) =
+            (self.plan.get(self.index), self.operators.get(self.index))
+        else {
+            return Ok(());
+        };
+        if !puts_into_target(operator) {
+            return Ok(());
+        }
+        self.fill().room(&op.target, &op.gripped).map_err(|full| {
+            format!(
+                "operation {} ({}, {}, {}) refused before anything moved: {full}",
+                self.index + 1,
+                op.operator,
+                op.gripped,
+                op.target
+            )
+        })
     }
 }
 

@@ -4,7 +4,8 @@
 //!
 //! - **Operation** (`put, probe_1, freezer`) and **operation plan**: parsed from the paper's text
 //!   form ([`parse_plan_text`]) or given as values, and checked against the world before anything
-//!   runs ([`check_plan`]): operator known, objects known, their classes fitting the operator.
+//!   runs ([`check_plan`]): operator known, objects known, their classes fitting the operator,
+//!   and no operation putting an object into a container that is full by then.
 //! - **Operators** ([`OPERATORS`]): each states declaratively the classes of its objects and the
 //!   symbolic goal that holds when it is done (`put ?g ?t`: `?g.location == ?t`,
 //!   `gripper.holding == none`, `robot.at == pre(?t)`).
@@ -21,6 +22,7 @@
 //! - Deterministic: the same world, plan and rules give the same actions and events.
 //! - Runaway rules end at a cap ([`Caps`]) with an error naming the rules involved.
 
+mod containers;
 mod cycle;
 mod frames;
 mod hygiene;
@@ -33,6 +35,7 @@ mod recorder;
 mod state;
 mod teach;
 
+pub use containers::ContainerFull;
 pub use cycle::{
     Caps, Event, ExecutedStep, Question, RuleStats, Session, SessionError, Snapshot, Status,
 };

@@ -60,7 +60,9 @@ pub fn parse_plan_text(text: &str) -> Result<Vec<(usize, Operation)>, Vec<PlanLi
 }
 
 /// Checks every operation of a plan against the world; `lines` are the source lines (or
-/// indices + 1). Returns every problem.
+/// indices + 1). Returns every problem: operators, objects and classes first; when those fit,
+/// that no operation puts an object into a container that is full by then (from the initial
+/// state, following the plan's operations).
 pub fn check_plan(world: &World, ops: &[(usize, Operation)]) -> Result<(), Vec<PlanLineError>> {
     let errors: Vec<PlanLineError> = ops
         .iter()
@@ -80,6 +82,11 @@ pub fn check_plan(world: &World, ops: &[(usize, Operation)]) -> Result<(), Vec<P
             text: String::new(),
             reason: "the plan has no operations".into(),
         }]);
+    }
+    let mut errors = errors;
+    if errors.is_empty() {
+        // Containers that fill up: only a plan whose operations fit is simulated.
+        errors = crate::containers::plan_problems(world, ops);
     }
     if errors.is_empty() {
         Ok(())

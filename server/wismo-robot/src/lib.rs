@@ -12,6 +12,8 @@
 //! - **World** ([`World`]): a robot plus a work cell, read from `worlds/<name>/world.json`: the
 //!   frame-based object model of WISMO — classes with inheritance of attributes and typed
 //!   positions, instances with geometry, the initial symbolic state, and example operation plans.
+//!   Containers ([`Container`]) fill up: a `capacity` and places laid out as `slots` or a stack
+//!   ([`Layout`]), resolved per place with [`World::resolve_slot_with`].
 //! - **Math** ([`math`]): the one vocabulary module (nalgebra aliases, cylindrical coordinates and
 //!   every conversion to parry or to plain arrays).
 //!
@@ -37,6 +39,6 @@ pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
 
 pub use world::{
-    Class, Geometry, Object, Operation, Plan, PositionKind, PositionSpec, Problem, RadarSpec,
-    SymbolicState, Value, World, WorldError,
+    Class, Container, Geometry, Layout, Object, Operation, Plan, PositionKind, PositionSpec,
+    Problem, RadarSpec, SymbolicState, Value, World, WorldError,
 };

@@ -13,6 +13,10 @@ use serde::Deserialize;
 use crate::math::{Iso3, MAX_LENGTH_M, Point3, Vec3, hand_down, is_length, iso_from_xyz_yaw};
 use crate::{Joints, Robot};
 
+mod containers;
+
+pub use containers::{Container, Layout};
+
 /// A symbolic attribute value.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
@@ -127,6 +131,8 @@ pub struct Class {
     pub attributes: BTreeMap<String, Value>,
     /// Positions the class defines (its own, not inherited).
     pub positions: BTreeMap<String, PositionSpec>,
+    /// The places of a container, if the class declares them (`slots` or `stack_offset_m`).
+    pub layout: Option<Layout>,
 }
 
 /// A modelled object (an instance of a class).
@@ -150,6 +156,8 @@ pub struct Object {
     pub attributes: BTreeMap<String, Value>,
     /// Positions the object defines itself (overriding its classes').
     pub positions: BTreeMap<String, PositionSpec>,
+    /// The places of a container, if the object declares them itself (overriding its classes').
+    pub layout: Option<Layout>,
 }
 
 /// One operation: the task-level triple.
@@ -310,6 +318,10 @@ struct ClassFile {
     attributes: BTreeMap<String, ValueFile>,
     #[serde(default)]
     positions: BTreeMap<String, PositionFile>,
+    #[serde(default)]
+    slots: Option<Vec<PositionFile>>,
+    #[serde(default)]
+    stack_offset_m: Option<[f64; 3]>,
 }
 
 #[derive(Deserialize)]
@@ -328,6 +340,10 @@ struct ObjectFile {
     attributes: BTreeMap<String, ValueFile>,
     #[serde(default)]
     positions: BTreeMap<String, PositionFile>,
+    #[serde(default)]
+    slots: Option<Vec<PositionFile>>,
+    #[serde(default)]
+    stack_offset_m: Option<[f64; 3]>,
 }
 
 #[derive(Deserialize)]
@@ -497,7 +513,12 @@ impl World {
             });
         }
         robot.set_home(home);
-        let world = convert(parsed, robot, dir, file.to_path_buf(), &mut problems);
+        let mut world = convert(parsed, robot, dir, file.to_path_buf(), &mut problems);
+        if problems.is_empty() {
+            // Containers are checked on the assembled model: capacity, slots and positions
+            // come through inheritance, and the initial contents from the symbolic state.
+            containers::check(&mut world, &mut problems);
+        }
         if problems.is_empty() {
             Ok(world)
         } else {
@@ -620,9 +641,9 @@ impl World {
         pose_of: impl Fn(&str) -> Option<Iso3>,
     ) -> Result<Iso3, WorldError> {
         let not_found = |reason: String| WorldError::one(&self.file, "", reason);
-        let o = self
-            .object(object)
-            .ok_or_else(|| not_found(format!("no object named `{object}`")))?;
+        if self.object(object).is_none() {
+            return Err(not_found(format!("no object named `{object}`")));
+        }
         let positions = self.positions_of(object);
         let spec = positions.get(position).ok_or_else(|| {
             let known: Vec<&str> = positions.keys().map(String::as_str).collect();
@@ -631,6 +652,21 @@ impl World {
                 known.join(", ")
             ))
         })?;
+        self.resolve_spec(object, position, spec, pose_of)
+    }
+
+    /// Resolves one position spec of `object` (named `position` in errors) to a tool pose.
+    fn resolve_spec(
+        &self,
+        object: &str,
+        position: &str,
+        spec: &PositionSpec,
+        pose_of: impl Fn(&str) -> Option<Iso3>,
+    ) -> Result<Iso3, WorldError> {
+        let not_found = |reason: String| WorldError::one(&self.file, "", reason);
+        let o = self
+            .object(object)
+            .ok_or_else(|| not_found(format!("no object named `{object}`")))?;
         let pose = |name: &str, modelled: Iso3| pose_of(name).unwrap_or(modelled);
         let anchor = match &spec.kind {
             PositionKind::Object => pose(object, o.world_from_object),
@@ -792,6 +828,14 @@ fn convert(
             }
             positions.insert(k, position(p, &c.name, &path, &mut problems_local));
         }
+        let layout = containers::layout(
+            c.slots,
+            c.stack_offset_m,
+            &c.name,
+            &format!("classes[{i}]"),
+            &object_names,
+            &mut problems_local,
+        );
         classes.push(Class {
             name: c.name,
             parent: c.parent,
@@ -801,6 +845,7 @@ fn convert(
                 .map(|(k, v)| (k, value(v)))
                 .collect(),
             positions,
+            layout,
         });
     }
 
@@ -904,6 +949,14 @@ fn convert(
             }
             positions.insert(k, position(p, &o.name, &path, &mut problems_local));
         }
+        let layout = containers::layout(
+            o.slots,
+            o.stack_offset_m,
+            &o.name,
+            &format!("objects[{i}]"),
+            &object_names,
+            &mut problems_local,
+        );
         objects.push(Object {
             name: o.name,
             class: o.class,
@@ -918,6 +971,7 @@ fn convert(
                 .map(|(k, v)| (k, value(v)))
                 .collect(),
             positions,
+            layout,
         });
     }
 

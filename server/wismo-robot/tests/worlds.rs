@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use wismo_robot::{KinematicState, Point3, PositionKind, Value, World};
+use wismo_robot::{KinematicState, Point3, PositionKind, Value, Vec3, World};
 
 fn worlds_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds")
@@ -108,18 +108,34 @@ fn every_handling_position_in_the_shipped_worlds_is_reachable() {
     for name in ["space-lab", "assembly", "paper-assembly"] {
         let w = load(name);
         let robot = w.robot();
+        let reach = |what: &str, tool: &wismo_robot::Iso3| {
+            let wrist = robot.wrist_for_tool(tool);
+            let q = robot
+                .ik_wrist(&wrist, KinematicState::default())
+                .unwrap_or_else(|e| panic!("{what}: {e}"));
+            let reached = robot.tool_pose(&q).translation.vector;
+            assert!((reached - tool.translation.vector).norm() < 1e-9, "{what}");
+            assert_eq!(robot.self_collision(&q, 0.0), None, "{what}");
+        };
         for o in w.objects() {
             for (pos, spec) in w.positions_of(&o.name) {
                 if spec.kind == PositionKind::ToolCorrection {
                     continue;
                 }
                 let tool = w.resolve(&o.name, &pos).expect("resolves");
-                let wrist = robot.wrist_for_tool(&tool);
-                let q = robot
-                    .ik_wrist(&wrist, KinematicState::default())
-                    .unwrap_or_else(|e| panic!("{name}: {}.{pos}: {e}", o.name));
-                let reached = robot.tool_pose(&q).translation.vector;
-                assert!((reached - tool.translation.vector).norm() < 1e-9);
+                reach(&format!("{name}: {}.{pos}", o.name), &tool);
+            }
+            // A container's every place, and the pre-position above each, is reachable too.
+            if let Some(c) = w.container(&o.name) {
+                for slot in 0..c.places() {
+                    for pos in ["place", "pre"] {
+                        let tool = w.resolve_slot(&o.name, pos, slot).expect("resolves");
+                        reach(
+                            &format!("{name}: {}.{pos} of place {}", o.name, slot + 1),
+                            &tool,
+                        );
+                    }
+                }
             }
         }
         // Home is within limits and free of self-collision.
@@ -158,6 +174,142 @@ fn plans_and_initial_state_are_loaded() {
     assert!(
         a.object("hole_3").expect("hole_3").geometry.is_none(),
         "holes are features"
+    );
+}
+
+#[test]
+fn containers_declare_their_places_by_class_and_inherit_them() {
+    let w = load("space-lab");
+    for name in ["freezer", "freezer_b"] {
+        let c = w.container(name).expect("a container");
+        assert_eq!(c.capacity, 3);
+        assert_eq!(c.places(), 3);
+        assert_eq!(c.capacity_from.as_deref(), Some("container"));
+        assert_eq!(c.layout_from.as_deref(), Some("freezer_unit"));
+        assert_eq!(c.fewer_places_reason(), None);
+        let base = w
+            .object(name)
+            .expect("object")
+            .world_from_object
+            .translation
+            .vector;
+        for (slot, dx) in [-0.12, 0.0, 0.12].into_iter().enumerate() {
+            let place = w.resolve_slot(name, "place", slot).expect("place");
+            let expected = base + Vec3::new(dx, 0.0, 0.635);
+            assert!(
+                (place.translation.vector - expected).norm() < 1e-12,
+                "{name} {slot}"
+            );
+            // The pre-position keeps its relation to `place`: 0.215 m straight above.
+            let pre = w.resolve_slot(name, "pre", slot).expect("pre");
+            let above = expected + Vec3::new(0.0, 0.0, 0.215);
+            assert!(
+                (pre.translation.vector - above).norm() < 1e-12,
+                "{name} {slot}"
+            );
+            assert!((pre.rotation.angle_to(&place.rotation)).abs() < 1e-12);
+        }
+        let err = w.resolve_slot(name, "place", 3).expect_err("three places");
+        assert!(
+            err.to_string()
+                .contains("has 3 places; there is no place 4"),
+            "{err}"
+        );
+        // The initial contents are counted in where the file leaves them out (here it gives 0).
+        assert_eq!(w.initial_state()[name]["contents"], Value::Number(0.0));
+    }
+    assert!(w.container("probe_1").is_none());
+    assert!(
+        w.container("satellite").is_none(),
+        "a port is not a container"
+    );
+    assert!(
+        load("assembly")
+            .objects()
+            .iter()
+            .all(|o| load("assembly").container(&o.name).is_none())
+    );
+}
+
+/// A world text like the shipped `space-lab`, changed by `edit`, loaded from beside it.
+fn space_lab_with(
+    edit: impl FnOnce(&mut serde_json::Value),
+) -> Result<World, wismo_robot::WorldError> {
+    let file = worlds_root().join("space-lab/world.json");
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).expect("read")).expect("json");
+    edit(&mut doc);
+    World::from_str(&doc.to_string(), &file)
+}
+
+fn object_mut<'a>(doc: &'a mut serde_json::Value, name: &str) -> &'a mut serde_json::Value {
+    doc["objects"]
+        .as_array_mut()
+        .expect("objects")
+        .iter_mut()
+        .find(|o| o["name"] == name)
+        .expect("object")
+}
+
+#[test]
+fn a_stack_grows_in_the_containers_frame_and_an_instance_overrides_its_class() {
+    let w = space_lab_with(|doc| {
+        let b = object_mut(doc, "freezer_b");
+        b["stack_offset_m"] = serde_json::json!([0.0, 0.05, 0.12]);
+        b["placement"]["yaw_deg"] = serde_json::json!(90.0);
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let c = w.container("freezer_b").expect("container");
+    assert_eq!(c.layout_from.as_deref(), Some("freezer_b"));
+    assert!(matches!(c.layout, Some(wismo_robot::Layout::Stack { .. })));
+    assert_eq!(c.places(), 3, "the capacity of its class");
+    let base = w
+        .object("freezer_b")
+        .expect("b")
+        .world_from_object
+        .translation
+        .vector;
+    for slot in 0..3 {
+        let k = slot as f64;
+        // Yawed by 90°: the container's y is the world's -x.
+        let expected = base + Vec3::new(-0.05 * k, 0.0, 0.635 + 0.12 * k);
+        let place = w.resolve_slot("freezer_b", "place", slot).expect("place");
+        assert!(
+            (place.translation.vector - expected).norm() < 1e-12,
+            "{slot}: {place}"
+        );
+        let pre = w.resolve_slot("freezer_b", "pre", slot).expect("pre");
+        let above = expected + Vec3::new(0.0, 0.0, 0.215);
+        assert!((pre.translation.vector - above).norm() < 1e-12, "{slot}");
+    }
+    // The other freezer keeps its class's slots.
+    assert!(matches!(
+        w.container("freezer").expect("container").layout,
+        Some(wismo_robot::Layout::Slots(_))
+    ));
+}
+
+#[test]
+fn a_container_without_slots_has_one_place_and_says_so() {
+    let w = space_lab_with(|doc| {
+        let classes = doc["classes"].as_array_mut().expect("classes");
+        let unit = classes
+            .iter_mut()
+            .find(|c| c["name"] == "freezer_unit")
+            .expect("class");
+        unit.as_object_mut().expect("object").remove("slots");
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let c = w.container("freezer").expect("container");
+    assert_eq!((c.capacity, c.places()), (3, 1));
+    assert!(
+        c.fewer_places_reason()
+            .expect("why")
+            .contains("no `slots` or `stack_offset_m`")
+    );
+    assert_eq!(
+        w.resolve_slot("freezer", "place", 0).expect("place"),
+        w.resolve("freezer", "place").expect("place")
     );
 }
 
