@@ -179,6 +179,29 @@ fn check_world(w: &World) {
                 }
             }
         }
+        // A container's every place resolves, finite, with its pre-position where it has one.
+        if let Some(c) = w.container(&o.name) {
+            assert!(c.places() <= c.capacity, "{}", o.name);
+            for slot in 0..c.places() {
+                let positions = w.positions_of(&o.name);
+                for name in ["place", "pre"] {
+                    if positions
+                        .get(name)
+                        .is_none_or(|p| p.kind == PositionKind::ToolCorrection)
+                    {
+                        continue;
+                    }
+                    let pose = w
+                        .resolve_slot(&o.name, name, slot)
+                        .unwrap_or_else(|e| panic!("`{}` place {slot}: {e}", o.name));
+                    assert!(
+                        pose.translation.vector.iter().all(|x| x.is_finite()),
+                        "`{}` place {slot}",
+                        o.name
+                    );
+                }
+            }
+        }
     }
     if let Some(r) = w.radar() {
         let corners = r

@@ -198,16 +198,19 @@ impl World {
                 slot + 1
             )));
         }
+        let Some(layout) = &c.layout else {
+            // One place: every position is the declared one.
+            return self.resolve_with(object, position, &pose_of);
+        };
         let place = self.resolve_with(object, "place", &pose_of)?;
-        let slot_place = match &c.layout {
-            None => place,
-            Some(Layout::Slots(specs)) => self.resolve_spec(
+        let slot_place = match layout {
+            Layout::Slots(specs) => self.resolve_spec(
                 object,
                 &format!("slot {}", slot + 1),
                 &specs[slot],
                 &pose_of,
             )?,
-            Some(Layout::Stack { offset_m }) => {
+            Layout::Stack { offset_m } => {
                 let modelled = self.object(object).map(|o| o.world_from_object);
                 let anchor = pose_of(object).or(modelled).unwrap_or_else(Iso3::identity);
                 let shift = anchor.rotation * (offset_m * slot as f64);
