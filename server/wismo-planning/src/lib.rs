@@ -15,6 +15,11 @@
 //!   batch becomes `sensor` facts, and rules of kind `classify` and `update` change the symbolic
 //!   state. When no action rule applies the session asks ([`Status::NeedsInstruction`]) with the
 //!   operation, the state and why each rule failed.
+//! - **Containers that fill up** ([`ContainerFull`]): `place(?t)` and `pre(?t)` of a container
+//!   resolve to the place of the gripped object if the container holds it, else to its first
+//!   free place; what it holds is the symbolic state (`location`, and the rules' `contents`
+//!   count), which place each object stands in the model's poses. A put into a full container
+//!   is refused before anything moves: by [`check_plan`], and by the session at run time.
 //!
 //! # Invariants
 //!
