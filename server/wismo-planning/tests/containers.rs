@@ -436,3 +436,24 @@ fn probes_stack_in_a_container_with_a_stacking_offset() {
     assert!((p2.xy() - p1.xy()).norm() < 1e-3);
     assert_eq!(state(&s, "freezer_b.contents"), "2");
 }
+
+#[test]
+fn the_other_freezer_inherits_the_three_places_and_fills_the_same_way() {
+    let w = space_lab();
+    let ops = plan(
+        "put, probe_3, freezer_b\nput, probe_2, freezer_b\nput, probe_1, freezer_b\n\
+         put, probe_4, freezer\n",
+    );
+    check_plan(&w, &ops).unwrap();
+    let mut s = session(&w, &ops);
+    s.run();
+    assert_eq!(*s.status(), Status::Completed, "{}", log(&s));
+    assert_clean_motions(&s);
+    // Filled in the order of the plan, not of the names.
+    assert_in_place(&s, &w, "probe_3", "freezer_b", 0);
+    assert_in_place(&s, &w, "probe_2", "freezer_b", 1);
+    assert_in_place(&s, &w, "probe_1", "freezer_b", 2);
+    assert_in_place(&s, &w, "probe_4", "freezer", 0);
+    assert_eq!(state(&s, "freezer_b.contents"), "3");
+    assert_eq!(state(&s, "freezer.contents"), "1");
+}
