@@ -457,3 +457,29 @@ fn the_other_freezer_inherits_the_three_places_and_fills_the_same_way() {
     assert_eq!(state(&s, "freezer_b.contents"), "3");
     assert_eq!(state(&s, "freezer.contents"), "1");
 }
+
+#[test]
+fn a_world_without_slots_keeps_its_one_place_and_refuses_a_second_object_with_the_reason() {
+    let w = space_lab_with(|doc| {
+        let classes = doc["classes"].as_array_mut().unwrap();
+        let unit = classes
+            .iter_mut()
+            .find(|c| c["name"] == "freezer_unit")
+            .unwrap();
+        unit.as_object_mut().unwrap().remove("slots");
+    });
+    let errors = check_plan(&w, &plan("put, probe_1, freezer\nput, probe_2, freezer\n"))
+        .expect_err("one place");
+    assert_eq!(errors[0].line, 2);
+    assert_eq!(
+        errors[0].reason,
+        "`freezer` is full (capacity 3, but only one place: it declares no `slots` or \
+         `stack_offset_m`; it holds probe_1): no place for `probe_2` (line 1 put it there)"
+    );
+    // The one put runs as it always did: onto the freezer's `place`.
+    let mut s = session(&w, &plan("put, probe_1, freezer\n"));
+    s.run();
+    assert_eq!(*s.status(), Status::Completed, "{}", log(&s));
+    let place = w.resolve("freezer", "place").unwrap().translation.vector;
+    assert!((body(&s, "probe_1").translation.vector.xy() - place.xy()).norm() < 1e-3);
+}
