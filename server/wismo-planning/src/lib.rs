@@ -4,7 +4,8 @@
 //!
 //! - **Operation** (`put, probe_1, freezer`) and **operation plan**: parsed from the paper's text
 //!   form ([`parse_plan_text`]) or given as values, and checked against the world before anything
-//!   runs ([`check_plan`]): operator known, objects known, their classes fitting the operator.
+//!   runs ([`check_plan`]): operator known, objects known, their classes fitting the operator,
+//!   and no operation putting an object into a container that is full by then.
 //! - **Operators** ([`OPERATORS`]): each states declaratively the classes of its objects and the
 //!   symbolic goal that holds when it is done (`put ?g ?t`: `?g.location == ?t`,
 //!   `gripper.holding == none`, `robot.at == pre(?t)`).
@@ -14,6 +15,11 @@
 //!   batch becomes `sensor` facts, and rules of kind `classify` and `update` change the symbolic
 //!   state. When no action rule applies the session asks ([`Status::NeedsInstruction`]) with the
 //!   operation, the state and why each rule failed.
+//! - **Containers that fill up** ([`ContainerFull`]): `place(?t)` and `pre(?t)` of a container
+//!   resolve to the place of the gripped object if the container holds it, else to its first
+//!   free place; what it holds is the symbolic state (`location`, and the rules' `contents`
+//!   count), which place each object stands in the model's poses. A put into a full container
+//!   is refused before anything moves: by [`check_plan`], and by the session at run time.
 //!
 //! # Invariants
 //!
@@ -21,6 +27,7 @@
 //! - Deterministic: the same world, plan and rules give the same actions and events.
 //! - Runaway rules end at a cap ([`Caps`]) with an error naming the rules involved.
 
+mod containers;
 mod cycle;
 mod frames;
 mod hygiene;
@@ -33,6 +40,7 @@ mod recorder;
 mod state;
 mod teach;
 
+pub use containers::ContainerFull;
 pub use cycle::{
     Caps, Event, ExecutedStep, Question, RuleStats, Session, SessionError, Snapshot, Status,
 };
