@@ -1,7 +1,7 @@
 //! The action-level interface: elementary actions, the sensor batch, and the trait a robot
 //! controller implements.
 
-use wismo_robot::{Iso3, Joints, Vec3};
+use wismo_robot::{Iso3, Joints, Point3, Vec3};
 
 /// A place for the tool to go: its symbolic name (for logs and rules) and the resolved pose.
 #[derive(Clone, Debug, PartialEq)]
@@ -62,6 +62,15 @@ pub enum Action {
     },
     /// A sensor function without motion.
     Sense(SensorFunction),
+    /// Measure where an object actually stands: look for a movable object whose axis lies
+    /// within `radius_m` (horizontally) of the target's tool point, and report its pose
+    /// ([`SensorBatch::located`]). The arm does not move.
+    Locate {
+        /// Where to look: the model's position of the object (e.g. its grip position).
+        around: Target,
+        /// Search radius about the target, metres.
+        radius_m: f64,
+    },
 }
 
 impl Action {
@@ -75,6 +84,7 @@ impl Action {
             Action::Grip { .. } => "grip",
             Action::Screw { .. } => "screw",
             Action::Sense(_) => "sense",
+            Action::Locate { .. } => "locate",
         }
     }
 
@@ -87,7 +97,7 @@ impl Action {
             | Action::CloseGripper
             | Action::Grip { .. }
             | Action::Screw { .. } => Component::Gripper,
-            Action::Sense(_) => Component::Sensors,
+            Action::Sense(_) | Action::Locate { .. } => Component::Sensors,
         }
     }
 }
@@ -141,6 +151,185 @@ impl ActionState {
     }
 }
 
+/// What kind of thing made an action fail or stop: the first question an operator (or a
+/// corrective rule) asks about a failure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum FailureCause {
+    /// The path planner found no collision-free path (or stopped safely when the rest of the
+    /// path became blocked).
+    Planner,
+    /// Inverse kinematics has no solution (out of reach, singular).
+    Ik,
+    /// A joint or workspace limit would be exceeded.
+    Limits,
+    /// The arm or the held object touched something it should not have.
+    Contact,
+    /// An object the action needs is not where it should be.
+    Missing,
+    /// Anything else (e.g. no screwdriver in the gripper).
+    Other,
+}
+
+impl FailureCause {
+    /// The cause's name on the wire and in logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureCause::Planner => "planner",
+            FailureCause::Ik => "ik",
+            FailureCause::Limits => "limits",
+            FailureCause::Contact => "contact",
+            FailureCause::Missing => "missing",
+            FailureCause::Other => "other",
+        }
+    }
+
+    /// The cause of that name.
+    pub fn from_name(s: &str) -> Option<FailureCause> {
+        [
+            FailureCause::Planner,
+            FailureCause::Ik,
+            FailureCause::Limits,
+            FailureCause::Contact,
+            FailureCause::Missing,
+            FailureCause::Other,
+        ]
+        .into_iter()
+        .find(|c| c.name() == s)
+    }
+}
+
+/// Why an action failed, was blocked or stopped where it should not have: a cause and the
+/// controller's own words (e.g. "no path to pre(probe_1): goal cell … is forbidden: the arm
+/// would collide with camera_mast").
+#[derive(Clone, Debug, PartialEq)]
+pub struct Failure {
+    /// The kind of failure.
+    pub cause: FailureCause,
+    /// What happened, in full.
+    pub reason: String,
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.cause.name(), self.reason)
+    }
+}
+
+/// An object found by [`Action::Locate`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Located {
+    /// The body found, if the cell can tell (the simulation can; a camera reports poses only).
+    pub object: Option<String>,
+    /// Its measured pose (the object frame: base centre, upright).
+    pub world_from_object: Iso3,
+    /// Horizontal distance of its axis from where the search looked, metres.
+    pub distance_m: f64,
+}
+
+/// A deviation to arm in the cell: it takes effect at the next action it matches (see
+/// [`FaultKind`]), once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmedFault {
+    /// The object it concerns; for an obstacle, the name the new box gets.
+    pub object: String,
+    /// What happens.
+    pub kind: FaultKind,
+}
+
+/// What an armed fault does, and when it matches.
+///
+/// `Missing`, `Slip` and `Displaced` match the next action that approaches or grips the
+/// object: a gross or fine motion whose target's tool point lies above or at the object
+/// (horizontally within the object's radius plus 5 cm of its axis), or a grip with the object
+/// between the jaws. A slip takes effect at the next *grip* of the object only (that grip
+/// slips). `Obstacle` matches the next gross motion, whatever its target: the box is there
+/// before the arm starts.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FaultKind {
+    /// The object disappears from the cell.
+    Missing,
+    /// The next grip of the object slips (its surface is slippery for that grip).
+    Slip,
+    /// The object is moved by an offset from where it stands.
+    Displaced {
+        /// Offset, world frame, metres.
+        offset_m: Vec3,
+    },
+    /// An unmodelled box appears (axis-aligned).
+    Obstacle {
+        /// Centre, world frame, metres.
+        centre_m: Point3,
+        /// Edge lengths, metres.
+        size_m: Vec3,
+    },
+}
+
+impl FaultKind {
+    /// The kind's name on the wire and in logs.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FaultKind::Missing => "missing",
+            FaultKind::Slip => "slip",
+            FaultKind::Displaced { .. } => "displaced",
+            FaultKind::Obstacle { .. } => "obstacle",
+        }
+    }
+}
+
+/// Whether an armed fault has taken effect.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FaultState {
+    /// Waiting for a matching action.
+    Armed,
+    /// Took effect at the start of an action.
+    Triggered {
+        /// Simulated time, seconds.
+        time_s: f64,
+        /// The action type it matched.
+        action: &'static str,
+    },
+}
+
+impl FaultState {
+    /// `armed` or `triggered`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FaultState::Armed => "armed",
+            FaultState::Triggered { .. } => "triggered",
+        }
+    }
+}
+
+/// An armed fault as the cell reports it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaultRecord {
+    /// Its number in this cell, from 1, in arming order.
+    pub id: u64,
+    /// The fault.
+    pub fault: ArmedFault,
+    /// Armed or triggered.
+    pub state: FaultState,
+}
+
+/// Why a fault could not be armed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FaultError {
+    /// The action level cannot inject faults (a real controller).
+    #[error("this action level does not support fault injection")]
+    Unsupported,
+    /// No such object in the cell.
+    #[error("no object named `{0}` in the cell")]
+    UnknownObject(String),
+    /// The fault does not make sense as given.
+    #[error("{field}: {reason}")]
+    Invalid {
+        /// The field at fault (`offset_m`, `size_m`, `centre_m`, `object`).
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
 /// A gross motion's plan, for logs and the viewer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlannedPath {
@@ -192,6 +381,11 @@ pub struct SensorBatch {
     pub radar: Vec<crate::RadarReport>,
     /// For gross motions, every online replan: a new path spliced in, or a safe stop.
     pub replans: Vec<Replan>,
+    /// Why the action failed, was blocked, or (for a gross motion) stopped on contact; `None`
+    /// when it did what was commanded or stopped on contact as a guarded motion should.
+    pub failure: Option<Failure>,
+    /// For [`Action::Locate`], the object found (`None`: nothing within the radius).
+    pub located: Option<Located>,
 }
 
 /// One online replan during a gross motion.
@@ -221,4 +415,16 @@ pub trait ActionLevel {
 
     /// Simulated or controller time, seconds.
     fn time_s(&self) -> f64;
+
+    /// Arms a fault for the next matching action (simulated cells, for rehearsing deviations);
+    /// returns its id. A real controller does not support it.
+    fn arm_fault(&mut self, fault: ArmedFault) -> Result<u64, FaultError> {
+        let _ = fault;
+        Err(FaultError::Unsupported)
+    }
+
+    /// Every fault armed so far, in arming order, with its state.
+    fn faults(&self) -> Vec<FaultRecord> {
+        Vec::new()
+    }
 }

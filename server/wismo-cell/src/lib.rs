@@ -32,7 +32,8 @@ mod sim;
 mod table;
 
 pub use action::{
-    Action, ActionLevel, ActionState, Component, ForceGuard, PlannedPath, Replan, SensorBatch,
+    Action, ActionLevel, ActionState, ArmedFault, Component, Failure, FailureCause, FaultError,
+    FaultKind, FaultRecord, FaultState, ForceGuard, Located, PlannedPath, Replan, SensorBatch,
     SensorFunction, Target,
 };
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};

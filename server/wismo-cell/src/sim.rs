@@ -15,7 +15,8 @@ use wismo_robot::math::rot_z;
 use wismo_robot::{Geometry, Iso3, Joints, Point3, Value, Vec3, World, kinematic_state};
 
 use crate::action::{
-    Action, ActionLevel, ActionState, PlannedPath, Replan, SensorBatch, SensorFunction,
+    Action, ActionLevel, ActionState, ArmedFault, Failure, FailureCause, FaultError, FaultKind,
+    FaultRecord, FaultState, Located, PlannedPath, Replan, SensorBatch, SensorFunction,
 };
 use crate::radar::{Radar, RadarBox, RadarEvent, RadarReport};
 use crate::table::{SharedTable, overlaps_arm};
@@ -228,6 +229,12 @@ pub struct SimulatedCell {
     tap: Option<MotionTap>,
     /// Wall-clock and simulated time at the start of the current action (for pacing).
     paced_from: Option<(std::time::Instant, f64)>,
+    /// Faults armed through [`ActionLevel::arm_fault`], in arming order.
+    armed: Vec<FaultRecord>,
+    /// The current grip slips whatever its force (an armed slip fault took effect).
+    slip_now: bool,
+    /// Why the current action failed, set where it fails (taken into its sensor batch).
+    failure: Option<Failure>,
 }
 
 /// A [`SimulatedCell::set_tap`] callback.
@@ -376,6 +383,9 @@ impl SimulatedCell {
             table: None,
             tap: None,
             paced_from: None,
+            armed: Vec::new(),
+            slip_now: false,
+            failure: None,
         };
         if let Some((name, depth)) = cell.deepest_contact(&cell.q.clone(), 0.0) {
             return Err(CellError::Home(format!(
@@ -849,10 +859,13 @@ impl SimulatedCell {
         let plan = match scene.plan_tool(&from, &target.world_from_tool, PlannerKind::Minpot) {
             Ok(plan) => plan,
             Err(e) => {
+                let reason = format!("no path to {}: {e}", target.name);
+                self.failure = Some(Failure {
+                    cause: scene_cause(&e),
+                    reason: reason.clone(),
+                });
                 return GrossOutcome {
-                    state: ActionState::Blocked {
-                        reason: format!("no path to {}: {e}", target.name),
-                    },
+                    state: ActionState::Blocked { reason },
                     motion: Vec::new(),
                     planned: None,
                     reports,
@@ -911,9 +924,19 @@ impl SimulatedCell {
             motion.push((self.time_s, q));
             self.stepped();
             if f.norm() > 1.0 {
+                let with = with.map(|w| w.0);
+                self.failure = Some(Failure {
+                    cause: FailureCause::Contact,
+                    reason: format!(
+                        "the gross motion to {} stopped on contact with {} at {:.1} N",
+                        target.name,
+                        with.as_deref().unwrap_or("something"),
+                        f.norm()
+                    ),
+                });
                 let state = ActionState::StoppedOnContact {
                     force_n: f.norm(),
-                    with: with.map(|w| w.0),
+                    with,
                 };
                 return GrossOutcome {
                     state,
@@ -1023,7 +1046,13 @@ impl SimulatedCell {
             }
         }
         let state = match stopping {
-            Some(reason) => ActionState::Blocked { reason },
+            Some(reason) => {
+                self.failure = Some(Failure {
+                    cause: FailureCause::Planner,
+                    reason: reason.clone(),
+                });
+                ActionState::Blocked { reason }
+            }
             None => ActionState::Completed,
         };
         GrossOutcome {
@@ -1112,6 +1141,13 @@ impl SimulatedCell {
                 Err(e) => {
                     let reason =
                         format!("fine motion to {} leaves the workspace: {e}", target.name);
+                    self.failure = Some(Failure {
+                        cause: match e {
+                            wismo_robot::IkError::JointLimit { .. } => FailureCause::Limits,
+                            _ => FailureCause::Ik,
+                        },
+                        reason: reason.clone(),
+                    });
                     return if k == 1 {
                         (ActionState::Blocked { reason }, motion)
                     } else {
@@ -1142,6 +1178,10 @@ impl SimulatedCell {
                         with.as_deref().unwrap_or("something"),
                         f.norm()
                     );
+                    self.failure = Some(Failure {
+                        cause: FailureCause::Contact,
+                        reason: reason.clone(),
+                    });
                     (ActionState::Failed { reason }, motion)
                 };
             }
@@ -1176,7 +1216,11 @@ impl SimulatedCell {
             Some(i) => {
                 let b = &self.bodies[i];
                 let width = 2.0 * b.radius_m();
-                let mu = if b.slippery { 0.02 } else { self.cfg.friction };
+                let mu = if b.slippery || self.slip_now {
+                    0.02
+                } else {
+                    self.cfg.friction
+                };
                 let holding_force = 2.0 * mu * force_n;
                 let weight = b.mass_kg * 9.81;
                 self.width_m = width.min(gripper);
@@ -1361,6 +1405,8 @@ impl SimulatedCell {
             planned,
             radar: Vec::new(),
             replans: Vec::new(),
+            failure: None,
+            located: None,
         }
     }
 }
@@ -1453,8 +1499,25 @@ fn continuous(prev: &Joints, mut q: Joints) -> Joints {
 }
 
 impl SimulatedCell {
-    /// Executes one action, unpaced.
+    /// Executes one action, unpaced, with the armed faults it matches taking effect first and
+    /// the failure's cause in its batch.
     fn execute_now(&mut self, action: &Action) -> SensorBatch {
+        self.failure = None;
+        self.trigger_armed(action);
+        let mut batch = self.execute_unfaulted(action);
+        self.slip_now = false;
+        batch.failure = self.failure.take().or_else(|| match &batch.state {
+            ActionState::Blocked { reason } | ActionState::Failed { reason } => Some(Failure {
+                cause: FailureCause::Other,
+                reason: reason.clone(),
+            }),
+            _ => None,
+        });
+        batch
+    }
+
+    /// Executes one action, unpaced.
+    fn execute_unfaulted(&mut self, action: &Action) -> SensorBatch {
         let kind = action.kind();
         self.apply_due();
         match action {
@@ -1499,7 +1562,196 @@ impl SimulatedCell {
                 self.time_s += 0.05;
                 self.batch(kind, ActionState::Completed, false, Vec::new(), None, 0.0)
             }
+            Action::Locate { around, radius_m } => {
+                // A camera look: half a second, the arm still.
+                self.time_s += 0.5;
+                let located = self.locate(around, *radius_m);
+                let mut b = self.batch(kind, ActionState::Completed, false, Vec::new(), None, 0.0);
+                b.located = located;
+                b
+            }
         }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Armed faults and the locate sensor.
+
+    /// The movable, not held body whose axis is nearest the target's tool point horizontally,
+    /// within `radius_m`.
+    fn locate(&self, around: &crate::Target, radius_m: f64) -> Option<Located> {
+        let at = around.world_from_tool.translation.vector.xy();
+        let held = self.held.as_ref().map(|h| h.body);
+        self.bodies
+            .iter()
+            .enumerate()
+            .filter(|(i, b)| b.movable && Some(*i) != held)
+            .map(|(_, b)| (b, (b.world_from_object.translation.vector.xy() - at).norm()))
+            .filter(|(_, d)| d.is_finite() && *d <= radius_m)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(b, d)| Located {
+                object: Some(b.name.clone()),
+                world_from_object: b.world_from_object,
+                distance_m: d,
+            })
+    }
+
+    /// Whether `action` approaches or grips body `i` (see [`FaultKind`]): a motion whose
+    /// target lies above or at the body, or a grip with the body between the jaws.
+    fn approaches(&self, action: &Action, i: usize) -> bool {
+        let b = &self.bodies[i];
+        if self.held.as_ref().is_some_and(|h| h.body == i) {
+            return false;
+        }
+        match action {
+            Action::GrossMotion { target } | Action::FineMotion { target, .. } => {
+                let p = target.world_from_tool.translation.vector;
+                let axis = b.world_from_object.translation.vector;
+                (p.xy() - axis.xy()).norm() <= b.radius_m() + 0.05 && p.z >= axis.z
+            }
+            Action::Grip { .. } | Action::CloseGripper => self.body_between_jaws() == Some(i),
+            _ => false,
+        }
+    }
+
+    /// Lets the armed faults that `action` matches take effect, in arming order.
+    fn trigger_armed(&mut self, action: &Action) {
+        for k in 0..self.armed.len() {
+            if self.armed[k].state != FaultState::Armed {
+                continue;
+            }
+            let fault = self.armed[k].fault.clone();
+            let body = self.bodies.iter().position(|b| b.name == fault.object);
+            let matches = match (&fault.kind, body) {
+                (FaultKind::Obstacle { .. }, _) => matches!(action, Action::GrossMotion { .. }),
+                // A slip shows at a grip; one slip per grip.
+                (FaultKind::Slip, Some(i)) => {
+                    !self.slip_now
+                        && matches!(action, Action::Grip { .. } | Action::CloseGripper)
+                        && self.approaches(action, i)
+                }
+                (_, Some(i)) => self.approaches(action, i),
+                (_, None) => false,
+            };
+            if !matches {
+                continue;
+            }
+            let injected = match fault.kind {
+                FaultKind::Missing => self.inject(Fault::MissingObject {
+                    object: fault.object,
+                }),
+                FaultKind::Slip => {
+                    self.slip_now = true;
+                    Ok(())
+                }
+                FaultKind::Displaced { offset_m } => self.inject(Fault::Displaced {
+                    object: fault.object,
+                    offset_m,
+                }),
+                FaultKind::Obstacle { centre_m, size_m } => {
+                    self.inject(Fault::UnexpectedObstacle {
+                        name: fault.object,
+                        world_from_box: Iso3::translation(centre_m.x, centre_m.y, centre_m.z),
+                        half_extents_m: size_m * 0.5,
+                    })
+                }
+            };
+            // The object was checked when the fault was armed and only a fault removes
+            // bodies, so injecting cannot fail; if it did, the fault stays armed.
+            if injected.is_ok() {
+                self.armed[k].state = FaultState::Triggered {
+                    time_s: self.time_s,
+                    action: action.kind(),
+                };
+            }
+        }
+    }
+
+    /// Checks an armed fault against the cell as it is now.
+    fn check_fault(&self, fault: &ArmedFault) -> Result<(), FaultError> {
+        let invalid = |field: &'static str, reason: &str| FaultError::Invalid {
+            field,
+            reason: reason.to_owned(),
+        };
+        let exists = self
+            .bodies
+            .iter()
+            .chain(&self.user)
+            .any(|b| b.name == fault.object);
+        match &fault.kind {
+            FaultKind::Obstacle { centre_m, size_m } => {
+                if fault.object.is_empty() {
+                    return Err(invalid("object", "the obstacle needs a name"));
+                }
+                let pending = self.armed.iter().any(|r| {
+                    r.state == FaultState::Armed
+                        && matches!(r.fault.kind, FaultKind::Obstacle { .. })
+                        && r.fault.object == fault.object
+                });
+                if exists || pending {
+                    return Err(invalid(
+                        "object",
+                        &format!("there is already a body named `{}`", fault.object),
+                    ));
+                }
+                if !size_m
+                    .iter()
+                    .all(|x| x.is_finite() && *x > 0.0 && *x <= 2.0)
+                {
+                    return Err(invalid(
+                        "size_m",
+                        "edges must be finite, > 0 and at most 2 m",
+                    ));
+                }
+                if !centre_m.iter().all(|x| x.is_finite() && x.abs() <= 10.0) {
+                    return Err(invalid(
+                        "position_m",
+                        "the centre must be finite, within 10 m",
+                    ));
+                }
+                Ok(())
+            }
+            kind => {
+                let Some(i) = self.bodies.iter().position(|b| b.name == fault.object) else {
+                    return Err(FaultError::UnknownObject(fault.object.clone()));
+                };
+                if self.held.as_ref().is_some_and(|h| h.body == i) {
+                    return Err(invalid("object", "the object is in the gripper"));
+                }
+                if let FaultKind::Displaced { offset_m } = kind {
+                    if !offset_m.iter().all(|x| x.is_finite()) || offset_m.norm() > 0.5 {
+                        return Err(invalid(
+                            "offset_m",
+                            "the offset must be finite and at most 0.5 m long",
+                        ));
+                    }
+                    if offset_m.norm() == 0.0 {
+                        return Err(invalid("offset_m", "a zero offset displaces nothing"));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The kind of failure a planning error is.
+fn scene_cause(e: &SceneError) -> FailureCause {
+    use wismo_cspace::{Forbidden, MotionError, PlanError, StaticReason};
+    match e {
+        SceneError::Plan(
+            PlanError::StartForbidden { reason, .. } | PlanError::GoalForbidden { reason, .. },
+        ) => match reason {
+            Forbidden::OutsideGrid => FailureCause::Limits,
+            Forbidden::Static(StaticReason::Unreachable) => FailureCause::Ik,
+            Forbidden::Static(StaticReason::JointLimit) => FailureCause::Limits,
+            _ => FailureCause::Planner,
+        },
+        SceneError::Plan(_) => FailureCause::Planner,
+        SceneError::Motion(MotionError::Ik { .. } | MotionError::Discontinuous { .. }) => {
+            FailureCause::Ik
+        }
+        SceneError::OutsideGrid { .. } => FailureCause::Limits,
+        SceneError::Arm(_) | SceneError::Table(_) => FailureCause::Other,
     }
 }
 
@@ -1526,6 +1778,21 @@ impl ActionLevel for SimulatedCell {
 
     fn time_s(&self) -> f64 {
         self.time_s
+    }
+
+    fn arm_fault(&mut self, fault: ArmedFault) -> Result<u64, FaultError> {
+        self.check_fault(&fault)?;
+        let id = self.armed.len() as u64 + 1;
+        self.armed.push(FaultRecord {
+            id,
+            fault,
+            state: FaultState::Armed,
+        });
+        Ok(id)
+    }
+
+    fn faults(&self) -> Vec<FaultRecord> {
+        self.armed.clone()
     }
 }
 

@@ -23,7 +23,7 @@ use crate::eval::{self, Env, EvalError};
 use crate::frames::{AttrValue, Frames};
 use crate::resolve::{
     FACT_SLOT, OBJECT, OPERATION, Pred, RAction, RCond, RExpr, RuleBase, SENSOR, STATE, SlotTest,
-    TemplateId, VarLoc,
+    TemplateId, Tier, VarLoc,
 };
 use crate::syntax::{CmpOp, RuleKind};
 use crate::value::{Sym, Symbols, Value};
@@ -415,6 +415,9 @@ struct Static {
 /// Alpha dispatch of one template: the hashed slot, alphas keyed by its constant, the rest.
 type Dispatch = (Option<u16>, HashMap<Value, Vec<u32>>, Vec<u32>);
 
+/// The order of the agenda's groups: tier, then salience, highest first.
+type AgendaKey = (Reverse<Tier>, Reverse<i64>);
+
 /// The inference engine: rules compiled to a match network, working memory and agenda.
 pub struct Engine {
     st: Static,
@@ -446,9 +449,9 @@ pub struct Engine {
     /// The most conditions of any rule.
     stride: usize,
     free: Vec<u32>,
-    /// The agenda: per salience (highest first), a stack of activations, newest on top.
-    /// Activations whose token died stay until popped (checked by generation).
-    agenda: BTreeMap<Reverse<i64>, Vec<(u32, u32)>>,
+    /// The agenda: per tier and salience (highest first), a stack of activations, newest on
+    /// top. Activations whose token died stay until popped (checked by generation).
+    agenda: BTreeMap<AgendaKey, Vec<(u32, u32)>>,
     agenda_live: usize,
     seq: u64,
     fired: u64,
@@ -1031,12 +1034,10 @@ impl Engine {
 
     fn add_activation(&mut self, rule: u32, tok: u32) {
         self.seq += 1;
-        let salience = self.st.rules[rule as usize].salience;
+        let r = &self.st.rules[rule as usize];
+        let key = (Reverse(r.tier), Reverse(r.salience));
         let generation = self.tokens[tok as usize].generation;
-        self.agenda
-            .entry(Reverse(salience))
-            .or_default()
-            .push((tok, generation));
+        self.agenda.entry(key).or_default().push((tok, generation));
         self.agenda_live += 1;
         self.tokens[tok as usize].activation = true;
     }
@@ -1631,7 +1632,7 @@ impl Engine {
             for e in stack.iter().rev().filter(|e| self.is_activation(e)) {
                 out.push((
                     self.st.rules[self.token_rule(e.0) as usize].name.clone(),
-                    s.0,
+                    s.1.0,
                 ));
             }
         }
@@ -1700,6 +1701,11 @@ impl Engine {
             stack.remove(i);
         }
         self.fire_entry(tok)
+    }
+
+    /// The tier of a rule (by index in the rule base, as in [`Firing::rule`]).
+    pub fn rule_tier(&self, rule: usize) -> Option<Tier> {
+        self.st.rules.get(rule).map(|r| r.tier)
     }
 
     /// Names of the rules of one kind, in definition order.

@@ -17,8 +17,12 @@
 //!    when their only join test is `<`/`>`-like) and test nodes), working memory and the agenda.
 //! 4. `run`: a runner that performs working-memory effects until quiescence, with a firing cap.
 //!
-//! Conflict resolution is CLIPS's *depth* strategy: the activation with the highest salience
-//! fires first; among equal salience, the most recently created activation fires first. When
+//! Conflict resolution is tiered, then CLIPS's *depth* strategy: every activation of a rule of
+//! a higher [`Tier`] fires before any of a lower tier (the loader sets a tier per source file,
+//! [`load_tiered`]; WISMO puts learned rules above hand-written ones, so that what an operator
+//! taught wins where both apply); within a tier, the activation with the highest salience
+//! fires first; among equal salience, the most recently created activation fires first. With
+//! one tier (everything [`load`] loads, the CLIPS benchmarks) this is CLIPS's depth strategy. When
 //! one change creates several activations, they are created (and so ordered) as the network
 //! produces them: alpha memories in creation order, the nodes an alpha memory feeds by rule in
 //! definition order (and deeper nodes of a rule first), partial matches and facts in
@@ -43,7 +47,7 @@ pub use clips::{ClipsFactsError, assert_clips_facts};
 pub use diag::{Diagnostic, Span};
 pub use engine::{Effect, Engine, EngineError, Explanation, FactId, Firing, WhyNot};
 pub use frames::{AttrValue, Class, FrameError, Frames, Instance};
-pub use resolve::{Loaded, RuleBase, TemplateId, load};
+pub use resolve::{Loaded, RuleBase, TemplateId, Tier, load, load_tiered};
 pub use run::{RunError, RunOptions, RunReport, run};
 pub use syntax::{
     Action, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl, FactsDecl,

@@ -156,11 +156,28 @@ pub(crate) enum RAction {
     Halt,
 }
 
+/// Where a rule comes from, as conflict resolution ranks it: every activation of a higher
+/// tier fires before any activation of a lower one, whatever their salience. Set by the loader
+/// per source file ([`load_tiered`]); [`load`] puts every rule in [`Tier::WRITTEN`].
+///
+/// WISMO uses two tiers: rules learned by demonstration ([`Tier::LEARNED`]) before the
+/// hand-written ones, so that what an operator taught for a class wins where both apply.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Tier(pub u8);
+
+impl Tier {
+    /// Hand-written rule files (and every rule loaded with [`load`]).
+    pub const WRITTEN: Tier = Tier(0);
+    /// Rules learned by demonstration.
+    pub const LEARNED: Tier = Tier(1);
+}
+
 /// A resolved rule.
 #[derive(Clone, Debug)]
 pub(crate) struct Rule {
     pub name: String,
     pub kind: RuleKind,
+    pub tier: Tier,
     pub salience: i64,
     pub conds: Vec<RCond>,
     /// Printed conditions, for explanations.
@@ -218,6 +235,11 @@ impl RuleBase {
     /// Names of the rules, in definition order.
     pub fn rule_names(&self) -> impl Iterator<Item = &str> {
         self.rules.iter().map(|r| r.name.as_str())
+    }
+
+    /// The tier of the rule of that name.
+    pub fn tier_of(&self, rule: &str) -> Option<Tier> {
+        self.rules.iter().find(|r| r.name == rule).map(|r| r.tier)
     }
 
     /// Number of rules.
@@ -315,13 +337,24 @@ struct Scope {
 }
 
 /// Loads rule files given as `(file name, text)` pairs. Never fails: errors are diagnostics.
+/// Every rule is in [`Tier::WRITTEN`].
 pub fn load(sources: &[(&str, &str)]) -> Loaded {
+    let tiered: Vec<(&str, &str, Tier)> = sources
+        .iter()
+        .map(|(f, t)| (*f, *t, Tier::WRITTEN))
+        .collect();
+    load_tiered(&tiered)
+}
+
+/// Loads rule files given as `(file name, text, tier)`: like [`load`], with each file's rules
+/// in the tier given (see [`Tier`]).
+pub fn load_tiered(sources: &[(&str, &str, Tier)]) -> Loaded {
     let mut parsed = Vec::new();
     let mut diags = Vec::new();
-    for (file, text) in sources {
+    for (file, text, tier) in sources {
         let (ast, d) = syntax::parse(file, text);
         diags.extend(d);
-        parsed.push((*file, ast));
+        parsed.push((*file, ast, *tier));
     }
     let mut symbols = Symbols::default();
     // `false` and `true` get the first two symbols so that truth tests are cheap.
@@ -350,7 +383,7 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
         r.templates.push(t);
     }
     // Pass 1: templates and function signatures, so that order in the files does not matter.
-    for (file, ast) in &parsed {
+    for (file, ast, _) in &parsed {
         for item in &ast.items {
             match item {
                 Item::Template(t) => {
@@ -422,7 +455,7 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
     let mut rule_names: HashMap<String, String> = HashMap::new();
     let mut facts = Vec::new();
     let mut frames = Frames::new();
-    for (file, ast) in &parsed {
+    for (file, ast, tier) in &parsed {
         for item in &ast.items {
             match item {
                 Item::Function(f) => {
@@ -458,7 +491,8 @@ pub fn load(sources: &[(&str, &str)]) -> Loaded {
                     }
                     let origin = format!("{file}:{}", rule.name.span.line);
                     rule_names.insert(rule.name.text.clone(), origin.clone());
-                    if let Some(res) = r.rule(file, rule, origin) {
+                    if let Some(mut res) = r.rule(file, rule, origin) {
+                        res.tier = *tier;
                         rules.push(res);
                     }
                 }
@@ -626,6 +660,7 @@ impl Resolver {
         Some(Rule {
             name: rule.name.text.clone(),
             kind: rule.kind,
+            tier: Tier::WRITTEN,
             salience: rule.salience,
             conds,
             cond_text,

@@ -6,9 +6,12 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use wismo_cell::{
-    Action, ActionLevel, ActionState, ForceGuard, SensorBatch, SensorFunction, Target,
+    Action, ActionLevel, ActionState, ArmedFault, Failure, FailureCause, FaultError, FaultRecord,
+    FaultState, ForceGuard, SensorBatch, SensorFunction, Target,
 };
-use wismo_knowledge::{Effect, Engine, Explanation, Position, RuleBase, RuleKind, Value, WhyNot};
+use wismo_knowledge::{
+    Effect, Engine, Explanation, Position, RuleBase, RuleKind, Tier, Value, WhyNot,
+};
 use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
 use crate::frames::{engine_value, frames_from_world};
@@ -50,6 +53,8 @@ pub enum Status {
         operation: usize,
         /// What went wrong.
         reason: String,
+        /// The failed action's cause, when an action's failure ended the session.
+        failure: Option<Failure>,
     },
     /// Stopped for good by the operator.
     Aborted {
@@ -91,6 +96,75 @@ pub struct Question {
     pub state: Vec<(String, String)>,
     /// Why no action rule applied: the rules that got furthest, with the condition that failed.
     pub why: Vec<String>,
+    /// Why the last action failed, if it did (planner, IK, limits, contact, …).
+    pub failure: Option<Failure>,
+    /// The deviations the classification found that no rule handles: which object, what, and
+    /// where it was expected.
+    pub deviations: Vec<Deviation>,
+}
+
+/// A deviation of the cell from the model, as the classification of the sensor batch found
+/// it: what the operator is asked about when no rule handles it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Deviation {
+    /// The object concerned.
+    pub object: String,
+    /// What kind of deviation.
+    pub kind: DeviationKind,
+    /// Where the model expected the object: its location before (`rack_1`), if known.
+    pub expected_location: Option<String>,
+    /// Where the model expected the object: its base position in the world, metres.
+    pub expected_position_m: Option<[f64; 3]>,
+    /// The deviation in words.
+    pub text: String,
+}
+
+/// What kind of deviation a classification found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeviationKind {
+    /// The object is not where the model has it (`?g.location = missing`).
+    Missing,
+    /// An approach stopped on contact before reaching the object (`?g.deviation = contact`).
+    Contact,
+    /// The object slipped out of the grip twice in a row (`?g.slipped = twice`).
+    Slip,
+}
+
+impl DeviationKind {
+    /// The kind's name on the wire.
+    pub fn name(self) -> &'static str {
+        match self {
+            DeviationKind::Missing => "missing",
+            DeviationKind::Contact => "contact",
+            DeviationKind::Slip => "slip",
+        }
+    }
+}
+
+/// Who chose an executed action.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ChosenBy {
+    /// The action rule that selected it.
+    Rule(String),
+    /// The operator who taught it.
+    Operator(String),
+    /// The reverse motion of an operator's undo.
+    Undo(String),
+}
+
+/// One executed action in the run report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportEntry {
+    /// Index of the operation.
+    pub operation: usize,
+    /// The elementary action.
+    pub action: Action,
+    /// Who chose it.
+    pub chosen_by: ChosenBy,
+    /// How it ended (`completed`, `stopped_on_contact`, `blocked`, `failed`).
+    pub state: &'static str,
+    /// Why it failed, if it did.
+    pub failure: Option<Failure>,
 }
 
 /// Something that happened, for the log, the WebSocket and the recording.
@@ -117,6 +191,18 @@ pub enum Event {
         /// The sensor batch.
         batch: Box<SensorBatch>,
     },
+    /// The executed action failed, was blocked or stopped where it should not have (after its
+    /// `ActionExecuted`).
+    ActionFailed {
+        /// The action.
+        action: Action,
+        /// Why.
+        failure: Failure,
+    },
+    /// A fault was armed in the cell.
+    FaultArmed(FaultRecord),
+    /// An armed fault took effect.
+    FaultTriggered(FaultRecord),
     /// A symbolic state change made by a rule.
     StateChanged {
         /// Subject.
@@ -176,6 +262,12 @@ pub struct Session<A: ActionLevel> {
     fired_in_operation: Vec<String>,
     /// The last executed step, for the recorder.
     last_step: Option<ExecutedStep>,
+    /// Every executed action in order, with who chose it and how it ended.
+    report: Vec<ReportEntry>,
+    /// Where objects the classification found missing were before (their location value).
+    missing_from: BTreeMap<String, StateValue>,
+    /// Ids of the armed faults already reported as triggered.
+    triggered: Vec<u64>,
 }
 
 /// How often a rule fired and how often its firing led to the operation's goal without the
@@ -265,6 +357,9 @@ impl<A: ActionLevel> Session<A> {
             stats: BTreeMap::new(),
             fired_in_operation: Vec::new(),
             last_step: None,
+            report: Vec::new(),
+            missing_from: BTreeMap::new(),
+            triggered: Vec::new(),
             world,
             engine,
             cell,
@@ -403,9 +498,11 @@ impl<A: ActionLevel> Session<A> {
     }
 
     fn fail(&mut self, reason: String) {
+        let failure = self.last_failure();
         self.set_status(Status::Failed {
             operation: self.index,
             reason,
+            failure,
         });
     }
 
@@ -473,27 +570,36 @@ impl<A: ActionLevel> Session<A> {
             Ok(p) => p.params,
             Err(reason) => return self.fail(reason),
         };
-        if let Err(reason) = self.act(&action_type, &params, Some(rule.clone())) {
+        if let Err(reason) = self.act(&action_type, &params, ChosenBy::Rule(rule.clone())) {
             self.fail(format!("rule `{rule}` selected `{action_type}`: {reason}"));
         }
     }
 
     /// Phases 3 and 4 for a selected action type with its parameters: build the action, send
-    /// it to the action level, sense, classify and update. `rule` is `None` for a taught action.
+    /// it to the action level, sense, classify and update.
     fn act(
         &mut self,
         action_type: &str,
         params: &[(String, Value)],
-        rule: Option<String>,
+        chosen_by: ChosenBy,
     ) -> Result<(), String> {
+        let rule = match &chosen_by {
+            ChosenBy::Rule(r) => Some(r.clone()),
+            _ => None,
+        };
         let before = self.state_facts();
         let world_from_tool_before = self.cell.sense().world_from_tool;
         let action = self.build_action(action_type, params)?;
         let t = self.engine.sym(action_type);
         self.engine.set_state("action", "type", t);
+        // The target of a motion (a locate's target is where it looks, not where the arm goes).
+        let moves = matches!(
+            action,
+            Action::GrossMotion { .. } | Action::FineMotion { .. }
+        );
         if let Some(target) = params
             .iter()
-            .find(|(n, _)| n == "target")
+            .find(|(n, _)| n == "target" && moves)
             .map(|(_, v)| v.clone())
         {
             self.engine.set_state("action", "target", target);
@@ -507,18 +613,25 @@ impl<A: ActionLevel> Session<A> {
         });
 
         // 3. Act.
-        let batch = self.cell.execute(&action);
+        let batch = self.execute_reported(&action, chosen_by);
         self.actions_in_operation += 1;
-        self.track_poses(&batch);
-        self.sense(&batch);
-        self.events.push(Event::ActionExecuted {
-            batch: Box::new(batch.clone()),
-        });
+        let located = self.track_located(&action, params, &batch);
+        self.sense(&batch, located.as_deref());
 
         // 4. Classify and update.
         let first_event = self.events.len();
         let result = self.fire_phase(&[RuleKind::Classify, RuleKind::Update], false);
         let changes = self.changes_since(first_event);
+        for c in &changes {
+            if c.attribute == "location"
+                && c.value == StateValue::sym("missing")
+                && let Some(f) = before
+                    .iter()
+                    .find(|f| f.subject == c.subject && f.attribute == "location")
+            {
+                self.missing_from.insert(c.subject.clone(), f.value.clone());
+            }
+        }
         let params = params
             .iter()
             .map(|(n, v)| (n.clone(), self.state_value(v)))
@@ -582,8 +695,74 @@ impl<A: ActionLevel> Session<A> {
             .unwrap_or_else(Iso3::identity)
     }
 
-    /// Puts the sensor batch into working memory as `sensor` facts.
-    fn sense(&mut self, b: &SensorBatch) {
+    /// Sends an action to the action level and reports it: the `ActionExecuted` event, an
+    /// `ActionFailed` event when it failed, faults that took effect, and the run report.
+    fn execute_reported(&mut self, action: &Action, chosen_by: ChosenBy) -> SensorBatch {
+        let batch = self.cell.execute(action);
+        self.track_poses(&batch);
+        for f in self.cell.faults() {
+            if matches!(f.state, FaultState::Triggered { .. }) && !self.triggered.contains(&f.id) {
+                self.triggered.push(f.id);
+                self.events.push(Event::FaultTriggered(f));
+            }
+        }
+        self.events.push(Event::ActionExecuted {
+            batch: Box::new(batch.clone()),
+        });
+        if let Some(failure) = &batch.failure {
+            self.events.push(Event::ActionFailed {
+                action: action.clone(),
+                failure: failure.clone(),
+            });
+        }
+        self.report.push(ReportEntry {
+            operation: self.index,
+            action: action.clone(),
+            chosen_by,
+            state: batch.state.name(),
+            failure: batch.failure.clone(),
+        });
+        batch
+    }
+
+    /// After a locate: the object whose position was searched about is where the sensor found
+    /// it (the model's pose of it is replaced); returns its name, or `None` if nothing was
+    /// found (or the action was not a locate).
+    fn track_located(
+        &mut self,
+        action: &Action,
+        params: &[(String, Value)],
+        batch: &SensorBatch,
+    ) -> Option<String> {
+        let Action::Locate { .. } = action else {
+            return None;
+        };
+        let found = batch.located.as_ref()?;
+        let Some((_, Value::Pos(p))) = params.iter().find(|(n, _)| n == "target") else {
+            return None;
+        };
+        let object = self.engine.symbols().name(p.object).to_owned();
+        self.poses.insert(object.clone(), found.world_from_object);
+        // Found where it was classified missing: it is at its place again, displaced.
+        let missing = self
+            .engine
+            .state(&object, "location")
+            .is_some_and(|v| text(&self.engine, v) == "missing");
+        if let Some(was) = missing.then(|| self.missing_from.remove(&object)).flatten() {
+            let v = self.engine_value_of(&was);
+            self.engine.set_state(&object, "location", v);
+            self.events.push(Event::StateChanged {
+                subject: object.clone(),
+                attribute: "location".to_owned(),
+                value: was.to_string(),
+            });
+        }
+        Some(object)
+    }
+
+    /// Puts the sensor batch into working memory as `sensor` facts (`located` names the object
+    /// a locate found, see [`Session::track_located`]).
+    fn sense(&mut self, b: &SensorBatch, located: Option<&str>) {
         let sym = |e: &mut Engine, s: &str| e.sym(s);
         let yes_no = |e: &mut Engine, b: bool| e.sym(if b { "yes" } else { "no" });
         let readings = vec![
@@ -602,6 +781,14 @@ impl<A: ActionLevel> Session<A> {
                     _ => sym(&mut self.engine, "none"),
                 },
             ),
+            (
+                "located_object",
+                sym(&mut self.engine, located.unwrap_or("none")),
+            ),
+            (
+                "located_distance_m",
+                Value::Float(b.located.as_ref().map_or(0.0, |l| l.distance_m)),
+            ),
         ];
         let readings: Vec<(&str, Value)> = readings.into_iter().collect();
         self.engine.set_sensors(&readings);
@@ -618,6 +805,10 @@ impl<A: ActionLevel> Session<A> {
     ) -> Result<PhaseResult, String> {
         let mut out = PhaseResult::default();
         let mut fired_rules: Vec<String> = Vec::new();
+        // Which tier set each attribute in this phase: a rule of a lower tier does not undo
+        // what a higher tier (a learned rule, fired first) set, so that the learned one wins
+        // in classification as it does in selection.
+        let mut set_by: BTreeMap<(String, String), Tier> = BTreeMap::new();
         loop {
             if fired_rules.len() >= self.caps.firings_per_phase {
                 let mut names = fired_rules.clone();
@@ -636,6 +827,7 @@ impl<A: ActionLevel> Session<A> {
             };
             let explanation = self.engine.explain(&firing);
             let rule = explanation.rule.clone();
+            let tier = self.engine.rule_tier(firing.rule).unwrap_or_default();
             self.stats.entry(rule.clone()).or_default().fired += 1;
             fired_rules.push(rule.clone());
             self.events.push(Event::RuleFired(explanation));
@@ -666,6 +858,11 @@ impl<A: ActionLevel> Session<A> {
                         let subject = text(&self.engine, object);
                         let attribute_name = self.engine.symbols().name(*attribute).to_owned();
                         let value_text = text(&self.engine, value);
+                        let key = (subject.clone(), attribute_name.clone());
+                        if set_by.get(&key).is_some_and(|t| *t > tier) {
+                            continue;
+                        }
+                        set_by.insert(key, tier);
                         self.engine.apply(effect).map_err(|e| e.to_string())?;
                         self.events.push(Event::StateChanged {
                             subject,
@@ -724,6 +921,10 @@ impl<A: ActionLevel> Session<A> {
             "screw" => Action::Screw {
                 turns: number("turns")?.ok_or("no `turns` parameter")?,
                 max_torque_nm: number("max_torque_nm")?.ok_or("no `max_torque_nm` parameter")?,
+            },
+            "locate" => Action::Locate {
+                around: target()?,
+                radius_m: number("radius_m")?.unwrap_or(DEFAULT_LOCATE_RADIUS_M),
             },
             "sense_force" => Action::Sense(SensorFunction::ForceTorque),
             "sense_presence" => Action::Sense(SensorFunction::Presence),
@@ -888,6 +1089,7 @@ impl<A: ActionLevel> Session<A> {
     /// operation. On success the session is running again.
     pub(crate) fn execute_taught(
         &mut self,
+        operator: &str,
         action_type: &str,
         params: &[(String, StateValue)],
     ) -> Result<(), String> {
@@ -896,22 +1098,49 @@ impl<A: ActionLevel> Session<A> {
             .map(|(n, v)| (n.clone(), self.engine_value_of(v)))
             .collect();
         self.status = Status::Running;
-        self.act(action_type, &params, None)
+        self.act(
+            action_type,
+            &params,
+            ChosenBy::Operator(operator.to_owned()),
+        )
     }
 
     /// Executes an elementary action outside the rules (the reverse motion of an undo); the
     /// symbolic state is not touched.
-    pub(crate) fn execute_raw(&mut self, action: &Action) -> SensorBatch {
-        let batch = self.cell.execute(action);
-        self.track_poses(&batch);
+    pub(crate) fn execute_raw(&mut self, operator: &str, action: &Action) -> SensorBatch {
         self.events.push(Event::ActionSelected {
             action: action.clone(),
             rule: "undo".to_owned(),
         });
-        self.events.push(Event::ActionExecuted {
-            batch: Box::new(batch.clone()),
-        });
-        batch
+        self.execute_reported(action, ChosenBy::Undo(operator.to_owned()))
+    }
+
+    /// Arms a fault in the action level for its next matching action.
+    pub fn arm_fault(&mut self, fault: ArmedFault) -> Result<FaultRecord, FaultError> {
+        let id = self.cell.arm_fault(fault)?;
+        let record = self
+            .cell
+            .faults()
+            .into_iter()
+            .find(|f| f.id == id)
+            .ok_or(FaultError::Unsupported)?;
+        self.events.push(Event::FaultArmed(record.clone()));
+        Ok(record)
+    }
+
+    /// The faults armed in the action level, with their state.
+    pub fn faults(&self) -> Vec<FaultRecord> {
+        self.cell.faults()
+    }
+
+    /// Every executed action in order with who chose it, how it ended and why it failed.
+    pub fn report(&self) -> &[ReportEntry] {
+        &self.report
+    }
+
+    /// Number of elementary actions executed so far (the reverse motions of undos included).
+    pub fn actions_executed(&self) -> usize {
+        self.report.len()
     }
 
     /// Sets state facts given by the operator (a corrected classification).
@@ -1023,9 +1252,112 @@ impl<A: ActionLevel> Session<A> {
             op: self.plan[self.index].clone(),
             state: self.state(),
             why,
+            failure: self.last_failure(),
+            deviations: self.deviations(),
         }
     }
+
+    /// Why the last action of this operation went wrong: its failure as the action level
+    /// reported it, or, for a guarded motion that stopped on contact the classification
+    /// calls a deviation, the contact.
+    fn last_failure(&self) -> Option<Failure> {
+        let last = self.report.last().filter(|e| e.operation == self.index)?;
+        if let Some(f) = &last.failure {
+            return Some(f.clone());
+        }
+        if last.state != "stopped_on_contact" {
+            return None;
+        }
+        let contact = self
+            .state_facts()
+            .into_iter()
+            .any(|f| f.attribute == "deviation" && f.value == StateValue::sym("contact"));
+        let batch = self.events.iter().rev().find_map(|e| match e {
+            Event::ActionExecuted { batch } => Some(batch),
+            _ => None,
+        })?;
+        let ActionState::StoppedOnContact { force_n, with } = &batch.state else {
+            return None;
+        };
+        let target = match &last.action {
+            Action::FineMotion { target, .. } | Action::GrossMotion { target } => {
+                format!(" to {}", target.name)
+            }
+            _ => String::new(),
+        };
+        contact.then(|| Failure {
+            cause: FailureCause::Contact,
+            reason: format!(
+                "the {}{target} stopped on contact with {} at {force_n:.1} N before reaching \
+                 its target",
+                last.action.kind().replace('_', " "),
+                with.as_deref().unwrap_or("something"),
+            ),
+        })
+    }
+
+    /// The deviations the symbolic state holds: objects classified missing, approaches stopped
+    /// by contact, grips that slipped twice.
+    pub fn deviations(&self) -> Vec<Deviation> {
+        let mut out = Vec::new();
+        for f in self.state_facts() {
+            let kind = match (f.attribute.as_str(), &f.value) {
+                ("location", StateValue::Sym(v)) if v == "missing" => DeviationKind::Missing,
+                ("deviation", StateValue::Sym(v)) if v == "contact" => DeviationKind::Contact,
+                ("slipped", StateValue::Sym(v)) if v == "twice" => DeviationKind::Slip,
+                _ => continue,
+            };
+            let object = f.subject.clone();
+            if self.world.object(&object).is_none() {
+                continue;
+            }
+            let p = self.pose_of(&object).translation.vector;
+            let at = [p.x, p.y, p.z];
+            let expected_location = match kind {
+                DeviationKind::Missing => self.missing_from.get(&object).map(|v| v.to_string()),
+                _ => self
+                    .state_facts()
+                    .into_iter()
+                    .find(|g| g.subject == object && g.attribute == "location")
+                    .map(|g| g.value.to_string()),
+            };
+            let place = format!(
+                "{}at ({:.3}, {:.3}, {:.3}) m",
+                expected_location
+                    .as_deref()
+                    .map_or_else(String::new, |l| format!("on {l} ")),
+                at[0],
+                at[1],
+                at[2]
+            );
+            let text = match kind {
+                DeviationKind::Missing => format!(
+                    "{object} is missing: the model has it {place}, but the gripper closed on \
+                     nothing there"
+                ),
+                DeviationKind::Contact => format!(
+                    "the approach to {object} stopped on contact: it is not where the model has \
+                     it ({place}), or something is in the way"
+                ),
+                DeviationKind::Slip => format!(
+                    "{object} slipped out of the grip twice in a row (the regrip with twice the \
+                     force slipped too); the model has it {place}"
+                ),
+            };
+            out.push(Deviation {
+                object,
+                kind,
+                expected_location,
+                expected_position_m: Some(at),
+                text,
+            });
+        }
+        out
+    }
 }
+
+/// Search radius of a taught `locate` without a `radius_m` parameter, metres.
+pub(crate) const DEFAULT_LOCATE_RADIUS_M: f64 = 0.1;
 
 #[derive(Default)]
 struct PhaseResult {

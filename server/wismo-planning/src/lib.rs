@@ -28,23 +28,29 @@ mod library;
 mod log;
 mod operators;
 mod oracle;
+mod overrides;
 mod plan;
 mod recorder;
 mod state;
 mod teach;
+mod validate;
 
 pub use cycle::{
-    Caps, Event, ExecutedStep, Question, RuleStats, Session, SessionError, Snapshot, Status,
+    Caps, ChosenBy, Deviation, DeviationKind, Event, ExecutedStep, Question, ReportEntry,
+    RuleStats, Session, SessionError, Snapshot, Status,
 };
 pub use frames::{attr_value, frames_from_world};
 pub use hygiene::Existing;
 pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules};
-pub use library::{LearnedRule, Library, LibraryError, Provenance};
+pub use library::{
+    AcceptEntry, HISTORY_FILE, LearnedRule, Library, LibraryChange, LibraryError, Provenance,
+};
 pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record};
 pub use operators::{
     Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,
 };
 pub use oracle::{OracleError, RuleOracle};
+pub use overrides::overridden_rules;
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
 pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
 pub use state::{StateFact, StateValue};
@@ -53,3 +59,4 @@ pub use teach::{
     Involved, Offer, Outcome, ParamOffer, ParamOption, ParamValue, Proposal, TeachError,
     TeachState,
 };
+pub use validate::ParamBounds;

@@ -4,6 +4,15 @@
 //!
 //! Provenance is kept in `# provenance:` comment lines directly above each rule; the library
 //! reader attaches them to the rule that follows, so the files stay valid rule files.
+//!
+//! Management: a rule can be disabled (it stays in its file, commented out line by line under a
+//! `# disabled` line, so that no loader loads it, and is enabled again from there), deleted,
+//! a whole demonstration deleted (its rules, and its provenance from rules other demonstrations
+//! also support), and the last accept undone. Each change is a [`LibraryChange`] value (with
+//! every rule it removed, provenance included) for the caller to journal. The accepts are kept
+//! in `history.rules` (comments only), with the rules each accept removed, so that undoing the
+//! last one restores them. The files are a function of the library: the same library gives the
+//! same files, byte for byte.
 
 use std::collections::BTreeMap;
 
@@ -65,6 +74,8 @@ pub struct LearnedRule {
     pub decl: RuleDecl,
     /// Its provenance, oldest first.
     pub provenance: Vec<Provenance>,
+    /// Whether sessions load it (a disabled rule stays in the library and its files).
+    pub enabled: bool,
 }
 
 impl LearnedRule {
@@ -73,6 +84,7 @@ impl LearnedRule {
         LearnedRule {
             decl,
             provenance: vec![provenance],
+            enabled: true,
         }
     }
 
@@ -136,13 +148,157 @@ pub enum LibraryError {
         /// Rule.
         rule: String,
     },
+    /// No learned rule of that name.
+    #[error("no learned rule `{0}`")]
+    UnknownRule(String),
+    /// No learned rule comes from that demonstration.
+    #[error("no learned rule comes from demonstration `{0}`")]
+    UnknownDemonstration(String),
+    /// Nothing was accepted (or every accept is undone already).
+    #[error("no accept to undo")]
+    NothingAccepted,
+    /// The history file is malformed.
+    #[error("{file}:{line}: {reason}")]
+    History {
+        /// File.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// Why.
+        reason: String,
+    },
 }
 
-/// The learned rules, in acceptance order.
+/// One accept of a demonstration's rules, as the library remembers it to undo it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AcceptEntry {
+    /// The demonstration accepted.
+    pub demonstration: String,
+    /// Who accepted.
+    pub operator: String,
+    /// When (the caller's stamp).
+    pub at: String,
+    /// Rules the accept added.
+    pub installed: Vec<String>,
+    /// Rules that already existed and got the demonstration's provenance.
+    pub extended: Vec<String>,
+    /// Rules the accept removed or replaced (subsumed, replaced on conflict, merged), as they
+    /// were.
+    pub removed: Vec<LearnedRule>,
+}
+
+/// A change of the library, for the caller's journal: what changed, with every rule removed in
+/// full (provenance included).
+#[derive(Clone, Debug, PartialEq)]
+pub enum LibraryChange {
+    /// A rule was disabled: no session loads it.
+    Disabled {
+        /// The rule.
+        rule: String,
+    },
+    /// A disabled rule was enabled again.
+    Enabled {
+        /// The rule.
+        rule: String,
+    },
+    /// A rule was deleted.
+    Deleted {
+        /// The rule as it was.
+        rule: LearnedRule,
+    },
+    /// A demonstration was deleted: the rules only it supported, and its provenance from the
+    /// others.
+    DemonstrationDeleted {
+        /// The demonstration.
+        demonstration: String,
+        /// Rules deleted, as they were.
+        deleted: Vec<LearnedRule>,
+        /// Rules kept (other demonstrations support them) without its provenance.
+        trimmed: Vec<String>,
+    },
+    /// The last accept was undone.
+    AcceptUndone {
+        /// The accept.
+        accept: AcceptEntry,
+        /// Rules it had added, deleted now, as they were.
+        deleted: Vec<LearnedRule>,
+        /// Rules it had removed, restored.
+        restored: Vec<String>,
+    },
+}
+
+impl LibraryChange {
+    /// The names of the rules the change touched, sorted.
+    pub fn changed(&self) -> Vec<String> {
+        let mut out: Vec<String> = match self {
+            LibraryChange::Disabled { rule } | LibraryChange::Enabled { rule } => {
+                vec![rule.clone()]
+            }
+            LibraryChange::Deleted { rule } => vec![rule.name().to_owned()],
+            LibraryChange::DemonstrationDeleted {
+                deleted, trimmed, ..
+            } => deleted
+                .iter()
+                .map(|r| r.name().to_owned())
+                .chain(trimmed.iter().cloned())
+                .collect(),
+            LibraryChange::AcceptUndone {
+                accept,
+                deleted,
+                restored,
+            } => deleted
+                .iter()
+                .map(|r| r.name().to_owned())
+                .chain(restored.iter().cloned())
+                .chain(accept.extended.iter().cloned())
+                .collect(),
+        };
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// The change in words, for a journal.
+    pub fn describe(&self) -> String {
+        match self {
+            LibraryChange::Disabled { rule } => format!("disabled `{rule}`"),
+            LibraryChange::Enabled { rule } => format!("enabled `{rule}`"),
+            LibraryChange::Deleted { rule } => format!("deleted `{}`", rule.name()),
+            LibraryChange::DemonstrationDeleted {
+                demonstration,
+                deleted,
+                trimmed,
+            } => format!(
+                "deleted demonstration `{demonstration}`: {} rules deleted, {} kept for other \
+                 demonstrations",
+                deleted.len(),
+                trimmed.len()
+            ),
+            LibraryChange::AcceptUndone {
+                accept, restored, ..
+            } => format!(
+                "undid the accept of `{}` by {}: {} rules removed, {} restored",
+                accept.demonstration,
+                accept.operator,
+                accept.installed.len(),
+                restored.len()
+            ),
+        }
+    }
+}
+
+/// The learned rules, in acceptance order, and the accepts that made them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Library {
     rules: Vec<LearnedRule>,
+    accepts: Vec<AcceptEntry>,
 }
+
+/// The file holding the accepts (comments only).
+pub const HISTORY_FILE: &str = "history.rules";
+
+/// Prefix of the lines of a rule kept out of loading (disabled, or removed by an accept).
+const KEPT: &str = "#| ";
 
 impl Library {
     /// An empty library.
@@ -183,11 +339,158 @@ impl Library {
         Some(self.rules.remove(i))
     }
 
-    /// The rules for which `keep` holds, in the same order, with their provenance.
+    /// The rules for which `keep` holds, in the same order, with their provenance (and the
+    /// accept history).
     pub fn filtered(&self, keep: impl Fn(&LearnedRule) -> bool) -> Library {
         Library {
             rules: self.rules.iter().filter(|r| keep(r)).cloned().collect(),
+            accepts: self.accepts.clone(),
         }
+    }
+
+    /// The enabled rules (what sessions load), in acceptance order.
+    pub fn enabled_rules(&self) -> impl Iterator<Item = &LearnedRule> {
+        self.rules.iter().filter(|r| r.enabled)
+    }
+
+    /// The accepts, oldest first.
+    pub fn accepts(&self) -> &[AcceptEntry] {
+        &self.accepts
+    }
+
+    /// The demonstrations the rules come from, sorted.
+    pub fn demonstrations(&self) -> Vec<String> {
+        let mut out: Vec<String> = self
+            .rules
+            .iter()
+            .flat_map(|r| r.provenance.iter().map(|p| p.demonstration.clone()))
+            .collect();
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// Remembers an accept: the library before it and the rules it installed (the rest is
+    /// found by comparing).
+    pub(crate) fn record_accept(
+        &mut self,
+        before: &Library,
+        demonstration: &str,
+        operator: &str,
+        at: &str,
+        installed: &[String],
+    ) {
+        let mut removed = Vec::new();
+        let mut extended = Vec::new();
+        for old in &before.rules {
+            match self.get(old.name()) {
+                Some(new) if new.decl == old.decl && !installed.iter().any(|n| n == old.name()) => {
+                    if new.provenance != old.provenance {
+                        extended.push(old.name().to_owned());
+                    }
+                }
+                _ => removed.push(old.clone()),
+            }
+        }
+        self.accepts.push(AcceptEntry {
+            demonstration: demonstration.to_owned(),
+            operator: operator.to_owned(),
+            at: at.to_owned(),
+            installed: installed.to_vec(),
+            extended,
+            removed,
+        });
+    }
+
+    fn rule_mut(&mut self, name: &str) -> Result<&mut LearnedRule, LibraryError> {
+        self.get_mut(name)
+            .ok_or_else(|| LibraryError::UnknownRule(name.to_owned()))
+    }
+
+    /// Disables a rule: it stays (commented out in its file) but no session loads it.
+    pub fn disable(&mut self, name: &str) -> Result<LibraryChange, LibraryError> {
+        self.rule_mut(name)?.enabled = false;
+        Ok(LibraryChange::Disabled {
+            rule: name.to_owned(),
+        })
+    }
+
+    /// Enables a disabled rule again.
+    pub fn enable(&mut self, name: &str) -> Result<LibraryChange, LibraryError> {
+        self.rule_mut(name)?.enabled = true;
+        Ok(LibraryChange::Enabled {
+            rule: name.to_owned(),
+        })
+    }
+
+    /// Deletes a rule.
+    pub fn delete(&mut self, name: &str) -> Result<LibraryChange, LibraryError> {
+        let rule = self
+            .remove(name)
+            .ok_or_else(|| LibraryError::UnknownRule(name.to_owned()))?;
+        Ok(LibraryChange::Deleted { rule })
+    }
+
+    /// Deletes a demonstration: every rule only it supports, and its provenance from the rules
+    /// that other demonstrations support too.
+    pub fn delete_demonstration(
+        &mut self,
+        demonstration: &str,
+    ) -> Result<LibraryChange, LibraryError> {
+        let ours = |p: &Provenance| p.demonstration == demonstration;
+        if !self.rules.iter().any(|r| r.provenance.iter().any(ours)) {
+            return Err(LibraryError::UnknownDemonstration(demonstration.to_owned()));
+        }
+        let mut deleted = Vec::new();
+        let mut trimmed = Vec::new();
+        let mut kept = Vec::new();
+        for mut r in std::mem::take(&mut self.rules) {
+            if !r.provenance.iter().any(ours) {
+                kept.push(r);
+            } else if r.provenance.iter().all(ours) {
+                deleted.push(r);
+            } else {
+                r.provenance.retain(|p| !ours(p));
+                trimmed.push(r.name().to_owned());
+                kept.push(r);
+            }
+        }
+        self.rules = kept;
+        Ok(LibraryChange::DemonstrationDeleted {
+            demonstration: demonstration.to_owned(),
+            deleted,
+            trimmed,
+        })
+    }
+
+    /// Undoes the last accept not undone yet: the rules it added go, the provenance it added
+    /// to existing rules goes, the rules it removed come back.
+    pub fn undo_last_accept(&mut self) -> Result<LibraryChange, LibraryError> {
+        let accept = self.accepts.pop().ok_or(LibraryError::NothingAccepted)?;
+        let mut deleted = Vec::new();
+        for name in &accept.installed {
+            if let Some(r) = self.remove(name) {
+                deleted.push(r);
+            }
+        }
+        for name in &accept.extended {
+            if let Some(r) = self.get_mut(name) {
+                r.provenance
+                    .retain(|p| p.demonstration != accept.demonstration);
+            }
+        }
+        let mut restored = Vec::new();
+        for r in &accept.removed {
+            if self.get(r.name()).is_none() {
+                restored.push(r.name().to_owned());
+                self.rules.push(r.clone());
+            }
+        }
+        Ok(LibraryChange::AcceptUndone {
+            accept,
+            deleted,
+            restored,
+        })
     }
 
     /// Rules of a substrategy: those for one operator word.
@@ -198,30 +501,168 @@ impl Library {
             .collect()
     }
 
-    /// The whole library as one rule text, provenance lines above each rule.
+    /// The enabled rules as one rule text, provenance lines above each rule: what sessions
+    /// load.
     pub fn to_text(&self) -> String {
-        render(self.rules.iter())
+        render(self.enabled_rules())
     }
 
-    /// One file per operator word (`put.rules`, …; `other.rules` for rules without one), sorted
-    /// by file name: what `rules/learned/` holds.
+    /// One file per operator word (`put.rules`, …; `other.rules` for rules without one; disabled
+    /// rules commented out in theirs) and [`HISTORY_FILE`], sorted by file name: what
+    /// `rules/learned/` holds. A file of an earlier library that is not in the map (its last
+    /// rule was deleted) is to be removed.
     pub fn files(&self) -> BTreeMap<String, String> {
         let mut groups: BTreeMap<String, Vec<&LearnedRule>> = BTreeMap::new();
         for r in &self.rules {
             let file = format!("{}.rules", r.operator().unwrap_or("other"));
             groups.entry(file).or_default().push(r);
         }
-        groups
+        let mut out: BTreeMap<String, String> = groups
             .into_iter()
             .map(|(f, rules)| (f, render(rules.into_iter())))
-            .collect()
+            .collect();
+        out.insert(HISTORY_FILE.to_owned(), self.history_text());
+        out
+    }
+
+    fn history_text(&self) -> String {
+        let mut out = String::from(
+            "# Accepts of the learned library, oldest first, with the rules each removed (kept\n\
+             # to undo it). Comments only: nothing here is loaded.\n",
+        );
+        for a in &self.accepts {
+            out.push('\n');
+            out.push_str(&format!(
+                "# accept: demonstration={} operator={} at={} installed={} extended={}\n",
+                a.demonstration,
+                a.operator,
+                a.at,
+                a.installed.join(","),
+                a.extended.join(",")
+            ));
+            for r in &a.removed {
+                for line in rule_block(r).lines() {
+                    out.push_str(KEPT.trim_end());
+                    if !line.is_empty() {
+                        out.push(' ');
+                        out.push_str(line);
+                    }
+                    out.push('\n');
+                }
+            }
+        }
+        out
+    }
+
+    fn parse_history(file: &str, text: &str) -> Result<Vec<AcceptEntry>, LibraryError> {
+        let bad = |line: usize, reason: &str| LibraryError::History {
+            file: file.to_owned(),
+            line,
+            reason: reason.to_owned(),
+        };
+        let mut out: Vec<AcceptEntry> = Vec::new();
+        let mut block: Vec<String> = Vec::new();
+        let flush = |out: &mut Vec<AcceptEntry>, block: &mut Vec<String>, line: usize| {
+            if block.is_empty() {
+                return Ok(());
+            }
+            let text = block.join("\n") + "\n";
+            block.clear();
+            let lib = Library::parse_rules(file, &text)?;
+            match out.last_mut() {
+                Some(a) => a.removed.extend(lib.rules),
+                None => return Err(bad(line, "removed rules before any accept")),
+            }
+            Ok(())
+        };
+        for (i, line) in text.lines().enumerate() {
+            if let Some(rest) = kept_line(line) {
+                block.push(rest.to_owned());
+                continue;
+            }
+            flush(&mut out, &mut block, i + 1)?;
+            let Some(rest) = line.strip_prefix("# accept:") else {
+                continue;
+            };
+            let mut a = AcceptEntry::default();
+            let list = |v: &str| -> Vec<String> {
+                v.split(',')
+                    .filter(|x| !x.is_empty())
+                    .map(str::to_owned)
+                    .collect()
+            };
+            for kv in rest.split_whitespace() {
+                let (k, v) = kv
+                    .split_once('=')
+                    .ok_or_else(|| bad(i + 1, "expected key=value"))?;
+                match k {
+                    "demonstration" => a.demonstration = v.to_owned(),
+                    "operator" => a.operator = v.to_owned(),
+                    "at" => a.at = v.to_owned(),
+                    "installed" => a.installed = list(v),
+                    "extended" => a.extended = list(v),
+                    _ => return Err(bad(i + 1, &format!("unknown key `{k}`"))),
+                }
+            }
+            out.push(a);
+        }
+        flush(&mut out, &mut block, text.lines().count())?;
+        Ok(out)
     }
 
     /// Reads learned rule files (as written by [`Library::files`]); `sources` are
-    /// `(file name, text)`, read in the order given.
+    /// `(file name, text)`, read in the order given; [`HISTORY_FILE`] holds the accepts.
     pub fn parse(sources: &[(&str, &str)]) -> Result<Library, LibraryError> {
         let mut lib = Library::new();
         for (file, text) in sources {
+            let is_history = std::path::Path::new(file)
+                .file_name()
+                .is_some_and(|n| n == HISTORY_FILE);
+            if is_history {
+                lib.accepts = Library::parse_history(file, text)?;
+                continue;
+            }
+            // Disabled rules are the commented-out blocks under `# disabled`: read uncommented
+            // in place (so that the order and the line numbers stay), then marked.
+            let mut uncommented = String::new();
+            let mut disabled: Vec<String> = Vec::new();
+            let mut in_disabled = false;
+            for line in text.lines() {
+                match kept_line(line).filter(|_| in_disabled) {
+                    Some(rest) => {
+                        if let Some(name) = rest.strip_prefix("rule ") {
+                            disabled.push(name.split_whitespace().next().unwrap_or("").to_owned());
+                        }
+                        uncommented.push_str(rest);
+                    }
+                    None => {
+                        in_disabled = line.trim() == DISABLED;
+                        uncommented.push_str(line);
+                    }
+                }
+                uncommented.push('\n');
+            }
+            let mut part = Library::parse_rules(file, &uncommented)?;
+            for r in &mut part.rules {
+                r.enabled = !disabled.iter().any(|d| d == r.name());
+            }
+            for r in part.rules {
+                if lib.get(r.name()).is_some() {
+                    return Err(LibraryError::Duplicate {
+                        file: (*file).to_owned(),
+                        rule: r.name().to_owned(),
+                    });
+                }
+                lib.rules.push(r);
+            }
+        }
+        Ok(lib)
+    }
+
+    /// The rules of one text (enabled; commented-out rules are not seen).
+    fn parse_rules(file: &str, text: &str) -> Result<Library, LibraryError> {
+        let mut lib = Library::new();
+        {
             let (ast, diags) = parse(file, text);
             if let Some(d) = diags.first() {
                 return Err(LibraryError::Parse {
@@ -263,11 +704,35 @@ impl Library {
                 lib.rules.push(LearnedRule {
                     decl,
                     provenance: p,
+                    enabled: true,
                 });
             }
         }
         Ok(lib)
     }
+}
+
+/// The marker line above a disabled rule's commented-out block.
+const DISABLED: &str = "# disabled: not loaded; enable it to load it again";
+
+/// The text after the [`KEPT`] prefix (`#|` alone for an empty line).
+fn kept_line(line: &str) -> Option<&str> {
+    if line == KEPT.trim_end() {
+        Some("")
+    } else {
+        line.strip_prefix(KEPT)
+    }
+}
+
+/// A rule with its provenance lines, as the files hold it when enabled.
+fn rule_block(r: &LearnedRule) -> String {
+    let mut out = String::new();
+    for p in &r.provenance {
+        out.push_str(&p.line());
+        out.push('\n');
+    }
+    out.push_str(&r.text());
+    out
 }
 
 fn render<'a>(rules: impl Iterator<Item = &'a LearnedRule>) -> String {
@@ -277,11 +742,20 @@ fn render<'a>(rules: impl Iterator<Item = &'a LearnedRule>) -> String {
     );
     for r in rules {
         out.push('\n');
-        for p in &r.provenance {
-            out.push_str(&p.line());
+        if r.enabled {
+            out.push_str(&rule_block(r));
+        } else {
+            out.push_str(DISABLED);
             out.push('\n');
+            for line in rule_block(r).lines() {
+                out.push_str(KEPT.trim_end());
+                if !line.is_empty() {
+                    out.push(' ');
+                    out.push_str(line);
+                }
+                out.push('\n');
+            }
         }
-        out.push_str(&r.text());
     }
     out
 }

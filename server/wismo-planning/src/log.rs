@@ -8,7 +8,8 @@
 //! step).
 
 use serde_json::{Map, Value as J, json};
-use wismo_robot::Operation;
+use wismo_cell::{ArmedFault, Failure, FailureCause, FaultKind};
+use wismo_robot::{Operation, Point3, Vec3};
 
 use crate::recorder::{Involved, ParamValue, RecorderKind};
 use crate::state::{StateFact, StateValue};
@@ -50,6 +51,8 @@ pub enum Record {
         outcome: String,
         /// State changes of the classification.
         changes: Vec<StateFact>,
+        /// Why the action failed, if it did (absent in logs written before causes were kept).
+        failure: Option<Failure>,
     },
     /// The operator taught an action and confirmed (or corrected) its classification.
     Taught {
@@ -105,6 +108,14 @@ pub enum Record {
         /// Who.
         operator: String,
     },
+    /// A fault was armed in the cell after `at_action` actions of the session: a replay arms
+    /// it at the same point.
+    FaultArmed {
+        /// Actions the session had executed when the fault was armed.
+        at_action: usize,
+        /// The fault.
+        fault: ArmedFault,
+    },
     /// The session ended.
     Finished {
         /// Final status name.
@@ -151,6 +162,64 @@ fn param_json(p: &ParamValue) -> J {
     }
 }
 
+fn failure_json(f: &Option<Failure>) -> J {
+    match f {
+        Some(f) => json!({"cause": f.cause.name(), "reason": f.reason}),
+        None => J::Null,
+    }
+}
+
+fn failure_of(o: &Map<String, J>) -> Result<Option<Failure>, String> {
+    match o.get("failure") {
+        None | Some(J::Null) => Ok(None),
+        Some(J::Object(f)) => Ok(Some(Failure {
+            cause: FailureCause::from_name(&str_of(f, "cause")?).ok_or("unknown failure cause")?,
+            reason: str_of(f, "reason")?,
+        })),
+        Some(_) => Err("`failure` must be an object or null".into()),
+    }
+}
+
+fn fault_json(f: &ArmedFault) -> J {
+    let v = |x: &Vec3| json!([x.x, x.y, x.z]);
+    let mut o = json!({"object": f.object, "kind": f.kind.name()});
+    match &f.kind {
+        FaultKind::Missing | FaultKind::Slip => {}
+        FaultKind::Displaced { offset_m } => o["offset_m"] = v(offset_m),
+        FaultKind::Obstacle { centre_m, size_m } => {
+            o["position_m"] = v(&centre_m.coords);
+            o["size_m"] = v(size_m);
+        }
+    }
+    o
+}
+
+fn vec3_of(o: &Map<String, J>, k: &str) -> Result<Vec3, String> {
+    let a = arr_of(o, k)?;
+    let x = |i: usize| a.get(i).and_then(J::as_f64).ok_or(format!("`{k}`"));
+    Ok(Vec3::new(x(0)?, x(1)?, x(2)?))
+}
+
+fn fault_of(j: &J) -> Result<ArmedFault, String> {
+    let o = j.as_object().ok_or("a fault is an object")?;
+    let kind = match str_of(o, "kind")?.as_str() {
+        "missing" => FaultKind::Missing,
+        "slip" => FaultKind::Slip,
+        "displaced" => FaultKind::Displaced {
+            offset_m: vec3_of(o, "offset_m")?,
+        },
+        "obstacle" => FaultKind::Obstacle {
+            centre_m: Point3::from(vec3_of(o, "position_m")?),
+            size_m: vec3_of(o, "size_m")?,
+        },
+        other => return Err(format!("unknown fault kind `{other}`")),
+    };
+    Ok(ArmedFault {
+        object: str_of(o, "object")?,
+        kind,
+    })
+}
+
 fn op_json(o: &Operation) -> J {
     json!([o.operator, o.gripped, o.target])
 }
@@ -178,8 +247,18 @@ impl Record {
                 params,
                 outcome,
                 changes,
-            } => json!({"type": "auto", "operation": operation, "rule": rule, "action": action,
-                "params": named_values_json(params), "outcome": outcome, "changes": facts_json(changes)}),
+                failure,
+            } => {
+                let mut j = json!({"type": "auto", "operation": operation, "rule": rule,
+                    "action": action, "params": named_values_json(params), "outcome": outcome,
+                    "changes": facts_json(changes)});
+                // Only when there is one, so that logs of sessions without failures read as
+                // they always did.
+                if failure.is_some() {
+                    j["failure"] = failure_json(failure);
+                }
+                j
+            }
             Record::Taught {
                 operation,
                 operator,
@@ -216,6 +295,9 @@ impl Record {
                 operation,
                 operator,
             } => json!({"type": "rejected", "operation": operation, "operator": operator}),
+            Record::FaultArmed { at_action, fault } => {
+                json!({"type": "fault_armed", "at_action": at_action, "fault": fault_json(fault)})
+            }
             Record::Finished { status } => json!({"type": "finished", "status": status}),
         }
     }
@@ -255,6 +337,7 @@ impl Record {
                 params: named_values_of(o, "params")?,
                 outcome: str_of(o, "outcome")?,
                 changes: facts_of(o, "changes")?,
+                failure: failure_of(o)?,
             },
             "taught" => Record::Taught {
                 operation: usize_of(o, "operation")?,
@@ -296,6 +379,10 @@ impl Record {
             "rejected" => Record::Rejected {
                 operation: usize_of(o, "operation")?,
                 operator: str_of(o, "operator")?,
+            },
+            "fault_armed" => Record::FaultArmed {
+                at_action: usize_of(o, "at_action")?,
+                fault: fault_of(o.get("fault").ok_or("`fault` is missing")?)?,
             },
             "finished" => Record::Finished {
                 status: str_of(o, "status")?,

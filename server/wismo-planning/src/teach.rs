@@ -16,8 +16,11 @@
 //! operator last pressed Run).
 //!
 //! One operator controls the arm at a time ([`InstructionSession::take_control`]); every call
-//! that moves the arm or changes what is learned names the operator and is refused for anyone
-//! else. Reading (state, offers, proposal, log) is open to watchers.
+//! that teaches (choose, confirm, undo, accept, reject) names the operator and is refused for
+//! anyone else. Driving (run, step, pause, abort) and arming faults are open to the controller,
+//! or to anyone while nobody controls the session: a session nobody controls runs unattended on
+//! its rule set until it asks, and waits asking until someone takes control. Reading (state,
+//! offers, proposal, log) is open to watchers.
 //!
 //! Every acknowledged step appends [`Record`]s to the session's instruction log; the caller
 //! makes them durable ([`InstructionSession::take_unsynced`], fsync) before acknowledging.
@@ -25,8 +28,10 @@
 
 use std::sync::Arc;
 
-use wismo_cell::{Action, ActionLevel, SensorBatch, Target};
-use wismo_knowledge::{Diagnostic, Item, RuleDecl, load, parse};
+use wismo_cell::{
+    Action, ActionLevel, ArmedFault, Failure, FaultError, FaultRecord, SensorBatch, Target,
+};
+use wismo_knowledge::{Diagnostic, Item, RuleDecl, Tier, load_tiered, parse};
 use wismo_robot::{Operation, PositionKind, World};
 
 use crate::cycle::{Caps, ExecutedStep, Question, Session, SessionError, Snapshot, Status};
@@ -36,6 +41,7 @@ use crate::log::Record;
 use crate::recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
 pub use crate::recorder::{Involved, ParamValue};
 use crate::state::{StateFact, StateValue};
+use crate::validate::{ParamBounds, check_choice, check_corrections, rule_attributes};
 
 /// Where an instruction session stands.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,6 +66,8 @@ pub enum TeachState {
         operation: usize,
         /// Why.
         reason: String,
+        /// The failed action's cause, when an action's failure ended the session.
+        failure: Option<Failure>,
     },
     /// Stopped for good.
     Aborted {
@@ -200,7 +208,8 @@ impl Proposal {
 /// What to do with conflicting learned rules on acceptance.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ConflictPolicy {
-    /// Refuse to accept while there is a conflict (the default).
+    /// Refuse to accept while there is a conflict with a learned rule (the default). A
+    /// conflict with a hand-written rule never refuses: the learned tier overrides it.
     #[default]
     Refuse,
     /// Replace the conflicting learned rules by the new ones (hand-written rules are never
@@ -278,6 +287,18 @@ pub enum TeachError {
     /// The choice is not one of the offers, or a parameter is wrong.
     #[error("{0}")]
     BadChoice(String),
+    /// A field of an answer is refused (a parameter out of bounds, a correction of an object
+    /// or attribute the model does not have); nothing changed.
+    #[error("{field}: {reason}")]
+    Invalid {
+        /// The field, as the wire names it (`params[1].value.number`, `corrections[0].subject`).
+        field: String,
+        /// Why.
+        reason: String,
+    },
+    /// A fault could not be armed.
+    #[error(transparent)]
+    Fault(#[from] FaultError),
     /// The action could not be executed.
     #[error("the action could not be executed: {0}")]
     Execution(String),
@@ -332,6 +353,7 @@ pub struct InstructionSession<A: ActionLevel> {
     pending: Option<(DemoStep, ExecutedStep, Snapshot)>,
     demonstrations: Vec<Demonstration>,
     answers: Answers,
+    bounds: ParamBounds,
 }
 
 fn rule_base(
@@ -339,10 +361,13 @@ fn rule_base(
     library: &Library,
 ) -> Result<wismo_knowledge::RuleBase, TeachError> {
     let lib = library.to_text();
-    let mut sources: Vec<(&str, &str)> =
-        base.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
-    sources.push(("rules/learned", &lib));
-    let loaded = load(&sources);
+    let mut sources: Vec<(&str, &str, Tier)> = base
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str(), Tier::WRITTEN))
+        .collect();
+    // Learned rules win where they and hand-written ones both apply.
+    sources.push(("rules/learned", &lib, Tier::LEARNED));
+    let loaded = load_tiered(&sources);
     if loaded.diagnostics.is_empty() {
         Ok(loaded.rules)
     } else {
@@ -390,6 +415,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             pending: None,
             demonstrations: Vec::new(),
             answers: Answers::default(),
+            bounds: ParamBounds::for_world(&world),
         };
         s.log.push(Record::Started {
             session: id.to_owned(),
@@ -490,6 +516,28 @@ impl<A: ActionLevel> InstructionSession<A> {
         Ok(())
     }
 
+    /// The bounds taught parameters are checked against.
+    pub fn bounds(&self) -> ParamBounds {
+        self.bounds
+    }
+
+    /// Replaces the bounds taught parameters are checked against.
+    pub fn set_bounds(&mut self, bounds: ParamBounds) {
+        self.bounds = bounds;
+    }
+
+    /// Whether `operator` (or an anonymous caller, `None`) may drive: the controller, or anyone
+    /// while nobody controls the session.
+    fn check_driver(&self, operator: Option<&str>) -> Result<(), TeachError> {
+        match (&self.controller, operator) {
+            (None, _) => Ok(()),
+            (Some(c), Some(o)) if c == o => Ok(()),
+            (Some(c), _) => Err(TeachError::NotController {
+                controller: Some(c.clone()),
+            }),
+        }
+    }
+
     fn check(&self, operator: &str) -> Result<(), TeachError> {
         if self.controller.as_deref() == Some(operator) {
             Ok(())
@@ -509,32 +557,62 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     // ----- running --------------------------------------------------------------------------
 
-    /// Runs until a question, a review, the end, or a failure.
-    pub fn run(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
-        self.check(operator)?;
+    /// Runs until a question, a review, the end, or a failure. Allowed for the controller, or
+    /// for anyone (`None` included) while nobody controls the session.
+    pub fn run<'o>(
+        &mut self,
+        operator: impl Into<Option<&'o str>>,
+    ) -> Result<&TeachState, TeachError> {
+        self.check_driver(operator.into())?;
         self.drive(false)
     }
 
-    /// Executes one action (or finishes an operation) and pauses.
-    pub fn step(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
-        self.check(operator)?;
+    /// Executes one action (or finishes an operation) and pauses. Allowed as [`Self::run`].
+    pub fn step<'o>(
+        &mut self,
+        operator: impl Into<Option<&'o str>>,
+    ) -> Result<&TeachState, TeachError> {
+        self.check_driver(operator.into())?;
         self.drive(true)
     }
 
-    /// Checks that `operator` may pause. Every call returns between actions, so the session
-    /// is paused already when it is not waiting for an answer; a caller that runs on action by
-    /// action (the server after Run) stops doing so.
-    pub fn pause(&mut self, operator: &str) -> Result<(), TeachError> {
-        self.check(operator)?;
+    /// Checks that `operator` may pause (as [`Self::run`]). Every call returns between actions,
+    /// so the session is paused already when it is not waiting for an answer; a caller that
+    /// runs on action by action (the server after Run) stops doing so.
+    pub fn pause<'o>(&mut self, operator: impl Into<Option<&'o str>>) -> Result<(), TeachError> {
+        self.check_driver(operator.into())?;
         if self.state == TeachState::Running {
             self.state = TeachState::Paused;
         }
         Ok(())
     }
 
-    /// Aborts the session.
-    pub fn abort(&mut self, operator: &str) -> Result<(), TeachError> {
-        self.check(operator)?;
+    /// Arms a fault in the cell for its next matching action (see [`wismo_cell::FaultKind`]);
+    /// allowed as [`Self::run`]. Logged with the number of actions executed so far, so that a
+    /// resumed session arms it at the same point.
+    pub fn arm_fault<'o>(
+        &mut self,
+        operator: impl Into<Option<&'o str>>,
+        fault: ArmedFault,
+    ) -> Result<FaultRecord, TeachError> {
+        self.check_driver(operator.into())?;
+        if self.state.is_final() {
+            return Err(self.wrong("arm a fault"));
+        }
+        let at_action = self.session.actions_executed();
+        let record = self.session.arm_fault(fault.clone())?;
+        self.log.push(Record::FaultArmed { at_action, fault });
+        Ok(record)
+    }
+
+    /// The faults armed in the cell, with their state.
+    pub fn faults(&self) -> Vec<FaultRecord> {
+        self.session.faults()
+    }
+
+    /// Aborts the session (allowed as [`Self::run`]).
+    pub fn abort<'o>(&mut self, operator: impl Into<Option<&'o str>>) -> Result<(), TeachError> {
+        self.check_driver(operator.into())?;
         if !self.state.is_final() {
             self.session.abort();
             self.state = TeachState::Aborted {
@@ -567,8 +645,16 @@ impl<A: ActionLevel> InstructionSession<A> {
                     });
                     break;
                 }
-                Status::Failed { operation, reason } => {
-                    self.state = TeachState::Failed { operation, reason };
+                Status::Failed {
+                    operation,
+                    reason,
+                    failure,
+                } => {
+                    self.state = TeachState::Failed {
+                        operation,
+                        reason,
+                        failure,
+                    };
                     self.log.push(Record::Finished {
                         status: "failed".into(),
                     });
@@ -629,6 +715,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             params: step.params.clone(),
             outcome: step.batch.state.name().to_owned(),
             changes: step.changes.clone(),
+            failure: step.batch.failure.clone(),
         });
         let demo_step = DemoStep {
             before: step.before.clone(),
@@ -708,7 +795,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                 learned: false,
             })
             .collect();
-        existing.extend(self.library.rules().iter().map(|r| Existing {
+        existing.extend(self.library.enabled_rules().map(|r| Existing {
             decl: &r.decl,
             learned: true,
         }));
@@ -766,7 +853,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             return Err(self.wrong("choose an action"));
         };
         let op = q.op.clone();
-        validate(&self.world, &op, &chosen)?;
+        check_choice(&self.world, &op, &chosen, &self.bounds)?;
         let params: Vec<(String, StateValue)> = chosen
             .params
             .iter()
@@ -782,7 +869,10 @@ impl<A: ActionLevel> InstructionSession<A> {
             })
             .collect::<Result<_, _>>()?;
         let snapshot = self.session.snapshot();
-        if let Err(e) = self.session.execute_taught(&chosen.action, &params) {
+        if let Err(e) = self
+            .session
+            .execute_taught(operator, &chosen.action, &params)
+        {
             // Nothing moved (the action did not build): back to the question.
             self.session.restore(&snapshot)?;
             self.session.ask();
@@ -828,6 +918,20 @@ impl<A: ActionLevel> InstructionSession<A> {
         if !matches!(self.state, TeachState::Confirming(_)) {
             return Err(self.wrong("confirm"));
         }
+        let vocabulary = rule_attributes(
+            &self
+                .base_rules
+                .iter()
+                .chain(self.library.rules().iter().map(|r| &r.decl))
+                .cloned()
+                .collect::<Vec<_>>(),
+        );
+        check_corrections(
+            &self.world,
+            &self.session.state_facts(),
+            &vocabulary,
+            &corrections,
+        )?;
         let Some((mut step, executed, snapshot)) = self.pending.take() else {
             return Err(self.wrong("confirm"));
         };
@@ -898,7 +1002,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                 let Some((_, executed, snapshot)) = self.pending.take() else {
                     return Err(self.wrong("undo"));
                 };
-                self.reverse(&executed);
+                self.reverse(operator, &executed);
                 self.session.restore(&snapshot)?;
             }
             TeachState::Asking(_) => {
@@ -912,7 +1016,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                 let snapshot = t.snapshots.drain(last..).next();
                 t.steps.truncate(last);
                 for e in executed.iter().rev() {
-                    self.reverse(e);
+                    self.reverse(operator, e);
                 }
                 if let Some(s) = snapshot {
                     self.session.restore(&s)?;
@@ -932,7 +1036,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         Ok(&self.state)
     }
 
-    fn reverse(&mut self, e: &ExecutedStep) {
+    fn reverse(&mut self, operator: &str, e: &ExecutedStep) {
         let back = Target {
             name: "undo: back to the previous tool pose".to_owned(),
             world_from_tool: e.world_from_tool_before,
@@ -974,10 +1078,10 @@ impl<A: ActionLevel> InstructionSession<A> {
                 turns: -turns,
                 max_torque_nm: *max_torque_nm,
             }),
-            Action::Sense(_) => None,
+            Action::Sense(_) | Action::Locate { .. } => None,
         };
         if let Some(a) = reverse {
-            self.session.execute_raw(&a);
+            self.session.execute_raw(operator, &a);
         }
     }
 
@@ -1014,10 +1118,13 @@ impl<A: ActionLevel> InstructionSession<A> {
             .findings
             .iter()
             .filter(|f| match f.kind {
+                // A conflict with a hand-written rule is no refusal: learned rules are in the
+                // higher tier, so the new rule overrides it where both apply (the review shows
+                // it). Conflicts among the new rules, and with learned ones unless the policy
+                // replaces them, are.
                 FindingKind::Conflict | FindingKind::PossibleConflict => {
-                    acceptance.on_conflict == ConflictPolicy::Refuse
-                        || !f.existing_learned
-                        || proposal.rules.iter().any(|r| r.name() == f.existing_rule)
+                    proposal.rules.iter().any(|r| r.name() == f.existing_rule)
+                        || (f.existing_learned && acceptance.on_conflict == ConflictPolicy::Refuse)
                 }
                 _ => false,
             })
@@ -1092,6 +1199,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                         rule = LearnedRule {
                             decl: merged,
                             provenance: p,
+                            enabled: true,
                         };
                     }
                 }
@@ -1101,6 +1209,13 @@ impl<A: ActionLevel> InstructionSession<A> {
                 library.push(rule);
             }
         }
+        library.record_accept(
+            &self.library,
+            &demo.id,
+            operator,
+            &acceptance.at,
+            &report.installed,
+        );
         let rules = rule_base(&self.base, &library)?;
         self.session.install_rules(rules)?;
         self.library = library;
@@ -1271,6 +1386,29 @@ impl<A: ActionLevel> InstructionSession<A> {
                 Record::Rejected { operator, .. } => {
                     s.drive_to_question(operator).map_err(at)?;
                     s.reject(operator).map_err(at)?;
+                }
+                Record::FaultArmed { at_action, fault } => {
+                    // Driven to the same point (or the question before it), then armed.
+                    while matches!(s.state, TeachState::Running | TeachState::Paused)
+                        && s.session.actions_executed() < *at_action
+                    {
+                        let done = s.session.actions_executed();
+                        s.drive(true).map_err(at)?;
+                        if s.session.actions_executed() == done && s.state == TeachState::Paused {
+                            break;
+                        }
+                    }
+                    if s.session.actions_executed() != *at_action {
+                        return Err(TeachError::Resume(format!(
+                            "record {}: the fault was armed after {at_action} actions, the replay \
+                             reached {}",
+                            i + 1,
+                            s.session.actions_executed()
+                        )));
+                    }
+                    s.session
+                        .arm_fault(fault.clone())
+                        .map_err(|e| at(e.into()))?;
                 }
                 Record::Started { .. } => {
                     return Err(TeachError::Resume(format!(
@@ -1498,53 +1636,20 @@ pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
             "check whether an object is between the jaws",
             vec![],
         ),
+        o(
+            "locate",
+            "measure where the object actually stands (search about one of its positions) and \
+             correct the model of its pose",
+            vec![
+                p(
+                    "target",
+                    true,
+                    position_options(world, op, false, false),
+                    false,
+                    false,
+                ),
+                p("radius_m", false, numbers(&[0.05, 0.1]), false, true),
+            ],
+        ),
     ]
-}
-
-fn validate(world: &World, op: &Operation, chosen: &Chosen) -> Result<(), TeachError> {
-    let offers = offers_for(world, op);
-    let Some(offer) = offers.iter().find(|o| o.action == chosen.action) else {
-        return Err(TeachError::BadChoice(format!(
-            "unknown action `{}` (offered: {})",
-            chosen.action,
-            offers
-                .iter()
-                .map(|o| o.action.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )));
-    };
-    for p in &offer.params {
-        if p.required && !chosen.params.iter().any(|(n, _)| *n == p.name) {
-            return Err(TeachError::BadChoice(format!(
-                "`{}` needs `{}`",
-                offer.action, p.name
-            )));
-        }
-    }
-    for (n, v) in &chosen.params {
-        let Some(p) = offer.params.iter().find(|p| p.name == *n) else {
-            return Err(TeachError::BadChoice(format!(
-                "`{}` has no parameter `{n}`",
-                offer.action
-            )));
-        };
-        let ok = match v {
-            ParamValue::Position { kind, of, offset_m } => {
-                p.options.iter().any(|o| matches!(&o.value, ParamValue::Position { kind: k, of: r, .. } if k == kind && r == of))
-                    && (p.offset_allowed || *offset_m == [0.0; 3])
-                    && offset_m.iter().all(|x| x.is_finite() && x.abs() <= 0.5)
-            }
-            ParamValue::Number(x) => p.number_allowed && x.is_finite(),
-            ParamValue::Attribute { .. } => v.resolve(op, world).is_some() && p.options.iter().any(|o| o.value == *v),
-        };
-        if !ok {
-            return Err(TeachError::BadChoice(format!(
-                "`{}`: {} is not a valid `{n}`",
-                offer.action,
-                v.text()
-            )));
-        }
-    }
-    Ok(())
 }

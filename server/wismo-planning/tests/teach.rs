@@ -241,7 +241,10 @@ fn the_same_demonstration_gives_the_same_rules_byte_for_byte() {
     assert_eq!(a.to_text(), b.to_text());
     // The files parse back to the same library, provenance included.
     let files = a.files();
-    assert_eq!(files.keys().collect::<Vec<_>>(), vec!["put.rules"]);
+    assert_eq!(
+        files.keys().collect::<Vec<_>>(),
+        vec!["history.rules", "put.rules"]
+    );
     let sources: Vec<(&str, &str)> = files
         .iter()
         .map(|(n, t)| (n.as_str(), t.as_str()))
@@ -502,7 +505,7 @@ fn only_the_controller_moves_the_arm() {
     };
     assert!(matches!(
         s.choose("bob", bad),
-        Err(TeachError::BadChoice(_))
+        Err(TeachError::Invalid { field, .. }) if field == "params[0].value.number"
     ));
 }
 

@@ -137,6 +137,9 @@ pub struct Gripper {
     pub max_width_m: f64,
     /// Indices of the jaw links in [`Robot::links`].
     pub jaw_links: Vec<usize>,
+    /// The most force a jaw exerts (the jaw joints' URDF `effort`), newtons: the grip force
+    /// limit. Infinite when the URDF gives no positive effort.
+    pub max_force_n: f64,
 }
 
 /// How a link moves relative to its parent.
@@ -350,6 +353,7 @@ impl Robot {
         let mut link_joints = Vec::with_capacity(order.len());
         let mut jaw_links = Vec::new();
         let mut max_width_m = f64::INFINITY;
+        let mut max_force_n = f64::INFINITY;
         for &old in &order {
             let l = &model.links[old];
             let parent =
@@ -380,6 +384,9 @@ impl Robot {
                 if j.kind == UrdfJointKind::Prismatic {
                     jaw_links.push(links.len() - 1);
                     max_width_m = max_width_m.min(2.0 * j.upper);
+                    if j.effort > 0.0 {
+                        max_force_n = max_force_n.min(j.effort);
+                    }
                 }
                 if j.kind == UrdfJointKind::Revolute && !arm_joints.contains(&ji) {
                     return Err(bad(format!(
@@ -433,6 +440,7 @@ impl Robot {
             gripper: Gripper {
                 max_width_m,
                 jaw_links,
+                max_force_n,
             },
             tool_link,
             wrist_link,

@@ -18,6 +18,8 @@ pub(crate) struct UrdfJoint {
     pub lower: f64,
     pub upper: f64,
     pub max_velocity: f64,
+    /// The URDF's `effort` limit (force for a prismatic joint, torque for a revolute one).
+    pub effort: f64,
 }
 
 /// The joint types the workbench supports.
@@ -162,6 +164,7 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
             lower: j.limit.lower,
             upper: j.limit.upper,
             max_velocity: j.limit.velocity,
+            effort: j.limit.effort,
         });
     }
     Ok(RobotModel {

@@ -1,0 +1,220 @@
+//! Which hand-written rules a learned rule overrides: those of the same kind that could fire in
+//! the same situation. Learned rules are in a higher tier of the engine's conflict resolution
+//! (they fire first, and the classification keeps what they set), so where both apply the
+//! learned one wins; the review and the rules page show which hand-written rules that concerns.
+//!
+//! "Could fire in the same situation" is decided on the conditions alone, conservatively: two
+//! rules are apart only if a condition of one contradicts a condition of the other — another
+//! operator word, classes of the same object neither of which is a subclass of the other, or the
+//! same state attribute or sensor required to hold different values (`== a` against `== b`, or
+//! `== a` against `!= a`), or a test on the operator variable (`test ?op != screw`) that the
+//! other rule's operator word fails. Other tests and template patterns are not compared.
+
+use std::collections::BTreeMap;
+
+use wismo_knowledge::{BinOp, CmpOp, Condition, Expr, Literal, RuleDecl, Term};
+
+use crate::library::LearnedRule;
+
+/// The conditions of a rule in a form two rules can be compared in: variables of the
+/// operation's objects renamed to their roles.
+struct Situation {
+    operator: Option<String>,
+    /// Tests on the operator variable alone (`test ?op == screw or ?op == unscrew`).
+    operator_tests: Vec<Expr>,
+    /// The operator variable's name.
+    operator_var: Option<String>,
+    classes: BTreeMap<&'static str, String>,
+    /// (subject, attribute) → literals `(op, value text)`.
+    state: BTreeMap<(String, String), Vec<(CmpOp, String)>>,
+    sensors: BTreeMap<String, Vec<(CmpOp, String)>>,
+}
+
+/// A ground value's text (a literal, or a position of one of the roles), or `None` when it
+/// depends on a variable other than the roles (then it can equal anything).
+fn ground_text(e: &Expr, roles: &BTreeMap<String, &'static str>) -> Option<String> {
+    match e {
+        Expr::Lit(Literal::Sym(s), _) => Some(s.clone()),
+        Expr::Lit(Literal::Int(i), _) => Some(format!("{}", *i as f64)),
+        Expr::Lit(Literal::Float(x), _) => Some(format!("{x}")),
+        Expr::Var(v) => roles.get(&v.text).map(|r| format!("?{r}")),
+        Expr::Call(f, args) => {
+            let args: Option<Vec<String>> = args.iter().map(|a| ground_text(a, roles)).collect();
+            Some(format!("{}({})", f.text, args?.join(", ")))
+        }
+        Expr::Neg(_, inner) => ground_text(inner, roles).map(|t| format!("-{t}")),
+        _ => None,
+    }
+}
+
+fn term_text(t: &Term, roles: &BTreeMap<String, &'static str>) -> String {
+    match t {
+        Term::Var(v) => roles
+            .get(&v.text)
+            .map_or_else(|| format!("?{}", v.text), |r| format!("?{r}")),
+        Term::Lit(Literal::Sym(s), _) => s.clone(),
+        Term::Lit(l, _) => format!("{l:?}"),
+        Term::Any(_) => "_".to_owned(),
+    }
+}
+
+fn situation(decl: &RuleDecl) -> Situation {
+    let mut roles: BTreeMap<String, &'static str> = BTreeMap::new();
+    let mut operator = None;
+    let mut operator_var = None;
+    for c in &decl.conditions {
+        if let Condition::Operation { terms, .. } = c {
+            match &terms[0] {
+                Term::Lit(Literal::Sym(s), _) => operator = Some(s.clone()),
+                Term::Var(v) => operator_var = Some(v.text.clone()),
+                _ => {}
+            }
+            for (t, role) in terms[1..].iter().zip(["g", "t"]) {
+                if let Term::Var(v) = t {
+                    roles.insert(v.text.clone(), role);
+                }
+            }
+        }
+    }
+    let mut s = Situation {
+        operator,
+        operator_tests: Vec::new(),
+        operator_var: operator_var.clone(),
+        classes: BTreeMap::new(),
+        state: BTreeMap::new(),
+        sensors: BTreeMap::new(),
+    };
+    for c in &decl.conditions {
+        match c {
+            Condition::Test(_, e)
+                if operator_var
+                    .as_deref()
+                    .is_some_and(|v| eval_operator(e, v, "").is_some()) =>
+            {
+                s.operator_tests.push(e.clone());
+            }
+            Condition::Isa { var, class } => {
+                if let Some(r) = roles.get(&var.text) {
+                    s.classes.insert(r, class.text.clone());
+                }
+            }
+            Condition::State {
+                object,
+                attribute,
+                op,
+                value,
+                ..
+            } => {
+                if let Some(v) = ground_text(value, &roles) {
+                    s.state
+                        .entry((term_text(object, &roles), attribute.text.clone()))
+                        .or_default()
+                        .push((*op, v));
+                }
+            }
+            Condition::Sensor {
+                name, op, value, ..
+            } => {
+                if let Some(v) = ground_text(value, &roles) {
+                    s.sensors
+                        .entry(name.text.clone())
+                        .or_default()
+                        .push((*op, v));
+                }
+            }
+            _ => {}
+        }
+    }
+    s
+}
+
+/// The value of a test over the operator variable `var` alone when it is `operator`; `None` if
+/// the test refers to anything else.
+fn eval_operator(e: &Expr, var: &str, operator: &str) -> Option<bool> {
+    let atom = |e: &Expr| match e {
+        Expr::Var(v) if v.text == var => Some(operator.to_owned()),
+        Expr::Lit(Literal::Sym(s), _) => Some(s.clone()),
+        _ => None,
+    };
+    match e {
+        Expr::Bin(BinOp::Cmp(op @ (CmpOp::Eq | CmpOp::Ne)), a, b) => {
+            // Only comparisons of the variable with a symbol.
+            let var_side = matches!(**a, Expr::Var(_)) || matches!(**b, Expr::Var(_));
+            let (x, y) = (atom(a)?, atom(b)?);
+            var_side.then_some((x == y) == (*op == CmpOp::Eq))
+        }
+        Expr::Bin(BinOp::And, a, b) => {
+            Some(eval_operator(a, var, operator)? & eval_operator(b, var, operator)?)
+        }
+        Expr::Bin(BinOp::Or, a, b) => {
+            Some(eval_operator(a, var, operator)? | eval_operator(b, var, operator)?)
+        }
+        Expr::Not(_, a) => eval_operator(a, var, operator).map(|x| !x),
+        _ => None,
+    }
+}
+
+/// Whether two sets of literals on one attribute contradict each other.
+fn contradict(a: &[(CmpOp, String)], b: &[(CmpOp, String)]) -> bool {
+    a.iter().any(|(oa, va)| {
+        b.iter().any(|(ob, vb)| match (oa, ob) {
+            (CmpOp::Eq, CmpOp::Eq) => va != vb,
+            (CmpOp::Eq, CmpOp::Ne) | (CmpOp::Ne, CmpOp::Eq) => va == vb,
+            _ => false,
+        })
+    })
+}
+
+/// Whether the two rules could fire in the same situation.
+fn overlap(a: &Situation, b: &Situation, is_subclass: &dyn Fn(&str, &str) -> bool) -> bool {
+    if let (Some(x), Some(y)) = (&a.operator, &b.operator)
+        && x != y
+    {
+        return false;
+    }
+    for (lit, other) in [(a, b), (b, a)] {
+        if let (Some(word), Some(var)) = (&lit.operator, &other.operator_var)
+            && other
+                .operator_tests
+                .iter()
+                .any(|t| eval_operator(t, var, word) == Some(false))
+        {
+            return false;
+        }
+    }
+    for (role, ca) in &a.classes {
+        if let Some(cb) = b.classes.get(role)
+            && !(is_subclass(ca, cb) || is_subclass(cb, ca))
+        {
+            return false;
+        }
+    }
+    for (key, la) in &a.state {
+        if b.state.get(key).is_some_and(|lb| contradict(la, lb)) {
+            return false;
+        }
+    }
+    for (key, la) in &a.sensors {
+        if b.sensors.get(key).is_some_and(|lb| contradict(la, lb)) {
+            return false;
+        }
+    }
+    true
+}
+
+/// The hand-written rules (`written`) that `learned` overrides: same kind, and could fire in the
+/// same situation; in the order given. `is_subclass(c, a)` tells whether class `c` is `a` or
+/// below it.
+pub fn overridden_rules(
+    learned: &LearnedRule,
+    written: &[RuleDecl],
+    is_subclass: &dyn Fn(&str, &str) -> bool,
+) -> Vec<String> {
+    let mine = situation(&learned.decl);
+    written
+        .iter()
+        .filter(|w| w.kind == learned.decl.kind)
+        .filter(|w| overlap(&mine, &situation(w), is_subclass))
+        .map(|w| w.name.text.clone())
+        .collect()
+}

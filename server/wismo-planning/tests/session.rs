@@ -1,0 +1,822 @@
+//! The one session runtime's library side: unattended driving, faults armed through the
+//! session (and re-armed on resume), deviations asked about precisely and their recovery
+//! learned, failures with their cause, validation of answers, learned rules winning over
+//! hand-written ones, and managing the learned library.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use wismo_cell::{
+    Action, ArmedFault, CellConfig, FailureCause, FaultKind, FaultState, SimulatedCell,
+};
+use wismo_planning::{
+    Acceptance, Caps, Chosen, ChosenBy, DeviationKind, Event, InstructionSession, Involved,
+    Library, LibraryChange, ParamValue, Question, Record, RecorderKind, RuleOracle, StateFact,
+    StateValue, TeachError, TeachState, overridden_rules,
+};
+use wismo_robot::{Operation, Point3, Vec3, World};
+
+const ADA: &str = "ada";
+const AT: &str = "2026-01-01T00:00:00Z";
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn world() -> Arc<World> {
+    Arc::new(World::load(&root().join("worlds/space-lab")).unwrap())
+}
+
+fn handling(files: &[&str]) -> Vec<(String, String)> {
+    files
+        .iter()
+        .map(|f| {
+            (
+                format!("rules/handling/{f}"),
+                std::fs::read_to_string(root().join("rules/handling").join(f)).unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn whole() -> Vec<(String, String)> {
+    handling(&["classify.rules", "pick.rules", "place.rules", "tools.rules"])
+}
+
+fn classify_only() -> Vec<(String, String)> {
+    handling(&["classify.rules"])
+}
+
+fn op(a: &str, b: &str, c: &str) -> Operation {
+    Operation {
+        operator: a.into(),
+        gripped: b.into(),
+        target: c.into(),
+    }
+}
+
+fn cell_with(w: &World, radar: bool) -> SimulatedCell {
+    SimulatedCell::new(
+        w,
+        CellConfig {
+            radar,
+            ..CellConfig::default()
+        },
+    )
+    .unwrap()
+}
+
+/// A session nobody controls.
+fn unattended(
+    w: &Arc<World>,
+    base: Vec<(String, String)>,
+    library: Library,
+    plan: Vec<Operation>,
+) -> InstructionSession<SimulatedCell> {
+    InstructionSession::new(
+        w.clone(),
+        base,
+        library,
+        cell_with(w, true),
+        plan,
+        Caps::default(),
+        RecorderKind::Relevant,
+        "s1",
+    )
+    .unwrap()
+}
+
+fn asking(s: &InstructionSession<SimulatedCell>) -> Question {
+    match s.state() {
+        TeachState::Asking(q) => q.clone(),
+        other => panic!("expected a question, found {other:?}"),
+    }
+}
+
+fn displaced(object: &str, offset: Vec3) -> ArmedFault {
+    ArmedFault {
+        object: object.into(),
+        kind: FaultKind::Displaced { offset_m: offset },
+    }
+}
+
+fn acceptance() -> Acceptance {
+    Acceptance {
+        merge: true,
+        at: AT.into(),
+        ..Acceptance::default()
+    }
+}
+
+#[test]
+fn nobody_controlling_a_session_may_drive_it_but_teaching_needs_control() {
+    let w = world();
+    // On the whole library, an unattended session completes.
+    let mut s = unattended(
+        &w,
+        whole(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    assert_eq!(s.run(None).unwrap(), &TeachState::Completed);
+    // Every action in the report was chosen by a rule.
+    assert!(!s.session().report().is_empty());
+    assert!(
+        s.session()
+            .report()
+            .iter()
+            .all(|e| matches!(e.chosen_by, ChosenBy::Rule(_)) && e.failure.is_none())
+    );
+
+    // On the classification rules alone it asks, and waits asking.
+    let mut s = unattended(
+        &w,
+        classify_only(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    s.step(None).unwrap();
+    let q = asking(&s);
+    let chosen = Chosen {
+        action: "gross_motion".into(),
+        params: vec![(
+            "target".into(),
+            ParamValue::Position {
+                kind: "pre".into(),
+                of: Involved::Gripped,
+                offset_m: [0.0; 3],
+            },
+        )],
+    };
+    assert!(matches!(
+        s.choose(ADA, chosen.clone()),
+        Err(TeachError::NotController { controller: None })
+    ));
+    // Running on while asking is no answer.
+    assert!(matches!(s.run(None), Err(TeachError::WrongState { .. })));
+    assert_eq!(s.state(), &TeachState::Asking(q));
+    s.take_control(ADA).unwrap();
+    // Now driving is the controller's too.
+    assert!(matches!(
+        s.pause("bob"),
+        Err(TeachError::NotController { .. })
+    ));
+    assert!(matches!(s.run(None), Err(TeachError::NotController { .. })));
+    s.choose(ADA, chosen).unwrap();
+    s.confirm(ADA, vec![]).unwrap();
+    let last = s.session().report().last().unwrap();
+    assert_eq!(last.chosen_by, ChosenBy::Operator(ADA.into()));
+    s.release_control(ADA).unwrap();
+    s.abort(None).unwrap();
+    assert!(s.state().is_final());
+}
+
+#[test]
+fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone() {
+    let w = world();
+    let mut s = unattended(
+        &w,
+        whole(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    let f = s
+        .arm_fault(None, displaced("probe_1", Vec3::new(0.0, -0.045, 0.0)))
+        .unwrap();
+    assert_eq!(f.state, FaultState::Armed);
+    assert!(matches!(
+        s.session().events().last(),
+        Some(Event::FaultArmed(_))
+    ));
+    s.run(None).unwrap();
+    let q = asking(&s);
+    assert!(matches!(s.faults()[0].state, FaultState::Triggered { .. }));
+    assert!(
+        s.session()
+            .events()
+            .iter()
+            .any(|e| matches!(e, Event::FaultTriggered(_)))
+    );
+    assert_eq!(q.deviations.len(), 1, "{q:?}");
+    assert_eq!(q.deviations[0].kind, DeviationKind::Contact);
+    assert_eq!(q.deviations[0].object, "probe_1");
+    let failure = q.failure.clone().expect("the contact is the failure");
+    assert_eq!(failure.cause, FailureCause::Contact);
+    assert!(
+        failure.reason.contains("grip(probe_1)"),
+        "{}",
+        failure.reason
+    );
+
+    // The log re-arms the fault at the same point: the resumed session asks the same.
+    let mut resumed = InstructionSession::resume(
+        w.clone(),
+        whole(),
+        Library::new(),
+        cell_with(&w, true),
+        Caps::default(),
+        s.records(),
+    )
+    .unwrap();
+    resumed.run(None).unwrap();
+    assert_eq!(asking(&resumed), q);
+    assert!(matches!(
+        resumed.faults()[0].state,
+        FaultState::Triggered { .. }
+    ));
+
+    // The operator shows the recovery: locate the probe about its grip position; the rules
+    // take it from there.
+    s.take_control(ADA).unwrap();
+    s.choose(
+        ADA,
+        Chosen {
+            action: "locate".into(),
+            params: vec![
+                (
+                    "target".into(),
+                    ParamValue::Position {
+                        kind: "grip".into(),
+                        of: Involved::Gripped,
+                        offset_m: [0.0; 3],
+                    },
+                ),
+                ("radius_m".into(), ParamValue::Number(0.1)),
+            ],
+        },
+    )
+    .unwrap();
+    s.confirm(ADA, vec![]).unwrap();
+    s.run(ADA).unwrap();
+    // Back up to the pre-position of the probe where it really is, then down to its grip.
+    let q = asking(&s);
+    assert!(
+        q.state
+            .contains(&("probe_1.deviation".to_owned(), "located".to_owned())),
+        "{q:?}"
+    );
+    s.choose(
+        ADA,
+        Chosen {
+            action: "fine_motion".into(),
+            params: vec![(
+                "target".into(),
+                ParamValue::Position {
+                    kind: "pre".into(),
+                    of: Involved::Gripped,
+                    offset_m: [0.0; 3],
+                },
+            )],
+        },
+    )
+    .unwrap();
+    s.confirm(ADA, vec![]).unwrap();
+    s.run(ADA).unwrap();
+    asking(&s);
+    s.choose(
+        ADA,
+        Chosen {
+            action: "fine_motion".into(),
+            params: vec![
+                (
+                    "target".into(),
+                    ParamValue::Position {
+                        kind: "grip".into(),
+                        of: Involved::Gripped,
+                        offset_m: [0.0; 3],
+                    },
+                ),
+                ("force_limit_n".into(), ParamValue::Number(10.0)),
+            ],
+        },
+    )
+    .unwrap();
+    s.confirm(ADA, vec![]).unwrap();
+    s.run(ADA).unwrap();
+    let TeachState::Reviewing(p) = s.state().clone() else {
+        panic!("{:?}", s.state());
+    };
+    let text = p.text();
+    assert!(text.contains("action locate"), "{text}");
+    assert!(text.contains("?g.deviation == contact"), "{text}");
+    s.accept(ADA, acceptance()).unwrap();
+    assert_eq!(s.run(ADA).unwrap(), &TeachState::Completed);
+    assert!(s.session().state_facts().contains(&StateFact::new(
+        "probe_1",
+        "location",
+        StateValue::sym("freezer")
+    )));
+
+    // Another probe, displaced otherwise (away from its neighbours, as the first), another
+    // freezer: no question.
+    let mut s2 = unattended(
+        &w,
+        whole(),
+        s.library().clone(),
+        vec![op("put", "probe_3", "freezer_b")],
+    );
+    s2.arm_fault(None, displaced("probe_3", Vec3::new(0.0, 0.04, 0.0)))
+        .unwrap();
+    assert_eq!(s2.run(None).unwrap(), &TeachState::Completed);
+    let locate = s2
+        .session()
+        .report()
+        .iter()
+        .find(|e| matches!(e.action, Action::Locate { .. }))
+        .expect("the learned recovery located the probe");
+    assert!(matches!(&locate.chosen_by, ChosenBy::Rule(r) if r.starts_with("put_probe")));
+    assert!(matches!(s2.faults()[0].state, FaultState::Triggered { .. }));
+}
+
+#[test]
+fn a_missing_object_gets_a_precise_question() {
+    let w = world();
+    let mut s = unattended(
+        &w,
+        whole(),
+        Library::new(),
+        vec![op("put", "probe_2", "freezer")],
+    );
+    s.arm_fault(
+        None,
+        ArmedFault {
+            object: "probe_2".into(),
+            kind: FaultKind::Missing,
+        },
+    )
+    .unwrap();
+    s.run(None).unwrap();
+    let q = asking(&s);
+    assert_eq!(q.deviations.len(), 1, "{q:?}");
+    let d = &q.deviations[0];
+    assert_eq!(d.kind, DeviationKind::Missing);
+    assert_eq!(d.object, "probe_2");
+    assert_eq!(d.expected_location.as_deref(), Some("rack_1"));
+    let at = w
+        .object("probe_2")
+        .unwrap()
+        .world_from_object
+        .translation
+        .vector;
+    let got = d.expected_position_m.unwrap();
+    assert!((Vec3::from(got) - at).norm() < 1e-9);
+    assert!(
+        d.text.contains("probe_2 is missing") && d.text.contains("rack_1"),
+        "{}",
+        d.text
+    );
+}
+
+#[test]
+fn one_slip_is_regripped_alone_and_two_in_a_row_end_in_a_question() {
+    let w = world();
+    let slip = || ArmedFault {
+        object: "probe_1".into(),
+        kind: FaultKind::Slip,
+    };
+    let mut s = unattended(
+        &w,
+        whole(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    s.arm_fault(None, slip()).unwrap();
+    assert_eq!(s.run(None).unwrap(), &TeachState::Completed);
+    let grips = s
+        .session()
+        .report()
+        .iter()
+        .filter(|e| matches!(e.action, Action::Grip { .. }))
+        .count();
+    assert_eq!(grips, 2, "the slip was regripped");
+
+    let mut s = unattended(
+        &w,
+        whole(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    s.arm_fault(None, slip()).unwrap();
+    s.arm_fault(None, slip()).unwrap();
+    s.run(None).unwrap();
+    let q = asking(&s);
+    assert_eq!(q.deviations.len(), 1, "{q:?}");
+    assert_eq!(q.deviations[0].kind, DeviationKind::Slip);
+    assert!(
+        q.deviations[0].text.contains("twice"),
+        "{}",
+        q.deviations[0].text
+    );
+}
+
+#[test]
+fn a_failed_action_carries_its_cause_to_the_question_the_events_and_the_report() {
+    let w = world();
+    let mut s = InstructionSession::new(
+        w.clone(),
+        whole(),
+        Library::new(),
+        cell_with(&w, false),
+        vec![op("put", "probe_1", "freezer")],
+        Caps::default(),
+        RecorderKind::Relevant,
+        "s1",
+    )
+    .unwrap();
+    // A box where the arm arrives over the rack; no radar sees it.
+    let pre = w.resolve("probe_1", "pre").unwrap();
+    let wrist = s.session().cell().robot().wrist_for_tool(&pre);
+    s.arm_fault(
+        None,
+        ArmedFault {
+            object: "crate".into(),
+            kind: FaultKind::Obstacle {
+                centre_m: Point3::new(wrist.x, wrist.y, wrist.z),
+                size_m: Vec3::new(0.1, 0.1, 0.1),
+            },
+        },
+    )
+    .unwrap();
+    s.run(None).unwrap();
+    let q = asking(&s);
+    let f = q.failure.expect("the contact stop failed the gross motion");
+    assert_eq!(f.cause, FailureCause::Contact);
+    assert!(f.reason.contains("crate"), "{}", f.reason);
+    assert!(s.session().events().iter().any(|e| matches!(
+        e,
+        Event::ActionFailed { failure, .. } if failure.cause == FailureCause::Contact
+    )));
+    let last = s.session().report().last().unwrap();
+    assert_eq!(last.chosen_by, ChosenBy::Rule("pick_approach".into()));
+    assert_eq!(last.state, "stopped_on_contact");
+    assert_eq!(last.failure.as_ref().unwrap().cause, FailureCause::Contact);
+    // And the instruction log.
+    assert!(s.records().iter().any(|r| matches!(
+        r,
+        Record::Auto { failure: Some(f), .. } if f.cause == FailureCause::Contact
+    )));
+}
+
+/// Everything a refusal must leave as it was.
+fn fingerprint(s: &InstructionSession<SimulatedCell>) -> (Vec<StateFact>, usize, [f64; 6], String) {
+    (
+        s.session().state_facts(),
+        s.records().len(),
+        s.session().cell().joints(),
+        s.state().name().to_owned(),
+    )
+}
+
+fn refused(r: Result<impl std::fmt::Debug, TeachError>, field: &str) {
+    match r {
+        Err(TeachError::Invalid { field: f, reason }) => {
+            assert_eq!(f, field, "{reason}");
+            assert!(!reason.is_empty());
+        }
+        other => panic!("expected a refusal of `{field}`, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
+    let w = world();
+    let mut s = unattended(
+        &w,
+        classify_only(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    s.take_control(ADA).unwrap();
+    s.run(ADA).unwrap();
+    asking(&s);
+    let before = fingerprint(&s);
+    let pos = |kind: &str, offset_m: [f64; 3]| ParamValue::Position {
+        kind: kind.into(),
+        of: Involved::Gripped,
+        offset_m,
+    };
+    let choice = |action: &str, params: Vec<(&str, ParamValue)>| Chosen {
+        action: action.into(),
+        params: params.into_iter().map(|(n, v)| (n.to_owned(), v)).collect(),
+    };
+    let cases: Vec<(Chosen, &str)> = vec![
+        (
+            choice("grip", vec![("force_n", ParamValue::Number(-5.0))]),
+            "params[0].value.number",
+        ),
+        (
+            choice("grip", vec![("force_n", ParamValue::Number(5000.0))]),
+            "params[0].value.number",
+        ),
+        (
+            choice(
+                "grip",
+                vec![(
+                    "force_n",
+                    ParamValue::Attribute {
+                        of: Involved::Gripped,
+                        attribute: "grip_force_n".into(),
+                        factor: -1.0,
+                    },
+                )],
+            ),
+            "params[0].value.attribute.factor",
+        ),
+        (
+            choice(
+                "grip",
+                vec![(
+                    "force_n",
+                    ParamValue::Attribute {
+                        of: Involved::Gripped,
+                        attribute: "grip_force_n".into(),
+                        factor: 50.0,
+                    },
+                )],
+            ),
+            "params[0].value.attribute.factor",
+        ),
+        (
+            choice("fine_motion", vec![("target", pos("nosuch", [0.0; 3]))]),
+            "params[0].value.position.kind",
+        ),
+        (
+            choice(
+                "fine_motion",
+                vec![("target", pos("grip", [f64::NAN, 0.0, 0.0]))],
+            ),
+            "params[0].value.position.offset_m[0]",
+        ),
+        (
+            choice(
+                "fine_motion",
+                vec![("target", pos("grip", [0.0, 0.0, 2.0]))],
+            ),
+            "params[0].value.position.offset_m",
+        ),
+        (
+            choice(
+                "fine_motion",
+                vec![
+                    ("target", pos("grip", [0.0; 3])),
+                    ("force_limit_n", ParamValue::Number(0.0)),
+                ],
+            ),
+            "params[1].value.number",
+        ),
+        (
+            choice(
+                "screw",
+                vec![
+                    ("turns", ParamValue::Number(0.0)),
+                    ("max_torque_nm", ParamValue::Number(4.0)),
+                ],
+            ),
+            "params[0].value.number",
+        ),
+        (
+            choice(
+                "screw",
+                vec![
+                    ("turns", ParamValue::Number(20.0)),
+                    ("max_torque_nm", ParamValue::Number(-1.0)),
+                ],
+            ),
+            "params[1].value.number",
+        ),
+        (choice("fly", vec![]), "action"),
+        (
+            choice("grip", vec![("speed", ParamValue::Number(1.0))]),
+            "params",
+        ),
+        (
+            choice(
+                "grip",
+                vec![
+                    ("force_n", ParamValue::Number(10.0)),
+                    ("speed", ParamValue::Number(1.0)),
+                ],
+            ),
+            "params[1].name",
+        ),
+    ];
+    for (c, field) in cases {
+        refused(s.choose(ADA, c), field);
+        assert_eq!(fingerprint(&s), before, "after refusing `{field}`");
+    }
+
+    // A valid choice, then bad corrections.
+    s.choose(
+        ADA,
+        choice("gross_motion", vec![("target", pos("pre", [0.0; 3]))]),
+    )
+    .unwrap();
+    let before = fingerprint(&s);
+    let cases: Vec<(StateFact, &str)> = vec![
+        (
+            StateFact::new("nosuch", "at", StateValue::sym("x")),
+            "corrections[0].subject",
+        ),
+        (
+            StateFact::new("probe_1", "colour", StateValue::sym("red")),
+            "corrections[0].attribute",
+        ),
+        (
+            StateFact::new("robot", "at", StateValue::Int(5)),
+            "corrections[0].value",
+        ),
+        (
+            StateFact::new("robot", "at", StateValue::pos("grip", "nosuch")),
+            "corrections[0].value",
+        ),
+        (
+            StateFact::new("robot", "at", StateValue::pos("nosuch", "probe_1")),
+            "corrections[0].value",
+        ),
+        (
+            StateFact::new("freezer", "contents", StateValue::Float(f64::INFINITY)),
+            "corrections[0].value",
+        ),
+    ];
+    for (c, field) in cases {
+        refused(s.confirm(ADA, vec![c]), field);
+        assert_eq!(fingerprint(&s), before, "after refusing `{field}`");
+    }
+    // A good correction of an existing attribute is taken.
+    s.confirm(
+        ADA,
+        vec![StateFact::new("freezer", "contents", StateValue::Int(0))],
+    )
+    .unwrap();
+}
+
+/// Teaches `put, probe_1, freezer` on the classification rules alone (the oracle answering as
+/// the hand-written rules would) and accepts; returns the session.
+fn teach_put(w: &Arc<World>, id: &str, library: Library) -> InstructionSession<SimulatedCell> {
+    let oracle = RuleOracle::new(w.clone(), &whole()).unwrap();
+    let mut s = InstructionSession::new(
+        w.clone(),
+        classify_only(),
+        library,
+        cell_with(w, true),
+        vec![op("put", "probe_1", "freezer")],
+        Caps::default(),
+        RecorderKind::Relevant,
+        id,
+    )
+    .unwrap();
+    s.take_control(ADA).unwrap();
+    loop {
+        match s.state().clone() {
+            TeachState::Paused => {
+                s.run(ADA).unwrap();
+            }
+            TeachState::Asking(q) => {
+                let c = oracle.answer(&q.op, &s.session().state_facts()).unwrap();
+                s.choose(ADA, c).unwrap();
+                s.confirm(ADA, vec![]).unwrap();
+            }
+            TeachState::Reviewing(_) => {
+                s.accept(ADA, acceptance()).unwrap();
+            }
+            TeachState::Completed => return s,
+            other => panic!("{other:?}"),
+        }
+    }
+}
+
+fn loaded_names(files: &std::collections::BTreeMap<String, String>) -> Vec<String> {
+    let sources: Vec<(&str, &str)> = files
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let loaded = wismo_knowledge::load(&sources);
+    assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
+    loaded.rules.rule_names().map(str::to_owned).collect()
+}
+
+#[test]
+fn learned_rules_win_over_hand_written_ones_and_say_which_they_override() {
+    let w = world();
+    let s = teach_put(&w, "s1", Library::new());
+    let library = s.library().clone();
+    // On the whole library, the learned rules choose every action of another put.
+    let mut s2 = unattended(
+        &w,
+        whole(),
+        library.clone(),
+        vec![op("put", "probe_2", "freezer_b")],
+    );
+    assert_eq!(s2.run(None).unwrap(), &TeachState::Completed);
+    let chosen: Vec<&ChosenBy> = s2.session().report().iter().map(|e| &e.chosen_by).collect();
+    assert!(
+        chosen
+            .iter()
+            .all(|c| matches!(c, ChosenBy::Rule(r) if library.get(r).is_some())),
+        "{chosen:?}"
+    );
+    // Each learned action rule overrides hand-written action rules only, and none of
+    // another operator's.
+    let written: Vec<wismo_knowledge::RuleDecl> = whole()
+        .iter()
+        .flat_map(|(n, t)| wismo_knowledge::parse(n, t).0.items)
+        .filter_map(|i| match i {
+            wismo_knowledge::Item::Rule(r) => Some(r),
+            _ => None,
+        })
+        .collect();
+    let is_subclass = |c: &str, a: &str| w.ancestors(c).contains(&a);
+    let mut any = false;
+    for r in library
+        .rules()
+        .iter()
+        .filter(|r| r.decl.kind == wismo_knowledge::RuleKind::Action)
+    {
+        let over = overridden_rules(r, &written, &is_subclass);
+        any |= !over.is_empty();
+        for name in &over {
+            let w = written.iter().find(|d| &d.name.text == name).unwrap();
+            assert_eq!(w.kind, wismo_knowledge::RuleKind::Action);
+            assert!(
+                !name.starts_with("drive") && !name.starts_with("undrive"),
+                "{name}"
+            );
+        }
+    }
+    assert!(
+        any,
+        "the learned put overrides the hand-written pick and place"
+    );
+}
+
+#[test]
+fn the_library_is_managed_and_its_files_say_so_deterministically() {
+    let w = world();
+    let s = teach_put(&w, "s1", Library::new());
+    let mut lib = s.library().clone();
+    let n = lib.len();
+    assert!(n > 4);
+    assert_eq!(lib.accepts().len(), 1);
+    assert_eq!(lib.demonstrations(), vec!["s1/op1".to_owned()]);
+    // Files parse back to the same library, history included.
+    let files = lib.files();
+    let sources: Vec<(&str, &str)> = files
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    assert_eq!(Library::parse(&sources).unwrap(), lib);
+
+    // Disable: stays in the files, not loaded.
+    let name = lib.rules()[0].name().to_owned();
+    let change = lib.disable(&name).unwrap();
+    assert_eq!(change.changed(), vec![name.clone()]);
+    let files = lib.files();
+    assert!(
+        files
+            .values()
+            .any(|t| t.contains(&format!("#| rule {name} ")))
+    );
+    assert!(!loaded_names(&files).contains(&name));
+    assert_eq!(loaded_names(&files).len(), n - 1);
+    assert!(!lib.to_text().contains(&format!("rule {name} ")));
+    let sources: Vec<(&str, &str)> = files
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let back = Library::parse(&sources).unwrap();
+    assert_eq!(back, lib);
+    assert_eq!(back.files(), files, "the same library gives the same files");
+    // Enable again.
+    lib.enable(&name).unwrap();
+    assert_eq!(loaded_names(&lib.files()).len(), n);
+    // Unknown names are refused.
+    assert!(lib.disable("nosuch").is_err());
+    assert!(lib.delete_demonstration("nosuch/op1").is_err());
+
+    // Delete one rule: the change keeps it with its provenance.
+    let LibraryChange::Deleted { rule } = lib.delete(&name).unwrap() else {
+        panic!()
+    };
+    assert_eq!(rule.provenance[0].demonstration, "s1/op1");
+    assert_eq!(lib.len(), n - 1);
+
+    // A second accept of another demonstration, then undo it: back to before.
+    let before_second = lib.clone();
+    let s2 = teach_put(&w, "s2", lib.clone());
+    let mut lib2 = s2.library().clone();
+    assert_eq!(lib2.accepts().len(), 2);
+    let undo = lib2.undo_last_accept().unwrap();
+    assert!(matches!(undo, LibraryChange::AcceptUndone { .. }));
+    assert_eq!(lib2.rules(), before_second.rules());
+
+    // Delete the whole demonstration: nothing of it is left.
+    let change = lib.delete_demonstration("s1/op1").unwrap();
+    let LibraryChange::DemonstrationDeleted { deleted, .. } = &change else {
+        panic!()
+    };
+    assert_eq!(deleted.len(), n - 1);
+    assert!(lib.is_empty());
+    assert!(lib.demonstrations().is_empty());
+}
