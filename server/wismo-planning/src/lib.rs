@@ -55,8 +55,8 @@ pub use plan::{PlanLineError, check_plan, parse_plan_text};
 pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
 pub use state::{StateFact, StateValue};
 pub use teach::{
-    AcceptReport, Acceptance, Answers, Chosen, ConflictPolicy, Correction, InstructionSession,
-    Involved, Offer, Outcome, ParamOffer, ParamOption, ParamValue, Proposal, TeachError,
-    TeachState,
+    AcceptReport, Acceptance, Answers, Caller, Chosen, ConflictPolicy, Correction,
+    InstructionSession, Involved, Offer, Outcome, ParamOffer, ParamOption, ParamValue, Proposal,
+    TeachError, TeachState,
 };
 pub use validate::ParamBounds;

@@ -336,6 +336,31 @@ struct Trace {
     snapshots: Vec<Snapshot>,
 }
 
+/// Who makes a driving call ([`InstructionSession::run`], `step`, `pause`, `abort`,
+/// `arm_fault`): an operator's name (`"ada"`, `&String`), `Some(name)`, or nobody (`None`).
+pub trait Caller<'a> {
+    /// The operator, if one is named.
+    fn operator(self) -> Option<&'a str>;
+}
+
+impl<'a> Caller<'a> for &'a str {
+    fn operator(self) -> Option<&'a str> {
+        Some(self)
+    }
+}
+
+impl<'a> Caller<'a> for &'a String {
+    fn operator(self) -> Option<&'a str> {
+        Some(self.as_str())
+    }
+}
+
+impl<'a> Caller<'a> for Option<&'a str> {
+    fn operator(self) -> Option<&'a str> {
+        self
+    }
+}
+
 /// An instruction session: a [`Session`] with the operator in the loop and the recorder.
 pub struct InstructionSession<A: ActionLevel> {
     session: Session<A>,
@@ -559,28 +584,22 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     /// Runs until a question, a review, the end, or a failure. Allowed for the controller, or
     /// for anyone (`None` included) while nobody controls the session.
-    pub fn run<'o>(
-        &mut self,
-        operator: impl Into<Option<&'o str>>,
-    ) -> Result<&TeachState, TeachError> {
-        self.check_driver(operator.into())?;
+    pub fn run<'o>(&mut self, operator: impl Caller<'o>) -> Result<&TeachState, TeachError> {
+        self.check_driver(operator.operator())?;
         self.drive(false)
     }
 
     /// Executes one action (or finishes an operation) and pauses. Allowed as [`Self::run`].
-    pub fn step<'o>(
-        &mut self,
-        operator: impl Into<Option<&'o str>>,
-    ) -> Result<&TeachState, TeachError> {
-        self.check_driver(operator.into())?;
+    pub fn step<'o>(&mut self, operator: impl Caller<'o>) -> Result<&TeachState, TeachError> {
+        self.check_driver(operator.operator())?;
         self.drive(true)
     }
 
     /// Checks that `operator` may pause (as [`Self::run`]). Every call returns between actions,
     /// so the session is paused already when it is not waiting for an answer; a caller that
     /// runs on action by action (the server after Run) stops doing so.
-    pub fn pause<'o>(&mut self, operator: impl Into<Option<&'o str>>) -> Result<(), TeachError> {
-        self.check_driver(operator.into())?;
+    pub fn pause<'o>(&mut self, operator: impl Caller<'o>) -> Result<(), TeachError> {
+        self.check_driver(operator.operator())?;
         if self.state == TeachState::Running {
             self.state = TeachState::Paused;
         }
@@ -592,10 +611,10 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// resumed session arms it at the same point.
     pub fn arm_fault<'o>(
         &mut self,
-        operator: impl Into<Option<&'o str>>,
+        operator: impl Caller<'o>,
         fault: ArmedFault,
     ) -> Result<FaultRecord, TeachError> {
-        self.check_driver(operator.into())?;
+        self.check_driver(operator.operator())?;
         if self.state.is_final() {
             return Err(self.wrong("arm a fault"));
         }
@@ -611,8 +630,8 @@ impl<A: ActionLevel> InstructionSession<A> {
     }
 
     /// Aborts the session (allowed as [`Self::run`]).
-    pub fn abort<'o>(&mut self, operator: impl Into<Option<&'o str>>) -> Result<(), TeachError> {
-        self.check_driver(operator.into())?;
+    pub fn abort<'o>(&mut self, operator: impl Caller<'o>) -> Result<(), TeachError> {
+        self.check_driver(operator.operator())?;
         if !self.state.is_final() {
             self.session.abort();
             self.state = TeachState::Aborted {

@@ -339,6 +339,10 @@ fn a_missing_object_gets_a_precise_question() {
         Library::new(),
         vec![op("put", "probe_2", "freezer")],
     );
+    // Armed after the first two actions (the approach, the opening).
+    s.step(None).unwrap();
+    s.step(None).unwrap();
+    assert_eq!(s.session().actions_executed(), 2);
     s.arm_fault(
         None,
         ArmedFault {
@@ -347,8 +351,25 @@ fn a_missing_object_gets_a_precise_question() {
         },
     )
     .unwrap();
+    assert!(matches!(
+        s.records().last(),
+        Some(Record::FaultArmed { at_action: 2, .. })
+    ));
     s.run(None).unwrap();
     let q = asking(&s);
+    // The log re-arms it after the same two actions: the resumed session asks the same.
+    let mut resumed = InstructionSession::resume(
+        w.clone(),
+        whole(),
+        Library::new(),
+        cell_with(&w, true),
+        Caps::default(),
+        s.records(),
+    )
+    .unwrap();
+    resumed.run(None).unwrap();
+    assert_eq!(asking(&resumed), q);
+    assert_eq!(resumed.session().report(), s.session().report());
     assert_eq!(q.deviations.len(), 1, "{q:?}");
     let d = &q.deviations[0];
     assert_eq!(d.kind, DeviationKind::Missing);
