@@ -841,3 +841,40 @@ fn the_library_is_managed_and_its_files_say_so_deterministically() {
     assert!(lib.is_empty());
     assert!(lib.demonstrations().is_empty());
 }
+
+#[test]
+fn a_learned_classification_is_not_undone_by_a_hand_written_one() {
+    let w = world();
+    // A learned rule that says where a completed gross motion of a put ends differently from
+    // the shipped `motion_done` (which sets robot.at to the motion's target).
+    let text = "# provenance: demonstration=t/op1 step=1 operator=ada at=x operation=\"put, probe_1, freezer\"\n\
+                rule learned_at kind classify\n  when operation put ?g ?t\n       \
+                state action.type == gross_motion\n       sensor action_state == completed\n  \
+                then set robot.at = grip(?g)\n";
+    let library = Library::parse(&[("put.rules", text)]).unwrap();
+    assert_eq!(library.len(), 1);
+    let mut s = unattended(&w, whole(), library, vec![op("put", "probe_1", "freezer")]);
+    s.step(None).unwrap();
+    assert_eq!(
+        s.session().report()[0].chosen_by,
+        ChosenBy::Rule("pick_approach".into())
+    );
+    // Both fired; the learned one (fired first, in the higher tier) wins.
+    let fired: Vec<&str> = s
+        .session()
+        .events()
+        .iter()
+        .filter_map(|e| match e {
+            Event::RuleFired(x) => Some(x.rule.as_str()),
+            _ => None,
+        })
+        .collect();
+    let learned = fired.iter().position(|r| *r == "learned_at").unwrap();
+    let written = fired.iter().position(|r| *r == "motion_done").unwrap();
+    assert!(learned < written, "{fired:?}");
+    assert!(s.session().state_facts().contains(&StateFact::new(
+        "robot",
+        "at",
+        StateValue::pos("grip", "probe_1")
+    )));
+}
