@@ -13,7 +13,20 @@
 //!   as `pre(?g)`, resolved through the world model), the action level executes it, the sensor
 //!   batch becomes `sensor` facts, and rules of kind `classify` and `update` change the symbolic
 //!   state. When no action rule applies the session asks ([`Status::NeedsInstruction`]) with the
-//!   operation, the state and why each rule failed.
+//!   operation, the state, why each rule failed, the last action's [`wismo_cell::Failure`] and
+//!   the [`Deviation`]s the classification found (an object missing, with where it was
+//!   expected; an approach stopped on contact; two slips in a row). Every executed action is in
+//!   the run report ([`Session::report`]) with the rule or operator that chose it.
+//! - **Instruction mode** ([`InstructionSession`]): the same cycle with the operator in the loop.
+//!   Nobody controlling it, anyone may drive it (run, step, pause, abort, arm a fault); teaching
+//!   needs control. Faults armed through it ([`InstructionSession::arm_fault`]) are logged and
+//!   re-armed at the same action on resume. Answers are validated before they change anything
+//!   ([`ParamBounds`], [`TeachError::Invalid`] naming the field).
+//! - **Learned rules win**: the learned library is loaded in the knowledge engine's higher tier
+//!   ([`wismo_knowledge::Tier::LEARNED`]): where a learned and a hand-written rule both apply the
+//!   learned one fires first, and within one classification a hand-written rule does not undo
+//!   what a learned one set. [`overridden_rules`] tells which hand-written rules a learned rule
+//!   overrides. The [`Library`] is managed by values ([`LibraryChange`]).
 //!
 //! # Invariants
 //!
