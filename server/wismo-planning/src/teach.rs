@@ -179,6 +179,9 @@ pub struct Proposal {
     pub findings: Vec<Finding>,
     /// The substrategy as a graph.
     pub graph: Graph,
+    /// Per generated rule (in order), the hand-written rules it overrides where both apply
+    /// (learned rules are in the higher tier); rules that override none are left out.
+    pub overrides: Vec<(String, Vec<String>)>,
 }
 
 impl Proposal {
@@ -795,12 +798,25 @@ impl<A: ActionLevel> InstructionSession<A> {
         }
         let findings = self.check_new(&rules);
         let graph = demo.graph(&self.world);
+        let world = &self.world;
+        let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
+        let overrides = rules
+            .iter()
+            .map(|r| {
+                (
+                    r.name().to_owned(),
+                    crate::overrides::overridden_rules(r, &self.base_rules, &is_subclass),
+                )
+            })
+            .filter(|(_, o)| !o.is_empty())
+            .collect();
         Proposal {
             demonstration: demo,
             level,
             rules,
             findings,
             graph,
+            overrides,
         }
     }
 

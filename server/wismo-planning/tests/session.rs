@@ -300,6 +300,21 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
     };
     let text = p.text();
     assert!(text.contains("action locate"), "{text}");
+    // The review says which hand-written rules the recovery overrides: the locate rule is
+    // conditioned on the deviation alone, so the pick rules it could meet there.
+    let locate = p
+        .rules
+        .iter()
+        .find(|r| r.text().contains("action locate"))
+        .unwrap();
+    let over = &p
+        .overrides
+        .iter()
+        .find(|(r, _)| r == locate.name())
+        .expect("the locate rule overrides some hand-written rule")
+        .1;
+    assert!(over.contains(&"pick_descend".to_owned()), "{over:?}");
+    assert!(!over.contains(&"set_down_contact".to_owned()), "{over:?}");
     assert!(text.contains("?g.deviation == contact"), "{text}");
     s.accept(ADA, acceptance()).unwrap();
     assert_eq!(s.run(ADA).unwrap(), &TeachState::Completed);
