@@ -14,12 +14,25 @@
 //!   as `pre(?g)`, resolved through the world model), the action level executes it, the sensor
 //!   batch becomes `sensor` facts, and rules of kind `classify` and `update` change the symbolic
 //!   state. When no action rule applies the session asks ([`Status::NeedsInstruction`]) with the
-//!   operation, the state and why each rule failed.
+//!   operation, the state, why each rule failed, the last action's [`wismo_cell::Failure`] and
+//!   the [`Deviation`]s the classification found (an object missing, with where it was
+//!   expected; an approach stopped on contact; two slips in a row). Every executed action is in
+//!   the run report ([`Session::report`]) with the rule or operator that chose it.
 //! - **Containers that fill up** ([`ContainerFull`]): `place(?t)` and `pre(?t)` of a container
 //!   resolve to the place of the gripped object if the container holds it, else to its first
 //!   free place; what it holds is the symbolic state (`location`, and the rules' `contents`
 //!   count), which place each object stands in the model's poses. A put into a full container
 //!   is refused before anything moves: by [`check_plan`], and by the session at run time.
+//! - **Instruction mode** ([`InstructionSession`]): the same cycle with the operator in the loop.
+//!   Nobody controlling it, anyone may drive it (run, step, pause, abort, arm a fault); teaching
+//!   needs control. Faults armed through it ([`InstructionSession::arm_fault`]) are logged and
+//!   re-armed at the same action on resume. Answers are validated before they change anything
+//!   ([`ParamBounds`], [`TeachError::Invalid`] naming the field).
+//! - **Learned rules win**: the learned library is loaded in the knowledge engine's higher tier
+//!   ([`wismo_knowledge::Tier::LEARNED`]): where a learned and a hand-written rule both apply the
+//!   learned one fires first, and within one classification a hand-written rule does not undo
+//!   what a learned one set. [`overridden_rules`] tells which hand-written rules a learned rule
+//!   overrides. The [`Library`] is managed by values ([`LibraryChange`]).
 //!
 //! # Invariants
 //!
@@ -35,29 +48,36 @@ mod library;
 mod log;
 mod operators;
 mod oracle;
+mod overrides;
 mod plan;
 mod recorder;
 mod state;
 mod teach;
+mod validate;
 
 pub use containers::ContainerFull;
 pub use cycle::{
-    Caps, Event, ExecutedStep, Question, RuleStats, Session, SessionError, Snapshot, Status,
+    Caps, ChosenBy, Deviation, DeviationKind, Event, ExecutedStep, Question, ReportEntry,
+    RuleStats, Session, SessionError, Snapshot, Status,
 };
 pub use frames::{attr_value, frames_from_world};
 pub use hygiene::Existing;
-pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules, overridden_by};
-pub use library::{LearnedRule, Library, LibraryError, Provenance};
+pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules};
+pub use library::{
+    AcceptEntry, HISTORY_FILE, LearnedRule, Library, LibraryChange, LibraryError, Provenance,
+};
 pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record, rule_set_of};
 pub use operators::{
     Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,
 };
 pub use oracle::{OracleError, RuleOracle};
+pub use overrides::overridden_rules;
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
 pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
 pub use state::{StateFact, StateValue};
 pub use teach::{
-    AcceptReport, Acceptance, Answers, Chosen, ConflictPolicy, Correction, InstructionSession,
-    Involved, Offer, Outcome, ParamOffer, ParamOption, ParamValue, Proposal, TeachError,
-    TeachState,
+    AcceptReport, Acceptance, Answers, Caller, Chosen, ConflictPolicy, Correction,
+    InstructionSession, Involved, Offer, Outcome, ParamOffer, ParamOption, ParamValue, Proposal,
+    TeachError, TeachState,
 };
+pub use validate::ParamBounds;
