@@ -188,7 +188,10 @@ struct Current {
 
 impl Current {
     fn saw(&mut self, doc: Value) {
-        if matches!(doc["state"].as_str(), Some("needs_instruction" | "reviewing")) {
+        if matches!(
+            doc["state"].as_str(),
+            Some("needs_instruction" | "reviewing")
+        ) {
             self.pending = Some((shown(&doc), doc["records"].as_array().unwrap().clone()));
         }
         self.doc = doc;

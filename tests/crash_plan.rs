@@ -33,7 +33,10 @@ async fn wait_final(url: &str, id: u64) -> Value {
     loop {
         let (status, v) = http("GET", &format!("{url}/api/sessions/{id}"), "").await;
         assert_eq!(status, 200, "{v}");
-        if matches!(v["state"].as_str(), Some("completed" | "failed" | "aborted" | "needs_instruction")) {
+        if matches!(
+            v["state"].as_str(),
+            Some("completed" | "failed" | "aborted" | "needs_instruction")
+        ) {
             return v;
         }
         assert!(Instant::now() < deadline, "no end: {}", v["state"]);
@@ -45,7 +48,10 @@ async fn wait_final(url: &str, id: u64) -> Value {
 fn log_records(path: &Path) -> Vec<Value> {
     let bytes = std::fs::read(path).unwrap();
     let (records, _) = wismo_planning::decode_log(&bytes).unwrap();
-    records.iter().map(wismo_planning::Record::to_json).collect()
+    records
+        .iter()
+        .map(wismo_planning::Record::to_json)
+        .collect()
 }
 
 /// Per entity of an `.rrd`: rows on the `sim_time` timeline and the latest time.
@@ -88,7 +94,12 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
         let server = Server::start_in("space-lab", reference_dir.path(), &args);
         let url = base(&server);
         rt.block_on(async {
-            let (status, created) = http("POST", &format!("{url}/api/plans"), &plan_body().to_string()).await;
+            let (status, created) = http(
+                "POST",
+                &format!("{url}/api/plans"),
+                &plan_body().to_string(),
+            )
+            .await;
             assert_eq!(status, 201, "{created}");
             let done = wait_final(&url, created["session"].as_u64().unwrap()).await;
             assert_eq!(done["state"], "completed", "{}", done["reason"]);
@@ -107,8 +118,12 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
         let url = base(&server);
         let kill_after = Duration::from_millis(rng.random_range(50..2500));
         let (name, acknowledged) = rt.block_on(async {
-            let (status, created) =
-                http("POST", &format!("{url}/api/plans"), &plan_body().to_string()).await;
+            let (status, created) = http(
+                "POST",
+                &format!("{url}/api/plans"),
+                &plan_body().to_string(),
+            )
+            .await;
             assert_eq!(status, 201, "{created}");
             let id = created["session"].as_u64().unwrap();
             let name = created["name"].as_str().unwrap().to_owned();
@@ -131,7 +146,8 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
         let log = recordings.path().join(format!("{name}.log"));
         let on_disk = log_records(&log);
         assert!(
-            on_disk.len() >= acknowledged.len() && on_disk[..acknowledged.len()] == acknowledged[..],
+            on_disk.len() >= acknowledged.len()
+                && on_disk[..acknowledged.len()] == acknowledged[..],
             "round {round}: an acknowledged record is missing from the log"
         );
         acknowledged_total += acknowledged.len();
@@ -168,7 +184,11 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
             let (status, v) = http("POST", &format!("{url}/api/sessions/{id}/run"), "{}").await;
             assert_eq!(status, 200, "{v}");
             let done = wait_final(&url, id).await;
-            assert_eq!(done["state"], "completed", "round {round}: {}", done["reason"]);
+            assert_eq!(
+                done["state"], "completed",
+                "round {round}: {}",
+                done["reason"]
+            );
             assert_eq!(done["symbolic_state"]["probe_1.location"], "freezer");
             assert_eq!(done["symbolic_state"]["probe_3.location"], "satellite");
             resumed += 1;
@@ -179,7 +199,10 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
         "kill -9 rounds: 10, resumed {resumed}, finished before the kill {finished_first}, \
          {acknowledged_total} acknowledged records, none lost"
     );
-    assert!(resumed >= 5, "most rounds kill the session mid-plan ({resumed} resumed)");
+    assert!(
+        resumed >= 5,
+        "most rounds kill the session mid-plan ({resumed} resumed)"
+    );
 
     // The last resumed session's recording, re-created from its log, shows what the live one did.
     let server = Server::start_in("space-lab", recordings.path(), &args);
@@ -194,8 +217,12 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
         .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
         .unwrap();
     rt.block_on(async {
-        let (status, v) =
-            http("POST", &format!("{url}/api/recordings/{name}/rrd?wait=20"), "").await;
+        let (status, v) = http(
+            "POST",
+            &format!("{url}/api/recordings/{name}/rrd?wait=20"),
+            "",
+        )
+        .await;
         assert_eq!(status, 201, "{v}");
     });
     let recreated = arm_rows(&recordings.path().join(format!("{name}.rrd")));

@@ -128,8 +128,8 @@ impl Server {
         } else {
             &["--speed", "0"]
         };
-        let learned_temp =
-            (!extra_args.contains(&"--learned")).then(|| tempfile::tempdir().expect("temporary folder"));
+        let learned_temp = (!extra_args.contains(&"--learned"))
+            .then(|| tempfile::tempdir().expect("temporary folder"));
         let learned: Vec<String> = learned_temp
             .iter()
             .map(|t| t.path().display().to_string())

@@ -395,7 +395,9 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
                     let body = json!({"operations": plan, "run": false});
                     let (status, v) =
                         http("POST", &format!("{base}/api/plans"), &body.to_string()).await;
-                    if (status == 400 || status == 429) && v["error"].as_str().unwrap_or("").contains("too many") {
+                    if (status == 400 || status == 429)
+                        && v["error"].as_str().unwrap_or("").contains("too many")
+                    {
                         tokio::time::sleep(Duration::from_millis(50)).await;
                         continue;
                     }

@@ -36,14 +36,6 @@ fn recording<'a>(list: &'a Value, name: &str) -> &'a Value {
         .unwrap_or_else(|| panic!("{name} not listed: {list}"))
 }
 
-fn stem(path: &str) -> String {
-    std::path::Path::new(path)
-        .file_stem()
-        .unwrap()
-        .to_string_lossy()
-        .into_owned()
-}
-
 #[test]
 fn bad_names_get_json_errors_and_nothing_outside_the_folder() {
     let server = Server::start("space-lab", &[]);
@@ -273,7 +265,10 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     let third = Server::start_in("space-lab", dir.path(), &[]);
     let list = get_json(&third.url, "/api/recordings");
     assert_eq!(recording(&list, &second_name)["outcome"], "interrupted");
-    assert_eq!(recording(&list, &live)["outcome"], "1 completed, 1 needs_instruction");
+    assert_eq!(
+        recording(&list, &live)["outcome"],
+        "1 completed, 1 needs_instruction"
+    );
     assert_eq!(list["recordings"].as_array().unwrap().len(), 4, "{list}");
 }
 

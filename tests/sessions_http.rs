@@ -49,7 +49,10 @@ impl Bench {
 
     async fn ok(&self, method: &str, path: &str, body: Value) -> Value {
         let (status, v) = self.call(method, path, body).await;
-        assert!((200..300).contains(&status), "{method} {path}: {status} {v}");
+        assert!(
+            (200..300).contains(&status),
+            "{method} {path}: {status} {v}"
+        );
         v
     }
 
@@ -74,11 +77,17 @@ impl Bench {
     async fn settle(&self, id: u64) -> Value {
         let deadline = Instant::now() + Duration::from_secs(300);
         loop {
-            let v = self.ok("GET", &format!("/api/sessions/{id}"), Value::Null).await;
+            let v = self
+                .ok("GET", &format!("/api/sessions/{id}"), Value::Null)
+                .await;
             if v["state"] != "running" {
                 return v;
             }
-            assert!(Instant::now() < deadline, "session {id} runs on: {}", v["state"]);
+            assert!(
+                Instant::now() < deadline,
+                "session {id} runs on: {}",
+                v["state"]
+            );
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
     }
@@ -180,9 +189,7 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
         .await;
     assert_eq!(status, 400, "{v}");
     assert_eq!(v["field"], "operator", "{v}");
-    let taken = b
-        .command(id, "control", json!({ "operator": "ada" }))
-        .await;
+    let taken = b.command(id, "control", json!({ "operator": "ada" })).await;
     assert_eq!(taken["controller"], "ada");
     assert_eq!(taken["state"], "needs_instruction");
     // Teaching goes on running after each answer.
@@ -200,7 +207,9 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     let installed = done["last_accept"]["installed"].as_array().unwrap().len();
     assert!(installed > 0, "{}", done["last_accept"]);
     assert!(
-        choosers(&done).iter().all(|c| c.starts_with("operator ada")),
+        choosers(&done)
+            .iter()
+            .all(|c| c.starts_with("operator ada")),
         "{:?}",
         choosers(&done)
     );
@@ -213,7 +222,9 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     let learned_choosers = choosers(&second);
     assert!(!learned_choosers.is_empty());
     assert!(
-        learned_choosers.iter().all(|c| c.starts_with("rule put_probe")),
+        learned_choosers
+            .iter()
+            .all(|c| c.starts_with("rule put_probe")),
         "{learned_choosers:?}"
     );
 
@@ -263,7 +274,10 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     let id4 = b.plan("put, probe_2, freezer_b", Some(TEACHING)).await;
     let fourth = b.settle(id4).await;
     assert_eq!(fourth["state"], "needs_instruction", "{}", fourth["state"]);
-    assert_eq!(fourth["actions"], 0, "the disabled rule chose the first action");
+    assert_eq!(
+        fourth["actions"], 0,
+        "the disabled rule chose the first action"
+    );
     b.ok("POST", &format!("/api/sessions/{id4}/abort"), Value::Null)
         .await;
     b.ok(
@@ -279,7 +293,10 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     assert_eq!(status, 404, "{v}");
 
     // Deleting the demonstration takes its rules away: the next plan needs instruction again.
-    let demo = rules["demonstrations"][0]["id"].as_str().unwrap().to_owned();
+    let demo = rules["demonstrations"][0]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
     let deleted = b
         .ok(
             "DELETE",
@@ -302,7 +319,12 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     let journal = std::fs::read_to_string(b.learned.path().join("changes.log")).unwrap();
     let kinds: Vec<String> = journal
         .lines()
-        .map(|l| serde_json::from_str::<Value>(l).unwrap()["change"].as_str().unwrap().to_owned())
+        .map(|l| {
+            serde_json::from_str::<Value>(l).unwrap()["change"]
+                .as_str()
+                .unwrap()
+                .to_owned()
+        })
         .collect();
     assert_eq!(
         kinds,
@@ -374,12 +396,22 @@ fn wismo_run_uses_the_learned_rules_without_being_told() {
     let out = std::process::Command::new(wismo_bin())
         .current_dir(repo_root())
         .args([
-            "run", "--world", "space-lab", "--plan", "stow-probe", "--json", "--learned",
+            "run",
+            "--world",
+            "space-lab",
+            "--plan",
+            "stow-probe",
+            "--json",
+            "--learned",
         ])
         .arg(&learned)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["state"], "completed", "{report}");
     assert!(report["learned_rules"].as_u64().unwrap() > 0, "{report}");
@@ -397,19 +429,25 @@ fn wismo_run_uses_the_learned_rules_without_being_told() {
     let out = std::process::Command::new(wismo_bin())
         .current_dir(repo_root())
         .args([
-            "run", "--world", "space-lab", "--plan", "stow-probe", "--json", "--rules",
-            "rules/handling", "--learned",
+            "run",
+            "--world",
+            "space-lab",
+            "--plan",
+            "stow-probe",
+            "--json",
+            "--rules",
+            "rules/handling",
+            "--learned",
         ])
         .arg(&learned)
         .output()
         .unwrap();
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["learned_rules"], 0, "{report}");
-    assert!(
-        report["report"]
-            .as_array()
+    assert!(report["report"].as_array().unwrap().iter().all(|a| {
+        !a["chosen_by"]["rule"]
+            .as_str()
             .unwrap()
-            .iter()
-            .all(|a| !a["chosen_by"]["rule"].as_str().unwrap().starts_with("put_probe"))
-    );
+            .starts_with("put_probe")
+    }));
 }

@@ -549,7 +549,10 @@ fn bad_input_is_a_4xx_with_a_json_error() {
     }
 
     // Asking: bad choices are refused and the question stays.
-    assert_eq!(t.act(id, "run", "ada", json!({}))["state"], "needs_instruction");
+    assert_eq!(
+        t.act(id, "run", "ada", json!({}))["state"],
+        "needs_instruction"
+    );
     let target = |value: &str| {
         format!(
             r#"{{"operator": "ada", "action": "gross_motion", "params": [{{"name": "target", "value": {value}}}]}}"#
@@ -569,7 +572,10 @@ fn bad_input_is_a_4xx_with_a_json_error() {
     }
     let (status, v) = t.get(&format!("/api/teach/{id}"));
     assert_eq!(status, 200);
-    assert_eq!(v["state"], "needs_instruction", "a refused choice leaves the question");
+    assert_eq!(
+        v["state"], "needs_instruction",
+        "a refused choice leaves the question"
+    );
     assert_eq!(v["answers"]["choices"], 0);
 }
 

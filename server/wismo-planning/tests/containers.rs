@@ -293,7 +293,9 @@ fn a_put_into_a_full_freezer_is_refused_at_run_time_before_anything_moves() {
     let arm_before = s.cell().joints();
     s.run();
     match s.status() {
-        Status::Failed { operation, reason } => {
+        Status::Failed {
+            operation, reason, ..
+        } => {
             assert_eq!(*operation, 0);
             assert_eq!(
                 reason,

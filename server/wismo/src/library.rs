@@ -9,7 +9,8 @@
 //!
 //! Learned rules are written atomically (temporary file, fsync, rename, fsync of the folder);
 //! every change is appended to the folder's journal `changes.log` (one JSON line, fsynced), so
-//! what was taught, disabled or deleted, and when, stays on record.
+//! what was taught, disabled or deleted, and when, stays on record (the library's own
+//! `history.rules` keeps what each accept replaced, so that the last one can be undone).
 //!
 //! *Architecture invariant:* knows nothing of HTTP; the library changes only through
 //! [`RuleLibrary::change`], under one lock, so two accepts never lose each other's rules.
@@ -227,9 +228,7 @@ impl RuleLibrary {
         let now = self.current();
         let (learned, change, out) = f(&now.learned)?;
         crate::persist::save_learned(&self.learned_dir, &learned.files())?;
-        // An accept keeps the library before it in the journal, so that it can be undone.
-        let before = (change.kind == "accepted").then(|| now.learned.to_text());
-        self.journal(&change, before)?;
+        self.journal(&change)?;
         let next = Arc::new(LibraryVersion {
             version: now.version + 1,
             handwritten: now.handwritten.clone(),
@@ -246,14 +245,13 @@ impl RuleLibrary {
     }
 
     /// Appends one change to the learned folder's journal (fsynced).
-    fn journal(&self, change: &Change, before: Option<String>) -> Result<(), AppError> {
+    fn journal(&self, change: &Change) -> Result<(), AppError> {
         let line = serde_json::json!({
             "at": crate::session_id::utc_now_text(),
             "change": change.kind,
             "by": change.by,
             "rules": change.rules,
             "detail": change.detail,
-            "before": before,
         });
         crate::persist::append_line(&self.learned_dir.join("changes.log"), &line.to_string())
             .map_err(AppError::Internal)
@@ -272,30 +270,6 @@ impl RuleLibrary {
         }
         out
     }
-}
-
-/// The learned rules as they were before the last accept recorded in the journal at `path`,
-/// if the last change was that accept (a later change, or an undo, makes it a 409).
-pub fn before_last_accept(path: &Path, _current: &Library) -> Result<Library, AppError> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    let Some(last) = text.lines().rev().find(|l| !l.trim().is_empty()) else {
-        return Err(AppError::Conflict("no accept to undo: the library has no changes".into()));
-    };
-    let v: serde_json::Value = serde_json::from_str(last)
-        .map_err(|e| AppError::internal(format!("{}: the last line is damaged: {e}", path.display())))?;
-    let kind = v["change"].as_str().unwrap_or_default();
-    if kind != "accepted" {
-        return Err(AppError::Conflict(format!(
-            "the last change of the learned rules was `{kind}` at {}, not an accept: only the \
-             last accept, with nothing changed since, can be undone",
-            v["at"].as_str().unwrap_or("?")
-        )));
-    }
-    let before = v["before"].as_str().ok_or_else(|| {
-        AppError::Conflict("the last accept was recorded without the library before it".into())
-    })?;
-    Library::parse(&[("before", before)])
-        .map_err(|e| AppError::internal(format!("the library before the last accept: {e}")))
 }
 
 /// Reads the learned folder (missing: empty).
@@ -318,7 +292,10 @@ pub fn read_learned(dir: &Path) -> Result<Library, AppError> {
             .unwrap_or_default();
         texts.push((name, text));
     }
-    let sources: Vec<(&str, &str)> = texts.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let sources: Vec<(&str, &str)> = texts
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
     Library::parse(&sources)
         .map_err(|e| AppError::internal(format!("learned rules in {}: {e}", dir.display())))
 }

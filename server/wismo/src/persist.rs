@@ -159,7 +159,10 @@ pub fn save_learned(dir: &Path, files: &BTreeMap<String, String>) -> anyhow::Res
         })
         .collect();
     for p in &stale {
-        write_atomically(p, b"# Learned by demonstration: every rule of this file was deleted.\n")?;
+        write_atomically(
+            p,
+            b"# Learned by demonstration: every rule of this file was deleted.\n",
+        )?;
     }
     Ok(())
 }

@@ -74,6 +74,14 @@ impl ActionLevel for RecordingCell {
         batch
     }
 
+    fn arm_fault(&mut self, fault: wismo_cell::ArmedFault) -> Result<u64, wismo_cell::FaultError> {
+        self.cell.arm_fault(fault)
+    }
+
+    fn faults(&self) -> Vec<wismo_cell::FaultRecord> {
+        self.cell.faults()
+    }
+
     fn sense(&self) -> SensorBatch {
         self.cell.sense()
     }
@@ -155,15 +163,9 @@ pub fn replay(
         Library::new()
     };
     let cell = RecordingCell::new(world, viz)?;
-    let mut s = InstructionSession::resume(
-        world.clone(),
-        base,
-        learned,
-        cell,
-        Caps::default(),
-        records,
-    )
-    .map_err(|e| AppError::Unprocessable(format!("the log cannot be replayed: {e}")))?;
+    let mut s =
+        InstructionSession::resume(world.clone(), base, learned, cell, Caps::default(), records)
+            .map_err(|e| AppError::Unprocessable(format!("the log cannot be replayed: {e}")))?;
     // The inputs are replayed; what the session did after the last one (the rules running on
     // to the end, or the abort) is not an input. Do it the same way.
     if let Some(Record::Finished { status }) = records.last()

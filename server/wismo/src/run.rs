@@ -9,8 +9,7 @@ use anyhow::{Context, bail};
 use serde::Serialize;
 use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_planning::{
-    Caps, Event, InstructionSession, Library, RecorderKind, TeachState, check_plan,
-    parse_plan_text,
+    Caps, Event, InstructionSession, Library, RecorderKind, TeachState, check_plan, parse_plan_text,
 };
 use wismo_robot::{Operation, World};
 
@@ -193,7 +192,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         ..Caps::default()
     };
     let ops: Vec<Operation> = plan.into_iter().map(|(_, o)| o).collect();
-    let learned_rules = learned.rules().iter().filter(|r| r.is_enabled()).count();
+    let learned_rules = learned.rules().iter().filter(|r| r.enabled).count();
     // The one session runtime, with nobody in control: it runs on its rules until it is done
     // or would have to ask.
     let mut session = InstructionSession::new(
@@ -266,7 +265,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             failure: last_failure.clone(),
             why: q.why.clone(),
         }),
-        TeachState::Failed { operation, reason } => {
+        TeachState::Failed {
+            operation, reason, ..
+        } => {
             let op = &plan_of[*operation];
             Some(StoppedAt {
                 operation: operation + 1,
@@ -341,7 +342,8 @@ fn rule_set(
     given: &[PathBuf],
     learned_dir: &std::path::Path,
 ) -> anyhow::Result<(Vec<(String, String)>, Library)> {
-    let canonical = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let canonical =
+        |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let learned_canon = canonical(learned_dir);
     let (hand_paths, with_learned): (Vec<PathBuf>, bool) = if given.is_empty() {
         (vec![root.join("rules/handling")], true)
@@ -370,8 +372,8 @@ fn rule_set(
     }
     let mut base = Vec::new();
     for f in files {
-        let text = std::fs::read_to_string(&f)
-            .with_context(|| format!("{}: cannot read", f.display()))?;
+        let text =
+            std::fs::read_to_string(&f).with_context(|| format!("{}: cannot read", f.display()))?;
         let name = f
             .strip_prefix(root)
             .map(|r| r.display().to_string())

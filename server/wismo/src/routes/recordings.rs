@@ -25,9 +25,9 @@ use serde::Serialize;
 use wismo_planning::Record;
 use wismo_viz::{Viz, VizCommand, VizConfig};
 
-use crate::store::{Journal, JournalEntry, check_name};
 use crate::error::AppError;
 use crate::state::AppState;
+use crate::store::{Journal, JournalEntry, check_name};
 
 /// A file of a recording.
 #[derive(Serialize)]
@@ -200,9 +200,7 @@ fn describe_log(dir: &Path, live: &Live, r: &mut RecordingDto) {
     r.outcome = match finished {
         Some(status) => status,
         None => match live.states.get(&r.name) {
-            Some(state) if !matches!(*state, "completed" | "failed" | "aborted") => {
-                "live".into()
-            }
+            Some(state) if !matches!(*state, "completed" | "failed" | "aborted") => "live".into(),
             _ => "interrupted".into(),
         },
     };
@@ -211,12 +209,8 @@ fn describe_log(dir: &Path, live: &Live, r: &mut RecordingDto) {
 /// What a server run's journal says.
 fn describe_run(dir: &Path, live: &Live, r: &mut RecordingDto) {
     let is_live = live.name.as_deref() == Some(r.name.as_str());
-    let journal: Option<Journal> = if is_live {
-        live.journal.clone()
-    } else {
-        None
-    }
-    .or_else(|| crate::store::read_journal(&dir.join(format!("{}.json", r.name))));
+    let journal: Option<Journal> = if is_live { live.journal.clone() } else { None }
+        .or_else(|| crate::store::read_journal(&dir.join(format!("{}.json", r.name))));
     let Some(j) = journal else {
         r.outcome = if is_live { "live" } else { "unknown" }.into();
         r.note = Some("no session journal beside this recording".into());

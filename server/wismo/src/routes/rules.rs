@@ -82,14 +82,11 @@ fn rules(
 ) -> RulesDto {
     let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
     let mut diagnostics = Vec::new();
-    let mut sources: Vec<(String, String, &'static str)> = library
+    let sources: Vec<(String, String, &'static str)> = library
         .handwritten
         .iter()
         .map(|(n, t)| (n.clone(), t.clone(), "hand-written"))
         .collect();
-    for (name, text) in library.learned.files() {
-        sources.push((format!("{LEARNED}/{name}"), text, "learned"));
-    }
     let hand: Vec<wismo_knowledge::RuleDecl> = library
         .handwritten
         .iter()
@@ -111,45 +108,7 @@ fn rules(
             let Item::Rule(decl) = item else { continue };
             n += 1;
             let name = decl.name.text.clone();
-            let learned = library.learned.get(&name).filter(|_| *origin == "learned");
-            let provenance: Vec<ProvenanceDto> = learned
-                .map(|r| {
-                    r.provenance
-                        .iter()
-                        .map(|p| ProvenanceDto {
-                            demonstration: p.demonstration.clone(),
-                            operation: p.operation.clone(),
-                            step: p.step,
-                            operator: p.operator.clone(),
-                            at: p.at.clone(),
-                            log: log_url(recordings, &p.demonstration),
-                            graph_url: graph_url(&p.demonstration),
-                        })
-                        .collect()
-                })
-                .unwrap_or_default();
-            for p in &provenance {
-                match demonstrations.iter_mut().find(|d| d.id == p.demonstration) {
-                    Some(d) => {
-                        if !d.rules.contains(&name) {
-                            d.rules.push(name.clone());
-                        }
-                    }
-                    None => demonstrations.push(DemonstrationDto {
-                        id: p.demonstration.clone(),
-                        operation: p.operation.clone(),
-                        operator: p.operator.clone(),
-                        at: p.at.clone(),
-                        rules: vec![name.clone()],
-                        log: p.log.clone(),
-                        graph_url: p.graph_url.clone(),
-                    }),
-                }
-            }
             let stats = counts.get(&name).copied().unwrap_or_default();
-            let overrides = learned
-                .map(|r| wismo_planning::overridden_by(r, &hand, &is_subclass))
-                .unwrap_or_default();
             rules.push(RuleDto {
                 kind: decl.kind.keyword(),
                 salience: decl.salience,
@@ -157,17 +116,90 @@ fn rules(
                 file: file.clone(),
                 line: decl.name.span.line,
                 source: source_at(&lines, decl.name.span.line),
-                provenance,
+                provenance: Vec::new(),
                 fired: stats.fired,
                 succeeded: stats.succeeded,
-                enabled: learned.is_none_or(|r| r.is_enabled()),
-                overrides,
+                enabled: true,
+                overrides: Vec::new(),
                 name,
             });
         }
         files.push(RuleFileDto {
             file: file.clone(),
             origin,
+            rules: n,
+        });
+    }
+    // Learned rules come from the library itself: a disabled rule is commented out in its file
+    // (no loader sees it) and still listed here.
+    let learned_files = library.learned.files();
+    let mut per_file: BTreeMap<String, usize> = BTreeMap::new();
+    for r in library.learned.rules() {
+        let name = r.name().to_owned();
+        let file_name = format!("{}.rules", r.operator().unwrap_or("other"));
+        let line = learned_files
+            .get(&file_name)
+            .and_then(|text| {
+                text.lines().position(|l| {
+                    let l = l.trim_start_matches("#|").trim();
+                    l.strip_prefix("rule ")
+                        .and_then(|rest| rest.split_whitespace().next())
+                        == Some(name.as_str())
+                })
+            })
+            .map_or(0, |i| i as u32 + 1);
+        *per_file.entry(file_name.clone()).or_default() += 1;
+        let provenance: Vec<ProvenanceDto> = r
+            .provenance
+            .iter()
+            .map(|p| ProvenanceDto {
+                demonstration: p.demonstration.clone(),
+                operation: p.operation.clone(),
+                step: p.step,
+                operator: p.operator.clone(),
+                at: p.at.clone(),
+                log: log_url(recordings, &p.demonstration),
+                graph_url: graph_url(&p.demonstration),
+            })
+            .collect();
+        for p in &provenance {
+            match demonstrations.iter_mut().find(|d| d.id == p.demonstration) {
+                Some(d) => {
+                    if !d.rules.contains(&name) {
+                        d.rules.push(name.clone());
+                    }
+                }
+                None => demonstrations.push(DemonstrationDto {
+                    id: p.demonstration.clone(),
+                    operation: p.operation.clone(),
+                    operator: p.operator.clone(),
+                    at: p.at.clone(),
+                    rules: vec![name.clone()],
+                    log: p.log.clone(),
+                    graph_url: p.graph_url.clone(),
+                }),
+            }
+        }
+        let stats = counts.get(&name).copied().unwrap_or_default();
+        rules.push(RuleDto {
+            kind: r.decl.kind.keyword(),
+            salience: r.decl.salience,
+            origin: "learned",
+            file: format!("{LEARNED}/{file_name}"),
+            line,
+            source: r.text().trim_end().to_owned(),
+            provenance,
+            fired: stats.fired,
+            succeeded: stats.succeeded,
+            enabled: r.enabled,
+            overrides: wismo_planning::overridden_rules(r, &hand, &is_subclass),
+            name,
+        });
+    }
+    for (file, n) in per_file {
+        files.push(RuleFileDto {
+            file: format!("{LEARNED}/{file}"),
+            origin: "learned",
             rules: n,
         });
     }
@@ -228,6 +260,16 @@ async fn change(
     }))
 }
 
+/// A refusal of the library as an API error.
+fn library_error(e: wismo_planning::LibraryError) -> AppError {
+    use wismo_planning::LibraryError as E;
+    match e {
+        e @ (E::UnknownRule(_) | E::UnknownDemonstration(_)) => AppError::NotFound(e.to_string()),
+        e @ E::NothingAccepted => AppError::Conflict(e.to_string()),
+        e => AppError::internal(e),
+    }
+}
+
 fn learned_rule<'a>(
     current: &'a Library,
     name: &str,
@@ -257,17 +299,15 @@ pub(super) async fn change_rule(
     let who = by(&q);
     change(&state, move |current| {
         learned_rule(current, &name)?;
-        let next = current.with_enabled(&name, enable);
-        Ok((
-            next,
-            Change {
-                kind: if enable { "enabled" } else { "disabled" }.into(),
-                by: who,
-                rules: vec![name],
-                detail: None,
-            },
-            (),
-        ))
+        let mut next = current.clone();
+        let done = if enable {
+            next.enable(&name)
+        } else {
+            next.disable(&name)
+        }
+        .map_err(library_error)?;
+        let kind = if enable { "enabled" } else { "disabled" };
+        Ok((next, Change::new(kind, &who, done.changed(), None), ()))
     })
     .await
 }
@@ -281,16 +321,9 @@ pub(super) async fn delete_rule(
     let who = by(&q);
     change(&state, move |current| {
         learned_rule(current, &name)?;
-        Ok((
-            current.filtered(|r| r.name() != name),
-            Change {
-                kind: "deleted".into(),
-                by: who,
-                rules: vec![name],
-                detail: None,
-            },
-            (),
-        ))
+        let mut next = current.clone();
+        let done = next.delete(&name).map_err(library_error)?;
+        Ok((next, Change::new("deleted", &who, done.changed(), None), ()))
     })
     .await
 }
@@ -304,50 +337,37 @@ pub(super) async fn delete_demonstration(
 ) -> Result<Json<LibraryChangeDto>, AppError> {
     let who = by(&q);
     change(&state, move |current| {
-        let (next, gone) = current.without_demonstration(&demonstration);
-        if gone.is_empty() && next == *current {
-            return Err(AppError::NotFound(format!(
-                "no learned rule comes from demonstration `{demonstration}`"
-            )));
-        }
+        let mut next = current.clone();
+        let done = next
+            .delete_demonstration(&demonstration)
+            .map_err(library_error)?;
         Ok((
             next,
-            Change {
-                kind: "deleted_demonstration".into(),
-                by: who,
-                rules: gone,
-                detail: Some(demonstration),
-            },
+            Change::new(
+                "deleted_demonstration",
+                &who,
+                done.changed(),
+                Some(demonstration),
+            ),
             (),
         ))
     })
     .await
 }
 
-/// `POST /api/rules/undo-accept`: the library as it was before the last accept, if nothing
-/// changed it since.
+/// `POST /api/rules/undo-accept`: the rules the last accept added go, the rules it replaced
+/// come back.
 pub(super) async fn undo_accept(
     State(state): State<AppState>,
     Query(q): Query<ByQuery>,
 ) -> Result<Json<LibraryChangeDto>, AppError> {
     let who = by(&q);
-    let journal = state.library().learned_dir().join("changes.log");
     change(&state, move |current| {
-        let before = crate::library::before_last_accept(&journal, current)?;
-        let gone: Vec<String> = current
-            .rules()
-            .iter()
-            .filter(|r| before.get(r.name()).is_none())
-            .map(|r| r.name().to_owned())
-            .collect();
+        let mut next = current.clone();
+        let done = next.undo_last_accept().map_err(library_error)?;
         Ok((
-            before,
-            Change {
-                kind: "undo_accept".into(),
-                by: who,
-                rules: gone,
-                detail: None,
-            },
+            next,
+            Change::new("undo_accept", &who, done.changed(), Some(done.describe())),
             (),
         ))
     })

@@ -4,13 +4,15 @@
 
 use axum::Json;
 use axum::body::Bytes;
-use axum::extract::rejection::{QueryRejection, WebSocketUpgradeRejection};
+use axum::extract::rejection::QueryRejection;
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use tokio::sync::broadcast;
+use wismo_cell::{ArmedFault, FaultKind};
 use wismo_planning::{
     Acceptance, Caps, Chosen, ConflictPolicy, RecorderKind, StateFact, StateValue, parse_plan_text,
 };
@@ -92,7 +94,7 @@ struct PlanRequest {
 /// The query of a text-form plan.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct PlanQuery {
+pub(super) struct PlanQuery {
     run: Option<bool>,
     operator: Option<String>,
     /// Comma-separated rule set names.
@@ -102,7 +104,10 @@ struct PlanQuery {
 /// What a create request asks for, after parsing.
 enum Create {
     New(StartRequest),
-    Resume { name: String, operator: Option<String> },
+    Resume {
+        name: String,
+        operator: Option<String>,
+    },
 }
 
 /// Defaults that differ between `/api/plans` and `/api/teach`.
@@ -402,6 +407,59 @@ fn state_value(text: &str) -> StateValue {
     StateValue::sym(t)
 }
 
+/// `POST /api/sessions/{id}/faults`: a fault armed for the next matching action.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultBody {
+    #[serde(default)]
+    operator: Option<String>,
+    /// `slip`, `missing`, `displaced` or `obstacle`.
+    kind: String,
+    /// The object (for an obstacle: the new box's name).
+    object: String,
+    /// A displacement, world frame, metres.
+    #[serde(default)]
+    offset_m: Option<[f64; 3]>,
+    /// An obstacle's centre, world frame, metres.
+    #[serde(default)]
+    position_m: Option<[f64; 3]>,
+    /// An obstacle's edge lengths, metres.
+    #[serde(default)]
+    size_m: Option<[f64; 3]>,
+}
+
+fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
+    let need = |field: &str, v: Option<[f64; 3]>| {
+        v.ok_or_else(|| AppError::BadField {
+            field: field.into(),
+            message: format!("at `{field}`: a `{}` fault needs it", b.kind),
+        })
+    };
+    let kind = match b.kind.as_str() {
+        "slip" => FaultKind::Slip,
+        "missing" => FaultKind::Missing,
+        "displaced" => FaultKind::Displaced {
+            offset_m: need("offset_m", b.offset_m)?.into(),
+        },
+        "obstacle" => FaultKind::Obstacle {
+            centre_m: need("position_m", b.position_m)?.into(),
+            size_m: need("size_m", b.size_m)?.into(),
+        },
+        other => {
+            return Err(AppError::BadField {
+                field: "kind".into(),
+                message: format!(
+                    "at `kind`: `{other}` is not a fault (slip, missing, displaced, obstacle)"
+                ),
+            });
+        }
+    };
+    Ok(ArmedFault {
+        object: b.object.clone(),
+        kind,
+    })
+}
+
 /// `POST /api/sessions/{id}/{command}`.
 pub(super) async fn command(
     State(state): State<AppState>,
@@ -410,6 +468,17 @@ pub(super) async fn command(
 ) -> Result<Response, AppError> {
     let id = session_id(&id)?;
     let h = state.sessions().get(id)?;
+    if command == "faults" {
+        let b: FaultBody = parse_json(&body)?;
+        if let Some(op) = &b.operator {
+            check_operator("operator", op)?;
+        }
+        let fault = fault_of(&b)?;
+        return Ok(match h.command(b.operator, Command::Fault(fault)).await? {
+            Reply::Fault(f) => (StatusCode::CREATED, Json(f)).into_response(),
+            _ => Json(h.full_document()).into_response(),
+        });
+    }
     let b: CommandBody = parse_json(&body)?;
     if let Some(op) = &b.operator {
         check_operator("operator", op)?;
@@ -455,13 +524,13 @@ pub(super) async fn command(
         other => {
             return Err(AppError::NotFound(format!(
                 "no session command `{other}` (control, release, run, step, pause, abort, \
-                 choose, confirm, undo, preview, accept, reject)"
+                 choose, confirm, undo, preview, accept, reject, faults)"
             )));
         }
     };
     Ok(match h.command(b.operator, cmd).await? {
-        Reply::Session(_) => Json(h.full_document()).into_response(),
         Reply::Proposal(p) => Json(&*p).into_response(),
+        Reply::Session(_) | Reply::Fault(_) => Json(h.full_document()).into_response(),
     })
 }
 

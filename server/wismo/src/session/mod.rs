@@ -28,7 +28,7 @@ use std::sync::{Arc, Mutex, PoisonError, mpsc};
 use tokio::sync::{broadcast, oneshot};
 use wismo_cell::{CellConfig, SharedTable, SimulatedCell};
 use wismo_planning::{
-    Acceptance, Caps, Chosen, InstructionSession, RecorderKind, Record, RuleStats, StateFact,
+    Acceptance, Caps, Chosen, InstructionSession, Record, RecorderKind, RuleStats, StateFact,
     check_plan,
 };
 use wismo_robot::{Joints, Operation, World};
@@ -98,6 +98,8 @@ pub enum Command {
     Accept(Acceptance),
     /// Reject the proposal.
     Reject,
+    /// Arm a fault in the cell for its next matching action.
+    Fault(wismo_cell::ArmedFault),
 }
 
 impl Command {
@@ -116,6 +118,7 @@ impl Command {
             Command::Preview(..) => "preview",
             Command::Accept(_) => "accept",
             Command::Reject => "reject",
+            Command::Fault(_) => "faults",
         }
     }
 }
@@ -127,6 +130,8 @@ pub enum Reply {
     Session(Arc<SessionDto>),
     /// A preview of the proposal.
     Proposal(Box<ProposalDto>),
+    /// The fault armed.
+    Fault(crate::wire::FaultDto),
 }
 
 struct Job {
@@ -390,7 +395,11 @@ impl Sessions {
         let inner = self.lock();
         let mut out = inner.retired.clone();
         for h in inner.sessions.values() {
-            let stats = h.shared.stats.lock().unwrap_or_else(PoisonError::into_inner);
+            let stats = h
+                .shared
+                .stats
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
             for (rule, s) in stats.iter() {
                 let t = out.entry(rule.clone()).or_default();
                 t.fired += s.fired;
@@ -439,7 +448,11 @@ impl Sessions {
         match finished {
             Some(id) => {
                 if let Some(h) = inner.sessions.remove(&id) {
-                    let stats = h.shared.stats.lock().unwrap_or_else(PoisonError::into_inner);
+                    let stats = h
+                        .shared
+                        .stats
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner);
                     for (rule, s) in stats.iter() {
                         let t = inner.retired.entry(rule.clone()).or_default();
                         t.fired += s.fired;
@@ -495,7 +508,17 @@ impl Sessions {
         }
         let mut log = self.store.create_log(&name)?;
         log.append(&session.take_unsynced())?;
-        self.spawn(&mut inner, id, name, session, log, rules, version.version, 0, req.run)
+        self.spawn(
+            &mut inner,
+            id,
+            name,
+            session,
+            log,
+            rules,
+            version.version,
+            0,
+            req.run,
+        )
     }
 
     /// Resumes the interrupted session `name` (a log in the recordings folder without a
@@ -547,8 +570,12 @@ impl Sessions {
                 )));
             }
         }
-        let names = wismo_planning::rule_set_of(&records)
-            .unwrap_or_else(|| crate::library::TEACHING_RULES.iter().map(|s| (*s).to_owned()).collect());
+        let names = wismo_planning::rule_set_of(&records).unwrap_or_else(|| {
+            crate::library::TEACHING_RULES
+                .iter()
+                .map(|s| (*s).to_owned())
+                .collect()
+        });
         let rules = self.library.rule_set(Some(&names))?;
         let version = self.library.current();
         let learned = rules.learned(&version);
@@ -556,7 +583,9 @@ impl Sessions {
         // leaves the log saying what the folder lacks: the replay installs them, and they are
         // saved below.
         let unsaved = records.iter().any(|r| match r {
-            Record::Accepted { rules, .. } => rules.iter().any(|n| version.learned.get(n).is_none()),
+            Record::Accepted { rules, .. } => {
+                rules.iter().any(|n| version.learned.get(n).is_none())
+            }
             _ => false,
         });
         let mut session = InstructionSession::resume(

@@ -48,6 +48,19 @@ pub fn log_event(
         Event::ActionExecuted { batch } => {
             log_batch(viz, world, cell, batch, std::mem::take(pending_log));
         }
+        Event::ActionFailed { action, failure } => {
+            pending_log.push(format!("{} failed: {failure}", action.kind()));
+        }
+        Event::FaultArmed(f) => pending_log.push(format!(
+            "fault armed: {} of {}",
+            f.fault.kind.name(),
+            f.fault.object
+        )),
+        Event::FaultTriggered(f) => pending_log.push(format!(
+            "fault triggered: {} of {}",
+            f.fault.kind.name(),
+            f.fault.object
+        )),
     }
 }
 

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, PoisonError, mpsc};
 use std::time::{Duration, Instant};
 
-use wismo_cell::SimulatedCell;
 use wismo_cell::ActionLevel as _;
+use wismo_cell::SimulatedCell;
 use wismo_planning::{Event, InstructionSession, TeachError, TeachState};
 
 use super::{Command, Job, Reply, Shared, StreamItem};
@@ -15,9 +15,9 @@ use crate::library::{Change, RuleLibrary, RuleSet};
 use crate::persist::InstructionLog;
 use crate::store::Store;
 use crate::wire::{
-    AcceptReportDto, ActionDto, AnswersDto, BatchDto, ChosenByDto, EventBody, EventDto,
-    FailureDto, OfferDto, OperationDto, OutcomeDto, ProposalDto, QuestionDto, ReportedActionDto,
-    SessionDto, event_body, failure_of,
+    AcceptReportDto, AnswersDto, BatchDto, DeviationDto, EventBody, EventDto, FailureDto, FaultDto,
+    OfferDto, OperationDto, OutcomeDto, ProposalDto, QuestionDto, ReportedActionDto, SessionDto,
+    event_body, failure_of,
 };
 
 /// While running on, snapshots at most this often (the last one always).
@@ -56,13 +56,6 @@ pub(super) struct Parts {
     pub run: bool,
 }
 
-/// An action selected and not yet reported executed.
-struct Selected {
-    operation: usize,
-    action: ActionDto,
-    chosen_by: ChosenByDto,
-}
-
 pub(super) struct Worker {
     id: u64,
     name: String,
@@ -81,9 +74,6 @@ pub(super) struct Worker {
     seq: usize,
     version: u64,
     questions: usize,
-    operation: usize,
-    selected: Option<Selected>,
-    report: Vec<ReportedActionDto>,
     last_batch: Option<BatchDto>,
     last_failure: Option<FailureDto>,
     last_accept: Option<AcceptReportDto>,
@@ -164,6 +154,21 @@ fn refusal(e: TeachError) -> AppError {
         e @ (TeachError::BadChoice(_) | TeachError::BadClass { .. }) => {
             AppError::BadRequest(e.to_string())
         }
+        TeachError::Invalid { field, reason } => AppError::BadField {
+            message: format!("at `{field}`: {reason}"),
+            field,
+        },
+        TeachError::Fault(wismo_cell::FaultError::Invalid { field, reason }) => {
+            AppError::BadField {
+                message: format!("at `{field}`: {reason}"),
+                field: field.to_string(),
+            }
+        }
+        TeachError::Fault(e @ wismo_cell::FaultError::UnknownObject(_)) => AppError::BadField {
+            field: "object".into(),
+            message: format!("at `object`: {e}"),
+        },
+        TeachError::Fault(e) => AppError::Unprocessable(e.to_string()),
         e @ TeachError::Execution(_) => AppError::Unprocessable(e.to_string()),
         e => AppError::internal(e),
     }
@@ -198,9 +203,6 @@ impl Worker {
             seq: 0,
             version: 0,
             questions: p.questions,
-            operation: 0,
-            selected: None,
-            report: Vec::new(),
             last_batch: None,
             last_failure: None,
             last_accept: None,
@@ -299,7 +301,7 @@ impl Worker {
         let read_only = matches!(cmd, Command::Preview(..));
         let needs_operator = !matches!(
             cmd,
-            Command::Run | Command::Step | Command::Pause | Command::Abort
+            Command::Run | Command::Step | Command::Pause | Command::Abort | Command::Fault(_)
         );
         if needs_operator && operator.is_none() {
             return Err(AppError::BadField {
@@ -309,6 +311,7 @@ impl Worker {
         }
         let op = self.driver(operator);
         let mut preview = None;
+        let mut fault = None;
         let mut step_ended = false;
         if matches!(cmd, Command::Run | Command::Step) {
             self.refresh_library();
@@ -348,11 +351,19 @@ impl Worker {
                 .session
                 .preview(g.as_deref(), t.as_deref())
                 .map(|p| {
-                    preview = Some(ProposalDto::from_proposal(&p, self.session.session().world()));
+                    preview = Some(ProposalDto::from_proposal(
+                        &p,
+                        self.session.session().world(),
+                    ));
                 })
                 .map_err(refusal),
             Command::Accept(a) => self.accept(&op, a),
             Command::Reject => self.session.reject(&op).map_err(refusal),
+            Command::Fault(f) => self
+                .session
+                .arm_fault(&op, f)
+                .map(|r| fault = Some(FaultDto::from_record(&r)))
+                .map_err(refusal),
         };
         self.driving = driving;
         self.step_ended |= step_ended;
@@ -367,9 +378,10 @@ impl Worker {
             self.publish();
         }
         result?;
-        Ok(match preview {
-            Some(p) => Reply::Proposal(Box::new(p)),
-            None => Reply::Session(self.snapshot()),
+        Ok(match (preview, fault) {
+            (Some(p), _) => Reply::Proposal(Box::new(p)),
+            (None, Some(f)) => Reply::Fault(f),
+            (None, None) => Reply::Session(self.snapshot()),
         })
     }
 
@@ -380,11 +392,10 @@ impl Worker {
     fn accept(&mut self, op: &str, mut a: wismo_planning::Acceptance) -> Result<(), AppError> {
         a.at = crate::session_id::new_session_id();
         let uses_learned = self.rules.learned;
-        let (version, report) = self.library.change(|current| {
+        let library = self.library.clone();
+        let (version, report) = library.change(|current| {
             if uses_learned {
-                self.session
-                    .set_library(current.clone())
-                    .map_err(refusal)?;
+                self.session.set_library(current.clone()).map_err(refusal)?;
             }
             let report = self.session.accept(op, a).map_err(refusal)?;
             self.persist_log()?;
@@ -400,11 +411,7 @@ impl Worker {
                 kind: "accepted".into(),
                 by: op.to_owned(),
                 rules: report.installed.clone(),
-                detail: self
-                    .session
-                    .demonstrations()
-                    .last()
-                    .map(|d| d.id.clone()),
+                detail: self.session.demonstrations().last().map(|d| d.id.clone()),
             };
             Ok((next, change, report))
         })?;
@@ -487,42 +494,9 @@ impl Worker {
                 &mut self.pending_log,
             );
             match e {
-                Event::OperationStarted { index, .. } => self.operation = *index,
-                Event::ActionSelected { .. } => {
-                    if let EventBody::ActionSelected {
-                        action, chosen_by, ..
-                    } = event_body(e, controller.as_deref())
-                    {
-                        self.selected = Some(Selected {
-                            operation: self.operation,
-                            action,
-                            chosen_by,
-                        });
-                    }
-                }
                 Event::ActionExecuted { batch } => {
-                    let failure = failure_of(batch);
-                    let dto = BatchDto::from_batch(batch);
-                    if let Some(s) = self.selected.take() {
-                        self.report.push(ReportedActionDto {
-                            operation: s.operation,
-                            action: s.action,
-                            chosen_by: s.chosen_by,
-                            state: batch.state.name(),
-                            failure: failure.clone(),
-                            time_s: batch.time_s,
-                        });
-                    }
-                    self.last_failure = failure.clone();
-                    self.last_batch = Some(dto);
-                    self.emit(event_body(e, controller.as_deref()));
-                    if let Some(f) = failure {
-                        self.emit(EventBody::ActionFailed {
-                            action: batch.action.to_owned(),
-                            failure: f,
-                        });
-                    }
-                    continue;
+                    self.last_failure = failure_of(batch);
+                    self.last_batch = Some(BatchDto::from_batch(batch));
                 }
                 // The session's own status events say what the session really does (the
                 // cycle's status is one part of it).
@@ -580,6 +554,11 @@ impl Worker {
                 state: q.state.clone(),
                 why: q.why.clone(),
                 failure: self.last_failure.clone(),
+                deviations: q
+                    .deviations
+                    .iter()
+                    .map(DeviationDto::from_deviation)
+                    .collect(),
                 offers: s.offers().iter().map(OfferDto::from_offer).collect(),
             }),
             _ => None,
@@ -588,11 +567,11 @@ impl Worker {
             TeachState::Confirming(o) => Some(OutcomeDto::from_outcome(o)),
             _ => None,
         };
-        let proposal = s
-            .proposal()
-            .map(|p| ProposalDto::from_proposal(p, world));
+        let proposal = s.proposal().map(|p| ProposalDto::from_proposal(p, world));
         let (reason, failed_operation) = match state {
-            TeachState::Failed { operation, reason } => (Some(reason.clone()), Some(*operation)),
+            TeachState::Failed {
+                operation, reason, ..
+            } => (Some(reason.clone()), Some(*operation)),
             TeachState::Aborted { operation } => (
                 Some(format!(
                     "aborted by the operator in operation {}",
@@ -650,12 +629,17 @@ impl Worker {
             outcome,
             proposal,
             last_accept: self.last_accept.clone(),
-            faults: Vec::new(),
+            faults: s.faults().iter().map(FaultDto::from_record).collect(),
             symbolic_state: s.session().state().into_iter().collect(),
             batch: self.last_batch.clone(),
-            actions: self.report.len(),
+            actions: s.session().report().len(),
             simulated_s: s.session().cell().time_s(),
-            report: self.report.clone(),
+            report: s
+                .session()
+                .report()
+                .iter()
+                .map(ReportedActionDto::from_entry)
+                .collect(),
             library: s.library().to_text(),
             events: None,
         }

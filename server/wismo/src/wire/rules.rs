@@ -137,7 +137,6 @@ pub struct GraphDto {
     pub dot: String,
 }
 
-
 /// What a change of the learned rules answers.
 #[derive(Clone, Debug, Serialize)]
 pub struct LibraryChangeDto {

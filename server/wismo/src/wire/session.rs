@@ -5,9 +5,13 @@
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
-use wismo_cell::{Action, ActionState, RadarEvent, SensorBatch};
+use wismo_cell::{
+    Action, ActionState, ArmedFault, Failure, FaultKind, FaultRecord, FaultState, RadarEvent,
+    SensorBatch,
+};
 use wismo_planning::{
-    Answers, Chosen, Event, Finding, Involved, Offer, Outcome, ParamValue, Proposal, StateFact,
+    Answers, Chosen, ChosenBy, Deviation, Event, Finding, Involved, Offer, Outcome, ParamValue,
+    Proposal, ReportEntry, StateFact,
 };
 use wismo_robot::{Operation, World};
 
@@ -47,7 +51,10 @@ impl OperationDto {
 
 /// Operations as the plan checker takes them: each with its 1-based line.
 pub fn numbered(ops: &[OperationDto]) -> Vec<(usize, Operation)> {
-    ops.iter().enumerate().map(|(i, o)| (i + 1, o.to_op())).collect()
+    ops.iter()
+        .enumerate()
+        .map(|(i, o)| (i + 1, o.to_op()))
+        .collect()
 }
 
 /// An elementary action: its kind and parameters, the target both as the S&P level named it
@@ -77,6 +84,9 @@ pub struct ActionDto {
     /// A sensor function's name.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub function: Option<String>,
+    /// A locate's search radius, metres.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
 }
 
 impl ActionDto {
@@ -91,6 +101,7 @@ impl ActionDto {
             turns: None,
             max_torque_nm: None,
             function: None,
+            radius_m: None,
         };
         match a {
             Action::GrossMotion { target } => {
@@ -111,6 +122,11 @@ impl ActionDto {
                 dto.max_torque_nm = Some(*max_torque_nm);
             }
             Action::Sense(f) => dto.function = Some(format!("{f:?}").to_lowercase()),
+            Action::Locate { around, radius_m } => {
+                dto.target = Some(around.name.clone());
+                dto.target_pose = Some(PoseDto::from_iso(&around.world_from_tool));
+                dto.radius_m = Some(*radius_m);
+            }
             Action::OpenGripper | Action::CloseGripper => {}
         }
         dto
@@ -128,49 +144,38 @@ pub struct FailureDto {
     pub reason: String,
 }
 
-/// The failure of an action, if it failed.
+impl FailureDto {
+    /// The wire form of an action level's failure, for an action that ended in `state`.
+    pub fn from_failure(state: &'static str, f: &Failure) -> FailureDto {
+        FailureDto {
+            state,
+            cause: f.cause.name(),
+            reason: f.reason.clone(),
+        }
+    }
+}
+
+/// The failure of an action, if it failed: the action level's own cause and words.
 pub fn failure_of(b: &SensorBatch) -> Option<FailureDto> {
-    let (cause, reason) = match &b.state {
-        ActionState::Completed => return None,
-        ActionState::StoppedOnContact { force_n, with } => (
-            "contact",
-            format!(
+    if let Some(f) = &b.failure {
+        return Some(FailureDto::from_failure(b.state.name(), f));
+    }
+    match &b.state {
+        ActionState::Completed => None,
+        // An action level that gives no cause: the state says what is known.
+        ActionState::StoppedOnContact { force_n, with } => Some(FailureDto {
+            state: b.state.name(),
+            cause: "contact",
+            reason: format!(
                 "stopped on contact: {force_n:.1} N against {}",
                 with.as_deref().unwrap_or("something")
             ),
-        ),
-        ActionState::Blocked { reason } | ActionState::Failed { reason } => {
-            (cause_of(reason), reason.clone())
-        }
-    };
-    Some(FailureDto {
-        state: b.state.name(),
-        cause,
-        reason,
-    })
-}
-
-/// The kind of cause a failure's reason names.
-fn cause_of(reason: &str) -> &'static str {
-    let r = reason.to_lowercase();
-    if r.contains("joint limit") || r.contains("limits") {
-        "limits"
-    } else if r.contains("out of reach") || r.contains("inverse kinematics") || r.contains("ik ") {
-        "ik"
-    } else if r.contains("path")
-        || r.contains("forbidden")
-        || r.contains("collide")
-        || r.contains("unreachable")
-        || r.contains("planner")
-        || r.contains("cell")
-    {
-        "planner"
-    } else if r.contains("contact") {
-        "contact"
-    } else if r.contains("missing") || r.contains("not there") {
-        "missing"
-    } else {
-        "other"
+        }),
+        ActionState::Blocked { reason } | ActionState::Failed { reason } => Some(FailureDto {
+            state: b.state.name(),
+            cause: "other",
+            reason: reason.clone(),
+        }),
     }
 }
 
@@ -382,6 +387,8 @@ pub enum ChosenByDto {
     Rule(String),
     /// The operator who taught it.
     Operator(String),
+    /// The reverse motion of an operator's undo.
+    Undo(String),
 }
 
 /// A numbered event of a session's stream.
@@ -439,6 +446,16 @@ pub enum EventBody {
         /// Why.
         #[serde(flatten)]
         failure: FailureDto,
+    },
+    /// A fault was armed in the cell.
+    FaultArmed {
+        /// The fault.
+        fault: FaultDto,
+    },
+    /// An armed fault took effect.
+    FaultTriggered {
+        /// The fault.
+        fault: FaultDto,
     },
     /// A rule changed the symbolic state.
     StateChanged {
@@ -517,6 +534,16 @@ pub fn event_body(e: &Event, controller: Option<&str>) -> EventBody {
             value: value.clone(),
         },
         Event::GoalReached { index } => EventBody::GoalReached { index: *index },
+        Event::ActionFailed { action, failure } => EventBody::ActionFailed {
+            action: action.kind().to_owned(),
+            failure: FailureDto::from_failure("failed", failure),
+        },
+        Event::FaultArmed(f) => EventBody::FaultArmed {
+            fault: FaultDto::from_record(f),
+        },
+        Event::FaultTriggered(f) => EventBody::FaultTriggered {
+            fault: FaultDto::from_record(f),
+        },
         Event::Status(s) => EventBody::Status {
             state: s.name(),
             reason: match s {
@@ -539,7 +566,7 @@ pub fn event_body(e: &Event, controller: Option<&str>) -> EventBody {
 
 /// A state fact on the wire.
 #[derive(Clone, Debug, Serialize)]
-pub struct FactDto {
+pub struct StateFactDto {
     /// Subject (`probe_1`, `robot`).
     pub subject: String,
     /// Attribute (`location`).
@@ -548,10 +575,10 @@ pub struct FactDto {
     pub value: String,
 }
 
-impl FactDto {
+impl StateFactDto {
     /// The wire form of a state fact.
-    pub fn from_fact(f: &StateFact) -> FactDto {
-        FactDto {
+    pub fn from_fact(f: &StateFact) -> StateFactDto {
+        StateFactDto {
             subject: f.subject.clone(),
             attribute: f.attribute.clone(),
             value: f.value.to_string(),
@@ -761,8 +788,39 @@ pub struct QuestionDto {
     pub why: Vec<String>,
     /// The failure of the last action, if it failed: what the operator must recover from.
     pub failure: Option<FailureDto>,
+    /// What the classification found deviating from the intended course.
+    pub deviations: Vec<DeviationDto>,
     /// The actions the operator may choose.
     pub offers: Vec<OfferDto>,
+}
+
+/// A deviation the classification found: an object missing (with where it was expected), an
+/// approach stopped on contact, two slips in a row.
+#[derive(Clone, Debug, Serialize)]
+pub struct DeviationDto {
+    /// The object.
+    pub object: String,
+    /// `missing`, `contact` or `slip`.
+    pub kind: String,
+    /// Where the model expected it (its location before).
+    pub expected_location: Option<String>,
+    /// Its expected base position, world frame, metres.
+    pub expected_position_m: Option<[f64; 3]>,
+    /// In words.
+    pub text: String,
+}
+
+impl DeviationDto {
+    /// The wire form of a deviation.
+    pub fn from_deviation(d: &Deviation) -> DeviationDto {
+        DeviationDto {
+            object: d.object.clone(),
+            kind: format!("{:?}", d.kind).to_lowercase(),
+            expected_location: d.expected_location.clone(),
+            expected_position_m: d.expected_position_m,
+            text: d.text.clone(),
+        }
+    }
 }
 
 /// A choice on the wire.
@@ -815,9 +873,9 @@ pub struct OutcomeDto {
     /// The sensor batch.
     pub batch: BatchDto,
     /// The classification the rules made.
-    pub classification: Vec<FactDto>,
+    pub classification: Vec<StateFactDto>,
     /// The symbolic state now.
-    pub state: Vec<FactDto>,
+    pub state: Vec<StateFactDto>,
 }
 
 impl OutcomeDto {
@@ -828,8 +886,12 @@ impl OutcomeDto {
             chosen: ChosenDto::from_chosen(&o.chosen),
             executed: ActionDto::from_action(&o.executed),
             batch: BatchDto::from_batch(&o.batch),
-            classification: o.classification.iter().map(FactDto::from_fact).collect(),
-            state: o.state.iter().map(FactDto::from_fact).collect(),
+            classification: o
+                .classification
+                .iter()
+                .map(StateFactDto::from_fact)
+                .collect(),
+            state: o.state.iter().map(StateFactDto::from_fact).collect(),
         }
     }
 }
@@ -1070,24 +1132,83 @@ pub struct ReportedActionDto {
     pub state: &'static str,
     /// Why it failed, if it did.
     pub failure: Option<FailureDto>,
-    /// Simulated time at its end, seconds.
-    pub time_s: f64,
+}
+
+impl ReportedActionDto {
+    /// The wire form of a run report's entry.
+    pub fn from_entry(e: &ReportEntry) -> ReportedActionDto {
+        ReportedActionDto {
+            operation: e.operation,
+            action: ActionDto::from_action(&e.action),
+            chosen_by: match &e.chosen_by {
+                ChosenBy::Rule(r) => ChosenByDto::Rule(r.clone()),
+                ChosenBy::Operator(o) => ChosenByDto::Operator(o.clone()),
+                ChosenBy::Undo(o) => ChosenByDto::Undo(o.clone()),
+            },
+            state: e.state,
+            failure: e
+                .failure
+                .as_ref()
+                .map(|f| FailureDto::from_failure(e.state, f)),
+        }
+    }
 }
 
 /// A fault armed in a session's cell.
 #[derive(Clone, Debug, Serialize)]
 pub struct FaultDto {
     /// Its number in the session.
-    pub id: usize,
+    pub id: u64,
     /// `slip`, `missing`, `displaced` or `obstacle`.
-    pub kind: String,
-    /// The object it concerns.
-    pub object: Option<String>,
+    pub kind: &'static str,
+    /// The object it concerns (for an obstacle, the box's name).
+    pub object: String,
     /// A displacement, world frame, metres.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub offset_m: Option<[f64; 3]>,
+    /// An obstacle's centre, world frame, metres.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub centre_m: Option<[f64; 3]>,
+    /// An obstacle's edge lengths, metres.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub size_m: Option<[f64; 3]>,
     /// `armed` or `triggered`.
     pub state: &'static str,
+    /// When it took effect, simulated seconds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub triggered_at_s: Option<f64>,
+    /// The action it took effect in.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub triggered_by: Option<&'static str>,
+}
+
+impl FaultDto {
+    /// The wire form of an armed fault.
+    pub fn from_record(r: &FaultRecord) -> FaultDto {
+        let ArmedFault { object, kind } = &r.fault;
+        let (offset_m, centre_m, size_m) = match kind {
+            FaultKind::Displaced { offset_m } => (Some((*offset_m).into()), None, None),
+            FaultKind::Obstacle { centre_m, size_m } => {
+                (None, Some(centre_m.coords.into()), Some((*size_m).into()))
+            }
+            _ => (None, None, None),
+        };
+        let (state, triggered_at_s, triggered_by) = match &r.state {
+            FaultState::Armed => ("armed", None, None),
+            FaultState::Triggered { time_s, action } => ("triggered", Some(*time_s), Some(*action)),
+        };
+        FaultDto {
+            id: r.id,
+            kind: kind.name(),
+            object: object.clone(),
+            offset_m,
+            centre_m,
+            size_m,
+            state,
+            triggered_at_s,
+            triggered_by,
+        }
+    }
 }
 
 /// The session document: `GET /api/sessions/{id}`, the `snapshot` messages of the event

@@ -32,7 +32,13 @@ impl PoseDto {
         let deg = |a: f64| {
             let d = (a.to_degrees() * 1e6).round() / 1e6;
             // No negative zero, and -180 reads as 180.
-            if d == 0.0 { 0.0 } else if d == -180.0 { 180.0 } else { d }
+            if d == 0.0 {
+                0.0
+            } else if d == -180.0 {
+                180.0
+            } else {
+                d
+            }
         };
         PoseDto {
             position_m: f64x3(&pose.translation.vector),
