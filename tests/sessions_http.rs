@@ -192,14 +192,9 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     let taken = b.command(id, "control", json!({ "operator": "ada" })).await;
     assert_eq!(taken["controller"], "ada");
     assert_eq!(taken["state"], "needs_instruction");
-    // Teaching goes on running after each answer.
-    b.ok(
-        "POST",
-        &format!("/api/sessions/{id}/run"),
-        json!({ "operator": "ada" }),
-    )
-    .await;
-    let (done, questions) = teach(&b, id, "ada", b.settle(id).await).await;
+    // It was running when it asked: it goes on running after each answer.
+    assert_eq!(taken["driving"], "run");
+    let (done, questions) = teach(&b, id, "ada", taken).await;
     // The same session completed: the probe is in the freezer.
     assert_eq!(done["session"], id);
     assert_eq!(done["symbolic_state"]["probe_1.location"], "freezer");
@@ -349,17 +344,11 @@ async fn the_last_accept_can_be_undone_once_and_a_session_running_on_uses_the_ne
     assert_eq!(b.settle(waiting).await["state"], "needs_instruction");
 
     let id = b.plan("put, probe_1, freezer", Some(TEACHING)).await;
-    b.command(id, "control", json!({ "operator": "ada" })).await;
-    b.ok(
-        "POST",
-        &format!("/api/sessions/{id}/run"),
-        json!({ "operator": "ada" }),
-    )
-    .await;
-    let (done, _) = teach(&b, id, "ada", b.settle(id).await).await;
+    let taken = b.command(id, "control", json!({ "operator": "ada" })).await;
+    let (done, _) = teach(&b, id, "ada", taken).await;
     assert_eq!(done["state"], "completed");
 
-    // The waiting session takes the new library at its next action and runs to the end.
+    // The waiting session, run again, tries the new library on its question and runs to the end.
     let resumed = b.command(waiting, "run", Value::Null).await;
     assert_eq!(resumed["state"], "completed", "{}", resumed["reason"]);
     assert_eq!(resumed["symbolic_state"]["probe_3.location"], "freezer");
@@ -380,14 +369,8 @@ fn wismo_run_uses_the_learned_rules_without_being_told() {
     let b = Bench::start();
     rt.block_on(async {
         let id = b.plan("put, probe_1, freezer", Some(TEACHING)).await;
-        b.command(id, "control", json!({ "operator": "ada" })).await;
-        b.ok(
-            "POST",
-            &format!("/api/sessions/{id}/run"),
-            json!({ "operator": "ada" }),
-        )
-        .await;
-        let (done, _) = teach(&b, id, "ada", b.settle(id).await).await;
+        let taken = b.command(id, "control", json!({ "operator": "ada" })).await;
+        let (done, _) = teach(&b, id, "ada", taken).await;
         assert_eq!(done["state"], "completed");
     });
     let learned = b.learned.path().display().to_string();

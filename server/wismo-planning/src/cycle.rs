@@ -1227,6 +1227,13 @@ impl<A: ActionLevel> Session<A> {
         self.set_status(Status::NeedsInstruction(question));
     }
 
+    /// Withdraws the question: the next step tries the (changed) rules again.
+    pub(crate) fn withdraw_question(&mut self) {
+        if matches!(self.status, Status::NeedsInstruction(_)) {
+            self.set_status(Status::Running);
+        }
+    }
+
     /// The question for the operator: the operation, the state, and why no action rule applied.
     fn question(&self) -> Question {
         let mut why: Vec<(usize, String)> = Vec::new();

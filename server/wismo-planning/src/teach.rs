@@ -635,6 +635,20 @@ impl<A: ActionLevel> InstructionSession<A> {
         Ok(record)
     }
 
+    /// Withdraws the open question so that the cycle tries its rules again: after the rule base
+    /// changed (rules accepted in another session), a question may have an answer now. Allowed
+    /// as [`Self::run`]; the session is paused, and the next `run` or `step` asks again only if
+    /// still no rule applies. Nothing is logged: a replay on the same rules does the same.
+    pub fn reconsider<'o>(&mut self, operator: impl Caller<'o>) -> Result<(), TeachError> {
+        self.check_driver(operator.operator())?;
+        if !matches!(self.state, TeachState::Asking(_)) {
+            return Err(self.wrong("reconsider"));
+        }
+        self.session.withdraw_question();
+        self.state = TeachState::Paused;
+        Ok(())
+    }
+
     /// The faults armed in the cell, with their state.
     pub fn faults(&self) -> Vec<FaultRecord> {
         self.session.faults()

@@ -313,8 +313,12 @@ impl Worker {
         let mut preview = None;
         let mut fault = None;
         let mut step_ended = false;
-        if matches!(cmd, Command::Run | Command::Step) {
-            self.refresh_library();
+        if matches!(cmd, Command::Run | Command::Step)
+            && self.refresh_library()
+            && matches!(self.session.state(), TeachState::Asking(_))
+        {
+            // Rules accepted elsewhere may answer the open question: try them first.
+            self.session.reconsider(&op).map_err(refusal)?;
         }
         let result: Result<(), AppError> = match cmd {
             Command::Control => self.session.take_control(&op).map_err(refusal),
