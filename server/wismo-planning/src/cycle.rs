@@ -998,7 +998,8 @@ impl<A: ActionLevel> Session<A> {
                     why.push((
                         condition,
                         format!(
-                            "`{name}`: condition {} failed: {condition_text}",
+                            "`{name}`: {condition} condition{} held, condition {} failed: {condition_text}",
+                            if condition == 1 { "" } else { "s" },
                             condition + 1
                         ),
                     ));
@@ -1014,7 +1015,8 @@ impl<A: ActionLevel> Session<A> {
         }
         // The rules that got furthest first; ties by name for determinism.
         why.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-        let mut why: Vec<String> = why.into_iter().take(5).map(|(_, w)| w).collect();
+        // Every rule that failed, not a few: the operator may look for the one they expected.
+        let mut why: Vec<String> = why.into_iter().map(|(_, w)| w).collect();
         if why.is_empty() {
             why.push("the rule base has no action rules".into());
         }

@@ -27,8 +27,10 @@ mod hygiene;
 mod library;
 mod log;
 mod operators;
+mod offers;
 mod oracle;
 mod plan;
+mod predict;
 mod recorder;
 mod state;
 mod teach;
@@ -46,7 +48,8 @@ pub use operators::{
 };
 pub use oracle::{OracleError, RuleOracle};
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
-pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
+pub use predict::{Lift, Prediction, substrategy_of};
+pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, Unseen, generalise};
 pub use state::{StateFact, StateValue};
 pub use teach::{
     AcceptReport, Acceptance, Answers, Chosen, ConflictPolicy, Correction, InstructionSession,

@@ -203,12 +203,13 @@ impl Library {
         render(self.rules.iter())
     }
 
-    /// One file per operator word (`put.rules`, …; `other.rules` for rules without one), sorted
+    /// One file per substrategy (`grasp_probe.rules`, `put_probe_freezer_unit.rules`, …), sorted
     /// by file name: what `rules/learned/` holds.
     pub fn files(&self) -> BTreeMap<String, String> {
         let mut groups: BTreeMap<String, Vec<&LearnedRule>> = BTreeMap::new();
         for r in &self.rules {
-            let file = format!("{}.rules", r.operator().unwrap_or("other"));
+            // One file per substrategy: a grasp serves every operator.
+            let file = format!("{}.rules", crate::predict::substrategy_of(r.name()));
             groups.entry(file).or_default().push(r);
         }
         groups

@@ -105,6 +105,18 @@ pub enum Record {
         /// Who.
         operator: String,
     },
+    /// The operator followed the workbench's prediction: the substrategy's rules (lifted to
+    /// the operation where needed) run from here on.
+    Followed {
+        /// Operation index.
+        operation: usize,
+        /// Who.
+        operator: String,
+        /// The substrategy followed.
+        substrategy: String,
+        /// The rule that predicted the action.
+        rule: String,
+    },
     /// The session ended.
     Finished {
         /// Final status name.
@@ -216,6 +228,13 @@ impl Record {
                 operation,
                 operator,
             } => json!({"type": "rejected", "operation": operation, "operator": operator}),
+            Record::Followed {
+                operation,
+                operator,
+                substrategy,
+                rule,
+            } => json!({"type": "followed", "operation": operation, "operator": operator,
+                "substrategy": substrategy, "rule": rule}),
             Record::Finished { status } => json!({"type": "finished", "status": status}),
         }
     }
@@ -296,6 +315,12 @@ impl Record {
             "rejected" => Record::Rejected {
                 operation: usize_of(o, "operation")?,
                 operator: str_of(o, "operator")?,
+            },
+            "followed" => Record::Followed {
+                operation: usize_of(o, "operation")?,
+                operator: str_of(o, "operator")?,
+                substrategy: str_of(o, "substrategy")?,
+                rule: str_of(o, "rule")?,
             },
             "finished" => Record::Finished {
                 status: str_of(o, "status")?,

@@ -194,10 +194,6 @@ impl DemoStep {
     pub fn taught(&self) -> bool {
         self.rule.is_none()
     }
-
-    fn same_decision(&self, other: &DemoStep) -> bool {
-        self.action == other.action && self.params == other.params
-    }
 }
 
 /// A demonstration: one operation carried out with the operator's help, with every step (the
@@ -383,53 +379,6 @@ fn state_cond(
     }
 }
 
-/// The conditions on one attribute: `== v`, or `!= each of ours` when the value is foreign.
-#[derive(Clone, Debug)]
-struct Group {
-    subject: String,
-    attribute: String,
-    literals: Vec<(CmpOp, String, Expr)>,
-}
-
-impl Group {
-    /// Whether some value satisfies both groups' literals.
-    fn compatible(&self, other: &Group) -> bool {
-        let eq = |g: &Group| {
-            g.literals
-                .iter()
-                .find(|(c, _, _)| *c == CmpOp::Eq)
-                .map(|(_, t, _)| t.clone())
-        };
-        let ne = |g: &Group| -> Vec<String> {
-            g.literals
-                .iter()
-                .filter(|(c, _, _)| *c == CmpOp::Ne)
-                .map(|(_, t, _)| t.clone())
-                .collect()
-        };
-        match (eq(self), eq(other)) {
-            (Some(x), Some(y)) => x == y,
-            (Some(x), None) => !ne(other).contains(&x),
-            (None, Some(y)) => !ne(self).contains(&y),
-            (None, None) => true,
-        }
-    }
-
-    fn holds_in(&self, state: &[StateFact], op: &Operation, world: &World) -> bool {
-        let Some(f) = state
-            .iter()
-            .find(|f| f.subject == self.subject && f.attribute == self.attribute)
-        else {
-            return false;
-        };
-        let v = gen_value(&f.value, op, world).map(|e| expr_text(&e));
-        self.literals.iter().all(|(cmp, text, _)| match cmp {
-            CmpOp::Eq => v.as_deref() == Some(text.as_str()),
-            _ => v.as_deref() != Some(text.as_str()),
-        })
-    }
-}
-
 fn value_of<'a>(state: &'a [StateFact], key: &(String, String)) -> Option<&'a StateValue> {
     state
         .iter()
@@ -470,74 +419,559 @@ fn relevant_keys(states: &[&[StateFact]], op: &Operation) -> Vec<(String, String
     keys
 }
 
-fn group_for(
-    key: &(String, String),
-    state: &[StateFact],
-    all: &[&[StateFact]],
-    op: &Operation,
-    world: &World,
-) -> Option<Group> {
-    let v = value_of(state, key)?;
-    let takes_positions = all
-        .iter()
-        .any(|s| matches!(value_of(s, key), Some(StateValue::Pos { .. })));
-    let sort_mismatch = takes_positions && !matches!(v, StateValue::Pos { .. });
-    let literals = match gen_value(v, op, world) {
-        Some(e) if !sort_mismatch => vec![(CmpOp::Eq, expr_text(&e), e)],
-        _ => {
-            // A foreign value: the situation is "none of ours".
-            let mut ne: Vec<(CmpOp, String, Expr)> = Vec::new();
-            for s in all {
-                let ours = value_of(s, key)
-                    .filter(|w| !takes_positions || matches!(w, StateValue::Pos { .. }))
-                    .filter(|w| *w != v);
-                if let Some(e) = ours.and_then(|w| gen_value(w, op, world)) {
-                    let t = expr_text(&e);
-                    if !ne.iter().any(|(_, x, _)| *x == t) {
-                        ne.push((CmpOp::Ne, t, e));
-                    }
-                }
-            }
-            if ne.is_empty() {
-                return None;
-            }
-            ne
+/// A condition the relevant recorder may put into a rule: `subject.attribute == v` or `!= v`,
+/// with the operation's objects written `?g` and `?t`.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Lit {
+    /// `(subject, attribute)` with the instance names of the operation.
+    pub(crate) key: (String, String),
+    /// `==` (true) or `!=`.
+    pub(crate) eq: bool,
+    /// The value as rules print it (`pre(?g)`, `none`).
+    pub(crate) text: String,
+    expr: Expr,
+}
+
+impl Lit {
+    fn new(key: &(String, String), eq: bool, expr: Expr) -> Lit {
+        Lit {
+            key: key.clone(),
+            eq,
+            text: expr_text(&expr),
+            expr,
         }
-    };
-    Some(Group {
-        subject: key.0.clone(),
-        attribute: key.1.clone(),
-        literals,
+    }
+
+    /// Whether the literal holds in `state` (a missing attribute satisfies nothing).
+    pub(crate) fn holds_in(&self, state: &[StateFact], op: &Operation, world: &World) -> bool {
+        let Some(v) = value_of(state, &self.key) else {
+            return false;
+        };
+        let t = gen_value(v, op, world).map(|e| expr_text(&e));
+        (t.as_deref() == Some(self.text.as_str())) == self.eq
+    }
+
+    /// Whether some value satisfies both literals (on the same key).
+    fn compatible(&self, other: &Lit) -> bool {
+        match (self.eq, other.eq) {
+            (true, true) => self.text == other.text,
+            (false, false) => true,
+            _ => self.text != other.text,
+        }
+    }
+
+    fn condition(&self, op: &Operation) -> Condition {
+        let cmp = if self.eq { CmpOp::Eq } else { CmpOp::Ne };
+        state_cond(&self.key.0, &self.key.1, cmp, self.expr.clone(), op)
+    }
+}
+
+fn role_text(subject: &str, op: &Operation) -> String {
+    if subject == op.gripped {
+        "?g".to_owned()
+    } else if subject == op.target {
+        "?t".to_owned()
+    } else {
+        subject.to_owned()
+    }
+}
+
+/// Whether two rules' literals can hold at once: on every attribute both constrain, every
+/// pair of literals is compatible.
+pub(crate) fn overlap(a: &[Lit], b: &[Lit]) -> bool {
+    a.iter()
+        .all(|x| b.iter().filter(|y| y.key == x.key).all(|y| x.compatible(y)))
+}
+
+/// The part of a demonstration a step belongs to. A demonstration whose gripped object is not
+/// held at the start begins with taking it (the `get` operator's goal: held at its
+/// pre-position); those steps form the substrategy `grasp`, which depends on the gripped
+/// object alone and is shared by every operator. The rest is the operator's own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Segment {
+    /// Taking the gripped object.
+    Grasp,
+    /// The operator's own steps.
+    Operation,
+}
+
+fn holds_gripped(state: &[StateFact], op: &Operation) -> bool {
+    state.iter().any(|f| {
+        f.subject == "gripper" && f.attribute == "holding" && f.value == StateValue::sym(&op.gripped)
     })
 }
 
-/// The fewest groups (then the earliest in priority order) that fail in every negative state.
-fn minimal(
-    groups: &[Group],
-    negatives: &[&[StateFact]],
+fn at_pre_of_gripped(state: &[StateFact], op: &Operation) -> bool {
+    state.iter().any(|f| {
+        f.subject == "robot"
+            && f.attribute == "at"
+            && matches!(&f.value, StateValue::Pos { kind, object, offset_m }
+                if kind == "pre" && object == &op.gripped && *offset_m == [0.0; 3])
+    })
+}
+
+/// The segment of every step of `demo`.
+pub(crate) fn segments(demo: &Demonstration) -> Vec<Segment> {
+    let op = &demo.op;
+    let n = demo.steps.len();
+    let start = demo
+        .steps
+        .first()
+        .map(|s| s.before.as_slice())
+        .unwrap_or(&demo.final_state);
+    if holds_gripped(start, op) {
+        return vec![Segment::Operation; n];
+    }
+    let state = |j: usize| -> &[StateFact] {
+        if j < n {
+            &demo.steps[j].before
+        } else {
+            &demo.final_state
+        }
+    };
+    let end = (1..=n).find(|j| holds_gripped(state(*j), op) && at_pre_of_gripped(state(*j), op));
+    match end {
+        Some(k) => (0..n)
+            .map(|i| {
+                if i < k {
+                    Segment::Grasp
+                } else {
+                    Segment::Operation
+                }
+            })
+            .collect(),
+        None => vec![Segment::Operation; n],
+    }
+}
+
+/// How much a literal costs in a rule (lower is preferred): the robot's position first, then
+/// what the gripper holds, the objects' own state, and last the jaws' state (which every
+/// gripper step changes, so that it mostly echoes the order of a demonstration). An exclusion
+/// costs more than an equality, and a grasp (which depends on the gripped object alone) pays
+/// for a position of the target.
+fn rank(l: &Lit, seg: Segment, op: &Operation) -> u32 {
+    let p = match l.key.0.as_str() {
+        "robot" => 0,
+        "gripper" if l.key.1 == "holding" => 1,
+        s if s == op.gripped => 2,
+        s if s == op.target => 3,
+        _ => 4,
+    };
+    let mut r = p + if l.eq { 0 } else { 3 };
+    if seg == Segment::Grasp && l.key.0 == "robot" && l.text.contains("?t") {
+        r += 10;
+    }
+    r
+}
+
+/// The own value of `key` in `state` as a rule expression, unless it is foreign (another
+/// object, or a symbol where the attribute elsewhere takes positions).
+fn own_expr(
+    state: &[StateFact],
+    key: &(String, String),
+    takes_positions: bool,
     op: &Operation,
     world: &World,
-) -> Vec<Group> {
-    let n = groups.len().min(16);
-    let rejects_all = |mask: u32| {
+) -> Option<Expr> {
+    let v = value_of(state, key)?;
+    if takes_positions && !matches!(v, StateValue::Pos { .. }) {
+        return None;
+    }
+    gen_value(v, op, world)
+}
+
+/// Every literal that holds in `states[i]` on the relevant keys: its own value, and the
+/// exclusion of each other value the demonstration shows.
+fn candidates(
+    state: &[StateFact],
+    all: &[&[StateFact]],
+    keys: &[(String, String)],
+    op: &Operation,
+    world: &World,
+) -> Vec<Lit> {
+    let mut out: Vec<Lit> = Vec::new();
+    for k in keys {
+        let Some(v) = value_of(state, k) else {
+            continue;
+        };
+        let takes_positions = all
+            .iter()
+            .any(|s| matches!(value_of(s, k), Some(StateValue::Pos { .. })));
+        let own = own_expr(state, k, takes_positions, op, world);
+        let own_text = own.as_ref().map(expr_text);
+        if let Some(e) = own {
+            out.push(Lit::new(k, true, e));
+        }
+        for s in all {
+            let Some(w) = value_of(s, k) else { continue };
+            if w == v || (takes_positions && !matches!(w, StateValue::Pos { .. })) {
+                continue;
+            }
+            let Some(e) = gen_value(w, op, world) else {
+                continue;
+            };
+            let l = Lit::new(k, false, e);
+            if Some(&l.text) != own_text.as_ref()
+                && !out.iter().any(|x| !x.eq && x.key == l.key && x.text == l.text)
+            {
+                out.push(l);
+            }
+        }
+    }
+    out
+}
+
+/// The cheapest set of at most three candidate literals that fails in every negative state.
+fn cover(
+    cands: &[Lit],
+    negatives: &[&[StateFact]],
+    seg: Segment,
+    op: &Operation,
+    world: &World,
+) -> Vec<Lit> {
+    if negatives.is_empty() {
+        return Vec::new();
+    }
+    let useful: Vec<usize> = (0..cands.len())
+        .filter(|i| negatives.iter().any(|s| !cands[*i].holds_in(s, op, world)))
+        .take(16)
+        .collect();
+    let rejects = |set: &[usize]| {
         negatives
             .iter()
-            .all(|s| (0..n).any(|i| mask & (1 << i) != 0 && !groups[i].holds_in(s, op, world)))
+            .all(|s| set.iter().any(|i| !cands[*i].holds_in(s, op, world)))
     };
-    let mut masks: Vec<u32> = (0..(1u32 << n)).collect();
-    // By size, then by the priority of the groups chosen (lexicographic on indices).
-    masks.sort_by_key(|m| {
-        let idx: Vec<usize> = (0..n).filter(|i| m & (1 << i) != 0).collect();
-        (idx.len(), idx)
-    });
-    let best = masks
-        .into_iter()
-        .find(|m| rejects_all(*m))
-        .unwrap_or((1u32 << n) - 1);
-    (0..n)
-        .filter(|i| best & (1 << i) != 0)
-        .map(|i| groups[i].clone())
-        .collect()
+    let cost = |set: &[usize]| set.iter().map(|i| rank(&cands[*i], seg, op)).sum::<u32>();
+    let mut best: Option<(usize, u32, Vec<usize>)> = None;
+    let n = useful.len();
+    let mut consider = |set: Vec<usize>| {
+        if !rejects(&set) {
+            return;
+        }
+        let key = (set.len(), cost(&set), set.clone());
+        if best
+            .as_ref()
+            .is_none_or(|b| (key.0, key.1, &key.2) < (b.0, b.1, &b.2))
+        {
+            best = Some(key);
+        }
+    };
+    for a in 0..n {
+        consider(vec![useful[a]]);
+        for b in (a + 1)..n {
+            consider(vec![useful[a], useful[b]]);
+            for c in (b + 1)..n {
+                consider(vec![useful[a], useful[b], useful[c]]);
+            }
+        }
+    }
+    match best {
+        Some((_, _, set)) => set.into_iter().map(|i| cands[i].clone()).collect(),
+        // No three literals tell the step apart: every candidate that helps.
+        None => useful.into_iter().map(|i| cands[i].clone()).collect(),
+    }
+}
+
+/// The literal pair that makes two rules disjoint on `key`, from their situations.
+fn split_on(
+    key: &(String, String),
+    si: &[StateFact],
+    sj: &[StateFact],
+    all: &[&[StateFact]],
+    op: &Operation,
+    world: &World,
+) -> Option<(Lit, Lit)> {
+    let takes_positions = all
+        .iter()
+        .any(|s| matches!(value_of(s, key), Some(StateValue::Pos { .. })));
+    let a = own_expr(si, key, takes_positions, op, world);
+    let b = own_expr(sj, key, takes_positions, op, world);
+    match (a, b) {
+        (Some(a), Some(b)) if expr_text(&a) != expr_text(&b) => {
+            Some((Lit::new(key, true, a), Lit::new(key, true, b)))
+        }
+        (None, Some(b)) if value_of(si, key).is_some() => {
+            Some((Lit::new(key, false, b.clone()), Lit::new(key, true, b)))
+        }
+        (Some(a), None) if value_of(sj, key).is_some() => {
+            Some((Lit::new(key, true, a.clone()), Lit::new(key, false, a)))
+        }
+        _ => None,
+    }
+}
+
+/// A learned rule of the library that may fire in the operation being generalised, as the
+/// relevant recorder sees it: its state literals and its decision.
+#[derive(Clone, Debug)]
+pub(crate) struct ContextRule {
+    /// Its literals.
+    pub(crate) lits: Vec<Lit>,
+    /// Action type and parameter texts.
+    pub(crate) decision: String,
+}
+
+/// The decision of a step as text: the action and its parameters.
+pub(crate) fn decision_text(action: &str, params: &[(String, ParamValue)]) -> String {
+    let p: Vec<String> = params
+        .iter()
+        .map(|(n, v)| format!("{n} = {}", v.text()))
+        .collect();
+    format!("{action} {}", p.join(", "))
+}
+
+/// The literals of a rule's `state` conditions on the operation's subjects, or `None` when the
+/// rule has conditions of another form the recorder cannot compare.
+pub(crate) fn rule_lits(decl: &RuleDecl, op: &Operation) -> Vec<Lit> {
+    let mut out = Vec::new();
+    for c in &decl.conditions {
+        if let Condition::State {
+            object,
+            attribute,
+            op: cmp,
+            value,
+            ..
+        } = c
+        {
+            let subject = match object {
+                Term::Var(v) if v.text == "g" => op.gripped.clone(),
+                Term::Var(v) if v.text == "t" => op.target.clone(),
+                Term::Lit(Literal::Sym(s), _) => s.clone(),
+                _ => continue,
+            };
+            if subject == "action" {
+                continue;
+            }
+            let eq = match cmp {
+                CmpOp::Eq => true,
+                CmpOp::Ne => false,
+                _ => continue,
+            };
+            out.push(Lit::new(&(subject, attribute.text.clone()), eq, value.clone()));
+        }
+    }
+    out
+}
+
+/// The conditions the relevant recorder chooses for each taught step: per step the cheapest
+/// literals that tell its situation from its neighbouring steps (the final state needs no
+/// telling apart: the goal is checked before any rule), then, for every two rules of
+/// different decisions that could still both hold, the cheapest attribute on which they
+/// differ; and against the learned rules `context` that may fire in the same operation, a
+/// literal that excludes each of them.
+fn relevant_literals(
+    demo: &Demonstration,
+    world: &World,
+    states: &[&[StateFact]],
+    keys: &[(String, String)],
+    segs: &[Segment],
+    context: &[ContextRule],
+) -> Vec<Vec<Lit>> {
+    let op = &demo.op;
+    let n = demo.steps.len();
+    let decision: Vec<String> = demo
+        .steps
+        .iter()
+        .map(|s| decision_text(&s.action, &s.params))
+        .collect();
+    let taught: Vec<usize> = (0..n).filter(|i| demo.steps[*i].taught()).collect();
+    let mut chosen: Vec<Vec<Lit>> = vec![Vec::new(); n];
+    for &i in &taught {
+        let cands = candidates(&demo.steps[i].before, states, keys, op, world);
+        let negatives: Vec<&[StateFact]> = [i.checked_sub(1), Some(i + 1)]
+            .into_iter()
+            .flatten()
+            .filter(|j| *j < n && decision[*j] != decision[i])
+            .map(|j| demo.steps[j].before.as_slice())
+            .collect();
+        chosen[i] = cover(&cands, &negatives, segs[i], op, world);
+    }
+    let has = |set: &[Lit], l: &Lit| {
+        set.iter()
+            .any(|x| x.key == l.key && x.eq == l.eq && x.text == l.text)
+    };
+    for _round in 0..8 {
+        let mut changed = false;
+        for a in 0..taught.len() {
+            for b in (a + 1)..taught.len() {
+                let (i, j) = (taught[a], taught[b]);
+                if decision[i] == decision[j] || !overlap(&chosen[i], &chosen[j]) {
+                    continue;
+                }
+                let (si, sj) = (&demo.steps[i].before, &demo.steps[j].before);
+                let best = keys
+                    .iter()
+                    .filter_map(|k| split_on(k, si, sj, states, op, world))
+                    .map(|(li, lj)| {
+                        let c = |set: &[Lit], l: &Lit, seg| {
+                            if has(set, l) { 0 } else { rank(l, seg, op) + 1 }
+                        };
+                        let cost = c(&chosen[i], &li, segs[i]) + c(&chosen[j], &lj, segs[j]);
+                        (cost, li, lj)
+                    })
+                    .min_by_key(|(c, _, _)| *c);
+                if let Some((_, li, lj)) = best {
+                    for (s, l) in [(i, li), (j, lj)] {
+                        if !has(&chosen[s], &l) {
+                            chosen[s].push(l);
+                            changed = true;
+                        }
+                    }
+                }
+            }
+        }
+        for &i in &taught {
+            let si = &demo.steps[i].before;
+            for e in context {
+                if e.decision == decision[i] || !overlap(&chosen[i], &e.lits) {
+                    continue;
+                }
+                let best = e
+                    .lits
+                    .iter()
+                    .filter_map(|x| {
+                        let takes_positions = states
+                            .iter()
+                            .any(|s| matches!(value_of(s, &x.key), Some(StateValue::Pos { .. })));
+                        let own = own_expr(si, &x.key, takes_positions, op, world)?;
+                        let l = Lit::new(&x.key, true, own);
+                        (!l.compatible(x)).then_some(l)
+                    })
+                    .chain(e.lits.iter().filter(|x| x.eq).filter_map(|x| {
+                        let l = Lit {
+                            eq: false,
+                            ..x.clone()
+                        };
+                        l.holds_in(si, op, world).then_some(l)
+                    }))
+                    .min_by_key(|l| rank(l, segs[i], op));
+                if let Some(l) = best {
+                    if !has(&chosen[i], &l) {
+                        chosen[i].push(l);
+                        changed = true;
+                    }
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    for c in &mut chosen {
+        c.sort_by(|a, b| {
+            priority(&a.key, op)
+                .cmp(&priority(&b.key, op))
+                .then(b.eq.cmp(&a.eq))
+                .then(a.text.cmp(&b.text))
+        });
+    }
+    chosen
+}
+
+/// A situation a rule would fire in that the demonstration never showed: a combination of the
+/// values the demonstration gave its relevant attributes, not the goal, in which the rule's
+/// literals hold.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unseen {
+    /// The rule.
+    pub rule: String,
+    /// The situation, `robot.at = pre(?t), gripper.holding = none, …`.
+    pub situation: String,
+}
+
+/// At most `per_rule` unseen situations of each action rule (see [`Unseen`]).
+pub(crate) fn unseen_situations(
+    demo: &Demonstration,
+    world: &World,
+    rules: &[(String, Vec<Lit>)],
+    goal: &dyn Fn(&[StateFact]) -> bool,
+    per_rule: usize,
+) -> Vec<Unseen> {
+    let op = &demo.op;
+    let mut states: Vec<&[StateFact]> = demo.steps.iter().map(|s| s.before.as_slice()).collect();
+    states.push(&demo.final_state);
+    let keys = relevant_keys(&states, op);
+    // The values each key takes, in order of appearance.
+    let mut values: Vec<Vec<StateValue>> = Vec::new();
+    for k in &keys {
+        let mut vs: Vec<StateValue> = Vec::new();
+        for s in &states {
+            if let Some(v) = value_of(s, k) {
+                if !vs.contains(v) {
+                    vs.push(v.clone());
+                }
+            }
+        }
+        values.push(vs);
+    }
+    let shown: Vec<Vec<Option<&StateValue>>> = states
+        .iter()
+        .map(|s| keys.iter().map(|k| value_of(s, k)).collect())
+        .collect();
+    let total: usize = values.iter().map(Vec::len).product();
+    let mut out = Vec::new();
+    for (name, lits) in rules {
+        let mut found = 0;
+        for idx in 0..total.min(4096) {
+            let mut rest = idx;
+            let combo: Vec<&StateValue> = values
+                .iter()
+                .map(|vs| {
+                    let v = &vs[rest % vs.len()];
+                    rest /= vs.len();
+                    v
+                })
+                .collect();
+            if shown
+                .iter()
+                .any(|s| s.iter().zip(&combo).all(|(a, b)| *a == Some(*b)))
+            {
+                continue;
+            }
+            // The situation: the first state with these values put in.
+            let mut state: Vec<StateFact> = states[0].to_vec();
+            for (k, v) in keys.iter().zip(&combo) {
+                match state
+                    .iter_mut()
+                    .find(|f| f.subject == k.0 && f.attribute == k.1)
+                {
+                    Some(f) => f.value = (*v).clone(),
+                    None => state.push(StateFact::new(&k.0, &k.1, (*v).clone())),
+                }
+            }
+            if goal(&state) || !lits.iter().all(|l| l.holds_in(&state, op, world)) {
+                continue;
+            }
+            let text = keys
+                .iter()
+                .zip(&combo)
+                .map(|(k, v)| {
+                    let value = gen_value(v, op, world)
+                        .map(|e| expr_text(&e))
+                        .unwrap_or_else(|| "(another object)".to_owned());
+                    format!("{}.{} = {value}", role_text(&k.0, op), k.1)
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            out.push(Unseen {
+                rule: name.clone(),
+                situation: text,
+            });
+            found += 1;
+            if found >= per_rule {
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// The generalised rules of a demonstration with the literals each action rule tests (for
+/// the unseen-situation check).
+pub(crate) struct Generalised {
+    /// The rules.
+    pub(crate) rules: Vec<LearnedRule>,
+    /// Per action rule: name and literals.
+    pub(crate) lits: Vec<(String, Vec<Lit>)>,
 }
 
 /// Generalises the taught steps of a demonstration into rules: per taught step an `action`
@@ -551,21 +985,38 @@ pub fn generalise(
     kind: RecorderKind,
     at: &str,
 ) -> Vec<LearnedRule> {
+    generalise_in(demo, world, level, kind, at, &[]).rules
+}
+
+/// [`generalise`] with the learned rules that may fire in the same operation.
+pub(crate) fn generalise_in(
+    demo: &Demonstration,
+    world: &World,
+    level: &ClassLevel,
+    kind: RecorderKind,
+    at: &str,
+    context: &[ContextRule],
+) -> Generalised {
     let op = &demo.op;
     let mut states: Vec<&[StateFact]> = demo.steps.iter().map(|s| s.before.as_slice()).collect();
     states.push(&demo.final_state);
     let keys = relevant_keys(&states, op);
+    let segs = match kind {
+        RecorderKind::Relevant => segments(demo),
+        RecorderKind::Naive => vec![Segment::Operation; demo.steps.len()],
+    };
     let prefix = match kind {
         RecorderKind::Relevant => String::new(),
         RecorderKind::Naive => "naive_".to_owned(),
     };
-    let base_name = format!(
+    let op_name = format!(
         "{prefix}{}_{}_{}",
         op.operator,
         ident(&level.gripped),
         ident(&level.target)
     );
-    let head = vec![
+    let grasp_name = format!("grasp_{}", ident(&level.gripped));
+    let op_head = vec![
         Condition::Operation {
             span: span(),
             terms: [
@@ -583,104 +1034,33 @@ pub fn generalise(
             class: name(&level.target),
         },
     ];
-    // Per step: the candidate group of every relevant attribute, and the fewest that tell the
-    // step's situation from those where something else was done.
-    let taught: Vec<usize> = (0..demo.steps.len())
-        .filter(|i| demo.steps[*i].taught())
-        .collect();
-    let groups: Vec<Vec<Option<Group>>> = demo
-        .steps
-        .iter()
-        .map(|step| {
-            keys.iter()
-                .map(|k| group_for(k, &step.before, &states, op, world))
-                .collect()
-        })
-        .collect();
-    let mut chosen: Vec<Vec<usize>> = vec![Vec::new(); demo.steps.len()];
-    if kind == RecorderKind::Relevant {
-        for &i in &taught {
-            let step = &demo.steps[i];
-            let avail: Vec<usize> = (0..keys.len())
-                .filter(|k| groups[i][*k].is_some())
-                .collect();
-            let gs: Vec<Group> = avail.iter().filter_map(|k| groups[i][*k].clone()).collect();
-            let mut negatives: Vec<&[StateFact]> = demo
-                .steps
-                .iter()
-                .filter(|o| !o.same_decision(step))
-                .map(|o| o.before.as_slice())
-                .collect();
-            negatives.push(&demo.final_state);
-            let min = minimal(&gs, &negatives, op, world);
-            chosen[i] = avail
-                .iter()
-                .copied()
-                .filter(|k| {
-                    groups[i][*k].as_ref().is_some_and(|g| {
-                        min.iter()
-                            .any(|m| m.subject == g.subject && m.attribute == g.attribute)
-                    })
-                })
-                .collect();
-        }
-        // Rules of different decisions must also be disjoint as rules (the checks compare
-        // conditions, not the demonstration): where two would overlap, both get the first
-        // attribute on which their situations differ.
-        loop {
-            let mut changed = false;
-            for a in 0..taught.len() {
-                for b in (a + 1)..taught.len() {
-                    let (i, j) = (taught[a], taught[b]);
-                    if demo.steps[i].same_decision(&demo.steps[j]) {
-                        continue;
-                    }
-                    let overlap =
-                        chosen[i].iter().filter(|k| chosen[j].contains(k)).all(|k| {
-                            match (&groups[i][*k], &groups[j][*k]) {
-                                (Some(x), Some(y)) => x.compatible(y),
-                                _ => true,
-                            }
-                        });
-                    if !overlap {
-                        continue;
-                    }
-                    let split = (0..keys.len()).find(|k| match (&groups[i][*k], &groups[j][*k]) {
-                        (Some(x), Some(y)) => !x.compatible(y),
-                        _ => false,
-                    });
-                    if let Some(k) = split {
-                        for s in [i, j] {
-                            if !chosen[s].contains(&k) {
-                                chosen[s].push(k);
-                                chosen[s].sort_unstable();
-                                changed = true;
-                            }
-                        }
-                    }
-                }
-            }
-            if !changed {
-                break;
-            }
-        }
-    }
+    // A grasp serves every operator and depends on the gripped object's class alone.
+    let grasp_head = vec![
+        Condition::Operation {
+            span: span(),
+            terms: [
+                Term::Var(name("op")),
+                Term::Var(name("g")),
+                Term::Var(name("t")),
+            ],
+        },
+        Condition::Isa {
+            var: name("g"),
+            class: name(&level.gripped),
+        },
+    ];
+    let chosen = match kind {
+        RecorderKind::Relevant => relevant_literals(demo, world, &states, &keys, &segs, context),
+        RecorderKind::Naive => vec![Vec::new(); demo.steps.len()],
+    };
     let mut out = Vec::new();
+    let mut lits = Vec::new();
     for (i, step) in demo.steps.iter().enumerate() {
         if !step.taught() {
             continue;
         }
         let situation: Vec<Condition> = match kind {
-            RecorderKind::Relevant => chosen[i]
-                .iter()
-                .filter_map(|k| groups[i][*k].clone())
-                .flat_map(|g| {
-                    let (s, a) = (g.subject.clone(), g.attribute.clone());
-                    g.literals
-                        .into_iter()
-                        .map(move |(cmp, _, e)| state_cond(&s, &a, cmp, e, op))
-                })
-                .collect(),
+            RecorderKind::Relevant => chosen[i].iter().map(|l| l.condition(op)).collect(),
             RecorderKind::Naive => step
                 .before
                 .iter()
@@ -702,7 +1082,12 @@ pub fn generalise(
             operator: demo.operator.clone(),
             at: at.to_owned(),
         };
+        let (base_name, head) = match segs[i] {
+            Segment::Grasp => (&grasp_name, &grasp_head),
+            Segment::Operation => (&op_name, &op_head),
+        };
         let n = format!("{base_name}_{:02}", i + 1);
+        lits.push((n.clone(), chosen[i].clone()));
         let mut conds = head.clone();
         conds.extend(situation.iter().cloned());
         out.push(LearnedRule::new(
@@ -737,12 +1122,10 @@ pub fn generalise(
         if !step.corrections.is_empty() {
             let mut cc = head.clone();
             cc.push(action_is);
-            if let Some((_, ParamValue::Position { .. })) =
+            if let Some((_, v @ ParamValue::Position { .. })) =
                 step.params.iter().find(|(p, _)| p == "target")
             {
-                if let Some((_, v)) = step.params.iter().find(|(p, _)| p == "target") {
-                    cc.push(state_cond("action", "target", CmpOp::Eq, v.expr(), op));
-                }
+                cc.push(state_cond("action", "target", CmpOp::Eq, v.expr(), op));
             }
             cc.push(Condition::Sensor {
                 span: span(),
@@ -781,7 +1164,7 @@ pub fn generalise(
             ));
         }
     }
-    out
+    Generalised { rules: out, lits }
 }
 
 /// A class name as part of a rule name.

@@ -27,13 +27,17 @@ use std::sync::Arc;
 
 use wismo_cell::{Action, ActionLevel, SensorBatch, Target};
 use wismo_knowledge::{Diagnostic, Item, RuleDecl, load, parse};
-use wismo_robot::{Operation, PositionKind, World};
+use wismo_robot::{Operation, World};
 
 use crate::cycle::{Caps, ExecutedStep, Question, Session, SessionError, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::library::{LearnedRule, Library};
 use crate::log::Record;
-use crate::recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
+use crate::predict::{Prediction, admits, lifted_substrategy, predict};
+use crate::recorder::{
+    ClassLevel, ContextRule, DemoStep, Demonstration, RecorderKind, Unseen, generalise_in,
+    rule_lits, unseen_situations,
+};
 pub use crate::recorder::{Involved, ParamValue};
 use crate::state::{StateFact, StateValue};
 
@@ -127,6 +131,8 @@ pub struct Offer {
     pub summary: String,
     /// Its parameters.
     pub params: Vec<ParamOffer>,
+    /// Listed under "more": it does not fit the operation's goal or objects (still allowed).
+    pub more: bool,
 }
 
 /// The operator's choice: an action type and its parameters relative to the objects.
@@ -156,6 +162,12 @@ pub struct Outcome {
     pub classification: Vec<StateFact>,
     /// The symbolic state now.
     pub state: Vec<StateFact>,
+    /// What the action was meant to achieve (`robot.at = pre(probe_1)` for a motion to
+    /// `pre(?g)`, `gripper.holding = probe_1` for a grip).
+    pub meant: Vec<StateFact>,
+    /// Whether the classification gives what was meant: then going on confirms it and the
+    /// operator need not answer.
+    pub as_meant: bool,
 }
 
 /// The rules generated from a demonstration, with what the checks found.
@@ -171,6 +183,11 @@ pub struct Proposal {
     pub findings: Vec<Finding>,
     /// The substrategy as a graph.
     pub graph: Graph,
+    /// Situations the demonstration never showed in which a new action rule would fire.
+    pub unseen: Vec<Unseen>,
+    /// The learned rules followed in this operation, lifted to its objects' classes and
+    /// operator: they replace the rules of the same names on acceptance.
+    pub followed: Vec<String>,
 }
 
 impl Proposal {
@@ -239,10 +256,15 @@ pub struct AcceptReport {
 /// Operator answers given in this session.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Answers {
-    /// Actions chosen.
+    /// Actions chosen (the predicted one followed, or another).
     pub choices: usize,
-    /// Classifications confirmed as proposed.
+    /// Of the choices, how many followed the workbench's prediction.
+    pub predicted: usize,
+    /// Classifications confirmed as proposed although they differed from what the action was
+    /// meant to achieve.
     pub confirmations: usize,
+    /// Outcomes that gave what was meant, confirmed by going on (no answer: not in the total).
+    pub continued: usize,
     /// Classifications corrected.
     pub corrections: usize,
     /// Proposals accepted or rejected.
@@ -332,6 +354,11 @@ pub struct InstructionSession<A: ActionLevel> {
     pending: Option<(DemoStep, ExecutedStep, Snapshot)>,
     demonstrations: Vec<Demonstration>,
     answers: Answers,
+    /// The prediction for the current question.
+    prediction: Option<Prediction>,
+    /// Learned rules followed in the current operation, lifted (they shadow the library's
+    /// rules of the same names until the review).
+    adopted: Vec<LearnedRule>,
 }
 
 fn rule_base(
@@ -390,6 +417,8 @@ impl<A: ActionLevel> InstructionSession<A> {
             pending: None,
             demonstrations: Vec::new(),
             answers: Answers::default(),
+            prediction: None,
+            adopted: Vec::new(),
         };
         s.log.push(Record::Started {
             session: id.to_owned(),
@@ -456,7 +485,16 @@ impl<A: ActionLevel> InstructionSession<A> {
         let TeachState::Asking(q) = &self.state else {
             return Vec::new();
         };
-        offers_for(&self.world, &q.op)
+        crate::offers::offers_for(&self.world, &q.op)
+    }
+
+    /// The action the most similar learned substrategy would take now, with its parameters
+    /// (asking only): [`InstructionSession::follow`] takes it.
+    pub fn prediction(&self) -> Option<&Prediction> {
+        match self.state {
+            TeachState::Asking(_) => self.prediction.as_ref(),
+            _ => None,
+        }
     }
 
     // ----- control --------------------------------------------------------------------------
@@ -557,7 +595,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             match self.session.status().clone() {
                 Status::NeedsInstruction(q) => {
                     self.ensure_trace();
-                    self.state = TeachState::Asking(q);
+                    self.ask(q);
                     break;
                 }
                 Status::Completed => {
@@ -657,7 +695,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// At the goal of an operation: a proposal if the operator taught something in it.
     fn finish_operation(&mut self) -> Option<Proposal> {
         let t = self.trace.take()?;
-        if !t.steps.iter().any(DemoStep::taught) {
+        if !t.steps.iter().any(DemoStep::taught) && self.adopted.is_empty() {
             return None;
         }
         let op = self.session.plan()[t.operation].clone();
@@ -675,30 +713,136 @@ impl<A: ActionLevel> InstructionSession<A> {
     }
 
     fn propose(&self, demo: Demonstration, level: ClassLevel, at: &str) -> Proposal {
-        let mut rules = generalise(&demo, &self.world, &level, self.recorder, at);
+        let active = self.active_library();
+        let op = &demo.op;
+        // The learned action rules that may fire in this operation, as the recorder must keep
+        // its new rules apart from them.
+        let context: Vec<ContextRule> = active
+            .rules()
+            .iter()
+            .filter(|r| r.decl.kind == wismo_knowledge::RuleKind::Action)
+            .filter(|r| admits(&self.world, &r.decl, op))
+            .map(|r| {
+                let action = r
+                    .decl
+                    .actions
+                    .iter()
+                    .find_map(|a| match a {
+                        wismo_knowledge::Action::Action(n) => Some(n.text.clone()),
+                        _ => None,
+                    })
+                    .unwrap_or_default();
+                let params: Vec<(String, ParamValue)> = active
+                    .get(&format!("{}_params", r.name()))
+                    .map(|p| {
+                        p.decl
+                            .actions
+                            .iter()
+                            .filter_map(|a| match a {
+                                wismo_knowledge::Action::Param(n, e) => {
+                                    Some((n.text.clone(), crate::predict::param_of(e)?))
+                                }
+                                _ => None,
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                ContextRule {
+                    lits: rule_lits(&r.decl, op),
+                    decision: crate::recorder::decision_text(&action, &params),
+                }
+            })
+            .collect();
+        let generalised = generalise_in(&demo, &self.world, &level, self.recorder, at, &context);
+        let mut new_rules = generalised.rules;
         // Keep names unique against the library.
-        for r in &mut rules {
+        for r in &mut new_rules {
             let base = r.decl.name.text.clone();
             let mut n = base.clone();
             let mut k = 1;
-            while self.library.get(&n).is_some() {
+            while self.library.get(&n).is_some() || self.adopted.iter().any(|a| a.name() == n) {
                 k += 1;
                 n = format!("{base}_v{k}");
             }
             r.decl.name.text = n;
         }
-        let findings = self.check_new(&rules);
+        let provenance = crate::library::Provenance {
+            demonstration: demo.id.clone(),
+            operation: format!("{}, {}, {}", op.operator, op.gripped, op.target),
+            step: 0,
+            operator: demo.operator.clone(),
+            at: at.to_owned(),
+        };
+        let mut rules: Vec<LearnedRule> = self
+            .adopted
+            .iter()
+            .map(|r| {
+                let mut r = r.clone();
+                if !r.provenance.iter().any(|p| p.demonstration == demo.id) {
+                    r.provenance.push(provenance.clone());
+                }
+                r
+            })
+            .collect();
+        let followed: Vec<String> = rules.iter().map(|r| r.name().to_owned()).collect();
+        rules.extend(new_rules);
+        let findings = self.check_new(&rules, &followed);
         let graph = demo.graph(&self.world);
+        let goal = |s: &[StateFact]| crate::predict::goal_holds_in(op, s);
+        let renamed: Vec<(String, Vec<crate::recorder::Lit>)> = generalised
+            .lits
+            .iter()
+            .zip(
+                rules
+                    .iter()
+                    .skip(followed.len())
+                    .filter(|r| r.decl.kind == wismo_knowledge::RuleKind::Action),
+            )
+            .map(|((_, l), r)| (r.name().to_owned(), l.clone()))
+            .collect();
+        let unseen = if self.recorder == RecorderKind::Relevant {
+            unseen_situations(&demo, &self.world, &renamed, &goal, 2)
+        } else {
+            Vec::new()
+        };
         Proposal {
             demonstration: demo,
             level,
             rules,
             findings,
             graph,
+            unseen,
+            followed,
         }
     }
 
-    fn check_new(&self, rules: &[LearnedRule]) -> Vec<Finding> {
+    /// The library with the rules followed in this operation in place of the originals: what
+    /// the engine runs.
+    fn active_library(&self) -> Library {
+        if self.adopted.is_empty() {
+            return self.library.clone();
+        }
+        let mut lib = self
+            .library
+            .filtered(|r| !self.adopted.iter().any(|a| a.name() == r.name()));
+        for a in &self.adopted {
+            lib.push(a.clone());
+        }
+        lib
+    }
+
+    /// Enters asking with the question and the prediction for it.
+    fn ask(&mut self, q: Question) {
+        self.prediction = predict(
+            &self.world,
+            &self.active_library(),
+            &q.op,
+            &self.session.state_facts(),
+        );
+        self.state = TeachState::Asking(q);
+    }
+
+    fn check_new(&self, rules: &[LearnedRule], followed: &[String]) -> Vec<Finding> {
         let new: Vec<&RuleDecl> = rules.iter().map(|r| &r.decl).collect();
         let mut existing: Vec<Existing<'_>> = self
             .base_rules
@@ -708,10 +852,17 @@ impl<A: ActionLevel> InstructionSession<A> {
                 learned: false,
             })
             .collect();
-        existing.extend(self.library.rules().iter().map(|r| Existing {
-            decl: &r.decl,
-            learned: true,
-        }));
+        // A followed rule replaces the rule of its name: that one is not compared.
+        existing.extend(
+            self.library
+                .rules()
+                .iter()
+                .filter(|r| !followed.iter().any(|f| f == r.name()))
+                .map(|r| Existing {
+                    decl: &r.decl,
+                    learned: true,
+                }),
+        );
         let world = &self.world;
         let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
         let common = |a: &str, b: &str| common_class(world, a, b);
@@ -766,7 +917,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             return Err(self.wrong("choose an action"));
         };
         let op = q.op.clone();
-        validate(&self.world, &op, &chosen)?;
+        crate::offers::validate(&self.world, &op, &chosen)?;
         let params: Vec<(String, StateValue)> = chosen
             .params
             .iter()
@@ -801,13 +952,18 @@ impl<A: ActionLevel> InstructionSession<A> {
             proposed: executed.changes.clone(),
             corrections: Vec::new(),
         };
+        let state = self.session.state_facts();
+        let meant = meant_by(&chosen, &op, &executed.changes);
+        let as_meant = meant.iter().all(|m| state.contains(m));
         let outcome = Outcome {
             operation: executed.operation,
             chosen,
             executed: executed.executed.clone(),
             batch: executed.batch.clone(),
             classification: executed.changes.clone(),
-            state: self.session.state_facts(),
+            state,
+            meant,
+            as_meant,
         };
         self.pending = Some((step, executed, snapshot));
         self.state = TeachState::Confirming(Box::new(outcome));
@@ -815,6 +971,54 @@ impl<A: ActionLevel> InstructionSession<A> {
             TeachState::Confirming(o) => Ok(o),
             _ => Err(self.wrong("choose an action")),
         }
+    }
+
+    /// Follows the prediction (asking → paused): the predicted substrategy's rules, lifted to
+    /// this operation's operator and objects' classes where they were not, run from here on
+    /// (each step shown as the rules' own, to be paused, undone or corrected); the lifted rules
+    /// are part of the operation's review and replace the originals when it is accepted. One
+    /// answer. Logged: sync the log before acknowledging.
+    pub fn follow(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
+        self.check(operator)?;
+        let TeachState::Asking(q) = &self.state else {
+            return Err(self.wrong("follow the prediction"));
+        };
+        let Some(p) = self.prediction.clone() else {
+            return Err(TeachError::BadChoice(
+                "there is no prediction to follow: choose an action".into(),
+            ));
+        };
+        let operation = q.operation;
+        let active = self.active_library();
+        let lifted = lifted_substrategy(&active, &p.substrategy, &p.lift);
+        let mut adopted = self.adopted.clone();
+        for r in lifted {
+            match adopted.iter_mut().find(|a| a.name() == r.name()) {
+                Some(a) => *a = r,
+                None => adopted.push(r),
+            }
+        }
+        let previous = std::mem::replace(&mut self.adopted, adopted);
+        let rules = match rule_base(&self.base, &self.active_library()) {
+            Ok(r) => r,
+            Err(e) => {
+                self.adopted = previous;
+                return Err(e);
+            }
+        };
+        self.session.install_rules(rules)?;
+        self.answers.choices += 1;
+        self.answers.predicted += 1;
+        self.log.push(Record::Followed {
+            operation,
+            operator: operator.to_owned(),
+            substrategy: p.substrategy.clone(),
+            rule: p.rule.clone(),
+        });
+        self.prediction = None;
+        self.session.force_status(Status::Running);
+        self.state = TeachState::Paused;
+        Ok(&self.state)
     }
 
     /// Confirms the classification, with the operator's corrections (empty: as proposed);
@@ -838,11 +1042,15 @@ impl<A: ActionLevel> InstructionSession<A> {
                 !self.session.state_facts().iter().any(|f| f == c)
             })
             .collect();
+        let as_meant = matches!(&self.state, TeachState::Confirming(o) if o.as_meant);
         self.session.set_facts(&corrections);
-        if corrections.is_empty() {
-            self.answers.confirmations += 1;
-        } else {
+        if !corrections.is_empty() {
             self.answers.corrections += 1;
+        } else if as_meant {
+            // What was meant happened: going on is the confirmation.
+            self.answers.continued += 1;
+        } else {
+            self.answers.confirmations += 1;
         }
         step.corrections = corrections.clone();
         let b = &executed.batch;
@@ -927,7 +1135,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         });
         self.session.ask();
         if let Status::NeedsInstruction(q) = self.session.status().clone() {
-            self.state = TeachState::Asking(q);
+            self.ask(q);
         }
         Ok(&self.state)
     }
@@ -1028,7 +1236,25 @@ impl<A: ActionLevel> InstructionSession<A> {
         }
         let mut library = self.library.clone();
         let mut report = AcceptReport::default();
-        for rule in proposal.rules {
+        for rule in proposal
+            .rules
+            .iter()
+            .filter(|r| proposal.followed.iter().any(|f| f == r.name()))
+        {
+            // A followed rule, lifted: it takes the place of the rule of its name.
+            if let Some(old) = library.remove(rule.name()) {
+                report
+                    .replaced
+                    .push((old.name().to_owned(), rule.name().to_owned()));
+            }
+            report.installed.push(rule.name().to_owned());
+            library.push(rule.clone());
+        }
+        for rule in proposal
+            .rules
+            .into_iter()
+            .filter(|r| !proposal.followed.iter().any(|f| f == r.name()))
+        {
             let mine: Vec<&Finding> = proposal
                 .findings
                 .iter()
@@ -1104,6 +1330,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         let rules = rule_base(&self.base, &library)?;
         self.session.install_rules(rules)?;
         self.library = library;
+        self.adopted.clear();
         self.answers.reviews += 1;
         self.log.push(Record::Accepted {
             operation: demo.operation_index,
@@ -1127,6 +1354,11 @@ impl<A: ActionLevel> InstructionSession<A> {
             return Err(self.wrong("reject"));
         };
         let demo = p.demonstration.clone();
+        if !self.adopted.is_empty() {
+            self.adopted.clear();
+            let rules = rule_base(&self.base, &self.library)?;
+            self.session.install_rules(rules)?;
+        }
         self.answers.reviews += 1;
         self.log.push(Record::Rejected {
             operation: demo.operation_index,
@@ -1143,9 +1375,15 @@ impl<A: ActionLevel> InstructionSession<A> {
         if matches!(self.state, TeachState::Confirming(_)) {
             return Err(self.wrong("change the rule base"));
         }
-        let rules = rule_base(&self.base, &library)?;
+        let previous = std::mem::replace(&mut self.library, library);
+        let rules = match rule_base(&self.base, &self.active_library()) {
+            Ok(r) => r,
+            Err(e) => {
+                self.library = previous;
+                return Err(e);
+            }
+        };
         self.session.install_rules(rules)?;
-        self.library = library;
         if let TeachState::Reviewing(p) = &self.state {
             let p = self.propose(p.demonstration.clone(), p.level.clone(), "");
             self.state = TeachState::Reviewing(Box::new(p));
@@ -1272,6 +1510,10 @@ impl<A: ActionLevel> InstructionSession<A> {
                     s.drive_to_question(operator).map_err(at)?;
                     s.reject(operator).map_err(at)?;
                 }
+                Record::Followed { operator, .. } => {
+                    s.drive_to_question(operator).map_err(at)?;
+                    s.follow(operator).map_err(at)?;
+                }
                 Record::Started { .. } => {
                     return Err(TeachError::Resume(format!(
                         "record {}: a second `started`",
@@ -1338,213 +1580,53 @@ fn lift_class(decl: &RuleDecl, role: &str, class: &str) -> RuleDecl {
     d
 }
 
-const FORCE_LIMITS_N: [f64; 4] = [5.0, 10.0, 15.0, 20.0];
-
-fn position_options(world: &World, op: &Operation, pre_only: bool, tool: bool) -> Vec<ParamOption> {
-    let mut out = Vec::new();
-    for role in [Involved::Gripped, Involved::Target] {
-        let object = role.of(op);
-        for (kind, spec) in world.positions_of(object) {
-            let is_tool = spec.kind == PositionKind::ToolCorrection;
-            if is_tool != tool || (pre_only && !kind.starts_with("pre")) {
-                continue;
-            }
-            let value = ParamValue::Position {
-                kind: kind.clone(),
-                of: role,
-                offset_m: [0.0; 3],
-            };
-            out.push(ParamOption {
-                text: value.text(),
-                resolved: format!("{kind}({object})"),
-                value,
-            });
-        }
-    }
-    out
-}
-
-fn attribute_options(
-    world: &World,
-    op: &Operation,
-    suffix: &str,
-    factors: &[f64],
-) -> Vec<ParamOption> {
-    let mut out = Vec::new();
-    for role in [Involved::Gripped, Involved::Target] {
-        let object = role.of(op);
-        for (a, v) in world.attributes_of(object) {
-            let wismo_robot::Value::Number(n) = v else {
-                continue;
-            };
-            if !a.ends_with(suffix) {
-                continue;
-            }
-            for f in factors {
-                let value = ParamValue::Attribute {
-                    of: role,
-                    attribute: a.clone(),
-                    factor: *f,
-                };
-                out.push(ParamOption {
-                    text: value.text(),
-                    resolved: crate::state::number_text(n * f),
-                    value,
-                });
-            }
-        }
-    }
-    out
-}
-
-fn numbers(xs: &[f64]) -> Vec<ParamOption> {
-    xs.iter()
-        .map(|x| {
-            let value = ParamValue::Number(*x);
-            ParamOption {
-                text: value.text(),
-                resolved: crate::state::number_text(*x),
-                value,
-            }
-        })
-        .collect()
-}
-
-/// The actions offered for an operation, parameters relative to its objects.
-pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
-    let p = |name: &str,
-             required: bool,
-             options: Vec<ParamOption>,
-             offset_allowed: bool,
-             number_allowed: bool| ParamOffer {
-        name: name.to_owned(),
-        required,
-        options,
-        offset_allowed,
-        number_allowed,
-    };
-    let mut force = numbers(&FORCE_LIMITS_N);
-    force.extend(attribute_options(world, op, "force_limit_n", &[1.0]));
-    let mut grip = attribute_options(world, op, "grip_force_n", &[1.0, 2.0]);
-    grip.extend(numbers(&[10.0, 20.0]));
-    let mut torque = attribute_options(world, op, "torque_nm", &[1.0]);
-    torque.extend(numbers(&[4.0]));
-    let tools = position_options(world, op, false, true);
-    let mut fine = vec![
-        p(
-            "target",
-            true,
-            position_options(world, op, false, false),
-            true,
-            false,
-        ),
-        p("force_limit_n", false, force, false, true),
-    ];
-    if !tools.is_empty() {
-        fine.push(p("tool", false, tools.clone(), false, false));
-    }
-    let mut gross = vec![p(
-        "target",
-        true,
-        position_options(world, op, true, false),
-        true,
-        false,
-    )];
-    if !tools.is_empty() {
-        gross.push(p("tool", false, tools, false, false));
-    }
-    let o = |action: &str, summary: &str, params: Vec<ParamOffer>| Offer {
-        action: action.to_owned(),
-        summary: summary.to_owned(),
-        params,
-    };
-    vec![
-        o(
-            "gross_motion",
-            "move between pre-positions, collision-free through the path planner",
-            gross,
-        ),
-        o(
-            "fine_motion",
-            "move straight (pre-position ↔ grip or place position), optionally stopped by force",
-            fine,
-        ),
-        o(
-            "open_gripper",
-            "open the jaws (releases what is held)",
-            vec![],
-        ),
-        o(
-            "close_gripper",
-            "close the jaws without force control",
-            vec![],
-        ),
-        o(
-            "grip",
-            "close the jaws on the object with a grip force",
-            vec![p("force_n", true, grip, false, true)],
-        ),
-        o(
-            "screw",
-            "drive the screw with the held screwdriver",
-            vec![
-                p("turns", true, numbers(&[20.0, -20.0]), false, true),
-                p("max_torque_nm", true, torque, false, true),
-            ],
-        ),
-        o("sense_force", "read the wrist force/torque sensor", vec![]),
-        o(
-            "sense_presence",
-            "check whether an object is between the jaws",
-            vec![],
-        ),
-    ]
-}
-
-fn validate(world: &World, op: &Operation, chosen: &Chosen) -> Result<(), TeachError> {
-    let offers = offers_for(world, op);
-    let Some(offer) = offers.iter().find(|o| o.action == chosen.action) else {
-        return Err(TeachError::BadChoice(format!(
-            "unknown action `{}` (offered: {})",
-            chosen.action,
-            offers
+/// What an action was meant to achieve, as state facts: a motion to a position puts the arm
+/// there (a guarded one at the position it is offset from), a grip holds the gripped object,
+/// opening and closing the jaws set their state; a screw changes the target's state (whatever
+/// the classification made of it); a sensor function changes nothing.
+fn meant_by(chosen: &Chosen, op: &Operation, changes: &[StateFact]) -> Vec<StateFact> {
+    match chosen.action.as_str() {
+        "gross_motion" | "fine_motion" => chosen
+            .params
+            .iter()
+            .find(|(n, _)| n == "target")
+            .and_then(|(_, v)| match v {
+                ParamValue::Position { kind, of, .. } => Some(vec![StateFact::new(
+                    "robot",
+                    "at",
+                    StateValue::Pos {
+                        kind: kind.clone(),
+                        object: of.of(op).to_owned(),
+                        offset_m: [0.0; 3],
+                    },
+                )]),
+                _ => None,
+            })
+            .unwrap_or_default(),
+        "grip" => vec![StateFact::new(
+            "gripper",
+            "holding",
+            StateValue::sym(&op.gripped),
+        )],
+        "open_gripper" => vec![StateFact::new("gripper", "state", StateValue::sym("open"))],
+        "close_gripper" => vec![StateFact::new(
+            "gripper",
+            "state",
+            StateValue::sym("closed"),
+        )],
+        "screw" => {
+            let target_change: Vec<StateFact> = changes
                 .iter()
-                .map(|o| o.action.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )));
-    };
-    for p in &offer.params {
-        if p.required && !chosen.params.iter().any(|(n, _)| *n == p.name) {
-            return Err(TeachError::BadChoice(format!(
-                "`{}` needs `{}`",
-                offer.action, p.name
-            )));
-        }
-    }
-    for (n, v) in &chosen.params {
-        let Some(p) = offer.params.iter().find(|p| p.name == *n) else {
-            return Err(TeachError::BadChoice(format!(
-                "`{}` has no parameter `{n}`",
-                offer.action
-            )));
-        };
-        let ok = match v {
-            ParamValue::Position { kind, of, offset_m } => {
-                p.options.iter().any(|o| matches!(&o.value, ParamValue::Position { kind: k, of: r, .. } if k == kind && r == of))
-                    && (p.offset_allowed || *offset_m == [0.0; 3])
-                    && offset_m.iter().all(|x| x.is_finite() && x.abs() <= 0.5)
+                .filter(|f| f.subject == op.target)
+                .cloned()
+                .collect();
+            if target_change.is_empty() {
+                // Nothing happened to the target: not what a screw is for.
+                vec![StateFact::new(&op.target, "state", StateValue::sym("changed"))]
+            } else {
+                target_change
             }
-            ParamValue::Number(x) => p.number_allowed && x.is_finite(),
-            ParamValue::Attribute { .. } => v.resolve(op, world).is_some() && p.options.iter().any(|o| o.value == *v),
-        };
-        if !ok {
-            return Err(TeachError::BadChoice(format!(
-                "`{}`: {} is not a valid `{n}`",
-                offer.action,
-                v.text()
-            )));
         }
+        _ => Vec::new(),
     }
-    Ok(())
 }

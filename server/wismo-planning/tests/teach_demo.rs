@@ -1,0 +1,359 @@
+//! Teach-in by an independent teacher: the scripted operator acts from
+//! `tests/demonstrations/handling.demo`, written as a person demonstrates each substrategy,
+//! not from `rules/handling`. The teaching rule base is `rules/handling/classify.rules` alone.
+//!
+//! The operator follows the workbench's prediction when it is what they would do (and the
+//! substrategy offered does only steps they demonstrate for the operator), chooses their own
+//! action otherwise, goes on when an outcome is what the action was meant to achieve, and
+//! accepts each review. Afterwards every step of every taught operation — taught or run by
+//! followed rules — is checked against what the person would have done there.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod demonstrator;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use demonstrator::Demonstrator;
+use wismo_cell::{CellConfig, SimulatedCell};
+use wismo_planning::{
+    Acceptance, Answers, Caps, InstructionSession, Library, Record, RecorderKind, StateFact,
+    StateValue, TeachState, substrategy_of,
+};
+use wismo_robot::{Operation, World};
+
+const ADA: &str = "ada";
+const AT: &str = "2026-01-01T00:00:00Z";
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn world(name: &str) -> Arc<World> {
+    Arc::new(World::load(&root().join("worlds").join(name)).unwrap())
+}
+
+fn test_world(name: &str) -> Arc<World> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/worlds").join(name);
+    Arc::new(World::load(&dir).unwrap())
+}
+
+fn teaching_base() -> Vec<(String, String)> {
+    let p = root().join("rules/handling/classify.rules");
+    vec![(
+        "rules/handling/classify.rules".into(),
+        std::fs::read_to_string(p).unwrap(),
+    )]
+}
+
+fn person() -> Demonstrator {
+    let p = root().join("tests/demonstrations/handling.demo");
+    Demonstrator::parse(
+        "tests/demonstrations/handling.demo",
+        &std::fs::read_to_string(p).unwrap(),
+    )
+    .unwrap()
+}
+
+fn op(a: &str, b: &str, c: &str) -> Operation {
+    Operation {
+        operator: a.into(),
+        gripped: b.into(),
+        target: c.into(),
+    }
+}
+
+fn session(
+    w: &Arc<World>,
+    library: Library,
+    plan: Vec<Operation>,
+    recorder: RecorderKind,
+) -> InstructionSession<SimulatedCell> {
+    let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
+    let mut s = InstructionSession::new(
+        w.clone(),
+        teaching_base(),
+        library,
+        cell,
+        plan,
+        Caps::default(),
+        recorder,
+        "demo-session",
+    )
+    .unwrap();
+    s.take_control(ADA).unwrap();
+    s
+}
+
+/// Per operation taught: questions and the answers given.
+#[derive(Debug, Default, Clone)]
+struct Taught {
+    operation: usize,
+    questions: usize,
+    answers: Answers,
+    rules: Vec<String>,
+}
+
+/// Teaches a whole session from the demonstration file.
+fn teach_through(s: &mut InstructionSession<SimulatedCell>, person: &Demonstrator) -> Vec<Taught> {
+    let mut out: Vec<Taught> = Vec::new();
+    let mut questions = 0;
+    let mut before = Answers::default();
+    loop {
+        match s.state().clone() {
+            TeachState::Running | TeachState::Paused => {
+                s.run(ADA).unwrap();
+            }
+            TeachState::Asking(q) => {
+                questions += 1;
+                let state = s.session().state_facts();
+                let mine = person.answer(&q.op, &state);
+                let follow = s
+                    .prediction()
+                    .is_some_and(|p| person.agrees(&q.op, &state, &p.chosen, &p.sequence));
+                if follow {
+                    s.follow(ADA).unwrap();
+                } else {
+                    let outcome = s.choose(ADA, mine).unwrap().clone();
+                    assert!(
+                        outcome.as_meant,
+                        "the person would have to look: {outcome:?}"
+                    );
+                    s.confirm(ADA, vec![]).unwrap();
+                }
+            }
+            TeachState::Reviewing(p) => {
+                let operation = p.demonstration.operation_index;
+                for u in &p.unseen {
+                    eprintln!("  review: `{}` would also fire where never shown: {}", u.rule, u.situation);
+                }
+                let report = s
+                    .accept(
+                        ADA,
+                        Acceptance {
+                            merge: true,
+                            at: AT.into(),
+                            ..Acceptance::default()
+                        },
+                    )
+                    .unwrap_or_else(|e| panic!("{e}"));
+                let now = s.answers();
+                out.push(Taught {
+                    operation,
+                    questions,
+                    answers: Answers {
+                        choices: now.choices - before.choices,
+                        predicted: now.predicted - before.predicted,
+                        confirmations: now.confirmations - before.confirmations,
+                        continued: now.continued - before.continued,
+                        corrections: now.corrections - before.corrections,
+                        reviews: now.reviews - before.reviews,
+                        undos: now.undos - before.undos,
+                    },
+                    rules: report.installed,
+                });
+                questions = 0;
+                before = now;
+            }
+            TeachState::Completed => break,
+            other => panic!("{other:?}\n{:?}", s.session().events().last()),
+        }
+    }
+    out
+}
+
+/// Every step of every demonstration is what the person does in its situation.
+fn check_steps_against_the_person(s: &InstructionSession<SimulatedCell>, person: &Demonstrator) {
+    for d in s.demonstrations() {
+        for (i, step) in d.steps.iter().enumerate() {
+            assert!(
+                person.would_do(&d.op, &step.before, &step.action, &step.params),
+                "{} step {}: {} {:?} (by {:?}) is not what the person does there",
+                d.id,
+                i + 1,
+                step.action,
+                step.params,
+                step.rule
+            );
+        }
+    }
+}
+
+fn questions_in(s: &InstructionSession<SimulatedCell>) -> usize {
+    s.records()
+        .iter()
+        .filter(|r| matches!(r, Record::Taught { .. } | Record::Followed { .. }))
+        .count()
+}
+
+#[test]
+fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstration() {
+    let w = world("paper-assembly");
+    let plan = w.plans()[0].operations.clone();
+    assert_eq!(plan.len(), 60);
+    let person = person();
+    let mut s = session(&w, Library::new(), plan.clone(), RecorderKind::Relevant);
+    let taught = teach_through(&mut s, &person);
+    check_steps_against_the_person(&s, &person);
+    let a = s.answers();
+    let lib = s.library();
+    eprintln!("paper-assembly taught from {}:", "tests/demonstrations/handling.demo");
+    eprintln!("| operation | questions | choices (followed) | confirmations | corrections | reviews | rules installed |");
+    for t in &taught {
+        let o = &plan[t.operation];
+        eprintln!(
+            "| {}: {}, {}, {} | {} | {} ({}) | {} | {} | {} | {} |",
+            t.operation + 1,
+            o.operator,
+            o.gripped,
+            o.target,
+            t.questions,
+            t.answers.choices,
+            t.answers.predicted,
+            t.answers.confirmations,
+            t.answers.corrections,
+            t.answers.reviews,
+            t.rules.len()
+        );
+    }
+    let mut per: Vec<(String, usize)> = Vec::new();
+    for r in lib.rules() {
+        let k = substrategy_of(r.name());
+        match per.iter_mut().find(|(n, _)| *n == k) {
+            Some((_, c)) => *c += 1,
+            None => per.push((k, 1)),
+        }
+    }
+    eprintln!("rules per substrategy: {per:?}");
+    eprintln!(
+        "total: {} questions, {} answers ({} choices of which {} followed, {} confirmations, {} corrections, {} reviews, {} undos; {} outcomes confirmed by going on), {} rules",
+        questions_in(&s),
+        a.total(),
+        a.choices,
+        a.predicted,
+        a.confirmations,
+        a.corrections,
+        a.reviews,
+        a.undos,
+        a.continued,
+        lib.len()
+    );
+    eprintln!("{}", lib.to_text());
+    assert!(a.total() <= 40, "{a:?}");
+    assert!(lib.len() <= 60, "{}", lib.len());
+    // Every operation not taught ran with no question.
+    let taught_ops: Vec<usize> = taught.iter().map(|t| t.operation).collect();
+    for r in s.records() {
+        if let Record::Taught { operation, .. } | Record::Followed { operation, .. } = r {
+            assert!(taught_ops.contains(operation));
+        }
+    }
+    // The substrategies are shared: one grasp for pegs, screws and the screwdriver.
+    assert!(
+        per.iter().filter(|(k, _)| k.starts_with("grasp_")).count() == 1,
+        "{per:?}"
+    );
+
+    // Taught once, the library runs the whole plan again with no question.
+    let mut again = session(&w, lib.clone(), plan, RecorderKind::Relevant);
+    assert_eq!(again.run(ADA).unwrap(), &TeachState::Completed);
+    assert_eq!(questions_in(&again), 0);
+}
+
+fn teach_put() -> Library {
+    let w = world("space-lab");
+    let person = person();
+    let mut s = session(
+        &w,
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+        RecorderKind::Relevant,
+    );
+    let taught = teach_through(&mut s, &person);
+    assert_eq!(taught.len(), 1);
+    check_steps_against_the_person(&s, &person);
+    s.library().clone()
+}
+
+fn runs_without_question(w: &Arc<World>, library: &Library, plan: Vec<Operation>) {
+    let mut s = session(w, library.clone(), plan.clone(), RecorderKind::Relevant);
+    let end = s.run(ADA).unwrap().clone();
+    assert_eq!(
+        end,
+        TeachState::Completed,
+        "{plan:?}: {:?}",
+        s.session().events().last()
+    );
+    assert_eq!(questions_in(&s), 0, "{plan:?}");
+    for o in &plan {
+        assert!(s.session().state_facts().contains(&StateFact::new(
+            &o.gripped,
+            "location",
+            StateValue::sym(&o.target)
+        )));
+    }
+}
+
+#[test]
+fn a_put_taught_once_runs_from_other_start_positions() {
+    let w = world("space-lab");
+    let library = teach_put();
+    // At home.
+    runs_without_question(&w, &library, vec![op("put", "probe_2", "freezer_b")]);
+    // The second put starts at another object's position (the other freezer's pre-position).
+    runs_without_question(
+        &w,
+        &library,
+        vec![
+            op("put", "probe_2", "freezer_b"),
+            op("put", "probe_3", "freezer"),
+        ],
+    );
+}
+
+#[test]
+fn a_put_taught_once_runs_twice_into_the_same_container() {
+    let w = world("space-lab");
+    let library = teach_put();
+    // The second put starts at the target's own pre-position, with the jaws open.
+    runs_without_question(
+        &w,
+        &library,
+        vec![
+            op("put", "probe_2", "freezer"),
+            op("put", "probe_3", "freezer"),
+        ],
+    );
+}
+
+#[test]
+fn the_same_demonstration_gives_the_same_rules_byte_for_byte() {
+    let a = teach_put();
+    let b = teach_put();
+    assert_eq!(a.files(), b.files());
+    assert!(!a.is_empty());
+}
+
+#[test]
+fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
+    let w = world("paper-assembly");
+    let plan = w.plans()[0].operations.clone();
+    let person = person();
+    let mut s = session(&w, Library::new(), plan, RecorderKind::Relevant);
+    teach_through(&mut s, &person);
+    let library = s.library().clone();
+    let moved = test_world("paper-assembly-moved");
+    for p in moved.plans() {
+        let mut r = session(&moved, library.clone(), p.operations.clone(), RecorderKind::Relevant);
+        let end = r.run(ADA).unwrap().clone();
+        assert_eq!(
+            end,
+            TeachState::Completed,
+            "plan {}: {:?}",
+            p.name,
+            r.session().events().last()
+        );
+        assert_eq!(questions_in(&r), 0, "plan {}", p.name);
+    }
+}
