@@ -1,12 +1,19 @@
 //! The recorder's generalisation: a demonstration (the states, the actions shown and their
 //! outcomes) becomes class-level rules of the four WISMO kinds.
 //!
-//! Two recorders are implemented. [`RecorderKind::Relevant`] (the default) keeps only the
-//! conditions a step depends on: the dynamic attributes of the robot, the gripper and the two
-//! objects of the operation that change during the demonstration, and of those the fewest that
-//! tell this step's situation apart from every situation of the same demonstration in which
-//! something else was done (or in which the goal held). [`RecorderKind::Naive`] is the paper's
-//! recorder: every rule's conditions are a copy of the whole symbolic state, for comparison.
+//! Two recorders are implemented. [`RecorderKind::Relevant`] (the default) keeps what a step
+//! depends on and what tells it from its neighbouring steps: per taught step the cheapest
+//! literals (`robot.at == pre(?g)`, `gripper.holding == none`, `?g.location != ?t`) that fail
+//! in the states of the steps before and after it; the final state needs none, because the
+//! goal is checked before any rule. Rules of different decisions that could still both hold
+//! are then split on the cheapest attribute in which their situations differ, and kept apart
+//! from the learned rules that may fire in the same operation. Exclusions of positions seen
+//! later in the demonstration are not kept unless a split needs them, so a rule also holds
+//! where the demonstration never went; [`unseen_situations`] lists such situations for the
+//! review. Steps that take the gripped object (up to the `get` goal: held at its
+//! pre-position) form the substrategy `grasp_<class>`, whose rules test the gripped object's
+//! class alone and serve every operator. [`RecorderKind::Naive`] is the paper's recorder: every
+//! rule's conditions are a copy of the whole symbolic state, for comparison.
 
 use wismo_knowledge::{
     Action as RAction, CmpOp, Condition, Expr, Item, Literal, Name, RuleDecl, RuleKind, SourceFile,
@@ -548,7 +555,7 @@ pub(crate) fn segments(demo: &Demonstration) -> Vec<Segment> {
 /// what the gripper holds, the objects' own state, and last the jaws' state (which every
 /// gripper step changes, so that it mostly echoes the order of a demonstration). An exclusion
 /// costs more than an equality, and a grasp (which depends on the gripped object alone) pays
-/// for a position of the target.
+/// for the target's state and positions.
 fn rank(l: &Lit, seg: Segment, op: &Operation) -> u32 {
     let p = match l.key.0.as_str() {
         "robot" => 0,
@@ -558,7 +565,9 @@ fn rank(l: &Lit, seg: Segment, op: &Operation) -> u32 {
         _ => 4,
     };
     let mut r = p + if l.eq { 0 } else { 3 };
-    if seg == Segment::Grasp && l.key.0 == "robot" && l.text.contains("?t") {
+    if seg == Segment::Grasp
+        && (l.key.0 == op.target || (l.key.0 == "robot" && l.text.contains("?t")))
+    {
         r += 10;
     }
     r
@@ -1183,6 +1192,7 @@ impl Demonstration {
             self.steps.iter().map(|s| s.before.as_slice()).collect();
         states.push(&self.final_state);
         let keys = relevant_keys(&states, op);
+        let segs = segments(self);
         let label = |s: &[StateFact]| -> String {
             keys.iter()
                 .filter_map(|k| {
@@ -1215,7 +1225,13 @@ impl Demonstration {
                     .iter()
                     .map(|(n, v)| format!("{n} = {}", v.text()))
                     .collect();
-                let by = step.rule.as_deref().unwrap_or("taught");
+                // The substrategy each step belongs to: a grasp shared with other operators
+                // shows as such, taught here or run by its rules.
+                let by = match (&step.rule, segs.get(i - 1)) {
+                    (Some(r), _) => r.clone(),
+                    (None, Some(Segment::Grasp)) => "taught: grasp".to_owned(),
+                    (None, _) => format!("taught: {}", op.operator),
+                };
                 let text = if params.is_empty() {
                     format!("{} [{by}]", step.action)
                 } else {

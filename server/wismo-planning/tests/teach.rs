@@ -211,7 +211,11 @@ fn put_taught_once_runs_for_other_instances_of_the_same_classes() {
     let stats = s2.session().rule_stats();
     let fired: Vec<_> = stats
         .iter()
-        .filter(|(n, st)| n.starts_with("put_") && st.fired > 0 && !n.ends_with("_params"))
+        .filter(|(n, st)| {
+            (n.starts_with("put_") || n.starts_with("grasp_"))
+                && st.fired > 0
+                && !n.ends_with("_params")
+        })
         .collect();
     assert!(fired.len() >= 8, "{fired:?}");
     assert!(
@@ -241,7 +245,10 @@ fn the_same_demonstration_gives_the_same_rules_byte_for_byte() {
     assert_eq!(a.to_text(), b.to_text());
     // The files parse back to the same library, provenance included.
     let files = a.files();
-    assert_eq!(files.keys().collect::<Vec<_>>(), vec!["put.rules"]);
+    assert_eq!(
+        files.keys().collect::<Vec<_>>(),
+        vec!["grasp_probe.rules", "put_probe_freezer_unit.rules"]
+    );
     let sources: Vec<(&str, &str)> = files
         .iter()
         .map(|(n, t)| (n.as_str(), t.as_str()))
@@ -285,7 +292,13 @@ fn peg_in_hole_taught_once_mates_another_pair() {
         vec![op("mate", "peg_2", "hole_1")],
     );
     eprintln!("mate: {} answers, {} rules", fig.answers, library.len());
-    assert!(library.rules().iter().all(|r| r.operator() == Some("mate")));
+    // The mate's own rules, and the grasp it begins with (shared by every operator).
+    assert!(
+        library
+            .rules()
+            .iter()
+            .all(|r| r.operator() == Some("mate") || r.name().starts_with("grasp_peg_"))
+    );
 }
 
 #[test]

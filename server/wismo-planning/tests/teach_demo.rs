@@ -168,7 +168,7 @@ fn check_steps_against_the_person(s: &InstructionSession<SimulatedCell>, person:
     for d in s.demonstrations() {
         for (i, step) in d.steps.iter().enumerate() {
             assert!(
-                person.would_do(&d.op, &step.before, &step.action, &step.params),
+                person.would_do(s.session().world(), &d.op, &step.before, &step.action, &step.params),
                 "{} step {}: {} {:?} (by {:?}) is not what the person does there",
                 d.id,
                 i + 1,
@@ -249,11 +249,22 @@ fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstratio
             assert!(taught_ops.contains(operation));
         }
     }
-    // The substrategies are shared: one grasp for pegs, screws and the screwdriver.
-    assert!(
-        per.iter().filter(|(k, _)| k.starts_with("grasp_")).count() == 1,
-        "{per:?}"
-    );
+    // The grasp learned on a peg is shared: followed by the screws' place and by the tool's
+    // pick_tool, its rules now test the root class and carry those demonstrations.
+    let grasp: Vec<_> = lib
+        .rules()
+        .iter()
+        .filter(|r| r.name().starts_with("grasp_peg_"))
+        .collect();
+    assert!(!grasp.is_empty(), "{per:?}");
+    for r in &grasp {
+        let ops: Vec<&str> = r.provenance.iter().map(|p| p.operation.as_str()).collect();
+        assert!(
+            ops.iter().any(|o| o.starts_with("place,")) && ops.iter().any(|o| o.starts_with("pick_tool,")),
+            "{}: {ops:?}",
+            r.name()
+        );
+    }
 
     // Taught once, the library runs the whole plan again with no question.
     let mut again = session(&w, lib.clone(), plan, RecorderKind::Relevant);

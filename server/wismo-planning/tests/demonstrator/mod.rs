@@ -274,12 +274,26 @@ impl Demonstrator {
                 .all(|c| section.steps.iter().any(|s| same(&s.chosen, c)))
     }
 
-    /// Whether a step taken (by the rules or taught) is the one the person would take there.
-    pub fn would_do(&self, op: &Operation, state: &[StateFact], action: &str, params: &[(String, ParamValue)]) -> bool {
+    /// Whether a step taken (by the rules or taught) is the one the person would take there;
+    /// parameters are compared by their values in `world` (a rule's `?g.grip_force_n` is
+    /// recorded as the number it gave).
+    pub fn would_do(
+        &self,
+        world: &wismo_robot::World,
+        op: &Operation,
+        state: &[StateFact],
+        action: &str,
+        params: &[(String, ParamValue)],
+    ) -> bool {
+        let value = |p: &ParamValue| p.resolve(op, world);
         self.step(op, state).is_some_and(|(_, mine)| {
             mine.action == action
                 && mine.params.len() == params.len()
-                && mine.params.iter().all(|p| params.contains(p))
+                && mine.params.iter().all(|(n, v)| {
+                    params
+                        .iter()
+                        .any(|(m, w)| m == n && value(v).is_some() && value(v) == value(w))
+                })
         })
     }
 }
