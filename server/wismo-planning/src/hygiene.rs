@@ -468,7 +468,13 @@ pub fn check_rules(
                 found.push(finding(FindingKind::Subsumed, None));
             } else if same_effects && ctx.subsumes(ns, &es) {
                 found.push(finding(FindingKind::Subsumes, None));
-            } else if ctx.overlaps(ns, &es) && effects_differ(ns, &es) {
+            } else if ctx.overlaps(ns, &es)
+                && effects_differ(ns, &es)
+                && !(ns.kind == RuleKind::Action && n.salience != e.salience)
+            {
+                // Action rules of different salience are ordered, not in conflict: where both
+                // apply, the higher one is selected (an operator's own steps before a grasp
+                // shared by every operator).
                 let kind = if matches!(ns.kind, RuleKind::Classify | RuleKind::Update) && !learned {
                     FindingKind::Overrides
                 } else if ns.open || es.open {

@@ -793,6 +793,16 @@ fn relevant_literals(
             .map(|j| demo.steps[j].before.as_slice())
             .collect();
         chosen[i] = cover(&cands, &negatives, segs[i], op, world);
+        // A grasp serves every operator: what the hand holds is what it depends on (a rule
+        // for taking the object must not fire when the object, or another, is held).
+        if segs[i] == Segment::Grasp {
+            let holding = ("gripper".to_owned(), "holding".to_owned());
+            if let Some(l) = cands.iter().find(|l| l.key == holding && l.eq) {
+                if !chosen[i].iter().any(|x| x.key == holding && x.eq) {
+                    chosen[i].push(l.clone());
+                }
+            }
+        }
     }
     let has = |set: &[Lit], l: &Lit| {
         set.iter()
@@ -1099,11 +1109,17 @@ pub(crate) fn generalise_in(
         lits.push((n.clone(), chosen[i].clone()));
         let mut conds = head.clone();
         conds.extend(situation.iter().cloned());
+        // A grasp serves every operator, so an operator's own steps go first where both
+        // apply.
+        let salience = match segs[i] {
+            Segment::Grasp => 5,
+            Segment::Operation => 10,
+        };
         out.push(LearnedRule::new(
             canonical(RuleDecl {
                 name: name(&n),
                 kind: RuleKind::Action,
-                salience: 10,
+                salience,
                 conditions: conds.clone(),
                 actions: vec![RAction::Action(name(&step.action))],
             }),

@@ -128,7 +128,20 @@ fn teach_through(
                 }
             }
             TeachState::Completed => break,
-            other => panic!("{other:?}\n{:?}", s.session().events().last()),
+            other => {
+                let rules: Vec<String> = s
+                    .session()
+                    .events()
+                    .iter()
+                    .rev()
+                    .filter_map(|e| match e {
+                        wismo_planning::Event::ActionSelected { rule, .. } => Some(rule.clone()),
+                        _ => None,
+                    })
+                    .take(8)
+                    .collect();
+                panic!("{other:?}\nlast rules: {rules:?}\n{}", s.library().to_text())
+            }
         }
     }
     fig.answers = s.answers().total();
@@ -384,11 +397,11 @@ fn paper_scale_assembly_after_teaching_each_substrategy_once() {
         "  naive recorder (whole state):  {} taught operations, {naive_questions} actions taught, {} operator answers, {naive_rules} rules",
         naive.taught_operations, naive.answers
     );
-    // Eight substrategies (operator × classes: mate, place, pick_tool, screw, return_tool,
-    // unscrew, remove screw, remove peg) are each taught once; pick_tool is taught a second
-    // time because its second use starts from a situation (at the holder, gripper open) its
-    // first demonstration never visited. Everything else runs by itself.
-    assert_eq!(fig.taught_operations, 9, "{per:?}");
+    // Eight operations are taught once each (mate, place, pick_tool, screw, return_tool,
+    // unscrew, remove of a screw and of a peg); the second pick_tool, which starts at the
+    // holder with the jaws open, runs on the first one's rules now that the grasp no longer
+    // excludes the positions its demonstration visited later. Everything else runs by itself.
+    assert_eq!(fig.taught_operations, 8, "{per:?}");
     assert!(naive.taught_operations > 3 * fig.taught_operations);
     assert!(naive.answers > 3 * fig.answers);
     assert!(naive_rules > 3 * rules);
