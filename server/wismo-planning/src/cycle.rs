@@ -827,7 +827,7 @@ impl<A: ActionLevel> Session<A> {
                 Some(StateFact::new(subject, attribute, self.state_value(v)))
             })
             .collect();
-        out.sort_by(|a, b| a.key().cmp(&b.key()));
+        out.sort_by_key(|a| a.key());
         out
     }
 

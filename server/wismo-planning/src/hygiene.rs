@@ -310,11 +310,11 @@ fn add_fact(
     }
     match op {
         CmpOp::Eq => {
-            if let Some(Lit::Eq(prev)) = s.facts.get(&key) {
-                if *prev != text {
-                    // Unsatisfiable; keep it as it is (it never fires).
-                    s.open = true;
-                }
+            if let Some(Lit::Eq(prev)) = s.facts.get(&key)
+                && *prev != text
+            {
+                // Unsatisfiable; keep it as it is (it never fires).
+                s.open = true;
             }
             s.facts.insert(key, Lit::Eq(text));
         }
@@ -494,13 +494,12 @@ pub fn check_rules(
                 let diff: Vec<usize> = (0..2)
                     .filter(|k| ns.classes[*k] != es.classes[*k])
                     .collect();
-                if let [k] = diff[..] {
-                    if let (Some(a), Some(b)) = (&ns.classes[k], &es.classes[k]) {
-                        if let Some(c) = common(a, b) {
-                            let role = if k == 0 { "g" } else { "t" };
-                            found.push(finding(FindingKind::Mergeable, Some((role.into(), c))));
-                        }
-                    }
+                if let [k] = diff[..]
+                    && let (Some(a), Some(b)) = (&ns.classes[k], &es.classes[k])
+                    && let Some(c) = common(a, b)
+                {
+                    let role = if k == 0 { "g" } else { "t" };
+                    found.push(finding(FindingKind::Mergeable, Some((role.into(), c))));
                 }
             }
         }

@@ -235,9 +235,9 @@ fn is_tool(world: &World, op: &Operation) -> bool {
 /// Whether the operator's goal asks for a change of the target's own state (`screwed`).
 fn goal_changes_target(op: &Operation) -> bool {
     crate::operators::operator(&op.operator).is_some_and(|o| {
-        o.goal.iter().any(|g| {
-            g.subject == crate::operators::Role::Target && g.attribute == "state"
-        })
+        o.goal
+            .iter()
+            .any(|g| g.subject == crate::operators::Role::Target && g.attribute == "state")
     })
 }
 

@@ -84,10 +84,10 @@ fn operators_of(decl: &RuleDecl) -> (Option<String>, Option<Vec<String>>) {
     let mut allowed: Option<Vec<String>> = None;
     if let Some(v) = &var {
         for c in &decl.conditions {
-            if let Condition::Test(_, e) = c {
-                if let Some(ops) = op_list(e, v) {
-                    allowed = Some(ops);
-                }
+            if let Condition::Test(_, e) = c
+                && let Some(ops) = op_list(e, v)
+            {
+                allowed = Some(ops);
             }
         }
     }
@@ -103,9 +103,7 @@ fn op_list(e: &Expr, var: &str) -> Option<Vec<String>> {
             Some(l)
         }
         Expr::Bin(BinOp::Cmp(CmpOp::Eq), a, b) => match (a.as_ref(), b.as_ref()) {
-            (Expr::Var(v), Expr::Lit(Literal::Sym(s), _)) if v.text == var => {
-                Some(vec![s.clone()])
-            }
+            (Expr::Var(v), Expr::Lit(Literal::Sym(s), _)) if v.text == var => Some(vec![s.clone()]),
             _ => None,
         },
         _ => None,
@@ -277,12 +275,7 @@ pub(crate) fn param_of(e: &Expr) -> Option<ParamValue> {
             factor: 1.0,
         }),
         Expr::Bin(BinOp::Mul, k, a) => match (number(k), param_of(a)?) {
-            (
-                Some(f),
-                ParamValue::Attribute {
-                    of, attribute, ..
-                },
-            ) => Some(ParamValue::Attribute {
+            (Some(f), ParamValue::Attribute { of, attribute, .. }) => Some(ParamValue::Attribute {
                 of,
                 attribute,
                 factor: f,
@@ -342,14 +335,14 @@ fn lift_for(world: &World, op: &Operation, rules: &[&LearnedRule]) -> Lift {
         ("g", &op.gripped, &mut lift.gripped_class),
         ("t", &op.target, &mut lift.target_class),
     ] {
-        if let Some(class) = class_of(&first.decl, var) {
-            if !world.is_a(object, &class) {
-                let own = world
-                    .object(object)
-                    .map(|o| o.class.clone())
-                    .unwrap_or_default();
-                *slot = Some((class.clone(), common_class(world, &own, &class)));
-            }
+        if let Some(class) = class_of(&first.decl, var)
+            && !world.is_a(object, &class)
+        {
+            let own = world
+                .object(object)
+                .map(|o| o.class.clone())
+                .unwrap_or_default();
+            *slot = Some((class.clone(), common_class(world, &own, &class)));
         }
     }
     lift
@@ -442,10 +435,7 @@ pub(crate) fn predict(
             .filter(|r| r.decl.kind == RuleKind::Action)
             .collect();
         actions.sort_by(|a, b| a.name().cmp(b.name()));
-        let from = actions
-            .iter()
-            .position(|r| r.name() == rule)
-            .unwrap_or(0);
+        let from = actions.iter().position(|r| r.name() == rule).unwrap_or(0);
         let sequence = actions[from..]
             .iter()
             .filter_map(|r| {
@@ -522,12 +512,14 @@ pub(crate) fn goal_holds_in(op: &Operation, state: &[StateFact]) -> bool {
         match g.value {
             Want::Symbol(s) => f.value == crate::state::StateValue::sym(s),
             Want::Object(r) => f.value == crate::state::StateValue::sym(name_of(r)),
-            Want::Position(kind, r) => f.value
-                == crate::state::StateValue::Pos {
-                    kind: kind.to_owned(),
-                    object: name_of(r).to_owned(),
-                    offset_m: [0.0; 3],
-                },
+            Want::Position(kind, r) => {
+                f.value
+                    == crate::state::StateValue::Pos {
+                        kind: kind.to_owned(),
+                        object: name_of(r).to_owned(),
+                        offset_m: [0.0; 3],
+                    }
+            }
         }
     })
 }

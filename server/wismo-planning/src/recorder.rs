@@ -504,7 +504,9 @@ pub(crate) enum Segment {
 
 fn holds_gripped(state: &[StateFact], op: &Operation) -> bool {
     state.iter().any(|f| {
-        f.subject == "gripper" && f.attribute == "holding" && f.value == StateValue::sym(&op.gripped)
+        f.subject == "gripper"
+            && f.attribute == "holding"
+            && f.value == StateValue::sym(&op.gripped)
     })
 }
 
@@ -621,7 +623,9 @@ fn candidates(
             };
             let l = Lit::new(k, false, e);
             if Some(&l.text) != own_text.as_ref()
-                && !out.iter().any(|x| !x.eq && x.key == l.key && x.text == l.text)
+                && !out
+                    .iter()
+                    .any(|x| !x.eq && x.key == l.key && x.text == l.text)
             {
                 out.push(l);
             }
@@ -755,7 +759,11 @@ pub(crate) fn rule_lits(decl: &RuleDecl, op: &Operation) -> Vec<Lit> {
                 CmpOp::Ne => false,
                 _ => continue,
             };
-            out.push(Lit::new(&(subject, attribute.text.clone()), eq, value.clone()));
+            out.push(Lit::new(
+                &(subject, attribute.text.clone()),
+                eq,
+                value.clone(),
+            ));
         }
     }
     out
@@ -797,10 +805,10 @@ fn relevant_literals(
         // for taking the object must not fire when the object, or another, is held).
         if segs[i] == Segment::Grasp {
             let holding = ("gripper".to_owned(), "holding".to_owned());
-            if let Some(l) = cands.iter().find(|l| l.key == holding && l.eq) {
-                if !chosen[i].iter().any(|x| x.key == holding && x.eq) {
-                    chosen[i].push(l.clone());
-                }
+            if let Some(l) = cands.iter().find(|l| l.key == holding && l.eq)
+                && !chosen[i].iter().any(|x| x.key == holding && x.eq)
+            {
+                chosen[i].push(l.clone());
             }
         }
     }
@@ -863,11 +871,11 @@ fn relevant_literals(
                         l.holds_in(si, op, world).then_some(l)
                     }))
                     .min_by_key(|l| rank(l, segs[i], op));
-                if let Some(l) = best {
-                    if !has(&chosen[i], &l) {
-                        chosen[i].push(l);
-                        changed = true;
-                    }
+                if let Some(l) = best
+                    && !has(&chosen[i], &l)
+                {
+                    chosen[i].push(l);
+                    changed = true;
                 }
             }
         }
@@ -914,10 +922,10 @@ pub(crate) fn unseen_situations(
     for k in &keys {
         let mut vs: Vec<StateValue> = Vec::new();
         for s in &states {
-            if let Some(v) = value_of(s, k) {
-                if !vs.contains(v) {
-                    vs.push(v.clone());
-                }
+            if let Some(v) = value_of(s, k)
+                && !vs.contains(v)
+            {
+                vs.push(v.clone());
             }
         }
         values.push(vs);

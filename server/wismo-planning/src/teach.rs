@@ -335,6 +335,9 @@ struct Trace {
     steps: Vec<DemoStep>,
     executed: Vec<ExecutedStep>,
     snapshots: Vec<Snapshot>,
+    /// Where the operator followed a prediction: the step index it began at, the snapshot
+    /// then, and the followed rules before it (for undo).
+    follows: Vec<(usize, Snapshot, Vec<LearnedRule>)>,
 }
 
 /// An instruction session: a [`Session`] with the operator in the loop and the recorder.
@@ -380,6 +383,8 @@ fn rule_base(
 impl<A: ActionLevel> InstructionSession<A> {
     /// A session over `plan` with the hand-written rule files `base` (`(name, text)`) and the
     /// learned `library`, both active; `id` names the session in the log and in provenance.
+    // The server builds sessions with every argument; a builder would change its API.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         world: Arc<World>,
         base: Vec<(String, String)>,
@@ -628,17 +633,15 @@ impl<A: ActionLevel> InstructionSession<A> {
             } else {
                 false
             };
-            if self.session.operation_index() > before {
-                if let Some(p) = self.finish_operation() {
-                    self.state = TeachState::Reviewing(Box::new(p));
-                    break;
-                }
+            if self.session.operation_index() > before
+                && let Some(p) = self.finish_operation()
+            {
+                self.state = TeachState::Reviewing(Box::new(p));
+                break;
             }
-            if single && acted {
-                if self.session.status() == &Status::Running {
-                    self.state = TeachState::Paused;
-                    break;
-                }
+            if single && acted && self.session.status() == &Status::Running {
+                self.state = TeachState::Paused;
+                break;
             }
         }
         Ok(&self.state)
@@ -653,6 +656,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                 steps: Vec::new(),
                 executed: Vec::new(),
                 snapshots: Vec::new(),
+                follows: Vec::new(),
             });
         }
     }
@@ -1007,6 +1011,11 @@ impl<A: ActionLevel> InstructionSession<A> {
             }
         };
         self.session.install_rules(rules)?;
+        self.ensure_trace();
+        let snapshot = self.session.snapshot();
+        if let Some(t) = self.trace.as_mut() {
+            t.follows.push((t.steps.len(), snapshot, previous));
+        }
         self.answers.choices += 1;
         self.answers.predicted += 1;
         self.log.push(Record::Followed {
@@ -1095,7 +1104,8 @@ impl<A: ActionLevel> InstructionSession<A> {
     }
 
     /// Undoes the last taught step: while confirming, the step just executed; while asking,
-    /// the last taught step of this operation and every step the rules took after it. The arm
+    /// the last taught step of this operation, or the last prediction followed, and every step
+    /// the rules took after it (a followed substrategy's rules are withdrawn again). The arm
     /// moves back (a motion of the same class to the previous tool pose; gripper actions are
     /// reversed) and the symbolic state rolls back. Ends asking.
     pub fn undo(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
@@ -1113,14 +1123,27 @@ impl<A: ActionLevel> InstructionSession<A> {
                 let Some(t) = self.trace.as_mut() else {
                     return Err(TeachError::NothingToUndo);
                 };
-                let Some(last) = t.steps.iter().rposition(DemoStep::taught) else {
-                    return Err(TeachError::NothingToUndo);
+                let taught = t.steps.iter().rposition(DemoStep::taught);
+                let followed = t.follows.last().map(|f| f.0);
+                // The later of the last taught step and the last prediction followed (with
+                // every step its rules took) is undone.
+                let (last, follow) = match (taught, followed) {
+                    (Some(a), Some(b)) if b > a => (b, t.follows.pop()),
+                    (None, Some(b)) => (b, t.follows.pop()),
+                    (Some(a), _) => (a, None),
+                    (None, None) => return Err(TeachError::NothingToUndo),
                 };
                 let executed: Vec<ExecutedStep> = t.executed.drain(last..).collect();
-                let snapshot = t.snapshots.drain(last..).next();
+                let mut snapshot = t.snapshots.drain(last..).next();
                 t.steps.truncate(last);
                 for e in executed.iter().rev() {
                     self.reverse(e);
+                }
+                if let Some((_, at, adopted)) = follow {
+                    snapshot = snapshot.or(Some(at));
+                    self.adopted = adopted;
+                    let rules = rule_base(&self.base, &self.active_library())?;
+                    self.session.install_rules(rules)?;
                 }
                 if let Some(s) = snapshot {
                     self.session.restore(&s)?;
@@ -1291,35 +1314,33 @@ impl<A: ActionLevel> InstructionSession<A> {
                     }
                     _ => false,
                 };
-                if replace {
-                    if let Some(old) = library.remove(&f.existing_rule) {
-                        if f.kind == FindingKind::Subsumes {
-                            let mut p = old.provenance;
-                            p.extend(rule.provenance);
-                            rule.provenance = p;
-                        }
-                        report
-                            .replaced
-                            .push((f.existing_rule.clone(), rule.name().to_owned()));
-                    }
-                }
-                if f.kind == FindingKind::Mergeable && acceptance.merge {
-                    if let (Some((role, class)), Some(old)) =
-                        (&f.merged_class, library.remove(&f.existing_rule))
-                    {
-                        let merged = crate::recorder::canonical(lift_class(&old.decl, role, class));
+                if replace && let Some(old) = library.remove(&f.existing_rule) {
+                    if f.kind == FindingKind::Subsumes {
                         let mut p = old.provenance;
-                        p.extend(rule.provenance.clone());
-                        report.merged.push((
-                            f.existing_rule.clone(),
-                            rule.name().to_owned(),
-                            class.clone(),
-                        ));
-                        rule = LearnedRule {
-                            decl: merged,
-                            provenance: p,
-                        };
+                        p.extend(rule.provenance);
+                        rule.provenance = p;
                     }
+                    report
+                        .replaced
+                        .push((f.existing_rule.clone(), rule.name().to_owned()));
+                }
+                if f.kind == FindingKind::Mergeable
+                    && acceptance.merge
+                    && let (Some((role, class)), Some(old)) =
+                        (&f.merged_class, library.remove(&f.existing_rule))
+                {
+                    let merged = crate::recorder::canonical(lift_class(&old.decl, role, class));
+                    let mut p = old.provenance;
+                    p.extend(rule.provenance.clone());
+                    report.merged.push((
+                        f.existing_rule.clone(),
+                        rule.name().to_owned(),
+                        class.clone(),
+                    ));
+                    rule = LearnedRule {
+                        decl: merged,
+                        provenance: p,
+                    };
                 }
             }
             if library.get(rule.name()).is_none() {
@@ -1571,10 +1592,10 @@ fn common_class(world: &World, a: &str, b: &str) -> Option<String> {
 fn lift_class(decl: &RuleDecl, role: &str, class: &str) -> RuleDecl {
     let mut d = decl.clone();
     for c in &mut d.conditions {
-        if let wismo_knowledge::Condition::Isa { var, class: cl } = c {
-            if var.text == role {
-                cl.text = class.to_owned();
-            }
+        if let wismo_knowledge::Condition::Isa { var, class: cl } = c
+            && var.text == role
+        {
+            cl.text = class.to_owned();
         }
     }
     d
@@ -1622,7 +1643,11 @@ fn meant_by(chosen: &Chosen, op: &Operation, changes: &[StateFact]) -> Vec<State
                 .collect();
             if target_change.is_empty() {
                 // Nothing happened to the target: not what a screw is for.
-                vec![StateFact::new(&op.target, "state", StateValue::sym("changed"))]
+                vec![StateFact::new(
+                    &op.target,
+                    "state",
+                    StateValue::sym("changed"),
+                )]
             } else {
                 target_change
             }

@@ -97,16 +97,16 @@ fn assert_completed(s: &Session<SimulatedCell>) {
     }
     // Every gross motion was collision-free: no executed motion stopped on contact unexpectedly.
     for e in s.events() {
-        if let Event::ActionExecuted { batch } = e {
-            if batch.action == "gross_motion" {
-                assert_eq!(batch.state, ActionState::Completed);
-                assert!(
-                    batch
-                        .planned
-                        .as_ref()
-                        .is_some_and(|p| p.min_clearance_m > 0.0)
-                );
-            }
+        if let Event::ActionExecuted { batch } = e
+            && batch.action == "gross_motion"
+        {
+            assert_eq!(batch.state, ActionState::Completed);
+            assert!(
+                batch
+                    .planned
+                    .as_ref()
+                    .is_some_and(|p| p.min_clearance_m > 0.0)
+            );
         }
     }
 }
@@ -332,10 +332,10 @@ fn the_same_inputs_give_the_same_events() {
             .iter()
             .cloned()
             .map(|mut e| {
-                if let Event::ActionExecuted { batch } = &mut e {
-                    if let Some(p) = batch.planned.as_mut() {
-                        p.planning_s = 0.0;
-                    }
+                if let Event::ActionExecuted { batch } = &mut e
+                    && let Some(p) = batch.planned.as_mut()
+                {
+                    p.planning_s = 0.0;
                 }
                 e
             })

@@ -140,7 +140,10 @@ fn teach_through(
                     })
                     .take(8)
                     .collect();
-                panic!("{other:?}\nlast rules: {rules:?}\n{}", s.library().to_text())
+                panic!(
+                    "{other:?}\nlast rules: {rules:?}\n{}",
+                    s.library().to_text()
+                )
             }
         }
     }

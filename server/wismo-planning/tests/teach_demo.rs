@@ -35,7 +35,9 @@ fn world(name: &str) -> Arc<World> {
 }
 
 fn test_world(name: &str) -> Arc<World> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/worlds").join(name);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/worlds")
+        .join(name);
     Arc::new(World::load(&dir).unwrap())
 }
 
@@ -70,6 +72,16 @@ fn session(
     plan: Vec<Operation>,
     recorder: RecorderKind,
 ) -> InstructionSession<SimulatedCell> {
+    session_named(w, library, plan, recorder, "demo-session")
+}
+
+fn session_named(
+    w: &Arc<World>,
+    library: Library,
+    plan: Vec<Operation>,
+    recorder: RecorderKind,
+    id: &str,
+) -> InstructionSession<SimulatedCell> {
     let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
     let mut s = InstructionSession::new(
         w.clone(),
@@ -79,7 +91,7 @@ fn session(
         plan,
         Caps::default(),
         recorder,
-        "demo-session",
+        id,
     )
     .unwrap();
     s.take_control(ADA).unwrap();
@@ -126,7 +138,10 @@ fn teach_through(s: &mut InstructionSession<SimulatedCell>, person: &Demonstrato
             TeachState::Reviewing(p) => {
                 let operation = p.demonstration.operation_index;
                 for u in &p.unseen {
-                    eprintln!("  review: `{}` would also fire where never shown: {}", u.rule, u.situation);
+                    eprintln!(
+                        "  review: `{}` would also fire where never shown: {}",
+                        u.rule, u.situation
+                    );
                 }
                 let report = s
                     .accept(
@@ -168,7 +183,13 @@ fn check_steps_against_the_person(s: &InstructionSession<SimulatedCell>, person:
     for d in s.demonstrations() {
         for (i, step) in d.steps.iter().enumerate() {
             assert!(
-                person.would_do(s.session().world(), &d.op, &step.before, &step.action, &step.params),
+                person.would_do(
+                    s.session().world(),
+                    &d.op,
+                    &step.before,
+                    &step.action,
+                    &step.params
+                ),
                 "{} step {}: {} {:?} (by {:?}) is not what the person does there",
                 d.id,
                 i + 1,
@@ -198,8 +219,10 @@ fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstratio
     check_steps_against_the_person(&s, &person);
     let a = s.answers();
     let lib = s.library();
-    eprintln!("paper-assembly taught from {}:", "tests/demonstrations/handling.demo");
-    eprintln!("| operation | questions | choices (followed) | confirmations | corrections | reviews | rules installed |");
+    eprintln!("paper-assembly taught from tests/demonstrations/handling.demo:");
+    eprintln!(
+        "| operation | questions | choices (followed) | confirmations | corrections | reviews | rules installed |"
+    );
     for t in &taught {
         let o = &plan[t.operation];
         eprintln!(
@@ -260,7 +283,8 @@ fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstratio
     for r in &grasp {
         let ops: Vec<&str> = r.provenance.iter().map(|p| p.operation.as_str()).collect();
         assert!(
-            ops.iter().any(|o| o.starts_with("place,")) && ops.iter().any(|o| o.starts_with("pick_tool,")),
+            ops.iter().any(|o| o.starts_with("place,"))
+                && ops.iter().any(|o| o.starts_with("pick_tool,")),
             "{}: {ops:?}",
             r.name()
         );
@@ -356,7 +380,12 @@ fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
     let library = s.library().clone();
     let moved = test_world("paper-assembly-moved");
     for p in moved.plans() {
-        let mut r = session(&moved, library.clone(), p.operations.clone(), RecorderKind::Relevant);
+        let mut r = session(
+            &moved,
+            library.clone(),
+            p.operations.clone(),
+            RecorderKind::Relevant,
+        );
         let end = r.run(ADA).unwrap().clone();
         assert_eq!(
             end,
@@ -367,4 +396,184 @@ fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
         );
         assert_eq!(questions_in(&r), 0, "plan {}", p.name);
     }
+}
+
+#[test]
+fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
+    let w = world("space-lab");
+    let mut s = session(
+        &w,
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+        RecorderKind::Relevant,
+    );
+    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
+    let offers = s.offers();
+    let fit: Vec<&str> = offers
+        .iter()
+        .filter(|o| !o.more)
+        .map(|o| o.action.as_str())
+        .collect();
+    let more: Vec<&str> = offers
+        .iter()
+        .filter(|o| o.more)
+        .map(|o| o.action.as_str())
+        .collect();
+    assert_eq!(
+        fit,
+        vec!["gross_motion", "fine_motion", "open_gripper", "grip"],
+        "{more:?}"
+    );
+    assert!(more.contains(&"screw") && more.contains(&"sense_force"));
+    // No tool parameter for a probe.
+    assert!(
+        offers
+            .iter()
+            .all(|o| o.params.iter().all(|p| p.name != "tool"))
+    );
+
+    let a = world("assembly");
+    let mut t = session(
+        &a,
+        Library::new(),
+        vec![op("screw", "screwdriver", "thread_1")],
+        RecorderKind::Relevant,
+    );
+    assert!(matches!(t.run(ADA).unwrap(), TeachState::Asking(_)));
+    let offers = t.offers();
+    let screw = offers.iter().find(|o| o.action == "screw").unwrap();
+    assert!(!screw.more);
+    assert!(
+        offers
+            .iter()
+            .find(|o| o.action == "fine_motion")
+            .unwrap()
+            .params
+            .iter()
+            .any(|p| p.name == "tool")
+    );
+
+    // A put's rules in an assembly cell: every learned action rule fails, and each is listed.
+    let library = teach_put();
+    let actions = library
+        .rules()
+        .iter()
+        .filter(|r| r.decl.kind == wismo_knowledge::RuleKind::Action)
+        .count();
+    let mut m = session(
+        &a,
+        library,
+        vec![op("mate", "peg_1", "hole_3")],
+        RecorderKind::Relevant,
+    );
+    let TeachState::Asking(q) = m.run(ADA).unwrap().clone() else {
+        panic!()
+    };
+    assert_eq!(q.why.len(), actions, "{:#?}", q.why);
+    assert!(
+        q.why.iter().all(|w| w.contains("held, condition")),
+        "{:#?}",
+        q.why
+    );
+}
+
+/// Teaches `mate, peg_1, hole_3` in the assembly cell from the person's demonstration.
+fn teach_mate() -> Library {
+    let a = world("assembly");
+    // Another session than the one that follows it, so that a resume keeps these rules.
+    let mut s = session_named(
+        &a,
+        Library::new(),
+        vec![op("mate", "peg_1", "hole_3")],
+        RecorderKind::Relevant,
+        "mate-session",
+    );
+    teach_through(&mut s, &person());
+    s.library().clone()
+}
+
+#[test]
+fn a_followed_prediction_runs_the_substrategy_and_can_be_undone_and_resumed() {
+    let a = world("assembly");
+    let library = teach_mate();
+    let person = person();
+    let mut s = session(
+        &a,
+        library.clone(),
+        vec![op("place", "screw_1", "thread_1")],
+        RecorderKind::Relevant,
+    );
+    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
+    let start = s.session().state_facts();
+    let p = s.prediction().unwrap().clone();
+    // The grasp learned on a peg, for a screw: its first action, parameters filled in.
+    assert_eq!(p.substrategy, "grasp_peg");
+    assert_eq!(
+        p.chosen,
+        person.answer(&op("place", "screw_1", "thread_1"), &start)
+    );
+    assert_eq!(
+        p.lift.gripped_class,
+        Some(("peg".to_owned(), "part".to_owned()))
+    );
+    assert!(p.sequence.len() >= 5, "{:?}", p.sequence);
+    // Following it runs the whole grasp by the lifted rules, then asks about the rest.
+    s.follow(ADA).unwrap();
+    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(s.session().state_facts().contains(&StateFact::new(
+        "gripper",
+        "holding",
+        StateValue::sym("screw_1")
+    )));
+    let p2 = s.prediction().unwrap().clone();
+    assert_eq!(p2.substrategy, "mate_peg_hole");
+    assert_eq!(p2.lift.operator.as_deref(), Some("place"));
+    // Undo takes the followed substrategy back: the arm returns and the question is the first.
+    assert!(matches!(s.undo(ADA).unwrap(), TeachState::Asking(_)));
+    assert_eq!(s.session().state_facts(), start);
+    assert_eq!(
+        s.prediction().map(|p| p.substrategy.as_str()),
+        Some("grasp_peg")
+    );
+    // Follow both, review, accept: the lifted rules replace the peg-level ones.
+    s.follow(ADA).unwrap();
+    s.run(ADA).unwrap();
+    s.follow(ADA).unwrap();
+    let TeachState::Reviewing(proposal) = s.run(ADA).unwrap().clone() else {
+        panic!("{:?}", s.state())
+    };
+    assert!(proposal.followed.iter().any(|n| n == "grasp_peg_01"));
+    assert!(
+        proposal
+            .rules
+            .iter()
+            .find(|r| r.name() == "grasp_peg_01")
+            .unwrap()
+            .text()
+            .contains("?g isa part")
+    );
+    let answers = s.answers();
+    assert_eq!(
+        (answers.choices, answers.predicted, answers.undos),
+        (3, 3, 1)
+    );
+
+    // The log resumes to the same state and proposal.
+    let cell = SimulatedCell::new(&a, CellConfig::default()).unwrap();
+    let mut r = InstructionSession::resume(
+        a.clone(),
+        teaching_base(),
+        library,
+        cell,
+        Caps::default(),
+        s.records(),
+    )
+    .unwrap();
+    // The log ends with the last follow; going on from there reaches the same review.
+    assert!(matches!(r.run(ADA).unwrap(), TeachState::Reviewing(_)));
+    assert_eq!(r.session().state_facts(), s.session().state_facts());
+    assert_eq!(
+        r.proposal().map(|p| p.text()),
+        s.proposal().map(|p| p.text())
+    );
 }

@@ -207,7 +207,7 @@ impl Demonstrator {
     fn section(&self, op: &Operation) -> Option<&Section> {
         self.sections
             .iter()
-            .find(|s| s.operators.iter().any(|o| *o == op.operator))
+            .find(|s| s.operators.contains(&op.operator))
     }
 
     fn holds(look: &Look, op: &Operation, state: &[StateFact]) -> bool {
@@ -259,7 +259,13 @@ impl Demonstrator {
 
     /// Whether the person agrees to follow a predicted substrategy: its next action is theirs,
     /// and every step of it is one they demonstrate for this operator.
-    pub fn agrees(&self, op: &Operation, state: &[StateFact], next: &Chosen, sequence: &[Chosen]) -> bool {
+    pub fn agrees(
+        &self,
+        op: &Operation,
+        state: &[StateFact],
+        next: &Chosen,
+        sequence: &[Chosen],
+    ) -> bool {
         let Some(section) = self.section(op) else {
             return false;
         };
@@ -268,7 +274,8 @@ impl Demonstrator {
                 && a.params.len() == b.params.len()
                 && a.params.iter().all(|p| b.params.contains(p))
         };
-        self.step(op, state).is_some_and(|(_, mine)| same(&mine, next))
+        self.step(op, state)
+            .is_some_and(|(_, mine)| same(&mine, next))
             && sequence
                 .iter()
                 .all(|c| section.steps.iter().any(|s| same(&s.chosen, c)))
