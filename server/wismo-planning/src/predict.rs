@@ -372,33 +372,86 @@ fn distance(world: &World, op: &Operation, rules: &[&LearnedRule]) -> (usize, us
     )
 }
 
-/// The prediction for a question about `op` in `state` from the learned `library`, or `None`
-/// when no substrategy's situation matches.
-pub(crate) fn predict(
-    world: &World,
-    library: &Library,
-    op: &Operation,
-    state: &[StateFact],
-) -> Option<Prediction> {
-    let frames = frames_from_world(world).ok()?;
-    let mut subs = substrategies(library);
-    subs.retain(|(_, rules)| rules.iter().any(|r| r.decl.kind == RuleKind::Action));
-    // A stable sort keeps the library's order among equally similar substrategies.
-    subs.sort_by_key(|(_, rules)| distance(world, op, rules));
-    for (sub, rules) in &subs {
-        let decls: Vec<RuleDecl> = rules
-            .iter()
-            .filter(|r| matches!(r.decl.kind, RuleKind::Action | RuleKind::Parameter))
-            .map(|r| relaxed(&r.decl))
-            .collect();
-        let text = print(&SourceFile {
-            items: decls.iter().cloned().map(Item::Rule).collect(),
-        });
-        let loaded = load(&[("predict", text.as_str())]);
-        if !loaded.diagnostics.is_empty() {
-            continue;
+/// One substrategy, relaxed and compiled for predictions.
+struct Unit {
+    sub: String,
+    rules: Vec<LearnedRule>,
+    decls: Vec<RuleDecl>,
+    base: wismo_knowledge::RuleBase,
+}
+
+/// The learned substrategies of a library, relaxed and compiled once (until the rules
+/// change), for the predictions of every question.
+pub(crate) struct Predictor {
+    frames: wismo_knowledge::Frames,
+    units: Vec<Unit>,
+}
+
+impl Predictor {
+    /// The predictor for `library` in `world` (`None` if the world's frames do not build).
+    pub(crate) fn new(world: &World, library: &Library) -> Option<Predictor> {
+        let frames = frames_from_world(world).ok()?;
+        let mut units = Vec::new();
+        for (sub, rules) in substrategies(library) {
+            if !rules.iter().any(|r| r.decl.kind == RuleKind::Action) {
+                continue;
+            }
+            let decls: Vec<RuleDecl> = rules
+                .iter()
+                .filter(|r| matches!(r.decl.kind, RuleKind::Action | RuleKind::Parameter))
+                .map(|r| relaxed(&r.decl))
+                .collect();
+            let text = print(&SourceFile {
+                items: decls.iter().cloned().map(Item::Rule).collect(),
+            });
+            let loaded = load(&[("predict", text.as_str())]);
+            if !loaded.diagnostics.is_empty() {
+                continue;
+            }
+            units.push(Unit {
+                sub,
+                rules: rules.into_iter().cloned().collect(),
+                decls,
+                base: loaded.rules,
+            });
         }
-        let mut e = Engine::new(&loaded.rules, &frames);
+        Some(Predictor { frames, units })
+    }
+
+    /// The prediction for a question about `op` in `state`, or `None` when no substrategy's
+    /// situation matches.
+    pub(crate) fn predict(
+        &self,
+        world: &World,
+        op: &Operation,
+        state: &[StateFact],
+    ) -> Option<Prediction> {
+        let mut order: Vec<(usize, (usize, usize))> = self
+            .units
+            .iter()
+            .enumerate()
+            .map(|(i, u)| {
+                let refs: Vec<&LearnedRule> = u.rules.iter().collect();
+                (i, distance(world, op, &refs))
+            })
+            .collect();
+        // A stable sort keeps the library's order among equally similar substrategies.
+        order.sort_by_key(|(_, d)| *d);
+        order
+            .into_iter()
+            .find_map(|(i, _)| self.try_unit(&self.units[i], world, op, state))
+    }
+
+    fn try_unit(
+        &self,
+        unit: &Unit,
+        world: &World,
+        op: &Operation,
+        state: &[StateFact],
+    ) -> Option<Prediction> {
+        let (sub, decls, frames) = (&unit.sub, &unit.decls, &self.frames);
+        let rules: Vec<&LearnedRule> = unit.rules.iter().collect();
+        let mut e = Engine::new(&unit.base, frames);
         for f in state {
             let v = engine_value_in(&mut e, &f.value);
             e.set_state(&f.subject, &f.attribute, v);
@@ -407,11 +460,11 @@ pub(crate) fn predict(
         e.set_state("action", "type", none);
         e.set_operation(&op.operator, &op.gripped, &op.target);
         let Ok(Some(fired)) = e.fire_next_of(&[RuleKind::Action]) else {
-            continue;
+            return None;
         };
         let rule = e.rule_name(fired.rule).to_owned();
         let Some(Effect::Action { action }) = fired.effects.first() else {
-            continue;
+            return None;
         };
         let action = e.symbols().name(*action).to_owned();
         let t = e.sym(&action);
@@ -448,15 +501,14 @@ pub(crate) fn predict(
                 Some(Chosen { action, params })
             })
             .collect();
-        return Some(Prediction {
+        Some(Prediction {
             chosen: Chosen { action, params },
             substrategy: sub.clone(),
             rule,
-            lift: lift_for(world, op, rules),
+            lift: lift_for(world, op, &rules),
             sequence,
-        });
+        })
     }
-    None
 }
 
 /// The substrategy's rules lifted for `op` (see [`Prediction::lift`]).

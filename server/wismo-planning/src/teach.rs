@@ -33,7 +33,7 @@ use crate::cycle::{Caps, ExecutedStep, Question, Session, SessionError, Snapshot
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::library::{LearnedRule, Library};
 use crate::log::Record;
-use crate::predict::{Prediction, admits, lifted_substrategy, predict};
+use crate::predict::{Prediction, Predictor, admits, lifted_substrategy};
 use crate::recorder::{
     ClassLevel, ContextRule, DemoStep, Demonstration, RecorderKind, Unseen, generalise_in,
     rule_lits, unseen_situations,
@@ -362,6 +362,10 @@ pub struct InstructionSession<A: ActionLevel> {
     /// Learned rules followed in the current operation, lifted (they shadow the library's
     /// rules of the same names until the review).
     adopted: Vec<LearnedRule>,
+    /// Bumped whenever the engine's rules change (accept, follow, undo, a new library).
+    rules_version: u64,
+    /// The predictor for `rules_version`.
+    predictor: Option<(u64, Predictor)>,
 }
 
 fn rule_base(
@@ -424,6 +428,8 @@ impl<A: ActionLevel> InstructionSession<A> {
             answers: Answers::default(),
             prediction: None,
             adopted: Vec::new(),
+            rules_version: 0,
+            predictor: None,
         };
         s.log.push(Record::Started {
             session: id.to_owned(),
@@ -837,12 +843,20 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     /// Enters asking with the question and the prediction for it.
     fn ask(&mut self, q: Question) {
-        self.prediction = predict(
-            &self.world,
-            &self.active_library(),
-            &q.op,
-            &self.session.state_facts(),
-        );
+        // The relaxed substrategies are compiled once per rule base, not per question.
+        let stale = self
+            .predictor
+            .as_ref()
+            .is_none_or(|(n, _)| *n != self.rules_version);
+        if stale {
+            let p = Predictor::new(&self.world, &self.active_library());
+            self.predictor = p.map(|p| (self.rules_version, p));
+        }
+        let state = self.session.state_facts();
+        self.prediction = self
+            .predictor
+            .as_ref()
+            .and_then(|(_, p)| p.predict(&self.world, &q.op, &state));
         self.state = TeachState::Asking(q);
     }
 
@@ -1011,6 +1025,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             }
         };
         self.session.install_rules(rules)?;
+        self.rules_version += 1;
         self.ensure_trace();
         let snapshot = self.session.snapshot();
         if let Some(t) = self.trace.as_mut() {
@@ -1144,6 +1159,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                     self.adopted = adopted;
                     let rules = rule_base(&self.base, &self.active_library())?;
                     self.session.install_rules(rules)?;
+                    self.rules_version += 1;
                 }
                 if let Some(s) = snapshot {
                     self.session.restore(&s)?;
@@ -1350,6 +1366,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         }
         let rules = rule_base(&self.base, &library)?;
         self.session.install_rules(rules)?;
+        self.rules_version += 1;
         self.library = library;
         self.adopted.clear();
         self.answers.reviews += 1;
@@ -1379,6 +1396,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             self.adopted.clear();
             let rules = rule_base(&self.base, &self.library)?;
             self.session.install_rules(rules)?;
+            self.rules_version += 1;
         }
         self.answers.reviews += 1;
         self.log.push(Record::Rejected {
@@ -1405,6 +1423,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             }
         };
         self.session.install_rules(rules)?;
+        self.rules_version += 1;
         if let TeachState::Reviewing(p) = &self.state {
             let p = self.propose(p.demonstration.clone(), p.level.clone(), "");
             self.state = TeachState::Reviewing(Box::new(p));
