@@ -14,6 +14,11 @@
 //!   batch becomes `sensor` facts, and rules of kind `classify` and `update` change the symbolic
 //!   state. When no action rule applies the session asks ([`Status::NeedsInstruction`]) with the
 //!   operation, the state and why each rule failed.
+//! - **Instruction** ([`InstructionSession`]): the operator answers the questions; each leads
+//!   with a [`Prediction`] from the most similar learned substrategy, which the operator may
+//!   follow. The recorder turns a demonstration into class-level rules per substrategy (a
+//!   `grasp_<class>` shared by every operator, the operator's own steps), checked against the
+//!   rule base before they are accepted.
 //!
 //! # Invariants
 //!

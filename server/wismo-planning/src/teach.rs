@@ -4,6 +4,8 @@
 //! ```text
 //!            run/step                      choose                 confirm(corrections)
 //!  Paused ────────────▶ Asking(question) ─────────▶ Confirming ─────────────────────────▶ Paused
+//!                         │  follow (the prediction: its substrategy's rules run on)      ▲
+//!                         └───────────────────────────────────────────────────────────────┘
 //!     │  ▲                 ▲   │ undo                  │ undo
 //!     │  │ accept/reject   │   └───────────────────────┘ (reverse motion, symbolic rollback)
 //!     │  └────────────── Reviewing(proposal) ◀── a taught operation reached its goal
@@ -18,6 +20,12 @@
 //! One operator controls the arm at a time ([`InstructionSession::take_control`]); every call
 //! that moves the arm or changes what is learned names the operator and is refused for anyone
 //! else. Reading (state, offers, proposal, log) is open to watchers.
+//!
+//! A question leads with a [`Prediction`]: the action the most similar learned substrategy
+//! would take, parameters filled in. Following it is one answer; choosing another action is
+//! one answer too, and an outcome that gives what the action was meant to achieve
+//! ([`Outcome::as_meant`]) is confirmed by going on, without an answer ([`Answers`] counts
+//! choices, predictions followed, confirmations, corrections, reviews and undos apart).
 //!
 //! Every acknowledged step appends [`Record`]s to the session's instruction log; the caller
 //! makes them durable ([`InstructionSession::take_unsynced`], fsync) before acknowledging.
