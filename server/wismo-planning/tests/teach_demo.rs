@@ -375,9 +375,13 @@ fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
     let w = world("paper-assembly");
     let plan = w.plans()[0].operations.clone();
     let person = person();
-    let mut s = session(&w, Library::new(), plan, RecorderKind::Relevant);
+    let mut s = session(&w, Library::new(), plan.clone(), RecorderKind::Relevant);
     teach_through(&mut s, &person);
     let library = s.library().clone();
+    // The same demonstration gives the same rules, byte for byte, also at the paper's scale.
+    let mut again = session(&w, Library::new(), plan, RecorderKind::Relevant);
+    teach_through(&mut again, &person);
+    assert_eq!(again.library().files(), library.files());
     let moved = test_world("paper-assembly-moved");
     for p in moved.plans() {
         let mut r = session(
