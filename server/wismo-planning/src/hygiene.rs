@@ -310,11 +310,11 @@ fn add_fact(
     }
     match op {
         CmpOp::Eq => {
-            if let Some(Lit::Eq(prev)) = s.facts.get(&key) {
-                if *prev != text {
-                    // Unsatisfiable; keep it as it is (it never fires).
-                    s.open = true;
-                }
+            if let Some(Lit::Eq(prev)) = s.facts.get(&key)
+                && *prev != text
+            {
+                // Unsatisfiable; keep it as it is (it never fires).
+                s.open = true;
             }
             s.facts.insert(key, Lit::Eq(text));
         }
@@ -468,7 +468,13 @@ pub fn check_rules(
                 found.push(finding(FindingKind::Subsumed, None));
             } else if same_effects && ctx.subsumes(ns, &es) {
                 found.push(finding(FindingKind::Subsumes, None));
-            } else if ctx.overlaps(ns, &es) && effects_differ(ns, &es) {
+            } else if ctx.overlaps(ns, &es)
+                && effects_differ(ns, &es)
+                && !(ns.kind == RuleKind::Action && n.salience != e.salience)
+            {
+                // Action rules of different salience are ordered, not in conflict: where both
+                // apply, the higher one is selected (an operator's own steps before a grasp
+                // shared by every operator).
                 let kind = if matches!(ns.kind, RuleKind::Classify | RuleKind::Update) && !learned {
                     FindingKind::Overrides
                 } else if ns.open || es.open {
@@ -488,13 +494,12 @@ pub fn check_rules(
                 let diff: Vec<usize> = (0..2)
                     .filter(|k| ns.classes[*k] != es.classes[*k])
                     .collect();
-                if let [k] = diff[..] {
-                    if let (Some(a), Some(b)) = (&ns.classes[k], &es.classes[k]) {
-                        if let Some(c) = common(a, b) {
-                            let role = if k == 0 { "g" } else { "t" };
-                            found.push(finding(FindingKind::Mergeable, Some((role.into(), c))));
-                        }
-                    }
+                if let [k] = diff[..]
+                    && let (Some(a), Some(b)) = (&ns.classes[k], &es.classes[k])
+                    && let Some(c) = common(a, b)
+                {
+                    let role = if k == 0 { "g" } else { "t" };
+                    found.push(finding(FindingKind::Mergeable, Some((role.into(), c))));
                 }
             }
         }

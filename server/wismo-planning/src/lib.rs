@@ -33,6 +33,11 @@
 //!   learned one fires first, and within one classification a hand-written rule does not undo
 //!   what a learned one set. [`overridden_rules`] tells which hand-written rules a learned rule
 //!   overrides. The [`Library`] is managed by values ([`LibraryChange`]).
+//! - **Instruction** ([`InstructionSession`]): the operator answers the questions; each leads
+//!   with a [`Prediction`] from the most similar learned substrategy, which the operator may
+//!   follow. The recorder turns a demonstration into class-level rules per substrategy (a
+//!   `grasp_<class>` shared by every operator, the operator's own steps), checked against the
+//!   rule base before they are accepted.
 //!
 //! # Invariants
 //!
@@ -46,10 +51,12 @@ mod frames;
 mod hygiene;
 mod library;
 mod log;
+mod offers;
 mod operators;
 mod oracle;
 mod overrides;
 mod plan;
+mod predict;
 mod recorder;
 mod state;
 mod teach;
@@ -73,7 +80,8 @@ pub use operators::{
 pub use oracle::{OracleError, RuleOracle};
 pub use overrides::overridden_rules;
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
-pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, generalise};
+pub use predict::{Lift, Prediction, substrategy_of};
+pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, Unseen, generalise};
 pub use state::{StateFact, StateValue};
 pub use teach::{
     AcceptReport, Acceptance, Answers, Caller, Chosen, ConflictPolicy, Correction,

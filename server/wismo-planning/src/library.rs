@@ -521,14 +521,15 @@ impl Library {
         render(self.enabled_rules())
     }
 
-    /// One file per operator word (`put.rules`, …; `other.rules` for rules without one; disabled
-    /// rules commented out in theirs) and [`HISTORY_FILE`], sorted by file name: what
+    /// One file per substrategy (`grasp_probe.rules`, `put_probe_freezer_unit.rules`, …;
+    /// disabled rules commented out in theirs) and [`HISTORY_FILE`], sorted by file name: what
     /// `rules/learned/` holds. A file of an earlier library that is not in the map (its last
     /// rule was deleted) is to be removed.
     pub fn files(&self) -> BTreeMap<String, String> {
         let mut groups: BTreeMap<String, Vec<&LearnedRule>> = BTreeMap::new();
         for r in &self.rules {
-            let file = format!("{}.rules", r.operator().unwrap_or("other"));
+            // One file per substrategy: a grasp serves every operator.
+            let file = format!("{}.rules", crate::predict::substrategy_of(r.name()));
             groups.entry(file).or_default().push(r);
         }
         let mut out: BTreeMap<String, String> = groups

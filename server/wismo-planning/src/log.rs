@@ -116,6 +116,18 @@ pub enum Record {
         /// The fault.
         fault: ArmedFault,
     },
+    /// The operator followed the workbench's prediction: the substrategy's rules (lifted to
+    /// the operation where needed) run from here on.
+    Followed {
+        /// Operation index.
+        operation: usize,
+        /// Who.
+        operator: String,
+        /// The substrategy followed.
+        substrategy: String,
+        /// The rule that predicted the action.
+        rule: String,
+    },
     /// The session ended.
     Finished {
         /// Final status name.
@@ -312,6 +324,13 @@ impl Record {
             Record::FaultArmed { at_action, fault } => {
                 json!({"type": "fault_armed", "at_action": at_action, "fault": fault_json(fault)})
             }
+            Record::Followed {
+                operation,
+                operator,
+                substrategy,
+                rule,
+            } => json!({"type": "followed", "operation": operation, "operator": operator,
+                "substrategy": substrategy, "rule": rule}),
             Record::Finished { status } => json!({"type": "finished", "status": status}),
             Record::RuleSet { rules } => json!({"type": "rule_set", "rules": rules}),
         }
@@ -398,6 +417,12 @@ impl Record {
             "fault_armed" => Record::FaultArmed {
                 at_action: usize_of(o, "at_action")?,
                 fault: fault_of(o.get("fault").ok_or("`fault` is missing")?)?,
+            },
+            "followed" => Record::Followed {
+                operation: usize_of(o, "operation")?,
+                operator: str_of(o, "operator")?,
+                substrategy: str_of(o, "substrategy")?,
+                rule: str_of(o, "rule")?,
             },
             "finished" => Record::Finished {
                 status: str_of(o, "status")?,

@@ -128,7 +128,23 @@ fn teach_through(
                 }
             }
             TeachState::Completed => break,
-            other => panic!("{other:?}\n{:?}", s.session().events().last()),
+            other => {
+                let rules: Vec<String> = s
+                    .session()
+                    .events()
+                    .iter()
+                    .rev()
+                    .filter_map(|e| match e {
+                        wismo_planning::Event::ActionSelected { rule, .. } => Some(rule.clone()),
+                        _ => None,
+                    })
+                    .take(8)
+                    .collect();
+                panic!(
+                    "{other:?}\nlast rules: {rules:?}\n{}",
+                    s.library().to_text()
+                )
+            }
         }
     }
     fig.answers = s.answers().total();
@@ -211,7 +227,11 @@ fn put_taught_once_runs_for_other_instances_of_the_same_classes() {
     let stats = s2.session().rule_stats();
     let fired: Vec<_> = stats
         .iter()
-        .filter(|(n, st)| n.starts_with("put_") && st.fired > 0 && !n.ends_with("_params"))
+        .filter(|(n, st)| {
+            (n.starts_with("put_") || n.starts_with("grasp_"))
+                && st.fired > 0
+                && !n.ends_with("_params")
+        })
         .collect();
     assert!(fired.len() >= 8, "{fired:?}");
     assert!(
@@ -243,7 +263,7 @@ fn the_same_demonstration_gives_the_same_rules_byte_for_byte() {
     let files = a.files();
     assert_eq!(
         files.keys().collect::<Vec<_>>(),
-        vec!["history.rules", "put.rules"]
+        vec!["grasp_probe.rules", "history.rules", "put_probe_freezer_unit.rules"]
     );
     let sources: Vec<(&str, &str)> = files
         .iter()
@@ -288,7 +308,13 @@ fn peg_in_hole_taught_once_mates_another_pair() {
         vec![op("mate", "peg_2", "hole_1")],
     );
     eprintln!("mate: {} answers, {} rules", fig.answers, library.len());
-    assert!(library.rules().iter().all(|r| r.operator() == Some("mate")));
+    // The mate's own rules, and the grasp it begins with (shared by every operator).
+    assert!(
+        library
+            .rules()
+            .iter()
+            .all(|r| r.operator() == Some("mate") || r.name().starts_with("grasp_peg_"))
+    );
 }
 
 #[test]
@@ -374,11 +400,11 @@ fn paper_scale_assembly_after_teaching_each_substrategy_once() {
         "  naive recorder (whole state):  {} taught operations, {naive_questions} actions taught, {} operator answers, {naive_rules} rules",
         naive.taught_operations, naive.answers
     );
-    // Eight substrategies (operator × classes: mate, place, pick_tool, screw, return_tool,
-    // unscrew, remove screw, remove peg) are each taught once; pick_tool is taught a second
-    // time because its second use starts from a situation (at the holder, gripper open) its
-    // first demonstration never visited. Everything else runs by itself.
-    assert_eq!(fig.taught_operations, 9, "{per:?}");
+    // Eight operations are taught once each (mate, place, pick_tool, screw, return_tool,
+    // unscrew, remove of a screw and of a peg); the second pick_tool, which starts at the
+    // holder with the jaws open, runs on the first one's rules now that the grasp no longer
+    // excludes the positions its demonstration visited later. Everything else runs by itself.
+    assert_eq!(fig.taught_operations, 8, "{per:?}");
     assert!(naive.taught_operations > 3 * fig.taught_operations);
     assert!(naive.answers > 3 * fig.answers);
     assert!(naive_rules > 3 * rules);
