@@ -1,11 +1,33 @@
 //! The exact check: a joint trajectory against the world's exact obstacle geometry (parry).
+//!
+//! [`exact_check_reference`] defines the result: an adaptive sampler that queries every moving
+//! primitive against every obstacle at every sample. [`exact_check`] returns the same report
+//! (same samples, same contacts, same least clearance) with far fewer exact queries:
+//!
+//! - *Broad phase*: each primitive is covered by balls and each obstacle prepared for
+//!   point-distance bounds ([`crate::bounds`]); a pair whose bound clears the threshold needs no
+//!   parry query.
+//! - *Conservative advancement*: a pair's bound, once computed, stays valid along the trajectory
+//!   less the most any point of the primitive can have moved since (its per-axis levers times the
+//!   joint travel), so a pair is looked at again only when that swept bound could fall below the
+//!   threshold; stretches of the motion far from everything cost no forward kinematics at all.
+//! - *Threshold*: the sampler's decisions depend on a clearance only through whether it is at
+//!   least `LEVER_M · max_step_rad` (then the step is the cap), whether it is `≤ 0` (a contact),
+//!   the continuity test and the least clearance. A sample whose bound is above both the cap
+//!   clearance and the least clearance found so far changes none of them; every other sample gets
+//!   its exact clearance from parry, with pairs queried in order of their bounds and pruned once a
+//!   bound exceeds the smallest exact distance found at that sample.
 
 use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
-use wismo_robot::{Iso3, Joints, Robot};
+use wismo_robot::{Iso3, Joints, Point3, Robot};
 
+use crate::bounds::{BOUND_MARGIN_M, ObstacleBound, RobotBounds};
 use crate::motion::JointTrajectory;
 use crate::robot_arm::link_segments;
+
+/// The sampler's bound on any arm point's distance from any joint axis, metres (its step rule).
+pub(crate) const LEVER_M: f64 = 2.5;
 
 /// An obstacle with exact geometry, world frame.
 #[derive(Clone)]
@@ -59,13 +81,28 @@ impl ExactReport {
     }
 }
 
-/// Checks every configuration along the trajectory's joint path against `obstacles`.
+/// Work counters of one [`exact_check_with_stats`] run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct ExactStats {
+    /// Configurations whose forward kinematics were computed (some primitive came near).
+    pub placed: usize,
+    /// Primitive–obstacle pairs whose ball bounds were computed.
+    pub bounded_pairs: usize,
+    /// Exact parry distance queries.
+    pub exact_queries: usize,
+}
+
+/// Checks every configuration along the trajectory's joint path against `obstacles`: the report
+/// of [`exact_check_reference`] (same configurations, contacts, least clearance and continuity
+/// verdict), computed with a broad phase and conservative advancement so that only pairs near
+/// contact or near the least clearance are queried exactly (see the module documentation).
 ///
 /// Links that no arm axis moves (the pedestal) are not checked: they are the robot's own static
-/// body. Steps adapt to clearance: with `d` the clearance at a configuration and `lever_m` a bound on
-/// any arm point's distance from any joint axis, a step of `Σ|Δq| ≤ d / lever_m` moves no point by
-/// more than `d`, so the motion between two configurations with clearances `d_a`, `d_b` is free when
-/// the step's displacement bound is below `d_a + d_b`. Steps never exceed `max_step_rad` either.
+/// body. Steps adapt to clearance: with `d` the clearance at a configuration and a lever of 2.5 m
+/// bounding any arm point's distance from any joint axis, a step of `Σ|Δq| ≤ d / 2.5` moves no
+/// point by more than `d`, so the motion between two configurations with clearances `d_a`, `d_b`
+/// is free when the step's displacement bound is below `d_a + d_b`. Steps never exceed
+/// `max_step_rad` either. `min_clearance_m` is the least clearance over the tested configurations.
 pub fn exact_check(
     robot: &Robot,
     gripper_width_m: f64,
@@ -73,8 +110,340 @@ pub fn exact_check(
     traj: &JointTrajectory,
     max_step_rad: f64,
 ) -> ExactReport {
+    exact_check_with_stats(robot, gripper_width_m, obstacles, traj, max_step_rad).0
+}
+
+/// [`exact_check`] with its work counters.
+pub fn exact_check_with_stats(
+    robot: &Robot,
+    gripper_width_m: f64,
+    obstacles: &[ExactObstacle],
+    traj: &JointTrajectory,
+    max_step_rad: f64,
+) -> (ExactReport, ExactStats) {
+    let mut walk = Walk::new(robot, gripper_width_m, obstacles, max_step_rad);
+    let report = walk.run(traj, max_step_rad);
+    (report, walk.stats)
+}
+
+/// A sample's clearance: exact (parry's), or only known to be at least a bound.
+#[derive(Clone, Copy, Debug)]
+enum Clearance {
+    Exact(f64),
+    AtLeast(f64),
+}
+
+impl Clearance {
+    fn value(self) -> f64 {
+        match self {
+            Clearance::Exact(d) | Clearance::AtLeast(d) => d,
+        }
+    }
+}
+
+/// The state of one [`exact_check`] run.
+struct Walk<'a> {
+    robot: &'a Robot,
+    gripper_width_m: f64,
+    obstacles: &'a [ExactObstacle],
+    robot_bounds: RobotBounds,
+    obstacle_bounds: Vec<ObstacleBound>,
+    /// Clearance at or above which the sampler's step is its cap, with a relative margin so a
+    /// bound at this value certainly passes the sampler's own test.
+    cap_clearance_m: f64,
+    /// Per pair (`collider * obstacles + obstacle`): a lower bound on its distance, valid at the
+    /// sample where the joint travel weighted by the collider's levers was `swept_at_m`.
+    bound_m: Vec<f64>,
+    swept_at_m: Vec<f64>,
+    /// Per collider: the least `bound_m + swept_at_m` over its pairs, so its pairs' bounds now are
+    /// all at least `floor_m - swept now`.
+    floor_m: Vec<f64>,
+    /// Joint travel along the samples so far, per axis, radians.
+    travel_rad: [f64; 6],
+    last_q: Option<Joints>,
+    /// Least exact clearance found so far.
+    best_m: f64,
+    hits: Vec<ExactHit>,
+    stats: ExactStats,
+    // Scratch, per collider: its pose and its balls in the world at the current sample.
+    world_from_shape: Vec<Iso3>,
+    balls_world: Vec<Vec<(Point3, f64)>>,
+}
+
+impl<'a> Walk<'a> {
+    fn new(
+        robot: &'a Robot,
+        gripper_width_m: f64,
+        obstacles: &'a [ExactObstacle],
+        max_step_rad: f64,
+    ) -> Self {
+        let robot_bounds = RobotBounds::new(robot, gripper_width_m);
+        let obstacle_bounds: Vec<ObstacleBound> =
+            obstacles.iter().map(ObstacleBound::new).collect();
+        let nc = robot_bounds.colliders.len();
+        let pairs = nc * obstacles.len();
+        Self {
+            robot,
+            gripper_width_m,
+            obstacles,
+            robot_bounds,
+            obstacle_bounds,
+            cap_clearance_m: LEVER_M * max_step_rad * (1.0 + 1e-9) + 1e-12,
+            bound_m: vec![f64::NEG_INFINITY; pairs],
+            swept_at_m: vec![0.0; pairs],
+            floor_m: vec![f64::NEG_INFINITY; nc],
+            travel_rad: [0.0; 6],
+            last_q: None,
+            best_m: f64::INFINITY,
+            hits: Vec::new(),
+            stats: ExactStats::default(),
+            world_from_shape: vec![Iso3::identity(); nc],
+            balls_world: vec![Vec::new(); nc],
+        }
+    }
+
+    fn run(&mut self, traj: &JointTrajectory, max_step_rad: f64) -> ExactReport {
+        let qs = &traj.q_rad;
+        let mut configurations = 0;
+        let mut continuous = true;
+        if qs.is_empty() {
+            return ExactReport {
+                configurations,
+                hits: Vec::new(),
+                min_clearance_m: f64::INFINITY,
+                continuous,
+            };
+        }
+        let mut prev_q = qs[0];
+        let mut prev = self.sample(&prev_q, 0.0);
+        configurations += 1;
+        for i in 0..qs.len().saturating_sub(1) {
+            let (qa, qb) = (qs[i], qs[i + 1]);
+            let total: f64 = (0..6).map(|j| (qb[j] - qa[j]).abs()).sum();
+            let mut s = 0.0;
+            while s < 1.0 {
+                // The sampler's step: only whether the clearance reaches the cap matters, unless
+                // it is below the cap (then the clearance is exact already).
+                let capped = match prev {
+                    Clearance::AtLeast(l) if l > 0.0 && l / LEVER_M >= max_step_rad => max_step_rad,
+                    _ => {
+                        let d_prev = self.exact_value(&mut prev, &prev_q);
+                        let room = if d_prev > 0.0 { d_prev / LEVER_M } else { 1e-4 };
+                        room.min(max_step_rad)
+                    }
+                };
+                let ds = if total > 0.0 {
+                    (capped / total).max(1e-4)
+                } else {
+                    1.0
+                };
+                let s_next = (s + ds).min(1.0);
+                let q: Joints = std::array::from_fn(|j| qa[j] + s_next * (qb[j] - qa[j]));
+                let mut d = self.sample(&q, i as f64 + s_next);
+                configurations += 1;
+                let moved = (s_next - s) * total * LEVER_M;
+                let room = |a: Clearance, b: Clearance| a.value().max(0.0) + b.value().max(0.0);
+                if moved >= room(prev, d) {
+                    self.exact_value(&mut prev, &prev_q);
+                    self.exact_value(&mut d, &q);
+                    if moved >= room(prev, d) {
+                        continuous = false;
+                    }
+                }
+                prev = d;
+                prev_q = q;
+                s = s_next;
+            }
+        }
+        ExactReport {
+            configurations,
+            hits: std::mem::take(&mut self.hits),
+            min_clearance_m: self.best_m,
+            continuous,
+        }
+    }
+
+    /// The lever-weighted joint travel of collider `c` so far, metres.
+    fn swept_m(&self, c: usize) -> f64 {
+        let lever = &self.robot_bounds.colliders[c].lever_m;
+        (0..6).map(|j| lever[j] * self.travel_rad[j]).sum()
+    }
+
+    /// Places every collider at `q` (forward kinematics once).
+    fn place(&mut self, q: &Joints) {
+        self.stats.placed += 1;
+        let poses = self.robot.link_poses(q, self.gripper_width_m);
+        for (c, cb) in self.robot_bounds.colliders.iter().enumerate() {
+            let pose = poses[cb.link] * cb.link_from_shape;
+            self.world_from_shape[c] = pose;
+            let balls = &mut self.balls_world[c];
+            balls.clear();
+            balls.extend(cb.balls.iter().map(|(p, r)| (pose * p, *r)));
+        }
+    }
+
+    /// A lower bound on pair (`c`, `o`) at the placed configuration, margin included.
+    fn fresh_bound(&mut self, c: usize, o: usize) -> f64 {
+        let ob = &self.obstacle_bounds[o];
+        if !ob.supported {
+            return f64::NEG_INFINITY;
+        }
+        self.stats.bounded_pairs += 1;
+        let cb = &self.robot_bounds.colliders[c];
+        let centre = self.world_from_shape[c] * Point3::origin();
+        let coarse = ob.ball_distance(&centre, cb.radius_m);
+        let fine = ob.balls_distance(&self.balls_world[c]);
+        coarse.max(fine)
+    }
+
+    /// Parry's distance for pair (`c`, `o`) at the placed configuration, as the reference computes
+    /// it (an unsupported pair counts as touching).
+    fn exact_distance(&mut self, c: usize, o: usize) -> f64 {
+        self.stats.exact_queries += 1;
+        let cb = &self.robot_bounds.colliders[c];
+        let ob = &self.obstacles[o];
+        let pose = self.world_from_shape[c] * cb.shape_from_parry;
+        query::distance(
+            &pose,
+            cb.parry.as_ref(),
+            &ob.world_from_shape,
+            ob.shape.as_ref(),
+        )
+        .unwrap_or(0.0)
+    }
+
+    /// The clearance at the next sample `q` (path parameter `at`), recording its contacts.
+    fn sample(&mut self, q: &Joints, at: f64) -> Clearance {
+        if let Some(prev) = self.last_q {
+            for j in 0..6 {
+                self.travel_rad[j] += (q[j] - prev[j]).abs();
+            }
+        }
+        self.last_q = Some(*q);
+        let n_obs = self.obstacles.len();
+        let threshold_m = self.best_m.max(self.cap_clearance_m);
+        let mut placed = false;
+        let mut others_m = f64::INFINITY;
+        let mut candidates: Vec<(f64, usize)> = Vec::new();
+        for c in 0..self.robot_bounds.colliders.len() {
+            let swept = self.swept_m(c);
+            if self.floor_m[c] - swept >= threshold_m {
+                others_m = others_m.min(self.floor_m[c] - swept);
+                continue;
+            }
+            if !placed {
+                self.place(q);
+                placed = true;
+            }
+            let mut floor = f64::INFINITY;
+            for o in 0..n_obs {
+                let p = c * n_obs + o;
+                let mut b = self.bound_m[p] + self.swept_at_m[p] - swept;
+                if b < threshold_m {
+                    b = b.max(self.fresh_bound(c, o));
+                    self.bound_m[p] = b;
+                    self.swept_at_m[p] = swept;
+                }
+                if b < threshold_m {
+                    candidates.push((b, p));
+                } else {
+                    others_m = others_m.min(b);
+                }
+                floor = floor.min(self.bound_m[p] + self.swept_at_m[p]);
+            }
+            self.floor_m[c] = floor;
+        }
+        if candidates.is_empty() {
+            return Clearance::AtLeast(others_m);
+        }
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut running = f64::INFINITY;
+        let mut touching: Vec<usize> = Vec::new();
+        for &(b, p) in &candidates {
+            if b >= running && b > 0.0 {
+                break;
+            }
+            let (c, o) = (p / n_obs, p % n_obs);
+            let d = self.exact_distance(c, o);
+            if d <= 0.0 {
+                touching.push(p);
+            }
+            running = running.min(d);
+            let swept = self.swept_m(c);
+            let exact_bound = d - BOUND_MARGIN_M + swept - self.swept_at_m[p];
+            // Both are valid lower bounds at this sample; keep the larger.
+            if exact_bound > self.bound_m[p] {
+                self.bound_m[p] = d - BOUND_MARGIN_M;
+                self.swept_at_m[p] = swept;
+            }
+        }
+        touching.sort_unstable();
+        for p in touching {
+            let (c, o) = (p / n_obs, p % n_obs);
+            self.hits.push(ExactHit {
+                at_sample: at,
+                link: self.robot.links()[self.robot_bounds.colliders[c].link]
+                    .name
+                    .clone(),
+                obstacle: self.obstacles[o].name.clone(),
+            });
+        }
+        if running <= others_m {
+            self.best_m = self.best_m.min(running);
+            Clearance::Exact(running)
+        } else {
+            // Every pair not queried is at least `others_m` ≥ the threshold away.
+            Clearance::AtLeast(others_m)
+        }
+    }
+
+    /// Makes `clearance` (of the sample at `q`) exact and returns it. Leaves the advancement
+    /// state alone: the sample may lie behind the current one.
+    fn exact_value(&mut self, clearance: &mut Clearance, q: &Joints) -> f64 {
+        if let Clearance::Exact(d) = *clearance {
+            return d;
+        }
+        self.place(q);
+        let n_obs = self.obstacles.len();
+        let mut pairs: Vec<(f64, usize)> = Vec::new();
+        for c in 0..self.robot_bounds.colliders.len() {
+            for o in 0..n_obs {
+                pairs.push((self.fresh_bound(c, o), c * n_obs + o));
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut running = f64::INFINITY;
+        for &(b, p) in &pairs {
+            if b >= running && b > 0.0 {
+                break;
+            }
+            running = running.min(self.exact_distance(p / n_obs, p % n_obs));
+        }
+        self.best_m = self.best_m.min(running);
+        *clearance = Clearance::Exact(running);
+        running
+    }
+}
+
+/// The reference sampler: checks every configuration along the trajectory's joint path against
+/// every obstacle with parry, exactly as [`exact_check`] defines its result (which must equal this
+/// one's; the property tests compare the two).
+///
+///
+/// Links that no arm axis moves (the pedestal) are not checked: they are the robot's own static
+/// body. Steps adapt to clearance: with `d` the clearance at a configuration and `lever_m` a bound on
+/// any arm point's distance from any joint axis, a step of `Σ|Δq| ≤ d / lever_m` moves no point by
+/// more than `d`, so the motion between two configurations with clearances `d_a`, `d_b` is free when
+/// the step's displacement bound is below `d_a + d_b`. Steps never exceed `max_step_rad` either.
+pub fn exact_check_reference(
+    robot: &Robot,
+    gripper_width_m: f64,
+    obstacles: &[ExactObstacle],
+    traj: &JointTrajectory,
+    max_step_rad: f64,
+) -> ExactReport {
     let seg = link_segments(robot);
-    let lever_m = 2.5;
+    let lever_m = LEVER_M;
     let clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
         let mut best = f64::INFINITY;
         for p in robot.placed_shapes(q, gripper_width_m) {

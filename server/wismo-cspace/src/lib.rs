@@ -25,7 +25,10 @@
 //!   only; they know nothing of geometry. Start and goal are checked first ([`PlanError`]).
 //! - **Motion**: cell path → smoothed waypoints that stay in free cells ([`smooth_path`]) →
 //!   joint trajectory within speed and acceleration limits ([`trajectory`]).
-//! - **Exact check** ([`exact_check`]): the trajectory against the world's exact geometry (parry).
+//! - **Exact check** ([`exact_check`]): the trajectory against the world's exact geometry (parry),
+//!   with a broad phase of ball covers and conservative advancement so only pairs near contact or
+//!   near the least clearance are queried; [`exact_check_reference`] is the plain sampler whose
+//!   report it reproduces.
 //! - **Scene** ([`Scene`]): robot + map + exact obstacles, the entry point for the action level.
 //!
 //! # Invariants
@@ -45,6 +48,7 @@
 //! - API boundary: planners see a [`GridView`]; only the map and the exact check see geometry.
 
 mod arm;
+mod bounds;
 mod cover;
 mod exact;
 mod grid;
@@ -58,7 +62,11 @@ mod splice;
 mod table;
 
 pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason};
-pub use exact::{ExactHit, ExactObstacle, ExactReport, exact_check};
+pub use bounds::{ball_cover, shape_distance_lower_bound};
+pub use exact::{
+    ExactHit, ExactObstacle, ExactReport, ExactStats, exact_check, exact_check_reference,
+    exact_check_with_stats,
+};
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
 pub use map::CSpaceMap;
 pub use motion::{

@@ -1,0 +1,250 @@
+//! The fast exact check against the reference sampler: on random obstacles (boxes, cylinders,
+//! balls, any pose) and random joint trajectories (near contact, through obstacles, coarse and
+//! fine steps, any gripper opening) and on planned motions in the shipped worlds, both give the
+//! same configurations, the same contacts in the same order, the same continuity verdict and the
+//! same least clearance (to 1e-6 m; the samples are the same, so in practice to the bit).
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+mod common;
+
+use common::*;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use parry3d_f64::query;
+use parry3d_f64::shape::SharedShape;
+use proptest::prelude::*;
+use wismo_cspace::{
+    CSpaceConfig, ExactObstacle, ExactReport, JointTrajectory, PlannerKind, Scene, ball_cover,
+    exact_check, exact_check_reference, exact_check_with_stats, shape_distance_lower_bound,
+};
+use wismo_robot::{Joints, World};
+
+fn assert_same(fast: &ExactReport, reference: &ExactReport, what: &str) {
+    assert_eq!(
+        fast.configurations, reference.configurations,
+        "{what}: configurations"
+    );
+    assert_eq!(fast.hits, reference.hits, "{what}: contacts");
+    assert_eq!(fast.continuous, reference.continuous, "{what}: continuity");
+    let (a, b) = (fast.min_clearance_m, reference.min_clearance_m);
+    assert!(
+        a == b || (a - b).abs() <= 1e-6,
+        "{what}: least clearance {a} vs reference {b}"
+    );
+}
+
+/// An obstacle: kind 0 box, 1 cylinder, 2 ball; placed around the robot.
+fn obstacle(
+    i: usize,
+    kind: u8,
+    r_m: f64,
+    phi_rad: f64,
+    z_m: f64,
+    size_m: [f64; 3],
+    rpy: [f64; 3],
+) -> ExactObstacle {
+    let shape = match kind {
+        0 => SharedShape::cuboid(size_m[0], size_m[1], size_m[2]),
+        1 => SharedShape::cylinder(size_m[2], size_m[0]),
+        _ => SharedShape::ball(size_m[0]),
+    };
+    ExactObstacle {
+        name: format!("o{i}"),
+        world_from_shape: Isometry3::from_parts(
+            Translation3::new(r_m * phi_rad.cos(), r_m * phi_rad.sin(), z_m),
+            UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+        ),
+        shape,
+    }
+}
+
+fn obstacle_strategy() -> impl Strategy<Value = (u8, f64, f64, f64, [f64; 3], [f64; 3])> {
+    (
+        0u8..3,
+        0.3..1.6f64,
+        -3.2..3.2f64,
+        -0.1..1.9f64,
+        [0.01..0.35f64, 0.01..0.35f64, 0.01..0.35f64],
+        [-3.2..3.2f64, -3.2..3.2f64, -3.2..3.2f64],
+    )
+}
+
+/// A trajectory through random waypoints (fractions of each joint's range), each leg cut into
+/// `steps` straight pieces.
+fn trajectory(waypoints: &[[f64; 6]], steps: &[usize]) -> JointTrajectory {
+    let joints = robot().joints();
+    let q_of = |w: &[f64; 6]| -> Joints {
+        std::array::from_fn(|j| {
+            joints[j].lower_rad + w[j] * (joints[j].upper_rad - joints[j].lower_rad)
+        })
+    };
+    let mut traj = JointTrajectory::default();
+    let mut t = 0.0;
+    traj.q_rad.push(q_of(&waypoints[0]));
+    traj.t_s.push(t);
+    for (k, w) in waypoints.windows(2).enumerate() {
+        let (a, b) = (q_of(&w[0]), q_of(&w[1]));
+        let n = steps[k % steps.len()];
+        for i in 1..=n {
+            let s = i as f64 / n as f64;
+            t += 0.01;
+            traj.t_s.push(t);
+            traj.q_rad
+                .push(std::array::from_fn(|j| a[j] + s * (b[j] - a[j])));
+        }
+    }
+    traj.wrist_m = traj.q_rad.iter().map(|_| [0.0; 3]).collect();
+    traj
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(12) as u32, ..ProptestConfig::default() })]
+
+    /// Random worlds and random motions: the same report as the reference sampler.
+    #[test]
+    fn exact_check_equals_the_reference_sampler(
+        obstacles in prop::collection::vec(obstacle_strategy(), 0..7),
+        // Waypoints near the middle of each range keep most motions in the workspace; a wide
+        // spread sweeps through the obstacles as well.
+        waypoints in prop::collection::vec([0.2..0.8f64, 0.1..0.9, 0.1..0.9, 0.0..1.0, 0.1..0.9, 0.0..1.0], 2..5),
+        steps in prop::collection::vec(1usize..30, 1..4),
+        width_frac in 0.0..1.0f64,
+        max_step_rad in prop::sample::select(vec![0.005, 0.02, 0.05]),
+    ) {
+        let obstacles: Vec<ExactObstacle> = obstacles
+            .into_iter()
+            .enumerate()
+            .map(|(i, (k, r, phi, z, size, rpy))| obstacle(i, k, r, phi, z, size, rpy))
+            .collect();
+        let traj = trajectory(&waypoints, &steps);
+        let width = width_frac * robot().gripper().max_width_m;
+        let fast = exact_check(robot(), width, &obstacles, &traj, max_step_rad);
+        let reference = exact_check_reference(robot(), width, &obstacles, &traj, max_step_rad);
+        assert_same(&fast, &reference, "random");
+    }
+
+    /// The ball bound used by the broad phase (and the cell's contact check) never exceeds
+    /// parry's distance, for every primitive of the robot in any configuration.
+    #[test]
+    fn shape_bound_is_below_parrys_distance(
+        o in obstacle_strategy(),
+        w in [0.0..1.0f64, 0.0..1.0, 0.0..1.0, 0.0..1.0, 0.0..1.0, 0.0..1.0],
+    ) {
+        let ob = obstacle(0, o.0, o.1, o.2, o.3, o.4, o.5);
+        let q = trajectory(&[w, w], &[1]).q_rad[0];
+        for s in robot().placed_shapes(&q, 0.0) {
+            let (shape_from_parry, shape) = s.shape.to_parry();
+            let d = query::distance(
+                &(s.world_from_shape * shape_from_parry),
+                shape.as_ref(),
+                &ob.world_from_shape,
+                ob.shape.as_ref(),
+            )
+            .unwrap();
+            let bound = shape_distance_lower_bound(&s.shape, &s.world_from_shape, &ob);
+            prop_assert!(bound <= d, "bound {bound} above parry's {d}");
+            prop_assert!(!ball_cover(&s.shape).is_empty());
+        }
+    }
+}
+
+/// Dense samples on a straight motion through a box: contacts found at the same samples, and the
+/// motion is not continuous-free.
+#[test]
+fn a_motion_through_a_box_has_the_same_contacts() {
+    let obstacles = vec![obstacle(
+        0,
+        0,
+        0.9,
+        0.0,
+        1.0,
+        [0.1, 0.4, 0.1],
+        [0.0, 0.0, 0.0],
+    )];
+    let traj = trajectory(
+        &[
+            [0.35, 0.5, 0.5, 0.5, 0.5, 0.5],
+            [0.65, 0.5, 0.5, 0.5, 0.5, 0.5],
+        ],
+        &[40],
+    );
+    let fast = exact_check(robot(), 0.0, &obstacles, &traj, 0.02);
+    let reference = exact_check_reference(robot(), 0.0, &obstacles, &traj, 0.02);
+    assert_same(&fast, &reference, "through a box");
+    assert!(!reference.hits.is_empty() || reference.min_clearance_m > 0.0);
+}
+
+/// Planned motions between the pre-positions of the shipped worlds (what the server checks):
+/// the same reports, with far fewer exact queries than the reference's pairs × samples.
+#[test]
+fn planned_motions_in_the_shipped_worlds_give_the_same_report() {
+    for name in ["space-lab", "assembly"] {
+        let world =
+            World::load(&World::locate(name, &worlds_dir()).expect("world exists")).expect("loads");
+        let (mut scene, _) =
+            Scene::from_world(&world, &CSpaceConfig::default(), false).expect("scene");
+        let mut pres: Vec<String> = world
+            .objects()
+            .iter()
+            .filter(|o| world.positions_of(&o.name).contains_key("pre"))
+            .map(|o| o.name.clone())
+            .collect();
+        pres.sort();
+        pres.truncate(cases(5));
+        let (mut queries, mut reference_pairs) = (0, 0);
+        for a in &pres {
+            for b in &pres {
+                if a == b {
+                    continue;
+                }
+                let (ta, tb) = (
+                    world.resolve(a, "pre").unwrap(),
+                    world.resolve(b, "pre").unwrap(),
+                );
+                let Ok(plan) = scene.plan_tool(&ta, &tb, PlannerKind::Minpot) else {
+                    continue;
+                };
+                let obstacles = scene.exact_obstacles();
+                let reference = exact_check_reference(
+                    scene.robot(),
+                    scene.gripper_width_m,
+                    obstacles,
+                    &plan.trajectory,
+                    0.02,
+                );
+                let (fast, stats) = exact_check_with_stats(
+                    scene.robot(),
+                    scene.gripper_width_m,
+                    obstacles,
+                    &plan.trajectory,
+                    0.02,
+                );
+                assert_same(&fast, &reference, &format!("{name}: {a}.pre → {b}.pre"));
+                assert_eq!(plan.exact, fast, "the scene uses the fast check");
+                queries += stats.exact_queries;
+                reference_pairs += reference.configurations * obstacles.len();
+            }
+        }
+        assert!(
+            queries * 4 < reference_pairs,
+            "{name}: {queries} exact queries against the reference's {reference_pairs} pairs"
+        );
+    }
+}
+
+#[test]
+fn an_empty_world_and_an_empty_trajectory() {
+    let traj = trajectory(&[[0.5; 6], [0.6; 6]], &[5]);
+    let fast = exact_check(robot(), 0.0, &[], &traj, 0.02);
+    assert_same(
+        &fast,
+        &exact_check_reference(robot(), 0.0, &[], &traj, 0.02),
+        "empty world",
+    );
+    let empty = JointTrajectory::default();
+    let o = vec![obstacle(0, 2, 1.0, 0.0, 1.0, [0.1; 3], [0.0; 3])];
+    assert_same(
+        &exact_check(robot(), 0.0, &o, &empty, 0.02),
+        &exact_check_reference(robot(), 0.0, &o, &empty, 0.02),
+        "empty trajectory",
+    );
+}
