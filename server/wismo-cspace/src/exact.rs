@@ -442,9 +442,49 @@ pub fn exact_check_reference(
     traj: &JointTrajectory,
     max_step_rad: f64,
 ) -> ExactReport {
+    reference_walk(
+        robot,
+        gripper_width_m,
+        obstacles,
+        traj,
+        max_step_rad,
+        &mut |_| {},
+    )
+}
+
+/// [`exact_check_reference`] with the configurations it tested, in order (the ones
+/// [`exact_check`] tests as well): what a replay with another collision library needs.
+pub fn exact_check_reference_samples(
+    robot: &Robot,
+    gripper_width_m: f64,
+    obstacles: &[ExactObstacle],
+    traj: &JointTrajectory,
+    max_step_rad: f64,
+) -> (ExactReport, Vec<Joints>) {
+    let mut samples = Vec::new();
+    let report = reference_walk(
+        robot,
+        gripper_width_m,
+        obstacles,
+        traj,
+        max_step_rad,
+        &mut |q| samples.push(*q),
+    );
+    (report, samples)
+}
+
+fn reference_walk(
+    robot: &Robot,
+    gripper_width_m: f64,
+    obstacles: &[ExactObstacle],
+    traj: &JointTrajectory,
+    max_step_rad: f64,
+    on_sample: &mut dyn FnMut(&Joints),
+) -> ExactReport {
     let seg = link_segments(robot);
     let lever_m = LEVER_M;
-    let clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
+    let mut clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
+        on_sample(q);
         let mut best = f64::INFINITY;
         for p in robot.placed_shapes(q, gripper_width_m) {
             if seg[p.link] == 0 {
