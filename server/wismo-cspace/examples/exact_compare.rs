@@ -195,7 +195,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         scene.exact_obstacles().len()
     );
     println!(
-        "| motion | duration | configurations | exact queries (reference: configs × pairs) | wismo exact_check | wismo reference sampler | FCL pairwise (python-fcl) | FCL broad phase (python-fcl) | FCL per query | verdict wismo / FCL | least clearance wismo / FCL |"
+        "| motion | duration | configurations | placed / bounded pairs / exact queries (reference: configs × pairs) | wismo exact_check | wismo reference sampler | FCL pairwise (python-fcl) | FCL broad phase (python-fcl) | FCL per query | verdict wismo / FCL | least clearance wismo / FCL |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (i, r) in rows.iter().enumerate() {
@@ -212,10 +212,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .and_then(Value::as_bool)
             .map_or("–", free);
         println!(
-            "| {} | {:.2} s | {} | {} ({}) | {:.3} ms | {:.1} ms | {} | {} | {} | {} / {} | {:.6} / {} m |",
+            "| {} | {:.2} s | {} | {} / {} / {} ({}) | {:.3} ms | {:.1} ms | {} | {} | {} | {} / {} | {:.6} / {} m |",
             r.name,
             r.duration_s,
             r.report.configurations,
+            r.stats.placed,
+            r.stats.bounded_pairs,
             r.stats.exact_queries,
             r.report.configurations * r.pairs,
             r.fast_s * 1e3,

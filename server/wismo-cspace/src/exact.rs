@@ -274,26 +274,31 @@ impl<'a> Walk<'a> {
         self.stats.placed += 1;
         let poses = self.robot.link_poses(q, self.gripper_width_m);
         for (c, cb) in self.robot_bounds.colliders.iter().enumerate() {
-            let pose = poses[cb.link] * cb.link_from_shape;
-            self.world_from_shape[c] = pose;
-            let balls = &mut self.balls_world[c];
-            balls.clear();
-            balls.extend(cb.balls.iter().map(|(p, r)| (pose * p, *r)));
+            self.world_from_shape[c] = poses[cb.link] * cb.link_from_shape;
+            // Balls are placed on demand ([`Walk::fresh_bound`]).
+            self.balls_world[c].clear();
         }
     }
 
-    /// A lower bound on pair (`c`, `o`) at the placed configuration, margin included.
-    fn fresh_bound(&mut self, c: usize, o: usize) -> f64 {
+    /// A lower bound on pair (`c`, `o`) at the placed configuration, margin included: the
+    /// enclosing balls' when that already reaches `threshold_m`, else the ball cover's.
+    fn fresh_bound(&mut self, c: usize, o: usize, threshold_m: f64) -> f64 {
         let ob = &self.obstacle_bounds[o];
         if !ob.supported {
             return f64::NEG_INFINITY;
         }
         self.stats.bounded_pairs += 1;
         let cb = &self.robot_bounds.colliders[c];
-        let centre = self.world_from_shape[c] * Point3::origin();
-        let coarse = ob.ball_distance(&centre, cb.radius_m);
-        let fine = ob.balls_distance(&self.balls_world[c]);
-        coarse.max(fine)
+        let pose = self.world_from_shape[c];
+        let coarse = ob.ball_distance(&(pose * Point3::origin()), cb.radius_m);
+        if coarse >= threshold_m {
+            return coarse;
+        }
+        let balls = &mut self.balls_world[c];
+        if balls.is_empty() {
+            balls.extend(cb.balls.iter().map(|(p, r)| (pose * p, *r)));
+        }
+        coarse.max(ob.balls_distance(balls))
     }
 
     /// Parry's distance for pair (`c`, `o`) at the placed configuration, as the reference computes
@@ -340,7 +345,7 @@ impl<'a> Walk<'a> {
                 let p = c * n_obs + o;
                 let mut b = self.bound_m[p] + self.swept_at_m[p] - swept;
                 if b < threshold_m {
-                    b = b.max(self.fresh_bound(c, o));
+                    b = b.max(self.fresh_bound(c, o, threshold_m));
                     self.bound_m[p] = b;
                     self.swept_at_m[p] = swept;
                 }
@@ -408,7 +413,7 @@ impl<'a> Walk<'a> {
         let mut pairs: Vec<(f64, usize)> = Vec::new();
         for c in 0..self.robot_bounds.colliders.len() {
             for o in 0..n_obs {
-                pairs.push((self.fresh_bound(c, o), c * n_obs + o));
+                pairs.push((self.fresh_bound(c, o, f64::INFINITY), c * n_obs + o));
             }
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
