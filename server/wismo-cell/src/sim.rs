@@ -775,9 +775,8 @@ impl SimulatedCell {
             }
         };
         let held_body = self.held.as_ref().map(|h| h.body);
-        let robot_shapes: Vec<(Iso3, SharedShape)> = self
-            .robot
-            .placed_shapes(q, width_m)
+        let placed = self.robot.placed_shapes(q, width_m);
+        let robot_shapes: Vec<(Iso3, SharedShape)> = placed
             .iter()
             .map(|s| {
                 let (shape_from_parry, p) = s.shape.to_parry();
@@ -789,7 +788,13 @@ impl SimulatedCell {
                 continue;
             }
             let (pose, shape) = body.parry();
-            for (rp, rs) in &robot_shapes {
+            // The exact check's broad phase: a pair whose distance lower bound is positive is
+            // apart, and a zero-prediction contact query reports nothing for it.
+            let bound = wismo_cspace::ObstacleBound::from_parts(&pose, &shape);
+            for ((rp, rs), s) in robot_shapes.iter().zip(&placed) {
+                if bound.shape_lower_bound_m(&s.shape, &s.world_from_shape) > 0.0 {
+                    continue;
+                }
                 if let Ok(Some(c)) = query::contact(rp, rs.as_ref(), &pose, shape.as_ref(), 0.0) {
                     add(&body.name, -c.dist, c.normal1.into_inner(), c.point1);
                 }

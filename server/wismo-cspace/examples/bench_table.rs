@@ -2,11 +2,17 @@
 //! RRT-Connect on the same grid and queries.
 //!
 //! `cargo run --release -p wismo-cspace --example bench_table` — needs `python3` with PyPI
-//! `ompl==2.0.1` for the OMPL column (skipped with a note if missing).
+//! `ompl==2.0.1` for the OMPL column (skipped with a note if missing). The compiled peer,
+//! RRT-Connect from the `rrt` crate (the one openrr uses) with a Rust closure reading the same
+//! grid, runs in-process on the same queries.
 
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use wismo_cspace::*;
 use wismo_robot::{Iso3, Point3, World};
@@ -41,6 +47,72 @@ struct Query {
     optimal_m: f64,
     minpot_smooth_m: f64,
     optimal_smooth_m: f64,
+    /// `rrt` crate RRT-Connect: median time to the first path, median first-path length, runs
+    /// solved (space-lab only).
+    rrt: Option<(f64, f64, usize)>,
+}
+
+/// Seeded runs of RRT-Connect per query.
+const RRT_RUNS: u64 = 50;
+
+/// RRT-Connect from the `rrt` crate on the same state space and validity test as the OMPL
+/// column: state (r m, φ rad in (-π, π], z m), valid iff its grid cell is free; the crate checks
+/// each extension's end point, so the extension length is OMPL's motion-check resolution
+/// (0.2 % of the space's extent), giving the same density of checks along every edge.
+fn rrt_query(scene: &Scene, q: &Query) -> Option<(f64, f64, usize)> {
+    let spec = *scene.spec();
+    let map = scene.map();
+    let (r_max, z0, z1) = (
+        f64::from(spec.n_r) * spec.dr_m,
+        spec.z0_m,
+        spec.z0_m + f64::from(spec.n_z) * spec.dz_m,
+    );
+    let pi = std::f64::consts::PI;
+    let extent = (r_max * r_max + (2.0 * pi).powi(2) + (z1 - z0).powi(2)).sqrt();
+    let step = 0.002 * extent;
+    let state = |c: CCell| {
+        let p = spec.centre(c);
+        vec![p.r_m, wismo_robot::math::wrap_angle(p.phi_rad), p.z_m]
+    };
+    let (start, goal) = (state(q.start), state(q.goal));
+    let free = |s: &[f64]| {
+        spec.ccell_at(Cyl {
+            r_m: s[0],
+            phi_rad: s[1],
+            z_m: s[2],
+        })
+        .is_some_and(|c| map.is_free(c))
+    };
+    let xyz = |s: &[f64]| [s[0] * s[1].cos(), s[0] * s[1].sin(), s[2]];
+    let (mut times, mut lengths) = (Vec::new(), Vec::new());
+    for seed in 0..RRT_RUNS {
+        let rng = RefCell::new(ChaCha8Rng::seed_from_u64(seed + 1));
+        let sample = || {
+            let mut g = rng.borrow_mut();
+            vec![
+                g.random_range(0.0..r_max),
+                g.random_range(-pi..pi),
+                g.random_range(z0..z1),
+            ]
+        };
+        let t = Instant::now();
+        let path = rrt::dual_rrt_connect(&start, &goal, free, sample, step, 200_000);
+        let elapsed = t.elapsed().as_secs_f64();
+        if let Ok(path) = path {
+            times.push(elapsed);
+            lengths.push(
+                path.windows(2)
+                    .map(|w| {
+                        let (a, b) = (xyz(&w[0]), xyz(&w[1]));
+                        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
+                            .sqrt()
+                    })
+                    .sum(),
+            );
+        }
+    }
+    let solved = times.len();
+    (solved > 0).then(|| (median(times), median(lengths), solved))
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -190,7 +262,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 optimal_m: o.length_m,
                 minpot_smooth_m: plan_m.waypoint_length_m,
                 optimal_smooth_m: plan_o.waypoint_length_m,
+                rrt: None,
             });
+            if world_name == "space-lab" {
+                let last = queries.len() - 1;
+                queries[last].rrt = rrt_query(&scene, &queries[last]);
+            }
         }
         if world_name == "space-lab" {
             // A new obstacle dropped on the table: map it, replan MINPOT.
@@ -281,6 +358,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ));
         }
     }
+    {
+        let with: Vec<&Query> = queries.iter().filter(|q| q.rrt.is_some()).collect();
+        let t_rrt = with
+            .iter()
+            .filter_map(|q| q.rrt.map(|r| r.0))
+            .collect::<Vec<_>>();
+        let lens = with
+            .iter()
+            .filter_map(|q| q.rrt.map(|r| r.1 / q.optimal_m))
+            .collect::<Vec<_>>();
+        let ours: Vec<f64> = with.iter().map(|q| q.minpot_s).collect();
+        if !t_rrt.is_empty() {
+            let (t_rrt, t_ours) = (median(t_rrt), median(ours));
+            rows.push((
+                "RRT-Connect, `rrt` 0.7.0 (compiled Rust closure on the same grid; the crate openrr uses), space-lab queries: time to first path, median of medians; length / A*, median".into(),
+                "ratio measured".into(),
+                format!("{:.3} ms ({:.1}× MINPOT's {:.3} ms); length {:.2} × A*", t_rrt * 1e3, t_rrt / t_ours, t_ours * 1e3, median(lens)),
+            ));
+        }
+    }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
         "## Measured (this run; load average at the end: {})\n",
@@ -298,9 +395,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| paper: table size naive / with symmetry | — | ≈100 MB / ×180 smaller |");
     println!("\n## Per query\n");
     println!(
-        "| world | query | MINPOT ms | refined ms | A* ms | MINPOT m | refined m | A* m | MINPOT / A* | refined / A* | MINPOT m smoothed | A* m smoothed | OMPL RRT-Connect ms (median, first path) | OMPL m (first path) | OMPL / MINPOT time | OMPL / A* length |"
+        "| world | query | MINPOT ms | refined ms | A* ms | MINPOT m | refined m | A* m | MINPOT / A* | refined / A* | MINPOT m smoothed | A* m smoothed | OMPL RRT-Connect ms (median, first path) | OMPL m (first path) | OMPL / MINPOT time | OMPL / A* length | rrt RRT-Connect ms (median, first path) | rrt m (first path) | rrt / MINPOT time | rrt solved |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let ompl_res = ompl.as_ref().ok();
     for (i, q) in queries.iter().enumerate() {
         let o = ompl_res
@@ -331,7 +428,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         };
         println!(
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {} | {} |",
             q.world,
             q.name,
             q.minpot_s * 1e3,
@@ -347,7 +444,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             fmt(ot, 1e3, 2),
             fmt(ol, 1.0, 3),
             ratio,
-            lratio
+            lratio,
+            q.rrt.map_or("—".into(), |r| format!("{:.3}", r.0 * 1e3)),
+            q.rrt.map_or("—".into(), |r| format!("{:.3}", r.1)),
+            q.rrt
+                .map_or("—".into(), |r| format!("{:.1}×", r.0 / q.minpot_s)),
+            q.rrt.map_or("—".into(), |r| format!("{}/{RRT_RUNS}", r.2)),
         );
     }
     match &ompl {

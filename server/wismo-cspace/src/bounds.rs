@@ -181,25 +181,36 @@ enum PointBound {
     Aabb { mins: Point3, maxs: Point3 },
 }
 
-/// An obstacle prepared for the broad phase.
+/// An obstacle prepared for distance lower bounds (the exact check's broad phase, the cell's
+/// contact check): its inverse pose, an enclosing ball and a point-distance test.
 #[derive(Clone)]
-pub(crate) struct ObstacleBound {
+pub struct ObstacleBound {
     shape_from_world: Iso3,
     shape: SharedShape,
     point: PointBound,
     /// Centre of a ball holding the obstacle (world).
-    pub centre: Point3,
+    pub(crate) centre: Point3,
     /// Its radius, metres.
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
     /// Whether parry's distance query supports this shape against the robot's primitives
     /// (support-map shapes always are); if not the exact check treats every pair as a contact,
     /// as parry's error does.
-    pub supported: bool,
+    pub(crate) supported: bool,
 }
 
 impl ObstacleBound {
     /// Prepares `o`.
     pub fn new(o: &ExactObstacle) -> Self {
+        Self::from_parts(&o.world_from_shape, &o.shape)
+    }
+
+    /// Prepares the parry shape `shape` placed at `world_from_shape`.
+    pub fn from_parts(world_from_shape: &Iso3, shape: &SharedShape) -> Self {
+        let o = ExactObstacle {
+            name: String::new(),
+            world_from_shape: *world_from_shape,
+            shape: shape.clone(),
+        };
         let aabb = o.shape.compute_local_aabb();
         let centre_local = aabb.center();
         let point = match o.shape.shape_type() {
@@ -234,7 +245,7 @@ impl ObstacleBound {
 
     /// A lower bound on the distance from `p_world` to the obstacle (0 inside), metres, before
     /// the margin.
-    pub fn point_distance(&self, p_world: &Point3) -> f64 {
+    pub(crate) fn point_distance(&self, p_world: &Point3) -> f64 {
         let p = self.shape_from_world * p_world;
         match self.point {
             PointBound::Exact => self.shape.distance_to_local_point(&p, true),
@@ -249,7 +260,7 @@ impl ObstacleBound {
 
     /// A lower bound on the distance between the balls `balls_world` (their union holds a robot
     /// primitive) and the obstacle, margin included.
-    pub fn balls_distance(&self, balls_world: &[(Point3, f64)]) -> f64 {
+    pub(crate) fn balls_distance(&self, balls_world: &[(Point3, f64)]) -> f64 {
         balls_world
             .iter()
             .map(|(c, r)| self.point_distance(c) - r)
@@ -258,7 +269,7 @@ impl ObstacleBound {
     }
 
     /// A lower bound from the two enclosing balls only (cheap), margin included.
-    pub fn ball_distance(&self, centre: &Point3, radius_m: f64) -> f64 {
+    pub(crate) fn ball_distance(&self, centre: &Point3, radius_m: f64) -> f64 {
         (centre - self.centre).norm() - radius_m - self.radius_m - BOUND_MARGIN_M
     }
 }
@@ -274,20 +285,27 @@ pub fn shape_distance_lower_bound(
     world_from_shape: &Iso3,
     obstacle: &ExactObstacle,
 ) -> f64 {
-    let ob = ObstacleBound::new(obstacle);
-    if !ob.supported {
-        return f64::NEG_INFINITY;
+    ObstacleBound::new(obstacle).shape_lower_bound_m(shape, world_from_shape)
+}
+
+impl ObstacleBound {
+    /// [`shape_distance_lower_bound`] for this prepared obstacle (prepare once, test many
+    /// primitives): the enclosing balls first, the ball cover only when those touch.
+    pub fn shape_lower_bound_m(&self, shape: &Shape, world_from_shape: &Iso3) -> f64 {
+        if !self.supported {
+            return f64::NEG_INFINITY;
+        }
+        let centre = world_from_shape * Point3::origin();
+        let coarse = self.ball_distance(&centre, shape.bounding_radius_m());
+        if coarse > 0.0 {
+            return coarse;
+        }
+        let balls: Vec<(Point3, f64)> = ball_cover(shape)
+            .into_iter()
+            .map(|(c, r)| (world_from_shape * c, r))
+            .collect();
+        self.balls_distance(&balls).max(coarse)
     }
-    let centre = world_from_shape * Point3::origin();
-    let coarse = ob.ball_distance(&centre, shape.bounding_radius_m());
-    if coarse > 0.0 {
-        return coarse;
-    }
-    let balls: Vec<(Point3, f64)> = ball_cover(shape)
-        .into_iter()
-        .map(|(c, r)| (world_from_shape * c, r))
-        .collect();
-    ob.balls_distance(&balls).max(coarse)
 }
 
 #[cfg(test)]

@@ -62,7 +62,7 @@ mod splice;
 mod table;
 
 pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason};
-pub use bounds::{ball_cover, shape_distance_lower_bound};
+pub use bounds::{ObstacleBound, ball_cover, shape_distance_lower_bound};
 pub use exact::{
     ExactHit, ExactObstacle, ExactReport, ExactStats, exact_check, exact_check_reference,
     exact_check_reference_samples, exact_check_with_stats,

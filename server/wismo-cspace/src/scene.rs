@@ -120,6 +120,24 @@ pub struct MotionPlan {
 }
 
 /// A robot with its c-space map and the world's exact obstacles, kept in step.
+///
+/// # Holding one scene per world (what a server does)
+///
+/// Build it once with [`Scene::from_world`] (the table comes from the world's cache; the static
+/// mask and one layer per object are computed here), then keep it and change only what changes:
+///
+/// - a table box or a radar report appears: [`Scene::add_box`] (same name again = replace);
+///   it moves: [`Scene::move_obstacle`]; it goes: [`Scene::remove_obstacle`];
+/// - an object is picked up: [`Scene::remove_obstacle`] with its name (it travels with the hand;
+///   plan with the loaded scene of that load); put down: [`Scene::add_object`] with its new pose;
+/// - each update re-maps one obstacle's layer (tens of µs) and never touches the others.
+///
+/// Planning and the exact check only read the scene: [`Scene::plan_tool_with`] and
+/// [`Scene::plan_wrist_with`] take the caller's own [`Planner`] scratch, so many requests can
+/// plan against one scene at once (e.g. behind a `RwLock`, updates taking the write lock).
+/// A session whose world diverges from the shared one (objects it moved) can fork the scene with
+/// `clone()`: the OCMEM table is shared (`Arc`), the map's layers and exact shapes are copied.
+#[derive(Clone)]
 pub struct Scene {
     robot: Robot,
     arm: ArmModel,
@@ -275,6 +293,18 @@ impl Scene {
         self.map.remove_obstacle(name)
     }
 
+    /// Whether an obstacle of that name is in the scene.
+    pub fn contains_obstacle(&self, name: &str) -> bool {
+        self.map.obstacle(name).is_some()
+    }
+
+    /// The obstacles' names, sorted.
+    pub fn obstacle_names(&self) -> Vec<&str> {
+        let mut names: Vec<&str> = self.exact.iter().map(|o| o.name.as_str()).collect();
+        names.sort_unstable();
+        names
+    }
+
     /// The robot.
     pub fn robot(&self) -> &Robot {
         &self.robot
@@ -322,9 +352,40 @@ impl Scene {
         }
     }
 
-    /// Plans a gross motion between two tool poses (hand pointing down, any yaw).
+    /// Plans a gross motion between two tool poses (hand pointing down, any yaw), with the
+    /// scene's own planner scratch.
     pub fn plan_tool(
         &mut self,
+        from: &Iso3,
+        to: &Iso3,
+        kind: PlannerKind,
+    ) -> Result<MotionPlan, SceneError> {
+        let mut planner = std::mem::take(&mut self.planner);
+        let plan = self.plan_tool_with(&mut planner, from, to, kind);
+        self.planner = planner;
+        plan
+    }
+
+    /// Plans a gross motion between two wrist-centre positions (world frame), with the scene's
+    /// own planner scratch.
+    pub fn plan_wrist(
+        &mut self,
+        from: &Point3,
+        to: &Point3,
+        kind: PlannerKind,
+        opts: &MotionOptions,
+    ) -> Result<MotionPlan, SceneError> {
+        let mut planner = std::mem::take(&mut self.planner);
+        let plan = self.plan_wrist_with(&mut planner, from, to, kind, opts);
+        self.planner = planner;
+        plan
+    }
+
+    /// [`Scene::plan_tool`] reading the scene only, with the caller's planner scratch (one per
+    /// thread or request), so one shared scene serves concurrent planners.
+    pub fn plan_tool_with(
+        &self,
+        planner: &mut Planner,
         from: &Iso3,
         to: &Iso3,
         kind: PlannerKind,
@@ -348,12 +409,13 @@ impl Scene {
             yaw_offset_rad: (yaw(from, &wa), yaw(to, &wb)),
             ..MotionOptions::default()
         };
-        self.plan_wrist(&wa, &wb, kind, &opts)
+        self.plan_wrist_with(planner, &wa, &wb, kind, &opts)
     }
 
-    /// Plans a gross motion between two wrist-centre positions (world frame).
-    pub fn plan_wrist(
-        &mut self,
+    /// [`Scene::plan_wrist`] reading the scene only, with the caller's planner scratch.
+    pub fn plan_wrist_with(
+        &self,
+        planner: &mut Planner,
         from: &Point3,
         to: &Point3,
         kind: PlannerKind,
@@ -368,7 +430,7 @@ impl Scene {
         let start = self.cell_of(from).ok_or_else(|| outside("start", from))?;
         let goal = self.cell_of(to).ok_or_else(|| outside("goal", to))?;
         let t0 = Instant::now();
-        let path = self.planner.plan(kind, &self.map, start, goal)?;
+        let path = planner.plan(kind, &self.map, start, goal)?;
         let t1 = Instant::now();
         let cyl = |p: &Point3| Cyl::from_xyz([p.x, p.y, p.z]);
         let waypoints = smooth_path(&self.map, &path.cells, cyl(from), cyl(to));

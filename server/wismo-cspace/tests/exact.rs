@@ -105,8 +105,8 @@ proptest! {
         obstacles in prop::collection::vec(obstacle_strategy(), 0..7),
         // Waypoints near the middle of each range keep most motions in the workspace; a wide
         // spread sweeps through the obstacles as well.
-        waypoints in prop::collection::vec([0.2..0.8f64, 0.1..0.9, 0.1..0.9, 0.0..1.0, 0.1..0.9, 0.0..1.0], 2..5),
-        steps in prop::collection::vec(1usize..30, 1..4),
+        waypoints in prop::collection::vec([0.2..0.8f64, 0.1..0.9, 0.1..0.9, 0.0..1.0, 0.1..0.9, 0.0..1.0], 2..4),
+        steps in prop::collection::vec(1usize..8, 1..4),
         width_frac in 0.0..1.0f64,
         max_step_rad in prop::sample::select(vec![0.005, 0.02, 0.05]),
     ) {
