@@ -22,7 +22,7 @@ use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
 use wismo_robot::{Iso3, Joints, Point3, Robot};
 
-use crate::bounds::{BOUND_MARGIN_M, ObstacleBound, RobotBounds};
+use crate::bounds::{ObstacleBound, RobotBounds};
 use crate::motion::JointTrajectory;
 use crate::robot_arm::link_segments;
 
@@ -374,13 +374,10 @@ impl<'a> Walk<'a> {
                 touching.push(p);
             }
             running = running.min(d);
-            let swept = self.swept_m(c);
-            let exact_bound = d - BOUND_MARGIN_M + swept - self.swept_at_m[p];
-            // Both are valid lower bounds at this sample; keep the larger.
-            if exact_bound > self.bound_m[p] {
-                self.bound_m[p] = d - BOUND_MARGIN_M;
-                self.swept_at_m[p] = swept;
-            }
+            // Parry's value is not advanced as a bound: for some pairs (box–box) it is the
+            // distance between two points of the shapes, above the true distance, so it would
+            // not bound a later sample's value. Only the ball bounds (below the true distance)
+            // are carried along the motion.
         }
         touching.sort_unstable();
         for p in touching {

@@ -122,6 +122,36 @@ proptest! {
         assert_same(&fast, &reference, "random");
     }
 
+    /// Boxes next to the hand (box–box pairs, whose parry distance is not the true distance
+    /// but a distance between two points of the shapes) on slow motions into and out of them.
+    #[test]
+    fn exact_check_equals_the_reference_near_the_hand(
+        boxes in prop::collection::vec(([-0.15..0.15f64, -0.15..0.15, -0.15..0.15], [0.01..0.12f64, 0.01..0.12, 0.01..0.12], [-3.2..3.2f64, -3.2..3.2, -3.2..3.2]), 1..4),
+        a in [0.3..0.7f64, 0.3..0.7, 0.3..0.7, 0.2..0.8, 0.3..0.7, 0.2..0.8],
+        b in [0.3..0.7f64, 0.3..0.7, 0.3..0.7, 0.2..0.8, 0.3..0.7, 0.2..0.8],
+        steps in 2usize..40,
+        width_frac in 0.0..1.0f64,
+    ) {
+        let traj = trajectory(&[a, b], &[steps]);
+        let tool = robot().tool_pose(&traj.q_rad[traj.q_rad.len() / 2]);
+        let obstacles: Vec<ExactObstacle> = boxes
+            .iter()
+            .enumerate()
+            .map(|(i, (off, half, rpy))| ExactObstacle {
+                name: format!("b{i}"),
+                world_from_shape: Isometry3::from_parts(
+                    Translation3::from(tool.translation.vector + nalgebra::Vector3::new(off[0], off[1], off[2])),
+                    UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+                ),
+                shape: SharedShape::cuboid(half[0], half[1], half[2]),
+            })
+            .collect();
+        let width = width_frac * robot().gripper().max_width_m;
+        let fast = exact_check(robot(), width, &obstacles, &traj, 0.02);
+        let reference = exact_check_reference(robot(), width, &obstacles, &traj, 0.02);
+        assert_same(&fast, &reference, "near the hand");
+    }
+
     /// The ball bound used by the broad phase (and the cell's contact check) never exceeds
     /// parry's distance, for every primitive of the robot in any configuration.
     #[test]
