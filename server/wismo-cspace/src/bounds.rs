@@ -124,12 +124,12 @@ impl RobotBounds {
             let mut q = q0;
             q[j] = 0.3;
             let moved = robot.link_poses(&q, gripper_width_m);
-            for i in 0..links.len() {
+            for (i, axis) in axis_of.iter_mut().enumerate() {
                 if let (Some(a), Some(b)) = (relative(&poses, i), relative(&moved, i))
                     && ((a.translation.vector - b.translation.vector).norm() > 1e-12
                         || a.rotation.angle_to(&b.rotation) > 1e-12)
                 {
-                    axis_of[i] = Some(j);
+                    *axis = Some(j);
                 }
             }
         }
@@ -312,7 +312,6 @@ impl ObstacleBound {
 mod tests {
     use super::*;
     use nalgebra::Vector3;
-    use parry3d_f64::query::PointQuery;
 
     /// Every point of a primitive lies inside one of its balls.
     #[test]
