@@ -152,6 +152,52 @@ proptest! {
         assert_same(&fast, &reference, "near the hand");
     }
 
+    /// The hand lowered onto a box whose faces are parallel to the gripper's: parry's box–box
+    /// distance then projects one support vertex and can report far more than the true gap
+    /// (a vertex beyond the overlap of the faces), and the hand ends inside the box.
+    #[test]
+    fn exact_check_equals_the_reference_lowering_onto_an_aligned_box(
+        x in 0.5..0.9f64,
+        y in -0.3..0.3f64,
+        offset in [-0.15..0.15f64, -0.15..0.15],
+        half in [0.02..0.12f64, 0.02..0.12, 0.02..0.12],
+        depth in 0.0..0.08f64,
+        steps in 5usize..60,
+    ) {
+        let r = robot();
+        let tool_at = |z: f64| {
+            Isometry3::from_parts(
+                Translation3::new(x, y, z),
+                wismo_robot::math::hand_down(y.atan2(x)),
+            )
+        };
+        let (Ok(qa), Ok(qb)) = (
+            r.ik_tool(&tool_at(1.2), wismo_robot::KinematicState::default()),
+            r.ik_tool(&tool_at(0.9), wismo_robot::KinematicState::default()),
+        ) else {
+            return Ok(());
+        };
+        let mut traj = JointTrajectory::default();
+        for i in 0..=steps {
+            let s = i as f64 / steps as f64;
+            traj.t_s.push(0.01 * i as f64);
+            traj.q_rad.push(std::array::from_fn(|j| qa[j] + s * (qb[j] - qa[j])));
+            traj.wrist_m.push([0.0; 3]);
+        }
+        // The box hangs below the lowest tool pose, faces parallel to the gripper's.
+        let bottom = r.tool_pose(&qb);
+        let centre = bottom
+            * nalgebra::Point3::new(offset[0], offset[1], half[2] - depth);
+        let obstacles = vec![ExactObstacle {
+            name: "aligned".into(),
+            world_from_shape: Isometry3::from_parts(centre.coords.into(), bottom.rotation),
+            shape: SharedShape::cuboid(half[0], half[1], half[2]),
+        }];
+        let fast = exact_check(r, 0.0, &obstacles, &traj, 0.02);
+        let reference = exact_check_reference(r, 0.0, &obstacles, &traj, 0.02);
+        assert_same(&fast, &reference, "lowering onto an aligned box");
+    }
+
     /// The ball bound used by the broad phase (and the cell's contact check) never exceeds
     /// parry's distance, for every primitive of the robot in any configuration.
     #[test]
