@@ -65,6 +65,17 @@ impl ViewerAssets {
     pub fn index_url_for(grpc_url: &str) -> String {
         format!("index.html?url={}", percent_encode(grpc_url))
     }
+
+    /// The viewer page's URL that opens several sources at once, e.g. a recording and a
+    /// blueprint file (`.rbl`) for it: the 0.36 viewer page reads every `url` parameter
+    /// (`URLSearchParams.getAll("url")`).
+    pub fn index_url_for_sources(urls: &[&str]) -> String {
+        let query: Vec<String> = urls
+            .iter()
+            .map(|u| format!("url={}", percent_encode(u)))
+            .collect();
+        format!("index.html?{}", query.join("&"))
+    }
 }
 
 /// Percent-encodes everything but RFC 3986 unreserved characters.
@@ -94,6 +105,18 @@ mod tests {
         let index = std::str::from_utf8(assets.get("index.html").unwrap().bytes).unwrap();
         assert!(index.contains("re_viewer.js"));
         assert!(assets.get("../Cargo.toml").is_none());
+    }
+
+    #[test]
+    fn the_viewer_page_reads_every_url_parameter() {
+        let assets = ViewerAssets::load().unwrap();
+        let index = std::str::from_utf8(assets.get("index.html").unwrap().bytes).unwrap();
+        // What `index_url_for_sources` relies on.
+        assert!(index.contains("query.getAll(\"url\")"));
+        assert_eq!(
+            ViewerAssets::index_url_for_sources(&["/r/s-1.rrd", "/r/review.rbl"]),
+            "index.html?url=%2Fr%2Fs-1.rrd&url=%2Fr%2Freview.rbl"
+        );
     }
 
     #[test]

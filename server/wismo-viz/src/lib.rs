@@ -1,11 +1,19 @@
 //! Everything Rerun: the live stream to the embedded viewer and .rrd recordings.
 //!
-//! The only crate of the workbench that depends on `rerun`. It offers three things:
+//! The only crate of the workbench that depends on `rerun`. It offers these things:
 //!
-//! - [`Viz::spawn`] starts one dedicated *logger thread* that owns the `RecordingStream`, with
-//!   two sinks: an in-process Rerun gRPC server (the live stream the embedded web viewer connects
-//!   to) and an `.rrd` file (the recording that opens in the native viewer). Callers send
-//!   [`VizCommand`]s through the returned [`VizHandle`]; sending never blocks.
+//! - [`Viz::spawn`] starts one dedicated *logger thread* that owns every recording, and an
+//!   in-process Rerun gRPC server (the live stream the embedded web viewer connects to). The
+//!   server has a recording of its own (optionally an `.rrd` file); callers send [`VizCommand`]s
+//!   to it through the returned [`VizHandle`]; sending never blocks.
+//! - [`VizHandle::begin_session`] opens one recording per session ([`SessionViz`]): its own
+//!   recording id, name and `.rrd` file, on the same gRPC server, starting with the server's world
+//!   and table boxes, its `sim_time` starting at 0. Every recording carries the review blueprint
+//!   ([`review_blueprint_rbl`] gives it as a file). Files are compact: each entity's rows are
+//!   batched into large chunks (the live stream still flushes within milliseconds).
+//! - [`CSpaceViz::gross_motion`] takes a planned gross motion (the planner's own types, read
+//!   only) and shows in the recording why it went where it went: forbidden cells, ends, path,
+//!   sector fields, planner statistics.
 //! - [`WorldScene`] describes what is shown: the robot (links, collision shapes, and the forward
 //!   kinematics that places them for each arm state), the modelled objects, the floor. The
 //!   server builds it from the robot crate's world model; this crate reads those types only.
@@ -20,16 +28,20 @@
 //! reserved (the file sink truncates).
 
 mod assets;
+mod blueprint;
 mod cspace;
+mod recording;
 mod scene;
 mod session;
 mod stream;
 
 pub use assets::{ViewerAsset, ViewerAssets};
-pub use cspace::CSpaceViz;
+pub use blueprint::review_blueprint_rbl;
+pub use cspace::{CSpaceKind, CSpaceViz, GrossMotion, MotionViz, SectorImage, obstacle_entity};
+pub use recording::{FileBatching, SessionRecording};
 pub use scene::{ObjectScene, WorldScene};
 pub use session::{RadarViz, ReplanViz, SessionStep};
-pub use stream::{GrpcConfig, Viz, VizCommand, VizConfig, VizHandle};
+pub use stream::{GrpcConfig, SessionViz, Viz, VizCommand, VizConfig, VizHandle};
 
 /// What can go wrong in visualisation.
 #[derive(Debug, thiserror::Error)]

@@ -15,10 +15,12 @@
 use std::sync::Arc;
 
 use rerun::RecordingStream;
+
+use crate::VizError;
+use crate::recording::Recording;
 use wismo_robot::math::{Iso3, f32x3, quat_xyzw_f32};
 use wismo_robot::{Collider, Joints, Robot, Shape};
 
-use crate::VizError;
 
 /// One modelled object of the work cell, as the viewer draws it.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,13 +49,6 @@ pub struct WorldScene {
     pub floor_half_extents_m: [f64; 2],
 }
 
-/// Logs scenes onto one `RecordingStream`; lives on the logger thread.
-pub(crate) struct SceneLogger {
-    rec: RecordingStream,
-    /// The robot of the last logged world, for forward kinematics of arm states.
-    robot: Option<Arc<Robot>>,
-}
-
 const ROBOT_COLOR: [u8; 4] = [235, 140, 52, 255];
 const GRIPPER_COLOR: [u8; 4] = [150, 150, 160, 255];
 const FLOOR_COLOR: [u8; 4] = [90, 90, 100, 255];
@@ -76,23 +71,27 @@ fn transform(pose: &Iso3) -> rerun::Transform3D {
     )
 }
 
-impl SceneLogger {
-    pub(crate) fn new(rec: RecordingStream) -> SceneLogger {
-        SceneLogger { rec, robot: None }
-    }
+/// Axes convention of the cell and of the c-space, logged once per recording.
+pub(crate) fn log_setup(rec: &mut Recording) -> Result<()> {
+    rec.each(|r| {
+        r.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        // The c-space's axes are (r, φ, z): z up as in the cell.
+        r.log_static("cspace", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+    })?;
+    Ok(())
+}
 
-    /// Axes convention, logged once.
-    pub(crate) fn log_setup(&mut self) -> Result<()> {
-        self.rec
-            .log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-        Ok(())
-    }
-
-    /// The static scene, with the arm in its home pose (gripper open).
-    pub(crate) fn log_world(&mut self, world: &WorldScene) -> Result<()> {
-        let rec = &self.rec;
-        let [fx, fy] = world.floor_half_extents_m;
-        rec.log_static(
+/// The static scene, with the arm in its home pose (gripper open) at time 0.
+pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
+    let [fx, fy] = world.floor_half_extents_m;
+    let robot = &world.robot;
+    let jaws = &robot.gripper().jaw_links;
+    let home = robot.link_poses(&robot.home(), robot.gripper().max_width_m);
+    // The home pose and the objects' poses go on the timeline's start rather than as static
+    // data, so that later arm states and moved objects (logged on `sim_time`) can move them.
+    rec.at(0.0);
+    rec.each(|r| {
+        r.log_static(
             "world/floor",
             &rerun::Boxes3D::from_centers_and_half_sizes(
                 [[0.0, 0.0, -0.005]],
@@ -101,16 +100,9 @@ impl SceneLogger {
             .with_colors([FLOOR_COLOR])
             .with_fill_mode(rerun::FillMode::Solid),
         )?;
-
-        let robot = &world.robot;
-        let jaws = &robot.gripper().jaw_links;
-        let home = robot.link_poses(&robot.home(), robot.gripper().max_width_m);
         for (index, (link, world_from_link)) in robot.links().iter().zip(&home).enumerate() {
             let path = link_path(&link.name);
-            // The home pose goes on the timeline's start rather than as static data, so that
-            // later arm states (logged on `sim_time`) can move the link.
-            rec.set_duration_secs("sim_time", 0.0);
-            rec.log(path.as_str(), &transform(world_from_link))?;
+            r.log(path.as_str(), &transform(world_from_link))?;
             let color = if jaws.contains(&index) {
                 GRIPPER_COLOR
             } else {
@@ -118,49 +110,48 @@ impl SceneLogger {
             };
             for (i, collider) in link.colliders.iter().enumerate() {
                 let shape_path = format!("{path}/collision/{i}");
-                log_shape(rec, &shape_path, collider, color, None)?;
+                log_shape(r, &shape_path, collider, color, None)?;
             }
         }
-        self.robot = Some(Arc::clone(robot));
-
         for object in &world.objects {
             let path = format!("world/objects/{}", object.name);
-            // On the timeline's start, not static: plan sessions move objects later.
-            rec.set_duration_secs("sim_time", 0.0);
-            rec.log(path.as_str(), &transform(&object.world_from_object))?;
+            r.log(path.as_str(), &transform(&object.world_from_object))?;
             let color = class_color(&object.class);
             for (i, collider) in object.shapes.iter().enumerate() {
                 let label = (i == 0).then_some(object.name.as_str());
-                log_shape(rec, &format!("{path}/shape/{i}"), collider, color, label)?;
+                log_shape(r, &format!("{path}/shape/{i}"), collider, color, label)?;
             }
         }
         Ok(())
-    }
+    })?;
+    rec.robot = Some(Arc::clone(robot));
+    Ok(())
+}
 
-    /// The arm at `joints` with the gripper `gripper_width_m` open, at `sim_time_secs`.
-    pub(crate) fn log_arm_state(
-        &mut self,
-        sim_time_secs: f64,
-        joints: &Joints,
-        gripper_width_m: f64,
-    ) -> Result<()> {
-        let Some(robot) = &self.robot else {
-            return Err(VizError::NoWorld);
-        };
-        let rec = &self.rec;
-        rec.set_duration_secs("sim_time", sim_time_secs);
-        let poses = robot.link_poses(joints, gripper_width_m);
+/// The arm at `joints` with the gripper `gripper_width_m` open, at `sim_time_secs`.
+pub(crate) fn log_arm_state(
+    rec: &mut Recording,
+    sim_time_secs: f64,
+    joints: &Joints,
+    gripper_width_m: f64,
+) -> Result<()> {
+    let Some(robot) = rec.robot.clone() else {
+        return Err(VizError::NoWorld);
+    };
+    rec.at(sim_time_secs);
+    let poses = robot.link_poses(joints, gripper_width_m);
+    rec.each(|r| {
         for (link, world_from_link) in robot.links().iter().zip(&poses) {
-            rec.log(link_path(&link.name), &transform(world_from_link))?;
+            r.log(link_path(&link.name), &transform(world_from_link))?;
         }
-        rec.log(
+        r.log(
             "robot/gripper_width_m",
             &rerun::Scalars::single(gripper_width_m),
         )?;
         // One plot with six series, so the 3-D view keeps most of the viewer.
-        rec.log("robot/joints_rad", &rerun::Scalars::new(*joints))?;
-        Ok(())
-    }
+        r.log("robot/joints_rad", &rerun::Scalars::new(*joints))
+    })?;
+    Ok(())
 }
 
 /// The entity of a robot link.

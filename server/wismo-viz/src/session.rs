@@ -1,7 +1,7 @@
 //! A plan session on the timeline: moved objects, the planned path, the wrist force/torque and
 //! grip-force plots, and a text log of rule firings and actions.
 
-use rerun::RecordingStream;
+use crate::recording::Recording;
 use wismo_robot::Iso3;
 use wismo_robot::math::{f32x3, quat_xyzw_f32};
 
@@ -59,38 +59,72 @@ fn strip(path: &[[f64; 3]]) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// The boxes users put on the table, as they are now: logged static (they are not on any
-/// session's timeline), replacing the previous set.
+/// The boxes users put on the table, as they are now, replacing the previous set: static data
+/// in the server's own recording (it has no session time), on the timeline at the latest time in
+/// a session's recording (so the session shows when a box came and went).
 pub(crate) fn log_table_boxes(
-    rec: &RecordingStream,
+    rec: &mut Recording,
     boxes: &[(String, [f64; 3], [f64; 3])],
 ) -> Result<(), rerun::RecordingStreamError> {
-    rec.log_static("world/table_boxes", &rerun::Clear::recursive())?;
-    for (name, centre, size) in boxes {
-        let half = [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0];
-        rec.log_static(
-            format!("world/table_boxes/{name}"),
-            &rerun::Boxes3D::from_centers_and_half_sizes(
+    let timed = rec.timed_table_boxes;
+    let t = rec.latest_time_s;
+    rec.at(t);
+    let gone: Vec<String> = rec
+        .table_boxes
+        .iter()
+        .filter(|name| !boxes.iter().any(|(n, _, _)| n == *name))
+        .cloned()
+        .collect();
+    rec.each(|r| {
+        for name in &gone {
+            let path = format!("world/table_boxes/{name}");
+            if timed {
+                r.log(path, &rerun::Clear::recursive())?;
+            } else {
+                r.log_static(path, &rerun::Clear::recursive())?;
+            }
+        }
+        for (name, centre, size) in boxes {
+            let half = [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0];
+            let shape = rerun::Boxes3D::from_centers_and_half_sizes(
                 [[centre[0] as f32, centre[1] as f32, centre[2] as f32]],
                 [[half[0] as f32, half[1] as f32, half[2] as f32]],
             )
             .with_colors([[230, 80, 40, 255]])
-            .with_labels([name.as_str()]),
-        )?;
-    }
+            .with_labels([name.as_str()]);
+            let path = format!("world/table_boxes/{name}");
+            if timed {
+                r.log(path, &shape)?;
+            } else {
+                r.log_static(path, &shape)?;
+            }
+        }
+        Ok(())
+    })?;
+    rec.table_boxes = boxes.iter().map(|(n, _, _)| n.clone()).collect();
     Ok(())
 }
 
+/// The symbolic state (facts of the world model) as a text document at `sim_time_secs`.
+pub(crate) fn log_symbolic_state(
+    rec: &mut Recording,
+    sim_time_secs: f64,
+    text: &str,
+) -> Result<(), rerun::RecordingStreamError> {
+    rec.at(sim_time_secs);
+    rec.each(|r| r.log("state", &rerun::TextDocument::new(text)))
+}
+
 fn log_radar_and_replans(
-    rec: &RecordingStream,
+    rec: &mut Recording,
     s: &SessionStep,
 ) -> Result<(), rerun::RecordingStreamError> {
     for r in &s.radar {
-        rec.set_duration_secs("sim_time", r.time_s);
+        rec.at(r.time_s);
         let path = format!("world/radar/{}", r.track);
-        match r.min_max_m {
+        rec.each(|rec| match r.min_max_m {
             Some((lo, hi)) => rec.log(
-                path,
+                path.as_str(),
                 &rerun::Boxes3D::from_mins_and_sizes(
                     [[lo[0] as f32, lo[1] as f32, lo[2] as f32]],
                     [[
@@ -101,79 +135,81 @@ fn log_radar_and_replans(
                 )
                 .with_colors([[255, 120, 60, 120]])
                 .with_labels([format!("radar: {}", r.track)]),
-            )?,
-            None => rec.log(path, &rerun::Clear::recursive())?,
-        }
+            ),
+            None => rec.log(path.as_str(), &rerun::Clear::recursive()),
+        })?;
     }
     for r in &s.replans {
-        rec.set_duration_secs("sim_time", r.time_s);
-        rec.log(
-            "world/replanned/old_path",
-            &rerun::LineStrips3D::new([strip(&r.old_path_m)])
-                .with_colors([[150, 150, 150, 255]])
-                .with_radii([0.004]),
-        )?;
-        if r.new_path_m.is_empty() {
-            rec.log("world/replanned/new_path", &rerun::Clear::flat())?;
-        } else {
-            rec.log(
-                "world/replanned/new_path",
-                &rerun::LineStrips3D::new([strip(&r.new_path_m)])
-                    .with_colors([[40, 200, 255, 255]])
-                    .with_radii([0.006]),
-            )?;
-        }
+        rec.at(r.time_s);
         let what = match &r.stopped {
             Some(why) => format!("replan: {why}"),
             None => format!("replan: new path spliced in at {:.2} s", r.time_s),
         };
-        rec.log("log", &rerun::TextLog::new(what))?;
+        rec.each(|rec| {
+            rec.log(
+                "world/replanned/old_path",
+                &rerun::LineStrips3D::new([strip(&r.old_path_m)])
+                    .with_colors([[150, 150, 150, 255]])
+                    .with_radii([0.004]),
+            )?;
+            if r.new_path_m.is_empty() {
+                rec.log("world/replanned/new_path", &rerun::Clear::flat())?;
+            } else {
+                rec.log(
+                    "world/replanned/new_path",
+                    &rerun::LineStrips3D::new([strip(&r.new_path_m)])
+                        .with_colors([[40, 200, 255, 255]])
+                        .with_radii([0.006]),
+                )?;
+            }
+            rec.log("log", &rerun::TextLog::new(what.as_str()))
+        })?;
     }
     Ok(())
 }
 
-pub(crate) fn log_session_step(
-    rec: &RecordingStream,
-    s: &SessionStep,
-) -> Result<(), crate::VizError> {
+pub(crate) fn log_session_step(rec: &mut Recording, s: &SessionStep) -> Result<(), crate::VizError> {
     log_radar_and_replans(rec, s)?;
-    rec.set_duration_secs("sim_time", s.sim_time_secs);
-    for (name, pose) in &s.objects {
-        let t = pose.translation.vector;
-        rec.log(
-            format!("world/objects/{name}"),
-            &rerun::Transform3D::from_translation_rotation(
-                f32x3(&t),
-                rerun::Quaternion::from_xyzw(quat_xyzw_f32(&pose.rotation)),
-            ),
-        )?;
-    }
-    if let Some(path) = &s.planned_path_m {
-        rec.log(
-            "world/planned_path",
-            &rerun::LineStrips3D::new([strip(path)])
-                .with_colors([[255, 200, 40, 255]])
-                .with_radii([0.006]),
-        )?;
-    }
-    if let Some((force, torque)) = s.wrench {
-        for (axis, i) in [("x", 0), ("y", 1), ("z", 2)] {
+    rec.at(s.sim_time_secs);
+    rec.each(|rec| {
+        for (name, pose) in &s.objects {
+            let t = pose.translation.vector;
             rec.log(
-                format!("sensors/force_n/{axis}"),
-                &rerun::Scalars::single(force[i]),
-            )?;
-            rec.log(
-                format!("sensors/torque_nm/{axis}"),
-                &rerun::Scalars::single(torque[i]),
+                format!("world/objects/{name}"),
+                &rerun::Transform3D::from_translation_rotation(
+                    f32x3(&t),
+                    rerun::Quaternion::from_xyzw(quat_xyzw_f32(&pose.rotation)),
+                ),
             )?;
         }
-    }
-    if let Some(g) = s.grip_force_n {
-        rec.log("sensors/grip_force_n", &rerun::Scalars::single(g))?;
-    }
-    for line in &s.log {
-        rec.log("log", &rerun::TextLog::new(line.as_str()))?;
-    }
+        if let Some(path) = &s.planned_path_m {
+            rec.log(
+                "world/planned_path",
+                &rerun::LineStrips3D::new([strip(path)])
+                    .with_colors([[255, 200, 40, 255]])
+                    .with_radii([0.006]),
+            )?;
+        }
+        if let Some((force, torque)) = s.wrench {
+            for (axis, i) in [("x", 0), ("y", 1), ("z", 2)] {
+                rec.log(
+                    format!("sensors/force_n/{axis}"),
+                    &rerun::Scalars::single(force[i]),
+                )?;
+                rec.log(
+                    format!("sensors/torque_nm/{axis}"),
+                    &rerun::Scalars::single(torque[i]),
+                )?;
+            }
+        }
+        if let Some(g) = s.grip_force_n {
+            rec.log("sensors/grip_force_n", &rerun::Scalars::single(g))?;
+        }
+        for line in &s.log {
+            rec.log("log", &rerun::TextLog::new(line.as_str()))?;
+        }
+        Ok(())
+    })?;
     if let Some(c) = &s.cspace {
         crate::cspace::log_cspace(rec, c)?;
     }

@@ -1,23 +1,24 @@
-//! The logger thread: owns the `RecordingStream` and turns [`VizCommand`]s into Rerun data.
+//! The logger thread: owns every recording's streams and turns [`VizCommand`]s into Rerun data.
 
+use std::collections::BTreeMap;
 use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, mpsc};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use rerun::RecordingStream;
-use rerun::sink::LogSink;
-
 use crate::VizError;
-use crate::scene::SceneLogger;
+use crate::recording::{FileBatching, Recording, RecordingTarget, SessionRecording, SharedGrpc};
 
-/// Where the live stream and the recording go.
+/// Where the live stream and the server's own recording go. Sessions get recordings of their
+/// own ([`VizHandle::begin_session`]), on the same gRPC server.
 #[derive(Clone, Debug)]
 pub struct VizConfig {
-    /// Rerun application id (groups recordings in the viewer).
+    /// Rerun application id (groups recordings in the viewer; shared by the sessions).
     pub application_id: String,
-    /// A human-readable name for this recording (e.g. the session id).
+    /// A human-readable name for the server's own recording (e.g. the server session id); also
+    /// its recording id.
     pub recording_name: String,
     /// The in-process gRPC server the web viewer connects to; `None` for no live stream.
     pub grpc: Option<GrpcConfig>,
@@ -47,12 +48,14 @@ impl GrpcConfig {
     }
 }
 
-/// A request to the logger thread. Later issues add variants (paths, c-space slices, text logs,
-/// scalars); each is handled in one `match` arm of the logger thread.
+/// A request to the logger thread, for the recording it is sent to: the server's own
+/// ([`VizHandle::send`]) or a session's ([`SessionViz::send`]). Each is handled in one `match`
+/// arm of the logger thread.
 #[derive(Debug)]
 pub enum VizCommand {
     /// Log the static scene: the robot's links and collision shapes, the objects, the floor.
-    /// Resets what the robot arm state is computed against.
+    /// Resets what the robot arm state is computed against. Sent to the server's recording, it
+    /// is also the world every later session's recording starts with.
     LogWorld(std::sync::Arc<crate::scene::WorldScene>),
     /// Log the arm at the given joint angles and gripper opening at simulated time
     /// `sim_time_secs` (forward kinematics of the last logged world's robot).
@@ -64,15 +67,37 @@ pub enum VizCommand {
         /// Gripper opening, metres.
         gripper_width_m: f64,
     },
-    /// Log a c-space snapshot: forbidden cells, sector images, distance field, a planned path.
+    /// Log a c-space view: a gross motion at its start ([`crate::CSpaceViz::gross_motion`]), a
+    /// replan, or a snapshot ([`crate::CSpaceViz::new`], at the recording's latest time).
     LogCSpace(std::sync::Arc<crate::cspace::CSpaceViz>),
     /// Log one step of a plan session: moved objects, planned path, sensor plots, text log.
     LogSessionStep(Box<crate::session::SessionStep>),
     /// Log the boxes users put on the table now: name, centre and edge lengths (world frame,
-    /// metres); replaces the previous set.
+    /// metres); replaces the previous set. Sent to the server's recording, it goes into every
+    /// open session's recording too (at its latest time) and into every later one.
     LogTableBoxes(Vec<(String, [f64; 3], [f64; 3])>),
-    /// Flush all sinks, then answer on the channel (used by tests and on shutdown).
+    /// Log the symbolic state (the world model's facts, one per line) as a text document.
+    LogSymbolicState {
+        /// Simulated time of this state, seconds since the session started.
+        sim_time_secs: f64,
+        /// The facts, as text.
+        text: String,
+    },
+    /// Flush the sinks (of every recording when sent to the server's recording), then answer
+    /// on the channel (used by tests and on shutdown).
     Flush(mpsc::Sender<Result<(), String>>),
+}
+
+/// What goes to the logger thread: a command for one recording, or a session's start or end.
+enum Command {
+    /// For the server's own recording.
+    Server(VizCommand),
+    /// For a session's recording.
+    Session(u64, VizCommand),
+    /// A session's recording was opened.
+    Begin(u64, Box<Recording>),
+    /// A session ended: flush and close its recording, then answer (if asked).
+    End(u64, Option<mpsc::Sender<Result<(), String>>>),
 }
 
 /// Starts the logger thread.
@@ -83,9 +108,7 @@ impl Viz {
     ///
     /// Fails if the gRPC port is taken or the recording cannot be created; never panics.
     pub fn spawn(config: VizConfig) -> Result<VizHandle, VizError> {
-        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-
-        let grpc_url = match config.grpc {
+        let (grpc, grpc_url) = match config.grpc {
             Some(grpc) => {
                 let port = free_or_given_port(grpc.bind_ip, grpc.port)?;
                 let options = rerun::ServerOptions {
@@ -99,39 +122,35 @@ impl Viz {
                 )
                 .map_err(|e| VizError::Grpc(e.to_string()))?;
                 wait_until_listening(SocketAddr::new(grpc.bind_ip, port))?;
-                sinks.push(Box::new(sink));
                 let host = if grpc.bind_ip.is_unspecified() {
                     "127.0.0.1".to_owned()
                 } else {
                     grpc.bind_ip.to_string()
                 };
-                Some(format!("rerun+http://{host}:{port}/proxy"))
+                (
+                    Some(SharedGrpc(Arc::new(sink))),
+                    Some(format!("rerun+http://{host}:{port}/proxy")),
+                )
             }
-            None => None,
+            None => (None, None),
         };
 
-        if let Some(path) = &config.recording_path {
-            let sink =
-                rerun::sink::FileSink::new(path.clone()).map_err(|e| VizError::Recording {
-                    path: path.clone(),
-                    reason: e.to_string(),
-                })?;
-            sinks.push(Box::new(sink));
+        let mut server = Recording::open(&RecordingTarget {
+            application_id: &config.application_id,
+            recording_id: &config.recording_name,
+            name: &config.recording_name,
+            grpc: grpc.as_ref(),
+            path: config.recording_path.as_deref(),
+            batching: FileBatching::Compact,
+        })?;
+        if let Err(e) = crate::scene::log_setup(&mut server) {
+            tracing::error!("rerun: {e}");
         }
-
-        let rec = rerun::RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(
-            config.application_id.clone(),
-        ))
-        .recording_name(config.recording_name.clone())
-        .default_enabled(true)
-        .batcher_config(rerun::log::ChunkBatcherConfig::LOW_LATENCY)
-        .set_sinks(sinks)
-        .map_err(|e| VizError::Grpc(e.to_string()))?;
 
         let (tx, rx) = mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("wismo-viz".to_owned())
-            .spawn(move || run_logger(rec, rx))
+            .spawn(move || run_logger(server, rx))
             .map_err(|e| VizError::Thread(e.to_string()))?;
 
         Ok(VizHandle {
@@ -139,7 +158,10 @@ impl Viz {
                 tx: Some(tx),
                 thread: Some(thread),
                 grpc_url,
+                grpc,
+                application_id: config.application_id,
                 recording_path: config.recording_path,
+                next_session: AtomicU64::new(1),
             }),
         })
     }
@@ -154,10 +176,14 @@ pub struct VizHandle {
 }
 
 struct HandleInner {
-    tx: Option<mpsc::Sender<VizCommand>>,
+    tx: Option<mpsc::Sender<Command>>,
     thread: Option<JoinHandle<()>>,
     grpc_url: Option<String>,
+    /// The gRPC server, for the live streams of sessions' recordings.
+    grpc: Option<SharedGrpc>,
+    application_id: String,
     recording_path: Option<PathBuf>,
+    next_session: AtomicU64,
 }
 
 impl std::fmt::Debug for VizHandle {
@@ -178,35 +204,65 @@ impl VizHandle {
                 tx: None,
                 thread: None,
                 grpc_url: None,
+                grpc: None,
+                application_id: String::new(),
                 recording_path: None,
+                next_session: AtomicU64::new(1),
             }),
         }
     }
 
-    /// Queues a command for the logger thread. Never blocks.
+    /// Queues a command for the server's own recording. Never blocks.
     pub fn send(&self, command: VizCommand) {
-        if let Some(tx) = &self.inner.tx
-            && tx.send(command).is_err()
-        {
-            tracing::warn!("the visualisation thread has stopped; dropping a command");
-        }
+        self.inner.queue(Command::Server(command));
     }
 
-    /// Waits until every command sent so far is logged and flushed to the sinks.
+    /// Waits until every command sent so far (to any recording) is logged and flushed to the
+    /// sinks.
     ///
     /// Blocks the calling thread: from async code, call it inside `spawn_blocking`.
     pub fn flush_blocking(&self, timeout: Duration) -> Result<(), VizError> {
-        let Some(tx) = &self.inner.tx else {
+        if self.inner.tx.is_none() {
             return Ok(());
-        };
-        let (done_tx, done_rx) = mpsc::channel();
-        tx.send(VizCommand::Flush(done_tx))
-            .map_err(|_| VizError::Stopped)?;
-        match done_rx.recv_timeout(timeout) {
-            Ok(Ok(())) => Ok(()),
-            Ok(Err(reason)) => Err(VizError::Flush(reason)),
-            Err(_) => Err(VizError::Flush("timed out".to_owned())),
         }
+        let (done_tx, done_rx) = mpsc::channel();
+        if !self.inner.queue(Command::Server(VizCommand::Flush(done_tx))) {
+            return Err(VizError::Stopped);
+        }
+        wait_for(&done_rx, timeout)
+    }
+
+    /// Opens a session's own recording: its own recording id and name (the application id
+    /// stays), its own file, and the same live gRPC server. It starts with the server's world
+    /// and table boxes at time 0 and the review blueprint; its `sim_time` is the session's.
+    ///
+    /// Fails if the file cannot be created. On a [disabled](VizHandle::disabled) handle, returns
+    /// a session that drops every command. Never blocks on the logger thread.
+    pub fn begin_session(&self, session: &SessionRecording) -> Result<SessionViz, VizError> {
+        let key = self.inner.next_session.fetch_add(1, Ordering::Relaxed);
+        if self.inner.tx.is_some() {
+            let mut rec = Recording::open(&RecordingTarget {
+                application_id: &self.inner.application_id,
+                recording_id: &session.recording_id,
+                name: &session.name,
+                grpc: self.inner.grpc.as_ref(),
+                path: session.recording_path.as_deref(),
+                batching: session.batching,
+            })?;
+            rec.timed_table_boxes = true;
+            if !self.inner.queue(Command::Begin(key, Box::new(rec))) {
+                return Err(VizError::Stopped);
+            }
+        }
+        Ok(SessionViz {
+            inner: Arc::new(SessionInner {
+                key,
+                handle: self.clone(),
+                recording_id: session.recording_id.clone(),
+                recording_path: session.recording_path.clone(),
+                ended: std::sync::atomic::AtomicBool::new(false),
+            }),
+        })
     }
 
     /// The URL a viewer connects to for the live stream (`rerun+http://HOST:PORT/proxy`).
@@ -217,6 +273,121 @@ impl VizHandle {
     /// The `.rrd` file this session records to.
     pub fn recording_path(&self) -> Option<&Path> {
         self.inner.recording_path.as_deref()
+    }
+}
+
+impl HandleInner {
+    /// Queues a command; false if the logger thread is gone (or the handle is disabled).
+    fn queue(&self, command: Command) -> bool {
+        let Some(tx) = &self.tx else {
+            return false;
+        };
+        if tx.send(command).is_err() {
+            tracing::warn!("the visualisation thread has stopped; dropping a command");
+            return false;
+        }
+        true
+    }
+}
+
+fn wait_for(
+    done_rx: &mpsc::Receiver<Result<(), String>>,
+    timeout: Duration,
+) -> Result<(), VizError> {
+    match done_rx.recv_timeout(timeout) {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(reason)) => Err(VizError::Flush(reason)),
+        Err(_) => Err(VizError::Flush("timed out".to_owned())),
+    }
+}
+
+/// A session's recording. Cheap to clone (e.g. one clone in the cell's motion tap, one with
+/// the session); sending never blocks. When the last clone is dropped, the recording is flushed
+/// and closed (its `.rrd` file gets its footer).
+#[derive(Clone)]
+pub struct SessionViz {
+    inner: Arc<SessionInner>,
+}
+
+struct SessionInner {
+    key: u64,
+    /// Keeps the logger thread alive while the session records.
+    handle: VizHandle,
+    recording_id: String,
+    recording_path: Option<PathBuf>,
+    ended: std::sync::atomic::AtomicBool,
+}
+
+impl std::fmt::Debug for SessionViz {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SessionViz")
+            .field("recording_id", &self.inner.recording_id)
+            .field("recording_path", &self.inner.recording_path)
+            .finish()
+    }
+}
+
+impl SessionViz {
+    /// Queues a command for this session's recording. Never blocks.
+    pub fn send(&self, command: VizCommand) {
+        self.inner
+            .handle
+            .inner
+            .queue(Command::Session(self.inner.key, command));
+    }
+
+    /// Waits until every command sent so far to this session is logged and flushed.
+    ///
+    /// Blocks the calling thread: from async code, call it inside `spawn_blocking`.
+    pub fn flush_blocking(&self, timeout: Duration) -> Result<(), VizError> {
+        if self.inner.handle.inner.tx.is_none() {
+            return Ok(());
+        }
+        let (done_tx, done_rx) = mpsc::channel();
+        let command = Command::Session(self.inner.key, VizCommand::Flush(done_tx));
+        if !self.inner.handle.inner.queue(command) {
+            return Err(VizError::Stopped);
+        }
+        wait_for(&done_rx, timeout)
+    }
+
+    /// Ends the session's recording now and waits until its file is complete. Later commands
+    /// to this session are dropped.
+    ///
+    /// Blocks the calling thread: from async code, call it inside `spawn_blocking`.
+    pub fn finish_blocking(&self, timeout: Duration) -> Result<(), VizError> {
+        if self.inner.handle.inner.tx.is_none() || self.inner.ended.swap(true, Ordering::AcqRel)
+        {
+            return Ok(());
+        }
+        let (done_tx, done_rx) = mpsc::channel();
+        if !self
+            .inner
+            .handle
+            .inner
+            .queue(Command::End(self.inner.key, Some(done_tx)))
+        {
+            return Err(VizError::Stopped);
+        }
+        wait_for(&done_rx, timeout)
+    }
+
+    /// The Rerun recording id of this session.
+    pub fn recording_id(&self) -> &str {
+        &self.inner.recording_id
+    }
+
+    /// The session's `.rrd` file.
+    pub fn recording_path(&self) -> Option<&Path> {
+        self.inner.recording_path.as_deref()
+    }
+}
+
+impl Drop for SessionInner {
+    fn drop(&mut self) {
+        if !self.ended.swap(true, Ordering::AcqRel) {
+            self.handle.inner.queue(Command::End(self.key, None));
+        }
     }
 }
 
@@ -233,30 +404,51 @@ impl Drop for HandleInner {
     }
 }
 
+/// What the logger thread holds: the server's recording, the open sessions' recordings, and
+/// the world and table boxes new sessions start with.
+struct Logger {
+    server: Recording,
+    sessions: BTreeMap<u64, Recording>,
+    world: Option<Arc<crate::scene::WorldScene>>,
+    table_boxes: Vec<(String, [f64; 3], [f64; 3])>,
+}
+
 /// The logger loop. All logging happens on this one OS thread, because Rerun keeps the current
 /// time per thread: logging from async tasks that hop threads would mix up timelines.
-fn run_logger(rec: RecordingStream, rx: mpsc::Receiver<VizCommand>) {
-    let mut scene = SceneLogger::new(rec.clone());
-    if let Err(e) = scene.log_setup() {
-        tracing::error!("rerun: {e}");
-    }
+fn run_logger(server: Recording, rx: mpsc::Receiver<Command>) {
+    let mut logger = Logger {
+        server,
+        sessions: BTreeMap::new(),
+        world: None,
+        table_boxes: Vec::new(),
+    };
     while let Ok(command) = rx.recv() {
         let result = match command {
-            VizCommand::LogWorld(world) => scene.log_world(&world),
-            VizCommand::LogArmState {
-                sim_time_secs,
-                joints,
-                gripper_width_m,
-            } => scene.log_arm_state(sim_time_secs, &joints, gripper_width_m),
-            VizCommand::LogCSpace(v) => crate::cspace::log_cspace(&rec, &v),
-            VizCommand::LogSessionStep(s) => crate::session::log_session_step(&rec, &s),
-            VizCommand::LogTableBoxes(b) => {
-                crate::session::log_table_boxes(&rec, &b).map_err(Into::into)
-            }
-            VizCommand::Flush(done) => {
-                let flushed = rec.flush_blocking().map_err(|e| e.to_string());
-                // The asker may have given up waiting; that is fine.
-                let _ = done.send(flushed);
+            Command::Server(c) => logger.server_command(c),
+            Command::Session(key, c) => match logger.sessions.get_mut(&key) {
+                Some(rec) => apply(rec, c),
+                None => {
+                    // An ended session, or one whose recording failed to open.
+                    if let VizCommand::Flush(done) = c {
+                        let _ = done.send(Ok(()));
+                    }
+                    Ok(())
+                }
+            },
+            Command::Begin(key, rec) => logger.begin(key, *rec),
+            Command::End(key, done) => {
+                let flushed = match logger.sessions.remove(&key) {
+                    Some(rec) => {
+                        let flushed = rec.flush();
+                        // Dropping the streams writes the file's footer.
+                        drop(rec);
+                        flushed
+                    }
+                    None => Ok(()),
+                };
+                if let Some(done) = done {
+                    let _ = done.send(flushed);
+                }
                 Ok(())
             }
         };
@@ -264,8 +456,82 @@ fn run_logger(rec: RecordingStream, rx: mpsc::Receiver<VizCommand>) {
             tracing::error!("rerun: {e}");
         }
     }
-    if let Err(e) = rec.flush_blocking() {
+    for rec in logger.sessions.values() {
+        if let Err(e) = rec.flush() {
+            tracing::error!("rerun: flushing on shutdown: {e}");
+        }
+    }
+    if let Err(e) = logger.server.flush() {
         tracing::error!("rerun: flushing on shutdown: {e}");
+    }
+}
+
+impl Logger {
+    fn server_command(&mut self, command: VizCommand) -> Result<(), VizError> {
+        match command {
+            VizCommand::LogWorld(world) => {
+                self.world = Some(Arc::clone(&world));
+                apply(&mut self.server, VizCommand::LogWorld(world))
+            }
+            VizCommand::LogTableBoxes(boxes) => {
+                for rec in self.sessions.values_mut() {
+                    crate::session::log_table_boxes(rec, &boxes)?;
+                }
+                crate::session::log_table_boxes(&mut self.server, &boxes)?;
+                self.table_boxes = boxes;
+                Ok(())
+            }
+            VizCommand::Flush(done) => {
+                let flushed = self
+                    .sessions
+                    .values()
+                    .chain(std::iter::once(&self.server))
+                    .try_for_each(Recording::flush);
+                // The asker may have given up waiting; that is fine.
+                let _ = done.send(flushed);
+                Ok(())
+            }
+            other => apply(&mut self.server, other),
+        }
+    }
+
+    /// A session's recording starts with the axes, the world (arm at home) and the table boxes.
+    fn begin(&mut self, key: u64, mut rec: Recording) -> Result<(), VizError> {
+        crate::scene::log_setup(&mut rec)?;
+        if let Some(world) = &self.world {
+            crate::scene::log_world(&mut rec, world)?;
+        }
+        if !self.table_boxes.is_empty() {
+            crate::session::log_table_boxes(&mut rec, &self.table_boxes)?;
+        }
+        self.sessions.insert(key, rec);
+        Ok(())
+    }
+}
+
+/// Applies one command to one recording.
+fn apply(rec: &mut Recording, command: VizCommand) -> Result<(), VizError> {
+    match command {
+        VizCommand::LogWorld(world) => crate::scene::log_world(rec, &world),
+        VizCommand::LogArmState {
+            sim_time_secs,
+            joints,
+            gripper_width_m,
+        } => crate::scene::log_arm_state(rec, sim_time_secs, &joints, gripper_width_m),
+        VizCommand::LogCSpace(v) => crate::cspace::log_cspace(rec, &v),
+        VizCommand::LogSessionStep(s) => crate::session::log_session_step(rec, &s),
+        VizCommand::LogTableBoxes(b) => {
+            crate::session::log_table_boxes(rec, &b).map_err(Into::into)
+        }
+        VizCommand::LogSymbolicState {
+            sim_time_secs,
+            text,
+        } => crate::session::log_symbolic_state(rec, sim_time_secs, &text).map_err(Into::into),
+        VizCommand::Flush(done) => {
+            // The asker may have given up waiting; that is fine.
+            let _ = done.send(rec.flush());
+            Ok(())
+        }
     }
 }
 
