@@ -175,7 +175,7 @@ fn log_shape(
     collider: &Collider,
     color: [u8; 4],
     label: Option<&str>,
-) -> Result<()> {
+) -> std::result::Result<(), rerun::RecordingStreamError> {
     rec.log_static(path, &transform(&collider.link_from_shape))?;
     let labels: Vec<&str> = label.into_iter().collect();
     match collider.shape {

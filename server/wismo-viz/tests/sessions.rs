@@ -96,7 +96,8 @@ fn each_session_has_its_own_complete_recording() {
     let sent_second = record_stow_all(&second, 2, false);
     first.finish_blocking(Duration::from_secs(60)).unwrap();
     second.finish_blocking(Duration::from_secs(60)).unwrap();
-    drop(viz);
+    // The server's recording is complete once the last handle (sessions hold one) is gone.
+    drop((first, second, viz));
 
     let robot = robot();
     for (id, sent) in [("s-1", &sent_first), ("s-2", &sent_second)] {
@@ -218,7 +219,7 @@ fn each_session_has_its_own_complete_recording() {
         );
 
         // The blueprint is in the file, active and the default.
-        assert_eq!(d.blueprint_stores, 1, "{id}");
+        assert_eq!(d.blueprint_stores.len(), 1, "{id}");
         assert_eq!(d.activations, vec![(true, true)], "{id}");
         assert!(
             d.blueprint_entities.iter().any(|e| e.starts_with("/view/")),

@@ -278,8 +278,8 @@ pub fn record_stow_all(viz: &SessionViz, operations: usize, paced: bool) -> Sent
 pub struct Decoded {
     /// Recording ids of the recording (not blueprint) stores, with their names.
     pub recordings: BTreeSet<String>,
-    /// Whether a blueprint store is in the file, and its activation command.
-    pub blueprint_stores: usize,
+    /// Recording ids of the blueprint stores in the file.
+    pub blueprint_stores: BTreeSet<String>,
     /// Activation commands (make_active, make_default).
     pub activations: Vec<(bool, bool)>,
     /// Entity paths of blueprint data.
@@ -350,7 +350,7 @@ pub fn decode(rrd: &Path) -> Decoded {
             LogMsg::SetStoreInfo(info) => {
                 let id = &info.info.store_id;
                 if id.is_blueprint() {
-                    d.blueprint_stores += 1;
+                    d.blueprint_stores.insert(id.recording_id().to_string());
                 } else {
                     d.recordings.insert(id.recording_id().to_string());
                 }
