@@ -94,7 +94,10 @@ fn main() {
             bytes as f64 / 1024.0 / duration_s,
             chunks,
             optimized.map_or("-".to_owned(), |o| o.to_string()),
-            optimized.map_or("-".to_owned(), |o| format!("{:.2}", bytes as f64 / o as f64)),
+            optimized.map_or("-".to_owned(), |o| format!(
+                "{:.2}",
+                bytes as f64 / o as f64
+            )),
         );
     }
 }

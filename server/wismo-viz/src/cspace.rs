@@ -555,7 +555,10 @@ pub(crate) fn log_cspace(rec: &mut Recording, v: &CSpaceViz) -> Result<(), VizEr
             "cspace/motion/start",
             &point(m.start_cspace, "start", START_COLOR),
         )?;
-        r.log("cspace/motion/goal", &point(m.goal_cspace, "goal", GOAL_COLOR))?;
+        r.log(
+            "cspace/motion/goal",
+            &point(m.goal_cspace, "goal", GOAL_COLOR),
+        )?;
         if !m.path_world.is_empty() {
             r.log(
                 "world/motion/path",

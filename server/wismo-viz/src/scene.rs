@@ -21,7 +21,6 @@ use crate::recording::Recording;
 use wismo_robot::math::{Iso3, f32x3, quat_xyzw_f32};
 use wismo_robot::{Collider, Joints, Robot, Shape};
 
-
 /// One modelled object of the work cell, as the viewer draws it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObjectScene {

@@ -168,7 +168,10 @@ fn log_radar_and_replans(
     Ok(())
 }
 
-pub(crate) fn log_session_step(rec: &mut Recording, s: &SessionStep) -> Result<(), crate::VizError> {
+pub(crate) fn log_session_step(
+    rec: &mut Recording,
+    s: &SessionStep,
+) -> Result<(), crate::VizError> {
     log_radar_and_replans(rec, s)?;
     rec.at(s.sim_time_secs);
     rec.each(|rec| {

@@ -226,7 +226,10 @@ impl VizHandle {
             return Ok(());
         }
         let (done_tx, done_rx) = mpsc::channel();
-        if !self.inner.queue(Command::Server(VizCommand::Flush(done_tx))) {
+        if !self
+            .inner
+            .queue(Command::Server(VizCommand::Flush(done_tx)))
+        {
             return Err(VizError::Stopped);
         }
         wait_for(&done_rx, timeout)
@@ -356,8 +359,7 @@ impl SessionViz {
     ///
     /// Blocks the calling thread: from async code, call it inside `spawn_blocking`.
     pub fn finish_blocking(&self, timeout: Duration) -> Result<(), VizError> {
-        if self.inner.handle.inner.tx.is_none() || self.inner.ended.swap(true, Ordering::AcqRel)
-        {
+        if self.inner.handle.inner.tx.is_none() || self.inner.ended.swap(true, Ordering::AcqRel) {
             return Ok(());
         }
         let (done_tx, done_rx) = mpsc::channel();

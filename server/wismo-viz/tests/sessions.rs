@@ -288,7 +288,10 @@ fn the_blueprint_file_holds_only_the_layout() {
         match msg.unwrap() {
             LogMsg::SetStoreInfo(info) => {
                 assert!(info.info.store_id.is_blueprint());
-                assert_eq!(info.info.store_id.application_id().to_string(), "wismo-test");
+                assert_eq!(
+                    info.info.store_id.application_id().to_string(),
+                    "wismo-test"
+                );
                 stores.insert(info.info.store_id.recording_id().to_string());
             }
             LogMsg::ArrowMsg(store, arrow) => {

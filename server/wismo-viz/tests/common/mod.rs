@@ -300,9 +300,7 @@ impl Decoded {
     /// The chunks of one entity.
     pub fn of<'a>(&'a self, entity: &'a str) -> impl Iterator<Item = &'a Chunk> + 'a {
         let path = rerun::EntityPath::parse_forgiving(entity);
-        self.chunks
-            .iter()
-            .filter(move |c| *c.entity_path() == path)
+        self.chunks.iter().filter(move |c| *c.entity_path() == path)
     }
 
     /// The chunks of one entity, by path.
