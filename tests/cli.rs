@@ -175,3 +175,105 @@ fn malformed_urdf_names_the_urdf() {
     ]);
     check_error(&out, &["broken.urdf", "URDF"]);
 }
+
+#[test]
+fn rule_commands_take_folders_as_well_as_files() {
+    // A folder checks as the `*.rules` files under it, named one by one.
+    let mut handling: Vec<String> = std::fs::read_dir(repo_root().join("rules/handling"))
+        .expect("rules/handling")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "rules"))
+        .map(|p| {
+            format!(
+                "rules/handling/{}",
+                p.file_name().unwrap().to_string_lossy()
+            )
+        })
+        .collect();
+    handling.sort();
+    assert!(handling.len() >= 2, "{handling:?}");
+    let mut args = vec!["rules", "check"];
+    args.extend(handling.iter().map(String::as_str));
+    let by_files = run(&args);
+    for folder in ["rules/handling", "rules/handling/"] {
+        let by_folder = run(&["rules", "check", folder]);
+        assert!(
+            by_folder.status.success(),
+            "{folder}: {}",
+            String::from_utf8_lossy(&by_folder.stderr)
+        );
+        assert_eq!(by_folder.stdout, by_files.stdout, "{folder}");
+    }
+    let summary = String::from_utf8_lossy(&by_files.stdout).into_owned();
+    assert!(
+        summary.contains(&format!("in {} file(s)", handling.len())),
+        "{summary}"
+    );
+
+    // Folders are searched below, other files are left out, and a diagnostic names the file
+    // inside the folder with its line and column.
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let nested = dir.path().join("a/b");
+    std::fs::create_dir_all(&nested).expect("folders");
+    std::fs::copy(
+        repo_root().join("rules/examples/put-probe.rules"),
+        nested.join("put-probe.rules"),
+    )
+    .expect("copy");
+    std::fs::write(dir.path().join("notes.txt"), "not a rule file").expect("write");
+    let out = run(&["rules", "check", &dir.path().display().to_string()]);
+    assert!(out.status.success(), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("in 1 file(s)"));
+    let broken = dir.path().join("a/broken.rules");
+    std::fs::write(&broken, "rule r\n  when\n  then ???\n").expect("write");
+    let out = run(&["rules", "check", &dir.path().display().to_string()]);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(&format!("{}:", broken.display())),
+        "the diagnostic names {}: {stdout}",
+        broken.display()
+    );
+    std::fs::remove_file(&broken).expect("remove");
+
+    // `rules why` takes a folder too, and explains the same as with the file.
+    let facts = "rules/examples/contact.facts";
+    let rule = "contact_means_at_grip";
+    let with_file = run(&[
+        "rules",
+        "why",
+        "--rule",
+        rule,
+        "--facts",
+        facts,
+        "rules/examples/put-probe.rules",
+    ]);
+    let with_folder = run(&[
+        "rules",
+        "why",
+        "--rule",
+        rule,
+        "--facts",
+        facts,
+        &dir.path().display().to_string(),
+    ]);
+    assert!(with_file.status.success(), "{with_file:?}");
+    assert_eq!(with_folder.status.code(), with_file.status.code());
+    assert_eq!(
+        String::from_utf8_lossy(&with_folder.stdout),
+        String::from_utf8_lossy(&with_file.stdout)
+    );
+
+    // A folder without rule files and a path that does not exist are one-line errors.
+    let empty = tempfile::tempdir().expect("temporary folder");
+    let out = run(&["rules", "check", &empty.path().display().to_string()]);
+    check_error(
+        &out,
+        &[
+            "no *.rules files under",
+            &empty.path().display().to_string(),
+        ],
+    );
+    let out = run(&["rules", "check", "rules/no-such-folder"]);
+    check_error(&out, &["rules/no-such-folder", "no such file or folder"]);
+}

@@ -14,7 +14,8 @@
 //!   one widened run per entry, and a ring directly above an already mapped ring with the same
 //!   run needs only its *difference entries* (those the ring below does not cover: the paper's
 //!   difference coding). Built off-line in parallel ([`OcmemTable::build`]), cached in
-//!   `worlds/<world>/cache/` keyed by arm, grid and padding ([`TableKey`]).
+//!   `worlds/<world>/cache/` or the application's cache folder ([`OcmemTable::set_cache_dir`]),
+//!   keyed by arm, grid and padding ([`TableKey`]).
 //! - **Static mask**: cells forbidden whatever the obstacles ([`StaticReason`]: out of reach,
 //!   joint limits, floor, pedestal, self-collision).
 //! - **C-space map** ([`CSpaceMap`]): the static mask plus one layer per named obstacle,

@@ -227,9 +227,9 @@ impl Scene {
         ))
     }
 
-    /// Cache directory of a world's tables.
+    /// Cache directory of a world's tables ([`OcmemTable::cache_dir`]).
     pub fn cache_dir(world_dir: &Path) -> std::path::PathBuf {
-        world_dir.join("cache")
+        OcmemTable::cache_dir(world_dir)
     }
 
     /// Adds (or replaces) an object with geometry as an obstacle.

@@ -61,6 +61,9 @@ impl TableKey {
     }
 }
 
+/// Where cached tables go when the application says so ([`OcmemTable::set_cache_dir`]).
+static CACHE_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+
 /// Stable 64-bit FNV-1a (std's hasher is not stable across releases, file keys must be).
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
@@ -351,9 +354,28 @@ impl OcmemTable {
         }
     }
 
-    /// Path of the cached table for `key` under a world directory: `<world>/cache/<file>`.
+    /// Path of the cached table for `key`: `<dir>/<file>` in the folder given to
+    /// [`OcmemTable::set_cache_dir`], else `<world>/cache/<file>`.
     pub fn cache_path(world_dir: &Path, key: &TableKey) -> PathBuf {
-        world_dir.join("cache").join(key.file_name())
+        Self::cache_dir(world_dir).join(key.file_name())
+    }
+
+    /// The folder cached tables of a world go to: the process-wide one if set, else
+    /// `<world>/cache/`.
+    pub fn cache_dir(world_dir: &Path) -> PathBuf {
+        CACHE_DIR
+            .get()
+            .cloned()
+            .unwrap_or_else(|| world_dir.join("cache"))
+    }
+
+    /// Sends every cached table of this process to `dir` instead of `<world>/cache/`. The
+    /// application sets it once at start (the `wismo` binary: the user's cache folder), so
+    /// that a world folder is only read. Tables of any world may share a folder: the file name
+    /// is the [`TableKey`] (arm, grid, padding), which is all a table depends on. Returns the
+    /// folder already set, if one was.
+    pub fn set_cache_dir(dir: PathBuf) -> Result<(), PathBuf> {
+        CACHE_DIR.set(dir)
     }
 
     /// Loads the cached table for `key`, or builds and stores it. Returns the table and whether it

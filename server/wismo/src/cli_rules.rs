@@ -1,4 +1,7 @@
 //! `wismo rules …`: check rule files and explain why a rule did (not) fire.
+//!
+//! Wherever a command takes rule files it takes folders too, as `wismo run --rules` does: a
+//! folder stands for every `*.rules` file under it ([`crate::rulebase::rule_files`]).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,7 +14,9 @@ use wismo_knowledge::{Engine, RunOptions, WhyNot, load, run as run_rules};
 pub enum RulesCommand {
     /// Parse and resolve rule files; print every diagnostic as `file:line:col: error: …`.
     Check {
-        /// Rule files (`*.rules`).
+        /// Rule files, or folders of them (every `*.rules` file below): `wismo rules check
+        /// rules/handling`.
+        #[arg(required = true, value_name = "FILE|DIR")]
         files: Vec<PathBuf>,
     },
     /// Run rule files on a facts file to quiescence, print the firings, and explain why the
@@ -26,12 +31,31 @@ pub enum RulesCommand {
         /// The most rules that may fire before the run counts as a runaway cycle.
         #[arg(long, default_value_t = 10_000)]
         max_firings: usize,
-        /// Rule files (`*.rules`).
+        /// Rule files, or folders of them (every `*.rules` file below).
+        #[arg(required = true, value_name = "FILE|DIR")]
         files: Vec<PathBuf>,
     },
 }
 
-fn read_all(files: &[PathBuf]) -> anyhow::Result<Vec<(String, String)>> {
+/// Reads the named files and every `*.rules` file under the named folders: arguments in the
+/// order given, a folder's files in sorted path order, each file once.
+fn read_all(paths: &[PathBuf]) -> anyhow::Result<Vec<(String, String)>> {
+    let mut files: Vec<PathBuf> = Vec::new();
+    for path in paths {
+        if !path.exists() {
+            anyhow::bail!("reading {}: no such file or folder", path.display());
+        }
+        // Its errors name the file or folder.
+        let found = crate::rulebase::rule_files(std::slice::from_ref(path))?;
+        if found.is_empty() {
+            anyhow::bail!("no *.rules files under {}", path.display());
+        }
+        for f in found {
+            if !files.contains(&f) {
+                files.push(f);
+            }
+        }
+    }
     files
         .iter()
         .map(|f| {
@@ -47,6 +71,7 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
     match cmd {
         RulesCommand::Check { files } => {
             let sources = read_all(&files)?;
+            let file_count = sources.len();
             let refs: Vec<(&str, &str)> = sources
                 .iter()
                 .map(|(n, t)| (n.as_str(), t.as_str()))
@@ -59,7 +84,7 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
                 println!(
                     "ok: {} rule(s) in {} file(s)",
                     loaded.rules.len(),
-                    files.len()
+                    file_count
                 );
                 Ok(ExitCode::SUCCESS)
             } else {
@@ -74,7 +99,10 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
             files,
         } => {
             let mut sources = read_all(&files)?;
-            sources.extend(read_all(std::slice::from_ref(&facts))?);
+            // The facts file is one file whatever its extension (`*.facts` by convention).
+            let facts_text = std::fs::read_to_string(&facts)
+                .with_context(|| format!("reading {}", facts.display()))?;
+            sources.push((facts.display().to_string(), facts_text));
             let refs: Vec<(&str, &str)> = sources
                 .iter()
                 .map(|(n, t)| (n.as_str(), t.as_str()))

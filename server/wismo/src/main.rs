@@ -31,27 +31,62 @@ enum Command {
     },
     #[command(flatten)]
     Cspace(wismo::cli_cspace::CspaceCommand),
+    /// Print where the workbench reads its files from and where it writes.
+    Paths,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_tracing();
+    // Every command but `rules` (which reads only the files it is given) needs the folders.
+    if !matches!(cli.command, Some(Command::Rules { .. }))
+        && let Err(err) = wismo::paths::init()
+    {
+        return fail(&err);
+    }
     let result = match cli.command {
         None => serve(cli.serve),
         Some(Command::Serve(args)) => serve(args),
         Some(Command::Run(args)) => wismo::run::run(args),
         Some(Command::Rules { cmd }) => wismo::cli_rules::run(cmd),
         Some(Command::Cspace(cmd)) => wismo::cli_cspace::run_command(cmd),
+        Some(Command::Paths) => print_paths(),
     };
     match result {
         Ok(code) => code,
-        Err(err) => {
-            // One line: the error and its causes, no backtrace, no panic.
-            let message = format!("{err:#}").replace('\n', "; ");
-            eprintln!("error: {message}");
-            ExitCode::FAILURE
-        }
+        Err(err) => fail(&err),
     }
+}
+
+/// One line on stderr: the error and its causes, no backtrace, no panic.
+fn fail(err: &anyhow::Error) -> ExitCode {
+    let message = format!("{err:#}").replace('\n', "; ");
+    eprintln!("error: {message}");
+    ExitCode::FAILURE
+}
+
+/// `wismo paths`: the folders of [`wismo::paths`], one `name  path` per line.
+fn print_paths() -> anyhow::Result<ExitCode> {
+    let layout = wismo::paths::layout();
+    let none = || "(none: no $HOME)".to_owned();
+    let shown = |p: Option<&std::path::Path>| p.map_or_else(none, |p| p.display().to_string());
+    let source = if layout.checkout {
+        "checkout"
+    } else {
+        "shipped"
+    };
+    println!("files       {} ({source})", layout.root.display());
+    println!(
+        "ocmem       {}",
+        shown(layout.cache.as_ref().map(|c| c.join("ocmem")).as_deref())
+    );
+    println!("recordings  {}", wismo::paths::recordings_dir().display());
+    println!("learned     {}", wismo::paths::learned_dir().display());
+    println!(
+        "token       {}",
+        shown(wismo::access::default_token_file().as_deref())
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {

@@ -12,7 +12,8 @@ use crate::{paths, session};
 /// Options of `wismo serve` (also accepted without the subcommand).
 #[derive(clap::Args, Clone, Debug)]
 pub struct ServeArgs {
-    /// The world to load: a folder name in `worlds/`, or a path to a world folder or file.
+    /// The world to load: a folder name in `worlds/` (the checkout's, else the shipped ones), or
+    /// a path to a world folder or file.
     #[arg(long, default_value = "space-lab", value_name = "NAME|PATH")]
     pub world: String,
     /// HTTP port; 0 picks a free one (the URL is printed).
@@ -24,15 +25,21 @@ pub struct ServeArgs {
     /// Port of the in-process Rerun gRPC server the embedded viewer streams from; 0 picks one.
     #[arg(long, default_value_t = 0)]
     pub grpc_port: u16,
-    /// Folder for session recordings (`<session>.rrd`); default `recordings/` of the project.
+    /// Folder for session recordings (`<session>.rrd`) and instruction logs; default the
+    /// checkout's `recordings/`, else `$XDG_DATA_HOME/wismo/recordings`.
     #[arg(long, value_name = "DIR")]
     pub recordings: Option<PathBuf>,
     /// Do not write a recording (the live stream still runs).
     #[arg(long)]
     pub no_recording: bool,
-    /// Folder of learned rules that teaching reads and writes; default `rules/learned/`.
+    /// Folder of learned rules that teaching reads and writes; default the checkout's
+    /// `rules/learned/`, else `$XDG_DATA_HOME/wismo/rules/learned`.
     #[arg(long, value_name = "DIR")]
     pub learned: Option<PathBuf>,
+    /// Serve the browser pages from this folder instead of the checkout's or the shipped
+    /// `web/` (for working on the pages).
+    #[arg(long, value_name = "DIR")]
+    pub web: Option<PathBuf>,
     /// Speed of the simulated cell: simulated seconds per second. 1 is real time (watch the arm
     /// and put boxes in its way); 0 runs as fast as the CPU allows.
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_speed)]
@@ -56,7 +63,15 @@ fn parse_speed(s: &str) -> Result<f64, String> {
 
 /// Runs the server until Ctrl-C or SIGTERM.
 pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
-    let root = paths::project_root();
+    let layout = paths::init()?;
+    let root = layout.root.clone();
+    let web_dir = match &args.web {
+        Some(dir) if !dir.join("index.html").is_file() => {
+            anyhow::bail!("--web {}: no index.html in that folder", dir.display())
+        }
+        Some(dir) => dir.clone(),
+        None => root.join("web"),
+    };
     let world_path = wismo_robot::World::locate(&args.world, &root.join("worlds"))?;
     let world = crate::convert::load_world(&world_path)?;
     let rule_dirs: Vec<std::path::PathBuf> = crate::rulebase::DEFAULT_RULE_DIRS
@@ -102,7 +117,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         let dir = args
             .recordings
             .clone()
-            .unwrap_or_else(|| root.join("recordings"));
+            .unwrap_or_else(paths::recordings_dir);
         Some(session::reserve_recording(&dir, &session)?)
     };
     if let Some(path) = &recording_path {
@@ -124,16 +139,15 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         world,
         viz,
         viewer: Some(viewer),
-        web_dir: root.join("web"),
+        web_dir: web_dir.clone(),
         session,
         rules: std::sync::Arc::new(rules),
     });
     state
         .sessions()
         .set_pace((args.speed > 0.0).then_some(args.speed));
-    if let Some(dir) = &args.learned {
-        state.teach().set_learned_dir(dir.clone());
-    }
+    let learned_dir = args.learned.clone().unwrap_or_else(paths::learned_dir);
+    state.teach().set_learned_dir(learned_dir.clone());
     let url = http_url(local);
     // The first line on stdout is the URL; the browser test reads it.
     println!("WISMO workbench on {url}");
@@ -156,6 +170,15 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         println!("  access     not loopback: reads need the token too");
     }
     println!("  world      {}", world_path.display());
+    if layout.checkout {
+        println!("  files      the checkout {}", root.display());
+    } else {
+        println!("  files      shipped, unpacked in {}", root.display());
+    }
+    if args.web.is_some() {
+        println!("  pages      {}", web_dir.display());
+    }
+    println!("  learned    {}", learned_dir.display());
     if let Some(rec) = &state.viz_dto().recording {
         println!("  recording  {rec}");
     }

@@ -94,7 +94,7 @@ impl AppState {
         let recordings = viz
             .recording_path()
             .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
-            .unwrap_or_else(|| crate::paths::project_root().join("recordings"));
+            .unwrap_or_else(crate::paths::recordings_dir);
         let teach = Arc::new(crate::teach_api::Teach::new(
             Arc::new(world.clone()),
             viz.clone(),

@@ -140,7 +140,7 @@ impl Teach {
             world,
             viz,
             recordings,
-            learned: Mutex::new(crate::paths::project_root().join("rules/learned")),
+            learned: Mutex::new(crate::paths::learned_dir()),
             inner: Arc::new(Mutex::new(Inner::default())),
         }
     }
