@@ -19,13 +19,14 @@
 
 pub mod access;
 mod app;
+pub mod assets;
 pub mod cli_cspace;
 pub mod cli_rules;
 mod convert;
 mod error;
 pub mod library;
 pub mod motion;
-mod paths;
+pub mod paths;
 pub mod persist;
 mod replay;
 mod routes;
