@@ -263,7 +263,9 @@ fn learned_rules(dir: &Path) -> BTreeSet<String> {
     for e in std::fs::read_dir(dir).unwrap().flatten() {
         let path = e.path();
         let file = e.file_name().to_string_lossy().into_owned();
-        if !file.ends_with(".rules") || file.starts_with('.') {
+        // The accept history is comments only (what each accept replaced, for its undo).
+        if !file.ends_with(".rules") || file.starts_with('.') || file == wismo_planning::HISTORY_FILE
+        {
             continue;
         }
         let text = std::fs::read_to_string(&path).unwrap();
