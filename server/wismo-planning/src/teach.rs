@@ -1770,6 +1770,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                     s.session
                         .arm_fault(fault.clone())
                         .map_err(|e| at(e.into()))?;
+                }
                 Record::Followed { operator, .. } => {
                     s.drive_to_question(operator).map_err(at)?;
                     s.follow(operator).map_err(at)?;
