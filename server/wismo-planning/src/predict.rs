@@ -520,6 +520,7 @@ pub(crate) fn lifted_substrategy(library: &Library, sub: &str, lift: &Lift) -> V
         .map(|r| LearnedRule {
             decl: lifted(&r.decl, lift),
             provenance: r.provenance.clone(),
+            enabled: r.enabled,
         })
         .collect()
 }

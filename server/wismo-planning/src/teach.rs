@@ -1528,6 +1528,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                     rule = LearnedRule {
                         decl: merged,
                         provenance: p,
+                        enabled: true,
                     };
                 }
             }

@@ -9,7 +9,8 @@ use wismo_robot::{Operation, World};
 
 use crate::recorder::ParamValue;
 use crate::state::{StateFact, StateValue};
-use crate::teach::{Chosen, Offer, TeachError, offers_for};
+use crate::offers::offers_for;
+use crate::teach::{Chosen, Offer, TeachError};
 
 /// Physical bounds on taught parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
