@@ -600,10 +600,12 @@ fn the_paper_scale_assembly_is_taught_once_per_substrategy_over_http() {
         "paper-assembly over HTTP: {} questions, {} answers ({answers}), {} reviews, {rules} rules: {per:?}",
         taught.questions, answers["total"], taught.reviews
     );
-    // The same figures as the engine alone (BENCHMARKS.md, `wismo-planning --test teach`).
-    assert_eq!(taught.reviews, 9);
-    assert_eq!(answers["total"], 111);
-    assert_eq!(rules, 81);
+    // The same figures as the engine alone (BENCHMARKS.md, `wismo-planning --test teach`):
+    // an outcome as meant is confirmed by going on (no answer), and the second `pick_tool`
+    // runs on the first one's rules.
+    assert_eq!(taught.reviews, 8);
+    assert_eq!(answers["total"], 50);
+    assert_eq!(rules, 65);
     assert_eq!(
         taught.last["questions"].as_u64().unwrap() as usize,
         taught.questions
@@ -644,7 +646,7 @@ fn peg_in_hole_and_screwing_taught_once_run_on_other_pairs() {
     let mate = teach_then_run("assembly", "mate, peg_1, hole_3", "mate, peg_2, hole_1");
     assert_eq!(
         mate,
-        (9, 19, 16),
+        (9, 10, 16),
         "peg-in-hole: (questions, answers, rules)"
     );
     let screwing = teach_then_run(
@@ -656,7 +658,7 @@ fn peg_in_hole_and_screwing_taught_once_run_on_other_pairs() {
     );
     assert_eq!(
         screwing,
-        (22, 48, 41),
+        (22, 26, 41),
         "screwing: (questions, answers, rules)"
     );
 }
