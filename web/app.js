@@ -1,8 +1,12 @@
-// The workbench page: fetches the world from the REST API, renders the world panel and embeds
-// the Rerun web viewer (served by our server under /viewer/, streaming from its gRPC server).
-// The plan runner and the table's top view live in workbench-run.js.
+// The workbench page: one place for running plans and teaching them. It fetches the world from
+// the REST API, renders the world panel and embeds the Rerun web viewer (served by our server
+// under /viewer/, streaming from its gRPC server). The session view (plan editor, sessions,
+// controls, instruction dialog, faults, events, report) lives in session.js, the table's top
+// view in workbench-run.js.
 
 import { setupLivePanels } from './workbench-run.js';
+import { setupSession } from './session.js';
+import { deg, mm, mmVec, value } from './units.js';
 
 /** Creates an element with optional class, text and children. */
 function el(tag, { cls, text, attrs } = {}, ...children) {
@@ -21,25 +25,23 @@ async function getJson(path) {
   return body;
 }
 
-const fmt = (x) => (Math.abs(x) < 5e-4 ? '0' : x.toFixed(3));
-const fmtVec = (v) => `(${v.map(fmt).join(', ')})`;
-const fmtValue = (v) => (typeof v === 'string' ? v : JSON.stringify(v));
+const fmtValue = value;
 
 function renderRobot(robot, state) {
   const rows = robot.joints.map((j, i) =>
     el('tr', {},
       el('td', { cls: 'mono', text: j.name }),
-      el('td', { cls: 'mono', text: fmt(state.joints[i]?.position_rad ?? 0) }),
-      el('td', { cls: 'mono dim', text: `[${fmt(j.lower_rad)}, ${fmt(j.upper_rad)}]` }),
-      el('td', { cls: 'mono dim', text: fmt(j.max_velocity_rad_s) })));
+      el('td', { cls: 'mono', text: deg(state.joints[i]?.position_rad ?? 0) }),
+      el('td', { cls: 'mono dim', text: `[${deg(j.lower_rad)}, ${deg(j.upper_rad)}]` }),
+      el('td', { cls: 'mono dim', text: `${deg(j.max_velocity_rad_s)}/s` })));
   return el('div', {},
     el('p', {}, el('b', { text: robot.name }),
-      el('span', { cls: 'dim', text: ` · ${robot.links.length} links · gripper ${fmt(state.gripper_width_m)} m` })),
+      el('span', { cls: 'dim', text: ` · ${robot.links.length} links · gripper ${mm(state.gripper_width_m)}` })),
     el('table', {},
-      el('tr', {}, el('th', { text: 'joint' }), el('th', { text: 'q / rad' }),
-        el('th', { text: 'limits / rad' }), el('th', { text: 'v max' })),
+      el('tr', {}, el('th', { text: 'joint' }), el('th', { text: 'q' }),
+        el('th', { text: 'limits' }), el('th', { text: 'v max' })),
       ...rows),
-    el('p', { cls: 'mono dim', text: `TCP ${fmtVec(state.tcp.position_m)} m · wrist centre ${fmtVec(state.wrist_centre_m)} m` }));
+    el('p', { cls: 'mono dim', text: `TCP ${mmVec(state.tcp.position_m)} · wrist centre ${mmVec(state.wrist_centre_m)}` }));
 }
 
 function renderClasses(classes) {
@@ -67,7 +69,7 @@ function renderObject(o) {
     el('tr', {},
       el('td', { cls: 'mono', text: p.name }),
       el('td', { cls: 'kind', text: p.kind + (p.relative_to ? ` ${p.relative_to}` : '') }),
-      el('td', { cls: 'mono', text: p.world ? fmtVec(p.world.position_m) : `Δ ${fmtVec(p.offset_m)}` }),
+      el('td', { cls: 'mono', text: p.world ? mmVec(p.world.position_m) : `Δ ${mmVec(p.offset_m)}` }),
       el('td', { cls: 'dim', text: p.inherited_from ? `from ${p.inherited_from}` : '' })));
   const attrs = Object.entries(o.attributes ?? {}).map(([k, v]) =>
     el('tr', {}, el('td', { cls: 'mono', text: k }), el('td', { cls: 'mono', text: fmtValue(v) })));
@@ -76,13 +78,16 @@ function renderObject(o) {
       el('span', { cls: 'class-tag', text: o.class })),
     el('p', { cls: 'dim', text: `is-a ${[o.class, ...(o.ancestors ?? [])].join(' › ')}` +
       (o.part_of ? ` · part of ${o.part_of}` : '') + (o.fixed ? ' · fixed' : '') +
-      ` · at ${fmtVec(o.pose.position_m)} m` }),
+      ` · at ${mmVec(o.pose.position_m)}` }),
     positions.length ? el('table', {},
       el('tr', {}, el('th', { text: 'position' }), el('th', { text: 'type' }),
-        el('th', { text: 'in world / m' }), el('th', {})),
+        el('th', { text: 'in world' }), el('th', {})),
       ...positions) : null,
     attrs.length ? el('table', {}, el('tr', {}, el('th', { text: 'attribute' }), el('th', { text: 'value' })), ...attrs) : null);
 }
+
+// A recording is named by its file name, never by where the server keeps it.
+const baseName = (p) => String(p).split(/[\\/]/).pop();
 
 async function main() {
   const status = document.getElementById('status');
@@ -100,16 +105,19 @@ async function main() {
 
     setupLivePanels(world);
 
+    // `?viewer=off` leaves the viewer out (a second screen, a slow machine).
     const viewer = document.getElementById('viewer');
     const note = document.getElementById('viewer-note');
-    if (viz.viewer_url) {
+    const wanted = new URLSearchParams(location.search).get('viewer') !== 'off';
+    if (viz.viewer_url && wanted) {
       viewer.src = viz.viewer_url;
       note.textContent = `Rerun ${viz.rerun_version} · live ${viz.grpc_url}` +
-        (viz.recording ? ` · recording ${viz.recording}` : '');
+        (viz.recording ? ` · recording ${baseName(viz.recording)}` : '');
     } else {
-      note.textContent = 'This server runs without a live stream.';
+      note.textContent = wanted ? 'This server runs without a live stream.' : 'viewer off';
     }
-    status.textContent = `session ${viz.session}`;
+    status.textContent = 'no session';
+    await setupSession(world);
     document.body.dataset.ready = 'true';
   } catch (err) {
     status.textContent = String(err.message ?? err);

@@ -1,12 +1,55 @@
-// The rules page: every rule of the server's rule base (hand-written files and the learned
-// folder) with its kind, file and line, source, provenance and firing counts (GET /api/rules),
-// and the substrategy graph of a demonstration (GET /api/rules/graph), laid out here as SVG.
+// The rules page: every rule of the server's rule library (hand-written files and the learned
+// folder) with its kind, file and line, source, provenance, firing counts and, for a learned
+// rule, the hand-written rules it overrides (GET /api/rules); the substrategy graph of a
+// demonstration (GET /api/rules/graph), laid out as SVG. The learned rules are managed here:
+// disable / enable or delete a rule, delete a whole demonstration, undo the last accept (writes
+// carry the tab's token; every session uses the changed library at its next action).
 import { $, el, getJson } from './dom.js';
+import { drawGraph } from './graph.js';
 
 let rules = [];
 
 function provenanceText(p) {
   return `${p.demonstration} step ${p.step}, ${p.operator}, ${p.at}`;
+}
+
+// Where a rule is written, as the library names it (never where the server keeps the folder).
+function fileName(r) {
+  if (!/^([a-zA-Z]:)?[\\/]/.test(r.file)) return r.file;
+  const base = r.file.split(/[\\/]/).pop();
+  return r.origin === 'learned' ? `rules/learned/${base}` : base;
+}
+
+// A write: the answer's summary is shown, then the list is read again.
+async function change(method, path, what) {
+  $('error').textContent = '';
+  try {
+    const out = await getJson(path, { method });
+    const names = out.changed ?? [];
+    $('changed').textContent = `${what}: ${names.length ? names.join(', ') : 'nothing changed'} · ${out.rules} rules, ${out.learned} learned`;
+    document.body.dataset.changes = String(Number(document.body.dataset.changes ?? 0) + 1);
+  } catch (e) {
+    $('error').textContent = `${what}: ${e.message}`;
+  }
+  await load();
+}
+
+const ask = (text) => window.confirm(text);
+
+function manageCell(r) {
+  if (r.origin !== 'learned') return el('td', { class: 'use dim' }, '');
+  const enabled = r.enabled !== false;
+  const name = encodeURIComponent(r.name);
+  return el('td', { class: `use ${enabled ? 'enabled' : 'disabled'}` },
+    el('span', { class: 'use-state' }, enabled ? 'in use ' : 'disabled '),
+    el('button', {
+      class: 'toggle',
+      onclick: () => change('POST', `/api/rules/${name}/${enabled ? 'disable' : 'enable'}`, `${enabled ? 'disable' : 'enable'} ${r.name}`),
+    }, enabled ? 'Disable' : 'Enable'),
+    el('button', {
+      class: 'delete',
+      onclick: () => ask(`Delete the learned rule ${r.name}?`) && change('DELETE', `/api/rules/${name}`, `delete ${r.name}`),
+    }, 'Delete'));
 }
 
 function renderRules() {
@@ -20,77 +63,22 @@ function renderRules() {
         i ? '; ' : '',
         el('a', { href: '#', 'data-demonstration': p.demonstration, onclick: (ev) => { ev.preventDefault(); showGraph(p.demonstration, p.graph_url); } }, provenanceText(p)),
         p.log ? el('span', {}, ' ', el('a', { href: p.log, download: '' }, 'log')) : '')));
-    return el('tr', { 'data-rule': r.name, 'data-origin': r.origin },
+    const overrides = r.overrides?.length
+      ? el('div', { class: 'overrides small dim' }, `overrides ${r.overrides.join(', ')}`) : '';
+    return el('tr', { 'data-rule': r.name, 'data-origin': r.origin, 'data-enabled': String(r.enabled !== false) },
       el('td', {}, el('details', {}, el('summary', { class: r.origin === 'learned' ? 'origin-learned' : '' }, r.name),
-        el('pre', { class: 'source' }, r.source))),
+        el('pre', { class: 'source' }, r.source)), overrides),
       el('td', { class: 'kind' }, r.kind),
-      el('td', { class: 'mono' }, `${r.file}:${r.line}`),
+      el('td', { class: 'mono' }, `${fileName(r)}:${r.line}`),
       el('td', { class: 'num fired' }, String(r.fired)),
       el('td', { class: 'num succeeded' }, String(r.succeeded)),
+      manageCell(r),
       el('td', { class: 'small' }, prov));
   });
   $('rules').tBodies[0].replaceChildren(...rows);
-  const learned = rules.filter((r) => r.origin === 'learned').length;
-  $('summary').textContent = `${shown.length} of ${rules.length} rules (${learned} learned)`;
-}
-
-// ----- substrategy graph ------------------------------------------------------------------
-
-const SVG = 'http://www.w3.org/2000/svg';
-function svg(tag, attrs = {}, text) {
-  const e = document.createElementNS(SVG, tag);
-  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
-  if (text !== undefined) e.textContent = text;
-  return e;
-}
-
-// Nodes stand in one column in order of first visit; an edge to the next node is a straight
-// arrow with its label beside it, any other edge an arc on the right, one lane per edge.
-function drawGraph(g) {
-  const boxW = 250, lineH = 13, pad = 6, gap = 46, left = 10;
-  const heights = g.nodes.map((n) => Math.max(1, n.label.split('\n').length) * lineH + 2 * pad);
-  const tops = [];
-  let y = 10;
-  for (const h of heights) { tops.push(y); y += h + gap; }
-  const index = Object.fromEntries(g.nodes.map((n, i) => [n.id, i]));
-  const arcs = g.edges.filter((e) => index[e.to] !== index[e.from] + 1);
-  const width = left + boxW + 260 + arcs.length * 18;
-  const root = svg('svg', { width, height: y, viewBox: `0 0 ${width} ${y}`, role: 'img', 'aria-label': `substrategy ${g.demonstration}` });
-  const defs = svg('defs');
-  const marker = svg('marker', { id: 'arrow', viewBox: '0 0 10 10', refX: 10, refY: 5, markerWidth: 7, markerHeight: 7, orient: 'auto-start-reverse' });
-  marker.append(svg('path', { d: 'M 0 0 L 10 5 L 0 10 z' }));
-  defs.append(marker);
-  root.append(defs);
-  g.nodes.forEach((n, i) => {
-    const group = svg('g', { class: 'node', 'data-node': n.id });
-    const goal = n.label.startsWith('goal');
-    group.append(svg('rect', { x: left, y: tops[i], width: boxW, height: heights[i], rx: 4, class: goal ? 'goal' : '' }));
-    n.label.split('\n').forEach((line, k) => group.append(svg('text', { x: left + pad, y: tops[i] + pad + (k + 1) * lineH - 3 }, line)));
-    root.append(group);
-  });
-  let lane = 0;
-  for (const e of g.edges) {
-    const a = index[e.from], b = index[e.to];
-    const group = svg('g', { class: 'edge', 'data-from': e.from, 'data-to': e.to });
-    const label = e.label.length > 48 ? `${e.label.slice(0, 46)}…` : e.label;
-    if (b === a + 1) {
-      const x = left + boxW / 2, y1 = tops[a] + heights[a], y2 = tops[b];
-      group.append(svg('line', { x1: x, y1, x2: x, y2, 'marker-end': 'url(#arrow)' }));
-      const t = svg('text', { x: x + 8, y: (y1 + y2) / 2 + 4, class: 'edge' }, label);
-      t.append(svg('title', {}, e.label));
-      group.append(t);
-    } else {
-      lane += 1;
-      const x0 = left + boxW, xr = x0 + 250 + lane * 18;
-      const y1 = tops[a] + heights[a] / 2, y2 = tops[b] + heights[b] / 2 + 4;
-      group.append(svg('path', { d: `M ${x0} ${y1} C ${xr} ${y1}, ${xr} ${y2}, ${x0} ${y2}`, 'marker-end': 'url(#arrow)' }));
-      const t = svg('text', { x: x0 + 10, y: (y1 + y2) / 2, class: 'edge' }, label);
-      t.append(svg('title', {}, e.label));
-      group.append(t);
-    }
-    root.append(group);
-  }
-  return root;
+  const learned = rules.filter((r) => r.origin === 'learned');
+  const off = learned.filter((r) => r.enabled === false).length;
+  $('summary').textContent = `${shown.length} of ${rules.length} rules (${learned.length} learned${off ? `, ${off} disabled` : ''})`;
 }
 
 async function showGraph(id, url) {
@@ -116,22 +104,43 @@ async function showGraph(id, url) {
   }
 }
 
+// Reads the library and shows it; after a change the same graph stays open if it still exists.
+async function load() {
+  const d = await getJson('/api/rules');
+  rules = d.rules;
+  $('diagnostics').textContent = (d.diagnostics ?? []).join('\n');
+  renderRules();
+  $('demonstrations').replaceChildren(...d.demonstrations.map((m) => el('li', { 'data-demonstration': m.id },
+    el('a', { href: '#', onclick: (ev) => { ev.preventDefault(); showGraph(m.id, m.graph_url); } }, m.id),
+    ` ${m.operation}, ${m.operator}, ${m.at}: ${m.rules.length} rules `,
+    m.log ? el('a', { href: m.log, download: '' }, 'log') : el('span', { class: 'dim' }, '(log not in the recordings folder)'),
+    ' ',
+    el('button', {
+      class: 'delete-demonstration',
+      onclick: () => ask(`Delete the ${m.rules.length} rules of demonstration ${m.id}?`)
+        && change('DELETE', `/api/rules/demonstrations/${encodeURIComponent(m.id)}`, `delete demonstration ${m.id}`),
+    }, 'Delete'))));
+  if (d.demonstrations.length === 0) {
+    $('demonstrations').append(el('li', { class: 'dim' }, 'no learned rules yet'));
+    $('graph-title').textContent = '';
+    $('graph').replaceChildren();
+    $('graph-edges').tBodies[0].replaceChildren();
+    $('dot').textContent = '';
+  }
+  const learned = rules.filter((r) => r.origin === 'learned').length;
+  $('undo-accept').disabled = learned === 0;
+  $('status').textContent = `${d.rules.length} rules from ${d.files.length} files; counts since this server started`;
+  document.body.dataset.learned = String(learned);
+  return d;
+}
+
 async function init() {
   try {
-    const d = await getJson('/api/rules');
-    rules = d.rules;
-    $('diagnostics').textContent = d.diagnostics.join('\n');
-    renderRules();
     $('filter').addEventListener('input', renderRules);
     $('origin').addEventListener('change', renderRules);
-    $('demonstrations').replaceChildren(...d.demonstrations.map((m) => el('li', { 'data-demonstration': m.id },
-      el('a', { href: '#', onclick: (ev) => { ev.preventDefault(); showGraph(m.id, m.graph_url); } }, m.id),
-      ` ${m.operation}, ${m.operator}, ${m.at}: ${m.rules.length} rules`,
-      m.log ? el('span', {}, ' ', el('a', { href: m.log, download: '' }, 'log')) : el('span', { class: 'dim' }, ' (log not in the recordings folder)'))));
-    if (d.demonstrations.length === 0) {
-      $('demonstrations').append(el('li', { class: 'dim' }, `no learned rules in ${d.learned_folder}`));
-    }
-    $('status').textContent = `${d.rules.length} rules from ${d.files.length} files; counts since this server started`;
+    $('undo-accept').addEventListener('click', () => ask('Take back the rules of the last accepted proposal?')
+      && change('POST', '/api/rules/undo-accept', 'undo the last accept'));
+    const d = await load();
     document.body.dataset.ready = 'true';
     // A demonstration named in the address (from the recordings page), else the first one.
     const asked = new URLSearchParams(window.location.search).get('demonstration');

@@ -1,7 +1,9 @@
-// The workbench page's two live panels: "Run a plan" (POST /api/plans, the session's events over
-// its WebSocket, Abort) and "Table", a top view of the radar-surveyed table where the user drops
+// The workbench page's table panel: a top view of the radar-surveyed table where the user drops
 // (click), moves (drag) and removes boxes (POST/PUT/DELETE /api/world/obstacles) while the arm
-// moves. The view draws world metres directly: x to the right, y up (SVG y = -world y).
+// moves, in every session (all sessions share the table). The view draws world metres
+// directly: x to the right, y up (SVG y = -world y); the form and the list speak mm.
+
+import { mmVec } from './units.js';
 
 const SVG = 'http://www.w3.org/2000/svg';
 
@@ -23,85 +25,6 @@ async function call(method, path, body, type = 'application/json') {
   const json = text ? JSON.parse(text) : null;
   if (!res.ok) throw new Error(json?.error ?? `${method} ${path}: ${res.status}`);
   return json;
-}
-
-// ---------------------------------------------------------------------------------------------
-// Run a plan.
-
-function setupRun(world) {
-  const pick = document.getElementById('plan-pick');
-  const text = document.getElementById('plan-text');
-  const run = document.getElementById('plan-run');
-  const abort = document.getElementById('plan-abort');
-  const state = document.getElementById('plan-state');
-  const list = document.getElementById('plan-events');
-  const planText = (p) => p.operations.map((o) => o.join(', ')).join('\n');
-  for (const p of world.plans) {
-    pick.append(new Option(`${p.name} (${p.operations.length})`, p.name));
-  }
-  const show = () => {
-    const p = world.plans.find((x) => x.name === pick.value);
-    if (p) text.value = planText(p);
-  };
-  pick.addEventListener('change', show);
-  show();
-
-  let session = null;
-  let socket = null;
-  const setState = (s) => {
-    state.textContent = session ? `session ${session} · ${s}` : s;
-    state.dataset.state = s;
-    const live = s === 'running' || s === 'paused';
-    abort.disabled = !live;
-    run.disabled = live;
-  };
-  const line = (textContent, cls) => {
-    const li = document.createElement('li');
-    li.textContent = textContent;
-    if (cls) li.className = cls;
-    list.append(li);
-    while (list.children.length > 200) list.firstChild.remove();
-    list.scrollTop = list.scrollHeight;
-  };
-  const onEvent = (e) => {
-    switch (e.kind) {
-      case 'status': setState(e.state); break;
-      case 'operation_started':
-        line(`operation ${e.index + 1}: ${e.operation.operator}, ${e.operation.gripped}, ${e.operation.target}`);
-        break;
-      case 'sensor_batch': {
-        const b = e.batch;
-        for (const scan of b.radar ?? []) {
-          for (const r of scan.events) line(`radar: ${r.track} ${r.kind} at ${scan.time_s.toFixed(2)} s`);
-        }
-        for (const r of b.replans ?? []) {
-          if (r.stopped) line(`⛔ ${r.stopped}`, 'stop');
-          else line(`↪ ${r.blocked_by}: new path spliced in at ${r.time_s.toFixed(2)} s, ` +
-            `never stopped (≥ ${r.min_joint_speed_after_rad_s.toFixed(2)} rad/s)`, 'replan');
-        }
-        line(`${b.action} → ${b.state}${b.detail ? ` (${b.detail})` : ''}`);
-        break;
-      }
-      case 'goal_reached': line(`operation ${e.index + 1} done: goal holds`); break;
-      default: break;
-    }
-  };
-  run.addEventListener('click', async () => {
-    list.replaceChildren();
-    try {
-      const created = await call('POST', '/api/plans', text.value, 'text/plain');
-      session = created.session;
-      setState(created.state);
-      socket?.close();
-      const proto = location.protocol === 'https:' ? 'wss' : 'ws';
-      socket = new WebSocket(`${proto}://${location.host}${created.events_url}`);
-      socket.addEventListener('message', (m) => onEvent(JSON.parse(m.data)));
-    } catch (err) {
-      setState('error');
-      line(String(err.message ?? err), 'stop');
-    }
-  });
-  abort.addEventListener('click', () => session && call('POST', `/api/sessions/${session}/abort`).catch(() => {}));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -160,10 +83,10 @@ function setupTable(world) {
     return [p.x, -p.y];
   };
   const fail = (err) => { errorBox.textContent = String(err.message ?? err); };
-  const edge = () => Number(document.getElementById('box-edge').value) || 0.1;
+  const edge = () => (Number(document.getElementById('box-edge').value) || 100) / 1000;
   const centreZ = (size) => {
     const z = document.getElementById('box-z').value;
-    return z === '' ? zTop + size / 2 : Number(z);
+    return z === '' ? zTop + size / 2 : Number(z) / 1000;
   };
 
   const draw = () => {
@@ -189,8 +112,8 @@ function setupTable(world) {
     list.replaceChildren(...boxes.map((b) => {
       const li = document.createElement('li');
       li.dataset.box = b.name;
-      li.textContent = `${b.name} ${b.size_m.map((v) => v.toFixed(2)).join('×')} m at ` +
-        `(${b.position_m.map((v) => v.toFixed(2)).join(', ')})${b.surveyed ? '' : ' · not surveyed'}`;
+      li.textContent = `${b.name} ${b.size_m.map((v) => (v * 1000).toFixed(0)).join('×')} mm at ` +
+        `${mmVec(b.position_m)}${b.surveyed ? '' : ' · not surveyed'}`;
       return li;
     }));
     svg.dataset.boxes = String(boxes.length);
@@ -271,8 +194,7 @@ function setupTable(world) {
   refresh();
 }
 
-/** Sets up both panels for the loaded world. */
+/** Sets up the table panel for the loaded world. */
 export function setupLivePanels(world) {
-  setupRun(world);
   setupTable(world);
 }

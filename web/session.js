@@ -1,0 +1,551 @@
+// The session view of the workbench: one place for every session, whoever started it (the plan
+// editor here, a REST client, `wismo serve` after a crash). A session runs autonomously on its
+// rule set; when no rule knows the next action (or a deviation no rule handles) it asks, and the
+// instruction dialog opens here, where the plan stopped: the offers with parameters relative to
+// the operation's objects, the outcome to confirm or correct, the review of the proposed rules
+// with the checks and the substrategy graph, accept at a class level or reject. Step, run,
+// pause, abort, undo, take control and release drive it (POST /api/sessions/{id}/{command});
+// faults are armed for its next matching action. Its events and snapshots come over one
+// WebSocket (/api/sessions/{id}/events), so every tab watching it stays current.
+import * as u from './units.js';
+import { drawGraph } from './graph.js';
+
+const $ = (id) => document.getElementById(id);
+
+function el(tag, attrs = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === 'class') e.className = v;
+    else if (k === 'text') e.textContent = v;
+    else if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
+    else e.setAttribute(k, v);
+  }
+  for (const c of children) if (c !== null && c !== undefined) e.append(c);
+  return e;
+}
+
+let doc = null; // the session's newest document
+let events = new Map(); // seq → event, of the session shown
+let socket = null;
+let world = null;
+
+function showError(msg) { $('error').textContent = msg ? u.tidy(msg) : ''; }
+
+/** POSTs (or DELETEs) JSON or text; shows a refusal (with the field it names) and returns null. */
+async function send(path, body, { type = 'application/json', method = 'POST' } = {}) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    init.headers['content-type'] = type;
+    init.body = type === 'application/json' ? JSON.stringify(body) : body;
+  }
+  const res = await fetch(path, init);
+  const json = await res.json().catch(() => ({ error: `HTTP ${res.status}` }));
+  if (!res.ok) {
+    const who = json.controller ? ` (controlled by ${json.controller})` : '';
+    const field = json.field ? ` [${json.field}]` : '';
+    const msg = `${json.error ?? `HTTP ${res.status}`}${field}`;
+    showError(msg.includes('controlled by') ? msg : msg + who);
+    if (json.conflicts) renderFindings(json.conflicts);
+    return null;
+  }
+  showError('');
+  return json;
+}
+
+const operator = () => $('operator').value.trim();
+
+const isDocument = (d) => d && typeof d === 'object' && 'state' in d && 'session' in d && 'version' in d;
+
+async function command(name, extra = {}) {
+  if (!doc) return null;
+  const body = { ...extra };
+  if (operator()) body.operator = operator();
+  const out = await send(`/api/sessions/${doc.session}/${name}`, body);
+  if (isDocument(out)) render(out);
+  else if (isDocument(out?.snapshot)) render(out.snapshot);
+  return out;
+}
+
+// ----- the event stream ----------------------------------------------------------------------
+
+function connect(id) {
+  if (socket) socket.close();
+  const proto = location.protocol === 'https:' ? 'wss' : 'ws';
+  const ws = new WebSocket(`${proto}://${location.host}/api/sessions/${id}/events`);
+  socket = ws;
+  ws.onmessage = (m) => {
+    if (socket !== ws) return;
+    const d = JSON.parse(m.data);
+    if (d.kind === 'snapshot') {
+      if (d.session === doc?.session) render(d);
+    } else if (typeof d.seq === 'number') {
+      addEvent(d);
+    }
+  };
+}
+
+// Events come once each, in order, from the stream (after the past ones it replays on
+// connect); a document from GET carries the events so far too. Keyed by seq, so none twice.
+function addEvent(e) {
+  if (events.has(e.seq)) return;
+  events.set(e.seq, e);
+  const line = eventLine(e);
+  if (!line) return;
+  const lines = Array.isArray(line) ? line : [line];
+  const list = $('events');
+  // Keep them in order even when a GET's events and the stream's interleave.
+  const after = [...list.children].find((x) => Number(x.dataset.seq) > e.seq);
+  for (const x of lines) {
+    x.dataset.seq = e.seq;
+    list.insertBefore(x, after ?? null);
+  }
+  while (list.children.length > 400) list.firstChild.remove();
+  list.scrollTop = list.scrollHeight;
+}
+
+const opText = (o) => (o ? `${o.operator}, ${o.gripped}, ${o.target}` : '');
+const chooser = (e) => (e.operator ? `taught by ${e.operator}` : e.rule ? `rule ${e.rule}` : '');
+
+function faultText(f) {
+  if (!f) return '';
+  const parts = [f.kind, f.object];
+  if (f.offset_m) parts.push(`by ${u.mmVec(f.offset_m)}`);
+  if (f.size_m) parts.push(`${u.mmVec(f.size_m)} box`);
+  if (f.position_m) parts.push(`at ${u.mmVec(f.position_m)}`);
+  return parts.filter(Boolean).join(' ');
+}
+
+/** The line(s) of the event list for one event (null: not listed, e.g. rule firings). */
+function eventLine(e) {
+  const li = (text, cls) => el('li', { class: cls ?? '', text: u.tidy(text), 'data-kind': e.kind });
+  switch (e.kind) {
+    case 'operation_started': return li(`operation ${e.index + 1}: ${opText(e.op ?? e.operation)}`, 'op');
+    case 'action_selected': return li(`▶ ${u.action(e.action)} — ${chooser(e)}`, e.operator ? 'taught' : 'selected');
+    case 'action_executed': {
+      // Radar reports and replans are lines of their own, then the outcome.
+      const b = e.batch ?? e;
+      const lines = [];
+      for (const scan of b.radar ?? []) {
+        for (const r of scan.events ?? []) lines.push(li(`radar: ${r.track} ${r.kind} at ${u.seconds(scan.time_s)}`, 'radar'));
+      }
+      for (const r of b.replans ?? []) {
+        if (r.stopped) lines.push(li(`⛔ ${r.stopped}`, 'stop'));
+        else lines.push(li(`↪ ${r.blocked_by}: new path spliced in at ${u.seconds(r.time_s)}, never stopped (≥ ${u.num(r.min_joint_speed_after_rad_s, 2)} rad/s)`, 'replan'));
+      }
+      const why = b.reason ?? b.detail;
+      lines.push(li(`${u.actionKind(b.action)} → ${b.state}${why ? ` (${why})` : ''}`, 'executed'));
+      return lines;
+    }
+    case 'action_failed': return li(`✗ ${u.action(e.action)} failed (${e.cause}): ${e.reason}`, 'failed');
+    case 'state_changed': return li(`${e.subject}.${e.attribute} = ${u.value(e.value)}`, 'dim');
+    case 'goal_reached': return li(`operation ${e.index + 1} done: goal holds`, 'goal');
+    case 'status': return li(`${e.state}${e.reason ? `: ${e.reason}` : ''}`, `status status-${e.state}`);
+    case 'question': return li(`? operation ${e.operation + 1} (${opText(e.op)}) needs instruction`, 'question');
+    case 'taught': return li(`${e.operator} taught ${u.action(e.action)}`, 'taught');
+    case 'accepted': return li(`${e.operator} accepted ${e.rules?.length ?? 0} rules: ${(e.rules ?? []).join(', ')}`, 'accepted');
+    case 'fault_armed': return li(`fault armed: ${faultText(e.fault)}`, 'fault');
+    case 'fault_triggered': return li(`fault triggered: ${faultText(e.fault)}`, 'fault stop');
+    case 'control': return li(`${e.operator} ${e.taken ? 'took control' : 'released control'}`, 'dim');
+    default: return null;
+  }
+}
+
+// ----- the document --------------------------------------------------------------------------
+
+function fillTable(table, rows) {
+  table.replaceChildren(...rows.map(([k, label, v]) =>
+    el('tr', { 'data-key': k }, el('td', { text: label }), el('td', { text: v }))));
+}
+
+const WAITING = ['needs_instruction', 'confirming', 'reviewing'];
+const LIVE = ['running', 'paused', ...WAITING];
+
+/** Shows a session document (from a reply, a GET or the stream); older versions are ignored. */
+export function render(d) {
+  if (doc && doc.session === d.session && d.version < doc.version) return;
+  const changed = !doc || doc.session !== d.session || doc.state !== d.state ||
+    JSON.stringify(doc.question) !== JSON.stringify(d.question) ||
+    JSON.stringify(doc.outcome) !== JSON.stringify(d.outcome) ||
+    JSON.stringify(doc.proposal) !== JSON.stringify(d.proposal);
+  if (!doc || doc.session !== d.session) {
+    events = new Map();
+    $('events').replaceChildren();
+  }
+  doc = d;
+  for (const e of d.events ?? []) addEvent(e);
+  const status = $('status');
+  Object.assign(status.dataset, {
+    state: d.state, questions: d.questions, session: d.session, driving: d.driving ?? '',
+    controller: d.controller ?? '', version: `${d.session}/${d.version}`,
+  });
+  status.classList.remove('error');
+  status.textContent = `session ${d.session} · ${d.state}` +
+    (d.state === 'paused' && d.driving === 'run' ? ' (running on)' : '') +
+    ` · controlled by ${d.controller ?? 'nobody'} · questions ${d.questions}`;
+  $('session-name').textContent = `${d.name ?? ''} · rules ${(d.rules ?? ['whole library']).join(', ')}`;
+  const cur = d.current_operation;
+  $('summary').textContent = (cur ? `operation ${d.operation_index + 1}/${d.plan.length}: ${opText(cur)}` : 'plan done') +
+    ` · ${d.actions ?? 0} actions` + (d.simulated_s != null ? ` · ${u.seconds(d.simulated_s)} simulated` : '') +
+    ` · answers ${d.answers?.total ?? 0}` + (d.reason ? ` · ${u.tidy(d.reason)}` : '');
+  $('reason').textContent = d.failure ? failureText(d.failure) : '';
+  fillTable($('state'), Object.entries(d.symbolic_state ?? {}).map(([k, v]) => [k, k, u.value(v)]));
+  fillTable($('batch'), u.batchRows(d.batch));
+  renderWhy(d);
+  renderFaults(d);
+  renderButtons();
+  $('question').hidden = d.state !== 'needs_instruction' || !d.question;
+  $('outcome').hidden = d.state !== 'confirming' || !d.outcome;
+  $('review').hidden = d.state !== 'reviewing' || !d.proposal;
+  if (!changed) return;
+  if (d.state === 'needs_instruction' && d.question) renderQuestion(d.question, d.reason);
+  if (d.state === 'confirming' && d.outcome) renderOutcome(d.outcome);
+  if (d.state === 'reviewing' && d.proposal) renderProposal(d.proposal);
+}
+
+function renderButtons() {
+  const d = doc;
+  if (!d) {
+    for (const b of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'fault-arm']) $(b).disabled = true;
+    return;
+  }
+  const mine = d.controller != null && d.controller === operator();
+  // A session nobody controls is driven by whoever asks (a REST client sends no operator).
+  const may = mine || d.controller == null;
+  const live = LIVE.includes(d.state);
+  $('control').disabled = mine || !live;
+  $('release').disabled = !mine;
+  $('step').disabled = !may || !['paused'].includes(d.state);
+  $('run').disabled = !may || d.state !== 'paused';
+  $('pause').disabled = !may || d.state !== 'running';
+  $('abort').disabled = !may || !live;
+  $('undo').disabled = !may || !['paused', 'needs_instruction', 'confirming'].includes(d.state);
+  $('fault-arm').disabled = !may || !live;
+}
+
+function failureText(f) {
+  return u.tidy(`${f.action ? `${u.action(f.action)} failed` : 'failed'}${f.cause ? ` (${f.cause})` : ''}: ${f.reason}`);
+}
+
+// The run report: every action in order, with the rule (its bindings and the facts it matched,
+// from its firing in the event stream) or the operator that chose it, then its outcome.
+function renderWhy(d) {
+  const all = [...events.values()].sort((a, b) => a.seq - b.seq);
+  const lastFiring = {};
+  const selections = [];
+  for (const e of all) {
+    if (e.kind === 'rule_fired') lastFiring[e.rule] = e;
+    if (e.kind === 'action_selected') selections.push(e.rule ? lastFiring[e.rule] : null);
+  }
+  const report = d.report ?? [];
+  $('why').replaceChildren(...report.map((r, i) => {
+    const by = r.chosen_by ?? {};
+    const taught = by.operator != null;
+    const undo = by.rule === 'undo';
+    const li = el('li', { class: taught ? 'taught' : undo ? 'undo' : 'auto', 'data-operation': r.operation });
+    li.append(el('b', { text: u.actionKind(r.action) }), ` ${u.action(r.action).replace(/^\S+\s?/, '')} — `);
+    if (taught) li.append(`taught by ${by.operator}`);
+    else if (undo) li.append('undo (back to the previous tool pose)');
+    else li.append('rule ', el('code', { text: by.rule ?? '?' }));
+    const f = !taught && !undo ? (selections[i]?.rule === by.rule ? selections[i] : lastFiring[by.rule]) : null;
+    if (f) {
+      li.append(el('div', { class: 'dim', text: `bindings: ${bindingsText(f.bindings)}` }));
+      li.append(el('div', { class: 'dim', text: `because: ${factsText(f.facts ?? f.matched)}` }));
+    }
+    li.append(el('div', { class: 'outcome', text: `→ ${r.state}` }));
+    if (r.failure) li.append(el('div', { class: 'reason', text: failureText(r.failure) }));
+    return li;
+  }));
+}
+
+function bindingsText(b) {
+  if (!b) return '';
+  const pairs = Array.isArray(b) ? b : Object.entries(b);
+  return pairs.map(([k, v]) => `${k}=${u.value(v)}`).join(', ');
+}
+
+function factsText(facts) {
+  return (facts ?? []).map((m) => (typeof m === 'string' ? m : m.fact ?? (m.condition ? `(${m.condition})` : JSON.stringify(m))))
+    .map(u.tidy).join('; ');
+}
+
+function renderFaults(d) {
+  $('fault-list').replaceChildren(...(d.faults ?? []).map((f) =>
+    el('li', { 'data-fault': f.id, 'data-state': f.state, text: `#${f.id} ${faultText(f)} · ${f.state}` })));
+}
+
+// ----- the instruction dialog ----------------------------------------------------------------
+
+function optionLabel(o) {
+  const text = u.tidy(o.text);
+  const resolved = typeof o.resolved === 'string' ? u.tidy(o.resolved) : o.resolved == null ? text : u.value(o.resolved);
+  return text === resolved ? text : `${text} = ${resolved}`;
+}
+
+function renderQuestion(q, reason) {
+  $('q-title').textContent = q.failure ? 'The action failed — choose how to go on'
+    : /deviation|classif/i.test(reason ?? '') ? 'A deviation no rule handles — choose the action'
+      : 'No action rule applies — choose the action';
+  $('q-op').textContent = `operation ${q.operation + 1}: ${opText(q.op)}`;
+  $('q-failure').textContent = q.failure ? failureText(q.failure) : reason && !/no action rule/i.test(reason) ? u.tidy(reason) : '';
+  $('q-why').replaceChildren(...(q.why ?? []).map((w) => el('li', { text: u.tidy(w) })));
+  const sel = $('action');
+  sel.replaceChildren(...q.offers.map((o) => el('option', { value: o.action, text: o.action })));
+  sel.onchange = () => renderParams(q.offers.find((o) => o.action === sel.value));
+  if (q.offers.length) renderParams(q.offers[0]);
+}
+
+function renderParams(offer) {
+  $('q-summary').textContent = u.tidy(offer.summary ?? '');
+  const box = $('params');
+  box.replaceChildren();
+  for (const p of offer.params) {
+    const row = el('div', { class: 'param', 'data-param': p.name });
+    const sel = el('select', { name: p.name });
+    if (!p.required) sel.append(el('option', { value: '', text: '(none)' }));
+    p.options.forEach((o, i) => sel.append(el('option', { value: String(i), text: optionLabel(o) })));
+    if (p.number_allowed) sel.append(el('option', { value: 'number', text: 'number…' }));
+    row.append(el('label', { text: `${p.name}${p.required ? '' : ' (optional)'} ` }), sel);
+    if (p.number_allowed) {
+      row.append(el('input', { class: 'number', type: 'number', step: 'any', size: 6 }));
+      if (p.unit) row.append(` ${p.unit}`);
+    }
+    if (p.offset_allowed) {
+      row.append(' offset mm ');
+      for (const axis of ['x', 'y', 'z']) {
+        row.append(el('input', { class: `offset-${axis}`, type: 'number', step: '1', value: '0', size: 5, title: `${axis} / mm in the object's frame` }));
+      }
+    }
+    box.append(row);
+  }
+}
+
+function chosenParams(offer) {
+  const params = [];
+  for (const p of offer.params) {
+    const row = $('params').querySelector(`[data-param="${p.name}"]`);
+    const v = row.querySelector('select').value;
+    if (v === '') continue;
+    let value;
+    if (v === 'number') value = { number: Number(row.querySelector('input.number').value) };
+    else value = structuredClone(p.options[Number(v)].value);
+    if (value.position && p.offset_allowed) {
+      value.position.offset_m = ['x', 'y', 'z'].map((a) => (Number(row.querySelector(`.offset-${a}`).value) || 0) / 1000);
+    }
+    params.push({ name: p.name, value });
+  }
+  return params;
+}
+
+function renderOutcome(o) {
+  const params = (o.chosen?.params ?? []).map((p) => `${p.name} = ${u.tidy(p.text ?? JSON.stringify(p.value))}`).join(', ');
+  const b = o.batch ?? {};
+  const why = b.reason ?? b.detail;
+  $('o-action').textContent = `${o.chosen?.action ?? u.actionKind(o.executed)}(${params}) → ${b.state}${why ? ` (${u.tidy(why)})` : ''}`;
+  $('o-failure').textContent = o.failure ? failureText(o.failure) : '';
+  $('o-class').replaceChildren(...(o.classification?.length ? o.classification.map((f) =>
+    el('li', { text: `${f.subject}.${f.attribute} = ${u.value(f.value)}` })) : [el('li', { class: 'dim', text: 'no state change' })]));
+  $('corrections').replaceChildren();
+}
+
+function addCorrection() {
+  $('corrections').append(el('div', { class: 'correction' },
+    el('input', { class: 'c-subject', placeholder: 'subject', size: 10 }), '.',
+    el('input', { class: 'c-attribute', placeholder: 'attribute', size: 10 }), ' = ',
+    el('input', { class: 'c-value', placeholder: 'value', size: 14 })));
+}
+
+// Conflicts first: they block acceptance. Each finding shows both rules.
+const FINDING_ORDER = ['conflict', 'possible_conflict', 'subsumes', 'mergeable', 'subsumed', 'redundant'];
+
+function renderFindings(findings) {
+  const box = $('findings');
+  const rank = (f) => { const i = FINDING_ORDER.indexOf(f.kind); return i < 0 ? FINDING_ORDER.length : i; };
+  const sorted = [...findings].sort((a, b) => rank(a) - rank(b));
+  box.replaceChildren(...sorted.map((f) => {
+    const d = el('div', { class: `finding ${f.kind}`, 'data-kind': f.kind });
+    d.append(el('b', { text: `${f.kind.replace('_', ' ')}: ` }),
+      `new ${f.new_rule} vs ${f.existing_learned ? 'learned' : 'hand-written or new'} ${f.existing_rule}`);
+    d.append(el('div', { class: 'dim', text: 'new rule' }), el('pre', { class: 'new-rule', text: f.new_text }),
+      el('div', { class: 'dim', text: `existing rule ${f.existing_rule}` }), el('pre', { class: 'existing-rule', text: f.existing_text }));
+    return d;
+  }));
+  if (!findings.length) box.append(el('div', { class: 'dim', text: 'no conflicts, redundancies or merges found' }));
+}
+
+function renderProposal(p, keepLevels = false) {
+  if (!keepLevels) {
+    for (const [role, id] of [['gripped', 'level-g'], ['target', 'level-t']]) {
+      $(id).replaceChildren(...(p.class_options?.[role] ?? []).map((c) => el('option', { value: c, text: c })));
+      $(id).value = p.level?.[role];
+    }
+  }
+  renderFindings(p.findings ?? []);
+  // Which hand-written rules the learned ones would win over (learned rules take precedence).
+  const overrides = (p.rules ?? []).filter((r) => r.overrides?.length);
+  $('overrides').replaceChildren(...overrides.map((r) => el('div', { 'data-rule': r.name },
+    el('code', { text: r.name }), ` overrides ${r.overrides.join(', ')}`)));
+  $('rules-text').textContent = p.text ?? '';
+  $('dot').textContent = p.graph?.dot ?? '';
+  $('graph').replaceChildren(p.graph ? drawGraph({ demonstration: p.demonstration, ...p.graph }) : '');
+}
+
+// ----- opening sessions ----------------------------------------------------------------------
+
+function shown(d) {
+  if (!d) return;
+  doc = null;
+  render(d);
+  connect(d.session);
+  // The address names the session: a reload, or a link to a colleague, opens it again.
+  const q = new URLSearchParams(location.search);
+  q.delete('resume');
+  q.set('session', d.session);
+  history.replaceState(null, '', `${location.pathname}?${q}${location.hash}`);
+}
+
+/** Opens session `id` (a number) to watch or drive; a name is an interrupted session to resume. */
+export async function open(id) {
+  if (!/^\d+$/.test(id)) return resume(id);
+  const res = await fetch(`/api/sessions/${encodeURIComponent(id)}`);
+  const d = await res.json().catch(() => ({ error: `HTTP ${res.status}` }));
+  if (!res.ok) { showError(d.error ?? `HTTP ${res.status}`); return; }
+  showError('');
+  shown(d);
+}
+
+// Resumes an interrupted session (a log without an end) by its name; the operator takes control.
+async function resume(name) {
+  const out = await send('/api/plans', { resume: name, operator: operator() });
+  if (!out) return;
+  shown(isDocument(out.snapshot) ? out.snapshot : await (await fetch(`/api/sessions/${out.session}`)).json());
+}
+
+function ruleSet() {
+  if (!$('rules-subset').checked) return null;
+  return [...$('rule-choices').querySelectorAll('input:checked')].map((c) => c.value);
+}
+
+async function start() {
+  const q = new URLSearchParams();
+  q.set('run', String(!$('start-paused').checked));
+  if (operator()) q.set('operator', operator());
+  const rules = ruleSet();
+  if (rules) {
+    if (!rules.length) { showError('choose at least one rule file or folder, or the whole library'); return; }
+    q.set('rules', rules.join(','));
+  }
+  const out = await send(`/api/plans?${q}`, $('plan-text').value, { type: 'text/plain' });
+  if (!out) return;
+  shown(isDocument(out.snapshot) ? out.snapshot : await (await fetch(`/api/sessions/${out.session}`)).json());
+  refreshSessions();
+}
+
+// ----- the list of sessions ------------------------------------------------------------------
+
+async function refreshSessions() {
+  try {
+    const res = await fetch('/api/sessions');
+    if (!res.ok) return;
+    const list = await res.json();
+    $('session-list').replaceChildren(...(list.sessions ?? []).map((s) => el('li', { 'data-session': s.session, 'data-state': s.state },
+      el('button', { class: 'open', text: 'Open', onclick: () => open(String(s.session)) }),
+      ` #${s.session} ${opText(s.current_operation) || `${s.operations} operations`} · ${s.state}` +
+      (s.controller ? ` · ${s.controller}` : '') + (s.rules ? ` · ${s.rules.join(', ')}` : ''))));
+    $('interrupted-list').replaceChildren(...(list.interrupted ?? []).map((s) => el('li', { 'data-resume': s.name },
+      el('button', { class: 'resume', text: 'Resume', onclick: () => open(s.name) }),
+      ` ${s.name} · ${(s.plan ?? []).join('; ')} · interrupted`)));
+    if (!list.sessions?.length && !list.interrupted?.length) $('session-list').append(el('li', { class: 'dim', text: 'no sessions yet' }));
+    document.body.dataset.sessions = String(list.sessions?.length ?? 0);
+  } catch { /* the next poll tries again */ }
+}
+
+// ----- set-up --------------------------------------------------------------------------------
+
+async function setupRuleChoices() {
+  // The library's names: the hand-written folder, each of its files, the learned folder.
+  let files = [];
+  try {
+    const res = await fetch('/api/rules');
+    if (res.ok) files = (await res.json()).files ?? [];
+  } catch { /* the whole library is still there to choose */ }
+  const base = (f) => f.split(/[\\/]/).pop();
+  const names = ['rules/handling', ...files.filter((f) => f.origin !== 'learned').map((f) => `rules/handling/${base(f.file)}`), 'rules/learned'];
+  $('rule-choices').replaceChildren(...[...new Set(names)].map((n) => el('label', { class: 'rule-choice' },
+    el('input', { type: 'checkbox', value: n, onchange: () => { $('rules-subset').checked = true; } }), ` ${n.replace(/^rules\/handling\//, '')}`)));
+}
+
+function setupFaults() {
+  const kind = $('fault-kind');
+  const objects = (world?.objects ?? []).filter((o) => !o.fixed).map((o) => o.name);
+  $('fault-object').replaceChildren(...objects.map((n) => el('option', { value: n, text: n })));
+  const show = () => {
+    $('fault-offset').hidden = kind.value !== 'displaced' && kind.value !== 'obstacle';
+    $('fault-size').hidden = kind.value !== 'obstacle';
+  };
+  kind.onchange = show;
+  show();
+  $('fault-arm').onclick = async () => {
+    const body = { kind: kind.value, object: $('fault-object').value };
+    const offset = ['dx', 'dy', 'dz'].map((a) => (Number($(`fault-${a}`).value) || 0) / 1000);
+    if (kind.value === 'displaced') body.offset_m = offset;
+    if (kind.value === 'obstacle') {
+      const edge = (Number($('fault-edge').value) || 80) / 1000;
+      body.size_m = [edge, edge, edge];
+      if (offset.some((x) => x !== 0)) body.offset_m = offset;
+    }
+    const out = await command('faults', body);
+    if (out && !isDocument(out) && doc) open(String(doc.session));
+  };
+}
+
+/** Wires the session view; `loaded` is the world of the server. */
+export async function setupSession(loaded) {
+  world = loaded;
+  $('create').onclick = start;
+  $('open').onclick = () => open($('open-id').value.trim());
+  $('operator').oninput = () => renderButtons();
+  for (const c of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'reject']) {
+    $(c).onclick = () => command(c);
+  }
+  $('execute').onclick = () => {
+    const offer = doc.question.offers.find((o) => o.action === $('action').value);
+    command('choose', { action: offer.action, params: chosenParams(offer) });
+  };
+  $('add-correction').onclick = addCorrection;
+  $('confirm').onclick = () => {
+    const list = [...$('corrections').querySelectorAll('.correction')].map((r) => ({
+      subject: r.querySelector('.c-subject').value.trim(),
+      attribute: r.querySelector('.c-attribute').value.trim(),
+      value: r.querySelector('.c-value').value.trim(),
+    })).filter((c) => c.subject && c.attribute && c.value);
+    command('confirm', { corrections: list });
+  };
+  const levels = () => ({ class_g: $('level-g').value, class_t: $('level-t').value });
+  const preview = async () => {
+    const out = await command('preview', levels());
+    const p = out?.proposal ?? (out?.text !== undefined ? out : null);
+    if (p) renderProposal(p, true);
+  };
+  $('level-g').onchange = preview;
+  $('level-t').onchange = preview;
+  $('accept').onclick = () => command('accept', { ...levels(), merge: $('merge').checked, replace: $('replace').checked });
+
+  const pick = $('plan-pick');
+  pick.append(el('option', { value: '', text: '(type a plan)' }));
+  for (const p of world?.plans ?? []) pick.append(el('option', { value: p.name, text: `${p.name} (${p.operations.length})` }));
+  pick.onchange = () => {
+    const p = (world?.plans ?? []).find((x) => x.name === pick.value);
+    if (p) $('plan-text').value = p.operations.map((o) => o.join(', ')).join('\n');
+  };
+  setupFaults();
+  renderButtons();
+  await setupRuleChoices();
+  await refreshSessions();
+  setInterval(refreshSessions, 2000);
+
+  // Old links of the teach-in page work here: ?session=N watches, ?resume=NAME resumes.
+  const query = new URLSearchParams(location.search);
+  if (query.get('operator')) $('operator').value = query.get('operator');
+  const watch = query.get('session') ?? query.get('resume');
+  if (watch) { $('open-id').value = watch; await open(watch); }
+}
