@@ -8,7 +8,6 @@
 
 mod pages_support;
 
-use std::path::Path;
 
 use pages_support::{run_plan, teach_put};
 use wismo_tests::{Server, run_browser_script};
@@ -26,11 +25,8 @@ fn rules_and_recordings_pages_show_provenance_the_graph_and_open_a_recording() {
 
     run_browser_script("pages.mjs", &server);
     // The page's "re-create" button made the teaching session's recording.
-    let name = Path::new(taught["log_path"].as_str().unwrap())
-        .file_stem()
-        .unwrap()
-        .to_string_lossy()
-        .into_owned();
+    // The session's name is its recording's (the API names no server path).
+    let name = taught["name"].as_str().unwrap().to_owned();
     let rrd = std::fs::read(recordings.path().join(format!("{name}.rrd"))).unwrap();
     assert_eq!(&rrd[..4], b"RRF2");
 }

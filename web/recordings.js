@@ -76,7 +76,8 @@ function row(r) {
 
 async function load() {
   const d = await getJson('/api/recordings');
-  $('folder').textContent = d.folder;
+  // The folder by its name only: where the server keeps it is not the page's business.
+  $('folder').textContent = d.folder ? String(d.folder).split(/[\\/]/).filter(Boolean).pop() : 'the recordings folder';
   $('recordings').tBodies[0].replaceChildren(...d.recordings.map(row));
   $('status').textContent = `${d.recordings.length} sessions${d.live ? `; this server records ${d.live}` : ''}`;
   return d;

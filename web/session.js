@@ -186,7 +186,8 @@ export function render(d) {
   const cur = d.current_operation;
   $('summary').textContent = (cur ? `operation ${d.operation_index + 1}/${d.plan.length}: ${opText(cur)}` : 'plan done') +
     ` · ${d.actions ?? 0} actions` + (d.simulated_s != null ? ` · ${u.seconds(d.simulated_s)} simulated` : '') +
-    ` · answers ${d.answers?.total ?? 0}` + (d.reason ? ` · ${u.tidy(d.reason)}` : '');
+    ` · answers ${d.answers?.total ?? 0}` + (['completed', 'failed', 'aborted'].includes(d.state) ? ` · ${d.state}` : '') +
+    (d.reason ? ` · ${u.tidy(d.reason)}` : '');
   $('reason').textContent = d.failure ? failureText(d.failure) : '';
   fillTable($('state'), Object.entries(d.symbolic_state ?? {}).map(([k, v]) => [k, k, u.value(v)]));
   fillTable($('batch'), u.batchRows(d.batch));

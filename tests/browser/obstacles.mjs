@@ -1,5 +1,5 @@
 // Drops a box on the table from the workbench page while the arm crosses it, in headless Debian
-// Chromium: runs `put probe_1 → freezer, put probe_2 → freezer_b` from the page's plan panel,
+// Chromium: runs `put probe_1 → freezer, put probe_2 → freezer_b` from the page's plan editor,
 // waits until the arm has left the freezer for probe_2, clicks the table's top view where the
 // nominal path will pass (centre height typed into the form), and checks that the page reports
 // the radar's report and what the arm did: a new path spliced in without a stop and the plan
@@ -64,12 +64,13 @@ try {
     return p;
   };
 
-  await page.fill('#box-edge', '0.1');
-  await page.fill('#box-z', hit[2].toFixed(3));
+  // The form speaks mm.
+  await page.fill('#box-edge', '100');
+  await page.fill('#box-z', (hit[2] * 1000).toFixed(1));
   await page.fill('#plan-text', 'put, probe_1, freezer\nput, probe_2, freezer_b');
-  await page.click('#plan-run');
+  await page.click('#create');
   // The crossing is the first action after the first operation's goal holds.
-  await page.waitForFunction(() => /operation 1 done/.test(document.getElementById('plan-events').textContent),
+  await page.waitForFunction(() => /operation 1 done/.test(document.getElementById('events').textContent),
     null, { timeout: 120_000 });
   log('operation 1 done');
   for (;;) {
@@ -87,15 +88,15 @@ try {
   await page.screenshot({ path: join(outDir, 'obstacle-dropped.png') });
 
   await page.waitForFunction(() => ['completed', 'failed', 'aborted', 'needs_instruction']
-    .includes(document.getElementById('plan-state').dataset.state), null, { timeout: 180_000 });
-  const state = await page.getAttribute('#plan-state', 'data-state');
-  const events = await page.textContent('#plan-events');
+    .includes(document.getElementById('status').dataset.state), null, { timeout: 180_000 });
+  const state = await page.getAttribute('#status', 'data-state');
+  const events = await page.textContent('#events');
   assert.match(events, /radar: box_1 appeared/);
   // The click's latency decides what the arm can still do: a splice without a stop (the plan
   // completes), or, when the arm is already too fast for any new path, a safe stop before
   // contact that the page explains. tests/obstacles.rs checks the splice over REST.
-  const replans = await page.locator('#plan-events li.replan').allTextContents();
-  const stops = await page.locator('#plan-events li.stop').allTextContents();
+  const replans = await page.locator('#events li.replan').allTextContents();
+  const stops = await page.locator('#events li.stop').allTextContents();
   if (replans.length > 0) {
     assert.equal(state, 'completed', events);
     assert.match(replans[0], /radar:box_1: new path spliced in .* never stopped/);

@@ -1,0 +1,142 @@
+// A person at the workbench page, for the browser scripts: reads the situation shown on the page
+// (the symbolic state table), answers the instruction dialog with the action the hand-written
+// rules would choose (`rules/handling/pick.rules`, `place.rules`, written down here from the
+// paper's put, not read from the rule files), confirms outcomes and waits for the session to
+// settle. Used by teach.mjs and session.mjs.
+import assert from 'node:assert/strict';
+
+/** What the hand-written rules would do in state `st` for `put g → t`: [action, params]. */
+export function oracle(st, g, t) {
+  const at = st['robot.at'], hold = st['gripper.holding'], gs = st['gripper.state'];
+  if (hold === 'none') {
+    if (at === `place(${t})`) return ['fine_motion', { target: 'pre(?t)' }];
+    if (at !== `pre(${g})` && at !== `grip(${g})`) return ['gross_motion', { target: 'pre(?g)' }];
+    if (at === `pre(${g})` && gs === 'closed') return ['open_gripper', {}];
+    if (at === `pre(${g})`) return ['fine_motion', { target: 'grip(?g)', force_limit_n: '10.0' }];
+    if (at === `grip(${g})` && gs === 'open') return ['grip', { force_n: '?g.grip_force_n' }];
+  } else if (hold === g) {
+    if (at === `grip(${g})`) return ['fine_motion', { target: 'pre(?g)' }];
+    // 30 mm below the place position: the contact stop finds the shelf.
+    if (at === `pre(${t})`) return ['fine_motion', { target: 'place(?t)', offset_mm: [0, 0, -30], force_limit_n: '15.0' }];
+    if (at === `place(${t})`) return ['open_gripper', {}];
+    return ['gross_motion', { target: 'pre(?t)' }];
+  }
+  throw new Error(`no hand-written answer for ${JSON.stringify(st)}`);
+}
+
+const TERMINAL_OR_WAITING = (d) => d.state && d.state !== 'none' && d.state !== 'running' &&
+  !(d.state === 'paused' && d.driving === 'run');
+
+/** The state the page shows for its session (`#status[data-state]`). */
+export const stateOf = (page) => page.$eval('#status', (e) => e.dataset.state);
+/** The session the page shows. */
+export const sessionOf = (page) => page.$eval('#status', (e) => e.dataset.session);
+
+/** The symbolic state table of the page as an object. */
+export const shownState = (page) => page.$$eval('#state tr', (rows) =>
+  Object.fromEntries(rows.map((r) => [r.dataset.key, r.children[1].textContent])));
+
+/** An operator driving pages of the server at `url`; `shot(page, name)` saves a screenshot. */
+export function operatorAt(url, { log = console.log, shot = async () => {} } = {}) {
+  // Waits until the session waits for someone: not running, and not paused while running on.
+  async function settled(page) {
+    try {
+      await page.waitForFunction(() => {
+        const d = document.getElementById('status').dataset;
+        return d.state && d.state !== 'none' && d.state !== 'running' &&
+          !(d.state === 'paused' && d.driving === 'run');
+      }, null, { timeout: 180000 });
+    } catch (e) {
+      const why = await page.evaluate(() => [document.getElementById('status').textContent, document.getElementById('error').textContent]);
+      const id = await sessionOf(page);
+      const server = await (await fetch(new URL(`/api/sessions/${id}`, url))).json().catch(() => ({}));
+      throw new Error(`session ${id} did not settle: page says ${why.join(' | ')}; server says ${server.state} (${server.driving}) v${server.version}`);
+    }
+    return stateOf(page);
+  }
+
+  // Clicks `button` and waits for a newer document of the session (or a new session), then
+  // for it to settle. `from` is the state the click starts from.
+  async function press(page, button, from) {
+    const before = await page.$eval('#status', (e) => e.dataset.version);
+    assert.equal(await stateOf(page), from);
+    await page.click(button);
+    await page.waitForFunction((b) => document.getElementById('status').dataset.version !== b, before);
+    return settled(page);
+  }
+
+  // Answers one question in the dialog; `tweak` may change the hand-written answer, `correct`
+  // may return corrections ([subject, attribute, value]) of the outcome's classification.
+  async function answer(page, g, t, n, tweak = (a) => a, correct = () => []) {
+    const st = await shownState(page);
+    const [action, params] = tweak(oracle(st, g, t));
+    log(`${g} question ${n}: robot.at=${st['robot.at']} holding=${st['gripper.holding']} → ${action} ${JSON.stringify(params)}`);
+    await page.selectOption('#action', action);
+    for (const [name, want] of Object.entries(params)) {
+      if (name === 'offset_mm') continue;
+      const row = `#params [data-param="${name}"]`;
+      if (typeof want === 'number') {
+        await page.selectOption(`${row} select`, 'number');
+        await page.fill(`${row} input.number`, String(want));
+        continue;
+      }
+      const value = await page.$eval(`${row} select`, (sel, w) =>
+        [...sel.options].find((o) => o.textContent === w || o.textContent.startsWith(`${w} =`))?.value, want);
+      assert.ok(value !== undefined, `option ${want} for ${name}`);
+      await page.selectOption(`${row} select`, value);
+      if (name === 'target' && params.offset_mm) {
+        for (const [i, a] of ['x', 'y', 'z'].entries()) await page.fill(`${row} .offset-${a}`, String(params.offset_mm[i]));
+      }
+    }
+    await page.click('#execute');
+    await page.waitForFunction(() => document.getElementById('status').dataset.state === 'confirming', null, { timeout: 120000 });
+    const outcome = await page.$eval('#o-action', (e) => e.textContent);
+    assert.match(outcome, new RegExp(`^${action}\\(`), outcome);
+    // The sensor batch panel shows what the action level reported, with units.
+    const batch = await page.$$eval('#batch tr', (rows) => Object.fromEntries(rows.map((r) => [r.dataset.key, r.children[1].textContent])));
+    assert.equal(batch.action, action, JSON.stringify(batch));
+    assert.ok(['completed', 'stopped_on_contact'].includes(batch.state), JSON.stringify(batch));
+    assert.match(batch.time_s ?? '', /^\d+\.\d\d s$/, JSON.stringify(batch));
+    for (const [key, text] of Object.entries(batch)) {
+      assert.doesNotMatch(text, /e-\d|\d\.\d{5,}/, `${key} is rounded: ${text}`);
+    }
+    if (n === 1) await shot(page, `outcome-${g}`);
+    const corrections = correct(action, st);
+    for (const [i, [subject, attribute, value]] of corrections.entries()) {
+      await page.click('#add-correction');
+      const row = `#corrections .correction:nth-child(${i + 1})`;
+      await page.fill(`${row} .c-subject`, subject);
+      await page.fill(`${row} .c-attribute`, attribute);
+      await page.fill(`${row} .c-value`, value);
+    }
+    if (corrections.length) await shot(page, `correction-${g}`);
+    return press(page, '#confirm', 'confirming');
+  }
+
+  // Answers questions until the proposal review; returns the number of questions.
+  async function teachUntilReview(page, g, t, tweak, correct) {
+    let asked = 0;
+    let s = await stateOf(page);
+    while (s === 'needs_instruction') {
+      asked++;
+      if (asked === 1) await shot(page, `question-${g}`);
+      assert.ok(asked <= 20, 'too many questions');
+      s = await answer(page, g, t, asked, tweak, correct);
+    }
+    assert.equal(s, 'reviewing', await page.$eval('#error', (e) => e.textContent));
+    return asked;
+  }
+
+  return { settled, press, answer, teachUntilReview };
+}
+
+/** Polls `GET /api/sessions/{id}` until the session waits for someone or has ended. */
+export async function settledOverRest(url, id, timeoutMs = 180000) {
+  const deadline = Date.now() + timeoutMs;
+  for (;;) {
+    const d = await (await fetch(new URL(`/api/sessions/${id}`, url))).json();
+    if (TERMINAL_OR_WAITING(d)) return d;
+    if (Date.now() > deadline) throw new Error(`session ${id} still ${d.state} after ${timeoutMs} ms`);
+    await new Promise((r) => setTimeout(r, 200));
+  }
+}

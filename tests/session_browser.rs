@@ -1,0 +1,60 @@
+//! One session runtime through the browser: `tests/browser/session.mjs` submits
+//! `put, probe_1, freezer` over REST on the classification rules and the (empty) learned folder;
+//! it stops needing instruction, the operator opens that session on the workbench page, teaches
+//! it and accepts, and the same session completes. `put, probe_2, freezer_b` then completes over
+//! REST with no question on that rule set and, on the whole library, on the learned rules rather
+//! than the hand-written ones; the rules page shows the learned rules with their firing counts,
+//! the operator deletes the demonstration there, and the next plan on the teaching rule set
+//! needs instruction again (a fault is armed for it from the page, then it is aborted). The
+//! learned rules go to a temporary folder (`--learned`), never into the repository; the logs to
+//! the temporary recordings folder. Screenshots: `tests/output/session-*.png`.
+//!
+//! Fails, rather than skips, when node, Chromium or `playwright-core` is missing.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use wismo_tests::{Server, run_browser_script};
+
+#[test]
+fn a_rest_plan_taught_on_the_page_completes_and_its_rules_run_until_deleted() {
+    let recordings = tempfile::tempdir().unwrap();
+    let learned = tempfile::tempdir().unwrap();
+    let learned_arg = learned.path().to_str().unwrap().to_owned();
+    let server = Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    run_browser_script("session.mjs", &server);
+
+    // The deleted demonstration left no rule behind; its files are still whole rule files.
+    for entry in std::fs::read_dir(learned.path()).unwrap().flatten() {
+        let path = entry.path();
+        if path.extension().is_none_or(|x| x != "rules") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            !text.lines().any(|l| l.trim_start().starts_with("rule ")),
+            "{}: {text}",
+            path.display()
+        );
+    }
+    // Four sessions, each with an instruction log that says how it ended; one accept.
+    let logs: Vec<String> = std::fs::read_dir(recordings.path())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "log"))
+        .map(|e| std::fs::read_to_string(e.path()).unwrap())
+        .collect();
+    assert_eq!(logs.len(), 4, "one instruction log per session");
+    assert!(
+        logs.iter().all(|text| text.contains("finished")),
+        "{logs:#?}"
+    );
+    assert_eq!(
+        logs.iter()
+            .filter(|text| text.contains(r#""type":"accepted""#))
+            .count(),
+        1,
+        "ada accepted once"
+    );
+    let (status, _) = server.stop();
+    assert!(status.success(), "{status:?}");
+}
