@@ -8,7 +8,6 @@
 
 mod pages_support;
 
-
 use pages_support::{run_plan, teach_put};
 use wismo_tests::{Server, run_browser_script};
 

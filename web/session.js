@@ -287,7 +287,9 @@ function renderQuestion(q, reason) {
     : /deviation|classif/i.test(reason ?? '') ? 'A deviation no rule handles — choose the action'
       : 'No action rule applies — choose the action';
   $('q-op').textContent = `operation ${q.operation + 1}: ${opText(q.op)}`;
-  $('q-failure').textContent = q.failure ? failureText(q.failure) : reason && !/no action rule/i.test(reason) ? u.tidy(reason) : '';
+  // Why the plan stopped here: the failed action's cause, or the deviation the session found.
+  const failure = q.failure ?? doc?.failure;
+  $('q-failure').textContent = failure ? failureText(failure) : reason && !/no action rule/i.test(reason) ? u.tidy(reason) : '';
   $('q-why').replaceChildren(...(q.why ?? []).map((w) => el('li', { text: u.tidy(w) })));
   const sel = $('action');
   sel.replaceChildren(...q.offers.map((o) => el('option', { value: o.action, text: o.action })));

@@ -50,9 +50,16 @@ export function pose(p) {
   return [at, rpy && `rpy ${rpy}`].filter(Boolean).join(', ');
 }
 
-/** Text from the server with long decimals rounded (e.g. "0.30000000000000004", "1.2e-17"). */
+const NUMBER = String.raw`-?\d+(?:\.\d+)?(?:e-?\d+)?`;
+const MM_OF = (s) => num(Number(s) * 1000, 1);
+
+/** Text from the server with lengths in m said in mm ("(0.3, 0.2, 0.1) m", "0.03 m") and long
+ * decimals rounded ("0.30000000000000004", "1.2e-17"). */
 export function tidy(text) {
   return String(text)
+    .replace(new RegExp(String.raw`\((\s*${NUMBER}(?:\s*,\s*${NUMBER})*\s*)\) ?m\b`, 'g'),
+      (_, inner) => `(${inner.split(',').map((x) => MM_OF(x.trim())).join(', ')}) mm`)
+    .replace(new RegExp(String.raw`(^|[^\w.])(${NUMBER}) ?m\b`, 'g'), (_, pre, x) => `${pre}${MM_OF(x)} mm`)
     .replace(/-?\d+(?:\.\d+)?e-\d+/gi, (s) => (Math.abs(Number(s)) < 5e-4 ? '0' : s))
     .replace(/-?\d+\.\d{4,}/g, (s) => num(Number(s), 3).replace(/\.?0+$/, ''));
 }
