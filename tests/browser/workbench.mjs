@@ -1,6 +1,6 @@
 // Loads the workbench page in headless Debian Chromium and checks what a person would see:
-// the world panel lists every object of the world, and the embedded Rerun viewer has started
-// (WebGL2 canvas) and draws the arm. Saves screenshots to $WISMO_OUTPUT_DIR.
+// the world panel lists every object of the world with its numbers in mm and degrees, and the
+// embedded Rerun viewer has started (WebGL2 canvas) and draws the arm. Saves screenshots to $WISMO_OUTPUT_DIR.
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ WISMO_OUTPUT_DIR=tests/output node tests/browser/workbench.mjs
 // (the Rust test `wismo-tests/tests/browser.rs` starts the server and runs this).
@@ -44,6 +44,13 @@ try {
   }
   assert.equal(await page.locator('#initial-state li').count(), world.initial_state.length);
   step(`world panel lists ${world.objects.length} objects and ${world.classes.length} classes`);
+  // Numbers with units, rounded (mm, degrees): no raw metres with 17 digits, no 1e-17 noise,
+  // and no path of the server's machine anywhere on the page.
+  const shown = await page.textContent('main');
+  assert.doesNotMatch(shown, /\d\.\d{5,}|\de-\d/, 'numbers are rounded');
+  assert.doesNotMatch(shown, /\/(tmp|home|work|root|usr)\//, 'no server path on the page');
+  assert.match(await page.textContent('#objects'), /\d+\.\d mm/, 'positions in mm');
+  assert.match(await page.textContent('#robot'), /-?\d+\.\d°/, 'joint angles in degrees');
 
   // The embedded viewer: our server's copy, pointed at our gRPC server.
   const src = await page.getAttribute('#viewer', 'src');
