@@ -82,6 +82,12 @@ function connect(id) {
       addEvent(d);
     }
   };
+  // A dropped stream of a live session is picked up again (the server replays what was missed;
+  // events already shown are not shown twice).
+  ws.onclose = () => {
+    if (socket !== ws || !doc || doc.session !== id || !LIVE.includes(doc.state)) return;
+    setTimeout(() => { if (socket === ws) connect(id); }, 2000);
+  };
 }
 
 // Events come once each, in order, from the stream (after the past ones it replays on
