@@ -26,7 +26,8 @@ async function change(method, path, what) {
   try {
     const out = await getJson(path, { method });
     const names = out.changed ?? [];
-    $('changed').textContent = `${what}: ${names.length ? names.join(', ') : 'nothing changed'} · ${out.rules} rules, ${out.learned} learned`;
+    $('changed').textContent = `${what}: ${names.length ? names.join(', ') : 'nothing changed'}` +
+      (out.learned != null ? ` · ${out.learned} learned rules left` : '');
     document.body.dataset.changes = String(Number(document.body.dataset.changes ?? 0) + 1);
   } catch (e) {
     $('error').textContent = `${what}: ${e.message}`;

@@ -110,14 +110,23 @@ function addEvent(e) {
 }
 
 const opText = (o) => (o ? `${o.operator}, ${o.gripped}, ${o.target}` : '');
-const chooser = (e) => (e.operator ? `taught by ${e.operator}` : e.rule ? `rule ${e.rule}` : '');
+// Who chose an action: `chosen_by` is {rule}, {operator} or {undo} (the operator who undid).
+const chosenBy = (x) => x.chosen_by ?? (x.operator ? { operator: x.operator } : x.rule ? { rule: x.rule } : {});
+function chooser(e) {
+  const by = chosenBy(e);
+  if (by.undo != null) return `undo by ${by.undo}`;
+  if (by.operator != null) return `taught by ${by.operator}`;
+  return by.rule ? `rule ${by.rule}` : '';
+}
 
 function faultText(f) {
   if (!f) return '';
   const parts = [f.kind, f.object];
   if (f.offset_m) parts.push(`by ${u.mmVec(f.offset_m)}`);
   if (f.size_m) parts.push(`${u.mmVec(f.size_m)} box`);
-  if (f.position_m) parts.push(`at ${u.mmVec(f.position_m)}`);
+  if (f.centre_m ?? f.position_m) parts.push(`at ${u.mmVec(f.centre_m ?? f.position_m)}`);
+  if (f.triggered_by) parts.push(`by ${f.triggered_by}`);
+  if (f.triggered_at_s != null) parts.push(`at ${u.seconds(f.triggered_at_s)}`);
   return parts.filter(Boolean).join(' ');
 }
 
@@ -126,7 +135,7 @@ function eventLine(e) {
   const li = (text, cls) => el('li', { class: cls ?? '', text: u.tidy(text), 'data-kind': e.kind });
   switch (e.kind) {
     case 'operation_started': return li(`operation ${e.index + 1}: ${opText(e.op ?? e.operation)}`, 'op');
-    case 'action_selected': return li(`▶ ${u.action(e.action)} — ${chooser(e)}`, e.operator ? 'taught' : 'selected');
+    case 'action_selected': return li(`▶ ${u.action(e.action)} — ${chooser(e)}`, chosenBy(e).rule ? 'selected' : 'taught');
     case 'action_executed': {
       // Radar reports and replans are lines of their own, then the outcome.
       const b = e.batch ?? e;
@@ -142,7 +151,7 @@ function eventLine(e) {
       lines.push(li(`${u.actionKind(b.action)} → ${b.state}${why ? ` (${why})` : ''}`, 'executed'));
       return lines;
     }
-    case 'action_failed': return li(`✗ ${u.action(e.action)} failed (${e.cause}): ${e.reason}`, 'failed');
+    case 'action_failed': return li(`✗ ${u.action(e.action)} ${e.state ?? 'failed'} (${e.cause}): ${e.reason}`, 'failed');
     case 'state_changed': return li(`${e.subject}.${e.attribute} = ${u.value(e.value)}`, 'dim');
     case 'goal_reached': return li(`operation ${e.index + 1} done: goal holds`, 'goal');
     case 'status': return li(`${e.state}${e.reason ? `: ${e.reason}` : ''}`, `status status-${e.state}`);
@@ -241,17 +250,20 @@ function renderWhy(d) {
   const selections = [];
   for (const e of all) {
     if (e.kind === 'rule_fired') lastFiring[e.rule] = e;
-    if (e.kind === 'action_selected') selections.push(e.rule ? lastFiring[e.rule] : null);
+    if (e.kind === 'action_selected') {
+      const rule = chosenBy(e).rule;
+      selections.push(rule ? lastFiring[rule] : null);
+    }
   }
   const report = d.report ?? [];
   $('why').replaceChildren(...report.map((r, i) => {
-    const by = r.chosen_by ?? {};
+    const by = chosenBy(r);
     const taught = by.operator != null;
-    const undo = by.rule === 'undo';
+    const undo = by.undo != null;
     const li = el('li', { class: taught ? 'taught' : undo ? 'undo' : 'auto', 'data-operation': r.operation });
     li.append(el('b', { text: u.actionKind(r.action) }), ` ${u.action(r.action).replace(/^\S+\s?/, '')} — `);
     if (taught) li.append(`taught by ${by.operator}`);
-    else if (undo) li.append('undo (back to the previous tool pose)');
+    else if (undo) li.append(`undo by ${by.undo} (back to the previous tool pose)`);
     else li.append('rule ', el('code', { text: by.rule ?? '?' }));
     const f = !taught && !undo ? (selections[i]?.rule === by.rule ? selections[i] : lastFiring[by.rule]) : null;
     if (f) {
@@ -290,13 +302,17 @@ function optionLabel(o) {
 
 function renderQuestion(q, reason) {
   $('q-title').textContent = q.failure ? 'The action failed — choose how to go on'
-    : /deviation|classif/i.test(reason ?? '') ? 'A deviation no rule handles — choose the action'
+    : q.deviations?.length || /deviation|classif/i.test(reason ?? '') ? 'A deviation no rule handles — choose the action'
       : 'No action rule applies — choose the action';
   $('q-op').textContent = `operation ${q.operation + 1}: ${opText(q.op)}`;
   // Why the plan stopped here: the failed action's cause, or the deviation the session found.
   const failure = q.failure ?? doc?.failure;
   $('q-failure').textContent = failure ? failureText(failure) : reason && !/no action rule/i.test(reason) ? u.tidy(reason) : '';
-  $('q-why').replaceChildren(...(q.why ?? []).map((w) => el('li', { text: u.tidy(w) })));
+  // A deviation the classification found (a missing object: which, and where it was expected).
+  const deviations = (q.deviations ?? []).map((x) => el('li', { class: 'deviation', 'data-object': x.object,
+    text: u.tidy(x.text || `${x.object} ${x.kind}${x.expected_location ? `, expected at ${x.expected_location}` : ''}` +
+      `${x.expected_position_m ? ` ${u.mmVec(x.expected_position_m)}` : ''}`) }));
+  $('q-why').replaceChildren(...deviations, ...(q.why ?? []).map((w) => el('li', { text: u.tidy(w) })));
   const sel = $('action');
   sel.replaceChildren(...q.offers.map((o) => el('option', { value: o.action, text: o.action })));
   sel.onchange = () => renderParams(q.offers.find((o) => o.action === sel.value));
@@ -485,7 +501,8 @@ async function setupRuleChoices() {
 
 function setupFaults() {
   const kind = $('fault-kind');
-  const objects = (world?.objects ?? []).filter((o) => !o.fixed).map((o) => o.name);
+  // Movable objects first: they slip, go missing or are displaced; any object can anchor an obstacle.
+  const objects = [...(world?.objects ?? [])].sort((a, b) => Number(!!a.fixed) - Number(!!b.fixed)).map((o) => o.name);
   $('fault-object').replaceChildren(...objects.map((n) => el('option', { value: n, text: n })));
   const show = () => {
     $('fault-offset').hidden = kind.value !== 'displaced' && kind.value !== 'obstacle';
@@ -498,9 +515,12 @@ function setupFaults() {
     const offset = ['dx', 'dy', 'dz'].map((a) => (Number($(`fault-${a}`).value) || 0) / 1000);
     if (kind.value === 'displaced') body.offset_m = offset;
     if (kind.value === 'obstacle') {
+      // A box of its own name, centred at the chosen object plus the offset (world frame).
       const edge = (Number($('fault-edge').value) || 80) / 1000;
+      const at = (world?.objects ?? []).find((o) => o.name === body.object)?.pose?.position_m ?? [0, 0, 0];
+      body.object = `fault_box_${(doc?.faults?.length ?? 0) + 1}`;
       body.size_m = [edge, edge, edge];
-      if (offset.some((x) => x !== 0)) body.offset_m = offset;
+      body.position_m = at.map((x, i) => x + offset[i]);
     }
     const out = await command('faults', body);
     if (out && !isDocument(out) && doc) open(String(doc.session));
@@ -529,7 +549,7 @@ export async function setupSession(loaded) {
     })).filter((c) => c.subject && c.attribute && c.value);
     command('confirm', { corrections: list });
   };
-  const levels = () => ({ class_g: $('level-g').value, class_t: $('level-t').value });
+  const levels = () => ({ gripped_class: $('level-g').value, target_class: $('level-t').value });
   const preview = async () => {
     const out = await command('preview', levels());
     const p = out?.proposal ?? (out?.text !== undefined ? out : null);
@@ -537,7 +557,7 @@ export async function setupSession(loaded) {
   };
   $('level-g').onchange = preview;
   $('level-t').onchange = preview;
-  $('accept').onclick = () => command('accept', { ...levels(), merge: $('merge').checked, replace: $('replace').checked });
+  $('accept').onclick = () => command('accept', { ...levels(), merge: $('merge').checked, replace_learned: $('replace').checked });
 
   const pick = $('plan-pick');
   pick.append(el('option', { value: '', text: '(type a plan)' }));
