@@ -6,7 +6,7 @@
 
 import { setupLivePanels } from './workbench-run.js';
 import { setupSession } from './session.js';
-import { deg, mm, mmVec, value } from './units.js';
+import { attribute, deg, mm, mmVec, value } from './units.js';
 
 /** Creates an element with optional class, text and children. */
 function el(tag, { cls, text, attrs } = {}, ...children) {
@@ -54,7 +54,7 @@ function renderClasses(classes) {
     children.get(parent).push(c);
   }
   const branch = (parent) => (children.get(parent) ?? []).map((c) => {
-    const attrs = Object.entries(c.attributes ?? {}).map(([k, v]) => `${k}=${fmtValue(v)}`);
+    const attrs = Object.entries(c.attributes ?? {}).map(([k, v]) => `${k}=${attribute(k, v)}`);
     const sub = branch(c.name);
     return el('li', { attrs: { 'data-class': c.name } },
       el('span', { cls: 'mono', text: c.name }),
@@ -72,7 +72,7 @@ function renderObject(o) {
       el('td', { cls: 'mono', text: p.world ? mmVec(p.world.position_m) : `Δ ${mmVec(p.offset_m)}` }),
       el('td', { cls: 'dim', text: p.inherited_from ? `from ${p.inherited_from}` : '' })));
   const attrs = Object.entries(o.attributes ?? {}).map(([k, v]) =>
-    el('tr', {}, el('td', { cls: 'mono', text: k }), el('td', { cls: 'mono', text: fmtValue(v) })));
+    el('tr', {}, el('td', { cls: 'mono', text: k }), el('td', { cls: 'mono', text: attribute(k, v) })));
   return el('details', { cls: 'object', attrs: { 'data-object': o.name } },
     el('summary', {}, el('span', { cls: 'mono', text: o.name }),
       el('span', { cls: 'class-tag', text: o.class })),

@@ -71,6 +71,20 @@ export function value(v) {
   return tidy(JSON.stringify(v));
 }
 
+/** An attribute's value, in the unit its name ends in (`grip_width_m` in mm, `_n` in N, …). */
+export function attribute(name, v) {
+  if (typeof v !== 'number') return value(v);
+  if (name.endsWith('_m')) return mm(v);
+  if (name.endsWith('_nm')) return `${num(v, 2)} N·m`;
+  if (name.endsWith('_n')) return newton(v);
+  if (name.endsWith('_rad')) return deg(v);
+  if (name.endsWith('_deg')) return `${num(v, 1)}°`;
+  if (name.endsWith('_s')) return seconds(v);
+  if (name.endsWith('_c')) return `${num(v, 1)} °C`;
+  if (name.endsWith('_kg')) return `${num(v, 3)} kg`;
+  return value(v);
+}
+
 /** One action of the wire, e.g. `gross_motion pre(probe_1) at (312.0, …) mm, rpy (…)°`. */
 export function action(a) {
   if (!a) return '';

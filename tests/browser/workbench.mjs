@@ -49,7 +49,7 @@ try {
   const shown = await page.textContent('main');
   assert.doesNotMatch(shown, /\d\.\d{5,}|\de-\d/, 'numbers are rounded');
   assert.doesNotMatch(shown, /\/(tmp|home|work|root|usr)\//, 'no server path on the page');
-  assert.match(await page.textContent('#objects'), /\d+\.\d mm/, 'positions in mm');
+  assert.match(await page.textContent('#objects'), /\(-?\d+\.\d, -?\d+\.\d, -?\d+\.\d\) mm/, 'positions in mm');
   assert.match(await page.textContent('#robot'), /-?\d+\.\d°/, 'joint angles in degrees');
 
   // The embedded viewer: our server's copy, pointed at our gRPC server.
