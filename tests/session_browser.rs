@@ -36,6 +36,9 @@ fn a_rest_plan_taught_on_the_page_completes_and_its_rules_run_until_deleted() {
             path.display()
         );
     }
+    // The deletion is recorded with the rules it removed.
+    let changes = std::fs::read_to_string(learned.path().join("changes.log")).expect("changes.log");
+    assert!(changes.contains("deleted_demonstration"), "{changes}");
     // Four sessions, each with an instruction log that says how it ended; one accept.
     let logs: Vec<String> = std::fs::read_dir(recordings.path())
         .unwrap()

@@ -8,8 +8,8 @@
 //    choose, read off the symbolic state shown on the page. bob watches in a second tab and is
 //    refused control.
 // 2. Meanwhile bob, in a session of his own started before ada's rules exist, teaches
-//    `put, probe_3, freezer_b` but grips with a fixed 12 N. When ada accepts her proposal, bob's
-//    review shows the conflict with both rules; his accept is refused and he rejects.
+//    `put, probe_3, freezer_b` but grips with a fixed 12 N. After ada accepts her proposal, bob's
+//    accept is refused and his review shows the conflict with both rules; he rejects.
 // 3. `put, probe_2, freezer_b` then runs to completion without a question (one Step, then
 //    Run), each action shown with the learned rule that selected it; a last session is stepped
 //    once and aborted.
@@ -150,7 +150,12 @@ main: {
   assert.equal(await press(ada, '#accept', 'reviewing'), 'completed');
   log(`ada taught put with ${askedA} questions; proposal accepted`);
 
-  // bob's review now shows the conflict, with both rules.
+  // bob accepts: his session takes the library as it is now, with ada's rules (a session
+  // picks up the library at its next step), and the accept is refused; the review then shows
+  // the conflict, with both rules.
+  await bob.click('#accept');
+  await bob.waitForFunction(() => /conflict/.test(document.getElementById('error').textContent));
+  assert.equal(await stateOf(bob), 'reviewing', 'a conflicting proposal is not accepted');
   await bob.waitForSelector('#findings .finding.conflict');
   const conflict = await bob.$eval('#findings .finding.conflict', (f) => ({
     head: f.querySelector('b').textContent,
@@ -159,11 +164,8 @@ main: {
   }));
   assert.match(conflict.mine, /param force_n = 12\.0/, conflict.mine);
   assert.match(conflict.theirs, /param force_n = \?g\.grip_force_n/, conflict.theirs);
-  await shot(bob, 'conflict');
-  await bob.click('#accept');
-  await bob.waitForFunction(() => /conflict/.test(document.getElementById('error').textContent));
-  assert.equal(await stateOf(bob), 'reviewing', 'a conflicting proposal is not accepted');
   assert.ok(await bob.$('#findings .finding.conflict pre.existing-rule'), 'the refusal shows both rules');
+  await shot(bob, 'conflict');
   assert.equal(await press(bob, '#reject', 'reviewing'), 'completed');
   log('the contradictory demonstration was caught and rejected');
 
