@@ -264,7 +264,9 @@ fn learned_rules(dir: &Path) -> BTreeSet<String> {
         let path = e.path();
         let file = e.file_name().to_string_lossy().into_owned();
         // The accept history is comments only (what each accept replaced, for its undo).
-        if !file.ends_with(".rules") || file.starts_with('.') || file == wismo_planning::HISTORY_FILE
+        if !file.ends_with(".rules")
+            || file.starts_with('.')
+            || file == wismo_planning::HISTORY_FILE
         {
             continue;
         }

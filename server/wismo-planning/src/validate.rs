@@ -7,9 +7,9 @@
 
 use wismo_robot::{Operation, World};
 
+use crate::offers::offers_for;
 use crate::recorder::ParamValue;
 use crate::state::{StateFact, StateValue};
-use crate::offers::offers_for;
 use crate::teach::{Chosen, Offer, TeachError};
 
 /// Physical bounds on taught parameters.

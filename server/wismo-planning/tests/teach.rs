@@ -263,7 +263,11 @@ fn the_same_demonstration_gives_the_same_rules_byte_for_byte() {
     let files = a.files();
     assert_eq!(
         files.keys().collect::<Vec<_>>(),
-        vec!["grasp_probe.rules", "history.rules", "put_probe_freezer_unit.rules"]
+        vec![
+            "grasp_probe.rules",
+            "history.rules",
+            "put_probe_freezer_unit.rules"
+        ]
     );
     let sources: Vec<(&str, &str)> = files
         .iter()

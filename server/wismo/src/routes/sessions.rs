@@ -492,6 +492,7 @@ pub(super) async fn command(
         "abort" => Command::Abort,
         "undo" => Command::Undo,
         "reject" => Command::Reject,
+        "follow" => Command::Follow,
         "choose" => Command::Choose(Chosen {
             action: b.action.ok_or_else(|| AppError::BadField {
                 field: "action".into(),
@@ -524,7 +525,7 @@ pub(super) async fn command(
         other => {
             return Err(AppError::NotFound(format!(
                 "no session command `{other}` (control, release, run, step, pause, abort, \
-                 choose, confirm, undo, preview, accept, reject, faults)"
+                 choose, confirm, undo, preview, accept, reject, follow, faults)"
             )));
         }
     };

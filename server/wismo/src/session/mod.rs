@@ -98,6 +98,8 @@ pub enum Command {
     Accept(Acceptance),
     /// Reject the proposal.
     Reject,
+    /// Follow the question's prediction: the learned substrategy runs on from here.
+    Follow,
     /// Arm a fault in the cell for its next matching action.
     Fault(wismo_cell::ArmedFault),
 }
@@ -118,6 +120,7 @@ impl Command {
             Command::Preview(..) => "preview",
             Command::Accept(_) => "accept",
             Command::Reject => "reject",
+            Command::Follow => "follow",
             Command::Fault(_) => "faults",
         }
     }

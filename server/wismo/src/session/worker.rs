@@ -363,6 +363,7 @@ impl Worker {
                 .map_err(refusal),
             Command::Accept(a) => self.accept(&op, a),
             Command::Reject => self.session.reject(&op).map_err(refusal),
+            Command::Follow => self.session.follow(&op).map(|_| ()).map_err(refusal),
             Command::Fault(f) => self
                 .session
                 .arm_fault(&op, f)

@@ -743,6 +743,8 @@ pub struct OfferDto {
     pub summary: String,
     /// Its parameters.
     pub params: Vec<ParamOfferDto>,
+    /// Not what the operation's goal and objects call for: offered under "more".
+    pub more: bool,
 }
 
 impl OfferDto {
@@ -751,6 +753,7 @@ impl OfferDto {
         OfferDto {
             action: o.action.clone(),
             summary: o.summary.clone(),
+            more: o.more,
             params: o
                 .params
                 .iter()
@@ -790,8 +793,37 @@ pub struct QuestionDto {
     pub failure: Option<FailureDto>,
     /// What the classification found deviating from the intended course.
     pub deviations: Vec<DeviationDto>,
-    /// The actions the operator may choose.
+    /// The action the most similar learned substrategy would take, parameters filled in: the
+    /// dialog leads with it, and `follow` takes it.
+    pub prediction: Option<PredictionDto>,
+    /// The actions the operator may choose (those that fit the operation first; `more` marks
+    /// the rest).
     pub offers: Vec<OfferDto>,
+}
+
+/// A predicted action: what a learned substrategy would do here.
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictionDto {
+    /// The action with its parameters relative to the operation's objects.
+    pub chosen: ChosenDto,
+    /// The substrategy it comes from (`grasp_peg`).
+    pub substrategy: String,
+    /// The learned rule that would select it.
+    pub rule: String,
+    /// The substrategy's steps from this one on: what following it agrees to.
+    pub sequence: Vec<ChosenDto>,
+}
+
+impl PredictionDto {
+    /// The wire form of a prediction.
+    pub fn from_prediction(p: &wismo_planning::Prediction) -> PredictionDto {
+        PredictionDto {
+            chosen: ChosenDto::from_chosen(&p.chosen),
+            substrategy: p.substrategy.clone(),
+            rule: p.rule.clone(),
+            sequence: p.sequence.iter().map(ChosenDto::from_chosen).collect(),
+        }
+    }
 }
 
 /// A deviation the classification found: an object missing (with where it was expected), an
@@ -876,6 +908,10 @@ pub struct OutcomeDto {
     pub classification: Vec<StateFactDto>,
     /// The symbolic state now.
     pub state: Vec<StateFactDto>,
+    /// What the action was meant to achieve.
+    pub meant: Vec<StateFactDto>,
+    /// Whether the classification gives what it was meant to: confirmed by going on.
+    pub as_meant: bool,
 }
 
 impl OutcomeDto {
@@ -1009,6 +1045,21 @@ pub struct ProposalDto {
     pub conflicts: usize,
     /// The substrategy.
     pub graph: ProposalGraphDto,
+    /// Situations the demonstration never showed in which a new rule would fire.
+    pub unseen: Vec<UnseenDto>,
+    /// Learned rules followed in the operation (they replace their originals on acceptance).
+    pub followed: Vec<String>,
+    /// Per new rule, the hand-written rules it overrides where both apply.
+    pub overrides: Vec<(String, Vec<String>)>,
+}
+
+/// A situation the demonstration never showed in which a rule would fire.
+#[derive(Clone, Debug, Serialize)]
+pub struct UnseenDto {
+    /// The rule.
+    pub rule: String,
+    /// The situation.
+    pub situation: String,
 }
 
 impl ProposalDto {
@@ -1071,6 +1122,16 @@ impl ProposalDto {
                     .collect(),
                 dot: p.graph.dot(&p.demonstration.id),
             },
+            unseen: p
+                .unseen
+                .iter()
+                .map(|u| UnseenDto {
+                    rule: u.rule.clone(),
+                    situation: u.situation.clone(),
+                })
+                .collect(),
+            followed: p.followed.clone(),
+            overrides: p.overrides.clone(),
         }
     }
 }
@@ -1088,6 +1149,10 @@ pub struct AnswersDto {
     pub reviews: usize,
     /// Steps undone.
     pub undos: usize,
+    /// Predictions followed.
+    pub predicted: usize,
+    /// Outcomes as meant, confirmed by going on (not answers).
+    pub continued: usize,
     /// All answers.
     pub total: usize,
 }
@@ -1101,6 +1166,8 @@ impl AnswersDto {
             corrections: a.corrections,
             reviews: a.reviews,
             undos: a.undos,
+            predicted: a.predicted,
+            continued: a.continued,
             total: a.total(),
         }
     }
