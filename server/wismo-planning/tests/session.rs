@@ -341,7 +341,12 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
         .iter()
         .find(|e| matches!(e.action, Action::Locate { .. }))
         .expect("the learned recovery located the probe");
-    assert!(matches!(&locate.chosen_by, ChosenBy::Rule(r) if r.starts_with("put_probe")));
+    // A learned rule chose it: the put's own, or the grasp substrategy it shares.
+    assert!(
+        matches!(&locate.chosen_by, ChosenBy::Rule(r) if r.starts_with("put_probe") || r.starts_with("grasp_probe")),
+        "{:?}",
+        locate.chosen_by
+    );
     assert!(matches!(s2.faults()[0].state, FaultState::Triggered { .. }));
 }
 
@@ -775,10 +780,14 @@ fn learned_rules_win_over_hand_written_ones_and_say_which_they_override() {
         for name in &over {
             let w = written.iter().find(|d| &d.name.text == name).unwrap();
             assert_eq!(w.kind, wismo_knowledge::RuleKind::Action);
-            assert!(
-                !name.starts_with("drive") && !name.starts_with("undrive"),
-                "{name}"
-            );
+            // A substrategy shared by every operator (the grasp) may win over another
+            // operator's rules; an operator's own steps never do.
+            if !r.name().starts_with("grasp_") {
+                assert!(
+                    !name.starts_with("drive") && !name.starts_with("undrive"),
+                    "{name}"
+                );
+            }
         }
     }
     assert!(
