@@ -266,7 +266,8 @@ pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
     for mut o in all_offers(world, op) {
         let fits = match o.action.as_str() {
             "screw" => screwing,
-            "close_gripper" | "sense_force" | "sense_presence" => false,
+            // Locating a displaced object is a recovery, not a usual step.
+            "close_gripper" | "sense_force" | "sense_presence" | "locate" => false,
             _ => true,
         };
         if !tool {
