@@ -46,7 +46,9 @@ const PLANS: [&str; 2] = [
 ];
 
 /// Rules the two plans teach (the same figures as `tests/teach_http.rs`).
-const RULES_TAUGHT: usize = 41 + 16;
+// Screwing (41 rules alone) then peg-in-hole (16 alone): the peg's grasp reuses the substrategy
+// the screwing taught, so the two together are fewer.
+const RULES_TAUGHT: usize = 48;
 
 /// One HTTP/1.1 request on a fresh connection: the status and the JSON body, or why there is
 /// no answer (the server was killed before it answered).

@@ -174,13 +174,13 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
             )
             .await;
             assert_eq!(status, 201, "round {round}: {created}");
-            let doc = &created["snapshot"];
+            let id = created["session"].as_u64().unwrap();
+            let (_, doc) = http("GET", &format!("{url}/api/sessions/{id}"), "").await;
             let records = doc["records"].as_array().unwrap();
             assert!(
                 records.len() >= on_disk.len() && records[..on_disk.len()] == on_disk[..],
                 "round {round}: the resumed session is not where its log was"
             );
-            let id = created["session"].as_u64().unwrap();
             let (status, v) = http("POST", &format!("{url}/api/sessions/{id}/run"), "{}").await;
             assert_eq!(status, 200, "{v}");
             let done = wait_final(&url, id).await;

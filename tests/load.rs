@@ -415,6 +415,15 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
                         let t = Instant::now();
                         let (status, v) =
                             http("POST", &format!("{base}/api/sessions/{id}/step"), "").await;
+                        // A step sent after the session's last one (its end is on the stream,
+                        // not yet read here) is refused: the session is over.
+                        if status == 409
+                            && v["error"].as_str().is_some_and(|e| {
+                                e.contains("completed") || e.contains("failed") || e.contains("aborted")
+                            })
+                        {
+                            break 'session;
+                        }
                         assert_eq!(status, 200, "{v}");
                         loop {
                             let m = tokio::time::timeout(Duration::from_secs(60), ws.next())
