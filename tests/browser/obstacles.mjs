@@ -57,6 +57,8 @@ try {
   const clickAt = async (x, y) => {
     const p = await page.evaluate(([wx, wy]) => {
       const svg = document.getElementById('table-view');
+      // The view is in the scrolling left panel: bring it on screen first.
+      svg.scrollIntoView({ block: 'center' });
       const r = svg.getBoundingClientRect();
       const vb = svg.viewBox.baseVal;
       return [r.left + ((wx - vb.x) / vb.width) * r.width, r.top + ((-wy - vb.y) / vb.height) * r.height];
