@@ -564,6 +564,7 @@ impl Worker {
                     .iter()
                     .map(DeviationDto::from_deviation)
                     .collect(),
+                prediction: s.prediction().map(PredictionDto::from_prediction),
                 offers: s.offers().iter().map(OfferDto::from_offer).collect(),
             }),
             _ => None,

@@ -928,6 +928,8 @@ impl OutcomeDto {
                 .map(StateFactDto::from_fact)
                 .collect(),
             state: o.state.iter().map(StateFactDto::from_fact).collect(),
+            meant: o.meant.iter().map(StateFactDto::from_fact).collect(),
+            as_meant: o.as_meant,
         }
     }
 }
