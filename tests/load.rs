@@ -419,7 +419,9 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
                         // not yet read here) is refused: the session is over.
                         if status == 409
                             && v["error"].as_str().is_some_and(|e| {
-                                e.contains("completed") || e.contains("failed") || e.contains("aborted")
+                                e.contains("completed")
+                                    || e.contains("failed")
+                                    || e.contains("aborted")
                             })
                         {
                             break 'session;
