@@ -16,8 +16,8 @@ use crate::persist::InstructionLog;
 use crate::store::Store;
 use crate::wire::{
     AcceptReportDto, AnswersDto, BatchDto, DeviationDto, EventBody, EventDto, FailureDto, FaultDto,
-    OfferDto, OperationDto, OutcomeDto, ProposalDto, QuestionDto, ReportedActionDto, SessionDto,
-    event_body, failure_of,
+    OfferDto, OperationDto, OutcomeDto, PredictionDto, ProposalDto, QuestionDto, ReportedActionDto,
+    SessionDto, event_body, failure_of,
 };
 
 /// While running on, snapshots at most this often (the last one always).
