@@ -313,10 +313,40 @@ function renderQuestion(q, reason) {
     text: u.tidy(x.text || `${x.object} ${x.kind}${x.expected_location ? `, expected at ${x.expected_location}` : ''}` +
       `${x.expected_position_m ? ` ${u.mmVec(x.expected_position_m)}` : ''}`) }));
   $('q-why').replaceChildren(...deviations, ...(q.why ?? []).map((w) => el('li', { text: u.tidy(w) })));
+  // The action the most similar learned substrategy would take leads the dialog, its parameters
+  // filled in; the offers that fit the operation follow, the rest under "more".
+  const pred = q.prediction;
+  $('q-prediction').hidden = !pred;
+  if (pred) {
+    const params = (pred.chosen.params ?? []).map((p) => `${p.name} = ${u.tidy(p.text)}`).join(', ');
+    $('q-predicted').textContent = `${pred.chosen.action}(${params}) — ${pred.substrategy}, rule ${pred.rule}`;
+  }
+  const offers = [...q.offers].sort((a, b) =>
+    (pred ? Number(b.action === pred.chosen.action) - Number(a.action === pred.chosen.action) : 0) ||
+    Number(a.more ?? false) - Number(b.more ?? false));
   const sel = $('action');
-  sel.replaceChildren(...q.offers.map((o) => el('option', { value: o.action, text: o.action })));
-  sel.onchange = () => renderParams(q.offers.find((o) => o.action === sel.value));
-  if (q.offers.length) renderParams(q.offers[0]);
+  sel.replaceChildren(...offers.map((o) => el('option', { value: o.action, text: o.more ? `${o.action} (more)` : o.action })));
+  sel.onchange = () => renderParams(offers.find((o) => o.action === sel.value));
+  if (offers.length) {
+    renderParams(offers[0]);
+    if (pred && offers[0].action === pred.chosen.action) fillParams(offers[0], pred.chosen.params ?? []);
+  }
+}
+
+// Selects the options (or numbers) of a predicted choice's parameters.
+function fillParams(offer, params) {
+  for (const p of params) {
+    const row = $('params').querySelector(`[data-param="${p.name}"]`);
+    const spec = offer.params.find((x) => x.name === p.name);
+    if (!row || !spec) continue;
+    const i = spec.options.findIndex((o) => JSON.stringify(o.value) === JSON.stringify(p.value));
+    const select = row.querySelector('select');
+    if (i >= 0) select.value = String(i);
+    else if (p.value?.number != null && spec.number_allowed) {
+      select.value = 'number';
+      row.querySelector('input.number').value = String(p.value.number);
+    }
+  }
 }
 
 function renderParams(offer) {
@@ -533,7 +563,7 @@ export async function setupSession(loaded) {
   $('create').onclick = start;
   $('open').onclick = () => open($('open-id').value.trim());
   $('operator').oninput = () => renderButtons();
-  for (const c of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'reject']) {
+  for (const c of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'reject', 'follow']) {
     $(c).onclick = () => command(c);
   }
   $('execute').onclick = () => {
