@@ -86,7 +86,8 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
     let recordings = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();
     let learned_arg = learned.path().display().to_string();
-    let args = ["--learned", learned_arg.as_str()];
+    // Paced at 20× real time, so that the plan (about 30 s simulated) is mid-way at most kills.
+    let args = ["--learned", learned_arg.as_str(), "--speed", "20"];
 
     // What a live, uninterrupted session of the plan records.
     let reference_dir = tempfile::tempdir().unwrap();
@@ -116,7 +117,7 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
     for round in 0..10 {
         let server = Server::start_in("space-lab", recordings.path(), &args);
         let url = base(&server);
-        let kill_after = Duration::from_millis(rng.random_range(50..2500));
+        let kill_after = Duration::from_millis(rng.random_range(50..1400));
         let (name, acknowledged) = rt.block_on(async {
             let (status, created) = http(
                 "POST",
