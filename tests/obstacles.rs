@@ -62,10 +62,32 @@ async fn drop_during_the_crossing(
     edge_m: f64,
     offset_m: [f64; 3],
 ) -> (Value, Value) {
+    // The first put leaves the arm above the freezer's first place (its class declares three,
+    // 0.12 m apart along the freezer's x; the first is at -0.12 m from `place`), so the crossing
+    // starts there, not at `freezer.pre`.
+    let (_, world) = http("GET", &format!("{base}/api/world"), "").await;
+    let freezer = world["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["name"] == "freezer")
+        .unwrap();
+    let pre = freezer["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "pre")
+        .unwrap()["world"]["position_m"]
+        .clone();
+    let yaw = freezer["pose"]["rpy_deg"][2].as_f64().unwrap().to_radians();
+    let from: Vec<f64> = (0..3)
+        .map(|k| pre[k].as_f64().unwrap() + [-0.12 * yaw.cos(), -0.12 * yaw.sin(), 0.0][k])
+        .collect();
     let (status, nominal) = http(
         "POST",
         &format!("{base}/api/plan"),
-        &json!({"from": "freezer.pre", "to": "probe_2.pre"}).to_string(),
+        &json!({"from": format!("{},{},{}", from[0], from[1], from[2]), "to": "probe_2.pre"})
+            .to_string(),
     )
     .await;
     assert_eq!(status, 200, "{nominal}");
