@@ -269,7 +269,8 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
         recording(&list, &live)["outcome"],
         "1 completed, 1 needs_instruction"
     );
-    assert_eq!(list["recordings"].as_array().unwrap().len(), 4, "{list}");
+    // Three server runs, and the two sessions of the first (every session writes its log).
+    assert_eq!(list["recordings"].as_array().unwrap().len(), 5, "{list}");
 }
 
 #[test]

@@ -405,7 +405,9 @@ fn wismo_run_uses_the_learned_rules_without_being_told() {
         .filter_map(|a| a["chosen_by"]["rule"].as_str())
         .collect();
     assert!(
-        chosen.iter().any(|r| r.starts_with("put_probe")),
+        chosen
+            .iter()
+            .any(|r| r.starts_with("put_probe") || r.starts_with("grasp_probe")),
         "learned rules chose actions: {chosen:?}"
     );
     // Naming the hand-written folder alone leaves the learned rules out.

@@ -27,8 +27,15 @@ const api = async (method, path, body) => {
   return { status: res.status, json: await res.json().catch(() => null) };
 };
 
-// Where the crossing will pass: the nominal path from the freezer to probe_2, half-way along.
-const nominal = (await api('POST', '/api/plan', { from: 'freezer.pre', to: 'probe_2.pre' })).json;
+// Where the crossing will pass: the nominal path from above the freezer's first place (the
+// first put leaves the arm there: the freezer's class declares three places 0.12 m apart along
+// its x, the first at -0.12 m from `place`) to probe_2, half-way along.
+const world = (await api('GET', '/api/world')).json;
+const freezer = world.objects.find((o) => o.name === 'freezer');
+const pre = freezer.positions.find((p) => p.name === 'pre').world.position_m;
+const yaw = (freezer.pose.rpy_deg[2] * Math.PI) / 180;
+const from = [pre[0] - 0.12 * Math.cos(yaw), pre[1] - 0.12 * Math.sin(yaw), pre[2]];
+const nominal = (await api('POST', '/api/plan', { from: from.join(','), to: 'probe_2.pre' })).json;
 const pts = nominal.waypoints_m;
 const seg = pts.slice(1).map((p, i) => Math.hypot(...p.map((v, k) => v - pts[i][k])));
 let left = 0.5 * seg.reduce((a, b) => a + b, 0);

@@ -136,7 +136,7 @@ fn rules(
     let mut per_file: BTreeMap<String, usize> = BTreeMap::new();
     for r in library.learned.rules() {
         let name = r.name().to_owned();
-        let file_name = format!("{}.rules", r.operator().unwrap_or("other"));
+        let file_name = format!("{}.rules", wismo_planning::substrategy_of(&name));
         let line = learned_files
             .get(&file_name)
             .and_then(|text| {
