@@ -295,8 +295,15 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
         assert_eq!(p["operator"], "ada");
         assert_eq!(p["operation"], "put, probe_1, freezer");
         assert_eq!(p["log"], format!("/api/recordings/{name}.log"));
-        assert!(r["file"].as_str().unwrap().ends_with("put.rules"), "{r}");
-        let text = std::fs::read_to_string(learned.path().join("put.rules")).unwrap();
+        // One file per substrategy: the grasp, then the put's own steps.
+        let file = r["file"].as_str().unwrap().to_owned();
+        let file_name = file.rsplit('/').next().unwrap();
+        assert!(
+            file.starts_with("rules/learned/")
+                && (file_name == "grasp_probe.rules" || file_name.starts_with("put_")),
+            "{r}"
+        );
+        let text = std::fs::read_to_string(learned.path().join(file_name)).unwrap();
         let line = text
             .lines()
             .nth(r["line"].as_u64().unwrap() as usize - 1)
