@@ -86,7 +86,8 @@ main: {
     const carl = await openPage('carl', `?resume=${process.env.WISMO_RESUME}&operator=carl&viewer=off`);
     assert.equal(await stateOf(carl), 'paused', await carl.$eval('#error', (e) => e.textContent));
     assert.match(await carl.$eval('#status', (e) => e.textContent), /controlled by carl/);
-    assert.match(await carl.$eval('#summary', (e) => e.textContent), /answers 2/);
+    // One answer: the choice (its outcome was as meant, so going on confirmed it).
+    assert.match(await carl.$eval('#summary', (e) => e.textContent), /answers 1/);
     assert.equal(await press(carl, '#run', 'paused'), 'needs_instruction');
     const at = await carl.$eval('#state tr[data-key="robot.at"] td:last-child', (e) => e.textContent);
     assert.equal(at, 'pre(probe_1)');
