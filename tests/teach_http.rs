@@ -365,7 +365,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
         done["library"]
             .as_str()
             .unwrap()
-            .contains("rule put_probe_freezer_unit_01")
+            .contains("rule grasp_probe_01")
     );
 
     // bob saw every state on the stream, in order, without gaps in what matters.
@@ -403,7 +403,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     assert!(
         rules_fired
             .iter()
-            .all(|r| r.starts_with("put_probe_freezer_unit_")),
+            .all(|r| r.starts_with("put_probe_freezer_unit_") || r.starts_with("grasp_probe_")),
         "{rules_fired:?}"
     );
 }

@@ -239,7 +239,9 @@ fn parse_create(
     } else if defaults.teaching {
         return Err(AppError::BadField {
             field: "operator".into(),
-            message: "a teaching session needs the `operator` who takes control".into(),
+            message: "`?operator=` is required (JSON: `operator`): a teaching session needs the \
+                      operator who takes control"
+                .into(),
         });
     }
     Ok(Create::New(StartRequest {
