@@ -319,7 +319,7 @@ pub(super) async fn create_teaching(
         },
     )?;
     let h = start(&state, create).await?;
-    Ok((StatusCode::CREATED, Json(h.full_document())).into_response())
+    Ok((StatusCode::CREATED, json_text(h.full_document())).into_response())
 }
 
 /// `GET /api/sessions`.
@@ -339,13 +339,18 @@ fn session_id(text: &str) -> Result<u64, AppError> {
         .map_err(|_| AppError::BadRequest(format!("`{text}` is not a session number")))
 }
 
+/// A JSON text as the answer.
+fn json_text(text: String) -> Response {
+    ([(header::CONTENT_TYPE, "application/json")], text).into_response()
+}
+
 /// `GET /api/sessions/{id}`: the document with every event so far.
 pub(super) async fn get(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, AppError> {
     let h = state.sessions().get(session_id(&id)?)?;
-    Ok(Json(h.full_document()).into_response())
+    Ok(json_text(h.full_document()))
 }
 
 #[derive(Deserialize)]
@@ -478,7 +483,7 @@ pub(super) async fn command(
         let fault = fault_of(&b)?;
         return Ok(match h.command(b.operator, Command::Fault(fault)).await? {
             Reply::Fault(f) => (StatusCode::CREATED, Json(f)).into_response(),
-            _ => Json(h.full_document()).into_response(),
+            _ => json_text(h.full_document()),
         });
     }
     let b: CommandBody = parse_json(&body)?;
@@ -533,7 +538,7 @@ pub(super) async fn command(
     };
     Ok(match h.command(b.operator, cmd).await? {
         Reply::Proposal(p) => Json(&*p).into_response(),
-        Reply::Session(_) | Reply::Fault(_) => Json(h.full_document()).into_response(),
+        Reply::Session(_) | Reply::Fault(_) => json_text(h.full_document()),
     })
 }
 

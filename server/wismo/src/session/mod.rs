@@ -206,18 +206,29 @@ impl Handle {
             .clone()
     }
 
-    /// The whole document: the snapshot with every event and every record of the log so far
-    /// (`GET /api/sessions/{id}` and command replies).
-    pub fn full_document(&self) -> serde_json::Value {
+    /// The whole document as JSON text: the snapshot with every event and every record of the
+    /// log so far (`GET /api/sessions/{id}` and command replies). Built from the stored texts
+    /// without parsing them again: a long session's document costs its length, not more.
+    pub fn full_document(&self) -> String {
         let snapshot = self.snapshot();
-        let mut doc = serde_json::to_value(&*snapshot).unwrap_or_default();
-        let events: Vec<serde_json::Value> = self
-            .events()
-            .iter()
-            .filter_map(|t| serde_json::from_str(t).ok())
-            .collect();
-        doc["events"] = serde_json::Value::Array(events);
-        doc["records"] = serde_json::Value::Array(self.records());
+        let mut doc = serde_json::to_string(&*snapshot).unwrap_or_else(|_| "{}".to_owned());
+        // The snapshot is an object: its closing brace makes room for the two arrays.
+        doc.pop();
+        doc.push_str(if doc.ends_with('{') {
+            "\"events\":["
+        } else {
+            ",\"events\":["
+        });
+        let events = self.events();
+        for (i, e) in events.iter().enumerate() {
+            if i > 0 {
+                doc.push(',');
+            }
+            doc.push_str(e);
+        }
+        doc.push_str("],\"records\":");
+        doc.push_str(&serde_json::to_string(&self.records()).unwrap_or_else(|_| "[]".to_owned()));
+        doc.push('}');
         doc
     }
 
