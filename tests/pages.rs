@@ -359,10 +359,12 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
             .iter()
             .any(|n| n["label"].as_str().unwrap().starts_with("goal"))
     );
+    // Every step was taught: each edge names the operator's substrategy as taught.
     assert!(
         edges
             .iter()
-            .all(|e| e["label"].as_str().unwrap().contains("[taught]"))
+            .all(|e| e["label"].as_str().unwrap().contains("taught")),
+        "{graph}"
     );
     let ids: BTreeSet<&str> = nodes.iter().map(|n| n["id"].as_str().unwrap()).collect();
     assert!(

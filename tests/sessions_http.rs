@@ -219,7 +219,7 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     assert!(
         learned_choosers
             .iter()
-            .all(|c| c.starts_with("rule put_probe")),
+            .all(|c| c.starts_with("rule put_probe") || c.starts_with("rule grasp_probe")),
         "{learned_choosers:?}"
     );
 

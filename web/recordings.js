@@ -59,14 +59,14 @@ function row(r) {
   }
   const outcome = r.outcome.split(/[ ,]/).includes('completed') ? 'completed' : r.outcome;
   const detail = [];
-  if (r.kind === 'teach') detail.push(`${r.taught} taught by ${r.operators.join(', ') || 'nobody'}, ${r.accepted.length} rules accepted`);
+  if (r.kind === 'session' || r.kind === 'teach') detail.push(`${r.taught} taught by ${r.operators.join(', ') || 'nobody'}, ${r.accepted.length} rules accepted`);
   if (r.kind === 'server' && r.sessions.length) detail.push(r.sessions.map((s) => `${s.kind} ${s.state}`).join('; '));
   if (r.note) detail.push(r.note);
   const graphs = el('div', { class: 'small' }, ...r.demonstrations.map((d) =>
     el('a', { href: `rules.html?demonstration=${encodeURIComponent(d)}`, class: 'graph' }, `graph ${d.split('/').pop()} `)));
   return el('tr', { 'data-name': r.name, 'data-kind': r.kind, 'data-outcome': r.outcome },
     el('td', { class: 'mono' }, (r.started ?? r.modified ?? '').replace('T', ' ').replace('Z', '')),
-    el('td', { class: 'mono small' }, r.name, el('div', { class: 'dim' }, r.kind === 'teach' ? 'teaching session' : 'server run')),
+    el('td', { class: 'mono small' }, r.name, el('div', { class: 'dim' }, r.kind === 'server' ? 'server run' : 'session')),
     el('td', {}, r.world ?? '?'),
     el('td', { class: 'mono small plan' }, r.plan.length ? r.plan.join('\n') : '—'),
     el('td', { class: `outcome outcome-${outcome}` }, r.outcome, el('div', { class: 'dim small' }, detail.join('; ')), graphs),

@@ -78,7 +78,7 @@ try {
   assert.equal(await page.getAttribute('body', 'data-ready'), 'true', await page.textContent('#status'));
   assert.equal(await page.locator('#recordings tbody tr').count(), before.recordings.length);
   const run = before.recordings.find((r) => r.kind === 'server');
-  const teach = before.recordings.find((r) => r.kind === 'teach');
+  const teach = before.recordings.find((r) => r.kind === 'session' && r.taught > 0);
   assert.ok(run && teach, 'a server run and a teaching session');
   const runRow = page.locator(`#recordings tr[data-name="${run.name}"]`);
   assert.match(await runRow.textContent(), /space-lab/);
