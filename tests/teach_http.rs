@@ -519,7 +519,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
         ("POST", "/api/teach".into(), json, "{", 400, "EOF"),
         ("POST", "/api/teach".into(), json, r#"{"operations": [], "operator": "ada", "x": 1}"#, 400, "unknown field"),
         ("POST", "/api/teach".into(), json, r#"{"operations": [], "operator": "ada"}"#, 400, "no operations"),
-        ("GET", "/api/teach/999".into(), json, "", 404, "no instruction session 999"),
+        ("GET", "/api/teach/999".into(), json, "", 404, "no session 999"),
         ("GET", "/api/teach/abc".into(), json, "", 400, "not a session number"),
         ("GET", s("events"), json, "", 400, "WebSocket"),
         ("POST", "/api/teach/999/run".into(), json, ada, 404, "999"),

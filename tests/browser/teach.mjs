@@ -181,7 +181,7 @@ main: {
   assert.ok(why.length >= 9, why.join('\n'));
   for (const [cls, text] of why) {
     assert.equal(cls, 'auto', text);
-    assert.match(text, /— rule put_probe_freezer_unit_\d+.*bindings: .*because: .*→ /s, text);
+    assert.match(text, /— rule (put_probe_freezer_unit|grasp_probe)_\d+.*bindings: .*because: .*→ /s, text);
   }
   await shot(ada, 'autonomous');
   log(`put, probe_2, freezer_b ran with no question (${why.length} actions)`);
