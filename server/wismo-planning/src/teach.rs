@@ -727,6 +727,21 @@ impl<A: ActionLevel> InstructionSession<A> {
     }
 
     fn drive(&mut self, single: bool) -> Result<&TeachState, TeachError> {
+        self.drive_with(single, false)
+    }
+
+    /// Like [`Self::step`], but also pauses when an operation's goal is reached before the next
+    /// operation's first action, so that a caller running on (the server after Run) can report
+    /// the new operation before its first motion starts.
+    pub fn step_to_boundary<'o>(
+        &mut self,
+        operator: impl Caller<'o>,
+    ) -> Result<&TeachState, TeachError> {
+        self.check_driver(operator.operator())?;
+        self.drive_with(true, true)
+    }
+
+    fn drive_with(&mut self, single: bool, boundary: bool) -> Result<&TeachState, TeachError> {
         match self.state {
             TeachState::Running | TeachState::Paused => {}
             _ => return Err(self.wrong("run")),
@@ -783,7 +798,10 @@ impl<A: ActionLevel> InstructionSession<A> {
                 self.state = TeachState::Reviewing(Box::new(p));
                 break;
             }
-            if single && acted && self.session.status() == &Status::Running {
+            if single
+                && (acted || (boundary && self.session.operation_index() > before))
+                && self.session.status() == &Status::Running
+            {
                 self.state = TeachState::Paused;
                 break;
             }

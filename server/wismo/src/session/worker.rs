@@ -245,7 +245,8 @@ impl Worker {
             self.refresh_library();
             let driver = self.driver(None);
             let was_asking = matches!(self.session.state(), TeachState::Asking(_));
-            let stepped = self.session.step(&driver).map(|_| ());
+            let index = self.session.session().operation_index();
+            let stepped = self.session.step_to_boundary(&driver).map(|_| ());
             if !was_asking && matches!(self.session.state(), TeachState::Asking(_)) {
                 self.questions += 1;
             }
@@ -256,7 +257,10 @@ impl Worker {
             if stepped.is_err() || *self.session.state() != TeachState::Paused {
                 break;
             }
-            if last_publish.elapsed() >= PROGRESS_EVERY {
+            // A new operation is reported before its first action starts.
+            if last_publish.elapsed() >= PROGRESS_EVERY
+                || self.session.session().operation_index() != index
+            {
                 self.publish();
                 last_publish = Instant::now();
             }
