@@ -523,7 +523,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
         ("GET", "/api/teach/abc".into(), json, "", 400, "not a session number"),
         ("GET", s("events"), json, "", 400, "WebSocket"),
         ("POST", "/api/teach/999/run".into(), json, ada, 404, "999"),
-        ("POST", s("fly"), json, ada, 404, "no instruction command `fly`"),
+        ("POST", s("fly"), json, ada, 404, "no session command `fly`"),
         ("POST", s("run"), json, "", 400, "EOF"),
         ("POST", s("run"), json, r#"{"operator": ""}"#, 400, "operator"),
         ("POST", s("run"), json, r#"{"operator": "ada", "speed": 3}"#, 400, "unknown field"),
