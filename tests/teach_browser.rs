@@ -40,7 +40,13 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
     page(&server, &[("WISMO_RESUME", interrupted[0].as_str())]);
 
     // ada's accepted rules were written to the learned folder; bob's rejected ones were not.
-    let put = std::fs::read_to_string(learned.path().join("put.rules")).expect("put.rules");
+    // One file per substrategy: the grasp and the put's own steps, read together.
+    let put: String = ["grasp_probe.rules", "put_probe_freezer_unit.rules"]
+        .iter()
+        .map(|f| {
+            std::fs::read_to_string(learned.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"))
+        })
+        .collect();
     assert!(put.contains("?g isa probe"), "{put}");
     assert!(put.contains("param force_n = ?g.grip_force_n"), "{put}");
     assert!(!put.contains("force_n = 12"), "{put}");
