@@ -1111,9 +1111,19 @@ impl SimulatedCell {
             let mut c = Cyl::from_xyz(*p);
             c.phi_rad = prev.phi_rad + wismo_robot::math::wrap_angle(c.phi_rad - prev.phi_rad);
             if !segment_free(map, prev, c) {
-                let why = self
-                    .scene()
-                    .why_forbidden(&Point3::new(p[0], p[1], p[2]))
+                // Name what forbids the segment: the first forbidden point along it (the
+                // waypoint itself may lie in a free cell beyond the blocked one).
+                let why = (1..=16)
+                    .find_map(|i| {
+                        let f = f64::from(i) / 16.0;
+                        let q = Cyl {
+                            r_m: prev.r_m + (c.r_m - prev.r_m) * f,
+                            phi_rad: prev.phi_rad + (c.phi_rad - prev.phi_rad) * f,
+                            z_m: prev.z_m + (c.z_m - prev.z_m) * f,
+                        }
+                        .to_point();
+                        self.scene().why_forbidden(&q)
+                    })
                     .map_or_else(|| "an obstacle".to_owned(), |f| f.to_string());
                 return Some(why);
             }
