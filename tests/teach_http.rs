@@ -524,7 +524,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
         ("GET", s("events"), json, "", 400, "WebSocket"),
         ("POST", "/api/teach/999/run".into(), json, ada, 404, "999"),
         ("POST", s("fly"), json, ada, 404, "no session command `fly`"),
-        ("POST", s("run"), json, "", 400, "EOF"),
+        ("POST", s("run"), json, "", 409, "controlled by ada"),
         ("POST", s("run"), json, r#"{"operator": ""}"#, 400, "operator"),
         ("POST", s("run"), json, r#"{"operator": "ada", "speed": 3}"#, 400, "unknown field"),
         ("POST", s("choose"), json, ada, 400, "needs `action`"),

@@ -313,7 +313,24 @@ impl Worker {
                 message: format!("`{}` needs the `operator` taking part", cmd.name()),
             });
         }
-        let op = self.driver(operator);
+        // Commands name who sends them; only a session nobody controls may be driven without a
+        // name (by its REST client).
+        let op = match (operator, self.session.controller()) {
+            (Some(o), _) => o.to_owned(),
+            (None, None) => "api".to_owned(),
+            (None, Some(c)) => {
+                let mut detail = serde_json::Map::new();
+                detail.insert("controller".into(), serde_json::json!(c));
+                return Err(AppError::ConflictWith {
+                    message: format!(
+                        "session {} is controlled by {c}: name the `operator` sending `{}`",
+                        self.id,
+                        cmd.name()
+                    ),
+                    detail,
+                });
+            }
+        };
         let mut preview = None;
         let mut fault = None;
         let mut step_ended = false;
