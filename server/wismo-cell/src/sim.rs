@@ -1116,13 +1116,13 @@ impl SimulatedCell {
                 let why = (1..=16)
                     .find_map(|i| {
                         let f = f64::from(i) / 16.0;
-                        let q = Cyl {
+                        let [x, y, z] = Cyl {
                             r_m: prev.r_m + (c.r_m - prev.r_m) * f,
                             phi_rad: prev.phi_rad + (c.phi_rad - prev.phi_rad) * f,
                             z_m: prev.z_m + (c.z_m - prev.z_m) * f,
                         }
-                        .to_point();
-                        self.scene().why_forbidden(&q)
+                        .to_xyz();
+                        self.scene().why_forbidden(&Point3::new(x, y, z))
                     })
                     .map_or_else(|| "an obstacle".to_owned(), |f| f.to_string());
                 return Some(why);
