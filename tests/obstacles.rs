@@ -209,10 +209,11 @@ fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
         "/world/radar/box_1",
         "/world/replanned/old_path",
         "/world/replanned/new_path",
+        // One entity per obstacle layer below this path.
         "/cspace/forbidden/obstacles",
     ] {
         assert!(
-            entities.contains(e),
+            entities.iter().any(|x| x == e || x.starts_with(&format!("{e}/"))),
             "{e} missing from the recording: {entities:?}"
         );
     }
