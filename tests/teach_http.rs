@@ -561,7 +561,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
     #[rustfmt::skip]
     let choices = [
         (r#"{"operator": "ada", "action": "fly"}"#.to_owned(), 400, "unknown action `fly`"),
-        (target(r#"{"number": 0.5}"#), 400, "not a valid `target`"),
+        (target(r#"{"number": 0.5}"#), 400, "`target` is not a plain number"),
         (target(r#"{"position": {"kind": "pre", "of": "elsewhere"}}"#), 400, "unknown variant"),
         (target(r#"{"position": {"kind": "nowhere", "of": "target"}}"#), 400, "nowhere"),
         (r#"{"operator": "ada", "action": "gross_motion", "params": []}"#.to_owned(), 400, "needs `target`"),
