@@ -213,7 +213,9 @@ fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
         "/cspace/forbidden/obstacles",
     ] {
         assert!(
-            entities.iter().any(|x| x == e || x.starts_with(&format!("{e}/"))),
+            entities
+                .iter()
+                .any(|x| x == e || x.starts_with(&format!("{e}/"))),
             "{e} missing from the recording: {entities:?}"
         );
     }

@@ -375,7 +375,9 @@ impl Sessions {
                 if open.contains(&name) {
                     return None;
                 }
-                let records = crate::replay::read_log(p).ok()?;
+                let (records, _) = std::fs::read(p)
+                    .ok()
+                    .and_then(|bytes| wismo_planning::decode_log(&bytes).ok())?;
                 match records.first() {
                     Some(Record::Started { world, plan, .. }) => Some(InterruptedDto {
                         name,
