@@ -192,10 +192,8 @@ impl RuleLibrary {
                 files.extend(all.iter().cloned());
             } else if all.iter().any(|f| f == n) {
                 files.push(n.to_owned());
-            } else if let Some(dir) = Some(format!("{n}/"))
-                && all.iter().any(|f| f.starts_with(&dir))
-            {
-                files.extend(all.iter().filter(|f| f.starts_with(&dir)).cloned());
+            } else if all.iter().any(|f| in_folder(f, n)) {
+                files.extend(all.iter().filter(|f| in_folder(f, n)).cloned());
             } else {
                 return Err(AppError::BadField {
                     field: format!("rules[{i}]"),
@@ -270,6 +268,12 @@ impl RuleLibrary {
         }
         out
     }
+}
+
+/// Whether the library file `file` lies under the folder named `folder`.
+fn in_folder(file: &str, folder: &str) -> bool {
+    file.strip_prefix(folder)
+        .is_some_and(|rest| rest.starts_with('/'))
 }
 
 /// Reads the learned folder (missing: empty).
