@@ -201,7 +201,7 @@ export function render(d) {
   const cur = d.current_operation;
   $('summary').textContent = (cur ? `operation ${d.operation_index + 1}/${d.plan.length}: ${opText(cur)}` : 'plan done') +
     ` · ${d.actions ?? 0} actions` + (d.simulated_s != null ? ` · ${u.seconds(d.simulated_s)} simulated` : '') +
-    ` · answers ${d.answers?.total ?? 0}` + (['completed', 'failed', 'aborted'].includes(d.state) ? ` · ${d.state}` : '') +
+    ` · answers ${d.answers?.total ?? 0}${answerParts(d.answers)}` + (['completed', 'failed', 'aborted'].includes(d.state) ? ` · ${d.state}` : '') +
     (d.reason ? ` · ${u.tidy(d.reason)}` : '');
   $('reason').textContent = d.failure ? failureText(d.failure) : '';
   fillTable($('state'), Object.entries(d.symbolic_state ?? {}).map(([k, v]) => [k, k, u.value(v)]));
@@ -298,6 +298,15 @@ function optionLabel(o) {
   const text = u.tidy(o.text);
   const resolved = typeof o.resolved === 'string' ? u.tidy(o.resolved) : o.resolved == null ? text : u.value(o.resolved);
   return text === resolved ? text : `${text} = ${resolved}`;
+}
+
+// The kinds of answer apart, as the operator counts them: "(3 chosen, 1 followed, 1 reviewed)".
+function answerParts(a) {
+  if (!a?.total) return '';
+  const parts = [[a.choices - (a.predicted ?? 0), 'chosen'], [a.predicted, 'followed'],
+    [a.confirmations, 'confirmed'], [a.corrections, 'corrected'], [a.reviews, 'reviewed'], [a.undos, 'undone']]
+    .filter(([n]) => n > 0).map(([n, what]) => `${n} ${what}`);
+  return parts.length ? ` (${parts.join(', ')})` : '';
 }
 
 function renderQuestion(q, reason) {

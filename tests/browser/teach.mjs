@@ -26,7 +26,7 @@ import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
 import { launch } from './launch.mjs';
-import { operatorAt, sessionOf, stateOf } from './operator.mjs';
+import { operatorAt, oracle, sessionOf, shownState, stateOf } from './operator.mjs';
 
 const url = process.env.WISMO_URL;
 // The page takes the access token from the URL's fragment, as a user opens the printed URL.
@@ -185,6 +185,34 @@ main: {
   }
   await shot(ada, 'autonomous');
   log(`put, probe_2, freezer_b ran with no question (${why.length} actions)`);
+
+  // 4. Another operation on the same classes: no rule of `insert` exists, so the session asks,
+  // and the dialog leads with the action the learned put would take here, its parameters
+  // filled in. What a person would do there (the arm at home, the hand empty: approach the
+  // probe) is that prediction; Follow takes the put's substrategy on from this step.
+  await ada.fill('#plan-text', 'insert, probe_3, satellite');
+  await press(ada, '#create', 'completed');
+  assert.equal(await press(ada, '#run', 'paused'), 'needs_instruction');
+  assert.equal(await ada.$eval('#q-prediction', (e) => e.hidden), false, 'the dialog shows a prediction');
+  const predicted = await ada.$eval('#q-predicted', (e) => e.textContent);
+  const [want, wantParams] = oracle(await shownState(ada), 'probe_3', 'satellite');
+  assert.match(predicted, new RegExp(`^${want}\\(.*— (put_probe_freezer_unit|grasp_probe), rule `), predicted);
+  const offered = await ada.$$eval('#action option', (o) => o.map((x) => x.value));
+  assert.equal(offered[0], want, `the predicted action is offered first: ${offered.join()}`);
+  assert.equal(await ada.$eval('#action', (s) => s.value), want, 'and selected');
+  for (const [name, value] of Object.entries(wantParams)) {
+    const shown = await ada.$eval(`#params [data-param="${name}"] select`, (s) => s.selectedOptions[0]?.textContent ?? '');
+    assert.ok(shown === value || shown.startsWith(`${value} =`), `${name} is filled in with ${value}: ${shown}`);
+  }
+  await shot(ada, 'prediction');
+  const before = (await ada.$$('#why li.auto')).length;
+  const followed = await press(ada, '#follow', 'needs_instruction');
+  const autoAfter = (await ada.$$('#why li.auto')).length;
+  assert.ok(autoAfter > before, `following ran the substrategy's rules (${before} → ${autoAfter} actions)`);
+  assert.match(await ada.$eval('#summary', (e) => e.textContent), /answers \d+ \([^)]*1 followed/, 'the follow counts as one answer, shown as such');
+  log(`insert, probe_3, satellite: prediction ${predicted} followed, ${autoAfter - before} actions by the put's rules, then ${followed}`);
+  if (followed === 'reviewing') assert.equal(await press(ada, '#reject', 'reviewing'), 'completed');
+  else assert.equal(await press(ada, '#abort', followed), 'aborted');
 
   // Step once, then abort.
   await ada.fill('#plan-text', 'put, probe_3, freezer');
