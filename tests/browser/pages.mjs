@@ -111,7 +111,14 @@ try {
   const deadline = Date.now() + 90_000;
   while (Date.now() < deadline) {
     await page.waitForTimeout(2_000);
-    const { width, height, channels, pixels } = decodePng(await page.locator('#viewer').screenshot());
+    // A software-rendered viewer on a loaded machine can hold a frame for seconds: a screenshot
+    // that times out is tried again until the deadline.
+    const png = await page.locator('#viewer').screenshot({ timeout: 30_000 }).catch((e) => {
+      if (e.name === 'TimeoutError') return null;
+      throw e;
+    });
+    if (!png) continue;
+    const { width, height, channels, pixels } = decodePng(png);
     orange = 0;
     for (let i = width * 40; i < width * height; i++) {
       const [r, g, b] = [pixels[i * channels], pixels[i * channels + 1], pixels[i * channels + 2]];
