@@ -1,5 +1,7 @@
-//! Inverse kinematics: closed form for PUMA-type arms without offsets (the MANUTEC r3), and a
-//! damped least-squares fallback for other 6R arms with a spherical wrist.
+//! Inverse kinematics: closed form for 6R arms with a spherical wrist, a vertical J1 and J2, J3
+//! parallel to each other (PUMA-type arms with or without in-plane shoulder, lateral shoulder and
+//! elbow offsets: the MANUTEC r3, the PUMA 560, the KUKA KR 6 R900), and a damped least-squares
+//! solver as the check of the closed form and the fallback for other 6R spherical-wrist arms.
 //!
 //! Both work in the product-of-exponentials form: with `a_i` the world axis directions at the
 //! zero configuration, `R(q) = Rot(a1,q1)…Rot(a6,q6)·R(0)`, independent of how the URDF happens
@@ -106,6 +108,17 @@ pub enum IkError {
         /// Upper limit.
         upper_rad: f64,
     },
+    /// The wrist centre is closer to J1's axis than the arm's lateral offset: no J1 puts the
+    /// arm's plane through it.
+    #[error(
+        "inside the lateral offset: wrist centre {radius_m:.3} m from J1's axis, the arm's plane lies {offset_m:.3} m beside it"
+    )]
+    InsideLateralOffset {
+        /// Distance of the wrist centre from J1's axis.
+        radius_m: f64,
+        /// The lateral offset.
+        offset_m: f64,
+    },
     /// The numeric solver found no solution of the requested branch.
     #[error("numeric inverse kinematics did not converge (residual {residual:.3e})")]
     NoConvergence {
@@ -117,67 +130,235 @@ pub enum IkError {
     NonFinite,
 }
 
-/// Geometry of an arm the closed form applies to, measured from the URDF at zero configuration.
-#[derive(Clone, Debug)]
-pub(crate) struct ClosedForm {
-    /// Axis signs: axis i is `sign[i]` times world z (J1, J4, J6) or world y (J2, J3, J5).
-    sign: [f64; 6],
-    /// Height of the shoulder (J2 axis) above the floor.
-    shoulder_z_m: f64,
-    /// Shoulder to elbow (J2 → J3).
-    upper_arm_m: f64,
-    /// Elbow to wrist centre (J3 → wrist centre).
-    forearm_m: f64,
-    /// Tool orientation at zero configuration.
-    tool_rot_zero: Rot3,
+/// The arm's kinematic parameters as derived from the URDF's joint origins and axes at the zero
+/// configuration (no DH table is read: link-frame conventions do not matter).
+///
+/// Lengths are measured in the **arm plane frame** of J1 = 0: z up along J1's axis, x
+/// horizontal and perpendicular to J2 towards the front (the side of the shoulder offset, or of
+/// the wrist at zero), y = z × x, parallel to J2's axis. J2, J3
+/// and J5 rotate about lines parallel to y, so every point of the arm keeps its y coordinate and
+/// the arm's shape is a planar two-link chain in the x-z projection plus constant lateral
+/// offsets — the reason the (r, φ, z) c-space and OCMEM's symmetry about J1 hold for offset arms.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmGeometry {
+    /// Height of J2's axis above the base frame, metres.
+    pub shoulder_height_m: f64,
+    /// In-plane shoulder offset: J2's axis ahead of J1's axis along x, metres (KUKA's A1→A2).
+    pub shoulder_offset_m: f64,
+    /// Lateral offset: the wrist centre's signed distance along y from the x-z plane through
+    /// J1's axis, metres (the PUMA 560's d3: the arm's plane lies beside J1's axis).
+    pub lateral_offset_m: f64,
+    /// J2 axis → J3 axis in the x-z plane, metres.
+    pub upper_arm_m: f64,
+    /// Elbow offset: the wrist centre's distance from J3 measured across J4's axis, metres.
+    pub elbow_offset_m: f64,
+    /// J3 → wrist centre along J4's axis, metres.
+    pub forearm_along_j4_m: f64,
+    /// J3 axis → wrist centre in the x-z plane (the effective forearm of the planar chain),
+    /// metres: `hypot(elbow_offset_m, forearm_along_j4_m)`.
+    pub forearm_m: f64,
+    /// The wrist centre → tool point distance, metres.
+    pub wrist_to_tool_m: f64,
+    /// Azimuth of the plane frame's x axis in the world at the zero configuration, radians.
+    pub(crate) psi0_rad: f64,
+    /// Sign of J1's axis along world z.
+    pub(crate) s1: f64,
+    /// Signs of J2's and J3's axes along the plane frame's y.
+    pub(crate) s2: f64,
+    pub(crate) s3: f64,
+    /// Sign of J6's axis along J4's at the zero configuration.
+    pub(crate) s6: f64,
+    /// Planar elevation of J2 → J3 and of J3 → wrist centre at zero, radians.
+    pub(crate) theta_e0_rad: f64,
+    pub(crate) theta_f0_rad: f64,
+    /// Shoulder (J2 axis) in the plane frame, x and z.
+    pub(crate) shoulder_xz_m: [f64; 2],
+    /// Zero-configuration axes of J1..J6 (world).
+    pub(crate) axes: [Vec3; 6],
+    /// `C = [J5 × J4, J5, J4]` at zero: the frame in which the wrist is Rz·Ry·Rz.
+    pub(crate) wrist_frame: Mat3,
+    pub(crate) tool_rot_zero: Rot3,
 }
 
-impl ClosedForm {
-    /// Detects a PUMA-type arm without offsets: at zero configuration J1 is the world z axis,
-    /// J2, J3, J5 are parallel to world y in the plane x = 0, J4 and J6 lie on the z axis and
-    /// the arm points straight up.
-    pub(crate) fn detect(robot: &Robot) -> Option<ClosedForm> {
+impl ArmGeometry {
+    /// Derives the geometry, or says why the arm does not fit: J1 not the vertical base axis,
+    /// J2 not horizontal, J3 not parallel to J2, J4 not perpendicular to J3, J4 and J6 not
+    /// coaxial at zero, J5 not perpendicular to J4 and J6, a degenerate link.
+    pub(crate) fn derive(robot: &Robot) -> Result<ArmGeometry, String> {
         let zero = [0.0; 6];
         let frames = robot.joint_frames(&zero);
         let tol = 1e-9;
-        let mut sign = [0.0; 6];
-        for (i, (origin, axis)) in frames.iter().enumerate() {
-            let along = if matches!(i, 0 | 3 | 5) {
-                Vec3::z()
-            } else {
-                Vec3::y()
-            };
-            let d = axis.dot(&along);
-            if (d.abs() - 1.0).abs() > tol {
-                return None;
-            }
-            sign[i] = d.signum();
-            let on_line = if matches!(i, 0 | 3 | 5) {
-                origin.x.abs() < tol && origin.y.abs() < tol
-            } else {
-                origin.x.abs() < tol
-            };
-            if !on_line {
-                return None;
-            }
+        let unit = |v: Vec3| v / v.norm();
+        let axes: [Vec3; 6] = std::array::from_fn(|i| unit(frames[i].1));
+        let (o1, a1) = (frames[0].0, axes[0]);
+        if (a1.z.abs() - 1.0).abs() > tol {
+            return Err("J1 is not vertical".into());
         }
-        let wrist = robot.wrist_centre(&zero);
-        if wrist.x.abs() > tol || wrist.y.abs() > tol {
-            return None;
+        if o1.x.hypot(o1.y) > tol {
+            return Err("J1's axis is not the base frame's z axis".into());
         }
-        let shoulder_z_m = frames[1].0.z;
-        let upper_arm_m = frames[2].0.z - shoulder_z_m;
-        let forearm_m = wrist.z - frames[2].0.z;
-        if upper_arm_m <= tol || forearm_m <= tol {
-            return None;
+        let a2 = axes[1];
+        if a2.z.abs() > tol {
+            return Err("J2 is not perpendicular to J1 (not horizontal)".into());
         }
-        Some(ClosedForm {
-            sign,
-            shoulder_z_m,
-            upper_arm_m,
-            forearm_m,
-            tool_rot_zero: robot.tool_pose(&zero).rotation,
+        if (a2.dot(&axes[2]).abs() - 1.0).abs() > tol {
+            return Err("J3 is not parallel to J2".into());
+        }
+        if axes[3].dot(&a2).abs() > tol {
+            return Err("J4 is not perpendicular to J3".into());
+        }
+        let s6 = axes[3].dot(&axes[5]);
+        if (s6.abs() - 1.0).abs() > tol {
+            return Err("J4 and J6 are not coaxial at the zero configuration".into());
+        }
+        if axes[4].dot(&axes[3]).abs() > tol {
+            return Err("J5 is not perpendicular to J4".into());
+        }
+        // Which side of J1's axis is "front" is a convention; take the side of the shoulder
+        // offset, else the side the wrist is on at zero, else `J2 × J1` (the arm upright at
+        // zero, as the MANUTEC r3 is).
+        let w = robot.wrist_centre(&zero);
+        let base_x = a2.cross(&a1);
+        let side = |p: &Point3| p.coords.dot(&base_x);
+        let flip = if side(&frames[1].0).abs() > 1e-6 {
+            side(&frames[1].0) < 0.0
+        } else if side(&w).abs() > 1e-6 {
+            side(&w) < 0.0
+        } else {
+            false
+        };
+        let x = if flip { -base_x } else { base_x };
+        let y = Vec3::z().cross(&x);
+        let psi0 = x.y.atan2(x.x);
+        let s2 = a2.dot(&y).signum();
+        let s3 = axes[2].dot(&y).signum();
+        let plane = |p: &Point3| {
+            let v = p.coords;
+            (v.dot(&x), v.dot(&y), v.z)
+        };
+        let (sx, _, sz) = plane(&frames[1].0);
+        let (ex, _, ez) = plane(&frames[2].0);
+        let (wx, wy, wz) = plane(&w);
+        let upper = (ex - sx).hypot(ez - sz);
+        let forearm = (wx - ex).hypot(wz - ez);
+        if upper <= 1e-6 || forearm <= 1e-6 {
+            return Err("a zero-length upper arm or forearm".into());
+        }
+        let a4 = axes[3];
+        let along = Vec3::new(wx - ex, 0.0, wz - ez);
+        // J4's direction in plane coordinates (it has no y component, checked above).
+        let a4p = Vec3::new(a4.dot(&x), 0.0, a4.z);
+        let along_j4 = along.dot(&a4p).abs();
+        let across = (along - a4p * along.dot(&a4p)).norm();
+        let wrist_frame = Mat3::from_columns(&[axes[4].cross(&a4), axes[4], a4]);
+        let tool = robot.tool_pose(&zero);
+        Ok(ArmGeometry {
+            shoulder_height_m: sz,
+            shoulder_offset_m: sx,
+            lateral_offset_m: wy,
+            upper_arm_m: upper,
+            elbow_offset_m: across,
+            forearm_along_j4_m: along_j4,
+            forearm_m: forearm,
+            wrist_to_tool_m: (tool.translation.vector - w.coords).norm(),
+            psi0_rad: psi0,
+            s1: a1.z.signum(),
+            s2,
+            s3,
+            s6: s6.signum(),
+            theta_e0_rad: (ez - sz).atan2(ex - sx),
+            theta_f0_rad: (wz - ez).atan2(wx - ex),
+            shoulder_xz_m: [sx, sz],
+            axes,
+            wrist_frame,
+            tool_rot_zero: tool.rotation,
         })
+    }
+
+    /// The planar elbow sign of a branch: the forearm turns by `τ = θ_F − θ_E` of this sign
+    /// relative to the upper arm. Elbow up puts J3 above the shoulder–wrist line: for a wrist in
+    /// front that is a clockwise forearm turn (τ < 0), behind it counter-clockwise.
+    pub fn elbow_sign(state: KinematicState) -> f64 {
+        match (state.shoulder, state.elbow) {
+            (Shoulder::Front, Elbow::Up) | (Shoulder::Back, Elbow::Down) => -1.0,
+            _ => 1.0,
+        }
+    }
+
+    /// The wrist centre in the plane frame, x coordinate, for a wrist at distance `r_m` from
+    /// J1's axis: `±√(r² − d²)` by shoulder branch; `None` inside the lateral offset.
+    pub fn plane_x_m(&self, r_m: f64, shoulder: Shoulder) -> Option<f64> {
+        let d = self.lateral_offset_m;
+        let x2 = r_m * r_m - d * d;
+        if x2 < 0.0 {
+            return None;
+        }
+        Some(match shoulder {
+            Shoulder::Front => x2.sqrt(),
+            Shoulder::Back => -x2.sqrt(),
+        })
+    }
+
+    /// The azimuth of the plane frame's x axis relative to the wrist centre's: `−atan2(d, x)`
+    /// (0 for a front wrist without lateral offset, π behind).
+    pub fn plane_azimuth_offset_rad(&self, x_m: f64) -> f64 {
+        -self.lateral_offset_m.atan2(x_m)
+    }
+
+    /// Planar angles `(θ_E, θ_F)` (elevations of J2 → J3 and J3 → wrist centre, counter-clockwise
+    /// from +x towards +z) for a wrist centre at plane `(x, z)` on `state`'s elbow branch.
+    pub fn planar_ik(
+        &self,
+        x_m: f64,
+        z_m: f64,
+        state: KinematicState,
+    ) -> Result<(f64, f64), IkError> {
+        let [sx, sz] = self.shoulder_xz_m;
+        let (dx, dz) = (x_m - sx, z_m - sz);
+        let (l1, l2) = (self.upper_arm_m, self.forearm_m);
+        let dist2 = dx * dx + dz * dz;
+        let dist = dist2.sqrt();
+        let c = (dist2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        if c > 1.0 {
+            return Err(IkError::OutOfReach {
+                distance_m: dist,
+                max_m: l1 + l2,
+            });
+        }
+        if c < -1.0 || dist == 0.0 {
+            return Err(IkError::TooClose {
+                distance_m: dist,
+                min_m: (l1 - l2).abs(),
+            });
+        }
+        let tau = Self::elbow_sign(state) * c.clamp(-1.0, 1.0).acos();
+        let theta_e = dz.atan2(dx) - (l2 * tau.sin()).atan2(l1 + l2 * tau.cos());
+        Ok((theta_e, theta_e + tau))
+    }
+
+    /// J2 and J3 for planar angles (inverse of the planar forward kinematics).
+    pub fn q2_q3_rad(&self, theta_e: f64, theta_f: f64) -> (f64, f64) {
+        // A rotation by q about +y turns x-z directions clockwise by q.
+        let q2 = self.s2 * (self.theta_e0_rad - theta_e);
+        let q3 = self.s3 * (self.theta_f0_rad - theta_f - self.s2 * q2);
+        (q2, q3)
+    }
+
+    /// Planar angles of a configuration (the forward direction of [`ArmGeometry::q2_q3_rad`]).
+    pub fn planar_angles(&self, q: &Joints) -> (f64, f64) {
+        let theta_e = self.theta_e0_rad - self.s2 * q[1];
+        let theta_f = self.theta_f0_rad - self.s2 * q[1] - self.s3 * q[2];
+        (theta_e, theta_f)
+    }
+
+    /// J1 for a plane frame whose x axis points to world azimuth `azimuth_rad`.
+    pub fn q1_rad(&self, azimuth_rad: f64) -> f64 {
+        self.s1 * (azimuth_rad - self.psi0_rad)
+    }
+
+    /// World azimuth of the plane frame's x axis for J1 = `q1`.
+    pub fn plane_azimuth_rad(&self, q1: f64) -> f64 {
+        self.psi0_rad + self.s1 * q1
     }
 
     pub(crate) fn solve(
@@ -187,62 +368,65 @@ impl ClosedForm {
         world_from_tool_rot: &Rot3,
         state: KinematicState,
     ) -> Result<Joints, IkError> {
-        let s = &self.sign;
-        // Front means the wrist lies along `J2 axis × J1 axis` = s1·s2·x', where x' is the
-        // in-plane horizontal axis (cos θ1, sin θ1, 0). ρ is the wrist's coordinate along x'.
-        let azimuth = wrist.y.atan2(wrist.x);
         let r = wrist.x.hypot(wrist.y);
-        let along_azimuth = (s[0] * s[1] > 0.0) == (state.shoulder == Shoulder::Front);
-        let (theta1, rho) = if along_azimuth {
-            (azimuth, r)
-        } else {
-            (wrap_angle(azimuth + std::f64::consts::PI), -r)
-        };
-        let zeta = wrist.z - self.shoulder_z_m;
-        let (a2, d4) = (self.upper_arm_m, self.forearm_m);
-        let dist2 = rho * rho + zeta * zeta;
-        let dist = dist2.sqrt();
-        let c3 = (dist2 - a2 * a2 - d4 * d4) / (2.0 * a2 * d4);
-        if c3 > 1.0 {
-            return Err(IkError::OutOfReach {
-                distance_m: dist,
-                max_m: a2 + d4,
-            });
-        }
-        if c3 < -1.0 {
-            return Err(IkError::TooClose {
-                distance_m: dist,
-                min_m: (a2 - d4).abs(),
-            });
-        }
-        // Elbow up puts J3 above the shoulder–wrist line. In the plane (ρ, ζ), θ3 > 0 bends the
-        // forearm towards +ρ, which lifts the elbow when the wrist lies at ρ > 0, and lowers it
-        // at ρ < 0 — hence the sign of ρ (the rotation sense also flips with s2·s3 below).
-        let plane_sign = if rho >= 0.0 { 1.0 } else { -1.0 };
-        let up = match state.elbow {
-            Elbow::Up => 1.0,
-            Elbow::Down => -1.0,
-        };
-        let theta3 = up * plane_sign * c3.clamp(-1.0, 1.0).acos();
-        let theta2 = rho.atan2(zeta) - (d4 * theta3.sin()).atan2(a2 + d4 * theta3.cos());
-
-        // The world rotations are Rz(θ1)·Ry(θ2')·Ry(θ3')… with θ' = the rotation about world
-        // y, which for J2 = s2·y is s2·q2; our planar θ2, θ3 are rotations about the in-plane
-        // normal y' = Rz(θ1)·y, so θ' = θ.
-        let r03 = rot_z(theta1) * rot_y(theta2 + theta3);
+        let phi = wrist.y.atan2(wrist.x);
+        let x = self
+            .plane_x_m(r, state.shoulder)
+            .ok_or(IkError::InsideLateralOffset {
+                radius_m: r,
+                offset_m: self.lateral_offset_m.abs(),
+            })?;
+        let q1 = self.q1_rad(phi + self.plane_azimuth_offset_rad(x));
+        let (theta_e, theta_f) = self.planar_ik(x, wrist.z, state)?;
+        let (q2, q3) = self.q2_q3_rad(theta_e, theta_f);
+        let a = &self.axes;
+        let rot = |k: usize, q: f64| Rot3::from_axis_angle(&nalgebra::Unit::new_unchecked(a[k]), q);
+        let r03 = rot(0, q1) * rot(1, q2) * rot(2, q3);
         let m = (r03.inverse() * world_from_tool_rot * self.tool_rot_zero.inverse())
             .to_rotation_matrix();
-        let (a, b, c) = zyz(m.matrix(), state.wrist, s[4]);
-        let theta = [theta1, theta2, theta3, a, b, c];
+        let c = self.wrist_frame;
+        let n = c.transpose() * m.matrix() * c;
+        let (q4, q5, c6) = zyz(&n, state.wrist, 1.0);
+        let theta = [q1, q2, q3, q4, q5, self.s6 * c6];
         let mut q = [0.0; 6];
         for i in 0..6 {
-            // Rotation θ about s·axis is rotation s·θ about the axis: q_i = s_i·θ_i.
-            q[i] = fit_limits(robot, i, wrap_angle(s[i] * theta[i]));
+            q[i] = fit_limits(robot, i, wrap_angle(theta[i]));
         }
-        // For the Rz(θ1)·Ry(…) product above, J2 and J3 rotate about the same world axis
-        // s2·y' = s3·y'; a sign mismatch between them is folded in by q_i = s_i·θ_i.
         robot.check_limits(&q)?;
         Ok(q)
+    }
+
+    /// The branch of a configuration in this geometry's terms (see [`kinematic_state`]).
+    pub(crate) fn state_of(&self, robot: &Robot, q: &Joints) -> KinematicState {
+        let w = robot.wrist_centre(q);
+        let az = self.plane_azimuth_rad(q[0]);
+        let x = w.x * az.cos() + w.y * az.sin();
+        let shoulder = if x >= 0.0 {
+            Shoulder::Front
+        } else {
+            Shoulder::Back
+        };
+        let (te, tf) = self.planar_angles(q);
+        let tau = wrap_angle(tf - te);
+        let up_sign = match shoulder {
+            Shoulder::Front => -1.0,
+            Shoulder::Back => 1.0,
+        };
+        let elbow = if tau * up_sign >= 0.0 {
+            Elbow::Up
+        } else {
+            Elbow::Down
+        };
+        let wrist = if q[4] >= 0.0 {
+            Wrist::NoFlip
+        } else {
+            Wrist::Flip
+        };
+        KinematicState {
+            shoulder,
+            elbow,
+            wrist,
+        }
     }
 }
 
@@ -283,7 +467,16 @@ fn fit_limits(robot: &Robot, joint: usize, q: f64) -> f64 {
 }
 
 /// The kinematic state of configuration `q` (see [`Shoulder`], [`Elbow`], [`Wrist`]).
+///
+/// For an arm with a closed form (see [`ArmGeometry`]) the branches are those of its plane
+/// frame: the shoulder by the side of J1's axis the wrist centre is on, the elbow by the sense
+/// of the forearm's turn relative to the upper arm. Otherwise they are measured from the joint
+/// axes directly (shoulder by the side of the shoulder, elbow above or below the shoulder–wrist
+/// line).
 pub fn kinematic_state(robot: &Robot, q: &Joints) -> KinematicState {
+    if let Some(g) = robot.arm_geometry() {
+        return g.state_of(robot, q);
+    }
     let frames = robot.joint_frames(q);
     let wrist = robot.wrist_centre(q);
     let j1 = frames[0].1;
@@ -330,16 +523,21 @@ pub(crate) fn solve_numeric(
     let mut best_residual = f64::INFINITY;
     let mut limit_error = None;
     let pi = std::f64::consts::PI;
+    // J1 may turn either way about the vertical: seed both senses.
     for q1 in [
         azimuth,
         azimuth + pi,
         azimuth + pi / 2.0,
         azimuth - pi / 2.0,
+        -azimuth,
+        -azimuth + pi,
+        -azimuth + pi / 2.0,
+        -azimuth - pi / 2.0,
     ] {
         for q2 in [0.4, -0.4] {
             for q3 in [1.2, -1.2] {
-                for q5 in [1.0, -1.0] {
-                    let seed = [wrap_angle(q1), q2, q3, 0.0, q5, 0.0];
+                for (q4, q5) in [(0.0, 1.0), (0.0, -1.0), (pi, 1.0), (pi, -1.0)] {
+                    let seed = [wrap_angle(q1), q2, q3, q4, q5, 0.0];
                     let (q, residual) = newton(robot, seed, wrist, world_from_tool_rot);
                     best_residual = best_residual.min(residual);
                     if residual > 1e-11 {

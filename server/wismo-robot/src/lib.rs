@@ -2,13 +2,15 @@
 //!
 //! # Concepts
 //!
-//! - **Robot** ([`Robot`]): a serial 6R arm with a spherical wrist and no shoulder offset (the
-//!   MANUTEC r3 of the paper), a two-jaw gripper and collision primitives per link, loaded from
+//! - **Robot** ([`Robot`]): a serial 6R arm with a spherical wrist (the MANUTEC r3 of the
+//!   paper; industrial arms with shoulder and elbow offsets), a two-jaw gripper and collision primitives per link, loaded from
 //!   a URDF. Forward kinematics for every link ([`Robot::link_poses`]); inverse kinematics for the
 //!   **wrist centre** (the intersection of the J4–J6 axes, the paper's TCP) with the hand fixed —
 //!   gripper pointing down, yaw following the azimuth φ ([`Robot::ik_wrist`]) — on an explicit
-//!   [`KinematicState`] (shoulder, elbow and wrist branch). The closed form applies to PUMA-type
-//!   arms without offsets; other 6R spherical-wrist arms fall back to a numeric solver.
+//!   [`KinematicState`] (shoulder, elbow and wrist branch). The closed form applies to every arm
+//!   with a vertical J1 and J2 ∥ J3 ⊥ J1, with or without in-plane shoulder, lateral shoulder
+//!   and elbow offsets; its parameters, derived from the URDF, are [`ArmGeometry`]. Other 6R
+//!   spherical-wrist arms fall back to a numeric solver, which also checks the closed form.
 //! - **World** ([`World`]): a robot plus a work cell, read from `worlds/<name>/world.json`: the
 //!   frame-based object model of WISMO — classes with inheritance of attributes and typed
 //!   positions, instances with geometry, the initial symbolic state, and example operation plans.
@@ -32,7 +34,7 @@ mod robot;
 mod urdf;
 mod world;
 
-pub use ik::{Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state};
+pub use ik::{ArmGeometry, Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state};
 pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use parry3d_f64::query;
 
-use crate::ik::ClosedForm;
+use crate::ik::ArmGeometry;
 use crate::math::{Iso3, Point3, Vec3, rot_axis};
 use crate::urdf::{RobotModel, UrdfJointKind};
 use crate::{IkError, KinematicState};
@@ -189,10 +189,11 @@ struct JointLimitsFile {
     max_acceleration_rad_s2: BTreeMap<String, f64>,
 }
 
-/// A 6R arm with a spherical wrist and no shoulder offset, its gripper and collision geometry.
+/// A 6R arm with a spherical wrist, its gripper and collision geometry.
 ///
 /// Architecture invariant: the robot's base frame is the world frame; J1's axis is the world
-/// z axis and the arm lies in the vertical half-plane at azimuth J1 (or J1 + π).
+/// z axis, and the arm turns rigidly about it (with offsets, its plane lies beside or ahead of
+/// the axis; see [`ArmGeometry`]).
 #[derive(Clone, Debug)]
 pub struct Robot {
     name: String,
@@ -207,7 +208,8 @@ pub struct Robot {
     wrist_in_wrist_link: Point3,
     /// The wrist centre in the tool frame (constant, since it lies on J6's axis).
     wrist_in_tool: Point3,
-    closed_form: Option<ClosedForm>,
+    /// The closed-form geometry, or why the arm has none.
+    closed_form: Result<ArmGeometry, String>,
     home: Joints,
     /// Link pairs skipped by the self-collision test (adjacent in the tree).
     self_collision_pairs: Vec<(usize, usize)>,
@@ -438,12 +440,12 @@ impl Robot {
             wrist_link,
             wrist_in_wrist_link: Point3::origin(),
             wrist_in_tool: Point3::origin(),
-            closed_form: None,
+            closed_form: Err(String::new()),
             home: [0.0; 6],
             self_collision_pairs: Vec::new(),
         };
         robot.check_spherical_wrist().map_err(bad)?;
-        robot.closed_form = ClosedForm::detect(&robot);
+        robot.closed_form = ArmGeometry::derive(&robot);
         robot.self_collision_pairs = robot.collision_pairs();
         Ok(robot)
     }
@@ -539,7 +541,36 @@ impl Robot {
 
     /// Whether the closed-form inverse kinematics applies (otherwise the numeric solver runs).
     pub fn has_closed_form_ik(&self) -> bool {
-        self.closed_form.is_some()
+        self.closed_form.is_ok()
+    }
+
+    /// The arm's kinematic parameters derived from the URDF (offsets, lengths), if the closed
+    /// form applies.
+    pub fn arm_geometry(&self) -> Option<&ArmGeometry> {
+        self.closed_form.as_ref().ok()
+    }
+
+    /// Why the closed form does not apply (J1 not vertical, J3 not parallel to J2, …), if it
+    /// does not.
+    pub fn closed_form_refusal(&self) -> Option<&str> {
+        self.closed_form.as_ref().err().map(String::as_str)
+    }
+
+    /// The numeric (damped least-squares) wrist-centre IK with the hand fixed as in
+    /// [`Robot::ik_wrist`], whether or not a closed form exists: the check of the closed form.
+    pub fn ik_wrist_numeric(
+        &self,
+        wrist_in_world: &Point3,
+        state: KinematicState,
+    ) -> Result<Joints, IkError> {
+        if !(wrist_in_world.x.is_finite()
+            && wrist_in_world.y.is_finite()
+            && wrist_in_world.z.is_finite())
+        {
+            return Err(IkError::NonFinite);
+        }
+        let phi = wrist_in_world.y.atan2(wrist_in_world.x);
+        crate::ik::solve_numeric(self, wrist_in_world, &crate::math::hand_down(phi), state)
     }
 
     /// Forward kinematics: `world_from_link` for every link, in [`Robot::links`] order.
@@ -653,8 +684,8 @@ impl Robot {
             return Err(IkError::NonFinite);
         }
         match &self.closed_form {
-            Some(cf) => cf.solve(self, wrist, world_from_tool_rot, state),
-            None => crate::ik::solve_numeric(self, wrist, world_from_tool_rot, state),
+            Ok(cf) => cf.solve(self, wrist, world_from_tool_rot, state),
+            Err(_) => crate::ik::solve_numeric(self, wrist, world_from_tool_rot, state),
         }
     }
 

@@ -143,9 +143,9 @@ proptest! {
 }
 
 /// The same arm with a different zero: the upper arm's frame is pitched by 90° so that at zero
-/// configuration it points horizontally (as many vendors' URDFs do). The detection of the closed
-/// form rejects it (the zero-configuration wrist is off the J1 axis), so the numeric solver runs
-/// and must find the same arm shapes as the closed form does on the original.
+/// configuration it points horizontally (as many vendors' URDFs do). The closed form reads the
+/// joint axes, not the link frames, so it still applies; both it and the numeric solver must
+/// find the same arm shapes as the closed form does on the original.
 fn rotated_variant() -> Robot {
     let text = std::fs::read_to_string(r3_path()).expect("read URDF");
     let text = text.replace(
@@ -163,7 +163,7 @@ fn rotated_variant() -> Robot {
 #[test]
 fn numeric_fallback_solves_a_non_canonical_urdf() {
     let robot = rotated_variant();
-    assert!(!robot.has_closed_form_ik());
+    assert!(robot.has_closed_form_ik());
     let reference = r3();
     let mut solved = 0;
     for (i, p) in [
@@ -177,8 +177,12 @@ fn numeric_fallback_solves_a_non_canonical_urdf() {
     {
         let state = KinematicState::default();
         let q = robot
-            .ik_wrist(p, state)
+            .ik_wrist_numeric(p, state)
             .unwrap_or_else(|e| panic!("point {i}: {e}"));
+        let q_closed = robot.ik_wrist(p, state).expect("closed form");
+        for k in 0..6 {
+            assert!(wismo_robot::math::wrap_angle(q[k] - q_closed[k]).abs() < 1e-6);
+        }
         assert!((robot.wrist_centre(&q) - p).norm() < 1e-9);
         assert_eq!(kinematic_state(&robot, &q), state);
         // Same arm, same branch: the same shape as the closed form gives.
