@@ -130,10 +130,12 @@ fn idx_range(lo: f64, hi: f64, d: f64, n: u16) -> Option<(u16, u16)> {
 }
 
 /// Marks in `rings` (a workspace cell set) every workspace cell that the ball of `s` touches while
-/// the plane turns through the azimuth cell `[0, dφ]`. Returns false if the ball leaves the grid.
+/// the plane frame turns through the azimuths `turn_rad` (for the c-space cell at φ index 0:
+/// `[0, dφ]` shifted by the row's δ range). Returns false if the ball leaves the grid.
 pub(crate) fn mark_sample(
     spec: &GridSpec,
     s: Sample,
+    turn_rad: (f64, f64),
     rings: &mut CellSet,
     touched: &mut Vec<u32>,
     seen: &mut [bool],
@@ -161,8 +163,8 @@ pub(crate) fn mark_sample(
     } else {
         let delta = (s.eps / rho).asin();
         let alpha = s.p[1].atan2(s.p[0]);
-        let a = ((alpha - delta) / dphi).floor() as i64;
-        let b = ((alpha + delta + dphi) / dphi).floor() as i64;
+        let a = ((alpha - delta + turn_rad.0) / dphi).floor() as i64;
+        let b = ((alpha + delta + turn_rad.1) / dphi).floor() as i64;
         let len = (b - a + 1).min(i64::from(n)) as u32;
         (a.rem_euclid(i64::from(n)) as u32, len)
     };

@@ -45,6 +45,7 @@
 //! - API boundary: planners see a [`GridView`]; only the map and the exact check see geometry.
 
 mod arm;
+mod branch;
 mod cover;
 mod exact;
 mod grid;
@@ -58,6 +59,7 @@ mod splice;
 mod table;
 
 pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason};
+pub use branch::{BranchChange, check_free_motion, joint_motion};
 pub use exact::{ExactHit, ExactObstacle, ExactReport, exact_check};
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
 pub use map::CSpaceMap;
@@ -68,7 +70,8 @@ pub use obstacle::{BoxObstacle, ObstacleCells, box_cells};
 pub use plan::{CellPath, FnGrid, Forbidden, GridView, PlanError, Planner, PlannerKind};
 pub use robot_arm::{ArmModelError, Load};
 pub use scene::{
-    CSpaceConfig, MotionPlan, PlanTimings, Scene, SceneError, TableInfo, object_obstacle,
+    CSpaceConfig, GrossPlan, GrossSegment, MotionPlan, PlanTimings, Scene, SceneError, TableInfo,
+    object_obstacle,
 };
 pub use splice::{ArmState, Splice, SpliceError, SpliceGoal, SpliceOptions, brake_along, splice};
 pub use table::{Entry, FORMAT_VERSION, OcmemTable, TableError, TableKey, TableStats, timed_build};

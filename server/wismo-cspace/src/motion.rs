@@ -224,6 +224,8 @@ pub struct MotionOptions {
     /// Hand yaw relative to φ at the start and at the goal, radians (interpolated along the path;
     /// the table's hand envelope is yaw-free, so any yaw is covered).
     pub yaw_offset_rad: (f64, f64),
+    /// The kinematic branch the whole motion keeps (a c-space path never changes branch).
+    pub branch: KinematicState,
 }
 
 impl Default for MotionOptions {
@@ -231,17 +233,23 @@ impl Default for MotionOptions {
         Self {
             sample_step_m: 0.005,
             yaw_offset_rad: (0.0, 0.0),
+            branch: KinematicState::default(),
         }
     }
 }
 
 /// Joint values for a wrist centre with the hand pointing down, yawed by `yaw_rad` in the world.
-fn ik_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> Result<Joints, MotionError> {
+fn ik_at(
+    robot: &Robot,
+    wrist: &Point3,
+    yaw_rad: f64,
+    branch: KinematicState,
+) -> Result<Joints, MotionError> {
     let rot = hand_down(yaw_rad);
     let tool_from_wrist = robot.wrist_in_tool().coords;
     let world_from_tool = Iso3::from_parts((wrist.coords - rot * tool_from_wrist).into(), rot);
     robot
-        .ik_tool(&world_from_tool, KinematicState::default())
+        .ik_tool(&world_from_tool, branch)
         .map_err(|e| MotionError::Ik {
             x: wrist.x,
             y: wrist.y,
@@ -251,7 +259,7 @@ fn ik_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> Result<Joints, MotionEr
 }
 
 /// The joint trajectory through `waypoints` (base frame = world frame): each straight
-/// (r, φ, z) segment is sampled every `sample_step_m`, solved by IK on the default branch, and
+/// (r, φ, z) segment is sampled every `sample_step_m`, solved by IK on `opts.branch`, and
 /// timed rest-to-rest with a trapezoidal profile scaled until every joint keeps its speed and
 /// acceleration limits (checked by finite differences).
 pub fn trajectory(
@@ -288,7 +296,7 @@ pub fn trajectory(
                 + frac * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
             let xyz = c.to_xyz();
             let p = Point3::new(xyz[0], xyz[1], xyz[2]);
-            let mut q = ik_at(robot, &p, c.phi_rad + yaw_off)?;
+            let mut q = ik_at(robot, &p, c.phi_rad + yaw_off, opts.branch)?;
             if let Some(pq) = prev_q {
                 // Keep J6 on the turn nearest the previous sample where the limits allow it.
                 for turn in [-TAU, TAU] {
@@ -331,6 +339,7 @@ pub fn trajectory(
             robot,
             &Point3::new(c[0], c[1], c[2]),
             waypoints[0].wrist.phi_rad + opts.yaw_offset_rad.0,
+            opts.branch,
         )?;
         out = JointTrajectory {
             t_s: vec![0.0],
@@ -365,7 +374,7 @@ fn cyl_segment_length(a: Cyl, b: Cyl) -> f64 {
 /// parameter): a trapezoidal profile in the path parameter whose speed and acceleration bounds come
 /// from the largest first and second differences, then stretched until the finite-difference check
 /// passes.
-fn time_segment(qs: &[Joints], vmax: &[f64; 6], amax: &[f64; 6]) -> Vec<f64> {
+pub(crate) fn time_segment(qs: &[Joints], vmax: &[f64; 6], amax: &[f64; 6]) -> Vec<f64> {
     let n = qs.len() - 1;
     if n == 0 {
         return vec![0.0];

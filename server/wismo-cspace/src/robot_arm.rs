@@ -1,6 +1,6 @@
 //! Building the planar [`ArmModel`] from a [`Robot`] loaded from its URDF.
 
-use wismo_robot::{Iso3, KinematicState, Point3, Robot, Shape, Vec3};
+use wismo_robot::{Iso3, KinematicState, Point3, Robot, Shape, Shoulder, Vec3};
 
 use crate::arm::{ArmModel, AxialCapsule, HandBody, JointMap};
 
@@ -102,37 +102,101 @@ pub(crate) fn link_segments(robot: &Robot) -> Vec<usize> {
     seg
 }
 
+/// The plane frame at J1 = 0: its x and y axes in the world.
+struct PlaneFrame {
+    x: Vec3,
+    y: Vec3,
+}
+
+impl PlaneFrame {
+    fn of(p: &Point3, f: &PlaneFrame) -> [f64; 3] {
+        [p.coords.dot(&f.x), p.coords.dot(&f.y), p.z]
+    }
+}
+
+/// A link frame of the planar chain: origin and unit direction in the x-z plane.
+struct ChainFrame {
+    origin: [f64; 2],
+    u: [f64; 2],
+}
+
+impl ChainFrame {
+    fn new(from: [f64; 2], to: [f64; 2]) -> Self {
+        let (dx, dz) = (to[0] - from[0], to[1] - from[1]);
+        let l = dx.hypot(dz);
+        Self {
+            origin: from,
+            u: [dx / l, dz / l],
+        }
+    }
+
+    /// `[along, across, y]` of a plane point.
+    fn local(&self, p: [f64; 3]) -> [f64; 3] {
+        let (dx, dz) = (p[0] - self.origin[0], p[2] - self.origin[1]);
+        [
+            dx * self.u[0] + dz * self.u[1],
+            -dx * self.u[1] + dz * self.u[0],
+            p[1],
+        ]
+    }
+}
+
 impl ArmModel {
-    /// The planar model of `robot`: lengths from its kinematics, link bounds from its collision
-    /// shapes (each enclosed by a capsule; the hand by a yaw-free envelope over every J6 angle and
-    /// gripper width, so the table holds for any hand yaw), joint conventions fitted to its IK.
+    /// The planar model of `robot` on its default branch (shoulder front, elbow up, no wrist
+    /// flip); see [`ArmModel::from_robot_branch`].
     pub fn from_robot(robot: &Robot, load: Option<Load>) -> Result<Self, ArmModelError> {
+        Self::from_robot_branch(robot, load, KinematicState::default())
+    }
+
+    /// The planar model of `robot` on `branch`: the chain from the robot's derived
+    /// [`wismo_robot::ArmGeometry`] (shoulder, lateral and elbow offsets), link bounds from its
+    /// collision shapes (each enclosed by a capsule; J4's links symmetrically about J4's axis;
+    /// the hand by a yaw-free envelope over every J6 angle and gripper width, so the table
+    /// holds for any hand yaw), joint conventions fitted to its IK and verified against it.
+    /// Refuses an arm without a closed form (with the reason) and a branch no probe reaches.
+    pub fn from_robot_branch(
+        robot: &Robot,
+        load: Option<Load>,
+        branch: KinematicState,
+    ) -> Result<Self, ArmModelError> {
         let fail = |reason: String| ArmModelError::Unsupported {
             robot: robot.name().to_owned(),
             reason,
         };
+        let g = robot.arm_geometry().ok_or_else(|| {
+            fail(
+                robot
+                    .closed_form_refusal()
+                    .unwrap_or("no closed-form kinematics")
+                    .to_owned(),
+            )
+        })?;
         let q0 = [0.0; 6];
         let poses = robot.link_poses(&q0, 0.0);
         let seg = link_segments(robot);
-        let first = |k: usize| {
-            seg.iter()
-                .position(|&s| s == k)
-                .ok_or_else(|| fail(format!("no link moved by J{k}")))
+        // The plane frame at J1 = 0 and the chain's points at the zero configuration, from the
+        // IK's own geometry: the plane x axis points where the IK's "front" is.
+        let psi0 = g.plane_azimuth_rad(0.0);
+        let frame = PlaneFrame {
+            x: Vec3::new(psi0.cos(), psi0.sin(), 0.0),
+            y: Vec3::new(-psi0.sin(), psi0.cos(), 0.0),
         };
-        let s = poses[first(2)?].translation.vector;
-        let e = poses[first(3)?].translation.vector;
-        let w = robot.wrist_centre(&q0).coords;
-        if s.x.hypot(s.y) > 1e-6 {
-            return Err(fail("J2 is not on J1's axis (shoulder offset)".into()));
-        }
-        let l1 = (e - s).norm();
-        let l2 = (w - e).norm();
-        let u = (e - s) / l1;
-        let v = (w - e) / l2;
+        let w0 = PlaneFrame::of(&robot.wrist_centre(&q0), &frame);
+        let (te0, _) = g.planar_angles(&q0);
+        let s = [g.shoulder_offset_m, g.shoulder_height_m];
+        let e = [
+            s[0] + g.upper_arm_m * te0.cos(),
+            s[1] + g.upper_arm_m * te0.sin(),
+        ];
+        let upper_frame = ChainFrame::new(s, e);
+        let fore_frame = ChainFrame::new(e, [w0[0], w0[2]]);
         let mut arm = ArmModel {
-            shoulder_z_m: s.z,
-            upper_arm_m: l1,
-            forearm_m: l2,
+            branch,
+            shoulder_x_m: s[0],
+            shoulder_z_m: s[1],
+            lateral_m: g.lateral_offset_m,
+            upper_arm_m: g.upper_arm_m,
+            forearm_m: g.forearm_m,
             upper_arm: Vec::new(),
             forearm: Vec::new(),
             wrist_radius_m: 0.0,
@@ -147,25 +211,18 @@ impl ArmModel {
             max_accel_rad_s2: [0.0; 6],
             reach_margin_m: 0.01,
         };
+        let frames4 = {
+            // J4's axis in the plane frame: through the wrist centre, in the x-z plane.
+            let a4 = robot.joint_axes(&q0)[3].1;
+            let d = [a4.dot(&frame.x), a4.z];
+            let l = d[0].hypot(d[1]);
+            [d[0] / l, d[1] / l]
+        };
         for (i, link) in robot.links().iter().enumerate() {
             for c in &link.colliders {
                 let world_from_shape = poses[i] * c.link_from_shape;
                 let (a, b, r) = enclosing_capsule(&c.shape, &world_from_shape);
-                let axial = |origin: Vec3, axis: Vec3| {
-                    let ts = [
-                        (a.coords - origin).dot(&axis),
-                        (b.coords - origin).dot(&axis),
-                    ];
-                    let perp = [
-                        (a.coords - origin - axis * ts[0]).norm(),
-                        (b.coords - origin - axis * ts[1]).norm(),
-                    ];
-                    AxialCapsule {
-                        t0_m: ts[0].min(ts[1]),
-                        t1_m: ts[0].max(ts[1]),
-                        radius_m: r + perp[0].max(perp[1]),
-                    }
-                };
+                let (pa, pb) = (PlaneFrame::of(&a, &frame), PlaneFrame::of(&b, &frame));
                 match seg[i] {
                     0 => {
                         arm.pedestal_radius_m = arm
@@ -174,14 +231,41 @@ impl ArmModel {
                         arm.pedestal_top_z_m = arm.pedestal_top_z_m.max(a.z.max(b.z) + r);
                     }
                     1 => arm.column.push(HandBody::Capsule {
-                        a_m: [a.x, a.y, a.z],
-                        b_m: [b.x, b.y, b.z],
+                        a_m: pa,
+                        b_m: pb,
                         radius_m: r,
                     }),
-                    2 => arm.upper_arm.push(axial(s, u)),
-                    3 | 4 => arm.forearm.push(axial(e, v)),
+                    2 => arm.upper_arm.push(AxialCapsule {
+                        a_m: upper_frame.local(pa),
+                        b_m: upper_frame.local(pb),
+                        radius_m: r,
+                    }),
+                    3 => arm.forearm.push(AxialCapsule {
+                        a_m: fore_frame.local(pa),
+                        b_m: fore_frame.local(pb),
+                        radius_m: r,
+                    }),
+                    4 => {
+                        // Turned by J4: enclose symmetrically about J4's axis through W.
+                        let on_axis = |p: [f64; 3]| {
+                            let (dx, dy, dz) = (p[0] - w0[0], p[1] - w0[1], p[2] - w0[2]);
+                            let t = dx * frames4[0] + dz * frames4[1];
+                            let off = (dx - t * frames4[0]).hypot(dz - t * frames4[1]).hypot(dy);
+                            (t, off)
+                        };
+                        let (ta, oa) = on_axis(pa);
+                        let (tb, ob) = on_axis(pb);
+                        let point =
+                            |t: f64| [w0[0] + t * frames4[0], w0[1], w0[2] + t * frames4[1]];
+                        arm.forearm.push(AxialCapsule {
+                            a_m: fore_frame.local(point(ta)),
+                            b_m: fore_frame.local(point(tb)),
+                            radius_m: r + oa.max(ob),
+                        });
+                    }
                     5 => {
-                        let c_w = world_from_shape.translation.vector - w;
+                        let c_w =
+                            world_from_shape.translation.vector - robot.wrist_centre(&q0).coords;
                         arm.wrist_radius_m = arm
                             .wrist_radius_m
                             .max(c_w.norm() + c.shape.bounding_radius_m());
@@ -190,11 +274,11 @@ impl ArmModel {
                 }
             }
         }
-        // The hand in the hand-down orientation at φ = 0, for both extreme gripper widths.
-        let w_ref = Point3::new(0.7, 0.0, arm.shoulder_z_m);
-        let q_ref = robot
-            .ik_wrist(&w_ref, KinematicState::default())
-            .map_err(|e| fail(format!("IK at a reference point: {e}")))?;
+        // The hand in the hand-down orientation at φ = 0, for both extreme gripper widths. With
+        // the tool pose fixed the hand's pose is the same on every branch, so any reachable
+        // reference will do.
+        let (w_ref, q_ref) = reference_configuration(robot, g)
+            .ok_or_else(|| fail("no reachable reference point for the hand".into()))?;
         for width in [0.0, robot.gripper().max_width_m] {
             let placed = robot.placed_shapes(&q_ref, width);
             for p in placed.iter().filter(|p| seg[p.link] == 6) {
@@ -227,42 +311,97 @@ impl ArmModel {
         Ok(arm)
     }
 
-    /// Fits signs and offsets of the joint map to the robot's own IK and verifies them.
+    /// Fits signs and offsets of the joint map to the robot's own IK on this branch and
+    /// verifies them at every probe.
     fn fit_joint_map(&mut self, robot: &Robot) -> Result<(), String> {
-        let sz = self.shoulder_z_m;
-        let probes = [
-            (0.55, sz + 0.35),
-            (0.95, sz - 0.25),
-            (0.6, sz - 0.55),
-            (0.3, sz + 0.6),
+        let (sx, sz) = (self.shoulder_x_m, self.shoulder_z_m);
+        let reach = self.upper_arm_m + self.forearm_m;
+        let side = match self.branch.shoulder {
+            Shoulder::Front => 1.0,
+            Shoulder::Back => -1.0,
+        };
+        // Probes relative to the shoulder, scaled to the arm, on the branch's side; those the
+        // joint limits refuse are skipped.
+        let rel = [
+            (0.45, 0.28),
+            (0.77, -0.2),
+            (0.49, -0.45),
+            (0.3, 0.49),
+            (0.6, 0.1),
+            (0.35, -0.6),
+            (0.55, 0.5),
+            (0.7, -0.45),
+            (0.25, 0.7),
+            (0.4, -0.75),
         ];
         let mut samples = Vec::new();
-        for &(x, z) in &probes {
-            let q = robot
-                .ik_wrist(&Point3::new(x, 0.0, z), KinematicState::default())
-                .map_err(|e| format!("IK probe at ({x}, {z}): {e}"))?;
-            let (te, tf) = self.planar_ik(x, z).ok_or("probe out of planar reach")?;
-            samples.push((q, [te, te - tf, tf - self.joints.hand_elevation_rad]));
+        let mut last_error = String::new();
+        for &(dx, dz) in &rel {
+            let x = sx + side * dx * reach;
+            let z = sz + dz * reach;
+            // The probe must lie on the branch's side of J1's axis.
+            if side * x <= 1e-6 {
+                continue;
+            }
+            let r = x.hypot(self.lateral_m);
+            let Some((te, tf)) = self.planar_ik(x, z) else {
+                continue;
+            };
+            match robot.ik_wrist(&Point3::new(r, 0.0, z), self.branch) {
+                Ok(q) => {
+                    samples.push((x, z, q, [te, te - tf, tf - self.joints.hand_elevation_rad]))
+                }
+                Err(e) => last_error = e.to_string(),
+            }
         }
-        let (qa, aa) = samples[0];
-        let (qb, ab) = samples[1];
+        if samples.len() < 2 {
+            return Err(format!(
+                "the branch {:?} reaches too few probe points within the joint limits ({last_error})",
+                self.branch
+            ));
+        }
+        let (xa, _, qa, aa) = samples[0];
+        let (xb, _, qb, ab) = samples
+            .iter()
+            .copied()
+            .find(|s| (0..3).all(|k| (s.3[k] - aa[k]).abs() > 1e-3))
+            .ok_or("the probes do not separate the joint angles")?;
         for (slot, joint) in [(1usize, 1usize), (2, 2), (3, 4)] {
             let angle = slot - 1;
-            let s = ((qb[joint] - qa[joint]) / (ab[angle] - aa[angle])).signum();
+            let ds = wismo_robot::math::wrap_angle(qb[joint] - qa[joint]) / (ab[angle] - aa[angle]);
+            let s = ds.signum();
             self.joints.sign[slot] = s;
             self.joints.offset_rad[slot] = qa[joint] - s * aa[angle];
         }
-        self.joints.sign[0] = 1.0;
-        self.joints.offset_rad[0] = 0.0;
-        self.joints.q4_q6_rad = [qa[3], qa[5]];
-        for &(x, z) in &probes {
+        let (da, db) = (self.plane_delta_rad(xa), self.plane_delta_rad(xb));
+        // J1: q1 = s1·(φ + δ) + o1, fitted from the probe at two azimuths.
+        let phi_b = 0.5f64;
+        let rb = xa.hypot(self.lateral_m);
+        let za = samples[0].1;
+        let q1b = robot
+            .ik_wrist(
+                &Point3::new(rb * phi_b.cos(), rb * phi_b.sin(), za),
+                self.branch,
+            )
+            .map_err(|e| e.to_string())?[0];
+        let s1 = (wismo_robot::math::wrap_angle(q1b - qa[0]) / phi_b).signum();
+        self.joints.sign[0] = s1;
+        self.joints.offset_rad[0] = qa[0] - s1 * da;
+        self.joints.q6_per_delta = if (db - da).abs() > 1e-6 {
+            (wismo_robot::math::wrap_angle(qb[5] - qa[5]) / (db - da)).round()
+        } else {
+            0.0
+        };
+        self.joints.q4_q6_rad = [qa[3], qa[5] - self.joints.q6_per_delta * da];
+        for &(x, z, _, _) in &samples {
+            let r = x.hypot(self.lateral_m);
             for phi in [-1.0f64, 0.5] {
-                let p = Point3::new(x * phi.cos(), x * phi.sin(), z);
-                let q = robot
-                    .ik_wrist(&p, KinematicState::default())
-                    .map_err(|e| e.to_string())?;
+                let p = Point3::new(r * phi.cos(), r * phi.sin(), z);
+                let Ok(q) = robot.ik_wrist(&p, self.branch) else {
+                    continue;
+                };
                 let mine = self
-                    .joints_for(phi, x, z)
+                    .joints_for(phi, r, z)
                     .ok_or("probe out of planar reach")?;
                 let bad =
                     (0..6).find(|&k| (wismo_robot::math::wrap_angle(q[k] - mine[k])).abs() > 1e-6);
@@ -276,35 +415,62 @@ impl ArmModel {
                 }
             }
         }
-        // The IK's default branch keeps J5 ≥ 0; near 0 the wrist is singular, so the c-space
-        // keeps a small margin and never asks the IK to switch branches.
+        // J5 = 0 is the wrist singularity between the wrist branches: the c-space keeps a
+        // margin from it, and from the bend at which the hand would touch the forearm.
         let (lo, hi) = self.limits_rad[4];
-        self.limits_rad[4] = (lo.max(0.05), hi.min(self.hand_fold_limit(robot)));
+        let fold = self.hand_fold_limit(robot);
+        self.limits_rad[4] = match self.branch.wrist {
+            wismo_robot::Wrist::NoFlip => (lo.max(0.05), hi.min(fold)),
+            wismo_robot::Wrist::Flip => (lo.max(-fold), hi.min(-0.05)),
+        };
         Ok(())
     }
+}
+
+/// A hand-down configuration at φ = 0 on any branch, for the hand's envelope.
+fn reference_configuration(
+    robot: &Robot,
+    g: &wismo_robot::ArmGeometry,
+) -> Option<(Point3, wismo_robot::Joints)> {
+    let reach = g.upper_arm_m + g.forearm_m;
+    for frac in [0.57, 0.45, 0.7, 0.35] {
+        for dz in [0.0, 0.2, -0.2] {
+            let x = g.shoulder_offset_m + frac * reach;
+            let r = x.hypot(g.lateral_offset_m);
+            let w = Point3::new(r, 0.0, g.shoulder_height_m + dz * reach);
+            for state in KinematicState::all() {
+                if let Ok(q) = robot.ik_wrist(&w, state) {
+                    return Some((w, q));
+                }
+            }
+        }
+    }
+    None
 }
 
 impl ArmModel {
     /// The J5 bend at which the hand first touches the forearm (over every J6 angle and gripper
     /// width), less a margin: cells that would bend the wrist further are forbidden.
     fn hand_fold_limit(&self, robot: &Robot) -> f64 {
-        let (_, hi) = self.limits_rad[4];
+        let (lo, hi) = self.limits_rad[4];
+        let flip = self.branch.wrist == wismo_robot::Wrist::Flip;
+        let (sign, end) = if flip { (-1.0, -lo) } else { (1.0, hi) };
         let q4 = self.joints.q4_q6_rad[0];
         let widths = [0.0, robot.gripper().max_width_m];
-        let mut q5 = 0.0;
-        while q5 <= hi {
+        let mut bend = 0.0;
+        while bend <= end {
             for k in 0..36 {
                 let q6 = -std::f64::consts::PI + k as f64 * std::f64::consts::TAU / 36.0;
                 for &w in &widths {
-                    let q = [0.0, 0.0, 0.0, q4, q5, q6];
+                    let q = [0.0, 0.0, 0.0, q4, sign * bend, q6];
                     if robot.self_collision(&q, w).is_some() {
-                        return q5 - 0.1;
+                        return bend - 0.1;
                     }
                 }
             }
-            q5 += 0.01;
+            bend += 0.01;
         }
-        hi
+        end
     }
 }
 

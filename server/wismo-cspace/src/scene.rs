@@ -6,9 +6,10 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use wismo_robot::{Geometry, Iso3, Point3, Robot, World};
+use wismo_robot::{Geometry, Iso3, Joints, KinematicState, Point3, Robot, World, kinematic_state};
 
 use crate::arm::ArmModel;
+use crate::branch::{BranchChange, check_free_motion, joint_motion};
 use crate::exact::{ExactObstacle, ExactReport, exact_check};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::map::CSpaceMap;
@@ -62,6 +63,12 @@ pub enum SceneError {
     /// The path could not become a trajectory.
     #[error(transparent)]
     Motion(#[from] MotionError),
+    /// The scene does not serve this kinematic branch.
+    #[error("the c-space does not serve the kinematic branch {branch}")]
+    BranchNotServed {
+        /// The branch.
+        branch: KinematicState,
+    },
     /// A position lies outside the c-space grid.
     #[error("{what} at ({x:.3}, {y:.3}, {z:.3}) is outside the c-space grid")]
     OutsideGrid {
@@ -83,8 +90,10 @@ pub struct TableInfo {
     pub loaded: bool,
     /// Load or build time, seconds.
     pub seconds: f64,
-    /// Size figures.
+    /// Size figures (of the first branch's table).
     pub stats: TableStats,
+    /// Tables (one per kinematic branch served).
+    pub tables: usize,
 }
 
 /// Timings of one planned motion, seconds.
@@ -117,13 +126,113 @@ pub struct MotionPlan {
     pub exact: ExactReport,
     /// Timings.
     pub timings: PlanTimings,
+    /// The kinematic branch the motion keeps.
+    pub branch: KinematicState,
 }
 
-/// A robot with its c-space map and the world's exact obstacles, kept in step.
-pub struct Scene {
-    robot: Robot,
+/// One part of a gross motion: a c-space path on one branch, or a change of branch.
+#[derive(Clone, Debug)]
+pub enum GrossSegment {
+    /// A path planned in one branch's c-space.
+    Path(MotionPlan),
+    /// A joint-space change of branch through free space.
+    BranchChange(BranchChange),
+}
+
+impl GrossSegment {
+    /// The segment's trajectory.
+    pub fn trajectory(&self) -> &JointTrajectory {
+        match self {
+            Self::Path(p) => &p.trajectory,
+            Self::BranchChange(c) => &c.trajectory,
+        }
+    }
+
+    /// The branch the arm is on at the segment's end.
+    pub fn branch(&self) -> KinematicState {
+        match self {
+            Self::Path(p) => p.branch,
+            Self::BranchChange(c) => c.to,
+        }
+    }
+}
+
+/// A gross motion: c-space paths, with a change of branch between them where the start's
+/// branch cannot reach the goal.
+#[derive(Clone, Debug)]
+pub struct GrossPlan {
+    /// The segments in order; consecutive segments meet at rest.
+    pub segments: Vec<GrossSegment>,
+}
+
+impl GrossPlan {
+    /// The branches the motion is on, in order (one entry without a change of branch).
+    pub fn branches(&self) -> Vec<KinematicState> {
+        let mut out: Vec<KinematicState> = Vec::new();
+        for s in &self.segments {
+            if let GrossSegment::BranchChange(c) = s
+                && out.is_empty()
+            {
+                out.push(c.from);
+            }
+            if out.last() != Some(&s.branch()) {
+                out.push(s.branch());
+            }
+        }
+        out
+    }
+
+    /// The whole motion as one trajectory (the segments one after another).
+    pub fn trajectory(&self) -> JointTrajectory {
+        let mut out = JointTrajectory::default();
+        for s in &self.segments {
+            let t = s.trajectory();
+            let offset = out.duration_s();
+            let skip = usize::from(!out.t_s.is_empty());
+            for i in skip..t.t_s.len() {
+                out.t_s.push(offset + t.t_s[i]);
+                out.q_rad.push(t.q_rad[i]);
+                if let Some(w) = t.wrist_m.get(i) {
+                    out.wrist_m.push(*w);
+                }
+            }
+        }
+        out
+    }
+
+    /// Whether every segment passed its exact check.
+    pub fn is_exactly_free(&self) -> bool {
+        self.segments.iter().all(|s| match s {
+            GrossSegment::Path(p) => p.exact.is_free(),
+            GrossSegment::BranchChange(c) => c.exact.is_free(),
+        })
+    }
+
+    /// The c-space paths' waypoints, in order (wrist centre, world frame).
+    pub fn wrist_waypoints_m(&self) -> Vec<[f64; 3]> {
+        self.segments
+            .iter()
+            .filter_map(|s| match s {
+                GrossSegment::Path(p) => Some(p.waypoints.iter().map(|w| w.wrist.to_xyz())),
+                GrossSegment::BranchChange(_) => None,
+            })
+            .flatten()
+            .collect()
+    }
+}
+
+/// One kinematic branch's c-space: its planar arm model and map.
+struct BranchSpace {
     arm: ArmModel,
     map: CSpaceMap,
+}
+
+/// A robot with its c-space maps (one per kinematic branch served) and the world's exact
+/// obstacles, kept in step.
+pub struct Scene {
+    robot: Robot,
+    /// The branches' c-spaces, the preferred (primary) first.
+    spaces: Vec<BranchSpace>,
     planner: Planner,
     exact: Vec<ExactObstacle>,
     /// Gripper opening used for the exact check, metres.
@@ -154,66 +263,111 @@ pub fn object_obstacle(
 }
 
 impl Scene {
-    /// A scene for `robot` with an already loaded table (no obstacles yet).
+    /// A scene for `robot` with an already loaded table for `arm`'s branch (no obstacles yet).
     pub fn new(robot: Robot, arm: ArmModel, table: Arc<OcmemTable>) -> Self {
-        let map = CSpaceMap::new(table, Iso3::identity());
+        Self::with_branches(robot, vec![(arm, table)])
+    }
+
+    /// A scene serving several branches, each with its arm model and table; the first is
+    /// the primary branch (see [`Scene::map`]). Panics on an empty list (an invariant of the
+    /// caller: a scene serves at least one branch).
+    pub fn with_branches(robot: Robot, spaces: Vec<(ArmModel, Arc<OcmemTable>)>) -> Self {
+        assert!(!spaces.is_empty(), "a scene serves at least one branch");
         Self {
             robot,
-            arm,
-            map,
+            spaces: spaces
+                .into_iter()
+                .map(|(arm, table)| BranchSpace {
+                    arm,
+                    map: CSpaceMap::new(table, Iso3::identity()),
+                })
+                .collect(),
             planner: Planner::new(),
             exact: Vec::new(),
             gripper_width_m: 0.0,
         }
     }
 
-    /// The table for `world`'s robot (loaded from `<world>/cache/` or built and stored there) and a
-    /// scene with every object of the world that has geometry as an obstacle.
+    /// The arm models of the branches a world's scene serves ([`World::branches`]), with the
+    /// reasons of those that do not fit (a branch the joint limits never allow with the hand down). An error if the
+    /// first branch does not fit.
+    #[allow(clippy::type_complexity)]
+    pub fn branch_arms(
+        world: &World,
+        cfg: &CSpaceConfig,
+    ) -> Result<(Vec<ArmModel>, Vec<(KinematicState, ArmModelError)>), SceneError> {
+        let wanted = world.branches().to_vec();
+        let mut arms = Vec::new();
+        let mut refused = Vec::new();
+        for (i, b) in wanted.into_iter().enumerate() {
+            match ArmModel::from_robot_branch(world.robot(), cfg.load, b) {
+                Ok(arm) => arms.push(arm),
+                Err(e) if i > 0 => refused.push((b, e)),
+                Err(e) => return Err(e.into()),
+            }
+        }
+        Ok((arms, refused))
+    }
+
+    /// The tables for `world`'s robot (one per branch served, loaded from `<world>/cache/` or
+    /// built and stored there) and a scene with every object of the world that has geometry as
+    /// an obstacle.
     pub fn from_world(
         world: &World,
         cfg: &CSpaceConfig,
         progress: bool,
     ) -> Result<(Self, TableInfo), SceneError> {
         let robot = world.robot().clone();
-        let arm = ArmModel::from_robot(&robot, cfg.load)?;
-        let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
+        let (arms, _) = Self::branch_arms(world, cfg)?;
         let t = Instant::now();
-        let (table, loaded) =
-            OcmemTable::load_or_build(world.dir(), &arm, spec, cfg.padding_m, progress)?;
+        let mut spaces = Vec::with_capacity(arms.len());
+        let mut loaded_all = true;
+        let mut stats = None;
+        for arm in arms {
+            let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
+            let (table, loaded) =
+                OcmemTable::load_or_build(world.dir(), &arm, spec, cfg.padding_m, progress)?;
+            loaded_all &= loaded;
+            stats.get_or_insert_with(|| table.stats());
+            spaces.push((arm, Arc::new(table)));
+        }
         let seconds = t.elapsed().as_secs_f64();
-        let stats = table.stats();
-        let mut scene = Self::new(robot, arm, Arc::new(table));
+        let tables = spaces.len();
+        let mut scene = Self::with_branches(robot, spaces);
         for o in world.objects() {
             if let Some(g) = &o.geometry {
                 scene.add_object(&o.name, &o.world_from_object, g);
             }
         }
+        let stats = stats.unwrap_or_else(|| scene.spaces[0].map.table().stats());
         Ok((
             scene,
             TableInfo {
-                loaded,
+                loaded: loaded_all,
                 seconds,
                 stats,
+                tables,
             },
         ))
     }
 
-    /// Builds (or loads) only the table of a world, for `wismo table build`.
+    /// Builds (or loads) only the primary branch's table of a world, for `wismo table build`.
     pub fn table_for_world(
         world: &World,
         cfg: &CSpaceConfig,
         progress: bool,
         rebuild: bool,
     ) -> Result<(Arc<OcmemTable>, TableInfo), SceneError> {
-        let arm = ArmModel::from_robot(world.robot(), cfg.load)?;
+        let (arms, _) = Self::branch_arms(world, cfg)?;
+        let arm = &arms[0];
         let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
         let t = Instant::now();
         let (table, loaded) = if rebuild {
-            let table = OcmemTable::build(&arm, spec, cfg.padding_m, progress);
+            let table = OcmemTable::build(arm, spec, cfg.padding_m, progress);
             table.save(&OcmemTable::cache_path(world.dir(), table.key()))?;
             (table, false)
         } else {
-            OcmemTable::load_or_build(world.dir(), &arm, spec, cfg.padding_m, progress)?
+            OcmemTable::load_or_build(world.dir(), arm, spec, cfg.padding_m, progress)?
         };
         let seconds = t.elapsed().as_secs_f64();
         let stats = table.stats();
@@ -223,6 +377,7 @@ impl Scene {
                 loaded,
                 seconds,
                 stats,
+                tables: 1,
             },
         ))
     }
@@ -235,7 +390,9 @@ impl Scene {
     /// Adds (or replaces) an object with geometry as an obstacle.
     pub fn add_object(&mut self, name: &str, world_from_object: &Iso3, geometry: &Geometry) {
         let (b, world_from_shape, shape) = object_obstacle(world_from_object, geometry);
-        self.map.add_obstacle(name, b);
+        for s in &mut self.spaces {
+            s.map.add_obstacle(name, b);
+        }
         self.exact.retain(|o| o.name != name);
         self.exact.push(ExactObstacle {
             name: name.to_owned(),
@@ -246,7 +403,9 @@ impl Scene {
 
     /// Adds (or replaces) a box obstacle given by its centre pose and half extents.
     pub fn add_box(&mut self, name: &str, obstacle: BoxObstacle) {
-        self.map.add_obstacle(name, obstacle);
+        for s in &mut self.spaces {
+            s.map.add_obstacle(name, obstacle);
+        }
         self.exact.retain(|o| o.name != name);
         let h = obstacle.half_extents_m;
         self.exact.push(ExactObstacle {
@@ -258,11 +417,13 @@ impl Scene {
 
     /// Moves an obstacle; false if unknown.
     pub fn move_obstacle(&mut self, name: &str, world_from_box: Iso3) -> bool {
-        let Some(old) = self.map.obstacle(name).copied() else {
+        let Some(old) = self.spaces[0].map.obstacle(name).copied() else {
             return false;
         };
         let delta = world_from_box * old.world_from_box.inverse();
-        self.map.move_obstacle(name, world_from_box);
+        for s in &mut self.spaces {
+            s.map.move_obstacle(name, world_from_box);
+        }
         for o in self.exact.iter_mut().filter(|o| o.name == name) {
             o.world_from_shape = delta * o.world_from_shape;
         }
@@ -272,7 +433,11 @@ impl Scene {
     /// Removes an obstacle (e.g. the object about to be gripped); false if unknown.
     pub fn remove_obstacle(&mut self, name: &str) -> bool {
         self.exact.retain(|o| o.name != name);
-        self.map.remove_obstacle(name)
+        let mut known = false;
+        for s in &mut self.spaces {
+            known |= s.map.remove_obstacle(name);
+        }
+        known
     }
 
     /// The robot.
@@ -280,14 +445,33 @@ impl Scene {
         &self.robot
     }
 
-    /// The planar arm model behind the table.
+    /// The planar arm model behind the primary branch's table.
     pub fn arm(&self) -> &ArmModel {
-        &self.arm
+        &self.spaces[0].arm
     }
 
-    /// The c-space map.
+    /// The primary branch's c-space map.
     pub fn map(&self) -> &CSpaceMap {
-        &self.map
+        &self.spaces[0].map
+    }
+
+    /// The branches this scene serves, the primary first.
+    pub fn branches(&self) -> Vec<KinematicState> {
+        self.spaces.iter().map(|s| s.arm.branch).collect()
+    }
+
+    /// The arm model of a branch, if served.
+    pub fn arm_of(&self, branch: KinematicState) -> Option<&ArmModel> {
+        self.space(branch).map(|s| &s.arm)
+    }
+
+    /// The c-space map of a branch, if served.
+    pub fn map_of(&self, branch: KinematicState) -> Option<&CSpaceMap> {
+        self.space(branch).map(|s| &s.map)
+    }
+
+    fn space(&self, branch: KinematicState) -> Option<&BranchSpace> {
+        self.spaces.iter().find(|s| s.arm.branch == branch)
     }
 
     /// The planner (its scratch holds MINPOT's last distance field).
@@ -302,7 +486,7 @@ impl Scene {
 
     /// The grid.
     pub fn spec(&self) -> &GridSpec {
-        self.map.table().spec()
+        self.map().table().spec()
     }
 
     /// The c-space cell of a wrist centre (world frame).
@@ -314,44 +498,62 @@ impl Scene {
         ]))
     }
 
-    /// Why a wrist position's cell is forbidden, or `None` if it is free.
+    /// Why a wrist position's cell is forbidden on the primary branch, or `None` if it is free.
     pub fn why_forbidden(&self, wrist_in_world: &Point3) -> Option<Forbidden> {
         match self.cell_of(wrist_in_world) {
             None => Some(Forbidden::OutsideGrid),
-            Some(c) => self.map.explain(c),
+            Some(c) => self.map().explain(c),
         }
     }
 
-    /// Plans a gross motion between two tool poses (hand pointing down, any yaw).
+    /// Why a wrist position's cell is forbidden on `branch` (not served: outside), or `None`.
+    pub fn why_forbidden_on(
+        &self,
+        wrist_in_world: &Point3,
+        branch: KinematicState,
+    ) -> Option<Forbidden> {
+        let map = self.map_of(branch)?;
+        match map.table().spec().ccell_at(Cyl::from_xyz([
+            wrist_in_world.x,
+            wrist_in_world.y,
+            wrist_in_world.z,
+        ])) {
+            None => Some(Forbidden::OutsideGrid),
+            Some(c) => map.explain(c),
+        }
+    }
+
+    /// Plans a gross motion between two tool poses (hand pointing down, any yaw) on the
+    /// primary branch.
     pub fn plan_tool(
         &mut self,
         from: &Iso3,
         to: &Iso3,
         kind: PlannerKind,
     ) -> Result<MotionPlan, SceneError> {
+        let branch = self.spaces[0].arm.branch;
+        self.plan_tool_on(from, to, kind, branch)
+    }
+
+    /// Plans a gross motion between two tool poses on one branch.
+    pub fn plan_tool_on(
+        &mut self,
+        from: &Iso3,
+        to: &Iso3,
+        kind: PlannerKind,
+        branch: KinematicState,
+    ) -> Result<MotionPlan, SceneError> {
         let wa = self.robot.wrist_for_tool(from);
         let wb = self.robot.wrist_for_tool(to);
-        // A two-jaw gripper is symmetric under a half turn about its axis, so a position's yaw is
-        // taken modulo π: the offset from φ then stays within ±π/2 and J6 far from its limits.
-        let yaw = |t: &Iso3, w: &Point3| {
-            let off = wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
-            let half = std::f64::consts::FRAC_PI_2;
-            if off > half {
-                off - std::f64::consts::PI
-            } else if off <= -half {
-                off + std::f64::consts::PI
-            } else {
-                off
-            }
-        };
         let opts = MotionOptions {
-            yaw_offset_rad: (yaw(from, &wa), yaw(to, &wb)),
+            yaw_offset_rad: (yaw_offset(from, &wa), yaw_offset(to, &wb)),
+            branch,
             ..MotionOptions::default()
         };
         self.plan_wrist(&wa, &wb, kind, &opts)
     }
 
-    /// Plans a gross motion between two wrist-centre positions (world frame).
+    /// Plans a gross motion between two wrist-centre positions (world frame) on `opts.branch`.
     pub fn plan_wrist(
         &mut self,
         from: &Point3,
@@ -365,13 +567,23 @@ impl Scene {
             y: p.y,
             z: p.z,
         };
-        let start = self.cell_of(from).ok_or_else(|| outside("start", from))?;
-        let goal = self.cell_of(to).ok_or_else(|| outside("goal", to))?;
+        let index = self
+            .spaces
+            .iter()
+            .position(|s| s.arm.branch == opts.branch)
+            .ok_or(SceneError::BranchNotServed {
+                branch: opts.branch,
+            })?;
+        let map = &self.spaces[index].map;
+        let spec = *map.table().spec();
+        let cell = |p: &Point3| spec.ccell_at(Cyl::from_xyz([p.x, p.y, p.z]));
+        let start = cell(from).ok_or_else(|| outside("start", from))?;
+        let goal = cell(to).ok_or_else(|| outside("goal", to))?;
         let t0 = Instant::now();
-        let path = self.planner.plan(kind, &self.map, start, goal)?;
+        let path = self.planner.plan(kind, map, start, goal)?;
         let t1 = Instant::now();
         let cyl = |p: &Point3| Cyl::from_xyz([p.x, p.y, p.z]);
-        let waypoints = smooth_path(&self.map, &path.cells, cyl(from), cyl(to));
+        let waypoints = smooth_path(map, &path.cells, cyl(from), cyl(to));
         let waypoint_length_m = waypoints
             .windows(2)
             .map(|w| dist(w[0].wrist, w[1].wrist))
@@ -401,12 +613,194 @@ impl Scene {
             trajectory,
             exact,
             timings,
+            branch: opts.branch,
         })
+    }
+
+    /// Plans a gross motion from the arm's configuration `q_from` to the tool pose `to`,
+    /// changing branch where the start's branch cannot get there.
+    ///
+    /// The start's branch is tried first. Otherwise each other served branch (in order of
+    /// preference) that reaches the goal is tried, changing branch at the start, else at a
+    /// wrist position free on both branches (nearest the start first): a joint-space motion
+    /// checked against the exact geometry ([`check_free_motion`]), with c-space paths before
+    /// and after it. The error is the start branch's own if nothing works.
+    pub fn plan_gross(
+        &mut self,
+        q_from: &Joints,
+        to: &Iso3,
+        kind: PlannerKind,
+    ) -> Result<GrossPlan, SceneError> {
+        let from = self.robot.tool_pose(q_from);
+        let start_branch = kinematic_state(&self.robot, q_from);
+        // The start's branch first; its plan is returned as planned (the exact report rides
+        // along for the caller), and only a failure to plan tries another branch.
+        let first_error = if self.space(start_branch).is_some() {
+            match self.plan_tool_on(&from, to, kind, start_branch) {
+                Ok(p) => {
+                    return Ok(GrossPlan {
+                        segments: vec![GrossSegment::Path(p)],
+                    });
+                }
+                Err(e) => e,
+            }
+        } else {
+            SceneError::BranchNotServed {
+                branch: start_branch,
+            }
+        };
+        let wb = self.robot.wrist_for_tool(to);
+        let yaw_to = yaw_offset(to, &wb);
+        for target in self.branches() {
+            if target == start_branch || self.why_forbidden_on(&wb, target).is_some() {
+                continue;
+            }
+            for w_switch in self.switch_candidates(&from, start_branch, target) {
+                if let Some(plan) = self.try_switch(
+                    q_from,
+                    &from,
+                    start_branch,
+                    target,
+                    &w_switch,
+                    to,
+                    yaw_to,
+                    kind,
+                ) {
+                    return Ok(plan);
+                }
+            }
+        }
+        Err(first_error)
+    }
+
+    /// Wrist positions at which to change from `a` to `b`: the start, then cells free on both
+    /// branches by increasing distance from the start (at most a few dozen).
+    fn switch_candidates(&self, from: &Iso3, a: KinematicState, b: KinematicState) -> Vec<Point3> {
+        let start = self.robot.wrist_for_tool(from);
+        let mut out = vec![start];
+        let (Some(ma), Some(mb)) = (self.map_of(a), self.map_of(b)) else {
+            return out;
+        };
+        let spec = *ma.table().spec();
+        if spec != *mb.table().spec() {
+            return out;
+        }
+        let mut free: Vec<(f64, Point3)> = Vec::new();
+        // A coarse lattice of cells (every other index) keeps the search short.
+        for z in (0..spec.n_z).step_by(2) {
+            for r in (0..spec.n_r).step_by(2) {
+                for phi in (0..spec.n_phi).step_by(usize::from((spec.n_phi / 36).max(1))) {
+                    let c = CCell { r, phi, z };
+                    if ma.explain(c).is_none() && mb.explain(c).is_none() {
+                        let p = spec.centre(c).to_xyz();
+                        let p = Point3::new(p[0], p[1], p[2]);
+                        free.push(((p - start).norm(), p));
+                    }
+                }
+            }
+        }
+        free.sort_by(|x, y| x.0.total_cmp(&y.0));
+        out.extend(free.into_iter().take(24).map(|(_, p)| p));
+        out
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn try_switch(
+        &mut self,
+        q_from: &Joints,
+        from: &Iso3,
+        a: KinematicState,
+        b: KinematicState,
+        w_switch: &Point3,
+        to: &Iso3,
+        yaw_to: f64,
+        kind: PlannerKind,
+    ) -> Option<GrossPlan> {
+        let mut segments = Vec::new();
+        let start_wrist = self.robot.wrist_for_tool(from);
+        let at_start = (w_switch - start_wrist).norm() < 1e-9;
+        // The hand keeps the start's yaw offset through the change.
+        let yaw_from = yaw_offset(from, &start_wrist);
+        let q_a = if at_start {
+            *q_from
+        } else {
+            let opts = MotionOptions {
+                yaw_offset_rad: (yaw_from, yaw_from),
+                branch: a,
+                ..MotionOptions::default()
+            };
+            let p = self.plan_wrist(&start_wrist, w_switch, kind, &opts).ok()?;
+            if !p.exact.is_free() {
+                return None;
+            }
+            let q = *p.trajectory.q_rad.last()?;
+            segments.push(GrossSegment::Path(p));
+            q
+        };
+        let phi = w_switch.y.atan2(w_switch.x);
+        let rot = wismo_robot::math::hand_down(phi + yaw_from);
+        let tool = Iso3::from_parts(
+            (w_switch.coords - rot * self.robot.wrist_in_tool().coords).into(),
+            rot,
+        );
+        let q_b = self.robot.ik_tool(&tool, b).ok()?;
+        let change = joint_motion(&self.robot, &q_a, &q_b, 0.01);
+        let exact = check_free_motion(
+            &self.robot,
+            self.gripper_width_m,
+            &self.exact,
+            self.spaces[0].arm.floor_z_m,
+            &change,
+            0.01,
+        );
+        if !exact.is_free() {
+            return None;
+        }
+        let q_b = *change.q_rad.last()?;
+        segments.push(GrossSegment::BranchChange(BranchChange {
+            from: a,
+            to: b,
+            trajectory: change,
+            exact,
+        }));
+        let wb = self.robot.wrist_for_tool(to);
+        let opts = MotionOptions {
+            yaw_offset_rad: (yaw_from, yaw_to),
+            branch: b,
+            ..MotionOptions::default()
+        };
+        let mut p = self.plan_wrist(w_switch, &wb, kind, &opts).ok()?;
+        if !p.exact.is_free() {
+            return None;
+        }
+        // The path starts where the change ended (the same wrist and hand; J6 may differ by
+        // a whole turn, which the path keeps).
+        let first = *p.trajectory.q_rad.first()?;
+        if (0..6).any(|j| (first[j] - q_b[j]).abs() > 1e-6) {
+            return None;
+        }
+        p.trajectory.q_rad[0] = q_b;
+        segments.push(GrossSegment::Path(p));
+        Some(GrossPlan { segments })
     }
 
     /// Exact check of any trajectory against the scene's obstacles.
     pub fn exact_check(&self, traj: &JointTrajectory) -> ExactReport {
         exact_check(&self.robot, self.gripper_width_m, &self.exact, traj, 0.02)
+    }
+}
+
+/// A two-jaw gripper is symmetric under a half turn about its axis, so a position's yaw is taken
+/// modulo π: the offset from φ then stays within ±π/2 and J6 far from its limits.
+fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
+    let off = wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
+    let half = std::f64::consts::FRAC_PI_2;
+    if off > half {
+        off - std::f64::consts::PI
+    } else if off <= -half {
+        off + std::f64::consts::PI
+    } else {
+        off
     }
 }
 

@@ -61,6 +61,8 @@ pub struct SpliceOptions {
     /// such a splice is marked [`Splice::exact_check_needed`] and the caller must check it
     /// against the exact obstacles before running it.
     pub exact_ends: bool,
+    /// The kinematic branch the arm is on and the splice keeps.
+    pub branch: KinematicState,
 }
 
 impl Default for SpliceOptions {
@@ -71,6 +73,7 @@ impl Default for SpliceOptions {
             max_round_m: 0.3,
             control_step_s: 0.01,
             exact_ends: false,
+            branch: KinematicState::default(),
         }
     }
 }
@@ -175,14 +178,19 @@ fn wrist_state(robot: &Robot, q: &Joints, phi_near: f64) -> (Cyl, f64) {
     (c, psi)
 }
 
-fn ik_at(robot: &Robot, c: Cyl, yaw_rad: f64) -> Result<Joints, MotionError> {
+fn ik_at(
+    robot: &Robot,
+    c: Cyl,
+    yaw_rad: f64,
+    branch: KinematicState,
+) -> Result<Joints, MotionError> {
     let xyz = c.to_xyz();
     let wrist = Point3::new(xyz[0], xyz[1], xyz[2]);
     let rot = hand_down(yaw_rad);
     let tool_from_wrist = robot.wrist_in_tool().coords;
     let world_from_tool = Iso3::from_parts((wrist.coords - rot * tool_from_wrist).into(), rot);
     robot
-        .ik_tool(&world_from_tool, KinematicState::default())
+        .ik_tool(&world_from_tool, branch)
         .map_err(|e| MotionError::Ik {
             x: xyz[0],
             y: xyz[1],
@@ -447,7 +455,7 @@ fn time_corners(
         let mut q = if i == 0 {
             state.q_rad
         } else {
-            ik_at(robot, c, c.phi_rad + psi)?
+            ik_at(robot, c, c.phi_rad + psi, opts.branch)?
         };
         if let Some(pq) = qs.last() {
             let j6 = &robot.joints()[5];

@@ -121,8 +121,11 @@ pub struct OcmemTable {
     entries: Vec<Entry>,
     /// Static reason per c-space row, if every cell of the row is forbidden.
     row_reason: Vec<Option<StaticReason>>,
-    /// Whether each azimuth index is within the J1 limits.
-    phi_allowed: Vec<bool>,
+    /// Distinct masks of the azimuth indices within the J1 limits (with a lateral offset J1
+    /// depends on the row as well as on φ).
+    phi_masks: Vec<Vec<bool>>,
+    /// Per c-space row, its index into `phi_masks`.
+    row_mask: Vec<u16>,
     /// Difference coding between neighbouring cells: per ring, the entries not already covered by
     /// an entry of the ring one cell below (same row, containing run). Derived, not stored.
     delta_start: Vec<u32>,
@@ -130,7 +133,7 @@ pub struct OcmemTable {
 }
 
 /// Current file format version.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"WISMOCM\0";
 
 /// Result of building one c-space row.
@@ -197,10 +200,29 @@ impl OcmemTable {
             entries.extend(list);
         }
         ring_start.push(entries.len() as u32);
-        let phi_allowed = (0..spec.n_phi)
-            .map(|k| phi_within_j1(arm, &spec, k))
-            .collect();
-        Self::assemble(key, ring_start, entries, row_reason, phi_allowed)
+        let mut phi_masks: Vec<Vec<bool>> = Vec::new();
+        let mut row_mask = Vec::with_capacity(spec.n_rows());
+        for row in 0..spec.n_rows() {
+            let (r, z) = spec.row_rz(row);
+            let (r0, r1) = spec.r_bounds(r);
+            let (z0, z1) = spec.z_bounds(z);
+            let delta = arm
+                .plane_rect(Interval { lo: r0, hi: r1 }, Interval { lo: z0, hi: z1 })
+                .map(|rect| rect.delta)
+                .unwrap_or(Interval { lo: 0.0, hi: 0.0 });
+            let mask: Vec<bool> = (0..spec.n_phi)
+                .map(|k| phi_within_j1(arm, &spec, k, delta))
+                .collect();
+            let index = match phi_masks.iter().position(|m| *m == mask) {
+                Some(i) => i,
+                None => {
+                    phi_masks.push(mask);
+                    phi_masks.len() - 1
+                }
+            };
+            row_mask.push(index as u16);
+        }
+        Self::assemble(key, ring_start, entries, row_reason, phi_masks, row_mask)
     }
 
     fn assemble(
@@ -208,14 +230,16 @@ impl OcmemTable {
         ring_start: Vec<u32>,
         entries: Vec<Entry>,
         row_reason: Vec<Option<StaticReason>>,
-        phi_allowed: Vec<bool>,
+        phi_masks: Vec<Vec<bool>>,
+        row_mask: Vec<u16>,
     ) -> Self {
         let mut t = Self {
             key,
             ring_start,
             entries,
             row_reason,
-            phi_allowed,
+            phi_masks,
+            row_mask,
             delta_start: Vec::new(),
             delta: Vec::new(),
         };
@@ -297,8 +321,9 @@ impl OcmemTable {
 
     /// The static reason of a c-space cell, if it is forbidden regardless of obstacles.
     pub fn static_reason(&self, row: usize, phi: u16) -> Option<StaticReason> {
-        self.row_reason[row]
-            .or((!self.phi_allowed[usize::from(phi)]).then_some(StaticReason::JointLimit))
+        self.row_reason[row].or((!self.phi_masks[usize::from(self.row_mask[row])]
+            [usize::from(phi)])
+        .then_some(StaticReason::JointLimit))
     }
 
     /// The static mask as a cell set.
@@ -310,7 +335,7 @@ impl OcmemTable {
                 set.fill_row(row);
             } else {
                 for k in 0..spec.n_phi {
-                    if !self.phi_allowed[usize::from(k)] {
+                    if !self.phi_masks[usize::from(self.row_mask[row])][usize::from(k)] {
                         set.set(row, k);
                     }
                 }
@@ -440,7 +465,13 @@ impl OcmemTable {
             out.extend_from_slice(&v.to_le_bytes());
         }
         out.extend(self.row_reason.iter().map(|r| reason_code(*r)));
-        out.extend(self.phi_allowed.iter().map(|&a| u8::from(a)));
+        out.extend_from_slice(&(self.phi_masks.len() as u16).to_le_bytes());
+        for mask in &self.phi_masks {
+            out.extend(mask.iter().map(|&a| u8::from(a)));
+        }
+        for m in &self.row_mask {
+            out.extend_from_slice(&m.to_le_bytes());
+        }
         let mut prev = [0i64; 3];
         for ring in 0..s.n_rows() {
             let mut sorted: Vec<Entry> = self.entries(ring).to_vec();
@@ -512,11 +543,24 @@ impl OcmemTable {
             .iter()
             .map(|&c| reason_from_code(c))
             .collect::<Result<Vec<_>, _>>()?;
-        let phi_allowed = rd
-            .take(usize::from(n_phi))?
-            .iter()
-            .map(|&a| a != 0)
-            .collect();
+        let n_masks = usize::from(u16::from_le_bytes(rd.arr()?));
+        let mut phi_masks = Vec::with_capacity(n_masks);
+        for _ in 0..n_masks {
+            phi_masks.push(
+                rd.take(usize::from(n_phi))?
+                    .iter()
+                    .map(|&a| a != 0)
+                    .collect::<Vec<bool>>(),
+            );
+        }
+        let mut row_mask = Vec::with_capacity(n_rows);
+        for _ in 0..n_rows {
+            let m = u16::from_le_bytes(rd.arr()?);
+            if usize::from(m) >= n_masks {
+                return Err("J1 mask index out of range".into());
+            }
+            row_mask.push(m);
+        }
         let mut ring_start = Vec::with_capacity(n_rows + 1);
         let mut entries = Vec::new();
         let mut prev = [0i64; 3];
@@ -562,7 +606,8 @@ impl OcmemTable {
             ring_start,
             entries,
             row_reason,
-            phi_allowed,
+            phi_masks,
+            row_mask,
         ))
     }
 }
@@ -581,27 +626,30 @@ fn build_row(
     samples: &mut Vec<Sample>,
 ) -> RowResult {
     let (r, z) = spec.row_rz(row);
-    let (x0, x1) = spec.r_bounds(r);
+    let (r0, r1) = spec.r_bounds(r);
     let (z0, z1) = spec.z_bounds(z);
-    let x = Interval { lo: x0, hi: x1 };
-    let zi = Interval { lo: z0, hi: z1 };
     let forbid = |reason| RowResult {
         reason: Some(reason),
         hits: Vec::new(),
     };
+    let rect = match arm.plane_rect(Interval { lo: r0, hi: r1 }, Interval { lo: z0, hi: z1 }) {
+        Ok(rect) => rect,
+        Err(reason) => return forbid(reason),
+    };
+    let (x, zi) = (rect.x, rect.z);
     let bounds = match arm.cell_bounds(x, zi) {
         Ok(b) => b,
         Err(reason) => return forbid(reason),
     };
-    if !arm.limits_hold(&bounds) {
+    if !arm.limits_hold(&bounds, rect.delta) {
         return forbid(StaticReason::JointLimit);
     }
     let blobs = arm.swept_blobs(x, zi, &bounds, padding_m);
     // Static checks use the same conservative samples as the table.
-    let upper: Vec<(Vec<[f64; 2]>, f64)> = blobs
+    let upper: Vec<(Vec<[f64; 2]>, (f64, f64), f64)> = blobs
         .iter()
         .filter(|b| b.part == Part::UpperArm)
-        .map(|b| (convex_hull(&b.pts_xz), b.radius_m))
+        .map(|b| (convex_hull(&b.pts_xz), (b.y_lo, b.y_hi), b.radius_m))
         .collect();
     let column: Vec<([f64; 3], [f64; 3], f64)> = arm
         .column
@@ -635,9 +683,10 @@ fn build_row(
                 }
             }
             if blob.part == Part::Hand {
-                for (hull, rad) in &upper {
-                    // The upper arm lies in the plane y = 0; padding counts once, not twice.
-                    let d = dist_to_hull(hull, [s.p[0], s.p[2]]).hypot(s.p[1]);
+                for (hull, (y_lo, y_hi), rad) in &upper {
+                    // The upper arm's core lies in its y range; padding counts once, not twice.
+                    let dy = (s.p[1] - s.p[1].clamp(*y_lo, *y_hi)).abs();
+                    let d = dist_to_hull(hull, [s.p[0], s.p[2]]).hypot(dy);
                     if d < s.eps + rad - padding_m {
                         reason = reason.or(Some(StaticReason::SelfCollision));
                     }
@@ -649,8 +698,11 @@ fn build_row(
         return forbid(reason);
     }
     touched.clear();
+    // The plane frame's azimuth is the wrist's plus δ: the cell at φ index 0 turns the arm
+    // through [δ_lo, dφ + δ_hi].
+    let turn = (rect.delta.lo, spec.dphi_rad() + rect.delta.hi);
     for s in samples.iter() {
-        if !mark_sample(spec, *s, rings, touched, seen) {
+        if !mark_sample(spec, *s, turn, rings, touched, seen) {
             // The arm may leave the grid here, where obstacles cannot be represented.
             reason = Some(StaticReason::Unreachable);
         }
@@ -720,24 +772,26 @@ fn cyclic_runs(set: &CellSet, row: usize, n: u32) -> Vec<(u32, u32)> {
     runs
 }
 
-/// Whether azimuth cell `k` lies within the J1 limits over its whole width.
-fn phi_within_j1(arm: &ArmModel, spec: &GridSpec, k: u16) -> bool {
+/// Whether azimuth cell `k` of a row whose δ ranges over `delta` lies within the J1 limits over
+/// its whole width: `q1 = s1·(φ + δ) + o1` must fit the limits as one interval (shifted by a
+/// whole turn if need be, as the IK does); where the limits span a whole turn or more, the IK's
+/// choice of turn jumps at ±π, so an interval across ±π is refused.
+fn phi_within_j1(arm: &ArmModel, spec: &GridSpec, k: u16, delta: Interval) -> bool {
     use std::f64::consts::{PI, TAU};
     let (lo, hi) = spec.phi_bounds(k);
-    let (lo, hi) = if hi <= PI {
-        (lo, hi)
-    } else if lo >= PI {
-        (lo - TAU, hi - TAU)
-    } else {
-        (lo, hi)
-    };
     let (s, o) = (arm.joints.sign[0], arm.joints.offset_rad[0]);
-    let (a, b) = (s * lo + o, s * hi + o);
+    let (a, b) = (s * (lo + delta.lo) + o, s * (hi + delta.hi) + o);
     let (qlo, qhi) = (a.min(b), a.max(b));
-    // A cell straddling φ = ±π is allowed only if J1 may turn through π.
-    let straddles = lo < PI && hi > PI;
     let (llo, lhi) = arm.limits_rad[0];
-    qlo >= llo && qhi <= lhi && (!straddles || (llo <= -PI && lhi >= PI))
+    let fits = [0.0, -TAU, TAU, -2.0 * TAU, 2.0 * TAU]
+        .iter()
+        .any(|t| qlo + t >= llo && qhi + t <= lhi);
+    if lhi - llo < TAU {
+        return fits;
+    }
+    let centre = wismo_robot::math::wrap_angle(0.5 * (qlo + qhi));
+    let half = 0.5 * (qhi - qlo);
+    fits && centre - half > -PI && centre + half <= PI
 }
 
 fn reason_code(r: Option<StaticReason>) -> u8 {

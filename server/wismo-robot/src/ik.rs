@@ -73,6 +73,38 @@ impl KinematicState {
     }
 }
 
+impl KinematicState {
+    /// The branch's name, `shoulder-elbow-wrist`: `front-up-noflip`, `back-down-flip`, …
+    pub fn name(&self) -> String {
+        format!(
+            "{}-{}-{}",
+            match self.shoulder {
+                Shoulder::Front => "front",
+                Shoulder::Back => "back",
+            },
+            match self.elbow {
+                Elbow::Up => "up",
+                Elbow::Down => "down",
+            },
+            match self.wrist {
+                Wrist::NoFlip => "noflip",
+                Wrist::Flip => "flip",
+            }
+        )
+    }
+
+    /// The branch named as [`KinematicState::name`] writes it.
+    pub fn from_name(name: &str) -> Option<KinematicState> {
+        KinematicState::all().into_iter().find(|s| s.name() == name)
+    }
+}
+
+impl std::fmt::Display for KinematicState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.name())
+    }
+}
+
 /// Why a target has no inverse-kinematics solution.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum IkError {

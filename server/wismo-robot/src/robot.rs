@@ -599,6 +599,11 @@ impl Robot {
         poses
     }
 
+    /// A point on and the world direction of each arm axis for configuration `q`.
+    pub fn joint_axes(&self, q: &Joints) -> [(Point3, Vec3); 6] {
+        self.joint_frames(q)
+    }
+
     /// Origin and world direction of each arm axis for configuration `q`.
     pub(crate) fn joint_frames(&self, q: &Joints) -> [(Point3, Vec3); 6] {
         let poses = self.link_poses(q, 0.0);

@@ -11,7 +11,7 @@ use parry3d_f64::shape::SharedShape;
 use serde::Deserialize;
 
 use crate::math::{Iso3, MAX_LENGTH_M, Point3, Vec3, hand_down, is_length, iso_from_xyz_yaw};
-use crate::{Joints, Robot};
+use crate::{Joints, KinematicState, Robot};
 
 /// A symbolic attribute value.
 #[derive(Clone, Debug, PartialEq)]
@@ -258,6 +258,7 @@ pub struct World {
     initial_state: SymbolicState,
     plans: Vec<Plan>,
     radar: Option<RadarSpec>,
+    branches: Vec<KinematicState>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -298,6 +299,10 @@ struct RadarFile {
 struct RobotFile {
     urdf: String,
     home_joints_rad: [f64; 6],
+    /// Kinematic branches the c-space serves (`"front-up-noflip"`, …, or `"all"`); absent:
+    /// the default branch only.
+    #[serde(default)]
+    branches: Option<Vec<String>>,
 }
 
 #[derive(Deserialize)]
@@ -497,7 +502,32 @@ impl World {
             });
         }
         robot.set_home(home);
-        let world = convert(parsed, robot, dir, file.to_path_buf(), &mut problems);
+        let mut branches = Vec::new();
+        for (i, name) in parsed.robot.branches.iter().flatten().enumerate() {
+            if name == "all" {
+                branches.extend(KinematicState::all());
+            } else if let Some(b) = KinematicState::from_name(name) {
+                branches.push(b);
+            } else {
+                problems.push(Problem {
+                    json_path: format!("robot.branches[{i}]"),
+                    reason: format!(
+                        "unknown kinematic branch `{name}` (expected `all` or shoulder-elbow-wrist such as `front-up-noflip`, `back-down-flip`)"
+                    ),
+                });
+            }
+        }
+        let mut seen = Vec::new();
+        branches.retain(|b| {
+            let new = !seen.contains(b);
+            seen.push(*b);
+            new
+        });
+        if branches.is_empty() {
+            branches.push(KinematicState::default());
+        }
+        let mut world = convert(parsed, robot, dir, file.to_path_buf(), &mut problems);
+        world.branches = branches;
         if problems.is_empty() {
             Ok(world)
         } else {
@@ -536,6 +566,13 @@ impl World {
     /// The robot's home pose.
     pub fn home_joints(&self) -> Joints {
         self.robot.home()
+    }
+
+    /// The kinematic branches the world's c-space serves, in order of preference (the first is
+    /// the one gross motions try first); `robot.branches` in the file, the default branch if
+    /// absent.
+    pub fn branches(&self) -> &[KinematicState] {
+        &self.branches
     }
 
     /// The classes, in file order (each after its parent).
@@ -983,6 +1020,7 @@ fn convert(
         initial_state,
         plans,
         radar,
+        branches: vec![KinematicState::default()],
     }
 }
 

@@ -1,0 +1,354 @@
+//! The c-space of arms with offsets, on every branch they allow: the conservative claim against
+//! exact geometry, random-world planning with the executed trajectory checked exactly, and a
+//! target that only a non-default branch reaches.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+mod common;
+
+use std::sync::Arc;
+
+use common::{PAD_M, cases, random_box, worlds_dir};
+use parry3d_f64::query;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use wismo_cspace::{
+    ArmModel, BoxObstacle, CCell, Cyl, GridView, GrossSegment, MotionOptions, OcmemTable,
+    PlanError, PlannerKind, Scene, SceneError, segment_free,
+};
+use wismo_robot::math::hand_down;
+use wismo_robot::{Iso3, KinematicState, Point3, Robot, kinematic_state};
+
+fn load(name: &str) -> Robot {
+    Robot::from_urdf_file(&worlds_dir().join(format!("robots/{name}.urdf"))).expect("loads")
+}
+
+/// The arm models and coarse tables (10 cm × 10 cm × 4°) of every branch a robot allows.
+fn spaces(robot: &Robot) -> Vec<(ArmModel, Arc<OcmemTable>)> {
+    KinematicState::all()
+        .into_iter()
+        .filter_map(|b| ArmModel::from_robot_branch(robot, None, b).ok())
+        .map(|arm| {
+            let spec = arm.default_grid(0.1, 0.1, 90);
+            let table = Arc::new(OcmemTable::build(&arm, spec, PAD_M, false));
+            (arm, table)
+        })
+        .collect()
+}
+
+/// Links the pedestal carries or J1 alone turns (they stand on the floor by design).
+fn grounded_links(robot: &Robot) -> Vec<bool> {
+    let a = robot.link_poses(&[0.0; 6], 0.0);
+    let b = robot.link_poses(&[0.0, 0.3, 0.3, 0.3, 0.3, 0.3], 0.0);
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| {
+            (x.translation.vector - y.translation.vector).norm() < 1e-12
+                && x.rotation.angle_to(&y.rotation) < 1e-12
+        })
+        .collect()
+}
+
+fn check_position(scene: &Scene, branch: KinematicState, p: Cyl, yaw: f64, width: f64) -> f64 {
+    let robot = scene.robot();
+    let xyz = p.to_xyz();
+    let w = Point3::new(xyz[0], xyz[1], xyz[2]);
+    let rot = hand_down(p.phi_rad + yaw);
+    let tool = Iso3::from_parts((w.coords - rot * robot.wrist_in_tool().coords).into(), rot);
+    let q = robot.ik_tool(&tool, branch).unwrap_or_else(|e| {
+        panic!(
+            "{}: free cell on {branch} but IK fails at {p:?}: {e}",
+            robot.name()
+        )
+    });
+    assert_eq!(
+        robot.self_collision(&q, width),
+        None,
+        "self-collision at {p:?} on {branch}"
+    );
+    let grounded = grounded_links(robot);
+    let mut clearance = f64::INFINITY;
+    for s in robot.placed_shapes(&q, width) {
+        if grounded[s.link] {
+            continue;
+        }
+        let (shape_from_parry, shape) = s.shape.to_parry();
+        let pose = s.world_from_shape * shape_from_parry;
+        assert!(
+            shape.compute_aabb(&pose).mins.z >= PAD_M - 1e-9,
+            "{}: link {} near the floor at {p:?} on {branch}",
+            robot.name(),
+            robot.links()[s.link].name
+        );
+        for o in scene.exact_obstacles() {
+            let d = query::distance(&pose, shape.as_ref(), &o.world_from_shape, o.shape.as_ref())
+                .expect("supported shapes");
+            clearance = clearance.min(d);
+        }
+    }
+    clearance
+}
+
+/// A random box within the arm's reach, clear of the pedestal (scaled from the r3's boxes).
+fn box_for(rng: &mut ChaCha8Rng, arm: &ArmModel, thin: bool) -> BoxObstacle {
+    let mut b = random_box(rng, thin);
+    let scale = (arm.upper_arm_m + arm.forearm_m) / 1.23;
+    let t = b.world_from_box.translation.vector;
+    b.world_from_box.translation.vector = nalgebra::Vector3::new(t.x * scale, t.y * scale, t.z);
+    b
+}
+
+#[test]
+fn offset_arms_load_on_their_branches_and_the_r3_refuses_a_wrist_flip() {
+    for name in ["puma_560", "kuka_kr6_r900"] {
+        let robot = load(name);
+        let n = KinematicState::all()
+            .into_iter()
+            .filter(|b| ArmModel::from_robot_branch(&robot, None, *b).is_ok())
+            .count();
+        assert!(n >= 2, "{name}: only {n} branches fit");
+        let arm = ArmModel::from_robot(&robot, None).expect("default branch fits");
+        assert!(
+            arm.shoulder_x_m.abs() > 1e-3 || arm.lateral_m.abs() > 1e-3,
+            "{name} has offsets"
+        );
+    }
+    let r3 = load("manutec_r3");
+    let flip = KinematicState {
+        wrist: wismo_robot::Wrist::Flip,
+        ..KinematicState::default()
+    };
+    let err = ArmModel::from_robot_branch(&r3, None, flip).expect_err("J4 cannot make a half turn");
+    assert!(err.to_string().contains("joint limits"), "{err}");
+}
+
+/// No false free cell: every wrist position in a free cell, on every branch, with any hand yaw
+/// and gripper opening, keeps the real arm the padding away from every box and the floor.
+#[test]
+fn free_cells_of_offset_arms_are_padding_clear_on_every_branch() {
+    for name in ["puma_560", "kuka_kr6_r900"] {
+        let robot = load(name);
+        let mut tested = 0;
+        for (arm, table) in spaces(&robot) {
+            let branch = arm.branch;
+            for seed in 0..cases(40) as u64 {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let mut scene = Scene::new(robot.clone(), arm.clone(), table.clone());
+                for i in 0..1 + (seed % 5) as usize {
+                    let b = box_for(&mut rng, &arm, i < (seed % 3) as usize);
+                    scene.add_box(&format!("box_{i}"), b);
+                }
+                let spec = *scene.spec();
+                let mut found = 0;
+                for _ in 0..4000 {
+                    if found == 10 {
+                        break;
+                    }
+                    let c = CCell {
+                        r: rng.random_range(0..spec.n_r),
+                        phi: rng.random_range(0..spec.n_phi),
+                        z: rng.random_range(0..spec.n_z),
+                    };
+                    if !scene.map().is_free(c) {
+                        continue;
+                    }
+                    let frontier = spec.neighbours(c).any(|n| {
+                        matches!(
+                            scene.map().explain(n),
+                            Some(wismo_cspace::Forbidden::Obstacles(_))
+                        )
+                    });
+                    if !frontier && found < 7 {
+                        continue;
+                    }
+                    found += 1;
+                    let (r0, r1) = spec.r_bounds(c.r);
+                    let (p0, p1) = spec.phi_bounds(c.phi);
+                    let (z0, z1) = spec.z_bounds(c.z);
+                    let pick = |rng: &mut ChaCha8Rng, a: f64, b: f64| match rng.random_range(0..4) {
+                        0 => a,
+                        1 => b,
+                        _ => rng.random_range(a..=b),
+                    };
+                    for _ in 0..4 {
+                        let p = Cyl {
+                            r_m: pick(&mut rng, r0, r1),
+                            phi_rad: pick(&mut rng, p0, p1),
+                            z_m: pick(&mut rng, z0, z1),
+                        };
+                        let yaw = rng.random_range(-3.1..3.1);
+                        let width = rng.random_range(0.0..=robot.gripper().max_width_m);
+                        let d = check_position(&scene, branch, p, yaw, width);
+                        assert!(
+                            d >= PAD_M - 1e-9,
+                            "{name} {branch} world {seed}: free cell {c:?} at {p:?} is {d:.4} m from a box"
+                        );
+                        tested += 1;
+                    }
+                }
+            }
+        }
+        assert!(tested > 1500, "{name}: too few positions tested: {tested}");
+    }
+}
+
+/// Random worlds: every planned motion stays in free cells, keeps its branch, its executed
+/// trajectory passes the exact check and keeps the limits.
+#[test]
+fn offset_arms_plan_random_worlds_and_the_trajectories_are_exactly_free() {
+    for name in ["puma_560", "kuka_kr6_r900"] {
+        let robot = load(name);
+        let spaces = spaces(&robot);
+        let (mut executed, mut tried) = (0, 0);
+        for seed in 0..cases(60) as u64 {
+            let (arm, table) = &spaces[seed as usize % spaces.len()];
+            let branch = arm.branch;
+            let mut rng = ChaCha8Rng::seed_from_u64(500 + seed);
+            let mut scene = Scene::new(robot.clone(), arm.clone(), table.clone());
+            for i in 0..(seed % 4) as usize {
+                let b = box_for(&mut rng, arm, false);
+                scene.add_box(&format!("box_{i}"), b);
+            }
+            let spec = *scene.spec();
+            let free = |rng: &mut ChaCha8Rng| {
+                (0..20_000).find_map(|_| {
+                    let c = CCell {
+                        r: rng.random_range(0..spec.n_r),
+                        phi: rng.random_range(0..spec.n_phi),
+                        z: rng.random_range(0..spec.n_z),
+                    };
+                    scene.map().is_free(c).then_some(c)
+                })
+            };
+            let (Some(a), Some(b)) = (free(&mut rng), free(&mut rng)) else {
+                continue;
+            };
+            let at = |c: CCell| {
+                let p = spec.centre(c).to_xyz();
+                Point3::new(p[0], p[1], p[2])
+            };
+            let opts = MotionOptions {
+                yaw_offset_rad: (rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)),
+                branch,
+                ..MotionOptions::default()
+            };
+            tried += 1;
+            match scene.plan_wrist(&at(a), &at(b), PlannerKind::Minpot, &opts) {
+                Ok(plan) => {
+                    for w in plan.waypoints.windows(2) {
+                        assert!(segment_free(scene.map(), w[0].wrist, w[1].wrist));
+                    }
+                    assert!(
+                        plan.exact.is_free(),
+                        "{name} {branch} world {seed}: {:?}",
+                        plan.exact.hits
+                    );
+                    assert!(plan.exact.min_clearance_m >= PAD_M - 1e-9);
+                    for q in &plan.trajectory.q_rad {
+                        assert_eq!(
+                            kinematic_state(&robot, q),
+                            branch,
+                            "{name}: the motion keeps its branch"
+                        );
+                    }
+                    let (v, acc) = plan
+                        .trajectory
+                        .limit_ratios(&arm.max_speed_rad_s, &arm.max_accel_rad_s2);
+                    assert!(
+                        v <= 1.0 + 1e-9 && acc <= 1.0 + 1e-9,
+                        "{name}: ×{v:.3} ×{acc:.3}"
+                    );
+                    executed += 1;
+                }
+                Err(SceneError::Plan(PlanError::Unreachable { .. })) => {}
+                Err(e) => panic!("{name} {branch} world {seed}: {e}"),
+            }
+        }
+        assert!(
+            executed * 3 > tried,
+            "{name}: executed {executed} of {tried}"
+        );
+    }
+}
+
+/// A target that the default branch cannot reach but another branch can: the gross motion
+/// changes branch (a joint-space motion through free space, checked exactly), then plans on
+/// the other branch; the whole executed trajectory is continuous and exactly free.
+#[test]
+fn a_target_only_another_branch_reaches_is_planned_executed_and_exactly_checked() {
+    let robot = load("manutec_r3");
+    let all = spaces(&robot);
+    let default = KinematicState::default();
+    assert_eq!(all[0].0.branch, default);
+    let (other_arm, _) = all
+        .iter()
+        .find(|(a, _)| a.branch.shoulder == wismo_robot::Shoulder::Back)
+        .expect("the r3 reaches over its back");
+    let other = other_arm.branch;
+    let mut scene = Scene::with_branches(robot.clone(), all.clone());
+    // Start: in front, hand down. Goal: low and close in front, under a roof that a front
+    // elbow-up arm cannot get under but the back branch (reaching over its shoulder) can
+    // approach from above... found by search: the first goal cell free on `other` and
+    // forbidden on the default branch by the roof only.
+    let roof = BoxObstacle {
+        world_from_box: Iso3::translation(0.55, 0.0, 1.55),
+        half_extents_m: nalgebra::Vector3::new(0.35, 0.5, 0.02),
+    };
+    scene.add_box("roof", roof);
+    let q_start = robot
+        .ik_wrist(&Point3::new(0.0, 0.8, 1.0), default)
+        .expect("start");
+    let spec = *scene.spec();
+    let mut goal = None;
+    'search: for z in 0..spec.n_z {
+        for r in 0..spec.n_r {
+            let c = CCell { r, phi: 0, z };
+            let free_other = scene.map_of(other).unwrap().is_free(c);
+            let free_default = scene.map_of(default).unwrap().is_free(c);
+            if free_other && !free_default {
+                let p = spec.centre(c).to_xyz();
+                goal = Some(Point3::new(p[0], p[1], p[2]));
+                break 'search;
+            }
+        }
+    }
+    let goal = goal.expect("a goal only the other branch reaches");
+    assert!(scene.why_forbidden_on(&goal, default).is_some());
+    let rot = hand_down(0.0);
+    let to = Iso3::from_parts(
+        (goal.coords - rot * robot.wrist_in_tool().coords).into(),
+        rot,
+    );
+    let plan = scene
+        .plan_gross(&q_start, &to, PlannerKind::Minpot)
+        .expect("planned via another branch");
+    let branches = plan.branches();
+    assert_eq!(branches.first(), Some(&default));
+    assert_eq!(
+        branches.last(),
+        Some(&plan.segments.last().unwrap().branch())
+    );
+    assert_ne!(branches.last(), Some(&default), "{branches:?}");
+    assert!(
+        plan.segments
+            .iter()
+            .any(|s| matches!(s, GrossSegment::BranchChange(_)))
+    );
+    assert!(
+        plan.is_exactly_free(),
+        "every segment passes its exact check"
+    );
+    // Executed: the concatenated trajectory is continuous (no jump at the change) and ends at
+    // the goal on the other branch.
+    let traj = plan.trajectory();
+    assert_eq!(traj.q_rad[0], q_start);
+    for w in traj.q_rad.windows(2) {
+        for j in 0..6 {
+            assert!((w[1][j] - w[0][j]).abs() < 0.3, "jump in J{}", j + 1);
+        }
+    }
+    let end = *traj.q_rad.last().unwrap();
+    assert!((robot.wrist_centre(&end) - goal).norm() < 1e-6);
+    assert_ne!(kinematic_state(&robot, &end), default);
+    // And against the exact geometry once more, as a whole (obstacles).
+    assert!(scene.exact_check(&traj).hits.is_empty());
+}
