@@ -462,7 +462,13 @@ impl ArmModel {
             lo: m.q4_q6_rad[0],
             hi: m.q4_q6_rad[0],
         };
+        // The hand may be yawed from φ (a two-jaw gripper's yaw is taken modulo π, so by up to
+        // a quarter turn), which J6 takes up: the band is checked up to `YAW_BAND_RAD`.
         let q6 = map(m.q6_per_delta, m.q4_q6_rad[1], delta);
+        let q6 = Interval {
+            lo: q6.lo - YAW_BAND_RAD,
+            hi: q6.hi + YAW_BAND_RAD,
+        };
         within_turns(q2, self.limits_rad[1])
             && within_turns(q3, self.limits_rad[2])
             && within_turns(q4, self.limits_rad[3])
@@ -548,6 +554,12 @@ impl ArmModel {
         blobs
     }
 }
+
+/// The hand yaw relative to φ up to which the J6 limit is checked in every free cell, radians:
+/// a quarter turn less 0.02 rad (an arm whose J6 reaches exactly ±3π/2, as the r3's ±4.71 rad
+/// does, keeps its back branch); a yaw closer to the quarter turn may meet J6's limit, which the
+/// trajectory reports as an error, never runs.
+pub const YAW_BAND_RAD: f64 = FRAC_PI_2 - 0.02;
 
 /// Whether an interval of joint values fits the limits as it is or shifted by a whole turn
 /// (the IK brings revolute values into their limits by whole turns).

@@ -58,7 +58,7 @@ mod scene;
 mod splice;
 mod table;
 
-pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason};
+pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason, YAW_BAND_RAD};
 pub use branch::{BranchChange, check_free_motion, joint_motion};
 pub use exact::{ExactHit, ExactObstacle, ExactReport, exact_check};
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};

@@ -298,15 +298,18 @@ pub fn trajectory(
             let p = Point3::new(xyz[0], xyz[1], xyz[2]);
             let mut q = ik_at(robot, &p, c.phi_rad + yaw_off, opts.branch)?;
             if let Some(pq) = prev_q {
-                // Keep J6 on the turn nearest the previous sample where the limits allow it.
-                for turn in [-TAU, TAU] {
-                    let alt = q[5] + turn;
-                    let j6 = &robot.joints()[5];
-                    if (alt - pq[5]).abs() < (q[5] - pq[5]).abs()
-                        && alt >= j6.lower_rad
-                        && alt <= j6.upper_rad
-                    {
-                        q[5] = alt;
+                // Keep J4 and J6 on the turn nearest the previous sample where the limits allow
+                // it (a wrist flip holds J4 near ±π, where the IK's wrap may pick either turn).
+                for j in [3, 5] {
+                    let joint = &robot.joints()[j];
+                    for turn in [-TAU, TAU] {
+                        let alt = q[j] + turn;
+                        if (alt - pq[j]).abs() < (q[j] - pq[j]).abs()
+                            && alt >= joint.lower_rad
+                            && alt <= joint.upper_rad
+                        {
+                            q[j] = alt;
+                        }
                     }
                 }
                 for j in 0..6 {

@@ -314,6 +314,8 @@ impl ArmModel {
     /// Fits signs and offsets of the joint map to the robot's own IK on this branch and
     /// verifies them at every probe.
     fn fit_joint_map(&mut self, robot: &Robot) -> Result<(), String> {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let wrap = wismo_robot::math::wrap_angle;
         let (sx, sz) = (self.shoulder_x_m, self.shoulder_z_m);
         let reach = self.upper_arm_m + self.forearm_m;
         let side = match self.branch.shoulder {
@@ -321,7 +323,8 @@ impl ArmModel {
             Shoulder::Back => -1.0,
         };
         // Probes relative to the shoulder, scaled to the arm, on the branch's side; those the
-        // joint limits refuse are skipped.
+        // joint limits refuse are skipped, and each is tried at the azimuths where J1 may
+        // allow it (a back branch turns J1 by half a turn).
         let rel = [
             (0.45, 0.28),
             (0.77, -0.2),
@@ -334,7 +337,14 @@ impl ArmModel {
             (0.25, 0.7),
             (0.4, -0.75),
         ];
-        let mut samples = Vec::new();
+        struct Probe {
+            x: f64,
+            z: f64,
+            phi: f64,
+            q: wismo_robot::Joints,
+            angles: [f64; 3],
+        }
+        let mut samples: Vec<Probe> = Vec::new();
         let mut last_error = String::new();
         for &(dx, dz) in &rel {
             let x = sx + side * dx * reach;
@@ -347,64 +357,79 @@ impl ArmModel {
             let Some((te, tf)) = self.planar_ik(x, z) else {
                 continue;
             };
-            match robot.ik_wrist(&Point3::new(r, 0.0, z), self.branch) {
-                Ok(q) => {
-                    samples.push((x, z, q, [te, te - tf, tf - self.joints.hand_elevation_rad]))
+            for phi in [0.0, FRAC_PI_2, -FRAC_PI_2, PI] {
+                match robot.ik_wrist(&Point3::new(r * phi.cos(), r * phi.sin(), z), self.branch) {
+                    Ok(q) => {
+                        samples.push(Probe {
+                            x,
+                            z,
+                            phi,
+                            q,
+                            angles: [te, te - tf, tf - self.joints.hand_elevation_rad],
+                        });
+                        break;
+                    }
+                    Err(e) => last_error = e.to_string(),
                 }
-                Err(e) => last_error = e.to_string(),
             }
         }
         if samples.len() < 2 {
             return Err(format!(
-                "the branch {:?} reaches too few probe points within the joint limits ({last_error})",
+                "the branch {} reaches too few probe points within the joint limits ({last_error})",
                 self.branch
             ));
         }
-        let (xa, _, qa, aa) = samples[0];
-        let (xb, _, qb, ab) = samples
+        let a = &samples[0];
+        let b = samples
             .iter()
-            .copied()
-            .find(|s| (0..3).all(|k| (s.3[k] - aa[k]).abs() > 1e-3))
+            .find(|s| (0..3).all(|k| wrap(s.angles[k] - a.angles[k]).abs() > 1e-3))
             .ok_or("the probes do not separate the joint angles")?;
         for (slot, joint) in [(1usize, 1usize), (2, 2), (3, 4)] {
             let angle = slot - 1;
-            let ds = wismo_robot::math::wrap_angle(qb[joint] - qa[joint]) / (ab[angle] - aa[angle]);
+            let ds = wrap(b.q[joint] - a.q[joint]) / wrap(b.angles[angle] - a.angles[angle]);
             let s = ds.signum();
             self.joints.sign[slot] = s;
-            self.joints.offset_rad[slot] = qa[joint] - s * aa[angle];
+            self.joints.offset_rad[slot] = a.q[joint] - s * a.angles[angle];
         }
-        let (da, db) = (self.plane_delta_rad(xa), self.plane_delta_rad(xb));
-        // J1: q1 = s1·(φ + δ) + o1, fitted from the probe at two azimuths.
-        let phi_b = 0.5f64;
-        let rb = xa.hypot(self.lateral_m);
-        let za = samples[0].1;
-        let q1b = robot
-            .ik_wrist(
-                &Point3::new(rb * phi_b.cos(), rb * phi_b.sin(), za),
+        // J1: q1 = s1·(φ + δ) + o1, its sign from the first probe turned by a small azimuth.
+        let (da, db) = (self.plane_delta_rad(a.x), self.plane_delta_rad(b.x));
+        let ra = a.x.hypot(self.lateral_m);
+        let mut s1 = 0.0;
+        for turn in [0.3f64, -0.3] {
+            let phi = a.phi + turn;
+            if let Ok(q) = robot.ik_wrist(
+                &Point3::new(ra * phi.cos(), ra * phi.sin(), a.z),
                 self.branch,
-            )
-            .map_err(|e| e.to_string())?[0];
-        let s1 = (wismo_robot::math::wrap_angle(q1b - qa[0]) / phi_b).signum();
+            ) {
+                s1 = (wrap(q[0] - a.q[0]) / turn).signum();
+                break;
+            }
+        }
+        if s1 == 0.0 {
+            return Err("J1 does not turn the arm about its axis".into());
+        }
         self.joints.sign[0] = s1;
-        self.joints.offset_rad[0] = qa[0] - s1 * da;
+        self.joints.offset_rad[0] = a.q[0] - s1 * (a.phi + da);
+        // J6 holds the hand's yaw (the wrist's azimuth) while the plane frame turns with φ + δ:
+        // with q6 = q6_0 + k·δ, k follows from two probes with different δ.
         self.joints.q6_per_delta = if (db - da).abs() > 1e-6 {
-            (wismo_robot::math::wrap_angle(qb[5] - qa[5]) / (db - da)).round()
+            let k = wrap(b.q[5] - a.q[5]) / (db - da);
+            if k.is_finite() { k.round() } else { 0.0 }
         } else {
             0.0
         };
-        self.joints.q4_q6_rad = [qa[3], qa[5] - self.joints.q6_per_delta * da];
-        for &(x, z, _, _) in &samples {
-            let r = x.hypot(self.lateral_m);
-            for phi in [-1.0f64, 0.5] {
-                let p = Point3::new(r * phi.cos(), r * phi.sin(), z);
-                let Ok(q) = robot.ik_wrist(&p, self.branch) else {
+        self.joints.q4_q6_rad = [a.q[3], a.q[5] - self.joints.q6_per_delta * da];
+        for p in &samples {
+            let r = p.x.hypot(self.lateral_m);
+            for phi in [p.phi - 0.4, p.phi, p.phi + 0.4] {
+                let w = Point3::new(r * phi.cos(), r * phi.sin(), p.z);
+                let Ok(q) = robot.ik_wrist(&w, self.branch) else {
                     continue;
                 };
                 let mine = self
-                    .joints_for(phi, r, z)
+                    .joints_for(phi, r, p.z)
                     .ok_or("probe out of planar reach")?;
-                let bad =
-                    (0..6).find(|&k| (wismo_robot::math::wrap_angle(q[k] - mine[k])).abs() > 1e-6);
+                let bad = (0..6).find(|&k| wrap(q[k] - mine[k]).abs() > 1e-6);
                 if let Some(k) = bad {
                     return Err(format!(
                         "joint J{} does not follow the planar model: IK {:.4}, model {:.4}",
@@ -415,14 +440,10 @@ impl ArmModel {
                 }
             }
         }
-        // J5 = 0 is the wrist singularity between the wrist branches: the c-space keeps a
-        // margin from it, and from the bend at which the hand would touch the forearm.
+        // J5 is bounded by the bends at which the hand would touch the forearm.
         let (lo, hi) = self.limits_rad[4];
-        let fold = self.hand_fold_limit(robot);
-        self.limits_rad[4] = match self.branch.wrist {
-            wismo_robot::Wrist::NoFlip => (lo.max(0.05), hi.min(fold)),
-            wismo_robot::Wrist::Flip => (lo.max(-fold), hi.min(-0.05)),
-        };
+        let (fold_neg, fold_pos) = self.hand_fold_limits(robot);
+        self.limits_rad[4] = (lo.max(-fold_neg), hi.min(fold_pos));
         Ok(())
     }
 }
@@ -449,28 +470,30 @@ fn reference_configuration(
 }
 
 impl ArmModel {
-    /// The J5 bend at which the hand first touches the forearm (over every J6 angle and gripper
-    /// width), less a margin: cells that would bend the wrist further are forbidden.
-    fn hand_fold_limit(&self, robot: &Robot) -> f64 {
+    /// The J5 bends (below and above zero, as magnitudes) at which the hand first touches the
+    /// forearm (over every J6 angle and gripper width), less a margin: cells that would bend
+    /// the wrist further are forbidden.
+    fn hand_fold_limits(&self, robot: &Robot) -> (f64, f64) {
         let (lo, hi) = self.limits_rad[4];
-        let flip = self.branch.wrist == wismo_robot::Wrist::Flip;
-        let (sign, end) = if flip { (-1.0, -lo) } else { (1.0, hi) };
         let q4 = self.joints.q4_q6_rad[0];
         let widths = [0.0, robot.gripper().max_width_m];
-        let mut bend = 0.0;
-        while bend <= end {
-            for k in 0..36 {
-                let q6 = -std::f64::consts::PI + k as f64 * std::f64::consts::TAU / 36.0;
-                for &w in &widths {
-                    let q = [0.0, 0.0, 0.0, q4, sign * bend, q6];
-                    if robot.self_collision(&q, w).is_some() {
-                        return bend - 0.1;
+        let fold = |sign: f64, end: f64| {
+            let mut bend = 0.0;
+            while bend <= end {
+                for k in 0..36 {
+                    let q6 = -std::f64::consts::PI + k as f64 * std::f64::consts::TAU / 36.0;
+                    for &w in &widths {
+                        let q = [0.0, 0.0, 0.0, q4, sign * bend, q6];
+                        if robot.self_collision(&q, w).is_some() {
+                            return bend - 0.1;
+                        }
                     }
                 }
+                bend += 0.01;
             }
-            bend += 0.01;
-        }
-        end
+            end
+        };
+        (fold(-1.0, -lo), fold(1.0, hi))
     }
 }
 

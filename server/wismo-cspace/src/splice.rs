@@ -458,14 +458,17 @@ fn time_corners(
             ik_at(robot, c, c.phi_rad + psi, opts.branch)?
         };
         if let Some(pq) = qs.last() {
-            let j6 = &robot.joints()[5];
-            for turn in [-TAU, TAU] {
-                let alt = q[5] + turn;
-                if (alt - pq[5]).abs() < (q[5] - pq[5]).abs()
-                    && alt >= j6.lower_rad
-                    && alt <= j6.upper_rad
-                {
-                    q[5] = alt;
+            // J4 (near ±π on a flipped wrist) and J6 keep the turn nearest the last sample.
+            for j in [3, 5] {
+                let joint = &robot.joints()[j];
+                for turn in [-TAU, TAU] {
+                    let alt = q[j] + turn;
+                    if (alt - pq[j]).abs() < (q[j] - pq[j]).abs()
+                        && alt >= joint.lower_rad
+                        && alt <= joint.upper_rad
+                    {
+                        q[j] = alt;
+                    }
                 }
             }
             for j in 0..6 {

@@ -30,13 +30,16 @@ pub enum Elbow {
     Down,
 }
 
-/// The wrist branch: the sign of J5.
+/// The wrist branch: which of the two J4 angles (half a turn apart) orients the hand.
+///
+/// J4 stays on its branch through J5 = 0 (where J4 and J6 align), so a branch is one
+/// continuous family of configurations for a hand held in a fixed orientation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Wrist {
-    /// J5 ≥ 0.
+    /// J4 within a quarter turn of its zero (`cos q4 ≥ 0`).
     #[default]
     NoFlip,
-    /// J5 < 0.
+    /// J4 more than a quarter turn from its zero.
     Flip,
 }
 
@@ -449,7 +452,7 @@ impl ArmGeometry {
         } else {
             Elbow::Down
         };
-        let wrist = if q[4] >= 0.0 {
+        let wrist = if q[3].cos() >= 0.0 {
             Wrist::NoFlip
         } else {
             Wrist::Flip
@@ -462,19 +465,25 @@ impl ArmGeometry {
     }
 }
 
-/// ZYZ Euler angles `(a, b, c)` with `M = Rz(a)·Ry(b)·Rz(c)`, on the requested wrist branch
-/// (`q5 = s5·b ≥ 0` for no flip).
-fn zyz(m: &Mat3, wrist: Wrist, s5: f64) -> (f64, f64, f64) {
+/// ZYZ Euler angles `(a, b, c)` with `M = Rz(a)·Ry(b)·Rz(c)`, on the requested wrist branch:
+/// no flip keeps the first angle (J4) within a quarter turn of zero, a flip a half turn from it.
+/// (`_s5` is kept for the call sites; the branch is J4's, not J5's sign.)
+fn zyz(m: &Mat3, wrist: Wrist, _s5: f64) -> (f64, f64, f64) {
     let sb = m[(0, 2)].hypot(m[(1, 2)]);
     let mut b = sb.atan2(m[(2, 2)]);
-    let mut a = if sb > 1e-12 {
+    let flip = wrist == Wrist::Flip;
+    let mut a = if sb > 1e-9 {
         m[(1, 2)].atan2(m[(0, 2)])
+    } else if flip {
+        // J4 and J6 are coaxial: any split is exact; keep J4 at the branch's nominal angle.
+        std::f64::consts::PI
     } else {
         0.0
     };
-    let want_positive_q5 = wrist == Wrist::NoFlip;
-    if (s5 * b >= 0.0) != want_positive_q5 && sb > 1e-12 {
+    if sb > 1e-9 && (a.cos() < 0.0) != flip {
         a += std::f64::consts::PI;
+        b = -b;
+    } else if sb <= 1e-9 && flip {
         b = -b;
     }
     // c from the remainder, which is exact even at the singular b = 0 or π.
@@ -531,7 +540,7 @@ pub fn kinematic_state(robot: &Robot, q: &Joints) -> KinematicState {
     } else {
         Elbow::Down
     };
-    let wrist = if q[4] >= 0.0 {
+    let wrist = if q[3].cos() >= 0.0 {
         Wrist::NoFlip
     } else {
         Wrist::Flip
