@@ -1,7 +1,7 @@
 //! The action-level interface: elementary actions, the sensor batch, and the trait a robot
 //! controller implements.
 
-use wismo_robot::{Iso3, Joints, Vec3};
+use wismo_robot::{Iso3, Joints, KinematicState, Vec3};
 
 /// A place for the tool to go: its symbolic name (for logs and rules) and the resolved pose.
 #[derive(Clone, Debug, PartialEq)]
@@ -152,6 +152,9 @@ pub struct PlannedPath {
     pub planning_s: f64,
     /// Minimum clearance to the modelled obstacles found by the exact check, metres.
     pub min_clearance_m: f64,
+    /// The kinematic branches the motion used, in order: one entry, or several when the motion
+    /// changed branch (each change its own joint-space motion through free space).
+    pub branches: Vec<KinematicState>,
 }
 
 /// The batch of sensor data gathered after every action, with the action state.

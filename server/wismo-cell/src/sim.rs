@@ -835,7 +835,6 @@ impl SimulatedCell {
     // Actions.
 
     fn gross_motion(&mut self, target: &crate::Target) -> GrossOutcome {
-        let from = self.tool();
         let width = self.width_m;
         // The radar's latest picture first, so the plan knows what already stands on the table.
         self.apply_due();
@@ -844,9 +843,12 @@ impl SimulatedCell {
             .into_iter()
             .filter(|r| !r.events.is_empty())
             .collect();
+        let q_now = self.q;
         let scene = self.scene_mut();
         scene.gripper_width_m = width;
-        let plan = match scene.plan_tool(&from, &target.world_from_tool, PlannerKind::Minpot) {
+        // From the arm's own branch; a change of branch is planned where that branch cannot
+        // get there.
+        let plan = match scene.plan_gross(&q_now, &target.world_from_tool, PlannerKind::Minpot) {
             Ok(plan) => plan,
             Err(e) => {
                 return GrossOutcome {
@@ -860,12 +862,32 @@ impl SimulatedCell {
                 };
             }
         };
+        let paths: Vec<&wismo_cspace::MotionPlan> = plan
+            .segments
+            .iter()
+            .filter_map(|s| match s {
+                wismo_cspace::GrossSegment::Path(p) => Some(p),
+                wismo_cspace::GrossSegment::BranchChange(_) => None,
+            })
+            .collect();
         let planned = PlannedPath {
-            wrist_waypoints_m: plan.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
-            cells: plan.path.cells.len(),
-            planning_s: plan.timings.search_s + plan.timings.smooth_s + plan.timings.trajectory_s,
-            min_clearance_m: plan.exact.min_clearance_m,
+            wrist_waypoints_m: plan.wrist_waypoints_m(),
+            cells: paths.iter().map(|p| p.path.cells.len()).sum(),
+            planning_s: paths
+                .iter()
+                .map(|p| p.timings.search_s + p.timings.smooth_s + p.timings.trajectory_s)
+                .sum(),
+            min_clearance_m: plan
+                .segments
+                .iter()
+                .map(|s| match s {
+                    wismo_cspace::GrossSegment::Path(p) => p.exact.min_clearance_m,
+                    wismo_cspace::GrossSegment::BranchChange(c) => c.exact.min_clearance_m,
+                })
+                .fold(f64::INFINITY, f64::min),
+            branches: plan.branches(),
         };
+        let whole = plan.trajectory();
         let goal_wrist = self.robot.wrist_for_tool(&target.world_from_tool);
         let goal = SpliceGoal {
             wrist: goal_wrist,
@@ -875,8 +897,8 @@ impl SimulatedCell {
         let mut traj = self
             .cfg
             .splice
-            .retime_for_control(&self.robot, &plan.trajectory)
-            .unwrap_or(plan.trajectory);
+            .retime_for_control(&self.robot, &whole)
+            .unwrap_or(whole);
         let mut replans = Vec::new();
         let mut stopping: Option<String> = None;
         // Tracks reported since the last replan, and whether a blocked path awaits a splice.
@@ -958,15 +980,17 @@ impl SimulatedCell {
             };
             // Without a load the cell can check a splice exactly, so it may leave and enter
             // the cells' conservative margins.
+            let branch = kinematic_state(&self.robot, &q);
             let opts = SpliceOptions {
                 exact_ends: self.held.is_none(),
+                branch,
                 ..self.cfg.splice
             };
             let robot = self.robot.clone();
             let mut replanner = std::mem::take(&mut self.replanner);
             let result = splice(
                 &robot,
-                self.scene().map(),
+                self.scene().map_of(branch).unwrap_or(self.scene().map()),
                 &mut replanner,
                 PlannerKind::Minpot,
                 &state,
@@ -1069,14 +1093,41 @@ impl SimulatedCell {
     /// The first forbidden cell on the rest of `traj` after time `t` (in the active c-space),
     /// named by what forbids it.
     fn remaining_blocked(&self, traj: &JointTrajectory, t: f64) -> Option<String> {
-        let map = self.scene().map();
         let k = traj.t_s.partition_point(|&s| s <= t);
-        let w = self.robot.wrist_centre(&traj.sample(t));
+        let q_now = traj.sample(t);
+        let w = self.robot.wrist_centre(&q_now);
         let mut prev = Cyl::from_xyz([w.x, w.y, w.z]);
-        for p in traj.wrist_m.iter().skip(k) {
+        let mut prev_q = q_now;
+        // With one branch served every step is on it (the scene plans no change of branch).
+        let single_branch = self.scene().branches().len() == 1;
+        for (i, p) in traj.wrist_m.iter().enumerate().skip(k) {
             let mut c = Cyl::from_xyz(*p);
             c.phi_rad = prev.phi_rad + wismo_robot::math::wrap_angle(c.phi_rad - prev.phi_rad);
-            if !segment_free(map, prev, c) {
+            let q = traj.q_rad.get(i).copied().unwrap_or(prev_q);
+            // On one served branch the step is a c-space segment; a step of a change of
+            // branch is a joint-space motion, checked against the exact obstacles instead.
+            let map = if single_branch {
+                Some(self.scene().map())
+            } else {
+                let (ba, bb) = (
+                    kinematic_state(&self.robot, &prev_q),
+                    kinematic_state(&self.robot, &q),
+                );
+                (ba == bb).then(|| self.scene().map_of(ba)).flatten()
+            };
+            let blocked = match map {
+                Some(map) => !segment_free(map, prev, c),
+                None => {
+                    let step = JointTrajectory {
+                        t_s: vec![0.0, 1.0],
+                        q_rad: vec![prev_q, q],
+                        wrist_m: Vec::new(),
+                    };
+                    !self.scene().exact_check(&step).is_free()
+                }
+            };
+            prev_q = q;
+            if blocked {
                 let why = self
                     .scene()
                     .why_forbidden(&Point3::new(p[0], p[1], p[2]))
