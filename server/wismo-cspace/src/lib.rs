@@ -3,8 +3,9 @@
 //! # Concepts
 //!
 //! - **C-space** (the paper's): the wrist-centre position in cylindrical coordinates (r, φ, z) of
-//!   the robot base, the hand pointing down with its yaw following φ, on the default kinematic
-//!   branch, so each cell is one family of arm shapes. Cells are [`CCell`]s on a [`GridSpec`]
+//!   the robot base, the hand pointing down with its yaw following φ, on one kinematic branch
+//!   (shoulder front/back, elbow up/down, wrist flip), so each cell is one family of arm shapes.
+//!   Arms with shoulder and elbow offsets fit too: the arm turns rigidly about J1 ([`ArmModel`]). Cells are [`CCell`]s on a [`GridSpec`]
 //!   (default 5 cm × 5 cm × 2°).
 //! - **Workspace elementary cells** ([`WCell`]) use the same cylindrical grid, so the rotational
 //!   symmetry about J1 is an index shift in φ.
@@ -26,7 +27,11 @@
 //! - **Motion**: cell path → smoothed waypoints that stay in free cells ([`smooth_path`]) →
 //!   joint trajectory within speed and acceleration limits ([`trajectory`]).
 //! - **Exact check** ([`exact_check`]): the trajectory against the world's exact geometry (parry).
-//! - **Scene** ([`Scene`]): robot + map + exact obstacles, the entry point for the action level.
+//! - **Branches**: a [`Scene`] serves every branch its world allows (one table and map each);
+//!   [`Scene::plan_gross`] plans on the arm's own branch and, where that branch cannot get
+//!   there, changes branch as its own joint-space motion through free space, checked against
+//!   the exact geometry ([`check_free_motion`]), between c-space paths ([`GrossPlan`]).
+//! - **Scene** ([`Scene`]): robot + maps + exact obstacles, the entry point for the action level.
 //!
 //! # Invariants
 //!

@@ -646,7 +646,9 @@ fn build_row(
     }
     let blobs = arm.swept_blobs(x, zi, &bounds, padding_m);
     // Static checks use the same conservative samples as the table.
-    let upper: Vec<(Vec<[f64; 2]>, (f64, f64), f64)> = blobs
+    // (hull in x-z, y range, radius) of each upper-arm blob.
+    type UpperBlob = (Vec<[f64; 2]>, (f64, f64), f64);
+    let upper: Vec<UpperBlob> = blobs
         .iter()
         .filter(|b| b.part == Part::UpperArm)
         .map(|b| (convex_hull(&b.pts_xz), (b.y_lo, b.y_hi), b.radius_m))

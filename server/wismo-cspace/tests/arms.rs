@@ -275,6 +275,10 @@ fn offset_arms_plan_random_worlds_and_the_trajectories_are_exactly_free() {
             executed * 3 > tried,
             "{name}: executed {executed} of {tried}"
         );
+        assert!(
+            j6_refused * 10 <= tried,
+            "{name}: J6 refused {j6_refused} of {tried}"
+        );
     }
 }
 
@@ -315,8 +319,8 @@ fn check_branch_change(scene: &mut Scene, q_start: Joints, goal: Point3) {
     let traj = plan.trajectory();
     assert_eq!(traj.q_rad[0], q_start);
     for w in traj.q_rad.windows(2) {
-        for j in 0..6 {
-            assert!((w[1][j] - w[0][j]).abs() < 0.3, "jump in J{}", j + 1);
+        for (j, (b, a)) in w[1].iter().zip(&w[0]).enumerate() {
+            assert!((b - a).abs() < 0.3, "jump in J{}", j + 1);
         }
     }
     let end = *traj.q_rad.last().unwrap();

@@ -20,8 +20,9 @@
 //! # Invariants
 //!
 //! - Architecture invariant: the robot's base frame is the world frame. J1's axis is the world z
-//!   axis, the floor is z = 0, and for a fixed hand orientation the arm lies in the vertical
-//!   half-plane at azimuth J1 — the rotational symmetry the c-space relies on.
+//!   axis, the floor is z = 0, and for a fixed hand orientation the arm turns rigidly about J1
+//!   (in a vertical plane at, ahead of or beside J1's axis) — the rotational symmetry the c-space
+//!   relies on.
 //! - Architecture invariant: `urdf_rs` types are seen by the private `urdf` module only; world
 //!   files are parsed into private serde structs (`deny_unknown_fields`) and converted to the
 //!   domain types here. None of these types is `Serialize`: wire types belong to the server.

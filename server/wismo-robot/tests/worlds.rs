@@ -19,7 +19,7 @@ fn load(name: &str) -> World {
 fn the_shipped_worlds_are_listed() {
     assert_eq!(
         World::list(&worlds_root()),
-        ["assembly", "paper-assembly", "space-lab"]
+        ["assembly", "paper-assembly", "space-lab", "space-lab-kr6"]
     );
 }
 
@@ -29,7 +29,7 @@ fn unknown_world_names_the_known_ones() {
     let text = err.to_string();
     assert!(text.contains("no world named `moon-base`"), "{text}");
     assert!(
-        text.contains("assembly, paper-assembly, space-lab"),
+        text.contains("assembly, paper-assembly, space-lab, space-lab-kr6"),
         "{text}"
     );
 }
@@ -105,7 +105,7 @@ fn tool_corrections_are_not_targets() {
 
 #[test]
 fn every_handling_position_in_the_shipped_worlds_is_reachable() {
-    for name in ["space-lab", "assembly", "paper-assembly"] {
+    for name in ["space-lab", "assembly", "paper-assembly", "space-lab-kr6"] {
         let w = load(name);
         let robot = w.robot();
         for o in w.objects() {
@@ -190,4 +190,30 @@ fn must_fail_world_files() {
             "names the file: {text}"
         );
     }
+}
+
+#[test]
+fn kinematic_branches_are_read_from_the_world_file() {
+    let file = worlds_root().join("space-lab/world.json");
+    let text = std::fs::read_to_string(&file).expect("read");
+    let with = |branches: &str| {
+        text.replacen(
+            "\"urdf\": \"../robots/manutec_r3.urdf\",",
+            &format!("\"urdf\": \"../robots/manutec_r3.urdf\",\n    \"branches\": {branches},"),
+            1,
+        )
+    };
+    assert_eq!(load("space-lab").branches(), [KinematicState::default()]);
+    let w =
+        World::from_str(&with("[\"back-up-noflip\", \"front-up-noflip\"]"), &file).expect("loads");
+    assert_eq!(w.branches().len(), 2);
+    assert_eq!(w.branches()[0].name(), "back-up-noflip");
+    let all = World::from_str(&with("[\"all\"]"), &file).expect("loads");
+    assert_eq!(all.branches().len(), 8);
+    let err = World::from_str(&with("[\"sideways\"]"), &file).expect_err("unknown branch");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("robot.branches[0]") && msg.contains("unknown kinematic branch"),
+        "{msg}"
+    );
 }
