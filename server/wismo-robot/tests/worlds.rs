@@ -126,9 +126,21 @@ fn every_handling_position_in_the_shipped_worlds_is_reachable() {
         assert!(robot.check_limits(&w.home_joints()).is_ok());
         assert_eq!(robot.self_collision(&w.home_joints(), 0.0), None);
         let home_wrist = robot.wrist_centre(&w.home_joints());
+        // The r3 worlds share one home; the KR 6's is beside its freezers.
+        let expected = if name == "space-lab-kr6" {
+            Point3::new(0.0, -0.5, 1.3)
+        } else {
+            Point3::new(0.55, 0.0, 1.45)
+        };
         assert!(
-            (home_wrist - Point3::new(0.55, 0.0, 1.45)).norm() < 1e-3,
-            "{home_wrist}"
+            (home_wrist - expected).norm() < 1e-3,
+            "{name}: {home_wrist}"
+        );
+        // Home holds the hand down, as the c-space's gross motions start from it.
+        let z = robot.tool_pose(&w.home_joints()).rotation * wismo_robot::Vec3::z();
+        assert!(
+            (z + wismo_robot::Vec3::z()).norm() < 1e-3,
+            "{name}: home hand down"
         );
     }
 }
