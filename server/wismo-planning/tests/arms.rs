@@ -1,5 +1,5 @@
 //! The space-lab handling with an industrial arm with shoulder and elbow offsets (KUKA KR 6
-//! R900, `worlds/space-lab-kr6`): `stow-all` runs end to end on the simulated cell with the
+//! R900 in `worlds/space-lab-kr6`): `stow-all` runs end to end on the simulated cell with the
 //! hand-written rules, every gross motion collision-free and reporting its kinematic branch.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -41,18 +41,21 @@ fn rules() -> RuleBase {
 #[test]
 fn stow_all_completes_with_the_kr6_r900() {
     let w = Arc::new(World::load(&root().join("worlds/space-lab-kr6")).unwrap());
-    let robot = w.robot();
-    let g = robot.arm_geometry().expect("closed form");
+    let g = w.robot().arm_geometry().expect("closed form");
     assert!(
         g.shoulder_offset_m > 0.0 && g.elbow_offset_m > 0.0,
         "an arm with offsets"
     );
+    stow_all(&w);
+}
+
+fn stow_all(w: &Arc<World>) {
     let plan = w
         .plans()
         .iter()
         .find(|p| p.name == "stow-all")
         .expect("stow-all");
-    let cell = SimulatedCell::new(&w, CellConfig::default()).unwrap();
+    let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
     let mut s = Session::new(
         w.clone(),
         &rules(),
@@ -69,6 +72,7 @@ fn stow_all_completes_with_the_kr6_r900() {
         panic!("not completed: {:?}", s.status());
     }
     let mut gross = 0;
+    let mut changes = 0;
     for e in s.events() {
         if let Event::ActionExecuted { batch } = e
             && batch.action == "gross_motion"
@@ -76,9 +80,20 @@ fn stow_all_completes_with_the_kr6_r900() {
             assert_eq!(batch.state, ActionState::Completed);
             let planned = batch.planned.as_ref().expect("a planned path");
             assert!(planned.min_clearance_m > 0.0);
-            assert_eq!(planned.branches, vec![KinematicState::default()]);
+            // Each motion names its branches; a change of branch is its own motion between
+            // two of them.
+            assert!(!planned.branches.is_empty());
+            assert!(planned.branches.iter().all(|b| w.branches().contains(b)));
+            changes += planned.branches.len() - 1;
             gross += 1;
         }
     }
     assert!(gross >= 6, "{gross} gross motions");
+    eprintln!(
+        "{}: {gross} gross motions, {changes} changes of branch",
+        w.name()
+    );
+    if w.branches() == [KinematicState::default()] {
+        assert_eq!(changes, 0);
+    }
 }
