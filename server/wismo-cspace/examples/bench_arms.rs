@@ -1,16 +1,16 @@
 //! Table build, load, size and MINPOT per robot and kinematic branch (the per-robot table in
 //! BENCHMARKS.md): `cargo run --release -p wismo-cspace --example bench_arms`.
 //!
-//! Paper grid (5 cm × 5 cm × 2°), padding 2 cm. The MANUTEC r3 and the KR 6 R900 plan
-//! `probe_1.pre → freezer.pre` in their space-lab worlds (`space-lab`, `space-lab-kr6`); the
-//! PUMA 560 (no world) plans between two fixed wrist positions in an empty cell.
+//! Paper grid (5 cm × 5 cm × 2°), padding 2 cm. Each robot plans `probe_1.pre → freezer.pre`
+//! in its space-lab world (`space-lab`, `space-lab-kr6`, `space-lab-puma`) with the world's
+//! objects as obstacles.
 
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
 use wismo_cspace::*;
-use wismo_robot::{KinematicState, Point3, Robot, World};
+use wismo_robot::{KinematicState, World};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -25,22 +25,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| robot | branch | table build (median of 3) | load (median of 20) | file | runs | free cells | MINPOT plan (median of 300) | path m |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
-    let cases: [(&str, Option<&str>); 3] = [
-        ("manutec_r3", Some("space-lab")),
-        ("kuka_kr6_r900", Some("space-lab-kr6")),
-        ("puma_560", None),
-    ];
-    for (robot_name, world_name) in cases {
-        let (robot, world) = match world_name {
-            Some(w) => {
-                let world = World::load(&root.join(w))?;
-                (world.robot().clone(), Some(world))
-            }
-            None => (
-                Robot::from_urdf_file(&root.join(format!("robots/{robot_name}.urdf")))?,
-                None,
-            ),
-        };
+    for world_name in ["space-lab", "space-lab-kr6", "space-lab-puma"] {
+        let world = World::load(&root.join(world_name))?;
+        let robot = world.robot().clone();
+        let robot_name = robot.name().to_owned();
         for branch in KinematicState::all() {
             let Ok(arm) = ArmModel::from_robot_branch(&robot, None, branch) else {
                 continue;
@@ -67,20 +55,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let free = spec.n_cells() - table.static_mask().count();
             let table = Arc::new(table);
             let mut scene = Scene::new(robot.clone(), arm.clone(), table.clone());
-            let (a, b) = match &world {
-                Some(w) => {
-                    for o in w.objects() {
-                        if let Some(g) = &o.geometry {
-                            scene.add_object(&o.name, &o.world_from_object, g);
-                        }
-                    }
-                    (
-                        robot.wrist_for_tool(&w.resolve("probe_1", "pre")?),
-                        robot.wrist_for_tool(&w.resolve("freezer", "pre")?),
-                    )
+            for o in world.objects() {
+                if let Some(g) = &o.geometry {
+                    scene.add_object(&o.name, &o.world_from_object, g);
                 }
-                None => (Point3::new(0.45, -0.35, 1.1), Point3::new(0.2, 0.55, 1.0)),
-            };
+            }
+            let a = robot.wrist_for_tool(&world.resolve("probe_1", "pre")?);
+            let b = robot.wrist_for_tool(&world.resolve("freezer", "pre")?);
             let plan_s = match (scene.cell_of(&a), scene.cell_of(&b)) {
                 (Some(ca), Some(cb)) if scene.map().is_free(ca) && scene.map().is_free(cb) => {
                     let mut planner = Planner::new();

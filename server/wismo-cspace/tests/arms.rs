@@ -1,6 +1,7 @@
-//! The c-space of arms with offsets, on every branch they allow: the conservative claim against
-//! exact geometry, random-world planning with the executed trajectory checked exactly, and a
-//! target that only a non-default branch reaches.
+//! The c-space of every shipped robot (the MANUTEC r3 without offsets, the PUMA 560 and the
+//! KR 6 R900 with offsets) on every branch it allows: the conservative claim against exact
+//! geometry, random-world planning with the executed trajectory checked exactly, and a target
+//! that only a non-default branch reaches.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
@@ -17,6 +18,9 @@ use wismo_cspace::{
 };
 use wismo_robot::math::hand_down;
 use wismo_robot::{Iso3, Joints, KinematicState, Point3, Robot, kinematic_state};
+
+/// The shipped robots.
+const ROBOTS: [&str; 3] = ["manutec_r3", "puma_560", "kuka_kr6_r900"];
 
 fn load(name: &str) -> Robot {
     Robot::from_urdf_file(&worlds_dir().join(format!("robots/{name}.urdf"))).expect("loads")
@@ -124,8 +128,8 @@ fn offset_arms_load_on_their_branches_and_the_r3_refuses_a_wrist_flip() {
 /// No false free cell: every wrist position in a free cell, on every branch, with any hand yaw
 /// and gripper opening, keeps the real arm the padding away from every box and the floor.
 #[test]
-fn free_cells_of_offset_arms_are_padding_clear_on_every_branch() {
-    for name in ["puma_560", "kuka_kr6_r900"] {
+fn free_cells_of_every_robot_are_padding_clear_on_every_branch() {
+    for name in ROBOTS {
         let robot = load(name);
         let mut tested = 0;
         for (arm, table) in spaces(&robot) {
@@ -194,8 +198,8 @@ fn free_cells_of_offset_arms_are_padding_clear_on_every_branch() {
 /// Random worlds: every planned motion stays in free cells, keeps its branch, its executed
 /// trajectory passes the exact check and keeps the limits.
 #[test]
-fn offset_arms_plan_random_worlds_and_the_trajectories_are_exactly_free() {
-    for name in ["puma_560", "kuka_kr6_r900"] {
+fn every_robot_plans_random_worlds_on_every_branch_and_the_trajectories_are_exactly_free() {
+    for name in ROBOTS {
         let robot = load(name);
         let spaces = spaces(&robot);
         let (mut executed, mut tried, mut j6_refused) = (0, 0, 0);

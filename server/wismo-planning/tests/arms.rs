@@ -1,5 +1,6 @@
-//! The space-lab handling with an industrial arm with shoulder and elbow offsets (KUKA KR 6
-//! R900 in `worlds/space-lab-kr6`): `stow-all` runs end to end on the simulated cell with the
+//! The space-lab handling with industrial arms with offsets (the KUKA KR 6 R900 with in-plane
+//! shoulder and elbow offsets in `worlds/space-lab-kr6`, the PUMA 560 with its lateral shoulder
+//! offset in `worlds/space-lab-puma`): `stow-all` runs end to end on the simulated cell with the
 //! hand-written rules, every gross motion collision-free and reporting its kinematic branch.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -39,22 +40,37 @@ fn rules() -> RuleBase {
 }
 
 #[test]
-fn stow_all_completes_with_the_kr6_r900() {
+fn stow_all_and_fill_freezer_complete_with_the_kr6_r900() {
     let w = Arc::new(World::load(&root().join("worlds/space-lab-kr6")).unwrap());
     let g = w.robot().arm_geometry().expect("closed form");
     assert!(
         g.shoulder_offset_m > 0.0 && g.elbow_offset_m > 0.0,
         "an arm with offsets"
     );
-    stow_all(&w);
+    run_plan(&w, "stow-all");
+    run_plan(&w, "fill-freezer");
 }
 
-fn stow_all(w: &Arc<World>) {
+#[test]
+fn stow_all_and_fill_freezer_complete_with_the_puma_560() {
+    let w = Arc::new(World::load(&root().join("worlds/space-lab-puma")).unwrap());
+    let g = w.robot().arm_geometry().expect("closed form");
+    assert!(
+        g.lateral_offset_m.abs() > 0.1 && g.elbow_offset_m > 0.0,
+        "an arm with a lateral shoulder offset"
+    );
+    run_plan(&w, "stow-all");
+    run_plan(&w, "fill-freezer");
+}
+
+/// Runs one of the world's plans on the simulated cell: it completes, every gross motion
+/// completed with clearance, on the world's branches.
+fn run_plan(w: &Arc<World>, name: &str) {
     let plan = w
         .plans()
         .iter()
-        .find(|p| p.name == "stow-all")
-        .expect("stow-all");
+        .find(|p| p.name == name)
+        .expect("the plan is in the world");
     let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
     let mut s = Session::new(
         w.clone(),
@@ -69,7 +85,7 @@ fn stow_all(w: &Arc<World>) {
         for e in s.events() {
             eprintln!("{e:?}");
         }
-        panic!("not completed: {:?}", s.status());
+        panic!("{}: {name} not completed: {:?}", w.name(), s.status());
     }
     let mut gross = 0;
     let mut changes = 0;
@@ -90,7 +106,7 @@ fn stow_all(w: &Arc<World>) {
     }
     assert!(gross >= 6, "{gross} gross motions");
     eprintln!(
-        "{}: {gross} gross motions, {changes} changes of branch",
+        "{} {name}: {gross} gross motions, {changes} changes of branch",
         w.name()
     );
     if w.branches() == [KinematicState::default()] {

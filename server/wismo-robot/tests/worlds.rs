@@ -19,7 +19,13 @@ fn load(name: &str) -> World {
 fn the_shipped_worlds_are_listed() {
     assert_eq!(
         World::list(&worlds_root()),
-        ["assembly", "paper-assembly", "space-lab", "space-lab-kr6"]
+        [
+            "assembly",
+            "paper-assembly",
+            "space-lab",
+            "space-lab-kr6",
+            "space-lab-puma"
+        ]
     );
 }
 
@@ -29,7 +35,7 @@ fn unknown_world_names_the_known_ones() {
     let text = err.to_string();
     assert!(text.contains("no world named `moon-base`"), "{text}");
     assert!(
-        text.contains("assembly, paper-assembly, space-lab, space-lab-kr6"),
+        text.contains("assembly, paper-assembly, space-lab, space-lab-kr6, space-lab-puma"),
         "{text}"
     );
 }
@@ -105,7 +111,13 @@ fn tool_corrections_are_not_targets() {
 
 #[test]
 fn every_handling_position_in_the_shipped_worlds_is_reachable() {
-    for name in ["space-lab", "assembly", "paper-assembly", "space-lab-kr6"] {
+    for name in [
+        "space-lab",
+        "assembly",
+        "paper-assembly",
+        "space-lab-kr6",
+        "space-lab-puma",
+    ] {
         let w = load(name);
         let robot = w.robot();
         let reach = |what: &str, tool: &wismo_robot::Iso3| {
@@ -142,11 +154,12 @@ fn every_handling_position_in_the_shipped_worlds_is_reachable() {
         assert!(robot.check_limits(&w.home_joints()).is_ok());
         assert_eq!(robot.self_collision(&w.home_joints(), 0.0), None);
         let home_wrist = robot.wrist_centre(&w.home_joints());
-        // The r3 worlds share one home; the KR 6's is beside its freezers.
-        let expected = if name == "space-lab-kr6" {
-            Point3::new(0.0, -0.5, 1.3)
-        } else {
-            Point3::new(0.55, 0.0, 1.45)
+        // The r3 worlds share one home; the KR 6's is above its freezer, the PUMA's between
+        // its table and the satellite.
+        let expected = match name {
+            "space-lab-kr6" => Point3::new(0.0, -0.5, 1.3),
+            "space-lab-puma" => Point3::new(0.0, 0.5, 1.1),
+            _ => Point3::new(0.55, 0.0, 1.45),
         };
         assert!(
             (home_wrist - expected).norm() < 1e-3,
