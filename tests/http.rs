@@ -78,6 +78,20 @@ async fn world_lists_robot_classes_objects_and_initial_state() {
         .map(|j| j["upper_rad"].as_f64().unwrap())
         .collect();
     assert_eq!(&upper[..3], &[2.97, 2.01, 2.86]);
+    // Its kinematics as derived from the URDF (no offsets: upper arm 0.50 m, forearm 0.73 m)
+    // and the one branch space-lab serves, in use at home.
+    let k = &world["robot"]["kinematics"];
+    assert_eq!(k["closed_form"], true);
+    let m = |key: &str| k[key].as_f64().unwrap();
+    assert!((m("upper_arm_m") - 0.50).abs() < 1e-9, "{k}");
+    assert!((m("forearm_m") - 0.73).abs() < 1e-9, "{k}");
+    assert!(m("shoulder_offset_m").abs() < 1e-9 && m("lateral_offset_m").abs() < 1e-9);
+    assert!(m("elbow_offset_m").abs() < 1e-9, "{k}");
+    let branches = world["robot"]["branches"].as_array().unwrap();
+    assert_eq!(branches.len(), 1, "{branches:?}");
+    assert_eq!(branches[0]["name"], "front-up-noflip");
+    assert!(branches[0]["refused"].is_null());
+    assert_eq!(world["robot"]["branch_in_use"], "front-up-noflip");
 
     let objects = world["objects"].as_array().unwrap();
     let names: Vec<&str> = objects
@@ -152,6 +166,7 @@ async fn robot_state_is_the_home_pose() {
     for (j, h) in joints.iter().zip(home) {
         assert_eq!(&j["position_rad"], h);
     }
+    assert_eq!(state["branch"], world["robot"]["branch_in_use"]);
     let width = state["gripper_width_m"].as_f64().unwrap();
     assert_eq!(
         width,

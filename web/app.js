@@ -41,7 +41,39 @@ function renderRobot(robot, state) {
       el('tr', {}, el('th', { text: 'joint' }), el('th', { text: 'q' }),
         el('th', { text: 'limits' }), el('th', { text: 'v max' })),
       ...rows),
-    el('p', { cls: 'mono dim', text: `TCP ${mmVec(state.tcp.position_m)} · wrist centre ${mmVec(state.wrist_centre_m)}` }));
+    el('p', { cls: 'mono dim', text: `TCP ${mmVec(state.tcp.position_m)} · wrist centre ${mmVec(state.wrist_centre_m)}` }),
+    renderKinematics(robot, state));
+}
+
+/** The arm's kinematic parameters as the server derived them from the URDF, and its branches. */
+function renderKinematics(robot, state) {
+  const k = robot.kinematics;
+  const inUse = state.branch ?? robot.branch_in_use;
+  const params = k.closed_form
+    ? el('table', { attrs: { 'data-kinematics': 'derived' } },
+      ...[
+        ['shoulder height (J2 axis)', k.shoulder_height_m],
+        ['shoulder offset (J2 ahead of J1)', k.shoulder_offset_m],
+        ['lateral offset (arm plane beside J1)', k.lateral_offset_m],
+        ['upper arm (J2 → J3)', k.upper_arm_m],
+        ['elbow offset (across J4)', k.elbow_offset_m],
+        ['forearm along J4', k.forearm_along_j4_m],
+        ['forearm in the arm plane', k.forearm_m],
+        ['wrist centre → tool', k.wrist_to_tool_m],
+      ].map(([label, v]) => el('tr', {},
+        el('td', { text: label }), el('td', { cls: 'mono', text: mm(v) }))))
+    : el('p', { cls: 'dim', attrs: { 'data-kinematics': 'numeric' },
+      text: `no closed-form IK (${k.refusal}); the numeric IK is used` });
+  const branches = el('ul', { cls: 'facts', attrs: { 'data-branches': '' } },
+    ...robot.branches.map((b) => el('li', { attrs: { 'data-branch': b.name } },
+      el('span', { cls: 'mono', text: b.name }),
+      b.name === inUse ? el('b', { text: ' in use' }) : null,
+      b.refused ? el('span', { cls: 'dim', text: ` refused: ${b.refused}` }) : null)));
+  const current = robot.branches.some((b) => b.name === inUse)
+    ? null : el('p', { cls: 'dim', text: `in use: ${inUse}` });
+  return el('div', {},
+    el('h4', { text: 'Kinematics (derived from the URDF)' }), params,
+    el('h4', { text: 'Kinematic branches served' }), branches, current);
 }
 
 function renderClasses(classes) {

@@ -51,6 +51,11 @@ try {
   assert.doesNotMatch(shown, /\/(tmp|home|work|root|usr)\//, 'no server path on the page');
   assert.match(await page.textContent('#objects'), /\(-?\d+\.\d, -?\d+\.\d, -?\d+\.\d\) mm/, 'positions in mm');
   assert.match(await page.textContent('#robot'), /-?\d+\.\d°/, 'joint angles in degrees');
+  // The arm's kinematics as the server derived them (the r3: upper arm 0.50 m, no offsets) and
+  // the branches served, the one in use marked.
+  assert.match(await page.textContent('#robot [data-kinematics="derived"]'), /upper arm \(J2 → J3\)500\.0 mm/);
+  assert.equal(await page.locator('#robot [data-branch]').count(), world.robot.branches.length);
+  assert.match(await page.textContent(`#robot [data-branch="${world.robot.branch_in_use}"]`), /in use/);
 
   // The embedded viewer: our server's copy, pointed at our gRPC server.
   const src = await page.getAttribute('#viewer', 'src');

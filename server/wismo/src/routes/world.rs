@@ -7,10 +7,12 @@ use crate::state::AppState;
 use crate::wire::{RobotStateDto, VizDto, WorldDto};
 
 /// `GET /api/world`: classes, objects with resolved positions, robot joints and limits, the
-/// initial symbolic state, the radar and the boxes users have put into the cell.
+/// initial symbolic state, the radar and the boxes users have put into the cell; the robot's
+/// derived kinematics and the branch the arm is on now.
 pub(super) async fn world(State(state): State<AppState>) -> Json<WorldDto> {
     let mut world = state.world_dto().clone();
     world.obstacles = super::obstacles::obstacle_dtos(&state);
+    world.robot.branch_in_use = state.robot_state_dto().branch;
     Json(world)
 }
 

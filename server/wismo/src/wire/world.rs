@@ -4,7 +4,10 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 use wismo_robot::math::{f64x3, quat_xyzw};
-use wismo_robot::{Geometry, Iso3, Joints, PositionKind, Robot, Value, World};
+use wismo_robot::{
+    ArmGeometry, Geometry, Iso3, Joints, KinematicState, PositionKind, Robot, Value, World,
+    kinematic_state,
+};
 
 /// `{"error": "..."}`, the body of every failed request.
 #[derive(Debug, Serialize)]
@@ -76,10 +79,92 @@ pub struct RobotDto {
     pub home_rad: Vec<f64>,
     /// Fully open gripper, metres.
     pub gripper_max_width_m: f64,
+    /// The arm's kinematic parameters as derived from the URDF's joint origins and axes (what
+    /// the closed-form IK and the c-space use), or why the arm does not fit that model.
+    pub kinematics: KinematicsDto,
+    /// The kinematic branches the world's c-space serves (`robot.branches`; the default only
+    /// if absent), the preferred first, each with the reason if its arm model is refused.
+    pub branches: Vec<BranchDto>,
+    /// The branch the arm is on now (`shoulder-elbow-wrist`, e.g. `front-up-noflip`); at load:
+    /// the home configuration's.
+    pub branch_in_use: String,
+}
+
+/// The arm's derived kinematic parameters (see `wismo_robot::ArmGeometry`), metres.
+#[derive(Clone, Debug, Serialize)]
+pub struct KinematicsDto {
+    /// Whether the closed-form IK applies (a 6R arm with a spherical wrist, J1 vertical, …).
+    pub closed_form: bool,
+    /// Why it does not, if it does not (the numeric IK is used then).
+    pub refusal: Option<String>,
+    /// Height of J2's axis above the base frame.
+    pub shoulder_height_m: Option<f64>,
+    /// In-plane shoulder offset: J2's axis ahead of J1's axis.
+    pub shoulder_offset_m: Option<f64>,
+    /// Lateral offset: the arm's plane beside J1's axis (signed).
+    pub lateral_offset_m: Option<f64>,
+    /// J2 axis → J3 axis.
+    pub upper_arm_m: Option<f64>,
+    /// Elbow offset: the wrist centre's distance from J3 across J4's axis.
+    pub elbow_offset_m: Option<f64>,
+    /// J3 → wrist centre along J4's axis.
+    pub forearm_along_j4_m: Option<f64>,
+    /// J3 axis → wrist centre in the arm's plane (the planar chain's forearm).
+    pub forearm_m: Option<f64>,
+    /// Wrist centre → tool point.
+    pub wrist_to_tool_m: Option<f64>,
+}
+
+impl KinematicsDto {
+    /// The wire form of a robot's derived geometry (or its refusal).
+    pub fn from_robot(robot: &Robot) -> KinematicsDto {
+        let g: Option<&ArmGeometry> = robot.arm_geometry();
+        let f = |pick: fn(&ArmGeometry) -> f64| g.map(pick);
+        KinematicsDto {
+            closed_form: g.is_some(),
+            refusal: robot.closed_form_refusal().map(str::to_owned),
+            shoulder_height_m: f(|g| g.shoulder_height_m),
+            shoulder_offset_m: f(|g| g.shoulder_offset_m),
+            lateral_offset_m: f(|g| g.lateral_offset_m),
+            upper_arm_m: f(|g| g.upper_arm_m),
+            elbow_offset_m: f(|g| g.elbow_offset_m),
+            forearm_along_j4_m: f(|g| g.forearm_along_j4_m),
+            forearm_m: f(|g| g.forearm_m),
+            wrist_to_tool_m: f(|g| g.wrist_to_tool_m),
+        }
+    }
+}
+
+/// A kinematic branch the world's c-space serves.
+#[derive(Clone, Debug, Serialize)]
+pub struct BranchDto {
+    /// `shoulder-elbow-wrist`, e.g. `front-up-noflip`.
+    pub name: String,
+    /// Why the c-space cannot serve it (e.g. a joint limit no hand-down position keeps), if it
+    /// cannot; such a branch is not planned on.
+    pub refused: Option<String>,
 }
 
 impl RobotDto {
-    /// The wire form of a robot model.
+    /// The wire form of a world's robot model: its kinematics and the branches the world
+    /// serves.
+    pub fn from_world(world: &World) -> RobotDto {
+        let robot = world.robot();
+        let mut dto = Self::from_robot(robot);
+        dto.branches = world
+            .branches()
+            .iter()
+            .map(|b| BranchDto {
+                name: b.name(),
+                refused: wismo_cspace::ArmModel::from_robot_branch(robot, None, *b)
+                    .err()
+                    .map(|e| e.to_string()),
+            })
+            .collect();
+        dto
+    }
+
+    /// The wire form of a robot model (serving its default branch only).
     pub fn from_robot(robot: &Robot) -> RobotDto {
         RobotDto {
             name: robot.name().to_owned(),
@@ -97,6 +182,12 @@ impl RobotDto {
             links: robot.links().iter().map(|l| l.name.clone()).collect(),
             home_rad: robot.home().to_vec(),
             gripper_max_width_m: robot.gripper().max_width_m,
+            kinematics: KinematicsDto::from_robot(robot),
+            branches: vec![BranchDto {
+                name: KinematicState::default().name(),
+                refused: None,
+            }],
+            branch_in_use: kinematic_state(robot, &robot.home()).name(),
         }
     }
 }
@@ -121,6 +212,8 @@ pub struct RobotStateDto {
     pub wrist_centre_m: [f64; 3],
     /// Gripper opening, metres.
     pub gripper_width_m: f64,
+    /// The kinematic branch of the configuration (`shoulder-elbow-wrist`).
+    pub branch: String,
 }
 
 impl RobotStateDto {
@@ -140,6 +233,7 @@ impl RobotStateDto {
             tcp: PoseDto::from_iso(&robot.tool_pose(q)),
             wrist_centre_m: [wrist.x, wrist.y, wrist.z],
             gripper_width_m,
+            branch: kinematic_state(robot, q).name(),
         }
     }
 }
@@ -361,7 +455,7 @@ impl WorldDto {
             name: world.name().to_owned(),
             description: world.description().to_owned(),
             file: world.file().display().to_string(),
-            robot: RobotDto::from_robot(world.robot()),
+            robot: RobotDto::from_world(world),
             classes,
             objects,
             initial_state,
@@ -465,4 +559,39 @@ pub struct ObstacleDto {
     /// Whether the box is (partly) inside the radar's surveyed region, so that the planner
     /// learns of it; a box outside is only found by the force sensor.
     pub surveyed: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::RobotDto;
+
+    fn robot_of(world: &str) -> RobotDto {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
+        let w = wismo_robot::World::load(&dir.join(world)).expect("shipped world loads");
+        RobotDto::from_world(&w)
+    }
+
+    /// The derived offsets of the arms with offsets reach the wire as derived (the published
+    /// dimensions), with the branches their worlds serve.
+    #[test]
+    fn the_robot_on_the_wire_lists_its_derived_offsets_and_branches() {
+        let close = |a: Option<f64>, b: f64| (a.expect("closed form") - b).abs() < 1e-9;
+        let kr6 = robot_of("space-lab-kr6");
+        let k = &kr6.kinematics;
+        assert!(k.closed_form && k.refusal.is_none());
+        assert!(close(k.shoulder_offset_m, 0.025) && close(k.elbow_offset_m, 0.035));
+        assert!(close(k.upper_arm_m, 0.455) && close(k.forearm_along_j4_m, 0.420));
+        assert!(close(k.lateral_offset_m, 0.0));
+        let puma = robot_of("space-lab-puma");
+        let k = &puma.kinematics;
+        assert!(close(k.lateral_offset_m.map(f64::abs), 0.15005));
+        assert!(close(k.elbow_offset_m, 0.0203) && close(k.upper_arm_m, 0.4318));
+        for dto in [&kr6, &puma] {
+            assert!(!dto.branches.is_empty());
+            assert!(dto.branches.iter().all(|b| b.refused.is_none()));
+            assert_eq!(dto.branch_in_use, dto.branches[0].name);
+        }
+    }
 }
