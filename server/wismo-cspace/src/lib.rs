@@ -3,8 +3,9 @@
 //! # Concepts
 //!
 //! - **C-space** (the paper's): the wrist-centre position in cylindrical coordinates (r, φ, z) of
-//!   the robot base, the hand pointing down with its yaw following φ, on the default kinematic
-//!   branch, so each cell is one family of arm shapes. Cells are [`CCell`]s on a [`GridSpec`]
+//!   the robot base, the hand pointing down with its yaw following φ, on one kinematic branch
+//!   (shoulder front/back, elbow up/down, wrist flip), so each cell is one family of arm shapes.
+//!   Arms with shoulder and elbow offsets fit too: the arm turns rigidly about J1 ([`ArmModel`]). Cells are [`CCell`]s on a [`GridSpec`]
 //!   (default 5 cm × 5 cm × 2°).
 //! - **Workspace elementary cells** ([`WCell`]) use the same cylindrical grid, so the rotational
 //!   symmetry about J1 is an index shift in φ.
@@ -30,7 +31,11 @@
 //!   with a broad phase of ball covers and conservative advancement so only pairs near contact or
 //!   near the least clearance are queried; [`exact_check_reference`] is the plain sampler whose
 //!   report it reproduces.
-//! - **Scene** ([`Scene`]): robot + map + exact obstacles, the entry point for the action level.
+//! - **Branches**: a [`Scene`] serves every branch its world allows (one table and map each);
+//!   [`Scene::plan_gross`] plans on the arm's own branch and, where that branch cannot get
+//!   there, changes branch as its own joint-space motion through free space, checked against
+//!   the exact geometry ([`check_free_motion`]), between c-space paths ([`GrossPlan`]).
+//! - **Scene** ([`Scene`]): robot + maps + exact obstacles, the entry point for the action level.
 //!
 //! # Invariants
 //!
@@ -50,6 +55,7 @@
 
 mod arm;
 mod bounds;
+mod branch;
 mod cover;
 mod exact;
 mod grid;
@@ -62,8 +68,9 @@ mod scene;
 mod splice;
 mod table;
 
-pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason};
+pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason, YAW_BAND_RAD};
 pub use bounds::{ObstacleBound, ball_cover, shape_distance_lower_bound};
+pub use branch::{BranchChange, check_free_motion, joint_motion};
 pub use exact::{
     ExactHit, ExactObstacle, ExactReport, ExactStats, exact_check, exact_check_reference,
     exact_check_reference_samples, exact_check_with_stats,
@@ -77,7 +84,8 @@ pub use obstacle::{BoxObstacle, ObstacleCells, box_cells};
 pub use plan::{CellPath, FnGrid, Forbidden, GridView, PlanError, Planner, PlannerKind};
 pub use robot_arm::{ArmModelError, Load};
 pub use scene::{
-    CSpaceConfig, MotionPlan, PlanTimings, Scene, SceneError, TableInfo, object_obstacle,
+    CSpaceConfig, GrossPlan, GrossSegment, MotionPlan, PlanTimings, Scene, SceneError, TableInfo,
+    object_obstacle,
 };
 pub use splice::{ArmState, Splice, SpliceError, SpliceGoal, SpliceOptions, brake_along, splice};
 pub use table::{Entry, FORMAT_VERSION, OcmemTable, TableError, TableKey, TableStats, timed_build};

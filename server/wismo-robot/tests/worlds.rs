@@ -19,7 +19,13 @@ fn load(name: &str) -> World {
 fn the_shipped_worlds_are_listed() {
     assert_eq!(
         World::list(&worlds_root()),
-        ["assembly", "paper-assembly", "space-lab"]
+        [
+            "assembly",
+            "paper-assembly",
+            "space-lab",
+            "space-lab-kr6",
+            "space-lab-puma"
+        ]
     );
 }
 
@@ -29,7 +35,7 @@ fn unknown_world_names_the_known_ones() {
     let text = err.to_string();
     assert!(text.contains("no world named `moon-base`"), "{text}");
     assert!(
-        text.contains("assembly, paper-assembly, space-lab"),
+        text.contains("assembly, paper-assembly, space-lab, space-lab-kr6, space-lab-puma"),
         "{text}"
     );
 }
@@ -105,7 +111,13 @@ fn tool_corrections_are_not_targets() {
 
 #[test]
 fn every_handling_position_in_the_shipped_worlds_is_reachable() {
-    for name in ["space-lab", "assembly", "paper-assembly"] {
+    for name in [
+        "space-lab",
+        "assembly",
+        "paper-assembly",
+        "space-lab-kr6",
+        "space-lab-puma",
+    ] {
         let w = load(name);
         let robot = w.robot();
         let reach = |what: &str, tool: &wismo_robot::Iso3| {
@@ -142,9 +154,22 @@ fn every_handling_position_in_the_shipped_worlds_is_reachable() {
         assert!(robot.check_limits(&w.home_joints()).is_ok());
         assert_eq!(robot.self_collision(&w.home_joints(), 0.0), None);
         let home_wrist = robot.wrist_centre(&w.home_joints());
+        // The r3 worlds share one home; the KR 6's is above its freezer, the PUMA's between
+        // its table and the satellite.
+        let expected = match name {
+            "space-lab-kr6" => Point3::new(0.0, -0.5, 1.3),
+            "space-lab-puma" => Point3::new(0.0, 0.5, 1.1),
+            _ => Point3::new(0.55, 0.0, 1.45),
+        };
         assert!(
-            (home_wrist - Point3::new(0.55, 0.0, 1.45)).norm() < 1e-3,
-            "{home_wrist}"
+            (home_wrist - expected).norm() < 1e-3,
+            "{name}: {home_wrist}"
+        );
+        // Home holds the hand down, as the c-space's gross motions start from it.
+        let z = robot.tool_pose(&w.home_joints()).rotation * wismo_robot::Vec3::z();
+        assert!(
+            (z + wismo_robot::Vec3::z()).norm() < 1e-3,
+            "{name}: home hand down"
         );
     }
 }
@@ -342,4 +367,30 @@ fn must_fail_world_files() {
             "names the file: {text}"
         );
     }
+}
+
+#[test]
+fn kinematic_branches_are_read_from_the_world_file() {
+    let file = worlds_root().join("space-lab/world.json");
+    let text = std::fs::read_to_string(&file).expect("read");
+    let with = |branches: &str| {
+        text.replacen(
+            "\"urdf\": \"../robots/manutec_r3.urdf\",",
+            &format!("\"urdf\": \"../robots/manutec_r3.urdf\",\n    \"branches\": {branches},"),
+            1,
+        )
+    };
+    assert_eq!(load("space-lab").branches(), [KinematicState::default()]);
+    let w =
+        World::from_str(&with("[\"back-up-noflip\", \"front-up-noflip\"]"), &file).expect("loads");
+    assert_eq!(w.branches().len(), 2);
+    assert_eq!(w.branches()[0].name(), "back-up-noflip");
+    let all = World::from_str(&with("[\"all\"]"), &file).expect("loads");
+    assert_eq!(all.branches().len(), 8);
+    let err = World::from_str(&with("[\"sideways\"]"), &file).expect_err("unknown branch");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("robot.branches[0]") && msg.contains("unknown kinematic branch"),
+        "{msg}"
+    );
 }
