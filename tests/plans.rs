@@ -367,6 +367,61 @@ fn wismo_run_executes_plans_headless() {
     );
 }
 
+/// `stow-all` on each shipped arm in its own cell, run from the CLI as an operator would:
+/// the MANUTEC r3, the PUMA 560 (lateral shoulder offset) and the KR 6 R900 (shoulder and
+/// elbow offsets). Every gross motion reports the kinematic branch it used, and the text report
+/// says how the motions divided among branches.
+#[test]
+fn wismo_run_stows_every_probe_with_every_shipped_arm() {
+    for world in ["space-lab", "space-lab-puma", "space-lab-kr6"] {
+        let out = std::process::Command::new(wismo_bin())
+            .current_dir(repo_root())
+            .args(["run", "--world", world, "--plan", "stow-all", "--json"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{world}: {}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["state"], "completed", "{world}");
+        assert_eq!(v["operations_completed"], v["operations"], "{world}");
+        let actions = v["report"].as_array().unwrap();
+        let gross: Vec<&Value> = actions
+            .iter()
+            .filter(|a| a["action"]["kind"] == "gross_motion")
+            .collect();
+        assert!(!gross.is_empty(), "{world}: gross motions in {actions:?}");
+        for a in &gross {
+            let branches = a["branches"]
+                .as_array()
+                .unwrap_or_else(|| panic!("{world}: {a}"));
+            assert!(!branches.is_empty(), "{world}: {a}");
+            for b in branches {
+                let name = b.as_str().unwrap();
+                assert!(
+                    name.split('-').count() == 3
+                        && ["front", "back"].iter().any(|p| name.starts_with(p)),
+                    "{world}: branch name {name}"
+                );
+            }
+        }
+        let text = std::process::Command::new(wismo_bin())
+            .current_dir(repo_root())
+            .args(["run", "--world", world, "--plan", "stow-probe"])
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&text.stdout);
+        assert!(text.status.success(), "{world}: {stdout}");
+        assert!(
+            stdout.contains("gross motions by branch: "),
+            "{world}: {stdout}"
+        );
+    }
+}
+
 #[test]
 fn a_session_is_recorded_for_the_viewer() {
     let dir = tempfile::tempdir().unwrap();

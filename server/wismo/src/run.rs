@@ -75,6 +75,10 @@ struct ReportedAction {
     chosen_by: ChosenByDto,
     state: &'static str,
     failure: Option<FailureDto>,
+    /// For a gross motion, the kinematic branches it used in order (several: it changed
+    /// branch on the way).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    branches: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -241,6 +245,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
                         chosen_by,
                         state: batch.state.name(),
                         failure: last_failure.clone(),
+                        branches: batch
+                            .planned
+                            .as_ref()
+                            .map(|p| p.branches.iter().map(|k| k.name()).collect())
+                            .unwrap_or_default(),
                     });
                 }
             }
@@ -317,6 +326,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             report.simulated_s,
             report.state
         );
+        if let Some(line) = branch_summary(&report.report) {
+            println!("{line}");
+        }
         if let Some(s) = &report.stopped_at {
             println!(
                 "stopped at operation {} ({}, {}, {}): {}",
@@ -332,6 +344,34 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         TeachState::Asking(_) => ExitCode::from(EXIT_NEEDS_INSTRUCTION),
         _ => ExitCode::from(EXIT_FAILED),
     })
+}
+
+/// The kinematic branches the gross motions used, and how many changed branch on the way:
+/// `gross motions by branch: front-up-noflip 11, back-up-noflip 1; 1 change of branch`.
+fn branch_summary(actions: &[ReportedAction]) -> Option<String> {
+    let mut counts: Vec<(&str, usize)> = Vec::new();
+    let mut changes = 0;
+    for a in actions.iter().filter(|a| !a.branches.is_empty()) {
+        changes += a.branches.len() - 1;
+        for b in &a.branches {
+            match counts.iter_mut().find(|(n, _)| *n == b.as_str()) {
+                Some((_, c)) => *c += 1,
+                None => counts.push((b, 1)),
+            }
+        }
+    }
+    if counts.is_empty() {
+        return None;
+    }
+    let by = counts
+        .iter()
+        .map(|(n, c)| format!("{n} {c}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let s = if changes == 1 { "" } else { "s" };
+    Some(format!(
+        "gross motions by branch: {by}; {changes} change{s} of branch"
+    ))
 }
 
 /// The hand-written sources and the learned library a run uses: by default every file under

@@ -228,6 +228,9 @@ pub struct ReplanDto {
 pub struct PlannedDto {
     /// Wrist-centre waypoints, world frame, metres.
     pub wrist_waypoints_m: Vec<[f64; 3]>,
+    /// The kinematic branches the motion used, in order (`front-up-noflip`): one, or several
+    /// when the motion changed branch on the way.
+    pub branches: Vec<String>,
 }
 
 /// A sensor batch on the wire.
@@ -365,6 +368,7 @@ impl BatchDto {
                 .collect(),
             planned: b.planned.as_ref().map(|p| PlannedDto {
                 wrist_waypoints_m: p.wrist_waypoints_m.clone(),
+                branches: p.branches.iter().map(|k| k.name()).collect(),
             }),
         }
     }
