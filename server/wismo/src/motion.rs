@@ -13,7 +13,7 @@ use crate::AppError;
 
 /// A plan request. `from` and `to` are `x,y,z` (the tool point in the world frame, metres,
 /// gripper pointing down) or `<object>.<position>` (e.g. `probe_1.pre`, `freezer.pre`).
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanRequestDto {
     /// Start.
@@ -33,7 +33,7 @@ pub struct PlanRequestDto {
 }
 
 /// One end of the motion as resolved.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PlanEndDto {
     /// As given.
     pub spec: String,
@@ -46,7 +46,7 @@ pub struct PlanEndDto {
 }
 
 /// The exact check of the planned trajectory.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ExactCheckDto {
     /// No contact at any tested configuration, and the motion between them proven free.
     pub collision_free: bool,
@@ -59,7 +59,7 @@ pub struct ExactCheckDto {
 }
 
 /// A contact.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ExactHitDto {
     /// Robot link.
     pub link: String,
@@ -70,7 +70,7 @@ pub struct ExactHitDto {
 }
 
 /// Timings, milliseconds.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PlanTimingsDto {
     /// Loading (or building) the OCMEM table and mapping the world's obstacles.
     pub scene_ms: f64,
@@ -85,7 +85,7 @@ pub struct PlanTimingsDto {
 }
 
 /// The joint trajectory.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct TrajectoryDto {
     /// Duration, seconds.
     pub duration_s: f64,
@@ -100,7 +100,7 @@ pub struct TrajectoryDto {
 }
 
 /// A planned motion.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PlanResponseDto {
     /// World name.
     pub world: String,

@@ -32,7 +32,7 @@ pub struct Journal {
 }
 
 /// One session in a [`Journal`].
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize, utoipa::ToSchema)]
 pub struct JournalEntry {
     /// `session` (older journals: `plan` or `teach`).
     pub kind: String,

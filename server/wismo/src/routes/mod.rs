@@ -5,6 +5,7 @@
 //! AppError>`, and one `.route(...)` line in [`routes`].
 
 mod obstacles;
+mod openapi;
 mod plan;
 mod recordings;
 mod rules;
@@ -71,6 +72,7 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/recordings", get(recordings::index))
         .route("/recordings/{file}", get(recordings::download))
         .route("/recordings/{log}/rrd", post(recordings::recreate))
+        .route("/openapi.json", get(openapi::document))
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
 }

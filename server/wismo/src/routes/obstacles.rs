@@ -140,12 +140,35 @@ fn valid_position(p: &[f64; 3]) -> Result<(), ObstacleError> {
 }
 
 /// `GET /api/world/obstacles`: the boxes in the cell.
+#[utoipa::path(
+    get,
+    path = "/api/world/obstacles",
+    operation_id = "list_obstacles",
+    tag = "obstacles",
+    responses((status = 200, description = "The boxes in the cell", body = Vec<ObstacleDto>))
+)]
 pub async fn list(State(state): State<AppState>) -> Json<Vec<ObstacleDto>> {
     Json(obstacle_dtos(&state))
 }
 
 /// `POST /api/world/obstacles`: 201 with the box, or 400 (malformed), 409 (name taken), 422
 /// (it would land on the arm).
+#[utoipa::path(
+    post,
+    path = "/api/world/obstacles",
+    operation_id = "drop_obstacle",
+    tag = "obstacles",
+    request_body(
+        content = DropObstacleRequest,
+        example = json!({"name": "crate_1", "size_m": [0.1, 0.1, 0.1], "position_m": [0.5, 0.3, 0.85]})
+    ),
+    responses(
+        (status = 201, description = "The box is in the cell", body = ObstacleDto),
+        (status = 400, description = "Malformed: the message names the field", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A box of that name is in the cell", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "It would land on the arm", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub async fn drop_obstacle(
     State(state): State<AppState>,
     body: Bytes,
@@ -164,6 +187,20 @@ pub async fn drop_obstacle(
 }
 
 /// `PUT /api/world/obstacles/{name}`: moves a box; 200 with it, or 400/404/422.
+#[utoipa::path(
+    put,
+    path = "/api/world/obstacles/{name}",
+    operation_id = "move_obstacle",
+    tag = "obstacles",
+    params(("name" = String, Path, description = "The box's name")),
+    request_body(content = MoveObstacleRequest, example = json!({"position_m": [0.5, -0.3, 0.85]})),
+    responses(
+        (status = 200, description = "The box at its new place", body = ObstacleDto),
+        (status = 400, description = "Malformed: the message names the field", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No box of that name", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "It would land on the arm", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub async fn move_obstacle(
     State(state): State<AppState>,
     Path(name): Path<String>,
@@ -185,6 +222,18 @@ pub async fn move_obstacle(
 }
 
 /// `DELETE /api/world/obstacles/{name}`: 204, or 400/404.
+#[utoipa::path(
+    delete,
+    path = "/api/world/obstacles/{name}",
+    operation_id = "remove_obstacle",
+    tag = "obstacles",
+    params(("name" = String, Path, description = "The box's name")),
+    responses(
+        (status = 204, description = "The box is gone"),
+        (status = 400, description = "Not a box name", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No box of that name", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub async fn remove_obstacle(
     State(state): State<AppState>,
     Path(name): Path<String>,

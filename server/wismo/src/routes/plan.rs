@@ -12,6 +12,31 @@ use crate::state::AppState;
 /// `POST /api/plan`: plans in the loaded world (its obstacles as modelled), answers the cell
 /// path, waypoints, trajectory, timings and the exact check. 400 with the reason if there is no
 /// motion (start or goal forbidden, unreachable) or the request is malformed.
+#[utoipa::path(
+    post,
+    path = "/api/plan",
+    operation_id = "plan_motion",
+    tag = "plan",
+    request_body(
+        content = PlanRequestDto,
+        examples(
+            ("space-lab" = (
+                summary = "space-lab: from the rack's probe_1 to above the freezer",
+                value = json!({"from": "probe_1.pre", "to": "freezer.pre", "planner": "minpot"})
+            )),
+            ("coordinates" = (
+                summary = "Tool points in metres, a time limit",
+                value = json!({"from": "0.5,0.3,1.0", "to": "0.4,-0.4,1.0", "time_limit_ms": 10000})
+            ))
+        )
+    ),
+    responses(
+        (status = 200, description = "The motion, its trajectory and the exact check", body = PlanResponseDto),
+        (status = 400, description = "No motion (start or goal forbidden, unreachable) or a malformed request", body = crate::wire::ErrorBodyDto),
+        (status = 429, description = "Too many motions are being planned", body = crate::wire::ErrorBodyDto),
+        (status = 503, description = "No plan within the time limit", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub async fn plan(
     State(state): State<AppState>,
     Json(req): Json<PlanRequestDto>,

@@ -30,7 +30,7 @@ use crate::state::AppState;
 use crate::store::{Journal, JournalEntry, check_name};
 
 /// A file of a recording.
-#[derive(Serialize)]
+#[derive(Serialize, utoipa::ToSchema)]
 pub struct FileDto {
     /// File name.
     pub file: String,
@@ -41,7 +41,7 @@ pub struct FileDto {
 }
 
 /// One session of the recordings folder.
-#[derive(Serialize)]
+#[derive(Serialize, utoipa::ToSchema)]
 pub struct RecordingDto {
     /// The name all its files share.
     pub name: String,
@@ -81,7 +81,7 @@ pub struct RecordingDto {
 }
 
 /// `GET /api/recordings`.
-#[derive(Serialize)]
+#[derive(Serialize, utoipa::ToSchema)]
 pub struct RecordingsDto {
     /// The recordings folder.
     pub folder: String,
@@ -301,6 +301,13 @@ fn live_name(state: &AppState) -> Option<String> {
 }
 
 /// `GET /api/recordings`.
+#[utoipa::path(
+    get,
+    path = "/api/recordings",
+    operation_id = "list_recordings",
+    tag = "recordings",
+    responses((status = 200, description = "Every session of the recordings folder, newest first", body = RecordingsDto))
+)]
 pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>, AppError> {
     let dir = folder(&state);
     let name = live_name(&state);
@@ -341,6 +348,21 @@ pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>,
 }
 
 /// `GET /api/recordings/{name}.rrd` or `{name}.log`.
+#[utoipa::path(
+    get,
+    path = "/api/recordings/{file}",
+    operation_id = "download_recording",
+    tag = "recordings",
+    params(("file" = String, Path, description = "`<name>.rrd` or `<name>.log`")),
+    responses(
+        (status = 200, description = "The file", content(
+            (Vec<u8> = "application/octet-stream"),
+            (String = "text/plain")
+        )),
+        (status = 400, description = "Not `<name>.rrd` or `<name>.log`", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such file", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub async fn download(
     State(state): State<AppState>,
     UrlPath(file): UrlPath<String>,
@@ -383,7 +405,7 @@ pub async fn download(
 }
 
 /// What `POST /api/recordings/{log}/rrd` answers when the recording is made.
-#[derive(Serialize)]
+#[derive(Serialize, utoipa::ToSchema)]
 pub struct RecreatedDto {
     /// The session's name.
     pub name: String,
@@ -396,7 +418,8 @@ pub struct RecreatedDto {
 }
 
 /// `?wait=` of `POST /api/recordings/{log}/rrd`.
-#[derive(serde::Deserialize)]
+#[derive(serde::Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct RecreateQuery {
     /// Seconds to wait for the recording before answering 202 (default and most
     /// [`MAX_RECREATE_WAIT_S`]).
@@ -412,6 +435,21 @@ pub const MAX_RECREATE_WAIT_S: u64 = 20;
 /// within the wait, else 202 while it goes on in the background (the listing says
 /// `recreating`, then shows the `.rrd` or, in `note`, why it failed). An existing `.rrd`, or one
 /// being made, is never overwritten (409).
+#[utoipa::path(
+    post,
+    path = "/api/recordings/{log}/rrd",
+    operation_id = "recreate_recording",
+    tag = "recordings",
+    params(("log" = String, Path, description = "The session's name (`.log` may follow)"), RecreateQuery),
+    responses(
+        (status = 201, description = "The recording is made", body = RecreatedDto),
+        (status = 202, description = "Still replaying; `GET /api/recordings` shows the result",
+            example = json!({"name": "session-20261217-061500", "state": "recreating", "poll": "/api/recordings"})),
+        (status = 400, description = "Not a session name", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such instruction log", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "The recording exists or is being made", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub async fn recreate(
     State(state): State<AppState>,
     UrlPath(log): UrlPath<String>,

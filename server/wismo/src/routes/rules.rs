@@ -213,6 +213,13 @@ fn rules(
 }
 
 /// `GET /api/rules`.
+#[utoipa::path(
+    get,
+    path = "/api/rules",
+    operation_id = "list_rules",
+    tag = "rules",
+    responses((status = 200, description = "Every rule with its file, provenance and counts", body = RulesDto))
+)]
 pub(super) async fn index(State(state): State<AppState>) -> Result<Json<RulesDto>, AppError> {
     let library = state.library().current();
     let counts = state.sessions().rule_totals();
@@ -225,9 +232,11 @@ pub(super) async fn index(State(state): State<AppState>) -> Result<Json<RulesDto
 }
 
 /// Who changes the library: `?operator=` or the REST client.
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub(super) struct ByQuery {
+    /// Who makes the change, for the library's history (default `api`).
     operator: Option<String>,
 }
 
@@ -281,7 +290,33 @@ fn learned_rule<'a>(
     })
 }
 
+/// The changes of `POST /api/rules/{name}/{change}`, as the API document lists them.
+#[derive(utoipa::ToSchema)]
+#[schema(rename_all = "lowercase")]
+#[allow(dead_code)] // Described, never constructed: the handler matches the path segment.
+pub(super) enum RuleChange {
+    /// The rule stays in the library but does not fire.
+    Disable,
+    /// A disabled rule fires again.
+    Enable,
+}
+
 /// `POST /api/rules/{name}/{disable|enable}`.
+#[utoipa::path(
+    post,
+    path = "/api/rules/{name}/{change}",
+    operation_id = "change_rule",
+    tag = "rules",
+    params(
+        ("name" = String, Path, description = "A learned rule's name"),
+        ("change" = RuleChange, Path, description = "`disable` or `enable`"),
+        ByQuery
+    ),
+    responses(
+        (status = 200, description = "The library changed", body = LibraryChangeDto),
+        (status = 404, description = "No learned rule of that name, or no such change", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn change_rule(
     State(state): State<AppState>,
     UrlPath((name, what)): UrlPath<(String, String)>,
@@ -313,6 +348,17 @@ pub(super) async fn change_rule(
 }
 
 /// `DELETE /api/rules/{name}`.
+#[utoipa::path(
+    delete,
+    path = "/api/rules/{name}",
+    operation_id = "delete_rule",
+    tag = "rules",
+    params(("name" = String, Path, description = "A learned rule's name"), ByQuery),
+    responses(
+        (status = 200, description = "The rule is gone", body = LibraryChangeDto),
+        (status = 404, description = "No learned rule of that name", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn delete_rule(
     State(state): State<AppState>,
     UrlPath(name): UrlPath<String>,
@@ -330,6 +376,20 @@ pub(super) async fn delete_rule(
 
 /// `DELETE /api/rules/demonstrations/{demonstration}`: every rule a demonstration produced
 /// (a rule that other demonstrations were merged into keeps them as its provenance).
+#[utoipa::path(
+    delete,
+    path = "/api/rules/demonstrations/{demonstration}",
+    operation_id = "delete_demonstration",
+    tag = "rules",
+    params(
+        ("demonstration" = String, Path, description = "`<session>/op<N>`, URL-encoded"),
+        ByQuery
+    ),
+    responses(
+        (status = 200, description = "Its rules are gone", body = LibraryChangeDto),
+        (status = 404, description = "No such demonstration", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn delete_demonstration(
     State(state): State<AppState>,
     UrlPath(demonstration): UrlPath<String>,
@@ -357,6 +417,17 @@ pub(super) async fn delete_demonstration(
 
 /// `POST /api/rules/undo-accept`: the rules the last accept added go, the rules it replaced
 /// come back.
+#[utoipa::path(
+    post,
+    path = "/api/rules/undo-accept",
+    operation_id = "undo_accept",
+    tag = "rules",
+    params(ByQuery),
+    responses(
+        (status = 200, description = "The last accept is undone", body = LibraryChangeDto),
+        (status = 409, description = "Nothing was accepted", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn undo_accept(
     State(state): State<AppState>,
     Query(q): Query<ByQuery>,
@@ -407,7 +478,8 @@ fn graph_dto(demo: &Demonstration, world: &wismo_robot::World) -> GraphDto {
 }
 
 /// `?demonstration=` of `GET /api/rules/graph`.
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 pub(super) struct GraphQuery {
     /// `<session>/op<N>`.
     demonstration: Option<String>,
@@ -436,6 +508,18 @@ fn graphs_of(state: &AppState, log: &Path) -> Result<Vec<GraphDto>, AppError> {
 }
 
 /// `GET /api/rules/graph?demonstration=<session>/op<N>`.
+#[utoipa::path(
+    get,
+    path = "/api/rules/graph",
+    operation_id = "demonstration_graph",
+    tag = "rules",
+    params(GraphQuery),
+    responses(
+        (status = 200, description = "The demonstration's substrategy graph", body = GraphDto),
+        (status = 400, description = "No or a malformed `demonstration`", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such log or demonstration", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn graph(
     State(state): State<AppState>,
     Query(q): Query<GraphQuery>,

@@ -24,7 +24,7 @@ use crate::state::AppState;
 use crate::wire::{CreatedDto, OperationDto, ParamValueDto, SessionListDto, numbered};
 
 /// `caps` of a plan request.
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 struct CapsDto {
     /// Rule firings allowed in one phase of one step, 1–10 000.
@@ -62,7 +62,7 @@ impl CapsDto {
 }
 
 /// `POST /api/plans` (JSON form).
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 struct PlanRequest {
     /// The world the plan is for; must be the server's world if given.
@@ -92,10 +92,13 @@ struct PlanRequest {
 }
 
 /// The query of a text-form plan.
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub(super) struct PlanQuery {
+    /// Start running at once, or wait for `step`/`run` (text form only).
     run: Option<bool>,
+    /// An operator who takes control at once (text form only).
     operator: Option<String>,
     /// Comma-separated rule set names.
     rules: Option<String>,
@@ -268,6 +271,40 @@ async fn start(state: &AppState, create: Create) -> Result<std::sync::Arc<Handle
 
 /// `POST /api/plans`: a session over the plan, on the whole library unless `rules` names a
 /// subset, running at once unless `run: false`.
+#[utoipa::path(
+    post,
+    path = "/api/plans",
+    operation_id = "create_session",
+    tag = "sessions",
+    params(PlanQuery),
+    request_body(
+        description = "The plan as JSON, or as text (`operator, gripped, target` per line) with \
+                       the options in the query",
+        content(
+            (PlanRequest = "application/json", examples(
+                ("space-lab" = (
+                    summary = "space-lab: stow probe_1, then probe_2",
+                    value = json!({"world": "space-lab", "operations": [
+                        {"operator": "put", "gripped": "probe_1", "target": "freezer"},
+                        {"operator": "put", "gripped": "probe_2", "target": "freezer_b"}
+                    ], "run": true})
+                )),
+                ("resume" = (
+                    summary = "Resume an interrupted session (`GET /api/sessions` lists them)",
+                    value = json!({"resume": "session-20261217-061500", "operator": "ada"})
+                ))
+            )),
+            (String = "text/plain", example = json!("put, probe_1, freezer\nput, probe_2, freezer_b\n"))
+        )
+    ),
+    responses(
+        (status = 201, description = "The session runs (or waits for `run`)", body = crate::wire::CreatedDto),
+        (status = 400, description = "A bad plan or field: the message names it", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No interrupted session of that name", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "The interrupted session is being resumed or its world differs", body = crate::wire::ErrorBodyDto),
+        (status = 429, description = "The server runs as many sessions as it may", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn create(
     State(state): State<AppState>,
     query: Result<Query<PlanQuery>, QueryRejection>,
@@ -302,6 +339,31 @@ pub(super) async fn create(
 
 /// `POST /api/teach`: the teaching alias — paused, the teaching rule set (classification and
 /// model updates plus the learned folder), the operator in control; answers the document.
+#[utoipa::path(
+    post,
+    path = "/api/teach",
+    operation_id = "create_teaching_session",
+    tag = "teach",
+    params(PlanQuery),
+    request_body(
+        description = "The plan as JSON (`operator` required) or as text with `?operator=`",
+        content(
+            (PlanRequest = "application/json", example = json!({
+                "world": "space-lab",
+                "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}],
+                "operator": "ada"
+            })),
+            (String = "text/plain", example = json!("put, probe_1, freezer\n"))
+        )
+    ),
+    responses(
+        (status = 201, description = "The session document, paused, the operator in control", body = crate::wire::SessionDto),
+        (status = 400, description = "A bad plan or field, or no operator", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No interrupted session of that name", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "The interrupted session is being resumed or its world differs", body = crate::wire::ErrorBodyDto),
+        (status = 429, description = "The server runs as many sessions as it may", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn create_teaching(
     State(state): State<AppState>,
     query: Result<Query<PlanQuery>, QueryRejection>,
@@ -323,6 +385,13 @@ pub(super) async fn create_teaching(
 }
 
 /// `GET /api/sessions`.
+#[utoipa::path(
+    get,
+    path = "/api/sessions",
+    operation_id = "list_sessions",
+    tag = "sessions",
+    responses((status = 200, description = "This server's sessions and the interrupted ones", body = SessionListDto))
+)]
 pub(super) async fn list(State(state): State<AppState>) -> Json<SessionListDto> {
     let sessions = state.sessions().clone();
     // Listing interrupted sessions reads the logs of the recordings folder.
@@ -345,6 +414,18 @@ fn json_text(text: String) -> Response {
 }
 
 /// `GET /api/sessions/{id}`: the document with every event so far.
+#[utoipa::path(
+    get,
+    path = "/api/sessions/{id}",
+    operation_id = "get_session",
+    tag = "sessions",
+    params(("id" = u64, Path, description = "The session's number (`session` of its creation)")),
+    responses(
+        (status = 200, description = "The session document, `events` included", body = crate::wire::SessionDto),
+        (status = 400, description = "Not a session number", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn get(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -353,39 +434,54 @@ pub(super) async fn get(
     Ok(json_text(h.full_document()))
 }
 
-#[derive(Deserialize)]
+/// A parameter of a `choose`: its name and value, as the offer lists them.
+#[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 struct NamedParam {
+    /// The parameter's name (an offer's `params[].name`).
     name: String,
+    /// Its value (one of the offer's `params[].options[].value`, or one of your own).
     value: ParamValueDto,
 }
 
-#[derive(Deserialize)]
+/// A corrected fact of a `confirm`.
+#[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 struct CorrectionWire {
+    /// An object, `robot` or `gripper`.
     subject: String,
+    /// The attribute.
     attribute: String,
+    /// The value as the operator types it: a number, a position `kind(object)` or a symbol.
     value: String,
 }
 
 /// The body of every command: who takes part, and the command's own fields.
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 struct CommandBody {
+    /// Who sends the command; the session's controller must (a `control` makes them it).
     #[serde(default)]
     operator: Option<String>,
+    /// `choose`: the offered action (an offer's `action`).
     #[serde(default)]
     action: Option<String>,
+    /// `choose`: the action's parameters.
     #[serde(default)]
     params: Vec<NamedParam>,
+    /// `confirm`: facts the classification got wrong.
     #[serde(default)]
     corrections: Vec<CorrectionWire>,
+    /// `preview`, `accept`: the class the gripped object's rules are generalised to.
     #[serde(default)]
     gripped_class: Option<String>,
+    /// `preview`, `accept`: the class the target object's rules are generalised to.
     #[serde(default)]
     target_class: Option<String>,
+    /// `accept`: learned rules that conflict with the new ones are replaced (else 409).
     #[serde(default)]
     replace_learned: bool,
+    /// `accept`: merge the new rules with equal learned ones (default `true`).
     #[serde(default = "yes")]
     merge: bool,
 }
@@ -415,9 +511,10 @@ fn state_value(text: &str) -> StateValue {
 }
 
 /// `POST /api/sessions/{id}/faults`: a fault armed for the next matching action.
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 struct FaultBody {
+    /// Who sends the command (the controller, if the session has one).
     #[serde(default)]
     operator: Option<String>,
     /// `slip`, `missing`, `displaced` or `obstacle`.
@@ -433,6 +530,65 @@ struct FaultBody {
     /// An obstacle's edge lengths, metres.
     #[serde(default)]
     size_m: Option<[f64; 3]>,
+}
+
+/// The commands of `POST /api/sessions/{id}/{command}`, as the API document lists them (the
+/// handler matches the path segment; a test checks both name the same commands).
+#[derive(utoipa::ToSchema)]
+#[schema(rename_all = "lowercase")]
+#[allow(dead_code)] // Described, never constructed.
+pub(super) enum SessionCommand {
+    /// Take control (the operator becomes the controller).
+    Control,
+    /// Give control back.
+    Release,
+    /// Run on (after answers too).
+    Run,
+    /// One action, then pause.
+    Step,
+    /// Pause after the current action.
+    Pause,
+    /// Stop the session for good.
+    Abort,
+    /// Answer the open question with an action and its parameters.
+    Choose,
+    /// Confirm (or correct) the classified outcome of the taught action.
+    Confirm,
+    /// Undo the last taught step (the arm moves back).
+    Undo,
+    /// Preview the rules the demonstration would give, generalised to classes.
+    Preview,
+    /// Accept the proposed rules into the learned library.
+    Accept,
+    /// Reject the proposal.
+    Reject,
+    /// Follow the learned substrategy's prediction.
+    Follow,
+    /// Arm a fault in the session's cell.
+    Faults,
+}
+
+/// The body of `POST /api/sessions/{id}/{command}` as the API document describes it: a fault
+/// for `faults`, the command's fields for every other command.
+#[derive(Deserialize, utoipa::ToSchema)]
+#[serde(untagged)]
+#[allow(dead_code)] // Described, never constructed: the handler parses the one it expects.
+pub(super) enum CommandRequest {
+    /// Every command but `faults`.
+    Command(CommandBody),
+    /// `faults`.
+    Fault(FaultBody),
+}
+
+/// The answer of `POST /api/sessions/{id}/{command}` with status 200.
+#[derive(serde::Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+#[allow(dead_code)] // Described, never constructed: the handler answers one or the other.
+pub(super) enum CommandReply {
+    /// The session document (`events` included).
+    Session(crate::wire::SessionDto),
+    /// `preview`: the rules the demonstration would give.
+    Proposal(crate::wire::ProposalDto),
 }
 
 fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
@@ -468,6 +624,67 @@ fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
 }
 
 /// `POST /api/sessions/{id}/{command}`.
+#[utoipa::path(
+    post,
+    path = "/api/sessions/{id}/{command}",
+    operation_id = "session_command",
+    tag = "sessions",
+    params(
+        ("id" = u64, Path, description = "The session's number"),
+        ("command" = SessionCommand, Path, description = "What to do")
+    ),
+    request_body(
+        content = CommandRequest,
+        description = "`operator` names who sends it (required while someone controls the \
+                       session). `choose` takes `action` and `params` (as an offer of the \
+                       question lists them), `confirm` `corrections`, `preview` and `accept` \
+                       the classes, `faults` a fault; the other commands need no field.",
+        examples(
+            ("control" = (summary = "Take control", value = json!({"operator": "ada"}))),
+            ("choose" = (
+                summary = "space-lab, put probe_1 into the freezer: the first taught action",
+                value = json!({"operator": "ada", "action": "gross_motion", "params": [
+                    {"name": "target", "value": {"position": {"kind": "pre", "of": "gripped", "offset_m": [0.0, 0.0, 0.0]}}}
+                ]})
+            )),
+            ("choose-number" = (
+                summary = "space-lab: the descent to the grip, with a force limit (a number)",
+                value = json!({"operator": "ada", "action": "fine_motion", "params": [
+                    {"name": "target", "value": {"position": {"kind": "grip", "of": "gripped"}}},
+                    {"name": "force_limit_n", "value": {"number": 10.0}}
+                ]})
+            )),
+            ("choose-attribute" = (
+                summary = "space-lab: the grip, its force an attribute of the probe",
+                value = json!({"operator": "ada", "action": "grip", "params": [
+                    {"name": "force_n", "value": {"attribute": {"of": "gripped", "attribute": "grip_force_n", "factor": 1.0}}}
+                ]})
+            )),
+            ("confirm" = (summary = "Confirm the outcome as classified", value = json!({"operator": "ada", "corrections": []}))),
+            ("confirm-corrected" = (
+                summary = "Correct a fact of the classification",
+                value = json!({"operator": "ada", "corrections": [{"subject": "robot", "attribute": "at", "value": "pre(probe_1)"}]})
+            )),
+            ("accept" = (
+                summary = "Accept the proposal, generalised to classes",
+                value = json!({"operator": "ada", "gripped_class": "probe", "target_class": "freezer_unit", "merge": true})
+            )),
+            ("faults" = (
+                summary = "Arm a slip for the next grip of probe_2",
+                value = json!({"operator": "ada", "kind": "slip", "object": "probe_2"})
+            ))
+        )
+    ),
+    responses(
+        (status = 200, description = "The session document (every command but `preview`), or \
+                                      the proposal (`preview`)", body = CommandReply),
+        (status = 201, description = "`faults`: the armed fault", body = crate::wire::FaultDto),
+        (status = 400, description = "A bad field (the message and `field` name it) or not a session number", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such session or command", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "Not now (the state, another controller: `controller`; conflicting rules: `conflicts`)", body = crate::wire::ErrorBodyDto),
+        (status = 429, description = "Too many commands are queued", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn command(
     State(state): State<AppState>,
     Path((id, command)): Path<(String, String)>,
@@ -544,6 +761,21 @@ pub(super) async fn command(
 
 /// `GET /api/sessions/{id}/events`: a WebSocket of every numbered event, the past ones first,
 /// and the session's snapshots.
+#[utoipa::path(
+    get,
+    path = "/api/sessions/{id}/events",
+    operation_id = "session_events",
+    tag = "sessions",
+    params(("id" = u64, Path, description = "The session's number")),
+    responses(
+        (status = 101, description = "A WebSocket, read-only: every event so far and then as \
+                                      they come (`Event`), and session documents \
+                                      (`Session`, `kind: snapshot`) whenever the session changes"),
+        (status = 400, description = "Not a WebSocket upgrade, or not a session number", body = crate::wire::ErrorBodyDto),
+        (status = 403, description = "The page's Origin is not this server", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto)
+    )
+)]
 pub(super) async fn events(
     State(state): State<AppState>,
     Path(id): Path<String>,

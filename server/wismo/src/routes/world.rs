@@ -8,6 +8,13 @@ use crate::wire::{RobotStateDto, VizDto, WorldDto};
 
 /// `GET /api/world`: classes, objects with resolved positions, robot joints and limits, the
 /// initial symbolic state, the radar and the boxes users have put into the cell.
+#[utoipa::path(
+    get,
+    path = "/api/world",
+    operation_id = "get_world",
+    tag = "world",
+    responses((status = 200, description = "The world, the robot and the boxes in the cell", body = crate::wire::WorldDto))
+)]
 pub(super) async fn world(State(state): State<AppState>) -> Json<WorldDto> {
     let mut world = state.world_dto().clone();
     world.obstacles = super::obstacles::obstacle_dtos(&state);
@@ -15,11 +22,25 @@ pub(super) async fn world(State(state): State<AppState>) -> Json<WorldDto> {
 }
 
 /// `GET /api/robot/state`: joints, TCP and wrist pose, gripper width.
+#[utoipa::path(
+    get,
+    path = "/api/robot/state",
+    operation_id = "get_robot_state",
+    tag = "world",
+    responses((status = 200, description = "Where the arm is", body = crate::wire::RobotStateDto))
+)]
 pub(super) async fn robot_state(State(state): State<AppState>) -> Json<RobotStateDto> {
     Json(state.robot_state_dto())
 }
 
 /// `GET /api/viz`: the embedded viewer's URL, the live stream and the recording's name.
+#[utoipa::path(
+    get,
+    path = "/api/viz",
+    operation_id = "get_viz",
+    tag = "world",
+    responses((status = 200, description = "The viewer and the live stream", body = crate::wire::VizDto))
+)]
 pub(super) async fn viz(State(state): State<AppState>) -> Json<VizDto> {
     Json(state.viz_dto().clone())
 }

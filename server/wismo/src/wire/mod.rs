@@ -8,10 +8,12 @@
 //! *Architecture invariant:* depends on nothing of this crate; services and routes depend on
 //! it.
 
+mod error;
 mod rules;
 mod session;
 mod world;
 
+pub use error::*;
 pub use rules::*;
 pub use session::*;
 pub use world::*;

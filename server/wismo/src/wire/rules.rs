@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 /// Where a learned rule came from.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ProvenanceDto {
     /// The demonstration, `<session>/op<N>`.
     pub demonstration: String,
@@ -23,7 +23,7 @@ pub struct ProvenanceDto {
 }
 
 /// One rule.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct RuleDto {
     /// Its name.
     pub name: String,
@@ -52,7 +52,7 @@ pub struct RuleDto {
 }
 
 /// A rule file.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct RuleFileDto {
     /// The file.
     pub file: String,
@@ -63,7 +63,7 @@ pub struct RuleFileDto {
 }
 
 /// A demonstration that produced learned rules.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct DemonstrationDto {
     /// `<session>/op<N>`.
     pub id: String,
@@ -82,7 +82,7 @@ pub struct DemonstrationDto {
 }
 
 /// `GET /api/rules`.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct RulesDto {
     /// Every rule: hand-written files first (sorted by path), then the learned ones.
     pub rules: Vec<RuleDto>,
@@ -97,7 +97,7 @@ pub struct RulesDto {
 }
 
 /// A node of a substrategy graph on the wire.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct NodeDto {
     /// `s0`, `s1`, … in order of first visit.
     pub id: String,
@@ -106,7 +106,7 @@ pub struct NodeDto {
 }
 
 /// An edge on the wire.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct EdgeDto {
     /// From node.
     pub from: String,
@@ -117,7 +117,7 @@ pub struct EdgeDto {
 }
 
 /// `GET /api/rules/graph`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct GraphDto {
     /// The demonstration.
     pub demonstration: String,
@@ -138,7 +138,7 @@ pub struct GraphDto {
 }
 
 /// What a change of the learned rules answers.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct LibraryChangeDto {
     /// What happened (`disabled`, `enabled`, `deleted`, `deleted_demonstration`, `undo_accept`).
     pub change: String,

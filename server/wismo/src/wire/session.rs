@@ -18,7 +18,7 @@ use wismo_robot::{Operation, World};
 use super::world::PoseDto;
 
 /// One operation on the wire.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OperationDto {
     /// What is to be done.
@@ -59,7 +59,7 @@ pub fn numbered(ops: &[OperationDto]) -> Vec<(usize, Operation)> {
 
 /// An elementary action: its kind and parameters, the target both as the S&P level named it
 /// and as a resolved pose.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ActionDto {
     /// `gross_motion`, `fine_motion`, `open_gripper`, `close_gripper`, `grip`, `screw`, `sense`.
     pub kind: &'static str,
@@ -134,7 +134,7 @@ impl ActionDto {
 }
 
 /// Why an action did not do what it was sent for.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct FailureDto {
     /// The action's outcome state (`stopped_on_contact`, `blocked`, `failed`).
     pub state: &'static str,
@@ -180,7 +180,7 @@ pub fn failure_of(b: &SensorBatch) -> Option<FailureDto> {
 }
 
 /// A radar report of one scan.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RadarReportDto {
     /// When, simulated seconds.
     pub time_s: f64,
@@ -189,7 +189,7 @@ pub struct RadarReportDto {
 }
 
 /// One track's change in a radar report.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RadarEventDto {
     /// `appeared`, `moved` or `vanished`.
     pub kind: &'static str,
@@ -204,7 +204,7 @@ pub struct RadarEventDto {
 }
 
 /// An online replan of a gross motion.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ReplanDto {
     /// When, simulated seconds.
     pub time_s: f64,
@@ -224,14 +224,14 @@ pub struct ReplanDto {
 }
 
 /// The path a gross motion was planned on.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PlannedDto {
     /// Wrist-centre waypoints, world frame, metres.
     pub wrist_waypoints_m: Vec<[f64; 3]>,
 }
 
 /// A sensor batch on the wire.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct BatchDto {
     /// The action it follows.
     pub action: String,
@@ -371,7 +371,7 @@ impl BatchDto {
 }
 
 /// A matched condition of a fired rule.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct MatchedDto {
     /// The condition's text.
     pub condition: String,
@@ -380,7 +380,7 @@ pub struct MatchedDto {
 }
 
 /// Who chose an action: a rule, or an operator teaching it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ChosenByDto {
     /// The rule that selected it.
@@ -392,7 +392,7 @@ pub enum ChosenByDto {
 }
 
 /// A numbered event of a session's stream.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct EventDto {
     /// Position in the stream: 0, 1, 2, … with no gaps.
     pub seq: usize,
@@ -402,7 +402,7 @@ pub struct EventDto {
 }
 
 /// What an event says.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventBody {
     /// An operation began.
@@ -565,7 +565,7 @@ pub fn event_body(e: &Event, controller: Option<&str>) -> EventBody {
 }
 
 /// A state fact on the wire.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct StateFactDto {
     /// Subject (`probe_1`, `robot`).
     pub subject: String,
@@ -587,7 +587,7 @@ impl StateFactDto {
 }
 
 /// A parameter value relative to the operation's objects.
-#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum ParamValueDto {
     /// A typed position of one of the operation's objects, with an offset in its frame.
@@ -619,7 +619,7 @@ fn one() -> f64 {
 }
 
 /// Which object of the operation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RoleDto {
     /// The gripped object (`?g`).
@@ -692,7 +692,7 @@ impl ParamValueDto {
 }
 
 /// One choice of a parameter.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ParamOptionDto {
     /// The value to send back with `choose`.
     pub value: ParamValueDto,
@@ -703,7 +703,7 @@ pub struct ParamOptionDto {
 }
 
 /// A parameter of an offered action.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ParamOfferDto {
     /// Name.
     pub name: String,
@@ -735,7 +735,7 @@ fn unit_of(name: &str) -> Option<&'static str> {
 }
 
 /// An action the operator may choose.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct OfferDto {
     /// Action type.
     pub action: String,
@@ -779,7 +779,7 @@ impl OfferDto {
 }
 
 /// The question of a session that needs instruction.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct QuestionDto {
     /// Operation index.
     pub operation: usize,
@@ -802,7 +802,7 @@ pub struct QuestionDto {
 }
 
 /// A predicted action: what a learned substrategy would do here.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PredictionDto {
     /// The action with its parameters relative to the operation's objects.
     pub chosen: ChosenDto,
@@ -828,7 +828,7 @@ impl PredictionDto {
 
 /// A deviation the classification found: an object missing (with where it was expected), an
 /// approach stopped on contact, two slips in a row.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct DeviationDto {
     /// The object.
     pub object: String,
@@ -856,7 +856,7 @@ impl DeviationDto {
 }
 
 /// A choice on the wire.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ChosenDto {
     /// Action type.
     pub action: String,
@@ -865,7 +865,7 @@ pub struct ChosenDto {
 }
 
 /// A named parameter of a choice.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct NamedParamDto {
     /// Name.
     pub name: String,
@@ -894,7 +894,7 @@ impl ChosenDto {
 }
 
 /// An executed choice waiting for its classification to be confirmed or corrected.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct OutcomeDto {
     /// Operation index.
     pub operation: usize,
@@ -935,7 +935,7 @@ impl OutcomeDto {
 }
 
 /// A finding of the checks against the rule base.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct FindingDto {
     /// `conflict`, `redundant`, `subsumes`, `subsumed`, `mergeable`, …
     pub kind: &'static str,
@@ -969,7 +969,7 @@ impl FindingDto {
 }
 
 /// A rule on the wire: its name and text.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RuleTextDto {
     /// Name.
     pub name: String,
@@ -978,7 +978,7 @@ pub struct RuleTextDto {
 }
 
 /// A node of a substrategy graph.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct GraphNodeDto {
     /// Id.
     pub id: String,
@@ -987,7 +987,7 @@ pub struct GraphNodeDto {
 }
 
 /// An edge of a substrategy graph.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct GraphEdgeDto {
     /// From node.
     pub from: String,
@@ -998,7 +998,7 @@ pub struct GraphEdgeDto {
 }
 
 /// A substrategy graph with its DOT text.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ProposalGraphDto {
     /// Nodes.
     pub nodes: Vec<GraphNodeDto>,
@@ -1009,7 +1009,7 @@ pub struct ProposalGraphDto {
 }
 
 /// The class level rules are generalised to.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct LevelDto {
     /// The gripped object's class.
     pub gripped: String,
@@ -1018,7 +1018,7 @@ pub struct LevelDto {
 }
 
 /// The classes each object could be generalised to.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ClassOptionsDto {
     /// The gripped object's classes, most specific first.
     pub gripped: Vec<String>,
@@ -1027,7 +1027,7 @@ pub struct ClassOptionsDto {
 }
 
 /// The rules proposed from a demonstration.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ProposalDto {
     /// The demonstration.
     pub demonstration: String,
@@ -1056,7 +1056,7 @@ pub struct ProposalDto {
 }
 
 /// A situation the demonstration never showed in which a rule would fire.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct UnseenDto {
     /// The rule.
     pub rule: String,
@@ -1139,7 +1139,7 @@ impl ProposalDto {
 }
 
 /// Operator answers so far.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, utoipa::ToSchema)]
 pub struct AnswersDto {
     /// Actions chosen.
     pub choices: usize,
@@ -1176,7 +1176,7 @@ impl AnswersDto {
 }
 
 /// What the last accept did.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct AcceptReportDto {
     /// Rules added.
     pub installed: Vec<String>,
@@ -1189,7 +1189,7 @@ pub struct AcceptReportDto {
 }
 
 /// One executed action of the run report.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ReportedActionDto {
     /// Operation index.
     pub operation: usize,
@@ -1224,7 +1224,7 @@ impl ReportedActionDto {
 }
 
 /// A fault armed in a session's cell.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct FaultDto {
     /// Its number in the session.
     pub id: u64,
@@ -1282,7 +1282,7 @@ impl FaultDto {
 
 /// The session document: `GET /api/sessions/{id}`, the `snapshot` messages of the event
 /// stream, and the reply to every command.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct SessionDto {
     /// Always `snapshot`.
     pub kind: &'static str,
@@ -1347,7 +1347,7 @@ pub struct SessionDto {
 }
 
 /// The answer to `POST /api/plans`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct CreatedDto {
     /// The session's number.
     pub session: u64,
@@ -1366,7 +1366,7 @@ pub struct CreatedDto {
 }
 
 /// A session in the list.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct SessionSummaryDto {
     /// Number.
     pub session: u64,
@@ -1387,7 +1387,7 @@ pub struct SessionSummaryDto {
 }
 
 /// An interrupted session that can be resumed from its log.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct InterruptedDto {
     /// Its name.
     pub name: String,
@@ -1398,7 +1398,7 @@ pub struct InterruptedDto {
 }
 
 /// `GET /api/sessions`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct SessionListDto {
     /// The sessions of this server.
     pub sessions: Vec<SessionSummaryDto>,

@@ -7,14 +7,14 @@ use wismo_robot::math::{f64x3, quat_xyzw};
 use wismo_robot::{Geometry, Iso3, Joints, PositionKind, Robot, Value, World};
 
 /// `{"error": "..."}`, the body of every failed request.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct ErrorDto {
     /// What went wrong, one line.
     pub error: String,
 }
 
 /// A pose in the world frame.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PoseDto {
     /// Position, metres.
     pub position_m: [f64; 3],
@@ -49,7 +49,7 @@ impl PoseDto {
 }
 
 /// One arm axis and its limits.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct JointDto {
     /// URDF joint name.
     pub name: String,
@@ -64,7 +64,7 @@ pub struct JointDto {
 }
 
 /// The robot model as `GET /api/world` reports it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RobotDto {
     /// Robot name from the URDF.
     pub name: String,
@@ -102,7 +102,7 @@ impl RobotDto {
 }
 
 /// One joint's current value.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct JointStateDto {
     /// URDF joint name.
     pub name: String,
@@ -111,7 +111,7 @@ pub struct JointStateDto {
 }
 
 /// `GET /api/robot/state`: where the arm is.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RobotStateDto {
     /// The six arm axes.
     pub joints: Vec<JointStateDto>,
@@ -145,7 +145,7 @@ impl RobotStateDto {
 }
 
 /// `GET /api/viz`: how the page embeds the viewer.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct VizDto {
     /// The session id (also the recording's file stem).
     pub session: String,
@@ -161,7 +161,7 @@ pub struct VizDto {
 }
 
 /// `GET /api/world`: the robot and the work cell, with inheritance already applied.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct WorldDto {
     /// World name (`space-lab`).
     pub name: String,
@@ -186,7 +186,7 @@ pub struct WorldDto {
 }
 
 /// The world's radar: the surveyed region (where boxes may be dropped) and its scan.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RadarDto {
     /// The object whose top it surveys.
     pub surveys: String,
@@ -201,7 +201,7 @@ pub struct RadarDto {
 }
 
 /// One class of the hierarchy (its own attributes and positions; objects show inherited ones).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ClassDto {
     /// Class name.
     pub name: String,
@@ -214,7 +214,7 @@ pub struct ClassDto {
 }
 
 /// An object's shape (the object frame is the centre of the bottom face, z up).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum GeometryDto {
     /// A box.
@@ -232,7 +232,7 @@ pub enum GeometryDto {
 }
 
 /// A typed position of an object, resolved.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PositionDto {
     /// Position name (`pre`, `grip`, …).
     pub name: String,
@@ -254,7 +254,7 @@ pub struct PositionDto {
 }
 
 /// One modelled object, with inherited attributes and positions applied.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ObjectDto {
     /// Instance name.
     pub name: String,
@@ -279,7 +279,7 @@ pub struct ObjectDto {
 }
 
 /// One attribute of the symbolic state: `subject.attribute = value`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct FactDto {
     /// An object, `robot` or `gripper`.
     pub subject: String,
@@ -290,7 +290,7 @@ pub struct FactDto {
 }
 
 /// An example operation plan.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PlanDto {
     /// Name.
     pub name: String,
@@ -434,7 +434,7 @@ fn object_dto(world: &World, o: &wismo_robot::Object) -> ObjectDto {
 }
 
 /// `POST /api/world/obstacles` body: a box, axis-aligned, centre in the world frame.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DropObstacleRequest {
     /// Name, 1–64 characters of `[A-Za-z0-9_-]`.
@@ -446,7 +446,7 @@ pub struct DropObstacleRequest {
 }
 
 /// `PUT /api/world/obstacles/{name}` body: the box's new centre.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MoveObstacleRequest {
     /// New centre, world frame, metres.
@@ -454,7 +454,7 @@ pub struct MoveObstacleRequest {
 }
 
 /// A box in the cell as the API reports it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ObstacleDto {
     /// Name.
     pub name: String,

@@ -1,0 +1,30 @@
+//! The body of a failed request on the wire.
+
+use serde::Deserialize;
+
+#[allow(unused_imports)] // Named by the schema attribute only.
+use super::FindingDto;
+
+/// The body of every failed `/api` request: `error` always, and what the failure names.
+///
+/// It describes the JSON an [`AppError`](crate::AppError) answers (and the framework's own
+/// rejections, `{"error"}` only); a test reads every kind of error body back into it, unknown
+/// keys refused, so that a new key cannot go undocumented.
+#[derive(Clone, Debug, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = Error)]
+pub struct ErrorBodyDto {
+    /// What went wrong, one line.
+    pub error: String,
+    /// 400, a wrong field: the field as a JSON path (`params[1].value.number`).
+    #[serde(default)]
+    pub field: Option<String>,
+    /// 409, not the controller: who controls the session (name them as `operator` or take
+    /// `control`).
+    #[serde(default)]
+    pub controller: Option<String>,
+    /// 409, `accept`: the learned rules the new ones conflict with (send `replace_learned`).
+    #[serde(default)]
+    #[schema(value_type = Option<Vec<FindingDto>>)]
+    pub conflicts: Option<Vec<serde_json::Value>>,
+}
