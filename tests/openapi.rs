@@ -25,7 +25,9 @@ use std::time::Duration;
 use serde_json::{Value, json};
 use wismo_tests::{Server, auth_line, repo_root, run_browser_script};
 
-const METHODS: &[&str] = &["get", "put", "post", "delete", "patch", "head", "options", "trace"];
+const METHODS: &[&str] = &[
+    "get", "put", "post", "delete", "patch", "head", "options", "trace",
+];
 
 /// One answer: status, content type and body.
 struct Answer {
@@ -110,7 +112,11 @@ fn dechunk(mut data: &[u8]) -> Vec<u8> {
 fn document(server: &Server) -> Value {
     let a = call(server, "GET", "/api/openapi.json", "application/json", "");
     assert_eq!(a.status, 200);
-    assert!(a.content_type.starts_with("application/json"), "{}", a.content_type);
+    assert!(
+        a.content_type.starts_with("application/json"),
+        "{}",
+        a.content_type
+    );
     a.json()
 }
 
@@ -184,7 +190,11 @@ fn router_routes() -> BTreeSet<(String, String)> {
         }
         assert!(methods > 0, "no method router in `.route({args})`");
     }
-    assert!(routes.len() > 20, "read {} routes: {routes:?}", routes.len());
+    assert!(
+        routes.len() > 20,
+        "read {} routes: {routes:?}",
+        routes.len()
+    );
     routes
 }
 
@@ -249,7 +259,10 @@ fn example(doc: &Value, path: &str, content_type: &str, name: Option<&str>) -> V
         Some(name) => media["examples"][name]["value"].clone(),
         None => media["example"].clone(),
     };
-    assert!(!value.is_null(), "no example {name:?} of {path} {content_type}");
+    assert!(
+        !value.is_null(),
+        "no example {name:?} of {path} {content_type}"
+    );
     value
 }
 
@@ -269,10 +282,19 @@ impl Exchanges {
         body
     }
 
-    /// Records a request body sent to `method path_template`.
-    fn request(&mut self, method: &str, template: &str, content_type: &str, body: &Value) {
+    /// Records a request body sent to `method path_template`; `valid`: whether the document's
+    /// schema must accept it (a deliberately bad one must be refused by it too).
+    fn request(
+        &mut self,
+        method: &str,
+        template: &str,
+        content_type: &str,
+        body: &Value,
+        valid: bool,
+    ) {
+        let kind = if valid { "request" } else { "invalid_request" };
         self.0.push(json!({
-            "kind": "request", "method": method, "path": template, "status": 0,
+            "kind": kind, "method": method, "path": template, "status": 0,
             "content_type": content_type, "body": body,
         }));
     }
@@ -286,7 +308,20 @@ fn post(
     path: &str,
     body: &Value,
 ) -> (u16, Value) {
-    ex.request("post", template, "application/json", body);
+    ex.request("post", template, "application/json", body, true);
+    let a = call(server, "POST", path, "application/json", &body.to_string());
+    (a.status, ex.answer("post", template, &a))
+}
+
+/// Like [`post`] with a body the document's schema must refuse, as the server does.
+fn post_invalid(
+    server: &Server,
+    ex: &mut Exchanges,
+    template: &str,
+    path: &str,
+    body: &Value,
+) -> (u16, Value) {
+    ex.request("post", template, "application/json", body, false);
     let a = call(server, "POST", path, "application/json", &body.to_string());
     (a.status, ex.answer("post", template, &a))
 }
@@ -329,7 +364,10 @@ fn validate(doc: &Value, ex: &Exchanges) {
         !text.contains("No module named"),
         "a Python module is missing: `pip install openapi-spec-validator` (or run .ci/run)\n{text}"
     );
-    assert!(out.status.success(), "the document or an exchange is invalid:\n{text}");
+    assert!(
+        out.status.success(),
+        "the document or an exchange is invalid:\n{text}"
+    );
     assert!(text.contains("document valid"), "{text}");
 }
 
@@ -343,7 +381,10 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
     let routes = router_routes();
     let documented = operations(&doc);
     let missing: Vec<_> = routes.difference(&documented).collect();
-    assert!(missing.is_empty(), "routes without an operation in the document: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "routes without an operation in the document: {missing:?}"
+    );
     let extra: Vec<_> = documented.difference(&routes).collect();
     assert!(extra.is_empty(), "operations that are no route: {extra:?}");
 
@@ -364,7 +405,13 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
     // Every operation reaches its handler, and every error answered is documented.
     let mut ex = Exchanges::default();
     for (method, path) in &documented {
-        let a = call(&server, &method.to_uppercase(), &concrete(path), "application/json", "");
+        let a = call(
+            &server,
+            &method.to_uppercase(),
+            &concrete(path),
+            "application/json",
+            "",
+        );
         assert_ne!(a.status, 405, "{method} {path}");
         let body = if a.content_type.starts_with("application/json") {
             a.json()
@@ -372,7 +419,10 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
             Value::Null
         };
         assert!(
-            !body["error"].as_str().unwrap_or("").starts_with("no API endpoint"),
+            !body["error"]
+                .as_str()
+                .unwrap_or("")
+                .starts_with("no API endpoint"),
             "{method} {path}: {body}"
         );
         if a.content_type.starts_with("application/json") {
@@ -430,9 +480,21 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
 
     // Boxes: dropped from the example, moved, refused, removed.
     let body = example(&doc, "/api/world/obstacles", "application/json", None);
-    let (status, v) = post(&server, &mut ex, "/api/world/obstacles", "/api/world/obstacles", &body);
+    let (status, v) = post(
+        &server,
+        &mut ex,
+        "/api/world/obstacles",
+        "/api/world/obstacles",
+        &body,
+    );
     assert_eq!(status, 201, "{v}");
-    let (status, v) = post(&server, &mut ex, "/api/world/obstacles", "/api/world/obstacles", &body);
+    let (status, v) = post(
+        &server,
+        &mut ex,
+        "/api/world/obstacles",
+        "/api/world/obstacles",
+        &body,
+    );
     assert_eq!(status, 409, "the same name again: {v}");
     let name = body["name"].as_str().unwrap();
     let moved = call(
@@ -446,14 +508,20 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
     );
     assert_eq!(moved.status, 200);
     ex.answer("put", "/api/world/obstacles/{name}", &moved);
-    let removed = call(&server, "DELETE", &format!("/api/world/obstacles/{name}"), "", "");
+    let removed = call(
+        &server,
+        "DELETE",
+        &format!("/api/world/obstacles/{name}"),
+        "",
+        "",
+    );
     assert_eq!(removed.status, 204);
 
     // A plan session from the example runs to its end.
     let body = example(&doc, "/api/plans", "application/json", Some("space-lab"));
     let (status, created) = post(&server, &mut ex, "/api/plans", "/api/plans", &body);
     assert_eq!(status, 201, "{created}");
-    let (status, v) = post(
+    let (status, v) = post_invalid(
         &server,
         &mut ex,
         "/api/plans",
@@ -472,15 +540,37 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
     let id = created["session"].as_u64().unwrap();
     let cmd = "/api/teach/{id}/{command}";
     let at = |c: &str| format!("/api/teach/{id}/{c}");
-    let control = example(&doc, "/api/sessions/{id}/{command}", "application/json", Some("control"));
+    let control = example(
+        &doc,
+        "/api/sessions/{id}/{command}",
+        "application/json",
+        Some("control"),
+    );
     let (status, v) = post(&server, &mut ex, cmd, &at("control"), &control);
     assert_eq!(status, 200, "{v}");
-    let (status, v) = post(&server, &mut ex, cmd, &at("run"), &json!({"operator": "ada"}));
+    let (status, v) = post(
+        &server,
+        &mut ex,
+        cmd,
+        &at("run"),
+        &json!({"operator": "ada"}),
+    );
     assert_eq!(status, 200, "{v}");
-    let (status, v) = post(&server, &mut ex, cmd, &at("run"), &json!({"operator": "bob"}));
+    let (status, v) = post(
+        &server,
+        &mut ex,
+        cmd,
+        &at("run"),
+        &json!({"operator": "bob"}),
+    );
     assert_eq!(status, 409, "{v}");
     assert_eq!(v["controller"], "ada");
-    let confirm = example(&doc, "/api/sessions/{id}/{command}", "application/json", Some("confirm"));
+    let confirm = example(
+        &doc,
+        "/api/sessions/{id}/{command}",
+        "application/json",
+        Some("confirm"),
+    );
     let steps = [
         Some("choose"),
         None, // open_gripper: no parameters, no example of its own
@@ -491,7 +581,12 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
         let doc_now = settle(&server, &mut ex, id);
         assert_eq!(doc_now["state"], "needs_instruction", "{doc_now}");
         let choice = match step {
-            Some(name) => example(&doc, "/api/sessions/{id}/{command}", "application/json", Some(name)),
+            Some(name) => example(
+                &doc,
+                "/api/sessions/{id}/{command}",
+                "application/json",
+                Some(name),
+            ),
             None => json!({"operator": "ada", "action": "open_gripper", "params": []}),
         };
         let offered: Vec<&str> = doc_now["question"]["offers"]
@@ -513,9 +608,12 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
         assert_eq!(status, 200, "{step:?}: {v}");
     }
     let after = settle(&server, &mut ex, id);
-    assert_eq!(after["symbolic_state"]["gripper.holding"], "probe_1", "{after}");
+    assert_eq!(
+        after["symbolic_state"]["gripper.holding"], "probe_1",
+        "{after}"
+    );
     // A bad parameter value names the field.
-    let (status, v) = post(
+    let (status, v) = post_invalid(
         &server,
         &mut ex,
         cmd,
@@ -523,16 +621,30 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
         &json!({"operator": "ada", "action": "gross_motion", "params": [{"name": "target", "value": {"place": 1}}]}),
     );
     assert_eq!(status, 400, "{v}");
-    assert!(v["field"].as_str().unwrap().starts_with("params[0].value"), "{v}");
+    assert!(
+        v["field"].as_str().unwrap().starts_with("params[0].value"),
+        "{v}"
+    );
     // The fault example arms a fault (201 and the fault).
-    let fault = example(&doc, "/api/sessions/{id}/{command}", "application/json", Some("faults"));
+    let fault = example(
+        &doc,
+        "/api/sessions/{id}/{command}",
+        "application/json",
+        Some("faults"),
+    );
     let (status, v) = post(&server, &mut ex, cmd, &at("faults"), &fault);
     assert_eq!(status, 201, "{v}");
     assert_eq!(v["kind"], "slip");
     let full = call(&server, "GET", &format!("/api/sessions/{id}"), "", "");
     assert_eq!(full.status, 200);
     ex.answer("get", "/api/sessions/{id}", &full);
-    let (status, _) = post(&server, &mut ex, cmd, &at("abort"), &json!({"operator": "ada"}));
+    let (status, _) = post(
+        &server,
+        &mut ex,
+        cmd,
+        &at("abort"),
+        &json!({"operator": "ada"}),
+    );
     assert_eq!(status, 200);
 
     validate(&doc, &ex);

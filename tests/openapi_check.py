@@ -4,9 +4,10 @@ exchanges against it (used by tests/openapi.rs).
     python3 tests/openapi_check.py DOC.json EXCHANGES.json
 
 DOC.json is the document as `GET /api/openapi.json` answered it. EXCHANGES.json is a list of
-`{"kind": "request"|"response", "method", "path" (the document's template), "status",
+`{"kind": "request"|"invalid_request"|"response", "method", "path" (the document's template), "status",
 "content_type", "body"}`: each body is validated against the schema the document declares for
-that operation (its request body, or its response of that status), and every example of the
+that operation (its request body, or its response of that status; an `invalid_request` must
+be refused by it), and every example of the
 document against the schema it illustrates. Prints one line per failure and exits 1 if any.
 """
 
@@ -53,7 +54,7 @@ def main():
         if op is None:
             failures.append(f"{method} {path}: not in the document")
             continue
-        if e["kind"] == "request":
+        if e["kind"] in ("request", "invalid_request"):
             content = (op.get("requestBody") or {}).get("content", {})
             where = ("paths", path, method, "requestBody", "content", ct, "schema")
             what = f"{method} {path} request ({ct})"
@@ -69,7 +70,12 @@ def main():
         if ct not in content:
             failures.append(f"{what}: content type not documented ({sorted(content)})")
             continue
-        check(what, pointer(*where), e["body"])
+        if e["kind"] == "invalid_request":
+            validator = OAS31Validator({"$ref": pointer(*where)}, registry=registry)
+            if validator.is_valid(e["body"]):
+                failures.append(f"{what}: the schema accepts a body the server refuses")
+        else:
+            check(what, pointer(*where), e["body"])
         checked += 1
 
     # Every example of the document against its own schema.

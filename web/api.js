@@ -199,7 +199,7 @@ function operation(path, method, op) {
   const art = el('article', { class: 'op', id, 'data-method': method, 'data-path': path });
   art.dataset.text = [method, path, ...(op.tags ?? []), op.summary ?? '', op.operationId ?? ''].join(' ').toLowerCase();
   art.append(head);
-  if (op.summary) art.append(el('p', { class: 'desc' }, el('strong', {}, op.summary)));
+  if (op.summary) art.append(rich(op.summary, 'desc summary'));
   if (op.description) art.append(rich(op.description));
   if (op.parameters?.length) art.append(el('h4', {}, 'parameters'), parameters(op.parameters));
   if (op.requestBody) {

@@ -51,8 +51,12 @@ try {
   // attribute}, with the shipped world's example.
   const command = page.locator('article.op[data-method="post"][data-path="/api/sessions/{id}/{command}"]');
   const commandText = await command.textContent();
-  for (const word of ['choose', 'CommandBody', 'FaultBody', 'space-lab']) {
+  for (const word of ['choose', 'CommandRequest', 'space-lab', 'SessionCommand']) {
     assert.ok(commandText.includes(word), `the command operation shows ${word}`);
+  }
+  const requestText = await page.locator('#schema-CommandRequest').textContent();
+  for (const word of ['one of', 'CommandBody', 'FaultBody']) {
+    assert.ok(requestText.includes(word), `CommandRequest shows ${word}: ${requestText}`);
   }
   const chooseExample = command.locator('details.example', { hasText: '“choose”' });
   await chooseExample.locator('summary').click();

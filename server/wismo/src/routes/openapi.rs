@@ -72,7 +72,13 @@ const TEACH_ALIASES: &[&str] = &[
         super::recordings::recreate,
         document,
     ),
-    components(schemas(crate::wire::EventDto, crate::wire::SessionDto, crate::wire::ErrorBodyDto)),
+    components(schemas(
+        crate::wire::EventDto,
+        crate::wire::SessionDto,
+        crate::wire::ErrorBodyDto,
+        super::sessions::SessionCommand,
+        super::rules::RuleChange,
+    )),
     modifiers(&Access, &TeachAliases),
     tags(
         (name = "world", description = "The loaded world, the robot and the viewer"),
@@ -108,7 +114,11 @@ pub fn document_json() -> Result<String, AppError> {
     responses((status = 200, description = "The OpenAPI 3.1 document", body = serde_json::Value))
 )]
 pub(super) async fn document() -> Result<Response, AppError> {
-    Ok(([(header::CONTENT_TYPE, "application/json")], document_json()?).into_response())
+    Ok((
+        [(header::CONTENT_TYPE, "application/json")],
+        document_json()?,
+    )
+        .into_response())
 }
 
 /// Every operation with its method.
@@ -284,8 +294,8 @@ mod tests {
         for e in errors {
             let body = e.body();
             // Unknown keys are refused: a new key of an error body must be documented.
-            let parsed: ErrorBodyDto = serde_json::from_value(body.clone())
-                .unwrap_or_else(|err| panic!("{body}: {err}"));
+            let parsed: ErrorBodyDto =
+                serde_json::from_value(body.clone()).unwrap_or_else(|err| panic!("{body}: {err}"));
             assert_eq!(parsed.error, e.to_string());
             for key in body.as_object().unwrap().keys() {
                 assert!(properties.contains_key(key), "{key} of {body}");
@@ -317,7 +327,11 @@ mod tests {
         for path in TEACH_ALIASES {
             let alias = path.replacen("/api/sessions/", "/api/teach/", 1);
             let (a, b) = (&paths[*path], &paths[&alias]);
-            let method = if path.ends_with("{command}") { "post" } else { "get" };
+            let method = if path.ends_with("{command}") {
+                "post"
+            } else {
+                "get"
+            };
             assert_eq!(b[method]["tags"], serde_json::json!(["teach"]), "{alias}");
             assert_eq!(
                 b[method]["operationId"],

@@ -33,6 +33,8 @@ use crate::state::AppState;
     responses(
         (status = 200, description = "The motion, its trajectory and the exact check", body = PlanResponseDto),
         (status = 400, description = "No motion (start or goal forbidden, unreachable) or a malformed request", body = crate::wire::ErrorBodyDto),
+        (status = 415, description = "The body is not `application/json`", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "A field is missing, unknown or of the wrong type", body = crate::wire::ErrorBodyDto),
         (status = 429, description = "Too many motions are being planned", body = crate::wire::ErrorBodyDto),
         (status = 503, description = "No plan within the time limit", body = crate::wire::ErrorBodyDto)
     )

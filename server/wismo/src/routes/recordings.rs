@@ -355,9 +355,10 @@ pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>,
     tag = "recordings",
     params(("file" = String, Path, description = "`<name>.rrd` or `<name>.log`")),
     responses(
-        (status = 200, description = "The file", content(
-            (Vec<u8> = "application/octet-stream"),
-            (String = "text/plain")
+        (status = 200, description = "The file: a Rerun recording (`.rrd`) or an instruction \
+                                      log (`.log`, JSON lines)", content(
+            ("application/octet-stream"),
+            ("text/plain")
         )),
         (status = 400, description = "Not `<name>.rrd` or `<name>.log`", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No such file", body = crate::wire::ErrorBodyDto)
@@ -444,10 +445,11 @@ pub const MAX_RECREATE_WAIT_S: u64 = 20;
     responses(
         (status = 201, description = "The recording is made", body = RecreatedDto),
         (status = 202, description = "Still replaying; `GET /api/recordings` shows the result",
-            example = json!({"name": "session-20261217-061500", "state": "recreating", "poll": "/api/recordings"})),
+            body = serde_json::Value, example = json!({"name": "session-20261217-061500", "state": "recreating", "poll": "/api/recordings"})),
         (status = 400, description = "Not a session name", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No such instruction log", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "The recording exists or is being made", body = crate::wire::ErrorBodyDto)
+        (status = 409, description = "The recording exists or is being made", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "The log cannot be replayed", body = crate::wire::ErrorBodyDto)
     )
 )]
 pub async fn recreate(

@@ -517,7 +517,8 @@ fn graphs_of(state: &AppState, log: &Path) -> Result<Vec<GraphDto>, AppError> {
     responses(
         (status = 200, description = "The demonstration's substrategy graph", body = GraphDto),
         (status = 400, description = "No or a malformed `demonstration`", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such log or demonstration", body = crate::wire::ErrorBodyDto)
+        (status = 404, description = "No such log or demonstration", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "The log cannot be replayed", body = crate::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn graph(

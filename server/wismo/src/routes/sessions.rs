@@ -302,6 +302,7 @@ async fn start(state: &AppState, create: Create) -> Result<std::sync::Arc<Handle
         (status = 400, description = "A bad plan or field: the message names it", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No interrupted session of that name", body = crate::wire::ErrorBodyDto),
         (status = 409, description = "The interrupted session is being resumed or its world differs", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "The interrupted session's log cannot be resumed", body = crate::wire::ErrorBodyDto),
         (status = 429, description = "The server runs as many sessions as it may", body = crate::wire::ErrorBodyDto)
     )
 )]
@@ -361,6 +362,7 @@ pub(super) async fn create(
         (status = 400, description = "A bad plan or field, or no operator", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No interrupted session of that name", body = crate::wire::ErrorBodyDto),
         (status = 409, description = "The interrupted session is being resumed or its world differs", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "The interrupted session's log cannot be resumed", body = crate::wire::ErrorBodyDto),
         (status = 429, description = "The server runs as many sessions as it may", body = crate::wire::ErrorBodyDto)
     )
 )]
@@ -573,7 +575,7 @@ pub(super) enum SessionCommand {
 #[derive(Deserialize, utoipa::ToSchema)]
 #[serde(untagged)]
 #[allow(dead_code)] // Described, never constructed: the handler parses the one it expects.
-pub(super) enum CommandRequest {
+enum CommandRequest {
     /// Every command but `faults`.
     Command(CommandBody),
     /// `faults`.
@@ -584,7 +586,7 @@ pub(super) enum CommandRequest {
 #[derive(serde::Serialize, utoipa::ToSchema)]
 #[serde(untagged)]
 #[allow(dead_code)] // Described, never constructed: the handler answers one or the other.
-pub(super) enum CommandReply {
+enum CommandReply {
     /// The session document (`events` included).
     Session(crate::wire::SessionDto),
     /// `preview`: the rules the demonstration would give.
@@ -682,6 +684,7 @@ fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
         (status = 400, description = "A bad field (the message and `field` name it) or not a session number", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No such session or command", body = crate::wire::ErrorBodyDto),
         (status = 409, description = "Not now (the state, another controller: `controller`; conflicting rules: `conflicts`)", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "The cell cannot do it (a fault that does not fit, an action that cannot be executed)", body = crate::wire::ErrorBodyDto),
         (status = 429, description = "Too many commands are queued", body = crate::wire::ErrorBodyDto)
     )
 )]
