@@ -83,9 +83,11 @@ try {
   await page.screenshot({ path: join(outDir, 'api-page.png') });
 
   // The filter leaves the matching operations.
-  await page.fill('#filter', 'obstacles');
+  await page.fill('#filter', '/api/world/obstacles');
   const visible = await page.locator('article.op:not(.hidden)').evaluateAll((a) => a.map((x) => x.dataset.path));
-  assert.ok(visible.length >= 2 && visible.every((p) => p.includes('obstacles')), `filtered: ${visible}`);
+  const expected = operations.filter((o) => o.path.includes('/api/world/obstacles')).length;
+  assert.ok(expected >= 2 && visible.length === expected && visible.every((p) => p.includes('/api/world/obstacles')),
+    `filtered: ${visible}`);
   await page.screenshot({ path: join(outDir, 'api-page-filtered.png') });
   step(`the filter leaves ${visible.length} operations`);
 
