@@ -10,14 +10,14 @@ use wismo_robot::{
 };
 
 /// `{"error": "..."}`, the body of every failed request.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct ErrorDto {
     /// What went wrong, one line.
     pub error: String,
 }
 
 /// A pose in the world frame.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PoseDto {
     /// Position, metres.
     pub position_m: [f64; 3],
@@ -52,7 +52,7 @@ impl PoseDto {
 }
 
 /// One arm axis and its limits.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct JointDto {
     /// URDF joint name.
     pub name: String,
@@ -67,7 +67,7 @@ pub struct JointDto {
 }
 
 /// The robot model as `GET /api/world` reports it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RobotDto {
     /// Robot name from the URDF.
     pub name: String,
@@ -91,7 +91,7 @@ pub struct RobotDto {
 }
 
 /// The arm's derived kinematic parameters (see `wismo_robot::ArmGeometry`), metres.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct KinematicsDto {
     /// Whether the closed-form IK applies (a 6R arm with a spherical wrist, J1 vertical, …).
     pub closed_form: bool,
@@ -136,7 +136,7 @@ impl KinematicsDto {
 }
 
 /// A kinematic branch the world's c-space serves.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct BranchDto {
     /// `shoulder-elbow-wrist`, e.g. `front-up-noflip`.
     pub name: String,
@@ -193,7 +193,7 @@ impl RobotDto {
 }
 
 /// One joint's current value.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct JointStateDto {
     /// URDF joint name.
     pub name: String,
@@ -202,7 +202,7 @@ pub struct JointStateDto {
 }
 
 /// `GET /api/robot/state`: where the arm is.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RobotStateDto {
     /// The six arm axes.
     pub joints: Vec<JointStateDto>,
@@ -239,7 +239,7 @@ impl RobotStateDto {
 }
 
 /// `GET /api/viz`: how the page embeds the viewer.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct VizDto {
     /// The session id (also the recording's file stem).
     pub session: String,
@@ -255,7 +255,7 @@ pub struct VizDto {
 }
 
 /// `GET /api/world`: the robot and the work cell, with inheritance already applied.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct WorldDto {
     /// World name (`space-lab`).
     pub name: String,
@@ -280,7 +280,7 @@ pub struct WorldDto {
 }
 
 /// The world's radar: the surveyed region (where boxes may be dropped) and its scan.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RadarDto {
     /// The object whose top it surveys.
     pub surveys: String,
@@ -295,7 +295,7 @@ pub struct RadarDto {
 }
 
 /// One class of the hierarchy (its own attributes and positions; objects show inherited ones).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ClassDto {
     /// Class name.
     pub name: String,
@@ -308,7 +308,7 @@ pub struct ClassDto {
 }
 
 /// An object's shape (the object frame is the centre of the bottom face, z up).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum GeometryDto {
     /// A box.
@@ -326,7 +326,7 @@ pub enum GeometryDto {
 }
 
 /// A typed position of an object, resolved.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PositionDto {
     /// Position name (`pre`, `grip`, …).
     pub name: String,
@@ -348,7 +348,7 @@ pub struct PositionDto {
 }
 
 /// One modelled object, with inherited attributes and positions applied.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ObjectDto {
     /// Instance name.
     pub name: String,
@@ -373,7 +373,7 @@ pub struct ObjectDto {
 }
 
 /// One attribute of the symbolic state: `subject.attribute = value`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct FactDto {
     /// An object, `robot` or `gripper`.
     pub subject: String,
@@ -384,7 +384,7 @@ pub struct FactDto {
 }
 
 /// An example operation plan.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PlanDto {
     /// Name.
     pub name: String,
@@ -528,7 +528,7 @@ fn object_dto(world: &World, o: &wismo_robot::Object) -> ObjectDto {
 }
 
 /// `POST /api/world/obstacles` body: a box, axis-aligned, centre in the world frame.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DropObstacleRequest {
     /// Name, 1–64 characters of `[A-Za-z0-9_-]`.
@@ -540,7 +540,7 @@ pub struct DropObstacleRequest {
 }
 
 /// `PUT /api/world/obstacles/{name}` body: the box's new centre.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MoveObstacleRequest {
     /// New centre, world frame, metres.
@@ -548,7 +548,7 @@ pub struct MoveObstacleRequest {
 }
 
 /// A box in the cell as the API reports it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ObstacleDto {
     /// Name.
     pub name: String,
