@@ -50,7 +50,7 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
     assert!(put.contains("?g isa probe"), "{put}");
     assert!(put.contains("param force_n = ?g.grip_force_n"), "{put}");
     assert!(!put.contains("force_n = 12"), "{put}");
-    // Five sessions (carl's resumed), each with a log that says how it ended.
+    // Six sessions (carl's resumed), each with a log that says how it ended.
     let mut logs: Vec<String> = std::fs::read_dir(&server.recordings)
         .unwrap()
         .flatten()
@@ -58,7 +58,7 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
         .map(|e| std::fs::read_to_string(e.path()).unwrap())
         .collect();
     logs.sort_by_key(|text| text.lines().next().map(str::to_owned));
-    assert_eq!(logs.len(), 5, "one instruction log per session");
+    assert_eq!(logs.len(), 6, "one instruction log per session");
     assert!(
         logs.iter().all(|text| text.contains("finished")),
         "{logs:#?}"
@@ -70,11 +70,24 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
         1,
         "ada accepted, bob rejected"
     );
+    // bob's contradiction and the insert that followed the put's prediction were rejected.
     assert_eq!(
         logs.iter()
             .filter(|text| text.contains(r#""type":"rejected""#))
             .count(),
-        1
+        2
+    );
+    // The insert's log has the prediction followed, naming the substrategy and its rule.
+    let followed: Vec<&String> = logs
+        .iter()
+        .filter(|text| text.contains(r#""type":"followed""#))
+        .collect();
+    assert_eq!(followed.len(), 1, "{logs:#?}");
+    assert!(followed[0].contains("insert"), "{}", followed[0]);
+    assert!(
+        followed[0].contains(r#""substrategy":"put_probe_freezer_unit""#),
+        "{}",
+        followed[0]
     );
     assert_eq!(
         logs.iter()
