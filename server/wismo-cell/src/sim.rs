@@ -301,19 +301,65 @@ fn load_envelope(world: &World, tools: bool) -> Option<Load> {
     })
 }
 
+/// The planner's scenes of a cell in a world as modelled: without a load, and one per kind of
+/// load (parts, tools). Built once, they can start many cells as clones
+/// ([`SimulatedCell::with_scenes`]): the OCMEM tables are shared, the layers copied.
+#[derive(Clone)]
+pub struct CellScenes {
+    world: String,
+    cspace: CSpaceConfig,
+    free: Scene,
+    loaded: Vec<Scene>,
+}
+
+impl CellScenes {
+    /// Builds the scenes of `world` with `cspace` (tables loaded from the world's cache, or
+    /// built and stored there).
+    pub fn for_world(world: &World, cspace: &CSpaceConfig) -> Result<CellScenes, CellError> {
+        let (free, _) = Scene::from_world(world, cspace, false)?;
+        let mut loaded = Vec::new();
+        for tools in [false, true] {
+            let loaded_cfg = CSpaceConfig {
+                load: load_envelope(world, tools),
+                ..*cspace
+            };
+            loaded.push(Scene::from_world(world, &loaded_cfg, false)?.0);
+        }
+        Ok(CellScenes {
+            world: world.name().to_owned(),
+            cspace: *cspace,
+            free,
+            loaded,
+        })
+    }
+}
+
 impl SimulatedCell {
     /// A cell with the world's objects where the model says, the arm at home, the gripper
     /// closed and empty. Builds (or loads from the world's cache) the planner's tables.
     pub fn new(world: &World, cfg: CellConfig) -> Result<SimulatedCell, CellError> {
-        let (free_scene, _) = Scene::from_world(world, &cfg.cspace, false)?;
-        let mut loaded_scenes = Vec::new();
-        for tools in [false, true] {
-            let loaded_cfg = CSpaceConfig {
-                load: load_envelope(world, tools),
-                ..cfg.cspace
-            };
-            loaded_scenes.push(Scene::from_world(world, &loaded_cfg, false)?.0);
-        }
+        let scenes = CellScenes::for_world(world, &cfg.cspace)?;
+        SimulatedCell::with_scenes(world, cfg, scenes)
+    }
+
+    /// [`SimulatedCell::new`] with the planner's scenes given (clones of ones built once for
+    /// the world). Scenes of another world or c-space configuration are not taken: they are
+    /// built for this one instead.
+    pub fn with_scenes(
+        world: &World,
+        cfg: CellConfig,
+        scenes: CellScenes,
+    ) -> Result<SimulatedCell, CellError> {
+        let scenes = if scenes.world == world.name() && scenes.cspace == cfg.cspace {
+            scenes
+        } else {
+            CellScenes::for_world(world, &cfg.cspace)?
+        };
+        let CellScenes {
+            free: free_scene,
+            loaded: loaded_scenes,
+            ..
+        } = scenes;
         let mut bodies = Vec::new();
         let mut cavities = Vec::new();
         let mut threads = Vec::new();

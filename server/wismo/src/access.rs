@@ -143,7 +143,8 @@ fn write_private(file: &Path, text: &str) -> std::io::Result<()> {
 
 /// Middleware: the token for writes (and reads, when guarded), and the Origin check for
 /// WebSocket upgrades.
-pub async fn guard(State(access): State<Access>, request: Request, next: Next) -> Response {
+pub async fn guard(State(access): State<Access>, mut request: Request, next: Next) -> Response {
+    let authorized = access.allows(request.headers());
     let headers = request.headers();
     if headers
         .get(header::UPGRADE)
@@ -156,7 +157,7 @@ pub async fn guard(State(access): State<Access>, request: Request, next: Next) -
         .into_response();
     }
     let read = matches!(*request.method(), Method::GET | Method::HEAD);
-    if (!read || access.guard_reads) && !access.allows(headers) {
+    if (!read || access.guard_reads) && !authorized {
         let mut response = AppError::Unauthorized(if read {
             "this server needs `Authorization: Bearer <token>` (see the URL it printed at start)"
                 .to_owned()
@@ -172,8 +173,15 @@ pub async fn guard(State(access): State<Access>, request: Request, next: Next) -
         );
         return response;
     }
+    // Handlers that take commands on a read (a session's event stream) ask whether the token
+    // came with it.
+    request.extensions_mut().insert(Authorized(authorized));
     next.run(request).await
 }
+
+/// Whether a request carried the access token (a request extension set by [`guard`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Authorized(pub bool);
 
 /// No `Origin` (not a browser), or an `Origin` whose authority is the request's `Host`.
 fn same_origin(headers: &HeaderMap) -> bool {

@@ -1,6 +1,6 @@
-//! The shared state behind every request: the world, the one rule library, the one session
-//! runtime, the shared table, the recordings store and the viewer — one per server, nothing
-//! process-wide.
+//! The shared state behind every request: the world, its one c-space scene, the one rule
+//! library, the one session runtime, the shared table, the recordings store and the viewer —
+//! one per server, nothing process-wide.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
@@ -61,12 +61,20 @@ struct Inner {
     replays: Replays,
     /// Substrategy graphs of instruction logs, by log name and size (logs only grow).
     graphs: Mutex<crate::replay::GraphCache>,
+    /// The world's c-space scene, shared by every `POST /api/plan`.
+    scene: Arc<crate::motion::SharedScene>,
+    /// The viewer's latest planned motion.
+    plan_view: crate::motion::PlanView,
     /// Bounds concurrent single-motion planning requests.
     planning: tokio::sync::Semaphore,
+    /// `POST /api/plan` requests waiting for a permit.
+    plans_waiting: std::sync::atomic::AtomicUsize,
 }
 
-/// At most this many `POST /api/plan` requests plan at once.
+/// At most this many `POST /api/plan` requests plan at once (the CPU work; the others wait).
 pub const MAX_CONCURRENT_PLANS: usize = 2;
+/// At most this many `POST /api/plan` requests wait for a permit; more are told to come back.
+pub const MAX_WAITING_PLANS: usize = 64;
 
 impl AppState {
     /// Builds the state with the arm at home, and logs the world to the viewer.
@@ -108,6 +116,7 @@ impl AppState {
         let world_dto = WorldDto::from_world(&world);
         let world = Arc::new(world);
         let table = wismo_cell::SharedTable::new(world.objects().iter().map(|o| o.name.clone()));
+        let plan_view = crate::motion::PlanView::spawn(viz.clone());
         let arm = Arc::new(Mutex::new(arm));
         let library = Arc::new(library);
         let store = Arc::new(store);
@@ -119,6 +128,10 @@ impl AppState {
             library.clone(),
             store.clone(),
             session,
+        ));
+        let scene = Arc::new(crate::motion::SharedScene::new(
+            world.clone(),
+            table.clone(),
         ));
         AppState {
             inner: Arc::new(Inner {
@@ -135,7 +148,10 @@ impl AppState {
                 table,
                 replays: Replays::default(),
                 graphs: Mutex::default(),
+                scene,
+                plan_view,
                 planning: tokio::sync::Semaphore::new(MAX_CONCURRENT_PLANS),
+                plans_waiting: std::sync::atomic::AtomicUsize::new(0),
             }),
         }
     }
@@ -230,6 +246,43 @@ impl AppState {
     /// The single-motion planning bound.
     pub fn planning(&self) -> &tokio::sync::Semaphore {
         &self.inner.planning
+    }
+
+    /// Requests waiting for a planning permit.
+    pub fn plans_waiting(&self) -> &std::sync::atomic::AtomicUsize {
+        &self.inner.plans_waiting
+    }
+
+    /// Builds the shared c-space scene and the sessions' cell scenes on a thread of its own
+    /// (at server start: tables from the cache take a fraction of a second), so that the first
+    /// request and the first session find them; whatever arrives earlier waits for the same
+    /// build. Without it they are built on first use.
+    pub fn warm_up(&self) {
+        let scene = self.inner.scene.clone();
+        let sessions = self.inner.sessions.clone();
+        let started = std::thread::Builder::new()
+            .name("scene".into())
+            .spawn(move || {
+                if let Err(e) = scene.snapshot() {
+                    tracing::warn!("c-space scene: {e}");
+                }
+                if let Err(e) = sessions.warm() {
+                    tracing::warn!("the cells' c-space scenes: {e}");
+                }
+            });
+        if let Err(e) = started {
+            tracing::warn!("c-space scenes built on first use: {e}");
+        }
+    }
+
+    /// The world's c-space scene.
+    pub fn scene(&self) -> &Arc<crate::motion::SharedScene> {
+        &self.inner.scene
+    }
+
+    /// The viewer's latest planned motion.
+    pub fn plan_view(&self) -> &crate::motion::PlanView {
+        &self.inner.plan_view
     }
 
     /// Sets how fast new sessions' cells run (`None`: as fast as the CPU allows).

@@ -3,7 +3,9 @@
 //!
 //! The boxes go onto the server's [`SharedTable`], the actual cell's ground truth: every
 //! simulated cell attached to it (each plan session's) picks a change up at its next 10 ms
-//! control step, and its radar reports it to the path planner at the next scan. Bodies are parsed
+//! control step, and its radar reports it to the path planner at the next scan. The server's
+//! shared c-space scene (`POST /api/plan`) takes the change at once, re-mapping that box's
+//! layer only. Bodies are parsed
 //! here once (`deny_unknown_fields`, units in names); every failure answers `{"error": "..."}`
 //! with a 4xx status.
 
@@ -158,6 +160,7 @@ pub async fn drop_obstacle(
     };
     let table = state.table();
     table.drop_box(state.robot(), b.clone())?;
+    state.scene().sync_table();
     tracing::info!("box `{}` dropped at {:?}", b.name, r.position_m);
     show(&state, &table);
     Ok((StatusCode::CREATED, Json(obstacle_dto(&state, &b))))
@@ -175,6 +178,7 @@ pub async fn move_obstacle(
     valid_position(&r.position_m)?;
     let table = state.table();
     table.move_box(state.robot(), &name, Point3::from(r.position_m))?;
+    state.scene().sync_table();
     show(&state, &table);
     let moved = table
         .boxes()
@@ -192,6 +196,7 @@ pub async fn remove_obstacle(
     valid_name(&name)?;
     let table = state.table();
     table.remove_box(&name)?;
+    state.scene().sync_table();
     show(&state, &table);
     Ok(StatusCode::NO_CONTENT)
 }

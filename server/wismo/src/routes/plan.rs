@@ -1,17 +1,20 @@
-//! `POST /api/plan`: plans a gross motion in the loaded world, answers the cell path,
-//! waypoints, trajectory, timings and the exact check, and shows the c-space in the viewer.
+//! `POST /api/plan`: plans a gross motion against the server's shared c-space scene (the
+//! world's objects and the boxes on the table), answers the cell path, waypoints, trajectory,
+//! timings and the exact check, and shows the c-space in the viewer.
+
+use std::sync::atomic::Ordering;
 
 use axum::Json;
 use axum::extract::State;
-use wismo_viz::{CSpaceViz, VizCommand};
 
 use crate::error::AppError;
-use crate::motion::{PlanFailure, PlanRequestDto, PlanResponseDto, plan_in_world};
-use crate::state::AppState;
+use crate::motion::{PlanFailure, PlanRequestDto, PlanResponseDto};
+use crate::state::{AppState, MAX_WAITING_PLANS};
 
-/// `POST /api/plan`: plans in the loaded world (its obstacles as modelled), answers the cell
-/// path, waypoints, trajectory, timings and the exact check. 400 with the reason if there is no
-/// motion (start or goal forbidden, unreachable) or the request is malformed.
+/// `POST /api/plan`: plans against the shared scene, answers the cell path, waypoints,
+/// trajectory, timings, the exact check and the scene's state. 400 with the reason if there is
+/// no motion (start or goal forbidden, unreachable) or the request is malformed; 429 when too
+/// many requests wait; 503 when no plan is found within `time_limit_ms`.
 pub async fn plan(
     State(state): State<AppState>,
     Json(req): Json<PlanRequestDto>,
@@ -22,31 +25,42 @@ pub async fn plan(
             "at `time_limit_ms`: {limit_ms} is outside 1..=30000"
         )));
     }
-    // Planning is CPU work: a few at a time, the rest are told to come back.
-    let Ok(_permit) = state.planning().try_acquire() else {
-        return Err(AppError::TooManyRequests(format!(
-            "{} motions are being planned; try again shortly",
-            crate::state::MAX_CONCURRENT_PLANS
+    let limit = std::time::Duration::from_millis(limit_ms);
+    let started = tokio::time::Instant::now();
+    // Planning is CPU work: a few plan at once, a bounded number wait for their turn (a plan
+    // takes about a millisecond), the rest are told to come back.
+    let waiting = state.plans_waiting().fetch_add(1, Ordering::AcqRel);
+    let permit = if waiting >= MAX_WAITING_PLANS {
+        None
+    } else {
+        tokio::time::timeout(limit, state.planning().acquire())
+            .await
+            .ok()
+            .and_then(Result::ok)
+    };
+    state.plans_waiting().fetch_sub(1, Ordering::AcqRel);
+    let Some(_permit) = permit else {
+        if waiting >= MAX_WAITING_PLANS {
+            return Err(AppError::TooManyRequests(format!(
+                "{MAX_WAITING_PLANS} motions are waiting to be planned; try again shortly"
+            )));
+        }
+        return Err(AppError::Unavailable(format!(
+            "no plan within {limit_ms} ms (waiting for other plans)"
         )));
     };
-    // Synchronous work (it may build the table once): keep it off the reactor.
+    // Synchronous work (the first request of a server may wait for the scene's build): keep it
+    // off the reactor.
     let st = state.clone();
     let task = tokio::task::spawn_blocking(move || {
-        let (dto, scene, plan) = plan_in_world(st.world(), &req)?;
+        let (dto, scene, plan) = st.scene().plan(&req)?;
         // The viewer shows the c-space, the fields and the path of the latest plan.
         let label = format!("{} → {}", dto.from.spec, dto.to.spec);
-        let snapshot = CSpaceViz::new(
-            scene.map(),
-            scene.planner(),
-            Some(&plan.path),
-            &plan.waypoints,
-            &label,
-        );
-        st.viz()
-            .send(VizCommand::LogCSpace(std::sync::Arc::new(snapshot)));
+        st.plan_view().show(scene, &plan, label);
         Ok::<_, PlanFailure>(dto)
     });
-    let result = tokio::time::timeout(std::time::Duration::from_millis(limit_ms), task)
+    let rest = limit.saturating_sub(started.elapsed());
+    let result = tokio::time::timeout(rest, task)
         .await
         .map_err(|_| AppError::Unavailable(format!("no plan within {limit_ms} ms")))?
         .map_err(|e| AppError::Internal(anyhow::anyhow!("planning task failed: {e}")))?;

@@ -547,6 +547,7 @@ pub(super) async fn command(
 pub(super) async fn events(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    authorized: Option<axum::Extension<crate::access::Authorized>>,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, AppError> {
     let ws = ws.map_err(|e| {
@@ -556,9 +557,10 @@ pub(super) async fn events(
         ))
     })?;
     let h = state.sessions().get(session_id(&id)?)?;
+    let authorized = authorized.is_some_and(|a| a.0.0);
     Ok(ws
         .max_message_size(super::ws::MAX_MESSAGE_BYTES)
-        .on_upgrade(move |socket| stream(socket, h)))
+        .on_upgrade(move |socket| stream(socket, h, authorized)))
 }
 
 async fn send(socket: &mut WebSocket, text: &str) -> bool {
@@ -568,7 +570,8 @@ async fn send(socket: &mut WebSocket, text: &str) -> bool {
         .is_ok()
 }
 
-async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>) {
+async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>, authorized: bool) {
+    let mut commands = super::ws::Commands::new(h.clone(), authorized);
     // Subscribe before reading the past, then skip what the past already had: nothing is lost
     // or sent twice.
     let (mut rx, past, snapshot) = h.subscribe();
@@ -582,8 +585,17 @@ async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>) {
         return;
     }
     loop {
-        let Some(next) = super::ws::next_event(&mut socket, &mut rx).await else {
+        let Some(next) = super::ws::next_event(&mut socket, &mut rx, &mut commands).await else {
             return;
+        };
+        let next = match next {
+            super::ws::Outgoing::Stream(next) => next,
+            super::ws::Outgoing::Reply(text) => {
+                if !send(&mut socket, &text).await {
+                    return;
+                }
+                continue;
+            }
         };
         match next {
             Ok(StreamItem::Event { seq, text }) => {

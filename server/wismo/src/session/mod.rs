@@ -26,7 +26,7 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
 use tokio::sync::{broadcast, oneshot};
-use wismo_cell::{CellConfig, SharedTable, SimulatedCell};
+use wismo_cell::{CellConfig, CellScenes, SharedTable, SimulatedCell};
 use wismo_planning::{
     Acceptance, Caps, Chosen, InstructionSession, Record, RecorderKind, RuleStats, StateFact,
     check_plan,
@@ -140,7 +140,17 @@ pub enum Reply {
 struct Job {
     operator: Option<String>,
     command: Command,
+    /// Announce the command's start on the event stream (`command_started`, with this request
+    /// tag), so that its sender knows at once that it runs.
+    announce: Option<Announce>,
     reply: oneshot::Sender<Result<Reply, AppError>>,
+}
+
+/// Who asked for an announced command, as the `command_started` event names them.
+#[derive(Clone, Debug)]
+pub struct Announce {
+    /// The sender's tag for the command (echoed in the event and the reply).
+    pub request: Option<String>,
 }
 
 /// One message of a session's stream.
@@ -250,11 +260,24 @@ impl Handle {
         operator: Option<String>,
         command: Command,
     ) -> Result<Reply, AppError> {
+        self.command_announced(operator, command, None).await
+    }
+
+    /// [`Handle::command`], and with `announce` the worker puts a numbered `command_started`
+    /// event on the stream when it starts the command (for a step: when its action starts),
+    /// long before the answer of a motion.
+    pub async fn command_announced(
+        &self,
+        operator: Option<String>,
+        command: Command,
+        announce: Option<Announce>,
+    ) -> Result<Reply, AppError> {
         let (tx, rx) = oneshot::channel();
         self.commands
             .try_send(Job {
                 operator,
                 command,
+                announce,
                 reply: tx,
             })
             .map_err(|e| match e {
@@ -293,6 +316,9 @@ pub struct Sessions {
     store: Arc<Store>,
     server_session: String,
     pace: Mutex<Option<f64>>,
+    /// The planner's scenes of the world as modelled, built once: every session's cell starts
+    /// from a clone.
+    scenes: Mutex<Option<CellScenes>>,
     inner: Mutex<Inner>,
 }
 
@@ -316,6 +342,7 @@ impl Sessions {
             store,
             server_session,
             pace: Mutex::new(None),
+            scenes: Mutex::new(None),
             inner: Mutex::new(Inner::default()),
         }
     }
@@ -425,12 +452,30 @@ impl Sessions {
         out
     }
 
+    /// A clone of the cells' scenes, built on first use.
+    fn cell_scenes(&self, cfg: &CellConfig) -> Result<CellScenes, AppError> {
+        let mut scenes = self.scenes.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(s) = &*scenes {
+            return Ok(s.clone());
+        }
+        let built = CellScenes::for_world(&self.world, &cfg.cspace)
+            .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
+        *scenes = Some(built.clone());
+        Ok(built)
+    }
+
+    /// Builds the cells' scenes now (at server start), so that the first session finds them.
+    pub fn warm(&self) -> Result<(), AppError> {
+        self.cell_scenes(&CellConfig::default()).map(drop)
+    }
+
     fn cell(&self) -> Result<SimulatedCell, AppError> {
         let cfg = CellConfig {
             pace: *self.pace.lock().unwrap_or_else(PoisonError::into_inner),
             ..CellConfig::default()
         };
-        let mut cell = SimulatedCell::new(&self.world, cfg)
+        let scenes = self.cell_scenes(&cfg)?;
+        let mut cell = SimulatedCell::with_scenes(&self.world, cfg, scenes)
             .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
         cell.attach_table(self.table.clone());
         // The viewer and `GET /api/robot/state` follow the arm at every control step, not only

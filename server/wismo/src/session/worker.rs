@@ -215,7 +215,7 @@ impl Worker {
     pub(super) fn serve(mut self, rx: mpsc::Receiver<Job>) {
         self.keep_running(&rx);
         while let Ok(job) = rx.recv() {
-            let reply = self.handle(job.operator.as_deref(), job.command);
+            let reply = self.handle(job.operator.as_deref(), job.command, job.announce);
             let go_on = reply.is_ok();
             // Answered once the command is done and durable; running on may take long, and its
             // progress goes to the snapshots and the event stream.
@@ -265,7 +265,7 @@ impl Worker {
                 last_publish = Instant::now();
             }
             while let Ok(job) = rx.try_recv() {
-                let reply = self.handle(job.operator.as_deref(), job.command);
+                let reply = self.handle(job.operator.as_deref(), job.command, job.announce);
                 let _ = job.reply.send(reply);
             }
         }
@@ -299,7 +299,12 @@ impl Worker {
         }
     }
 
-    fn handle(&mut self, operator: Option<&str>, cmd: Command) -> Result<Reply, AppError> {
+    fn handle(
+        &mut self,
+        operator: Option<&str>,
+        cmd: Command,
+        announce: Option<super::Announce>,
+    ) -> Result<Reply, AppError> {
         let was_asking = matches!(self.session.state(), TeachState::Asking(_));
         let mut driving = self.driving;
         let read_only = matches!(cmd, Command::Preview(..));
@@ -340,6 +345,21 @@ impl Worker {
         {
             // Rules accepted elsewhere may answer the open question: try them first.
             self.session.reconsider(&op).map_err(refusal)?;
+        }
+        if let Some(a) = announce
+            && self.will_start(&cmd, &op)
+        {
+            // Actions run on before this command (Run) are told first.
+            if self.session.session().events().len() > self.published {
+                self.publish();
+            }
+            // Numbered like every event, so it comes before the action's own events and the
+            // status that ends the step, on every stream.
+            self.emit(EventBody::CommandStarted {
+                command: cmd.name(),
+                request: a.request,
+                by: op.clone(),
+            });
         }
         let result: Result<(), AppError> = match cmd {
             Command::Control => self.session.take_control(&op).map_err(refusal),
@@ -409,6 +429,21 @@ impl Worker {
             (None, Some(f)) => Reply::Fault(f),
             (None, None) => Reply::Session(self.snapshot()),
         })
+    }
+
+    /// Whether `cmd` from `op` passes the session's checks and starts now (so that announcing
+    /// its start never precedes a refusal): the driver may drive, and a step or run finds the
+    /// session between actions, an abort one that has not ended.
+    fn will_start(&self, cmd: &Command, op: &str) -> bool {
+        let may_drive = self.session.controller().is_none_or(|c| c == op);
+        let state = self.session.state();
+        may_drive
+            && match cmd {
+                Command::Step | Command::Run => *state == TeachState::Paused,
+                Command::Pause => true,
+                Command::Abort => !state.is_final(),
+                _ => false,
+            }
     }
 
     /// Accepts the proposal into the library: under the library's write lock the session first

@@ -471,6 +471,16 @@ pub enum EventBody {
         /// Its index.
         index: usize,
     },
+    /// A command sent on the event stream was started (a step: its action starts now); its
+    /// progress and end follow as events, the end being the next `status`.
+    CommandStarted {
+        /// `step`, `run`, `pause` or `abort`.
+        command: &'static str,
+        /// The sender's tag for the command, as sent.
+        request: Option<String>,
+        /// Who drives it (the operator named, else `api`).
+        by: String,
+    },
     /// The cycle's status changed.
     Status {
         /// The new status (`running`, `paused`, `needs_instruction`, `completed`, `failed`,
