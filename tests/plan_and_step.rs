@@ -2,7 +2,7 @@
 //! `wismo` binary (no timing is asserted here; figures are in BENCHMARKS.md).
 //!
 //! - `POST /api/plan` plans against one scene per server: a box put on the table over REST is
-//!   in the next plan (its path avoids the box; the exact check, parry against every obstacle,
+//!   in the next plan (the tool's path avoids the box; the exact check, parry against every obstacle,
 //!   finds it free), taking the box away gives the first path back, and the scene is built
 //!   once for all of it.
 //! - A `step` sent on a session's WebSocket is acknowledged by a numbered `command_started`
@@ -45,15 +45,39 @@ fn segment_meets_box(a: [f64; 3], b: [f64; 3], centre: [f64; 3], half: [f64; 3])
     true
 }
 
-fn wrist_path_meets(plan: &Value, centre: [f64; 3], half: [f64; 3]) -> bool {
-    let w: Vec<[f64; 3]> = plan["waypoints_m"]
+/// The tool points along a plan's smoothed path: the hand points down through a gross motion,
+/// so each is 0.25 m below its wrist centre.
+fn tool_path(plan: &Value) -> Vec<[f64; 3]> {
+    plan["waypoints_m"]
         .as_array()
         .unwrap()
         .iter()
-        .map(xyz)
-        .collect();
-    w.windows(2)
+        .map(|w| {
+            let w = xyz(w);
+            [w[0], w[1], w[2] - 0.25]
+        })
+        .collect()
+}
+
+fn tool_path_meets(plan: &Value, centre: [f64; 3], half: [f64; 3]) -> bool {
+    tool_path(plan)
+        .windows(2)
         .any(|s| segment_meets_box(s[0], s[1], centre, half))
+}
+
+/// The point at `fraction` of a polyline's length.
+fn along(points: &[[f64; 3]], fraction: f64) -> [f64; 3] {
+    let len = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| (b[k] - a[k]).powi(2)).sum::<f64>().sqrt();
+    let total: f64 = points.windows(2).map(|s| len(s[0], s[1])).sum();
+    let mut rest = fraction * total;
+    for s in points.windows(2) {
+        let l = len(s[0], s[1]);
+        if rest <= l {
+            return std::array::from_fn(|k| s[0][k] + rest / l * (s[1][k] - s[0][k]));
+        }
+        rest -= l;
+    }
+    *points.last().unwrap()
 }
 
 #[test]
@@ -68,13 +92,10 @@ fn plans_use_one_shared_scene_that_follows_the_table() {
         assert_eq!(nominal["scene"]["builds"], 1, "{}", nominal["scene"]);
         assert!(nominal["exact_check"]["collision_free"].as_bool().unwrap());
 
-        // A box around the middle of the planned wrist path: the arm would pass through it.
-        let w = nominal["waypoints_m"].as_array().unwrap();
-        assert!(w.len() >= 2, "{nominal}");
-        let (a, b) = (xyz(&w[w.len() / 2 - 1]), xyz(&w[w.len() / 2]));
-        let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (a[k] + b[k]));
+        // A box around the middle of the tool's path: the hand would pass through it.
+        let centre = along(&tool_path(&nominal), 0.5);
         let half = [0.06; 3];
-        assert!(wrist_path_meets(&nominal, centre, half));
+        assert!(tool_path_meets(&nominal, centre, half));
         let drop = json!({"name": "crate_1", "size_m": [0.12, 0.12, 0.12], "position_m": centre});
         let (status, v) = http(
             "POST",
@@ -98,8 +119,8 @@ fn plans_use_one_shared_scene_that_follows_the_table() {
         assert!(scene["version"].as_u64().unwrap() >= 1, "{scene}");
         assert_ne!(around["cells"], nominal["cells"], "the path changed");
         assert!(
-            !wrist_path_meets(&around, centre, half),
-            "the wrist path avoids the box: {}",
+            !tool_path_meets(&around, centre, half),
+            "the tool's path avoids the box: {}",
             around["waypoints_m"]
         );
         let exact = &around["exact_check"];
@@ -215,7 +236,9 @@ fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
             assert_eq!(got[ack]["by"], "ann");
             let executed = position(&|v| v["kind"] == "action_executed")
                 .unwrap_or_else(|| panic!("no action: {got:?}"));
-            let end = position(&|v| v["kind"] == "status" && v["state"] == "paused")
+            let end = got
+                .iter()
+                .rposition(|v| v["kind"] == "status" && v["state"] == "paused")
                 .unwrap_or_else(|| panic!("no end of the step: {got:?}"));
             assert!(ack < executed && executed < end, "{got:?}");
             assert_eq!(end, got.len() - 2, "the reply follows the end: {got:?}");
