@@ -347,7 +347,7 @@ async fn bench_steps(base: &str, secs: u64) {
         sessions += 1;
         // 15 watchers in all: the newest sessions get three each, round-robin (as `tests/load.rs`).
         for _ in 0..3 {
-            if watchers.len() < 15 || w % 5 == 0 {
+            if watchers.len() < 15 || w.is_multiple_of(5) {
                 watchers.push(tokio::spawn(watcher(id, ws_base.clone())));
             }
             w += 1;
