@@ -248,7 +248,7 @@ struct Slot {
 }
 
 /// What the shared scene is now (for answers and tests).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct SceneInfoDto {
     /// Scenes built by this server: 1 once built (a failed build may be retried).
     pub builds: u64,
