@@ -701,7 +701,15 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
             if let Some(before) = rrds.get(&path) {
                 assert_eq!(&seen, before, "round {round}: {} changed", path.display());
             } else {
-                assert_eq!(path, this_rrd[0], "an unknown recording");
+                // This run's recording, or a live recording of a session this run ran.
+                let live = path.file_name().is_some_and(|f| {
+                    wismo::store::live_file_session(&f.to_string_lossy()).is_some()
+                });
+                assert!(
+                    path == this_rrd[0] || live,
+                    "an unknown recording: {}",
+                    path.display()
+                );
                 if seen.torn_bytes > 0 {
                     println!(
                         "round {round}: {} ends in a torn message of {} bytes",

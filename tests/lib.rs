@@ -312,13 +312,25 @@ pub fn run_browser_script_with(script: &str, server: &Server, env: &[(&str, &str
     );
 }
 
-/// The one `.rrd` recording in `dir`.
+/// The one session's recording in `dir` (the live recording of the one session that ran:
+/// `<session>.live.rrd`), else the one `.rrd` (the server run's).
 pub fn find_rrd(dir: &Path) -> PathBuf {
-    std::fs::read_dir(dir)
+    let mut rrds: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap()
         .flatten()
         .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "rrd"))
+        .filter(|p| p.extension().is_some_and(|e| e == "rrd"))
+        .collect();
+    rrds.sort();
+    let live = |p: &PathBuf| {
+        p.file_name()
+            .and_then(|f| wismo::store::live_file_session(&f.to_string_lossy()).map(|_| ()))
+            .is_some()
+    };
+    rrds.iter()
+        .find(|p| live(p))
+        .or(rrds.first())
+        .cloned()
         .unwrap_or_else(|| panic!("no .rrd in {}", dir.display()))
 }
 

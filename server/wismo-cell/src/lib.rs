@@ -37,5 +37,7 @@ pub use action::{
     SensorFunction, Target,
 };
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
-pub use sim::{CellConfig, CellError, Fault, MotionSample, ObstacleChange, SimulatedCell, target};
+pub use sim::{
+    CellConfig, CellError, Fault, MotionSample, ObstacleChange, PlannedMotion, SimulatedCell, target,
+};
 pub use table::{SharedTable, TableBox, TableError};

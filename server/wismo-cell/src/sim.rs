@@ -227,6 +227,8 @@ pub struct SimulatedCell {
     table: Option<Attached>,
     /// Called with every control step of a motion.
     tap: Option<MotionTap>,
+    /// Called with every gross motion's plan and every online replan.
+    plan_tap: Option<PlanTap>,
     /// Wall-clock and simulated time at the start of the current action (for pacing).
     paced_from: Option<(std::time::Instant, f64)>,
     /// Faults armed through [`ActionLevel::arm_fault`], in arming order.
@@ -239,6 +241,32 @@ pub struct SimulatedCell {
 
 /// A [`SimulatedCell::set_tap`] callback.
 type MotionTap = Box<dyn FnMut(&MotionSample) + Send>;
+
+/// A [`SimulatedCell::set_plan_tap`] callback.
+type PlanTap = Box<dyn FnMut(&PlannedMotion<'_>) + Send>;
+
+/// A gross motion as planned, or an online replan, as a [`SimulatedCell::set_plan_tap`]
+/// callback sees it: read-only views of the c-space and the planner right after planning (the
+/// planner's distance field is this plan's), valid during the call only.
+#[derive(Clone, Copy, Debug)]
+pub struct PlannedMotion<'a> {
+    /// Simulated time of the motion's start (or of the replan), seconds.
+    pub time_s: f64,
+    /// The target's symbolic name.
+    pub target: &'a str,
+    /// The c-space the path was planned in.
+    pub map: &'a wismo_cspace::CSpaceMap,
+    /// The planner that planned it.
+    pub planner: &'a Planner,
+    /// The cell path.
+    pub path: &'a wismo_cspace::CellPath,
+    /// The smoothed wrist-centre waypoints.
+    pub waypoints: &'a [wismo_cspace::Waypoint],
+    /// Time spent planning, seconds.
+    pub planning_s: f64,
+    /// Whether this replaces the rest of the motion under way.
+    pub replan: bool,
+}
 
 /// One control step of a motion, as a [`SimulatedCell::set_tap`] callback sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -382,6 +410,7 @@ impl SimulatedCell {
             replanner: Planner::new(),
             table: None,
             tap: None,
+            plan_tap: None,
             paced_from: None,
             armed: Vec::new(),
             slip_now: false,
@@ -606,6 +635,42 @@ impl SimulatedCell {
     /// viewer while it moves).
     pub fn set_tap(&mut self, tap: impl FnMut(&MotionSample) + Send + 'static) {
         self.tap = Some(Box::new(tap));
+    }
+
+    /// Calls `tap` with every gross motion's plan, at the motion's start, and every online
+    /// replan (e.g. to show a viewer why the motion went where it went).
+    pub fn set_plan_tap(&mut self, tap: impl FnMut(&PlannedMotion<'_>) + Send + 'static) {
+        self.plan_tap = Some(Box::new(tap));
+    }
+
+    /// Tells the plan tap of a plan made in the active scene (`replan`: by the replanner).
+    fn tell_plan(
+        &mut self,
+        target: &str,
+        path: &wismo_cspace::CellPath,
+        waypoints: &[wismo_cspace::Waypoint],
+        planning_s: f64,
+        replan: bool,
+    ) {
+        let Some(mut tap) = self.plan_tap.take() else {
+            return;
+        };
+        let scene = self.scene();
+        tap(&PlannedMotion {
+            time_s: self.time_s,
+            target,
+            map: scene.map(),
+            planner: if replan {
+                &self.replanner
+            } else {
+                scene.planner()
+            },
+            path,
+            waypoints,
+            planning_s,
+            replan,
+        });
+        self.plan_tap = Some(tap);
     }
 
     /// Brings the boxes that came from the table up to date with it, and publishes the arm.
@@ -884,6 +949,13 @@ impl SimulatedCell {
             planning_s: plan.timings.search_s + plan.timings.smooth_s + plan.timings.trajectory_s,
             min_clearance_m: plan.exact.min_clearance_m,
         };
+        self.tell_plan(
+            &target.name,
+            &plan.path,
+            &plan.waypoints,
+            planned.planning_s,
+            false,
+        );
         let goal_wrist = self.robot.wrist_for_tool(&target.world_from_tool);
         let goal = SpliceGoal {
             wrist: goal_wrist,
@@ -991,6 +1063,7 @@ impl SimulatedCell {
                 ..self.cfg.splice
             };
             let robot = self.robot.clone();
+            let replan_from = std::time::Instant::now();
             let mut replanner = std::mem::take(&mut self.replanner);
             let result = splice(
                 &robot,
@@ -1012,6 +1085,8 @@ impl SimulatedCell {
             self.replanner = replanner;
             match result {
                 Ok(sp) => {
+                    let replan_s = replan_from.elapsed().as_secs_f64();
+                    self.tell_plan(&target.name, &sp.path, &sp.waypoints, replan_s, true);
                     replans.push(Replan {
                         time_s: self.time_s,
                         tracks: std::mem::take(&mut pending_tracks),

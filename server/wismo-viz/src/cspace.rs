@@ -3,8 +3,10 @@
 //! Entity tree (the c-space root `cspace/` is a 3-D view of its own whose axes are r [m],
 //! φ [rad], z [m]; the slices under `cspace_slices/` are 2-D views, so neither disturbs the
 //! workspace view under `world/`):
-//! - `cspace/forbidden/static`: the boundary of the cells forbidden regardless of obstacles,
-//!   as *static* data, logged once per recording (again only if the table changes).
+//! - `cspace/forbidden/static/<k>`: the boundary of the cells forbidden regardless of
+//!   obstacles, one entity per distinct static mask (no load, a part, a tool), its points as
+//!   *static* data logged once per recording; the mask that applies has a non-zero radius on
+//!   the timeline, the others zero.
 //! - `cspace/forbidden/obstacles/<name>`: the boundary of each obstacle's layer (minus the
 //!   static cells), on the timeline at the motion's start; logged again only when that layer
 //!   changed, cleared when the obstacle is gone.
@@ -437,6 +439,14 @@ fn point(p: [f32; 3], label: &str, colour: [u8; 4]) -> rerun::Points3D {
         .with_labels([label])
 }
 
+/// Radius of the static layer's points while it applies.
+const STATIC_RADIUS_M: f32 = 0.01;
+
+/// The entity of the `index`-th distinct static layer of a recording.
+pub(crate) fn static_entity(index: usize) -> String {
+    format!("cspace/forbidden/static/{index}")
+}
+
 const PATH_COLOR: [u8; 4] = [30, 120, 255, 255];
 const REPLACED_COLOR: [u8; 4] = [150, 150, 150, 255];
 const START_COLOR: [u8; 4] = [60, 200, 90, 255];
@@ -459,19 +469,42 @@ pub(crate) fn log_cspace(rec: &mut Recording, v: &CSpaceViz) -> Result<(), VizEr
     rec.at(t);
     let spec = v.spec;
 
-    // The static layer: static data, once per recording (and again if the table changed).
+    // The static layers: each distinct one (the arm without a load, with a part, with a tool
+    // has a mask of its own) is an entity of its own whose points are static data, logged once
+    // per recording; which one applies is shown on the timeline by its radii alone (zero hides
+    // a layer), so switching between loads costs a few bytes, not the points again.
     let static_key = set_fingerprint(&v.static_mask);
-    if rec.static_layer != Some(static_key) {
-        let points = boundary_points(&spec, &v.static_mask);
+    let index = match rec.static_layers.iter().position(|k| *k == static_key) {
+        Some(i) => i,
+        None => {
+            let points = boundary_points(&spec, &v.static_mask);
+            let entity = static_entity(rec.static_layers.len());
+            rec.each(|r| {
+                r.log_static(
+                    entity.as_str(),
+                    &rerun::Points3D::new(points.iter().copied())
+                        .with_colors([[110, 110, 110, 90]]),
+                )
+            })?;
+            rec.static_layers.push(static_key);
+            rec.static_layers.len() - 1
+        }
+    };
+    if rec.static_shown != Some(index) {
+        let shown = rec.static_shown;
         rec.each(|r| {
-            r.log_static(
-                "cspace/forbidden/static",
-                &rerun::Points3D::new(points.iter().copied())
-                    .with_colors([[110, 110, 110, 90]])
-                    .with_radii([0.01]),
+            if let Some(old) = shown {
+                r.log(
+                    static_entity(old).as_str(),
+                    &rerun::Points3D::update_fields().with_radii([0.0]),
+                )?;
+            }
+            r.log(
+                static_entity(index).as_str(),
+                &rerun::Points3D::update_fields().with_radii([STATIC_RADIUS_M]),
             )
         })?;
-        rec.static_layer = Some(static_key);
+        rec.static_shown = Some(index);
     }
 
     // The obstacle layers, one entity each: on the timeline, logged again only when that

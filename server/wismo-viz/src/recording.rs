@@ -80,8 +80,11 @@ pub(crate) struct Recording {
     /// The latest simulated time logged here, seconds (data without a time of its own goes
     /// there, so it never lands before what came earlier).
     pub(crate) latest_time_s: f64,
-    /// Fingerprint of the static c-space layer logged here (logged once, as static data).
-    pub(crate) static_layer: Option<u64>,
+    /// Fingerprints of the distinct static c-space layers logged here (each once, as static
+    /// data), in the order of their entities.
+    pub(crate) static_layers: Vec<u64>,
+    /// The static layer shown now (index into `static_layers`).
+    pub(crate) static_shown: Option<usize>,
     /// Fingerprints of the obstacle layers logged last, by obstacle.
     pub(crate) obstacle_layers: BTreeMap<String, u64>,
     /// The last gross motion's path, (c-space, workspace): a replan shows it as replaced.
@@ -149,7 +152,8 @@ impl Recording {
             file,
             robot: None,
             latest_time_s: 0.0,
-            static_layer: None,
+            static_layers: Vec::new(),
+            static_shown: None,
             obstacle_layers: BTreeMap::new(),
             last_path: None,
             timed_table_boxes: false,

@@ -331,6 +331,19 @@ impl std::fmt::Debug for SessionViz {
 }
 
 impl SessionViz {
+    /// A session recording that drops every command (no thread, no file).
+    pub fn disabled() -> SessionViz {
+        SessionViz {
+            inner: Arc::new(SessionInner {
+                key: 0,
+                handle: VizHandle::disabled(),
+                recording_id: String::new(),
+                recording_path: None,
+                ended: std::sync::atomic::AtomicBool::new(true),
+            }),
+        }
+    }
+
     /// Queues a command for this session's recording. Never blocks.
     pub fn send(&self, command: VizCommand) {
         self.inner

@@ -113,7 +113,7 @@ fn each_session_has_its_own_complete_recording() {
             "/world/robot/base_link",
             "/world/objects/box_1/shape/0",
             "/world/table_boxes/box_7",
-            "/cspace/forbidden/static",
+            "/cspace/forbidden/static/0",
             "/sensors/force_n/z",
             "/log",
             "/state",
@@ -156,7 +156,7 @@ fn each_session_has_its_own_complete_recording() {
         );
 
         // Every gross motion's c-space at its start time, with its path.
-        assert!(d.has_static("/cspace/forbidden/static"));
+        assert!(d.has_static("/cspace/forbidden/static/0"));
         let mut previous: Option<&Vec<[f32; 3]>> = None;
         for m in &sent.motions {
             let t = ns(m.t_s);

@@ -4,9 +4,9 @@
 //! The log is the durable record; everything else is derived from it. The replay drives an
 //! [`InstructionSession::resume`] through the logged operator inputs (the cycle and the
 //! simulated cell are deterministic, so every step repeats and the resumed session checks each
-//! step against the log) on a cell wrapped in [`RecordingCell`], which logs to the viewer
-//! through the same path as a live session ([`crate::session::log_batch`], and the arm at every
-//! control step through the cell's tap).
+//! step against the log) on a cell that records into the session's recording through the same path as a live
+//! session ([`crate::session::RecordedCell`]: the arm at every control step, every gross
+//! motion's c-space at its start, every sensor batch, the cycle's events as the text log).
 //!
 //! The rule base is the one the session started from: its rule set's hand-written files (the
 //! log's `rule_set` record; the teaching rule set for older logs) and the learned rules some
@@ -17,10 +17,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use wismo_cell::{Action, ActionLevel, CellConfig, SensorBatch, SimulatedCell};
+use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_planning::{Caps, Demonstration, InstructionSession, Library, Record};
 use wismo_robot::World;
-use wismo_viz::{VizCommand, VizHandle};
+use wismo_viz::SessionViz;
 
 use crate::error::AppError;
 use crate::library::LibraryVersion;
@@ -29,66 +29,15 @@ use crate::library::LibraryVersion;
 /// grow), as the rules page shows them.
 pub type GraphCache = BTreeMap<(PathBuf, u64), Vec<crate::wire::GraphDto>>;
 
-/// A [`SimulatedCell`] that logs each executed action to the viewer the way a live session
-/// does.
-pub struct RecordingCell {
-    cell: SimulatedCell,
-    viz: VizHandle,
-    world: Arc<World>,
-    actions: usize,
-}
+/// The cell a replay runs on: a fresh [`SimulatedCell`] recording what it does the way a live
+/// session's cell does ([`crate::session::RecordedCell`]).
+pub type RecordingCell = crate::session::RecordedCell;
 
-impl RecordingCell {
-    /// A fresh cell for `world`, logging to `viz` (a disabled handle logs nothing).
-    pub fn new(world: &Arc<World>, viz: VizHandle) -> Result<RecordingCell, AppError> {
-        let mut cell = SimulatedCell::new(world, CellConfig::default())
-            .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
-        let tap = viz.clone();
-        cell.set_tap(move |s| {
-            tap.send(VizCommand::LogArmState {
-                sim_time_secs: s.time_s,
-                joints: s.joints,
-                gripper_width_m: s.gripper_width_m,
-            });
-        });
-        Ok(RecordingCell {
-            cell,
-            viz,
-            world: world.clone(),
-            actions: 0,
-        })
-    }
-
-    /// Elementary actions executed so far.
-    pub fn actions(&self) -> usize {
-        self.actions
-    }
-}
-
-impl ActionLevel for RecordingCell {
-    fn execute(&mut self, action: &Action) -> SensorBatch {
-        let batch = self.cell.execute(action);
-        self.actions += 1;
-        let line = format!("action {}: {}", self.actions, action.kind());
-        crate::session::log_batch(&self.viz, &self.world, &self.cell, &batch, vec![line]);
-        batch
-    }
-
-    fn arm_fault(&mut self, fault: wismo_cell::ArmedFault) -> Result<u64, wismo_cell::FaultError> {
-        self.cell.arm_fault(fault)
-    }
-
-    fn faults(&self) -> Vec<wismo_cell::FaultRecord> {
-        self.cell.faults()
-    }
-
-    fn sense(&self) -> SensorBatch {
-        self.cell.sense()
-    }
-
-    fn time_s(&self) -> f64 {
-        self.cell.time_s()
-    }
+/// A fresh cell for `world`, recording into `viz` (a disabled recording logs nothing).
+fn recording_cell(world: &Arc<World>, viz: SessionViz) -> Result<RecordingCell, AppError> {
+    let cell = SimulatedCell::new(world, CellConfig::default())
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
+    Ok(RecordingCell::new(cell, world, viz, None))
 }
 
 /// The session part of a demonstration id or log name, split into its start time and the
@@ -116,13 +65,14 @@ fn library_before(library: &Library, session: &str) -> Library {
     })
 }
 
-/// Replays the instruction log `records` of session `session` on a fresh cell logging to `viz`,
-/// with the server's library as it is now.
+/// Replays the instruction log `records` of session `session` on a fresh cell recording into
+/// `viz`, with the server's library as it is now. The replayed session's events are in the
+/// recording's text log (through [`crate::session::log_event`], as live).
 pub fn replay(
     world: &Arc<World>,
     records: &[Record],
     library: &LibraryVersion,
-    viz: VizHandle,
+    viz: SessionViz,
 ) -> Result<InstructionSession<RecordingCell>, AppError> {
     let Some(Record::Started {
         session,
@@ -162,7 +112,7 @@ pub fn replay(
     } else {
         Library::new()
     };
-    let cell = RecordingCell::new(world, viz)?;
+    let cell = recording_cell(world, viz)?;
     let mut s =
         InstructionSession::resume(world.clone(), base, learned, cell, Caps::default(), records)
             .map_err(|e| AppError::Unprocessable(format!("the log cannot be replayed: {e}")))?;
@@ -197,6 +147,10 @@ pub fn replay(
             AppError::Unprocessable(format!("the log cannot be replayed to its end: {e}"))
         })?;
     }
+    for e in s.session().events() {
+        crate::session::log_event(s.session().cell(), e);
+    }
+    crate::session::log_lines(s.session().cell());
     Ok(s)
 }
 
@@ -207,7 +161,7 @@ pub fn demonstrations(
     library: &LibraryVersion,
 ) -> Result<Vec<Demonstration>, AppError> {
     let records = read_log(path)?;
-    let s = replay(world, &records, library, VizHandle::disabled())?;
+    let s = replay(world, &records, library, SessionViz::disabled())?;
     Ok(s.demonstrations().to_vec())
 }
 

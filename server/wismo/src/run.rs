@@ -45,6 +45,10 @@ pub struct RunArgs {
     /// Most elementary actions per operation before the run is declared a loop.
     #[arg(long, default_value_t = Caps::default().actions_per_operation)]
     pub max_actions: usize,
+    /// Record the session into this `.rrd` file (a new file: an existing one is never
+    /// overwritten), with its summary beside it (`<FILE stem>.summary.json`).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
 }
 
 /// The JSON report of `wismo run --json`.
@@ -187,6 +191,32 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let rule_names: Vec<String> = base.iter().map(|(n, _)| n.clone()).collect();
     let cell = SimulatedCell::new(&world, CellConfig::default())
         .context("setting up the simulated cell")?;
+    let (viz, recording) = match &args.record {
+        Some(path) => {
+            // Reserved first: the file sink truncates, and a recording is never overwritten.
+            std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(path)
+                .with_context(|| format!("cannot create the recording {}", path.display()))?;
+            let viz = wismo_viz::Viz::spawn(wismo_viz::VizConfig {
+                application_id: "wismo".to_owned(),
+                recording_name: "cli-run".to_owned(),
+                grpc: None,
+                recording_path: None,
+            })?;
+            viz.send(wismo_viz::VizCommand::LogWorld(Arc::new(
+                crate::convert::scene_from_world(&world),
+            )));
+            let name = path
+                .file_stem()
+                .map_or_else(|| "cli-run".to_owned(), |s| s.to_string_lossy().into_owned());
+            let recording = crate::session::begin_recording(&viz, &name, Some(path.clone()));
+            (Some(viz), recording)
+        }
+        None => (None, wismo_viz::SessionViz::disabled()),
+    };
+    let cell = crate::session::RecordedCell::new(cell, &world, recording, None);
     let caps = Caps {
         actions_per_operation: args.max_actions,
         ..Caps::default()
@@ -208,6 +238,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     .map_err(|e| anyhow::anyhow!("{e}"))?;
     session.run("cli").map_err(|e| anyhow::anyhow!("{e}"))?;
     let events = session.session().events();
+    if let Some(viz) = &viz {
+        let cell = session.session().cell();
+        for e in events {
+            crate::session::log_event(cell, e);
+        }
+        let state = match session.state() {
+            TeachState::Asking(_) => "needs_instruction",
+            s => s.name(),
+        };
+        crate::session::checkpoint(cell, state);
+        viz.flush_blocking(std::time::Duration::from_secs(60))?;
+    }
 
     let actions = events
         .iter()

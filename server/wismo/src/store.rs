@@ -1,6 +1,14 @@
 //! The recordings folder of a server: every session's instruction log (the durable record,
-//! `<session name>.log`), the server run's `.rrd`, and the run's journal `<recording>.json`
-//! (world, the sessions it ran and how each ended, the end time of a clean shutdown).
+//! `<session name>.log`), every session's own Rerun recordings (below) each with its summary
+//! (`<file stem>.summary.json`) (operations and their start times, actions,
+//! questions, faults, replans, duration), the server run's `.rrd` (the world and the table
+//! boxes), and the run's journal `<recording>.json` (world, the sessions it ran and how each
+//! ended, the end time of a clean shutdown).
+//!
+//! A session's recordings are derived: written live while the session runs
+//! (`<session name>.live.rrd`; a resumed session records its whole history again, since the
+//! resume replays the log on its cell, into `<session name>.live-2.rrd` and so on), or
+//! re-created from its log by replay (`<session name>.rrd`). No file is ever overwritten.
 //!
 //! The journal is written when the server starts, whenever a session's state changes, and at a
 //! clean shutdown, each time atomically. A journal without an end time belongs to a server that
@@ -45,6 +53,100 @@ pub struct JournalEntry {
     pub state: String,
     /// When it started, UTC.
     pub started: String,
+}
+
+/// What a session's recording holds, for the recordings page (`<name>.summary.json` beside
+/// `<name>.rrd`, rewritten whenever an operation starts, a question is asked or the session
+/// ends).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+pub struct RecordingSummary {
+    /// The Rerun recording id.
+    pub recording_id: String,
+    /// Each operation with the simulated time it started at.
+    pub operations: Vec<OperationMark>,
+    /// Elementary actions executed.
+    pub actions: usize,
+    /// Gross motions planned (each with its c-space at its start).
+    pub gross_motions: usize,
+    /// Questions asked (operations that needed instruction).
+    pub questions: usize,
+    /// Faults that took effect.
+    pub faults: usize,
+    /// Online replans after radar reports.
+    pub replans: usize,
+    /// Simulated time recorded, seconds.
+    pub duration_s: f64,
+    /// The session's last state (`running`, `needs_instruction`, `completed`, …).
+    pub state: String,
+    /// Whether the recording was closed (the session ended): its file is complete.
+    pub complete: bool,
+}
+
+/// One operation in a [`RecordingSummary`].
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+pub struct OperationMark {
+    /// 0-based index in the plan.
+    pub index: usize,
+    /// `put, probe_1, freezer`.
+    pub operation: String,
+    /// Simulated time it started at, seconds (the viewer's `sim_time`).
+    pub start_s: f64,
+}
+
+/// Where the summary of the recording `<name>.rrd` is kept.
+pub fn summary_path(rrd: &Path) -> PathBuf {
+    rrd.with_extension("summary.json")
+}
+
+/// Writes a recording's summary beside it (atomically).
+pub fn write_summary(rrd: &Path, summary: &RecordingSummary) -> anyhow::Result<()> {
+    let mut text = serde_json::to_string_pretty(summary)?;
+    text.push('\n');
+    crate::persist::write_atomically(&summary_path(rrd), text.as_bytes())
+}
+
+/// Reads the summary of the recording `rrd`, if there is one.
+pub fn read_summary(rrd: &Path) -> Option<RecordingSummary> {
+    let text = std::fs::read_to_string(summary_path(rrd)).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The `k`-th (from 1) live recording file of session `name`.
+pub fn live_file(name: &str, k: usize) -> String {
+    if k <= 1 {
+        format!("{name}.live.rrd")
+    } else {
+        format!("{name}.live-{k}.rrd")
+    }
+}
+
+/// The session a live recording file belongs to, and its number: `X.live.rrd` → `(X, 1)`,
+/// `X.live-3.rrd` → `(X, 3)`.
+pub fn live_file_session(file: &str) -> Option<(&str, usize)> {
+    let stem = file.strip_suffix(".rrd")?;
+    let (name, live) = stem.rsplit_once('.')?;
+    let k = match live.strip_prefix("live") {
+        Some("") => 1,
+        Some(rest) => rest.strip_prefix('-')?.parse().ok().filter(|k| *k >= 2)?,
+        None => return None,
+    };
+    check_name(name).ok().map(|n| (n, k))
+}
+
+/// The live recording files of session `name` in `dir`, in the order they were written.
+pub fn live_files(dir: &Path, name: &str) -> Vec<PathBuf> {
+    let mut found: Vec<(usize, PathBuf)> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let file = e.file_name().to_string_lossy().into_owned();
+            let (n, k) = live_file_session(&file)?;
+            (n == name).then(|| (k, e.path()))
+        })
+        .collect();
+    found.sort();
+    found.into_iter().map(|(_, p)| p).collect()
 }
 
 /// A name of a recording or session: 1–128 letters, digits, `-` and `_`, not starting with
@@ -127,6 +229,30 @@ impl Store {
         self.dir.join(format!("{name}.log"))
     }
 
+    /// The file session `name` records into live, if this server writes recordings: the first
+    /// free of `<name>.live.rrd`, `<name>.live-2.rrd`, … (a resumed session's run records its
+    /// whole history again into a file of its own), reserved (created empty). Earlier files are
+    /// never touched; `<name>.rrd` stays for the recording re-created from the log.
+    pub fn session_recording(&self, name: &str) -> anyhow::Result<Option<PathBuf>> {
+        if self.recording.is_none() {
+            return Ok(None);
+        }
+        check_name(name).map_err(|e| anyhow::anyhow!("{e}"))?;
+        for k in 1..1000 {
+            let path = self.dir.join(live_file(name, k));
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(_) => return Ok(Some(path)),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => anyhow::bail!("cannot create {}: {e}", path.display()),
+            }
+        }
+        anyhow::bail!("no free recording name for session {name}")
+    }
+
     /// Reopens an interrupted session's log for appending, with its records.
     pub fn reopen_log(&self, name: &str) -> anyhow::Result<(InstructionLog, Vec<Record>)> {
         InstructionLog::reopen(&self.log_path(name))
@@ -198,5 +324,25 @@ impl Store {
         let mut text = serde_json::to_string_pretty(&journal)?;
         text.push('\n');
         crate::persist::write_atomically(&journal_path(recording), text.as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn live_files_name_their_session_and_number() {
+        assert_eq!(live_file("s-1", 1), "s-1.live.rrd");
+        assert_eq!(live_file("s-1", 3), "s-1.live-3.rrd");
+        assert_eq!(live_file_session("s-1.live.rrd"), Some(("s-1", 1)));
+        assert_eq!(live_file_session("s-1.live-3.rrd"), Some(("s-1", 3)));
+        for bad in ["s-1.rrd", "s-1.live-1.rrd", "s-1.live-x.rrd", "../a.live.rrd", ".live.rrd"] {
+            assert_eq!(live_file_session(bad), None, "{bad}");
+        }
+        assert_eq!(
+            summary_path(Path::new("d/s-1.live.rrd")),
+            Path::new("d/s-1.live.summary.json")
+        );
     }
 }

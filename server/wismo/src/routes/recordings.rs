@@ -2,9 +2,12 @@
 //! `GET /api/recordings/{name}.rrd|.log` downloads a file, and `POST /api/recordings/{log}/rrd`
 //! re-creates the `.rrd` of a teaching session from its instruction log.
 //!
-//! The folder holds, per server run, `<session>.rrd` (everything the server showed in the
-//! viewer) and its journal `<session>.json` ([`crate::activity`]), and per teaching session
-//! `<session>-teach-N.log` (the durable record) with, once re-created, `<session>-teach-N.rrd`.
+//! The folder holds, per server run, `<run>.rrd` (the world and the table boxes) and its journal
+//! `<run>.json`, and per session `<run>-sN.log` (the instruction log, the durable record) with
+//! the session's own recording `<run>-sN.rrd` (written live, or re-created from the log) and
+//! its summary `<run>-sN.summary.json` ([`crate::store::RecordingSummary`]: operations with
+//! their start times, actions, questions, faults, replans, duration), which the recordings page
+//! shows and uses to open the viewer at an operation.
 //! What a listing says comes from those files only: a server run's world, plans and outcome from
 //! its journal (no end time: the server did not shut down cleanly, the run is *interrupted*), a
 //! teaching session's from its log's `started` and `finished` records (none: *interrupted*,
@@ -27,10 +30,10 @@ use wismo_viz::{Viz, VizCommand, VizConfig};
 
 use crate::error::AppError;
 use crate::state::AppState;
-use crate::store::{Journal, JournalEntry, check_name};
+use crate::store::{Journal, JournalEntry, RecordingSummary, check_name};
 
 /// A file of a recording.
-#[derive(Serialize)]
+#[derive(Clone, Serialize)]
 pub struct FileDto {
     /// File name.
     pub file: String,
@@ -38,6 +41,19 @@ pub struct FileDto {
     pub url: String,
     /// Size, bytes.
     pub bytes: u64,
+}
+
+/// One recording of a session, with what it holds.
+#[derive(Clone, Serialize)]
+pub struct SessionFileDto {
+    /// The file.
+    #[serde(flatten)]
+    pub file: FileDto,
+    /// `live` (written while the session ran) or `recreated` (replayed from the log).
+    pub made: &'static str,
+    /// Operations with their start times on `sim_time`, actions, gross motions, questions,
+    /// faults, replans, duration; absent for files written without one.
+    pub summary: Option<RecordingSummary>,
 }
 
 /// One session of the recordings folder.
@@ -70,6 +86,12 @@ pub struct RecordingDto {
     pub operators: Vec<String>,
     /// The recording, if there is one.
     pub rrd: Option<FileDto>,
+    /// A session's recordings, in the order they were made: each run's live recording
+    /// (`<name>.live.rrd`, then `<name>.live-2.rrd`, … for resumed runs, which record the whole
+    /// session again) and the one re-created from the log (`<name>.rrd`), each with its summary.
+    pub recordings: Vec<SessionFileDto>,
+    /// The recording to review: the newest complete one (else the newest).
+    pub view: Option<SessionFileDto>,
     /// The instruction log, if there is one.
     pub log: Option<FileDto>,
     /// Where to `POST` to re-create the `.rrd` from the log (a log without an `.rrd` only).
@@ -206,6 +228,40 @@ fn describe_log(dir: &Path, live: &Live, r: &mut RecordingDto) {
     };
 }
 
+/// A session's recordings and the one to review.
+fn session_files(dir: &Path, r: &mut RecordingDto) {
+    let mut files: Vec<SessionFileDto> = crate::store::live_files(dir, &r.name)
+        .into_iter()
+        .filter_map(|path| {
+            let file = path.file_name()?.to_string_lossy().into_owned();
+            let bytes = std::fs::metadata(&path).ok()?.len();
+            Some(SessionFileDto {
+                file: FileDto {
+                    url: format!("/api/recordings/{file}"),
+                    file,
+                    bytes,
+                },
+                made: "live",
+                summary: crate::store::read_summary(&path),
+            })
+        })
+        .collect();
+    if let Some(rrd) = &r.rrd {
+        files.push(SessionFileDto {
+            file: rrd.clone(),
+            made: "recreated",
+            summary: crate::store::read_summary(&dir.join(&rrd.file)),
+        });
+    }
+    r.view = files
+        .iter()
+        .rev()
+        .find(|f| f.summary.as_ref().is_some_and(|s| s.complete))
+        .or(files.last())
+        .cloned();
+    r.recordings = files;
+}
+
 /// What a server run's journal says.
 fn describe_run(dir: &Path, live: &Live, r: &mut RecordingDto) {
     let is_live = live.name.as_deref() == Some(r.name.as_str());
@@ -270,6 +326,8 @@ fn list(dir: &Path, live: &Live) -> Vec<RecordingDto> {
                 recreate_url: (log.is_some() && rrd.is_none())
                     .then(|| format!("/api/recordings/{name}/rrd")),
                 recreating: matches!(live.replays.get(&name), Some(None)),
+                recordings: Vec::new(),
+                view: None,
                 rrd,
                 log,
                 note: None,
@@ -277,6 +335,7 @@ fn list(dir: &Path, live: &Live) -> Vec<RecordingDto> {
             };
             if r.log.is_some() {
                 describe_log(dir, live, &mut r);
+                session_files(dir, &mut r);
             } else {
                 describe_run(dir, live, &mut r);
             }
@@ -350,7 +409,11 @@ pub async fn download(
             "bad recording file {file:?}: ask for `<name>.rrd` or `<name>.log`"
         )));
     };
-    check_name(stem)?;
+    // A session's live recordings (`<session>.live.rrd`, `<session>.live-2.rrd`) are named
+    // by their session's name.
+    if !(ext == "rrd" && crate::store::live_file_session(&file).is_some()) {
+        check_name(stem)?;
+    }
     let mime = match ext {
         "rrd" => "application/octet-stream",
         "log" => "text/plain; charset=utf-8",
@@ -506,39 +569,48 @@ fn recreate_blocking(
     let n = REPLAYS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = rrd_path.with_file_name(format!(".{name}.rrd.replay-{}-{n}", std::process::id()));
     let result = (|| {
+        // A visualisation thread of its own without a file: only the session's recording is
+        // written, starting with the world like a live session's.
         let viz = Viz::spawn(VizConfig {
             application_id: "wismo".to_owned(),
-            recording_name: name.to_owned(),
+            recording_name: format!("{name} (replay)"),
             grpc: None,
-            recording_path: Some(tmp.clone()),
+            recording_path: None,
         })
         .map_err(|e| AppError::Internal(anyhow::anyhow!("{e}")))?;
-        let robot = world.robot();
         viz.send(VizCommand::LogWorld(std::sync::Arc::new(
             crate::convert::scene_from_world(world),
         )));
-        viz.send(VizCommand::LogArmState {
-            sim_time_secs: 0.0,
-            joints: robot.home(),
-            gripper_width_m: robot.gripper().max_width_m,
-        });
-        let session = crate::replay::replay(world, &records, library, viz.clone())?;
-        let actions = session.session().cell().actions();
+        let recording = crate::session::begin_recording(&viz, name, Some(tmp.clone()));
+        let session = crate::replay::replay(world, &records, library, recording)?;
+        let cell = session.session().cell();
+        let actions = cell.actions();
         let final_state = session.state().name().to_owned();
-        viz.send(VizCommand::LogSessionStep(Box::new(
+        let end_s = wismo_cell::ActionLevel::time_s(cell);
+        cell.viz().send(VizCommand::LogSessionStep(Box::new(
             wismo_viz::SessionStep {
-                sim_time_secs: wismo_cell::ActionLevel::time_s(session.session().cell()),
+                sim_time_secs: end_s,
                 log: vec![format!("replayed from {name}.log: {final_state}")],
                 ..Default::default()
             },
         )));
+        let mut summary = cell.summary();
+        summary.state = final_state.clone();
+        summary.duration_s = summary.duration_s.max(end_s);
+        summary.complete = true;
+        // Dropping the session drops the recording's last handles: its file is closed once
+        // the thread has logged everything before (the flush below waits for it).
         drop(session);
         viz.flush_blocking(std::time::Duration::from_secs(30))
             .map_err(|e| AppError::Internal(anyhow::anyhow!("{e}")))?;
-        // The last handle: dropping it closes the file.
         drop(viz);
         match std::fs::hard_link(&tmp, rrd_path) {
-            Ok(()) => Ok((actions, final_state)),
+            Ok(()) => {
+                if let Err(e) = crate::store::write_summary(rrd_path, &summary) {
+                    tracing::warn!("writing the summary of {name}.rrd: {e:#}");
+                }
+                Ok((actions, final_state))
+            }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Err(AppError::Conflict(
                 format!("{name}.rrd exists; a recording is never overwritten"),
             )),

@@ -27,19 +27,20 @@ use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
 use tokio::sync::{broadcast, oneshot};
 use wismo_cell::{CellConfig, SharedTable, SimulatedCell};
+pub use viz::RecordedCell;
 use wismo_planning::{
     Acceptance, Caps, Chosen, InstructionSession, Record, RecorderKind, RuleStats, StateFact,
     check_plan,
 };
 use wismo_robot::{Joints, Operation, World};
-use wismo_viz::{VizCommand, VizHandle};
+use wismo_viz::VizHandle;
 
 use crate::error::AppError;
 use crate::library::{RuleLibrary, RuleSet};
 use crate::store::Store;
 use crate::wire::{InterruptedDto, ProposalDto, SessionDto, SessionListDto, SessionSummaryDto};
 
-pub use viz::{log_batch, log_event, log_lines};
+pub use viz::{begin_recording, checkpoint, log_event, log_lines};
 
 /// Sessions kept at most (finished ones are dropped first).
 pub const MAX_SESSIONS: usize = 32;
@@ -425,7 +426,9 @@ impl Sessions {
         out
     }
 
-    fn cell(&self) -> Result<SimulatedCell, AppError> {
+    /// A fresh cell for session `name`, attached to the shared table and recording into the
+    /// session's own recording (`<name>.rrd` when the server records).
+    fn cell(&self, name: &str) -> Result<RecordedCell, AppError> {
         let cfg = CellConfig {
             pace: *self.pace.lock().unwrap_or_else(PoisonError::into_inner),
             ..CellConfig::default()
@@ -433,22 +436,25 @@ impl Sessions {
         let mut cell = SimulatedCell::new(&self.world, cfg)
             .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
         cell.attach_table(self.table.clone());
+        let path = self
+            .store
+            .session_recording(name)
+            .map_err(AppError::Internal)?;
+        let viz = viz::begin_recording(&self.viz, name, path);
         // The viewer and `GET /api/robot/state` follow the arm at every control step, not only
         // after each action.
-        let viz = self.viz.clone();
         let arm = self.arm.clone();
-        cell.set_tap(move |s| {
-            *arm.lock().unwrap_or_else(PoisonError::into_inner) = ArmState {
-                joints: s.joints,
-                gripper_width_m: s.gripper_width_m,
-            };
-            viz.send(VizCommand::LogArmState {
-                sim_time_secs: s.time_s,
-                joints: s.joints,
-                gripper_width_m: s.gripper_width_m,
-            });
-        });
-        Ok(cell)
+        Ok(RecordedCell::new(
+            cell,
+            &self.world,
+            viz,
+            Some(Box::new(move |s| {
+                *arm.lock().unwrap_or_else(PoisonError::into_inner) = ArmState {
+                    joints: s.joints,
+                    gripper_width_m: s.gripper_width_m,
+                };
+            })),
+        ))
     }
 
     /// Makes room for one more session: the oldest finished one goes.
@@ -509,7 +515,7 @@ impl Sessions {
             self.world.clone(),
             rules.base(&version),
             rules.learned(&version),
-            self.cell()?,
+            self.cell(&name)?,
             plan,
             req.caps,
             req.recorder,
@@ -608,7 +614,7 @@ impl Sessions {
             self.world.clone(),
             rules.base(&version),
             learned,
-            self.cell()?,
+            self.cell(name)?,
             Caps::default(),
             &records,
         )
@@ -673,7 +679,7 @@ impl Sessions {
         inner: &mut Inner,
         id: u64,
         name: String,
-        session: InstructionSession<SimulatedCell>,
+        session: InstructionSession<RecordedCell>,
         log: crate::persist::InstructionLog,
         rules: RuleSet,
         library_version: u64,
@@ -698,7 +704,6 @@ impl Sessions {
             rules,
             library: self.library.clone(),
             library_version,
-            viz: self.viz.clone(),
             store: self.store.clone(),
             shared: shared.clone(),
             questions,

@@ -6,10 +6,9 @@ use std::sync::{Arc, PoisonError, mpsc};
 use std::time::{Duration, Instant};
 
 use wismo_cell::ActionLevel as _;
-use wismo_cell::SimulatedCell;
 use wismo_planning::{Event, InstructionSession, TeachError, TeachState};
 
-use super::{Command, Job, Reply, Shared, StreamItem};
+use super::{Command, Job, RecordedCell, Reply, Shared, StreamItem};
 use crate::error::AppError;
 use crate::library::{Change, RuleLibrary, RuleSet};
 use crate::persist::InstructionLog;
@@ -44,12 +43,11 @@ impl Driving {
 pub(super) struct Parts {
     pub id: u64,
     pub name: String,
-    pub session: InstructionSession<SimulatedCell>,
+    pub session: InstructionSession<RecordedCell>,
     pub log: InstructionLog,
     pub rules: RuleSet,
     pub library: Arc<RuleLibrary>,
     pub library_version: u64,
-    pub viz: wismo_viz::VizHandle,
     pub store: Arc<Store>,
     pub shared: Arc<Shared>,
     pub questions: usize,
@@ -59,12 +57,11 @@ pub(super) struct Parts {
 pub(super) struct Worker {
     id: u64,
     name: String,
-    session: InstructionSession<SimulatedCell>,
+    session: InstructionSession<RecordedCell>,
     log: InstructionLog,
     rules: RuleSet,
     library: Arc<RuleLibrary>,
     library_version: u64,
-    viz: wismo_viz::VizHandle,
     store: Arc<Store>,
     shared: Arc<Shared>,
     driving: Driving,
@@ -77,7 +74,6 @@ pub(super) struct Worker {
     last_batch: Option<BatchDto>,
     last_failure: Option<FailureDto>,
     last_accept: Option<AcceptReportDto>,
-    pending_log: Vec<String>,
     /// The state the last `status` event announced.
     announced: Option<&'static str>,
     /// A step ended: announce the state even if it did not change.
@@ -195,7 +191,6 @@ impl Worker {
             rules: p.rules,
             library: p.library,
             library_version: p.library_version,
-            viz: p.viz,
             store: p.store,
             shared: p.shared,
             driving: if p.run { Driving::Run } else { Driving::Step },
@@ -206,7 +201,6 @@ impl Worker {
             last_batch: None,
             last_failure: None,
             last_accept: None,
-            pending_log: Vec::new(),
             announced: None,
             step_ended: false,
         }
@@ -512,13 +506,7 @@ impl Worker {
         self.published += events.len();
         let controller = self.session.controller().map(str::to_owned);
         for e in &events {
-            crate::session::log_event(
-                &self.viz,
-                self.session.session().world(),
-                self.session.session().cell(),
-                e,
-                &mut self.pending_log,
-            );
+            crate::session::log_event(self.session.session().cell(), e);
             match e {
                 Event::ActionExecuted { batch } => {
                     self.last_failure = failure_of(batch);
@@ -531,11 +519,7 @@ impl Worker {
             }
             self.emit(event_body(e, controller.as_deref()));
         }
-        crate::session::log_lines(
-            &self.viz,
-            self.session.session().cell(),
-            std::mem::take(&mut self.pending_log),
-        );
+        crate::session::log_lines(self.session.session().cell());
         let doc = self.document();
         if self.announced != Some(doc.state) || std::mem::take(&mut self.step_ended) {
             self.announced = Some(doc.state);
@@ -555,6 +539,7 @@ impl Worker {
             .map(|o| format!("{}, {}, {}", o.operator, o.gripped, o.target))
             .collect();
         self.store.session_state(&self.name, &plan_lines, doc.state);
+        crate::session::checkpoint(self.session.session().cell(), doc.state);
         let text: Arc<str> = serde_json::to_string(&doc)
             .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
             .into();
