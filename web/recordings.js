@@ -1,7 +1,10 @@
 // The recordings page: every session of the recordings folder (GET /api/recordings) with its
-// date, world, plan and outcome, its .rrd and instruction log to download, the .rrd opened in
-// the embedded Rerun viewer (served at /viewer/, which loads an .rrd given as ?url=), and a
-// teaching session's .rrd re-created from its log (POST /api/recordings/{log}/rrd).
+// date, world, plan and outcome, its recordings and instruction log to download, a summary of
+// what its recording holds (operations, actions, gross motions, questions, faults, replans,
+// simulated duration, size), the recording opened in the embedded Rerun viewer (served at
+// /viewer/, which loads an .rrd given as ?url=) at its start or at any operation (the viewer's
+// time cursor there: `#when=sim_time@<seconds>s`), with the review layout every recording
+// carries, and a session's .rrd re-created from its log (POST /api/recordings/{log}/rrd).
 import { $, el, getJson } from './dom.js';
 
 function size(bytes) {
@@ -10,11 +13,38 @@ function size(bytes) {
   return `${(bytes / 1024 / 1024).toFixed(1)} MiB`;
 }
 
-function open(r) {
-  const rrd = new URL(r.rrd.url, window.location.href).href;
-  $('viewer').src = `/viewer/index.html?url=${encodeURIComponent(rrd)}`;
-  $('viewer-title').textContent = `${r.rrd.file} (${size(r.rrd.bytes)})`;
+/** The embedded viewer's address for recording file `f` (a FileDto), at `atS` seconds of
+ * `sim_time` if given (the viewer reads the time from the fragment). */
+export function viewerSrc(f, atS) {
+  const rrd = new URL(f.url, window.location.href).href;
+  const src = `/viewer/index.html?url=${encodeURIComponent(rrd)}`;
+  return atS === undefined ? src : `${src}#when=sim_time@${Number(atS).toFixed(6)}s`;
+}
+
+/** Opens recording file `f` of row `r` in the viewer, at operation `mark` if given. */
+function open(r, f, mark) {
+  // A fresh frame each time: the viewer reads the time cursor when it starts (a change of
+  // the fragment alone would not reload it).
+  const frame = el('iframe', { id: 'viewer', title: 'Rerun viewer' });
+  frame.src = viewerSrc(f, mark?.start_s);
+  $('viewer').replaceWith(frame);
+  const at = mark ? ` at operation ${mark.index + 1} (${mark.operation}, ${mark.start_s.toFixed(2)} s)` : '';
+  $('viewer-title').textContent = `${f.file} (${size(f.bytes)})${at}`;
+  document.body.dataset.viewing = mark ? `${r.name}/op${mark.index + 1}` : r.name;
   for (const tr of $('recordings').tBodies[0].rows) tr.classList.toggle('selected', tr.dataset.name === r.name);
+}
+
+/** What a session's recording holds, in one line. */
+function summaryText(f) {
+  const s = f.summary;
+  if (!s) return `${f.file}, ${size(f.bytes)}`;
+  const parts = [
+    `${s.operations.length} operations`, `${s.actions} actions`, `${s.gross_motions} gross motions`,
+    `${s.questions} questions`, `${s.faults} faults`, `${s.replans} replans`,
+    `${s.duration_s.toFixed(1)} s simulated`, size(f.bytes),
+  ];
+  if (!s.complete) parts.push(s.state === 'running' ? 'recording' : s.state);
+  return parts.join(', ');
 }
 
 async function recreate(r, button) {
@@ -48,8 +78,12 @@ function row(r) {
   const files = el('span', {});
   if (r.rrd) files.append(el('a', { href: r.rrd.url, download: r.rrd.file, class: 'rrd' }, `.rrd ${size(r.rrd.bytes)}`), ' ');
   if (r.log) files.append(el('a', { href: r.log.url, download: r.log.file, class: 'log' }, `.log ${size(r.log.bytes)}`));
+  for (const f of r.recordings ?? []) {
+    if (f.made === 'live') files.append(' ', el('a', { href: f.url, download: f.file, class: 'live' }, `${f.file.slice(r.name.length + 1)} ${size(f.bytes)}`));
+  }
   const actions = el('span', {});
-  if (r.rrd) actions.append(el('button', { class: 'open', onclick: () => open(r) }, 'open'));
+  const view = r.view ?? (r.rrd ? { ...r.rrd, made: 'recreated', summary: null } : null);
+  if (view) actions.append(el('button', { class: 'open', onclick: () => open(r, view) }, 'open'));
   if (r.recreate_url) {
     const b = el('button', { class: 'recreate', title: 'replay the instruction log on a fresh simulated cell and record it' },
       r.recreating ? 're-creating…' : 're-create .rrd');
@@ -62,6 +96,19 @@ function row(r) {
   if (r.kind === 'session' || r.kind === 'teach') detail.push(`${r.taught} taught by ${r.operators.join(', ') || 'nobody'}, ${r.accepted.length} rules accepted`);
   if (r.kind === 'server' && r.sessions.length) detail.push(r.sessions.map((s) => `${s.kind} ${s.state}`).join('; '));
   if (r.note) detail.push(r.note);
+  // Review: what the recording holds, and a way in at each operation.
+  const review = el('div', { class: 'review small' });
+  if (view) {
+    review.append(el('div', { class: 'summary' }, summaryText(view)));
+    const ops = el('ol', { class: 'operations' });
+    for (const m of view.summary?.operations ?? []) {
+      ops.append(el('li', {}, el('button', {
+        class: 'op', 'data-op': String(m.index + 1), title: `open the viewer at ${m.start_s.toFixed(2)} s`,
+        onclick: () => open(r, view, m),
+      }, `${m.operation}`), el('span', { class: 'dim' }, ` ${m.start_s.toFixed(1)} s`)));
+    }
+    if (ops.children.length) review.append(ops);
+  }
   const graphs = el('div', { class: 'small' }, ...r.demonstrations.map((d) =>
     el('a', { href: `rules.html?demonstration=${encodeURIComponent(d)}`, class: 'graph' }, `graph ${d.split('/').pop()} `)));
   return el('tr', { 'data-name': r.name, 'data-kind': r.kind, 'data-outcome': r.outcome },
@@ -69,7 +116,7 @@ function row(r) {
     el('td', { class: 'mono small' }, r.name, el('div', { class: 'dim' }, r.kind === 'server' ? 'server run' : 'session')),
     el('td', {}, r.world ?? '?'),
     el('td', { class: 'mono small plan' }, r.plan.length ? r.plan.join('\n') : '—'),
-    el('td', { class: `outcome outcome-${outcome}` }, r.outcome, el('div', { class: 'dim small' }, detail.join('; ')), graphs),
+    el('td', { class: `outcome outcome-${outcome}` }, r.outcome, el('div', { class: 'dim small' }, detail.join('; ')), graphs, review),
     el('td', { class: 'files small' }, files),
     el('td', {}, actions));
 }

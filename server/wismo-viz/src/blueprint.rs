@@ -12,7 +12,9 @@ use rerun::blueprint::{
 use crate::VizError;
 
 /// The review layout. Built anew for each recording (a `Blueprint` is consumed when sent).
-pub(crate) fn review_blueprint() -> Blueprint {
+/// `paused`: time stands still where the viewer opens it (a file under review, opened at an
+/// operation); else the viewer plays or follows the live data.
+pub(crate) fn review_blueprint(paused: bool) -> Blueprint {
     let cell = Spatial3DView::new("cell").with_origin("/world");
     let plots = Tabs::new([
         TimeSeriesView::new("wrist force [N]")
@@ -58,7 +60,13 @@ pub(crate) fn review_blueprint() -> Blueprint {
     )
     .with_auto_layout(false)
     .with_auto_views(false)
-    .with_time_panel(TimePanel::new().with_timeline("sim_time"))
+    .with_time_panel(if paused {
+        TimePanel::new()
+            .with_timeline("sim_time")
+            .with_play_state(rerun::blueprint::components::PlayState::Paused)
+    } else {
+        TimePanel::new().with_timeline("sim_time")
+    })
 }
 
 /// The review layout as an `.rbl` file (a blueprint-only Rerun stream) for application
@@ -66,7 +74,7 @@ pub(crate) fn review_blueprint() -> Blueprint {
 /// `index.html?url=<recording>&url=<this file>` (the 0.36 web viewer takes `url` repeatedly).
 ///
 /// Every recording this crate writes already carries the same blueprint (active and the
-/// application's default).
+/// application's default); in files, time stands still (paused) where the viewer opens it.
 pub fn review_blueprint_rbl(application_id: &str) -> Result<Vec<u8>, VizError> {
     let (rec, storage) = rerun::RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(
         application_id.to_owned(),
@@ -74,7 +82,7 @@ pub fn review_blueprint_rbl(application_id: &str) -> Result<Vec<u8>, VizError> {
     .blueprint()
     .send_properties(false)
     .memory()?;
-    review_blueprint().send(
+    review_blueprint(true).send(
         &rec,
         BlueprintActivation {
             make_active: true,

@@ -99,7 +99,7 @@ pub(crate) struct Recording {
 impl Recording {
     /// Opens the live stream and/or the file. Fails if the file cannot be created.
     pub(crate) fn open(target: &RecordingTarget<'_>) -> Result<Recording, VizError> {
-        let builder = || {
+        let builder = |paused: bool| {
             rerun::RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(
                 target.application_id.to_owned(),
             ))
@@ -108,13 +108,13 @@ impl Recording {
             .send_properties(true)
             .recording_name(target.name)
             .default_enabled(true)
-            .with_blueprint(crate::blueprint::review_blueprint())
+            .with_blueprint(crate::blueprint::review_blueprint(paused))
         };
         let live = match target.grpc {
             Some(grpc) => {
                 let sinks: Vec<Box<dyn LogSink>> = vec![Box::new(grpc.clone())];
                 Some(
-                    builder()
+                    builder(false)
                         .batcher_config(ChunkBatcherConfig::LOW_LATENCY)
                         .set_sinks(sinks)
                         .map_err(|e| VizError::Grpc(e.to_string()))?,
@@ -136,7 +136,7 @@ impl Recording {
                     FileBatching::LowLatency => ChunkBatcherConfig::LOW_LATENCY,
                 };
                 Some(
-                    builder()
+                    builder(true)
                         .batcher_config(batching)
                         .set_sinks(sinks)
                         .map_err(|e| VizError::Recording {

@@ -1,0 +1,29 @@
+//! The recordings page opens a session at an operation, in a real browser: headless Debian
+//! Chromium driven by `playwright-core` (`tests/browser/recordings.mjs`) against a server in
+//! which a two-operation plan session has run. The embedded viewer loads the session's own
+//! recording with its review layout and its time cursor at the chosen operation's start;
+//! screenshots in `tests/output/`.
+//!
+//! Fails, rather than skips, when node, Chromium or `playwright-core` is missing.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+mod pages_support;
+
+use pages_support::run_plan;
+use wismo_tests::{Server, run_browser_script_with};
+
+#[test]
+fn the_recordings_page_opens_a_session_at_an_operation_in_the_laid_out_viewer() {
+    let recordings = tempfile::tempdir().unwrap();
+    let learned = tempfile::tempdir().unwrap();
+    let learned_arg = learned.path().to_str().unwrap().to_owned();
+    let server = Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    let done = run_plan(
+        &server.url,
+        "put, probe_1, freezer\ninsert, probe_3, satellite\n",
+    );
+    assert_eq!(done["state"], "completed", "{}", done["reason"]);
+    let name = done["name"].as_str().unwrap().to_owned();
+    run_browser_script_with("recordings.mjs", &server, &[("WISMO_SESSION", &name)]);
+}
