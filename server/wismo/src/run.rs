@@ -49,6 +49,10 @@ pub struct RunArgs {
     /// overwritten), with its summary beside it (`<FILE stem>.summary.json`).
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
+    /// Batch the recording's file as the live stream does (a chunk every few milliseconds):
+    /// how recordings were written before they were compact, kept to measure the difference.
+    #[arg(long, hide = true, requires = "record")]
+    pub record_low_latency: bool,
 }
 
 /// The JSON report of `wismo run --json`.
@@ -211,7 +215,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             let name = path
                 .file_stem()
                 .map_or_else(|| "cli-run".to_owned(), |s| s.to_string_lossy().into_owned());
-            let recording = crate::session::begin_recording(&viz, &name, Some(path.clone()));
+            let batching = if args.record_low_latency {
+                wismo_viz::FileBatching::LowLatency
+            } else {
+                wismo_viz::FileBatching::Compact
+            };
+            let recording =
+                crate::session::begin_recording_with(&viz, &name, Some(path.clone()), batching);
             (Some(viz), recording)
         }
         None => (None, wismo_viz::SessionViz::disabled()),

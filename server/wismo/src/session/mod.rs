@@ -40,7 +40,7 @@ use crate::library::{RuleLibrary, RuleSet};
 use crate::store::Store;
 use crate::wire::{InterruptedDto, ProposalDto, SessionDto, SessionListDto, SessionSummaryDto};
 
-pub use viz::{begin_recording, checkpoint, log_event, log_lines};
+pub use viz::{begin_recording, begin_recording_with, checkpoint, log_event, log_lines};
 
 /// Sessions kept at most (finished ones are dropped first).
 pub const MAX_SESSIONS: usize = 32;

@@ -27,14 +27,24 @@ use crate::store::{OperationMark, RecordingSummary};
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Opens the recording of session `name` (its Rerun recording id is the session's name, unique
-/// across server runs) into `path` (none: the live stream only). Never fails: a recording that
-/// cannot be opened is reported and the session records nothing.
+/// across server runs) into `path` (none: the live stream only), batching the file compactly.
+/// Never fails: a recording that cannot be opened is reported and the session records nothing.
 pub fn begin_recording(viz: &VizHandle, name: &str, path: Option<PathBuf>) -> SessionViz {
+    begin_recording_with(viz, name, path, wismo_viz::FileBatching::Compact)
+}
+
+/// [`begin_recording`] with the file's batching given (to measure the difference).
+pub fn begin_recording_with(
+    viz: &VizHandle,
+    name: &str,
+    path: Option<PathBuf>,
+    batching: wismo_viz::FileBatching,
+) -> SessionViz {
     let rec = SessionRecording {
         recording_id: name.to_owned(),
         name: name.to_owned(),
         recording_path: path,
-        batching: wismo_viz::FileBatching::Compact,
+        batching,
     };
     viz.begin_session(&rec).unwrap_or_else(|e| {
         tracing::error!("session {name}: no recording: {e}");
