@@ -17,8 +17,11 @@ function size(bytes) {
  * `sim_time` if given (the viewer reads the time from the fragment). */
 export function viewerSrc(f, atS) {
   const rrd = new URL(f.url, window.location.href).href;
-  const src = `/viewer/index.html?url=${encodeURIComponent(rrd)}`;
-  return atS === undefined ? src : `${src}#when=sim_time@${Number(atS).toFixed(6)}s`;
+  if (atS === undefined) return `/viewer/index.html?url=${encodeURIComponent(rrd)}`;
+  // The time goes with the data URL (the viewer opens URLs with fragments) and on the page's
+  // address (the viewer keeps its state there); the server never sees a fragment.
+  const when = `when=sim_time@${Number(atS).toFixed(6)}s`;
+  return `/viewer/index.html?url=${encodeURIComponent(`${rrd}#${when}`)}#${when}`;
 }
 
 /** Opens recording file `f` of row `r` in the viewer, at operation `mark` if given. */

@@ -112,7 +112,8 @@ try {
   const second = await openAt(page, 2, 'recordings_operation_2.png');
   const src = await page.getAttribute('#viewer', 'src');
   const rrd = new URL(view.url, url).href;
-  assert.equal(src, `/viewer/index.html?url=${encodeURIComponent(rrd)}#when=sim_time@${s.operations[1].start_s.toFixed(6)}s`);
+  const when = `when=sim_time@${s.operations[1].start_s.toFixed(6)}s`;
+  assert.equal(src, `/viewer/index.html?url=${encodeURIComponent(`${rrd}#${when}`)}#${when}`);
   step(`operation 2 opened at ${s.operations[1].start_s.toFixed(2)} s; ${arm(second)} arm pixels`);
 
   // Operation 1 (the arm at home) looks different; operation 2 again looks the same.

@@ -289,7 +289,19 @@ pub fn checkpoint(cell: &RecordedCell, state: &str) {
     );
     log.summary.state = state.to_owned();
     log.summary.duration_s = log.summary.duration_s.max(cell.cell.time_s());
-    if log.written.as_ref() == Some(&log.summary) {
+    // Written when something a reviewer navigates by changed: a new operation, another
+    // state, or anything while the session waits or at its end (not at every progress report).
+    let news = match &log.written {
+        None => true,
+        Some(w) if w == &log.summary => false,
+        Some(w) => {
+            ended
+                || waiting
+                || w.state != log.summary.state
+                || w.operations.len() != log.summary.operations.len()
+        }
+    };
+    if !news {
         return;
     }
     if ended {
