@@ -53,6 +53,10 @@ pub struct RunArgs {
     /// how recordings were written before they were compact, kept to measure the difference.
     #[arg(long, hide = true, requires = "record")]
     pub record_low_latency: bool,
+    /// Run motions at this ratio of simulated to wall-clock time (1 = real time, as the
+    /// workbench shows them); 0 or absent: as fast as the CPU allows.
+    #[arg(long, value_name = "FACTOR")]
+    pub speed: Option<f64>,
 }
 
 /// The JSON report of `wismo run --json`.
@@ -193,8 +197,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| root.join("rules/learned"));
     let (base, learned) = rule_set(&root, &args.rules, &learned_dir)?;
     let rule_names: Vec<String> = base.iter().map(|(n, _)| n.clone()).collect();
-    let cell = SimulatedCell::new(&world, CellConfig::default())
-        .context("setting up the simulated cell")?;
+    let cfg = CellConfig {
+        pace: args.speed.filter(|f| *f > 0.0),
+        ..CellConfig::default()
+    };
+    let cell = SimulatedCell::new(&world, cfg).context("setting up the simulated cell")?;
     let (viz, recording) = match &args.record {
         Some(path) => {
             // Reserved first: the file sink truncates, and a recording is never overwritten.
