@@ -23,7 +23,7 @@ use wismo_tests::Server;
 #[derive(Default)]
 struct Decoded {
     recordings: BTreeSet<String>,
-    blueprint_stores: usize,
+    blueprint_stores: BTreeSet<String>,
     blueprint_entities: BTreeSet<String>,
     activated: bool,
     chunks: Vec<Chunk>,
@@ -37,7 +37,7 @@ fn decode(rrd: &Path) -> Decoded {
             LogMsg::SetStoreInfo(info) => {
                 let id = &info.info.store_id;
                 if id.is_blueprint() {
-                    d.blueprint_stores += 1;
+                    d.blueprint_stores.insert(id.recording_id().to_string());
                 } else {
                     d.recordings.insert(id.recording_id().to_string());
                 }
@@ -212,7 +212,7 @@ fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations:
     let d = decode(&dir.join(file));
     assert_eq!(d.recordings, BTreeSet::from([name.to_owned()]), "its own recording");
     // The review blueprint is in the file, active and the application's default.
-    assert_eq!(d.blueprint_stores, 1, "{name}");
+    assert_eq!(d.blueprint_stores.len(), 1, "{name}");
     assert!(d.activated, "{name}");
     for view in ["/view/", "/container/"] {
         assert!(
