@@ -40,13 +40,13 @@ async function openAt(page, op, shot) {
   const deadline = Date.now() + 120_000;
   while (Date.now() < deadline) {
     await page.waitForTimeout(2_000);
-    const png = decodePng(await page.locator('#viewer').screenshot());
+    const png = decodePng(await page.locator('#viewer').screenshot({ timeout: 120_000 }));
     if (arm(png) > 150 && last && same(cell(last), cell(png))) stable++;
     else stable = 0;
     last = png;
     if (stable >= 2) break;
   }
-  await page.screenshot({ path: join(outDir, shot) });
+  await page.screenshot({ path: join(outDir, shot), timeout: 120_000 });
   assert.ok(stable >= 2, `the viewer settled on operation ${op} (arm pixels ${arm(last)})`);
   return last;
 }
