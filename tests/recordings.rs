@@ -196,12 +196,19 @@ fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations:
         let plan = &full["plan"][k];
         assert_eq!(
             m["operation"],
-            format!("{}, {}, {}", plan["operator"], plan["gripped"], plan["target"]).replace('"', "")
+            format!(
+                "{}, {}, {}",
+                plan["operator"], plan["gripped"], plan["target"]
+            )
+            .replace('"', "")
         );
     }
     // Each operation starts where one of its actions' motions starts: the first at 0, the
     // others later, in order.
-    let starts: Vec<f64> = marks.iter().map(|m| m["start_s"].as_f64().unwrap()).collect();
+    let starts: Vec<f64> = marks
+        .iter()
+        .map(|m| m["start_s"].as_f64().unwrap())
+        .collect();
     assert_eq!(starts[0], 0.0);
     assert!(starts.windows(2).all(|w| w[0] < w[1]), "{starts:?}");
     assert!(
@@ -210,7 +217,11 @@ fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations:
     );
 
     let d = decode(&dir.join(file));
-    assert_eq!(d.recordings, BTreeSet::from([name.to_owned()]), "its own recording");
+    assert_eq!(
+        d.recordings,
+        BTreeSet::from([name.to_owned()]),
+        "its own recording"
+    );
     // The review blueprint is in the file, active and the application's default.
     assert_eq!(d.blueprint_stores.len(), 1, "{name}");
     assert!(d.activated, "{name}");

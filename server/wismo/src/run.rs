@@ -219,9 +219,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             viz.send(wismo_viz::VizCommand::LogWorld(Arc::new(
                 crate::convert::scene_from_world(&world),
             )));
-            let name = path
-                .file_stem()
-                .map_or_else(|| "cli-run".to_owned(), |s| s.to_string_lossy().into_owned());
+            let name = path.file_stem().map_or_else(
+                || "cli-run".to_owned(),
+                |s| s.to_string_lossy().into_owned(),
+            );
             let batching = if args.record_low_latency {
                 wismo_viz::FileBatching::LowLatency
             } else {

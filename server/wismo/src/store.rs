@@ -337,7 +337,13 @@ mod tests {
         assert_eq!(live_file("s-1", 3), "s-1.live-3.rrd");
         assert_eq!(live_file_session("s-1.live.rrd"), Some(("s-1", 1)));
         assert_eq!(live_file_session("s-1.live-3.rrd"), Some(("s-1", 3)));
-        for bad in ["s-1.rrd", "s-1.live-1.rrd", "s-1.live-x.rrd", "../a.live.rrd", ".live.rrd"] {
+        for bad in [
+            "s-1.rrd",
+            "s-1.live-1.rrd",
+            "s-1.live-x.rrd",
+            "../a.live.rrd",
+            ".live.rrd",
+        ] {
             assert_eq!(live_file_session(bad), None, "{bad}");
         }
         assert_eq!(

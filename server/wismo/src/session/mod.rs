@@ -26,8 +26,8 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
 use tokio::sync::{broadcast, oneshot};
-use wismo_cell::{CellConfig, SharedTable, SimulatedCell};
 pub use viz::RecordedCell;
+use wismo_cell::{CellConfig, SharedTable, SimulatedCell};
 use wismo_planning::{
     Acceptance, Caps, Chosen, InstructionSession, Record, RecorderKind, RuleStats, StateFact,
     check_plan,

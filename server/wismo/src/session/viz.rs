@@ -240,11 +240,9 @@ pub fn log_event(cell: &RecordedCell, event: &Event) {
             return;
         }
         Event::ActionFailed { action, failure } => format!("{} failed: {failure}", action.kind()),
-        Event::FaultArmed(f) => format!(
-            "fault armed: {} of {}",
-            f.fault.kind.name(),
-            f.fault.object
-        ),
+        Event::FaultArmed(f) => {
+            format!("fault armed: {} of {}", f.fault.kind.name(), f.fault.object)
+        }
         Event::FaultTriggered(f) => {
             log.summary.faults += 1;
             format!(
