@@ -6,11 +6,9 @@
 //!
 //! Fails, rather than skips, when node, Chromium or `playwright-core` is missing.
 //!
-//! Ignored for now: everything up to the time cursor passes (the summary, one button per
-//! operation, the viewer on the session's own recording in the review layout, the arm drawn;
-//! `tests/output/recordings_operation_2.png`), but the viewer shows operation 1 and operation 2
-//! at the same time (0 s): the fragment is not applied to an `.rrd` opened with `?url=`. Run it
-//! with `cargo test --workspace --test recordings_browser -- --ignored`.
+//! The viewer (0.36.3) ignores the `#when=` fragment for an `.rrd` opened with `?url=`; the page
+//! sets the cursor through the viewer's `WebHandle`, and the script reads it back from there
+//! (`tests/output/recordings_operation_1.png`, `recordings_operation_2.png`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -20,8 +18,6 @@ use pages_support::run_plan;
 use wismo_tests::{Server, run_browser_script_with};
 
 #[test]
-#[ignore = "the 0.36.3 web viewer opens the recording (review layout, arm drawn) but does not \
-            apply the `#when=sim_time@…` time cursor: it stays at 0 s (#17, not done)"]
 fn the_recordings_page_opens_a_session_at_an_operation_in_the_laid_out_viewer() {
     let recordings = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();

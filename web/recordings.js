@@ -2,8 +2,8 @@
 // date, world, plan and outcome, its recordings and instruction log to download, a summary of
 // what its recording holds (operations, actions, gross motions, questions, faults, replans,
 // simulated duration, size), the recording opened in the embedded Rerun viewer (served at
-// /viewer/, which loads an .rrd given as ?url=) at its start or at any operation (the viewer's
-// time cursor there: `#when=sim_time@<seconds>s`), with the review layout every recording
+// /viewer/, which loads an .rrd given as ?url=) at its start or at any operation (the page
+// moves the viewer's time cursor there through the viewer's handle), with the review layout every recording
 // carries, and a session's .rrd re-created from its log (POST /api/recordings/{log}/rrd).
 import { $, el, getJson } from './dom.js';
 
@@ -14,7 +14,8 @@ function size(bytes) {
 }
 
 /** The embedded viewer's address for recording file `f` (a FileDto), at `atS` seconds of
- * `sim_time` if given (the viewer reads the time from the fragment). */
+ * `sim_time` if given, as a `#when=` fragment (a Rerun link's way of saying it; the 0.36.3 viewer
+ * ignores it for an `.rrd` from `?url=`, so `seek` sets the cursor). */
 export function viewerSrc(f, atS) {
   const rrd = new URL(f.url, window.location.href).href;
   if (atS === undefined) return `/viewer/index.html?url=${encodeURIComponent(rrd)}`;
@@ -24,13 +25,90 @@ export function viewerSrc(f, atS) {
   return `/viewer/index.html?url=${encodeURIComponent(`${rrd}#${when}`)}#${when}`;
 }
 
+/** The viewer's time unit on a duration timeline such as `sim_time`: its `WebHandle` takes
+ * and gives times in nanoseconds (checked in tests/browser/recordings.mjs against the
+ * timeline's range and the summary's duration). */
+const NS_PER_S = 1e9;
+
+/** The `WebHandle` of the viewer in `frame` (same origin), once it has one. The 0.36.3
+ * index.html means to keep it as `window._handle`, but sets that from the value `start()`
+ * resolves to, which is `undefined`; the handle itself lives in a local variable. Its one
+ * repeated call is `has_panicked()`, once a second from the page's panic check: wrapping that
+ * method on the class (the `wasm_bindgen` global of re_viewer.js) hands over the handle. */
+function viewerHandle(frame) {
+  const win = frame.contentWindow;
+  if (!win) return undefined;
+  if (win._handle) return win._handle;
+  if (win.wismoHandle) return win.wismoHandle;
+  let WebHandle;
+  try {
+    // A top-level `let` of a classic script: a global binding, but no property of `window`.
+    WebHandle = win.eval('typeof wasm_bindgen === "undefined" ? undefined : wasm_bindgen.WebHandle');
+  } catch {
+    return undefined; // not (yet) the viewer's document
+  }
+  const proto = WebHandle?.prototype;
+  if (proto && typeof proto.has_panicked === 'function' && !proto.has_panicked.wismo) {
+    const original = proto.has_panicked;
+    const wrapped = function hasPanicked(...args) {
+      win.wismoHandle = this;
+      return original.apply(this, args);
+    };
+    wrapped.wismo = true;
+    proto.has_panicked = wrapped;
+  }
+  return undefined;
+}
+
+/** Moves the viewer in `frame` to `atS` seconds of `sim_time`, paused, once its recording has
+ * loaded. The viewer (0.36.3) does not apply the `#when=` fragment to an `.rrd` opened with
+ * `?url=`, so the page sets the cursor through the viewer's handle (see `viewerHandle`). Sets `frame.dataset.cursor` to `set` (or `failed`,
+ * with the reason in `#error`) for whoever watches. */
+async function seek(frame, atS) {
+  const timeline = 'sim_time';
+  const want = Math.round(atS * NS_PER_S);
+  const deadline = Date.now() + 120_000;
+  let settled = 0;
+  let seen = 'no viewer handle';
+  while (Date.now() < deadline && frame.isConnected) {
+    await new Promise((done) => setTimeout(done, 250));
+    const handle = viewerHandle(frame);
+    const id = handle?.get_active_recording_id();
+    if (!id) {
+      seen = handle ? 'no active recording' : 'no viewer handle';
+      continue;
+    }
+    // Until the recording's data have arrived the timeline may not exist yet (then
+    // set_active_timeline does nothing) or may not reach `want`: set it again until it holds.
+    if (handle.get_active_timeline(id) !== timeline) handle.set_active_timeline(id, timeline);
+    if (handle.get_playing(id) !== false) handle.set_playing(id, false);
+    const now = handle.get_time_for_timeline(id, timeline);
+    seen = `recording ${id}, timeline ${handle.get_active_timeline(id)}, playing ${handle.get_playing(id)}, `
+      + `time ${now}, range ${JSON.stringify(handle.get_timeline_time_range(id, timeline))}`;
+    if (now === undefined || Math.abs(now - want) > 0.5) {
+      settled = 0;
+      handle.set_time_for_timeline(id, timeline, want);
+      continue;
+    }
+    // Held for a second while paused: the load did not move it again.
+    if (++settled >= 4) {
+      frame.dataset.cursor = 'set';
+      return;
+    }
+  }
+  if (!frame.isConnected) return;
+  frame.dataset.cursor = 'failed';
+  $('error').textContent = `the viewer did not go to ${atS.toFixed(2)} s of ${timeline} (${seen})`;
+}
+
 /** Opens recording file `f` of row `r` in the viewer, at operation `mark` if given. */
 function open(r, f, mark) {
-  // A fresh frame each time: the viewer reads the time cursor when it starts (a change of
-  // the fragment alone would not reload it).
+  // A fresh frame each time: a new recording, and no cursor left over from the last one.
   const frame = el('iframe', { id: 'viewer', title: 'Rerun viewer' });
   frame.src = viewerSrc(f, mark?.start_s);
   $('viewer').replaceWith(frame);
+  $('error').textContent = '';
+  if (mark) seek(frame, mark.start_s);
   const at = mark ? ` at operation ${mark.index + 1} (${mark.operation}, ${mark.start_s.toFixed(2)} s)` : '';
   $('viewer-title').textContent = `${f.file} (${size(f.bytes)})${at}`;
   document.body.dataset.viewing = mark ? `${r.name}/op${mark.index + 1}` : r.name;

@@ -3,7 +3,9 @@
 // reviewer sees: the session's summary (operations, actions, gross motions, duration, size),
 // one button per operation, and the embedded Rerun viewer opened on the session's own
 // recording with the time cursor at the operation's start, in the review layout the recording
-// carries. The oracle for "the cursor is there": the 3-D cell view drawn at operation 1's
+// carries. The cursor, read back from the viewer's handle, is at the summary's start time
+// (nanoseconds, as the recording's own sim_time range over its duration shows). The oracle for
+// "the viewer shows it there": the 3-D cell view drawn at operation 1's
 // start (the arm at home) and at operation 2's start (the arm where the first put left it)
 // differ, and each is drawn again the same when opened once more. Screenshots to
 // $WISMO_OUTPUT_DIR.
@@ -35,6 +37,9 @@ async function openAt(page, op, shot) {
   const frame = await (await page.waitForSelector('#viewer')).contentFrame();
   await frame.waitForURL(/\/viewer\/index\.html\?url=/, { timeout: 30_000 });
   await frame.locator('#the_canvas_id').waitFor({ state: 'visible', timeout: 120_000 });
+  // The page moves the cursor through the viewer's handle once the recording has loaded.
+  await page.waitForSelector('#viewer[data-cursor]', { timeout: 200_000 });
+  assert.equal(await page.getAttribute('#viewer', 'data-cursor'), 'set', await page.textContent('#error'));
   let last = null;
   let stable = 0;
   const deadline = Date.now() + 120_000;
@@ -48,7 +53,39 @@ async function openAt(page, op, shot) {
   }
   await page.screenshot({ path: join(outDir, shot), timeout: 120_000 });
   assert.ok(stable >= 2, `the viewer settled on operation ${op} (arm pixels ${arm(last)})`);
-  return last;
+  return { png: last, cursor: await cursor(frame) };
+}
+
+/** What the viewer's handle says of its active recording's `sim_time` cursor. */
+function cursor(frame) {
+  return frame.evaluate(() => {
+    const h = window._handle ?? window.wismoHandle; // wismoHandle: see web/recordings.js
+    const id = h.get_active_recording_id();
+    return {
+      id,
+      timeline: h.get_active_timeline(id),
+      playing: h.get_playing(id),
+      time: h.get_time_for_timeline(id, 'sim_time'),
+      range: h.get_timeline_time_range(id, 'sim_time'),
+    };
+  });
+}
+
+/** One frame of the viewer's playback at 60 Hz, in seconds: how close the cursor must be. */
+const FRAME_S = 1 / 60;
+
+/** Checks that the viewer is paused on `sim_time` at `startS` seconds, in the unit its
+ * timeline range says: the range spans the summary's simulated duration `durationS`. */
+function assertCursorAt(c, startS, durationS, what) {
+  assert.equal(c.timeline, 'sim_time', `${what}: the sim_time timeline is active`);
+  assert.equal(c.playing, false, `${what}: paused`);
+  const [min, max] = [Number(c.range?.min), Number(c.range?.max)];
+  assert.ok(Number.isFinite(min) && Number.isFinite(max), `${what}: a sim_time range ${JSON.stringify(c.range)}`);
+  // The unit of the handle's times, from the recording itself: its range over its duration.
+  const perS = (max - min) / durationS;
+  assert.ok(Math.abs(perS / 1e9 - 1) < 0.05, `${what}: the handle speaks nanoseconds (${perS} per s)`);
+  assert.ok(Math.abs(c.time / 1e9 - startS) < FRAME_S,
+    `${what}: the cursor at ${c.time / 1e9} s, the operation starts at ${startS} s`);
 }
 
 /** Arm-coloured (the robot's orange) pixels below the viewer's top bar. */
@@ -109,7 +146,9 @@ try {
   step(`summary: ${summary}`);
 
   // Operation 2: the viewer opens the session's recording with the time cursor at its start.
-  const second = await openAt(page, 2, 'recordings_operation_2.png');
+  const { png: second, cursor: at2 } = await openAt(page, 2, 'recordings_operation_2.png');
+  step(`viewer cursor: ${JSON.stringify(at2)}`);
+  assertCursorAt(at2, s.operations[1].start_s, s.duration_s, 'operation 2');
   const src = await page.getAttribute('#viewer', 'src');
   const rrd = new URL(view.url, url).href;
   const when = `when=sim_time@${s.operations[1].start_s.toFixed(6)}s`;
@@ -117,9 +156,11 @@ try {
   step(`operation 2 opened at ${s.operations[1].start_s.toFixed(2)} s; ${arm(second)} arm pixels`);
 
   // Operation 1 (the arm at home) looks different; operation 2 again looks the same.
-  const first = await openAt(page, 1, 'recordings_operation_1.png');
+  const { png: first, cursor: at1 } = await openAt(page, 1, 'recordings_operation_1.png');
+  step(`viewer cursor: ${JSON.stringify(at1)}`);
+  assertCursorAt(at1, s.operations[0].start_s, s.duration_s, 'operation 1');
   assert.ok(!same(cell(first), cell(second)), 'the cell at operation 1 differs from operation 2');
-  const again = await openAt(page, 2, 'recordings.operation.png');
+  const { png: again } = await openAt(page, 2, 'recordings_operation_2_again.png');
   assert.ok(same(cell(again), cell(second)), 'operation 2 is drawn the same when opened again');
   step('the time cursor follows the chosen operation');
   assert.deepEqual(errors, [], 'no uncaught errors on the page');
