@@ -45,6 +45,18 @@ pub struct RunArgs {
     /// Most elementary actions per operation before the run is declared a loop.
     #[arg(long, default_value_t = Caps::default().actions_per_operation)]
     pub max_actions: usize,
+    /// Record the session into this `.rrd` file (a new file: an existing one is never
+    /// overwritten), with its summary beside it (`<FILE stem>.summary.json`).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Batch the recording's file as the live stream does (a chunk every few milliseconds):
+    /// how recordings were written before they were compact, kept to measure the difference.
+    #[arg(long, hide = true, requires = "record")]
+    pub record_low_latency: bool,
+    /// Run motions at this ratio of simulated to wall-clock time (1 = real time, as the
+    /// workbench shows them); 0 or absent: as fast as the CPU allows.
+    #[arg(long, value_name = "FACTOR")]
+    pub speed: Option<f64>,
 }
 
 /// The JSON report of `wismo run --json`.
@@ -189,8 +201,44 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| root.join("rules/learned"));
     let (base, learned) = rule_set(&root, &args.rules, &learned_dir)?;
     let rule_names: Vec<String> = base.iter().map(|(n, _)| n.clone()).collect();
-    let cell = SimulatedCell::new(&world, CellConfig::default())
-        .context("setting up the simulated cell")?;
+    let cfg = CellConfig {
+        pace: args.speed.filter(|f| *f > 0.0),
+        ..CellConfig::default()
+    };
+    let cell = SimulatedCell::new(&world, cfg).context("setting up the simulated cell")?;
+    let (viz, recording) = match &args.record {
+        Some(path) => {
+            // Reserved first: the file sink truncates, and a recording is never overwritten.
+            std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(path)
+                .with_context(|| format!("cannot create the recording {}", path.display()))?;
+            let viz = wismo_viz::Viz::spawn(wismo_viz::VizConfig {
+                application_id: "wismo".to_owned(),
+                recording_name: "cli-run".to_owned(),
+                grpc: None,
+                recording_path: None,
+            })?;
+            viz.send(wismo_viz::VizCommand::LogWorld(Arc::new(
+                crate::convert::scene_from_world(&world),
+            )));
+            let name = path.file_stem().map_or_else(
+                || "cli-run".to_owned(),
+                |s| s.to_string_lossy().into_owned(),
+            );
+            let batching = if args.record_low_latency {
+                wismo_viz::FileBatching::LowLatency
+            } else {
+                wismo_viz::FileBatching::Compact
+            };
+            let recording =
+                crate::session::begin_recording_with(&viz, &name, Some(path.clone()), batching);
+            (Some(viz), recording)
+        }
+        None => (None, wismo_viz::SessionViz::disabled()),
+    };
+    let cell = crate::session::RecordedCell::new(cell, &world, recording, None);
     let caps = Caps {
         actions_per_operation: args.max_actions,
         ..Caps::default()
@@ -212,6 +260,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     .map_err(|e| anyhow::anyhow!("{e}"))?;
     session.run("cli").map_err(|e| anyhow::anyhow!("{e}"))?;
     let events = session.session().events();
+    if let Some(viz) = &viz {
+        let cell = session.session().cell();
+        for e in events {
+            crate::session::log_event(cell, e);
+        }
+        let state = match session.state() {
+            TeachState::Asking(_) => "needs_instruction",
+            s => s.name(),
+        };
+        crate::session::checkpoint(cell, state);
+        viz.flush_blocking(std::time::Duration::from_secs(60))?;
+    }
 
     let actions = events
         .iter()
