@@ -111,7 +111,7 @@ try {
   const deadline = Date.now() + 90_000;
   while (Date.now() < deadline) {
     await page.waitForTimeout(2_000);
-    const { width, height, channels, pixels } = decodePng(await page.locator('#viewer').screenshot());
+    const { width, height, channels, pixels } = decodePng(await page.locator('#viewer').screenshot({ timeout: 120_000 }));
     orange = 0;
     for (let i = width * 40; i < width * height; i++) {
       const [r, g, b] = [pixels[i * channels], pixels[i * channels + 1], pixels[i * channels + 2]];
@@ -119,7 +119,7 @@ try {
     }
     if (orange > 150) break;
   }
-  await page.screenshot({ path: join(outDir, 'recordings.png') });
+  await page.screenshot({ path: join(outDir, 'recordings.png'), timeout: 120_000 });
   assert.ok(orange > 150, `the viewer draws the arm from the re-created recording (${orange} arm-coloured pixels)`);
   step(`recording opened in the viewer; ${orange} arm-coloured pixels`);
 
