@@ -113,7 +113,7 @@ try {
     await page.waitForTimeout(2_000);
     // A software-rendered viewer on a loaded machine can hold a frame for seconds: a screenshot
     // that times out is tried again until the deadline.
-    const png = await page.locator('#viewer').screenshot({ timeout: 30_000 }).catch((e) => {
+    const png = await page.locator('#viewer').screenshot({ timeout: 120_000 }).catch((e) => {
       if (e.name === 'TimeoutError') return null;
       throw e;
     });
@@ -126,7 +126,7 @@ try {
     }
     if (orange > 150) break;
   }
-  await page.screenshot({ path: join(outDir, 'recordings.png') });
+  await page.screenshot({ path: join(outDir, 'recordings.png'), timeout: 120_000 });
   assert.ok(orange > 150, `the viewer draws the arm from the re-created recording (${orange} arm-coloured pixels)`);
   step(`recording opened in the viewer; ${orange} arm-coloured pixels`);
 
