@@ -504,7 +504,7 @@ fn twenty_operators_and_watchers_see_every_event_once_in_order() {
             ids.push(id);
             // 15 watchers in all: the newest sessions get three each, round-robin.
             for _ in 0..3 {
-                if watchers.len() < 15 || w % 5 == 0 {
+                if watchers.len() < 15 || w.is_multiple_of(5) {
                     watchers.push(spawn_watch(id, ws_base.clone(), w % 15));
                 }
                 w += 1;

@@ -71,6 +71,9 @@ pub(crate) struct RecordingTarget<'a> {
     pub(crate) batching: FileBatching,
 }
 
+/// A path as logged: its points in c-space (r, φ, z) and in the workspace.
+pub(crate) type PathPoints = (Vec<[f32; 3]>, Vec<[f32; 3]>);
+
 /// A recording and the logger's memory of it. Lives on the logger thread.
 pub(crate) struct Recording {
     live: Option<RecordingStream>,
@@ -87,8 +90,8 @@ pub(crate) struct Recording {
     pub(crate) static_shown: Option<usize>,
     /// Fingerprints of the obstacle layers logged last, by obstacle.
     pub(crate) obstacle_layers: BTreeMap<String, u64>,
-    /// The last gross motion's path, (c-space, workspace): a replan shows it as replaced.
-    pub(crate) last_path: Option<(Vec<[f32; 3]>, Vec<[f32; 3]>)>,
+    /// The last gross motion's path: a replan shows it as replaced.
+    pub(crate) last_path: Option<PathPoints>,
     /// Whether the table boxes go on the timeline (sessions) or as static data (the server's
     /// own recording, which has no session time).
     pub(crate) timed_table_boxes: bool,

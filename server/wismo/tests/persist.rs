@@ -20,7 +20,7 @@ const CHILD: &str = "WISMO_PERSIST_CHILD_DIR";
 fn record(i: usize) -> Record {
     Record::Control {
         operator: format!("operator-{i}"),
-        taken: i % 2 == 0,
+        taken: i.is_multiple_of(2),
     }
 }
 

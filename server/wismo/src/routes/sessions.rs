@@ -586,6 +586,7 @@ enum CommandRequest {
 #[derive(serde::Serialize, utoipa::ToSchema)]
 #[serde(untagged)]
 #[allow(dead_code)] // Described, never constructed: the handler answers one or the other.
+#[allow(clippy::large_enum_variant)] // Never constructed: its size costs nothing.
 enum CommandReply {
     /// The session document (`events` included).
     Session(crate::wire::SessionDto),

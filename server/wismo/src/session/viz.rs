@@ -76,6 +76,9 @@ struct EventLog {
     written: Option<RecordingSummary>,
 }
 
+/// A callback that sees every control step of the arm.
+pub type SampleTap = Box<dyn FnMut(&MotionSample) + Send>;
+
 impl RecordedCell {
     /// Records `cell` into `viz`; `on_sample` also sees every control step (the server's
     /// `GET /api/robot/state`).
@@ -83,7 +86,7 @@ impl RecordedCell {
         mut cell: SimulatedCell,
         world: &Arc<World>,
         viz: SessionViz,
-        mut on_sample: Option<Box<dyn FnMut(&MotionSample) + Send>>,
+        mut on_sample: Option<SampleTap>,
     ) -> RecordedCell {
         let arm = viz.clone();
         cell.set_tap(move |s| {
