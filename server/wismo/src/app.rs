@@ -1,7 +1,5 @@
 //! The router: `/api` (REST), `/viewer/` (the embedded Rerun web viewer) and `/` (`web/`).
 
-use std::time::Duration;
-
 use axum::Router;
 use axum::body::Body;
 use axum::extract::{DefaultBodyLimit, Path, Request, State};
@@ -14,12 +12,8 @@ use tower_http::timeout::TimeoutLayer;
 
 use crate::access::Access;
 use crate::error::AppError;
+use crate::limits::{MAX_BODY_BYTES, REQUEST_TIMEOUT};
 use crate::state::AppState;
-
-/// Largest request body the API reads: plans and rule files are a few kilobytes.
-pub const MAX_BODY_BYTES: usize = 256 * 1024;
-/// Longest time one API request may take (planning and setting up a cell included).
-pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// The whole HTTP application.
 ///

@@ -8,7 +8,7 @@
 //! - the bearer scheme: every write needs `Authorization: Bearer <token>`, a read needs it on a
 //!   bind other than loopback ([`crate::access`]);
 //! - the refusals any operation may get from that middleware: 401 (no or a wrong token), 408
-//!   (over [`crate::app::REQUEST_TIMEOUT`]), 413 (a body over [`crate::MAX_BODY_BYTES`]);
+//!   (over [`crate::limits::REQUEST_TIMEOUT`]), 413 (a body over [`crate::MAX_BODY_BYTES`]);
 //! - the `/api/teach/...` aliases, which are routed to the handlers of `/api/sessions/...`.
 //!
 //! *Invariant:* every route of [`super::routes`] is a path of the document (a test reads the
@@ -192,7 +192,7 @@ impl utoipa::Modify for Access {
                 responses.entry("408".into()).or_insert_with(|| {
                     error_response(&format!(
                         "The request took longer than the server allows ({} s)",
-                        crate::app::REQUEST_TIMEOUT.as_secs()
+                        crate::limits::REQUEST_TIMEOUT.as_secs()
                     ))
                 });
                 if op.request_body.is_some() {
