@@ -20,10 +20,10 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt::Write as _;
 
 use crate::eval::{self, Env, EvalError};
+use crate::expr::{FACT_SLOT, RExpr, VarLoc};
 use crate::frames::{AttrValue, Frames};
 use crate::resolve::{
-    FACT_SLOT, OBJECT, OPERATION, Pred, RAction, RCond, RExpr, RuleBase, SENSOR, STATE, SlotTest,
-    TemplateId, Tier, VarLoc,
+    OBJECT, OPERATION, Pred, RAction, RCond, RuleBase, SENSOR, STATE, SlotTest, TemplateId, Tier,
 };
 use crate::syntax::{CmpOp, RuleKind};
 use crate::value::{Sym, Symbols, Value};

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use crate::resolve::{Builtin, RExpr};
+use crate::expr::{Builtin, RExpr};
 use crate::syntax::BinOp;
 use crate::syntax::CmpOp;
 use crate::value::{Position, Sym, Symbols, Value};

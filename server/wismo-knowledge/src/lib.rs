@@ -37,10 +37,12 @@ mod clips;
 mod diag;
 mod engine;
 mod eval;
+mod expr;
 mod frames;
 mod resolve;
 mod run;
 mod syntax;
+mod text;
 mod value;
 
 pub use clips::{ClipsFactsError, assert_clips_facts};

@@ -6,6 +6,8 @@ use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 
 use crate::diag::{Diagnostic, Span};
+use crate::eval::eval_const;
+use crate::expr::{Builtin, FACT_SLOT, RExpr, VarLoc};
 use crate::frames::{AttrValue, Frames};
 use crate::syntax::{
     self, Action, BinOp, CmpOp, Condition, Constraint, Expr, FactDecl, Item, Literal, Name,
@@ -16,9 +18,6 @@ use crate::value::{Sym, Symbols, Value};
 /// Index of a template.
 pub type TemplateId = u32;
 
-/// The slot index that stands for "the fact itself" in a [`VarLoc`].
-pub(crate) const FACT_SLOT: u16 = u16::MAX;
-
 /// The most slots a template may have, and the most parameters a function may have: indices
 /// are `u16` (with [`FACT_SLOT`] reserved), and no rule base comes near.
 const MAX_SLOTS: usize = 1024;
@@ -26,79 +25,6 @@ const MAX_SLOTS: usize = 1024;
 /// The most conditions a rule may have. The match network activates a rule's nodes one from
 /// the other, one stack frame each, so this bounds the stack a rule needs.
 const MAX_CONDITIONS: usize = 512;
-
-/// Where a variable's value comes from: a slot of the fact matched by a condition.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub(crate) struct VarLoc {
-    pub cond: u16,
-    pub slot: u16,
-}
-
-/// Built-in functions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Builtin {
-    Abs,
-    Min,
-    Max,
-    Mod,
-    Atan,
-    Atan2,
-    Pi,
-    Sqrt,
-    Integer,
-    Float,
-    Offset,
-}
-
-impl Builtin {
-    fn lookup(name: &str) -> Option<(Builtin, usize)> {
-        Some(match name {
-            "abs" => (Builtin::Abs, 1),
-            "min" => (Builtin::Min, 2),
-            "max" => (Builtin::Max, 2),
-            "mod" => (Builtin::Mod, 2),
-            "atan" => (Builtin::Atan, 1),
-            "atan2" => (Builtin::Atan2, 2),
-            "pi" => (Builtin::Pi, 0),
-            "sqrt" => (Builtin::Sqrt, 1),
-            "integer" => (Builtin::Integer, 1),
-            "float" => (Builtin::Float, 1),
-            "offset" => (Builtin::Offset, 4),
-            _ => return None,
-        })
-    }
-}
-
-/// A resolved expression.
-#[derive(Clone, Debug)]
-pub(crate) enum RExpr {
-    Lit(Value),
-    Var(VarLoc),
-    Local(u16),
-    Attr(Box<RExpr>, Sym),
-    Builtin(Builtin, Vec<RExpr>),
-    User(u32, Vec<RExpr>),
-    Pos(Sym, Box<RExpr>),
-    Bin(BinOp, Box<RExpr>, Box<RExpr>),
-    Neg(Box<RExpr>),
-    Not(Box<RExpr>),
-    If(Box<RExpr>, Box<RExpr>, Box<RExpr>),
-    Let(u16, Box<RExpr>, Box<RExpr>),
-}
-
-impl RExpr {
-    /// True if the expression reads no variable of the rule (it may still read frames).
-    fn is_const(&self) -> bool {
-        match self {
-            RExpr::Lit(_) | RExpr::Local(_) => true,
-            RExpr::Var(_) => false,
-            RExpr::Attr(a, _) | RExpr::Pos(_, a) | RExpr::Neg(a) | RExpr::Not(a) => a.is_const(),
-            RExpr::Builtin(_, args) | RExpr::User(_, args) => args.iter().all(RExpr::is_const),
-            RExpr::Bin(_, a, b) | RExpr::Let(_, a, b) => a.is_const() && b.is_const(),
-            RExpr::If(a, b, c) => a.is_const() && b.is_const() && c.is_const(),
-        }
-    }
-}
 
 /// A predicate on one slot value.
 #[derive(Clone, Debug)]
@@ -1124,7 +1050,7 @@ impl Resolver {
             }
             FactDecl::State(o, a, e) => {
                 let v = self.expr(file, e, &mut empty_scope, None);
-                let v = match crate::eval::eval_const(&v, &self.symbols) {
+                let v = match eval_const(&v, &self.symbols) {
                     Some(v) => v,
                     None => {
                         self.err(

@@ -5,28 +5,11 @@
 //! not hide the others.
 
 use crate::diag::{Diagnostic, Span};
+use crate::text::{RESERVED, format_float, write_symbol};
 
 /// Top-level keywords; they start an item and cannot be used as bare symbols.
 pub(crate) const ITEM_KEYWORDS: &[&str] =
     &["rule", "template", "function", "facts", "class", "instance"];
-
-/// Words with a fixed meaning inside rules; they cannot be used as bare symbols either.
-const RESERVED: &[&str] = &[
-    "rule", "template", "function", "facts", "class", "instance", "when", "then", "not", "test",
-    "isa", "kind", "salience", "if", "else", "let", "in", "and", "or", "nil",
-];
-
-/// True if `name` can be written without quotes.
-pub(crate) fn is_plain_ident(name: &str) -> bool {
-    let mut chars = name.chars();
-    let Some(first) = chars.next() else {
-        return false;
-    };
-    (first.is_ascii_alphabetic() || first == '_')
-        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
-        && !RESERVED.contains(&name)
-        && name != "_"
-}
 
 // ---------------------------------------------------------------------------------------------
 // AST
@@ -1520,9 +1503,9 @@ fn lit(l: &Literal) -> String {
     match l {
         Literal::Nil => s.push_str("nil"),
         Literal::Int(i) => s.push_str(&i.to_string()),
-        Literal::Float(x) => s.push_str(&crate::value::format_float(*x)),
+        Literal::Float(x) => s.push_str(&format_float(*x)),
         Literal::Sym(name) => {
-            let _ = crate::value::write_symbol(&mut s, name);
+            let _ = write_symbol(&mut s, name);
         }
     }
     s

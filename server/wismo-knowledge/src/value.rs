@@ -5,6 +5,8 @@ use std::fmt;
 use std::hash::{Hash, Hasher};
 use std::sync::Arc;
 
+use crate::text::{format_float, write_symbol};
+
 /// An interned symbol: an index into a [`Symbols`] table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Sym(pub u32);
@@ -187,33 +189,5 @@ impl fmt::Display for DisplayValue<'_> {
                 }
             }
         }
-    }
-}
-
-/// Formats a float so that it reads back as a float (always with a decimal point).
-pub(crate) fn format_float(x: f64) -> String {
-    let s = format!("{x:?}");
-    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
-        s
-    } else {
-        format!("{s}.0")
-    }
-}
-
-/// Writes a symbol bare when it lexes as an identifier, quoted otherwise.
-pub(crate) fn write_symbol(f: &mut impl fmt::Write, name: &str) -> fmt::Result {
-    if crate::syntax::is_plain_ident(name) {
-        write!(f, "{name}")
-    } else {
-        write!(f, "\"")?;
-        for c in name.chars() {
-            match c {
-                '"' => write!(f, "\\\"")?,
-                '\\' => write!(f, "\\\\")?,
-                '\n' => write!(f, "\\n")?,
-                c => write!(f, "{c}")?,
-            }
-        }
-        write!(f, "\"")
     }
 }
