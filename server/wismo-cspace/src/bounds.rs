@@ -8,7 +8,7 @@
 use parry3d_f64::shape::{ShapeType, SharedShape};
 use wismo_robot::{Iso3, Joints, Point3, Robot, Shape};
 
-use crate::exact::ExactObstacle;
+use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;
 
 /// Subtracted from every lower bound, metres: covers parry's rounding (its distances agree with

@@ -11,8 +11,9 @@ use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
 use wismo_robot::{Iso3, Joints, KinematicState, Robot};
 
-use crate::exact::{ExactHit, ExactObstacle, ExactReport};
+use crate::exact::{ExactHit, ExactReport};
 use crate::motion::{JointTrajectory, time_segment};
+use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;
 
 /// A planned change of kinematic branch.

@@ -19,35 +19,15 @@
 //!   bound exceeds the smallest exact distance found at that sample.
 
 use parry3d_f64::query;
-use parry3d_f64::shape::SharedShape;
 use wismo_robot::{Iso3, Joints, Point3, Robot};
 
 use crate::bounds::{ObstacleBound, RobotBounds};
 use crate::motion::JointTrajectory;
+use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;
 
 /// The sampler's bound on any arm point's distance from any joint axis, metres (its step rule).
 pub(crate) const LEVER_M: f64 = 2.5;
-
-/// An obstacle with exact geometry, world frame.
-#[derive(Clone)]
-pub struct ExactObstacle {
-    /// Name (for reports).
-    pub name: String,
-    /// Pose of the parry shape in the world.
-    pub world_from_shape: Iso3,
-    /// The shape.
-    pub shape: SharedShape,
-}
-
-impl std::fmt::Debug for ExactObstacle {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ExactObstacle")
-            .field("name", &self.name)
-            .field("world_from_shape", &self.world_from_shape)
-            .finish_non_exhaustive()
-    }
-}
 
 /// One contact found by the exact check.
 #[derive(Clone, Debug, PartialEq)]

@@ -72,7 +72,7 @@ pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason, YAW_BAND
 pub use bounds::{ObstacleBound, ball_cover, shape_distance_lower_bound};
 pub use branch::{BranchChange, check_free_motion, joint_motion};
 pub use exact::{
-    ExactHit, ExactObstacle, ExactReport, ExactStats, exact_check, exact_check_reference,
+    ExactHit, ExactReport, ExactStats, exact_check, exact_check_reference,
     exact_check_reference_samples, exact_check_with_stats,
 };
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
@@ -80,7 +80,7 @@ pub use map::CSpaceMap;
 pub use motion::{
     JointTrajectory, MotionError, MotionOptions, Waypoint, segment_free, smooth_path, trajectory,
 };
-pub use obstacle::{BoxObstacle, ObstacleCells, box_cells};
+pub use obstacle::{BoxObstacle, ExactObstacle, ObstacleCells, box_cells};
 pub use plan::{CellPath, FnGrid, Forbidden, GridView, PlanError, Planner, PlannerKind};
 pub use robot_arm::{ArmModelError, Load};
 pub use scene::{

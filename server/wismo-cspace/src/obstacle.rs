@@ -1,6 +1,9 @@
-//! Obstacles in the workspace and their elementary cells.
+//! Obstacles in the workspace: boxes and their elementary cells, and obstacles with exact
+//! (parry) geometry for the exact check and its bounds.
 
 use nalgebra::{Isometry3, Point3, Vector3};
+use parry3d_f64::shape::SharedShape;
+use wismo_robot::Iso3;
 
 use crate::grid::GridSpec;
 
@@ -145,4 +148,24 @@ fn segment_circle(p: [f64; 2], q: [f64; 2], radius: f64) -> impl Iterator<Item =
     ts.into_iter()
         .filter(|t| (0.0..=1.0).contains(t))
         .map(move |t| [p[0] + t * d[0], p[1] + t * d[1]])
+}
+
+/// An obstacle with exact geometry, world frame.
+#[derive(Clone)]
+pub struct ExactObstacle {
+    /// Name (for reports).
+    pub name: String,
+    /// Pose of the parry shape in the world.
+    pub world_from_shape: Iso3,
+    /// The shape.
+    pub shape: SharedShape,
+}
+
+impl std::fmt::Debug for ExactObstacle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExactObstacle")
+            .field("name", &self.name)
+            .field("world_from_shape", &self.world_from_shape)
+            .finish_non_exhaustive()
+    }
 }

@@ -10,13 +10,14 @@ use wismo_robot::{Geometry, Iso3, Joints, KinematicState, Point3, Robot, World, 
 
 use crate::arm::ArmModel;
 use crate::branch::{BranchChange, check_free_motion, joint_motion};
-use crate::exact::{ExactObstacle, ExactReport, exact_check};
+use crate::exact::{ExactReport, exact_check};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::map::CSpaceMap;
 use crate::motion::{
     JointTrajectory, MotionError, MotionOptions, Waypoint, smooth_path, trajectory,
 };
 use crate::obstacle::BoxObstacle;
+use crate::obstacle::ExactObstacle;
 use crate::plan::{CellPath, Forbidden, PlanError, Planner, PlannerKind};
 use crate::robot_arm::{ArmModelError, Load};
 use crate::table::{OcmemTable, TableError, TableStats};
