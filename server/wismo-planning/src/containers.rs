@@ -10,10 +10,9 @@
 
 use std::collections::BTreeMap;
 
-use wismo_robot::{Container, Iso3, Operation, World};
+use wismo_robot::{Container, Iso3, World};
 
-use crate::operators::{Goal, Operator, Role, Want, operator};
-use crate::plan::PlanLineError;
+use crate::operators::{Goal, Operator, Role, Want};
 
 /// An operation refused because its target container has no free place.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -70,7 +69,7 @@ pub(crate) fn puts_into_target(op: &Operator) -> bool {
 }
 
 /// Whether the operator's goal leaves its gripped object in the gripper.
-fn takes_gripped(op: &Operator) -> bool {
+pub(crate) fn takes_gripped(op: &Operator) -> bool {
     op.goal.iter().any(|g| {
         g.subject == Role::Subject("gripper")
             && g.attribute == "holding"
@@ -120,6 +119,17 @@ impl<'a> Fill<'a> {
 
     fn pose_of(&self, name: &str) -> Option<Iso3> {
         self.poses.get(name).copied()
+    }
+
+    /// Records that `object` now stands in `container`.
+    pub(crate) fn put(&mut self, object: &str, container: &str) {
+        self.locations
+            .insert(object.to_owned(), container.to_owned());
+    }
+
+    /// Records that `object` is in the gripper (in no container).
+    pub(crate) fn take(&mut self, object: &str) {
+        self.locations.remove(object);
     }
 
     /// The objects `container` holds, sorted.
@@ -242,62 +252,4 @@ impl<'a> Fill<'a> {
                 .map_err(|e| e.to_string()),
         )
     }
-}
-
-/// Checks a plan's operations against the containers' places, starting from the world's
-/// initial state: an operation that would put an object into a full container is an error
-/// naming the container, its capacity and what it holds by then.
-pub(crate) fn plan_problems(world: &World, ops: &[(usize, Operation)]) -> Vec<PlanLineError> {
-    let state = world.initial_state();
-    let attr = |subject: &str, attribute: &str| state.get(subject).and_then(|a| a.get(attribute));
-    let held = match attr("gripper", "holding") {
-        Some(wismo_robot::Value::Symbol(s)) => Some(s.clone()),
-        _ => None,
-    };
-    let no_poses = BTreeMap::new();
-    let mut fill = Fill::new(
-        world,
-        |o| match attr(o, "location") {
-            Some(wismo_robot::Value::Symbol(s)) => Some(s.clone()),
-            _ => None,
-        },
-        // The world loader checked that `contents` counts the objects located there.
-        |_| None,
-        held.as_deref(),
-        &no_poses,
-    );
-    // Which plan line put each object where it is.
-    let mut put_by: BTreeMap<String, usize> = BTreeMap::new();
-    let mut errors = Vec::new();
-    for (line, op) in ops {
-        let Some(operator) = operator(&op.operator) else {
-            continue;
-        };
-        if puts_into_target(operator) {
-            if let Err(full) = fill.room(&op.target, &op.gripped) {
-                let lines: Vec<String> = full
-                    .holds
-                    .iter()
-                    .filter_map(|o| put_by.get(o).map(|l| l.to_string()))
-                    .collect();
-                let by = match lines.len() {
-                    0 => String::new(),
-                    1 => format!(" (line {} put it there)", lines[0]),
-                    _ => format!(" (lines {} put them there)", lines.join(", ")),
-                };
-                errors.push(PlanLineError {
-                    line: *line,
-                    text: format!("{}, {}, {}", op.operator, op.gripped, op.target),
-                    reason: format!("{full}{by}"),
-                });
-                continue;
-            }
-            fill.locations.insert(op.gripped.clone(), op.target.clone());
-            put_by.insert(op.gripped.clone(), *line);
-        } else if takes_gripped(operator) {
-            fill.locations.remove(&op.gripped);
-            put_by.remove(&op.gripped);
-        }
-    }
-    errors
 }

@@ -16,8 +16,7 @@ use wismo_knowledge::{
     Action as RAction, BinOp, CmpOp, Condition, Expr, Literal, RuleDecl, RuleKind, Term,
 };
 
-use crate::library::rule_text;
-use crate::recorder::expr_text;
+use crate::text::{expr_text, rule_text};
 
 /// What a check found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]

@@ -59,7 +59,9 @@ mod plan;
 mod predict;
 mod recorder;
 mod state;
+mod taught;
 mod teach;
+mod text;
 mod validate;
 
 pub use containers::ContainerFull;
@@ -72,6 +74,7 @@ pub use hygiene::Existing;
 pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules};
 pub use library::{
     AcceptEntry, HISTORY_FILE, LearnedRule, Library, LibraryChange, LibraryError, Provenance,
+    substrategy_of,
 };
 pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record, rule_set_of};
 pub use operators::{
@@ -80,12 +83,12 @@ pub use operators::{
 pub use oracle::{OracleError, RuleOracle};
 pub use overrides::overridden_rules;
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
-pub use predict::{Lift, Prediction, substrategy_of};
+pub use predict::{Lift, Prediction};
 pub use recorder::{ClassLevel, DemoStep, Demonstration, RecorderKind, Unseen, generalise};
 pub use state::{StateFact, StateValue};
+pub use taught::{Chosen, Involved, Offer, ParamOffer, ParamOption, ParamValue, TeachError};
 pub use teach::{
-    AcceptReport, Acceptance, Answers, Caller, Chosen, ConflictPolicy, Correction,
-    InstructionSession, Involved, Offer, Outcome, ParamOffer, ParamOption, ParamValue, Proposal,
-    TeachError, TeachState,
+    AcceptReport, Acceptance, Answers, Caller, ConflictPolicy, Correction, InstructionSession,
+    Outcome, Proposal, TeachState,
 };
 pub use validate::ParamBounds;

@@ -16,7 +16,9 @@
 
 use std::collections::BTreeMap;
 
-use wismo_knowledge::{Condition, Item, Literal, RuleDecl, SourceFile, Term, parse, print};
+use wismo_knowledge::{Condition, Item, Literal, RuleDecl, Term, parse};
+
+use crate::text::rule_text;
 
 /// Where a learned rule came from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -110,11 +112,14 @@ impl LearnedRule {
     }
 }
 
-/// A rule printed alone.
-pub(crate) fn rule_text(decl: &RuleDecl) -> String {
-    print(&SourceFile {
-        items: vec![Item::Rule(decl.clone())],
-    })
+/// The substrategy of a rule name: everything before the first all-digit segment.
+pub fn substrategy_of(rule: &str) -> String {
+    let parts: Vec<&str> = rule.split('_').collect();
+    let end = parts
+        .iter()
+        .position(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit()))
+        .unwrap_or(parts.len());
+    parts[..end].join("_")
 }
 
 /// A problem reading a learned rule file.
@@ -529,7 +534,7 @@ impl Library {
         let mut groups: BTreeMap<String, Vec<&LearnedRule>> = BTreeMap::new();
         for r in &self.rules {
             // One file per substrategy: a grasp serves every operator.
-            let file = format!("{}.rules", crate::predict::substrategy_of(r.name()));
+            let file = format!("{}.rules", substrategy_of(r.name()));
             groups.entry(file).or_default().push(r);
         }
         let mut out: BTreeMap<String, String> = groups

@@ -11,8 +11,9 @@ use serde_json::{Map, Value as J, json};
 use wismo_cell::{ArmedFault, Failure, FailureCause, FaultKind};
 use wismo_robot::{Operation, Point3, Vec3};
 
-use crate::recorder::{Involved, ParamValue, RecorderKind};
+use crate::recorder::RecorderKind;
 use crate::state::{StateFact, StateValue};
+use crate::taught::{Involved, ParamValue};
 
 /// One record of the instruction log.
 #[derive(Clone, Debug, PartialEq)]

@@ -9,8 +9,7 @@
 
 use wismo_robot::{Operation, PositionKind, World};
 
-use crate::recorder::{Involved, ParamValue};
-use crate::teach::{Chosen, Offer, ParamOffer, ParamOption, TeachError};
+use crate::taught::{Chosen, Involved, Offer, ParamOffer, ParamOption, ParamValue, TeachError};
 
 const FORCE_LIMITS_N: [f64; 4] = [5.0, 10.0, 15.0, 20.0];
 

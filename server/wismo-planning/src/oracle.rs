@@ -15,9 +15,8 @@ use wismo_robot::{Operation, World};
 
 use crate::cycle::engine_value_in;
 use crate::frames::frames_from_world;
-use crate::recorder::{Involved, ParamValue};
 use crate::state::StateFact;
-use crate::teach::Chosen;
+use crate::taught::{Chosen, Involved, ParamValue};
 
 /// Attributes of the gripped object an answer names instead of their value.
 const NAMED_ATTRIBUTES: &[&str] = &["grip_force_n"];

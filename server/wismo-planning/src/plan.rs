@@ -1,9 +1,12 @@
 //! Operation plans: the paper's text form (`put, probe_1, freezer`, one per line) and checking a
 //! plan against a world before anything is executed.
 
+use std::collections::BTreeMap;
+
 use wismo_robot::{Operation, World};
 
-use crate::operators::{OperationError, check_operation};
+use crate::containers::{Fill, puts_into_target, takes_gripped};
+use crate::operators::{OperationError, check_operation, operator};
 
 /// A problem with one line of a plan.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -86,11 +89,69 @@ pub fn check_plan(world: &World, ops: &[(usize, Operation)]) -> Result<(), Vec<P
     let mut errors = errors;
     if errors.is_empty() {
         // Containers that fill up: only a plan whose operations fit is simulated.
-        errors = crate::containers::plan_problems(world, ops);
+        errors = plan_problems(world, ops);
     }
     if errors.is_empty() {
         Ok(())
     } else {
         Err(errors)
     }
+}
+
+/// Checks a plan's operations against the containers' places, starting from the world's
+/// initial state: an operation that would put an object into a full container is an error
+/// naming the container, its capacity and what it holds by then.
+fn plan_problems(world: &World, ops: &[(usize, Operation)]) -> Vec<PlanLineError> {
+    let state = world.initial_state();
+    let attr = |subject: &str, attribute: &str| state.get(subject).and_then(|a| a.get(attribute));
+    let held = match attr("gripper", "holding") {
+        Some(wismo_robot::Value::Symbol(s)) => Some(s.clone()),
+        _ => None,
+    };
+    let no_poses = BTreeMap::new();
+    let mut fill = Fill::new(
+        world,
+        |o| match attr(o, "location") {
+            Some(wismo_robot::Value::Symbol(s)) => Some(s.clone()),
+            _ => None,
+        },
+        // The world loader checked that `contents` counts the objects located there.
+        |_| None,
+        held.as_deref(),
+        &no_poses,
+    );
+    // Which plan line put each object where it is.
+    let mut put_by: BTreeMap<String, usize> = BTreeMap::new();
+    let mut errors = Vec::new();
+    for (line, op) in ops {
+        let Some(operator) = operator(&op.operator) else {
+            continue;
+        };
+        if puts_into_target(operator) {
+            if let Err(full) = fill.room(&op.target, &op.gripped) {
+                let lines: Vec<String> = full
+                    .holds
+                    .iter()
+                    .filter_map(|o| put_by.get(o).map(|l| l.to_string()))
+                    .collect();
+                let by = match lines.len() {
+                    0 => String::new(),
+                    1 => format!(" (line {} put it there)", lines[0]),
+                    _ => format!(" (lines {} put them there)", lines.join(", ")),
+                };
+                errors.push(PlanLineError {
+                    line: *line,
+                    text: format!("{}, {}, {}", op.operator, op.gripped, op.target),
+                    reason: format!("{full}{by}"),
+                });
+                continue;
+            }
+            fill.put(&op.gripped, &op.target);
+            put_by.insert(op.gripped.clone(), *line);
+        } else if takes_gripped(operator) {
+            fill.take(&op.gripped);
+            put_by.remove(&op.gripped);
+        }
+    }
+    errors
 }

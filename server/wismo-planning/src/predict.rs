@@ -19,10 +19,11 @@ use wismo_robot::{Operation, World};
 
 use crate::cycle::engine_value_in;
 use crate::frames::frames_from_world;
-use crate::library::{LearnedRule, Library};
-use crate::recorder::{Involved, ParamValue, canonical, name, span};
+use crate::library::{LearnedRule, Library, substrategy_of};
+use crate::recorder::canonical;
 use crate::state::StateFact;
-use crate::teach::Chosen;
+use crate::taught::{Chosen, Involved, ParamValue};
+use crate::text::{name, span};
 
 /// What the workbench would do where no rule applies.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,16 +57,6 @@ impl Lift {
     pub fn is_empty(&self) -> bool {
         self.operator.is_none() && self.gripped_class.is_none() && self.target_class.is_none()
     }
-}
-
-/// The substrategy of a rule name: everything before the first all-digit segment.
-pub fn substrategy_of(rule: &str) -> String {
-    let parts: Vec<&str> = rule.split('_').collect();
-    let end = parts
-        .iter()
-        .position(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit()))
-        .unwrap_or(parts.len());
-    parts[..end].join("_")
 }
 
 /// The operator word and the operators the rule's tests allow (`None`: any).

@@ -16,138 +16,15 @@
 //! rule's conditions are a copy of the whole symbolic state, for comparison.
 
 use wismo_knowledge::{
-    Action as RAction, CmpOp, Condition, Expr, Item, Literal, Name, RuleDecl, RuleKind, SourceFile,
-    Span, Term, parse, print,
+    Action as RAction, CmpOp, Condition, Expr, Item, Literal, RuleDecl, RuleKind, SourceFile, Term,
+    parse, print,
 };
 use wismo_robot::{Operation, World};
 
 use crate::library::{LearnedRule, Provenance};
 use crate::state::{StateFact, StateValue};
-
-/// One of the two objects of an operation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Involved {
-    /// The gripped object (`?g`).
-    Gripped,
-    /// The target object (`?t`).
-    Target,
-}
-
-impl Involved {
-    /// The rule variable's name (without `?`).
-    pub fn var(self) -> &'static str {
-        match self {
-            Involved::Gripped => "g",
-            Involved::Target => "t",
-        }
-    }
-
-    /// `gripped` or `target`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Involved::Gripped => "gripped",
-            Involved::Target => "target",
-        }
-    }
-
-    /// The object of the operation in this role.
-    pub fn of(self, op: &Operation) -> &str {
-        match self {
-            Involved::Gripped => &op.gripped,
-            Involved::Target => &op.target,
-        }
-    }
-}
-
-/// An action parameter as the operator gives it: always relative to the objects of the
-/// operation, never a bare coordinate.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ParamValue {
-    /// A typed position of an object, optionally offset in its frame: `pre(?g)`,
-    /// `offset(place(?t), 0, 0, -0.03)`, a tool correction `tip(?g)`.
-    Position {
-        /// Position name.
-        kind: String,
-        /// Whose.
-        of: Involved,
-        /// Offset in the object's frame, metres.
-        offset_m: [f64; 3],
-    },
-    /// A number taught as such (a force threshold, turns).
-    Number(f64),
-    /// A static attribute of an object times a factor: `?g.grip_force_n`, `2 * ?g.grip_force_n`.
-    Attribute {
-        /// Whose.
-        of: Involved,
-        /// The attribute.
-        attribute: String,
-        /// The factor (1 for the attribute itself).
-        factor: f64,
-    },
-}
-
-impl ParamValue {
-    /// The rule expression for this parameter.
-    pub fn expr(&self) -> Expr {
-        match self {
-            ParamValue::Position { kind, of, offset_m } => {
-                let p = Expr::Call(name(kind), vec![Expr::Var(name(of.var()))]);
-                if *offset_m == [0.0; 3] {
-                    p
-                } else {
-                    let mut args = vec![p];
-                    args.extend(offset_m.iter().map(|x| num(*x)));
-                    Expr::Call(name("offset"), args)
-                }
-            }
-            ParamValue::Number(x) => num(*x),
-            ParamValue::Attribute {
-                of,
-                attribute,
-                factor,
-            } => {
-                let a = Expr::Attr(name(of.var()), name(attribute));
-                if *factor == 1.0 {
-                    a
-                } else {
-                    Expr::Bin(
-                        wismo_knowledge::BinOp::Mul,
-                        Box::new(num(*factor)),
-                        Box::new(a),
-                    )
-                }
-            }
-        }
-    }
-
-    /// The text of the expression, as in rules (`pre(?g)`).
-    pub fn text(&self) -> String {
-        expr_text(&self.expr())
-    }
-
-    /// The value in the model for the operation `op` (the attribute looked up in the world).
-    pub fn resolve(&self, op: &Operation, world: &World) -> Option<StateValue> {
-        Some(match self {
-            ParamValue::Position { kind, of, offset_m } => StateValue::Pos {
-                kind: kind.clone(),
-                object: of.of(op).to_owned(),
-                offset_m: *offset_m,
-            },
-            ParamValue::Number(x) => StateValue::Float(*x),
-            ParamValue::Attribute {
-                of,
-                attribute,
-                factor,
-            } => {
-                let v = world.attributes_of(of.of(op)).get(attribute).cloned()?;
-                match v {
-                    wismo_robot::Value::Number(n) => StateValue::Float(n * factor),
-                    _ => return None,
-                }
-            }
-        })
-    }
-}
+use crate::taught::{Involved, ParamValue};
+use crate::text::{expr_text, name, num, span};
 
 /// Which recorder generalises demonstrations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -249,44 +126,8 @@ impl ClassLevel {
     }
 }
 
-pub(crate) fn span() -> Span {
-    Span::default()
-}
-
-pub(crate) fn name(s: &str) -> Name {
-    Name {
-        text: s.to_owned(),
-        span: span(),
-    }
-}
-
-fn num(x: f64) -> Expr {
-    if x < 0.0 {
-        Expr::Neg(span(), Box::new(Expr::Lit(Literal::Float(-x), span())))
-    } else {
-        Expr::Lit(Literal::Float(x), span())
-    }
-}
-
 fn sym_lit(s: &str) -> Expr {
     Expr::Lit(Literal::Sym(s.to_owned()), span())
-}
-
-/// The text of an expression as the printer writes it.
-pub(crate) fn expr_text(e: &Expr) -> String {
-    let rule = RuleDecl {
-        name: name("x"),
-        kind: RuleKind::Parameter,
-        salience: 0,
-        conditions: Vec::new(),
-        actions: vec![RAction::Param(name("x"), e.clone())],
-    };
-    let text = print(&SourceFile {
-        items: vec![Item::Rule(rule)],
-    });
-    text.split_once("param x = ")
-        .map(|(_, r)| r.trim().to_owned())
-        .unwrap_or_default()
 }
 
 /// Prints one rule and parses it back: the canonical form the library stores, so that a

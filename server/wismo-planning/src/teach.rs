@@ -36,13 +36,11 @@
 
 use std::sync::Arc;
 
-use wismo_cell::{
-    Action, ActionLevel, ArmedFault, Failure, FaultError, FaultRecord, SensorBatch, Target,
-};
-use wismo_knowledge::{Diagnostic, Item, RuleDecl, Tier, load_tiered, parse};
+use wismo_cell::{Action, ActionLevel, ArmedFault, Failure, FaultRecord, SensorBatch, Target};
+use wismo_knowledge::{Item, RuleDecl, Tier, load_tiered, parse};
 use wismo_robot::{Operation, World};
 
-use crate::cycle::{Caps, ExecutedStep, Question, Session, SessionError, Snapshot, Status};
+use crate::cycle::{Caps, ExecutedStep, Question, Session, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::library::{LearnedRule, Library};
 use crate::log::Record;
@@ -51,8 +49,8 @@ use crate::recorder::{
     ClassLevel, ContextRule, DemoStep, Demonstration, RecorderKind, Unseen, generalise_in,
     rule_lits, unseen_situations,
 };
-pub use crate::recorder::{Involved, ParamValue};
 use crate::state::{StateFact, StateValue};
+use crate::taught::{Chosen, Involved, Offer, ParamValue, TeachError};
 use crate::validate::{ParamBounds, check_choice, check_corrections, rule_attributes};
 
 /// Where an instruction session stands.
@@ -110,54 +108,6 @@ impl TeachState {
             TeachState::Completed | TeachState::Failed { .. } | TeachState::Aborted { .. }
         )
     }
-}
-
-/// One choice for a parameter.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParamOption {
-    /// The value.
-    pub value: ParamValue,
-    /// As rules write it (`pre(?g)`).
-    pub text: String,
-    /// What it is for this operation (`pre(probe_1)`, `20.0`).
-    pub resolved: String,
-}
-
-/// A parameter of an offered action.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParamOffer {
-    /// Parameter name (`target`, `force_limit_n`, …).
-    pub name: String,
-    /// Whether the action needs it.
-    pub required: bool,
-    /// The choices, the usual one first.
-    pub options: Vec<ParamOption>,
-    /// Whether a position may be offset (in the object's frame).
-    pub offset_allowed: bool,
-    /// Whether a plain number may be given instead.
-    pub number_allowed: bool,
-}
-
-/// An elementary action the operator may choose, with its parameters.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Offer {
-    /// Action type (`gross_motion`).
-    pub action: String,
-    /// What it does.
-    pub summary: String,
-    /// Its parameters.
-    pub params: Vec<ParamOffer>,
-    /// Listed under "more": it does not fit the operation's goal or objects (still allowed).
-    pub more: bool,
-}
-
-/// The operator's choice: an action type and its parameters relative to the objects.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Chosen {
-    /// Action type.
-    pub action: String,
-    /// Parameters.
-    pub params: Vec<(String, ParamValue)>,
 }
 
 /// A corrected classification: the state fact the operator sets.
@@ -298,66 +248,6 @@ impl Answers {
     pub fn total(&self) -> usize {
         self.choices + self.confirmations + self.corrections + self.reviews + self.undos
     }
-}
-
-/// Why an instruction call was refused.
-#[derive(Debug, thiserror::Error)]
-pub enum TeachError {
-    /// Someone else controls the arm (or nobody has taken control).
-    #[error("the arm is controlled by {}", controller.as_deref().unwrap_or("nobody: take control first"))]
-    NotController {
-        /// The controller.
-        controller: Option<String>,
-    },
-    /// The call does not fit the state.
-    #[error("cannot {call} while {state}")]
-    WrongState {
-        /// The call.
-        call: &'static str,
-        /// The state's name.
-        state: &'static str,
-    },
-    /// The choice is not one of the offers, or a parameter is wrong.
-    #[error("{0}")]
-    BadChoice(String),
-    /// A field of an answer is refused (a parameter out of bounds, a correction of an object
-    /// or attribute the model does not have); nothing changed.
-    #[error("{field}: {reason}")]
-    Invalid {
-        /// The field, as the wire names it (`params[1].value.number`, `corrections[0].subject`).
-        field: String,
-        /// Why.
-        reason: String,
-    },
-    /// A fault could not be armed.
-    #[error(transparent)]
-    Fault(#[from] FaultError),
-    /// The action could not be executed.
-    #[error("the action could not be executed: {0}")]
-    Execution(String),
-    /// The class level is not a superclass of the instance's class.
-    #[error("`{class}` is not `{object}`'s class or a superclass of it")]
-    BadClass {
-        /// The object.
-        object: String,
-        /// The class given.
-        class: String,
-    },
-    /// The learned rules conflict with the rule base.
-    #[error("the learned rules conflict with the rule base:\n{}", .0.iter().map(|f| f.to_string()).collect::<Vec<_>>().join("\n"))]
-    Conflicts(Vec<Finding>),
-    /// The rule base with the learned rules did not load.
-    #[error("the rule base does not load: {}", .0.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; "))]
-    Rules(Vec<Diagnostic>),
-    /// Nothing taught to undo in this operation.
-    #[error("nothing taught to undo in this operation")]
-    NothingToUndo,
-    /// A log could not be replayed.
-    #[error("resume: {0}")]
-    Resume(String),
-    /// Setting up the session.
-    #[error(transparent)]
-    Session(#[from] SessionError),
 }
 
 /// The steps of the current operation so far.

@@ -8,9 +8,8 @@
 use wismo_robot::{Operation, World};
 
 use crate::offers::offers_for;
-use crate::recorder::ParamValue;
 use crate::state::{StateFact, StateValue};
-use crate::teach::{Chosen, Offer, TeachError};
+use crate::taught::{Chosen, Offer, ParamValue, TeachError};
 
 /// Physical bounds on taught parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
