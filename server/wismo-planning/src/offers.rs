@@ -5,11 +5,12 @@
 //! the goal asks for a change of the target's state and the gripped object carries a tool
 //! correction (a screwdriver); the tool parameter only for such an object; closing the jaws
 //! without force control and the sensor functions are kept under "more", as is anything that
-//! does not fit. Every action stays available: [`validate`] accepts any of them.
+//! does not fit. Every action stays available: the check of a choice (`validate::check_choice`)
+//! accepts any of them.
 
 use wismo_robot::{Operation, PositionKind, World};
 
-use crate::taught::{Chosen, Involved, Offer, ParamOffer, ParamOption, ParamValue, TeachError};
+use crate::taught::{Involved, Offer, ParamOffer, ParamOption, ParamValue};
 
 const FORCE_LIMITS_N: [f64; 4] = [5.0, 10.0, 15.0, 20.0];
 
@@ -84,7 +85,7 @@ fn numbers(xs: &[f64]) -> Vec<ParamOption> {
 }
 
 /// The actions offered for an operation, parameters relative to its objects.
-pub(crate) fn all_offers(world: &World, op: &Operation) -> Vec<Offer> {
+fn all_offers(world: &World, op: &Operation) -> Vec<Offer> {
     let p = |name: &str,
              required: bool,
              options: Vec<ParamOption>,
@@ -188,54 +189,6 @@ pub(crate) fn all_offers(world: &World, op: &Operation) -> Vec<Offer> {
             ],
         ),
     ]
-}
-
-pub(crate) fn validate(world: &World, op: &Operation, chosen: &Chosen) -> Result<(), TeachError> {
-    let offers = all_offers(world, op);
-    let Some(offer) = offers.iter().find(|o| o.action == chosen.action) else {
-        return Err(TeachError::BadChoice(format!(
-            "unknown action `{}` (offered: {})",
-            chosen.action,
-            offers
-                .iter()
-                .map(|o| o.action.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )));
-    };
-    for p in &offer.params {
-        if p.required && !chosen.params.iter().any(|(n, _)| *n == p.name) {
-            return Err(TeachError::BadChoice(format!(
-                "`{}` needs `{}`",
-                offer.action, p.name
-            )));
-        }
-    }
-    for (n, v) in &chosen.params {
-        let Some(p) = offer.params.iter().find(|p| p.name == *n) else {
-            return Err(TeachError::BadChoice(format!(
-                "`{}` has no parameter `{n}`",
-                offer.action
-            )));
-        };
-        let ok = match v {
-            ParamValue::Position { kind, of, offset_m } => {
-                p.options.iter().any(|o| matches!(&o.value, ParamValue::Position { kind: k, of: r, .. } if k == kind && r == of))
-                    && (p.offset_allowed || *offset_m == [0.0; 3])
-                    && offset_m.iter().all(|x| x.is_finite() && x.abs() <= 0.5)
-            }
-            ParamValue::Number(x) => p.number_allowed && x.is_finite(),
-            ParamValue::Attribute { .. } => v.resolve(op, world).is_some() && p.options.iter().any(|o| o.value == *v),
-        };
-        if !ok {
-            return Err(TeachError::BadChoice(format!(
-                "`{}`: {} is not a valid `{n}`",
-                offer.action,
-                v.text()
-            )));
-        }
-    }
-    Ok(())
 }
 
 /// Whether the gripped object carries a tool correction (it is a tool with a tip).

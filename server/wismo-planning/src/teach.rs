@@ -994,9 +994,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             return Err(self.wrong("choose an action"));
         };
         let op = q.op.clone();
-        // The bounds first: they name the field of a value out of range.
         check_choice(&self.world, &op, &chosen, &self.bounds)?;
-        crate::offers::validate(&self.world, &op, &chosen)?;
         let params: Vec<(String, StateValue)> = chosen
             .params
             .iter()

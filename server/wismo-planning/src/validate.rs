@@ -63,7 +63,14 @@ fn number_bound(name: &str, b: &ParamBounds) -> Option<(f64, f64, &'static str, 
     }
 }
 
-/// Checks the operator's choice against the offers for `op`, the object model and `bounds`.
+/// Most offset of a taught position along any one axis of the object's frame, metres, whatever
+/// [`ParamBounds::max_offset_m`] allows for its length (also the bound of a corrected position).
+const MAX_OFFSET_PER_AXIS_M: f64 = 0.5;
+
+/// Checks the operator's choice against the offers for `op`, the object model and `bounds`:
+/// the one check of a taught choice. The action must be offered, its required parameters given
+/// once each, every parameter one the action has, of a kind and within bounds (a refusal names
+/// the field), and each value one the offer names.
 pub(crate) fn check_choice(
     world: &World,
     op: &Operation,
@@ -101,6 +108,28 @@ pub(crate) fn check_choice(
             ));
         }
         check_param(world, op, offer, i, n, v, bounds)?;
+    }
+    // Every field is valid; the values must also be ones the offer names (an attribute at an
+    // offered factor) within its per-axis offset. Checked after all fields, so that a field
+    // out of its bounds is what a refusal names.
+    for (n, v) in &chosen.params {
+        let Some(p) = offer.params.iter().find(|p| p.name == *n) else {
+            continue;
+        };
+        let offered = match v {
+            ParamValue::Position { offset_m, .. } => {
+                offset_m.iter().all(|x| x.abs() <= MAX_OFFSET_PER_AXIS_M)
+            }
+            ParamValue::Number(_) => true,
+            ParamValue::Attribute { .. } => p.options.iter().any(|o| o.value == *v),
+        };
+        if !offered {
+            return Err(TeachError::BadChoice(format!(
+                "`{}`: {} is not a valid `{n}`",
+                offer.action,
+                v.text()
+            )));
+        }
     }
     Ok(())
 }
@@ -356,7 +385,10 @@ fn check_value(
                     format!("`{object}` has no position `{kind}`"),
                 ));
             }
-            if !offset_m.iter().all(|x| x.is_finite() && x.abs() <= 0.5) {
+            if !offset_m
+                .iter()
+                .all(|x| x.is_finite() && x.abs() <= MAX_OFFSET_PER_AXIS_M)
+            {
                 return Err(invalid(
                     field.to_owned(),
                     "position offsets must be finite and at most 0.5 m",

@@ -520,6 +520,59 @@ fn refused(r: Result<impl std::fmt::Debug, TeachError>, field: &str) {
     }
 }
 
+/// A choice whose fields are all valid must still name values the offers name: an attribute at
+/// a factor the offers do not list, or a position offset more than half a metre along one axis
+/// (even where the bounds allow a longer offset), is refused and changes nothing.
+#[test]
+fn choices_of_values_the_offers_do_not_name_are_refused_and_change_nothing() {
+    let w = world();
+    let mut s = unattended(
+        &w,
+        classify_only(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    s.take_control(ADA).unwrap();
+    s.run(ADA).unwrap();
+    asking(&s);
+    let mut bounds = s.bounds();
+    bounds.max_offset_m = 1.0;
+    s.set_bounds(bounds);
+    let before = fingerprint(&s);
+    let cases = [
+        (
+            "grip",
+            "force_n",
+            ParamValue::Attribute {
+                of: Involved::Gripped,
+                attribute: "grip_force_n".into(),
+                factor: 1.5,
+            },
+        ),
+        (
+            "gross_motion",
+            "target",
+            ParamValue::Position {
+                kind: "pre".into(),
+                of: Involved::Gripped,
+                offset_m: [0.6, 0.0, 0.0],
+            },
+        ),
+    ];
+    for (action, name, value) in cases {
+        let expected = format!("`{action}`: {} is not a valid `{name}`", value.text());
+        let chosen = Chosen {
+            action: action.into(),
+            params: vec![(name.into(), value)],
+        };
+        match s.choose(ADA, chosen) {
+            Err(TeachError::BadChoice(m)) => assert_eq!(m, expected),
+            other => panic!("expected `{expected}`, got {other:?}"),
+        }
+        assert_eq!(fingerprint(&s), before, "after refusing `{expected}`");
+    }
+}
+
 #[test]
 fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
     let w = world();
