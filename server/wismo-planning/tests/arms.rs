@@ -5,43 +5,18 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
 use std::sync::Arc;
 
-use wismo_cell::{ActionState, CellConfig, SimulatedCell};
-use wismo_knowledge::{RuleBase, load};
-use wismo_planning::{Caps, Event, Session, Status};
+use common::{session, world};
+use wismo_cell::ActionState;
+use wismo_planning::{Event, Status};
 use wismo_robot::{KinematicState, World};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn rules() -> RuleBase {
-    let dir = root().join("rules/handling");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "rules"))
-        .collect();
-    files.sort();
-    let texts: Vec<(String, String)> = files
-        .iter()
-        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
-        .collect();
-    let sources: Vec<(&str, &str)> = texts
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-    let loaded = load(&sources);
-    assert!(loaded.diagnostics.is_empty(), "the shipped rules load");
-    loaded.rules
-}
 
 #[test]
 fn stow_all_and_fill_freezer_complete_with_the_kr6_r900() {
-    let w = Arc::new(World::load(&root().join("worlds/space-lab-kr6")).unwrap());
+    let w = world("space-lab-kr6");
     let g = w.robot().arm_geometry().expect("closed form");
     assert!(
         g.shoulder_offset_m > 0.0 && g.elbow_offset_m > 0.0,
@@ -53,7 +28,7 @@ fn stow_all_and_fill_freezer_complete_with_the_kr6_r900() {
 
 #[test]
 fn stow_all_and_fill_freezer_complete_with_the_puma_560() {
-    let w = Arc::new(World::load(&root().join("worlds/space-lab-puma")).unwrap());
+    let w = world("space-lab-puma");
     let g = w.robot().arm_geometry().expect("closed form");
     assert!(
         g.lateral_offset_m.abs() > 0.1 && g.elbow_offset_m > 0.0,
@@ -71,15 +46,7 @@ fn run_plan(w: &Arc<World>, name: &str) {
         .iter()
         .find(|p| p.name == name)
         .expect("the plan is in the world");
-    let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
-    let mut s = Session::new(
-        w.clone(),
-        &rules(),
-        cell,
-        plan.operations.clone(),
-        Caps::default(),
-    )
-    .unwrap();
+    let mut s = session(w, plan.operations.clone());
     s.run();
     if *s.status() != Status::Completed {
         for e in s.events() {

@@ -5,48 +5,29 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
 use std::sync::Arc;
 
+use common::{load_rules, root, rule_files, world};
 use parry3d_f64::query;
 use wismo_cell::{ActionState, CellConfig, SimulatedCell};
 use wismo_knowledge::{RuleBase, load};
 use wismo_planning::{Caps, Event, Session, Status, check_plan, parse_plan_text};
 use wismo_robot::{Iso3, Operation, World};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// Every rule file of `rules/handling/`, as the server loads them.
+/// Every rule file of `rules/handling/`, as the server loads them (the containers' among them).
 fn rules() -> RuleBase {
-    let dir = root().join("rules/handling");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "rules"))
-        .collect();
-    files.sort();
+    let files = rule_files();
     assert!(
         files.iter().any(|f| f.ends_with("containers.rules")),
         "{files:?}"
     );
-    let texts: Vec<(String, String)> = files
-        .iter()
-        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
-        .collect();
-    let sources: Vec<(&str, &str)> = texts
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-    let loaded = load(&sources);
-    assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
-    loaded.rules
+    load_rules(&files)
 }
 
 fn space_lab() -> Arc<World> {
-    Arc::new(World::load(&root().join("worlds/space-lab")).unwrap())
+    world("space-lab")
 }
 
 /// `space-lab` changed by `edit` (the file's JSON), loaded from beside the shipped one.

@@ -3,54 +3,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+mod common;
 
+use common::{rules, session, world};
 use wismo_cell::{ActionState, CellConfig, Fault, SimulatedCell};
 use wismo_knowledge::{RuleBase, load};
 use wismo_planning::{Caps, Event, Session, Status};
-use wismo_robot::{Operation, World};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn rules() -> RuleBase {
-    let dir = root().join("rules/handling");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "rules"))
-        .collect();
-    files.sort();
-    let texts: Vec<(String, String)> = files
-        .iter()
-        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
-        .collect();
-    let sources: Vec<(&str, &str)> = texts
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-    let loaded = load(&sources);
-    for d in &loaded.diagnostics {
-        eprintln!("{d}");
-    }
-    assert!(
-        loaded.diagnostics.is_empty(),
-        "the shipped rules load without diagnostics"
-    );
-    loaded.rules
-}
-
-fn world(name: &str) -> Arc<World> {
-    Arc::new(World::load(&root().join("worlds").join(name)).unwrap())
-}
-
-fn session(world: &Arc<World>, plan: Vec<Operation>) -> Session<SimulatedCell> {
-    let cell = SimulatedCell::new(world, CellConfig::default()).unwrap();
-    Session::new(world.clone(), &rules(), cell, plan, Caps::default()).unwrap()
-}
+use wismo_robot::Operation;
 
 fn print_log(s: &Session<SimulatedCell>) {
     for e in s.events() {

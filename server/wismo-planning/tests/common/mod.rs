@@ -1,0 +1,68 @@
+//! Shared setup of the tests that run plans with the hand-written rules on the simulated cell:
+//! the repository's folders, the shipped worlds and the rule files of `rules/handling/`.
+#![allow(clippy::expect_used, clippy::unwrap_used, dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use wismo_cell::{CellConfig, SimulatedCell};
+use wismo_knowledge::{RuleBase, load};
+use wismo_planning::{Caps, Session};
+use wismo_robot::{Operation, World};
+
+/// The repository's root (worlds, rules).
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A shipped world of `worlds/`.
+pub fn world(name: &str) -> Arc<World> {
+    Arc::new(World::load(&root().join("worlds").join(name)).unwrap())
+}
+
+/// Every rule file of `rules/handling/`, sorted by path.
+pub fn rule_files() -> Vec<PathBuf> {
+    let dir = root().join("rules/handling");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "rules"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// The rule files loaded together, as the server loads them; they must load without
+/// diagnostics.
+pub fn load_rules(files: &[PathBuf]) -> RuleBase {
+    let texts: Vec<(String, String)> = files
+        .iter()
+        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
+        .collect();
+    let sources: Vec<(&str, &str)> = texts
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let loaded = load(&sources);
+    for d in &loaded.diagnostics {
+        eprintln!("{d}");
+    }
+    assert!(
+        loaded.diagnostics.is_empty(),
+        "the shipped rules load without diagnostics: {:?}",
+        loaded.diagnostics
+    );
+    loaded.rules
+}
+
+/// Every rule file of `rules/handling/`, loaded.
+pub fn rules() -> RuleBase {
+    load_rules(&rule_files())
+}
+
+/// A session running `plan` in `world` on a simulated cell with the shipped rules.
+pub fn session(world: &Arc<World>, plan: Vec<Operation>) -> Session<SimulatedCell> {
+    let cell = SimulatedCell::new(world, CellConfig::default()).unwrap();
+    Session::new(world.clone(), &rules(), cell, plan, Caps::default()).unwrap()
+}
