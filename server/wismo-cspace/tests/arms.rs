@@ -8,8 +8,10 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{PAD_M, cases, random_box, worlds_dir};
-use parry3d_f64::query;
+use common::{
+    PAD_M, cases, hand_down_tool, obstacle_distance_m, random_box, visit_free_cell_samples,
+    worlds_dir,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wismo_cspace::{
@@ -54,10 +56,7 @@ fn grounded_links(robot: &Robot) -> Vec<bool> {
 
 fn check_position(scene: &Scene, branch: KinematicState, p: Cyl, yaw: f64, width: f64) -> f64 {
     let robot = scene.robot();
-    let xyz = p.to_xyz();
-    let w = Point3::new(xyz[0], xyz[1], xyz[2]);
-    let rot = hand_down(p.phi_rad + yaw);
-    let tool = Iso3::from_parts((w.coords - rot * robot.wrist_in_tool().coords).into(), rot);
+    let tool = hand_down_tool(robot, p, yaw);
     let q = robot.ik_tool(&tool, branch).unwrap_or_else(|e| {
         panic!(
             "{}: free cell on {branch} but IK fails at {p:?}: {e}",
@@ -83,11 +82,7 @@ fn check_position(scene: &Scene, branch: KinematicState, p: Cyl, yaw: f64, width
             robot.name(),
             robot.links()[s.link].name
         );
-        for o in scene.exact_obstacles() {
-            let d = query::distance(&pose, shape.as_ref(), &o.world_from_shape, o.shape.as_ref())
-                .expect("supported shapes");
-            clearance = clearance.min(d);
-        }
+        clearance = clearance.min(obstacle_distance_m(scene, &pose, &shape));
     }
     clearance
 }
@@ -141,54 +136,14 @@ fn free_cells_of_every_robot_are_padding_clear_on_every_branch() {
                     let b = box_for(&mut rng, &arm, i < (seed % 3) as usize);
                     scene.add_box(&format!("box_{i}"), b);
                 }
-                let spec = *scene.spec();
-                let mut found = 0;
-                for _ in 0..4000 {
-                    if found == 10 {
-                        break;
-                    }
-                    let c = CCell {
-                        r: rng.random_range(0..spec.n_r),
-                        phi: rng.random_range(0..spec.n_phi),
-                        z: rng.random_range(0..spec.n_z),
-                    };
-                    if !scene.map().is_free(c) {
-                        continue;
-                    }
-                    let frontier = spec.neighbours(c).any(|n| {
-                        matches!(
-                            scene.map().explain(n),
-                            Some(wismo_cspace::Forbidden::Obstacles(_))
-                        )
-                    });
-                    if !frontier && found < 7 {
-                        continue;
-                    }
-                    found += 1;
-                    let (r0, r1) = spec.r_bounds(c.r);
-                    let (p0, p1) = spec.phi_bounds(c.phi);
-                    let (z0, z1) = spec.z_bounds(c.z);
-                    let pick = |rng: &mut ChaCha8Rng, a: f64, b: f64| match rng.random_range(0..4) {
-                        0 => a,
-                        1 => b,
-                        _ => rng.random_range(a..=b),
-                    };
-                    for _ in 0..4 {
-                        let p = Cyl {
-                            r_m: pick(&mut rng, r0, r1),
-                            phi_rad: pick(&mut rng, p0, p1),
-                            z_m: pick(&mut rng, z0, z1),
-                        };
-                        let yaw = rng.random_range(-3.1..3.1);
-                        let width = rng.random_range(0.0..=robot.gripper().max_width_m);
-                        let d = check_position(&scene, branch, p, yaw, width);
-                        assert!(
-                            d >= PAD_M - 1e-9,
-                            "{name} {branch} world {seed}: free cell {c:?} at {p:?} is {d:.4} m from a box"
-                        );
-                        tested += 1;
-                    }
-                }
+                visit_free_cell_samples(&scene, &mut rng, 10, 7, |c, p, yaw, width| {
+                    let d = check_position(&scene, branch, p, yaw, width);
+                    assert!(
+                        d >= PAD_M - 1e-9,
+                        "{name} {branch} world {seed}: free cell {c:?} at {p:?} is {d:.4} m from a box"
+                    );
+                    tested += 1;
+                });
             }
         }
         assert!(tested > 1500, "{name}: too few positions tested: {tested}");

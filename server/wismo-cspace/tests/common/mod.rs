@@ -6,10 +6,13 @@ use std::path::PathBuf;
 use std::sync::{Arc, OnceLock};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use parry3d_f64::query;
+use parry3d_f64::shape::SharedShape;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use wismo_cspace::{ArmModel, BoxObstacle, OcmemTable, Scene};
-use wismo_robot::Robot;
+use wismo_cspace::{ArmModel, BoxObstacle, CCell, Cyl, Forbidden, GridView, OcmemTable, Scene};
+use wismo_robot::math::hand_down;
+use wismo_robot::{Iso3, Point3, Robot};
 
 /// Number of random cases: `WISMO_CASES` overrides the debug-friendly default.
 pub fn cases(default: usize) -> usize {
@@ -106,4 +109,79 @@ pub fn random_scene_on(table: Arc<OcmemTable>, seed: u64, n: usize, thin: usize)
         scene.add_box(&format!("box_{i}"), b);
     }
     scene
+}
+
+/// Draws wrist positions in free cells of `scene`'s map and hands each to `visit` with the cell,
+/// a hand yaw (radians) and a gripper opening (metres), as the conservative checks test them:
+/// up to `cells` free cells out of 4000 draws, the first `frontier` of them next to an
+/// obstacle's forbidden cells (where a non-conservative map would fail first), and four
+/// positions in each, biased to the cell's corners and faces (where they matter most).
+pub fn visit_free_cell_samples(
+    scene: &Scene,
+    rng: &mut ChaCha8Rng,
+    cells: usize,
+    frontier: usize,
+    mut visit: impl FnMut(CCell, Cyl, f64, f64),
+) {
+    let spec = *scene.spec();
+    let mut found = 0;
+    for _ in 0..4000 {
+        if found == cells {
+            break;
+        }
+        let c = CCell {
+            r: rng.random_range(0..spec.n_r),
+            phi: rng.random_range(0..spec.n_phi),
+            z: rng.random_range(0..spec.n_z),
+        };
+        if !scene.map().is_free(c) {
+            continue;
+        }
+        let at_frontier = spec
+            .neighbours(c)
+            .any(|n| matches!(scene.map().explain(n), Some(Forbidden::Obstacles(_))));
+        if !at_frontier && found < frontier {
+            continue;
+        }
+        found += 1;
+        let (r0, r1) = spec.r_bounds(c.r);
+        let (p0, p1) = spec.phi_bounds(c.phi);
+        let (z0, z1) = spec.z_bounds(c.z);
+        let pick = |rng: &mut ChaCha8Rng, a: f64, b: f64| match rng.random_range(0..4) {
+            0 => a,
+            1 => b,
+            _ => rng.random_range(a..=b),
+        };
+        for _ in 0..4 {
+            let p = Cyl {
+                r_m: pick(rng, r0, r1),
+                phi_rad: pick(rng, p0, p1),
+                z_m: pick(rng, z0, z1),
+            };
+            let yaw_rad = rng.random_range(-3.1..3.1);
+            let width_m = rng.random_range(0.0..=scene.robot().gripper().max_width_m);
+            visit(c, p, yaw_rad, width_m);
+        }
+    }
+}
+
+/// The tool pose that puts the wrist centre at `p` with the hand pointing down, turned by
+/// `yaw_rad` from the position's azimuth.
+pub fn hand_down_tool(robot: &Robot, p: Cyl, yaw_rad: f64) -> Iso3 {
+    let xyz = p.to_xyz();
+    let w = Point3::new(xyz[0], xyz[1], xyz[2]);
+    let rot = hand_down(p.phi_rad + yaw_rad);
+    Iso3::from_parts((w.coords - rot * robot.wrist_in_tool().coords).into(), rot)
+}
+
+/// The least exact (parry) distance from `shape` placed at `pose` to the scene's exact
+/// obstacles, metres (infinite without obstacles).
+pub fn obstacle_distance_m(scene: &Scene, pose: &Iso3, shape: &SharedShape) -> f64 {
+    let mut least = f64::INFINITY;
+    for o in scene.exact_obstacles() {
+        let d = query::distance(pose, shape.as_ref(), &o.world_from_shape, o.shape.as_ref())
+            .expect("supported shapes");
+        least = least.min(d);
+    }
+    least
 }
