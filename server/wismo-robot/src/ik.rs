@@ -436,32 +436,30 @@ impl ArmGeometry {
         let w = robot.wrist_centre(q);
         let az = self.plane_azimuth_rad(q[0]);
         let x = w.x * az.cos() + w.y * az.sin();
-        let shoulder = if x >= 0.0 {
+        let front = x >= 0.0;
+        let (te, tf) = self.planar_angles(q);
+        let tau = wrap_angle(tf - te);
+        let up_sign = if front { -1.0 } else { 1.0 };
+        branch_of(front, tau * up_sign >= 0.0, q[3])
+    }
+}
+
+/// The kinematic state named by its shoulder (`front`: the wrist centre ahead of J1's axis),
+/// its elbow (`elbow_up`) and J4 (no flip within a quarter turn of zero), as both ways of
+/// measuring a configuration's branch decide them.
+fn branch_of(front: bool, elbow_up: bool, q4_rad: f64) -> KinematicState {
+    KinematicState {
+        shoulder: if front {
             Shoulder::Front
         } else {
             Shoulder::Back
-        };
-        let (te, tf) = self.planar_angles(q);
-        let tau = wrap_angle(tf - te);
-        let up_sign = match shoulder {
-            Shoulder::Front => -1.0,
-            Shoulder::Back => 1.0,
-        };
-        let elbow = if tau * up_sign >= 0.0 {
-            Elbow::Up
-        } else {
-            Elbow::Down
-        };
-        let wrist = if q[3].cos() >= 0.0 {
+        },
+        elbow: if elbow_up { Elbow::Up } else { Elbow::Down },
+        wrist: if q4_rad.cos() >= 0.0 {
             Wrist::NoFlip
         } else {
             Wrist::Flip
-        };
-        KinematicState {
-            shoulder,
-            elbow,
-            wrist,
-        }
+        },
     }
 }
 
@@ -525,31 +523,13 @@ pub fn kinematic_state(robot: &Robot, q: &Joints) -> KinematicState {
     let elbow_pt = frames[2].0;
     let forward = j2.cross(&j1);
     let to_wrist = wrist - shoulder_pt;
-    let shoulder = if to_wrist.dot(&forward) >= 0.0 {
-        Shoulder::Front
-    } else {
-        Shoulder::Back
-    };
+    let front = to_wrist.dot(&forward) >= 0.0;
     // The in-plane normal to the shoulder–wrist line that points up.
     let mut n = j2.cross(&to_wrist);
     if n.z < 0.0 {
         n = -n;
     }
-    let elbow = if (elbow_pt - shoulder_pt).dot(&n) >= 0.0 {
-        Elbow::Up
-    } else {
-        Elbow::Down
-    };
-    let wrist = if q[3].cos() >= 0.0 {
-        Wrist::NoFlip
-    } else {
-        Wrist::Flip
-    };
-    KinematicState {
-        shoulder,
-        elbow,
-        wrist,
-    }
+    branch_of(front, (elbow_pt - shoulder_pt).dot(&n) >= 0.0, q[3])
 }
 
 /// Damped least squares on wrist-centre position and tool orientation, from seeds chosen for
