@@ -501,6 +501,21 @@ fn a_failed_action_carries_its_cause_to_the_question_the_events_and_the_report()
 }
 
 /// Everything a refusal must leave as it was.
+/// A session on the classification rules alone, controlled by Ada, asking for the first action
+/// of `put, probe_1, freezer`.
+fn asking_for_put(w: &Arc<World>) -> InstructionSession<SimulatedCell> {
+    let mut s = unattended(
+        w,
+        classify_only(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    s.take_control(ADA).unwrap();
+    s.run(ADA).unwrap();
+    asking(&s);
+    s
+}
+
 fn fingerprint(s: &InstructionSession<SimulatedCell>) -> (Vec<StateFact>, usize, [f64; 6], String) {
     (
         s.session().state_facts(),
@@ -526,15 +541,7 @@ fn refused(r: Result<impl std::fmt::Debug, TeachError>, field: &str) {
 #[test]
 fn choices_of_values_the_offers_do_not_name_are_refused_and_change_nothing() {
     let w = world();
-    let mut s = unattended(
-        &w,
-        classify_only(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
-    s.take_control(ADA).unwrap();
-    s.run(ADA).unwrap();
-    asking(&s);
+    let mut s = asking_for_put(&w);
     let mut bounds = s.bounds();
     bounds.max_offset_m = 1.0;
     s.set_bounds(bounds);
@@ -576,15 +583,7 @@ fn choices_of_values_the_offers_do_not_name_are_refused_and_change_nothing() {
 #[test]
 fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
     let w = world();
-    let mut s = unattended(
-        &w,
-        classify_only(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
-    s.take_control(ADA).unwrap();
-    s.run(ADA).unwrap();
-    asking(&s);
+    let mut s = asking_for_put(&w);
     let before = fingerprint(&s);
     let pos = |kind: &str, offset_m: [f64; 3]| ParamValue::Position {
         kind: kind.into(),
