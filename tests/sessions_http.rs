@@ -551,7 +551,10 @@ async fn a_displaced_probe_is_taught_once_over_rest_and_then_recovered_alone_on_
     assert_eq!(deviations[0]["object"], "probe_1");
     assert_eq!(q["failure"]["cause"], "contact", "{q}");
     let reason = q["failure"]["reason"].as_str().unwrap();
-    assert!(reason.contains("grip(probe_1)"), "{reason}");
+    assert!(
+        reason.contains("contact") && reason.contains("probe_1"),
+        "{reason}"
+    );
     // It happened in the descent to the grip, which the report shows stopped on contact.
     let last = asking["report"].as_array().unwrap().last().unwrap().clone();
     assert_eq!(last["action"]["kind"], "fine_motion", "{last}");
@@ -792,7 +795,9 @@ async fn bad_choices_corrections_and_faults_are_refused_with_the_field_and_chang
     }
     // A good correction of an existing attribute is taken.
     let taken = b
-        .command(id, "confirm", correction("freezer", "contents", "0"))
+        .command(id, "confirm", correction("freezer", "contents", "1"))
         .await;
+    assert_ne!(taken["state"], "confirming", "{taken}");
     assert_eq!(taken["answers"]["corrections"], 1, "{}", taken["answers"]);
+    assert_eq!(taken["symbolic_state"]["freezer.contents"], "1");
 }
