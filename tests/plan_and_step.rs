@@ -8,6 +8,10 @@
 //! - A `step` sent on a session's WebSocket is acknowledged by a numbered `command_started`
 //!   event before the action's own events and the `status` that ends it; the sender's `reply`
 //!   comes after them; a stream opened without the token cannot drive the arm.
+//! - A stepped gross motion reports its progress while it runs: after the acknowledgement and
+//!   before the action's end, `progress` events with increasing fraction in (0, 1) and
+//!   simulated time, at most one per 0.1 s of simulated time, agreeing with the motion's end in
+//!   its sensor batch; every watcher sees the same numbered events as the operator.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -275,5 +279,167 @@ fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
         operator.send(Message::text("step")).await.unwrap();
         let got = read_until(&mut operator, |v| v["error"].is_string()).await;
         assert!(got.last().unwrap()["error"].as_str().unwrap().contains("not a command"));
+    });
+}
+
+/// Simulated time between two `progress` events of one action at least, seconds (the server's
+/// `PROGRESS_PERIOD_S`).
+const PROGRESS_PERIOD_S: f64 = 0.1;
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (b[k] - a[k]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// The numbered events a client reads until the one numbered `last`.
+async fn events_until<S>(ws: &mut S, last: u64) -> Vec<Value>
+where
+    S: futures_util::Stream<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
+{
+    read_until(ws, |v| v["seq"].as_u64() == Some(last))
+        .await
+        .into_iter()
+        .filter(|v| v["seq"].is_u64())
+        .collect()
+}
+
+#[test]
+fn a_stepped_gross_motion_reports_its_progress_in_order_to_every_watcher() {
+    let server = Server::start("space-lab", &["--no-recording"]);
+    let base = server.url.trim_end_matches('/').to_owned();
+    let ws_base = base.replacen("http://", "ws://", 1);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    rt.block_on(async {
+        let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
+        let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
+        assert_eq!(status, 201, "{v}");
+        let id = v["session"].as_u64().unwrap();
+        let url = format!("{ws_base}/api/sessions/{id}/events");
+        let (mut w1, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
+        let (mut w2, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
+        let mut req = url.as_str().into_client_request().unwrap();
+        req.headers_mut().insert(
+            "Authorization",
+            format!("Bearer {TEST_TOKEN}").parse().unwrap(),
+        );
+        let (mut operator, _) = tokio_tungstenite::connect_async(req).await.unwrap();
+
+        // Step until two gross motions have run: the first from home, the second from where
+        // the actions before it left the tool.
+        let mut gross = 0;
+        let mut tool_before: Option<[f64; 3]> = None;
+        let mut operator_seen = Vec::new();
+        for k in 0..16 {
+            let tag = format!("g{k}");
+            operator
+                .send(Message::text(
+                    json!({"command": "step", "request": tag}).to_string(),
+                ))
+                .await
+                .unwrap();
+            let got = read_until(&mut operator, |v| v["kind"] == "reply").await;
+            assert_eq!(got.last().unwrap()["ok"], true, "{got:?}");
+            let got: Vec<Value> = got.into_iter().filter(|v| v["seq"].is_u64()).collect();
+            operator_seen.extend(got.iter().cloned());
+            let ack = got
+                .iter()
+                .position(|v| v["kind"] == "command_started" && v["request"] == tag.as_str())
+                .unwrap_or_else(|| panic!("no acknowledgement: {got:?}"));
+            let executed = got
+                .iter()
+                .position(|v| v["kind"] == "action_executed")
+                .unwrap_or_else(|| panic!("no action: {got:?}"));
+            let end = got
+                .iter()
+                .rposition(|v| v["kind"] == "status")
+                .unwrap_or_else(|| panic!("no end of the step: {got:?}"));
+            let batch = &got[executed]["batch"];
+            let progress: Vec<&Value> = got.iter().filter(|v| v["kind"] == "progress").collect();
+            // Every progress event lies between the acknowledgement and the action's end.
+            for p in &progress {
+                let at = got.iter().position(|v| v["seq"] == p["seq"]).unwrap();
+                assert!(ack < at && at < executed && executed < end, "{got:?}");
+            }
+            let is_gross = batch["action"] == "gross_motion" && batch["state"] == "completed";
+            if !is_gross {
+                tool_before = Some(xyz(&batch["tool"]["position_m"]));
+                continue;
+            }
+            gross += 1;
+            assert!(!progress.is_empty(), "a gross motion reports progress: {got:?}");
+            let index = progress[0]["action_index"].as_u64().unwrap();
+            let total_s = progress[0]["total_s"].as_f64().unwrap();
+            assert!(total_s > 0.0, "{}", progress[0]);
+            assert!(progress[0]["branch"].is_string(), "{}", progress[0]);
+            let started_s = progress[0]["time_s"].as_f64().unwrap()
+                - progress[0]["elapsed_s"].as_f64().unwrap();
+            for (i, p) in progress.iter().enumerate() {
+                assert_eq!(p["action"], "gross_motion", "{p}");
+                assert_eq!(p["action_index"].as_u64(), Some(index), "{p}");
+                assert_eq!(p["replans"], 0, "{p}");
+                let fraction = p["fraction"].as_f64().unwrap();
+                assert!(fraction > 0.0 && fraction < 1.0, "{p}");
+                // No replan: the planned duration holds throughout.
+                assert!((p["total_s"].as_f64().unwrap() - total_s).abs() < 1e-9, "{p}");
+                let elapsed = p["elapsed_s"].as_f64().unwrap();
+                assert!((fraction * total_s - elapsed).abs() < 1e-9, "{p}");
+                assert!(
+                    (p["time_s"].as_f64().unwrap() - elapsed - started_s).abs() < 1e-9,
+                    "{p}"
+                );
+                if i > 0 {
+                    let q = progress[i - 1];
+                    assert!(fraction > q["fraction"].as_f64().unwrap(), "{q} then {p}");
+                    let dt = p["time_s"].as_f64().unwrap() - q["time_s"].as_f64().unwrap();
+                    assert!(dt >= PROGRESS_PERIOD_S - 1e-6, "throttled: {q} then {p}");
+                    assert!(p["seq"].as_u64().unwrap() > q["seq"].as_u64().unwrap());
+                }
+            }
+            // The throttle: no more than one event per period of simulated time (the first at
+            // the motion's first control step), whatever the 100 Hz control rate.
+            assert!(
+                progress.len() as f64 <= 1.0 + total_s / PROGRESS_PERIOD_S,
+                "{} progress events over {total_s} s",
+                progress.len()
+            );
+            // The motion ends where its reports said it would: the batch's end time.
+            let end_s = batch["time_s"].as_f64().unwrap();
+            assert!((end_s - started_s - total_s).abs() < 1e-6, "{batch}");
+            assert!(progress.last().unwrap()["time_s"].as_f64().unwrap() < end_s);
+            // The first report is one control step into the motion: the tool has barely left
+            // where the action before put it (it starts from rest).
+            if let Some(before) = tool_before {
+                let first = xyz(&progress[0]["tool_m"]);
+                assert!(dist(first, before) < 0.01, "{first:?} vs {before:?}");
+            }
+            tool_before = Some(xyz(&batch["tool"]["position_m"]));
+            if gross == 2 {
+                break;
+            }
+        }
+        assert_eq!(gross, 2, "two gross motions stepped");
+
+        // Every watcher saw the same numbered events as the operator and the document, each
+        // once and in order, progress included.
+        let (status, doc) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
+        assert_eq!(status, 200);
+        let events = doc["events"].as_array().unwrap();
+        let last = events.last().unwrap()["seq"].as_u64().unwrap();
+        let first = operator_seen[0]["seq"].as_u64().unwrap() as usize;
+        assert_eq!(&events[first..], &operator_seen[..], "the operator's stream");
+        let seen1 = events_until(&mut w1, last).await;
+        let seen2 = events_until(&mut w2, last).await;
+        assert_eq!(&seen1, events, "watcher 1");
+        assert_eq!(&seen2, events, "watcher 2");
+        assert!(events.iter().filter(|e| e["kind"] == "progress").count() >= 2);
+        // Progress is derived from the motion, not a record of the instruction log.
+        assert!(
+            doc["records"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|r| !r.to_string().contains("\"progress\"")),
+            "{}",
+            doc["records"]
+        );
     });
 }

@@ -95,6 +95,7 @@ function connect(id) {
 function addEvent(e) {
   if (events.has(e.seq)) return;
   events.set(e.seq, e);
+  trackProgress(e);
   const line = eventLine(e);
   if (!line) return;
   const lines = Array.isArray(line) ? line : [line];
@@ -107,6 +108,59 @@ function addEvent(e) {
   }
   while (list.children.length > 400) list.firstChild.remove();
   list.scrollTop = list.scrollHeight;
+}
+
+// ----- the progress of the action under way --------------------------------------------------
+// `progress` events come while a motion executes (at most ten per simulated second); the
+// action's `action_executed` (or a `status`) ends it. Events may arrive out of order when a
+// GET's events and the stream's interleave: only a report newer than the last end is shown.
+
+let progressSeq = -1; // seq of the report shown
+let endSeq = -1; // seq of the newest action end or status
+let progressBranch = { action: -1, branch: '' }; // a report names the branch only when it changed
+
+function resetProgress() {
+  progressSeq = -1;
+  endSeq = -1;
+  progressBranch = { action: -1, branch: '' };
+  showProgress(null);
+}
+
+function trackProgress(e) {
+  if (e.kind === 'progress') {
+    if (e.seq > endSeq && e.seq > progressSeq) {
+      progressSeq = e.seq;
+      showProgress(e);
+    }
+  } else if (e.kind === 'action_executed' || e.kind === 'status') {
+    endSeq = Math.max(endSeq, e.seq);
+    if (endSeq > progressSeq) showProgress(null);
+  }
+}
+
+/** Shows (or, with null, hides) the running action's progress: a bar and the figures. */
+function showProgress(p) {
+  let box = $('action-progress');
+  if (!box) {
+    if (!p) return;
+    box = el('div', { id: 'action-progress', class: 'small', role: 'progressbar', 'aria-valuemin': '0', 'aria-valuemax': '1' },
+      el('progress', { max: '1', value: '0' }), el('span'));
+    $('summary').after(box);
+  }
+  box.hidden = !p;
+  if (!p) {
+    box.dataset.fraction = '';
+    return;
+  }
+  if (p.action_index !== progressBranch.action) progressBranch = { action: p.action_index, branch: '' };
+  if (p.branch) progressBranch.branch = p.branch;
+  box.querySelector('progress').value = p.fraction;
+  box.setAttribute('aria-valuenow', String(p.fraction));
+  Object.assign(box.dataset, { action: p.action_index, fraction: p.fraction, seq: p.seq ?? '' });
+  box.querySelector('span').textContent = u.tidy(` action ${p.action_index + 1}: ${p.action} to ${p.target} · ` +
+    `${u.num(p.fraction * 100, 0)} % · ${u.seconds(p.elapsed_s)} of ${u.seconds(p.total_s)} · ` +
+    `tool at ${u.mmVec(p.tool_m)}` + (progressBranch.branch ? ` · branch ${progressBranch.branch}` : '') +
+    (p.replans ? ` · ${p.replans} replan${p.replans > 1 ? 's' : ''}` : ''));
 }
 
 const opText = (o) => (o ? `${o.operator}, ${o.gripped}, ${o.target}` : '');
@@ -185,6 +239,7 @@ export function render(d) {
   if (!doc || doc.session !== d.session) {
     events = new Map();
     $('events').replaceChildren();
+    resetProgress();
   }
   doc = d;
   for (const e of d.events ?? []) addEvent(e);

@@ -6,8 +6,10 @@
 //!    call in this process without HTTP).
 //! 2. 20 WebSocket clients for a while: 5 operators step their own plan sessions over their
 //!    event streams (a new session when one ends), 15 watchers follow the sessions. The step's
-//!    acknowledgement (sent → its `command_started` event) and its end (sent → the reply after
-//!    the `status`) with p50/p99; every client checks that it sees every event once, in order.
+//!    acknowledgement (sent → its `command_started` event), the first `progress` event of a
+//!    motion (sent → it) and its end (sent → the reply after the `status`) with p50/p99; every
+//!    client checks that it sees every numbered event once, in order (progress events are
+//!    numbered like the others, and counted apart).
 //!
 //! ```text
 //! cargo build --release --workspace --bins --examples
@@ -212,20 +214,20 @@ fn bench_in_process(n: u64) {
 }
 
 /// One operator: sessions created and stepped over the event stream until `deadline`.
-/// Returns acknowledgement and end latencies (ms), steps and events seen.
+/// Returns acknowledgement, first-progress and end latencies (ms).
 async fn operator(
     k: usize,
     base: String,
     deadline: Instant,
     sessions: tokio::sync::mpsc::UnboundedSender<u64>,
-) -> (Vec<f64>, Vec<f64>, usize) {
+) -> Latencies {
     let plans = [
         json!([{"operator": "put", "gripped": "probe_1", "target": "freezer"}]),
         json!([{"operator": "put", "gripped": "probe_2", "target": "freezer_b"}]),
         json!([{"operator": "insert", "gripped": "probe_3", "target": "satellite"}]),
     ];
     let ws_base = base.replacen("http://", "ws://", 1);
-    let (mut acks, mut ends, mut events) = (Vec::new(), Vec::new(), 0usize);
+    let mut out = Latencies::default();
     let mut tag = 0u64;
     while Instant::now() < deadline {
         let body = json!({"operations": plans[k % plans.len()], "run": false});
@@ -256,6 +258,7 @@ async fn operator(
             .await
             .unwrap();
             let mut acked = false;
+            let mut progressed = false;
             loop {
                 let m = tokio::time::timeout(Duration::from_secs(60), ws.next())
                     .await
@@ -273,7 +276,7 @@ async fn operator(
                             break 'session;
                         }
                         assert!(acked, "reply before acknowledgement: {e}");
-                        ends.push(t.elapsed().as_secs_f64() * 1e3);
+                        out.ends.push(t.elapsed().as_secs_f64() * 1e3);
                         if matches!(
                             e["state"].as_str(),
                             Some("completed" | "failed" | "needs_instruction" | "aborted")
@@ -290,24 +293,49 @@ async fn operator(
                     "operator {k} session {id}: {e}"
                 );
                 next += 1;
-                events += 1;
+                out.events += 1;
                 if e["kind"] == "command_started" && e["request"] == mine.as_str() {
-                    acks.push(t.elapsed().as_secs_f64() * 1e3);
+                    out.acks.push(t.elapsed().as_secs_f64() * 1e3);
                     acked = true;
+                }
+                if e["kind"] == "progress" {
+                    assert!(acked, "progress before the acknowledgement: {e}");
+                    out.progress_events += 1;
+                    if !progressed {
+                        out.first_progress.push(t.elapsed().as_secs_f64() * 1e3);
+                        progressed = true;
+                    }
                 }
             }
         }
     }
-    (acks, ends, events)
+    out
 }
 
-/// One watcher of session `id`: the events it saw, checked to be 0, 1, 2, … without gaps.
-async fn watcher(id: u64, ws_base: String) -> u64 {
+/// What one operator measured.
+#[derive(Default)]
+struct Latencies {
+    /// Sent → `command_started`, ms.
+    acks: Vec<f64>,
+    /// Sent → the first `progress` event, ms (steps whose action is a motion).
+    first_progress: Vec<f64>,
+    /// Sent → the reply, ms.
+    ends: Vec<f64>,
+    /// Numbered events seen.
+    events: usize,
+    /// Of them, `progress` events.
+    progress_events: usize,
+}
+
+/// One watcher of session `id`: the events it saw (and of them progress events), checked to
+/// be 0, 1, 2, … without gaps.
+async fn watcher(id: u64, ws_base: String) -> (u64, u64) {
     let (mut ws, _) =
         tokio_tungstenite::connect_async(format!("{ws_base}/api/sessions/{id}/events"))
             .await
             .unwrap();
     let mut next = 0u64;
+    let mut progress = 0u64;
     while let Ok(Some(Ok(m))) = tokio::time::timeout(Duration::from_secs(5), ws.next()).await {
         let Ok(text) = m.to_text() else { continue };
         let e: Value = serde_json::from_str(text).unwrap();
@@ -320,6 +348,7 @@ async fn watcher(id: u64, ws_base: String) -> u64 {
             "watcher of session {id}: {e}"
         );
         next += 1;
+        progress += u64::from(e["kind"] == "progress");
         if e["kind"] == "status"
             && matches!(
                 e["state"].as_str(),
@@ -329,7 +358,7 @@ async fn watcher(id: u64, ws_base: String) -> u64 {
             break;
         }
     }
-    next
+    (next, progress)
 }
 
 async fn bench_steps(base: &str, secs: u64) {
@@ -353,28 +382,39 @@ async fn bench_steps(base: &str, secs: u64) {
             w += 1;
         }
     }
-    let (mut acks, mut ends, mut events) = (Vec::new(), Vec::new(), 0);
+    let mut all = Latencies::default();
     for o in operators {
-        let (a, e, n) = o.await.unwrap();
-        acks.extend(a);
-        ends.extend(e);
-        events += n;
+        let l = o.await.unwrap();
+        all.acks.extend(l.acks);
+        all.first_progress.extend(l.first_progress);
+        all.ends.extend(l.ends);
+        all.events += l.events;
+        all.progress_events += l.progress_events;
     }
-    let mut watched = 0;
+    let (mut watched, mut watched_progress) = (0, 0);
     for h in watchers {
-        watched += h.await.unwrap();
+        let (n, p) = h.await.unwrap();
+        watched += n;
+        watched_progress += p;
     }
-    let steps = acks.len();
-    let (a50, a99, amax) = summary(acks);
-    let (e50, e99, emax) = summary(ends);
+    let (events, progress) = (all.events, all.progress_events);
+    let steps = all.acks.len();
+    let moving = all.first_progress.len();
+    let (a50, a99, amax) = summary(all.acks);
+    let (e50, e99, emax) = summary(all.ends);
     println!("\n## Steps over the event stream: 5 operators + 15 watchers, {secs} s\n");
     println!(
-        "{sessions} sessions, {steps} steps, {events} operator events and {watched} watcher \
-         events, each seen once and in order.\n"
+        "{sessions} sessions, {steps} steps ({moving} of them motions that reported progress), \
+         {events} operator events ({progress} progress) and {watched} watcher events \
+         ({watched_progress} progress), each seen once and in order.\n"
     );
     println!("| step, sent → | p50 ms | p99 ms | max ms |");
     println!("|---|---|---|---|");
     println!("| acknowledged (`command_started`) | {a50:.2} | {a99:.2} | {amax:.2} |");
+    if moving > 0 {
+        let (p50, p99, pmax) = summary(all.first_progress);
+        println!("| first `progress` of a motion | {p50:.2} | {p99:.2} | {pmax:.2} |");
+    }
     println!("| ended (reply after the `status`) | {e50:.2} | {e99:.2} | {emax:.2} |");
 }
 

@@ -38,7 +38,7 @@ pub use action::{
 };
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
 pub use sim::{
-    CellConfig, CellError, CellScenes, Fault, MotionSample, ObstacleChange, PlannedMotion,
-    SimulatedCell, target,
+    CellConfig, CellError, CellScenes, Fault, MotionProgress, MotionSample, ObstacleChange,
+    PlannedMotion, SimulatedCell, target,
 };
 pub use table::{SharedTable, TableBox, TableError};

@@ -231,6 +231,8 @@ pub struct SimulatedCell {
     tap: Option<MotionTap>,
     /// Called with every gross motion's plan and every online replan.
     plan_tap: Option<PlanTap>,
+    /// Where the motion under way stands (none between motions), for the tap.
+    progress: Option<MotionProgress>,
     /// Wall-clock and simulated time at the start of the current action (for pacing).
     paced_from: Option<(std::time::Instant, f64)>,
     /// Faults armed through [`ActionLevel::arm_fault`], in arming order.
@@ -279,6 +281,21 @@ pub struct MotionSample {
     pub joints: Joints,
     /// Gripper opening, metres.
     pub gripper_width_m: f64,
+    /// Where the motion this step belongs to stands.
+    pub progress: Option<MotionProgress>,
+}
+
+/// Where a gross or fine motion stands at one of its control steps: what a watcher needs for
+/// the fraction done (`(time_s - started_s) / (end_s - started_s)`, 1 at the last step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionProgress {
+    /// Simulated time the motion started executing (after planning), seconds.
+    pub started_s: f64,
+    /// Simulated time the motion ends as it is planned now, seconds: an online replan or a
+    /// safe stop moves it; a stop on contact ends the motion before it.
+    pub end_s: f64,
+    /// Online replans of the motion so far (a safe stop along the path counts as one).
+    pub replans: usize,
 }
 
 /// A cell's link to a [`SharedTable`].
@@ -459,6 +476,7 @@ impl SimulatedCell {
             table: None,
             tap: None,
             plan_tap: None,
+            progress: None,
             paced_from: None,
             armed: Vec::new(),
             slip_now: false,
@@ -757,6 +775,7 @@ impl SimulatedCell {
                 time_s: self.time_s,
                 joints: self.q,
                 gripper_width_m: self.width_m,
+                progress: self.progress,
             });
         }
         self.wait_for_wall_clock();
@@ -1062,6 +1081,7 @@ impl SimulatedCell {
         let mut dt = step_of(&traj);
         let mut t = 0.0;
         let mut motion = vec![(self.time_s, self.q)];
+        let started_s = self.time_s;
         loop {
             let duration = traj.duration_s();
             if t >= duration - 1e-9 {
@@ -1074,6 +1094,11 @@ impl SimulatedCell {
             self.time_s += t_next - t;
             t = t_next;
             motion.push((self.time_s, q));
+            self.progress = Some(MotionProgress {
+                started_s,
+                end_s: self.time_s + (duration - t),
+                replans: replans.len(),
+            });
             self.stepped();
             if f.norm() > 1.0 {
                 let with = with.map(|w| w.0);
@@ -1366,6 +1391,11 @@ impl SimulatedCell {
             self.time_s = t0 + dist * s / self.cfg.fine_speed_m_s;
             motion.push((self.time_s, q));
             self.apply_due();
+            self.progress = Some(MotionProgress {
+                started_s: t0,
+                end_s: t0 + dist / self.cfg.fine_speed_m_s,
+                replans: 0,
+            });
             self.stepped();
             let limit = guard.map_or(self.cfg.safety_force_n, |g| g.max_force_n);
             if f.norm() >= limit {
@@ -1711,6 +1741,7 @@ impl SimulatedCell {
         self.failure = None;
         self.trigger_armed(action);
         let mut batch = self.execute_unfaulted(action);
+        self.progress = None;
         self.slip_now = false;
         batch.failure = self.failure.take().or_else(|| match &batch.state {
             ActionState::Blocked { reason } | ActionState::Failed { reason } => Some(Failure {

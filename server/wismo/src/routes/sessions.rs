@@ -257,7 +257,33 @@ fn parse_create(
     }))
 }
 
-async fn start(state: &AppState, create: Create) -> Result<std::sync::Arc<Handle>, AppError> {
+/// The refusals of a create request beyond a bad field (`POST /api/plans`, `POST /api/teach`).
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // Described, never constructed: the handlers answer `AppError`s.
+enum CreateRefusal {
+    /// No interrupted session of that name
+    #[response(status = 404)]
+    NoLog(crate::wire::ErrorBodyDto),
+    /// The interrupted session is being resumed or its world differs
+    #[response(status = 409)]
+    Conflict(crate::wire::ErrorBodyDto),
+    /// The interrupted session's log cannot be resumed
+    #[response(status = 422)]
+    Unresumable(crate::wire::ErrorBodyDto),
+    /// The server runs as many sessions as it may
+    #[response(status = 429)]
+    TooMany(crate::wire::ErrorBodyDto),
+}
+
+/// Parses a create request with `defaults` and starts (or resumes) its session.
+async fn start(
+    state: &AppState,
+    headers: &HeaderMap,
+    query: Result<Query<PlanQuery>, QueryRejection>,
+    body: &Bytes,
+    defaults: Defaults,
+) -> Result<std::sync::Arc<Handle>, AppError> {
+    let create = parse_create(state, headers, query, body, defaults)?;
     let sessions = state.sessions().clone();
     // Setting up the cell may load the c-space tables from disk, and resuming replays a log:
     // not on the async runtime.
@@ -300,10 +326,7 @@ async fn start(state: &AppState, create: Create) -> Result<std::sync::Arc<Handle
     responses(
         (status = 201, description = "The session runs (or waits for `run`)", body = crate::wire::CreatedDto),
         (status = 400, description = "A bad plan or field: the message names it", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No interrupted session of that name", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "The interrupted session is being resumed or its world differs", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "The interrupted session's log cannot be resumed", body = crate::wire::ErrorBodyDto),
-        (status = 429, description = "The server runs as many sessions as it may", body = crate::wire::ErrorBodyDto)
+        CreateRefusal
     )
 )]
 pub(super) async fn create(
@@ -312,17 +335,11 @@ pub(super) async fn create(
     headers: HeaderMap,
     body: Bytes,
 ) -> Result<(StatusCode, Json<CreatedDto>), AppError> {
-    let create = parse_create(
-        &state,
-        &headers,
-        query,
-        &body,
-        Defaults {
-            run: true,
-            teaching: false,
-        },
-    )?;
-    let h = start(&state, create).await?;
+    let defaults = Defaults {
+        run: true,
+        teaching: false,
+    };
+    let h = start(&state, &headers, query, &body, defaults).await?;
     let snapshot = h.snapshot();
     Ok((
         StatusCode::CREATED,
@@ -360,10 +377,7 @@ pub(super) async fn create(
     responses(
         (status = 201, description = "The session document, paused, the operator in control", body = crate::wire::SessionDto),
         (status = 400, description = "A bad plan or field, or no operator", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No interrupted session of that name", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "The interrupted session is being resumed or its world differs", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "The interrupted session's log cannot be resumed", body = crate::wire::ErrorBodyDto),
-        (status = 429, description = "The server runs as many sessions as it may", body = crate::wire::ErrorBodyDto)
+        CreateRefusal
     )
 )]
 pub(super) async fn create_teaching(
@@ -372,17 +386,11 @@ pub(super) async fn create_teaching(
     headers: HeaderMap,
     body: Bytes,
 ) -> Result<Response, AppError> {
-    let create = parse_create(
-        &state,
-        &headers,
-        query,
-        &body,
-        Defaults {
-            run: false,
-            teaching: true,
-        },
-    )?;
-    let h = start(&state, create).await?;
+    let defaults = Defaults {
+        run: false,
+        teaching: true,
+    };
+    let h = start(&state, &headers, query, &body, defaults).await?;
     Ok((StatusCode::CREATED, json_text(h.full_document())).into_response())
 }
 

@@ -19,12 +19,14 @@
 //! *Architecture invariant:* knows nothing of HTTP; the routes parse requests into
 //! [`Command`]s and turn replies into responses.
 
+mod progress;
 mod viz;
 mod worker;
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
+pub use progress::{ProgressSink, ProgressTap};
 use tokio::sync::{broadcast, oneshot};
 pub use viz::RecordedCell;
 use wismo_cell::{CellConfig, CellScenes, SharedTable, SimulatedCell};
@@ -38,7 +40,9 @@ use wismo_viz::VizHandle;
 use crate::error::AppError;
 use crate::library::{RuleLibrary, RuleSet};
 use crate::store::Store;
-use crate::wire::{InterruptedDto, ProposalDto, SessionDto, SessionListDto, SessionSummaryDto};
+use crate::wire::{
+    EventBody, EventDto, InterruptedDto, ProposalDto, SessionDto, SessionListDto, SessionSummaryDto,
+};
 
 pub use viz::{begin_recording, begin_recording_with, checkpoint, log_event, log_lines};
 
@@ -179,6 +183,22 @@ struct Shared {
     stats: Mutex<BTreeMap<String, RuleStats>>,
 }
 
+impl Shared {
+    /// Numbers an event and publishes it: kept in the stream's past and sent to the
+    /// subscribers under one lock, so that numbers and the stream's order agree whoever emits
+    /// (the worker between actions, the cell's progress tap during one).
+    fn emit(&self, body: EventBody) {
+        let mut events = self.events.lock().unwrap_or_else(PoisonError::into_inner);
+        let seq = events.len();
+        let text: Arc<str> = serde_json::to_string(&EventDto { seq, body })
+            .unwrap_or_else(|e| format!("{{\"seq\":{seq},\"error\":\"{e}\"}}"))
+            .into();
+        events.push(text.clone());
+        // No receiver is fine: the events list keeps everything.
+        let _ = self.stream.send(StreamItem::Event { seq, text });
+    }
+}
+
 /// A session of the server, as readers and the routes see it.
 pub struct Handle {
     /// Its number in this server.
@@ -187,6 +207,8 @@ pub struct Handle {
     pub name: String,
     commands: mpsc::SyncSender<Job>,
     shared: Arc<Shared>,
+    /// The progress of the action under way.
+    progress: ProgressTap,
 }
 
 impl Handle {
@@ -221,8 +243,7 @@ impl Handle {
     /// log so far (`GET /api/sessions/{id}` and command replies). Built from the stored texts
     /// without parsing them again: a long session's document costs its length, not more.
     pub fn full_document(&self) -> String {
-        let snapshot = self.snapshot();
-        let mut doc = serde_json::to_string(&*snapshot).unwrap_or_else(|_| "{}".to_owned());
+        let mut doc = self.snapshot_text();
         // The snapshot is an object: its closing brace makes room for the two arrays.
         doc.pop();
         doc.push_str(if doc.ends_with('{') {
@@ -243,14 +264,29 @@ impl Handle {
         doc
     }
 
+    /// The snapshot as JSON text, with the progress of the action under way if one is (the
+    /// worker's snapshots are made between actions).
+    fn snapshot_text(&self) -> String {
+        let mut doc = serde_json::to_string(&*self.snapshot())
+            .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
+        if let Some(p) = self.progress.latest()
+            && let Ok(p) = serde_json::to_string(&p)
+            && doc.ends_with('}')
+        {
+            doc.pop();
+            doc.push_str(",\"progress\":");
+            doc.push_str(&p);
+            doc.push('}');
+        }
+        doc
+    }
+
     /// Subscribes to the stream, and the events before the subscription (nothing is lost or
     /// sent twice: events in both carry the same `seq`, and the caller skips those it sent).
     pub fn subscribe(&self) -> (broadcast::Receiver<StreamItem>, Vec<Arc<str>>, Arc<str>) {
         let rx = self.shared.stream.subscribe();
         let past = self.events();
-        let snapshot = serde_json::to_string(&*self.snapshot())
-            .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
-            .into();
+        let snapshot = self.snapshot_text().into();
         (rx, past, snapshot)
     }
 
@@ -741,6 +777,7 @@ impl Sessions {
             stream,
             stats: Mutex::new(BTreeMap::new()),
         });
+        let progress = session.session().cell().progress().clone();
         let mut w = worker::Worker::new(worker::Parts {
             id,
             name: name.clone(),
@@ -755,6 +792,12 @@ impl Sessions {
             run,
         });
         w.publish();
+        // Live from here: the replay of a resumed session's log reported nothing, and its
+        // events were published just now, before any action's progress.
+        let sink = shared.clone();
+        progress.set_sink(Box::new(move |p| {
+            sink.emit(EventBody::Progress { progress: p });
+        }));
         std::thread::Builder::new()
             .name(format!("session-{id}"))
             .spawn(move || w.serve(rx))
@@ -764,6 +807,7 @@ impl Sessions {
             name,
             commands,
             shared,
+            progress,
         });
         inner.sessions.insert(id, handle.clone());
         Ok(handle)

@@ -21,6 +21,7 @@ use wismo_planning::Event;
 use wismo_robot::World;
 use wismo_viz::{CSpaceViz, GrossMotion, SessionRecording, SessionViz, VizCommand, VizHandle};
 
+use super::progress::ProgressTap;
 use crate::store::{OperationMark, RecordingSummary};
 
 /// How long a session waits for its recording to be flushed or closed at most.
@@ -58,6 +59,8 @@ pub struct RecordedCell {
     viz: SessionViz,
     world: Arc<World>,
     actions: usize,
+    /// The progress of the action under way, from the cell's control steps.
+    progress: ProgressTap,
     /// What the cycle's events add (text lines, the summary); shared with [`log_event`],
     /// which sees the cell through the session (read-only).
     log: Mutex<EventLog>,
@@ -89,7 +92,10 @@ impl RecordedCell {
         mut on_sample: Option<SampleTap>,
     ) -> RecordedCell {
         let arm = viz.clone();
+        let progress = ProgressTap::new(cell.robot().clone());
+        let tap = progress.clone();
         cell.set_tap(move |s| {
+            tap.sample(s);
             if let Some(f) = on_sample.as_mut() {
                 f(s);
             }
@@ -112,6 +118,7 @@ impl RecordedCell {
             viz,
             world: world.clone(),
             actions: 0,
+            progress,
             log: Mutex::new(EventLog {
                 summary,
                 path,
@@ -128,6 +135,11 @@ impl RecordedCell {
     /// Elementary actions executed so far.
     pub fn actions(&self) -> usize {
         self.actions
+    }
+
+    /// The progress reporting of the action under way.
+    pub fn progress(&self) -> &ProgressTap {
+        &self.progress
     }
 
     /// The session's recording.
@@ -148,7 +160,9 @@ impl RecordedCell {
 
 impl ActionLevel for RecordedCell {
     fn execute(&mut self, action: &Action) -> SensorBatch {
+        self.progress.begin(self.actions, action);
         let batch = self.cell.execute(action);
+        self.progress.end();
         self.actions += 1;
         log_batch(&self.viz, &self.world, &self.cell, &batch);
         batch

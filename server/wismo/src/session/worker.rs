@@ -14,8 +14,8 @@ use crate::library::{Change, RuleLibrary, RuleSet};
 use crate::persist::InstructionLog;
 use crate::store::Store;
 use crate::wire::{
-    AcceptReportDto, AnswersDto, BatchDto, DeviationDto, EventBody, EventDto, FailureDto, FaultDto,
-    OfferDto, OperationDto, OutcomeDto, PredictionDto, ProposalDto, QuestionDto, ReportedActionDto,
+    AcceptReportDto, AnswersDto, BatchDto, DeviationDto, EventBody, FailureDto, FaultDto, OfferDto,
+    OperationDto, OutcomeDto, PredictionDto, ProposalDto, QuestionDto, ReportedActionDto,
     SessionDto, event_body, failure_of,
 };
 
@@ -67,8 +67,6 @@ pub(super) struct Worker {
     driving: Driving,
     /// Cycle events already published.
     published: usize,
-    /// The next event number of the stream.
-    seq: usize,
     version: u64,
     questions: usize,
     last_batch: Option<BatchDto>,
@@ -112,6 +110,7 @@ pub(super) fn placeholder(id: u64, name: &str) -> SessionDto {
         report: Vec::new(),
         library: String::new(),
         events: None,
+        progress: None,
     }
 }
 
@@ -195,7 +194,6 @@ impl Worker {
             shared: p.shared,
             driving: if p.run { Driving::Run } else { Driving::Step },
             published: 0,
-            seq: 0,
             version: 0,
             questions: p.questions,
             last_batch: None,
@@ -515,24 +513,7 @@ impl Worker {
     }
 
     fn emit(&mut self, body: EventBody) {
-        let dto = EventDto {
-            seq: self.seq,
-            body,
-        };
-        let text: Arc<str> = serde_json::to_string(&dto)
-            .unwrap_or_else(|e| format!("{{\"seq\":{},\"error\":\"{e}\"}}", self.seq))
-            .into();
-        self.shared
-            .events
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push(text.clone());
-        // No receiver is fine: the events list keeps everything.
-        let _ = self.shared.stream.send(StreamItem::Event {
-            seq: self.seq,
-            text,
-        });
-        self.seq += 1;
+        self.shared.emit(body);
     }
 
     /// Publishes the new events, the report and the snapshot; logs to the viewer.
@@ -689,6 +670,7 @@ impl Worker {
                 .collect(),
             library: s.library().to_text(),
             events: None,
+            progress: None,
         }
     }
 }

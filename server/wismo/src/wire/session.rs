@@ -485,6 +485,15 @@ pub enum EventBody {
         /// Who drives it (the operator named, else `api`).
         by: String,
     },
+    /// Where the action under way stands: sent while it executes (a gross or fine motion),
+    /// at most one per [`PROGRESS_PERIOD_S`] of simulated time, never at its last control step
+    /// (its end is its `action_executed`). Not in the instruction log: derived from the motion,
+    /// which a resume re-creates.
+    Progress {
+        /// The progress.
+        #[serde(flatten)]
+        progress: ProgressDto,
+    },
     /// The cycle's status changed.
     Status {
         /// The new status (`running`, `paused`, `needs_instruction`, `completed`, `failed`,
@@ -493,6 +502,44 @@ pub enum EventBody {
         /// Why, if it stopped.
         reason: Option<String>,
     },
+}
+
+/// Simulated time between two `progress` events of one action at least, seconds: ten per
+/// simulated second at most, whatever the control rate (100 Hz) or the pace.
+pub const PROGRESS_PERIOD_S: f64 = 0.1;
+
+/// Where the motion under way stands, as the `progress` events and the session document of
+/// `GET /api/sessions/{id}` during an action say it.
+///
+/// Progress events of an action come while it executes, before the step's own events (the
+/// rules fired, `action_selected`, `action_executed`), which are published once it ends.
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct ProgressDto {
+    /// The action's number in the session (0-based): the document's `actions` before it ends.
+    pub action_index: usize,
+    /// The action type (`gross_motion`, `fine_motion`).
+    pub action: &'static str,
+    /// Where it goes (the target's symbolic name).
+    pub target: String,
+    /// Fraction of the motion done, by simulated time: in (0, 1).
+    pub fraction: f64,
+    /// Simulated time since the motion started executing, seconds.
+    pub elapsed_s: f64,
+    /// The motion's whole simulated duration as planned now, seconds (a replan or a safe stop
+    /// changes it).
+    pub total_s: f64,
+    /// The session's simulated clock, seconds.
+    pub time_s: f64,
+    /// The tool point (between the jaws), world frame, metres.
+    pub tool_m: [f64; 3],
+    /// The wrist centre (what gross motions plan), world frame, metres.
+    pub wrist_m: [f64; 3],
+    /// The arm's kinematic branch (`front-up-noflip`): in the action's first progress event and
+    /// whenever it changed since the previous one, else absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub branch: Option<String>,
+    /// Online replans of the motion so far (a safe stop along the path counts as one).
+    pub replans: usize,
 }
 
 /// The wire form of a cycle event; `controller` is who controls the session (the chooser of
@@ -1358,6 +1405,10 @@ pub struct SessionDto {
     /// Every event so far (only in `GET /api/sessions/{id}`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub events: Option<Vec<EventDto>>,
+    /// The action under way, while one executes (in `GET /api/sessions/{id}` and the first
+    /// snapshot of the event stream; the stream's own snapshots come between actions).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub progress: Option<ProgressDto>,
 }
 
 /// The answer to `POST /api/plans`.
