@@ -110,7 +110,7 @@ impl ProgressTap {
         let total_s = p.end_s - p.started_s;
         let elapsed_s = s.time_s - p.started_s;
         // The motion's end is the action's own event; a zero-length motion has no progress.
-        if !(total_s > 1e-9 && elapsed_s < total_s - 1e-9 && elapsed_s > 0.0) {
+        if total_s <= 1e-9 || elapsed_s <= 0.0 || elapsed_s >= total_s - 1e-9 {
             return;
         }
         // The tolerance keeps the control step's rounding (steps a little under 10 ms) from
