@@ -2057,3 +2057,64 @@ pub fn target(
         world_from_tool: moved,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+    use std::sync::{Arc, Mutex};
+
+    use super::*;
+    use crate::ForceGuard;
+
+    /// Every control step of a gross and of a fine motion says where the motion stands: the
+    /// same start, the planned end that the motion then really ends at (no replan here), and
+    /// steps of other actions say nothing.
+    #[test]
+    fn control_steps_carry_the_motions_progress() {
+        let w = World::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab"),
+        )
+        .unwrap();
+        let mut c = SimulatedCell::new(&w, CellConfig::default()).unwrap();
+        let seen: Arc<Mutex<Vec<MotionSample>>> = Arc::default();
+        let tap = seen.clone();
+        c.set_tap(move |s| tap.lock().unwrap().push(*s));
+        let to =
+            |object: &str, position: &str| target(&w, object, position, Vec3::zeros()).unwrap();
+        let actions = [
+            Action::GrossMotion {
+                target: to("probe_1", "pre"),
+            },
+            Action::OpenGripper,
+            Action::FineMotion {
+                target: to("probe_1", "grip"),
+                guard: Some(ForceGuard { max_force_n: 10.0 }),
+            },
+        ];
+        for action in &actions {
+            let before_s = c.time_s();
+            seen.lock().unwrap().clear();
+            let b = c.execute(action);
+            let samples = seen.lock().unwrap().clone();
+            if matches!(action, Action::OpenGripper) {
+                assert!(samples.iter().all(|s| s.progress.is_none()));
+                continue;
+            }
+            assert_eq!(b.state, ActionState::Completed, "{action:?}");
+            assert!(samples.len() > 2, "{action:?}");
+            for s in &samples {
+                let p = s.progress.expect("a motion's step has its progress");
+                assert!((p.started_s - before_s).abs() < 1e-12, "{p:?}");
+                assert!((p.end_s - b.time_s).abs() < 1e-9, "{p:?} vs {}", b.time_s);
+                assert_eq!(p.replans, 0);
+                assert!(
+                    s.time_s > p.started_s && s.time_s <= p.end_s + 1e-9,
+                    "{s:?}"
+                );
+            }
+            let last = samples.last().unwrap();
+            assert!((last.time_s - b.time_s).abs() < 1e-9);
+        }
+    }
+}
