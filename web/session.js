@@ -157,10 +157,10 @@ function showProgress(p) {
   box.querySelector('progress').value = p.fraction;
   box.setAttribute('aria-valuenow', String(p.fraction));
   Object.assign(box.dataset, { action: p.action_index, fraction: p.fraction, seq: p.seq ?? '' });
-  box.querySelector('span').textContent = u.tidy(` action ${p.action_index + 1}: ${p.action} to ${p.target} · ` +
+  box.querySelector('span').textContent = ` action ${p.action_index + 1}: ${p.action} to ${u.tidy(p.target)} · ` +
     `${u.num(p.fraction * 100, 0)} % · ${u.seconds(p.elapsed_s)} of ${u.seconds(p.total_s)} · ` +
     `tool at ${u.mmVec(p.tool_m)}` + (progressBranch.branch ? ` · branch ${progressBranch.branch}` : '') +
-    (p.replans ? ` · ${p.replans} replan${p.replans > 1 ? 's' : ''}` : ''));
+    (p.replans ? ` · ${p.replans} replan${p.replans > 1 ? 's' : ''}` : '');
 }
 
 const opText = (o) => (o ? `${o.operator}, ${o.gripped}, ${o.target}` : '');
