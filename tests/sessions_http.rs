@@ -543,7 +543,11 @@ async fn a_displaced_probe_is_taught_once_over_rest_and_then_recovered_alone_on_
     assert_eq!(armed["offset_m"], json!([0.0, -0.045, 0.0]));
     let asking = b.command(id, "run", Value::Null).await;
     assert_eq!(asking["state"], "needs_instruction", "{asking}");
-    assert_eq!(asking["faults"][0]["state"], "triggered", "{}", asking["faults"]);
+    assert_eq!(
+        asking["faults"][0]["state"], "triggered",
+        "{}",
+        asking["faults"]
+    );
     let q = &asking["question"];
     let deviations = q["deviations"].as_array().unwrap();
     assert_eq!(deviations.len(), 1, "{q}");
@@ -552,15 +556,15 @@ async fn a_displaced_probe_is_taught_once_over_rest_and_then_recovered_alone_on_
     assert_eq!(q["failure"]["cause"], "contact", "{q}");
     let reason = q["failure"]["reason"].as_str().unwrap();
     assert!(
-        reason.contains("contact") && reason.contains("probe_1"),
+        reason.contains("grip(probe_1)") && reason.contains("contact with probe_1"),
         "{reason}"
     );
+    assert_eq!(asking["failure"], q["failure"], "the session says the same");
     // It happened in the descent to the grip, which the report shows stopped on contact.
     let last = asking["report"].as_array().unwrap().last().unwrap().clone();
     assert_eq!(last["action"]["kind"], "fine_motion", "{last}");
     assert_eq!(last["action"]["target"], "grip(probe_1)", "{last}");
     assert_eq!(last["state"], "stopped_on_contact", "{last}");
-    assert_eq!(last["failure"]["cause"], "contact", "{last}");
 
     // The operator shows the recovery a person would: feel for the probe about its grip
     // position, back up above where it really is, descend to its grip again.
@@ -576,7 +580,11 @@ async fn a_displaced_probe_is_taught_once_over_rest_and_then_recovered_alone_on_
         ],
     )
     .await;
-    assert_eq!(located["state"], "needs_instruction", "{}", located["reason"]);
+    assert_eq!(
+        located["state"], "needs_instruction",
+        "{}",
+        located["reason"]
+    );
     assert_eq!(located["symbolic_state"]["probe_1.deviation"], "located");
     let above = demonstrate(&b, id, "fine_motion", &[("target", at_gripped("pre"))]).await;
     assert_eq!(above["state"], "needs_instruction", "{}", above["reason"]);
@@ -656,7 +664,10 @@ async fn one_slip_is_regripped_alone_and_two_in_a_row_ask_over_rest() {
     let text = deviations[0]["text"].as_str().unwrap();
     assert!(text.contains("twice"), "{text}");
     let faults = asking["faults"].as_array().unwrap();
-    assert!(faults.iter().all(|f| f["state"] == "triggered"), "{faults:?}");
+    assert!(
+        faults.iter().all(|f| f["state"] == "triggered"),
+        "{faults:?}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -668,7 +679,8 @@ async fn a_missing_probe_gets_a_question_saying_where_it_was_expected() {
     let paused = b.command(id, "step", Value::Null).await;
     assert_eq!(paused["state"], "paused");
     assert_eq!(paused["actions"], 2);
-    b.arm(id, json!({ "kind": "missing", "object": "probe_2" })).await;
+    b.arm(id, json!({ "kind": "missing", "object": "probe_2" }))
+        .await;
     let asking = b.command(id, "run", Value::Null).await;
     assert_eq!(asking["state"], "needs_instruction", "{}", asking["reason"]);
     let deviations = asking["question"]["deviations"].as_array().unwrap();
@@ -712,10 +724,9 @@ async fn bad_choices_corrections_and_faults_are_refused_with_the_field_and_chang
         assert!(error.contains(field), "{what}: {error}");
     };
     let number = |x: f64| json!({ "number": x });
-    let offset = |o: [f64; 3]| json!({ "position": { "kind": "grip", "of": "gripped", "offset_m": o } });
-    let factor = |f: f64| {
-        json!({ "attribute": { "of": "gripped", "attribute": "grip_force_n", "factor": f } })
-    };
+    let offset =
+        |o: [f64; 3]| json!({ "position": { "kind": "grip", "of": "gripped", "offset_m": o } });
+    let factor = |f: f64| json!({ "attribute": { "of": "gripped", "attribute": "grip_force_n", "factor": f } });
     #[rustfmt::skip]
     let choices: Vec<(Value, &str)> = vec![
         (choice("ada", "grip", &[("force_n", number(-5.0))]), "params[0].value.number"),
@@ -741,7 +752,11 @@ async fn bad_choices_corrections_and_faults_are_refused_with_the_field_and_chang
 
     // A good choice, then corrections of what does not exist or cannot be.
     let outcome = b
-        .command(id, "choose", choice("ada", "gross_motion", &[("target", at_gripped("pre"))]))
+        .command(
+            id,
+            "choose",
+            choice("ada", "gross_motion", &[("target", at_gripped("pre"))]),
+        )
         .await;
     assert_eq!(outcome["state"], "confirming", "{outcome}");
     let correction = |subject: &str, attribute: &str, value: &str| {

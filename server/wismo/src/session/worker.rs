@@ -580,7 +580,16 @@ impl Worker {
                 op: OperationDto::from_op(&q.op),
                 state: q.state.clone(),
                 why: q.why.clone(),
-                failure: self.last_failure.clone(),
+                // The cycle's own account first: a guarded stop that the classification found
+                // to be a deviation is the failure to recover from, in the cycle's words.
+                failure: q
+                    .failure
+                    .as_ref()
+                    .map(|f| {
+                        let state = self.last_failure.as_ref().map_or("failed", |l| l.state);
+                        FailureDto::from_failure(state, f)
+                    })
+                    .or_else(|| self.last_failure.clone()),
                 deviations: q
                     .deviations
                     .iter()
@@ -650,7 +659,10 @@ impl Worker {
             operations_completed,
             reason,
             failed_operation,
-            failure: self.last_failure.clone(),
+            failure: question
+                .as_ref()
+                .and_then(|q| q.failure.clone())
+                .or_else(|| self.last_failure.clone()),
             questions: self.questions,
             answers: AnswersDto::from_answers(s.answers()),
             question,
