@@ -189,23 +189,31 @@ where
     }
 }
 
+/// A plan session `put, probe_1, freezer` that waits for `step` or `run`: its number and the
+/// URL of its event stream.
+async fn waiting_put(base: &str) -> (u64, String) {
+    let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
+    let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
+    assert_eq!(status, 201, "{v}");
+    let id = v["session"].as_u64().unwrap();
+    let ws_base = base.replacen("http://", "ws://", 1);
+    (id, format!("{ws_base}/api/sessions/{id}/events"))
+}
+
 #[test]
 fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
-    let ws_base = base.replacen("http://", "ws://", 1);
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
-        let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-        let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
-        assert_eq!(status, 201, "{v}");
-        let id = v["session"].as_u64().unwrap();
-        let url = format!("{ws_base}/api/sessions/{id}/events");
+        let (id, url) = waiting_put(&base).await;
 
         // Without the token the stream watches but does not drive.
         let (mut watcher, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
         watcher
-            .send(Message::text(json!({"command": "step", "request": "w1"}).to_string()))
+            .send(Message::text(
+                json!({"command": "step", "request": "w1"}).to_string(),
+            ))
             .await
             .unwrap();
         let seen = read_until(&mut watcher, |v| v["kind"] == "reply").await;
@@ -213,7 +221,10 @@ fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
         assert_eq!(reply["ok"], false, "{reply}");
         assert_eq!(reply["status"], 401, "{reply}");
         assert_eq!(reply["request"], "w1");
-        assert!(seen.iter().all(|v| v["kind"] != "command_started"), "{seen:?}");
+        assert!(
+            seen.iter().all(|v| v["kind"] != "command_started"),
+            "{seen:?}"
+        );
 
         let mut req = url.as_str().into_client_request().unwrap();
         req.headers_mut().insert(
@@ -278,7 +289,12 @@ fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
         // Text that is no command ends the stream, as before.
         operator.send(Message::text("step")).await.unwrap();
         let got = read_until(&mut operator, |v| v["error"].is_string()).await;
-        assert!(got.last().unwrap()["error"].as_str().unwrap().contains("not a command"));
+        assert!(
+            got.last().unwrap()["error"]
+                .as_str()
+                .unwrap()
+                .contains("not a command")
+        );
     });
 }
 
@@ -306,14 +322,9 @@ where
 fn a_stepped_gross_motion_reports_its_progress_in_order_to_every_watcher() {
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
-    let ws_base = base.replacen("http://", "ws://", 1);
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
-        let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-        let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
-        assert_eq!(status, 201, "{v}");
-        let id = v["session"].as_u64().unwrap();
-        let url = format!("{ws_base}/api/sessions/{id}/events");
+        let (id, url) = waiting_put(&base).await;
         let (mut w1, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
         let (mut w2, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
         let mut req = url.as_str().into_client_request().unwrap();
@@ -365,7 +376,10 @@ fn a_stepped_gross_motion_reports_its_progress_in_order_to_every_watcher() {
                 continue;
             }
             gross += 1;
-            assert!(!progress.is_empty(), "a gross motion reports progress: {got:?}");
+            assert!(
+                !progress.is_empty(),
+                "a gross motion reports progress: {got:?}"
+            );
             let index = progress[0]["action_index"].as_u64().unwrap();
             let total_s = progress[0]["total_s"].as_f64().unwrap();
             assert!(total_s > 0.0, "{}", progress[0]);
@@ -379,7 +393,10 @@ fn a_stepped_gross_motion_reports_its_progress_in_order_to_every_watcher() {
                 let fraction = p["fraction"].as_f64().unwrap();
                 assert!(fraction > 0.0 && fraction < 1.0, "{p}");
                 // No replan: the planned duration holds throughout.
-                assert!((p["total_s"].as_f64().unwrap() - total_s).abs() < 1e-9, "{p}");
+                assert!(
+                    (p["total_s"].as_f64().unwrap() - total_s).abs() < 1e-9,
+                    "{p}"
+                );
                 let elapsed = p["elapsed_s"].as_f64().unwrap();
                 assert!((fraction * total_s - elapsed).abs() < 1e-9, "{p}");
                 assert!(
@@ -425,7 +442,11 @@ fn a_stepped_gross_motion_reports_its_progress_in_order_to_every_watcher() {
         let events = doc["events"].as_array().unwrap();
         let last = events.last().unwrap()["seq"].as_u64().unwrap();
         let first = operator_seen[0]["seq"].as_u64().unwrap() as usize;
-        assert_eq!(&events[first..], &operator_seen[..], "the operator's stream");
+        assert_eq!(
+            &events[first..],
+            &operator_seen[..],
+            "the operator's stream"
+        );
         let seen1 = events_until(&mut w1, last).await;
         let seen2 = events_until(&mut w2, last).await;
         assert_eq!(&seen1, events, "watcher 1");
