@@ -267,18 +267,15 @@ impl Handle {
     /// The snapshot as JSON text, with the progress of the action under way if one is (the
     /// worker's snapshots are made between actions).
     fn snapshot_text(&self) -> String {
-        let mut doc = serde_json::to_string(&*self.snapshot())
-            .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
-        if let Some(p) = self.progress.latest()
-            && let Ok(p) = serde_json::to_string(&p)
-            && doc.ends_with('}')
-        {
-            doc.pop();
-            doc.push_str(",\"progress\":");
-            doc.push_str(&p);
-            doc.push('}');
-        }
-        doc
+        let snapshot = self.snapshot();
+        let text = match self.progress.latest() {
+            Some(progress) => serde_json::to_string(&SessionDto {
+                progress: Some(progress),
+                ..(*snapshot).clone()
+            }),
+            None => serde_json::to_string(&*snapshot),
+        };
+        text.unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
     }
 
     /// Subscribes to the stream, and the events before the subscription (nothing is lost or
