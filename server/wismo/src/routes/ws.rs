@@ -229,15 +229,24 @@ fn start_command(m: CommandMessage, commands: &Commands) {
             );
         }
     };
-    let handle = commands.handle.clone();
+    // Queued here, on the stream's own task: a command that starts now has its
+    // `command_started` on the stream before this task sends anything else.
+    let announce = Announce {
+        request: m.request.clone(),
+    };
+    let answer = match commands
+        .handle
+        .send(m.operator.clone(), command, Some(announce))
+    {
+        Ok(answer) => answer,
+        Err(e) => return refused(&m, e),
+    };
+    let id = commands.handle.id;
     let replies = commands.replies_tx.clone();
     tokio::spawn(async move {
-        let announce = Announce {
-            request: m.request.clone(),
-        };
-        let result = handle
-            .command_announced(m.operator.clone(), command, Some(announce))
-            .await;
+        let result = answer
+            .await
+            .unwrap_or_else(|_| Err(AppError::internal(format!("session {id} stopped"))));
         let _ = replies.send(reply_text(&m, result));
     });
 }

@@ -19,6 +19,7 @@
 //! *Architecture invariant:* knows nothing of HTTP; the routes parse requests into
 //! [`Command`]s and turn replies into responses.
 
+mod gate;
 mod progress;
 mod viz;
 mod worker;
@@ -146,7 +147,8 @@ struct Job {
     operator: Option<String>,
     command: Command,
     /// Announce the command's start on the event stream (`command_started`, with this request
-    /// tag), so that its sender knows at once that it runs.
+    /// tag), so that its sender knows at once that it runs. `None` also when the sender has
+    /// announced it already ([`gate`]).
     announce: Option<Announce>,
     reply: oneshot::Sender<Result<Reply, AppError>>,
 }
@@ -181,6 +183,8 @@ struct Shared {
     records: Mutex<Vec<serde_json::Value>>,
     stream: broadcast::Sender<StreamItem>,
     stats: Mutex<BTreeMap<String, RuleStats>>,
+    /// Whether a command sent now starts now.
+    gate: Mutex<gate::Gate>,
 }
 
 impl Shared {
@@ -196,6 +200,10 @@ impl Shared {
         events.push(text.clone());
         // No receiver is fine: the events list keeps everything.
         let _ = self.stream.send(StreamItem::Event { seq, text });
+    }
+
+    fn gate(&self) -> std::sync::MutexGuard<'_, gate::Gate> {
+        self.gate.lock().unwrap_or_else(PoisonError::into_inner)
     }
 }
 
@@ -297,24 +305,50 @@ impl Handle {
         self.command_announced(operator, command, None).await
     }
 
-    /// [`Handle::command`], and with `announce` the worker puts a numbered `command_started`
-    /// event on the stream when it starts the command (for a step: when its action starts),
-    /// long before the answer of a motion.
+    /// [`Handle::command`], and with `announce` a numbered `command_started` event goes on the
+    /// stream when the command starts (for a step: when its action starts), long before the
+    /// answer of a motion.
     pub async fn command_announced(
         &self,
         operator: Option<String>,
         command: Command,
         announce: Option<Announce>,
     ) -> Result<Reply, AppError> {
+        self.send(operator, command, announce)?
+            .await
+            .map_err(|_| AppError::internal(format!("session {} stopped", self.id)))?
+    }
+
+    /// Queues a command; its answer comes on the receiver. With `announce`, a command that
+    /// starts now — the worker waits with nothing queued and the command passes the session's
+    /// checks ([`gate`]) — has its `command_started` event on the stream when this returns;
+    /// any other has it from the worker when it starts. A full queue is a 429; a session whose
+    /// worker has ended answers that it has.
+    pub fn send(
+        &self,
+        operator: Option<String>,
+        command: Command,
+        announce: Option<Announce>,
+    ) -> Result<oneshot::Receiver<Result<Reply, AppError>>, AppError> {
         let (tx, rx) = oneshot::channel();
-        self.commands
-            .try_send(Job {
-                operator,
-                command,
-                announce,
-                reply: tx,
-            })
-            .map_err(|e| match e {
+        // Held until the event is out: the worker takes the command under this lock, so
+        // nothing it does comes before the announcement.
+        let mut gate = self.shared.gate();
+        let starts = gate.queue(&command, operator.as_deref(), announce.is_some());
+        let started = starts.as_ref().map(|by| EventBody::CommandStarted {
+            command: command.name(),
+            request: announce.as_ref().and_then(|a| a.request.clone()),
+            by: by.clone(),
+        });
+        let job = Job {
+            operator,
+            command,
+            announce: if started.is_some() { None } else { announce },
+            reply: tx,
+        };
+        if let Err(e) = self.commands.try_send(job) {
+            gate.unqueue();
+            return Err(match e {
                 mpsc::TrySendError::Full(_) => AppError::TooManyRequests(format!(
                     "session {} has {MAX_QUEUED_COMMANDS} commands queued; try again",
                     self.id
@@ -322,9 +356,12 @@ impl Handle {
                 mpsc::TrySendError::Disconnected(_) => {
                     AppError::Conflict(format!("session {} has ended", self.id))
                 }
-            })?;
-        rx.await
-            .map_err(|_| AppError::internal(format!("session {} stopped", self.id)))?
+            });
+        }
+        if let Some(body) = started {
+            self.shared.emit(body);
+        }
+        Ok(rx)
     }
 
     fn is_final(&self) -> bool {
@@ -773,6 +810,7 @@ impl Sessions {
             records: Mutex::new(session.records().iter().map(Record::to_json).collect()),
             stream,
             stats: Mutex::new(BTreeMap::new()),
+            gate: Mutex::new(gate::Gate::default()),
         });
         let progress = session.session().cell().progress().clone();
         let mut w = worker::Worker::new(worker::Parts {

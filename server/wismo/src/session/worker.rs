@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use wismo_cell::ActionLevel as _;
 use wismo_planning::{Event, InstructionSession, TeachError, TeachState};
 
+use super::gate::StartState;
 use super::{Command, Job, RecordedCell, Reply, Shared, StreamItem};
 use crate::error::AppError;
 use crate::library::{Change, RuleLibrary, RuleSet};
@@ -206,7 +207,10 @@ impl Worker {
 
     pub(super) fn serve(mut self, rx: mpsc::Receiver<Job>) {
         self.keep_running(&rx);
-        while let Ok(job) = rx.recv() {
+        loop {
+            self.wait_open();
+            let Ok(job) = rx.recv() else { break };
+            self.shared.gate().took();
             let reply = self.handle(job.operator.as_deref(), job.command, job.announce);
             let go_on = reply.is_ok();
             // Answered once the command is done and durable; running on may take long, and its
@@ -216,6 +220,16 @@ impl Worker {
                 self.keep_running(&rx);
             }
         }
+    }
+
+    /// About to wait for the next command: publishes what is not yet, then opens the gate
+    /// ([`super::gate`]) with what a command's start depends on, so that a stream command
+    /// starting now is announced by its sender.
+    fn wait_open(&mut self) {
+        if self.session.session().events().len() > self.published {
+            self.publish();
+        }
+        self.shared.gate().open(StartState::of(&self.session));
     }
 
     /// Who drives the cycle for a command: the named operator, else whoever controls the
@@ -257,6 +271,7 @@ impl Worker {
                 last_publish = Instant::now();
             }
             while let Ok(job) = rx.try_recv() {
+                self.shared.gate().took();
                 let reply = self.handle(job.operator.as_deref(), job.command, job.announce);
                 let _ = job.reply.send(reply);
             }
@@ -423,19 +438,9 @@ impl Worker {
         })
     }
 
-    /// Whether `cmd` from `op` passes the session's checks and starts now (so that announcing
-    /// its start never precedes a refusal): the driver may drive, and a step or run finds the
-    /// session between actions, an abort one that has not ended.
+    /// Whether `cmd` from `op` passes the session's checks and starts now.
     fn will_start(&self, cmd: &Command, op: &str) -> bool {
-        let may_drive = self.session.controller().is_none_or(|c| c == op);
-        let state = self.session.state();
-        may_drive
-            && match cmd {
-                Command::Step | Command::Run => *state == TeachState::Paused,
-                Command::Pause => true,
-                Command::Abort => !state.is_final(),
-                _ => false,
-            }
+        StartState::of(&self.session).will_start(cmd, op)
     }
 
     /// Accepts the proposal into the library: under the library's write lock the session first

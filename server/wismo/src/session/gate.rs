@@ -1,0 +1,183 @@
+//! Whether a command starts the moment it is sent, so that its sender can announce the start.
+//!
+//! A stream command's acknowledgement (`command_started`) says that the command runs. The
+//! worker can always announce it, but then the acknowledgement waits until the session thread
+//! gets a core — on a busy machine, among other sessions' threads simulating motions unpaced.
+//! So the worker opens a *gate* whenever it waits for its next command with every event
+//! published and nothing queued, and leaves in it what a start depends on (the controller,
+//! whether the session is between actions or has ended). A sender that finds the gate open and
+//! the command starting announces the start itself, closes the gate and queues the command
+//! marked as announced, all under the gate's lock: the event is numbered before anything the
+//! command does, exactly as if the worker had sent it, and no other command can slip in between.
+//! Otherwise (the worker busy, commands queued, the command refused or only perhaps starting)
+//! the worker decides and announces as before.
+
+use wismo_cell::ActionLevel;
+use wismo_planning::{InstructionSession, TeachState};
+
+use super::Command;
+
+/// What decides whether a driving command starts now.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(super) struct StartState {
+    /// Who controls the session.
+    controller: Option<String>,
+    /// Between two actions: a step or run starts now.
+    paused: bool,
+    /// Nothing more can happen.
+    ended: bool,
+}
+
+impl StartState {
+    /// The session as it stands.
+    pub(super) fn of<A: ActionLevel>(session: &InstructionSession<A>) -> StartState {
+        StartState {
+            controller: session.controller().map(str::to_owned),
+            paused: *session.state() == TeachState::Paused,
+            ended: session.state().is_final(),
+        }
+    }
+
+    /// Who drives a command that names `operator` (or none), if anyone may: the named
+    /// operator, else the REST client (`api`) of a session nobody controls.
+    pub(super) fn driver(&self, operator: Option<&str>) -> Option<String> {
+        match (operator, &self.controller) {
+            (Some(o), _) => Some(o.to_owned()),
+            (None, None) => Some("api".to_owned()),
+            (None, Some(_)) => None,
+        }
+    }
+
+    /// Whether `cmd` from `op` passes the session's checks and starts now (so that announcing
+    /// its start never precedes a refusal): the driver may drive, and a step or run finds the
+    /// session between actions, an abort one that has not ended.
+    pub(super) fn will_start(&self, cmd: &Command, op: &str) -> bool {
+        let may_drive = self.controller.as_deref().is_none_or(|c| c == op);
+        may_drive
+            && match cmd {
+                Command::Step | Command::Run => self.paused,
+                Command::Pause => true,
+                Command::Abort => !self.ended,
+                _ => false,
+            }
+    }
+}
+
+/// The gate between a session's senders and its worker.
+#[derive(Debug, Default)]
+pub(super) struct Gate {
+    /// The worker waits for a command, everything it did published.
+    open: bool,
+    /// Commands sent and not yet taken by the worker.
+    queued: usize,
+    /// What the session was when the worker opened the gate.
+    state: StartState,
+}
+
+impl Gate {
+    /// The worker waits for its next command; `state` is the session's.
+    pub(super) fn open(&mut self, state: StartState) {
+        self.open = true;
+        self.state = state;
+    }
+
+    /// The worker took a queued command: it works until it opens the gate again.
+    pub(super) fn took(&mut self) {
+        self.queued = self.queued.saturating_sub(1);
+        self.open = false;
+    }
+
+    /// A command is queued; `announce` asks whether its sender may announce its start now,
+    /// and the answer is its driver. The gate closes either way for an announced start, and
+    /// stays as it was otherwise (a later sender then finds a command queued).
+    pub(super) fn queue(
+        &mut self,
+        cmd: &Command,
+        operator: Option<&str>,
+        announce: bool,
+    ) -> Option<String> {
+        let starts = (announce && self.open && self.queued == 0)
+            .then(|| self.state.driver(operator))
+            .flatten()
+            .filter(|op| self.state.will_start(cmd, op));
+        if starts.is_some() {
+            self.open = false;
+        }
+        self.queued += 1;
+        starts
+    }
+
+    /// A command could not be queued after all (the queue full or the worker gone): undo
+    /// [`Gate::queue`]. Not called after an announced start (the queue was empty).
+    pub(super) fn unqueue(&mut self) {
+        self.queued = self.queued.saturating_sub(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paused(controller: Option<&str>) -> StartState {
+        StartState {
+            controller: controller.map(str::to_owned),
+            paused: true,
+            ended: false,
+        }
+    }
+
+    #[test]
+    fn an_idle_paused_session_lets_its_controller_announce_one_step() {
+        let mut gate = Gate::default();
+        gate.open(paused(Some("ann")));
+        assert_eq!(
+            gate.queue(&Command::Step, Some("ann"), true),
+            Some("ann".into())
+        );
+        // Closed until the worker has taken it and opened again.
+        assert_eq!(gate.queue(&Command::Step, Some("ann"), true), None);
+        gate.took();
+        assert_eq!(
+            gate.queue(&Command::Step, Some("ann"), true),
+            None,
+            "one still queued"
+        );
+        gate.took();
+        gate.open(paused(Some("ann")));
+        assert_eq!(
+            gate.queue(&Command::Step, Some("ann"), true),
+            Some("ann".into())
+        );
+    }
+
+    #[test]
+    fn the_worker_decides_what_may_be_refused_or_is_not_announced() {
+        let mut gate = Gate::default();
+        gate.open(paused(Some("ann")));
+        // Another operator, or nobody named while ann controls: refused by the worker.
+        assert_eq!(gate.queue(&Command::Step, Some("bob"), true), None);
+        gate.unqueue();
+        assert_eq!(gate.queue(&Command::Step, None, true), None);
+        gate.unqueue();
+        // Not asked to announce (REST): queued, and the gate no longer lets a step through.
+        assert_eq!(gate.queue(&Command::Step, Some("ann"), false), None);
+        assert_eq!(gate.queue(&Command::Step, Some("ann"), true), None);
+        gate.unqueue();
+        gate.unqueue();
+        // Not between actions (asking): a step may still start once the worker has tried
+        // the library's newest rules, which only it knows.
+        gate.open(StartState {
+            paused: false,
+            ..paused(None)
+        });
+        assert_eq!(gate.queue(&Command::Step, None, true), None);
+        gate.unqueue();
+        assert_eq!(gate.queue(&Command::Pause, None, true), Some("api".into()));
+    }
+
+    #[test]
+    fn a_gate_the_worker_never_opened_announces_nothing() {
+        let mut gate = Gate::default();
+        assert_eq!(gate.queue(&Command::Abort, None, true), None);
+    }
+}
