@@ -248,6 +248,11 @@ async fn serve_http(listener: tokio::net::TcpListener, app: axum::Router) {
             },
             () = &mut shutdown => return,
         };
+        // Events are small messages sent as they happen: Nagle's algorithm would hold one back
+        // until the client acknowledges the one before (its delayed ACK: 40 ms here).
+        if let Err(e) = stream.set_nodelay(true) {
+            tracing::debug!("TCP_NODELAY not set: {e}");
+        }
         let service = hyper_util::service::TowerToHyperService::new(app.clone().map_request(
             |r: axum::http::Request<hyper::body::Incoming>| r.map(axum::body::Body::new),
         ));
