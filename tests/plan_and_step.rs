@@ -8,6 +8,9 @@
 //! - A `step` sent on a session's WebSocket is acknowledged by a numbered `command_started`
 //!   event before the action's own events and the `status` that ends it; the sender's `reply`
 //!   comes after them; a stream opened without the token cannot drive the arm.
+//! - Commands sent back to back, one of them refused, are each acknowledged once and in the
+//!   order they run (the first by the stream as it queues it, the later ones by the session
+//!   as it starts them, after the step before has ended); the refused one only gets its reply.
 //! - A stepped gross motion reports its progress while it runs: after the acknowledgement and
 //!   before the action's end, `progress` events with increasing fraction in (0, 1) and
 //!   simulated time, at most one per 0.1 s of simulated time, agreeing with the motion's end in
@@ -295,6 +298,110 @@ fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
                 .unwrap()
                 .contains("not a command")
         );
+    });
+}
+
+#[test]
+fn steps_sent_back_to_back_are_acknowledged_once_each_in_the_order_they_run() {
+    let server = Server::start("space-lab", &["--no-recording"]);
+    let base = server.url.trim_end_matches('/').to_owned();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    rt.block_on(async {
+        // ann controls the session from the start.
+        let plan = json!({
+            "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}],
+            "run": false,
+            "operator": "ann",
+        });
+        let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
+        assert_eq!(status, 201, "{v}");
+        let id = v["session"].as_u64().unwrap();
+        let url = format!(
+            "{}/api/sessions/{id}/events",
+            base.replacen("http://", "ws://", 1)
+        );
+        let mut req = url.as_str().into_client_request().unwrap();
+        req.headers_mut().insert(
+            "Authorization",
+            format!("Bearer {TEST_TOKEN}").parse().unwrap(),
+        );
+        let (mut ws, _) = tokio_tungstenite::connect_async(req).await.unwrap();
+        // Everything the session published before: its first events.
+        let (status, doc) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
+        assert_eq!(status, 200);
+        let before = doc["events"].as_array().unwrap().len();
+        // Four commands at once: bob does not control the session.
+        let sent = [("b0", "ann"), ("b1", "bob"), ("b2", "ann"), ("b3", "ann")];
+        for (tag, op) in sent {
+            ws.send(Message::text(
+                json!({"command": "step", "request": tag, "operator": op}).to_string(),
+            ))
+            .await
+            .unwrap();
+        }
+        let mut got = Vec::new();
+        let mut replies = 0;
+        while replies < sent.len() {
+            let more = read_until(&mut ws, |v| v["kind"] == "reply").await;
+            replies += 1;
+            got.extend(more);
+        }
+        let reply = |tag: &str| {
+            got.iter()
+                .find(|v| v["kind"] == "reply" && v["request"] == tag)
+                .unwrap_or_else(|| panic!("no reply to {tag}: {got:?}"))
+        };
+        for tag in ["b0", "b2", "b3"] {
+            assert_eq!(reply(tag)["ok"], true, "{}", reply(tag));
+        }
+        assert_eq!(reply("b1")["ok"], false, "{}", reply("b1"));
+        assert_eq!(reply("b1")["status"], 409, "{}", reply("b1"));
+
+        // Numbered events: every one once, in order, after the session's first ones.
+        let events: Vec<&Value> = got.iter().filter(|v| v["seq"].is_u64()).collect();
+        let seqs: Vec<u64> = events.iter().map(|v| v["seq"].as_u64().unwrap()).collect();
+        let first = seqs.iter().position(|&s| s == before as u64).unwrap();
+        assert_eq!(
+            seqs[first..],
+            (before as u64..before as u64 + (seqs.len() - first) as u64).collect::<Vec<_>>()[..]
+        );
+        let acks: Vec<&str> = events
+            .iter()
+            .filter(|v| v["kind"] == "command_started")
+            .map(|v| v["request"].as_str().unwrap())
+            .collect();
+        assert_eq!(acks, ["b0", "b2", "b3"], "{got:?}");
+        // Each step: its acknowledgement, its action, its end, then the next acknowledgement.
+        let at = |f: &dyn Fn(&Value) -> bool, from: usize| {
+            events[from..]
+                .iter()
+                .position(|v| f(v))
+                .map(|i| i + from)
+                .unwrap_or_else(|| panic!("missing after {from}: {got:?}"))
+        };
+        let mut from = first;
+        for tag in ["b0", "b2", "b3"] {
+            let ack = at(
+                &|v| v["kind"] == "command_started" && v["request"] == tag,
+                from,
+            );
+            assert_eq!(events[ack]["by"], "ann");
+            let executed = at(&|v| v["kind"] == "action_executed", ack);
+            let end = at(
+                &|v| v["kind"] == "status" && v["state"] == "paused",
+                executed,
+            );
+            from = end + 1;
+        }
+        // The session holds the same events, and did three actions.
+        let (_, doc) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
+        assert_eq!(doc["actions"], 3, "{}", doc["actions"]);
+        let all = doc["events"].as_array().unwrap();
+        let kept: Vec<u64> = all[before..]
+            .iter()
+            .map(|e| e["seq"].as_u64().unwrap())
+            .collect();
+        assert_eq!(kept, seqs[first..]);
     });
 }
 

@@ -140,8 +140,17 @@ mod tests {
         assert_eq!(
             gate.queue(&Command::Step, Some("ann"), true),
             None,
+            "closed while the worker works"
+        );
+        // The worker takes the two queued ones; open with nothing queued, a step goes through.
+        gate.took();
+        gate.open(paused(Some("ann")));
+        assert_eq!(
+            gate.queue(&Command::Pause, Some("ann"), true),
+            None,
             "one still queued"
         );
+        gate.unqueue();
         gate.took();
         gate.open(paused(Some("ann")));
         assert_eq!(
