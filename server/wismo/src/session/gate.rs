@@ -108,9 +108,10 @@ impl Gate {
     }
 
     /// A command could not be queued after all (the queue full or the worker gone): undo
-    /// [`Gate::queue`]. Not called after an announced start (the queue was empty).
-    pub(super) fn unqueue(&mut self) {
+    /// [`Gate::queue`], reopening the gate if that closed it (`announced`).
+    pub(super) fn unqueue(&mut self, announced: bool) {
         self.queued = self.queued.saturating_sub(1);
+        self.open |= announced;
     }
 }
 
@@ -150,7 +151,7 @@ mod tests {
             None,
             "one still queued"
         );
-        gate.unqueue();
+        gate.unqueue(false);
         gate.took();
         gate.open(paused(Some("ann")));
         assert_eq!(
@@ -165,14 +166,14 @@ mod tests {
         gate.open(paused(Some("ann")));
         // Another operator, or nobody named while ann controls: refused by the worker.
         assert_eq!(gate.queue(&Command::Step, Some("bob"), true), None);
-        gate.unqueue();
+        gate.unqueue(false);
         assert_eq!(gate.queue(&Command::Step, None, true), None);
-        gate.unqueue();
+        gate.unqueue(false);
         // Not asked to announce (REST): queued, and the gate no longer lets a step through.
         assert_eq!(gate.queue(&Command::Step, Some("ann"), false), None);
         assert_eq!(gate.queue(&Command::Step, Some("ann"), true), None);
-        gate.unqueue();
-        gate.unqueue();
+        gate.unqueue(false);
+        gate.unqueue(false);
         // Not between actions (asking): a step may still start once the worker has tried
         // the library's newest rules, which only it knows.
         gate.open(StartState {
@@ -180,8 +181,17 @@ mod tests {
             ..paused(None)
         });
         assert_eq!(gate.queue(&Command::Step, None, true), None);
-        gate.unqueue();
+        gate.unqueue(false);
         assert_eq!(gate.queue(&Command::Pause, None, true), Some("api".into()));
+    }
+
+    #[test]
+    fn a_start_that_could_not_be_queued_leaves_the_gate_as_it_was() {
+        let mut gate = Gate::default();
+        gate.open(paused(None));
+        assert_eq!(gate.queue(&Command::Step, None, true), Some("api".into()));
+        gate.unqueue(true);
+        assert_eq!(gate.queue(&Command::Step, None, true), Some("api".into()));
     }
 
     #[test]

@@ -347,7 +347,7 @@ impl Handle {
             reply: tx,
         };
         if let Err(e) = self.commands.try_send(job) {
-            gate.unqueue();
+            gate.unqueue(started.is_some());
             return Err(match e {
                 mpsc::TrySendError::Full(_) => AppError::TooManyRequests(format!(
                     "session {} has {MAX_QUEUED_COMMANDS} commands queued; try again",
