@@ -192,6 +192,19 @@ where
     }
 }
 
+/// A client of the event stream at `url` that may drive the session (its upgrade carries the
+/// access token).
+async fn driving_stream(
+    url: &str,
+) -> tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>> {
+    let mut req = url.into_client_request().unwrap();
+    req.headers_mut().insert(
+        "Authorization",
+        format!("Bearer {TEST_TOKEN}").parse().unwrap(),
+    );
+    tokio_tungstenite::connect_async(req).await.unwrap().0
+}
+
 /// A plan session `put, probe_1, freezer` that waits for `step` or `run`: its number and the
 /// URL of its event stream.
 async fn waiting_put(base: &str) -> (u64, String) {
@@ -229,12 +242,7 @@ fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
             "{seen:?}"
         );
 
-        let mut req = url.as_str().into_client_request().unwrap();
-        req.headers_mut().insert(
-            "Authorization",
-            format!("Bearer {TEST_TOKEN}").parse().unwrap(),
-        );
-        let (mut operator, _) = tokio_tungstenite::connect_async(req).await.unwrap();
+        let mut operator = driving_stream(&url).await;
         for k in 0..3 {
             let tag = format!("s{k}");
             operator
@@ -320,12 +328,7 @@ fn steps_sent_back_to_back_are_acknowledged_once_each_in_the_order_they_run() {
             "{}/api/sessions/{id}/events",
             base.replacen("http://", "ws://", 1)
         );
-        let mut req = url.as_str().into_client_request().unwrap();
-        req.headers_mut().insert(
-            "Authorization",
-            format!("Bearer {TEST_TOKEN}").parse().unwrap(),
-        );
-        let (mut ws, _) = tokio_tungstenite::connect_async(req).await.unwrap();
+        let mut ws = driving_stream(&url).await;
         // Everything the session published before: its first events.
         let (status, doc) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
         assert_eq!(status, 200);
@@ -434,12 +437,7 @@ fn a_stepped_gross_motion_reports_its_progress_in_order_to_every_watcher() {
         let (id, url) = waiting_put(&base).await;
         let (mut w1, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
         let (mut w2, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
-        let mut req = url.as_str().into_client_request().unwrap();
-        req.headers_mut().insert(
-            "Authorization",
-            format!("Bearer {TEST_TOKEN}").parse().unwrap(),
-        );
-        let (mut operator, _) = tokio_tungstenite::connect_async(req).await.unwrap();
+        let mut operator = driving_stream(&url).await;
 
         // Step until two gross motions have run: the first from home, the second from where
         // the actions before it left the tool.
