@@ -9,8 +9,8 @@
 //! the command starting announces the start itself, closes the gate and queues the command
 //! marked as announced, all under the gate's lock: the event is numbered before anything the
 //! command does, exactly as if the worker had sent it, and no other command can slip in between.
-//! Otherwise (the worker busy, commands queued, the command refused or only perhaps starting)
-//! the worker decides and announces as before.
+//! Any command queued closes the gate; otherwise (the worker busy, commands queued, the command
+//! refused or only perhaps starting) the worker decides and announces as before.
 
 use wismo_cell::ActionLevel;
 use wismo_planning::{InstructionSession, TeachState};
@@ -66,10 +66,8 @@ impl StartState {
 /// The gate between a session's senders and its worker.
 #[derive(Debug, Default)]
 pub(super) struct Gate {
-    /// The worker waits for a command, everything it did published.
+    /// The worker waits for a command, everything it did published, and none is queued.
     open: bool,
-    /// Commands sent and not yet taken by the worker.
-    queued: usize,
     /// What the session was when the worker opened the gate.
     state: StartState,
 }
@@ -81,37 +79,27 @@ impl Gate {
         self.state = state;
     }
 
-    /// The worker took a queued command: it works until it opens the gate again.
+    /// The worker takes a command. It takes the gate's lock to do so, so that a start its
+    /// sender announced is on the stream before the worker does anything.
     pub(super) fn took(&mut self) {
-        self.queued = self.queued.saturating_sub(1);
         self.open = false;
     }
 
     /// A command is queued; `announce` asks whether its sender may announce its start now,
-    /// and the answer is its driver. The gate closes either way for an announced start, and
-    /// stays as it was otherwise (a later sender then finds a command queued).
+    /// and the answer is its driver. Any queued command closes the gate: until the worker
+    /// opens it again, the worker decides.
     pub(super) fn queue(
         &mut self,
         cmd: &Command,
         operator: Option<&str>,
         announce: bool,
     ) -> Option<String> {
-        let starts = (announce && self.open && self.queued == 0)
+        let starts = (announce && self.open)
             .then(|| self.state.driver(operator))
             .flatten()
             .filter(|op| self.state.will_start(cmd, op));
-        if starts.is_some() {
-            self.open = false;
-        }
-        self.queued += 1;
+        self.open = false;
         starts
-    }
-
-    /// A command could not be queued after all (the queue full or the worker gone): undo
-    /// [`Gate::queue`], reopening the gate if that closed it (`announced`).
-    pub(super) fn unqueue(&mut self, announced: bool) {
-        self.queued = self.queued.saturating_sub(1);
-        self.open |= announced;
     }
 }
 
@@ -143,15 +131,7 @@ mod tests {
             None,
             "closed while the worker works"
         );
-        // The worker takes the two queued ones; open with nothing queued, a step goes through.
         gate.took();
-        gate.open(paused(Some("ann")));
-        assert_eq!(
-            gate.queue(&Command::Pause, Some("ann"), true),
-            None,
-            "one still queued"
-        );
-        gate.unqueue(false);
         gate.took();
         gate.open(paused(Some("ann")));
         assert_eq!(
@@ -163,35 +143,25 @@ mod tests {
     #[test]
     fn the_worker_decides_what_may_be_refused_or_is_not_announced() {
         let mut gate = Gate::default();
-        gate.open(paused(Some("ann")));
         // Another operator, or nobody named while ann controls: refused by the worker.
+        gate.open(paused(Some("ann")));
         assert_eq!(gate.queue(&Command::Step, Some("bob"), true), None);
-        gate.unqueue(false);
+        gate.open(paused(Some("ann")));
         assert_eq!(gate.queue(&Command::Step, None, true), None);
-        gate.unqueue(false);
         // Not asked to announce (REST): queued, and the gate no longer lets a step through.
+        gate.open(paused(Some("ann")));
         assert_eq!(gate.queue(&Command::Step, Some("ann"), false), None);
         assert_eq!(gate.queue(&Command::Step, Some("ann"), true), None);
-        gate.unqueue(false);
-        gate.unqueue(false);
         // Not between actions (asking): a step may still start once the worker has tried
         // the library's newest rules, which only it knows.
-        gate.open(StartState {
+        let asking = StartState {
             paused: false,
             ..paused(None)
-        });
+        };
+        gate.open(asking.clone());
         assert_eq!(gate.queue(&Command::Step, None, true), None);
-        gate.unqueue(false);
+        gate.open(asking);
         assert_eq!(gate.queue(&Command::Pause, None, true), Some("api".into()));
-    }
-
-    #[test]
-    fn a_start_that_could_not_be_queued_leaves_the_gate_as_it_was() {
-        let mut gate = Gate::default();
-        gate.open(paused(None));
-        assert_eq!(gate.queue(&Command::Step, None, true), Some("api".into()));
-        gate.unqueue(true);
-        assert_eq!(gate.queue(&Command::Step, None, true), Some("api".into()));
     }
 
     #[test]

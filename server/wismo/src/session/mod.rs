@@ -346,8 +346,9 @@ impl Handle {
             announce: if started.is_some() { None } else { announce },
             reply: tx,
         };
+        // A gate that was open had nothing queued and a live worker: a command it announced
+        // is always queued (the gate stays closed otherwise; the worker opens it).
         if let Err(e) = self.commands.try_send(job) {
-            gate.unqueue(started.is_some());
             return Err(match e {
                 mpsc::TrySendError::Full(_) => AppError::TooManyRequests(format!(
                     "session {} has {MAX_QUEUED_COMMANDS} commands queued; try again",

@@ -327,21 +327,18 @@ impl Worker {
         }
         // Commands name who sends them; only a session nobody controls may be driven without a
         // name (by its REST client).
-        let op = match (operator, self.session.controller()) {
-            (Some(o), _) => o.to_owned(),
-            (None, None) => "api".to_owned(),
-            (None, Some(c)) => {
-                let mut detail = serde_json::Map::new();
-                detail.insert("controller".into(), serde_json::json!(c));
-                return Err(AppError::ConflictWith {
-                    message: format!(
-                        "session {} is controlled by {c}: name the `operator` sending `{}`",
-                        self.id,
-                        cmd.name()
-                    ),
-                    detail,
-                });
-            }
+        let Some(op) = StartState::of(&self.session).driver(operator) else {
+            let c = self.session.controller().unwrap_or_default();
+            let mut detail = serde_json::Map::new();
+            detail.insert("controller".into(), serde_json::json!(c));
+            return Err(AppError::ConflictWith {
+                message: format!(
+                    "session {} is controlled by {c}: name the `operator` sending `{}`",
+                    self.id,
+                    cmd.name()
+                ),
+                detail,
+            });
         };
         let mut preview = None;
         let mut fault = None;
