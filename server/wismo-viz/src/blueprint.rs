@@ -2,11 +2,16 @@
 //!
 //! Layout (left to right): the 3-D cell above the sensor plots (tabs: wrist force, wrist torque,
 //! grip force, arm joints and gripper opening, planner statistics); the c-space 3-D view above the
-//! start and goal sector slices; the rule-firing log above the symbolic state.
+//! start and goal sector slices; the rule-firing log above the symbolic state. The viewer's own
+//! panels (blueprint tree, selection, the time panel's stream tree) start collapsed: the views
+//! fill the viewer, and their size does not depend on panel sizes the viewer remembers from an
+//! earlier visit (it keeps them in the browser's storage), so a recording opened at the same time
+//! is drawn the same each time.
 
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, Tabs,
-    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView,
+    Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 use crate::VizError;
@@ -60,12 +65,18 @@ pub(crate) fn review_blueprint(paused: bool) -> Blueprint {
     )
     .with_auto_layout(false)
     .with_auto_views(false)
-    .with_time_panel(if paused {
-        TimePanel::new()
+    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    .with_time_panel({
+        // Collapsed: the play controls and the time line, without the stream tree.
+        let panel = TimePanel::new()
             .with_timeline("sim_time")
-            .with_play_state(rerun::blueprint::components::PlayState::Paused)
-    } else {
-        TimePanel::new().with_timeline("sim_time")
+            .with_state(PanelState::Collapsed);
+        if paused {
+            panel.with_play_state(PlayState::Paused)
+        } else {
+            panel
+        }
     })
 }
 

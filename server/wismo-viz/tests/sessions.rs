@@ -11,7 +11,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use common::*;
+use rerun::blueprint::components::PanelState;
 use rerun::external::re_log_encoding::DecoderApp;
+use rerun::external::re_sdk_types::blueprint::archetypes::{PanelBlueprint, TimePanelBlueprint};
 use rerun::log::LogMsg;
 use wismo_viz::{
     CSpaceKind, FileBatching, SessionRecording, Viz, VizCommand, VizConfig, obstacle_entity,
@@ -284,6 +286,7 @@ fn the_blueprint_file_holds_only_the_layout() {
     let mut stores = BTreeSet::new();
     let mut views = BTreeSet::new();
     let mut activated = false;
+    let mut panels = BTreeSet::new();
     for msg in DecoderApp::decode_lazy(bytes.as_slice()) {
         match msg.unwrap() {
             LogMsg::SetStoreInfo(info) => {
@@ -297,7 +300,18 @@ fn the_blueprint_file_holds_only_the_layout() {
             LogMsg::ArrowMsg(store, arrow) => {
                 assert!(store.is_blueprint());
                 let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).unwrap();
-                views.insert(chunk.entity_path().to_string());
+                let entity = chunk.entity_path().to_string();
+                for component in [
+                    PanelBlueprint::descriptor_state().component,
+                    TimePanelBlueprint::descriptor_state().component,
+                ] {
+                    for states in chunk.iter_component::<PanelState>(component) {
+                        for state in states.iter() {
+                            panels.insert((entity.clone(), format!("{state:?}")));
+                        }
+                    }
+                }
+                views.insert(entity);
             }
             LogMsg::BlueprintActivationCommand(cmd) => {
                 activated = cmd.make_active && cmd.make_default;
@@ -313,4 +327,8 @@ fn the_blueprint_file_holds_only_the_layout() {
         .filter(|e| e.matches('/').count() == 2)
         .count();
     assert_eq!(n_views, 11, "{views:?}");
+    // The viewer's own panels start collapsed, so the views' size is the layout's alone.
+    let collapsed = ["/blueprint_panel", "/selection_panel", "/time_panel"]
+        .map(|e| (e.to_owned(), format!("{:?}", PanelState::Collapsed)));
+    assert_eq!(panels, BTreeSet::from(collapsed));
 }
