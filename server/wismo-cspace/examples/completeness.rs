@@ -71,7 +71,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for r in &runs {
         let missed = describe_missed(r);
         if !missed.is_empty() {
-            println!("\n{}: {} queries the reference solved and the workbench did not:\n", r.robot_name, missed.len());
+            println!(
+                "\n{}: {} queries the reference solved and the workbench did not:\n",
+                r.robot_name,
+                missed.len()
+            );
             for m in missed {
                 println!("- {m}");
             }

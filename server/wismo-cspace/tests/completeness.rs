@@ -34,7 +34,9 @@ fn every_query_the_reference_solves_is_solved_and_fcl_finds_no_collision() {
             ));
         }
         for name in &run.fcl.controls_missed {
-            failures.push(format!("FCL missed the control {name}: the replay is blind"));
+            failures.push(format!(
+                "FCL missed the control {name}: the replay is blind"
+            ));
         }
         assert!(
             run.fcl.controls > 0,

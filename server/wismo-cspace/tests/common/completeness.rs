@@ -282,10 +282,7 @@ fn near_surface(o: &ExactObstacle, rng: &mut ChaCha8Rng) -> (Point3, Vector3<f64
         }
     } else {
         let a = o.shape.compute_local_aabb();
-        (
-            Point3::new(0.0, 0.0, a.maxs.z),
-            Vector3::new(0.0, 0.0, 1.0),
-        )
+        (Point3::new(0.0, 0.0, a.maxs.z), Vector3::new(0.0, 0.0, 1.0))
     };
     (
         o.world_from_shape * local,
@@ -313,7 +310,12 @@ pub struct Query {
 /// Draws `n_cells` random cells with `per_cell` queries each, seeded: the start's
 /// configuration is its IK on the first served branch that reaches it (starts are drawn again
 /// until one does); goals are drawn again up to 20 times until some served branch reaches them.
-pub fn draw_queries(arm: &Arm, seed: u64, n_cells: usize, per_cell: usize) -> Vec<(Scene, Vec<Query>)> {
+pub fn draw_queries(
+    arm: &Arm,
+    seed: u64,
+    n_cells: usize,
+    per_cell: usize,
+) -> Vec<(Scene, Vec<Query>)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(n_cells);
     let mut id = 0;
@@ -325,8 +327,7 @@ pub fn draw_queries(arm: &Arm, seed: u64, n_cells: usize, per_cell: usize) -> Ve
         let mut queries = Vec::with_capacity(per_cell);
         while queries.len() < per_cell {
             let (from, kind_from) = arm.draw_pose(&scene, &reference, &mut rng);
-            let Some(q_from) = branches.iter().find_map(|b| robot.ik_tool(&from, *b).ok())
-            else {
+            let Some(q_from) = branches.iter().find_map(|b| robot.ik_tool(&from, *b).ok()) else {
                 continue;
             };
             let mut goal = arm.draw_pose(&scene, &reference, &mut rng);
@@ -407,7 +408,11 @@ impl std::fmt::Display for Verdict {
             } => write!(
                 f,
                 "solved in {iterations} iterations, least clearance {}{:.1} mm{}",
-                if *clearance_m >= MAX_MOVE_M { "≥ " } else { "" },
+                if *clearance_m >= MAX_MOVE_M {
+                    "≥ "
+                } else {
+                    ""
+                },
                 clearance_m.min(MAX_MOVE_M) * 1e3,
                 if *changes_branch {
                     ", with a change of branch"
@@ -627,8 +632,7 @@ impl<'a> Reference<'a> {
                 if (centre - f.centre).norm() - c.radius_m - f.radius_m >= best.d_m {
                     continue;
                 }
-                let d = query::distance(&pose, c.shape.as_ref(), &f.pose, f.shape.as_ref())
-                    .unwrap_or(0.0);
+                let d = exact_distance(&pose, &c.shape, &f.pose, &f.shape);
                 if d < best.d_m {
                     best.d_m = d;
                     best.pair = Some((idx, Some(f_idx)));
@@ -716,7 +720,9 @@ impl<'a> Reference<'a> {
     /// Checks the joint-linear motion from `qa` (clearance `da`) to `qb` continuously; returns
     /// the clearance at `qb` and the least on the way, or `None` if it is not free.
     fn motion(&self, qa: &Joints, da: f64, qb: &Joints) -> Option<(f64, f64)> {
-        let sweep: f64 = (0..6).map(|j| (qb[j] - qa[j]).abs() * self.lever_m[j]).sum();
+        let sweep: f64 = (0..6)
+            .map(|j| (qb[j] - qa[j]).abs() * self.lever_m[j])
+            .sum();
         let mut s = 0.0;
         let mut d_prev = da;
         let mut least = da;
@@ -741,10 +747,9 @@ impl<'a> Reference<'a> {
         let a = node.c;
         let dphi = wrap_angle(target[1] - a[1]);
         let r_mean = 0.5 * (a[0] + target[0]);
-        let travel = ((target[0] - a[0]).powi(2)
-            + (r_mean * dphi).powi(2)
-            + (target[2] - a[2]).powi(2))
-        .sqrt();
+        let travel =
+            ((target[0] - a[0]).powi(2) + (r_mean * dphi).powi(2) + (target[2] - a[2]).powi(2))
+                .sqrt();
         let n = ((travel / EDGE_STEP_M).max((target[3] - a[3]).abs() / EDGE_STEP_YAW_RAD))
             .ceil()
             .max(1.0) as usize;
@@ -840,7 +845,11 @@ impl<'a> Reference<'a> {
                     parent: near,
                 });
                 let i = tree.len() - 1;
-                if reached { Step::Reached(i) } else { Step::Advanced(i) }
+                if reached {
+                    Step::Reached(i)
+                } else {
+                    Step::Advanced(i)
+                }
             }
         }
     }
@@ -965,6 +974,19 @@ impl<'a> Reference<'a> {
             }
         }
         (branch, c)
+    }
+}
+
+/// The exact distance of two convex shapes (0 when they touch or overlap), metres, by GJK on
+/// their support maps. Not `query::distance`: for two cuboids it takes the distance between a
+/// support point and its projection, which exceeds the true distance near parallel faces (a jaw
+/// resting flat on a table reads millimetres away), and the reference must never overestimate.
+fn exact_distance(pose1: &Iso3, s1: &SharedShape, pose2: &Iso3, s2: &SharedShape) -> f64 {
+    match (s1.as_support_map(), s2.as_support_map()) {
+        (Some(a), Some(b)) => {
+            query::details::distance_support_map_support_map(&pose1.inv_mul(pose2), a, b)
+        }
+        _ => query::distance(pose1, s1.as_ref(), pose2, s2.as_ref()).unwrap_or(0.0),
     }
 }
 
@@ -1233,7 +1255,13 @@ impl FclReplay {
             })
             .collect();
         let dump = std::env::var_os("WISMO_FCL_DUMP")
-            .and_then(|p| std::fs::File::create(p).ok())
+            .and_then(|p| {
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(p)
+                    .ok()
+            })
             .map(BufWriter::new);
         let mut replay = Self {
             child,
@@ -1396,7 +1424,12 @@ pub fn run_arm(
                     queries
                         .iter()
                         .map(|q| {
-                            reference.solve(&q.q_from, &q.to, budget, seed ^ (q.id as u64 + 1) << 20)
+                            reference.solve(
+                                &q.q_from,
+                                &q.to,
+                                budget,
+                                seed ^ (q.id as u64 + 1) << 20,
+                            )
                         })
                         .collect()
                 })
@@ -1424,13 +1457,23 @@ pub fn run_arm(
                     0.02,
                 );
                 replayed_samples += samples.len();
-                fcl.motion(robot, &format!("{cell_name} query {}", q.id), &samples, false);
+                fcl.motion(
+                    robot,
+                    &format!("{cell_name} query {}", q.id),
+                    &samples,
+                    false,
+                );
             }
             if controls < 20
                 && let Verdict::StartInCollision(why) = &verdict
                 && penetrates_obstacle(why)
             {
-                fcl.motion(robot, &format!("{cell_name} control {}", q.id), &[q.q_from], true);
+                fcl.motion(
+                    robot,
+                    &format!("{cell_name} control {}", q.id),
+                    &[q.q_from],
+                    true,
+                );
                 controls += 1;
             }
             outcomes.push(Outcome {
@@ -1465,7 +1508,10 @@ fn penetrates_obstacle(why: &str) -> bool {
 impl ArmRun {
     /// Queries the reference solved.
     pub fn solvable(&self) -> usize {
-        self.outcomes.iter().filter(|o| o.verdict.is_solved()).count()
+        self.outcomes
+            .iter()
+            .filter(|o| o.verdict.is_solved())
+            .count()
     }
 
     /// Queries both solved.
