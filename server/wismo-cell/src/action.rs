@@ -344,6 +344,32 @@ pub struct PlannedPath {
     /// The kinematic branches the motion used, in order: one entry, or several when the motion
     /// changed branch (each change its own joint-space motion through free space).
     pub branches: Vec<KinematicState>,
+    /// The exactly checked straight motions out of a start (or into a goal) that is free but
+    /// lies in a conservatively forbidden c-space cell, in the order the arm makes them.
+    pub end_motions: Vec<PlannedEnd>,
+    /// The planners that answered, in words, one per c-space path (`MINPOT`; `the optimal
+    /// planner (A*) on the 2.5 cm grid` after a fallback).
+    pub planners: Vec<String>,
+    /// Why a planner found nothing before another answered, in words (empty when MINPOT
+    /// answered every path).
+    pub fallbacks: Vec<String>,
+}
+
+/// An exactly checked straight wrist motion at one end of a planned gross motion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedEnd {
+    /// `true`: an escape from the start; `false`: an approach into the goal.
+    pub at_start: bool,
+    /// The exact end, wrist centre in the world, metres.
+    pub exact_wrist_m: [f64; 3],
+    /// The free-cell end of the straight motion, wrist centre in the world, metres.
+    pub cell_wrist_m: [f64; 3],
+    /// Its length, metres.
+    pub length_m: f64,
+    /// Its least clearance from the exact check, metres.
+    pub min_clearance_m: f64,
+    /// Why the exact end's cell is forbidden, in words.
+    pub why_forbidden: String,
 }
 
 /// The batch of sensor data gathered after every action, with the action state.

@@ -33,8 +33,8 @@ mod table;
 
 pub use action::{
     Action, ActionLevel, ActionState, ArmedFault, Component, Failure, FailureCause, FaultError,
-    FaultKind, FaultRecord, FaultState, ForceGuard, Located, PlannedPath, Replan, SensorBatch,
-    SensorFunction, Target,
+    FaultKind, FaultRecord, FaultState, ForceGuard, Located, PlannedEnd, PlannedPath, Replan,
+    SensorBatch, SensorFunction, Target,
 };
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
 pub use sim::{

@@ -483,8 +483,21 @@ impl SimulatedCell {
             failure: None,
         };
         if let Some((name, depth)) = cell.deepest_contact(&cell.q.clone(), 0.0) {
+            // The link that touches it, from the exact geometry the planner checks with.
+            let scene = cell.scene();
+            let link = wismo_cspace::configuration_clearance(
+                scene.robot(),
+                0.0,
+                scene.exact_obstacles(),
+                scene.arm().floor_z_m,
+                &cell.q,
+            )
+            .nearest
+            .filter(|n| n.1 == name)
+            .map_or_else(String::new, |n| format!("{} ", n.0));
             return Err(CellError::Home(format!(
-                "the arm at home touches `{name}` ({depth:.4} m)"
+                "the arm at home touches `{name}`: {link}{:.1} mm deep",
+                depth * 1000.0
             )));
         }
         Ok(cell)
@@ -1037,6 +1050,23 @@ impl SimulatedCell {
                 })
                 .fold(f64::INFINITY, f64::min),
             branches: plan.branches(),
+            end_motions: paths
+                .iter()
+                .flat_map(|p| p.escape.iter().chain(p.approach.iter()))
+                .map(|e| crate::PlannedEnd {
+                    at_start: e.end == wismo_cspace::End::Start,
+                    exact_wrist_m: e.exact_wrist_m,
+                    cell_wrist_m: e.cell_wrist_m,
+                    length_m: e.length_m,
+                    min_clearance_m: e.min_clearance_m,
+                    why_forbidden: e.forbidden.to_string(),
+                })
+                .collect(),
+            planners: paths.iter().map(|p| p.answered_by()).collect(),
+            fallbacks: paths
+                .iter()
+                .flat_map(|p| p.attempts.iter().map(|a| a.to_string()))
+                .collect(),
         };
         // Each path segment's c-space for the recording, on its branch's map.
         for p in &paths {
@@ -1983,7 +2013,11 @@ fn scene_cause(e: &SceneError) -> FailureCause {
             Forbidden::Static(StaticReason::JointLimit) => FailureCause::Limits,
             _ => FailureCause::Planner,
         },
-        SceneError::Plan(_) => FailureCause::Planner,
+        SceneError::Plan(_) | SceneError::Refused(_) | SceneError::NoEscape { .. } => {
+            FailureCause::Planner
+        }
+        SceneError::InCollision { .. } => FailureCause::Contact,
+        SceneError::OutOfReach { .. } => FailureCause::Ik,
         SceneError::Motion(MotionError::Ik { .. } | MotionError::Discontinuous { .. }) => {
             FailureCause::Ik
         }

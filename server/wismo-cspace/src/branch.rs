@@ -96,26 +96,7 @@ pub fn check_free_motion(
     max_move_m: f64,
 ) -> ExactReport {
     let seg = link_segments(robot);
-    // The floor as a thick slab below `floor_z_m`, the pedestal as the fixed links' shapes.
-    let mut fixed: Vec<(String, Iso3, SharedShape, bool)> = vec![(
-        "floor".to_owned(),
-        Iso3::translation(0.0, 0.0, floor_z_m - 1.0),
-        SharedShape::cuboid(20.0, 20.0, 1.0),
-        false,
-    )];
-    let zero = robot.placed_shapes(&[0.0; 6], gripper_width_m);
-    for p in zero.iter().filter(|p| seg[p.link] == 0) {
-        let (from_parry, shape) = p.shape.to_parry();
-        fixed.push((
-            robot.links()[p.link].name.clone(),
-            p.world_from_shape * from_parry,
-            shape,
-            true,
-        ));
-    }
-    for o in obstacles {
-        fixed.push((o.name.clone(), o.world_from_shape, o.shape.clone(), false));
-    }
+    let fixed = fixed_shapes(robot, gripper_width_m, obstacles, floor_z_m);
     let mut hits = Vec::new();
     let mut configurations = 0;
     let mut min_clearance = f64::INFINITY;
@@ -128,7 +109,13 @@ pub fn check_free_motion(
             }
             let (from_parry, shape) = p.shape.to_parry();
             let pose = p.world_from_shape * from_parry;
-            for (name, o_pose, o_shape, is_pedestal) in &fixed {
+            for Fixed {
+                name,
+                pose: o_pose,
+                shape: o_shape,
+                pedestal: is_pedestal,
+            } in &fixed
+            {
                 if *is_pedestal && seg[p.link] <= 1 {
                     continue;
                 }
@@ -187,5 +174,115 @@ pub fn check_free_motion(
         hits,
         min_clearance_m: min_clearance,
         continuous,
+    }
+}
+
+/// A shape the moving arm must keep clear of: the floor, a pedestal link or an obstacle.
+struct Fixed {
+    name: String,
+    pose: Iso3,
+    shape: SharedShape,
+    /// A fixed link of the robot (links J1 alone moves stand on it and are not checked).
+    pedestal: bool,
+}
+
+/// The floor as a thick slab below `floor_z_m`, the pedestal as the fixed links' shapes, then
+/// the obstacles.
+fn fixed_shapes(
+    robot: &Robot,
+    gripper_width_m: f64,
+    obstacles: &[ExactObstacle],
+    floor_z_m: f64,
+) -> Vec<Fixed> {
+    let seg = link_segments(robot);
+    let mut fixed = vec![Fixed {
+        name: "floor".to_owned(),
+        pose: Iso3::translation(0.0, 0.0, floor_z_m - 1.0),
+        shape: SharedShape::cuboid(20.0, 20.0, 1.0),
+        pedestal: false,
+    }];
+    let zero = robot.placed_shapes(&[0.0; 6], gripper_width_m);
+    for p in zero.iter().filter(|p| seg[p.link] == 0) {
+        let (from_parry, shape) = p.shape.to_parry();
+        fixed.push(Fixed {
+            name: robot.links()[p.link].name.clone(),
+            pose: p.world_from_shape * from_parry,
+            shape,
+            pedestal: true,
+        });
+    }
+    for o in obstacles {
+        fixed.push(Fixed {
+            name: o.name.clone(),
+            pose: o.world_from_shape,
+            shape: o.shape.clone(),
+            pedestal: false,
+        });
+    }
+    fixed
+}
+
+/// The exact clearance of one arm configuration: its nearest pair and, where links touch or
+/// penetrate something, the deepest such pair.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConfigurationClearance {
+    /// The pair nearest to contact: (arm link, what it comes near, signed distance in metres,
+    /// negative = penetration depth).
+    pub nearest: Option<(String, String, f64)>,
+    /// Two links of the arm that touch each other, if any.
+    pub self_contact: Option<(String, String)>,
+}
+
+impl ConfigurationClearance {
+    /// Whether the configuration is exactly free (no pair at or below zero distance, no
+    /// self-contact).
+    pub fn is_free(&self) -> bool {
+        self.self_contact.is_none() && self.nearest.as_ref().is_none_or(|n| n.2 > 0.0)
+    }
+}
+
+/// The exact clearance of configuration `q` against `obstacles`, the floor at `floor_z_m`, the
+/// robot's fixed links and itself, with signed distances (parry's contact depth where shapes
+/// overlap), as [`check_free_motion`] sees one configuration.
+pub fn configuration_clearance(
+    robot: &Robot,
+    gripper_width_m: f64,
+    obstacles: &[ExactObstacle],
+    floor_z_m: f64,
+    q: &Joints,
+) -> ConfigurationClearance {
+    let seg = link_segments(robot);
+    let fixed = fixed_shapes(robot, gripper_width_m, obstacles, floor_z_m);
+    let mut nearest: Option<(String, String, f64)> = None;
+    for p in robot.placed_shapes(q, gripper_width_m) {
+        if seg[p.link] == 0 {
+            continue;
+        }
+        let (from_parry, shape) = p.shape.to_parry();
+        let pose = p.world_from_shape * from_parry;
+        for f in &fixed {
+            if f.pedestal && seg[p.link] <= 1 {
+                continue;
+            }
+            let mut d =
+                query::distance(&pose, shape.as_ref(), &f.pose, f.shape.as_ref()).unwrap_or(0.0);
+            if d <= 0.0 {
+                // Overlapping: the contact's signed distance is minus the penetration depth.
+                d = query::contact(&pose, shape.as_ref(), &f.pose, f.shape.as_ref(), 0.0)
+                    .ok()
+                    .flatten()
+                    .map_or(0.0, |c| c.dist.min(0.0));
+            }
+            if nearest.as_ref().is_none_or(|n| d < n.2) {
+                nearest = Some((robot.links()[p.link].name.clone(), f.name.clone(), d));
+            }
+        }
+    }
+    let self_contact = robot
+        .self_collision(q, gripper_width_m)
+        .map(|(a, b)| (robot.links()[a].name.clone(), robot.links()[b].name.clone()));
+    ConfigurationClearance {
+        nearest,
+        self_contact,
     }
 }

@@ -57,7 +57,9 @@ mod arm;
 mod bounds;
 mod branch;
 mod cover;
+mod escape;
 mod exact;
+mod fallback;
 mod grid;
 mod map;
 mod motion;
@@ -70,11 +72,15 @@ mod table;
 
 pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason, YAW_BAND_RAD};
 pub use bounds::{ObstacleBound, ball_cover, shape_distance_lower_bound};
-pub use branch::{BranchChange, check_free_motion, joint_motion};
+pub use branch::{
+    BranchChange, ConfigurationClearance, check_free_motion, configuration_clearance, joint_motion,
+};
+pub use escape::{End, EndMotion};
 pub use exact::{
     ExactHit, ExactReport, ExactStats, exact_check, exact_check_reference,
     exact_check_reference_samples, exact_check_with_stats,
 };
+pub use fallback::{PlanAttempt, Refusal};
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
 pub use map::CSpaceMap;
 pub use motion::{

@@ -48,7 +48,7 @@ impl std::fmt::Display for Forbidden {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum PlanError {
     /// The start cell is forbidden.
-    #[error("start cell {cell:?} is forbidden: {reason}")]
+    #[error("the start lies in a forbidden c-space cell: {reason}")]
     StartForbidden {
         /// The start cell.
         cell: CCell,
@@ -56,7 +56,7 @@ pub enum PlanError {
         reason: Forbidden,
     },
     /// The goal cell is forbidden.
-    #[error("goal cell {cell:?} is forbidden: {reason}")]
+    #[error("the goal lies in a forbidden c-space cell: {reason}")]
     GoalForbidden {
         /// The goal cell.
         cell: CCell,
@@ -64,7 +64,7 @@ pub enum PlanError {
         reason: Forbidden,
     },
     /// No path was found.
-    #[error("no path from {start:?} to {goal:?}: {why} ({expanded} cells labelled)")]
+    #[error("no path: {why} ({expanded} cells labelled)")]
     Unreachable {
         /// Start cell.
         start: CCell,

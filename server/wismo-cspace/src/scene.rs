@@ -10,12 +10,12 @@ use wismo_robot::{Geometry, Iso3, Joints, KinematicState, Point3, Robot, World, 
 
 use crate::arm::ArmModel;
 use crate::branch::{BranchChange, check_free_motion, joint_motion};
+use crate::escape::{End, EndMotion};
 use crate::exact::{ExactReport, exact_check};
+use crate::fallback::{FineGrids, PlanAttempt, Refusal};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::map::CSpaceMap;
-use crate::motion::{
-    JointTrajectory, MotionError, MotionOptions, Waypoint, smooth_path, trajectory,
-};
+use crate::motion::{JointTrajectory, MotionError, MotionOptions, Waypoint};
 use crate::obstacle::BoxObstacle;
 use crate::obstacle::ExactObstacle;
 use crate::plan::{CellPath, Forbidden, PlanError, Planner, PlannerKind};
@@ -70,6 +70,57 @@ pub enum SceneError {
         /// The branch.
         branch: KinematicState,
     },
+    /// The start or goal configuration is exactly in collision.
+    #[error(
+        "the {end} ({at}) is in collision: {link} touches {with} ({})",
+        depth(*distance_m)
+    )]
+    InCollision {
+        /// Which end.
+        end: End,
+        /// Where, in words.
+        at: String,
+        /// The arm's link.
+        link: String,
+        /// What it touches (an obstacle, the floor, the pedestal or another link).
+        with: String,
+        /// Signed distance, metres (≤ 0: minus the penetration depth).
+        distance_m: f64,
+    },
+    /// No configuration on the branch holds the hand at the start or goal.
+    #[error("the {end} ({at}) is out of the arm's reach on this branch: {why}")]
+    OutOfReach {
+        /// Which end.
+        end: End,
+        /// Where, in words.
+        at: String,
+        /// Why, in the kinematics' words.
+        why: String,
+    },
+    /// The start or goal is exactly free, but no straight motion from it into a free cell
+    /// nearby is, on any grid.
+    #[error(
+        "the {end} ({at}) is free ({clearance_m:.3} m between {link} and {with}) but too close \
+         to obstacles to plan from: no collision-free straight motion to free space within \
+         {radius_m:.2} m"
+    )]
+    NoEscape {
+        /// Which end.
+        end: End,
+        /// Where, in words.
+        at: String,
+        /// The link nearest to contact.
+        link: String,
+        /// What it comes near.
+        with: String,
+        /// Their distance, metres.
+        clearance_m: f64,
+        /// How far free cells were looked for, metres.
+        radius_m: f64,
+    },
+    /// Both ends are free but no planner, on any grid, found a way between them.
+    #[error("{}", .0.message)]
+    Refused(Box<Refusal>),
     /// A position lies outside the c-space grid.
     #[error("{what} at ({x:.3}, {y:.3}, {z:.3}) is outside the c-space grid")]
     OutsideGrid {
@@ -108,6 +159,9 @@ pub struct PlanTimings {
     pub trajectory_s: f64,
     /// Exact check.
     pub exact_s: f64,
+    /// Finding and checking escapes from and approaches into forbidden end cells (0 when both
+    /// ends' cells are free).
+    pub ends_s: f64,
 }
 
 /// A planned gross motion.
@@ -129,6 +183,34 @@ pub struct MotionPlan {
     pub timings: PlanTimings,
     /// The kinematic branch the motion keeps.
     pub branch: KinematicState,
+    /// The grid the path was planned on (the branch's own, or its finer grid after a
+    /// fallback); `path.cells` are its cells.
+    pub grid: GridSpec,
+    /// The exactly checked motion out of a start whose cell is forbidden, if any: the first
+    /// waypoint is the exact start, the second lies in `path.cells[0]`.
+    pub escape: Option<EndMotion>,
+    /// The exactly checked motion into a goal whose cell is forbidden, if any: the last
+    /// waypoint is the exact goal, the one before lies in the last cell of the path.
+    pub approach: Option<EndMotion>,
+    /// The planners tried before `planner` answered, each with why it found nothing (empty
+    /// when the requested planner answered on the branch's own grid).
+    pub attempts: Vec<PlanAttempt>,
+}
+
+impl MotionPlan {
+    /// The planner that answered and its grid, in words: `MINPOT on the 5 cm × 5 cm × 2° grid`.
+    pub fn answered_by(&self) -> String {
+        format!(
+            "{} on the {} grid",
+            crate::fallback::planner_name(self.planner),
+            crate::fallback::grid_words(&self.grid)
+        )
+    }
+
+    /// Whether a planner other than the requested one answered (see [`MotionPlan::attempts`]).
+    pub fn fell_back(&self) -> bool {
+        !self.attempts.is_empty()
+    }
 }
 
 /// One part of a gross motion: a c-space path on one branch, or a change of branch.
@@ -257,6 +339,8 @@ pub struct Scene {
     spaces: Vec<BranchSpace>,
     planner: Planner,
     exact: Vec<ExactObstacle>,
+    /// The finer grids for the planner's last fallback (shared by clones).
+    pub(crate) fine: Arc<FineGrids>,
     /// Gripper opening used for the exact check, metres.
     pub gripper_width_m: f64,
 }
@@ -306,6 +390,7 @@ impl Scene {
                 .collect(),
             planner: Planner::new(),
             exact: Vec::new(),
+            fine: Arc::new(FineGrids::default()),
             gripper_width_m: 0.0,
         }
     }
@@ -356,6 +441,7 @@ impl Scene {
         let seconds = t.elapsed().as_secs_f64();
         let tables = spaces.len();
         let mut scene = Self::with_branches(robot, spaces);
+        scene.fine = Arc::new(FineGrids::new(Some(world.dir().to_path_buf())));
         for o in world.objects() {
             if let Some(g) = &o.geometry {
                 scene.add_object(&o.name, &o.world_from_object, g);
@@ -646,6 +732,13 @@ impl Scene {
     }
 
     /// [`Scene::plan_wrist`] reading the scene only, with the caller's planner scratch.
+    ///
+    /// Refuses only what is infeasible: an end whose cell is forbidden but which is exactly free
+    /// is left (or entered) by an exactly checked straight motion ([`MotionPlan::escape`],
+    /// [`MotionPlan::approach`]); when the requested planner finds nothing, the optimal planner
+    /// tries the same grid, then a grid of half the cell size ([`MotionPlan::attempts`] says
+    /// why each failed); the error says what closed the way ([`SceneError::Refused`]) or which
+    /// end is exactly in collision or out of reach.
     pub fn plan_wrist_with(
         &self,
         planner: &mut Planner,
@@ -654,12 +747,6 @@ impl Scene {
         kind: PlannerKind,
         opts: &MotionOptions,
     ) -> Result<MotionPlan, SceneError> {
-        let outside = |what, p: &Point3| SceneError::OutsideGrid {
-            what,
-            x: p.x,
-            y: p.y,
-            z: p.z,
-        };
         let index = self
             .spaces
             .iter()
@@ -667,47 +754,40 @@ impl Scene {
             .ok_or(SceneError::BranchNotServed {
                 branch: opts.branch,
             })?;
-        let map = &self.spaces[index].map;
-        let spec = *map.table().spec();
-        let cell = |p: &Point3| spec.ccell_at(Cyl::from_xyz([p.x, p.y, p.z]));
-        let start = cell(from).ok_or_else(|| outside("start", from))?;
-        let goal = cell(to).ok_or_else(|| outside("goal", to))?;
-        let t0 = Instant::now();
-        let path = planner.plan(kind, map, start, goal)?;
-        let t1 = Instant::now();
-        let cyl = |p: &Point3| Cyl::from_xyz([p.x, p.y, p.z]);
-        let waypoints = smooth_path(map, &path.cells, cyl(from), cyl(to));
-        let waypoint_length_m = waypoints
-            .windows(2)
-            .map(|w| dist(w[0].wrist, w[1].wrist))
-            .sum();
-        let t2 = Instant::now();
-        let trajectory = trajectory(&self.robot, &waypoints, opts)?;
-        let t3 = Instant::now();
-        let exact = exact_check(
-            &self.robot,
-            self.gripper_width_m,
-            &self.exact,
-            &trajectory,
-            0.02,
-        );
-        let t4 = Instant::now();
-        let timings = PlanTimings {
-            search_s: (t1 - t0).as_secs_f64(),
-            smooth_s: (t2 - t1).as_secs_f64(),
-            trajectory_s: (t3 - t2).as_secs_f64(),
-            exact_s: (t4 - t3).as_secs_f64(),
-        };
-        Ok(MotionPlan {
-            planner: kind,
-            path,
-            waypoints,
-            waypoint_length_m,
-            trajectory,
-            exact,
-            timings,
-            branch: opts.branch,
-        })
+        self.plan_wrist_complete(planner, index, from, to, kind, opts)
+    }
+
+    /// The arm model and map of the branch at `index`.
+    pub(crate) fn space_at(&self, index: usize) -> (&ArmModel, &CSpaceMap) {
+        let s = &self.spaces[index];
+        (&s.arm, &s.map)
+    }
+
+    /// The finer grid of `branch`, on which the planner falls back when the branch's own grid
+    /// is closed, if the branch is served.
+    pub fn fine_grid_of(&self, branch: KinematicState) -> Option<GridSpec> {
+        self.map_of(branch).map(|m| m.table().finer_spec())
+    }
+
+    /// The map of `branch`'s finer grid with the scene's obstacles (what a fallback plans on),
+    /// for checking a plan whose [`MotionPlan::grid`] is the finer one; `None` if the branch
+    /// is not served.
+    pub fn finer_map_of(&self, branch: KinematicState) -> Option<Result<CSpaceMap, SceneError>> {
+        let index = self.spaces.iter().position(|s| s.arm.branch == branch)?;
+        Some(self.finer_map_at(index))
+    }
+
+    /// Loads (or builds and caches) the finer grids' tables of every branch now, rather than
+    /// at the first fallback; returns whether all were loaded from the cache and the seconds
+    /// it took.
+    pub fn prepare_fine_grids(&self, progress: bool) -> Result<(bool, f64), SceneError> {
+        let t = Instant::now();
+        let mut loaded = true;
+        for s in &self.spaces {
+            let (_, how) = self.fine.table(&s.arm, s.map.table(), progress)?;
+            loaded &= how.is_none_or(|(l, _)| l);
+        }
+        Ok((loaded, t.elapsed().as_secs_f64()))
     }
 
     /// Plans a gross motion from the arm's configuration `q_from` to the tool pose `to`,
@@ -905,7 +985,11 @@ fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
     }
 }
 
-fn dist(a: Cyl, b: Cyl) -> f64 {
-    let (p, q) = (a.to_xyz(), b.to_xyz());
-    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+/// A signed distance in words.
+fn depth(distance_m: f64) -> String {
+    if distance_m < 0.0 {
+        format!("{:.1} mm deep", -distance_m * 1000.0)
+    } else {
+        "touching".into()
+    }
 }

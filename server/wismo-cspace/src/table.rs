@@ -2,6 +2,7 @@
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -133,6 +134,33 @@ pub struct OcmemTable {
     /// an entry of the ring one cell below (same row, containing run). Derived, not stored.
     delta_start: Vec<u32>,
     delta: Vec<Entry>,
+    /// The table of the finer grid the planner falls back on, once built or loaded (derived:
+    /// shared by every scene that shares this table, and no part of its identity).
+    finer: Finer,
+}
+
+/// The slot of a table's finer table.
+#[derive(Debug, Default)]
+struct Finer(Mutex<Option<Arc<OcmemTable>>>);
+
+impl Clone for Finer {
+    fn clone(&self) -> Self {
+        Self(Mutex::new(self.get()))
+    }
+}
+
+impl PartialEq for Finer {
+    /// Derived data: two tables are equal whatever their finer tables.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl Finer {
+    fn get(&self) -> Option<Arc<OcmemTable>> {
+        // A poisoned slot only means a build panicked; it still holds a whole table or none.
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
 }
 
 /// Current file format version.
@@ -245,6 +273,7 @@ impl OcmemTable {
             row_mask,
             delta_start: Vec::new(),
             delta: Vec::new(),
+            finer: Finer::default(),
         };
         let spec = t.key.spec;
         let n = u32::from(spec.n_phi);
@@ -315,6 +344,45 @@ impl OcmemTable {
     /// The grid.
     pub fn spec(&self) -> &GridSpec {
         &self.key.spec
+    }
+
+    /// The finer grid of this table's grid: half the cell size in r, z and φ over the same
+    /// extent (8 times the cells), on which the planner falls back when this grid is closed.
+    pub fn finer_spec(&self) -> GridSpec {
+        let c = self.spec();
+        GridSpec {
+            dr_m: c.dr_m * 0.5,
+            dz_m: c.dz_m * 0.5,
+            n_phi: c.n_phi.saturating_mul(2),
+            n_r: c.n_r.saturating_mul(2),
+            n_z: c.n_z.saturating_mul(2),
+            z0_m: c.z0_m,
+        }
+    }
+
+    /// The table of [`OcmemTable::finer_spec`] for the same arm (`arm` must be the one this
+    /// table was built for) and padding: built once per table (and shared by its clones),
+    /// loaded from or stored in `world_dir`'s cache when given. Returns the table and, when
+    /// this call obtained it, whether it was loaded and the seconds it took.
+    pub fn finer(
+        &self,
+        arm: &ArmModel,
+        world_dir: Option<&Path>,
+        progress: bool,
+    ) -> Result<(Arc<OcmemTable>, Option<(bool, f64)>), TableError> {
+        let mut slot = self.finer.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(t) = &*slot {
+            return Ok((Arc::clone(t), None));
+        }
+        let spec = self.finer_spec();
+        let t0 = Instant::now();
+        let (table, loaded) = match world_dir {
+            Some(dir) => Self::load_or_build(dir, arm, spec, self.key.padding_m, progress)?,
+            None => (Self::build(arm, spec, self.key.padding_m, progress), false),
+        };
+        let table = Arc::new(table);
+        *slot = Some(Arc::clone(&table));
+        Ok((table, Some((loaded, t0.elapsed().as_secs_f64()))))
     }
 
     /// The entries V_a(e) of the workspace cell at ring `ring` (row index), φ = 0.

@@ -16,7 +16,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wismo_cspace::{
     ArmModel, BoxObstacle, CCell, Cyl, GridView, GrossSegment, MotionOptions, OcmemTable,
-    PlanError, PlannerKind, Scene, SceneError, segment_free,
+    PlannerKind, Scene, SceneError, segment_free,
 };
 use wismo_robot::math::hand_down;
 use wismo_robot::{Iso3, Joints, KinematicState, Point3, Robot, kinematic_state};
@@ -193,8 +193,18 @@ fn every_robot_plans_random_worlds_on_every_branch_and_the_trajectories_are_exac
             tried += 1;
             match scene.plan_wrist(&at(a), &at(b), PlannerKind::Minpot, &opts) {
                 Ok(plan) => {
+                    // The waypoints stay in free cells of the grid the path was planned on
+                    // (the finer one after a fallback).
+                    let finer;
+                    let map = if plan.grid == spec {
+                        scene.map()
+                    } else {
+                        finer = scene.finer_map_of(branch).expect("served").expect("finer map");
+                        assert_eq!(*finer.table().spec(), plan.grid);
+                        &finer
+                    };
                     for w in plan.waypoints.windows(2) {
-                        assert!(segment_free(scene.map(), w[0].wrist, w[1].wrist));
+                        assert!(segment_free(map, w[0].wrist, w[1].wrist));
                     }
                     assert!(
                         plan.exact.is_free(),
@@ -218,7 +228,7 @@ fn every_robot_plans_random_worlds_on_every_branch_and_the_trajectories_are_exac
                     );
                     executed += 1;
                 }
-                Err(SceneError::Plan(PlanError::Unreachable { .. })) => {}
+                Err(SceneError::Refused(_)) => {}
                 // A known gap: near J6's limit a yawed hand can need a whole turn of J6 that
                 // the limits do not allow; the trajectory refuses (never runs) the motion.
                 Err(SceneError::Motion(wismo_cspace::MotionError::Discontinuous {

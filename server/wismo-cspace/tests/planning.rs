@@ -196,7 +196,10 @@ fn executed_trajectories_pass_the_exact_check() {
                 );
                 executed += 1;
             }
-            Err(wismo_cspace::SceneError::Plan(PlanError::Unreachable { .. })) => {}
+            // Every planner on both grids found nothing: a refusal that names what closed it.
+            Err(wismo_cspace::SceneError::Refused(r)) => {
+                assert!(!r.closed_by.is_empty() && !r.cells.is_empty(), "{}", r.message);
+            }
             Err(e) => panic!("world {seed}: {e}"),
         }
     }
@@ -246,7 +249,7 @@ fn thin_plates_are_never_tunnelled() {
                 );
                 detours += 1;
             }
-            Err(wismo_cspace::SceneError::Plan(_)) => {}
+            Err(wismo_cspace::SceneError::Refused(_)) => {}
             Err(e) => panic!("plate {seed}: {e}"),
         }
     }

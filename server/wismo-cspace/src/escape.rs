@@ -1,0 +1,298 @@
+//! Leaving a start, or entering a goal, that is exactly free but lies in a conservatively
+//! forbidden cell.
+//!
+//! The map is conservative: a cell is free only if the arm, padded, is free for *every* wrist
+//! position in it, so a pose a few centimetres from an obstacle (exactly free) can lie in a
+//! forbidden cell. Rather than refuse every motion from such a pose, the planner leaves it by a
+//! short straight wrist motion (the hand keeps its orientation) into a nearby free cell, proven
+//! free by the exact check (obstacles, floor, pedestal, self-contact), and plans the c-space path
+//! from there; the goal is entered the same way from a free cell near it. Only these two end
+//! pieces may cross forbidden cells, and the answer marks them ([`EndMotion`]).
+
+use wismo_robot::math::wrap_angle;
+use wismo_robot::{KinematicState, Point3, Robot};
+
+use crate::branch::{ConfigurationClearance, check_free_motion, configuration_clearance};
+use crate::grid::{CCell, Cyl, GridSpec};
+use crate::motion::{MotionOptions, Waypoint, trajectory};
+use crate::obstacle::ExactObstacle;
+use crate::plan::{Forbidden, GridView};
+
+/// Which end of a motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum End {
+    /// Where the motion begins.
+    Start,
+    /// Where it ends.
+    Goal,
+}
+
+impl std::fmt::Display for End {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Start => "start",
+            Self::Goal => "goal",
+        })
+    }
+}
+
+/// A short straight wrist motion between an exactly free start (or goal) that lies in a
+/// forbidden cell and a point inside a free cell next to it, proven free by the exact check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EndMotion {
+    /// `Start`: an escape from the start; `Goal`: an approach into the goal.
+    pub end: End,
+    /// The exact start or goal, wrist centre in the world frame, metres.
+    pub exact_wrist_m: [f64; 3],
+    /// The point in the free cell where the c-space path begins (escape) or ends (approach),
+    /// wrist centre in the world frame, metres.
+    pub cell_wrist_m: [f64; 3],
+    /// The free cell (of the grid the path was planned on).
+    pub cell: CCell,
+    /// Length of the straight wrist motion, metres.
+    pub length_m: f64,
+    /// Least clearance along it (obstacles, floor, pedestal), from the exact check, metres.
+    pub min_clearance_m: f64,
+    /// Why the exact end's own cell is forbidden on the map.
+    pub forbidden: Forbidden,
+}
+
+/// Why an end cannot be left or entered.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum EndRefusal {
+    /// The end configuration itself collides (exactly): (link, what, signed distance).
+    InCollision {
+        link: String,
+        with: String,
+        distance_m: f64,
+    },
+    /// No configuration holds the hand there on this branch (reach or joint limits).
+    OutOfReach { why: String },
+    /// Exactly free, but no straight motion to a nearby free cell is: clearance at the end.
+    NoEscape {
+        clearance: ConfigurationClearance,
+        radius_m: f64,
+    },
+}
+
+/// How far (in cells of the grid, each way in r and z, and the same arc length in φ) free
+/// cells are looked for around a forbidden end.
+const SEARCH_CELLS: i32 = 4;
+
+/// Exactly checked candidates tried before giving up on an end.
+const MAX_CHECKED: usize = 16;
+
+/// Fraction of a cell's size by which the entry point is moved inside the cell, so that it
+/// lies in that cell whatever the rounding.
+const INSET: f64 = 0.1;
+
+/// What an end-motion search reads: the robot, the exact world, the hand's yaw and the branch.
+pub(crate) struct EndContext<'a> {
+    pub robot: &'a Robot,
+    pub obstacles: &'a [ExactObstacle],
+    pub gripper_width_m: f64,
+    pub floor_z_m: f64,
+    pub yaw_offset_rad: f64,
+    pub branch: KinematicState,
+}
+
+impl EndContext<'_> {
+    /// Free cells near `p` (whose own cell `cell` is forbidden) with the point of each nearest
+    /// `p`, nearest first, and the first few whose straight motion to or from `p` the exact check
+    /// proves free. Returns at most `wanted` end motions, or the refusal if there are none.
+    pub(crate) fn end_motions(
+        &self,
+        view: &impl GridView,
+        end: End,
+        p: &Point3,
+        cell: CCell,
+        wanted: usize,
+    ) -> Result<Vec<EndMotion>, EndRefusal> {
+        let spec = *view.spec();
+        let exact = Cyl::from_xyz([p.x, p.y, p.z]);
+        let q_end = self
+            .robot
+            .ik_tool(
+                &tool_at(self.robot, p, exact.phi_rad + self.yaw_offset_rad),
+                self.branch,
+            )
+            .map_err(|e| EndRefusal::OutOfReach { why: e.to_string() })?;
+        let clearance = configuration_clearance(
+            self.robot,
+            self.gripper_width_m,
+            self.obstacles,
+            self.floor_z_m,
+            &q_end,
+        );
+        if let Some((a, b)) = &clearance.self_contact {
+            return Err(EndRefusal::InCollision {
+                link: a.clone(),
+                with: b.clone(),
+                distance_m: 0.0,
+            });
+        }
+        if let Some((link, with, d)) = &clearance.nearest
+            && *d <= 0.0
+        {
+            return Err(EndRefusal::InCollision {
+                link: link.clone(),
+                with: with.clone(),
+                distance_m: *d,
+            });
+        }
+        let forbidden = view.why_forbidden(cell);
+        let mut found = Vec::new();
+        for (d, c, q) in candidates(view, &spec, exact, cell)
+            .into_iter()
+            .take(MAX_CHECKED)
+        {
+            let (a, b) = match end {
+                End::Start => (exact, q),
+                End::Goal => (q, exact),
+            };
+            let opts = MotionOptions {
+                yaw_offset_rad: (self.yaw_offset_rad, self.yaw_offset_rad),
+                branch: self.branch,
+                ..MotionOptions::default()
+            };
+            let Ok(traj) = trajectory(
+                self.robot,
+                &[Waypoint { wrist: a }, Waypoint { wrist: b }],
+                &opts,
+            ) else {
+                continue;
+            };
+            let report = check_free_motion(
+                self.robot,
+                self.gripper_width_m,
+                self.obstacles,
+                self.floor_z_m,
+                &traj,
+                0.01,
+            );
+            if !report.is_free() {
+                continue;
+            }
+            found.push(EndMotion {
+                end,
+                exact_wrist_m: exact.to_xyz(),
+                cell_wrist_m: q.to_xyz(),
+                cell: c,
+                length_m: d,
+                min_clearance_m: report.min_clearance_m,
+                forbidden: forbidden.clone(),
+            });
+            if found.len() >= wanted {
+                break;
+            }
+        }
+        if found.is_empty() {
+            return Err(EndRefusal::NoEscape {
+                clearance,
+                radius_m: f64::from(SEARCH_CELLS) * spec.dr_m.max(spec.dz_m),
+            });
+        }
+        Ok(found)
+    }
+}
+
+/// The tool pose whose wrist centre is `wrist` with the hand pointing down, yawed by `yaw_rad`.
+fn tool_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> wismo_robot::Iso3 {
+    let rot = wismo_robot::math::hand_down(yaw_rad);
+    wismo_robot::Iso3::from_parts(
+        (wrist.coords - rot * robot.wrist_in_tool().coords).into(),
+        rot,
+    )
+}
+
+/// Free cells around `cell` within [`SEARCH_CELLS`] (the same arc length in φ), each with the
+/// point of it nearest `p` (moved [`INSET`] of a cell inside, φ unwrapped near `p`'s) and that
+/// point's distance from `p`; nearest first, ties by cell order (deterministic).
+fn candidates(
+    view: &impl GridView,
+    spec: &GridSpec,
+    p: Cyl,
+    cell: CCell,
+) -> Vec<(f64, CCell, Cyl)> {
+    let dphi = spec.dphi_rad();
+    let arc_m = f64::from(SEARCH_CELLS) * spec.dr_m.max(spec.dz_m);
+    let n_phi = i32::from(spec.n_phi);
+    let reach_phi = ((arc_m / (p.r_m.max(spec.dr_m) * dphi)).ceil() as i32).min(n_phi / 2);
+    let mut out = Vec::new();
+    for dz in -SEARCH_CELLS..=SEARCH_CELLS {
+        for dr in -SEARCH_CELLS..=SEARCH_CELLS {
+            let r = i32::from(cell.r) + dr;
+            let z = i32::from(cell.z) + dz;
+            if r < 0 || z < 0 || r >= i32::from(spec.n_r) || z >= i32::from(spec.n_z) {
+                continue;
+            }
+            for dp in -reach_phi..=reach_phi {
+                let c = CCell {
+                    r: r as u16,
+                    phi: (i32::from(cell.phi) + dp).rem_euclid(n_phi) as u16,
+                    z: z as u16,
+                };
+                if c == cell || !view.is_free(c) {
+                    continue;
+                }
+                let q = nearest_point_in(spec, c, p);
+                let (a, b) = (p.to_xyz(), q.to_xyz());
+                let d =
+                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+                out.push((d, c, q));
+            }
+        }
+    }
+    out.sort_by(|x, y| {
+        x.0.total_cmp(&y.0)
+            .then_with(|| spec.index(x.1).cmp(&spec.index(y.1)))
+    });
+    out
+}
+
+/// The point of cell `c` nearest `p` coordinate by coordinate in (r, φ, z), moved [`INSET`] of
+/// the cell inside, with φ unwrapped to within half a turn of `p`'s.
+fn nearest_point_in(spec: &GridSpec, c: CCell, p: Cyl) -> Cyl {
+    let clamp = |v: f64, (lo, hi): (f64, f64)| {
+        let inset = INSET * (hi - lo);
+        v.clamp(lo + inset, hi - inset)
+    };
+    let (plo, phi_hi) = spec.phi_bounds(c.phi);
+    // The cell's φ range, shifted by whole turns to lie nearest p.
+    let mid = 0.5 * (plo + phi_hi);
+    let shift = p.phi_rad + wrap_angle(mid - p.phi_rad) - mid;
+    Cyl {
+        r_m: clamp(p.r_m, spec.r_bounds(c.r)),
+        phi_rad: clamp(p.phi_rad, (plo + shift, phi_hi + shift)),
+        z_m: clamp(p.z_m, spec.z_bounds(c.z)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::FnGrid;
+
+    #[test]
+    fn the_nearest_point_lies_inside_its_cell_on_either_side_of_phi_zero() {
+        let spec = GridSpec::paper(20, 20, 0.0);
+        let free = FnGrid {
+            spec,
+            free: |c: CCell| c.phi == spec.n_phi - 1 && c.r == 10 && c.z == 10,
+        };
+        // Just past φ = 0, the free cell just before it (φ index n_phi - 1).
+        let p = Cyl {
+            r_m: 0.52,
+            phi_rad: 0.001,
+            z_m: 0.52,
+        };
+        let cell = spec.ccell_at(p).expect("inside");
+        let found = candidates(&free, &spec, p, cell);
+        assert_eq!(found.len(), 1);
+        let (d, c, q) = found[0];
+        assert_eq!(spec.ccell_at(q), Some(c));
+        // The point is a fraction of a degree away, not a whole turn.
+        assert!(d < 0.02, "distance {d}");
+        assert!(q.phi_rad < 0.0 && q.phi_rad > -spec.dphi_rad());
+    }
+}

@@ -1,0 +1,549 @@
+//! Planning that refuses only what is infeasible: escapes from and approaches into ends in
+//! conservatively forbidden cells, the fallback from MINPOT to the optimal planner and then to
+//! a finer grid, and a refusal that says what closed the way.
+//!
+//! The order for one motion on one branch:
+//!
+//! 1. the branch's own grid: the requested planner, then (if it found nothing) the optimal A*
+//!    on the same grid; a start or goal whose cell is forbidden but which is exactly free is
+//!    left or entered by an exactly checked straight motion ([`EndMotion`]);
+//! 2. a grid of half the cell size in r, z and φ (its OCMEM table built once per arm and
+//!    cached beside the others, [`OcmemTable::finer`]), with the optimal planner and the same end
+//!    motions;
+//! 3. a [`Refusal`]: the objects and limits that enclose the start's or the goal's free region,
+//!    in words, with the cells in a structured field, and every planner's reason.
+//!
+//! Exact refusals come first and stop the chain: an end exactly in collision
+//! ([`SceneError::InCollision`]) or out of reach ([`SceneError::OutOfReach`]).
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use wismo_robot::Point3;
+
+use crate::arm::ArmModel;
+use crate::escape::{End, EndContext, EndMotion, EndRefusal};
+use crate::exact::exact_check;
+use crate::grid::{CCell, Cyl, GridSpec};
+use crate::map::CSpaceMap;
+use crate::motion::{MotionOptions, Waypoint, smooth_path, trajectory};
+use crate::plan::{Forbidden, GridView, PlanError, Planner, PlannerKind};
+use crate::scene::{MotionPlan, PlanTimings, Scene, SceneError};
+use crate::table::OcmemTable;
+
+/// A planner that was tried and found nothing, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanAttempt {
+    /// The planner.
+    pub planner: PlannerKind,
+    /// The grid it planned on.
+    pub grid: GridSpec,
+    /// Why it found nothing, in words.
+    pub why: String,
+}
+
+impl std::fmt::Display for PlanAttempt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} on the {} grid found nothing: {}",
+            planner_name(self.planner),
+            grid_words(&self.grid),
+            self.why
+        )
+    }
+}
+
+/// A grid's cell size in words: `5 cm × 5 cm × 2°`.
+pub(crate) fn grid_words(g: &GridSpec) -> String {
+    format!(
+        "{} cm × {} cm × {}°",
+        trim(g.dr_m * 100.0),
+        trim(g.dz_m * 100.0),
+        trim(g.dphi_rad().to_degrees())
+    )
+}
+
+/// A figure with at most two decimals and no trailing zeros.
+fn trim(v: f64) -> String {
+    let s = format!("{v:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
+/// Why no planner found a collision-free way although both ends are exactly free.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refusal {
+    /// The whole reason in words (objects and limits by name, positions in metres, no cells).
+    pub message: String,
+    /// What closes the way: obstacle names, then the arm's own limits in words, those bordering
+    /// the most cells first.
+    pub closed_by: Vec<String>,
+    /// The end whose free region is enclosed (the smaller of the two regions).
+    pub enclosed: End,
+    /// The forbidden cells bordering that region (of `grid`), in index order.
+    pub cells: Vec<CCell>,
+    /// The grid of `cells` (the branch's own).
+    pub grid: GridSpec,
+    /// Every planner tried, in order, with its reason.
+    pub attempts: Vec<PlanAttempt>,
+}
+
+/// Where the finer grids' tables are cached (the tables themselves hang off the branch
+/// tables, [`OcmemTable::finer`], so every scene sharing a table shares its finer one).
+#[derive(Debug, Default)]
+pub(crate) struct FineGrids {
+    /// The world folder whose cache holds the tables (none: built in memory only).
+    dir: Option<PathBuf>,
+}
+
+impl FineGrids {
+    /// Tables cached in a world's folder (or in memory only).
+    pub(crate) fn new(dir: Option<PathBuf>) -> Self {
+        Self { dir }
+    }
+
+    /// The finer table of a branch's table, obtained on first use; with whether this call
+    /// loaded (else built) it and the seconds it took, if it did.
+    pub(crate) fn table(
+        &self,
+        arm: &ArmModel,
+        coarse: &OcmemTable,
+        progress: bool,
+    ) -> Result<(Arc<OcmemTable>, Option<(bool, f64)>), SceneError> {
+        Ok(coarse.finer(arm, self.dir.as_deref(), progress)?)
+    }
+}
+
+/// What planning on one grid came to.
+enum Outcome {
+    Planned(Box<MotionPlan>),
+    /// An end is exactly free but no escape from it (or approach into it) is: the refusal if
+    /// no later grid does better.
+    NoEscape(SceneError),
+    /// No planner found a path between the ends; the seeds of the two free regions.
+    NoPath {
+        start_seed: CCell,
+        goal_seed: CCell,
+    },
+}
+
+/// End motions tried per end (each one an exact check; the search pairs them).
+const END_CANDIDATES: usize = 3;
+
+impl Scene {
+    /// Plans a wrist motion on branch `index` through the whole chain of this module.
+    pub(crate) fn plan_wrist_complete(
+        &self,
+        planner: &mut Planner,
+        index: usize,
+        from: &Point3,
+        to: &Point3,
+        kind: PlannerKind,
+        opts: &MotionOptions,
+    ) -> Result<MotionPlan, SceneError> {
+        let (_, map) = self.space_at(index);
+        let kinds: &[PlannerKind] = if kind == PlannerKind::Optimal {
+            &[PlannerKind::Optimal]
+        } else {
+            &[kind, PlannerKind::Optimal]
+        };
+        let mut attempts = Vec::new();
+        let coarse = match self.plan_on_map(planner, map, from, to, kinds, opts, &mut attempts)? {
+            Outcome::Planned(p) => return Ok(*p),
+            o => o,
+        };
+        let fine_map = self.finer_map_at(index)?;
+        // The fine grid has 8 times the cells: its own scratch, so the caller's stays sized
+        // for the branch's grid.
+        let mut fine_planner = Planner::new();
+        let fine = self.plan_on_map(
+            &mut fine_planner,
+            &fine_map,
+            from,
+            to,
+            &[PlannerKind::Optimal],
+            opts,
+            &mut attempts,
+        )?;
+        match (fine, coarse) {
+            (Outcome::Planned(p), _) => Ok(*p),
+            (
+                _,
+                Outcome::NoPath {
+                    start_seed,
+                    goal_seed,
+                },
+            ) => Err(SceneError::Refused(Box::new(refusal(
+                map, from, to, start_seed, goal_seed, attempts,
+            )))),
+            (
+                Outcome::NoPath {
+                    start_seed,
+                    goal_seed,
+                },
+                _,
+            ) => Err(SceneError::Refused(Box::new(refusal(
+                &fine_map, from, to, start_seed, goal_seed, attempts,
+            )))),
+            (Outcome::NoEscape(e), _) => Err(e),
+        }
+    }
+
+    /// The finer grid's map of branch `index`: its table (obtained on first use) with the
+    /// branch's obstacles mapped afresh.
+    pub(crate) fn finer_map_at(&self, index: usize) -> Result<CSpaceMap, SceneError> {
+        let (arm, map) = self.space_at(index);
+        let (table, _) = self.fine.table(arm, map.table(), false)?;
+        let mut fine = CSpaceMap::new(table, *map.base_from_world());
+        for name in map.obstacle_names() {
+            if let Some(b) = map.obstacle(name) {
+                fine.add_obstacle(name, *b);
+            }
+        }
+        Ok(fine)
+    }
+
+    /// Plans on one grid with each of `kinds` in turn, leaving and entering ends in forbidden
+    /// cells by exactly checked end motions.
+    #[allow(clippy::too_many_arguments)]
+    fn plan_on_map(
+        &self,
+        planner: &mut Planner,
+        map: &CSpaceMap,
+        from: &Point3,
+        to: &Point3,
+        kinds: &[PlannerKind],
+        opts: &MotionOptions,
+        attempts: &mut Vec<PlanAttempt>,
+    ) -> Result<Outcome, SceneError> {
+        let t0 = Instant::now();
+        let spec = *map.table().spec();
+        let cyl = |p: &Point3| Cyl::from_xyz([p.x, p.y, p.z]);
+        let outside = |what, p: &Point3| SceneError::OutsideGrid {
+            what,
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        };
+        let start = spec
+            .ccell_at(cyl(from))
+            .ok_or_else(|| outside("start", from))?;
+        let goal = spec.ccell_at(cyl(to)).ok_or_else(|| outside("goal", to))?;
+        let mut ends = |end: End, p: &Point3, cell: CCell, yaw: f64| {
+            if map.is_free(cell) {
+                return Ok(Ok(vec![None]));
+            }
+            let ctx = EndContext {
+                robot: self.robot(),
+                obstacles: self.exact_obstacles(),
+                gripper_width_m: self.gripper_width_m,
+                floor_z_m: self.arm().floor_z_m,
+                yaw_offset_rad: yaw,
+                branch: opts.branch,
+            };
+            match ctx.end_motions(map, end, p, cell, END_CANDIDATES) {
+                Ok(v) => Ok(Ok(v.into_iter().map(Some).collect::<Vec<_>>())),
+                Err(r) => {
+                    let e = end_error(end, p, r);
+                    match e {
+                        SceneError::NoEscape { .. } => {
+                            attempts.push(PlanAttempt {
+                                planner: kinds[0],
+                                grid: spec,
+                                why: e.to_string(),
+                            });
+                            Ok(Err(e))
+                        }
+                        e => Err(e),
+                    }
+                }
+            }
+        };
+        let escapes = match ends(End::Start, from, start, opts.yaw_offset_rad.0)? {
+            Ok(v) => v,
+            Err(e) => return Ok(Outcome::NoEscape(e)),
+        };
+        let approaches = match ends(End::Goal, to, goal, opts.yaw_offset_rad.1)? {
+            Ok(v) => v,
+            Err(e) => return Ok(Outcome::NoEscape(e)),
+        };
+        let ends_s = t0.elapsed().as_secs_f64();
+        let seed = |e: &Option<EndMotion>, c: CCell| e.as_ref().map_or(c, |e| e.cell);
+        for &kind in kinds {
+            let mut last: Option<PlanError> = None;
+            for e in &escapes {
+                for a in &approaches {
+                    let t1 = Instant::now();
+                    match planner.plan(kind, map, seed(e, start), seed(a, goal)) {
+                        Ok(path) => {
+                            let search_s = t1.elapsed().as_secs_f64();
+                            return self
+                                .finish(
+                                    map,
+                                    path,
+                                    (from, to),
+                                    (e.clone(), a.clone()),
+                                    kind,
+                                    opts,
+                                    attempts.clone(),
+                                    (ends_s, search_s),
+                                )
+                                .map(|p| Outcome::Planned(Box::new(p)));
+                        }
+                        Err(err) => last = Some(err),
+                    }
+                }
+            }
+            if let Some(err) = last {
+                attempts.push(PlanAttempt {
+                    planner: kind,
+                    grid: spec,
+                    why: words_of(&err),
+                });
+            }
+        }
+        Ok(Outcome::NoPath {
+            start_seed: seed(&escapes[0], start),
+            goal_seed: seed(&approaches[0], goal),
+        })
+    }
+
+    /// Smooths the cell path, adds the end motions, times it and checks it exactly.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        map: &CSpaceMap,
+        path: crate::plan::CellPath,
+        (from, to): (&Point3, &Point3),
+        (escape, approach): (Option<EndMotion>, Option<EndMotion>),
+        kind: PlannerKind,
+        opts: &MotionOptions,
+        attempts: Vec<PlanAttempt>,
+        (ends_s, search_s): (f64, f64),
+    ) -> Result<MotionPlan, SceneError> {
+        let t1 = Instant::now();
+        let cyl = |p: &Point3| Cyl::from_xyz([p.x, p.y, p.z]);
+        let cyl_m = |p: [f64; 3]| Cyl::from_xyz(p);
+        let a = escape.as_ref().map_or(cyl(from), |e| cyl_m(e.cell_wrist_m));
+        let b = approach.as_ref().map_or(cyl(to), |e| cyl_m(e.cell_wrist_m));
+        let mut waypoints = smooth_path(map, &path.cells, a, b);
+        // φ of each added end unwrapped next to its neighbour, as smoothing does.
+        let near = |mut p: Cyl, q: Cyl| {
+            p.phi_rad = q.phi_rad + wismo_robot::math::wrap_angle(p.phi_rad - q.phi_rad);
+            p
+        };
+        if escape.is_some() {
+            let first = waypoints[0].wrist;
+            waypoints.insert(
+                0,
+                Waypoint {
+                    wrist: near(cyl(from), first),
+                },
+            );
+        }
+        if approach.is_some()
+            && let Some(last) = waypoints.last().map(|w| w.wrist)
+        {
+            waypoints.push(Waypoint {
+                wrist: near(cyl(to), last),
+            });
+        }
+        let waypoint_length_m = waypoints
+            .windows(2)
+            .map(|w| {
+                let (p, q) = (w[0].wrist.to_xyz(), w[1].wrist.to_xyz());
+                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+            })
+            .sum();
+        let t2 = Instant::now();
+        let trajectory = trajectory(self.robot(), &waypoints, opts)?;
+        let t3 = Instant::now();
+        let exact = exact_check(
+            self.robot(),
+            self.gripper_width_m,
+            self.exact_obstacles(),
+            &trajectory,
+            0.02,
+        );
+        let t4 = Instant::now();
+        Ok(MotionPlan {
+            planner: kind,
+            path,
+            waypoints,
+            waypoint_length_m,
+            trajectory,
+            exact,
+            timings: PlanTimings {
+                ends_s,
+                search_s,
+                smooth_s: (t2 - t1).as_secs_f64(),
+                trajectory_s: (t3 - t2).as_secs_f64(),
+                exact_s: (t4 - t3).as_secs_f64(),
+            },
+            branch: opts.branch,
+            grid: *map.table().spec(),
+            escape,
+            approach,
+            attempts,
+        })
+    }
+}
+
+/// The position of an end in words.
+fn at(p: &Point3) -> String {
+    format!("wrist at ({:.3}, {:.3}, {:.3}) m", p.x, p.y, p.z)
+}
+
+/// The scene error for an end that cannot be left or entered.
+fn end_error(end: End, p: &Point3, r: EndRefusal) -> SceneError {
+    match r {
+        EndRefusal::InCollision {
+            link,
+            with,
+            distance_m,
+        } => SceneError::InCollision {
+            end,
+            at: at(p),
+            link,
+            with,
+            distance_m,
+        },
+        EndRefusal::OutOfReach { why } => SceneError::OutOfReach {
+            end,
+            at: at(p),
+            why,
+        },
+        EndRefusal::NoEscape {
+            clearance,
+            radius_m,
+        } => {
+            let (link, with, clearance_m) = clearance
+                .nearest
+                .unwrap_or_else(|| (String::new(), String::new(), f64::INFINITY));
+            SceneError::NoEscape {
+                end,
+                at: at(p),
+                link,
+                with,
+                clearance_m,
+                radius_m,
+            }
+        }
+    }
+}
+
+/// A planner's failure in words, without cell indices.
+fn words_of(e: &PlanError) -> String {
+    match e {
+        PlanError::StartForbidden { reason, .. } => format!("the start is forbidden: {reason}"),
+        PlanError::GoalForbidden { reason, .. } => format!("the goal is forbidden: {reason}"),
+        PlanError::Unreachable { why, .. } => why.clone(),
+    }
+}
+
+/// The number of free cells connected to `seed`, and the forbidden cells bordering them.
+fn region(map: &CSpaceMap, seed: CCell) -> (usize, Vec<CCell>) {
+    let spec = *map.table().spec();
+    let mut seen = vec![false; spec.n_cells()];
+    let mut wall = Vec::new();
+    let mut queue = VecDeque::from([seed]);
+    seen[spec.index(seed)] = true;
+    let mut count = 0;
+    while let Some(c) = queue.pop_front() {
+        count += 1;
+        for n in spec.neighbours(c) {
+            let i = spec.index(n);
+            if seen[i] {
+                continue;
+            }
+            seen[i] = true;
+            if map.is_free(n) {
+                queue.push_back(n);
+            } else {
+                wall.push(n);
+            }
+        }
+    }
+    (count, wall)
+}
+
+/// The refusal after every planner failed: the smaller free region of the two ends is the one
+/// enclosed, and its wall says by what.
+fn refusal(
+    map: &CSpaceMap,
+    from: &Point3,
+    to: &Point3,
+    start_seed: CCell,
+    goal_seed: CCell,
+    attempts: Vec<PlanAttempt>,
+) -> Refusal {
+    let spec = *map.table().spec();
+    let (n_start, wall_start) = region(map, start_seed);
+    let (n_goal, wall_goal) = region(map, goal_seed);
+    let (enclosed, mut cells) = if n_goal <= n_start {
+        (End::Goal, wall_goal)
+    } else {
+        (End::Start, wall_start)
+    };
+    cells.sort_by_key(|c| spec.index(*c));
+    let mut tally: Vec<(String, usize, bool)> = Vec::new();
+    let mut count = |word: String, is_object: bool| {
+        if let Some(t) = tally.iter_mut().find(|t| t.0 == word) {
+            t.1 += 1;
+        } else {
+            tally.push((word, 1, is_object));
+        }
+    };
+    for c in &cells {
+        match map.explain(*c) {
+            Some(Forbidden::Obstacles(names)) => names.into_iter().for_each(|n| count(n, true)),
+            Some(Forbidden::Static(r)) => count(r.to_string(), false),
+            Some(Forbidden::OutsideGrid) => count("the edge of the arm's reach".into(), false),
+            Some(Forbidden::Blocked) | None => {}
+        }
+    }
+    // Objects first (what a person can move), then the arm's limits; most cells first.
+    tally.sort_by(|a, b| b.2.cmp(&a.2).then(b.1.cmp(&a.1)).then(a.0.cmp(&b.0)));
+    let closed_by: Vec<String> = tally.into_iter().map(|t| t.0).collect();
+    let end_at = match enclosed {
+        End::Start => at(from),
+        End::Goal => at(to),
+    };
+    let tried: Vec<String> = attempts.iter().map(ToString::to_string).collect();
+    let message = format!(
+        "no collision-free way from the start ({}) to the goal ({}): the free space around the \
+         {enclosed} ({end_at}) is closed by {}; tried {}",
+        at(from),
+        at(to),
+        join_words(&closed_by),
+        tried.join("; "),
+    );
+    Refusal {
+        message,
+        closed_by,
+        enclosed,
+        cells,
+        grid: spec,
+        attempts,
+    }
+}
+
+/// A planner's name in words.
+pub(crate) fn planner_name(k: PlannerKind) -> &'static str {
+    match k {
+        PlannerKind::Minpot => "MINPOT",
+        PlannerKind::MinpotRefined => "refined MINPOT",
+        PlannerKind::Optimal => "the optimal planner (A*)",
+    }
+}
+
+/// "a", "a and b", "a, b and c".
+fn join_words(words: &[String]) -> String {
+    match words {
+        [] => "nothing the map names".into(),
+        [a] => a.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
