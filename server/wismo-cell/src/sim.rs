@@ -2013,10 +2013,12 @@ fn scene_cause(e: &SceneError) -> FailureCause {
             Forbidden::Static(StaticReason::JointLimit) => FailureCause::Limits,
             _ => FailureCause::Planner,
         },
-        SceneError::Plan(_) | SceneError::Refused(_) | SceneError::NoEscape { .. } => {
-            FailureCause::Planner
-        }
-        SceneError::InCollision { .. } => FailureCause::Contact,
+        // An end in collision is refused before anything moves: the planner's refusal, not a
+        // contact.
+        SceneError::Plan(_)
+        | SceneError::Refused(_)
+        | SceneError::NoEscape { .. }
+        | SceneError::InCollision { .. } => FailureCause::Planner,
         SceneError::OutOfReach { .. } => FailureCause::Ik,
         SceneError::Motion(MotionError::Ik { .. } | MotionError::Discontinuous { .. }) => {
             FailureCause::Ik

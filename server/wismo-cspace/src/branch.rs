@@ -11,7 +11,7 @@ use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
 use wismo_robot::{Iso3, Joints, KinematicState, Robot};
 
-use crate::exact::{ExactHit, ExactReport};
+use crate::exact::{ExactHit, ExactReport, shape_distance};
 use crate::motion::{JointTrajectory, time_segment};
 use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;
@@ -119,8 +119,7 @@ pub fn check_free_motion(
                 if *is_pedestal && seg[p.link] <= 1 {
                     continue;
                 }
-                let d =
-                    query::distance(&pose, shape.as_ref(), o_pose, o_shape.as_ref()).unwrap_or(0.0);
+                let d = shape_distance(&pose, &shape, o_pose, o_shape);
                 if d <= 0.0 {
                     hits.push(ExactHit {
                         at_sample: at,
@@ -264,8 +263,7 @@ pub fn configuration_clearance(
             if f.pedestal && seg[p.link] <= 1 {
                 continue;
             }
-            let mut d =
-                query::distance(&pose, shape.as_ref(), &f.pose, f.shape.as_ref()).unwrap_or(0.0);
+            let mut d = shape_distance(&pose, &shape, &f.pose, &f.shape);
             if d <= 0.0 {
                 // Overlapping: the contact's signed distance is minus the penetration depth.
                 d = query::contact(&pose, shape.as_ref(), &f.pose, f.shape.as_ref(), 0.0)

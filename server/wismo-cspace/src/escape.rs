@@ -36,8 +36,9 @@ impl std::fmt::Display for End {
     }
 }
 
-/// A short straight wrist motion between an exactly free start (or goal) that lies in a
-/// forbidden cell and a point inside a free cell next to it, proven free by the exact check.
+/// A short wrist motion (straight, or a polyline found on a lattice around the end) between an
+/// exactly free start (or goal) that lies in a forbidden cell and a point inside a free cell
+/// nearby, the hand pointing down as on the c-space path, proven free by the exact check.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EndMotion {
     /// `Start`: an escape from the start; `Goal`: an approach into the goal.
@@ -49,7 +50,10 @@ pub struct EndMotion {
     pub cell_wrist_m: [f64; 3],
     /// The free cell (of the grid the path was planned on).
     pub cell: CCell,
-    /// Length of the straight wrist motion, metres.
+    /// The wrist positions between the two, in the order the arm passes them (world frame,
+    /// metres; empty for a straight motion).
+    pub via_m: Vec<[f64; 3]>,
+    /// Length of the wrist motion, metres.
     pub length_m: f64,
     /// Least clearance along it (obstacles, floor, pedestal), from the exact check, metres.
     pub min_clearance_m: f64,
@@ -77,7 +81,14 @@ pub(crate) enum EndRefusal {
 
 /// How far (in cells of the grid, each way in r and z, and the same arc length in φ) free
 /// cells are looked for around a forbidden end.
-const SEARCH_CELLS: i32 = 4;
+const SEARCH_CELLS: i32 = 6;
+
+/// Lattice edges checked exactly before the polyline search gives up (it bounds the time a
+/// hopeless end costs: each check is a short trajectory and its continuous exact check).
+const MAX_LATTICE_CHECKS: usize = 240;
+
+/// How far the lattice search may go from the end, metres.
+const LATTICE_RADIUS_M: f64 = 0.45;
 
 /// Exactly checked candidates tried before giving up on an end.
 const MAX_CHECKED: usize = 16;
@@ -146,54 +157,220 @@ impl EndContext<'_> {
             .into_iter()
             .take(MAX_CHECKED)
         {
-            let (a, b) = match end {
-                End::Start => (exact, q),
-                End::Goal => (q, exact),
-            };
-            let opts = MotionOptions {
-                yaw_offset_rad: (self.yaw_offset_rad, self.yaw_offset_rad),
-                branch: self.branch,
-                ..MotionOptions::default()
-            };
-            let Ok(traj) = trajectory(
-                self.robot,
-                &[Waypoint { wrist: a }, Waypoint { wrist: b }],
-                &opts,
-            ) else {
-                continue;
-            };
-            let report = check_free_motion(
-                self.robot,
-                self.gripper_width_m,
-                self.obstacles,
-                self.floor_z_m,
-                &traj,
-                0.01,
-            );
-            if !report.is_free() {
-                continue;
+            if let Some(clear) = self.line_clearance(end, &[exact, q]) {
+                found.push(EndMotion {
+                    end,
+                    exact_wrist_m: exact.to_xyz(),
+                    cell_wrist_m: q.to_xyz(),
+                    cell: c,
+                    via_m: Vec::new(),
+                    length_m: d,
+                    min_clearance_m: clear,
+                    forbidden: forbidden.clone(),
+                });
+                if found.len() >= wanted {
+                    break;
+                }
             }
-            found.push(EndMotion {
-                end,
-                exact_wrist_m: exact.to_xyz(),
-                cell_wrist_m: q.to_xyz(),
-                cell: c,
-                length_m: d,
-                min_clearance_m: report.min_clearance_m,
-                forbidden: forbidden.clone(),
-            });
-            if found.len() >= wanted {
-                break;
-            }
+        }
+        if found.is_empty() {
+            found = self.lattice_escapes(view, end, exact, &forbidden, wanted);
         }
         if found.is_empty() {
             return Err(EndRefusal::NoEscape {
                 clearance,
-                radius_m: f64::from(SEARCH_CELLS) * spec.dr_m.max(spec.dz_m),
+                radius_m: LATTICE_RADIUS_M,
             });
         }
         Ok(found)
     }
+}
+
+impl EndContext<'_> {
+    /// The least exact clearance of the wrist motion along `points` (from the end outwards;
+    /// reversed for an approach), or `None` if it is not exactly free or not reachable.
+    fn line_clearance(&self, end: End, points: &[Cyl]) -> Option<f64> {
+        let mut pts: Vec<Waypoint> = points.iter().map(|&wrist| Waypoint { wrist }).collect();
+        if end == End::Goal {
+            pts.reverse();
+        }
+        let opts = MotionOptions {
+            yaw_offset_rad: (self.yaw_offset_rad, self.yaw_offset_rad),
+            branch: self.branch,
+            ..MotionOptions::default()
+        };
+        let traj = trajectory(self.robot, &pts, &opts).ok()?;
+        let report = check_free_motion(
+            self.robot,
+            self.gripper_width_m,
+            self.obstacles,
+            self.floor_z_m,
+            &traj,
+            0.01,
+        );
+        report.is_free().then_some(report.min_clearance_m)
+    }
+
+    /// Where no straight motion leaves the end: a shortest-path search on a lattice of wrist
+    /// positions around it (half a cell apart, the 26 neighbours of each), every edge an exactly
+    /// checked straight motion, until it reaches points inside free cells; each path found is
+    /// then shortened where a straight piece is exactly free. Deterministic (ties by lattice
+    /// index).
+    fn lattice_escapes(
+        &self,
+        view: &impl GridView,
+        end: End,
+        exact: Cyl,
+        forbidden: &Forbidden,
+        wanted: usize,
+    ) -> Vec<EndMotion> {
+        use std::cmp::Reverse;
+        use std::collections::{BinaryHeap, HashMap};
+        let spec = *view.spec();
+        let h = 0.5 * spec.dr_m.min(spec.dz_m);
+        let n = (LATTICE_RADIUS_M / h).ceil() as i32;
+        let origin = exact.to_xyz();
+        let point = |k: [i32; 3]| {
+            let mut c = Cyl::from_xyz([
+                origin[0] + h * f64::from(k[0]),
+                origin[1] + h * f64::from(k[1]),
+                origin[2] + h * f64::from(k[2]),
+            ]);
+            c.phi_rad = exact.phi_rad + wrap_angle(c.phi_rad - exact.phi_rad);
+            c
+        };
+        let mut best: HashMap<[i32; 3], Reached> = HashMap::new();
+        let mut heap = BinaryHeap::new();
+        best.insert(
+            [0, 0, 0],
+            Reached {
+                cost_m: 0.0,
+                parent: None,
+                clearance_m: f64::INFINITY,
+            },
+        );
+        heap.push(Reverse((0u64, [0i32; 3])));
+        let mut checks = 0;
+        let mut found: Vec<EndMotion> = Vec::new();
+        while let Some(Reverse((cost_bits, k))) = heap.pop() {
+            let cost = f64::from_bits(cost_bits);
+            if best.get(&k).is_some_and(|b| b.cost_m < cost) {
+                continue;
+            }
+            let here = point(k);
+            if k != [0, 0, 0]
+                && let Some(c) = spec.ccell_at(here)
+                && view.is_free(c)
+                && found.iter().all(|f| f.cell != c)
+            {
+                // Walk back to the end, then shorten.
+                let mut chain = vec![k];
+                let mut at = k;
+                while let Some(p) = best.get(&at).and_then(|b| b.parent) {
+                    chain.push(p);
+                    at = p;
+                }
+                chain.reverse();
+                let mut pts: Vec<Cyl> = chain.iter().map(|&k| point(k)).collect();
+                pts[0] = exact;
+                let pts = self.shorten(end, pts);
+                let clear = self
+                    .line_clearance(end, &pts)
+                    .unwrap_or_else(|| best.get(&k).map_or(0.0, |b| b.clearance_m));
+                let length_m = pts
+                    .windows(2)
+                    .map(|w| xyz_dist(w[0].to_xyz(), w[1].to_xyz()))
+                    .sum();
+                found.push(EndMotion {
+                    end,
+                    exact_wrist_m: exact.to_xyz(),
+                    cell_wrist_m: here.to_xyz(),
+                    cell: c,
+                    via_m: {
+                        let mut via: Vec<[f64; 3]> =
+                            pts[1..pts.len() - 1].iter().map(|p| p.to_xyz()).collect();
+                        if end == End::Goal {
+                            via.reverse();
+                        }
+                        via
+                    },
+                    length_m,
+                    min_clearance_m: clear,
+                    forbidden: forbidden.clone(),
+                });
+                if found.len() >= wanted {
+                    break;
+                }
+                continue;
+            }
+            if checks >= MAX_LATTICE_CHECKS {
+                break;
+            }
+            let clear_here = best.get(&k).map_or(f64::INFINITY, |b| b.clearance_m);
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        if dx == 0 && dy == 0 && dz == 0 {
+                            continue;
+                        }
+                        let nk = [k[0] + dx, k[1] + dy, k[2] + dz];
+                        if nk.iter().any(|v| v.abs() > n) {
+                            continue;
+                        }
+                        let step = h * f64::from(dx * dx + dy * dy + dz * dz).sqrt();
+                        let nc = cost + step;
+                        if best.get(&nk).is_some_and(|b| b.cost_m <= nc) {
+                            continue;
+                        }
+                        checks += 1;
+                        let Some(clear) = self.line_clearance(End::Start, &[here, point(nk)])
+                        else {
+                            continue;
+                        };
+                        best.insert(
+                            nk,
+                            Reached {
+                                cost_m: nc,
+                                parent: Some(k),
+                                clearance_m: clear.min(clear_here),
+                            },
+                        );
+                        heap.push(Reverse((nc.to_bits(), nk)));
+                    }
+                }
+            }
+        }
+        found
+    }
+
+    /// Drops lattice points where the straight motion past them is exactly free.
+    fn shorten(&self, end: End, pts: Vec<Cyl>) -> Vec<Cyl> {
+        let mut out = vec![pts[0]];
+        let mut i = 0;
+        while i + 1 < pts.len() {
+            let mut j = pts.len() - 1;
+            while j > i + 1 && self.line_clearance(end, &[pts[i], pts[j]]).is_none() {
+                j -= 1;
+            }
+            out.push(pts[j]);
+            i = j;
+        }
+        out
+    }
+}
+
+/// A lattice node reached by the polyline search.
+struct Reached {
+    /// Wrist travel from the end, metres.
+    cost_m: f64,
+    /// The node it was reached from.
+    parent: Option<[i32; 3]>,
+    /// Least exact clearance on the way, metres.
+    clearance_m: f64,
+}
+
+fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 /// The tool pose whose wrist centre is `wrist` with the hand pointing down, yawed by `yaw_rad`.

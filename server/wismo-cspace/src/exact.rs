@@ -29,6 +29,25 @@ use crate::robot_arm::link_segments;
 /// The sampler's bound on any arm point's distance from any joint axis, metres (its step rule).
 pub(crate) const LEVER_M: f64 = 2.5;
 
+/// The exact distance of two shapes (0 when they touch or overlap), metres: GJK on the support
+/// maps of convex shapes, parry's `query::distance` otherwise (an unsupported pair counts as
+/// touching). Not `query::distance` for convex pairs: for two cuboids it measures from a
+/// support point to its projection, which exceeds the true distance near parallel faces (a jaw
+/// resting flat on a table read millimetres away, and FCL found the contact).
+pub fn shape_distance(
+    pose1: &parry3d_f64::math::Isometry<f64>,
+    s1: &parry3d_f64::shape::SharedShape,
+    pose2: &parry3d_f64::math::Isometry<f64>,
+    s2: &parry3d_f64::shape::SharedShape,
+) -> f64 {
+    match (s1.as_support_map(), s2.as_support_map()) {
+        (Some(a), Some(b)) => {
+            query::details::distance_support_map_support_map(&pose1.inv_mul(pose2), a, b)
+        }
+        _ => query::distance(pose1, s1.as_ref(), pose2, s2.as_ref()).unwrap_or(0.0),
+    }
+}
+
 /// One contact found by the exact check.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExactHit {
@@ -288,13 +307,7 @@ impl<'a> Walk<'a> {
         let cb = &self.robot_bounds.colliders[c];
         let ob = &self.obstacles[o];
         let pose = self.world_from_shape[c] * cb.shape_from_parry;
-        query::distance(
-            &pose,
-            cb.parry.as_ref(),
-            &ob.world_from_shape,
-            ob.shape.as_ref(),
-        )
-        .unwrap_or(0.0)
+        shape_distance(&pose, &cb.parry, &ob.world_from_shape, &ob.shape)
     }
 
     /// The clearance at the next sample `q` (path parameter `at`), recording its contacts.
@@ -475,9 +488,7 @@ fn reference_walk(
             let (shape_from_parry, shape) = p.shape.to_parry();
             let pose = p.world_from_shape * shape_from_parry;
             for o in obstacles {
-                let d =
-                    query::distance(&pose, shape.as_ref(), &o.world_from_shape, o.shape.as_ref())
-                        .unwrap_or(0.0);
+                let d = shape_distance(&pose, &shape, &o.world_from_shape, &o.shape);
                 if d <= 0.0 {
                     hits.push(ExactHit {
                         at_sample: at,

@@ -28,7 +28,9 @@ use crate::escape::{End, EndContext, EndMotion, EndRefusal};
 use crate::exact::exact_check;
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::map::CSpaceMap;
-use crate::motion::{MotionOptions, Waypoint, smooth_path, trajectory};
+use crate::motion::{
+    JointTrajectory, MotionError, MotionOptions, Waypoint, smooth_path, trajectory,
+};
 use crate::plan::{Forbidden, GridView, PlanError, Planner, PlannerKind};
 use crate::scene::{MotionPlan, PlanTimings, Scene, SceneError};
 use crate::table::OcmemTable;
@@ -111,7 +113,7 @@ impl FineGrids {
         arm: &ArmModel,
         coarse: &OcmemTable,
         progress: bool,
-    ) -> Result<(Arc<OcmemTable>, Option<(bool, f64)>), SceneError> {
+    ) -> Result<(Arc<OcmemTable>, crate::table::Obtained), SceneError> {
         Ok(coarse.finer(arm, self.dir.as_deref(), progress)?)
     }
 }
@@ -150,7 +152,17 @@ impl Scene {
             &[kind, PlannerKind::Optimal]
         };
         let mut attempts = Vec::new();
-        let coarse = match self.plan_on_map(planner, map, from, to, kinds, opts, &mut attempts)? {
+        let mut held = None;
+        let coarse = match self.plan_on_map(
+            planner,
+            map,
+            from,
+            to,
+            kinds,
+            opts,
+            &mut attempts,
+            &mut held,
+        )? {
             Outcome::Planned(p) => return Ok(*p),
             o => o,
         };
@@ -166,7 +178,17 @@ impl Scene {
             &[PlannerKind::Optimal],
             opts,
             &mut attempts,
+            &mut held,
         )?;
+        let fine = match fine {
+            Outcome::Planned(p) => return Ok(*p),
+            o => o,
+        };
+        // Only plans the exact check found touching: the first, with its report (the caller
+        // does not run it).
+        if let Some(p) = held {
+            return Ok(p);
+        }
         match (fine, coarse) {
             (Outcome::Planned(p), _) => Ok(*p),
             (
@@ -217,6 +239,7 @@ impl Scene {
         kinds: &[PlannerKind],
         opts: &MotionOptions,
         attempts: &mut Vec<PlanAttempt>,
+        held: &mut Option<MotionPlan>,
     ) -> Result<Outcome, SceneError> {
         let t0 = Instant::now();
         let spec = *map.table().spec();
@@ -273,34 +296,52 @@ impl Scene {
         let seed = |e: &Option<EndMotion>, c: CCell| e.as_ref().map_or(c, |e| e.cell);
         for &kind in kinds {
             let mut last: Option<PlanError> = None;
+            let mut last_words: Option<String> = None;
             for e in &escapes {
                 for a in &approaches {
                     let t1 = Instant::now();
                     match planner.plan(kind, map, seed(e, start), seed(a, goal)) {
                         Ok(path) => {
                             let search_s = t1.elapsed().as_secs_f64();
-                            return self
-                                .finish(
-                                    map,
-                                    path,
-                                    (from, to),
-                                    (e.clone(), a.clone()),
-                                    kind,
-                                    opts,
-                                    attempts.clone(),
-                                    (ends_s, search_s),
-                                )
-                                .map(|p| Outcome::Planned(Box::new(p)));
+                            let plan = self.finish(
+                                map,
+                                path,
+                                (from, to),
+                                (e.clone(), a.clone()),
+                                kind,
+                                opts,
+                                attempts.clone(),
+                                (ends_s, search_s),
+                            )?;
+                            if plan.exact.is_free() {
+                                return Ok(Outcome::Planned(Box::new(plan)));
+                            }
+                            // Not expected of a conservative map, but the exact check has the
+                            // last word: try on, and keep the plan (its report says where it
+                            // touches) in case nothing else is found.
+                            let why = plan.exact.hits.first().map_or_else(
+                                || "the exact check could not prove the motion free".to_owned(),
+                                |h| {
+                                    format!(
+                                        "the exact check found {} touching {}",
+                                        h.link, h.obstacle
+                                    )
+                                },
+                            );
+                            last_words = Some(why);
+                            if held.is_none() {
+                                *held = Some(plan);
+                            }
                         }
                         Err(err) => last = Some(err),
                     }
                 }
             }
-            if let Some(err) = last {
+            if let Some(why) = last_words.or_else(|| last.as_ref().map(words_of)) {
                 attempts.push(PlanAttempt {
                     planner: kind,
                     grid: spec,
-                    why: words_of(&err),
+                    why,
                 });
             }
         }
@@ -334,21 +375,31 @@ impl Scene {
             p.phi_rad = q.phi_rad + wismo_robot::math::wrap_angle(p.phi_rad - q.phi_rad);
             p
         };
-        if escape.is_some() {
-            let first = waypoints[0].wrist;
-            waypoints.insert(
-                0,
-                Waypoint {
-                    wrist: near(cyl(from), first),
-                },
-            );
+        if let Some(e) = &escape {
+            // From the exact start through the escape's via points (in the arm's order) to the
+            // path's first waypoint, each unwrapped next to the one after it.
+            let mut lead: Vec<Cyl> = std::iter::once(cyl(from))
+                .chain(e.via_m.iter().map(|&p| cyl_m(p)))
+                .collect();
+            let mut next = waypoints[0].wrist;
+            for p in lead.iter_mut().rev() {
+                *p = near(*p, next);
+                next = *p;
+            }
+            waypoints.splice(0..0, lead.into_iter().map(|wrist| Waypoint { wrist }));
         }
-        if approach.is_some()
-            && let Some(last) = waypoints.last().map(|w| w.wrist)
-        {
-            waypoints.push(Waypoint {
-                wrist: near(cyl(to), last),
-            });
+        if let Some(a) = &approach {
+            for p in a
+                .via_m
+                .iter()
+                .map(|&p| cyl_m(p))
+                .chain(std::iter::once(cyl(to)))
+            {
+                let last = waypoints[waypoints.len() - 1].wrist;
+                waypoints.push(Waypoint {
+                    wrist: near(p, last),
+                });
+            }
         }
         let waypoint_length_m = waypoints
             .windows(2)
@@ -358,7 +409,36 @@ impl Scene {
             })
             .sum();
         let t2 = Instant::now();
-        let trajectory = trajectory(self.robot(), &waypoints, opts)?;
+        // The end motions keep the hand's yaw of their end, as they were checked; the path
+        // between turns it from the start's to the goal's. Each piece starts at rest where the
+        // one before stops.
+        let n_lead = escape.as_ref().map_or(0, |e| e.via_m.len() + 1);
+        let n_tail = approach.as_ref().map_or(0, |a| a.via_m.len() + 1);
+        let held_yaw = |yaw: f64| MotionOptions {
+            yaw_offset_rad: (yaw, yaw),
+            ..*opts
+        };
+        let mut pieces = Vec::new();
+        if n_lead > 0 {
+            pieces.push(trajectory(
+                self.robot(),
+                &waypoints[..=n_lead],
+                &held_yaw(opts.yaw_offset_rad.0),
+            )?);
+        }
+        pieces.push(trajectory(
+            self.robot(),
+            &waypoints[n_lead..waypoints.len() - n_tail],
+            opts,
+        )?);
+        if n_tail > 0 {
+            pieces.push(trajectory(
+                self.robot(),
+                &waypoints[waypoints.len() - 1 - n_tail..],
+                &held_yaw(opts.yaw_offset_rad.1),
+            )?);
+        }
+        let trajectory = concat(pieces)?;
         let t3 = Instant::now();
         let exact = exact_check(
             self.robot(),
@@ -389,6 +469,43 @@ impl Scene {
             attempts,
         })
     }
+}
+
+/// The pieces of a motion one after another (each starts where the one before ends; a piece
+/// whose IK took another whole turn of a joint is shifted by that turn), or a discontinuity
+/// error if one starts elsewhere.
+fn concat(pieces: Vec<JointTrajectory>) -> Result<JointTrajectory, SceneError> {
+    let tau = std::f64::consts::TAU;
+    let mut out = JointTrajectory::default();
+    for mut t in pieces {
+        if let (Some(last), Some(first)) = (out.q_rad.last().copied(), t.q_rad.first().copied()) {
+            for j in 0..6 {
+                let turns = ((last[j] - first[j]) / tau).round();
+                if turns != 0.0 {
+                    for q in &mut t.q_rad {
+                        q[j] += turns * tau;
+                    }
+                }
+                let jump_rad = (last[j] - t.q_rad[0][j]).abs();
+                if jump_rad > 1e-6 {
+                    return Err(SceneError::Motion(MotionError::Discontinuous {
+                        joint: j + 1,
+                        jump_rad,
+                    }));
+                }
+            }
+        }
+        let offset = out.duration_s();
+        let skip = usize::from(!out.t_s.is_empty());
+        for i in skip..t.t_s.len() {
+            out.t_s.push(offset + t.t_s[i]);
+            out.q_rad.push(t.q_rad[i]);
+            if let Some(w) = t.wrist_m.get(i) {
+                out.wrist_m.push(*w);
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The position of an end in words.

@@ -46,6 +46,14 @@
 //!   ([`ArmModel`]), covered by sampled balls whose radii include the sampling gap, and mapped to
 //!   every workspace cell each ball touches over the cell's φ width. Obstacles mark every
 //!   workspace cell they touch.
+//! - *Paths cross free cells only* (of the grid they were planned on, [`MotionPlan::grid`]),
+//!   except an escape from a start ([`MotionPlan::escape`]) or an approach into a goal
+//!   ([`MotionPlan::approach`]) that is exactly free but lies in a conservatively forbidden
+//!   cell: those end motions are proven free by the exact check and marked in the answer.
+//! - *Refuse only the infeasible*: an end exactly in collision or out of reach is refused naming
+//!   the pair ([`SceneError::InCollision`], [`SceneError::OutOfReach`]); when MINPOT finds
+//!   nothing, A* tries the same grid, then the finer grid ([`OcmemTable::finer`]); a refusal
+//!   names what closes the way ([`Refusal`]).
 //! - *Waypoints stay in free cells*: smoothing accepts a shortcut only if a voxel traversal of the
 //!   straight (r, φ, z) segment meets free cells only.
 //! - *Deterministic*: no hash-ordered output, no randomness; the same world gives the same path.
@@ -78,7 +86,7 @@ pub use branch::{
 pub use escape::{End, EndMotion};
 pub use exact::{
     ExactHit, ExactReport, ExactStats, exact_check, exact_check_reference,
-    exact_check_reference_samples, exact_check_with_stats,
+    exact_check_reference_samples, exact_check_with_stats, shape_distance,
 };
 pub use fallback::{PlanAttempt, Refusal};
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
@@ -94,4 +102,6 @@ pub use scene::{
     object_obstacle,
 };
 pub use splice::{ArmState, Splice, SpliceError, SpliceGoal, SpliceOptions, brake_along, splice};
-pub use table::{Entry, FORMAT_VERSION, OcmemTable, TableError, TableKey, TableStats, timed_build};
+pub use table::{
+    Entry, FORMAT_VERSION, Obtained, OcmemTable, TableError, TableKey, TableStats, timed_build,
+};

@@ -215,6 +215,8 @@ impl MotionPlan {
 
 /// One part of a gross motion: a c-space path on one branch, or a change of branch.
 #[derive(Clone, Debug)]
+// A motion has a few segments, moved once into the plan: boxing the path would buy nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum GrossSegment {
     /// A path planned in one branch's c-space.
     Path(MotionPlan),
@@ -811,7 +813,7 @@ impl Scene {
         // The start's branch first; its plan is returned as planned (the exact report rides
         // along for the caller), and only a failure to plan tries another branch.
         let first_error = if self.space(start_branch).is_some() {
-            match self.plan_tool_on_with(planner, &from, to, kind, start_branch) {
+            match self.plan_from_configuration(planner, q_from, &from, to, kind, start_branch) {
                 Ok(p) => {
                     return Ok(GrossPlan {
                         segments: vec![GrossSegment::Path(p)],
@@ -847,6 +849,53 @@ impl Scene {
             }
         }
         Err(first_error)
+    }
+
+    /// Plans from the arm's configuration `q_from` (tool pose `from`) on its own branch so that
+    /// the trajectory starts exactly there: the hand's yaw offset is taken modulo a half turn
+    /// (the jaws are symmetric, and J6 stays away from its limits), unless that puts J6 half a
+    /// turn from where it is; then the actual offset is used.
+    fn plan_from_configuration(
+        &self,
+        planner: &mut Planner,
+        q_from: &Joints,
+        from: &Iso3,
+        to: &Iso3,
+        kind: PlannerKind,
+        branch: KinematicState,
+    ) -> Result<MotionPlan, SceneError> {
+        let wa = self.robot.wrist_for_tool(from);
+        let wb = self.robot.wrist_for_tool(to);
+        let reduced = yaw_offset(from, &wa);
+        let actual =
+            wismo_robot::math::wrap_angle(from.rotation.euler_angles().2 - wa.y.atan2(wa.x));
+        let starts_at_q = |p: &MotionPlan| {
+            p.trajectory
+                .q_rad
+                .first()
+                .is_some_and(|q| (0..6).all(|j| (q[j] - q_from[j]).abs() < 1e-6))
+        };
+        let mut first: Option<Result<MotionPlan, SceneError>> = None;
+        let offsets = if (reduced - actual).abs() < 1e-9 {
+            vec![reduced]
+        } else {
+            vec![reduced, actual]
+        };
+        for start_yaw in offsets {
+            let opts = MotionOptions {
+                yaw_offset_rad: (start_yaw, yaw_offset(to, &wb)),
+                branch,
+                ..MotionOptions::default()
+            };
+            let result = self.plan_wrist_with(planner, &wa, &wb, kind, &opts);
+            if result.as_ref().is_ok_and(starts_at_q) {
+                return result;
+            }
+            if first.is_none() {
+                first = Some(result);
+            }
+        }
+        first.unwrap_or(Err(SceneError::BranchNotServed { branch }))
     }
 
     /// Wrist positions at which to change from `a` to `b`: the start, then cells free on both

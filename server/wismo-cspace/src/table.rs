@@ -163,6 +163,9 @@ impl Finer {
     }
 }
 
+/// How a call obtained a finer table, if it did: (loaded from the cache, else built; seconds).
+pub type Obtained = Option<(bool, f64)>;
+
 /// Current file format version.
 pub const FORMAT_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"WISMOCM\0";
@@ -369,7 +372,7 @@ impl OcmemTable {
         arm: &ArmModel,
         world_dir: Option<&Path>,
         progress: bool,
-    ) -> Result<(Arc<OcmemTable>, Option<(bool, f64)>), TableError> {
+    ) -> Result<(Arc<OcmemTable>, Obtained), TableError> {
         let mut slot = self.finer.0.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(t) = &*slot {
             return Ok((Arc::clone(t), None));

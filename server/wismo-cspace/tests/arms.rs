@@ -199,7 +199,10 @@ fn every_robot_plans_random_worlds_on_every_branch_and_the_trajectories_are_exac
                     let map = if plan.grid == spec {
                         scene.map()
                     } else {
-                        finer = scene.finer_map_of(branch).expect("served").expect("finer map");
+                        finer = scene
+                            .finer_map_of(branch)
+                            .expect("served")
+                            .expect("finer map");
                         assert_eq!(*finer.table().spec(), plan.grid);
                         &finer
                     };

@@ -198,7 +198,11 @@ fn executed_trajectories_pass_the_exact_check() {
             }
             // Every planner on both grids found nothing: a refusal that names what closed it.
             Err(wismo_cspace::SceneError::Refused(r)) => {
-                assert!(!r.closed_by.is_empty() && !r.cells.is_empty(), "{}", r.message);
+                assert!(
+                    !r.closed_by.is_empty() && !r.cells.is_empty(),
+                    "{}",
+                    r.message
+                );
             }
             Err(e) => panic!("world {seed}: {e}"),
         }

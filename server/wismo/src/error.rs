@@ -12,6 +12,15 @@ pub enum AppError {
     /// The request is malformed or asks for something impossible.
     #[error("{0}")]
     BadRequest(String),
+    /// The request asks for something impossible; `detail` carries what the client needs to
+    /// see (a planning refusal: what closed the way, and the cells).
+    #[error("{message}")]
+    BadRequestWith {
+        /// What is wrong.
+        message: String,
+        /// Extra fields of the JSON body.
+        detail: serde_json::Map<String, serde_json::Value>,
+    },
     /// A field of the request is wrong: the message names the field and the reason.
     #[error("{message}")]
     BadField {
@@ -60,7 +69,9 @@ impl AppError {
     pub fn status(&self) -> u16 {
         match self {
             AppError::NotFound(_) => 404,
-            AppError::BadRequest(_) | AppError::BadField { .. } => 400,
+            AppError::BadRequest(_)
+            | AppError::BadRequestWith { .. }
+            | AppError::BadField { .. } => 400,
             AppError::Conflict(_) | AppError::ConflictWith { .. } => 409,
             AppError::Unprocessable(_) => 422,
             AppError::MethodNotAllowed(_) => 405,
@@ -80,7 +91,7 @@ impl AppError {
             AppError::BadField { field, .. } => {
                 body.insert("field".into(), field.clone().into());
             }
-            AppError::ConflictWith { detail, .. } => {
+            AppError::ConflictWith { detail, .. } | AppError::BadRequestWith { detail, .. } => {
                 for (k, v) in detail {
                     body.insert(k.clone(), v.clone());
                 }

@@ -94,6 +94,37 @@ pub struct PlanTimingsDto {
     pub exact_check_ms: f64,
 }
 
+/// An exactly checked wrist motion out of a start (or into a goal) that is free but lies in a
+/// conservatively forbidden c-space cell.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct EndMotionDto {
+    /// The exact start or goal, wrist centre, world frame, metres.
+    pub exact_wrist_m: [f64; 3],
+    /// The end of the motion inside a free cell, wrist centre, world frame, metres.
+    pub cell_wrist_m: [f64; 3],
+    /// Wrist positions between the two, in the order the arm passes them (empty: straight).
+    pub via_m: Vec<[f64; 3]>,
+    /// Length, metres.
+    pub length_m: f64,
+    /// Least clearance along it from the exact check, metres.
+    pub min_clearance_m: f64,
+    /// Why the exact end's cell is forbidden, in words.
+    pub why_forbidden: String,
+}
+
+impl EndMotionDto {
+    fn from_end(e: &wismo_cspace::EndMotion) -> Self {
+        Self {
+            exact_wrist_m: e.exact_wrist_m,
+            cell_wrist_m: e.cell_wrist_m,
+            via_m: e.via_m.clone(),
+            length_m: e.length_m,
+            min_clearance_m: e.min_clearance_m,
+            why_forbidden: e.forbidden.to_string(),
+        }
+    }
+}
+
 /// The joint trajectory.
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct TrajectoryDto {
@@ -114,8 +145,20 @@ pub struct TrajectoryDto {
 pub struct PlanResponseDto {
     /// World name.
     pub world: String,
-    /// Planner used.
+    /// Planner asked for (`minpot`, `minpot-refined`, `optimal`).
     pub planner: String,
+    /// The planner that answered and its grid, in words (`MINPOT on the 5 cm × 5 cm × 2°
+    /// grid`; after a fallback the optimal planner, perhaps on the finer grid).
+    pub answered_by: String,
+    /// Why each planner tried before that one found nothing, in words (empty: the one asked
+    /// for answered on the branch's own grid).
+    pub fallbacks: Vec<String>,
+    /// The escape from a start that is exactly free but in a forbidden cell: the path's first
+    /// waypoints; `cells` begin where it ends.
+    pub escape: Option<EndMotionDto>,
+    /// The approach into a goal that is exactly free but in a forbidden cell: the path's last
+    /// waypoints; `cells` end where it begins.
+    pub approach: Option<EndMotionDto>,
     /// Start.
     pub from: PlanEndDto,
     /// Goal.
@@ -149,6 +192,9 @@ pub enum PlanFailure {
     /// The planner found no motion (forbidden start or goal, unreachable).
     #[error("{0}")]
     NoMotion(String),
+    /// Every planner found nothing between two free ends: what closed the way.
+    #[error("{}", .0.message)]
+    Refused(Box<wismo_cspace::Refusal>),
     /// The c-space could not be set up.
     #[error(transparent)]
     Internal(anyhow::Error),
@@ -158,6 +204,23 @@ impl From<PlanFailure> for AppError {
     fn from(f: PlanFailure) -> AppError {
         match f {
             PlanFailure::BadInput(m) | PlanFailure::NoMotion(m) => AppError::BadRequest(m),
+            PlanFailure::Refused(r) => {
+                let mut detail = serde_json::Map::new();
+                detail.insert("closed_by".into(), serde_json::json!(r.closed_by));
+                detail.insert(
+                    "cells".into(),
+                    serde_json::json!(
+                        r.cells
+                            .iter()
+                            .map(|c| [c.r, c.phi, c.z])
+                            .collect::<Vec<_>>()
+                    ),
+                );
+                AppError::BadRequestWith {
+                    message: r.message,
+                    detail,
+                }
+            }
             PlanFailure::Internal(e) => AppError::Internal(e),
         }
     }
@@ -410,7 +473,11 @@ impl SharedScene {
         let mut plan = planned.map_err(|e| match e {
             SceneError::Plan(p) => PlanFailure::NoMotion(p.to_string()),
             SceneError::Motion(m) => PlanFailure::NoMotion(m.to_string()),
-            SceneError::OutsideGrid { .. } => PlanFailure::NoMotion(e.to_string()),
+            SceneError::OutsideGrid { .. }
+            | SceneError::InCollision { .. }
+            | SceneError::OutOfReach { .. }
+            | SceneError::NoEscape { .. } => PlanFailure::NoMotion(e.to_string()),
+            SceneError::Refused(r) => PlanFailure::Refused(r),
             other => PlanFailure::Internal(anyhow::Error::new(other)),
         })?;
         // The shared scene checks with the gripper fully open; another opening is checked again
@@ -583,6 +650,10 @@ fn response(
     PlanResponseDto {
         world: world.name().to_owned(),
         planner: planner_name(kind).to_owned(),
+        answered_by: plan.answered_by(),
+        fallbacks: plan.attempts.iter().map(ToString::to_string).collect(),
+        escape: plan.escape.as_ref().map(EndMotionDto::from_end),
+        approach: plan.approach.as_ref().map(EndMotionDto::from_end),
         from,
         to,
         cells: cells_dto(&plan.path),

@@ -43,6 +43,13 @@ pub const WORLDS: [&str; 3] = ["space-lab", "space-lab-kr6", "space-lab-puma"];
 /// makes "solvable" a slightly stronger claim than "exactly free").
 pub const MIN_CLEARANCE_M: f64 = 1e-3;
 
+/// Within this wrist distance of the query's start or goal the reference may come as close as
+/// [`MIN_CLEARANCE_M`]; elsewhere it keeps the workbench's safety padding (its map's). The
+/// workbench plans the same problem: the padding along the path, and closer only on the
+/// exactly checked escape from the start and approach into the goal. A path that threads a
+/// gap narrower than the padding in the middle of the motion is one the workbench must refuse.
+pub const END_ZONE_M: f64 = 0.10;
+
 /// The largest displacement of any arm point between two checked configurations of the
 /// reference, metres (self-contact has no distance, so this bounds its sampling gap).
 const MAX_MOVE_M: f64 = 0.02;
@@ -439,6 +446,7 @@ enum FixedKind {
     Pedestal,
 }
 
+#[derive(Clone)]
 struct Fixed {
     name: String,
     pose: Iso3,
@@ -448,6 +456,7 @@ struct Fixed {
     kind: FixedKind,
 }
 
+#[derive(Clone)]
 struct Collider {
     /// Index into `placed_shapes`.
     placed: usize,
@@ -465,6 +474,9 @@ struct Collider {
 /// The clearance of one configuration: the least distance (capped), its pair, and self-contact.
 struct Clearance {
     d_m: f64,
+    /// The clearance this configuration needs: [`MIN_CLEARANCE_M`] near the query's ends, the
+    /// padding elsewhere.
+    need_m: f64,
     /// (collider index, fixed index or `None` for the floor) of the least distance.
     pair: Option<(usize, Option<usize>)>,
     self_contact: Option<(usize, usize)>,
@@ -473,7 +485,8 @@ struct Clearance {
 /// An RRT-Connect over (branch, wrist r, φ, z, yaw offset) with the exact geometry, independent
 /// of the workbench's planners, maps and exact check.
 ///
-/// A configuration is free when every moving primitive keeps [`MIN_CLEARANCE_M`] from the
+/// A configuration is free when every moving primitive keeps [`MIN_CLEARANCE_M`] (within
+/// [`END_ZONE_M`] of the query's ends; elsewhere the workbench's padding) from the
 /// obstacles (parry distance), every primitive above the J1 column from the floor (exact
 /// lowest point) and the pedestal, and no two non-adjacent links touch. A motion between two
 /// configurations is joint-linear and checked continuously: with `L_j` a bound on any point's
@@ -482,8 +495,13 @@ struct Clearance {
 /// kept below the clearance at their start (and [`MAX_MOVE_M`]). An edge of the tree is a
 /// straight line in (r, φ, z, yaw) on one branch, IK-sampled every 2 cm / 0.05 rad, refused
 /// where IK fails or jumps; a change of branch is a joint-linear motion at one wrist position.
+#[derive(Clone)]
 pub struct Reference<'a> {
     robot: &'a Robot,
+    /// The wrist at the query's start and goal (empty outside a query: no padding needed).
+    ends_m: Vec<Point3>,
+    /// The safety padding kept away from the ends, metres (the scene's map's).
+    padding_m: f64,
     width_m: f64,
     branches: Vec<KinematicState>,
     colliders: Vec<Collider>,
@@ -599,6 +617,8 @@ impl<'a> Reference<'a> {
             colliders,
             fixed,
             floor_z_m: scene.arm().floor_z_m,
+            ends_m: Vec::new(),
+            padding_m: scene.map().table().key().padding_m,
             lever_m,
             r_max_m: f64::from(spec.n_r) * spec.dr_m,
             z_range_m: (spec.z0_m, spec.z0_m + f64::from(spec.n_z) * spec.dz_m),
@@ -609,8 +629,16 @@ impl<'a> Reference<'a> {
     /// are not queried and count as `cap_m`).
     fn clearance(&self, q: &Joints, cap_m: f64) -> Clearance {
         let placed = self.robot.placed_shapes(q, self.width_m);
+        let wrist = self.robot.wrist_centre(q);
+        let near_end =
+            self.ends_m.is_empty() || self.ends_m.iter().any(|e| (wrist - e).norm() <= END_ZONE_M);
         let mut best = Clearance {
             d_m: cap_m,
+            need_m: if near_end {
+                MIN_CLEARANCE_M
+            } else {
+                self.padding_m
+            },
             pair: None,
             self_contact: None,
         };
@@ -653,7 +681,7 @@ impl<'a> Reference<'a> {
     }
 
     fn is_free(c: &Clearance) -> bool {
-        c.d_m >= MIN_CLEARANCE_M && c.self_contact.is_none()
+        c.d_m >= c.need_m && c.self_contact.is_none()
     }
 
     /// Words for why `q` is not free: the pair and its distance (negative: penetration depth).
@@ -880,6 +908,17 @@ impl<'a> Reference<'a> {
     /// Judges a query: checks start and goal exactly, then runs RRT-Connect for at most
     /// `budget` iterations, seeded with `seed`.
     pub fn solve(&self, q_from: &Joints, to: &Iso3, budget: usize, seed: u64) -> Verdict {
+        let this = Reference {
+            ends_m: vec![
+                self.robot.wrist_centre(q_from),
+                self.robot.wrist_for_tool(to),
+            ],
+            ..self.clone()
+        };
+        this.solve_query(q_from, to, budget, seed)
+    }
+
+    fn solve_query(&self, q_from: &Joints, to: &Iso3, budget: usize, seed: u64) -> Verdict {
         let start_branch = wismo_robot::kinematic_state(self.robot, q_from);
         let Some(b0) = self.branches.iter().position(|b| *b == start_branch) else {
             return Verdict::StartInCollision(format!("branch {start_branch} not served"));

@@ -175,6 +175,7 @@ fn changed_nothing(e: &AppError) -> bool {
     matches!(
         e,
         AppError::BadRequest(_)
+            | AppError::BadRequestWith { .. }
             | AppError::BadField { .. }
             | AppError::Conflict(_)
             | AppError::ConflictWith { .. }

@@ -27,4 +27,12 @@ pub struct ErrorBodyDto {
     #[serde(default)]
     #[schema(value_type = Option<Vec<FindingDto>>)]
     pub conflicts: Option<Vec<serde_json::Value>>,
+    /// 400 from planning, no way between two free ends: what closes it, in words (objects,
+    /// then the arm's own limits).
+    #[serde(default)]
+    pub closed_by: Option<Vec<String>>,
+    /// 400 from planning: the forbidden c-space cells bordering the enclosed free region,
+    /// `[r, phi, z]` each (of the branch's grid).
+    #[serde(default)]
+    pub cells: Option<Vec<[u16; 3]>>,
 }
