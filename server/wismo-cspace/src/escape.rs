@@ -87,8 +87,13 @@ const SEARCH_CELLS: i32 = 6;
 /// hopeless end costs: each check is a short trajectory and its continuous exact check).
 const MAX_LATTICE_CHECKS: usize = 240;
 
+/// The longest end motion, metres of wrist travel: an escape repairs a start a few
+/// centimetres inside the map's margin (MoveIt's start-state repair is as local); a hand deep
+/// in a fixture is taken out by a fine motion, as the rules do, not by a gross motion.
+pub const MAX_END_MOTION_M: f64 = 0.10;
+
 /// How far the lattice search may go from the end, metres.
-const LATTICE_RADIUS_M: f64 = 0.45;
+const LATTICE_RADIUS_M: f64 = MAX_END_MOTION_M;
 
 /// Exactly checked candidates tried before giving up on an end.
 const MAX_CHECKED: usize = 16;
@@ -99,6 +104,8 @@ const INSET: f64 = 0.1;
 
 /// What an end-motion search reads: the robot, the exact world, the hand's yaw and the branch.
 pub(crate) struct EndContext<'a> {
+    /// The motion's other end (escapes toward it are tried among the first).
+    pub toward: Option<Cyl>,
     pub robot: &'a Robot,
     pub obstacles: &'a [ExactObstacle],
     pub gripper_width_m: f64,
@@ -153,10 +160,36 @@ impl EndContext<'_> {
         }
         let forbidden = view.why_forbidden(cell);
         let mut found = Vec::new();
-        for (d, c, q) in candidates(view, &spec, exact, cell)
-            .into_iter()
-            .take(MAX_CHECKED)
-        {
+        let mut tries = candidates(view, &spec, exact, cell);
+        tries.retain(|t| t.0 <= MAX_END_MOTION_M);
+        tries.truncate(MAX_CHECKED);
+        // The first free cells on the straight line toward the other end: where a person
+        // would move the hand, and not all on the near side of the nearest obstacle.
+        if let Some(t) = self.toward {
+            let (a, b) = (exact.to_xyz(), t.to_xyz());
+            let len = xyz_dist(a, b);
+            let mut s = 0.5 * spec.dr_m.min(spec.dz_m);
+            let mut taken = 0;
+            while s < len.min(LATTICE_RADIUS_M) && taken < 3 {
+                let f = s / len;
+                let mut q = Cyl::from_xyz([
+                    a[0] + f * (b[0] - a[0]),
+                    a[1] + f * (b[1] - a[1]),
+                    a[2] + f * (b[2] - a[2]),
+                ]);
+                q.phi_rad = exact.phi_rad + wrap_angle(q.phi_rad - exact.phi_rad);
+                if let Some(c) = spec.ccell_at(q)
+                    && c != cell
+                    && view.is_free(c)
+                    && tries.iter().all(|t| t.1 != c)
+                {
+                    tries.insert(taken, (s, c, q));
+                    taken += 1;
+                }
+                s += 0.5 * spec.dr_m.min(spec.dz_m);
+            }
+        }
+        for (d, c, q) in tries {
             if let Some(clear) = self.line_clearance(end, &[exact, q]) {
                 found.push(EndMotion {
                     end,
@@ -259,6 +292,7 @@ impl EndContext<'_> {
             }
             let here = point(k);
             if k != [0, 0, 0]
+                && cost <= MAX_END_MOTION_M
                 && let Some(c) = spec.ccell_at(here)
                 && view.is_free(c)
                 && found.iter().all(|f| f.cell != c)

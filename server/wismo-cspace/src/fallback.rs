@@ -144,6 +144,7 @@ impl Scene {
         to: &Point3,
         kind: PlannerKind,
         opts: &MotionOptions,
+        finer: bool,
     ) -> Result<MotionPlan, SceneError> {
         let (_, map) = self.space_at(index);
         let kinds: &[PlannerKind] = if kind == PlannerKind::Optimal {
@@ -166,6 +167,22 @@ impl Scene {
             Outcome::Planned(p) => return Ok(*p),
             o => o,
         };
+        if !finer {
+            return match (held, coarse) {
+                (Some(p), _) => Ok(p),
+                (
+                    None,
+                    Outcome::NoPath {
+                        start_seed,
+                        goal_seed,
+                    },
+                ) => Err(SceneError::Refused(Box::new(refusal(
+                    map, from, to, start_seed, goal_seed, attempts,
+                )))),
+                (None, Outcome::NoEscape(e)) => Err(e),
+                (None, Outcome::Planned(p)) => Ok(*p),
+            };
+        }
         let fine_map = self.finer_map_at(index)?;
         // The fine grid has 8 times the cells: its own scratch, so the caller's stays sized
         // for the branch's grid.
@@ -259,6 +276,10 @@ impl Scene {
                 return Ok(Ok(vec![None]));
             }
             let ctx = EndContext {
+                toward: Some(match end {
+                    End::Start => cyl(to),
+                    End::Goal => cyl(from),
+                }),
                 robot: self.robot(),
                 obstacles: self.exact_obstacles(),
                 gripper_width_m: self.gripper_width_m,

@@ -756,7 +756,27 @@ impl Scene {
             .ok_or(SceneError::BranchNotServed {
                 branch: opts.branch,
             })?;
-        self.plan_wrist_complete(planner, index, from, to, kind, opts)
+        self.plan_wrist_complete(planner, index, from, to, kind, opts, true)
+    }
+
+    /// [`Scene::plan_wrist_with`] on the branch's own grid only (no finer grid): for the many
+    /// candidate motions of a change of branch, where the finer grid's cost would multiply.
+    fn plan_wrist_coarse(
+        &self,
+        planner: &mut Planner,
+        from: &Point3,
+        to: &Point3,
+        kind: PlannerKind,
+        opts: &MotionOptions,
+    ) -> Result<MotionPlan, SceneError> {
+        let index = self
+            .spaces
+            .iter()
+            .position(|s| s.arm.branch == opts.branch)
+            .ok_or(SceneError::BranchNotServed {
+                branch: opts.branch,
+            })?;
+        self.plan_wrist_complete(planner, index, from, to, kind, opts, false)
     }
 
     /// The arm model and map of the branch at `index`.
@@ -956,7 +976,7 @@ impl Scene {
                 ..MotionOptions::default()
             };
             let p = self
-                .plan_wrist_with(planner, &start_wrist, w_switch, kind, &opts)
+                .plan_wrist_coarse(planner, &start_wrist, w_switch, kind, &opts)
                 .ok()?;
             if !p.exact.is_free() {
                 return None;
@@ -998,7 +1018,7 @@ impl Scene {
             ..MotionOptions::default()
         };
         let mut p = self
-            .plan_wrist_with(planner, w_switch, &wb, kind, &opts)
+            .plan_wrist_coarse(planner, w_switch, &wb, kind, &opts)
             .ok()?;
         if !p.exact.is_free() {
             return None;

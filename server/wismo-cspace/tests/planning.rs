@@ -27,14 +27,21 @@ fn random_free(scene: &Scene, rng: &mut ChaCha8Rng) -> Option<CCell> {
 }
 
 fn assert_valid_path(scene: &Scene, cells: &[CCell], start: CCell, goal: CCell) {
-    let spec = scene.spec();
+    assert_valid_path_on(scene.map(), cells, start, goal);
+}
+
+/// Every cell of the path is free on `map` (the grid it was planned on), consecutive cells are
+/// face neighbours, and it runs from `start` to `goal`. (End motions out of or into forbidden
+/// cells are the only exception, and are not part of `cells`.)
+fn assert_valid_path_on(map: &wismo_cspace::CSpaceMap, cells: &[CCell], start: CCell, goal: CCell) {
+    let spec = map.table().spec();
     assert_eq!(cells.first(), Some(&start));
     assert_eq!(cells.last(), Some(&goal));
     for c in cells {
         assert!(
-            scene.map().is_free(*c),
+            map.is_free(*c),
             "path enters forbidden cell {c:?}: {:?}",
-            scene.map().explain(*c)
+            map.explain(*c)
         );
     }
     for w in cells.windows(2) {
@@ -166,10 +173,29 @@ fn executed_trajectories_pass_the_exact_check() {
         scene.gripper_width_m = rng.random_range(0.0..=scene.robot().gripper().max_width_m);
         match scene.plan_wrist(&pa, &pb, kind, &opts) {
             Ok(plan) => {
-                assert_valid_path(&scene, &plan.path.cells, a, b);
+                // On the grid the path was planned on: the branch's own, or after a fallback
+                // (the exact check refused the first path) the finer one.
+                let finer;
+                let map = if plan.grid == spec {
+                    scene.map()
+                } else {
+                    finer = scene
+                        .finer_map_of(opts.branch)
+                        .expect("served")
+                        .expect("finer map");
+                    assert!(!plan.attempts.is_empty(), "a fallback says why");
+                    &finer
+                };
+                let cell = |p: &Point3| {
+                    plan.grid
+                        .ccell_at(wismo_cspace::Cyl::from_xyz([p.x, p.y, p.z]))
+                        .expect("inside")
+                };
+                assert_valid_path_on(map, &plan.path.cells, cell(&pa), cell(&pb));
+                assert!(plan.escape.is_none() && plan.approach.is_none());
                 for w in plan.waypoints.windows(2) {
                     assert!(
-                        segment_free(scene.map(), w[0].wrist, w[1].wrist),
+                        segment_free(map, w[0].wrist, w[1].wrist),
                         "world {seed}: smoothed segment leaves the free cells"
                     );
                 }
@@ -253,7 +279,13 @@ fn thin_plates_are_never_tunnelled() {
                 );
                 detours += 1;
             }
-            Err(wismo_cspace::SceneError::Refused(_)) => {}
+            // A refusal: no way around, an end in the plate, or too deep in its margin to leave
+            // within the end motions' reach.
+            Err(
+                wismo_cspace::SceneError::Refused(_)
+                | wismo_cspace::SceneError::NoEscape { .. }
+                | wismo_cspace::SceneError::InCollision { .. },
+            ) => {}
             Err(e) => panic!("plate {seed}: {e}"),
         }
     }
