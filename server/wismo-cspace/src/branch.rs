@@ -109,14 +109,21 @@ pub fn check_free_motion(
             }
             let (from_parry, shape) = p.shape.to_parry();
             let pose = p.world_from_shape * from_parry;
+            let ball = shape.compute_bounding_sphere(&pose);
             for Fixed {
                 name,
                 pose: o_pose,
                 shape: o_shape,
                 pedestal: is_pedestal,
+                ball: o_ball,
             } in &fixed
             {
                 if *is_pedestal && seg[p.link] <= 1 {
+                    continue;
+                }
+                // A pair whose bounding balls are farther apart than the least clearance so
+                // far cannot lower it (nor touch).
+                if (ball.center - o_ball.center).norm() - ball.radius - o_ball.radius >= best {
                     continue;
                 }
                 let d = shape_distance(&pose, &shape, o_pose, o_shape);
@@ -183,6 +190,8 @@ struct Fixed {
     shape: SharedShape,
     /// A fixed link of the robot (links J1 alone moves stand on it and are not checked).
     pedestal: bool,
+    /// Its bounding ball in the world.
+    ball: parry3d_f64::bounding_volume::BoundingSphere,
 }
 
 /// The floor as a thick slab below `floor_z_m`, the pedestal as the fixed links' shapes, then
@@ -194,18 +203,24 @@ fn fixed_shapes(
     floor_z_m: f64,
 ) -> Vec<Fixed> {
     let seg = link_segments(robot);
+    let ball = |pose: &Iso3, shape: &SharedShape| shape.compute_bounding_sphere(pose);
+    let floor_pose = Iso3::translation(0.0, 0.0, floor_z_m - 1.0);
+    let floor = SharedShape::cuboid(20.0, 20.0, 1.0);
     let mut fixed = vec![Fixed {
         name: "floor".to_owned(),
-        pose: Iso3::translation(0.0, 0.0, floor_z_m - 1.0),
-        shape: SharedShape::cuboid(20.0, 20.0, 1.0),
+        ball: ball(&floor_pose, &floor),
+        pose: floor_pose,
+        shape: floor,
         pedestal: false,
     }];
     let zero = robot.placed_shapes(&[0.0; 6], gripper_width_m);
     for p in zero.iter().filter(|p| seg[p.link] == 0) {
         let (from_parry, shape) = p.shape.to_parry();
+        let pose = p.world_from_shape * from_parry;
         fixed.push(Fixed {
             name: robot.links()[p.link].name.clone(),
-            pose: p.world_from_shape * from_parry,
+            ball: ball(&pose, &shape),
+            pose,
             shape,
             pedestal: true,
         });
@@ -213,6 +228,7 @@ fn fixed_shapes(
     for o in obstacles {
         fixed.push(Fixed {
             name: o.name.clone(),
+            ball: ball(&o.world_from_shape, &o.shape),
             pose: o.world_from_shape,
             shape: o.shape.clone(),
             pedestal: false,

@@ -85,7 +85,7 @@ const SEARCH_CELLS: i32 = 6;
 
 /// Lattice edges checked exactly before the polyline search gives up (it bounds the time a
 /// hopeless end costs: each check is a short trajectory and its continuous exact check).
-const MAX_LATTICE_CHECKS: usize = 240;
+const MAX_LATTICE_CHECKS: usize = 120;
 
 /// The longest end motion, metres of wrist travel: an escape repairs a start a few
 /// centimetres inside the map's margin (MoveIt's start-state repair is as local); a hand deep
@@ -106,6 +106,8 @@ const INSET: f64 = 0.1;
 pub(crate) struct EndContext<'a> {
     /// The motion's other end (escapes toward it are tried among the first).
     pub toward: Option<Cyl>,
+    /// Whether to search the lattice where no straight end motion is free.
+    pub lattice: bool,
     pub robot: &'a Robot,
     pub obstacles: &'a [ExactObstacle],
     pub gripper_width_m: f64,
@@ -206,7 +208,7 @@ impl EndContext<'_> {
                 }
             }
         }
-        if found.is_empty() {
+        if found.is_empty() && self.lattice {
             found = self.lattice_escapes(view, end, exact, &forbidden, wanted);
         }
         if found.is_empty() {

@@ -118,6 +118,40 @@ impl FineGrids {
     }
 }
 
+/// A scene's finer-grid maps by branch index: a cache that a clone starts empty.
+#[derive(Debug, Default)]
+pub(crate) struct FineMaps(std::sync::Mutex<Vec<Option<Arc<CSpaceMap>>>>);
+
+impl Clone for FineMaps {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl FineMaps {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<Option<Arc<CSpaceMap>>>> {
+        // A poisoned cache only means a planner panicked; its entries are whole maps.
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn get(&self, index: usize) -> Option<Arc<CSpaceMap>> {
+        self.lock().get(index).cloned().flatten()
+    }
+
+    fn put(&self, index: usize, map: Arc<CSpaceMap>) {
+        let mut v = self.lock();
+        if v.len() <= index {
+            v.resize(index + 1, None);
+        }
+        v[index] = Some(map);
+    }
+
+    /// Forgets every map (an obstacle changed).
+    pub(crate) fn clear(&mut self) {
+        self.lock().clear();
+    }
+}
+
 /// What planning on one grid came to.
 enum Outcome {
     Planned(Box<MotionPlan>),
@@ -136,6 +170,7 @@ const END_CANDIDATES: usize = 3;
 
 impl Scene {
     /// Plans a wrist motion on branch `index` through the whole chain of this module.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn plan_wrist_complete(
         &self,
         planner: &mut Planner,
@@ -144,8 +179,9 @@ impl Scene {
         to: &Point3,
         kind: PlannerKind,
         opts: &MotionOptions,
-        finer: bool,
+        thorough: bool,
     ) -> Result<MotionPlan, SceneError> {
+        let finer = thorough;
         let (_, map) = self.space_at(index);
         let kinds: &[PlannerKind] = if kind == PlannerKind::Optimal {
             &[PlannerKind::Optimal]
@@ -161,6 +197,7 @@ impl Scene {
             to,
             kinds,
             opts,
+            thorough,
             &mut attempts,
             &mut held,
         )? {
@@ -194,6 +231,7 @@ impl Scene {
             to,
             &[PlannerKind::Optimal],
             opts,
+            true,
             &mut attempts,
             &mut held,
         )?;
@@ -232,7 +270,10 @@ impl Scene {
 
     /// The finer grid's map of branch `index`: its table (obtained on first use) with the
     /// branch's obstacles mapped afresh.
-    pub(crate) fn finer_map_at(&self, index: usize) -> Result<CSpaceMap, SceneError> {
+    pub(crate) fn finer_map_at(&self, index: usize) -> Result<Arc<CSpaceMap>, SceneError> {
+        if let Some(m) = self.fine_maps.get(index) {
+            return Ok(m);
+        }
         let (arm, map) = self.space_at(index);
         let (table, _) = self.fine.table(arm, map.table(), false)?;
         let mut fine = CSpaceMap::new(table, *map.base_from_world());
@@ -241,6 +282,8 @@ impl Scene {
                 fine.add_obstacle(name, *b);
             }
         }
+        let fine = Arc::new(fine);
+        self.fine_maps.put(index, Arc::clone(&fine));
         Ok(fine)
     }
 
@@ -255,6 +298,7 @@ impl Scene {
         to: &Point3,
         kinds: &[PlannerKind],
         opts: &MotionOptions,
+        lattice: bool,
         attempts: &mut Vec<PlanAttempt>,
         held: &mut Option<MotionPlan>,
     ) -> Result<Outcome, SceneError> {
@@ -280,6 +324,7 @@ impl Scene {
                     End::Start => cyl(to),
                     End::Goal => cyl(from),
                 }),
+                lattice,
                 robot: self.robot(),
                 obstacles: self.exact_obstacles(),
                 gripper_width_m: self.gripper_width_m,

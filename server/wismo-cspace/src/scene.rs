@@ -343,6 +343,9 @@ pub struct Scene {
     exact: Vec<ExactObstacle>,
     /// The finer grids for the planner's last fallback (shared by clones).
     pub(crate) fine: Arc<FineGrids>,
+    /// The finer grids' maps with this scene's obstacles, made on first need and dropped by
+    /// every obstacle change (not shared by clones, whose obstacles may differ).
+    pub(crate) fine_maps: crate::fallback::FineMaps,
     /// Gripper opening used for the exact check, metres.
     pub gripper_width_m: f64,
 }
@@ -393,6 +396,7 @@ impl Scene {
             planner: Planner::new(),
             exact: Vec::new(),
             fine: Arc::new(FineGrids::default()),
+            fine_maps: crate::fallback::FineMaps::default(),
             gripper_width_m: 0.0,
         }
     }
@@ -499,6 +503,7 @@ impl Scene {
 
     /// Adds (or replaces) an object with geometry as an obstacle.
     pub fn add_object(&mut self, name: &str, world_from_object: &Iso3, geometry: &Geometry) {
+        self.fine_maps.clear();
         let (b, world_from_shape, shape) = object_obstacle(world_from_object, geometry);
         for s in &mut self.spaces {
             s.map.add_obstacle(name, b);
@@ -513,6 +518,7 @@ impl Scene {
 
     /// Adds (or replaces) a box obstacle given by its centre pose and half extents.
     pub fn add_box(&mut self, name: &str, obstacle: BoxObstacle) {
+        self.fine_maps.clear();
         for s in &mut self.spaces {
             s.map.add_obstacle(name, obstacle);
         }
@@ -527,6 +533,7 @@ impl Scene {
 
     /// Moves an obstacle; false if unknown.
     pub fn move_obstacle(&mut self, name: &str, world_from_box: Iso3) -> bool {
+        self.fine_maps.clear();
         let Some(old) = self.spaces[0].map.obstacle(name).copied() else {
             return false;
         };
@@ -542,6 +549,7 @@ impl Scene {
 
     /// Removes an obstacle (e.g. the object about to be gripped); false if unknown.
     pub fn remove_obstacle(&mut self, name: &str) -> bool {
+        self.fine_maps.clear();
         self.exact.retain(|o| o.name != name);
         let mut known = false;
         for s in &mut self.spaces {
@@ -759,8 +767,9 @@ impl Scene {
         self.plan_wrist_complete(planner, index, from, to, kind, opts, true)
     }
 
-    /// [`Scene::plan_wrist_with`] on the branch's own grid only (no finer grid): for the many
-    /// candidate motions of a change of branch, where the finer grid's cost would multiply.
+    /// [`Scene::plan_wrist_with`] on the branch's own grid only (no finer grid, straight end
+    /// motions only): for the many candidate motions of a change of branch, where the finer
+    /// grid's and the lattice search's cost would multiply.
     fn plan_wrist_coarse(
         &self,
         planner: &mut Planner,
@@ -796,7 +805,7 @@ impl Scene {
     /// is not served.
     pub fn finer_map_of(&self, branch: KinematicState) -> Option<Result<CSpaceMap, SceneError>> {
         let index = self.spaces.iter().position(|s| s.arm.branch == branch)?;
-        Some(self.finer_map_at(index))
+        Some(self.finer_map_at(index).map(|m| (*m).clone()))
     }
 
     /// Loads (or builds and caches) the finer grids' tables of every branch now, rather than
@@ -846,13 +855,39 @@ impl Scene {
                 branch: start_branch,
             }
         };
+        // An arm in collision where it stands cannot move at all.
+        if matches!(
+            first_error,
+            SceneError::InCollision {
+                end: End::Start,
+                ..
+            }
+        ) {
+            return Err(first_error);
+        }
+        let start_stuck = matches!(
+            first_error,
+            SceneError::NoEscape {
+                end: End::Start,
+                ..
+            }
+        );
         let wb = self.robot.wrist_for_tool(to);
         let yaw_to = yaw_offset(to, &wb);
         for target in self.branches() {
             if target == start_branch || self.why_forbidden_on(&wb, target).is_some() {
                 continue;
             }
-            for w_switch in self.switch_candidates(&from, start_branch, target) {
+            for (i, w_switch) in self
+                .switch_candidates(&from, start_branch, target)
+                .into_iter()
+                .enumerate()
+            {
+                // A start that cannot be left on its own branch can still change branch where
+                // it is (the first candidate), but not move elsewhere first.
+                if i > 0 && start_stuck {
+                    break;
+                }
                 if let Some(plan) = self.try_switch(
                     planner,
                     q_from,
@@ -908,7 +943,10 @@ impl Scene {
                 ..MotionOptions::default()
             };
             let result = self.plan_wrist_with(planner, &wa, &wb, kind, &opts);
-            if result.as_ref().is_ok_and(starts_at_q) {
+            // Only a plan that starts elsewhere is worth the other offset: a refusal is the
+            // same for both (the ends and the grid do not depend on the hand's yaw).
+            let retry = result.as_ref().is_ok_and(|p| !starts_at_q(p));
+            if !retry {
                 return result;
             }
             if first.is_none() {
