@@ -62,6 +62,7 @@
 //! - API boundary: planners see a [`GridView`]; only the map and the exact check see geometry.
 
 mod arm;
+mod attempt;
 mod bounds;
 mod branch;
 mod cover;
@@ -79,6 +80,7 @@ mod splice;
 mod table;
 
 pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason, YAW_BAND_RAD};
+pub use attempt::{PlanAttempt, Refusal};
 pub use bounds::{ObstacleBound, ball_cover, shape_distance_lower_bound};
 pub use branch::{
     BranchChange, ConfigurationClearance, check_free_motion, configuration_clearance, joint_motion,
@@ -88,7 +90,6 @@ pub use exact::{
     ExactHit, ExactReport, ExactStats, exact_check, exact_check_reference,
     exact_check_reference_samples, exact_check_with_stats, shape_distance,
 };
-pub use fallback::{PlanAttempt, Refusal};
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
 pub use map::CSpaceMap;
 pub use motion::{

@@ -9,10 +9,10 @@ use nalgebra::Vector3;
 use wismo_robot::{Geometry, Iso3, Joints, KinematicState, Point3, Robot, World, kinematic_state};
 
 use crate::arm::ArmModel;
+use crate::attempt::{FineGrids, FineMaps, PlanAttempt, Refusal, grid_words, planner_name};
 use crate::branch::{BranchChange, check_free_motion, joint_motion};
 use crate::escape::{End, EndMotion};
 use crate::exact::{ExactReport, exact_check};
-use crate::fallback::{FineGrids, PlanAttempt, Refusal};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::map::CSpaceMap;
 use crate::motion::{JointTrajectory, MotionError, MotionOptions, Waypoint};
@@ -202,8 +202,8 @@ impl MotionPlan {
     pub fn answered_by(&self) -> String {
         format!(
             "{} on the {} grid",
-            crate::fallback::planner_name(self.planner),
-            crate::fallback::grid_words(&self.grid)
+            planner_name(self.planner),
+            grid_words(&self.grid)
         )
     }
 
@@ -345,7 +345,7 @@ pub struct Scene {
     pub(crate) fine: Arc<FineGrids>,
     /// The finer grids' maps with this scene's obstacles, made on first need and dropped by
     /// every obstacle change (not shared by clones, whose obstacles may differ).
-    pub(crate) fine_maps: crate::fallback::FineMaps,
+    pub(crate) fine_maps: FineMaps,
     /// Gripper opening used for the exact check, metres.
     pub gripper_width_m: f64,
 }
@@ -396,7 +396,7 @@ impl Scene {
             planner: Planner::new(),
             exact: Vec::new(),
             fine: Arc::new(FineGrids::default()),
-            fine_maps: crate::fallback::FineMaps::default(),
+            fine_maps: FineMaps::default(),
             gripper_width_m: 0.0,
         }
     }
