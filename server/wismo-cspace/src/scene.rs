@@ -942,15 +942,18 @@ impl Scene {
                 branch,
                 ..MotionOptions::default()
             };
-            let result = self.plan_wrist_with(planner, &wa, &wb, kind, &opts);
-            // Only a plan that starts elsewhere is worth the other offset: a refusal is the
-            // same for both (the ends and the grid do not depend on the hand's yaw).
-            let retry = result.as_ref().is_ok_and(|p| !starts_at_q(p));
-            if !retry {
-                return result;
-            }
-            if first.is_none() {
-                first = Some(result);
+            match self.plan_wrist_with(planner, &wa, &wb, kind, &opts) {
+                Ok(p) if starts_at_q(&p) => return Ok(p),
+                // A plan that starts elsewhere: the other offset may start where the arm is;
+                // if it cannot, this plan is the answer (as before the offsets were tried).
+                Ok(p) => {
+                    if first.is_none() {
+                        first = Some(Ok(p));
+                    }
+                }
+                // A refusal is the same for both offsets (the ends and the grid do not depend
+                // on the hand's yaw); after a plan that starts elsewhere, that plan stands.
+                Err(e) => return first.unwrap_or(Err(e)),
             }
         }
         first.unwrap_or(Err(SceneError::BranchNotServed { branch }))
