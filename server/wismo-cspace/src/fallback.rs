@@ -62,7 +62,6 @@ impl Scene {
         opts: &MotionOptions,
         thorough: bool,
     ) -> Result<MotionPlan, SceneError> {
-        let finer = thorough;
         let (_, map) = self.space_at(index);
         let kinds: &[PlannerKind] = if kind == PlannerKind::Optimal {
             &[PlannerKind::Optimal]
@@ -85,7 +84,7 @@ impl Scene {
             Outcome::Planned(p) => return Ok(*p),
             o => o,
         };
-        if !finer {
+        if !thorough {
             return match (held, coarse) {
                 (Some(p), _) => Ok(p),
                 (
@@ -442,15 +441,7 @@ fn concat(pieces: Vec<JointTrajectory>) -> Result<JointTrajectory, SceneError> {
                 }
             }
         }
-        let offset = out.duration_s();
-        let skip = usize::from(!out.t_s.is_empty());
-        for i in skip..t.t_s.len() {
-            out.t_s.push(offset + t.t_s[i]);
-            out.q_rad.push(t.q_rad[i]);
-            if let Some(w) = t.wrist_m.get(i) {
-                out.wrist_m.push(*w);
-            }
-        }
+        out.append(&t);
     }
     Ok(out)
 }

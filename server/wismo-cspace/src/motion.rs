@@ -144,6 +144,20 @@ impl JointTrajectory {
         self.t_s.last().copied().unwrap_or(0.0)
     }
 
+    /// Appends `next`, which starts where this one ends (its first sample is that end and is
+    /// not repeated), its times shifted by this one's duration.
+    pub fn append(&mut self, next: &JointTrajectory) {
+        let offset = self.duration_s();
+        let skip = usize::from(!self.t_s.is_empty());
+        for i in skip..next.t_s.len() {
+            self.t_s.push(offset + next.t_s[i]);
+            self.q_rad.push(next.q_rad[i]);
+            if let Some(w) = next.wrist_m.get(i) {
+                self.wrist_m.push(*w);
+            }
+        }
+    }
+
     /// Joint values at time `t_s` (clamped), interpolated linearly.
     pub fn sample(&self, t_s: f64) -> Joints {
         let n = self.t_s.len();

@@ -271,16 +271,7 @@ impl GrossPlan {
     pub fn trajectory(&self) -> JointTrajectory {
         let mut out = JointTrajectory::default();
         for s in &self.segments {
-            let t = s.trajectory();
-            let offset = out.duration_s();
-            let skip = usize::from(!out.t_s.is_empty());
-            for i in skip..t.t_s.len() {
-                out.t_s.push(offset + t.t_s[i]);
-                out.q_rad.push(t.q_rad[i]);
-                if let Some(w) = t.wrist_m.get(i) {
-                    out.wrist_m.push(*w);
-                }
-            }
+            out.append(s.trajectory());
         }
         out
     }
@@ -744,7 +735,8 @@ impl Scene {
     /// [`Scene::plan_wrist`] reading the scene only, with the caller's planner scratch.
     ///
     /// Refuses only what is infeasible: an end whose cell is forbidden but which is exactly free
-    /// is left (or entered) by an exactly checked straight motion ([`MotionPlan::escape`],
+    /// is left (or entered) by an exactly checked motion of at most [`crate::MAX_END_MOTION_M`]
+    /// ([`MotionPlan::escape`],
     /// [`MotionPlan::approach`]); when the requested planner finds nothing, the optimal planner
     /// tries the same grid, then a grid of half the cell size ([`MotionPlan::attempts`] says
     /// why each failed); the error says what closed the way ([`SceneError::Refused`]) or which
@@ -757,14 +749,16 @@ impl Scene {
         kind: PlannerKind,
         opts: &MotionOptions,
     ) -> Result<MotionPlan, SceneError> {
-        let index = self
-            .spaces
-            .iter()
-            .position(|s| s.arm.branch == opts.branch)
-            .ok_or(SceneError::BranchNotServed {
-                branch: opts.branch,
-            })?;
+        let index = self.branch_index(opts.branch)?;
         self.plan_wrist_complete(planner, index, from, to, kind, opts, true)
+    }
+
+    /// The index of `branch`'s space, or the error that the scene does not serve it.
+    fn branch_index(&self, branch: KinematicState) -> Result<usize, SceneError> {
+        self.spaces
+            .iter()
+            .position(|s| s.arm.branch == branch)
+            .ok_or(SceneError::BranchNotServed { branch })
     }
 
     /// [`Scene::plan_wrist_with`] on the branch's own grid only (no finer grid, straight end
@@ -778,13 +772,7 @@ impl Scene {
         kind: PlannerKind,
         opts: &MotionOptions,
     ) -> Result<MotionPlan, SceneError> {
-        let index = self
-            .spaces
-            .iter()
-            .position(|s| s.arm.branch == opts.branch)
-            .ok_or(SceneError::BranchNotServed {
-                branch: opts.branch,
-            })?;
+        let index = self.branch_index(opts.branch)?;
         self.plan_wrist_complete(planner, index, from, to, kind, opts, false)
     }
 
