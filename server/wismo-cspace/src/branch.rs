@@ -300,3 +300,58 @@ pub fn configuration_clearance(
         self_contact,
     }
 }
+
+/// The world prepared once for many single-configuration clearances (the end-motion search
+/// asks for hundreds): the fixed shapes with their bounding balls and the links' segments.
+pub(crate) struct ClearanceProbe<'a> {
+    robot: &'a Robot,
+    gripper_width_m: f64,
+    seg: Vec<usize>,
+    fixed: Vec<Fixed>,
+}
+
+impl<'a> ClearanceProbe<'a> {
+    pub(crate) fn new(
+        robot: &'a Robot,
+        gripper_width_m: f64,
+        obstacles: &[ExactObstacle],
+        floor_z_m: f64,
+    ) -> Self {
+        Self {
+            robot,
+            gripper_width_m,
+            seg: link_segments(robot),
+            fixed: fixed_shapes(robot, gripper_width_m, obstacles, floor_z_m),
+        }
+    }
+
+    /// The least exact distance of `q` to the obstacles, the floor and the pedestal, metres,
+    /// as [`check_free_motion`] measures one configuration; 0 where two links touch.
+    pub(crate) fn clearance_m(&self, q: &Joints) -> f64 {
+        let mut best = f64::INFINITY;
+        for p in self.robot.placed_shapes(q, self.gripper_width_m) {
+            if self.seg[p.link] == 0 {
+                continue;
+            }
+            let (from_parry, shape) = p.shape.to_parry();
+            let pose = p.world_from_shape * from_parry;
+            let ball = shape.compute_bounding_sphere(&pose);
+            for f in &self.fixed {
+                if f.pedestal && self.seg[p.link] <= 1 {
+                    continue;
+                }
+                if (ball.center - f.ball.center).norm() - ball.radius - f.ball.radius >= best {
+                    continue;
+                }
+                best = best.min(shape_distance(&pose, &shape, &f.pose, &f.shape));
+            }
+            if best <= 0.0 {
+                return best;
+            }
+        }
+        if self.robot.self_collision(q, self.gripper_width_m).is_some() {
+            return 0.0;
+        }
+        best
+    }
+}

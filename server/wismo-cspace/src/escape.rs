@@ -10,9 +10,11 @@
 //! pieces may cross forbidden cells, and the answer marks them ([`EndMotion`]).
 
 use wismo_robot::math::wrap_angle;
-use wismo_robot::{KinematicState, Point3, Robot};
+use wismo_robot::{Joints, KinematicState, Point3, Robot};
 
-use crate::branch::{ConfigurationClearance, check_free_motion, configuration_clearance};
+use crate::branch::{
+    ClearanceProbe, ConfigurationClearance, check_free_motion, configuration_clearance,
+};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::motion::{MotionOptions, Waypoint, trajectory};
 use crate::obstacle::ExactObstacle;
@@ -83,17 +85,30 @@ pub(crate) enum EndRefusal {
 /// cells are looked for around a forbidden end.
 const SEARCH_CELLS: i32 = 6;
 
-/// Lattice edges checked exactly before the polyline search gives up (it bounds the time a
-/// hopeless end costs: each check is a short trajectory and its continuous exact check).
-const MAX_LATTICE_CHECKS: usize = 120;
+/// Within this much wrist travel of its exact end an end motion may pass as close to obstacles
+/// as is exactly free (the reach of MoveIt's start-state repair); beyond, it keeps the map's
+/// padding, as the gross path does. Straight end motions stay inside it.
+pub const END_ZONE_M: f64 = 0.10;
 
-/// The longest end motion, metres of wrist travel: an escape repairs a start a few
-/// centimetres inside the map's margin (MoveIt's start-state repair is as local); a hand deep
-/// in a fixture is taken out by a fine motion, as the rules do, not by a gross motion.
-pub const MAX_END_MOTION_M: f64 = 0.10;
+/// The longest end motion, metres of wrist travel: out of the end zone (with the padding) to
+/// the first free cell, which lies the padding, a cell and the links' sweep across a cell from
+/// the obstacles.
+pub const MAX_END_MOTION_M: f64 = 0.35;
 
-/// How far the lattice search may go from the end, metres.
-const LATTICE_RADIUS_M: f64 = MAX_END_MOTION_M;
+/// Lattice nodes measured before the search gives up (each is one IK and one exact clearance;
+/// they bound the time a hopeless end costs).
+const MAX_LATTICE_NODES: usize = 3000;
+
+/// Paths found on the lattice whose exact check failed on an edge, struck out and searched
+/// again, before the search gives up.
+const MAX_LATTICE_REPAIRS: usize = 8;
+
+/// The lattice's spacing: half the grid's smaller cell side, within these bounds, metres.
+const MIN_LATTICE_STEP_M: f64 = 0.02;
+const MAX_LATTICE_STEP_M: f64 = 0.05;
+
+/// The largest joint step between neighbouring lattice nodes (larger: an IK branch jump).
+const MAX_LATTICE_JOINT_STEP_RAD: f64 = 0.3;
 
 /// Exactly checked candidates tried before giving up on an end.
 const MAX_CHECKED: usize = 16;
@@ -112,6 +127,8 @@ pub(crate) struct EndContext<'a> {
     pub obstacles: &'a [ExactObstacle],
     pub gripper_width_m: f64,
     pub floor_z_m: f64,
+    /// The map's safety padding, metres: what an end motion keeps beyond the end zone.
+    pub padding_m: f64,
     pub yaw_offset_rad: f64,
     pub branch: KinematicState,
 }
@@ -163,7 +180,7 @@ impl EndContext<'_> {
         let forbidden = view.why_forbidden(cell);
         let mut found = Vec::new();
         let mut tries = candidates(view, &spec, exact, cell);
-        tries.retain(|t| t.0 <= MAX_END_MOTION_M);
+        tries.retain(|t| t.0 <= END_ZONE_M);
         tries.truncate(MAX_CHECKED);
         // The first free cells on the straight line toward the other end: where a person
         // would move the hand, and not all on the near side of the nearest obstacle.
@@ -172,7 +189,7 @@ impl EndContext<'_> {
             let len = xyz_dist(a, b);
             let mut s = 0.5 * spec.dr_m.min(spec.dz_m);
             let mut taken = 0;
-            while s < len.min(LATTICE_RADIUS_M) && taken < 3 {
+            while s < len.min(END_ZONE_M) && taken < 3 {
                 let f = s / len;
                 let mut q = Cyl::from_xyz([
                     a[0] + f * (b[0] - a[0]),
@@ -192,7 +209,7 @@ impl EndContext<'_> {
             }
         }
         for (d, c, q) in tries {
-            if let Some(clear) = self.line_clearance(end, &[exact, q]) {
+            if let Some(clear) = self.line_clearance(end, &[exact, q], 0.0) {
                 found.push(EndMotion {
                     end,
                     exact_wrist_m: exact.to_xyz(),
@@ -214,7 +231,11 @@ impl EndContext<'_> {
         if found.is_empty() {
             return Err(EndRefusal::NoEscape {
                 clearance,
-                radius_m: LATTICE_RADIUS_M,
+                radius_m: if self.lattice {
+                    MAX_END_MOTION_M
+                } else {
+                    END_ZONE_M
+                },
             });
         }
         Ok(found)
@@ -224,7 +245,7 @@ impl EndContext<'_> {
 impl EndContext<'_> {
     /// The least exact clearance of the wrist motion along `points` (from the end outwards;
     /// reversed for an approach), or `None` if it is not exactly free or not reachable.
-    fn line_clearance(&self, end: End, points: &[Cyl]) -> Option<f64> {
+    fn line_clearance(&self, end: End, points: &[Cyl], need_m: f64) -> Option<f64> {
         let mut pts: Vec<Waypoint> = points.iter().map(|&wrist| Waypoint { wrist }).collect();
         if end == End::Goal {
             pts.reverse();
@@ -243,14 +264,19 @@ impl EndContext<'_> {
             &traj,
             0.01,
         );
-        report.is_free().then_some(report.min_clearance_m)
+        (report.is_free() && report.min_clearance_m > need_m).then_some(report.min_clearance_m)
     }
 
     /// Where no straight motion leaves the end: a shortest-path search on a lattice of wrist
-    /// positions around it (half a cell apart, the 26 neighbours of each), every edge an exactly
-    /// checked straight motion, until it reaches points inside free cells; each path found is
-    /// then shortened where a straight piece is exactly free. Deterministic (ties by lattice
-    /// index).
+    /// positions around it (half a cell apart, the 26 neighbours of each) until it reaches
+    /// points inside free cells. Nodes are single exact clearances (IK on the branch, then the
+    /// obstacles, floor, pedestal and self-contact): more than zero within [`END_ZONE_M`] of
+    /// the end, at least the map's padding beyond, as the gross path keeps it. An edge is taken
+    /// when its ends are continuous in the joints and their clearances together exceed its
+    /// length; a path found is then checked edge by edge with the continuous exact check, an
+    /// edge that fails is struck out and the search runs again (the nodes stay measured).
+    /// Each path found is shortened where a straight piece is exactly free. Deterministic (ties
+    /// by lattice index).
     fn lattice_escapes(
         &self,
         view: &impl GridView,
@@ -260,12 +286,15 @@ impl EndContext<'_> {
         wanted: usize,
     ) -> Vec<EndMotion> {
         use std::cmp::Reverse;
-        use std::collections::{BinaryHeap, HashMap};
+        use std::collections::{BinaryHeap, HashMap, HashSet};
         let spec = *view.spec();
-        let h = 0.5 * spec.dr_m.min(spec.dz_m);
-        let n = (LATTICE_RADIUS_M / h).ceil() as i32;
+        let h = (0.5 * spec.dr_m.min(spec.dz_m)).clamp(MIN_LATTICE_STEP_M, MAX_LATTICE_STEP_M);
+        let n = (MAX_END_MOTION_M / h).ceil() as i32;
         let origin = exact.to_xyz();
         let point = |k: [i32; 3]| {
+            if k == [0, 0, 0] {
+                return exact;
+            }
             let mut c = Cyl::from_xyz([
                 origin[0] + h * f64::from(k[0]),
                 origin[1] + h * f64::from(k[1]),
@@ -274,118 +303,177 @@ impl EndContext<'_> {
             c.phi_rad = exact.phi_rad + wrap_angle(c.phi_rad - exact.phi_rad);
             c
         };
-        let mut best: HashMap<[i32; 3], Reached> = HashMap::new();
-        let mut heap = BinaryHeap::new();
-        best.insert(
-            [0, 0, 0],
-            Reached {
-                cost_m: 0.0,
-                parent: None,
-                clearance_m: f64::INFINITY,
-            },
-        );
-        heap.push(Reverse((0u64, [0i32; 3])));
-        let mut checks = 0;
-        let mut found: Vec<EndMotion> = Vec::new();
-        while let Some(Reverse((cost_bits, k))) = heap.pop() {
-            let cost = f64::from_bits(cost_bits);
-            if best.get(&k).is_some_and(|b| b.cost_m < cost) {
-                continue;
+        let need = |k: [i32; 3]| {
+            if xyz_dist(point(k).to_xyz(), origin) <= END_ZONE_M {
+                0.0
+            } else {
+                self.padding_m
             }
-            let here = point(k);
-            if k != [0, 0, 0]
-                && cost <= MAX_END_MOTION_M
-                && let Some(c) = spec.ccell_at(here)
-                && view.is_free(c)
-                && found.iter().all(|f| f.cell != c)
-            {
-                // Walk back to the end, then shorten.
-                let mut chain = vec![k];
-                let mut at = k;
-                while let Some(p) = best.get(&at).and_then(|b| b.parent) {
-                    chain.push(p);
-                    at = p;
+        };
+        let probe = ClearanceProbe::new(
+            self.robot,
+            self.gripper_width_m,
+            self.obstacles,
+            self.floor_z_m,
+        );
+        let measure = |k: [i32; 3]| -> Option<(Joints, f64)> {
+            let p = point(k);
+            let wrist = Point3::from(p.to_xyz());
+            let q = self
+                .robot
+                .ik_tool(
+                    &tool_at(self.robot, &wrist, p.phi_rad + self.yaw_offset_rad),
+                    self.branch,
+                )
+                .ok()?;
+            let d = probe.clearance_m(&q);
+            (d > need(k)).then_some((q, d))
+        };
+        let mut nodes: HashMap<[i32; 3], Option<(Joints, f64)>> = HashMap::new();
+        // The end itself is exactly free (checked before): the root, however small its clearance.
+        let Some(root) = measure([0, 0, 0]) else {
+            return Vec::new();
+        };
+        nodes.insert([0, 0, 0], Some(root));
+        let mut blocked: HashSet<([i32; 3], [i32; 3])> = HashSet::new();
+        let mut found: Vec<EndMotion> = Vec::new();
+        for _ in 0..=MAX_LATTICE_REPAIRS {
+            let mut best: HashMap<[i32; 3], (f64, Option<[i32; 3]>)> = HashMap::new();
+            let mut heap = BinaryHeap::new();
+            best.insert([0, 0, 0], (0.0, None));
+            heap.push(Reverse((0u64, [0i32; 3])));
+            let mut target = None;
+            while let Some(Reverse((cost_bits, k))) = heap.pop() {
+                let cost = f64::from_bits(cost_bits);
+                if best.get(&k).is_some_and(|b| b.0 < cost) {
+                    continue;
                 }
-                chain.reverse();
-                let mut pts: Vec<Cyl> = chain.iter().map(|&k| point(k)).collect();
-                pts[0] = exact;
-                let pts = self.shorten(end, pts);
-                let clear = self
-                    .line_clearance(end, &pts)
-                    .unwrap_or_else(|| best.get(&k).map_or(0.0, |b| b.clearance_m));
-                let length_m = pts
-                    .windows(2)
-                    .map(|w| xyz_dist(w[0].to_xyz(), w[1].to_xyz()))
-                    .sum();
-                found.push(EndMotion {
-                    end,
-                    exact_wrist_m: exact.to_xyz(),
-                    cell_wrist_m: here.to_xyz(),
-                    cell: c,
-                    via_m: {
-                        let mut via: Vec<[f64; 3]> =
-                            pts[1..pts.len() - 1].iter().map(|p| p.to_xyz()).collect();
-                        if end == End::Goal {
-                            via.reverse();
-                        }
-                        via
-                    },
-                    length_m,
-                    min_clearance_m: clear,
-                    forbidden: forbidden.clone(),
-                });
-                if found.len() >= wanted {
+                if k != [0, 0, 0]
+                    && let Some(c) = spec.ccell_at(point(k))
+                    && view.is_free(c)
+                    && found.iter().all(|f| f.cell != c)
+                {
+                    target = Some((k, c));
                     break;
                 }
-                continue;
-            }
-            if checks >= MAX_LATTICE_CHECKS {
-                break;
-            }
-            let clear_here = best.get(&k).map_or(f64::INFINITY, |b| b.clearance_m);
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        if dx == 0 && dy == 0 && dz == 0 {
-                            continue;
+                let Some(Some((q_here, d_here))) = nodes.get(&k).cloned() else {
+                    continue;
+                };
+                for dz in -1..=1 {
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
+                            if dx == 0 && dy == 0 && dz == 0 {
+                                continue;
+                            }
+                            let nk = [k[0] + dx, k[1] + dy, k[2] + dz];
+                            if nk.iter().any(|v| v.abs() > n) || blocked.contains(&(k, nk)) {
+                                continue;
+                            }
+                            let step = xyz_dist(point(k).to_xyz(), point(nk).to_xyz());
+                            let nc = cost + step;
+                            if nc > MAX_END_MOTION_M || best.get(&nk).is_some_and(|b| b.0 <= nc) {
+                                continue;
+                            }
+                            if !nodes.contains_key(&nk) {
+                                if nodes.len() >= MAX_LATTICE_NODES {
+                                    continue;
+                                }
+                                nodes.insert(nk, measure(nk));
+                            }
+                            let Some(Some((q_next, d_next))) = nodes.get(&nk) else {
+                                continue;
+                            };
+                            let continuous = (0..6).all(|j| {
+                                wrap_angle(q_next[j] - q_here[j]).abs()
+                                    <= MAX_LATTICE_JOINT_STEP_RAD
+                            });
+                            if !continuous || d_here + d_next <= step {
+                                continue;
+                            }
+                            best.insert(nk, (nc, Some(k)));
+                            heap.push(Reverse((nc.to_bits(), nk)));
                         }
-                        let nk = [k[0] + dx, k[1] + dy, k[2] + dz];
-                        if nk.iter().any(|v| v.abs() > n) {
-                            continue;
-                        }
-                        let step = h * f64::from(dx * dx + dy * dy + dz * dz).sqrt();
-                        let nc = cost + step;
-                        if best.get(&nk).is_some_and(|b| b.cost_m <= nc) {
-                            continue;
-                        }
-                        checks += 1;
-                        let Some(clear) = self.line_clearance(End::Start, &[here, point(nk)])
-                        else {
-                            continue;
-                        };
-                        best.insert(
-                            nk,
-                            Reached {
-                                cost_m: nc,
-                                parent: Some(k),
-                                clearance_m: clear.min(clear_here),
-                            },
-                        );
-                        heap.push(Reverse((nc.to_bits(), nk)));
                     }
                 }
+            }
+            let Some((k, cell)) = target else {
+                break;
+            };
+            let mut chain = vec![k];
+            let mut at = k;
+            while let Some(p) = best.get(&at).and_then(|b| b.1) {
+                chain.push(p);
+                at = p;
+            }
+            chain.reverse();
+            // Every edge as the arm will move along it, exactly.
+            let mut clear = f64::INFINITY;
+            let mut failed = None;
+            for w in chain.windows(2) {
+                let edge_need = need(w[0]).min(need(w[1]));
+                match self.line_clearance(end, &[point(w[0]), point(w[1])], edge_need) {
+                    Some(c) => clear = clear.min(c),
+                    None => {
+                        failed = Some((w[0], w[1]));
+                        break;
+                    }
+                }
+            }
+            if let Some(edge) = failed {
+                blocked.insert(edge);
+                continue;
+            }
+            let zone = |p: &Cyl| xyz_dist(p.to_xyz(), origin) <= END_ZONE_M;
+            let pts: Vec<Cyl> = chain.iter().map(|&k| point(k)).collect();
+            let pts = self.shorten(end, pts, &zone, &mut clear);
+            let length_m = pts
+                .windows(2)
+                .map(|w| xyz_dist(w[0].to_xyz(), w[1].to_xyz()))
+                .sum();
+            found.push(EndMotion {
+                end,
+                exact_wrist_m: exact.to_xyz(),
+                cell_wrist_m: point(k).to_xyz(),
+                cell,
+                via_m: {
+                    let mut via: Vec<[f64; 3]> =
+                        pts[1..pts.len() - 1].iter().map(|p| p.to_xyz()).collect();
+                    if end == End::Goal {
+                        via.reverse();
+                    }
+                    via
+                },
+                length_m,
+                min_clearance_m: clear,
+                forbidden: forbidden.clone(),
+            });
+            if found.len() >= wanted {
+                break;
             }
         }
         found
     }
 
-    /// Drops lattice points where the straight motion past them is exactly free.
-    fn shorten(&self, end: End, pts: Vec<Cyl>) -> Vec<Cyl> {
+    /// Drops lattice points where the straight motion past them is exactly free (and keeps the
+    /// padding, unless it ends within the end zone `zone`); lowers `clear` to the least clearance
+    /// of the pieces taken.
+    fn shorten(
+        &self,
+        end: End,
+        pts: Vec<Cyl>,
+        zone: &impl Fn(&Cyl) -> bool,
+        clear: &mut f64,
+    ) -> Vec<Cyl> {
         let mut out = vec![pts[0]];
         let mut i = 0;
         while i + 1 < pts.len() {
             let mut j = pts.len() - 1;
-            while j > i + 1 && self.line_clearance(end, &[pts[i], pts[j]]).is_none() {
+            while j > i + 1 {
+                let need = if zone(&pts[j]) { 0.0 } else { self.padding_m };
+                if let Some(c) = self.line_clearance(end, &[pts[i], pts[j]], need) {
+                    *clear = clear.min(c);
+                    break;
+                }
                 j -= 1;
             }
             out.push(pts[j]);
@@ -393,16 +481,6 @@ impl EndContext<'_> {
         }
         out
     }
-}
-
-/// A lattice node reached by the polyline search.
-struct Reached {
-    /// Wrist travel from the end, metres.
-    cost_m: f64,
-    /// The node it was reached from.
-    parent: Option<[i32; 3]>,
-    /// Least exact clearance on the way, metres.
-    clearance_m: f64,
 }
 
 fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {

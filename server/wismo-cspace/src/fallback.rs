@@ -168,7 +168,9 @@ impl Scene {
     }
 
     /// Plans on one grid with each of `kinds` in turn, leaving and entering ends in forbidden
-    /// cells by exactly checked end motions.
+    /// cells by exactly checked end motions. With `lattice` (the thorough search), an end
+    /// motion that led into a pocket of free cells not connected to the other end is searched
+    /// again with only the other end's free region as its target.
     #[allow(clippy::too_many_arguments)]
     fn plan_on_map(
         &self,
@@ -195,100 +197,136 @@ impl Scene {
             .ccell_at(cyl(from))
             .ok_or_else(|| outside("start", from))?;
         let goal = spec.ccell_at(cyl(to)).ok_or_else(|| outside("goal", to))?;
-        let mut ends = |end: End, p: &Point3, cell: CCell, yaw: f64| {
-            if map.is_free(cell) {
+        let ends = |end: End,
+                    region: Option<&[bool]>,
+                    attempts: &mut Vec<PlanAttempt>|
+         -> Result<Result<Vec<Option<EndMotion>>, SceneError>, SceneError> {
+            let (p, cell, yaw, other) = match end {
+                End::Start => (from, start, opts.yaw_offset_rad.0, to),
+                End::Goal => (to, goal, opts.yaw_offset_rad.1, from),
+            };
+            let view = Within { map, region };
+            if view.is_free(cell) {
                 return Ok(Ok(vec![None]));
             }
             let ctx = EndContext {
-                toward: Some(match end {
-                    End::Start => cyl(to),
-                    End::Goal => cyl(from),
-                }),
+                toward: Some(cyl(other)),
                 lattice,
                 robot: self.robot(),
                 obstacles: self.exact_obstacles(),
                 gripper_width_m: self.gripper_width_m,
                 floor_z_m: self.arm().floor_z_m,
+                padding_m: map.table().key().padding_m,
                 yaw_offset_rad: yaw,
                 branch: opts.branch,
             };
-            match ctx.end_motions(map, end, p, cell, END_CANDIDATES) {
-                Ok(v) => Ok(Ok(v.into_iter().map(Some).collect::<Vec<_>>())),
-                Err(r) => {
-                    let e = end_error(end, p, r);
-                    match e {
-                        SceneError::NoEscape { .. } => {
-                            attempts.push(PlanAttempt {
-                                planner: kinds[0],
-                                grid: spec,
-                                why: e.to_string(),
-                            });
-                            Ok(Err(e))
-                        }
-                        e => Err(e),
+            match ctx.end_motions(&view, end, p, cell, END_CANDIDATES) {
+                Ok(v) => Ok(Ok(v.into_iter().map(Some).collect())),
+                Err(r) => match end_error(end, p, r) {
+                    e @ SceneError::NoEscape { .. } => {
+                        attempts.push(PlanAttempt {
+                            planner: kinds[0],
+                            grid: spec,
+                            why: e.to_string(),
+                        });
+                        Ok(Err(e))
                     }
-                }
+                    e => Err(e),
+                },
             }
         };
-        let escapes = match ends(End::Start, from, start, opts.yaw_offset_rad.0)? {
+        let mut escapes = match ends(End::Start, None, attempts)? {
             Ok(v) => v,
             Err(e) => return Ok(Outcome::NoEscape(e)),
         };
-        let approaches = match ends(End::Goal, to, goal, opts.yaw_offset_rad.1)? {
+        let mut approaches = match ends(End::Goal, None, attempts)? {
             Ok(v) => v,
             Err(e) => return Ok(Outcome::NoEscape(e)),
         };
-        let ends_s = t0.elapsed().as_secs_f64();
         let seed = |e: &Option<EndMotion>, c: CCell| e.as_ref().map_or(c, |e| e.cell);
-        for &kind in kinds {
-            let mut last: Option<PlanError> = None;
-            let mut last_words: Option<String> = None;
-            for e in &escapes {
-                for a in &approaches {
-                    let t1 = Instant::now();
-                    match planner.plan(kind, map, seed(e, start), seed(a, goal)) {
-                        Ok(path) => {
-                            let search_s = t1.elapsed().as_secs_f64();
-                            let plan = self.finish(
-                                map,
-                                path,
-                                (from, to),
-                                (e.clone(), a.clone()),
-                                kind,
-                                opts,
-                                attempts.clone(),
-                                (ends_s, search_s),
-                            )?;
-                            if plan.exact.is_free() {
-                                return Ok(Outcome::Planned(Box::new(plan)));
+        let search = |planner: &mut Planner,
+                      escapes: &[Option<EndMotion>],
+                      approaches: &[Option<EndMotion>],
+                      attempts: &mut Vec<PlanAttempt>,
+                      held: &mut Option<MotionPlan>|
+         -> Result<Option<MotionPlan>, SceneError> {
+            let ends_s = t0.elapsed().as_secs_f64();
+            for &kind in kinds {
+                let mut last: Option<PlanError> = None;
+                let mut last_words: Option<String> = None;
+                for e in escapes {
+                    for a in approaches {
+                        let t1 = Instant::now();
+                        match planner.plan(kind, map, seed(e, start), seed(a, goal)) {
+                            Ok(path) => {
+                                let search_s = t1.elapsed().as_secs_f64();
+                                let plan = self.finish(
+                                    map,
+                                    path,
+                                    (from, to),
+                                    (e.clone(), a.clone()),
+                                    kind,
+                                    opts,
+                                    attempts.clone(),
+                                    (ends_s, search_s),
+                                )?;
+                                if plan.exact.is_free() {
+                                    return Ok(Some(plan));
+                                }
+                                // Not expected of a conservative map, but the exact check has
+                                // the last word: try on, and keep the plan (its report says
+                                // where it touches) in case nothing else is found.
+                                let why = plan.exact.hits.first().map_or_else(
+                                    || "the exact check could not prove the motion free".to_owned(),
+                                    |h| {
+                                        format!(
+                                            "the exact check found {} touching {}",
+                                            h.link, h.obstacle
+                                        )
+                                    },
+                                );
+                                last_words = Some(why);
+                                if held.is_none() {
+                                    *held = Some(plan);
+                                }
                             }
-                            // Not expected of a conservative map, but the exact check has the
-                            // last word: try on, and keep the plan (its report says where it
-                            // touches) in case nothing else is found.
-                            let why = plan.exact.hits.first().map_or_else(
-                                || "the exact check could not prove the motion free".to_owned(),
-                                |h| {
-                                    format!(
-                                        "the exact check found {} touching {}",
-                                        h.link, h.obstacle
-                                    )
-                                },
-                            );
-                            last_words = Some(why);
-                            if held.is_none() {
-                                *held = Some(plan);
-                            }
+                            Err(err) => last = Some(err),
                         }
-                        Err(err) => last = Some(err),
                     }
                 }
+                if let Some(why) = last_words.or_else(|| last.as_ref().map(words_of)) {
+                    attempts.push(PlanAttempt {
+                        planner: kind,
+                        grid: spec,
+                        why,
+                    });
+                }
             }
-            if let Some(why) = last_words.or_else(|| last.as_ref().map(words_of)) {
-                attempts.push(PlanAttempt {
-                    planner: kind,
-                    grid: spec,
-                    why,
-                });
+            Ok(None)
+        };
+        if let Some(plan) = search(planner, &escapes, &approaches, attempts, held)? {
+            return Ok(Outcome::Planned(Box::new(plan)));
+        }
+        if lattice {
+            // An end motion may have led into a pocket of free cells that the other end's
+            // region does not reach: search it again toward that region, start then goal.
+            let goal_region = region_mask(map, seed(&approaches[0], goal));
+            if !goal_region[spec.index(seed(&escapes[0], start))]
+                && let Ok(v) = ends(End::Start, Some(&goal_region), attempts)?
+            {
+                escapes = v;
+                if let Some(plan) = search(planner, &escapes, &approaches, attempts, held)? {
+                    return Ok(Outcome::Planned(Box::new(plan)));
+                }
+            }
+            let start_region = region_mask(map, seed(&escapes[0], start));
+            if !start_region[spec.index(seed(&approaches[0], goal))]
+                && let Ok(v) = ends(End::Goal, Some(&start_region), attempts)?
+            {
+                approaches = v;
+                if let Some(plan) = search(planner, &escapes, &approaches, attempts, held)? {
+                    return Ok(Outcome::Planned(Box::new(plan)));
+                }
             }
         }
         Ok(Outcome::NoPath {
@@ -495,6 +533,48 @@ fn words_of(e: &PlanError) -> String {
         PlanError::StartForbidden { reason, .. } => format!("the start is forbidden: {reason}"),
         PlanError::GoalForbidden { reason, .. } => format!("the goal is forbidden: {reason}"),
         PlanError::Unreachable { why, .. } => why.clone(),
+    }
+}
+
+/// The free cells connected to `seed` (by cell index; none if `seed` is forbidden).
+fn region_mask(map: &CSpaceMap, seed: CCell) -> Vec<bool> {
+    let spec = *map.table().spec();
+    let mut inside = vec![false; spec.n_cells()];
+    if !map.is_free(seed) {
+        return inside;
+    }
+    let mut queue = VecDeque::from([seed]);
+    inside[spec.index(seed)] = true;
+    while let Some(c) = queue.pop_front() {
+        for n in spec.neighbours(c) {
+            let i = spec.index(n);
+            if !inside[i] && map.is_free(n) {
+                inside[i] = true;
+                queue.push_back(n);
+            }
+        }
+    }
+    inside
+}
+
+/// A map seen with only the free cells of one region free (all of them without a region).
+struct Within<'a> {
+    map: &'a CSpaceMap,
+    region: Option<&'a [bool]>,
+}
+
+impl GridView for Within<'_> {
+    fn spec(&self) -> &crate::grid::GridSpec {
+        self.map.table().spec()
+    }
+    fn is_free(&self, c: CCell) -> bool {
+        self.map.is_free(c)
+            && self
+                .region
+                .is_none_or(|r| r[self.map.table().spec().index(c)])
+    }
+    fn why_forbidden(&self, c: CCell) -> Forbidden {
+        self.map.why_forbidden(c)
     }
 }
 

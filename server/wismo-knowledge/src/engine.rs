@@ -1683,11 +1683,23 @@ impl Engine {
     /// S&P cycle runs its phases (select, parameters, classify/update) this way, leaving the
     /// other kinds' activations on the agenda in their order.
     pub fn fire_next_of(&mut self, kinds: &[RuleKind]) -> Result<Option<Firing>, EngineError> {
+        self.fire_next_of_except(kinds, &|_| false)
+    }
+
+    /// Like [`Engine::fire_next_of`], passing over the activations of the rules `held_back`
+    /// names (by index in the rule base, as in [`Firing::rule`]): they stay on the agenda.
+    pub fn fire_next_of_except(
+        &mut self,
+        kinds: &[RuleKind],
+        held_back: &dyn Fn(usize) -> bool,
+    ) -> Result<Option<Firing>, EngineError> {
         let mut found = None;
         'groups: for (s, stack) in &self.agenda {
             for (i, e) in stack.iter().enumerate().rev() {
+                let rule = self.token_rule(e.0) as usize;
                 if self.is_activation(e)
-                    && kinds.contains(&self.st.rules[self.token_rule(e.0) as usize].kind)
+                    && kinds.contains(&self.st.rules[rule].kind)
+                    && !held_back(rule)
                 {
                     found = Some((*s, i, e.0));
                     break 'groups;
@@ -1706,6 +1718,11 @@ impl Engine {
     /// The tier of a rule (by index in the rule base, as in [`Firing::rule`]).
     pub fn rule_tier(&self, rule: usize) -> Option<Tier> {
         self.st.rules.get(rule).map(|r| r.tier)
+    }
+
+    /// How many rules the rule base has (their indices are `0..rule_count()`).
+    pub fn rule_count(&self) -> usize {
+        self.st.rules.len()
     }
 
     /// Names of the rules of one kind, in definition order.

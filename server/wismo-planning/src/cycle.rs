@@ -2,7 +2,7 @@
 //! compute its parameters, the action level executes it, rules classify the outcome from the
 //! sensor batch and update the model; repeat until the operator's goal holds.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 use wismo_cell::{
@@ -17,6 +17,7 @@ use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 use crate::containers::{Fill, puts_into_target};
 use crate::frames::{engine_value, frames_from_world};
 use crate::operators::{Goal, Operator, Role, Want, check_operation};
+use crate::recorder::GRASP_PREFIX;
 use crate::state::{StateFact, StateValue};
 
 /// Limits that end a runaway cycle with an error instead of looping.
@@ -556,7 +557,8 @@ impl<A: ActionLevel> Session<A> {
         // 1. Select the action type.
         let none = self.engine.sym("none");
         self.engine.set_state("action", "type", none);
-        let selected = match self.fire_phase(&[RuleKind::Action], true) {
+        let held_back = self.irrelevant_substrategy_rules(&op);
+        let selected = match self.fire_phase(&[RuleKind::Action], true, &held_back) {
             Ok(s) => s,
             Err(reason) => return self.fail(reason),
         };
@@ -571,7 +573,7 @@ impl<A: ActionLevel> Session<A> {
         self.engine.set_state("action", "type", t);
 
         // 2. Compute its parameters.
-        let params = match self.fire_phase(&[RuleKind::Parameter], false) {
+        let params = match self.fire_phase(&[RuleKind::Parameter], false, &held_back) {
             Ok(p) => p.params,
             Err(reason) => return self.fail(reason),
         };
@@ -625,7 +627,11 @@ impl<A: ActionLevel> Session<A> {
 
         // 4. Classify and update.
         let first_event = self.events.len();
-        let result = self.fire_phase(&[RuleKind::Classify, RuleKind::Update], false);
+        let result = self.fire_phase(
+            &[RuleKind::Classify, RuleKind::Update],
+            false,
+            &BTreeSet::new(),
+        );
         let changes = self.changes_since(first_event);
         for c in &changes {
             if c.attribute == "location"
@@ -807,6 +813,7 @@ impl<A: ActionLevel> Session<A> {
         &mut self,
         kinds: &[RuleKind],
         first_action: bool,
+        held_back: &BTreeSet<usize>,
     ) -> Result<PhaseResult, String> {
         let mut out = PhaseResult::default();
         let mut fired_rules: Vec<String> = Vec::new();
@@ -825,7 +832,10 @@ impl<A: ActionLevel> Session<A> {
                     names.join(", ")
                 ));
             }
-            let firing = match self.engine.fire_next_of(kinds) {
+            let firing = match self
+                .engine
+                .fire_next_of_except(kinds, &|r| held_back.contains(&r))
+            {
                 Ok(Some(f)) => f,
                 Ok(None) => break,
                 Err(e) => return Err(e.to_string()),
@@ -994,6 +1004,28 @@ impl<A: ActionLevel> Session<A> {
             name: text(&self.engine, v),
             world_from_tool: Iso3::from_parts(point.coords.into(), pose.rotation),
         })
+    }
+
+    /// The learned rules that may not select or parameterise the next action of `op`: those of
+    /// the shared `grasp_<class>` substrategy once the gripped object is where the operation's
+    /// goal wants it. A grasp takes the object in hand to carry it; after it is delivered (a
+    /// tool released in its holder) taking it again only undoes the operation, and the
+    /// operator is asked what comes next instead.
+    fn irrelevant_substrategy_rules(&self, op: &Operation) -> BTreeSet<usize> {
+        let delivered = self.operators[self.index].goal.iter().any(|g| {
+            g.subject == Role::Gripped
+                && g.attribute == "location"
+                && self.goal_condition_holds(op, g)
+        });
+        if !delivered {
+            return BTreeSet::new();
+        }
+        (0..self.engine.rule_count())
+            .filter(|&r| {
+                self.engine.rule_tier(r) == Some(Tier::LEARNED)
+                    && self.engine.rule_name(r).starts_with(GRASP_PREFIX)
+            })
+            .collect()
     }
 
     /// Whether the current operation's goal holds in the symbolic state.

@@ -26,6 +26,10 @@ use crate::state::{StateFact, StateValue};
 use crate::taught::{Involved, ParamValue};
 use crate::text::{expr_text, name, num, span};
 
+/// The name of the shared substrategy that takes the gripped object begins so
+/// (`grasp_<class>`), and so do its rules' names.
+pub(crate) const GRASP_PREFIX: &str = "grasp_";
+
 /// Which recorder generalises demonstrations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RecorderKind {
@@ -883,7 +887,7 @@ pub(crate) fn generalise_in(
         ident(&level.gripped),
         ident(&level.target)
     );
-    let grasp_name = format!("grasp_{}", ident(&level.gripped));
+    let grasp_name = format!("{GRASP_PREFIX}{}", ident(&level.gripped));
     let op_head = vec![
         Condition::Operation {
             span: span(),

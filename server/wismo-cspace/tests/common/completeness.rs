@@ -48,7 +48,7 @@ pub const MIN_CLEARANCE_M: f64 = 1e-3;
 /// workbench plans the same problem: the padding along the path, and closer only on the
 /// exactly checked escape from the start and approach into the goal. A path that threads a
 /// gap narrower than the padding in the middle of the motion is one the workbench must refuse.
-pub const END_ZONE_M: f64 = wismo_cspace::MAX_END_MOTION_M;
+pub const END_ZONE_M: f64 = wismo_cspace::END_ZONE_M;
 
 /// The largest displacement of any arm point between two checked configurations of the
 /// reference, metres (self-contact has no distance, so this bounds its sampling gap).
