@@ -134,5 +134,6 @@ pub(crate) fn planner_name(k: PlannerKind) -> &'static str {
         PlannerKind::Minpot => "MINPOT",
         PlannerKind::MinpotRefined => "refined MINPOT",
         PlannerKind::Optimal => "the optimal planner (A*)",
+        PlannerKind::ExactLattice => "the lattice search in the exact geometry",
     }
 }

@@ -103,6 +103,10 @@ const MAX_LATTICE_NODES: usize = 3000;
 /// again, before the search gives up.
 const MAX_LATTICE_REPAIRS: usize = 8;
 
+/// Edges inside the end zone that the continuous exact check may prove where the sum of the
+/// nodes' clearances does not (out of a contact a millimetre away).
+const MAX_LATTICE_EXACT_EDGES: usize = 60;
+
 /// The lattice's spacing: half the grid's smaller cell side, within these bounds, metres.
 const MIN_LATTICE_STEP_M: f64 = 0.02;
 const MAX_LATTICE_STEP_M: f64 = 0.05;
@@ -336,6 +340,8 @@ impl EndContext<'_> {
         };
         nodes.insert([0, 0, 0], Some(root));
         let mut blocked: HashSet<([i32; 3], [i32; 3])> = HashSet::new();
+        let mut proven: HashSet<([i32; 3], [i32; 3])> = HashSet::new();
+        let mut exact_edges = 0;
         let mut found: Vec<EndMotion> = Vec::new();
         for _ in 0..=MAX_LATTICE_REPAIRS {
             let mut best: HashMap<[i32; 3], (f64, Option<[i32; 3]>)> = HashMap::new();
@@ -387,8 +393,26 @@ impl EndContext<'_> {
                                 wrap_angle(q_next[j] - q_here[j]).abs()
                                     <= MAX_LATTICE_JOINT_STEP_RAD
                             });
-                            if !continuous || d_here + d_next <= step {
+                            if !continuous {
                                 continue;
+                            }
+                            if d_here + d_next <= step && !proven.contains(&(k, nk)) {
+                                // Out of a near contact the sum of clearances says nothing:
+                                // inside the end zone, prove the edge itself, a few times.
+                                let inside = xyz_dist(point(k).to_xyz(), origin) <= END_ZONE_M;
+                                if !inside || exact_edges >= MAX_LATTICE_EXACT_EDGES {
+                                    continue;
+                                }
+                                exact_edges += 1;
+                                let edge_need = need(k).min(need(nk));
+                                if self
+                                    .line_clearance(End::Start, &[point(k), point(nk)], edge_need)
+                                    .is_none()
+                                {
+                                    blocked.insert((k, nk));
+                                    continue;
+                                }
+                                proven.insert((k, nk));
                             }
                             best.insert(nk, (nc, Some(k)));
                             heap.push(Reverse((nc.to_bits(), nk)));
@@ -410,6 +434,9 @@ impl EndContext<'_> {
             let mut clear = f64::INFINITY;
             let mut failed = None;
             for w in chain.windows(2) {
+                if proven.contains(&(w[0], w[1])) {
+                    continue;
+                }
                 let edge_need = need(w[0]).min(need(w[1]));
                 match self.line_clearance(end, &[point(w[0]), point(w[1])], edge_need) {
                     Some(c) => clear = clear.min(c),
@@ -483,12 +510,12 @@ impl EndContext<'_> {
     }
 }
 
-fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(crate) fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 /// The tool pose whose wrist centre is `wrist` with the hand pointing down, yawed by `yaw_rad`.
-fn tool_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> wismo_robot::Iso3 {
+pub(crate) fn tool_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> wismo_robot::Iso3 {
     let rot = wismo_robot::math::hand_down(yaw_rad);
     wismo_robot::Iso3::from_parts(
         (wrist.coords - rot * robot.wrist_in_tool().coords).into(),

@@ -23,6 +23,7 @@ use std::time::Instant;
 use wismo_robot::Point3;
 
 use crate::attempt::{PlanAttempt, Refusal};
+use crate::direct::DirectSearch;
 use crate::escape::{End, EndContext, EndMotion, EndRefusal};
 use crate::exact::exact_check;
 use crate::grid::{CCell, Cyl};
@@ -119,6 +120,13 @@ impl Scene {
             Outcome::Planned(p) => return Ok(*p),
             o => o,
         };
+        // Where the grids' cells are too conservative to connect the ends: the whole motion
+        // searched in the exact geometry.
+        if let Some(p) = self.plan_direct(index, from, to, opts, &mut attempts)
+            && p.exact.is_free()
+        {
+            return Ok(p);
+        }
         // Only plans the exact check found touching: the first, with its report (the caller
         // does not run it).
         if let Some(p) = held {
@@ -146,6 +154,76 @@ impl Scene {
             )))),
             (Outcome::NoEscape(e), _) => Err(e),
         }
+    }
+
+    /// The motion searched on a lattice in the exact geometry ([`DirectSearch`]), as a plan
+    /// without cells; records the attempt if it finds nothing.
+    fn plan_direct(
+        &self,
+        index: usize,
+        from: &Point3,
+        to: &Point3,
+        opts: &MotionOptions,
+        attempts: &mut Vec<PlanAttempt>,
+    ) -> Option<MotionPlan> {
+        let t0 = Instant::now();
+        let (_, map) = self.space_at(index);
+        let search = DirectSearch {
+            robot: self.robot(),
+            obstacles: self.exact_obstacles(),
+            gripper_width_m: self.gripper_width_m,
+            floor_z_m: self.arm().floor_z_m,
+            padding_m: map.table().key().padding_m,
+            branch: opts.branch,
+            yaw_offset_rad: opts.yaw_offset_rad,
+        };
+        let cyl = |p: &Point3| Cyl::from_xyz([p.x, p.y, p.z]);
+        let Some(found) = search.search(cyl(from), cyl(to)) else {
+            attempts.push(PlanAttempt {
+                planner: PlannerKind::ExactLattice,
+                grid: *map.table().spec(),
+                why: "found no exactly free way within its budget".into(),
+            });
+            return None;
+        };
+        let t1 = Instant::now();
+        let exact = exact_check(
+            self.robot(),
+            self.gripper_width_m,
+            self.exact_obstacles(),
+            &found.trajectory,
+            0.02,
+        );
+        let t2 = Instant::now();
+        Some(MotionPlan {
+            planner: PlannerKind::ExactLattice,
+            path: crate::plan::CellPath {
+                cells: Vec::new(),
+                length_m: found.length_m,
+                expanded: 0,
+                sectors: Vec::new(),
+            },
+            waypoints: found
+                .points
+                .iter()
+                .map(|&(wrist, _)| Waypoint { wrist })
+                .collect(),
+            waypoint_length_m: found.length_m,
+            trajectory: found.trajectory,
+            exact,
+            timings: PlanTimings {
+                ends_s: 0.0,
+                search_s: (t1 - t0).as_secs_f64(),
+                smooth_s: 0.0,
+                trajectory_s: 0.0,
+                exact_s: (t2 - t1).as_secs_f64(),
+            },
+            branch: opts.branch,
+            grid: *map.table().spec(),
+            escape: None,
+            approach: None,
+            attempts: attempts.clone(),
+        })
     }
 
     /// The finer grid's map of branch `index`: its table (obtained on first use) with the
@@ -260,7 +338,7 @@ impl Scene {
                         match planner.plan(kind, map, seed(e, start), seed(a, goal)) {
                             Ok(path) => {
                                 let search_s = t1.elapsed().as_secs_f64();
-                                let plan = self.finish(
+                                let plan = match self.finish(
                                     map,
                                     path,
                                     (from, to),
@@ -269,7 +347,17 @@ impl Scene {
                                     opts,
                                     attempts.clone(),
                                     (ends_s, search_s),
-                                )?;
+                                ) {
+                                    Ok(plan) => plan,
+                                    // The path cannot be timed as a continuous motion (an IK
+                                    // branch jump on the way): another pair of end motions,
+                                    // planner or grid may do better.
+                                    Err(SceneError::Motion(e)) => {
+                                        last_words = Some(format!("its trajectory: {e}"));
+                                        continue;
+                                    }
+                                    Err(e) => return Err(e),
+                                };
                                 if plan.exact.is_free() {
                                     return Ok(Some(plan));
                                 }

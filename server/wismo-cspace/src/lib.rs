@@ -66,6 +66,7 @@ mod attempt;
 mod bounds;
 mod branch;
 mod cover;
+mod direct;
 mod escape;
 mod exact;
 mod fallback;

@@ -272,6 +272,9 @@ fn ik_at(
         })
 }
 
+/// The most the hand's yaw turns between two trajectory samples, radians.
+const MAX_YAW_STEP_RAD: f64 = 0.05;
+
 /// The joint trajectory through `waypoints` (base frame = world frame): each straight
 /// (r, φ, z) segment is sampled every `sample_step_m`, solved by IK on `opts.branch`, and
 /// timed rest-to-rest with a trapezoidal profile scaled until every joint keeps its speed and
@@ -295,7 +298,14 @@ pub fn trajectory(
     let mut prev_q: Option<Joints> = None;
     for (k, w) in waypoints.windows(2).enumerate() {
         let (a, b) = (w[0].wrist, w[1].wrist);
-        let n = ((seg_len[k] / opts.sample_step_m).ceil() as usize).max(1);
+        // Samples every `sample_step_m` of wrist travel, and often enough that the hand's yaw
+        // (φ plus the offset turning from the start's to the goal's) turns at most
+        // MAX_YAW_STEP_RAD between two: a turn of the hand on a short path is not a jump.
+        let turn = (b.phi_rad - a.phi_rad)
+            + seg_len[k] / total * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
+        let n = ((seg_len[k] / opts.sample_step_m).ceil() as usize)
+            .max((turn.abs() / MAX_YAW_STEP_RAD).ceil() as usize)
+            .max(1);
         let mut qs = Vec::with_capacity(n + 1);
         let mut ps = Vec::with_capacity(n + 1);
         for i in 0..=n {

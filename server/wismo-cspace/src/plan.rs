@@ -99,6 +99,9 @@ pub enum PlannerKind {
     MinpotRefined,
     /// A* with workspace distance as cost: optimal on the grid.
     Optimal,
+    /// The last fallback, without a grid: A* on a lattice of wrist positions in the exact
+    /// geometry (`direct.rs`). Asked to plan on a grid, it plans as [`PlannerKind::Optimal`].
+    ExactLattice,
 }
 
 /// Reusable planner scratch (generation-stamped, so a plan never clears the whole grid).
@@ -185,7 +188,7 @@ impl Planner {
         match kind {
             PlannerKind::Minpot => self.minpot(view, start, goal),
             PlannerKind::MinpotRefined => self.minpot_refined(view, start, goal),
-            PlannerKind::Optimal => self.optimal(view, start, goal),
+            PlannerKind::Optimal | PlannerKind::ExactLattice => self.optimal(view, start, goal),
         }
     }
 

@@ -200,6 +200,9 @@ pub struct MotionPlan {
 impl MotionPlan {
     /// The planner that answered and its grid, in words: `MINPOT on the 5 cm × 5 cm × 2° grid`.
     pub fn answered_by(&self) -> String {
+        if self.planner == PlannerKind::ExactLattice {
+            return planner_name(self.planner).to_owned();
+        }
         format!(
             "{} on the {} grid",
             planner_name(self.planner),

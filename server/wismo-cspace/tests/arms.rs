@@ -206,15 +206,31 @@ fn every_robot_plans_random_worlds_on_every_branch_and_the_trajectories_are_exac
                         assert_eq!(*finer.table().spec(), plan.grid);
                         &finer
                     };
-                    for w in plan.waypoints.windows(2) {
-                        assert!(segment_free(map, w[0].wrist, w[1].wrist));
+                    // The last fallback plans without cells (the grids found no way): it
+                    // keeps the padding only away from the ends; the exact check has the word.
+                    let on_grid = plan.planner != PlannerKind::ExactLattice;
+                    // End motions (out of a free pocket the other end's region does not
+                    // reach) are exactly checked, not held to cells.
+                    let lead = plan.escape.as_ref().map_or(0, |e| e.via_m.len() + 1);
+                    let tail = plan.approach.as_ref().map_or(0, |a| a.via_m.len() + 1);
+                    if on_grid {
+                        let n = plan.waypoints.len();
+                        for w in plan.waypoints[lead..n - tail].windows(2) {
+                            assert!(
+                                segment_free(map, w[0].wrist, w[1].wrist),
+                                "{name} {branch} world {seed}: {} ({:?}), attempts {:?}",
+                                plan.answered_by(),
+                                plan.grid,
+                                plan.attempts
+                            );
+                        }
                     }
                     assert!(
                         plan.exact.is_free(),
                         "{name} {branch} world {seed}: {:?}",
                         plan.exact.hits
                     );
-                    assert!(plan.exact.min_clearance_m >= PAD_M - 1e-9);
+                    assert!(!on_grid || plan.exact.min_clearance_m >= PAD_M - 1e-9);
                     for q in &plan.trajectory.q_rad {
                         assert_eq!(
                             kinematic_state(&robot, q),

@@ -6,10 +6,9 @@
 //! installs python-fcl, so a missing one fails the test.
 //!
 //! Not yet asserted: that every query the reference solves is solved. The workbench still
-//! refuses a few (an end whose free cells lie beyond the 35 cm an end motion may travel, or
-//! whose nearby free cells form a pocket closed by cells the map forbids near a singularity or
-//! a joint limit; see BENCHMARKS.md); the test holds the share solved to a floor of 85 % per
-//! arm instead, and prints every such query.
+//! refuses a few (one of the 82 here: a PUMA start in a pocket between two freezers, the
+//! pedestal and J1's limit, that the reference leaves; see BENCHMARKS.md); the test holds the
+//! share solved to a floor of 95 % per arm instead, and prints every such query.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 #[path = "common/completeness.rs"]
@@ -37,7 +36,7 @@ fn every_query_the_reference_solves_is_solved_and_fcl_finds_no_collision() {
             );
         }
         assert!(
-            run.solved_of_solvable() * 100 >= run.solvable() * 85,
+            run.solved_of_solvable() * 100 >= run.solvable() * 95,
             "{world}: solved {} of {} solvable",
             run.solved_of_solvable(),
             run.solvable()

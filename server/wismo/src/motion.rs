@@ -243,6 +243,7 @@ fn planner_name(kind: PlannerKind) -> &'static str {
         PlannerKind::Minpot => "minpot",
         PlannerKind::MinpotRefined => "minpot-refined",
         PlannerKind::Optimal => "optimal",
+        PlannerKind::ExactLattice => "exact-lattice",
     }
 }
 

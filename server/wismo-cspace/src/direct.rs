@@ -1,0 +1,371 @@
+//! The last fallback before a refusal: a search for the whole wrist motion in the exact
+//! geometry, on a lattice of wrist positions, where the grids' cells are too conservative to
+//! connect the ends (ends crowded by obstacles, narrow passages next to the arm's limits).
+//!
+//! The same rules as an end motion ([`crate::escape`]): within [`END_ZONE_M`] of either end the
+//! arm may pass as close as is exactly free, elsewhere it keeps the map's padding. The hand
+//! points down; its yaw offset turns from the start's to the goal's with the distance still to
+//! go, so every lattice node has one configuration. A* on the lattice (26 neighbours, wrist
+//! travel as cost, the straight distance to the goal as heuristic), nodes measured once (one IK
+//! and one exact clearance each), an edge taken when its ends are continuous in the joints and
+//! their clearances together exceed its length (or, next to an end, when the continuous exact
+//! check proves it); the path is then checked edge by edge with the continuous exact check,
+//! repaired where an edge fails, and shortened where a straight piece is exactly free.
+//! Deterministic (ties by lattice index).
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap, HashSet};
+
+use wismo_robot::math::wrap_angle;
+use wismo_robot::{Joints, KinematicState, Point3, Robot};
+
+use crate::branch::{ClearanceProbe, check_free_motion};
+use crate::escape::{END_ZONE_M, tool_at, xyz_dist};
+use crate::grid::Cyl;
+use crate::motion::{JointTrajectory, MotionOptions, Waypoint, trajectory};
+use crate::obstacle::ExactObstacle;
+
+/// The lattice's spacing, metres.
+const STEP_M: f64 = 0.025;
+
+/// Lattice nodes measured before the search gives up.
+const MAX_NODES: usize = 20_000;
+
+/// Edges next to an end that the continuous exact check may prove (where the heuristic
+/// refuses an edge out of a contact a millimetre away).
+const MAX_EXACT_EDGES: usize = 60;
+
+/// Continuous exact checks the shortening of a path found may spend.
+const MAX_SHORTEN_CHECKS: usize = 24;
+
+/// Paths whose exact check failed on an edge, struck out and searched again.
+const MAX_REPAIRS: usize = 8;
+
+/// The largest joint step between neighbouring lattice nodes (larger: an IK branch jump).
+const MAX_JOINT_STEP_RAD: f64 = 0.3;
+
+/// What the search reads: the robot, the exact world, the padding, the branch and the hand's
+/// yaw offsets at the two ends.
+pub(crate) struct DirectSearch<'a> {
+    pub robot: &'a Robot,
+    pub obstacles: &'a [ExactObstacle],
+    pub gripper_width_m: f64,
+    pub floor_z_m: f64,
+    pub padding_m: f64,
+    pub branch: KinematicState,
+    /// Yaw offsets (hand yaw minus φ) at the start and at the goal, radians.
+    pub yaw_offset_rad: (f64, f64),
+}
+
+/// A wrist motion found in the exact geometry.
+pub(crate) struct DirectMotion {
+    /// The wrist positions, start and goal included, and the hand's yaw offset at each.
+    pub points: Vec<(Cyl, f64)>,
+    /// The joint trajectory (rest at every point, as the gross path's waypoints).
+    pub trajectory: JointTrajectory,
+    /// Length of the wrist path, metres.
+    pub length_m: f64,
+}
+
+type Key = [i32; 3];
+
+impl DirectSearch<'_> {
+    /// The motion from wrist `from` to wrist `to`, or `None` if the lattice search finds none
+    /// within its budget.
+    pub(crate) fn search(&self, from: Cyl, to: Cyl) -> Option<DirectMotion> {
+        let origin = from.to_xyz();
+        let goal = to.to_xyz();
+        let total = xyz_dist(origin, goal).max(1e-9);
+        let h = STEP_M;
+        let point = |k: Key| -> Cyl {
+            if k == [0, 0, 0] {
+                return from;
+            }
+            let mut c = Cyl::from_xyz([
+                origin[0] + h * f64::from(k[0]),
+                origin[1] + h * f64::from(k[1]),
+                origin[2] + h * f64::from(k[2]),
+            ]);
+            c.phi_rad = from.phi_rad + wrap_angle(c.phi_rad - from.phi_rad);
+            c
+        };
+        let (y0, y1) = self.yaw_offset_rad;
+        let yaw_at = |p: &Cyl| -> f64 {
+            let f = (xyz_dist(p.to_xyz(), goal) / total).clamp(0.0, 1.0);
+            y1 + f * wrap_angle(y0 - y1)
+        };
+        let near_end = |p: &Cyl| {
+            let x = p.to_xyz();
+            xyz_dist(x, origin) <= END_ZONE_M || xyz_dist(x, goal) <= END_ZONE_M
+        };
+        let need = |p: &Cyl| if near_end(p) { 0.0 } else { self.padding_m };
+        let probe = ClearanceProbe::new(
+            self.robot,
+            self.gripper_width_m,
+            self.obstacles,
+            self.floor_z_m,
+        );
+        let measure = |p: &Cyl, yaw: f64| -> Option<(Joints, f64)> {
+            let wrist = Point3::from(p.to_xyz());
+            let q = self
+                .robot
+                .ik_tool(&tool_at(self.robot, &wrist, p.phi_rad + yaw), self.branch)
+                .ok()?;
+            let d = probe.clearance_m(&q);
+            (d > need(p)).then_some((q, d))
+        };
+        let (q_from, d_from) = measure(&from, y0)?;
+        let mut goal_to = to;
+        goal_to.phi_rad = from.phi_rad + wrap_angle(to.phi_rad - from.phi_rad);
+        let (q_to, d_to) = measure(&goal_to, y1)?;
+        let continuous = |a: &Joints, b: &Joints| {
+            (0..6).all(|j| wrap_angle(b[j] - a[j]).abs() <= MAX_JOINT_STEP_RAD)
+        };
+        // Nodes: `None` = not usable; the goal is the key `GOAL`, off the lattice.
+        const GOAL: Key = [i32::MAX, i32::MAX, i32::MAX];
+        let at = |k: Key| if k == GOAL { goal_to } else { point(k) };
+        let yaw_of = |k: Key| match k {
+            [0, 0, 0] => y0,
+            GOAL => y1,
+            _ => yaw_at(&point(k)),
+        };
+        let mut nodes: HashMap<Key, Option<(Joints, f64)>> = HashMap::new();
+        nodes.insert([0, 0, 0], Some((q_from, d_from)));
+        nodes.insert(GOAL, Some((q_to, d_to)));
+        let mut blocked: HashSet<(Key, Key)> = HashSet::new();
+        let mut proven: HashSet<(Key, Key)> = HashSet::new();
+        let mut exact_edges = 0;
+        for _ in 0..=MAX_REPAIRS {
+            let mut best: HashMap<Key, (f64, Option<Key>)> = HashMap::new();
+            let mut heap = BinaryHeap::new();
+            best.insert([0, 0, 0], (0.0, None));
+            heap.push(Reverse((total.to_bits(), [0i32; 3])));
+            let mut reached = false;
+            while let Some(Reverse((_, k))) = heap.pop() {
+                if k == GOAL {
+                    reached = true;
+                    break;
+                }
+                let cost = best.get(&k).map_or(f64::INFINITY, |b| b.0);
+                let Some(Some((q_here, d_here))) = nodes.get(&k).cloned() else {
+                    continue;
+                };
+                let here = point(k);
+                let mut next: Vec<Key> = Vec::with_capacity(27);
+                for dz in -1..=1 {
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
+                            if dx != 0 || dy != 0 || dz != 0 {
+                                next.push([k[0] + dx, k[1] + dy, k[2] + dz]);
+                            }
+                        }
+                    }
+                }
+                if xyz_dist(here.to_xyz(), goal) <= 1.5 * h * 3f64.sqrt() {
+                    next.push(GOAL);
+                }
+                for nk in next {
+                    if blocked.contains(&(k, nk)) {
+                        continue;
+                    }
+                    let there = at(nk);
+                    let step = xyz_dist(here.to_xyz(), there.to_xyz());
+                    let nc = cost + step;
+                    if best.get(&nk).is_some_and(|b| b.0 <= nc) {
+                        continue;
+                    }
+                    if !nodes.contains_key(&nk) {
+                        if nodes.len() >= MAX_NODES {
+                            continue;
+                        }
+                        nodes.insert(nk, measure(&there, yaw_at(&there)));
+                    }
+                    let Some(Some((q_next, d_next))) = nodes.get(&nk) else {
+                        continue;
+                    };
+                    if !continuous(&q_here, q_next) {
+                        continue;
+                    }
+                    if d_here + d_next <= step && !proven.contains(&(k, nk)) {
+                        // Out of a near contact next to an end the sum of clearances says
+                        // nothing: prove the edge itself, a few times.
+                        if !(near_end(&here) && exact_edges < MAX_EXACT_EDGES) {
+                            continue;
+                        }
+                        exact_edges += 1;
+                        let need_m = need(&here).min(need(&there));
+                        if self
+                            .piece_clearance(&[(here, yaw_of(k)), (there, yaw_of(nk))], need_m)
+                            .is_none()
+                        {
+                            blocked.insert((k, nk));
+                            continue;
+                        }
+                        proven.insert((k, nk));
+                    }
+                    best.insert(nk, (nc, Some(k)));
+                    let f = nc + xyz_dist(there.to_xyz(), goal);
+                    heap.push(Reverse((f.to_bits(), nk)));
+                }
+            }
+            if !reached {
+                return None;
+            }
+            let mut chain = vec![GOAL];
+            let mut cur = GOAL;
+            while let Some(p) = best.get(&cur).and_then(|b| b.1) {
+                chain.push(p);
+                cur = p;
+            }
+            chain.reverse();
+            let pts: Vec<(Cyl, f64)> = chain.iter().map(|&k| (at(k), yaw_of(k))).collect();
+            let mut failed = None;
+            let mut clear = f64::INFINITY;
+            for (i, w) in pts.windows(2).enumerate() {
+                if proven.contains(&(chain[i], chain[i + 1])) {
+                    continue;
+                }
+                let need_m = need(&w[0].0).min(need(&w[1].0));
+                match self.piece_clearance(w, need_m) {
+                    Some(c) => clear = clear.min(c),
+                    None => {
+                        failed = Some((chain[i], chain[i + 1]));
+                        break;
+                    }
+                }
+            }
+            if let Some(edge) = failed {
+                blocked.insert(edge);
+                continue;
+            }
+            let pts = self.shorten(pts, &|p: &Cyl| near_end(p), &probe, &mut clear);
+            let mut pieces = Vec::new();
+            for w in pts.windows(2) {
+                pieces.push(self.piece(w)?);
+            }
+            let mut traj = JointTrajectory::default();
+            for p in &pieces {
+                let mut p = p.clone();
+                if let (Some(last), Some(first)) = (traj.q_rad.last(), p.q_rad.first().copied()) {
+                    for j in 0..6 {
+                        let turns = ((last[j] - first[j]) / std::f64::consts::TAU).round();
+                        for q in &mut p.q_rad {
+                            q[j] += turns * std::f64::consts::TAU;
+                        }
+                    }
+                }
+                traj.append(&p);
+            }
+            let length_m = pts
+                .windows(2)
+                .map(|w| xyz_dist(w[0].0.to_xyz(), w[1].0.to_xyz()))
+                .sum();
+            let mut points = pts;
+            if let Some(last) = points.last_mut() {
+                last.0 = to;
+            }
+            return Some(DirectMotion {
+                points,
+                trajectory: traj,
+                length_m,
+            });
+        }
+        None
+    }
+
+    /// The straight piece between two wrist positions with the yaw offset turning from the
+    /// first's to the second's.
+    fn piece(&self, w: &[(Cyl, f64)]) -> Option<JointTrajectory> {
+        let opts = MotionOptions {
+            yaw_offset_rad: (w[0].1, w[1].1),
+            branch: self.branch,
+            ..MotionOptions::default()
+        };
+        let pts = [Waypoint { wrist: w[0].0 }, Waypoint { wrist: w[1].0 }];
+        trajectory(self.robot, &pts, &opts).ok()
+    }
+
+    /// The least exact clearance of a straight piece, if it is exactly free and keeps more
+    /// than `need_m`.
+    fn piece_clearance(&self, w: &[(Cyl, f64)], need_m: f64) -> Option<f64> {
+        let traj = self.piece(w)?;
+        let report = check_free_motion(
+            self.robot,
+            self.gripper_width_m,
+            self.obstacles,
+            self.floor_z_m,
+            &traj,
+            0.01,
+        );
+        (report.is_free() && report.min_clearance_m > need_m).then_some(report.min_clearance_m)
+    }
+
+    /// Drops points where the straight piece past them is exactly free (keeping the padding
+    /// unless both its ends lie next to an end of the motion): from each point the farthest of
+    /// a halving series of later points whose piece passes, a piece first sampled at the
+    /// lattice's spacing (one IK and one clearance each) before its continuous check, at most
+    /// [`MAX_SHORTEN_CHECKS`] continuous checks in all. Lowers `clear` to the least clearance
+    /// of the pieces taken.
+    fn shorten(
+        &self,
+        pts: Vec<(Cyl, f64)>,
+        near_end: &impl Fn(&Cyl) -> bool,
+        probe: &ClearanceProbe<'_>,
+        clear: &mut f64,
+    ) -> Vec<(Cyl, f64)> {
+        let mut out = vec![pts[0]];
+        let mut checks = 0;
+        let mut i = 0;
+        while i + 1 < pts.len() {
+            let last = pts.len() - 1;
+            let mut taken = i + 1;
+            let mut span = last - i;
+            while span >= 2 && checks < MAX_SHORTEN_CHECKS {
+                let j = i + span;
+                let need_m = if near_end(&pts[i].0) && near_end(&pts[j].0) {
+                    0.0
+                } else {
+                    self.padding_m
+                };
+                if self.samples_pass(&pts[i], &pts[j], need_m, probe) {
+                    checks += 1;
+                    if let Some(c) = self.piece_clearance(&[pts[i], pts[j]], need_m) {
+                        *clear = clear.min(c);
+                        taken = j;
+                        break;
+                    }
+                }
+                span /= 2;
+            }
+            out.push(pts[taken]);
+            i = taken;
+        }
+        out
+    }
+
+    /// Whether the straight piece from `a` to `b`, sampled at the lattice's spacing (the yaw
+    /// offset interpolated), keeps more than `need_m` at every sample.
+    fn samples_pass(
+        &self,
+        a: &(Cyl, f64),
+        b: &(Cyl, f64),
+        need_m: f64,
+        probe: &ClearanceProbe<'_>,
+    ) -> bool {
+        let (pa, pb) = (a.0.to_xyz(), b.0.to_xyz());
+        let n = (xyz_dist(pa, pb) / STEP_M).ceil().max(1.0) as usize;
+        (1..n).all(|i| {
+            let f = i as f64 / n as f64;
+            let p = Cyl {
+                r_m: a.0.r_m + f * (b.0.r_m - a.0.r_m),
+                phi_rad: a.0.phi_rad + f * (b.0.phi_rad - a.0.phi_rad),
+                z_m: a.0.z_m + f * (b.0.z_m - a.0.z_m),
+            };
+            let yaw = a.1 + f * wrap_angle(b.1 - a.1);
+            let wrist = Point3::from(p.to_xyz());
+            self.robot
+                .ik_tool(&tool_at(self.robot, &wrist, p.phi_rad + yaw), self.branch)
+                .is_ok_and(|q| probe.clearance_m(&q) > need_m)
+        })
+    }
+}
