@@ -49,11 +49,14 @@
 //! - *Paths cross free cells only* (of the grid they were planned on, [`MotionPlan::grid`]),
 //!   except an escape from a start ([`MotionPlan::escape`]) or an approach into a goal
 //!   ([`MotionPlan::approach`]) that is exactly free but lies in a conservatively forbidden
-//!   cell: those end motions are proven free by the exact check and marked in the answer.
+//!   cell (or in a pocket of free cells the other end's region does not reach), and a plan of
+//!   the exact lattice search ([`PlannerKind::ExactLattice`], no cells): those are proven free
+//!   by the exact check and marked in the answer. Away from the ends ([`END_ZONE_M`]) they keep
+//!   the map's padding too.
 //! - *Refuse only the infeasible*: an end exactly in collision or out of reach is refused naming
 //!   the pair ([`SceneError::InCollision`], [`SceneError::OutOfReach`]); when MINPOT finds
-//!   nothing, A* tries the same grid, then the finer grid ([`OcmemTable::finer`]); a refusal
-//!   names what closes the way ([`Refusal`]).
+//!   nothing, A* tries the same grid, then the finer grid ([`OcmemTable::finer`]), then the
+//!   exact lattice search; a refusal names what closes the way ([`Refusal`]).
 //! - *Waypoints stay in free cells*: smoothing accepts a shortcut only if a voxel traversal of the
 //!   straight (r, φ, z) segment meets free cells only.
 //! - *Deterministic*: no hash-ordered output, no randomness; the same world gives the same path.

@@ -148,7 +148,8 @@ pub struct PlanResponseDto {
     /// Planner asked for (`minpot`, `minpot-refined`, `optimal`).
     pub planner: String,
     /// The planner that answered and its grid, in words (`MINPOT on the 5 cm × 5 cm × 2°
-    /// grid`; after a fallback the optimal planner, perhaps on the finer grid).
+    /// grid`; after a fallback the optimal planner, perhaps on the finer grid, or `the lattice
+    /// search in the exact geometry`, whose answer has no `cells`).
     pub answered_by: String,
     /// Why each planner tried before that one found nothing, in words (empty: the one asked
     /// for answered on the branch's own grid).
