@@ -191,12 +191,30 @@ fn executed_trajectories_pass_the_exact_check() {
                         .ccell_at(wismo_cspace::Cyl::from_xyz([p.x, p.y, p.z]))
                         .expect("inside")
                 };
-                assert_valid_path_on(map, &plan.path.cells, cell(&pa), cell(&pb));
-                assert!(plan.escape.is_none() && plan.approach.is_none());
-                for w in plan.waypoints.windows(2) {
+                // The last fallback plans without cells where no grid connects the ends (and
+                // the map's free regions here are not always connected): the exact check below
+                // has the word.
+                let on_grid = plan.planner != PlannerKind::ExactLattice;
+                // Ends in free cells need no end motion, unless a cell's free region does
+                // not reach the other end's (then an exactly checked one leads into it).
+                let start = plan.escape.as_ref().map_or(cell(&pa), |e| e.cell);
+                let goal = plan.approach.as_ref().map_or(cell(&pb), |e| e.cell);
+                let lead = plan.escape.as_ref().map_or(0, |e| e.via_m.len() + 1);
+                let tail = plan.approach.as_ref().map_or(0, |a| a.via_m.len() + 1);
+                let on_cells = on_grid && lead == 0 && tail == 0;
+                if on_grid {
+                    assert_valid_path_on(map, &plan.path.cells, start, goal);
+                    let n = plan.waypoints.len();
+                    for w in plan.waypoints[lead..n - tail].windows(2) {
+                        assert!(
+                            segment_free(map, w[0].wrist, w[1].wrist),
+                            "world {seed}: smoothed segment leaves the free cells"
+                        );
+                    }
+                } else {
                     assert!(
-                        segment_free(map, w[0].wrist, w[1].wrist),
-                        "world {seed}: smoothed segment leaves the free cells"
+                        plan.path.cells.is_empty(),
+                        "the exact lattice search has no cells"
                     );
                 }
                 assert!(
@@ -209,7 +227,7 @@ fn executed_trajectories_pass_the_exact_check() {
                     "world {seed}: exact check could not prove the motion between samples"
                 );
                 assert!(
-                    plan.exact.min_clearance_m >= PAD_M - 1e-9,
+                    !on_cells || plan.exact.min_clearance_m >= PAD_M - 1e-9,
                     "world {seed}: clearance {}",
                     plan.exact.min_clearance_m
                 );
