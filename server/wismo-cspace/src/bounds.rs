@@ -1,82 +1,193 @@
 //! Bounding volumes for the exact check's broad phase: ball covers of the robot's collision
 //! primitives, per-joint levers that bound how far a primitive moves for a joint step, and cheap
-//! distance lower bounds between a ball and an obstacle.
+//! distance bounds between balls and an obstacle, four balls at a time (SIMD lanes).
 //!
-//! Every number here is a *lower bound* on the distance parry would report (less a margin that
-//! absorbs parry's own rounding), so a pair whose bound is above a threshold needs no exact query.
+//! Every *lower* bound here is below the distance parry would report (less a margin that
+//! absorbs parry's own rounding and the fast forward kinematics' rounding), so a pair whose
+//! bound is above a threshold needs no exact query. *Upper* bounds (a ball inside the primitive
+//! and the exact distance from its centre to a box, cylinder, ball or capsule obstacle) bound
+//! the true distance from above; the exact check only uses them to decide which samples to
+//! look at again, and verifies what they promise.
 
 use parry3d_f64::shape::{ShapeType, SharedShape};
-use wismo_robot::{Iso3, Joints, Point3, Robot, Shape};
+use wide::f64x4;
+use wismo_robot::{Iso3, LinkChain, Point3, RigidMat, Robot, Shape};
 
 use crate::obstacle::ExactObstacle;
-use crate::robot_arm::link_segments;
 
 /// Subtracted from every lower bound, metres: covers parry's rounding (its distances agree with
 /// the geometric ones far below this) so a bound never exceeds the value parry computes.
 pub(crate) const BOUND_MARGIN_M: f64 = 1e-6;
 
-/// Most balls used to cover one primitive.
-const MAX_BALLS: usize = 8;
+/// Most balls used to cover one primitive (three SIMD batches of four).
+const MAX_BALLS: usize = 12;
 
-/// Balls whose union contains `shape` (in the shape's own frame): centres and radii, metres.
+/// Longest piece of a capsule's or cylinder's axis one ball covers, as a fraction of the radius:
+/// each ball then exceeds the primitive by at most `r (√(1 + 0.3²) − 1)`, 4.4 % of its radius.
+const PIECE_OF_RADIUS: f64 = 0.6;
+
+/// One ball of a primitive's cover, in the primitive's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct CoverBall {
+    /// Centre (inside the primitive).
+    pub centre: Point3,
+    /// Radius of a ball about `centre` that holds its part of the primitive (the cover).
+    pub outer_m: f64,
+    /// Radius of a ball about `centre` that lies inside the primitive (upper bounds).
+    pub inner_m: f64,
+}
+
+/// Balls whose union contains `shape` (in the shape's own frame), with inner radii.
 ///
-/// Capsules and cylinders (a cylinder lies inside the capsule of the same radius and core) are
-/// cut along their axis into pieces no longer than their radius; each piece lies within
-/// `radius + piece/2` of the piece's centre. Boxes are cut along their longest edge.
-pub fn ball_cover(shape: &Shape) -> Vec<(Point3, f64)> {
+/// Capsules: centres spaced at most `0.6 r` along the core, both ends included, each holding
+/// the slab of the capsule nearest it (`√(r² + (piece/2)²)`; the end balls hold the caps).
+/// Cylinders: the same over slabs, centres in the slabs' middles. Boxes: cut along their two
+/// longest edges into pieces no longer than the shortest edge. Spheres: themselves.
+pub(crate) fn cover(shape: &Shape) -> Vec<CoverBall> {
+    let ball = |centre: Point3, outer_m: f64, inner_m: f64| CoverBall {
+        centre,
+        outer_m,
+        inner_m: inner_m.max(0.0),
+    };
     match *shape {
         Shape::Capsule {
-            radius_m,
-            half_length_m,
-        }
-        | Shape::Cylinder {
-            radius_m,
-            half_length_m,
+            radius_m: r,
+            half_length_m: h,
         } => {
-            if half_length_m <= 0.0 {
-                return vec![(Point3::origin(), radius_m)];
+            if h <= 0.0 {
+                return vec![ball(Point3::origin(), r, r)];
             }
-            let n = pieces(2.0 * half_length_m, radius_m);
-            let half_piece = half_length_m / n as f64;
+            let n = pieces(2.0 * h, PIECE_OF_RADIUS * r, MAX_BALLS - 1);
+            let piece = 2.0 * h / n as f64;
+            let outer = r.hypot(0.5 * piece);
+            (0..=n)
+                .map(|k| ball(Point3::new(0.0, 0.0, -h + k as f64 * piece), outer, r))
+                .collect()
+        }
+        Shape::Cylinder {
+            radius_m: r,
+            half_length_m: h,
+        } => {
+            let n = pieces(2.0 * h, PIECE_OF_RADIUS * r, MAX_BALLS);
+            let half_piece = h / n as f64;
+            let outer = r.hypot(half_piece);
             (0..n)
                 .map(|k| {
-                    let z = -half_length_m + (2 * k + 1) as f64 * half_piece;
-                    (Point3::new(0.0, 0.0, z), radius_m + half_piece)
+                    let z = -h + (2 * k + 1) as f64 * half_piece;
+                    ball(Point3::new(0.0, 0.0, z), outer, r.min(h - z.abs()))
                 })
                 .collect()
         }
-        Shape::Box { half_extents_m: h } => {
-            let axis = if h.x >= h.y && h.x >= h.z {
-                0
-            } else if h.y >= h.z {
-                1
-            } else {
-                2
-            };
-            let others: Vec<f64> = (0..3).filter(|&a| a != axis).map(|a| h[a]).collect();
-            let n = pieces(2.0 * h[axis], others[0].max(others[1]).max(1e-9));
-            let half_piece = h[axis] / n as f64;
-            let radius =
-                (half_piece * half_piece + others[0] * others[0] + others[1] * others[1]).sqrt();
-            (0..n)
-                .map(|k| {
-                    let mut c = Point3::origin();
-                    c[axis] = -h[axis] + (2 * k + 1) as f64 * half_piece;
-                    (c, radius)
-                })
-                .collect()
+        Shape::Box { half_extents_m: he } => {
+            // Cut the two longest edges into pieces no longer than the shortest edge (at most
+            // MAX_BALLS pieces in all, shared in proportion).
+            let mut order = [0usize, 1, 2];
+            order.sort_by(|&a, &b| he[b].total_cmp(&he[a]));
+            let shortest = he[order[2]].max(1e-9);
+            let mut n = [1usize; 3];
+            n[order[0]] = pieces(2.0 * he[order[0]], 2.0 * shortest, MAX_BALLS);
+            n[order[1]] = pieces(2.0 * he[order[1]], 2.0 * shortest, MAX_BALLS / n[order[0]]);
+            let half: [f64; 3] = std::array::from_fn(|a| he[a] / n[a] as f64);
+            let outer = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
+            let inner = half[0].min(half[1]).min(half[2]);
+            let mut out = Vec::with_capacity(n[0] * n[1] * n[2]);
+            for i in 0..n[0] {
+                for j in 0..n[1] {
+                    for k in 0..n[2] {
+                        let at = |a: usize, m: usize| -he[a] + (2 * m + 1) as f64 * half[a];
+                        out.push(ball(Point3::new(at(0, i), at(1, j), at(2, k)), outer, inner));
+                    }
+                }
+            }
+            out
         }
-        Shape::Sphere { radius_m } => vec![(Point3::origin(), radius_m)],
+        Shape::Sphere { radius_m } => vec![ball(Point3::origin(), radius_m, radius_m)],
     }
 }
 
-/// Pieces of at most `piece_m` (at least one, at most [`MAX_BALLS`]) along `length_m`.
-fn pieces(length_m: f64, piece_m: f64) -> usize {
+/// Balls whose union contains `shape` (in the shape's own frame): centres and radii, metres.
+///
+/// Capsules are covered by balls centred on their core segment, at most `0.6 r` apart and at
+/// both of its ends; cylinders by the balls of equal slabs; boxes by the balls of a grid of
+/// pieces no longer than the shortest edge; spheres by themselves.
+pub fn ball_cover(shape: &Shape) -> Vec<(Point3, f64)> {
+    cover(shape)
+        .into_iter()
+        .map(|b| (b.centre, b.outer_m))
+        .collect()
+}
+
+/// Pieces of at most `piece_m` (at least one, at most `most`) along `length_m`.
+fn pieces(length_m: f64, piece_m: f64, most: usize) -> usize {
     let n = (length_m / piece_m).ceil();
     if n.is_finite() && n >= 1.0 {
-        (n as usize).min(MAX_BALLS)
+        (n as usize).clamp(1, most.max(1))
     } else {
         1
+    }
+}
+
+/// Four points (one per SIMD lane).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Points4 {
+    pub x: f64x4,
+    pub y: f64x4,
+    pub z: f64x4,
+}
+
+impl Points4 {
+    /// `m` applied to each of the four points.
+    #[inline]
+    pub fn transformed(&self, m: &RigidMat) -> Points4 {
+        let r = &m.rot;
+        let row = |i: usize| {
+            self.x * f64x4::splat(r[i][0])
+                + self.y * f64x4::splat(r[i][1])
+                + self.z * f64x4::splat(r[i][2])
+                + f64x4::splat(m.t[i])
+        };
+        Points4 {
+            x: row(0),
+            y: row(1),
+            z: row(2),
+        }
+    }
+}
+
+/// A primitive's ball cover laid out for SIMD: batches of four balls (the last one padded by
+/// repeating its last ball, which changes no minimum), in the frame of the primitive's link.
+#[derive(Clone, Debug)]
+pub(crate) struct BallBatches {
+    pub centres: Vec<Points4>,
+    pub outer_m: Vec<f64x4>,
+    pub inner_m: Vec<f64x4>,
+}
+
+impl BallBatches {
+    fn new(balls: &[CoverBall], link_from_shape: &Iso3) -> Self {
+        let mut out = BallBatches {
+            centres: Vec::new(),
+            outer_m: Vec::new(),
+            inner_m: Vec::new(),
+        };
+        for chunk in balls.chunks(4) {
+            let at = |k: usize| chunk[k.min(chunk.len() - 1)];
+            let c: [Point3; 4] = std::array::from_fn(|k| link_from_shape * at(k).centre);
+            out.centres.push(Points4 {
+                x: f64x4::from(c.map(|p| p.x)),
+                y: f64x4::from(c.map(|p| p.y)),
+                z: f64x4::from(c.map(|p| p.z)),
+            });
+            out.outer_m
+                .push(f64x4::from(std::array::from_fn::<f64, 4, _>(|k| {
+                    at(k).outer_m
+                })));
+            out.inner_m
+                .push(f64x4::from(std::array::from_fn::<f64, 4, _>(|k| {
+                    at(k).inner_m
+                })));
+        }
+        out
     }
 }
 
@@ -91,9 +202,11 @@ pub(crate) struct ColliderBound {
     pub shape_from_parry: Iso3,
     /// The parry shape.
     pub parry: SharedShape,
-    /// Ball cover in the primitive's frame.
-    pub balls: Vec<(Point3, f64)>,
-    /// Radius of a ball about the primitive's origin that holds it, metres.
+    /// Ball cover, in the link's frame, batched.
+    pub balls: BallBatches,
+    /// Centre of a ball that holds the primitive, in the link's frame.
+    pub centre_in_link: Point3,
+    /// Its radius, metres.
     pub radius_m: f64,
     /// For each arm axis, a bound on the distance of any point of the primitive from that axis,
     /// in every configuration, metres (0 for axes that do not move it): a joint step `Δq` moves
@@ -102,9 +215,10 @@ pub(crate) struct ColliderBound {
 }
 
 /// The robot's moving primitives (in [`Robot::placed_shapes`] order) with their bounds, for one
-/// gripper opening.
+/// gripper opening, and the robot's fast forward kinematics.
 #[derive(Clone)]
 pub(crate) struct RobotBounds {
+    pub chain: LinkChain,
     pub colliders: Vec<ColliderBound>,
 }
 
@@ -112,30 +226,13 @@ impl RobotBounds {
     /// Bounds for `robot` with the jaws `gripper_width_m` apart. Primitives of links no arm axis
     /// moves are left out, as the exact check leaves them out.
     pub fn new(robot: &Robot, gripper_width_m: f64) -> Self {
-        let seg = link_segments(robot);
-        let q0: Joints = [0.0; 6];
-        let poses = robot.link_poses(&q0, gripper_width_m);
+        let chain = robot.link_chain();
+        let mut frames = vec![RigidMat::IDENTITY; chain.len()];
+        chain.world_from_links(&[0.0; 6], gripper_width_m, &mut frames);
         let links = robot.links();
-        // Which arm axis (if any) sits between a link and its parent: the relative pose changes
-        // when that axis turns. Found by moving each axis, so no joint ordering is assumed.
-        let relative = |p: &[Iso3], i: usize| links[i].parent.map(|par| p[par].inverse() * p[i]);
-        let mut axis_of: Vec<Option<usize>> = vec![None; links.len()];
-        for j in 0..6 {
-            let mut q = q0;
-            q[j] = 0.3;
-            let moved = robot.link_poses(&q, gripper_width_m);
-            for (i, axis) in axis_of.iter_mut().enumerate() {
-                if let (Some(a), Some(b)) = (relative(&poses, i), relative(&moved, i))
-                    && ((a.translation.vector - b.translation.vector).norm() > 1e-12
-                        || a.rotation.angle_to(&b.rotation) > 1e-12)
-                {
-                    *axis = Some(j);
-                }
-            }
-        }
         let mut colliders = Vec::new();
         for (i, link) in links.iter().enumerate() {
-            if seg[i] == 0 {
+            if !chain.moved_by_arm(i) {
                 continue;
             }
             for c in &link.colliders {
@@ -144,12 +241,13 @@ impl RobotBounds {
                 // above it is at most the sum of the fixed distances between consecutive axis
                 // origins (each pair is rigidly joined), plus the primitive's radius.
                 let mut lever_m = [0.0_f64; 6];
-                let mut from = poses[i] * c.link_from_shape * Point3::origin();
+                let centre_in_link = c.link_from_shape * Point3::origin();
+                let mut from = frames[i].apply_point(&centre_in_link);
                 let mut reach_m = 0.0_f64;
                 let mut a = i;
-                while let Some(parent) = links[a].parent {
-                    if let Some(j) = axis_of[a] {
-                        let axis_origin = poses[a] * Point3::origin();
+                while let Some(parent) = chain.parent(a) {
+                    if let Some(j) = chain.arm_axis(a) {
+                        let axis_origin = Point3::from(frames[a].t);
                         reach_m += (from - axis_origin).norm();
                         lever_m[j] = lever_m[j].max(reach_m + radius_m);
                         from = axis_origin;
@@ -162,36 +260,43 @@ impl RobotBounds {
                     link_from_shape: c.link_from_shape,
                     shape_from_parry,
                     parry,
-                    balls: ball_cover(&c.shape),
+                    balls: BallBatches::new(&cover(&c.shape), &c.link_from_shape),
+                    centre_in_link,
                     radius_m,
                     lever_m,
                 });
             }
         }
-        Self { colliders }
+        Self { chain, colliders }
     }
 }
 
-/// How a point's distance to an obstacle is bounded.
-#[derive(Clone, Copy)]
+/// How a point's distance to an obstacle is computed, in the obstacle's frame.
+#[derive(Clone, Copy, Debug)]
 enum PointBound {
-    /// Parry's closed-form point query on the shape itself (balls, boxes, cylinders, capsules).
-    Exact,
-    /// The distance to the shape's local bounding box (any other shape).
-    Aabb { mins: Point3, maxs: Point3 },
+    /// A cuboid of these half extents: exact.
+    Cuboid { half: [f64; 3] },
+    /// Parry's cylinder (axis y): exact.
+    Cylinder { radius_m: f64, half_height_m: f64 },
+    /// A ball: exact.
+    Ball { radius_m: f64 },
+    /// A capsule (core segment `a`–`b`): exact.
+    Capsule {
+        a: [f64; 3],
+        ab: [f64; 3],
+        inv_len2: f64,
+        radius_m: f64,
+    },
+    /// The distance to the shape's local bounding box (any other shape): a lower bound only.
+    Aabb { mins: [f64; 3], maxs: [f64; 3] },
 }
 
-/// An obstacle prepared for distance lower bounds (the exact check's broad phase, the cell's
-/// contact check): its inverse pose, an enclosing ball and a point-distance test.
+/// An obstacle prepared for distance bounds (the exact check's broad phase, the cell's contact
+/// check): its inverse pose and a point-distance test.
 #[derive(Clone)]
 pub struct ObstacleBound {
-    shape_from_world: Iso3,
-    shape: SharedShape,
+    shape_from_world: RigidMat,
     point: PointBound,
-    /// Centre of a ball holding the obstacle (world).
-    pub(crate) centre: Point3,
-    /// Its radius, metres.
-    pub(crate) radius_m: f64,
     /// Whether parry's distance query supports this shape against the robot's primitives
     /// (support-map shapes always are); if not the exact check treats every pair as a contact,
     /// as parry's error does.
@@ -206,71 +311,169 @@ impl ObstacleBound {
 
     /// Prepares the parry shape `shape` placed at `world_from_shape`.
     pub fn from_parts(world_from_shape: &Iso3, shape: &SharedShape) -> Self {
-        let o = ExactObstacle {
-            name: String::new(),
-            world_from_shape: *world_from_shape,
-            shape: shape.clone(),
-        };
-        let aabb = o.shape.compute_local_aabb();
-        let centre_local = aabb.center();
-        let point = match o.shape.shape_type() {
-            ShapeType::Ball | ShapeType::Cuboid | ShapeType::Cylinder | ShapeType::Capsule => {
-                PointBound::Exact
+        let aabb = shape.compute_local_aabb();
+        let arr = |p: &Point3| [p.x, p.y, p.z];
+        let point = match shape.shape_type() {
+            ShapeType::Cuboid => {
+                let h = shape.as_cuboid().map_or(aabb.half_extents(), |c| c.half_extents);
+                PointBound::Cuboid {
+                    half: [h.x, h.y, h.z],
+                }
             }
+            ShapeType::Cylinder => match shape.as_cylinder() {
+                Some(c) => PointBound::Cylinder {
+                    radius_m: c.radius,
+                    half_height_m: c.half_height,
+                },
+                None => PointBound::Aabb {
+                    mins: arr(&aabb.mins),
+                    maxs: arr(&aabb.maxs),
+                },
+            },
+            ShapeType::Ball => match shape.as_ball() {
+                Some(b) => PointBound::Ball { radius_m: b.radius },
+                None => PointBound::Aabb {
+                    mins: arr(&aabb.mins),
+                    maxs: arr(&aabb.maxs),
+                },
+            },
+            ShapeType::Capsule => match shape.as_capsule() {
+                Some(c) => {
+                    let ab = c.segment.b - c.segment.a;
+                    let len2 = ab.norm_squared();
+                    PointBound::Capsule {
+                        a: arr(&c.segment.a),
+                        ab: [ab.x, ab.y, ab.z],
+                        inv_len2: if len2 > 0.0 { 1.0 / len2 } else { 0.0 },
+                        radius_m: c.radius,
+                    }
+                }
+                None => PointBound::Aabb {
+                    mins: arr(&aabb.mins),
+                    maxs: arr(&aabb.maxs),
+                },
+            },
             _ => PointBound::Aabb {
-                mins: aabb.mins,
-                maxs: aabb.maxs,
+                mins: arr(&aabb.mins),
+                maxs: arr(&aabb.maxs),
             },
         };
-        let supported = o.shape.as_support_map().is_some() || {
+        let supported = shape.as_support_map().is_some() || {
             // Composite shapes: ask parry once with a ball standing in for a robot primitive.
             let ball = SharedShape::ball(0.01);
             parry3d_f64::query::distance(
                 &Iso3::identity(),
                 ball.as_ref(),
-                &o.world_from_shape,
-                o.shape.as_ref(),
+                world_from_shape,
+                shape.as_ref(),
             )
             .is_ok()
         };
         Self {
-            shape_from_world: o.world_from_shape.inverse(),
-            shape: o.shape.clone(),
+            shape_from_world: RigidMat::from_iso(&world_from_shape.inverse()),
             point,
-            centre: o.world_from_shape * centre_local,
-            radius_m: aabb.half_extents().norm(),
             supported,
+        }
+    }
+
+    /// Whether [`ObstacleBound::point_distances`] is the exact distance (then a ball inside a
+    /// primitive gives an upper bound on the primitive's distance), not only a lower bound.
+    pub(crate) fn exact_points(&self) -> bool {
+        !matches!(self.point, PointBound::Aabb { .. })
+    }
+
+    /// The distances from four world points to the obstacle (0 inside), metres, before the
+    /// margin: exact for boxes, cylinders, balls and capsules, a lower bound otherwise.
+    #[inline]
+    pub(crate) fn point_distances(&self, world: &Points4) -> f64x4 {
+        let p = world.transformed(&self.shape_from_world);
+        let zero = f64x4::ZERO;
+        match self.point {
+            PointBound::Cuboid { half } => {
+                let dx = (p.x.abs() - f64x4::splat(half[0])).fast_max(zero);
+                let dy = (p.y.abs() - f64x4::splat(half[1])).fast_max(zero);
+                let dz = (p.z.abs() - f64x4::splat(half[2])).fast_max(zero);
+                (dx * dx + dy * dy + dz * dz).sqrt()
+            }
+            PointBound::Cylinder {
+                radius_m,
+                half_height_m,
+            } => {
+                let radial = (p.x * p.x + p.z * p.z).sqrt();
+                let dr = (radial - f64x4::splat(radius_m)).fast_max(zero);
+                let dy = (p.y.abs() - f64x4::splat(half_height_m)).fast_max(zero);
+                (dr * dr + dy * dy).sqrt()
+            }
+            PointBound::Ball { radius_m } => {
+                ((p.x * p.x + p.y * p.y + p.z * p.z).sqrt() - f64x4::splat(radius_m))
+                    .fast_max(zero)
+            }
+            PointBound::Capsule {
+                a,
+                ab,
+                inv_len2,
+                radius_m,
+            } => {
+                let (ax, ay, az) = (
+                    p.x - f64x4::splat(a[0]),
+                    p.y - f64x4::splat(a[1]),
+                    p.z - f64x4::splat(a[2]),
+                );
+                let (bx, by, bz) = (f64x4::splat(ab[0]), f64x4::splat(ab[1]), f64x4::splat(ab[2]));
+                let t = ((ax * bx + ay * by + az * bz) * f64x4::splat(inv_len2))
+                    .fast_max(zero)
+                    .fast_min(f64x4::ONE);
+                let (ex, ey, ez) = (ax - t * bx, ay - t * by, az - t * bz);
+                ((ex * ex + ey * ey + ez * ez).sqrt() - f64x4::splat(radius_m)).fast_max(zero)
+            }
+            PointBound::Aabb { mins, maxs } => {
+                let d = |v: f64x4, lo: f64, hi: f64| {
+                    (f64x4::splat(lo) - v).fast_max(v - f64x4::splat(hi)).fast_max(zero)
+                };
+                let (dx, dy, dz) = (d(p.x, mins[0], maxs[0]), d(p.y, mins[1], maxs[1]), d(p.z, mins[2], maxs[2]));
+                (dx * dx + dy * dy + dz * dz).sqrt()
+            }
         }
     }
 
     /// A lower bound on the distance from `p_world` to the obstacle (0 inside), metres, before
     /// the margin.
     pub(crate) fn point_distance(&self, p_world: &Point3) -> f64 {
-        let p = self.shape_from_world * p_world;
-        match self.point {
-            PointBound::Exact => self.shape.distance_to_local_point(&p, true),
-            PointBound::Aabb { mins, maxs } => {
-                let dx = (mins.x - p.x).max(p.x - maxs.x).max(0.0);
-                let dy = (mins.y - p.y).max(p.y - maxs.y).max(0.0);
-                let dz = (mins.z - p.z).max(p.z - maxs.z).max(0.0);
-                (dx * dx + dy * dy + dz * dz).sqrt()
-            }
+        let p = Points4 {
+            x: f64x4::splat(p_world.x),
+            y: f64x4::splat(p_world.y),
+            z: f64x4::splat(p_world.z),
+        };
+        self.point_distances(&p).to_array()[0]
+    }
+
+    /// Lower and upper bounds on the distance between a primitive and the obstacle, from the
+    /// primitive's ball cover placed in the world (`centres`; radii as in `balls`): the lower
+    /// one with the margin, the upper one (the true distance's, `+∞` when the point distance is
+    /// only a bound) without.
+    #[inline]
+    pub(crate) fn cover_bounds(&self, centres: &[Points4], balls: &BallBatches) -> (f64, f64) {
+        let mut lower = f64x4::splat(f64::INFINITY);
+        let mut upper = f64x4::splat(f64::INFINITY);
+        for (k, c) in centres.iter().enumerate() {
+            let d = self.point_distances(c);
+            lower = lower.fast_min(d - balls.outer_m[k]);
+            upper = upper.fast_min(d - balls.inner_m[k]);
         }
+        let min = |v: f64x4| v.to_array().into_iter().fold(f64::INFINITY, f64::min);
+        let upper = if self.exact_points() {
+            min(upper).max(0.0)
+        } else {
+            f64::INFINITY
+        };
+        (min(lower) - BOUND_MARGIN_M, upper)
     }
 
-    /// A lower bound on the distance between the balls `balls_world` (their union holds a robot
-    /// primitive) and the obstacle, margin included.
-    pub(crate) fn balls_distance(&self, balls_world: &[(Point3, f64)]) -> f64 {
-        balls_world
-            .iter()
-            .map(|(c, r)| self.point_distance(c) - r)
-            .fold(f64::INFINITY, f64::min)
-            - BOUND_MARGIN_M
-    }
-
-    /// A lower bound from the two enclosing balls only (cheap), margin included.
+    /// A lower bound from a ball holding the primitive (cheap), margin included: the distance
+    /// from its centre to the obstacle less its radius.
+    #[inline]
     pub(crate) fn ball_distance(&self, centre: &Point3, radius_m: f64) -> f64 {
-        (centre - self.centre).norm() - radius_m - self.radius_m - BOUND_MARGIN_M
+        self.point_distance(centre) - radius_m - BOUND_MARGIN_M
     }
 }
 
@@ -290,7 +493,7 @@ pub fn shape_distance_lower_bound(
 
 impl ObstacleBound {
     /// [`shape_distance_lower_bound`] for this prepared obstacle (prepare once, test many
-    /// primitives): the enclosing balls first, the ball cover only when those touch.
+    /// primitives): the enclosing ball first, the ball cover only when that touches.
     pub fn shape_lower_bound_m(&self, shape: &Shape, world_from_shape: &Iso3) -> f64 {
         if !self.supported {
             return f64::NEG_INFINITY;
@@ -300,11 +503,10 @@ impl ObstacleBound {
         if coarse > 0.0 {
             return coarse;
         }
-        let balls: Vec<(Point3, f64)> = ball_cover(shape)
-            .into_iter()
-            .map(|(c, r)| (world_from_shape * c, r))
-            .collect();
-        self.balls_distance(&balls).max(coarse)
+        let balls = BallBatches::new(&cover(shape), &Iso3::identity());
+        let m = RigidMat::from_iso(world_from_shape);
+        let centres: Vec<Points4> = balls.centres.iter().map(|c| c.transformed(&m)).collect();
+        self.cover_bounds(&centres, &balls).0.max(coarse)
     }
 }
 
@@ -313,25 +515,44 @@ mod tests {
     use super::*;
     use nalgebra::Vector3;
 
-    /// Every point of a primitive lies inside one of its balls.
-    #[test]
-    fn ball_covers_hold_their_shapes() {
-        let shapes = [
+    fn shapes() -> [Shape; 8] {
+        [
             Shape::Capsule {
                 radius_m: 0.05,
                 half_length_m: 0.3,
+            },
+            Shape::Capsule {
+                radius_m: 0.09,
+                half_length_m: 0.0,
             },
             Shape::Cylinder {
                 radius_m: 0.2,
                 half_length_m: 0.02,
             },
+            Shape::Cylinder {
+                radius_m: 0.05,
+                half_length_m: 0.4,
+            },
             Shape::Box {
                 half_extents_m: Vector3::new(0.3, 0.05, 0.1),
             },
+            Shape::Box {
+                half_extents_m: Vector3::new(0.03, 0.08, 0.025),
+            },
+            Shape::Box {
+                half_extents_m: Vector3::new(0.015, 0.01, 0.05),
+            },
             Shape::Sphere { radius_m: 0.1 },
-        ];
-        for shape in shapes {
-            let balls = ball_cover(&shape);
+        ]
+    }
+
+    /// Every point of a primitive lies inside one of its balls, and every inner ball lies inside
+    /// the primitive.
+    #[test]
+    fn ball_covers_hold_their_shapes_and_inner_balls_lie_inside() {
+        for shape in shapes() {
+            let balls = cover(&shape);
+            assert!(balls.len() <= MAX_BALLS, "{shape:?}: {} balls", balls.len());
             let (from_parry, parry) = shape.to_parry();
             let aabb = parry.compute_aabb(&from_parry);
             let n = 24;
@@ -344,15 +565,61 @@ mod tests {
                             t(aabb.mins.y, aabb.maxs.y, j),
                             t(aabb.mins.z, aabb.maxs.z, k),
                         );
-                        let inside = parry.contains_point(&from_parry, &p);
-                        if inside {
+                        if parry.contains_point(&from_parry, &p) {
                             assert!(
-                                balls.iter().any(|(c, r)| (p - c).norm() <= r + 1e-12),
+                                balls
+                                    .iter()
+                                    .any(|b| (p - b.centre).norm() <= b.outer_m + 1e-12),
                                 "{shape:?}: {p} outside every ball"
                             );
                         }
+                        for b in &balls {
+                            if (p - b.centre).norm() < b.inner_m - 1e-12 {
+                                assert!(
+                                    parry.contains_point(&from_parry, &p),
+                                    "{shape:?}: {p} in an inner ball but outside the shape"
+                                );
+                            }
+                        }
                     }
                 }
+            }
+        }
+    }
+
+    /// The SIMD point distances equal parry's point queries on every supported shape.
+    #[test]
+    fn point_distances_equal_parrys() {
+        let pose = Iso3::new(Vector3::new(0.4, -0.2, 0.9), Vector3::new(0.3, -1.1, 0.5));
+        let obstacles = [
+            SharedShape::cuboid(0.2, 0.1, 0.3),
+            SharedShape::cylinder(0.25, 0.1),
+            SharedShape::ball(0.15),
+            SharedShape::capsule_z(0.2, 0.05),
+        ];
+        let mut seed = 3u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for shape in &obstacles {
+            let ob = ObstacleBound::from_parts(&pose, shape);
+            assert!(ob.exact_points());
+            for _ in 0..2000 {
+                let p = Point3::new(
+                    0.4 + (rnd() - 0.5) * 1.2,
+                    -0.2 + (rnd() - 0.5) * 1.2,
+                    0.9 + (rnd() - 0.5) * 1.2,
+                );
+                let d = shape.distance_to_point(&pose, &p, true);
+                assert!(
+                    (ob.point_distance(&p) - d).abs() < 1e-12,
+                    "{:?}: {} vs parry {d}",
+                    shape.shape_type(),
+                    ob.point_distance(&p)
+                );
             }
         }
     }
@@ -361,6 +628,7 @@ mod tests {
 #[cfg(test)]
 mod lever_tests {
     use super::*;
+    use wismo_robot::Joints;
 
     #[test]
     fn levers_bound_the_motion_of_every_primitive() {
@@ -382,9 +650,16 @@ mod lever_tests {
                 let (pa, pb) = (robot.link_poses(&qa, width), robot.link_poses(&qb, width));
                 for cb in &rb.colliders {
                     let bound: f64 = (0..6).map(|j| (qb[j] - qa[j]).abs() * cb.lever_m[j]).sum();
-                    for (c, r) in &cb.balls {
+                    let shape = robot.links()[cb.link]
+                        .colliders
+                        .iter()
+                        .find(|c| c.link_from_shape == cb.link_from_shape)
+                        .unwrap()
+                        .shape;
+                    for b in cover(&shape) {
                         for d in [-1.0, 1.0] {
-                            let p = c + nalgebra::Vector3::new(d * r, 0.0, 0.0);
+                            // Points of the primitive: the inner balls lie inside it.
+                            let p = b.centre + nalgebra::Vector3::new(d * b.inner_m, 0.0, 0.0);
                             let a = pa[cb.link] * cb.link_from_shape * p;
                             let b = pb[cb.link] * cb.link_from_shape * p;
                             assert!(

@@ -4,22 +4,35 @@
 //! primitive against every obstacle at every sample. [`exact_check`] returns the same report
 //! (same samples, same contacts, same least clearance) with far fewer exact queries:
 //!
-//! - *Broad phase*: each primitive is covered by balls and each obstacle prepared for
-//!   point-distance bounds ([`crate::bounds`]); a pair whose bound clears the threshold needs no
-//!   parry query.
+//! - *Broad phase*: each primitive is covered by balls (each also holding a ball inside the
+//!   primitive) and each obstacle prepared for closed-form point distances ([`crate::bounds`]);
+//!   the balls are placed by a matrix forward kinematics ([`wismo_robot::LinkChain`]) and
+//!   tested four at a time in SIMD lanes. A pair whose lower bound clears the threshold needs
+//!   no parry query.
 //! - *Conservative advancement*: a pair's bound, once computed, stays valid along the trajectory
 //!   less the most any point of the primitive can have moved since (its per-axis levers times the
 //!   joint travel), so a pair is looked at again only when that swept bound could fall below the
 //!   threshold; stretches of the motion far from everything cost no forward kinematics at all.
 //! - *Threshold*: the sampler's decisions depend on a clearance only through whether it is at
 //!   least `LEVER_M · max_step_rad` (then the step is the cap), whether it is `≤ 0` (a contact),
-//!   the continuity test and the least clearance. A sample whose bound is above both the cap
-//!   clearance and the least clearance found so far changes none of them; every other sample gets
-//!   its exact clearance from parry, with pairs queried in order of their bounds and pruned once a
-//!   bound exceeds the smallest exact distance found at that sample.
+//!   the continuity test and the least clearance. A sample whose lower bound is below the cap
+//!   clearance gets its exact clearance at once (pairs queried in the order of their bounds,
+//!   pruned once a bound exceeds the smallest exact distance found at that sample).
+//! - *The least clearance, decided last*: the inner balls give upper bounds on the true
+//!   distance, so the least clearance of the motion is known to lie below the least upper
+//!   bound seen. During the walk a sample whose lower bound is below that is only noted; after
+//!   it, the noted samples are settled in the order of their lower bounds until a bound reaches
+//!   the least exact clearance found: typically a handful of samples, where a single pass would
+//!   query every sample on the way down to the minimum. That the minimum found is below the
+//!   least upper bound is checked (parry's distance can exceed the true distance by its
+//!   tolerance only); if not, the walk is repeated without upper bounds.
+//!
+//! Parry is always asked with the poses of [`Robot::link_poses`], as the reference does, so the
+//! exact values are the reference's to the bit; the fast kinematics only feed bounds, whose
+//! margin covers their rounding.
 
 use parry3d_f64::query;
-use wismo_robot::{Iso3, Joints, Point3, Robot};
+use wismo_robot::{Iso3, Joints, Robot};
 
 use crate::bounds::{ObstacleBound, RobotBounds};
 use crate::motion::JointTrajectory;
@@ -89,6 +102,13 @@ pub struct ExactStats {
     pub bounded_pairs: usize,
     /// Exact parry distance queries.
     pub exact_queries: usize,
+    /// Configurations placed with the reference forward kinematics for parry's queries.
+    pub exact_placements: usize,
+    /// Samples whose least clearance was decided after the walk (their lower bound was below
+    /// the least clearance the motion could have).
+    pub revisited: usize,
+    /// Walks repeated without upper bounds (their promise was not kept; expected 0).
+    pub rewalks: usize,
 }
 
 /// Checks every configuration along the trajectory's joint path against `obstacles`: the report
@@ -120,9 +140,26 @@ pub fn exact_check_with_stats(
     traj: &JointTrajectory,
     max_step_rad: f64,
 ) -> (ExactReport, ExactStats) {
-    let mut walk = Walk::new(robot, gripper_width_m, obstacles, max_step_rad);
+    let mut walk = Walk::new(robot, gripper_width_m, obstacles, max_step_rad, true);
     let report = walk.run(traj, max_step_rad);
-    (report, walk.stats)
+    if let Some(report) = report {
+        return (report, walk.stats);
+    }
+    // The upper bounds promised a least clearance the samples did not deliver (not expected:
+    // they bound the true distance, which parry's is within its tolerance of). Walk again
+    // without them, deciding the least clearance from exact values alone.
+    let mut stats = walk.stats;
+    let mut walk = Walk::new(robot, gripper_width_m, obstacles, max_step_rad, false);
+    let report = walk
+        .run(traj, max_step_rad)
+        .unwrap_or_else(|| unreachable!("a walk without upper bounds always settles"));
+    stats.placed += walk.stats.placed;
+    stats.bounded_pairs += walk.stats.bounded_pairs;
+    stats.exact_queries += walk.stats.exact_queries;
+    stats.revisited += walk.stats.revisited;
+    stats.exact_placements += walk.stats.exact_placements;
+    stats.rewalks += 1;
+    (report, stats)
 }
 
 /// A sample's clearance: exact (parry's), or only known to be at least a bound.
@@ -140,6 +177,19 @@ impl Clearance {
     }
 }
 
+/// Relative allowance between an upper bound on the true distance and parry's value for the
+/// same pair (GJK stops within `√(100 ε)` ≈ 1.5e-7 of the distance, relative), with the fast
+/// forward kinematics' rounding in the absolute part.
+const UPPER_REL: f64 = 1e-6;
+const UPPER_ABS_M: f64 = 1e-9;
+
+/// A sample whose least clearance is still open: its lower bound and configuration.
+#[derive(Clone, Copy, Debug)]
+struct Deferred {
+    lower_m: f64,
+    q: Joints,
+}
+
 /// The state of one [`exact_check`] run.
 struct Walk<'a> {
     robot: &'a Robot,
@@ -150,23 +200,40 @@ struct Walk<'a> {
     /// Clearance at or above which the sampler's step is its cap, with a relative margin so a
     /// bound at this value certainly passes the sampler's own test.
     cap_clearance_m: f64,
-    /// Per pair (`collider * obstacles + obstacle`): a lower bound on its distance, valid at the
-    /// sample where the joint travel weighted by the collider's levers was `swept_at_m`.
-    bound_m: Vec<f64>,
-    swept_at_m: Vec<f64>,
-    /// Per collider: the least `bound_m + swept_at_m` over its pairs, so its pairs' bounds now are
-    /// all at least `floor_m - swept now`.
+    /// Per pair (`collider * obstacles + obstacle`): a lower bound on its distance at the sample
+    /// where it was computed, plus the collider's lever-weighted joint travel up to there; less
+    /// the travel now, a lower bound now.
+    held_m: Vec<f64>,
+    /// Per collider: the least `held_m` over its pairs.
     floor_m: Vec<f64>,
     /// Joint travel along the samples so far, per axis, radians.
     travel_rad: [f64; 6],
     last_q: Option<Joints>,
     /// Least exact clearance found so far.
     best_m: f64,
+    /// Least upper bound on some sample's clearance found so far, widened by parry's tolerance
+    /// (`+∞` when upper bounds are not used).
+    upper_m: f64,
+    use_upper: bool,
+    /// Samples whose clearance may be below the least clearance, decided after the walk.
+    deferred: Vec<Deferred>,
     hits: Vec<ExactHit>,
     stats: ExactStats,
-    // Scratch, per collider: its pose and its balls in the world at the current sample.
-    world_from_shape: Vec<Iso3>,
-    balls_world: Vec<Vec<(Point3, f64)>>,
+    // Scratch for the placed configuration `placed_q` (placement number `placement`).
+    placement: u64,
+    placed_q: Joints,
+    /// World frames of the links (fast forward kinematics).
+    frames: Vec<wismo_robot::RigidMat>,
+    /// Per collider: its balls' centres in the world, valid when `balls_at` is `placement`.
+    balls_world: Vec<Vec<crate::bounds::Points4>>,
+    balls_at: Vec<u64>,
+    /// The reference forward kinematics (what parry is queried with), valid at `poses_at`.
+    poses: Vec<Iso3>,
+    poses_at: u64,
+    /// Per pair: the placement its `held_m` was computed at.
+    fresh_at: Vec<u64>,
+    order: Vec<(f64, usize)>,
+    touching: Vec<usize>,
 }
 
 impl<'a> Walk<'a> {
@@ -175,12 +242,19 @@ impl<'a> Walk<'a> {
         gripper_width_m: f64,
         obstacles: &'a [ExactObstacle],
         max_step_rad: f64,
+        use_upper: bool,
     ) -> Self {
         let robot_bounds = RobotBounds::new(robot, gripper_width_m);
         let obstacle_bounds: Vec<ObstacleBound> =
             obstacles.iter().map(ObstacleBound::new).collect();
         let nc = robot_bounds.colliders.len();
         let pairs = nc * obstacles.len();
+        let n_links = robot_bounds.chain.len();
+        let balls_world = robot_bounds
+            .colliders
+            .iter()
+            .map(|c| c.balls.centres.clone())
+            .collect();
         Self {
             robot,
             gripper_width_m,
@@ -188,30 +262,42 @@ impl<'a> Walk<'a> {
             robot_bounds,
             obstacle_bounds,
             cap_clearance_m: LEVER_M * max_step_rad * (1.0 + 1e-9) + 1e-12,
-            bound_m: vec![f64::NEG_INFINITY; pairs],
-            swept_at_m: vec![0.0; pairs],
+            held_m: vec![f64::NEG_INFINITY; pairs],
             floor_m: vec![f64::NEG_INFINITY; nc],
             travel_rad: [0.0; 6],
             last_q: None,
             best_m: f64::INFINITY,
+            upper_m: f64::INFINITY,
+            use_upper,
+            deferred: Vec::new(),
             hits: Vec::new(),
             stats: ExactStats::default(),
-            world_from_shape: vec![Iso3::identity(); nc],
-            balls_world: vec![Vec::new(); nc],
+            placement: 0,
+            placed_q: [f64::NAN; 6],
+            frames: vec![wismo_robot::RigidMat::IDENTITY; n_links],
+            balls_world,
+            balls_at: vec![0; nc],
+            poses: Vec::new(),
+            poses_at: 0,
+            fresh_at: vec![0; pairs],
+            order: Vec::with_capacity(pairs),
+            touching: Vec::new(),
         }
     }
 
-    fn run(&mut self, traj: &JointTrajectory, max_step_rad: f64) -> ExactReport {
+    /// The walk's report, or `None` if the upper bounds promised a least clearance that the
+    /// deferred samples did not reach (then walk again without them).
+    fn run(&mut self, traj: &JointTrajectory, max_step_rad: f64) -> Option<ExactReport> {
         let qs = &traj.q_rad;
         let mut configurations = 0;
         let mut continuous = true;
         if qs.is_empty() {
-            return ExactReport {
+            return Some(ExactReport {
                 configurations,
                 hits: Vec::new(),
                 min_clearance_m: f64::INFINITY,
                 continuous,
-            };
+            });
         }
         let mut prev_q = qs[0];
         let mut prev = self.sample(&prev_q, 0.0);
@@ -254,59 +340,94 @@ impl<'a> Walk<'a> {
                 s = s_next;
             }
         }
-        ExactReport {
+        self.settle_deferred();
+        if self.best_m > self.upper_m {
+            return None;
+        }
+        Some(ExactReport {
             configurations,
             hits: std::mem::take(&mut self.hits),
             min_clearance_m: self.best_m,
             continuous,
-        }
+        })
+    }
+
+    /// The clearance below which a pair's bound is looked at again: the cap clearance, or the
+    /// least clearance the motion may have, whichever is larger.
+    fn threshold_m(&self) -> f64 {
+        self.cap_clearance_m.max(self.best_m.min(self.upper_m))
     }
 
     /// The lever-weighted joint travel of collider `c` so far, metres.
     fn swept_m(&self, c: usize) -> f64 {
         let lever = &self.robot_bounds.colliders[c].lever_m;
-        (0..6).map(|j| lever[j] * self.travel_rad[j]).sum()
+        let t = &self.travel_rad;
+        lever[0] * t[0]
+            + lever[1] * t[1]
+            + lever[2] * t[2]
+            + lever[3] * t[3]
+            + lever[4] * t[4]
+            + lever[5] * t[5]
     }
 
-    /// Places every collider at `q` (forward kinematics once).
+    /// Places the links at `q` (fast forward kinematics); balls and the reference poses follow
+    /// on demand.
     fn place(&mut self, q: &Joints) {
         self.stats.placed += 1;
-        let poses = self.robot.link_poses(q, self.gripper_width_m);
-        for (c, cb) in self.robot_bounds.colliders.iter().enumerate() {
-            self.world_from_shape[c] = poses[cb.link] * cb.link_from_shape;
-            // Balls are placed on demand ([`Walk::fresh_bound`]).
-            self.balls_world[c].clear();
-        }
+        self.placement += 1;
+        self.placed_q = *q;
+        self.robot_bounds
+            .chain
+            .world_from_links(q, self.gripper_width_m, &mut self.frames);
     }
 
-    /// A lower bound on pair (`c`, `o`) at the placed configuration, margin included: the
-    /// enclosing balls' when that already reaches `threshold_m`, else the ball cover's.
-    fn fresh_bound(&mut self, c: usize, o: usize, threshold_m: f64) -> f64 {
+    /// Lower and upper bounds on pair (`c`, `o`) at the placed configuration, the lower one with
+    /// the margin: the enclosing ball's alone when that already reaches `threshold_m` (then no
+    /// upper bound), else the ball cover's.
+    fn fresh_bound(&mut self, c: usize, o: usize, threshold_m: f64) -> (f64, f64) {
         let ob = &self.obstacle_bounds[o];
         if !ob.supported {
-            return f64::NEG_INFINITY;
+            return (f64::NEG_INFINITY, f64::INFINITY);
         }
         self.stats.bounded_pairs += 1;
         let cb = &self.robot_bounds.colliders[c];
-        let pose = self.world_from_shape[c];
-        let coarse = ob.ball_distance(&(pose * Point3::origin()), cb.radius_m);
+        let frame = &self.frames[cb.link];
+        let coarse = ob.ball_distance(&frame.apply_point(&cb.centre_in_link), cb.radius_m);
         if coarse >= threshold_m {
-            return coarse;
+            return (coarse, f64::INFINITY);
         }
-        let balls = &mut self.balls_world[c];
-        if balls.is_empty() {
-            balls.extend(cb.balls.iter().map(|(p, r)| (pose * p, *r)));
+        if self.balls_at[c] != self.placement {
+            self.balls_at[c] = self.placement;
+            for (w, local) in self.balls_world[c].iter_mut().zip(&cb.balls.centres) {
+                *w = local.transformed(frame);
+            }
         }
-        coarse.max(ob.balls_distance(balls))
+        let (lower, upper) = ob.cover_bounds(&self.balls_world[c], &cb.balls);
+        (lower.max(coarse), upper)
+    }
+
+    /// Notes an upper bound on the true distance of some pair at a sample.
+    fn note_upper(&mut self, upper_m: f64) {
+        if self.use_upper && upper_m.is_finite() {
+            self.upper_m = self
+                .upper_m
+                .min(upper_m * (1.0 + UPPER_REL) + UPPER_ABS_M);
+        }
     }
 
     /// Parry's distance for pair (`c`, `o`) at the placed configuration, as the reference computes
-    /// it (an unsupported pair counts as touching).
+    /// it (the same poses, from the reference forward kinematics; an unsupported pair counts as
+    /// touching).
     fn exact_distance(&mut self, c: usize, o: usize) -> f64 {
         self.stats.exact_queries += 1;
+        if self.poses_at != self.placement {
+            self.poses_at = self.placement;
+            self.stats.exact_placements += 1;
+            self.poses = self.robot.link_poses(&self.placed_q, self.gripper_width_m);
+        }
         let cb = &self.robot_bounds.colliders[c];
         let ob = &self.obstacles[o];
-        let pose = self.world_from_shape[c] * cb.shape_from_parry;
+        let pose = self.poses[cb.link] * cb.link_from_shape * cb.shape_from_parry;
         shape_distance(&pose, &cb.parry, &ob.world_from_shape, &ob.shape)
     }
 
@@ -319,14 +440,13 @@ impl<'a> Walk<'a> {
         }
         self.last_q = Some(*q);
         let n_obs = self.obstacles.len();
-        let threshold_m = self.best_m.max(self.cap_clearance_m);
+        let mut threshold_m = self.threshold_m();
         let mut placed = false;
-        let mut others_m = f64::INFINITY;
-        let mut candidates: Vec<(f64, usize)> = Vec::new();
+        let mut lower_m = f64::INFINITY;
         for c in 0..self.robot_bounds.colliders.len() {
             let swept = self.swept_m(c);
             if self.floor_m[c] - swept >= threshold_m {
-                others_m = others_m.min(self.floor_m[c] - swept);
+                lower_m = lower_m.min(self.floor_m[c] - swept);
                 continue;
             }
             if !placed {
@@ -336,32 +456,60 @@ impl<'a> Walk<'a> {
             let mut floor = f64::INFINITY;
             for o in 0..n_obs {
                 let p = c * n_obs + o;
-                let mut b = self.bound_m[p] + self.swept_at_m[p] - swept;
+                let mut b = self.held_m[p] - swept;
                 if b < threshold_m {
-                    b = b.max(self.fresh_bound(c, o, threshold_m));
-                    self.bound_m[p] = b;
-                    self.swept_at_m[p] = swept;
+                    let (lower, upper) = self.fresh_bound(c, o, threshold_m);
+                    b = b.max(lower);
+                    self.held_m[p] = b + swept;
+                    self.fresh_at[p] = self.placement;
+                    self.note_upper(upper);
+                    threshold_m = self.threshold_m();
                 }
-                if b < threshold_m {
-                    candidates.push((b, p));
-                } else {
-                    others_m = others_m.min(b);
-                }
-                floor = floor.min(self.bound_m[p] + self.swept_at_m[p]);
+                lower_m = lower_m.min(b);
+                floor = floor.min(self.held_m[p]);
             }
             self.floor_m[c] = floor;
         }
-        if candidates.is_empty() {
-            return Clearance::AtLeast(others_m);
+        if lower_m < self.cap_clearance_m {
+            // The step (or a contact) depends on the exact value: find it now.
+            return Clearance::Exact(self.exact_here(at));
         }
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if lower_m < self.best_m.min(self.upper_m) {
+            self.deferred.push(Deferred { lower_m, q: *q });
+        }
+        Clearance::AtLeast(lower_m)
+    }
+
+    /// The exact clearance at the sample just placed by [`Walk::sample`] (path parameter `at`),
+    /// recording its contacts: pairs in the order of their bounds, each bound made fresh before
+    /// parry is asked, until a bound exceeds the least distance found.
+    fn exact_here(&mut self, at: f64) -> f64 {
+        let n_obs = self.obstacles.len();
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        for c in 0..self.robot_bounds.colliders.len() {
+            let swept = self.swept_m(c);
+            for o in 0..n_obs {
+                let p = c * n_obs + o;
+                order.push((self.held_m[p] - swept, p));
+            }
+        }
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut running = f64::INFINITY;
-        let mut touching: Vec<usize> = Vec::new();
-        for &(b, p) in &candidates {
+        let mut touching = std::mem::take(&mut self.touching);
+        touching.clear();
+        for &(b, p) in &order {
             if b >= running && b > 0.0 {
                 break;
             }
             let (c, o) = (p / n_obs, p % n_obs);
+            if self.fresh_at[p] != self.placement {
+                let (lower, upper) = self.fresh_bound(c, o, f64::INFINITY);
+                self.note_upper(upper);
+                if lower >= running && lower > 0.0 {
+                    continue;
+                }
+            }
             let d = self.exact_distance(c, o);
             if d <= 0.0 {
                 touching.push(p);
@@ -373,7 +521,7 @@ impl<'a> Walk<'a> {
             // are carried along the motion.
         }
         touching.sort_unstable();
-        for p in touching {
+        for &p in &touching {
             let (c, o) = (p / n_obs, p % n_obs);
             self.hits.push(ExactHit {
                 at_sample: at,
@@ -383,40 +531,65 @@ impl<'a> Walk<'a> {
                 obstacle: self.obstacles[o].name.clone(),
             });
         }
-        if running <= others_m {
-            self.best_m = self.best_m.min(running);
-            Clearance::Exact(running)
-        } else {
-            // Every pair not queried is at least `others_m` ≥ the threshold away.
-            Clearance::AtLeast(others_m)
-        }
+        self.order = order;
+        self.touching = touching;
+        self.best_m = self.best_m.min(running);
+        running
     }
 
-    /// Makes `clearance` (of the sample at `q`) exact and returns it. Leaves the advancement
-    /// state alone: the sample may lie behind the current one.
-    fn exact_value(&mut self, clearance: &mut Clearance, q: &Joints) -> f64 {
-        if let Clearance::Exact(d) = *clearance {
-            return d;
-        }
+    /// The exact clearance at `q`, or a value at least `above_m` when the clearance is at least
+    /// that: fresh bounds for every pair, parry in their order until a bound reaches the least
+    /// distance found (or `above_m`). Leaves the advancement state alone: the sample may lie
+    /// behind the current one.
+    fn exact_at(&mut self, q: &Joints, above_m: f64) -> f64 {
         self.place(q);
         let n_obs = self.obstacles.len();
-        let mut pairs: Vec<(f64, usize)> = Vec::new();
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
         for c in 0..self.robot_bounds.colliders.len() {
             for o in 0..n_obs {
-                pairs.push((self.fresh_bound(c, o, f64::INFINITY), c * n_obs + o));
+                let (lower, upper) = self.fresh_bound(c, o, above_m);
+                self.note_upper(upper);
+                order.push((lower, c * n_obs + o));
             }
         }
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut running = f64::INFINITY;
-        for &(b, p) in &pairs {
-            if b >= running && b > 0.0 {
+        for &(b, p) in &order {
+            if b >= running.min(above_m) && b > 0.0 {
                 break;
             }
             running = running.min(self.exact_distance(p / n_obs, p % n_obs));
         }
-        self.best_m = self.best_m.min(running);
-        *clearance = Clearance::Exact(running);
+        self.order = order;
+        if running < above_m {
+            self.best_m = self.best_m.min(running);
+        }
         running
+    }
+
+    /// Makes `clearance` (of the sample at `q`) exact and returns it.
+    fn exact_value(&mut self, clearance: &mut Clearance, q: &Joints) -> f64 {
+        if let Clearance::Exact(d) = *clearance {
+            return d;
+        }
+        let d = self.exact_at(q, f64::INFINITY);
+        *clearance = Clearance::Exact(d);
+        d
+    }
+
+    /// Decides the least clearance among the deferred samples: in the order of their lower
+    /// bounds, each one's exact clearance until a bound reaches the least clearance found.
+    fn settle_deferred(&mut self) {
+        let mut deferred = std::mem::take(&mut self.deferred);
+        deferred.sort_unstable_by(|a, b| a.lower_m.total_cmp(&b.lower_m));
+        for d in &deferred {
+            if d.lower_m >= self.best_m {
+                break;
+            }
+            self.stats.revisited += 1;
+            self.exact_at(&d.q, self.best_m);
+        }
     }
 }
 

@@ -32,11 +32,13 @@
 
 pub mod math;
 
+mod chain;
 mod ik;
 mod robot;
 mod urdf;
 mod world;
 
+pub use chain::{LinkChain, RigidMat};
 pub use ik::{ArmGeometry, Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state};
 pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};

@@ -607,6 +607,31 @@ impl Robot {
         poses
     }
 
+    /// The kinematic tree prepared for fast, allocation-free forward kinematics (matrix frames,
+    /// batched sines and cosines): what a checker that places the arm at every sample of a
+    /// motion uses to bound distances; exact queries keep [`Robot::link_poses`].
+    pub fn link_chain(&self) -> crate::chain::LinkChain {
+        use crate::chain::JointPart;
+        crate::chain::LinkChain::new(self.link_joints.iter().enumerate().map(|(i, lj)| {
+            match (lj, self.links[i].parent) {
+                (Some(lj), Some(parent)) => {
+                    let part = match lj.motion {
+                        Motion::Fixed => JointPart::Fixed,
+                        Motion::Arm { index, axis } => JointPart::Arm {
+                            index,
+                            axis: [axis.x, axis.y, axis.z],
+                        },
+                        Motion::Jaw { axis } => JointPart::Jaw {
+                            axis: [axis.x, axis.y, axis.z],
+                        },
+                    };
+                    (parent, lj.parent_from_joint, part)
+                }
+                _ => (0, Iso3::identity(), JointPart::Root),
+            }
+        }))
+    }
+
     /// A point on and the world direction of each arm axis for configuration `q`.
     pub fn joint_axes(&self, q: &Joints) -> [(Point3, Vec3); 6] {
         self.joint_frames(q)
