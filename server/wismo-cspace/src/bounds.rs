@@ -19,6 +19,15 @@ use crate::obstacle::ExactObstacle;
 /// the geometric ones far below this) so a bound never exceeds the value parry computes.
 pub(crate) const BOUND_MARGIN_M: f64 = 1e-6;
 
+/// Allowance between an upper bound on the true distance and parry's value for the same pair,
+/// relative and absolute: GJK stops once its bounds agree to `√(100 ε)` relative, yet parry's
+/// distance was seen 10 µm above the true one (3.06 mm for 3.05 mm, a ball near a cylinder's
+/// rim) and 2 µm above FCL's on a planned motion.
+/// Upper bounds only choose which samples to look at again; a broken promise costs a second
+/// walk, not a wrong answer.
+pub(crate) const UPPER_REL: f64 = 1e-3;
+pub(crate) const UPPER_ABS_M: f64 = 1e-4;
+
 /// Most balls used to cover one primitive (three SIMD batches of four).
 const MAX_BALLS: usize = 12;
 
@@ -95,7 +104,11 @@ pub(crate) fn cover(shape: &Shape) -> Vec<CoverBall> {
                 for j in 0..n[1] {
                     for k in 0..n[2] {
                         let at = |a: usize, m: usize| -he[a] + (2 * m + 1) as f64 * half[a];
-                        out.push(ball(Point3::new(at(0, i), at(1, j), at(2, k)), outer, inner));
+                        out.push(ball(
+                            Point3::new(at(0, i), at(1, j), at(2, k)),
+                            outer,
+                            inner,
+                        ));
                     }
                 }
             }
@@ -154,21 +167,26 @@ impl Points4 {
     }
 }
 
-/// A primitive's ball cover laid out for SIMD: batches of four balls (the last one padded by
-/// repeating its last ball, which changes no minimum), in the frame of the primitive's link.
+/// A primitive's ball cover laid out for SIMD: batches of four centres (the last one padded by
+/// repeating its last ball, which changes no minimum), in the frame of the primitive's link,
+/// with one outer radius (the largest ball's: every ball is grown to it) and one inner radius
+/// (the smallest inner ball's), so a bound needs one square root per primitive.
 #[derive(Clone, Debug)]
 pub(crate) struct BallBatches {
     pub centres: Vec<Points4>,
-    pub outer_m: Vec<f64x4>,
-    pub inner_m: Vec<f64x4>,
+    pub outer_m: f64,
+    pub inner_m: f64,
 }
 
 impl BallBatches {
     fn new(balls: &[CoverBall], link_from_shape: &Iso3) -> Self {
         let mut out = BallBatches {
             centres: Vec::new(),
-            outer_m: Vec::new(),
-            inner_m: Vec::new(),
+            outer_m: balls.iter().map(|b| b.outer_m).fold(0.0, f64::max),
+            inner_m: balls
+                .iter()
+                .map(|b| b.inner_m)
+                .fold(f64::INFINITY, f64::min),
         };
         for chunk in balls.chunks(4) {
             let at = |k: usize| chunk[k.min(chunk.len() - 1)];
@@ -178,14 +196,6 @@ impl BallBatches {
                 y: f64x4::from(c.map(|p| p.y)),
                 z: f64x4::from(c.map(|p| p.z)),
             });
-            out.outer_m
-                .push(f64x4::from(std::array::from_fn::<f64, 4, _>(|k| {
-                    at(k).outer_m
-                })));
-            out.inner_m
-                .push(f64x4::from(std::array::from_fn::<f64, 4, _>(|k| {
-                    at(k).inner_m
-                })));
         }
         out
     }
@@ -202,6 +212,9 @@ pub(crate) struct ColliderBound {
     pub shape_from_parry: Iso3,
     /// The parry shape.
     pub parry: SharedShape,
+    /// The primitive, and its pose in the link frame as a matrix.
+    pub shape: Shape,
+    pub link_from_shape_mat: RigidMat,
     /// Ball cover, in the link's frame, batched.
     pub balls: BallBatches,
     /// Centre of a ball that holds the primitive, in the link's frame.
@@ -260,6 +273,8 @@ impl RobotBounds {
                     link_from_shape: c.link_from_shape,
                     shape_from_parry,
                     parry,
+                    shape: c.shape,
+                    link_from_shape_mat: RigidMat::from_iso(&c.link_from_shape),
                     balls: BallBatches::new(&cover(&c.shape), &c.link_from_shape),
                     centre_in_link,
                     radius_m,
@@ -315,7 +330,9 @@ impl ObstacleBound {
         let arr = |p: &Point3| [p.x, p.y, p.z];
         let point = match shape.shape_type() {
             ShapeType::Cuboid => {
-                let h = shape.as_cuboid().map_or(aabb.half_extents(), |c| c.half_extents);
+                let h = shape
+                    .as_cuboid()
+                    .map_or(aabb.half_extents(), |c| c.half_extents);
                 PointBound::Cuboid {
                     half: [h.x, h.y, h.z],
                 }
@@ -376,16 +393,16 @@ impl ObstacleBound {
         }
     }
 
-    /// Whether [`ObstacleBound::point_distances`] is the exact distance (then a ball inside a
+    /// Whether [`ObstacleBound::point_distances_sq`] is the exact distance (then a ball inside a
     /// primitive gives an upper bound on the primitive's distance), not only a lower bound.
     pub(crate) fn exact_points(&self) -> bool {
         !matches!(self.point, PointBound::Aabb { .. })
     }
 
-    /// The distances from four world points to the obstacle (0 inside), metres, before the
-    /// margin: exact for boxes, cylinders, balls and capsules, a lower bound otherwise.
+    /// The squared distances from four world points to the obstacle (0 inside), metres², before
+    /// the margin: exact for boxes, cylinders, balls and capsules, a lower bound otherwise.
     #[inline]
-    pub(crate) fn point_distances(&self, world: &Points4) -> f64x4 {
+    pub(crate) fn point_distances_sq(&self, world: &Points4) -> f64x4 {
         let p = world.transformed(&self.shape_from_world);
         let zero = f64x4::ZERO;
         match self.point {
@@ -393,7 +410,7 @@ impl ObstacleBound {
                 let dx = (p.x.abs() - f64x4::splat(half[0])).fast_max(zero);
                 let dy = (p.y.abs() - f64x4::splat(half[1])).fast_max(zero);
                 let dz = (p.z.abs() - f64x4::splat(half[2])).fast_max(zero);
-                (dx * dx + dy * dy + dz * dz).sqrt()
+                dx * dx + dy * dy + dz * dz
             }
             PointBound::Cylinder {
                 radius_m,
@@ -402,11 +419,12 @@ impl ObstacleBound {
                 let radial = (p.x * p.x + p.z * p.z).sqrt();
                 let dr = (radial - f64x4::splat(radius_m)).fast_max(zero);
                 let dy = (p.y.abs() - f64x4::splat(half_height_m)).fast_max(zero);
-                (dr * dr + dy * dy).sqrt()
+                dr * dr + dy * dy
             }
             PointBound::Ball { radius_m } => {
-                ((p.x * p.x + p.y * p.y + p.z * p.z).sqrt() - f64x4::splat(radius_m))
-                    .fast_max(zero)
+                let d = ((p.x * p.x + p.y * p.y + p.z * p.z).sqrt() - f64x4::splat(radius_m))
+                    .fast_max(zero);
+                d * d
             }
             PointBound::Capsule {
                 a,
@@ -419,32 +437,73 @@ impl ObstacleBound {
                     p.y - f64x4::splat(a[1]),
                     p.z - f64x4::splat(a[2]),
                 );
-                let (bx, by, bz) = (f64x4::splat(ab[0]), f64x4::splat(ab[1]), f64x4::splat(ab[2]));
+                let (bx, by, bz) = (
+                    f64x4::splat(ab[0]),
+                    f64x4::splat(ab[1]),
+                    f64x4::splat(ab[2]),
+                );
                 let t = ((ax * bx + ay * by + az * bz) * f64x4::splat(inv_len2))
                     .fast_max(zero)
                     .fast_min(f64x4::ONE);
                 let (ex, ey, ez) = (ax - t * bx, ay - t * by, az - t * bz);
-                ((ex * ex + ey * ey + ez * ez).sqrt() - f64x4::splat(radius_m)).fast_max(zero)
+                let d =
+                    ((ex * ex + ey * ey + ez * ez).sqrt() - f64x4::splat(radius_m)).fast_max(zero);
+                d * d
             }
             PointBound::Aabb { mins, maxs } => {
                 let d = |v: f64x4, lo: f64, hi: f64| {
-                    (f64x4::splat(lo) - v).fast_max(v - f64x4::splat(hi)).fast_max(zero)
+                    (f64x4::splat(lo) - v)
+                        .fast_max(v - f64x4::splat(hi))
+                        .fast_max(zero)
                 };
-                let (dx, dy, dz) = (d(p.x, mins[0], maxs[0]), d(p.y, mins[1], maxs[1]), d(p.z, mins[2], maxs[2]));
-                (dx * dx + dy * dy + dz * dz).sqrt()
+                let (dx, dy, dz) = (
+                    d(p.x, mins[0], maxs[0]),
+                    d(p.y, mins[1], maxs[1]),
+                    d(p.z, mins[2], maxs[2]),
+                );
+                dx * dx + dy * dy + dz * dz
             }
         }
     }
 
-    /// A lower bound on the distance from `p_world` to the obstacle (0 inside), metres, before
-    /// the margin.
+    /// The distance from `p_world` to the obstacle (0 inside), metres, before the margin: exact
+    /// for boxes, cylinders, balls and capsules, a lower bound otherwise (scalar).
+    #[inline]
     pub(crate) fn point_distance(&self, p_world: &Point3) -> f64 {
-        let p = Points4 {
-            x: f64x4::splat(p_world.x),
-            y: f64x4::splat(p_world.y),
-            z: f64x4::splat(p_world.z),
-        };
-        self.point_distances(&p).to_array()[0]
+        let [x, y, z] = self
+            .shape_from_world
+            .apply([p_world.x, p_world.y, p_world.z]);
+        match self.point {
+            PointBound::Cuboid { half } => {
+                let dx = (x.abs() - half[0]).max(0.0);
+                let dy = (y.abs() - half[1]).max(0.0);
+                let dz = (z.abs() - half[2]).max(0.0);
+                (dx * dx + dy * dy + dz * dz).sqrt()
+            }
+            PointBound::Cylinder {
+                radius_m,
+                half_height_m,
+            } => {
+                let dr = (x.hypot(z) - radius_m).max(0.0);
+                let dy = (y.abs() - half_height_m).max(0.0);
+                dr.hypot(dy)
+            }
+            PointBound::Ball { radius_m } => ((x * x + y * y + z * z).sqrt() - radius_m).max(0.0),
+            _ => {
+                let p = Points4 {
+                    x: f64x4::splat(x),
+                    y: f64x4::splat(y),
+                    z: f64x4::splat(z),
+                };
+                // The general shapes through the batch, in the obstacle frame already.
+                let local = ObstacleBound {
+                    shape_from_world: RigidMat::IDENTITY,
+                    point: self.point,
+                    supported: self.supported,
+                };
+                local.point_distances_sq(&p).to_array()[0].sqrt()
+            }
+        }
     }
 
     /// Lower and upper bounds on the distance between a primitive and the obstacle, from the
@@ -453,20 +512,109 @@ impl ObstacleBound {
     /// only a bound) without.
     #[inline]
     pub(crate) fn cover_bounds(&self, centres: &[Points4], balls: &BallBatches) -> (f64, f64) {
-        let mut lower = f64x4::splat(f64::INFINITY);
-        let mut upper = f64x4::splat(f64::INFINITY);
-        for (k, c) in centres.iter().enumerate() {
-            let d = self.point_distances(c);
-            lower = lower.fast_min(d - balls.outer_m[k]);
-            upper = upper.fast_min(d - balls.inner_m[k]);
+        let mut least = f64x4::splat(f64::INFINITY);
+        for c in centres {
+            least = least.fast_min(self.point_distances_sq(c));
         }
-        let min = |v: f64x4| v.to_array().into_iter().fold(f64::INFINITY, f64::min);
+        let d = least
+            .to_array()
+            .into_iter()
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
         let upper = if self.exact_points() {
-            min(upper).max(0.0)
+            (d - balls.inner_m).max(0.0)
         } else {
             f64::INFINITY
         };
-        (min(lower) - BOUND_MARGIN_M, upper)
+        (d - balls.outer_m - BOUND_MARGIN_M, upper)
+    }
+
+    /// For a box or cylinder obstacle, lower and upper bounds on its distance from `shape`
+    /// placed at `obstacle_from_shape` (the lower one with the margin), or `None` for other
+    /// obstacles.
+    ///
+    /// Lower: the distance between the obstacle and the primitive's bounding box in the
+    /// obstacle's axes: for a box the gaps between their intervals on each axis; for a cylinder
+    /// the gap along its axis and the gap between its radius and the box's nearest point to
+    /// the axis. Exact for a primitive whose nearest face, edge or corner is parallel to the
+    /// obstacle's faces (a jaw above a table, or above a probe's top). Upper: the exact
+    /// distance from the obstacle to the primitive's point farthest toward it.
+    pub(crate) fn axis_bounds(
+        &self,
+        shape: &Shape,
+        obstacle_from_shape: &RigidMat,
+    ) -> Option<(f64, f64)> {
+        let mut r = obstacle_from_shape.rot;
+        let mut c = obstacle_from_shape.t;
+        if let PointBound::Cylinder { .. } = self.point {
+            // The cylinder is the same turned about its axis (y): turn the frame so that one
+            // of the primitive's axes lies in the x–y plane, which makes the bounding box of
+            // an upright primitive its own.
+            let j = usize::from(!matches!(shape, Shape::Box { .. })) * 2;
+            let (ux, uz) = (r[0][j], r[2][j]);
+            let n = ux.hypot(uz);
+            if n > 1e-9 {
+                let (cos, sin) = (ux / n, uz / n);
+                let turn = |x: f64, z: f64| (cos * x + sin * z, -sin * x + cos * z);
+                (c[0], c[2]) = turn(c[0], c[2]);
+                let [row_x, _, row_z] = &mut r;
+                for (x, z) in row_x.iter_mut().zip(row_z.iter_mut()) {
+                    (*x, *z) = turn(*x, *z);
+                }
+            }
+        }
+        let r = &r;
+        let reach = reach_along_axes(shape, r);
+        let (gap, lower) = match self.point {
+            PointBound::Cuboid { half } => {
+                let gap: [f64; 3] = std::array::from_fn(|i| {
+                    (c[i].abs() - half[i] - reach[i]).max(0.0) * c[i].signum()
+                });
+                (gap, dot(gap, gap).sqrt())
+            }
+            PointBound::Cylinder {
+                radius_m,
+                half_height_m,
+            } => {
+                // The box's nearest point to the axis (y) in the x–z plane.
+                let near = |v: f64, e: f64| v.signum() * (v.abs() - e).max(0.0);
+                let (nx, nz) = (near(c[0], reach[0]), near(c[2], reach[2]));
+                let radial = nx.hypot(nz);
+                let gr = (radial - radius_m).max(0.0);
+                let gy = (c[1].abs() - half_height_m - reach[1]).max(0.0) * c[1].signum();
+                let k = if radial > 0.0 { gr / radial } else { 0.0 };
+                ([nx * k, gy, nz * k], gr.hypot(gy))
+            }
+            _ => return None,
+        };
+        if lower <= 0.0 {
+            return Some((-BOUND_MARGIN_M, f64::INFINITY));
+        }
+        let d = [-gap[0] / lower, -gap[1] / lower, -gap[2] / lower];
+        let p = support_point(shape, r, c, d);
+        let local = ObstacleBound {
+            shape_from_world: RigidMat::IDENTITY,
+            point: self.point,
+            supported: self.supported,
+        };
+        let upper = local.point_distance(&Point3::new(p[0], p[1], p[2]));
+        Some((lower - BOUND_MARGIN_M, upper))
+    }
+
+    /// [`ObstacleBound::axis_bounds`] for `shape` placed at `world_from_shape`.
+    #[inline]
+    pub(crate) fn axis_bounds_world(
+        &self,
+        shape: &Shape,
+        world_from_shape: &RigidMat,
+    ) -> Option<(f64, f64)> {
+        if !matches!(
+            self.point,
+            PointBound::Cuboid { .. } | PointBound::Cylinder { .. }
+        ) {
+            return None;
+        }
+        self.axis_bounds(shape, &self.shape_from_world.compose(world_from_shape))
     }
 
     /// A lower bound from a ball holding the primitive (cheap), margin included: the distance
@@ -474,6 +622,72 @@ impl ObstacleBound {
     #[inline]
     pub(crate) fn ball_distance(&self, centre: &Point3, radius_m: f64) -> f64 {
         self.point_distance(centre) - radius_m - BOUND_MARGIN_M
+    }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Half the extent of `shape` (rotated by `r` into some frame) along that frame's axes.
+fn reach_along_axes(shape: &Shape, r: &[[f64; 3]; 3]) -> [f64; 3] {
+    match *shape {
+        Shape::Sphere { radius_m } => [radius_m; 3],
+        Shape::Capsule {
+            radius_m,
+            half_length_m,
+        } => std::array::from_fn(|i| r[i][2].abs() * half_length_m + radius_m),
+        Shape::Cylinder {
+            radius_m,
+            half_length_m,
+        } => std::array::from_fn(|i| {
+            let a = r[i][2];
+            a.abs() * half_length_m + radius_m * (1.0 - a * a).max(0.0).sqrt()
+        }),
+        Shape::Box { half_extents_m: e } => {
+            std::array::from_fn(|i| r[i][0].abs() * e.x + r[i][1].abs() * e.y + r[i][2].abs() * e.z)
+        }
+    }
+}
+
+/// A point of `shape` (rotated by `r`, centred at `c`) farthest along the unit direction `d`.
+fn support_point(shape: &Shape, r: &[[f64; 3]; 3], c: [f64; 3], d: [f64; 3]) -> [f64; 3] {
+    let col = |j: usize| [r[0][j], r[1][j], r[2][j]];
+    let sign = |v: f64| if v >= 0.0 { 1.0 } else { -1.0 };
+    let add =
+        |p: [f64; 3], v: [f64; 3], k: f64| [p[0] + k * v[0], p[1] + k * v[1], p[2] + k * v[2]];
+    match *shape {
+        Shape::Sphere { radius_m } => add(c, d, radius_m),
+        Shape::Capsule {
+            radius_m,
+            half_length_m,
+        } => {
+            let a = col(2);
+            add(add(c, a, sign(dot(a, d)) * half_length_m), d, radius_m)
+        }
+        Shape::Cylinder {
+            radius_m,
+            half_length_m,
+        } => {
+            let a = col(2);
+            let along = dot(a, d);
+            let p = add(c, a, sign(along) * half_length_m);
+            let radial = add(d, a, -along);
+            let n = dot(radial, radial).sqrt();
+            if n > 1e-12 {
+                add(p, radial, radius_m / n)
+            } else {
+                p
+            }
+        }
+        Shape::Box { half_extents_m: e } => {
+            let mut p = c;
+            for (j, ej) in [e.x, e.y, e.z].into_iter().enumerate() {
+                let cj = col(j);
+                p = add(p, cj, sign(dot(cj, d)) * ej);
+            }
+            p
+        }
     }
 }
 
@@ -614,6 +828,13 @@ mod tests {
                     0.9 + (rnd() - 0.5) * 1.2,
                 );
                 let d = shape.distance_to_point(&pose, &p, true);
+                let four = Points4 {
+                    x: f64x4::splat(p.x),
+                    y: f64x4::splat(p.y),
+                    z: f64x4::splat(p.z),
+                };
+                let batch = ob.point_distances_sq(&four).to_array()[0].sqrt();
+                assert!((batch - d).abs() < 1e-12, "batch {batch} vs parry {d}");
                 assert!(
                     (ob.point_distance(&p) - d).abs() < 1e-12,
                     "{:?}: {} vs parry {d}",
@@ -622,6 +843,100 @@ mod tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod bracket_tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    /// Every lower bound is below parry's distance and every upper bound above it (to parry's
+    /// tolerance), for each robot primitive against boxes, cylinders, balls and capsules in
+    /// random poses, near and far.
+    #[test]
+    fn bounds_bracket_parrys_distance() {
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let shapes = [
+            Shape::Capsule {
+                radius_m: 0.09,
+                half_length_m: 0.25,
+            },
+            Shape::Cylinder {
+                radius_m: 0.16,
+                half_length_m: 0.17,
+            },
+            Shape::Box {
+                half_extents_m: Vector3::new(0.03, 0.08, 0.025),
+            },
+            Shape::Box {
+                half_extents_m: Vector3::new(0.015, 0.01, 0.05),
+            },
+            Shape::Sphere { radius_m: 0.07 },
+        ];
+        let obstacles = [
+            SharedShape::cuboid(0.3, 0.6, 0.36),
+            SharedShape::cuboid(0.02, 0.2, 0.05),
+            SharedShape::cylinder(0.27, 0.04),
+            SharedShape::ball(0.1),
+            SharedShape::capsule_z(0.2, 0.05),
+        ];
+        let (mut upper_tight, mut checked) = (0, 0);
+        for _ in 0..3000 {
+            let r: [f64; 6] = std::array::from_fn(|_| (rnd() - 0.5) * 7.0);
+            let o_pose = Iso3::new(Vector3::zeros(), Vector3::new(r[0], r[1], r[2]));
+            let spread = if rnd() < 0.5 { 0.5 } else { 1.6 };
+            let s_pose = Iso3::new(
+                Vector3::new(
+                    (rnd() - 0.5) * spread,
+                    (rnd() - 0.5) * spread,
+                    (rnd() - 0.5) * spread,
+                ),
+                Vector3::new(r[3], r[4], r[5]),
+            );
+            // Half the cases axis-aligned with the obstacle, as a jaw above a table is.
+            let s_pose = if rnd() < 0.5 {
+                Iso3::from_parts(s_pose.translation, o_pose.rotation)
+            } else {
+                s_pose
+            };
+            let shape = shapes[(rnd() * shapes.len() as f64) as usize % shapes.len()];
+            let o = &obstacles[(rnd() * obstacles.len() as f64) as usize % obstacles.len()];
+            let ob = ObstacleBound::from_parts(&o_pose, o);
+            let (from_parry, parry) = shape.to_parry();
+            let d = crate::exact::shape_distance(&(s_pose * from_parry), &parry, &o_pose, o);
+            let balls = BallBatches::new(&cover(&shape), &Iso3::identity());
+            let m = RigidMat::from_iso(&s_pose);
+            let centres: Vec<Points4> = balls.centres.iter().map(|c| c.transformed(&m)).collect();
+            let (lower, upper) = ob.cover_bounds(&centres, &balls);
+            assert!(lower <= d, "{shape:?}: cover lower {lower} above parry {d}");
+            assert!(
+                upper * (1.0 + UPPER_REL) + UPPER_ABS_M >= d,
+                "{shape:?} / {:?}: cover upper {upper} below parry {d}",
+                o.shape_type()
+            );
+            if let Some((l, u)) = ob.axis_bounds_world(&shape, &m) {
+                checked += 1;
+                assert!(l <= d, "{shape:?}: box lower {l} above parry {d}");
+                assert!(
+                    u * (1.0 + UPPER_REL) + UPPER_ABS_M >= d,
+                    "{shape:?}: box upper {u} below parry {d}"
+                );
+                if d > 0.0 && u - l < 1e-5 {
+                    upper_tight += 1;
+                }
+            }
+        }
+        assert!(
+            checked > 500 && upper_tight > 50,
+            "{checked} box cases, {upper_tight} tight"
+        );
     }
 }
 

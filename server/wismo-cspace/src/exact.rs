@@ -34,7 +34,7 @@
 use parry3d_f64::query;
 use wismo_robot::{Iso3, Joints, Robot};
 
-use crate::bounds::{ObstacleBound, RobotBounds};
+use crate::bounds::{BOUND_MARGIN_M, ObstacleBound, RobotBounds, UPPER_ABS_M, UPPER_REL};
 use crate::motion::JointTrajectory;
 use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;
@@ -177,11 +177,9 @@ impl Clearance {
     }
 }
 
-/// Relative allowance between an upper bound on the true distance and parry's value for the
-/// same pair (GJK stops within `√(100 ε)` ≈ 1.5e-7 of the distance, relative), with the fast
-/// forward kinematics' rounding in the absolute part.
-const UPPER_REL: f64 = 1e-6;
-const UPPER_ABS_M: f64 = 1e-9;
+/// How far below the least clearance found a deferred sample's clearance may lie and still not
+/// be queried, metres: the reported least clearance is the reference's to this.
+const TIE_M: f64 = 1e-9;
 
 /// A sample whose least clearance is still open: its lower bound and configuration.
 #[derive(Clone, Copy, Debug)]
@@ -402,16 +400,24 @@ impl<'a> Walk<'a> {
                 *w = local.transformed(frame);
             }
         }
-        let (lower, upper) = ob.cover_bounds(&self.balls_world[c], &cb.balls);
+        let (mut lower, mut upper) = ob.cover_bounds(&self.balls_world[c], &cb.balls);
+        if lower < threshold_m {
+            // A box or cylinder obstacle: its axes bound a primitive lying along them far more
+            // tightly than the balls.
+            if let Some((l, u)) =
+                ob.axis_bounds_world(&cb.shape, &frame.compose(&cb.link_from_shape_mat))
+            {
+                lower = lower.max(l);
+                upper = upper.min(u);
+            }
+        }
         (lower.max(coarse), upper)
     }
 
     /// Notes an upper bound on the true distance of some pair at a sample.
     fn note_upper(&mut self, upper_m: f64) {
         if self.use_upper && upper_m.is_finite() {
-            self.upper_m = self
-                .upper_m
-                .min(upper_m * (1.0 + UPPER_REL) + UPPER_ABS_M);
+            self.upper_m = self.upper_m.min(upper_m * (1.0 + UPPER_REL) + UPPER_ABS_M);
         }
     }
 
@@ -584,7 +590,10 @@ impl<'a> Walk<'a> {
         let mut deferred = std::mem::take(&mut self.deferred);
         deferred.sort_unstable_by(|a, b| a.lower_m.total_cmp(&b.lower_m));
         for d in &deferred {
-            if d.lower_m >= self.best_m {
+            // A sample whose bound (without the margin, below parry's value but for rounding)
+            // is within `TIE_M` of the least clearance found cannot lower it by more than that:
+            // long stretches at the same height over a table tie to the nanometre.
+            if d.lower_m + BOUND_MARGIN_M >= self.best_m - TIE_M {
                 break;
             }
             self.stats.revisited += 1;
