@@ -484,9 +484,11 @@ impl ObstacleBound {
                 radius_m,
                 half_height_m,
             } => {
-                let dr = (x.hypot(z) - radius_m).max(0.0);
+                // Plain square roots: glibc's `hypot` guards against overflow at a cost these
+                // magnitudes never need.
+                let dr = ((x * x + z * z).sqrt() - radius_m).max(0.0);
                 let dy = (y.abs() - half_height_m).max(0.0);
-                dr.hypot(dy)
+                (dr * dr + dy * dy).sqrt()
             }
             PointBound::Ball { radius_m } => ((x * x + y * y + z * z).sqrt() - radius_m).max(0.0),
             _ => {
@@ -552,7 +554,7 @@ impl ObstacleBound {
             // an upright primitive its own.
             let j = usize::from(!matches!(shape, Shape::Box { .. })) * 2;
             let (ux, uz) = (r[0][j], r[2][j]);
-            let n = ux.hypot(uz);
+            let n = (ux * ux + uz * uz).sqrt();
             if n > 1e-9 {
                 let (cos, sin) = (ux / n, uz / n);
                 let turn = |x: f64, z: f64| (cos * x + sin * z, -sin * x + cos * z);
@@ -579,11 +581,11 @@ impl ObstacleBound {
                 // The box's nearest point to the axis (y) in the x–z plane.
                 let near = |v: f64, e: f64| v.signum() * (v.abs() - e).max(0.0);
                 let (nx, nz) = (near(c[0], reach[0]), near(c[2], reach[2]));
-                let radial = nx.hypot(nz);
+                let radial = (nx * nx + nz * nz).sqrt();
                 let gr = (radial - radius_m).max(0.0);
                 let gy = (c[1].abs() - half_height_m - reach[1]).max(0.0) * c[1].signum();
                 let k = if radial > 0.0 { gr / radial } else { 0.0 };
-                ([nx * k, gy, nz * k], gr.hypot(gy))
+                ([nx * k, gy, nz * k], (gr * gr + gy * gy).sqrt())
             }
             _ => return None,
         };

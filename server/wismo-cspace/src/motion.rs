@@ -184,25 +184,33 @@ impl JointTrajectory {
         max_speed_rad_s: &[f64; 6],
         max_accel_rad_s2: &[f64; 6],
     ) -> (f64, f64) {
-        let n = self.t_s.len();
-        let mut v_ratio = 0.0f64;
-        let mut a_ratio = 0.0f64;
-        let vel = |i: usize, j: usize| {
-            (self.q_rad[i + 1][j] - self.q_rad[i][j]) / (self.t_s[i + 1] - self.t_s[i])
-        };
-        for i in 0..n.saturating_sub(1) {
-            for (j, vmax) in max_speed_rad_s.iter().enumerate() {
-                v_ratio = v_ratio.max(vel(i, j).abs() / vmax);
-            }
-        }
-        for i in 1..n.saturating_sub(1) {
-            let dt = 0.5 * (self.t_s[i + 1] - self.t_s[i - 1]);
-            for (j, amax) in max_accel_rad_s2.iter().enumerate() {
-                a_ratio = a_ratio.max(((vel(i, j) - vel(i - 1, j)) / dt).abs() / amax);
-            }
-        }
-        (v_ratio, a_ratio)
+        limit_ratios(&self.t_s, &self.q_rad, max_speed_rad_s, max_accel_rad_s2)
     }
+}
+
+/// [`JointTrajectory::limit_ratios`] of samples `q_rad` at times `t_s`.
+fn limit_ratios(
+    t_s: &[f64],
+    q_rad: &[Joints],
+    max_speed_rad_s: &[f64; 6],
+    max_accel_rad_s2: &[f64; 6],
+) -> (f64, f64) {
+    let n = t_s.len();
+    let mut v_ratio = 0.0f64;
+    let mut a_ratio = 0.0f64;
+    let vel = |i: usize, j: usize| (q_rad[i + 1][j] - q_rad[i][j]) / (t_s[i + 1] - t_s[i]);
+    for i in 0..n.saturating_sub(1) {
+        for (j, vmax) in max_speed_rad_s.iter().enumerate() {
+            v_ratio = v_ratio.max(vel(i, j).abs() / vmax);
+        }
+    }
+    for i in 1..n.saturating_sub(1) {
+        let dt = 0.5 * (t_s[i + 1] - t_s[i - 1]);
+        for (j, amax) in max_accel_rad_s2.iter().enumerate() {
+            a_ratio = a_ratio.max(((vel(i, j) - vel(i - 1, j)) / dt).abs() / amax);
+        }
+    }
+    (v_ratio, a_ratio)
 }
 
 /// Why a path could not become a trajectory.
@@ -448,12 +456,7 @@ pub(crate) fn time_segment(qs: &[Joints], vmax: &[f64; 6], amax: &[f64; 6]) -> V
     };
     let mut times = profile(v_s, a_s);
     for _ in 0..20 {
-        let traj = JointTrajectory {
-            t_s: times.clone(),
-            q_rad: qs.to_vec(),
-            wrist_m: Vec::new(),
-        };
-        let (vr, ar) = traj.limit_ratios(vmax, amax);
+        let (vr, ar) = limit_ratios(&times, qs, vmax, amax);
         if vr <= 1.0 && ar <= 1.0 {
             break;
         }

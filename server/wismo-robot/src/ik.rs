@@ -403,7 +403,9 @@ impl ArmGeometry {
         world_from_tool_rot: &Rot3,
         state: KinematicState,
     ) -> Result<Joints, IkError> {
-        let r = wrist.x.hypot(wrist.y);
+        // Plain square roots, not glibc's overflow-guarded `hypot` (an arm's metres never
+        // overflow): the trajectory solves this at every sample.
+        let r = (wrist.x * wrist.x + wrist.y * wrist.y).sqrt();
         let phi = wrist.y.atan2(wrist.x);
         let x = self
             .plane_x_m(r, state.shoulder)
@@ -467,7 +469,7 @@ fn branch_of(front: bool, elbow_up: bool, q4_rad: f64) -> KinematicState {
 /// no flip keeps the first angle (J4) within a quarter turn of zero, a flip a half turn from it.
 /// (`_s5` is kept for the call sites; the branch is J4's, not J5's sign.)
 fn zyz(m: &Mat3, wrist: Wrist, _s5: f64) -> (f64, f64, f64) {
-    let sb = m[(0, 2)].hypot(m[(1, 2)]);
+    let sb = (m[(0, 2)] * m[(0, 2)] + m[(1, 2)] * m[(1, 2)]).sqrt();
     let mut b = sb.atan2(m[(2, 2)]);
     let flip = wrist == Wrist::Flip;
     let mut a = if sb > 1e-9 {

@@ -69,7 +69,11 @@ pub fn rot_axis(axis: &na::Unit<Vec3>, angle_rad: f64) -> Rot3 {
 /// and the hand's yaw following the azimuth `phi_rad`, so that the arm shape at `(r, φ, z)` is
 /// the shape at `(r, 0, z)` rotated by φ about the world z axis.
 pub fn hand_down(phi_rad: f64) -> Rot3 {
-    rot_z(phi_rad) * rot_y(std::f64::consts::PI)
+    // The half turn about y, computed once (the same value as `rot_y(π)` each time): the
+    // trajectory asks for a hand orientation at every one of its samples.
+    static DOWN: std::sync::LazyLock<Rot3> =
+        std::sync::LazyLock::new(|| rot_y(std::f64::consts::PI));
+    rot_z(phi_rad) * *DOWN
 }
 
 /// Wraps an angle into `(-π, π]`.
