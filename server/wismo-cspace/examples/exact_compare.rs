@@ -145,7 +145,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (report, stats) = exact_check_with_stats(robot, width, obstacles, traj, 0.02);
         let (reference, samples) =
             exact_check_reference_samples(robot, width, obstacles, traj, 0.02);
-        assert_eq!(report, reference, "the fast check reproduces the reference");
+        // The same samples, contacts and verdict; the least clearance to 1 nm (samples that tie
+        // within that are not queried again).
+        assert_eq!(
+            (report.configurations, &report.hits, report.continuous),
+            (
+                reference.configurations,
+                &reference.hits,
+                reference.continuous
+            ),
+            "the fast check reproduces the reference"
+        );
+        assert!(
+            (report.min_clearance_m - reference.min_clearance_m).abs() <= 1e-9,
+            "least clearance {} vs the reference's {}",
+            report.min_clearance_m,
+            reference.min_clearance_m
+        );
         let poses: Vec<Value> = samples
             .iter()
             .map(|q| {

@@ -2,7 +2,8 @@
 //!
 //! [`exact_check_reference`] defines the result: an adaptive sampler that queries every moving
 //! primitive against every obstacle at every sample. [`exact_check`] returns the same report
-//! (same samples, same contacts, same least clearance) with far fewer exact queries:
+//! (same samples, same contacts, the same least clearance to 1e-9 m) with far fewer exact
+//! queries:
 //!
 //! - *Broad phase*: each primitive is covered by balls (each also holding a ball inside the
 //!   primitive) and each obstacle prepared for closed-form point distances ([`crate::bounds`]);
@@ -112,9 +113,10 @@ pub struct ExactStats {
 }
 
 /// Checks every configuration along the trajectory's joint path against `obstacles`: the report
-/// of [`exact_check_reference`] (same configurations, contacts, least clearance and continuity
-/// verdict), computed with a broad phase and conservative advancement so that only pairs near
-/// contact or near the least clearance are queried exactly (see the module documentation).
+/// of [`exact_check_reference`] (same configurations, contacts and continuity verdict, the same
+/// least clearance to 1e-9 m), computed with a broad phase, conservative advancement and the
+/// least clearance decided after the walk, so that only pairs near contact or at the least
+/// clearance are queried exactly (see the module documentation).
 ///
 /// Links that no arm axis moves (the pedestal) are not checked: they are the robot's own static
 /// body. Steps adapt to clearance: with `d` the clearance at a configuration and a lever of 2.5 m
@@ -729,5 +731,80 @@ fn reference_walk(
         hits,
         min_clearance_m: min_clearance,
         continuous,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use parry3d_f64::shape::SharedShape;
+
+    /// The walk without upper bounds (what runs when their promise is not kept) gives the
+    /// reference's report too, and so does the walk with them, without a second walk.
+    #[test]
+    fn walks_with_and_without_upper_bounds_give_the_reference_report() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../worlds/robots/manutec_r3.urdf");
+        let robot = Robot::from_urdf_file(&path).expect("robot loads");
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let joints = robot.joints().to_vec();
+        for case in 0..40 {
+            let obstacles: Vec<ExactObstacle> = (0..4)
+                .map(|i| {
+                    let (r, phi, z) = (0.4 + rnd(), (rnd() - 0.5) * 6.0, rnd() * 1.6);
+                    let size = [0.02 + 0.3 * rnd(), 0.02 + 0.3 * rnd(), 0.02 + 0.3 * rnd()];
+                    ExactObstacle {
+                        name: format!("o{i}"),
+                        world_from_shape: Isometry3::from_parts(
+                            Translation3::new(r * phi.cos(), r * phi.sin(), z),
+                            UnitQuaternion::from_euler_angles(rnd() * 3.0, rnd() * 3.0, 0.0),
+                        ),
+                        shape: if i % 2 == 0 {
+                            SharedShape::cuboid(size[0], size[1], size[2])
+                        } else {
+                            SharedShape::cylinder(size[2], size[0])
+                        },
+                    }
+                })
+                .collect();
+            let q_at = |w: [f64; 6]| -> Joints {
+                std::array::from_fn(|j| {
+                    joints[j].lower_rad + w[j] * (joints[j].upper_rad - joints[j].lower_rad)
+                })
+            };
+            let (a, b) = (
+                q_at(std::array::from_fn(|_| 0.3 + 0.4 * rnd())),
+                q_at(std::array::from_fn(|_| 0.3 + 0.4 * rnd())),
+            );
+            let mut traj = JointTrajectory::default();
+            for i in 0..=20 {
+                let s = f64::from(i) / 20.0;
+                traj.t_s.push(0.01 * f64::from(i));
+                traj.q_rad
+                    .push(std::array::from_fn(|j| a[j] + s * (b[j] - a[j])));
+                traj.wrist_m.push([0.0; 3]);
+            }
+            let width = rnd() * robot.gripper().max_width_m;
+            let reference = exact_check_reference(&robot, width, &obstacles, &traj, 0.02);
+            for use_upper in [false, true] {
+                let mut walk = Walk::new(&robot, width, &obstacles, 0.02, use_upper);
+                let report = walk
+                    .run(&traj, 0.02)
+                    .expect("the promise of the upper bounds is kept");
+                let what = format!("case {case}, upper bounds {use_upper}");
+                assert_eq!(report.configurations, reference.configurations, "{what}");
+                assert_eq!(report.hits, reference.hits, "{what}");
+                assert_eq!(report.continuous, reference.continuous, "{what}");
+                let (x, y) = (report.min_clearance_m, reference.min_clearance_m);
+                assert!(x == y || (x - y).abs() <= 1e-9, "{what}: {x} vs {y}");
+            }
+        }
     }
 }

@@ -28,9 +28,10 @@
 //! - **Motion**: cell path → smoothed waypoints that stay in free cells ([`smooth_path`]) →
 //!   joint trajectory within speed and acceleration limits ([`trajectory`]).
 //! - **Exact check** ([`exact_check`]): the trajectory against the world's exact geometry (parry),
-//!   with a broad phase of ball covers and conservative advancement so only pairs near contact or
-//!   near the least clearance are queried; [`exact_check_reference`] is the plain sampler whose
-//!   report it reproduces.
+//!   with a broad phase of ball covers and axis-aligned bounds placed by a matrix forward
+//!   kinematics, conservative advancement, and the least clearance decided after the walk, so
+//!   only pairs near contact or at the least clearance are queried; [`exact_check_reference`]
+//!   is the plain sampler whose report it reproduces.
 //! - **Branches**: a [`Scene`] serves every branch its world allows (one table and map each);
 //!   [`Scene::plan_gross`] plans on the arm's own branch and, where that branch cannot get
 //!   there, changes branch as its own joint-space motion through free space, checked against

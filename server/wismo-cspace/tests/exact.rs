@@ -2,7 +2,8 @@
 //! balls, any pose) and random joint trajectories (near contact, through obstacles, coarse and
 //! fine steps, any gripper opening) and on planned motions in the shipped worlds, both give the
 //! same configurations, the same contacts in the same order, the same continuity verdict and the
-//! same least clearance (to 1e-6 m; the samples are the same, so in practice to the bit).
+//! same least clearance (to 1e-6 m; the samples are the same and parry is asked with the same
+//! poses, so in practice to the bit, or to 1e-9 m where samples tie).
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
@@ -198,6 +199,80 @@ proptest! {
         assert_same(&fast, &reference, "lowering onto an aligned box");
     }
 
+    /// The hand carried level over a box or past an upright cylinder (tool path straight in
+    /// Cartesian space), as gross motions carry it over tables and probes: long stretches whose
+    /// clearances tie to the nanometre, where the axis-aligned bounds are exact and the least
+    /// clearance is decided after the walk. The same report as the reference sampler (the least
+    /// clearance to 1e-9 m), without a second walk.
+    #[test]
+    fn exact_check_equals_the_reference_carrying_the_hand_level(
+        from in [0.45..0.95f64, -0.5..0.5],
+        to in [0.45..0.95f64, -0.5..0.5],
+        z in 0.85..1.25f64,
+        yaw in -3.2..3.2f64,
+        cylinder in any::<bool>(),
+        offset in [-0.25..0.25f64, -0.25..0.25],
+        half in [0.01..0.3f64, 0.01..0.3, 0.01..0.3],
+        gap in 0.005..0.25f64,
+        steps in 5usize..80,
+        width_frac in 0.0..1.0f64,
+    ) {
+        let r = robot();
+        let mut traj = JointTrajectory::default();
+        for i in 0..=steps {
+            let s = i as f64 / steps as f64;
+            let (x, y) = (from[0] + s * (to[0] - from[0]), from[1] + s * (to[1] - from[1]));
+            let tool = Isometry3::from_parts(
+                Translation3::new(x, y, z),
+                wismo_robot::math::hand_down(y.atan2(x) + yaw),
+            );
+            let Ok(q) = r.ik_tool(&tool, wismo_robot::KinematicState::default()) else {
+                return Ok(());
+            };
+            if let Some(prev) = traj.q_rad.last()
+                && (0..6).any(|j| (q[j] - prev[j]).abs() > 0.25)
+            {
+                return Ok(());
+            }
+            traj.t_s.push(0.01 * i as f64);
+            traj.q_rad.push(q);
+            traj.wrist_m.push([0.0; 3]);
+        }
+        // The obstacle's top `gap` below the jaw tips (5 cm above the tool point).
+        let top = z + 0.05 - gap;
+        let centre = Translation3::new(
+            0.5 * (from[0] + to[0]) + offset[0],
+            0.5 * (from[1] + to[1]) + offset[1],
+            top - half[2],
+        );
+        let obstacles = vec![if cylinder {
+            ExactObstacle {
+                name: "probe".into(),
+                world_from_shape: Isometry3::from_parts(
+                    centre,
+                    UnitQuaternion::from_euler_angles(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+                ),
+                shape: SharedShape::cylinder(half[2], half[0]),
+            }
+        } else {
+            ExactObstacle {
+                name: "table".into(),
+                world_from_shape: Isometry3::from_parts(
+                    centre,
+                    UnitQuaternion::from_euler_angles(0.0, 0.0, offset[0] * 4.0),
+                ),
+                shape: SharedShape::cuboid(half[0], half[1], half[2]),
+            }
+        }];
+        let width = width_frac * r.gripper().max_width_m;
+        let (fast, stats) = exact_check_with_stats(r, width, &obstacles, &traj, 0.02);
+        let reference = exact_check_reference(r, width, &obstacles, &traj, 0.02);
+        assert_same(&fast, &reference, "carrying the hand level");
+        let (a, b) = (fast.min_clearance_m, reference.min_clearance_m);
+        prop_assert!(a == b || (a - b).abs() <= 1e-9, "least clearance {a} vs {b}");
+        prop_assert_eq!(stats.rewalks, 0);
+    }
+
     /// The ball bound used by the broad phase (and the cell's contact check) never exceeds
     /// parry's distance, for every primitive of the robot in any configuration.
     #[test]
@@ -295,6 +370,7 @@ fn planned_motions_in_the_shipped_worlds_give_the_same_report() {
                     0.02,
                 );
                 assert_same(&fast, &reference, &format!("{name}: {a}.pre → {b}.pre"));
+                assert_eq!(stats.rewalks, 0, "{name}: {a}.pre → {b}.pre walked twice");
                 assert_eq!(plan.exact, fast, "the scene uses the fast check");
                 queries += stats.exact_queries;
                 reference_pairs += reference.configurations * obstacles.len();
