@@ -156,6 +156,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ),
             "the fast check reproduces the reference"
         );
+        assert_eq!(stats.rewalks, 0, "the upper bounds kept their promise");
         assert!(
             (report.min_clearance_m - reference.min_clearance_m).abs() <= 1e-9,
             "least clearance {} vs the reference's {}",
