@@ -324,11 +324,12 @@ fn a_motion_through_a_box_has_the_same_contacts() {
     assert!(!reference.hits.is_empty() || reference.min_clearance_m > 0.0);
 }
 
-/// Planned motions between the pre-positions of the shipped worlds (what the server checks):
-/// the same reports, with far fewer exact queries than the reference's pairs × samples.
+/// Planned motions between the pre-positions of the shipped worlds (what the server checks),
+/// for the r3 and the two arms with offsets: the same reports, with far fewer exact queries
+/// than the reference's pairs × samples, and never a second walk.
 #[test]
 fn planned_motions_in_the_shipped_worlds_give_the_same_report() {
-    for name in ["space-lab", "assembly"] {
+    for name in ["space-lab", "assembly", "space-lab-kr6", "space-lab-puma"] {
         let world =
             World::load(&World::locate(name, &worlds_dir()).expect("world exists")).expect("loads");
         let (mut scene, _) =
