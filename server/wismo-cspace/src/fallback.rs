@@ -28,9 +28,7 @@ use crate::escape::{End, EndContext, EndMotion, EndRefusal};
 use crate::exact::exact_check;
 use crate::grid::{CCell, Cyl};
 use crate::map::CSpaceMap;
-use crate::motion::{
-    JointTrajectory, MotionError, MotionOptions, Waypoint, smooth_path, trajectory,
-};
+use crate::motion::{MotionOptions, Waypoint, concat, smooth_path, trajectory};
 use crate::plan::{Forbidden, GridView, PlanError, Planner, PlannerKind};
 use crate::scene::{MotionPlan, PlanTimings, Scene, SceneError};
 
@@ -510,7 +508,7 @@ impl Scene {
                 &held_yaw(opts.yaw_offset_rad.1),
             )?);
         }
-        let trajectory = concat(pieces)?;
+        let trajectory = concat(pieces).map_err(SceneError::Motion)?;
         let t3 = Instant::now();
         let exact = exact_check(
             self.robot(),
@@ -541,35 +539,6 @@ impl Scene {
             attempts,
         })
     }
-}
-
-/// The pieces of a motion one after another (each starts where the one before ends; a piece
-/// whose IK took another whole turn of a joint is shifted by that turn), or a discontinuity
-/// error if one starts elsewhere.
-fn concat(pieces: Vec<JointTrajectory>) -> Result<JointTrajectory, SceneError> {
-    let tau = std::f64::consts::TAU;
-    let mut out = JointTrajectory::default();
-    for mut t in pieces {
-        if let (Some(last), Some(first)) = (out.q_rad.last().copied(), t.q_rad.first().copied()) {
-            for j in 0..6 {
-                let turns = ((last[j] - first[j]) / tau).round();
-                if turns != 0.0 {
-                    for q in &mut t.q_rad {
-                        q[j] += turns * tau;
-                    }
-                }
-                let jump_rad = (last[j] - t.q_rad[0][j]).abs();
-                if jump_rad > 1e-6 {
-                    return Err(SceneError::Motion(MotionError::Discontinuous {
-                        joint: j + 1,
-                        jump_rad,
-                    }));
-                }
-            }
-        }
-        out.append(&t);
-    }
-    Ok(out)
 }
 
 /// The position of an end in words.

@@ -478,3 +478,32 @@ pub(crate) fn time_segment(qs: &[Joints], vmax: &[f64; 6], amax: &[f64; 6]) -> V
     }
     times
 }
+
+/// The pieces of a motion one after another (each starts where the one before ends; a piece
+/// whose IK took another whole turn of a joint is shifted by that turn), or a discontinuity
+/// error if one starts elsewhere.
+pub(crate) fn concat(pieces: Vec<JointTrajectory>) -> Result<JointTrajectory, MotionError> {
+    let tau = std::f64::consts::TAU;
+    let mut out = JointTrajectory::default();
+    for mut t in pieces {
+        if let (Some(last), Some(first)) = (out.q_rad.last().copied(), t.q_rad.first().copied()) {
+            for j in 0..6 {
+                let turns = ((last[j] - first[j]) / tau).round();
+                if turns != 0.0 {
+                    for q in &mut t.q_rad {
+                        q[j] += turns * tau;
+                    }
+                }
+                let jump_rad = (last[j] - t.q_rad[0][j]).abs();
+                if jump_rad > 1e-6 {
+                    return Err(MotionError::Discontinuous {
+                        joint: j + 1,
+                        jump_rad,
+                    });
+                }
+            }
+        }
+        out.append(&t);
+    }
+    Ok(out)
+}

@@ -944,10 +944,52 @@ impl Scene {
                 }
                 // A refusal is the same for both offsets (the ends and the grid do not depend
                 // on the hand's yaw); after a plan that starts elsewhere, that plan stands.
-                Err(e) => return first.unwrap_or(Err(e)),
+                Err(e) => {
+                    return match first {
+                        Some(Ok(p)) => Ok(self.turned_to_start(q_from, p)),
+                        _ => Err(e),
+                    };
+                }
             }
         }
-        first.unwrap_or(Err(SceneError::BranchNotServed { branch }))
+        match first {
+            Some(Ok(p)) => Ok(self.turned_to_start(q_from, p)),
+            _ => Err(SceneError::BranchNotServed { branch }),
+        }
+    }
+
+    /// A plan whose first configuration has the hand a half turn from the arm's (the gripper
+    /// is symmetric, so the plan took the other yaw) begins with the hand turned in place: a
+    /// joint motion from `q_from`, exactly checked; if that turn is not free, the plan is
+    /// returned as it is (its first configuration says where it starts).
+    fn turned_to_start(&self, q_from: &Joints, mut plan: MotionPlan) -> MotionPlan {
+        let Some(q0) = plan.trajectory.q_rad.first().copied() else {
+            return plan;
+        };
+        let turn = joint_motion(&self.robot, q_from, &q0, 0.02);
+        let report = check_free_motion(
+            &self.robot,
+            self.gripper_width_m,
+            self.exact_obstacles(),
+            self.arm().floor_z_m,
+            &turn,
+            0.01,
+        );
+        if !report.is_free() {
+            return plan;
+        }
+        let Ok(trajectory) = crate::motion::concat(vec![turn, plan.trajectory.clone()]) else {
+            return plan;
+        };
+        plan.exact = exact_check(
+            &self.robot,
+            self.gripper_width_m,
+            self.exact_obstacles(),
+            &trajectory,
+            0.02,
+        );
+        plan.trajectory = trajectory;
+        plan
     }
 
     /// Wrist positions at which to change from `a` to `b`: the start, then cells free on both

@@ -16,8 +16,7 @@ use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
 use crate::containers::{Fill, puts_into_target};
 use crate::frames::{engine_value, frames_from_world};
-use crate::operators::{Goal, Operator, Role, Want, check_operation};
-use crate::recorder::GRASP_PREFIX;
+use crate::operators::{GRASP_PREFIX, Goal, Operator, Role, Want, check_operation};
 use crate::state::{StateFact, StateValue};
 
 /// Limits that end a runaway cycle with an error instead of looping.

@@ -52,6 +52,10 @@ pub struct Operator {
 }
 
 use Role::{Gripped, Subject, Target};
+
+/// The name of the shared substrategy that takes an operation's gripped object begins so
+/// (`grasp_<class>`, written by the recorder), and so do its rules' names.
+pub(crate) const GRASP_PREFIX: &str = "grasp_";
 use Want::{Object, Position, Symbol};
 
 const fn g(subject: Role, attribute: &'static str, value: Want) -> Goal {

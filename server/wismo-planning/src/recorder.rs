@@ -22,13 +22,10 @@ use wismo_knowledge::{
 use wismo_robot::{Operation, World};
 
 use crate::library::{LearnedRule, Provenance};
+use crate::operators::GRASP_PREFIX;
 use crate::state::{StateFact, StateValue};
 use crate::taught::{Involved, ParamValue};
 use crate::text::{expr_text, name, num, span};
-
-/// The name of the shared substrategy that takes the gripped object begins so
-/// (`grasp_<class>`), and so do its rules' names.
-pub(crate) const GRASP_PREFIX: &str = "grasp_";
 
 /// Which recorder generalises demonstrations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
