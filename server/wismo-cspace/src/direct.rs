@@ -17,12 +17,14 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
 
 use wismo_robot::math::wrap_angle;
-use wismo_robot::{Joints, KinematicState, Point3, Robot};
+use wismo_robot::{Joints, KinematicState, Robot};
 
-use crate::branch::{ClearanceProbe, check_free_motion};
-use crate::escape::{END_ZONE_M, tool_at, xyz_dist};
+use crate::escape::END_ZONE_M;
 use crate::grid::Cyl;
-use crate::motion::{JointTrajectory, MotionOptions, Waypoint, trajectory};
+use crate::lattice::{
+    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, neighbours, xyz_dist,
+};
+use crate::motion::JointTrajectory;
 use crate::obstacle::ExactObstacle;
 
 /// The lattice's spacing, metres.
@@ -31,18 +33,8 @@ const STEP_M: f64 = 0.025;
 /// Lattice nodes measured before the search gives up.
 const MAX_NODES: usize = 20_000;
 
-/// Edges next to an end that the continuous exact check may prove (where the heuristic
-/// refuses an edge out of a contact a millimetre away).
-const MAX_EXACT_EDGES: usize = 60;
-
 /// Continuous exact checks the shortening of a path found may spend.
 const MAX_SHORTEN_CHECKS: usize = 24;
-
-/// Paths whose exact check failed on an edge, struck out and searched again.
-const MAX_REPAIRS: usize = 8;
-
-/// The largest joint step between neighbouring lattice nodes (larger: an IK branch jump).
-const MAX_JOINT_STEP_RAD: f64 = 0.3;
 
 /// What the search reads: the robot, the exact world, the padding, the branch and the hand's
 /// yaw offsets at the two ends.
@@ -66,8 +58,6 @@ pub(crate) struct DirectMotion {
     /// Length of the wrist path, metres.
     pub length_m: f64,
 }
-
-type Key = [i32; 3];
 
 impl DirectSearch<'_> {
     /// The motion from wrist `from` to wrist `to`, or `None` if the lattice search finds none
@@ -99,28 +89,18 @@ impl DirectSearch<'_> {
             xyz_dist(x, origin) <= END_ZONE_M || xyz_dist(x, goal) <= END_ZONE_M
         };
         let need = |p: &Cyl| if near_end(p) { 0.0 } else { self.padding_m };
-        let probe = ClearanceProbe::new(
+        let world = ExactWorld::new(
             self.robot,
-            self.gripper_width_m,
             self.obstacles,
+            self.gripper_width_m,
             self.floor_z_m,
+            self.branch,
         );
-        let measure = |p: &Cyl, yaw: f64| -> Option<(Joints, f64)> {
-            let wrist = Point3::from(p.to_xyz());
-            let q = self
-                .robot
-                .ik_tool(&tool_at(self.robot, &wrist, p.phi_rad + yaw), self.branch)
-                .ok()?;
-            let d = probe.clearance_m(&q);
-            (d > need(p)).then_some((q, d))
-        };
+        let measure = |p: &Cyl, yaw: f64| world.node(p, yaw, need(p));
         let (q_from, d_from) = measure(&from, y0)?;
         let mut goal_to = to;
         goal_to.phi_rad = from.phi_rad + wrap_angle(to.phi_rad - from.phi_rad);
         let (q_to, d_to) = measure(&goal_to, y1)?;
-        let continuous = |a: &Joints, b: &Joints| {
-            (0..6).all(|j| wrap_angle(b[j] - a[j]).abs() <= MAX_JOINT_STEP_RAD)
-        };
         // Nodes: `None` = not usable; the goal is the key `GOAL`, off the lattice.
         const GOAL: Key = [i32::MAX, i32::MAX, i32::MAX];
         let at = |k: Key| if k == GOAL { goal_to } else { point(k) };
@@ -151,16 +131,7 @@ impl DirectSearch<'_> {
                     continue;
                 };
                 let here = point(k);
-                let mut next: Vec<Key> = Vec::with_capacity(27);
-                for dz in -1..=1 {
-                    for dy in -1..=1 {
-                        for dx in -1..=1 {
-                            if dx != 0 || dy != 0 || dz != 0 {
-                                next.push([k[0] + dx, k[1] + dy, k[2] + dz]);
-                            }
-                        }
-                    }
-                }
+                let mut next: Vec<Key> = neighbours(k).collect();
                 if xyz_dist(here.to_xyz(), goal) <= 1.5 * h * 3f64.sqrt() {
                     next.push(GOAL);
                 }
@@ -194,7 +165,7 @@ impl DirectSearch<'_> {
                         }
                         exact_edges += 1;
                         let need_m = need(&here).min(need(&there));
-                        if self
+                        if world
                             .piece_clearance(&[(here, yaw_of(k)), (there, yaw_of(nk))], need_m)
                             .is_none()
                         {
@@ -226,7 +197,7 @@ impl DirectSearch<'_> {
                     continue;
                 }
                 let need_m = need(&w[0].0).min(need(&w[1].0));
-                match self.piece_clearance(w, need_m) {
+                match world.piece_clearance(w, need_m) {
                     Some(c) => clear = clear.min(c),
                     None => {
                         failed = Some((chain[i], chain[i + 1]));
@@ -238,10 +209,10 @@ impl DirectSearch<'_> {
                 blocked.insert(edge);
                 continue;
             }
-            let pts = self.shorten(pts, &|p: &Cyl| near_end(p), &probe, &mut clear);
+            let pts = self.shorten(pts, &|p: &Cyl| near_end(p), &world, &mut clear);
             let mut pieces = Vec::new();
             for w in pts.windows(2) {
-                pieces.push(self.piece(w)?);
+                pieces.push(world.piece(w)?);
             }
             let mut traj = JointTrajectory::default();
             for p in &pieces {
@@ -273,33 +244,6 @@ impl DirectSearch<'_> {
         None
     }
 
-    /// The straight piece between two wrist positions with the yaw offset turning from the
-    /// first's to the second's.
-    fn piece(&self, w: &[(Cyl, f64)]) -> Option<JointTrajectory> {
-        let opts = MotionOptions {
-            yaw_offset_rad: (w[0].1, w[1].1),
-            branch: self.branch,
-            ..MotionOptions::default()
-        };
-        let pts = [Waypoint { wrist: w[0].0 }, Waypoint { wrist: w[1].0 }];
-        trajectory(self.robot, &pts, &opts).ok()
-    }
-
-    /// The least exact clearance of a straight piece, if it is exactly free and keeps more
-    /// than `need_m`.
-    fn piece_clearance(&self, w: &[(Cyl, f64)], need_m: f64) -> Option<f64> {
-        let traj = self.piece(w)?;
-        let report = check_free_motion(
-            self.robot,
-            self.gripper_width_m,
-            self.obstacles,
-            self.floor_z_m,
-            &traj,
-            0.01,
-        );
-        (report.is_free() && report.min_clearance_m > need_m).then_some(report.min_clearance_m)
-    }
-
     /// Drops points where the straight piece past them is exactly free (keeping the padding
     /// unless both its ends lie next to an end of the motion): from each point the farthest of
     /// a halving series of later points whose piece passes, a piece first sampled at the
@@ -310,7 +254,7 @@ impl DirectSearch<'_> {
         &self,
         pts: Vec<(Cyl, f64)>,
         near_end: &impl Fn(&Cyl) -> bool,
-        probe: &ClearanceProbe<'_>,
+        world: &ExactWorld<'_>,
         clear: &mut f64,
     ) -> Vec<(Cyl, f64)> {
         let mut out = vec![pts[0]];
@@ -327,9 +271,9 @@ impl DirectSearch<'_> {
                 } else {
                     self.padding_m
                 };
-                if self.samples_pass(&pts[i], &pts[j], need_m, probe) {
+                if samples_pass(&pts[i], &pts[j], need_m, world) {
                     checks += 1;
-                    if let Some(c) = self.piece_clearance(&[pts[i], pts[j]], need_m) {
+                    if let Some(c) = world.piece_clearance(&[pts[i], pts[j]], need_m) {
                         *clear = clear.min(c);
                         taken = j;
                         break;
@@ -342,30 +286,23 @@ impl DirectSearch<'_> {
         }
         out
     }
+}
 
-    /// Whether the straight piece from `a` to `b`, sampled at the lattice's spacing (the yaw
-    /// offset interpolated), keeps more than `need_m` at every sample.
-    fn samples_pass(
-        &self,
-        a: &(Cyl, f64),
-        b: &(Cyl, f64),
-        need_m: f64,
-        probe: &ClearanceProbe<'_>,
-    ) -> bool {
-        let (pa, pb) = (a.0.to_xyz(), b.0.to_xyz());
-        let n = (xyz_dist(pa, pb) / STEP_M).ceil().max(1.0) as usize;
-        (1..n).all(|i| {
-            let f = i as f64 / n as f64;
-            let p = Cyl {
-                r_m: a.0.r_m + f * (b.0.r_m - a.0.r_m),
-                phi_rad: a.0.phi_rad + f * (b.0.phi_rad - a.0.phi_rad),
-                z_m: a.0.z_m + f * (b.0.z_m - a.0.z_m),
-            };
-            let yaw = a.1 + f * wrap_angle(b.1 - a.1);
-            let wrist = Point3::from(p.to_xyz());
-            self.robot
-                .ik_tool(&tool_at(self.robot, &wrist, p.phi_rad + yaw), self.branch)
-                .is_ok_and(|q| probe.clearance_m(&q) > need_m)
-        })
-    }
+/// Whether the straight piece from `a` to `b`, sampled at the lattice's spacing (the yaw offset
+/// interpolated), keeps more than `need_m` at every sample.
+fn samples_pass(a: &(Cyl, f64), b: &(Cyl, f64), need_m: f64, world: &ExactWorld<'_>) -> bool {
+    let n = (xyz_dist(a.0.to_xyz(), b.0.to_xyz()) / STEP_M)
+        .ceil()
+        .max(1.0) as usize;
+    (1..n).all(|i| {
+        let f = i as f64 / n as f64;
+        let p = Cyl {
+            r_m: a.0.r_m + f * (b.0.r_m - a.0.r_m),
+            phi_rad: a.0.phi_rad + f * (b.0.phi_rad - a.0.phi_rad),
+            z_m: a.0.z_m + f * (b.0.z_m - a.0.z_m),
+        };
+        world
+            .node(&p, a.1 + f * wrap_angle(b.1 - a.1), need_m)
+            .is_some()
+    })
 }

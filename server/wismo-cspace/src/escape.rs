@@ -12,11 +12,11 @@
 use wismo_robot::math::wrap_angle;
 use wismo_robot::{Joints, KinematicState, Point3, Robot};
 
-use crate::branch::{
-    ClearanceProbe, ConfigurationClearance, check_free_motion, configuration_clearance,
-};
+use crate::branch::{ConfigurationClearance, configuration_clearance};
 use crate::grid::{CCell, Cyl, GridSpec};
-use crate::motion::{MotionOptions, Waypoint, trajectory};
+use crate::lattice::{
+    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, neighbours, tool_at, xyz_dist,
+};
 use crate::obstacle::ExactObstacle;
 use crate::plan::{Forbidden, GridView};
 
@@ -99,20 +99,9 @@ pub const MAX_END_MOTION_M: f64 = 0.35;
 /// they bound the time a hopeless end costs).
 const MAX_LATTICE_NODES: usize = 3000;
 
-/// Paths found on the lattice whose exact check failed on an edge, struck out and searched
-/// again, before the search gives up.
-const MAX_LATTICE_REPAIRS: usize = 8;
-
-/// Edges inside the end zone that the continuous exact check may prove where the sum of the
-/// nodes' clearances does not (out of a contact a millimetre away).
-const MAX_LATTICE_EXACT_EDGES: usize = 60;
-
 /// The lattice's spacing: half the grid's smaller cell side, within these bounds, metres.
 const MIN_LATTICE_STEP_M: f64 = 0.02;
 const MAX_LATTICE_STEP_M: f64 = 0.05;
-
-/// The largest joint step between neighbouring lattice nodes (larger: an IK branch jump).
-const MAX_LATTICE_JOINT_STEP_RAD: f64 = 0.3;
 
 /// Exactly checked candidates tried before giving up on an end.
 const MAX_CHECKED: usize = 16;
@@ -250,25 +239,22 @@ impl EndContext<'_> {
     /// The least exact clearance of the wrist motion along `points` (from the end outwards;
     /// reversed for an approach), or `None` if it is not exactly free or not reachable.
     fn line_clearance(&self, end: End, points: &[Cyl], need_m: f64) -> Option<f64> {
-        let mut pts: Vec<Waypoint> = points.iter().map(|&wrist| Waypoint { wrist }).collect();
+        let mut pts: Vec<(Cyl, f64)> = points.iter().map(|&p| (p, self.yaw_offset_rad)).collect();
         if end == End::Goal {
             pts.reverse();
         }
-        let opts = MotionOptions {
-            yaw_offset_rad: (self.yaw_offset_rad, self.yaw_offset_rad),
-            branch: self.branch,
-            ..MotionOptions::default()
-        };
-        let traj = trajectory(self.robot, &pts, &opts).ok()?;
-        let report = check_free_motion(
+        self.world().piece_clearance(&pts, need_m)
+    }
+
+    /// The exact world on the end's branch.
+    fn world(&self) -> ExactWorld<'_> {
+        ExactWorld::new(
             self.robot,
-            self.gripper_width_m,
             self.obstacles,
+            self.gripper_width_m,
             self.floor_z_m,
-            &traj,
-            0.01,
-        );
-        (report.is_free() && report.min_clearance_m > need_m).then_some(report.min_clearance_m)
+            self.branch,
+        )
     }
 
     /// Where no straight motion leaves the end: a shortest-path search on a lattice of wrist
@@ -314,36 +300,19 @@ impl EndContext<'_> {
                 self.padding_m
             }
         };
-        let probe = ClearanceProbe::new(
-            self.robot,
-            self.gripper_width_m,
-            self.obstacles,
-            self.floor_z_m,
-        );
-        let measure = |k: [i32; 3]| -> Option<(Joints, f64)> {
-            let p = point(k);
-            let wrist = Point3::from(p.to_xyz());
-            let q = self
-                .robot
-                .ik_tool(
-                    &tool_at(self.robot, &wrist, p.phi_rad + self.yaw_offset_rad),
-                    self.branch,
-                )
-                .ok()?;
-            let d = probe.clearance_m(&q);
-            (d > need(k)).then_some((q, d))
-        };
-        let mut nodes: HashMap<[i32; 3], Option<(Joints, f64)>> = HashMap::new();
+        let world = self.world();
+        let measure = |k: Key| world.node(&point(k), self.yaw_offset_rad, need(k));
+        let mut nodes: HashMap<Key, Option<(Joints, f64)>> = HashMap::new();
         // The end itself is exactly free (checked before): the root, however small its clearance.
         let Some(root) = measure([0, 0, 0]) else {
             return Vec::new();
         };
         nodes.insert([0, 0, 0], Some(root));
-        let mut blocked: HashSet<([i32; 3], [i32; 3])> = HashSet::new();
-        let mut proven: HashSet<([i32; 3], [i32; 3])> = HashSet::new();
+        let mut blocked: HashSet<(Key, Key)> = HashSet::new();
+        let mut proven: HashSet<(Key, Key)> = HashSet::new();
         let mut exact_edges = 0;
         let mut found: Vec<EndMotion> = Vec::new();
-        for _ in 0..=MAX_LATTICE_REPAIRS {
+        for _ in 0..=MAX_REPAIRS {
             let mut best: HashMap<[i32; 3], (f64, Option<[i32; 3]>)> = HashMap::new();
             let mut heap = BinaryHeap::new();
             best.insert([0, 0, 0], (0.0, None));
@@ -365,13 +334,9 @@ impl EndContext<'_> {
                 let Some(Some((q_here, d_here))) = nodes.get(&k).cloned() else {
                     continue;
                 };
-                for dz in -1..=1 {
-                    for dy in -1..=1 {
-                        for dx in -1..=1 {
-                            if dx == 0 && dy == 0 && dz == 0 {
-                                continue;
-                            }
-                            let nk = [k[0] + dx, k[1] + dy, k[2] + dz];
+                {
+                    {
+                        for nk in neighbours(k) {
                             if nk.iter().any(|v| v.abs() > n) || blocked.contains(&(k, nk)) {
                                 continue;
                             }
@@ -389,18 +354,14 @@ impl EndContext<'_> {
                             let Some(Some((q_next, d_next))) = nodes.get(&nk) else {
                                 continue;
                             };
-                            let continuous = (0..6).all(|j| {
-                                wrap_angle(q_next[j] - q_here[j]).abs()
-                                    <= MAX_LATTICE_JOINT_STEP_RAD
-                            });
-                            if !continuous {
+                            if !continuous(&q_here, q_next) {
                                 continue;
                             }
                             if d_here + d_next <= step && !proven.contains(&(k, nk)) {
                                 // Out of a near contact the sum of clearances says nothing:
                                 // inside the end zone, prove the edge itself, a few times.
                                 let inside = xyz_dist(point(k).to_xyz(), origin) <= END_ZONE_M;
-                                if !inside || exact_edges >= MAX_LATTICE_EXACT_EDGES {
+                                if !inside || exact_edges >= MAX_EXACT_EDGES {
                                     continue;
                                 }
                                 exact_edges += 1;
@@ -508,19 +469,6 @@ impl EndContext<'_> {
         }
         out
     }
-}
-
-pub(crate) fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-/// The tool pose whose wrist centre is `wrist` with the hand pointing down, yawed by `yaw_rad`.
-pub(crate) fn tool_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> wismo_robot::Iso3 {
-    let rot = wismo_robot::math::hand_down(yaw_rad);
-    wismo_robot::Iso3::from_parts(
-        (wrist.coords - rot * robot.wrist_in_tool().coords).into(),
-        rot,
-    )
 }
 
 /// Free cells around `cell` within [`SEARCH_CELLS`] (the same arc length in φ), each with the

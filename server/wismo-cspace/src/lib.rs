@@ -75,6 +75,7 @@ mod escape;
 mod exact;
 mod fallback;
 mod grid;
+mod lattice;
 mod map;
 mod motion;
 mod obstacle;

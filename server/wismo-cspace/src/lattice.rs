@@ -1,0 +1,129 @@
+//! What the two searches in the exact geometry share (the end motions of [`crate::escape`], the
+//! whole motion of [`crate::direct`]): a lattice of wrist positions with the hand pointing down,
+//! each node one IK and one exact clearance, edges continuous in the joints, and straight wrist
+//! pieces checked continuously.
+
+use wismo_robot::math::wrap_angle;
+use wismo_robot::{Joints, KinematicState, Point3, Robot};
+
+use crate::branch::{ClearanceProbe, check_free_motion};
+use crate::grid::Cyl;
+use crate::motion::{JointTrajectory, MotionOptions, Waypoint, trajectory};
+use crate::obstacle::ExactObstacle;
+
+/// A lattice node: steps from the search's origin along x, y and z.
+pub(crate) type Key = [i32; 3];
+
+/// Edges out of a near contact that the continuous exact check may prove, per search, where the
+/// sum of the nodes' clearances says nothing (a contact a millimetre away).
+pub(crate) const MAX_EXACT_EDGES: usize = 60;
+
+/// Paths whose exact check failed on an edge, struck out and searched again, per search.
+pub(crate) const MAX_REPAIRS: usize = 8;
+
+/// The largest joint step between neighbouring nodes (larger: an IK branch jump).
+const MAX_JOINT_STEP_RAD: f64 = 0.3;
+
+/// The 26 neighbours of `k`.
+pub(crate) fn neighbours(k: Key) -> impl Iterator<Item = Key> {
+    (-1..=1).flat_map(move |dz| {
+        (-1..=1).flat_map(move |dy| {
+            (-1..=1)
+                .filter(move |&dx| dx != 0 || dy != 0 || dz != 0)
+                .map(move |dx| [k[0] + dx, k[1] + dy, k[2] + dz])
+        })
+    })
+}
+
+/// Whether two nodes' configurations are close enough in every joint to be one motion.
+pub(crate) fn continuous(a: &Joints, b: &Joints) -> bool {
+    (0..6).all(|j| wrap_angle(b[j] - a[j]).abs() <= MAX_JOINT_STEP_RAD)
+}
+
+/// The exact world as the searches see it: the robot on one branch, the obstacles, the floor.
+pub(crate) struct ExactWorld<'a> {
+    robot: &'a Robot,
+    obstacles: &'a [ExactObstacle],
+    gripper_width_m: f64,
+    floor_z_m: f64,
+    branch: KinematicState,
+    probe: ClearanceProbe<'a>,
+}
+
+impl<'a> ExactWorld<'a> {
+    pub(crate) fn new(
+        robot: &'a Robot,
+        obstacles: &'a [ExactObstacle],
+        gripper_width_m: f64,
+        floor_z_m: f64,
+        branch: KinematicState,
+    ) -> Self {
+        Self {
+            robot,
+            obstacles,
+            gripper_width_m,
+            floor_z_m,
+            branch,
+            probe: ClearanceProbe::new(robot, gripper_width_m, obstacles, floor_z_m),
+        }
+    }
+
+    /// The configuration with the wrist at `p` and the hand pointing down, yawed `yaw_offset_rad`
+    /// from φ, and its exact clearance, if the branch reaches it and the clearance exceeds
+    /// `need_m`.
+    pub(crate) fn node(&self, p: &Cyl, yaw_offset_rad: f64, need_m: f64) -> Option<(Joints, f64)> {
+        let wrist = Point3::from(p.to_xyz());
+        let q = self
+            .robot
+            .ik_tool(
+                &tool_at(self.robot, &wrist, p.phi_rad + yaw_offset_rad),
+                self.branch,
+            )
+            .ok()?;
+        let d = self.probe.clearance_m(&q);
+        (d > need_m).then_some((q, d))
+    }
+
+    /// The straight wrist pieces through `pts` (each with its yaw offset, turning from one to
+    /// the next), at rest at every point.
+    pub(crate) fn piece(&self, pts: &[(Cyl, f64)]) -> Option<JointTrajectory> {
+        let (first, last) = (pts.first()?, pts.last()?);
+        let opts = MotionOptions {
+            yaw_offset_rad: (first.1, last.1),
+            branch: self.branch,
+            ..MotionOptions::default()
+        };
+        let waypoints: Vec<Waypoint> = pts.iter().map(|&(wrist, _)| Waypoint { wrist }).collect();
+        trajectory(self.robot, &waypoints, &opts).ok()
+    }
+
+    /// The least exact clearance of the motion through `pts` ([`ExactWorld::piece`]), if it is
+    /// exactly free (obstacles, floor, pedestal, self-contact, continuously) and keeps more than
+    /// `need_m`.
+    pub(crate) fn piece_clearance(&self, pts: &[(Cyl, f64)], need_m: f64) -> Option<f64> {
+        let traj = self.piece(pts)?;
+        let report = check_free_motion(
+            self.robot,
+            self.gripper_width_m,
+            self.obstacles,
+            self.floor_z_m,
+            &traj,
+            0.01,
+        );
+        (report.is_free() && report.min_clearance_m > need_m).then_some(report.min_clearance_m)
+    }
+}
+
+/// Distance between two points, metres.
+pub(crate) fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// The tool pose whose wrist centre is `wrist` with the hand pointing down, yawed by `yaw_rad`.
+pub(crate) fn tool_at(robot: &Robot, wrist: &Point3, yaw_rad: f64) -> wismo_robot::Iso3 {
+    let rot = wismo_robot::math::hand_down(yaw_rad);
+    wismo_robot::Iso3::from_parts(
+        (wrist.coords - rot * robot.wrist_in_tool().coords).into(),
+        rot,
+    )
+}
