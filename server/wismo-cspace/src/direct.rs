@@ -22,7 +22,7 @@ use wismo_robot::{Joints, KinematicState, Robot};
 use crate::escape::END_ZONE_M;
 use crate::grid::Cyl;
 use crate::lattice::{
-    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, neighbours, xyz_dist,
+    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, lattice_point, neighbours, xyz_dist,
 };
 use crate::motion::JointTrajectory;
 use crate::obstacle::ExactObstacle;
@@ -67,18 +67,7 @@ impl DirectSearch<'_> {
         let goal = to.to_xyz();
         let total = xyz_dist(origin, goal).max(1e-9);
         let h = STEP_M;
-        let point = |k: Key| -> Cyl {
-            if k == [0, 0, 0] {
-                return from;
-            }
-            let mut c = Cyl::from_xyz([
-                origin[0] + h * f64::from(k[0]),
-                origin[1] + h * f64::from(k[1]),
-                origin[2] + h * f64::from(k[2]),
-            ]);
-            c.phi_rad = from.phi_rad + wrap_angle(c.phi_rad - from.phi_rad);
-            c
-        };
+        let point = |k: Key| lattice_point(from, h, k);
         let (y0, y1) = self.yaw_offset_rad;
         let yaw_at = |p: &Cyl| -> f64 {
             let f = (xyz_dist(p.to_xyz(), goal) / total).clamp(0.0, 1.0);

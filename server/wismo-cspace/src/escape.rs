@@ -15,7 +15,8 @@ use wismo_robot::{Joints, KinematicState, Point3, Robot};
 use crate::branch::{ConfigurationClearance, configuration_clearance};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::lattice::{
-    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, neighbours, tool_at, xyz_dist,
+    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, lattice_point, neighbours, tool_at,
+    xyz_dist,
 };
 use crate::obstacle::ExactObstacle;
 use crate::plan::{Forbidden, GridView};
@@ -171,6 +172,7 @@ impl EndContext<'_> {
             });
         }
         let forbidden = view.why_forbidden(cell);
+        let world = self.world();
         let mut found = Vec::new();
         let mut tries = candidates(view, &spec, exact, cell);
         tries.retain(|t| t.0 <= END_ZONE_M);
@@ -202,7 +204,7 @@ impl EndContext<'_> {
             }
         }
         for (d, c, q) in tries {
-            if let Some(clear) = self.line_clearance(end, &[exact, q], 0.0) {
+            if let Some(clear) = self.line_clearance(&world, end, &[exact, q], 0.0) {
                 found.push(EndMotion {
                     end,
                     exact_wrist_m: exact.to_xyz(),
@@ -219,7 +221,7 @@ impl EndContext<'_> {
             }
         }
         if found.is_empty() && self.lattice {
-            found = self.lattice_escapes(view, end, exact, &forbidden, wanted);
+            found = self.lattice_escapes(&world, view, end, exact, &forbidden, wanted);
         }
         if found.is_empty() {
             return Err(EndRefusal::NoEscape {
@@ -238,12 +240,18 @@ impl EndContext<'_> {
 impl EndContext<'_> {
     /// The least exact clearance of the wrist motion along `points` (from the end outwards;
     /// reversed for an approach), or `None` if it is not exactly free or not reachable.
-    fn line_clearance(&self, end: End, points: &[Cyl], need_m: f64) -> Option<f64> {
+    fn line_clearance(
+        &self,
+        world: &ExactWorld<'_>,
+        end: End,
+        points: &[Cyl],
+        need_m: f64,
+    ) -> Option<f64> {
         let mut pts: Vec<(Cyl, f64)> = points.iter().map(|&p| (p, self.yaw_offset_rad)).collect();
         if end == End::Goal {
             pts.reverse();
         }
-        self.world().piece_clearance(&pts, need_m)
+        world.piece_clearance(&pts, need_m)
     }
 
     /// The exact world on the end's branch.
@@ -269,6 +277,7 @@ impl EndContext<'_> {
     /// by lattice index).
     fn lattice_escapes(
         &self,
+        world: &ExactWorld<'_>,
         view: &impl GridView,
         end: End,
         exact: Cyl,
@@ -281,18 +290,7 @@ impl EndContext<'_> {
         let h = (0.5 * spec.dr_m.min(spec.dz_m)).clamp(MIN_LATTICE_STEP_M, MAX_LATTICE_STEP_M);
         let n = (MAX_END_MOTION_M / h).ceil() as i32;
         let origin = exact.to_xyz();
-        let point = |k: [i32; 3]| {
-            if k == [0, 0, 0] {
-                return exact;
-            }
-            let mut c = Cyl::from_xyz([
-                origin[0] + h * f64::from(k[0]),
-                origin[1] + h * f64::from(k[1]),
-                origin[2] + h * f64::from(k[2]),
-            ]);
-            c.phi_rad = exact.phi_rad + wrap_angle(c.phi_rad - exact.phi_rad);
-            c
-        };
+        let point = |k: Key| lattice_point(exact, h, k);
         let need = |k: [i32; 3]| {
             if xyz_dist(point(k).to_xyz(), origin) <= END_ZONE_M {
                 0.0
@@ -300,7 +298,6 @@ impl EndContext<'_> {
                 self.padding_m
             }
         };
-        let world = self.world();
         let measure = |k: Key| world.node(&point(k), self.yaw_offset_rad, need(k));
         let mut nodes: HashMap<Key, Option<(Joints, f64)>> = HashMap::new();
         // The end itself is exactly free (checked before): the root, however small its clearance.
@@ -367,7 +364,12 @@ impl EndContext<'_> {
                                 exact_edges += 1;
                                 let edge_need = need(k).min(need(nk));
                                 if self
-                                    .line_clearance(End::Start, &[point(k), point(nk)], edge_need)
+                                    .line_clearance(
+                                        world,
+                                        End::Start,
+                                        &[point(k), point(nk)],
+                                        edge_need,
+                                    )
                                     .is_none()
                                 {
                                     blocked.insert((k, nk));
@@ -399,7 +401,7 @@ impl EndContext<'_> {
                     continue;
                 }
                 let edge_need = need(w[0]).min(need(w[1]));
-                match self.line_clearance(end, &[point(w[0]), point(w[1])], edge_need) {
+                match self.line_clearance(world, end, &[point(w[0]), point(w[1])], edge_need) {
                     Some(c) => clear = clear.min(c),
                     None => {
                         failed = Some((w[0], w[1]));
@@ -413,7 +415,7 @@ impl EndContext<'_> {
             }
             let zone = |p: &Cyl| xyz_dist(p.to_xyz(), origin) <= END_ZONE_M;
             let pts: Vec<Cyl> = chain.iter().map(|&k| point(k)).collect();
-            let pts = self.shorten(end, pts, &zone, &mut clear);
+            let pts = self.shorten(world, end, pts, &zone, &mut clear);
             let length_m = pts
                 .windows(2)
                 .map(|w| xyz_dist(w[0].to_xyz(), w[1].to_xyz()))
@@ -447,6 +449,7 @@ impl EndContext<'_> {
     /// of the pieces taken.
     fn shorten(
         &self,
+        world: &ExactWorld<'_>,
         end: End,
         pts: Vec<Cyl>,
         zone: &impl Fn(&Cyl) -> bool,
@@ -458,7 +461,7 @@ impl EndContext<'_> {
             let mut j = pts.len() - 1;
             while j > i + 1 {
                 let need = if zone(&pts[j]) { 0.0 } else { self.padding_m };
-                if let Some(c) = self.line_clearance(end, &[pts[i], pts[j]], need) {
+                if let Some(c) = self.line_clearance(world, end, &[pts[i], pts[j]], need) {
                     *clear = clear.min(c);
                     break;
                 }

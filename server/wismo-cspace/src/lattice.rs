@@ -24,6 +24,22 @@ pub(crate) const MAX_REPAIRS: usize = 8;
 /// The largest joint step between neighbouring nodes (larger: an IK branch jump).
 const MAX_JOINT_STEP_RAD: f64 = 0.3;
 
+/// The wrist position of node `k` on the lattice of spacing `h_m` around `origin` (the origin
+/// itself at `[0, 0, 0]`), φ unwrapped next to the origin's.
+pub(crate) fn lattice_point(origin: Cyl, h_m: f64, k: Key) -> Cyl {
+    if k == [0, 0, 0] {
+        return origin;
+    }
+    let o = origin.to_xyz();
+    let mut c = Cyl::from_xyz([
+        o[0] + h_m * f64::from(k[0]),
+        o[1] + h_m * f64::from(k[1]),
+        o[2] + h_m * f64::from(k[2]),
+    ]);
+    c.phi_rad = origin.phi_rad + wrap_angle(c.phi_rad - origin.phi_rad);
+    c
+}
+
 /// The 26 neighbours of `k`.
 pub(crate) fn neighbours(k: Key) -> impl Iterator<Item = Key> {
     (-1..=1).flat_map(move |dz| {
