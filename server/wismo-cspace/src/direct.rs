@@ -180,25 +180,21 @@ impl DirectSearch<'_> {
             chain.reverse();
             let pts: Vec<(Cyl, f64)> = chain.iter().map(|&k| (at(k), yaw_of(k))).collect();
             let mut failed = None;
-            let mut clear = f64::INFINITY;
             for (i, w) in pts.windows(2).enumerate() {
                 if proven.contains(&(chain[i], chain[i + 1])) {
                     continue;
                 }
                 let need_m = need(&w[0].0).min(need(&w[1].0));
-                match world.piece_clearance(w, need_m) {
-                    Some(c) => clear = clear.min(c),
-                    None => {
-                        failed = Some((chain[i], chain[i + 1]));
-                        break;
-                    }
+                if world.piece_clearance(w, need_m).is_none() {
+                    failed = Some((chain[i], chain[i + 1]));
+                    break;
                 }
             }
             if let Some(edge) = failed {
                 blocked.insert(edge);
                 continue;
             }
-            let pts = self.shorten(pts, &|p: &Cyl| near_end(p), &world, &mut clear);
+            let pts = self.shorten(pts, &|p: &Cyl| near_end(p), &world);
             let mut pieces = Vec::new();
             for w in pts.windows(2) {
                 pieces.push(world.piece(w)?);
@@ -237,14 +233,13 @@ impl DirectSearch<'_> {
     /// unless both its ends lie next to an end of the motion): from each point the farthest of
     /// a halving series of later points whose piece passes, a piece first sampled at the
     /// lattice's spacing (one IK and one clearance each) before its continuous check, at most
-    /// [`MAX_SHORTEN_CHECKS`] continuous checks in all. Lowers `clear` to the least clearance
-    /// of the pieces taken.
+    /// [`MAX_SHORTEN_CHECKS`] continuous checks in all (the plan's exact check reports the
+    /// clearance).
     fn shorten(
         &self,
         pts: Vec<(Cyl, f64)>,
         near_end: &impl Fn(&Cyl) -> bool,
         world: &ExactWorld<'_>,
-        clear: &mut f64,
     ) -> Vec<(Cyl, f64)> {
         let mut out = vec![pts[0]];
         let mut checks = 0;
@@ -262,8 +257,7 @@ impl DirectSearch<'_> {
                 };
                 if samples_pass(&pts[i], &pts[j], need_m, world) {
                     checks += 1;
-                    if let Some(c) = world.piece_clearance(&[pts[i], pts[j]], need_m) {
-                        *clear = clear.min(c);
+                    if world.piece_clearance(&[pts[i], pts[j]], need_m).is_some() {
                         taken = j;
                         break;
                     }
