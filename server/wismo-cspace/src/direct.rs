@@ -101,6 +101,18 @@ impl DirectSearch<'_> {
         let mut nodes: HashMap<Key, Option<(Joints, f64)>> = HashMap::new();
         nodes.insert([0, 0, 0], Some((q_from, d_from)));
         nodes.insert(GOAL, Some((q_to, d_to)));
+        // The heuristic: the straight distance, or the arc the wrist must sweep round the base
+        // where that is longer. J1 cannot turn past its limits, so the azimuth still to go is
+        // the one J1's own travel gives (the offset between J1 and φ, which a shoulder offset
+        // makes depend on the node, taken on the short turn): behind the base, a goal a few
+        // centimetres across J1's limit is most of a turn away, and the search goes round
+        // instead of filling the space in front of the limit first.
+        let heuristic = |p: &Cyl, q: &Joints| {
+            let straight = xyz_dist(p.to_xyz(), goal);
+            let sweep =
+                (q_to[0] - q[0]) - wrap_angle((q_to[0] - goal_to.phi_rad) - (q[0] - p.phi_rad));
+            straight.max(p.r_m.min(goal_to.r_m) * sweep.abs())
+        };
         let mut blocked: HashSet<(Key, Key)> = HashSet::new();
         let mut proven: HashSet<(Key, Key)> = HashSet::new();
         let mut exact_edges = 0;
@@ -108,7 +120,7 @@ impl DirectSearch<'_> {
             let mut best: HashMap<Key, (f64, Option<Key>)> = HashMap::new();
             let mut heap = BinaryHeap::new();
             best.insert([0, 0, 0], (0.0, None));
-            heap.push(Reverse((total.to_bits(), [0i32; 3])));
+            heap.push(Reverse((heuristic(&from, &q_from).to_bits(), [0i32; 3])));
             let mut reached = false;
             while let Some(Reverse((_, k))) = heap.pop() {
                 if k == GOAL {
@@ -164,7 +176,7 @@ impl DirectSearch<'_> {
                         proven.insert((k, nk));
                     }
                     best.insert(nk, (nc, Some(k)));
-                    let f = nc + xyz_dist(there.to_xyz(), goal);
+                    let f = nc + heuristic(&there, q_next);
                     heap.push(Reverse((f.to_bits(), nk)));
                 }
             }
@@ -178,7 +190,16 @@ impl DirectSearch<'_> {
                 cur = p;
             }
             chain.reverse();
-            let pts: Vec<(Cyl, f64)> = chain.iter().map(|&k| (at(k), yaw_of(k))).collect();
+            // φ along the chain, each node on the turn nearest its predecessor's (the lattice's
+            // φ is unwrapped around the origin; a path round the base crosses the seam).
+            let mut pts: Vec<(Cyl, f64)> = Vec::with_capacity(chain.len());
+            for &k in &chain {
+                let mut p = at(k);
+                if let Some((prev, _)) = pts.last() {
+                    p.phi_rad = prev.phi_rad + wrap_angle(p.phi_rad - prev.phi_rad);
+                }
+                pts.push((p, yaw_of(k)));
+            }
             let mut failed = None;
             for (i, w) in pts.windows(2).enumerate() {
                 if proven.contains(&(chain[i], chain[i + 1])) {

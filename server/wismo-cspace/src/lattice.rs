@@ -101,7 +101,11 @@ impl<'a> ExactWorld<'a> {
     }
 
     /// The straight wrist pieces through `pts` (each with its yaw offset, turning from one to
-    /// the next), at rest at every point.
+    /// the next), at rest at every point. Each point's φ is taken on the turn nearest the
+    /// previous point's: lattice points are unwrapped around the search's origin, and a path
+    /// that goes round the base the long way crosses the seam opposite it, where φ of two
+    /// neighbouring nodes differs by a whole turn (a piece through it would sweep the wrist all
+    /// the way round).
     pub(crate) fn piece(&self, pts: &[(Cyl, f64)]) -> Option<JointTrajectory> {
         let (first, last) = (pts.first()?, pts.last()?);
         let opts = MotionOptions {
@@ -109,7 +113,13 @@ impl<'a> ExactWorld<'a> {
             branch: self.branch,
             ..MotionOptions::default()
         };
-        let waypoints: Vec<Waypoint> = pts.iter().map(|&(wrist, _)| Waypoint { wrist }).collect();
+        let mut waypoints: Vec<Waypoint> = Vec::with_capacity(pts.len());
+        for &(mut wrist, _) in pts {
+            if let Some(prev) = waypoints.last() {
+                wrist.phi_rad = prev.wrist.phi_rad + wrap_angle(wrist.phi_rad - prev.wrist.phi_rad);
+            }
+            waypoints.push(Waypoint { wrist });
+        }
         trajectory(self.robot, &waypoints, &opts).ok()
     }
 
