@@ -3,13 +3,17 @@
 //! connect the ends (ends crowded by obstacles, narrow passages next to the arm's limits).
 //!
 //! The same rules as an end motion ([`crate::escape`]): within [`END_ZONE_M`] of either end the
-//! arm may pass as close as is exactly free, elsewhere it keeps the map's padding. The hand
-//! points down; its yaw offset turns from the start's to the goal's with the distance still to
-//! go, so every lattice node has one configuration. A* on the lattice (26 neighbours, wrist
-//! travel as cost, the straight distance to the goal as heuristic), nodes measured once (one IK
-//! and one exact clearance each), an edge taken when its ends are continuous in the joints and
-//! their clearances together exceed its length (or, next to an end, when the continuous exact
-//! check proves it); the path is then checked edge by edge with the continuous exact check,
+//! arm may pass as close as is exactly free, elsewhere it keeps the map's padding (and nodes a
+//! millimetre more, [`NODE_MARGIN_M`]). The hand points down; its yaw offset follows a schedule,
+//! turning from the start's to the goal's with the distance still to go, and may deviate from
+//! it in steps where an obstacle is in the way of the hand (a node is a lattice point and a
+//! deviation). A* on the lattice (26 neighbours at the same deviation and a turn of the hand in
+//! place, wrist travel and turning as cost, as heuristic the straight distance to the goal or
+//! the arc round the base that J1's travel makes longer, plus the deviation to turn back),
+//! nodes measured once (one IK and one exact clearance each), an edge taken when its ends are
+//! continuous in the joints and their clearances together exceed what it sweeps (its length; for
+//! a turn, the hand's reach times the angle), or, next to an end, when the continuous exact
+//! check proves it; the path is then checked edge by edge with the continuous exact check,
 //! repaired where an edge fails, and shortened where a straight piece is exactly free.
 //! Deterministic (ties by lattice index).
 
@@ -22,7 +26,8 @@ use wismo_robot::{Joints, KinematicState, Robot};
 use crate::escape::END_ZONE_M;
 use crate::grid::Cyl;
 use crate::lattice::{
-    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, lattice_point, neighbours, xyz_dist,
+    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point,
+    neighbours, xyz_dist,
 };
 use crate::motion::JointTrajectory;
 use crate::obstacle::ExactObstacle;
@@ -32,6 +37,20 @@ const STEP_M: f64 = 0.025;
 
 /// Lattice nodes measured before the search gives up.
 const MAX_NODES: usize = 20_000;
+
+/// A step of the hand's yaw away from the schedule, radians.
+const YAW_STEP_RAD: f64 = 0.2;
+
+/// The largest deviation from the schedule, in yaw steps (about 90°).
+const MAX_YAW_DEVIATION: i32 = 8;
+
+/// What turning the hand costs in the search, metres of wrist travel per radian (the
+/// reference's metric weighs yaw the same way).
+const YAW_COST_M_PER_RAD: f64 = 0.1;
+
+/// A node of the search: a lattice point (steps along x, y and z) and the hand's yaw deviation
+/// from the schedule (in [`YAW_STEP_RAD`]s).
+type Node = [i32; 4];
 
 /// Continuous exact checks the shortening of a path found may spend.
 const MAX_SHORTEN_CHECKS: usize = 24;
@@ -85,167 +104,206 @@ impl DirectSearch<'_> {
             self.floor_z_m,
             self.branch,
         );
-        let measure = |p: &Cyl, yaw: f64| world.node(p, yaw, need(p));
+        let measure = |p: &Cyl, yaw: f64| {
+            let margin = if near_end(p) { 0.0 } else { NODE_MARGIN_M };
+            world.node(p, yaw, need(p) + margin)
+        };
         let (q_from, d_from) = measure(&from, y0)?;
         let mut goal_to = to;
         goal_to.phi_rad = from.phi_rad + wrap_angle(to.phi_rad - from.phi_rad);
         let (q_to, d_to) = measure(&goal_to, y1)?;
-        // Nodes: `None` = not usable; the goal is the key `GOAL`, off the lattice.
-        const GOAL: Key = [i32::MAX, i32::MAX, i32::MAX];
-        let at = |k: Key| if k == GOAL { goal_to } else { point(k) };
-        let yaw_of = |k: Key| match k {
-            [0, 0, 0] => y0,
-            GOAL => y1,
-            _ => yaw_at(&point(k)),
+        // Nodes: a lattice point and a deviation of the hand's yaw from the schedule, in
+        // [`YAW_STEP_RAD`]s (`None` = not usable); the goal is the key `GOAL`, off the lattice.
+        const GOAL: Node = [i32::MAX; 4];
+        const START: Node = [0; 4];
+        let at = |k: Node| {
+            if k == GOAL {
+                goal_to
+            } else {
+                point([k[0], k[1], k[2]])
+            }
         };
-        let mut nodes: HashMap<Key, Option<(Joints, f64)>> = HashMap::new();
-        nodes.insert([0, 0, 0], Some((q_from, d_from)));
+        let yaw_of = |k: Node| match k {
+            START => y0,
+            GOAL => y1,
+            _ => yaw_at(&at(k)) + f64::from(k[3]) * YAW_STEP_RAD,
+        };
+        // What the hand sweeps on a turn of one yaw step: its farthest point from the wrist.
+        let turn_sweep_m =
+            YAW_STEP_RAD * (self.robot.wrist_in_tool().coords.norm() + self.gripper_width_m);
+        let mut nodes: HashMap<Node, Option<(Joints, f64)>> = HashMap::new();
+        nodes.insert(START, Some((q_from, d_from)));
         nodes.insert(GOAL, Some((q_to, d_to)));
         // The heuristic: the straight distance, or the arc the wrist must sweep round the base
         // where that is longer. J1 cannot turn past its limits, so the azimuth still to go is
         // the one J1's own travel gives (the offset between J1 and φ, which a shoulder offset
         // makes depend on the node, taken on the short turn): behind the base, a goal a few
         // centimetres across J1's limit is most of a turn away, and the search goes round
-        // instead of filling the space in front of the limit first.
-        let heuristic = |p: &Cyl, q: &Joints| {
+        // instead of filling the space in front of the limit first. A yaw deviation must be
+        // turned back before the goal.
+        let heuristic = |k: Node, q: &Joints| {
+            let p = at(k);
             let straight = xyz_dist(p.to_xyz(), goal);
             let sweep =
                 (q_to[0] - q[0]) - wrap_angle((q_to[0] - goal_to.phi_rad) - (q[0] - p.phi_rad));
+            let deviation = if k == GOAL { 0 } else { k[3].unsigned_abs() };
             straight.max(p.r_m.min(goal_to.r_m) * sweep.abs())
+                + f64::from(deviation) * YAW_STEP_RAD * YAW_COST_M_PER_RAD
         };
-        let mut blocked: HashSet<(Key, Key)> = HashSet::new();
-        let mut proven: HashSet<(Key, Key)> = HashSet::new();
+        let mut blocked: HashSet<(Node, Node)> = HashSet::new();
+        let mut proven: HashSet<(Node, Node)> = HashSet::new();
         let mut exact_edges = 0;
-        for _ in 0..=MAX_REPAIRS {
-            let mut best: HashMap<Key, (f64, Option<Key>)> = HashMap::new();
-            let mut heap = BinaryHeap::new();
-            best.insert([0, 0, 0], (0.0, None));
-            heap.push(Reverse((heuristic(&from, &q_from).to_bits(), [0i32; 3])));
-            let mut reached = false;
-            while let Some(Reverse((_, k))) = heap.pop() {
-                if k == GOAL {
-                    reached = true;
-                    break;
-                }
-                let cost = best.get(&k).map_or(f64::INFINITY, |b| b.0);
-                let Some(Some((q_here, d_here))) = nodes.get(&k).cloned() else {
-                    continue;
-                };
-                let here = point(k);
-                let mut next: Vec<Key> = neighbours(k).collect();
-                if xyz_dist(here.to_xyz(), goal) <= 1.5 * h * 3f64.sqrt() {
-                    next.push(GOAL);
-                }
-                for nk in next {
-                    if blocked.contains(&(k, nk)) {
-                        continue;
+        // First with the hand on its schedule; where that finds nothing, again with the hand
+        // free to deviate from it (the nodes measured so far kept, a budget of its own).
+        'passes: for max_deviation in [0, MAX_YAW_DEVIATION] {
+            let budget = nodes.len() + MAX_NODES;
+            for _ in 0..=MAX_REPAIRS {
+                let mut best: HashMap<Node, (f64, Option<Node>)> = HashMap::new();
+                let mut heap = BinaryHeap::new();
+                best.insert(START, (0.0, None));
+                heap.push(Reverse((heuristic(START, &q_from).to_bits(), START)));
+                let mut reached = false;
+                while let Some(Reverse((_, k))) = heap.pop() {
+                    if k == GOAL {
+                        reached = true;
+                        break;
                     }
-                    let there = at(nk);
-                    let step = xyz_dist(here.to_xyz(), there.to_xyz());
-                    let nc = cost + step;
-                    if best.get(&nk).is_some_and(|b| b.0 <= nc) {
-                        continue;
-                    }
-                    if !nodes.contains_key(&nk) {
-                        if nodes.len() >= MAX_NODES {
-                            continue;
-                        }
-                        nodes.insert(nk, measure(&there, yaw_at(&there)));
-                    }
-                    let Some(Some((q_next, d_next))) = nodes.get(&nk) else {
+                    let cost = best.get(&k).map_or(f64::INFINITY, |b| b.0);
+                    let Some(Some((q_here, d_here))) = nodes.get(&k).cloned() else {
                         continue;
                     };
-                    if !continuous(&q_here, q_next) {
+                    let here = at(k);
+                    // The 26 lattice neighbours at the same deviation, then the hand turned one
+                    // step either way where it stands.
+                    let mut next: Vec<Node> = neighbours([k[0], k[1], k[2]])
+                        .map(|n| [n[0], n[1], n[2], k[3]])
+                        .collect();
+                    for dw in [-1, 1] {
+                        if (k[3] + dw).abs() <= max_deviation {
+                            next.push([k[0], k[1], k[2], k[3] + dw]);
+                        }
+                    }
+                    if k[3].abs() <= 1 && xyz_dist(here.to_xyz(), goal) <= 1.5 * h * 3f64.sqrt() {
+                        next.push(GOAL);
+                    }
+                    for nk in next {
+                        if blocked.contains(&(k, nk)) {
+                            continue;
+                        }
+                        let there = at(nk);
+                        let turn = nk != GOAL && nk[..3] == k[..3];
+                        let (step, sweep) = if turn {
+                            (YAW_STEP_RAD * YAW_COST_M_PER_RAD, turn_sweep_m)
+                        } else {
+                            let d = xyz_dist(here.to_xyz(), there.to_xyz());
+                            (d, d)
+                        };
+                        let nc = cost + step;
+                        if best.get(&nk).is_some_and(|b| b.0 <= nc) {
+                            continue;
+                        }
+                        if !nodes.contains_key(&nk) {
+                            if nodes.len() >= budget {
+                                continue;
+                            }
+                            nodes.insert(nk, measure(&there, yaw_of(nk)));
+                        }
+                        let Some(Some((q_next, d_next))) = nodes.get(&nk) else {
+                            continue;
+                        };
+                        if !continuous(&q_here, q_next) {
+                            continue;
+                        }
+                        if d_here + d_next <= sweep && !proven.contains(&(k, nk)) {
+                            // Out of a near contact next to an end the sum of clearances says
+                            // nothing: prove the edge itself, a few times.
+                            if !(near_end(&here) && exact_edges < MAX_EXACT_EDGES) {
+                                continue;
+                            }
+                            exact_edges += 1;
+                            let need_m = need(&here).min(need(&there));
+                            if world
+                                .piece_clearance(&[(here, yaw_of(k)), (there, yaw_of(nk))], need_m)
+                                .is_none()
+                            {
+                                blocked.insert((k, nk));
+                                continue;
+                            }
+                            proven.insert((k, nk));
+                        }
+                        best.insert(nk, (nc, Some(k)));
+                        let f = nc + heuristic(nk, q_next);
+                        heap.push(Reverse((f.to_bits(), nk)));
+                    }
+                }
+                if !reached {
+                    continue 'passes;
+                }
+                let mut chain = vec![GOAL];
+                let mut cur = GOAL;
+                while let Some(p) = best.get(&cur).and_then(|b| b.1) {
+                    chain.push(p);
+                    cur = p;
+                }
+                chain.reverse();
+                // φ along the chain, each node on the turn nearest its predecessor's (the lattice's
+                // φ is unwrapped around the origin; a path round the base crosses the seam).
+                let mut pts: Vec<(Cyl, f64)> = Vec::with_capacity(chain.len());
+                for &k in &chain {
+                    let mut p = at(k);
+                    if let Some((prev, _)) = pts.last() {
+                        p.phi_rad = prev.phi_rad + wrap_angle(p.phi_rad - prev.phi_rad);
+                    }
+                    pts.push((p, yaw_of(k)));
+                }
+                let mut failed = None;
+                for (i, w) in pts.windows(2).enumerate() {
+                    if proven.contains(&(chain[i], chain[i + 1])) {
                         continue;
                     }
-                    if d_here + d_next <= step && !proven.contains(&(k, nk)) {
-                        // Out of a near contact next to an end the sum of clearances says
-                        // nothing: prove the edge itself, a few times.
-                        if !(near_end(&here) && exact_edges < MAX_EXACT_EDGES) {
-                            continue;
-                        }
-                        exact_edges += 1;
-                        let need_m = need(&here).min(need(&there));
-                        if world
-                            .piece_clearance(&[(here, yaw_of(k)), (there, yaw_of(nk))], need_m)
-                            .is_none()
-                        {
-                            blocked.insert((k, nk));
-                            continue;
-                        }
-                        proven.insert((k, nk));
+                    let need_m = need(&w[0].0).min(need(&w[1].0));
+                    if world.piece_clearance(w, need_m).is_none() {
+                        failed = Some((chain[i], chain[i + 1]));
+                        break;
                     }
-                    best.insert(nk, (nc, Some(k)));
-                    let f = nc + heuristic(&there, q_next);
-                    heap.push(Reverse((f.to_bits(), nk)));
                 }
-            }
-            if !reached {
-                return None;
-            }
-            let mut chain = vec![GOAL];
-            let mut cur = GOAL;
-            while let Some(p) = best.get(&cur).and_then(|b| b.1) {
-                chain.push(p);
-                cur = p;
-            }
-            chain.reverse();
-            // φ along the chain, each node on the turn nearest its predecessor's (the lattice's
-            // φ is unwrapped around the origin; a path round the base crosses the seam).
-            let mut pts: Vec<(Cyl, f64)> = Vec::with_capacity(chain.len());
-            for &k in &chain {
-                let mut p = at(k);
-                if let Some((prev, _)) = pts.last() {
-                    p.phi_rad = prev.phi_rad + wrap_angle(p.phi_rad - prev.phi_rad);
-                }
-                pts.push((p, yaw_of(k)));
-            }
-            let mut failed = None;
-            for (i, w) in pts.windows(2).enumerate() {
-                if proven.contains(&(chain[i], chain[i + 1])) {
+                if let Some(edge) = failed {
+                    blocked.insert(edge);
                     continue;
                 }
-                let need_m = need(&w[0].0).min(need(&w[1].0));
-                if world.piece_clearance(w, need_m).is_none() {
-                    failed = Some((chain[i], chain[i + 1]));
-                    break;
+                let pts = self.shorten(pts, &|p: &Cyl| near_end(p), &world);
+                let mut pieces = Vec::new();
+                for w in pts.windows(2) {
+                    pieces.push(world.piece(w)?);
                 }
-            }
-            if let Some(edge) = failed {
-                blocked.insert(edge);
-                continue;
-            }
-            let pts = self.shorten(pts, &|p: &Cyl| near_end(p), &world);
-            let mut pieces = Vec::new();
-            for w in pts.windows(2) {
-                pieces.push(world.piece(w)?);
-            }
-            let mut traj = JointTrajectory::default();
-            for p in &pieces {
-                let mut p = p.clone();
-                if let (Some(last), Some(first)) = (traj.q_rad.last(), p.q_rad.first().copied()) {
-                    for j in 0..6 {
-                        let turns = ((last[j] - first[j]) / std::f64::consts::TAU).round();
-                        for q in &mut p.q_rad {
-                            q[j] += turns * std::f64::consts::TAU;
+                let mut traj = JointTrajectory::default();
+                for p in &pieces {
+                    let mut p = p.clone();
+                    if let (Some(last), Some(first)) = (traj.q_rad.last(), p.q_rad.first().copied())
+                    {
+                        for j in 0..6 {
+                            let turns = ((last[j] - first[j]) / std::f64::consts::TAU).round();
+                            for q in &mut p.q_rad {
+                                q[j] += turns * std::f64::consts::TAU;
+                            }
                         }
                     }
+                    traj.append(&p);
                 }
-                traj.append(&p);
+                let length_m = pts
+                    .windows(2)
+                    .map(|w| xyz_dist(w[0].0.to_xyz(), w[1].0.to_xyz()))
+                    .sum();
+                let mut points = pts;
+                if let Some(last) = points.last_mut() {
+                    last.0 = to;
+                }
+                return Some(DirectMotion {
+                    points,
+                    trajectory: traj,
+                    length_m,
+                });
             }
-            let length_m = pts
-                .windows(2)
-                .map(|w| xyz_dist(w[0].0.to_xyz(), w[1].0.to_xyz()))
-                .sum();
-            let mut points = pts;
-            if let Some(last) = points.last_mut() {
-                last.0 = to;
-            }
-            return Some(DirectMotion {
-                points,
-                trajectory: traj,
-                length_m,
-            });
         }
         None
     }

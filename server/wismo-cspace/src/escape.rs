@@ -15,8 +15,8 @@ use wismo_robot::{Joints, KinematicState, Point3, Robot};
 use crate::branch::{ConfigurationClearance, configuration_clearance};
 use crate::grid::{CCell, Cyl, GridSpec};
 use crate::lattice::{
-    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, continuous, lattice_point, neighbours, tool_at,
-    xyz_dist,
+    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point,
+    neighbours, tool_at, xyz_dist,
 };
 use crate::obstacle::ExactObstacle;
 use crate::plan::{Forbidden, GridView};
@@ -298,7 +298,10 @@ impl EndContext<'_> {
                 self.padding_m
             }
         };
-        let measure = |k: Key| world.node(&point(k), self.yaw_offset_rad, need(k));
+        let measure = |k: Key| {
+            let margin = if need(k) > 0.0 { NODE_MARGIN_M } else { 0.0 };
+            world.node(&point(k), self.yaw_offset_rad, need(k) + margin)
+        };
         let mut nodes: HashMap<Key, Option<(Joints, f64)>> = HashMap::new();
         // The end itself is exactly free (checked before): the root, however small its clearance.
         let Some(root) = measure([0, 0, 0]) else {

@@ -21,6 +21,13 @@ pub(crate) const MAX_EXACT_EDGES: usize = 60;
 /// Paths whose exact check failed on an edge, struck out and searched again, per search.
 pub(crate) const MAX_REPAIRS: usize = 8;
 
+/// What a node beyond the end zone keeps above the padding, metres. A path that runs along a
+/// surface at exactly the padding passes a few micrometres closer between its nodes (a straight
+/// (r, φ, z) piece bows, the links move on arcs), so every one of its edges fails the exact
+/// check and the search strikes them out one by one; a node this much farther away has edges
+/// that hold.
+pub(crate) const NODE_MARGIN_M: f64 = 1e-3;
+
 /// The largest joint step between neighbouring nodes (larger: an IK branch jump).
 const MAX_JOINT_STEP_RAD: f64 = 0.3;
 

@@ -299,7 +299,16 @@ pub fn trajectory(
         .windows(2)
         .map(|w| cyl_segment_length(w[0].wrist, w[1].wrist))
         .collect();
-    let total: f64 = seg_len.iter().sum::<f64>().max(1e-12);
+    let total: f64 = seg_len.iter().sum::<f64>();
+    // The share of the hand's turn done at parameter `s` of segment `k`: by wrist travel, or
+    // by segment where the wrist does not travel (the hand turns in place).
+    let share = |k: usize, travelled: f64, s: f64| {
+        if total > 1e-9 {
+            (travelled + s * seg_len[k]) / total
+        } else {
+            (k as f64 + s) / seg_len.len() as f64
+        }
+    };
     let mut out = JointTrajectory::default();
     let mut travelled = 0.0;
     let mut t_offset = 0.0;
@@ -310,7 +319,8 @@ pub fn trajectory(
         // (φ plus the offset turning from the start's to the goal's) turns at most
         // MAX_YAW_STEP_RAD between two: a turn of the hand on a short path is not a jump.
         let turn = (b.phi_rad - a.phi_rad)
-            + seg_len[k] / total * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
+            + (share(k, travelled, 1.0) - share(k, travelled, 0.0))
+                * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
         let n = ((seg_len[k] / opts.sample_step_m).ceil() as usize)
             .max((turn.abs() / MAX_YAW_STEP_RAD).ceil() as usize)
             .max(1);
@@ -323,7 +333,7 @@ pub fn trajectory(
                 phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad),
                 z_m: a.z_m + s * (b.z_m - a.z_m),
             };
-            let frac = (travelled + s * seg_len[k]) / total;
+            let frac = share(k, travelled, s);
             let yaw_off = opts.yaw_offset_rad.0
                 + frac * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
             let xyz = c.to_xyz();
