@@ -80,6 +80,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 println!("- {m}");
             }
         }
+        let extra = r.solved_unsolvable();
+        if !extra.is_empty() {
+            println!(
+                "\n{}: {} queries the workbench solved and the reference did not:\n",
+                r.robot_name,
+                extra.len()
+            );
+            for o in extra {
+                println!(
+                    "- {} query {}: reference {}",
+                    r.world_name, o.query.id, o.verdict
+                );
+            }
+        }
         for (name, sample, link, obstacle) in &r.fcl.colliding {
             println!("- FCL: {name}: {link} collides with {obstacle} at configuration {sample}");
         }

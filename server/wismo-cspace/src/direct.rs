@@ -26,8 +26,7 @@ use wismo_robot::{Joints, KinematicState, Robot};
 use crate::escape::END_ZONE_M;
 use crate::grid::Cyl;
 use crate::lattice::{
-    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point,
-    neighbours, xyz_dist,
+    ExactWorld, Key, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point, neighbours, xyz_dist,
 };
 use crate::motion::JointTrajectory;
 use crate::obstacle::ExactObstacle;
@@ -37,6 +36,11 @@ const STEP_M: f64 = 0.025;
 
 /// Lattice nodes measured before the search gives up.
 const MAX_NODES: usize = 20_000;
+
+/// The heuristic's weight (weighted A*): the search looks for a way, not the shortest one
+/// (the path found is shortened afterwards), and a detour round an obstacle or the arm's own
+/// limits would otherwise have it measure every node of the ellipsoid the detour spans.
+const HEURISTIC_WEIGHT: f64 = 2.0;
 
 /// A step of the hand's yaw away from the schedule, radians.
 const YAW_STEP_RAD: f64 = 0.2;
@@ -51,6 +55,10 @@ const YAW_COST_M_PER_RAD: f64 = 0.1;
 /// A node of the search: a lattice point (steps along x, y and z) and the hand's yaw deviation
 /// from the schedule (in [`YAW_STEP_RAD`]s).
 type Node = [i32; 4];
+
+/// Edges out of a near contact the continuous exact check may prove, per end zone and pass
+/// (each a short trajectory and its check, some 0.1 ms): a crowded end has many.
+const MAX_END_PROOFS: usize = 150;
 
 /// Continuous exact checks the shortening of a path found may spend.
 const MAX_SHORTEN_CHECKS: usize = 24;
@@ -82,10 +90,18 @@ impl DirectSearch<'_> {
     /// The motion from wrist `from` to wrist `to`, or `None` if the lattice search finds none
     /// within its budget.
     pub(crate) fn search(&self, from: Cyl, to: Cyl) -> Option<DirectMotion> {
+        // On the lattice with the hand on its schedule, then free to deviate from it; then on
+        // a lattice of half the spacing, for gaps whose free middle the coarse one steps over.
+        self.search_at(from, to, STEP_M, &[0, MAX_YAW_DEVIATION])
+            .or_else(|| self.search_at(from, to, 0.5 * STEP_M, &[MAX_YAW_DEVIATION]))
+    }
+
+    /// The search on a lattice of spacing `h` (metres), a pass for each largest yaw deviation
+    /// in `deviations` (the nodes measured so far kept, a node budget each).
+    fn search_at(&self, from: Cyl, to: Cyl, h: f64, deviations: &[i32]) -> Option<DirectMotion> {
         let origin = from.to_xyz();
         let goal = to.to_xyz();
         let total = xyz_dist(origin, goal).max(1e-9);
-        let h = STEP_M;
         let point = |k: Key| lattice_point(from, h, k);
         let (y0, y1) = self.yaw_offset_rad;
         let yaw_at = |p: &Cyl| -> f64 {
@@ -95,6 +111,17 @@ impl DirectSearch<'_> {
         let near_end = |p: &Cyl| {
             let x = p.to_xyz();
             xyz_dist(x, origin) <= END_ZONE_M || xyz_dist(x, goal) <= END_ZONE_M
+        };
+        // Which end's zone `p` lies in (the start's first).
+        let end_of = |p: &Cyl| {
+            let x = p.to_xyz();
+            if xyz_dist(x, origin) <= END_ZONE_M {
+                Some(0)
+            } else if xyz_dist(x, goal) <= END_ZONE_M {
+                Some(1)
+            } else {
+                None
+            }
         };
         let need = |p: &Cyl| if near_end(p) { 0.0 } else { self.padding_m };
         let world = ExactWorld::new(
@@ -128,9 +155,6 @@ impl DirectSearch<'_> {
             GOAL => y1,
             _ => yaw_at(&at(k)) + f64::from(k[3]) * YAW_STEP_RAD,
         };
-        // What the hand sweeps on a turn of one yaw step: its farthest point from the wrist.
-        let turn_sweep_m =
-            YAW_STEP_RAD * (self.robot.wrist_in_tool().coords.norm() + self.gripper_width_m);
         let mut nodes: HashMap<Node, Option<(Joints, f64)>> = HashMap::new();
         nodes.insert(START, Some((q_from, d_from)));
         nodes.insert(GOAL, Some((q_to, d_to)));
@@ -152,11 +176,11 @@ impl DirectSearch<'_> {
         };
         let mut blocked: HashSet<(Node, Node)> = HashSet::new();
         let mut proven: HashSet<(Node, Node)> = HashSet::new();
-        let mut exact_edges = 0;
         // First with the hand on its schedule; where that finds nothing, again with the hand
         // free to deviate from it (the nodes measured so far kept, a budget of its own).
-        'passes: for max_deviation in [0, MAX_YAW_DEVIATION] {
+        'passes: for &max_deviation in deviations {
             let budget = nodes.len() + MAX_NODES;
+            let mut exact_edges = [0usize; 2];
             for _ in 0..=MAX_REPAIRS {
                 let mut best: HashMap<Node, (f64, Option<Node>)> = HashMap::new();
                 let mut heap = BinaryHeap::new();
@@ -192,11 +216,10 @@ impl DirectSearch<'_> {
                         }
                         let there = at(nk);
                         let turn = nk != GOAL && nk[..3] == k[..3];
-                        let (step, sweep) = if turn {
-                            (YAW_STEP_RAD * YAW_COST_M_PER_RAD, turn_sweep_m)
+                        let step = if turn {
+                            YAW_STEP_RAD * YAW_COST_M_PER_RAD
                         } else {
-                            let d = xyz_dist(here.to_xyz(), there.to_xyz());
-                            (d, d)
+                            xyz_dist(here.to_xyz(), there.to_xyz())
                         };
                         let nc = cost + step;
                         if best.get(&nk).is_some_and(|b| b.0 <= nc) {
@@ -214,13 +237,22 @@ impl DirectSearch<'_> {
                         if !continuous(&q_here, q_next) {
                             continue;
                         }
+                        // What the edge sweeps: the wrist's travel, or on a turn in place (of
+                        // J6, mostly) the joints' levers.
+                        let sweep = if turn {
+                            world.sweep_bound_m(&q_here, q_next)
+                        } else {
+                            step
+                        };
                         if d_here + d_next <= sweep && !proven.contains(&(k, nk)) {
                             // Out of a near contact next to an end the sum of clearances says
                             // nothing: prove the edge itself, a few times.
-                            if !(near_end(&here) && exact_edges < MAX_EXACT_EDGES) {
+                            let Some(end) =
+                                end_of(&here).filter(|&e| exact_edges[e] < MAX_END_PROOFS)
+                            else {
                                 continue;
-                            }
-                            exact_edges += 1;
+                            };
+                            exact_edges[end] += 1;
                             let need_m = need(&here).min(need(&there));
                             if world
                                 .piece_clearance(&[(here, yaw_of(k)), (there, yaw_of(nk))], need_m)
@@ -232,7 +264,7 @@ impl DirectSearch<'_> {
                             proven.insert((k, nk));
                         }
                         best.insert(nk, (nc, Some(k)));
-                        let f = nc + heuristic(nk, q_next);
+                        let f = nc + HEURISTIC_WEIGHT * heuristic(nk, q_next);
                         heap.push(Reverse((f.to_bits(), nk)));
                     }
                 }

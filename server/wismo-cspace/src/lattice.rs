@@ -6,6 +6,7 @@
 use wismo_robot::math::wrap_angle;
 use wismo_robot::{Joints, KinematicState, Point3, Robot};
 
+use crate::bounds::RobotBounds;
 use crate::branch::{ClearanceProbe, check_free_motion};
 use crate::grid::Cyl;
 use crate::motion::{JointTrajectory, MotionOptions, Waypoint, trajectory};
@@ -71,6 +72,8 @@ pub(crate) struct ExactWorld<'a> {
     floor_z_m: f64,
     branch: KinematicState,
     probe: ClearanceProbe<'a>,
+    /// Each moving primitive's levers ([`crate::bounds::ColliderBound::lever_m`]).
+    levers: Vec<[f64; 6]>,
 }
 
 impl<'a> ExactWorld<'a> {
@@ -88,7 +91,26 @@ impl<'a> ExactWorld<'a> {
             floor_z_m,
             branch,
             probe: ClearanceProbe::new(robot, gripper_width_m, obstacles, floor_z_m),
+            levers: RobotBounds::new(robot, gripper_width_m)
+                .colliders
+                .iter()
+                .map(|c| c.lever_m)
+                .collect(),
         }
+    }
+
+    /// A bound on how far any point of the arm moves on the joint-linear motion from `a` to `b`,
+    /// metres (`Σ_j |Δq_j|` times the primitive's lever about axis j, the largest over the
+    /// primitives).
+    pub(crate) fn sweep_bound_m(&self, a: &Joints, b: &Joints) -> f64 {
+        self.levers
+            .iter()
+            .map(|l| {
+                (0..6)
+                    .map(|j| wrap_angle(b[j] - a[j]).abs() * l[j])
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max)
     }
 
     /// The configuration with the wrist at `p` and the hand pointing down, yawed `yaw_offset_rad`

@@ -1,14 +1,10 @@
 //! Completeness against an independent reference, seeded: random cells for each shipped arm
-//! with start and goal poses near obstacles (`tests/common/completeness.rs`). Every trajectory
-//! the workbench returns must be exactly free and end where asked, and FCL (python-fcl,
-//! `benches/completeness_fcl.py`) must find no collision in it; every refusal where the
-//! reference (RRT-Connect with the exact geometry) solved must say why in words. `.ci/run`
-//! installs python-fcl, so a missing one fails the test.
-//!
-//! Not yet asserted: that every query the reference solves is solved. The workbench still
-//! refuses a few (one of the 82 here: a PUMA start in a pocket between two freezers, the
-//! pedestal and J1's limit, that the reference leaves; see BENCHMARKS.md); the test holds the
-//! share solved to a floor of 95 % per arm instead, and prints every such query.
+//! with start and goal poses near obstacles (`tests/common/completeness.rs`). Every query the
+//! reference (RRT-Connect with the exact geometry) solves must be solved; every trajectory the
+//! workbench returns must be exactly free and end where asked, and FCL (python-fcl,
+//! `benches/completeness_fcl.py`) must find no collision in it. `.ci/run` installs python-fcl,
+//! so a missing one fails the test. The 2 000-query benchmark in BENCHMARKS.md holds the same
+//! on every arm.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 #[path = "common/completeness.rs"]
@@ -27,20 +23,9 @@ fn every_query_the_reference_solves_is_solved_and_fcl_finds_no_collision() {
         let run = run_arm(&arm, 7 + i as u64, 5, 10, 400, 2)
             .unwrap_or_else(|e| panic!("{world}: the FCL replay cannot run: {e}"));
         rows.push(table_row(&run));
-        let missed = describe_missed(&run);
-        for m in &missed {
-            println!("missed: {m}");
-            assert!(
-                m.contains("refused") && !m.contains("CCell"),
-                "a refusal says why, in words: {m}"
-            );
+        for m in describe_missed(&run) {
+            failures.push(format!("missed: {m}"));
         }
-        assert!(
-            run.solved_of_solvable() * 100 >= run.solvable() * 95,
-            "{world}: solved {} of {} solvable",
-            run.solved_of_solvable(),
-            run.solvable()
-        );
         for o in run.flawed() {
             if let completeness::Answer::Flawed { why, .. } = &o.answer {
                 failures.push(format!("{world} query {}: returned {why}", o.query.id));

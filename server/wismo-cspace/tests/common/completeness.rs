@@ -891,6 +891,41 @@ impl<'a> Reference<'a> {
         }
     }
 
+    /// Prints the path through node `i` of tree `a` and node `j` of tree `b`, start first.
+    fn print_path(&self, a: &[Node], i: usize, b: &[Node], j: usize, a_is_start: bool) {
+        let mut chain = Vec::new();
+        let mut k = i;
+        loop {
+            chain.push(a[k]);
+            if a[k].parent == usize::MAX {
+                break;
+            }
+            k = a[k].parent;
+        }
+        chain.reverse();
+        let mut k = b[j].parent;
+        while k != usize::MAX {
+            chain.push(b[k]);
+            k = b[k].parent;
+        }
+        if !a_is_start {
+            chain.reverse();
+        }
+        for n in &chain {
+            let w = self.robot.wrist_centre(&n.q);
+            println!(
+                "    branch {} wrist ({:.3}, {:.3}, {:.3}) m, yaw offset {:.1}°, clearance {:.1} mm, q {:?}°",
+                self.branches[n.branch],
+                w.x,
+                w.y,
+                w.z,
+                n.c[3].to_degrees(),
+                n.d_m * 1e3,
+                n.q.map(|x| (x.to_degrees() * 10.0).round() / 10.0)
+            );
+        }
+    }
+
     fn path_stats(tree: &[Node], mut i: usize) -> (f64, Vec<usize>) {
         let mut least = f64::INFINITY;
         let mut branches = Vec::new();
@@ -982,7 +1017,9 @@ impl<'a> Reference<'a> {
                 {
                     let (la, ba) = Self::path_stats(a, i);
                     let (lb, bb) = Self::path_stats(b, j);
-                    let _ = a_is_start;
+                    if std::env::var_os("WISMO_REFERENCE_TRACE").is_some() {
+                        self.print_path(a, i, b, j, a_is_start);
+                    }
                     let changes_branch = ba.iter().chain(&bb).any(|&x| x != ba[0]);
                     return Verdict::Solved {
                         iterations: it + 1,
