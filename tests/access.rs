@@ -2,7 +2,8 @@
 //! open on loopback and guarded on any other bind, a weak token on a non-loopback bind is
 //! refused, a generated token is printed once in the URL and stored owner-only, WebSocket
 //! upgrades from another origin are 403, no CORS header is ever sent, static serving never leaves
-//! `web/`, bodies over the limit are 413 and slow headers are cut off, all with JSON errors.
+//! `web/`, bodies over the limit are 413 and slow headers are cut off, all with JSON errors; a
+//! request whose `Host` names another site (DNS rebinding) gets no data on any route.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -11,7 +12,7 @@ use std::net::TcpStream;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use wismo_tests::{Server, http_with, repo_root, wismo_bin};
+use wismo_tests::{Server, auth_line, http_with, repo_root, wismo_bin};
 
 /// One raw HTTP/1.1 exchange: the whole answer as text.
 fn raw(url: &str, request: &str) -> String {
@@ -304,4 +305,124 @@ fn oversized_bodies_and_slow_headers_are_cut_off() {
         "GET /api/world HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n",
     );
     assert_eq!(status_of(&answer), 200);
+}
+
+#[test]
+fn a_foreign_host_gets_no_data_on_any_route() {
+    let server = Server::start(
+        "space-lab",
+        &["--no-recording", "--allowed-host", "cell.lab"],
+    );
+    let get = |path: &str, host: &str| {
+        raw(
+            &server.url,
+            &format!("GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"),
+        )
+    };
+    let answer = get("/api/openapi.json", "{host}");
+    assert_eq!(status_of(&answer), 200, "{answer}");
+    let doc: serde_json::Value = serde_json::from_str(body_of(&answer)).unwrap();
+    // Every documented route and method, the pages and the viewer; with the token, so that
+    // only the Host can refuse them.
+    let mut requests: Vec<(String, String)> = Vec::new();
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        let mut concrete = String::new();
+        let mut in_param = false;
+        for c in path.chars() {
+            match c {
+                '{' => in_param = true,
+                '}' => {
+                    in_param = false;
+                    concrete.push('1');
+                }
+                _ if !in_param => concrete.push(c),
+                _ => {}
+            }
+        }
+        for method in item.as_object().unwrap().keys() {
+            requests.push((method.to_uppercase(), concrete.clone()));
+        }
+    }
+    assert!(
+        requests.len() > 20,
+        "the document lists the routes: {requests:?}"
+    );
+    for page in [
+        "/",
+        "/index.html",
+        "/teach.html",
+        "/rules.html",
+        "/app.js",
+        "/viewer/",
+    ] {
+        requests.push(("GET".to_owned(), page.to_owned()));
+    }
+    for host in [
+        "evil.example",
+        "evil.example:8080",
+        "localhost.evil.example",
+        "10.0.0.1",
+    ] {
+        for (method, path) in &requests {
+            let body = "{}";
+            let answer = raw(
+                &server.url,
+                &format!(
+                    "{method} {path} HTTP/1.1\r\nHost: {host}\r\n{}Content-Type: application/json\r\n\
+                     Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                    auth_line(),
+                    body.len()
+                ),
+            );
+            assert_eq!(
+                status_of(&answer),
+                403,
+                "{method} {path} as {host}: {answer}"
+            );
+            let v: serde_json::Value = serde_json::from_str(body_of(&answer))
+                .unwrap_or_else(|e| panic!("{method} {path}: not JSON ({e}): {answer}"));
+            let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
+            assert_eq!(
+                keys,
+                ["error"],
+                "{method} {path}: nothing but the error: {v}"
+            );
+            assert!(
+                v["error"].as_str().unwrap().contains("--allowed-host"),
+                "{method} {path}: the error says how to allow a name: {v}"
+            );
+        }
+        // The event stream's upgrade too.
+        let answer = raw(
+            &server.url,
+            &format!(
+                "GET /api/sessions/1/events HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\n\
+                 Connection: Upgrade\r\nSec-WebSocket-Version: 13\r\n\
+                 Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n"
+            ),
+        );
+        assert_eq!(status_of(&answer), 403, "upgrade as {host}: {answer}");
+    }
+    // Loopback names and the allowed name are served.
+    let port = server
+        .url
+        .trim_end_matches('/')
+        .rsplit(':')
+        .next()
+        .unwrap()
+        .to_owned();
+    for host in [
+        format!("localhost:{port}"),
+        format!("127.0.0.1:{port}"),
+        format!("[::1]:{port}"),
+        format!("CELL.lab:{port}"),
+        "cell.lab".to_owned(),
+    ] {
+        let answer = get("/api/world", &host);
+        assert_eq!(status_of(&answer), 200, "as {host}: {answer}");
+        assert!(
+            body_of(&answer).contains("space-lab"),
+            "as {host}: {answer}"
+        );
+    }
 }

@@ -8,11 +8,18 @@
 //!   site cannot watch or drive the arm through the user's browser); requests without an
 //!   `Origin` (command-line clients) are not browsers and pass.
 //! - No CORS headers are ever sent, so browsers keep other sites' scripts out.
+//! - A request whose `Host` is not this server is refused with 403 on every route, pages and
+//!   the viewer included ([`host_guard`]): a page of another site whose name the attacker points
+//!   at 127.0.0.1 (DNS rebinding) is same-origin with itself, not with the workbench, and would
+//!   otherwise read worlds, sessions and recordings. Allowed: `localhost`, `127.0.0.1`, `[::1]`,
+//!   the bound address when it is not a wildcard, and names given with `--allowed-host`. A
+//!   request without `Host` (an HTTP/1.0 client; browsers always send one) passes.
 //!
 //! The token comes from `$WISMO_TOKEN`, or from the token file (created at first start with 32
 //! random bytes, owner-only permissions).
 
 use std::io::{Read as _, Write as _};
+use std::net::IpAddr;
 use std::path::{Path, PathBuf};
 
 use axum::extract::{Request, State};
@@ -42,15 +49,51 @@ pub struct Access {
     token: String,
     /// Reads need the token too (any bind but loopback).
     guard_reads: bool,
+    /// The names a request's `Host` may give (lower case, no port).
+    hosts: Vec<String>,
 }
 
 impl Access {
-    /// A policy with `token`; `guard_reads` also guards `GET`s.
+    /// A policy with `token`; `guard_reads` also guards `GET`s. Requests must name a loopback
+    /// host ([`Access::allow_hosts`] adds others).
     pub fn new(token: impl Into<String>, guard_reads: bool) -> Access {
         Access {
             token: token.into(),
             guard_reads,
+            hosts: ["localhost", "127.0.0.1", "[::1]"]
+                .map(str::to_owned)
+                .to_vec(),
         }
+    }
+
+    /// Also allows the bound address `bind` (unless it is a wildcard, which names no host) and
+    /// the host names `names` (`--allowed-host`; a port, if given, is ignored).
+    pub fn allow_hosts(mut self, bind: IpAddr, names: &[String]) -> Access {
+        if !bind.is_unspecified() {
+            self.hosts.push(match bind {
+                IpAddr::V4(a) => a.to_string(),
+                IpAddr::V6(a) => format!("[{a}]"),
+            });
+        }
+        self.hosts.extend(
+            names
+                .iter()
+                .map(|n| host_name(n.trim()).to_ascii_lowercase()),
+        );
+        self.hosts.sort();
+        self.hosts.dedup();
+        self
+    }
+
+    /// The host names requests may give.
+    pub fn allowed_hosts(&self) -> &[String] {
+        &self.hosts
+    }
+
+    /// Whether a `Host` header value names this server.
+    pub fn allows_host(&self, host: &str) -> bool {
+        let name = host_name(host.trim());
+        self.hosts.iter().any(|h| h.eq_ignore_ascii_case(name))
     }
 
     /// The token.
@@ -179,6 +222,38 @@ pub async fn guard(State(access): State<Access>, mut request: Request, next: Nex
     next.run(request).await
 }
 
+/// The host of a `Host` value without its port: `localhost:8080` → `localhost`,
+/// `[::1]:8080` → `[::1]`.
+fn host_name(host: &str) -> &str {
+    if host.starts_with('[') {
+        return host.find(']').map_or(host, |end| &host[..=end]);
+    }
+    host.rsplit_once(':')
+        .filter(|(_, port)| port.bytes().all(|b| b.is_ascii_digit()))
+        .map_or(host, |(name, _)| name)
+}
+
+/// Middleware on every route: a request whose `Host` names another server is refused with 403
+/// (see the module's documentation).
+pub async fn host_guard(State(access): State<Access>, request: Request, next: Next) -> Response {
+    let host = request
+        .headers()
+        .get(header::HOST)
+        .map(|h| h.to_str().unwrap_or("\u{fffd}").to_owned())
+        .or_else(|| request.uri().authority().map(|a| a.as_str().to_owned()));
+    match host {
+        Some(host) if !access.allows_host(&host) => AppError::Forbidden(format!(
+            "requests to this workbench must name it as {}, not `{host}` (a page elsewhere \
+             cannot read or drive the arm through your browser); start the server with \
+             `--allowed-host {}` to allow that name",
+            access.hosts.join(", "),
+            host_name(&host)
+        ))
+        .into_response(),
+        _ => next.run(request).await,
+    }
+}
+
 /// Whether a request carried the access token (a request extension set by [`guard`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Authorized(pub bool);
@@ -205,6 +280,43 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
+
+    #[test]
+    fn hosts_are_loopback_names_the_bound_address_and_the_allowed_names() {
+        let a = Access::new("t", false);
+        for host in [
+            "localhost",
+            "localhost:8080",
+            "LOCALHOST:1",
+            "127.0.0.1:80",
+            "[::1]:8080",
+            "[::1]",
+        ] {
+            assert!(a.allows_host(host), "{host}");
+        }
+        for host in [
+            "evil.example",
+            "evil.example:8080",
+            "localhost.evil.example",
+            "127.0.0.2",
+            "[::2]",
+            "",
+            "localhost:8080:1",
+        ] {
+            assert!(!a.allows_host(host), "{host}");
+        }
+        let b = Access::new("t", true).allow_hosts(
+            "192.168.1.5".parse().unwrap(),
+            &["Robot-Cell.lab:9000".to_owned()],
+        );
+        assert!(b.allows_host("192.168.1.5:8080"));
+        assert!(b.allows_host("robot-cell.lab"));
+        assert!(!b.allows_host("192.168.1.6"));
+        let c = Access::new("t", true).allow_hosts("0.0.0.0".parse().unwrap(), &[]);
+        assert!(!c.allows_host("0.0.0.0"), "a wildcard names no host");
+        let d = Access::new("t", true).allow_hosts("fe80::1".parse().unwrap(), &[]);
+        assert!(d.allows_host("[fe80::1]:8080"));
+    }
 
     #[test]
     fn constant_time_eq_compares_whole_strings() {

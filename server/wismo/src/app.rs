@@ -19,9 +19,11 @@ use crate::state::AppState;
 ///
 /// *Architecture invariant:* static files come only from `web/` (`ServeDir` rejects `..` and
 /// absolute paths), viewer files only from the embedded viewer, and every `/api` response,
-/// errors included, is JSON. `/api` is behind [`crate::access::guard`] (token, Origin), a body
+/// errors included, is JSON. Every route is behind [`crate::access::host_guard`] (the `Host`
+/// must name this server); `/api` is behind [`crate::access::guard`] (token, Origin), a body
 /// limit and a request timeout.
 pub fn router(state: AppState, access: Access) -> Router {
+    let hosts = access.clone();
     let web = ServeDir::new(state.web_dir()).append_index_html_on_directories(true);
     let api = crate::routes::routes()
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
@@ -37,6 +39,10 @@ pub fn router(state: AppState, access: Access) -> Router {
         .route("/viewer/", get(viewer_index))
         .route("/viewer/{file}", get(viewer_file))
         .fallback_service(web)
+        .layer(middleware::from_fn_with_state(
+            hosts,
+            crate::access::host_guard,
+        ))
         .with_state(state)
 }
 

@@ -22,6 +22,11 @@ pub struct ServeArgs {
     /// Address to listen on. Loopback by default: the workbench controls a robot.
     #[arg(long, default_value = "127.0.0.1", value_name = "ADDR")]
     pub bind: IpAddr,
+    /// Also accept requests that name the workbench by this host name (repeatable): for a
+    /// server reached by a name other than localhost or its bound address. Requests naming any
+    /// other host are refused (a page elsewhere cannot read the cell through DNS rebinding).
+    #[arg(long = "allowed-host", value_name = "NAME")]
+    pub allowed_hosts: Vec<String>,
     /// Port of the in-process Rerun gRPC server the embedded viewer streams from; 0 picks one.
     #[arg(long, default_value_t = 0)]
     pub grpc_port: u16,
@@ -95,7 +100,8 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
             crate::access::MIN_TOKEN_LEN
         );
     }
-    let access = crate::access::Access::new(token, !loopback);
+    let access =
+        crate::access::Access::new(token, !loopback).allow_hosts(args.bind, &args.allowed_hosts);
 
     // Bind before anything else starts, so that "port in use" fails fast and leaves no
     // empty recording behind.
