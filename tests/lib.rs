@@ -105,6 +105,8 @@ pub struct Server {
     /// The learned folder of its rule library when the caller named none (a fresh temporary
     /// one, so that no test reads or writes the checkout's `rules/learned/`).
     _learned: Option<tempfile::TempDir>,
+    /// Its user's worlds folder when the caller named none (a fresh temporary one).
+    _worlds: Option<tempfile::TempDir>,
 }
 
 impl Server {
@@ -135,6 +137,14 @@ impl Server {
             .map(|t| t.path().display().to_string())
             .flat_map(|p| ["--learned".to_owned(), p])
             .collect();
+        // The user's worlds in a fresh temporary folder too, unless the caller names one.
+        let worlds_temp = (!extra_args.contains(&"--worlds"))
+            .then(|| tempfile::tempdir().expect("temporary folder"));
+        let worlds: Vec<String> = worlds_temp
+            .iter()
+            .map(|t| t.path().display().to_string())
+            .flat_map(|p| ["--worlds".to_owned(), p])
+            .collect();
         let mut child = Command::new(wismo_bin())
             .current_dir(repo_root())
             .env("WISMO_TOKEN", TEST_TOKEN)
@@ -142,6 +152,7 @@ impl Server {
             .arg(recordings)
             .args(speed)
             .args(&learned)
+            .args(&worlds)
             .args(extra_args)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -162,6 +173,7 @@ impl Server {
             recordings: recordings.to_path_buf(),
             _temp: None,
             _learned: learned_temp,
+            _worlds: worlds_temp,
         }
     }
 
@@ -363,6 +375,8 @@ pub fn in_process_app(viewer: bool) -> axum::Router {
             session: "session-test".to_owned(),
             library,
             store,
+            shipped_worlds: root.join("worlds"),
+            user_worlds: Some(scratch.path().join("worlds")),
         }),
         wismo::Access::new(TEST_TOKEN, false),
     )

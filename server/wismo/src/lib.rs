@@ -39,6 +39,7 @@ mod session_id;
 mod state;
 pub mod store;
 pub mod wire;
+pub mod worlds;
 
 pub use access::Access;
 pub use app::router;

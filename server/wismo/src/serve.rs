@@ -34,6 +34,11 @@ pub struct ServeArgs {
     /// checkout's `recordings/`, else `$XDG_DATA_HOME/wismo/recordings`.
     #[arg(long, value_name = "DIR")]
     pub recordings: Option<PathBuf>,
+    /// Folder of your worlds (created and edited on the page or over `/api/worlds`); default
+    /// `$XDG_DATA_HOME/wismo/worlds` (`~/.local/share/wismo/worlds`), never inside the checkout
+    /// unless named here.
+    #[arg(long, value_name = "DIR")]
+    pub worlds: Option<PathBuf>,
     /// Do not write a recording (the live stream still runs).
     #[arg(long)]
     pub no_recording: bool,
@@ -77,7 +82,21 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         Some(dir) => dir.clone(),
         None => root.join("web"),
     };
-    let world_path = wismo_robot::World::locate(&args.world, &root.join("worlds"))?;
+    let user_worlds = args
+        .worlds
+        .clone()
+        .or_else(|| paths::layout().data.as_ref().map(|d| d.join("worlds")));
+    // `--world` names a shipped world, one of the user's, or a path.
+    let world_path = match wismo_robot::World::locate(&args.world, &root.join("worlds")) {
+        Ok(p) => p,
+        Err(e) => match user_worlds
+            .as_deref()
+            .and_then(|u| wismo_robot::World::locate(&args.world, u).ok())
+        {
+            Some(p) => p,
+            None => return Err(e.into()),
+        },
+    };
     let world = crate::convert::load_world(&world_path)?;
     let learned_dir = args.learned.clone().unwrap_or_else(paths::learned_dir);
     let library = crate::library::RuleLibrary::load(&root.join("rules/handling"), &learned_dir)
@@ -149,6 +168,8 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         session,
         library,
         store,
+        shipped_worlds: root.join("worlds"),
+        user_worlds,
     });
     state.set_pace((args.speed > 0.0).then_some(args.speed));
     state.warm_up();

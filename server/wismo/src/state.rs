@@ -29,6 +29,10 @@ pub struct AppParts {
     pub library: RuleLibrary,
     /// The recordings folder.
     pub store: Store,
+    /// The shipped worlds' folder (`worlds/`, with `robots/`).
+    pub shipped_worlds: PathBuf,
+    /// The user's worlds folder (`--worlds`), if there is one.
+    pub user_worlds: Option<PathBuf>,
 }
 
 /// Recordings being re-created from their logs, by log name: `None` while running, else why
@@ -54,6 +58,8 @@ struct Inner {
     web_dir: PathBuf,
     library: Arc<RuleLibrary>,
     store: Arc<Store>,
+    /// The shipped worlds and the user's.
+    worlds: Arc<crate::worlds::WorldStore>,
     sessions: Arc<Sessions>,
     /// The boxes users put into the cell; every session's cell is attached to it.
     table: wismo_cell::SharedTable,
@@ -87,6 +93,8 @@ impl AppState {
             session,
             library,
             store,
+            shipped_worlds,
+            user_worlds,
         } = parts;
         let robot = world.robot();
         let arm = ArmState {
@@ -144,6 +152,7 @@ impl AppState {
                 web_dir,
                 library,
                 store,
+                worlds: Arc::new(crate::worlds::WorldStore::new(shipped_worlds, user_worlds)),
                 sessions,
                 table,
                 replays: Replays::default(),
@@ -154,6 +163,11 @@ impl AppState {
                 plans_waiting: std::sync::atomic::AtomicUsize::new(0),
             }),
         }
+    }
+
+    /// The shipped worlds and the user's.
+    pub fn worlds(&self) -> &Arc<crate::worlds::WorldStore> {
+        &self.inner.worlds
     }
 
     /// The loaded world.

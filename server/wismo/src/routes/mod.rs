@@ -11,6 +11,7 @@ mod recordings;
 mod rules;
 mod sessions;
 mod world;
+mod worlds;
 pub(crate) mod ws;
 
 use axum::Router;
@@ -73,6 +74,29 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/recordings/{file}", get(recordings::download))
         .route("/recordings/{log}/rrd", post(recordings::recreate))
         .route("/openapi.json", get(openapi::document))
+        .route("/worlds", get(worlds::list).post(worlds::create))
+        .route(
+            "/worlds/{name}",
+            get(worlds::get).put(worlds::replace).delete(worlds::delete),
+        )
+        .route("/worlds/{name}/undo", post(worlds::undo))
+        .route("/worlds/{name}/history", get(worlds::history))
+        .route(
+            "/worlds/{name}/initial_state",
+            put(worlds::put_initial_state),
+        )
+        .route(
+            "/worlds/{name}/initial_state/{subject}",
+            put(worlds::put_initial_subject).delete(worlds::delete_initial_subject),
+        )
+        .route(
+            "/worlds/{name}/{section}/{item}",
+            put(worlds::put_part).delete(worlds::delete_part),
+        )
+        .route(
+            "/worlds/{name}/{section}/{item}/positions/{position}",
+            put(worlds::put_position).delete(worlds::delete_position),
+        )
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
 }

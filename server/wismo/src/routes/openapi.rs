@@ -41,7 +41,7 @@ const TEACH_ALIASES: &[&str] = &[
     info(
         title = "WISMO teach-in workbench",
         description = "The REST and WebSocket API of the WISMO teach-in workbench: the world \
-                       and the robot, boxes dropped into the cell, gross-motion planning, plan \
+                       and the robot, the worlds a user creates and edits, boxes dropped into the cell, gross-motion planning, plan \
                        and teaching sessions, the rule library and the recordings. Every body \
                        is JSON (a plan may also be text); every failure answers a status and \
                        an `Error` body. Units are in the field names (`_m`, `_rad`, `_n`, `_s`).",
@@ -70,6 +70,20 @@ const TEACH_ALIASES: &[&str] = &[
         super::recordings::index,
         super::recordings::download,
         super::recordings::recreate,
+        super::worlds::list,
+        super::worlds::create,
+        super::worlds::get,
+        super::worlds::replace,
+        super::worlds::delete,
+        super::worlds::undo,
+        super::worlds::history,
+        super::worlds::put_part,
+        super::worlds::delete_part,
+        super::worlds::put_position,
+        super::worlds::delete_position,
+        super::worlds::put_initial_state,
+        super::worlds::put_initial_subject,
+        super::worlds::delete_initial_subject,
         document,
     ),
     components(schemas(
@@ -88,6 +102,7 @@ const TEACH_ALIASES: &[&str] = &[
         (name = "teach", description = "Teaching sessions: the operator answers the questions"),
         (name = "rules", description = "The rule library: hand-written and learned rules"),
         (name = "recordings", description = "Recordings and instruction logs of past sessions"),
+        (name = "worlds", description = "The shipped worlds and the user's: created, edited by part, undone"),
         (name = "meta", description = "This document"),
     )
 )]

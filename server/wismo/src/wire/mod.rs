@@ -12,8 +12,10 @@ mod error;
 mod rules;
 mod session;
 mod world;
+mod worlds;
 
 pub use error::*;
 pub use rules::*;
 pub use session::*;
 pub use world::*;
+pub use worlds::*;

@@ -1,0 +1,146 @@
+//! The worlds store on the wire: the list, one world's document, its change log, a new world.
+
+use serde::{Deserialize, Serialize};
+
+use crate::worlds::{StoredWorld, WorldChange, WorldSource};
+
+/// `GET /api/worlds`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct WorldsDto {
+    /// The world the server runs by default (`--world`): what the routes without `"world"`
+    /// use.
+    pub default: String,
+    /// The folder of the user's worlds (`--worlds`), if the server has one.
+    pub user_folder: Option<String>,
+    /// The shipped robots an empty cell can start from (URDF file names).
+    pub robots: Vec<String>,
+    /// Every world: shipped first, each sorted by name.
+    pub worlds: Vec<WorldSummaryDto>,
+}
+
+/// One world of the list.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct WorldSummaryDto {
+    /// Its name.
+    pub name: String,
+    /// `shipped` (read-only) or `user`.
+    pub source: String,
+    /// Whether it can be changed (the user's).
+    pub writable: bool,
+    /// Its description.
+    pub description: String,
+    /// Its robot's URDF file name.
+    pub robot: String,
+    /// How many objects it has.
+    pub objects: usize,
+    /// Changes made through the store.
+    pub changes: u64,
+}
+
+impl WorldSummaryDto {
+    /// The summary of a stored world.
+    pub fn from_stored(w: &StoredWorld) -> WorldSummaryDto {
+        let d = &w.document;
+        WorldSummaryDto {
+            name: w.name.clone(),
+            source: source_name(w.source).to_owned(),
+            writable: w.source == WorldSource::User,
+            description: d["description"].as_str().unwrap_or_default().to_owned(),
+            robot: d["robot"]["urdf"]
+                .as_str()
+                .and_then(|u| u.rsplit('/').next())
+                .unwrap_or_default()
+                .to_owned(),
+            objects: d["objects"].as_array().map_or(0, Vec::len),
+            changes: w.changes,
+        }
+    }
+}
+
+fn source_name(s: WorldSource) -> &'static str {
+    match s {
+        WorldSource::Shipped => "shipped",
+        WorldSource::User => "user",
+    }
+}
+
+/// One world with its whole document (`GET`, `PUT /api/worlds/{name}` and every edit).
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct WorldDocumentDto {
+    /// Its name.
+    pub name: String,
+    /// `shipped` (read-only) or `user`.
+    pub source: String,
+    /// Whether it can be changed.
+    pub writable: bool,
+    /// Changes made through the store (the number of the last).
+    pub changes: u64,
+    /// The document, as `world.json` holds it.
+    #[schema(value_type = Object)]
+    pub document: serde_json::Value,
+}
+
+impl WorldDocumentDto {
+    /// The wire form of a stored world.
+    pub fn from_stored(w: StoredWorld) -> WorldDocumentDto {
+        WorldDocumentDto {
+            source: source_name(w.source).to_owned(),
+            writable: w.source == WorldSource::User,
+            name: w.name,
+            changes: w.changes,
+            document: w.document,
+        }
+    }
+}
+
+/// `POST /api/worlds`: a name and exactly one of `document`, `from`, `robot`.
+#[derive(Debug, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateWorldDto {
+    /// The new world's name (1–64 of `a-z`, `0-9`, `_`, `-`).
+    pub name: String,
+    /// A whole world document (its `name` is replaced by `name`). A `robot.urdf` of
+    /// `../robots/<file>` names a shipped robot.
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    pub document: Option<serde_json::Value>,
+    /// Copy this world (shipped or the user's).
+    #[serde(default)]
+    pub from: Option<String>,
+    /// An empty cell for this shipped robot (`manutec_r3` or `manutec_r3.urdf`).
+    #[serde(default)]
+    pub robot: Option<String>,
+}
+
+/// `GET /api/worlds/{name}/history`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct WorldHistoryDto {
+    /// The world.
+    pub name: String,
+    /// Every change, oldest first.
+    pub changes: Vec<WorldChangeDto>,
+}
+
+/// One change of a user's world.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct WorldChangeDto {
+    /// Its number (1 = the world's creation).
+    pub seq: u64,
+    /// When, seconds since the Unix epoch.
+    pub unix_time_s: u64,
+    /// What changed, in words.
+    pub change: String,
+    /// Whether `POST /api/worlds/{name}/undo` can still undo it (the last 20 changes).
+    pub undoable: bool,
+}
+
+impl From<WorldChange> for WorldChangeDto {
+    fn from(c: WorldChange) -> WorldChangeDto {
+        WorldChangeDto {
+            seq: c.seq,
+            unix_time_s: c.unix_time_s,
+            change: c.change,
+            undoable: c.undoable,
+        }
+    }
+}

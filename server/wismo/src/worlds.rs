@@ -1,0 +1,702 @@
+//! The worlds a server knows: the shipped ones (read-only, `worlds/` of the checkout or the
+//! unpacked copy) and the user's, each a folder `<name>/world.json` in the user's worlds folder
+//! (`--worlds DIR`, default `<data>/worlds`, never inside the checkout unless asked).
+//!
+//! Every change of a user's world goes through the world loader ([`World::from_str`]) before it
+//! is stored: a document the loader refuses leaves the stored world byte-identical, and the
+//! error names the JSON path. A save is atomic (a temporary file in the same folder, synced,
+//! renamed over the old one, the folder synced): after a crash the file is the old or the new
+//! document, never a torn one. Before each change the old document is kept in
+//! `<name>/history/` (the last [`UNDO_DEPTH`]), and `<name>/history/log.jsonl` lists every
+//! change; [`WorldStore::undo`] puts the last kept document back.
+//!
+//! A document's `robot.urdf` that names a shipped robot the way the shipped worlds do
+//! (`../robots/manutec_r3.urdf`) resolves to it: the store copies the shipped robot's files
+//! into the user's worlds folder (`robots/`, once), so that a saved world loads on its own
+//! (`wismo run --world DIR/<name>`).
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
+
+use serde_json::Value;
+use wismo_robot::{World, WorldError};
+
+use crate::error::AppError;
+
+/// Changes kept for [`WorldStore::undo`], per world.
+pub const UNDO_DEPTH: usize = 20;
+
+/// The largest world document stored, bytes of JSON.
+pub const MAX_DOCUMENT_BYTES: usize = 1 << 20;
+
+/// Where a world comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WorldSource {
+    /// Shipped with the workbench: read-only (copy it to change it).
+    Shipped,
+    /// The user's, in the worlds folder.
+    User,
+}
+
+/// One world as stored.
+#[derive(Clone, Debug)]
+pub struct StoredWorld {
+    /// Its name (the folder's).
+    pub name: String,
+    /// Shipped or the user's.
+    pub source: WorldSource,
+    /// Its `world.json`.
+    pub file: PathBuf,
+    /// The document.
+    pub document: Value,
+    /// Changes made through the store so far (0 for a shipped world).
+    pub changes: u64,
+}
+
+/// One logged change of a user's world (a line of `history/log.jsonl`).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct WorldChange {
+    /// Its number (1 = the world's creation).
+    pub seq: u64,
+    /// When, seconds since the Unix epoch.
+    pub unix_time_s: u64,
+    /// What changed, in words (`PUT objects/probe_1`, `undo of 4`).
+    pub change: String,
+    /// Whether the document before it is still kept (it can be undone).
+    #[serde(default)]
+    pub undoable: bool,
+}
+
+/// What a new world starts from.
+pub enum NewWorld {
+    /// A whole document.
+    Document(Value),
+    /// A copy of another world (shipped or the user's).
+    CopyOf(String),
+    /// An empty cell for a shipped robot (its URDF file name, `manutec_r3.urdf`, or stem).
+    EmptyFor(String),
+}
+
+/// The worlds of one server (no process-wide state: the server holds it in its app state).
+pub struct WorldStore {
+    shipped: PathBuf,
+    user: Option<PathBuf>,
+    /// Serialises changes (reads need no lock: files are replaced atomically).
+    write: Mutex<()>,
+}
+
+/// Why a worlds request failed.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldsError {
+    /// No world of that name.
+    #[error("{0}")]
+    NotFound(String),
+    /// A shipped world cannot be changed.
+    #[error("{0}")]
+    ReadOnly(String),
+    /// The name is taken.
+    #[error("{0}")]
+    Exists(String),
+    /// The request is wrong in `field` (a JSON path of the request body or the document).
+    #[error("{reason}")]
+    Invalid {
+        /// The JSON path.
+        field: String,
+        /// What is wrong, every problem the loader found.
+        reason: String,
+    },
+    /// Nothing to undo.
+    #[error("{0}")]
+    NothingToUndo(String),
+    /// The server has no folder for the user's worlds.
+    #[error(
+        "this server has no folder for your worlds (no data folder: set $HOME or \
+         $XDG_DATA_HOME, or start it with --worlds DIR)"
+    )]
+    NoFolder,
+    /// Reading or writing failed.
+    #[error(transparent)]
+    Io(#[from] anyhow::Error),
+}
+
+impl From<WorldsError> for AppError {
+    fn from(e: WorldsError) -> AppError {
+        match e {
+            WorldsError::NotFound(m) => AppError::NotFound(m),
+            WorldsError::ReadOnly(m) => AppError::Conflict(m),
+            WorldsError::Exists(m) => AppError::Conflict(m),
+            WorldsError::NothingToUndo(m) => AppError::Conflict(m),
+            WorldsError::Invalid { field, reason } => AppError::BadField {
+                field,
+                message: reason,
+            },
+            e @ WorldsError::NoFolder => AppError::Unavailable(e.to_string()),
+            WorldsError::Io(e) => AppError::Internal(e),
+        }
+    }
+}
+
+/// Whether `name` can name a world: 1–64 of `a-z`, `0-9`, `_`, `-`, starting with a letter or
+/// digit.
+pub fn check_name(name: &str) -> Result<(), WorldsError> {
+    let ok = !name.is_empty()
+        && name.len() <= 64
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_' || b == b'-')
+        && name
+            .bytes()
+            .next()
+            .is_some_and(|b| b.is_ascii_lowercase() || b.is_ascii_digit());
+    if ok {
+        Ok(())
+    } else {
+        Err(WorldsError::Invalid {
+            field: "name".into(),
+            reason: format!(
+                "`{name}` cannot name a world: use 1–64 lower-case letters, digits, `_` and `-`, \
+                 starting with a letter or digit"
+            ),
+        })
+    }
+}
+
+impl WorldStore {
+    /// The shipped worlds in `shipped` (a `worlds/` folder, robots in `shipped/robots`) and the
+    /// user's in `user`.
+    pub fn new(shipped: PathBuf, user: Option<PathBuf>) -> WorldStore {
+        WorldStore {
+            shipped,
+            user,
+            write: Mutex::new(()),
+        }
+    }
+
+    /// The user's worlds folder.
+    pub fn user_dir(&self) -> Option<&Path> {
+        self.user.as_deref()
+    }
+
+    /// The shipped robots (URDF file names), sorted.
+    pub fn shipped_robots(&self) -> Vec<String> {
+        let mut out: Vec<String> = std::fs::read_dir(self.shipped.join("robots"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| e.file_name().to_str().map(str::to_owned))
+            .filter(|n| n.ends_with(".urdf"))
+            .collect();
+        out.sort();
+        out
+    }
+
+    /// Every world, shipped first, each sorted by name. A user's world that no longer loads is
+    /// listed too (its summary says why).
+    pub fn list(&self) -> Vec<StoredWorld> {
+        let mut out = Vec::new();
+        for (source, dir) in self.folders() {
+            for name in World::list(dir) {
+                if source == WorldSource::User && out.iter().any(|w: &StoredWorld| w.name == name) {
+                    continue;
+                }
+                if let Ok(w) = self.read_in(source, dir, &name) {
+                    out.push(w);
+                }
+            }
+        }
+        out
+    }
+
+    fn folders(&self) -> Vec<(WorldSource, &Path)> {
+        let mut out = vec![(WorldSource::Shipped, self.shipped.as_path())];
+        if let Some(u) = &self.user {
+            out.push((WorldSource::User, u.as_path()));
+        }
+        out
+    }
+
+    fn read_in(
+        &self,
+        source: WorldSource,
+        dir: &Path,
+        name: &str,
+    ) -> Result<StoredWorld, WorldsError> {
+        let file = dir.join(name).join("world.json");
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", file.display()))?;
+        let document: Value = serde_json::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("{}: not JSON: {e}", file.display()))?;
+        let changes = match source {
+            WorldSource::Shipped => 0,
+            WorldSource::User => read_log(&dir.join(name)).last().map_or(0, |c| c.seq),
+        };
+        Ok(StoredWorld {
+            name: name.to_owned(),
+            source,
+            file,
+            document,
+            changes,
+        })
+    }
+
+    /// The world `name` as stored (the shipped one where both have the name: shipped names
+    /// cannot be taken).
+    pub fn read(&self, name: &str) -> Result<StoredWorld, WorldsError> {
+        check_name(name).map_err(|_| self.not_found(name))?;
+        for (source, dir) in self.folders() {
+            if dir.join(name).join("world.json").is_file() {
+                return self.read_in(source, dir, name);
+            }
+        }
+        Err(self.not_found(name))
+    }
+
+    fn not_found(&self, name: &str) -> WorldsError {
+        let known: Vec<String> = self.list().into_iter().map(|w| w.name).collect();
+        WorldsError::NotFound(format!(
+            "no world named `{name}`; known worlds: {}",
+            known.join(", ")
+        ))
+    }
+
+    /// The world model of `name`, loaded from its file.
+    pub fn load(&self, name: &str) -> Result<World, WorldsError> {
+        let stored = self.read(name)?;
+        crate::convert::load_world(&stored.file)
+            .map_err(|e| WorldsError::Io(anyhow::anyhow!("world `{name}` does not load: {e:#}")))
+    }
+
+    /// Creates the user's world `name`.
+    pub fn create(&self, name: &str, from: NewWorld) -> Result<StoredWorld, WorldsError> {
+        check_name(name)?;
+        let user = self.user.clone().ok_or(WorldsError::NoFolder)?;
+        let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
+        if self.read(name).is_ok() {
+            return Err(WorldsError::Exists(format!(
+                "a world named `{name}` exists; choose another name (a shipped world is \
+                 changed by copying it: `{{\"name\": \"my-{name}\", \"from\": \"{name}\"}}`)"
+            )));
+        }
+        let (mut document, prefix, change) = match from {
+            NewWorld::Document(d) => (d, "document.", "created from a document".to_owned()),
+            NewWorld::CopyOf(other) => {
+                let src = self.read(&other).map_err(|e| match e {
+                    WorldsError::NotFound(m) => WorldsError::Invalid {
+                        field: "from".into(),
+                        reason: m,
+                    },
+                    e => e,
+                })?;
+                let mut d = src.document;
+                rebase_robot(&mut d, &src.file, &self.shipped);
+                (d, "", format!("copied from `{other}`"))
+            }
+            NewWorld::EmptyFor(robot) => (
+                self.empty_document(&robot)?,
+                "",
+                format!("an empty cell for {robot}"),
+            ),
+        };
+        if let Some(obj) = document.as_object_mut() {
+            obj.insert("name".into(), Value::String(name.to_owned()));
+        }
+        let dir = user.join(name);
+        let text = self.validate(&dir, &document, prefix)?;
+        std::fs::create_dir_all(dir.join("history"))
+            .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+        write_atomic(&dir.join("world.json"), text.as_bytes())?;
+        append_log(&dir, 1, &change, false)?;
+        self.read(name)
+    }
+
+    /// An empty cell (no classes but `object`, no objects, the robot at its zero pose) for the
+    /// shipped robot `robot`.
+    fn empty_document(&self, robot: &str) -> Result<Value, WorldsError> {
+        let file = if robot.ends_with(".urdf") {
+            robot.to_owned()
+        } else {
+            format!("{robot}.urdf")
+        };
+        let robots = self.shipped_robots();
+        if !robots.contains(&file) {
+            return Err(WorldsError::Invalid {
+                field: "robot".into(),
+                reason: format!(
+                    "no shipped robot `{robot}`; shipped robots: {}",
+                    robots.join(", ")
+                ),
+            });
+        }
+        // The home pose of a shipped world with that robot, else the zero pose.
+        let home = self
+            .list()
+            .into_iter()
+            .filter(|w| w.source == WorldSource::Shipped)
+            .find(|w| w.document["robot"]["urdf"].as_str() == Some(&format!("../robots/{file}")))
+            .map(|w| w.document["robot"]["home_joints_rad"].clone())
+            .unwrap_or_else(|| serde_json::json!([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
+        Ok(serde_json::json!({
+            "name": "",
+            "description": "",
+            "robot": {"urdf": format!("../robots/{file}"), "home_joints_rad": home},
+            "classes": [{"name": "object"}],
+            "objects": [],
+            "initial_state": {},
+            "plans": []
+        }))
+    }
+
+    /// Replaces the user's world `name` with `document` (`change` says what, for the log).
+    pub fn replace(
+        &self,
+        name: &str,
+        document: Value,
+        change: &str,
+    ) -> Result<StoredWorld, WorldsError> {
+        self.edit(name, change, move |d| {
+            *d = document;
+            Ok(())
+        })
+    }
+
+    /// Changes the user's world `name` by `f` on its document, validated and stored as
+    /// [`WorldStore::replace`] does; `f`'s error leaves it unchanged.
+    pub fn edit(
+        &self,
+        name: &str,
+        change: &str,
+        f: impl FnOnce(&mut Value) -> Result<(), WorldsError>,
+    ) -> Result<StoredWorld, WorldsError> {
+        let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
+        let stored = self.writable(name)?;
+        let dir = stored
+            .file
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        let mut document = stored.document.clone();
+        f(&mut document)?;
+        if let Some(obj) = document.as_object_mut() {
+            obj.insert("name".into(), Value::String(name.to_owned()));
+        }
+        let text = self.validate(&dir, &document, "")?;
+        let seq = stored.changes + 1;
+        // The document before the change, for undo; then the change itself.
+        let old = std::fs::read(&stored.file)
+            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", stored.file.display()))?;
+        write_atomic(&dir.join("history").join(format!("{seq:06}.json")), &old)?;
+        write_atomic(&stored.file, text.as_bytes())?;
+        append_log(&dir, seq, change, true)?;
+        prune_history(&dir.join("history"));
+        self.read(name)
+    }
+
+    /// Puts back the document before the last change still kept.
+    pub fn undo(&self, name: &str) -> Result<StoredWorld, WorldsError> {
+        let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
+        let stored = self.writable(name)?;
+        let dir = stored
+            .file
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        let kept = kept_versions(&dir.join("history"));
+        let Some((seq, file)) = kept.last().cloned() else {
+            return Err(WorldsError::NothingToUndo(format!(
+                "world `{name}`: no change left to undo (the last {UNDO_DEPTH} are kept)"
+            )));
+        };
+        let old = std::fs::read(&file)
+            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", file.display()))?;
+        write_atomic(&stored.file, &old)?;
+        std::fs::remove_file(&file)
+            .map_err(|e| anyhow::anyhow!("cannot remove {}: {e}", file.display()))?;
+        append_log(&dir, stored.changes + 1, &format!("undo of {seq}"), false)?;
+        self.read(name)
+    }
+
+    /// The changes of the user's world `name`, oldest first.
+    pub fn history(&self, name: &str) -> Result<Vec<WorldChange>, WorldsError> {
+        let stored = self.read(name)?;
+        if stored.source == WorldSource::Shipped {
+            return Ok(Vec::new());
+        }
+        let dir = stored
+            .file
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        let kept: Vec<u64> = kept_versions(&dir.join("history"))
+            .into_iter()
+            .map(|(s, _)| s)
+            .collect();
+        Ok(read_log(&dir)
+            .into_iter()
+            .map(|mut c| {
+                c.undoable = kept.contains(&c.seq);
+                c
+            })
+            .collect())
+    }
+
+    /// Deletes the user's world `name` (its folder).
+    pub fn delete(&self, name: &str) -> Result<(), WorldsError> {
+        let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
+        let stored = self.writable(name)?;
+        let dir = stored
+            .file
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        std::fs::remove_dir_all(&dir)
+            .map_err(|e| anyhow::anyhow!("cannot remove {}: {e}", dir.display()))?;
+        Ok(())
+    }
+
+    fn writable(&self, name: &str) -> Result<StoredWorld, WorldsError> {
+        let stored = self.read(name)?;
+        if stored.source == WorldSource::Shipped {
+            return Err(WorldsError::ReadOnly(format!(
+                "`{name}` is a shipped world and read-only; copy it to change it: POST \
+                 /api/worlds {{\"name\": \"my-{name}\", \"from\": \"{name}\"}}"
+            )));
+        }
+        Ok(stored)
+    }
+
+    /// Checks `document` with the world loader as the file `dir/world.json`, after making the
+    /// shipped robot it names available beside the user's worlds; the text to store. Problems
+    /// name their JSON path with `prefix` before it.
+    fn validate(&self, dir: &Path, document: &Value, prefix: &str) -> Result<String, WorldsError> {
+        let text = serde_json::to_string_pretty(document)
+            .map_err(|e| anyhow::anyhow!("cannot write the document: {e}"))?;
+        if text.len() > MAX_DOCUMENT_BYTES {
+            return Err(WorldsError::Invalid {
+                field: prefix.trim_end_matches('.').to_owned(),
+                reason: format!(
+                    "the document has {} bytes; a world holds at most {MAX_DOCUMENT_BYTES}",
+                    text.len()
+                ),
+            });
+        }
+        if let Some(parent) = dir.parent() {
+            self.provide_robot(parent, document);
+        }
+        match World::from_str(&text, &dir.join("world.json")) {
+            Ok(_) => Ok(text + "\n"),
+            Err(e) => Err(invalid(&e, prefix)),
+        }
+    }
+
+    /// Copies the shipped robot that `document`'s `robot.urdf` names (`../robots/<file>`) into
+    /// `user/robots/`, with its joint-limits file, unless a file of that name is there.
+    fn provide_robot(&self, user: &Path, document: &Value) {
+        let Some(file) = document["robot"]["urdf"]
+            .as_str()
+            .and_then(|u| u.strip_prefix("../robots/"))
+            .filter(|f| !f.contains('/') && !f.contains('\\') && f.ends_with(".urdf"))
+        else {
+            return;
+        };
+        let shipped = self.shipped.join("robots");
+        let target = user.join("robots");
+        if target.join(file).exists() || !shipped.join(file).is_file() {
+            return;
+        }
+        let stem = file.trim_end_matches(".urdf");
+        let _ = std::fs::create_dir_all(&target);
+        for f in [file.to_owned(), format!("{stem}.joint_limits.json")] {
+            if shipped.join(&f).is_file() && !target.join(&f).exists() {
+                if let Ok(bytes) = std::fs::read(shipped.join(&f)) {
+                    let _ = write_atomic(&target.join(&f), &bytes);
+                }
+            }
+        }
+    }
+}
+
+/// A copied document's `robot.urdf`, relative to its old file, made to name the same robot the
+/// way shipped worlds do when it is a shipped robot.
+fn rebase_robot(document: &mut Value, from_file: &Path, shipped: &Path) {
+    let Some(urdf) = document["robot"]["urdf"].as_str() else {
+        return;
+    };
+    let dir = from_file.parent().unwrap_or(Path::new("."));
+    let resolved = dir.join(urdf);
+    let shipped_robots = shipped.join("robots");
+    if let (Ok(a), Ok(b)) = (resolved.canonicalize(), shipped_robots.canonicalize())
+        && a.parent() == Some(b.as_path())
+        && let Some(name) = a.file_name().and_then(|n| n.to_str())
+    {
+        document["robot"]["urdf"] = Value::String(format!("../robots/{name}"));
+    }
+}
+
+/// The loader's problems as one error: the first problem's path (after `prefix`) as the field,
+/// every problem in the reason.
+fn invalid(e: &WorldError, prefix: &str) -> WorldsError {
+    let field = e
+        .problems
+        .first()
+        .map(|p| format!("{prefix}{}", p.json_path))
+        .unwrap_or_default();
+    let reason = e
+        .problems
+        .iter()
+        .map(|p| {
+            if p.json_path.is_empty() {
+                p.reason.clone()
+            } else {
+                format!("at `{prefix}{}`: {}", p.json_path, p.reason)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    WorldsError::Invalid {
+        field: field.trim_end_matches('.').to_owned(),
+        reason,
+    }
+}
+
+/// Writes `bytes` to `file` atomically: a temporary file beside it, synced, renamed over it,
+/// the folder synced.
+pub fn write_atomic(file: &Path, bytes: &[u8]) -> Result<(), WorldsError> {
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        file.file_name().and_then(|n| n.to_str()).unwrap_or("file"),
+        std::process::id()
+    ));
+    let write = || -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, file)?;
+        std::fs::File::open(dir)?.sync_all()
+    };
+    write().map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        WorldsError::Io(anyhow::anyhow!("cannot write {}: {e}", file.display()))
+    })
+}
+
+fn append_log(dir: &Path, seq: u64, change: &str, undoable: bool) -> Result<(), WorldsError> {
+    let entry = WorldChange {
+        seq,
+        unix_time_s: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
+        change: change.to_owned(),
+        undoable,
+    };
+    let line = serde_json::to_string(&entry).map_err(|e| anyhow::anyhow!("{e}"))? + "\n";
+    let file = dir.join("history").join("log.jsonl");
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&file)
+        .map_err(|e| anyhow::anyhow!("cannot open {}: {e}", file.display()))?;
+    f.write_all(line.as_bytes())
+        .and_then(|()| f.sync_all())
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+    Ok(())
+}
+
+/// The change log; a torn last line (a crash while appending) is left out.
+fn read_log(dir: &Path) -> Vec<WorldChange> {
+    std::fs::read_to_string(dir.join("history").join("log.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
+/// The kept documents before changes: (change number, file), oldest first.
+fn kept_versions(history: &Path) -> Vec<(u64, PathBuf)> {
+    let mut out: Vec<(u64, PathBuf)> = std::fs::read_dir(history)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_str()?.to_owned();
+            let seq = name.strip_suffix(".json")?.parse().ok()?;
+            Some((seq, e.path()))
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+fn prune_history(history: &Path) {
+    let kept = kept_versions(history);
+    if kept.len() > UNDO_DEPTH {
+        for (_, f) in &kept[..kept.len() - UNDO_DEPTH] {
+            let _ = std::fs::remove_file(f);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    fn store() -> (tempfile::TempDir, WorldStore) {
+        let dir = tempfile::tempdir().unwrap();
+        let shipped = crate::paths::project_root().join("worlds");
+        let store = WorldStore::new(shipped, Some(dir.path().to_path_buf()));
+        (dir, store)
+    }
+
+    #[test]
+    fn names_are_checked() {
+        for ok in ["a", "cell-2", "my_cell", "0lab"] {
+            assert!(check_name(ok).is_ok(), "{ok}");
+        }
+        for bad in ["", "-a", "A", "a/b", "..", "a b", &"x".repeat(65)] {
+            assert!(check_name(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_copy_is_edited_undone_and_a_bad_edit_leaves_it_byte_identical() {
+        let (_t, s) = store();
+        let w = s
+            .create("lab", NewWorld::CopyOf("space-lab".into()))
+            .unwrap();
+        assert_eq!(w.source, WorldSource::User);
+        assert_eq!(w.document["robot"]["urdf"], "../robots/manutec_r3.urdf");
+        let user = s.user_dir().unwrap().to_path_buf();
+        assert!(user.join("robots/manutec_r3.urdf").is_file());
+        let before = std::fs::read(&w.file).unwrap();
+        let e = s
+            .edit("lab", "bad", |d| {
+                d["objects"][2]["class"] = Value::String("no_such_class".into());
+                Ok(())
+            })
+            .unwrap_err();
+        let WorldsError::Invalid { field, reason } = e else {
+            panic!("{e}")
+        };
+        assert!(field.starts_with("objects[2]"), "{field}: {reason}");
+        assert_eq!(std::fs::read(&w.file).unwrap(), before);
+        let w2 = s
+            .edit("lab", "describe", |d| {
+                d["description"] = Value::String("mine".into());
+                Ok(())
+            })
+            .unwrap();
+        assert_eq!(w2.document["description"], "mine");
+        let w3 = s.undo("lab").unwrap();
+        assert_eq!(w3.document, w.document);
+        assert!(matches!(s.undo("lab"), Err(WorldsError::NothingToUndo(_))));
+        assert!(matches!(
+            s.edit("space-lab", "x", |_| Ok(())),
+            Err(WorldsError::ReadOnly(_))
+        ));
+        let loaded = World::load(&w.file).unwrap();
+        assert_eq!(loaded.name(), "lab");
+    }
+}
