@@ -338,22 +338,21 @@ pub fn find_rrd(dir: &Path) -> PathBuf {
 /// handling rules and an empty learned folder of its own), recordings in a temporary folder,
 /// no Rerun thread, and [`TEST_TOKEN`]; `viewer` embeds the web viewer's files.
 pub fn in_process_app(viewer: bool) -> axum::Router {
-    let root = repo_root();
-    let world = wismo::load_world(&root.join("worlds/space-lab")).expect("load space-lab");
     // The folders live as long as the test process: the router may be used until it ends.
     let scratch = Box::leak(Box::new(tempfile::tempdir().expect("temporary folder")));
-    let library = wismo::RuleLibrary::load(
-        &root.join("rules/handling"),
-        &scratch.path().join("learned"),
-    )
-    .expect("rule library");
-    let store = wismo::Store::open(
-        scratch.path().join("recordings"),
-        None,
-        "session-test",
-        world.name(),
-    )
-    .expect("recordings store");
+    in_process_app_in(scratch.path(), viewer)
+}
+
+/// [`in_process_app`] with its learned folder (`<dir>/learned`) and recordings
+/// (`<dir>/recordings`) in `dir`, which must outlive the router: a test may put learned rules
+/// there first and read what the server saved.
+pub fn in_process_app_in(dir: &Path, viewer: bool) -> axum::Router {
+    let root = repo_root();
+    let world = wismo::load_world(&root.join("worlds/space-lab")).expect("load space-lab");
+    let library = wismo::RuleLibrary::load(&root.join("rules/handling"), &dir.join("learned"))
+        .expect("rule library");
+    let store = wismo::Store::open(dir.join("recordings"), None, "session-test", world.name())
+        .expect("recordings store");
     wismo::router(
         wismo::AppState::new(wismo::AppParts {
             world,

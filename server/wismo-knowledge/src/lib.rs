@@ -39,6 +39,7 @@ mod engine;
 mod eval;
 mod expr;
 mod frames;
+mod operator;
 mod resolve;
 mod run;
 mod syntax;
@@ -49,11 +50,12 @@ pub use clips::{ClipsFactsError, assert_clips_facts};
 pub use diag::{Diagnostic, Span};
 pub use engine::{Effect, Engine, EngineError, Explanation, FactId, Firing, WhyNot};
 pub use frames::{AttrValue, Class, FrameError, Frames, Instance};
+pub use operator::{CHECKS, Check, Goal, Operator, Role, Want};
 pub use resolve::{Loaded, RuleBase, TemplateId, Tier, load, load_tiered};
 pub use run::{RunError, RunOptions, RunReport, run};
 pub use syntax::{
     Action, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl, FactsDecl,
-    FunctionDecl, InstanceDecl, Item, Literal, Name, RuleDecl, RuleKind, SourceFile, TemplateDecl,
-    Term, parse, print,
+    FunctionDecl, InstanceDecl, Item, Literal, Name, OperatorDecl, RoleDecl, RuleDecl, RuleKind,
+    SourceFile, TemplateDecl, Term, parse, print,
 };
 pub use value::{Position, Sym, Symbols, Value};

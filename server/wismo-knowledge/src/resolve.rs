@@ -9,6 +9,7 @@ use crate::diag::{Diagnostic, Span};
 use crate::eval::eval_const;
 use crate::expr::{Builtin, FACT_SLOT, RExpr, VarLoc};
 use crate::frames::{AttrValue, Frames};
+use crate::operator::Operator;
 use crate::syntax::{
     self, Action, BinOp, CmpOp, Condition, Constraint, Expr, FactDecl, Item, Literal, Name,
     RuleKind, Term,
@@ -145,6 +146,7 @@ pub struct RuleBase {
     pub(crate) rules: Vec<Rule>,
     pub(crate) facts: Vec<(TemplateId, Vec<Value>)>,
     pub(crate) frames: Frames,
+    pub(crate) operators: Vec<Operator>,
 }
 
 /// The result of loading rule files: the rule base (with every rule that resolved) plus all
@@ -176,6 +178,11 @@ impl RuleBase {
     /// True if there are no rules.
     pub fn is_empty(&self) -> bool {
         self.rules.is_empty()
+    }
+
+    /// The operators declared in the loaded files, in file and declaration order.
+    pub fn operators(&self) -> &[Operator] {
+        &self.operators
     }
 
     /// Frames declared with `class`/`instance` in the loaded files.
@@ -381,6 +388,8 @@ pub fn load_tiered(sources: &[(&str, &str, Tier)]) -> Loaded {
     let mut rule_names: HashMap<String, String> = HashMap::new();
     let mut facts = Vec::new();
     let mut frames = Frames::new();
+    let mut operators: Vec<Operator> = Vec::new();
+    let mut operator_names: HashMap<String, String> = HashMap::new();
     for (file, ast, tier) in &parsed {
         for item in &ast.items {
             match item {
@@ -461,6 +470,23 @@ pub fn load_tiered(sources: &[(&str, &str, Tier)]) -> Loaded {
                         r.err(file, i.name.span, "a valid instance", &e.to_string());
                     }
                 }
+                Item::Operator(o) => {
+                    if let Some(prev) = operator_names.get(&o.name.text) {
+                        r.err(
+                            file,
+                            o.name.span,
+                            "a new operator name",
+                            &format!("`{}`, already declared at {prev}", o.name.text),
+                        );
+                        continue;
+                    }
+                    operator_names
+                        .insert(o.name.text.clone(), format!("{file}:{}", o.name.span.line));
+                    match crate::operator::resolve(file, o) {
+                        Ok(op) => operators.push(op),
+                        Err(d) => r.diags.extend(d),
+                    }
+                }
                 Item::Template(_) => {}
             }
         }
@@ -485,6 +511,7 @@ pub fn load_tiered(sources: &[(&str, &str, Tier)]) -> Loaded {
             rules,
             facts,
             frames,
+            operators,
         },
         diagnostics: diags,
     }

@@ -8,8 +8,9 @@ use crate::diag::{Diagnostic, Span};
 use crate::text::{RESERVED, format_float, write_symbol};
 
 /// Top-level keywords; they start an item and cannot be used as bare symbols.
-pub(crate) const ITEM_KEYWORDS: &[&str] =
-    &["rule", "template", "function", "facts", "class", "instance"];
+pub(crate) const ITEM_KEYWORDS: &[&str] = &[
+    "rule", "template", "function", "facts", "class", "instance", "operator",
+];
 
 // ---------------------------------------------------------------------------------------------
 // AST
@@ -37,6 +38,8 @@ pub enum Item {
     Class(ClassDecl),
     /// `instance name : class …`.
     Instance(InstanceDecl),
+    /// `operator name summary "…" roles … goal … [check …]`: a task-level operator.
+    Operator(OperatorDecl),
 }
 
 /// A name with its span.
@@ -408,6 +411,35 @@ pub struct InstanceDecl {
     pub attributes: Vec<(Name, Literal)>,
 }
 
+/// `operator NAME summary "…" roles gripped ?g isa CLASS, target ?t isa CLASS goal
+/// state … [check CALL, …]`: a task-level operator (the first word of an operation), the
+/// classes of its two objects, the goal that holds when it is done, and the checks made before
+/// it starts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OperatorDecl {
+    /// The operator word (`put`).
+    pub name: Name,
+    /// What it does, for lists.
+    pub summary: String,
+    /// The gripped object's variable and class.
+    pub gripped: RoleDecl,
+    /// The target object's variable and class.
+    pub target: RoleDecl,
+    /// The goal: `state` conditions, all of which hold when the operation is done.
+    pub goal: Vec<Condition>,
+    /// Checks before the operation starts, as calls (`room(?t, ?g)`).
+    pub checks: Vec<Expr>,
+}
+
+/// One role of an operator: `gripped ?g isa part`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoleDecl {
+    /// The variable the goal and checks name the object by.
+    pub var: Name,
+    /// The class the object must belong to (inheritance honoured).
+    pub class: Name,
+}
+
 // ---------------------------------------------------------------------------------------------
 // Lexer
 // ---------------------------------------------------------------------------------------------
@@ -625,6 +657,10 @@ struct Parser<'a> {
 
 type PResult<T> = Result<T, ()>;
 
+/// What may start an item.
+const ITEM_EXPECTED: &str =
+    "`rule`, `template`, `function`, `facts`, `class`, `instance` or `operator`";
+
 /// Parses one source file. Always returns a (possibly partial) AST plus diagnostics.
 pub fn parse(file: &str, src: &str) -> (SourceFile, Vec<Diagnostic>) {
     let mut diags = Vec::new();
@@ -757,9 +793,10 @@ impl<'a> Parser<'a> {
                 "facts" => self.facts().map(Item::Facts),
                 "class" => self.class().map(Item::Class),
                 "instance" => self.instance().map(Item::Instance),
-                _ => self.error("`rule`, `template`, `function`, `facts`, `class` or `instance`"),
+                "operator" => self.operator().map(Item::Operator),
+                _ => self.error(ITEM_EXPECTED),
             },
-            _ => self.error("`rule`, `template`, `function`, `facts`, `class` or `instance`"),
+            _ => self.error(ITEM_EXPECTED),
         }
     }
 
@@ -861,6 +898,54 @@ impl<'a> Parser<'a> {
             conditions,
             actions,
         })
+    }
+
+    fn operator(&mut self) -> PResult<OperatorDecl> {
+        self.bump();
+        let name = self.ident("an operator name")?;
+        self.expect_kw("summary")?;
+        let summary = match self.peek().clone() {
+            Tok::Str(s) => {
+                self.bump();
+                s
+            }
+            _ => return self.error("a quoted summary such as `\"put the part away\"`"),
+        };
+        self.expect_kw("roles")?;
+        self.expect_kw("gripped")?;
+        let gripped = self.role()?;
+        self.eat_punct(",");
+        self.expect_kw("target")?;
+        let target = self.role()?;
+        self.expect_kw("goal")?;
+        let mut goal = Vec::new();
+        while !self.is_kw("check") && !self.at_item_start() {
+            goal.push(self.condition()?);
+            self.eat_punct(",");
+        }
+        let mut checks = Vec::new();
+        if self.is_kw("check") {
+            self.bump();
+            while !self.at_item_start() {
+                checks.push(self.expr()?);
+                self.eat_punct(",");
+            }
+        }
+        Ok(OperatorDecl {
+            name,
+            summary,
+            gripped,
+            target,
+            goal,
+            checks,
+        })
+    }
+
+    fn role(&mut self) -> PResult<RoleDecl> {
+        let var = self.var("a role variable such as `?g`")?;
+        self.expect_kw("isa")?;
+        let class = self.ident("a class name")?;
+        Ok(RoleDecl { var, class })
     }
 
     fn term(&mut self, what: &str) -> PResult<Term> {
@@ -1609,7 +1694,37 @@ fn print_item(out: &mut String, item: &Item) {
             }
             out.push('\n');
         }
+        Item::Operator(o) => print_operator(out, o),
     }
+}
+
+fn print_operator(out: &mut String, o: &OperatorDecl) {
+    let mut summary = String::new();
+    let _ = write_symbol(&mut summary, &o.summary);
+    // A summary is always quoted, even one word, so that it reads back as the summary.
+    if !summary.starts_with('"') {
+        summary = format!("\"{summary}\"");
+    }
+    out.push_str(&format!(
+        "operator {}\n  summary {summary}\n  roles gripped ?{} isa {}, target ?{} isa {}\n  goal",
+        o.name.text,
+        o.gripped.var.text,
+        o.gripped.class.text,
+        o.target.var.text,
+        o.target.class.text
+    ));
+    for (i, c) in o.goal.iter().enumerate() {
+        if i > 0 {
+            out.push_str("\n      ");
+        }
+        out.push(' ');
+        out.push_str(&condition(c));
+    }
+    if !o.checks.is_empty() {
+        let checks: Vec<String> = o.checks.iter().map(expr).collect();
+        out.push_str(&format!("\n  check {}", checks.join(", ")));
+    }
+    out.push('\n');
 }
 
 fn attrs(a: &[(Name, Literal)]) -> String {

@@ -6,8 +6,8 @@ use std::fmt;
 /// Words with a fixed meaning in rule text (the item keywords among them); they cannot be used
 /// as bare symbols.
 pub(crate) const RESERVED: &[&str] = &[
-    "rule", "template", "function", "facts", "class", "instance", "when", "then", "not", "test",
-    "isa", "kind", "salience", "if", "else", "let", "in", "and", "or", "nil",
+    "rule", "template", "function", "facts", "class", "instance", "operator", "when", "then",
+    "not", "test", "isa", "kind", "salience", "if", "else", "let", "in", "and", "or", "nil",
 ];
 
 /// True if `name` can be written without quotes.

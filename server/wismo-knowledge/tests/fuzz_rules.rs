@@ -1,5 +1,6 @@
 //! Structured fuzzing of the rule parser, the loader and the engine over mutants of the shipped
-//! rule files (`rules/handling/*.rules`, `rules/examples/*.rules`).
+//! rule files (`rules/handling/*.rules`, `rules/examples/*.rules`, the operator declarations
+//! of `rules/operators/*.rules`).
 //!
 //! Each case takes a shipped file (alone, or with the other handling files as one rule base),
 //! applies one to four mutations — byte flips, token deletion, duplication, swaps and
@@ -65,7 +66,9 @@ fn corpus() -> (Vec<Source>, Vec<Source>) {
             .collect()
     };
     let handling = read_dir("rules/handling");
-    let examples = read_dir("rules/examples");
+    // The operator declarations are mutated alone, like the examples.
+    let mut examples = read_dir("rules/examples");
+    examples.extend(read_dir("rules/operators"));
     assert!(
         handling.len() >= 4 && examples.len() >= 3,
         "the shipped rule files"

@@ -582,3 +582,79 @@ fn manners_and_waltz_fire_what_clips_fires() {
     assert_eq!(fired("manners.rules", "manners32.fct"), 623);
     assert_eq!(fired("waltz.rules", "waltz12.fct"), 3576);
 }
+
+/// The shipped operator declarations (`rules/operators/`): they load without diagnostics, in
+/// file and declaration order, print back to the same tree, and resolve to what they say.
+#[test]
+fn shipped_operator_declarations_resolve() {
+    let dir = repo_root().join("rules/operators");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("rules/operators")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "rules"))
+        .collect();
+    files.sort();
+    let texts: Vec<(String, String)> = files.iter().map(|p| (name_of(p), read(p))).collect();
+    let sources: Vec<(&str, &str)> = texts
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let loaded = load(&sources);
+    assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
+    let names: Vec<&str> = loaded
+        .rules
+        .operators()
+        .iter()
+        .map(|o| o.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "get",
+            "put",
+            "place",
+            "insert",
+            "mate",
+            "remove",
+            "pick_tool",
+            "return_tool",
+            "screw",
+            "unscrew"
+        ]
+    );
+    let put = &loaded.rules.operators()[1];
+    assert_eq!(
+        (put.gripped_class(), put.target_class()),
+        ("part", "container")
+    );
+    let goal: Vec<String> = put.goal.iter().map(|g| put.goal_text(g)).collect();
+    assert_eq!(
+        goal,
+        [
+            "?g.location == ?t",
+            "gripper.holding == none",
+            "robot.at == pre(?t)"
+        ]
+    );
+    assert_eq!(
+        put.checks,
+        [wismo_knowledge::Check::Room {
+            container: wismo_knowledge::Role::Target,
+            object: wismo_knowledge::Role::Gripped
+        }]
+    );
+    assert_eq!(put.origin, "handling:13");
+    for (name, text) in &texts {
+        let (ast, diags) = parse(name, text);
+        assert!(diags.is_empty());
+        let printed = print(&ast);
+        let (again, diags) = parse(name, &printed);
+        assert!(diags.is_empty(), "{printed}");
+        assert_eq!(ast, again, "{name}");
+        assert_eq!(printed, print(&again));
+    }
+    // The canonical text of a declaration reads back as the same declaration.
+    let again = load(&[("again", &put.text)]);
+    assert!(again.diagnostics.is_empty(), "{}", put.text);
+    assert_eq!(again.rules.operators()[0].goal, put.goal);
+}

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 
 use wismo_robot::{Container, Iso3, World};
 
-use crate::operators::{Goal, Operator, Role, Want};
+use wismo_knowledge::{Operator, Role, Want};
 
 /// An operation refused because its target container has no free place.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -60,18 +60,16 @@ impl ContainerFull {
 /// Whether the operator's goal puts its gripped object into its target (`?g.location == ?t`).
 pub(crate) fn puts_into_target(op: &Operator) -> bool {
     op.goal.iter().any(|g| {
-        *g == Goal {
-            subject: Role::Gripped,
-            attribute: "location",
-            value: Want::Object(Role::Target),
-        }
+        g.subject == Role::Gripped
+            && g.attribute == "location"
+            && g.value == Want::Object(Role::Target)
     })
 }
 
 /// Whether the operator's goal leaves its gripped object in the gripper.
 pub(crate) fn takes_gripped(op: &Operator) -> bool {
     op.goal.iter().any(|g| {
-        g.subject == Role::Subject("gripper")
+        g.subject == Role::Subject("gripper".into())
             && g.attribute == "holding"
             && g.value == Want::Object(Role::Gripped)
     })

@@ -14,10 +14,11 @@ use wismo_knowledge::{
 };
 use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
-use crate::containers::{Fill, puts_into_target};
+use crate::containers::Fill;
 use crate::frames::{engine_value, frames_from_world};
-use crate::operators::{GRASP_PREFIX, Goal, Operator, Role, Want, check_operation};
+use crate::operators::{GRASP_PREFIX, Operators, check_operation, role_name, room_checks};
 use crate::state::{StateFact, StateValue};
+use wismo_knowledge::{Goal, Operator, Role, Want};
 
 /// Limits that end a runaway cycle with an error instead of looping.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -244,7 +245,10 @@ pub struct Session<A: ActionLevel> {
     engine: Engine,
     cell: A,
     plan: Vec<Operation>,
-    operators: Vec<&'static Operator>,
+    /// The operator of each operation of the plan.
+    operators: Vec<Operator>,
+    /// Every declared operator (the offers and the review read the goal of an operation's).
+    declared: Operators,
     index: usize,
     started: bool,
     actions_in_operation: usize,
@@ -326,24 +330,25 @@ impl Snapshot {
 
 impl<A: ActionLevel> Session<A> {
     /// A session executing `plan` in `world` with `rules` on the action level `cell`. Every
-    /// operation is checked against the world first; nothing runs if one does not fit.
+    /// operation is checked against the world and the declared `operators` first; nothing
+    /// runs if one does not fit.
     pub fn new(
         world: Arc<World>,
         rules: &RuleBase,
+        operators: &Operators,
         cell: A,
         plan: Vec<Operation>,
         caps: Caps,
     ) -> Result<Self, SessionError> {
+        let declared = operators;
         let mut operators = Vec::with_capacity(plan.len());
         for (index, op) in plan.iter().enumerate() {
-            let operator =
-                check_operation(&world, &op.operator, &op.gripped, &op.target).map_err(|e| {
-                    SessionError::Operation {
-                        index,
-                        reason: e.to_string(),
-                    }
+            let operator = check_operation(&world, declared, &op.operator, &op.gripped, &op.target)
+                .map_err(|e| SessionError::Operation {
+                    index,
+                    reason: e.to_string(),
                 })?;
-            operators.push(operator);
+            operators.push(operator.clone());
         }
         let frames = frames_from_world(&world)?;
         let mut engine = Engine::new(rules, &frames);
@@ -354,6 +359,7 @@ impl<A: ActionLevel> Session<A> {
             }
         }
         Ok(Session {
+            declared: declared.clone(),
             rules: rules.clone(),
             stats: BTreeMap::new(),
             fired_in_operation: Vec::new(),
@@ -1037,18 +1043,12 @@ impl<A: ActionLevel> Session<A> {
     }
 
     fn goal_condition_holds(&self, op: &Operation, g: &Goal) -> bool {
-        let name_of = |r: Role| -> &str {
-            match r {
-                Role::Gripped => &op.gripped,
-                Role::Target => &op.target,
-                Role::Subject(s) => s,
-            }
-        };
-        let Some(value) = self.engine.state(name_of(g.subject), g.attribute) else {
+        let name_of = |r| role_name(op, r);
+        let Some(value) = self.engine.state(name_of(&g.subject), &g.attribute) else {
             return false;
         };
         let symbols = self.engine.symbols();
-        match (g.value, value) {
+        match (&g.value, value) {
             (Want::Symbol(s), Value::Sym(v)) => symbols.name(*v) == s,
             (Want::Object(r), Value::Sym(v)) => symbols.name(*v) == name_of(r),
             (Want::Position(kind, r), Value::Pos(p)) => {
@@ -1439,18 +1439,22 @@ impl<A: ActionLevel> Session<A> {
         else {
             return Ok(());
         };
-        if !puts_into_target(operator) {
-            return Ok(());
-        }
-        self.fill().room(&op.target, &op.gripped).map_err(|full| {
-            format!(
+        let fill = self.fill();
+        let full = room_checks(operator, op).find_map(|(c, o)| fill.room(c, o).err());
+        full.map_or(Ok(()), |full| {
+            Err(format!(
                 "operation {} ({}, {}, {}) refused before anything moved: {full}",
                 self.index + 1,
                 op.operator,
                 op.gripped,
                 op.target
-            )
+            ))
         })
+    }
+
+    /// The declared operators this session was checked against.
+    pub fn operators(&self) -> &Operators {
+        &self.declared
     }
 }
 

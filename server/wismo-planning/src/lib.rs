@@ -6,9 +6,12 @@
 //!   form ([`parse_plan_text`]) or given as values, and checked against the world before anything
 //!   runs ([`check_plan`]): operator known, objects known, their classes fitting the operator,
 //!   and no operation putting an object into a container that is full by then.
-//! - **Operators** ([`OPERATORS`]): each states declaratively the classes of its objects and the
-//!   symbolic goal that holds when it is done (`put ?g ?t`: `?g.location == ?t`,
-//!   `gripper.holding == none`, `robot.at == pre(?t)`).
+//! - **Operators** ([`Operators`]): declared in the rule language (`rules/operators/*.rules`,
+//!   resolved by `wismo-knowledge`), each states the classes of its objects, the symbolic goal
+//!   that holds when it is done (`put ?g ?t`: `?g.location == ?t`, `gripper.holding == none`,
+//!   `robot.at == pre(?t)`) and the checks before it starts (`room(?t, ?g)`: the container has
+//!   a free place). This crate knows no operator by name; an unknown one is refused naming
+//!   the declared ones.
 //! - **The cycle** ([`Session`]): per elementary action, rules of kind `action` select the action
 //!   type, rules of kind `parameter` compute its parameters (positions relative to objects such
 //!   as `pre(?g)`, resolved through the world model), the action level executes it, the sensor
@@ -77,9 +80,7 @@ pub use library::{
     substrategy_of,
 };
 pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record, rule_set_of};
-pub use operators::{
-    Goal, OPERATORS, OperationError, Operator, Role, Want, check_operation, operator,
-};
+pub use operators::{OperationError, Operators, check_operation};
 pub use oracle::{OracleError, RuleOracle};
 pub use overrides::overridden_rules;
 pub use plan::{PlanLineError, check_plan, parse_plan_text};
@@ -92,3 +93,4 @@ pub use teach::{
     Outcome, Proposal, TeachState,
 };
 pub use validate::ParamBounds;
+pub use wismo_knowledge::{Check, Goal, Operator, Role, Want};

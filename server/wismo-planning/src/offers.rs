@@ -8,6 +8,7 @@
 //! does not fit. Every action stays available: the check of a choice (`validate::check_choice`)
 //! accepts any of them.
 
+use wismo_knowledge::{Operator, Role};
 use wismo_robot::{Operation, PositionKind, World};
 
 use crate::taught::{Involved, Offer, ParamOffer, ParamOption, ParamValue};
@@ -200,19 +201,19 @@ fn is_tool(world: &World, op: &Operation) -> bool {
 }
 
 /// Whether the operator's goal asks for a change of the target's own state (`screwed`).
-fn goal_changes_target(op: &Operation) -> bool {
-    crate::operators::operator(&op.operator).is_some_and(|o| {
+fn goal_changes_target(operator: Option<&Operator>) -> bool {
+    operator.is_some_and(|o| {
         o.goal
             .iter()
-            .any(|g| g.subject == crate::operators::Role::Target && g.attribute == "state")
+            .any(|g| g.subject == Role::Target && g.attribute == "state")
     })
 }
 
-/// The actions offered for an operation: those that fit its goal and its objects' classes
-/// first, the rest after them with `more` set.
-pub(crate) fn offers_for(world: &World, op: &Operation) -> Vec<Offer> {
+/// The actions offered for an operation of `operator` (its declaration): those that fit its
+/// goal and its objects' classes first, the rest after them with `more` set.
+pub(crate) fn offers_for(world: &World, operator: Option<&Operator>, op: &Operation) -> Vec<Offer> {
     let tool = is_tool(world, op);
-    let screwing = tool && goal_changes_target(op);
+    let screwing = tool && goal_changes_target(operator);
     let mut fit = Vec::new();
     let mut more = Vec::new();
     for mut o in all_offers(world, op) {

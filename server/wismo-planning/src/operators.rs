@@ -1,193 +1,110 @@
-//! Operators: what each task-level command means, stated declaratively as the classes its
-//! objects must have and the symbolic goal that holds when it is done.
+//! Operators: what each task-level command means. They are declared in the rule language
+//! (`rules/operators/*.rules`, parsed and resolved by `wismo-knowledge` into
+//! [`wismo_knowledge::Operator`]s): the classes of their objects, the symbolic goal that holds
+//! when one is done, and the checks before it starts. [`Operators`] is the set a plan is
+//! checked and run against; no operator is known to this crate by name.
 
-use wismo_robot::World;
+use std::sync::Arc;
 
-/// Who a goal condition talks about.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Role {
-    /// The operation's gripped object.
-    Gripped,
-    /// The operation's target object.
-    Target,
-    /// A fixed subject of the symbolic state (`robot`, `gripper`).
-    Subject(&'static str),
-}
-
-/// The value a goal condition wants.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Want {
-    /// A symbol.
-    Symbol(&'static str),
-    /// The name of the gripped or target object.
-    Object(Role),
-    /// A typed position of the gripped or target object, e.g. `pre(?t)`.
-    Position(&'static str, Role),
-}
-
-/// One conjunct of a goal: `subject.attribute == value`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Goal {
-    /// Whose attribute.
-    pub subject: Role,
-    /// Which attribute.
-    pub attribute: &'static str,
-    /// The value it must have.
-    pub value: Want,
-}
-
-/// An operator: its name, the classes of its objects, and its goal (a conjunction).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Operator {
-    /// The operator word of the operation (`put`).
-    pub name: &'static str,
-    /// What it does, for the workbench's lists.
-    pub summary: &'static str,
-    /// Class the gripped object must belong to (inheritance honoured).
-    pub gripped_class: &'static str,
-    /// Class the target object must belong to.
-    pub target_class: &'static str,
-    /// The goal.
-    pub goal: &'static [Goal],
-}
-
-use Role::{Gripped, Subject, Target};
+use wismo_knowledge::{Check, Diagnostic, Operator, Role, RuleBase};
+use wismo_robot::{Operation, World};
 
 /// The name of the shared substrategy that takes an operation's gripped object begins so
 /// (`grasp_<class>`, written by the recorder), and so do its rules' names.
 pub(crate) const GRASP_PREFIX: &str = "grasp_";
-use Want::{Object, Position, Symbol};
 
-const fn g(subject: Role, attribute: &'static str, value: Want) -> Goal {
-    Goal {
-        subject,
-        attribute,
-        value,
+/// The declared operators, in declaration order (files in the order given); cheap to clone.
+#[derive(Clone, Debug, Default)]
+pub struct Operators {
+    list: Arc<[Operator]>,
+}
+
+impl Operators {
+    /// The operators of these declarations, in the order given. Names must be distinct (the
+    /// loader makes them so: a second declaration of a name is a diagnostic).
+    pub fn new(list: Vec<Operator>) -> Operators {
+        Operators { list: list.into() }
+    }
+
+    /// The operators declared in a loaded rule base.
+    pub fn from_rule_base(rules: &RuleBase) -> Operators {
+        Operators::new(rules.operators().to_vec())
+    }
+
+    /// Loads the declarations in rule files given as `(file name, text)`; any diagnostic
+    /// (`file:line:col`) refuses the whole set.
+    pub fn load(sources: &[(&str, &str)]) -> Result<Operators, Vec<Diagnostic>> {
+        let loaded = wismo_knowledge::load(sources);
+        if loaded.diagnostics.is_empty() {
+            Ok(Operators::from_rule_base(&loaded.rules))
+        } else {
+            Err(loaded.diagnostics)
+        }
+    }
+
+    /// The operator of that name.
+    pub fn get(&self, name: &str) -> Option<&Operator> {
+        self.list.iter().find(|o| o.name == name)
+    }
+
+    /// Every operator, in declaration order.
+    pub fn iter(&self) -> impl Iterator<Item = &Operator> {
+        self.list.iter()
+    }
+
+    /// How many there are.
+    pub fn len(&self) -> usize {
+        self.list.len()
+    }
+
+    /// True if none is declared.
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    /// The names, in declaration order, joined by `, ` (for refusals).
+    pub fn names(&self) -> String {
+        self.list
+            .iter()
+            .map(|o| o.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// These operators and then `more`, whose names must be new: the first name declared
+    /// twice is the error.
+    pub fn with(&self, more: &[Operator]) -> Result<Operators, String> {
+        let mut list = self.list.to_vec();
+        for o in more {
+            if let Some(prev) = list.iter().find(|p| p.name == o.name) {
+                return Err(format!(
+                    "operator `{}` is already declared at {}",
+                    o.name, prev.origin
+                ));
+            }
+            list.push(o.clone());
+        }
+        Ok(Operators::new(list))
     }
 }
 
-/// Gripper empty, arm at the target's pre-position: the safe end of every placing operator.
-const RELEASED_AT_TARGET: [Goal; 2] = [
-    g(Subject("gripper"), "holding", Symbol("none")),
-    g(Subject("robot"), "at", Position("pre", Target)),
-];
+/// The object (or fixed subject) a role names in an operation.
+pub(crate) fn role_name<'a>(op: &'a Operation, role: &'a Role) -> &'a str {
+    match role {
+        Role::Gripped => &op.gripped,
+        Role::Target => &op.target,
+        Role::Subject(s) => s,
+    }
+}
 
-/// The operators the workbench knows.
-pub const OPERATORS: &[Operator] = &[
-    Operator {
-        name: "get",
-        summary: "take the gripped object and hold it at its pre-position",
-        gripped_class: "part",
-        target_class: "object",
-        goal: &[
-            g(Subject("gripper"), "holding", Object(Gripped)),
-            g(Subject("robot"), "at", Position("pre", Gripped)),
-        ],
-    },
-    Operator {
-        name: "put",
-        summary: "put the gripped object into a container",
-        gripped_class: "part",
-        target_class: "container",
-        goal: &[
-            g(Gripped, "location", Object(Target)),
-            RELEASED_AT_TARGET[0],
-            RELEASED_AT_TARGET[1],
-        ],
-    },
-    Operator {
-        name: "place",
-        summary: "place the gripped object at the target",
-        gripped_class: "part",
-        target_class: "object",
-        goal: &[
-            g(Gripped, "location", Object(Target)),
-            RELEASED_AT_TARGET[0],
-            RELEASED_AT_TARGET[1],
-        ],
-    },
-    Operator {
-        name: "insert",
-        summary: "insert the gripped object into the target's port",
-        gripped_class: "part",
-        target_class: "object",
-        goal: &[
-            g(Gripped, "location", Object(Target)),
-            RELEASED_AT_TARGET[0],
-            RELEASED_AT_TARGET[1],
-        ],
-    },
-    Operator {
-        name: "mate",
-        summary: "peg-in-hole: mate the gripped peg into the target hole",
-        gripped_class: "peg",
-        target_class: "hole",
-        goal: &[
-            g(Gripped, "location", Object(Target)),
-            g(Target, "state", Symbol("filled")),
-            RELEASED_AT_TARGET[0],
-            RELEASED_AT_TARGET[1],
-        ],
-    },
-    Operator {
-        name: "remove",
-        summary: "take the gripped object out of where it is and place it at the target",
-        gripped_class: "part",
-        target_class: "object",
-        goal: &[
-            g(Gripped, "location", Object(Target)),
-            RELEASED_AT_TARGET[0],
-            RELEASED_AT_TARGET[1],
-        ],
-    },
-    Operator {
-        name: "pick_tool",
-        summary: "take the tool from its holder",
-        gripped_class: "tool",
-        target_class: "holder",
-        goal: &[
-            g(Subject("gripper"), "holding", Object(Gripped)),
-            g(Subject("robot"), "at", Position("pre", Target)),
-        ],
-    },
-    Operator {
-        name: "return_tool",
-        summary: "return the held tool to its holder",
-        gripped_class: "tool",
-        target_class: "holder",
-        goal: &[
-            g(Gripped, "location", Object(Target)),
-            RELEASED_AT_TARGET[0],
-            RELEASED_AT_TARGET[1],
-        ],
-    },
-    Operator {
-        name: "screw",
-        summary: "drive the screw standing in the target thread with the held screwdriver",
-        gripped_class: "tool",
-        target_class: "thread",
-        goal: &[
-            g(Target, "state", Symbol("screwed")),
-            g(Subject("gripper"), "holding", Object(Gripped)),
-            g(Subject("robot"), "at", Position("pre", Target)),
-        ],
-    },
-    Operator {
-        name: "unscrew",
-        summary: "loosen the screw in the target thread with the held screwdriver",
-        gripped_class: "tool",
-        target_class: "thread",
-        goal: &[
-            g(Target, "state", Symbol("loose")),
-            g(Subject("gripper"), "holding", Object(Gripped)),
-            g(Subject("robot"), "at", Position("pre", Target)),
-        ],
-    },
-];
-
-/// The operator of that name.
-pub fn operator(name: &str) -> Option<&'static Operator> {
-    OPERATORS.iter().find(|o| o.name == name)
+/// The `(container, object)` pairs the operator's `room` checks ask about for `op`.
+pub(crate) fn room_checks<'a>(
+    operator: &'a Operator,
+    op: &'a Operation,
+) -> impl Iterator<Item = (&'a str, &'a str)> {
+    operator.checks.iter().map(move |c| match c {
+        Check::Room { container, object } => (role_name(op, container), role_name(op, object)),
+    })
 }
 
 /// Why an operation cannot be executed in a world, checked before execution.
@@ -198,7 +115,7 @@ pub enum OperationError {
     UnknownOperator {
         /// The word given.
         operator: String,
-        /// The known operators.
+        /// The declared operators.
         known: String,
     },
     /// No such object in the world.
@@ -219,7 +136,7 @@ pub enum OperationError {
         /// `gripped` or `target`.
         role: &'static str,
         /// The class needed.
-        class: &'static str,
+        class: String,
         /// The object.
         object: String,
         /// Its class.
@@ -227,25 +144,24 @@ pub enum OperationError {
     },
 }
 
-/// Checks an operation against the world: operator known, objects known, classes fitting.
-pub fn check_operation(
+/// Checks an operation against the world and the declared operators: operator declared,
+/// objects known, classes fitting.
+pub fn check_operation<'a>(
     world: &World,
+    operators: &'a Operators,
     operator: &str,
     gripped: &str,
     target: &str,
-) -> Result<&'static Operator, OperationError> {
-    let op =
-        crate::operators::operator(operator).ok_or_else(|| OperationError::UnknownOperator {
+) -> Result<&'a Operator, OperationError> {
+    let op = operators
+        .get(operator)
+        .ok_or_else(|| OperationError::UnknownOperator {
             operator: operator.to_owned(),
-            known: OPERATORS
-                .iter()
-                .map(|o| o.name)
-                .collect::<Vec<_>>()
-                .join(", "),
+            known: operators.names(),
         })?;
     for (role, object, class) in [
-        ("gripped", gripped, op.gripped_class),
-        ("target", target, op.target_class),
+        ("gripped", gripped, op.gripped_class()),
+        ("target", target, op.target_class()),
     ] {
         let Some(o) = world.object(object) else {
             return Err(OperationError::UnknownObject {
@@ -257,7 +173,7 @@ pub fn check_operation(
             return Err(OperationError::ClassMismatch {
                 operator: operator.to_owned(),
                 role,
-                class,
+                class: class.to_owned(),
                 object: object.to_owned(),
                 actual: o.class.clone(),
             });

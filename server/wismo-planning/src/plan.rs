@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use wismo_robot::{Operation, World};
 
 use crate::containers::{Fill, puts_into_target, takes_gripped};
-use crate::operators::{OperationError, check_operation, operator};
+use crate::operators::{OperationError, Operators, check_operation, room_checks};
 
 /// A problem with one line of a plan.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -66,11 +66,15 @@ pub fn parse_plan_text(text: &str) -> Result<Vec<(usize, Operation)>, Vec<PlanLi
 /// indices + 1). Returns every problem: operators, objects and classes first; when those fit,
 /// that no operation puts an object into a container that is full by then (from the initial
 /// state, following the plan's operations).
-pub fn check_plan(world: &World, ops: &[(usize, Operation)]) -> Result<(), Vec<PlanLineError>> {
+pub fn check_plan(
+    world: &World,
+    operators: &Operators,
+    ops: &[(usize, Operation)],
+) -> Result<(), Vec<PlanLineError>> {
     let errors: Vec<PlanLineError> = ops
         .iter()
         .filter_map(|(line, op)| {
-            check_operation(world, &op.operator, &op.gripped, &op.target)
+            check_operation(world, operators, &op.operator, &op.gripped, &op.target)
                 .err()
                 .map(|e: OperationError| PlanLineError {
                     line: *line,
@@ -89,7 +93,7 @@ pub fn check_plan(world: &World, ops: &[(usize, Operation)]) -> Result<(), Vec<P
     let mut errors = errors;
     if errors.is_empty() {
         // Containers that fill up: only a plan whose operations fit is simulated.
-        errors = plan_problems(world, ops);
+        errors = plan_problems(world, operators, ops);
     }
     if errors.is_empty() {
         Ok(())
@@ -99,9 +103,14 @@ pub fn check_plan(world: &World, ops: &[(usize, Operation)]) -> Result<(), Vec<P
 }
 
 /// Checks a plan's operations against the containers' places, starting from the world's
-/// initial state: an operation that would put an object into a full container is an error
-/// naming the container, its capacity and what it holds by then.
-fn plan_problems(world: &World, ops: &[(usize, Operation)]) -> Vec<PlanLineError> {
+/// initial state: an operation whose operator checks for room (`check room(?t, ?g)`) and would
+/// put an object into a full container is an error naming the container, its capacity and
+/// what it holds by then.
+fn plan_problems(
+    world: &World,
+    operators: &Operators,
+    ops: &[(usize, Operation)],
+) -> Vec<PlanLineError> {
     let state = world.initial_state();
     let attr = |subject: &str, attribute: &str| state.get(subject).and_then(|a| a.get(attribute));
     let held = match attr("gripper", "holding") {
@@ -124,28 +133,29 @@ fn plan_problems(world: &World, ops: &[(usize, Operation)]) -> Vec<PlanLineError
     let mut put_by: BTreeMap<String, usize> = BTreeMap::new();
     let mut errors = Vec::new();
     for (line, op) in ops {
-        let Some(operator) = operator(&op.operator) else {
+        let Some(operator) = operators.get(&op.operator) else {
             continue;
         };
+        let full = room_checks(operator, op).find_map(|(c, o)| fill.room(c, o).err());
+        if let Some(full) = full {
+            let lines: Vec<String> = full
+                .holds
+                .iter()
+                .filter_map(|o| put_by.get(o).map(|l| l.to_string()))
+                .collect();
+            let by = match lines.len() {
+                0 => String::new(),
+                1 => format!(" (line {} put it there)", lines[0]),
+                _ => format!(" (lines {} put them there)", lines.join(", ")),
+            };
+            errors.push(PlanLineError {
+                line: *line,
+                text: format!("{}, {}, {}", op.operator, op.gripped, op.target),
+                reason: format!("{full}{by}"),
+            });
+            continue;
+        }
         if puts_into_target(operator) {
-            if let Err(full) = fill.room(&op.target, &op.gripped) {
-                let lines: Vec<String> = full
-                    .holds
-                    .iter()
-                    .filter_map(|o| put_by.get(o).map(|l| l.to_string()))
-                    .collect();
-                let by = match lines.len() {
-                    0 => String::new(),
-                    1 => format!(" (line {} put it there)", lines[0]),
-                    _ => format!(" (lines {} put them there)", lines.join(", ")),
-                };
-                errors.push(PlanLineError {
-                    line: *line,
-                    text: format!("{}, {}, {}", op.operator, op.gripped, op.target),
-                    reason: format!("{full}{by}"),
-                });
-                continue;
-            }
             fill.put(&op.gripped, &op.target);
             put_by.insert(op.gripped.clone(), *line);
         } else if takes_gripped(operator) {

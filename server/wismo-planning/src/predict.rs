@@ -533,27 +533,25 @@ pub(crate) fn admits(world: &World, decl: &RuleDecl, op: &Operation) -> bool {
         })
 }
 
-/// Whether the goal of `op`'s operator holds in `state`.
-pub(crate) fn goal_holds_in(op: &Operation, state: &[StateFact]) -> bool {
-    use crate::operators::{Role, Want};
-    let Some(o) = crate::operators::operator(&op.operator) else {
+/// Whether the goal of `op`'s operator (its declaration) holds in `state`.
+pub(crate) fn goal_holds_in(
+    operator: Option<&wismo_knowledge::Operator>,
+    op: &Operation,
+    state: &[StateFact],
+) -> bool {
+    use wismo_knowledge::Want;
+    let Some(o) = operator else {
         return false;
     };
-    let name_of = |r: Role| -> &str {
-        match r {
-            Role::Gripped => &op.gripped,
-            Role::Target => &op.target,
-            Role::Subject(s) => s,
-        }
-    };
+    let name_of = |r| crate::operators::role_name(op, r);
     o.goal.iter().all(|g| {
         let Some(f) = state
             .iter()
-            .find(|f| f.subject == name_of(g.subject) && f.attribute == g.attribute)
+            .find(|f| f.subject == name_of(&g.subject) && f.attribute == g.attribute)
         else {
             return false;
         };
-        match g.value {
+        match &g.value {
             Want::Symbol(s) => f.value == crate::state::StateValue::sym(s),
             Want::Object(r) => f.value == crate::state::StateValue::sym(name_of(r)),
             Want::Position(kind, r) => {

@@ -44,6 +44,7 @@ use crate::cycle::{Caps, ExecutedStep, Question, Session, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::library::{LearnedRule, Library};
 use crate::log::Record;
+use crate::operators::Operators;
 use crate::predict::{Prediction, Predictor, admits, lifted_substrategy};
 use crate::recorder::{
     ClassLevel, ContextRule, DemoStep, Demonstration, RecorderKind, Unseen, generalise_in,
@@ -337,13 +338,15 @@ fn rule_base(
 
 impl<A: ActionLevel> InstructionSession<A> {
     /// A session over `plan` with the hand-written rule files `base` (`(name, text)`) and the
-    /// learned `library`, both active; `id` names the session in the log and in provenance.
+    /// learned `library`, both active, its operations checked against the declared
+    /// `operators`; `id` names the session in the log and in provenance.
     // The server builds sessions with every argument; a builder would change its API.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         world: Arc<World>,
         base: Vec<(String, String)>,
         library: Library,
+        operators: &Operators,
         cell: A,
         plan: Vec<Operation>,
         caps: Caps,
@@ -351,7 +354,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         id: &str,
     ) -> Result<Self, TeachError> {
         let rules = rule_base(&base, &library)?;
-        let session = Session::new(world.clone(), &rules, cell, plan.clone(), caps)?;
+        let session = Session::new(world.clone(), &rules, operators, cell, plan.clone(), caps)?;
         let base_rules = base
             .iter()
             .flat_map(|(n, t)| parse(n, t).0.items)
@@ -448,7 +451,11 @@ impl<A: ActionLevel> InstructionSession<A> {
         let TeachState::Asking(q) = &self.state else {
             return Vec::new();
         };
-        crate::offers::offers_for(&self.world, &q.op)
+        crate::offers::offers_for(
+            &self.world,
+            self.session.operators().get(&q.op.operator),
+            &q.op,
+        )
     }
 
     /// The action the most similar learned substrategy would take now, with its parameters
@@ -857,7 +864,8 @@ impl<A: ActionLevel> InstructionSession<A> {
             })
             .filter(|(_, o)| !o.is_empty())
             .collect();
-        let goal = |s: &[StateFact]| crate::predict::goal_holds_in(op, s);
+        let operator = self.session.operators().get(&op.operator);
+        let goal = |s: &[StateFact]| crate::predict::goal_holds_in(operator, op, s);
         let renamed: Vec<(String, Vec<crate::recorder::Lit>)> = generalised
             .lits
             .iter()
@@ -994,7 +1002,8 @@ impl<A: ActionLevel> InstructionSession<A> {
             return Err(self.wrong("choose an action"));
         };
         let op = q.op.clone();
-        check_choice(&self.world, &op, &chosen, &self.bounds)?;
+        let declared = self.session.operators().get(&op.operator);
+        check_choice(&self.world, declared, &op, &chosen, &self.bounds)?;
         let params: Vec<(String, StateValue)> = chosen
             .params
             .iter()
@@ -1531,6 +1540,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         world: Arc<World>,
         base: Vec<(String, String)>,
         library: Library,
+        operators: &Operators,
         cell: A,
         caps: Caps,
         records: &[Record],
@@ -1555,6 +1565,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             world,
             base,
             library,
+            operators,
             cell,
             plan.clone(),
             caps,

@@ -73,11 +73,12 @@ const MAX_OFFSET_PER_AXIS_M: f64 = 0.5;
 /// the field), and each value one the offer names.
 pub(crate) fn check_choice(
     world: &World,
+    operator: Option<&wismo_knowledge::Operator>,
     op: &Operation,
     chosen: &Chosen,
     bounds: &ParamBounds,
 ) -> Result<(), TeachError> {
-    let offers = offers_for(world, op);
+    let offers = offers_for(world, operator, op);
     let Some(offer) = offers.iter().find(|o| o.action == chosen.action) else {
         return Err(invalid(
             "action".into(),

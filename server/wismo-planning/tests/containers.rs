@@ -46,7 +46,15 @@ fn plan(text: &str) -> Vec<(usize, Operation)> {
 fn session(world: &Arc<World>, ops: &[(usize, Operation)]) -> Session<SimulatedCell> {
     let cell = SimulatedCell::new(world, CellConfig::default()).unwrap();
     let ops = ops.iter().map(|(_, o)| o.clone()).collect();
-    Session::new(world.clone(), &rules(), cell, ops, Caps::default()).unwrap()
+    Session::new(
+        world.clone(),
+        &rules(),
+        &common::operators(),
+        cell,
+        ops,
+        Caps::default(),
+    )
+    .unwrap()
 }
 
 fn log(s: &Session<SimulatedCell>) -> String {
@@ -165,7 +173,7 @@ fn three_probes_fill_the_freezer_each_at_its_own_place() {
         .operations;
     let ops: Vec<(usize, Operation)> = fill.iter().cloned().enumerate().collect();
     assert_eq!(ops.len(), 3);
-    check_plan(&w, &ops).unwrap();
+    check_plan(&w, &common::operators(), &ops).unwrap();
     let mut s = session(&w, &ops);
     s.run();
     assert_eq!(*s.status(), Status::Completed, "{}", log(&s));
@@ -203,7 +211,8 @@ fn three_probes_fill_the_freezer_each_at_its_own_place() {
 fn a_fourth_probe_into_the_full_freezer_is_refused_by_the_plan_check() {
     let w = space_lab();
     let text = "put, probe_1, freezer\nput, probe_2, freezer\nput, probe_3, freezer\nput, probe_4, freezer\n";
-    let errors = check_plan(&w, &plan(text)).expect_err("the fourth does not fit");
+    let errors =
+        check_plan(&w, &common::operators(), &plan(text)).expect_err("the fourth does not fit");
     assert_eq!(errors.len(), 1, "{errors:?}");
     assert_eq!(errors[0].line, 4);
     assert_eq!(errors[0].text, "put, probe_4, freezer");
@@ -215,19 +224,20 @@ fn a_fourth_probe_into_the_full_freezer_is_refused_by_the_plan_check() {
     // The other freezer has room; taking a probe out first makes room in this one.
     check_plan(
         &w,
+        &common::operators(),
         &plan(&text.replace("probe_4, freezer", "probe_4, freezer_b")),
     )
     .unwrap();
     let freed = "put, probe_1, freezer\nput, probe_2, freezer\nput, probe_3, freezer\n\
                  remove, probe_2, freezer_b\nput, probe_4, freezer\n";
-    check_plan(&w, &plan(freed)).unwrap();
+    check_plan(&w, &common::operators(), &plan(freed)).unwrap();
     // `get` takes a probe out too (it stays in the gripper).
     let got = "put, probe_1, freezer\nput, probe_2, freezer\nput, probe_3, freezer\n\
                get, probe_1, table\nput, probe_4, freezer\n";
-    check_plan(&w, &plan(got)).unwrap();
+    check_plan(&w, &common::operators(), &plan(got)).unwrap();
     // A fifth is refused too, and both lines are reported.
     let five = format!("{text}put, probe_4, freezer_b\nremove, probe_4, freezer\n");
-    let errors = check_plan(&w, &plan(&five)).expect_err("two do not fit");
+    let errors = check_plan(&w, &common::operators(), &plan(&five)).expect_err("two do not fit");
     assert_eq!(errors.iter().map(|e| e.line).collect::<Vec<_>>(), [4, 6]);
     assert!(
         errors[1].reason.contains("no place for `probe_4`"),
@@ -262,7 +272,8 @@ fn full_freezer() -> Arc<World> {
 fn a_put_into_a_full_freezer_is_refused_at_run_time_before_anything_moves() {
     let w = full_freezer();
     let ops = plan("put, probe_4, freezer\n");
-    let errors = check_plan(&w, &ops).expect_err("known from the initial state");
+    let errors =
+        check_plan(&w, &common::operators(), &ops).expect_err("known from the initial state");
     assert!(
         errors[0]
             .reason
@@ -296,7 +307,7 @@ fn a_put_into_a_full_freezer_is_refused_at_run_time_before_anything_moves() {
     );
     assert_eq!(s.cell().joints(), arm_before);
     // The shipped world, its freezer empty, takes the probe.
-    check_plan(&space_lab(), &ops).unwrap();
+    check_plan(&space_lab(), &common::operators(), &ops).unwrap();
 }
 
 #[test]
@@ -328,11 +339,12 @@ fn a_rule_that_counts_the_freezer_full_is_heeded_at_run_time() {
     let loaded = load(&refs);
     assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
     let ops = plan("put, probe_1, freezer\n");
-    check_plan(&w, &ops).unwrap();
+    check_plan(&w, &common::operators(), &ops).unwrap();
     let cell = SimulatedCell::new(&w, CellConfig::default()).unwrap();
     let mut s = Session::new(
         w.clone(),
         &loaded.rules,
+        &common::operators(),
         cell,
         vec![ops[0].1.clone()],
         Caps::default(),
@@ -366,7 +378,7 @@ fn taking_a_probe_out_frees_its_place_and_the_next_put_reuses_it() {
         "put, probe_1, freezer\nput, probe_2, freezer\nput, probe_3, freezer\n\
          remove, probe_2, freezer_b\nput, probe_4, freezer\n",
     );
-    check_plan(&w, &ops).unwrap();
+    check_plan(&w, &common::operators(), &ops).unwrap();
     let mut s = session(&w, &ops);
     s.run();
     assert_eq!(*s.status(), Status::Completed, "{}", log(&s));
@@ -403,7 +415,7 @@ fn probes_stack_in_a_container_with_a_stacking_offset() {
         b["attributes"] = serde_json::json!({"capacity": 2});
     });
     let ops = plan("put, probe_1, freezer_b\nput, probe_2, freezer_b\nput, probe_3, freezer_b\n");
-    let errors = check_plan(&w, &ops).expect_err("two fit");
+    let errors = check_plan(&w, &common::operators(), &ops).expect_err("two fit");
     assert_eq!(errors[0].line, 3, "{errors:?}");
     let ops = &ops[..2];
     let mut s = session(&w, ops);
@@ -427,7 +439,7 @@ fn the_other_freezer_inherits_the_three_places_and_fills_the_same_way() {
         "put, probe_3, freezer_b\nput, probe_2, freezer_b\nput, probe_1, freezer_b\n\
          put, probe_4, freezer\n",
     );
-    check_plan(&w, &ops).unwrap();
+    check_plan(&w, &common::operators(), &ops).unwrap();
     let mut s = session(&w, &ops);
     s.run();
     assert_eq!(*s.status(), Status::Completed, "{}", log(&s));
@@ -451,8 +463,12 @@ fn a_world_without_slots_keeps_its_one_place_and_refuses_a_second_object_with_th
             .unwrap();
         unit.as_object_mut().unwrap().remove("slots");
     });
-    let errors = check_plan(&w, &plan("put, probe_1, freezer\nput, probe_2, freezer\n"))
-        .expect_err("one place");
+    let errors = check_plan(
+        &w,
+        &common::operators(),
+        &plan("put, probe_1, freezer\nput, probe_2, freezer\n"),
+    )
+    .expect_err("one place");
     assert_eq!(errors[0].line, 2);
     assert_eq!(
         errors[0].reason,

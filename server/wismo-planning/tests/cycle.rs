@@ -238,6 +238,7 @@ fn bad_operations_are_rejected_before_execution() {
     let err = Session::new(
         w.clone(),
         &rules(),
+        &common::operators(),
         cell(),
         vec![
             op("put", "probe_1", "freezer"),
@@ -254,6 +255,7 @@ fn bad_operations_are_rejected_before_execution() {
     let err = Session::new(
         w.clone(),
         &rules(),
+        &common::operators(),
         cell(),
         vec![op("put", "probe_9", "freezer")],
         Caps::default(),
@@ -267,6 +269,7 @@ fn bad_operations_are_rejected_before_execution() {
     let err = Session::new(
         w.clone(),
         &rules(),
+        &common::operators(),
         cell(),
         vec![op("put", "freezer", "probe_1")],
         Caps::default(),
@@ -342,6 +345,7 @@ fn a_runaway_classification_ends_at_the_firing_cap() {
     let mut s = Session::new(
         w.clone(),
         &rules,
+        &common::operators(),
         cell,
         w.plans()[0].operations.clone(),
         Caps::default(),
@@ -378,6 +382,7 @@ fn actions_that_never_reach_the_goal_end_at_the_action_cap() {
     let mut s = Session::new(
         w.clone(),
         &rules,
+        &common::operators(),
         cell,
         w.plans()[0].operations.clone(),
         caps,

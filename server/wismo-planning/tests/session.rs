@@ -2,8 +2,9 @@
 //! session (and re-armed on resume), deviations asked about precisely and their recovery
 //! learned, failures with their cause, validation of answers, learned rules winning over
 //! hand-written ones, and managing the learned library.
-
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -79,6 +80,7 @@ fn unattended(
         w.clone(),
         base,
         library,
+        &common::operators(),
         cell_with(w, true),
         plan,
         Caps::default(),
@@ -215,6 +217,7 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
         w.clone(),
         whole(),
         Library::new(),
+        &common::operators(),
         cell_with(&w, true),
         Caps::default(),
         s.records(),
@@ -382,6 +385,7 @@ fn a_missing_object_gets_a_precise_question() {
         w.clone(),
         whole(),
         Library::new(),
+        &common::operators(),
         cell_with(&w, true),
         Caps::default(),
         s.records(),
@@ -459,6 +463,7 @@ fn a_failed_action_carries_its_cause_to_the_question_the_events_and_the_report()
         w.clone(),
         whole(),
         Library::new(),
+        &common::operators(),
         cell_with(&w, false),
         vec![op("put", "probe_1", "freezer")],
         Caps::default(),
@@ -753,6 +758,7 @@ fn teach_put(w: &Arc<World>, id: &str, library: Library) -> InstructionSession<S
         w.clone(),
         classify_only(),
         library,
+        &common::operators(),
         cell_with(w, true),
         vec![op("put", "probe_1", "freezer")],
         Caps::default(),

@@ -6,8 +6,9 @@
 //! and parameter rule — `pick.rules`, `place.rules`, `tools.rules` — is what teaching must
 //! replace. The "operator" in these tests answers each question the way the hand-written rule
 //! base would (an oracle engine with all of `rules/handling/`), choosing from the offers.
-
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -67,6 +68,7 @@ fn session(
         w.clone(),
         teaching_base(),
         library,
+        &common::operators(),
         cell,
         plan,
         Caps::default(),
@@ -710,6 +712,7 @@ fn the_log_survives_a_torn_last_record_and_resumes_the_session() {
         w.clone(),
         teaching_base(),
         Library::new(),
+        &common::operators(),
         cell,
         Caps::default(),
         &records,

@@ -7,8 +7,9 @@
 //! action otherwise, goes on when an outcome is what the action was meant to achieve, and
 //! accepts each review. Afterwards every step of every taught operation — taught or run by
 //! followed rules — is checked against what the person would have done there.
-
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
 
 mod demonstrator;
 
@@ -87,6 +88,7 @@ fn session_named(
         w.clone(),
         teaching_base(),
         library,
+        &common::operators(),
         cell,
         plan,
         Caps::default(),
@@ -568,6 +570,7 @@ fn a_followed_prediction_runs_the_substrategy_and_can_be_undone_and_resumed() {
         a.clone(),
         teaching_base(),
         library,
+        &common::operators(),
         cell,
         Caps::default(),
         s.records(),

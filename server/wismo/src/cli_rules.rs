@@ -12,7 +12,8 @@ use wismo_knowledge::{Engine, RunOptions, WhyNot, load, run as run_rules};
 /// Subcommands of `wismo rules`.
 #[derive(Debug, clap::Subcommand)]
 pub enum RulesCommand {
-    /// Parse and resolve rule files; print every diagnostic as `file:line:col: error: …`.
+    /// Parse and resolve rule files (operator declarations too); print every diagnostic as
+    /// `file:line:col: error: …`.
     Check {
         /// Rule files, or folders of them (every `*.rules` file below): `wismo rules check
         /// rules/handling`.
@@ -81,8 +82,19 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
                 println!("{d}");
             }
             if loaded.diagnostics.is_empty() {
+                let operators = loaded.rules.operators();
+                let declared = if operators.is_empty() {
+                    String::new()
+                } else {
+                    let names: Vec<&str> = operators.iter().map(|o| o.name.as_str()).collect();
+                    format!(
+                        " and {} operator(s) ({})",
+                        operators.len(),
+                        names.join(", ")
+                    )
+                };
                 println!(
-                    "ok: {} rule(s) in {} file(s)",
+                    "ok: {} rule(s){declared} in {} file(s)",
                     loaded.rules.len(),
                     file_count
                 );

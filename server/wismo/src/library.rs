@@ -19,7 +19,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
 
-use wismo_planning::Library;
+use wismo_planning::{Library, Operator, Operators};
 
 use crate::error::AppError;
 
@@ -40,6 +40,9 @@ pub struct LibraryVersion {
     pub handwritten: Vec<(String, String)>,
     /// The learned rules (disabled ones included; see [`Library`]).
     pub learned: Library,
+    /// The declared operators: the shipped ones (`rules/operators/`), then those declared
+    /// over REST (the learned folder's `operators/`). Every rule set has them all.
+    pub operators: Operators,
 }
 
 /// Which parts of the library a session runs on.
@@ -108,9 +111,18 @@ pub struct RuleLibrary {
 }
 
 impl RuleLibrary {
-    /// Loads the hand-written files under `handwritten_dir` and the learned folder. Every
-    /// problem (a parse error in any file) fails the load with `file:line:col` diagnostics.
+    /// Loads the hand-written files under `handwritten_dir`, the operator declarations in the
+    /// `operators/` folder beside it (`rules/operators/`) and the learned folder (its rules,
+    /// and the operators declared over REST in its `operators/`). Every problem (a parse error
+    /// in any file, an operator declared twice) fails the load with `file:line:col`
+    /// diagnostics.
     pub fn load(handwritten_dir: &Path, learned_dir: &Path) -> Result<RuleLibrary, AppError> {
+        let shipped_operators = handwritten_dir
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join("operators");
+        let operators = crate::rulebase::load_operators(&shipped_operators, learned_dir)
+            .map_err(|d| AppError::internal(format!("operators: {}", d.join("; "))))?;
         let files = crate::rulebase::rule_files(&[handwritten_dir.to_path_buf()])
             .map_err(|e| AppError::internal(format!("rule base: {e}")))?;
         let mut handwritten = Vec::new();
@@ -146,6 +158,7 @@ impl RuleLibrary {
                 version: 1,
                 handwritten,
                 learned,
+                operators,
             })),
             writer: Mutex::new(()),
         })
@@ -231,9 +244,85 @@ impl RuleLibrary {
             version: now.version + 1,
             handwritten: now.handwritten.clone(),
             learned,
+            operators: now.operators.clone(),
         });
         *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
         Ok((next, out))
+    }
+
+    /// Declares a new operator from the text of one `operator` declaration (nothing else):
+    /// checked as a rule file is (diagnostics as `text:line:col: error: …`, 400), its name new
+    /// (409 naming where it is declared), then saved atomically as the learned folder's
+    /// `operators/<name>.rules`, journalled (`declared_operator`), and in the library at once,
+    /// so the next plan may use it.
+    pub fn declare_operator(
+        &self,
+        text: &str,
+        by: &str,
+    ) -> Result<(Arc<LibraryVersion>, Operator), AppError> {
+        let loaded = wismo_knowledge::load(&[("text", text)]);
+        if !loaded.diagnostics.is_empty() {
+            let lines: Vec<String> = loaded.diagnostics.iter().map(ToString::to_string).collect();
+            let mut detail = serde_json::Map::new();
+            detail.insert("field".into(), "text".into());
+            detail.insert("diagnostics".into(), lines.clone().into());
+            return Err(AppError::BadRequestWith {
+                message: format!("at `text`: {}", lines.join("; ")),
+                detail,
+            });
+        }
+        let (ast, _) = wismo_knowledge::parse("text", text);
+        let declared = loaded.rules.operators();
+        let [op] = declared else {
+            return Err(AppError::BadField {
+                field: "text".into(),
+                message: format!(
+                    "at `text`: expected exactly one `operator` declaration, found {}",
+                    declared.len()
+                ),
+            });
+        };
+        if ast.items.len() != 1 {
+            return Err(AppError::BadField {
+                field: "text".into(),
+                message: "at `text`: expected the `operator` declaration alone, found other \
+                          items beside it (rules belong to the rule files)"
+                    .into(),
+            });
+        }
+        let _writer = self.lock_writer();
+        let now = self.current();
+        let file = format!(
+            "{LEARNED}/{}/{}.rules",
+            crate::rulebase::DECLARED_OPERATORS,
+            op.name
+        );
+        // The file holds the canonical declaration alone, so it starts at its first line.
+        let mut op = op.clone();
+        op.origin = format!("{file}:1");
+        let operators = now
+            .operators
+            .with(std::slice::from_ref(&op))
+            .map_err(|e| AppError::Conflict(format!("{e}: choose another name")))?;
+        let path = self
+            .learned_dir
+            .join(crate::rulebase::DECLARED_OPERATORS)
+            .join(format!("{}.rules", op.name));
+        crate::persist::write_atomically(&path, op.text.as_bytes())?;
+        self.journal(&Change::new(
+            "declared_operator",
+            by,
+            Vec::new(),
+            Some(op.name.clone()),
+        ))?;
+        let next = Arc::new(LibraryVersion {
+            version: now.version + 1,
+            handwritten: now.handwritten.clone(),
+            learned: now.learned.clone(),
+            operators,
+        });
+        *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
+        Ok((next, op))
     }
 
     fn lock_writer(&self) -> MutexGuard<'_, ()> {

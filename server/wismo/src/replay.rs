@@ -113,9 +113,16 @@ pub fn replay(
         Library::new()
     };
     let cell = recording_cell(world, viz)?;
-    let mut s =
-        InstructionSession::resume(world.clone(), base, learned, cell, Caps::default(), records)
-            .map_err(|e| AppError::Unprocessable(format!("the log cannot be replayed: {e}")))?;
+    let mut s = InstructionSession::resume(
+        world.clone(),
+        base,
+        learned,
+        &library.operators,
+        cell,
+        Caps::default(),
+        records,
+    )
+    .map_err(|e| AppError::Unprocessable(format!("the log cannot be replayed: {e}")))?;
     // The inputs are replayed; what the session did after the last one (the rules running on
     // to the end, or the abort) is not an input. Do it the same way.
     if let Some(Record::Finished { status }) = records.last()

@@ -4,6 +4,52 @@
 use std::path::{Path, PathBuf};
 
 use wismo_knowledge::{RuleBase, load};
+use wismo_planning::Operators;
+
+/// The wire name of the shipped operator declarations' folder.
+pub const OPERATORS: &str = "rules/operators";
+/// The subfolder of the learned folder that holds the operators declared over REST, one
+/// `<name>.rules` file each.
+pub const DECLARED_OPERATORS: &str = "operators";
+
+/// The shipped operator declarations (every `*.rules` file under `shipped_dir`, named
+/// `rules/operators/<file>`) and then those declared over REST (`learned_dir/operators/*.rules`,
+/// named `rules/learned/operators/<file>`), each group in sorted path order. Any diagnostic
+/// (`file:line:col: error: …`, a name declared twice among them) fails the load.
+pub fn load_operators(shipped_dir: &Path, learned_dir: &Path) -> Result<Operators, Vec<String>> {
+    let mut texts: Vec<(String, String)> = Vec::new();
+    let named = |dir: &Path,
+                 wire: &str,
+                 files: Vec<PathBuf>|
+     -> Result<Vec<(String, String)>, Vec<String>> {
+        files
+            .into_iter()
+            .map(|f| {
+                let text = std::fs::read_to_string(&f)
+                    .map_err(|e| vec![format!("{}: cannot read: {e}", f.display())])?;
+                let rel = f
+                    .strip_prefix(dir)
+                    .map(|r| r.to_string_lossy().replace('\\', "/"))
+                    .unwrap_or_else(|_| f.display().to_string());
+                Ok((format!("{wire}/{rel}"), text))
+            })
+            .collect()
+    };
+    let shipped = rule_files(&[shipped_dir.to_path_buf()]).map_err(|e| vec![e.to_string()])?;
+    texts.extend(named(shipped_dir, OPERATORS, shipped)?);
+    let declared_dir = learned_dir.join(DECLARED_OPERATORS);
+    if declared_dir.is_dir() {
+        let declared =
+            rule_files(std::slice::from_ref(&declared_dir)).map_err(|e| vec![e.to_string()])?;
+        let wire = format!("{}/{DECLARED_OPERATORS}", crate::library::LEARNED);
+        texts.extend(named(&declared_dir, &wire, declared)?);
+    }
+    let sources: Vec<(&str, &str)> = texts
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    Operators::load(&sources).map_err(|d| d.iter().map(ToString::to_string).collect())
+}
 
 /// The rule folders the workbench executes plans with by default.
 pub const DEFAULT_RULE_DIRS: &[&str] = &["rules/handling"];

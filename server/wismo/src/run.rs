@@ -188,17 +188,21 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let world_path = World::locate(&args.world, &root.join("worlds"))?;
     let world = Arc::new(World::load(&world_path)?);
     let plan = read_plan(&world, &args.plan)?;
-    if let Err(errors) = check_plan(&world, &plan) {
+    let learned_dir = args
+        .learned
+        .clone()
+        .unwrap_or_else(|| root.join("rules/learned"));
+    // The shipped declarations and those declared over REST in the learned folder.
+    let operators =
+        crate::rulebase::load_operators(&root.join(crate::rulebase::OPERATORS), &learned_dir)
+            .map_err(|d| anyhow::anyhow!("{}", d.join("\n")))?;
+    if let Err(errors) = check_plan(&world, &operators, &plan) {
         let lines: Vec<String> = errors
             .iter()
             .map(|e| format!("plan line {}: {}", e.line, e.reason))
             .collect();
         bail!("{}", lines.join("; "));
     }
-    let learned_dir = args
-        .learned
-        .clone()
-        .unwrap_or_else(|| root.join("rules/learned"));
     let (base, learned) = rule_set(&root, &args.rules, &learned_dir)?;
     let rule_names: Vec<String> = base.iter().map(|(n, _)| n.clone()).collect();
     let cfg = CellConfig {
@@ -251,6 +255,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         world.clone(),
         base,
         learned,
+        &operators,
         cell,
         ops,
         caps,

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_knowledge::{RuleBase, load};
-use wismo_planning::{Caps, Session};
+use wismo_planning::{Caps, Operators, Session};
 use wismo_robot::{Operation, World};
 
 /// The repository's root (worlds, rules).
@@ -56,6 +56,28 @@ pub fn load_rules(files: &[PathBuf]) -> RuleBase {
     loaded.rules
 }
 
+/// The shipped operator declarations (`rules/operators/*.rules`), as the server loads them;
+/// they must load without diagnostics.
+pub fn operators() -> Operators {
+    let dir = root().join("rules/operators");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "rules"))
+        .collect();
+    files.sort();
+    let texts: Vec<(String, String)> = files
+        .iter()
+        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
+        .collect();
+    let sources: Vec<(&str, &str)> = texts
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    Operators::load(&sources).unwrap()
+}
+
 /// Every rule file of `rules/handling/`, loaded.
 pub fn rules() -> RuleBase {
     load_rules(&rule_files())
@@ -64,5 +86,13 @@ pub fn rules() -> RuleBase {
 /// A session running `plan` in `world` on a simulated cell with the shipped rules.
 pub fn session(world: &Arc<World>, plan: Vec<Operation>) -> Session<SimulatedCell> {
     let cell = SimulatedCell::new(world, CellConfig::default()).unwrap();
-    Session::new(world.clone(), &rules(), cell, plan, Caps::default()).unwrap()
+    Session::new(
+        world.clone(),
+        &rules(),
+        &operators(),
+        cell,
+        plan,
+        Caps::default(),
+    )
+    .unwrap()
 }

@@ -6,6 +6,7 @@
 
 mod obstacles;
 mod openapi;
+mod operators;
 mod plan;
 mod recordings;
 mod rules;
@@ -60,6 +61,7 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/teach/{id}/events", get(sessions::events))
         .route("/teach/{id}/{command}", post(sessions::command))
         .route("/plan", post(plan::plan))
+        .route("/operators", get(operators::list).post(operators::declare))
         .route("/rules", get(rules::index))
         .route("/rules/graph", get(rules::graph))
         .route("/rules/undo-accept", post(rules::undo_accept))

@@ -33,7 +33,7 @@ use crate::wire::{
 fn starts_item(line: &str) -> bool {
     matches!(
         line.split_whitespace().next(),
-        Some("rule" | "template" | "function" | "facts" | "class" | "instance")
+        Some("rule" | "template" | "function" | "facts" | "class" | "instance" | "operator")
     )
 }
 
@@ -240,7 +240,7 @@ pub(super) struct ByQuery {
     operator: Option<String>,
 }
 
-fn by(q: &ByQuery) -> String {
+pub(super) fn by(q: &ByQuery) -> String {
     q.operator.clone().unwrap_or_else(|| "api".to_owned())
 }
 

@@ -610,7 +610,8 @@ impl Sessions {
         if req.operations.is_empty() {
             return Err(AppError::BadRequest("the plan has no operations".into()));
         }
-        check_plan(&self.world, &req.operations).map_err(|errors| {
+        let operators = self.library.current().operators.clone();
+        check_plan(&self.world, &operators, &req.operations).map_err(|errors| {
             AppError::BadRequest(
                 errors
                     .iter()
@@ -631,6 +632,7 @@ impl Sessions {
             self.world.clone(),
             rules.base(&version),
             rules.learned(&version),
+            &version.operators,
             self.cell(&name)?,
             plan,
             req.caps,
@@ -730,6 +732,7 @@ impl Sessions {
             self.world.clone(),
             rules.base(&version),
             learned,
+            &version.operators,
             self.cell(name)?,
             Caps::default(),
             &records,

@@ -9,11 +9,13 @@
 //! it.
 
 mod error;
+mod operators;
 mod rules;
 mod session;
 mod world;
 
 pub use error::*;
+pub use operators::*;
 pub use rules::*;
 pub use session::*;
 pub use world::*;

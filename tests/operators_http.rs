@@ -1,0 +1,275 @@
+//! Operators as data over HTTP (`GET /api/operators`, `POST /api/operators`), through
+//! `tower::ServiceExt::oneshot` on the in-process router, with a learned folder the test can
+//! read.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use axum::Router;
+use axum::body::{Body, to_bytes};
+use axum::http::{Request, header};
+use serde_json::{Value, json};
+use tower::ServiceExt as _;
+
+/// `inspect`: a verb the repository does not ship, with a goal of its own — the part was held
+/// up to the camera mast (the rules record where) and put back, the gripper empty above it.
+const INSPECT: &str = r#"# Hold a part up to the camera, then put it back where it was.
+operator inspect
+  summary "hold the gripped part in front of the target camera, then put it back"
+  roles gripped ?g isa part, target ?t isa mast
+  goal state ?g.inspected_at == ?t
+       state gripper.holding == none
+       state robot.at == pre(?g)
+"#;
+
+/// The ten shipped operators, in declaration order.
+const SHIPPED: &[&str] = &[
+    "get",
+    "put",
+    "place",
+    "insert",
+    "mate",
+    "remove",
+    "pick_tool",
+    "return_tool",
+    "screw",
+    "unscrew",
+];
+
+async fn call(app: &Router, method: &str, uri: &str, body: Option<Value>) -> (u16, Value) {
+    let request = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header(
+            header::AUTHORIZATION,
+            format!("Bearer {}", wismo_tests::TEST_TOKEN),
+        )
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(body.map_or_else(Body::empty, |b| Body::from(b.to_string())))
+        .unwrap();
+    let response = app.clone().oneshot(request).await.unwrap();
+    let status = response.status().as_u16();
+    let bytes = to_bytes(response.into_body(), 16 * 1024 * 1024)
+        .await
+        .unwrap();
+    let value = if bytes.is_empty() {
+        Value::Null
+    } else {
+        serde_json::from_slice(&bytes)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&bytes)))
+    };
+    (status, value)
+}
+
+fn names(list: &Value) -> Vec<String> {
+    list.as_array()
+        .expect("a JSON list")
+        .iter()
+        .map(|o| o["name"].as_str().unwrap().to_owned())
+        .collect()
+}
+
+fn plan(operator: &str, gripped: &str, target: &str) -> Value {
+    json!({"operations": [{"operator": operator, "gripped": gripped, "target": target}], "run": false})
+}
+
+#[tokio::test]
+async fn the_shipped_operators_are_listed_with_roles_goal_and_checks() {
+    let dir = tempfile::tempdir().unwrap();
+    let app = wismo_tests::in_process_app_in(dir.path(), false);
+    let (status, list) = call(&app, "GET", "/api/operators", None).await;
+    assert_eq!(status, 200, "{list}");
+    assert_eq!(names(&list), SHIPPED);
+    let put = &list[1];
+    assert_eq!(
+        put["roles"],
+        json!([
+            {"role": "gripped", "variable": "?g", "class": "part"},
+            {"role": "target", "variable": "?t", "class": "container"}
+        ])
+    );
+    assert_eq!(
+        put["goal"],
+        json!([
+            "?g.location == ?t",
+            "gripper.holding == none",
+            "robot.at == pre(?t)"
+        ])
+    );
+    assert_eq!(put["checks"], json!(["room(?t, ?g)"]));
+    assert_eq!(put["source"], "shipped");
+    assert_eq!(put["origin"], "rules/operators/handling.rules:13");
+    // `get` takes the object in hand: no room to check.
+    assert_eq!(list[0]["checks"], json!([]));
+    assert_eq!(list[0]["roles"][1]["class"], "object");
+}
+
+#[tokio::test]
+async fn a_declared_operator_is_saved_listed_and_planned_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let app = wismo_tests::in_process_app_in(dir.path(), false);
+
+    // Not declared yet: the plan check refuses the verb, naming the declared ones.
+    let (status, refused) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        Some(plan("inspect", "probe_1", "camera_mast")),
+    )
+    .await;
+    assert_eq!(status, 400, "{refused}");
+    assert_eq!(
+        refused["error"],
+        format!(
+            "plan line 1: unknown operator `inspect` (known: {})",
+            SHIPPED.join(", ")
+        )
+    );
+
+    let (status, declared) = call(
+        &app,
+        "POST",
+        "/api/operators?operator=ada",
+        Some(json!({ "text": INSPECT })),
+    )
+    .await;
+    assert_eq!(status, 201, "{declared}");
+    assert_eq!(declared["name"], "inspect");
+    assert_eq!(declared["source"], "declared");
+    assert_eq!(
+        declared["origin"],
+        "rules/learned/operators/inspect.rules:1"
+    );
+    assert_eq!(
+        declared["goal"],
+        json!([
+            "?g.inspected_at == ?t",
+            "gripper.holding == none",
+            "robot.at == pre(?g)"
+        ])
+    );
+    assert_eq!(declared["roles"][1]["class"], "mast");
+
+    // Saved as learned rules are: a file of its own, journalled.
+    let file = dir.path().join("learned/operators/inspect.rules");
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(text, declared["text"].as_str().unwrap());
+    assert!(text.starts_with("operator inspect\n"), "{text}");
+    let journal = std::fs::read_to_string(dir.path().join("learned/changes.log")).unwrap();
+    let last: Value = serde_json::from_str(journal.lines().last().unwrap()).unwrap();
+    assert_eq!(last["change"], "declared_operator");
+    assert_eq!(last["by"], "ada");
+    assert_eq!(last["detail"], "inspect");
+
+    let (_, list) = call(&app, "GET", "/api/operators", None).await;
+    let mut want: Vec<&str> = SHIPPED.to_vec();
+    want.push("inspect");
+    assert_eq!(names(&list), want);
+
+    // Planned at once: the plan check accepts it, a session starts (paused, on the rules,
+    // which know nothing of `inspect`).
+    let (status, session) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        Some(plan("inspect", "probe_1", "camera_mast")),
+    )
+    .await;
+    assert_eq!(status, 201, "{session}");
+    assert_eq!(session["state"], "paused", "{session}");
+    // Its roles' classes are checked like the shipped operators' ...
+    let (status, wrong) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        Some(plan("inspect", "probe_1", "freezer")),
+    )
+    .await;
+    assert_eq!(status, 400, "{wrong}");
+    assert_eq!(
+        wrong["error"],
+        "plan line 1: `inspect` needs a target object of class `mast`, but `freezer` is a `freezer_unit`"
+    );
+    // ... and an unknown verb is refused naming every declared operator, `inspect` among them.
+    let (status, unknown) = call(
+        &app,
+        "POST",
+        "/api/plans",
+        Some(plan("juggle", "probe_1", "camera_mast")),
+    )
+    .await;
+    assert_eq!(status, 400, "{unknown}");
+    assert_eq!(
+        unknown["error"],
+        format!(
+            "plan line 1: unknown operator `juggle` (known: {})",
+            want.join(", ")
+        )
+    );
+
+    // A server started again on the same folder knows it.
+    let again = wismo_tests::in_process_app_in(dir.path(), false);
+    let (_, list) = call(&again, "GET", "/api/operators", None).await;
+    assert_eq!(names(&list), want);
+}
+
+#[tokio::test]
+async fn bad_declarations_are_refused_and_change_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let app = wismo_tests::in_process_app_in(dir.path(), false);
+    let cases: Vec<(Value, u16, &str)> = vec![
+        // Malformed: the diagnostics say where, the file being the field.
+        (
+            json!({"text": "operator weigh\n  summary \"weigh it\"\n  roles gripped ?g isa part, target ?t isa scale\n  goal state ?g.weight > 3\n"}),
+            400,
+            "at `text`: text:4:8: error: expected `==` in a goal condition, found `>`",
+        ),
+        (
+            json!({"text": "operator weigh\n  summary weigh\n"}),
+            400,
+            "at `text`: text:2:11: error: expected a quoted summary",
+        ),
+        // Taken: a shipped name.
+        (
+            json!({"text": INSPECT.replace("operator inspect", "operator put")}),
+            409,
+            "operator `put` is already declared at rules/operators/handling.rules:13: choose another name",
+        ),
+        // Nothing but the declaration.
+        (
+            json!({"text": format!("{INSPECT}\nrule r kind action when operation inspect ?g ?t then action open_gripper\n")}),
+            400,
+            "at `text`: expected the `operator` declaration alone",
+        ),
+        (
+            json!({"text": "# nothing\n"}),
+            400,
+            "at `text`: expected exactly one `operator` declaration, found 0",
+        ),
+        (json!({}), 400, "at `.`: missing field `text`"),
+        (json!({"text": 3}), 400, "at `text`: invalid type"),
+    ];
+    for (body, status, error) in cases {
+        let (got, answer) = call(&app, "POST", "/api/operators", Some(body.clone())).await;
+        assert_eq!(got, status, "{body}: {answer}");
+        let message = answer["error"].as_str().unwrap_or_default();
+        assert!(message.starts_with(error), "{body}: {answer}");
+    }
+    let (_, malformed) = call(
+        &app,
+        "POST",
+        "/api/operators",
+        Some(json!({"text": "operator weigh\n  summary \"\"\n  roles gripped ?g isa part, target ?g isa scale\n  goal state ?g.at == x\n"})),
+    )
+    .await;
+    assert_eq!(malformed["field"], "text");
+    assert_eq!(
+        malformed["diagnostics"],
+        json!([
+            "text:1:10: error: expected a summary that says what the operator does, found an empty one",
+            "text:3:37: error: expected a target variable other than the gripped one, found `?g` again"
+        ])
+    );
+    let (_, list) = call(&app, "GET", "/api/operators", None).await;
+    assert_eq!(names(&list), SHIPPED);
+    assert!(!dir.path().join("learned/operators").exists());
+}
