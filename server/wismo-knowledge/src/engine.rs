@@ -408,6 +408,8 @@ struct Static {
     templates: Vec<crate::resolve::Template>,
     functions: Vec<crate::resolve::Function>,
     rules: Vec<crate::resolve::Rule>,
+    /// Per rule, how specific it is (see [`Specificity`]).
+    specificity: Vec<Specificity>,
     attrs: HashMap<(Sym, Sym), Value>,
     subclass: HashSet<(Sym, Sym)>,
 }
@@ -415,8 +417,22 @@ struct Static {
 /// Alpha dispatch of one template: the hashed slot, alphas keyed by its constant, the rest.
 type Dispatch = (Option<u16>, HashMap<Value, Vec<u32>>, Vec<u32>);
 
-/// The order of the agenda's groups: tier, then salience, highest first.
-type AgendaKey = (Reverse<Tier>, Reverse<i64>);
+/// The order of the agenda's groups: tier, then salience, then specificity, highest first
+/// (within a group, the newest activation first).
+type AgendaKey = (Reverse<Tier>, Reverse<i64>, Reverse<Specificity>);
+
+/// How specific a rule is, for the agenda: first how low its class tests' classes stand in
+/// the class hierarchy (the sum over its `isa` conditions of each class's depth, the root
+/// class being 1 deep: `?g isa probe` under `part` under `object` is 3), then how many
+/// conditions it has. Greater is more specific. Computed once, when the engine is compiled
+/// against its frames; a class the frames do not know counts 1 deep.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Specificity {
+    /// Sum of the depths of the rule's class-test classes.
+    pub class_depth: u32,
+    /// Number of conditions.
+    pub conditions: u32,
+}
 
 /// The inference engine: rules compiled to a match network, working memory and agenda.
 pub struct Engine {
@@ -546,6 +562,18 @@ impl Engine {
                 templates: rules.templates.clone(),
                 functions: rules.functions.clone(),
                 rules: rules.rules.clone(),
+                specificity: rules
+                    .rules
+                    .iter()
+                    .map(|r| Specificity {
+                        class_depth: r
+                            .classes
+                            .iter()
+                            .map(|c| frames.ancestors(c).count().max(1) as u32)
+                            .sum(),
+                        conditions: r.cond_text.len() as u32,
+                    })
+                    .collect(),
                 attrs,
                 subclass,
             },
@@ -1035,7 +1063,11 @@ impl Engine {
     fn add_activation(&mut self, rule: u32, tok: u32) {
         self.seq += 1;
         let r = &self.st.rules[rule as usize];
-        let key = (Reverse(r.tier), Reverse(r.salience));
+        let key = (
+            Reverse(r.tier),
+            Reverse(r.salience),
+            Reverse(self.st.specificity[rule as usize]),
+        );
         let generation = self.tokens[tok as usize].generation;
         self.agenda.entry(key).or_default().push((tok, generation));
         self.agenda_live += 1;
@@ -1625,6 +1657,12 @@ impl Engine {
         t.generation == entry.1 && t.alive && t.activation
     }
 
+    /// How specific a rule is (by index in the rule base, as in [`Firing::rule`]), as the
+    /// agenda ranks it.
+    pub fn rule_specificity(&self, rule: usize) -> Option<Specificity> {
+        self.st.specificity.get(rule).copied()
+    }
+
     /// The agenda in firing order: rule names with salience.
     pub fn agenda(&self) -> Vec<(String, i64)> {
         let mut out = Vec::new();
@@ -1656,7 +1694,8 @@ impl Engine {
         self.fired
     }
 
-    /// Selects the top activation (salience, then most recent first), fires it and returns the
+    /// Selects the top activation (tier, salience, specificity, then most recent first), fires
+    /// it and returns the
     /// firing with its effects. The effects are *not* performed: see [`Engine::apply`].
     /// Returns `None` when the agenda is empty.
     pub fn fire_next(&mut self) -> Result<Option<Firing>, EngineError> {

@@ -17,12 +17,14 @@
 //!    when their only join test is `<`/`>`-like) and test nodes), working memory and the agenda.
 //! 4. `run`: a runner that performs working-memory effects until quiescence, with a firing cap.
 //!
-//! Conflict resolution is tiered, then CLIPS's *depth* strategy: every activation of a rule of
-//! a higher [`Tier`] fires before any of a lower tier (the loader sets a tier per source file,
-//! [`load_tiered`]; WISMO puts learned rules above hand-written ones, so that what an operator
-//! taught wins where both apply); within a tier, the activation with the highest salience
-//! fires first; among equal salience, the most recently created activation fires first. With
-//! one tier (everything [`load`] loads, the CLIPS benchmarks) this is CLIPS's depth strategy. When
+//! Conflict resolution: every activation of a rule of a higher [`Tier`] fires before any of a
+//! lower tier (the loader sets a tier per source file, [`load_tiered`]; WISMO puts learned
+//! rules above hand-written ones, so that what an operator taught wins where both apply);
+//! within a tier, the activation with the highest salience fires first; within a salience,
+//! the more specific rule ([`Specificity`]: its class tests lower in the class hierarchy, then
+//! more conditions); among equally specific rules, the most recently created activation first
+//! (CLIPS's *depth* strategy). Programs without class tests and with one tier (everything
+//! [`load`] loads, the CLIPS benchmarks) rank by salience and conditions, then depth. When
 //! one change creates several activations, they are created (and so ordered) as the network
 //! produces them: alpha memories in creation order, the nodes an alpha memory feeds by rule in
 //! definition order (and deeper nodes of a rule first), partial matches and facts in
@@ -48,7 +50,7 @@ mod value;
 
 pub use clips::{ClipsFactsError, assert_clips_facts};
 pub use diag::{Diagnostic, Span};
-pub use engine::{Effect, Engine, EngineError, Explanation, FactId, Firing, WhyNot};
+pub use engine::{Effect, Engine, EngineError, Explanation, FactId, Firing, Specificity, WhyNot};
 pub use frames::{AttrValue, Class, FrameError, Frames, Instance};
 pub use operator::{CHECKS, Check, Goal, Operator, Role, Want};
 pub use resolve::{Loaded, RuleBase, TemplateId, Tier, load, load_tiered};

@@ -114,6 +114,9 @@ pub(crate) struct Rule {
     pub vars: Vec<(String, VarLoc)>,
     /// `file:line` of the rule.
     pub origin: String,
+    /// The classes of its class tests (`?g isa probe`, outside `not`), in condition order: the
+    /// engine ranks rules lower in the hierarchy as more specific.
+    pub classes: Vec<String>,
 }
 
 /// A resolved template.
@@ -620,6 +623,14 @@ impl Resolver {
             actions,
             vars: scope.vars.into_iter().collect(),
             origin,
+            classes: rule
+                .conditions
+                .iter()
+                .filter_map(|c| match c {
+                    Condition::Isa { class, .. } => Some(class.text.clone()),
+                    _ => None,
+                })
+                .collect(),
         })
     }
 

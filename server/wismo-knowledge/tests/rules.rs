@@ -581,6 +581,13 @@ fn manners_and_waltz_fire_what_clips_fires() {
     assert_eq!(fired("manners.rules", "manners16.fct"), 183);
     assert_eq!(fired("manners.rules", "manners32.fct"), 623);
     assert_eq!(fired("waltz.rules", "waltz12.fct"), 3576);
+    // Every size, since the agenda ranks rules by specificity before recency: the ports
+    // have no class tests, and ranking by their number of conditions keeps CLIPS's counts.
+    assert_eq!(fired("manners.rules", "manners64.fct"), 2271);
+    assert_eq!(fired("manners.rules", "manners128.fct"), 8639);
+    assert_eq!(fired("waltz.rules", "waltz25.fct"), 7164);
+    assert_eq!(fired("waltz.rules", "waltz37.fct"), 10476);
+    assert_eq!(fired("waltz.rules", "waltz50.fct"), 14064);
 }
 
 /// The shipped operator declarations (`rules/operators/`): they load without diagnostics, in

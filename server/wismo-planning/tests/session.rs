@@ -960,3 +960,47 @@ fn a_learned_classification_is_not_undone_by_a_hand_written_one() {
         StateValue::pos("grip", "probe_1")
     )));
 }
+
+/// Learned rules of two class levels that both apply, in the same tier and salience: the one
+/// for the lower class (`probe` under `part`) chooses the action, in whichever file order and
+/// over the shipped rules, and the rule for the higher class still waits on the agenda.
+#[test]
+fn the_learned_rule_for_the_lower_class_fires_first() {
+    let w = world();
+    let rule = |name: &str, class: &str, action: &str| {
+        format!(
+            "# provenance: demonstration=t/op1 step=1 operator=ada at=x operation=\"put, probe_1, freezer\"\n\
+             rule {name} kind action\n  when operation put ?g ?t\n       ?g isa {class}\n       \
+             state robot.at == home\n  then action {action}\n"
+        )
+    };
+    let probe = rule("put_probe_open", "probe", "open_gripper");
+    let part = rule("put_part_locate", "part", "locate");
+    for files in [
+        [("a.rules", probe.as_str()), ("b.rules", part.as_str())],
+        [("a.rules", part.as_str()), ("b.rules", probe.as_str())],
+    ] {
+        let library = Library::parse(&files).unwrap();
+        let mut s = unattended(&w, whole(), library, vec![op("put", "probe_1", "freezer")]);
+        s.step(None).unwrap();
+        assert_eq!(
+            s.session().report()[0].chosen_by,
+            ChosenBy::Rule("put_probe_open".into()),
+            "{files:?}"
+        );
+        // The part's rule still waits, before the shipped `pick_approach` (the learned tier).
+        let agenda: Vec<String> = s
+            .session()
+            .engine()
+            .agenda()
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect();
+        let at = |r: &str| agenda.iter().position(|a| a == r);
+        assert!(at("put_probe_open").is_none(), "{agenda:?}");
+        assert!(
+            at("put_part_locate").unwrap() < at("pick_approach").unwrap(),
+            "{agenda:?}"
+        );
+    }
+}
