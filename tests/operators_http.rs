@@ -1,8 +1,10 @@
-//! Operators as data over HTTP (`GET /api/operators`, `POST /api/operators`), through
-//! `tower::ServiceExt::oneshot` on the in-process router, with a learned folder the test can
-//! read.
+//! Operators as data over HTTP (`GET /api/operators`, `POST /api/operators`) and the learned
+//! rules' deletion (`DELETE /api/rules/{name}`), through `tower::ServiceExt::oneshot` on the
+//! in-process router, with a learned folder the test can read.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use std::path::Path;
 
 use axum::Router;
 use axum::body::{Body, to_bytes};
@@ -272,4 +274,77 @@ async fn bad_declarations_are_refused_and_change_nothing() {
     let (_, list) = call(&app, "GET", "/api/operators", None).await;
     assert_eq!(names(&list), SHIPPED);
     assert!(!dir.path().join("learned/operators").exists());
+}
+
+/// A learned rule, as the library writes it.
+fn write_learned_rule(dir: &Path) {
+    let learned = dir.join("learned");
+    std::fs::create_dir_all(&learned).unwrap();
+    std::fs::write(
+        learned.join("put_probe_freezer_unit.rules"),
+        "# provenance: demonstration=s1/op1 step=1 operator=ada at=2026-12-24T00:00:00Z operation=\"put, probe_1, freezer\"\n\
+         rule put_probe_freezer_unit_open kind action\n  when operation put ?g ?t\n      ?g isa probe\n      state gripper.state == closed\n  then action open_gripper\n",
+    )
+    .unwrap();
+}
+
+#[tokio::test]
+async fn delete_rule_removes_a_learned_rule_and_refuses_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    write_learned_rule(dir.path());
+    let app = wismo_tests::in_process_app_in(dir.path(), false);
+    let learned_names = |rules: &Value| -> Vec<String> {
+        rules["rules"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["origin"] == "learned")
+            .map(|r| r["name"].as_str().unwrap().to_owned())
+            .collect()
+    };
+    let (status, rules) = call(&app, "GET", "/api/rules", None).await;
+    assert_eq!(status, 200, "{rules}");
+    assert_eq!(learned_names(&rules), ["put_probe_freezer_unit_open"]);
+
+    let (status, change) = call(
+        &app,
+        "DELETE",
+        "/api/rules/put_probe_freezer_unit_open?operator=ada",
+        None,
+    )
+    .await;
+    assert_eq!(status, 200, "{change}");
+    assert_eq!(change["change"], "deleted", "{change}");
+    assert_eq!(
+        change["changed"],
+        json!(["put_probe_freezer_unit_open"]),
+        "{change}"
+    );
+    assert_eq!(change["learned"], 0, "{change}");
+
+    let (_, rules) = call(&app, "GET", "/api/rules", None).await;
+    assert!(learned_names(&rules).is_empty(), "{rules}");
+    // Gone from the file too, and journalled.
+    let file =
+        std::fs::read_to_string(dir.path().join("learned/put_probe_freezer_unit.rules")).unwrap();
+    assert!(!file.contains("rule put_probe_freezer_unit_open"), "{file}");
+    let journal = std::fs::read_to_string(dir.path().join("learned/changes.log")).unwrap();
+    let last: Value = serde_json::from_str(journal.lines().last().unwrap()).unwrap();
+    assert_eq!(last["change"], "deleted");
+    assert_eq!(last["by"], "ada");
+    assert_eq!(last["rules"], json!(["put_probe_freezer_unit_open"]));
+
+    // Deleted once: a second delete, a hand-written rule and an unknown name are 404s.
+    for name in [
+        "put_probe_freezer_unit_open",
+        "pick_approach",
+        "no_such_rule",
+    ] {
+        let (status, refused) = call(&app, "DELETE", &format!("/api/rules/{name}"), None).await;
+        assert_eq!(status, 404, "{name}: {refused}");
+        assert!(
+            refused["error"].as_str().unwrap().contains(name),
+            "{name}: {refused}"
+        );
+    }
 }
