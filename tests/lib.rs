@@ -343,6 +343,52 @@ pub fn in_process_app(viewer: bool) -> axum::Router {
     in_process_app_in(scratch.path(), viewer)
 }
 
+/// Sends one request to an in-process router (with the test token, a JSON body if given)
+/// and returns the status and the JSON answer (`Null` for an empty body).
+pub async fn call_app(
+    app: &axum::Router,
+    method: &str,
+    uri: &str,
+    body: Option<serde_json::Value>,
+) -> (u16, serde_json::Value) {
+    use tower::ServiceExt as _;
+    let request = axum::http::Request::builder()
+        .method(method)
+        .uri(uri)
+        .header(
+            axum::http::header::AUTHORIZATION,
+            format!("Bearer {TEST_TOKEN}"),
+        )
+        .header(axum::http::header::CONTENT_TYPE, "application/json")
+        .body(body.map_or_else(axum::body::Body::empty, |b| {
+            axum::body::Body::from(b.to_string())
+        }))
+        .expect("request");
+    let response = app.clone().oneshot(request).await.expect("answer");
+    let status = response.status().as_u16();
+    let bytes = axum::body::to_bytes(response.into_body(), 16 * 1024 * 1024)
+        .await
+        .expect("body");
+    let value = if bytes.is_empty() {
+        serde_json::Value::Null
+    } else {
+        serde_json::from_slice(&bytes)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&bytes)))
+    };
+    (status, value)
+}
+
+/// The names of the learned rules in a `GET /api/rules` answer.
+pub fn learned_rule_names(rules: &serde_json::Value) -> Vec<String> {
+    rules["rules"]
+        .as_array()
+        .expect("rules")
+        .iter()
+        .filter(|r| r["origin"] == "learned")
+        .filter_map(|r| r["name"].as_str().map(str::to_owned))
+        .collect()
+}
+
 /// [`in_process_app`] with its learned folder (`<dir>/learned`) and recordings
 /// (`<dir>/recordings`) in `dir`, which must outlive the router: a test may put learned rules
 /// there first and read what the server saved.

@@ -7,21 +7,12 @@
 use std::path::Path;
 
 use axum::Router;
-use axum::body::{Body, to_bytes};
-use axum::http::{Request, header};
 use serde_json::{Value, json};
-use tower::ServiceExt as _;
 
-/// `inspect`: a verb the repository does not ship, with a goal of its own — the part was held
-/// up to the camera mast (the rules record where) and put back, the gripper empty above it.
-const INSPECT: &str = r#"# Hold a part up to the camera, then put it back where it was.
-operator inspect
-  summary "hold the gripped part in front of the target camera, then put it back"
-  roles gripped ?g isa part, target ?t isa mast
-  goal state ?g.inspected_at == ?t
-       state gripper.holding == none
-       state robot.at == pre(?g)
-"#;
+/// `inspect`, a verb the repository does not ship (`tests/fixtures/inspect.rules`).
+fn inspect() -> String {
+    std::fs::read_to_string(wismo_tests::repo_root().join("tests/fixtures/inspect.rules")).unwrap()
+}
 
 /// The ten shipped operators, in declaration order.
 const SHIPPED: &[&str] = &[
@@ -38,28 +29,16 @@ const SHIPPED: &[&str] = &[
 ];
 
 async fn call(app: &Router, method: &str, uri: &str, body: Option<Value>) -> (u16, Value) {
-    let request = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header(
-            header::AUTHORIZATION,
-            format!("Bearer {}", wismo_tests::TEST_TOKEN),
-        )
-        .header(header::CONTENT_TYPE, "application/json")
-        .body(body.map_or_else(Body::empty, |b| Body::from(b.to_string())))
-        .unwrap();
-    let response = app.clone().oneshot(request).await.unwrap();
-    let status = response.status().as_u16();
-    let bytes = to_bytes(response.into_body(), 16 * 1024 * 1024)
-        .await
-        .unwrap();
-    let value = if bytes.is_empty() {
-        Value::Null
-    } else {
-        serde_json::from_slice(&bytes)
-            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&bytes)))
-    };
-    (status, value)
+    wismo_tests::call_app(app, method, uri, body).await
+}
+
+/// `POST /api/plans` of one operation, paused.
+async fn post_plan(app: &Router, operator: &str, gripped: &str, target: &str) -> (u16, Value) {
+    let plan = json!({
+        "operations": [{"operator": operator, "gripped": gripped, "target": target}],
+        "run": false
+    });
+    call(app, "POST", "/api/plans", Some(plan)).await
 }
 
 fn names(list: &Value) -> Vec<String> {
@@ -68,10 +47,6 @@ fn names(list: &Value) -> Vec<String> {
         .iter()
         .map(|o| o["name"].as_str().unwrap().to_owned())
         .collect()
-}
-
-fn plan(operator: &str, gripped: &str, target: &str) -> Value {
-    json!({"operations": [{"operator": operator, "gripped": gripped, "target": target}], "run": false})
 }
 
 #[tokio::test]
@@ -111,13 +86,7 @@ async fn a_declared_operator_is_saved_listed_and_planned_at_once() {
     let app = wismo_tests::in_process_app_in(dir.path(), false);
 
     // Not declared yet: the plan check refuses the verb, naming the declared ones.
-    let (status, refused) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        Some(plan("inspect", "probe_1", "camera_mast")),
-    )
-    .await;
+    let (status, refused) = post_plan(&app, "inspect", "probe_1", "camera_mast").await;
     assert_eq!(status, 400, "{refused}");
     assert_eq!(
         refused["error"],
@@ -131,7 +100,7 @@ async fn a_declared_operator_is_saved_listed_and_planned_at_once() {
         &app,
         "POST",
         "/api/operators?operator=ada",
-        Some(json!({ "text": INSPECT })),
+        Some(json!({ "text": inspect() })),
     )
     .await;
     assert_eq!(status, 201, "{declared}");
@@ -169,36 +138,18 @@ async fn a_declared_operator_is_saved_listed_and_planned_at_once() {
 
     // Planned at once: the plan check accepts it, a session starts (paused, on the rules,
     // which know nothing of `inspect`).
-    let (status, session) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        Some(plan("inspect", "probe_1", "camera_mast")),
-    )
-    .await;
+    let (status, session) = post_plan(&app, "inspect", "probe_1", "camera_mast").await;
     assert_eq!(status, 201, "{session}");
     assert_eq!(session["state"], "paused", "{session}");
     // Its roles' classes are checked like the shipped operators' ...
-    let (status, wrong) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        Some(plan("inspect", "probe_1", "freezer")),
-    )
-    .await;
+    let (status, wrong) = post_plan(&app, "inspect", "probe_1", "freezer").await;
     assert_eq!(status, 400, "{wrong}");
     assert_eq!(
         wrong["error"],
         "plan line 1: `inspect` needs a target object of class `mast`, but `freezer` is a `freezer_unit`"
     );
     // ... and an unknown verb is refused naming every declared operator, `inspect` among them.
-    let (status, unknown) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        Some(plan("juggle", "probe_1", "camera_mast")),
-    )
-    .await;
+    let (status, unknown) = post_plan(&app, "juggle", "probe_1", "camera_mast").await;
     assert_eq!(status, 400, "{unknown}");
     assert_eq!(
         unknown["error"],
@@ -232,13 +183,13 @@ async fn bad_declarations_are_refused_and_change_nothing() {
         ),
         // Taken: a shipped name.
         (
-            json!({"text": INSPECT.replace("operator inspect", "operator put")}),
+            json!({"text": inspect().replace("operator inspect", "operator put")}),
             409,
             "operator `put` is already declared at rules/operators/handling.rules:13: choose another name",
         ),
         // Nothing but the declaration.
         (
-            json!({"text": format!("{INSPECT}\nrule r kind action when operation inspect ?g ?t then action open_gripper\n")}),
+            json!({"text": format!("{}\nrule r kind action when operation inspect ?g ?t then action open_gripper\n", inspect())}),
             400,
             "at `text`: expected the `operator` declaration alone",
         ),
@@ -293,15 +244,7 @@ async fn delete_rule_removes_a_learned_rule_and_refuses_the_others() {
     let dir = tempfile::tempdir().unwrap();
     write_learned_rule(dir.path());
     let app = wismo_tests::in_process_app_in(dir.path(), false);
-    let learned_names = |rules: &Value| -> Vec<String> {
-        rules["rules"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|r| r["origin"] == "learned")
-            .map(|r| r["name"].as_str().unwrap().to_owned())
-            .collect()
-    };
+    let learned_names = wismo_tests::learned_rule_names;
     let (status, rules) = call(&app, "GET", "/api/rules", None).await;
     assert_eq!(status, 200, "{rules}");
     assert_eq!(learned_names(&rules), ["put_probe_freezer_unit_open"]);

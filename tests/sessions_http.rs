@@ -504,14 +504,7 @@ fn choice(operator: &str, action: &str, params: &[(&str, Value)]) -> Value {
 
 /// The names of the learned rules the server's library holds now.
 async fn learned_rule_names(b: &Bench) -> Vec<String> {
-    let rules = b.ok("GET", "/api/rules", Value::Null).await;
-    rules["rules"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|r| r["origin"] == "learned")
-        .map(|r| r["name"].as_str().unwrap().to_owned())
-        .collect()
+    wismo_tests::learned_rule_names(&b.ok("GET", "/api/rules", Value::Null).await)
 }
 
 /// Shows one step of a recovery: `choose`, then `confirm` the outcome as classified; the

@@ -615,19 +615,8 @@ fn shipped_operator_declarations_resolve() {
         .map(|o| o.name.as_str())
         .collect();
     assert_eq!(
-        names,
-        [
-            "get",
-            "put",
-            "place",
-            "insert",
-            "mate",
-            "remove",
-            "pick_tool",
-            "return_tool",
-            "screw",
-            "unscrew"
-        ]
+        names.join(" "),
+        "get put place insert mate remove pick_tool return_tool screw unscrew"
     );
     let put = &loaded.rules.operators()[1];
     assert_eq!(

@@ -88,17 +88,23 @@ fn check(new: &RuleDecl, existing: &[(&RuleDecl, bool)]) -> Vec<Found> {
         .collect()
 }
 
-const NEAR_FIX: &str = "       state robot.at == pre(?g)\n";
-
-#[test]
-fn a_more_general_new_rule_subsumes_the_learned_one_it_replaces() {
-    let probe = rule(
+/// The learned rule the new ones are checked against: open the gripper over a freezer with
+/// a probe in it.
+fn probe_open() -> RuleDecl {
+    rule(
         "put_probe_open",
         "probe",
         "freezer_unit",
         "",
         "open_gripper",
-    );
+    )
+}
+
+const NEAR_FIX: &str = "       state robot.at == pre(?g)\n";
+
+#[test]
+fn a_more_general_new_rule_subsumes_the_learned_one_it_replaces() {
+    let probe = probe_open();
     // A higher class for the gripped object, same effect: it covers every probe situation.
     let part = rule("put_part_open", "part", "freezer_unit", "", "open_gripper");
     assert_eq!(
@@ -142,13 +148,7 @@ fn a_more_general_new_rule_subsumes_the_learned_one_it_replaces() {
 
 #[test]
 fn two_learned_rules_equal_but_for_one_class_are_mergeable_at_the_common_class() {
-    let probe = rule(
-        "put_probe_open",
-        "probe",
-        "freezer_unit",
-        "",
-        "open_gripper",
-    );
+    let probe = probe_open();
     let peg = rule("put_peg_open", "peg", "freezer_unit", "", "open_gripper");
     assert_eq!(
         check(&peg, &[(&probe, true)]),

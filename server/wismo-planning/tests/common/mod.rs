@@ -22,8 +22,12 @@ pub fn world(name: &str) -> Arc<World> {
 
 /// Every rule file of `rules/handling/`, sorted by path.
 pub fn rule_files() -> Vec<PathBuf> {
-    let dir = root().join("rules/handling");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+    rule_files_in("rules/handling")
+}
+
+/// Every rule file of a folder of the repository, sorted by path.
+fn rule_files_in(dir: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
         .unwrap()
         .flatten()
         .map(|e| e.path())
@@ -36,10 +40,7 @@ pub fn rule_files() -> Vec<PathBuf> {
 /// The rule files loaded together, as the server loads them; they must load without
 /// diagnostics.
 pub fn load_rules(files: &[PathBuf]) -> RuleBase {
-    let texts: Vec<(String, String)> = files
-        .iter()
-        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
-        .collect();
+    let texts = read_all(files);
     let sources: Vec<(&str, &str)> = texts
         .iter()
         .map(|(a, b)| (a.as_str(), b.as_str()))
@@ -59,23 +60,20 @@ pub fn load_rules(files: &[PathBuf]) -> RuleBase {
 /// The shipped operator declarations (`rules/operators/*.rules`), as the server loads them;
 /// they must load without diagnostics.
 pub fn operators() -> Operators {
-    let dir = root().join("rules/operators");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "rules"))
-        .collect();
-    files.sort();
-    let texts: Vec<(String, String)> = files
-        .iter()
-        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
-        .collect();
+    let texts = read_all(&rule_files_in("rules/operators"));
     let sources: Vec<(&str, &str)> = texts
         .iter()
         .map(|(a, b)| (a.as_str(), b.as_str()))
         .collect();
     Operators::load(&sources).unwrap()
+}
+
+/// Each file's name and text.
+fn read_all(files: &[PathBuf]) -> Vec<(String, String)> {
+    files
+        .iter()
+        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
+        .collect()
 }
 
 /// Every rule file of `rules/handling/`, loaded.
