@@ -4,14 +4,18 @@
 //! inherited attributes and positions, instances and part-of links, see [`Frames`]), the
 //! *dynamic* facts (symbolic state, the current operation, the sensor batch, and any
 //! template facts, held in the [`Engine`]'s working memory), and the *strategic* knowledge as
-//! production rules in text files (`rules/*.rules`, syntax in `rules/README.md`).
+//! production rules in text files (`rules/*.rules`, syntax in `rules/README.md`). The same
+//! language declares the task-level *operators* (`operator put … roles … goal … check …`),
+//! resolved into [`Operator`] values that the [`RuleBase`] carries; their checks, like the
+//! rules' effects, are values the caller performs.
 //!
 //! The engine is a small compiler, one private module per stage:
 //!
 //! 1. `syntax`: text → AST with spans; a printer such that parse → print → parse is the
 //!    identity; errors are [`Diagnostic`]s (file:line:col, expected, found) and never stop
 //!    the parse of the following items.
-//! 2. `resolve`: AST → [`RuleBase`] (templates, slots and variables resolved; kinds checked).
+//! 2. `resolve`: AST → [`RuleBase`] (templates, slots and variables resolved; kinds checked;
+//!    operator declarations resolved by `operator`).
 //! 3. `engine`: the compiled match network (shared alpha memories with hashed dispatch,
 //!    per-rule join chains with hashed equality joins, negative nodes (with an ordered index
 //!    when their only join test is `<`/`>`-like) and test nodes), working memory and the agenda.
