@@ -2,8 +2,9 @@
 //! session (and re-armed on resume), deviations asked about precisely and their recovery
 //! learned, failures with their cause, validation of answers, learned rules winning over
 //! hand-written ones, and managing the learned library.
-
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -79,6 +80,7 @@ fn unattended(
         w.clone(),
         base,
         library,
+        &common::operators(),
         cell_with(w, true),
         plan,
         Caps::default(),
@@ -215,6 +217,7 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
         w.clone(),
         whole(),
         Library::new(),
+        &common::operators(),
         cell_with(&w, true),
         Caps::default(),
         s.records(),
@@ -382,6 +385,7 @@ fn a_missing_object_gets_a_precise_question() {
         w.clone(),
         whole(),
         Library::new(),
+        &common::operators(),
         cell_with(&w, true),
         Caps::default(),
         s.records(),
@@ -459,6 +463,7 @@ fn a_failed_action_carries_its_cause_to_the_question_the_events_and_the_report()
         w.clone(),
         whole(),
         Library::new(),
+        &common::operators(),
         cell_with(&w, false),
         vec![op("put", "probe_1", "freezer")],
         Caps::default(),
@@ -753,6 +758,7 @@ fn teach_put(w: &Arc<World>, id: &str, library: Library) -> InstructionSession<S
         w.clone(),
         classify_only(),
         library,
+        &common::operators(),
         cell_with(w, true),
         vec![op("put", "probe_1", "freezer")],
         Caps::default(),
@@ -953,4 +959,48 @@ fn a_learned_classification_is_not_undone_by_a_hand_written_one() {
         "at",
         StateValue::pos("grip", "probe_1")
     )));
+}
+
+/// Learned rules of two class levels that both apply, in the same tier and salience: the one
+/// for the lower class (`probe` under `part`) chooses the action, in whichever file order and
+/// over the shipped rules, and the rule for the higher class still waits on the agenda.
+#[test]
+fn the_learned_rule_for_the_lower_class_fires_first() {
+    let w = world();
+    let rule = |name: &str, class: &str, action: &str| {
+        format!(
+            "# provenance: demonstration=t/op1 step=1 operator=ada at=x operation=\"put, probe_1, freezer\"\n\
+             rule {name} kind action\n  when operation put ?g ?t\n       ?g isa {class}\n       \
+             state robot.at == home\n  then action {action}\n"
+        )
+    };
+    let probe = rule("put_probe_open", "probe", "open_gripper");
+    let part = rule("put_part_locate", "part", "locate");
+    for files in [
+        [("a.rules", probe.as_str()), ("b.rules", part.as_str())],
+        [("a.rules", part.as_str()), ("b.rules", probe.as_str())],
+    ] {
+        let library = Library::parse(&files).unwrap();
+        let mut s = unattended(&w, whole(), library, vec![op("put", "probe_1", "freezer")]);
+        s.step(None).unwrap();
+        assert_eq!(
+            s.session().report()[0].chosen_by,
+            ChosenBy::Rule("put_probe_open".into()),
+            "{files:?}"
+        );
+        // The part's rule still waits, before the shipped `pick_approach` (the learned tier).
+        let agenda: Vec<String> = s
+            .session()
+            .engine()
+            .agenda()
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect();
+        let at = |r: &str| agenda.iter().position(|a| a == r);
+        assert!(at("put_probe_open").is_none(), "{agenda:?}");
+        assert!(
+            at("put_part_locate").unwrap() < at("pick_approach").unwrap(),
+            "{agenda:?}"
+        );
+    }
 }

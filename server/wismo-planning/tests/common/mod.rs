@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_knowledge::{RuleBase, load};
-use wismo_planning::{Caps, Session};
+use wismo_planning::{Caps, Operators, Session};
 use wismo_robot::{Operation, World};
 
 /// The repository's root (worlds, rules).
@@ -22,8 +22,12 @@ pub fn world(name: &str) -> Arc<World> {
 
 /// Every rule file of `rules/handling/`, sorted by path.
 pub fn rule_files() -> Vec<PathBuf> {
-    let dir = root().join("rules/handling");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+    rule_files_in("rules/handling")
+}
+
+/// Every rule file of a folder of the repository, sorted by path.
+fn rule_files_in(dir: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
         .unwrap()
         .flatten()
         .map(|e| e.path())
@@ -36,10 +40,7 @@ pub fn rule_files() -> Vec<PathBuf> {
 /// The rule files loaded together, as the server loads them; they must load without
 /// diagnostics.
 pub fn load_rules(files: &[PathBuf]) -> RuleBase {
-    let texts: Vec<(String, String)> = files
-        .iter()
-        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
-        .collect();
+    let texts = read_all(files);
     let sources: Vec<(&str, &str)> = texts
         .iter()
         .map(|(a, b)| (a.as_str(), b.as_str()))
@@ -56,6 +57,25 @@ pub fn load_rules(files: &[PathBuf]) -> RuleBase {
     loaded.rules
 }
 
+/// The shipped operator declarations (`rules/operators/*.rules`), as the server loads them;
+/// they must load without diagnostics.
+pub fn operators() -> Operators {
+    let texts = read_all(&rule_files_in("rules/operators"));
+    let sources: Vec<(&str, &str)> = texts
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    Operators::load(&sources).unwrap()
+}
+
+/// Each file's name and text.
+fn read_all(files: &[PathBuf]) -> Vec<(String, String)> {
+    files
+        .iter()
+        .map(|p| (p.display().to_string(), std::fs::read_to_string(p).unwrap()))
+        .collect()
+}
+
 /// Every rule file of `rules/handling/`, loaded.
 pub fn rules() -> RuleBase {
     load_rules(&rule_files())
@@ -64,5 +84,13 @@ pub fn rules() -> RuleBase {
 /// A session running `plan` in `world` on a simulated cell with the shipped rules.
 pub fn session(world: &Arc<World>, plan: Vec<Operation>) -> Session<SimulatedCell> {
     let cell = SimulatedCell::new(world, CellConfig::default()).unwrap();
-    Session::new(world.clone(), &rules(), cell, plan, Caps::default()).unwrap()
+    Session::new(
+        world.clone(),
+        &rules(),
+        &operators(),
+        cell,
+        plan,
+        Caps::default(),
+    )
+    .unwrap()
 }

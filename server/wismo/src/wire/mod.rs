@@ -9,12 +9,14 @@
 //! it.
 
 mod error;
+mod operators;
 mod rules;
 mod session;
 mod world;
 mod worlds;
 
 pub use error::*;
+pub use operators::*;
 pub use rules::*;
 pub use session::*;
 pub use world::*;
