@@ -401,8 +401,8 @@ pub fn learned_rule_names(rules: &serde_json::Value) -> Vec<String> {
         .collect()
 }
 
-/// [`in_process_app`] with its learned folder (`<dir>/learned`) and recordings
-/// (`<dir>/recordings`) in `dir`, which must outlive the router: a test may put learned rules
+/// [`in_process_app`] with its learned folder (`<dir>/learned`), recordings
+/// (`<dir>/recordings`) and the user's worlds (`<dir>/worlds`) in `dir`, which must outlive the router: a test may put learned rules
 /// there first and read what the server saved.
 pub fn in_process_app_in(dir: &Path, viewer: bool) -> axum::Router {
     let root = repo_root();
@@ -421,7 +421,7 @@ pub fn in_process_app_in(dir: &Path, viewer: bool) -> axum::Router {
             library,
             store,
             shipped_worlds: root.join("worlds"),
-            user_worlds: Some(scratch.path().join("worlds")),
+            user_worlds: Some(dir.join("worlds")),
         }),
         wismo::Access::new(TEST_TOKEN, false),
     )
