@@ -40,6 +40,7 @@ fn record(
             name: "stow-all (synthetic)".to_owned(),
             recording_path: Some(path.clone()),
             batching,
+            world: None,
         })
         .unwrap();
     let sent = common::record_stow_all(&session, operations, paced);

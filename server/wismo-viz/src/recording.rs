@@ -204,4 +204,7 @@ pub struct SessionRecording {
     pub recording_path: Option<PathBuf>,
     /// How the file batches rows ([`FileBatching::Compact`] unless measuring).
     pub batching: FileBatching,
+    /// The world the session runs in, when it is not the one the server logged
+    /// ([`crate::VizCommand::LogWorld`]): the recording starts with this one instead.
+    pub world: Option<std::sync::Arc<crate::scene::WorldScene>>,
 }

@@ -95,7 +95,7 @@ enum Command {
     /// For a session's recording.
     Session(u64, VizCommand),
     /// A session's recording was opened.
-    Begin(u64, Box<Recording>),
+    Begin(u64, Box<Recording>, Option<Arc<crate::scene::WorldScene>>),
     /// A session ended: flush and close its recording, then answer (if asked).
     End(u64, Option<mpsc::Sender<Result<(), String>>>),
 }
@@ -253,7 +253,10 @@ impl VizHandle {
                 batching: session.batching,
             })?;
             rec.timed_table_boxes = true;
-            if !self.inner.queue(Command::Begin(key, Box::new(rec))) {
+            if !self
+                .inner
+                .queue(Command::Begin(key, Box::new(rec), session.world.clone()))
+            {
                 return Err(VizError::Stopped);
             }
         }
@@ -450,7 +453,7 @@ fn run_logger(server: Recording, rx: mpsc::Receiver<Command>) {
                     Ok(())
                 }
             },
-            Command::Begin(key, rec) => logger.begin(key, *rec),
+            Command::Begin(key, rec, world) => logger.begin(key, *rec, world),
             Command::End(key, done) => {
                 let flushed = match logger.sessions.remove(&key) {
                     Some(rec) => {
@@ -510,10 +513,16 @@ impl Logger {
         }
     }
 
-    /// A session's recording starts with the axes, the world (arm at home) and the table boxes.
-    fn begin(&mut self, key: u64, mut rec: Recording) -> Result<(), VizError> {
+    /// A session's recording starts with the axes, the world (its own, else the server's; the
+    /// arm at home) and the table boxes.
+    fn begin(
+        &mut self,
+        key: u64,
+        mut rec: Recording,
+        world: Option<Arc<crate::scene::WorldScene>>,
+    ) -> Result<(), VizError> {
         crate::scene::log_setup(&mut rec)?;
-        if let Some(world) = &self.world {
+        if let Some(world) = world.as_ref().or(self.world.as_ref()) {
             crate::scene::log_world(&mut rec, world)?;
         }
         if !self.table_boxes.is_empty() {

@@ -36,6 +36,7 @@ fn session(id: &str, dir: &std::path::Path) -> SessionRecording {
         name: format!("session {id}"),
         recording_path: Some(dir.join(format!("{id}.rrd"))),
         batching: FileBatching::Compact,
+        world: None,
     }
 }
 

@@ -302,9 +302,16 @@ impl WorldStore {
             obj.insert("name".into(), Value::String(name.to_owned()));
         }
         let dir = user.join(name);
-        let text = self.validate(&dir, &document, prefix)?;
+        // The folder first: the loader resolves `../robots/…` through it.
         std::fs::create_dir_all(dir.join("history"))
             .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+        let text = match self.validate(&dir, &document, prefix) {
+            Ok(t) => t,
+            Err(e) => {
+                let _ = std::fs::remove_dir_all(&dir);
+                return Err(e);
+            }
+        };
         write_atomic(&dir.join("world.json"), text.as_bytes())?;
         append_log(&dir, 1, &change, false)?;
         self.read(name)

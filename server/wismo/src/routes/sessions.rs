@@ -65,7 +65,8 @@ impl CapsDto {
 #[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 struct PlanRequest {
-    /// The world the plan is for; must be the server's world if given.
+    /// The world to run in: any world of `GET /api/worlds` (shipped or the user's); default
+    /// the server's (`--world`). Sessions on different worlds run side by side.
     #[serde(default)]
     world: Option<String>,
     /// The operations of a new session.
@@ -102,11 +103,14 @@ pub(super) struct PlanQuery {
     operator: Option<String>,
     /// Comma-separated rule set names.
     rules: Option<String>,
+    /// The world to run in (text form only; see the JSON form's `world`).
+    world: Option<String>,
 }
 
 /// What a create request asks for, after parsing.
 enum Create {
-    New(StartRequest),
+    /// A new session, in the named world if not the server's.
+    New(StartRequest, Option<String>),
     Resume {
         name: String,
         operator: Option<String>,
@@ -165,6 +169,7 @@ fn parse_create(
                 .collect::<Vec<_>>()
         })
     };
+    let world;
     let (ops, run, operator, rules, caps, recorder) = if content_type.starts_with("text/plain") {
         let text = std::str::from_utf8(body)
             .map_err(|_| AppError::BadRequest("the body is not valid UTF-8".into()))?;
@@ -178,6 +183,7 @@ fn parse_create(
             )
         })?;
         let Query(q) = query.map_err(|e| AppError::BadRequest(e.body_text()))?;
+        world = q.world.clone();
         let rules = q
             .rules
             .map(|r| r.split(',').map(|s| s.trim().to_owned()).collect());
@@ -191,17 +197,7 @@ fn parse_create(
         )
     } else if content_type.starts_with("application/json") {
         let req: PlanRequest = parse_json(body)?;
-        if let Some(w) = &req.world
-            && w != state.world().name()
-        {
-            return Err(AppError::BadField {
-                field: "world".into(),
-                message: format!(
-                    "this server runs world `{}`, not `{w}`",
-                    state.world().name()
-                ),
-            });
-        }
+        world = req.world.clone();
         let operations = match (req.operations, req.resume) {
             (Some(ops), None) => ops,
             (None, Some(name)) => {
@@ -247,14 +243,19 @@ fn parse_create(
                 .into(),
         });
     }
-    Ok(Create::New(StartRequest {
-        operations: ops,
-        rules,
-        operator,
-        run,
-        caps,
-        recorder,
-    }))
+    let world = world.filter(|w| w != state.world().name());
+    Ok(Create::New(
+        StartRequest {
+            operations: ops,
+            rules,
+            operator,
+            run,
+            caps,
+            recorder,
+            world: None,
+        },
+        world,
+    ))
 }
 
 /// The refusals of a create request beyond a bad field (`POST /api/plans`, `POST /api/teach`).
@@ -285,11 +286,19 @@ async fn start(
 ) -> Result<std::sync::Arc<Handle>, AppError> {
     let create = parse_create(state, headers, query, body, defaults)?;
     let sessions = state.sessions().clone();
-    // Setting up the cell may load the c-space tables from disk, and resuming replays a log:
-    // not on the async runtime.
+    let worlds = state.worlds().clone();
+    // Setting up the cell may load a world and the c-space tables from disk, and resuming
+    // replays a log: not on the async runtime.
     tokio::task::spawn_blocking(move || match create {
-        Create::New(req) => sessions.start(req),
-        Create::Resume { name, operator } => sessions.resume(&name, operator.as_deref()),
+        Create::New(mut req, world) => {
+            if let Some(name) = world {
+                req.world = Some(other_world(&worlds, &name)?);
+            }
+            sessions.start(req)
+        }
+        Create::Resume { name, operator } => sessions.resume(&name, operator.as_deref(), &|w| {
+            other_world(&worlds, w).ok()
+        }),
     })
     .await
     .map_err(|e| AppError::internal(format!("session setup: {e}")))?
@@ -873,4 +882,22 @@ async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>, authorized: bo
             Err(broadcast::error::RecvError::Closed) => return,
         }
     }
+}
+
+/// The world `name` from the worlds store, for a session (a `world` field naming no world, or
+/// one that does not load, is a 400 on `world`).
+fn other_world(
+    worlds: &crate::worlds::WorldStore,
+    name: &str,
+) -> Result<crate::session::OtherWorld, AppError> {
+    let bad = |message: String| AppError::BadField {
+        field: "world".into(),
+        message,
+    };
+    let stored = worlds.read(name).map_err(|e| bad(e.to_string()))?;
+    let world = worlds.load(name).map_err(|e| bad(e.to_string()))?;
+    Ok(crate::session::OtherWorld {
+        world,
+        changes: stored.changes,
+    })
 }

@@ -75,6 +75,8 @@ pub struct StartRequest {
     pub caps: Caps,
     /// The recorder that generalises demonstrations.
     pub recorder: RecorderKind,
+    /// The world to run in, if not the server's.
+    pub world: Option<OtherWorld>,
 }
 
 /// A command to a session.
@@ -378,19 +380,54 @@ struct Inner {
     retired: BTreeMap<String, RuleStats>,
 }
 
+/// A world sessions run in: its model, the shared table of its cell (the boxes users put in)
+/// and the planner's scenes of the world as modelled, built once (every session's cell starts
+/// from a clone).
+pub struct WorldCell {
+    world: Arc<World>,
+    table: SharedTable,
+    scenes: Mutex<Option<CellScenes>>,
+    /// Changes of the stored world this model was loaded at (another load after an edit is
+    /// another cell).
+    changes: u64,
+}
+
+impl WorldCell {
+    fn new(world: Arc<World>, table: SharedTable, changes: u64) -> WorldCell {
+        WorldCell {
+            world,
+            table,
+            scenes: Mutex::new(None),
+            changes,
+        }
+    }
+}
+
+/// A world other than the server's that a session is to run in: its model, loaded from the
+/// worlds store at `changes`.
+pub struct OtherWorld {
+    /// The model.
+    pub world: World,
+    /// The store's change count it was loaded at.
+    pub changes: u64,
+}
+
+/// Worlds other than the server's kept for sessions at most (the oldest loaded goes first).
+const MAX_OTHER_WORLDS: usize = 8;
+
 /// The sessions of one server.
 pub struct Sessions {
-    world: Arc<World>,
+    /// The server's own world (`--world`): the live view, `/api/robot/state` and the shared
+    /// table follow its sessions.
+    home: Arc<WorldCell>,
+    /// Other worlds sessions run in, by name.
+    others: Mutex<Vec<(String, Arc<WorldCell>)>>,
     viz: VizHandle,
-    table: SharedTable,
     arm: Arc<Mutex<ArmState>>,
     library: Arc<RuleLibrary>,
     store: Arc<Store>,
     server_session: String,
     pace: Mutex<Option<f64>>,
-    /// The planner's scenes of the world as modelled, built once: every session's cell starts
-    /// from a clone.
-    scenes: Mutex<Option<CellScenes>>,
     inner: Mutex<Inner>,
 }
 
@@ -406,15 +443,14 @@ impl Sessions {
         server_session: String,
     ) -> Sessions {
         Sessions {
-            world,
+            home: Arc::new(WorldCell::new(world, table, 0)),
+            others: Mutex::new(Vec::new()),
             viz,
-            table,
             arm,
             library,
             store,
             server_session,
             pace: Mutex::new(None),
-            scenes: Mutex::new(None),
             inner: Mutex::new(Inner::default()),
         }
     }
@@ -524,53 +560,83 @@ impl Sessions {
         out
     }
 
-    /// A clone of the cells' scenes, built on first use.
-    fn cell_scenes(&self, cfg: &CellConfig) -> Result<CellScenes, AppError> {
-        let mut scenes = self.scenes.lock().unwrap_or_else(PoisonError::into_inner);
+    /// A clone of `wc`'s cells' scenes, built on first use.
+    fn cell_scenes(wc: &WorldCell, cfg: &CellConfig) -> Result<CellScenes, AppError> {
+        let mut scenes = wc.scenes.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some(s) = &*scenes {
             return Ok(s.clone());
         }
-        let built = CellScenes::for_world(&self.world, &cfg.cspace)
+        let built = CellScenes::for_world(&wc.world, &cfg.cspace)
             .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
         *scenes = Some(built.clone());
         Ok(built)
     }
 
-    /// Builds the cells' scenes now (at server start), so that the first session finds them.
+    /// Builds the server's world's cells' scenes now (at server start), so that the first
+    /// session finds them.
     pub fn warm(&self) -> Result<(), AppError> {
-        self.cell_scenes(&CellConfig::default()).map(drop)
+        Self::cell_scenes(&self.home, &CellConfig::default()).map(drop)
     }
 
-    /// A fresh cell for session `name`, attached to the shared table and recording into the
-    /// session's own recording (`<name>.rrd` when the server records).
-    fn cell(&self, name: &str) -> Result<RecordedCell, AppError> {
+    /// The cell of the world a session asks for: the server's, or another loaded from the
+    /// worlds store (kept while its stored document is unchanged; sessions on it share its
+    /// table).
+    fn world_cell(&self, other: Option<OtherWorld>) -> Arc<WorldCell> {
+        let Some(other) = other else {
+            return self.home.clone();
+        };
+        let name = other.world.name().to_owned();
+        let mut others = self.others.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some((_, wc)) = others
+            .iter()
+            .find(|(n, wc)| *n == name && wc.changes == other.changes)
+        {
+            return wc.clone();
+        }
+        others.retain(|(n, _)| *n != name);
+        if others.len() >= MAX_OTHER_WORLDS {
+            others.remove(0);
+        }
+        let world = Arc::new(other.world);
+        let table = SharedTable::new(world.objects().iter().map(|o| o.name.clone()));
+        let wc = Arc::new(WorldCell::new(world, table, other.changes));
+        others.push((name, wc.clone()));
+        wc
+    }
+
+    /// A fresh cell in `wc` for session `name`, attached to the world's shared table and
+    /// recording into the session's own recording (`<name>.rrd` when the server records).
+    fn cell(&self, wc: &WorldCell, name: &str) -> Result<RecordedCell, AppError> {
         let cfg = CellConfig {
             pace: *self.pace.lock().unwrap_or_else(PoisonError::into_inner),
             ..CellConfig::default()
         };
-        let scenes = self.cell_scenes(&cfg)?;
-        let mut cell = SimulatedCell::with_scenes(&self.world, cfg, scenes)
+        let scenes = Self::cell_scenes(wc, &cfg)?;
+        let mut cell = SimulatedCell::with_scenes(&wc.world, cfg, scenes)
             .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
-        cell.attach_table(self.table.clone());
+        cell.attach_table(wc.table.clone());
         let path = self
             .store
             .session_recording(name)
             .map_err(AppError::Internal)?;
-        let viz = viz::begin_recording(&self.viz, name, path);
-        // The viewer and `GET /api/robot/state` follow the arm at every control step, not only
-        // after each action.
+        let home = std::ptr::eq(wc, &*self.home);
+        let viz = if home {
+            viz::begin_recording(&self.viz, name, path)
+        } else {
+            viz::begin_recording_in(&self.viz, name, path, &wc.world)
+        };
+        // The viewer and `GET /api/robot/state` follow the server's world's arm at every
+        // control step, not only after each action.
         let arm = self.arm.clone();
-        Ok(RecordedCell::new(
-            cell,
-            &self.world,
-            viz,
-            Some(Box::new(move |s| {
+        let follow = home.then(|| -> viz::SampleTap {
+            Box::new(move |s| {
                 *arm.lock().unwrap_or_else(PoisonError::into_inner) = ArmState {
                     joints: s.joints,
                     gripper_width_m: s.gripper_width_m,
                 };
-            })),
-        ))
+            })
+        });
+        Ok(RecordedCell::new(cell, &wc.world, viz, follow))
     }
 
     /// Makes room for one more session: the oldest finished one goes.
@@ -610,8 +676,9 @@ impl Sessions {
         if req.operations.is_empty() {
             return Err(AppError::BadRequest("the plan has no operations".into()));
         }
+        let wc = self.world_cell(req.world);
         let operators = self.library.current().operators.clone();
-        check_plan(&self.world, &operators, &req.operations).map_err(|errors| {
+        check_plan(&wc.world, &operators, &req.operations).map_err(|errors| {
             AppError::BadRequest(
                 errors
                     .iter()
@@ -629,11 +696,11 @@ impl Sessions {
         let id = inner.next_id + 1;
         let name = format!("{}-s{id}", self.server_session);
         let mut session = InstructionSession::new(
-            self.world.clone(),
+            wc.world.clone(),
             rules.base(&version),
             rules.learned(&version),
             &version.operators,
-            self.cell(&name)?,
+            self.cell(&wc, &name)?,
             plan,
             req.caps,
             req.recorder,
@@ -665,7 +732,12 @@ impl Sessions {
     /// `finished` record) for `operator`: the log is replayed on a fresh cell with the library
     /// as it is now, and the session goes on appending to the same log. Whoever had control
     /// when it was interrupted loses it to `operator`.
-    pub fn resume(&self, name: &str, operator: Option<&str>) -> Result<Arc<Handle>, AppError> {
+    pub fn resume(
+        &self,
+        name: &str,
+        operator: Option<&str>,
+        other_world: &dyn Fn(&str) -> Option<OtherWorld>,
+    ) -> Result<Arc<Handle>, AppError> {
         if name.is_empty()
             || name.starts_with('.')
             || !name
@@ -696,20 +768,25 @@ impl Sessions {
                 "session {name} has finished: there is nothing to resume"
             )));
         }
-        match records.first() {
-            Some(Record::Started { world, .. }) if world == self.world.name() => {}
-            Some(Record::Started { world, .. }) => {
-                return Err(AppError::Unprocessable(format!(
-                    "session {name} ran in world `{world}`; this server runs `{}`",
-                    self.world.name()
-                )));
+        let wc = match records.first() {
+            Some(Record::Started { world, .. }) if world == self.home.world.name() => {
+                self.home.clone()
             }
+            Some(Record::Started { world, .. }) => match other_world(world) {
+                Some(o) if o.world.name() == world => self.world_cell(Some(o)),
+                _ => {
+                    return Err(AppError::Unprocessable(format!(
+                        "session {name} ran in world `{world}`, which this server does not \
+                         know (its worlds are the shipped ones and those in its worlds folder)"
+                    )));
+                }
+            },
             _ => {
                 return Err(AppError::Unprocessable(format!(
                     "{name}.log does not start with a `started` record"
                 )));
             }
-        }
+        };
         let names = wismo_planning::rule_set_of(&records).unwrap_or_else(|| {
             crate::library::TEACHING_RULES
                 .iter()
@@ -729,11 +806,11 @@ impl Sessions {
             _ => false,
         });
         let mut session = InstructionSession::resume(
-            self.world.clone(),
+            wc.world.clone(),
             rules.base(&version),
             learned,
             &version.operators,
-            self.cell(name)?,
+            self.cell(&wc, name)?,
             Caps::default(),
             &records,
         )
@@ -809,7 +886,11 @@ impl Sessions {
         let (commands, rx) = mpsc::sync_channel(MAX_QUEUED_COMMANDS);
         let (stream, _) = broadcast::channel(4096);
         let shared = Arc::new(Shared {
-            snapshot: Mutex::new(Arc::new(worker::placeholder(id, &name))),
+            snapshot: Mutex::new(Arc::new(worker::placeholder(
+                id,
+                &name,
+                session.session().world().name(),
+            ))),
             events: Mutex::new(Vec::new()),
             records: Mutex::new(session.records().iter().map(Record::to_json).collect()),
             stream,

@@ -41,11 +41,40 @@ pub fn begin_recording_with(
     path: Option<PathBuf>,
     batching: wismo_viz::FileBatching,
 ) -> SessionViz {
+    begin(viz, name, path, batching, None)
+}
+
+/// [`begin_recording`] for a session in another world than the server's: the recording starts
+/// with that world.
+pub fn begin_recording_in(
+    viz: &VizHandle,
+    name: &str,
+    path: Option<PathBuf>,
+    world: &World,
+) -> SessionViz {
+    let scene = Arc::new(crate::convert::scene_from_world(world));
+    begin(
+        viz,
+        name,
+        path,
+        wismo_viz::FileBatching::Compact,
+        Some(scene),
+    )
+}
+
+fn begin(
+    viz: &VizHandle,
+    name: &str,
+    path: Option<PathBuf>,
+    batching: wismo_viz::FileBatching,
+    world: Option<Arc<wismo_viz::WorldScene>>,
+) -> SessionViz {
     let rec = SessionRecording {
         recording_id: name.to_owned(),
         name: name.to_owned(),
         recording_path: path,
         batching,
+        world,
     };
     viz.begin_session(&rec).unwrap_or_else(|e| {
         tracing::error!("session {name}: no recording: {e}");

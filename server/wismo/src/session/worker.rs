@@ -80,12 +80,13 @@ pub(super) struct Worker {
 }
 
 /// A document for the moment between registering a session and its first snapshot.
-pub(super) fn placeholder(id: u64, name: &str) -> SessionDto {
+pub(super) fn placeholder(id: u64, name: &str, world: &str) -> SessionDto {
     SessionDto {
         kind: "snapshot",
         version: 0,
         session: id,
         name: name.to_owned(),
+        world: world.to_owned(),
         state: "paused",
         controller: None,
         driving: "step",
@@ -652,6 +653,7 @@ impl Worker {
             version: self.version,
             session: self.id,
             name: self.name.clone(),
+            world: s.session().world().name().to_owned(),
             state: self.state_name(),
             controller: s.controller().map(str::to_owned),
             driving: self.driving.name(),

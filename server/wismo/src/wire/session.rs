@@ -1353,6 +1353,8 @@ pub struct SessionDto {
     pub session: u64,
     /// Its name (its instruction log's and recording's stem).
     pub name: String,
+    /// The world it runs in (`GET /api/worlds`).
+    pub world: String,
     /// `running`, `paused`, `needs_instruction`, `confirming`, `reviewing`, `completed`,
     /// `failed` or `aborted` — what the session is really doing.
     pub state: &'static str,
