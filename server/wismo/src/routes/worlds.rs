@@ -163,6 +163,7 @@ pub(super) async fn delete(
     responses(
         (status = 200, description = "The world as it was before the change", body = WorldDocumentDto),
         (status = 409, description = "Nothing left to undo, or a shipped world", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn undo(
@@ -181,7 +182,10 @@ pub(super) async fn undo(
     operation_id = "world_history",
     tag = "worlds",
     params(("name" = String, Path, description = "The world")),
-    responses((status = 200, description = "The changes, oldest first", body = WorldHistoryDto))
+    responses(
+        (status = 200, description = "The changes, oldest first", body = WorldHistoryDto),
+        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
+    )
 )]
 pub(super) async fn history(
     State(state): State<AppState>,
@@ -225,6 +229,8 @@ fn check_section(section: &str) -> Result<(), AppError> {
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
         (status = 400, description = "The loader refused the change (`field` = the JSON path; nothing stored)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_part(
@@ -258,6 +264,7 @@ pub(super) async fn put_part(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
         (status = 400, description = "The world would not load without it", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No such part", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn delete_part(
@@ -294,6 +301,7 @@ pub(super) async fn delete_part(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
         (status = 400, description = "The loader refused it (`field`; nothing stored)", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No such class or object", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_position(
@@ -335,6 +343,7 @@ pub(super) async fn put_position(
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
         (status = 404, description = "No such position", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn delete_position(
@@ -369,6 +378,8 @@ pub(super) async fn delete_position(
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
         (status = 400, description = "The loader refused it (`field`; nothing stored)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_initial_state(
@@ -398,6 +409,8 @@ pub(super) async fn put_initial_state(
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
         (status = 400, description = "The loader refused it (`field`; nothing stored)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_initial_subject(
@@ -430,6 +443,7 @@ pub(super) async fn put_initial_subject(
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
         (status = 404, description = "The subject has no initial state", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn delete_initial_subject(
