@@ -514,10 +514,11 @@ impl WorldStore {
         let stem = file.trim_end_matches(".urdf");
         let _ = std::fs::create_dir_all(&target);
         for f in [file.to_owned(), format!("{stem}.joint_limits.json")] {
-            if shipped.join(&f).is_file() && !target.join(&f).exists() {
-                if let Ok(bytes) = std::fs::read(shipped.join(&f)) {
-                    let _ = write_atomic(&target.join(&f), &bytes);
-                }
+            if shipped.join(&f).is_file()
+                && !target.join(&f).exists()
+                && let Ok(bytes) = std::fs::read(shipped.join(&f))
+            {
+                let _ = write_atomic(&target.join(&f), &bytes);
             }
         }
     }

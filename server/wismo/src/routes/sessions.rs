@@ -110,7 +110,7 @@ pub(super) struct PlanQuery {
 /// What a create request asks for, after parsing.
 enum Create {
     /// A new session, in the named world if not the server's.
-    New(StartRequest, Option<String>),
+    New(Box<StartRequest>, Option<String>),
     Resume {
         name: String,
         operator: Option<String>,
@@ -245,7 +245,7 @@ fn parse_create(
     }
     let world = world.filter(|w| w != state.world().name());
     Ok(Create::New(
-        StartRequest {
+        Box::new(StartRequest {
             operations: ops,
             rules,
             operator,
@@ -253,7 +253,7 @@ fn parse_create(
             caps,
             recorder,
             world: None,
-        },
+        }),
         world,
     ))
 }
@@ -294,7 +294,7 @@ async fn start(
             if let Some(name) = world {
                 req.world = Some(other_world(&worlds, &name)?);
             }
-            sessions.start(req)
+            sessions.start(*req)
         }
         Create::Resume { name, operator } => sessions.resume(&name, operator.as_deref(), &|w| {
             other_world(&worlds, w).ok()
