@@ -222,3 +222,76 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn one_operator_edits_a_world_at_a_time() {
+    let server = Server::start("space-lab", &["--no-recording"]);
+    let base = server.url.trim_end_matches('/').to_owned();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    rt.block_on(async {
+        let url = |p: &str| format!("{base}/api/worlds{p}");
+        let (status, v) = http(
+            "POST",
+            &url(""),
+            &json!({"name": "shared", "from": "space-lab"}).to_string(),
+        )
+        .await;
+        assert_eq!(status, 201, "{v}");
+        let plan =
+            json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]})
+                .to_string();
+        // Nobody controls it: anyone edits.
+        let (status, v) = http("PUT", &url("/shared/plans/p0"), &plan).await;
+        assert_eq!(status, 200, "{v}");
+        assert_eq!(v["editor"], Value::Null);
+        // ada takes control; bob, and a client naming nobody, are refused, the file unchanged.
+        let (status, v) = http("POST", &url("/shared/control?operator=ada"), "").await;
+        assert_eq!(status, 200, "{v}");
+        assert_eq!(v["editor"], "ada");
+        let (status, v) = http("POST", &url("/shared/control?operator=bob"), "").await;
+        assert_eq!(status, 409, "{v}");
+        assert_eq!(v["controller"], "ada", "{v}");
+        let (_, before) = http("GET", &url("/shared"), "").await;
+        for who in ["?operator=bob", ""] {
+            for (method, path, body) in [
+                ("PUT", format!("/shared/plans/p1{who}"), plan.clone()),
+                ("DELETE", format!("/shared/plans/p0{who}"), String::new()),
+                ("POST", format!("/shared/undo{who}"), String::new()),
+                ("DELETE", format!("/shared{who}"), String::new()),
+            ] {
+                let (status, v) = http(method, &url(&path), &body).await;
+                assert_eq!(status, 409, "{method} {path}: {v}");
+                assert_eq!(v["controller"], "ada", "{method} {path}: {v}");
+            }
+        }
+        let (_, after) = http("GET", &url("/shared"), "").await;
+        assert_eq!(before["document"], after["document"]);
+        assert_eq!(before["changes"], after["changes"]);
+        // ada edits; her change is logged as hers; bob cannot release her control.
+        let (status, v) = http("PUT", &url("/shared/plans/p1?operator=ada"), &plan).await;
+        assert_eq!(status, 200, "{v}");
+        let (_, history) = http("GET", &url("/shared/history"), "").await;
+        let last = history["changes"]
+            .as_array()
+            .unwrap()
+            .last()
+            .unwrap()
+            .clone();
+        assert!(
+            last["change"].as_str().unwrap().contains("by ada"),
+            "{last}"
+        );
+        let (status, v) = http("POST", &url("/shared/release?operator=bob"), "").await;
+        assert_eq!(status, 409, "{v}");
+        let (status, v) = http("POST", &url("/shared/release?operator=ada"), "").await;
+        assert_eq!(status, 200, "{v}");
+        // Released: bob takes over.
+        let (status, v) = http("POST", &url("/shared/control?operator=bob"), "").await;
+        assert_eq!(status, 200, "{v}");
+        let (status, v) = http("PUT", &url("/shared/plans/p2?operator=bob"), &plan).await;
+        assert_eq!(status, 200, "{v}");
+        // A shipped world has no editor to take.
+        let (status, v) = http("POST", &url("/space-lab/control?operator=ada"), "").await;
+        assert_eq!(status, 409, "{v}");
+    });
+}

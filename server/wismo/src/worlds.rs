@@ -84,6 +84,9 @@ pub struct WorldStore {
     user: Option<PathBuf>,
     /// Serialises changes (reads need no lock: files are replaced atomically).
     write: Mutex<()>,
+    /// Who edits each user's world (the one-controller rule of sessions): while someone
+    /// controls a world, only they change it.
+    editors: Mutex<std::collections::BTreeMap<String, String>>,
 }
 
 /// Why a worlds request failed.
@@ -109,6 +112,14 @@ pub enum WorldsError {
     /// Nothing to undo.
     #[error("{0}")]
     NothingToUndo(String),
+    /// Another operator controls the world's editing.
+    #[error("`{controller}` is editing world `{world}`; they must release it first")]
+    NotEditor {
+        /// The world.
+        world: String,
+        /// Who controls it.
+        controller: String,
+    },
     /// The server has no folder for the user's worlds.
     #[error(
         "this server has no folder for your worlds (no data folder: set $HOME or \
@@ -127,6 +138,14 @@ impl From<WorldsError> for AppError {
             WorldsError::ReadOnly(m) => AppError::Conflict(m),
             WorldsError::Exists(m) => AppError::Conflict(m),
             WorldsError::NothingToUndo(m) => AppError::Conflict(m),
+            WorldsError::NotEditor { world, controller } => {
+                let mut detail = serde_json::Map::new();
+                detail.insert("controller".into(), Value::String(controller.clone()));
+                AppError::ConflictWith {
+                    message: WorldsError::NotEditor { world, controller }.to_string(),
+                    detail,
+                }
+            }
             WorldsError::Invalid { field, reason } => AppError::BadField {
                 field,
                 message: reason,
@@ -170,6 +189,7 @@ impl WorldStore {
             shipped,
             user,
             write: Mutex::new(()),
+            editors: Mutex::new(std::collections::BTreeMap::new()),
         }
     }
 
@@ -354,29 +374,20 @@ impl WorldStore {
         }))
     }
 
-    /// Replaces the user's world `name` with `document` (`change` says what, for the log).
-    pub fn replace(
-        &self,
-        name: &str,
-        document: Value,
-        change: &str,
-    ) -> Result<StoredWorld, WorldsError> {
-        self.edit(name, change, move |d| {
-            *d = document;
-            Ok(())
-        })
-    }
-
-    /// Changes the user's world `name` by `f` on its document, validated and stored as
-    /// [`WorldStore::replace`] does; `f`'s error leaves it unchanged.
+    /// Changes the user's world `name` by `f` on its document (`by`: the operator, who must
+    /// control its editing if anyone does), validated and stored atomically with the old
+    /// document kept for undo; `f`'s error or the loader's leaves it unchanged.
     pub fn edit(
         &self,
         name: &str,
+        by: Option<&str>,
         change: &str,
         f: impl FnOnce(&mut Value) -> Result<(), WorldsError>,
     ) -> Result<StoredWorld, WorldsError> {
         let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
         let stored = self.writable(name)?;
+        self.check_editor(name, by)?;
+        let change = by.map_or_else(|| change.to_owned(), |b| format!("{change} (by {b})"));
         let dir = stored
             .file
             .parent()
@@ -394,15 +405,69 @@ impl WorldStore {
             .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", stored.file.display()))?;
         write_atomic(&dir.join("history").join(format!("{seq:06}.json")), &old)?;
         write_atomic(&stored.file, text.as_bytes())?;
-        append_log(&dir, seq, change, true)?;
+        append_log(&dir, seq, &change, true)?;
         prune_history(&dir.join("history"));
         self.read(name)
     }
 
+    /// Who controls the editing of `name`, if anyone.
+    pub fn editor(&self, name: &str) -> Option<String> {
+        self.editors
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .get(name)
+            .cloned()
+    }
+
+    /// `operator` takes control of editing the user's world `name` (refused while another
+    /// holds it; taking it again is a no-op).
+    pub fn take_control(&self, name: &str, operator: &str) -> Result<(), WorldsError> {
+        self.writable(name)?;
+        let mut editors = self.editors.lock().unwrap_or_else(PoisonError::into_inner);
+        match editors.get(name) {
+            Some(c) if c != operator => Err(WorldsError::NotEditor {
+                world: name.to_owned(),
+                controller: c.clone(),
+            }),
+            _ => {
+                editors.insert(name.to_owned(), operator.to_owned());
+                Ok(())
+            }
+        }
+    }
+
+    /// `operator` gives the control of `name` back (refused if another holds it).
+    pub fn release_control(&self, name: &str, operator: &str) -> Result<(), WorldsError> {
+        let mut editors = self.editors.lock().unwrap_or_else(PoisonError::into_inner);
+        match editors.get(name) {
+            Some(c) if c != operator => Err(WorldsError::NotEditor {
+                world: name.to_owned(),
+                controller: c.clone(),
+            }),
+            _ => {
+                editors.remove(name);
+                Ok(())
+            }
+        }
+    }
+
+    /// Whether `operator` (`None`: a client that names nobody) may change `name` now: anyone
+    /// while nobody controls it, else only its controller.
+    pub fn check_editor(&self, name: &str, operator: Option<&str>) -> Result<(), WorldsError> {
+        match self.editor(name) {
+            Some(c) if Some(c.as_str()) != operator => Err(WorldsError::NotEditor {
+                world: name.to_owned(),
+                controller: c,
+            }),
+            _ => Ok(()),
+        }
+    }
+
     /// Puts back the document before the last change still kept.
-    pub fn undo(&self, name: &str) -> Result<StoredWorld, WorldsError> {
+    pub fn undo(&self, name: &str, by: Option<&str>) -> Result<StoredWorld, WorldsError> {
         let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
         let stored = self.writable(name)?;
+        self.check_editor(name, by)?;
         let dir = stored
             .file
             .parent()
@@ -448,9 +513,10 @@ impl WorldStore {
     }
 
     /// Deletes the user's world `name` (its folder).
-    pub fn delete(&self, name: &str) -> Result<(), WorldsError> {
+    pub fn delete(&self, name: &str, by: Option<&str>) -> Result<(), WorldsError> {
         let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
         let stored = self.writable(name)?;
+        self.check_editor(name, by)?;
         let dir = stored
             .file
             .parent()
@@ -458,6 +524,10 @@ impl WorldStore {
             .unwrap_or_default();
         std::fs::remove_dir_all(&dir)
             .map_err(|e| anyhow::anyhow!("cannot remove {}: {e}", dir.display()))?;
+        self.editors
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .remove(name);
         Ok(())
     }
 
@@ -680,7 +750,7 @@ mod tests {
         assert!(user.join("robots/manutec_r3.urdf").is_file());
         let before = std::fs::read(&w.file).unwrap();
         let e = s
-            .edit("lab", "bad", |d| {
+            .edit("lab", None, "bad", |d| {
                 d["objects"][2]["class"] = Value::String("no_such_class".into());
                 Ok(())
             })
@@ -691,17 +761,20 @@ mod tests {
         assert!(field.starts_with("objects[2]"), "{field}: {reason}");
         assert_eq!(std::fs::read(&w.file).unwrap(), before);
         let w2 = s
-            .edit("lab", "describe", |d| {
+            .edit("lab", None, "describe", |d| {
                 d["description"] = Value::String("mine".into());
                 Ok(())
             })
             .unwrap();
         assert_eq!(w2.document["description"], "mine");
-        let w3 = s.undo("lab").unwrap();
+        let w3 = s.undo("lab", None).unwrap();
         assert_eq!(w3.document, w.document);
-        assert!(matches!(s.undo("lab"), Err(WorldsError::NothingToUndo(_))));
         assert!(matches!(
-            s.edit("space-lab", "x", |_| Ok(())),
+            s.undo("lab", None),
+            Err(WorldsError::NothingToUndo(_))
+        ));
+        assert!(matches!(
+            s.edit("space-lab", None, "x", |_| Ok(())),
             Err(WorldsError::ReadOnly(_))
         ));
         let loaded = World::load(&w.file).unwrap();

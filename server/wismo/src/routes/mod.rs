@@ -82,6 +82,8 @@ pub(crate) fn routes() -> Router<AppState> {
             get(worlds::get).put(worlds::replace).delete(worlds::delete),
         )
         .route("/worlds/{name}/undo", post(worlds::undo))
+        .route("/worlds/{name}/control", post(worlds::control))
+        .route("/worlds/{name}/release", post(worlds::release))
         .route("/worlds/{name}/history", get(worlds::history))
         .route(
             "/worlds/{name}/initial_state",

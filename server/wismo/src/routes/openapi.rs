@@ -78,6 +78,8 @@ const TEACH_ALIASES: &[&str] = &[
         super::worlds::replace,
         super::worlds::delete,
         super::worlds::undo,
+        super::worlds::control,
+        super::worlds::release,
         super::worlds::history,
         super::worlds::put_part,
         super::worlds::delete_part,

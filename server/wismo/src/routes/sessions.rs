@@ -124,7 +124,7 @@ struct Defaults {
     teaching: bool,
 }
 
-fn check_operator(field: &str, name: &str) -> Result<(), AppError> {
+pub(super) fn check_operator(field: &str, name: &str) -> Result<(), AppError> {
     if name.is_empty()
         || name.len() > 64
         || !name

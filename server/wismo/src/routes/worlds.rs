@@ -5,14 +5,15 @@
 
 use axum::Json;
 use axum::body::Bytes;
-use axum::extract::{Path, State};
+use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use serde_json::Value;
 
 use crate::error::AppError;
 use crate::state::AppState;
 use crate::wire::{
-    CreateWorldDto, WorldChangeDto, WorldDocumentDto, WorldHistoryDto, WorldSummaryDto, WorldsDto,
+    CreateWorldDto, EditorQuery, WorldChangeDto, WorldDocumentDto, WorldHistoryDto,
+    WorldSummaryDto, WorldsDto,
 };
 use crate::worlds::{NewWorld, WorldsError};
 
@@ -77,7 +78,7 @@ pub(super) async fn create(
     let stored = blocking(move || store.create(&req.name, from)).await?;
     Ok((
         StatusCode::CREATED,
-        Json(WorldDocumentDto::from_stored(stored)),
+        Json(WorldDocumentDto::from_stored(stored, None)),
     ))
 }
 
@@ -97,8 +98,10 @@ pub(super) async fn get(
     State(state): State<AppState>,
     Path(name): Path<String>,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
+    let editor = state.worlds().editor(&name);
     Ok(Json(WorldDocumentDto::from_stored(
         state.worlds().read(&name)?,
+        editor,
     )))
 }
 
@@ -108,7 +111,7 @@ pub(super) async fn get(
     path = "/api/worlds/{name}",
     operation_id = "replace_world",
     tag = "worlds",
-    params(("name" = String, Path, description = "The world (the user's)")),
+    params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     request_body(content = Object, description = "A whole world document, as `world.json` holds it"),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
@@ -120,10 +123,11 @@ pub(super) async fn get(
 pub(super) async fn replace(
     State(state): State<AppState>,
     Path(name): Path<String>,
+    Query(q): Query<EditorQuery>,
     body: Bytes,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     let document = object_body(&body)?;
-    edit(&state, name, "PUT the whole document".into(), move |d| {
+    edit(&state, name, q, "PUT the whole document".into(), move |d| {
         *d = document;
         Ok(())
     })
@@ -136,7 +140,7 @@ pub(super) async fn replace(
     path = "/api/worlds/{name}",
     operation_id = "delete_world",
     tag = "worlds",
-    params(("name" = String, Path, description = "The world (the user's)")),
+    params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     responses(
         (status = 204, description = "Deleted"),
         (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
@@ -146,9 +150,11 @@ pub(super) async fn replace(
 pub(super) async fn delete(
     State(state): State<AppState>,
     Path(name): Path<String>,
+    Query(q): Query<EditorQuery>,
 ) -> Result<StatusCode, AppError> {
+    let by = operator(q)?;
     let store = state.worlds().clone();
-    blocking(move || store.delete(&name)).await?;
+    blocking(move || store.delete(&name, by.as_deref())).await?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -159,7 +165,7 @@ pub(super) async fn delete(
     path = "/api/worlds/{name}/undo",
     operation_id = "undo_world_change",
     tag = "worlds",
-    params(("name" = String, Path, description = "The world (the user's)")),
+    params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     responses(
         (status = 200, description = "The world as it was before the change", body = WorldDocumentDto),
         (status = 409, description = "Nothing left to undo, or a shipped world", body = crate::wire::ErrorBodyDto),
@@ -169,10 +175,13 @@ pub(super) async fn delete(
 pub(super) async fn undo(
     State(state): State<AppState>,
     Path(name): Path<String>,
+    Query(q): Query<EditorQuery>,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
+    let by = operator(q)?;
     let store = state.worlds().clone();
-    let stored = blocking(move || store.undo(&name)).await?;
-    Ok(Json(WorldDocumentDto::from_stored(stored)))
+    let stored = blocking(move || store.undo(&name, by.as_deref())).await?;
+    let editor = state.worlds().editor(&stored.name);
+    Ok(Json(WorldDocumentDto::from_stored(stored, editor)))
 }
 
 /// `GET /api/worlds/{name}/history`: every change of the world, and which can be undone.
@@ -224,6 +233,7 @@ fn check_section(section: &str) -> Result<(), AppError> {
         ("name" = String, Path, description = "The world (the user's)"),
         ("section" = String, Path, description = "`classes`, `objects` or `plans`"),
         ("item" = String, Path, description = "The class, object or plan"),
+        EditorQuery,
     ),
     request_body(content = Object, description = "The class, object or plan as the document holds it"),
     responses(
@@ -236,12 +246,13 @@ fn check_section(section: &str) -> Result<(), AppError> {
 pub(super) async fn put_part(
     State(state): State<AppState>,
     Path((name, section, item)): Path<(String, String, String)>,
+    Query(q): Query<EditorQuery>,
     body: Bytes,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     check_section(&section)?;
     let value = object_body(&body)?;
     let change = format!("PUT {section}/{item}");
-    edit(&state, name, change, move |d| {
+    edit(&state, name, q, change, move |d| {
         put_named(d, &section, &item, value)
     })
     .await
@@ -259,6 +270,7 @@ pub(super) async fn put_part(
         ("name" = String, Path, description = "The world (the user's)"),
         ("section" = String, Path, description = "`classes`, `objects` or `plans`"),
         ("item" = String, Path, description = "The class, object or plan"),
+        EditorQuery,
     ),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
@@ -270,10 +282,11 @@ pub(super) async fn put_part(
 pub(super) async fn delete_part(
     State(state): State<AppState>,
     Path((name, section, item)): Path<(String, String, String)>,
+    Query(q): Query<EditorQuery>,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     check_section(&section)?;
     let change = format!("DELETE {section}/{item}");
-    edit(&state, name, change, move |d| {
+    edit(&state, name, q, change, move |d| {
         let list = section_mut(d, &section)?;
         let i = position_of(list, &item)
             .ok_or_else(|| WorldsError::NotFound(format!("no {section} entry `{item}`")))?;
@@ -295,6 +308,7 @@ pub(super) async fn delete_part(
         ("section" = String, Path, description = "`classes` or `objects`"),
         ("item" = String, Path, description = "The class or object"),
         ("position" = String, Path, description = "The position (`pre`, `grip`, `place`, …)"),
+        EditorQuery,
     ),
     request_body(content = Object, description = "The position as the document holds it"),
     responses(
@@ -307,12 +321,13 @@ pub(super) async fn delete_part(
 pub(super) async fn put_position(
     State(state): State<AppState>,
     Path((name, section, item, position)): Path<(String, String, String, String)>,
+    Query(q): Query<EditorQuery>,
     body: Bytes,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     check_positions_section(&section)?;
     let value = object_body(&body)?;
     let change = format!("PUT {section}/{item}/positions/{position}");
-    edit(&state, name, change, move |d| {
+    edit(&state, name, q, change, move |d| {
         let entry = entry_mut(d, &section, &item)?;
         let positions = entry
             .as_object_mut()
@@ -339,6 +354,7 @@ pub(super) async fn put_position(
         ("section" = String, Path, description = "`classes` or `objects`"),
         ("item" = String, Path, description = "The class or object"),
         ("position" = String, Path, description = "The position"),
+        EditorQuery,
     ),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
@@ -349,10 +365,11 @@ pub(super) async fn put_position(
 pub(super) async fn delete_position(
     State(state): State<AppState>,
     Path((name, section, item, position)): Path<(String, String, String, String)>,
+    Query(q): Query<EditorQuery>,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     check_positions_section(&section)?;
     let change = format!("DELETE {section}/{item}/positions/{position}");
-    edit(&state, name, change, move |d| {
+    edit(&state, name, q, change, move |d| {
         let entry = entry_mut(d, &section, &item)?;
         entry
             .get_mut("positions")
@@ -373,7 +390,7 @@ pub(super) async fn delete_position(
     path = "/api/worlds/{name}/initial_state",
     operation_id = "put_world_initial_state",
     tag = "worlds",
-    params(("name" = String, Path, description = "The world (the user's)")),
+    params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     request_body(content = Object, description = "`{\"probe_1\": {\"location\": \"rack_1\"}, …}`"),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
@@ -385,10 +402,11 @@ pub(super) async fn delete_position(
 pub(super) async fn put_initial_state(
     State(state): State<AppState>,
     Path(name): Path<String>,
+    Query(q): Query<EditorQuery>,
     body: Bytes,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     let value = object_body(&body)?;
-    edit(&state, name, "PUT initial_state".into(), move |d| {
+    edit(&state, name, q, "PUT initial_state".into(), move |d| {
         d["initial_state"] = value;
         Ok(())
     })
@@ -404,6 +422,7 @@ pub(super) async fn put_initial_state(
     params(
         ("name" = String, Path, description = "The world (the user's)"),
         ("subject" = String, Path, description = "An object, `robot` or `gripper`"),
+        EditorQuery,
     ),
     request_body(content = Object, description = "`{\"location\": \"rack_1\"}`"),
     responses(
@@ -416,11 +435,12 @@ pub(super) async fn put_initial_state(
 pub(super) async fn put_initial_subject(
     State(state): State<AppState>,
     Path((name, subject)): Path<(String, String)>,
+    Query(q): Query<EditorQuery>,
     body: Bytes,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     let value = object_body(&body)?;
     let change = format!("PUT initial_state/{subject}");
-    edit(&state, name, change, move |d| {
+    edit(&state, name, q, change, move |d| {
         if !d["initial_state"].is_object() {
             d["initial_state"] = Value::Object(serde_json::Map::new());
         }
@@ -439,6 +459,7 @@ pub(super) async fn put_initial_subject(
     params(
         ("name" = String, Path, description = "The world (the user's)"),
         ("subject" = String, Path, description = "An object, `robot` or `gripper`"),
+        EditorQuery,
     ),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
@@ -449,9 +470,10 @@ pub(super) async fn put_initial_subject(
 pub(super) async fn delete_initial_subject(
     State(state): State<AppState>,
     Path((name, subject)): Path<(String, String)>,
+    Query(q): Query<EditorQuery>,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     let change = format!("DELETE initial_state/{subject}");
-    edit(&state, name, change, move |d| {
+    edit(&state, name, q, change, move |d| {
         d["initial_state"]
             .as_object_mut()
             .and_then(|m| m.remove(&subject))
@@ -474,12 +496,85 @@ async fn blocking<T: Send + 'static>(
 async fn edit(
     state: &AppState,
     name: String,
+    q: EditorQuery,
     change: String,
     f: impl FnOnce(&mut Value) -> Result<(), WorldsError> + Send + 'static,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
+    let by = operator(q)?;
     let store = state.worlds().clone();
-    let stored = blocking(move || store.edit(&name, &change, f)).await?;
-    Ok(Json(WorldDocumentDto::from_stored(stored)))
+    let stored = blocking(move || store.edit(&name, by.as_deref(), &change, f)).await?;
+    let editor = state.worlds().editor(&stored.name);
+    Ok(Json(WorldDocumentDto::from_stored(stored, editor)))
+}
+
+/// The `?operator=` of a change, checked.
+fn operator(q: EditorQuery) -> Result<Option<String>, AppError> {
+    if let Some(op) = &q.operator {
+        super::sessions::check_operator("operator", op)?;
+    }
+    Ok(q.operator)
+}
+
+/// `POST /api/worlds/{name}/control?operator=`: the operator takes control of editing the
+/// world; while they hold it, changes by anyone else (or naming nobody) are refused with 409
+/// and `controller`.
+#[utoipa::path(
+    post,
+    path = "/api/worlds/{name}/control",
+    operation_id = "control_world",
+    tag = "worlds",
+    params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
+    responses(
+        (status = 200, description = "The world, its editor now the operator", body = WorldDocumentDto),
+        (status = 400, description = "No or a bad operator", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "Another operator controls it (`controller`), or a shipped world", body = crate::wire::ErrorBodyDto),
+    )
+)]
+pub(super) async fn control(
+    State(state): State<AppState>,
+    Path(name): Path<String>,
+    Query(q): Query<EditorQuery>,
+) -> Result<Json<WorldDocumentDto>, AppError> {
+    let op = operator(q)?.ok_or_else(|| AppError::BadField {
+        field: "operator".into(),
+        message: "`?operator=` names who takes control".into(),
+    })?;
+    let store = state.worlds();
+    store.take_control(&name, &op)?;
+    Ok(Json(WorldDocumentDto::from_stored(
+        store.read(&name)?,
+        Some(op),
+    )))
+}
+
+/// `POST /api/worlds/{name}/release?operator=`: the operator gives the control back.
+#[utoipa::path(
+    post,
+    path = "/api/worlds/{name}/release",
+    operation_id = "release_world",
+    tag = "worlds",
+    params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
+    responses(
+        (status = 200, description = "The world, nobody its editor", body = WorldDocumentDto),
+        (status = 400, description = "No or a bad operator", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "Another operator controls it (`controller`)", body = crate::wire::ErrorBodyDto),
+    )
+)]
+pub(super) async fn release(
+    State(state): State<AppState>,
+    Path(name): Path<String>,
+    Query(q): Query<EditorQuery>,
+) -> Result<Json<WorldDocumentDto>, AppError> {
+    let op = operator(q)?.ok_or_else(|| AppError::BadField {
+        field: "operator".into(),
+        message: "`?operator=` names who releases control".into(),
+    })?;
+    let store = state.worlds();
+    let stored = store.read(&name)?;
+    store.release_control(&name, &op)?;
+    Ok(Json(WorldDocumentDto::from_stored(stored, None)))
 }
 
 /// The body as a JSON object.

@@ -75,15 +75,19 @@ pub struct WorldDocumentDto {
     pub writable: bool,
     /// Changes made through the store (the number of the last).
     pub changes: u64,
+    /// Who controls its editing (`POST /api/worlds/{name}/control`), if anyone: only they
+    /// change it then.
+    pub editor: Option<String>,
     /// The document, as `world.json` holds it.
     #[schema(value_type = Object)]
     pub document: serde_json::Value,
 }
 
 impl WorldDocumentDto {
-    /// The wire form of a stored world.
-    pub fn from_stored(w: StoredWorld) -> WorldDocumentDto {
+    /// The wire form of a stored world, `editor` controlling it.
+    pub fn from_stored(w: StoredWorld, editor: Option<String>) -> WorldDocumentDto {
         WorldDocumentDto {
+            editor,
             source: source_name(w.source).to_owned(),
             writable: w.source == WorldSource::User,
             name: w.name,
@@ -143,4 +147,13 @@ impl From<WorldChange> for WorldChangeDto {
             undoable: c.undoable,
         }
     }
+}
+
+/// `?operator=` of a change of a world: who makes it (required while someone controls the
+/// world's editing; then it must be them).
+#[derive(Debug, Default, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct EditorQuery {
+    /// The operator (1–64 letters, digits, `_`, `-`).
+    pub operator: Option<String>,
 }
