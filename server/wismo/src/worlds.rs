@@ -54,6 +54,16 @@ pub struct StoredWorld {
     pub changes: u64,
 }
 
+impl StoredWorld {
+    /// The world's folder.
+    pub fn dir(&self) -> PathBuf {
+        self.file
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
+    }
+}
+
 /// One logged change of a user's world (a line of `history/log.jsonl`).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct WorldChange {
@@ -388,11 +398,7 @@ impl WorldStore {
         let stored = self.writable(name)?;
         self.check_editor(name, by)?;
         let change = by.map_or_else(|| change.to_owned(), |b| format!("{change} (by {b})"));
-        let dir = stored
-            .file
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default();
+        let dir = stored.dir();
         let mut document = stored.document.clone();
         f(&mut document)?;
         if let Some(obj) = document.as_object_mut() {
@@ -468,11 +474,7 @@ impl WorldStore {
         let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
         let stored = self.writable(name)?;
         self.check_editor(name, by)?;
-        let dir = stored
-            .file
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default();
+        let dir = stored.dir();
         let kept = kept_versions(&dir.join("history"));
         let Some((seq, file)) = kept.last().cloned() else {
             return Err(WorldsError::NothingToUndo(format!(
@@ -494,11 +496,7 @@ impl WorldStore {
         if stored.source == WorldSource::Shipped {
             return Ok(Vec::new());
         }
-        let dir = stored
-            .file
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default();
+        let dir = stored.dir();
         let kept: Vec<u64> = kept_versions(&dir.join("history"))
             .into_iter()
             .map(|(s, _)| s)
@@ -517,11 +515,7 @@ impl WorldStore {
         let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
         let stored = self.writable(name)?;
         self.check_editor(name, by)?;
-        let dir = stored
-            .file
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default();
+        let dir = stored.dir();
         std::fs::remove_dir_all(&dir)
             .map_err(|e| anyhow::anyhow!("cannot remove {}: {e}", dir.display()))?;
         self.editors
