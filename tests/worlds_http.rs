@@ -191,6 +191,13 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
         assert_eq!(b["world"], "space-lab", "{b}");
         assert_eq!(a["symbolic_state"]["probe_1.location"], "freezer", "{a}");
         assert_eq!(a["symbolic_state"]["probe_2.location"], "freezer", "{a}");
+        // The edited world's model over `GET /api/world?world=`: the moved freezer, two slots.
+        let (status, model) = http("GET", &format!("{base}/api/world?world=my-lab"), "").await;
+        assert_eq!(status, 200, "{model}");
+        assert_eq!(model["name"], "my-lab");
+        let (status, v) = http("GET", &format!("{base}/api/world?world=nope"), "").await;
+        assert_eq!(status, 400, "{v}");
+        assert_eq!(v["field"], "world", "{v}");
         // An unknown world is a 400 on `world`.
         let (status, v) = http("POST", &format!("{base}/api/plans"), &json!({"world": "nope", "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]}).to_string()).await;
         assert_eq!(status, 400, "{v}");

@@ -157,3 +157,11 @@ pub struct EditorQuery {
     /// The operator (1–64 letters, digits, `_`, `-`).
     pub operator: Option<String>,
 }
+
+/// `?world=` of `GET /api/world`.
+#[derive(Debug, Default, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct WorldQuery {
+    /// A world of `GET /api/worlds` (default the server's).
+    pub world: Option<String>,
+}
