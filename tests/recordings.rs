@@ -78,6 +78,25 @@ impl Decoded {
         out
     }
 
+    /// The text documents of an entity with their `sim_time` (ns), in time order.
+    fn texts(&self, entity: &str) -> Vec<(i64, String)> {
+        let component = rerun::TextDocument::descriptor_text().component;
+        let mut out: Vec<(i64, String)> = self
+            .of(entity)
+            .flat_map(|c| {
+                c.iter_component_indices("sim_time".into(), component)
+                    .map(|(t, _)| t.as_i64())
+                    .zip(
+                        c.iter_component::<rerun::components::Text>(component)
+                            .map(|t| t.first().map(|t| t.0.to_string()).unwrap_or_default()),
+                    )
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        out.sort_by_key(|(t, _)| *t);
+        out
+    }
+
     /// The line strips an entity holds at exactly `t_ns`.
     fn strips_at(&self, entity: &str, t_ns: i64) -> Vec<Vec<[f32; 3]>> {
         let component = rerun::LineStrips3D::descriptor_strips().component;
@@ -221,6 +240,28 @@ fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations:
         d.recordings,
         BTreeSet::from([name.to_owned()]),
         "its own recording"
+    );
+    // `/state`: the symbolic state at the start and after every change, each document
+    // different from the one before, the last one the session's final state.
+    let states = d.texts("/state");
+    assert!(states.len() >= 2, "{name}: /state documents {states:?}");
+    for w in states.windows(2) {
+        assert!(w[0].0 <= w[1].0, "{name}: /state in time order");
+        assert_ne!(
+            w[0].1, w[1].1,
+            "{name}: a /state document per change, not per action"
+        );
+    }
+    let last: Vec<String> = full["symbolic_state"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .map(|(k, v)| format!("{k} = {}", v.as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        states.last().unwrap().1,
+        last.join("\n"),
+        "{name}: the final state"
     );
     // The review blueprint is in the file, active and the application's default.
     assert_eq!(d.blueprint_stores.len(), 1, "{name}");

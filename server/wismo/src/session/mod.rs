@@ -45,7 +45,7 @@ use crate::wire::{
     EventBody, EventDto, InterruptedDto, ProposalDto, SessionDto, SessionListDto, SessionSummaryDto,
 };
 
-pub use viz::{begin_recording, begin_recording_with, checkpoint, log_event, log_lines};
+pub use viz::{begin_recording, begin_recording_with, checkpoint, log_event, log_lines, log_state};
 
 /// Sessions kept at most (finished ones are dropped first).
 pub const MAX_SESSIONS: usize = 32;

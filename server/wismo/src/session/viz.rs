@@ -301,6 +301,23 @@ pub fn log_event(cell: &RecordedCell, event: &Event) {
     log.lines.push(line);
 }
 
+/// Logs the symbolic state `facts` (`subject.attribute = value`, sorted) to the session's
+/// recording as the document `/state` at the latest action's end (after the lines before it):
+/// one document per change, so a review shows what the session knew at any time.
+pub fn log_state(cell: &RecordedCell, facts: &[(String, String)]) {
+    let mut log = cell.lock();
+    flush_lines(&cell.viz, &mut log);
+    let text = facts
+        .iter()
+        .map(|(k, v)| format!("{k} = {v}"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    cell.viz.send(VizCommand::LogSymbolicState {
+        sim_time_secs: log.time_s,
+        text,
+    });
+}
+
 /// Sends the text lines no executed action has carried yet, at the latest action's end.
 pub fn log_lines(cell: &RecordedCell) {
     let mut log = cell.lock();

@@ -68,6 +68,8 @@ pub(super) struct Worker {
     driving: Driving,
     /// Cycle events already published.
     published: usize,
+    /// Whether the recording has the initial symbolic state yet.
+    state_logged: bool,
     version: u64,
     questions: usize,
     last_batch: Option<BatchDto>,
@@ -197,6 +199,7 @@ impl Worker {
             shared: p.shared,
             driving: if p.run { Driving::Run } else { Driving::Step },
             published: 0,
+            state_logged: false,
             version: 0,
             questions: p.questions,
             last_batch: None,
@@ -523,6 +526,11 @@ impl Worker {
     /// Publishes the new events, the report and the snapshot; logs to the viewer.
     pub(super) fn publish(&mut self) {
         let events: Vec<Event> = self.session.session().events()[self.published..].to_vec();
+        // The recording's `/state`: the initial state once, then after every change.
+        let state_changed = !std::mem::replace(&mut self.state_logged, true)
+            || events
+                .iter()
+                .any(|e| matches!(e, Event::StateChanged { .. }));
         self.published += events.len();
         let controller = self.session.controller().map(str::to_owned);
         for e in &events {
@@ -540,6 +548,10 @@ impl Worker {
             self.emit(event_body(e, controller.as_deref()));
         }
         crate::session::log_lines(self.session.session().cell());
+        if state_changed {
+            let cell = self.session.session().cell();
+            crate::session::log_state(cell, &self.session.session().state());
+        }
         let doc = self.document();
         if self.announced != Some(doc.state) || std::mem::take(&mut self.step_ended) {
             self.announced = Some(doc.state);
