@@ -16,6 +16,11 @@
 //!   positions, instances with geometry, the initial symbolic state, and example operation plans.
 //!   Containers ([`Container`]) fill up: a `capacity` and places laid out as `slots` or a stack
 //!   ([`Layout`]), resolved per place with [`World::resolve_slot_with`].
+//! - **Meshes** ([`Mesh`]): CAD parts from STL (binary, ASCII) and OBJ files, as an object's
+//!   geometry (`{"mesh": {"file": …, "scale": …}}` in a world file) or a URDF link's collision
+//!   geometry, checked (closed surface, no degenerate triangles, at most
+//!   [`MAX_MESH_TRIANGLES`]) and given collision shapes that contain the solid: boxes of its
+//!   voxelisation (the c-space maps them) and the convex hull or those boxes for parry.
 //! - **Math** ([`math`]): the one vocabulary module (nalgebra aliases, cylindrical coordinates and
 //!   every conversion to parry or to plain arrays).
 //!
@@ -34,6 +39,8 @@ pub mod math;
 
 mod chain;
 mod ik;
+mod mesh;
+mod mesh_cover;
 mod robot;
 mod urdf;
 mod world;
@@ -41,6 +48,10 @@ mod world;
 pub use chain::{LinkChain, RigidMat};
 pub use ik::{ArmGeometry, Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state};
 pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
+pub use mesh::{
+    CoverBox, ExactKind, MAX_MESH_BYTES, MAX_MESH_TRIANGLES, Mesh, MeshError, MeshFormat,
+    MeshOptions, OpenMesh, SharedMesh, torus_triangles,
+};
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
 
 pub use world::{

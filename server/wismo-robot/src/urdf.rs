@@ -76,6 +76,8 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
     for link in &urdf.links {
         let mut colliders = Vec::new();
         for c in &link.collision {
+            // A mesh is represented by its bounding box in the collision frame, at this pose.
+            let mut mesh_box = None;
             let shape = match &c.geometry {
                 urdf_rs::Geometry::Box { size } => Shape::Box {
                     half_extents_m: Vec3::new(size[0], size[1], size[2]) * 0.5,
@@ -89,12 +91,11 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
                     half_length_m: length * 0.5,
                 },
                 urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius_m: *radius },
-                urdf_rs::Geometry::Mesh { filename, .. } => {
-                    return Err(bad(format!(
-                        "link `{}`: mesh collision geometry (`{filename}`) is not supported; \
-                         use box, cylinder, capsule or sphere",
-                        link.name
-                    )));
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    let (shape, shape_from_box) = link_mesh(path, filename, scale.as_ref())
+                        .map_err(|e| bad(format!("link `{}`: {e}", link.name)))?;
+                    mesh_box = Some(shape_from_box);
+                    shape
                 }
             };
             if !shape.is_valid() {
@@ -105,7 +106,8 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
                 )));
             }
             let link_from_shape = origin(&c.origin)
-                .map_err(|e| bad(format!("link `{}`: collision origin {e}", link.name)))?;
+                .map_err(|e| bad(format!("link `{}`: collision origin {e}", link.name)))?
+                * mesh_box.unwrap_or_else(Iso3::identity);
             colliders.push(Collider {
                 shape,
                 link_from_shape,
@@ -172,6 +174,43 @@ pub(crate) fn read_str(text: &str, path: &Path) -> Result<RobotModel, RobotError
         links,
         joints,
     })
+}
+
+/// A link's collision mesh as a box: the mesh file (relative to the URDF's folder, or a
+/// `file://` path) read with the URDF's scale, and its bounding box in the collision frame,
+/// which contains the link's solid (so the c-space and the exact check stay conservative; arm
+/// links are near-convex, so little is lost). Returns the box and its pose in that frame.
+fn link_mesh(
+    urdf_path: &Path,
+    filename: &str,
+    scale: Option<&urdf_rs::Vec3>,
+) -> Result<(Shape, Iso3), String> {
+    if filename.starts_with("package://") {
+        return Err(format!(
+            "mesh `{filename}`: `package://` names need a ROS package path; name the mesh \
+             relative to the URDF file (or as `file://` and an absolute path)"
+        ));
+    }
+    let file = match filename.strip_prefix("file://") {
+        Some(abs) => std::path::PathBuf::from(abs),
+        None => urdf_path
+            .parent()
+            .map_or_else(|| Path::new(filename).to_path_buf(), |d| d.join(filename)),
+    };
+    let mut options = crate::mesh::MeshOptions::default();
+    if let Some(s) = scale {
+        options.scale = Vec3::new(s[0], s[1], s[2]);
+    }
+    let mesh = crate::mesh::Mesh::import_file(&file, &options).map_err(|e| e.to_string())?;
+    let (lo, hi) = mesh.aabb_m();
+    let half = (hi - lo) * 0.5;
+    let centre = nalgebra::center(&lo, &hi);
+    // A flat mesh (a plate) still gets a box of some thickness.
+    let half_extents_m = half.map(|h| h.max(1e-4));
+    Ok((
+        Shape::Box { half_extents_m },
+        Iso3::translation(centre.x, centre.y, centre.z),
+    ))
 }
 
 /// How deep URDF elements may nest; a URDF needs five levels (robot, link, collision,

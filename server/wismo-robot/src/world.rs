@@ -11,6 +11,7 @@ use parry3d_f64::shape::SharedShape;
 use serde::Deserialize;
 
 use crate::math::{Iso3, MAX_LENGTH_M, Point3, Vec3, hand_down, is_length, iso_from_xyz_yaw};
+use crate::mesh::{Mesh, MeshError, MeshOptions, SharedMesh};
 use crate::{Joints, KinematicState, Robot};
 
 mod containers;
@@ -42,6 +43,10 @@ impl std::fmt::Display for Value {
 pub type SymbolicState = BTreeMap<String, BTreeMap<String, Value>>;
 
 /// The geometry of an object. The object frame is at the centre of the bottom face, z up.
+///
+/// An object whose file gives a mesh has [`Object::mesh`] too; its `Geometry` is then the
+/// upright box about the object's z axis that contains the mesh (from z = 0 to its top), so
+/// code that knows only primitives stays conservative.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Geometry {
     /// A box with edge lengths `size_m` (x, y, z).
@@ -143,7 +148,10 @@ pub struct Object {
     /// Its class.
     pub class: String,
     /// Its shape; `None` for features such as holes and threads, which are places, not bodies.
+    /// For a mesh object, the box about its z axis that contains the mesh.
     pub geometry: Option<Geometry>,
+    /// The CAD mesh, for an object whose geometry is a mesh (in the object frame, metres).
+    pub mesh: Option<SharedMesh>,
     /// Where it stands, resolved to the world frame.
     pub world_from_object: Iso3,
     /// The object it is a part of (its placement is relative to that object in the file).
@@ -158,6 +166,18 @@ pub struct Object {
     pub positions: BTreeMap<String, PositionSpec>,
     /// The places of a container, if the object declares them itself (overriding its classes').
     pub layout: Option<Layout>,
+}
+
+impl Object {
+    /// The parry shape that stands for the object's solid, with its pose in the object frame:
+    /// the mesh's exact shape ([`Mesh::exact_shape`]) for a mesh object, else the geometry's.
+    pub fn collision_shape(&self) -> Option<(Iso3, SharedShape)> {
+        match (&self.mesh, &self.geometry) {
+            (Some(m), _) => Some((Iso3::identity(), m.exact_shape().clone())),
+            (None, Some(g)) => Some(g.to_parry()),
+            (None, None) => None,
+        }
+    }
 }
 
 /// One operation: the task-level triple.
@@ -267,6 +287,7 @@ pub struct World {
     plans: Vec<Plan>,
     radar: Option<RadarSpec>,
     branches: Vec<KinematicState>,
+    warnings: Vec<Problem>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -354,8 +375,31 @@ struct ObjectFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 enum GeometryFile {
-    Box { size_m: [f64; 3] },
-    Cylinder { radius_m: f64, height_m: f64 },
+    Box {
+        size_m: [f64; 3],
+    },
+    Cylinder {
+        radius_m: f64,
+        height_m: f64,
+    },
+    /// `{"mesh": {"file": "parts/bracket.stl", "scale": 0.001, "offset_m": [0, 0, 0]}}`: an STL
+    /// or OBJ file relative to the world file, its coordinates times `scale` plus `offset_m`
+    /// in the object frame.
+    Mesh(MeshFile),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MeshFile {
+    file: String,
+    #[serde(default = "unit_scale")]
+    scale: f64,
+    #[serde(default)]
+    offset_m: [f64; 3],
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 /// Where an object stands: in the world, or as a part of another object.
@@ -543,6 +587,23 @@ impl World {
             branches.push(KinematicState::default());
         }
         let mut world = convert(parsed, robot, dir, file.to_path_buf(), &mut problems);
+        if problems.is_empty() {
+            for o in &world.objects {
+                for w in o.mesh.iter().flat_map(|m| m.warnings()) {
+                    world.warnings.push(Problem {
+                        json_path: format!(
+                            "objects[{}].geometry.mesh",
+                            world
+                                .objects
+                                .iter()
+                                .position(|x| x.name == o.name)
+                                .unwrap_or(0)
+                        ),
+                        reason: w.clone(),
+                    });
+                }
+            }
+        }
         world.branches = branches;
         if problems.is_empty() {
             // Containers are checked on the assembled model: capacity, slots and positions
@@ -557,6 +618,12 @@ impl World {
                 problems,
             })
         }
+    }
+
+    /// What loading accepted but the author should know (a mesh's dropped triangles, an open
+    /// mesh hulled), with the JSON path; empty for most worlds.
+    pub fn warnings(&self) -> &[Problem] {
+        &self.warnings
     }
 
     /// The world's name.
@@ -886,6 +953,8 @@ fn convert(
         });
     }
 
+    // Meshes named by several objects are read once.
+    let mut mesh_cache: BTreeMap<(String, u64, [u64; 3]), SharedMesh> = BTreeMap::new();
     // Objects: unique names, known classes, placements resolved in order (parts after parents).
     let mut objects: Vec<Object> = Vec::with_capacity(f.objects.len());
     let mut seen = BTreeSet::new();
@@ -903,7 +972,20 @@ fn convert(
         if !class_names.contains(o.class.as_str()) {
             push(at("class"), format!("unknown class `{}`", o.class));
         }
+        let mut mesh = None;
         let geometry = o.geometry.map(|g| match g {
+            GeometryFile::Mesh(m) => {
+                let (loaded, bound) = object_mesh(&m, &dir, &mut mesh_cache)
+                    .map_err(|(field, reason)| push(at(&format!("geometry.mesh{field}")), reason))
+                    .unwrap_or((
+                        None,
+                        Geometry::Box {
+                            size_m: Vec3::repeat(0.1),
+                        },
+                    ));
+                mesh = loaded;
+                bound
+            }
             GeometryFile::Box { size_m } => {
                 if !size_m.iter().all(|s| positive_length(*s)) {
                     push(
@@ -998,6 +1080,7 @@ fn convert(
             name: o.name,
             class: o.class,
             geometry,
+            mesh,
             world_from_object,
             part_of,
             mass_kg,
@@ -1075,7 +1158,85 @@ fn convert(
         plans,
         radar,
         branches: vec![KinematicState::default()],
+        warnings: Vec::new(),
     }
+}
+
+/// Reads an object's mesh (relative to the world's folder) and the box about the object's z
+/// axis that contains it; the error is a field below `geometry.mesh` and a reason.
+fn object_mesh(
+    m: &MeshFile,
+    dir: &Path,
+    cache: &mut BTreeMap<(String, u64, [u64; 3]), SharedMesh>,
+) -> Result<(Option<SharedMesh>, Geometry), (String, String)> {
+    if !(m.scale.is_finite() && m.scale > 0.0 && m.scale <= 1e6) {
+        return Err((
+            ".scale".into(),
+            "the scale must be a positive finite number (at most 1e6)".into(),
+        ));
+    }
+    if !lengths3(&m.offset_m) {
+        return Err((
+            ".offset_m".into(),
+            format!("the offset must be finite within ±{MAX_LENGTH_M} m"),
+        ));
+    }
+    let rel = Path::new(&m.file);
+    if m.file.is_empty() || rel.is_absolute() || m.file.contains("://") {
+        return Err((
+            ".file".into(),
+            format!(
+                "`{}`: a mesh file is named relative to the world file's folder",
+                m.file
+            ),
+        ));
+    }
+    let key = (
+        m.file.clone(),
+        m.scale.to_bits(),
+        m.offset_m.map(f64::to_bits),
+    );
+    let mesh = match cache.get(&key) {
+        Some(mesh) => mesh.clone(),
+        None => {
+            let options = MeshOptions {
+                offset_m: Vec3::new(m.offset_m[0], m.offset_m[1], m.offset_m[2]),
+                ..MeshOptions::scaled(m.scale)
+            };
+            let mesh =
+                std::sync::Arc::new(Mesh::import_file(&dir.join(rel), &options).map_err(|e| {
+                    let field = match e {
+                        MeshError::BadOptions { .. } => ".scale",
+                        _ => ".file",
+                    };
+                    (field.to_owned(), e.to_string())
+                })?);
+            cache.insert(key, mesh.clone());
+            mesh
+        }
+    };
+    let (lo, hi) = mesh.aabb_m();
+    if lo.z < -1e-6 {
+        return Err((
+            String::new(),
+            format!(
+                "the mesh reaches {:.4} m below its object's frame, which is the object's bottom                  (z = 0): raise it with `offset_m`",
+                -lo.z
+            ),
+        ));
+    }
+    let size_m = Vec3::new(
+        2.0 * lo.x.abs().max(hi.x.abs()),
+        2.0 * lo.y.abs().max(hi.y.abs()),
+        hi.z,
+    );
+    if !size_m.iter().all(|s| positive_length(*s)) {
+        return Err((
+            String::new(),
+            "the mesh has no height above its object's bottom (z = 0)".into(),
+        ));
+    }
+    Ok((Some(mesh), Geometry::Box { size_m }))
 }
 
 /// Checks the radar section and derives its surveyed region from the surveyed object.

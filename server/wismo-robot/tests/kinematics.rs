@@ -237,7 +237,8 @@ fn bad_urdfs_are_rejected_with_a_reason() {
             "<sphere radius=\"0.07\"/>",
             "<mesh filename=\"wrist.stl\"/>",
         ),
-        "mesh collision geometry",
+        // Meshes are read relative to the URDF; this one does not exist.
+        "wrist.stl: cannot read",
     );
     check(
         &good.replace("<parent link=\"link3\"/>", "<parent link=\"link9\"/>"),

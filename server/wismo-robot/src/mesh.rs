@@ -1,0 +1,894 @@
+//! CAD meshes: STL (binary and ASCII) and Wavefront OBJ files read into a checked triangle mesh,
+//! with the collision shapes that cover the solid it bounds.
+//!
+//! A mesh is parsed once, here ([`Mesh::import_file`], [`Mesh::import_bytes`]): the format crates'
+//! types (`stl_io`, `tobj`) are seen by this module only. The import scales and offsets the
+//! vertices into the object (or link) frame, welds equal vertices, drops zero-area triangles,
+//! and checks the surface: closed (every edge shared by exactly two triangles, in opposite
+//! directions) or not. Then it derives two collision shapes, both *covering* the solid:
+//!
+//! - the **cover**: boxes of a voxelisation of the solid (every voxel the surface touches, by an
+//!   exact triangle–box test, plus every voxel inside, found by flooding the outside), merged
+//!   into larger boxes. Their union contains the solid and exceeds it by less than a voxel; the
+//!   c-space maps a mesh through them, as it maps a box.
+//! - the **exact shape** for parry: the convex hull when the solid is convex (its volume equals
+//!   the hull's to 0.1 %), else the cover's boxes as one compound. Parry's own mesh shape is a
+//!   surface, not a solid (a link wholly inside it would be "free"), and the parts of a
+//!   convex decomposition (VHACD) need not contain the mesh, so neither is used for collision.
+//!
+//! A surface that is not closed bounds no solid: it is refused ([`OpenMesh::Refuse`]) or its
+//! convex hull stands in for it with a warning that says so ([`OpenMesh::Hull`], the default).
+
+use std::collections::HashMap;
+use std::io::{BufReader, Cursor};
+use std::path::Path;
+use std::sync::Arc;
+
+use parry3d_f64::shape::SharedShape;
+
+use crate::math::{Iso3, MAX_LENGTH_M, Point3, Vec3};
+
+/// The most triangles a mesh may have (after zero-area triangles are dropped: the file's count).
+pub const MAX_MESH_TRIANGLES: usize = 200_000;
+
+/// The largest mesh file, bytes: a binary STL of [`MAX_MESH_TRIANGLES`] is 10 MB, the ASCII
+/// one about 50 MB.
+pub const MAX_MESH_BYTES: usize = 64 << 20;
+
+/// The most voxels along a mesh's longest side (the cover's resolution).
+const MAX_VOXELS_PER_AXIS: f64 = 160.0;
+
+/// The voxel edge the cover aims at: the longest side over this, within [`MIN_VOXEL_M`] and
+/// [`MAX_VOXEL_M`] (a c-space cell is 5 cm: finer voxels would not change the map much).
+const VOXELS_PER_LONGEST_SIDE: f64 = 48.0;
+const MIN_VOXEL_M: f64 = 0.005;
+const MAX_VOXEL_M: f64 = 0.025;
+
+/// A mesh file's format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// STL, binary or ASCII (told apart by the content).
+    Stl,
+    /// Wavefront OBJ (faces triangulated; materials ignored).
+    Obj,
+}
+
+impl MeshFormat {
+    /// The format a file name's extension names (`.stl`, `.obj`, any case).
+    pub fn from_name(name: &str) -> Option<MeshFormat> {
+        let ext = Path::new(name).extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "stl" => Some(MeshFormat::Stl),
+            "obj" => Some(MeshFormat::Obj),
+            _ => None,
+        }
+    }
+}
+
+/// What to do with a surface that is not closed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OpenMesh {
+    /// Use its convex hull, with a warning ([`Mesh::warnings`]).
+    #[default]
+    Hull,
+    /// Refuse it ([`MeshError::NotWatertight`]).
+    Refuse,
+}
+
+/// How a mesh file becomes a mesh in the object (or link) frame:
+/// `point_in_object = offset_m + scale ⊙ point_in_file`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshOptions {
+    /// Scale per axis (e.g. 0.001 for a file in millimetres).
+    pub scale: Vec3,
+    /// Translation after scaling, metres.
+    pub offset_m: Vec3,
+    /// What to do with a surface that is not closed.
+    pub open: OpenMesh,
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        Self {
+            scale: Vec3::new(1.0, 1.0, 1.0),
+            offset_m: Vec3::zeros(),
+            open: OpenMesh::Hull,
+        }
+    }
+}
+
+impl MeshOptions {
+    /// Options with a uniform scale.
+    pub fn scaled(scale: f64) -> Self {
+        Self {
+            scale: Vec3::new(scale, scale, scale),
+            ..Self::default()
+        }
+    }
+}
+
+/// A mesh that cannot be used. `file` names the source as the caller gave it (a path, or an
+/// upload's name).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum MeshError {
+    /// The file cannot be read.
+    #[error("{file}: cannot read: {reason}")]
+    Io {
+        /// The source.
+        file: String,
+        /// The system's reason.
+        reason: String,
+    },
+    /// The file is larger than [`MAX_MESH_BYTES`].
+    #[error("{file}: {bytes} bytes; a mesh file may have at most {limit} bytes")]
+    TooLarge {
+        /// The source.
+        file: String,
+        /// Its size.
+        bytes: u64,
+        /// The limit.
+        limit: usize,
+    },
+    /// More triangles than [`MAX_MESH_TRIANGLES`].
+    #[error("{file}: {triangles} triangles; a mesh may have at most {limit}")]
+    TooManyTriangles {
+        /// The source.
+        file: String,
+        /// How many the file has (or its header claims).
+        triangles: u64,
+        /// The limit.
+        limit: usize,
+    },
+    /// Neither `.stl` nor `.obj`.
+    #[error("{file}: unknown mesh format (expected a `.stl` or `.obj` file)")]
+    UnknownFormat {
+        /// The source.
+        file: String,
+    },
+    /// Not a readable STL or OBJ file (truncated, garbage, bad numbers, bad indices).
+    #[error("{file}: not a valid {format} file: {reason}")]
+    Malformed {
+        /// The source.
+        file: String,
+        /// `STL` or `OBJ`.
+        format: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Readable, but no usable solid: no triangles, only zero-area ones, a flat mesh.
+    #[error("{file}: degenerate mesh: {reason}")]
+    Degenerate {
+        /// The source.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The surface is not closed, and [`OpenMesh::Refuse`] was asked.
+    #[error("{file}: the mesh is not watertight ({reason}), so it bounds no solid")]
+    NotWatertight {
+        /// The source.
+        file: String,
+        /// Which edges are open.
+        reason: String,
+    },
+    /// The scale or offset is unusable, or the scaled mesh too large.
+    #[error("{file}: {reason}")]
+    BadOptions {
+        /// The source.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// A box of a mesh's cover, in the object frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoverBox {
+    /// Centre, metres.
+    pub centre_m: Point3,
+    /// Half extents along the object frame's axes, metres.
+    pub half_extents_m: Vec3,
+}
+
+/// Which parry shape stands for the solid in the exact check ([`Mesh::exact_shape`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExactKind {
+    /// The convex hull: the solid is convex (or the surface was open and hulled).
+    ConvexHull,
+    /// The cover's boxes as one compound (a concave solid).
+    CoverBoxes,
+}
+
+/// A checked triangle mesh in the object (or link) frame with the collision shapes that cover
+/// its solid. Cheap to share (`Arc`).
+#[derive(Clone)]
+pub struct Mesh {
+    source: String,
+    vertices_m: Vec<Point3>,
+    triangles: Vec<[u32; 3]>,
+    watertight: bool,
+    warnings: Vec<String>,
+    aabb_m: (Point3, Point3),
+    volume_m3: f64,
+    voxel_m: f64,
+    cover: Vec<CoverBox>,
+    exact_kind: ExactKind,
+    exact: SharedShape,
+}
+
+impl std::fmt::Debug for Mesh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mesh")
+            .field("source", &self.source)
+            .field("vertices", &self.vertices_m.len())
+            .field("triangles", &self.triangles.len())
+            .field("watertight", &self.watertight)
+            .field("cover_boxes", &self.cover.len())
+            .field("exact_kind", &self.exact_kind)
+            .finish_non_exhaustive()
+    }
+}
+
+impl PartialEq for Mesh {
+    fn eq(&self, other: &Self) -> bool {
+        self.source == other.source
+            && self.vertices_m == other.vertices_m
+            && self.triangles == other.triangles
+    }
+}
+
+impl Mesh {
+    /// Reads a mesh file (format from the extension), at most [`MAX_MESH_BYTES`].
+    pub fn import_file(path: &Path, options: &MeshOptions) -> Result<Mesh, MeshError> {
+        let name = path.display().to_string();
+        let io = |e: std::io::Error| MeshError::Io {
+            file: name.clone(),
+            reason: e.to_string(),
+        };
+        let len = std::fs::metadata(path).map_err(io)?.len();
+        if len > MAX_MESH_BYTES as u64 {
+            return Err(MeshError::TooLarge {
+                file: name,
+                bytes: len,
+                limit: MAX_MESH_BYTES,
+            });
+        }
+        let bytes = std::fs::read(path).map_err(io)?;
+        Mesh::import_bytes(&name, &bytes, options)
+    }
+
+    /// Reads a mesh from bytes (an upload); `name` gives the format by its extension and names
+    /// the source in errors and in [`Mesh::source`].
+    pub fn import_bytes(
+        name: &str,
+        bytes: &[u8],
+        options: &MeshOptions,
+    ) -> Result<Mesh, MeshError> {
+        let format = MeshFormat::from_name(name).ok_or_else(|| MeshError::UnknownFormat {
+            file: name.to_owned(),
+        })?;
+        Mesh::import_bytes_as(name, bytes, format, options)
+    }
+
+    /// Reads a mesh from bytes of a known format.
+    pub fn import_bytes_as(
+        name: &str,
+        bytes: &[u8],
+        format: MeshFormat,
+        options: &MeshOptions,
+    ) -> Result<Mesh, MeshError> {
+        if bytes.len() > MAX_MESH_BYTES {
+            return Err(MeshError::TooLarge {
+                file: name.to_owned(),
+                bytes: bytes.len() as u64,
+                limit: MAX_MESH_BYTES,
+            });
+        }
+        check_options(name, options)?;
+        let raw = match format {
+            MeshFormat::Stl => read_stl(name, bytes)?,
+            MeshFormat::Obj => read_obj(name, bytes)?,
+        };
+        build(name, raw, options)
+    }
+
+    /// A mesh from triangles given in memory (generated shapes, other importers), checked as a
+    /// file's: `vertices` in file units, `triangles` indexing them.
+    pub fn from_triangles(
+        name: &str,
+        vertices: &[Point3],
+        triangles: &[[u32; 3]],
+        options: &MeshOptions,
+    ) -> Result<Mesh, MeshError> {
+        check_options(name, options)?;
+        if triangles.len() > MAX_MESH_TRIANGLES {
+            return Err(MeshError::TooManyTriangles {
+                file: name.to_owned(),
+                triangles: triangles.len() as u64,
+                limit: MAX_MESH_TRIANGLES,
+            });
+        }
+        if triangles
+            .iter()
+            .flatten()
+            .any(|i| *i as usize >= vertices.len())
+        {
+            return Err(MeshError::Malformed {
+                file: name.to_owned(),
+                format: "triangle",
+                reason: "a triangle refers to a vertex that does not exist".into(),
+            });
+        }
+        let raw = RawMesh {
+            positions: vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            triangles: triangles.to_vec(),
+        };
+        build(name, raw, options)
+    }
+
+    /// The source, as given to the import.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
+    /// The welded vertices, object frame, metres.
+    pub fn vertices_m(&self) -> &[Point3] {
+        &self.vertices_m
+    }
+
+    /// The triangles (indices into [`Mesh::vertices_m`]), oriented outwards when watertight.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// Whether the surface is closed (then it bounds the solid the shapes cover).
+    pub fn watertight(&self) -> bool {
+        self.watertight
+    }
+
+    /// What the import changed or assumed (dropped triangles, an open surface hulled).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Lower and upper corner of the bounding box, object frame, metres.
+    pub fn aabb_m(&self) -> (Point3, Point3) {
+        self.aabb_m
+    }
+
+    /// Volume of the solid (of the hull, for an open surface), m³.
+    pub fn volume_m3(&self) -> f64 {
+        self.volume_m3
+    }
+
+    /// The cover's voxel edge, metres.
+    pub fn voxel_m(&self) -> f64 {
+        self.voxel_m
+    }
+
+    /// Boxes whose union contains the solid (by less than a voxel more), object frame.
+    pub fn cover(&self) -> &[CoverBox] {
+        &self.cover
+    }
+
+    /// Which shape [`Mesh::exact_shape`] is.
+    pub fn exact_kind(&self) -> ExactKind {
+        self.exact_kind
+    }
+
+    /// The parry shape that stands for the solid in the exact check, in the object frame
+    /// (identity pose): it contains the solid.
+    pub fn exact_shape(&self) -> &SharedShape {
+        &self.exact
+    }
+
+    /// The parry surface mesh itself, object frame: for distances to the surface (tests, the
+    /// viewer). Not a solid: see the module's documentation.
+    pub fn surface_shape(&self) -> Option<SharedShape> {
+        SharedShape::trimesh(self.vertices_m.clone(), self.triangles.clone()).ok()
+    }
+
+    /// Whether `p` (object frame) lies inside the closed surface (ray parity along +x; a point
+    /// on the surface may count either way). Always false for an open surface.
+    pub fn contains_point(&self, p: &Point3) -> bool {
+        if !self.watertight {
+            return false;
+        }
+        // Parity of the crossings of the ray from `p` along a slightly skewed direction, so
+        // that it meets no edge or vertex of a CAD mesh's axis-aligned features.
+        let dir = Vec3::new(1.0, 0.000_123_7, 0.000_071_3).normalize();
+        let mut inside = false;
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.vertices_m[i as usize]);
+            if ray_hits_triangle(p, &dir, &a, &b, &c) {
+                inside = !inside;
+            }
+        }
+        inside
+    }
+}
+
+/// A closed torus about the z axis (major radius `major_m`, tube radius `minor_m`) with
+/// `2 · n_major · n_minor` triangles, outward: a concave test and benchmark shape.
+pub fn torus_triangles(
+    major_m: f64,
+    minor_m: f64,
+    n_major: u32,
+    n_minor: u32,
+) -> (Vec<Point3>, Vec<[u32; 3]>) {
+    let mut vertices = Vec::with_capacity((n_major * n_minor) as usize);
+    for i in 0..n_major {
+        let u = std::f64::consts::TAU * f64::from(i) / f64::from(n_major);
+        for j in 0..n_minor {
+            let v = std::f64::consts::TAU * f64::from(j) / f64::from(n_minor);
+            let r = major_m + minor_m * v.cos();
+            vertices.push(Point3::new(r * u.cos(), r * u.sin(), minor_m * v.sin()));
+        }
+    }
+    let at = |i: u32, j: u32| (i % n_major) * n_minor + (j % n_minor);
+    let mut triangles = Vec::with_capacity((2 * n_major * n_minor) as usize);
+    for i in 0..n_major {
+        for j in 0..n_minor {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            triangles.push([a, b, c]);
+            triangles.push([a, c, d]);
+        }
+    }
+    (vertices, triangles)
+}
+
+/// A shared mesh, as objects hold it.
+pub type SharedMesh = Arc<Mesh>;
+
+// ---------------------------------------------------------------------------------------------
+// Reading.
+
+/// Triangles as the file gives them, before welding and checks.
+struct RawMesh {
+    /// Vertex positions, file units.
+    positions: Vec<[f64; 3]>,
+    /// Triangles as indices into `positions`.
+    triangles: Vec<[u32; 3]>,
+}
+
+fn check_options(name: &str, o: &MeshOptions) -> Result<(), MeshError> {
+    let bad = |reason: String| MeshError::BadOptions {
+        file: name.to_owned(),
+        reason,
+    };
+    if !o
+        .scale
+        .iter()
+        .all(|s| s.is_finite() && *s > 0.0 && *s <= 1e6)
+    {
+        return Err(bad(format!(
+            "the scale must be positive and finite (at most 1e6), found {:?}",
+            [o.scale.x, o.scale.y, o.scale.z]
+        )));
+    }
+    if !o.offset_m.iter().all(|x| crate::math::is_length(*x)) {
+        return Err(bad(format!(
+            "the offset must be finite within ±{MAX_LENGTH_M} m"
+        )));
+    }
+    Ok(())
+}
+
+/// Binary STL: 80-byte header, triangle count, 50 bytes per triangle. ASCII STL starts with
+/// `solid` — but so do some binary files' headers, so a file whose size matches its count is
+/// binary whatever its header says.
+fn read_stl(name: &str, bytes: &[u8]) -> Result<RawMesh, MeshError> {
+    let malformed = |reason: String| MeshError::Malformed {
+        file: name.to_owned(),
+        format: "STL",
+        reason,
+    };
+    let count = (bytes.len() >= 84)
+        .then(|| u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64);
+    let binary_size = count.map(|n| 84 + 50 * n);
+    // Text has no NUL bytes; a binary file's count, normals and attributes nearly always do.
+    let looks_ascii = bytes.starts_with(b"solid")
+        && binary_size != Some(bytes.len() as u64)
+        && !bytes[..bytes.len().min(1024)].contains(&0);
+    if !looks_ascii {
+        let (Some(n), Some(size)) = (count, binary_size) else {
+            return Err(malformed(format!(
+                "{} bytes: shorter than a binary STL's 84-byte header, and not ASCII STL \
+                 (which starts with `solid`)",
+                bytes.len()
+            )));
+        };
+        if n > MAX_MESH_TRIANGLES as u64 {
+            return Err(MeshError::TooManyTriangles {
+                file: name.to_owned(),
+                triangles: n,
+                limit: MAX_MESH_TRIANGLES,
+            });
+        }
+        if size != bytes.len() as u64 {
+            return Err(malformed(format!(
+                "binary STL whose header announces {n} triangles ({size} bytes), but the file \
+                 has {} bytes (truncated or not an STL file)",
+                bytes.len()
+            )));
+        }
+    } else {
+        // An ASCII facet takes at least ~100 bytes; refuse before parsing a huge one.
+        let facets = count_occurrences(bytes, b"endfacet");
+        if facets > MAX_MESH_TRIANGLES {
+            return Err(MeshError::TooManyTriangles {
+                file: name.to_owned(),
+                triangles: facets as u64,
+                limit: MAX_MESH_TRIANGLES,
+            });
+        }
+    }
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    if !looks_ascii {
+        // The size matches the count: 50 bytes per triangle (normal, three vertices, two bytes
+        // of attributes) after the header. The normal is ignored (the winding decides).
+        for (k, t) in bytes[84..].chunks_exact(50).enumerate() {
+            let f = |o: usize| f32::from_le_bytes([t[o], t[o + 1], t[o + 2], t[o + 3]]);
+            for v in 0..3 {
+                let o = 12 + 12 * v;
+                positions.push([f(o), f(o + 4), f(o + 8)].map(f64::from));
+            }
+            let base = 3 * k as u32;
+            triangles.push([base, base + 1, base + 2]);
+        }
+        return Ok(RawMesh {
+            positions,
+            triangles,
+        });
+    }
+    let mut cursor = Cursor::new(bytes);
+    let reader = stl_io::create_stl_reader(&mut cursor).map_err(|e| malformed(e.to_string()))?;
+    for (i, t) in reader.enumerate() {
+        let t = t.map_err(|e| malformed(format!("facet {}: {e}", i + 1)))?;
+        if triangles.len() >= MAX_MESH_TRIANGLES {
+            return Err(MeshError::TooManyTriangles {
+                file: name.to_owned(),
+                triangles: (triangles.len() + 1) as u64,
+                limit: MAX_MESH_TRIANGLES,
+            });
+        }
+        let base = positions.len() as u32;
+        for v in t.vertices {
+            positions.push(v.0.map(f64::from));
+        }
+        triangles.push([base, base + 1, base + 2]);
+    }
+    Ok(RawMesh {
+        positions,
+        triangles,
+    })
+}
+
+fn count_occurrences(haystack: &[u8], needle: &[u8]) -> usize {
+    haystack
+        .windows(needle.len())
+        .filter(|w| *w == needle)
+        .count()
+}
+
+/// OBJ through `tobj`: faces triangulated, every object and group of the file in one mesh.
+fn read_obj(name: &str, bytes: &[u8]) -> Result<RawMesh, MeshError> {
+    let malformed = |reason: String| MeshError::Malformed {
+        file: name.to_owned(),
+        format: "OBJ",
+        reason,
+    };
+    let faces = bytes
+        .split(|b| *b == b'\n')
+        .filter(|l| l.trim_ascii_start().starts_with(b"f "))
+        .count();
+    if faces > MAX_MESH_TRIANGLES {
+        return Err(MeshError::TooManyTriangles {
+            file: name.to_owned(),
+            triangles: faces as u64,
+            limit: MAX_MESH_TRIANGLES,
+        });
+    }
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let mut reader = BufReader::new(bytes);
+    // Materials are not needed for collision or drawing: never open a `.mtl` file.
+    let (models, _materials) = tobj::load_obj_buf(&mut reader, &options, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| malformed(e.to_string()))?;
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for m in &models {
+        let mesh = &m.mesh;
+        let base = positions.len();
+        let n = mesh.positions.len() / 3;
+        for k in 0..n {
+            positions.push(
+                [
+                    mesh.positions[3 * k],
+                    mesh.positions[3 * k + 1],
+                    mesh.positions[3 * k + 2],
+                ]
+                .map(f64::from),
+            );
+        }
+        for t in mesh.indices.chunks(3) {
+            let &[a, b, c] = t else {
+                return Err(malformed(format!(
+                    "object `{}`: a face with fewer than three vertices",
+                    m.name
+                )));
+            };
+            if [a, b, c].iter().any(|i| *i as usize >= n) {
+                return Err(malformed(format!(
+                    "object `{}`: a face refers to a vertex that does not exist",
+                    m.name
+                )));
+            }
+            triangles.push([a, b, c].map(|i| (base + i as usize) as u32));
+            if triangles.len() > MAX_MESH_TRIANGLES {
+                return Err(MeshError::TooManyTriangles {
+                    file: name.to_owned(),
+                    triangles: triangles.len() as u64,
+                    limit: MAX_MESH_TRIANGLES,
+                });
+            }
+        }
+    }
+    Ok(RawMesh {
+        positions,
+        triangles,
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Checks and collision shapes.
+
+fn build(name: &str, raw: RawMesh, options: &MeshOptions) -> Result<Mesh, MeshError> {
+    let degenerate = |reason: String| MeshError::Degenerate {
+        file: name.to_owned(),
+        reason,
+    };
+    if raw.triangles.is_empty() {
+        return Err(degenerate("no triangles".into()));
+    }
+    if let Some(i) = raw
+        .positions
+        .iter()
+        .position(|p| !p.iter().all(|x| x.is_finite()))
+    {
+        return Err(MeshError::Malformed {
+            file: name.to_owned(),
+            format: if MeshFormat::from_name(name) == Some(MeshFormat::Obj) {
+                "OBJ"
+            } else {
+                "STL"
+            },
+            reason: format!("vertex {} is not a finite number", i + 1),
+        });
+    }
+    // Weld exactly equal positions (STL repeats every vertex per triangle), in first-seen order.
+    let mut index_of: HashMap<[u64; 3], u32> = HashMap::new();
+    let mut vertices_m: Vec<Point3> = Vec::new();
+    let mut remap = Vec::with_capacity(raw.positions.len());
+    for p in &raw.positions {
+        let key = p.map(|x| if x == 0.0 { 0 } else { x.to_bits() });
+        let k = *index_of.entry(key).or_insert_with(|| {
+            let v = Point3::new(
+                options.offset_m.x + options.scale.x * p[0],
+                options.offset_m.y + options.scale.y * p[1],
+                options.offset_m.z + options.scale.z * p[2],
+            );
+            vertices_m.push(v);
+            (vertices_m.len() - 1) as u32
+        });
+        remap.push(k);
+    }
+    let (lo, hi) = bounds(&vertices_m);
+    let diagonal = (hi - lo).norm();
+    if !(diagonal.is_finite() && lo.iter().chain(hi.iter()).all(|x| x.abs() <= MAX_LENGTH_M)) {
+        return Err(MeshError::BadOptions {
+            file: name.to_owned(),
+            reason: format!("the scaled mesh reaches beyond ±{MAX_LENGTH_M} m"),
+        });
+    }
+    // Zero-area triangles (collinear or repeated vertices) carry no surface: drop them.
+    let min_area = (diagonal * 1e-9).powi(2);
+    let mut triangles = Vec::with_capacity(raw.triangles.len());
+    for t in &raw.triangles {
+        let t = t.map(|i| remap[i as usize]);
+        let [a, b, c] = t.map(|i| vertices_m[i as usize]);
+        if (b - a).cross(&(c - a)).norm() * 0.5 > min_area {
+            triangles.push(t);
+        }
+    }
+    let dropped = raw.triangles.len() - triangles.len();
+    if triangles.is_empty() {
+        return Err(degenerate(format!(
+            "all {} triangles have zero area",
+            raw.triangles.len()
+        )));
+    }
+    let mut warnings = Vec::new();
+    if dropped > 0 {
+        warnings.push(format!(
+            "{dropped} of {} triangles have zero area and were dropped",
+            raw.triangles.len()
+        ));
+    }
+    // Keep only the vertices the remaining triangles use (so the hull and bounds are the
+    // surface's), in first-use order.
+    let mut used = vec![u32::MAX; vertices_m.len()];
+    let mut kept = Vec::new();
+    for t in &mut triangles {
+        for i in t.iter_mut() {
+            if used[*i as usize] == u32::MAX {
+                used[*i as usize] = kept.len() as u32;
+                kept.push(vertices_m[*i as usize]);
+            }
+            *i = used[*i as usize];
+        }
+    }
+    let vertices_m = kept;
+    let aabb_m = bounds(&vertices_m);
+
+    let hull = parry3d_f64::transformation::try_convex_hull(&vertices_m)
+        .ok()
+        .filter(|(_, idx)| !idx.is_empty());
+    let hull_volume = hull
+        .as_ref()
+        .map_or(0.0, |(v, idx)| signed_volume(v, idx).abs());
+    let extent = aabb_m.1 - aabb_m.0;
+    let flat = hull_volume <= 1e-9 * extent.x.max(extent.y).max(extent.z).powi(3);
+    let Some((hull_vertices, hull_indices)) = hull.filter(|_| !flat) else {
+        return Err(degenerate(
+            "the triangles lie in one plane (or on one line): the mesh encloses no volume".into(),
+        ));
+    };
+
+    let open = open_edges(&triangles);
+    let watertight = open == 0;
+    let mut volume_m3 = signed_volume(&vertices_m, &triangles);
+    if watertight && volume_m3 < 0.0 {
+        // Inside out (clockwise triangles): turn every triangle round.
+        for t in &mut triangles {
+            t.swap(1, 2);
+        }
+        volume_m3 = -volume_m3;
+    }
+    let (solid_vertices, solid_triangles, exact_kind) = if !watertight {
+        if options.open == OpenMesh::Refuse {
+            return Err(MeshError::NotWatertight {
+                file: name.to_owned(),
+                reason: format!("{open} edges are not shared by exactly two triangles"),
+            });
+        }
+        warnings.push(format!(
+            "the mesh is not watertight ({open} edges are not shared by exactly two triangles), \
+             so it bounds no solid: its convex hull stands in for it in the c-space and the \
+             exact check"
+        ));
+        volume_m3 = hull_volume;
+        (
+            hull_vertices.clone(),
+            hull_indices.clone(),
+            ExactKind::ConvexHull,
+        )
+    } else if volume_m3 >= hull_volume * (1.0 - 1e-3) {
+        (vertices_m.clone(), triangles.clone(), ExactKind::ConvexHull)
+    } else {
+        (vertices_m.clone(), triangles.clone(), ExactKind::CoverBoxes)
+    };
+
+    let longest = extent.x.max(extent.y).max(extent.z);
+    let voxel_m = (longest / VOXELS_PER_LONGEST_SIDE)
+        .clamp(MIN_VOXEL_M, MAX_VOXEL_M)
+        .max(longest / MAX_VOXELS_PER_AXIS);
+    let cover = crate::mesh_cover::cover_boxes(&solid_vertices, &solid_triangles, voxel_m);
+    let exact = match exact_kind {
+        ExactKind::ConvexHull => SharedShape::convex_mesh(hull_vertices, &hull_indices),
+        ExactKind::CoverBoxes => None,
+    }
+    .unwrap_or_else(|| {
+        SharedShape::compound(
+            cover
+                .iter()
+                .map(|b| {
+                    let h = b.half_extents_m;
+                    (
+                        Iso3::translation(b.centre_m.x, b.centre_m.y, b.centre_m.z),
+                        SharedShape::cuboid(h.x, h.y, h.z),
+                    )
+                })
+                .collect(),
+        )
+    });
+    let exact_kind = if exact.as_compound().is_some() {
+        ExactKind::CoverBoxes
+    } else {
+        exact_kind
+    };
+    Ok(Mesh {
+        source: name.to_owned(),
+        vertices_m,
+        triangles,
+        watertight,
+        warnings,
+        aabb_m,
+        volume_m3,
+        voxel_m,
+        cover,
+        exact_kind,
+        exact,
+    })
+}
+
+fn bounds(points: &[Point3]) -> (Point3, Point3) {
+    let mut lo = Point3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut hi = -lo;
+    for p in points {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo, hi)
+}
+
+/// The signed volume a closed, consistently oriented surface bounds (positive when the
+/// triangles turn anticlockwise seen from outside).
+fn signed_volume(vertices: &[Point3], triangles: &[[u32; 3]]) -> f64 {
+    // About the first vertex, which keeps the terms small for a mesh far from the origin.
+    let o = vertices.first().copied().unwrap_or_else(Point3::origin);
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i as usize] - o);
+            a.dot(&b.cross(&c))
+        })
+        .sum::<f64>()
+        / 6.0
+}
+
+/// The number of directed edges that do not meet their reverse exactly once (0 for a closed,
+/// consistently oriented 2-manifold surface).
+fn open_edges(triangles: &[[u32; 3]]) -> usize {
+    let mut count: HashMap<(u32, u32), i32> = HashMap::with_capacity(triangles.len() * 3);
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *count.entry((a, b)).or_insert(0) += 1;
+        }
+    }
+    count
+        .iter()
+        .filter(|&(&(a, b), &n)| n != 1 || count.get(&(b, a)).copied() != Some(1))
+        .count()
+}
+
+/// Whether the ray `p + t·dir`, t > 0, crosses triangle abc (Möller–Trumbore).
+fn ray_hits_triangle(p: &Point3, dir: &Vec3, a: &Point3, b: &Point3, c: &Point3) -> bool {
+    let e1 = b - a;
+    let e2 = c - a;
+    let h = dir.cross(&e2);
+    let det = e1.dot(&h);
+    if det.abs() < 1e-300 {
+        return false;
+    }
+    let inv = 1.0 / det;
+    let s = p - a;
+    let u = inv * s.dot(&h);
+    if !(0.0..=1.0).contains(&u) {
+        return false;
+    }
+    let q = s.cross(&e1);
+    let v = inv * dir.dot(&q);
+    if v < 0.0 || u + v > 1.0 {
+        return false;
+    }
+    inv * e2.dot(&q) > 0.0
+}

@@ -1,0 +1,477 @@
+//! CAD meshes: STL (binary, ASCII) and OBJ read into the same checked mesh, bad files refused
+//! with the file and the reason, the cover containing the solid, meshes in world files and as
+//! URDF link geometry. Fixtures are generated here (a cube, a torus).
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use wismo_robot::{
+    ExactKind, Geometry, MAX_MESH_BYTES, MAX_MESH_TRIANGLES, Mesh, MeshError, MeshOptions,
+    OpenMesh, Point3, Vec3, World, torus_triangles,
+};
+
+/// A unit cube's 12 outward triangles, corner at the origin.
+fn cube() -> (Vec<Point3>, Vec<[u32; 3]>) {
+    let v: Vec<Point3> = (0..8)
+        .map(|i| {
+            Point3::new(
+                f64::from(i & 1),
+                f64::from((i >> 1) & 1),
+                f64::from((i >> 2) & 1),
+            )
+        })
+        .collect();
+    let t = vec![
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    (v, t)
+}
+
+fn binary_stl(v: &[Point3], t: &[[u32; 3]]) -> Vec<u8> {
+    let mut out = b"solid but binary: some exporters start the header like this".to_vec();
+    out.resize(80, b' ');
+    out.extend_from_slice(&(t.len() as u32).to_le_bytes());
+    for tri in t {
+        out.extend_from_slice(&[0u8; 12]);
+        for i in tri {
+            for x in [v[*i as usize].x, v[*i as usize].y, v[*i as usize].z] {
+                out.extend_from_slice(&(x as f32).to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&[0u8; 2]);
+    }
+    out
+}
+
+fn ascii_stl(v: &[Point3], t: &[[u32; 3]]) -> Vec<u8> {
+    let mut s = String::from("solid fixture\n");
+    for tri in t {
+        s.push_str("  facet normal 0 0 0\n    outer loop\n");
+        for i in tri {
+            let p = v[*i as usize];
+            s.push_str(&format!(
+                "      vertex {} {} {}\n",
+                p.x as f32, p.y as f32, p.z as f32
+            ));
+        }
+        s.push_str("    endloop\n  endfacet\n");
+    }
+    s.push_str("endsolid fixture\n");
+    s.into_bytes()
+}
+
+fn obj(v: &[Point3], t: &[[u32; 3]]) -> Vec<u8> {
+    let mut s = String::from("# fixture\no part\n");
+    for p in v {
+        s.push_str(&format!("v {} {} {}\n", p.x as f32, p.y as f32, p.z as f32));
+    }
+    for tri in t {
+        s.push_str(&format!("f {} {} {}\n", tri[0] + 1, tri[1] + 1, tri[2] + 1));
+    }
+    s.into_bytes()
+}
+
+fn torus() -> (Vec<Point3>, Vec<[u32; 3]>) {
+    torus_triangles(0.2, 0.06, 48, 24)
+}
+
+fn import(name: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    Mesh::import_bytes(name, bytes, &MeshOptions::default())
+}
+
+#[test]
+fn binary_and_ascii_stl_and_obj_give_the_same_mesh() {
+    let (v, t) = cube();
+    let a = import("cube.stl", &binary_stl(&v, &t)).unwrap();
+    let b = import("cube.stl", &ascii_stl(&v, &t)).unwrap();
+    let c = import("cube.OBJ", &obj(&v, &t)).unwrap();
+    for m in [&a, &b, &c] {
+        assert_eq!(m.vertices_m().len(), 8);
+        assert_eq!(m.triangles().len(), 12);
+        assert!(m.watertight(), "{m:?}");
+        assert!(m.warnings().is_empty(), "{:?}", m.warnings());
+        assert!((m.volume_m3() - 1.0).abs() < 1e-9);
+        assert_eq!(m.exact_kind(), ExactKind::ConvexHull);
+    }
+    assert_eq!(a.vertices_m(), b.vertices_m());
+    assert_eq!(a.triangles(), b.triangles());
+    assert_eq!(a.vertices_m(), c.vertices_m());
+    assert_eq!(a.triangles(), c.triangles());
+}
+
+#[test]
+fn scale_and_offset_place_the_mesh_and_an_inside_out_mesh_is_turned_round() {
+    let (v, t) = cube();
+    let flipped: Vec<[u32; 3]> = t.iter().map(|x| [x[0], x[2], x[1]]).collect();
+    let options = MeshOptions {
+        offset_m: Vec3::new(-0.05, -0.05, 0.0),
+        ..MeshOptions::scaled(0.1)
+    };
+    let m = Mesh::import_bytes("mm.stl", &binary_stl(&v, &flipped), &options).unwrap();
+    let (lo, hi) = m.aabb_m();
+    assert!((lo - Point3::new(-0.05, -0.05, 0.0)).norm() < 1e-6);
+    assert!((hi - Point3::new(0.05, 0.05, 0.1)).norm() < 1e-6);
+    assert!((m.volume_m3() - 1e-3).abs() < 1e-8, "{}", m.volume_m3());
+    assert!(m.contains_point(&Point3::new(0.0, 0.0, 0.05)));
+    assert!(!m.contains_point(&Point3::new(0.0, 0.0, 0.15)));
+}
+
+#[test]
+fn the_cover_contains_the_solid_of_a_concave_mesh() {
+    let (v, t) = torus();
+    let m = import("torus.obj", &obj(&v, &t)).unwrap();
+    assert!(m.watertight());
+    assert_eq!(m.exact_kind(), ExactKind::CoverBoxes);
+    let exact = m.exact_shape();
+    let (lo, hi) = m.aabb_m();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (mut inside, mut outside_in_cover) = (0, 0);
+    for _ in 0..20_000 {
+        let p = Point3::new(
+            rng.random_range(lo.x..hi.x),
+            rng.random_range(lo.y..hi.y),
+            rng.random_range(lo.z..hi.z),
+        );
+        let in_cover = m.cover().iter().any(|b| {
+            (p - b.centre_m)
+                .iter()
+                .zip(b.half_extents_m.iter())
+                .all(|(d, h)| d.abs() <= *h)
+        });
+        let in_exact = exact.contains_point(&wismo_robot::Iso3::identity(), &p);
+        assert_eq!(in_cover, in_exact, "cover and exact shape differ at {p:?}");
+        if m.contains_point(&p) {
+            inside += 1;
+            assert!(in_cover, "{p:?} is inside the torus but not in its cover");
+        } else if in_cover {
+            outside_in_cover += 1;
+            // The cover exceeds the solid by less than a voxel's diagonal.
+            let surface = m.surface_shape().unwrap();
+            let d = surface
+                .distance_to_point(&wismo_robot::Iso3::identity(), &p, true)
+                .abs();
+            assert!(d <= m.voxel_m() * 3f64.sqrt() + 1e-9, "{p:?} is {d} m out");
+        }
+    }
+    assert!(inside > 1000, "{inside}");
+    // The hole stays free: the centre of the torus is not covered.
+    assert!(!exact.contains_point(&wismo_robot::Iso3::identity(), &Point3::origin()));
+    let solid = std::f64::consts::PI * 0.06f64.powi(2) * std::f64::consts::TAU * 0.2;
+    assert!(
+        (m.volume_m3() - solid).abs() < 0.02 * solid,
+        "{}",
+        m.volume_m3()
+    );
+    assert!(outside_in_cover < inside, "{outside_in_cover} vs {inside}");
+    assert!(m.cover().len() < 3000, "{} boxes", m.cover().len());
+}
+
+#[test]
+fn the_same_mesh_gives_the_same_shapes() {
+    let (v, t) = torus();
+    let a = Mesh::from_triangles("a", &v, &t, &MeshOptions::default()).unwrap();
+    let b = Mesh::from_triangles("a", &v, &t, &MeshOptions::default()).unwrap();
+    assert_eq!(a.cover(), b.cover());
+}
+
+#[test]
+fn a_truncated_binary_stl_is_refused_naming_the_file_and_the_reason() {
+    let (v, t) = cube();
+    let mut bytes = binary_stl(&v, &t);
+    bytes.truncate(bytes.len() - 20);
+    let e = import("parts/bracket.stl", &bytes).unwrap_err();
+    assert!(matches!(e, MeshError::Malformed { .. }), "{e:?}");
+    let text = e.to_string();
+    assert!(text.starts_with("parts/bracket.stl: "), "{text}");
+    assert!(text.contains("announces 12 triangles"), "{text}");
+    for short in [
+        &b""[..],
+        b"\x00\x01",
+        b"solid x\n  facet normal 0 0 0\n    outer loop\n",
+    ] {
+        let e = import("short.stl", short).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                MeshError::Malformed { .. } | MeshError::Degenerate { .. }
+            ),
+            "{e:?}"
+        );
+    }
+    let e = import("junk.obj", b"f 1 2 3\nv 0 0 0\n").unwrap_err();
+    assert!(e.to_string().starts_with("junk.obj: "), "{e}");
+    let e = import("part.step", b"ISO-10303-21;").unwrap_err();
+    assert!(matches!(e, MeshError::UnknownFormat { .. }), "{e:?}");
+}
+
+#[test]
+fn zero_area_triangles_are_dropped_and_a_mesh_of_only_those_refused() {
+    let v = vec![
+        Point3::new(0.0, 0.0, 0.0),
+        Point3::new(1.0, 0.0, 0.0),
+        Point3::new(2.0, 0.0, 0.0),
+    ];
+    let t = vec![[0, 1, 2], [0, 0, 1], [2, 2, 2]];
+    let e = import("flat.stl", &binary_stl(&v, &t)).unwrap_err();
+    assert!(
+        matches!(e, MeshError::Degenerate { .. }) && e.to_string().contains("zero area"),
+        "{e}"
+    );
+    // A flat sheet has area but no volume.
+    let v = vec![
+        Point3::new(0.0, 0.0, 0.0),
+        Point3::new(1.0, 0.0, 0.0),
+        Point3::new(0.0, 1.0, 0.0),
+    ];
+    let e = import("sheet.stl", &binary_stl(&v, &[[0, 1, 2], [0, 2, 1]])).unwrap_err();
+    assert!(e.to_string().contains("encloses no volume"), "{e}");
+    // A cube with a sliver: the sliver is dropped with a warning, the cube stays closed.
+    let (mut v, mut t) = cube();
+    v.push(Point3::new(0.5, 0.0, 0.0));
+    t.push([0, 1, 8]);
+    let m = import("sliver.stl", &binary_stl(&v, &t)).unwrap();
+    assert_eq!(m.triangles().len(), 12);
+    assert!(m.watertight());
+    assert!(
+        m.warnings()[0].contains("1 of 13 triangles have zero area"),
+        "{:?}",
+        m.warnings()
+    );
+}
+
+#[test]
+fn too_many_triangles_or_bytes_are_refused() {
+    let n = MAX_MESH_TRIANGLES + 1;
+    let mut bytes = vec![0u8; 80];
+    bytes.extend_from_slice(&(n as u32).to_le_bytes());
+    bytes.resize(84 + 50 * n, 0);
+    let e = import("big.stl", &bytes).unwrap_err();
+    assert_eq!(
+        e,
+        MeshError::TooManyTriangles {
+            file: "big.stl".into(),
+            triangles: n as u64,
+            limit: MAX_MESH_TRIANGLES,
+        }
+    );
+    // A header that claims more than the file holds is refused before anything is read.
+    let mut bytes = vec![0u8; 80];
+    bytes.extend_from_slice(&u32::MAX.to_le_bytes());
+    let e = import("claims.stl", &bytes).unwrap_err();
+    assert!(matches!(e, MeshError::TooManyTriangles { .. }), "{e:?}");
+    let e = import("huge.obj", &vec![b' '; MAX_MESH_BYTES + 1]).unwrap_err();
+    assert!(matches!(e, MeshError::TooLarge { .. }), "{e:?}");
+}
+
+#[test]
+fn an_open_mesh_is_hulled_with_a_warning_or_refused() {
+    let (v, mut t) = cube();
+    t.pop();
+    let bytes = binary_stl(&v, &t);
+    let m = import("open.stl", &bytes).unwrap();
+    assert!(!m.watertight());
+    assert_eq!(m.exact_kind(), ExactKind::ConvexHull);
+    assert!(
+        m.warnings()[0].contains("not watertight"),
+        "{:?}",
+        m.warnings()
+    );
+    assert!(
+        m.warnings()[0].contains("convex hull"),
+        "{:?}",
+        m.warnings()
+    );
+    let refuse = MeshOptions {
+        open: OpenMesh::Refuse,
+        ..MeshOptions::default()
+    };
+    let e = Mesh::import_bytes("open.stl", &bytes, &refuse).unwrap_err();
+    assert!(matches!(e, MeshError::NotWatertight { .. }), "{e:?}");
+    assert!(e.to_string().contains("3 edges"), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// World files and URDFs.
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn world_with(dir: &Path, geometry: &str) -> String {
+    let urdf = repo().join("worlds/robots/manutec_r3.urdf");
+    format!(
+        r#"{{"name": "mesh-cell",
+  "robot": {{"urdf": "{}", "home_joints_rad": [0, 0, 0, 0, 0, 0]}},
+  "classes": [{{"name": "object"}}],
+  "objects": [{{"name": "bracket", "class": "object", "fixed": true, "geometry": {geometry},
+               "placement": {{"type": "world", "position_m": [0.8, 0.2, 0.0]}}}}]}}"#,
+        urdf.display()
+    )
+    .replace("DIR", &dir.display().to_string())
+}
+
+#[test]
+fn a_world_object_may_be_a_mesh_and_its_geometry_bounds_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("parts")).unwrap();
+    let (v, t) = torus();
+    std::fs::write(dir.path().join("parts/ring.stl"), binary_stl(&v, &t)).unwrap();
+    let file = dir.path().join("world.json");
+    let text = world_with(
+        dir.path(),
+        r#"{"mesh": {"file": "parts/ring.stl", "scale": 10000, "offset_m": [0, 0, 600]}}"#,
+    );
+    // Kilometres across: refused by size.
+    let e = World::from_str(&text, &file).unwrap_err();
+    assert_eq!(
+        e.problems[0].json_path, "objects[0].geometry.mesh.scale",
+        "{e}"
+    );
+    assert!(e.problems[0].reason.contains("beyond"), "{e}");
+    let text = world_with(
+        dir.path(),
+        r#"{"mesh": {"file": "parts/ring.stl", "scale": 1.0, "offset_m": [0, 0, 0.06]}}"#,
+    );
+    let w = World::from_str(&text, &file).unwrap();
+    let o = w.object("bracket").unwrap();
+    let mesh = o.mesh.as_ref().unwrap();
+    assert!(mesh.watertight());
+    let Some(Geometry::Box { size_m }) = o.geometry else {
+        panic!("{:?}", o.geometry)
+    };
+    assert!(
+        (size_m - Vec3::new(0.52, 0.52, 0.12)).norm() < 1e-6,
+        "{size_m:?}"
+    );
+    assert!(w.warnings().is_empty());
+    let (pose, shape) = o.collision_shape().unwrap();
+    assert!(shape.as_compound().is_some());
+    assert_eq!(pose, wismo_robot::Iso3::identity());
+}
+
+#[test]
+fn bad_mesh_geometry_names_the_field_file_and_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let (v, t) = cube();
+    let mut truncated = binary_stl(&v, &t);
+    truncated.truncate(100);
+    std::fs::write(dir.path().join("cut.stl"), truncated).unwrap();
+    std::fs::write(dir.path().join("cube.stl"), binary_stl(&v, &t)).unwrap();
+    let file = dir.path().join("world.json");
+    let cases = [
+        (
+            r#"{"mesh": {"file": "missing.stl"}}"#,
+            "objects[0].geometry.mesh.file",
+            "missing.stl: cannot read",
+        ),
+        (
+            r#"{"mesh": {"file": "cut.stl"}}"#,
+            "objects[0].geometry.mesh.file",
+            "cut.stl: not a valid STL file",
+        ),
+        (
+            r#"{"mesh": {"file": "/etc/hostname"}}"#,
+            "objects[0].geometry.mesh.file",
+            "relative to the world file",
+        ),
+        (
+            r#"{"mesh": {"file": "cube.stl", "scale": -1}}"#,
+            "objects[0].geometry.mesh.scale",
+            "positive",
+        ),
+        (
+            r#"{"mesh": {"file": "cube.stl", "offset_m": [0, 0, -0.5]}}"#,
+            "objects[0].geometry.mesh",
+            "below its object's frame",
+        ),
+        (
+            r#"{"mesh": {"file": "cube.stl", "colour": "red"}}"#,
+            "objects[0].geometry.mesh",
+            "unknown field `colour`",
+        ),
+    ];
+    for (geometry, path, reason) in cases {
+        let e = World::from_str(&world_with(dir.path(), geometry), &file).unwrap_err();
+        let p = &e.problems[0];
+        assert!(
+            p.json_path.starts_with(path) && p.reason.contains(reason),
+            "{geometry}: {e}"
+        );
+    }
+    // An open mesh loads with a warning at its object.
+    let (v, mut t) = cube();
+    t.pop();
+    std::fs::write(dir.path().join("open.stl"), binary_stl(&v, &t)).unwrap();
+    let w = World::from_str(
+        &world_with(
+            dir.path(),
+            r#"{"mesh": {"file": "open.stl", "scale": 0.1}}"#,
+        ),
+        &file,
+    )
+    .unwrap();
+    assert_eq!(w.warnings()[0].json_path, "objects[0].geometry.mesh");
+    assert!(w.warnings()[0].reason.contains("not watertight"));
+}
+
+#[test]
+fn a_urdf_link_may_use_a_mesh_and_is_covered_by_its_bounding_box() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = std::fs::read_to_string(repo().join("worlds/robots/manutec_r3.urdf")).unwrap();
+    // Replace the first box of the file by a mesh of the same cube in millimetres.
+    let start = urdf.find("<box size=").expect("a box in the URDF");
+    let end = start + urdf[start..].find("/>").unwrap() + 2;
+    let (v, t) = cube();
+    let shifted: Vec<Point3> = v.iter().map(|p| p - Vec3::repeat(0.5)).collect();
+    std::fs::create_dir(dir.path().join("meshes")).unwrap();
+    std::fs::write(dir.path().join("meshes/link.stl"), binary_stl(&shifted, &t)).unwrap();
+    let mut text = urdf.clone();
+    text.replace_range(
+        start..end,
+        r#"<mesh filename="meshes/link.stl" scale="0.1 0.1 0.1"/>"#,
+    );
+    let path = dir.path().join("arm.urdf");
+    std::fs::write(&path, &text).unwrap();
+    let robot = wismo_robot::Robot::from_urdf_file(&path).unwrap();
+    let boxes = robot
+        .links()
+        .iter()
+        .flat_map(|l| &l.colliders)
+        .filter(|c| {
+            matches!(c.shape, wismo_robot::Shape::Box { half_extents_m }
+                if (half_extents_m - Vec3::repeat(0.05)).norm() < 1e-6)
+        })
+        .count();
+    assert!(boxes >= 1, "the mesh's box is among the colliders");
+
+    let mut missing = urdf.clone();
+    missing.replace_range(start..end, r#"<mesh filename="meshes/none.stl"/>"#);
+    std::fs::write(&path, &missing).unwrap();
+    let e = wismo_robot::Robot::from_urdf_file(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("none.stl: cannot read"), "{e}");
+    let mut package = urdf;
+    package.replace_range(
+        start..end,
+        r#"<mesh filename="package://r3/meshes/a.stl"/>"#,
+    );
+    std::fs::write(&path, &package).unwrap();
+    let e = wismo_robot::Robot::from_urdf_file(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("package://"), "{e}");
+}
