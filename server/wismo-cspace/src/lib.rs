@@ -106,7 +106,7 @@ pub use plan::{CellPath, FnGrid, Forbidden, GridView, PlanError, Planner, Planne
 pub use robot_arm::{ArmModelError, Load};
 pub use scene::{
     CSpaceConfig, GrossPlan, GrossSegment, MotionPlan, PlanTimings, Scene, SceneError, TableInfo,
-    object_obstacle,
+    mesh_obstacle, object_obstacle,
 };
 pub use splice::{ArmState, Splice, SpliceError, SpliceGoal, SpliceOptions, brake_along, splice};
 pub use table::{

@@ -26,7 +26,11 @@ pub struct CSpaceMap {
 
 #[derive(Clone, Debug)]
 struct Layer {
+    /// The obstacle, or for a union of boxes (a mesh's cover) the box that bounds them, whose
+    /// pose places the parts.
     obstacle: BoxObstacle,
+    /// The boxes of a union, in the bounding box's frame (`world_from_box` = `box_from_part`).
+    parts: Option<Arc<[BoxObstacle]>>,
     cells: CellSet,
 }
 
@@ -75,8 +79,42 @@ impl CSpaceMap {
 
     /// Adds (or replaces) the obstacle `name`.
     pub fn add_obstacle(&mut self, name: &str, obstacle: BoxObstacle) {
-        let cells = box_cells(self.table.spec(), &self.base_from_world, &obstacle);
-        let mut set = CellSet::new(self.table.spec());
+        self.add_layer(name, obstacle, None);
+    }
+
+    /// Adds (or replaces) the obstacle `name` as a union of boxes — a mesh's cover
+    /// ([`wismo_robot::Mesh::cover`]) —: `bound` is a box containing them, whose pose places
+    /// them (each part's `world_from_box` is its pose in `bound`'s frame). Every workspace cell
+    /// a part touches is mapped, once. [`CSpaceMap::obstacle`] answers `bound`, and
+    /// [`CSpaceMap::move_obstacle`] moves the parts with it.
+    pub fn add_obstacle_parts(
+        &mut self,
+        name: &str,
+        bound: BoxObstacle,
+        parts: Arc<[BoxObstacle]>,
+    ) {
+        self.add_layer(name, bound, Some(parts));
+    }
+
+    fn add_layer(&mut self, name: &str, obstacle: BoxObstacle, parts: Option<Arc<[BoxObstacle]>>) {
+        let spec = self.table.spec();
+        let cells = match &parts {
+            None => box_cells(spec, &self.base_from_world, &obstacle),
+            Some(parts) => union_cells(
+                spec,
+                parts.iter().map(|p| {
+                    box_cells(
+                        spec,
+                        &self.base_from_world,
+                        &BoxObstacle {
+                            world_from_box: obstacle.world_from_box * p.world_from_box,
+                            half_extents_m: p.half_extents_m,
+                        },
+                    )
+                }),
+            ),
+        };
+        let mut set = CellSet::new(spec);
         self.map_cells(&cells, &mut set);
         let replaced = self
             .layers
@@ -84,6 +122,7 @@ impl CSpaceMap {
                 name.to_owned(),
                 Layer {
                     obstacle,
+                    parts,
                     cells: set,
                 },
             )
@@ -104,7 +143,8 @@ impl CSpaceMap {
             world_from_box,
             ..layer.obstacle
         };
-        self.add_obstacle(name, obstacle);
+        let parts = layer.parts.clone();
+        self.add_layer(name, obstacle, parts);
         true
     }
 
@@ -173,6 +213,44 @@ impl CSpaceMap {
         let spec = self.table.spec();
         self.table.static_reason(spec.row(c.r, c.z), c.phi)
     }
+}
+
+/// The workspace cells of several obstacles, each once, as runs in the order mapping wants
+/// (column by column: radius ascending, then height ascending).
+fn union_cells(spec: &GridSpec, each: impl Iterator<Item = ObstacleCells>) -> ObstacleCells {
+    let n_phi = usize::from(spec.n_phi);
+    // Per touched ring (keyed column-major: radius, then height), which azimuth cells.
+    let mut rings: BTreeMap<(u16, u16), Vec<bool>> = BTreeMap::new();
+    for cells in each {
+        for &(row, start, len) in &cells.runs {
+            let (r, z) = spec.row_rz(row as usize);
+            let phis = rings.entry((r, z)).or_insert_with(|| vec![false; n_phi]);
+            for k in 0..usize::from(len) {
+                phis[(usize::from(start) + k) % n_phi] = true;
+            }
+        }
+    }
+    let mut out = ObstacleCells::default();
+    for ((r, z), phis) in &rings {
+        let row = spec.row(*r, *z) as u32;
+        if phis.iter().all(|p| *p) {
+            out.runs.push((row, 0, spec.n_phi));
+            continue;
+        }
+        let mut k = 0;
+        while k < n_phi {
+            if !phis[k] {
+                k += 1;
+                continue;
+            }
+            let start = k;
+            while k < n_phi && phis[k] {
+                k += 1;
+            }
+            out.runs.push((row, start as u16, (k - start) as u16));
+        }
+    }
+    out
 }
 
 impl GridView for CSpaceMap {

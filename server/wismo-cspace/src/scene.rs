@@ -6,7 +6,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use wismo_robot::{Geometry, Iso3, Joints, KinematicState, Point3, Robot, World, kinematic_state};
+use wismo_robot::{
+    Geometry, Iso3, Joints, KinematicState, Mesh, Object, Point3, Robot, World, kinematic_state,
+};
 
 use crate::arm::ArmModel;
 use crate::attempt::{FineGrids, FineMaps, PlanAttempt, Refusal, grid_words, planner_name};
@@ -367,6 +369,32 @@ pub fn object_obstacle(
     )
 }
 
+/// The bounding box of a mesh placed at `world_from_object` and its cover's boxes in that box's
+/// frame, as the map takes them ([`CSpaceMap::add_obstacle_parts`]).
+pub fn mesh_obstacle(
+    world_from_object: &Iso3,
+    mesh: &Mesh,
+) -> (BoxObstacle, std::sync::Arc<[BoxObstacle]>) {
+    let (lo, hi) = mesh.aabb_m();
+    let centre = nalgebra::center(&lo, &hi);
+    let bound = BoxObstacle {
+        world_from_box: world_from_object * Iso3::translation(centre.x, centre.y, centre.z),
+        half_extents_m: (hi - lo) * 0.5,
+    };
+    let parts = mesh
+        .cover()
+        .iter()
+        .map(|b| {
+            let d = b.centre_m - centre;
+            BoxObstacle {
+                world_from_box: Iso3::translation(d.x, d.y, d.z),
+                half_extents_m: b.half_extents_m,
+            }
+        })
+        .collect();
+    (bound, parts)
+}
+
 impl Scene {
     /// A scene for `robot` with an already loaded table for `arm`'s branch (no obstacles yet).
     pub fn new(robot: Robot, arm: ArmModel, table: Arc<OcmemTable>) -> Self {
@@ -443,9 +471,7 @@ impl Scene {
         let mut scene = Self::with_branches(robot, spaces);
         scene.fine = Arc::new(FineGrids::new(Some(world.dir().to_path_buf())));
         for o in world.objects() {
-            if let Some(g) = &o.geometry {
-                scene.add_object(&o.name, &o.world_from_object, g);
-            }
+            scene.add_world_object(o);
         }
         let stats = stats.unwrap_or_else(|| scene.spaces[0].map.table().stats());
         Ok((
@@ -507,6 +533,36 @@ impl Scene {
             name: name.to_owned(),
             world_from_shape,
             shape,
+        });
+    }
+
+    /// Adds (or replaces) a world object with its modelled pose: its mesh
+    /// ([`Scene::add_mesh`]) if it has one, else its geometry ([`Scene::add_object`]); false
+    /// for an object without either (a hole, a thread).
+    pub fn add_world_object(&mut self, object: &Object) -> bool {
+        match (&object.mesh, &object.geometry) {
+            (Some(mesh), _) => self.add_mesh(&object.name, &object.world_from_object, mesh),
+            (None, Some(g)) => self.add_object(&object.name, &object.world_from_object, g),
+            (None, None) => return false,
+        }
+        true
+    }
+
+    /// Adds (or replaces) a mesh object: every branch's map gets the workspace cells of the
+    /// mesh's cover (boxes containing its solid, [`Mesh::cover`]), the exact check its exact
+    /// shape ([`Mesh::exact_shape`], which contains the solid too). [`Scene::move_obstacle`]
+    /// takes the pose of the mesh's bounding box ([`mesh_obstacle`]).
+    pub fn add_mesh(&mut self, name: &str, world_from_object: &Iso3, mesh: &Mesh) {
+        self.fine_maps.clear();
+        let (bound, parts) = mesh_obstacle(world_from_object, mesh);
+        for s in &mut self.spaces {
+            s.map.add_obstacle_parts(name, bound, parts.clone());
+        }
+        self.exact.retain(|o| o.name != name);
+        self.exact.push(ExactObstacle {
+            name: name.to_owned(),
+            world_from_shape: *world_from_object,
+            shape: mesh.exact_shape().clone(),
         });
     }
 

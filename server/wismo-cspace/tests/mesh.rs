@@ -1,0 +1,300 @@
+//! Mesh obstacles: the conservative claim against the exact mesh (its surface and the solid it
+//! bounds), and a world with a mesh obstacle whose gross motions avoid it and pass the exact
+//! check.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+mod common;
+
+use std::sync::{Arc, OnceLock};
+
+use common::*;
+use nalgebra::{Translation3, UnitQuaternion};
+use parry3d_f64::query;
+use parry3d_f64::shape::SharedShape;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use wismo_cspace::{CSpaceConfig, Cyl, Forbidden, GridView, PlannerKind, Scene};
+use wismo_robot::{Iso3, KinematicState, Mesh, MeshOptions, Point3, World, torus_triangles};
+
+/// A concave mesh (a torus, 4 608 triangles) and a convex one (a tessellated ball).
+fn meshes() -> &'static [Arc<Mesh>; 2] {
+    static M: OnceLock<[Arc<Mesh>; 2]> = OnceLock::new();
+    M.get_or_init(|| {
+        let (v, t) = torus_triangles(0.22, 0.08, 96, 24);
+        let torus = Mesh::from_triangles("torus", &v, &t, &MeshOptions::default()).unwrap();
+        let ball = ball_triangles(0.15, 24, 16);
+        let ball = Mesh::from_triangles("ball", &ball.0, &ball.1, &MeshOptions::default()).unwrap();
+        assert_eq!(ball.exact_kind(), wismo_robot::ExactKind::ConvexHull);
+        assert_eq!(torus.exact_kind(), wismo_robot::ExactKind::CoverBoxes);
+        [Arc::new(torus), Arc::new(ball)]
+    })
+}
+
+/// A UV sphere with poles, outward.
+fn ball_triangles(radius_m: f64, n_lon: u32, n_lat: u32) -> (Vec<Point3>, Vec<[u32; 3]>) {
+    let mut v = vec![
+        Point3::new(0.0, 0.0, radius_m),
+        Point3::new(0.0, 0.0, -radius_m),
+    ];
+    for i in 1..n_lat {
+        let theta = std::f64::consts::PI * f64::from(i) / f64::from(n_lat);
+        for j in 0..n_lon {
+            let phi = std::f64::consts::TAU * f64::from(j) / f64::from(n_lon);
+            v.push(Point3::new(
+                radius_m * theta.sin() * phi.cos(),
+                radius_m * theta.sin() * phi.sin(),
+                radius_m * theta.cos(),
+            ));
+        }
+    }
+    let ring = |i: u32, j: u32| 2 + (i - 1) * n_lon + (j % n_lon);
+    let mut t = Vec::new();
+    for j in 0..n_lon {
+        t.push([0, ring(1, j), ring(1, j + 1)]);
+        t.push([1, ring(n_lat - 1, j + 1), ring(n_lat - 1, j)]);
+        for i in 1..n_lat - 1 {
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i + 1, j),
+                ring(i + 1, j + 1),
+                ring(i, j + 1),
+            );
+            t.push([a, b, c]);
+            t.push([a, c, d]);
+        }
+    }
+    (v, t)
+}
+
+/// The exact distance from a convex robot primitive to a mesh's solid: 0 when it meets the
+/// surface, or lies inside the solid, or holds the solid; else its distance to the surface.
+fn solid_distance_m(
+    mesh: &Mesh,
+    surface: &SharedShape,
+    world_from_mesh: &Iso3,
+    pose: &Iso3,
+    shape: &SharedShape,
+) -> f64 {
+    let d = query::distance(pose, shape.as_ref(), world_from_mesh, surface.as_ref()).unwrap();
+    let centre_in_mesh = world_from_mesh.inverse() * (pose * Point3::origin());
+    let vertex = world_from_mesh * mesh.vertices_m()[0];
+    if mesh.contains_point(&centre_in_mesh) || shape.contains_point(pose, &vertex) {
+        0.0
+    } else {
+        d
+    }
+}
+
+#[test]
+fn every_position_in_a_free_cell_is_padding_clear_of_the_exact_mesh() {
+    let tested = check_mesh_worlds(coarse_table(), 0, cases(40));
+    assert!(tested > 400, "too few positions tested: {tested}");
+}
+
+#[test]
+fn every_position_in_a_free_cell_is_padding_clear_of_the_exact_mesh_at_the_paper_cell_size() {
+    let tested = check_mesh_worlds(paper_table(), 1000, cases(40) / 4);
+    assert!(tested > 100, "too few positions tested: {tested}");
+}
+
+fn check_mesh_worlds(table: Arc<wismo_cspace::OcmemTable>, seed0: u64, n_worlds: usize) -> usize {
+    let surfaces: Vec<SharedShape> = meshes()
+        .iter()
+        .map(|m| m.surface_shape().unwrap())
+        .collect();
+    let mut tested = 0;
+    let mut nearest = f64::INFINITY;
+    for seed in seed0..seed0 + n_worlds as u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(500 + seed);
+        let mut scene = Scene::new(robot().clone(), arm().clone(), table.clone());
+        let mut placed = Vec::new();
+        for k in 0..1 + (seed % 2) as usize {
+            let which = rng.random_range(0..2);
+            let r = rng.random_range(0.55..1.3);
+            let phi = rng.random_range(-3.1..3.1);
+            let z = rng.random_range(0.0..1.2);
+            // Any orientation: the map must not rely on meshes standing upright.
+            let rot = UnitQuaternion::from_euler_angles(
+                rng.random_range(-3.1..3.1),
+                rng.random_range(-1.5..1.5),
+                rng.random_range(-3.1..3.1),
+            );
+            let pose = Iso3::from_parts(
+                Translation3::new(r * f64::cos(phi), r * f64::sin(phi), z),
+                rot,
+            );
+            let name = format!("mesh_{k}");
+            scene.add_mesh(&name, &pose, &meshes()[which]);
+            placed.push((which, pose));
+        }
+        let robot = scene.robot().clone();
+        visit_free_cell_samples(&scene, &mut rng, 12, 9, |c, p: Cyl, yaw, width| {
+            let tool = hand_down_tool(&robot, p, yaw);
+            let q = robot
+                .ik_tool(&tool, KinematicState::default())
+                .unwrap_or_else(|e| panic!("free cell but IK fails at {p:?}: {e}"));
+            for s in robot.placed_shapes(&q, width) {
+                if robot.links()[s.link].parent.is_none() {
+                    continue;
+                }
+                let (shape_from_parry, shape) = s.shape.to_parry();
+                let pose = s.world_from_shape * shape_from_parry;
+                for (which, world_from_mesh) in &placed {
+                    let d = solid_distance_m(
+                        &meshes()[*which],
+                        &surfaces[*which],
+                        world_from_mesh,
+                        &pose,
+                        &shape,
+                    );
+                    nearest = nearest.min(d);
+                    assert!(
+                        d >= PAD_M - 1e-9,
+                        "world {seed}: free cell {c:?} at {p:?}: link {} is {d:.4} m from {}",
+                        robot.links()[s.link].name,
+                        meshes()[*which].source()
+                    );
+                    // The exact check's shape contains the solid: never farther than it (to
+                    // GJK's tolerance, for a hull equal to the mesh).
+                    let exact = scene
+                        .exact_obstacles()
+                        .iter()
+                        .map(|o| {
+                            query::distance(
+                                &pose,
+                                shape.as_ref(),
+                                &o.world_from_shape,
+                                o.shape.as_ref(),
+                            )
+                            .unwrap()
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(exact <= d + 1e-5, "exact shape {exact} vs mesh {d}");
+                }
+            }
+            tested += 1;
+        });
+    }
+    eprintln!("{tested} positions, nearest {nearest:.3} m");
+    tested
+}
+
+#[test]
+fn a_mesh_obstacle_moves_and_goes_with_its_layer() {
+    let mut scene = empty_scene();
+    let pose = Iso3::translation(0.9, 0.0, 0.3);
+    scene.add_mesh("ring", &pose, &meshes()[0]);
+    let before = scene.map().obstacle_layer("ring").unwrap().clone();
+    assert!(before.count() > 0);
+    // Moving the bounding box moves the mesh: the same cells as adding it at the new pose.
+    let bound = *scene.map().obstacle("ring").unwrap();
+    let turn = Iso3::rotation(nalgebra::Vector3::z() * 1.0);
+    assert!(scene.move_obstacle("ring", turn * bound.world_from_box));
+    let mut fresh = empty_scene();
+    fresh.add_mesh("ring", &(turn * pose), &meshes()[0]);
+    assert_eq!(
+        scene.map().obstacle_layer("ring"),
+        fresh.map().obstacle_layer("ring")
+    );
+    let (a, b) = (
+        &scene.exact_obstacles()[0].world_from_shape,
+        &fresh.exact_obstacles()[0].world_from_shape,
+    );
+    assert!((a.translation.vector - b.translation.vector).norm() < 1e-9);
+    assert!(scene.remove_obstacle("ring"));
+    assert_eq!(scene.map().forbidden(), empty_scene().map().forbidden());
+}
+
+/// A world whose only obstacle is a torus (from an STL file) between two tool poses.
+fn ring_world(dir: &std::path::Path) -> World {
+    let (v, t) = torus_triangles(0.25, 0.12, 128, 48);
+    let mut stl = vec![0u8; 80];
+    stl.extend_from_slice(&(t.len() as u32).to_le_bytes());
+    for tri in &t {
+        stl.extend_from_slice(&[0u8; 12]);
+        for i in tri {
+            let p = v[*i as usize];
+            for x in [p.x, p.y, p.z] {
+                stl.extend_from_slice(&((x * 1000.0) as f32).to_le_bytes());
+            }
+        }
+        stl.extend_from_slice(&[0u8; 2]);
+    }
+    std::fs::create_dir_all(dir.join("parts")).unwrap();
+    std::fs::write(dir.join("parts/ring.stl"), stl).unwrap();
+    let urdf = worlds_dir().join("robots/manutec_r3.urdf");
+    let text = format!(
+        r#"{{"name": "ring-cell",
+  "robot": {{"urdf": "{}", "home_joints_rad": [0, 0, 0, 0, 0, 0]}},
+  "classes": [{{"name": "object"}}],
+  "objects": [
+    {{"name": "ring", "class": "object", "fixed": true,
+      "geometry": {{"mesh": {{"file": "parts/ring.stl", "scale": 0.001, "offset_m": [0, 0, 0.52]}}}},
+      "placement": {{"type": "world", "position_m": [1.0, 0.0, 0.0]}}}}]}}"#,
+        urdf.display()
+    );
+    let file = dir.join("world.json");
+    std::fs::write(&file, text).unwrap();
+    World::load(&file).unwrap()
+}
+
+#[test]
+fn a_gross_motion_past_a_mesh_obstacle_avoids_it_and_is_exactly_free() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = ring_world(dir.path());
+    let ring = world.object("ring").unwrap();
+    assert_eq!(ring.mesh.as_ref().unwrap().triangles().len(), 12_288);
+    let _ = wismo_cspace::OcmemTable::set_cache_dir(
+        std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ocmem"),
+    );
+    let (mut scene, _) = Scene::from_world(&world, &CSpaceConfig::default(), false).unwrap();
+    assert!(scene.map().obstacle_layer("ring").unwrap().count() > 0);
+    // The ring (a torus of 0.37 m outer radius, 0.52 m up to 0.64 m) stands across the line
+    // between the two tool poses.
+    let from = hand_down_tool(scene.robot(), Cyl::from_xyz([1.0, -0.6, 0.75]), 0.0);
+    let to = hand_down_tool(scene.robot(), Cyl::from_xyz([1.0, 0.6, 0.75]), 0.0);
+    let spec = *scene.spec();
+    let blocked = (0..=20).any(|k| {
+        let s = f64::from(k) / 20.0;
+        let p = from.translation.vector * (1.0 - s) + to.translation.vector * s;
+        let w = p + nalgebra::Vector3::new(0.0, 0.0, 0.25);
+        spec.ccell_at(Cyl::from_xyz([w.x, w.y, w.z])).is_some_and(
+            |c| matches!(scene.map().explain(c), Some(Forbidden::Obstacles(n)) if n == ["ring"]),
+        )
+    });
+    assert!(blocked, "the straight way crosses the ring's cells");
+    let plan = scene.plan_tool(&from, &to, PlannerKind::Minpot).unwrap();
+    assert!(plan.exact.is_free(), "{:?}", plan.exact.hits);
+    for c in &plan.path.cells {
+        assert!(scene.map().is_free(*c) || plan.escape.is_some() || plan.approach.is_some());
+    }
+    // Against the exact mesh too, at every sample of the trajectory.
+    let mesh = ring.mesh.as_ref().unwrap();
+    let surface = mesh.surface_shape().unwrap();
+    let robot = scene.robot().clone();
+    let mut least = f64::INFINITY;
+    for q in &plan.trajectory.q_rad {
+        for s in robot.placed_shapes(q, 0.0) {
+            let (shape_from_parry, shape) = s.shape.to_parry();
+            let pose = s.world_from_shape * shape_from_parry;
+            least = least.min(solid_distance_m(
+                mesh,
+                &surface,
+                &ring.world_from_object,
+                &pose,
+                &shape,
+            ));
+        }
+    }
+    assert!(
+        least >= plan.exact.min_clearance_m - 1e-9,
+        "{least} vs {}",
+        plan.exact.min_clearance_m
+    );
+    assert!(least > 0.0);
+    eprintln!(
+        "planned {} cells, {:.3} m of waypoints, least clearance to the mesh {least:.3} m",
+        plan.path.cells.len(),
+        plan.waypoint_length_m
+    );
+}
