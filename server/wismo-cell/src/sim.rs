@@ -13,7 +13,7 @@ use wismo_cspace::{
 };
 use wismo_robot::math::rot_z;
 use wismo_robot::{
-    Geometry, Iso3, Joints, KinematicState, Point3, Value, Vec3, World, kinematic_state,
+    Geometry, Iso3, Joints, KinematicState, Point3, SharedMesh, Value, Vec3, World, kinematic_state,
 };
 
 use crate::action::{
@@ -154,7 +154,10 @@ pub enum ObstacleChange {
 struct Body {
     name: String,
     world_from_object: Iso3,
+    /// For a mesh object, the box about its z axis that contains the mesh.
     geometry: Geometry,
+    /// A CAD part's mesh: its exact shape is the body's (contacts, checks, the c-space).
+    mesh: Option<SharedMesh>,
     mass_kg: f64,
     movable: bool,
     slippery: bool,
@@ -164,8 +167,16 @@ struct Body {
 
 impl Body {
     fn parry(&self) -> (Iso3, SharedShape) {
-        let (object_from_parry, shape) = self.geometry.to_parry();
+        let (object_from_parry, shape) = self.local_parry();
         (self.world_from_object * object_from_parry, shape)
+    }
+
+    /// The parry shape in the object frame: the mesh's exact shape, else the geometry's.
+    fn local_parry(&self) -> (Iso3, SharedShape) {
+        match &self.mesh {
+            Some(mesh) => (Iso3::identity(), mesh.exact_shape().clone()),
+            None => self.geometry.to_parry(),
+        }
     }
 
     fn radius_m(&self) -> f64 {
@@ -421,6 +432,7 @@ impl SimulatedCell {
                     name: o.name.clone(),
                     world_from_object: o.world_from_object,
                     geometry,
+                    mesh: o.mesh.clone(),
                     mass_kg: o.mass_kg,
                     movable: !o.fixed,
                     slippery: false,
@@ -541,6 +553,7 @@ impl SimulatedCell {
                     name,
                     world_from_object,
                     geometry: Geometry::Box { size_m },
+                    mesh: None,
                     mass_kg: 0.0,
                     movable: false,
                     slippery: false,
@@ -969,7 +982,7 @@ impl SimulatedCell {
                     );
                     continue;
                 }
-                let (object_from_parry, hs) = held.geometry.to_parry();
+                let (object_from_parry, hs) = held.local_parry();
                 let hp = held_pose * object_from_parry;
                 if let Ok(Some(c)) = query::contact(&hp, hs.as_ref(), &pose, shape.as_ref(), 0.0) {
                     add(&body.name, -c.dist, c.normal1.into_inner(), c.point1);
@@ -1526,10 +1539,13 @@ impl SimulatedCell {
         let b = &mut self.bodies[h.body];
         b.world_from_object = settled;
         if b.modelled {
-            let (name, geometry) = (b.name.clone(), b.geometry);
-            self.free_scene.add_object(&name, &settled, &geometry);
-            for scene in &mut self.loaded_scenes {
-                scene.add_object(&name, &settled, &geometry);
+            let (name, geometry, mesh) = (b.name.clone(), b.geometry, b.mesh.clone());
+            let scenes = std::iter::once(&mut self.free_scene).chain(&mut self.loaded_scenes);
+            for scene in scenes {
+                match &mesh {
+                    Some(mesh) => scene.add_mesh(&name, &settled, mesh),
+                    None => scene.add_object(&name, &settled, &geometry),
+                }
             }
         }
     }
@@ -1692,6 +1708,7 @@ fn user_box(name: &str, size_m: Vec3, centre_m: Point3) -> Body {
         name: name.to_owned(),
         world_from_object: Iso3::translation(centre_m.x, centre_m.y, centre_m.z - 0.5 * size_m.z),
         geometry: Geometry::Box { size_m },
+        mesh: None,
         mass_kg: 0.0,
         movable: false,
         slippery: false,

@@ -7,7 +7,7 @@
 //!   `world/robot/<link>/collision/<i>` with a static `link_from_shape` transform.
 //! - `robot/joints_rad` (six series) and `robot/gripper_width_m`: scalar plots.
 //! - `world/objects/<name>`: one entity per modelled object with `world_from_object`; its shapes
-//!   are children `…/shape/<i>`.
+//!   are children `…/shape/<i>`, or for a CAD part its triangle mesh `…/mesh` (a `Mesh3D`).
 //!
 //! Flat link entities (all relative to `world`) keep the layout independent of the URDF tree;
 //! the kinematics stays in the robot crate.
@@ -19,7 +19,7 @@ use rerun::RecordingStream;
 use crate::VizError;
 use crate::recording::Recording;
 use wismo_robot::math::{Iso3, f32x3, quat_xyzw_f32};
-use wismo_robot::{Collider, Joints, Robot, Shape};
+use wismo_robot::{Collider, Joints, Mesh, Robot, Shape, SharedMesh};
 
 /// One modelled object of the work cell, as the viewer draws it.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,6 +32,9 @@ pub struct ObjectScene {
     pub world_from_object: Iso3,
     /// Geometry in the object frame.
     pub shapes: Vec<Collider>,
+    /// The CAD mesh of a mesh object (`Object::mesh`), object frame: drawn instead of `shapes`
+    /// (which are then only its bounding box).
+    pub mesh: Option<SharedMesh>,
 }
 
 /// Everything static about the cell: the robot model (links, collision shapes, kinematics) and
@@ -116,6 +119,10 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
             let path = format!("world/objects/{}", object.name);
             r.log(path.as_str(), &transform(&object.world_from_object))?;
             let color = class_color(&object.class);
+            if let Some(mesh) = &object.mesh {
+                r.log_static(format!("{path}/mesh"), &mesh3d(mesh, color))?;
+                continue;
+            }
             for (i, collider) in object.shapes.iter().enumerate() {
                 let label = (i == 0).then_some(object.name.as_str());
                 log_shape(r, &format!("{path}/shape/{i}"), collider, color, label)?;
@@ -166,6 +173,30 @@ fn class_color(class: &str) -> [u8; 4] {
         h = h.wrapping_mul(0x0100_0193);
     }
     PALETTE[h as usize % PALETTE.len()]
+}
+
+/// A mesh as Rerun draws it: its triangles with area-weighted vertex normals (smooth shading
+/// of tessellated curves; CAD edges stay visible where the vertices are not shared).
+fn mesh3d(mesh: &Mesh, color: [u8; 4]) -> rerun::Mesh3D {
+    let vertices = mesh.vertices_m();
+    let mut normals = vec![wismo_robot::Vec3::zeros(); vertices.len()];
+    for t in mesh.triangles() {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        // The cross product's length is twice the area: larger triangles weigh more.
+        let n = (b - a).cross(&(c - a));
+        for i in t {
+            normals[*i as usize] += n;
+        }
+    }
+    let [r, g, b, a] = color;
+    rerun::Mesh3D::new(vertices.iter().map(wismo_robot::math::point_f32x3))
+        .with_triangle_indices(mesh.triangles().iter().copied())
+        .with_vertex_normals(
+            normals
+                .iter()
+                .map(|n| f32x3(&n.try_normalize(0.0).unwrap_or_else(wismo_robot::Vec3::z))),
+        )
+        .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(r, g, b, a))
 }
 
 fn log_shape(

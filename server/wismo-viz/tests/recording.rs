@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
-use wismo_robot::{Collider, Iso3, Robot, Shape, Vec3};
+use wismo_robot::{Collider, Iso3, Mesh, MeshOptions, Robot, Shape, Vec3, torus_triangles};
 use wismo_viz::{GrpcConfig, ObjectScene, Viz, VizCommand, VizConfig, VizError, WorldScene};
 
 fn robot() -> Arc<Robot> {
@@ -31,6 +31,7 @@ fn scene() -> WorldScene {
                 },
                 link_from_shape: Iso3::identity(),
             }],
+            mesh: None,
         }],
         floor_half_extents_m: [2.0, 2.0],
     }
@@ -60,7 +61,22 @@ fn records_the_world_and_arm_states_to_an_rrd() {
         recording_path: Some(path.clone()),
     })
     .unwrap();
-    let scene = scene();
+    let mut scene = scene();
+    // A CAD part: drawn as its mesh, not as its bounding box.
+    let (v, t) = torus_triangles(0.1, 0.03, 24, 12);
+    let ring = Mesh::from_triangles("ring.stl", &v, &t, &MeshOptions::default()).unwrap();
+    scene.objects.push(ObjectScene {
+        name: "ring_1".to_owned(),
+        class: "part".to_owned(),
+        world_from_object: Iso3::translation(0.8, 0.3, 0.03),
+        shapes: vec![Collider {
+            shape: Shape::Box {
+                half_extents_m: Vec3::new(0.13, 0.13, 0.03),
+            },
+            link_from_shape: Iso3::translation(0.0, 0.0, 0.03),
+        }],
+        mesh: Some(Arc::new(ring)),
+    });
     let home = scene.robot.home();
     viz.send(VizCommand::LogWorld(Arc::new(scene)));
     let mut q = home;
@@ -83,6 +99,8 @@ fn records_the_world_and_arm_states_to_an_rrd() {
         "/world/robot/jaw_left",
         "/world/objects/box_1",
         "/world/objects/box_1/shape/0",
+        "/world/objects/ring_1",
+        "/world/objects/ring_1/mesh",
         "/robot/gripper_width_m",
         "/robot/joints_rad",
     ] {
@@ -91,6 +109,10 @@ fn records_the_world_and_arm_states_to_an_rrd() {
             "{expected} missing from {paths:?}"
         );
     }
+    assert!(
+        !paths.contains("/world/objects/ring_1/shape/0"),
+        "{paths:?}"
+    );
 }
 
 #[test]

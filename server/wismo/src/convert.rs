@@ -45,6 +45,7 @@ pub(crate) fn scene_from_world(world: &World) -> WorldScene {
             class: o.class.clone(),
             world_from_object: o.world_from_object,
             shapes: o.geometry.iter().map(collider_of).collect(),
+            mesh: o.mesh.clone(),
         })
         .collect();
     // The floor reaches half a metre past the farthest object, and at least 1.5 m.

@@ -42,6 +42,7 @@ pub fn scene() -> WorldScene {
                 },
                 link_from_shape: Iso3::identity(),
             }],
+            mesh: None,
         }],
         floor_half_extents_m: [2.0, 2.0],
     }
