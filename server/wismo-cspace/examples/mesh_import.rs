@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use wismo_cspace::{ArmModel, Cyl, GridView, OcmemTable, PlannerKind, Scene};
 use wismo_robot::math::hand_down;
-use wismo_robot::{Iso3, Mesh, MeshOptions, Point3, Robot, torus_triangles};
+use wismo_robot::{Iso3, Mesh, MeshOptions, Point3, Robot, sphere_triangles, torus_triangles};
 
 fn median(mut d: Vec<Duration>) -> Duration {
     d.sort();
@@ -35,7 +35,10 @@ fn ms(d: Duration) -> f64 {
 }
 
 fn main() {
-    let args: Vec<u32> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let args: Vec<u32> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
     let (n_major, n_minor) = (
         args.first().copied().unwrap_or(500),
         args.get(1).copied().unwrap_or(100),
@@ -68,7 +71,7 @@ fn main() {
     }
     ascii.push_str("endsolid torus\n");
     let options = MeshOptions {
-        offset_m: wismo_robot::Vec3::new(0.0, 0.0, 0.1),
+        offset_m: wismo_robot::Vec3::new(0.0, 0.0, 0.45),
         ..MeshOptions::scaled(0.001)
     };
     println!(
@@ -89,12 +92,30 @@ fn main() {
     let (t_obj, _) = time(runs, || {
         Mesh::import_bytes("torus.obj", obj.as_bytes(), &options).unwrap()
     });
+    // The same triangles already welded: what the checks, the hull and the cover take.
+    let (t_shapes, _) = time(runs, || {
+        Mesh::from_triangles("torus", &v, &t, &options).unwrap()
+    });
+    // A convex part of as many triangles: its solid is its hull, which the import computes.
+    let (sv, st) = sphere_triangles(150.0, 500, 101);
+    let (t_sphere, sphere) = time(runs, || {
+        Mesh::from_triangles("sphere", &sv, &st, &options).unwrap()
+    });
     println!(
         "import (parse, weld, checks, hull, voxel cover; median of {runs}): binary STL {:.0} ms, \
-         ASCII STL {:.0} ms, OBJ {:.0} ms",
+         ASCII STL {:.0} ms, OBJ {:.0} ms; of which checks and cover {:.0} ms; a convex sphere of \
+         {} triangles (checks, hull, cover): {:.0} ms, exact shape {:?} with {} hull vertices",
         ms(t_bin),
         ms(t_ascii),
-        ms(t_obj)
+        ms(t_obj),
+        ms(t_shapes),
+        st.len(),
+        ms(t_sphere),
+        sphere.exact_kind(),
+        sphere
+            .exact_shape()
+            .as_convex_polyhedron()
+            .map_or(0, |c| c.points().len())
     );
     let compound_parts = mesh
         .exact_shape()
@@ -124,7 +145,8 @@ fn main() {
     let cache = std::env::temp_dir().join("wismo-mesh-import-bench");
     let (table, _) = OcmemTable::load_or_build(&cache, &arm, spec, 0.02, false).unwrap();
     let mut scene = Scene::new(robot.clone(), arm, Arc::new(table));
-    let world_from_object = Iso3::translation(1.0, 0.0, 0.0);
+    // The ring hangs at the tool's height across the way between the two poses below.
+    let world_from_object = Iso3::translation(0.8, 0.0, 0.0);
     let (t_map, ()) = time(21, || scene.add_mesh("torus", &world_from_object, &mesh));
     let layer = scene.map().obstacle_layer("torus").unwrap().count();
     let cells = wismo_cspace::mesh_obstacle(&world_from_object, &mesh);
@@ -141,10 +163,45 @@ fn main() {
         Iso3::from_parts(Point3::new(x, y, z).coords.into(), rot)
     };
     let plan = scene
-        .plan_tool(&tool(1.0, -0.7, 0.5), &tool(1.0, 0.7, 0.5), PlannerKind::Minpot)
+        .plan_tool(
+            &tool(0.8, -0.65, 0.45),
+            &tool(0.8, 0.65, 0.45),
+            PlannerKind::Minpot,
+        )
         .unwrap();
     assert!(plan.exact.is_free(), "{:?}", plan.exact.hits);
     let (t_exact, report) = time(21, || scene.exact_check(&plan.trajectory));
+    let (t_plan, p2) = time(21, || {
+        scene
+            .plan_tool(
+                &tool(0.8, -0.65, 0.45),
+                &tool(0.8, 0.65, 0.45),
+                PlannerKind::Minpot,
+            )
+            .unwrap()
+    });
+    println!(
+        "the next plan alone (median of 21): {:.2} ms ({}; ends {:.2} ms, search {:.3} ms, \
+         exact check {:.2} ms)",
+        ms(t_plan),
+        p2.answered_by(),
+        p2.timings.ends_s * 1e3,
+        p2.timings.search_s * 1e3,
+        p2.timings.exact_s * 1e3
+    );
+    // An edit: the mesh put in again (removed, added), then the next plan, which avoids it.
+    let (t_edit, replanned) = time(21, || {
+        scene.remove_obstacle("torus");
+        scene.add_mesh("torus", &world_from_object, &mesh);
+        scene
+            .plan_tool(
+                &tool(0.8, -0.65, 0.45),
+                &tool(0.8, 0.65, 0.45),
+                PlannerKind::Minpot,
+            )
+            .unwrap()
+    });
+    assert!(replanned.exact.is_free());
     println!(
         "gross motion past it: {} cells, {:.2} s trajectory; exact check (median of 21) \
          {:.3} ms, {} configurations, least clearance {:.3} m, free {}",
@@ -154,6 +211,11 @@ fn main() {
         report.configurations,
         report.min_clearance_m,
         report.is_free()
+    );
+    println!(
+        "edit → scene updated → next plan avoids it (remove + add_mesh + plan_tool with its exact \
+         check, median of 21): {:.2} ms",
+        ms(t_edit)
     );
     assert!(plan.path.cells.iter().all(|c| scene.map().is_free(*c)) || plan.escape.is_some());
 }

@@ -21,6 +21,9 @@
 //!   joint limits, floor, pedestal, self-collision).
 //! - **C-space map** ([`CSpaceMap`]): the static mask plus one layer per named obstacle,
 //!   `C(O) = ∪ V_a(e_i)`; obstacles are added, moved and removed at run time.
+//!   A CAD mesh is one obstacle made of the boxes that cover its solid
+//!   ([`CSpaceMap::add_obstacle_parts`], [`Scene::add_mesh`]); its exact shape contains the
+//!   solid too, so both the map and the exact check stay conservative for meshes.
 //! - **Planners** ([`Planner`]): MINPOT as in the paper (field values are metres of wrist travel,
 //!   so the descent prefers short sweeps), a refined MINPOT that keeps growing the field until no
 //!   later φ-expansion can arrive cheaper, and an optimal A* reference, all over a [`GridView`]

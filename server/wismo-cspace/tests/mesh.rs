@@ -14,7 +14,9 @@ use parry3d_f64::shape::SharedShape;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wismo_cspace::{CSpaceConfig, Cyl, Forbidden, GridView, PlannerKind, Scene};
-use wismo_robot::{Iso3, KinematicState, Mesh, MeshOptions, Point3, World, torus_triangles};
+use wismo_robot::{
+    Iso3, KinematicState, Mesh, MeshOptions, Point3, World, sphere_triangles, torus_triangles,
+};
 
 /// A concave mesh (a torus, 4 608 triangles) and a convex one (a tessellated ball).
 fn meshes() -> &'static [Arc<Mesh>; 2] {
@@ -22,48 +24,12 @@ fn meshes() -> &'static [Arc<Mesh>; 2] {
     M.get_or_init(|| {
         let (v, t) = torus_triangles(0.22, 0.08, 96, 24);
         let torus = Mesh::from_triangles("torus", &v, &t, &MeshOptions::default()).unwrap();
-        let ball = ball_triangles(0.15, 24, 16);
+        let ball = sphere_triangles(0.15, 24, 16);
         let ball = Mesh::from_triangles("ball", &ball.0, &ball.1, &MeshOptions::default()).unwrap();
         assert_eq!(ball.exact_kind(), wismo_robot::ExactKind::ConvexHull);
         assert_eq!(torus.exact_kind(), wismo_robot::ExactKind::CoverBoxes);
         [Arc::new(torus), Arc::new(ball)]
     })
-}
-
-/// A UV sphere with poles, outward.
-fn ball_triangles(radius_m: f64, n_lon: u32, n_lat: u32) -> (Vec<Point3>, Vec<[u32; 3]>) {
-    let mut v = vec![
-        Point3::new(0.0, 0.0, radius_m),
-        Point3::new(0.0, 0.0, -radius_m),
-    ];
-    for i in 1..n_lat {
-        let theta = std::f64::consts::PI * f64::from(i) / f64::from(n_lat);
-        for j in 0..n_lon {
-            let phi = std::f64::consts::TAU * f64::from(j) / f64::from(n_lon);
-            v.push(Point3::new(
-                radius_m * theta.sin() * phi.cos(),
-                radius_m * theta.sin() * phi.sin(),
-                radius_m * theta.cos(),
-            ));
-        }
-    }
-    let ring = |i: u32, j: u32| 2 + (i - 1) * n_lon + (j % n_lon);
-    let mut t = Vec::new();
-    for j in 0..n_lon {
-        t.push([0, ring(1, j), ring(1, j + 1)]);
-        t.push([1, ring(n_lat - 1, j + 1), ring(n_lat - 1, j)]);
-        for i in 1..n_lat - 1 {
-            let (a, b, c, d) = (
-                ring(i, j),
-                ring(i + 1, j),
-                ring(i + 1, j + 1),
-                ring(i, j + 1),
-            );
-            t.push([a, b, c]);
-            t.push([a, c, d]);
-        }
-    }
-    (v, t)
 }
 
 /// The exact distance from a convex robot primitive to a mesh's solid: 0 when it meets the

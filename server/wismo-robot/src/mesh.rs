@@ -238,23 +238,54 @@ impl PartialEq for Mesh {
 }
 
 impl Mesh {
-    /// Reads a mesh file (format from the extension), at most [`MAX_MESH_BYTES`].
+    /// Reads a mesh file (format from the extension), at most [`MAX_MESH_BYTES`]; errors and
+    /// [`Mesh::source`] name the path.
     pub fn import_file(path: &Path, options: &MeshOptions) -> Result<Mesh, MeshError> {
-        let name = path.display().to_string();
+        Mesh::import_file_as(path, &path.display().to_string(), options)
+    }
+
+    /// Like [`Mesh::import_file`], with errors and [`Mesh::source`] naming the file as `name`
+    /// (e.g. as a world document wrote it, so that no server path reaches an answer). Only a
+    /// regular file is read, and never more than [`MAX_MESH_BYTES`] of it.
+    pub fn import_file_as(
+        path: &Path,
+        name: &str,
+        options: &MeshOptions,
+    ) -> Result<Mesh, MeshError> {
+        use std::io::Read;
         let io = |e: std::io::Error| MeshError::Io {
-            file: name.clone(),
+            file: name.to_owned(),
             reason: e.to_string(),
         };
-        let len = std::fs::metadata(path).map_err(io)?.len();
-        if len > MAX_MESH_BYTES as u64 {
-            return Err(MeshError::TooLarge {
-                file: name,
-                bytes: len,
-                limit: MAX_MESH_BYTES,
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(MeshError::Io {
+                file: name.to_owned(),
+                reason: "not a regular file".into(),
             });
         }
-        let bytes = std::fs::read(path).map_err(io)?;
-        Mesh::import_bytes(&name, &bytes, options)
+        let too_large = |bytes: u64| MeshError::TooLarge {
+            file: name.to_owned(),
+            bytes,
+            limit: MAX_MESH_BYTES,
+        };
+        if meta.len() > MAX_MESH_BYTES as u64 {
+            return Err(too_large(meta.len()));
+        }
+        // The size may change between the look and the read: never read more than the limit.
+        let mut bytes = Vec::with_capacity(meta.len() as usize);
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_MESH_BYTES as u64 + 1).read_to_end(&mut bytes))
+            .map_err(io)?;
+        if bytes.len() > MAX_MESH_BYTES {
+            return Err(too_large(bytes.len() as u64));
+        }
+        let format = MeshFormat::from_name(name)
+            .or_else(|| MeshFormat::from_name(&path.to_string_lossy()))
+            .ok_or_else(|| MeshError::UnknownFormat {
+                file: name.to_owned(),
+            })?;
+        Mesh::import_bytes_as(name, &bytes, format, options)
     }
 
     /// Reads a mesh from bytes (an upload); `name` gives the format by its extension and names
@@ -435,6 +466,44 @@ pub fn torus_triangles(
         }
     }
     (vertices, triangles)
+}
+
+/// A closed UV sphere about the origin (`n_lon` meridians, `n_lat` bands, poles at ±z) with
+/// `2 · n_lon · (n_lat − 1)` triangles, outward: a convex test and benchmark shape.
+pub fn sphere_triangles(radius_m: f64, n_lon: u32, n_lat: u32) -> (Vec<Point3>, Vec<[u32; 3]>) {
+    let n_lat = n_lat.max(2);
+    let mut v = vec![
+        Point3::new(0.0, 0.0, radius_m),
+        Point3::new(0.0, 0.0, -radius_m),
+    ];
+    for i in 1..n_lat {
+        let theta = std::f64::consts::PI * f64::from(i) / f64::from(n_lat);
+        for j in 0..n_lon {
+            let phi = std::f64::consts::TAU * f64::from(j) / f64::from(n_lon);
+            v.push(Point3::new(
+                radius_m * theta.sin() * phi.cos(),
+                radius_m * theta.sin() * phi.sin(),
+                radius_m * theta.cos(),
+            ));
+        }
+    }
+    let ring = |i: u32, j: u32| 2 + (i - 1) * n_lon + (j % n_lon);
+    let mut t = Vec::new();
+    for j in 0..n_lon {
+        t.push([0, ring(1, j), ring(1, j + 1)]);
+        t.push([1, ring(n_lat - 1, j + 1), ring(n_lat - 1, j)]);
+        for i in 1..n_lat - 1 {
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i + 1, j),
+                ring(i + 1, j + 1),
+                ring(i, j + 1),
+            );
+            t.push([a, b, c]);
+            t.push([a, c, d]);
+        }
+    }
+    (v, t)
 }
 
 /// A shared mesh, as objects hold it.
@@ -738,31 +807,36 @@ fn build(name: &str, raw: RawMesh, options: &MeshOptions) -> Result<Mesh, MeshEr
     let vertices_m = kept;
     let aabb_m = bounds(&vertices_m);
 
-    let hull = parry3d_f64::transformation::try_convex_hull(&vertices_m)
-        .ok()
-        .filter(|(_, idx)| !idx.is_empty());
-    let hull_volume = hull
-        .as_ref()
-        .map_or(0.0, |(v, idx)| signed_volume(v, idx).abs());
     let extent = aabb_m.1 - aabb_m.0;
-    let flat = hull_volume <= 1e-9 * extent.x.max(extent.y).max(extent.z).powi(3);
-    let Some((hull_vertices, hull_indices)) = hull.filter(|_| !flat) else {
-        return Err(degenerate(
+    let longest = extent.x.max(extent.y).max(extent.z);
+    let flat = |volume_m3: f64| volume_m3.abs() <= 1e-9 * longest.powi(3);
+    let no_volume = || {
+        degenerate(
             "the triangles lie in one plane (or on one line): the mesh encloses no volume".into(),
-        ));
+        )
+    };
+    let hull_of = |points: &[Point3]| {
+        parry3d_f64::transformation::try_convex_hull(points)
+            .ok()
+            .filter(|(_, idx)| !idx.is_empty())
     };
 
     let open = open_edges(&triangles);
     let watertight = open == 0;
     let mut volume_m3 = signed_volume(&vertices_m, &triangles);
-    if watertight && volume_m3 < 0.0 {
-        // Inside out (clockwise triangles): turn every triangle round.
-        for t in &mut triangles {
-            t.swap(1, 2);
+    // The hull, where it is needed: for an open surface (it stands in for the solid) and for
+    // a closed one whose every edge is convex (then the solid is its hull, unless the surface
+    // has several parts). The hull of 50 000 points takes most of an import's time, so a
+    // concave solid is not hulled at all.
+    let mut hull = None;
+    let exact_kind = if !watertight {
+        let Some(h) = hull_of(&vertices_m) else {
+            return Err(no_volume());
+        };
+        let hull_volume = signed_volume(&h.0, &h.1).abs();
+        if flat(hull_volume) {
+            return Err(no_volume());
         }
-        volume_m3 = -volume_m3;
-    }
-    let (solid_vertices, solid_triangles, exact_kind) = if !watertight {
         if options.open == OpenMesh::Refuse {
             return Err(MeshError::NotWatertight {
                 file: name.to_owned(),
@@ -775,40 +849,64 @@ fn build(name: &str, raw: RawMesh, options: &MeshOptions) -> Result<Mesh, MeshEr
              exact check"
         ));
         volume_m3 = hull_volume;
-        (
-            hull_vertices.clone(),
-            hull_indices.clone(),
-            ExactKind::ConvexHull,
-        )
-    } else if volume_m3 >= hull_volume * (1.0 - 1e-3) {
-        (vertices_m.clone(), triangles.clone(), ExactKind::ConvexHull)
+        hull = Some(h);
+        ExactKind::ConvexHull
     } else {
-        (vertices_m.clone(), triangles.clone(), ExactKind::CoverBoxes)
+        if volume_m3 < 0.0 {
+            // Inside out (clockwise triangles): turn every triangle round.
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+            volume_m3 = -volume_m3;
+        }
+        if flat(volume_m3) {
+            return Err(no_volume());
+        }
+        let convex = edges_convex(&vertices_m, &triangles, longest)
+            .then(|| hull_of(&vertices_m))
+            .flatten()
+            .filter(|h| volume_m3 >= signed_volume(&h.0, &h.1).abs() * (1.0 - 1e-3));
+        match convex {
+            Some(h) => {
+                hull = Some(h);
+                ExactKind::ConvexHull
+            }
+            None => ExactKind::CoverBoxes,
+        }
+    };
+    let (solid_vertices, solid_triangles) = match (&hull, watertight) {
+        (Some(h), false) => (h.0.clone(), h.1.clone()),
+        _ => (vertices_m.clone(), triangles.clone()),
     };
 
-    let longest = extent.x.max(extent.y).max(extent.z);
-    let voxel_m = (longest / VOXELS_PER_LONGEST_SIDE)
+    let mut voxel_m = (longest / VOXELS_PER_LONGEST_SIDE)
         .clamp(MIN_VOXEL_M, MAX_VOXEL_M)
         .max(longest / MAX_VOXELS_PER_AXIS);
-    let cover = crate::mesh_cover::cover_boxes(&solid_vertices, &solid_triangles, voxel_m);
-    let exact = match exact_kind {
-        ExactKind::ConvexHull => SharedShape::convex_mesh(hull_vertices, &hull_indices),
-        ExactKind::CoverBoxes => None,
+    // Each triangle is tested against the voxels of its bounding box: a mesh of long slanted
+    // triangles would make that cubic in the resolution, so coarser voxels (still a cover)
+    // keep the work bounded.
+    while voxel_tests(&solid_vertices, &solid_triangles, voxel_m) > MAX_VOXEL_TESTS
+        && voxel_m < longest / 8.0
+    {
+        voxel_m *= 1.5;
     }
-    .unwrap_or_else(|| {
-        SharedShape::compound(
-            cover
-                .iter()
-                .map(|b| {
-                    let h = b.half_extents_m;
-                    (
-                        Iso3::translation(b.centre_m.x, b.centre_m.y, b.centre_m.z),
-                        SharedShape::cuboid(h.x, h.y, h.z),
-                    )
-                })
-                .collect(),
-        )
-    });
+    let cover = crate::mesh_cover::cover_boxes(&solid_vertices, &solid_triangles, voxel_m);
+    let exact = hull
+        .and_then(|(v, idx)| SharedShape::convex_mesh(v, &idx))
+        .unwrap_or_else(|| {
+            SharedShape::compound(
+                cover
+                    .iter()
+                    .map(|b| {
+                        let h = b.half_extents_m;
+                        (
+                            Iso3::translation(b.centre_m.x, b.centre_m.y, b.centre_m.z),
+                            SharedShape::cuboid(h.x, h.y, h.z),
+                        )
+                    })
+                    .collect(),
+            )
+        });
     let exact_kind = if exact.as_compound().is_some() {
         ExactKind::CoverBoxes
     } else {
@@ -827,6 +925,23 @@ fn build(name: &str, raw: RawMesh, options: &MeshOptions) -> Result<Mesh, MeshEr
         exact_kind,
         exact,
     })
+}
+
+/// The most triangle–voxel tests the cover may take (about a second).
+const MAX_VOXEL_TESTS: f64 = 6e7;
+
+/// How many triangle–voxel tests the cover takes at voxels of `voxel_m`.
+fn voxel_tests(vertices: &[Point3], triangles: &[[u32; 3]], voxel_m: f64) -> f64 {
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i as usize]);
+            let e = a.sup(&b).sup(&c) - a.inf(&b).inf(&c);
+            e.iter()
+                .map(|x| (x / voxel_m).floor() + 3.0)
+                .product::<f64>()
+        })
+        .sum()
 }
 
 fn bounds(points: &[Point3]) -> (Point3, Point3) {
@@ -852,6 +967,28 @@ fn signed_volume(vertices: &[Point3], triangles: &[[u32; 3]]) -> f64 {
         })
         .sum::<f64>()
         / 6.0
+}
+
+/// Whether every edge of a closed, outward surface is convex: the far vertex of the triangle
+/// across it is not above the plane of the triangle on this side (to a tolerance relative to
+/// the mesh's size `longest_m`).
+fn edges_convex(vertices: &[Point3], triangles: &[[u32; 3]], longest_m: f64) -> bool {
+    let mut far: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len() * 3);
+    for t in triangles {
+        for k in 0..3 {
+            far.insert((t[k], t[(k + 1) % 3]), t[(k + 2) % 3]);
+        }
+    }
+    let tol = 1e-9 * longest_m;
+    triangles.iter().all(|t| {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        let n = (b - a).cross(&(c - a));
+        let n = n / n.norm();
+        (0..3).all(|k| {
+            far.get(&(t[(k + 1) % 3], t[k]))
+                .is_some_and(|d| n.dot(&(vertices[*d as usize] - a)) <= tol)
+        })
+    })
 }
 
 /// The number of directed edges that do not meet their reverse exactly once (0 for a closed,

@@ -1182,11 +1182,15 @@ fn object_mesh(
         ));
     }
     let rel = Path::new(&m.file);
-    if m.file.is_empty() || rel.is_absolute() || m.file.contains("://") {
+    let inside = rel
+        .components()
+        .all(|c| matches!(c, std::path::Component::Normal(_)));
+    if m.file.is_empty() || !inside || m.file.contains("://") {
         return Err((
             ".file".into(),
             format!(
-                "`{}`: a mesh file is named relative to the world file's folder",
+                "`{}`: a mesh file is named relative to the world file's folder, inside it \
+                 (no absolute path, no `..`)",
                 m.file
             ),
         ));
@@ -1203,14 +1207,15 @@ fn object_mesh(
                 offset_m: Vec3::new(m.offset_m[0], m.offset_m[1], m.offset_m[2]),
                 ..MeshOptions::scaled(m.scale)
             };
-            let mesh =
-                std::sync::Arc::new(Mesh::import_file(&dir.join(rel), &options).map_err(|e| {
+            let mesh = std::sync::Arc::new(
+                Mesh::import_file_as(&dir.join(rel), &m.file, &options).map_err(|e| {
                     let field = match e {
                         MeshError::BadOptions { .. } => ".scale",
                         _ => ".file",
                     };
                     (field.to_owned(), e.to_string())
-                })?);
+                })?,
+            );
             cache.insert(key, mesh.clone());
             mesh
         }

@@ -371,6 +371,7 @@ fn bad_mesh_geometry_names_the_field_file_and_reason() {
     std::fs::write(dir.path().join("cut.stl"), truncated).unwrap();
     std::fs::write(dir.path().join("cube.stl"), binary_stl(&v, &t)).unwrap();
     let file = dir.path().join("world.json");
+    std::fs::create_dir(dir.path().join("parts")).unwrap();
     let cases = [
         (
             r#"{"mesh": {"file": "missing.stl"}}"#,
@@ -386,6 +387,16 @@ fn bad_mesh_geometry_names_the_field_file_and_reason() {
             r#"{"mesh": {"file": "/etc/hostname"}}"#,
             "objects[0].geometry.mesh.file",
             "relative to the world file",
+        ),
+        (
+            r#"{"mesh": {"file": "../outside.stl"}}"#,
+            "objects[0].geometry.mesh.file",
+            "no `..`",
+        ),
+        (
+            r#"{"mesh": {"file": "parts"}}"#,
+            "objects[0].geometry.mesh.file",
+            "parts: cannot read: not a regular file",
         ),
         (
             r#"{"mesh": {"file": "cube.stl", "scale": -1}}"#,
@@ -407,7 +418,10 @@ fn bad_mesh_geometry_names_the_field_file_and_reason() {
         let e = World::from_str(&world_with(dir.path(), geometry), &file).unwrap_err();
         let p = &e.problems[0];
         assert!(
-            p.json_path.starts_with(path) && p.reason.contains(reason),
+            p.json_path.starts_with(path)
+                && p.reason.contains(reason)
+                // The reason names the file as the document does, never a server path.
+                && !p.reason.contains(&dir.path().display().to_string()),
             "{geometry}: {e}"
         );
     }
@@ -474,4 +488,110 @@ fn a_urdf_link_may_use_a_mesh_and_is_covered_by_its_bounding_box() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("package://"), "{e}");
+}
+
+#[test]
+fn mutated_mesh_files_are_errors_or_meshes_never_panics() {
+    let (v, t) = torus_triangles(0.2, 0.06, 12, 8);
+    let files = [
+        ("m.stl", binary_stl(&v, &t)),
+        ("m.stl", ascii_stl(&v, &t)),
+        ("m.obj", obj(&v, &t)),
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(22);
+    let (mut ok, mut refused) = (0, 0);
+    for _ in 0..wismo_robot_cases(600) {
+        for (name, bytes) in &files {
+            let mut b = bytes.clone();
+            match rng.random_range(0..4) {
+                // Byte flips.
+                0 => {
+                    for _ in 0..rng.random_range(1..8) {
+                        let i = rng.random_range(0..b.len());
+                        b[i] = rng.random();
+                    }
+                }
+                // A cut.
+                1 => b.truncate(rng.random_range(0..b.len())),
+                // A slice copied elsewhere.
+                2 => {
+                    let i = rng.random_range(0..b.len());
+                    let j = rng.random_range(i..b.len().min(i + 200));
+                    let piece = b[i..j].to_vec();
+                    let at = rng.random_range(0..b.len());
+                    b.splice(at..at, piece);
+                }
+                // Digits replaced by huge or odd numbers (text formats).
+                _ => {
+                    let text = String::from_utf8_lossy(&b).replacen(
+                        "0.",
+                        ["1e308 ", "nan ", "-inf ", "1e-320 ", "9999999999."]
+                            [rng.random_range(0..5)],
+                        rng.random_range(1..4),
+                    );
+                    b = text.into_bytes();
+                }
+            }
+            match import(name, &b) {
+                Ok(m) => {
+                    ok += 1;
+                    assert!(
+                        m.vertices_m()
+                            .iter()
+                            .all(|p| p.iter().all(|x| x.is_finite()))
+                    );
+                    assert!(!m.cover().is_empty());
+                }
+                Err(e) => {
+                    refused += 1;
+                    assert!(e.to_string().starts_with("m."), "{e}");
+                }
+            }
+        }
+    }
+    eprintln!("{ok} mutants loaded, {refused} refused");
+}
+
+fn wismo_robot_cases(default: usize) -> usize {
+    std::env::var("WISMO_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+#[test]
+fn a_mesh_of_long_slanted_triangles_is_covered_in_bounded_time() {
+    // A thin slanted slab of 2 m, in two long triangles per face: every triangle's bounding
+    // box holds most of the voxel grid.
+    let mut v = Vec::new();
+    for (x, y, z) in [(0.0, 0.0, 0.0), (2.0, 2.0, 2.0)] {
+        v.push(Point3::new(x, y, z));
+        v.push(Point3::new(x + 0.01, y, z));
+        v.push(Point3::new(x, y + 0.01, z));
+        v.push(Point3::new(x, y, z + 0.01));
+    }
+    // The hull of the two tetrahedra-ish ends, as triangles.
+    let (hv, ht) = parry3d_f64::transformation::convex_hull(&v);
+    let t0 = std::time::Instant::now();
+    let m = Mesh::from_triangles("slab", &hv, &ht, &MeshOptions::default()).unwrap();
+    assert!(t0.elapsed().as_secs_f64() < 20.0, "{:?}", t0.elapsed());
+    assert!(m.watertight());
+}
+
+#[test]
+fn two_separate_convex_parts_are_not_taken_for_their_hull() {
+    let (v, t) = cube();
+    let mut v2 = v.clone();
+    v2.extend(v.iter().map(|p| p + Vec3::new(3.0, 0.0, 0.0)));
+    let mut t2 = t.clone();
+    t2.extend(t.iter().map(|x| x.map(|i| i + 8)));
+    let m = Mesh::from_triangles("pair", &v2, &t2, &MeshOptions::scaled(0.1)).unwrap();
+    assert!(m.watertight());
+    assert_eq!(m.exact_kind(), ExactKind::CoverBoxes);
+    let gap = Point3::new(0.2, 0.05, 0.05);
+    assert!(
+        !m.exact_shape()
+            .contains_point(&wismo_robot::Iso3::identity(), &gap)
+    );
+    assert!((m.volume_m3() - 2e-3).abs() < 1e-9);
 }
