@@ -162,24 +162,12 @@ fn main() {
         let rot = hand_down(Cyl::from_xyz([x, y, z]).phi_rad);
         Iso3::from_parts(Point3::new(x, y, z).coords.into(), rot)
     };
-    let plan = scene
-        .plan_tool(
-            &tool(0.8, -0.65, 0.45),
-            &tool(0.8, 0.65, 0.45),
-            PlannerKind::Minpot,
-        )
-        .unwrap();
+    let (from, to) = (tool(0.8, -0.65, 0.45), tool(0.8, 0.65, 0.45));
+    let plan_past = |scene: &mut Scene| scene.plan_tool(&from, &to, PlannerKind::Minpot).unwrap();
+    let plan = plan_past(&mut scene);
     assert!(plan.exact.is_free(), "{:?}", plan.exact.hits);
     let (t_exact, report) = time(21, || scene.exact_check(&plan.trajectory));
-    let (t_plan, p2) = time(21, || {
-        scene
-            .plan_tool(
-                &tool(0.8, -0.65, 0.45),
-                &tool(0.8, 0.65, 0.45),
-                PlannerKind::Minpot,
-            )
-            .unwrap()
-    });
+    let (t_plan, p2) = time(21, || plan_past(&mut scene));
     println!(
         "the next plan alone (median of 21): {:.2} ms ({}; ends {:.2} ms, search {:.3} ms, \
          exact check {:.2} ms)",
@@ -193,13 +181,7 @@ fn main() {
     let (t_edit, replanned) = time(21, || {
         scene.remove_obstacle("torus");
         scene.add_mesh("torus", &world_from_object, &mesh);
-        scene
-            .plan_tool(
-                &tool(0.8, -0.65, 0.45),
-                &tool(0.8, 0.65, 0.45),
-                PlannerKind::Minpot,
-            )
-            .unwrap()
+        plan_past(&mut scene)
     });
     assert!(replanned.exact.is_free());
     println!(

@@ -9,15 +9,11 @@ use common::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use wismo_cspace::Cyl;
-use wismo_robot::KinematicState;
 
 /// Checks one wrist position with a random hand yaw; returns the clearance to the obstacles.
 fn check_position(scene: &wismo_cspace::Scene, p: Cyl, yaw_offset: f64, width: f64) -> f64 {
     let robot = scene.robot();
-    let tool = hand_down_tool(robot, p, yaw_offset);
-    let q = robot
-        .ik_tool(&tool, KinematicState::default())
-        .unwrap_or_else(|e| panic!("free cell but IK fails at {p:?}: {e}"));
+    let q = free_cell_configuration(robot, p, yaw_offset);
     robot.check_limits(&q).expect("within limits");
     assert_eq!(
         robot.self_collision(&q, width),
@@ -25,17 +21,12 @@ fn check_position(scene: &wismo_cspace::Scene, p: Cyl, yaw_offset: f64, width: f
         "self-collision at {p:?}"
     );
     let mut clearance = f64::INFINITY;
-    for s in robot.placed_shapes(&q, width) {
-        let (shape_from_parry, shape) = s.shape.to_parry();
-        let pose = s.world_from_shape * shape_from_parry;
+    for (link, pose, shape) in moving_parry_shapes(robot, &q, width) {
         let aabb = shape.compute_aabb(&pose);
-        if robot.links()[s.link].parent.is_none() {
-            continue;
-        }
         assert!(
-            aabb.mins.z >= PAD_M - 1e-9 || robot.links()[s.link].name == "link1",
+            aabb.mins.z >= PAD_M - 1e-9 || robot.links()[link].name == "link1",
             "link {} near the floor at {p:?}",
-            robot.links()[s.link].name
+            robot.links()[link].name
         );
         clearance = clearance.min(obstacle_distance_m(scene, &pose, &shape));
     }

@@ -14,9 +14,7 @@ use parry3d_f64::shape::SharedShape;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wismo_cspace::{CSpaceConfig, Cyl, Forbidden, GridView, PlannerKind, Scene};
-use wismo_robot::{
-    Iso3, KinematicState, Mesh, MeshOptions, Point3, World, sphere_triangles, torus_triangles,
-};
+use wismo_robot::{Iso3, Mesh, MeshOptions, Point3, World, sphere_triangles, torus_triangles};
 
 /// A concave mesh (a torus, 4 608 triangles) and a convex one (a tessellated ball).
 fn meshes() -> &'static [Arc<Mesh>; 2] {
@@ -95,16 +93,8 @@ fn check_mesh_worlds(table: Arc<wismo_cspace::OcmemTable>, seed0: u64, n_worlds:
         }
         let robot = scene.robot().clone();
         visit_free_cell_samples(&scene, &mut rng, 12, 9, |c, p: Cyl, yaw, width| {
-            let tool = hand_down_tool(&robot, p, yaw);
-            let q = robot
-                .ik_tool(&tool, KinematicState::default())
-                .unwrap_or_else(|e| panic!("free cell but IK fails at {p:?}: {e}"));
-            for s in robot.placed_shapes(&q, width) {
-                if robot.links()[s.link].parent.is_none() {
-                    continue;
-                }
-                let (shape_from_parry, shape) = s.shape.to_parry();
-                let pose = s.world_from_shape * shape_from_parry;
+            let q = free_cell_configuration(&robot, p, yaw);
+            for (link, pose, shape) in moving_parry_shapes(&robot, &q, width) {
                 for (which, world_from_mesh) in &placed {
                     let d = solid_distance_m(
                         &meshes()[*which],
@@ -117,7 +107,7 @@ fn check_mesh_worlds(table: Arc<wismo_cspace::OcmemTable>, seed0: u64, n_worlds:
                     assert!(
                         d >= PAD_M - 1e-9,
                         "world {seed}: free cell {c:?} at {p:?}: link {} is {d:.4} m from {}",
-                        robot.links()[s.link].name,
+                        robot.links()[link].name,
                         meshes()[*which].source()
                     );
                     // The exact check's shape contains the solid: never farther than it (to
@@ -240,9 +230,7 @@ fn a_gross_motion_past_a_mesh_obstacle_avoids_it_and_is_exactly_free() {
     let robot = scene.robot().clone();
     let mut least = f64::INFINITY;
     for q in &plan.trajectory.q_rad {
-        for s in robot.placed_shapes(q, 0.0) {
-            let (shape_from_parry, shape) = s.shape.to_parry();
-            let pose = s.world_from_shape * shape_from_parry;
+        for (_, pose, shape) in moving_parry_shapes(&robot, q, 0.0) {
             least = least.min(solid_distance_m(
                 mesh,
                 &surface,

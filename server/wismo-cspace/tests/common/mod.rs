@@ -174,6 +174,33 @@ pub fn hand_down_tool(robot: &Robot, p: Cyl, yaw_rad: f64) -> Iso3 {
     Iso3::from_parts((w.coords - rot * robot.wrist_in_tool().coords).into(), rot)
 }
 
+/// The arm's configuration with the wrist at `p` (hand down, turned by `yaw_rad`) on the
+/// default branch; a free cell's position must have one, so IK failing panics.
+pub fn free_cell_configuration(robot: &Robot, p: Cyl, yaw_rad: f64) -> wismo_robot::Joints {
+    let tool = hand_down_tool(robot, p, yaw_rad);
+    robot
+        .ik_tool(&tool, wismo_robot::KinematicState::default())
+        .unwrap_or_else(|e| panic!("free cell but IK fails at {p:?}: {e}"))
+}
+
+/// The moving links' collision primitives at `q` as parry shapes in the world:
+/// `(link index, world_from_parry, shape)` (the fixed base left out).
+pub fn moving_parry_shapes(
+    robot: &Robot,
+    q: &wismo_robot::Joints,
+    width_m: f64,
+) -> Vec<(usize, Iso3, SharedShape)> {
+    robot
+        .placed_shapes(q, width_m)
+        .into_iter()
+        .filter(|s| robot.links()[s.link].parent.is_some())
+        .map(|s| {
+            let (shape_from_parry, shape) = s.shape.to_parry();
+            (s.link, s.world_from_shape * shape_from_parry, shape)
+        })
+        .collect()
+}
+
 /// The least exact (parry) distance from `shape` placed at `pose` to the scene's exact
 /// obstacles, metres (infinite without obstacles).
 pub fn obstacle_distance_m(scene: &Scene, pose: &Iso3, shape: &SharedShape) -> f64 {
