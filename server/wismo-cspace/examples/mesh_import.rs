@@ -194,6 +194,33 @@ fn main() {
         report.min_clearance_m,
         report.is_free()
     );
+    // End motions near the mesh: start and goal at the edge of the reach, in forbidden cells,
+    // so both ends escape on the exact lattice (one exact clearance per node), the ring on the
+    // floor between them; and the same with its bounding box instead.
+    let mut near = scene.clone();
+    near.remove_obstacle("torus");
+    let low = Iso3::translation(1.0, 0.0, -0.35);
+    near.add_mesh("torus", &low, &mesh);
+    let (edge_from, edge_to) = (tool(1.0, -0.7, 0.5), tool(1.0, 0.7, 0.5));
+    let (t_near, p_near) = time(5, || {
+        near.plan_tool(&edge_from, &edge_to, PlannerKind::Minpot)
+            .unwrap()
+    });
+    let (bound, _) = wismo_cspace::mesh_obstacle(&low, &mesh);
+    near.remove_obstacle("torus");
+    near.add_box("torus", bound);
+    let (t_box, p_box) = time(5, || {
+        near.plan_tool(&edge_from, &edge_to, PlannerKind::Minpot)
+            .unwrap()
+    });
+    println!(
+        "a motion whose ends escape, past the mesh (median of 5): {:.1} ms (ends {:.1} ms); past \
+         its bounding box instead: {:.1} ms (ends {:.1} ms)",
+        ms(t_near),
+        p_near.timings.ends_s * 1e3,
+        ms(t_box),
+        p_box.timings.ends_s * 1e3
+    );
     println!(
         "edit → scene updated → next plan avoids it (remove + add_mesh + plan_tool with its exact \
          check, median of 21): {:.2} ms",

@@ -127,10 +127,15 @@ pub fn check_free_motion(
                     continue;
                 }
                 let d = shape_distance(&pose, &shape, o_pose, o_shape);
-                if d <= 0.0 {
+                let link = &robot.links()[p.link].name;
+                // One hit per link and obstacle, however many of a compound's parts it meets.
+                let known = hits.last().is_some_and(|h: &ExactHit| {
+                    h.at_sample == at && &h.link == link && &h.obstacle == name
+                });
+                if d <= 0.0 && !known {
                     hits.push(ExactHit {
                         at_sample: at,
-                        link: robot.links()[p.link].name.clone(),
+                        link: link.clone(),
                         obstacle: name.clone(),
                     });
                 }
@@ -225,7 +230,9 @@ fn fixed_shapes(
             pedestal: true,
         });
     }
-    for o in obstacles {
+    // A compound (a concave mesh's boxes) goes in part by part, each culled by its own ball.
+    let split = crate::obstacle::split_compounds(obstacles);
+    for o in split.as_deref().unwrap_or(obstacles) {
         fixed.push(Fixed {
             name: o.name.clone(),
             ball: ball(&o.world_from_shape, &o.shape),

@@ -169,3 +169,27 @@ impl std::fmt::Debug for ExactObstacle {
             .finish_non_exhaustive()
     }
 }
+
+/// The obstacles with every compound (a concave mesh's boxes) replaced by its parts, each an
+/// obstacle of the compound's name; `None` when there is no compound. The least distance to
+/// the parts is the compound's; the branch checks (`check_free_motion`, the end motions'
+/// clearance probe) cull each part by its bounding ball, and a few cuboid queries cost a
+/// seventh of one query over hundreds of parts. The exact check keeps the compound: it bounds
+/// every collider–obstacle pair at every sample, and hundreds of parts made it 3 × slower.
+pub(crate) fn split_compounds(obstacles: &[ExactObstacle]) -> Option<Vec<ExactObstacle>> {
+    if !obstacles.iter().any(|o| o.shape.as_compound().is_some()) {
+        return None;
+    }
+    let mut out = Vec::new();
+    for o in obstacles {
+        match o.shape.as_compound() {
+            Some(c) => out.extend(c.shapes().iter().map(|(part_pose, part)| ExactObstacle {
+                name: o.name.clone(),
+                world_from_shape: o.world_from_shape * part_pose,
+                shape: part.clone(),
+            })),
+            None => out.push(o.clone()),
+        }
+    }
+    Some(out)
+}
