@@ -595,3 +595,88 @@ fn two_separate_convex_parts_are_not_taken_for_their_hull() {
     );
     assert!((m.volume_m3() - 2e-3).abs() < 1e-9);
 }
+
+fn in_cover(m: &Mesh, p: &Point3) -> bool {
+    m.cover().iter().any(|b| {
+        (p - b.centre_m)
+            .iter()
+            .zip(b.half_extents_m.iter())
+            .all(|(d, h)| d.abs() <= *h)
+    })
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: wismo_robot_cases(24) as u32,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Any torus, turned any way and scaled: every point inside the solid is in the cover and
+    /// in the exact shape; the cover exceeds the solid by less than a voxel's diagonal.
+    #[test]
+    fn the_cover_and_the_exact_shape_contain_the_solid(
+        major in 0.05f64..0.6,
+        ratio in 0.1f64..0.8,
+        n in 8u32..40,
+        roll in -3.1f64..3.1,
+        pitch in -1.5f64..1.5,
+        yaw in -3.1f64..3.1,
+        seed in 0u64..1000,
+    ) {
+        let (v, t) = torus_triangles(major, major * ratio, 2 * n, n);
+        let rot = wismo_robot::Rot3::from_euler_angles(roll, pitch, yaw);
+        let v: Vec<Point3> = v.iter().map(|p| rot * p).collect();
+        let m = Mesh::from_triangles("t", &v, &t, &MeshOptions::default()).unwrap();
+        proptest::prop_assert!(m.watertight());
+        let (lo, hi) = m.aabb_m();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let surface = m.surface_shape().unwrap();
+        let id = wismo_robot::Iso3::identity();
+        for _ in 0..500 {
+            let p = Point3::new(
+                rng.random_range(lo.x..hi.x),
+                rng.random_range(lo.y..hi.y),
+                rng.random_range(lo.z..hi.z),
+            );
+            let covered = in_cover(&m, &p);
+            if m.contains_point(&p) {
+                proptest::prop_assert!(covered, "{p:?} inside but not covered");
+                proptest::prop_assert!(m.exact_shape().contains_point(&id, &p));
+            } else if covered {
+                let d = surface.distance_to_point(&id, &p, true).abs();
+                proptest::prop_assert!(d <= m.voxel_m() * 3f64.sqrt() + 1e-9, "{d}");
+            }
+        }
+    }
+
+    /// A random convex solid is recognised as one: its exact shape is its hull, the same solid.
+    #[test]
+    fn a_convex_solid_is_its_own_exact_shape(seed in 0u64..10_000, n in 5usize..60) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let cloud: Vec<Point3> = (0..n)
+            .map(|_| {
+                Point3::new(
+                    rng.random_range(-0.3..0.3),
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(0.0..0.4),
+                )
+            })
+            .collect();
+        let Ok((hv, ht)) = parry3d_f64::transformation::try_convex_hull(&cloud) else {
+            return Ok(());
+        };
+        let Ok(m) = Mesh::from_triangles("hull", &hv, &ht, &MeshOptions::default()) else {
+            return Ok(());
+        };
+        proptest::prop_assert_eq!(m.exact_kind(), ExactKind::ConvexHull);
+        let id = wismo_robot::Iso3::identity();
+        for k in 0..50 {
+            // A convex combination of three vertices lies in the solid.
+            let h = hv.len();
+            let (a, b, c) = (hv[k % h], hv[(3 * k + 1) % h], hv[(7 * k + 2) % h]);
+            let p = Point3::from((a.coords + b.coords + c.coords) / 3.0);
+            proptest::prop_assert!(in_cover(&m, &p), "{p:?} in the solid but not covered");
+            proptest::prop_assert!(m.exact_shape().distance_to_point(&id, &p, true) <= 1e-9);
+        }
+    }
+}
