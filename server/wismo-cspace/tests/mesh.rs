@@ -252,3 +252,42 @@ fn a_gross_motion_past_a_mesh_obstacle_avoids_it_and_is_exactly_free() {
         plan.waypoint_length_m
     );
 }
+
+#[test]
+fn an_arm_whose_forearm_is_a_mesh_maps_and_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    // The forearm as an ellipsoid mesh (a unit sphere scaled by the URDF), in OBJ.
+    let (v, t) = sphere_triangles(1.0, 32, 16);
+    let mut obj = String::new();
+    for p in &v {
+        obj.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
+    }
+    for f in &t {
+        obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+    }
+    std::fs::create_dir(dir.path().join("meshes")).unwrap();
+    std::fs::write(dir.path().join("meshes/forearm.obj"), obj).unwrap();
+    let urdf = std::fs::read_to_string(worlds_dir().join("robots/manutec_r3.urdf")).unwrap();
+    let capsule = r#"<geometry><capsule radius="0.07" length="0.36"/></geometry>"#;
+    assert_eq!(urdf.matches(capsule).count(), 1);
+    let text = urdf.replace(
+        capsule,
+        r#"<geometry><mesh filename="meshes/forearm.obj" scale="0.07 0.07 0.25"/></geometry>"#,
+    );
+    let path = dir.path().join("arm.urdf");
+    std::fs::write(&path, text).unwrap();
+    let robot = wismo_robot::Robot::from_urdf_file(&path).unwrap();
+    let link3 = robot.links().iter().find(|l| l.name == "link3").unwrap();
+    let wismo_robot::Shape::Box { half_extents_m } = link3.colliders[0].shape else {
+        panic!("{:?}", link3.colliders)
+    };
+    assert!((half_extents_m - nalgebra::Vector3::new(0.07, 0.07, 0.25)).norm() < 1e-6);
+    let arm = wismo_cspace::ArmModel::from_robot(&robot, None).unwrap();
+    let table = wismo_cspace::OcmemTable::build(&arm, arm.default_grid(0.1, 0.1, 90), PAD_M, false);
+    let mut scene = Scene::new(robot.clone(), arm, Arc::new(table));
+    scene.add_mesh("ring", &Iso3::translation(0.9, 0.0, 0.3), &meshes()[0]);
+    let from = hand_down_tool(&robot, Cyl::from_xyz([0.9, -0.6, 0.9]), 0.0);
+    let to = hand_down_tool(&robot, Cyl::from_xyz([0.9, 0.6, 0.9]), 0.0);
+    let plan = scene.plan_tool(&from, &to, PlannerKind::Optimal).unwrap();
+    assert!(plan.exact.is_free(), "{:?}", plan.exact.hits);
+}
