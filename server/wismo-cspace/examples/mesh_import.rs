@@ -167,6 +167,15 @@ fn main() {
     let plan = plan_past(&mut scene);
     assert!(plan.exact.is_free(), "{:?}", plan.exact.hits);
     let (t_exact, report) = time(21, || scene.exact_check(&plan.trajectory));
+    // The same trajectory against the bounding box of the mesh instead (it collides with the
+    // box, so this is only the cost of a check with one cuboid there).
+    let mut boxed = scene.clone();
+    boxed.remove_obstacle("torus");
+    boxed.add_box(
+        "torus",
+        wismo_cspace::mesh_obstacle(&world_from_object, &mesh).0,
+    );
+    let (t_exact_box, _) = time(21, || boxed.exact_check(&plan.trajectory));
     let (t_plan, p2) = time(21, || plan_past(&mut scene));
     println!(
         "the next plan alone (median of 21): {:.2} ms ({}; ends {:.2} ms, search {:.3} ms, \
@@ -193,6 +202,11 @@ fn main() {
         report.configurations,
         report.min_clearance_m,
         report.is_free()
+    );
+    println!(
+        "the same trajectory's exact check with the bounding box as the obstacle (median of 21): \
+         {:.3} ms",
+        ms(t_exact_box)
     );
     // End motions near the mesh: start and goal at the edge of the reach, in forbidden cells,
     // so both ends escape on the exact lattice (one exact clearance per node), the ring on the
