@@ -7,25 +7,13 @@
 use std::path::Path;
 
 use wismo_cell::{Action, ActionLevel, ActionState, CellConfig, ForceGuard, SimulatedCell, target};
-use wismo_robot::{Vec3, World, torus_triangles};
+use wismo_robot::{Vec3, World, binary_stl, torus_triangles};
 
 fn ring_world(dir: &Path) -> World {
     // A flat ring on the floor: 0.30 m to the tube's centre, a 6 cm tube, so its hole is
     // 0.48 m wide and its top 0.12 m high.
     let (v, t) = torus_triangles(0.30, 0.06, 96, 24);
-    let mut stl = vec![0u8; 80];
-    stl.extend_from_slice(&(t.len() as u32).to_le_bytes());
-    for tri in &t {
-        stl.extend_from_slice(&[0u8; 12]);
-        for i in tri {
-            let p = v[*i as usize];
-            for x in [p.x, p.y, p.z] {
-                stl.extend_from_slice(&(x as f32).to_le_bytes());
-            }
-        }
-        stl.extend_from_slice(&[0u8; 2]);
-    }
-    std::fs::write(dir.join("ring.stl"), stl).unwrap();
+    std::fs::write(dir.join("ring.stl"), binary_stl(&v, &t)).unwrap();
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/robots/manutec_r3.urdf");
     let text = format!(
         r#"{{"name": "ring-cell",

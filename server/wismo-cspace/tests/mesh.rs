@@ -164,18 +164,8 @@ fn a_mesh_obstacle_moves_and_goes_with_its_layer() {
 /// A world whose only obstacle is a torus (from an STL file) between two tool poses.
 fn ring_world(dir: &std::path::Path) -> World {
     let (v, t) = torus_triangles(0.25, 0.12, 128, 48);
-    let mut stl = vec![0u8; 80];
-    stl.extend_from_slice(&(t.len() as u32).to_le_bytes());
-    for tri in &t {
-        stl.extend_from_slice(&[0u8; 12]);
-        for i in tri {
-            let p = v[*i as usize];
-            for x in [p.x, p.y, p.z] {
-                stl.extend_from_slice(&((x * 1000.0) as f32).to_le_bytes());
-            }
-        }
-        stl.extend_from_slice(&[0u8; 2]);
-    }
+    let mm: Vec<Point3> = v.iter().map(|p| Point3::from(p.coords * 1000.0)).collect();
+    let stl = wismo_robot::binary_stl(&mm, &t);
     std::fs::create_dir_all(dir.join("parts")).unwrap();
     std::fs::write(dir.join("parts/ring.stl"), stl).unwrap();
     let urdf = worlds_dir().join("robots/manutec_r3.urdf");

@@ -50,7 +50,7 @@ pub use ik::{ArmGeometry, Elbow, IkError, KinematicState, Shoulder, Wrist, kinem
 pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
 pub use mesh::{
     CoverBox, ExactKind, MAX_MESH_BYTES, MAX_MESH_TRIANGLES, Mesh, MeshError, MeshFormat,
-    MeshOptions, OpenMesh, SharedMesh, sphere_triangles, torus_triangles,
+    MeshOptions, OpenMesh, SharedMesh, binary_stl, sphere_triangles, torus_triangles,
 };
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
 

@@ -506,6 +506,27 @@ pub fn sphere_triangles(radius_m: f64, n_lon: u32, n_lat: u32) -> (Vec<Point3>, 
     (v, t)
 }
 
+/// Triangles as a binary STL file (80-byte header, count, 50 bytes a triangle; coordinates as
+/// `f32`, normals zero: readers take the winding): for tests, benchmarks and exports.
+pub fn binary_stl(vertices: &[Point3], triangles: &[[u32; 3]]) -> Vec<u8> {
+    let mut out = vec![0u8; 80];
+    out.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
+    for t in triangles {
+        out.extend_from_slice(&[0u8; 12]);
+        for i in t {
+            let p = vertices
+                .get(*i as usize)
+                .copied()
+                .unwrap_or_else(Point3::origin);
+            for x in [p.x, p.y, p.z] {
+                out.extend_from_slice(&(x as f32).to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&[0u8; 2]);
+    }
+    out
+}
+
 /// A shared mesh, as objects hold it.
 pub type SharedMesh = Arc<Mesh>;
 

@@ -40,19 +40,11 @@ fn cube() -> (Vec<Point3>, Vec<[u32; 3]>) {
     (v, t)
 }
 
+/// A binary STL whose header starts with `solid`, as some exporters write it.
 fn binary_stl(v: &[Point3], t: &[[u32; 3]]) -> Vec<u8> {
-    let mut out = b"solid but binary: some exporters start the header like this".to_vec();
-    out.resize(80, b' ');
-    out.extend_from_slice(&(t.len() as u32).to_le_bytes());
-    for tri in t {
-        out.extend_from_slice(&[0u8; 12]);
-        for i in tri {
-            for x in [v[*i as usize].x, v[*i as usize].y, v[*i as usize].z] {
-                out.extend_from_slice(&(x as f32).to_le_bytes());
-            }
-        }
-        out.extend_from_slice(&[0u8; 2]);
-    }
+    let mut out = wismo_robot::binary_stl(v, t);
+    let header = b"solid but binary: some exporters start the header like this";
+    out[..header.len()].copy_from_slice(header);
     out
 }
 
