@@ -145,7 +145,7 @@ async fn bad_plans_are_rejected_with_the_line_and_reason() {
             "application/json",
             r#"{"world": "moon", "operations": []}"#,
             400,
-            "not `moon`",
+            "no world named `moon`",
         ),
         (
             "application/json",
