@@ -12,6 +12,35 @@ use std::time::{Duration, Instant};
 use serde_json::{Value, json};
 use wismo_tests::{Server, http, repo_root, wismo_bin};
 
+/// `PUT` of raw bytes with the token: the status and the JSON answer.
+async fn put_bytes(url: &str, bytes: &[u8]) -> (u16, Value) {
+    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+    let uri: axum::http::Uri = url.parse().unwrap();
+    let host = uri.authority().unwrap().as_str().to_owned();
+    let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
+    let head = format!(
+        "PUT {} HTTP/1.1\r\nHost: {host}\r\n{}Content-Type: application/octet-stream\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        uri.path_and_query().unwrap().as_str(),
+        wismo_tests::auth_line(),
+        bytes.len()
+    );
+    stream.write_all(head.as_bytes()).await.unwrap();
+    stream.write_all(bytes).await.unwrap();
+    let mut out = Vec::new();
+    stream.read_to_end(&mut out).await.unwrap();
+    let text = String::from_utf8_lossy(&out).into_owned();
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    let status = head
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    (
+        status,
+        serde_json::from_str(body.trim()).unwrap_or(Value::Null),
+    )
+}
+
 async fn wait_final(base: &str, id: u64) -> Value {
     let deadline = Instant::now() + Duration::from_secs(300);
     loop {
@@ -202,6 +231,35 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
         let (status, v) = http("POST", &format!("{base}/api/plans"), &json!({"world": "nope", "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]}).to_string()).await;
         assert_eq!(status, 400, "{v}");
         assert_eq!(v["field"], "world", "{v}");
+
+        // A CAD part: uploaded (larger than the API's 256 KiB body limit), used by an object,
+        // copied with its world; bad files refused with the reason.
+        let (status, v) = http("POST", &url(""), &json!({"name": "ring-lab", "from": "space-lab"}).to_string()).await;
+        assert_eq!(status, 201, "{v}");
+        let (vertices, triangles) = wismo_robot::torus_triangles(0.06, 0.015, 160, 48);
+        let stl = wismo_robot::binary_stl(&vertices, &triangles);
+        assert!(stl.len() > 256 * 1024, "{} bytes", stl.len());
+        let (status, v) = put_bytes(&url("/ring-lab/parts/ring.stl"), &stl).await;
+        assert_eq!(status, 201, "{v}");
+        assert_eq!(v["file"], "parts/ring.stl");
+        assert_eq!(v["triangles"].as_u64(), Some(triangles.len() as u64), "{v}");
+        for (name, bytes, field) in [
+            ("junk.stl", b"solid nothing here".to_vec(), "body"),
+            ("ring.txt", stl.clone(), "body"),
+            ("a%20b.stl", stl.clone(), "file"),
+        ] {
+            let (status, v) = put_bytes(&url(&format!("/ring-lab/parts/{name}")), &bytes).await;
+            assert_eq!(status, 400, "{name}: {v}");
+            assert_eq!(v["field"], field, "{name}: {v}");
+        }
+        let ring = json!({"class": "fixture", "fixed": true,
+            "geometry": {"mesh": {"file": "parts/ring.stl", "offset_m": [0.0, 0.0, 0.015]}},
+            "placement": {"type": "world", "position_m": [1.05, -0.5, 0.72]}});
+        let (status, v) = http("PUT", &url("/ring-lab/objects/ring_1"), &ring.to_string()).await;
+        assert_eq!(status, 200, "{v}");
+        let (status, v) = http("POST", &url(""), &json!({"name": "ring-copy", "from": "ring-lab"}).to_string()).await;
+        assert_eq!(status, 201, "the copy brings its part: {v}");
+        assert!(worlds_dir.path().join("ring-copy/parts/ring.stl").is_file());
 
         // An empty cell for a shipped arm, and a world deleted.
         let (status, empty) = http("POST", &url(""), &json!({"name": "new-cell", "robot": "kuka_kr6_r900"}).to_string()).await;

@@ -308,6 +308,7 @@ impl WorldStore {
                  changed by copying it: `{{\"name\": \"my-{name}\", \"from\": \"{name}\"}}`)"
             )));
         }
+        let mut copied_parts = None;
         let (mut document, prefix, change) = match from {
             NewWorld::Document(d) => (d, "document.", "created from a document".to_owned()),
             NewWorld::CopyOf(other) => {
@@ -318,6 +319,7 @@ impl WorldStore {
                     },
                     e => e,
                 })?;
+                copied_parts = Some(src.dir().join("parts"));
                 let mut d = src.document;
                 rebase_robot(&mut d, &src.file, &self.shipped);
                 (d, "", format!("copied from `{other}`"))
@@ -335,6 +337,12 @@ impl WorldStore {
         // The folder first: the loader resolves `../robots/…` through it.
         std::fs::create_dir_all(dir.join("history"))
             .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+        // A copy brings its CAD parts (files its document names under `parts/`).
+        if let Some(src) = &copied_parts
+            && src.is_dir()
+        {
+            copy_dir(src, &dir.join("parts"))?;
+        }
         let text = match self.validate(&dir, &document, prefix) {
             Ok(t) => t,
             Err(e) => {
@@ -414,6 +422,57 @@ impl WorldStore {
         append_log(&dir, seq, &change, true)?;
         prune_history(&dir.join("history"));
         self.read(name)
+    }
+
+    /// Stores a CAD part (STL or OBJ) for the user's world `name` as `parts/<file>`, after
+    /// reading it as the world loader will (format from the extension, limits, degenerate and
+    /// open surfaces); a document object then names it (`{"mesh": {"file": "parts/<file>"}}`).
+    /// Returns the stored file's path in the document's terms and the mesh's triangle count and
+    /// warnings. Replacing a part that a document uses takes effect at the next change or load.
+    pub fn put_part(
+        &self,
+        name: &str,
+        by: Option<&str>,
+        file: &str,
+        bytes: &[u8],
+    ) -> Result<(String, usize, Vec<String>), WorldsError> {
+        let ok_name = !file.is_empty()
+            && file.len() <= 128
+            && !file.starts_with('.')
+            && file
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.'));
+        if !ok_name {
+            return Err(WorldsError::Invalid {
+                field: "file".into(),
+                reason: format!(
+                    "`{file}` cannot name a part: 1–128 letters, digits, `_`, `-` and `.`, \
+                     ending in .stl or .obj"
+                ),
+            });
+        }
+        let mesh =
+            wismo_robot::Mesh::import_bytes(file, bytes, &wismo_robot::MeshOptions::default())
+                .map_err(|e| WorldsError::Invalid {
+                    field: "body".into(),
+                    reason: e.to_string(),
+                })?;
+        let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
+        let stored = self.writable(name)?;
+        self.check_editor(name, by)?;
+        let dir = stored.dir();
+        let parts = dir.join("parts");
+        std::fs::create_dir_all(&parts)
+            .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", parts.display()))?;
+        write_atomic(&parts.join(file), bytes)?;
+        let change = format!("PUT parts/{file}");
+        let change = by.map_or_else(|| change.clone(), |b| format!("{change} (by {b})"));
+        append_log(&dir, stored.changes + 1, &change, false)?;
+        Ok((
+            format!("parts/{file}"),
+            mesh.triangles().len(),
+            mesh.warnings().to_vec(),
+        ))
     }
 
     /// Who controls the editing of `name`, if anyone.
@@ -629,6 +688,24 @@ fn invalid(e: &WorldError, prefix: &str) -> WorldsError {
         field: field.trim_end_matches('.').to_owned(),
         reason,
     }
+}
+
+/// Copies the files of folder `from` into `to` (one level: parts are files).
+fn copy_dir(from: &Path, to: &Path) -> Result<(), WorldsError> {
+    std::fs::create_dir_all(to)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", to.display()))?;
+    for entry in std::fs::read_dir(from)
+        .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", from.display()))?
+        .flatten()
+    {
+        let path = entry.path();
+        if path.is_file() {
+            let bytes = std::fs::read(&path)
+                .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
+            write_atomic(&to.join(entry.file_name()), &bytes)?;
+        }
+    }
+    Ok(())
 }
 
 /// Writes `bytes` to `file` atomically: a temporary file beside it, synced, renamed over it,

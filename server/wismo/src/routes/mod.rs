@@ -82,6 +82,12 @@ pub(crate) fn routes() -> Router<AppState> {
             get(worlds::get).put(worlds::replace).delete(worlds::delete),
         )
         .route("/worlds/{name}/undo", post(worlds::undo))
+        .route(
+            "/worlds/{name}/parts/{file}",
+            put(worlds::put_mesh).layer(axum::extract::DefaultBodyLimit::max(
+                wismo_robot::MAX_MESH_BYTES,
+            )),
+        )
         .route("/worlds/{name}/control", post(worlds::control))
         .route("/worlds/{name}/release", post(worlds::release))
         .route("/worlds/{name}/history", get(worlds::history))

@@ -79,6 +79,7 @@ const TEACH_ALIASES: &[&str] = &[
         super::worlds::delete,
         super::worlds::undo,
         super::worlds::control,
+        super::worlds::put_mesh,
         super::worlds::release,
         super::worlds::history,
         super::worlds::put_part,

@@ -660,3 +660,46 @@ fn put_named(
     }
     Ok(())
 }
+
+/// `PUT /api/worlds/{name}/parts/{file}`: a CAD part (binary or ASCII STL, OBJ) for the world,
+/// stored as `parts/<file>` once it reads as a mesh (at most 64 MiB and 200 000 triangles; this
+/// route's body limit, not the API's 256 KiB); an object then uses it with
+/// `"geometry": {"mesh": {"file": "parts/<file>", "scale": …}}`.
+#[utoipa::path(
+    put,
+    path = "/api/worlds/{name}/parts/{file}",
+    operation_id = "put_world_part_file",
+    tag = "worlds",
+    params(
+        ("name" = String, Path, description = "The world (the user's)"),
+        ("file" = String, Path, description = "The part's file name, ending in .stl or .obj"),
+        EditorQuery,
+    ),
+    request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The file's bytes"),
+    responses(
+        (status = 201, description = "Stored: its path in the document's terms, its triangles and warnings", body = crate::wire::StoredPartDto),
+        (status = 400, description = "Not a usable mesh (`field` = `body` or `file`, the reason)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world, or another operator controls it", body = crate::wire::ErrorBodyDto),
+        (status = 413, description = "Over 64 MiB", body = crate::wire::ErrorBodyDto),
+    )
+)]
+pub(super) async fn put_mesh(
+    State(state): State<AppState>,
+    Path((name, file)): Path<(String, String)>,
+    Query(q): Query<EditorQuery>,
+    body: Bytes,
+) -> Result<(StatusCode, Json<crate::wire::StoredPartDto>), AppError> {
+    let by = operator(q)?;
+    let store = state.worlds().clone();
+    let (path, triangles, warnings) =
+        blocking(move || store.put_part(&name, by.as_deref(), &file, &body)).await?;
+    Ok((
+        StatusCode::CREATED,
+        Json(crate::wire::StoredPartDto {
+            file: path,
+            triangles,
+            warnings,
+        }),
+    ))
+}

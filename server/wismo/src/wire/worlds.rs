@@ -165,3 +165,14 @@ pub struct WorldQuery {
     /// A world of `GET /api/worlds` (default the server's).
     pub world: Option<String>,
 }
+
+/// `PUT /api/worlds/{name}/parts/{file}`: the stored part.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct StoredPartDto {
+    /// Its path as a document names it (`parts/<file>`).
+    pub file: String,
+    /// Its triangles after welding and dropping degenerate ones.
+    pub triangles: usize,
+    /// What was accepted with a warning (an open surface hulled, degenerate triangles dropped).
+    pub warnings: Vec<String>,
+}
