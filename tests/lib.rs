@@ -243,16 +243,36 @@ pub async fn http_with(
     extra_headers: &str,
     body: &str,
 ) -> (u16, serde_json::Value) {
+    http_raw(
+        method,
+        url,
+        extra_headers,
+        "application/json",
+        body.as_bytes(),
+    )
+    .await
+}
+
+/// One HTTP/1.1 request over a fresh connection with a body of any type (`extra_headers`: each
+/// line ending in CRLF): the status and the JSON answer (`null` if empty or not JSON).
+pub async fn http_raw(
+    method: &str,
+    url: &str,
+    extra_headers: &str,
+    content_type: &str,
+    body: &[u8],
+) -> (u16, serde_json::Value) {
     use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
     let url: axum::http::Uri = url.parse().unwrap();
     let host = url.authority().unwrap().as_str().to_owned();
     let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
-    let req = format!(
-        "{method} {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\n{extra_headers}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+    let head = format!(
+        "{method} {} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n{extra_headers}Content-Length: {}\r\nConnection: close\r\n\r\n",
         url.path_and_query().map_or("/", |p| p.as_str()),
         body.len()
     );
-    stream.write_all(req.as_bytes()).await.unwrap();
+    stream.write_all(head.as_bytes()).await.unwrap();
+    stream.write_all(body).await.unwrap();
     let mut out = Vec::new();
     stream.read_to_end(&mut out).await.unwrap();
     let text = String::from_utf8_lossy(&out).into_owned();
@@ -266,6 +286,23 @@ pub async fn http_with(
         status,
         serde_json::from_str(body.trim()).unwrap_or(serde_json::Value::Null),
     )
+}
+
+/// Polls `GET /api/sessions/{id}` on the server at `base` until the session is neither
+/// running nor paused (at most 180 s): its last document.
+pub async fn wait_final(base: &str, id: u64) -> serde_json::Value {
+    let deadline = std::time::Instant::now() + Duration::from_secs(180);
+    loop {
+        let (_, v) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
+        if !matches!(v["state"].as_str(), Some("running" | "paused")) {
+            return v;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the session did not end: {v}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
 }
 
 /// Entity paths of all data in an `.rrd` file.

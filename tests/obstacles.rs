@@ -8,7 +8,7 @@
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
-use wismo_tests::{Server, http, rrd_entities};
+use wismo_tests::{Server, http, rrd_entities, wait_final};
 
 /// The world point at `fraction` of the length of a polyline.
 fn along(points: &[Value], fraction: f64) -> [f64; 3] {
@@ -35,18 +35,6 @@ fn dist(a: &Value, b: &[f64; 3]) -> f64 {
         .map(|k| (a[k].as_f64().unwrap() - b[k]).powi(2))
         .sum::<f64>()
         .sqrt()
-}
-
-async fn wait_final(base: &str, id: u64) -> Value {
-    let deadline = Instant::now() + Duration::from_secs(180);
-    loop {
-        let (_, v) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
-        if !matches!(v["state"].as_str(), Some("running" | "paused")) {
-            return v;
-        }
-        assert!(Instant::now() < deadline, "the session did not end: {v}");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
 }
 
 /// Runs `put probe_1 → freezer, put probe_2 → freezer_b` and, once the arm has left the

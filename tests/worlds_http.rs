@@ -7,50 +7,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-use std::time::{Duration, Instant};
-
 use serde_json::{Value, json};
-use wismo_tests::{Server, http, repo_root, wismo_bin};
+use wismo_tests::{Server, auth_line, http, http_raw, repo_root, wait_final, wismo_bin};
 
-/// `PUT` of raw bytes with the token: the status and the JSON answer.
+/// `PUT` of raw bytes with the token.
 async fn put_bytes(url: &str, bytes: &[u8]) -> (u16, Value) {
-    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
-    let uri: axum::http::Uri = url.parse().unwrap();
-    let host = uri.authority().unwrap().as_str().to_owned();
-    let mut stream = tokio::net::TcpStream::connect(&host).await.unwrap();
-    let head = format!(
-        "PUT {} HTTP/1.1\r\nHost: {host}\r\n{}Content-Type: application/octet-stream\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
-        uri.path_and_query().unwrap().as_str(),
-        wismo_tests::auth_line(),
-        bytes.len()
-    );
-    stream.write_all(head.as_bytes()).await.unwrap();
-    stream.write_all(bytes).await.unwrap();
-    let mut out = Vec::new();
-    stream.read_to_end(&mut out).await.unwrap();
-    let text = String::from_utf8_lossy(&out).into_owned();
-    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
-    let status = head
-        .split_whitespace()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
-    (
-        status,
-        serde_json::from_str(body.trim()).unwrap_or(Value::Null),
-    )
-}
-
-async fn wait_final(base: &str, id: u64) -> Value {
-    let deadline = Instant::now() + Duration::from_secs(300);
-    loop {
-        let (_, v) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
-        if !matches!(v["state"].as_str(), Some("running" | "paused")) {
-            return v;
-        }
-        assert!(Instant::now() < deadline, "the session did not end: {v}");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
+    http_raw("PUT", url, &auth_line(), "application/octet-stream", bytes).await
 }
 
 #[test]

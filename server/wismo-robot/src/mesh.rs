@@ -181,14 +181,7 @@ pub enum MeshError {
     },
 }
 
-/// A box of a mesh's cover, in the object frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CoverBox {
-    /// Centre, metres.
-    pub centre_m: Point3,
-    /// Half extents along the object frame's axes, metres.
-    pub half_extents_m: Vec3,
-}
+pub use crate::mesh_cover::CoverBox;
 
 /// Which parry shape stands for the solid in the exact check ([`Mesh::exact_shape`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

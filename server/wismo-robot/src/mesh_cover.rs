@@ -9,7 +9,15 @@
 //! solid, and exceeds it by less than a voxel.
 
 use crate::math::{Point3, Vec3};
-use crate::mesh::CoverBox;
+
+/// A box of a mesh's cover, in the object frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoverBox {
+    /// Centre, metres.
+    pub centre_m: Point3,
+    /// Half extents along the object frame's axes, metres.
+    pub half_extents_m: Vec3,
+}
 
 /// The boxes covering the solid that the closed surface `vertices`/`triangles` bounds, with
 /// voxels of edge `voxel_m`. Deterministic: the same mesh gives the same boxes, in the same order.

@@ -38,9 +38,10 @@ mod stream;
 pub use assets::{ViewerAsset, ViewerAssets};
 pub use blueprint::review_blueprint_rbl;
 pub use cspace::{CSpaceKind, CSpaceViz, GrossMotion, MotionViz, SectorImage, obstacle_entity};
-pub use recording::{FileBatching, SessionRecording};
+pub use recording::FileBatching;
 pub use scene::{ObjectScene, WorldScene};
 pub use session::{RadarViz, ReplanViz, SessionStep};
+pub use stream::SessionRecording;
 pub use stream::{GrpcConfig, SessionViz, Viz, VizCommand, VizConfig, VizHandle};
 
 /// What can go wrong in visualisation.

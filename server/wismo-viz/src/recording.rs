@@ -8,7 +8,7 @@
 //! step made files twenty times larger than their content).
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -190,21 +190,4 @@ impl Recording {
         }
         Ok(())
     }
-}
-
-/// Where a session's recording goes; see [`crate::VizHandle::begin_session`].
-#[derive(Clone, Debug)]
-pub struct SessionRecording {
-    /// Rerun recording id: unique across server runs (e.g. the server session and the session
-    /// number), so a session's file and its live stream are the same recording in the viewer.
-    pub recording_id: String,
-    /// A human-readable name (shown in the viewer's recording list).
-    pub name: String,
-    /// The session's own `.rrd` file. The caller reserves a fresh path: the file is truncated.
-    pub recording_path: Option<PathBuf>,
-    /// How the file batches rows ([`FileBatching::Compact`] unless measuring).
-    pub batching: FileBatching,
-    /// The world the session runs in, when it is not the one the server logged
-    /// ([`crate::VizCommand::LogWorld`]): the recording starts with this one instead.
-    pub world: Option<std::sync::Arc<crate::scene::WorldScene>>,
 }

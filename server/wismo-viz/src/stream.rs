@@ -9,7 +9,24 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crate::VizError;
-use crate::recording::{FileBatching, Recording, RecordingTarget, SessionRecording, SharedGrpc};
+use crate::recording::{FileBatching, Recording, RecordingTarget, SharedGrpc};
+
+/// Where a session's recording goes; see [`crate::VizHandle::begin_session`].
+#[derive(Clone, Debug)]
+pub struct SessionRecording {
+    /// Rerun recording id: unique across server runs (e.g. the server session and the session
+    /// number), so a session's file and its live stream are the same recording in the viewer.
+    pub recording_id: String,
+    /// A human-readable name (shown in the viewer's recording list).
+    pub name: String,
+    /// The session's own `.rrd` file. The caller reserves a fresh path: the file is truncated.
+    pub recording_path: Option<PathBuf>,
+    /// How the file batches rows ([`FileBatching::Compact`] unless measuring).
+    pub batching: FileBatching,
+    /// The world the session runs in, when it is not the one the server logged
+    /// ([`crate::VizCommand::LogWorld`]): the recording starts with this one instead.
+    pub world: Option<Arc<crate::scene::WorldScene>>,
+}
 
 /// Where the live stream and the server's own recording go. Sessions get recordings of their
 /// own ([`VizHandle::begin_session`]), on the same gRPC server.

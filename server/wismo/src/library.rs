@@ -23,8 +23,7 @@ use wismo_planning::{Library, Operator, Operators};
 
 use crate::error::AppError;
 
-/// The wire name of the learned folder.
-pub const LEARNED: &str = "rules/learned";
+pub use crate::rulebase::LEARNED;
 /// The wire name of the hand-written folder.
 pub const HANDWRITTEN: &str = "rules/handling";
 /// The rule set teaching starts from: classification and model updates only, so every action

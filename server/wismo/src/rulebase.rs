@@ -6,6 +6,9 @@ use std::path::{Path, PathBuf};
 use wismo_knowledge::{RuleBase, load};
 use wismo_planning::Operators;
 
+/// The wire name of the learned folder.
+pub const LEARNED: &str = "rules/learned";
+
 /// The wire name of the shipped operator declarations' folder.
 pub const OPERATORS: &str = "rules/operators";
 /// The subfolder of the learned folder that holds the operators declared over REST, one
@@ -41,7 +44,7 @@ pub fn load_operators(shipped_dir: &Path, learned_dir: &Path) -> Result<Operator
     if declared_dir.is_dir() {
         let declared =
             rule_files(std::slice::from_ref(&declared_dir)).map_err(|e| vec![e.to_string()])?;
-        let wire = format!("{}/{DECLARED_OPERATORS}", crate::library::LEARNED);
+        let wire = format!("{}/{DECLARED_OPERATORS}", LEARNED);
         texts.extend(named(&declared_dir, &wire, declared)?);
     }
     let sources: Vec<(&str, &str)> = texts

@@ -488,32 +488,28 @@ impl WorldStore {
     /// holds it; taking it again is a no-op).
     pub fn take_control(&self, name: &str, operator: &str) -> Result<(), WorldsError> {
         self.writable(name)?;
-        let mut editors = self.editors.lock().unwrap_or_else(PoisonError::into_inner);
-        match editors.get(name) {
-            Some(c) if c != operator => Err(WorldsError::NotEditor {
-                world: name.to_owned(),
-                controller: c.clone(),
-            }),
-            _ => {
-                editors.insert(name.to_owned(), operator.to_owned());
-                Ok(())
-            }
-        }
+        self.set_editor(name, operator, Some(operator))
     }
 
     /// `operator` gives the control of `name` back (refused if another holds it).
     pub fn release_control(&self, name: &str, operator: &str) -> Result<(), WorldsError> {
+        self.set_editor(name, operator, None)
+    }
+
+    /// Makes `to` the editor of `name` if `operator` may: nobody or `operator` holds it now.
+    fn set_editor(&self, name: &str, operator: &str, to: Option<&str>) -> Result<(), WorldsError> {
         let mut editors = self.editors.lock().unwrap_or_else(PoisonError::into_inner);
-        match editors.get(name) {
-            Some(c) if c != operator => Err(WorldsError::NotEditor {
+        if let Some(c) = editors.get(name).filter(|c| *c != operator) {
+            return Err(WorldsError::NotEditor {
                 world: name.to_owned(),
                 controller: c.clone(),
-            }),
-            _ => {
-                editors.remove(name);
-                Ok(())
-            }
+            });
         }
+        match to {
+            Some(op) => editors.insert(name.to_owned(), op.to_owned()),
+            None => editors.remove(name),
+        };
+        Ok(())
     }
 
     /// Whether `operator` (`None`: a client that names nobody) may change `name` now: anyone
