@@ -71,6 +71,36 @@ pub enum Action {
         /// Search radius about the target, metres.
         radius_m: f64,
     },
+    /// A jog, as at a teach pendant: a small motion the operator commands directly. It is
+    /// checked before it starts — joint limits, reach, and the exact collision check of the
+    /// whole motion — and refused ([`ActionState::Blocked`] with the cause) rather than
+    /// stopped on contact; the arm then does not move.
+    Jog(Jog),
+}
+
+/// What a jog moves.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Jog {
+    /// Turn one joint by a step (joint space).
+    Joint {
+        /// The joint, from 0 (J1).
+        joint: usize,
+        /// The step, radians (signed).
+        step_rad: f64,
+    },
+    /// Move the tool on a straight line to a pose (tool space); the hand stays as the target
+    /// says (pointing down for a pendant's tool jog).
+    Tool {
+        /// Where the tool goes.
+        target: Target,
+    },
+    /// Go to joint values, interpolated in joint space (back home, for one).
+    Joints {
+        /// What the joint values stand for (`home`).
+        name: String,
+        /// The joint values, radians.
+        joints: Joints,
+    },
 }
 
 impl Action {
@@ -85,6 +115,7 @@ impl Action {
             Action::Screw { .. } => "screw",
             Action::Sense(_) => "sense",
             Action::Locate { .. } => "locate",
+            Action::Jog(_) => "jog",
         }
     }
 
@@ -92,7 +123,7 @@ impl Action {
     pub fn component(&self) -> Component {
         match self {
             Action::GrossMotion { .. } => Component::PathPlanner,
-            Action::FineMotion { .. } => Component::Arm,
+            Action::FineMotion { .. } | Action::Jog(_) => Component::Arm,
             Action::OpenGripper
             | Action::CloseGripper
             | Action::Grip { .. }

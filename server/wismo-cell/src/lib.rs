@@ -33,7 +33,7 @@ mod table;
 
 pub use action::{
     Action, ActionLevel, ActionState, ArmedFault, Component, Failure, FailureCause, FaultError,
-    FaultKind, FaultRecord, FaultState, ForceGuard, Located, PlannedEnd, PlannedPath, Replan,
+    FaultKind, FaultRecord, FaultState, ForceGuard, Jog, Located, PlannedEnd, PlannedPath, Replan,
     SensorBatch, SensorFunction, Target,
 };
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};

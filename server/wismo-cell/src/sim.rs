@@ -23,6 +23,8 @@ use crate::action::{
 use crate::radar::{Radar, RadarBox, RadarEvent, RadarReport};
 use crate::table::{SharedTable, overlaps_arm};
 
+mod jog;
+
 /// Settings of the simulated cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CellConfig {
@@ -1846,6 +1848,7 @@ impl SimulatedCell {
                 self.time_s += 0.05;
                 self.batch(kind, ActionState::Completed, false, Vec::new(), None, 0.0)
             }
+            Action::Jog(jog) => self.jog(jog),
             Action::Locate { around, radius_m } => {
                 // A camera look: half a second, the arm still.
                 self.time_s += 0.5;

@@ -1277,6 +1277,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             .filter(|h| h != "none");
         let reverse = match &e.executed {
             Action::GrossMotion { .. } => Some(Action::GrossMotion { target: back }),
+            Action::Jog(_) => Some(Action::Jog(wismo_cell::Jog::Tool { target: back })),
             Action::FineMotion { .. } => Some(Action::FineMotion {
                 target: back,
                 guard: None,

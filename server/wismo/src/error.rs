@@ -44,6 +44,15 @@ pub enum AppError {
     /// The request is well-formed but its data cannot be processed (e.g. an unreadable log).
     #[error("{0}")]
     Unprocessable(String),
+    /// The request is well-formed but refused as asked (a jog at a joint limit, out of reach
+    /// or into an obstacle); `detail` names the field and the cause.
+    #[error("{message}")]
+    UnprocessableWith {
+        /// Why, in words.
+        message: String,
+        /// Extra fields of the JSON body.
+        detail: serde_json::Map<String, serde_json::Value>,
+    },
     /// The request needs the access token.
     #[error("{0}")]
     Unauthorized(String),
@@ -73,7 +82,7 @@ impl AppError {
             | AppError::BadRequestWith { .. }
             | AppError::BadField { .. } => 400,
             AppError::Conflict(_) | AppError::ConflictWith { .. } => 409,
-            AppError::Unprocessable(_) => 422,
+            AppError::Unprocessable(_) | AppError::UnprocessableWith { .. } => 422,
             AppError::MethodNotAllowed(_) => 405,
             AppError::Unauthorized(_) => 401,
             AppError::Forbidden(_) => 403,
@@ -91,7 +100,9 @@ impl AppError {
             AppError::BadField { field, .. } => {
                 body.insert("field".into(), field.clone().into());
             }
-            AppError::ConflictWith { detail, .. } | AppError::BadRequestWith { detail, .. } => {
+            AppError::ConflictWith { detail, .. }
+            | AppError::BadRequestWith { detail, .. }
+            | AppError::UnprocessableWith { detail, .. } => {
                 for (k, v) in detail {
                     body.insert(k.clone(), v.clone());
                 }

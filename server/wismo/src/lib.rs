@@ -24,6 +24,7 @@ pub mod cli_cspace;
 pub mod cli_rules;
 mod convert;
 mod error;
+pub mod jog;
 pub mod library;
 mod limits;
 pub mod motion;

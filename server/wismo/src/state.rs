@@ -60,6 +60,8 @@ struct Inner {
     store: Arc<Store>,
     /// The shipped worlds and the user's.
     worlds: Arc<crate::worlds::WorldStore>,
+    /// The cell editor's arms, one per world being edited.
+    editing: crate::jog::EditingArms,
     sessions: Arc<Sessions>,
     /// The boxes users put into the cell; every session's cell is attached to it.
     table: wismo_cell::SharedTable,
@@ -153,6 +155,7 @@ impl AppState {
                 library,
                 store,
                 worlds: Arc::new(crate::worlds::WorldStore::new(shipped_worlds, user_worlds)),
+                editing: crate::jog::EditingArms::default(),
                 sessions,
                 table,
                 replays: Replays::default(),
@@ -168,6 +171,20 @@ impl AppState {
     /// The shipped worlds and the user's.
     pub fn worlds(&self) -> &Arc<crate::worlds::WorldStore> {
         &self.inner.worlds
+    }
+
+    /// The cell editor's arms.
+    pub fn editing(&self) -> &crate::jog::EditingArms {
+        &self.inner.editing
+    }
+
+    /// What the cell editor's arms work in.
+    pub fn editing_cells(&self) -> crate::jog::Cells<'_> {
+        crate::jog::Cells {
+            sessions: &self.inner.sessions,
+            worlds: &self.inner.worlds,
+            home: self.inner.world.name(),
+        }
     }
 
     /// The loaded world.

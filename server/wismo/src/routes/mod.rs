@@ -4,6 +4,7 @@
 //! To add an endpoint: a handler in its resource's module returning `Result<Json<SomeDto>,
 //! AppError>`, and one `.route(...)` line in [`routes`].
 
+mod jog;
 mod obstacles;
 mod openapi;
 mod operators;
@@ -91,6 +92,9 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/worlds/{name}/control", post(worlds::control))
         .route("/worlds/{name}/release", post(worlds::release))
         .route("/worlds/{name}/history", get(worlds::history))
+        .route("/worlds/{name}/arm", get(jog::arm))
+        .route("/worlds/{name}/jog", post(jog::jog))
+        .route("/worlds/{name}/capture", post(jog::capture))
         .route(
             "/worlds/{name}/initial_state",
             put(worlds::put_initial_state),

@@ -89,6 +89,9 @@ const TEACH_ALIASES: &[&str] = &[
         super::worlds::put_initial_state,
         super::worlds::put_initial_subject,
         super::worlds::delete_initial_subject,
+        super::jog::arm,
+        super::jog::jog,
+        super::jog::capture,
         document,
     ),
     components(schemas(

@@ -15,7 +15,7 @@ use crate::wire::{
     CreateWorldDto, EditorQuery, WorldChangeDto, WorldDocumentDto, WorldHistoryDto,
     WorldSummaryDto, WorldsDto,
 };
-use crate::worlds::{NewWorld, WorldsError};
+use crate::worlds::{NewWorld, StoredWorld, WorldsError};
 
 /// `GET /api/worlds`: every world the server knows, and the robots an empty cell can use.
 #[utoipa::path(
@@ -178,8 +178,7 @@ pub(super) async fn undo(
     Query(q): Query<EditorQuery>,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     let by = operator(q)?;
-    let store = state.worlds().clone();
-    let stored = blocking(move || store.undo(&name, by.as_deref())).await?;
+    let stored = changed(&state, move |store| store.undo(&name, by.as_deref())).await?;
     let editor = state.worlds().editor(&stored.name);
     Ok(Json(WorldDocumentDto::from_stored(stored, editor)))
 }
@@ -501,10 +500,30 @@ async fn edit(
     f: impl FnOnce(&mut Value) -> Result<(), WorldsError> + Send + 'static,
 ) -> Result<Json<WorldDocumentDto>, AppError> {
     let by = operator(q)?;
-    let store = state.worlds().clone();
-    let stored = blocking(move || store.edit(&name, by.as_deref(), &change, f)).await?;
+    let stored = changed(state, move |store| {
+        store.edit(&name, by.as_deref(), &change, f)
+    })
+    .await?;
     let editor = state.worlds().editor(&stored.name);
     Ok(Json(WorldDocumentDto::from_stored(stored, editor)))
+}
+
+/// Runs a change of a stored world off the async threads, then brings the world's editing
+/// cell (if the cell editor has one) up to date, so that its viewer shows the change at once.
+async fn changed(
+    state: &AppState,
+    f: impl FnOnce(&crate::worlds::WorldStore) -> Result<StoredWorld, WorldsError> + Send + 'static,
+) -> Result<StoredWorld, AppError> {
+    let state = state.clone();
+    tokio::task::spawn_blocking(move || {
+        let stored = f(state.worlds())?;
+        state
+            .editing()
+            .refresh(&state.editing_cells(), &stored.name);
+        Ok(stored)
+    })
+    .await
+    .map_err(|e| AppError::internal(format!("worlds store: {e}")))?
 }
 
 /// The `?operator=` of a change, checked.

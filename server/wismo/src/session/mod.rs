@@ -604,6 +604,44 @@ impl Sessions {
         wc
     }
 
+    /// A cell of its own for the cell editor of a world (`other`, or the server's): the arm
+    /// at `joints` (home when `None`, or when the arm would touch something there in the
+    /// world as it is now: then the reason comes back too), attached to the world's shared
+    /// table, recording live into a recording named `label` (no file). The planner's scenes
+    /// are the world's, shared with its sessions.
+    pub fn editing_cell(
+        &self,
+        other: Option<OtherWorld>,
+        label: &str,
+        joints: Option<Joints>,
+    ) -> Result<(RecordedCell, Arc<World>, Option<String>), AppError> {
+        let wc = self.world_cell(other);
+        let cfg = CellConfig {
+            radar: false,
+            ..CellConfig::default()
+        };
+        let scenes = Self::cell_scenes(&wc, &cfg)?;
+        let mut cell = SimulatedCell::with_scenes(&wc.world, cfg, scenes)
+            .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
+        cell.attach_table(wc.table.clone());
+        let moved_home = match joints {
+            Some(q) => cell.place_arm(q).err().map(|e| e.to_string()),
+            None => None,
+        };
+        let home = std::ptr::eq(&*wc, &*self.home);
+        let viz = if home {
+            viz::begin_recording(&self.viz, label, None)
+        } else {
+            viz::begin_recording_in(&self.viz, label, None, &wc.world)
+        };
+        let world = wc.world.clone();
+        Ok((
+            RecordedCell::new(cell, &world, viz, None),
+            world,
+            moved_home,
+        ))
+    }
+
     /// A fresh cell in `wc` for session `name`, attached to the world's shared table and
     /// recording into the session's own recording (`<name>.rrd` when the server records).
     fn cell(&self, wc: &WorldCell, name: &str) -> Result<RecordedCell, AppError> {

@@ -35,4 +35,8 @@ pub struct ErrorBodyDto {
     /// `[r, phi, z]` each (of the branch's grid).
     #[serde(default)]
     pub cells: Option<Vec<[u16; 3]>>,
+    /// 422, a refused jog: what kind of refusal (`limits`, `ik`, `contact`, `other`); the
+    /// field (`joint`, `step_deg`, `tool`, `frame`) is in `field`.
+    #[serde(default)]
+    pub cause: Option<String>,
 }

@@ -9,6 +9,7 @@
 //! it.
 
 mod error;
+mod jog;
 mod operators;
 mod rules;
 mod session;
@@ -16,6 +17,7 @@ mod world;
 mod worlds;
 
 pub use error::*;
+pub use jog::*;
 pub use operators::*;
 pub use rules::*;
 pub use session::*;

@@ -61,7 +61,8 @@ pub fn numbered(ops: &[OperationDto]) -> Vec<(usize, Operation)> {
 /// and as a resolved pose.
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ActionDto {
-    /// `gross_motion`, `fine_motion`, `open_gripper`, `close_gripper`, `grip`, `screw`, `sense`.
+    /// `gross_motion`, `fine_motion`, `open_gripper`, `close_gripper`, `grip`, `screw`,
+    /// `sense`, `locate`, `jog` (the cell editor's, never a session's).
     pub kind: &'static str,
     /// The target's symbolic name (motions).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -126,6 +127,14 @@ impl ActionDto {
                 dto.target = Some(around.name.clone());
                 dto.target_pose = Some(PoseDto::from_iso(&around.world_from_tool));
                 dto.radius_m = Some(*radius_m);
+            }
+            Action::Jog(wismo_cell::Jog::Tool { target }) => {
+                dto.target = Some(target.name.clone());
+                dto.target_pose = Some(PoseDto::from_iso(&target.world_from_tool));
+            }
+            Action::Jog(wismo_cell::Jog::Joints { name, .. }) => dto.target = Some(name.clone()),
+            Action::Jog(wismo_cell::Jog::Joint { joint, step_rad }) => {
+                dto.target = Some(format!("J{} {:+.1}°", joint + 1, step_rad.to_degrees()));
             }
             Action::OpenGripper | Action::CloseGripper => {}
         }
