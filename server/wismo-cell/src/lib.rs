@@ -39,6 +39,6 @@ pub use action::{
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
 pub use sim::{
     CellConfig, CellError, CellScenes, Fault, MotionProgress, MotionSample, ObstacleChange,
-    PlannedMotion, SimulatedCell, target,
+    PlannedMotion, SimulatedCell, changed_objects, target,
 };
 pub use table::{SharedTable, TableBox, TableError};

@@ -24,6 +24,9 @@ use crate::radar::{Radar, RadarBox, RadarEvent, RadarReport};
 use crate::table::{SharedTable, overlaps_arm};
 
 mod jog;
+mod scenes;
+
+pub use scenes::changed_objects;
 
 /// Settings of the simulated cell.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -387,6 +387,9 @@ pub struct WorldCell {
     world: Arc<World>,
     table: SharedTable,
     scenes: Mutex<Option<CellScenes>>,
+    /// The model this one replaced after an edit, and its scenes if they were built: the new
+    /// scenes come from them, re-mapping only the objects that changed.
+    previous: Mutex<Option<(Arc<World>, CellScenes)>>,
     /// Changes of the stored world this model was loaded at (another load after an edit is
     /// another cell).
     changes: u64,
@@ -398,6 +401,7 @@ impl WorldCell {
             world,
             table,
             scenes: Mutex::new(None),
+            previous: Mutex::new(None),
             changes,
         }
     }
@@ -566,8 +570,22 @@ impl Sessions {
         if let Some(s) = &*scenes {
             return Ok(s.clone());
         }
-        let built = CellScenes::for_world(&wc.world, &cfg.cspace)
-            .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
+        let previous = wc
+            .previous
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        let built = match previous {
+            Some((before, old)) => old.updated(&before, &wc.world).map(|(s, remapped)| {
+                tracing::info!(
+                    "world `{}` changed: {remapped} objects re-mapped",
+                    wc.world.name()
+                );
+                s
+            }),
+            None => CellScenes::for_world(&wc.world, &cfg.cspace),
+        }
+        .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
         *scenes = Some(built.clone());
         Ok(built)
     }
@@ -593,13 +611,30 @@ impl Sessions {
         {
             return wc.clone();
         }
-        others.retain(|(n, _)| *n != name);
+        // An edited world: the boxes users put into its cell stay, and its scenes are derived
+        // from the old ones.
+        let replaced = others
+            .iter()
+            .position(|(n, _)| *n == name)
+            .map(|i| others.remove(i).1);
         if others.len() >= MAX_OTHER_WORLDS {
             others.remove(0);
         }
         let world = Arc::new(other.world);
-        let table = SharedTable::new(world.objects().iter().map(|o| o.name.clone()));
+        let table = replaced.as_ref().map_or_else(
+            || SharedTable::new(world.objects().iter().map(|o| o.name.clone())),
+            |old| old.table.clone(),
+        );
         let wc = Arc::new(WorldCell::new(world, table, other.changes));
+        if let Some(old) = replaced {
+            let scenes = old
+                .scenes
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .clone();
+            *wc.previous.lock().unwrap_or_else(PoisonError::into_inner) =
+                scenes.map(|s| (old.world.clone(), s));
+        }
         others.push((name, wc.clone()));
         wc
     }
