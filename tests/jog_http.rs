@@ -226,5 +226,50 @@ fn the_editing_arm_jogs_refuses_and_captures_positions_as_at_a_pendant() {
         assert!(arm["note"].as_str().unwrap_or_default().contains("crate_1"), "{arm}");
         let (status, v) = http("GET", &format!("{base}/api/worlds/nope/arm"), "").await;
         assert_eq!(status, 404, "{v}");
+
+        // The routes that take `?world=` (or `"world"`) see this world's cell: its editing
+        // arm, its recording, its boxes and its plan scene; the server's world is untouched.
+        let (status, rs) = http("GET", &format!("{base}/api/robot/state?world=cell"), "").await;
+        assert_eq!(status, 200, "{rs}");
+        let jr: Vec<f64> = rs["joints"].as_array().unwrap().iter().map(|j| j["position_rad"].as_f64().unwrap().to_degrees()).collect();
+        for (a, b) in jr.iter().zip(joints(&arm)) {
+            assert!((a - b).abs() < 1e-3, "{rs} vs {arm}");
+        }
+        let (_, viz) = http("GET", &format!("{base}/api/viz?world=cell"), "").await;
+        assert!(viz["recording_id"].as_str().unwrap_or_default().starts_with("editor-cell"), "{viz}");
+        let (status, v) = http("POST", &format!("{base}/api/world/obstacles?world=cell"), &json!({"name": "box_a", "size_m": [0.1, 0.1, 0.1], "position_m": [0.3, 0.6, 0.8]}).to_string()).await;
+        assert_eq!(status, 201, "{v}");
+        let (_, here) = http("GET", &format!("{base}/api/world/obstacles?world=cell"), "").await;
+        let (_, home_boxes) = http("GET", &format!("{base}/api/world/obstacles"), "").await;
+        assert_eq!(here.as_array().unwrap().len(), 1, "{here}");
+        assert_eq!(home_boxes.as_array().unwrap().len(), 0, "{home_boxes}");
+        let (status, v) = http("GET", &format!("{base}/api/world/obstacles?world=nope"), "").await;
+        assert_eq!(status, 400, "{v}");
+        let plan = |body: Value| {
+            let u = format!("{base}/api/plan");
+            async move { http("POST", &u, &body.to_string()).await }
+        };
+        // The crate stands at vial_1's pre-position: no motion from there in this world.
+        let (status, p) = plan(json!({"world": "cell", "from": "vial_1.pre", "to": "bench_1.look"})).await;
+        assert_eq!(status, 400, "{p}");
+        assert!(p["error"].as_str().unwrap().contains("crate_1"), "{p}");
+        let obstacles = |p: &Value| p["scene"]["obstacles"].as_array().unwrap().iter().map(|o| o.as_str().unwrap().to_owned()).collect::<Vec<_>>();
+        // An edit reaches the plan scene: the crate taken away, a post added.
+        let (status, v) = http("DELETE", &url("/objects/crate_1?operator=ada"), "").await;
+        assert_eq!(status, 200, "{v}");
+        let (status, v) = http("PUT", &url("/objects/post_1?operator=ada"), &json!({"class": "bench", "fixed": true,
+            "geometry": {"cylinder": {"radius_m": 0.03, "height_m": 1.2}},
+            "placement": {"type": "world", "position_m": [0.2, -0.6, 0.0]}}).to_string()).await;
+        assert_eq!(status, 200, "{v}");
+        let (status, p) = plan(json!({"world": "cell", "from": "vial_1.pre", "to": "bench_1.look"})).await;
+        assert_eq!(status, 200, "{p}");
+        assert_eq!(p["world"], "cell");
+        let names = obstacles(&p);
+        assert!(names.contains(&"post_1".to_owned()) && !names.contains(&"crate_1".to_owned()), "{names:?}");
+        assert!(names.iter().any(|o| o.ends_with("box_a")), "the box users put in stays: {names:?}");
+        assert_eq!(p["exact_check"]["collision_free"], true, "{p}");
+        let (status, v) = plan(json!({"world": "nope", "from": "vial_1.pre", "to": "bench_1.look"})).await;
+        assert_eq!(status, 400, "{v}");
+        assert_eq!(v["field"], "world", "{v}");
     });
 }

@@ -114,6 +114,7 @@ pub fn run_command(cmd: CspaceCommand) -> anyhow::Result<ExitCode> {
                 planner: Some(args.planner),
                 gripper_width_m: args.gripper_width_m,
                 time_limit_ms: None,
+                world: None,
             };
             let dto = match plan_in_world(&world, &req) {
                 Ok((dto, _, _)) => dto,

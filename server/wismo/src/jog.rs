@@ -39,6 +39,8 @@ struct EditingCell {
     changes: u64,
     world: Arc<World>,
     cell: RecordedCell,
+    /// Its live recording's id.
+    recording_id: String,
     /// Why the arm went home when the cell was last rebuilt, until the next jog.
     note: Option<String>,
 }
@@ -139,6 +141,19 @@ impl EditingArms {
         Ok(stored)
     }
 
+    /// The joints and jaw opening of `world`'s editing cell, and its live recording's id, if
+    /// the cell editor has one (nothing is built).
+    pub fn pose(&self, world: &str) -> Option<(wismo_robot::Joints, f64, String)> {
+        let slot = self.lock().iter().find(|(n, _)| n == world)?.1.clone();
+        let guard = slot.lock().unwrap_or_else(PoisonError::into_inner);
+        let c = guard.as_ref()?;
+        Some((
+            c.cell.inner().joints(),
+            c.cell.inner().gripper_width_m(),
+            c.recording_id.clone(),
+        ))
+    }
+
     /// Brings `world`'s editing cell up to date with the stored world now (after an edit), if
     /// it has one, so that the viewer shows the change at once.
     pub fn refresh(&self, at: &Cells<'_>, world: &str) {
@@ -211,6 +226,7 @@ impl EditingArms {
                 changes,
                 world: model,
                 cell,
+                recording_id: label,
                 note: note.map(|n| format!("the arm went home: {n}")),
             });
         }

@@ -20,6 +20,7 @@
 pub mod access;
 mod app;
 pub mod assets;
+pub mod cells;
 pub mod cli_cspace;
 pub mod cli_rules;
 mod convert;

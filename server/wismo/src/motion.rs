@@ -39,6 +39,10 @@ pub struct PlanRequestDto {
     /// found by then is answered 503.
     #[serde(default)]
     pub time_limit_ms: Option<u64>,
+    /// The world to plan in: one of `GET /api/worlds` (default the server's), with the boxes
+    /// users put into its cell.
+    #[serde(default)]
+    pub world: Option<String>,
 }
 
 /// One end of the motion as resolved.
@@ -340,6 +344,31 @@ impl SharedScene {
             builds: AtomicU64::new(0),
             planners: Mutex::new(Vec::new()),
         }
+    }
+
+    /// The scene of `world`, an edited version of `before`'s world, with the boxes of
+    /// `table`: if `before` has built its scene, this one starts from it with only the objects
+    /// that changed re-mapped ([`wismo_cell::changed_objects`]); else it is built on first use.
+    pub fn after_edit(before: &SharedScene, world: Arc<World>, table: SharedTable) -> SharedScene {
+        let next = SharedScene::new(world, table);
+        let old = lock(&before.slot);
+        let same_robot =
+            format!("{:?}", before.world.robot()) == format!("{:?}", next.world.robot());
+        if let (Some(scene), true) = (&old.scene, same_robot) {
+            let mut scene = (**scene).clone();
+            for name in wismo_cell::changed_objects(&before.world, &next.world) {
+                scene.remove_obstacle(&name);
+                if let Some(o) = next.world.object(&name) {
+                    scene.add_world_object(o);
+                }
+            }
+            let mut slot = lock(&next.slot);
+            slot.scene = Some(Arc::new(scene));
+            slot.boxes = old.boxes.clone();
+            Self::sync_slot(&mut slot, &next.table);
+        }
+        drop(old);
+        next
     }
 
     /// The scene of `world` alone, with an empty table of its own (the CLI, benchmarks).

@@ -62,6 +62,8 @@ struct Inner {
     worlds: Arc<crate::worlds::WorldStore>,
     /// The cell editor's arms, one per world being edited.
     editing: crate::jog::EditingArms,
+    /// The plan scenes of worlds other than the server's.
+    other_scenes: crate::cells::OtherScenes,
     sessions: Arc<Sessions>,
     /// The boxes users put into the cell; every session's cell is attached to it.
     table: wismo_cell::SharedTable,
@@ -122,6 +124,7 @@ impl AppState {
                 .and_then(|p| p.file_name())
                 .map(|n| n.to_string_lossy().into_owned()),
             rerun_version: wismo_viz::rerun_version(),
+            recording_id: Some(session.clone()),
         };
         let world_dto = WorldDto::from_world(&world);
         let world = Arc::new(world);
@@ -156,6 +159,7 @@ impl AppState {
                 store,
                 worlds: Arc::new(crate::worlds::WorldStore::new(shipped_worlds, user_worlds)),
                 editing: crate::jog::EditingArms::default(),
+                other_scenes: crate::cells::OtherScenes::default(),
                 sessions,
                 table,
                 replays: Replays::default(),
@@ -176,6 +180,11 @@ impl AppState {
     /// The cell editor's arms.
     pub fn editing(&self) -> &crate::jog::EditingArms {
         &self.inner.editing
+    }
+
+    /// The plan scenes of worlds other than the server's.
+    pub fn other_scenes(&self) -> &crate::cells::OtherScenes {
+        &self.inner.other_scenes
     }
 
     /// What the cell editor's arms work in.

@@ -1,6 +1,7 @@
-//! `POST /api/plan`: plans a gross motion against the server's shared c-space scene (the
-//! world's objects and the boxes on the table), answers the cell path, waypoints, trajectory,
-//! timings and the exact check, and shows the c-space in the viewer.
+//! `POST /api/plan`: plans a gross motion against a world's shared c-space scene (the server's,
+//! or the one `"world"` names: its objects and the boxes users put into its cell), answers the
+//! cell path, waypoints, trajectory, timings and the exact check, and shows the c-space in the
+//! viewer (for the server's world).
 
 use std::sync::atomic::Ordering;
 
@@ -8,7 +9,7 @@ use axum::Json;
 use axum::extract::State;
 
 use crate::error::AppError;
-use crate::motion::{PlanFailure, PlanRequestDto, PlanResponseDto};
+use crate::motion::{PlanRequestDto, PlanResponseDto};
 use crate::state::{AppState, MAX_WAITING_PLANS};
 
 /// `POST /api/plan`: plans against the shared scene, answers the cell path, waypoints,
@@ -80,11 +81,15 @@ pub async fn plan(
     // off the reactor.
     let st = state.clone();
     let task = tokio::task::spawn_blocking(move || {
-        let (dto, scene, plan) = st.scene().plan(&req)?;
-        // The viewer shows the c-space, the fields and the path of the latest plan.
-        let label = format!("{} → {}", dto.from.spec, dto.to.spec);
-        st.plan_view().show(scene, &plan, label);
-        Ok::<_, PlanFailure>(dto)
+        let cell = crate::cells::live_cell(&st, req.world.as_deref(), "world")?;
+        let (dto, scene, plan) = cell.scene.plan(&req)?;
+        // The viewer of the server's world shows the c-space, the fields and the path of its
+        // latest plan.
+        if cell.home {
+            let label = format!("{} → {}", dto.from.spec, dto.to.spec);
+            st.plan_view().show(scene, &plan, label);
+        }
+        Ok::<_, AppError>(dto)
     });
     let rest = limit.saturating_sub(started.elapsed());
     let result = tokio::time::timeout(rest, task)

@@ -27,14 +27,7 @@ pub(super) async fn world(
     Query(q): Query<WorldQuery>,
 ) -> Result<Json<WorldDto>, AppError> {
     if let Some(name) = q.world.filter(|w| w != state.world().name()) {
-        let store = state.worlds().clone();
-        let world = tokio::task::spawn_blocking(move || store.load(&name))
-            .await
-            .map_err(|e| AppError::internal(format!("worlds store: {e}")))?
-            .map_err(|e| AppError::BadField {
-                field: "world".into(),
-                message: e.to_string(),
-            })?;
+        let world = other_world(&state, name).await?;
         return Ok(Json(WorldDto::from_world(&world)));
     }
     let mut world = state.world_dto().clone();
@@ -43,26 +36,75 @@ pub(super) async fn world(
     Ok(Json(world))
 }
 
-/// `GET /api/robot/state`: joints, TCP and wrist pose, gripper width.
+/// `GET /api/robot/state`: joints, TCP and wrist pose, gripper width. Without `?world=`, the
+/// server's world's arm as its latest session moves it; `?world=NAME`: the arm of that world's
+/// editing cell (the cell editor's; at home until jogged).
 #[utoipa::path(
     get,
     path = "/api/robot/state",
     operation_id = "get_robot_state",
     tag = "world",
-    responses((status = 200, description = "Where the arm is", body = crate::wire::RobotStateDto))
+    params(WorldQuery),
+    responses(
+        (status = 200, description = "Where the arm is", body = crate::wire::RobotStateDto),
+        (status = 400, description = "`world` names no world, or one that does not load", body = crate::wire::ErrorBodyDto),
+    )
 )]
-pub(super) async fn robot_state(State(state): State<AppState>) -> Json<RobotStateDto> {
-    Json(state.robot_state_dto())
+pub(super) async fn robot_state(
+    State(state): State<AppState>,
+    Query(q): Query<WorldQuery>,
+) -> Result<Json<RobotStateDto>, AppError> {
+    let Some(name) = q.world.filter(|w| w != state.world().name()) else {
+        return Ok(Json(state.robot_state_dto()));
+    };
+    if let Some((joints, width, _)) = state.editing().pose(&name) {
+        let world = other_world(&state, name).await?;
+        return Ok(Json(RobotStateDto::from_state(
+            world.robot(),
+            &joints,
+            width,
+        )));
+    }
+    let world = other_world(&state, name).await?;
+    let robot = world.robot();
+    Ok(Json(RobotStateDto::from_state(
+        robot,
+        &world.home_joints(),
+        robot.gripper().max_width_m,
+    )))
 }
 
-/// `GET /api/viz`: the embedded viewer's URL, the live stream and the recording's name.
+/// `GET /api/viz`: the embedded viewer's URL, the live stream and the recording's name. The one
+/// live stream carries every recording: the server's world's, each session's, each editing
+/// cell's; `recording_id` names the one that shows the world `?world=` names now (its editing
+/// cell's, once the cell editor has one; the server's own for the server's world).
 #[utoipa::path(
     get,
     path = "/api/viz",
     operation_id = "get_viz",
     tag = "world",
+    params(WorldQuery),
     responses((status = 200, description = "The viewer and the live stream", body = crate::wire::VizDto))
 )]
-pub(super) async fn viz(State(state): State<AppState>) -> Json<VizDto> {
-    Json(state.viz_dto().clone())
+pub(super) async fn viz(
+    State(state): State<AppState>,
+    Query(q): Query<WorldQuery>,
+) -> Json<VizDto> {
+    let mut dto = state.viz_dto().clone();
+    if let Some(name) = q.world.filter(|w| w != state.world().name()) {
+        dto.recording_id = state.editing().pose(&name).map(|(_, _, id)| id);
+    }
+    Json(dto)
+}
+
+/// Another world's model from the store (a 400 on `world` if it does not load).
+async fn other_world(state: &AppState, name: String) -> Result<wismo_robot::World, AppError> {
+    let store = state.worlds().clone();
+    tokio::task::spawn_blocking(move || store.load(&name))
+        .await
+        .map_err(|e| AppError::internal(format!("worlds store: {e}")))?
+        .map_err(|e| AppError::BadField {
+            field: "world".into(),
+            message: e.to_string(),
+        })
 }

@@ -596,6 +596,13 @@ impl Sessions {
         Self::cell_scenes(&self.home, &CellConfig::default()).map(drop)
     }
 
+    /// The model and the table of boxes of a world sessions run in (`other`, or the
+    /// server's): what `?world=` routes read and change.
+    pub fn world_table(&self, other: Option<OtherWorld>) -> (Arc<World>, SharedTable) {
+        let wc = self.world_cell(other);
+        (wc.world.clone(), wc.table.clone())
+    }
+
     /// The cell of the world a session asks for: the server's, or another loaded from the
     /// worlds store (kept while its stored document is unchanged; sessions on it share its
     /// table).

@@ -252,6 +252,10 @@ pub struct VizDto {
     pub recording: Option<String>,
     /// The Rerun SDK (and viewer) version.
     pub rerun_version: String,
+    /// The recording that shows the world asked for (`?world=`) now: the server's own (its id
+    /// is `session`) for the server's world, another world's editing cell's once the cell
+    /// editor has one, else `null`.
+    pub recording_id: Option<String>,
 }
 
 /// `GET /api/world`: the robot and the work cell, with inheritance already applied.
