@@ -205,6 +205,33 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
         assert_eq!(status, 201, "{v}");
         assert_eq!(v["file"], "parts/ring.stl");
         assert_eq!(v["triangles"].as_u64(), Some(triangles.len() as u64), "{v}");
+        let (status, v) = http("GET", &url("/ring-lab/parts/ring.stl"), "").await;
+        assert_eq!(status, 200, "{v}");
+        assert_eq!(v["state"], "stored", "{v}");
+        assert_eq!(v["triangles"].as_u64(), Some(triangles.len() as u64), "{v}");
+        // A 100 000-triangle part: its import's progress can be read while the upload waits,
+        // stage by stage, never going back.
+        let (vertices, big) = wismo_robot::torus_triangles(0.08, 0.02, 250, 200);
+        assert_eq!(big.len(), 100_000);
+        let big_stl = wismo_robot::binary_stl(&vertices, &big);
+        let upload = tokio::spawn({
+            let u = url("/ring-lab/parts/big.stl");
+            async move { put_bytes(&u, &big_stl).await }
+        });
+        let mut seen = Vec::new();
+        while !upload.is_finished() {
+            let (status, v) = http("GET", &url("/ring-lab/parts/big.stl"), "").await;
+            if status == 200 {
+                seen.push((v["state"].as_str().unwrap().to_owned(), v["fraction"].as_f64().unwrap()));
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+        }
+        let (status, v) = upload.await.unwrap();
+        assert_eq!(status, 201, "{v}");
+        assert!(seen.iter().any(|(s, f)| s == "processing" && *f > 0.0 && *f < 1.0), "{seen:?}");
+        assert!(seen.windows(2).all(|w| w[1].1 >= w[0].1), "progress goes forward: {seen:?}");
+        let (_, v) = http("GET", &url("/ring-lab/parts/big.stl"), "").await;
+        assert_eq!((v["state"].as_str(), v["triangles"].as_u64()), (Some("stored"), Some(100_000)), "{v}");
         for (name, bytes, field) in [
             ("junk.stl", b"solid nothing here".to_vec(), "body"),
             ("ring.txt", stl.clone(), "body"),
@@ -214,6 +241,11 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
             assert_eq!(status, 400, "{name}: {v}");
             assert_eq!(v["field"], field, "{name}: {v}");
         }
+        let (status, v) = http("GET", &url("/ring-lab/parts/junk.stl"), "").await;
+        assert_eq!((status, v["state"].as_str()), (200, Some("refused")), "{v}");
+        assert!(!v["error"].as_str().unwrap_or_default().is_empty(), "{v}");
+        let (status, v) = http("GET", &url("/ring-lab/parts/never.stl"), "").await;
+        assert_eq!(status, 404, "{v}");
         let ring = json!({"class": "fixture", "fixed": true,
             "geometry": {"mesh": {"file": "parts/ring.stl", "offset_m": [0.0, 0.0, 0.015]}},
             "placement": {"type": "world", "position_m": [1.05, -0.5, 0.72]}});

@@ -301,6 +301,20 @@ impl Mesh {
         format: MeshFormat,
         options: &MeshOptions,
     ) -> Result<Mesh, MeshError> {
+        Mesh::import_bytes_reporting(name, bytes, format, options, &|_, _| {})
+    }
+
+    /// [`Mesh::import_bytes_as`], telling `report` how far it is: a stage in words
+    /// (`reading`, `checking the surface`, `covering the solid`, `done`) and the fraction of
+    /// the whole done, from 0 to 1.
+    pub fn import_bytes_reporting(
+        name: &str,
+        bytes: &[u8],
+        format: MeshFormat,
+        options: &MeshOptions,
+        report: &dyn Fn(&str, f64),
+    ) -> Result<Mesh, MeshError> {
+        report("reading", 0.0);
         if bytes.len() > MAX_MESH_BYTES {
             return Err(MeshError::TooLarge {
                 file: name.to_owned(),
@@ -313,7 +327,10 @@ impl Mesh {
             MeshFormat::Stl => read_stl(name, bytes)?,
             MeshFormat::Obj => read_obj(name, bytes)?,
         };
-        build(name, raw, options)
+        report("checking the surface", 0.2);
+        let mesh = build(name, raw, options, report)?;
+        report("done", 1.0);
+        Ok(mesh)
     }
 
     /// A mesh from triangles given in memory (generated shapes, other importers), checked as a
@@ -347,7 +364,7 @@ impl Mesh {
             positions: vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
             triangles: triangles.to_vec(),
         };
-        build(name, raw, options)
+        build(name, raw, options, &|_, _| {})
     }
 
     /// The source, as given to the import.
@@ -733,7 +750,12 @@ fn read_obj(name: &str, bytes: &[u8]) -> Result<RawMesh, MeshError> {
 // ---------------------------------------------------------------------------------------------
 // Checks and collision shapes.
 
-fn build(name: &str, raw: RawMesh, options: &MeshOptions) -> Result<Mesh, MeshError> {
+fn build(
+    name: &str,
+    raw: RawMesh,
+    options: &MeshOptions,
+    report: &dyn Fn(&str, f64),
+) -> Result<Mesh, MeshError> {
     let degenerate = |reason: String| MeshError::Degenerate {
         file: name.to_owned(),
         reason,
@@ -904,7 +926,10 @@ fn build(name: &str, raw: RawMesh, options: &MeshOptions) -> Result<Mesh, MeshEr
     {
         voxel_m *= 1.5;
     }
-    let cover = crate::mesh_cover::cover_boxes(&solid_vertices, &solid_triangles, voxel_m);
+    report("covering the solid", 0.4);
+    let cover = crate::mesh_cover::cover_boxes(&solid_vertices, &solid_triangles, voxel_m, &|f| {
+        report("covering the solid", 0.4 + 0.55 * f);
+    });
     let exact = hull
         .and_then(|(v, idx)| SharedShape::convex_mesh(v, &idx))
         .unwrap_or_else(|| {

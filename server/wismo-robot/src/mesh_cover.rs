@@ -21,10 +21,12 @@ pub struct CoverBox {
 
 /// The boxes covering the solid that the closed surface `vertices`/`triangles` bounds, with
 /// voxels of edge `voxel_m`. Deterministic: the same mesh gives the same boxes, in the same order.
+/// `report` hears the fraction of the triangles marked so far, from 0 to 1.
 pub(crate) fn cover_boxes(
     vertices: &[Point3],
     triangles: &[[u32; 3]],
     voxel_m: f64,
+    report: &dyn Fn(f64),
 ) -> Vec<CoverBox> {
     if vertices.is_empty() || triangles.is_empty() {
         return Vec::new();
@@ -50,7 +52,11 @@ pub(crate) fn cover_boxes(
     // two voxels it touches.
     let grow = voxel_m * 1e-6;
     let half = Vec3::repeat(voxel_m * 0.5 + grow);
-    for t in triangles {
+    let every = (triangles.len() / 20).max(1);
+    for (k, t) in triangles.iter().enumerate() {
+        if k % every == 0 {
+            report(k as f64 / triangles.len() as f64);
+        }
         let [a, b, c] = t.map(|i| vertices[i as usize]);
         let tlo = a.inf(&b).inf(&c);
         let thi = a.sup(&b).sup(&c);

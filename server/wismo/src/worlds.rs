@@ -97,6 +97,31 @@ pub struct WorldStore {
     /// Who edits each user's world (the one-controller rule of sessions): while someone
     /// controls a world, only they change it.
     editors: Mutex<std::collections::BTreeMap<String, String>>,
+    /// The latest uploads of CAD parts, by world and file: how far each import is.
+    uploads: Mutex<Vec<((String, String), PartUpload)>>,
+}
+
+/// Uploads whose progress is kept at most (the oldest goes first).
+const MAX_UPLOADS: usize = 64;
+
+/// How the upload of a CAD part goes ([`WorldStore::put_part`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartUpload {
+    /// `processing`, `stored` or `refused`.
+    pub state: &'static str,
+    /// What the import does now, in words (`reading`, `checking the surface`, `covering the
+    /// solid`, `done`).
+    pub stage: String,
+    /// How much of the import is done, 0 to 1.
+    pub fraction: f64,
+    /// The file's size, bytes.
+    pub bytes: usize,
+    /// Its triangles, once read.
+    pub triangles: Option<usize>,
+    /// What was accepted with a warning.
+    pub warnings: Vec<String>,
+    /// Why it was refused.
+    pub error: Option<String>,
 }
 
 /// Why a worlds request failed.
@@ -200,7 +225,51 @@ impl WorldStore {
             user,
             write: Mutex::new(()),
             editors: Mutex::new(std::collections::BTreeMap::new()),
+            uploads: Mutex::new(Vec::new()),
         }
+    }
+
+    /// How the latest upload of part `file` of world `name` goes, or went; a part stored
+    /// before (by an earlier server) is `stored` with its size only.
+    pub fn part_upload(&self, name: &str, file: &str) -> Result<PartUpload, WorldsError> {
+        let key = (name.to_owned(), file.to_owned());
+        if let Some((_, u)) = self.lock_uploads().iter().find(|(k, _)| *k == key) {
+            return Ok(u.clone());
+        }
+        let stored = self.read(name)?;
+        let path = stored.dir().join("parts").join(file);
+        match std::fs::metadata(&path) {
+            Ok(m) if m.is_file() && !file.starts_with('.') && !file.contains('/') => {
+                Ok(PartUpload {
+                    state: "stored",
+                    stage: "done".into(),
+                    fraction: 1.0,
+                    bytes: usize::try_from(m.len()).unwrap_or(usize::MAX),
+                    triangles: None,
+                    warnings: Vec::new(),
+                    error: None,
+                })
+            }
+            _ => Err(WorldsError::NotFound(format!(
+                "world `{name}` has no part `{file}` and no upload of it"
+            ))),
+        }
+    }
+
+    fn lock_uploads(&self) -> std::sync::MutexGuard<'_, Vec<((String, String), PartUpload)>> {
+        // Whole values are replaced under the lock; a poisoned one still holds consistent data.
+        self.uploads.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Records how the upload of `file` to `name` goes.
+    fn set_upload(&self, name: &str, file: &str, upload: PartUpload) {
+        let key = (name.to_owned(), file.to_owned());
+        let mut uploads = self.lock_uploads();
+        uploads.retain(|(k, _)| *k != key);
+        if uploads.len() >= MAX_UPLOADS {
+            uploads.remove(0);
+        }
+        uploads.push((key, upload));
     }
 
     /// The user's worlds folder.
@@ -451,12 +520,49 @@ impl WorldStore {
                 ),
             });
         }
-        let mesh =
-            wismo_robot::Mesh::import_bytes(file, bytes, &wismo_robot::MeshOptions::default())
-                .map_err(|e| WorldsError::Invalid {
+        // Refused before the import when it could not be stored anyway (checked again below).
+        self.writable(name)?;
+        self.check_editor(name, by)?;
+        let upload = |state, stage: &str, fraction| PartUpload {
+            state,
+            stage: stage.to_owned(),
+            fraction,
+            bytes: bytes.len(),
+            triangles: None,
+            warnings: Vec::new(),
+            error: None,
+        };
+        self.set_upload(name, file, upload("processing", "reading", 0.0));
+        let imported = wismo_robot::MeshFormat::from_name(file)
+            .ok_or_else(|| wismo_robot::MeshError::UnknownFormat {
+                file: file.to_owned(),
+            })
+            .and_then(|format| {
+                wismo_robot::Mesh::import_bytes_reporting(
+                    file,
+                    bytes,
+                    format,
+                    &wismo_robot::MeshOptions::default(),
+                    &|stage, fraction| {
+                        self.set_upload(name, file, upload("processing", stage, fraction));
+                    },
+                )
+            });
+        let mesh = match imported {
+            Ok(mesh) => mesh,
+            Err(e) => {
+                let mut refused = upload("refused", "done", 1.0);
+                refused.error = Some(e.to_string());
+                self.set_upload(name, file, refused);
+                return Err(WorldsError::Invalid {
                     field: "body".into(),
                     reason: e.to_string(),
-                })?;
+                });
+            }
+        };
+        let mut stored_upload = upload("stored", "done", 1.0);
+        stored_upload.triangles = Some(mesh.triangles().len());
+        stored_upload.warnings = mesh.warnings().to_vec();
         let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
         let stored = self.writable(name)?;
         self.check_editor(name, by)?;
@@ -468,6 +574,7 @@ impl WorldStore {
         let change = format!("PUT parts/{file}");
         let change = by.map_or_else(|| change.clone(), |b| format!("{change} (by {b})"));
         append_log(&dir, stored.changes + 1, &change, false)?;
+        self.set_upload(name, file, stored_upload);
         Ok((
             format!("parts/{file}"),
             mesh.triangles().len(),

@@ -85,9 +85,11 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/worlds/{name}/undo", post(worlds::undo))
         .route(
             "/worlds/{name}/parts/{file}",
-            put(worlds::put_mesh).layer(axum::extract::DefaultBodyLimit::max(
-                wismo_robot::MAX_MESH_BYTES,
-            )),
+            put(worlds::put_mesh)
+                .layer(axum::extract::DefaultBodyLimit::max(
+                    wismo_robot::MAX_MESH_BYTES,
+                ))
+                .get(worlds::part_upload),
         )
         .route("/worlds/{name}/control", post(worlds::control))
         .route("/worlds/{name}/release", post(worlds::release))

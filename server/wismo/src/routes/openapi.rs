@@ -80,6 +80,7 @@ const TEACH_ALIASES: &[&str] = &[
         super::worlds::undo,
         super::worlds::control,
         super::worlds::put_mesh,
+        super::worlds::part_upload,
         super::worlds::release,
         super::worlds::history,
         super::worlds::put_part,

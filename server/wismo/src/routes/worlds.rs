@@ -722,3 +722,30 @@ pub(super) async fn put_mesh(
         }),
     ))
 }
+
+/// `GET /api/worlds/{name}/parts/{file}`: how the latest upload of the part goes — its import's
+/// stage and fraction while the `PUT` runs, then `stored` (triangles, warnings) or `refused`
+/// (the reason).
+#[utoipa::path(
+    get,
+    path = "/api/worlds/{name}/parts/{file}",
+    operation_id = "get_world_part_upload",
+    tag = "worlds",
+    params(
+        ("name" = String, Path, description = "The world"),
+        ("file" = String, Path, description = "The part's file name"),
+    ),
+    responses(
+        (status = 200, description = "The upload's progress or outcome", body = crate::wire::PartUploadDto),
+        (status = 404, description = "No such world, part or upload", body = crate::wire::ErrorBodyDto),
+    )
+)]
+pub(super) async fn part_upload(
+    State(state): State<AppState>,
+    Path((name, file)): Path<(String, String)>,
+) -> Result<Json<crate::wire::PartUploadDto>, AppError> {
+    let store = state.worlds().clone();
+    let f = file.clone();
+    let upload = blocking(move || store.part_upload(&name, &f)).await?;
+    Ok(Json(crate::wire::PartUploadDto::from_upload(&file, upload)))
+}

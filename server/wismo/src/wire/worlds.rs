@@ -116,6 +116,45 @@ pub struct CreateWorldDto {
     pub robot: Option<String>,
 }
 
+/// `GET /api/worlds/{name}/parts/{file}`: how the latest upload of a CAD part goes (the
+/// import runs while its `PUT` waits; poll this meanwhile for its progress).
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct PartUploadDto {
+    /// The part's path as a document names it (`parts/<file>`).
+    pub file: String,
+    /// `processing`, `stored` or `refused`.
+    pub state: &'static str,
+    /// What the import does now, in words (`reading`, `checking the surface`, `covering the
+    /// solid`, `done`).
+    pub stage: String,
+    /// How much of the import is done, 0 to 1.
+    pub fraction: f64,
+    /// The file's size, bytes.
+    pub bytes: usize,
+    /// Its triangles once read (`null` for a part stored by an earlier server).
+    pub triangles: Option<usize>,
+    /// What was accepted with a warning.
+    pub warnings: Vec<String>,
+    /// Why it was refused.
+    pub error: Option<String>,
+}
+
+impl PartUploadDto {
+    /// The wire form of upload `u` of `file`.
+    pub fn from_upload(file: &str, u: crate::worlds::PartUpload) -> PartUploadDto {
+        PartUploadDto {
+            file: format!("parts/{file}"),
+            state: u.state,
+            stage: u.stage,
+            fraction: u.fraction,
+            bytes: u.bytes,
+            triangles: u.triangles,
+            warnings: u.warnings,
+            error: u.error,
+        }
+    }
+}
+
 /// `GET /api/worlds/{name}/history`.
 #[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct WorldHistoryDto {
