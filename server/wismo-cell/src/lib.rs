@@ -1,4 +1,5 @@
-//! The action level: the interface a robot controller implements, and a simulated cell with sensors and fault injection.
+//! The simulated action level: a cell with sensors and fault injection behind the interface of
+//! `wismo-action` (whose types it re-exports).
 //!
 //! # Concepts
 //!
@@ -22,23 +23,24 @@
 //!
 //! # Invariants
 //!
-//! - API boundary: the planning crate uses [`ActionLevel`] and the value types only.
+//! - API boundary: the planning crate uses [`ActionLevel`] and the value types only, from
+//!   `wismo-action`; it does not depend on this crate.
 //! - The planner's c-space is built from the *modelled* world and changed only by what the cell
 //!   does itself (picking, placing); faults reach the S&P level only through the sensors.
 
-mod action;
 mod radar;
 mod sim;
 mod table;
 
-pub use action::{
-    Action, ActionLevel, ActionState, ArmedFault, Component, Failure, FailureCause, FaultError,
-    FaultKind, FaultRecord, FaultState, ForceGuard, Jog, Located, PlannedEnd, PlannedPath, Replan,
-    SensorBatch, SensorFunction, Target,
-};
-pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
+pub use radar::Radar;
 pub use sim::{
     CellConfig, CellError, CellScenes, Fault, MotionProgress, MotionSample, ObstacleChange,
     PlannedMotion, SimulatedCell, changed_objects, target,
 };
 pub use table::{SharedTable, TableBox, TableError};
+pub use wismo_action::{
+    Action, ActionLevel, ActionState, ArmedFault, Component, Failure, FailureCause, FaultError,
+    FaultKind, FaultRecord, FaultState, ForceGuard, Jog, Located, PlannedEnd, PlannedPath, Replan,
+    SensorBatch, SensorFunction, Target,
+};
+pub use wismo_action::{RadarBox, RadarEvent, RadarReport};

@@ -12,84 +12,8 @@
 
 use std::collections::BTreeMap;
 
+use wismo_action::{RadarBox, RadarEvent, RadarReport};
 use wismo_robot::{Point3, RadarSpec, Vec3};
-
-/// An axis-aligned box in the world frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RadarBox {
-    /// Lower corner, metres.
-    pub min_m: Point3,
-    /// Upper corner, metres.
-    pub max_m: Point3,
-}
-
-impl RadarBox {
-    /// Centre, metres.
-    pub fn centre(&self) -> Point3 {
-        nalgebra::center(&self.min_m, &self.max_m)
-    }
-
-    /// Half extents, metres.
-    pub fn half_extents_m(&self) -> Vec3 {
-        (self.max_m - self.min_m) * 0.5
-    }
-
-    fn grown(&self, by_m: f64) -> RadarBox {
-        let d = Vec3::repeat(by_m);
-        RadarBox {
-            min_m: self.min_m - d,
-            max_m: self.max_m + d,
-        }
-    }
-
-    fn contains(&self, other: &RadarBox) -> bool {
-        (0..3).all(|k| self.min_m[k] <= other.min_m[k] && other.max_m[k] <= self.max_m[k])
-    }
-
-    fn intersects(&self, other: &RadarBox) -> bool {
-        (0..3).all(|k| self.min_m[k] <= other.max_m[k] && other.min_m[k] <= self.max_m[k])
-    }
-
-    fn union(&self, other: &RadarBox) -> RadarBox {
-        RadarBox {
-            min_m: self.min_m.inf(&other.min_m),
-            max_m: self.max_m.sup(&other.max_m),
-        }
-    }
-}
-
-/// One change the radar reports.
-#[derive(Clone, Debug, PartialEq)]
-pub enum RadarEvent {
-    /// A new obstacle in the surveyed region.
-    Appeared {
-        /// The track's name.
-        track: String,
-        /// The reported (inflated) box.
-        reported: RadarBox,
-    },
-    /// A tracked obstacle left its last reported box (or moves): here is the new one.
-    Moved {
-        /// The track's name.
-        track: String,
-        /// The reported (inflated) box.
-        reported: RadarBox,
-    },
-    /// A tracked obstacle is gone from the region.
-    Vanished {
-        /// The track's name.
-        track: String,
-    },
-}
-
-/// The result of one scan: the changes since the previous scan (often none).
-#[derive(Clone, Debug, PartialEq)]
-pub struct RadarReport {
-    /// Simulated time of the scan, seconds.
-    pub time_s: f64,
-    /// The changes, sorted by track name.
-    pub events: Vec<RadarEvent>,
-}
 
 #[derive(Clone, Debug)]
 struct Track {

@@ -16,12 +16,13 @@ use wismo_robot::{
     Geometry, Iso3, Joints, KinematicState, Point3, SharedMesh, Value, Vec3, World, kinematic_state,
 };
 
-use crate::action::{
+use crate::radar::Radar;
+use crate::table::{SharedTable, overlaps_arm};
+use wismo_action::{
     Action, ActionLevel, ActionState, ArmedFault, Failure, FailureCause, FaultError, FaultKind,
     FaultRecord, FaultState, Located, PlannedPath, Replan, SensorBatch, SensorFunction,
 };
-use crate::radar::{Radar, RadarBox, RadarEvent, RadarReport};
-use crate::table::{SharedTable, overlaps_arm};
+use wismo_action::{RadarBox, RadarEvent, RadarReport};
 
 mod jog;
 mod scenes;

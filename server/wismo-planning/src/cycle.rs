@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
-use wismo_cell::{
+use wismo_action::{
     Action, ActionLevel, ActionState, ArmedFault, Failure, FailureCause, FaultError, FaultRecord,
     FaultState, ForceGuard, SensorBatch, SensorFunction, Target,
 };

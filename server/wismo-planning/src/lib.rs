@@ -17,7 +17,7 @@
 //!   as `pre(?g)`, resolved through the world model), the action level executes it, the sensor
 //!   batch becomes `sensor` facts, and rules of kind `classify` and `update` change the symbolic
 //!   state. When no action rule applies the session asks ([`Status::NeedsInstruction`]) with the
-//!   operation, the state, why each rule failed, the last action's [`wismo_cell::Failure`] and
+//!   operation, the state, why each rule failed, the last action's [`wismo_action::Failure`] and
 //!   the [`Deviation`]s the classification found (an object missing, with where it was
 //!   expected; an approach stopped on contact; two slips in a row). Every executed action is in
 //!   the run report ([`Session::report`]) with the rule or operator that chose it.
@@ -44,7 +44,7 @@
 //!
 //! # Invariants
 //!
-//! - API boundary: the cycle talks to the action level through [`wismo_cell::ActionLevel`] only.
+//! - API boundary: the cycle talks to the action level through [`wismo_action::ActionLevel`] only.
 //! - Deterministic: the same world, plan and rules give the same actions and events.
 //! - Runaway rules end at a cap ([`Caps`]) with an error naming the rules involved.
 

@@ -8,7 +8,7 @@
 //! step).
 
 use serde_json::{Map, Value as J, json};
-use wismo_cell::{ArmedFault, Failure, FailureCause, FaultKind};
+use wismo_action::{ArmedFault, Failure, FailureCause, FaultKind};
 use wismo_robot::{Operation, Point3, Vec3};
 
 use crate::recorder::RecorderKind;

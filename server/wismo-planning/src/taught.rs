@@ -3,7 +3,7 @@
 //! refused. The modules that offer, check, predict, record and log answers share these; the
 //! instruction session sits on top of them.
 
-use wismo_cell::FaultError;
+use wismo_action::FaultError;
 use wismo_knowledge::{Diagnostic, Expr};
 use wismo_robot::{Operation, World};
 

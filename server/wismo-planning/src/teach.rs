@@ -36,7 +36,7 @@
 
 use std::sync::Arc;
 
-use wismo_cell::{Action, ActionLevel, ArmedFault, Failure, FaultRecord, SensorBatch, Target};
+use wismo_action::{Action, ActionLevel, ArmedFault, Failure, FaultRecord, SensorBatch, Target};
 use wismo_knowledge::{Item, RuleDecl, Tier, load_tiered, parse};
 use wismo_robot::{Operation, World};
 
@@ -571,7 +571,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         Ok(())
     }
 
-    /// Arms a fault in the cell for its next matching action (see [`wismo_cell::FaultKind`]);
+    /// Arms a fault in the cell for its next matching action (see [`wismo_action::FaultKind`]);
     /// allowed as [`Self::run`]. Logged with the number of actions executed so far, so that a
     /// resumed session arms it at the same point.
     pub fn arm_fault<'o>(
@@ -1277,7 +1277,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             .filter(|h| h != "none");
         let reverse = match &e.executed {
             Action::GrossMotion { .. } => Some(Action::GrossMotion { target: back }),
-            Action::Jog(_) => Some(Action::Jog(wismo_cell::Jog::Tool { target: back })),
+            Action::Jog(_) => Some(Action::Jog(wismo_action::Jog::Tool { target: back })),
             Action::FineMotion { .. } => Some(Action::FineMotion {
                 target: back,
                 guard: None,

@@ -7,8 +7,8 @@ use wismo_cspace::{JointTrajectory, check_free_motion, joint_motion};
 use wismo_robot::{IkError, Iso3, Joints, Point3};
 
 use super::{CellError, SimulatedCell, continuous};
-use crate::action::{Action, ActionState, Failure, FailureCause, Jog, SensorBatch};
 use crate::sim::MotionProgress;
+use wismo_action::{Action, ActionState, Failure, FailureCause, Jog, SensorBatch};
 
 /// Joint-space step of a jog's samples, radians.
 const JOG_STEP_RAD: f64 = 0.01;

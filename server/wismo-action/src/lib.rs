@@ -1,5 +1,15 @@
-//! The action-level interface: elementary actions, the sensor batch, and the trait a robot
-//! controller implements.
+//! The action level's interface: the elementary actions the strategy & planning level sends
+//! ([`Action`], [`Target`], [`Jog`]), the sensor batch it gets back after every action
+//! ([`SensorBatch`], [`ActionState`], [`Failure`]), the deviations a test or demonstration arms
+//! ([`ArmedFault`]), and the trait any action level implements ([`ActionLevel`]) — the paper's
+//! client/server line between the S&P level and the robot.
+//!
+//! # Invariants
+//!
+//! - Nothing here knows how an action is carried out: no planner, no simulator, no controller.
+//!   The planning crate depends on this crate only; the server composes a concrete action level
+//!   (the simulated cell of `wismo-cell`).
+//! - Poses are `wismo-robot`'s (`Iso3`, joints in radians), lengths in metres, forces in newtons.
 
 use wismo_robot::{Iso3, Joints, KinematicState, Point3, Vec3};
 
@@ -438,7 +448,7 @@ pub struct SensorBatch {
     /// For gross motions, the planned path.
     pub planned: Option<PlannedPath>,
     /// For gross motions, the radar reports with changes received while the arm moved.
-    pub radar: Vec<crate::RadarReport>,
+    pub radar: Vec<RadarReport>,
     /// For gross motions, every online replan: a new path spliced in, or a safe stop.
     pub replans: Vec<Replan>,
     /// Why the action failed, was blocked, or (for a gross motion) stopped on contact; `None`
@@ -487,4 +497,88 @@ pub trait ActionLevel {
     fn faults(&self) -> Vec<FaultRecord> {
         Vec::new()
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The radar's reports, part of a gross motion's sensor batch.
+
+/// An axis-aligned box in the world frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RadarBox {
+    /// Lower corner, metres.
+    pub min_m: Point3,
+    /// Upper corner, metres.
+    pub max_m: Point3,
+}
+
+impl RadarBox {
+    /// Centre, metres.
+    pub fn centre(&self) -> Point3 {
+        Point3::from((self.min_m.coords + self.max_m.coords) * 0.5)
+    }
+
+    /// Half extents, metres.
+    pub fn half_extents_m(&self) -> Vec3 {
+        (self.max_m - self.min_m) * 0.5
+    }
+
+    /// Grown by `by_m` on every side.
+    pub fn grown(&self, by_m: f64) -> RadarBox {
+        let d = Vec3::repeat(by_m);
+        RadarBox {
+            min_m: self.min_m - d,
+            max_m: self.max_m + d,
+        }
+    }
+
+    /// Whether `other` lies inside.
+    pub fn contains(&self, other: &RadarBox) -> bool {
+        (0..3).all(|k| self.min_m[k] <= other.min_m[k] && other.max_m[k] <= self.max_m[k])
+    }
+
+    /// Whether the boxes overlap (touching counts).
+    pub fn intersects(&self, other: &RadarBox) -> bool {
+        (0..3).all(|k| self.min_m[k] <= other.max_m[k] && other.min_m[k] <= self.max_m[k])
+    }
+
+    /// The smallest box holding both.
+    pub fn union(&self, other: &RadarBox) -> RadarBox {
+        RadarBox {
+            min_m: self.min_m.inf(&other.min_m),
+            max_m: self.max_m.sup(&other.max_m),
+        }
+    }
+}
+
+/// One change the radar reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RadarEvent {
+    /// A new obstacle in the surveyed region.
+    Appeared {
+        /// The track's name.
+        track: String,
+        /// The reported (inflated) box.
+        reported: RadarBox,
+    },
+    /// A tracked obstacle left its last reported box (or moves): here is the new one.
+    Moved {
+        /// The track's name.
+        track: String,
+        /// The reported (inflated) box.
+        reported: RadarBox,
+    },
+    /// A tracked obstacle is gone from the region.
+    Vanished {
+        /// The track's name.
+        track: String,
+    },
+}
+
+/// The result of one scan: the changes since the previous scan (often none).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RadarReport {
+    /// Simulated time of the scan, seconds.
+    pub time_s: f64,
+    /// The changes, sorted by track name.
+    pub events: Vec<RadarEvent>,
 }

@@ -1,0 +1,90 @@
+//! The crates' layering, from `cargo metadata`: the planning crate sees the action level's
+//! interface only (neither the simulated cell nor the c-space engine, directly or through
+//! another crate), and the knowledge, c-space and action crates stay free of the server's and
+//! the viewer's stacks (rerun, tokio, axum), so that their tests build fast.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use wismo_tests::repo_root;
+
+/// Every workspace package's normal (not dev, not build) dependencies, by name.
+fn normal_dependencies() -> BTreeMap<String, Vec<String>> {
+    let out = std::process::Command::new(env!("CARGO"))
+        .current_dir(repo_root())
+        .args(["metadata", "--format-version", "1", "--offline"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: BTreeMap<&str, &str> = meta["packages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p["id"].as_str().unwrap(), p["name"].as_str().unwrap()))
+        .collect();
+    meta["resolve"]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| {
+            let deps = n["deps"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|d| {
+                    d["dep_kinds"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .any(|k| k["kind"].is_null())
+                })
+                .map(|d| names[d["pkg"].as_str().unwrap()].to_owned())
+                .collect();
+            (names[n["id"].as_str().unwrap()].to_owned(), deps)
+        })
+        .collect()
+}
+
+/// Everything `root` depends on, directly or not, through normal dependencies.
+fn closure(deps: &BTreeMap<String, Vec<String>>, root: &str) -> BTreeSet<String> {
+    let mut seen = BTreeSet::new();
+    let mut todo = vec![root.to_owned()];
+    while let Some(p) = todo.pop() {
+        for d in deps.get(&p).into_iter().flatten() {
+            if seen.insert(d.clone()) {
+                todo.push(d.clone());
+            }
+        }
+    }
+    seen
+}
+
+#[test]
+fn the_planning_crate_sees_the_action_interface_only_and_the_lower_crates_no_server_stack() {
+    let deps = normal_dependencies();
+    let planning = closure(&deps, "wismo-planning");
+    assert!(planning.contains("wismo-action"), "{planning:?}");
+    for forbidden in ["wismo-cell", "wismo-cspace", "wismo-viz", "wismo"] {
+        assert!(
+            !planning.contains(forbidden),
+            "wismo-planning depends on {forbidden}"
+        );
+    }
+    for lower in [
+        "wismo-knowledge",
+        "wismo-cspace",
+        "wismo-action",
+        "wismo-robot",
+    ] {
+        let all = closure(&deps, lower);
+        for heavy in ["rerun", "tokio", "axum"] {
+            assert!(!all.contains(heavy), "{lower} depends on {heavy}");
+        }
+    }
+}
