@@ -192,6 +192,24 @@ fn the_editing_arm_jogs_refuses_and_captures_positions_as_at_a_pendant() {
                 assert!((got[k] - t[k]).abs() < 0.02, "captured {got:?}, the arm at {t:?}");
             }
         }
+        // The jaws opened, the arm goes down round the vial (closed, it could not: the vial
+        // stands between them) and its grip position is captured there.
+        let (status, v) = jog(json!({"gripper": "open"})).await;
+        assert_eq!(status, 200, "{v}");
+        assert!(v["gripper_width_mm"].as_f64().unwrap() > 40.0, "{v}");
+        let (status, at_grip) = jog_to(&url("/jog?operator=ada"), [vp[0], vp[1], vp[2] + 70.0]).await;
+        assert_eq!(status, 200, "the open jaws pass either side of the vial: {at_grip}");
+        let (status, v) = http("POST", &url("/capture?operator=ada"), &json!({"position": "grip", "object": "vial_1"}).to_string()).await;
+        assert_eq!(status, 200, "{v}");
+        let vial_doc = v["document"]["objects"].as_array().unwrap().iter().find(|o| o["name"] == "vial_1").unwrap();
+        let grip = &vial_doc["positions"]["grip"];
+        assert!((grip["offset_m"][2].as_f64().unwrap() - 0.07).abs() < 1e-4, "{grip}");
+        assert!(grip["offset_m"][0].as_f64().unwrap().abs() < 1e-4, "{grip}");
+        let (status, v) = jog(json!({"gripper": "wide"})).await;
+        assert_eq!((status, v["field"].as_str()), (400, Some("gripper")), "{v}");
+        let (status, _) = jog_to(&url("/jog?operator=ada"), [vp[0], vp[1], vp[2] + 250.0]).await;
+        assert_eq!(status, 200);
+
         // Bad captures: each a 400 on its field.
         for (body, field) in [
             (json!({"position": "pre", "class": "vial"}), "relative_to"),

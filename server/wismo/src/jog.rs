@@ -85,8 +85,8 @@ impl EditingArms {
     ) -> Result<ArmDto, AppError> {
         at.worlds.check_editor(world, Some(operator))?;
         self.with_cell(at, world, |c| {
-            let (jog, field) = jog_of(c, req)?;
-            let batch = c.cell.execute(&Action::Jog(jog));
+            let (action, field) = jog_of(c, req)?;
+            let batch = c.cell.execute(&action);
             c.note = None;
             if let ActionState::Blocked { reason } | ActionState::Failed { reason } = &batch.state {
                 let cause = batch
@@ -203,7 +203,10 @@ impl EditingArms {
         // One request at a time per cell; a panic in one leaves at worst a stale pose.
         let mut guard = slot.lock().unwrap_or_else(PoisonError::into_inner);
         if guard.as_ref().is_none_or(|c| c.changes != changes) {
-            let joints = guard.as_ref().map(|c| c.cell.inner().joints());
+            let arm = guard.as_ref().map(|c| {
+                let cell = c.cell.inner();
+                (cell.joints(), cell.gripper_width_m() > 0.0)
+            });
             let other = match other {
                 None => None,
                 Some(changes) => Some(OtherWorld {
@@ -213,7 +216,7 @@ impl EditingArms {
             };
             let n = self.next.fetch_add(1, Ordering::Relaxed) + 1;
             let label = format!("editor-{world}-{n}");
-            let (cell, model, note) = at.sessions.editing_cell(other, &label, joints)?;
+            let (cell, model, note) = at.sessions.editing_cell(other, &label, arm)?;
             if let Some(old) = guard.take()
                 && let Err(e) = old
                     .cell
@@ -239,8 +242,8 @@ impl EditingArms {
     }
 }
 
-/// The jog a request asks for, and the field a refusal concerns.
-fn jog_of(c: &EditingCell, req: &JogDto) -> Result<(Jog, &'static str), AppError> {
+/// The action a jog request asks for, and the field a refusal concerns.
+fn jog_of(c: &EditingCell, req: &JogDto) -> Result<(Action, &'static str), AppError> {
     let bad = |field: &str, message: String| AppError::BadField {
         field: field.into(),
         message,
@@ -249,24 +252,35 @@ fn jog_of(c: &EditingCell, req: &JogDto) -> Result<(Jog, &'static str), AppError
         req.joint.is_some() || req.step_deg.is_some(),
         req.tool.is_some() || req.frame.is_some(),
         req.home.is_some(),
+        req.gripper.is_some(),
     ];
     if given.iter().filter(|g| **g).count() != 1 {
         return Err(bad(
             "joint",
             "give exactly one of `joint` with `step_deg` (a joint jog), `tool` with an \
-             optional `frame` (a tool jog) and `home`"
+             optional `frame` (a tool jog), `home` and `gripper` (`open` or `close`)"
                 .into(),
         ));
+    }
+    if let Some(g) = &req.gripper {
+        return match g.as_str() {
+            "open" => Ok((Action::OpenGripper, "gripper")),
+            "close" => Ok((Action::CloseGripper, "gripper")),
+            other => Err(bad(
+                "gripper",
+                format!("`gripper` is `open` or `close`, not `{other}`"),
+            )),
+        };
     }
     if let Some(home) = req.home {
         if !home {
             return Err(bad("home", "`home` can only be true".into()));
         }
         return Ok((
-            Jog::Joints {
+            Action::Jog(Jog::Joints {
                 name: "home".into(),
                 joints: c.world.home_joints(),
-            },
+            }),
             "home",
         ));
     }
@@ -297,10 +311,10 @@ fn jog_of(c: &EditingCell, req: &JogDto) -> Result<(Jog, &'static str), AppError
             ));
         }
         return Ok((
-            Jog::Joint {
+            Action::Jog(Jog::Joint {
                 joint,
                 step_rad: step.to_radians(),
-            },
+            }),
             "step_deg",
         ));
     }
@@ -357,12 +371,12 @@ fn jog_of(c: &EditingCell, req: &JogDto) -> Result<(Jog, &'static str), AppError
         }
     );
     Ok((
-        Jog::Tool {
+        Action::Jog(Jog::Tool {
             target: Target {
                 name,
                 world_from_tool: target,
             },
-        },
+        }),
         "tool",
     ))
 }

@@ -647,15 +647,16 @@ impl Sessions {
     }
 
     /// A cell of its own for the cell editor of a world (`other`, or the server's): the arm
-    /// at `joints` (home when `None`, or when the arm would touch something there in the
-    /// world as it is now: then the reason comes back too), attached to the world's shared
+    /// at `arm`'s joints with the jaws open if it says so (home and closed when `None`; home
+    /// when the arm would touch something there in the world as it is now: then the reason
+    /// comes back too), attached to the world's shared
     /// table, recording live into a recording named `label` (no file). The planner's scenes
     /// are the world's, shared with its sessions.
     pub fn editing_cell(
         &self,
         other: Option<OtherWorld>,
         label: &str,
-        joints: Option<Joints>,
+        arm: Option<(Joints, bool)>,
     ) -> Result<(RecordedCell, Arc<World>, Option<String>), AppError> {
         let wc = self.world_cell(other);
         let cfg = CellConfig {
@@ -666,6 +667,13 @@ impl Sessions {
         let mut cell = SimulatedCell::with_scenes(&wc.world, cfg, scenes)
             .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
         cell.attach_table(wc.table.clone());
+        let (joints, open) = match arm {
+            Some((q, open)) => (Some(q), open),
+            None => (None, false),
+        };
+        if open {
+            wismo_cell::ActionLevel::execute(&mut cell, &wismo_cell::Action::OpenGripper);
+        }
         let moved_home = match joints {
             Some(q) => cell.place_arm(q).err().map(|e| e.to_string()),
             None => None,

@@ -42,7 +42,7 @@ pub struct ToolPoseDto {
 }
 
 /// `POST /api/worlds/{name}/jog`: exactly one of `joint` (with `step_deg`), `tool` (with
-/// `frame`) and `home`.
+/// `frame`), `home` and `gripper`.
 #[derive(Debug, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JogDto {
@@ -61,6 +61,9 @@ pub struct JogDto {
     /// Back to the world's home joints.
     #[serde(default)]
     pub home: Option<bool>,
+    /// `open` or `close` the jaws (open them before jogging down around a part to grip it).
+    #[serde(default)]
+    pub gripper: Option<String>,
 }
 
 /// A tool jog's steps; any left out is 0.
