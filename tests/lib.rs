@@ -125,6 +125,12 @@ impl Server {
     /// The cell runs unpaced (`--speed 0`) unless `extra_args` sets `--speed`, and the learned
     /// folder is a fresh temporary one unless `extra_args` sets `--learned`.
     pub fn start_in(world: &str, recordings: &Path, extra_args: &[&str]) -> Server {
+        Server::start_from(&repo_root(), world, recordings, extra_args)
+    }
+
+    /// Like [`Server::start_in`], run from `root`: a folder holding `worlds/`, `web/` and
+    /// `rules/` as a checkout does (a copy whose rule files a test may change).
+    pub fn start_from(root: &Path, world: &str, recordings: &Path, extra_args: &[&str]) -> Server {
         let speed: &[&str] = if extra_args.contains(&"--speed") {
             &[]
         } else {
@@ -146,7 +152,7 @@ impl Server {
             .flat_map(|p| ["--worlds".to_owned(), p])
             .collect();
         let mut child = Command::new(wismo_bin())
-            .current_dir(repo_root())
+            .current_dir(root)
             .env("WISMO_TOKEN", TEST_TOKEN)
             .args(["serve", "--port", "0", "--world", world, "--recordings"])
             .arg(recordings)

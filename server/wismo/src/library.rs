@@ -101,8 +101,48 @@ impl Change {
     }
 }
 
+/// Why a reload kept the old library: every problem, `file:line:col: …` each.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReloadError(pub Vec<String>);
+
+/// The library's files as read: the hand-written files (wire name and text, sorted), the
+/// declared operators, the learned rules.
+type LibraryFiles = (Vec<(String, String)>, Operators, Library);
+
+/// The library's files as they are on disk, or every problem found.
+fn read_library(handwritten_dir: &Path, learned_dir: &Path) -> Result<LibraryFiles, Vec<String>> {
+    let shipped_operators = handwritten_dir
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("operators");
+    let operators = crate::rulebase::load_operators(&shipped_operators, learned_dir)?;
+    let files = crate::rulebase::rule_files(&[handwritten_dir.to_path_buf()])
+        .map_err(|e| vec![e.to_string()])?;
+    let mut handwritten = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f)
+            .map_err(|e| vec![format!("cannot read {}: {e}", f.display())])?;
+        let rel = f
+            .strip_prefix(handwritten_dir)
+            .map(|r| r.to_string_lossy().replace('\\', "/"))
+            .unwrap_or_else(|_| f.display().to_string());
+        handwritten.push((format!("{HANDWRITTEN}/{rel}"), text));
+    }
+    let sources: Vec<(&str, &str)> = handwritten
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let loaded = wismo_knowledge::load(&sources);
+    if !loaded.diagnostics.is_empty() {
+        return Err(loaded.diagnostics.iter().map(ToString::to_string).collect());
+    }
+    let learned = read_learned(learned_dir).map_err(|e| vec![e.to_string()])?;
+    Ok((handwritten, operators, learned))
+}
+
 /// The server's rule library.
 pub struct RuleLibrary {
+    handwritten_dir: PathBuf,
     learned_dir: PathBuf,
     current: RwLock<Arc<LibraryVersion>>,
     /// Held while a change is computed and written.
@@ -116,42 +156,10 @@ impl RuleLibrary {
     /// in any file, an operator declared twice) fails the load with `file:line:col`
     /// diagnostics.
     pub fn load(handwritten_dir: &Path, learned_dir: &Path) -> Result<RuleLibrary, AppError> {
-        let shipped_operators = handwritten_dir
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join("operators");
-        let operators = crate::rulebase::load_operators(&shipped_operators, learned_dir)
-            .map_err(|d| AppError::internal(format!("operators: {}", d.join("; "))))?;
-        let files = crate::rulebase::rule_files(&[handwritten_dir.to_path_buf()])
-            .map_err(|e| AppError::internal(format!("rule base: {e}")))?;
-        let mut handwritten = Vec::new();
-        for f in files {
-            let text = std::fs::read_to_string(&f)
-                .map_err(|e| AppError::internal(format!("cannot read {}: {e}", f.display())))?;
-            let rel = f
-                .strip_prefix(handwritten_dir)
-                .map(|r| r.to_string_lossy().replace('\\', "/"))
-                .unwrap_or_else(|_| f.display().to_string());
-            handwritten.push((format!("{HANDWRITTEN}/{rel}"), text));
-        }
-        let sources: Vec<(&str, &str)> = handwritten
-            .iter()
-            .map(|(a, b)| (a.as_str(), b.as_str()))
-            .collect();
-        let loaded = wismo_knowledge::load(&sources);
-        if !loaded.diagnostics.is_empty() {
-            return Err(AppError::internal(format!(
-                "rule base: {}",
-                loaded
-                    .diagnostics
-                    .iter()
-                    .map(ToString::to_string)
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            )));
-        }
-        let learned = read_learned(learned_dir)?;
+        let (handwritten, operators, learned) = read_library(handwritten_dir, learned_dir)
+            .map_err(|d| AppError::internal(format!("rule base: {}", d.join("; "))))?;
         Ok(RuleLibrary {
+            handwritten_dir: handwritten_dir.to_path_buf(),
             learned_dir: learned_dir.to_path_buf(),
             current: RwLock::new(Arc::new(LibraryVersion {
                 version: 1,
@@ -161,6 +169,49 @@ impl RuleLibrary {
             })),
             writer: Mutex::new(()),
         })
+    }
+
+    /// Reads every rule file again from disk — the hand-written files, the operator
+    /// declarations and the learned folder — and, if all of them load, replaces the library
+    /// at once (every new session, and every running one at its next action, uses it). If any
+    /// does not, the library stays as it was and the answer is every problem as
+    /// `file:line:col: …`. Returns the library and what changed (hand-written files by wire
+    /// name, `rules/learned`, `rules/operators`); nothing changed leaves the version as it is.
+    pub fn reload(&self) -> Result<(Arc<LibraryVersion>, Vec<String>), ReloadError> {
+        let _writer = self.lock_writer();
+        let (handwritten, operators, learned) =
+            read_library(&self.handwritten_dir, &self.learned_dir).map_err(ReloadError)?;
+        let now = self.current();
+        let mut changed: Vec<String> = handwritten
+            .iter()
+            .filter(|f| !now.handwritten.contains(f))
+            .chain(now.handwritten.iter().filter(|f| !handwritten.contains(f)))
+            .map(|(n, _)| n.clone())
+            .collect();
+        if learned.files() != now.learned.files() {
+            changed.push(LEARNED.to_owned());
+        }
+        if format!("{operators:?}") != format!("{:?}", now.operators) {
+            changed.push("rules/operators".to_owned());
+        }
+        changed.sort();
+        changed.dedup();
+        if changed.is_empty() {
+            return Ok((now, changed));
+        }
+        let next = Arc::new(LibraryVersion {
+            version: now.version + 1,
+            handwritten,
+            learned,
+            operators,
+        });
+        *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
+        Ok((next, changed))
+    }
+
+    /// The hand-written rule files' folder.
+    pub fn handwritten_dir(&self) -> &Path {
+        &self.handwritten_dir
     }
 
     /// The library now.
@@ -390,4 +441,74 @@ pub fn read_learned(dir: &Path) -> Result<Library, AppError> {
         .collect();
     Library::parse(&sources)
         .map_err(|e| AppError::internal(format!("learned rules in {}: {e}", dir.display())))
+}
+
+/// Reloads `library` ([`RuleLibrary::reload`]) whenever a file under its folders (hand-written,
+/// operators, learned) changes, checked every `period` on a thread of its own (a poll of the
+/// files' sizes and modification times: it works on every platform). A reload that fails is
+/// logged with its diagnostics and the old library kept; the thread ends with the library.
+pub fn watch(library: &Arc<RuleLibrary>, period: std::time::Duration) {
+    let weak = Arc::downgrade(library);
+    let dirs = [
+        library.handwritten_dir.clone(),
+        library
+            .handwritten_dir
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join("operators"),
+        library.learned_dir.clone(),
+    ];
+    let started = std::thread::Builder::new()
+        .name("rule-watcher".into())
+        .spawn(move || {
+            let mut seen = stamp(&dirs);
+            loop {
+                std::thread::sleep(period);
+                let Some(library) = weak.upgrade() else {
+                    return;
+                };
+                let now = stamp(&dirs);
+                if now == seen {
+                    continue;
+                }
+                seen = now;
+                match library.reload() {
+                    Ok((v, changed)) if !changed.is_empty() => tracing::info!(
+                        "rule files changed on disk: library version {} ({})",
+                        v.version,
+                        changed.join(", ")
+                    ),
+                    Ok(_) => {}
+                    Err(ReloadError(d)) => tracing::warn!(
+                        "rule files changed on disk but do not load; the library is as it was: {}",
+                        d.join("; ")
+                    ),
+                }
+            }
+        });
+    if let Err(e) = started {
+        tracing::warn!("no watcher for the rule files (reload with POST /api/rules/reload): {e}");
+    }
+}
+
+/// Every file under `dirs` with its size and modification time, sorted: what the watcher
+/// compares.
+fn stamp(dirs: &[PathBuf]) -> Vec<(PathBuf, u64, Option<std::time::SystemTime>)> {
+    let mut out = Vec::new();
+    let mut todo: Vec<PathBuf> = dirs.to_vec();
+    while let Some(d) = todo.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let path = e.path();
+            match e.metadata() {
+                Ok(m) if m.is_dir() => todo.push(path),
+                Ok(m) => out.push((path, m.len(), m.modified().ok())),
+                Err(_) => {}
+            }
+        }
+    }
+    out.sort();
+    out
 }

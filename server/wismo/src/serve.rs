@@ -173,6 +173,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     });
     state.set_pace((args.speed > 0.0).then_some(args.speed));
     state.warm_up();
+    crate::library::watch(state.library(), std::time::Duration::from_secs(1));
     let url = http_url(local);
     // The first line on stdout is the URL; the browser test reads it.
     println!("WISMO workbench on {url}");

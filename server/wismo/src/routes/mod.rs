@@ -67,6 +67,7 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/rules", get(rules::index))
         .route("/rules/graph", get(rules::graph))
         .route("/rules/undo-accept", post(rules::undo_accept))
+        .route("/rules/reload", post(rules::reload))
         .route(
             "/rules/demonstrations/{demonstration}",
             delete(rules::delete_demonstration),

@@ -66,6 +66,7 @@ const TEACH_ALIASES: &[&str] = &[
         super::rules::index,
         super::rules::graph,
         super::rules::undo_accept,
+        super::rules::reload,
         super::rules::delete_demonstration,
         super::rules::delete_rule,
         super::rules::change_rule,

@@ -577,3 +577,50 @@ mod tests {
         );
     }
 }
+
+/// `POST /api/rules/reload`: reads every rule file again from disk (hand-written files, operator
+/// declarations, the learned folder) and replaces the library at once if all of them load; else
+/// the library stays as it was and the answer is a 400 listing every problem as
+/// `file:line:col: …` (`diagnostics`). The server also reloads by itself when a file changes.
+#[utoipa::path(
+    post,
+    path = "/api/rules/reload",
+    operation_id = "reload_rules",
+    tag = "rules",
+    responses(
+        (status = 200, description = "Reloaded (or nothing had changed)", body = crate::wire::ReloadDto),
+        (status = 400, description = "A file does not load: the old library kept (`diagnostics`)", body = crate::wire::ErrorBodyDto),
+    )
+)]
+pub(super) async fn reload(
+    State(state): State<AppState>,
+) -> Result<Json<crate::wire::ReloadDto>, AppError> {
+    let library = state.library().clone();
+    tokio::task::spawn_blocking(move || library.reload())
+        .await
+        .map_err(|e| AppError::internal(format!("rule library: {e}")))?
+        .map(|(v, changed)| {
+            Json(crate::wire::ReloadDto {
+                version: v.version,
+                changed,
+                files: v.handwritten.len(),
+            })
+        })
+        .map_err(reload_refused)
+}
+
+/// A reload that kept the old library, as a 400 listing the problems.
+pub(crate) fn reload_refused(e: crate::library::ReloadError) -> AppError {
+    let mut detail = serde_json::Map::new();
+    detail.insert(
+        "diagnostics".into(),
+        serde_json::Value::Array(e.0.iter().cloned().map(serde_json::Value::String).collect()),
+    );
+    AppError::BadRequestWith {
+        message: format!(
+            "the rule files do not load, so the library is as it was: {}",
+            e.0.join("; ")
+        ),
+        detail,
+    }
+}

@@ -35,6 +35,9 @@ pub struct ErrorBodyDto {
     /// `[r, phi, z]` each (of the branch's grid).
     #[serde(default)]
     pub cells: Option<Vec<[u16; 3]>>,
+    /// 400 from `POST /api/rules/reload`: every problem of the rule files, `file:line:col: …`.
+    #[serde(default)]
+    pub diagnostics: Option<Vec<String>>,
     /// 422, a refused jog: what kind of refusal (`limits`, `ik`, `contact`, `other`); the
     /// field (`joint`, `step_deg`, `tool`, `frame`) is in `field`.
     #[serde(default)]

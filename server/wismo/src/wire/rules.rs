@@ -81,6 +81,18 @@ pub struct DemonstrationDto {
     pub graph_url: String,
 }
 
+/// `POST /api/rules/reload`: the library after reading its files again.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct ReloadDto {
+    /// The library's version now (unchanged when no file changed).
+    pub version: u64,
+    /// What changed: hand-written files by wire name (`rules/handling/pick.rules`),
+    /// `rules/learned`, `rules/operators`.
+    pub changed: Vec<String>,
+    /// The hand-written rule files read.
+    pub files: usize,
+}
+
 /// `GET /api/rules`.
 #[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct RulesDto {
