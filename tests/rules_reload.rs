@@ -1,7 +1,9 @@
 //! Rule files changed on disk reach the running server's library: on request (`POST
 //! /api/rules/reload`) and by the server's own watcher. A file that does not parse keeps the
 //! old library and answers every problem as `file:line:col`; nothing changed leaves the version
-//! as it is. The server runs from a copy of the checkout, so the test changes only the copy.
+//! as it is. A hand-written rule switched off for the library (its file untouched) is left out
+//! of the next session, which then asks where it applied; switched on again, the session runs
+//! by itself. The server runs from a copy of the checkout, so the test changes only the copy.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -111,5 +113,44 @@ fn rule_files_changed_on_disk_are_reloaded_and_a_broken_one_keeps_the_old_librar
             );
             tokio::time::sleep(Duration::from_millis(200)).await;
         }
+
+        // A hand-written rule switched off: listed as disabled, its file untouched, and the
+        // next plan session asks where it would have fired.
+        let pick = root.path().join("rules/handling/pick.rules");
+        let pick_text = std::fs::read(&pick).unwrap();
+        let (status, v) = http("POST", &format!("{base}/api/rules/pick_open/disable?operator=ada"), "").await;
+        assert_eq!(status, 200, "{v}");
+        assert_eq!(v["change"], "disabled_handwritten", "{v}");
+        assert_eq!(std::fs::read(&pick).unwrap(), pick_text, "the file is untouched");
+        let (_, listed) = http("GET", &format!("{base}/api/rules"), "").await;
+        let rule = |all: &Value, name: &str| all["rules"].as_array().unwrap().iter().find(|r| r["name"] == name).unwrap().clone();
+        assert_eq!(rule(&listed, "pick_open")["enabled"], false);
+        assert_eq!(rule(&listed, "pick_approach")["enabled"], true);
+        let plan = serde_json::json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]}).to_string();
+        let run = |plan: String| {
+            let base = base.clone();
+            async move {
+                let (status, s) = http("POST", &format!("{base}/api/plans"), &plan).await;
+                assert_eq!(status, 201, "{s}");
+                let id = s["session"].as_u64().unwrap();
+                let deadline = Instant::now() + Duration::from_secs(180);
+                loop {
+                    let (_, v) = http("GET", &format!("{base}/api/sessions/{id}"), "").await;
+                    if matches!(v["state"].as_str(), Some("completed" | "failed" | "aborted" | "needs_instruction")) {
+                        return v;
+                    }
+                    assert!(Instant::now() < deadline, "no end: {v}");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                }
+            }
+        };
+        let asked = run(plan.clone()).await;
+        assert_eq!(asked["state"], "needs_instruction", "{asked}");
+        let (status, v) = http("POST", &format!("{base}/api/rules/pick_open/enable"), "").await;
+        assert_eq!(status, 200, "{v}");
+        let done = run(plan).await;
+        assert_eq!(done["state"], "completed", "{done}");
+        let (status, v) = http("POST", &format!("{base}/api/rules/no_such_rule/disable"), "").await;
+        assert_eq!(status, 404, "{v}");
     });
 }

@@ -15,7 +15,7 @@
 //! *Architecture invariant:* knows nothing of HTTP; the library changes only through
 //! [`RuleLibrary::change`], under one lock, so two accepts never lose each other's rules.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
 
@@ -42,7 +42,13 @@ pub struct LibraryVersion {
     /// The declared operators: the shipped ones (`rules/operators/`), then those declared
     /// over REST (the learned folder's `operators/`). Every rule set has them all.
     pub operators: Operators,
+    /// Hand-written rules switched off for this library (they stay in their files; no session
+    /// loads them), kept in the learned folder's [`DISABLED_HANDWRITTEN`].
+    pub disabled: BTreeSet<String>,
 }
+
+/// The learned folder's list of the hand-written rules switched off, one name per line.
+pub const DISABLED_HANDWRITTEN: &str = "disabled-handwritten.txt";
 
 /// Which parts of the library a session runs on.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -61,7 +67,7 @@ impl RuleSet {
         v.handwritten
             .iter()
             .filter(|(n, _)| self.files.contains(n))
-            .cloned()
+            .map(|(n, t)| (n.clone(), without_rules(n, t, &v.disabled)))
             .collect()
     }
 
@@ -107,7 +113,7 @@ pub struct ReloadError(pub Vec<String>);
 
 /// The library's files as read: the hand-written files (wire name and text, sorted), the
 /// declared operators, the learned rules.
-type LibraryFiles = (Vec<(String, String)>, Operators, Library);
+type LibraryFiles = (Vec<(String, String)>, Operators, Library, BTreeSet<String>);
 
 /// The library's files as they are on disk, or every problem found.
 fn read_library(handwritten_dir: &Path, learned_dir: &Path) -> Result<LibraryFiles, Vec<String>> {
@@ -137,7 +143,64 @@ fn read_library(handwritten_dir: &Path, learned_dir: &Path) -> Result<LibraryFil
         return Err(loaded.diagnostics.iter().map(ToString::to_string).collect());
     }
     let learned = read_learned(learned_dir).map_err(|e| vec![e.to_string()])?;
-    Ok((handwritten, operators, learned))
+    let disabled = read_disabled(learned_dir).map_err(|e| vec![e])?;
+    Ok((handwritten, operators, learned, disabled))
+}
+
+/// The hand-written rules switched off, from the learned folder (missing: none).
+fn read_disabled(learned_dir: &Path) -> Result<BTreeSet<String>, String> {
+    let path = learned_dir.join(DISABLED_HANDWRITTEN);
+    match std::fs::read_to_string(&path) {
+        Ok(text) => Ok(text
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with('#'))
+            .map(str::to_owned)
+            .collect()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(BTreeSet::new()),
+        Err(e) => Err(format!("cannot read {}: {e}", path.display())),
+    }
+}
+
+/// `text` of hand-written file `file` with the rules named in `off` commented out (each from
+/// its `rule` line to the next top-level item), so that no loader loads them.
+pub fn without_rules(file: &str, text: &str, off: &BTreeSet<String>) -> String {
+    if off.is_empty() {
+        return text.to_owned();
+    }
+    let (ast, _) = wismo_knowledge::parse(file, text);
+    let starts: Vec<(u32, bool)> = ast
+        .items
+        .iter()
+        .filter_map(|item| match item {
+            wismo_knowledge::Item::Rule(r) => Some((r.name.span.line, off.contains(&r.name.text))),
+            _ => None,
+        })
+        .collect();
+    if !starts.iter().any(|(_, o)| *o) {
+        return text.to_owned();
+    }
+    const ITEMS: [&str; 7] = [
+        "rule", "template", "function", "facts", "class", "instance", "operator",
+    ];
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = String::with_capacity(text.len() + 64);
+    let mut skipping = false;
+    for (i, line) in lines.iter().enumerate() {
+        let no = i as u32 + 1;
+        let first = line.split_whitespace().next().unwrap_or("");
+        if let Some((_, off)) = starts.iter().find(|(l, _)| *l == no) {
+            skipping = *off;
+        } else if !line.starts_with(char::is_whitespace) && ITEMS.contains(&first) {
+            skipping = false;
+        }
+        if skipping {
+            out.push_str("# (switched off) ");
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
 }
 
 /// The server's rule library.
@@ -156,8 +219,9 @@ impl RuleLibrary {
     /// in any file, an operator declared twice) fails the load with `file:line:col`
     /// diagnostics.
     pub fn load(handwritten_dir: &Path, learned_dir: &Path) -> Result<RuleLibrary, AppError> {
-        let (handwritten, operators, learned) = read_library(handwritten_dir, learned_dir)
-            .map_err(|d| AppError::internal(format!("rule base: {}", d.join("; "))))?;
+        let (handwritten, operators, learned, disabled) =
+            read_library(handwritten_dir, learned_dir)
+                .map_err(|d| AppError::internal(format!("rule base: {}", d.join("; "))))?;
         Ok(RuleLibrary {
             handwritten_dir: handwritten_dir.to_path_buf(),
             learned_dir: learned_dir.to_path_buf(),
@@ -166,6 +230,7 @@ impl RuleLibrary {
                 handwritten,
                 learned,
                 operators,
+                disabled,
             })),
             writer: Mutex::new(()),
         })
@@ -179,7 +244,7 @@ impl RuleLibrary {
     /// name, `rules/learned`, `rules/operators`); nothing changed leaves the version as it is.
     pub fn reload(&self) -> Result<(Arc<LibraryVersion>, Vec<String>), ReloadError> {
         let _writer = self.lock_writer();
-        let (handwritten, operators, learned) =
+        let (handwritten, operators, learned, disabled) =
             read_library(&self.handwritten_dir, &self.learned_dir).map_err(ReloadError)?;
         let now = self.current();
         let mut changed: Vec<String> = handwritten
@@ -194,6 +259,9 @@ impl RuleLibrary {
         if format!("{operators:?}") != format!("{:?}", now.operators) {
             changed.push("rules/operators".to_owned());
         }
+        if disabled != now.disabled {
+            changed.push(format!("{LEARNED}/{DISABLED_HANDWRITTEN}"));
+        }
         changed.sort();
         changed.dedup();
         if changed.is_empty() {
@@ -204,9 +272,66 @@ impl RuleLibrary {
             handwritten,
             learned,
             operators,
+            disabled,
         });
         *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
         Ok((next, changed))
+    }
+
+    /// Switches hand-written rule `name` off (`enabled` false) or on again for this library:
+    /// the list in the learned folder written atomically and journalled
+    /// (`disabled_handwritten`, `enabled_handwritten`), the library replaced. 404 for no
+    /// hand-written rule of that name.
+    pub fn set_handwritten_enabled(
+        &self,
+        name: &str,
+        enabled: bool,
+        by: &str,
+    ) -> Result<Arc<LibraryVersion>, AppError> {
+        let _writer = self.lock_writer();
+        let now = self.current();
+        if !Self::handwritten_rule_names(&now).contains_key(name) {
+            return Err(AppError::NotFound(format!(
+                "no rule `{name}` in the library"
+            )));
+        }
+        let mut disabled = now.disabled.clone();
+        if enabled {
+            disabled.remove(name);
+        } else {
+            disabled.insert(name.to_owned());
+        }
+        let mut text = String::from(
+            "# Hand-written rules switched off for this library (POST /api/rules/{name}/enable \
+             switches one on again).\n",
+        );
+        for n in &disabled {
+            text.push_str(n);
+            text.push('\n');
+        }
+        std::fs::create_dir_all(&self.learned_dir).map_err(|e| {
+            AppError::internal(format!("cannot create {}: {e}", self.learned_dir.display()))
+        })?;
+        crate::persist::write_atomically(
+            &self.learned_dir.join(DISABLED_HANDWRITTEN),
+            text.as_bytes(),
+        )
+        .map_err(AppError::Internal)?;
+        let kind = if enabled {
+            "enabled_handwritten"
+        } else {
+            "disabled_handwritten"
+        };
+        self.journal(&Change::new(kind, by, vec![name.to_owned()], None))?;
+        let next = Arc::new(LibraryVersion {
+            version: now.version + 1,
+            handwritten: now.handwritten.clone(),
+            learned: now.learned.clone(),
+            operators: now.operators.clone(),
+            disabled,
+        });
+        *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
+        Ok(next)
     }
 
     /// The hand-written rule files' folder.
@@ -295,6 +420,7 @@ impl RuleLibrary {
             handwritten: now.handwritten.clone(),
             learned,
             operators: now.operators.clone(),
+            disabled: now.disabled.clone(),
         });
         *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
         Ok((next, out))
@@ -370,6 +496,7 @@ impl RuleLibrary {
             handwritten: now.handwritten.clone(),
             learned: now.learned.clone(),
             operators,
+            disabled: now.disabled.clone(),
         });
         *self.current.write().unwrap_or_else(PoisonError::into_inner) = next.clone();
         Ok((next, op))

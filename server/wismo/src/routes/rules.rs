@@ -119,7 +119,7 @@ fn rules(
                 provenance: Vec::new(),
                 fired: stats.fired,
                 succeeded: stats.succeeded,
-                enabled: true,
+                enabled: !library.disabled.contains(&name),
                 overrides: Vec::new(),
                 name,
             });
@@ -301,20 +301,22 @@ pub(super) enum RuleChange {
     Enable,
 }
 
-/// `POST /api/rules/{name}/{disable|enable}`.
+/// `POST /api/rules/{name}/{disable|enable}`: a learned rule is disabled in its file; a
+/// hand-written one is switched off for this server's library (its file untouched; the learned
+/// folder's `disabled-handwritten.txt` keeps the list), so no session loads it.
 #[utoipa::path(
     post,
     path = "/api/rules/{name}/{change}",
     operation_id = "change_rule",
     tag = "rules",
     params(
-        ("name" = String, Path, description = "A learned rule's name"),
+        ("name" = String, Path, description = "A rule's name (learned or hand-written)"),
         ("change" = RuleChange, Path, description = "`disable` or `enable`"),
         ByQuery
     ),
     responses(
         (status = 200, description = "The library changed", body = LibraryChangeDto),
-        (status = 404, description = "No learned rule of that name, or no such change", body = crate::wire::ErrorBodyDto)
+        (status = 404, description = "No rule of that name, or no such change", body = crate::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn change_rule(
@@ -332,6 +334,26 @@ pub(super) async fn change_rule(
         }
     };
     let who = by(&q);
+    if state.library().current().learned.get(&name).is_none() {
+        // A hand-written rule: switched off (or on) for this library, its file untouched.
+        let library = state.library().clone();
+        let (n, w) = (name.clone(), who.clone());
+        let v =
+            tokio::task::spawn_blocking(move || library.set_handwritten_enabled(&n, enable, &w))
+                .await
+                .map_err(|e| AppError::internal(format!("changing the library: {e}")))??;
+        return Ok(Json(LibraryChangeDto {
+            change: if enable {
+                "enabled_handwritten"
+            } else {
+                "disabled_handwritten"
+            }
+            .to_owned(),
+            changed: vec![name],
+            learned: v.learned.len(),
+            version: v.version,
+        }));
+    }
     change(&state, move |current| {
         learned_rule(current, &name)?;
         let mut next = current.clone();

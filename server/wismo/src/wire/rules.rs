@@ -152,7 +152,8 @@ pub struct GraphDto {
 /// What a change of the learned rules answers.
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct LibraryChangeDto {
-    /// What happened (`disabled`, `enabled`, `deleted`, `deleted_demonstration`, `undo_accept`).
+    /// What happened (`disabled`, `enabled`, `deleted`, `deleted_demonstration`, `undo_accept`;
+    /// `disabled_handwritten`, `enabled_handwritten` for a hand-written rule).
     pub change: String,
     /// The rules it concerned.
     pub changed: Vec<String>,
