@@ -5,7 +5,7 @@
 // view in workbench-run.js.
 
 import { setupLivePanels } from './workbench-run.js';
-import { setupSession } from './session.js';
+import { setSessionWorld, setupSession } from './session.js';
 import { attribute, deg, mm, mmVec, value } from './units.js';
 
 /** Creates an element with optional class, text and children. */
@@ -121,21 +121,50 @@ function renderObject(o) {
 // A recording is named by its file name, never by where the server keeps it.
 const baseName = (p) => String(p).split(/[\\/]/).pop();
 
+/** The world panel for `world`; `state` is the server's arm, shown for the server's world. */
+function renderWorld(world, state) {
+  document.getElementById('world-name').textContent = world.name;
+  document.getElementById('world-description').textContent = world.description ?? '';
+  document.getElementById('robot').replaceChildren(state
+    ? renderRobot(world.robot, state)
+    : el('p', {}, el('b', { text: world.robot.name }),
+      el('span', { cls: 'dim', text: ` · ${world.robot.joints.length} axes · at home in a new session` })));
+  document.getElementById('classes').replaceChildren(...renderClasses(world.classes));
+  document.getElementById('objects').replaceChildren(...world.objects.map(renderObject));
+  document.getElementById('initial-state').replaceChildren(
+    ...world.initial_state.map((f) => el('li', { text: `${f.subject}.${f.attribute} = ${fmtValue(f.value)}` })));
+}
+
+/** The world selector: every world of `GET /api/worlds`, the server's by default (or
+ * `?world=`); a new session runs in the one chosen. */
+async function setupWorldPick(server, state) {
+  const pick = document.getElementById('world-pick');
+  const list = await getJson('/api/worlds');
+  pick.replaceChildren(...list.worlds.map((w) => el('option', { text: w.name, attrs: { value: w.name } })));
+  const choose = async (name) => {
+    pick.value = name;
+    const world = name === server.name ? server : await getJson(`/api/world?world=${encodeURIComponent(name)}`);
+    renderWorld(world, name === server.name ? state : null);
+    setSessionWorld(world);
+    document.body.dataset.world = name;
+  };
+  pick.onchange = () => choose(pick.value).catch((err) => {
+    document.getElementById('error').textContent = String(err.message ?? err);
+  });
+  const wanted = new URLSearchParams(location.search).get('world');
+  return wanted && wanted !== server.name && list.worlds.some((w) => w.name === wanted)
+    ? () => choose(wanted) : () => choose(server.name);
+}
+
 async function main() {
   const status = document.getElementById('status');
   try {
     const [world, viz, state] = await Promise.all([
       getJson('/api/world'), getJson('/api/viz'), getJson('/api/robot/state'),
     ]);
-    document.getElementById('world-name').textContent = world.name;
-    document.getElementById('world-description').textContent = world.description ?? '';
-    document.getElementById('robot').replaceChildren(renderRobot(world.robot, state));
-    document.getElementById('classes').replaceChildren(...renderClasses(world.classes));
-    document.getElementById('objects').replaceChildren(...world.objects.map(renderObject));
-    document.getElementById('initial-state').replaceChildren(
-      ...world.initial_state.map((f) => el('li', { text: `${f.subject}.${f.attribute} = ${fmtValue(f.value)}` })));
-
+    renderWorld(world, state);
     setupLivePanels(world);
+    const chooseFirst = await setupWorldPick(world, state);
 
     // `?viewer=off` leaves the viewer out (a second screen, a slow machine).
     const viewer = document.getElementById('viewer');
@@ -150,6 +179,7 @@ async function main() {
     }
     status.textContent = 'no session';
     await setupSession(world);
+    await chooseFirst();
     document.body.dataset.ready = 'true';
   } catch (err) {
     status.textContent = String(err.message ?? err);

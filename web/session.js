@@ -548,6 +548,7 @@ async function start() {
   const q = new URLSearchParams();
   q.set('run', String(!$('start-paused').checked));
   if (operator()) q.set('operator', operator());
+  if (world?.name) q.set('world', world.name);
   const rules = ruleSet();
   if (rules) {
     if (!rules.length) { showError('choose at least one rule file or folder, or the whole library'); return; }
@@ -621,6 +622,16 @@ function setupFaults() {
   };
 }
 
+/** The world a new session runs in (`loaded`, a `GET /api/world` document): its plans to
+ * choose from and its objects for faults. */
+export function setSessionWorld(loaded) {
+  world = loaded;
+  const pick = $('plan-pick');
+  pick.replaceChildren(el('option', { value: '', text: '(type a plan)' }),
+    ...(world?.plans ?? []).map((p) => el('option', { value: p.name, text: `${p.name} (${p.operations.length})` })));
+  setupFaults();
+}
+
 /** Wires the session view; `loaded` is the world of the server. */
 export async function setupSession(loaded) {
   world = loaded;
@@ -653,14 +664,11 @@ export async function setupSession(loaded) {
   $('level-t').onchange = preview;
   $('accept').onclick = () => command('accept', { ...levels(), merge: $('merge').checked, replace_learned: $('replace').checked });
 
-  const pick = $('plan-pick');
-  pick.append(el('option', { value: '', text: '(type a plan)' }));
-  for (const p of world?.plans ?? []) pick.append(el('option', { value: p.name, text: `${p.name} (${p.operations.length})` }));
-  pick.onchange = () => {
-    const p = (world?.plans ?? []).find((x) => x.name === pick.value);
+  $('plan-pick').onchange = () => {
+    const p = (world?.plans ?? []).find((x) => x.name === $('plan-pick').value);
     if (p) $('plan-text').value = p.operations.map((o) => o.join(', ')).join('\n');
   };
-  setupFaults();
+  setSessionWorld(world);
   renderButtons();
   await setupRuleChoices();
   await refreshSessions();

@@ -8,6 +8,7 @@ mod obstacles;
 mod openapi;
 mod operators;
 mod plan;
+mod plan_check;
 mod recordings;
 mod rules;
 mod sessions;
@@ -51,6 +52,7 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/robot/state", get(world::robot_state))
         .route("/viz", get(world::viz))
         .route("/plans", post(sessions::create))
+        .route("/plans/check", post(plan_check::check))
         .route("/sessions", get(sessions::list))
         .route("/sessions/{id}", get(sessions::get))
         .route("/sessions/{id}/events", get(sessions::events))

@@ -56,6 +56,7 @@ const TEACH_ALIASES: &[&str] = &[
         super::obstacles::remove_obstacle,
         super::plan::plan,
         super::sessions::create,
+        super::plan_check::check,
         super::sessions::list,
         super::sessions::get,
         super::sessions::events,

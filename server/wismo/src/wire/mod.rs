@@ -10,6 +10,7 @@
 
 mod error;
 mod operators;
+mod plan_check;
 mod rules;
 mod session;
 mod world;
@@ -17,6 +18,7 @@ mod worlds;
 
 pub use error::*;
 pub use operators::*;
+pub use plan_check::*;
 pub use rules::*;
 pub use session::*;
 pub use world::*;
