@@ -33,12 +33,12 @@ mod table;
 
 pub use action::{
     Action, ActionLevel, ActionState, ArmedFault, Component, Failure, FailureCause, FaultError,
-    FaultKind, FaultRecord, FaultState, ForceGuard, Located, PlannedEnd, PlannedPath, Replan,
+    FaultKind, FaultRecord, FaultState, ForceGuard, Jog, Located, PlannedEnd, PlannedPath, Replan,
     SensorBatch, SensorFunction, Target,
 };
 pub use radar::{Radar, RadarBox, RadarEvent, RadarReport};
 pub use sim::{
     CellConfig, CellError, CellScenes, Fault, MotionProgress, MotionSample, ObstacleChange,
-    PlannedMotion, SimulatedCell, target,
+    PlannedMotion, SimulatedCell, changed_objects, target,
 };
 pub use table::{SharedTable, TableBox, TableError};

@@ -9,6 +9,7 @@
 //! it.
 
 mod error;
+mod jog;
 mod operators;
 mod plan_check;
 mod rules;
@@ -17,6 +18,7 @@ mod world;
 mod worlds;
 
 pub use error::*;
+pub use jog::*;
 pub use operators::*;
 pub use plan_check::*;
 pub use rules::*;
