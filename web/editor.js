@@ -633,6 +633,7 @@ function renderArm() {
     return;
   }
   $('jog-error').textContent = '';
+  $('arm-note').textContent = a.note ?? '';
   const t = a.tool;
   $('pose').replaceChildren(
     'tool ',
@@ -723,8 +724,21 @@ async function take() {
     if (!$('take-relative').value) { showAt('take', `no object of class \`${name}\` to take the offset from`); settled(); return; }
     body.relative_to = $('take-relative').value;
   }
-  const res = await call('POST', withOperator(worldPath('/capture')), body);
+  const shift = Number($('take-shift').value) || 0;
+  let res = await call('POST', withOperator(worldPath('/capture')), body);
+  if (res.ok && shift) {
+    // The pose taken, shifted along z: a grip position the closed jaws cannot be jogged to.
+    const section = kind === 'class' ? 'classes' : 'objects';
+    const owner = res.body.document[section].find((x) => x.name === name);
+    const p = structuredClone(owner.positions[position]);
+    const key = p.offset_m ? 'offset_m' : 'position_m';
+    p[key][2] = Math.round((p[key][2] + shift / 1000) * 1e7) / 1e7;
+    const put = await call('PUT', withOperator(worldPath(`/${section}/${enc(name)}/positions/${enc(position)}`)), p);
+    if (put.ok) res = put;
+    else { refusal('take', put); await refresh(res.body); settled(); return; }
+  }
   if (!res.ok) { refusal('take', res); settled(); return; }
+  $('take-shift').value = '0';
   await refresh(res.body);
   settled();
 }

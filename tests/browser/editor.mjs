@@ -9,7 +9,9 @@
 //    cylinder of 1000 triangles) uploaded through the file input with its progress shown.
 // 3. She jogs the arm (buttons, keys, a joint) above the first vial and down to it, reading
 //    the pose the page shows, and takes the vial class's `pre` and `grip` as offsets from that
-//    vial; the same above the tray for the tray class's `pre` and `place`. Then the tray's two
+//    vial (the grip shifted down from where the closed jaws stop above the vial: the exact
+//    check refuses them in it); the same above the tray for the tray class's `pre` and `place`.
+//    Then the tray's two
 //    slots, at the height of its `place`: three slots for a capacity of two are refused next to
 //    the slots field.
 // 4. She composes `put vial_1 → container`, `put vial_2 → container` in the plan editor (a wrong
@@ -264,7 +266,17 @@ try {
   await jogTo({ x: ax, y: ay, z: az + 250 }, { keys: true });
   const pre = await takeAs('pre', 'vial', 'vial_1');
   [0, 0, 250].forEach((v, i) => near(pre[i], v, 0.5, `vial pre ${'xyz'[i]}`));
-  await jogTo({ x: ax, y: ay, z: az + 60 });
+  // Down towards the grip: the editing cell's jaws are closed, so the exact check stops
+  // them at the vial's top; the step that would go into the vial is refused with the reason.
+  await jogTo({ x: ax, y: ay, z: az + 140 });
+  await page.fill('#step-mm', '40');
+  await act(() => page.click('.tool-jog button[data-tool="z"][data-dir="-1"]'));
+  const stop = await page.$eval('#jog-error', (e) => [e.textContent, e.dataset.cause]);
+  assert.equal(stop[1], 'contact', `the jaws into the vial are refused: ${stop[0]}`);
+  assert.match(stop[0], /vial_1/, stop[0]);
+  near((await pose()).z, az + 140, 0.5, 'a refused jog leaves the arm where it was');
+  // The grip 60 mm up the vial: the pose above it, taken and shifted down by 80 mm.
+  await page.fill('#take-shift', '-80');
   const grip = await takeAs('grip', 'vial', 'vial_1');
   [0, 0, 60].forEach((v, i) => near(grip[i], v, 0.5, `vial grip ${'xyz'[i]}`));
   await jogTo({ x: ax, y: ay, z: az + 250 });
