@@ -57,8 +57,8 @@ fn a_cell_built_in_the_editor_is_taught_run_and_loads_from_the_command_line() {
     assert_eq!(report["operations_completed"], 2, "{report}");
     let final_state = report["final_state"].to_string();
     assert!(
-        final_state.contains(r#"["vial_1.location","container"]"#)
-            && final_state.contains(r#"["vial_2.location","container"]"#),
+        final_state.contains(r#"["vial_1.location","tray_1"]"#)
+            && final_state.contains(r#"["vial_2.location","tray_1"]"#),
         "{final_state}"
     );
 }

@@ -110,8 +110,11 @@ async function loadWorlds() {
   pick.replaceChildren(...res.body.worlds.map((w) => el('option', { value: w.name },
     `${w.name}${w.writable ? '' : ' (shipped, read-only)'}`)));
   if (keep) pick.value = keep;
+  const [copy, robot] = [$('new-copy').value, $('new-robot').value];
   $('new-copy').replaceChildren(...res.body.worlds.map((w) => el('option', { value: w.name }, w.name)));
   $('new-robot').replaceChildren(...res.body.robots.map((r) => el('option', { value: r.replace(/\.urdf$/, '') }, r.replace(/\.urdf$/, ''))));
+  if (copy) $('new-copy').value = copy;
+  if (robot) $('new-robot').value = robot;
 }
 
 async function openWorld(name) {

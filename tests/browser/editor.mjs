@@ -5,7 +5,7 @@
 //    as a tree: `fixture`, `part` (movable) with a new `vial` (15 N grip force), `container`
 //    with a new `tray` (two places). An inheritance cycle is refused next to the field.
 // 2. She adds the objects: a table, a rack on it, two vials on the rack (the second dragged to
-//    its place in the top view), the tray, and a post from a binary STL made here (a closed
+//    its place in the top view), the tray `tray_1`, and a post from a binary STL made here (a closed
 //    cylinder of 1000 triangles) uploaded through the file input with its progress shown.
 // 3. She jogs the arm (buttons, keys, a joint) above the first vial and down to it, reading
 //    the pose the page shows, and takes the vial class's `pre` and `grip` as offsets from that
@@ -14,12 +14,12 @@
 //    Then the tray's two
 //    slots, at the height of its `place`: three slots for a capacity of two are refused next to
 //    the slots field.
-// 4. She composes `put vial_1 → container`, `put vial_2 → container` in the plan editor (a wrong
+// 4. She composes `put vial_1 → tray_1`, `put vial_2 → tray_1` in the plan editor (a wrong
 //    target is flagged on its line while she composes), saves it as `two-vials`, saves and
 //    undoes a scratch plan, and releases control.
-// 5. On the workbench she chooses the new world and teaches `put, vial_1, container` with the
+// 5. On the workbench she chooses the new world and teaches `put, vial_1, tray_1` with the
 //    rules that have no action rules (every question answered as the hand-written rules would:
-//    operator.mjs), accepts, and `put, vial_2, container` then runs with no question.
+//    operator.mjs), accepts, and `put, vial_2, tray_1` then runs with no question.
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ WISMO_TOKEN=… node tests/browser/editor.mjs
 import assert from 'node:assert/strict';
@@ -96,6 +96,9 @@ async function newObject({ name, cls, box, cylinder, on, at, fixed, mesh }) {
   if (mesh) {
     await page.selectOption('#obj-shape', 'mesh');
     await act(() => page.setInputFiles('#obj-mesh-file', mesh));
+    assert.equal(await page.$eval('#obj-mesh-progress', (p) => p.value), 1, 'the upload progress reached its end');
+    const status = await page.$eval('#obj-mesh-status', (e) => e.textContent);
+    assert.match(status, new RegExp(`parts/${mesh.name.replace('.', '\\.')}: 1000 triangles`), status);
     await page.fill('#obj-mesh-scale', '0.001');
   }
   await page.selectOption('#obj-on', on ?? '');
@@ -185,6 +188,10 @@ try {
   await page.waitForSelector('body[data-ready="true"]');
   const viewer = await page.$eval('#viewer', (f) => f.getAttribute('src') ?? '');
   assert.match(viewer, /^\/viewer\/index\.html\?url=/, 'the Rerun viewer is embedded beside the editor');
+  // The rest without it: a software-rendered viewer would starve the machine.
+  await page.goto(new URL('/editor.html?viewer=off', url).href);
+  await page.waitForSelector('body[data-ready="true"]');
+  assert.equal(await page.$eval('#viewer-note', (e) => e.textContent), 'viewer off');
 
   // 1. A new world: an empty cell for the MANUTEC r3; control of its editing.
   await page.fill('#operator', 'ada');
@@ -210,12 +217,12 @@ try {
   await page.click('#tree li[data-class="part"] > .item');
   await page.selectOption('#class-parent', 'vial');
   await act(() => page.click('#class-save'));
-  const cycle = await errorAt('class-name');
-  assert.match(cycle, /cycle|inherit/i, `the cycle is refused in words: ${cycle}`);
+  const cycle = await errorAt('class-parent');
+  assert.match(cycle, /inherits from itself/, `the cycle is refused in words next to the parent: ${cycle}`);
   assert.equal((await readBack(`/api/worlds/${WORLD}`)).document.classes.find((c) => c.name === 'part').parent, 'object', 'nothing stored');
   await page.selectOption('#class-parent', 'object');
   await act(() => page.click('#class-save'));
-  await assertNoErrorAt('class-name');
+  await assertNoErrorAt('class-parent');
   log('classes modelled: fixture, part › vial (15 N), container › tray (capacity 2)');
 
   // 2. The objects.
@@ -223,12 +230,10 @@ try {
   await newObject({ name: 'rack', cls: 'fixture', box: [100, 340, 40], on: 'table', at: [-50, 350, 720], fixed: true });
   await newObject({ name: 'vial_1', cls: 'vial', cylinder: [20, 100], on: 'rack', at: [0, -110, 40] });
   await newObject({ name: 'vial_2', cls: 'vial', cylinder: [20, 100], on: 'rack', at: [0, 110, 40] });
-  await newObject({ name: 'container', cls: 'tray', box: [200, 300, 60], on: 'table', at: [-100, -300, 720], fixed: true });
+  await newObject({ name: 'tray_1', cls: 'tray', box: [200, 300, 60], on: 'table', at: [-100, -300, 720], fixed: true });
   const stl = closedCylinderStl(30, 150, 250);
   assert.equal(stl.readUInt32LE(80), 1000, 'the STL has 1000 triangles');
   await newObject({ name: 'post', cls: 'fixture', mesh: { name: 'post.stl', mimeType: 'model/stl', buffer: stl }, on: 'table', at: [150, 0, 720], fixed: true });
-  assert.equal(await page.$eval('#obj-mesh-progress', (p) => p.value), 1, 'the upload progress reached its end');
-  assert.match(await page.$eval('#obj-mesh-status', (e) => e.textContent), /parts\/post\.stl: 1000 triangles/);
   assert.equal((await readBack(`/api/worlds/${WORLD}`)).document.objects.find((o) => o.name === 'post').geometry.mesh.file, 'parts/post.stl');
   // The vials start out on the rack in the symbolic state.
   assert.match(await page.$eval('#initial-state li[data-fact="vial_1.location"]', (e) => e.textContent), /= rack/);
@@ -281,13 +286,13 @@ try {
   [0, 0, 60].forEach((v, i) => near(grip[i], v, 0.5, `vial grip ${'xyz'[i]}`));
   await jogTo({ x: ax, y: ay, z: az + 250 });
   await shot(page, 'captured-vial');
-  const [cx, cy, cz] = await shownAt('container');
+  const [cx, cy, cz] = await shownAt('tray_1');
   await jogTo({ x: cx, y: cy, z: cz + 320 });
-  const cpre = await takeAs('pre', 'tray', 'container');
+  const cpre = await takeAs('pre', 'tray', 'tray_1');
   [0, 0, 320].forEach((v, i) => near(cpre[i], v, 0.5, `tray pre ${'xyz'[i]}`));
   // The place: the held vial 5 mm above the tray's floor (60 mm), gripped 60 mm up.
   await jogTo({ x: cx, y: cy, z: cz + 125 });
-  const place = await takeAs('place', 'tray', 'container');
+  const place = await takeAs('place', 'tray', 'tray_1');
   [0, 0, 125].forEach((v, i) => near(place[i], v, 0.5, `tray place ${'xyz'[i]}`));
   await jogTo({ x: cx, y: cy, z: cz + 320 });
   await act(() => page.click('#jog-home'));
@@ -316,12 +321,12 @@ try {
   await checked('put, vial_1, rack');
   const wrong = await page.$eval('#plan-lines li[data-line="1"] .verdict', (e) => e.textContent);
   assert.match(wrong, /container/, `a put into the rack is flagged on its line: ${wrong}`);
-  await page.selectOption('#plan-lines li[data-line="1"] .p-target', 'container');
-  await checked('put, vial_1, container');
+  await page.selectOption('#plan-lines li[data-line="1"] .p-target', 'tray_1');
+  await checked('put, vial_1, tray_1');
   await page.click('#plan-add');
   await page.selectOption('#plan-lines li[data-line="2"] .p-gripped', 'vial_2');
-  await page.selectOption('#plan-lines li[data-line="2"] .p-target', 'container');
-  await checked('put, vial_1, container\nput, vial_2, container');
+  await page.selectOption('#plan-lines li[data-line="2"] .p-target', 'tray_1');
+  await checked('put, vial_1, tray_1\nput, vial_2, tray_1');
   assert.deepEqual(await page.$$eval('#plan-lines .verdict', (l) => l.map((x) => x.textContent)), ['✓', '✓']);
   assert.equal(await page.$eval('#plan-verdict', (e) => e.dataset.ok), 'true');
   await page.fill('#plan-name', 'two-vials');
@@ -343,8 +348,8 @@ try {
   const saved = (await readBack(`/api/worlds/${WORLD}`)).document;
   assert.deepEqual(saved.plans.map((p) => p.name), ['two-vials']);
   assert.deepEqual(saved.plans[0].operations, [
-    { operator: 'put', gripped: 'vial_1', target: 'container' },
-    { operator: 'put', gripped: 'vial_2', target: 'container' },
+    { operator: 'put', gripped: 'vial_1', target: 'tray_1' },
+    { operator: 'put', gripped: 'vial_2', target: 'tray_1' },
   ]);
   assert.equal(saved.classes.find((c) => c.name === 'vial').attributes.grip_force_n, 15);
   assert.equal(saved.classes.find((c) => c.name === 'tray').slots.length, 2);
@@ -361,7 +366,7 @@ try {
   assert.equal(await bench.$eval('#world-name', (e) => e.textContent), WORLD);
   assert.ok(await bench.$('#plan-pick option[value="two-vials"]'), 'the world\'s plan is offered');
   const { press, teachUntilReview } = operatorAt(url, { log, shot: (p, n) => shot(p, `bench-${n}`) });
-  await bench.fill('#plan-text', 'put, vial_1, container');
+  await bench.fill('#plan-text', 'put, vial_1, tray_1');
   await bench.check('#rules-subset');
   for (const name of await bench.$$eval('#rule-choices input', (l) => l.map((i) => i.value))) {
     if (['rules/handling/classify.rules', 'rules/learned'].includes(name)) await bench.check(`#rule-choices input[value="${name}"]`);
@@ -372,13 +377,13 @@ try {
   assert.equal(await press(bench, '#run', 'paused'), 'needs_instruction');
   const sessionId = await bench.$eval('#status', (e) => e.dataset.session);
   assert.equal((await readBack(`/api/sessions/${sessionId}`)).world, WORLD, 'the session runs in the new world');
-  const asked = await teachUntilReview(bench, 'vial_1', 'container');
+  const asked = await teachUntilReview(bench, 'vial_1', 'tray_1');
   assert.equal(asked, 9, 'a put takes nine actions');
   assert.match(await bench.$eval('#rules-text', (e) => e.textContent), /\?g isa vial/);
   assert.equal(await press(bench, '#accept', 'reviewing'), 'completed');
   log(`put taught in ${WORLD} with ${asked} questions, accepted`);
 
-  await bench.fill('#plan-text', 'put, vial_2, container');
+  await bench.fill('#plan-text', 'put, vial_2, tray_1');
   assert.equal(await press(bench, '#create', 'completed'), 'paused');
   assert.equal(await press(bench, '#run', 'paused'), 'completed');
   assert.equal(await bench.$eval('#status', (e) => e.dataset.questions), '0', 'no question');
@@ -389,13 +394,18 @@ try {
     assert.match(text, /— rule (put_vial_tray|grasp_vial)_\d+/, text);
   }
   const second = await readBack(`/api/sessions/${await bench.$eval('#status', (e) => e.dataset.session)}`);
-  assert.equal(second.symbolic_state['vial_2.location'], 'container', JSON.stringify(second.symbolic_state));
+  assert.equal(second.symbolic_state['vial_2.location'], 'tray_1', JSON.stringify(second.symbolic_state));
   await shot(bench, 'autonomous');
-  log(`put, vial_2, container ran with no question (${why.length} actions)`);
+  log(`put, vial_2, tray_1 ran with no question (${why.length} actions)`);
   assert.equal(await stateOf(bench), 'completed');
 
-  const unexpected = errors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED|ERR_CONNECTION_REFUSED|status of 400|status of 404/.test(x));
-  assert.deepEqual(unexpected, [], 'no page errors');
+  // The browser logs the refusals provoked above as failed loads: the cycle and the slots
+  // (400), the jaws into the vial (422).
+  const refusals = (code) => errors.filter((x) => x.includes(`status of ${code}`)).length;
+  assert.equal(refusals(400), 2, errors.join('\n'));
+  assert.equal(refusals(422), 1, errors.join('\n'));
+  const unexpected = errors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED|ERR_CONNECTION_REFUSED|status of 400|status of 422/.test(x));
+  assert.deepEqual(unexpected, [], 'no other page errors');
   log(`done in ${Math.round((Date.now() - started) / 1000)} s`);
 } finally {
   await browser.close();
