@@ -20,20 +20,34 @@ fn a_cell_built_in_the_editor_is_taught_run_and_loads_from_the_command_line() {
     let learned_arg = learned.path().display().to_string();
     let server = Server::start(
         "space-lab",
-        &["--no-recording", "--worlds", &worlds_arg, "--learned", &learned_arg],
+        &[
+            "--no-recording",
+            "--worlds",
+            &worlds_arg,
+            "--learned",
+            &learned_arg,
+        ],
     );
     run_browser_script("editor.mjs", &server);
     drop(server);
 
     let cell = worlds.path().join("vial-cell");
     assert!(cell.join("world.json").is_file());
-    assert!(cell.join("parts/post.stl").is_file(), "the uploaded part is kept beside the world");
+    assert!(
+        cell.join("parts/post.stl").is_file(),
+        "the uploaded part is kept beside the world"
+    );
     let taught: String = ["grasp_vial.rules", "put_vial_tray.rules"]
         .iter()
-        .map(|f| std::fs::read_to_string(learned.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}")))
+        .map(|f| {
+            std::fs::read_to_string(learned.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"))
+        })
         .collect();
     assert!(taught.contains("?g isa vial"), "{taught}");
-    assert!(taught.contains("param force_n = ?g.grip_force_n"), "{taught}");
+    assert!(
+        taught.contains("param force_n = ?g.grip_force_n"),
+        "{taught}"
+    );
 
     // The saved world on its own, with the rules taught on it: the plan composed in the editor.
     let out = std::process::Command::new(wismo_bin())
