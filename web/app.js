@@ -1,6 +1,8 @@
 // The workbench page: one place for running plans and teaching them. It fetches the world from
 // the REST API, renders the world panel and embeds the Rerun web viewer (served by our server
-// under /viewer/, streaming from its gRPC server). The session view (plan editor, sessions,
+// under /viewer/, streaming from its gRPC server). The world selector (every world of
+// GET /api/worlds, the server's by default or `?world=`) chooses the world a new session runs
+// in; the world panel then shows that world. The session view (plan editor, sessions,
 // controls, instruction dialog, faults, events, report) lives in session.js, the table's top
 // view in workbench-run.js.
 
