@@ -3,12 +3,14 @@
 // objects placed by dragging their footprints in a top view; positions taken by jogging the
 // arm of the world's editing cell (/api/worlds/{name}/jog, /capture) as at a teach pendant; a
 // plan composed from the declared operators and the world's objects, checked line by line
-// while it is composed (/api/plans/check); undo and the change history. Every change goes
+// while it is composed (/api/plans/check); undo and the change history; the viewer beside it
+// shows the world's editing cell (its recording on the live stream). Every change goes
 // through the server's world loader: a refusal (400 with `field`) is shown in words next to
 // the field it names. The document speaks metres and degrees of yaw; the page mm, degrees, N.
 
 import { $, el } from './dom.js';
 import { attribute, num, value as shownValue } from './units.js';
+import { showRecording } from './viewer.js';
 
 const SVG = 'http://www.w3.org/2000/svg';
 
@@ -151,7 +153,18 @@ async function refresh(doc) {
   if (!arm.ok) $('jog-error').textContent = `jogging is not available: ${arm.body?.error ?? `HTTP ${arm.status}`}`;
   renderWorld();
   renderHistory(hist.ok ? hist.body.changes : []);
+  followInViewer();
   await checkPlan();
+}
+
+/** Shows the world's editing cell in the viewer: its recording on the live stream
+ * (`GET /api/viz?world=`), which every edit and jog updates. */
+async function followInViewer() {
+  const frame = $('viewer');
+  if (!frame.getAttribute('src')) return;
+  const res = await call('GET', `/api/viz?world=${enc(state.name)}`);
+  const id = res.ok ? res.body.recording_id : null;
+  if (id && frame.dataset.wanted !== id) showRecording(frame, id);
 }
 
 function renderWorld() {

@@ -6,6 +6,7 @@
 // moves the viewer's time cursor there through the viewer's handle), with the review layout every recording
 // carries, and a session's .rrd re-created from its log (POST /api/recordings/{log}/rrd).
 import { $, el, getJson } from './dom.js';
+import { viewerHandle } from './viewer.js';
 
 function size(bytes) {
   if (bytes < 1024) return `${bytes} B`;
@@ -29,36 +30,6 @@ export function viewerSrc(f, atS) {
  * and gives times in nanoseconds (checked in tests/browser/recordings.mjs against the
  * timeline's range and the summary's duration). */
 const NS_PER_S = 1e9;
-
-/** The `WebHandle` of the viewer in `frame` (same origin), once it has one. The 0.36.3
- * index.html means to keep it as `window._handle`, but sets that from the value `start()`
- * resolves to, which is `undefined`; the handle itself lives in a local variable. Its one
- * repeated call is `has_panicked()`, once a second from the page's panic check: wrapping that
- * method on the class (the `wasm_bindgen` global of re_viewer.js) hands over the handle. */
-function viewerHandle(frame) {
-  const win = frame.contentWindow;
-  if (!win) return undefined;
-  if (win._handle) return win._handle;
-  if (win.wismoHandle) return win.wismoHandle;
-  let WebHandle;
-  try {
-    // A top-level `let` of a classic script: a global binding, but no property of `window`.
-    WebHandle = win.eval('typeof wasm_bindgen === "undefined" ? undefined : wasm_bindgen.WebHandle');
-  } catch {
-    return undefined; // not (yet) the viewer's document
-  }
-  const proto = WebHandle?.prototype;
-  if (proto && typeof proto.has_panicked === 'function' && !proto.has_panicked.wismo) {
-    const original = proto.has_panicked;
-    const wrapped = function hasPanicked(...args) {
-      win.wismoHandle = this;
-      return original.apply(this, args);
-    };
-    wrapped.wismo = true;
-    proto.has_panicked = wrapped;
-  }
-  return undefined;
-}
 
 /** Moves the viewer in `frame` to `atS` seconds of `sim_time`, paused, once its recording has
  * loaded. The viewer (0.36.3) does not apply the `#when=` fragment to an `.rrd` opened with

@@ -184,12 +184,9 @@ const topViewPoint = (x, y) => page.$eval('#top-view', (svg, [wx, wy]) => {
 const near = (a, b, tol, what) => assert.ok(Math.abs(a - b) <= tol, `${what}: ${a} is not within ${tol} of ${b}`);
 
 try {
-  await page.goto(withToken(new URL('/editor.html', url).href));
-  await page.waitForSelector('body[data-ready="true"]');
-  const viewer = await page.$eval('#viewer', (f) => f.getAttribute('src') ?? '');
-  assert.match(viewer, /^\/viewer\/index\.html\?url=/, 'the Rerun viewer is embedded beside the editor');
-  // The rest without it: a software-rendered viewer would starve the machine.
-  await page.goto(new URL('/editor.html?viewer=off', url).href);
+  // Without the viewer while building: a software-rendered viewer would starve the machine
+  // (it is checked once the cell is built).
+  await page.goto(withToken(new URL('/editor.html?viewer=off', url).href));
   await page.waitForSelector('body[data-ready="true"]');
   assert.equal(await page.$eval('#viewer-note', (e) => e.textContent), 'viewer off');
 
@@ -354,6 +351,19 @@ try {
   assert.equal(saved.classes.find((c) => c.name === 'vial').attributes.grip_force_n, 15);
   assert.equal(saved.classes.find((c) => c.name === 'tray').slots.length, 2);
   log(`world ${WORLD} saved after ${Number(await page.$eval('body', (b) => b.dataset.changes))} changes (${Math.round((Date.now() - started) / 1000)} s)`);
+
+  // The editor with its viewer: it shows the world's editing cell from the live stream.
+  const viewerPage = await browser.context.newPage();
+  await viewerPage.goto(new URL(`/editor.html?world=${WORLD}`, url).href);
+  await viewerPage.waitForSelector('body[data-ready="true"]');
+  assert.match(await viewerPage.$eval('#viewer', (f) => f.getAttribute('src') ?? ''), /^\/viewer\/index\.html\?url=/);
+  const { recording_id: cellRecording } = await readBack(`/api/viz?world=${WORLD}`);
+  assert.ok(cellRecording, 'the editing cell has a recording on the live stream');
+  await viewerPage.waitForFunction(() => document.getElementById('viewer').dataset.recording, null, { timeout: 90000 });
+  assert.equal(await viewerPage.$eval('#viewer', (f) => f.dataset.recording), cellRecording, 'the viewer shows the editing cell');
+  await shot(viewerPage, 'viewer');
+  await viewerPage.close();
+  log(`the viewer shows the editing cell's recording ${cellRecording}`);
 
   // 5. Teaching on the workbench, in the new world.
   const bench = await browser.context.newPage();
