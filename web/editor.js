@@ -657,8 +657,9 @@ function renderArm() {
     el('span', { id: 'pose-y' }, `y ${num(t.y_mm, 1)}`), ' ',
     el('span', { id: 'pose-z' }, `z ${num(t.z_mm, 1)}`), ' mm · ',
     el('span', { id: 'pose-yaw' }, `yaw ${num(t.yaw_deg, 1)}°`),
-    ` · ${a.hand_down ? 'hand down' : 'hand not down'} · gripper ${num(a.gripper_width_mm, 1)} mm`);
-  Object.assign($('pose').dataset, { x: t.x_mm, y: t.y_mm, z: t.z_mm, yaw: t.yaw_deg });
+    ` · ${a.hand_down ? 'hand down' : 'hand not down'} · jaws `,
+    el('span', { id: 'jaws' }, `${num(a.gripper_width_mm, 1)} mm`), ' apart');
+  Object.assign($('pose').dataset, { x: t.x_mm, y: t.y_mm, z: t.z_mm, yaw: t.yaw_deg, jaws: a.gripper_width_mm });
   $('joints').replaceChildren(...a.joint_names.map((n, i) => el('tr', { 'data-joint': i },
     el('td', { class: 'mono' }, n),
     el('td', { class: 'mono' }, `${num(a.joints_deg[i], 1)}°`),
@@ -740,21 +741,8 @@ async function take() {
     if (!$('take-relative').value) { showAt('take', `no object of class \`${name}\` to take the offset from`); settled(); return; }
     body.relative_to = $('take-relative').value;
   }
-  const shift = Number($('take-shift').value) || 0;
-  let res = await call('POST', withOperator(worldPath('/capture')), body);
-  if (res.ok && shift) {
-    // The pose taken, shifted along z: a grip position the closed jaws cannot be jogged to.
-    const section = kind === 'class' ? 'classes' : 'objects';
-    const owner = res.body.document[section].find((x) => x.name === name);
-    const p = structuredClone(owner.positions[position]);
-    const key = p.offset_m ? 'offset_m' : 'position_m';
-    p[key][2] = Math.round((p[key][2] + shift / 1000) * 1e7) / 1e7;
-    const put = await call('PUT', withOperator(worldPath(`/${section}/${enc(name)}/positions/${enc(position)}`)), p);
-    if (put.ok) res = put;
-    else { refusal('take', put); await refresh(res.body); settled(); return; }
-  }
+  const res = await call('POST', withOperator(worldPath('/capture')), body);
   if (!res.ok) { refusal('take', res); settled(); return; }
-  $('take-shift').value = '0';
   await refresh(res.body);
   settled();
 }
@@ -998,6 +986,8 @@ async function main() {
       b.onclick = (ev) => jogTool(b.dataset.tool, Number(b.dataset.dir), ev.shiftKey ? 10 : 1);
     }
     $('jog-home').onclick = () => jog({ home: true });
+    $('jaws-open').onclick = () => jog({ gripper: 'open' });
+    $('jaws-close').onclick = () => jog({ gripper: 'close' });
     $('take-owner').onchange = renderTakeRelative;
     $('take-frame').onchange = renderTakeRelative;
     $('take').onclick = take;

@@ -9,8 +9,8 @@
 //    cylinder of 1000 triangles) uploaded through the file input with its progress shown.
 // 3. She jogs the arm (buttons, keys, a joint) above the first vial and down to it, reading
 //    the pose the page shows, and takes the vial class's `pre` and `grip` as offsets from that
-//    vial (the grip shifted down from where the closed jaws stop above the vial: the exact
-//    check refuses them in it); the same above the tray for the tray class's `pre` and `place`.
+//    vial (the closed jaws are refused by the exact check at the vial's top; she opens them
+//    and goes down round it); the same above the tray for the tray class's `pre` and `place`.
 //    Then the tray's two
 //    slots, at the height of its `place`: three slots for a capacity of two are refused next to
 //    the slots field.
@@ -268,8 +268,8 @@ try {
   await jogTo({ x: ax, y: ay, z: az + 250 }, { keys: true });
   const pre = await takeAs('pre', 'vial', 'vial_1');
   [0, 0, 250].forEach((v, i) => near(pre[i], v, 0.5, `vial pre ${'xyz'[i]}`));
-  // Down towards the grip: the editing cell's jaws are closed, so the exact check stops
-  // them at the vial's top; the step that would go into the vial is refused with the reason.
+  // Down towards the grip with the jaws closed: the exact check stops them at the vial's top;
+  // the step that would go into the vial is refused with the reason, the arm where it was.
   await jogTo({ x: ax, y: ay, z: az + 140 });
   await page.fill('#step-mm', '40');
   await act(() => page.click('.tool-jog button[data-tool="z"][data-dir="-1"]'));
@@ -277,8 +277,11 @@ try {
   assert.equal(stop[1], 'contact', `the jaws into the vial are refused: ${stop[0]}`);
   assert.match(stop[0], /vial_1/, stop[0]);
   near((await pose()).z, az + 140, 0.5, 'a refused jog leaves the arm where it was');
-  // The grip 60 mm up the vial: the pose above it, taken and shifted down by 80 mm.
-  await page.fill('#take-shift', '-80');
+  // The jaws opened, down round the vial to 60 mm up it: the grip.
+  await act(() => page.click('#jaws-open'));
+  const jaws = Number(await page.$eval('#pose', (e) => e.dataset.jaws));
+  assert.ok(jaws > 40, `the jaws open wider than the vial: ${jaws} mm`);
+  await jogTo({ x: ax, y: ay, z: az + 60 });
   const grip = await takeAs('grip', 'vial', 'vial_1');
   [0, 0, 60].forEach((v, i) => near(grip[i], v, 0.5, `vial grip ${'xyz'[i]}`));
   await jogTo({ x: ax, y: ay, z: az + 250 });
@@ -292,6 +295,8 @@ try {
   const place = await takeAs('place', 'tray', 'tray_1');
   [0, 0, 125].forEach((v, i) => near(place[i], v, 0.5, `tray place ${'xyz'[i]}`));
   await jogTo({ x: cx, y: cy, z: cz + 320 });
+  await act(() => page.click('#jaws-close'));
+  assert.equal(Number(await page.$eval('#pose', (e) => e.dataset.jaws)), 0, 'the jaws closed');
   await act(() => page.click('#jog-home'));
   const positions = (await readBack(`/api/world?world=${WORLD}`)).objects.find((o) => o.name === 'vial_2').positions.map((p) => p.name);
   assert.deepEqual(positions.sort(), ['grip', 'pre'], 'vial_2 inherits the class positions');
