@@ -11,6 +11,7 @@
 mod error;
 mod jog;
 mod operators;
+mod plan_check;
 mod rules;
 mod session;
 mod world;
@@ -19,6 +20,7 @@ mod worlds;
 pub use error::*;
 pub use jog::*;
 pub use operators::*;
+pub use plan_check::*;
 pub use rules::*;
 pub use session::*;
 pub use world::*;
