@@ -332,9 +332,16 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
         Value::Null,
     )
     .await;
-    // A hand-written rule cannot be changed here.
+    // A hand-written rule is switched off for the library (its file untouched), and on again.
     let (status, v) = b
         .call("POST", "/api/rules/pick_approach/disable", Value::Null)
+        .await;
+    assert_eq!(status, 200, "{v}");
+    assert_eq!(v["change"], "disabled_handwritten", "{v}");
+    b.ok("POST", "/api/rules/pick_approach/enable", Value::Null)
+        .await;
+    let (status, v) = b
+        .call("POST", "/api/rules/no_such_rule/disable", Value::Null)
         .await;
     assert_eq!(status, 404, "{v}");
 

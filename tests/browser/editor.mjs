@@ -26,6 +26,7 @@ import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
 import { launch } from './launch.mjs';
+import { decodePng } from './png.mjs';
 import { closedCylinderStl } from './stl.mjs';
 import { operatorAt, stateOf } from './operator.mjs';
 
@@ -366,7 +367,21 @@ try {
   assert.ok(cellRecording, 'the editing cell has a recording on the live stream');
   await viewerPage.waitForFunction(() => document.getElementById('viewer').dataset.recording, null, { timeout: 90000 });
   assert.equal(await viewerPage.$eval('#viewer', (f) => f.dataset.recording), cellRecording, 'the viewer shows the editing cell');
+  // And draws it: the arm's orange, a colour the viewer's own UI never uses.
+  let orange = 0;
+  const drawBy = Date.now() + 90_000;
+  while (Date.now() < drawBy) {
+    await viewerPage.waitForTimeout(2_000);
+    const { width, height, channels, pixels } = decodePng(await viewerPage.locator('#viewer').screenshot());
+    orange = 0;
+    for (let i = 0; i < width * height; i++) {
+      const [r, g, b] = [pixels[i * channels], pixels[i * channels + 1], pixels[i * channels + 2]];
+      if (r > 150 && g > 60 && g < 170 && b < 80 && r - g > 50) orange++;
+    }
+    if (orange > 400) break;
+  }
   await shot(viewerPage, 'viewer');
+  assert.ok(orange > 400, `the viewer draws the editing cell's arm (${orange} arm-coloured pixels)`);
   await viewerPage.close();
   log(`the viewer shows the editing cell's recording ${cellRecording}`);
 

@@ -684,6 +684,12 @@ impl Sessions {
         } else {
             viz::begin_recording_in(&self.viz, label, None, &wc.world)
         };
+        // The arm where it stands, before any jog: the viewer draws it at once.
+        viz.send(wismo_viz::VizCommand::LogArmState {
+            sim_time_secs: 0.0,
+            joints: cell.joints(),
+            gripper_width_m: cell.gripper_width_m(),
+        });
         let world = wc.world.clone();
         Ok((
             RecordedCell::new(cell, &world, viz, None),
