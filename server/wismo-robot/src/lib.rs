@@ -15,7 +15,10 @@
 //!   frame-based object model of WISMO — classes with inheritance of attributes and typed
 //!   positions, instances with geometry, the initial symbolic state, and example operation plans.
 //!   Containers ([`Container`]) fill up: a `capacity` and places laid out as `slots` or a stack
-//!   ([`Layout`]), resolved per place with [`World::resolve_slot_with`].
+//!   ([`Layout`]), resolved per place with [`World::resolve_slot_with`]. Beyond references, the
+//!   loader checks the cell's geometry: no object inside another (unless it is `part_of` it)
+//!   or in the robot's base, every slot on its container and apart from the others; a typed
+//!   position the arm cannot reach is accepted with a warning ([`World::warnings`]).
 //! - **Meshes** ([`Mesh`]): CAD parts from STL (binary, ASCII) and OBJ files, as an object's
 //!   geometry (`{"mesh": {"file": …, "scale": …}}` in a world file) or a URDF link's collision
 //!   geometry, checked (closed surface, no degenerate triangles, at most
@@ -55,6 +58,7 @@ pub use mesh::{
 pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
 
 pub use world::{
-    Class, Container, Geometry, Layout, Object, Operation, Plan, PositionKind, PositionSpec,
-    Problem, RadarSpec, SymbolicState, Value, World, WorldError,
+    Class, Container, Geometry, Layout, Object, Operation, PENETRATION_TOLERANCE_M, Plan,
+    PositionKind, PositionSpec, Problem, RadarSpec, SLOT_TOLERANCE_M, SymbolicState, Value, World,
+    WorldError,
 };

@@ -14,8 +14,10 @@ use crate::math::{Iso3, MAX_LENGTH_M, Point3, Vec3, hand_down, is_length, iso_fr
 use crate::mesh::{Mesh, MeshError, MeshOptions, SharedMesh};
 use crate::{Joints, KinematicState, Robot};
 
+mod checks;
 mod containers;
 
+pub use checks::{PENETRATION_TOLERANCE_M, SLOT_TOLERANCE_M};
 pub use containers::{Container, Layout};
 
 /// A symbolic attribute value.
@@ -611,6 +613,17 @@ impl World {
             containers::check(&mut world, &mut problems);
         }
         if problems.is_empty() {
+            // The geometry of the cell: no object inside another or in the robot's base, slots
+            // on their containers; then what the arm cannot reach, as warnings.
+            problems.extend(checks::overlaps(&world));
+            problems.extend(checks::base(&world));
+            problems.extend(checks::slots(&world));
+        }
+        if problems.is_empty() {
+            let unreachable = checks::reach(&world);
+            world.warnings.extend(unreachable);
+        }
+        if problems.is_empty() {
             Ok(world)
         } else {
             Err(WorldError {
@@ -620,8 +633,9 @@ impl World {
         }
     }
 
-    /// What loading accepted but the author should know (a mesh's dropped triangles, an open
-    /// mesh hulled), with the JSON path; empty for most worlds.
+    /// What loading accepted but the author should know, with the JSON path: a mesh's dropped
+    /// triangles, an open mesh hulled, a typed position or slot out of the arm's reach (named
+    /// with the object and why); empty for most worlds.
     pub fn warnings(&self) -> &[Problem] {
         &self.warnings
     }

@@ -245,7 +245,7 @@ fn count(n: usize) -> String {
 }
 
 /// The JSON path of the declaration of `from` (a class or an object) with `field` appended.
-fn path_of(world: &World, from: &str, field: &str) -> String {
+pub(super) fn path_of(world: &World, from: &str, field: &str) -> String {
     if let Some(i) = world.objects.iter().position(|o| o.name == from) {
         format!("objects[{i}]{field}")
     } else if let Some(i) = world.classes.iter().position(|c| c.name == from) {
@@ -256,7 +256,7 @@ fn path_of(world: &World, from: &str, field: &str) -> String {
 }
 
 /// Adds a problem unless it is there already (an inherited declaration is reported once).
-fn add(found: &mut Vec<Problem>, json_path: String, reason: String) {
+pub(super) fn add(found: &mut Vec<Problem>, json_path: String, reason: String) {
     let p = Problem { json_path, reason };
     if !found.contains(&p) {
         found.push(p);
