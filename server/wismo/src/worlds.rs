@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Mutex, PoisonError};
 
 use serde_json::Value;
-use wismo_robot::{World, WorldError};
+use wismo_robot::{Problem, World, WorldError};
 
 use crate::error::AppError;
 
@@ -52,6 +52,10 @@ pub struct StoredWorld {
     pub document: Value,
     /// Changes made through the store so far (0 for a shipped world).
     pub changes: u64,
+    /// What the loader accepted with a warning when this change was made (a typed position
+    /// out of the arm's reach, an open mesh hulled), each with its JSON path; empty on a read,
+    /// which does not run the loader.
+    pub warnings: Vec<Problem>,
 }
 
 impl StoredWorld {
@@ -267,6 +271,7 @@ impl WorldStore {
             file,
             document,
             changes,
+            warnings: Vec::new(),
         })
     }
 
@@ -343,7 +348,7 @@ impl WorldStore {
         {
             copy_dir(src, &dir.join("parts"))?;
         }
-        let text = match self.validate(&dir, &document, prefix) {
+        let (text, warnings) = match self.validate(&dir, &document, prefix) {
             Ok(t) => t,
             Err(e) => {
                 let _ = std::fs::remove_dir_all(&dir);
@@ -352,7 +357,10 @@ impl WorldStore {
         };
         write_atomic(&dir.join("world.json"), text.as_bytes())?;
         append_log(&dir, 1, &change, false)?;
-        self.read(name)
+        Ok(StoredWorld {
+            warnings,
+            ..self.read(name)?
+        })
     }
 
     /// An empty cell (no classes but `object`, no objects, the robot at its zero pose) for the
@@ -412,7 +420,7 @@ impl WorldStore {
         if let Some(obj) = document.as_object_mut() {
             obj.insert("name".into(), Value::String(name.to_owned()));
         }
-        let text = self.validate(&dir, &document, "")?;
+        let (text, warnings) = self.validate(&dir, &document, "")?;
         let seq = stored.changes + 1;
         // The document before the change, for undo; then the change itself.
         let old = std::fs::read(&stored.file)
@@ -421,7 +429,10 @@ impl WorldStore {
         write_atomic(&stored.file, text.as_bytes())?;
         append_log(&dir, seq, &change, true)?;
         prune_history(&dir.join("history"));
-        self.read(name)
+        Ok(StoredWorld {
+            warnings,
+            ..self.read(name)?
+        })
     }
 
     /// Stores a CAD part (STL or OBJ) for the user's world `name` as `parts/<file>`, after
@@ -542,7 +553,14 @@ impl WorldStore {
         std::fs::remove_file(&file)
             .map_err(|e| anyhow::anyhow!("cannot remove {}: {e}", file.display()))?;
         append_log(&dir, stored.changes + 1, &format!("undo of {seq}"), false)?;
-        self.read(name)
+        // The document put back was accepted once; its warnings are the loader's now.
+        let warnings = World::load(&stored.file)
+            .map(|w| w.warnings().to_vec())
+            .unwrap_or_default();
+        Ok(StoredWorld {
+            warnings,
+            ..self.read(name)?
+        })
     }
 
     /// The changes of the user's world `name`, oldest first.
@@ -592,9 +610,14 @@ impl WorldStore {
     }
 
     /// Checks `document` with the world loader as the file `dir/world.json`, after making the
-    /// shipped robot it names available beside the user's worlds; the text to store. Problems
-    /// name their JSON path with `prefix` before it.
-    fn validate(&self, dir: &Path, document: &Value, prefix: &str) -> Result<String, WorldsError> {
+    /// shipped robot it names available beside the user's worlds; the text to store and the
+    /// loader's warnings. Problems and warnings name their JSON path with `prefix` before it.
+    fn validate(
+        &self,
+        dir: &Path,
+        document: &Value,
+        prefix: &str,
+    ) -> Result<(String, Vec<Problem>), WorldsError> {
         let text = serde_json::to_string_pretty(document)
             .map_err(|e| anyhow::anyhow!("cannot write the document: {e}"))?;
         if text.len() > MAX_DOCUMENT_BYTES {
@@ -610,7 +633,17 @@ impl WorldStore {
             self.provide_robot(parent, document);
         }
         match World::from_str(&text, &dir.join("world.json")) {
-            Ok(_) => Ok(text + "\n"),
+            Ok(world) => {
+                let warnings = world
+                    .warnings()
+                    .iter()
+                    .map(|p| Problem {
+                        json_path: format!("{prefix}{}", p.json_path),
+                        reason: p.reason.clone(),
+                    })
+                    .collect();
+                Ok((text + "\n", warnings))
+            }
             Err(e) => Err(invalid(&e, prefix)),
         }
     }

@@ -81,6 +81,19 @@ pub struct WorldDocumentDto {
     /// The document, as `world.json` holds it.
     #[schema(value_type = Object)]
     pub document: serde_json::Value,
+    /// What the world loader accepted with a warning at this change (create, replace, an edit,
+    /// undo): a typed position or slot out of the arm's reach, an open mesh hulled, degenerate
+    /// triangles dropped. Empty on a read and on control changes, which do not run the loader.
+    pub warnings: Vec<WorldWarningDto>,
+}
+
+/// One warning of the world loader.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct WorldWarningDto {
+    /// Where, as the JSON path of the document (`objects[3].positions.pre`).
+    pub field: String,
+    /// What the author should know, naming the object and why.
+    pub message: String,
 }
 
 impl WorldDocumentDto {
@@ -93,6 +106,14 @@ impl WorldDocumentDto {
             name: w.name,
             changes: w.changes,
             document: w.document,
+            warnings: w
+                .warnings
+                .into_iter()
+                .map(|p| WorldWarningDto {
+                    field: p.json_path,
+                    message: p.reason,
+                })
+                .collect(),
         }
     }
 }
