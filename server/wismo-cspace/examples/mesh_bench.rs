@@ -43,14 +43,17 @@ fn write_atomic(file: &Path, bytes: &[u8]) {
 
 /// One change of a world document as the worlds store makes it: `f` on the stored document,
 /// the result checked by the world loader, the old file kept in `history/`, the new one
-/// written atomically, the change appended to the log. Returns the loaded world.
-fn edit(file: &Path, seq: u64, f: impl FnOnce(&mut Value)) -> World {
+/// written atomically, the change appended to the log. Returns the loaded world and the time
+/// the loader took.
+fn edit(file: &Path, seq: u64, f: impl FnOnce(&mut Value)) -> (World, Duration) {
     let dir = file.parent().unwrap();
     let old = std::fs::read(file).unwrap();
     let mut document: Value = serde_json::from_slice(&old).unwrap();
     f(&mut document);
     let text = serde_json::to_string_pretty(&document).unwrap() + "\n";
+    let t0 = Instant::now();
     let world = World::from_str(&text, file).unwrap_or_else(|e| panic!("{e}"));
+    let loader = t0.elapsed();
     write_atomic(&dir.join("history").join(format!("{seq:06}.json")), &old);
     write_atomic(file, text.as_bytes());
     let mut log = std::fs::OpenOptions::new()
@@ -61,7 +64,7 @@ fn edit(file: &Path, seq: u64, f: impl FnOnce(&mut Value)) -> World {
     log.write_all(format!("{{\"seq\":{seq},\"change\":\"PUT objects/ring_1\"}}\n").as_bytes())
         .unwrap();
     log.sync_all().unwrap();
-    world
+    (world, loader)
 }
 
 fn main() {
@@ -149,6 +152,7 @@ fn main() {
         "placement": {"type": "world", "position_m": [0.8, 0.0, 0.35]}});
 
     let mut t_edit = Vec::new();
+    let mut t_loader = Vec::new();
     let mut t_scene = Vec::new();
     let mut t_plan = Vec::new();
     let mut t_total = Vec::new();
@@ -158,7 +162,7 @@ fn main() {
         std::fs::write(&file, serde_json::to_string_pretty(&empty).unwrap()).unwrap();
         let mut scene = empty_scene.clone();
         let t0 = Instant::now();
-        let edited = edit(&file, run as u64 + 2, |d| {
+        let (edited, loader) = edit(&file, run as u64 + 2, |d| {
             d["objects"].as_array_mut().unwrap().push(ring.clone());
         });
         let t1 = Instant::now();
@@ -168,6 +172,7 @@ fn main() {
         let plan = scene.plan_tool(&from, &to, PlannerKind::Minpot).unwrap();
         let t3 = Instant::now();
         t_edit.push(t1 - t0);
+        t_loader.push(loader);
         t_scene.push(t2 - t1);
         t_plan.push(t3 - t2);
         t_total.push(t3 - t0);
@@ -229,10 +234,12 @@ fn main() {
     );
     println!(
         "edit → scene updated → next plan avoids it (median of {runs}): {:.1} ms = edit through \
-         the loader and the atomic, synced save {:.1} ms + scene update (add_world_object) {:.2} \
+         the loader and the atomic, synced save {:.1} ms (the loader, which reads the part and \
+         checks the cell: {:.1} ms) + scene update (add_world_object) {:.2} \
          ms + plan with its exact check {:.2} ms",
         ms(median(t_total)),
         ms(median(t_edit)),
+        ms(median(t_loader)),
         ms(median(t_scene)),
         ms(median(t_plan))
     );
