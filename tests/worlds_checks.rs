@@ -154,5 +154,13 @@ fn bad_cells_are_refused_with_their_field_and_out_of_reach_positions_warned() {
                 && w["message"].as_str().unwrap().contains("convex hull")),
             "{v}"
         );
+
+        // The warnings are part of the documented answer.
+        let (status, api) = http("GET", &format!("{base}/api/openapi.json"), "").await;
+        assert_eq!(status, 200);
+        let dto = &api["components"]["schemas"]["WorldDocumentDto"];
+        assert!(dto["required"].as_array().unwrap().contains(&json!("warnings")), "{dto}");
+        let warning = &api["components"]["schemas"]["WorldWarningDto"]["properties"];
+        assert!(warning["field"].is_object() && warning["message"].is_object(), "{warning}");
     });
 }
