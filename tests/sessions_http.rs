@@ -368,7 +368,7 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
     assert_eq!(status, 404);
     let id5 = b.plan("put, probe_2, freezer_b", Some(TEACHING)).await;
     assert_eq!(b.settle(id5).await["state"], "needs_instruction");
-    // Every change of the learned rules is on record.
+    // Every change of the library is on record.
     let journal = std::fs::read_to_string(b.learned.path().join("changes.log")).unwrap();
     let kinds: Vec<String> = journal
         .lines()
@@ -381,7 +381,14 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
         .collect();
     assert_eq!(
         kinds,
-        ["accepted", "disabled", "enabled", "deleted_demonstration"]
+        [
+            "accepted",
+            "disabled",
+            "enabled",
+            "disabled_handwritten",
+            "enabled_handwritten",
+            "deleted_demonstration"
+        ]
     );
     // The files stay valid rule files with no rule left.
     for e in std::fs::read_dir(b.learned.path()).unwrap().flatten() {
