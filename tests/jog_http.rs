@@ -50,10 +50,7 @@ async fn jog_to(url: &str, to: [f64; 3]) -> (u16, Value) {
 
 #[test]
 fn the_editing_arm_jogs_refuses_and_captures_positions_as_at_a_pendant() {
-    let worlds_dir = tempfile::tempdir().unwrap();
-    let dir = worlds_dir.path().display().to_string();
-    let server = Server::start("space-lab", &["--no-recording", "--worlds", &dir]);
-    let base = server.url.trim_end_matches('/').to_owned();
+    let (_server, _worlds, base) = Server::with_worlds();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
         let url = |p: &str| format!("{base}/api/worlds/cell{p}");

@@ -120,6 +120,16 @@ impl Server {
         server
     }
 
+    /// A server on space-lab (no recording) whose user worlds live in a fresh temporary
+    /// folder, returned so that a test can read the stored files; and the server's base URL.
+    pub fn with_worlds() -> (Server, tempfile::TempDir, String) {
+        let worlds = tempfile::tempdir().expect("temporary folder");
+        let dir = worlds.path().display().to_string();
+        let server = Server::start("space-lab", &["--no-recording", "--worlds", &dir]);
+        let base = server.url.trim_end_matches('/').to_owned();
+        (server, worlds, base)
+    }
+
     /// Like [`Server::start`], recording into `recordings`.
     ///
     /// The cell runs unpaced (`--speed 0`) unless `extra_args` sets `--speed`, and the learned

@@ -28,10 +28,7 @@ fn open_tetrahedron() -> Vec<u8> {
 
 #[test]
 fn bad_cells_are_refused_with_their_field_and_out_of_reach_positions_warned() {
-    let worlds_dir = tempfile::tempdir().unwrap();
-    let dir = worlds_dir.path().display().to_string();
-    let server = Server::start("space-lab", &["--no-recording", "--worlds", &dir]);
-    let base = server.url.trim_end_matches('/').to_owned();
+    let (_server, worlds_dir, base) = Server::with_worlds();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
         let url = |p: &str| format!("{base}/api/worlds{p}");

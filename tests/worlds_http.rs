@@ -17,10 +17,8 @@ async fn put_bytes(url: &str, bytes: &[u8]) -> (u16, Value) {
 
 #[test]
 fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
-    let worlds_dir = tempfile::tempdir().unwrap();
+    let (server, worlds_dir, base) = Server::with_worlds();
     let dir = worlds_dir.path().display().to_string();
-    let server = Server::start("space-lab", &["--no-recording", "--worlds", &dir]);
-    let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
         let url = |p: &str| format!("{base}/api/worlds{p}");

@@ -2,16 +2,14 @@
 //! model, the table of boxes users put into it (shared with the sessions that run in it) and
 //! the c-space scene single-motion plans use. The server's own world is the default; another
 //! is loaded from the worlds store and follows its edits (its scene derived from the old one,
-//! re-mapping only the objects that changed).
+//! re-mapping only the objects that changed). `AppState::live_cell` composes one.
 
 use std::sync::{Arc, Mutex, PoisonError};
 
 use wismo_cell::SharedTable;
 use wismo_robot::World;
 
-use crate::error::AppError;
 use crate::motion::SharedScene;
-use crate::state::AppState;
 
 /// Worlds other than the server's whose plan scenes are kept at most.
 const MAX_SCENES: usize = 8;
@@ -35,58 +33,34 @@ pub struct OtherScenes {
     scenes: Mutex<Vec<(String, u64, Arc<SharedScene>)>>,
 }
 
-/// The live cell of `world` (`None`, or the server's own name: the server's). A world of no
-/// name known to the store, or one that does not load, is a 400 on `field`.
-pub fn live_cell(state: &AppState, world: Option<&str>, field: &str) -> Result<LiveCell, AppError> {
-    let name = match world {
-        Some(w) if w != state.world().name() => w,
-        _ => {
-            return Ok(LiveCell {
-                world: state.world_arc(),
-                table: state.table(),
-                scene: state.scene().clone(),
-                home: true,
-            });
-        }
-    };
-    let bad = |message: String| AppError::BadField {
-        field: field.to_owned(),
-        message,
-    };
-    let stored = state.worlds().read(name).map_err(|e| bad(e.to_string()))?;
-    let model = state.worlds().load(name).map_err(|e| bad(e.to_string()))?;
-    let (world, table) = state
-        .sessions()
-        .world_table(Some(crate::session::OtherWorld {
-            world: model,
-            changes: stored.changes,
-        }));
-    let mut scenes = state
-        .other_scenes()
-        .scenes
-        .lock()
-        .unwrap_or_else(PoisonError::into_inner);
-    let scene = match scenes.iter().position(|(n, _, _)| n == name) {
-        Some(i) if scenes[i].1 == stored.changes => scenes[i].2.clone(),
-        found => {
-            let scene = Arc::new(match found {
-                Some(i) => {
-                    let (_, _, old) = scenes.remove(i);
-                    SharedScene::after_edit(&old, world.clone(), table.clone())
+impl OtherScenes {
+    /// The plan scene of world `name` at the store's change count `changes`, its model `world`
+    /// with the boxes of `table`: the one kept for it, or a new one — derived from the one
+    /// kept for an earlier version ([`SharedScene::after_edit`]), else built on first use.
+    pub fn scene(
+        &self,
+        name: &str,
+        changes: u64,
+        world: &Arc<World>,
+        table: &SharedTable,
+    ) -> Arc<SharedScene> {
+        let mut scenes = self.scenes.lock().unwrap_or_else(PoisonError::into_inner);
+        match scenes.iter().position(|(n, _, _)| n == name) {
+            Some(i) if scenes[i].1 == changes => scenes[i].2.clone(),
+            found => {
+                let scene = Arc::new(match found {
+                    Some(i) => {
+                        let (_, _, old) = scenes.remove(i);
+                        SharedScene::after_edit(&old, world.clone(), table.clone())
+                    }
+                    None => SharedScene::new(world.clone(), table.clone()),
+                });
+                if scenes.len() >= MAX_SCENES {
+                    scenes.remove(0);
                 }
-                None => SharedScene::new(world.clone(), table.clone()),
-            });
-            if scenes.len() >= MAX_SCENES {
-                scenes.remove(0);
+                scenes.push((name.to_owned(), changes, scene.clone()));
+                scene
             }
-            scenes.push((name.to_owned(), stored.changes, scene.clone()));
-            scene
         }
-    };
-    Ok(LiveCell {
-        world,
-        table,
-        scene,
-        home: false,
-    })
+    }
 }

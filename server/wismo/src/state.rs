@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use wismo_robot::Robot;
 use wismo_viz::{ViewerAssets, VizCommand, VizHandle};
 
+use crate::error::AppError;
 use crate::library::RuleLibrary;
 use crate::session::{ArmState, Sessions};
 use crate::store::Store;
@@ -182,9 +183,47 @@ impl AppState {
         &self.inner.editing
     }
 
-    /// The plan scenes of worlds other than the server's.
-    pub fn other_scenes(&self) -> &crate::cells::OtherScenes {
-        &self.inner.other_scenes
+    /// The live cell of `world` (`None`, or the server's own name: the server's): its model,
+    /// its table of boxes (shared with its sessions) and its plan scene. A world of no name
+    /// known to the store, or one that does not load, is a 400 on `field`.
+    pub fn live_cell(
+        &self,
+        world: Option<&str>,
+        field: &str,
+    ) -> Result<crate::cells::LiveCell, AppError> {
+        let name = match world {
+            Some(w) if w != self.world().name() => w,
+            _ => {
+                return Ok(crate::cells::LiveCell {
+                    world: self.world_arc(),
+                    table: self.table(),
+                    scene: self.scene().clone(),
+                    home: true,
+                });
+            }
+        };
+        let bad = |message: String| AppError::BadField {
+            field: field.to_owned(),
+            message,
+        };
+        let stored = self.worlds().read(name).map_err(|e| bad(e.to_string()))?;
+        let model = self.worlds().load(name).map_err(|e| bad(e.to_string()))?;
+        let (world, table) = self
+            .sessions()
+            .world_table(Some(crate::session::OtherWorld {
+                world: model,
+                changes: stored.changes,
+            }));
+        let scene = self
+            .inner
+            .other_scenes
+            .scene(name, stored.changes, &world, &table);
+        Ok(crate::cells::LiveCell {
+            world,
+            table,
+            scene,
+            home: false,
+        })
     }
 
     /// What the cell editor's arms work in.

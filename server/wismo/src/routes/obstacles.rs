@@ -17,7 +17,7 @@ use axum::response::{IntoResponse, Response};
 use wismo_cell::{SharedTable, TableBox, TableError};
 use wismo_robot::{Point3, Vec3};
 
-use crate::cells::{LiveCell, live_cell};
+use crate::cells::LiveCell;
 use crate::state::AppState;
 use crate::wire::{DropObstacleRequest, MoveObstacleRequest, ObstacleDto, WorldQuery};
 
@@ -190,7 +190,7 @@ pub async fn list(
 async fn cell(state: &AppState, q: &WorldQuery) -> Result<LiveCell, ObstacleError> {
     let state = state.clone();
     let world = q.world.clone();
-    tokio::task::spawn_blocking(move || live_cell(&state, world.as_deref(), "world"))
+    tokio::task::spawn_blocking(move || state.live_cell(world.as_deref(), "world"))
         .await
         .map_err(|e| ObstacleError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
         .map_err(ObstacleError::from)

@@ -81,7 +81,7 @@ pub async fn plan(
     // off the reactor.
     let st = state.clone();
     let task = tokio::task::spawn_blocking(move || {
-        let cell = crate::cells::live_cell(&st, req.world.as_deref(), "world")?;
+        let cell = st.live_cell(req.world.as_deref(), "world")?;
         let (dto, scene, plan) = cell.scene.plan(&req)?;
         // The viewer of the server's world shows the c-space, the fields and the path of its
         // latest plan.
