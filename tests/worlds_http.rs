@@ -1,9 +1,10 @@
 //! The worlds routes against the real `wismo` binary: the shipped worlds are listed read-only,
 //! the user's are created (from a copy, a document, an empty cell for a shipped arm), read,
 //! edited by part and replaced; every bad input is a 400 naming its field with the stored file
-//! byte-identical afterwards; the last 20 changes can be undone; a world that differs from
-//! every shipped one runs its own plan to completion while a session on the default world runs
-//! beside it; a saved world loads from the command line.
+//! byte-identical afterwards; the last 20 changes can be undone; worlds that differ from every
+//! shipped one — one edited by part, one posted whole as a document with slots and a stack —
+//! run their own plans to completion while sessions on the default world run beside them; a
+//! saved world loads from the command line.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -180,6 +181,52 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
         assert_eq!(b["world"], "space-lab", "{b}");
         assert_eq!(a["symbolic_state"]["probe_1.location"], "freezer", "{a}");
         assert_eq!(a["symbolic_state"]["probe_2.location"], "freezer", "{a}");
+        // A world posted whole as a document, unlike any shipped one: the rack and the
+        // freezer moved, the freezer given two slots of its own and freezer_b a stack of two,
+        // the camera mast gone. Its three-put plan runs while a default-world session runs.
+        let (_, shipped) = http("GET", &url("/space-lab"), "").await;
+        let mut doc = shipped["document"].clone();
+        doc["description"] = json!("A cell posted as a document: slots and a stack");
+        let objects = doc["objects"].as_array_mut().unwrap();
+        objects.retain(|o| o["name"] != "camera_mast");
+        for o in objects.iter_mut() {
+            match o["name"].as_str().unwrap() {
+                "rack_1" => o["placement"]["offset_m"] = json!([0.05, 0.3, 0.72]),
+                "freezer" => {
+                    o["placement"]["position_m"] = json!([0.45, -0.8, 0.0]);
+                    o["slots"] = json!([
+                        {"type": "object", "offset_m": [-0.08, 0.06, 0.635]},
+                        {"type": "object", "offset_m": [0.08, -0.06, 0.635]}
+                    ]);
+                    o["attributes"] = json!({"capacity": 2});
+                }
+                "freezer_b" => {
+                    o["stack_offset_m"] = json!([0.0, 0.0, 0.12]);
+                    o["attributes"] = json!({"capacity": 2});
+                }
+                _ => {}
+            }
+        }
+        doc["initial_state"].as_object_mut().unwrap().remove("camera_mast");
+        let (status, v) = http("POST", &url(""), &json!({"name": "doc-lab", "document": doc}).to_string()).await;
+        assert_eq!(status, 201, "{v}");
+        let mine = json!({"world": "doc-lab", "operations": [
+            {"operator": "put", "gripped": "probe_1", "target": "freezer"},
+            {"operator": "put", "gripped": "probe_2", "target": "freezer_b"},
+            {"operator": "put", "gripped": "probe_3", "target": "freezer_b"}
+        ]});
+        let (status, a) = http("POST", &format!("{base}/api/plans"), &mine.to_string()).await;
+        assert_eq!(status, 201, "{a}");
+        let (status, b) = http("POST", &format!("{base}/api/plans"), &default.to_string()).await;
+        assert_eq!(status, 201, "{b}");
+        let a = wait_final(&base, a["session"].as_u64().unwrap()).await;
+        let b = wait_final(&base, b["session"].as_u64().unwrap()).await;
+        assert_eq!((a["state"].as_str(), a["world"].as_str()), (Some("completed"), Some("doc-lab")), "{}", a["reason"]);
+        assert_eq!(b["state"], "completed", "space-lab: {}", b["reason"]);
+        for (probe, at) in [("probe_1", "freezer"), ("probe_2", "freezer_b"), ("probe_3", "freezer_b")] {
+            assert_eq!(a["symbolic_state"][format!("{probe}.location")], at, "{a}");
+        }
+
         // The edited world's model over `GET /api/world?world=`: the moved freezer, two slots.
         let (status, model) = http("GET", &format!("{base}/api/world?world=my-lab"), "").await;
         assert_eq!(status, 200, "{model}");
