@@ -153,6 +153,14 @@ pub enum LibraryError {
         /// Rule.
         rule: String,
     },
+    /// An edit would rename the rule.
+    #[error("the edited text names rule `{to}`, not `{rule}`: an edit keeps the rule's name")]
+    Renamed {
+        /// The rule edited.
+        rule: String,
+        /// The name the text gives.
+        to: String,
+    },
     /// No learned rule of that name.
     #[error("no learned rule `{0}`")]
     UnknownRule(String),
@@ -206,6 +214,11 @@ pub enum LibraryChange {
         /// The rule.
         rule: String,
     },
+    /// A rule's text was changed (its name and provenance kept).
+    Edited {
+        /// The rule as it was.
+        before: LearnedRule,
+    },
     /// A rule was deleted.
     Deleted {
         /// The rule as it was.
@@ -239,7 +252,9 @@ impl LibraryChange {
             LibraryChange::Disabled { rule } | LibraryChange::Enabled { rule } => {
                 vec![rule.clone()]
             }
-            LibraryChange::Deleted { rule } => vec![rule.name().to_owned()],
+            LibraryChange::Deleted { rule } | LibraryChange::Edited { before: rule } => {
+                vec![rule.name().to_owned()]
+            }
             LibraryChange::DemonstrationDeleted {
                 deleted, trimmed, ..
             } => deleted
@@ -269,6 +284,11 @@ impl LibraryChange {
             LibraryChange::Disabled { rule } => format!("disabled `{rule}`"),
             LibraryChange::Enabled { rule } => format!("enabled `{rule}`"),
             LibraryChange::Deleted { rule } => format!("deleted `{}`", rule.name()),
+            LibraryChange::Edited { before } => format!(
+                "edited `{}` (it was: {})",
+                before.name(),
+                before.text().trim_end()
+            ),
             LibraryChange::DemonstrationDeleted {
                 demonstration,
                 deleted,
@@ -440,6 +460,21 @@ impl Library {
         Ok(LibraryChange::Enabled {
             rule: name.to_owned(),
         })
+    }
+
+    /// Replaces the text of rule `name` by `decl` (which must keep the name), in canonical
+    /// form; its provenance and whether it is enabled stay.
+    pub fn edit(&mut self, name: &str, decl: RuleDecl) -> Result<LibraryChange, LibraryError> {
+        if decl.name.text != name {
+            return Err(LibraryError::Renamed {
+                rule: name.to_owned(),
+                to: decl.name.text.clone(),
+            });
+        }
+        let rule = self.rule_mut(name)?;
+        let before = rule.clone();
+        rule.decl = decl;
+        Ok(LibraryChange::Edited { before })
     }
 
     /// Deletes a rule.

@@ -521,6 +521,153 @@ impl RuleLibrary {
             .map_err(AppError::Internal)
     }
 
+    /// Changes the text of learned rule `name` to `text` (one rule, the same name), checked
+    /// first as an accept is: it must parse (`file:line:col` diagnostics, 400), the library
+    /// with it must load, and the review's checks against every other rule in force
+    /// (`world` gives the class hierarchy) must find no conflict with another learned rule
+    /// (409 with the findings: both rules' texts). With `check_only` nothing is saved. Returns the library (after the edit,
+    /// if saved) and the review's findings (redundancy, subsumption, … are reported, not
+    /// refused).
+    pub fn edit_learned(
+        &self,
+        name: &str,
+        text: &str,
+        world: &wismo_robot::World,
+        check_only: bool,
+        by: &str,
+    ) -> Result<(Arc<LibraryVersion>, Vec<wismo_planning::Finding>), AppError> {
+        let file = format!("{LEARNED}/{name}");
+        let diagnostics = |d: Vec<String>| {
+            let mut detail = serde_json::Map::new();
+            detail.insert(
+                "diagnostics".into(),
+                serde_json::Value::Array(
+                    d.iter().cloned().map(serde_json::Value::String).collect(),
+                ),
+            );
+            AppError::BadRequestWith {
+                message: format!("the rule does not load: {}", d.join("; ")),
+                detail,
+            }
+        };
+        let (ast, diags) = wismo_knowledge::parse(&file, text);
+        if !diags.is_empty() {
+            return Err(diagnostics(diags.iter().map(ToString::to_string).collect()));
+        }
+        let mut rules = ast.items.into_iter().filter_map(|i| match i {
+            wismo_knowledge::Item::Rule(r) => Some(r),
+            _ => None,
+        });
+        let (Some(decl), None) = (rules.next(), rules.next()) else {
+            return Err(AppError::BadField {
+                field: "text".into(),
+                message: "the text must be exactly one rule (and nothing else)".into(),
+            });
+        };
+        let _writer = self.lock_writer();
+        let now = self.current();
+        let mut next = now.learned.clone();
+        let change = next.edit(name, decl.clone()).map_err(|e| match e {
+            e @ wismo_planning::LibraryError::UnknownRule(_) => AppError::NotFound(e.to_string()),
+            e => AppError::BadField {
+                field: "text".into(),
+                message: e.to_string(),
+            },
+        })?;
+        // The whole library with the edit must load (functions, templates, kinds).
+        let learned_text = next.to_text();
+        let mut sources: Vec<(&str, &str)> = now
+            .handwritten
+            .iter()
+            .map(|(a, b)| (a.as_str(), b.as_str()))
+            .collect();
+        sources.push((LEARNED, learned_text.as_str()));
+        let loaded = wismo_knowledge::load(&sources);
+        if !loaded.diagnostics.is_empty() {
+            return Err(diagnostics(
+                loaded.diagnostics.iter().map(ToString::to_string).collect(),
+            ));
+        }
+        // The review's checks against every other rule in force.
+        let hand: Vec<wismo_knowledge::RuleDecl> = now
+            .handwritten
+            .iter()
+            .flat_map(|(f, t)| wismo_knowledge::parse(f, t).0.items)
+            .filter_map(|i| match i {
+                wismo_knowledge::Item::Rule(r) if !now.disabled.contains(&r.name.text) => Some(r),
+                _ => None,
+            })
+            .collect();
+        let mut existing: Vec<wismo_planning::Existing<'_>> = hand
+            .iter()
+            .map(|decl| wismo_planning::Existing {
+                decl,
+                learned: false,
+            })
+            .collect();
+        existing.extend(
+            now.learned
+                .enabled_rules()
+                .filter(|r| r.name() != name)
+                .map(|r| wismo_planning::Existing {
+                    decl: &r.decl,
+                    learned: true,
+                }),
+        );
+        let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
+        let findings = wismo_planning::check_rules(&[&decl], &existing, &is_subclass, &|_, _| None);
+        let conflicts: Vec<&wismo_planning::Finding> = findings
+            .iter()
+            // A learned rule outranks a hand-written one (its tier): only another learned rule
+            // can stand in its way, as at an accept.
+            .filter(|f| f.kind == wismo_planning::FindingKind::Conflict && f.existing_learned)
+            .collect();
+        if !conflicts.is_empty() {
+            let mut detail = serde_json::Map::new();
+            detail.insert(
+                "conflicts".into(),
+                serde_json::Value::Array(
+                    conflicts
+                        .iter()
+                        .filter_map(|f| {
+                            serde_json::to_value(crate::wire::FindingDto::from_finding(f)).ok()
+                        })
+                        .collect(),
+                ),
+            );
+            return Err(AppError::ConflictWith {
+                message: format!(
+                    "`{name}` as edited conflicts with {}: the same situation, another action",
+                    conflicts
+                        .iter()
+                        .map(|f| format!("`{}`", f.existing_rule))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                detail,
+            });
+        }
+        if check_only {
+            return Ok((now, findings));
+        }
+        crate::persist::save_learned(&self.learned_dir, &next.files())?;
+        self.journal(&Change::new(
+            "edited",
+            by,
+            change.changed(),
+            Some(change.describe()),
+        ))?;
+        let version = Arc::new(LibraryVersion {
+            version: now.version + 1,
+            handwritten: now.handwritten.clone(),
+            learned: next,
+            operators: now.operators.clone(),
+            disabled: now.disabled.clone(),
+        });
+        *self.current.write().unwrap_or_else(PoisonError::into_inner) = version.clone();
+        Ok((version, findings))
+    }
+
     /// The hand-written rule names with the file they are in (for the rules page).
     pub fn handwritten_rule_names(v: &LibraryVersion) -> BTreeMap<String, String> {
         let mut out = BTreeMap::new();

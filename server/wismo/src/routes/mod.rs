@@ -74,7 +74,10 @@ pub(crate) fn routes() -> Router<AppState> {
             "/rules/demonstrations/{demonstration}",
             delete(rules::delete_demonstration),
         )
-        .route("/rules/{name}", delete(rules::delete_rule))
+        .route(
+            "/rules/{name}",
+            delete(rules::delete_rule).put(rules::edit_rule),
+        )
         .route("/rules/{name}/{change}", post(rules::change_rule))
         .route("/recordings", get(recordings::index))
         .route("/recordings/{file}", get(recordings::download))

@@ -68,6 +68,7 @@ const TEACH_ALIASES: &[&str] = &[
         super::rules::graph,
         super::rules::undo_accept,
         super::rules::reload,
+        super::rules::edit_rule,
         super::rules::delete_demonstration,
         super::rules::delete_rule,
         super::rules::change_rule,

@@ -646,3 +646,50 @@ pub(crate) fn reload_refused(e: crate::library::ReloadError) -> AppError {
         detail,
     }
 }
+
+/// `PUT /api/rules/{name}`: a learned rule's text changed, checked as an accept is — it must
+/// parse (`diagnostics` as `file:line:col`), the library must load with it, and the review's
+/// checks against every other rule in force must find no conflict (409 with `conflicts`: both
+/// rules) — then saved and journalled; every new session, and every running one at its next
+/// action, uses it. `check_only` checks without saving (the page's live diagnostics).
+#[utoipa::path(
+    put,
+    path = "/api/rules/{name}",
+    operation_id = "edit_rule",
+    tag = "rules",
+    params(("name" = String, Path, description = "A learned rule's name"), ByQuery),
+    request_body(content = crate::wire::EditRuleDto),
+    responses(
+        (status = 200, description = "Saved (or checked): the review's findings", body = crate::wire::RuleEditedDto),
+        (status = 400, description = "It does not parse or load (`diagnostics`), or is not one rule of that name (`field`)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No learned rule of that name", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "It conflicts with another rule (`conflicts`: both rules)", body = crate::wire::ErrorBodyDto),
+    )
+)]
+pub(super) async fn edit_rule(
+    State(state): State<AppState>,
+    UrlPath(name): UrlPath<String>,
+    Query(q): Query<ByQuery>,
+    body: axum::body::Bytes,
+) -> Result<Json<crate::wire::RuleEditedDto>, AppError> {
+    let req: crate::wire::EditRuleDto = super::parse_json(&body)?;
+    let who = by(&q);
+    let library = state.library().clone();
+    let world = state.world_arc();
+    let check_only = req.check_only;
+    let n = name.clone();
+    let (v, findings) = tokio::task::spawn_blocking(move || {
+        library.edit_learned(&n, &req.text, &world, req.check_only, &who)
+    })
+    .await
+    .map_err(|e| AppError::internal(format!("changing the library: {e}")))??;
+    Ok(Json(crate::wire::RuleEditedDto {
+        rule: name,
+        saved: !check_only,
+        version: v.version,
+        findings: findings
+            .iter()
+            .map(crate::wire::FindingDto::from_finding)
+            .collect(),
+    }))
+}

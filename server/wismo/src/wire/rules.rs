@@ -1,7 +1,7 @@
 //! The rule library on the wire: rules with where they are written, their provenance and
 //! counts; demonstrations and their substrategy graphs.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Where a learned rule came from.
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
@@ -79,6 +79,31 @@ pub struct DemonstrationDto {
     pub log: Option<String>,
     /// Its substrategy graph.
     pub graph_url: String,
+}
+
+/// `PUT /api/rules/{name}`: a learned rule's new text.
+#[derive(Debug, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EditRuleDto {
+    /// The rule as text: exactly one `rule` with the same name.
+    pub text: String,
+    /// Only check it (diagnostics, the review's findings); save nothing.
+    #[serde(default)]
+    pub check_only: bool,
+}
+
+/// The answer to `PUT /api/rules/{name}`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct RuleEditedDto {
+    /// The rule.
+    pub rule: String,
+    /// Whether the text was saved (false for `check_only`).
+    pub saved: bool,
+    /// The library's version now.
+    pub version: u64,
+    /// The review's findings against the other rules (redundant, subsumed, …; a conflict is
+    /// refused with 409 instead).
+    pub findings: Vec<crate::wire::FindingDto>,
 }
 
 /// `POST /api/rules/reload`: the library after reading its files again.
