@@ -35,7 +35,7 @@ mod table;
 pub use radar::Radar;
 pub use sim::{
     CellConfig, CellError, CellScenes, Fault, MotionProgress, MotionSample, ObstacleChange,
-    PlannedMotion, SimulatedCell, changed_objects, target,
+    PlannedMotion, SimulatedCell, changed_objects, remap_edited, same_robot, target,
 };
 pub use table::{SharedTable, TableBox, TableError};
 pub use wismo_action::{

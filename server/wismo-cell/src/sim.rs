@@ -27,7 +27,7 @@ use wismo_action::{RadarBox, RadarEvent, RadarReport};
 mod jog;
 mod scenes;
 
-pub use scenes::changed_objects;
+pub use scenes::{changed_objects, remap_edited, same_robot};
 
 /// Settings of the simulated cell.
 #[derive(Clone, Copy, Debug, PartialEq)]

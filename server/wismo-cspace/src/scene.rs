@@ -969,7 +969,8 @@ impl Scene {
         let wa = self.robot.wrist_for_tool(from);
         let wb = self.robot.wrist_for_tool(to);
         let reduced = yaw_offset(from, &wa);
-        let actual = wismo_robot::math::wrap_angle(hand_yaw(from) - wa.y.atan2(wa.x));
+        let actual =
+            wismo_robot::math::wrap_angle(wismo_robot::math::hand_yaw(from) - wa.y.atan2(wa.x));
         let starts_at_q = |p: &MotionPlan| {
             p.trajectory
                 .q_rad
@@ -1171,16 +1172,8 @@ impl Scene {
 
 /// A two-jaw gripper is symmetric under a half turn about its axis, so a position's yaw is taken
 /// modulo π: the offset from φ then stays within ±π/2 and J6 far from its limits.
-/// The yaw θ of a hand pointing down (`t.rotation` = [`wismo_robot::math::hand_down`]`(θ)`),
-/// read from its x axis, which that rotation turns to −(cos θ, sin θ). Not the rotation's Euler
-/// yaw: it reads `hand_down(θ)` as a roll of π with yaw θ + π, a half turn off.
-fn hand_yaw(t: &Iso3) -> f64 {
-    let x = t.rotation * Vector3::x();
-    (-x.y).atan2(-x.x)
-}
-
 fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
-    let off = wismo_robot::math::wrap_angle(hand_yaw(t) - w.y.atan2(w.x));
+    let off = wismo_robot::math::wrap_angle(wismo_robot::math::hand_yaw(t) - w.y.atan2(w.x));
     let half = std::f64::consts::FRAC_PI_2;
     if off > half {
         off - std::f64::consts::PI

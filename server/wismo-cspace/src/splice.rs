@@ -164,9 +164,7 @@ fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// The hand's yaw in the world for joints `q`, in the convention of [`hand_down`].
 fn hand_yaw(robot: &Robot, q: &Joints) -> f64 {
-    let x = robot.tool_pose(q).rotation * wismo_robot::Vec3::x();
-    // hand_down(yaw) maps x to (-cos yaw, -sin yaw, 0).
-    (-x.y).atan2(-x.x)
+    wismo_robot::math::hand_yaw(&robot.tool_pose(q))
 }
 
 /// Wrist (cylindrical, φ unwrapped near `phi_near`) and yaw offset ψ = yaw − φ of joints `q`.

@@ -76,6 +76,14 @@ pub fn hand_down(phi_rad: f64) -> Rot3 {
     rot_z(phi_rad) * *DOWN
 }
 
+/// The yaw θ of a hand pointing down (`rotation` = [`hand_down`]`(θ)`), read from its x axis,
+/// which that rotation turns to −(cos θ, sin θ). Not the rotation's Euler yaw: that reads
+/// `hand_down(θ)` as a roll of π with yaw θ + π, a half turn off.
+pub fn hand_yaw(world_from_tool: &Iso3) -> f64 {
+    let x = world_from_tool.rotation * Vec3::x();
+    (-x.y).atan2(-x.x)
+}
+
 /// Wraps an angle into `(-π, π]`.
 pub fn wrap_angle(angle_rad: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;

@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use serde_json::{Value, json};
 use wismo_cell::{Action, ActionLevel, ActionState, FailureCause, Jog, Target};
-use wismo_robot::math::{hand_down, rot_z};
+use wismo_robot::math::{hand_down, hand_yaw, rot_z};
 use wismo_robot::{Iso3, Point3, Vec3, World};
 
 use crate::error::AppError;
@@ -526,13 +526,6 @@ fn arm_dto(c: &EditingCell, editor: Option<String>) -> ArmDto {
         editor,
         note: c.note.clone(),
     }
-}
-
-/// The yaw θ of a hand pointing down (`hand_down(θ)`), read from the tool's x axis, which that
-/// rotation turns to −(cos θ, sin θ).
-fn hand_yaw(t: &Iso3) -> f64 {
-    let x = t.rotation * Vec3::x();
-    (-x.y).atan2(-x.x)
 }
 
 fn is_hand_down(t: &Iso3) -> bool {

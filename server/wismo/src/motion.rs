@@ -348,20 +348,14 @@ impl SharedScene {
 
     /// The scene of `world`, an edited version of `before`'s world, with the boxes of
     /// `table`: if `before` has built its scene, this one starts from it with only the objects
-    /// that changed re-mapped ([`wismo_cell::changed_objects`]); else it is built on first use.
+    /// that changed re-mapped ([`wismo_cell::remap_edited`]); else it is built on first use.
     pub fn after_edit(before: &SharedScene, world: Arc<World>, table: SharedTable) -> SharedScene {
         let next = SharedScene::new(world, table);
         let old = lock(&before.slot);
-        let same_robot =
-            format!("{:?}", before.world.robot()) == format!("{:?}", next.world.robot());
+        let same_robot = wismo_cell::same_robot(&before.world, &next.world);
         if let (Some(scene), true) = (&old.scene, same_robot) {
             let mut scene = (**scene).clone();
-            for name in wismo_cell::changed_objects(&before.world, &next.world) {
-                scene.remove_obstacle(&name);
-                if let Some(o) = next.world.object(&name) {
-                    scene.add_world_object(o);
-                }
-            }
+            wismo_cell::remap_edited(&mut scene, &before.world, &next.world);
             let mut slot = lock(&next.slot);
             slot.scene = Some(Arc::new(scene));
             slot.boxes = old.boxes.clone();

@@ -18,9 +18,7 @@ impl CellScenes {
     /// are rebuilt (loaded from the cache) only for a scene whose robot or load envelope
     /// changed. Also returns how many objects were re-mapped.
     pub fn updated(&self, before: &World, after: &World) -> Result<(CellScenes, usize), CellError> {
-        let same_robot = before.robot().source() == after.robot().source()
-            && format!("{:?}", before.robot()) == format!("{:?}", after.robot());
-        if !same_robot {
+        if !same_robot(before, after) {
             let n = after.objects().len();
             return Ok((CellScenes::for_world(after, &self.cspace)?, n));
         }
@@ -30,12 +28,7 @@ impl CellScenes {
                 return Ok(Scene::from_world(after, cfg, false)?.0);
             }
             let mut scene = scene.clone();
-            for name in &changed {
-                scene.remove_obstacle(name);
-                if let Some(o) = after.object(name) {
-                    scene.add_world_object(o);
-                }
-            }
+            remap(&mut scene, &changed, after);
             Ok(scene)
         };
         let free = update(&self.free, &self.cspace, true)?;
@@ -57,6 +50,30 @@ impl CellScenes {
             },
             changed.len(),
         ))
+    }
+}
+
+/// Whether two versions of a world have the same robot (so that their scenes' tables fit
+/// both).
+pub fn same_robot(before: &World, after: &World) -> bool {
+    before.robot().source() == after.robot().source()
+        && format!("{:?}", before.robot()) == format!("{:?}", after.robot())
+}
+
+/// Brings `scene`, a scene of `before`, up to `after`: the [`changed_objects`] removed and
+/// added again as `after` has them, each re-mapping its own layer. Returns how many.
+pub fn remap_edited(scene: &mut Scene, before: &World, after: &World) -> usize {
+    let changed = changed_objects(before, after);
+    remap(scene, &changed, after);
+    changed.len()
+}
+
+fn remap(scene: &mut Scene, changed: &[String], after: &World) {
+    for name in changed {
+        scene.remove_obstacle(name);
+        if let Some(o) = after.object(name) {
+            scene.add_world_object(o);
+        }
     }
 }
 

@@ -57,21 +57,14 @@ pub(super) async fn robot_state(
     let Some(name) = q.world.filter(|w| w != state.world().name()) else {
         return Ok(Json(state.robot_state_dto()));
     };
-    if let Some((joints, width, _)) = state.editing().pose(&name) {
-        let world = other_world(&state, name).await?;
-        return Ok(Json(RobotStateDto::from_state(
-            world.robot(),
-            &joints,
-            width,
-        )));
-    }
+    let pose = state.editing().pose(&name);
     let world = other_world(&state, name).await?;
     let robot = world.robot();
-    Ok(Json(RobotStateDto::from_state(
-        robot,
-        &world.home_joints(),
-        robot.gripper().max_width_m,
-    )))
+    let (joints, width) = pose.map_or_else(
+        || (world.home_joints(), robot.gripper().max_width_m),
+        |(joints, width, _)| (joints, width),
+    );
+    Ok(Json(RobotStateDto::from_state(robot, &joints, width)))
 }
 
 /// `GET /api/viz`: the embedded viewer's URL, the live stream and the recording's name. The one
