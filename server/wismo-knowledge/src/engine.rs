@@ -19,6 +19,10 @@ use std::cmp::Reverse;
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt::Write as _;
 
+mod activations;
+
+pub use activations::Activation;
+
 use crate::eval::{self, Env, EvalError};
 use crate::expr::{FACT_SLOT, RExpr, VarLoc};
 use crate::frames::{AttrValue, Frames};

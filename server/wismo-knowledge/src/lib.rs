@@ -54,7 +54,9 @@ mod value;
 
 pub use clips::{ClipsFactsError, assert_clips_facts};
 pub use diag::{Diagnostic, Span};
-pub use engine::{Effect, Engine, EngineError, Explanation, FactId, Firing, Specificity, WhyNot};
+pub use engine::{
+    Activation, Effect, Engine, EngineError, Explanation, FactId, Firing, Specificity, WhyNot,
+};
 pub use frames::{AttrValue, Class, FrameError, Frames, Instance};
 pub use operator::{CHECKS, Check, Goal, Operator, Role, Want};
 pub use resolve::{Loaded, RuleBase, TemplateId, Tier, load, load_tiered};

@@ -14,6 +14,11 @@ use wismo_knowledge::{
 };
 use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
+mod debug;
+
+pub use debug::{AgendaEntry, AgendaView, BreakHit, Breakpoint, Phase};
+use debug::{Debug, Pending, Progress, Stage};
+
 use crate::containers::Fill;
 use crate::frames::{engine_value, frames_from_world};
 use crate::operators::{GRASP_PREFIX, Operators, check_operation, role_name, room_checks};
@@ -122,7 +127,7 @@ pub struct Deviation {
 }
 
 /// What kind of deviation a classification found.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum DeviationKind {
     /// The object is not where the model has it (`?g.location = missing`).
     Missing,
@@ -133,6 +138,18 @@ pub enum DeviationKind {
 }
 
 impl DeviationKind {
+    /// Every kind, in order.
+    pub const ALL: [DeviationKind; 3] = [
+        DeviationKind::Missing,
+        DeviationKind::Contact,
+        DeviationKind::Slip,
+    ];
+
+    /// The kind of a wire name.
+    pub fn parse(name: &str) -> Option<DeviationKind> {
+        DeviationKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// The kind's name on the wire.
     pub fn name(self) -> &'static str {
         match self {
@@ -219,6 +236,8 @@ pub enum Event {
         /// Its index.
         index: usize,
     },
+    /// A breakpoint paused the session (the `Status(Paused)` follows).
+    BreakpointHit(BreakHit),
     /// The session's status changed.
     Status(Status),
 }
@@ -273,6 +292,8 @@ pub struct Session<A: ActionLevel> {
     missing_from: BTreeMap<String, StateValue>,
     /// Ids of the armed faults already reported as triggered.
     triggered: Vec<u64>,
+    /// Breakpoints, and the step one of them paused.
+    debug: Debug,
 }
 
 /// How often a rule fired and how often its firing led to the operation's goal without the
@@ -367,6 +388,7 @@ impl<A: ActionLevel> Session<A> {
             report: Vec::new(),
             missing_from: BTreeMap::new(),
             triggered: Vec::new(),
+            debug: Debug::default(),
             world,
             engine,
             cell,
@@ -514,9 +536,22 @@ impl<A: ActionLevel> Session<A> {
     }
 
     fn step_action(&mut self) {
+        let stage = match self.take_stage() {
+            Some(stage) => stage,
+            None => match self.begin_step() {
+                Some(stage) => stage,
+                None => return,
+            },
+        };
+        self.continue_step(stage);
+    }
+
+    /// The start of a step: finishes an operation whose goal holds, checks the operation can
+    /// go on, and sets the selection phase up; `None` when there is nothing to select.
+    fn begin_step(&mut self) -> Option<Stage> {
         if self.index >= self.plan.len() {
             self.set_status(Status::Completed);
-            return;
+            return None;
         }
         let op = self.plan[self.index].clone();
         if !self.started {
@@ -540,11 +575,11 @@ impl<A: ActionLevel> Session<A> {
             if self.index >= self.plan.len() {
                 self.set_status(Status::Completed);
             }
-            return;
+            return None;
         }
         if let Err(reason) = self.room_for_operation() {
             self.fail(reason);
-            return;
+            return None;
         }
         if self.actions_in_operation >= self.caps.actions_per_operation {
             let reason = format!(
@@ -556,52 +591,168 @@ impl<A: ActionLevel> Session<A> {
                 self.actions_in_operation
             );
             self.fail(reason);
-            return;
+            return None;
         }
-
-        // 1. Select the action type.
         let none = self.engine.sym("none");
         self.engine.set_state("action", "type", none);
-        let held_back = self.irrelevant_substrategy_rules(&op);
-        let selected = match self.fire_phase(&[RuleKind::Action], true, &held_back) {
-            Ok(s) => s,
-            Err(reason) => return self.fail(reason),
-        };
-        let Some((action_type, rule)) = selected.action else {
-            let question = self.question();
-            self.fired_in_operation.clear();
-            self.set_status(Status::NeedsInstruction(question));
-            return;
-        };
-        self.fired_in_operation.push(rule.clone());
-        let t = self.engine.sym(&action_type);
-        self.engine.set_state("action", "type", t);
+        Some(Stage::Select {
+            held_back: self.irrelevant_substrategy_rules(&op),
+            progress: Progress::default(),
+        })
+    }
 
-        // 2. Compute its parameters.
-        let params = match self.fire_phase(&[RuleKind::Parameter], false, &held_back) {
-            Ok(p) => p.params,
-            Err(reason) => return self.fail(reason),
-        };
-        if let Err(reason) = self.act(&action_type, &params, ChosenBy::Rule(rule.clone())) {
-            self.fail(format!("rule `{rule}` selected `{action_type}`: {reason}"));
+    /// Runs a step from `stage` on: selection, parameters, the action, its classification.
+    /// A breakpoint keeps the stage it stopped in (see [`Session::suspend`]).
+    fn continue_step(&mut self, mut stage: Stage) {
+        loop {
+            stage = match stage {
+                // 1. Select the action type.
+                Stage::Select {
+                    held_back,
+                    mut progress,
+                } => {
+                    match self.fire_phase(Phase::Select, true, &held_back, &mut progress) {
+                        Ok(true) => {}
+                        Ok(false) => {
+                            return self.suspend(Stage::Select {
+                                held_back,
+                                progress,
+                            });
+                        }
+                        Err(reason) => return self.fail(reason),
+                    }
+                    let Some((action_type, rule)) = progress.out.action else {
+                        let question = self.question();
+                        self.fired_in_operation.clear();
+                        self.set_status(Status::NeedsInstruction(question));
+                        return;
+                    };
+                    self.fired_in_operation.push(rule.clone());
+                    let t = self.engine.sym(&action_type);
+                    self.engine.set_state("action", "type", t);
+                    Stage::Params {
+                        action_type,
+                        rule,
+                        held_back,
+                        progress: Progress::default(),
+                    }
+                }
+                // 2. Compute its parameters.
+                Stage::Params {
+                    action_type,
+                    rule,
+                    held_back,
+                    mut progress,
+                } => {
+                    match self.fire_phase(Phase::Parameters, false, &held_back, &mut progress) {
+                        Ok(true) => {}
+                        Ok(false) => {
+                            return self.suspend(Stage::Params {
+                                action_type,
+                                rule,
+                                held_back,
+                                progress,
+                            });
+                        }
+                        Err(reason) => return self.fail(reason),
+                    }
+                    Stage::Act {
+                        action_type,
+                        rule,
+                        params: progress.out.params,
+                    }
+                }
+                // 3. Act.
+                Stage::Act {
+                    action_type,
+                    rule,
+                    params,
+                } => match self.start_action(
+                    &action_type,
+                    &params,
+                    ChosenBy::Rule(rule.clone()),
+                    true,
+                ) {
+                    Err(reason) => {
+                        return self
+                            .fail(format!("rule `{rule}` selected `{action_type}`: {reason}"));
+                    }
+                    Ok(None) => {
+                        return self.suspend(Stage::Act {
+                            action_type,
+                            rule,
+                            params,
+                        });
+                    }
+                    Ok(Some(pending)) => Stage::Classify {
+                        pending: Box::new(pending),
+                        progress: Progress::default(),
+                    },
+                },
+                // 4. Classify and update.
+                Stage::Classify {
+                    pending,
+                    mut progress,
+                } => {
+                    match self.fire_phase(Phase::Classify, false, &BTreeSet::new(), &mut progress) {
+                        Ok(true) => {}
+                        Ok(false) => return self.suspend(Stage::Classify { pending, progress }),
+                        Err(reason) => {
+                            let rule = pending.rule.clone().unwrap_or_default();
+                            let action_type = pending.action_type.clone();
+                            self.finish_action(*pending);
+                            return self
+                                .fail(format!("rule `{rule}` selected `{action_type}`: {reason}"));
+                        }
+                    }
+                    let before = pending.deviations_before.clone();
+                    self.finish_action(*pending);
+                    self.break_on_deviation(&before);
+                    return;
+                }
+            }
         }
     }
 
-    /// Phases 3 and 4 for a selected action type with its parameters: build the action, send
-    /// it to the action level, sense, classify and update.
+    /// Phases 3 and 4 for an action the operator chose, with its parameters: build the
+    /// action, send it to the action level, sense, classify and update (no breakpoint stops
+    /// it: the operator is demonstrating).
     fn act(
         &mut self,
         action_type: &str,
         params: &[(String, Value)],
         chosen_by: ChosenBy,
     ) -> Result<(), String> {
+        let Some(pending) = self.start_action(action_type, params, chosen_by, false)? else {
+            return Err("the action was not executed".to_owned());
+        };
+        let mut progress = Progress::default();
+        let saved = std::mem::take(&mut self.debug.breakpoints);
+        let result = self.fire_phase(Phase::Classify, false, &BTreeSet::new(), &mut progress);
+        self.debug.breakpoints = saved;
+        self.finish_action(pending);
+        result.map(|_| ())
+    }
+
+    /// Phase 3: builds the action, sets `action.*`, and executes it unless an action
+    /// breakpoint stops it first (`Ok(None)`, only if `breakable`); then senses.
+    fn start_action(
+        &mut self,
+        action_type: &str,
+        params: &[(String, Value)],
+        chosen_by: ChosenBy,
+        breakable: bool,
+    ) -> Result<Option<Pending>, String> {
+        let action = self.build_action(action_type, params)?;
+        if breakable && self.break_before_action(action_type, &action) {
+            return Ok(None);
+        }
         let rule = match &chosen_by {
             ChosenBy::Rule(r) => Some(r.clone()),
             _ => None,
         };
         let before = self.state_facts();
         let world_from_tool_before = self.cell.sense().world_from_tool;
-        let action = self.build_action(action_type, params)?;
         let t = self.engine.sym(action_type);
         self.engine.set_state("action", "type", t);
         // The target of a motion (a locate's target is where it looks, not where the arm goes).
@@ -623,47 +774,54 @@ impl<A: ActionLevel> Session<A> {
             action: action.clone(),
             rule: rule.clone().unwrap_or_else(|| "instruction".to_owned()),
         });
-
-        // 3. Act.
         let batch = self.execute_reported(&action, chosen_by);
         self.actions_in_operation += 1;
         let located = self.track_located(&action, params, &batch);
         self.sense(&batch, located.as_deref());
+        Ok(Some(Pending {
+            action_type: action_type.to_owned(),
+            params: params.to_vec(),
+            rule,
+            before,
+            world_from_tool_before,
+            action,
+            batch,
+            first_event: self.events.len(),
+            deviations_before: self.deviation_keys(),
+        }))
+    }
 
-        // 4. Classify and update.
-        let first_event = self.events.len();
-        let result = self.fire_phase(
-            &[RuleKind::Classify, RuleKind::Update],
-            false,
-            &BTreeSet::new(),
-        );
-        let changes = self.changes_since(first_event);
+    /// After phase 4: the state changes the classification made, and the step for the
+    /// recorder.
+    fn finish_action(&mut self, p: Pending) {
+        let changes = self.changes_since(p.first_event);
         for c in &changes {
             if c.attribute == "location"
                 && c.value == StateValue::sym("missing")
-                && let Some(f) = before
+                && let Some(f) = p
+                    .before
                     .iter()
                     .find(|f| f.subject == c.subject && f.attribute == "location")
             {
                 self.missing_from.insert(c.subject.clone(), f.value.clone());
             }
         }
-        let params = params
+        let params = p
+            .params
             .iter()
             .map(|(n, v)| (n.clone(), self.state_value(v)))
             .collect();
         self.last_step = Some(ExecutedStep {
             operation: self.index,
-            before,
-            action: action_type.to_owned(),
+            before: p.before,
+            action: p.action_type,
             params,
-            rule,
-            executed: action,
-            world_from_tool_before,
-            batch,
+            rule: p.rule,
+            executed: p.action,
+            world_from_tool_before: p.world_from_tool_before,
+            batch: p.batch,
             changes,
         });
-        result.map(|_| ())
     }
 
     /// The state changes recorded as events since `first_event`.
@@ -812,20 +970,26 @@ impl<A: ActionLevel> Session<A> {
         self.engine.set_state("action", "state", state);
     }
 
-    /// Fires rules of the given kinds until none is left (or, with `first_action`, until the
-    /// first `action` effect), performing state updates and collecting parameters.
+    /// Fires the rules of a phase until none is left (or, with `first_action`, until the
+    /// first `action` effect), performing state updates and collecting parameters in
+    /// `progress`. `Ok(false)`: a rule breakpoint paused the session before a firing; the
+    /// phase continues from `progress`.
     fn fire_phase(
         &mut self,
-        kinds: &[RuleKind],
+        phase: Phase,
         first_action: bool,
         held_back: &BTreeSet<usize>,
-    ) -> Result<PhaseResult, String> {
-        let mut out = PhaseResult::default();
-        let mut fired_rules: Vec<String> = Vec::new();
-        // Which tier set each attribute in this phase: a rule of a lower tier does not undo
-        // what a higher tier (a learned rule, fired first) set, so that the learned one wins
-        // in classification as it does in selection.
-        let mut set_by: BTreeMap<(String, String), Tier> = BTreeMap::new();
+        progress: &mut Progress,
+    ) -> Result<bool, String> {
+        let kinds = phase.kinds();
+        let Progress {
+            out,
+            fired: fired_rules,
+            // Which tier set each attribute in this phase: a rule of a lower tier does not
+            // undo what a higher tier (a learned rule, fired first) set, so that the learned
+            // one wins in classification as it does in selection.
+            set_by,
+        } = progress;
         loop {
             if fired_rules.len() >= self.caps.firings_per_phase {
                 let mut names = fired_rules.clone();
@@ -836,6 +1000,9 @@ impl<A: ActionLevel> Session<A> {
                     self.caps.firings_per_phase,
                     names.join(", ")
                 ));
+            }
+            if self.break_before_rule(phase, held_back) {
+                return Ok(false);
             }
             let firing = match self
                 .engine
@@ -900,7 +1067,7 @@ impl<A: ActionLevel> Session<A> {
                 break;
             }
         }
-        Ok(out)
+        Ok(true)
     }
 
     /// Turns the selected action type and its parameters into an elementary action.
@@ -1215,6 +1382,7 @@ impl<A: ActionLevel> Session<A> {
     /// Rolls the model back to a snapshot (the action level is not moved: see the undo of
     /// the instruction session). The engine is compiled anew, so no activation survives.
     pub(crate) fn restore(&mut self, snapshot: &Snapshot) -> Result<(), SessionError> {
+        self.drop_stage();
         self.poses = snapshot.poses.clone();
         self.held = snapshot.held.clone();
         self.index = snapshot.index;
@@ -1226,6 +1394,8 @@ impl<A: ActionLevel> Session<A> {
 
     /// Replaces the rule base (after learning), keeping the symbolic state.
     pub(crate) fn install_rules(&mut self, rules: RuleBase) -> Result<(), SessionError> {
+        // A step paused part-way cannot continue on another network: it starts afresh.
+        self.drop_stage();
         let facts = self.state_facts();
         self.recompile(&rules, &facts)?;
         self.rules = rules;

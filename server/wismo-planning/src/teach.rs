@@ -40,7 +40,7 @@ use wismo_action::{Action, ActionLevel, ArmedFault, Failure, FaultRecord, Sensor
 use wismo_knowledge::{Item, RuleDecl, Tier, load_tiered, parse};
 use wismo_robot::{Operation, World};
 
-use crate::cycle::{Caps, ExecutedStep, Question, Session, Snapshot, Status};
+use crate::cycle::{Breakpoint, Caps, ExecutedStep, Question, Session, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::library::{LearnedRule, Library};
 use crate::log::Record;
@@ -315,6 +315,8 @@ pub struct InstructionSession<A: ActionLevel> {
     rules_version: u64,
     /// The predictor for `rules_version`.
     predictor: Option<(u64, Predictor)>,
+    /// The model before a step a breakpoint paused part-way (for the recorder and undo).
+    step_snapshot: Option<Snapshot>,
 }
 
 fn rule_base(
@@ -385,6 +387,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             adopted: Vec::new(),
             rules_version: 0,
             predictor: None,
+            step_snapshot: None,
         };
         s.log.push(Record::Started {
             session: id.to_owned(),
@@ -681,8 +684,17 @@ impl<A: ActionLevel> InstructionSession<A> {
             }
             self.ensure_trace();
             let before = self.session.operation_index();
-            let snapshot = self.session.snapshot();
+            let snapshot = self
+                .step_snapshot
+                .take()
+                .unwrap_or_else(|| self.session.snapshot());
             self.session.advance();
+            if self.session.is_suspended() {
+                // A breakpoint paused the step part-way: it continues on the next drive.
+                self.step_snapshot = Some(snapshot);
+                self.state = TeachState::Paused;
+                break;
+            }
             let acted = if let Some(step) = self.session.take_last_step() {
                 self.record_auto(step, snapshot);
                 true
@@ -693,6 +705,10 @@ impl<A: ActionLevel> InstructionSession<A> {
                 && let Some(p) = self.finish_operation()
             {
                 self.state = TeachState::Reviewing(Box::new(p));
+                break;
+            }
+            if self.session.breakpoint_hit().is_some() {
+                self.state = TeachState::Paused;
                 break;
             }
             if single
@@ -1503,6 +1519,17 @@ impl<A: ActionLevel> InstructionSession<A> {
         self.demonstrations.push(demo);
         self.state = TeachState::Paused;
         Ok(())
+    }
+
+    /// Replaces the session's breakpoints (see [`Breakpoint`]).
+    pub fn set_breakpoints(&mut self, breakpoints: std::collections::BTreeSet<Breakpoint>) {
+        self.session.set_breakpoints(breakpoints);
+    }
+
+    /// Before continuing from the breakpoint the session is paused at: with `clear`, that
+    /// breakpoint is removed; without, it stays set for its next occasion.
+    pub fn clear_breakpoint_hit(&mut self, clear: bool) {
+        self.session.clear_hit(clear);
     }
 
     /// Replaces the library (another session accepted rules); the running engine gets them
