@@ -1631,6 +1631,20 @@ impl<A: ActionLevel> Session<A> {
 /// Search radius of a taught `locate` without a `radius_m` parameter, metres.
 pub(crate) const DEFAULT_LOCATE_RADIUS_M: f64 = 0.1;
 
+/// The elementary action types the cycle can build from an action rule's or operator's
+/// choice.
+pub const ACTION_TYPES: [&str; 9] = [
+    "gross_motion",
+    "fine_motion",
+    "open_gripper",
+    "close_gripper",
+    "grip",
+    "screw",
+    "locate",
+    "sense_force",
+    "sense_presence",
+];
+
 #[derive(Default)]
 struct PhaseResult {
     action: Option<(String, String)>,

@@ -69,8 +69,9 @@ mod validate;
 
 pub use containers::ContainerFull;
 pub use cycle::{
-    AgendaEntry, AgendaView, BreakHit, Breakpoint, Caps, ChosenBy, Deviation, DeviationKind, Event,
-    ExecutedStep, Phase, Question, ReportEntry, RuleStats, Session, SessionError, Snapshot, Status,
+    ACTION_TYPES, AgendaEntry, AgendaView, BreakHit, Breakpoint, Caps, ChosenBy, Deviation,
+    DeviationKind, Event, ExecutedStep, Phase, Question, ReportEntry, RuleStats, Session,
+    SessionError, Snapshot, Status,
 };
 pub use frames::{attr_value, frames_from_world};
 pub use hygiene::Existing;

@@ -115,6 +115,17 @@ pub(crate) fn log_symbolic_state(
     rec.each(|r| r.log("state", &rerun::TextDocument::new(text)))
 }
 
+/// The agenda at a question (the activations waiting, in firing order) as a text document
+/// at `sim_time_secs`: what the session knew when it asked.
+pub(crate) fn log_agenda(
+    rec: &mut Recording,
+    sim_time_secs: f64,
+    text: &str,
+) -> Result<(), rerun::RecordingStreamError> {
+    rec.at(sim_time_secs);
+    rec.each(|r| r.log("agenda", &rerun::TextDocument::new(text)))
+}
+
 fn log_radar_and_replans(
     rec: &mut Recording,
     s: &SessionStep,

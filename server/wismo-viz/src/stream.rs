@@ -100,6 +100,13 @@ pub enum VizCommand {
         /// The facts, as text.
         text: String,
     },
+    /// The agenda at a question, as text (`/agenda`).
+    LogAgenda {
+        /// Simulated time of the question, seconds since the session started.
+        sim_time_secs: f64,
+        /// The activations in firing order, one per line.
+        text: String,
+    },
     /// Flush the sinks (of every recording when sent to the server's recording), then answer
     /// on the channel (used by tests and on shutdown).
     Flush(mpsc::Sender<Result<(), String>>),
@@ -568,6 +575,10 @@ fn apply(rec: &mut Recording, command: VizCommand) -> Result<(), VizError> {
             sim_time_secs,
             text,
         } => crate::session::log_symbolic_state(rec, sim_time_secs, &text).map_err(Into::into),
+        VizCommand::LogAgenda {
+            sim_time_secs,
+            text,
+        } => crate::session::log_agenda(rec, sim_time_secs, &text).map_err(Into::into),
         VizCommand::Flush(done) => {
             // The asker may have given up waiting; that is fine.
             let _ = done.send(rec.flush());

@@ -4,6 +4,7 @@
 //! To add an endpoint: a handler in its resource's module returning `Result<Json<SomeDto>,
 //! AppError>`, and one `.route(...)` line in [`routes`].
 
+mod debug;
 mod jog;
 mod obstacles;
 mod openapi;
@@ -57,6 +58,12 @@ pub(crate) fn routes() -> Router<AppState> {
         .route("/sessions", get(sessions::list))
         .route("/sessions/{id}", get(sessions::get))
         .route("/sessions/{id}/events", get(sessions::events))
+        .route("/sessions/{id}/agenda", get(debug::agenda))
+        .route(
+            "/sessions/{id}/breakpoints",
+            get(debug::breakpoints).put(debug::set_breakpoints),
+        )
+        .route("/sessions/{id}/firings", get(debug::firings))
         .route("/sessions/{id}/{command}", post(sessions::command))
         // `/api/teach` is the documented alias of the one session runtime for teaching:
         // paused, with the teaching rule set, an operator in control.

@@ -45,7 +45,9 @@ use crate::wire::{
     EventBody, EventDto, InterruptedDto, ProposalDto, SessionDto, SessionListDto, SessionSummaryDto,
 };
 
-pub use viz::{begin_recording, begin_recording_with, checkpoint, log_event, log_lines, log_state};
+pub use viz::{
+    begin_recording, begin_recording_with, checkpoint, log_agenda, log_event, log_lines, log_state,
+};
 
 /// Sessions kept at most (finished ones are dropped first).
 pub const MAX_SESSIONS: usize = 32;
@@ -110,6 +112,65 @@ pub enum Command {
     Follow,
     /// Arm a fault in the cell for its next matching action.
     Fault(wismo_cell::ArmedFault),
+    /// Replace the breakpoints (in the order given, for the field of a refusal).
+    Breakpoints(Vec<wismo_planning::Breakpoint>),
+    /// Read the agenda (changes nothing).
+    Agenda,
+    /// Read the firing log through a filter (changes nothing).
+    Firings(FiringFilter),
+}
+
+/// Which firings `GET /api/sessions/{id}/firings` returns.
+#[derive(Clone, Debug, Default)]
+pub struct FiringFilter {
+    /// Only these rules (empty: every rule).
+    pub rules: Vec<String>,
+    /// Only rules of these kinds (empty: every kind).
+    pub kinds: Vec<String>,
+    /// Only firings with a variable bound to this object.
+    pub object: Option<String>,
+    /// Only firings in this operation.
+    pub operation: Option<usize>,
+    /// At most this many, the newest.
+    pub limit: usize,
+}
+
+impl FiringFilter {
+    fn passes(&self, operation: usize, x: &wismo_knowledge::Explanation) -> bool {
+        (self.rules.is_empty() || self.rules.contains(&x.rule))
+            && (self.kinds.is_empty() || self.kinds.iter().any(|k| k == x.kind.keyword()))
+            && self
+                .object
+                .as_ref()
+                .is_none_or(|o| x.bindings.iter().any(|(_, v)| v == o))
+            && self.operation.is_none_or(|i| i == operation)
+    }
+
+    /// The firings among `events` that pass, numbered among all firings, the newest `limit`.
+    pub fn apply(&self, events: &[wismo_planning::Event]) -> crate::wire::FiringsDto {
+        let mut operation = 0;
+        let mut total = 0;
+        let mut firings = Vec::new();
+        for e in events {
+            match e {
+                wismo_planning::Event::OperationStarted { index, .. } => operation = *index,
+                wismo_planning::Event::RuleFired(x) => {
+                    if self.passes(operation, x) {
+                        firings.push(crate::wire::FiringDto::from_explanation(
+                            total, operation, x,
+                        ));
+                    }
+                    total += 1;
+                }
+                _ => {}
+            }
+        }
+        let skip = firings.len().saturating_sub(self.limit);
+        crate::wire::FiringsDto {
+            total,
+            firings: firings.split_off(skip),
+        }
+    }
 }
 
 impl Command {
@@ -130,6 +191,9 @@ impl Command {
             Command::Reject => "reject",
             Command::Follow => "follow",
             Command::Fault(_) => "faults",
+            Command::Breakpoints(_) => "breakpoints",
+            Command::Agenda => "agenda",
+            Command::Firings(_) => "firings",
         }
     }
 }
@@ -143,6 +207,10 @@ pub enum Reply {
     Proposal(Box<ProposalDto>),
     /// The fault armed.
     Fault(crate::wire::FaultDto),
+    /// The agenda.
+    Agenda(Box<crate::wire::AgendaDto>),
+    /// The firing log, filtered.
+    Firings(crate::wire::FiringsDto),
 }
 
 struct Job {

@@ -264,6 +264,12 @@ pub fn log_event(cell: &RecordedCell, event: &Event) {
             format!("operation {}: {}", index + 1, op_text(op))
         }
         Event::GoalReached { index } => format!("operation {} done: goal holds", index + 1),
+        Event::BreakpointHit(h) => format!(
+            "breakpoint on {} `{}`: {}",
+            h.breakpoint.kind(),
+            h.breakpoint.name(),
+            h.text
+        ),
         Event::Status(s) => {
             if matches!(s, wismo_planning::Status::NeedsInstruction(_)) {
                 log.summary.questions += 1;
@@ -313,6 +319,39 @@ pub fn log_state(cell: &RecordedCell, facts: &[(String, String)]) {
         .collect::<Vec<_>>()
         .join("\n");
     cell.viz.send(VizCommand::LogSymbolicState {
+        sim_time_secs: log.time_s,
+        text,
+    });
+}
+
+/// The agenda at a question, one activation per line in firing order, into the recording's
+/// `/agenda`.
+pub fn log_agenda(cell: &RecordedCell, agenda: &wismo_planning::AgendaView) {
+    let mut log = cell.lock();
+    flush_lines(&cell.viz, &mut log);
+    let mut text = format!(
+        "operation {}, phase {}: {} activations\n",
+        agenda.operation + 1,
+        agenda.phase.name(),
+        agenda.entries.len()
+    );
+    for (i, e) in agenda.entries.iter().enumerate() {
+        let a = &e.activation;
+        text.push_str(&format!(
+            "{i}. {} ({}, {}, tier {}, salience {}, specificity {}/{}, recency {}){} {}\n",
+            a.name,
+            a.kind.keyword(),
+            e.phase.name(),
+            a.tier.0,
+            a.salience,
+            a.specificity.class_depth,
+            a.specificity.conditions,
+            a.recency,
+            if e.held_back { " held back" } else { "" },
+            e.facts.join(", ")
+        ));
+    }
+    cell.viz.send(VizCommand::LogAgenda {
         sim_time_secs: log.time_s,
         text,
     });

@@ -115,6 +115,8 @@ pub(super) fn placeholder(id: u64, name: &str, world: &str) -> SessionDto {
         library: String::new(),
         events: None,
         progress: None,
+        breakpoints: Vec::new(),
+        breakpoint: None,
     }
 }
 
@@ -268,6 +270,11 @@ impl Worker {
             if stepped.is_err() || *self.session.state() != TeachState::Paused {
                 break;
             }
+            if self.session.session().breakpoint_hit().is_some() {
+                // A breakpoint stops running on: the operator looks, then steps or runs.
+                self.driving = Driving::Step;
+                break;
+            }
             // A new operation is reported before its first action starts.
             if last_publish.elapsed() >= PROGRESS_EVERY
                 || self.session.session().operation_index() != index
@@ -296,7 +303,10 @@ impl Worker {
         if now.version == self.library_version || !self.rules.learned {
             return false;
         }
-        if matches!(self.session.state(), TeachState::Confirming(_)) {
+        // A step a breakpoint paused part-way keeps its rules until it is done.
+        if matches!(self.session.state(), TeachState::Confirming(_))
+            || self.session.session().is_suspended()
+        {
             return false;
         }
         match self.session.set_library(self.rules.learned(&now)) {
@@ -317,12 +327,32 @@ impl Worker {
         cmd: Command,
         announce: Option<super::Announce>,
     ) -> Result<Reply, AppError> {
+        // Reads answer at once: no driver needed, nothing changes.
+        match &cmd {
+            Command::Agenda => {
+                return Ok(Reply::Agenda(Box::new(crate::wire::AgendaDto::from_view(
+                    self.id,
+                    &self.session.session().agenda_view(),
+                ))));
+            }
+            Command::Firings(filter) => {
+                return Ok(Reply::Firings(
+                    filter.apply(self.session.session().events()),
+                ));
+            }
+            _ => {}
+        }
         let was_asking = matches!(self.session.state(), TeachState::Asking(_));
         let mut driving = self.driving;
         let read_only = matches!(cmd, Command::Preview(..));
         let needs_operator = !matches!(
             cmd,
-            Command::Run | Command::Step | Command::Pause | Command::Abort | Command::Fault(_)
+            Command::Run
+                | Command::Step
+                | Command::Pause
+                | Command::Abort
+                | Command::Fault(_)
+                | Command::Breakpoints(_)
         );
         if needs_operator && operator.is_none() {
             return Err(AppError::BadField {
@@ -419,6 +449,8 @@ impl Worker {
                 .arm_fault(&op, f)
                 .map(|r| fault = Some(FaultDto::from_record(&r)))
                 .map_err(refusal),
+            Command::Breakpoints(list) => self.set_breakpoints(list),
+            Command::Agenda | Command::Firings(_) => Ok(()),
         };
         self.driving = driving;
         self.step_ended |= step_ended;
@@ -438,6 +470,30 @@ impl Worker {
             (None, Some(f)) => Reply::Fault(f),
             (None, None) => Reply::Session(self.snapshot()),
         })
+    }
+
+    /// Replaces the breakpoints, each rule named checked against the session's rules.
+    fn set_breakpoints(&mut self, list: Vec<wismo_planning::Breakpoint>) -> Result<(), AppError> {
+        let engine = self.session.session().engine();
+        let known: std::collections::BTreeSet<&str> = (0..engine.rule_count())
+            .map(|r| engine.rule_name(r))
+            .collect();
+        for (i, b) in list.iter().enumerate() {
+            if let wismo_planning::Breakpoint::Rule(name) = b
+                && !known.contains(name.as_str())
+            {
+                return Err(AppError::BadField {
+                    field: format!("breakpoints[{i}].name"),
+                    message: format!(
+                        "no rule `{name}` in session {}'s rules ({} rules)",
+                        self.id,
+                        known.len()
+                    ),
+                });
+            }
+        }
+        self.session.set_breakpoints(list.into_iter().collect());
+        Ok(())
     }
 
     /// Whether `cmd` from `op` passes the session's checks and starts now.
@@ -551,6 +607,17 @@ impl Worker {
         if state_changed {
             let cell = self.session.session().cell();
             crate::session::log_state(cell, &self.session.session().state());
+        }
+        // The agenda at each question: what the session knew when it asked.
+        let asked = events.iter().any(|e| {
+            matches!(
+                e,
+                Event::Status(wismo_planning::Status::NeedsInstruction(_))
+            )
+        });
+        if asked {
+            let cell = self.session.session().cell();
+            crate::session::log_agenda(cell, &self.session.session().agenda_view());
         }
         let doc = self.document();
         if self.announced != Some(doc.state) || std::mem::take(&mut self.step_ended) {
@@ -700,6 +767,16 @@ impl Worker {
             library: s.library().to_text(),
             events: None,
             progress: None,
+            breakpoints: s
+                .session()
+                .breakpoints()
+                .iter()
+                .map(crate::wire::BreakpointDto::from_breakpoint)
+                .collect(),
+            breakpoint: s
+                .session()
+                .breakpoint_hit()
+                .map(crate::wire::BreakHitDto::from_hit),
         }
     }
 }

@@ -8,6 +8,7 @@
 //! *Architecture invariant:* depends on nothing of this crate; services and routes depend on
 //! it.
 
+mod debug;
 mod error;
 mod jog;
 mod operators;
@@ -17,6 +18,7 @@ mod session;
 mod world;
 mod worlds;
 
+pub use debug::*;
 pub use error::*;
 pub use jog::*;
 pub use operators::*;

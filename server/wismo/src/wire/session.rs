@@ -418,6 +418,11 @@ pub struct EventDto {
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventBody {
+    /// A breakpoint paused the session (a `status` event `paused` follows).
+    BreakpointHit {
+        /// Where it stopped.
+        hit: crate::wire::BreakHitDto,
+    },
     /// An operation began.
     OperationStarted {
         /// Its index.
@@ -604,6 +609,9 @@ pub fn event_body(e: &Event, controller: Option<&str>) -> EventBody {
             value: value.clone(),
         },
         Event::GoalReached { index } => EventBody::GoalReached { index: *index },
+        Event::BreakpointHit(hit) => EventBody::BreakpointHit {
+            hit: crate::wire::BreakHitDto::from_hit(hit),
+        },
         Event::ActionFailed { action, failure } => EventBody::ActionFailed {
             action: action.kind().to_owned(),
             failure: FailureDto::from_failure("failed", failure),
@@ -1420,6 +1428,10 @@ pub struct SessionDto {
     /// snapshot of the event stream; the stream's own snapshots come between actions).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub progress: Option<ProgressDto>,
+    /// The breakpoints set (`PUT /api/sessions/{id}/breakpoints`), sorted.
+    pub breakpoints: Vec<crate::wire::BreakpointDto>,
+    /// The breakpoint the session is paused at, if one paused it.
+    pub breakpoint: Option<crate::wire::BreakHitDto>,
 }
 
 /// The answer to `POST /api/plans`.
