@@ -1,11 +1,15 @@
 // The rules page: every rule of the server's rule library (hand-written files and the learned
 // folder) with its kind, file and line, source, provenance, firing counts and, for a learned
 // rule, the hand-written rules it overrides (GET /api/rules); the substrategy graph of a
-// demonstration (GET /api/rules/graph), laid out as SVG. The learned rules are managed here:
-// disable / enable or delete a rule, delete a whole demonstration, undo the last accept (writes
-// carry the tab's token; every session uses the changed library at its next action).
+// demonstration (GET /api/rules/graph), laid out as SVG. The library is managed here: disable /
+// enable any rule (a hand-written one for the server's library, not deleted), edit or delete a
+// learned rule, delete a whole demonstration, undo the last accept (writes carry the tab's
+// token; every session uses the changed library at its next action). Debugging a running
+// session (rules-debug.js) and authoring rules and operators (rules-author.js) sit beside.
 import { $, el, getJson } from './dom.js';
 import { drawGraph } from './graph.js';
+import { graphShown, initDebug } from './rules-debug.js';
+import { editRule, initAuthoring } from './rules-author.js';
 
 let rules = [];
 
@@ -38,15 +42,21 @@ async function change(method, path, what) {
 const ask = (text) => window.confirm(text);
 
 function manageCell(r) {
-  if (r.origin !== 'learned') return el('td', { class: 'use dim' }, '');
   const enabled = r.enabled !== false;
   const name = encodeURIComponent(r.name);
+  const toggle = el('button', {
+    class: 'toggle',
+    onclick: () => change('POST', `/api/rules/${name}/${enabled ? 'disable' : 'enable'}`, `${enabled ? 'disable' : 'enable'} ${r.name}`),
+  }, enabled ? 'Disable' : 'Enable');
+  if (r.origin !== 'learned') {
+    // A hand-written rule is switched off for the server's library, never deleted.
+    return el('td', { class: `use ${enabled ? 'enabled' : 'disabled'}` },
+      el('span', { class: 'use-state' }, enabled ? 'in use ' : 'disabled '), toggle);
+  }
   return el('td', { class: `use ${enabled ? 'enabled' : 'disabled'}` },
     el('span', { class: 'use-state' }, enabled ? 'in use ' : 'disabled '),
-    el('button', {
-      class: 'toggle',
-      onclick: () => change('POST', `/api/rules/${name}/${enabled ? 'disable' : 'enable'}`, `${enabled ? 'disable' : 'enable'} ${r.name}`),
-    }, enabled ? 'Disable' : 'Enable'),
+    toggle,
+    el('button', { class: 'edit', onclick: () => editRule(r) }, 'Edit'),
     el('button', {
       class: 'delete',
       onclick: () => ask(`Delete the learned rule ${r.name}?`) && change('DELETE', `/api/rules/${name}`, `delete ${r.name}`),
@@ -95,6 +105,7 @@ async function showGraph(id, url) {
       el('td', { class: 'mono' }, `${e.from} → ${e.to}`), el('td', { class: 'mono' }, e.label))));
     $('dot').textContent = g.dot;
     document.body.dataset.graph = 'ready';
+    graphShown(g.demonstration);
   } catch (e) {
     $('graph-title').textContent = id;
     $('graph').replaceChildren();
@@ -141,7 +152,26 @@ async function init() {
     $('origin').addEventListener('change', renderRules);
     $('undo-accept').addEventListener('click', () => ask('Take back the rules of the last accepted proposal?')
       && change('POST', '/api/rules/undo-accept', 'undo the last accept'));
+    $('reload').addEventListener('click', async () => {
+      $('error').textContent = '';
+      const res = await fetch('/api/rules/reload', { method: 'POST' });
+      const out = await res.json().catch(() => ({}));
+      if (res.ok) {
+        $('changed').textContent = `reloaded: ${out.changed?.length ? out.changed.join(', ') : 'no file changed'} (library version ${out.version})`;
+      } else {
+        // The old library stays; each problem as file:line:col.
+        $('error').textContent = `${out.error ?? `HTTP ${res.status}`}`;
+        $('diagnostics').textContent = (out.diagnostics ?? []).join('\n');
+      }
+      document.body.dataset.reloaded = String(res.status);
+      if (res.ok) await load();
+    });
     const d = await load();
+    initDebug(rules);
+    await initAuthoring(async (what) => {
+      $('changed').textContent = what;
+      await load();
+    });
     document.body.dataset.ready = 'true';
     // A demonstration named in the address (from the recordings page), else the first one.
     const asked = new URLSearchParams(window.location.search).get('demonstration');

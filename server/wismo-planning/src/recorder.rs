@@ -228,6 +228,33 @@ fn state_cond(
     }
 }
 
+/// A situation's label in a graph: for each of `keys` (subjects named as in the
+/// demonstration's operation `demo`), the value in `state` of the same attribute of the
+/// corresponding object of `op`, generalised (`?g`, `?t`, positions relative to them).
+fn situation_label(
+    keys: &[(String, String)],
+    demo: &Operation,
+    op: &Operation,
+    world: &World,
+    state: &[StateFact],
+) -> String {
+    keys.iter()
+        .filter_map(|k| {
+            let (subject, here) = match k.0.as_str() {
+                x if x == demo.gripped => ("?g".to_owned(), op.gripped.clone()),
+                x if x == demo.target => ("?t".to_owned(), op.target.clone()),
+                x => (x.to_owned(), x.to_owned()),
+            };
+            let v = value_of(state, &(here, k.1.clone()))?;
+            let value = gen_value(v, op, world)
+                .map(|e| expr_text(&e))
+                .unwrap_or_else(|| "(other)".to_owned());
+            Some(format!("{subject}.{} = {value}", k.1))
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 fn value_of<'a>(state: &'a [StateFact], key: &(String, String)) -> Option<&'a StateValue> {
     state
         .iter()
@@ -1054,28 +1081,12 @@ impl Demonstration {
     /// the recorder found relevant, objects as `?g`/`?t`), edges the actions between them.
     pub fn graph(&self, world: &World) -> crate::hygiene::Graph {
         let op = &self.op;
+        let keys = self.situation_keys();
         let mut states: Vec<&[StateFact]> =
             self.steps.iter().map(|s| s.before.as_slice()).collect();
         states.push(&self.final_state);
-        let keys = relevant_keys(&states, op);
         let segs = segments(self);
-        let label = |s: &[StateFact]| -> String {
-            keys.iter()
-                .filter_map(|k| {
-                    let v = value_of(s, k)?;
-                    let subject = match k.0.as_str() {
-                        x if x == op.gripped => "?g".to_owned(),
-                        x if x == op.target => "?t".to_owned(),
-                        x => x.to_owned(),
-                    };
-                    let value = gen_value(v, op, world)
-                        .map(|e| expr_text(&e))
-                        .unwrap_or_else(|| "(other)".to_owned());
-                    Some(format!("{subject}.{} = {value}", k.1))
-                })
-                .collect::<Vec<_>>()
-                .join("\n")
-        };
+        let label = |s: &[StateFact]| situation_label(&keys, op, op, world, s);
         let mut g = crate::hygiene::Graph::default();
         let mut prev: Option<String> = None;
         for (i, s) in states.iter().enumerate() {
@@ -1108,5 +1119,37 @@ impl Demonstration {
             prev = Some(id);
         }
         g
+    }
+
+    /// The attributes the situations of the graph are told apart by (the demonstration's
+    /// objects named as in its operation).
+    fn situation_keys(&self) -> Vec<(String, String)> {
+        let mut states: Vec<&[StateFact]> =
+            self.steps.iter().map(|s| s.before.as_slice()).collect();
+        states.push(&self.final_state);
+        relevant_keys(&states, &self.op)
+    }
+
+    /// Where a running operation `op` of the same operator (on these or other objects of
+    /// their classes) stands in the substrategy graph ([`Demonstration::graph`]): the id of the
+    /// node whose situation its symbolic state `state` is in, or `None` if it is in none.
+    pub fn situation_of(
+        &self,
+        world: &World,
+        op: &Operation,
+        state: &[StateFact],
+    ) -> Option<String> {
+        if op.operator != self.op.operator {
+            return None;
+        }
+        let keys = self.situation_keys();
+        let label = situation_label(&keys, &self.op, op, world, state);
+        let g = self.graph(world);
+        let goal = format!("goal\n{label}");
+        g.nodes
+            .iter()
+            .find(|n| n.label == label)
+            .or_else(|| g.nodes.iter().find(|n| n.label == goal))
+            .map(|n| n.id.clone())
     }
 }

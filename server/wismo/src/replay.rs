@@ -27,7 +27,9 @@ use crate::library::LibraryVersion;
 
 /// Substrategy graphs of the logs replayed so far, by log file and its length (logs only
 /// grow), as the rules page shows them.
-pub type GraphCache = BTreeMap<(PathBuf, u64), Vec<crate::wire::GraphDto>>;
+/// Each graph comes with its demonstration (where a running session stands in it).
+pub type GraphCache =
+    BTreeMap<(PathBuf, u64), Vec<(crate::wire::GraphDto, Arc<wismo_planning::Demonstration>)>>;
 
 /// The cell a replay runs on: a fresh [`SimulatedCell`] recording what it does the way a live
 /// session's cell does ([`crate::session::RecordedCell`]).

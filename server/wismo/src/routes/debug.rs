@@ -15,7 +15,9 @@ use super::sessions::check_operator;
 use crate::error::AppError;
 use crate::session::{Command, FiringFilter, Reply};
 use crate::state::AppState;
-use crate::wire::{AgendaDto, BreakpointDto, BreakpointsBody, BreakpointsDto, FiringsDto};
+use crate::wire::{
+    AgendaDto, BreakpointDto, BreakpointsBody, BreakpointsDto, FiringsDto, SituationDto,
+};
 
 /// A session number from the path: a JSON 400.
 fn session_id(text: &str) -> Result<u64, AppError> {
@@ -234,6 +236,59 @@ pub(super) async fn firings(
         Reply::Firings(f) => Ok(Json(f)),
         _ => Err(AppError::internal(
             "the session did not answer with its firings",
+        )),
+    }
+}
+
+/// `?demonstration=` of `GET /api/sessions/{id}/situation`.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SituationQuery {
+    /// The demonstration whose graph to place the session in (`<session>/op<N>`).
+    demonstration: String,
+}
+
+/// `GET /api/sessions/{id}/situation`: the live highlight of the rules page's graph.
+#[utoipa::path(
+    get,
+    path = "/api/sessions/{id}/situation",
+    operation_id = "session_situation",
+    tag = "debugging",
+    params(("id" = u64, Path, description = "The session's number"), SituationQuery),
+    responses(
+        (status = 200, description = "The situation (node) of the demonstration's substrategy \
+                                      graph the session's state is in, and the actions from \
+                                      there", body = SituationDto),
+        (status = 400, description = "No or a malformed `demonstration`, or not a session number", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such session, log or demonstration", body = crate::wire::ErrorBodyDto),
+        (status = 422, description = "The demonstration's log cannot be replayed", body = crate::wire::ErrorBodyDto)
+    )
+)]
+pub(super) async fn situation(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<SituationQuery>, QueryRejection>,
+) -> Result<Json<SituationDto>, AppError> {
+    let id = session_id(&id)?;
+    let h = state.sessions().get(id)?;
+    let Query(q) = query.map_err(|e| AppError::BadRequest(e.body_text()))?;
+    let (graph, demo) = super::rules::demonstration(&state, &q.demonstration).await?;
+    match h.command(None, Command::Situation(demo)).await? {
+        Reply::Situation(node, operation) => Ok(Json(SituationDto {
+            session: id,
+            demonstration: graph.demonstration.clone(),
+            operation,
+            next: graph
+                .edges
+                .iter()
+                .filter(|e| node.as_deref() == Some(e.from.as_str()))
+                .cloned()
+                .collect(),
+            node,
+        })),
+        _ => Err(AppError::internal(
+            "the session did not answer with its situation",
         )),
     }
 }

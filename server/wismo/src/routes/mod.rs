@@ -64,6 +64,7 @@ pub(crate) fn routes() -> Router<AppState> {
             get(debug::breakpoints).put(debug::set_breakpoints),
         )
         .route("/sessions/{id}/firings", get(debug::firings))
+        .route("/sessions/{id}/situation", get(debug::situation))
         .route("/sessions/{id}/{command}", post(sessions::command))
         // `/api/teach` is the documented alias of the one session runtime for teaching:
         // paused, with the teaching rule set, an operator in control.

@@ -66,6 +66,7 @@ const TEACH_ALIASES: &[&str] = &[
         super::debug::breakpoints,
         super::debug::set_breakpoints,
         super::debug::firings,
+        super::debug::situation,
         super::operators::list,
         super::operators::declare,
         super::rules::index,

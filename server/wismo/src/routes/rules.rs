@@ -507,7 +507,10 @@ pub(super) struct GraphQuery {
     demonstration: Option<String>,
 }
 
-fn graphs_of(state: &AppState, log: &Path) -> Result<Vec<GraphDto>, AppError> {
+/// The graphs of the demonstrations of an instruction log, each with its demonstration.
+type Graphs = Vec<(GraphDto, std::sync::Arc<Demonstration>)>;
+
+fn graphs_of(state: &AppState, log: &Path) -> Result<Graphs, AppError> {
     let len = std::fs::metadata(log).map(|m| m.len()).unwrap_or(0);
     let key = (log.to_path_buf(), len);
     if let Some(g) = state
@@ -520,7 +523,10 @@ fn graphs_of(state: &AppState, log: &Path) -> Result<Vec<GraphDto>, AppError> {
     }
     let world = state.world_arc();
     let demos = crate::replay::demonstrations(&world, log, &state.library().current())?;
-    let graphs: Vec<GraphDto> = demos.iter().map(|d| graph_dto(d, &world)).collect();
+    let graphs: Graphs = demos
+        .into_iter()
+        .map(|d| (graph_dto(&d, &world), std::sync::Arc::new(d)))
+        .collect();
     state
         .graphs()
         .lock()
@@ -552,6 +558,15 @@ pub(super) async fn graph(
             "give `?demonstration=<session>/op<N>` (GET /api/rules lists them)".into(),
         ));
     };
+    Ok(Json(demonstration(&state, &id).await?.0))
+}
+
+/// A demonstration by its id (`<session>/op<N>`) and its graph, replayed from its log (once
+/// per log length).
+pub(super) async fn demonstration(
+    state: &AppState,
+    id: &str,
+) -> Result<(GraphDto, std::sync::Arc<Demonstration>), AppError> {
     let bad = || AppError::BadRequest(format!("bad demonstration {id:?}: `<session>/op<N>`"));
     let (session, op) = id.split_once('/').ok_or_else(bad)?;
     let n = op.strip_prefix("op").ok_or_else(bad)?;
@@ -571,8 +586,7 @@ pub(super) async fn graph(
         .map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))??;
     graphs
         .into_iter()
-        .find(|g| g.demonstration == id)
-        .map(Json)
+        .find(|g| g.0.demonstration == id)
         .ok_or_else(|| {
             AppError::NotFound(format!(
                 "{session}.log has no finished demonstration {op} (its rules were neither \

@@ -776,9 +776,11 @@ pub(super) async fn command(
     };
     Ok(match h.command(b.operator, cmd).await? {
         Reply::Proposal(p) => Json(&*p).into_response(),
-        Reply::Session(_) | Reply::Fault(_) | Reply::Agenda(_) | Reply::Firings(_) => {
-            json_text(h.full_document())
-        }
+        Reply::Session(_)
+        | Reply::Fault(_)
+        | Reply::Agenda(_)
+        | Reply::Firings(_)
+        | Reply::Situation(..) => json_text(h.full_document()),
     })
 }
 

@@ -161,7 +161,11 @@ fn reply_text(m: &CommandMessage, result: Result<Reply, AppError>) -> String {
         Ok(reply) => {
             let state = match reply {
                 Reply::Session(doc) => Some(doc.state),
-                Reply::Proposal(_) | Reply::Fault(_) | Reply::Agenda(_) | Reply::Firings(_) => None,
+                Reply::Proposal(_)
+                | Reply::Fault(_)
+                | Reply::Agenda(_)
+                | Reply::Firings(_)
+                | Reply::Situation(..) => None,
             };
             serde_json::json!({
                 "kind": "reply",

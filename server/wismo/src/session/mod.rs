@@ -118,6 +118,8 @@ pub enum Command {
     Agenda,
     /// Read the firing log through a filter (changes nothing).
     Firings(FiringFilter),
+    /// Where the session stands in a demonstration's substrategy graph (changes nothing).
+    Situation(Arc<wismo_planning::Demonstration>),
 }
 
 /// Which firings `GET /api/sessions/{id}/firings` returns.
@@ -194,6 +196,7 @@ impl Command {
             Command::Breakpoints(_) => "breakpoints",
             Command::Agenda => "agenda",
             Command::Firings(_) => "firings",
+            Command::Situation(_) => "situation",
         }
     }
 }
@@ -211,6 +214,9 @@ pub enum Reply {
     Agenda(Box<crate::wire::AgendaDto>),
     /// The firing log, filtered.
     Firings(crate::wire::FiringsDto),
+    /// The node of a substrategy graph the session stands in (`None`: in none of them), and
+    /// the operation it stands in.
+    Situation(Option<String>, usize),
 }
 
 struct Job {

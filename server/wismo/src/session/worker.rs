@@ -340,6 +340,15 @@ impl Worker {
                     filter.apply(self.session.session().events()),
                 ));
             }
+            Command::Situation(demo) => {
+                let s = self.session.session();
+                let index = s.operation_index();
+                let node = s
+                    .plan()
+                    .get(index)
+                    .and_then(|op| demo.situation_of(s.world(), op, &s.state_facts()));
+                return Ok(Reply::Situation(node, index));
+            }
             _ => {}
         }
         let was_asking = matches!(self.session.state(), TeachState::Asking(_));
@@ -450,7 +459,7 @@ impl Worker {
                 .map(|r| fault = Some(FaultDto::from_record(&r)))
                 .map_err(refusal),
             Command::Breakpoints(list) => self.set_breakpoints(list),
-            Command::Agenda | Command::Firings(_) => Ok(()),
+            Command::Agenda | Command::Firings(_) | Command::Situation(_) => Ok(()),
         };
         self.driving = driving;
         self.step_ended |= step_ended;

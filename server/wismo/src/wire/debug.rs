@@ -197,3 +197,18 @@ pub struct FiringsDto {
     /// Those that pass the filter (the newest `limit`).
     pub firings: Vec<FiringDto>,
 }
+
+/// `GET /api/sessions/{id}/situation`: where a session stands in a substrategy graph.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct SituationDto {
+    /// The session.
+    pub session: u64,
+    /// The demonstration whose graph it is (`GET /api/rules/graph`).
+    pub demonstration: String,
+    /// The operation the session stands in.
+    pub operation: usize,
+    /// The node (situation) its symbolic state is in, if any.
+    pub node: Option<String>,
+    /// The actions the substrategy takes from there: the graph's edges out of the node.
+    pub next: Vec<crate::wire::EdgeDto>,
+}

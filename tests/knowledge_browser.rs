@@ -1,0 +1,36 @@
+//! Knowledge authoring and debugging on the rules page in a real browser (headless Debian
+//! Chromium, `tests/browser/knowledge.mjs`): a learned rule edited (a conflict refused with
+//! both rules shown, a valid edit saved), a hand-written rule disabled, a breakpoint on a rule
+//! with the agenda's order checked against the firings that follow, and the substrategy
+//! graph's live highlight following a stepped session — against a server where
+//! `put, probe_1, freezer` was taught over REST.
+//!
+//! Fails, rather than skips, when node, Chromium or `playwright-core` is missing.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+mod pages_support;
+
+use pages_support::teach_put;
+use wismo_tests::{Server, run_browser_script};
+
+#[test]
+fn rules_are_edited_switched_off_and_debugged_on_the_rules_page() {
+    let recordings = tempfile::tempdir().unwrap();
+    let learned = tempfile::tempdir().unwrap();
+    let learned_arg = learned.path().to_str().unwrap().to_owned();
+    let server = Server::start_in(
+        "space-lab",
+        recordings.path(),
+        &["--learned", &learned_arg, "--speed", "0"],
+    );
+    let taught = teach_put(&server.url);
+    assert_eq!(taught["state"], "completed");
+    run_browser_script("knowledge.mjs", &server);
+    // The page's edit is on disk.
+    let text: String = std::fs::read_dir(learned.path())
+        .unwrap()
+        .filter_map(|e| std::fs::read_to_string(e.unwrap().path()).ok())
+        .collect();
+    assert!(text.contains("salience 6"), "{text}");
+}
