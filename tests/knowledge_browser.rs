@@ -34,3 +34,36 @@ fn rules_are_edited_switched_off_and_debugged_on_the_rules_page() {
         .collect();
     assert!(text.contains("salience 6"), "{text}");
 }
+
+#[test]
+fn a_verb_declared_on_the_rules_page_is_taught_on_the_workbench_and_runs_unasked() {
+    let recordings = tempfile::tempdir().unwrap();
+    let server = Server::start_in("space-lab", recordings.path(), &[]);
+    // The user's world: space-lab whose camera mast has a `pre_view` position, 25 cm in front of
+    // the camera (towards the arm) and 35 cm up its mast.
+    let base = server.url.as_str();
+    let (status, lab) = pages_support::post_json(
+        base,
+        "/api/worlds",
+        &serde_json::json!({"name": "inspection-lab", "from": "space-lab"}),
+    );
+    assert_eq!(status, 201, "{lab}");
+    let mut doc = lab["document"].clone();
+    let mast = doc["classes"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|c| c["name"] == "mast")
+        .expect("a mast class");
+    mast["positions"] =
+        serde_json::json!({"pre_view": {"type": "object", "offset_m": [-0.25, 0.0, 0.35]}});
+    let put = pages_support::request(
+        base,
+        "PUT",
+        "/api/worlds/inspection-lab",
+        "application/json",
+        &doc.to_string(),
+    );
+    assert_eq!(put.status, 200, "{}", String::from_utf8_lossy(&put.body));
+    run_browser_script("verb.mjs", &server);
+}

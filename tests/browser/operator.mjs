@@ -61,15 +61,20 @@ export function operatorAt(url, { log = console.log, shot = async () => {} } = {
     const before = await page.$eval('#status', (e) => e.dataset.version);
     assert.equal(await stateOf(page), from);
     await page.click(button);
-    await page.waitForFunction((b) => document.getElementById('status').dataset.version !== b, before);
+    await page.waitForFunction((b) => document.getElementById('status').dataset.version !== b, before)
+      .catch(async (e) => {
+        throw new Error(`${button}: no newer document; the page says ${await page.textContent('#error')} (${e.message})`);
+      });
     return settled(page);
   }
 
   // Answers one question in the dialog; `tweak` may change the hand-written answer, `correct`
   // may return corrections ([subject, attribute, value]) of the outcome's classification.
-  async function answer(page, g, t, n, tweak = (a) => a, correct = () => []) {
+  // `decide` is what the person would do in a state (the put of the hand-written rules unless
+  // the test teaches another verb).
+  async function answer(page, g, t, n, tweak = (a) => a, correct = () => [], decide = oracle) {
     const st = await shownState(page);
-    const [action, params] = tweak(oracle(st, g, t));
+    const [action, params] = tweak(decide(st, g, t));
     log(`${g} question ${n}: robot.at=${st['robot.at']} holding=${st['gripper.holding']} → ${action} ${JSON.stringify(params)}`);
     await page.selectOption('#action', action);
     for (const [name, want] of Object.entries(params)) {
@@ -114,14 +119,14 @@ export function operatorAt(url, { log = console.log, shot = async () => {} } = {
   }
 
   // Answers questions until the proposal review; returns the number of questions.
-  async function teachUntilReview(page, g, t, tweak, correct) {
+  async function teachUntilReview(page, g, t, tweak, correct, decide) {
     let asked = 0;
     let s = await stateOf(page);
     while (s === 'needs_instruction') {
       asked++;
       if (asked === 1) await shot(page, `question-${g}`);
       assert.ok(asked <= 20, 'too many questions');
-      s = await answer(page, g, t, asked, tweak, correct);
+      s = await answer(page, g, t, asked, tweak, correct, decide);
     }
     assert.equal(s, 'reviewing', await page.$eval('#error', (e) => e.textContent));
     return asked;

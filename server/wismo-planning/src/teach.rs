@@ -1143,7 +1143,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         if !matches!(self.state, TeachState::Confirming(_)) {
             return Err(self.wrong("confirm"));
         }
-        let vocabulary = rule_attributes(
+        let mut vocabulary = rule_attributes(
             &self
                 .base_rules
                 .iter()
@@ -1151,6 +1151,13 @@ impl<A: ActionLevel> InstructionSession<A> {
                 .cloned()
                 .collect::<Vec<_>>(),
         );
+        // An attribute a declared operator's goal names is the model's too: a new verb is
+        // taught by recording it (`?g.presented_to = ?t`) before any rule sets it.
+        for o in self.session.operators().iter() {
+            vocabulary.extend(o.goal.iter().map(|g| g.attribute.clone()));
+        }
+        vocabulary.sort();
+        vocabulary.dedup();
         check_corrections(
             &self.world,
             &self.session.state_facts(),
