@@ -111,6 +111,28 @@ function cell({ width, height, channels, pixels }) {
   return out;
 }
 
+/** The review layout's "symbolic state" panel (the right column, under the rule log): its
+ * pixels, and how many are text (away from the panel's background, its commonest shade). */
+function statePanel({ width, height, channels, pixels }) {
+  const out = [];
+  const shades = new Map();
+  const [x0, x1, y0, y1] = [0.8, 0.97, 0.66, 0.88].map((f, i) => Math.floor(f * (i < 2 ? width : height)));
+  for (let y = y0; y < y1; y++) {
+    for (let x = x0; x < x1; x++) {
+      const i = (y * width + x) * channels;
+      const l = Math.round((pixels[i] + pixels[i + 1] + pixels[i + 2]) / 3);
+      out.push(pixels[i], pixels[i + 1], pixels[i + 2]);
+      shades.set(l, (shades.get(l) ?? 0) + 1);
+    }
+  }
+  const background = [...shades].sort((a, b) => b[1] - a[1])[0][0];
+  let ink = 0;
+  for (let i = 0; i < out.length; i += 3) {
+    if (Math.abs((out[i] + out[i + 1] + out[i + 2]) / 3 - background) > 60) ink++;
+  }
+  return { pixels: out, ink, total: out.length / 3 };
+}
+
 /** Whether two pixel lists are the same but for a few pixels (antialiasing). */
 function same(a, b) {
   let differ = 0;
@@ -160,6 +182,14 @@ try {
   step(`viewer cursor: ${JSON.stringify(at1)}`);
   assertCursorAt(at1, s.operations[0].start_s, s.duration_s, 'operation 1');
   assert.ok(!same(cell(first), cell(second)), 'the cell at operation 1 differs from operation 2');
+  // The symbolic state panel shows what the session knew there: text at both operations'
+  // starts (the recording's /state), different text at each.
+  const [state1, state2] = [statePanel(first), statePanel(second)];
+  for (const st of [state1, state2]) {
+    assert.ok(st.ink > 150 && st.ink < st.total / 4, `the symbolic state panel shows text (${state1.ink}, ${state2.ink} of ${st.total} pixels)`);
+  }
+  assert.ok(!same(state1.pixels, state2.pixels), 'the symbolic state differs between the operations');
+  step(`the symbolic state panel: ${state1.ink} and ${state2.ink} of ${state1.total} pixels are text, different at the two operations`);
   const { png: again } = await openAt(page, 2, 'recordings_operation_2_again.png');
   assert.ok(same(cell(again), cell(second)), 'operation 2 is drawn the same when opened again');
   step('the time cursor follows the chosen operation');
