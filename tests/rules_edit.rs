@@ -94,3 +94,51 @@ fn a_learned_rule_is_edited_checked_and_refused_on_conflict() {
         assert_eq!((last["change"].as_str(), last["by"].as_str()), (Some("edited"), Some("ada")), "{last}");
     });
 }
+
+#[test]
+fn a_valid_edit_is_used_by_the_next_action_of_a_running_session() {
+    let folder = tempfile::tempdir().unwrap();
+    std::fs::write(
+        folder.path().join("a.rules"),
+        rule("put_probe_open", "home", "open_gripper"),
+    )
+    .unwrap();
+    let dir = folder.path().display().to_string();
+    let server = Server::start("space-lab", &["--no-recording", "--learned", &dir]);
+    let base = server.url.trim_end_matches('/').to_owned();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    rt.block_on(async {
+        // A session on the learned rule and the classification rules, stepped once: the
+        // learned rule opened the gripper at home.
+        let plan = json!({
+            "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}],
+            "rules": ["rules/handling/classify.rules", "rules/learned"],
+            "run": false
+        });
+        let (status, created) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
+        assert_eq!(status, 201, "{created}");
+        let id = created["session"].as_u64().unwrap();
+        let step = || {
+            let u = format!("{base}/api/sessions/{id}/step");
+            async move { http("POST", &u, "{}").await }
+        };
+        let (status, v) = step().await;
+        assert_eq!(status, 200, "{v}");
+        assert_eq!(v["report"][0]["action"]["kind"], "open_gripper", "{v}");
+        // Edited while the session is between actions: at home with the gripper open, the
+        // rule now closes it.
+        let edited = rule("put_probe_open", "home", "close_gripper");
+        let (status, v) = http(
+            "PUT",
+            &format!("{base}/api/rules/put_probe_open?operator=ada"),
+            &json!({"text": edited}).to_string(),
+        )
+        .await;
+        assert_eq!(status, 200, "{v}");
+        let (status, v) = step().await;
+        assert_eq!(status, 200, "{v}");
+        let second = &v["report"][1];
+        assert_eq!(second["action"]["kind"], "close_gripper", "the edited rule chose it: {v}");
+        assert_eq!(second["chosen_by"]["rule"], "put_probe_open", "{second}");
+    });
+}
