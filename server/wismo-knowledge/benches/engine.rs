@@ -1,4 +1,6 @@
-//! Criterion benchmarks: one recognise-act cycle with 10 000 recorder-shaped rules, and
+//! Criterion benchmarks: one recognise-act cycle with 10 000 recorder-shaped rules (plain,
+//! with the agenda view read every cycle, with a breakpoint checked before every firing),
+//! loading such a library and the shipped one (what a reload does per rule set), and
 //! Manners-64 end to end.
 //!
 //! `cargo bench -p wismo-knowledge --bench engine`
@@ -106,6 +108,90 @@ fn bench_cycle(c: &mut Criterion) {
     });
 }
 
+/// The cycle of `cycle_10000_rules` with the debugger's work added: `view` reads the whole
+/// agenda in firing order every cycle (the agenda view), `breakpoint` asks before each firing
+/// which rule is next and compares it with a set breakpoint (one that never matches: the cost
+/// every cycle pays while a breakpoint is set).
+fn bench_debugging(c: &mut Criterion) {
+    let text = recorder_rules(10_000);
+    let loaded = load(&[("recorder.rules", &text)]);
+    assert!(loaded.diagnostics.is_empty());
+    let mut e = Engine::new(&loaded.rules, &recorder_frames());
+    e.set_operation("put", "p0", "f0");
+    let states = [
+        (pos(&mut e, "pre", "p0"), "open"),
+        (pos(&mut e, "grip", "p0"), "closed"),
+    ];
+    let mut k = 0usize;
+    let mut listed = 0usize;
+    c.bench_function("cycle_10000_rules_agenda_view", |b| {
+        b.iter(|| {
+            k += 1;
+            let (p, g) = &states[k % 2];
+            e.set_state("robot", "at", p.clone());
+            let g = e.sym(g);
+            e.set_state("gripper", "state", g);
+            let view = e.activations();
+            listed = listed.max(view.len());
+            let f = e.fire_next_of(&[RuleKind::Action]).ok().flatten();
+            assert_eq!(f.map(|f| f.rule), f_rule(&view));
+            view.len()
+        })
+    });
+    eprintln!("agenda view: up to {listed} activations listed per cycle");
+    let breakpoint = "r9999";
+    c.bench_function("cycle_10000_rules_breakpoint", |b| {
+        b.iter(|| {
+            k += 1;
+            let (p, g) = &states[k % 2];
+            e.set_state("robot", "at", p.clone());
+            let g = e.sym(g);
+            e.set_state("gripper", "state", g);
+            let next = e.next_rule_of_except(&[RuleKind::Action], &|_| false);
+            let stop = next.is_some_and(|r| e.rule_name(r) == breakpoint);
+            assert!(!stop);
+            e.fire_next_of(&[RuleKind::Action]).ok().flatten()
+        })
+    });
+}
+
+/// The first action activation of a view: what `fire_next_of(&[Action])` fires.
+fn f_rule(view: &[wismo_knowledge::Activation]) -> Option<usize> {
+    view.iter().find(|a| a.kind == RuleKind::Action).map(|a| a.rule)
+}
+
+/// What a reload does per rule set: parse, resolve and compile the rules against the frames.
+fn bench_reload(c: &mut Criterion) {
+    let text = recorder_rules(10_000);
+    let mut group = c.benchmark_group("reload");
+    group.sample_size(10);
+    group.bench_function("10000_rules", |b| {
+        b.iter(|| {
+            let loaded = load(&[("recorder.rules", &text)]);
+            assert!(loaded.diagnostics.is_empty());
+            Engine::new(&loaded.rules, &recorder_frames()).rule_count()
+        })
+    });
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rules");
+    let mut files: Vec<(String, String)> = ["handling", "operators"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).into_iter().flatten())
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "rules"))
+        .filter_map(|p| Some((p.display().to_string(), std::fs::read_to_string(&p).ok()?)))
+        .collect();
+    files.sort();
+    let sources: Vec<(&str, &str)> = files.iter().map(|(n, t)| (n.as_str(), t.as_str())).collect();
+    group.bench_function("shipped", |b| {
+        b.iter(|| {
+            let loaded = load(&sources);
+            assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
+            Engine::new(&loaded.rules, &recorder_frames()).rule_count()
+        })
+    });
+    group.finish();
+}
+
 fn bench_manners(c: &mut Criterion) {
     let dir = std::env::var("WISMO_CLIPS_FACTS")
         .unwrap_or_else(|_| "/work/shared/benchmarks/clips-facts".into());
@@ -128,5 +214,5 @@ fn bench_manners(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_cycle, bench_manners);
+criterion_group!(benches, bench_cycle, bench_debugging, bench_reload, bench_manners);
 criterion_main!(benches);

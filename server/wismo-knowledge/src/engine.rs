@@ -473,6 +473,9 @@ pub struct Engine {
     /// top. Activations whose token died stay until popped (checked by generation).
     agenda: BTreeMap<AgendaKey, Vec<(u32, u32)>>,
     agenda_live: usize,
+    /// Entries pushed onto the agenda since it was last compacted (dead ones stay in their
+    /// stack until popped; see [`Engine::compact_agenda`]).
+    agenda_pushed: usize,
     seq: u64,
     fired: u64,
 }
@@ -601,6 +604,7 @@ impl Engine {
             free: Vec::new(),
             agenda: BTreeMap::new(),
             agenda_live: 0,
+            agenda_pushed: 0,
             seq: 0,
             fired: 0,
         };
@@ -831,6 +835,7 @@ impl Engine {
         self.free.clear();
         self.agenda.clear();
         self.agenda_live = 0;
+        self.agenda_pushed = 0;
         self.seq = 0;
         self.fired = 0;
         self.rule_roots.clear();
@@ -1075,7 +1080,11 @@ impl Engine {
         let generation = self.tokens[tok as usize].generation;
         self.agenda.entry(key).or_default().push((tok, generation));
         self.agenda_live += 1;
+        self.agenda_pushed += 1;
         self.tokens[tok as usize].activation = true;
+        if self.agenda_pushed >= 2 * self.agenda_live + 1024 {
+            self.compact_agenda();
+        }
     }
 
     /// Passes a new token produced by `node` on: to the agenda or to the next node.
@@ -1654,6 +1663,22 @@ impl Engine {
     /// Number of activations on the agenda.
     pub fn agenda_len(&self) -> usize {
         self.agenda_live
+    }
+
+    /// Drops the dead entries of the agenda (activations whose token died or fired). The
+    /// phases of the cycle fire past dead entries without popping them, so without this the
+    /// stacks grow with every retraction and every reader of the whole agenda (the agenda
+    /// view) pays for them. Keeps the order of the live ones; amortised O(1) per activation.
+    fn compact_agenda(&mut self) {
+        let tokens = &self.tokens;
+        for stack in self.agenda.values_mut() {
+            stack.retain(|e| {
+                let t = &tokens[e.0 as usize];
+                t.generation == e.1 && t.alive && t.activation
+            });
+        }
+        self.agenda.retain(|_, stack| !stack.is_empty());
+        self.agenda_pushed = self.agenda_live;
     }
 
     fn is_activation(&self, entry: &(u32, u32)) -> bool {
