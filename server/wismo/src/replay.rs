@@ -160,6 +160,9 @@ pub fn replay(
         crate::session::log_event(s.session().cell(), e);
     }
     crate::session::log_lines(s.session().cell());
+    // The replay's events are logged once it has run, so they carry its end time; the state
+    // is logged once too, as it stands at the end (a live recording has every change).
+    crate::session::log_state(s.session().cell(), &s.session().state());
     Ok(s)
 }
 
