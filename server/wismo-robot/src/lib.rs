@@ -41,21 +41,21 @@
 pub mod math;
 
 mod chain;
-mod ik;
 mod mesh;
 mod mesh_cover;
 mod robot;
-mod urdf;
 mod world;
 
 pub use chain::{LinkChain, RigidMat};
-pub use ik::{ArmGeometry, Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state};
-pub use math::{Cyl, Iso3, Point3, Rot3, Vec3};
+pub use math::{Cyl, Iso3, Point3, Rot3, Shape, Vec3};
 pub use mesh::{
     CoverBox, ExactKind, MAX_MESH_BYTES, MAX_MESH_TRIANGLES, Mesh, MeshError, MeshFormat,
     MeshOptions, OpenMesh, SharedMesh, binary_stl, sphere_triangles, torus_triangles,
 };
-pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError, Shape};
+pub use robot::ik::{
+    ArmGeometry, Elbow, IkError, KinematicState, Shoulder, Wrist, kinematic_state,
+};
+pub use robot::{Collider, Gripper, Joint, Joints, Link, PlacedShape, Robot, RobotError};
 
 pub use world::{
     Class, Container, Geometry, Layout, Object, Operation, PENETRATION_TOLERANCE_M, Plan,

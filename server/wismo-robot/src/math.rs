@@ -152,8 +152,7 @@ pub fn quat_xyzw(q: &Rot3) -> [f64; 4] {
 /// Converts a shape of ours into parry's, with the pose of the parry shape in the shape's frame.
 ///
 /// Our capsules and cylinders have their axis along local z; parry's along y, hence the rotation.
-pub(crate) fn parry_shape(shape: &crate::Shape) -> (Iso3, SharedShape) {
-    use crate::Shape;
+pub(crate) fn parry_shape(shape: &Shape) -> (Iso3, SharedShape) {
     let y_to_z = Iso3::from_parts(
         na::Translation3::identity(),
         Rot3::from_axis_angle(&Vec3::x_axis(), std::f64::consts::FRAC_PI_2),
@@ -202,6 +201,77 @@ mod tests {
         for k in -20..20 {
             let a = wrap_angle(k as f64 * 0.9);
             assert!(a > -std::f64::consts::PI - 1e-12 && a <= std::f64::consts::PI + 1e-12);
+        }
+    }
+}
+
+/// A collision primitive in its own frame. Capsules and cylinders have their axis along local z
+/// and are centred on the origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// A capsule: a segment of length `2 * half_length_m` along z, swept by a ball.
+    Capsule {
+        /// Radius of the swept ball, metres.
+        radius_m: f64,
+        /// Half the length of the core segment, metres.
+        half_length_m: f64,
+    },
+    /// A solid cylinder along z.
+    Cylinder {
+        /// Radius, metres.
+        radius_m: f64,
+        /// Half the height, metres.
+        half_length_m: f64,
+    },
+    /// A box centred on the origin.
+    Box {
+        /// Half the edge lengths, metres.
+        half_extents_m: Vec3,
+    },
+    /// A ball.
+    Sphere {
+        /// Radius, metres.
+        radius_m: f64,
+    },
+}
+
+impl Shape {
+    /// The parry shape, with the pose of the parry shape in this shape's frame.
+    pub fn to_parry(&self) -> (Iso3, parry3d_f64::shape::SharedShape) {
+        parry_shape(self)
+    }
+
+    /// Whether every size is positive (a capsule's length may be zero) and a usable length
+    /// ([`is_length`]).
+    pub fn is_valid(&self) -> bool {
+        let ok = |v: f64| is_length(v) && v > 0.0;
+        match *self {
+            Shape::Capsule {
+                radius_m,
+                half_length_m,
+            } => ok(radius_m) && is_length(half_length_m) && half_length_m >= 0.0,
+            Shape::Cylinder {
+                radius_m,
+                half_length_m,
+            } => ok(radius_m) && ok(half_length_m),
+            Shape::Box { half_extents_m } => half_extents_m.iter().all(|v| ok(*v)),
+            Shape::Sphere { radius_m } => ok(radius_m),
+        }
+    }
+
+    /// The radius of the smallest ball about the shape's origin that contains the shape.
+    pub fn bounding_radius_m(&self) -> f64 {
+        match *self {
+            Shape::Capsule {
+                radius_m,
+                half_length_m,
+            } => radius_m + half_length_m,
+            Shape::Cylinder {
+                radius_m,
+                half_length_m,
+            } => radius_m.hypot(half_length_m),
+            Shape::Box { half_extents_m } => half_extents_m.norm(),
+            Shape::Sphere { radius_m } => radius_m,
         }
     }
 }

@@ -5,84 +5,16 @@ use std::path::{Path, PathBuf};
 
 use parry3d_f64::query;
 
-use crate::ik::ArmGeometry;
-use crate::math::{Iso3, Point3, Vec3, rot_axis};
-use crate::urdf::{RobotModel, UrdfJointKind};
-use crate::{IkError, KinematicState};
+use crate::math::{Iso3, Point3, Shape, Vec3, rot_axis};
+
+pub(crate) mod ik;
+mod urdf;
+
+use ik::{ArmGeometry, IkError, KinematicState};
+use urdf::{RobotModel, UrdfJointKind};
 
 /// Joint values of the six arm axes, radians.
 pub type Joints = [f64; 6];
-
-/// A collision primitive in its own frame. Capsules and cylinders have their axis along local z
-/// and are centred on the origin.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Shape {
-    /// A capsule: a segment of length `2 * half_length_m` along z, swept by a ball.
-    Capsule {
-        /// Radius of the swept ball, metres.
-        radius_m: f64,
-        /// Half the length of the core segment, metres.
-        half_length_m: f64,
-    },
-    /// A solid cylinder along z.
-    Cylinder {
-        /// Radius, metres.
-        radius_m: f64,
-        /// Half the height, metres.
-        half_length_m: f64,
-    },
-    /// A box centred on the origin.
-    Box {
-        /// Half the edge lengths, metres.
-        half_extents_m: Vec3,
-    },
-    /// A ball.
-    Sphere {
-        /// Radius, metres.
-        radius_m: f64,
-    },
-}
-
-impl Shape {
-    /// The parry shape, with the pose of the parry shape in this shape's frame.
-    pub fn to_parry(&self) -> (Iso3, parry3d_f64::shape::SharedShape) {
-        crate::math::parry_shape(self)
-    }
-
-    /// Whether every size is positive (a capsule's length may be zero) and a usable length
-    /// ([`crate::math::is_length`]).
-    pub fn is_valid(&self) -> bool {
-        let ok = |v: f64| crate::math::is_length(v) && v > 0.0;
-        match *self {
-            Shape::Capsule {
-                radius_m,
-                half_length_m,
-            } => ok(radius_m) && crate::math::is_length(half_length_m) && half_length_m >= 0.0,
-            Shape::Cylinder {
-                radius_m,
-                half_length_m,
-            } => ok(radius_m) && ok(half_length_m),
-            Shape::Box { half_extents_m } => half_extents_m.iter().all(|v| ok(*v)),
-            Shape::Sphere { radius_m } => ok(radius_m),
-        }
-    }
-
-    /// The radius of the smallest ball about the shape's origin that contains the shape.
-    pub fn bounding_radius_m(&self) -> f64 {
-        match *self {
-            Shape::Capsule {
-                radius_m,
-                half_length_m,
-            } => radius_m + half_length_m,
-            Shape::Cylinder {
-                radius_m,
-                half_length_m,
-            } => radius_m.hypot(half_length_m),
-            Shape::Box { half_extents_m } => half_extents_m.norm(),
-            Shape::Sphere { radius_m } => radius_m,
-        }
-    }
-}
 
 /// A collision primitive attached to a link.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -221,7 +153,7 @@ pub struct Robot {
 impl Robot {
     /// Loads a robot from a URDF file (and its optional `.joint_limits.json` side file).
     pub fn from_urdf_file(path: &Path) -> Result<Robot, RobotError> {
-        let model = crate::urdf::read_file(path)?;
+        let model = urdf::read_file(path)?;
         let limits_path = path.with_extension("joint_limits.json");
         let accelerations = if limits_path.exists() {
             let text = std::fs::read_to_string(&limits_path).map_err(|e| RobotError::Io {
@@ -246,7 +178,7 @@ impl Robot {
         path: &Path,
         max_acceleration_rad_s2: &BTreeMap<String, f64>,
     ) -> Result<Robot, RobotError> {
-        let model = crate::urdf::read_str(text, path)?;
+        let model = urdf::read_str(text, path)?;
         Robot::assemble(model, path, max_acceleration_rad_s2)
     }
 
@@ -578,7 +510,7 @@ impl Robot {
             return Err(IkError::NonFinite);
         }
         let phi = wrist_in_world.y.atan2(wrist_in_world.x);
-        crate::ik::solve_numeric(self, wrist_in_world, &crate::math::hand_down(phi), state)
+        ik::solve_numeric(self, wrist_in_world, &crate::math::hand_down(phi), state)
     }
 
     /// Forward kinematics: `world_from_link` for every link, in [`Robot::links`] order.
@@ -723,7 +655,7 @@ impl Robot {
         }
         match &self.closed_form {
             Ok(cf) => cf.solve(self, wrist, world_from_tool_rot, state),
-            Err(_) => crate::ik::solve_numeric(self, wrist, world_from_tool_rot, state),
+            Err(_) => ik::solve_numeric(self, wrist, world_from_tool_rot, state),
         }
     }
 

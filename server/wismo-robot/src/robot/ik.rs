@@ -7,8 +7,8 @@
 //! zero configuration, `R(q) = Rot(a1,q1)…Rot(a6,q6)·R(0)`, independent of how the URDF happens
 //! to orient its link frames.
 
+use super::{Joints, Robot};
 use crate::math::{Mat3, Point3, Rot3, Vec3, rot_y, rot_z, wrap_angle};
-use crate::{Joints, Robot};
 
 /// Which side of J1's axis the wrist centre is on.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]

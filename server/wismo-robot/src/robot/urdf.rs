@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use crate::math::{Iso3, Vec3, iso_from_xyz_rpy};
-use crate::{Collider, RobotError, Shape};
+use super::{Collider, RobotError};
+use crate::math::{Iso3, Shape, Vec3, iso_from_xyz_rpy};
 
 /// A joint as the URDF states it, before the robot is assembled.
 #[derive(Clone, Debug)]
