@@ -9,6 +9,7 @@
 //! the true distance from above; the exact check only uses them to decide which samples to
 //! look at again, and verifies what they promise.
 
+use parry3d_f64::query;
 use parry3d_f64::shape::{ShapeType, SharedShape};
 use wide::f64x4;
 use wismo_robot::{Iso3, LinkChain, Point3, RigidMat, Robot, Shape};
@@ -726,270 +727,30 @@ impl ObstacleBound {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use nalgebra::Vector3;
-
-    fn shapes() -> [Shape; 8] {
-        [
-            Shape::Capsule {
-                radius_m: 0.05,
-                half_length_m: 0.3,
-            },
-            Shape::Capsule {
-                radius_m: 0.09,
-                half_length_m: 0.0,
-            },
-            Shape::Cylinder {
-                radius_m: 0.2,
-                half_length_m: 0.02,
-            },
-            Shape::Cylinder {
-                radius_m: 0.05,
-                half_length_m: 0.4,
-            },
-            Shape::Box {
-                half_extents_m: Vector3::new(0.3, 0.05, 0.1),
-            },
-            Shape::Box {
-                half_extents_m: Vector3::new(0.03, 0.08, 0.025),
-            },
-            Shape::Box {
-                half_extents_m: Vector3::new(0.015, 0.01, 0.05),
-            },
-            Shape::Sphere { radius_m: 0.1 },
-        ]
-    }
-
-    /// Every point of a primitive lies inside one of its balls, and every inner ball lies inside
-    /// the primitive.
-    #[test]
-    fn ball_covers_hold_their_shapes_and_inner_balls_lie_inside() {
-        for shape in shapes() {
-            let balls = cover(&shape);
-            assert!(balls.len() <= MAX_BALLS, "{shape:?}: {} balls", balls.len());
-            let (from_parry, parry) = shape.to_parry();
-            let aabb = parry.compute_aabb(&from_parry);
-            let n = 24;
-            for i in 0..=n {
-                for j in 0..=n {
-                    for k in 0..=n {
-                        let t = |a: f64, b: f64, s: usize| a + (b - a) * s as f64 / n as f64;
-                        let p = Point3::new(
-                            t(aabb.mins.x, aabb.maxs.x, i),
-                            t(aabb.mins.y, aabb.maxs.y, j),
-                            t(aabb.mins.z, aabb.maxs.z, k),
-                        );
-                        if parry.contains_point(&from_parry, &p) {
-                            assert!(
-                                balls
-                                    .iter()
-                                    .any(|b| (p - b.centre).norm() <= b.outer_m + 1e-12),
-                                "{shape:?}: {p} outside every ball"
-                            );
-                        }
-                        for b in &balls {
-                            if (p - b.centre).norm() < b.inner_m - 1e-12 {
-                                assert!(
-                                    parry.contains_point(&from_parry, &p),
-                                    "{shape:?}: {p} in an inner ball but outside the shape"
-                                );
-                            }
-                        }
-                    }
-                }
-            }
+/// The exact distance of two shapes (0 when they touch or overlap), metres: GJK on the support
+/// maps of convex shapes, parry's `query::distance` otherwise (an unsupported pair counts as
+/// touching). Not `query::distance` for convex pairs: for two cuboids it measures from a
+/// support point to its projection, which exceeds the true distance near parallel faces (a jaw
+/// resting flat on a table read millimetres away, and FCL found the contact).
+pub fn shape_distance(
+    pose1: &parry3d_f64::math::Isometry<f64>,
+    s1: &parry3d_f64::shape::SharedShape,
+    pose2: &parry3d_f64::math::Isometry<f64>,
+    s2: &parry3d_f64::shape::SharedShape,
+) -> f64 {
+    match (s1.as_support_map(), s2.as_support_map()) {
+        (Some(a), Some(b)) => {
+            query::details::distance_support_map_support_map(&pose1.inv_mul(pose2), a, b)
         }
-    }
-
-    /// The SIMD point distances equal parry's point queries on every supported shape.
-    #[test]
-    fn point_distances_equal_parrys() {
-        let pose = Iso3::new(Vector3::new(0.4, -0.2, 0.9), Vector3::new(0.3, -1.1, 0.5));
-        let obstacles = [
-            SharedShape::cuboid(0.2, 0.1, 0.3),
-            SharedShape::cylinder(0.25, 0.1),
-            SharedShape::ball(0.15),
-            SharedShape::capsule_z(0.2, 0.05),
-        ];
-        let mut seed = 3u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for shape in &obstacles {
-            let ob = ObstacleBound::from_parts(&pose, shape);
-            assert!(ob.exact_points());
-            for _ in 0..2000 {
-                let p = Point3::new(
-                    0.4 + (rnd() - 0.5) * 1.2,
-                    -0.2 + (rnd() - 0.5) * 1.2,
-                    0.9 + (rnd() - 0.5) * 1.2,
-                );
-                let d = shape.distance_to_point(&pose, &p, true);
-                let four = Points4 {
-                    x: f64x4::splat(p.x),
-                    y: f64x4::splat(p.y),
-                    z: f64x4::splat(p.z),
-                };
-                let batch = ob.point_distances_sq(&four).to_array()[0].sqrt();
-                assert!((batch - d).abs() < 1e-12, "batch {batch} vs parry {d}");
-                assert!(
-                    (ob.point_distance(&p) - d).abs() < 1e-12,
-                    "{:?}: {} vs parry {d}",
-                    shape.shape_type(),
-                    ob.point_distance(&p)
-                );
-            }
-        }
+        _ => query::distance(pose1, s1.as_ref(), pose2, s2.as_ref()).unwrap_or(0.0),
     }
 }
 
 #[cfg(test)]
-mod bracket_tests {
-    use super::*;
-    use nalgebra::Vector3;
-
-    /// Every lower bound is below parry's distance and every upper bound above it (to parry's
-    /// tolerance), for each robot primitive against boxes, cylinders, balls and capsules in
-    /// random poses, near and far.
-    #[test]
-    fn bounds_bracket_parrys_distance() {
-        let mut seed = 11u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let shapes = [
-            Shape::Capsule {
-                radius_m: 0.09,
-                half_length_m: 0.25,
-            },
-            Shape::Cylinder {
-                radius_m: 0.16,
-                half_length_m: 0.17,
-            },
-            Shape::Box {
-                half_extents_m: Vector3::new(0.03, 0.08, 0.025),
-            },
-            Shape::Box {
-                half_extents_m: Vector3::new(0.015, 0.01, 0.05),
-            },
-            Shape::Sphere { radius_m: 0.07 },
-        ];
-        let obstacles = [
-            SharedShape::cuboid(0.3, 0.6, 0.36),
-            SharedShape::cuboid(0.02, 0.2, 0.05),
-            SharedShape::cylinder(0.27, 0.04),
-            SharedShape::ball(0.1),
-            SharedShape::capsule_z(0.2, 0.05),
-        ];
-        let (mut upper_tight, mut checked) = (0, 0);
-        for _ in 0..3000 {
-            let r: [f64; 6] = std::array::from_fn(|_| (rnd() - 0.5) * 7.0);
-            let o_pose = Iso3::new(Vector3::zeros(), Vector3::new(r[0], r[1], r[2]));
-            let spread = if rnd() < 0.5 { 0.5 } else { 1.6 };
-            let s_pose = Iso3::new(
-                Vector3::new(
-                    (rnd() - 0.5) * spread,
-                    (rnd() - 0.5) * spread,
-                    (rnd() - 0.5) * spread,
-                ),
-                Vector3::new(r[3], r[4], r[5]),
-            );
-            // Half the cases axis-aligned with the obstacle, as a jaw above a table is.
-            let s_pose = if rnd() < 0.5 {
-                Iso3::from_parts(s_pose.translation, o_pose.rotation)
-            } else {
-                s_pose
-            };
-            let shape = shapes[(rnd() * shapes.len() as f64) as usize % shapes.len()];
-            let o = &obstacles[(rnd() * obstacles.len() as f64) as usize % obstacles.len()];
-            let ob = ObstacleBound::from_parts(&o_pose, o);
-            let (from_parry, parry) = shape.to_parry();
-            let d = crate::exact::shape_distance(&(s_pose * from_parry), &parry, &o_pose, o);
-            let balls = BallBatches::new(&cover(&shape), &Iso3::identity());
-            let m = RigidMat::from_iso(&s_pose);
-            let centres: Vec<Points4> = balls.centres.iter().map(|c| c.transformed(&m)).collect();
-            let (lower, upper) = ob.cover_bounds(&centres, &balls);
-            assert!(lower <= d, "{shape:?}: cover lower {lower} above parry {d}");
-            assert!(
-                upper * (1.0 + UPPER_REL) + UPPER_ABS_M >= d,
-                "{shape:?} / {:?}: cover upper {upper} below parry {d}",
-                o.shape_type()
-            );
-            if let Some((l, u)) = ob.axis_bounds_world(&shape, &m) {
-                checked += 1;
-                assert!(l <= d, "{shape:?}: box lower {l} above parry {d}");
-                assert!(
-                    u * (1.0 + UPPER_REL) + UPPER_ABS_M >= d,
-                    "{shape:?}: box upper {u} below parry {d}"
-                );
-                if d > 0.0 && u - l < 1e-5 {
-                    upper_tight += 1;
-                }
-            }
-        }
-        assert!(
-            checked > 500 && upper_tight > 50,
-            "{checked} box cases, {upper_tight} tight"
-        );
-    }
-}
+mod tests;
 
 #[cfg(test)]
-mod lever_tests {
-    use super::*;
-    use wismo_robot::Joints;
+mod bracket_tests;
 
-    #[test]
-    fn levers_bound_the_motion_of_every_primitive() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../worlds/robots/manutec_r3.urdf");
-        let robot = Robot::from_urdf_file(&path).unwrap();
-        for width in [0.0, robot.gripper().max_width_m] {
-            let rb = RobotBounds::new(&robot, width);
-            let mut seed = 1u64;
-            let mut rnd = || {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (seed >> 11) as f64 / (1u64 << 53) as f64
-            };
-            for _ in 0..2000 {
-                let qa: Joints = std::array::from_fn(|_| (rnd() - 0.5) * 6.0);
-                let qb: Joints = std::array::from_fn(|j| qa[j] + (rnd() - 0.5) * 0.4);
-                let (pa, pb) = (robot.link_poses(&qa, width), robot.link_poses(&qb, width));
-                for cb in &rb.colliders {
-                    let bound: f64 = (0..6).map(|j| (qb[j] - qa[j]).abs() * cb.lever_m[j]).sum();
-                    let shape = robot.links()[cb.link]
-                        .colliders
-                        .iter()
-                        .find(|c| c.link_from_shape == cb.link_from_shape)
-                        .unwrap()
-                        .shape;
-                    for b in cover(&shape) {
-                        for d in [-1.0, 1.0] {
-                            // Points of the primitive: the inner balls lie inside it.
-                            let p = b.centre + nalgebra::Vector3::new(d * b.inner_m, 0.0, 0.0);
-                            let a = pa[cb.link] * cb.link_from_shape * p;
-                            let b = pb[cb.link] * cb.link_from_shape * p;
-                            assert!(
-                                (a - b).norm() <= bound + 1e-9,
-                                "link {}: moved {} > bound {bound}, levers {:?}",
-                                robot.links()[cb.link].name,
-                                (a - b).norm(),
-                                cb.lever_m
-                            );
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
+#[cfg(test)]
+mod lever_tests;

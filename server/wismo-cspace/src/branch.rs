@@ -11,7 +11,8 @@ use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
 use wismo_robot::{Iso3, Joints, KinematicState, Robot};
 
-use crate::exact::{ExactHit, ExactReport, shape_distance};
+use crate::bounds::shape_distance;
+use crate::exact::{ExactHit, ExactReport};
 use crate::motion::{JointTrajectory, time_segment};
 use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;

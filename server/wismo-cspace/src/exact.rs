@@ -32,35 +32,17 @@
 //! exact values are the reference's to the bit; the fast kinematics only feed bounds, whose
 //! margin covers their rounding.
 
-use parry3d_f64::query;
 use wismo_robot::{Iso3, Joints, Robot};
 
-use crate::bounds::{BOUND_MARGIN_M, ObstacleBound, RobotBounds, UPPER_ABS_M, UPPER_REL};
+use crate::bounds::{
+    BOUND_MARGIN_M, ObstacleBound, RobotBounds, UPPER_ABS_M, UPPER_REL, shape_distance,
+};
 use crate::motion::JointTrajectory;
 use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;
 
 /// The sampler's bound on any arm point's distance from any joint axis, metres (its step rule).
 pub(crate) const LEVER_M: f64 = 2.5;
-
-/// The exact distance of two shapes (0 when they touch or overlap), metres: GJK on the support
-/// maps of convex shapes, parry's `query::distance` otherwise (an unsupported pair counts as
-/// touching). Not `query::distance` for convex pairs: for two cuboids it measures from a
-/// support point to its projection, which exceeds the true distance near parallel faces (a jaw
-/// resting flat on a table read millimetres away, and FCL found the contact).
-pub fn shape_distance(
-    pose1: &parry3d_f64::math::Isometry<f64>,
-    s1: &parry3d_f64::shape::SharedShape,
-    pose2: &parry3d_f64::math::Isometry<f64>,
-    s2: &parry3d_f64::shape::SharedShape,
-) -> f64 {
-    match (s1.as_support_map(), s2.as_support_map()) {
-        (Some(a), Some(b)) => {
-            query::details::distance_support_map_support_map(&pose1.inv_mul(pose2), a, b)
-        }
-        _ => query::distance(pose1, s1.as_ref(), pose2, s2.as_ref()).unwrap_or(0.0),
-    }
-}
 
 /// One contact found by the exact check.
 #[derive(Clone, Debug, PartialEq)]

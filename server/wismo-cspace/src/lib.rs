@@ -90,14 +90,14 @@ mod table;
 
 pub use arm::{ArmModel, AxialCapsule, HandBody, JointMap, StaticReason, YAW_BAND_RAD};
 pub use attempt::{PlanAttempt, Refusal};
-pub use bounds::{ObstacleBound, ball_cover, shape_distance_lower_bound};
+pub use bounds::{ObstacleBound, ball_cover, shape_distance, shape_distance_lower_bound};
 pub use branch::{
     BranchChange, ConfigurationClearance, check_free_motion, configuration_clearance, joint_motion,
 };
 pub use escape::{END_ZONE_M, End, EndMotion, MAX_END_MOTION_M};
 pub use exact::{
     ExactHit, ExactReport, ExactStats, exact_check, exact_check_reference,
-    exact_check_reference_samples, exact_check_with_stats, shape_distance,
+    exact_check_reference_samples, exact_check_with_stats,
 };
 pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
 pub use map::CSpaceMap;
