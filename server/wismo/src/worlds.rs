@@ -24,6 +24,10 @@ use wismo_robot::{Problem, World, WorldError};
 
 use crate::error::AppError;
 
+mod history;
+
+use history::*;
+
 /// Changes kept for [`WorldStore::undo`], per world.
 pub const UNDO_DEPTH: usize = 20;
 
@@ -260,13 +264,15 @@ impl WorldStore {
         }
     }
 
-    fn lock_uploads(&self) -> std::sync::MutexGuard<'_, Vec<((String, String), PartUpload)>> {
+    pub(super) fn lock_uploads(
+        &self,
+    ) -> std::sync::MutexGuard<'_, Vec<((String, String), PartUpload)>> {
         // Whole values are replaced under the lock; a poisoned one still holds consistent data.
         self.uploads.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Records how the upload of `file` to `name` goes.
-    fn set_upload(&self, name: &str, file: &str, upload: PartUpload) {
+    pub(super) fn set_upload(&self, name: &str, file: &str, upload: PartUpload) {
         let key = (name.to_owned(), file.to_owned());
         let mut uploads = self.lock_uploads();
         uploads.retain(|(k, _)| *k != key);
@@ -311,7 +317,7 @@ impl WorldStore {
         out
     }
 
-    fn folders(&self) -> Vec<(WorldSource, &Path)> {
+    pub(super) fn folders(&self) -> Vec<(WorldSource, &Path)> {
         let mut out = vec![(WorldSource::Shipped, self.shipped.as_path())];
         if let Some(u) = &self.user {
             out.push((WorldSource::User, u.as_path()));
@@ -319,7 +325,7 @@ impl WorldStore {
         out
     }
 
-    fn read_in(
+    pub(super) fn read_in(
         &self,
         source: WorldSource,
         dir: &Path,
@@ -356,7 +362,7 @@ impl WorldStore {
         Err(self.not_found(name))
     }
 
-    fn not_found(&self, name: &str) -> WorldsError {
+    pub(super) fn not_found(&self, name: &str) -> WorldsError {
         let known: Vec<String> = self.list().into_iter().map(|w| w.name).collect();
         WorldsError::NotFound(format!(
             "no world named `{name}`; known worlds: {}",
@@ -434,7 +440,7 @@ impl WorldStore {
 
     /// An empty cell (no classes but `object`, no objects, the robot at its zero pose) for the
     /// shipped robot `robot`.
-    fn empty_document(&self, robot: &str) -> Result<Value, WorldsError> {
+    pub(super) fn empty_document(&self, robot: &str) -> Result<Value, WorldsError> {
         let file = if robot.ends_with(".urdf") {
             robot.to_owned()
         } else {
@@ -615,7 +621,12 @@ impl WorldStore {
     }
 
     /// Makes `to` the editor of `name` if `operator` may: nobody or `operator` holds it now.
-    fn set_editor(&self, name: &str, operator: &str, to: Option<&str>) -> Result<(), WorldsError> {
+    pub(super) fn set_editor(
+        &self,
+        name: &str,
+        operator: &str,
+        to: Option<&str>,
+    ) -> Result<(), WorldsError> {
         let mut editors = self.editors.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some(c) = editors.get(name).filter(|c| *c != operator) {
             return Err(WorldsError::NotEditor {
@@ -642,54 +653,6 @@ impl WorldStore {
         }
     }
 
-    /// Puts back the document before the last change still kept.
-    pub fn undo(&self, name: &str, by: Option<&str>) -> Result<StoredWorld, WorldsError> {
-        let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
-        let stored = self.writable(name)?;
-        self.check_editor(name, by)?;
-        let dir = stored.dir();
-        let kept = kept_versions(&dir.join("history"));
-        let Some((seq, file)) = kept.last().cloned() else {
-            return Err(WorldsError::NothingToUndo(format!(
-                "world `{name}`: no change left to undo (the last {UNDO_DEPTH} are kept)"
-            )));
-        };
-        let old = std::fs::read(&file)
-            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", file.display()))?;
-        write_atomic(&stored.file, &old)?;
-        std::fs::remove_file(&file)
-            .map_err(|e| anyhow::anyhow!("cannot remove {}: {e}", file.display()))?;
-        append_log(&dir, stored.changes + 1, &format!("undo of {seq}"), false)?;
-        // The document put back was accepted once; its warnings are the loader's now.
-        let warnings = World::load(&stored.file)
-            .map(|w| w.warnings().to_vec())
-            .unwrap_or_default();
-        Ok(StoredWorld {
-            warnings,
-            ..self.read(name)?
-        })
-    }
-
-    /// The changes of the user's world `name`, oldest first.
-    pub fn history(&self, name: &str) -> Result<Vec<WorldChange>, WorldsError> {
-        let stored = self.read(name)?;
-        if stored.source == WorldSource::Shipped {
-            return Ok(Vec::new());
-        }
-        let dir = stored.dir();
-        let kept: Vec<u64> = kept_versions(&dir.join("history"))
-            .into_iter()
-            .map(|(s, _)| s)
-            .collect();
-        Ok(read_log(&dir)
-            .into_iter()
-            .map(|mut c| {
-                c.undoable = kept.contains(&c.seq);
-                c
-            })
-            .collect())
-    }
-
     /// Deletes the user's world `name` (its folder).
     pub fn delete(&self, name: &str, by: Option<&str>) -> Result<(), WorldsError> {
         let _guard = self.write.lock().unwrap_or_else(PoisonError::into_inner);
@@ -705,7 +668,7 @@ impl WorldStore {
         Ok(())
     }
 
-    fn writable(&self, name: &str) -> Result<StoredWorld, WorldsError> {
+    pub(super) fn writable(&self, name: &str) -> Result<StoredWorld, WorldsError> {
         let stored = self.read(name)?;
         if stored.source == WorldSource::Shipped {
             return Err(WorldsError::ReadOnly(format!(
@@ -719,7 +682,7 @@ impl WorldStore {
     /// Checks `document` with the world loader as the file `dir/world.json`, after making the
     /// shipped robot it names available beside the user's worlds; the text to store and the
     /// loader's warnings. Problems and warnings name their JSON path with `prefix` before it.
-    fn validate(
+    pub(super) fn validate(
         &self,
         dir: &Path,
         document: &Value,
@@ -757,7 +720,7 @@ impl WorldStore {
 
     /// Copies the shipped robot that `document`'s `robot.urdf` names (`../robots/<file>`) into
     /// `user/robots/`, with its joint-limits file, unless a file of that name is there.
-    fn provide_robot(&self, user: &Path, document: &Value) {
+    pub(super) fn provide_robot(&self, user: &Path, document: &Value) {
         let Some(file) = document["robot"]["urdf"]
             .as_str()
             .and_then(|u| u.strip_prefix("../robots/"))
@@ -826,165 +789,5 @@ fn invalid(e: &WorldError, prefix: &str) -> WorldsError {
     }
 }
 
-/// Copies the files of folder `from` into `to` (one level: parts are files).
-fn copy_dir(from: &Path, to: &Path) -> Result<(), WorldsError> {
-    std::fs::create_dir_all(to)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", to.display()))?;
-    for entry in std::fs::read_dir(from)
-        .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", from.display()))?
-        .flatten()
-    {
-        let path = entry.path();
-        if path.is_file() {
-            let bytes = std::fs::read(&path)
-                .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
-            write_atomic(&to.join(entry.file_name()), &bytes)?;
-        }
-    }
-    Ok(())
-}
-
-/// Writes `bytes` to `file` atomically: a temporary file beside it, synced, renamed over it,
-/// the folder synced.
-pub fn write_atomic(file: &Path, bytes: &[u8]) -> Result<(), WorldsError> {
-    let dir = file.parent().unwrap_or(Path::new("."));
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        file.file_name().and_then(|n| n.to_str()).unwrap_or("file"),
-        std::process::id()
-    ));
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, file)?;
-        std::fs::File::open(dir)?.sync_all()
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        WorldsError::Io(anyhow::anyhow!("cannot write {}: {e}", file.display()))
-    })
-}
-
-fn append_log(dir: &Path, seq: u64, change: &str, undoable: bool) -> Result<(), WorldsError> {
-    let entry = WorldChange {
-        seq,
-        unix_time_s: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs()),
-        change: change.to_owned(),
-        undoable,
-    };
-    let line = serde_json::to_string(&entry).map_err(|e| anyhow::anyhow!("{e}"))? + "\n";
-    let file = dir.join("history").join("log.jsonl");
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&file)
-        .map_err(|e| anyhow::anyhow!("cannot open {}: {e}", file.display()))?;
-    f.write_all(line.as_bytes())
-        .and_then(|()| f.sync_all())
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
-    Ok(())
-}
-
-/// The change log; a torn last line (a crash while appending) is left out.
-fn read_log(dir: &Path) -> Vec<WorldChange> {
-    std::fs::read_to_string(dir.join("history").join("log.jsonl"))
-        .unwrap_or_default()
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect()
-}
-
-/// The kept documents before changes: (change number, file), oldest first.
-fn kept_versions(history: &Path) -> Vec<(u64, PathBuf)> {
-    let mut out: Vec<(u64, PathBuf)> = std::fs::read_dir(history)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().to_str()?.to_owned();
-            let seq = name.strip_suffix(".json")?.parse().ok()?;
-            Some((seq, e.path()))
-        })
-        .collect();
-    out.sort();
-    out
-}
-
-fn prune_history(history: &Path) {
-    let kept = kept_versions(history);
-    if kept.len() > UNDO_DEPTH {
-        for (_, f) in &kept[..kept.len() - UNDO_DEPTH] {
-            let _ = std::fs::remove_file(f);
-        }
-    }
-}
-
 #[cfg(test)]
-mod tests {
-    #![allow(clippy::unwrap_used)]
-
-    use super::*;
-
-    fn store() -> (tempfile::TempDir, WorldStore) {
-        let dir = tempfile::tempdir().unwrap();
-        let shipped = crate::paths::project_root().join("worlds");
-        let store = WorldStore::new(shipped, Some(dir.path().to_path_buf()));
-        (dir, store)
-    }
-
-    #[test]
-    fn names_are_checked() {
-        for ok in ["a", "cell-2", "my_cell", "0lab"] {
-            assert!(check_name(ok).is_ok(), "{ok}");
-        }
-        for bad in ["", "-a", "A", "a/b", "..", "a b", &"x".repeat(65)] {
-            assert!(check_name(bad).is_err(), "{bad}");
-        }
-    }
-
-    #[test]
-    fn a_copy_is_edited_undone_and_a_bad_edit_leaves_it_byte_identical() {
-        let (_t, s) = store();
-        let w = s
-            .create("lab", NewWorld::CopyOf("space-lab".into()))
-            .unwrap();
-        assert_eq!(w.source, WorldSource::User);
-        assert_eq!(w.document["robot"]["urdf"], "../robots/manutec_r3.urdf");
-        let user = s.user_dir().unwrap().to_path_buf();
-        assert!(user.join("robots/manutec_r3.urdf").is_file());
-        let before = std::fs::read(&w.file).unwrap();
-        let e = s
-            .edit("lab", None, "bad", |d| {
-                d["objects"][2]["class"] = Value::String("no_such_class".into());
-                Ok(())
-            })
-            .unwrap_err();
-        let WorldsError::Invalid { field, reason } = e else {
-            panic!("{e}")
-        };
-        assert!(field.starts_with("objects[2]"), "{field}: {reason}");
-        assert_eq!(std::fs::read(&w.file).unwrap(), before);
-        let w2 = s
-            .edit("lab", None, "describe", |d| {
-                d["description"] = Value::String("mine".into());
-                Ok(())
-            })
-            .unwrap();
-        assert_eq!(w2.document["description"], "mine");
-        let w3 = s.undo("lab", None).unwrap();
-        assert_eq!(w3.document, w.document);
-        assert!(matches!(
-            s.undo("lab", None),
-            Err(WorldsError::NothingToUndo(_))
-        ));
-        assert!(matches!(
-            s.edit("space-lab", None, "x", |_| Ok(())),
-            Err(WorldsError::ReadOnly(_))
-        ));
-        let loaded = World::load(&w.file).unwrap();
-        assert_eq!(loaded.name(), "lab");
-    }
-}
+mod tests;
