@@ -12,7 +12,7 @@ use parry3d_f64::shape::SharedShape;
 use wismo_robot::{Iso3, Joints, KinematicState, Robot};
 
 use crate::bounds::shape_distance;
-use crate::exact::{ExactHit, ExactReport};
+use crate::exact::{ExactHit, ExactReport, walk_clearance};
 use crate::motion::{JointTrajectory, time_segment};
 use crate::obstacle::ExactObstacle;
 use crate::robot_arm::link_segments;
@@ -98,11 +98,7 @@ pub fn check_free_motion(
 ) -> ExactReport {
     let seg = link_segments(robot);
     let fixed = fixed_shapes(robot, gripper_width_m, obstacles, floor_z_m);
-    let mut hits = Vec::new();
-    let mut configurations = 0;
-    let mut min_clearance = f64::INFINITY;
-    let mut clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
-        configurations += 1;
+    let clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
         let mut best = f64::INFINITY;
         for p in robot.placed_shapes(q, gripper_width_m) {
             if seg[p.link] == 0 {
@@ -152,41 +148,12 @@ pub fn check_free_motion(
         }
         best
     };
-    let qs = &traj.q_rad;
-    let mut continuous = true;
-    if let Some(first) = qs.first() {
-        let mut d_prev = clearance(first, 0.0, &mut hits);
-        min_clearance = min_clearance.min(d_prev);
-        for i in 0..qs.len() - 1 {
-            let (qa, qb) = (qs[i], qs[i + 1]);
-            let total: f64 = (0..6).map(|j| (qb[j] - qa[j]).abs()).sum();
-            let mut s = 0.0;
-            while s < 1.0 {
-                // Self-contact has no distance here, so the step is also capped at max_move_m.
-                let room = d_prev.max(0.0).min(max_move_m).max(1e-4);
-                let ds = if total > 0.0 {
-                    (room / (LEVER_M * total)).max(1e-5)
-                } else {
-                    1.0
-                };
-                let s_next = (s + ds).min(1.0);
-                let q: Joints = std::array::from_fn(|j| qa[j] + s_next * (qb[j] - qa[j]));
-                let d = clearance(&q, i as f64 + s_next, &mut hits);
-                min_clearance = min_clearance.min(d);
-                if (s_next - s) * total * LEVER_M >= d_prev.max(0.0) + d.max(0.0) {
-                    continuous = false;
-                }
-                d_prev = d;
-                s = s_next;
-            }
-        }
-    }
-    ExactReport {
-        configurations,
-        hits,
-        min_clearance_m: min_clearance,
-        continuous,
-    }
+    let step = |d_prev: f64, total: f64| {
+        // Self-contact has no distance here, so the step is also capped at max_move_m.
+        let room = d_prev.max(0.0).min(max_move_m).max(1e-4);
+        (room / (LEVER_M * total)).max(1e-5)
+    };
+    walk_clearance(&traj.q_rad, LEVER_M, step, clearance)
 }
 
 /// A shape the moving arm must keep clear of: the floor, a pedestal link or an obstacle.

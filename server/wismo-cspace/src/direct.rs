@@ -24,12 +24,12 @@ use wismo_robot::math::wrap_angle;
 use wismo_robot::{Joints, KinematicState, Robot};
 
 use crate::escape::END_ZONE_M;
-use crate::grid::Cyl;
 use crate::lattice::{
     ExactWorld, Key, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point, neighbours, xyz_dist,
 };
 use crate::motion::JointTrajectory;
 use crate::obstacle::ExactObstacle;
+use wismo_robot::Cyl;
 
 /// The lattice's spacing, metres.
 const STEP_M: f64 = 0.025;

@@ -13,13 +13,14 @@ use wismo_robot::math::wrap_angle;
 use wismo_robot::{Joints, KinematicState, Point3, Robot};
 
 use crate::branch::{ConfigurationClearance, configuration_clearance};
-use crate::grid::{CCell, Cyl, GridSpec};
+use crate::grid::{CCell, GridSpec};
 use crate::lattice::{
     ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point,
     neighbours, tool_at, xyz_dist,
 };
 use crate::obstacle::ExactObstacle;
 use crate::plan::{Forbidden, GridView};
+use wismo_robot::Cyl;
 
 /// Which end of a motion.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -644,7 +644,7 @@ fn reference_walk(
 ) -> ExactReport {
     let seg = link_segments(robot);
     let lever_m = LEVER_M;
-    let mut clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
+    let clearance = |q: &Joints, at: f64, hits: &mut Vec<ExactHit>| -> f64 {
         on_sample(q);
         let mut best = f64::INFINITY;
         for p in robot.placed_shapes(q, gripper_width_m) {
@@ -667,31 +667,48 @@ fn reference_walk(
         }
         best
     };
+    let step = |d_prev: f64, total: f64| {
+        // Step so the displacement stays below the current clearance (or the cap).
+        let room = if d_prev > 0.0 { d_prev / lever_m } else { 1e-4 };
+        (room.min(max_step_rad) / total).max(1e-4)
+    };
+    walk_clearance(&traj.q_rad, lever_m, step, clearance)
+}
+
+/// Walks a joint trajectory segment by segment, linearly in joint space, calling `clearance`
+/// (which records hits and returns the least distance to anything, metres) at the start and
+/// after every step; `step(clearance_m, travel_rad)` is the next step as a fraction of a
+/// segment whose joints travel `travel_rad` in all. The walk is *continuous* when no step moved
+/// any point of the arm (at most `lever_m` per radian) farther than the clearances at its two
+/// ends add up to, so nothing can lie between two samples unseen.
+pub(crate) fn walk_clearance(
+    qs: &[Joints],
+    lever_m: f64,
+    step: impl Fn(f64, f64) -> f64,
+    mut clearance: impl FnMut(&Joints, f64, &mut Vec<ExactHit>) -> f64,
+) -> ExactReport {
     let mut hits = Vec::new();
     let mut configurations = 0;
     let mut min_clearance = f64::INFINITY;
     let mut continuous = true;
-    let qs = &traj.q_rad;
-    if qs.is_empty() {
+    let Some(first) = qs.first() else {
         return ExactReport {
             configurations,
             hits,
             min_clearance_m: min_clearance,
             continuous,
         };
-    }
-    let mut d_prev = clearance(&qs[0], 0.0, &mut hits);
+    };
+    let mut d_prev = clearance(first, 0.0, &mut hits);
     configurations += 1;
     min_clearance = min_clearance.min(d_prev);
-    for i in 0..qs.len().saturating_sub(1) {
+    for i in 0..qs.len() - 1 {
         let (qa, qb) = (qs[i], qs[i + 1]);
         let total: f64 = (0..6).map(|j| (qb[j] - qa[j]).abs()).sum();
         let mut s = 0.0;
         while s < 1.0 {
-            // Step so the displacement stays below the current clearance (or the cap).
-            let room = if d_prev > 0.0 { d_prev / lever_m } else { 1e-4 };
             let ds = if total > 0.0 {
-                (room.min(max_step_rad) / total).max(1e-4)
+                step(d_prev, total)
             } else {
                 1.0
             };

@@ -26,11 +26,12 @@ use crate::attempt::{PlanAttempt, Refusal};
 use crate::direct::DirectSearch;
 use crate::escape::{End, EndContext, EndMotion, EndRefusal};
 use crate::exact::exact_check;
-use crate::grid::{CCell, Cyl};
+use crate::grid::CCell;
 use crate::map::CSpaceMap;
 use crate::motion::{MotionOptions, Waypoint, concat, smooth_path, trajectory};
 use crate::plan::{Forbidden, GridView, PlanError, Planner, PlannerKind};
 use crate::scene::{MotionPlan, PlanTimings, Scene, SceneError};
+use wismo_robot::Cyl;
 
 /// What planning on one grid came to.
 enum Outcome {

@@ -2,6 +2,8 @@
 
 use std::f64::consts::TAU;
 
+use wismo_robot::Cyl;
+
 /// A c-space cell: the wrist-centre position in cylindrical coordinates of the robot base frame,
 /// as indices into a [`GridSpec`].
 ///
@@ -27,39 +29,6 @@ pub struct WCell {
     pub phi: u16,
     /// Height index.
     pub z: u16,
-}
-
-/// A point in cylindrical coordinates of the robot base frame (metres, radians).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Cyl {
-    /// Distance from the J1 axis, metres.
-    pub r_m: f64,
-    /// Azimuth about the J1 axis, radians.
-    pub phi_rad: f64,
-    /// Height above the base frame origin, metres.
-    pub z_m: f64,
-}
-
-impl Cyl {
-    /// Converts a Cartesian point in the base frame to cylindrical coordinates (φ in [0, 2π)).
-    pub fn from_xyz(p_in_base: [f64; 3]) -> Self {
-        let r_m = p_in_base[0].hypot(p_in_base[1]);
-        let phi_rad = p_in_base[1].atan2(p_in_base[0]).rem_euclid(TAU);
-        Self {
-            r_m,
-            phi_rad,
-            z_m: p_in_base[2],
-        }
-    }
-
-    /// The Cartesian point in the base frame.
-    pub fn to_xyz(self) -> [f64; 3] {
-        [
-            self.r_m * self.phi_rad.cos(),
-            self.r_m * self.phi_rad.sin(),
-            self.z_m,
-        ]
-    }
 }
 
 /// Resolution and extent of the cylindrical grid.

@@ -8,9 +8,9 @@ use wismo_robot::{Joints, KinematicState, Point3, Robot};
 
 use crate::bounds::RobotBounds;
 use crate::branch::{ClearanceProbe, check_free_motion};
-use crate::grid::Cyl;
 use crate::motion::{JointTrajectory, MotionOptions, Waypoint, trajectory};
 use crate::obstacle::ExactObstacle;
+use wismo_robot::Cyl;
 
 /// A lattice node: steps from the search's origin along x, y and z.
 pub(crate) type Key = [i32; 3];

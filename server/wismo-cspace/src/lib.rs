@@ -99,7 +99,7 @@ pub use exact::{
     ExactHit, ExactReport, ExactStats, exact_check, exact_check_reference,
     exact_check_reference_samples, exact_check_with_stats,
 };
-pub use grid::{CCell, CellSet, Cyl, GridSpec, WCell};
+pub use grid::{CCell, CellSet, GridSpec, WCell};
 pub use map::CSpaceMap;
 pub use motion::{
     JointTrajectory, MotionError, MotionOptions, Waypoint, segment_free, smooth_path, trajectory,
@@ -115,3 +115,4 @@ pub use splice::{ArmState, Splice, SpliceError, SpliceGoal, SpliceOptions, brake
 pub use table::{
     Entry, FORMAT_VERSION, Obtained, OcmemTable, TableError, TableKey, TableStats, timed_build,
 };
+pub use wismo_robot::Cyl;

@@ -5,8 +5,9 @@ use std::f64::consts::TAU;
 use wismo_robot::math::{hand_down, wrap_angle};
 use wismo_robot::{Iso3, Joints, KinematicState, Point3, Robot};
 
-use crate::grid::{CCell, Cyl, GridSpec};
+use crate::grid::{CCell, GridSpec};
 use crate::plan::GridView;
+use wismo_robot::Cyl;
 
 /// A wrist-centre waypoint in cylindrical coordinates of the base frame, with φ unwrapped along
 /// the path (so consecutive waypoints never differ by a full turn).
@@ -328,11 +329,7 @@ pub fn trajectory(
         let mut ps = Vec::with_capacity(n + 1);
         for i in 0..=n {
             let s = i as f64 / n as f64;
-            let c = Cyl {
-                r_m: a.r_m + s * (b.r_m - a.r_m),
-                phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad),
-                z_m: a.z_m + s * (b.z_m - a.z_m),
-            };
+            let c = a.lerp(b, s);
             let frac = share(k, travelled, s);
             let yaw_off = opts.yaw_offset_rad.0
                 + frac * wrap_angle(opts.yaw_offset_rad.1 - opts.yaw_offset_rad.0);
@@ -340,29 +337,7 @@ pub fn trajectory(
             let p = Point3::new(xyz[0], xyz[1], xyz[2]);
             let mut q = ik_at(robot, &p, c.phi_rad + yaw_off, opts.branch)?;
             if let Some(pq) = prev_q {
-                // Keep J4 and J6 on the turn nearest the previous sample where the limits allow
-                // it (a wrist flip holds J4 near ±π, where the IK's wrap may pick either turn).
-                for j in [3, 5] {
-                    let joint = &robot.joints()[j];
-                    for turn in [-TAU, TAU] {
-                        let alt = q[j] + turn;
-                        if (alt - pq[j]).abs() < (q[j] - pq[j]).abs()
-                            && alt >= joint.lower_rad
-                            && alt <= joint.upper_rad
-                        {
-                            q[j] = alt;
-                        }
-                    }
-                }
-                for j in 0..6 {
-                    let jump = (q[j] - pq[j]).abs();
-                    if jump > 0.25 {
-                        return Err(MotionError::Discontinuous {
-                            joint: j + 1,
-                            jump_rad: jump,
-                        });
-                    }
-                }
+                continue_from(robot, &pq, &mut q)?;
             }
             prev_q = Some(q);
             qs.push(q);
@@ -396,16 +371,41 @@ pub fn trajectory(
 }
 
 /// Length of the straight (r, φ, z) segment as the wrist travels it (integrated numerically).
+/// The joints `q` of the sample after `prev` on a continuous motion: J4 and J6 moved to the turn
+/// nearest `prev` where the limits allow it (a wrist flip holds J4 near ±π, where the inverse
+/// kinematics' wrap may pick either turn), then no joint may jump more than 0.25 rad.
+pub(crate) fn continue_from(
+    robot: &Robot,
+    prev: &Joints,
+    q: &mut Joints,
+) -> Result<(), MotionError> {
+    for j in [3, 5] {
+        let joint = &robot.joints()[j];
+        for turn in [-TAU, TAU] {
+            let alt = q[j] + turn;
+            if (alt - prev[j]).abs() < (q[j] - prev[j]).abs()
+                && alt >= joint.lower_rad
+                && alt <= joint.upper_rad
+            {
+                q[j] = alt;
+            }
+        }
+    }
+    for j in 0..6 {
+        let jump = (q[j] - prev[j]).abs();
+        if jump > 0.25 {
+            return Err(MotionError::Discontinuous {
+                joint: j + 1,
+                jump_rad: jump,
+            });
+        }
+    }
+    Ok(())
+}
+
 fn cyl_segment_length(a: Cyl, b: Cyl) -> f64 {
     let n = 16;
-    let at = |s: f64| {
-        Cyl {
-            r_m: a.r_m + s * (b.r_m - a.r_m),
-            phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad),
-            z_m: a.z_m + s * (b.z_m - a.z_m),
-        }
-        .to_xyz()
-    };
+    let at = |s: f64| a.lerp(b, s).to_xyz();
     (0..n)
         .map(|i| {
             let p = at(i as f64 / n as f64);

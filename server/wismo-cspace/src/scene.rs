@@ -15,7 +15,7 @@ use crate::attempt::{FineGrids, FineMaps, PlanAttempt, Refusal, grid_words, plan
 use crate::branch::{BranchChange, check_free_motion, joint_motion};
 use crate::escape::{End, EndMotion};
 use crate::exact::{ExactReport, exact_check};
-use crate::grid::{CCell, Cyl, GridSpec};
+use crate::grid::{CCell, GridSpec};
 use crate::map::CSpaceMap;
 use crate::motion::{JointTrajectory, MotionError, MotionOptions, Waypoint};
 use crate::obstacle::BoxObstacle;
@@ -23,6 +23,7 @@ use crate::obstacle::ExactObstacle;
 use crate::plan::{CellPath, Forbidden, PlanError, Planner, PlannerKind};
 use crate::robot_arm::{ArmModelError, Load};
 use crate::table::{OcmemTable, TableError, TableStats};
+use wismo_robot::Cyl;
 
 mod queries;
 

@@ -25,14 +25,15 @@
 //! it is then marked for an exact check by the caller. [`SpliceOptions::retime_for_control`]
 //! gives planned rest-to-rest motions the same control-step timing.
 
-use std::f64::consts::TAU;
-
 use wismo_robot::math::{hand_down, wrap_angle};
 use wismo_robot::{Iso3, Joints, KinematicState, Point3, Robot};
 
-use crate::grid::{CCell, Cyl};
-use crate::motion::{JointTrajectory, MotionError, Waypoint, segment_free, smooth_path};
+use crate::grid::CCell;
+use crate::motion::{
+    JointTrajectory, MotionError, Waypoint, continue_from, segment_free, smooth_path,
+};
 use crate::plan::{CellPath, GridView, PlanError, Planner, PlannerKind};
+use wismo_robot::Cyl;
 
 /// The arm's state at the splice instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -148,14 +149,6 @@ pub struct Splice {
     /// cell) lies outside free cells, so only an exact check can accept it
     /// ([`SpliceOptions::exact_ends`]).
     pub exact_check_needed: bool,
-}
-
-fn cyl_lerp(a: Cyl, b: Cyl, s: f64) -> Cyl {
-    Cyl {
-        r_m: a.r_m + s * (b.r_m - a.r_m),
-        phi_rad: a.phi_rad + s * (b.phi_rad - a.phi_rad),
-        z_m: a.z_m + s * (b.z_m - a.z_m),
-    }
 }
 
 fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -443,11 +436,7 @@ fn time_corners(
         let c = if dense.len() == 1 {
             dense[0]
         } else {
-            cyl_lerp(
-                dense[seg],
-                dense[seg + 1],
-                ((l - cum[seg]) / span).clamp(0.0, 1.0),
-            )
+            dense[seg].lerp(dense[seg + 1], ((l - cum[seg]) / span).clamp(0.0, 1.0))
         };
         let psi = psi0 + psi_rate_per_m * l + k * l * l;
         let mut q = if i == 0 {
@@ -456,29 +445,7 @@ fn time_corners(
             ik_at(robot, c, c.phi_rad + psi, opts.branch)?
         };
         if let Some(pq) = qs.last() {
-            // J4 (near ±π on a flipped wrist) and J6 keep the turn nearest the last sample.
-            for j in [3, 5] {
-                let joint = &robot.joints()[j];
-                for turn in [-TAU, TAU] {
-                    let alt = q[j] + turn;
-                    if (alt - pq[j]).abs() < (q[j] - pq[j]).abs()
-                        && alt >= joint.lower_rad
-                        && alt <= joint.upper_rad
-                    {
-                        q[j] = alt;
-                    }
-                }
-            }
-            for j in 0..6 {
-                let jump = (q[j] - pq[j]).abs();
-                if jump > 0.25 {
-                    return Err(MotionError::Discontinuous {
-                        joint: j + 1,
-                        jump_rad: jump,
-                    }
-                    .into());
-                }
-            }
+            continue_from(robot, pq, &mut q)?;
         }
         qs.push(q);
         ps.push(c.to_xyz());
@@ -663,8 +630,8 @@ fn rounded_polyline(view: &impl GridView, corners: &[Cyl], max_round_m: f64) -> 
         let mut d = max_round_m.min(0.45 * len[k - 1]).min(0.45 * len[k]);
         let mut arc: Option<Vec<Cyl>> = None;
         while d > 0.002 {
-            let p = cyl_lerp(v, a, d / len[k - 1]);
-            let q = cyl_lerp(v, b, d / len[k]);
+            let p = v.lerp(a, d / len[k - 1]);
+            let q = v.lerp(b, d / len[k]);
             let pts: Vec<Cyl> = (0..=16)
                 .map(|i| {
                     let s = f64::from(i) / 16.0;

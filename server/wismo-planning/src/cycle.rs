@@ -794,6 +794,26 @@ pub(crate) fn engine_value_in(engine: &mut Engine, v: &StateValue) -> Value {
     }
 }
 
+/// A fresh engine over `rules` and `frames` in the symbolic state `state`, with no action yet
+/// and the operation `op` set: where a question's action rules fire, for the reference rules'
+/// answer (`oracle`) and a substrategy's prediction (`predict`).
+pub(crate) fn engine_at(
+    rules: &RuleBase,
+    frames: &wismo_knowledge::Frames,
+    op: &Operation,
+    state: &[StateFact],
+) -> Engine {
+    let mut e = Engine::new(rules, frames);
+    for f in state {
+        let v = engine_value_in(&mut e, &f.value);
+        e.set_state(&f.subject, &f.attribute, v);
+    }
+    let none = e.sym("none");
+    e.set_state("action", "type", none);
+    e.set_operation(&op.operator, &op.gripped, &op.target);
+    e
+}
+
 /// A value as rules print it.
 fn text(engine: &Engine, v: &Value) -> String {
     v.display(engine.symbols()).to_string()

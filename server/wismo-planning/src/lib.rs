@@ -52,7 +52,7 @@ mod containers;
 mod cycle;
 mod frames;
 mod hygiene;
-mod library;
+mod learned;
 mod log;
 mod offers;
 mod operators;
@@ -76,7 +76,7 @@ pub use cycle::{
 pub use frames::{attr_value, frames_from_world};
 pub use hygiene::Existing;
 pub use hygiene::{Finding, FindingKind, Graph, GraphEdge, GraphNode, check_rules};
-pub use library::{
+pub use learned::{
     AcceptEntry, HISTORY_FILE, LearnedRule, Library, LibraryChange, LibraryError, Provenance,
     substrategy_of,
 };

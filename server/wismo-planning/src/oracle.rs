@@ -10,10 +10,10 @@
 
 use std::sync::Arc;
 
-use wismo_knowledge::{Diagnostic, Effect, Engine, Frames, RuleBase, RuleKind, Value, load};
+use wismo_knowledge::{Diagnostic, Effect, Frames, RuleBase, RuleKind, Value, load};
 use wismo_robot::{Operation, World};
 
-use crate::cycle::engine_value_in;
+use crate::cycle::engine_at;
 use crate::frames::frames_from_world;
 use crate::state::StateFact;
 use crate::taught::{Chosen, Involved, ParamValue};
@@ -61,14 +61,7 @@ impl RuleOracle {
     /// The answer to a question about `op` in `state`, or `None` when the reference rules know
     /// no action there either.
     pub fn answer(&self, op: &Operation, state: &[StateFact]) -> Option<Chosen> {
-        let mut e = Engine::new(&self.rules, &self.frames);
-        for f in state {
-            let v = engine_value_in(&mut e, &f.value);
-            e.set_state(&f.subject, &f.attribute, v);
-        }
-        let none = e.sym("none");
-        e.set_state("action", "type", none);
-        e.set_operation(&op.operator, &op.gripped, &op.target);
+        let mut e = engine_at(&self.rules, &self.frames, op, state);
         let mut action = None;
         while let Ok(Some(f)) = e.fire_next_of(&[RuleKind::Action]) {
             if let Some(Effect::Action { action: a }) = f.effects.first() {

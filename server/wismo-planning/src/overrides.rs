@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 
 use wismo_knowledge::{BinOp, CmpOp, Condition, Expr, Literal, RuleDecl, Term};
 
-use crate::library::LearnedRule;
+use crate::learned::LearnedRule;
 
 /// The conditions of a rule in a form two rules can be compared in: variables of the
 /// operation's objects renamed to their roles.

@@ -12,14 +12,14 @@
 //! operator in; the lifted rules replace the originals when the operator accepts the review.
 
 use wismo_knowledge::{
-    Action as RAction, BinOp, CmpOp, Condition, Effect, Engine, Expr, Item, Literal, RuleDecl,
-    RuleKind, SourceFile, Term, load, print,
+    Action as RAction, BinOp, CmpOp, Condition, Effect, Expr, Item, Literal, RuleDecl, RuleKind,
+    SourceFile, Term, load, print,
 };
 use wismo_robot::{Operation, World};
 
-use crate::cycle::engine_value_in;
+use crate::cycle::engine_at;
 use crate::frames::frames_from_world;
-use crate::library::{LearnedRule, Library, substrategy_of};
+use crate::learned::{LearnedRule, Library, substrategy_of};
 use crate::recorder::canonical;
 use crate::state::StateFact;
 use crate::taught::{Chosen, Involved, ParamValue};
@@ -442,14 +442,7 @@ impl Predictor {
     ) -> Option<Prediction> {
         let (sub, decls, frames) = (&unit.sub, &unit.decls, &self.frames);
         let rules: Vec<&LearnedRule> = unit.rules.iter().collect();
-        let mut e = Engine::new(&unit.base, frames);
-        for f in state {
-            let v = engine_value_in(&mut e, &f.value);
-            e.set_state(&f.subject, &f.attribute, v);
-        }
-        let none = e.sym("none");
-        e.set_state("action", "type", none);
-        e.set_operation(&op.operator, &op.gripped, &op.target);
+        let mut e = engine_at(&unit.base, frames, op, state);
         let Ok(Some(fired)) = e.fire_next_of(&[RuleKind::Action]) else {
             return None;
         };

@@ -21,7 +21,7 @@ use wismo_knowledge::{
 };
 use wismo_robot::{Operation, World};
 
-use crate::library::{LearnedRule, Provenance};
+use crate::learned::{LearnedRule, Provenance};
 use crate::operators::GRASP_PREFIX;
 use crate::state::{StateFact, StateValue};
 use crate::taught::{Involved, ParamValue};

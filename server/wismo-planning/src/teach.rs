@@ -42,7 +42,7 @@ use wismo_robot::{Operation, World};
 
 use crate::cycle::{Breakpoint, Caps, ExecutedStep, Question, Session, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
-use crate::library::{LearnedRule, Library};
+use crate::learned::{LearnedRule, Library};
 use crate::log::Record;
 use crate::operators::Operators;
 use crate::predict::{Prediction, Predictor, admits, lifted_substrategy};
@@ -846,7 +846,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             }
             r.decl.name.text = n;
         }
-        let provenance = crate::library::Provenance {
+        let provenance = crate::learned::Provenance {
             demonstration: demo.id.clone(),
             operation: format!("{}, {}, {}", op.operator, op.gripped, op.target),
             step: 0,
@@ -1591,7 +1591,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                 "the log does not start with `started`".into(),
             ));
         };
-        let own = |p: &crate::library::Provenance| {
+        let own = |p: &crate::learned::Provenance| {
             p.demonstration.split('/').next() == Some(session.as_str())
         };
         let library =

@@ -17,36 +17,59 @@ pub type Rot3 = na::UnitQuaternion<f64>;
 /// A 3×3 matrix (rotation matrices in the closed-form inverse kinematics).
 pub type Mat3 = na::Matrix3<f64>;
 
-/// A point in cylindrical coordinates about the world z axis (J1's axis).
+/// A point in cylindrical coordinates about the base's z axis (J1's axis): the one cylindrical
+/// vocabulary of the robot and the c-space grid.
 ///
-/// `phi_rad` is measured from the world x axis towards the y axis, in `(-π, π]`.
+/// `phi_rad` is measured from the x axis towards the y axis; the constructors give it in
+/// `[0, 2π)`, the c-space grid's turn (any angle converts back to a point).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cyl {
     /// Distance from the z axis, metres.
     pub r_m: f64,
     /// Azimuth, radians.
     pub phi_rad: f64,
-    /// Height above the floor, metres.
+    /// Height above the base frame's origin, metres.
     pub z_m: f64,
 }
 
 impl Cyl {
-    /// Cylindrical coordinates of a world point.
+    /// Cylindrical coordinates of a point (φ in `[0, 2π)`).
     pub fn from_point(p: &Point3) -> Cyl {
+        Cyl::from_xyz([p.x, p.y, p.z])
+    }
+
+    /// Cylindrical coordinates of a point given as `[x, y, z]`, metres (φ in `[0, 2π)`).
+    pub fn from_xyz(p: [f64; 3]) -> Cyl {
         Cyl {
-            r_m: p.x.hypot(p.y),
-            phi_rad: p.y.atan2(p.x),
-            z_m: p.z,
+            r_m: p[0].hypot(p[1]),
+            phi_rad: p[1].atan2(p[0]).rem_euclid(std::f64::consts::TAU),
+            z_m: p[2],
         }
     }
 
-    /// The world point of these cylindrical coordinates.
+    /// The point a fraction `s` of the way from `self` to `to`, each coordinate interpolated
+    /// linearly (so φ turns the way the two angles say, not always the short way).
+    pub fn lerp(self, to: Cyl, s: f64) -> Cyl {
+        Cyl {
+            r_m: self.r_m + s * (to.r_m - self.r_m),
+            phi_rad: self.phi_rad + s * (to.phi_rad - self.phi_rad),
+            z_m: self.z_m + s * (to.z_m - self.z_m),
+        }
+    }
+
+    /// The point of these cylindrical coordinates.
     pub fn to_point(&self) -> Point3 {
-        Point3::new(
+        let [x, y, z] = self.to_xyz();
+        Point3::new(x, y, z)
+    }
+
+    /// The point of these cylindrical coordinates as `[x, y, z]`, metres.
+    pub fn to_xyz(self) -> [f64; 3] {
+        [
             self.r_m * self.phi_rad.cos(),
             self.r_m * self.phi_rad.sin(),
             self.z_m,
-        )
+        ]
     }
 }
 

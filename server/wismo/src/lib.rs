@@ -50,7 +50,7 @@ pub use error::AppError;
 pub use library::RuleLibrary;
 pub use limits::MAX_BODY_BYTES;
 pub use paths::project_root;
-pub use session::ArmState;
+pub use session::ArmPose;
 pub use session_id::reserve_recording;
 pub use state::{AppParts, AppState};
 pub use store::Store;

@@ -24,6 +24,7 @@ use wismo_viz::SessionViz;
 
 use crate::error::AppError;
 use crate::library::LibraryVersion;
+use crate::session::RecordedCell;
 
 /// Substrategy graphs of the logs replayed so far, by log file and its length (logs only
 /// grow), as the rules page shows them.
@@ -31,15 +32,11 @@ use crate::library::LibraryVersion;
 pub type GraphCache =
     BTreeMap<(PathBuf, u64), Vec<(crate::wire::GraphDto, Arc<wismo_planning::Demonstration>)>>;
 
-/// The cell a replay runs on: a fresh [`SimulatedCell`] recording what it does the way a live
-/// session's cell does ([`crate::session::RecordedCell`]).
-pub type RecordingCell = crate::session::RecordedCell;
-
 /// A fresh cell for `world`, recording into `viz` (a disabled recording logs nothing).
-fn recording_cell(world: &Arc<World>, viz: SessionViz) -> Result<RecordingCell, AppError> {
+fn recording_cell(world: &Arc<World>, viz: SessionViz) -> Result<RecordedCell, AppError> {
     let cell = SimulatedCell::new(world, CellConfig::default())
         .map_err(|e| AppError::Internal(anyhow::anyhow!("simulated cell: {e}")))?;
-    Ok(RecordingCell::new(cell, world, viz, None))
+    Ok(RecordedCell::new(cell, world, viz, None))
 }
 
 /// The session part of a demonstration id or log name, split into its start time and the
@@ -75,7 +72,7 @@ pub fn replay(
     records: &[Record],
     library: &LibraryVersion,
     viz: SessionViz,
-) -> Result<InstructionSession<RecordingCell>, AppError> {
+) -> Result<InstructionSession<RecordedCell>, AppError> {
     let Some(Record::Started {
         session,
         world: logged_world,

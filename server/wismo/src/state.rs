@@ -10,7 +10,7 @@ use wismo_viz::{ViewerAssets, VizCommand, VizHandle};
 
 use crate::error::AppError;
 use crate::library::RuleLibrary;
-use crate::session::{ArmState, Sessions};
+use crate::session::{ArmPose, Sessions};
 use crate::store::Store;
 use crate::wire::{RobotStateDto, VizDto, WorldDto};
 
@@ -52,7 +52,7 @@ struct Inner {
     world_dto: WorldDto,
     /// Held only for short, synchronous sections (never across an `.await`); the latest
     /// session's cell writes it at every control step.
-    arm: Arc<Mutex<ArmState>>,
+    arm: Arc<Mutex<ArmPose>>,
     viz: VizHandle,
     viz_dto: VizDto,
     viewer: Option<ViewerAssets>,
@@ -102,7 +102,7 @@ impl AppState {
             user_worlds,
         } = parts;
         let robot = world.robot();
-        let arm = ArmState {
+        let arm = ArmPose {
             joints: robot.home(),
             gripper_width_m: robot.gripper().max_width_m,
         };
@@ -256,8 +256,8 @@ impl AppState {
     }
 
     /// The arm's current configuration.
-    pub fn arm(&self) -> ArmState {
-        // A panic while holding this lock cannot leave an `ArmState` half-written (it is
+    pub fn arm(&self) -> ArmPose {
+        // A panic while holding this lock cannot leave an `ArmPose` half-written (it is
         // `Copy` and replaced whole), so a poisoned lock is still good.
         *self
             .inner

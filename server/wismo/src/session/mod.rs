@@ -56,7 +56,7 @@ pub const MAX_QUEUED_COMMANDS: usize = 16;
 
 /// The simulated arm's current configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ArmState {
+pub struct ArmPose {
     /// The six arm joint angles, radians.
     pub joints: Joints,
     /// Gripper opening, metres.
@@ -501,7 +501,7 @@ pub struct Sessions {
     /// Other worlds sessions run in, by name.
     others: Mutex<Vec<(String, Arc<WorldCell>)>>,
     viz: VizHandle,
-    arm: Arc<Mutex<ArmState>>,
+    arm: Arc<Mutex<ArmPose>>,
     library: Arc<RuleLibrary>,
     store: Arc<Store>,
     server_session: String,
@@ -515,7 +515,7 @@ impl Sessions {
         world: Arc<World>,
         viz: VizHandle,
         table: SharedTable,
-        arm: Arc<Mutex<ArmState>>,
+        arm: Arc<Mutex<ArmPose>>,
         library: Arc<RuleLibrary>,
         store: Arc<Store>,
         server_session: String,
@@ -798,7 +798,7 @@ impl Sessions {
         let arm = self.arm.clone();
         let follow = home.then(|| -> viz::SampleTap {
             Box::new(move |s| {
-                *arm.lock().unwrap_or_else(PoisonError::into_inner) = ArmState {
+                *arm.lock().unwrap_or_else(PoisonError::into_inner) = ArmPose {
                     joints: s.joints,
                     gripper_width_m: s.gripper_width_m,
                 };
