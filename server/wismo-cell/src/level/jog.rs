@@ -3,41 +3,37 @@
 //! the cell's obstacles, the floor, the pedestal and the arm itself — and refused with the cause
 //! before the arm moves; a motion that passes is then followed step by step like any other.
 
+use wismo_action::{Action, ActionState, Failure, FailureCause, Jog, SensorBatch};
+use wismo_controller::Controller;
 use wismo_cspace::{JointTrajectory, check_free_motion, joint_motion};
 use wismo_robot::{IkError, Iso3, Joints, Point3};
 
-use super::{CellError, SimulatedCell, continuous};
-use crate::sim::MotionProgress;
-use wismo_action::{Action, ActionState, Failure, FailureCause, Jog, SensorBatch};
+use super::follow::{Followed, continuous};
+use super::{ControlledCell, Peripherals};
+use crate::config::CellError;
 
 /// Joint-space step of a jog's samples, radians.
 const JOG_STEP_RAD: f64 = 0.01;
 /// The farthest any arm point moves between two exactly checked configurations, metres.
 const JOG_CHECK_MOVE_M: f64 = 0.005;
 
-impl SimulatedCell {
-    /// Puts the arm at `q` without a motion (a cell rebuilt after its world changed keeps the
-    /// pose its operator jogged to). Refused outside the joint limits, with an object in the
+impl<C: Controller + Peripherals> ControlledCell<C> {
+    /// Checks that the arm may stand at `q` (a cell rebuilt after its world changed keeps the
+    /// pose its operator jogged to): refused outside the joint limits, with an object in the
     /// gripper, or where the arm touches anything (the exact check).
-    pub fn place_arm(&mut self, q: Joints) -> Result<(), CellError> {
+    pub(crate) fn check_placement(&self, q: &Joints) -> Result<(), CellError> {
         self.robot
-            .check_limits(&q)
+            .check_limits(q)
             .map_err(|e| CellError::Home(limit_words(&e)))?;
         let traj = JointTrajectory {
             t_s: vec![0.0],
-            q_rad: vec![q],
+            q_rad: vec![*q],
             wrist_m: vec![{
-                let w = self.robot.wrist_centre(&q);
+                let w = self.robot.wrist_centre(q);
                 [w.x, w.y, w.z]
             }],
         };
-        let before = self.q;
-        self.q = q;
-        if let Err(f) = self.check_jog(&traj) {
-            self.q = before;
-            return Err(CellError::Home(f.reason));
-        }
-        Ok(())
+        self.check_jog(&traj).map_err(|f| CellError::Home(f.reason))
     }
 
     /// Carries out a jog: checks it whole, then moves (or refuses with the arm still).
@@ -61,14 +57,15 @@ impl SimulatedCell {
                 )
             }
             Ok(traj) => {
-                let motion = self.follow_jog(&traj);
-                self.batch(kind, ActionState::Completed, false, motion, None, 0.0)
+                let (state, motion) = self.follow_jog(&traj);
+                self.batch(kind, state, false, motion, None, 0.0)
             }
         }
     }
 
     /// The jog's joint trajectory from where the arm stands, or why there is none.
     fn jog_trajectory(&self, jog: &Jog) -> Result<JointTrajectory, Failure> {
+        let q_now = self.joints();
         match jog {
             Jog::Joint { joint, step_rad } => {
                 let Some(spec) = self.robot.joints().get(*joint) else {
@@ -87,7 +84,7 @@ impl SimulatedCell {
                         reason: "the step must be a finite angle".into(),
                     });
                 }
-                let mut to = self.q;
+                let mut to = q_now;
                 to[*joint] += step_rad;
                 if to[*joint] < spec.lower_rad - 1e-9 || to[*joint] > spec.upper_rad + 1e-9 {
                     let (limit, side) = if to[*joint] < spec.lower_rad {
@@ -103,7 +100,7 @@ impl SimulatedCell {
                             joint + 1,
                             to[*joint].to_degrees(),
                             limit.to_degrees(),
-                            self.q[*joint].to_degrees()
+                            q_now[*joint].to_degrees()
                         ),
                     });
                 }
@@ -123,7 +120,7 @@ impl SimulatedCell {
     /// A joint-interpolated motion from the arm's joints to `to`, timed by the joints' speed
     /// and acceleration limits.
     fn joint_trajectory(&self, to: &Joints) -> JointTrajectory {
-        joint_motion(&self.robot, &self.q, to, JOG_STEP_RAD)
+        joint_motion(&self.robot, &self.joints(), to, JOG_STEP_RAD)
     }
 
     /// The tool's straight line from its pose to `to`, sampled at the fine motion's step and
@@ -135,9 +132,10 @@ impl SimulatedCell {
         // A turn in place moves the jaws' tips by about their reach times the angle.
         let length = delta.norm().max(turn * 0.1);
         let steps = ((length / self.cfg.fine_step_m).ceil() as usize).max(1);
-        let state = wismo_robot::kinematic_state(&self.robot, &self.q);
+        let q_now = self.joints();
+        let state = wismo_robot::kinematic_state(&self.robot, &q_now);
         let mut traj = JointTrajectory::default();
-        let mut prev = self.q;
+        let mut prev = q_now;
         for k in 0..=steps {
             let s = k as f64 / steps as f64;
             let pose = Iso3::from_parts(
@@ -145,7 +143,7 @@ impl SimulatedCell {
                 from.rotation.slerp(&to.rotation, s),
             );
             let q = if k == 0 {
-                self.q
+                q_now
             } else {
                 let q = self.robot.ik_tool(&pose, state).map_err(|e| {
                     let (cause, words) = match &e {
@@ -181,7 +179,7 @@ impl SimulatedCell {
         let scene = self.scene();
         let report = check_free_motion(
             &self.robot,
-            self.width_m,
+            self.gripper_width_m(),
             scene.exact_obstacles(),
             scene.arm().floor_z_m,
             traj,
@@ -216,25 +214,29 @@ impl SimulatedCell {
         })
     }
 
-    /// Follows a checked jog, each sample a control step.
-    fn follow_jog(&mut self, traj: &JointTrajectory) -> Vec<(f64, Joints)> {
-        let t0 = self.time_s;
+    /// Follows a checked jog, each sample a control step (no guard: the whole motion was
+    /// checked free).
+    fn follow_jog(&mut self, traj: &JointTrajectory) -> (ActionState, Vec<(f64, Joints)>) {
+        let t0 = self.controller.time_s();
         let end = t0 + traj.duration_s();
-        let mut motion = vec![(t0, self.q)];
-        for (t, q) in traj.t_s.iter().zip(&traj.q_rad).skip(1) {
-            self.q = *q;
-            self.time_s = t0 + t;
-            motion.push((self.time_s, *q));
-            self.apply_due();
-            self.progress = Some(MotionProgress {
-                started_s: t0,
-                end_s: end,
-                replans: 0,
-            });
-            self.stepped();
+        let mut motion = vec![(t0, self.joints())];
+        let points: Vec<(f64, Joints)> = traj
+            .t_s
+            .iter()
+            .copied()
+            .zip(traj.q_rad.iter().copied())
+            .collect();
+        match self.follow(&points, None, t0, end, &mut motion) {
+            Followed::Reached => (ActionState::Completed, motion),
+            Followed::Guarded(stop) => {
+                let reason = format!(
+                    "the jog stopped on a contact of {:.1} N",
+                    stop.wrench.force_norm_n()
+                );
+                (self.motion_failed(reason), motion)
+            }
+            Followed::Failed(reason) => (self.motion_failed(reason), motion),
         }
-        self.time_s = end;
-        motion
     }
 }
 
@@ -257,7 +259,7 @@ fn limit_words(e: &IkError) -> String {
     }
 }
 
-impl SimulatedCell {
+impl<C: Controller + Peripherals> ControlledCell<C> {
     /// An obstacle's name as the check reports it, in words: the floor and the arm's own links
     /// are not objects of the world.
     fn thing(&self, name: &str) -> String {

@@ -1,11 +1,84 @@
-//! A world's planner scenes brought up to date after an edit of the world: only the objects
-//! that changed are mapped again (the incremental path the table's boxes take), and a scene
-//! whose tables no longer fit (another robot, another load envelope) is built anew.
+//! The planner's scenes of a world as modelled — without a load and one per kind of load —
+//! built once per world and cloned into every cell, and brought up to date after an edit of
+//! the world: only the objects that changed are mapped again (the incremental path the
+//! table's boxes take), and a scene whose tables no longer fit (another robot, another load
+//! envelope) is built anew.
 
-use wismo_cspace::{CSpaceConfig, Scene};
-use wismo_robot::{Object, World};
+use wismo_cspace::{CSpaceConfig, Load, Scene};
+use wismo_robot::{Geometry, Object, Vec3, World};
 
-use super::{CellError, CellScenes, load_envelope};
+use crate::config::CellError;
+
+/// The planner's scenes of a cell in a world as modelled: without a load, and one per kind of
+/// load (parts, tools). Built once, they can start many cells as clones
+/// ([`SimulatedCell::with_scenes`](crate::SimulatedCell::with_scenes)): the OCMEM tables are
+/// shared, the layers copied.
+#[derive(Clone)]
+pub struct CellScenes {
+    pub(crate) world: String,
+    pub(crate) cspace: CSpaceConfig,
+    pub(crate) free: Scene,
+    pub(crate) loaded: Vec<Scene>,
+}
+
+impl CellScenes {
+    /// Builds the scenes of `world` with `cspace` (tables loaded from the world's cache, or
+    /// built and stored there).
+    pub fn for_world(world: &World, cspace: &CSpaceConfig) -> Result<CellScenes, CellError> {
+        let (free, _) = Scene::from_world(world, cspace, false)?;
+        let mut loaded = Vec::new();
+        for tools in [false, true] {
+            let loaded_cfg = CSpaceConfig {
+                load: load_envelope(world, tools),
+                ..*cspace
+            };
+            loaded.push(Scene::from_world(world, &loaded_cfg, false)?.0);
+        }
+        Ok(CellScenes {
+            world: world.name().to_owned(),
+            cspace: *cspace,
+            free,
+            loaded,
+        })
+    }
+
+    /// Whether these are the scenes of `world` with `cspace`.
+    pub(crate) fn fits(&self, world: &World, cspace: &CSpaceConfig) -> bool {
+        self.world == world.name() && self.cspace == *cspace
+    }
+}
+
+/// The envelope of the movable objects of one load kind when held at their grip position: a
+/// box in the tool frame (tool z points down), so one loaded c-space serves every such load.
+fn load_envelope(world: &World, tools: bool) -> Option<Load> {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for o in world
+        .objects()
+        .iter()
+        .filter(|o| !o.fixed && world.is_a(&o.name, "tool") == tools)
+    {
+        let Some(g) = o.geometry else { continue };
+        let Some(grip) = world
+            .positions_of(&o.name)
+            .get("grip")
+            .map(|p| p.offset_m.z)
+        else {
+            continue;
+        };
+        let radius = match g {
+            Geometry::Box { size_m } => 0.5 * size_m.x.hypot(size_m.y),
+            Geometry::Cylinder { radius_m, .. } => radius_m,
+        };
+        // In the tool frame z points down: the object's bottom is `grip` below the tool point.
+        lo = lo.inf(&Vec3::new(-radius, -radius, grip - g.height_m()));
+        hi = hi.sup(&Vec3::new(radius, radius, grip));
+    }
+    (lo.x.is_finite()).then(|| Load {
+        centre_in_tool_m: (lo + hi) * 0.5,
+        half_extents_m: (hi - lo) * 0.5,
+    })
+}
 
 impl CellScenes {
     /// The scenes: without a load first, then one per kind of load (parts, tools).

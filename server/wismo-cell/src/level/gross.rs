@@ -1,0 +1,595 @@
+//! Gross motions: MINPOT plans in the c-space of the current load, the exact check, the
+//! timed trajectory the controller follows, and, while it moves, the radar's reports mapped
+//! into the c-space and a blocked rest of path answered by a splice from the arm's current
+//! state or by a safe stop along it.
+
+use wismo_action::{
+    ActionState, Failure, FailureCause, PlannedPath, RadarEvent, RadarReport, Replan, Target,
+};
+use wismo_controller::{Controller, GoalStatus, WrenchGuard};
+use wismo_cspace::{
+    ArmState, BoxObstacle, Cyl, JointTrajectory, PlannerKind, Scene, SceneError, SpliceGoal,
+    SpliceOptions, brake_along, segment_free, splice,
+};
+use wismo_robot::{Iso3, Joints, Point3, kinematic_state};
+
+use super::follow::control_points;
+use super::{ControlledCell, MotionProgress, Peripherals};
+
+/// A gross motion stops at the first contact the wrist feels beyond this, newtons: it should
+/// touch nothing.
+const GROSS_CONTACT_N: f64 = 1.0;
+
+/// What a gross motion produced.
+pub(super) struct GrossOutcome {
+    pub(super) state: ActionState,
+    pub(super) motion: Vec<(f64, Joints)>,
+    pub(super) planned: Option<PlannedPath>,
+    pub(super) reports: Vec<RadarReport>,
+    pub(super) replans: Vec<Replan>,
+}
+
+impl<C: Controller + Peripherals> ControlledCell<C> {
+    pub(super) fn gross_motion(&mut self, target: &Target) -> GrossOutcome {
+        let width = self.gripper_width_m();
+        // The radar's latest picture first, so the plan knows what already stands on the table.
+        let mut reports: Vec<RadarReport> = self
+            .radar_tick()
+            .into_iter()
+            .filter(|r| !r.events.is_empty())
+            .collect();
+        let q_now = self.joints();
+        let scene = self.scene_mut();
+        scene.gripper_width_m = width;
+        // From the arm's own branch; a change of branch is planned where that branch cannot
+        // get there.
+        let plan = match scene.plan_gross(&q_now, &target.world_from_tool, PlannerKind::Minpot) {
+            Ok(plan) => plan,
+            Err(e) => {
+                let reason = format!("no path to {}: {e}", target.name);
+                self.failure = Some(Failure {
+                    cause: scene_cause(&e),
+                    reason: reason.clone(),
+                });
+                return GrossOutcome {
+                    state: ActionState::Blocked { reason },
+                    motion: Vec::new(),
+                    planned: None,
+                    reports,
+                    replans: Vec::new(),
+                };
+            }
+        };
+        let paths: Vec<&wismo_cspace::MotionPlan> = plan
+            .segments
+            .iter()
+            .filter_map(|s| match s {
+                wismo_cspace::GrossSegment::Path(p) => Some(p),
+                wismo_cspace::GrossSegment::BranchChange(_) => None,
+            })
+            .collect();
+        let planned = PlannedPath {
+            wrist_waypoints_m: plan.wrist_waypoints_m(),
+            cells: paths.iter().map(|p| p.path.cells.len()).sum(),
+            planning_s: paths
+                .iter()
+                .map(|p| p.timings.search_s + p.timings.smooth_s + p.timings.trajectory_s)
+                .sum(),
+            min_clearance_m: plan
+                .segments
+                .iter()
+                .map(|s| match s {
+                    wismo_cspace::GrossSegment::Path(p) => p.exact.min_clearance_m,
+                    wismo_cspace::GrossSegment::BranchChange(c) => c.exact.min_clearance_m,
+                })
+                .fold(f64::INFINITY, f64::min),
+            branches: plan.branches(),
+            end_motions: paths
+                .iter()
+                .flat_map(|p| p.escape.iter().chain(p.approach.iter()))
+                .map(|e| wismo_action::PlannedEnd {
+                    at_start: e.end == wismo_cspace::End::Start,
+                    exact_wrist_m: e.exact_wrist_m,
+                    cell_wrist_m: e.cell_wrist_m,
+                    length_m: e.length_m,
+                    min_clearance_m: e.min_clearance_m,
+                    why_forbidden: e.forbidden.to_string(),
+                })
+                .collect(),
+            planners: paths.iter().map(|p| p.answered_by()).collect(),
+            fallbacks: paths
+                .iter()
+                .flat_map(|p| p.attempts.iter().map(|a| a.to_string()))
+                .collect(),
+        };
+        // Each path segment's c-space for the recording, on its branch's map.
+        for p in &paths {
+            self.tell_plan(
+                &target.name,
+                p.branch,
+                &p.path,
+                &p.waypoints,
+                p.timings.search_s + p.timings.smooth_s + p.timings.trajectory_s,
+                false,
+            );
+        }
+        let whole = plan.trajectory();
+        let goal_wrist = self.robot.wrist_for_tool(&target.world_from_tool);
+        let goal = SpliceGoal {
+            wrist: goal_wrist,
+            yaw_offset_rad: yaw_offset(&target.world_from_tool, &goal_wrist),
+        };
+        // Re-timed for the 100 Hz controller, so the limits hold on the steps it runs.
+        let mut traj = self
+            .cfg
+            .splice
+            .retime_for_control(&self.robot, &whole)
+            .unwrap_or(whole);
+        let mut replans = Vec::new();
+        let mut stopping: Option<String> = None;
+        // Tracks reported since the last replan, and whether a blocked path awaits a splice.
+        let mut pending_tracks: Vec<String> = Vec::new();
+        let mut deferred = false;
+        // Execute at 100 Hz, watching the wrist force (an obstacle no sensor saw stops the arm)
+        // and the radar: a report that blocks the rest of the path is answered by a new path
+        // spliced in from the arm's current state, or by a safe stop along the current path.
+        // While no splice can be made but one more step still leaves a stop that is exactly
+        // free of the reported boxes, the arm goes on and the splice is tried again each step.
+        // Steps of at most one control step, equal within each trajectory (no sliver at the
+        // end); a splice is already sampled at the control step, so its samples are the steps.
+        let control_s = self.cfg.splice.control_step_s;
+        let step_of = |traj: &JointTrajectory| {
+            let d = traj.duration_s();
+            d / (d / control_s - 1e-9).ceil().max(1.0)
+        };
+        let mut dt = step_of(&traj);
+        let mut t;
+        let started_s = self.controller.time_s();
+        let mut motion = vec![(started_s, q_now)];
+        // The controller stops the arm at the first contact the wrist feels.
+        let guard = Some(WrenchGuard {
+            max_force_n: GROSS_CONTACT_N,
+            max_torque_nm: None,
+        });
+        let points = control_points(&traj, control_s);
+        if points.len() > 1
+            && let Err(e) = self.controller.send_goal(self.goal(&points, guard))
+        {
+            let state = self.motion_failed(format!("the controller refused the motion: {e}"));
+            return GrossOutcome {
+                state,
+                motion,
+                planned: Some(planned),
+                reports,
+                replans,
+            };
+        }
+        let mut moving = points.len() > 1;
+        while moving {
+            let feedback = match self.controller.next_feedback() {
+                Ok(f) => f,
+                Err(e) => {
+                    let reason = self.stop_after(&e);
+                    let state = self.motion_failed(reason);
+                    return GrossOutcome {
+                        state,
+                        motion,
+                        planned: Some(planned),
+                        reports,
+                        replans,
+                    };
+                }
+            };
+            let duration = traj.duration_s();
+            let q = self.arm_joints(&feedback.actual.positions_rad);
+            let time_s = feedback.actual.time_s;
+            t = feedback.time_from_start_s;
+            motion.push((time_s, q));
+            self.progress = Some(MotionProgress {
+                started_s,
+                end_s: time_s + (duration - t),
+                replans: replans.len(),
+            });
+            self.tell_step(time_s, q);
+            match feedback.status {
+                GoalStatus::Executing => {}
+                GoalStatus::Succeeded => moving = false,
+                GoalStatus::Aborted { code, reason } => {
+                    let state = self.motion_failed(format!(
+                        "the controller aborted the gross motion to {} (code {}): {reason}",
+                        target.name,
+                        code.code()
+                    ));
+                    return GrossOutcome {
+                        state,
+                        motion,
+                        planned: Some(planned),
+                        reports,
+                        replans,
+                    };
+                }
+                GoalStatus::GuardStopped(stop) => {
+                    let f = stop.wrench.force_norm_n();
+                    let with = self.controller.perceive().and_then(|p| p.touching);
+                    self.failure = Some(Failure {
+                        cause: FailureCause::Contact,
+                        reason: format!(
+                            "the gross motion to {} stopped on contact with {} at {:.1} N",
+                            target.name,
+                            with.as_deref().unwrap_or("something"),
+                            f
+                        ),
+                    });
+                    let state = ActionState::StoppedOnContact { force_n: f, with };
+                    return GrossOutcome {
+                        state,
+                        motion,
+                        planned: Some(planned),
+                        reports,
+                        replans,
+                    };
+                }
+            }
+            let mut fresh = false;
+            if let Some(report) = self.radar_tick().filter(|r| !r.events.is_empty()) {
+                for e in &report.events {
+                    let track = event_track(e).to_owned();
+                    if !pending_tracks.contains(&track) {
+                        pending_tracks.push(track);
+                    }
+                }
+                reports.push(report);
+                fresh = true;
+            }
+            if !moving || stopping.is_some() || t >= traj.duration_s() - 1e-12 {
+                continue;
+            }
+            // A fresh report, or a block whose splice was deferred, is looked at.
+            if !fresh && !deferred {
+                pending_tracks.clear();
+                continue;
+            }
+            let Some(blocked_by) = self.remaining_blocked(&traj, t) else {
+                deferred = false;
+                pending_tracks.clear();
+                continue;
+            };
+            // The arm's velocity is that of its last executed step: the splice's first step
+            // must follow it within the acceleration limits.
+            let (t_prev, q_prev) = motion[motion.len() - 2];
+            let h = (time_s - t_prev).max(1e-9);
+            let state = ArmState {
+                q_rad: q,
+                qdot_rad_s: std::array::from_fn(|j| (q[j] - q_prev[j]) / h),
+            };
+            // Without a load the cell can check a splice exactly, so it may leave and enter
+            // the cells' conservative margins.
+            let branch = kinematic_state(&self.robot, &q);
+            let opts = SpliceOptions {
+                exact_ends: self.held.is_none(),
+                branch,
+                ..self.cfg.splice
+            };
+            let robot = self.robot.clone();
+            let replan_from = std::time::Instant::now();
+            let mut replanner = std::mem::take(&mut self.replanner);
+            let result = splice(
+                &robot,
+                self.scene().map_of(branch).unwrap_or(self.scene().map()),
+                &mut replanner,
+                PlannerKind::Minpot,
+                &state,
+                &goal,
+                &opts,
+            )
+            .map_err(|e| e.to_string())
+            .and_then(|sp| {
+                if sp.exact_check_needed && !self.scene().exact_check(&sp.trajectory).is_free() {
+                    Err("the new path leaves or enters an obstacle's margin and is not exactly free".to_owned())
+                } else {
+                    Ok(sp)
+                }
+            });
+            self.replanner = replanner;
+            match result {
+                Ok(sp) => {
+                    let replan_s = replan_from.elapsed().as_secs_f64();
+                    self.tell_plan(
+                        &target.name,
+                        branch,
+                        &sp.path,
+                        &sp.waypoints,
+                        replan_s,
+                        true,
+                    );
+                    replans.push(Replan {
+                        time_s,
+                        tracks: std::mem::take(&mut pending_tracks),
+                        blocked_by,
+                        stopped: None,
+                        wrist_waypoints_m: sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
+                    });
+                    traj = sp.trajectory;
+                    dt = step_of(&traj);
+                    deferred = false;
+                    match self.replace_goal(&traj, control_s, guard) {
+                        Ok(m) => moving = m,
+                        Err(reason) => {
+                            let state = self.motion_failed(reason);
+                            return GrossOutcome {
+                                state,
+                                motion,
+                                planned: Some(planned),
+                                reports,
+                                replans,
+                            };
+                        }
+                    }
+                }
+                Err(_) if self.stop_stays_free(&traj, t, t + dt, &opts) => {
+                    // No splice from here, but one more step keeps a safe stop open (checked
+                    // exactly against what the radar reported): go on and try again from there,
+                    // where the arm may have left the obstacle's margin or have room to turn.
+                    deferred = true;
+                }
+                Err(e) => {
+                    let reason = format!(
+                        "stopped safely at {:.2} s: {blocked_by} blocks the path to {} and no \
+                         other path exists ({e})",
+                        time_s, target.name
+                    );
+                    replans.push(Replan {
+                        time_s,
+                        tracks: std::mem::take(&mut pending_tracks),
+                        blocked_by,
+                        stopped: Some(reason.clone()),
+                        wrist_waypoints_m: Vec::new(),
+                    });
+                    traj = brake_along(&robot, &traj, t, &opts);
+                    dt = step_of(&traj);
+                    stopping = Some(reason);
+                    match self.replace_goal(&traj, control_s, guard) {
+                        Ok(m) => moving = m,
+                        Err(reason) => {
+                            let state = self.motion_failed(reason);
+                            return GrossOutcome {
+                                state,
+                                motion,
+                                planned: Some(planned),
+                                reports,
+                                replans,
+                            };
+                        }
+                    }
+                }
+            }
+        }
+        let state = match stopping {
+            Some(reason) => {
+                self.failure = Some(Failure {
+                    cause: FailureCause::Planner,
+                    reason: reason.clone(),
+                });
+                ActionState::Blocked { reason }
+            }
+            None => ActionState::Completed,
+        };
+        GrossOutcome {
+            state,
+            motion,
+            planned: Some(planned),
+            reports,
+            replans,
+        }
+    }
+
+    /// Whether going on along `traj` from `t_s` to `t_next_s` and then stopping along it
+    /// ([`brake_along`]) stays free of every obstacle the active scene has, the radar's reported
+    /// boxes included, by the exact check. Only without a load (the exact check does not model
+    /// held objects).
+    fn stop_stays_free(
+        &self,
+        traj: &JointTrajectory,
+        t_s: f64,
+        t_next_s: f64,
+        opts: &SpliceOptions,
+    ) -> bool {
+        if self.held.is_some() || t_next_s >= traj.duration_s() {
+            return false;
+        }
+        let stop = brake_along(&self.robot, traj, t_next_s, opts);
+        let mut check = JointTrajectory::default();
+        check.t_s.push(t_s);
+        check.q_rad.push(traj.sample(t_s));
+        for (ts, q) in traj.t_s.iter().zip(&traj.q_rad) {
+            if *ts > t_s + 1e-9 && *ts < t_next_s - 1e-9 {
+                check.t_s.push(*ts);
+                check.q_rad.push(*q);
+            }
+        }
+        for (ts, q) in stop.t_s.iter().zip(&stop.q_rad) {
+            check.t_s.push(t_next_s + ts);
+            check.q_rad.push(*q);
+        }
+        self.scene().exact_check(&check).is_free()
+    }
+
+    /// The first forbidden cell on the rest of `traj` after time `t` (in the active c-space),
+    /// named by what forbids it.
+    fn remaining_blocked(&self, traj: &JointTrajectory, t: f64) -> Option<String> {
+        let k = traj.t_s.partition_point(|&s| s <= t);
+        let q_now = traj.sample(t);
+        let w = self.robot.wrist_centre(&q_now);
+        let mut prev = Cyl::from_xyz([w.x, w.y, w.z]);
+        let mut prev_q = q_now;
+        // With one branch served every step is on it (the scene plans no change of branch).
+        let single_branch = self.scene().branches().len() == 1;
+        for (i, p) in traj.wrist_m.iter().enumerate().skip(k) {
+            let mut c = Cyl::from_xyz(*p);
+            c.phi_rad = prev.phi_rad + wismo_robot::math::wrap_angle(c.phi_rad - prev.phi_rad);
+            let q = traj.q_rad.get(i).copied().unwrap_or(prev_q);
+            // On one served branch the step is a c-space segment; a step of a change of
+            // branch is a joint-space motion, checked against the exact obstacles instead.
+            let branch = if single_branch {
+                Some(self.scene().branches()[0])
+            } else {
+                let (ba, bb) = (
+                    kinematic_state(&self.robot, &prev_q),
+                    kinematic_state(&self.robot, &q),
+                );
+                (ba == bb && self.scene().map_of(ba).is_some()).then_some(ba)
+            };
+            let blocked = match branch.and_then(|b| self.scene().map_of(b)) {
+                Some(map) => !segment_free(map, prev, c),
+                None => {
+                    let step = JointTrajectory {
+                        t_s: vec![0.0, 1.0],
+                        q_rad: vec![prev_q, q],
+                        wrist_m: Vec::new(),
+                    };
+                    !self.scene().exact_check(&step).is_free()
+                }
+            };
+            prev_q = q;
+            if blocked {
+                // Name what forbids the segment: the first forbidden point along it (the
+                // waypoint itself may lie in a free cell beyond the blocked one), on the
+                // branch the step is on (a change of branch: the primary branch's reason).
+                let why = (1..=16)
+                    .find_map(|i| {
+                        let f = f64::from(i) / 16.0;
+                        let [x, y, z] = Cyl {
+                            r_m: prev.r_m + (c.r_m - prev.r_m) * f,
+                            phi_rad: prev.phi_rad + (c.phi_rad - prev.phi_rad) * f,
+                            z_m: prev.z_m + (c.z_m - prev.z_m) * f,
+                        }
+                        .to_xyz();
+                        let point = Point3::new(x, y, z);
+                        match branch {
+                            Some(b) => self.scene().why_forbidden_on(&point, b),
+                            None => self.scene().why_forbidden(&point),
+                        }
+                    })
+                    .map_or_else(|| "an obstacle".to_owned(), |f| f.to_string());
+                return Some(why);
+            }
+            prev = c;
+        }
+        None
+    }
+
+    /// Replaces the goal under way by `traj` from where the arm stands (the arm does not
+    /// stop). Whether the arm still moves: a trajectory with nowhere to go cancels the goal.
+    fn replace_goal(
+        &mut self,
+        traj: &JointTrajectory,
+        control_s: f64,
+        guard: Option<WrenchGuard>,
+    ) -> Result<bool, String> {
+        let points = control_points(traj, control_s);
+        if points.len() < 2 {
+            return self
+                .controller
+                .cancel()
+                .map(|_| false)
+                .map_err(|e| format!("the controller did not stop the arm: {e}"));
+        }
+        let goal = self.goal(&points, guard);
+        match self.controller.send_goal(goal) {
+            Ok(()) => Ok(true),
+            Err(e) => Err(self.stop_after(&e)),
+        }
+    }
+
+    /// Scans with the radar if a scan is due and maps its report into every c-space: each
+    /// track is one obstacle layer `radar:<track>`, added, moved or removed.
+    fn radar_tick(&mut self) -> Option<RadarReport> {
+        let report = self.controller.radar_scan()?;
+        for e in &report.events {
+            for scene in self.scenes_mut() {
+                map_event(scene, e);
+            }
+        }
+        Some(report)
+    }
+}
+
+fn event_track(e: &RadarEvent) -> &str {
+    match e {
+        RadarEvent::Appeared { track, .. }
+        | RadarEvent::Moved { track, .. }
+        | RadarEvent::Vanished { track } => track,
+    }
+}
+
+/// Maps one radar event into a scene's c-space: layer `radar:<track>`.
+fn map_event(scene: &mut Scene, e: &RadarEvent) {
+    match e {
+        RadarEvent::Appeared { track, reported } | RadarEvent::Moved { track, reported } => {
+            let name = format!("radar:{track}");
+            let c = reported.centre();
+            let half = reported.half_extents_m();
+            let same_size = scene
+                .map()
+                .obstacle(&name)
+                .is_some_and(|o| (o.half_extents_m - half).norm() < 1e-12);
+            if same_size {
+                scene.move_obstacle(&name, Iso3::translation(c.x, c.y, c.z));
+            } else {
+                scene.add_box(
+                    &name,
+                    BoxObstacle {
+                        world_from_box: Iso3::translation(c.x, c.y, c.z),
+                        half_extents_m: half,
+                    },
+                );
+            }
+        }
+        RadarEvent::Vanished { track } => {
+            scene.remove_obstacle(&format!("radar:{track}"));
+        }
+    }
+}
+
+/// The hand's yaw offset from φ at a tool pose, taken modulo π (the two-jaw gripper is symmetric
+/// under a half turn), as the scene plans it.
+fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
+    let off = wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
+    let half = std::f64::consts::FRAC_PI_2;
+    if off > half {
+        off - std::f64::consts::PI
+    } else if off <= -half {
+        off + std::f64::consts::PI
+    } else {
+        off
+    }
+}
+
+/// The kind of failure a planning error is.
+fn scene_cause(e: &SceneError) -> FailureCause {
+    use wismo_cspace::{Forbidden, MotionError, PlanError, StaticReason};
+    match e {
+        SceneError::Plan(
+            PlanError::StartForbidden { reason, .. } | PlanError::GoalForbidden { reason, .. },
+        ) => match reason {
+            Forbidden::OutsideGrid => FailureCause::Limits,
+            Forbidden::Static(StaticReason::Unreachable) => FailureCause::Ik,
+            Forbidden::Static(StaticReason::JointLimit) => FailureCause::Limits,
+            _ => FailureCause::Planner,
+        },
+        // An end in collision is refused before anything moves: the planner's refusal, not a
+        // contact.
+        SceneError::Plan(_)
+        | SceneError::Refused(_)
+        | SceneError::NoEscape { .. }
+        | SceneError::InCollision { .. } => FailureCause::Planner,
+        SceneError::OutOfReach { .. } => FailureCause::Ik,
+        SceneError::Motion(MotionError::Ik { .. } | MotionError::Discontinuous { .. }) => {
+            FailureCause::Ik
+        }
+        SceneError::OutsideGrid { .. } => FailureCause::Limits,
+        SceneError::Arm(_) | SceneError::Table(_) | SceneError::BranchNotServed { .. } => {
+            FailureCause::Other
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! The controller's capabilities, one trait each (openrr's `arci`), and [`Controller`], the
+//! whole arm.
+//!
+//! Calls are synchronous: [`JointTrajectoryClient::next_feedback`] blocks until the next control
+//! cycle, so the caller watches every cycle of a motion (for replanning or its own guard) and
+//! can replace or cancel the goal between two. A simulator advances its clock there; a driver
+//! waits for the arm's next message.
+
+use crate::error::ControllerError;
+use crate::state::{Feedback, GripperCommand, GripperState, JointState, Wrench};
+use crate::trajectory::TrajectoryGoal;
+
+/// Follows joint trajectories.
+pub trait JointTrajectoryClient {
+    /// The joints this controller drives, in its order.
+    fn joint_names(&self) -> Vec<String>;
+
+    /// The joints as they are now.
+    fn joint_state(&self) -> Result<JointState, ControllerError>;
+
+    /// Starts following `goal` from the arm's current state, replacing any goal under way
+    /// (the arm does not stop in between). A point at `time_from_start` 0 is where the arm
+    /// stands. Refused, with the arm unaffected, if the goal does not validate.
+    fn send_goal(&mut self, goal: TrajectoryGoal) -> Result<(), ControllerError>;
+
+    /// Waits for the next control cycle of the goal under way and reports it; the cycle whose
+    /// status is final ends the goal. [`ControllerError::NoGoal`] without a goal.
+    fn next_feedback(&mut self) -> Result<Feedback, ControllerError>;
+
+    /// Cancels the goal under way (if any): the arm stops where it is.
+    fn cancel(&mut self) -> Result<JointState, ControllerError>;
+}
+
+/// A parallel-jaw gripper.
+pub trait Gripper {
+    /// The jaws as they are, and how the last command ended.
+    fn gripper_state(&self) -> Result<GripperState, ControllerError>;
+
+    /// Moves the jaws and waits until they stand (at the opening, or stalled on an object).
+    fn command_gripper(&mut self, command: GripperCommand)
+    -> Result<GripperState, ControllerError>;
+}
+
+/// A force/torque sensor at the wrist.
+pub trait ForceTorqueSensor {
+    /// The wrench now.
+    fn wrench(&self) -> Result<Wrench, ControllerError>;
+}
+
+/// The controller's clock.
+pub trait Clock {
+    /// The controller's time, seconds (simulated time for a simulator).
+    fn time_s(&self) -> f64;
+
+    /// Lets `duration_s` pass with the arm standing still (a sensor reading's or a camera's
+    /// time).
+    fn wait(&mut self, duration_s: f64) -> Result<(), ControllerError>;
+}
+
+/// A robot controller: an arm following trajectories, a gripper, a wrist sensor and a clock.
+pub trait Controller: JointTrajectoryClient + Gripper + ForceTorqueSensor + Clock {
+    /// Stops everything now: the goal under way is cancelled and the arm holds where it is.
+    fn stop(&mut self) -> Result<(), ControllerError> {
+        self.cancel().map(|_| ())
+    }
+}
