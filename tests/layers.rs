@@ -1,7 +1,8 @@
 //! The crates' layering, from `cargo metadata`: the planning crate sees the action level's
 //! interface only (neither the simulated cell nor the c-space engine, directly or through
-//! another crate), and the knowledge, c-space and action crates stay free of the server's and
-//! the viewer's stacks (rerun, tokio, axum), so that their tests build fast.
+//! another crate), the knowledge, c-space, action and controller crates stay free of the
+//! server's and the viewer's stacks (rerun, tokio, axum), so that their tests build fast, and
+//! the controller interface depends on nothing of ours and on no geometry crate.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -80,11 +81,50 @@ fn the_planning_crate_sees_the_action_interface_only_and_the_lower_crates_no_ser
         "wismo-knowledge",
         "wismo-cspace",
         "wismo-action",
+        "wismo-controller",
         "wismo-robot",
     ] {
         let all = closure(&deps, lower);
         for heavy in ["rerun", "tokio", "axum"] {
             assert!(!all.contains(heavy), "{lower} depends on {heavy}");
         }
+    }
+}
+
+#[test]
+fn the_controller_interface_depends_on_no_geometry_crate_and_nothing_of_ours() {
+    let deps = normal_dependencies();
+    assert!(
+        deps.contains_key("wismo-controller"),
+        "no wismo-controller in the workspace"
+    );
+    assert!(
+        closure(&deps, "wismo-cell").contains("wismo-controller"),
+        "the cell's action level is built on the controller interface"
+    );
+    let all = closure(&deps, "wismo-controller");
+    // A controller speaks joints, newtons and seconds; poses are plain arrays.
+    for geometry in [
+        "nalgebra",
+        "parry3d",
+        "parry3d-f64",
+        "glam",
+        "urdf-rs",
+        "k",
+        "simba",
+    ] {
+        assert!(
+            !all.contains(geometry),
+            "wismo-controller depends on {geometry}"
+        );
+    }
+    for ours in all.iter().filter(|d| d.starts_with("wismo")) {
+        panic!("wismo-controller depends on {ours}");
+    }
+    for runtime in ["tokio", "async-std", "smol", "futures"] {
+        assert!(
+            !all.contains(runtime),
+            "wismo-controller depends on {runtime}"
+        );
     }
 }
