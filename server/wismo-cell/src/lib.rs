@@ -25,6 +25,12 @@
 //!   surface below; weight against friction decides slip. [`Fault`]s make the actual cell differ
 //!   from the model: missing or displaced objects, slippery objects, unmodelled obstacles.
 //!
+//! - **Driver protocol** ([`protocol`]): the JSON messages an external controller (a ROS 2
+//!   node, a vendor bridge, another simulator) speaks over a WebSocket, mirroring ROS 2's
+//!   `FollowJointTrajectory`, `JointState`, `WrenchStamped` and `GripperCommand`, with a
+//!   version handshake, a heartbeat and the force guard as an extension (`PROTOCOL.md`).
+//!   Beside the server's `wire/`, the one place that defines JSON types.
+//!
 //! - **Shared table** ([`SharedTable`]): the boxes users put into the actual cell while it
 //!   runs (from the workbench page or REST); attached cells pick changes up at every control
 //!   step, and only the radar reports them to the planner.
@@ -38,6 +44,7 @@
 
 mod config;
 mod level;
+pub mod protocol;
 mod radar;
 mod scenes;
 mod sim;
