@@ -18,9 +18,9 @@
 //!   for a cell without it): gross motions are planned here (MINPOT in the c-space of the
 //!   current load, exact check, radar replanning and splicing), fine and guarded motions, grip
 //!   and release, locate and the sensor batch too; the controller only follows.
-//! - **Simulation** ([`SimController`], and [`SimulatedCell`], the action level over it):
-//!   a kinematic arm following the trajectories point by point; contact forces are penetration × stiffness against the
-//!   exact geometry of the *actual* bodies; gripping attaches the object to the gripper (the
+//! - **Simulation** ([`SimController`], and [`SimulatedCell`], the action level over it): a
+//!   kinematic arm following the trajectories point by point; contact forces are penetration ×
+//!   stiffness against the exact geometry of the *actual* bodies; gripping attaches the object to the gripper (the
 //!   planner switches to the c-space of the world's load envelope), releasing settles it on the
 //!   surface below; weight against friction decides slip. [`Fault`]s make the actual cell differ
 //!   from the model: missing or displaced objects, slippery objects, unmodelled obstacles.
@@ -41,6 +41,8 @@
 //!   `wismo-action`; it does not depend on this crate.
 //! - The planner's c-space is built from the *modelled* world and changed only by what the cell
 //!   does itself (picking, placing); faults reach the S&P level only through the sensors.
+//! - The action level reaches the arm only through [`wismo_controller::Controller`] and the
+//!   cell only through [`Peripherals`]; it never names the simulator.
 
 mod config;
 mod level;
