@@ -118,9 +118,8 @@ fn the_controller_interface_depends_on_no_geometry_crate_and_nothing_of_ours() {
             "wismo-controller depends on {geometry}"
         );
     }
-    for ours in all.iter().filter(|d| d.starts_with("wismo")) {
-        panic!("wismo-controller depends on {ours}");
-    }
+    let ours: Vec<&String> = all.iter().filter(|d| d.starts_with("wismo")).collect();
+    assert!(ours.is_empty(), "wismo-controller depends on {ours:?}");
     for runtime in ["tokio", "async-std", "smol", "futures"] {
         assert!(
             !all.contains(runtime),

@@ -103,6 +103,7 @@ fn driver_examples() -> Vec<DriverMessage> {
                 sec: 0,
                 nanosec: 100_000_000,
             },
+            wismo_jaw_joints: vec!["jaw_left_joint".into(), "jaw_right_joint".into()],
         },
         DriverMessage::VersionMismatch {
             supported: vec![2],

@@ -76,6 +76,10 @@ pub enum ControllerError {
     /// The controller itself reports a fault (drives off, emergency stop, …).
     #[error("the controller reports a fault: {0}")]
     Fault(String),
+    /// The controller broke the protocol it is spoken to in: a malformed or out-of-order
+    /// message, another protocol version.
+    #[error("the controller broke the protocol: {0}")]
+    Protocol(String),
 }
 
 #[cfg(test)]

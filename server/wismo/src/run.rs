@@ -57,6 +57,10 @@ pub struct RunArgs {
     /// workbench shows them); 0 or absent: as fast as the CPU allows.
     #[arg(long, value_name = "FACTOR")]
     pub speed: Option<f64>,
+    /// Run on this robot controller instead of the in-process simulator: a driver speaking
+    /// the driver protocol (PROTOCOL.md) at `ws://HOST:PORT/…`.
+    #[arg(long, value_name = "URL")]
+    pub controller: Option<String>,
 }
 
 /// The JSON report of `wismo run --json`.
@@ -209,7 +213,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         pace: args.speed.filter(|f| *f > 0.0),
         ..CellConfig::default()
     };
-    let cell = SimulatedCell::new(&world, cfg).context("setting up the simulated cell")?;
+    let cell = match &args.controller {
+        Some(url) => {
+            let scenes = wismo_cell::CellScenes::for_world(&world, &cfg.cspace)
+                .context("building the c-space")?;
+            crate::session::LiveCell::driven(url, &world, cfg, scenes)
+                .context("connecting to the robot controller")?
+        }
+        None => SimulatedCell::new(&world, cfg)
+            .context("setting up the simulated cell")?
+            .into(),
+    };
     let (viz, recording) = match &args.record {
         Some(path) => {
             // Reserved first: the file sink truncates, and a recording is never overwritten.

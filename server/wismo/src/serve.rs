@@ -54,6 +54,11 @@ pub struct ServeArgs {
     /// and put boxes in its way); 0 runs as fast as the CPU allows.
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_speed)]
     pub speed: f64,
+    /// Drive this robot controller instead of the in-process simulator: a driver speaking the
+    /// driver protocol (PROTOCOL.md) at `ws://HOST:PORT/…` — a ROS 2 bridge, a vendor's
+    /// driver, the MuJoCo cell of `tests/mujoco/`. Sessions in the server's world run on it.
+    #[arg(long, value_name = "URL")]
+    pub controller: Option<String>,
     /// The access token's file (created at first start, owner-only); `$WISMO_TOKEN` overrides.
     /// Default `$XDG_CONFIG_HOME/wismo/token` or `~/.config/wismo/token`.
     #[arg(long, value_name = "PATH")]
@@ -172,6 +177,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         user_worlds,
     });
     state.set_pace((args.speed > 0.0).then_some(args.speed));
+    state.set_controller(args.controller.clone());
     state.warm_up();
     crate::library::watch(state.library(), std::time::Duration::from_secs(1));
     let url = http_url(local);

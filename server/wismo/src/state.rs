@@ -368,4 +368,10 @@ impl AppState {
     pub fn set_pace(&self, pace: Option<f64>) {
         self.inner.sessions.set_pace(pace);
     }
+
+    /// Sessions in the server's world drive the robot controller at `url` (the driver
+    /// protocol) instead of the simulator; `None`: the simulator.
+    pub fn set_controller(&self, url: Option<String>) {
+        self.inner.sessions.set_controller(url);
+    }
 }

@@ -13,6 +13,10 @@ use super::{ControlledCell, ModelHeld, Peripherals};
 /// A jaw opening below this after closing means nothing is between the jaws, metres.
 const EMPTY_JAWS_M: f64 = 1e-4;
 
+/// How far a pair of jaws may stand inside an object's nominal width and still be on it,
+/// metres: physical jaws and parts give a little under the grip force.
+const SQUEEZE_M: f64 = 0.003;
+
 impl<C: Controller + Peripherals> ControlledCell<C> {
     /// A fine motion: the tool's straight line to the target in steps of the fine step, solved
     /// on the arm's branch, at the fine speed; stopped when the wrist force reaches the guard's
@@ -175,6 +179,37 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         ActionState::Completed
     }
 
+    /// Whether the object the model holds has left the jaws: they closed on nothing (a
+    /// physical grasp whose friction could not carry the load through the motion). Then the
+    /// model lets go of it where it was gripped — where a slip on the way up leaves it — and
+    /// puts it back into the c-space there. A cell that perceives its grasp reports a slip
+    /// itself; this is what the jaws' opening tells of any other.
+    pub(super) fn lost_hold(&mut self) -> bool {
+        if self.held.is_none() || self.controller.perceive().is_some() {
+            return false;
+        }
+        if self.gripper_width_m() > EMPTY_JAWS_M {
+            return false;
+        }
+        let Some(h) = self.held.take() else {
+            return false;
+        };
+        let o = &self.objects[h.object];
+        let (name, pose, geometry, mesh) = (
+            o.name.clone(),
+            o.world_from_object,
+            o.geometry,
+            o.mesh.clone(),
+        );
+        for scene in self.scenes_mut() {
+            match &mesh {
+                Some(mesh) => scene.add_mesh(&name, &pose, mesh),
+                None => scene.add_object(&name, &pose, &geometry),
+            }
+        }
+        true
+    }
+
     /// The modelled movable object between the jaws, if any: its axis within the jaws' depth
     /// and its width within the opening, overlapping the jaws' height.
     pub(super) fn model_between_jaws(&self) -> Option<usize> {
@@ -191,7 +226,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             // Tool z points down; the jaws span z ∈ [-0.08, 0.02] in the tool frame.
             let (z_lo, z_hi) = (top.z.min(bottom.z), top.z.max(bottom.z));
             bottom.x.abs() < 0.015
-                && bottom.y.abs() + radius_m(&o.geometry) <= width_m * 0.5 + 1e-9
+                && bottom.y.abs() + radius_m(&o.geometry) <= width_m * 0.5 + SQUEEZE_M
                 && z_hi > -0.08
                 && z_lo < 0.02
         })

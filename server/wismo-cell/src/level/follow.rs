@@ -123,13 +123,14 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 Err(e) => return Followed::Failed(self.stop_after(&e)),
             };
             let q = self.arm_joints(&feedback.actual.positions_rad);
-            motion.push((feedback.actual.time_s, q));
-            self.progress = Some(MotionProgress {
-                started_s,
-                end_s,
-                replans: 0,
-            });
-            self.tell_step(feedback.actual.time_s, q);
+            if record_step(motion, feedback.actual.time_s, q) {
+                self.progress = Some(MotionProgress {
+                    started_s,
+                    end_s,
+                    replans: 0,
+                });
+                self.tell_step(feedback.actual.time_s, q);
+            }
             match feedback.status {
                 GoalStatus::Executing => {}
                 GoalStatus::Succeeded => return Followed::Reached,
@@ -159,6 +160,19 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         });
         ActionState::Failed { reason }
     }
+}
+
+/// Appends a control step to a motion unless it is the instant the motion ends with already
+/// (a driver reports its last cycle, then the result at the same instant): whether it was new.
+pub(super) fn record_step(motion: &mut Vec<(f64, Joints)>, time_s: f64, q: Joints) -> bool {
+    if motion
+        .last()
+        .is_some_and(|(t, last)| *t == time_s && *last == q)
+    {
+        return false;
+    }
+    motion.push((time_s, q));
+    true
 }
 
 /// Keeps joint values continuous with the previous configuration (no whole-turn jumps).

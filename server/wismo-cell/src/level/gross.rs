@@ -13,7 +13,7 @@ use wismo_cspace::{
 };
 use wismo_robot::{Iso3, Joints, Point3, kinematic_state};
 
-use super::follow::control_points;
+use super::follow::{control_points, record_step};
 use super::{ControlledCell, MotionProgress, Peripherals};
 
 /// A gross motion stops at the first contact the wrist feels beyond this, newtons: it should
@@ -184,13 +184,14 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             let q = self.arm_joints(&feedback.actual.positions_rad);
             let time_s = feedback.actual.time_s;
             t = feedback.time_from_start_s;
-            motion.push((time_s, q));
-            self.progress = Some(MotionProgress {
-                started_s,
-                end_s: time_s + (duration - t),
-                replans: replans.len(),
-            });
-            self.tell_step(time_s, q);
+            if record_step(&mut motion, time_s, q) {
+                self.progress = Some(MotionProgress {
+                    started_s,
+                    end_s: time_s + (duration - t),
+                    replans: replans.len(),
+                });
+                self.tell_step(time_s, q);
+            }
             match feedback.status {
                 GoalStatus::Executing => {}
                 GoalStatus::Succeeded => moving = false,

@@ -233,6 +233,23 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             .map(|h| self.objects[h.object].name.as_str())
     }
 
+    /// The movable objects where the model has them (a held one in the jaws), in the world's
+    /// order: what a cell without its own view of its bodies shows.
+    pub fn model_objects(&self) -> Vec<(&str, Iso3)> {
+        let tool = self.tool();
+        self.objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let pose = match &self.held {
+                    Some(h) if h.object == i => tool * h.tool_from_object,
+                    _ => o.world_from_object,
+                };
+                (o.name.as_str(), pose)
+            })
+            .collect()
+    }
+
     /// The robot.
     pub fn robot(&self) -> &wismo_robot::Robot {
         &self.robot
@@ -375,6 +392,11 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         self.failure = None;
         self.controller.action_starts(action);
         let mut batch = self.execute_action(action);
+        if self.lost_hold() {
+            batch.slip = true;
+            batch.object_present = false;
+            batch.holding = None;
+        }
         self.progress = None;
         self.controller.action_ends();
         batch.failure = self.failure.take().or_else(|| match &batch.state {

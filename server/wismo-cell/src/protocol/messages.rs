@@ -210,6 +210,10 @@ pub enum DriverMessage {
         joint_names: Vec<String>,
         /// Each side sends a heartbeat at least this often; three missed end the session.
         heartbeat_period: Duration,
+        /// Extension: the jaw joints among those `joint_state` streams (each the jaw's travel
+        /// from the centre, metres; the opening is their sum), absent if it streams none.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        wismo_jaw_joints: Vec<String>,
     },
     /// The answer to `hello` in another version (the link then closes).
     VersionMismatch {

@@ -9,8 +9,15 @@
 //! This module is, beside the server's `wire/`, the one place that defines JSON types: the
 //! protocol's, converted to and from `wismo-controller`'s values at this boundary only.
 
+mod client;
 mod convert;
+mod link;
 mod messages;
+mod scene;
+
+pub use client::{ClientOptions, DriverClient};
+pub use link::MISSED_HEARTBEATS;
+pub use scene::{CellScene, SceneBody, SceneHole, SceneRobot, SceneShape, cell_scene};
 
 pub use convert::{
     ProtocolError, duration_from_secs, goal_message, gripper_command, gripper_command_msg,

@@ -5,13 +5,15 @@ use super::*;
 
 impl<A: ActionLevel> Session<A> {
     /// Keeps the geometric model of moved objects: a grip fixes the object in the tool frame, a
-    /// release leaves it where the tool put it.
+    /// release leaves it where the tool put it, a slip out of the jaws on the way (the cell
+    /// reports it on the motion) where it was gripped, as the action level's model does.
     pub(super) fn track_poses(&mut self, b: &SensorBatch) {
         match (&self.held, &b.holding) {
             (None, Some(name)) => {
                 let modelled = self.pose_of(name);
                 self.held = Some((name.clone(), b.world_from_tool.inverse() * modelled));
             }
+            (Some(_), None) if b.slip => self.held = None,
             (Some((name, tool_from_object)), None) => {
                 let pose = b.world_from_tool * tool_from_object;
                 // Objects stand upright: keep the yaw only.

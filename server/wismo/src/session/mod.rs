@@ -20,6 +20,7 @@
 //! [`Command`]s and turn replies into responses.
 
 mod gate;
+mod live;
 mod progress;
 mod viz;
 mod worker;
@@ -27,6 +28,7 @@ mod worker;
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
+pub use live::LiveCell;
 pub use progress::{ProgressSink, ProgressTap};
 use tokio::sync::{broadcast, oneshot};
 pub use viz::RecordedCell;
@@ -506,6 +508,9 @@ pub struct Sessions {
     store: Arc<Store>,
     server_session: String,
     pace: Mutex<Option<f64>>,
+    /// The robot controller the server's world's sessions drive (`--controller`), if not
+    /// the simulator.
+    controller: Mutex<Option<String>>,
     inner: Mutex<Inner>,
 }
 
@@ -529,6 +534,7 @@ impl Sessions {
             store,
             server_session,
             pace: Mutex::new(None),
+            controller: Mutex::new(None),
             inner: Mutex::new(Inner::default()),
         }
     }
@@ -537,6 +543,15 @@ impl Sessions {
     /// and put boxes in the arm's way), `None` as fast as the CPU allows.
     pub fn set_pace(&self, pace: Option<f64>) {
         *self.pace.lock().unwrap_or_else(PoisonError::into_inner) = pace;
+    }
+
+    /// Sessions in the server's world drive the robot controller at `url` (`ws://…`, the
+    /// driver protocol) instead of the simulator; `None`: the simulator.
+    pub fn set_controller(&self, url: Option<String>) {
+        *self
+            .controller
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner) = url;
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
@@ -780,14 +795,27 @@ impl Sessions {
             ..CellConfig::default()
         };
         let scenes = Self::cell_scenes(wc, &cfg)?;
-        let mut cell = SimulatedCell::with_scenes(&wc.world, cfg, scenes)
-            .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
-        cell.attach_table(wc.table.clone());
+        let home = std::ptr::eq(wc, &*self.home);
+        let controller = self
+            .controller
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone();
+        let cell = match controller.filter(|_| home) {
+            // The server's world runs on the robot controller it was given.
+            Some(url) => LiveCell::driven(&url, &wc.world, cfg, scenes)
+                .map_err(|e| AppError::internal(format!("robot controller: {e}")))?,
+            None => {
+                let mut cell = SimulatedCell::with_scenes(&wc.world, cfg, scenes)
+                    .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
+                cell.attach_table(wc.table.clone());
+                LiveCell::from(cell)
+            }
+        };
         let path = self
             .store
             .session_recording(name)
             .map_err(AppError::Internal)?;
-        let home = std::ptr::eq(wc, &*self.home);
         let viz = if home {
             viz::begin_recording(&self.viz, name, path)
         } else {

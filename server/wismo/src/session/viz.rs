@@ -1,7 +1,7 @@
 //! The one path from a session to its Rerun recording, shared by live sessions, `wismo run`
 //! and the replay of an instruction log.
 //!
-//! A session's cell is a [`RecordedCell`]: a [`SimulatedCell`] that records, into the session's
+//! A session's cell is a [`RecordedCell`]: a [`LiveCell`] (simulated or driven) that records, into the session's
 //! own recording ([`SessionViz`]), the arm at every control step, every gross motion's c-space
 //! at its start and every online replan (through the cell's plan tap, while the planner's field
 //! is this motion's), and each executed action's sensor batch the moment it is executed (moved
@@ -14,13 +14,12 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
-use wismo_cell::{
-    Action, ActionLevel, MotionSample, PlannedMotion, RadarEvent, SensorBatch, SimulatedCell,
-};
+use wismo_cell::{Action, ActionLevel, MotionSample, PlannedMotion, RadarEvent, SensorBatch};
 use wismo_planning::Event;
 use wismo_robot::World;
 use wismo_viz::{CSpaceViz, GrossMotion, SessionRecording, SessionViz, VizCommand, VizHandle};
 
+use super::live::LiveCell;
 use super::progress::ProgressTap;
 use crate::store::{OperationMark, RecordingSummary};
 
@@ -82,9 +81,10 @@ fn begin(
     })
 }
 
-/// A simulated cell that records what it does into its session's recording.
+/// A session's cell (simulated or driven) that records what it does into its session's
+/// recording.
 pub struct RecordedCell {
-    cell: SimulatedCell,
+    cell: LiveCell,
     viz: SessionViz,
     world: Arc<World>,
     actions: usize,
@@ -115,11 +115,12 @@ impl RecordedCell {
     /// Records `cell` into `viz`; `on_sample` also sees every control step (the server's
     /// `GET /api/robot/state`).
     pub fn new(
-        mut cell: SimulatedCell,
+        cell: impl Into<LiveCell>,
         world: &Arc<World>,
         viz: SessionViz,
         mut on_sample: Option<SampleTap>,
     ) -> RecordedCell {
+        let mut cell = cell.into();
         let arm = viz.clone();
         let progress = ProgressTap::new(cell.robot().clone());
         let tap = progress.clone();
@@ -156,8 +157,8 @@ impl RecordedCell {
         }
     }
 
-    /// The simulated cell.
-    pub fn inner(&self) -> &SimulatedCell {
+    /// The cell.
+    pub fn inner(&self) -> &LiveCell {
         &self.cell
     }
 
@@ -423,7 +424,7 @@ pub fn checkpoint(cell: &RecordedCell, state: &str) {
 /// Logs an executed action: the arm at its end (the motion itself went to the viewer step by
 /// step through the cell's tap), the objects that can move, the planned path, the plots, the
 /// radar and the replans.
-fn log_batch(viz: &SessionViz, world: &World, cell: &SimulatedCell, batch: &SensorBatch) {
+fn log_batch(viz: &SessionViz, world: &World, cell: &LiveCell, batch: &SensorBatch) {
     viz.send(VizCommand::LogArmState {
         sim_time_secs: batch.time_s,
         joints: batch.joints,
@@ -431,11 +432,7 @@ fn log_batch(viz: &SessionViz, world: &World, cell: &SimulatedCell, batch: &Sens
     });
     let step = wismo_viz::SessionStep {
         sim_time_secs: batch.time_s,
-        objects: cell
-            .bodies()
-            .filter(|(name, _, _)| world.object(name).is_some_and(|o| !o.fixed))
-            .map(|(name, _, pose)| (name.to_owned(), pose))
-            .collect(),
+        objects: cell.movable_poses(world),
         planned_path_m: batch.planned.as_ref().map(|p| p.wrist_waypoints_m.clone()),
         wrench: Some((
             [batch.force_n.x, batch.force_n.y, batch.force_n.z],

@@ -1,0 +1,3 @@
+//! Shared pieces of the cell's integration tests.
+
+pub mod peer;

@@ -1,0 +1,394 @@
+//! The cell's scenarios on the MuJoCo cell (`tests/mujoco/cell.py`), end to end over the
+//! driver protocol: the same plans, rules and action level as on the in-process simulator,
+//! the arm, jaws, objects and wrist sensor simulated by MuJoCo. Each scenario runs on both
+//! cells; where the physics makes them differ, the difference is asserted and explained.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+#[path = "common/mujoco.rs"]
+mod mujoco;
+
+use std::sync::Arc;
+
+use wismo_cell::{Action, ActionLevel, ActionState, Fault};
+use wismo_planning::{Event, Session, Status};
+use wismo_robot::{Operation, World};
+
+/// The elementary actions a session executed: kind, target and parameters, and how each ended.
+fn actions<A: ActionLevel>(s: &Session<A>) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut selected = None;
+    for e in s.events() {
+        match e {
+            Event::ActionSelected { action, rule } => {
+                selected = Some((rule.clone(), describe(action)))
+            }
+            Event::ActionExecuted { batch } => {
+                if let Some((rule, action)) = selected.take() {
+                    out.push(format!("{rule}: {action} -> {}", batch.state.name()));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+fn describe(a: &Action) -> String {
+    match a {
+        Action::GrossMotion { target } => format!("gross_motion {}", target.name),
+        Action::FineMotion { target, guard } => format!(
+            "fine_motion {}{}",
+            target.name,
+            guard
+                .map(|g| format!(" guard {} N", g.max_force_n))
+                .unwrap_or_default()
+        ),
+        Action::Grip { force_n } => format!("grip {force_n} N"),
+        other => other.kind().to_owned(),
+    }
+}
+
+fn completed<A: ActionLevel>(s: &Session<A>, cell: &str) {
+    if *s.status() != Status::Completed {
+        for a in actions(s) {
+            eprintln!("  {a}");
+        }
+        panic!("{cell}: not completed: {:?}", s.status());
+    }
+}
+
+fn operation(operator: &str, gripped: &str, target: &str) -> Operation {
+    Operation {
+        operator: operator.into(),
+        gripped: gripped.into(),
+        target: target.into(),
+    }
+}
+
+/// The world's plan named `name`.
+fn plan(w: &World, name: &str) -> Vec<Operation> {
+    w.plans()
+        .iter()
+        .find(|p| p.name == name)
+        .unwrap_or_else(|| panic!("no plan `{name}`"))
+        .operations
+        .clone()
+}
+
+#[test]
+fn stow_all_gives_the_same_elementary_actions_on_mujoco_as_on_the_simulator() {
+    let w = common::world("space-lab");
+    let ops = plan(&w, "stow-all");
+    let started = std::time::Instant::now();
+    let mut sim = common::session(&w, ops.clone());
+    sim.run();
+    completed(&sim, "simulator");
+    eprintln!(
+        "stow-all on the simulator: {:.1} s wall, {:.1} s simulated",
+        started.elapsed().as_secs_f64(),
+        sim.cell().time_s()
+    );
+    let started = std::time::Instant::now();
+    let cell = mujoco::start(&mujoco::scene(&w));
+    let mut mj = mujoco::session(&w, &cell, ops);
+    mj.run();
+    completed(&mj, "MuJoCo");
+    eprintln!(
+        "stow-all on MuJoCo: {:.1} s wall, {:.1} s simulated",
+        started.elapsed().as_secs_f64(),
+        mj.cell().time_s()
+    );
+    assert_eq!(actions(&mj), actions(&sim));
+    // Every probe is where the plan put it, in MuJoCo's physics: a place the model names.
+    let state = mj.state();
+    for (probe, place) in [
+        ("probe_1", "freezer"),
+        ("probe_2", "freezer_b"),
+        ("probe_3", "satellite"),
+    ] {
+        assert!(
+            state
+                .iter()
+                .any(|(k, v)| k == &format!("{probe}.location") && v.starts_with(place)),
+            "{probe}: {state:?}"
+        );
+    }
+}
+
+/// Runs the world's plan `name` on the simulator and on the MuJoCo cell: both complete, with
+/// the same elementary actions.
+fn same_on_both(world: &str, name: &str) {
+    let w = common::world(world);
+    let ops = plan(&w, name);
+    let mut sim = common::session(&w, ops.clone());
+    sim.run();
+    completed(&sim, "simulator");
+    let cell = mujoco::start(&mujoco::scene(&w));
+    let mut mj = mujoco::session(&w, &cell, ops);
+    mj.run();
+    completed(&mj, "MuJoCo");
+    assert_eq!(actions(&mj), actions(&sim), "{world} {name}");
+}
+
+#[test]
+fn fill_freezer_on_mujoco() {
+    same_on_both("space-lab", "fill-freezer");
+}
+
+#[test]
+fn peg_in_hole_on_mujoco() {
+    // The plate's holes are cut into it (square, the hole's diameter across): the pegs go in
+    // under MuJoCo's contacts.
+    same_on_both("assembly", "peg-in-hole");
+}
+
+#[test]
+fn screwing_needs_a_powered_screwdriver_the_mujoco_cell_does_not_have() {
+    // The screws are placed and the screwdriver picked up; driving it needs a motor the
+    // driver protocol does not carry (a cell's own tool, `Peripherals::screw`), so the first
+    // `screw` fails with that reason, on MuJoCo only.
+    let w = common::world("assembly");
+    let ops = plan(&w, "screwing");
+    let cell = mujoco::start(&mujoco::scene(&w));
+    let mut mj = mujoco::session(&w, &cell, ops);
+    mj.run();
+    for a in actions(&mj) {
+        eprintln!("  {a}");
+    }
+    let failed = mj.events().iter().find_map(|e| match e {
+        Event::ActionExecuted { batch } if batch.action == "screw" => Some(batch.state.clone()),
+        _ => None,
+    });
+    assert!(
+        matches!(&failed, Some(ActionState::Failed { reason }) if reason.contains("no powered screwdriver")),
+        "{failed:?}: {:#?}",
+        actions(&mj)
+    );
+}
+
+#[test]
+fn a_displaced_probe_is_found_by_the_contact_of_the_guarded_descent() {
+    let w = common::world("space-lab");
+    let ops = plan(&w, "stow-probe");
+    let offset = [0.0, 0.045, 0.0];
+    // The actual cell differs from the model: probe_1 stands 4.5 cm off.
+    let mut scene = mujoco::scene(&w);
+    let probe = scene
+        .bodies
+        .iter_mut()
+        .find(|b| b.name == "probe_1")
+        .unwrap();
+    for (p, d) in probe.position_m.iter_mut().zip(offset) {
+        *p += d;
+    }
+    let cell = mujoco::start(&scene);
+    let mut mj = mujoco::session(&w, &cell, ops.clone());
+    mj.run();
+    let mut sim = common::session(&w, ops);
+    sim.cell_mut()
+        .inject(Fault::Displaced {
+            object: "probe_1".into(),
+            offset_m: wismo_robot::Vec3::from(offset),
+        })
+        .unwrap();
+    sim.run();
+    for (name, status, events) in [
+        ("MuJoCo", mj.status().clone(), mj.events().to_vec()),
+        ("simulator", sim.status().clone(), sim.events().to_vec()),
+    ] {
+        assert!(
+            matches!(status, Status::NeedsInstruction(_)),
+            "{name}: {status:?}"
+        );
+        let stop = events.iter().find_map(|e| match e {
+            Event::ActionExecuted { batch } if batch.action == "fine_motion" => match batch.state {
+                ActionState::StoppedOnContact { force_n, .. } => Some(force_n),
+                _ => None,
+            },
+            _ => None,
+        });
+        let force_n = stop.unwrap_or_else(|| panic!("{name}: no descent stopped on contact"));
+        assert!((10.0..60.0).contains(&force_n), "{name}: {force_n} N");
+    }
+    assert_eq!(actions(&mj), actions(&sim));
+}
+
+#[test]
+fn a_missing_probe_is_asked_about() {
+    let w = common::world("space-lab");
+    let ops = plan(&w, "stow-probe");
+    let mut scene = mujoco::scene(&w);
+    scene.bodies.retain(|b| b.name != "probe_1");
+    let cell = mujoco::start(&scene);
+    let mut mj = mujoco::session(&w, &cell, ops);
+    mj.run();
+    let Status::NeedsInstruction(q) = mj.status() else {
+        panic!("{:?}: {:?}", mj.status(), actions(&mj))
+    };
+    assert!(
+        q.state
+            .contains(&("probe_1.location".into(), "missing".into())),
+        "{:?}",
+        q.state
+    );
+}
+
+/// Whether an executed `action` of the session reported a slip.
+fn slipped_on<A: ActionLevel>(s: &Session<A>, action: &str) -> bool {
+    s.events().iter().any(
+        |e| matches!(e, Event::ActionExecuted { batch } if batch.action == action && batch.slip),
+    )
+}
+
+/// space-lab with probe_3 heavier (1 kg) and gripped with 8 N: two jaws' friction,
+/// 2 · 0.5 · 8 N, cannot carry its 9.81 N weight.
+fn heavy_probe_world() -> (Arc<World>, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let src = common::root().join("worlds/space-lab/world.json");
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(src).unwrap()).unwrap();
+    let urdf = common::root().join("worlds/robots/manutec_r3.urdf");
+    doc["robot"]["urdf"] =
+        serde_json::Value::String(urdf.canonicalize().unwrap().display().to_string());
+    for o in doc["objects"].as_array_mut().unwrap() {
+        if o["name"] == "probe_3" {
+            o["mass_kg"] = 1.0.into();
+            o["attributes"] = serde_json::json!({"grip_force_n": 8.0});
+        }
+    }
+    std::fs::write(dir.path().join("world.json"), doc.to_string()).unwrap();
+    (Arc::new(World::load(dir.path()).unwrap()), dir)
+}
+
+#[test]
+fn a_grip_too_weak_for_the_load_slips_in_mujoco_and_the_regrip_rules_correct_it() {
+    let (w, _dir) = heavy_probe_world();
+    let ops = vec![operation("put", "probe_3", "freezer")];
+    let cell = mujoco::start(&mujoco::scene(&w));
+    let mut mj = mujoco::session(&w, &cell, ops.clone());
+    mj.run();
+    completed(&mj, "MuJoCo");
+    let acts = actions(&mj);
+    // No fault armed: in MuJoCo the jaws close on the probe standing on the rack (its weight
+    // carried by the rack), and the lift slides them off it — the jaws close on nothing, a
+    // slip on the lift. The rules open, descend and grip again with twice the force, which
+    // carries the probe.
+    assert!(slipped_on(&mj, "fine_motion"), "{acts:#?}");
+    assert!(!slipped_on(&mj, "grip"), "{acts:#?}");
+    assert!(acts.iter().any(|a| a.contains("grip 16 N")), "{acts:#?}");
+    // The simulator decides a grip by a static friction test at the grip (2·μ·F against the
+    // weight): there the grip itself slips, and the same rules regrip from the grip position.
+    // The plan is the same; where the slip shows differs, as the physics does.
+    let mut sim = common::session(&w, ops);
+    sim.run();
+    completed(&sim, "simulator");
+    assert!(slipped_on(&sim, "grip"));
+    assert!(!slipped_on(&sim, "fine_motion"));
+    assert!(actions(&sim).iter().any(|a| a.contains("grip 16 N")));
+}
+
+mod taught {
+    //! A put taught on the simulator (the operator answering as the hand-written rules would),
+    //! then run on the MuJoCo cell with the learned rules alone: no question asked there.
+
+    use std::sync::Arc;
+
+    use wismo_cell::{CellConfig, SimulatedCell};
+    use wismo_planning::{
+        Acceptance, Caps, InstructionSession, Library, Record, RecorderKind, RuleOracle, TeachState,
+    };
+    use wismo_robot::World;
+
+    use super::{common, mujoco, operation};
+
+    const ADA: &str = "ada";
+
+    fn handling(files: &[&str]) -> Vec<(String, String)> {
+        files
+            .iter()
+            .map(|f| {
+                let p = common::root().join("rules/handling").join(f);
+                (
+                    format!("rules/handling/{f}"),
+                    std::fs::read_to_string(p).unwrap(),
+                )
+            })
+            .collect()
+    }
+
+    /// Teaches `put, probe_1, freezer` on the simulator; the library learned.
+    fn teach_put(w: &Arc<World>) -> Library {
+        let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
+        let mut s = InstructionSession::new(
+            w.clone(),
+            handling(&["classify.rules"]),
+            Library::new(),
+            &common::operators(),
+            cell,
+            vec![operation("put", "probe_1", "freezer")],
+            Caps::default(),
+            RecorderKind::Relevant,
+            "teach-on-sim",
+        )
+        .unwrap();
+        s.take_control(ADA).unwrap();
+        let texts = handling(&["classify.rules", "pick.rules", "place.rules", "tools.rules"]);
+        let oracle = RuleOracle::new(w.clone(), &texts).unwrap();
+        loop {
+            match s.state().clone() {
+                TeachState::Running | TeachState::Paused => {
+                    s.run(ADA).unwrap();
+                }
+                TeachState::Asking(q) => {
+                    let chosen = oracle.answer(&q.op, &s.session().state_facts()).unwrap();
+                    s.choose(ADA, chosen).unwrap();
+                    s.confirm(ADA, vec![]).unwrap();
+                }
+                TeachState::Reviewing(_) => {
+                    s.accept(
+                        ADA,
+                        Acceptance {
+                            merge: true,
+                            at: "2026-01-01T00:00:00Z".into(),
+                            ..Acceptance::default()
+                        },
+                    )
+                    .unwrap();
+                }
+                TeachState::Completed => break,
+                other => panic!("teaching on the simulator: {other:?}"),
+            }
+        }
+        s.library().clone()
+    }
+
+    #[test]
+    fn a_put_taught_on_the_simulator_runs_on_mujoco_without_a_question() {
+        let w = common::world("space-lab");
+        let library = teach_put(&w);
+        assert!(library.len() >= 8, "{}", library.to_text());
+        let cell = mujoco::start(&mujoco::scene(&w));
+        let mut s = InstructionSession::new(
+            w.clone(),
+            handling(&["classify.rules"]),
+            library,
+            &common::operators(),
+            mujoco::action_level(&w, &cell),
+            vec![operation("put", "probe_2", "freezer_b")],
+            Caps::default(),
+            RecorderKind::Relevant,
+            "run-on-mujoco",
+        )
+        .unwrap();
+        s.take_control(ADA).unwrap();
+        assert_eq!(s.run(ADA).unwrap(), &TeachState::Completed);
+        let questions = s
+            .records()
+            .iter()
+            .filter(|r| matches!(r, Record::Taught { .. }))
+            .count();
+        assert_eq!(questions, 0);
+    }
+}
