@@ -48,16 +48,19 @@ fn goal(client: &DriverClient) -> TrajectoryGoal {
 fn measure(name: &str, url: &str) {
     let mut client = DriverClient::connect(url, ClientOptions::default()).unwrap();
     let mut samples = Vec::with_capacity(GOALS);
+    let mut accepted = Vec::with_capacity(GOALS);
     for _ in 0..GOALS {
         let g = goal(&client);
         let sent = Instant::now();
         client.send_goal(g).unwrap();
+        accepted.push(sent.elapsed());
         client.next_feedback().unwrap();
         samples.push(sent.elapsed());
         while !client.next_feedback().unwrap().status.is_final() {}
     }
     client.stop().unwrap();
     samples.sort();
+    accepted.sort();
     let at = |p: f64| samples[((samples.len() as f64 * p) as usize).min(samples.len() - 1)];
     let ms = |d: Duration| d.as_secs_f64() * 1e3;
     println!(
@@ -65,6 +68,11 @@ fn measure(name: &str, url: &str) {
         ms(at(0.5)),
         ms(at(0.99)),
         ms(samples[samples.len() - 1])
+    );
+    println!(
+        "{name}: goal sent -> accepted: p50 {:.3} ms, p99 {:.3} ms",
+        ms(accepted[accepted.len() / 2]),
+        ms(accepted[accepted.len() * 99 / 100])
     );
 }
 

@@ -19,9 +19,11 @@ use wismo_controller::ControllerError;
 use super::convert::{parse_driver_message, secs_from_duration};
 use super::messages::{ClientMessage, DriverMessage, PROTOCOL_NAME, PROTOCOL_VERSION};
 
-/// How long a read waits for the socket before the link thread looks at what to send: the
-/// most a command waits to go out.
-const POLL: Duration = Duration::from_millis(1);
+/// How long the link thread, finding nothing to read, waits for something to send before it
+/// looks at the socket again (a command to send wakes it at once). The socket itself does not
+/// block: a socket read timeout is rounded to the kernel's tick (4 ms here), which delayed
+/// every command by that much.
+const POLL: Duration = Duration::from_micros(500);
 
 /// The driver misses this many heartbeat periods, and the link is lost.
 pub const MISSED_HEARTBEATS: u32 = 3;
@@ -169,7 +171,7 @@ impl Link {
             }
         };
         ws.get_mut()
-            .set_read_timeout(Some(POLL))
+            .set_nonblocking(true)
             .map_err(|e| io_error("socket", e))?;
         let (out, out_rx) = mpsc::channel();
         let (in_tx, inbound) = mpsc::channel();
@@ -257,12 +259,22 @@ fn run(
         let _ = ws.flush();
         let _ = inbound.send(Inbound::Down(why));
     };
+    // A message the thread woke up for, to be written first; whether written data waits in
+    // tungstenite's buffer for the socket.
+    let mut woken: Option<String> = None;
+    let mut unflushed = false;
     loop {
-        let mut wrote = false;
+        let mut wrote = unflushed;
         loop {
-            match out.try_recv() {
+            let next = match woken.take() {
+                Some(text) => Ok(text),
+                None => out.try_recv(),
+            };
+            match next {
                 Ok(text) => {
-                    if let Err(e) = ws.write(Message::text(text)) {
+                    if let Err(e) = ws.write(Message::text(text))
+                        && !would_block(&e)
+                    {
                         let _ =
                             inbound.send(Inbound::Down(io_error("cannot send to the driver", e)));
                         return;
@@ -285,16 +297,22 @@ fn run(
             seq += 1;
             last_beat = Instant::now();
             if let Ok(text) = serde_json::to_string(&ClientMessage::Heartbeat { seq }) {
-                if let Err(e) = ws.write(Message::text(text)) {
+                if let Err(e) = ws.write(Message::text(text))
+                    && !would_block(&e)
+                {
                     let _ = inbound.send(Inbound::Down(io_error("cannot send to the driver", e)));
                     return;
                 }
                 wrote = true;
             }
         }
+        unflushed = false;
         if wrote && let Err(e) = ws.flush() {
-            let _ = inbound.send(Inbound::Down(io_error("cannot send to the driver", e)));
-            return;
+            if !would_block(&e) {
+                let _ = inbound.send(Inbound::Down(io_error("cannot send to the driver", e)));
+                return;
+            }
+            unflushed = true;
         }
         if last_heard.elapsed() > silence {
             let why = ControllerError::Timeout {
@@ -349,14 +367,32 @@ fn run(
                 return;
             }
             Ok(_) => last_heard = Instant::now(),
-            Err(tungstenite::Error::Io(e))
-                if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+            Err(e) if would_block(&e) => {
+                // Nothing to read: wait for something to send, or the next look.
+                match out.recv_timeout(POLL) {
+                    Ok(text) => woken = Some(text),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => {
+                        if let Ok(stop) = serde_json::to_string(&ClientMessage::Stop {}) {
+                            let _ = ws.send(Message::text(stop));
+                        }
+                        let _ = ws.close(None);
+                        let _ = ws.flush();
+                        return;
+                    }
+                }
+            }
             Err(e) => {
                 let _ = inbound.send(Inbound::Down(io_error("the link broke", e)));
                 return;
             }
         }
     }
+}
+
+/// Whether a socket operation only found the socket not ready (a non-blocking socket).
+fn would_block(e: &tungstenite::Error) -> bool {
+    matches!(e, tungstenite::Error::Io(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut))
 }
 
 /// At most the first 120 characters of a message, for an error.

@@ -193,9 +193,9 @@ fn serve(
         },
     );
     stream(&mut ws, sim);
-    ws.get_mut()
-        .set_read_timeout(Some(StdDuration::from_millis(1)))
-        .unwrap();
+    // Non-blocking, polled every 100 µs when idle (a socket read timeout is rounded to the
+    // kernel's tick).
+    ws.get_mut().set_nonblocking(true).unwrap();
     let mut seq = 0;
     let mut last_beat = Instant::now()
         .checked_sub(PERIOD)
@@ -289,7 +289,12 @@ fn serve(
             Ok(Message::Close(_)) => return faulted,
             Ok(_) => {}
             Err(tungstenite::Error::Io(e))
-                if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+                if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) =>
+            {
+                if active.is_none() || silent || hold_until.is_some() {
+                    std::thread::sleep(StdDuration::from_micros(100));
+                }
+            }
             Err(_) => return faulted,
         }
         let Some(id) = active else {
