@@ -277,3 +277,24 @@ fn rule_commands_take_folders_as_well_as_files() {
     let out = run(&["rules", "check", "rules/no-such-folder"]);
     check_error(&out, &["rules/no-such-folder", "no such file or folder"]);
 }
+
+#[test]
+fn run_on_a_controller_that_does_not_answer_is_one_clear_line() {
+    // A port nobody listens on: the driver protocol's client is refused at once.
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("ws://127.0.0.1:{port}/driver");
+    let out = run(&["run", "--plan", "stow-probe", "--controller", &url]);
+    check_error(&out, &["robot controller", &url, "cannot connect"]);
+    let out = run(&[
+        "run",
+        "--plan",
+        "stow-probe",
+        "--controller",
+        "http://127.0.0.1:1/",
+    ]);
+    check_error(&out, &["ws://"]);
+}
