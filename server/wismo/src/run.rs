@@ -217,7 +217,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         Some(url) => {
             let scenes = wismo_cell::CellScenes::for_world(&world, &cfg.cspace)
                 .context("building the c-space")?;
-            crate::session::LiveCell::driven(url, &world, cfg, scenes)
+            crate::session::SessionCell::driven(url, &world, cfg, scenes)
                 .context("connecting to the robot controller")?
         }
         None => SimulatedCell::new(&world, cfg)

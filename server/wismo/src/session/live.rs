@@ -1,4 +1,4 @@
-//! The cell a session runs on ([`LiveCell`]): the in-process simulator, or a robot controller
+//! The cell a session runs on ([`SessionCell`]): the in-process simulator, or a robot controller
 //! behind the driver protocol (`--controller ws://…`). Both are the one action level of
 //! `wismo-cell` over a controller; the server composes whichever it was told to use.
 
@@ -11,7 +11,7 @@ use wismo_cspace::Scene;
 use wismo_robot::{Iso3, Joints, Robot, World};
 
 /// A session's cell: simulated in process, or driven over the driver protocol.
-pub enum LiveCell {
+pub enum SessionCell {
     /// The kinematic simulator, with its cell sensors and faults (boxed, as the other: a
     /// cell is large and moves between threads whole).
     Simulated(Box<SimulatedCell>),
@@ -19,13 +19,13 @@ pub enum LiveCell {
     Driven(Box<ControlledCell<DriverClient>>),
 }
 
-impl From<SimulatedCell> for LiveCell {
-    fn from(cell: SimulatedCell) -> LiveCell {
-        LiveCell::Simulated(Box::new(cell))
+impl From<SimulatedCell> for SessionCell {
+    fn from(cell: SimulatedCell) -> SessionCell {
+        SessionCell::Simulated(Box::new(cell))
     }
 }
 
-impl LiveCell {
+impl SessionCell {
     /// The action level of `world` over the driver at `url` (`ws://HOST:PORT/…`), planning in
     /// `scenes`. Refused with the reason if the driver does not answer the handshake or does
     /// not drive the robot's joints.
@@ -34,10 +34,10 @@ impl LiveCell {
         world: &World,
         cfg: CellConfig,
         scenes: CellScenes,
-    ) -> Result<LiveCell, CellError> {
+    ) -> Result<SessionCell, CellError> {
         let client = DriverClient::connect(url, ClientOptions::default())
             .map_err(|e| CellError::Controller(format!("{url}: {e}")))?;
-        Ok(LiveCell::Driven(Box::new(ControlledCell::over(
+        Ok(SessionCell::Driven(Box::new(ControlledCell::over(
             client, world, cfg, scenes,
         )?)))
     }
@@ -45,48 +45,48 @@ impl LiveCell {
     /// Current joints.
     pub fn joints(&self) -> Joints {
         match self {
-            LiveCell::Simulated(c) => c.joints(),
-            LiveCell::Driven(c) => c.joints(),
+            SessionCell::Simulated(c) => c.joints(),
+            SessionCell::Driven(c) => c.joints(),
         }
     }
 
     /// Current jaw opening, metres.
     pub fn gripper_width_m(&self) -> f64 {
         match self {
-            LiveCell::Simulated(c) => c.gripper_width_m(),
-            LiveCell::Driven(c) => c.gripper_width_m(),
+            SessionCell::Simulated(c) => c.gripper_width_m(),
+            SessionCell::Driven(c) => c.gripper_width_m(),
         }
     }
 
     /// The robot.
     pub fn robot(&self) -> &Robot {
         match self {
-            LiveCell::Simulated(c) => c.robot(),
-            LiveCell::Driven(c) => c.robot(),
+            SessionCell::Simulated(c) => c.robot(),
+            SessionCell::Driven(c) => c.robot(),
         }
     }
 
     /// The planner's scene for the current load.
     pub fn scene(&self) -> &Scene {
         match self {
-            LiveCell::Simulated(c) => c.scene(),
-            LiveCell::Driven(c) => c.scene(),
+            SessionCell::Simulated(c) => c.scene(),
+            SessionCell::Driven(c) => c.scene(),
         }
     }
 
     /// Every control step of every motion goes to `tap`.
     pub fn set_tap(&mut self, tap: impl FnMut(&MotionSample) + Send + 'static) {
         match self {
-            LiveCell::Simulated(c) => c.set_tap(tap),
-            LiveCell::Driven(c) => c.set_tap(tap),
+            SessionCell::Simulated(c) => c.set_tap(tap),
+            SessionCell::Driven(c) => c.set_tap(tap),
         }
     }
 
     /// Every gross motion's plan and online replan goes to `tap`.
     pub fn set_plan_tap(&mut self, tap: impl FnMut(&PlannedMotion<'_>) + Send + 'static) {
         match self {
-            LiveCell::Simulated(c) => c.set_plan_tap(tap),
-            LiveCell::Driven(c) => c.set_plan_tap(tap),
+            SessionCell::Simulated(c) => c.set_plan_tap(tap),
+            SessionCell::Driven(c) => c.set_plan_tap(tap),
         }
     }
 
@@ -94,12 +94,12 @@ impl LiveCell {
     /// driven cell, which does not report its bodies) where the model has them.
     pub fn movable_poses(&self, world: &World) -> Vec<(String, Iso3)> {
         match self {
-            LiveCell::Simulated(c) => c
+            SessionCell::Simulated(c) => c
                 .bodies()
                 .filter(|(name, _, _)| world.object(name).is_some_and(|o| !o.fixed))
                 .map(|(name, _, pose)| (name.to_owned(), pose))
                 .collect(),
-            LiveCell::Driven(c) => c
+            SessionCell::Driven(c) => c
                 .model_objects()
                 .into_iter()
                 .map(|(name, pose)| (name.to_owned(), pose))
@@ -111,8 +111,8 @@ impl LiveCell {
     /// motions alone).
     pub fn place_arm(&mut self, q: Joints) -> Result<(), CellError> {
         match self {
-            LiveCell::Simulated(c) => c.place_arm(q),
-            LiveCell::Driven(_) => Err(CellError::Controller(
+            SessionCell::Simulated(c) => c.place_arm(q),
+            SessionCell::Driven(_) => Err(CellError::Controller(
                 "a driven arm moves only by its motions; it cannot be placed".into(),
             )),
         }
@@ -121,45 +121,45 @@ impl LiveCell {
     /// Attaches the world's shared table: the boxes users drop into the simulated cell (a
     /// driven cell's table is its own).
     pub fn attach_table(&mut self, table: SharedTable) {
-        if let LiveCell::Simulated(c) = self {
+        if let SessionCell::Simulated(c) = self {
             c.attach_table(table);
         }
     }
 }
 
-impl ActionLevel for LiveCell {
+impl ActionLevel for SessionCell {
     fn execute(&mut self, action: &Action) -> SensorBatch {
         match self {
-            LiveCell::Simulated(c) => c.execute(action),
-            LiveCell::Driven(c) => c.execute(action),
+            SessionCell::Simulated(c) => c.execute(action),
+            SessionCell::Driven(c) => c.execute(action),
         }
     }
 
     fn sense(&self) -> SensorBatch {
         match self {
-            LiveCell::Simulated(c) => c.sense(),
-            LiveCell::Driven(c) => c.sense(),
+            SessionCell::Simulated(c) => c.sense(),
+            SessionCell::Driven(c) => c.sense(),
         }
     }
 
     fn time_s(&self) -> f64 {
         match self {
-            LiveCell::Simulated(c) => c.time_s(),
-            LiveCell::Driven(c) => c.time_s(),
+            SessionCell::Simulated(c) => c.time_s(),
+            SessionCell::Driven(c) => c.time_s(),
         }
     }
 
     fn arm_fault(&mut self, fault: ArmedFault) -> Result<u64, FaultError> {
         match self {
-            LiveCell::Simulated(c) => c.arm_fault(fault),
-            LiveCell::Driven(c) => c.arm_fault(fault),
+            SessionCell::Simulated(c) => c.arm_fault(fault),
+            SessionCell::Driven(c) => c.arm_fault(fault),
         }
     }
 
     fn faults(&self) -> Vec<FaultRecord> {
         match self {
-            LiveCell::Simulated(c) => c.faults(),
-            LiveCell::Driven(c) => c.faults(),
+            SessionCell::Simulated(c) => c.faults(),
+            SessionCell::Driven(c) => c.faults(),
         }
     }
 }

@@ -28,7 +28,7 @@ mod worker;
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
-pub use live::LiveCell;
+pub use live::SessionCell;
 pub use progress::{ProgressSink, ProgressTap};
 use tokio::sync::{broadcast, oneshot};
 pub use viz::RecordedCell;
@@ -803,13 +803,13 @@ impl Sessions {
             .clone();
         let cell = match controller.filter(|_| home) {
             // The server's world runs on the robot controller it was given.
-            Some(url) => LiveCell::driven(&url, &wc.world, cfg, scenes)
+            Some(url) => SessionCell::driven(&url, &wc.world, cfg, scenes)
                 .map_err(|e| AppError::internal(format!("robot controller: {e}")))?,
             None => {
                 let mut cell = SimulatedCell::with_scenes(&wc.world, cfg, scenes)
                     .map_err(|e| AppError::internal(format!("simulated cell: {e}")))?;
                 cell.attach_table(wc.table.clone());
-                LiveCell::from(cell)
+                SessionCell::from(cell)
             }
         };
         let path = self

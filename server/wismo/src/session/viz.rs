@@ -1,7 +1,7 @@
 //! The one path from a session to its Rerun recording, shared by live sessions, `wismo run`
 //! and the replay of an instruction log.
 //!
-//! A session's cell is a [`RecordedCell`]: a [`LiveCell`] (simulated or driven) that records, into the session's
+//! A session's cell is a [`RecordedCell`]: a [`SessionCell`] (simulated or driven) that records, into the session's
 //! own recording ([`SessionViz`]), the arm at every control step, every gross motion's c-space
 //! at its start and every online replan (through the cell's plan tap, while the planner's field
 //! is this motion's), and each executed action's sensor batch the moment it is executed (moved
@@ -19,7 +19,7 @@ use wismo_planning::Event;
 use wismo_robot::World;
 use wismo_viz::{CSpaceViz, GrossMotion, SessionRecording, SessionViz, VizCommand, VizHandle};
 
-use super::live::LiveCell;
+use super::live::SessionCell;
 use super::progress::ProgressTap;
 use crate::store::{OperationMark, RecordingSummary};
 
@@ -84,7 +84,7 @@ fn begin(
 /// A session's cell (simulated or driven) that records what it does into its session's
 /// recording.
 pub struct RecordedCell {
-    cell: LiveCell,
+    cell: SessionCell,
     viz: SessionViz,
     world: Arc<World>,
     actions: usize,
@@ -115,7 +115,7 @@ impl RecordedCell {
     /// Records `cell` into `viz`; `on_sample` also sees every control step (the server's
     /// `GET /api/robot/state`).
     pub fn new(
-        cell: impl Into<LiveCell>,
+        cell: impl Into<SessionCell>,
         world: &Arc<World>,
         viz: SessionViz,
         mut on_sample: Option<SampleTap>,
@@ -158,7 +158,7 @@ impl RecordedCell {
     }
 
     /// The cell.
-    pub fn inner(&self) -> &LiveCell {
+    pub fn inner(&self) -> &SessionCell {
         &self.cell
     }
 
@@ -424,7 +424,7 @@ pub fn checkpoint(cell: &RecordedCell, state: &str) {
 /// Logs an executed action: the arm at its end (the motion itself went to the viewer step by
 /// step through the cell's tap), the objects that can move, the planned path, the plots, the
 /// radar and the replans.
-fn log_batch(viz: &SessionViz, world: &World, cell: &LiveCell, batch: &SensorBatch) {
+fn log_batch(viz: &SessionViz, world: &World, cell: &SessionCell, batch: &SensorBatch) {
     viz.send(VizCommand::LogArmState {
         sim_time_secs: batch.time_s,
         joints: batch.joints,
