@@ -9,6 +9,7 @@
 import { setupLivePanels } from './workbench-run.js';
 import { setSessionWorld, setupSession } from './session.js';
 import { attribute, deg, mm, mmVec, value } from './units.js';
+import { liveViewerSrc, showRecording } from './viewer.js';
 
 /** Creates an element with optional class, text and children. */
 function el(tag, { cls, text, attrs } = {}, ...children) {
@@ -173,8 +174,17 @@ async function main() {
     const note = document.getElementById('viewer-note');
     const wanted = new URLSearchParams(location.search).get('viewer') !== 'off';
     if (viz.viewer_url && wanted) {
-      viewer.src = viz.viewer_url;
-      note.textContent = `Rerun ${viz.rerun_version} · live ${viz.grpc_url}` +
+      // The live stream carries every recording of the server (its own, each session's, each
+      // editing cell's); the viewer shows the session on the page, else the server's own — not
+      // whichever recording it happened to receive last.
+      let shownName = viz.recording_id;
+      document.addEventListener('wismo:session-shown', (e) => {
+        shownName = e.detail.name;
+        showRecording(viewer, shownName);
+      });
+      viewer.addEventListener('load', () => { if (shownName) showRecording(viewer, shownName); });
+      viewer.src = liveViewerSrc();
+      note.textContent = `Rerun ${viz.rerun_version} · live through this workbench` +
         (viz.recording ? ` · recording ${baseName(viz.recording)}` : '');
     } else {
       note.textContent = wanted ? 'This server runs without a live stream.' : 'viewer off';

@@ -515,6 +515,8 @@ function shown(d) {
   doc = null;
   render(d);
   connect(d.session);
+  // The embedded viewer follows the session shown: its recording is named after it.
+  document.dispatchEvent(new CustomEvent('wismo:session-shown', { detail: { name: d.name } }));
   // The address names the session: a reload, or a link to a colleague, opens it again.
   const q = new URLSearchParams(location.search);
   q.delete('resume');

@@ -52,3 +52,11 @@ export async function showRecording(frame, id, timeoutMs = 60_000) {
   if (frame.dataset.wanted === id) frame.dataset.recording = 'failed';
   return false;
 }
+
+/** The embedded viewer's address for the live stream, read through the workbench itself
+ * (`/rerun.sdk_comms.v1alpha1.MessageProxyService/…` on this origin): nothing the viewer asks
+ * for leaves the page's origin, and the gRPC server's own port need not be reachable. */
+export function liveViewerSrc() {
+  const scheme = location.protocol === 'https:' ? 'rerun+https' : 'rerun+http';
+  return `/viewer/index.html?url=${encodeURIComponent(`${scheme}://${location.host}/proxy`)}`;
+}

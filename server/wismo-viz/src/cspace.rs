@@ -479,31 +479,25 @@ pub(crate) fn log_cspace(rec: &mut Recording, v: &CSpaceViz) -> Result<(), VizEr
         None => {
             let points = boundary_points(&spec, &v.static_mask);
             let entity = static_entity(rec.static_layers.len());
-            rec.each(|r| {
-                r.log_static(
-                    entity.as_str(),
-                    &rerun::Points3D::new(points.iter().copied())
-                        .with_colors([[110, 110, 110, 90]]),
-                )
-            })?;
+            rec.log_bulky_static(
+                entity.as_str(),
+                &rerun::Points3D::new(points.iter().copied()).with_colors([[110, 110, 110, 90]]),
+            )?;
             rec.static_layers.push(static_key);
             rec.static_layers.len() - 1
         }
     };
     if rec.static_shown != Some(index) {
-        let shown = rec.static_shown;
-        rec.each(|r| {
-            if let Some(old) = shown {
-                r.log(
-                    static_entity(old).as_str(),
-                    &rerun::Points3D::update_fields().with_radii([0.0]),
-                )?;
-            }
-            r.log(
-                static_entity(index).as_str(),
-                &rerun::Points3D::update_fields().with_radii([STATIC_RADIUS_M]),
-            )
-        })?;
+        if let Some(old) = rec.static_shown {
+            rec.log_state(
+                static_entity(old).as_str(),
+                &rerun::Points3D::update_fields().with_radii([0.0]),
+            )?;
+        }
+        rec.log_state(
+            static_entity(index).as_str(),
+            &rerun::Points3D::update_fields().with_radii([STATIC_RADIUS_M]),
+        )?;
         rec.static_shown = Some(index);
     }
 
@@ -519,14 +513,12 @@ pub(crate) fn log_cspace(rec: &mut Recording, v: &CSpaceViz) -> Result<(), VizEr
         }
         let points = boundary_points(&spec, set);
         let path = obstacle_entity(name);
-        rec.each(|r| {
-            r.log(
-                path.clone(),
-                &rerun::Points3D::new(points.iter().copied())
-                    .with_colors([obstacle_color(name)])
-                    .with_radii([0.012]),
-            )
-        })?;
+        rec.log_state(
+            &path.to_string(),
+            &rerun::Points3D::new(points.iter().copied())
+                .with_colors([obstacle_color(name)])
+                .with_radii([0.012]),
+        )?;
     }
     let gone: Vec<String> = rec
         .obstacle_layers
@@ -536,7 +528,7 @@ pub(crate) fn log_cspace(rec: &mut Recording, v: &CSpaceViz) -> Result<(), VizEr
         .collect();
     for name in gone {
         let path = obstacle_entity(&name);
-        rec.each(|r| r.log(path.clone(), &rerun::Clear::flat()))?;
+        rec.clear_state(&path.to_string(), false)?;
     }
     rec.obstacle_layers = logged;
 
@@ -544,15 +536,12 @@ pub(crate) fn log_cspace(rec: &mut Recording, v: &CSpaceViz) -> Result<(), VizEr
         ("cspace_slices/start", &v.start_sector),
         ("cspace_slices/goal", &v.goal_sector),
     ];
-    rec.each(|r| {
-        for (path, sector) in slices {
-            r.log(
-                path,
-                &rerun::Image::from_rgb24(sector.rgb.clone(), v.image_size()),
-            )?;
-        }
-        Ok(())
-    })?;
+    for (path, sector) in slices {
+        rec.log_state(
+            path,
+            &rerun::Image::from_rgb24(sector.rgb.clone(), v.image_size()),
+        )?;
+    }
 
     let Some(m) = &v.motion else {
         return Ok(());
@@ -576,59 +565,59 @@ pub(crate) fn log_cspace(rec: &mut Recording, v: &CSpaceViz) -> Result<(), VizEr
             v.label, m.expanded_cells, m.path_cells, m.path_length_m
         )
     };
-    rec.each(|r| {
-        r.log(
-            "cspace/motion/path",
-            &strip(&m.path_cspace)
+    rec.log_state(
+        "cspace/motion/path",
+        &strip(&m.path_cspace)
+            .with_colors([PATH_COLOR])
+            .with_radii([0.015])
+            .with_labels([v.label.as_str()]),
+    )?;
+    rec.log_state(
+        "cspace/motion/start",
+        &point(m.start_cspace, "start", START_COLOR),
+    )?;
+    rec.log_state(
+        "cspace/motion/goal",
+        &point(m.goal_cspace, "goal", GOAL_COLOR),
+    )?;
+    if !m.path_world.is_empty() {
+        rec.log_state(
+            "world/motion/path",
+            &strip(&m.path_world)
                 .with_colors([PATH_COLOR])
-                .with_radii([0.015])
+                .with_radii([0.008])
                 .with_labels([v.label.as_str()]),
         )?;
-        r.log(
-            "cspace/motion/start",
-            &point(m.start_cspace, "start", START_COLOR),
-        )?;
-        r.log(
-            "cspace/motion/goal",
-            &point(m.goal_cspace, "goal", GOAL_COLOR),
-        )?;
-        if !m.path_world.is_empty() {
-            r.log(
-                "world/motion/path",
-                &strip(&m.path_world)
-                    .with_colors([PATH_COLOR])
-                    .with_radii([0.008])
-                    .with_labels([v.label.as_str()]),
+    }
+    if let (Some(s), Some(g)) = (world_start, world_goal) {
+        rec.log_state("world/motion/start", &point(s, "start", START_COLOR))?;
+        rec.log_state("world/motion/goal", &point(g, "goal", GOAL_COLOR))?;
+    }
+    match &replaced {
+        Some((old_cspace, old_world)) => {
+            rec.log_state(
+                "cspace/motion/replaced_path",
+                &strip(old_cspace)
+                    .with_colors([REPLACED_COLOR])
+                    .with_radii([0.01])
+                    .with_labels(["replaced"]),
+            )?;
+            rec.log_state(
+                "world/motion/replaced_path",
+                &strip(old_world)
+                    .with_colors([REPLACED_COLOR])
+                    .with_radii([0.005])
+                    .with_labels(["replaced"]),
             )?;
         }
-        if let (Some(s), Some(g)) = (world_start, world_goal) {
-            r.log("world/motion/start", &point(s, "start", START_COLOR))?;
-            r.log("world/motion/goal", &point(g, "goal", GOAL_COLOR))?;
+        None if v.kind == CSpaceKind::GrossMotion => {
+            // A fresh motion: the previous motion's replaced path no longer applies.
+            rec.clear_state("cspace/motion/replaced_path", false)?;
+            rec.clear_state("world/motion/replaced_path", false)?;
         }
-        match &replaced {
-            Some((old_cspace, old_world)) => {
-                r.log(
-                    "cspace/motion/replaced_path",
-                    &strip(old_cspace)
-                        .with_colors([REPLACED_COLOR])
-                        .with_radii([0.01])
-                        .with_labels(["replaced"]),
-                )?;
-                r.log(
-                    "world/motion/replaced_path",
-                    &strip(old_world)
-                        .with_colors([REPLACED_COLOR])
-                        .with_radii([0.005])
-                        .with_labels(["replaced"]),
-                )?;
-            }
-            None if v.kind == CSpaceKind::GrossMotion => {
-                // A fresh motion: the previous motion's replaced path no longer applies.
-                r.log("cspace/motion/replaced_path", &rerun::Clear::flat())?;
-                r.log("world/motion/replaced_path", &rerun::Clear::flat())?;
-            }
-            None => {}
-        }
+        None => {}
+    }
+    rec.each(|r| {
         r.log(
             "planner/expanded_cells",
             &rerun::Scalars::single(m.expanded_cells as f64),

@@ -12,10 +12,10 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
-use rerun::RecordingStream;
 use rerun::grpc_server::GrpcServerSink;
 use rerun::log::{ChunkBatcherConfig, LogMsg};
 use rerun::sink::{LogSink, SinkFlushError};
+use rerun::{AsComponents, RecordingStream, SerializedComponentBatch};
 use wismo_robot::Robot;
 
 use crate::VizError;
@@ -97,6 +97,12 @@ pub(crate) struct Recording {
     pub(crate) timed_table_boxes: bool,
     /// The table boxes shown now, by name (to clear the ones taken away).
     pub(crate) table_boxes: BTreeSet<String>,
+    /// What the recording shows now: per entity, the latest value of each component that
+    /// defines the current picture (link and object poses, table boxes, paths, c-space layers,
+    /// the symbolic state), not the history (plots, text log). The live stream sends it again
+    /// from time to time ([`Recording::keyframe`]), so a viewer that joins after the gRPC
+    /// server dropped the oldest rows of its bounded history still gets the cell as it is.
+    current: BTreeMap<String, BTreeMap<String, SerializedComponentBatch>>,
 }
 
 impl Recording {
@@ -161,6 +167,7 @@ impl Recording {
             last_path: None,
             timed_table_boxes: false,
             table_boxes: BTreeSet::new(),
+            current: BTreeMap::new(),
         })
     }
 
@@ -183,11 +190,131 @@ impl Recording {
         }
     }
 
+    /// Logs `value` at `path` on both streams (at the time last set) and remembers it as part
+    /// of what the recording shows now, for the live stream's keyframes.
+    pub(crate) fn log_state(
+        &mut self,
+        path: &str,
+        value: &dyn AsComponents,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        self.each(|r| r.log(path, value))?;
+        let row = self.current.entry(path.to_owned()).or_default();
+        for batch in value.as_serialized_batches() {
+            row.insert(batch.descriptor.component.to_string(), batch);
+        }
+        Ok(())
+    }
+
+    /// Logs bulky data that never changes (a c-space mask's points, hundreds of thousands of
+    /// cells): static in the file, but on the timeline at the time last set in the live
+    /// stream. The gRPC server's bounded history drops static rows last, so bulky static rows
+    /// of many sessions would crowd every later row out of it (the poses and keyframes first:
+    /// a viewer joining then saw the objects' shapes at the origin and no arm).
+    pub(crate) fn log_bulky_static(
+        &self,
+        path: &str,
+        value: &dyn AsComponents,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        if let Some(live) = &self.live {
+            live.log(path, value)?;
+        }
+        if let Some(file) = &self.file {
+            file.log_static(path, value)?;
+        }
+        Ok(())
+    }
+
+    /// Clears `path` (and, when `recursive`, everything below it) on both streams and forgets
+    /// it in what the recording shows now.
+    pub(crate) fn clear_state(
+        &mut self,
+        path: &str,
+        recursive: bool,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        let clear = if recursive {
+            rerun::Clear::recursive()
+        } else {
+            rerun::Clear::flat()
+        };
+        self.each(|r| r.log(path, &clear))?;
+        let below = format!("{path}/");
+        self.current
+            .retain(|p, _| p != path && !(recursive && p.starts_with(&below)));
+        Ok(())
+    }
+
+    /// Sends what the recording shows now once more on the live stream, at the latest time: the
+    /// gRPC server keeps a bounded history and drops its oldest rows first, so without this a
+    /// viewer joining late would get the poses logged at the start of a long run no more (the
+    /// arm and the objects would stand at the origin). The file is left alone: it keeps its
+    /// whole history.
+    pub(crate) fn keyframe(&self) -> Result<(), rerun::RecordingStreamError> {
+        let Some(live) = &self.live else {
+            return Ok(());
+        };
+        live.set_duration_secs("sim_time", self.latest_time_s);
+        for (path, row) in &self.current {
+            let batches: Vec<SerializedComponentBatch> = row.values().cloned().collect();
+            live.log(path.as_str(), &batches)?;
+        }
+        Ok(())
+    }
+
+    /// How many entities the keyframes carry (for tests).
+    #[cfg(test)]
+    pub(crate) fn current_entities(&self) -> Vec<&str> {
+        self.current.keys().map(String::as_str).collect()
+    }
+
     /// Flushes both streams to their sinks.
     pub(crate) fn flush(&self) -> Result<(), String> {
         for rec in self.live.iter().chain(self.file.iter()) {
             rec.flush_blocking().map_err(|e| e.to_string())?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_sinks() -> Recording {
+        Recording::open(&RecordingTarget {
+            application_id: "wismo-test",
+            recording_id: "keyframes",
+            name: "keyframes",
+            grpc: None,
+            path: None,
+            batching: FileBatching::Compact,
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn what_a_recording_shows_now_follows_logs_and_clears() {
+        let mut rec = no_sinks();
+        let pose = rerun::Transform3D::from_translation([0.1, 0.2, 0.3]);
+        rec.log_state("world/robot/link_1", &pose).unwrap();
+        rec.log_state("world/table_boxes/a", &pose).unwrap();
+        rec.log_state("world/table_boxes/a/label", &pose).unwrap();
+        rec.log_state("world/table_boxes/ab", &pose).unwrap();
+        // A partial update adds to the entity's components rather than replacing them.
+        rec.log_state(
+            "world/robot/link_1",
+            &rerun::Points3D::update_fields().with_radii([0.0]),
+        )
+        .unwrap();
+        assert!(rec.current["world/robot/link_1"].len() > 1);
+        rec.clear_state("world/table_boxes/a", true).unwrap();
+        // Only `a` and what lies below it went, not its namesake `ab`.
+        assert_eq!(
+            rec.current_entities(),
+            ["world/robot/link_1", "world/table_boxes/ab"]
+        );
+        rec.clear_state("world/robot/link_1", false).unwrap();
+        assert_eq!(rec.current_entities(), ["world/table_boxes/ab"]);
+        // Without a live stream a keyframe sends nothing and fails nothing.
+        rec.keyframe().unwrap();
     }
 }

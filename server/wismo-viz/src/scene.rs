@@ -102,9 +102,8 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
             .with_colors([FLOOR_COLOR])
             .with_fill_mode(rerun::FillMode::Solid),
         )?;
-        for (index, (link, world_from_link)) in robot.links().iter().zip(&home).enumerate() {
+        for (index, link) in robot.links().iter().enumerate() {
             let path = link_path(&link.name);
-            r.log(path.as_str(), &transform(world_from_link))?;
             let color = if jaws.contains(&index) {
                 GRIPPER_COLOR
             } else {
@@ -117,7 +116,6 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
         }
         for object in &world.objects {
             let path = format!("world/objects/{}", object.name);
-            r.log(path.as_str(), &transform(&object.world_from_object))?;
             let color = class_color(&object.class);
             if let Some(mesh) = &object.mesh {
                 r.log_static(format!("{path}/mesh"), &mesh3d(mesh, color))?;
@@ -130,6 +128,14 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
         }
         Ok(())
     })?;
+    // The poses are what the cell looks like now: the live stream's keyframes send them again.
+    for (link, world_from_link) in robot.links().iter().zip(&home) {
+        rec.log_state(&link_path(&link.name), &transform(world_from_link))?;
+    }
+    for object in &world.objects {
+        let path = format!("world/objects/{}", object.name);
+        rec.log_state(&path, &transform(&object.world_from_object))?;
+    }
     rec.robot = Some(Arc::clone(robot));
     Ok(())
 }
@@ -146,10 +152,10 @@ pub(crate) fn log_arm_state(
     };
     rec.at(sim_time_secs);
     let poses = robot.link_poses(joints, gripper_width_m);
+    for (link, world_from_link) in robot.links().iter().zip(&poses) {
+        rec.log_state(&link_path(&link.name), &transform(world_from_link))?;
+    }
     rec.each(|r| {
-        for (link, world_from_link) in robot.links().iter().zip(&poses) {
-            r.log(link_path(&link.name), &transform(world_from_link))?;
-        }
         r.log(
             "robot/gripper_width_m",
             &rerun::Scalars::single(gripper_width_m),

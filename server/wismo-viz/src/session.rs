@@ -75,32 +75,29 @@ pub(crate) fn log_table_boxes(
         .filter(|name| !boxes.iter().any(|(n, _, _)| n == *name))
         .cloned()
         .collect();
-    rec.each(|r| {
-        for name in &gone {
-            let path = format!("world/table_boxes/{name}");
-            if timed {
-                r.log(path, &rerun::Clear::recursive())?;
-            } else {
-                r.log_static(path, &rerun::Clear::recursive())?;
-            }
+    for name in &gone {
+        let path = format!("world/table_boxes/{name}");
+        if timed {
+            rec.clear_state(&path, true)?;
+        } else {
+            rec.each(|r| r.log_static(path.as_str(), &rerun::Clear::recursive()))?;
         }
-        for (name, centre, size) in boxes {
-            let half = [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0];
-            let shape = rerun::Boxes3D::from_centers_and_half_sizes(
-                [[centre[0] as f32, centre[1] as f32, centre[2] as f32]],
-                [[half[0] as f32, half[1] as f32, half[2] as f32]],
-            )
-            .with_colors([[230, 80, 40, 255]])
-            .with_labels([name.as_str()]);
-            let path = format!("world/table_boxes/{name}");
-            if timed {
-                r.log(path, &shape)?;
-            } else {
-                r.log_static(path, &shape)?;
-            }
+    }
+    for (name, centre, size) in boxes {
+        let half = [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0];
+        let shape = rerun::Boxes3D::from_centers_and_half_sizes(
+            [[centre[0] as f32, centre[1] as f32, centre[2] as f32]],
+            [[half[0] as f32, half[1] as f32, half[2] as f32]],
+        )
+        .with_colors([[230, 80, 40, 255]])
+        .with_labels([name.as_str()]);
+        let path = format!("world/table_boxes/{name}");
+        if timed {
+            rec.log_state(&path, &shape)?;
+        } else {
+            rec.each(|r| r.log_static(path.as_str(), &shape))?;
         }
-        Ok(())
-    })?;
+    }
     rec.table_boxes = boxes.iter().map(|(n, _, _)| n.clone()).collect();
     Ok(())
 }
@@ -112,7 +109,7 @@ pub(crate) fn log_symbolic_state(
     text: &str,
 ) -> Result<(), rerun::RecordingStreamError> {
     rec.at(sim_time_secs);
-    rec.each(|r| r.log("state", &rerun::TextDocument::new(text)))
+    rec.log_state("state", &rerun::TextDocument::new(text))
 }
 
 fn log_radar_and_replans(
@@ -122,9 +119,9 @@ fn log_radar_and_replans(
     for r in &s.radar {
         rec.at(r.time_s);
         let path = format!("world/radar/{}", r.track);
-        rec.each(|rec| match r.min_max_m {
-            Some((lo, hi)) => rec.log(
-                path.as_str(),
+        match r.min_max_m {
+            Some((lo, hi)) => rec.log_state(
+                &path,
                 &rerun::Boxes3D::from_mins_and_sizes(
                     [[lo[0] as f32, lo[1] as f32, lo[2] as f32]],
                     [[
@@ -135,9 +132,9 @@ fn log_radar_and_replans(
                 )
                 .with_colors([[255, 120, 60, 120]])
                 .with_labels([format!("radar: {}", r.track)]),
-            ),
-            None => rec.log(path.as_str(), &rerun::Clear::recursive()),
-        })?;
+            )?,
+            None => rec.clear_state(&path, true)?,
+        }
     }
     for r in &s.replans {
         rec.at(r.time_s);
@@ -145,25 +142,23 @@ fn log_radar_and_replans(
             Some(why) => format!("replan: {why}"),
             None => format!("replan: new path spliced in at {:.2} s", r.time_s),
         };
-        rec.each(|rec| {
-            rec.log(
-                "world/replanned/old_path",
-                &rerun::LineStrips3D::new([strip(&r.old_path_m)])
-                    .with_colors([[150, 150, 150, 255]])
-                    .with_radii([0.004]),
+        rec.log_state(
+            "world/replanned/old_path",
+            &rerun::LineStrips3D::new([strip(&r.old_path_m)])
+                .with_colors([[150, 150, 150, 255]])
+                .with_radii([0.004]),
+        )?;
+        if r.new_path_m.is_empty() {
+            rec.clear_state("world/replanned/new_path", false)?;
+        } else {
+            rec.log_state(
+                "world/replanned/new_path",
+                &rerun::LineStrips3D::new([strip(&r.new_path_m)])
+                    .with_colors([[40, 200, 255, 255]])
+                    .with_radii([0.006]),
             )?;
-            if r.new_path_m.is_empty() {
-                rec.log("world/replanned/new_path", &rerun::Clear::flat())?;
-            } else {
-                rec.log(
-                    "world/replanned/new_path",
-                    &rerun::LineStrips3D::new([strip(&r.new_path_m)])
-                        .with_colors([[40, 200, 255, 255]])
-                        .with_radii([0.006]),
-                )?;
-            }
-            rec.log("log", &rerun::TextLog::new(what.as_str()))
-        })?;
+        }
+        rec.each(|rec| rec.log("log", &rerun::TextLog::new(what.as_str())))?;
     }
     Ok(())
 }
@@ -174,25 +169,25 @@ pub(crate) fn log_session_step(
 ) -> Result<(), crate::VizError> {
     log_radar_and_replans(rec, s)?;
     rec.at(s.sim_time_secs);
+    for (name, pose) in &s.objects {
+        let t = pose.translation.vector;
+        rec.log_state(
+            &format!("world/objects/{name}"),
+            &rerun::Transform3D::from_translation_rotation(
+                f32x3(&t),
+                rerun::Quaternion::from_xyzw(quat_xyzw_f32(&pose.rotation)),
+            ),
+        )?;
+    }
+    if let Some(path) = &s.planned_path_m {
+        rec.log_state(
+            "world/planned_path",
+            &rerun::LineStrips3D::new([strip(path)])
+                .with_colors([[255, 200, 40, 255]])
+                .with_radii([0.006]),
+        )?;
+    }
     rec.each(|rec| {
-        for (name, pose) in &s.objects {
-            let t = pose.translation.vector;
-            rec.log(
-                format!("world/objects/{name}"),
-                &rerun::Transform3D::from_translation_rotation(
-                    f32x3(&t),
-                    rerun::Quaternion::from_xyzw(quat_xyzw_f32(&pose.rotation)),
-                ),
-            )?;
-        }
-        if let Some(path) = &s.planned_path_m {
-            rec.log(
-                "world/planned_path",
-                &rerun::LineStrips3D::new([strip(path)])
-                    .with_colors([[255, 200, 40, 255]])
-                    .with_radii([0.006]),
-            )?;
-        }
         if let Some((force, torque)) = s.wrench {
             for (axis, i) in [("x", 0), ("y", 1), ("z", 2)] {
                 rec.log(

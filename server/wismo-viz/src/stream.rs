@@ -439,6 +439,11 @@ impl Drop for HandleInner {
     }
 }
 
+/// How often the live stream sends each open recording's keyframe (what it shows now) while
+/// data flow. The gRPC server's history must hold more than this much of the stream for the
+/// newest keyframe to survive its garbage collection: 512 MiB holds minutes of arm motion.
+const KEYFRAME_PERIOD: Duration = Duration::from_secs(2);
+
 /// What the logger thread holds: the server's recording, the open sessions' recordings, and
 /// the world and table boxes new sessions start with.
 struct Logger {
@@ -446,6 +451,11 @@ struct Logger {
     sessions: BTreeMap<u64, Recording>,
     world: Option<Arc<crate::scene::WorldScene>>,
     table_boxes: Vec<(String, [f64; 3], [f64; 3])>,
+    /// When the keyframes were sent last.
+    last_keyframe: Instant,
+    /// Whether anything was logged since then (an idle stream drops nothing, so it needs no
+    /// keyframe).
+    logged_since_keyframe: bool,
 }
 
 /// The logger loop. All logging happens on this one OS thread, because Rerun keeps the current
@@ -456,8 +466,19 @@ fn run_logger(server: Recording, rx: mpsc::Receiver<Command>) {
         sessions: BTreeMap::new(),
         world: None,
         table_boxes: Vec::new(),
+        last_keyframe: Instant::now(),
+        logged_since_keyframe: false,
     };
-    while let Ok(command) = rx.recv() {
+    loop {
+        let command = match rx.recv_timeout(KEYFRAME_PERIOD) {
+            Ok(command) => command,
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                logger.keyframes_if_due();
+                continue;
+            }
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        logger.logged_since_keyframe = true;
         let result = match command {
             Command::Server(c) => logger.server_command(c),
             Command::Session(key, c) => match logger.sessions.get_mut(&key) {
@@ -474,6 +495,11 @@ fn run_logger(server: Recording, rx: mpsc::Receiver<Command>) {
             Command::End(key, done) => {
                 let flushed = match logger.sessions.remove(&key) {
                     Some(rec) => {
+                        // The recording's last picture is the newest of its rows in the live
+                        // history, so it is the last of them to be dropped.
+                        if let Err(e) = rec.keyframe() {
+                            tracing::error!("rerun: {e}");
+                        }
                         let flushed = rec.flush();
                         // Dropping the streams writes the file's footer.
                         drop(rec);
@@ -490,6 +516,7 @@ fn run_logger(server: Recording, rx: mpsc::Receiver<Command>) {
         if let Err(e) = result {
             tracing::error!("rerun: {e}");
         }
+        logger.keyframes_if_due();
     }
     for rec in logger.sessions.values() {
         if let Err(e) = rec.flush() {
@@ -502,6 +529,21 @@ fn run_logger(server: Recording, rx: mpsc::Receiver<Command>) {
 }
 
 impl Logger {
+    /// Sends every open recording's keyframe on the live stream when data flowed since the
+    /// last ones and [`KEYFRAME_PERIOD`] has passed.
+    fn keyframes_if_due(&mut self) {
+        if !self.logged_since_keyframe || self.last_keyframe.elapsed() < KEYFRAME_PERIOD {
+            return;
+        }
+        for rec in std::iter::once(&self.server).chain(self.sessions.values()) {
+            if let Err(e) = rec.keyframe() {
+                tracing::error!("rerun: keyframe: {e}");
+            }
+        }
+        self.last_keyframe = Instant::now();
+        self.logged_since_keyframe = false;
+    }
+
     fn server_command(&mut self, command: VizCommand) -> Result<(), VizError> {
         match command {
             VizCommand::LogWorld(world) => {

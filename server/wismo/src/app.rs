@@ -38,6 +38,7 @@ pub fn router(state: AppState, access: Access) -> Router {
         .route("/viewer", get(|| async { Redirect::permanent("/viewer/") }))
         .route("/viewer/", get(viewer_index))
         .route("/viewer/{file}", get(viewer_file))
+        .merge(crate::routes::live_stream())
         .fallback_service(web)
         .layer(middleware::from_fn_with_state(
             hosts,

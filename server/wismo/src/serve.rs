@@ -30,6 +30,11 @@ pub struct ServeArgs {
     /// Port of the in-process Rerun gRPC server the embedded viewer streams from; 0 picks one.
     #[arg(long, default_value_t = 0)]
     pub grpc_port: u16,
+    /// How much of the live stream the gRPC server keeps for viewers that connect later, in
+    /// MiB. Past it the oldest rows are dropped; the stream sends what the cell looks like now
+    /// every few seconds, so a late viewer still sees the cell as it is.
+    #[arg(long, default_value_t = 512, value_name = "MIB", value_parser = clap::value_parser!(u64).range(8..=65536))]
+    pub live_history_mib: u64,
     /// Folder for session recordings (`<session>.rrd`) and instruction logs; default the
     /// checkout's `recordings/`, else `$XDG_DATA_HOME/wismo/recordings`.
     #[arg(long, value_name = "DIR")]
@@ -154,7 +159,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         grpc: Some(GrpcConfig {
             bind_ip: args.bind,
             port: args.grpc_port,
-            ..GrpcConfig::loopback_auto()
+            memory_limit_bytes: args.live_history_mib * 1024 * 1024,
         }),
         recording_path,
     })?;

@@ -5,6 +5,7 @@
 //! AppError>`, and one `.route(...)` line in [`routes`].
 
 mod jog;
+mod live;
 mod obstacles;
 mod openapi;
 mod operators;
@@ -26,6 +27,8 @@ use axum::routing::{delete, get, post, put};
 
 use crate::error::AppError;
 use crate::state::AppState;
+
+pub(crate) use live::live_stream;
 
 impl IntoResponse for AppError {
     fn into_response(self) -> Response {
