@@ -294,6 +294,16 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
         assert_eq!(p["demonstration"], demo.as_str(), "{r}");
         assert_eq!(p["operator"], "ada");
         assert_eq!(p["operation"], "put, probe_1, freezer");
+        // When it was accepted: a UTC time, `YYYY-MM-DDTHH:MM:SSZ`, not the session's name.
+        let at = p["at"].as_str().unwrap();
+        assert!(
+            at.len() == 20
+                && at.as_bytes()[4] == b'-'
+                && at.as_bytes()[10] == b'T'
+                && at.ends_with('Z')
+                && !at.contains("session"),
+            "the provenance time {at:?}: {r}"
+        );
         assert_eq!(p["log"], format!("/api/recordings/{name}.log"));
         // One file per substrategy: the grasp, then the put's own steps.
         let file = r["file"].as_str().unwrap().to_owned();

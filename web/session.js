@@ -38,18 +38,60 @@ async function send(path, body, { type = 'application/json', method = 'POST' } =
     init.headers['content-type'] = type;
     init.body = type === 'application/json' ? JSON.stringify(body) : body;
   }
+  // The next answer clears what the last refusal marked.
+  clearFieldErrors();
   const res = await fetch(path, init);
   const json = await res.json().catch(() => ({ error: `HTTP ${res.status}` }));
   if (!res.ok) {
-    const who = json.controller ? ` (controlled by ${json.controller})` : '';
-    const field = json.field ? ` [${json.field}]` : '';
-    const msg = `${json.error ?? `HTTP ${res.status}`}${field}`;
-    showError(msg.includes('controlled by') ? msg : msg + who);
+    // A refusal of one field is shown next to that field, in the server's plain words.
+    const at = json.field ? fieldElement(json.field, body) : null;
+    if (at) {
+      showError('');
+      markField(at, json.message ?? u.tidy(json.error ?? `HTTP ${res.status}`));
+    } else {
+      const who = json.controller ? ` (controlled by ${json.controller})` : '';
+      const msg = json.message ?? json.error ?? `HTTP ${res.status}`;
+      showError(msg.includes('controlled by') ? msg : msg + who);
+    }
     if (json.conflicts) renderFindings(json.conflicts);
     return null;
   }
   showError('');
   return json;
+}
+
+/** The page element a refused field's JSON path names in the request `body`: a parameter's
+ * row of the dialog (`params[i]…` — the i-th parameter sent), a correction's row
+ * (`corrections[i]…`), or the fault form's control (`object`, `offset_m[k]`, `size_m`). */
+function fieldElement(path, body) {
+  const param = /^params\[(\d+)\]/.exec(path);
+  if (param) {
+    const name = body?.params?.[Number(param[1])]?.name;
+    return name ? $('params').querySelector(`[data-param="${CSS.escape(name)}"]`) : $('params');
+  }
+  const correction = /^corrections\[(\d+)\]/.exec(path);
+  if (correction) return $('corrections').querySelectorAll('.correction')[Number(correction[1])] ?? $('corrections');
+  if (body && 'kind' in body && !('action' in body)) {
+    // The fault form's fields.
+    const offset = /^offset_m\[(\d)\]/.exec(path);
+    if (offset) return $(`fault-d${'xyz'[Number(offset[1])]}`)?.parentElement ?? null;
+    if (path.startsWith('offset_m') || path.startsWith('position_m')) return $('fault-offset');
+    if (path.startsWith('size_m')) return $('fault-size');
+    if (path.startsWith('object')) return $('fault-object').parentElement;
+    if (path.startsWith('kind')) return $('fault-kind').parentElement;
+  }
+  return null;
+}
+
+/** Shows `text` right after `element`, marked as the refusal of that field. */
+function markField(element, text) {
+  element.classList.add('refused');
+  element.append(el('div', { class: 'field-error', role: 'alert', text }));
+}
+
+function clearFieldErrors() {
+  for (const e of document.querySelectorAll('.field-error')) e.remove();
+  for (const e of document.querySelectorAll('.refused')) e.classList.remove('refused');
 }
 
 const operator = () => $('operator').value.trim();

@@ -97,8 +97,16 @@ impl AppError {
         let mut body = serde_json::Map::new();
         body.insert("error".into(), self.to_string().into());
         match self {
-            AppError::BadField { field, .. } => {
+            AppError::BadField { field, message } => {
                 body.insert("field".into(), field.clone().into());
+                // The refusal for the person at the field: in words, with units, no path.
+                let reason = message
+                    .strip_prefix(&format!("at `{field}`: "))
+                    .unwrap_or(message);
+                body.insert(
+                    "message".into(),
+                    crate::plain::refusal(field, reason).into(),
+                );
             }
             AppError::ConflictWith { detail, .. }
             | AppError::BadRequestWith { detail, .. }

@@ -31,6 +31,7 @@ mod limits;
 pub mod motion;
 pub mod paths;
 pub mod persist;
+mod plain;
 mod replay;
 mod routes;
 pub mod rulebase;

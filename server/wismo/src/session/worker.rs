@@ -450,7 +450,8 @@ impl Worker {
     /// accepts, makes its log durable, and only then are the rule files written (a crash
     /// between the two leaves the log saying what the folder lacks; resuming recovers it).
     fn accept(&mut self, op: &str, mut a: wismo_planning::Acceptance) -> Result<(), AppError> {
-        a.at = crate::session_id::new_session_id();
+        // When the rules were accepted, as a time (UTC), not a session name.
+        a.at = crate::session_id::utc_now_text();
         let uses_learned = self.rules.learned;
         let library = self.library.clone();
         let (version, report) = library.change(|current| {

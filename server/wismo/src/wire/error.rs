@@ -19,6 +19,10 @@ pub struct ErrorBodyDto {
     /// 400, a wrong field: the field as a JSON path (`params[1].value.number`).
     #[serde(default)]
     pub field: Option<String>,
+    /// 400, a wrong field: the refusal in plain words for the person at that field (the
+    /// parameter named in words, the limit and the value with units, no JSON path).
+    #[serde(default)]
+    pub message: Option<String>,
     /// 409, not the controller: who controls the session (name them as `operator` or take
     /// `control`).
     #[serde(default)]
