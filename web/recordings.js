@@ -91,7 +91,7 @@ function summaryText(f) {
   const s = f.summary;
   if (!s) return `${f.file}, ${size(f.bytes)}`;
   const parts = [
-    `${s.operations.length} operations`, `${s.actions} actions`, `${s.gross_motions} gross motions`,
+    plural(s.operations.length, 'operation'), plural(s.actions, 'action'), plural(s.gross_motions, 'gross motion'),
     `${s.questions} questions`, `${s.faults} faults`, `${s.replans} replans`,
     `${s.duration_s.toFixed(1)} s simulated`, size(f.bytes),
   ];
@@ -145,7 +145,10 @@ function row(r) {
   }
   const outcome = r.outcome.split(/[ ,]/).includes('completed') ? 'completed' : r.outcome;
   const detail = [];
-  if (r.kind === 'session' || r.kind === 'teach') detail.push(`${r.taught} taught by ${r.operators.join(', ') || 'nobody'}, ${r.accepted.length} rules accepted`);
+  if (r.kind === 'session' || r.kind === 'teach') {
+    detail.push(r.taught ? `${plural(r.taught, 'answer')} taught by ${r.operators.join(', ') || 'an operator'}` : 'nothing taught',
+      `${plural(r.accepted.length, 'rule')} accepted`);
+  }
   if (r.kind === 'server' && r.sessions.length) detail.push(r.sessions.map((s) => `${s.kind} ${s.state}`).join('; '));
   if (r.note) detail.push(r.note);
   // Review: what the recording holds, and a way in at each operation.
@@ -187,3 +190,8 @@ load().then(() => { document.body.dataset.ready = 'true'; }, (e) => {
   $('status').classList.add('error');
   document.body.dataset.ready = 'false';
 });
+
+/** `n` things, in the singular for one. */
+function plural(n, thing) {
+  return `${n} ${thing}${n === 1 ? '' : 's'}`;
+}

@@ -335,6 +335,11 @@ function renderButtons() {
   $('fault-arm').disabled = !may || !live;
 }
 
+/** `n` things, in the singular for one. */
+function plural(n, thing) {
+  return `${n} ${thing}${n === 1 ? '' : 's'}`;
+}
+
 function failureText(f) {
   return u.tidy(`${f.action ? `${u.action(f.action)} failed` : 'failed'}${f.cause ? ` (${f.cause})` : ''}: ${f.reason}`);
 }
@@ -585,7 +590,7 @@ async function resume(name) {
 
 function ruleSet() {
   if (!$('rules-subset').checked) return null;
-  return [...$('rule-choices').querySelectorAll('input:checked')].map((c) => c.value);
+  return ruleSetNames();
 }
 
 async function start() {
@@ -613,7 +618,7 @@ async function refreshSessions() {
     const list = await res.json();
     $('session-list').replaceChildren(...(list.sessions ?? []).map((s) => el('li', { 'data-session': s.session, 'data-state': s.state },
       el('button', { class: 'open', text: 'Open', onclick: () => open(String(s.session)) }),
-      ` #${s.session} ${opText(s.current_operation) || `${s.operations} operations`} · ${s.state}` +
+      ` #${s.session} ${opText(s.current_operation) || plural(s.operations, 'operation')} · ${s.state}` +
       (s.controller ? ` · ${s.controller}` : '') + (s.rules ? ` · ${s.rules.join(', ')}` : ''))));
     $('interrupted-list').replaceChildren(...(list.interrupted ?? []).map((s) => el('li', { 'data-resume': s.name },
       el('button', { class: 'resume', text: 'Resume', onclick: () => open(s.name) }),
@@ -634,8 +639,29 @@ async function setupRuleChoices() {
   } catch { /* the whole library is still there to choose */ }
   const base = (f) => f.split(/[\\/]/).pop();
   const names = ['rules/handling', ...files.filter((f) => f.origin !== 'learned').map((f) => `rules/handling/${base(f.file)}`), 'rules/learned'];
+  // The choice is kept in the browser, so coming back to the page keeps it.
+  let kept = null;
+  try { kept = JSON.parse(localStorage.getItem(RULE_CHOICE_KEY) ?? 'null'); } catch { kept = null; }
+  const save = () => {
+    try {
+      localStorage.setItem(RULE_CHOICE_KEY, JSON.stringify({ subset: $('rules-subset').checked, rules: ruleSetNames() }));
+    } catch { /* private mode: the choice lasts as long as the page */ }
+  };
   $('rule-choices').replaceChildren(...[...new Set(names)].map((n) => el('label', { class: 'rule-choice' },
-    el('input', { type: 'checkbox', value: n, onchange: () => { $('rules-subset').checked = true; } }), ` ${n.replace(/^rules\/handling\//, '')}`)));
+    el('input', { type: 'checkbox', value: n, onchange: () => { $('rules-subset').checked = true; save(); } }), ` ${n.replace(/^rules\/handling\//, '')}`)));
+  if (kept?.subset && Array.isArray(kept.rules)) {
+    for (const c of $('rule-choices').querySelectorAll('input')) c.checked = kept.rules.includes(c.value);
+    $('rules-subset').checked = true;
+  }
+  for (const radio of document.querySelectorAll('input[name="rule-set"]')) radio.addEventListener('change', save);
+  $('rules-subset').addEventListener('change', save);
+}
+
+const RULE_CHOICE_KEY = 'wismo.rule-set';
+
+/** The rule files and folders ticked. */
+function ruleSetNames() {
+  return [...$('rule-choices').querySelectorAll('input:checked')].map((c) => c.value);
 }
 
 function setupFaults() {
