@@ -138,7 +138,10 @@ fn a_valid_edit_is_used_by_the_next_action_of_a_running_session() {
         let (status, v) = step().await;
         assert_eq!(status, 200, "{v}");
         let second = &v["report"][1];
-        assert_eq!(second["action"]["kind"], "close_gripper", "the edited rule chose it: {v}");
+        assert_eq!(
+            second["action"]["kind"], "close_gripper",
+            "the edited rule chose it: {v}"
+        );
         assert_eq!(second["chosen_by"]["rule"], "put_probe_open", "{second}");
     });
 }

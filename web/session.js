@@ -310,15 +310,31 @@ export function render(d) {
   $('outcome').hidden = d.state !== 'confirming' || !d.outcome;
   $('review').hidden = d.state !== 'reviewing' || !d.proposal;
   if (!changed) return;
-  if (d.state === 'needs_instruction' && d.question) renderQuestion(d.question, d.reason);
-  if (d.state === 'confirming' && d.outcome) renderOutcome(d.outcome);
-  if (d.state === 'reviewing' && d.proposal) renderProposal(d.proposal);
+  hideWarnings();
+  if (d.state === 'needs_instruction' && d.question) {
+    renderQuestion(d.question, d.reason);
+    focusIfMine('execute');
+  }
+  if (d.state === 'confirming' && d.outcome) {
+    renderOutcome(d.outcome);
+    focusIfMine('confirm');
+  }
+  if (d.state === 'reviewing' && d.proposal) {
+    renderProposal(d.proposal);
+    // The review's summary and its decision in view, whatever was scrolled before.
+    $('review').scrollIntoView({ block: 'start' });
+  }
+}
+
+// The next answer's button takes the keyboard (Enter answers), for the controller only.
+function focusIfMine(id) {
+  if (doc?.controller != null && doc.controller === operator()) $(id).focus({ preventScroll: true });
 }
 
 function renderButtons() {
   const d = doc;
   if (!d) {
-    for (const b of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'fault-arm']) $(b).disabled = true;
+    for (const b of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'fault-arm', 'execute', 'execute-anyway', 'follow', 'confirm', 'add-correction', 'accept', 'reject']) $(b).disabled = true;
     return;
   }
   const mine = d.controller != null && d.controller === operator();
@@ -333,6 +349,12 @@ function renderButtons() {
   $('abort').disabled = !may || !live;
   $('undo').disabled = !may || !['paused', 'needs_instruction', 'confirming'].includes(d.state);
   $('fault-arm').disabled = !may || !live;
+  // Teaching needs control: answers from anyone else would be refused.
+  for (const b of ['execute', 'execute-anyway', 'follow', 'confirm', 'add-correction', 'accept', 'reject']) $(b).disabled = !mine;
+  $('q-control').textContent = mine ? '' : d.controller
+    ? `${d.controller} controls the arm: only they answer`
+    : 'nobody controls the arm: Take control to answer';
+  if (!live) hideAbortConfirm();
 }
 
 /** `n` things, in the singular for one. */
@@ -428,20 +450,37 @@ function renderQuestion(q, reason) {
   // filled in; the offers that fit the operation follow, the rest under "more".
   const pred = q.prediction;
   $('q-prediction').hidden = !pred;
-  if (pred) {
-    const params = (pred.chosen.params ?? []).map((p) => `${p.name} = ${u.tidy(p.text)}`).join(', ');
-    $('q-predicted').textContent = `${pred.chosen.action}(${params}) — ${pred.substrategy}, rule ${pred.rule}`;
-  }
+  if (pred) $('q-predicted').textContent = `${chosenText(pred.chosen)} — ${pred.substrategy}, rule ${pred.rule}`;
+  // Without a prediction, the plausible next step of the operation leads (the server's
+  // reading of the symbolic state).
+  const sugg = pred ? null : q.suggestion;
+  $('q-suggested').hidden = !sugg;
+  if (sugg) $('q-suggestion').textContent = `${chosenText(sugg.chosen)} — ${u.tidy(sugg.reason)}`;
+  const lead = pred?.chosen ?? sugg?.chosen ?? null;
+  renderLastAnswer();
   const offers = [...q.offers].sort((a, b) =>
-    (pred ? Number(b.action === pred.chosen.action) - Number(a.action === pred.chosen.action) : 0) ||
+    (lead ? Number(b.action === lead.action) - Number(a.action === lead.action) : 0) ||
     Number(a.more ?? false) - Number(b.more ?? false));
   const sel = $('action');
   sel.replaceChildren(...offers.map((o) => el('option', { value: o.action, text: o.more ? `${o.action} (more)` : o.action })));
-  sel.onchange = () => renderParams(offers.find((o) => o.action === sel.value));
+  sel.onchange = () => { hideWarnings(); renderParams(offers.find((o) => o.action === sel.value)); };
   if (offers.length) {
     renderParams(offers[0]);
-    if (pred && offers[0].action === pred.chosen.action) fillParams(offers[0], pred.chosen.params ?? []);
+    if (lead && offers[0].action === lead.action) fillParams(offers[0], lead.params ?? []);
   }
+}
+
+const chosenText = (c) => `${c.action}(${(c.params ?? []).map((p) => `${p.name} = ${u.tidy(p.text)}`).join(', ')})`;
+
+// What the last taught action did, when going on confirmed it: the question that follows
+// says so, and Undo takes it back.
+function renderLastAnswer() {
+  const report = doc?.report ?? [];
+  const last = report[report.length - 1];
+  const by = last ? chosenBy(last) : {};
+  $('q-last').textContent = last && by.operator != null && doc?.outcome == null
+    ? `last answer: ${u.action(last.action)} → ${last.state}${last.failure ? ` (${failureText(last.failure)})` : ''} · Undo takes it back`
+    : '';
 }
 
 // Selects the options (or numbers) of a predicted choice's parameters.
@@ -450,10 +489,19 @@ function fillParams(offer, params) {
     const row = $('params').querySelector(`[data-param="${p.name}"]`);
     const spec = offer.params.find((x) => x.name === p.name);
     if (!row || !spec) continue;
-    const i = spec.options.findIndex((o) => JSON.stringify(o.value) === JSON.stringify(p.value));
+    // A position matches its option whatever the offset; the offset goes into its fields.
+    const same = (a, b) => (a?.position && b?.position
+      ? a.position.kind === b.position.kind && a.position.of === b.position.of
+      : JSON.stringify(a) === JSON.stringify(b));
+    const i = spec.options.findIndex((o) => same(o.value, p.value));
     const select = row.querySelector('select');
-    if (i >= 0) select.value = String(i);
-    else if (p.value?.number != null && spec.number_allowed) {
+    if (i >= 0) {
+      select.value = String(i);
+      const offset = p.value?.position?.offset_m;
+      if (offset && spec.offset_allowed) {
+        ['x', 'y', 'z'].forEach((a, k) => { row.querySelector(`.offset-${a}`).value = String(Math.round(offset[k] * 1000)); });
+      }
+    } else if (p.value?.number != null && spec.number_allowed) {
       select.value = 'number';
       row.querySelector('input.number').value = String(p.value.number);
     }
@@ -483,6 +531,8 @@ function renderParams(offer) {
     }
     box.append(row);
   }
+  box.oninput = hideWarnings;
+  box.onchange = hideWarnings;
 }
 
 function chosenParams(offer) {
@@ -546,13 +596,83 @@ function renderProposal(p, keepLevels = false) {
     }
   }
   renderFindings(p.findings ?? []);
-  // Which hand-written rules the learned ones would win over (learned rules take precedence).
-  const overrides = (p.rules ?? []).filter((r) => r.overrides?.length);
-  $('overrides').replaceChildren(...overrides.map((r) => el('div', { 'data-rule': r.name },
-    el('code', { text: r.name }), ` overrides ${r.overrides.join(', ')}`)));
+  // Which hand-written rules the learned ones would win over (learned rules take precedence):
+  // `overrides` is [rule, [hand-written rules]] per new rule that overrides any.
+  const overrides = (p.overrides ?? []).filter(([, o]) => o?.length);
+  $('overrides').replaceChildren(...overrides.map(([name, o]) => el('div', { 'data-rule': name },
+    el('code', { text: name }), ` overrides ${o.join(', ')}`)));
+  $('review-summary').replaceChildren(...reviewSummary(p, overrides).map((t) => el('li', { text: t })));
+  $('rules-count').textContent = String((p.rules ?? []).length);
   $('rules-text').textContent = p.text ?? '';
   $('dot').textContent = p.graph?.dot ?? '';
   $('graph').replaceChildren(p.graph ? drawGraph({ demonstration: p.demonstration, ...p.graph }) : '');
+}
+
+/** The review in a few lines: how many rules of which kinds, for which classes, what they
+ * override, what the checks found. */
+function reviewSummary(p, overrides) {
+  const rules = p.rules ?? [];
+  const kinds = {};
+  for (const r of rules) {
+    const k = /\bkind\s+(\w+)/.exec(r.text)?.[1] ?? 'other';
+    kinds[k] = (kinds[k] ?? 0) + 1;
+  }
+  const kindText = Object.entries(kinds).map(([k, n]) => `${n} ${k}`).join(', ');
+  const op = p.operation ? `${p.operation.operator}, ${p.operation.gripped}, ${p.operation.target}` : '';
+  const lines = [
+    `${plural(rules.length, 'rule')} (${kindText}) from ${op || 'this demonstration'}, for ?g of class ${p.level?.gripped ?? '?'} and ?t of class ${p.level?.target ?? '?'}`,
+  ];
+  const over = [...new Set(overrides.flatMap(([, o]) => o))];
+  lines.push(over.length
+    ? `they take precedence over ${plural(over.length, 'hand-written rule')}: ${over.join(', ')}`
+    : 'they override no hand-written rule');
+  const findings = p.findings ?? [];
+  const count = (k) => findings.filter((f) => f.kind === k).length;
+  const conflicts = count('conflict') + count('possible_conflict');
+  const rest = findings.length - conflicts;
+  lines.push(conflicts
+    ? `${plural(conflicts, 'conflict')} with the rule base: Accept is refused until resolved (below)`
+    : `no conflicts${rest ? `; ${plural(rest, 'other finding')} (redundant, mergeable or subsuming) below` : ', redundancies or merges'}`);
+  if (p.followed?.length) lines.push(`${plural(p.followed.length, 'followed rule')} lifted to these classes replace their originals`);
+  if (p.unseen?.length) lines.push(`${plural(p.unseen.length, 'situation')} the demonstration never showed in which a new rule would fire`);
+  return lines;
+}
+
+// ----- asking before pointless or unsafe answers ---------------------------------------------
+
+let pendingChoice = null;
+
+function hideWarnings() {
+  pendingChoice = null;
+  $('q-warnings').hidden = true;
+}
+
+/** The choice in the dialog, checked with the server first: what the model says against it is
+ * asked about (Execute anyway, or change the answer); nothing against it executes at once. */
+async function execute() {
+  const offer = doc.question.offers.find((o) => o.action === $('action').value);
+  const choice = { action: offer.action, params: chosenParams(offer) };
+  const body = { ...choice };
+  if (operator()) body.operator = operator();
+  const checked = await send(`/api/sessions/${doc.session}/check`, body);
+  if (!checked) return;
+  if (checked.warnings?.length) {
+    pendingChoice = choice;
+    $('q-warning-list').replaceChildren(...checked.warnings.map((w) => el('li', { 'data-kind': w.kind, text: u.tidy(w.message) })));
+    $('q-warnings').hidden = false;
+    $('execute-cancel').focus({ preventScroll: true });
+    return;
+  }
+  await choose(choice);
+}
+
+function choose(choice) {
+  hideWarnings();
+  return command('choose', { ...choice, go_on: $('go-on').checked });
+}
+
+function hideAbortConfirm() {
+  $('abort-confirm').hidden = true;
 }
 
 // ----- opening sessions ----------------------------------------------------------------------
@@ -560,6 +680,8 @@ function renderProposal(p, keepLevels = false) {
 function shown(d) {
   if (!d) return;
   doc = null;
+  $('accepted-note').hidden = true;
+  hideAbortConfirm();
   render(d);
   connect(d.session);
   // The embedded viewer follows the session shown: its recording is named after it.
@@ -618,7 +740,7 @@ async function refreshSessions() {
     const list = await res.json();
     $('session-list').replaceChildren(...(list.sessions ?? []).map((s) => el('li', { 'data-session': s.session, 'data-state': s.state },
       el('button', { class: 'open', text: 'Open', onclick: () => open(String(s.session)) }),
-      ` #${s.session} ${opText(s.current_operation) || plural(s.operations, 'operation')} · ${s.state}` +
+      ` #${s.session} ${opText(s.current_operation) || (s.plan ?? []).join('; ') || plural(s.operations, 'operation')} · ${s.state}` +
       (s.controller ? ` · ${s.controller}` : '') + (s.rules ? ` · ${s.rules.join(', ')}` : ''))));
     $('interrupted-list').replaceChildren(...(list.interrupted ?? []).map((s) => el('li', { 'data-resume': s.name },
       el('button', { class: 'resume', text: 'Resume', onclick: () => open(s.name) }),
@@ -658,6 +780,25 @@ async function setupRuleChoices() {
 }
 
 const RULE_CHOICE_KEY = 'wismo.rule-set';
+const GO_ON_KEY = 'wismo.go-on';
+
+/** After Accept: where the rules went, and how to take them back. */
+function showAccepted(report) {
+  const note = $('accepted-note');
+  const files = report.files ?? [];
+  const undo = el('button', { id: 'undo-accept', text: 'Undo this accept' });
+  undo.onclick = async () => {
+    const q = operator() ? `?by=${encodeURIComponent(operator())}` : '';
+    const out = await send(`/api/rules/undo-accept${q}`, {});
+    if (out) note.replaceChildren(`The accept is undone: its ${plural(report.installed.length, 'rule')} are gone from the library, any rules it replaced are back.`);
+  };
+  note.replaceChildren(
+    `${plural(report.installed.length, 'rule')} saved in `,
+    ...files.flatMap((f, i) => [i ? ', ' : '', el('code', { text: f })]),
+    '. Every session uses them from its next step. ',
+    undo, ' or manage them on the ', el('a', { href: 'rules.html', text: 'rules page' }), '.');
+  note.hidden = false;
+}
 
 /** The rule files and folders ticked. */
 function ruleSetNames() {
@@ -708,13 +849,26 @@ export async function setupSession(loaded) {
   $('create').onclick = start;
   $('open').onclick = () => open($('open-id').value.trim());
   $('operator').oninput = () => renderButtons();
-  for (const c of ['control', 'release', 'step', 'run', 'pause', 'abort', 'undo', 'reject', 'follow']) {
+  for (const c of ['control', 'release', 'step', 'run', 'pause', 'undo', 'reject', 'follow']) {
     $(c).onclick = () => command(c);
   }
-  $('execute').onclick = () => {
-    const offer = doc.question.offers.find((o) => o.action === $('action').value);
-    command('choose', { action: offer.action, params: chosenParams(offer) });
+  // Abort asks first: it ends the session for good.
+  $('abort').onclick = () => {
+    $('abort-question').textContent = `Abort session ${doc?.session}? It ends for good where it stands${doc?.state === 'reviewing' ? ', and the proposed rules are not saved' : ''}.`;
+    $('abort-confirm').hidden = false;
+    $('abort-no').focus({ preventScroll: true });
   };
+  $('abort-yes').onclick = async () => { hideAbortConfirm(); await command('abort'); };
+  $('abort-no').onclick = hideAbortConfirm;
+  $('execute').onclick = execute;
+  $('execute-anyway').onclick = () => { if (pendingChoice) choose(pendingChoice); };
+  $('execute-cancel').onclick = hideWarnings;
+  // Going on when the outcome is as meant is kept in the browser, like the rule set.
+  try {
+    const kept = localStorage.getItem(GO_ON_KEY);
+    if (kept !== null) $('go-on').checked = kept === 'true';
+  } catch { /* private mode */ }
+  $('go-on').onchange = () => { try { localStorage.setItem(GO_ON_KEY, String($('go-on').checked)); } catch { /* private mode */ } };
   $('add-correction').onclick = addCorrection;
   $('confirm').onclick = () => {
     const list = [...$('corrections').querySelectorAll('.correction')].map((r) => ({
@@ -732,7 +886,11 @@ export async function setupSession(loaded) {
   };
   $('level-g').onchange = preview;
   $('level-t').onchange = preview;
-  $('accept').onclick = () => command('accept', { ...levels(), merge: $('merge').checked, replace_learned: $('replace').checked });
+  $('accept').onclick = async () => {
+    const out = await command('accept', { ...levels(), merge: $('merge').checked, replace_learned: $('replace').checked });
+    const report = (isDocument(out) ? out : out?.snapshot)?.last_accept;
+    if (report) showAccepted(report);
+  };
 
   $('plan-pick').onchange = () => {
     const p = (world?.plans ?? []).find((x) => x.name === $('plan-pick').value);

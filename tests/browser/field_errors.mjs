@@ -1,6 +1,8 @@
-// A bad value in the instruction dialog, as a person meets it: a negative grip force is refused
-// next to its field, in words with units and without internals (no `params[…]`, no code
-// quotes), the dialog's general error line stays empty, and the next answer clears the mark.
+// Bad values in the instruction dialog, as a person meets them: a negative grip force, an
+// offset far out, a correction of an object the world lacks and a fault's displacement and
+// box out of bounds are each refused next to their field, in words with units and without
+// internals (no `params[…]`, no code quotes, no `CCell`), the dialog's general error line stays
+// empty, and the next answer clears the mark.
 //
 // Usage: WISMO_URL=http://127.0.0.1:PORT/ WISMO_TOKEN=… node tests/browser/field_errors.mjs
 // (the Rust test `wismo-tests/tests/field_errors.rs` starts the server and runs this).
@@ -67,13 +69,63 @@ try {
   assert.equal((await page.textContent('#error')).trim(), '', 'the general error line stays empty');
   await page.screenshot({ path: join(outDir, 'field-error.png') });
 
-  // The next answer clears it (here a valid force).
+  // The next answer clears it (here a valid force; at home the dialog then asks whether to
+  // grip where nothing can be gripped: not now).
   await row.locator('input.number').fill('20');
   await page.click('#execute');
   await page.waitForFunction(() => !document.querySelector('.field-error'), null, { timeout: 15_000 });
   step('the next answer cleared the mark');
+  await page.waitForSelector('#q-warnings', { state: 'visible' });
+  await page.click('#execute-cancel');
+
+  /** The refusal shown next to `locator` after `act`, checked for plain words. */
+  async function refusedAt(locator, act, expect) {
+    await act();
+    const mark = locator.locator('.field-error');
+    await mark.waitFor({ timeout: 15_000 });
+    const said = await mark.textContent();
+    step(`next to the field: ${said}`);
+    assert.match(said, expect);
+    assert.doesNotMatch(said, /params\[|corrections\[|`|CCell|Some\(|::|value\.number|offset_m/);
+    assert.equal((await page.textContent('#error')).trim(), '', 'the general error line stays empty');
+  }
+
+  // An offset 5 m up, typed in mm.
+  await page.selectOption('#action', 'gross_motion');
+  const target = page.locator('#params [data-param="target"]');
+  await target.locator('.offset-z').fill('5000');
+  await refusedAt(target, () => page.click('#execute'), /^The offset must be at most 500 mm long; you entered one 5000 mm long\.$/);
+  await target.locator('.offset-z').fill('0');
+
+  // A correction naming an object the world lacks (the outcome shown: going on unticked).
+  await page.uncheck('#go-on');
+  await page.click('#execute');
+  await page.waitForFunction(() => document.getElementById('status').dataset.state === 'confirming', null, { timeout: 120_000 });
+  await page.click('#add-correction');
+  const correction = page.locator('#corrections .correction').first();
+  await correction.locator('.c-subject').fill('probe_9');
+  await correction.locator('.c-attribute').fill('location');
+  await correction.locator('.c-value').fill('freezer');
+  await refusedAt(correction, () => page.click('#confirm'), /^Correction 1: .*probe_9/);
+  await correction.locator('.c-subject').fill('');
+
+  // Faults: a displacement of 5 m, then a 5 m box.
+  await page.selectOption('#fault-kind', 'displaced');
+  await page.selectOption('#fault-object', 'probe_2');
+  await page.fill('#fault-dx', '5000');
+  await refusedAt(page.locator('#fault-offset'), () => page.click('#fault-arm'),
+    /^The displacement must be at most 500 mm long; you entered \(5000, 0, 0\) mm, 5000 mm long\.$/);
+  await page.fill('#fault-dx', '0');
+  await page.selectOption('#fault-kind', 'obstacle');
+  await page.fill('#fault-edge', '5000');
+  await refusedAt(page.locator('#fault-size'), () => page.click('#fault-arm'),
+    /^The box's edges must be more than 0 mm and at most 2000 mm; you entered \(5000, 5000, 5000\) mm\.$/);
+  // The next answer clears it.
+  await page.click('#confirm');
+  await page.waitForFunction(() => !document.querySelector('.field-error'), null, { timeout: 15_000 });
+  await page.screenshot({ path: join(outDir, 'field-error-fault.png') });
   assert.deepEqual(errors, [], 'no uncaught errors on the page');
-  console.log('field errors: 1 passed, 0 failed');
+  console.log('field errors: 5 passed, 0 failed');
 } finally {
   await browser.close();
 }

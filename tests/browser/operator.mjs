@@ -36,8 +36,13 @@ export const sessionOf = (page) => page.$eval('#status', (e) => e.dataset.sessio
 export const shownState = (page) => page.$$eval('#state tr', (rows) =>
   Object.fromEntries(rows.map((r) => [r.dataset.key, r.children[1].textContent])));
 
-/** An operator driving pages of the server at `url`; `shot(page, name)` saves a screenshot. */
+/** An operator driving pages of the server at `url`; `shot(page, name)` saves a screenshot.
+ * Every click, selection and field typed into through it is counted per page
+ * (`interactions(page)`; `count(page, n)` adds what a test did itself). */
 export function operatorAt(url, { log = console.log, shot = async () => {} } = {}) {
+  const counts = new WeakMap();
+  const count = (page, n = 1) => counts.set(page, (counts.get(page) ?? 0) + n);
+  const interactions = (page) => counts.get(page) ?? 0;
   // Waits until the session waits for someone: not running, and not paused while running on.
   async function settled(page) {
     try {
@@ -61,6 +66,7 @@ export function operatorAt(url, { log = console.log, shot = async () => {} } = {
     const before = await page.$eval('#status', (e) => e.dataset.version);
     assert.equal(await stateOf(page), from);
     await page.click(button);
+    count(page);
     await page.waitForFunction((b) => document.getElementById('status').dataset.version !== b, before)
       .catch(async (e) => {
         throw new Error(`${button}: no newer document; the page says ${await page.textContent('#error')} (${e.message})`);
@@ -71,30 +77,88 @@ export function operatorAt(url, { log = console.log, shot = async () => {} } = {
   // Answers one question in the dialog; `tweak` may change the hand-written answer, `correct`
   // may return corrections ([subject, attribute, value]) of the outcome's classification.
   // `decide` is what the person would do in a state (the put of the hand-written rules unless
-  // the test teaches another verb).
+  // the test teaches another verb). The person decides from the state shown, then reads the
+  // dialog and changes only what differs from the decision (each change counted); Execute;
+  // a warning the dialog asks about is answered with Execute anyway (the decision stands).
+  // With "go on when the outcome is as meant" ticked, an outcome as meant is confirmed by
+  // going on; a person who means to correct the outcome unticks it first.
   async function answer(page, g, t, n, tweak = (a) => a, correct = () => [], decide = oracle) {
     const st = await shownState(page);
     const [action, params] = tweak(decide(st, g, t));
     log(`${g} question ${n}: robot.at=${st['robot.at']} holding=${st['gripper.holding']} → ${action} ${JSON.stringify(params)}`);
-    await page.selectOption('#action', action);
-    for (const [name, want] of Object.entries(params)) {
-      if (name === 'offset_mm') continue;
+    if (await page.$eval('#action', (s) => s.value) !== action) {
+      await page.selectOption('#action', action);
+      count(page);
+    }
+    for (const name of await page.$$eval('#params .param', (rows) => rows.map((r) => r.dataset.param))) {
       const row = `#params [data-param="${name}"]`;
-      if (typeof want === 'number') {
-        await page.selectOption(`${row} select`, 'number');
-        await page.fill(`${row} input.number`, String(want));
+      const want = params[name];
+      const shown = await page.$eval(`${row} select`, (sel) => ({ value: sel.value, text: sel.selectedOptions[0]?.textContent ?? '' }));
+      if (want === undefined) {
+        // Not part of the decision: an optional parameter left out.
+        if (shown.value !== '') {
+          await page.selectOption(`${row} select`, '');
+          count(page);
+        }
         continue;
       }
-      const value = await page.$eval(`${row} select`, (sel, w) =>
-        [...sel.options].find((o) => o.textContent === w || o.textContent.startsWith(`${w} =`))?.value, want);
-      assert.ok(value !== undefined, `option ${want} for ${name}`);
-      await page.selectOption(`${row} select`, value);
-      if (name === 'target' && params.offset_mm) {
-        for (const [i, a] of ['x', 'y', 'z'].entries()) await page.fill(`${row} .offset-${a}`, String(params.offset_mm[i]));
+      if (typeof want === 'number') {
+        if (shown.value !== 'number') {
+          await page.selectOption(`${row} select`, 'number');
+          count(page);
+        }
+        if (Number(await page.$eval(`${row} input.number`, (i) => i.value || 'NaN')) !== want) {
+          await page.fill(`${row} input.number`, String(want));
+          count(page);
+        }
+        continue;
+      }
+      if (!(shown.text === want || shown.text.startsWith(`${want} =`))) {
+        const value = await page.$eval(`${row} select`, (sel, w) =>
+          [...sel.options].find((o) => o.textContent === w || o.textContent.startsWith(`${w} =`))?.value, want);
+        assert.ok(value !== undefined, `option ${want} for ${name}`);
+        await page.selectOption(`${row} select`, value);
+        count(page);
+      }
+      if (name === 'target' && await page.$(`${row} .offset-x`)) {
+        const offset = params.offset_mm ?? [0, 0, 0];
+        for (const [i, a] of ['x', 'y', 'z'].entries()) {
+          if (Number(await page.$eval(`${row} .offset-${a}`, (x) => x.value || '0')) !== offset[i]) {
+            await page.fill(`${row} .offset-${a}`, String(offset[i]));
+            count(page);
+          }
+        }
       }
     }
+    const corrections = correct(action, st);
+    const goOn = await page.isChecked('#go-on');
+    if (corrections.length && goOn) {
+      await page.uncheck('#go-on');
+      count(page);
+    }
+    const before = await page.$eval('#status', (e) => e.dataset.version);
     await page.click('#execute');
-    await page.waitForFunction(() => document.getElementById('status').dataset.state === 'confirming', null, { timeout: 120000 });
+    count(page);
+    // The model's check: nothing against it executes at once; else the dialog asks.
+    await page.waitForFunction((b) => document.getElementById('status').dataset.version !== b ||
+      !document.getElementById('q-warnings').hidden || document.querySelector('.field-error'), before, { timeout: 120000 });
+    const refused = await page.$eval('.field-error', (e) => e.textContent).catch(() => null);
+    assert.equal(refused, null, `the dialog refused the answer: ${refused}`);
+    if (await page.isVisible('#q-warnings')) {
+      log(`${g} question ${n}: the dialog asks: ${await page.textContent('#q-warning-list')}`);
+      await page.click('#execute-anyway');
+      count(page);
+    }
+    await page.waitForFunction((b) => document.getElementById('status').dataset.version !== b, before, { timeout: 120000 });
+    const s = await settled(page);
+    if (s !== 'confirming') {
+      // Gone on: the outcome was as meant, and the next question says what it was.
+      assert.ok(!corrections.length, 'a correction needs the outcome shown');
+      const last = s === 'needs_instruction' ? await page.textContent('#q-last') : '';
+      // (Empty when rules acted after the answer: then the last action was theirs.)
+      if (last) assert.match(last, new RegExp(`^last answer: ${action} .*→ (completed|stopped_on_contact)`));
+      return s;
+    }
     const outcome = await page.$eval('#o-action', (e) => e.textContent);
     assert.match(outcome, new RegExp(`^${action}\\(`), outcome);
     // The sensor batch panel shows what the action level reported, with units.
@@ -105,17 +169,34 @@ export function operatorAt(url, { log = console.log, shot = async () => {} } = {
     for (const [key, text] of Object.entries(batch)) {
       assert.doesNotMatch(text, /e-\d|\d\.\d{5,}/, `${key} is rounded: ${text}`);
     }
+    // Confirm takes the keyboard, not "Add correction".
+    assert.equal(await page.evaluate(() => document.activeElement?.id), 'confirm');
     if (n === 1) await shot(page, `outcome-${g}`);
-    const corrections = correct(action, st);
     for (const [i, [subject, attribute, value]] of corrections.entries()) {
       await page.click('#add-correction');
       const row = `#corrections .correction:nth-child(${i + 1})`;
       await page.fill(`${row} .c-subject`, subject);
       await page.fill(`${row} .c-attribute`, attribute);
       await page.fill(`${row} .c-value`, value);
+      count(page, 4);
     }
     if (corrections.length) await shot(page, `correction-${g}`);
-    return press(page, '#confirm', 'confirming');
+    const next = await press(page, '#confirm', 'confirming');
+    if (corrections.length && goOn) {
+      await page.check('#go-on');
+      count(page);
+    }
+    return next;
+  }
+
+  // Aborts the session shown from state `from`: Abort, then the confirmation it asks for.
+  async function abort(page, from) {
+    assert.equal(await stateOf(page), from);
+    await page.click('#abort');
+    count(page);
+    await page.waitForSelector('#abort-confirm', { state: 'visible' });
+    assert.match(await page.textContent('#abort-question'), /^Abort session \d+\?/);
+    return press(page, '#abort-yes', from);
   }
 
   // Answers questions until the proposal review; returns the number of questions.
@@ -132,7 +213,7 @@ export function operatorAt(url, { log = console.log, shot = async () => {} } = {
     return asked;
   }
 
-  return { settled, press, answer, teachUntilReview };
+  return { settled, press, answer, abort, teachUntilReview, interactions, count };
 }
 
 /** Polls `GET /api/sessions/{id}` until the session waits for someone or has ended. */

@@ -32,7 +32,7 @@ assert.ok(url, 'set WISMO_URL');
 mkdirSync(outDir, { recursive: true });
 const log = (m) => console.log(`session: ${m}`);
 const shot = (page, name) => page.screenshot({ path: join(outDir, `session-${name}.png`), fullPage: true });
-const { press, settled, teachUntilReview } = operatorAt(url, { log, shot });
+const { press, abort, settled, teachUntilReview } = operatorAt(url, { log, shot });
 
 async function api(method, path, body) {
   const res = await fetch(new URL(path, url), {
@@ -96,12 +96,15 @@ try {
   await page.waitForFunction((s) => document.getElementById('status').dataset.session === String(s), id);
   assert.equal(await stateOf(page), 'needs_instruction');
   assert.ok(await page.isVisible('#question'), 'the instruction dialog opens where the plan stopped');
-  assert.ok(await page.isDisabled('#execute') === false);
+  // Nobody controls it: the answer buttons wait for someone to take control, and say so.
+  assert.ok(await page.isDisabled('#execute'), 'Execute needs control');
+  assert.match(await page.textContent('#q-control'), /nobody controls the arm: Take control to answer/);
   assert.match(await page.textContent('#q-op'), /operation 1: put, probe_1, freezer/);
   await shot(page, 'opened');
   // Take control, then teach.
   await page.click('#control');
   await page.waitForFunction(() => document.getElementById('status').dataset.controller === 'ada');
+  assert.ok(!await page.isDisabled('#execute'), 'the controller may answer');
   const questions = await teachUntilReview(page, 'probe_1', 'freezer');
   assert.equal(questions, 9, 'the hand-written put takes nine actions');
   assert.match(await page.textContent('#rules-text'), /\?g isa probe/);
@@ -199,7 +202,7 @@ try {
   assert.equal(fault.kind, 'displaced');
   assert.ok(Math.abs(fault.offset_m[0] - 0.012) < 1e-9, JSON.stringify(fault));
   await shot(page, 'fault-armed');
-  assert.equal(await press(page, '#abort', 'needs_instruction'), 'aborted');
+  assert.equal(await abort(page, 'needs_instruction'), 'aborted');
   log('the next plan on the teaching rule set asked again; a fault armed from the page; aborted');
 
   const unexpected = errors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED|ERR_CONNECTION_REFUSED/.test(x));

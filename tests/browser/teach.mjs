@@ -37,7 +37,7 @@ mkdirSync(outDir, { recursive: true });
 const log = (m) => console.log(`teach: ${m}`);
 const shot = (page, name) => page.screenshot({ path: join(outDir, `teach-${name}.png`), fullPage: true });
 
-const browser = await launch({ width: 1500, height: 1000 });
+const browser = await launch({ width: 1600, height: 1000 });
 const { context } = browser;
 
 const errors = [];
@@ -51,10 +51,34 @@ async function openPage(operator, query = '') {
   return page;
 }
 
-const { press, answer, teachUntilReview } = operatorAt(url, { log, shot });
+const { press, answer, abort, teachUntilReview, interactions, count } = operatorAt(url, { log, shot });
 
 // The rule set of a teaching session: no action rules yet.
 const TEACHING = ['rules/handling/classify.rules', 'rules/learned'];
+
+// Starts a teaching session as a person does who wants it to run at once: the plan typed, the
+// two rule files ticked (ticking one chooses "only"), Start. Counted.
+async function startCounted(page, plan) {
+  await page.fill('#plan-text', plan);
+  count(page);
+  for (const name of TEACHING) {
+    if (!await page.isChecked(`#rule-choices input[value="${name}"]`)) {
+      await page.check(`#rule-choices input[value="${name}"]`);
+      count(page);
+    }
+  }
+  assert.ok(await page.isChecked('#rules-subset'), 'ticking a rule file chooses "only"');
+  for (const name of await page.$$eval('#rule-choices input:checked', (l) => l.map((i) => i.value))) {
+    assert.ok(TEACHING.includes(name), `${name} is not ticked`);
+  }
+  const prev = await page.$eval('#status', (e) => e.textContent);
+  await page.click('#create');
+  count(page);
+  await page.waitForFunction((p) => document.getElementById('status').textContent !== p, prev);
+  assert.match(await page.$eval('#session-name', (e) => e.textContent), /classify\.rules, rules\/learned/);
+  await page.waitForFunction(() => !['running', 'none'].includes(document.getElementById('status').dataset.state), null, { timeout: 180000 });
+  return stateOf(page);
+}
 
 async function startSession(page, plan) {
   await page.fill('#plan-text', plan);
@@ -92,14 +116,15 @@ main: {
     const at = await carl.$eval('#state tr[data-key="robot.at"] td:last-child', (e) => e.textContent);
     assert.equal(at, 'pre(probe_1)');
     await shot(carl, 'resumed');
-    assert.equal(await press(carl, '#abort', 'needs_instruction'), 'aborted');
+    assert.equal(await abort(carl, 'needs_instruction'), 'aborted');
     await carl.close();
     log('carl resumed his interrupted session on the page and aborted it');
   }
 
   // 1. ada starts teaching; bob watches and is refused control.
   const ada = await openPage('ada');
-  assert.equal(await startSession(ada, 'put, probe_1, freezer'), 'needs_instruction');
+  assert.equal(await startCounted(ada, 'put, probe_1, freezer'), 'needs_instruction');
+  const setup = interactions(ada);
   const idA = await sessionOf(ada);
   // bob's tabs leave the Rerun viewer out: two software-rendered viewers would starve the
   // machine.
@@ -120,6 +145,23 @@ main: {
 
   const askedA = await teachUntilReview(ada, 'probe_1', 'freezer');
   assert.equal(askedA, 9, 'the hand-written put takes nine actions');
+  const toReview = interactions(ada);
+  // The review fits: its summary first, Accept and Reject in view without scrolling.
+  const summary = await ada.$$eval('#review-summary li', (l) => l.map((x) => x.textContent));
+  assert.ok(summary.length >= 3, summary.join('\n'));
+  assert.match(summary[0], /^\d+ rules \(.*action.*\) from put, probe_1, freezer, for \?g of class probe and \?t of class /, summary[0]);
+  assert.match(summary.join('\n'), /precedence over|override no/);
+  assert.match(summary.join('\n'), /no conflicts/);
+  for (const b of ['#accept', '#reject']) {
+    const box = await ada.$eval(b, (e) => {
+      const r = e.getBoundingClientRect();
+      const p = document.getElementById('teach-panel').getBoundingClientRect();
+      return { top: r.top, bottom: r.bottom, panelTop: p.top, panelBottom: p.bottom, h: innerHeight, w: innerWidth };
+    });
+    assert.ok(box.top >= box.panelTop && box.bottom <= Math.min(box.panelBottom, box.h), `${b} in view at ${box.w}×${box.h}: ${JSON.stringify(box)}`);
+  }
+  assert.equal(await ada.$eval('#rules-fold', (d) => d.open), false, 'the rule texts are folded');
+  log(`review in view: ${summary.join(' | ')}`);
   assert.match(await ada.$eval('#rules-text', (e) => e.textContent), /\?g isa probe/);
   assert.ok(await ada.$('#graph svg rect'), 'the substrategy graph is drawn');
   // A preview at another class level, then back to the instances' classes.
@@ -149,7 +191,15 @@ main: {
 
   // ada accepts: her rules are saved and handed to bob's session.
   assert.equal(await press(ada, '#accept', 'reviewing'), 'completed');
-  log(`ada taught put with ${askedA} questions; proposal accepted`);
+  // From typing the plan to the saved rules (the class-level previews above are extras).
+  const total = toReview + 1;
+  log(`ada taught put with ${askedA} questions and ${total} interactions (${setup} to set up, ${toReview - setup} in the dialog, 1 Accept); proposal accepted`);
+  assert.ok(total <= 20, `at most 20 interactions to teach put, not ${total}`);
+  // After Accept: where the rules went and how to undo.
+  await ada.waitForSelector('#accepted-note', { state: 'visible' });
+  const note = await ada.textContent('#accepted-note');
+  assert.match(note, /^\d+ rules saved in .*\.rules.*Undo this accept/s, note);
+  await shot(ada, 'accepted');
 
   // bob accepts: his session takes the library as it is now, with ada's rules (a session
   // picks up the library at its next step), and the accept is refused; the review then shows
@@ -205,6 +255,18 @@ main: {
     assert.ok(shown === value || shown.startsWith(`${value} =`), `${name} is filled in with ${value}: ${shown}`);
   }
   await shot(ada, 'prediction');
+  // A grip here, at home, would grip nothing: the dialog asks first, and changing the answer
+  // executes nothing.
+  const version = await ada.$eval('#status', (e) => e.dataset.version);
+  await ada.selectOption('#action', 'grip');
+  await ada.click('#execute');
+  await ada.waitForSelector('#q-warnings', { state: 'visible' });
+  const warning = await ada.textContent('#q-warning-list');
+  assert.match(warning, /^nothing can be gripped at home: .* \d+ mm away/, warning);
+  await shot(ada, 'warning');
+  await ada.click('#execute-cancel');
+  assert.equal(await ada.isVisible('#q-warnings'), false);
+  assert.equal(await ada.$eval('#status', (e) => e.dataset.version), version, 'nothing executed');
   const before = (await ada.$$('#why li.auto')).length;
   const followed = await press(ada, '#follow', 'needs_instruction');
   const autoAfter = (await ada.$$('#why li.auto')).length;
@@ -212,13 +274,19 @@ main: {
   assert.match(await ada.$eval('#summary', (e) => e.textContent), /answers \d+ \([^)]*1 followed/, 'the follow counts as one answer, shown as such');
   log(`insert, probe_3, satellite: prediction ${predicted} followed, ${autoAfter - before} actions by the put's rules, then ${followed}`);
   if (followed === 'reviewing') assert.equal(await press(ada, '#reject', 'reviewing'), 'completed');
-  else assert.equal(await press(ada, '#abort', followed), 'aborted');
+  else assert.equal(await abort(ada, followed), 'aborted');
 
   // Step once, then abort.
   await ada.fill('#plan-text', 'put, probe_3, freezer');
   await press(ada, '#create', 'completed');
   assert.equal(await press(ada, '#step', 'paused'), 'paused');
-  assert.equal(await press(ada, '#abort', 'paused'), 'aborted');
+  // Abort asks first; keeping the session changes nothing.
+  await ada.click('#abort');
+  await ada.waitForSelector('#abort-confirm', { state: 'visible' });
+  await ada.click('#abort-no');
+  assert.equal(await ada.isVisible('#abort-confirm'), false);
+  assert.equal(await stateOf(ada), 'paused');
+  assert.equal(await abort(ada, 'paused'), 'aborted');
   assert.match(await ada.$eval('#summary', (e) => e.textContent), /aborted/);
   // The browser logs the two refusals (bob's Take control, bob's Accept) as failed loads.
   const unexpected = errors.filter((x) => !/re_viewer|ERR_NAME_NOT_RESOLVED|ERR_CONNECTION_REFUSED/.test(x));

@@ -497,6 +497,15 @@ pub trait ActionLevel {
     fn faults(&self) -> Vec<FaultRecord> {
         Vec::new()
     }
+
+    /// The contact `action` would make if it ran now, foreseen on the model before it runs
+    /// (nothing moves): for an unguarded fine motion, its straight line through the exact
+    /// collision check against the modelled cell. `None`: no contact foreseen, or the action
+    /// level cannot tell (the default; a controller without a model).
+    fn foresee(&self, action: &Action) -> Option<Failure> {
+        let _ = action;
+        None
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1990,13 +1990,21 @@ impl SimulatedCell {
                 {
                     return Err(invalid(
                         "size_m",
-                        "edges must be finite, > 0 and at most 2 m",
+                        &format!(
+                            "the box's edges must be more than 0 mm and at most 2000 mm; you \
+                             entered {}",
+                            mm_text(size_m.as_slice())
+                        ),
                     ));
                 }
                 if !centre_m.iter().all(|x| x.is_finite() && x.abs() <= 10.0) {
                     return Err(invalid(
                         "position_m",
-                        "the centre must be finite, within 10 m",
+                        &format!(
+                            "the box's centre must lie within 10 000 mm of the robot's base \
+                             along each axis; you entered {}",
+                            mm_text(centre_m.coords.as_slice())
+                        ),
                     ));
                 }
                 Ok(())
@@ -2012,7 +2020,12 @@ impl SimulatedCell {
                     if !offset_m.iter().all(|x| x.is_finite()) || offset_m.norm() > 0.5 {
                         return Err(invalid(
                             "offset_m",
-                            "the offset must be finite and at most 0.5 m long",
+                            &format!(
+                                "the displacement must be at most 500 mm long; you entered \
+                                 {}, {:.0} mm long",
+                                mm_text(offset_m.as_slice()),
+                                offset_m.norm() * 1000.0
+                            ),
                         ));
                     }
                     if offset_m.norm() == 0.0 {
@@ -2023,6 +2036,21 @@ impl SimulatedCell {
             }
         }
     }
+}
+
+/// Lengths in metres as a person reads them: `(0, 0, 5000) mm`.
+fn mm_text(xs: &[f64]) -> String {
+    let parts: Vec<String> = xs
+        .iter()
+        .map(|x| {
+            if x.is_finite() {
+                format!("{:.0}", x * 1000.0)
+            } else {
+                "not a number".to_owned()
+            }
+        })
+        .collect();
+    format!("({}) mm", parts.join(", "))
 }
 
 /// The kind of failure a planning error is.
@@ -2092,6 +2120,16 @@ impl ActionLevel for SimulatedCell {
 
     fn faults(&self) -> Vec<FaultRecord> {
         self.armed.clone()
+    }
+
+    fn foresee(&self, action: &Action) -> Option<Failure> {
+        match action {
+            Action::FineMotion {
+                target,
+                guard: None,
+            } => self.foresee_fine(target),
+            _ => None,
+        }
     }
 }
 

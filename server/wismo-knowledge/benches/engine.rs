@@ -157,7 +157,9 @@ fn bench_debugging(c: &mut Criterion) {
 
 /// The first action activation of a view: what `fire_next_of(&[Action])` fires.
 fn f_rule(view: &[wismo_knowledge::Activation]) -> Option<usize> {
-    view.iter().find(|a| a.kind == RuleKind::Action).map(|a| a.rule)
+    view.iter()
+        .find(|a| a.kind == RuleKind::Action)
+        .map(|a| a.rule)
 }
 
 /// What a reload does per rule set: parse, resolve and compile the rules against the frames.
@@ -181,7 +183,10 @@ fn bench_reload(c: &mut Criterion) {
         .filter_map(|p| Some((p.display().to_string(), std::fs::read_to_string(&p).ok()?)))
         .collect();
     files.sort();
-    let sources: Vec<(&str, &str)> = files.iter().map(|(n, t)| (n.as_str(), t.as_str())).collect();
+    let sources: Vec<(&str, &str)> = files
+        .iter()
+        .map(|(n, t)| (n.as_str(), t.as_str()))
+        .collect();
     group.bench_function("shipped", |b| {
         b.iter(|| {
             let loaded = load(&sources);
@@ -214,5 +219,11 @@ fn bench_manners(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_cycle, bench_debugging, bench_reload, bench_manners);
+criterion_group!(
+    benches,
+    bench_cycle,
+    bench_debugging,
+    bench_reload,
+    bench_manners
+);
 criterion_main!(benches);

@@ -15,6 +15,7 @@ use wismo_knowledge::{
 use wismo_robot::{Iso3, Operation, Point3, Vec3, World};
 
 mod debug;
+mod foresee;
 
 pub use debug::{AgendaEntry, AgendaView, BreakHit, Breakpoint, Phase};
 use debug::{Debug, Pending, Progress, Stage};

@@ -48,6 +48,7 @@
 //! - Deterministic: the same world, plan and rules give the same actions and events.
 //! - Runaway rules end at a cap ([`Caps`]) with an error naming the rules involved.
 
+mod advise;
 mod containers;
 mod cycle;
 mod frames;
@@ -66,7 +67,9 @@ mod taught;
 mod teach;
 mod text;
 mod validate;
+mod warning;
 
+pub use advise::Suggestion;
 pub use containers::ContainerFull;
 pub use cycle::{
     ACTION_TYPES, AgendaEntry, AgendaView, BreakHit, Breakpoint, Caps, ChosenBy, Deviation,
@@ -94,4 +97,5 @@ pub use teach::{
     Outcome, Proposal, TeachState,
 };
 pub use validate::ParamBounds;
+pub use warning::{Warning, WarningKind};
 pub use wismo_knowledge::{Check, Goal, Operator, Role, Want};

@@ -8,13 +8,18 @@
 //! operator word, classes of the same object neither of which is a subclass of the other, or the
 //! same state attribute or sensor required to hold different values (`== a` against `== b`, or
 //! `== a` against `!= a`), or a test on the operator variable (`test ?op != screw`) that the
-//! other rule's operator word fails. Other tests and template patterns are not compared.
+//! other rule's operator word fails. Other tests and template patterns are not compared. A
+//! rule's operator word (or the declared operators its tests on the operator variable admit)
+//! brings the classes the declarations give the objects, where the rule tests no class of its
+//! own: a `grasp_probe` rule does not override the screwdriver's `drive`, whose `screw` wants
+//! a tool.
 
 use std::collections::BTreeMap;
 
 use wismo_knowledge::{BinOp, CmpOp, Condition, Expr, Literal, RuleDecl, Term};
 
 use crate::library::LearnedRule;
+use crate::operators::Operators;
 
 /// The conditions of a rule in a form two rules can be compared in: variables of the
 /// operation's objects renamed to their roles.
@@ -24,7 +29,9 @@ struct Situation {
     operator_tests: Vec<Expr>,
     /// The operator variable's name.
     operator_var: Option<String>,
-    classes: BTreeMap<&'static str, String>,
+    /// Per role, the classes it may have: one a class test names, or those of the declared
+    /// operators the rule may fire for (any of them).
+    classes: BTreeMap<&'static str, Vec<String>>,
     /// (subject, attribute) → literals `(op, value text)`.
     state: BTreeMap<(String, String), Vec<(CmpOp, String)>>,
     sensors: BTreeMap<String, Vec<(CmpOp, String)>>,
@@ -58,7 +65,7 @@ fn term_text(t: &Term, roles: &BTreeMap<String, &'static str>) -> String {
     }
 }
 
-fn situation(decl: &RuleDecl) -> Situation {
+fn situation(decl: &RuleDecl, declared: &Operators) -> Situation {
     let mut roles: BTreeMap<String, &'static str> = BTreeMap::new();
     let mut operator = None;
     let mut operator_var = None;
@@ -95,7 +102,7 @@ fn situation(decl: &RuleDecl) -> Situation {
             }
             Condition::Isa { var, class } => {
                 if let Some(r) = roles.get(&var.text) {
-                    s.classes.insert(r, class.text.clone());
+                    s.classes.insert(r, vec![class.text.clone()]);
                 }
             }
             Condition::State {
@@ -123,6 +130,36 @@ fn situation(decl: &RuleDecl) -> Situation {
                 }
             }
             _ => {}
+        }
+    }
+    // The declared operators the rule may fire for, and the classes they give its objects.
+    let admitted: Vec<&wismo_knowledge::Operator> = match (&s.operator, &s.operator_var) {
+        (Some(word), _) => declared.get(word).into_iter().collect(),
+        (None, Some(var)) => declared
+            .iter()
+            .filter(|o| {
+                s.operator_tests
+                    .iter()
+                    .all(|t| eval_operator(t, var, &o.name) != Some(false))
+            })
+            .collect(),
+        (None, None) => Vec::new(),
+    };
+    if !admitted.is_empty() {
+        for (role, class) in [
+            (
+                "g",
+                admitted
+                    .iter()
+                    .map(|o| o.gripped_class())
+                    .collect::<Vec<_>>(),
+            ),
+            ("t", admitted.iter().map(|o| o.target_class()).collect()),
+        ] {
+            let mut class: Vec<String> = class.into_iter().map(str::to_owned).collect();
+            class.sort();
+            class.dedup();
+            s.classes.entry(role).or_insert(class);
         }
     }
     s
@@ -184,7 +221,9 @@ fn overlap(a: &Situation, b: &Situation, is_subclass: &dyn Fn(&str, &str) -> boo
     }
     for (role, ca) in &a.classes {
         if let Some(cb) = b.classes.get(role)
-            && !(is_subclass(ca, cb) || is_subclass(cb, ca))
+            && !ca
+                .iter()
+                .any(|x| cb.iter().any(|y| is_subclass(x, y) || is_subclass(y, x)))
         {
             return false;
         }
@@ -204,17 +243,18 @@ fn overlap(a: &Situation, b: &Situation, is_subclass: &dyn Fn(&str, &str) -> boo
 
 /// The hand-written rules (`written`) that `learned` overrides: same kind, and could fire in the
 /// same situation; in the order given. `is_subclass(c, a)` tells whether class `c` is `a` or
-/// below it.
+/// below it; `declared` gives the classes an operator word implies.
 pub fn overridden_rules(
     learned: &LearnedRule,
     written: &[RuleDecl],
+    declared: &Operators,
     is_subclass: &dyn Fn(&str, &str) -> bool,
 ) -> Vec<String> {
-    let mine = situation(&learned.decl);
+    let mine = situation(&learned.decl, declared);
     written
         .iter()
         .filter(|w| w.kind == learned.decl.kind)
-        .filter(|w| overlap(&mine, &situation(w), is_subclass))
+        .filter(|w| overlap(&mine, &situation(w, declared), is_subclass))
         .map(|w| w.name.text.clone())
         .collect()
 }

@@ -40,6 +40,7 @@ use wismo_action::{Action, ActionLevel, ArmedFault, Failure, FaultRecord, Sensor
 use wismo_knowledge::{Item, RuleDecl, Tier, load_tiered, parse};
 use wismo_robot::{Operation, World};
 
+use crate::advise::Suggestion;
 use crate::cycle::{Breakpoint, Caps, ExecutedStep, Question, Session, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::library::{LearnedRule, Library};
@@ -53,6 +54,7 @@ use crate::recorder::{
 use crate::state::{StateFact, StateValue};
 use crate::taught::{Chosen, Involved, Offer, ParamValue, TeachError};
 use crate::validate::{ParamBounds, check_choice, check_corrections, rule_attributes};
+use crate::warning::Warning;
 
 /// Where an instruction session stands.
 #[derive(Clone, Debug, PartialEq)]
@@ -459,6 +461,61 @@ impl<A: ActionLevel> InstructionSession<A> {
             self.session.operators().get(&q.op.operator),
             &q.op,
         )
+    }
+
+    /// The plausible next step when the operation delivers its gripped object (asking only):
+    /// the default the dialog leads with when there is no prediction. See `advise`.
+    pub fn suggestion(&self) -> Option<Suggestion> {
+        let TeachState::Asking(q) = &self.state else {
+            return None;
+        };
+        crate::advise::plausible_next(
+            &self.world,
+            self.session.operators().get(&q.op.operator),
+            &q.op,
+            &self.session.state_facts(),
+            &self.offers(),
+        )
+    }
+
+    /// What the model says against executing `chosen` now (asking only), without executing
+    /// it: gripping where nothing can be gripped, opening an open gripper, a motion to where
+    /// the arm is, an unguarded fine motion that would hit something (the action level's
+    /// exact check). A choice [`InstructionSession::choose`] would refuse is refused here the
+    /// same way; an empty list means nothing speaks against it. Reading: open to watchers.
+    pub fn warnings(&mut self, chosen: &Chosen) -> Result<Vec<Warning>, TeachError> {
+        let TeachState::Asking(q) = &self.state else {
+            return Err(self.wrong("check an action"));
+        };
+        let op = q.op.clone();
+        let declared = self.session.operators().get(&op.operator);
+        check_choice(&self.world, declared, &op, chosen, &self.bounds)?;
+        let params = self.resolved_params(&op, chosen)?;
+        self.session
+            .foresee(&chosen.action, &params)
+            .map_err(TeachError::Execution)
+    }
+
+    /// A choice's parameters resolved for `op`.
+    fn resolved_params(
+        &self,
+        op: &Operation,
+        chosen: &Chosen,
+    ) -> Result<Vec<(String, StateValue)>, TeachError> {
+        chosen
+            .params
+            .iter()
+            .map(|(n, p)| {
+                p.resolve(op, &self.world)
+                    .map(|v| (n.clone(), v))
+                    .ok_or_else(|| {
+                        TeachError::BadChoice(format!(
+                            "parameter `{n}`: {} does not resolve",
+                            p.text()
+                        ))
+                    })
+            })
+            .collect()
     }
 
     /// The action the most similar learned substrategy would take now, with its parameters
@@ -875,7 +932,12 @@ impl<A: ActionLevel> InstructionSession<A> {
             .map(|r| {
                 (
                     r.name().to_owned(),
-                    crate::overrides::overridden_rules(r, &self.base_rules, &is_subclass),
+                    crate::overrides::overridden_rules(
+                        r,
+                        &self.base_rules,
+                        self.session.operators(),
+                        &is_subclass,
+                    ),
                 )
             })
             .filter(|(_, o)| !o.is_empty())
@@ -1020,20 +1082,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         let op = q.op.clone();
         let declared = self.session.operators().get(&op.operator);
         check_choice(&self.world, declared, &op, &chosen, &self.bounds)?;
-        let params: Vec<(String, StateValue)> = chosen
-            .params
-            .iter()
-            .map(|(n, p)| {
-                p.resolve(&op, &self.world)
-                    .map(|v| (n.clone(), v))
-                    .ok_or_else(|| {
-                        TeachError::BadChoice(format!(
-                            "parameter `{n}`: {} does not resolve",
-                            p.text()
-                        ))
-                    })
-            })
-            .collect::<Result<_, _>>()?;
+        let params = self.resolved_params(&op, &chosen)?;
         let snapshot = self.session.snapshot();
         if let Err(e) = self
             .session

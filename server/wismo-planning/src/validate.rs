@@ -236,8 +236,9 @@ fn check_param(
                 return Err(invalid(
                     at("position.offset_m"),
                     format!(
-                        "the offset is {len:.3} m long; at most {} m",
-                        bounds.max_offset_m
+                        "the offset must be at most {:.0} mm long; you entered one {:.0} mm long",
+                        bounds.max_offset_m * 1000.0,
+                        len * 1000.0
                     ),
                 ));
             }
@@ -392,7 +393,10 @@ fn check_value(
             {
                 return Err(invalid(
                     field.to_owned(),
-                    "position offsets must be finite and at most 0.5 m",
+                    format!(
+                        "a position's offset must be finite and at most {:.0} mm along each axis",
+                        MAX_OFFSET_PER_AXIS_M * 1000.0
+                    ),
                 ));
             }
             Ok(())

@@ -15,7 +15,7 @@ use wismo_cell::{
 use wismo_planning::{
     Acceptance, Caps, Chosen, ChosenBy, DeviationKind, Event, InstructionSession, Involved,
     Library, LibraryChange, ParamValue, Question, Record, RecorderKind, RuleOracle, StateFact,
-    StateValue, TeachError, TeachState, overridden_rules,
+    StateValue, TeachError, TeachState, WarningKind, overridden_rules,
 };
 use wismo_robot::{Operation, Point3, Vec3, World};
 
@@ -833,19 +833,18 @@ fn learned_rules_win_over_hand_written_ones_and_say_which_they_override() {
         .iter()
         .filter(|r| r.decl.kind == wismo_knowledge::RuleKind::Action)
     {
-        let over = overridden_rules(r, &written, &is_subclass);
+        let over = overridden_rules(r, &written, &common::operators(), &is_subclass);
         any |= !over.is_empty();
         for name in &over {
             let w = written.iter().find(|d| &d.name.text == name).unwrap();
             assert_eq!(w.kind, wismo_knowledge::RuleKind::Action);
-            // A substrategy shared by every operator (the grasp) may win over another
-            // operator's rules; an operator's own steps never do.
-            if !r.name().starts_with("grasp_") {
-                assert!(
-                    !name.starts_with("drive") && !name.starts_with("undrive"),
-                    "{name}"
-                );
-            }
+            // Not even the substrategy shared by every operator (the grasp of a probe)
+            // overrides the screwdriver's rules: `screw` and `unscrew` want a tool.
+            assert!(
+                !name.starts_with("drive") && !name.starts_with("undrive"),
+                "{} overrides {name}",
+                r.name()
+            );
         }
     }
     assert!(
@@ -1003,4 +1002,142 @@ fn the_learned_rule_for_the_lower_class_fires_first() {
             "{agenda:?}"
         );
     }
+}
+
+/// The dialog's default when nothing is predicted: at every question of a put taught from the
+/// classification rules alone, the suggestion is the step the hand-written rules would take
+/// (`rules/handling/`, the oracle), and the model finds nothing against it; answered with it,
+/// the put reaches its review in nine steps.
+#[test]
+fn the_suggested_next_step_is_the_handling_rules_step_and_is_not_warned_about() {
+    let w = world();
+    let oracle = RuleOracle::new(w.clone(), &whole()).unwrap();
+    let mut s = unattended(
+        &w,
+        classify_only(),
+        Library::new(),
+        vec![op("put", "probe_1", "freezer")],
+    );
+    s.take_control(ADA).unwrap();
+    s.run(ADA).unwrap();
+    let sorted = |c: &Chosen| {
+        let mut p: Vec<String> = c
+            .params
+            .iter()
+            .map(|(n, v)| format!("{n} = {}", v.text()))
+            .collect();
+        p.sort();
+        (c.action.clone(), p)
+    };
+    let mut steps = 0;
+    loop {
+        match s.state().clone() {
+            TeachState::Paused => {
+                s.run(ADA).unwrap();
+            }
+            TeachState::Asking(q) => {
+                steps += 1;
+                let suggested = s.suggestion().expect("a suggestion at every step of a put");
+                let reference = oracle.answer(&q.op, &s.session().state_facts()).unwrap();
+                assert_eq!(
+                    sorted(&suggested.chosen),
+                    sorted(&reference),
+                    "step {steps}: {}",
+                    suggested.reason
+                );
+                assert_eq!(
+                    s.warnings(&suggested.chosen).unwrap(),
+                    vec![],
+                    "step {steps}"
+                );
+                s.choose(ADA, suggested.chosen).unwrap();
+                s.confirm(ADA, vec![]).unwrap();
+            }
+            TeachState::Reviewing(_) => break,
+            other => panic!("{other:?}"),
+        }
+    }
+    assert_eq!(steps, 9);
+}
+
+/// Pointless and unsafe answers are warned about before they run, and a check changes
+/// nothing: a grip at home grips nothing; straight down from home to a probe in the rack,
+/// unguarded, hits the rack's probes (the exact check); at the probe's pre-position with the
+/// jaws open, opening them again and a motion to where the arm is change nothing.
+#[test]
+fn pointless_and_unsafe_answers_are_warned_about_before_they_run() {
+    let w = world();
+    let mut s = unattended(
+        &w,
+        classify_only(),
+        Library::new(),
+        vec![op("put", "probe_3", "freezer")],
+    );
+    s.take_control(ADA).unwrap();
+    s.run(ADA).unwrap();
+    let kinds = |s: &mut InstructionSession<SimulatedCell>, c: Chosen| -> Vec<WarningKind> {
+        s.warnings(&c).unwrap().iter().map(|x| x.kind).collect()
+    };
+    let pos = |kind: &str| ParamValue::Position {
+        kind: kind.into(),
+        of: Involved::Gripped,
+        offset_m: [0.0; 3],
+    };
+    let chosen = |action: &str, params: Vec<(&str, ParamValue)>| Chosen {
+        action: action.into(),
+        params: params.into_iter().map(|(n, v)| (n.to_owned(), v)).collect(),
+    };
+    let before = s.session().events().len();
+    assert_eq!(
+        kinds(
+            &mut s,
+            chosen("grip", vec![("force_n", ParamValue::Number(20.0))])
+        ),
+        [WarningKind::NothingToGrip]
+    );
+    let down = s
+        .warnings(&chosen("fine_motion", vec![("target", pos("grip"))]))
+        .unwrap();
+    assert!(
+        down.iter()
+            .any(|x| x.kind == WarningKind::Collision && x.message.contains("probe")),
+        "{down:?}"
+    );
+    assert_eq!(
+        kinds(
+            &mut s,
+            chosen(
+                "fine_motion",
+                vec![
+                    ("target", pos("grip")),
+                    ("force_limit_n", ParamValue::Number(10.0))
+                ]
+            )
+        ),
+        Vec::<WarningKind>::new(),
+        "a guarded descent is what the guard is for"
+    );
+    assert_eq!(s.session().events().len(), before, "checks change nothing");
+    asking(&s);
+    // To the pre-position, then open.
+    s.choose(ADA, chosen("gross_motion", vec![("target", pos("pre"))]))
+        .unwrap();
+    s.confirm(ADA, vec![]).unwrap();
+    s.run(ADA).unwrap();
+    s.choose(ADA, chosen("open_gripper", vec![])).unwrap();
+    s.confirm(ADA, vec![]).unwrap();
+    s.run(ADA).unwrap();
+    asking(&s);
+    assert_eq!(
+        kinds(&mut s, chosen("open_gripper", vec![])),
+        [WarningKind::AlreadyOpen]
+    );
+    assert_eq!(
+        kinds(&mut s, chosen("gross_motion", vec![("target", pos("pre"))])),
+        [WarningKind::AlreadyThere]
+    );
+    assert_eq!(
+        kinds(&mut s, chosen("fine_motion", vec![("target", pos("pre"))])),
+        [WarningKind::AlreadyThere]
+    );
 }

@@ -7,7 +7,9 @@
 //!   `world/robot/<link>/collision/<i>` with a static `link_from_shape` transform.
 //! - `robot/joints_rad` (six series) and `robot/gripper_width_m`: scalar plots.
 //! - `world/objects/<name>`: one entity per modelled object with `world_from_object`; its shapes
-//!   are children `…/shape/<i>`, or for a CAD part its triangle mesh `…/mesh` (a `Mesh3D`).
+//!   are children `…/shape/<i>`, or for a CAD part its triangle mesh `…/mesh` (a `Mesh3D`);
+//!   its name is `…/label`, a point above its top in a dark label (light text reads on it
+//!   whatever the object's colour), raised where it would cover a neighbour's label.
 //!
 //! Flat link entities (all relative to `world`) keep the layout independent of the URDF tree;
 //! the kinematics stays in the robot crate.
@@ -53,6 +55,8 @@ pub struct WorldScene {
 
 const ROBOT_COLOR: [u8; 4] = [235, 140, 52, 255];
 const GRIPPER_COLOR: [u8; 4] = [150, 150, 160, 255];
+/// Object names are drawn on this (dark) colour, readable whatever the object's colour.
+const LABEL_COLOR: [u8; 4] = [30, 32, 38, 255];
 const FLOOR_COLOR: [u8; 4] = [90, 90, 100, 255];
 /// Object colours, picked by class name.
 const PALETTE: [[u8; 4]; 6] = [
@@ -89,6 +93,7 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
     let robot = &world.robot;
     let jaws = &robot.gripper().jaw_links;
     let home = robot.link_poses(&robot.home(), robot.gripper().max_width_m);
+    let labels = label_heights(&world.objects);
     // The home pose and the objects' poses go on the timeline's start rather than as static
     // data, so that later arm states and moved objects (logged on `sim_time`) can move them.
     rec.at(0.0);
@@ -114,16 +119,22 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
                 log_shape(r, &shape_path, collider, color, None)?;
             }
         }
-        for object in &world.objects {
+        for (object, label_z) in world.objects.iter().zip(&labels) {
             let path = format!("world/objects/{}", object.name);
             let color = class_color(&object.class);
+            r.log_static(
+                format!("{path}/label"),
+                &rerun::Points3D::new([[0.0, 0.0, *label_z as f32]])
+                    .with_radii([0.004])
+                    .with_colors([LABEL_COLOR])
+                    .with_labels([object.name.as_str()]),
+            )?;
             if let Some(mesh) = &object.mesh {
                 r.log_static(format!("{path}/mesh"), &mesh3d(mesh, color))?;
                 continue;
             }
             for (i, collider) in object.shapes.iter().enumerate() {
-                let label = (i == 0).then_some(object.name.as_str());
-                log_shape(r, &format!("{path}/shape/{i}"), collider, color, label)?;
+                log_shape(r, &format!("{path}/shape/{i}"), collider, color, None)?;
             }
         }
         Ok(())
@@ -138,6 +149,71 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
     }
     rec.robot = Some(Arc::clone(robot));
     Ok(())
+}
+
+/// Labels stand this far above an object's top, metres.
+const LABEL_ABOVE_M: f64 = 0.03;
+/// Two labels closer than this horizontally (metres, at the objects' start poses) are
+/// stacked: the later one is raised by [`LABEL_STEP_M`] until it clears the others.
+const LABEL_NEAR_M: f64 = 0.2;
+/// See [`LABEL_NEAR_M`].
+const LABEL_STEP_M: f64 = 0.06;
+
+/// The height of each object's label above its origin (object frame): above its top, raised
+/// where a nearby object's label stands at about the same height, so names do not overlap.
+fn label_heights(objects: &[ObjectScene]) -> Vec<f64> {
+    let mut placed: Vec<(wismo_robot::Vec3, f64)> = Vec::new();
+    let mut out = Vec::with_capacity(objects.len());
+    for o in objects {
+        let origin = o.world_from_object.translation.vector;
+        let mut z = top_of(o) + LABEL_ABOVE_M;
+        // Each step clears at least one label, so this ends.
+        while let Some((_, other)) = placed.iter().find(|(p, w)| {
+            (p.xy() - origin.xy()).norm() < LABEL_NEAR_M
+                && (w - (origin.z + z)).abs() < LABEL_STEP_M * 0.9
+        }) {
+            z = other - origin.z + LABEL_STEP_M;
+        }
+        placed.push((origin, origin.z + z));
+        out.push(z);
+    }
+    out
+}
+
+/// The highest point of an object in its own frame (its shapes' or mesh's top), metres.
+fn top_of(o: &ObjectScene) -> f64 {
+    if let Some(mesh) = &o.mesh {
+        return mesh.vertices_m().iter().map(|v| v.z).fold(0.0, f64::max);
+    }
+    o.shapes
+        .iter()
+        .map(|c| {
+            let reach = match c.shape {
+                Shape::Box { half_extents_m } => half_extents_m.norm(),
+                Shape::Cylinder {
+                    radius_m,
+                    half_length_m,
+                } => radius_m.hypot(half_length_m),
+                Shape::Capsule {
+                    radius_m,
+                    half_length_m,
+                } => radius_m + half_length_m,
+                Shape::Sphere { radius_m } => radius_m,
+            };
+            // Upright shapes reach their half height exactly; a turned one at most `reach`.
+            let upright = match c.shape {
+                Shape::Box { half_extents_m } => half_extents_m.z,
+                Shape::Cylinder { half_length_m, .. } => half_length_m,
+                Shape::Capsule {
+                    radius_m,
+                    half_length_m,
+                } => radius_m + half_length_m,
+                Shape::Sphere { radius_m } => radius_m,
+            };
+            let turned = c.link_from_shape.rotation.angle() > 1e-6;
+            c.link_from_shape.translation.vector.z + if turned { reach } else { upright }
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The arm at `joints` with the gripper `gripper_width_m` open, at `sim_time_secs`.

@@ -168,6 +168,24 @@ impl SimulatedCell {
         Ok(traj)
     }
 
+    /// What an unguarded fine motion to `target` would touch if it ran now: the tool's
+    /// straight line from where it stands, through the exact check against the modelled cell
+    /// (the planner's scene for the current load), the jaws as they are. A held object is not
+    /// part of the check (the arm and the jaws are). `None` also when the line cannot be
+    /// followed at all (the motion itself then reports why).
+    pub(super) fn foresee_fine(&self, target: &crate::Target) -> Option<Failure> {
+        let traj = self.tool_line(&target.world_from_tool, &target.name).ok()?;
+        self.check_motion(&traj).err().map(|mut f| {
+            // In words for the person deciding: no code quotes around the object's name.
+            f.reason = format!(
+                "an unguarded fine motion to {} would hit: {}",
+                target.name,
+                f.reason.replace('`', "")
+            );
+            f
+        })
+    }
+
     /// The exact check of a jog's whole motion, with the jaws as they are.
     fn check_jog(&self, traj: &JointTrajectory) -> Result<(), Failure> {
         if self.held.is_some() {
@@ -178,6 +196,12 @@ impl SimulatedCell {
                     .into(),
             });
         }
+        self.check_motion(traj)
+    }
+
+    /// The exact check of a motion against the scene of the current load, the floor, the
+    /// pedestal and the arm itself, with the jaws as they are.
+    fn check_motion(&self, traj: &JointTrajectory) -> Result<(), Failure> {
         let scene = self.scene();
         let report = check_free_motion(
             &self.robot,

@@ -63,7 +63,8 @@ pub struct RecordingDto {
     pub name: String,
     /// `server` (a server run's recording) or `teach` (a teaching session's log).
     pub kind: &'static str,
-    /// When it started, UTC, from its name.
+    /// When it started, UTC: a session's from the server journal that lists it, else from
+    /// its name (which carries the start of the server that ran it).
     pub started: Option<String>,
     /// When its newest file was last written, UTC.
     pub modified: Option<String>,
@@ -347,6 +348,20 @@ fn list(dir: &Path, live: &Live) -> Vec<RecordingDto> {
             r
         })
         .collect();
+    // A session's own start is in the journal of the server run that lists it; its name
+    // carries only that server's start, the same for every session of the run.
+    let starts: BTreeMap<String, String> = out
+        .iter()
+        .flat_map(|r| r.sessions.iter())
+        .filter_map(|s| Some((s.log.clone()?, s.started.clone())))
+        .collect();
+    for r in &mut out {
+        if r.log.is_some()
+            && let Some(t) = starts.get(&r.name)
+        {
+            r.started = Some(t.clone());
+        }
+    }
     out.sort_by(|a, b| b.name.cmp(&a.name));
     out
 }

@@ -192,7 +192,7 @@ fn rules(
             fired: stats.fired,
             succeeded: stats.succeeded,
             enabled: r.enabled,
-            overrides: wismo_planning::overridden_rules(r, &hand, &is_subclass),
+            overrides: wismo_planning::overridden_rules(r, &hand, &library.operators, &is_subclass),
             name,
         });
     }

@@ -482,12 +482,16 @@ struct CommandBody {
     /// Who sends the command; the session's controller must (a `control` makes them it).
     #[serde(default)]
     operator: Option<String>,
-    /// `choose`: the offered action (an offer's `action`).
+    /// `choose`, `check`: the offered action (an offer's `action`).
     #[serde(default)]
     action: Option<String>,
-    /// `choose`: the action's parameters.
+    /// `choose`, `check`: the action's parameters.
     #[serde(default)]
     params: Vec<NamedParam>,
+    /// `choose`: an outcome that gives what the action was meant to achieve is confirmed at
+    /// once, and the session goes on (default `false`: it waits for `confirm`).
+    #[serde(default)]
+    go_on: bool,
     /// `confirm`: facts the classification got wrong.
     #[serde(default)]
     corrections: Vec<CorrectionWire>,
@@ -571,6 +575,8 @@ pub(super) enum SessionCommand {
     Abort,
     /// Answer the open question with an action and its parameters.
     Choose,
+    /// What the model says against a choice before it runs (changes nothing): `warnings`.
+    Check,
     /// Confirm (or correct) the classified outcome of the taught action.
     Confirm,
     /// Undo the last taught step (the arm moves back).
@@ -609,6 +615,26 @@ enum CommandReply {
     Session(crate::wire::SessionDto),
     /// `preview`: the rules the demonstration would give.
     Proposal(crate::wire::ProposalDto),
+    /// `check`: what speaks against the choice.
+    Warnings(crate::wire::WarningsDto),
+}
+
+/// The choice a `choose` or `check` body names.
+fn chosen_of(
+    command: &str,
+    action: Option<String>,
+    params: Vec<NamedParam>,
+) -> Result<Chosen, AppError> {
+    Ok(Chosen {
+        action: action.ok_or_else(|| AppError::BadField {
+            field: "action".into(),
+            message: format!("`{command}` needs `action`"),
+        })?,
+        params: params
+            .into_iter()
+            .map(|p| (p.name, p.value.into()))
+            .collect(),
+    })
 }
 
 fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
@@ -657,7 +683,9 @@ fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
         content = CommandRequest,
         description = "`operator` names who sends it (required while someone controls the \
                        session). `choose` takes `action` and `params` (as an offer of the \
-                       question lists them), `confirm` `corrections`, `preview` and `accept` \
+                       question lists them; `go_on: true` confirms an outcome as meant at \
+                       once), `check` the same fields as `choose` (the warnings, nothing \
+                       runs), `confirm` `corrections`, `preview` and `accept` \
                        the classes, `faults` a fault; the other commands need no field.",
         examples(
             ("control" = (summary = "Take control", value = json!({"operator": "ada"}))),
@@ -680,6 +708,12 @@ fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
                     {"name": "force_n", "value": {"attribute": {"of": "gripped", "attribute": "grip_force_n", "factor": 1.0}}}
                 ]})
             )),
+            ("check" = (
+                summary = "space-lab: would a grip here grip anything? (nothing runs)",
+                value = json!({"operator": "ada", "action": "grip", "params": [
+                    {"name": "force_n", "value": {"number": 20.0}}
+                ]})
+            )),
             ("confirm" = (summary = "Confirm the outcome as classified", value = json!({"operator": "ada", "corrections": []}))),
             ("confirm-corrected" = (
                 summary = "Correct a fact of the classification",
@@ -696,8 +730,9 @@ fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
         )
     ),
     responses(
-        (status = 200, description = "The session document (every command but `preview`), or \
-                                      the proposal (`preview`)", body = CommandReply),
+        (status = 200, description = "The session document (every command but `preview` and \
+                                      `check`), the proposal (`preview`), or the warnings \
+                                      (`check`)", body = CommandReply),
         (status = 201, description = "`faults`: the armed fault", body = crate::wire::FaultDto),
         (status = 400, description = "A bad field (the message and `field` name it) or not a session number", body = crate::wire::ErrorBodyDto),
         (status = 404, description = "No such session or command", body = crate::wire::ErrorBodyDto),
@@ -738,17 +773,11 @@ pub(super) async fn command(
         "undo" => Command::Undo,
         "reject" => Command::Reject,
         "follow" => Command::Follow,
-        "choose" => Command::Choose(Chosen {
-            action: b.action.ok_or_else(|| AppError::BadField {
-                field: "action".into(),
-                message: "`choose` needs `action`".into(),
-            })?,
-            params: b
-                .params
-                .into_iter()
-                .map(|p| (p.name, p.value.into()))
-                .collect(),
-        }),
+        "choose" => Command::Choose {
+            chosen: chosen_of("choose", b.action, b.params)?,
+            go_on: b.go_on,
+        },
+        "check" => Command::Check(chosen_of("check", b.action, b.params)?),
         "confirm" => Command::Confirm(
             b.corrections
                 .iter()
@@ -770,12 +799,13 @@ pub(super) async fn command(
         other => {
             return Err(AppError::NotFound(format!(
                 "no session command `{other}` (control, release, run, step, pause, abort, \
-                 choose, confirm, undo, preview, accept, reject, follow, faults)"
+                 choose, check, confirm, undo, preview, accept, reject, follow, faults)"
             )));
         }
     };
     Ok(match h.command(b.operator, cmd).await? {
         Reply::Proposal(p) => Json(&*p).into_response(),
+        Reply::Warnings(warnings) => Json(crate::wire::WarningsDto { warnings }).into_response(),
         Reply::Session(_)
         | Reply::Fault(_)
         | Reply::Agenda(_)

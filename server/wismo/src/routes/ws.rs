@@ -165,7 +165,8 @@ fn reply_text(m: &CommandMessage, result: Result<Reply, AppError>) -> String {
                 | Reply::Fault(_)
                 | Reply::Agenda(_)
                 | Reply::Firings(_)
-                | Reply::Situation(..) => None,
+                | Reply::Situation(..)
+                | Reply::Warnings(_) => None,
             };
             serde_json::json!({
                 "kind": "reply",

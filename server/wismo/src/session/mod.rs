@@ -96,8 +96,16 @@ pub enum Command {
     Pause,
     /// Stop for good.
     Abort,
-    /// Teach the next action.
-    Choose(Chosen),
+    /// Teach the next action; with `go_on`, an outcome that gives what the action was meant
+    /// to achieve is confirmed at once (the session goes on as after `confirm`).
+    Choose {
+        /// The action and its parameters.
+        chosen: Chosen,
+        /// Confirm an outcome as meant without waiting for `confirm`.
+        go_on: bool,
+    },
+    /// What the model says against a choice before it runs (changes nothing).
+    Check(Chosen),
     /// Confirm (or correct) the taught action's classification.
     Confirm(Vec<StateFact>),
     /// Undo the last taught step.
@@ -185,7 +193,8 @@ impl Command {
             Command::Step => "step",
             Command::Pause => "pause",
             Command::Abort => "abort",
-            Command::Choose(_) => "choose",
+            Command::Choose { .. } => "choose",
+            Command::Check(_) => "check",
             Command::Confirm(_) => "confirm",
             Command::Undo => "undo",
             Command::Preview(..) => "preview",
@@ -217,6 +226,8 @@ pub enum Reply {
     /// The node of a substrategy graph the session stands in (`None`: in none of them), and
     /// the operation it stands in.
     Situation(Option<String>, usize),
+    /// What speaks against a choice (`check`).
+    Warnings(Vec<crate::wire::WarningDto>),
 }
 
 struct Job {
@@ -575,6 +586,11 @@ impl Sessions {
                     operation_index: s.operation_index,
                     operations: s.plan.len(),
                     current_operation: s.current_operation.clone(),
+                    plan: s
+                        .plan
+                        .iter()
+                        .map(|o| format!("{}, {}, {}", o.operator, o.gripped, o.target))
+                        .collect(),
                     rules: s.rules.clone(),
                 }
             })

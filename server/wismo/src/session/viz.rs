@@ -205,6 +205,10 @@ impl ActionLevel for RecordedCell {
         self.cell.faults()
     }
 
+    fn foresee(&self, action: &Action) -> Option<wismo_cell::Failure> {
+        self.cell.foresee(action)
+    }
+
     fn sense(&self) -> SensorBatch {
         self.cell.sense()
     }

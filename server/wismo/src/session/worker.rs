@@ -15,9 +15,9 @@ use crate::library::{Change, RuleLibrary, RuleSet};
 use crate::persist::InstructionLog;
 use crate::store::Store;
 use crate::wire::{
-    AcceptReportDto, AnswersDto, BatchDto, DeviationDto, EventBody, FailureDto, FaultDto, OfferDto,
-    OperationDto, OutcomeDto, PredictionDto, ProposalDto, QuestionDto, ReportedActionDto,
-    SessionDto, event_body, failure_of,
+    AcceptReportDto, AnswersDto, BatchDto, ChosenDto, DeviationDto, EventBody, FailureDto,
+    FaultDto, OfferDto, OperationDto, OutcomeDto, PredictionDto, ProposalDto, QuestionDto,
+    ReportedActionDto, SessionDto, SuggestionDto, event_body, failure_of,
 };
 
 /// While running on, snapshots at most this often (the last one always).
@@ -340,6 +340,19 @@ impl Worker {
                     filter.apply(self.session.session().events()),
                 ));
             }
+            Command::Check(chosen) => {
+                return self
+                    .session
+                    .warnings(chosen)
+                    .map(|w| {
+                        Reply::Warnings(
+                            w.iter()
+                                .map(crate::wire::WarningDto::from_warning)
+                                .collect(),
+                        )
+                    })
+                    .map_err(refusal);
+            }
             Command::Situation(demo) => {
                 let s = self.session.session();
                 let index = s.operation_index();
@@ -437,7 +450,19 @@ impl Worker {
                 .map(|()| driving = Driving::Step)
                 .map_err(refusal),
             Command::Abort => self.session.abort(&op).map_err(refusal),
-            Command::Choose(c) => self.session.choose(&op, c).map(|_| ()).map_err(refusal),
+            Command::Choose { chosen, go_on } => {
+                let as_meant = self
+                    .session
+                    .choose(&op, chosen)
+                    .map(|o| o.as_meant)
+                    .map_err(refusal);
+                match as_meant {
+                    // What was meant happened: going on is the confirmation.
+                    Ok(true) if go_on => self.session.confirm(&op, Vec::new()).map_err(refusal),
+                    Ok(_) => Ok(()),
+                    Err(e) => Err(e),
+                }
+            }
             Command::Confirm(c) => self.session.confirm(&op, c).map_err(refusal),
             Command::Undo => self.session.undo(&op).map(|_| ()).map_err(refusal),
             Command::Preview(g, t) => self
@@ -459,7 +484,9 @@ impl Worker {
                 .map(|r| fault = Some(FaultDto::from_record(&r)))
                 .map_err(refusal),
             Command::Breakpoints(list) => self.set_breakpoints(list),
-            Command::Agenda | Command::Firings(_) | Command::Situation(_) => Ok(()),
+            Command::Agenda | Command::Firings(_) | Command::Situation(_) | Command::Check(_) => {
+                Ok(())
+            }
         };
         self.driving = driving;
         self.step_ended |= step_ended;
@@ -544,7 +571,18 @@ impl Worker {
         if uses_learned {
             self.library_version = version.version;
         }
+        let mut files: Vec<String> = report
+            .installed
+            .iter()
+            .map(|r| {
+                let file = format!("{}.rules", wismo_planning::substrategy_of(r));
+                self.library.learned_dir().join(file).display().to_string()
+            })
+            .collect();
+        files.sort();
+        files.dedup();
         self.last_accept = Some(AcceptReportDto {
+            files,
             installed: report.installed,
             redundant: report.redundant,
             replaced: report.replaced,
@@ -689,6 +727,10 @@ impl Worker {
                     .map(DeviationDto::from_deviation)
                     .collect(),
                 prediction: s.prediction().map(PredictionDto::from_prediction),
+                suggestion: s.suggestion().map(|x| SuggestionDto {
+                    chosen: ChosenDto::from_chosen(&x.chosen),
+                    reason: x.reason,
+                }),
                 offers: s.offers().iter().map(OfferDto::from_offer).collect(),
             }),
             _ => None,

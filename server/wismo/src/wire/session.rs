@@ -874,9 +874,48 @@ pub struct QuestionDto {
     /// The action the most similar learned substrategy would take, parameters filled in: the
     /// dialog leads with it, and `follow` takes it.
     pub prediction: Option<PredictionDto>,
+    /// The plausible next step of a delivery (approach, open, descend, grip, lift, carry, set
+    /// down, release, retreat), read off the symbolic state: the dialog's default when there
+    /// is no `prediction`. Absent for other goals or when the state fits no step.
+    pub suggestion: Option<SuggestionDto>,
     /// The actions the operator may choose (those that fit the operation first; `more` marks
     /// the rest).
     pub offers: Vec<OfferDto>,
+}
+
+/// The plausible next step: an offered action with its parameters, and why.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct SuggestionDto {
+    /// The action with its parameters relative to the operation's objects.
+    pub chosen: ChosenDto,
+    /// Why it is the next step, in words.
+    pub reason: String,
+}
+
+/// What speaks against a choice before it runs (`POST /api/sessions/{id}/check`).
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct WarningDto {
+    /// `nothing_to_grip`, `already_holding`, `already_open`, `already_there` or `collision`.
+    pub kind: &'static str,
+    /// In words, naming the objects, distances in mm.
+    pub message: String,
+}
+
+impl WarningDto {
+    /// The wire form of a warning.
+    pub fn from_warning(w: &wismo_planning::Warning) -> WarningDto {
+        WarningDto {
+            kind: w.kind.name(),
+            message: w.message.clone(),
+        }
+    }
+}
+
+/// The answer of `POST /api/sessions/{id}/check`.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct WarningsDto {
+    /// Empty: nothing speaks against the choice.
+    pub warnings: Vec<WarningDto>,
 }
 
 /// A predicted action: what a learned substrategy would do here.
@@ -1264,6 +1303,9 @@ pub struct AcceptReportDto {
     pub replaced: Vec<(String, String)>,
     /// Learned rules merged (existing, new, class).
     pub merged: Vec<(String, String, String)>,
+    /// The learned rule files the added rules were saved in (one per substrategy), as paths
+    /// on the server; `POST /api/rules/undo-accept` takes the accept back.
+    pub files: Vec<String>,
 }
 
 /// One executed action of the run report.
@@ -1470,6 +1512,8 @@ pub struct SessionSummaryDto {
     pub operations: usize,
     /// The current operation.
     pub current_operation: Option<OperationDto>,
+    /// The plan, one line per operation (`put, probe_1, freezer`), finished or not.
+    pub plan: Vec<String>,
     /// Rule set.
     pub rules: Vec<String>,
 }
