@@ -221,6 +221,7 @@ main: {
   log('the contradictory demonstration was caught and rejected');
 
   // 3. Another instance of the same classes: no question. One Step first: one action, paused.
+  await ada.check('#start-paused');
   await ada.fill('#plan-text', 'put, probe_2, freezer_b');
   await press(ada, '#create', 'completed');
   assert.equal(await press(ada, '#step', 'paused'), 'paused');
@@ -255,14 +256,17 @@ main: {
     assert.ok(shown === value || shown.startsWith(`${value} =`), `${name} is filled in with ${value}: ${shown}`);
   }
   await shot(ada, 'prediction');
-  // A grip here, at home, would grip nothing: the dialog asks first, and changing the answer
+  // A grip here is pointless (the learned grasp has taken probe_3 already, or, with the hand
+  // empty, nothing is between the jaws): the dialog asks first, and changing the answer
   // executes nothing.
   const version = await ada.$eval('#status', (e) => e.dataset.version);
+  const holding = (await shownState(ada))['gripper.holding'];
   await ada.selectOption('#action', 'grip');
   await ada.click('#execute');
   await ada.waitForSelector('#q-warnings', { state: 'visible' });
-  const warning = await ada.textContent('#q-warning-list');
-  assert.match(warning, /^nothing can be gripped at home: .* \d+ mm away/, warning);
+  const warning = await ada.$eval('#q-warning-list li', (li) => [li.dataset.kind, li.textContent]);
+  if (holding === 'none') assert.match(warning[1], /^nothing can be gripped at .* \d+ mm away/, warning[1]);
+  else assert.deepEqual(warning, ['already_holding', `the gripper already holds ${holding}: open it before gripping again`]);
   await shot(ada, 'warning');
   await ada.click('#execute-cancel');
   assert.equal(await ada.isVisible('#q-warnings'), false);
