@@ -10,7 +10,7 @@
 
 import { $, el } from './dom.js';
 import { attribute, num, value as shownValue } from './units.js';
-import { showRecording } from './viewer.js';
+import { liveViewerSrc, showRecording } from './viewer.js';
 
 const SVG = 'http://www.w3.org/2000/svg';
 
@@ -943,8 +943,10 @@ async function setupViewer() {
   const wanted = new URLSearchParams(location.search).get('viewer') !== 'off';
   const res = await call('GET', '/api/viz');
   if (res.ok && res.body.viewer_url && wanted) {
-    $('viewer').src = res.body.viewer_url;
-    note.textContent = `Rerun ${res.body.rerun_version} · live ${res.body.grpc_url}`;
+    // Through the workbench itself, as on the workbench page: the viewer's page refuses every
+    // request to another origin, the gRPC server's own port included.
+    $('viewer').src = liveViewerSrc();
+    note.textContent = `Rerun ${res.body.rerun_version} · live through this workbench`;
   } else {
     note.textContent = wanted ? 'This server runs without a live stream.' : 'viewer off';
   }

@@ -10,8 +10,12 @@
 export function viewerHandle(frame) {
   const win = frame.contentWindow;
   if (!win) return undefined;
-  if (win._handle) return win._handle;
-  if (win.wismoHandle) return win.wismoHandle;
+  try {
+    if (win._handle) return win._handle;
+    if (win.wismoHandle) return win.wismoHandle;
+  } catch {
+    return undefined; // another origin's document (the browser's error page): no viewer here
+  }
   let WebHandle;
   try {
     // A top-level `let` of a classic script: a global binding, but no property of `window`.

@@ -183,7 +183,10 @@ export function operatorAt(url, { log = console.log, shot = async () => {} } = {
     if (corrections.length) await shot(page, `correction-${g}`);
     const next = await press(page, '#confirm', 'confirming');
     if (corrections.length && goOn) {
-      await page.check('#go-on');
+      // Ticked again for the next question (the dialog is gone after the last one: the
+      // setting stays as ticked, as the page keeps it).
+      if (await page.isVisible('#go-on')) await page.check('#go-on');
+      else await page.$eval('#go-on', (c) => { c.checked = true; c.dispatchEvent(new Event('change')); });
       count(page);
     }
     return next;

@@ -155,9 +155,9 @@ pub(crate) fn log_world(rec: &mut Recording, world: &WorldScene) -> Result<()> {
 const LABEL_ABOVE_M: f64 = 0.03;
 /// Two labels closer than this horizontally (metres, at the objects' start poses) are
 /// stacked: the later one is raised by [`LABEL_STEP_M`] until it clears the others.
-const LABEL_NEAR_M: f64 = 0.2;
+const LABEL_NEAR_M: f64 = 0.25;
 /// See [`LABEL_NEAR_M`].
-const LABEL_STEP_M: f64 = 0.06;
+const LABEL_STEP_M: f64 = 0.1;
 
 /// The height of each object's label above its origin (object frame): above its top, raised
 /// where a nearby object's label stands at about the same height, so names do not overlap.
