@@ -10,8 +10,12 @@
 export function viewerHandle(frame) {
   const win = frame.contentWindow;
   if (!win) return undefined;
-  if (win._handle) return win._handle;
-  if (win.wismoHandle) return win.wismoHandle;
+  try {
+    if (win._handle) return win._handle;
+    if (win.wismoHandle) return win.wismoHandle;
+  } catch {
+    return undefined; // another origin's document (the browser's error page): no viewer here
+  }
   let WebHandle;
   try {
     // A top-level `let` of a classic script: a global binding, but no property of `window`.
@@ -51,4 +55,12 @@ export async function showRecording(frame, id, timeoutMs = 60_000) {
   }
   if (frame.dataset.wanted === id) frame.dataset.recording = 'failed';
   return false;
+}
+
+/** The embedded viewer's address for the live stream, read through the workbench itself
+ * (`/rerun.sdk_comms.v1alpha1.MessageProxyService/…` on this origin): nothing the viewer asks
+ * for leaves the page's origin, and the gRPC server's own port need not be reachable. */
+export function liveViewerSrc() {
+  const scheme = location.protocol === 'https:' ? 'rerun+https' : 'rerun+http';
+  return `/viewer/index.html?url=${encodeURIComponent(`${scheme}://${location.host}/proxy`)}`;
 }

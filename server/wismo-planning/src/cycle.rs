@@ -21,6 +21,7 @@ use crate::operators::{GRASP_PREFIX, Operators, check_operation, role_name, room
 use crate::state::{StateFact, StateValue};
 
 mod debug;
+mod foresee;
 mod perceive;
 mod question;
 mod step;

@@ -527,4 +527,14 @@ impl<C: Controller + Peripherals> ActionLevel for ControlledCell<C> {
     fn faults(&self) -> Vec<FaultRecord> {
         self.controller.faults()
     }
+
+    fn foresee(&self, action: &Action) -> Option<Failure> {
+        match action {
+            Action::FineMotion {
+                target,
+                guard: None,
+            } => self.foresee_fine(target),
+            _ => None,
+        }
+    }
 }

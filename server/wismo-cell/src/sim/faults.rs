@@ -192,13 +192,21 @@ impl SimController {
                 {
                     return Err(invalid(
                         "size_m",
-                        "edges must be finite, > 0 and at most 2 m",
+                        &format!(
+                            "the box's edges must be more than 0 mm and at most 2000 mm; you \
+                             entered {}",
+                            mm_text(size_m.as_slice())
+                        ),
                     ));
                 }
                 if !centre_m.iter().all(|x| x.is_finite() && x.abs() <= 10.0) {
                     return Err(invalid(
                         "position_m",
-                        "the centre must be finite, within 10 m",
+                        &format!(
+                            "the box's centre must lie within 10 000 mm of the robot's base \
+                             along each axis; you entered {}",
+                            mm_text(centre_m.coords.as_slice())
+                        ),
                     ));
                 }
                 Ok(())
@@ -214,7 +222,12 @@ impl SimController {
                     if !offset_m.iter().all(|x| x.is_finite()) || offset_m.norm() > 0.5 {
                         return Err(invalid(
                             "offset_m",
-                            "the offset must be finite and at most 0.5 m long",
+                            &format!(
+                                "the displacement must be at most 500 mm long; you entered \
+                                 {}, {:.0} mm long",
+                                mm_text(offset_m.as_slice()),
+                                offset_m.norm() * 1000.0
+                            ),
                         ));
                     }
                     if offset_m.norm() == 0.0 {
@@ -225,4 +238,19 @@ impl SimController {
             }
         }
     }
+}
+
+/// Lengths in metres as a person reads them: `(0, 0, 5000) mm`.
+fn mm_text(xs: &[f64]) -> String {
+    let parts: Vec<String> = xs
+        .iter()
+        .map(|x| {
+            if x.is_finite() {
+                format!("{:.0}", x * 1000.0)
+            } else {
+                "not a number".to_owned()
+            }
+        })
+        .collect();
+    format!("({}) mm", parts.join(", "))
 }

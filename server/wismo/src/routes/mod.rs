@@ -6,6 +6,7 @@
 
 mod debug;
 mod jog;
+mod live;
 mod obstacles;
 mod openapi;
 mod operators;
@@ -27,6 +28,8 @@ use axum::routing::{delete, get, post, put};
 
 use crate::error::AppError;
 use crate::state::AppState;
+
+pub(crate) use live::live_stream;
 
 impl IntoResponse for AppError {
     fn into_response(self) -> Response {
