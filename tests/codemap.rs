@@ -1,6 +1,6 @@
 //! The codemap's invariants, checked on the sources (ARCHITECTURE.md states them): every
 //! production file of a crate opens with a comment saying what it owns, no production file is
-//! over 900 lines (the three still over it may only shrink), and no two top-level modules of a
+//! over 900 lines (the two still over it may only shrink), and no two top-level modules of a
 //! crate import each other, directly or around a circle — following `crate::` paths, grouped
 //! `use crate::{…}` and the names the crate root re-exports (a child module counts as its
 //! top-level module; inline `#[cfg(test)]` modules do not count).
@@ -16,7 +16,6 @@ const MAX_LINES: usize = 900;
 /// Files still over [`MAX_LINES`], each with the most lines it may have: they may shrink and
 /// leave this list, never grow. Issue 26 splits them; nothing new may join them.
 const STILL_OVER: &[(&str, usize)] = &[
-    ("server/wismo/src/wire/session.rs", 1539),
     ("server/wismo/src/session/mod.rs", 1147),
     ("server/wismo/src/routes/sessions.rs", 937),
 ];

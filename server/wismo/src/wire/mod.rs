@@ -10,9 +10,12 @@
 
 mod debug;
 mod error;
+mod events;
 mod jog;
 mod operators;
 mod plan_check;
+mod proposal;
+mod question;
 mod rules;
 mod session;
 mod world;
@@ -20,9 +23,12 @@ mod worlds;
 
 pub use debug::*;
 pub use error::*;
+pub use events::*;
 pub use jog::*;
 pub use operators::*;
 pub use plan_check::*;
+pub use proposal::*;
+pub use question::*;
 pub use rules::*;
 pub use session::*;
 pub use world::*;
