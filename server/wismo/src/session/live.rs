@@ -4,8 +4,8 @@
 
 use wismo_cell::protocol::{ClientOptions, DriverClient};
 use wismo_cell::{
-    Action, ActionLevel, ArmedFault, CellConfig, CellError, CellScenes, ControlledCell, FaultError,
-    FaultRecord, MotionSample, PlannedMotion, SensorBatch, SharedTable, SimulatedCell,
+    Action, ActionLevel, ArmedFault, CellConfig, CellError, CellScenes, ControlledCell, Failure,
+    FaultError, FaultRecord, MotionSample, PlannedMotion, SensorBatch, SharedTable, SimulatedCell,
 };
 use wismo_cspace::Scene;
 use wismo_robot::{Iso3, Joints, Robot, World};
@@ -160,6 +160,13 @@ impl ActionLevel for SessionCell {
         match self {
             SessionCell::Simulated(c) => c.faults(),
             SessionCell::Driven(c) => c.faults(),
+        }
+    }
+
+    fn foresee(&self, action: &Action) -> Option<Failure> {
+        match self {
+            SessionCell::Simulated(c) => c.foresee(action),
+            SessionCell::Driven(c) => c.foresee(action),
         }
     }
 }
