@@ -76,7 +76,9 @@ fn pos(e: &mut Engine, kind: &str, object: &str) -> Value {
     }))
 }
 
-fn bench_cycle(c: &mut Criterion) {
+/// The engine of the 10 000-rule cycle benches: the recorder-shaped rules loaded, a put
+/// operation set, and the two states the cycle alternates between (each set once).
+fn cycle_engine() -> (Engine, [(Value, &'static str); 2]) {
     let text = recorder_rules(10_000);
     let loaded = load(&[("recorder.rules", &text)]);
     assert!(loaded.diagnostics.is_empty());
@@ -91,6 +93,11 @@ fn bench_cycle(c: &mut Criterion) {
         let g = e.sym(g);
         e.set_state("gripper", "state", g);
     }
+    (e, states)
+}
+
+fn bench_cycle(c: &mut Criterion) {
+    let (mut e, states) = cycle_engine();
     let mut k = 0usize;
     c.bench_function("cycle_10000_rules", |b| {
         b.iter(|| {
@@ -113,15 +120,7 @@ fn bench_cycle(c: &mut Criterion) {
 /// which rule is next and compares it with a set breakpoint (one that never matches: the cost
 /// every cycle pays while a breakpoint is set).
 fn bench_debugging(c: &mut Criterion) {
-    let text = recorder_rules(10_000);
-    let loaded = load(&[("recorder.rules", &text)]);
-    assert!(loaded.diagnostics.is_empty());
-    let mut e = Engine::new(&loaded.rules, &recorder_frames());
-    e.set_operation("put", "p0", "f0");
-    let states = [
-        (pos(&mut e, "pre", "p0"), "open"),
-        (pos(&mut e, "grip", "p0"), "closed"),
-    ];
+    let (mut e, states) = cycle_engine();
     let mut k = 0usize;
     let mut listed = 0usize;
     c.bench_function("cycle_10000_rules_agenda_view", |b| {
