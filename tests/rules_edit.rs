@@ -27,21 +27,27 @@ fn learned(rules: &Value, name: &str) -> Value {
         .clone()
 }
 
-#[test]
-fn a_learned_rule_is_edited_checked_and_refused_on_conflict() {
+/// A server whose learned folder holds `files` (name, text); the folder lives as long as the
+/// returned guard.
+fn server_with(files: &[(&str, String)]) -> (tempfile::TempDir, Server) {
     let folder = tempfile::tempdir().unwrap();
-    std::fs::write(
-        folder.path().join("a.rules"),
-        rule("put_probe_open", "home", "open_gripper"),
-    )
-    .unwrap();
-    std::fs::write(
-        folder.path().join("b.rules"),
-        rule("put_probe_close", "pre(?g)", "close_gripper"),
-    )
-    .unwrap();
+    for (name, text) in files {
+        std::fs::write(folder.path().join(name), text).unwrap();
+    }
     let dir = folder.path().display().to_string();
     let server = Server::start("space-lab", &["--no-recording", "--learned", &dir]);
+    (folder, server)
+}
+
+#[test]
+fn a_learned_rule_is_edited_checked_and_refused_on_conflict() {
+    let (folder, server) = server_with(&[
+        ("a.rules", rule("put_probe_open", "home", "open_gripper")),
+        (
+            "b.rules",
+            rule("put_probe_close", "pre(?g)", "close_gripper"),
+        ),
+    ]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
@@ -97,14 +103,8 @@ fn a_learned_rule_is_edited_checked_and_refused_on_conflict() {
 
 #[test]
 fn a_valid_edit_is_used_by_the_next_action_of_a_running_session() {
-    let folder = tempfile::tempdir().unwrap();
-    std::fs::write(
-        folder.path().join("a.rules"),
-        rule("put_probe_open", "home", "open_gripper"),
-    )
-    .unwrap();
-    let dir = folder.path().display().to_string();
-    let server = Server::start("space-lab", &["--no-recording", "--learned", &dir]);
+    let (_folder, server) =
+        server_with(&[("a.rules", rule("put_probe_open", "home", "open_gripper"))]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
