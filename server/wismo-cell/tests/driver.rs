@@ -161,8 +161,7 @@ fn late_feedback_stops_the_arm_and_fails_the_motion() {
     assert!(why.contains("feedback of goal"), "{why}");
     assert_eq!(steps, 11);
     // The arm was told to stop.
-    std::thread::sleep(Duration::from_millis(50));
-    assert!(peer.log().stops >= 1, "{:?}", peer.log());
+    peer.log_once(|l| l.stops >= 1);
 }
 
 #[test]
@@ -174,7 +173,7 @@ fn a_violated_path_tolerance_is_caught_on_our_side() {
     );
     assert!(why.contains("cancelled by the client"), "{why}");
     assert!(steps >= 13);
-    assert!(peer.log().cancels >= 1);
+    peer.log_once(|l| l.cancels >= 1);
 }
 
 #[test]
@@ -241,5 +240,5 @@ fn our_side_enforces_the_force_guard_when_the_driver_does_not() {
     // Our side cancelled at the first streamed wrench past the limit: one control step of
     // the fine motion (2 mm at 20 000 N/m is 40 N) is the most it can overshoot.
     assert!((10.0..=50.0).contains(&force_n), "{force_n}");
-    assert!(peer.log().cancels >= 1);
+    peer.log_once(|l| l.cancels >= 1);
 }

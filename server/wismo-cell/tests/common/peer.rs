@@ -116,6 +116,21 @@ impl Peer {
     pub fn log(&self) -> PeerLog {
         self.log.lock().unwrap().clone()
     }
+
+    /// The peer's log once `done` holds of it: the peer reads our messages on its own thread,
+    /// so a message we sent may still be in flight when our call returns. Panics with the log
+    /// if `done` does not hold within five seconds.
+    pub fn log_once(&self, done: impl Fn(&PeerLog) -> bool) -> PeerLog {
+        let deadline = Instant::now() + StdDuration::from_secs(5);
+        loop {
+            let l = self.log();
+            if done(&l) {
+                return l;
+            }
+            assert!(Instant::now() < deadline, "the peer never got there: {l:?}");
+            std::thread::sleep(StdDuration::from_millis(5));
+        }
+    }
 }
 
 impl Drop for Peer {
