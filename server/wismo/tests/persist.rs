@@ -76,6 +76,7 @@ fn kill_9_loses_nothing_acknowledged() {
             .spawn()
             .unwrap();
         let stdout = child.stdout.take().unwrap();
+        let (first_ack, first_acked) = std::sync::mpsc::channel();
         let reader = std::thread::spawn(move || {
             let mut acks = Vec::new();
             for line in BufReader::new(stdout).lines().map_while(Result::ok) {
@@ -83,11 +84,19 @@ fn kill_9_loses_nothing_acknowledged() {
                     .strip_prefix("ack ")
                     .and_then(|s| s.parse::<usize>().ok())
                 {
+                    if acks.is_empty() {
+                        let _ = first_ack.send(());
+                    }
                     acks.push(i);
                 }
             }
             acks
         });
+        // The kill comes mid-writing: `delay_ms` after the child's first acknowledgement
+        // (however long the process took to start on a loaded machine).
+        first_acked
+            .recv_timeout(Duration::from_secs(60))
+            .expect("the child acknowledged a record");
         std::thread::sleep(Duration::from_millis(delay_ms));
         // SIGKILL: no destructors, no flush.
         child.kill().unwrap();
