@@ -322,7 +322,16 @@ fn serve(
         // The fault, once its time has come.
         match misbehave {
             Misbehave::Disconnect { after } if !faulted && due(log, after) => {
-                // Dropped without a closing handshake: the TCP connection just ends.
+                // Dropped without a closing handshake: the TCP connection just ends (FIN
+                // after everything sent). Closing a socket with unread input would send a
+                // reset instead, which may discard feedback the client has not read yet; so
+                // the peer reads what the client still sends until the client hangs up.
+                let stream = ws.get_mut();
+                let _ = stream.shutdown(std::net::Shutdown::Write);
+                let _ = stream.set_nonblocking(false);
+                let _ = stream.set_read_timeout(Some(StdDuration::from_secs(5)));
+                let mut sink = [0u8; 4096];
+                while matches!(std::io::Read::read(stream, &mut sink), Ok(n) if n > 0) {}
                 drop(ws);
                 return true;
             }
