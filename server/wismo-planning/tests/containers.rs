@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use common::{load_rules, root, rule_files, world};
 use parry3d_f64::query;
-use wismo_cell::{ActionState, CellConfig, SimulatedCell};
+use wismo_cell::{ActionState, SimulatedCell};
 use wismo_knowledge::{RuleBase, load};
 use wismo_planning::{Caps, Event, Session, Status, check_plan, parse_plan_text};
 use wismo_robot::{Iso3, Operation, World};
@@ -44,17 +44,8 @@ fn plan(text: &str) -> Vec<(usize, Operation)> {
 }
 
 fn session(world: &Arc<World>, ops: &[(usize, Operation)]) -> Session<SimulatedCell> {
-    let cell = SimulatedCell::new(world, CellConfig::default()).unwrap();
     let ops = ops.iter().map(|(_, o)| o.clone()).collect();
-    Session::new(
-        world.clone(),
-        &rules(),
-        &common::operators(),
-        cell,
-        ops,
-        Caps::default(),
-    )
-    .unwrap()
+    common::try_session_on(world, &rules(), ops, Caps::default()).unwrap()
 }
 
 fn log(s: &Session<SimulatedCell>) -> String {
@@ -340,16 +331,8 @@ fn a_rule_that_counts_the_freezer_full_is_heeded_at_run_time() {
     assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
     let ops = plan("put, probe_1, freezer\n");
     check_plan(&w, &common::operators(), &ops).unwrap();
-    let cell = SimulatedCell::new(&w, CellConfig::default()).unwrap();
-    let mut s = Session::new(
-        w.clone(),
-        &loaded.rules,
-        &common::operators(),
-        cell,
-        vec![ops[0].1.clone()],
-        Caps::default(),
-    )
-    .unwrap();
+    let put = vec![ops[0].1.clone()];
+    let mut s = common::try_session_on(&w, &loaded.rules, put, Caps::default()).unwrap();
     s.run();
     match s.status() {
         Status::Failed { reason, .. } => assert!(

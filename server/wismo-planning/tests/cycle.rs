@@ -5,8 +5,8 @@
 
 mod common;
 
-use common::{rules, session, world};
-use wismo_cell::{ActionState, CellConfig, Fault, SimulatedCell};
+use common::{op, rules, session, try_session_on, world};
+use wismo_cell::{ActionState, Fault, SimulatedCell};
 use wismo_knowledge::{RuleBase, load};
 use wismo_planning::{Caps, Event, Session, Status};
 use wismo_robot::Operation;
@@ -229,57 +229,29 @@ fn displaced_object_is_detected_on_the_guarded_approach() {
 #[test]
 fn bad_operations_are_rejected_before_execution() {
     let w = world("space-lab");
-    let cell = || SimulatedCell::new(&w, CellConfig::default()).unwrap();
-    let op = |a: &str, b: &str, c: &str| Operation {
-        operator: a.into(),
-        gripped: b.into(),
-        target: c.into(),
-    };
-    let err = Session::new(
-        w.clone(),
-        &rules(),
-        &common::operators(),
-        cell(),
-        vec![
-            op("put", "probe_1", "freezer"),
-            op("juggle", "probe_1", "freezer"),
-        ],
-        Caps::default(),
-    )
-    .err()
-    .unwrap();
-    assert_eq!(
-        err.to_string(),
-        "operation 2: unknown operator `juggle` (known: get, put, place, insert, mate, remove, pick_tool, return_tool, screw, unscrew)"
-    );
-    let err = Session::new(
-        w.clone(),
-        &rules(),
-        &common::operators(),
-        cell(),
-        vec![op("put", "probe_9", "freezer")],
-        Caps::default(),
-    )
-    .err()
-    .unwrap();
-    assert_eq!(
-        err.to_string(),
-        "operation 1: unknown gripped object `probe_9`"
-    );
-    let err = Session::new(
-        w.clone(),
-        &rules(),
-        &common::operators(),
-        cell(),
-        vec![op("put", "freezer", "probe_1")],
-        Caps::default(),
-    )
-    .err()
-    .unwrap();
-    assert_eq!(
-        err.to_string(),
-        "operation 1: `put` needs a gripped object of class `part`, but `freezer` is a `freezer_unit`"
-    );
+    let cases = [
+        (
+            vec![
+                op("put", "probe_1", "freezer"),
+                op("juggle", "probe_1", "freezer"),
+            ],
+            "operation 2: unknown operator `juggle` (known: get, put, place, insert, mate, remove, pick_tool, return_tool, screw, unscrew)",
+        ),
+        (
+            vec![op("put", "probe_9", "freezer")],
+            "operation 1: unknown gripped object `probe_9`",
+        ),
+        (
+            vec![op("put", "freezer", "probe_1")],
+            "operation 1: `put` needs a gripped object of class `part`, but `freezer` is a `freezer_unit`",
+        ),
+    ];
+    for (plan, expected) in cases {
+        let err = try_session_on(&w, &rules(), plan, Caps::default())
+            .err()
+            .unwrap();
+        assert_eq!(err.to_string(), expected);
+    }
 }
 
 #[test]
@@ -341,16 +313,8 @@ fn a_runaway_classification_ends_at_the_firing_cap() {
          rule pong kind classify\n  when state robot.mood == excited\n  then set robot.mood = calm\n\n\
          rule start kind classify\n  when sensor action_state == completed\n       not state robot.mood == excited\n  then set robot.mood = calm\n",
     );
-    let cell = SimulatedCell::new(&w, CellConfig::default()).unwrap();
-    let mut s = Session::new(
-        w.clone(),
-        &rules,
-        &common::operators(),
-        cell,
-        w.plans()[0].operations.clone(),
-        Caps::default(),
-    )
-    .unwrap();
+    let mut s =
+        try_session_on(&w, &rules, w.plans()[0].operations.clone(), Caps::default()).unwrap();
     s.run();
     match s.status() {
         Status::Failed { reason, .. } => {
@@ -374,20 +338,11 @@ fn actions_that_never_reach_the_goal_end_at_the_action_cap() {
          rule opened kind classify\n  when state action.type == open_gripper\n  then set gripper.state = open\n\n\
          rule closed kind classify\n  when state action.type == close_gripper\n  then set gripper.state = closed\n",
     );
-    let cell = SimulatedCell::new(&w, CellConfig::default()).unwrap();
     let caps = Caps {
         actions_per_operation: 10,
         ..Caps::default()
     };
-    let mut s = Session::new(
-        w.clone(),
-        &rules,
-        &common::operators(),
-        cell,
-        w.plans()[0].operations.clone(),
-        caps,
-    )
-    .unwrap();
+    let mut s = try_session_on(&w, &rules, w.plans()[0].operations.clone(), caps).unwrap();
     s.run();
     match s.status() {
         Status::Failed { reason, .. } => assert!(reason.contains("took 10 actions"), "{reason}"),

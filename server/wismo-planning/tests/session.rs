@@ -6,56 +6,32 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use common::{
+    ADA, acceptance, choose_and_confirm, chosen, hand_written, instruction_session, of_gripped,
+    of_gripped_by, op, resumed, sources, teaching_base,
+};
 use wismo_cell::{
     Action, ArmedFault, CellConfig, FailureCause, FaultKind, FaultState, SimulatedCell,
 };
 use wismo_planning::{
-    Acceptance, Caps, Chosen, ChosenBy, DeviationKind, Event, InstructionSession, Involved,
-    Library, LibraryChange, ParamValue, Question, Record, RecorderKind, RuleOracle, StateFact,
-    StateValue, TeachError, TeachState, WarningKind, overridden_rules,
+    Chosen, ChosenBy, DeviationKind, Event, InstructionSession, Involved, Library, LibraryChange,
+    ParamValue, Question, Record, RecorderKind, RuleOracle, StateFact, StateValue, TeachError,
+    TeachState, WarningKind, overridden_rules,
 };
 use wismo_robot::{Operation, Point3, Vec3, World};
 
-const ADA: &str = "ada";
-const AT: &str = "2026-01-01T00:00:00Z";
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+/// The recorder of every session here.
+const RELEVANT: RecorderKind = RecorderKind::Relevant;
 
 fn world() -> Arc<World> {
-    Arc::new(World::load(&root().join("worlds/space-lab")).unwrap())
+    common::world("space-lab")
 }
 
-fn handling(files: &[&str]) -> Vec<(String, String)> {
-    files
-        .iter()
-        .map(|f| {
-            (
-                format!("rules/handling/{f}"),
-                std::fs::read_to_string(root().join("rules/handling").join(f)).unwrap(),
-            )
-        })
-        .collect()
-}
-
-fn whole() -> Vec<(String, String)> {
-    handling(&["classify.rules", "pick.rules", "place.rules", "tools.rules"])
-}
-
-fn classify_only() -> Vec<(String, String)> {
-    handling(&["classify.rules"])
-}
-
-fn op(a: &str, b: &str, c: &str) -> Operation {
-    Operation {
-        operator: a.into(),
-        gripped: b.into(),
-        target: c.into(),
-    }
+/// The plan `put, probe_1, freezer`.
+fn put_probe_1() -> Vec<Operation> {
+    vec![op("put", "probe_1", "freezer")]
 }
 
 fn cell_with(w: &World, radar: bool) -> SimulatedCell {
@@ -76,18 +52,19 @@ fn unattended(
     library: Library,
     plan: Vec<Operation>,
 ) -> InstructionSession<SimulatedCell> {
-    InstructionSession::new(
-        w.clone(),
-        base,
-        library,
-        &common::operators(),
-        cell_with(w, true),
-        plan,
-        Caps::default(),
-        RecorderKind::Relevant,
-        "s1",
-    )
-    .unwrap()
+    instruction_session(w, base, library, cell_with(w, true), plan, RELEVANT, "s1")
+}
+
+/// The log of a session on the hand-written rules with no learned ones, resumed on a cell with
+/// radar and run on, nobody controlling it.
+fn resume_unattended(
+    w: &Arc<World>,
+    s: &InstructionSession<SimulatedCell>,
+) -> InstructionSession<SimulatedCell> {
+    let cell = cell_with(w, true);
+    let mut r = resumed(w, hand_written(), Library::new(), cell, s.records());
+    r.run(None).unwrap();
+    r
 }
 
 fn asking(s: &InstructionSession<SimulatedCell>) -> Question {
@@ -104,24 +81,11 @@ fn displaced(object: &str, offset: Vec3) -> ArmedFault {
     }
 }
 
-fn acceptance() -> Acceptance {
-    Acceptance {
-        merge: true,
-        at: AT.into(),
-        ..Acceptance::default()
-    }
-}
-
 #[test]
 fn nobody_controlling_a_session_may_drive_it_but_teaching_needs_control() {
     let w = world();
     // On the whole library, an unattended session completes.
-    let mut s = unattended(
-        &w,
-        whole(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
+    let mut s = unattended(&w, hand_written(), Library::new(), put_probe_1());
     assert_eq!(s.run(None).unwrap(), &TeachState::Completed);
     // Every action in the report was chosen by a rule.
     assert!(!s.session().report().is_empty());
@@ -133,25 +97,10 @@ fn nobody_controlling_a_session_may_drive_it_but_teaching_needs_control() {
     );
 
     // On the classification rules alone it asks, and waits asking.
-    let mut s = unattended(
-        &w,
-        classify_only(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
+    let mut s = unattended(&w, teaching_base(), Library::new(), put_probe_1());
     s.step(None).unwrap();
     let q = asking(&s);
-    let chosen = Chosen {
-        action: "gross_motion".into(),
-        params: vec![(
-            "target".into(),
-            ParamValue::Position {
-                kind: "pre".into(),
-                of: Involved::Gripped,
-                offset_m: [0.0; 3],
-            },
-        )],
-    };
+    let chosen = chosen("gross_motion", vec![("target", of_gripped("pre"))]);
     assert!(matches!(
         s.choose(ADA, chosen.clone()),
         Err(TeachError::NotController { controller: None })
@@ -178,12 +127,7 @@ fn nobody_controlling_a_session_may_drive_it_but_teaching_needs_control() {
 #[test]
 fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone() {
     let w = world();
-    let mut s = unattended(
-        &w,
-        whole(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
+    let mut s = unattended(&w, hand_written(), Library::new(), put_probe_1());
     let f = s
         .arm_fault(None, displaced("probe_1", Vec3::new(0.0, -0.045, 0.0)))
         .unwrap();
@@ -213,17 +157,7 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
     );
 
     // The log re-arms the fault at the same point: the resumed session asks the same.
-    let mut resumed = InstructionSession::resume(
-        w.clone(),
-        whole(),
-        Library::new(),
-        &common::operators(),
-        cell_with(&w, true),
-        Caps::default(),
-        s.records(),
-    )
-    .unwrap();
-    resumed.run(None).unwrap();
+    let resumed = resume_unattended(&w, &s);
     assert_eq!(asking(&resumed), q);
     assert!(matches!(
         resumed.faults()[0].state,
@@ -233,25 +167,16 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
     // The operator shows the recovery: locate the probe about its grip position; the rules
     // take it from there.
     s.take_control(ADA).unwrap();
-    s.choose(
-        ADA,
-        Chosen {
-            action: "locate".into(),
-            params: vec![
-                (
-                    "target".into(),
-                    ParamValue::Position {
-                        kind: "grip".into(),
-                        of: Involved::Gripped,
-                        offset_m: [0.0; 3],
-                    },
-                ),
-                ("radius_m".into(), ParamValue::Number(0.1)),
+    choose_and_confirm(
+        &mut s,
+        chosen(
+            "locate",
+            vec![
+                ("target", of_gripped("grip")),
+                ("radius_m", ParamValue::Number(0.1)),
             ],
-        },
-    )
-    .unwrap();
-    s.confirm(ADA, vec![]).unwrap();
+        ),
+    );
     s.run(ADA).unwrap();
     // Back up to the pre-position of the probe where it really is, then down to its grip.
     let q = asking(&s);
@@ -260,43 +185,22 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
             .contains(&("probe_1.deviation".to_owned(), "located".to_owned())),
         "{q:?}"
     );
-    s.choose(
-        ADA,
-        Chosen {
-            action: "fine_motion".into(),
-            params: vec![(
-                "target".into(),
-                ParamValue::Position {
-                    kind: "pre".into(),
-                    of: Involved::Gripped,
-                    offset_m: [0.0; 3],
-                },
-            )],
-        },
-    )
-    .unwrap();
-    s.confirm(ADA, vec![]).unwrap();
+    choose_and_confirm(
+        &mut s,
+        chosen("fine_motion", vec![("target", of_gripped("pre"))]),
+    );
     s.run(ADA).unwrap();
     asking(&s);
-    s.choose(
-        ADA,
-        Chosen {
-            action: "fine_motion".into(),
-            params: vec![
-                (
-                    "target".into(),
-                    ParamValue::Position {
-                        kind: "grip".into(),
-                        of: Involved::Gripped,
-                        offset_m: [0.0; 3],
-                    },
-                ),
-                ("force_limit_n".into(), ParamValue::Number(10.0)),
+    choose_and_confirm(
+        &mut s,
+        chosen(
+            "fine_motion",
+            vec![
+                ("target", of_gripped("grip")),
+                ("force_limit_n", ParamValue::Number(10.0)),
             ],
-        },
-    )
-    .unwrap();
-    s.confirm(ADA, vec![]).unwrap();
+        ),
+    );
     s.run(ADA).unwrap();
     let TeachState::Reviewing(p) = s.state().clone() else {
         panic!("{:?}", s.state());
@@ -331,7 +235,7 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
     // freezer: no question.
     let mut s2 = unattended(
         &w,
-        whole(),
+        hand_written(),
         s.library().clone(),
         vec![op("put", "probe_3", "freezer_b")],
     );
@@ -358,7 +262,7 @@ fn a_missing_object_gets_a_precise_question() {
     let w = world();
     let mut s = unattended(
         &w,
-        whole(),
+        hand_written(),
         Library::new(),
         vec![op("put", "probe_2", "freezer")],
     );
@@ -381,17 +285,7 @@ fn a_missing_object_gets_a_precise_question() {
     s.run(None).unwrap();
     let q = asking(&s);
     // The log re-arms it after the same two actions: the resumed session asks the same.
-    let mut resumed = InstructionSession::resume(
-        w.clone(),
-        whole(),
-        Library::new(),
-        &common::operators(),
-        cell_with(&w, true),
-        Caps::default(),
-        s.records(),
-    )
-    .unwrap();
-    resumed.run(None).unwrap();
+    let resumed = resume_unattended(&w, &s);
     assert_eq!(asking(&resumed), q);
     assert_eq!(resumed.session().report(), s.session().report());
     assert_eq!(q.deviations.len(), 1, "{q:?}");
@@ -421,12 +315,7 @@ fn one_slip_is_regripped_alone_and_two_in_a_row_end_in_a_question() {
         object: "probe_1".into(),
         kind: FaultKind::Slip,
     };
-    let mut s = unattended(
-        &w,
-        whole(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
+    let mut s = unattended(&w, hand_written(), Library::new(), put_probe_1());
     s.arm_fault(None, slip()).unwrap();
     assert_eq!(s.run(None).unwrap(), &TeachState::Completed);
     let grips = s
@@ -437,12 +326,7 @@ fn one_slip_is_regripped_alone_and_two_in_a_row_end_in_a_question() {
         .count();
     assert_eq!(grips, 2, "the slip was regripped");
 
-    let mut s = unattended(
-        &w,
-        whole(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
+    let mut s = unattended(&w, hand_written(), Library::new(), put_probe_1());
     s.arm_fault(None, slip()).unwrap();
     s.arm_fault(None, slip()).unwrap();
     s.run(None).unwrap();
@@ -459,18 +343,9 @@ fn one_slip_is_regripped_alone_and_two_in_a_row_end_in_a_question() {
 #[test]
 fn a_failed_action_carries_its_cause_to_the_question_the_events_and_the_report() {
     let w = world();
-    let mut s = InstructionSession::new(
-        w.clone(),
-        whole(),
-        Library::new(),
-        &common::operators(),
-        cell_with(&w, false),
-        vec![op("put", "probe_1", "freezer")],
-        Caps::default(),
-        RecorderKind::Relevant,
-        "s1",
-    )
-    .unwrap();
+    let no_radar = cell_with(&w, false);
+    let (base, plan) = (hand_written(), put_probe_1());
+    let mut s = instruction_session(&w, base, Library::new(), no_radar, plan, RELEVANT, "s1");
     // A box where the arm arrives over the rack; no radar sees it.
     let pre = w.resolve("probe_1", "pre").unwrap();
     let wrist = s.session().cell().robot().wrist_for_tool(&pre);
@@ -509,16 +384,20 @@ fn a_failed_action_carries_its_cause_to_the_question_the_events_and_the_report()
 /// A session on the classification rules alone, controlled by Ada, asking for the first action
 /// of `put, probe_1, freezer`.
 fn asking_for_put(w: &Arc<World>) -> InstructionSession<SimulatedCell> {
-    let mut s = unattended(
-        w,
-        classify_only(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
+    let mut s = unattended(w, teaching_base(), Library::new(), put_probe_1());
     s.take_control(ADA).unwrap();
     s.run(ADA).unwrap();
     asking(&s);
     s
+}
+
+/// The gripped object's grip force times `factor`.
+fn grip_force(factor: f64) -> ParamValue {
+    ParamValue::Attribute {
+        of: Involved::Gripped,
+        attribute: "grip_force_n".into(),
+        factor,
+    }
 }
 
 fn fingerprint(s: &InstructionSession<SimulatedCell>) -> (Vec<StateFact>, usize, [f64; 6], String) {
@@ -552,32 +431,16 @@ fn choices_of_values_the_offers_do_not_name_are_refused_and_change_nothing() {
     s.set_bounds(bounds);
     let before = fingerprint(&s);
     let cases = [
-        (
-            "grip",
-            "force_n",
-            ParamValue::Attribute {
-                of: Involved::Gripped,
-                attribute: "grip_force_n".into(),
-                factor: 1.5,
-            },
-        ),
+        ("grip", "force_n", grip_force(1.5)),
         (
             "gross_motion",
             "target",
-            ParamValue::Position {
-                kind: "pre".into(),
-                of: Involved::Gripped,
-                offset_m: [0.6, 0.0, 0.0],
-            },
+            of_gripped_by("pre", [0.6, 0.0, 0.0]),
         ),
     ];
     for (action, name, value) in cases {
         let expected = format!("`{action}`: {} is not a valid `{name}`", value.text());
-        let chosen = Chosen {
-            action: action.into(),
-            params: vec![(name.into(), value)],
-        };
-        match s.choose(ADA, chosen) {
+        match s.choose(ADA, chosen(action, vec![(name, value)])) {
             Err(TeachError::BadChoice(m)) => assert_eq!(m, expected),
             other => panic!("expected `{expected}`, got {other:?}"),
         }
@@ -590,82 +453,56 @@ fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
     let w = world();
     let mut s = asking_for_put(&w);
     let before = fingerprint(&s);
-    let pos = |kind: &str, offset_m: [f64; 3]| ParamValue::Position {
-        kind: kind.into(),
-        of: Involved::Gripped,
-        offset_m,
-    };
-    let choice = |action: &str, params: Vec<(&str, ParamValue)>| Chosen {
-        action: action.into(),
-        params: params.into_iter().map(|(n, v)| (n.to_owned(), v)).collect(),
-    };
     let cases: Vec<(Chosen, &str)> = vec![
         (
-            choice("grip", vec![("force_n", ParamValue::Number(-5.0))]),
+            chosen("grip", vec![("force_n", ParamValue::Number(-5.0))]),
             "params[0].value.number",
         ),
         (
-            choice("grip", vec![("force_n", ParamValue::Number(5000.0))]),
+            chosen("grip", vec![("force_n", ParamValue::Number(5000.0))]),
             "params[0].value.number",
         ),
         (
-            choice(
-                "grip",
-                vec![(
-                    "force_n",
-                    ParamValue::Attribute {
-                        of: Involved::Gripped,
-                        attribute: "grip_force_n".into(),
-                        factor: -1.0,
-                    },
-                )],
-            ),
+            chosen("grip", vec![("force_n", grip_force(-1.0))]),
             "params[0].value.attribute.factor",
         ),
         (
-            choice(
-                "grip",
-                vec![(
-                    "force_n",
-                    ParamValue::Attribute {
-                        of: Involved::Gripped,
-                        attribute: "grip_force_n".into(),
-                        factor: 50.0,
-                    },
-                )],
-            ),
+            chosen("grip", vec![("force_n", grip_force(50.0))]),
             "params[0].value.attribute.factor",
         ),
         (
-            choice("fine_motion", vec![("target", pos("nosuch", [0.0; 3]))]),
+            chosen(
+                "fine_motion",
+                vec![("target", of_gripped_by("nosuch", [0.0; 3]))],
+            ),
             "params[0].value.position.kind",
         ),
         (
-            choice(
+            chosen(
                 "fine_motion",
-                vec![("target", pos("grip", [f64::NAN, 0.0, 0.0]))],
+                vec![("target", of_gripped_by("grip", [f64::NAN, 0.0, 0.0]))],
             ),
             "params[0].value.position.offset_m[0]",
         ),
         (
-            choice(
+            chosen(
                 "fine_motion",
-                vec![("target", pos("grip", [0.0, 0.0, 2.0]))],
+                vec![("target", of_gripped_by("grip", [0.0, 0.0, 2.0]))],
             ),
             "params[0].value.position.offset_m",
         ),
         (
-            choice(
+            chosen(
                 "fine_motion",
                 vec![
-                    ("target", pos("grip", [0.0; 3])),
+                    ("target", of_gripped_by("grip", [0.0; 3])),
                     ("force_limit_n", ParamValue::Number(0.0)),
                 ],
             ),
             "params[1].value.number",
         ),
         (
-            choice(
+            chosen(
                 "screw",
                 vec![
                     ("turns", ParamValue::Number(0.0)),
@@ -675,7 +512,7 @@ fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
             "params[0].value.number",
         ),
         (
-            choice(
+            chosen(
                 "screw",
                 vec![
                     ("turns", ParamValue::Number(20.0)),
@@ -684,13 +521,13 @@ fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
             ),
             "params[1].value.number",
         ),
-        (choice("fly", vec![]), "action"),
+        (chosen("fly", vec![]), "action"),
         (
-            choice("grip", vec![("speed", ParamValue::Number(1.0))]),
+            chosen("grip", vec![("speed", ParamValue::Number(1.0))]),
             "params",
         ),
         (
-            choice(
+            chosen(
                 "grip",
                 vec![
                     ("force_n", ParamValue::Number(10.0)),
@@ -708,7 +545,10 @@ fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
     // A valid choice, then bad corrections.
     s.choose(
         ADA,
-        choice("gross_motion", vec![("target", pos("pre", [0.0; 3]))]),
+        chosen(
+            "gross_motion",
+            vec![("target", of_gripped_by("pre", [0.0; 3]))],
+        ),
     )
     .unwrap();
     let before = fingerprint(&s);
@@ -753,19 +593,9 @@ fn bad_choices_and_corrections_are_refused_with_the_field_and_change_nothing() {
 /// Teaches `put, probe_1, freezer` on the classification rules alone (the oracle answering as
 /// the hand-written rules would) and accepts; returns the session.
 fn teach_put(w: &Arc<World>, id: &str, library: Library) -> InstructionSession<SimulatedCell> {
-    let oracle = RuleOracle::new(w.clone(), &whole()).unwrap();
-    let mut s = InstructionSession::new(
-        w.clone(),
-        classify_only(),
-        library,
-        &common::operators(),
-        cell_with(w, true),
-        vec![op("put", "probe_1", "freezer")],
-        Caps::default(),
-        RecorderKind::Relevant,
-        id,
-    )
-    .unwrap();
+    let oracle = RuleOracle::new(w.clone(), &hand_written()).unwrap();
+    let (base, plan) = (teaching_base(), put_probe_1());
+    let mut s = instruction_session(w, base, library, cell_with(w, true), plan, RELEVANT, id);
     s.take_control(ADA).unwrap();
     loop {
         match s.state().clone() {
@@ -787,11 +617,7 @@ fn teach_put(w: &Arc<World>, id: &str, library: Library) -> InstructionSession<S
 }
 
 fn loaded_names(files: &std::collections::BTreeMap<String, String>) -> Vec<String> {
-    let sources: Vec<(&str, &str)> = files
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-    let loaded = wismo_knowledge::load(&sources);
+    let loaded = wismo_knowledge::load(&sources(files));
     assert!(loaded.diagnostics.is_empty(), "{:?}", loaded.diagnostics);
     loaded.rules.rule_names().map(str::to_owned).collect()
 }
@@ -804,7 +630,7 @@ fn learned_rules_win_over_hand_written_ones_and_say_which_they_override() {
     // On the whole library, the learned rules choose every action of another put.
     let mut s2 = unattended(
         &w,
-        whole(),
+        hand_written(),
         library.clone(),
         vec![op("put", "probe_2", "freezer_b")],
     );
@@ -818,7 +644,7 @@ fn learned_rules_win_over_hand_written_ones_and_say_which_they_override() {
     );
     // Each learned action rule overrides hand-written action rules only, and none of
     // another operator's.
-    let written: Vec<wismo_knowledge::RuleDecl> = whole()
+    let written: Vec<wismo_knowledge::RuleDecl> = hand_written()
         .iter()
         .flat_map(|(n, t)| wismo_knowledge::parse(n, t).0.items)
         .filter_map(|i| match i {
@@ -864,11 +690,7 @@ fn the_library_is_managed_and_its_files_say_so_deterministically() {
     assert_eq!(lib.demonstrations(), vec!["s1/op1".to_owned()]);
     // Files parse back to the same library, history included.
     let files = lib.files();
-    let sources: Vec<(&str, &str)> = files
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-    assert_eq!(Library::parse(&sources).unwrap(), lib);
+    assert_eq!(Library::parse(&sources(&files)).unwrap(), lib);
 
     // Disable: stays in the files, not loaded.
     let name = lib.rules()[0].name().to_owned();
@@ -883,11 +705,7 @@ fn the_library_is_managed_and_its_files_say_so_deterministically() {
     assert!(!loaded_names(&files).contains(&name));
     assert_eq!(loaded_names(&files).len(), n - 1);
     assert!(!lib.to_text().contains(&format!("rule {name} ")));
-    let sources: Vec<(&str, &str)> = files
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-    let back = Library::parse(&sources).unwrap();
+    let back = Library::parse(&sources(&files)).unwrap();
     assert_eq!(back, lib);
     assert_eq!(back.files(), files, "the same library gives the same files");
     // Enable again.
@@ -934,7 +752,7 @@ fn a_learned_classification_is_not_undone_by_a_hand_written_one() {
                 then set robot.at = grip(?g)\n";
     let library = Library::parse(&[("put.rules", text)]).unwrap();
     assert_eq!(library.len(), 1);
-    let mut s = unattended(&w, whole(), library, vec![op("put", "probe_1", "freezer")]);
+    let mut s = unattended(&w, hand_written(), library, put_probe_1());
     s.step(None).unwrap();
     assert_eq!(
         s.session().report()[0].chosen_by,
@@ -980,7 +798,7 @@ fn the_learned_rule_for_the_lower_class_fires_first() {
         [("a.rules", part.as_str()), ("b.rules", probe.as_str())],
     ] {
         let library = Library::parse(&files).unwrap();
-        let mut s = unattended(&w, whole(), library, vec![op("put", "probe_1", "freezer")]);
+        let mut s = unattended(&w, hand_written(), library, put_probe_1());
         s.step(None).unwrap();
         assert_eq!(
             s.session().report()[0].chosen_by,
@@ -1011,13 +829,8 @@ fn the_learned_rule_for_the_lower_class_fires_first() {
 #[test]
 fn the_suggested_next_step_is_the_handling_rules_step_and_is_not_warned_about() {
     let w = world();
-    let oracle = RuleOracle::new(w.clone(), &whole()).unwrap();
-    let mut s = unattended(
-        &w,
-        classify_only(),
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-    );
+    let oracle = RuleOracle::new(w.clone(), &hand_written()).unwrap();
+    let mut s = unattended(&w, teaching_base(), Library::new(), put_probe_1());
     s.take_control(ADA).unwrap();
     s.run(ADA).unwrap();
     let sorted = |c: &Chosen| {
@@ -1069,7 +882,7 @@ fn pointless_and_unsafe_answers_are_warned_about_before_they_run() {
     let w = world();
     let mut s = unattended(
         &w,
-        classify_only(),
+        teaching_base(),
         Library::new(),
         vec![op("put", "probe_3", "freezer")],
     );
@@ -1077,15 +890,6 @@ fn pointless_and_unsafe_answers_are_warned_about_before_they_run() {
     s.run(ADA).unwrap();
     let kinds = |s: &mut InstructionSession<SimulatedCell>, c: Chosen| -> Vec<WarningKind> {
         s.warnings(&c).unwrap().iter().map(|x| x.kind).collect()
-    };
-    let pos = |kind: &str| ParamValue::Position {
-        kind: kind.into(),
-        of: Involved::Gripped,
-        offset_m: [0.0; 3],
-    };
-    let chosen = |action: &str, params: Vec<(&str, ParamValue)>| Chosen {
-        action: action.into(),
-        params: params.into_iter().map(|(n, v)| (n.to_owned(), v)).collect(),
     };
     let before = s.session().events().len();
     assert_eq!(
@@ -1096,7 +900,7 @@ fn pointless_and_unsafe_answers_are_warned_about_before_they_run() {
         [WarningKind::NothingToGrip]
     );
     let down = s
-        .warnings(&chosen("fine_motion", vec![("target", pos("grip"))]))
+        .warnings(&chosen("fine_motion", vec![("target", of_gripped("grip"))]))
         .unwrap();
     assert!(
         down.iter()
@@ -1109,7 +913,7 @@ fn pointless_and_unsafe_answers_are_warned_about_before_they_run() {
             chosen(
                 "fine_motion",
                 vec![
-                    ("target", pos("grip")),
+                    ("target", of_gripped("grip")),
                     ("force_limit_n", ParamValue::Number(10.0))
                 ]
             )
@@ -1120,8 +924,11 @@ fn pointless_and_unsafe_answers_are_warned_about_before_they_run() {
     assert_eq!(s.session().events().len(), before, "checks change nothing");
     asking(&s);
     // To the pre-position, then open.
-    s.choose(ADA, chosen("gross_motion", vec![("target", pos("pre"))]))
-        .unwrap();
+    s.choose(
+        ADA,
+        chosen("gross_motion", vec![("target", of_gripped("pre"))]),
+    )
+    .unwrap();
     s.confirm(ADA, vec![]).unwrap();
     s.run(ADA).unwrap();
     s.choose(ADA, chosen("open_gripper", vec![])).unwrap();
@@ -1133,11 +940,17 @@ fn pointless_and_unsafe_answers_are_warned_about_before_they_run() {
         [WarningKind::AlreadyOpen]
     );
     assert_eq!(
-        kinds(&mut s, chosen("gross_motion", vec![("target", pos("pre"))])),
+        kinds(
+            &mut s,
+            chosen("gross_motion", vec![("target", of_gripped("pre"))])
+        ),
         [WarningKind::AlreadyThere]
     );
     assert_eq!(
-        kinds(&mut s, chosen("fine_motion", vec![("target", pos("pre"))])),
+        kinds(
+            &mut s,
+            chosen("fine_motion", vec![("target", of_gripped("pre"))])
+        ),
         [WarningKind::AlreadyThere]
     );
 }

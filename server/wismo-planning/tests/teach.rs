@@ -10,74 +10,38 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use common::{
+    ADA, acceptance, choose_and_confirm, hand_written, op, resumed, sources, teaching_base,
+};
 use wismo_cell::{ActionLevel, CellConfig, SimulatedCell};
 use wismo_planning::{
-    Acceptance, Caps, Chosen, FindingKind, InstructionSession, Library, ParamValue, Question,
-    Record, RecorderKind, RuleOracle, StateFact, StateValue, TeachError, TeachState, decode_log,
+    Acceptance, Chosen, FindingKind, InstructionSession, Library, ParamValue, Question, Record,
+    RecorderKind, RuleOracle, StateFact, StateValue, TeachError, TeachState, decode_log,
     encode_record,
 };
 use wismo_robot::{Operation, World};
 
-const ADA: &str = "ada";
-const AT: &str = "2026-01-01T00:00:00Z";
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
 fn world(name: &str) -> Arc<World> {
-    Arc::new(World::load(&root().join("worlds").join(name)).unwrap())
+    common::world(name)
 }
 
-fn handling(files: &[&str]) -> Vec<(String, String)> {
-    files
-        .iter()
-        .map(|f| {
-            let p = root().join("rules/handling").join(f);
-            (
-                format!("rules/handling/{f}"),
-                std::fs::read_to_string(p).unwrap(),
-            )
-        })
-        .collect()
-}
-
-fn teaching_base() -> Vec<(String, String)> {
-    handling(&["classify.rules"])
-}
-
-fn op(a: &str, b: &str, c: &str) -> Operation {
-    Operation {
-        operator: a.into(),
-        gripped: b.into(),
-        target: c.into(),
-    }
-}
-
+/// A session teaching `plan` in `w` on `library`, controlled by Ada.
 fn session(
     w: &Arc<World>,
     library: Library,
     plan: Vec<Operation>,
     recorder: RecorderKind,
 ) -> InstructionSession<SimulatedCell> {
-    let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
-    let mut s = InstructionSession::new(
-        w.clone(),
-        teaching_base(),
-        library,
-        &common::operators(),
-        cell,
-        plan,
-        Caps::default(),
-        recorder,
-        "test-session",
-    )
-    .unwrap();
-    s.take_control(ADA).unwrap();
-    s
+    common::teaching_session(w, library, plan, recorder, "test-session")
+}
+
+/// A session teaching `put, probe_1, freezer` in `w` from nothing learned, with the
+/// relevant-condition recorder, controlled by Ada.
+fn put_session(w: &Arc<World>) -> InstructionSession<SimulatedCell> {
+    let plan = vec![op("put", "probe_1", "freezer")];
+    session(w, Library::new(), plan, RecorderKind::Relevant)
 }
 
 /// The oracle operator: what the hand-written rules would do in the question's state.
@@ -85,8 +49,7 @@ struct Teacher(RuleOracle);
 
 impl Teacher {
     fn new(world: &Arc<World>) -> Teacher {
-        let texts = handling(&["classify.rules", "pick.rules", "place.rules", "tools.rules"]);
-        Teacher(RuleOracle::new(world.clone(), &texts).unwrap())
+        Teacher(RuleOracle::new(world.clone(), &hand_written()).unwrap())
     }
 
     fn answer(&self, q: &Question, state: &[StateFact]) -> Chosen {
@@ -119,8 +82,7 @@ fn teach_through(
             TeachState::Asking(q) => {
                 fig.questions += 1;
                 let chosen = teacher.answer(&q, &s.session().state_facts());
-                s.choose(ADA, chosen).unwrap();
-                s.confirm(ADA, vec![]).unwrap();
+                choose_and_confirm(s, chosen);
             }
             TeachState::Reviewing(p) => {
                 fig.taught_operations += 1;
@@ -154,11 +116,7 @@ fn teach_through(
 }
 
 fn default_acceptance(_: &wismo_planning::Proposal) -> Acceptance {
-    Acceptance {
-        merge: true,
-        at: AT.into(),
-        ..Acceptance::default()
-    }
+    acceptance()
 }
 
 fn questions_in(s: &InstructionSession<SimulatedCell>) -> usize {
@@ -170,12 +128,7 @@ fn questions_in(s: &InstructionSession<SimulatedCell>) -> usize {
 
 /// Teaches `put, probe_1, freezer` and returns the library.
 fn teach_put(w: &Arc<World>) -> (Library, InstructionSession<SimulatedCell>) {
-    let mut s = session(
-        w,
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-        RecorderKind::Relevant,
-    );
+    let mut s = put_session(w);
     let teacher = Teacher::new(w);
     let fig = teach_through(&mut s, &teacher, &default_acceptance);
     assert_eq!(fig.taught_operations, 1);
@@ -271,10 +224,7 @@ fn the_same_demonstration_gives_the_same_rules_byte_for_byte() {
             "put_probe_freezer_unit.rules"
         ]
     );
-    let sources: Vec<(&str, &str)> = files
-        .iter()
-        .map(|(n, t)| (n.as_str(), t.as_str()))
-        .collect();
+    let sources = sources(&files);
     let back = Library::parse(&sources).unwrap();
     assert_eq!(back, a);
     assert_eq!(back.to_text(), a.to_text());
@@ -439,8 +389,7 @@ fn a_contradictory_demonstration_is_caught_with_both_rules_shown() {
                 if chosen.action == "grip" {
                     chosen.params = vec![("force_n".into(), ParamValue::Number(12.0))];
                 }
-                s.choose(ADA, chosen).unwrap();
-                s.confirm(ADA, vec![]).unwrap();
+                choose_and_confirm(&mut s, chosen);
             }
             TeachState::Reviewing(_) => break,
             other => panic!("{other:?}"),
@@ -493,12 +442,7 @@ fn a_contradictory_demonstration_is_caught_with_both_rules_shown() {
 #[test]
 fn only_the_controller_moves_the_arm() {
     let w = world("space-lab");
-    let mut s = session(
-        &w,
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-        RecorderKind::Relevant,
-    );
+    let mut s = put_session(&w);
     assert!(matches!(
         s.take_control("bob"),
         Err(TeachError::NotController { .. })
@@ -544,12 +488,7 @@ fn only_the_controller_moves_the_arm() {
 #[test]
 fn undo_moves_the_arm_back_and_rolls_the_state_back() {
     let w = world("space-lab");
-    let mut s = session(
-        &w,
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-        RecorderKind::Relevant,
-    );
+    let mut s = put_session(&w);
     let teacher = Teacher::new(&w);
     let TeachState::Asking(q) = s.run(ADA).unwrap().clone() else {
         panic!()
@@ -569,8 +508,7 @@ fn undo_moves_the_arm_back_and_rolls_the_state_back() {
         "{back} vs {tool0}"
     );
     // Undo after confirming: the last taught step.
-    s.choose(ADA, chosen).unwrap();
-    s.confirm(ADA, vec![]).unwrap();
+    choose_and_confirm(&mut s, chosen);
     assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
     assert!(matches!(s.undo(ADA).unwrap(), TeachState::Asking(_)));
     assert_eq!(s.session().state_facts(), state0);
@@ -587,12 +525,7 @@ fn undo_moves_the_arm_back_and_rolls_the_state_back() {
 #[test]
 fn a_corrected_classification_becomes_a_classification_rule() {
     let w = world("space-lab");
-    let mut s = session(
-        &w,
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-        RecorderKind::Relevant,
-    );
+    let mut s = put_session(&w);
     let teacher = Teacher::new(&w);
     let mut corrected = false;
     loop {
@@ -680,8 +613,7 @@ fn the_log_survives_a_torn_last_record_and_resumes_the_session() {
             panic!()
         };
         let chosen = teacher.answer(&q, &s.session().state_facts());
-        s.choose(ADA, chosen).unwrap();
-        s.confirm(ADA, vec![]).unwrap();
+        choose_and_confirm(&mut s, chosen);
         for r in s.take_unsynced() {
             bytes.extend_from_slice(encode_record(&r).as_bytes());
         }
@@ -708,16 +640,7 @@ fn the_log_survives_a_torn_last_record_and_resumes_the_session() {
     // Resume from the log: same state, the session continues and completes.
     let (records, _) = decode_log(&bytes).unwrap();
     let cell = SimulatedCell::new(&w, CellConfig::default()).unwrap();
-    let mut r = InstructionSession::resume(
-        w.clone(),
-        teaching_base(),
-        Library::new(),
-        &common::operators(),
-        cell,
-        Caps::default(),
-        &records,
-    )
-    .unwrap();
+    let mut r = resumed(&w, teaching_base(), Library::new(), cell, &records);
     assert_eq!(r.session().state_facts(), s.session().state_facts());
     assert_eq!(r.records(), s.records());
     let fig = teach_through(&mut r, &teacher, &default_acceptance);

@@ -13,26 +13,20 @@ mod common;
 
 mod demonstrator;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
+use common::{ADA, acceptance, op, resumed, root, teaching_base};
 use demonstrator::Demonstrator;
 use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_planning::{
-    Acceptance, Answers, Caps, InstructionSession, Library, Record, RecorderKind, StateFact,
-    StateValue, TeachState, substrategy_of,
+    Answers, InstructionSession, Library, Record, RecorderKind, StateFact, StateValue, TeachState,
+    substrategy_of,
 };
 use wismo_robot::{Operation, World};
 
-const ADA: &str = "ada";
-const AT: &str = "2026-01-01T00:00:00Z";
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
 fn world(name: &str) -> Arc<World> {
-    Arc::new(World::load(&root().join("worlds").join(name)).unwrap())
+    common::world(name)
 }
 
 fn test_world(name: &str) -> Arc<World> {
@@ -40,14 +34,6 @@ fn test_world(name: &str) -> Arc<World> {
         .join("tests/worlds")
         .join(name);
     Arc::new(World::load(&dir).unwrap())
-}
-
-fn teaching_base() -> Vec<(String, String)> {
-    let p = root().join("rules/handling/classify.rules");
-    vec![(
-        "rules/handling/classify.rules".into(),
-        std::fs::read_to_string(p).unwrap(),
-    )]
 }
 
 fn person() -> Demonstrator {
@@ -59,45 +45,14 @@ fn person() -> Demonstrator {
     .unwrap()
 }
 
-fn op(a: &str, b: &str, c: &str) -> Operation {
-    Operation {
-        operator: a.into(),
-        gripped: b.into(),
-        target: c.into(),
-    }
-}
-
+/// A session teaching `plan` in `w` on `library` with the relevant-condition recorder,
+/// controlled by Ada.
 fn session(
     w: &Arc<World>,
     library: Library,
     plan: Vec<Operation>,
-    recorder: RecorderKind,
 ) -> InstructionSession<SimulatedCell> {
-    session_named(w, library, plan, recorder, "demo-session")
-}
-
-fn session_named(
-    w: &Arc<World>,
-    library: Library,
-    plan: Vec<Operation>,
-    recorder: RecorderKind,
-    id: &str,
-) -> InstructionSession<SimulatedCell> {
-    let cell = SimulatedCell::new(w, CellConfig::default()).unwrap();
-    let mut s = InstructionSession::new(
-        w.clone(),
-        teaching_base(),
-        library,
-        &common::operators(),
-        cell,
-        plan,
-        Caps::default(),
-        recorder,
-        id,
-    )
-    .unwrap();
-    s.take_control(ADA).unwrap();
-    s
+    common::teaching_session(w, library, plan, RecorderKind::Relevant, "demo-session")
 }
 
 /// Per operation taught: questions and the answers given.
@@ -146,14 +101,7 @@ fn teach_through(s: &mut InstructionSession<SimulatedCell>, person: &Demonstrato
                     );
                 }
                 let report = s
-                    .accept(
-                        ADA,
-                        Acceptance {
-                            merge: true,
-                            at: AT.into(),
-                            ..Acceptance::default()
-                        },
-                    )
+                    .accept(ADA, acceptance())
                     .unwrap_or_else(|e| panic!("{e}"));
                 let now = s.answers();
                 out.push(Taught {
@@ -216,7 +164,7 @@ fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstratio
     let plan = w.plans()[0].operations.clone();
     assert_eq!(plan.len(), 60);
     let person = person();
-    let mut s = session(&w, Library::new(), plan.clone(), RecorderKind::Relevant);
+    let mut s = session(&w, Library::new(), plan.clone());
     let taught = teach_through(&mut s, &person);
     check_steps_against_the_person(&s, &person);
     let a = s.answers();
@@ -293,7 +241,7 @@ fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstratio
     }
 
     // Taught once, the library runs the whole plan again with no question.
-    let mut again = session(&w, lib.clone(), plan, RecorderKind::Relevant);
+    let mut again = session(&w, lib.clone(), plan);
     assert_eq!(again.run(ADA).unwrap(), &TeachState::Completed);
     assert_eq!(questions_in(&again), 0);
 }
@@ -301,12 +249,7 @@ fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstratio
 fn teach_put() -> Library {
     let w = world("space-lab");
     let person = person();
-    let mut s = session(
-        &w,
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-        RecorderKind::Relevant,
-    );
+    let mut s = session(&w, Library::new(), vec![op("put", "probe_1", "freezer")]);
     let taught = teach_through(&mut s, &person);
     assert_eq!(taught.len(), 1);
     check_steps_against_the_person(&s, &person);
@@ -314,7 +257,7 @@ fn teach_put() -> Library {
 }
 
 fn runs_without_question(w: &Arc<World>, library: &Library, plan: Vec<Operation>) {
-    let mut s = session(w, library.clone(), plan.clone(), RecorderKind::Relevant);
+    let mut s = session(w, library.clone(), plan.clone());
     let end = s.run(ADA).unwrap().clone();
     assert_eq!(
         end,
@@ -377,21 +320,16 @@ fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
     let w = world("paper-assembly");
     let plan = w.plans()[0].operations.clone();
     let person = person();
-    let mut s = session(&w, Library::new(), plan.clone(), RecorderKind::Relevant);
+    let mut s = session(&w, Library::new(), plan.clone());
     teach_through(&mut s, &person);
     let library = s.library().clone();
     // The same demonstration gives the same rules, byte for byte, also at the paper's scale.
-    let mut again = session(&w, Library::new(), plan, RecorderKind::Relevant);
+    let mut again = session(&w, Library::new(), plan);
     teach_through(&mut again, &person);
     assert_eq!(again.library().files(), library.files());
     let moved = test_world("paper-assembly-moved");
     for p in moved.plans() {
-        let mut r = session(
-            &moved,
-            library.clone(),
-            p.operations.clone(),
-            RecorderKind::Relevant,
-        );
+        let mut r = session(&moved, library.clone(), p.operations.clone());
         let end = r.run(ADA).unwrap().clone();
         assert_eq!(
             end,
@@ -407,12 +345,7 @@ fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
 #[test]
 fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
     let w = world("space-lab");
-    let mut s = session(
-        &w,
-        Library::new(),
-        vec![op("put", "probe_1", "freezer")],
-        RecorderKind::Relevant,
-    );
+    let mut s = session(&w, Library::new(), vec![op("put", "probe_1", "freezer")]);
     assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
     let offers = s.offers();
     let fit: Vec<&str> = offers
@@ -443,7 +376,6 @@ fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
         &a,
         Library::new(),
         vec![op("screw", "screwdriver", "thread_1")],
-        RecorderKind::Relevant,
     );
     assert!(matches!(t.run(ADA).unwrap(), TeachState::Asking(_)));
     let offers = t.offers();
@@ -466,12 +398,7 @@ fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
         .iter()
         .filter(|r| r.decl.kind == wismo_knowledge::RuleKind::Action)
         .count();
-    let mut m = session(
-        &a,
-        library,
-        vec![op("mate", "peg_1", "hole_3")],
-        RecorderKind::Relevant,
-    );
+    let mut m = session(&a, library, vec![op("mate", "peg_1", "hole_3")]);
     let TeachState::Asking(q) = m.run(ADA).unwrap().clone() else {
         panic!()
     };
@@ -487,10 +414,11 @@ fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
 fn teach_mate() -> Library {
     let a = world("assembly");
     // Another session than the one that follows it, so that a resume keeps these rules.
-    let mut s = session_named(
+    let plan = vec![op("mate", "peg_1", "hole_3")];
+    let mut s = common::teaching_session(
         &a,
         Library::new(),
-        vec![op("mate", "peg_1", "hole_3")],
+        plan,
         RecorderKind::Relevant,
         "mate-session",
     );
@@ -507,7 +435,6 @@ fn a_followed_prediction_runs_the_substrategy_and_can_be_undone_and_resumed() {
         &a,
         library.clone(),
         vec![op("place", "screw_1", "thread_1")],
-        RecorderKind::Relevant,
     );
     assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
     let start = s.session().state_facts();
@@ -566,16 +493,7 @@ fn a_followed_prediction_runs_the_substrategy_and_can_be_undone_and_resumed() {
 
     // The log resumes to the same state and proposal.
     let cell = SimulatedCell::new(&a, CellConfig::default()).unwrap();
-    let mut r = InstructionSession::resume(
-        a.clone(),
-        teaching_base(),
-        library,
-        &common::operators(),
-        cell,
-        Caps::default(),
-        s.records(),
-    )
-    .unwrap();
+    let mut r = resumed(&a, teaching_base(), library, cell, s.records());
     // The log ends with the last follow; going on from there reaches the same review.
     assert!(matches!(r.run(ADA).unwrap(), TeachState::Reviewing(_)));
     assert_eq!(r.session().state_facts(), s.session().state_facts());
