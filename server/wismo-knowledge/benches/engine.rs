@@ -88,12 +88,19 @@ fn cycle_engine() -> (Engine, [(Value, &'static str); 2]) {
         (pos(&mut e, "pre", "p0"), "open"),
         (pos(&mut e, "grip", "p0"), "closed"),
     ];
-    for (p, g) in &states {
-        e.set_state("robot", "at", p.clone());
-        let g = e.sym(g);
-        e.set_state("gripper", "state", g);
+    for k in 0..states.len() {
+        update_model(&mut e, &states, k);
     }
     (e, states)
+}
+
+/// The model update after an action of cycle `k`: the robot's position and the gripper's
+/// state of one of the two states the cycle alternates between.
+fn update_model(e: &mut Engine, states: &[(Value, &'static str); 2], k: usize) {
+    let (p, g) = &states[k % 2];
+    e.set_state("robot", "at", p.clone());
+    let g = e.sym(g);
+    e.set_state("gripper", "state", g);
 }
 
 fn bench_cycle(c: &mut Criterion) {
@@ -104,10 +111,7 @@ fn bench_cycle(c: &mut Criterion) {
             // One recognise-act cycle: the model update after an action (two state changes),
             // then selection of the next action by the rules.
             k += 1;
-            let (p, g) = &states[k % 2];
-            e.set_state("robot", "at", p.clone());
-            let g = e.sym(g);
-            e.set_state("gripper", "state", g);
+            update_model(&mut e, &states, k);
             let f = e.fire_next_of(&[RuleKind::Action]).ok().flatten();
             assert!(f.is_some());
             f
@@ -126,10 +130,7 @@ fn bench_debugging(c: &mut Criterion) {
     c.bench_function("cycle_10000_rules_agenda_view", |b| {
         b.iter(|| {
             k += 1;
-            let (p, g) = &states[k % 2];
-            e.set_state("robot", "at", p.clone());
-            let g = e.sym(g);
-            e.set_state("gripper", "state", g);
+            update_model(&mut e, &states, k);
             let view = e.activations();
             listed = listed.max(view.len());
             let f = e.fire_next_of(&[RuleKind::Action]).ok().flatten();
@@ -142,10 +143,7 @@ fn bench_debugging(c: &mut Criterion) {
     c.bench_function("cycle_10000_rules_breakpoint", |b| {
         b.iter(|| {
             k += 1;
-            let (p, g) = &states[k % 2];
-            e.set_state("robot", "at", p.clone());
-            let g = e.sym(g);
-            e.set_state("gripper", "state", g);
+            update_model(&mut e, &states, k);
             let next = e.next_rule_of_except(&[RuleKind::Action], &|_| false);
             let stop = next.is_some_and(|r| e.rule_name(r) == breakpoint);
             assert!(!stop);

@@ -4,18 +4,17 @@
 //! session's view on the shipped rules).
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
+mod common;
+
 use wismo_knowledge::{Engine, Frames, RuleKind, Tier, load_tiered};
 
+/// Two probes and a freezer in the shared class hierarchy.
 fn frames() -> Frames {
-    let mut f = Frames::new();
-    f.add_class("object", None, &[], &[]).unwrap();
-    f.add_class("part", Some("object"), &[], &[]).unwrap();
-    f.add_class("probe", Some("part"), &[], &[]).unwrap();
-    f.add_class("container", Some("object"), &[], &[]).unwrap();
-    f.add_instance("probe_1", "probe", &[], None).unwrap();
-    f.add_instance("probe_2", "probe", &[], None).unwrap();
-    f.add_instance("freezer", "container", &[], None).unwrap();
-    f
+    common::frames_with(&[
+        ("probe_1", "probe"),
+        ("probe_2", "probe"),
+        ("freezer", "container"),
+    ])
 }
 
 const RULES: &str = "\

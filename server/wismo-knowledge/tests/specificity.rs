@@ -4,18 +4,13 @@
 //! is run with the rules declared in both orders, so that recency cannot explain the result.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
+mod common;
+
 use wismo_knowledge::{Engine, Frames, RuleKind, Specificity, Tier, load_tiered};
 
-/// object > part > probe, object > container.
+/// probe_1 and a freezer in the shared class hierarchy.
 fn frames() -> Frames {
-    let mut f = Frames::new();
-    f.add_class("object", None, &[], &[]).unwrap();
-    f.add_class("part", Some("object"), &[], &[]).unwrap();
-    f.add_class("probe", Some("part"), &[], &[]).unwrap();
-    f.add_class("container", Some("object"), &[], &[]).unwrap();
-    f.add_instance("probe_1", "probe", &[], None).unwrap();
-    f.add_instance("freezer", "container", &[], None).unwrap();
-    f
+    common::frames_with(&[("probe_1", "probe"), ("freezer", "container")])
 }
 
 /// The action rules fired, in order, for `put probe_1 freezer` with the gripper closed, the

@@ -12,6 +12,59 @@ use super::{
     BetaTest, Engine, FactId, FxHasher, MatchEnv, NIL, NONE, NodeKind, Token, key_of, ordered_key,
 };
 
+/// One of the two lists a token is threaded on: its parent's children, or the tokens of the
+/// fact it matched.
+#[derive(Clone, Copy)]
+enum Chain {
+    Siblings,
+    InFact,
+}
+
+impl Token {
+    /// The next token on `chain`.
+    #[inline]
+    fn next_on(&mut self, chain: Chain) -> &mut u32 {
+        match chain {
+            Chain::Siblings => &mut self.next_sib,
+            Chain::InFact => &mut self.next_in_fact,
+        }
+    }
+
+    /// The previous token on `chain`.
+    #[inline]
+    fn prev_on(&mut self, chain: Chain) -> &mut u32 {
+        match chain {
+            Chain::Siblings => &mut self.prev_sib,
+            Chain::InFact => &mut self.prev_in_fact,
+        }
+    }
+}
+
+/// Threads token `id` on `chain` in front of `head` (the list's first token, or `NONE`); the
+/// caller makes `id` the list's first.
+#[inline]
+fn thread_in_front(tokens: &mut [Token], chain: Chain, id: u32, head: u32) {
+    *tokens[id as usize].next_on(chain) = head;
+    if head != NONE {
+        *tokens[head as usize].prev_on(chain) = id;
+    }
+}
+
+/// Unthreads the token between `prev` and `next` (either `NONE` at an end) from `chain`; true
+/// where it was the list's first, so that the caller makes `next` the first.
+#[inline]
+fn unthread(tokens: &mut [Token], chain: Chain, prev: u32, next: u32) -> bool {
+    if next != NONE {
+        *tokens[next as usize].prev_on(chain) = prev;
+    }
+    if prev != NONE {
+        *tokens[prev as usize].next_on(chain) = next;
+        false
+    } else {
+        true
+    }
+}
+
 impl Engine {
     pub(super) fn new_token(&mut self, parent: u32, fact: u32, node: u32) -> u32 {
         let pos = if node == NONE {
@@ -60,18 +113,12 @@ impl Engine {
         }
         if parent != NONE {
             let head = self.tokens[parent as usize].first_child;
-            self.tokens[id as usize].next_sib = head;
-            if head != NONE {
-                self.tokens[head as usize].prev_sib = id;
-            }
+            thread_in_front(&mut self.tokens, Chain::Siblings, id, head);
             self.tokens[parent as usize].first_child = id;
         }
         if fact != NONE {
             let head = self.facts[fact as usize].tokens;
-            self.tokens[id as usize].next_in_fact = head;
-            if head != NONE {
-                self.tokens[head as usize].prev_in_fact = id;
-            }
+            thread_in_front(&mut self.tokens, Chain::InFact, id, head);
             self.facts[fact as usize].tokens = id;
         }
         id
@@ -97,13 +144,8 @@ impl Engine {
             let t = &self.tokens[root as usize];
             (t.parent, t.prev_sib, t.next_sib)
         };
-        if prev != NONE {
-            self.tokens[prev as usize].next_sib = next;
-        } else if parent != NONE {
+        if unthread(&mut self.tokens, Chain::Siblings, prev, next) && parent != NONE {
             self.tokens[parent as usize].first_child = next;
-        }
-        if next != NONE {
-            self.tokens[next as usize].prev_sib = prev;
         }
         let mut stack = std::mem::take(&mut self.scratch_stack);
         stack.push(root);
@@ -117,15 +159,8 @@ impl Engine {
             let tok = &self.tokens[t as usize];
             let (fact, pf, nf, act) =
                 (tok.fact, tok.prev_in_fact, tok.next_in_fact, tok.activation);
-            if fact != NONE {
-                if pf != NONE {
-                    self.tokens[pf as usize].next_in_fact = nf;
-                } else {
-                    self.facts[fact as usize].tokens = nf;
-                }
-                if nf != NONE {
-                    self.tokens[nf as usize].prev_in_fact = pf;
-                }
+            if fact != NONE && unthread(&mut self.tokens, Chain::InFact, pf, nf) {
+                self.facts[fact as usize].tokens = nf;
             }
             if act {
                 self.agenda_live -= 1;

@@ -377,6 +377,18 @@ impl Resolver {
         }
     }
 
+    /// Reports a call of `callee` with `given` arguments where it takes `arity`.
+    fn check_arity(&mut self, file: &str, callee: &Name, arity: usize, given: usize) {
+        if arity != given {
+            self.err(
+                file,
+                callee.span,
+                &format!("{arity} argument(s) to `{}`", callee.text),
+                &given.to_string(),
+            );
+        }
+    }
+
     /// Resolves an expression. `cond` is the index of the condition being resolved (variables
     /// bound by it are visible: they read the candidate fact), or `None` on the right-hand side.
     #[allow(clippy::only_used_in_recursion)]
@@ -400,25 +412,11 @@ impl Resolver {
                     .map(|a| self.expr(file, a, scope, cond))
                     .collect();
                 if let Some((b, arity)) = Builtin::lookup(&n.text) {
-                    if arity != rargs.len() {
-                        self.err(
-                            file,
-                            n.span,
-                            &format!("{arity} argument(s) to `{}`", n.text),
-                            &rargs.len().to_string(),
-                        );
-                    }
+                    self.check_arity(file, n, arity, rargs.len());
                     return RExpr::Builtin(b, rargs);
                 }
                 if let Some((id, arity)) = self.function_index.get(&n.text).copied() {
-                    if arity != rargs.len() {
-                        self.err(
-                            file,
-                            n.span,
-                            &format!("{arity} argument(s) to `{}`", n.text),
-                            &rargs.len().to_string(),
-                        );
-                    }
+                    self.check_arity(file, n, arity, rargs.len());
                     return RExpr::User(id, rargs);
                 }
                 if rargs.len() == 1 {

@@ -115,6 +115,47 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// A parenthesised list `( item, … )`, possibly empty, each item read by `item`.
+    pub(super) fn paren_list<T>(
+        &mut self,
+        mut item: impl FnMut(&mut Self) -> PResult<T>,
+    ) -> PResult<Vec<T>> {
+        self.expect_punct("(")?;
+        let mut items = Vec::new();
+        if !self.is_punct(")") {
+            loop {
+                items.push(item(self)?);
+                if !self.eat_punct(",") {
+                    break;
+                }
+            }
+        }
+        self.expect_punct(")")?;
+        Ok(items)
+    }
+
+    /// `name sep value`: a name (`what` when it is missing), the punctuation `sep`, and the
+    /// value `value` reads.
+    pub(super) fn named<T>(
+        &mut self,
+        what: &str,
+        sep: &str,
+        value: impl FnOnce(&mut Self) -> PResult<T>,
+    ) -> PResult<(Name, T)> {
+        let name = self.ident(what)?;
+        self.expect_punct(sep)?;
+        Ok((name, value(self)?))
+    }
+
+    /// What `f` reads one nesting level deeper; refused past the nesting limit, so that the
+    /// later stages, which recurse over the tree, never overflow the stack.
+    pub(super) fn nested<T>(&mut self, f: impl FnOnce(&mut Self) -> PResult<T>) -> PResult<T> {
+        self.enter()?;
+        let r = f(self);
+        self.depth -= 1;
+        r
+    }
+
     pub(super) fn ident(&mut self, what: &str) -> PResult<Name> {
         match self.peek().clone() {
             Tok::Ident(s) if !RESERVED.contains(&s.as_str()) => {
@@ -165,34 +206,14 @@ impl<'a> Parser<'a> {
     pub(super) fn template(&mut self) -> PResult<TemplateDecl> {
         self.bump();
         let name = self.ident("a template name")?;
-        self.expect_punct("(")?;
-        let mut slots = Vec::new();
-        if !self.is_punct(")") {
-            loop {
-                slots.push(self.ident("a slot name")?);
-                if !self.eat_punct(",") {
-                    break;
-                }
-            }
-        }
-        self.expect_punct(")")?;
+        let slots = self.paren_list(|p| p.ident("a slot name"))?;
         Ok(TemplateDecl { name, slots })
     }
 
     pub(super) fn function(&mut self) -> PResult<FunctionDecl> {
         self.bump();
         let name = self.ident("a function name")?;
-        self.expect_punct("(")?;
-        let mut params = Vec::new();
-        if !self.is_punct(")") {
-            loop {
-                params.push(self.var("a parameter variable such as `?x`")?);
-                if !self.eat_punct(",") {
-                    break;
-                }
-            }
-        }
-        self.expect_punct(")")?;
+        let params = self.paren_list(|p| p.var("a parameter variable such as `?x`"))?;
         self.expect_punct("=")?;
         let body = self.expr()?;
         Ok(FunctionDecl { name, params, body })
@@ -407,19 +428,8 @@ impl<'a> Parser<'a> {
             }
             Tok::Ident(_) => {
                 let template = self.ident("a fact")?;
-                self.expect_punct("(")?;
-                let mut slots = Vec::new();
-                if !self.is_punct(")") {
-                    loop {
-                        let slot = self.ident("a slot name")?;
-                        self.expect_punct(":")?;
-                        slots.push((slot, self.literal("a constant")?));
-                        if !self.eat_punct(",") {
-                            break;
-                        }
-                    }
-                }
-                self.expect_punct(")")?;
+                let slots =
+                    self.paren_list(|p| p.named("a slot name", ":", |p| p.literal("a constant")))?;
                 Ok(FactDecl::Template(template, slots))
             }
             _ => self.error("a fact"),
@@ -427,20 +437,7 @@ impl<'a> Parser<'a> {
     }
 
     pub(super) fn attr_list(&mut self) -> PResult<Vec<(Name, Literal)>> {
-        self.expect_punct("(")?;
-        let mut out = Vec::new();
-        if !self.is_punct(")") {
-            loop {
-                let n = self.ident("an attribute name")?;
-                self.expect_punct("=")?;
-                out.push((n, self.literal("a constant")?));
-                if !self.eat_punct(",") {
-                    break;
-                }
-            }
-        }
-        self.expect_punct(")")?;
-        Ok(out)
+        self.paren_list(|p| p.named("an attribute name", "=", |p| p.literal("a constant")))
     }
 
     pub(super) fn class(&mut self) -> PResult<ClassDecl> {
@@ -459,16 +456,7 @@ impl<'a> Parser<'a> {
                 attributes = self.attr_list()?;
             } else if self.is_kw("positions") {
                 self.bump();
-                self.expect_punct("(")?;
-                if !self.is_punct(")") {
-                    loop {
-                        positions.push(self.ident("a position name")?);
-                        if !self.eat_punct(",") {
-                            break;
-                        }
-                    }
-                }
-                self.expect_punct(")")?;
+                positions.extend(self.paren_list(|p| p.ident("a position name"))?);
             } else {
                 break;
             }

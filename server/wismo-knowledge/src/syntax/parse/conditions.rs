@@ -5,10 +5,7 @@ use super::*;
 
 impl Parser<'_> {
     pub(super) fn condition(&mut self) -> PResult<Condition> {
-        self.enter()?;
-        let r = self.condition_inner();
-        self.depth -= 1;
-        r
+        self.nested(Self::condition_inner)
     }
 
     pub(super) fn condition_inner(&mut self) -> PResult<Condition> {
@@ -114,21 +111,7 @@ impl Parser<'_> {
     }
 
     pub(super) fn slot_constraints(&mut self) -> PResult<Vec<(Name, Constraint)>> {
-        self.expect_punct("(")?;
-        let mut slots = Vec::new();
-        if !self.is_punct(")") {
-            loop {
-                let slot = self.ident("a slot name")?;
-                self.expect_punct(":")?;
-                let c = self.constraint()?;
-                slots.push((slot, c));
-                if !self.eat_punct(",") {
-                    break;
-                }
-            }
-        }
-        self.expect_punct(")")?;
-        Ok(slots)
+        self.paren_list(|p| p.named("a slot name", ":", Self::constraint))
     }
 
     pub(super) fn enter(&mut self) -> PResult<()> {
@@ -141,42 +124,39 @@ impl Parser<'_> {
     }
 
     pub(super) fn constraint(&mut self) -> PResult<Constraint> {
-        self.enter()?;
-        let r = self.constraint_and();
-        self.depth -= 1;
-        r
+        self.nested(Self::constraint_and)
     }
 
     pub(super) fn constraint_and(&mut self) -> PResult<Constraint> {
-        let mut parts = vec![self.constraint_or()?];
-        while self.eat_punct("&") {
-            parts.push(self.constraint_or()?);
-        }
-        Ok(if parts.len() == 1 {
-            parts.remove(0)
-        } else {
-            Constraint::And(parts)
-        })
+        self.constraint_chain("&", Self::constraint_or, Constraint::And)
     }
 
     pub(super) fn constraint_or(&mut self) -> PResult<Constraint> {
-        let mut parts = vec![self.constraint_unit()?];
-        while self.eat_punct("|") {
-            parts.push(self.constraint_unit()?);
+        self.constraint_chain("|", Self::constraint_unit, Constraint::Or)
+    }
+
+    /// `part (sep part)*`: a part alone, or all of them joined by `join`.
+    fn constraint_chain(
+        &mut self,
+        sep: &str,
+        part: fn(&mut Self) -> PResult<Constraint>,
+        join: fn(Vec<Constraint>) -> Constraint,
+    ) -> PResult<Constraint> {
+        let mut parts = vec![part(self)?];
+        while self.eat_punct(sep) {
+            parts.push(part(self)?);
         }
         Ok(if parts.len() == 1 {
             parts.remove(0)
         } else {
-            Constraint::Or(parts)
+            join(parts)
         })
     }
 
     pub(super) fn constraint_unit(&mut self) -> PResult<Constraint> {
         if self.eat_punct("~") {
-            self.enter()?;
-            let inner = self.constraint_unit();
-            self.depth -= 1;
-            return Ok(Constraint::Not(Box::new(inner?)));
+            let inner = self.nested(Self::constraint_unit)?;
+            return Ok(Constraint::Not(Box::new(inner)));
         }
         if let Some(op) = self.cmp_op() {
             return Ok(Constraint::Cmp(op, self.expr_no_cmp()?));
@@ -247,36 +227,17 @@ impl Parser<'_> {
     }
 
     pub(super) fn slot_exprs(&mut self) -> PResult<Vec<(Name, Expr)>> {
-        self.expect_punct("(")?;
-        let mut slots = Vec::new();
-        if !self.is_punct(")") {
-            loop {
-                let slot = self.ident("a slot name")?;
-                self.expect_punct(":")?;
-                slots.push((slot, self.expr()?));
-                if !self.eat_punct(",") {
-                    break;
-                }
-            }
-        }
-        self.expect_punct(")")?;
-        Ok(slots)
+        self.paren_list(|p| p.named("a slot name", ":", Self::expr))
     }
 
     pub(super) fn expr(&mut self) -> PResult<Expr> {
-        self.enter()?;
-        let r = self.expr_inner(0);
-        self.depth -= 1;
-        r
+        self.nested(|p| p.expr_inner(0))
     }
 
     /// An expression without top-level comparisons or boolean operators (used after a
     /// comparison operator in conditions).
     pub(super) fn expr_no_cmp(&mut self) -> PResult<Expr> {
-        self.enter()?;
-        let r = self.expr_inner(5);
-        self.depth -= 1;
-        r
+        self.nested(|p| p.expr_inner(5))
     }
 
     pub(super) fn peek_binop(&self) -> Option<BinOp> {
@@ -332,10 +293,7 @@ impl Parser<'_> {
     }
 
     pub(super) fn unary(&mut self) -> PResult<Expr> {
-        self.enter()?;
-        let r = self.unary_inner();
-        self.depth -= 1;
-        r
+        self.nested(Self::unary_inner)
     }
 
     pub(super) fn unary_inner(&mut self) -> PResult<Expr> {
@@ -402,17 +360,8 @@ impl Parser<'_> {
                     text: s,
                     span: self.bump().1,
                 };
-                self.bump();
-                let mut args = Vec::new();
-                if !self.is_punct(")") {
-                    loop {
-                        args.push(self.expr()?);
-                        if !self.eat_punct(",") {
-                            break;
-                        }
-                    }
-                }
-                self.expect_punct(")")?;
+                // The `(` the guard saw opens the arguments.
+                let args = self.paren_list(Self::expr)?;
                 Ok(Expr::Call(name, args))
             }
             Tok::Ident(_) | Tok::Int(_) | Tok::Float(_) | Tok::Str(_) => {
