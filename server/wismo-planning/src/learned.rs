@@ -596,14 +596,7 @@ impl Library {
                 a.extended.join(",")
             ));
             for r in &a.removed {
-                for line in rule_block(r).lines() {
-                    out.push_str(KEPT.trim_end());
-                    if !line.is_empty() {
-                        out.push(' ');
-                        out.push_str(line);
-                    }
-                    out.push('\n');
-                }
+                push_kept(&mut out, r);
             }
         }
         out
@@ -780,6 +773,19 @@ fn kept_line(line: &str) -> Option<&str> {
 }
 
 /// A rule with its provenance lines, as the files hold it when enabled.
+/// Appends `r`'s block kept as comments, each line behind [`KEPT`] (`#|` alone for an empty
+/// line), so that the files keep it without loading it; [`kept_line`] reads it back.
+fn push_kept(out: &mut String, r: &LearnedRule) {
+    for line in rule_block(r).lines() {
+        out.push_str(KEPT.trim_end());
+        if !line.is_empty() {
+            out.push(' ');
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+}
+
 fn rule_block(r: &LearnedRule) -> String {
     let mut out = String::new();
     for p in &r.provenance {
@@ -802,14 +808,7 @@ fn render<'a>(rules: impl Iterator<Item = &'a LearnedRule>) -> String {
         } else {
             out.push_str(DISABLED);
             out.push('\n');
-            for line in rule_block(r).lines() {
-                out.push_str(KEPT.trim_end());
-                if !line.is_empty() {
-                    out.push(' ');
-                    out.push_str(line);
-                }
-                out.push('\n');
-            }
+            push_kept(&mut out, r);
         }
     }
     out

@@ -217,14 +217,20 @@ fn class_distance(world: &World, object_class: &str, rule_class: &str) -> usize 
     }
 }
 
-/// The class both belong to: the most specific common ancestor (the root if nothing else).
-fn common_class(world: &World, a: &str, b: &str) -> String {
-    let aa = world.ancestors(a);
+/// The most specific class both `a` and `b` belong to (their nearest common ancestor), if
+/// they share one.
+pub(crate) fn nearest_common_ancestor<'w>(world: &'w World, a: &str, b: &str) -> Option<&'w str> {
     let bb = world.ancestors(b);
-    aa.iter()
-        .find(|c| bb.contains(c))
-        .map(|c| (*c).to_owned())
-        .unwrap_or_else(|| b.to_owned())
+    world.ancestors(a).into_iter().find(|c| bb.contains(c))
+}
+
+/// The class a rule's test of `class` is lifted to so that it also holds for an object of
+/// class `own`: their nearest common ancestor (the root if nothing lower), or `class` itself
+/// where they share none.
+fn covering_class(world: &World, own: &str, class: &str) -> String {
+    nearest_common_ancestor(world, own, class)
+        .unwrap_or(class)
+        .to_owned()
 }
 
 /// A parameter expression of a learned rule as the dialog states it.
@@ -333,7 +339,7 @@ fn lift_for(world: &World, op: &Operation, rules: &[&LearnedRule]) -> Lift {
                 .object(object)
                 .map(|o| o.class.clone())
                 .unwrap_or_default();
-            *slot = Some((class.clone(), common_class(world, &own, &class)));
+            *slot = Some((class.clone(), covering_class(world, &own, &class)));
         }
     }
     lift

@@ -3,14 +3,14 @@
 //! accepted into the learned library (or rejected).
 
 use super::*;
+use crate::predict::nearest_common_ancestor;
 
-/// The most specific common superclass of two classes, unless it is the root.
-pub(super) fn common_class(world: &World, a: &str, b: &str) -> Option<String> {
-    let aa = world.ancestors(a);
-    let bb = world.ancestors(b);
-    let c = aa.iter().find(|c| bb.contains(c))?;
-    let root = aa.last()?;
-    (c != root).then(|| (*c).to_owned())
+/// The class two rules equal but for a class test (of `a` in one, `b` in the other) merge at:
+/// the nearest common ancestor of the two, unless it is the root of the hierarchy.
+pub(super) fn merge_class(world: &World, a: &str, b: &str) -> Option<String> {
+    let c = nearest_common_ancestor(world, a, b)?;
+    let root = *world.ancestors(a).last()?;
+    (c != root).then(|| c.to_owned())
 }
 
 /// The rule with the class test of `?<role>` replaced.
@@ -207,7 +207,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         );
         let world = &self.world;
         let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
-        let common = |a: &str, b: &str| common_class(world, a, b);
+        let common = |a: &str, b: &str| merge_class(world, a, b);
         check_rules(&new, &existing, &is_subclass, &common)
     }
 
