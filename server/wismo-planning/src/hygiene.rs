@@ -16,7 +16,7 @@ use wismo_knowledge::{
     Action as RAction, BinOp, CmpOp, Condition, Expr, Literal, RuleDecl, RuleKind, Term,
 };
 
-use crate::text::{expr_text, rule_text};
+use crate::text::{expr_text, operation_roles, rule_text};
 
 /// What a check found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -182,37 +182,19 @@ fn op_test(e: &Expr, op_var: &str, s: &mut Situation) -> bool {
 }
 
 fn situation(r: &RuleDecl) -> Situation {
+    let operation = operation_roles(r);
+    let roles = operation.roles;
+    let op_var = operation.operator_var.unwrap_or_default();
     let mut s = Situation {
         kind: r.kind,
-        operator: None,
+        operator: operation.operator,
         op_allowed: None,
         op_excluded: BTreeSet::new(),
         classes: [None, None],
         facts: BTreeMap::new(),
-        open: false,
+        open: !operation.has_operation,
         effects: BTreeMap::new(),
     };
-    let mut roles: BTreeMap<String, &'static str> = BTreeMap::new();
-    let mut op_var = String::new();
-    let mut has_operation = false;
-    for c in &r.conditions {
-        if let Condition::Operation { terms, .. } = c {
-            has_operation = true;
-            match &terms[0] {
-                Term::Lit(Literal::Sym(x), _) => s.operator = Some(x.clone()),
-                Term::Var(v) => op_var = v.text.clone(),
-                _ => {}
-            }
-            for (t, role) in [(&terms[1], "g"), (&terms[2], "t")] {
-                if let Term::Var(v) = t {
-                    roles.insert(v.text.clone(), role);
-                }
-            }
-        }
-    }
-    if !has_operation {
-        s.open = true;
-    }
     for c in &r.conditions {
         match c {
             Condition::Operation { .. } => {}

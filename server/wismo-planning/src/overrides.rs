@@ -20,6 +20,7 @@ use wismo_knowledge::{BinOp, CmpOp, Condition, Expr, Literal, RuleDecl, Term};
 
 use crate::learned::LearnedRule;
 use crate::operators::Operators;
+use crate::text::{OperationRoles, operation_roles};
 
 /// The conditions of a rule in a form two rules can be compared in: variables of the
 /// operation's objects renamed to their roles.
@@ -66,23 +67,12 @@ fn term_text(t: &Term, roles: &BTreeMap<String, &'static str>) -> String {
 }
 
 fn situation(decl: &RuleDecl, declared: &Operators) -> Situation {
-    let mut roles: BTreeMap<String, &'static str> = BTreeMap::new();
-    let mut operator = None;
-    let mut operator_var = None;
-    for c in &decl.conditions {
-        if let Condition::Operation { terms, .. } = c {
-            match &terms[0] {
-                Term::Lit(Literal::Sym(s), _) => operator = Some(s.clone()),
-                Term::Var(v) => operator_var = Some(v.text.clone()),
-                _ => {}
-            }
-            for (t, role) in terms[1..].iter().zip(["g", "t"]) {
-                if let Term::Var(v) = t {
-                    roles.insert(v.text.clone(), role);
-                }
-            }
-        }
-    }
+    let OperationRoles {
+        operator,
+        operator_var,
+        roles,
+        ..
+    } = operation_roles(decl);
     let mut s = Situation {
         operator,
         operator_tests: Vec::new(),
