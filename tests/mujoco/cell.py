@@ -20,13 +20,16 @@ arm and end the link.
 """
 
 import argparse
+import bisect
+import collections
 import contextlib
 import json
 import math
-import queue
 import sys
 import threading
 import time
+
+import numpy as np
 
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.server import serve
@@ -45,6 +48,9 @@ SETTLE_VELOCITY_RAD_S = 0.02
 # The jaws are still when they move slower than this, m/s.
 JAW_STILL_M_S = 0.002
 GRIPPER_TIMEOUT_S = 2.0
+
+# One encoder for every message (`json.dumps` with separators builds a new one per call).
+_encode = json.JSONEncoder(separators=(",", ":")).encode
 
 # Result codes of FollowJointTrajectory.
 SUCCESSFUL, INVALID_GOAL, INVALID_JOINTS = 0, -1, -2
@@ -113,36 +119,36 @@ class Goal:
         self.max_torque = guard.get("max_torque") if guard else None
         self.start_s = None
         self.start_q = None
+        # The per-step forms: the points as an array, each segment's rise and velocity, and
+        # the path tolerance with the unchecked joints (tolerance ≤ 0) never exceeded.
+        self._q = np.array(self.points, dtype=float)
+        self._rise = self._q[1:] - self._q[:-1]
+        self._h = [b - a for a, b in zip(self.times, self.times[1:])]
+        self._v = self._rise / np.array(self._h or [1.0])[:, None]
+        tol = np.array(self.path_tol, dtype=float)
+        self.path_tol_checked = np.where(tol > 0, tol, np.inf)
 
     @property
     def duration_s(self):
         return self.times[-1]
 
     def desired(self, t):
-        """Desired positions and velocities at goal time t (in the cell's joint order)."""
-        times, points = self.times, self.points
+        """Desired positions and velocities at goal time t (in the cell's joint order), as
+        arrays: the points interpolated linearly."""
+        times = self.times
         if t <= times[0]:
             # Before the first point: from where the arm stood toward it.
             if times[0] <= 0:
-                return list(points[0]), [0.0] * len(points[0])
+                return self._q[0].copy(), np.zeros(len(self._q[0]))
             s = max(t, 0.0) / times[0]
-            q = [a + (b - a) * s for a, b in zip(self.start_q, points[0])]
-            v = [(b - a) / times[0] for a, b in zip(self.start_q, points[0])]
-            return q, v
+            start = np.asarray(self.start_q, dtype=float)
+            rise = self._q[0] - start
+            return start + rise * s, rise / times[0]
         if t >= times[-1]:
-            return list(points[-1]), [0.0] * len(points[-1])
-        lo, hi = 0, len(times) - 1
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if times[mid] <= t:
-                lo = mid
-            else:
-                hi = mid
-        h = times[hi] - times[lo]
-        s = (t - times[lo]) / h
-        q = [a + (b - a) * s for a, b in zip(points[lo], points[hi])]
-        v = [(b - a) / h for a, b in zip(points[lo], points[hi])]
-        return q, v
+            return self._q[-1].copy(), np.zeros(len(self._q[-1]))
+        lo = bisect.bisect_right(times, t) - 1
+        s = (t - times[lo]) / self._h[lo]
+        return self._q[lo] + self._rise[lo] * s, self._v[lo].copy()
 
 
 class Driver:
@@ -153,7 +159,8 @@ class Driver:
         self.physics = cell.physics
         self.ws = ws
         self.options = options
-        self.inbox = queue.Queue()
+        # Messages read while looking for heartbeats, not yet acted on.
+        self.pending = collections.deque()
         self.send_lock = threading.Lock()
         self.alive = True
         self.last_heard = time.monotonic()
@@ -162,26 +169,33 @@ class Driver:
     # --- the link ---------------------------------------------------------------------------
 
     def send(self, msg):
-        text = json.dumps(msg, separators=(",", ":"))
+        text = _encode(msg)
         with self.send_lock:
             self.ws.send(text)
 
-    def reader(self):
-        try:
-            for text in self.ws:
-                self.last_heard = time.monotonic()
-                try:
-                    msg = json.loads(text)
-                    if not isinstance(msg, dict) or "type" not in msg:
-                        raise ValueError("not a message object")
-                except ValueError as e:
-                    self.inbox.put({"type": "_malformed", "why": str(e)})
-                    continue
-                if msg["type"] != "heartbeat":
-                    self.inbox.put(msg)
-        except ConnectionClosed:
-            pass
-        self.inbox.put({"type": "_closed"})
+    def receive(self, timeout_s):
+        """The next message other than a heartbeat, waiting up to `timeout_s` (0: only one
+        already here); None if none came. The session's own thread reads the link, so a goal
+        is acted on as soon as it arrives, with no hand-off between threads."""
+        if self.pending:
+            return self.pending.popleft()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                text = self.ws.recv(timeout=max(0.0, deadline - time.monotonic()))
+            except TimeoutError:
+                return None
+            except ConnectionClosed:
+                return {"type": "_closed"}
+            self.last_heard = time.monotonic()
+            try:
+                msg = json.loads(text)
+                if not isinstance(msg, dict) or "type" not in msg:
+                    raise ValueError("not a message object")
+            except ValueError as e:
+                return {"type": "_malformed", "why": str(e)}
+            if msg["type"] != "heartbeat":
+                return msg
 
     def heartbeat(self):
         seq = 0
@@ -194,6 +208,13 @@ class Driver:
             time.sleep(HEARTBEAT_PERIOD_S)
 
     def silent(self):
+        """Whether the client has sent nothing for three heartbeat periods (what it sent is
+        read first: a long gripper command or settling reads nothing meanwhile)."""
+        if time.monotonic() - self.last_heard <= MISSED_HEARTBEATS * HEARTBEAT_PERIOD_S:
+            return False
+        msg = self.receive(0)
+        if msg is not None:
+            self.pending.appendleft(msg)
         return time.monotonic() - self.last_heard > MISSED_HEARTBEATS * HEARTBEAT_PERIOD_S
 
     # --- streaming --------------------------------------------------------------------------
@@ -298,16 +319,15 @@ class Driver:
             }
         )
         self.stream()
-        threading.Thread(target=self.reader, daemon=True).start()
+        self.last_heard = time.monotonic()
         threading.Thread(target=self.heartbeat, daemon=True).start()
         try:
             while self.alive:
-                if self.silent():
-                    self.stop_arm("the client's heartbeat stopped")
-                    break
-                try:
-                    msg = self.inbox.get(timeout=HEARTBEAT_PERIOD_S)
-                except queue.Empty:
+                msg = self.receive(HEARTBEAT_PERIOD_S)
+                if msg is None:
+                    if self.silent():
+                        self.stop_arm("the client's heartbeat stopped")
+                        break
                     continue
                 if not self.handle(msg):
                     break
@@ -353,10 +373,7 @@ class Driver:
     def poll(self):
         """A message that interrupts the motion under way (cancel, stop, a new goal, the end of
         the link), if one came."""
-        try:
-            return self.inbox.get_nowait()
-        except queue.Empty:
-            return None
+        return self.receive(0)
 
     def follow(self, msg):
         """Follows a goal (and the goals that replace it) to its end."""
@@ -415,22 +432,26 @@ class Driver:
         steps_per_feedback = max(1, int(round(self.options.feedback_period_s / TIMESTEP_S)))
         wall0, sim0 = time.monotonic(), p.time_s
         step = 0
+        # The goal's first feedback, its state at t = 0, as soon as it starts (as a
+        # controller's first cycle reports it).
+        q_d, v_d = goal.desired(0.0)
+        self.feedback(goal, 0.0, q_d.tolist())
         while True:
-            t = p.time_s - goal.start_s
-            q_d, v_d = goal.desired(t)
+            # The target of this step: the goal's desired state now (computed after the
+            # previous step, at the same instant).
             p.set_arm_target(q_d, v_d)
             p.step()
             step += 1
             t = p.time_s - goal.start_s
-            q = p.arm_positions()
-            q_d_now, _ = goal.desired(t)
+            q = p.arm_q()
+            q_d, v_d = goal.desired(t)
             # The force guard, every step.
             if goal.max_force is not None:
-                force, torque = p.wrench()
-                f, tq = float((force**2).sum() ** 0.5), float((torque**2).sum() ** 0.5)
+                f, tq = p.wrench_magnitudes()
                 if f >= goal.max_force or (goal.max_torque is not None and tq >= goal.max_torque):
+                    force, torque = p.wrench()
                     p.hold_arm()
-                    at = self.in_goal(goal, q)
+                    at = self.in_goal(goal, q.tolist())
                     self.result(
                         goal,
                         SUCCESSFUL,
@@ -446,20 +467,22 @@ class Driver:
                     )
                     return None
             # The path tolerance, every step.
-            for i, (a, d, tol) in enumerate(zip(q, q_d_now, goal.path_tol)):
-                if tol > 0 and abs(a - d) > tol:
-                    p.hold_arm()
-                    self.result(
-                        goal,
-                        PATH_TOLERANCE_VIOLATED,
-                        f"{p.arm_joints[i]} is {abs(a - d):.4f} rad off its path",
-                    )
-                    return None
+            off = np.abs(q - q_d)
+            beyond = off > goal.path_tol_checked
+            if beyond.any():
+                i = int(beyond.argmax())
+                p.hold_arm()
+                self.result(
+                    goal,
+                    PATH_TOLERANCE_VIOLATED,
+                    f"{p.arm_joints[i]} is {float(off[i]):.4f} rad off its path",
+                )
+                return None
             if t >= goal.duration_s:
                 done = self.settle(goal)
                 return done
             if step % steps_per_feedback == 0:
-                self.feedback(goal, t, q_d_now)
+                self.feedback(goal, t, q_d.tolist())
                 self.pace(wall0, sim0)
                 interrupt = self.poll()
                 if interrupt is not None:
@@ -502,7 +525,7 @@ class Driver:
         limit = max(goal.goal_time_s, SETTLE_S)
         t0 = p.time_s
         while p.time_s - t0 < limit:
-            if max(abs(v) for v in p.arm_velocities()) < SETTLE_VELOCITY_RAD_S:
+            if p.arm_speed_max() < SETTLE_VELOCITY_RAD_S:
                 break
             p.step()
         q = p.arm_positions()

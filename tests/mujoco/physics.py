@@ -12,6 +12,7 @@ the hand (with what the jaws hold) and everything else.
 """
 
 import json
+import math
 
 import mujoco
 import numpy as np
@@ -37,6 +38,11 @@ WRENCH_FILTER_S = 0.005
 CONTACT_TIMECONST_S = 2 * TIMESTEP_S
 # Density of the robot's links, kg/m³ (aluminium castings with hollows).
 LINK_DENSITY = 1000.0
+
+# No force, no torque: what `_contact_wrench` returns without a contact across the sensor
+# (read, never written).
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
 
 
 def _quat_mul(a, b):
@@ -176,6 +182,15 @@ class Physics:
         self.is_movable[list(self.movable_ids)] = True
         self.is_hand = np.zeros(m.nbody, dtype=bool)
         self.is_hand[list(self.hand_ids)] = True
+        self.is_jaw = np.zeros(m.nbody, dtype=bool)
+        self.is_jaw[self.jaw_body_ids] = True
+        # The per-step paths index MuJoCo's arrays through these (a slice where the addresses
+        # run on, else an index array), not through Python lists.
+        self._arm_q = _index(self.arm_qpos)
+        self._arm_v = _index(self.arm_dof)
+        self._arm_ctrl = _index(self.arm_act)
+        self._jaw_ctrl = _index(self.jaw_act)
+        self._geom_body = m.geom_bodyid
         home = robot["home_joints_rad"]
         for k, adr in enumerate(self.arm_qpos):
             self.data.qpos[adr] = home[k]
@@ -280,6 +295,14 @@ class Physics:
     def arm_velocities(self):
         return [float(self.data.qvel[a]) for a in self.arm_dof]
 
+    def arm_q(self):
+        """The arm's joint positions (rad) as an array, in `arm_joints` order."""
+        return self.data.qpos[self._arm_q].copy()
+
+    def arm_speed_max(self):
+        """The fastest arm joint's speed now, rad/s."""
+        return float(np.abs(self.data.qvel[self._arm_v]).max())
+
     def jaw_positions(self):
         return [float(self.data.qpos[a]) for a in self.jaw_qpos]
 
@@ -304,6 +327,8 @@ class Physics:
         return self._held(*self._contact_bodies())
 
     def _held(self, b1, b2):
+        if not (self.is_jaw[b1].any() or self.is_jaw[b2].any()):
+            return set()
         both = None
         for jaw in self.jaw_body_ids:
             other = np.concatenate([b2[b1 == jaw], b1[b2 == jaw]])
@@ -317,33 +342,44 @@ class Physics:
         own filter smooths the millisecond spikes of edge contacts)."""
         return self.force_f.copy(), self.torque_f.copy()
 
+    def wrench_magnitudes(self):
+        """The magnitudes of the wrist sensor's force (N) and torque (N·m), as `wrench` reads
+        them, without copying them."""
+        f, t = self.force_f, self.torque_f
+        return math.sqrt(f.dot(f)), math.sqrt(t.dot(t))
+
     def _contact_wrench(self):
         """What the world's contacts exert on the hand and on what the jaws hold, now: the
         wrist sensor with the hand's and the load's weight and inertia compensated, as a
         driver tares it."""
-        force = np.zeros(3)
-        torque = np.zeros(3)
-        b1, b2 = self._contact_bodies()
-        if len(b1) == 0:
-            return force, torque
-        inside = self.is_hand.copy()
-        for b in self._held(b1, b2):
-            inside[b] = True
+        n = self.data.ncon
+        if n == 0:
+            return _ZERO3, _ZERO3
+        contact = self.data.contact
+        bodies = self._geom_body[contact.geom[:n]]
+        b1, b2 = bodies[:, 0], bodies[:, 1]
+        inside = self.is_hand
+        held = self._held(b1, b2)
+        if held:
+            inside = inside.copy()
+            inside[list(held)] = True
         in1, in2 = inside[b1], inside[b2]
         cross = np.nonzero(in1 != in2)[0]
         if len(cross) == 0:
-            return force, torque
-        tool = self.tool_point()
+            return _ZERO3, _ZERO3
+        tool = self.data.site_xpos[self.tool_site]
+        frames = contact.frame[:n]
+        positions = contact.pos[:n]
+        force = np.zeros(3)
+        torque = np.zeros(3)
         f6 = np.zeros(6)
-        for i in cross:
-            c = self.data.contact[int(i)]
-            mujoco.mj_contactForce(self.model, self.data, int(i), f6)
-            frame = np.asarray(c.frame).reshape(3, 3)
+        for i in cross.tolist():
+            mujoco.mj_contactForce(self.model, self.data, i, f6)
             # The contact force in the world, as geom1 exerts it on geom2.
-            f_on_2 = frame.T @ f6[:3]
+            f_on_2 = frames[i].reshape(3, 3).T @ f6[:3]
             f = f_on_2 if in2[i] else -f_on_2
             force += f
-            torque += np.cross(np.asarray(c.pos) - tool, f)
+            torque += np.cross(positions[i] - tool, f)
         return force, torque
 
     def arm_contacts(self):
@@ -385,12 +421,12 @@ class Physics:
         # Position control with velocity feed-forward: a position actuator's force is
         # kp·(ctrl − q) − kv·q̇, so ctrl = q_d + (kv/kp)·q̇_d gives kp·(q_d − q) + kv·(q̇_d − q̇).
         ctrl = self.target + self.kv_over_kp * self.target_velocity
-        d.ctrl[self.arm_act] = ctrl
+        d.ctrl[self._arm_ctrl] = ctrl
         # The jaws' commanded opening moves at the jaws' speed toward the target.
         step = JAW_SPEED_M_S * TIMESTEP_S
         delta = self.jaw_target - self.jaw_command
         self.jaw_command += max(-step, min(step, delta))
-        d.ctrl[self.jaw_act] = self.jaw_command
+        d.ctrl[self._jaw_ctrl] = self.jaw_command
 
     def step(self):
         self._apply_controls()
@@ -403,6 +439,15 @@ class Physics:
     def jaw_force_n(self):
         """The squeezing force the jaws exert now (the mean of the two drives'), newtons."""
         return float(np.mean([abs(self.data.actuator_force[a]) for a in self.jaw_act]))
+
+
+def _index(addresses):
+    """An index into a MuJoCo array for these addresses: a slice where they run on one after
+    another (a view, read and written without a copy), else an index array."""
+    a = np.asarray(addresses, dtype=np.intp)
+    if len(a) > 0 and bool((np.diff(a) == 1).all()):
+        return slice(int(a[0]), int(a[-1]) + 1)
+    return a
 
 
 def _has_body(m, name):
