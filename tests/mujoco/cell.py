@@ -125,6 +125,7 @@ class Goal:
         self._rise = self._q[1:] - self._q[:-1]
         self._h = [b - a for a, b in zip(self.times, self.times[1:])]
         self._v = self._rise / np.array(self._h or [1.0])[:, None]
+        self._v.flags.writeable = False
         tol = np.array(self.path_tol, dtype=float)
         self.path_tol_checked = np.where(tol > 0, tol, np.inf)
 
@@ -148,7 +149,8 @@ class Goal:
             return self._q[-1].copy(), np.zeros(len(self._q[-1]))
         lo = bisect.bisect_right(times, t) - 1
         s = (t - times[lo]) / self._h[lo]
-        return self._q[lo] + self._rise[lo] * s, self._v[lo].copy()
+        # The velocity is the segment's own row: read, never written.
+        return self._q[lo] + self._rise[lo] * s, self._v[lo]
 
 
 class Driver:
@@ -607,24 +609,29 @@ class Cell:
         self.options = options
         self.busy = threading.Lock()
         # Wall-clock seconds spent simulating (stepping, checking, streaming) and the
-        # simulated seconds they covered: the cell's real-time factor.
+        # simulated seconds they covered: the cell's real-time factor. Beside it the CPU
+        # seconds the simulating thread got, which tell the cell's own cost from the waits for
+        # a core on a busy machine.
         self.wall_s = 0.0
+        self.cpu_s = 0.0
         self.sim_s = 0.0
 
     @contextlib.contextmanager
     def timing(self):
-        wall0, sim0 = time.perf_counter(), self.physics.time_s
+        wall0, cpu0, sim0 = time.perf_counter(), time.thread_time(), self.physics.time_s
         try:
             yield
         finally:
             self.wall_s += time.perf_counter() - wall0
+            self.cpu_s += time.thread_time() - cpu0
             self.sim_s += self.physics.time_s - sim0
 
     def report(self):
         if self.wall_s > 0:
             print(
                 f"cell: {self.sim_s:.2f} s simulated in {self.wall_s:.2f} s of simulating "
-                f"(real-time factor {self.sim_s / self.wall_s:.1f}x at {1 / TIMESTEP_S:.0f} Hz)",
+                f"(real-time factor {self.sim_s / self.wall_s:.1f}x at {1 / TIMESTEP_S:.0f} Hz; "
+                f"{self.sim_s / max(self.cpu_s, 1e-9):.1f}x over its {self.cpu_s:.2f} s of CPU)",
                 file=sys.stderr,
                 flush=True,
             )

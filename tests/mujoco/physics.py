@@ -38,6 +38,8 @@ WRENCH_FILTER_S = 0.005
 CONTACT_TIMECONST_S = 2 * TIMESTEP_S
 # Density of the robot's links, kg/m³ (aluminium castings with hollows).
 LINK_DENSITY = 1000.0
+# The wrist filter's gain per step (first-order low-pass, time constant `WRENCH_FILTER_S`).
+_WRENCH_K = TIMESTEP_S / (WRENCH_FILTER_S + TIMESTEP_S)
 
 # No force, no torque: what `_contact_wrench` returns without a contact across the sensor
 # (read, never written).
@@ -199,8 +201,11 @@ class Physics:
         self.jaw_target = 0.0
         self.jaw_command = 0.0
         self.command_jaws(0.0, 0.0)
-        self.force_f = np.zeros(3)
-        self.torque_f = np.zeros(3)
+        # The filtered wrench, force then torque (`force_f` and `torque_f` are its halves).
+        self.wrench_f = np.zeros(6)
+        self.force_f = self.wrench_f[:3]
+        self.torque_f = self.wrench_f[3:]
+        self._wrench_at_rest = True
         self._apply_controls()
         mujoco.mj_forward(m, self.data)
 
@@ -432,9 +437,15 @@ class Physics:
         self._apply_controls()
         mujoco.mj_step(self.model, self.data)
         force, torque = self._contact_wrench()
-        k = TIMESTEP_S / (WRENCH_FILTER_S + TIMESTEP_S)
-        self.force_f += (force - self.force_f) * k
-        self.torque_f += (torque - self.torque_f) * k
+        w = self.wrench_f
+        if force is not _ZERO3:
+            w += (np.concatenate((force, torque)) - w) * _WRENCH_K
+            self._wrench_at_rest = False
+        elif not self._wrench_at_rest:
+            # No contact across the sensor: the reading decays toward zero (the same
+            # arithmetic as above with a zero wrench), and rests once it is exactly zero.
+            w -= w * _WRENCH_K
+            self._wrench_at_rest = not w.any()
 
     def jaw_force_n(self):
         """The squeezing force the jaws exert now (the mean of the two drives'), newtons."""
