@@ -45,6 +45,9 @@ _WRENCH_K = TIMESTEP_S / (WRENCH_FILTER_S + TIMESTEP_S)
 # (read, never written).
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
+# The cyclic index orders of a cross product's components.
+_YZX = [1, 2, 0]
+_ZXY = [2, 0, 1]
 
 
 def _quat_mul(a, b):
@@ -373,19 +376,18 @@ class Physics:
         if len(cross) == 0:
             return _ZERO3, _ZERO3
         tool = self.data.site_xpos[self.tool_site]
-        frames = contact.frame[:n]
-        positions = contact.pos[:n]
-        force = np.zeros(3)
-        torque = np.zeros(3)
-        f6 = np.zeros(6)
-        for i in cross.tolist():
-            mujoco.mj_contactForce(self.model, self.data, i, f6)
-            # The contact force in the world, as geom1 exerts it on geom2.
-            f_on_2 = frames[i].reshape(3, 3).T @ f6[:3]
-            f = f_on_2 if in2[i] else -f_on_2
-            force += f
-            torque += np.cross(positions[i] - tool, f)
-        return force, torque
+        f6 = np.empty((len(cross), 6))
+        for row, i in enumerate(cross.tolist()):
+            mujoco.mj_contactForce(self.model, self.data, i, f6[row])
+        # The contact forces in the world, as geom1 exerts them on geom2 (each contact's
+        # frame has the normal and the tangents as its rows), then on the inside's side.
+        frames = contact.frame[cross].reshape(-1, 3, 3)
+        f = (frames * f6[:, :3, None]).sum(axis=1)
+        f *= np.where(in2[cross], 1.0, -1.0)[:, None]
+        r = contact.pos[cross] - tool
+        # The torques about the tool point, r × f for each contact.
+        torque = r[:, _YZX] * f[:, _ZXY] - r[:, _ZXY] * f[:, _YZX]
+        return f.sum(axis=0), torque.sum(axis=0)
 
     def arm_contacts(self):
         """Robot links above the hand touching the world: (link, body) names."""
