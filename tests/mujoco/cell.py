@@ -9,14 +9,14 @@ it does. It serves one link at a time; its physical state outlives a link, so a 
 connects again finds the arm where it stood.
 
 It follows `follow_joint_trajectory_goal`s at 1 kHz with the arm position-controlled (the
-points interpolated linearly, their velocities fed forward), enforces the goal's path and
-goal tolerances and the force guard (`wismo_force_guard`) at every step, moves the
-force-limited jaws on `gripper_command_goal`, and streams `follow_joint_trajectory_feedback`,
-`joint_state` (the arm's joints and the jaws', `wismo_jaw_joints`) and `wrench_stamped` every
-`--feedback-period` of simulated time. Simulated time passes only while a goal or a gripper
-command runs: as fast as the CPU allows, or paced to `--speed` times the wall clock. The
-heartbeat runs on the wall clock: three periods without a message from the client stop the
-arm and end the link.
+points interpolated linearly, their velocities fed forward), enforces the goal's path and goal
+tolerances and the force guard (`wismo_force_guard`) at every step, moves the force-limited
+jaws on `gripper_command_goal`, and streams `follow_joint_trajectory_feedback`, `joint_state`
+(the arm's joints and the jaws', `wismo_jaw_joints`) and `wrench_stamped` every
+`--feedback-period` of simulated time (and a goal's first feedback as soon as it is accepted).
+Simulated time passes only while a goal or a gripper command runs: as fast as the CPU allows,
+or paced to `--speed` times the wall clock. The heartbeat runs on the wall clock: three periods
+without a message from the client stop the arm and end the link.
 """
 
 import argparse
@@ -177,8 +177,9 @@ class Driver:
 
     def receive(self, timeout_s):
         """The next message other than a heartbeat, waiting up to `timeout_s` (0: only one
-        already here); None if none came. The session's own thread reads the link, so a goal
-        is acted on as soon as it arrives, with no hand-off between threads."""
+        already here); None if none came. The session's own thread reads the link (no reader
+        thread and queue of the cell's own in between), so a goal is acted on as soon as the
+        connection has it."""
         if self.pending:
             return self.pending.popleft()
         deadline = time.monotonic() + timeout_s
