@@ -857,3 +857,54 @@ fn a_corrected_classification_is_learned_and_applied_to_the_next_probe() {
     assert_eq!(end["questions"], 0);
     assert_eq!(end["symbolic_state"]["freezer_b.contents"], "1");
 }
+
+/// An instruction log written before the records had a derived codec (the fixture was written
+/// by the hand-made encoder: control, a rule set, taught steps, an undo, a rejected and an
+/// accepted proposal, an armed fault, steps on the learned rules) still resumes, to where it was.
+#[test]
+fn an_old_instruction_log_still_resumes() {
+    let name = "session-20261224-000000-teach-1";
+    let t = Teach::start("space-lab");
+    let fixture = repo_root().join(format!("tests/fixtures/logs/{name}.log"));
+    std::fs::copy(&fixture, t.recordings.path().join(format!("{name}.log"))).unwrap();
+    let (status, resumed) = t.call(
+        "POST",
+        "/api/teach",
+        "application/json",
+        &json!({ "resume": name, "operator": "bob" }).to_string(),
+    );
+    assert_eq!(status, 201, "{resumed}");
+    assert_eq!(resumed["name"], name);
+    assert_eq!(resumed["controller"], "bob");
+    assert_eq!(resumed["world"], "space-lab");
+    assert_eq!(
+        resumed["rules"],
+        json!(["rules/handling/classify.rules", "rules/learned"])
+    );
+    assert_eq!(resumed["plan"].as_array().unwrap().len(), 3);
+    assert_eq!(resumed["operation_index"], 2, "{}", resumed["reason"]);
+    assert_eq!(resumed["answers"]["undos"], 1);
+    let symbolic = &resumed["symbolic_state"];
+    assert_eq!(symbolic["probe_1.location"], "freezer");
+    assert_eq!(symbolic["probe_2.location"], "freezer_b");
+    assert_eq!(symbolic["probe_3.location"], "rack_1");
+    // The log's records, and bob's control after them.
+    let records = resumed["records"].as_array().unwrap();
+    let logged = std::fs::read_to_string(&fixture).unwrap().lines().count();
+    assert!(records.len() > logged, "{} records", records.len());
+    let kinds = |kind: &str| records.iter().filter(|r| r["type"] == kind).count();
+    assert_eq!(kinds("taught"), 18);
+    assert_eq!(kinds("undone"), 1);
+    assert_eq!(kinds("rejected"), 1);
+    assert_eq!(kinds("accepted"), 1);
+    assert_eq!(kinds("fault_armed"), 1);
+    assert_eq!(kinds("auto"), 3);
+    // The fault armed before the accept is armed again.
+    let faults = resumed["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    assert_eq!(faults[0]["kind"], "slip");
+    assert_eq!(faults[0]["object"], "probe_3");
+    // The accepted rules are saved again in the (empty) learned folder.
+    let (rules, _) = learned_rules(t.learned.path());
+    assert_eq!(rules, 15);
+}
