@@ -656,3 +656,91 @@ fn the_api_page_renders_every_operation() {
     run_browser_script("api.mjs", &server);
     assert!(wismo_tests::output_dir().join("api-page.png").is_file());
 }
+
+/// The session document with every part present (events, the instruction log's records, the
+/// progress of an action under way) validates against the schema, and the schema describes
+/// the events and records item by item.
+#[test]
+fn the_session_document_with_events_records_and_progress_validates() {
+    // Slower than real time, so that the action is still under way when the document is read.
+    let server = Server::start("space-lab", &["--speed", "0.2"]);
+    let doc = document(&server);
+    let props = &doc["components"]["schemas"]["SessionDto"]["properties"];
+    for (field, item) in [("events", "EventDto"), ("records", "Record")] {
+        let text = props[field].to_string();
+        assert!(
+            text.contains(&format!("#/components/schemas/{item}")),
+            "`{field}` items are not {item}: {text}"
+        );
+    }
+    let record = doc["components"]["schemas"]["Record"].to_string();
+    for kind in ["started", "taught", "fault_armed", "rule_set", "followed"] {
+        assert!(record.contains(&format!("\"{kind}\"")), "{kind}: {record}");
+    }
+
+    let mut ex = Exchanges::default();
+    let a = call(
+        &server,
+        "POST",
+        "/api/teach?operator=ada",
+        "text/plain",
+        "put, probe_1, freezer",
+    );
+    assert_eq!(a.status, 201);
+    let id = ex.answer("post", "/api/teach", &a)["session"]
+        .as_u64()
+        .unwrap();
+    let run = json!({ "operator": "ada" });
+    let (status, _) = post(
+        &server,
+        &mut ex,
+        "/api/teach/{id}/{command}",
+        &format!("/api/teach/{id}/run"),
+        &run,
+    );
+    assert_eq!(status, 200);
+    let asking = settle(&server, &mut ex, id);
+    assert_eq!(asking["state"], "needs_instruction", "{}", asking["reason"]);
+    let choose = json!({"operator": "ada", "action": "gross_motion", "params": [
+        {"name": "target", "value": {"position": {"kind": "pre", "of": "gripped"}}}
+    ]});
+    let during = std::thread::scope(|scope| {
+        let chosen = scope.spawn(|| {
+            call(
+                &server,
+                "POST",
+                &format!("/api/teach/{id}/choose"),
+                "application/json",
+                &choose.to_string(),
+            )
+        });
+        let deadline = std::time::Instant::now() + Duration::from_secs(120);
+        let during = loop {
+            let a = call(&server, "GET", &format!("/api/teach/{id}"), "", "");
+            assert_eq!(a.status, 200);
+            if a.json().get("progress").is_some() {
+                break a;
+            }
+            assert!(std::time::Instant::now() < deadline, "no progress seen");
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let after = chosen.join().unwrap();
+        assert_eq!(after.status, 200);
+        ex.answer("post", "/api/teach/{id}/{command}", &after);
+        during
+    });
+    let body = ex.answer("get", "/api/teach/{id}", &during);
+    assert_eq!(
+        body["progress"]["action"], "gross_motion",
+        "{}",
+        body["progress"]
+    );
+    let records = body["records"].as_array().unwrap();
+    assert!(
+        records.iter().any(|r| r["type"] == "started")
+            && records.iter().any(|r| r["type"] == "rule_set"),
+        "{records:?}"
+    );
+    assert!(!body["events"].as_array().unwrap().is_empty());
+    validate(&doc, &ex);
+}

@@ -83,7 +83,9 @@ pub use learned::{
     AcceptEntry, HISTORY_FILE, LearnedRule, Library, LibraryChange, LibraryError, Provenance,
     substrategy_of,
 };
-pub use log::{LogDecodeError, LogTail, Record, decode_log, encode_record, rule_set_of};
+pub use log::{
+    LogDecodeError, LogTail, Record, decode_log, encode_record, record_json, rule_set_of,
+};
 pub use operators::{OperationError, Operators, check_operation};
 pub use oracle::{OracleError, RuleOracle};
 pub use overrides::overridden_rules;

@@ -6,8 +6,15 @@
 //! over the bytes of `<record JSON>` exactly as written. Record JSON has sorted keys. This
 //! module encodes and decodes; the server does the file IO (append + fsync per acknowledged
 //! step).
+//!
+//! The record JSON is [`Record`]'s serde form. The domain values a record holds (facts,
+//! parameters, faults, failures) are written through their log forms below, so that the
+//! domain types stay free of serde and the on-disk shape is spelled out in one place. With the
+//! `schema` feature, [`Record`] is also a `utoipa::ToSchema` (the server's session document
+//! lists the records).
 
-use serde_json::{Map, Value as J, json};
+use serde::de::Error as _;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use wismo_action::{ArmedFault, Failure, FailureCause, FaultKind};
 use wismo_robot::{Operation, Point3, Vec3};
 
@@ -16,7 +23,9 @@ use crate::state::{StateFact, StateValue};
 use crate::taught::{Involved, ParamValue};
 
 /// One record of the instruction log.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(tag = "type", rename_all = "snake_case")]
 pub enum Record {
     /// The session began: what it runs, and the initial symbolic state.
     Started {
@@ -25,10 +34,16 @@ pub enum Record {
         /// World name.
         world: String,
         /// The operation plan.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, String, String)>))]
         plan: Vec<Operation>,
         /// Which recorder generalises.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = String))]
         recorder: RecorderKind,
         /// The initial symbolic state.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         initial: Vec<StateFact>,
     },
     /// An operator took or released control of the arm.
@@ -47,12 +62,19 @@ pub enum Record {
         /// Action type.
         action: String,
         /// Parameters as model values.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, LogValue)>))]
         params: Vec<(String, StateValue)>,
         /// How it ended.
         outcome: String,
         /// State changes of the classification.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         changes: Vec<StateFact>,
-        /// Why the action failed, if it did (absent in logs written before causes were kept).
+        /// Why the action failed, if it did (absent when it did not, and in logs written before
+        /// causes were kept).
+        #[serde(default, skip_serializing_if = "Option::is_none", with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Option<LogFailure>))]
         failure: Option<Failure>,
     },
     /// The operator taught an action and confirmed (or corrected) its classification.
@@ -64,16 +86,26 @@ pub enum Record {
         /// Action type.
         action: String,
         /// Parameters relative to the objects.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, LogParam)>))]
         params: Vec<(String, ParamValue)>,
         /// How it ended.
         outcome: String,
         /// The sensor batch in short: name → value.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, LogValue)>))]
         sensor: Vec<(String, StateValue)>,
         /// The classification the rules proposed.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         proposed: Vec<StateFact>,
         /// The operator's corrections (empty: confirmed as proposed).
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         corrections: Vec<StateFact>,
         /// The symbolic state after, for checking a replay.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         state_after: Vec<StateFact>,
     },
     /// The last taught step was undone.
@@ -115,6 +147,8 @@ pub enum Record {
         /// Actions the session had executed when the fault was armed.
         at_action: usize,
         /// The fault.
+        #[serde(with = "form")]
+        #[cfg_attr(feature = "schema", schema(value_type = LogFault))]
         fault: ArmedFault,
     },
     /// The operator followed the workbench's prediction: the substrategy's rules (lifted to
@@ -150,393 +184,381 @@ pub fn rule_set_of(records: &[Record]) -> Option<Vec<String>> {
     })
 }
 
-fn value_json(v: &StateValue) -> J {
-    match v {
-        StateValue::Sym(s) => json!({"sym": s}),
-        StateValue::Int(i) => json!({"int": i}),
-        StateValue::Float(f) => json!({"float": f}),
-        StateValue::Pos {
-            kind,
-            object,
-            offset_m,
-        } => json!({"pos": {"kind": kind, "object": object, "offset_m": offset_m}}),
+/// How a domain value is written in the log: converted to a serde type (its log form) and
+/// read back from it.
+trait Form: Sized {
+    /// The log form.
+    type Logged: Serialize + for<'de> Deserialize<'de>;
+    /// The value's log form.
+    fn logged(&self) -> Self::Logged;
+    /// The value a log form stands for.
+    fn from_logged(logged: Self::Logged) -> Result<Self, String>;
+}
+
+/// `#[serde(with = "form")]`: a [`Form`] field through its log form.
+mod form {
+    use super::*;
+
+    pub(super) fn serialize<T: Form, S: Serializer>(value: &T, s: S) -> Result<S::Ok, S::Error> {
+        value.logged().serialize(s)
+    }
+
+    pub(super) fn deserialize<'de, T: Form, D: Deserializer<'de>>(d: D) -> Result<T, D::Error> {
+        T::from_logged(T::Logged::deserialize(d)?).map_err(D::Error::custom)
     }
 }
 
-fn facts_json(fs: &[StateFact]) -> J {
-    J::Array(
-        fs.iter()
-            .map(|f| json!({"subject": f.subject, "attribute": f.attribute, "value": value_json(&f.value)}))
-            .collect(),
-    )
-}
-
-fn named_values_json(vs: &[(String, StateValue)]) -> J {
-    J::Array(vs.iter().map(|(n, v)| json!([n, value_json(v)])).collect())
-}
-
-fn param_json(p: &ParamValue) -> J {
-    match p {
-        ParamValue::Position { kind, of, offset_m } => {
-            json!({"position": {"kind": kind, "of": of.name(), "offset_m": offset_m}})
-        }
-        ParamValue::Number(x) => json!({"number": x}),
-        ParamValue::Attribute {
-            of,
-            attribute,
-            factor,
-        } => json!({"attribute": {"of": of.name(), "attribute": attribute, "factor": factor}}),
+impl<T: Form> Form for Vec<T> {
+    type Logged = Vec<T::Logged>;
+    fn logged(&self) -> Self::Logged {
+        self.iter().map(Form::logged).collect()
+    }
+    fn from_logged(logged: Self::Logged) -> Result<Self, String> {
+        logged.into_iter().map(T::from_logged).collect()
     }
 }
 
-fn failure_json(f: &Option<Failure>) -> J {
-    match f {
-        Some(f) => json!({"cause": f.cause.name(), "reason": f.reason}),
-        None => J::Null,
+impl<T: Form> Form for Option<T> {
+    type Logged = Option<T::Logged>;
+    fn logged(&self) -> Self::Logged {
+        self.as_ref().map(Form::logged)
+    }
+    fn from_logged(logged: Self::Logged) -> Result<Self, String> {
+        logged.map(T::from_logged).transpose()
     }
 }
 
-fn failure_of(o: &Map<String, J>) -> Result<Option<Failure>, String> {
-    match o.get("failure") {
-        None | Some(J::Null) => Ok(None),
-        Some(J::Object(f)) => Ok(Some(Failure {
-            cause: FailureCause::from_name(&str_of(f, "cause")?).ok_or("unknown failure cause")?,
-            reason: str_of(f, "reason")?,
-        })),
-        Some(_) => Err("`failure` must be an object or null".into()),
+/// A named value: `[name, value]`.
+impl<T: Form> Form for (String, T) {
+    type Logged = (String, T::Logged);
+    fn logged(&self) -> Self::Logged {
+        (self.0.clone(), self.1.logged())
+    }
+    fn from_logged((name, value): Self::Logged) -> Result<Self, String> {
+        Ok((name, T::from_logged(value)?))
     }
 }
 
-fn fault_json(f: &ArmedFault) -> J {
-    let v = |x: &Vec3| json!([x.x, x.y, x.z]);
-    let mut o = json!({"object": f.object, "kind": f.kind.name()});
-    match &f.kind {
-        FaultKind::Missing | FaultKind::Slip => {}
-        FaultKind::Displaced { offset_m } => o["offset_m"] = v(offset_m),
-        FaultKind::Obstacle { centre_m, size_m } => {
-            o["position_m"] = v(&centre_m.coords);
-            o["size_m"] = v(size_m);
-        }
+/// An operation: `[operator, gripped, target]`.
+impl Form for Operation {
+    type Logged = (String, String, String);
+    fn logged(&self) -> Self::Logged {
+        (
+            self.operator.clone(),
+            self.gripped.clone(),
+            self.target.clone(),
+        )
     }
-    o
+    fn from_logged((operator, gripped, target): Self::Logged) -> Result<Self, String> {
+        Ok(Operation {
+            operator,
+            gripped,
+            target,
+        })
+    }
 }
 
-fn vec3_of(o: &Map<String, J>, k: &str) -> Result<Vec3, String> {
-    let a = arr_of(o, k)?;
-    let x = |i: usize| a.get(i).and_then(J::as_f64).ok_or(format!("`{k}`"));
-    Ok(Vec3::new(x(0)?, x(1)?, x(2)?))
+/// A recorder: its name.
+impl Form for RecorderKind {
+    type Logged = String;
+    fn logged(&self) -> Self::Logged {
+        self.name().to_owned()
+    }
+    fn from_logged(name: Self::Logged) -> Result<Self, String> {
+        RecorderKind::from_name(&name).ok_or_else(|| format!("unknown recorder `{name}`"))
+    }
 }
 
-fn fault_of(j: &J) -> Result<ArmedFault, String> {
-    let o = j.as_object().ok_or("a fault is an object")?;
-    let kind = match str_of(o, "kind")?.as_str() {
-        "missing" => FaultKind::Missing,
-        "slip" => FaultKind::Slip,
-        "displaced" => FaultKind::Displaced {
-            offset_m: vec3_of(o, "offset_m")?,
-        },
-        "obstacle" => FaultKind::Obstacle {
-            centre_m: Point3::from(vec3_of(o, "position_m")?),
-            size_m: vec3_of(o, "size_m")?,
-        },
-        other => return Err(format!("unknown fault kind `{other}`")),
-    };
-    Ok(ArmedFault {
-        object: str_of(o, "object")?,
-        kind,
-    })
+/// A value of the symbolic state in the log: `{"sym": …}`, `{"int": …}`, `{"float": …}` or
+/// `{"pos": {"kind", "object", "offset_m"}}`.
+#[derive(Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(rename_all = "lowercase")]
+enum LogValue {
+    /// A symbol.
+    Sym(String),
+    /// An integer.
+    Int(i64),
+    /// A number.
+    Float(f64),
+    /// A symbolic position of an object.
+    Pos {
+        /// Position name (`pre`, `grip`, `place`, …).
+        kind: String,
+        /// The object it belongs to.
+        object: String,
+        /// Offset in the object's frame, metres.
+        offset_m: [f64; 3],
+    },
 }
 
-fn op_json(o: &Operation) -> J {
-    json!([o.operator, o.gripped, o.target])
-}
-
-impl Record {
-    /// The record as JSON (sorted keys).
-    pub fn to_json(&self) -> J {
+impl Form for StateValue {
+    type Logged = LogValue;
+    fn logged(&self) -> LogValue {
         match self {
-            Record::Started {
-                session,
-                world,
-                plan,
-                recorder,
-                initial,
-            } => json!({"type": "started", "session": session, "world": world,
-                "plan": plan.iter().map(op_json).collect::<Vec<_>>(),
-                "recorder": recorder.name(), "initial": facts_json(initial)}),
-            Record::Control { operator, taken } => {
-                json!({"type": "control", "operator": operator, "taken": taken})
-            }
-            Record::Auto {
-                operation,
-                rule,
-                action,
-                params,
-                outcome,
-                changes,
-                failure,
-            } => {
-                let mut j = json!({"type": "auto", "operation": operation, "rule": rule,
-                    "action": action, "params": named_values_json(params), "outcome": outcome,
-                    "changes": facts_json(changes)});
-                // Only when there is one, so that logs of sessions without failures read as
-                // they always did.
-                if failure.is_some() {
-                    j["failure"] = failure_json(failure);
-                }
-                j
-            }
-            Record::Taught {
-                operation,
-                operator,
-                action,
-                params,
-                outcome,
-                sensor,
-                proposed,
-                corrections,
-                state_after,
-            } => json!({"type": "taught", "operation": operation, "operator": operator,
-                "action": action,
-                "params": params.iter().map(|(n, p)| json!([n, param_json(p)])).collect::<Vec<_>>(),
-                "outcome": outcome, "sensor": named_values_json(sensor),
-                "proposed": facts_json(proposed), "corrections": facts_json(corrections),
-                "state_after": facts_json(state_after)}),
-            Record::Undone {
-                operation,
-                operator,
-            } => json!({"type": "undone", "operation": operation, "operator": operator}),
-            Record::Accepted {
-                operation,
-                operator,
-                gripped_class,
-                target_class,
-                merge,
-                replace,
-                at,
-                rules,
-            } => json!({"type": "accepted", "operation": operation, "operator": operator,
-                "gripped_class": gripped_class, "target_class": target_class, "merge": merge,
-                "replace": replace, "at": at, "rules": rules}),
-            Record::Rejected {
-                operation,
-                operator,
-            } => json!({"type": "rejected", "operation": operation, "operator": operator}),
-            Record::FaultArmed { at_action, fault } => {
-                json!({"type": "fault_armed", "at_action": at_action, "fault": fault_json(fault)})
-            }
-            Record::Followed {
-                operation,
-                operator,
-                substrategy,
-                rule,
-            } => json!({"type": "followed", "operation": operation, "operator": operator,
-                "substrategy": substrategy, "rule": rule}),
-            Record::Finished { status } => json!({"type": "finished", "status": status}),
-            Record::RuleSet { rules } => json!({"type": "rule_set", "rules": rules}),
+            StateValue::Sym(s) => LogValue::Sym(s.clone()),
+            StateValue::Int(i) => LogValue::Int(*i),
+            StateValue::Float(f) => LogValue::Float(*f),
+            StateValue::Pos {
+                kind,
+                object,
+                offset_m,
+            } => LogValue::Pos {
+                kind: kind.clone(),
+                object: object.clone(),
+                offset_m: *offset_m,
+            },
         }
     }
-
-    /// Reads a record from its JSON.
-    pub fn from_json(j: &J) -> Result<Record, String> {
-        let o = j.as_object().ok_or("a record is an object")?;
-        let ty = str_of(o, "type")?;
-        Ok(match ty.as_str() {
-            "started" => Record::Started {
-                session: str_of(o, "session")?,
-                world: str_of(o, "world")?,
-                plan: arr_of(o, "plan")?
-                    .iter()
-                    .map(|x| {
-                        let a = x.as_array().filter(|a| a.len() == 3).ok_or("operation")?;
-                        let s = |i: usize| a[i].as_str().map(str::to_owned).ok_or("operation");
-                        Ok(Operation {
-                            operator: s(0)?,
-                            gripped: s(1)?,
-                            target: s(2)?,
-                        })
-                    })
-                    .collect::<Result<_, &str>>()?,
-                recorder: RecorderKind::from_name(&str_of(o, "recorder")?)
-                    .ok_or("unknown recorder")?,
-                initial: facts_of(o, "initial")?,
+    fn from_logged(logged: LogValue) -> Result<Self, String> {
+        Ok(match logged {
+            LogValue::Sym(s) => StateValue::Sym(s),
+            LogValue::Int(i) => StateValue::Int(i),
+            LogValue::Float(f) => StateValue::Float(f),
+            LogValue::Pos {
+                kind,
+                object,
+                offset_m,
+            } => StateValue::Pos {
+                kind,
+                object,
+                offset_m,
             },
-            "control" => Record::Control {
-                operator: str_of(o, "operator")?,
-                taken: o.get("taken").and_then(J::as_bool).ok_or("taken")?,
-            },
-            "auto" => Record::Auto {
-                operation: usize_of(o, "operation")?,
-                rule: str_of(o, "rule")?,
-                action: str_of(o, "action")?,
-                params: named_values_of(o, "params")?,
-                outcome: str_of(o, "outcome")?,
-                changes: facts_of(o, "changes")?,
-                failure: failure_of(o)?,
-            },
-            "taught" => Record::Taught {
-                operation: usize_of(o, "operation")?,
-                operator: str_of(o, "operator")?,
-                action: str_of(o, "action")?,
-                params: arr_of(o, "params")?
-                    .iter()
-                    .map(|x| {
-                        let a = x.as_array().filter(|a| a.len() == 2).ok_or("param")?;
-                        Ok((
-                            a[0].as_str().ok_or("param name")?.to_owned(),
-                            param_of(&a[1])?,
-                        ))
-                    })
-                    .collect::<Result<_, String>>()?,
-                outcome: str_of(o, "outcome")?,
-                sensor: named_values_of(o, "sensor")?,
-                proposed: facts_of(o, "proposed")?,
-                corrections: facts_of(o, "corrections")?,
-                state_after: facts_of(o, "state_after")?,
-            },
-            "undone" => Record::Undone {
-                operation: usize_of(o, "operation")?,
-                operator: str_of(o, "operator")?,
-            },
-            "accepted" => Record::Accepted {
-                operation: usize_of(o, "operation")?,
-                operator: str_of(o, "operator")?,
-                gripped_class: str_of(o, "gripped_class")?,
-                target_class: str_of(o, "target_class")?,
-                merge: o.get("merge").and_then(J::as_bool).ok_or("merge")?,
-                replace: o.get("replace").and_then(J::as_bool).ok_or("replace")?,
-                at: str_of(o, "at")?,
-                rules: arr_of(o, "rules")?
-                    .iter()
-                    .map(|x| x.as_str().map(str::to_owned).ok_or("rule name"))
-                    .collect::<Result<_, _>>()?,
-            },
-            "rejected" => Record::Rejected {
-                operation: usize_of(o, "operation")?,
-                operator: str_of(o, "operator")?,
-            },
-            "fault_armed" => Record::FaultArmed {
-                at_action: usize_of(o, "at_action")?,
-                fault: fault_of(o.get("fault").ok_or("`fault` is missing")?)?,
-            },
-            "followed" => Record::Followed {
-                operation: usize_of(o, "operation")?,
-                operator: str_of(o, "operator")?,
-                substrategy: str_of(o, "substrategy")?,
-                rule: str_of(o, "rule")?,
-            },
-            "finished" => Record::Finished {
-                status: str_of(o, "status")?,
-            },
-            "rule_set" => Record::RuleSet {
-                rules: arr_of(o, "rules")?
-                    .iter()
-                    .map(|x| x.as_str().map(str::to_owned).ok_or("a rule set name"))
-                    .collect::<Result<_, _>>()?,
-            },
-            other => return Err(format!("unknown record type `{other}`")),
         })
     }
 }
 
-fn str_of(o: &Map<String, J>, k: &str) -> Result<String, String> {
-    o.get(k)
-        .and_then(J::as_str)
-        .map(str::to_owned)
-        .ok_or_else(|| format!("`{k}` must be a string"))
+/// A fact of the symbolic state in the log.
+#[derive(Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+struct LogFact {
+    /// Whose attribute.
+    subject: String,
+    /// The attribute.
+    attribute: String,
+    /// Its value.
+    value: LogValue,
 }
 
-fn usize_of(o: &Map<String, J>, k: &str) -> Result<usize, String> {
-    o.get(k)
-        .and_then(J::as_u64)
-        .map(|x| x as usize)
-        .ok_or_else(|| format!("`{k}` must be a count"))
-}
-
-fn arr_of<'a>(o: &'a Map<String, J>, k: &str) -> Result<&'a Vec<J>, String> {
-    o.get(k)
-        .and_then(J::as_array)
-        .ok_or_else(|| format!("`{k}` must be an array"))
-}
-
-fn value_of(j: &J) -> Result<StateValue, String> {
-    let o = j.as_object().ok_or("value")?;
-    if let Some(s) = o.get("sym").and_then(J::as_str) {
-        return Ok(StateValue::Sym(s.to_owned()));
+impl Form for StateFact {
+    type Logged = LogFact;
+    fn logged(&self) -> LogFact {
+        LogFact {
+            subject: self.subject.clone(),
+            attribute: self.attribute.clone(),
+            value: self.value.logged(),
+        }
     }
-    if let Some(i) = o.get("int").and_then(J::as_i64) {
-        return Ok(StateValue::Int(i));
-    }
-    if let Some(f) = o.get("float").and_then(J::as_f64) {
-        return Ok(StateValue::Float(f));
-    }
-    let p = o.get("pos").and_then(J::as_object).ok_or("value kind")?;
-    Ok(StateValue::Pos {
-        kind: str_of(p, "kind")?,
-        object: str_of(p, "object")?,
-        offset_m: offset_of(p)?,
-    })
-}
-
-fn offset_of(p: &Map<String, J>) -> Result<[f64; 3], String> {
-    let a = arr_of(p, "offset_m")?;
-    let x = |i: usize| a.get(i).and_then(J::as_f64).ok_or("offset_m");
-    Ok([x(0)?, x(1)?, x(2)?])
-}
-
-fn involved_of(p: &Map<String, J>) -> Result<Involved, String> {
-    match str_of(p, "of")?.as_str() {
-        "gripped" => Ok(Involved::Gripped),
-        "target" => Ok(Involved::Target),
-        other => Err(format!("`of` must be gripped or target, found `{other}`")),
-    }
-}
-
-fn param_of(j: &J) -> Result<ParamValue, String> {
-    let o = j.as_object().ok_or("param value")?;
-    if let Some(p) = o.get("position").and_then(J::as_object) {
-        return Ok(ParamValue::Position {
-            kind: str_of(p, "kind")?,
-            of: involved_of(p)?,
-            offset_m: offset_of(p)?,
-        });
-    }
-    if let Some(x) = o.get("number").and_then(J::as_f64) {
-        return Ok(ParamValue::Number(x));
-    }
-    let p = o
-        .get("attribute")
-        .and_then(J::as_object)
-        .ok_or("param kind")?;
-    Ok(ParamValue::Attribute {
-        of: involved_of(p)?,
-        attribute: str_of(p, "attribute")?,
-        factor: p.get("factor").and_then(J::as_f64).ok_or("factor")?,
-    })
-}
-
-fn facts_of(o: &Map<String, J>, k: &str) -> Result<Vec<StateFact>, String> {
-    arr_of(o, k)?
-        .iter()
-        .map(|f| {
-            let f = f.as_object().ok_or("fact")?;
-            Ok(StateFact {
-                subject: str_of(f, "subject")?,
-                attribute: str_of(f, "attribute")?,
-                value: value_of(f.get("value").ok_or("value")?)?,
-            })
+    fn from_logged(f: LogFact) -> Result<Self, String> {
+        Ok(StateFact {
+            subject: f.subject,
+            attribute: f.attribute,
+            value: StateValue::from_logged(f.value)?,
         })
-        .collect()
+    }
 }
 
-fn named_values_of(o: &Map<String, J>, k: &str) -> Result<Vec<(String, StateValue)>, String> {
-    arr_of(o, k)?
-        .iter()
-        .map(|x| {
-            let a = x.as_array().filter(|a| a.len() == 2).ok_or("named value")?;
-            Ok((a[0].as_str().ok_or("name")?.to_owned(), value_of(&a[1])?))
+/// One of the two objects of an operation: `gripped` or `target`.
+#[derive(Clone, Copy, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum LogInvolved {
+    /// The gripped object.
+    Gripped,
+    /// The target object.
+    Target,
+}
+
+impl From<Involved> for LogInvolved {
+    fn from(i: Involved) -> LogInvolved {
+        match i {
+            Involved::Gripped => LogInvolved::Gripped,
+            Involved::Target => LogInvolved::Target,
+        }
+    }
+}
+
+impl From<LogInvolved> for Involved {
+    fn from(i: LogInvolved) -> Involved {
+        match i {
+            LogInvolved::Gripped => Involved::Gripped,
+            LogInvolved::Target => Involved::Target,
+        }
+    }
+}
+
+/// A taught parameter in the log: `{"position": {"kind", "of", "offset_m"}}`,
+/// `{"number": …}` or `{"attribute": {"of", "attribute", "factor"}}`.
+#[derive(Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(rename_all = "lowercase")]
+enum LogParam {
+    /// A typed position of an object, offset in its frame.
+    Position {
+        /// Position name.
+        kind: String,
+        /// Whose: `gripped` or `target`.
+        #[cfg_attr(feature = "schema", schema(value_type = String))]
+        of: LogInvolved,
+        /// Offset in the object's frame, metres.
+        offset_m: [f64; 3],
+    },
+    /// A number taught as such.
+    Number(f64),
+    /// A static attribute of an object times a factor.
+    Attribute {
+        /// Whose: `gripped` or `target`.
+        #[cfg_attr(feature = "schema", schema(value_type = String))]
+        of: LogInvolved,
+        /// The attribute.
+        attribute: String,
+        /// The factor.
+        factor: f64,
+    },
+}
+
+impl Form for ParamValue {
+    type Logged = LogParam;
+    fn logged(&self) -> LogParam {
+        match self {
+            ParamValue::Position { kind, of, offset_m } => LogParam::Position {
+                kind: kind.clone(),
+                of: (*of).into(),
+                offset_m: *offset_m,
+            },
+            ParamValue::Number(x) => LogParam::Number(*x),
+            ParamValue::Attribute {
+                of,
+                attribute,
+                factor,
+            } => LogParam::Attribute {
+                of: (*of).into(),
+                attribute: attribute.clone(),
+                factor: *factor,
+            },
+        }
+    }
+    fn from_logged(logged: LogParam) -> Result<Self, String> {
+        Ok(match logged {
+            LogParam::Position { kind, of, offset_m } => ParamValue::Position {
+                kind,
+                of: of.into(),
+                offset_m,
+            },
+            LogParam::Number(x) => ParamValue::Number(x),
+            LogParam::Attribute {
+                of,
+                attribute,
+                factor,
+            } => ParamValue::Attribute {
+                of: of.into(),
+                attribute,
+                factor,
+            },
         })
-        .collect()
+    }
+}
+
+/// Why an action failed, in the log.
+#[derive(Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+struct LogFailure {
+    /// The cause's name (`collision`, `no_path`, …).
+    cause: String,
+    /// The controller's words.
+    reason: String,
+}
+
+impl Form for Failure {
+    type Logged = LogFailure;
+    fn logged(&self) -> LogFailure {
+        LogFailure {
+            cause: self.cause.name().to_owned(),
+            reason: self.reason.clone(),
+        }
+    }
+    fn from_logged(f: LogFailure) -> Result<Self, String> {
+        Ok(Failure {
+            cause: FailureCause::from_name(&f.cause)
+                .ok_or_else(|| format!("unknown failure cause `{}`", f.cause))?,
+            reason: f.reason,
+        })
+    }
+}
+
+/// A fault armed in the cell, in the log: the object, the kind (`missing`, `slip`,
+/// `displaced`, `obstacle`) and the kind's vectors.
+#[derive(Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+struct LogFault {
+    /// The object it concerns (for an obstacle, the box's name).
+    object: String,
+    /// `missing`, `slip`, `displaced` or `obstacle`.
+    kind: String,
+    /// A displacement, world frame, metres (`displaced`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    offset_m: Option<[f64; 3]>,
+    /// An obstacle's centre, world frame, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    position_m: Option<[f64; 3]>,
+    /// An obstacle's edge lengths, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    size_m: Option<[f64; 3]>,
+}
+
+impl Form for ArmedFault {
+    type Logged = LogFault;
+    fn logged(&self) -> LogFault {
+        let v = |x: &Vec3| Some([x.x, x.y, x.z]);
+        let mut f = LogFault {
+            object: self.object.clone(),
+            kind: self.kind.name().to_owned(),
+            offset_m: None,
+            position_m: None,
+            size_m: None,
+        };
+        match &self.kind {
+            FaultKind::Missing | FaultKind::Slip => {}
+            FaultKind::Displaced { offset_m } => f.offset_m = v(offset_m),
+            FaultKind::Obstacle { centre_m, size_m } => {
+                f.position_m = v(&centre_m.coords);
+                f.size_m = v(size_m);
+            }
+        }
+        f
+    }
+    fn from_logged(f: LogFault) -> Result<Self, String> {
+        let need = |x: Option<[f64; 3]>, k: &str| {
+            x.map(|[a, b, c]| Vec3::new(a, b, c))
+                .ok_or_else(|| format!("a `{}` fault needs `{k}`", f.kind))
+        };
+        let kind = match f.kind.as_str() {
+            "missing" => FaultKind::Missing,
+            "slip" => FaultKind::Slip,
+            "displaced" => FaultKind::Displaced {
+                offset_m: need(f.offset_m, "offset_m")?,
+            },
+            "obstacle" => FaultKind::Obstacle {
+                centre_m: Point3::from(need(f.position_m, "position_m")?),
+                size_m: need(f.size_m, "size_m")?,
+            },
+            other => return Err(format!("unknown fault kind `{other}`")),
+        };
+        Ok(ArmedFault {
+            object: f.object,
+            kind,
+        })
+    }
+}
+
+/// A record's JSON as the log holds it (sorted keys): what [`encode_record`] checksums, and
+/// what the server's session document lists.
+pub fn record_json(record: &Record) -> String {
+    // Through a `Value`, whose maps are sorted: the log's key order whatever the fields' order.
+    match serde_json::to_value(record) {
+        Ok(v) => v.to_string(),
+        // A record holds strings, numbers and lists only: it always has a JSON form.
+        Err(e) => unreachable!("a record without JSON form: {e}"),
+    }
 }
 
 const PREFIX: &str = "{\"crc\":\"";
@@ -544,7 +566,7 @@ const MIDDLE: &str = "\",\"rec\":";
 
 /// One log line for a record, with its checksum and the final newline.
 pub fn encode_record(record: &Record) -> String {
-    let rec = record.to_json().to_string();
+    let rec = record_json(record);
     let crc = crc32fast::hash(rec.as_bytes());
     format!("{PREFIX}{crc:08x}{MIDDLE}{rec}}}\n")
 }
@@ -563,8 +585,7 @@ fn decode_line(line: &str) -> Result<Record, String> {
     if crc32fast::hash(rec.as_bytes()) != want {
         return Err("checksum mismatch".into());
     }
-    let j: J = serde_json::from_str(rec).map_err(|e| e.to_string())?;
-    Record::from_json(&j)
+    serde_json::from_str(rec).map_err(|e| e.to_string())
 }
 
 /// What the reader found at the end of the log.
@@ -631,4 +652,96 @@ pub fn decode_log(bytes: &[u8]) -> Result<(Vec<Record>, LogTail), LogDecodeError
             torn_bytes: bytes.len() - valid_len,
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
+
+    use super::*;
+
+    /// A log line as the log holds it, for a record's JSON text.
+    fn line(rec: &str) -> String {
+        format!(
+            "{PREFIX}{:08x}{MIDDLE}{rec}}}\n",
+            crc32fast::hash(rec.as_bytes())
+        )
+    }
+
+    #[test]
+    fn an_old_log_decodes_and_encodes_again_byte_for_byte() {
+        // Written by the hand-made encoder this codec replaced.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/logs/session-20261224-000000-teach-1.log"
+        );
+        let old = std::fs::read_to_string(path).unwrap();
+        let (records, tail) = decode_log(old.as_bytes()).unwrap();
+        assert_eq!(tail.torn_bytes, 0);
+        assert_eq!(records.len(), old.lines().count());
+        let again: String = records.iter().map(encode_record).collect();
+        assert_eq!(again, old);
+    }
+
+    #[test]
+    fn records_the_old_log_lacks_read_and_write_as_they_did() {
+        // The hand-made encoder's text (sorted keys) of the variants and fields the fixture
+        // has not: each reads, and is written back byte for byte.
+        for rec in [
+            r#"{"action":"grip","changes":[],"failure":{"cause":"contact","reason":"no probe"},"operation":2,"outcome":"failed","params":[["force_n",{"float":20.0}]],"rule":"grasp_probe_03","type":"auto"}"#,
+            r#"{"at_action":3,"fault":{"kind":"displaced","object":"probe_2","offset_m":[0.01,0.0,-0.02]},"type":"fault_armed"}"#,
+            r#"{"at_action":0,"fault":{"kind":"obstacle","object":"box_1","position_m":[0.5,0.1,1.0],"size_m":[0.1,0.2,0.3]},"type":"fault_armed"}"#,
+            r#"{"at_action":1,"fault":{"kind":"missing","object":"probe_1"},"type":"fault_armed"}"#,
+            r#"{"operation":1,"operator":"ada","rule":"put_probe_freezer_unit_05","substrategy":"put_probe_freezer_unit","type":"followed"}"#,
+            r#"{"status":"completed","type":"finished"}"#,
+            r#"{"operation":0,"operator":"ada","type":"rejected"}"#,
+            r#"{"action":"fine_motion","corrections":[{"attribute":"at","subject":"robot","value":{"pos":{"kind":"pre","object":"probe_1","offset_m":[0.0,0.0,0.0]}}}],"operation":0,"operator":"ada","outcome":"completed","params":[["target",{"position":{"kind":"pre","of":"target","offset_m":[0.0,0.0,0.0]}}],["force_n",{"attribute":{"attribute":"grip_force_n","factor":2.0,"of":"gripped"}}],["turns",{"number":3.0}]],"proposed":[],"sensor":[],"state_after":[{"attribute":"contents","subject":"freezer","value":{"int":-1}}],"type":"taught"}"#,
+        ] {
+            let text = line(rec);
+            let (records, tail) = decode_log(text.as_bytes()).unwrap();
+            assert_eq!((records.len(), tail.torn_bytes), (1, 0), "{rec}");
+            assert_eq!(encode_record(&records[0]), text);
+        }
+    }
+
+    #[test]
+    fn old_spellings_still_read() {
+        // A failure written as null, and an auto record without one, read as no failure.
+        for rec in [
+            r#"{"action":"grip","changes":[],"failure":null,"operation":0,"outcome":"completed","params":[],"rule":"r","type":"auto"}"#,
+            r#"{"action":"grip","changes":[],"operation":0,"outcome":"completed","params":[],"rule":"r","type":"auto"}"#,
+        ] {
+            let (records, _) = decode_log(line(rec).as_bytes()).unwrap();
+            assert!(
+                matches!(&records[..], [Record::Auto { failure: None, .. }]),
+                "{records:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn bad_records_are_refused_with_a_reason() {
+        for (rec, needle) in [
+            (r#"{"type":"launched"}"#, "launched"),
+            (r#"{"type":"finished"}"#, "status"),
+            (
+                r#"{"at_action":1,"fault":{"kind":"sideways","object":"p"},"type":"fault_armed"}"#,
+                "sideways",
+            ),
+            (
+                r#"{"at_action":1,"fault":{"kind":"displaced","object":"p"},"type":"fault_armed"}"#,
+                "offset_m",
+            ),
+            (
+                r#"{"action":"grip","changes":[],"failure":{"cause":"gremlins","reason":""},"operation":0,"outcome":"failed","params":[],"rule":"r","type":"auto"}"#,
+                "gremlins",
+            ),
+        ] {
+            // A bad record followed by a good one is an error naming the reason.
+            let text = line(rec) + &line(r#"{"status":"completed","type":"finished"}"#);
+            let e = decode_log(text.as_bytes()).unwrap_err();
+            assert_eq!(e.line, 1);
+            assert!(e.reason.contains(needle), "{rec}: {}", e.reason);
+        }
+    }
 }

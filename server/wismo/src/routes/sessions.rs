@@ -864,7 +864,7 @@ async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>, authorized: bo
     let (mut rx, past, snapshot) = h.subscribe();
     let mut next_seq = past.len();
     for e in &past {
-        if !send(&mut socket, e).await {
+        if !send(&mut socket, e.get()).await {
             return;
         }
     }
@@ -890,7 +890,7 @@ async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>, authorized: bo
                     continue;
                 }
                 next_seq = seq + 1;
-                if !send(&mut socket, &text).await {
+                if !send(&mut socket, text.get()).await {
                     return;
                 }
             }
@@ -904,11 +904,11 @@ async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>, authorized: bo
                 // the newest is all a lagging client needs.
                 for e in h.events().iter().skip(next_seq) {
                     next_seq += 1;
-                    if !send(&mut socket, e).await {
+                    if !send(&mut socket, e.get()).await {
                         return;
                     }
                 }
-                let now = serde_json::to_string(&*h.snapshot()).unwrap_or_default();
+                let now = h.snapshot_text();
                 if !send(&mut socket, &now).await {
                     return;
                 }

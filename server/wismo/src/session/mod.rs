@@ -30,6 +30,7 @@ use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
 pub use live::SessionCell;
 pub use progress::{ProgressSink, ProgressTap};
+use serde_json::value::RawValue;
 use tokio::sync::{broadcast, oneshot};
 pub use viz::RecordedCell;
 use wismo_cell::{CellConfig, CellScenes, SharedTable, SimulatedCell};
@@ -257,7 +258,7 @@ pub enum StreamItem {
         /// Its number.
         seq: usize,
         /// The JSON.
-        text: Arc<str>,
+        text: Arc<RawValue>,
     },
     /// A snapshot of the session document (JSON text).
     Snapshot(Arc<str>),
@@ -267,9 +268,9 @@ pub enum StreamItem {
 struct Shared {
     snapshot: Mutex<Arc<SessionDto>>,
     /// Every event so far, as JSON text (the stream's past).
-    events: Mutex<Vec<Arc<str>>>,
+    events: Mutex<Vec<Arc<RawValue>>>,
     /// The instruction log's records so far, as JSON (what was acknowledged).
-    records: Mutex<Vec<serde_json::Value>>,
+    records: Mutex<Vec<Arc<RawValue>>>,
     stream: broadcast::Sender<StreamItem>,
     stats: Mutex<BTreeMap<String, RuleStats>>,
     /// Whether a command sent now starts now.
@@ -283,9 +284,7 @@ impl Shared {
     fn emit(&self, body: EventBody) {
         let mut events = self.events.lock().unwrap_or_else(PoisonError::into_inner);
         let seq = events.len();
-        let text: Arc<str> = serde_json::to_string(&EventDto { seq, body })
-            .unwrap_or_else(|e| format!("{{\"seq\":{seq},\"error\":\"{e}\"}}"))
-            .into();
+        let text = crate::wire::raw_json(&EventDto { seq, body });
         events.push(text.clone());
         // No receiver is fine: the events list keeps everything.
         let _ = self.stream.send(StreamItem::Event { seq, text });
@@ -319,7 +318,7 @@ impl Handle {
     }
 
     /// Every event so far, as JSON text.
-    pub fn events(&self) -> Vec<Arc<str>> {
+    pub fn events(&self) -> Vec<Arc<RawValue>> {
         self.shared
             .events
             .lock()
@@ -328,7 +327,7 @@ impl Handle {
     }
 
     /// The instruction log's records so far, as JSON.
-    pub fn records(&self) -> Vec<serde_json::Value> {
+    pub fn records(&self) -> Vec<Arc<RawValue>> {
         self.shared
             .records
             .lock()
@@ -337,47 +336,48 @@ impl Handle {
     }
 
     /// The whole document as JSON text: the snapshot with every event and every record of the
-    /// log so far (`GET /api/sessions/{id}` and command replies). Built from the stored texts
-    /// without parsing them again: a long session's document costs its length, not more.
+    /// log so far (`GET /api/sessions/{id}` and command replies). The events and records are
+    /// kept as JSON text and written as they are: a long session's document costs its length,
+    /// not more.
     pub fn full_document(&self) -> String {
-        let mut doc = self.snapshot_text();
-        // The snapshot is an object: its closing brace makes room for the two arrays.
-        doc.pop();
-        doc.push_str(if doc.ends_with('{') {
-            "\"events\":["
-        } else {
-            ",\"events\":["
-        });
-        let events = self.events();
-        for (i, e) in events.iter().enumerate() {
-            if i > 0 {
-                doc.push(',');
-            }
-            doc.push_str(e);
-        }
-        doc.push_str("],\"records\":");
-        doc.push_str(&serde_json::to_string(&self.records()).unwrap_or_else(|_| "[]".to_owned()));
-        doc.push('}');
-        doc
+        self.document(true)
     }
 
-    /// The snapshot as JSON text, with the progress of the action under way if one is (the
-    /// worker's snapshots are made between actions).
-    fn snapshot_text(&self) -> String {
+    /// The snapshot as JSON text (the event stream's first and catching-up snapshots).
+    pub fn snapshot_text(&self) -> String {
+        self.document(false)
+    }
+
+    /// The document, with the progress of the action under way if one is (the worker's
+    /// snapshots are made between actions), and with the events and records if `with_log`.
+    fn document(&self, with_log: bool) -> String {
         let snapshot = self.snapshot();
-        let text = match self.progress.latest() {
-            Some(progress) => serde_json::to_string(&SessionDto {
-                progress: Some(progress),
-                ..(*snapshot).clone()
-            }),
-            None => serde_json::to_string(&*snapshot),
+        let progress = self.progress.latest();
+        if progress.is_none() && !with_log {
+            return crate::wire::document_text(&snapshot);
+        }
+        let (events, records) = if with_log {
+            (Some(self.events()), Some(self.records()))
+        } else {
+            (None, None)
         };
-        text.unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+        crate::wire::document_text(&SessionDto {
+            progress,
+            events,
+            records,
+            ..(*snapshot).clone()
+        })
     }
 
     /// Subscribes to the stream, and the events before the subscription (nothing is lost or
     /// sent twice: events in both carry the same `seq`, and the caller skips those it sent).
-    pub fn subscribe(&self) -> (broadcast::Receiver<StreamItem>, Vec<Arc<str>>, Arc<str>) {
+    pub fn subscribe(
+        &self,
+    ) -> (
+        broadcast::Receiver<StreamItem>,
+        Vec<Arc<RawValue>>,
+        Arc<str>,
+    ) {
         let rx = self.shared.stream.subscribe();
         let past = self.events();
         let snapshot = self.snapshot_text().into();
@@ -1104,7 +1104,13 @@ impl Sessions {
                 session.session().world().name(),
             ))),
             events: Mutex::new(Vec::new()),
-            records: Mutex::new(session.records().iter().map(Record::to_json).collect()),
+            records: Mutex::new(
+                session
+                    .records()
+                    .iter()
+                    .map(crate::wire::record_json)
+                    .collect(),
+            ),
             stream,
             stats: Mutex::new(BTreeMap::new()),
             gate: Mutex::new(gate::Gate::default()),

@@ -114,6 +114,7 @@ pub(super) fn placeholder(id: u64, name: &str, world: &str) -> SessionDto {
         report: Vec::new(),
         library: String::new(),
         events: None,
+        records: None,
         progress: None,
         breakpoints: Vec::new(),
         breakpoint: None,
@@ -602,7 +603,7 @@ impl Worker {
             .records
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
-            .extend(records.iter().map(wismo_planning::Record::to_json));
+            .extend(records.iter().map(crate::wire::record_json));
         Ok(())
     }
 
@@ -687,9 +688,8 @@ impl Worker {
             .collect();
         self.store.session_state(&self.name, &plan_lines, doc.state);
         crate::session::checkpoint(self.session.session().cell(), doc.state);
-        let text: Arc<str> = serde_json::to_string(&doc)
-            .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
-            .into();
+        // Made between actions: no action is under way, so the document has no `progress`.
+        let text: Arc<str> = crate::wire::document_text(&doc).into();
         *self
             .shared
             .snapshot
@@ -818,6 +818,7 @@ impl Worker {
                 .collect(),
             library: s.library().to_text(),
             events: None,
+            records: None,
             progress: None,
             breakpoints: s
                 .session()

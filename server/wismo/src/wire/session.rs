@@ -4,8 +4,10 @@
 //! command replies and the replay of an instruction log.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
 use wismo_cell::{ArmedFault, FaultKind, FaultRecord, FaultState};
 use wismo_planning::{Answers, ChosenBy, ReportEntry, StateFact};
 use wismo_robot::Operation;
@@ -286,9 +288,15 @@ pub struct SessionDto {
     pub report: Vec<ReportedActionDto>,
     /// The learned rules this session knows (as rule text).
     pub library: String,
-    /// Every event so far (only in `GET /api/sessions/{id}`).
+    /// Every event so far (in `GET /api/sessions/{id}` and command replies), as the event
+    /// stream sent it: kept as JSON text, so that a long session's document costs its length.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub events: Option<Vec<EventDto>>,
+    #[schema(value_type = Option<Vec<EventDto>>)]
+    pub events: Option<Vec<Arc<RawValue>>>,
+    /// The instruction log's records so far, as the log holds them (with `events`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<wismo_planning::Record>>)]
+    pub records: Option<Vec<Arc<RawValue>>>,
     /// The action under way, while one executes (in `GET /api/sessions/{id}` and the first
     /// snapshot of the event stream; the stream's own snapshots come between actions).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -359,4 +367,27 @@ pub struct SessionListDto {
     pub sessions: Vec<SessionSummaryDto>,
     /// Interrupted sessions of the recordings folder.
     pub interrupted: Vec<InterruptedDto>,
+}
+
+/// The session document as JSON text: the one serialiser of [`SessionDto`], for the document
+/// route, the command replies and the event stream's snapshots alike.
+pub fn document_text(doc: &SessionDto) -> String {
+    serde_json::to_string(doc).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+}
+
+/// A value's JSON text, to be written as it is inside documents (an event in the session
+/// document): serialised once, never parsed again.
+pub fn raw_json<T: Serialize + ?Sized>(value: &T) -> Arc<RawValue> {
+    serde_json::value::to_raw_value(value)
+        .or_else(|e| {
+            serde_json::value::to_raw_value(&serde_json::json!({ "error": e.to_string() }))
+        })
+        .map_or_else(|_| RawValue::NULL.to_owned().into(), Arc::from)
+}
+
+/// A record of the instruction log as the log holds it (sorted keys), for the session
+/// document.
+pub fn record_json(record: &wismo_planning::Record) -> Arc<RawValue> {
+    RawValue::from_string(wismo_planning::record_json(record))
+        .map_or_else(|_| RawValue::NULL.to_owned().into(), Arc::from)
 }
