@@ -243,7 +243,10 @@ fn read_log(path: &Path) -> (Vec<Value>, usize) {
     let (records, tail) = decode_log(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert_eq!(tail.valid_len + tail.torn_bytes, bytes.len());
     (
-        records.iter().map(Record::to_json).collect(),
+        records
+            .iter()
+            .map(|r| serde_json::to_value(r).unwrap())
+            .collect(),
         tail.torn_bytes,
     )
 }

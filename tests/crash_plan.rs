@@ -50,7 +50,7 @@ fn log_records(path: &Path) -> Vec<Value> {
     let (records, _) = wismo_planning::decode_log(&bytes).unwrap();
     records
         .iter()
-        .map(wismo_planning::Record::to_json)
+        .map(|r| serde_json::to_value(r).unwrap())
         .collect()
 }
 
