@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 use teach_support::{choice_json, oracle, question};
-use wismo_planning::{Library, Record, RuleOracle, decode_log};
+use wismo_planning::{Library, RuleOracle, decode_log};
 use wismo_robot::World;
 use wismo_tests::{Server, repo_root};
 
