@@ -19,6 +19,11 @@ export async function launch(viewport) {
       '--disable-component-update', '--disable-sync', '--no-first-run',
     ],
   });
+  // Pages wait for the server's work (plans, replays) and the viewer draws in software: on a
+  // loaded two-core machine a page can be busy well past Playwright's 30 s default, so every
+  // wait of every page of this context may take 90 s unless it says otherwise. (A timeout
+  // here is never what a test asserts.)
+  context.setDefaultTimeout(90_000);
   const page = context.pages()[0] ?? (await context.newPage());
   return {
     context,
