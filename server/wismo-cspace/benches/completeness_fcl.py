@@ -26,20 +26,7 @@ import sys
 
 import fcl
 import numpy as np
-
-
-def geometry(s):
-    k = s["kind"]
-    if k == "capsule":
-        return fcl.Capsule(s["radius_m"], 2.0 * s["half_length_m"])
-    if k == "cylinder":
-        return fcl.Cylinder(s["radius_m"], 2.0 * s["half_length_m"])
-    if k == "box":
-        h = s["half_extents_m"]
-        return fcl.Box(2.0 * h[0], 2.0 * h[1], 2.0 * h[2])
-    if k == "sphere":
-        return fcl.Sphere(s["radius_m"])
-    raise ValueError(f"unknown shape kind {k!r}")
+from fcl_shapes import geometry, transform
 
 
 def bounding_radius(s):
@@ -52,11 +39,6 @@ def bounding_radius(s):
     if k == "box":
         return float(np.linalg.norm(s["half_extents_m"]))
     return s["radius_m"]
-
-
-def transform(pose):
-    x, y, z, qx, qy, qz, qw = pose
-    return fcl.Transform(np.array([qw, qx, qy, qz]), np.array([x, y, z]))
 
 
 def main():

@@ -8,31 +8,17 @@
 
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
+
+#[path = "../tests/common/peers.rs"]
+mod peers;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use peers::{median, time_n};
 use wismo_cspace::*;
 use wismo_robot::{Iso3, Point3, World};
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-fn time_n(n: usize, mut f: impl FnMut()) -> f64 {
-    median(
-        (0..n)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64()
-            })
-            .collect(),
-    )
-}
 
 struct Query {
     world: String,
@@ -329,7 +315,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // OMPL on the space-lab grid and queries.
     let ompl = match export {
-        Some(p) => run_ompl(&p),
+        Some(p) => peers::run_script("ompl_compare.py", &p, "OMPL"),
         None => Err("no export".into()),
     };
 
@@ -499,32 +485,6 @@ fn export_grid(scene: &Scene, queries: &[Query]) -> PathBuf {
         eprintln!("cannot write {}: {e}", path.display());
     }
     path
-}
-
-fn run_ompl(grid: &Path) -> Result<serde_json::Value, String> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/ompl_compare.py");
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg(grid)
-        .output()
-        .map_err(|e| format!("python3: {e}"))?;
-    if !out.status.success() {
-        return Err(format!(
-            "{} failed: {}",
-            script.display(),
-            String::from_utf8_lossy(&out.stderr)
-                .lines()
-                .last()
-                .unwrap_or("")
-        ));
-    }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .rev()
-        .find(|l| l.starts_with('{'))
-        .ok_or("no JSON from the OMPL script")?;
-    serde_json::from_str(line).map_err(|e| e.to_string())
 }
 
 #[allow(dead_code)]

@@ -6,106 +6,20 @@
 //! `$TMPDIR/wismo_exact_motions.json` and runs `benches/fcl_compare.py` on it.
 
 use std::path::Path;
-use std::process::Command;
-use std::time::Instant;
 
-use parry3d_f64::shape::SharedShape;
+#[path = "../tests/common/peers.rs"]
+mod peers;
+
+use peers::time_n;
 use serde_json::{Value, json};
 use wismo_cspace::*;
-use wismo_robot::{Iso3, Joints, Robot, Shape, World};
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-fn time_n(n: usize, mut f: impl FnMut()) -> f64 {
-    median(
-        (0..n)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64()
-            })
-            .collect(),
-    )
-}
-
-fn pose(p: &Iso3) -> Value {
-    let t = p.translation.vector;
-    let q = p.rotation.coords; // x, y, z, w
-    json!([t.x, t.y, t.z, q[0], q[1], q[2], q[3]])
-}
-
-fn shape_json(s: &Shape) -> Value {
-    match *s {
-        Shape::Capsule {
-            radius_m,
-            half_length_m,
-        } => json!({"kind": "capsule", "radius_m": radius_m, "half_length_m": half_length_m}),
-        Shape::Cylinder {
-            radius_m,
-            half_length_m,
-        } => json!({"kind": "cylinder", "radius_m": radius_m, "half_length_m": half_length_m}),
-        Shape::Box { half_extents_m: h } => {
-            json!({"kind": "box", "half_extents_m": [h.x, h.y, h.z]})
-        }
-        Shape::Sphere { radius_m } => json!({"kind": "sphere", "radius_m": radius_m}),
-    }
-}
-
-/// An obstacle in FCL's conventions (cylinders along z; parry's are along y).
-fn obstacle_json(o: &ExactObstacle) -> Result<Value, String> {
-    let s: &SharedShape = &o.shape;
-    if let Some(c) = s.as_cuboid() {
-        let h = c.half_extents;
-        let mut v = json!({"kind": "box", "half_extents_m": [h.x, h.y, h.z]});
-        v["pose"] = pose(&o.world_from_shape);
-        Ok(v)
-    } else if let Some(c) = s.as_cylinder() {
-        let z_to_y = Iso3::rotation(nalgebra::Vector3::x() * -std::f64::consts::FRAC_PI_2);
-        let mut v =
-            json!({"kind": "cylinder", "radius_m": c.radius, "half_length_m": c.half_height});
-        v["pose"] = pose(&(o.world_from_shape * z_to_y));
-        Ok(v)
-    } else if let Some(b) = s.as_ball() {
-        let mut v = json!({"kind": "sphere", "radius_m": b.radius});
-        v["pose"] = pose(&o.world_from_shape);
-        Ok(v)
-    } else {
-        Err(format!("{}: no FCL counterpart for this shape", o.name))
-    }
-}
-
-/// Indices (into `placed_shapes`) of the primitives some arm axis moves, as the check uses them.
-fn moving_shapes(robot: &Robot) -> Vec<usize> {
-    let q0: Joints = [0.0; 6];
-    let p0 = robot.placed_shapes(&q0, 0.0);
-    let mut moving = vec![false; p0.len()];
-    for j in 0..6 {
-        let mut q = q0;
-        q[j] = 0.3;
-        for (k, (a, b)) in p0.iter().zip(robot.placed_shapes(&q, 0.0)).enumerate() {
-            if (a.world_from_shape.translation.vector - b.world_from_shape.translation.vector)
-                .norm()
-                > 1e-9
-                || a.world_from_shape
-                    .rotation
-                    .angle_to(&b.world_from_shape.rotation)
-                    > 1e-9
-            {
-                moving[k] = true;
-            }
-        }
-    }
-    (0..p0.len()).filter(|&k| moving[k]).collect()
-}
+use wismo_robot::{Iso3, World};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
     let world = World::load(&World::locate("space-lab", &root)?)?;
     let (mut scene, _) = Scene::from_world(&world, &CSpaceConfig::default(), false)?;
-    let moving = moving_shapes(scene.robot());
+    let moving = peers::moving_shapes(scene.robot(), 0.0);
     let pairs = [
         ("probe_1.pre", "freezer.pre"),
         ("probe_2.pre", "satellite.pre"),
@@ -170,7 +84,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Value::Array(
                     moving
                         .iter()
-                        .map(|&k| pose(&placed[k].world_from_shape))
+                        .map(|&k| peers::pose_json(&placed[k].world_from_shape))
                         .collect(),
                 )
             })
@@ -179,7 +93,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let name = format!("{a} → {b}");
         motions.push(json!({
             "name": name,
-            "colliders": moving.iter().map(|&k| shape_json(&placed[k].shape)).collect::<Vec<_>>(),
+            "colliders": moving.iter().map(|&k| peers::shape_json(&placed[k].shape)).collect::<Vec<_>>(),
             "poses": poses,
         }));
         rows.push(Row {
@@ -195,14 +109,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let obstacles: Vec<Value> = scene
         .exact_obstacles()
         .iter()
-        .map(obstacle_json)
+        .map(peers::obstacle_json)
         .collect::<Result<_, _>>()?;
     let path = std::env::temp_dir().join("wismo_exact_motions.json");
     std::fs::write(
         &path,
         json!({"obstacles": obstacles, "motions": motions}).to_string(),
     )?;
-    let fcl = run_fcl(&path);
+    let fcl = peers::run_script("fcl_compare.py", &path, "FCL");
     if let Err(e) = &fcl {
         println!("FCL columns skipped: {e}");
     }
@@ -249,30 +163,4 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
-}
-
-fn run_fcl(input: &Path) -> Result<Value, String> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/fcl_compare.py");
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg(input)
-        .output()
-        .map_err(|e| format!("python3: {e}"))?;
-    if !out.status.success() {
-        return Err(format!(
-            "{} failed: {}",
-            script.display(),
-            String::from_utf8_lossy(&out.stderr)
-                .lines()
-                .last()
-                .unwrap_or("")
-        ));
-    }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .rev()
-        .find(|l| l.starts_with('{'))
-        .ok_or("no JSON from the FCL script")?;
-    serde_json::from_str(line).map_err(|e| e.to_string())
 }

@@ -18,7 +18,7 @@
 
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
@@ -34,6 +34,10 @@ use wismo_cspace::{
 };
 use wismo_robot::math::{hand_down, wrap_angle};
 use wismo_robot::{Geometry, Iso3, Joints, KinematicState, Point3, Robot, Shape, World};
+
+#[path = "peers.rs"]
+mod peers;
+use peers::{moved_by, moving_shapes, pose_json, shape_json};
 
 /// The worlds that set up each shipped arm (MANUTEC r3, KUKA KR 6 R900, PUMA 560).
 pub const WORLDS: [&str; 3] = ["space-lab", "space-lab-kr6", "space-lab-puma"];
@@ -536,25 +540,7 @@ impl<'a> Reference<'a> {
         let width_m = scene.gripper_width_m;
         let q0: Joints = [0.0; 6];
         let p0 = robot.placed_shapes(&q0, width_m);
-        // Which joints move each primitive, found by moving each joint alone.
-        let moved_by: Vec<[bool; 6]> = (0..p0.len())
-            .map(|k| {
-                std::array::from_fn(|j| {
-                    let mut q = q0;
-                    q[j] = 0.3;
-                    let b = &robot.placed_shapes(&q, width_m)[k];
-                    (p0[k].world_from_shape.translation.vector
-                        - b.world_from_shape.translation.vector)
-                        .norm()
-                        > 1e-9
-                        || p0[k]
-                            .world_from_shape
-                            .rotation
-                            .angle_to(&b.world_from_shape.rotation)
-                            > 1e-9
-                })
-            })
-            .collect();
+        let moved_by = moved_by(robot, width_m);
         let axes = robot.joint_axes(&q0);
         let mut lever_m = [0.0f64; 6];
         let mut colliders = Vec::new();
@@ -1213,71 +1199,6 @@ pub fn ask_workbench(scene: &Scene, planner: &mut Planner, q: &Query) -> (Answer
 // ---------------------------------------------------------------------------------------------
 // The FCL replay.
 
-fn pose_json(p: &Iso3) -> Value {
-    let t = p.translation.vector;
-    let q = p.rotation.coords; // x, y, z, w
-    json!([t.x, t.y, t.z, q[0], q[1], q[2], q[3]])
-}
-
-fn shape_json(s: &Shape) -> Value {
-    match *s {
-        Shape::Capsule {
-            radius_m,
-            half_length_m,
-        } => json!({"kind": "capsule", "radius_m": radius_m, "half_length_m": half_length_m}),
-        Shape::Cylinder {
-            radius_m,
-            half_length_m,
-        } => json!({"kind": "cylinder", "radius_m": radius_m, "half_length_m": half_length_m}),
-        Shape::Box { half_extents_m: h } => {
-            json!({"kind": "box", "half_extents_m": [h.x, h.y, h.z]})
-        }
-        Shape::Sphere { radius_m } => json!({"kind": "sphere", "radius_m": radius_m}),
-    }
-}
-
-/// An obstacle in FCL's conventions (cylinders along z; parry's are along y).
-fn obstacle_json(o: &ExactObstacle) -> Value {
-    let s: &SharedShape = &o.shape;
-    let mut v = if let Some(c) = s.as_cuboid() {
-        let h = c.half_extents;
-        json!({"kind": "box", "half_extents_m": [h.x, h.y, h.z], "pose": pose_json(&o.world_from_shape)})
-    } else if let Some(c) = s.as_cylinder() {
-        let z_to_y = Iso3::rotation(Vector3::x() * -std::f64::consts::FRAC_PI_2);
-        json!({"kind": "cylinder", "radius_m": c.radius, "half_length_m": c.half_height,
-               "pose": pose_json(&(o.world_from_shape * z_to_y))})
-    } else if let Some(b) = s.as_ball() {
-        json!({"kind": "sphere", "radius_m": b.radius, "pose": pose_json(&o.world_from_shape)})
-    } else {
-        panic!("{}: no FCL counterpart for this shape", o.name)
-    };
-    v["name"] = json!(o.name);
-    v
-}
-
-/// Indices (into `placed_shapes`) of the primitives some arm axis moves, as the check uses them.
-fn moving_shapes(robot: &Robot, width_m: f64) -> Vec<usize> {
-    let q0: Joints = [0.0; 6];
-    let p0 = robot.placed_shapes(&q0, width_m);
-    (0..p0.len())
-        .filter(|&k| {
-            (0..6).any(|j| {
-                let mut q = q0;
-                q[j] = 0.3;
-                let b = &robot.placed_shapes(&q, width_m)[k];
-                (p0[k].world_from_shape.translation.vector - b.world_from_shape.translation.vector)
-                    .norm()
-                    > 1e-9
-                    || p0[k]
-                        .world_from_shape
-                        .rotation
-                        .angle_to(&b.world_from_shape.rotation)
-                        > 1e-9
-            })
-        })
-        .collect()
-}
-
 /// What FCL found over one arm's replayed motions.
 #[derive(Clone, Debug, Default)]
 pub struct FclResult {
@@ -1310,7 +1231,7 @@ pub struct FclReplay {
 impl FclReplay {
     /// Starts the script for `robot`'s moving primitives. An error if python3 cannot start.
     pub fn start(robot: &Robot, width_m: f64) -> Result<Self, String> {
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/completeness_fcl.py");
+        let script = peers::script_path("completeness_fcl.py");
         let mut child = Command::new("python3")
             .arg(&script)
             .arg("-")
@@ -1360,7 +1281,10 @@ impl FclReplay {
 
     /// Sends a cell's obstacles (motions that follow are replayed against them).
     pub fn cell(&mut self, cell: &str, obstacles: &[ExactObstacle]) {
-        let obstacles: Vec<Value> = obstacles.iter().map(obstacle_json).collect();
+        let obstacles: Vec<Value> = obstacles
+            .iter()
+            .map(|o| peers::obstacle_json(o).unwrap_or_else(|e| panic!("{e}")))
+            .collect();
         self.line(&json!({"type": "cell", "cell": cell, "obstacles": obstacles}));
     }
 
@@ -1397,13 +1321,7 @@ impl FclReplay {
                 String::from_utf8_lossy(&out.stderr).trim()
             ));
         }
-        let text = String::from_utf8_lossy(&out.stdout);
-        let line = text
-            .lines()
-            .rev()
-            .find(|l| l.starts_with('{'))
-            .ok_or("no JSON from the FCL script")?;
-        let v: Value = serde_json::from_str(line).map_err(|e| e.to_string())?;
+        let v = peers::last_json_line(&out.stdout, "FCL")?;
         let n = |k: &str| v.get(k).and_then(Value::as_u64).unwrap_or(0) as usize;
         let s = |x: &Value| x.as_str().unwrap_or("").to_owned();
         Ok(FclResult {
