@@ -50,18 +50,19 @@ enum Outcome {
 const END_CANDIDATES: usize = 3;
 
 impl Scene {
-    /// Plans a wrist motion on branch `index` through the whole chain of this module.
-    #[allow(clippy::too_many_arguments)]
+    /// Plans a wrist motion on `opts.branch` through the whole chain of this module; without
+    /// `thorough`, on the branch's own grid only (no finer grid, straight end motions only).
+    /// An error if the scene does not serve the branch.
     pub(crate) fn plan_wrist_complete(
         &self,
         planner: &mut Planner,
-        index: usize,
         from: &Point3,
         to: &Point3,
         kind: PlannerKind,
         opts: &MotionOptions,
         thorough: bool,
     ) -> Result<MotionPlan, SceneError> {
+        let index = self.branch_index(opts.branch)?;
         let (_, map) = self.space_at(index);
         let kinds: &[PlannerKind] = if kind == PlannerKind::Optimal {
             &[PlannerKind::Optimal]

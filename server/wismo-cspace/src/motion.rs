@@ -261,8 +261,32 @@ impl Default for MotionOptions {
     }
 }
 
+/// A two-jaw gripper is symmetric under a half turn about its axis, so a position's yaw is taken
+/// modulo π: the offset from φ then stays within ±π/2 and J6 far from its limits.
+pub(crate) fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
+    let off = wismo_robot::math::wrap_angle(wismo_robot::math::hand_yaw(t) - w.y.atan2(w.x));
+    let half = std::f64::consts::FRAC_PI_2;
+    if off > half {
+        off - std::f64::consts::PI
+    } else if off <= -half {
+        off + std::f64::consts::PI
+    } else {
+        off
+    }
+}
+
+/// `fraction` of each joint's velocity and acceleration limit (rad/s, rad/s²); an acceleration
+/// the arm does not limit counts as 10⁶ rad/s².
+pub(crate) fn joint_limits(robot: &Robot, fraction: f64) -> ([f64; 6], [f64; 6]) {
+    let joints = robot.joints();
+    (
+        std::array::from_fn(|j| fraction * joints[j].max_velocity_rad_s),
+        std::array::from_fn(|j| fraction * joints[j].max_acceleration_rad_s2.min(1e6)),
+    )
+}
+
 /// Joint values for a wrist centre with the hand pointing down, yawed by `yaw_rad` in the world.
-fn ik_at(
+pub(crate) fn ik_at(
     robot: &Robot,
     wrist: &Point3,
     yaw_rad: f64,
@@ -293,9 +317,7 @@ pub fn trajectory(
     waypoints: &[Waypoint],
     opts: &MotionOptions,
 ) -> Result<JointTrajectory, MotionError> {
-    let vmax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_velocity_rad_s);
-    let amax: [f64; 6] =
-        std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let (vmax, amax) = joint_limits(robot, 1.0);
     let seg_len: Vec<f64> = waypoints
         .windows(2)
         .map(|w| cyl_segment_length(w[0].wrist, w[1].wrist))

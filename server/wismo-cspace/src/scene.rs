@@ -17,7 +17,7 @@ use crate::escape::{End, EndMotion};
 use crate::exact::{ExactReport, exact_check};
 use crate::grid::{CCell, GridSpec};
 use crate::map::CSpaceMap;
-use crate::motion::{JointTrajectory, MotionError, MotionOptions, Waypoint};
+use crate::motion::{JointTrajectory, MotionError, MotionOptions, Waypoint, yaw_offset};
 use crate::obstacle::BoxObstacle;
 use crate::obstacle::ExactObstacle;
 use crate::plan::{CellPath, Forbidden, PlanError, Planner, PlannerKind};

@@ -25,12 +25,13 @@
 //! it is then marked for an exact check by the caller. [`SpliceOptions::retime_for_control`]
 //! gives planned rest-to-rest motions the same control-step timing.
 
-use wismo_robot::math::{hand_down, wrap_angle};
+use wismo_robot::math::wrap_angle;
 use wismo_robot::{Iso3, Joints, KinematicState, Point3, Robot};
 
 use crate::grid::CCell;
 use crate::motion::{
-    JointTrajectory, MotionError, Waypoint, continue_from, segment_free, smooth_path,
+    JointTrajectory, MotionError, Waypoint, continue_from, ik_at, joint_limits, segment_free,
+    smooth_path, yaw_offset,
 };
 use crate::plan::{CellPath, GridView, PlanError, Planner, PlannerKind};
 use wismo_robot::Cyl;
@@ -87,6 +88,18 @@ pub struct SpliceGoal {
     pub wrist: Point3,
     /// Hand yaw relative to φ at the goal.
     pub yaw_offset_rad: f64,
+}
+
+impl SpliceGoal {
+    /// The goal of reaching `world_from_tool` (hand pointing down) with `robot`, its yaw taken
+    /// modulo π as the scene plans it.
+    pub fn for_tool(robot: &Robot, world_from_tool: &Iso3) -> Self {
+        let wrist = robot.wrist_for_tool(world_from_tool);
+        SpliceGoal {
+            wrist,
+            yaw_offset_rad: yaw_offset(world_from_tool, &wrist),
+        }
+    }
 }
 
 impl SpliceOptions {
@@ -167,27 +180,6 @@ fn wrist_state(robot: &Robot, q: &Joints, phi_near: f64) -> (Cyl, f64) {
     c.phi_rad = phi_near + wrap_angle(c.phi_rad - phi_near);
     let psi = wrap_angle(hand_yaw(robot, q) - c.phi_rad);
     (c, psi)
-}
-
-fn ik_at(
-    robot: &Robot,
-    c: Cyl,
-    yaw_rad: f64,
-    branch: KinematicState,
-) -> Result<Joints, MotionError> {
-    let xyz = c.to_xyz();
-    let wrist = Point3::new(xyz[0], xyz[1], xyz[2]);
-    let rot = hand_down(yaw_rad);
-    let tool_from_wrist = robot.wrist_in_tool().coords;
-    let world_from_tool = Iso3::from_parts((wrist.coords - rot * tool_from_wrist).into(), rot);
-    robot
-        .ik_tool(&world_from_tool, branch)
-        .map_err(|e| MotionError::Ik {
-            x: xyz[0],
-            y: xyz[1],
-            z: xyz[2],
-            reason: e.to_string(),
-        })
 }
 
 /// Plans from the arm's current state to `goal` and returns a trajectory that starts with the
@@ -442,7 +434,12 @@ fn time_corners(
         let mut q = if i == 0 {
             state.q_rad
         } else {
-            ik_at(robot, c, c.phi_rad + psi, opts.branch)?
+            ik_at(
+                robot,
+                &Point3::from(c.to_xyz()),
+                c.phi_rad + psi,
+                opts.branch,
+            )?
         };
         if let Some(pq) = qs.last() {
             continue_from(robot, pq, &mut q)?;
@@ -460,9 +457,7 @@ fn time_corners(
     // The per-sample bounds are local estimates: check the trajectory as the controller will
     // run it (sampled every control step), with the arm's last step in front (the junction
     // counts), and tighten if needed.
-    let vmax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_velocity_rad_s);
-    let amax: [f64; 6] =
-        std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let (vmax, amax) = joint_limits(robot, 1.0);
     let step_s = opts.control_step_s;
     let mut fraction = opts.limit_fraction;
     for _ in 0..6 {
@@ -518,9 +513,7 @@ fn retime_for_control(
         }
     }
     cuts.push(n - 1);
-    let vmax: [f64; 6] = std::array::from_fn(|j| robot.joints()[j].max_velocity_rad_s);
-    let amax: [f64; 6] =
-        std::array::from_fn(|j| robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let (vmax, amax) = joint_limits(robot, 1.0);
     let step_s = opts.control_step_s;
     let mut fraction = opts.limit_fraction;
     for _ in 0..6 {
@@ -669,9 +662,7 @@ fn speed_profile(robot: &Robot, qs: &[Joints], qdot0: &Joints, fraction: f64) ->
     if n == 0 {
         return Some(vec![0.0]);
     }
-    let vmax: [f64; 6] = std::array::from_fn(|j| fraction * robot.joints()[j].max_velocity_rad_s);
-    let amax: [f64; 6] =
-        std::array::from_fn(|j| fraction * robot.joints()[j].max_acceleration_rad_s2.min(1e6));
+    let (vmax, amax) = joint_limits(robot, fraction);
     let d1 = |i: usize| -> Joints { std::array::from_fn(|j| qs[i + 1][j] - qs[i][j]) };
     // Speed bound per sample (in samples per second) and acceleration bound per segment.
     let mut u_max = vec![f64::INFINITY; n + 1];
@@ -738,9 +729,7 @@ pub fn brake_along(
     from_s: f64,
     opts: &SpliceOptions,
 ) -> JointTrajectory {
-    let amax: [f64; 6] = std::array::from_fn(|j| {
-        opts.limit_fraction * robot.joints()[j].max_acceleration_rad_s2.min(1e6)
-    });
+    let (_, amax) = joint_limits(robot, opts.limit_fraction);
     let dt = 1e-3;
     let h = 5e-3;
     let mut tau = from_s;

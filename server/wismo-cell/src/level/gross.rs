@@ -29,6 +29,26 @@ pub(super) struct GrossOutcome {
     pub(super) replans: Vec<Replan>,
 }
 
+impl GrossOutcome {
+    /// A motion that ended in `state` along `planned`, with the radar's reports and the replans
+    /// made on the way.
+    fn ended(
+        state: ActionState,
+        motion: Vec<(f64, Joints)>,
+        planned: PlannedPath,
+        reports: Vec<RadarReport>,
+        replans: Vec<Replan>,
+    ) -> Self {
+        GrossOutcome {
+            state,
+            motion,
+            planned: Some(planned),
+            reports,
+            replans,
+        }
+    }
+}
+
 impl<C: Controller + Peripherals> ControlledCell<C> {
     pub(super) fn gross_motion(&mut self, target: &Target) -> GrossOutcome {
         let width = self.gripper_width_m();
@@ -114,11 +134,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             );
         }
         let whole = plan.trajectory();
-        let goal_wrist = self.robot.wrist_for_tool(&target.world_from_tool);
-        let goal = SpliceGoal {
-            wrist: goal_wrist,
-            yaw_offset_rad: yaw_offset(&target.world_from_tool, &goal_wrist),
-        };
+        let goal = SpliceGoal::for_tool(&self.robot, &target.world_from_tool);
         // Re-timed for the 100 Hz controller, so the limits hold on the steps it runs.
         let mut traj = self
             .cfg
@@ -156,13 +172,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             && let Err(e) = self.controller.send_goal(self.goal(&points, guard))
         {
             let state = self.motion_failed(format!("the controller refused the motion: {e}"));
-            return GrossOutcome {
-                state,
-                motion,
-                planned: Some(planned),
-                reports,
-                replans,
-            };
+            return GrossOutcome::ended(state, motion, planned, reports, replans);
         }
         let mut moving = points.len() > 1;
         while moving {
@@ -171,13 +181,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 Err(e) => {
                     let reason = self.stop_after(&e);
                     let state = self.motion_failed(reason);
-                    return GrossOutcome {
-                        state,
-                        motion,
-                        planned: Some(planned),
-                        reports,
-                        replans,
-                    };
+                    return GrossOutcome::ended(state, motion, planned, reports, replans);
                 }
             };
             let duration = traj.duration_s();
@@ -201,13 +205,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                         target.name,
                         code.code()
                     ));
-                    return GrossOutcome {
-                        state,
-                        motion,
-                        planned: Some(planned),
-                        reports,
-                        replans,
-                    };
+                    return GrossOutcome::ended(state, motion, planned, reports, replans);
                 }
                 GoalStatus::GuardStopped(stop) => {
                     let f = stop.wrench.force_norm_n();
@@ -222,13 +220,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                         ),
                     });
                     let state = ActionState::StoppedOnContact { force_n: f, with };
-                    return GrossOutcome {
-                        state,
-                        motion,
-                        planned: Some(planned),
-                        reports,
-                        replans,
-                    };
+                    return GrossOutcome::ended(state, motion, planned, reports, replans);
                 }
             }
             let mut fresh = false;
@@ -292,7 +284,8 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 }
             });
             self.replanner = replanner;
-            match result {
+            // A splice, or else a safe stop along the current path, replaces the goal under way.
+            let (next, stopped, wrist_waypoints_m) = match result {
                 Ok(sp) => {
                     let replan_s = replan_from.elapsed().as_secs_f64();
                     self.tell_plan(
@@ -303,35 +296,16 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                         replan_s,
                         true,
                     );
-                    replans.push(Replan {
-                        time_s,
-                        tracks: std::mem::take(&mut pending_tracks),
-                        blocked_by,
-                        stopped: None,
-                        wrist_waypoints_m: sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
-                    });
-                    traj = sp.trajectory;
-                    dt = step_of(&traj);
                     deferred = false;
-                    match self.replace_goal(&traj, control_s, guard) {
-                        Ok(m) => moving = m,
-                        Err(reason) => {
-                            let state = self.motion_failed(reason);
-                            return GrossOutcome {
-                                state,
-                                motion,
-                                planned: Some(planned),
-                                reports,
-                                replans,
-                            };
-                        }
-                    }
+                    let wrist_waypoints_m = sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect();
+                    (sp.trajectory, None, wrist_waypoints_m)
                 }
                 Err(_) if self.stop_stays_free(&traj, t, t + dt, &opts) => {
                     // No splice from here, but one more step keeps a safe stop open (checked
                     // exactly against what the radar reported): go on and try again from there,
                     // where the arm may have left the obstacle's margin or have room to turn.
                     deferred = true;
+                    continue;
                 }
                 Err(e) => {
                     let reason = format!(
@@ -339,29 +313,29 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                          other path exists ({e})",
                         time_s, target.name
                     );
-                    replans.push(Replan {
-                        time_s,
-                        tracks: std::mem::take(&mut pending_tracks),
-                        blocked_by,
-                        stopped: Some(reason.clone()),
-                        wrist_waypoints_m: Vec::new(),
-                    });
-                    traj = brake_along(&robot, &traj, t, &opts);
-                    dt = step_of(&traj);
-                    stopping = Some(reason);
-                    match self.replace_goal(&traj, control_s, guard) {
-                        Ok(m) => moving = m,
-                        Err(reason) => {
-                            let state = self.motion_failed(reason);
-                            return GrossOutcome {
-                                state,
-                                motion,
-                                planned: Some(planned),
-                                reports,
-                                replans,
-                            };
-                        }
-                    }
+                    (
+                        brake_along(&robot, &traj, t, &opts),
+                        Some(reason),
+                        Vec::new(),
+                    )
+                }
+            };
+            replans.push(Replan {
+                time_s,
+                tracks: std::mem::take(&mut pending_tracks),
+                blocked_by,
+                stopped: stopped.clone(),
+                wrist_waypoints_m,
+            });
+            traj = next;
+            dt = step_of(&traj);
+            // Not stopping before (the loop goes on above while it is): a stop starts here.
+            stopping = stopped;
+            match self.replace_goal(&traj, control_s, guard) {
+                Ok(m) => moving = m,
+                Err(reason) => {
+                    let state = self.motion_failed(reason);
+                    return GrossOutcome::ended(state, motion, planned, reports, replans);
                 }
             }
         }
@@ -375,13 +349,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             }
             None => ActionState::Completed,
         };
-        GrossOutcome {
-            state,
-            motion,
-            planned: Some(planned),
-            reports,
-            replans,
-        }
+        GrossOutcome::ended(state, motion, planned, reports, replans)
     }
 
     /// Whether going on along `traj` from `t_s` to `t_next_s` and then stopping along it
@@ -549,20 +517,6 @@ fn map_event(scene: &mut Scene, e: &RadarEvent) {
         RadarEvent::Vanished { track } => {
             scene.remove_obstacle(&format!("radar:{track}"));
         }
-    }
-}
-
-/// The hand's yaw offset from φ at a tool pose, taken modulo π (the two-jaw gripper is symmetric
-/// under a half turn), as the scene plans it.
-fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
-    let off = wismo_robot::math::wrap_angle(t.rotation.euler_angles().2 - w.y.atan2(w.x));
-    let half = std::f64::consts::FRAC_PI_2;
-    if off > half {
-        off - std::f64::consts::PI
-    } else if off <= -half {
-        off + std::f64::consts::PI
-    } else {
-        off
     }
 }
 

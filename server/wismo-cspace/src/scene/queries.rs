@@ -110,31 +110,15 @@ impl Scene {
         kind: PlannerKind,
         opts: &MotionOptions,
     ) -> Result<MotionPlan, SceneError> {
-        let index = self.branch_index(opts.branch)?;
-        self.plan_wrist_complete(planner, index, from, to, kind, opts, true)
+        self.plan_wrist_complete(planner, from, to, kind, opts, true)
     }
 
     /// The index of `branch`'s space, or the error that the scene does not serve it.
-    pub(super) fn branch_index(&self, branch: KinematicState) -> Result<usize, SceneError> {
+    pub(crate) fn branch_index(&self, branch: KinematicState) -> Result<usize, SceneError> {
         self.spaces
             .iter()
             .position(|s| s.arm.branch == branch)
             .ok_or(SceneError::BranchNotServed { branch })
-    }
-
-    /// [`Scene::plan_wrist_with`] on the branch's own grid only (no finer grid, straight end
-    /// motions only): for the many candidate motions of a change of branch, where the finer
-    /// grid's and the lattice search's cost would multiply.
-    pub(super) fn plan_wrist_coarse(
-        &self,
-        planner: &mut Planner,
-        from: &Point3,
-        to: &Point3,
-        kind: PlannerKind,
-        opts: &MotionOptions,
-    ) -> Result<MotionPlan, SceneError> {
-        let index = self.branch_index(opts.branch)?;
-        self.plan_wrist_complete(planner, index, from, to, kind, opts, false)
     }
 
     /// The arm model and map of the branch at `index`.
@@ -412,8 +396,11 @@ impl Scene {
                 branch: a,
                 ..MotionOptions::default()
             };
+            // The branch's own grid only (`thorough` off): a change of branch tries many
+            // candidate motions, over which the finer grid's and the lattice search's cost would
+            // multiply.
             let p = self
-                .plan_wrist_coarse(planner, &start_wrist, w_switch, kind, &opts)
+                .plan_wrist_complete(planner, &start_wrist, w_switch, kind, &opts, false)
                 .ok()?;
             if !p.exact.is_free() {
                 return None;
@@ -455,7 +442,7 @@ impl Scene {
             ..MotionOptions::default()
         };
         let mut p = self
-            .plan_wrist_coarse(planner, w_switch, &wb, kind, &opts)
+            .plan_wrist_complete(planner, w_switch, &wb, kind, &opts, false)
             .ok()?;
         if !p.exact.is_free() {
             return None;
@@ -474,20 +461,6 @@ impl Scene {
     /// Exact check of any trajectory against the scene's obstacles.
     pub fn exact_check(&self, traj: &JointTrajectory) -> ExactReport {
         exact_check(&self.robot, self.gripper_width_m, &self.exact, traj, 0.02)
-    }
-}
-
-/// A two-jaw gripper is symmetric under a half turn about its axis, so a position's yaw is taken
-/// modulo π: the offset from φ then stays within ±π/2 and J6 far from its limits.
-pub(super) fn yaw_offset(t: &Iso3, w: &Point3) -> f64 {
-    let off = wismo_robot::math::wrap_angle(wismo_robot::math::hand_yaw(t) - w.y.atan2(w.x));
-    let half = std::f64::consts::FRAC_PI_2;
-    if off > half {
-        off - std::f64::consts::PI
-    } else if off <= -half {
-        off + std::f64::consts::PI
-    } else {
-        off
     }
 }
 
