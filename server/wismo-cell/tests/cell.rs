@@ -3,33 +3,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::Path;
+mod common;
 
-use wismo_cell::{
-    Action, ActionLevel, ActionState, CellConfig, Fault, ForceGuard, SimulatedCell, target,
-};
-use wismo_robot::{Iso3, Vec3, World};
-
-fn world() -> World {
-    World::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab")).unwrap()
-}
-
-fn cell(world: &World) -> SimulatedCell {
-    SimulatedCell::new(world, CellConfig::default()).unwrap()
-}
-
-fn go(w: &World, object: &str, position: &str) -> Action {
-    Action::GrossMotion {
-        target: target(w, object, position, Vec3::zeros()).unwrap(),
-    }
-}
-
-fn fine(w: &World, object: &str, position: &str, guard_n: Option<f64>) -> Action {
-    Action::FineMotion {
-        target: target(w, object, position, Vec3::zeros()).unwrap(),
-        guard: guard_n.map(|max_force_n| ForceGuard { max_force_n }),
-    }
-}
+use common::space_lab::{cell, cell_without_radar, fine, go, world};
+use wismo_cell::{Action, ActionLevel, ActionState, Fault, ForceGuard, SimulatedCell, target};
+use wismo_robot::{Iso3, Vec3};
 
 fn run(cell: &mut SimulatedCell, action: Action) -> wismo_cell::SensorBatch {
     let b = cell.execute(&action);
@@ -169,11 +147,7 @@ fn displaced_object_stops_a_guarded_approach() {
 fn unexpected_obstacle_stops_a_gross_motion() {
     let w = world();
     // With the radar off, nothing reports the box: the wrist force stops the arm.
-    let cfg = CellConfig {
-        radar: false,
-        ..CellConfig::default()
-    };
-    let mut c = SimulatedCell::new(&w, cfg).unwrap();
+    let mut c = cell_without_radar(&w);
     // An unmodelled box right over the rack, where the arm will arrive.
     let pre = w.resolve("probe_1", "pre").unwrap();
     let wrist = c.robot().wrist_for_tool(&pre);

@@ -6,8 +6,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-use std::path::Path;
+mod common;
 
+use common::space_lab::{to, world};
 use wismo_cell::controller::{
     Clock, Controller, ControllerError, ErrorCode, Feedback, ForceTorqueSensor, GoalStatus,
     Gripper, GripperCommand, GripperState, GuardStop, JointState, JointTrajectoryClient,
@@ -220,18 +221,10 @@ impl Controller for TestController {
 /// No cell sensors, no screwdriver, no faults: the defaults.
 impl Peripherals for TestController {}
 
-fn world() -> World {
-    World::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab")).unwrap()
-}
-
 fn cell(w: &World, script: Script) -> ControlledCell<TestController> {
     let cfg = CellConfig::default();
     let scenes = CellScenes::for_world(w, &cfg.cspace).unwrap();
     ControlledCell::over(TestController::new(w, script), w, cfg, scenes).unwrap()
-}
-
-fn to(w: &World, object: &str, position: &str) -> Target {
-    target(w, object, position, Vec3::zeros()).unwrap()
 }
 
 fn joints(values: &[f64]) -> Joints {

@@ -3,34 +3,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::Path;
+mod common;
 
+use common::space_lab::{cell, cell_without_radar, fine, go, world};
 use wismo_cell::{
-    Action, ActionLevel, ActionState, ArmedFault, CellConfig, FailureCause, FaultError, FaultKind,
-    FaultState, ForceGuard, SimulatedCell, target,
+    Action, ActionLevel, ActionState, ArmedFault, FailureCause, FaultError, FaultKind, FaultState,
+    target,
 };
-use wismo_robot::{Iso3, Point3, Vec3, World};
-
-fn world() -> World {
-    World::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab")).unwrap()
-}
-
-fn cell(world: &World) -> SimulatedCell {
-    SimulatedCell::new(world, CellConfig::default()).unwrap()
-}
-
-fn go(w: &World, object: &str, position: &str) -> Action {
-    Action::GrossMotion {
-        target: target(w, object, position, Vec3::zeros()).unwrap(),
-    }
-}
-
-fn fine(w: &World, object: &str, position: &str, guard_n: Option<f64>) -> Action {
-    Action::FineMotion {
-        target: target(w, object, position, Vec3::zeros()).unwrap(),
-        guard: guard_n.map(|max_force_n| ForceGuard { max_force_n }),
-    }
-}
+use wismo_robot::{Iso3, Point3, Vec3};
 
 fn fault(object: &str, kind: FaultKind) -> ArmedFault {
     ArmedFault {
@@ -146,11 +126,7 @@ fn an_armed_missing_object_is_gone_at_its_approach() {
 #[test]
 fn an_armed_obstacle_appears_before_the_next_gross_motion_and_the_stop_says_contact() {
     let w = world();
-    let cfg = CellConfig {
-        radar: false,
-        ..CellConfig::default()
-    };
-    let mut c = SimulatedCell::new(&w, cfg).unwrap();
+    let mut c = cell_without_radar(&w);
     let pre = w.resolve("probe_1", "pre").unwrap();
     let wrist = c.robot().wrist_for_tool(&pre);
     c.arm_fault(fault(

@@ -4,27 +4,17 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::Path;
+mod common;
 
-use parry3d_f64::shape::SharedShape;
+use common::space_lab::{exact_box, go, modelled, replanned_round, trajectory, world};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wismo_cell::{
-    Action, ActionLevel, ActionState, CellConfig, ObstacleChange, RadarBox, RadarEvent,
-    SensorBatch, SimulatedCell, target,
+    ActionLevel, ActionState, CellConfig, ObstacleChange, RadarBox, RadarEvent, SensorBatch,
+    SimulatedCell, target,
 };
-use wismo_cspace::{ExactObstacle, JointTrajectory, exact_check};
-use wismo_robot::{Iso3, Joints, Point3, Vec3, World};
-
-fn world() -> World {
-    World::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab")).unwrap()
-}
-
-fn go(w: &World, object: &str, position: &str) -> Action {
-    Action::GrossMotion {
-        target: target(w, object, position, Vec3::zeros()).unwrap(),
-    }
-}
+use wismo_cspace::{ExactObstacle, exact_check};
+use wismo_robot::{Joints, Point3, Vec3, World};
 
 /// A cell with the arm at the freezer's pre-position, ready for the motion across the table to
 /// probe_1's pre-position.
@@ -44,36 +34,6 @@ fn nominal(w: &World) -> Vec<(f64, Joints)> {
     let b = c.execute(&go(w, "probe_1", "pre"));
     assert_eq!(b.state, ActionState::Completed);
     b.motion.iter().map(|(t, q)| (t - t0, *q)).collect()
-}
-
-fn trajectory(samples: &[(f64, Joints)]) -> JointTrajectory {
-    let mut t = JointTrajectory::default();
-    for (ts, q) in samples {
-        if t.t_s.last().is_some_and(|l| ts - l < 1e-9) {
-            continue;
-        }
-        t.t_s.push(*ts);
-        t.q_rad.push(*q);
-    }
-    t
-}
-
-fn exact_box(name: &str, size_m: Vec3, centre_m: Point3) -> ExactObstacle {
-    ExactObstacle {
-        name: name.into(),
-        world_from_shape: Iso3::translation(centre_m.x, centre_m.y, centre_m.z),
-        shape: SharedShape::cuboid(size_m.x / 2.0, size_m.y / 2.0, size_m.z / 2.0),
-    }
-}
-
-/// The modelled objects as the planner's scene has them (the radar's boxes left out).
-fn modelled(c: &SimulatedCell) -> Vec<ExactObstacle> {
-    c.scene()
-        .exact_obstacles()
-        .iter()
-        .filter(|o| !o.name.starts_with("radar:"))
-        .cloned()
-        .collect()
 }
 
 /// The executed motion from `from_s` on is free of the box (and of the modelled objects) by the
@@ -142,13 +102,7 @@ fn a_box_dropped_on_the_path_is_avoided_without_stopping() {
     let b = c.execute(&go(&w, "probe_1", "pre"));
     assert_eq!(b.state, ActionState::Completed, "{:?}", b.state);
     assert!(!b.radar.is_empty(), "the radar reported the box");
-    let replan = b.replans.first().expect("the motion was replanned");
-    assert!(replan.stopped.is_none(), "{replan:?}");
-    assert!(
-        replan.blocked_by.contains("radar:box_1"),
-        "{}",
-        replan.blocked_by
-    );
+    let replan = replanned_round(&b, "box_1");
     assert!(replan.time_s >= t_drop && replan.time_s <= t_drop + 0.05);
     // The arm never stops between the replan and the goal.
     let from = b

@@ -4,27 +4,17 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::Path;
+mod common;
+
 use std::sync::mpsc;
 use std::time::Instant;
 
-use parry3d_f64::shape::SharedShape;
+use common::space_lab::{exact_box, go, modelled, replanned_round, trajectory, world};
 use wismo_cell::{
-    Action, ActionLevel, ActionState, CellConfig, SharedTable, SimulatedCell, TableBox, TableError,
-    target,
+    ActionLevel, ActionState, CellConfig, SharedTable, SimulatedCell, TableBox, TableError,
 };
-use wismo_cspace::{ExactObstacle, JointTrajectory, exact_check};
-use wismo_robot::{Iso3, Joints, Point3, Vec3, World};
-
-fn world() -> World {
-    World::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab")).unwrap()
-}
-
-fn go(w: &World, object: &str, position: &str) -> Action {
-    Action::GrossMotion {
-        target: target(w, object, position, Vec3::zeros()).unwrap(),
-    }
-}
+use wismo_cspace::exact_check;
+use wismo_robot::{Joints, Point3, Vec3, World};
 
 fn table(w: &World) -> SharedTable {
     SharedTable::new(w.objects().iter().map(|o| o.name.clone()))
@@ -136,13 +126,7 @@ fn a_box_put_down_by_another_thread_during_a_paced_motion_is_avoided() {
     let dropped_at = dropper.join().unwrap();
 
     assert_eq!(b.state, ActionState::Completed, "{:?}", b.state);
-    let replan = b.replans.first().expect("the motion was replanned");
-    assert!(replan.stopped.is_none(), "{replan:?}");
-    assert!(
-        replan.blocked_by.contains("radar:box_1"),
-        "{}",
-        replan.blocked_by
-    );
+    let replan = replanned_round(&b, "box_1");
     assert!(replan.time_s >= dropped_at, "replanned before the drop");
     // Paced: the motion took at least its simulated time over the factor on the wall clock.
     let simulated = b.time_s - t0;
@@ -157,25 +141,7 @@ fn a_box_put_down_by_another_thread_during_a_paced_motion_is_avoided() {
         .filter(|(ts, _)| *ts >= dropped_at - 1e-9)
         .copied()
         .collect();
-    let mut traj = JointTrajectory::default();
-    for (ts, q) in after {
-        if traj.t_s.last().is_some_and(|l| ts - l < 1e-9) {
-            continue;
-        }
-        traj.t_s.push(ts);
-        traj.q_rad.push(q);
-    }
-    let mut obstacles: Vec<ExactObstacle> = c
-        .scene()
-        .exact_obstacles()
-        .iter()
-        .filter(|o| !o.name.starts_with("radar:"))
-        .cloned()
-        .collect();
-    obstacles.push(ExactObstacle {
-        name: "box_1".into(),
-        world_from_shape: Iso3::translation(hit.x, hit.y, hit.z),
-        shape: SharedShape::cuboid(size / 2.0, size / 2.0, size / 2.0),
-    });
-    assert!(exact_check(c.robot(), 0.0, &obstacles, &traj, 0.02).is_free());
+    let mut obstacles = modelled(&c);
+    obstacles.push(exact_box("box_1", Vec3::repeat(size), hit));
+    assert!(exact_check(c.robot(), 0.0, &obstacles, &trajectory(&after), 0.02).is_free());
 }

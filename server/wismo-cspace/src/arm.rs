@@ -489,7 +489,14 @@ impl ArmModel {
         for body in &self.column {
             blobs.push(hand_blob(body, &[[0.0, 0.0]], 0.0, pad_m, Part::Column));
         }
-        let y_range = |c: &AxialCapsule| (c.a_m[2].min(c.b_m[2]), c.a_m[2].max(c.b_m[2]));
+        // A capsule's blob: the hull points its axis sweeps, over the capsule's y extent.
+        let capsule_blob = |pts_xz: Vec<[f64; 2]>, c: &AxialCapsule, part: Part| Blob {
+            pts_xz,
+            y_lo: c.a_m[2].min(c.b_m[2]),
+            y_hi: c.a_m[2].max(c.b_m[2]),
+            radius_m: c.radius_m + pad_m,
+            part,
+        };
         for cap in &self.upper_arm {
             let mut pts = Vec::new();
             for p in [cap.a_m, cap.b_m] {
@@ -506,14 +513,7 @@ impl ArmModel {
                     },
                 ));
             }
-            let (y_lo, y_hi) = y_range(cap);
-            blobs.push(Blob {
-                pts_xz: pts,
-                y_lo,
-                y_hi,
-                radius_m: cap.radius_m + pad_m,
-                part: Part::UpperArm,
-            });
+            blobs.push(capsule_blob(pts, cap, Part::UpperArm));
         }
         let elbow = arc_hull(s, self.upper_arm_m, b.theta_e);
         let corners = [[x.lo, z.lo], [x.hi, z.lo], [x.lo, z.hi], [x.hi, z.hi]];
@@ -532,14 +532,7 @@ impl ArmModel {
                     }
                 }
             }
-            let (y_lo, y_hi) = y_range(cap);
-            blobs.push(Blob {
-                pts_xz: pts,
-                y_lo,
-                y_hi,
-                radius_m: cap.radius_m + pad_m,
-                part: Part::Forearm,
-            });
+            blobs.push(capsule_blob(pts, cap, Part::Forearm));
         }
         blobs.push(Blob {
             pts_xz: corners.to_vec(),

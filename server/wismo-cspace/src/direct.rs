@@ -21,14 +21,14 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
 
 use wismo_robot::math::wrap_angle;
-use wismo_robot::{Joints, KinematicState, Robot};
+use wismo_robot::{Joints, KinematicState};
 
 use crate::escape::END_ZONE_M;
 use crate::lattice::{
-    ExactWorld, Key, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point, neighbours, xyz_dist,
+    ExactWorld, Key, MAX_REPAIRS, NODE_MARGIN_M, SearchWorld, back_chain, continuous,
+    lattice_point, neighbours, xyz_dist,
 };
 use crate::motion::JointTrajectory;
-use crate::obstacle::ExactObstacle;
 use wismo_robot::Cyl;
 
 /// The lattice's spacing, metres.
@@ -66,11 +66,7 @@ const MAX_SHORTEN_CHECKS: usize = 24;
 /// What the search reads: the robot, the exact world, the padding, the branch and the hand's
 /// yaw offsets at the two ends.
 pub(crate) struct DirectSearch<'a> {
-    pub robot: &'a Robot,
-    pub obstacles: &'a [ExactObstacle],
-    pub gripper_width_m: f64,
-    pub floor_z_m: f64,
-    pub padding_m: f64,
+    pub world: SearchWorld<'a>,
     pub branch: KinematicState,
     /// Yaw offsets (hand yaw minus φ) at the start and at the goal, radians.
     pub yaw_offset_rad: (f64, f64),
@@ -123,14 +119,14 @@ impl DirectSearch<'_> {
                 None
             }
         };
-        let need = |p: &Cyl| if near_end(p) { 0.0 } else { self.padding_m };
-        let world = ExactWorld::new(
-            self.robot,
-            self.obstacles,
-            self.gripper_width_m,
-            self.floor_z_m,
-            self.branch,
-        );
+        let need = |p: &Cyl| {
+            if near_end(p) {
+                0.0
+            } else {
+                self.world.padding_m
+            }
+        };
+        let world = self.world.on(self.branch);
         let measure = |p: &Cyl, yaw: f64| {
             let margin = if near_end(p) { 0.0 } else { NODE_MARGIN_M };
             world.node(p, yaw, need(p) + margin)
@@ -271,13 +267,7 @@ impl DirectSearch<'_> {
                 if !reached {
                     continue 'passes;
                 }
-                let mut chain = vec![GOAL];
-                let mut cur = GOAL;
-                while let Some(p) = best.get(&cur).and_then(|b| b.1) {
-                    chain.push(p);
-                    cur = p;
-                }
-                chain.reverse();
+                let chain = back_chain(&best, GOAL);
                 // φ along the chain, each node on the turn nearest its predecessor's (the lattice's
                 // φ is unwrapped around the origin; a path round the base crosses the seam).
                 let mut pts: Vec<(Cyl, f64)> = Vec::with_capacity(chain.len());
@@ -364,7 +354,7 @@ impl DirectSearch<'_> {
                 let need_m = if near_end(&pts[i].0) && near_end(&pts[j].0) {
                     0.0
                 } else {
-                    self.padding_m
+                    self.world.padding_m
                 };
                 if samples_pass(&pts[i], &pts[j], need_m, world) {
                     checks += 1;

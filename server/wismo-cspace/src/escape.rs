@@ -10,15 +10,14 @@
 //! pieces may cross forbidden cells, and the answer marks them ([`EndMotion`]).
 
 use wismo_robot::math::wrap_angle;
-use wismo_robot::{Joints, KinematicState, Point3, Robot};
+use wismo_robot::{Joints, KinematicState, Point3};
 
 use crate::branch::{ConfigurationClearance, configuration_clearance};
 use crate::grid::{CCell, GridSpec};
 use crate::lattice::{
-    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, NODE_MARGIN_M, continuous, lattice_point,
-    neighbours, tool_at, xyz_dist,
+    ExactWorld, Key, MAX_EXACT_EDGES, MAX_REPAIRS, NODE_MARGIN_M, SearchWorld, back_chain,
+    continuous, lattice_point, neighbours, tool_at, xyz_dist,
 };
-use crate::obstacle::ExactObstacle;
 use crate::plan::{Forbidden, GridView};
 use wismo_robot::Cyl;
 
@@ -118,12 +117,8 @@ pub(crate) struct EndContext<'a> {
     pub toward: Option<Cyl>,
     /// Whether to search the lattice where no straight end motion is free.
     pub lattice: bool,
-    pub robot: &'a Robot,
-    pub obstacles: &'a [ExactObstacle],
-    pub gripper_width_m: f64,
-    pub floor_z_m: f64,
-    /// The map's safety padding, metres: what an end motion keeps beyond the end zone.
-    pub padding_m: f64,
+    /// The robot, the exact world and the map's padding.
+    pub world: SearchWorld<'a>,
     pub yaw_offset_rad: f64,
     pub branch: KinematicState,
 }
@@ -143,17 +138,18 @@ impl EndContext<'_> {
         let spec = *view.spec();
         let exact = Cyl::from_xyz([p.x, p.y, p.z]);
         let q_end = self
+            .world
             .robot
             .ik_tool(
-                &tool_at(self.robot, p, exact.phi_rad + self.yaw_offset_rad),
+                &tool_at(self.world.robot, p, exact.phi_rad + self.yaw_offset_rad),
                 self.branch,
             )
             .map_err(|e| EndRefusal::OutOfReach { why: e.to_string() })?;
         let clearance = configuration_clearance(
-            self.robot,
-            self.gripper_width_m,
-            self.obstacles,
-            self.floor_z_m,
+            self.world.robot,
+            self.world.gripper_width_m,
+            self.world.obstacles,
+            self.world.floor_z_m,
             &q_end,
         );
         if let Some((a, b)) = &clearance.self_contact {
@@ -173,7 +169,7 @@ impl EndContext<'_> {
             });
         }
         let forbidden = view.why_forbidden(cell);
-        let world = self.world();
+        let world = self.exact_world();
         let mut found = Vec::new();
         let mut tries = candidates(view, &spec, exact, cell);
         tries.retain(|t| t.0 <= END_ZONE_M);
@@ -256,14 +252,8 @@ impl EndContext<'_> {
     }
 
     /// The exact world on the end's branch.
-    fn world(&self) -> ExactWorld<'_> {
-        ExactWorld::new(
-            self.robot,
-            self.obstacles,
-            self.gripper_width_m,
-            self.floor_z_m,
-            self.branch,
-        )
+    fn exact_world(&self) -> ExactWorld<'_> {
+        self.world.on(self.branch)
     }
 
     /// Where no straight motion leaves the end: a shortest-path search on a lattice of wrist
@@ -296,7 +286,7 @@ impl EndContext<'_> {
             if xyz_dist(point(k).to_xyz(), origin) <= END_ZONE_M {
                 0.0
             } else {
-                self.padding_m
+                self.world.padding_m
             }
         };
         let measure = |k: Key| {
@@ -390,13 +380,7 @@ impl EndContext<'_> {
             let Some((k, cell)) = target else {
                 break;
             };
-            let mut chain = vec![k];
-            let mut at = k;
-            while let Some(p) = best.get(&at).and_then(|b| b.1) {
-                chain.push(p);
-                at = p;
-            }
-            chain.reverse();
+            let chain = back_chain(&best, k);
             // Every edge as the arm will move along it, exactly.
             let mut clear = f64::INFINITY;
             let mut failed = None;
@@ -464,7 +448,11 @@ impl EndContext<'_> {
         while i + 1 < pts.len() {
             let mut j = pts.len() - 1;
             while j > i + 1 {
-                let need = if zone(&pts[j]) { 0.0 } else { self.padding_m };
+                let need = if zone(&pts[j]) {
+                    0.0
+                } else {
+                    self.world.padding_m
+                };
                 if let Some(c) = self.line_clearance(world, end, &[pts[i], pts[j]], need) {
                     *clear = clear.min(c);
                     break;

@@ -27,6 +27,7 @@ use crate::direct::DirectSearch;
 use crate::escape::{End, EndContext, EndMotion, EndRefusal};
 use crate::exact::exact_check;
 use crate::grid::CCell;
+use crate::lattice::SearchWorld;
 use crate::map::CSpaceMap;
 use crate::motion::{MotionOptions, Waypoint, concat, smooth_path, trajectory};
 use crate::plan::{Forbidden, GridView, PlanError, Planner, PlannerKind};
@@ -50,6 +51,17 @@ enum Outcome {
 const END_CANDIDATES: usize = 3;
 
 impl Scene {
+    /// What the exact searches on `map`'s grid check against.
+    fn search_world(&self, map: &CSpaceMap) -> SearchWorld<'_> {
+        SearchWorld {
+            robot: self.robot(),
+            obstacles: self.exact_obstacles(),
+            gripper_width_m: self.gripper_width_m,
+            floor_z_m: self.arm().floor_z_m,
+            padding_m: map.table().key().padding_m,
+        }
+    }
+
     /// Plans a wrist motion on `opts.branch` through the whole chain of this module; without
     /// `thorough`, on the branch's own grid only (no finer grid, straight end motions only).
     /// An error if the scene does not serve the branch.
@@ -169,11 +181,7 @@ impl Scene {
         let t0 = Instant::now();
         let (_, map) = self.space_at(index);
         let search = DirectSearch {
-            robot: self.robot(),
-            obstacles: self.exact_obstacles(),
-            gripper_width_m: self.gripper_width_m,
-            floor_z_m: self.arm().floor_z_m,
-            padding_m: map.table().key().padding_m,
+            world: self.search_world(map),
             branch: opts.branch,
             yaw_offset_rad: opts.yaw_offset_rad,
         };
@@ -290,11 +298,7 @@ impl Scene {
             let ctx = EndContext {
                 toward: Some(cyl(other)),
                 lattice,
-                robot: self.robot(),
-                obstacles: self.exact_obstacles(),
-                gripper_width_m: self.gripper_width_m,
-                floor_z_m: self.arm().floor_z_m,
-                padding_m: map.table().key().padding_m,
+                world: self.search_world(map),
                 yaw_offset_rad: yaw,
                 branch: opts.branch,
             };

@@ -64,6 +64,30 @@ pub(crate) fn continuous(a: &Joints, b: &Joints) -> bool {
     (0..6).all(|j| wrap_angle(b[j] - a[j]).abs() <= MAX_JOINT_STEP_RAD)
 }
 
+/// What the exact searches check against: the robot, the exact obstacles, the floor, and the
+/// map's safety padding (metres) a motion keeps beyond the end zone.
+#[derive(Clone, Copy)]
+pub(crate) struct SearchWorld<'a> {
+    pub robot: &'a Robot,
+    pub obstacles: &'a [ExactObstacle],
+    pub gripper_width_m: f64,
+    pub floor_z_m: f64,
+    pub padding_m: f64,
+}
+
+impl<'a> SearchWorld<'a> {
+    /// The exact world on `branch`.
+    pub(crate) fn on(&self, branch: KinematicState) -> ExactWorld<'a> {
+        ExactWorld::new(
+            self.robot,
+            self.obstacles,
+            self.gripper_width_m,
+            self.floor_z_m,
+            branch,
+        )
+    }
+}
+
 /// The exact world as the searches see it: the robot on one branch, the obstacles, the floor.
 pub(crate) struct ExactWorld<'a> {
     robot: &'a Robot,
@@ -170,6 +194,22 @@ impl<'a> ExactWorld<'a> {
 }
 
 /// Distance between two points, metres.
+/// The path of a best-first search to `end`, from the node with no predecessor: `best` holds
+/// each reached node's cost and predecessor.
+pub(crate) fn back_chain<K: Copy + Eq + std::hash::Hash>(
+    best: &std::collections::HashMap<K, (f64, Option<K>)>,
+    end: K,
+) -> Vec<K> {
+    let mut chain = vec![end];
+    let mut at = end;
+    while let Some(p) = best.get(&at).and_then(|b| b.1) {
+        chain.push(p);
+        at = p;
+    }
+    chain.reverse();
+    chain
+}
+
 pub(crate) fn xyz_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }

@@ -182,14 +182,7 @@ impl OcmemTable {
         p_len: u16,
         out: &mut CellSet,
     ) {
-        let extra = u32::from(p_len.max(1)) - 1;
-        for e in self.delta_entries(ring) {
-            out.set_run(
-                e.row as usize,
-                u32::from(e.start) + u32::from(p_start),
-                u32::from(e.len) + extra,
-            );
-        }
+        set_shifted_runs(self.delta_entries(ring), p_start, p_len, out);
     }
 
     /// The key the table was built for.
@@ -276,14 +269,7 @@ impl OcmemTable {
     /// per entry, which is why the table stores runs along φ.
     #[inline]
     pub fn map_ring_run(&self, ring: usize, p_start: u16, p_len: u16, out: &mut CellSet) {
-        let extra = u32::from(p_len.max(1)) - 1;
-        for e in self.entries(ring) {
-            out.set_run(
-                e.row as usize,
-                u32::from(e.start) + u32::from(p_start),
-                u32::from(e.len) + extra,
-            );
-        }
+        set_shifted_runs(self.entries(ring), p_start, p_len, out);
     }
 
     /// Size figures, with the encoded file size.
@@ -301,5 +287,19 @@ impl OcmemTable {
             runs_bytes: self.entries.len() as u64 * 8,
             file_bytes: self.encode().len() as u64,
         }
+    }
+}
+
+/// Adds each entry's run of c-space cells, shifted by the azimuth run's start `p_start` and
+/// widened by its length `p_len` less one, to `out`.
+#[inline]
+fn set_shifted_runs(entries: &[Entry], p_start: u16, p_len: u16, out: &mut CellSet) {
+    let extra = u32::from(p_len.max(1)) - 1;
+    for e in entries {
+        out.set_run(
+            e.row as usize,
+            u32::from(e.start) + u32::from(p_start),
+            u32::from(e.len) + extra,
+        );
     }
 }

@@ -9,8 +9,8 @@ mod common;
 use std::sync::Arc;
 
 use common::{
-    PAD_M, cases, hand_down_tool, obstacle_distance_m, random_box, visit_free_cell_samples,
-    worlds_dir,
+    PAD_M, cases, hand_down_tool, obstacle_distance_m, planned_map, random_box, random_free,
+    visit_free_cell_samples, worlds_dir,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -168,17 +168,10 @@ fn every_robot_plans_random_worlds_on_every_branch_and_the_trajectories_are_exac
                 scene.add_box(&format!("box_{i}"), b);
             }
             let spec = *scene.spec();
-            let free = |rng: &mut ChaCha8Rng| {
-                (0..20_000).find_map(|_| {
-                    let c = CCell {
-                        r: rng.random_range(0..spec.n_r),
-                        phi: rng.random_range(0..spec.n_phi),
-                        z: rng.random_range(0..spec.n_z),
-                    };
-                    scene.map().is_free(c).then_some(c)
-                })
-            };
-            let (Some(a), Some(b)) = (free(&mut rng), free(&mut rng)) else {
+            let (Some(a), Some(b)) = (
+                random_free(&scene, &mut rng, 20_000),
+                random_free(&scene, &mut rng, 20_000),
+            ) else {
                 continue;
             };
             let at = |c: CCell| {
@@ -195,17 +188,9 @@ fn every_robot_plans_random_worlds_on_every_branch_and_the_trajectories_are_exac
                 Ok(plan) => {
                     // The waypoints stay in free cells of the grid the path was planned on
                     // (the finer one after a fallback).
-                    let finer;
-                    let map = if plan.grid == spec {
-                        scene.map()
-                    } else {
-                        finer = scene
-                            .finer_map_of(branch)
-                            .expect("served")
-                            .expect("finer map");
-                        assert_eq!(*finer.table().spec(), plan.grid);
-                        &finer
-                    };
+                    let planned = planned_map(&scene, branch, &plan);
+                    let map = &*planned;
+                    assert_eq!(*map.table().spec(), plan.grid);
                     // The last fallback plans without cells (the grids found no way): it
                     // keeps the padding only away from the ends; the exact check has the word.
                     let on_grid = plan.planner != PlannerKind::ExactLattice;

@@ -17,7 +17,7 @@ use wismo_cspace::{
     CSpaceConfig, ExactObstacle, ExactReport, JointTrajectory, PlannerKind, Scene, ball_cover,
     exact_check, exact_check_reference, exact_check_with_stats, shape_distance_lower_bound,
 };
-use wismo_robot::{Joints, World};
+use wismo_robot::Joints;
 
 fn assert_same(fast: &ExactReport, reference: &ExactReport, what: &str) {
     assert_eq!(
@@ -330,52 +330,34 @@ fn a_motion_through_a_box_has_the_same_contacts() {
 #[test]
 fn planned_motions_in_the_shipped_worlds_give_the_same_report() {
     for name in ["space-lab", "assembly", "space-lab-kr6", "space-lab-puma"] {
-        let world =
-            World::load(&World::locate(name, &worlds_dir()).expect("world exists")).expect("loads");
+        let world = shipped_world(name);
         let (mut scene, _) =
             Scene::from_world(&world, &CSpaceConfig::default(), false).expect("scene");
-        let mut pres: Vec<String> = world
-            .objects()
-            .iter()
-            .filter(|o| world.positions_of(&o.name).contains_key("pre"))
-            .map(|o| o.name.clone())
-            .collect();
-        pres.sort();
-        pres.truncate(cases(5));
         let (mut queries, mut reference_pairs) = (0, 0);
-        for a in &pres {
-            for b in &pres {
-                if a == b {
-                    continue;
-                }
-                let (ta, tb) = (
-                    world.resolve(a, "pre").unwrap(),
-                    world.resolve(b, "pre").unwrap(),
-                );
-                let Ok(plan) = scene.plan_tool(&ta, &tb, PlannerKind::Minpot) else {
-                    continue;
-                };
-                let obstacles = scene.exact_obstacles();
-                let reference = exact_check_reference(
-                    scene.robot(),
-                    scene.gripper_width_m,
-                    obstacles,
-                    &plan.trajectory,
-                    0.02,
-                );
-                let (fast, stats) = exact_check_with_stats(
-                    scene.robot(),
-                    scene.gripper_width_m,
-                    obstacles,
-                    &plan.trajectory,
-                    0.02,
-                );
-                assert_same(&fast, &reference, &format!("{name}: {a}.pre → {b}.pre"));
-                assert_eq!(stats.rewalks, 0, "{name}: {a}.pre → {b}.pre walked twice");
-                assert_eq!(plan.exact, fast, "the scene uses the fast check");
-                queries += stats.exact_queries;
-                reference_pairs += reference.configurations * obstacles.len();
-            }
+        for (a, b, ta, tb) in pre_pairs(&world, cases(5)) {
+            let Ok(plan) = scene.plan_tool(&ta, &tb, PlannerKind::Minpot) else {
+                continue;
+            };
+            let obstacles = scene.exact_obstacles();
+            let reference = exact_check_reference(
+                scene.robot(),
+                scene.gripper_width_m,
+                obstacles,
+                &plan.trajectory,
+                0.02,
+            );
+            let (fast, stats) = exact_check_with_stats(
+                scene.robot(),
+                scene.gripper_width_m,
+                obstacles,
+                &plan.trajectory,
+                0.02,
+            );
+            assert_same(&fast, &reference, &format!("{name}: {a}.pre → {b}.pre"));
+            assert_eq!(stats.rewalks, 0, "{name}: {a}.pre → {b}.pre walked twice");
+            assert_eq!(plan.exact, fast, "the scene uses the fast check");
+            queries += stats.exact_queries;
+            reference_pairs += reference.configurations * obstacles.len();
         }
         assert!(
             queries * 4 < reference_pairs,

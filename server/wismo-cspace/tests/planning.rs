@@ -13,19 +13,6 @@ use wismo_cspace::{
 };
 use wismo_robot::Point3;
 
-/// A random free cell of the scene, if one is found quickly.
-fn random_free(scene: &Scene, rng: &mut ChaCha8Rng) -> Option<CCell> {
-    let spec = *scene.spec();
-    (0..2000).find_map(|_| {
-        let c = CCell {
-            r: rng.random_range(0..spec.n_r),
-            phi: rng.random_range(0..spec.n_phi),
-            z: rng.random_range(0..spec.n_z),
-        };
-        scene.map().is_free(c).then_some(c)
-    })
-}
-
 fn assert_valid_path(scene: &Scene, cells: &[CCell], start: CCell, goal: CCell) {
     assert_valid_path_on(scene.map(), cells, start, goal);
 }
@@ -71,9 +58,10 @@ fn run_cell_level(n_worlds: usize, seed0: u64) -> Tally {
     for seed in seed0..seed0 + n_worlds as u64 {
         let scene = random_scene(seed, 2 + (seed % 8) as usize, (seed % 4) as usize);
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-        let (Some(start), Some(goal)) =
-            (random_free(&scene, &mut rng), random_free(&scene, &mut rng))
-        else {
+        let (Some(start), Some(goal)) = (
+            random_free(&scene, &mut rng, 2000),
+            random_free(&scene, &mut rng, 2000),
+        ) else {
             continue;
         };
         let optimal = planner.optimal(scene.map(), start, goal);
@@ -144,8 +132,10 @@ fn executed_trajectories_pass_the_exact_check() {
         let mut scene = random_scene(seed, 2 + (seed % 6) as usize, (seed % 3) as usize);
         let spec = *scene.spec();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let (Some(a), Some(b)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng))
-        else {
+        let (Some(a), Some(b)) = (
+            random_free(&scene, &mut rng, 2000),
+            random_free(&scene, &mut rng, 2000),
+        ) else {
             continue;
         };
         let at = |c: CCell, rng: &mut ChaCha8Rng| {
@@ -175,17 +165,11 @@ fn executed_trajectories_pass_the_exact_check() {
             Ok(plan) => {
                 // On the grid the path was planned on: the branch's own, or after a fallback
                 // (the exact check refused the first path) the finer one.
-                let finer;
-                let map = if plan.grid == spec {
-                    scene.map()
-                } else {
-                    finer = scene
-                        .finer_map_of(opts.branch)
-                        .expect("served")
-                        .expect("finer map");
+                let planned = planned_map(&scene, opts.branch, &plan);
+                let map = &*planned;
+                if plan.grid != spec {
                     assert!(!plan.attempts.is_empty(), "a fallback says why");
-                    &finer
-                };
+                }
                 let cell = |p: &Point3| {
                     plan.grid
                         .ccell_at(wismo_cspace::Cyl::from_xyz([p.x, p.y, p.z]))
@@ -361,8 +345,10 @@ fn plans_are_identical_across_runs() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut out = Vec::new();
         for _ in 0..20 {
-            let (Some(a), Some(b)) = (random_free(&scene, &mut rng), random_free(&scene, &mut rng))
-            else {
+            let (Some(a), Some(b)) = (
+                random_free(&scene, &mut rng, 2000),
+                random_free(&scene, &mut rng, 2000),
+            ) else {
                 continue;
             };
             let s = *scene.spec();

@@ -5,48 +5,29 @@
 mod common;
 
 use wismo_cspace::{CSpaceConfig, PlannerKind, Scene};
-use wismo_robot::World;
 
 fn check_world(name: &str) -> (usize, usize) {
-    let world = World::load(&World::locate(name, &common::worlds_dir()).expect("world exists"))
-        .expect("world loads");
+    let world = common::shipped_world(name);
     let (mut scene, info) =
         Scene::from_world(&world, &CSpaceConfig::default(), false).expect("scene");
     assert!(info.stats.file_bytes > 0);
-    let mut pres: Vec<String> = world
-        .objects()
-        .iter()
-        .filter(|o| world.positions_of(&o.name).contains_key("pre"))
-        .map(|o| o.name.clone())
-        .collect();
-    pres.sort();
-    pres.truncate(common::cases(8));
     let (mut planned, mut refused) = (0, 0);
-    for a in &pres {
-        for b in &pres {
-            if a == b {
-                continue;
-            }
-            let (ta, tb) = (
-                world.resolve(a, "pre").expect("pre"),
-                world.resolve(b, "pre").expect("pre"),
-            );
-            for kind in [PlannerKind::Minpot, PlannerKind::Optimal] {
-                match scene.plan_tool(&ta, &tb, kind) {
-                    Ok(plan) => {
-                        assert!(
-                            plan.exact.is_free(),
-                            "{name}: {a}.pre → {b}.pre ({kind:?}) collides: {:?}",
-                            plan.exact.hits
-                        );
-                        planned += 1;
-                    }
-                    Err(e) => {
-                        // A refusal must say why; it must never be a silent wrong answer.
-                        assert!(!e.to_string().is_empty());
-                        eprintln!("{name}: {a}.pre → {b}.pre ({kind:?}): {e}");
-                        refused += 1;
-                    }
+    for (a, b, ta, tb) in common::pre_pairs(&world, common::cases(8)) {
+        for kind in [PlannerKind::Minpot, PlannerKind::Optimal] {
+            match scene.plan_tool(&ta, &tb, kind) {
+                Ok(plan) => {
+                    assert!(
+                        plan.exact.is_free(),
+                        "{name}: {a}.pre → {b}.pre ({kind:?}) collides: {:?}",
+                        plan.exact.hits
+                    );
+                    planned += 1;
+                }
+                Err(e) => {
+                    // A refusal must say why; it must never be a silent wrong answer.
+                    assert!(!e.to_string().is_empty());
+                    eprintln!("{name}: {a}.pre → {b}.pre ({kind:?}): {e}");
+                    refused += 1;
                 }
             }
         }

@@ -35,6 +35,19 @@ fn reachable(robot: &Robot) -> impl Strategy<Value = Point3> + use<> {
         .prop_map(move |(a, b, c)| robot.wrist_centre(&[a, b, c, 0.0, 0.0, 0.0]))
 }
 
+/// Reachable wrist centres of `robot`, drawn one a call by a deterministic runner (the same
+/// points every run).
+fn reachable_points(robot: &Robot) -> impl FnMut() -> Point3 + use<> {
+    let mut runner = TestRunner::new_with_rng(
+        Config::default(),
+        proptest::test_runner::TestRng::deterministic_rng(
+            proptest::test_runner::RngAlgorithm::ChaCha,
+        ),
+    );
+    let strategy = reachable(robot);
+    move || strategy.new_tree(&mut runner).expect("sample").current()
+}
+
 #[test]
 fn the_derived_geometry_is_the_published_one() {
     let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
@@ -69,18 +82,12 @@ fn the_derived_geometry_is_the_published_one() {
 fn fk_of_ik_is_the_target_on_every_branch_of_every_robot() {
     for name in ROBOTS {
         let robot = load(name);
-        let mut runner = TestRunner::new_with_rng(
-            Config::default(),
-            proptest::test_runner::TestRng::deterministic_rng(
-                proptest::test_runner::RngAlgorithm::ChaCha,
-            ),
-        );
-        let strategy = reachable(&robot);
+        let mut draw = reachable_points(&robot);
         let mut solved = [0usize; 8];
         // Whether a branch failed, wherever its wrist sibling solved, only at a wrist joint.
         let mut wrist_limits_only = [true; 8];
         for _ in 0..3000 {
-            let p = strategy.new_tree(&mut runner).expect("sample").current();
+            let p = draw();
             let mut results = Vec::with_capacity(8);
             for (k, state) in KinematicState::all().into_iter().enumerate() {
                 let result = robot.ik_wrist(&p, state);
@@ -154,16 +161,10 @@ fn has_offsets(robot: &Robot) -> bool {
 fn the_numeric_ik_agrees_with_the_closed_form_on_every_robot() {
     for name in ROBOTS {
         let robot = load(name);
-        let mut runner = TestRunner::new_with_rng(
-            Config::default(),
-            proptest::test_runner::TestRng::deterministic_rng(
-                proptest::test_runner::RngAlgorithm::ChaCha,
-            ),
-        );
-        let strategy = reachable(&robot);
+        let mut draw = reachable_points(&robot);
         let (mut compared, mut agreed) = (0, 0);
         while compared < 150 {
-            let p = strategy.new_tree(&mut runner).expect("sample").current();
+            let p = draw();
             for state in KinematicState::all() {
                 let Ok(q) = robot.ik_wrist(&p, state) else {
                     continue;

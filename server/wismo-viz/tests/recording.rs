@@ -2,53 +2,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-use std::collections::BTreeSet;
-use std::path::Path;
+mod common;
+
 use std::sync::Arc;
 use std::time::Duration;
 
-use rerun::external::re_log_encoding::DecoderApp;
-use rerun::log::{Chunk, LogMsg};
-use wismo_robot::{Collider, Iso3, Mesh, MeshOptions, Robot, Shape, Vec3, torus_triangles};
-use wismo_viz::{GrpcConfig, ObjectScene, Viz, VizCommand, VizConfig, VizError, WorldScene};
-
-fn robot() -> Arc<Robot> {
-    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/robots/manutec_r3.urdf");
-    Arc::new(Robot::from_urdf_file(&urdf).unwrap())
-}
-
-fn scene() -> WorldScene {
-    WorldScene {
-        name: "test".to_owned(),
-        robot: robot(),
-        objects: vec![ObjectScene {
-            name: "box_1".to_owned(),
-            class: "container".to_owned(),
-            world_from_object: Iso3::translation(1.0, 0.0, 0.1),
-            shapes: vec![Collider {
-                shape: Shape::Box {
-                    half_extents_m: Vec3::new(0.1, 0.1, 0.1),
-                },
-                link_from_shape: Iso3::identity(),
-            }],
-            mesh: None,
-        }],
-        floor_half_extents_m: [2.0, 2.0],
-    }
-}
-
-/// Entity paths of all data in an `.rrd` file.
-fn entity_paths(rrd: &Path) -> BTreeSet<String> {
-    let file = std::io::BufReader::new(std::fs::File::open(rrd).unwrap());
-    let mut paths = BTreeSet::new();
-    for msg in DecoderApp::decode_lazy(file) {
-        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
-            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
-            paths.insert(chunk.entity_path().to_string());
-        }
-    }
-    paths
-}
+use common::{decode, scene};
+use wismo_robot::{Collider, Iso3, Mesh, MeshOptions, Shape, Vec3, torus_triangles};
+use wismo_viz::{GrpcConfig, ObjectScene, Viz, VizCommand, VizConfig, VizError};
 
 #[test]
 fn records_the_world_and_arm_states_to_an_rrd() {
@@ -89,7 +50,9 @@ fn records_the_world_and_arm_states_to_an_rrd() {
     viz.flush_blocking(Duration::from_secs(30)).unwrap();
     drop(viz);
 
-    let paths = entity_paths(&path);
+    let d = decode(&path);
+    let mut paths = d.entities();
+    paths.extend(d.blueprint_entities);
     for expected in [
         "/world",
         "/world/floor",

@@ -41,10 +41,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         let mut unreachable = None;
         for k in 1..=steps {
             let s = k as f64 / steps as f64;
-            let pose = Iso3::from_parts(
-                (from.translation.vector + delta * s).into(),
-                from.rotation.slerp(&to.rotation, s),
-            );
+            let pose = tool_on_line(&from, &to, s);
             match self.robot.ik_tool(&pose, state) {
                 Ok(q) => {
                     let prev = points[points.len() - 1].1;
@@ -262,4 +259,14 @@ pub(crate) fn radius_m(geometry: &wismo_robot::Geometry) -> f64 {
         wismo_robot::Geometry::Box { size_m } => 0.5 * size_m.x.max(size_m.y),
         wismo_robot::Geometry::Cylinder { radius_m, .. } => radius_m,
     }
+}
+
+/// The tool pose a fraction `s` of the way from `from` to `to`: along the straight line, the
+/// hand turning by the shortest rotation.
+pub(super) fn tool_on_line(from: &Iso3, to: &Iso3, s: f64) -> Iso3 {
+    let delta = to.translation.vector - from.translation.vector;
+    Iso3::from_parts(
+        (from.translation.vector + delta * s).into(),
+        from.rotation.slerp(&to.rotation, s),
+    )
 }

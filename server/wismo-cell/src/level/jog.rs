@@ -8,6 +8,7 @@ use wismo_controller::Controller;
 use wismo_cspace::{JointTrajectory, check_free_motion, joint_motion};
 use wismo_robot::{IkError, Iso3, Joints, Point3};
 
+use super::fine::tool_on_line;
 use super::follow::{Followed, continuous};
 use super::{ControlledCell, Peripherals};
 use crate::config::CellError;
@@ -138,10 +139,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         let mut prev = q_now;
         for k in 0..=steps {
             let s = k as f64 / steps as f64;
-            let pose = Iso3::from_parts(
-                (from.translation.vector + delta * s).into(),
-                from.rotation.slerp(&to.rotation, s),
-            );
+            let pose = tool_on_line(&from, to, s);
             let q = if k == 0 {
                 q_now
             } else {

@@ -3,7 +3,7 @@
 //! they match ([`ArmedFault`]), checked when armed and reported when triggered.
 
 use wismo_action::{Action, ArmedFault, FaultError, FaultKind, FaultState};
-use wismo_robot::{Geometry, Iso3, Vec3};
+use wismo_robot::{Iso3, Vec3};
 
 use super::{Body, SimController};
 use crate::config::CellError;
@@ -73,16 +73,8 @@ impl SimController {
                 let size_m = half_extents_m * 2.0;
                 let world_from_object =
                     world_from_box * Iso3::translation(0.0, 0.0, -half_extents_m.z);
-                self.bodies.push(Body {
-                    name,
-                    world_from_object,
-                    geometry: Geometry::Box { size_m },
-                    mesh: None,
-                    mass_kg: 0.0,
-                    movable: false,
-                    slippery: false,
-                    modelled: false,
-                });
+                self.bodies
+                    .push(Body::unmodelled_box(name, world_from_object, size_m));
             }
         }
         Ok(())

@@ -12,7 +12,7 @@
 use parry3d_f64::shape::SharedShape;
 use wismo_action::FaultRecord;
 use wismo_controller::TrajectoryGoal;
-use wismo_robot::{Geometry, Iso3, Joints, Point3, SharedMesh, Value, World};
+use wismo_robot::{Geometry, Iso3, Joints, Point3, SharedMesh, Value, Vec3, World};
 
 use crate::config::{CellConfig, CellError};
 use crate::level::ControlledCell;
@@ -46,6 +46,21 @@ struct Body {
 }
 
 impl Body {
+    /// A fixed box no model knows of (an injected obstacle, a box dropped on the table), its
+    /// frame at the bottom face's centre.
+    fn unmodelled_box(name: String, world_from_object: Iso3, size_m: Vec3) -> Self {
+        Body {
+            name,
+            world_from_object,
+            geometry: Geometry::Box { size_m },
+            mesh: None,
+            mass_kg: 0.0,
+            movable: false,
+            slippery: false,
+            modelled: false,
+        }
+    }
+
     fn parry(&self) -> (Iso3, SharedShape) {
         let (object_from_parry, shape) = self.local_parry();
         (self.world_from_object * object_from_parry, shape)

@@ -235,14 +235,9 @@ impl SimController {
 
 /// A dropped box as a body: axis-aligned, its frame at the bottom face's centre.
 fn user_box(name: &str, size_m: Vec3, centre_m: Point3) -> Body {
-    Body {
-        name: name.to_owned(),
-        world_from_object: Iso3::translation(centre_m.x, centre_m.y, centre_m.z - 0.5 * size_m.z),
-        geometry: Geometry::Box { size_m },
-        mesh: None,
-        mass_kg: 0.0,
-        movable: false,
-        slippery: false,
-        modelled: false,
-    }
+    Body::unmodelled_box(
+        name.to_owned(),
+        Iso3::translation(centre_m.x, centre_m.y, centre_m.z - 0.5 * size_m.z),
+        size_m,
+    )
 }

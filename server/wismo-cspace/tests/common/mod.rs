@@ -2,6 +2,7 @@
 //! binary, and random worlds of boxes.
 #![allow(clippy::expect_used, clippy::unwrap_used, dead_code)]
 
+use std::borrow::Cow;
 use std::path::PathBuf;
 use std::sync::{Arc, OnceLock};
 
@@ -10,9 +11,12 @@ use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use wismo_cspace::{ArmModel, BoxObstacle, CCell, Cyl, Forbidden, GridView, OcmemTable, Scene};
+use wismo_cspace::{
+    ArmModel, BoxObstacle, CCell, CSpaceMap, Cyl, Forbidden, GridView, MotionPlan, OcmemTable,
+    Scene,
+};
 use wismo_robot::math::hand_down;
-use wismo_robot::{Iso3, Point3, Robot};
+use wismo_robot::{Iso3, Point3, Robot, World};
 
 /// Number of random cases: `WISMO_CASES` overrides the debug-friendly default.
 pub fn cases(default: usize) -> usize {
@@ -24,6 +28,66 @@ pub fn cases(default: usize) -> usize {
 
 pub fn worlds_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds")
+}
+
+/// A random free cell of the scene's map, if one of `tries` random cells is free.
+pub fn random_free(scene: &Scene, rng: &mut ChaCha8Rng, tries: usize) -> Option<CCell> {
+    let spec = *scene.spec();
+    (0..tries).find_map(|_| {
+        let c = CCell {
+            r: rng.random_range(0..spec.n_r),
+            phi: rng.random_range(0..spec.n_phi),
+            z: rng.random_range(0..spec.n_z),
+        };
+        scene.map().is_free(c).then_some(c)
+    })
+}
+
+/// The map of the grid `plan` was planned on: the scene's own, or after a fallback the finer
+/// grid of `branch`.
+pub fn planned_map<'a>(
+    scene: &'a Scene,
+    branch: wismo_robot::KinematicState,
+    plan: &MotionPlan,
+) -> Cow<'a, CSpaceMap> {
+    if plan.grid == *scene.spec() {
+        Cow::Borrowed(scene.map())
+    } else {
+        Cow::Owned(
+            scene
+                .finer_map_of(branch)
+                .expect("served")
+                .expect("finer map"),
+        )
+    }
+}
+
+/// The shipped world `name` (a folder of `worlds/`).
+pub fn shipped_world(name: &str) -> World {
+    World::load(&World::locate(name, &worlds_dir()).expect("world exists")).expect("world loads")
+}
+
+/// Every ordered pair of two of the first `n` objects (by name) that have a `pre` position, with
+/// the two tool poses: `(a, b, a.pre, b.pre)`.
+pub fn pre_pairs(world: &World, n: usize) -> Vec<(String, String, Iso3, Iso3)> {
+    let mut pres: Vec<&str> = world
+        .objects()
+        .iter()
+        .filter(|o| world.positions_of(&o.name).contains_key("pre"))
+        .map(|o| o.name.as_str())
+        .collect();
+    pres.sort();
+    pres.truncate(n);
+    let mut pairs = Vec::new();
+    for a in &pres {
+        for b in &pres {
+            if a != b {
+                let pre = |o: &str| world.resolve(o, "pre").expect("pre");
+                pairs.push((a.to_string(), b.to_string(), pre(a), pre(b)));
+            }
+        }
+    }
+    pairs
 }
 
 pub fn robot() -> &'static Robot {
