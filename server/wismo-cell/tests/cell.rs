@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::space_lab::{cell, cell_without_radar, fine, go, world};
+use common::space_lab::{cell, cell_without_radar, far_away, fine, go, world};
 use wismo_cell::{Action, ActionLevel, ActionState, Fault, ForceGuard, SimulatedCell, target};
 use wismo_robot::{Iso3, Vec3};
 
@@ -168,13 +168,7 @@ fn unexpected_obstacle_stops_a_gross_motion() {
 fn unreachable_gross_target_is_blocked() {
     let w = world();
     let mut c = cell(&w);
-    let far = wismo_cell::Target {
-        name: "far away".into(),
-        world_from_tool: Iso3::from_parts(
-            Vec3::new(3.0, 0.0, 1.0).into(),
-            wismo_robot::math::hand_down(0.0),
-        ),
-    };
+    let far = far_away();
     let b = c.execute(&Action::GrossMotion { target: far });
     assert!(
         matches!(b.state, ActionState::Blocked { .. }),

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::space_lab::{cell, cell_without_radar, fine, go, world};
+use common::space_lab::{cell, cell_without_radar, far_away, fine, go, world};
 use wismo_cell::{
     Action, ActionLevel, ActionState, ArmedFault, FailureCause, FaultError, FaultKind, FaultState,
     target,
@@ -155,13 +155,7 @@ fn blocked_and_failed_actions_carry_their_cause() {
     let w = world();
     let mut c = cell(&w);
     // Out of the arm's reach: the planner's goal cell is forbidden by a static reason.
-    let far = wismo_cell::Target {
-        name: "far away".into(),
-        world_from_tool: Iso3::from_parts(
-            Vec3::new(3.0, 0.0, 1.0).into(),
-            wismo_robot::math::hand_down(0.0),
-        ),
-    };
+    let far = far_away();
     let b = c.execute(&Action::GrossMotion {
         target: far.clone(),
     });

@@ -50,6 +50,17 @@ pub fn to(w: &World, object: &str, position: &str) -> Target {
     target(w, object, position, Vec3::zeros()).unwrap()
 }
 
+/// A target 3 m out, hand down: beyond the arm's reach.
+pub fn far_away() -> Target {
+    Target {
+        name: "far away".into(),
+        world_from_tool: Iso3::from_parts(
+            Vec3::new(3.0, 0.0, 1.0).into(),
+            wismo_robot::math::hand_down(0.0),
+        ),
+    }
+}
+
 /// A gross motion to `object`'s `position`.
 pub fn go(w: &World, object: &str, position: &str) -> Action {
     Action::GrossMotion {
