@@ -18,6 +18,17 @@ fn run(args: &[&str]) -> Output {
         .expect("run wismo")
 }
 
+/// `wismo --port 0 --no-recording --world DIR`: the server started on the world in `dir`.
+fn serve_world(dir: &Path) -> Output {
+    run(&[
+        "--port",
+        "0",
+        "--no-recording",
+        "--world",
+        &dir.display().to_string(),
+    ])
+}
+
 /// Checks that `output` is a failure with exactly one line on stderr containing every `needle`.
 #[track_caller]
 fn check_error(output: &Output, needles: &[&str]) {
@@ -135,13 +146,7 @@ fn malformed_world_file_names_file_field_and_reason() {
     let dir = broken_world(|world, _| {
         world["objects"][0]["colour"] = Value::String("red".to_owned());
     });
-    let out = run(&[
-        "--port",
-        "0",
-        "--no-recording",
-        "--world",
-        &dir.path().display().to_string(),
-    ]);
+    let out = serve_world(dir.path());
     check_error(&out, &["world.json", "objects[0]", "colour"]);
 }
 
@@ -149,13 +154,7 @@ fn malformed_world_file_names_file_field_and_reason() {
 fn world_file_that_is_not_json_is_an_error() {
     let dir = broken_world(|_, _| {});
     std::fs::write(dir.path().join("world.json"), "{ \"name\": \"x\", ").expect("write");
-    let out = run(&[
-        "--port",
-        "0",
-        "--no-recording",
-        "--world",
-        &dir.path().display().to_string(),
-    ]);
+    let out = serve_world(dir.path());
     check_error(&out, &["world.json"]);
 }
 
@@ -166,13 +165,7 @@ fn malformed_urdf_names_the_urdf() {
         std::fs::write(&urdf, "<robot name=\"r3\"><link name=\"base_link\">").expect("write");
         world["robot"]["urdf"] = Value::String(urdf.display().to_string());
     });
-    let out = run(&[
-        "--port",
-        "0",
-        "--no-recording",
-        "--world",
-        &dir.path().display().to_string(),
-    ]);
+    let out = serve_world(dir.path());
     check_error(&out, &["broken.urdf", "URDF"]);
 }
 
@@ -239,24 +232,9 @@ fn rule_commands_take_folders_as_well_as_files() {
     // `rules why` takes a folder too, and explains the same as with the file.
     let facts = "rules/examples/contact.facts";
     let rule = "contact_means_at_grip";
-    let with_file = run(&[
-        "rules",
-        "why",
-        "--rule",
-        rule,
-        "--facts",
-        facts,
-        "rules/examples/put-probe.rules",
-    ]);
-    let with_folder = run(&[
-        "rules",
-        "why",
-        "--rule",
-        rule,
-        "--facts",
-        facts,
-        &dir.path().display().to_string(),
-    ]);
+    let why = |rules: &str| run(&["rules", "why", "--rule", rule, "--facts", facts, rules]);
+    let with_file = why("rules/examples/put-probe.rules");
+    let with_folder = why(&dir.path().display().to_string());
     assert!(with_file.status.success(), "{with_file:?}");
     assert_eq!(with_folder.status.code(), with_file.status.code());
     assert_eq!(

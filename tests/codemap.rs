@@ -3,7 +3,8 @@
 //! over 900 lines (the two still over it may only shrink), and no two top-level modules of a
 //! crate import each other, directly or around a circle — following `crate::` paths, grouped
 //! `use crate::{…}` and the names the crate root re-exports (a child module counts as its
-//! top-level module; inline `#[cfg(test)]` modules do not count).
+//! top-level module; inline `#[cfg(test)]` modules do not count); and ARCHITECTURE.md itself
+//! names every module within a length read in ten minutes.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -62,6 +63,64 @@ fn crates() -> Vec<(String, PathBuf)> {
     out.sort();
     assert!(out.len() >= 7, "crates found: {out:?}");
     out
+}
+
+/// The most words ARCHITECTURE.md may have: a map one reads in ten minutes.
+const MAX_MAP_WORDS: usize = 2500;
+
+/// The modules of the crate whose sources are in `src`, as paths below it without the
+/// extension (`engine/network`; a `mod.rs` stands for its folder; the roots left out).
+fn modules(src: &Path) -> Vec<String> {
+    rust_files(src)
+        .iter()
+        .filter_map(|f| {
+            let rel = f.strip_prefix(src).ok()?.with_extension("");
+            let rel = rel.to_string_lossy().replace('\\', "/");
+            let rel = rel.strip_suffix("/mod").unwrap_or(&rel).to_owned();
+            (!matches!(rel.as_str(), "lib" | "main")).then_some(rel)
+        })
+        .collect()
+}
+
+#[test]
+fn the_codemap_names_every_module_in_a_readable_length() {
+    let map = std::fs::read_to_string(repo_root().join("ARCHITECTURE.md")).unwrap();
+    let words = map.split_whitespace().count();
+    assert!(
+        words <= MAX_MAP_WORDS,
+        "ARCHITECTURE.md has {words} words, at most {MAX_MAP_WORDS}"
+    );
+    // A module is named as `name` or as `parent/name` (its folder's path) in backticks.
+    let named: BTreeSet<&str> = map
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .flat_map(|quoted| quoted.split([' ', ',']))
+        .map(|n| n.trim_end_matches('/'))
+        .collect();
+    let mut unnamed = Vec::new();
+    for (krate, src) in crates() {
+        for m in modules(&src) {
+            // `engine/network` is named as `engine/network`, or as `network` in a map that
+            // names `engine` (a folder's list of its modules); a top-level module by its name.
+            let (parent, leaf) = m.rsplit_once('/').unwrap_or(("", &m));
+            let is_named = named.iter().any(|n| {
+                *n == m
+                    || n.ends_with(&format!("/{m}"))
+                    || (n.contains('/') && m.ends_with(&format!("/{n}")))
+            }) || (!parent.is_empty() && named.contains(leaf) && {
+                let parent_leaf = parent.rsplit('/').next().unwrap_or(parent);
+                named.contains(parent) || named.contains(parent_leaf)
+            });
+            if !is_named {
+                unnamed.push(format!("{krate}: {m}"));
+            }
+        }
+    }
+    assert!(
+        unnamed.is_empty(),
+        "modules ARCHITECTURE.md does not name: {unnamed:#?}"
+    );
 }
 
 fn relative(p: &Path) -> String {

@@ -59,34 +59,22 @@ fn call(
     content_type: &str,
     body: &str,
 ) -> Result<(u16, Value), String> {
-    let url: axum::http::Uri = base.parse().unwrap();
-    let host = url.authority().unwrap().as_str().to_owned();
-    let mut stream = TcpStream::connect(&host).map_err(|e| format!("connect: {e}"))?;
-    stream
-        .set_read_timeout(Some(Duration::from_secs(120)))
-        .unwrap();
-    let request = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n\
-         {}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        wismo_tests::auth_line(),
-        body.len()
-    );
-    stream
-        .write_all(request.as_bytes())
-        .map_err(|e| format!("send: {e}"))?;
-    let mut out = Vec::new();
-    stream
-        .read_to_end(&mut out)
-        .map_err(|e| format!("read: {e}"))?;
-    let text = String::from_utf8(out).map_err(|e| format!("not UTF-8: {e}"))?;
-    let (head, body) = text
-        .split_once("\r\n\r\n")
-        .ok_or_else(|| format!("no complete answer: {text:?}"))?;
-    let status: u16 = head
-        .split_whitespace()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| format!("no status: {head}"))?;
+    let out = wismo_tests::request_blocking(
+        base,
+        method,
+        path,
+        content_type,
+        body,
+        Duration::from_secs(120),
+    )
+    .map_err(|e| format!("{e}"))?;
+    let (status, body) = wismo_tests::split_response(&out);
+    if status == 0 {
+        return Err(format!(
+            "no complete answer: {:?}",
+            String::from_utf8_lossy(&out)
+        ));
+    }
     let value = serde_json::from_str(body.trim()).map_err(|e| format!("not JSON ({e}): {body}"))?;
     Ok((status, value))
 }

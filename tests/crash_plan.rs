@@ -95,13 +95,7 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
         let server = Server::start_in("space-lab", reference_dir.path(), &args);
         let url = base(&server);
         rt.block_on(async {
-            let (status, created) = http(
-                "POST",
-                &format!("{url}/api/plans"),
-                &plan_body().to_string(),
-            )
-            .await;
-            assert_eq!(status, 201, "{created}");
+            let created = wismo_tests::post_plan(&url, &plan_body()).await;
             let done = wait_final(&url, created["session"].as_u64().unwrap()).await;
             assert_eq!(done["state"], "completed", "{}", done["reason"]);
         });
@@ -119,13 +113,7 @@ fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
         let url = base(&server);
         let kill_after = Duration::from_millis(rng.random_range(50..1400));
         let (name, acknowledged) = rt.block_on(async {
-            let (status, created) = http(
-                "POST",
-                &format!("{url}/api/plans"),
-                &plan_body().to_string(),
-            )
-            .await;
-            assert_eq!(status, 201, "{created}");
+            let created = wismo_tests::post_plan(&url, &plan_body()).await;
             let id = created["session"].as_u64().unwrap();
             let name = created["name"].as_str().unwrap().to_owned();
             let mut acknowledged: Vec<Value> = created["snapshot"]["records"]

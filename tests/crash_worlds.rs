@@ -19,20 +19,19 @@ const ROUNDS: u64 = 12;
 
 /// One request on a fresh connection: the status, or `None` if the server died first.
 fn call(base: &str, method: &str, path: &str, body: &str) -> Option<(u16, Value)> {
-    let host = base.trim_start_matches("http://");
-    let mut s = TcpStream::connect(host).ok()?;
-    s.set_read_timeout(Some(Duration::from_secs(30))).ok()?;
-    let req = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {host}\r\n{}Content-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        auth_line(),
-        body.len()
-    );
-    s.write_all(req.as_bytes()).ok()?;
-    let mut out = Vec::new();
-    s.read_to_end(&mut out).ok()?;
-    let text = String::from_utf8_lossy(&out).into_owned();
-    let (head, body) = text.split_once("\r\n\r\n")?;
-    let status = head.split_whitespace().nth(1)?.parse().ok()?;
+    let out = wismo_tests::request_blocking(
+        base,
+        method,
+        path,
+        "application/json",
+        body,
+        Duration::from_secs(30),
+    )
+    .ok()?;
+    let (status, body) = wismo_tests::split_response(&out);
+    if status == 0 {
+        return None;
+    }
     Some((
         status,
         serde_json::from_str(body.trim()).unwrap_or(Value::Null),

@@ -40,8 +40,7 @@ fn a_rule_breakpoint_pauses_a_plan_session_and_the_agenda_tells_what_fires_next(
         let plan = json!({"operations": [
             {"operator": "put", "gripped": "probe_1", "target": "freezer"}
         ], "run": false});
-        let (status, created) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
-        assert_eq!(status, 201, "{created}");
+        let created = wismo_tests::post_plan(&base, &plan).await;
         let id = created["session"].as_u64().unwrap();
         let bp = format!("{base}/api/sessions/{id}/breakpoints");
 

@@ -10,7 +10,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-use wismo_tests::{Server, repo_root, run_browser_script, wismo_bin};
+use wismo_tests::{Server, run_browser_script, wismo_json};
 
 #[test]
 fn a_cell_built_in_the_editor_is_taught_run_and_loads_from_the_command_line() {
@@ -50,22 +50,24 @@ fn a_cell_built_in_the_editor_is_taught_run_and_loads_from_the_command_line() {
     );
 
     // The saved world on its own, with the rules taught on it: the plan composed in the editor.
-    let out = std::process::Command::new(wismo_bin())
-        .current_dir(repo_root())
-        .args(["run", "--world"])
-        .arg(&cell)
-        .args(["--plan", "two-vials", "--speed", "0", "--json", "--learned"])
-        .arg(learned.path())
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "wismo run --world {}: {stdout}\n{}",
-        cell.display(),
-        String::from_utf8_lossy(&out.stderr)
+    let (cell_arg, learned_arg) = (
+        cell.display().to_string(),
+        learned.path().display().to_string(),
     );
-    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let report = wismo_json(
+        &[
+            "run",
+            "--world",
+            &cell_arg,
+            "--plan",
+            "two-vials",
+            "--speed",
+            "0",
+            "--learned",
+            &learned_arg,
+        ],
+        0,
+    );
     assert_eq!(report["world"], "vial-cell", "{report}");
     assert_eq!(report["state"], "completed", "{report}");
     assert_eq!(report["operations_completed"], 2, "{report}");

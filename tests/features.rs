@@ -9,24 +9,20 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use wismo_tests::repo_root;
+use wismo_tests::{output_of, repo_root};
 
 /// The features of every package in a `cargo tree` of `args`, by `name version`.
 fn features(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
-    let out = std::process::Command::new(env!("CARGO"))
-        .current_dir(repo_root())
-        .args(["tree", "--offline", "--locked", "--prefix", "none"])
-        .args(["--format", "{p}|{f}"])
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "cargo tree {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = output_of(
+        std::process::Command::new(env!("CARGO"))
+            .current_dir(repo_root())
+            .args(["tree", "--offline", "--locked", "--prefix", "none"])
+            .args(["--format", "{p}|{f}"])
+            .args(args),
+        0,
     );
     let mut by_package: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    for line in String::from_utf8(out.stdout).unwrap().lines() {
+    for line in out.lines() {
         let Some((package, feats)) = line.split_once('|') else {
             continue;
         };

@@ -13,7 +13,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime};
 
 use serde_json::{Value, json};
-use wismo_tests::{repo_root, wismo_bin};
+use wismo_tests::{output_of, repo_root, split_response, wismo_bin};
 
 /// The checkout's folders the binary could write to if it looked for them.
 const WATCHED: &[&str] = &["worlds", "rules", "web", "recordings"];
@@ -130,15 +130,8 @@ fn request(method: &str, url: &str, token: &str, body: &str) -> (u16, String) {
     .unwrap();
     let mut out = Vec::new();
     stream.read_to_end(&mut out).unwrap();
-    let text = String::from_utf8_lossy(&out).into_owned();
-    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
-    let status = head
-        .split_whitespace()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
     // The pages are small; a chunked body is not expected from the static file server.
-    (status, body.to_owned())
+    split_response(&out)
 }
 
 fn json_of(url: &str, token: &str, method: &str, body: &str) -> (u16, Value) {
@@ -336,17 +329,13 @@ fn without_xdg_variables_the_folders_are_under_home_and_the_cli_runs_from_the_sh
     assert_eq!(folder("token"), home.join(".config/wismo/token"), "{text}");
 
     // A world's plan, headless, on the shipped world and rules.
-    let out = install
-        .command(false)
-        .args(["run", "--plan", "stow-probe", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = output_of(
+        install
+            .command(false)
+            .args(["run", "--plan", "stow-probe", "--json"]),
+        0,
     );
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(report["state"], "completed", "{report}");
     assert!(
         files_under(&home.join(".cache/wismo/ocmem"))

@@ -16,13 +16,12 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn rules_are_edited_switched_off_and_debugged_on_the_rules_page() {
-    let recordings = tempfile::tempdir().unwrap();
-    let learned = tempfile::tempdir().unwrap();
-    let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let server = Server::start_in(
+    let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let server = Server::start_learning(
         "space-lab",
         recordings.path(),
-        &["--learned", &learned_arg, "--speed", "0"],
+        learned.path(),
+        &["--speed", "0"],
     );
     let taught = teach_put(&server.url);
     assert_eq!(taught["state"], "completed");

@@ -8,21 +8,17 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use wismo_tests::repo_root;
+use wismo_tests::{output_of, repo_root};
 
 /// Every workspace package's normal (not dev, not build) dependencies, by name.
 fn normal_dependencies() -> BTreeMap<String, Vec<String>> {
-    let out = std::process::Command::new(env!("CARGO"))
-        .current_dir(repo_root())
-        .args(["metadata", "--format-version", "1", "--offline"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = output_of(
+        std::process::Command::new(env!("CARGO"))
+            .current_dir(repo_root())
+            .args(["metadata", "--format-version", "1", "--offline"]),
+        0,
     );
-    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let meta: serde_json::Value = serde_json::from_str(&out).unwrap();
     let names: BTreeMap<&str, &str> = meta["packages"]
         .as_array()
         .unwrap()

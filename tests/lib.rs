@@ -20,6 +20,41 @@ pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// `wismo ARGS…` run in the checkout, to its end: its stdout, after checking it exited with
+/// `code` (both streams in the panic if not).
+pub fn wismo_out(args: &[&str], code: i32) -> String {
+    let mut cmd = Command::new(wismo_bin());
+    cmd.current_dir(repo_root()).args(args);
+    output_of(&mut cmd, code)
+}
+
+/// `wismo ARGS… --json` run in the checkout: its JSON report, after checking it exited with
+/// `code`.
+pub fn wismo_json(args: &[&str], code: i32) -> serde_json::Value {
+    let mut all = args.to_vec();
+    all.push("--json");
+    let out = wismo_out(&all, code);
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("wismo {all:?}: not JSON ({e}): {out}"))
+}
+
+/// Runs `cmd` to its end and returns its stdout, after checking it exited with `code` (both
+/// streams in the panic if not).
+pub fn output_of(cmd: &mut Command, code: i32) -> String {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{:?}: {e}", cmd.get_program()));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "{:?} {:?}: {stdout}{}",
+        cmd.get_program(),
+        cmd.get_args().collect::<Vec<_>>(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
 /// The `wismo` binary of this build (`$WISMO_BIN` overrides).
 ///
 /// Panics with instructions if it is missing or older than any source file of the server.
@@ -128,6 +163,20 @@ impl Server {
         let server = Server::start("space-lab", &["--no-recording", "--worlds", &dir]);
         let base = server.url.trim_end_matches('/').to_owned();
         (server, worlds, base)
+    }
+
+    /// Like [`Server::start_in`], its learned rules in `learned`: a test's own folders, read
+    /// after the server has written them.
+    pub fn start_learning(
+        world: &str,
+        recordings: &Path,
+        learned: &Path,
+        extra_args: &[&str],
+    ) -> Server {
+        let learned = learned.display().to_string();
+        let mut args = vec!["--learned", learned.as_str()];
+        args.extend_from_slice(extra_args);
+        Server::start_in(world, recordings, &args)
     }
 
     /// Like [`Server::start`], recording into `recordings`.
@@ -291,17 +340,62 @@ pub async fn http_raw(
     stream.write_all(body).await.unwrap();
     let mut out = Vec::new();
     stream.read_to_end(&mut out).await.unwrap();
-    let text = String::from_utf8_lossy(&out).into_owned();
+    let (status, body) = split_response(&out);
+    (
+        status,
+        serde_json::from_str(body.trim()).unwrap_or(serde_json::Value::Null),
+    )
+}
+
+/// One HTTP/1.1 request with the test token on a fresh connection to the server at `base`
+/// (`http://host:port/…`; `path` from the root): the response read to its end, or the IO error
+/// (the server died, or no answer within `timeout`).
+pub fn request_blocking(
+    base: &str,
+    method: &str,
+    path: &str,
+    content_type: &str,
+    body: &str,
+    timeout: Duration,
+) -> std::io::Result<Vec<u8>> {
+    use std::io::{Read as _, Write as _};
+    let host = base
+        .trim_start_matches("http://")
+        .split('/')
+        .next()
+        .unwrap_or_default();
+    let mut stream = std::net::TcpStream::connect(host)?;
+    stream.set_read_timeout(Some(timeout))?;
+    let request = format!(
+        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n\
+         {}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        auth_line(),
+        body.len()
+    );
+    stream.write_all(request.as_bytes())?;
+    let mut out = Vec::new();
+    stream.read_to_end(&mut out)?;
+    Ok(out)
+}
+
+/// An HTTP/1.1 response read to its end: the status (0 if there is none) and the body text.
+pub fn split_response(raw: &[u8]) -> (u16, String) {
+    let text = String::from_utf8_lossy(raw);
     let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
     let status = head
         .split_whitespace()
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(0);
-    (
-        status,
-        serde_json::from_str(body.trim()).unwrap_or(serde_json::Value::Null),
-    )
+    (status, body.to_owned())
+}
+
+/// `POST /api/plans` of `plan` on the server at `base` (no trailing slash), which must create
+/// a session (201): the answer.
+pub async fn post_plan(base: &str, plan: &serde_json::Value) -> serde_json::Value {
+    let (status, created) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
+    assert_eq!(status, 201, "POST /api/plans {plan}: {created}");
+    created
 }
 
 /// Polls `GET /api/sessions/{id}` on the server at `base` until the session is neither
@@ -478,4 +572,45 @@ pub fn in_process_app_in(dir: &Path, viewer: bool) -> axum::Router {
         }),
         wismo::Access::new(TEST_TOKEN, false),
     )
+}
+
+/// The session `name`'s entry of a `GET /api/recordings` listing.
+pub fn listed_recording<'a>(list: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    list["recordings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == name)
+        .unwrap_or_else(|| panic!("{name} not listed: {list}"))
+}
+
+/// The instruction logs (`*.log`) in `dir`, as text, in the order of their first lines (each
+/// log's first record names its session and when it started).
+pub fn instruction_logs(dir: &Path) -> Vec<String> {
+    let mut logs: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "log"))
+        .map(|e| std::fs::read_to_string(e.path()).unwrap())
+        .collect();
+    logs.sort_by_key(|text| text.lines().next().map(str::to_owned));
+    logs
+}
+
+/// Checks the instruction logs of a server's sessions: `sessions` of them, each finished,
+/// with one accepted proposal among them all.
+pub fn check_logs_with_one_accept(dir: &Path, sessions: usize) {
+    let logs = instruction_logs(dir);
+    assert_eq!(logs.len(), sessions, "one instruction log per session");
+    assert!(
+        logs.iter().all(|text| text.contains("finished")),
+        "{logs:#?}"
+    );
+    assert_eq!(
+        logs.iter()
+            .filter(|text| text.contains(r#""type":"accepted""#))
+            .count(),
+        1,
+        "one accept: {logs:#?}"
+    );
 }

@@ -258,8 +258,7 @@ fn ten_thousand_malformed_inputs_get_json_4xx_and_the_server_keeps_serving() {
     // A live session for the WebSocket part and for commands with bad names.
     let live = rt.block_on(async {
         let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-        let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
-        assert_eq!(status, 201, "{v}");
+        let v = wismo_tests::post_plan(&base, &plan).await;
         v["session"].as_u64().unwrap()
     });
     let ws = rt.block_on(async {

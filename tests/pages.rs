@@ -11,7 +11,7 @@ use std::collections::BTreeSet;
 
 use pages_support::{get_json, post_json, request, run_plan, run_teach, teach_put};
 use serde_json::Value;
-use wismo_tests::Server;
+use wismo_tests::{Server, listed_recording};
 
 /// Entity paths of all data in an `.rrd` file.
 fn rrd_entities(bytes: &[u8]) -> BTreeSet<String> {
@@ -25,15 +25,6 @@ fn rrd_entities(bytes: &[u8]) -> BTreeSet<String> {
         }
     }
     paths
-}
-
-fn recording<'a>(list: &'a Value, name: &str) -> &'a Value {
-    list["recordings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|r| r["name"] == name)
-        .unwrap_or_else(|| panic!("{name} not listed: {list}"))
 }
 
 #[test]
@@ -137,7 +128,7 @@ fn bad_names_get_json_errors_and_nothing_outside_the_folder() {
     )
     .unwrap();
     let list = get_json(url, "/api/recordings");
-    let r = recording(&list, "session-20000101-000000-teach-1");
+    let r = listed_recording(&list, "session-20000101-000000-teach-1");
     assert_eq!(r["outcome"], "damaged", "{r}");
     assert!(r["note"].as_str().unwrap().contains("`started`"), "{r}");
     let (status, v) = post_json(url, r["recreate_url"].as_str().unwrap(), &Value::Null);
@@ -155,7 +146,7 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     // The running server lists its own recording as live, with the plan it ran.
     let list = get_json(&first.url, "/api/recordings");
     let live = list["live"].as_str().unwrap().to_owned();
-    let r = recording(&list, &live);
+    let r = listed_recording(&list, &live);
     assert_eq!(r["kind"], "server");
     assert_eq!(r["outcome"], "live");
     assert_eq!(r["world"], "space-lab");
@@ -215,7 +206,7 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     assert_eq!(asking["state"], "needs_instruction");
     let teach_name = teach["name"].as_str().unwrap().to_owned();
     let list = get_json(&first.url, "/api/recordings");
-    let t = recording(&list, &teach_name);
+    let t = listed_recording(&list, &teach_name);
     assert_eq!(t["kind"], "session");
     assert_eq!(t["outcome"], "live", "{t}");
     assert_eq!(t["plan"][0], "put, probe_2, freezer_b");
@@ -227,12 +218,15 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     // A second server sees the first run as ended, and downloads its recording.
     let second = Server::start_in("space-lab", dir.path(), &[]);
     let list = get_json(&second.url, "/api/recordings");
-    let r = recording(&list, &live);
+    let r = listed_recording(&list, &live);
     assert_eq!(r["outcome"], "1 completed, 1 needs_instruction", "{r}");
     assert_eq!(r["sessions"][1]["kind"], "session");
     assert_eq!(r["sessions"][1]["log"], teach_name.as_str());
     // The teaching session never finished: its log is listed as interrupted.
-    assert_eq!(recording(&list, &teach_name)["outcome"], "interrupted");
+    assert_eq!(
+        listed_recording(&list, &teach_name)["outcome"],
+        "interrupted"
+    );
     let bytes = r["rrd"]["bytes"].as_u64().unwrap();
     let a = request(
         &second.url,
@@ -264,9 +258,12 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
     drop(second);
     let third = Server::start_in("space-lab", dir.path(), &[]);
     let list = get_json(&third.url, "/api/recordings");
-    assert_eq!(recording(&list, &second_name)["outcome"], "interrupted");
     assert_eq!(
-        recording(&list, &live)["outcome"],
+        listed_recording(&list, &second_name)["outcome"],
+        "interrupted"
+    );
+    assert_eq!(
+        listed_recording(&list, &live)["outcome"],
         "1 completed, 1 needs_instruction"
     );
     // Three server runs, and the two sessions of the first (every session writes its log).
@@ -275,10 +272,8 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
 
 #[test]
 fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_its_log() {
-    let dir = tempfile::tempdir().unwrap();
-    let learned = tempfile::tempdir().unwrap();
-    let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let server = Server::start_in("space-lab", dir.path(), &["--learned", &learned_arg]);
+    let (dir, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let server = Server::start_learning("space-lab", dir.path(), learned.path(), &[]);
     let url = &server.url;
     let snap = teach_put(url);
     let name = snap["name"].as_str().unwrap().to_owned();
@@ -387,7 +382,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
 
     // The teaching session in the listing, and its log to download.
     let list = get_json(url, "/api/recordings");
-    let r = recording(&list, &name);
+    let r = listed_recording(&list, &name);
     assert_eq!(r["kind"], "session");
     assert_eq!(r["outcome"], "completed", "{r}");
     assert_eq!(r["world"], "space-lab");
@@ -435,7 +430,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
             .contains("never overwritten")
     );
     let list = get_json(url, "/api/recordings");
-    let r = recording(&list, &name);
+    let r = listed_recording(&list, &name);
     assert_eq!(r["rrd"]["url"], format!("/api/recordings/{name}.rrd"));
     assert_eq!(r["recreate_url"], Value::Null);
     // Not waiting: 202 at once, the replay goes on in the background (the learned rules from
@@ -449,7 +444,7 @@ fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_it
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
     let r = loop {
         let list = get_json(url, "/api/recordings");
-        let r = recording(&list, &second_name).clone();
+        let r = listed_recording(&list, &second_name).clone();
         if !r["recreating"].as_bool().unwrap() {
             break r;
         }

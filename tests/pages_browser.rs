@@ -13,10 +13,8 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn rules_and_recordings_pages_show_provenance_the_graph_and_open_a_recording() {
-    let recordings = tempfile::tempdir().unwrap();
-    let learned = tempfile::tempdir().unwrap();
-    let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let server = Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     let done = run_plan(&server.url, "put, probe_2, freezer_b\n");
     assert_eq!(done["state"], "completed", "{done}");
     let taught = teach_put(&server.url);

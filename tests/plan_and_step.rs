@@ -209,8 +209,7 @@ async fn driving_stream(
 /// URL of its event stream.
 async fn waiting_put(base: &str) -> (u64, String) {
     let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-    let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
-    assert_eq!(status, 201, "{v}");
+    let v = wismo_tests::post_plan(&base, &plan).await;
     let id = v["session"].as_u64().unwrap();
     let ws_base = base.replacen("http://", "ws://", 1);
     (id, format!("{ws_base}/api/sessions/{id}/events"))
@@ -321,8 +320,7 @@ fn steps_sent_back_to_back_are_acknowledged_once_each_in_the_order_they_run() {
             "run": false,
             "operator": "ann",
         });
-        let (status, v) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
-        assert_eq!(status, 201, "{v}");
+        let v = wismo_tests::post_plan(&base, &plan).await;
         let id = v["session"].as_u64().unwrap();
         let url = format!(
             "{}/api/sessions/{id}/events",

@@ -9,7 +9,7 @@ use axum::body::{Body, to_bytes};
 use axum::http::{Request, StatusCode, header};
 use serde_json::{Value, json};
 use tower::ServiceExt as _;
-use wismo_tests::{Server, repo_root, rrd_entities, wismo_bin};
+use wismo_tests::{Server, repo_root, rrd_entities, wismo_bin, wismo_json, wismo_out};
 
 fn app() -> Router {
     wismo_tests::in_process_app(false)
@@ -40,17 +40,15 @@ async fn call(
     (status, v)
 }
 
+/// A request without a body.
+async fn bare(app: &Router, method: &str, uri: &str) -> (StatusCode, Value) {
+    call(app, method, uri, "application/json", "").await
+}
+
 async fn wait_final(app: &Router, id: u64) -> Value {
     let start = Instant::now();
     loop {
-        let (status, v) = call(
-            app,
-            "GET",
-            &format!("/api/sessions/{id}"),
-            "application/json",
-            "",
-        )
-        .await;
+        let (status, v) = bare(app, "GET", &format!("/api/sessions/{id}")).await;
         assert_eq!(status, StatusCode::OK);
         let state = v["state"].as_str().unwrap().to_owned();
         if !matches!(state.as_str(), "running" | "paused")
@@ -165,7 +163,7 @@ async fn bad_plans_are_rejected_with_the_line_and_reason() {
         assert_eq!(s.as_u16(), status, "{body}: {v}");
         assert!(v["error"].as_str().unwrap().contains(error), "{body}: {v}");
     }
-    let (s, v) = call(&app, "GET", "/api/sessions/999", "application/json", "").await;
+    let (s, v) = bare(&app, "GET", "/api/sessions/999").await;
     assert_eq!(s, StatusCode::NOT_FOUND);
     assert_eq!(v["error"], "no session 999");
 }
@@ -184,26 +182,12 @@ async fn step_pause_and_abort() {
     .await;
     let id = created["session"].as_u64().unwrap();
     assert_eq!(created["state"], "paused");
-    let (s, _) = call(
-        &app,
-        "POST",
-        &format!("/api/sessions/{id}/step"),
-        "application/json",
-        "",
-    )
-    .await;
+    let (s, _) = bare(&app, "POST", &format!("/api/sessions/{id}/step")).await;
     assert_eq!(s, StatusCode::OK);
     // One step executes one elementary action and pauses again.
     let start = Instant::now();
     let v = loop {
-        let (_, v) = call(
-            &app,
-            "GET",
-            &format!("/api/sessions/{id}"),
-            "application/json",
-            "",
-        )
-        .await;
+        let (_, v) = bare(&app, "GET", &format!("/api/sessions/{id}")).await;
         if v["actions"].as_u64() == Some(1) || start.elapsed() > Duration::from_secs(30) {
             break v;
         }
@@ -211,26 +195,12 @@ async fn step_pause_and_abort() {
     };
     assert_eq!(v["actions"], 1);
     assert_eq!(v["state"], "paused");
-    let (s, _) = call(
-        &app,
-        "POST",
-        &format!("/api/sessions/{id}/abort"),
-        "application/json",
-        "",
-    )
-    .await;
+    let (s, _) = bare(&app, "POST", &format!("/api/sessions/{id}/abort")).await;
     assert_eq!(s, StatusCode::OK);
     let v = wait_final(&app, id).await;
     assert_eq!(v["state"], "aborted");
     assert!(v["reason"].as_str().unwrap().contains("operation 1"), "{v}");
-    let (s, v) = call(
-        &app,
-        "POST",
-        &format!("/api/sessions/{id}/dance"),
-        "application/json",
-        "",
-    )
-    .await;
+    let (s, v) = bare(&app, "POST", &format!("/api/sessions/{id}/dance")).await;
     assert_eq!(s, StatusCode::NOT_FOUND, "{v}");
 }
 
@@ -280,46 +250,21 @@ async fn get_json(url: &str) -> Value {
 
 #[test]
 fn wismo_run_executes_plans_headless() {
-    let out = std::process::Command::new(wismo_bin())
-        .current_dir(repo_root())
-        .args([
-            "run",
-            "--world",
-            "assembly",
-            "--plan",
-            "peg-in-hole",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = wismo_json(&["run", "--world", "assembly", "--plan", "peg-in-hole"], 0);
     assert_eq!(v["state"], "completed");
     assert_eq!(v["operations_completed"], 2);
 
     // The paper-scale assembly: 60 operations over 12 objects, tool handling and screwing.
-    let out = std::process::Command::new(wismo_bin())
-        .current_dir(repo_root())
-        .args([
+    let v = wismo_json(
+        &[
             "run",
             "--world",
             "paper-assembly",
             "--plan",
             "full-assembly",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
+        ],
+        0,
     );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["state"], "completed");
     assert_eq!(v["operations_completed"], 60);
 
@@ -332,21 +277,19 @@ fn wismo_run_executes_plans_headless() {
     .unwrap();
     let plan = dir.path().join("plan.txt");
     std::fs::write(&plan, "put, probe_1, freezer\n").unwrap();
-    let out = std::process::Command::new(wismo_bin())
-        .current_dir(repo_root())
-        .args(["run", "--world", "space-lab", "--json", "--plan"])
-        .arg(&plan)
-        .arg("--rules")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let (plan_arg, rules_arg) = (plan.display().to_string(), dir.path().display().to_string());
+    let v = wismo_json(
+        &[
+            "run",
+            "--world",
+            "space-lab",
+            "--plan",
+            &plan_arg,
+            "--rules",
+            &rules_arg,
+        ],
+        2,
     );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["state"], "needs_instruction");
     assert_eq!(v["stopped_at"]["operation"], 1);
     assert_eq!(v["stopped_at"]["gripped"], "probe_1");
@@ -374,18 +317,7 @@ fn wismo_run_executes_plans_headless() {
 #[test]
 fn wismo_run_stows_every_probe_with_every_shipped_arm() {
     for world in ["space-lab", "space-lab-puma", "space-lab-kr6"] {
-        let out = std::process::Command::new(wismo_bin())
-            .current_dir(repo_root())
-            .args(["run", "--world", world, "--plan", "stow-all", "--json"])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{world}: {}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = wismo_json(&["run", "--world", world, "--plan", "stow-all"], 0);
         assert_eq!(v["state"], "completed", "{world}");
         assert_eq!(v["operations_completed"], v["operations"], "{world}");
         let actions = v["report"].as_array().unwrap();
@@ -408,13 +340,7 @@ fn wismo_run_stows_every_probe_with_every_shipped_arm() {
                 );
             }
         }
-        let text = std::process::Command::new(wismo_bin())
-            .current_dir(repo_root())
-            .args(["run", "--world", world, "--plan", "stow-probe"])
-            .output()
-            .unwrap();
-        let stdout = String::from_utf8_lossy(&text.stdout);
-        assert!(text.status.success(), "{world}: {stdout}");
+        let stdout = wismo_out(&["run", "--world", world, "--plan", "stow-probe"], 0);
         assert!(
             stdout.contains("gross motions by branch: "),
             "{world}: {stdout}"

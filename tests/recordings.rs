@@ -16,7 +16,7 @@ use pages_support::{get_json, run_plan, teach_put};
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use serde_json::Value;
-use wismo_tests::Server;
+use wismo_tests::{Server, listed_recording};
 
 /// What an `.rrd` holds: its recording stores, its blueprint stores and their entities, and
 /// the recording's chunks.
@@ -172,16 +172,6 @@ fn gross_motions(doc: &Value) -> Vec<(f64, Vec<[f64; 3]>)> {
     out
 }
 
-/// The session `name`'s entry of the recordings listing.
-fn listed<'a>(list: &'a Value, name: &str) -> &'a Value {
-    list["recordings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|r| r["name"] == name)
-        .unwrap_or_else(|| panic!("{name} not listed: {list}"))
-}
-
 /// Checks the recording of session document `doc`: its own recording, every gross motion's
 /// c-space at its start with its path, the blueprint, and the listing's summary.
 fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations: usize) {
@@ -191,7 +181,7 @@ fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations:
     assert!(motions.len() >= 2 * operations, "{name}: {motions:?}");
 
     let list = get_json(&server.url, "/api/recordings");
-    let entry = listed(&list, name);
+    let entry = listed_recording(&list, name);
     let view = &entry["view"];
     assert_eq!(view["made"], "live", "{entry}");
     let file = view["file"].as_str().unwrap();
@@ -330,10 +320,8 @@ fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations:
 
 #[test]
 fn plan_and_teaching_sessions_record_every_gross_motion_with_its_cspace_and_the_blueprint() {
-    let recordings = tempfile::tempdir().unwrap();
-    let learned = tempfile::tempdir().unwrap();
-    let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let server = Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
 
     let plan = run_plan(
         &server.url,
@@ -347,7 +335,7 @@ fn plan_and_teaching_sessions_record_every_gross_motion_with_its_cspace_and_the_
     check_session_recording(&server, recordings.path(), &taught, 1);
     // The teaching session asked, and its summary says how often.
     let list = get_json(&server.url, "/api/recordings");
-    let entry = listed(&list, taught["name"].as_str().unwrap());
+    let entry = listed_recording(&list, taught["name"].as_str().unwrap());
     assert!(
         entry["view"]["summary"]["questions"].as_u64().unwrap() >= 1,
         "{entry}"

@@ -19,10 +19,8 @@ use wismo_tests::{Server, run_browser_script_with};
 
 #[test]
 fn the_recordings_page_opens_a_session_at_an_operation_in_the_laid_out_viewer() {
-    let recordings = tempfile::tempdir().unwrap();
-    let learned = tempfile::tempdir().unwrap();
-    let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let server = Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     let done = run_plan(
         &server.url,
         "put, probe_1, freezer\ninsert, probe_3, satellite\n",

@@ -115,8 +115,7 @@ fn a_valid_edit_is_used_by_the_next_action_of_a_running_session() {
             "rules": ["rules/handling/classify.rules", "rules/learned"],
             "run": false
         });
-        let (status, created) = http("POST", &format!("{base}/api/plans"), &plan.to_string()).await;
-        assert_eq!(status, 201, "{created}");
+        let created = wismo_tests::post_plan(&base, &plan).await;
         let id = created["session"].as_u64().unwrap();
         let step = || {
             let u = format!("{base}/api/sessions/{id}/step");

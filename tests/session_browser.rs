@@ -17,10 +17,8 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn a_rest_plan_taught_on_the_page_completes_and_its_rules_run_until_deleted() {
-    let recordings = tempfile::tempdir().unwrap();
-    let learned = tempfile::tempdir().unwrap();
-    let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let server = Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     run_browser_script("session.mjs", &server);
 
     // The deleted demonstration left no rule behind; its files are still whole rule files.
@@ -40,24 +38,7 @@ fn a_rest_plan_taught_on_the_page_completes_and_its_rules_run_until_deleted() {
     let changes = std::fs::read_to_string(learned.path().join("changes.log")).expect("changes.log");
     assert!(changes.contains("deleted_demonstration"), "{changes}");
     // Four sessions, each with an instruction log that says how it ended; one accept.
-    let logs: Vec<String> = std::fs::read_dir(recordings.path())
-        .unwrap()
-        .flatten()
-        .filter(|e| e.path().extension().is_some_and(|x| x == "log"))
-        .map(|e| std::fs::read_to_string(e.path()).unwrap())
-        .collect();
-    assert_eq!(logs.len(), 4, "one instruction log per session");
-    assert!(
-        logs.iter().all(|text| text.contains("finished")),
-        "{logs:#?}"
-    );
-    assert_eq!(
-        logs.iter()
-            .filter(|text| text.contains(r#""type":"accepted""#))
-            .count(),
-        1,
-        "ada accepted once"
-    );
+    wismo_tests::check_logs_with_one_accept(recordings.path(), 4);
     let (status, _) = server.stop();
     assert!(status.success(), "{status:?}");
 }

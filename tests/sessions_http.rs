@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use serde_json::{Value, json};
 use teach_support::{choice_json, oracle, question};
 use wismo_robot::World;
-use wismo_tests::{Server, http, repo_root, wismo_bin};
+use wismo_tests::{Server, http, repo_root, wismo_bin, wismo_json};
 
 struct Bench {
     server: Server,
@@ -441,26 +441,18 @@ fn wismo_run_uses_the_learned_rules_without_being_told() {
     let learned = b.learned.path().display().to_string();
     // The world's plan `stow-probe`, with the whole library by default: the learned folder wins
     // where it knows the step.
-    let out = std::process::Command::new(wismo_bin())
-        .current_dir(repo_root())
-        .args([
+    let report = wismo_json(
+        &[
             "run",
             "--world",
             "space-lab",
             "--plan",
             "stow-probe",
-            "--json",
             "--learned",
-        ])
-        .arg(&learned)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+            &learned,
+        ],
+        0,
     );
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["state"], "completed", "{report}");
     assert!(report["learned_rules"].as_u64().unwrap() > 0, "{report}");
     let chosen: Vec<&str> = report["report"]

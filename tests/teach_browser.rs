@@ -16,10 +16,8 @@ use wismo_tests::{Server, run_browser_script_with};
 
 #[test]
 fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
-    let recordings = tempfile::tempdir().unwrap();
-    let learned = tempfile::tempdir().unwrap();
-    let learned_arg = learned.path().to_str().unwrap().to_owned();
-    let start = || Server::start_in("space-lab", recordings.path(), &["--learned", &learned_arg]);
+    let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let start = || Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     let page = |server: &Server, env: &[(&str, &str)]| {
         run_browser_script_with("teach.mjs", server, env);
     };
@@ -51,25 +49,9 @@ fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
     assert!(put.contains("param force_n = ?g.grip_force_n"), "{put}");
     assert!(!put.contains("force_n = 12"), "{put}");
     // Six sessions (carl's resumed), each with a log that says how it ended.
-    let mut logs: Vec<String> = std::fs::read_dir(&server.recordings)
-        .unwrap()
-        .flatten()
-        .filter(|e| e.path().extension().is_some_and(|x| x == "log"))
-        .map(|e| std::fs::read_to_string(e.path()).unwrap())
-        .collect();
-    logs.sort_by_key(|text| text.lines().next().map(str::to_owned));
-    assert_eq!(logs.len(), 6, "one instruction log per session");
-    assert!(
-        logs.iter().all(|text| text.contains("finished")),
-        "{logs:#?}"
-    );
-    assert_eq!(
-        logs.iter()
-            .filter(|text| text.contains(r#""type":"accepted""#))
-            .count(),
-        1,
-        "ada accepted, bob rejected"
-    );
+    // ada accepted, bob rejected.
+    wismo_tests::check_logs_with_one_accept(&server.recordings, 6);
+    let logs = wismo_tests::instruction_logs(&server.recordings);
     // bob's contradiction and the insert that followed the put's prediction were rejected.
     assert_eq!(
         logs.iter()

@@ -61,26 +61,19 @@ impl Teach {
 
     /// One HTTP/1.1 request on a fresh connection: the status and the JSON body.
     fn call(&self, method: &str, path: &str, content_type: &str, body: &str) -> (u16, Value) {
-        let url: axum::http::Uri = self.server.url.parse().unwrap();
-        let host = url.authority().unwrap().as_str().to_owned();
-        let mut stream = TcpStream::connect(&host).unwrap();
-        stream
-            .set_read_timeout(Some(Duration::from_secs(600)))
-            .unwrap();
-        let request = format!(
-            "{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {content_type}\r\n\
-             {}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
-            wismo_tests::auth_line(),
-            body.len()
-        );
-        stream.write_all(request.as_bytes()).unwrap();
-        let mut out = Vec::new();
-        stream.read_to_end(&mut out).unwrap();
-        let text = String::from_utf8(out).unwrap();
-        let (head, body) = text.split_once("\r\n\r\n").unwrap();
-        let status: u16 = head.split_whitespace().nth(1).unwrap().parse().unwrap();
+        let out = wismo_tests::request_blocking(
+            &self.server.url,
+            method,
+            path,
+            content_type,
+            body,
+            Duration::from_secs(600),
+        )
+        .unwrap_or_else(|e| panic!("{method} {path}: {e}"));
+        let (status, body) = wismo_tests::split_response(&out);
+        assert_ne!(status, 0, "{method} {path}: no status in {body}");
         let value = serde_json::from_str(body.trim())
-            .unwrap_or_else(|e| panic!("{method} {path}: not JSON ({e}): {head}\n{body}"));
+            .unwrap_or_else(|e| panic!("{method} {path}: not JSON ({e}): {status}\n{body}"));
         (status, value)
     }
 
@@ -127,6 +120,36 @@ impl Teach {
         let (status, v) = self.command(id, command, operator, fields);
         assert_eq!(status, 200, "{command}: {v}");
         v
+    }
+
+    /// Like [`Teach::command`], which must be refused with `status` and an error saying `says`.
+    fn refused(
+        &self,
+        id: u64,
+        command: &str,
+        operator: &str,
+        fields: Value,
+        status: u16,
+        says: &str,
+    ) -> Value {
+        let (got, v) = self.command(id, command, operator, fields);
+        assert_eq!(got, status, "{command}: {v}");
+        assert!(
+            v["error"].as_str().is_some_and(|e| e.contains(says)),
+            "{command}: `{says}` in {v}"
+        );
+        v
+    }
+
+    /// A server on space-lab, the person who answers as the hand-written rules would, and
+    /// ada's instruction session of `put, probe_1, freezer` (paused).
+    fn ada_puts_probe_1() -> (Teach, RuleOracle, u64) {
+        let t = Teach::start("space-lab");
+        let oracle = oracle(&world("space-lab"));
+        let id = t.create("put, probe_1, freezer", "ada")["session"]
+            .as_u64()
+            .unwrap();
+        (t, oracle, id)
     }
 
     /// Starts a session over a text plan; it waits, paused, for Run or Step.
@@ -290,13 +313,8 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
     assert_eq!(doc["symbolic_state"]["robot.at"], "home");
 
     // bob can read but not drive.
-    let (status, v) = t.command(id, "run", "bob", json!({}));
-    assert_eq!(status, 409, "{v}");
+    let v = t.refused(id, "run", "bob", json!({}), 409, "controlled by ada");
     assert_eq!(v["controller"], "ada");
-    assert!(
-        v["error"].as_str().unwrap().contains("controlled by ada"),
-        "{v}"
-    );
     let (status, v) = t.command(id, "control", "bob", json!({}));
     assert_eq!(status, 409, "{v}");
     let (status, v) = t.get(&format!("/api/teach/{id}"));
@@ -410,23 +428,17 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
 
 #[test]
 fn step_pause_undo_and_abort() {
-    let t = Teach::start("space-lab");
-    let w = world("space-lab");
-    let oracle = oracle(&w);
-    let id = t.create("put, probe_1, freezer", "ada")["session"]
-        .as_u64()
-        .unwrap();
+    let (t, oracle, id) = Teach::ada_puts_probe_1();
     // Nothing to undo before the first question; nothing to confirm.
     let (status, v) = t.command(id, "undo", "ada", json!({}));
     assert_eq!(status, 409, "{v}");
-    let (status, v) = t.command(id, "confirm", "ada", json!({}));
-    assert_eq!(status, 409, "{v}");
-    assert!(
-        v["error"]
-            .as_str()
-            .unwrap()
-            .contains("cannot confirm while paused"),
-        "{v}"
+    t.refused(
+        id,
+        "confirm",
+        "ada",
+        json!({}),
+        409,
+        "cannot confirm while paused",
     );
 
     let asking = t.ok(id, "step", "ada", json!({}));
@@ -456,15 +468,7 @@ fn step_pause_undo_and_abort() {
     let back = t.ok(id, "undo", "ada", json!({}));
     assert_eq!(back["state"], "needs_instruction");
     assert_eq!(back["symbolic_state"], state0);
-    let (status, v) = t.command(id, "undo", "ada", json!({}));
-    assert_eq!(status, 409, "{v}");
-    assert!(
-        v["error"]
-            .as_str()
-            .unwrap()
-            .contains("nothing taught to undo"),
-        "{v}"
-    );
+    t.refused(id, "undo", "ada", json!({}), 409, "nothing taught to undo");
 
     // Pause is accepted between actions; release lets bob take over, then bob aborts.
     let p = t.ok(id, "pause", "ada", json!({}));
@@ -754,12 +758,7 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
 
 #[test]
 fn pause_stops_a_run_between_actions() {
-    let t = Teach::start("space-lab");
-    let w = world("space-lab");
-    let oracle = oracle(&w);
-    let id = t.create("put, probe_1, freezer", "ada")["session"]
-        .as_u64()
-        .unwrap();
+    let (t, oracle, id) = Teach::ada_puts_probe_1();
     teach_to_the_end(&t, id, "ada", &oracle, &|c| c);
     // Three operations on the learned rules, run once without a pause.
     let plan = "put, probe_2, freezer_b\nput, probe_3, freezer\nput, probe_1, freezer_b";
@@ -818,12 +817,7 @@ fn pause_stops_a_run_between_actions() {
 
 #[test]
 fn a_corrected_classification_is_learned_and_applied_to_the_next_probe() {
-    let t = Teach::start("space-lab");
-    let w = world("space-lab");
-    let oracle = oracle(&w);
-    let id = t.create("put, probe_1, freezer", "ada")["session"]
-        .as_u64()
-        .unwrap();
+    let (t, oracle, id) = Teach::ada_puts_probe_1();
     let mut doc = t.act(id, "run", "ada", json!({}));
     let mut corrected = 0;
     while doc["state"] == "needs_instruction" {

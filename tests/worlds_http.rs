@@ -169,10 +169,8 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
             {"operator": "put", "gripped": "probe_2", "target": "freezer"}
         ]});
         let default = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]});
-        let (status, a) = http("POST", &format!("{base}/api/plans"), &mine.to_string()).await;
-        assert_eq!(status, 201, "{a}");
-        let (status, b) = http("POST", &format!("{base}/api/plans"), &default.to_string()).await;
-        assert_eq!(status, 201, "{b}");
+        let a = wismo_tests::post_plan(&base, &mine).await;
+        let b = wismo_tests::post_plan(&base, &default).await;
         let a = wait_final(&base, a["session"].as_u64().unwrap()).await;
         let b = wait_final(&base, b["session"].as_u64().unwrap()).await;
         assert_eq!(a["state"], "completed", "my-lab: {}", a["reason"]);
@@ -215,10 +213,8 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
             {"operator": "put", "gripped": "probe_2", "target": "freezer_b"},
             {"operator": "put", "gripped": "probe_3", "target": "freezer_b"}
         ]});
-        let (status, a) = http("POST", &format!("{base}/api/plans"), &mine.to_string()).await;
-        assert_eq!(status, 201, "{a}");
-        let (status, b) = http("POST", &format!("{base}/api/plans"), &default.to_string()).await;
-        assert_eq!(status, 201, "{b}");
+        let a = wismo_tests::post_plan(&base, &mine).await;
+        let b = wismo_tests::post_plan(&base, &default).await;
         let a = wait_final(&base, a["session"].as_u64().unwrap()).await;
         let b = wait_final(&base, b["session"].as_u64().unwrap()).await;
         assert_eq!((a["state"].as_str(), a["world"].as_str()), (Some("completed"), Some("doc-lab")), "{}", a["reason"]);

@@ -2,20 +2,51 @@
 // (the symbolic state table), answers the instruction dialog with the action the hand-written
 // rules would choose (`rules/handling/pick.rules`, `place.rules`, written down here from the
 // paper's put, not read from the rule files), confirms outcomes and waits for the session to
-// settle. Used by teach.mjs and session.mjs.
+// settle. Used by the workbench's browser scripts.
 import assert from 'node:assert/strict';
 
-/** What the hand-written rules would do in state `st` for `put g → t`: [action, params]. */
-export function oracle(st, g, t) {
+/**
+ * What a person picking `g` up does in state `st`, until it is held at its pre-position:
+ * [action, params], or null once it is (or another object is held).
+ */
+export function pickUp(st, g) {
   const at = st['robot.at'], hold = st['gripper.holding'], gs = st['gripper.state'];
   if (hold === 'none') {
-    if (at === `place(${t})`) return ['fine_motion', { target: 'pre(?t)' }];
     if (at !== `pre(${g})` && at !== `grip(${g})`) return ['gross_motion', { target: 'pre(?g)' }];
     if (at === `pre(${g})` && gs === 'closed') return ['open_gripper', {}];
     if (at === `pre(${g})`) return ['fine_motion', { target: 'grip(?g)', force_limit_n: '10.0' }];
     if (at === `grip(${g})` && gs === 'open') return ['grip', { force_n: '?g.grip_force_n' }];
-  } else if (hold === g) {
-    if (at === `grip(${g})`) return ['fine_motion', { target: 'pre(?g)' }];
+  } else if (hold === g && at === `grip(${g})`) {
+    return ['fine_motion', { target: 'pre(?g)' }];
+  }
+  return null;
+}
+
+/**
+ * Starts a session of `plan` from the workbench's form, started paused, on the rule files
+ * `ruleFiles` only: the page must show it paused.
+ */
+export async function startPaused(page, plan, ruleFiles) {
+  await page.fill('#plan-text', plan);
+  await page.check('#rules-subset');
+  for (const name of await page.$$eval('#rule-choices input', (l) => l.map((i) => i.value))) {
+    if (ruleFiles.includes(name)) await page.check(`#rule-choices input[value="${name}"]`);
+    else await page.uncheck(`#rule-choices input[value="${name}"]`);
+  }
+  await page.check('#start-paused');
+  const prev = await page.$eval('#status', (e) => e.textContent);
+  await page.click('#create');
+  await page.waitForFunction((p) => document.getElementById('status').textContent !== p, prev);
+  assert.equal(await stateOf(page), 'paused', await page.textContent('#error'));
+}
+
+/** What the hand-written rules would do in state `st` for `put g → t`: [action, params]. */
+export function oracle(st, g, t) {
+  const at = st['robot.at'], hold = st['gripper.holding'];
+  if (hold === 'none' && at === `place(${t})`) return ['fine_motion', { target: 'pre(?t)' }];
+  const picking = pickUp(st, g);
+  if (picking) return picking;
+  if (hold === g) {
     // 30 mm below the place position: the contact stop finds the shelf.
     if (at === `pre(${t})`) return ['fine_motion', { target: 'place(?t)', offset_mm: [0, 0, -30], force_limit_n: '15.0' }];
     if (at === `place(${t})`) return ['open_gripper', {}];

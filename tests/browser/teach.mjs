@@ -26,7 +26,7 @@ import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
 import { launch } from './launch.mjs';
-import { operatorAt, oracle, sessionOf, shownState, stateOf } from './operator.mjs';
+import { operatorAt, oracle, sessionOf, shownState, startPaused, stateOf } from './operator.mjs';
 
 const url = process.env.WISMO_URL;
 // The page takes the access token from the URL's fragment, as a user opens the printed URL.
@@ -81,17 +81,8 @@ async function startCounted(page, plan) {
 }
 
 async function startSession(page, plan) {
-  await page.fill('#plan-text', plan);
-  await page.check('#rules-subset');
-  for (const name of await page.$$eval('#rule-choices input', (l) => l.map((i) => i.value))) {
-    if (TEACHING.includes(name)) await page.check(`#rule-choices input[value="${name}"]`);
-    else await page.uncheck(`#rule-choices input[value="${name}"]`);
-  }
-  await page.check('#start-paused');
-  const prev = await page.$eval('#status', (e) => e.textContent);
-  await page.click('#create');
-  await page.waitForFunction((p) => document.getElementById('status').textContent !== p, prev);
-  assert.equal(await stateOf(page), 'paused', 'a new session started paused waits for Run or Step');
+  // A new session started paused waits for Run or Step.
+  await startPaused(page, plan, TEACHING);
   assert.match(await page.$eval('#session-name', (e) => e.textContent), /classify\.rules, rules\/learned/);
   return press(page, '#run', 'paused');
 }

@@ -18,7 +18,7 @@ import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
 import { launch } from './launch.mjs';
-import { operatorAt, stateOf } from './operator.mjs';
+import { operatorAt, pickUp, startPaused, stateOf } from './operator.mjs';
 
 const url = process.env.WISMO_URL;
 const token = process.env.WISMO_TOKEN;
@@ -40,16 +40,9 @@ const DECLARATION = `operator present
 
 /** What a person presenting `g` to the camera on `t` does in the state `st`. */
 function present(st, g) {
-  const at = st['robot.at'], hold = st['gripper.holding'], gs = st['gripper.state'];
-  if (hold === 'none') {
-    if (at !== `pre(${g})` && at !== `grip(${g})`) return ['gross_motion', { target: 'pre(?g)' }];
-    if (at === `pre(${g})` && gs === 'closed') return ['open_gripper', {}];
-    if (at === `pre(${g})`) return ['fine_motion', { target: 'grip(?g)', force_limit_n: '10.0' }];
-    if (at === `grip(${g})` && gs === 'open') return ['grip', { force_n: '?g.grip_force_n' }];
-  } else if (hold === g) {
-    if (at === `grip(${g})`) return ['fine_motion', { target: 'pre(?g)' }];
-    return ['gross_motion', { target: 'pre_view(?t)' }];
-  }
+  const picking = pickUp(st, g);
+  if (picking) return picking;
+  if (st['gripper.holding'] === g) return ['gross_motion', { target: 'pre_view(?t)' }];
   throw new Error(`a person would not know what to do in ${JSON.stringify(st)}`);
 }
 
@@ -86,17 +79,7 @@ try {
   await page.fill('#operator', 'ada');
   const { press, teachUntilReview } = operatorAt(url, { log, shot });
   if (await page.$eval('#world-pick', (s) => s.value) !== WORLD) await page.selectOption('#world-pick', WORLD);
-  await page.fill('#plan-text', 'present, probe_1, camera_mast');
-  await page.check('#rules-subset');
-  for (const name of await page.$$eval('#rule-choices input', (l) => l.map((i) => i.value))) {
-    if (TEACHING.includes(name)) await page.check(`#rule-choices input[value="${name}"]`);
-    else await page.uncheck(`#rule-choices input[value="${name}"]`);
-  }
-  await page.check('#start-paused');
-  const prev = await page.$eval('#status', (e) => e.textContent);
-  await page.click('#create');
-  await page.waitForFunction((p) => document.getElementById('status').textContent !== p, prev);
-  assert.equal(await stateOf(page), 'paused', await page.textContent('#error'));
+  await startPaused(page, 'present, probe_1, camera_mast', TEACHING);
   assert.equal(await press(page, '#run', 'paused'), 'needs_instruction');
   const asked = await teachUntilReview(page, 'probe_1', 'camera_mast', (a) => a,
     (action, st) => (action === 'gross_motion' && st['gripper.holding'] === 'probe_1'

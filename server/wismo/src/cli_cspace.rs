@@ -6,7 +6,8 @@ use anyhow::Context as _;
 use wismo_cspace::{CSpaceConfig, OcmemTable, Scene};
 use wismo_robot::World;
 
-use crate::motion::{PlanFailure, PlanRequestDto, plan_in_world};
+use crate::motion::{PlanFailure, plan_in_world};
+use crate::wire::PlanRequestDto;
 
 /// The c-space subcommands (flattened into the top level: `wismo table …`, `wismo plan …`).
 #[derive(Debug, clap::Subcommand)]

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use wismo_knowledge::{Engine, RunOptions, WhyNot, load, run as run_rules};
+use wismo_knowledge::{Engine, Loaded, RunOptions, WhyNot, load, run as run_rules};
 
 /// Subcommands of `wismo rules`.
 #[derive(Debug, clap::Subcommand)]
@@ -67,20 +67,26 @@ fn read_all(paths: &[PathBuf]) -> anyhow::Result<Vec<(String, String)>> {
         .collect()
 }
 
+/// Loads `(file, text)` sources as one rule base, printing every diagnostic.
+fn load_printing(sources: &[(String, String)]) -> Loaded {
+    let refs: Vec<(&str, &str)> = sources
+        .iter()
+        .map(|(n, t)| (n.as_str(), t.as_str()))
+        .collect();
+    let loaded = load(&refs);
+    for d in &loaded.diagnostics {
+        println!("{d}");
+    }
+    loaded
+}
+
 /// Runs a `wismo rules` subcommand. Exit code 1 if any file has an error.
 pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
     match cmd {
         RulesCommand::Check { files } => {
             let sources = read_all(&files)?;
             let file_count = sources.len();
-            let refs: Vec<(&str, &str)> = sources
-                .iter()
-                .map(|(n, t)| (n.as_str(), t.as_str()))
-                .collect();
-            let loaded = load(&refs);
-            for d in &loaded.diagnostics {
-                println!("{d}");
-            }
+            let loaded = load_printing(&sources);
             if loaded.diagnostics.is_empty() {
                 let operators = loaded.rules.operators();
                 let declared = if operators.is_empty() {
@@ -115,14 +121,7 @@ pub fn run_command(cmd: RulesCommand) -> anyhow::Result<ExitCode> {
             let facts_text = std::fs::read_to_string(&facts)
                 .with_context(|| format!("reading {}", facts.display()))?;
             sources.push((facts.display().to_string(), facts_text));
-            let refs: Vec<(&str, &str)> = sources
-                .iter()
-                .map(|(n, t)| (n.as_str(), t.as_str()))
-                .collect();
-            let loaded = load(&refs);
-            for d in &loaded.diagnostics {
-                println!("{d}");
-            }
+            let loaded = load_printing(&sources);
             if !loaded.diagnostics.is_empty() {
                 return Ok(ExitCode::from(1));
             }

@@ -20,6 +20,7 @@
 pub mod access;
 mod app;
 pub mod assets;
+mod catalogue;
 pub mod cells;
 pub mod cli_cspace;
 pub mod cli_rules;
@@ -32,6 +33,7 @@ pub mod motion;
 pub mod paths;
 pub mod persist;
 mod plain;
+mod recordings;
 mod replay;
 mod routes;
 pub mod rulebase;

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use anyhow::{Context, bail};
-use serde::Serialize;
+
 use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_planning::{
     Caps, Event, InstructionSession, Library, RecorderKind, TeachState, check_plan, parse_plan_text,
@@ -14,7 +14,10 @@ use wismo_planning::{
 use wismo_robot::{Operation, World};
 
 use crate::project_root;
-use crate::wire::{ActionDto, ChosenByDto, EventBody, FailureDto, event_body, failure_of};
+use crate::wire::{
+    ActionDto, ChosenByDto, EventBody, FailureDto, PlanFileDto, RunActionDto, RunReportDto,
+    StoppedAtDto, event_body, failure_of,
+};
 
 /// Exit code when an operation needs instruction (no rule knew the next action).
 pub const EXIT_NEEDS_INSTRUCTION: u8 = 2;
@@ -63,68 +66,6 @@ pub struct RunArgs {
     pub controller: Option<String>,
 }
 
-/// The JSON report of `wismo run --json`.
-#[derive(Serialize)]
-struct Report {
-    world: String,
-    operations: usize,
-    state: &'static str,
-    operations_completed: usize,
-    actions: usize,
-    rule_firings: usize,
-    simulated_s: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    stopped_at: Option<StoppedAt>,
-    final_state: Vec<(String, String)>,
-    /// The rule files it ran on.
-    rules: Vec<String>,
-    /// Learned rules loaded.
-    learned_rules: usize,
-    /// Every executed action in order, with the rule that chose it.
-    report: Vec<ReportedAction>,
-}
-
-#[derive(Serialize)]
-struct ReportedAction {
-    operation: usize,
-    action: ActionDto,
-    chosen_by: ChosenByDto,
-    state: &'static str,
-    failure: Option<FailureDto>,
-    /// For a gross motion, the kinematic branches it used in order (several: it changed
-    /// branch on the way).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    branches: Vec<String>,
-}
-
-#[derive(Serialize)]
-struct StoppedAt {
-    operation: usize,
-    operator: String,
-    gripped: String,
-    target: String,
-    reason: String,
-    /// The last action's failure, if it failed.
-    failure: Option<FailureDto>,
-    why: Vec<String>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlanJson {
-    #[serde(default)]
-    world: Option<String>,
-    operations: Vec<OperationJson>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct OperationJson {
-    operator: String,
-    gripped: String,
-    target: String,
-}
-
 /// Reads a plan argument: a file (text or JSON) or a plan name of the world.
 fn read_plan(world: &World, arg: &str) -> anyhow::Result<Vec<(usize, Operation)>> {
     let path = PathBuf::from(arg);
@@ -149,7 +90,7 @@ fn read_plan(world: &World, arg: &str) -> anyhow::Result<Vec<(usize, Operation)>
         .with_context(|| format!("{}: cannot read", path.display()))?;
     if text.trim_start().starts_with('{') {
         let de = &mut serde_json::Deserializer::from_str(&text);
-        let plan: PlanJson = serde_path_to_error::deserialize(de)
+        let plan: PlanFileDto = serde_path_to_error::deserialize(de)
             .map_err(|e| anyhow::anyhow!("{}: at `{}`: {}", path.display(), e.path(), e.inner()))?;
         if let Some(w) = &plan.world
             && w != world.name()
@@ -318,7 +259,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             Event::ActionExecuted { batch } => {
                 last_failure = failure_of(batch);
                 if let Some((action, chosen_by)) = selected.take() {
-                    report_actions.push(ReportedAction {
+                    report_actions.push(RunActionDto {
                         operation,
                         action,
                         chosen_by,
@@ -337,7 +278,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     }
     let plan_of = session.session().plan();
     let stopped_at = match session.state() {
-        TeachState::Asking(q) => Some(StoppedAt {
+        TeachState::Asking(q) => Some(StoppedAtDto {
             operation: q.operation + 1,
             operator: q.op.operator.clone(),
             gripped: q.op.gripped.clone(),
@@ -357,7 +298,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             operation, reason, ..
         } => {
             let op = &plan_of[*operation];
-            Some(StoppedAt {
+            Some(StoppedAtDto {
                 operation: operation + 1,
                 operator: op.operator.clone(),
                 gripped: op.gripped.clone(),
@@ -374,7 +315,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         s => s.name(),
     };
     let operations = plan_of.len();
-    let report = Report {
+    let report = RunReportDto {
         world: world.name().to_owned(),
         operations,
         state,
@@ -427,7 +368,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
 
 /// The kinematic branches the gross motions used, and how many changed branch on the way:
 /// `gross motions by branch: front-up-noflip 11, back-up-noflip 1; 1 change of branch`.
-fn branch_summary(actions: &[ReportedAction]) -> Option<String> {
+fn branch_summary(actions: &[RunActionDto]) -> Option<String> {
     let mut counts: Vec<(&str, usize)> = Vec::new();
     let mut changes = 0;
     for a in actions.iter().filter(|a| !a.branches.is_empty()) {

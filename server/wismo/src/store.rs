@@ -17,81 +17,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, PoisonError};
 
-use serde::{Deserialize, Serialize};
 use wismo_planning::Record;
 
 use crate::persist::InstructionLog;
-
-/// The journal of one server run, stored as `<recording stem>.json`.
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
-pub struct Journal {
-    /// The server session id (the recording's name).
-    pub session: String,
-    /// The world the server ran.
-    pub world: String,
-    /// When the server started, UTC.
-    pub started: String,
-    /// When it shut down cleanly, UTC; absent if it did not (crash, kill).
-    #[serde(default)]
-    pub ended: Option<String>,
-    /// The sessions, in the order they started.
-    #[serde(default)]
-    pub sessions: Vec<JournalEntry>,
-}
-
-/// One session in a [`Journal`].
-#[derive(Clone, Debug, Default, Deserialize, Serialize, utoipa::ToSchema)]
-pub struct JournalEntry {
-    /// `session` (older journals: `plan` or `teach`).
-    pub kind: String,
-    /// The instruction log's name.
-    #[serde(default)]
-    pub log: Option<String>,
-    /// The operations, `put, probe_1, freezer` each.
-    pub plan: Vec<String>,
-    /// The last state the session reported (`completed`, `needs_instruction`, …).
-    pub state: String,
-    /// When it started, UTC.
-    pub started: String,
-}
-
-/// What a session's recording holds, for the recordings page (`<name>.summary.json` beside
-/// `<name>.rrd`, rewritten whenever an operation starts, a question is asked or the session
-/// ends).
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
-pub struct RecordingSummary {
-    /// The Rerun recording id.
-    pub recording_id: String,
-    /// Each operation with the simulated time it started at.
-    pub operations: Vec<OperationMark>,
-    /// Elementary actions executed.
-    pub actions: usize,
-    /// Gross motions planned (each with its c-space at its start).
-    pub gross_motions: usize,
-    /// Questions asked (operations that needed instruction).
-    pub questions: usize,
-    /// Faults that took effect.
-    pub faults: usize,
-    /// Online replans after radar reports.
-    pub replans: usize,
-    /// Simulated time recorded, seconds.
-    pub duration_s: f64,
-    /// The session's last state (`running`, `needs_instruction`, `completed`, …).
-    pub state: String,
-    /// Whether the recording was closed (the session ended): its file is complete.
-    pub complete: bool,
-}
-
-/// One operation in a [`RecordingSummary`].
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
-pub struct OperationMark {
-    /// 0-based index in the plan.
-    pub index: usize,
-    /// `put, probe_1, freezer`.
-    pub operation: String,
-    /// Simulated time it started at, seconds (the viewer's `sim_time`).
-    pub start_s: f64,
-}
+use crate::wire::{Journal, JournalEntry, RecordingSummary};
 
 /// Where the summary of the recording `<name>.rrd` is kept.
 pub fn summary_path(rrd: &Path) -> PathBuf {

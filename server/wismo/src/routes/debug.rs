@@ -7,7 +7,6 @@ use axum::Json;
 use axum::body::Bytes;
 use axum::extract::rejection::QueryRejection;
 use axum::extract::{Path, Query, State};
-use serde::Deserialize;
 use wismo_planning::{ACTION_TYPES, Breakpoint, DeviationKind};
 
 use super::parse_json;
@@ -16,7 +15,8 @@ use crate::error::AppError;
 use crate::session::{Command, FiringFilter, Reply};
 use crate::state::AppState;
 use crate::wire::{
-    AgendaDto, BreakpointDto, BreakpointsBody, BreakpointsDto, FiringsDto, SituationDto,
+    AgendaDto, BreakpointDto, BreakpointsBody, BreakpointsDto, FiringsDto, FiringsQuery,
+    SituationDto, SituationQuery,
 };
 
 /// A session number from the path: a JSON 400.
@@ -161,23 +161,6 @@ fn breakpoint(i: usize, bp: &BreakpointDto) -> Result<Breakpoint, AppError> {
     }
 }
 
-/// `?rule=&kind=&object=&operation=&limit=` of `GET /api/sessions/{id}/firings`.
-#[derive(Debug, Deserialize, utoipa::IntoParams)]
-#[into_params(parameter_in = Query)]
-#[serde(deny_unknown_fields)]
-pub(super) struct FiringsQuery {
-    /// Only these rules, comma-separated.
-    rule: Option<String>,
-    /// Only these kinds, comma-separated (`action`, `parameter`, `classify`, `update`).
-    kind: Option<String>,
-    /// Only firings with a variable bound to this object.
-    object: Option<String>,
-    /// Only firings in this operation (its index, from 0).
-    operation: Option<usize>,
-    /// At most this many, the newest (default 200, at most 10 000).
-    limit: Option<usize>,
-}
-
 /// `GET /api/sessions/{id}/firings`: the watch log.
 #[utoipa::path(
     get,
@@ -238,15 +221,6 @@ pub(super) async fn firings(
             "the session did not answer with its firings",
         )),
     }
-}
-
-/// `?demonstration=` of `GET /api/sessions/{id}/situation`.
-#[derive(Debug, Deserialize, utoipa::IntoParams)]
-#[into_params(parameter_in = Query)]
-#[serde(deny_unknown_fields)]
-pub(super) struct SituationQuery {
-    /// The demonstration whose graph to place the session in (`<session>/op<N>`).
-    demonstration: String,
 }
 
 /// `GET /api/sessions/{id}/situation`: the live highlight of the rules page's graph.

@@ -11,10 +11,9 @@ use axum::extract::{Query, State};
 use axum::http::StatusCode;
 
 use super::parse_json;
-use super::rules::{ByQuery, by};
 use crate::error::AppError;
 use crate::state::AppState;
-use crate::wire::{DeclareOperatorRequest, OperatorDto, operator_dto};
+use crate::wire::{ByQuery, DeclareOperatorRequest, OperatorDto, operator_dto};
 
 /// `GET /api/operators`: every declared operator, in declaration order.
 #[utoipa::path(
@@ -53,7 +52,7 @@ pub(super) async fn declare(
     body: Bytes,
 ) -> Result<(StatusCode, Json<OperatorDto>), AppError> {
     let req: DeclareOperatorRequest = parse_json(&body)?;
-    let who = by(&q);
+    let who = q.who();
     let library = state.library().clone();
     let (_, op) = tokio::task::spawn_blocking(move || library.declare_operator(&req.text, &who))
         .await

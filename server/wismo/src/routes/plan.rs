@@ -9,8 +9,8 @@ use axum::Json;
 use axum::extract::State;
 
 use crate::error::AppError;
-use crate::motion::{PlanRequestDto, PlanResponseDto};
 use crate::state::{AppState, MAX_WAITING_PLANS};
+use crate::wire::{PlanRequestDto, PlanResponseDto};
 
 /// `POST /api/plan`: plans against the shared scene, answers the cell path, waypoints,
 /// trajectory, timings, the exact check and the scene's state. 400 with the reason if there is

@@ -17,7 +17,6 @@ use std::sync::PoisonError;
 
 use axum::Json;
 use axum::extract::{Path as UrlPath, Query, State};
-use serde::Deserialize;
 use wismo_knowledge::{Item, parse};
 use wismo_planning::{Demonstration, Library, RuleStats};
 
@@ -25,192 +24,9 @@ use crate::error::AppError;
 use crate::library::{Change, LEARNED, LibraryVersion};
 use crate::state::AppState;
 use crate::wire::{
-    DemonstrationDto, EdgeDto, GraphDto, LibraryChangeDto, NodeDto, ProvenanceDto, RuleDto,
-    RuleFileDto, RulesDto,
+    ByQuery, DemonstrationDto, EdgeDto, GraphDto, GraphQuery, LibraryChangeDto, NodeDto,
+    ProvenanceDto, RuleDto, RuleFileDto, RulesDto,
 };
-
-/// Whether a line starts a new item of a rule file.
-fn starts_item(line: &str) -> bool {
-    matches!(
-        line.split_whitespace().next(),
-        Some("rule" | "template" | "function" | "facts" | "class" | "instance" | "operator")
-    )
-}
-
-/// The text of the rule starting at 1-based `line`: up to the next item, without the blank and
-/// comment lines before it (they belong to the next item, like provenance comments).
-fn source_at(lines: &[&str], line: u32) -> String {
-    let start = (line as usize).saturating_sub(1).min(lines.len());
-    let mut end = lines[start..]
-        .iter()
-        .skip(1)
-        .position(|l| starts_item(l))
-        .map_or(lines.len(), |i| start + 1 + i);
-    while end > start + 1 {
-        let l = lines[end - 1].trim();
-        if l.is_empty() || l.starts_with('#') || l.starts_with(';') {
-            end -= 1;
-        } else {
-            break;
-        }
-    }
-    lines[start..end].join("\n")
-}
-
-fn log_url(recordings: &Path, demonstration: &str) -> Option<String> {
-    let session = demonstration.split('/').next()?;
-    crate::store::check_name(session).ok()?;
-    recordings
-        .join(format!("{session}.log"))
-        .is_file()
-        .then(|| format!("/api/recordings/{session}.log"))
-}
-
-fn graph_url(demonstration: &str) -> String {
-    format!(
-        "/api/rules/graph?demonstration={}",
-        demonstration.replace('/', "%2F")
-    )
-}
-
-/// Every rule of the library; see the module docs.
-fn rules(
-    library: &LibraryVersion,
-    counts: &BTreeMap<String, RuleStats>,
-    recordings: &Path,
-    world: &wismo_robot::World,
-) -> RulesDto {
-    let is_subclass = |c: &str, a: &str| world.ancestors(c).contains(&a);
-    let mut diagnostics = Vec::new();
-    let sources: Vec<(String, String, &'static str)> = library
-        .handwritten
-        .iter()
-        .map(|(n, t)| (n.clone(), t.clone(), "hand-written"))
-        .collect();
-    let hand: Vec<wismo_knowledge::RuleDecl> = library
-        .handwritten
-        .iter()
-        .flat_map(|(n, t)| parse(n, t).0.items)
-        .filter_map(|i| match i {
-            Item::Rule(r) => Some(r),
-            _ => None,
-        })
-        .collect();
-    let mut rules = Vec::new();
-    let mut files = Vec::new();
-    let mut demonstrations: Vec<DemonstrationDto> = Vec::new();
-    for (file, text, origin) in &sources {
-        let (ast, diags) = parse(file, text);
-        diagnostics.extend(diags.iter().map(ToString::to_string));
-        let lines: Vec<&str> = text.lines().collect();
-        let mut n = 0;
-        for item in ast.items {
-            let Item::Rule(decl) = item else { continue };
-            n += 1;
-            let name = decl.name.text.clone();
-            let stats = counts.get(&name).copied().unwrap_or_default();
-            rules.push(RuleDto {
-                kind: decl.kind.keyword(),
-                salience: decl.salience,
-                origin,
-                file: file.clone(),
-                line: decl.name.span.line,
-                source: source_at(&lines, decl.name.span.line),
-                provenance: Vec::new(),
-                fired: stats.fired,
-                succeeded: stats.succeeded,
-                enabled: !library.disabled.contains(&name),
-                overrides: Vec::new(),
-                name,
-            });
-        }
-        files.push(RuleFileDto {
-            file: file.clone(),
-            origin,
-            rules: n,
-        });
-    }
-    // Learned rules come from the library itself: a disabled rule is commented out in its file
-    // (no loader sees it) and still listed here.
-    let learned_files = library.learned.files();
-    let mut per_file: BTreeMap<String, usize> = BTreeMap::new();
-    for r in library.learned.rules() {
-        let name = r.name().to_owned();
-        let file_name = format!("{}.rules", wismo_planning::substrategy_of(&name));
-        let line = learned_files
-            .get(&file_name)
-            .and_then(|text| {
-                text.lines().position(|l| {
-                    let l = l.trim_start_matches("#|").trim();
-                    l.strip_prefix("rule ")
-                        .and_then(|rest| rest.split_whitespace().next())
-                        == Some(name.as_str())
-                })
-            })
-            .map_or(0, |i| i as u32 + 1);
-        *per_file.entry(file_name.clone()).or_default() += 1;
-        let provenance: Vec<ProvenanceDto> = r
-            .provenance
-            .iter()
-            .map(|p| ProvenanceDto {
-                demonstration: p.demonstration.clone(),
-                operation: p.operation.clone(),
-                step: p.step,
-                operator: p.operator.clone(),
-                at: p.at.clone(),
-                log: log_url(recordings, &p.demonstration),
-                graph_url: graph_url(&p.demonstration),
-            })
-            .collect();
-        for p in &provenance {
-            match demonstrations.iter_mut().find(|d| d.id == p.demonstration) {
-                Some(d) => {
-                    if !d.rules.contains(&name) {
-                        d.rules.push(name.clone());
-                    }
-                }
-                None => demonstrations.push(DemonstrationDto {
-                    id: p.demonstration.clone(),
-                    operation: p.operation.clone(),
-                    operator: p.operator.clone(),
-                    at: p.at.clone(),
-                    rules: vec![name.clone()],
-                    log: p.log.clone(),
-                    graph_url: p.graph_url.clone(),
-                }),
-            }
-        }
-        let stats = counts.get(&name).copied().unwrap_or_default();
-        rules.push(RuleDto {
-            kind: r.decl.kind.keyword(),
-            salience: r.decl.salience,
-            origin: "learned",
-            file: format!("{LEARNED}/{file_name}"),
-            line,
-            source: r.text().trim_end().to_owned(),
-            provenance,
-            fired: stats.fired,
-            succeeded: stats.succeeded,
-            enabled: r.enabled,
-            overrides: wismo_planning::overridden_rules(r, &hand, &library.operators, &is_subclass),
-            name,
-        });
-    }
-    for (file, n) in per_file {
-        files.push(RuleFileDto {
-            file: format!("{LEARNED}/{file}"),
-            origin: "learned",
-            rules: n,
-        });
-    }
-    RulesDto {
-        rules,
-        files,
-        learned_folder: LEARNED.to_owned(),
-        demonstrations,
-        diagnostics,
-    }
-}
 
 /// `GET /api/rules`.
 #[utoipa::path(
@@ -225,23 +41,12 @@ pub(super) async fn index(State(state): State<AppState>) -> Result<Json<RulesDto
     let counts = state.sessions().rule_totals();
     let recordings = state.store().dir().to_path_buf();
     let world = state.world_arc();
-    let dto = tokio::task::spawn_blocking(move || rules(&library, &counts, &recordings, &world))
-        .await
-        .map_err(|e| AppError::Internal(anyhow::anyhow!("reading the rules: {e}")))?;
+    let dto = tokio::task::spawn_blocking(move || {
+        crate::catalogue::catalogue(&library, &counts, &recordings, &world)
+    })
+    .await
+    .map_err(|e| AppError::Internal(anyhow::anyhow!("reading the rules: {e}")))?;
     Ok(Json(dto))
-}
-
-/// Who changes the library: `?operator=` or the REST client.
-#[derive(Deserialize, utoipa::IntoParams)]
-#[serde(deny_unknown_fields)]
-#[into_params(parameter_in = Query)]
-pub(super) struct ByQuery {
-    /// Who makes the change, for the library's history (default `api`).
-    operator: Option<String>,
-}
-
-pub(super) fn by(q: &ByQuery) -> String {
-    q.operator.clone().unwrap_or_else(|| "api".to_owned())
 }
 
 async fn change(
@@ -333,7 +138,7 @@ pub(super) async fn change_rule(
             )));
         }
     };
-    let who = by(&q);
+    let who = q.who();
     if state.library().current().learned.get(&name).is_none() {
         // A hand-written rule: switched off (or on) for this library, its file untouched.
         let library = state.library().clone();
@@ -386,7 +191,7 @@ pub(super) async fn delete_rule(
     UrlPath(name): UrlPath<String>,
     Query(q): Query<ByQuery>,
 ) -> Result<Json<LibraryChangeDto>, AppError> {
-    let who = by(&q);
+    let who = q.who();
     change(&state, move |current| {
         learned_rule(current, &name)?;
         let mut next = current.clone();
@@ -417,7 +222,7 @@ pub(super) async fn delete_demonstration(
     UrlPath(demonstration): UrlPath<String>,
     Query(q): Query<ByQuery>,
 ) -> Result<Json<LibraryChangeDto>, AppError> {
-    let who = by(&q);
+    let who = q.who();
     change(&state, move |current| {
         let mut next = current.clone();
         let done = next
@@ -454,7 +259,7 @@ pub(super) async fn undo_accept(
     State(state): State<AppState>,
     Query(q): Query<ByQuery>,
 ) -> Result<Json<LibraryChangeDto>, AppError> {
-    let who = by(&q);
+    let who = q.who();
     change(&state, move |current| {
         let mut next = current.clone();
         let done = next.undo_last_accept().map_err(library_error)?;
@@ -465,74 +270,6 @@ pub(super) async fn undo_accept(
         ))
     })
     .await
-}
-
-fn graph_dto(demo: &Demonstration, world: &wismo_robot::World) -> GraphDto {
-    let g = demo.graph(world);
-    GraphDto {
-        demonstration: demo.id.clone(),
-        operation: format!(
-            "{}, {}, {}",
-            demo.op.operator, demo.op.gripped, demo.op.target
-        ),
-        operator: demo.operator.clone(),
-        steps: demo.steps.len(),
-        taught_steps: demo.taught_steps(),
-        nodes: g
-            .nodes
-            .iter()
-            .map(|n| NodeDto {
-                id: n.id.clone(),
-                label: n.label.clone(),
-            })
-            .collect(),
-        edges: g
-            .edges
-            .iter()
-            .map(|e| EdgeDto {
-                from: e.from.clone(),
-                to: e.to.clone(),
-                label: e.label.clone(),
-            })
-            .collect(),
-        dot: g.dot(&demo.id),
-    }
-}
-
-/// `?demonstration=` of `GET /api/rules/graph`.
-#[derive(Deserialize, utoipa::IntoParams)]
-#[into_params(parameter_in = Query)]
-pub(super) struct GraphQuery {
-    /// `<session>/op<N>`.
-    demonstration: Option<String>,
-}
-
-/// The graphs of the demonstrations of an instruction log, each with its demonstration.
-type Graphs = Vec<(GraphDto, std::sync::Arc<Demonstration>)>;
-
-fn graphs_of(state: &AppState, log: &Path) -> Result<Graphs, AppError> {
-    let len = std::fs::metadata(log).map(|m| m.len()).unwrap_or(0);
-    let key = (log.to_path_buf(), len);
-    if let Some(g) = state
-        .graphs()
-        .lock()
-        .unwrap_or_else(PoisonError::into_inner)
-        .get(&key)
-    {
-        return Ok(g.clone());
-    }
-    let world = state.world_arc();
-    let demos = crate::replay::demonstrations(&world, log, &state.library().current())?;
-    let graphs: Graphs = demos
-        .into_iter()
-        .map(|d| (graph_dto(&d, &world), std::sync::Arc::new(d)))
-        .collect();
-    state
-        .graphs()
-        .lock()
-        .unwrap_or_else(PoisonError::into_inner)
-        .insert(key, graphs.clone());
-    Ok(graphs)
 }
 
 /// `GET /api/rules/graph?demonstration=<session>/op<N>`.
@@ -561,57 +298,15 @@ pub(super) async fn graph(
     Ok(Json(demonstration(&state, &id).await?.0))
 }
 
-/// A demonstration by its id (`<session>/op<N>`) and its graph, replayed from its log (once
-/// per log length).
+/// A demonstration by its id (`<session>/op<N>`) and its graph ([`crate::catalogue::demonstration`]).
 pub(super) async fn demonstration(
     state: &AppState,
     id: &str,
 ) -> Result<(GraphDto, std::sync::Arc<Demonstration>), AppError> {
-    let bad = || AppError::BadRequest(format!("bad demonstration {id:?}: `<session>/op<N>`"));
-    let (session, op) = id.split_once('/').ok_or_else(bad)?;
-    let n = op.strip_prefix("op").ok_or_else(bad)?;
-    if n.is_empty() || !n.chars().all(|c| c.is_ascii_digit()) {
-        return Err(bad());
-    }
-    crate::store::check_name(session)?;
-    let log = state.store().log_path(session);
-    if !log.is_file() {
-        return Err(AppError::NotFound(format!(
-            "no instruction log {session}.log for demonstration {id}"
-        )));
-    }
-    let st = state.clone();
-    let graphs = tokio::task::spawn_blocking(move || graphs_of(&st, &log))
+    let (st, id) = (state.clone(), id.to_owned());
+    tokio::task::spawn_blocking(move || crate::catalogue::demonstration(&st, &id))
         .await
-        .map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))??;
-    graphs
-        .into_iter()
-        .find(|g| g.0.demonstration == id)
-        .ok_or_else(|| {
-            AppError::NotFound(format!(
-                "{session}.log has no finished demonstration {op} (its rules were neither \
-                 accepted nor rejected)"
-            ))
-        })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_rules_source_ends_before_the_next_items_comments() {
-        let text = "# header\nrule a kind action\n  when state x.y == z\n  then action open_gripper\n\n# provenance: …\nrule b\n  when state x.y == w then halt\n";
-        let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(
-            source_at(&lines, 2),
-            "rule a kind action\n  when state x.y == z\n  then action open_gripper"
-        );
-        assert_eq!(
-            source_at(&lines, 7),
-            "rule b\n  when state x.y == w then halt"
-        );
-    }
+        .map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))?
 }
 
 /// `POST /api/rules/reload`: reads every rule file again from disk (hand-written files, operator
@@ -687,7 +382,7 @@ pub(super) async fn edit_rule(
     body: axum::body::Bytes,
 ) -> Result<Json<crate::wire::RuleEditedDto>, AppError> {
     let req: crate::wire::EditRuleDto = super::parse_json(&body)?;
-    let who = by(&q);
+    let who = q.who();
     let library = state.library().clone();
     let world = state.world_arc();
     let check_only = req.check_only;

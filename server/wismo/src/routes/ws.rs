@@ -19,28 +19,17 @@
 use std::sync::Arc;
 
 use axum::extract::ws::{CloseFrame, Message, WebSocket, close_code};
-use serde::Deserialize;
 use tokio::sync::{broadcast, mpsc};
 
 use crate::error::AppError;
 use crate::session::{Announce, Command, Handle, Reply};
+use crate::wire::CommandMessage;
 
 /// Largest message a client may send on an event stream.
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
 
 /// Longest request tag a client may give a command.
 pub const MAX_REQUEST_TAG_BYTES: usize = 128;
-
-/// A command sent on an event stream.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CommandMessage {
-    command: String,
-    #[serde(default)]
-    operator: Option<String>,
-    #[serde(default)]
-    request: Option<String>,
-}
 
 /// One thing for the stream to send: the session's next item, or the reply to a command of
 /// this client (after every item its command produced).

@@ -21,7 +21,7 @@ use wismo_viz::{CSpaceViz, GrossMotion, SessionRecording, SessionViz, VizCommand
 
 use super::live::SessionCell;
 use super::progress::ProgressTap;
-use crate::store::{OperationMark, RecordingSummary};
+use crate::wire::{OperationMark, RecordingSummary};
 
 /// How long a session waits for its recording to be flushed or closed at most.
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(30);

@@ -212,3 +212,29 @@ pub struct SituationDto {
     /// The actions the substrategy takes from there: the graph's edges out of the node.
     pub next: Vec<crate::wire::EdgeDto>,
 }
+
+/// `?rule=&kind=&object=&operation=&limit=` of `GET /api/sessions/{id}/firings`.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct FiringsQuery {
+    /// Only these rules, comma-separated.
+    pub rule: Option<String>,
+    /// Only these kinds, comma-separated (`action`, `parameter`, `classify`, `update`).
+    pub kind: Option<String>,
+    /// Only firings with a variable bound to this object.
+    pub object: Option<String>,
+    /// Only firings in this operation (its index, from 0).
+    pub operation: Option<usize>,
+    /// At most this many, the newest (default 200, at most 10 000).
+    pub limit: Option<usize>,
+}
+
+/// `?demonstration=` of `GET /api/sessions/{id}/situation`.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct SituationQuery {
+    /// The demonstration whose graph to place the session in (`<session>/op<N>`).
+    pub demonstration: String,
+}

@@ -8,28 +8,36 @@
 //! *Architecture invariant:* depends on nothing of this crate; services and routes depend on
 //! it.
 
+mod commands;
 mod debug;
 mod error;
 mod events;
 mod jog;
+mod motion;
 mod operators;
 mod plan_check;
 mod proposal;
 mod question;
+mod recordings;
 mod rules;
+mod run;
 mod session;
 mod world;
 mod worlds;
 
+pub use commands::*;
 pub use debug::*;
 pub use error::*;
 pub use events::*;
 pub use jog::*;
+pub use motion::*;
 pub use operators::*;
 pub use plan_check::*;
 pub use proposal::*;
 pub use question::*;
+pub use recordings::*;
 pub use rules::*;
+pub use run::*;
 pub use session::*;
 pub use world::*;
 pub use worlds::*;

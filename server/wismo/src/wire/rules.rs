@@ -187,3 +187,65 @@ pub struct LibraryChangeDto {
     /// The library's version now (every session uses it from its next action).
     pub version: u64,
 }
+
+/// Who changes the library: `?operator=` or the REST client.
+#[derive(Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct ByQuery {
+    /// Who makes the change, for the library's history (default `api`).
+    pub operator: Option<String>,
+}
+
+impl ByQuery {
+    /// Who makes the change: the operator named, else `api`.
+    pub fn who(&self) -> String {
+        self.operator.clone().unwrap_or_else(|| "api".to_owned())
+    }
+}
+
+/// `?demonstration=` of `GET /api/rules/graph`.
+#[derive(Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct GraphQuery {
+    /// `<session>/op<N>`.
+    pub demonstration: Option<String>,
+}
+
+impl GraphDto {
+    /// A demonstration's substrategy graph.
+    pub fn from_demonstration(
+        demo: &wismo_planning::Demonstration,
+        world: &wismo_robot::World,
+    ) -> GraphDto {
+        let g = demo.graph(world);
+        GraphDto {
+            demonstration: demo.id.clone(),
+            operation: format!(
+                "{}, {}, {}",
+                demo.op.operator, demo.op.gripped, demo.op.target
+            ),
+            operator: demo.operator.clone(),
+            steps: demo.steps.len(),
+            taught_steps: demo.taught_steps(),
+            nodes: g
+                .nodes
+                .iter()
+                .map(|n| NodeDto {
+                    id: n.id.clone(),
+                    label: n.label.clone(),
+                })
+                .collect(),
+            edges: g
+                .edges
+                .iter()
+                .map(|e| EdgeDto {
+                    from: e.from.clone(),
+                    to: e.to.clone(),
+                    label: e.label.clone(),
+                })
+                .collect(),
+            dot: g.dot(&demo.id),
+        }
+    }
+}
