@@ -40,6 +40,20 @@ async fn call(
     (status, v)
 }
 
+/// `POST /api/plans` of `body`, which must create a session: the answer.
+async fn create(app: &Router, body: &Value) -> Value {
+    let (status, created) = call(
+        app,
+        "POST",
+        "/api/plans",
+        "application/json",
+        &body.to_string(),
+    )
+    .await;
+    assert_eq!(status, StatusCode::CREATED, "{created}");
+    created
+}
+
 /// A request without a body.
 async fn bare(app: &Router, method: &str, uri: &str) -> (StatusCode, Value) {
     call(app, method, uri, "application/json", "").await
@@ -64,15 +78,7 @@ async fn wait_final(app: &Router, id: u64) -> Value {
 async fn a_json_plan_runs_to_completion() {
     let app = app();
     let body = json!({"world": "space-lab", "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]});
-    let (status, created) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "application/json",
-        &body.to_string(),
-    )
-    .await;
-    assert_eq!(status, StatusCode::CREATED, "{created}");
+    let created = create(&app, &body).await;
     let id = created["session"].as_u64().unwrap();
     let v = wait_final(&app, id).await;
     assert_eq!(v["state"], "completed", "{v}");
@@ -396,15 +402,7 @@ async fn caps_in_a_plan_request_bound_the_cycle() {
     let op = json!([{"operator": "put", "gripped": "probe_1", "target": "freezer"}]);
     // Two actions per operation cannot put a probe away: the cap ends the session, saying so.
     let body = json!({"operations": op, "caps": {"actions_per_operation": 2}});
-    let (status, created) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "application/json",
-        &body.to_string(),
-    )
-    .await;
-    assert_eq!(status, StatusCode::CREATED, "{created}");
+    let created = create(&app, &body).await;
     let v = wait_final(&app, created["session"].as_u64().unwrap()).await;
     assert_eq!(v["state"], "failed", "{v}");
     assert!(v["reason"].as_str().unwrap().contains('2'), "{v}");

@@ -7,6 +7,7 @@ use wismo_cspace::{CSpaceConfig, OcmemTable, Scene};
 use wismo_robot::World;
 
 use crate::motion::{PlanFailure, plan_in_world};
+use crate::paths::Layout;
 use crate::wire::PlanRequestDto;
 
 /// The c-space subcommands (flattened into the top level: `wismo table …`, `wismo plan …`).
@@ -60,19 +61,19 @@ pub struct PlanArgs {
     json: bool,
 }
 
-fn load(world: &str) -> anyhow::Result<World> {
-    let root = crate::project_root().join("worlds");
+fn load(layout: &Layout, world: &str) -> anyhow::Result<World> {
+    let root = layout.root.join("worlds");
     let path = World::locate(world, &root)?;
     crate::load_world(&path).with_context(|| format!("loading world {}", path.display()))
 }
 
 /// Runs a c-space subcommand.
-pub fn run_command(cmd: CspaceCommand) -> anyhow::Result<ExitCode> {
+pub fn run_command(cmd: CspaceCommand, layout: &Layout) -> anyhow::Result<ExitCode> {
     match cmd {
         CspaceCommand::Table {
             cmd: TableCommand::Build { world, rebuild },
         } => {
-            let world = load(&world)?;
+            let world = load(layout, &world)?;
             let cfg = CSpaceConfig::default();
             let (table, info) = Scene::table_for_world(&world, &cfg, true, rebuild)?;
             let st = info.stats;
@@ -108,7 +109,7 @@ pub fn run_command(cmd: CspaceCommand) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         CspaceCommand::Plan(args) => {
-            let world = load(&args.world)?;
+            let world = load(layout, &args.world)?;
             let req = PlanRequestDto {
                 from: args.from,
                 to: args.to,

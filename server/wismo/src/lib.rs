@@ -52,7 +52,6 @@ pub use convert::load_world;
 pub use error::AppError;
 pub use library::RuleLibrary;
 pub use limits::MAX_BODY_BYTES;
-pub use paths::project_root;
 pub use session::ArmPose;
 pub use session_id::reserve_recording;
 pub use state::{AppParts, AppState};

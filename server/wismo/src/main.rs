@@ -38,23 +38,31 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_tracing();
-    // Every command but `rules` (which reads only the files it is given) needs the folders.
-    if !matches!(cli.command, Some(Command::Rules { .. }))
-        && let Err(err) = wismo::paths::init()
-    {
-        return fail(&err);
-    }
     let result = match cli.command {
-        None => serve(cli.serve),
-        Some(Command::Serve(args)) => serve(args),
-        Some(Command::Run(args)) => wismo::run::run(args),
+        // `rules` reads only the files it is given; every other command needs the folders.
         Some(Command::Rules { cmd }) => wismo::cli_rules::run(cmd),
-        Some(Command::Cspace(cmd)) => wismo::cli_cspace::run_command(cmd),
-        Some(Command::Paths) => print_paths(),
+        command => wismo::paths::Layout::init()
+            .and_then(|layout| with_folders(command, cli.serve, &layout)),
     };
     match result {
         Ok(code) => code,
         Err(err) => fail(&err),
+    }
+}
+
+/// Runs `command` (the server when none is given) on the folders of `layout`.
+fn with_folders(
+    command: Option<Command>,
+    serve_args: ServeArgs,
+    layout: &wismo::paths::Layout,
+) -> anyhow::Result<ExitCode> {
+    match command {
+        None => serve(serve_args, layout),
+        Some(Command::Serve(args)) => serve(args, layout),
+        Some(Command::Run(args)) => wismo::run::run(args, layout),
+        Some(Command::Rules { cmd }) => wismo::cli_rules::run(cmd),
+        Some(Command::Cspace(cmd)) => wismo::cli_cspace::run_command(cmd, layout),
+        Some(Command::Paths) => print_paths(layout),
     }
 }
 
@@ -66,8 +74,7 @@ fn fail(err: &anyhow::Error) -> ExitCode {
 }
 
 /// `wismo paths`: the folders of [`wismo::paths`], one `name  path` per line.
-fn print_paths() -> anyhow::Result<ExitCode> {
-    let layout = wismo::paths::layout();
+fn print_paths(layout: &wismo::paths::Layout) -> anyhow::Result<ExitCode> {
     let none = || "(none: no $HOME)".to_owned();
     let shown = |p: Option<&std::path::Path>| p.map_or_else(none, |p| p.display().to_string());
     let source = if layout.checkout {
@@ -80,8 +87,8 @@ fn print_paths() -> anyhow::Result<ExitCode> {
         "ocmem       {}",
         shown(layout.cache.as_ref().map(|c| c.join("ocmem")).as_deref())
     );
-    println!("recordings  {}", wismo::paths::recordings_dir().display());
-    println!("learned     {}", wismo::paths::learned_dir().display());
+    println!("recordings  {}", layout.recordings_dir().display());
+    println!("learned     {}", layout.learned_dir().display());
     println!(
         "token       {}",
         shown(wismo::access::default_token_file().as_deref())
@@ -89,9 +96,9 @@ fn print_paths() -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
+fn serve(args: ServeArgs, layout: &wismo::paths::Layout) -> anyhow::Result<ExitCode> {
     let runtime = tokio::runtime::Runtime::new()?;
-    runtime.block_on(wismo::serve::run(args))?;
+    runtime.block_on(wismo::serve::run(args, layout))?;
     Ok(ExitCode::SUCCESS)
 }
 

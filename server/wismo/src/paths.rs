@@ -22,11 +22,10 @@
 //! it was built from: no path here is derived from where it was compiled.
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
-
 use anyhow::Context as _;
 
-/// The resolved folders of this process.
+/// The workbench's folders, resolved once by the binary ([`Layout::init`]) and passed to each
+/// command: nothing here is process-wide.
 #[derive(Clone, Debug)]
 pub struct Layout {
     /// The folder holding `web/`, `worlds/` and `rules/`.
@@ -39,56 +38,35 @@ pub struct Layout {
     pub data: Option<PathBuf>,
 }
 
-static LAYOUT: OnceLock<Layout> = OnceLock::new();
-
-/// Resolves the folders (unpacking the embedded files if there is no checkout) and sends OCMEM
-/// tables to the cache folder. The binary calls it first; an error says what is missing.
-pub fn init() -> anyhow::Result<&'static Layout> {
-    if let Some(layout) = LAYOUT.get() {
-        return Ok(layout);
-    }
-    let layout = Layout::discover()?;
-    if let Some(cache) = &layout.cache {
-        // Set once per process; a second init finds the same folder.
-        let _ = wismo_cspace::OcmemTable::set_cache_dir(cache.join("ocmem"));
-    }
-    Ok(LAYOUT.get_or_init(|| layout))
-}
-
-/// The folders of this process: [`init`]'s, or resolved now for a library user that did not
-/// call it. Should that fail (no checkout and no cache folder to unpack into), the error is
-/// logged and the current folder stands in.
-pub fn layout() -> &'static Layout {
-    LAYOUT.get_or_init(|| {
-        Layout::discover().unwrap_or_else(|e| {
-            tracing::error!("{e:#}");
-            Layout {
-                root: PathBuf::from("."),
-                checkout: false,
-                cache: None,
-                data: None,
-            }
-        })
-    })
-}
-
-/// The folder that holds `worlds/`, `web/` and `rules/`: the checkout or the unpacked copy of
-/// the embedded files (see the module docs).
-pub fn project_root() -> PathBuf {
-    layout().root.clone()
-}
-
-/// Where recordings and instruction logs go unless `--recordings` says otherwise.
-pub fn recordings_dir() -> PathBuf {
-    layout().writable("recordings")
-}
-
-/// Where learned rules are read from and written to unless `--learned` says otherwise.
-pub fn learned_dir() -> PathBuf {
-    layout().writable("rules/learned")
-}
-
 impl Layout {
+    /// Resolves the folders (unpacking the embedded files if there is no checkout) and sends
+    /// OCMEM tables to the cache folder. The binary calls it once and passes the layout to
+    /// every command; an error says what is missing.
+    pub fn init() -> anyhow::Result<Layout> {
+        let layout = Layout::discover()?;
+        if let Some(cache) = &layout.cache {
+            // The c-space crate's cache folder is set once per process; a second init finds
+            // the same folder.
+            let _ = wismo_cspace::OcmemTable::set_cache_dir(cache.join("ocmem"));
+        }
+        Ok(layout)
+    }
+
+    /// Where recordings and instruction logs go unless `--recordings` says otherwise.
+    pub fn recordings_dir(&self) -> PathBuf {
+        self.writable("recordings")
+    }
+
+    /// Where learned rules are read from and written to unless `--learned` says otherwise.
+    pub fn learned_dir(&self) -> PathBuf {
+        self.writable("rules/learned")
+    }
+
+    /// Where the user's own worlds are kept unless `--worlds` says otherwise.
+    pub fn user_worlds_dir(&self) -> Option<PathBuf> {
+        self.data.as_ref().map(|d| d.join("worlds"))
+    }
+
     /// Finds the checkout from the current folder up, else unpacks the embedded files.
     pub fn discover() -> anyhow::Result<Layout> {
         let cache = xdg_dir("XDG_CACHE_HOME", ".cache");

@@ -13,7 +13,7 @@ use wismo_planning::{
 };
 use wismo_robot::{Operation, World};
 
-use crate::project_root;
+use crate::paths::Layout;
 use crate::wire::{
     ActionDto, ChosenByDto, EventBody, FailureDto, PlanFileDto, RunActionDto, RunReportDto,
     StoppedAtDto, event_body, failure_of,
@@ -128,8 +128,8 @@ fn read_plan(world: &World, arg: &str) -> anyhow::Result<Vec<(usize, Operation)>
 }
 
 /// Runs `wismo run`.
-pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let root = project_root();
+pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
+    let root = layout.root.clone();
     let world_path = World::locate(&args.world, &root.join("worlds"))?;
     let world = Arc::new(World::load(&world_path)?);
     let plan = read_plan(&world, &args.plan)?;

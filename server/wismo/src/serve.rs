@@ -7,7 +7,8 @@ use anyhow::Context as _;
 use wismo_viz::{GrpcConfig, ViewerAssets, Viz, VizConfig};
 
 use crate::state::{AppParts, AppState};
-use crate::{paths, session_id};
+use crate::paths::Layout;
+use crate::session_id;
 
 /// Options of `wismo serve` (also accepted without the subcommand).
 #[derive(clap::Args, Clone, Debug)]
@@ -82,8 +83,7 @@ fn parse_speed(s: &str) -> Result<f64, String> {
 }
 
 /// Runs the server until Ctrl-C or SIGTERM.
-pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
-    let layout = paths::init()?;
+pub async fn run(args: ServeArgs, layout: &Layout) -> anyhow::Result<()> {
     let root = layout.root.clone();
     let web_dir = match &args.web {
         Some(dir) if !dir.join("index.html").is_file() => {
@@ -95,7 +95,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     let user_worlds = args
         .worlds
         .clone()
-        .or_else(|| paths::layout().data.as_ref().map(|d| d.join("worlds")));
+        .or_else(|| layout.user_worlds_dir());
     // `--world` names a shipped world, one of the user's, or a path.
     let world_path = match wismo_robot::World::locate(&args.world, &root.join("worlds")) {
         Ok(p) => p,
@@ -108,7 +108,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
         },
     };
     let world = crate::convert::load_world(&world_path)?;
-    let learned_dir = args.learned.clone().unwrap_or_else(paths::learned_dir);
+    let learned_dir = args.learned.clone().unwrap_or_else(|| layout.learned_dir());
     let library = crate::library::RuleLibrary::load(&root.join("rules/handling"), &learned_dir)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
 
@@ -146,7 +146,7 @@ pub async fn run(args: ServeArgs) -> anyhow::Result<()> {
     let recordings_dir = args
         .recordings
         .clone()
-        .unwrap_or_else(paths::recordings_dir);
+        .unwrap_or_else(|| layout.recordings_dir());
     let recording_path = if args.no_recording {
         None
     } else {
