@@ -21,8 +21,8 @@
 //! *Architecture invariant:* a binary run outside a checkout writes nothing into the checkout
 //! it was built from: no path here is derived from where it was compiled.
 
-use std::path::{Path, PathBuf};
 use anyhow::Context as _;
+use std::path::{Path, PathBuf};
 
 /// The workbench's folders, resolved once by the binary ([`Layout::init`]) and passed to each
 /// command: nothing here is process-wide.

@@ -15,8 +15,7 @@ use wismo_robot::{Operation, World};
 
 use crate::paths::Layout;
 use crate::wire::{
-    ActionDto, ChosenByDto, EventBody, FailureDto, PlanFileDto, RunActionDto, RunReportDto,
-    StoppedAtDto, event_body, failure_of,
+    EventBody, PlanFileDto, RunActionDto, RunReportDto, StoppedAtDto, event_body, failure_of,
 };
 
 /// Exit code when an operation needs instruction (no rule knew the next action).

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use wismo_viz::{GrpcConfig, ViewerAssets, Viz, VizConfig};
 
-use crate::state::{AppParts, AppState};
 use crate::paths::Layout;
 use crate::session_id;
+use crate::state::{AppParts, AppState};
 
 /// Options of `wismo serve` (also accepted without the subcommand).
 #[derive(clap::Args, Clone, Debug)]
@@ -92,10 +92,7 @@ pub async fn run(args: ServeArgs, layout: &Layout) -> anyhow::Result<()> {
         Some(dir) => dir.clone(),
         None => root.join("web"),
     };
-    let user_worlds = args
-        .worlds
-        .clone()
-        .or_else(|| layout.user_worlds_dir());
+    let user_worlds = args.worlds.clone().or_else(|| layout.user_worlds_dir());
     // `--world` names a shipped world, one of the user's, or a path.
     let world_path = match wismo_robot::World::locate(&args.world, &root.join("worlds")) {
         Ok(p) => p,

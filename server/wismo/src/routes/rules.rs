@@ -9,24 +9,17 @@
 //! delete a rule or a whole demonstration, undo the last accept (writes need the token).
 //!
 //! A graph comes from replaying the demonstration's instruction log ([`crate::replay`]), so it
-//! shows what was done, step by step, generalised to `?g` and `?t` as the recorder saw it.
-
-use std::collections::BTreeMap;
-use std::path::Path;
-use std::sync::PoisonError;
+//! shows what was done, step by step, generalised to `?g` and `?t` as the recorder saw it. The
+//! listing and the graphs are built by [`crate::catalogue`]; this module parses and answers.
 
 use axum::Json;
 use axum::extract::{Path as UrlPath, Query, State};
-use wismo_knowledge::{Item, parse};
-use wismo_planning::{Demonstration, Library, RuleStats};
+use wismo_planning::{Demonstration, Library};
 
 use crate::error::AppError;
-use crate::library::{Change, LEARNED, LibraryVersion};
+use crate::library::Change;
 use crate::state::AppState;
-use crate::wire::{
-    ByQuery, DemonstrationDto, EdgeDto, GraphDto, GraphQuery, LibraryChangeDto, NodeDto,
-    ProvenanceDto, RuleDto, RuleFileDto, RulesDto,
-};
+use crate::wire::{ByQuery, GraphDto, GraphQuery, LibraryChangeDto, RulesDto};
 
 /// `GET /api/rules`.
 #[utoipa::path(
