@@ -9,8 +9,6 @@
 
 mod teach_support;
 
-use std::io::{Read as _, Write as _};
-use std::net::TcpStream;
 use std::sync::Arc;
 use std::time::Duration;
 
