@@ -209,7 +209,7 @@ async fn driving_stream(
 /// URL of its event stream.
 async fn waiting_put(base: &str) -> (u64, String) {
     let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-    let v = wismo_tests::post_plan(&base, &plan).await;
+    let v = wismo_tests::post_plan(base, &plan).await;
     let id = v["session"].as_u64().unwrap();
     let ws_base = base.replacen("http://", "ws://", 1);
     (id, format!("{ws_base}/api/sessions/{id}/events"))
