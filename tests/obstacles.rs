@@ -296,7 +296,7 @@ fn the_obstacle_endpoints_answer_bad_requests_with_json_errors() {
 
         // With a session's arm in the cell, a box cannot be put on it.
         let plan = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-        wismo_tests::post_plan(base, &plan).await;
+        wismo_tests::post_plan(&base, &plan).await;
         let (_, arm) = http("GET", &format!("{base}/api/robot/state"), "").await;
         let on_arm = json!({"name": "box_2", "size_m": [0.1, 0.1, 0.1], "position_m": arm["tcp"]["position_m"]});
         let (status, v) = http("POST", &url, &on_arm.to_string()).await;
