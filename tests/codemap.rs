@@ -1,6 +1,6 @@
 //! The codemap's invariants, checked on the sources (ARCHITECTURE.md states them): every
 //! production file of a crate opens with a comment saying what it owns, no production file is
-//! over 900 lines (the two still over it may only shrink), and no two top-level modules of a
+//! over 900 lines, and no two top-level modules of a
 //! crate import each other, directly or around a circle — following `crate::` paths, grouped
 //! `use crate::{…}` and the names the crate root re-exports (a child module counts as its
 //! top-level module; inline `#[cfg(test)]` modules do not count); and ARCHITECTURE.md itself
@@ -13,13 +13,6 @@ use std::path::{Path, PathBuf};
 
 /// The most lines a production source file may have.
 const MAX_LINES: usize = 900;
-
-/// Files still over [`MAX_LINES`], each with the most lines it may have: they may shrink and
-/// leave this list, never grow. Issue 26 splits them; nothing new may join them.
-const STILL_OVER: &[(&str, usize)] = &[
-    ("server/wismo/src/session/mod.rs", 1147),
-    ("server/wismo/src/routes/sessions.rs", 937),
-];
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -150,40 +143,19 @@ fn every_production_file_says_what_it_owns() {
 #[test]
 fn no_production_file_is_over_the_limit() {
     let mut over = Vec::new();
-    let mut seen = BTreeSet::new();
     for (_, src) in crates() {
         for f in rust_files(&src) {
             let lines = std::fs::read_to_string(&f).unwrap().lines().count();
-            let name = relative(&f);
-            let limit = STILL_OVER
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|&(_, l)| {
-                    seen.insert(name.clone());
-                    l
-                })
-                .unwrap_or(MAX_LINES);
-            if lines > limit {
-                over.push(format!("{name}: {lines} lines (at most {limit})"));
+            if lines > MAX_LINES {
+                over.push(format!("{}: {lines} lines", relative(&f)));
             }
         }
     }
-    assert!(over.is_empty(), "over the limit:\n{}", over.join("\n"));
-    // A listed file that is gone or back under the limit leaves the list.
-    for (name, _) in STILL_OVER {
-        assert!(
-            seen.contains(*name),
-            "{name} is listed in STILL_OVER but does not exist: take it off the list"
-        );
-        let lines = std::fs::read_to_string(repo_root().join(name))
-            .unwrap()
-            .lines()
-            .count();
-        assert!(
-            lines > MAX_LINES,
-            "{name} has {lines} lines now: take it off STILL_OVER"
-        );
-    }
+    assert!(
+        over.is_empty(),
+        "over {MAX_LINES} lines: split by concept\n{}",
+        over.join("\n")
+    );
 }
 
 /// The text of a source file without its inline `#[cfg(test)] mod … {` module (by convention

@@ -107,7 +107,7 @@ const TEACH_ALIASES: &[&str] = &[
         crate::wire::EventDto,
         crate::wire::SessionDto,
         crate::wire::ErrorBodyDto,
-        super::sessions::SessionCommand,
+        crate::wire::SessionCommand,
         super::rules::RuleChange,
     )),
     modifiers(&Access, &TeachAliases),

@@ -21,90 +21,36 @@ use super::parse_json;
 use crate::error::AppError;
 use crate::session::{Command, Handle, Reply, StartRequest, StreamItem};
 use crate::state::AppState;
-use crate::wire::{CreatedDto, OperationDto, ParamValueDto, SessionListDto, numbered};
+use crate::wire::{
+    CapsDto, CommandBody, CommandReply, CommandRequest, CreatedDto, FaultBody, OperationDto,
+    ParamValueDto, PlanQuery, PlanRequest, SessionCommand, SessionListDto, numbered,
+};
 
-/// `caps` of a plan request.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-struct CapsDto {
-    /// Rule firings allowed in one phase of one step, 1–10 000.
-    firings_per_phase: Option<usize>,
-    /// Elementary actions allowed for one operation, 1–1 000.
-    actions_per_operation: Option<usize>,
-}
-
-impl CapsDto {
-    fn caps(&self) -> Result<Caps, AppError> {
-        let d = Caps::default();
-        let bounded = |name: &str, v: Option<usize>, max: usize, default: usize| match v {
-            None => Ok(default),
-            Some(v) if (1..=max).contains(&v) => Ok(v),
-            Some(v) => Err(AppError::BadField {
-                field: format!("caps.{name}"),
-                message: format!("at `caps.{name}`: {v} is outside 1..={max}"),
-            }),
-        };
-        Ok(Caps {
-            firings_per_phase: bounded(
-                "firings_per_phase",
-                self.firings_per_phase,
-                10_000,
-                d.firings_per_phase,
-            )?,
-            actions_per_operation: bounded(
-                "actions_per_operation",
-                self.actions_per_operation,
-                1_000,
-                d.actions_per_operation,
-            )?,
-        })
-    }
-}
-
-/// `POST /api/plans` (JSON form).
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-struct PlanRequest {
-    /// The world to run in: any world of `GET /api/worlds` (shipped or the user's); default
-    /// the server's (`--world`). Sessions on different worlds run side by side.
-    #[serde(default)]
-    world: Option<String>,
-    /// The operations of a new session.
-    #[serde(default)]
-    operations: Option<Vec<OperationDto>>,
-    /// Or the name of an interrupted session to resume.
-    #[serde(default)]
-    resume: Option<String>,
-    /// Start running at once, or wait for `step`/`run`.
-    #[serde(default)]
-    run: Option<bool>,
-    /// An operator who takes control at once.
-    #[serde(default)]
-    operator: Option<String>,
-    /// The rule set (default: the whole library; teaching: classification + learned).
-    #[serde(default)]
-    rules: Option<Vec<String>>,
-    /// Bounds on the rule engine and the cycle.
-    #[serde(default)]
-    caps: Option<CapsDto>,
-    /// `relevant` (default) or `naive`.
-    #[serde(default)]
-    recorder: Option<String>,
-}
-
-/// The query of a text-form plan.
-#[derive(Deserialize, utoipa::IntoParams)]
-#[serde(deny_unknown_fields)]
-#[into_params(parameter_in = Query)]
-pub(super) struct PlanQuery {
-    /// Start running at once, or wait for `step`/`run` (text form only).
-    run: Option<bool>,
-    /// An operator who takes control at once (text form only).
-    operator: Option<String>,
-    /// Comma-separated rule set names.
-    rules: Option<String>,
-    /// The world to run in (text form only; see the JSON form's `world`).
-    world: Option<String>,
+/// The cycle's bounds a plan request asks for, each checked.
+fn caps_of(c: &CapsDto) -> Result<Caps, AppError> {
+    let d = Caps::default();
+    let bounded = |name: &str, v: Option<usize>, max: usize, default: usize| match v {
+        None => Ok(default),
+        Some(v) if (1..=max).contains(&v) => Ok(v),
+        Some(v) => Err(AppError::BadField {
+            field: format!("caps.{name}"),
+            message: format!("at `caps.{name}`: {v} is outside 1..={max}"),
+        }),
+    };
+    Ok(Caps {
+        firings_per_phase: bounded(
+            "firings_per_phase",
+            c.firings_per_phase,
+            10_000,
+            d.firings_per_phase,
+        )?,
+        actions_per_operation: bounded(
+            "actions_per_operation",
+            c.actions_per_operation,
+            1_000,
+            d.actions_per_operation,
+        )?,
+    })
 }
 
 /// What a create request asks for, after parsing.
@@ -216,10 +162,7 @@ fn parse_create(
                 ));
             }
         };
-        let caps = req
-            .caps
-            .as_ref()
-            .map_or(Ok(Caps::default()), CapsDto::caps)?;
+        let caps = req.caps.as_ref().map_or(Ok(Caps::default()), caps_of)?;
         (
             numbered(&operations),
             req.run.unwrap_or(defaults.run),
@@ -453,66 +396,6 @@ pub(super) async fn get(
     Ok(json_text(h.full_document()))
 }
 
-/// A parameter of a `choose`: its name and value, as the offer lists them.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-struct NamedParam {
-    /// The parameter's name (an offer's `params[].name`).
-    name: String,
-    /// Its value (one of the offer's `params[].options[].value`, or one of your own).
-    value: ParamValueDto,
-}
-
-/// A corrected fact of a `confirm`.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-struct CorrectionWire {
-    /// An object, `robot` or `gripper`.
-    subject: String,
-    /// The attribute.
-    attribute: String,
-    /// The value as the operator types it: a number, a position `kind(object)` or a symbol.
-    value: String,
-}
-
-/// The body of every command: who takes part, and the command's own fields.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-struct CommandBody {
-    /// Who sends the command; the session's controller must (a `control` makes them it).
-    #[serde(default)]
-    operator: Option<String>,
-    /// `choose`, `check`: the offered action (an offer's `action`).
-    #[serde(default)]
-    action: Option<String>,
-    /// `choose`, `check`: the action's parameters.
-    #[serde(default)]
-    params: Vec<NamedParam>,
-    /// `choose`: an outcome that gives what the action was meant to achieve is confirmed at
-    /// once, and the session goes on (default `false`: it waits for `confirm`).
-    #[serde(default)]
-    go_on: bool,
-    /// `confirm`: facts the classification got wrong.
-    #[serde(default)]
-    corrections: Vec<CorrectionWire>,
-    /// `preview`, `accept`: the class the gripped object's rules are generalised to.
-    #[serde(default)]
-    gripped_class: Option<String>,
-    /// `preview`, `accept`: the class the target object's rules are generalised to.
-    #[serde(default)]
-    target_class: Option<String>,
-    /// `accept`: learned rules that conflict with the new ones are replaced (else 409).
-    #[serde(default)]
-    replace_learned: bool,
-    /// `accept`: merge the new rules with equal learned ones (default `true`).
-    #[serde(default = "yes")]
-    merge: bool,
-}
-
-fn yes() -> bool {
-    true
-}
-
 /// A corrected value as the operator types it: a number, a position `kind(object)`, or a
 /// symbol.
 fn state_value(text: &str) -> StateValue {
@@ -531,92 +414,6 @@ fn state_value(text: &str) -> StateValue {
         return StateValue::pos(kind.trim(), object.trim());
     }
     StateValue::sym(t)
-}
-
-/// `POST /api/sessions/{id}/faults`: a fault armed for the next matching action.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-struct FaultBody {
-    /// Who sends the command (the controller, if the session has one).
-    #[serde(default)]
-    operator: Option<String>,
-    /// `slip`, `missing`, `displaced` or `obstacle`.
-    kind: String,
-    /// The object (for an obstacle: the new box's name).
-    object: String,
-    /// A displacement, world frame, metres.
-    #[serde(default)]
-    offset_m: Option<[f64; 3]>,
-    /// An obstacle's centre, world frame, metres.
-    #[serde(default)]
-    position_m: Option<[f64; 3]>,
-    /// An obstacle's edge lengths, metres.
-    #[serde(default)]
-    size_m: Option<[f64; 3]>,
-}
-
-/// The commands of `POST /api/sessions/{id}/{command}`, as the API document lists them (the
-/// handler matches the path segment; a test checks both name the same commands).
-#[derive(utoipa::ToSchema)]
-#[schema(rename_all = "lowercase")]
-#[allow(dead_code)] // Described, never constructed.
-pub(super) enum SessionCommand {
-    /// Take control (the operator becomes the controller).
-    Control,
-    /// Give control back.
-    Release,
-    /// Run on (after answers too).
-    Run,
-    /// One action, then pause.
-    Step,
-    /// Pause after the current action.
-    Pause,
-    /// Stop the session for good.
-    Abort,
-    /// Answer the open question with an action and its parameters.
-    Choose,
-    /// What the model says against a choice before it runs (changes nothing): `warnings`.
-    Check,
-    /// Confirm (or correct) the classified outcome of the taught action.
-    Confirm,
-    /// Undo the last taught step (the arm moves back).
-    Undo,
-    /// Preview the rules the demonstration would give, generalised to classes.
-    Preview,
-    /// Accept the proposed rules into the learned library.
-    Accept,
-    /// Reject the proposal.
-    Reject,
-    /// Follow the learned substrategy's prediction.
-    Follow,
-    /// Arm a fault in the session's cell.
-    Faults,
-}
-
-/// The body of `POST /api/sessions/{id}/{command}` as the API document describes it: a fault
-/// for `faults`, the command's fields for every other command.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(untagged)]
-#[allow(dead_code)] // Described, never constructed: the handler parses the one it expects.
-enum CommandRequest {
-    /// Every command but `faults`.
-    Command(CommandBody),
-    /// `faults`.
-    Fault(FaultBody),
-}
-
-/// The answer of `POST /api/sessions/{id}/{command}` with status 200.
-#[derive(serde::Serialize, utoipa::ToSchema)]
-#[serde(untagged)]
-#[allow(dead_code)] // Described, never constructed: the handler answers one or the other.
-#[allow(clippy::large_enum_variant)] // Never constructed: its size costs nothing.
-enum CommandReply {
-    /// The session document (`events` included).
-    Session(crate::wire::SessionDto),
-    /// `preview`: the rules the demonstration would give.
-    Proposal(crate::wire::ProposalDto),
-    /// `check`: what speaks against the choice.
-    Warnings(crate::wire::WarningsDto),
 }
 
 /// The choice a `choose` or `check` body names.
