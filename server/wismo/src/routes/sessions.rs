@@ -10,7 +10,6 @@ use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::Deserialize;
 use tokio::sync::broadcast;
 use wismo_cell::{ArmedFault, FaultKind};
 use wismo_planning::{
@@ -22,8 +21,8 @@ use crate::error::AppError;
 use crate::session::{Command, Handle, Reply, StartRequest, StreamItem};
 use crate::state::AppState;
 use crate::wire::{
-    CapsDto, CommandBody, CommandReply, CommandRequest, CreatedDto, FaultBody, OperationDto,
-    ParamValueDto, PlanQuery, PlanRequest, SessionCommand, SessionListDto, numbered,
+    CapsDto, CommandBody, CommandReply, CommandRequest, CreatedDto, FaultBody, NamedParam,
+    PlanQuery, PlanRequest, SessionCommand, SessionListDto, numbered,
 };
 
 /// The cycle's bounds a plan request asks for, each checked.
