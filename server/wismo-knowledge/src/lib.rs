@@ -64,6 +64,6 @@ pub use run::{RunError, RunOptions, RunReport, run};
 pub use syntax::{
     Action, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl, FactsDecl,
     FunctionDecl, InstanceDecl, Item, Literal, Name, OperatorDecl, RoleDecl, RuleDecl, RuleKind,
-    SourceFile, TemplateDecl, Term, parse, print,
+    SourceFile, StateTest, TemplateDecl, Term, parse, print,
 };
 pub use value::{Position, Sym, Symbols, Value};

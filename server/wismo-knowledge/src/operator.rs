@@ -8,7 +8,7 @@
 //! them (the planning crate checks a container's free places for [`Check::Room`]).
 
 use crate::diag::{Diagnostic, Span};
-use crate::syntax::{self, CmpOp, Condition, Expr, Literal, OperatorDecl, Term};
+use crate::syntax::{self, CmpOp, Condition, Expr, Literal, OperatorDecl, StateTest, Term};
 
 /// Who a goal condition or a check talks about.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -158,13 +158,13 @@ pub(crate) fn resolve(file: &str, o: &OperatorDecl) -> Result<Operator, Vec<Diag
     );
     let mut goal = Vec::new();
     for c in &o.goal {
-        let Condition::State {
+        let Condition::State(StateTest {
             span,
             object,
             attribute,
             op,
             value,
-        } = c
+        }) = c
         else {
             err(
                 condition_span(c),
@@ -295,7 +295,7 @@ pub(crate) fn resolve(file: &str, o: &OperatorDecl) -> Result<Operator, Vec<Diag
 fn condition_span(c: &Condition) -> Span {
     match c {
         Condition::Operation { span, .. }
-        | Condition::State { span, .. }
+        | Condition::State(StateTest { span, .. })
         | Condition::Sensor { span, .. }
         | Condition::Not(span, _)
         | Condition::Test(span, _) => *span,

@@ -225,18 +225,7 @@ pub enum Condition {
         terms: [Term; 3],
     },
     /// `state OBJECT.ATTRIBUTE op expr`.
-    State {
-        /// Span of the keyword.
-        span: Span,
-        /// Object.
-        object: Term,
-        /// Attribute.
-        attribute: Name,
-        /// Comparison.
-        op: CmpOp,
-        /// Right-hand side.
-        value: Expr,
-    },
+    State(StateTest),
     /// `sensor NAME op expr`.
     Sensor {
         /// Span of the keyword.
@@ -270,6 +259,22 @@ pub enum Condition {
     Not(Span, Box<Condition>),
     /// `test expr`.
     Test(Span, Expr),
+}
+
+/// A test of the symbolic state: `state OBJECT.ATTRIBUTE op expr`, a rule's condition or an
+/// operator's goal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateTest {
+    /// Span of the keyword.
+    pub span: Span,
+    /// Object.
+    pub object: Term,
+    /// Attribute.
+    pub attribute: Name,
+    /// Comparison.
+    pub op: CmpOp,
+    /// Right-hand side.
+    pub value: Expr,
 }
 
 /// Binary operators in expressions.

@@ -203,14 +203,8 @@ fn situation(r: &RuleDecl) -> Situation {
                 Some(_) => s.classes[1] = Some(class.text.clone()),
                 None => s.open = true,
             },
-            Condition::State {
-                object,
-                attribute,
-                op,
-                value,
-                ..
-            } => {
-                let subject = match object {
+            Condition::State(t) => {
+                let subject = match &t.object {
                     Term::Var(v) => match roles.get(&v.text) {
                         Some(r) => format!("?{r}"),
                         None => {
@@ -226,9 +220,9 @@ fn situation(r: &RuleDecl) -> Situation {
                 };
                 add_fact(
                     &mut s,
-                    (subject, attribute.text.clone()),
-                    *op,
-                    value,
+                    (subject, t.attribute.text.clone()),
+                    t.op,
+                    &t.value,
                     &roles,
                 );
             }

@@ -95,18 +95,12 @@ fn situation(decl: &RuleDecl, declared: &Operators) -> Situation {
                     s.classes.insert(r, vec![class.text.clone()]);
                 }
             }
-            Condition::State {
-                object,
-                attribute,
-                op,
-                value,
-                ..
-            } => {
-                if let Some(v) = ground_text(value, &roles) {
+            Condition::State(t) => {
+                if let Some(v) = ground_text(&t.value, &roles) {
                     s.state
-                        .entry((term_text(object, &roles), attribute.text.clone()))
+                        .entry((term_text(&t.object, &roles), t.attribute.text.clone()))
                         .or_default()
-                        .push((*op, v));
+                        .push((t.op, v));
                 }
             }
             Condition::Sensor {

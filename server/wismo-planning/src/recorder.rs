@@ -16,8 +16,8 @@
 //! rule's conditions are a copy of the whole symbolic state, for comparison.
 
 use wismo_knowledge::{
-    Action as RAction, CmpOp, Condition, Expr, Item, Literal, RuleDecl, RuleKind, SourceFile, Term,
-    parse, print,
+    Action as RAction, CmpOp, Condition, Expr, Item, Literal, RuleDecl, RuleKind, SourceFile,
+    StateTest, Term, parse, print,
 };
 use wismo_robot::{Operation, World};
 

@@ -228,22 +228,16 @@ impl Resolver {
                 }
                 (OPERATION, out)
             }
-            Condition::State {
-                object,
-                attribute,
-                op,
-                value,
-                ..
-            } => {
+            Condition::State(t) => {
                 let mut out = Vec::new();
-                if let Some(c) = self.term_constraint(object) {
+                if let Some(c) = self.term_constraint(&t.object) {
                     out.push((0, c));
                 }
                 out.push((
                     1,
-                    Constraint::Lit(Literal::Sym(attribute.text.clone()), attribute.span),
+                    Constraint::Lit(Literal::Sym(t.attribute.text.clone()), t.attribute.span),
                 ));
-                out.push((2, Self::cmp_constraint(*op, value)));
+                out.push((2, Self::cmp_constraint(t.op, &t.value)));
                 (STATE, out)
             }
             Condition::Sensor {

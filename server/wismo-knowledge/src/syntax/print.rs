@@ -195,21 +195,13 @@ pub(crate) fn condition(c: &Condition) -> String {
                 term(&terms[2])
             )
         }
-        Condition::State {
-            object,
-            attribute,
-            op,
-            value,
-            ..
-        } => {
-            format!(
-                "state {}.{} {} {}",
-                term(object),
-                attribute.text,
-                op.text(),
-                expr_prec(value, 5)
-            )
-        }
+        Condition::State(t) => format!(
+            "state {}.{} {} {}",
+            term(&t.object),
+            t.attribute.text,
+            t.op.text(),
+            expr_prec(&t.value, 5)
+        ),
         Condition::Sensor {
             name, op, value, ..
         } => {

@@ -96,13 +96,13 @@ pub(super) fn state_cond(
     value: Expr,
     op: &Operation,
 ) -> Condition {
-    Condition::State {
+    Condition::State(StateTest {
         span: span(),
         object: subject_term(subject, op),
         attribute: name(attribute),
         op: cmp,
         value,
-    }
+    })
 }
 
 pub(super) fn value_of<'a>(
@@ -226,13 +226,13 @@ pub(crate) fn decision_text(action: &str, params: &[(String, ParamValue)]) -> St
 pub(crate) fn rule_lits(decl: &RuleDecl, op: &Operation) -> Vec<Lit> {
     let mut out = Vec::new();
     for c in &decl.conditions {
-        if let Condition::State {
+        if let Condition::State(StateTest {
             object,
             attribute,
             op: cmp,
             value,
             ..
-        } = c
+        }) = c
         {
             let subject = match object {
                 Term::Var(v) if v.text == "g" => op.gripped.clone(),

@@ -38,13 +38,13 @@ impl Parser<'_> {
                     return self.error("a comparison (`==`, `!=`, `<`, `<=`, `>`, `>=`)");
                 };
                 let value = self.expr_no_cmp()?;
-                Ok(Condition::State {
+                Ok(Condition::State(StateTest {
                     span,
                     object,
                     attribute,
                     op,
                     value,
-                })
+                }))
             }
             Tok::Ident(s) if s == "sensor" && !matches!(self.peek_at(1), Tok::Punct("(")) => {
                 let span = self.bump().1;
