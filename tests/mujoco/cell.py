@@ -223,6 +223,14 @@ class Driver:
                 },
             }
         )
+        self.perceive()
+
+    def perceive(self):
+        """The perception scan due now, if the cell has perception (`wismo_detected_boxes`)."""
+        p = self.physics
+        scan = p.obstacles.scan(p.model, p.data)
+        if scan is not None:
+            self.send(scan)
 
     def feedback(self, goal, t, desired):
         p = self.physics

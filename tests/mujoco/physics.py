@@ -16,6 +16,8 @@ import json
 import mujoco
 import numpy as np
 
+from obstacles import Obstacles
+
 # Simulation step: the arm's position control runs at 1 kHz.
 TIMESTEP_S = 0.001
 
@@ -147,6 +149,8 @@ class Physics:
             self.holes.setdefault(h["parent"], []).append(h)
         for b in scene["bodies"]:
             self._add_body(spec, world, b)
+        self.obstacles = Obstacles(scene)
+        self.obstacles.add_to(world)
         # Contacts as stiff as the step allows (MuJoCo's time constant at twice the step): a
         # softer contact lets a squeezed part creep along the jaws under a sustained load, as
         # no rigid jaw does.
@@ -155,6 +159,7 @@ class Physics:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
+        self.obstacles.bind(m)
         self.arm_qpos = [m.jnt_qposadr[m.joint(n).id] for n in self.arm_joints]
         self.arm_dof = [m.jnt_dofadr[m.joint(n).id] for n in self.arm_joints]
         self.jaw_qpos = [m.jnt_qposadr[m.joint(n).id] for n in self.jaw_joints]
@@ -187,6 +192,7 @@ class Physics:
         self.force_f = np.zeros(3)
         self.torque_f = np.zeros(3)
         self._apply_controls()
+        self.obstacles.update(self.data)
         mujoco.mj_forward(m, self.data)
 
     def _add_body(self, spec, world, b):
@@ -394,7 +400,9 @@ class Physics:
 
     def step(self):
         self._apply_controls()
+        self.obstacles.update(self.data)
         mujoco.mj_step(self.model, self.data)
+        self.obstacles.record_touches(self.model, self.data, self.robot_ids)
         force, torque = self._contact_wrench()
         k = TIMESTEP_S / (WRENCH_FILTER_S + TIMESTEP_S)
         self.force_f += (force - self.force_f) * k

@@ -81,10 +81,6 @@ impl Radar {
     /// Scans at `time_s`: `bodies` are the actual unmodelled bodies as (name, world AABB).
     /// Only those touching the surveyed region are seen.
     pub fn scan(&mut self, time_s: f64, bodies: &[(String, RadarBox)]) -> RadarReport {
-        let period = self.spec.scan_period_s;
-        while self.next_scan_s <= time_s + 1e-9 {
-            self.next_scan_s += period;
-        }
         let noise = self.spec.noise_m;
         let region = self.region();
         let mut seen: BTreeMap<&str, RadarBox> = BTreeMap::new();
@@ -99,6 +95,29 @@ impl Radar {
             }
             seen.insert(name.as_str(), m);
         }
+        self.track_seen(time_s, seen)
+    }
+
+    /// Tracks boxes another sensor measured at `time_s` (a driver's perception), as a scan
+    /// does its own measurements: `measured` are (track, measured box), each within the
+    /// configured noise bound of the true box; only those touching the surveyed region count.
+    pub fn track(&mut self, time_s: f64, measured: &[(String, RadarBox)]) -> RadarReport {
+        let region = self.region();
+        let seen = measured
+            .iter()
+            .filter(|(_, m)| region.intersects(m))
+            .map(|(name, m)| (name.as_str(), *m))
+            .collect();
+        self.track_seen(time_s, seen)
+    }
+
+    /// The tracks updated from the boxes seen at `time_s`: what appeared, moved or vanished.
+    fn track_seen(&mut self, time_s: f64, seen: BTreeMap<&str, RadarBox>) -> RadarReport {
+        let period = self.spec.scan_period_s;
+        while self.next_scan_s <= time_s + 1e-9 {
+            self.next_scan_s += period;
+        }
+        let noise = self.spec.noise_m;
         let mut events = Vec::new();
         let gone: Vec<String> = self
             .tracks

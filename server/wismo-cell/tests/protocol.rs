@@ -9,10 +9,10 @@ use wismo_cell::controller::{
     TrajectoryGoal, TrajectoryPoint, Wrench, WrenchGuard,
 };
 use wismo_cell::protocol::{
-    ClientMessage, DriverMessage, Duration, GripperCommandMsg, Header, PROTOCOL_NAME,
-    PROTOCOL_VERSION, ProtocolError, duration_from_secs, goal_message, joint_state,
-    joint_state_message, parse_client_message, parse_driver_message, result_fields, result_status,
-    secs_from_duration, trajectory_goal, wrench, wrench_msg,
+    ClientMessage, DetectedBoxMsg, DriverMessage, Duration, GripperCommandMsg, Header,
+    PROTOCOL_NAME, PROTOCOL_VERSION, ProtocolError, detected_boxes, duration_from_secs,
+    goal_message, joint_state, joint_state_message, parse_client_message, parse_driver_message,
+    result_fields, result_status, secs_from_duration, trajectory_goal, wrench, wrench_msg,
 };
 
 fn goal() -> TrajectoryGoal {
@@ -149,6 +149,20 @@ fn driver_examples() -> Vec<DriverMessage> {
                 force_n: [1.0, -2.0, 3.0],
                 torque_nm: [0.0, 0.5, 0.0],
             }),
+        },
+        DriverMessage::WismoDetectedBoxes {
+            header: Header {
+                stamp: Duration {
+                    sec: 12,
+                    nanosec: 340_000_000,
+                },
+                frame_id: "base_link".into(),
+            },
+            boxes: vec![DetectedBoxMsg {
+                id: "box_1".into(),
+                centre_m: [0.9, 0.1, 0.8],
+                half_extents_m: [0.05, 0.05, 0.05],
+            }],
         },
         DriverMessage::Heartbeat { seq: 4 },
         DriverMessage::Error {
@@ -332,4 +346,60 @@ fn every_json_example_in_protocol_md_is_a_message() {
         rest = &body[end..];
     }
     assert!(blocks >= 12, "PROTOCOL.md shows {blocks} messages");
+}
+
+#[test]
+fn a_perception_scan_reads_as_boxes_in_the_base_frame_and_bad_boxes_are_refused() {
+    let text = r#"{"type":"wismo_detected_boxes",
+        "header":{"stamp":{"sec":2,"nanosec":500000000},"frame_id":"base_link"},
+        "boxes":[{"id":"b","centre_m":[1.0,0.0,0.8],"half_extents_m":[0.1,0.2,0.05]},
+                 {"id":"a","centre_m":[0.7,0.3,0.9],"half_extents_m":[0,0,0]}]}"#;
+    let m = parse_driver_message(text).unwrap();
+    let scan = detected_boxes(&m).unwrap().unwrap();
+    assert_eq!(scan.time_s, 2.5);
+    let ids: Vec<&str> = scan.boxes.iter().map(|(id, _)| id.as_str()).collect();
+    assert_eq!(ids, ["a", "b"], "sorted by id");
+    let b = scan.boxes[1].1;
+    assert!((b.min_m - wismo_robot::Point3::new(0.9, -0.2, 0.75)).norm() < 1e-12);
+    assert!((b.max_m - wismo_robot::Point3::new(1.1, 0.2, 0.85)).norm() < 1e-12);
+    assert!(detected_boxes(&DriverMessage::Heartbeat { seq: 1 }).is_none());
+    // Malformed: the link's protocol error.
+    for (bad, words) in [
+        (
+            r#"{"type":"wismo_detected_boxes","header":{"stamp":{"sec":0,"nanosec":0},"frame_id":""},"boxes":[{"id":"a","centre_m":[0,0],"half_extents_m":[0,0,0]}]}"#,
+            "invalid length",
+        ),
+        (
+            r#"{"type":"wismo_detected_boxes","header":{"stamp":{"sec":0,"nanosec":0},"frame_id":""},"boxes":[{"id":"a","centre":[0,0,0],"half_extents_m":[0,0,0]}]}"#,
+            "unknown field `centre`",
+        ),
+        (
+            r#"{"type":"wismo_detected_boxes","header":{"stamp":{"sec":0,"nanosec":0},"frame_id":""}}"#,
+            "missing field `boxes`",
+        ),
+    ] {
+        let e = parse_driver_message(bad).unwrap_err();
+        assert!(matches!(e, ProtocolError::Malformed(_)), "{e:?}");
+        assert!(e.to_string().contains(words), "{bad}: {e}");
+    }
+    // Readable but not boxes: refused with the reason.
+    let scan_of = |boxes: Vec<DetectedBoxMsg>| {
+        detected_boxes(&DriverMessage::WismoDetectedBoxes {
+            header: Header::default(),
+            boxes,
+        })
+        .unwrap()
+    };
+    let b = |id: &str, h: f64| DetectedBoxMsg {
+        id: id.into(),
+        centre_m: [1.0, 0.0, 0.8],
+        half_extents_m: [h, 0.1, 0.1],
+    };
+    let e = scan_of(vec![b("a", -0.1)]).unwrap_err();
+    assert!(matches!(e, ProtocolError::BadDetection(_)), "{e:?}");
+    let e = scan_of(vec![b("a", f64::NAN)]).unwrap_err();
+    assert!(e.to_string().contains("finite"), "{e}");
+    let e = scan_of(vec![b("a", 0.1), b("a", 0.2)]).unwrap_err();
+    assert!(e.to_string().contains("`a` twice"), "{e}");
+    assert_eq!(scan_of(vec![]).unwrap().boxes, vec![]);
 }

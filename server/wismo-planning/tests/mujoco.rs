@@ -392,3 +392,195 @@ mod taught {
         assert_eq!(questions, 0);
     }
 }
+
+mod moving_box {
+    //! The moving box of the simulator's suite (`wismo-cell/tests/moving_obstacles.rs`) on
+    //! both cells, in a session: while the arm crosses the table to probe_1, a box appears on
+    //! its coming path and drifts across it. On the simulator the box is scheduled changes and
+    //! its radar scans it; on MuJoCo it is a mocap body the cell reports in
+    //! `wismo_detected_boxes`, tracked by the client as the radar. Both replan around it
+    //! without stopping, reach the goal and never touch the box.
+
+    use parry3d_f64::shape::SharedShape;
+    use wismo_cell::protocol::SceneObstacle;
+    use wismo_cell::{ActionLevel, ObstacleChange, SensorBatch};
+    use wismo_cspace::{ExactObstacle, JointTrajectory, exact_check};
+    use wismo_planning::{Event, Session};
+    use wismo_robot::{Iso3, Joints, Point3, Robot, Vec3, World};
+
+    use super::{actions, common, completed, mujoco, plan};
+
+    const SIZE_M: [f64; 3] = [0.1, 0.1, 0.1];
+    const VELOCITY_M_S: [f64; 3] = [0.0, 0.05, 0.0];
+    const MOVES_FOR_S: f64 = 0.6;
+
+    /// Where the box appears and when, from the first gross motion of the plan without it:
+    /// at 5 % of the motion, where the tool will be at half of it.
+    struct Drop {
+        appear_s: f64,
+        centre_m: Point3,
+    }
+
+    fn first_gross<A: ActionLevel>(s: &Session<A>) -> SensorBatch {
+        s.events()
+            .iter()
+            .find_map(|e| match e {
+                Event::ActionExecuted { batch } if batch.action == "gross_motion" => {
+                    Some((**batch).clone())
+                }
+                _ => None,
+            })
+            .expect("a gross motion")
+    }
+
+    fn the_drop(w: &std::sync::Arc<World>) -> Drop {
+        let mut nominal = common::session(w, plan(w, "stow-probe"));
+        nominal.run();
+        completed(&nominal, "simulator without the box");
+        let b = first_gross(&nominal);
+        let (t_start, t_end) = (b.motion[0].0, b.motion.last().unwrap().0);
+        let q_half = b.motion[b.motion.len() / 2].1;
+        Drop {
+            appear_s: t_start + 0.05 * (t_end - t_start),
+            centre_m: nominal.cell().robot().tool_pose(&q_half) * Point3::origin(),
+        }
+    }
+
+    fn centre_at(d: &Drop, t: f64) -> Point3 {
+        d.centre_m + Vec3::from(VELOCITY_M_S) * (t - d.appear_s).clamp(0.0, MOVES_FOR_S)
+    }
+
+    fn trajectory(samples: &[(f64, Joints)]) -> JointTrajectory {
+        let mut t = JointTrajectory::default();
+        for (ts, q) in samples {
+            if t.t_s.last().is_some_and(|l| ts - l < 1e-9) {
+                continue;
+            }
+            t.t_s.push(*ts);
+            t.q_rad.push(*q);
+        }
+        t
+    }
+
+    /// The motion from the box's appearance on is free of the box where it was, piece by
+    /// piece (each 50 ms of motion against the box at the start and at the end of the piece),
+    /// by the exact check, which proves the motion between samples free.
+    fn never_touches(robot: &Robot, b: &SensorBatch, d: &Drop) -> bool {
+        let after: Vec<(f64, Joints)> = b
+            .motion
+            .iter()
+            .filter(|(t, _)| *t >= d.appear_s - 0.011)
+            .copied()
+            .collect();
+        after.chunks(5).all(|piece| {
+            let (t0, t1) = (piece[0].0, piece[piece.len() - 1].0);
+            let boxes: Vec<ExactObstacle> = [t0, t1]
+                .iter()
+                .map(|t| {
+                    let c = centre_at(d, *t);
+                    ExactObstacle {
+                        name: "box_1".into(),
+                        world_from_shape: Iso3::translation(c.x, c.y, c.z),
+                        shape: SharedShape::cuboid(
+                            SIZE_M[0] / 2.0,
+                            SIZE_M[1] / 2.0,
+                            SIZE_M[2] / 2.0,
+                        ),
+                    }
+                })
+                .collect();
+            exact_check(robot, 0.0, &boxes, &trajectory(piece), 0.02).is_free()
+        })
+    }
+
+    /// The replan the first gross motion reports: around the box, without stopping, soon
+    /// after the box appeared; the goal reached and the box never touched.
+    fn replanned_around_the_box(name: &str, robot: &Robot, b: &SensorBatch, d: &Drop) {
+        assert_eq!(b.state.name(), "completed", "{name}: {:?}", b.state);
+        let replan = b
+            .replans
+            .first()
+            .unwrap_or_else(|| panic!("{name}: the motion was not replanned"));
+        assert!(replan.stopped.is_none(), "{name}: {replan:?}");
+        assert!(
+            replan.blocked_by.contains("radar:box_1"),
+            "{name}: {}",
+            replan.blocked_by
+        );
+        assert!(
+            replan.time_s >= d.appear_s && replan.time_s <= d.appear_s + 0.1,
+            "{name}: replanned at {:.3} s, the box appeared at {:.3} s",
+            replan.time_s,
+            d.appear_s
+        );
+        assert!(never_touches(robot, b, d), "{name}: the arm met the box");
+    }
+
+    #[test]
+    fn a_box_drifting_onto_the_path_is_avoided_on_both_cells_with_the_same_actions() {
+        let w = common::world("space-lab");
+        let d = the_drop(&w);
+        let ops = plan(&w, "stow-probe");
+        // The simulator: the box dropped, then pushed every 10 ms as it drifts.
+        let mut sim = common::session(&w, ops.clone());
+        let size = Vec3::from(SIZE_M);
+        sim.cell_mut().schedule(
+            d.appear_s,
+            ObstacleChange::Drop {
+                name: "box_1".into(),
+                size_m: size,
+                centre_m: d.centre_m,
+            },
+        );
+        let steps = (MOVES_FOR_S / 0.01).round() as u32;
+        for k in 1..=steps {
+            let t = d.appear_s + 0.01 * f64::from(k);
+            sim.cell_mut().schedule(
+                t,
+                ObstacleChange::Move {
+                    name: "box_1".into(),
+                    centre_m: centre_at(&d, t),
+                },
+            );
+        }
+        sim.run();
+        completed(&sim, "simulator");
+        let robot = sim.cell().robot().clone();
+        replanned_around_the_box("simulator", &robot, &first_gross(&sim), &d);
+        // MuJoCo: the same box as a mocap body, scanned by the cell at the radar's period.
+        let mut scene = mujoco::scene(&w);
+        scene.obstacles.push(SceneObstacle {
+            name: "box_1".into(),
+            size_m: SIZE_M,
+            appear_s: d.appear_s,
+            centre_m: d.centre_m.into(),
+            velocity_m_s: VELOCITY_M_S,
+            moves_for_s: MOVES_FOR_S,
+        });
+        scene.perception_period_s = w.radar().map(|r| r.scan_period_s);
+        let cell = mujoco::start(&scene);
+        let mut mj = mujoco::session(&w, &cell, ops);
+        mj.run();
+        completed(&mj, "MuJoCo");
+        replanned_around_the_box("MuJoCo", &robot, &first_gross(&mj), &d);
+        // The cell's latest scan is the box where MuJoCo has it: at rest where its drift
+        // ended (a mocap body, which the arm cannot push).
+        let scan = mj
+            .cell()
+            .controller()
+            .latest_detection()
+            .expect("scans came");
+        let (id, seen) = scan.boxes.first().expect("the box is seen");
+        assert_eq!(id, "box_1");
+        let end = centre_at(&d, f64::INFINITY);
+        assert!(
+            (seen.centre() - end).norm() < 1e-6,
+            "{:?} vs {end}",
+            seen.centre()
+        );
+        assert!((seen.half_extents_m() - size / 2.0).norm() < 1e-9);
+        // The same elementary actions: the replan is inside the gross motion, which ends
+        // where it would have.
+        assert_eq!(actions(&mj), actions(&sim));
+    }
+}

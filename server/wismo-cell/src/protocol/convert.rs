@@ -6,10 +6,13 @@ use wismo_controller::{
     Tolerances, TrajectoryGoal, TrajectoryPoint, Wrench, WrenchGuard,
 };
 
+use wismo_action::RadarBox;
+use wismo_robot::Point3;
+
 use super::messages::{
-    ClientMessage, DriverMessage, Duration, FollowJointTrajectoryGoal, ForceGuardExtension,
-    GripperCommandMsg, GuardStopExtension, Header, JointToleranceMsg, JointTrajectoryMsg,
-    JointTrajectoryPointMsg, Vector3Msg, WrenchMsg,
+    ClientMessage, DetectedBoxMsg, DriverMessage, Duration, FollowJointTrajectoryGoal,
+    ForceGuardExtension, GripperCommandMsg, GuardStopExtension, Header, JointToleranceMsg,
+    JointTrajectoryMsg, JointTrajectoryPointMsg, Vector3Msg, WrenchMsg,
 };
 
 /// A message that cannot be read or does not make sense.
@@ -23,6 +26,10 @@ pub enum ProtocolError {
     /// `nanosec` ≥ 10⁹.
     #[error("bad time: {0}")]
     BadTime(String),
+    /// A perceived box that is not one: a value not finite, a negative half-extent, or an id
+    /// given twice in one scan.
+    #[error("bad detected box: {0}")]
+    BadDetection(String),
     /// A result code that `FollowJointTrajectory` does not define.
     #[error("unknown FollowJointTrajectory error code {0}")]
     UnknownErrorCode(i32),
@@ -267,4 +274,57 @@ pub fn result_status(
             reason: error_string.to_owned(),
         },
     })
+}
+
+/// One scan of a driver's perception: its time and the boxes seen, by id (sorted), as
+/// axis-aligned boxes in the base frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectedScan {
+    /// The controller's clock at the scan, seconds.
+    pub time_s: f64,
+    /// The boxes, sorted by id.
+    pub boxes: Vec<(String, RadarBox)>,
+}
+
+/// The scan of a `wismo_detected_boxes` message; `None` for any other message.
+pub fn detected_boxes(m: &DriverMessage) -> Option<Result<DetectedScan, ProtocolError>> {
+    let DriverMessage::WismoDetectedBoxes { header, boxes } = m else {
+        return None;
+    };
+    Some(detected_scan(header, boxes))
+}
+
+fn detected_scan(header: &Header, boxes: &[DetectedBoxMsg]) -> Result<DetectedScan, ProtocolError> {
+    let time_s = secs_from_duration(header.stamp)?;
+    let mut out = Vec::with_capacity(boxes.len());
+    for b in boxes {
+        let finite = b
+            .centre_m
+            .iter()
+            .chain(&b.half_extents_m)
+            .all(|x| x.is_finite());
+        if !finite || b.half_extents_m.iter().any(|h| *h < 0.0) {
+            return Err(ProtocolError::BadDetection(format!(
+                "`{}`: centre {:?} m, half-extents {:?} m (finite, half-extents ≥ 0)",
+                b.id, b.centre_m, b.half_extents_m
+            )));
+        }
+        let c = Point3::from(b.centre_m);
+        let h = wismo_robot::Vec3::from(b.half_extents_m);
+        out.push((
+            b.id.clone(),
+            RadarBox {
+                min_m: c - h,
+                max_m: c + h,
+            },
+        ));
+    }
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    if let Some(w) = out.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(ProtocolError::BadDetection(format!(
+            "`{}` twice in one scan",
+            w[0].0
+        )));
+    }
+    Ok(DetectedScan { time_s, boxes: out })
 }

@@ -231,6 +231,7 @@ pub(super) fn kind_of(m: &DriverMessage) -> &'static str {
         DriverMessage::GripperCommandResult { .. } => "gripper_command_result",
         DriverMessage::JointState { .. } => "joint_state",
         DriverMessage::WrenchStamped { .. } => "wrench_stamped",
+        DriverMessage::WismoDetectedBoxes { .. } => "wismo_detected_boxes",
         DriverMessage::Heartbeat { .. } => "heartbeat",
         DriverMessage::Error { .. } => "error",
     }

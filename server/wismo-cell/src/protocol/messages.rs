@@ -153,6 +153,20 @@ pub struct GuardStopExtension {
     pub wrench: WrenchMsg,
 }
 
+/// One box a driver perceives on the table (our extension, after `vision_msgs/Detection3D`
+/// with an axis-aligned bounding box): its track's id, centre and half-extents in the robot's
+/// base frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectedBoxMsg {
+    /// The driver's name for the track: the same body keeps the same id from scan to scan.
+    pub id: String,
+    /// The box's centre, metres.
+    pub centre_m: [f64; 3],
+    /// Half its edge lengths along x, y and z, metres (each ≥ 0).
+    pub half_extents_m: [f64; 3],
+}
+
 /// What our side (the action level) sends to the driver.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
@@ -297,6 +311,15 @@ pub enum DriverMessage {
         header: Header,
         /// The wrench.
         wrench: WrenchMsg,
+    },
+    /// Extension: one scan of the driver's perception of the table (a detected-objects
+    /// topic), every box it sees at the scan's stamp; an empty list: nothing seen. A driver
+    /// without perception never sends it.
+    WismoDetectedBoxes {
+        /// The controller's clock at the scan and the frame (`base_link`).
+        header: Header,
+        /// The boxes seen, at most one per id.
+        boxes: Vec<DetectedBoxMsg>,
     },
     /// The driver is alive; `seq` counts up from 1.
     Heartbeat {

@@ -17,15 +17,19 @@ mod scene;
 
 pub use client::{ClientOptions, DriverClient};
 pub use link::MISSED_HEARTBEATS;
-pub use scene::{CellScene, SceneBody, SceneHole, SceneRobot, SceneShape, cell_scene};
+pub use scene::{
+    CellScene, SceneBody, SceneHole, SceneObstacle, SceneRobot, SceneShape, cell_scene,
+};
 
 pub use convert::{
-    ProtocolError, duration_from_secs, goal_message, gripper_command, gripper_command_msg,
-    joint_state, joint_state_message, parse_client_message, parse_driver_message, result_fields,
-    result_status, secs_from_duration, trajectory_goal, wrench, wrench_msg,
+    DetectedScan, ProtocolError, detected_boxes, duration_from_secs, goal_message, gripper_command,
+    gripper_command_msg, joint_state, joint_state_message, parse_client_message,
+    parse_driver_message, result_fields, result_status, secs_from_duration, trajectory_goal,
+    wrench, wrench_msg,
 };
 pub use messages::{
-    ClientMessage, DriverMessage, Duration, FollowJointTrajectoryGoal, ForceGuardExtension,
-    GripperCommandMsg, GuardStopExtension, Header, JointToleranceMsg, JointTrajectoryMsg,
-    JointTrajectoryPointMsg, PROTOCOL_NAME, PROTOCOL_VERSION, Vector3Msg, WrenchMsg,
+    ClientMessage, DetectedBoxMsg, DriverMessage, Duration, FollowJointTrajectoryGoal,
+    ForceGuardExtension, GripperCommandMsg, GuardStopExtension, Header, JointToleranceMsg,
+    JointTrajectoryMsg, JointTrajectoryPointMsg, PROTOCOL_NAME, PROTOCOL_VERSION, Vector3Msg,
+    WrenchMsg,
 };

@@ -82,6 +82,26 @@ pub struct SceneHole {
     pub depth_m: f64,
 }
 
+/// A box that is not in the world's model: it appears on the table at `appear_s` of the cell's
+/// clock (a drop), then moves at `velocity_m_s` for `moves_for_s` and stays. A simulating
+/// driver makes it a real body (the arm collides with it) and reports it in its perception.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneObstacle {
+    /// Its name, the id of its perceived box.
+    pub name: String,
+    /// Edge lengths, metres.
+    pub size_m: [f64; 3],
+    /// When it appears, the cell's clock, seconds.
+    pub appear_s: f64,
+    /// Its centre when it appears, world frame, metres.
+    pub centre_m: [f64; 3],
+    /// Its velocity from then on, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// How long it moves, seconds (0: it stays where it appeared).
+    pub moves_for_s: f64,
+}
+
 /// Everything a simulating driver needs to build the cell of a world.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -94,6 +114,13 @@ pub struct CellScene {
     pub bodies: Vec<SceneBody>,
     /// The holes cut into the bodies.
     pub holes: Vec<SceneHole>,
+    /// Boxes the model lacks, scheduled on the cell's clock (tests of moving obstacles).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<SceneObstacle>,
+    /// The driver scans the table every so many seconds of its clock and reports what it
+    /// sees (`wismo_detected_boxes`); absent: it has no perception.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perception_period_s: Option<f64>,
 }
 
 /// The cell of `world`, with `friction` for the bodies that do not set their own.
@@ -165,5 +192,7 @@ pub fn cell_scene(world: &World, friction: f64) -> CellScene {
         },
         bodies,
         holes,
+        obstacles: Vec::new(),
+        perception_period_s: None,
     }
 }

@@ -104,6 +104,11 @@ pub fn action_level(world: &World, cell: &MujocoProcess) -> MujocoCell {
         },
     )
     .unwrap();
+    let mut client = client;
+    // The cell's perception (when its scene asks for it) is tracked as the world's radar.
+    if let Some(spec) = world.radar() {
+        client.set_radar(spec.clone());
+    }
     let cfg = CellConfig::default();
     let scenes = CellScenes::for_world(world, &cfg.cspace).unwrap();
     ControlledCell::over(client, world, cfg, scenes).unwrap()

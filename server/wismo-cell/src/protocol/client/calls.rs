@@ -258,6 +258,11 @@ impl Controller for DriverClient {
     }
 }
 
-/// A driver has no sensors of the cell's besides the arm's: the action level answers from its
+/// A driver's only sensor of the cell's besides the arm's is its perception of the table
+/// (`wismo_detected_boxes`), tracked as the radar; elsewhere the action level answers from its
 /// model where the cell cannot tell.
-impl crate::level::Peripherals for DriverClient {}
+impl crate::level::Peripherals for DriverClient {
+    fn radar_scan(&mut self) -> Option<wismo_action::RadarReport> {
+        self.take_radar_report()
+    }
+}

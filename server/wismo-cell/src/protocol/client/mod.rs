@@ -23,9 +23,12 @@ use wismo_controller::{
 
 mod calls;
 
-use super::convert::{goal_message, joint_state, result_status, wrench};
+use super::convert::{
+    DetectedScan, detected_boxes, goal_message, joint_state, result_status, wrench,
+};
 use super::link::{Inbound, Link, kind_of};
 use super::messages::{ClientMessage, DriverMessage};
+use crate::radar::Radar;
 
 /// How a [`DriverClient`] waits.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +84,11 @@ pub struct DriverClient {
     finished: Vec<u64>,
     /// Connections made, the first included.
     connections: usize,
+    /// The tracker of the driver's perception (`wismo_detected_boxes`), once configured.
+    radar: Option<Radar>,
+    /// The driver's latest scan, and whether the tracker has yet to see it.
+    detection: Option<DetectedScan>,
+    detection_fresh: bool,
 }
 
 impl DriverClient {
@@ -101,6 +109,9 @@ impl DriverClient {
             goal: None,
             finished: Vec::new(),
             connections: 0,
+            radar: None,
+            detection: None,
+            detection_fresh: false,
         };
         client.reconnect()?;
         Ok(client)
@@ -114,6 +125,33 @@ impl DriverClient {
     /// How many times the client connected (1, plus one per reconnection after a loss).
     pub fn connections(&self) -> usize {
         self.connections
+    }
+
+    /// Tracks the driver's perception of the table as the simulated radar tracks its scans:
+    /// `spec`'s region, period and noise bound (the uncertainty of the driver's boxes). Until
+    /// this is called, or with a driver that sends no `wismo_detected_boxes`, the cell has no
+    /// radar ([`Peripherals::radar_scan`](crate::level::Peripherals::radar_scan) answers
+    /// `None`).
+    pub fn set_radar(&mut self, spec: wismo_robot::RadarSpec) {
+        self.radar = Some(Radar::new(spec));
+    }
+
+    /// The driver's latest scan of the table, if it sent one.
+    pub fn latest_detection(&self) -> Option<&DetectedScan> {
+        self.detection.as_ref()
+    }
+
+    /// The tracker's report of the latest scan, if one came since the last report and a scan
+    /// is due at its stamp (a driver scanning faster than the radar's period is read at that
+    /// period).
+    pub(super) fn take_radar_report(&mut self) -> Option<wismo_action::RadarReport> {
+        let radar = self.radar.as_mut()?;
+        let scan = self.detection.as_ref()?;
+        if !self.detection_fresh || !radar.due(scan.time_s) {
+            return None;
+        }
+        self.detection_fresh = false;
+        Some(radar.track(scan.time_s, &scan.boxes))
     }
 
     /// Why the link is down, if it is (the next call connects again).
@@ -257,6 +295,24 @@ impl DriverClient {
             }
             DriverMessage::WrenchStamped { wrench: w, .. } => {
                 self.wrench = wrench(w);
+                Ok(None)
+            }
+            DriverMessage::WismoDetectedBoxes { .. } => {
+                let scan = match detected_boxes(&m) {
+                    Some(Ok(scan)) => scan,
+                    Some(Err(e)) => return Err(self.fault(format!("wismo_detected_boxes: {e}"))),
+                    None => return Ok(Some(m)),
+                };
+                if let Some(last) = &self.detection
+                    && scan.time_s < last.time_s
+                {
+                    return Err(self.fault(format!(
+                        "out-of-order wismo_detected_boxes: stamped {:.6} s after one of {:.6} s",
+                        scan.time_s, last.time_s
+                    )));
+                }
+                self.detection = Some(scan);
+                self.detection_fresh = true;
                 Ok(None)
             }
             DriverMessage::Error { message } => {
