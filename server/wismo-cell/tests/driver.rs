@@ -188,6 +188,17 @@ fn a_malformed_message_ends_the_link_with_the_readers_words() {
 }
 
 #[test]
+fn a_perceived_box_that_is_not_one_ends_the_link_naming_it() {
+    let (why, _peer, _cell, steps) = fault_mid_motion(Misbehave::BadBox { after: 8 });
+    assert!(
+        why.contains("broke the protocol") && why.contains("wismo_detected_boxes"),
+        "{why}"
+    );
+    assert!(why.contains("bad detected box: `box_1`"), "{why}");
+    assert_eq!(steps, 9);
+}
+
+#[test]
 fn feedback_for_a_goal_never_sent_is_out_of_order() {
     let (why, _peer, _cell, steps) = fault_mid_motion(Misbehave::OutOfOrder { after: 8 });
     assert!(

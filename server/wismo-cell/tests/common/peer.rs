@@ -15,9 +15,9 @@ use tungstenite::{Message, WebSocket};
 use wismo_cell::SimController;
 use wismo_cell::controller::{Clock, ForceTorqueSensor, Gripper, JointTrajectoryClient, Wrench};
 use wismo_cell::protocol::{
-    ClientMessage, DriverMessage, Header, JointTrajectoryPointMsg, PROTOCOL_NAME, PROTOCOL_VERSION,
-    duration_from_secs, gripper_command, joint_state_message, parse_client_message, result_fields,
-    trajectory_goal, wrench_msg,
+    ClientMessage, DetectedBoxMsg, DriverMessage, Header, JointTrajectoryPointMsg, PROTOCOL_NAME,
+    PROTOCOL_VERSION, duration_from_secs, gripper_command, joint_state_message,
+    parse_client_message, result_fields, trajectory_goal, wrench_msg,
 };
 
 /// The peer's heartbeat period.
@@ -40,6 +40,8 @@ pub enum Misbehave {
     Malformed { after: usize },
     /// Sends feedback for a goal that was never sent.
     OutOfOrder { after: usize },
+    /// Reports a perceived box with a negative half-extent.
+    BadBox { after: usize },
     /// Answers `hello` with `version_mismatch` (version 2).
     WrongVersion,
     /// Follows guarded goals without their guard (our side must stop the arm).
@@ -341,6 +343,21 @@ fn serve(
                 let _ = ws.send(Message::text(
                     r#"{"type": "follow_joint_trajectory_feedback", "goal_id": "#,
                 ));
+                continue;
+            }
+            Misbehave::BadBox { after } if !faulted && due(log, after) => {
+                faulted = true;
+                send(
+                    &mut ws,
+                    &DriverMessage::WismoDetectedBoxes {
+                        header: Header::default(),
+                        boxes: vec![DetectedBoxMsg {
+                            id: "box_1".into(),
+                            centre_m: [0.9, 0.0, 0.8],
+                            half_extents_m: [0.05, -0.05, 0.05],
+                        }],
+                    },
+                );
                 continue;
             }
             Misbehave::OutOfOrder { after } if !faulted && due(log, after) => {
