@@ -27,16 +27,21 @@ impl From<SimulatedCell> for SessionCell {
 
 impl SessionCell {
     /// The action level of `world` over the driver at `url` (`ws://HOST:PORT/…`), planning in
-    /// `scenes`. Refused with the reason if the driver does not answer the handshake or does
-    /// not drive the robot's joints.
+    /// `scenes`, the driver's scans of the table tracked as the world's radar. Refused with the
+    /// reason if the driver does not answer the handshake or does not drive the robot's joints.
     pub fn driven(
         url: &str,
         world: &World,
         cfg: CellConfig,
         scenes: CellScenes,
     ) -> Result<SessionCell, CellError> {
-        let client = DriverClient::connect(url, ClientOptions::default())
+        let mut client = DriverClient::connect(url, ClientOptions::default())
             .map_err(|e| CellError::Controller(format!("{url}: {e}")))?;
+        // The driver's perception of the table (`wismo_detected_boxes`) is tracked as the
+        // world's radar; a world without one ignores it.
+        if let Some(spec) = world.radar() {
+            client.set_radar(spec.clone());
+        }
         Ok(SessionCell::Driven(Box::new(ControlledCell::over(
             client, world, cfg, scenes,
         )?)))
