@@ -395,54 +395,68 @@ mod taught {
 
 mod moving_box {
     //! The moving box of the simulator's suite (`wismo-cell/tests/moving_obstacles.rs`) on
-    //! both cells, in a session: while the arm crosses the table to probe_1, a box appears on
-    //! its coming path and drifts across it. On the simulator the box is scheduled changes and
-    //! its radar scans it; on MuJoCo it is a mocap body the cell reports in
-    //! `wismo_detected_boxes`, tracked by the client as the radar. Both replan around it
-    //! without stopping, reach the goal and never touch the box.
+    //! both cells, in a session of `stow-all`: while the arm crosses the table from the
+    //! freezer's pre-position to probe_2's (the suite crosses it from there to probe_1's), a
+    //! box appears, at 5 % of the motion, where the tool would be at 35 % of it, and drifts
+    //! along the path. On the simulator the box is scheduled changes and its radar
+    //! scans it; on MuJoCo it is a mocap body the cell reports in `wismo_detected_boxes`,
+    //! tracked by the client as the radar. Both replan around it without stopping, reach the
+    //! goal and never touch the box.
 
     use parry3d_f64::shape::SharedShape;
     use wismo_cell::protocol::SceneObstacle;
-    use wismo_cell::{ActionLevel, ObstacleChange, SensorBatch};
+    use wismo_cell::{Action, ActionLevel, ObstacleChange, SensorBatch};
     use wismo_cspace::{ExactObstacle, JointTrajectory, exact_check};
     use wismo_planning::{Event, Session};
     use wismo_robot::{Iso3, Joints, Point3, Robot, Vec3, World};
 
     use super::{actions, common, completed, mujoco, plan};
 
+    const PLAN: &str = "stow-all";
+    /// The gross motion the box falls on: from the freezer's pre-position to probe_2's.
+    const ACROSS_TO: &str = "pre(probe_2)";
+    /// The box goes where the tool would be at this fraction of the motion. Placed further
+    /// on, the box drifts (with the arm's travel, in +y) onto the goal's c-space cell, or its
+    /// swept report onto the arm's own cell as the arm nears it, and the arm stops safely
+    /// instead: a box over the goal is the suite's other scenario.
+    const AT_FRACTION: f64 = 0.35;
     const SIZE_M: [f64; 3] = [0.1, 0.1, 0.1];
     const VELOCITY_M_S: [f64; 3] = [0.0, 0.05, 0.0];
     const MOVES_FOR_S: f64 = 0.6;
 
-    /// Where the box appears and when, from the first gross motion of the plan without it:
-    /// at 5 % of the motion, where the tool will be at three quarters of it.
+    /// Where the box appears and when.
     struct Drop {
         appear_s: f64,
         centre_m: Point3,
     }
 
-    fn first_gross<A: ActionLevel>(s: &Session<A>) -> SensorBatch {
-        s.events()
-            .iter()
-            .find_map(|e| match e {
-                Event::ActionExecuted { batch } if batch.action == "gross_motion" => {
-                    Some((**batch).clone())
+    /// The session's first executed gross motion to `target`.
+    fn gross_to<A: ActionLevel>(s: &Session<A>, target: &str) -> SensorBatch {
+        let mut selected = false;
+        for e in s.events() {
+            match e {
+                Event::ActionSelected { action, .. } => {
+                    selected =
+                        matches!(action, Action::GrossMotion { target: t } if t.name == target);
                 }
-                _ => None,
-            })
-            .expect("a gross motion")
+                Event::ActionExecuted { batch } if selected => return (**batch).clone(),
+                _ => {}
+            }
+        }
+        panic!("no gross motion to {target}")
     }
 
-    fn the_drop(w: &std::sync::Arc<World>) -> Drop {
-        let mut nominal = common::session(w, plan(w, "stow-probe"));
-        nominal.run();
-        completed(&nominal, "simulator without the box");
-        let b = first_gross(&nominal);
-        let (t_start, t_end) = (b.motion[0].0, b.motion.last().unwrap().0);
-        let q_half = b.motion[b.motion.len() * 3 / 4].1;
+    /// When the motion starts and ends.
+    fn span(b: &SensorBatch) -> (f64, f64) {
+        (b.motion[0].0, b.motion.last().unwrap().0)
+    }
+
+    /// The box at 5 % of `motion` (the motion as it runs without the box), at `centre_m`.
+    fn drop_on(motion: &SensorBatch, centre_m: Point3) -> Drop {
+        let (t_start, t_end) = span(motion);
         Drop {
             appear_s: t_start + 0.05 * (t_end - t_start),
-            centre_m: nominal.cell().robot().tool_pose(&q_half) * Point3::origin(),
+            centre_m,
         }
     }
 
@@ -493,8 +507,8 @@ mod moving_box {
         })
     }
 
-    /// The replan the first gross motion reports: around the box, without stopping, soon
-    /// after the box appeared; the goal reached and the box never touched.
+    /// The replan the motion across the table reports: around the box, without stopping,
+    /// soon after the box appeared; the goal reached and the box never touched.
     fn replanned_around_the_box(name: &str, robot: &Robot, b: &SensorBatch, d: &Drop) {
         assert_eq!(b.state.name(), "completed", "{name}: {:?}", b.state);
         let replan = b
@@ -517,14 +531,41 @@ mod moving_box {
     }
 
     #[test]
-    #[ignore = "the scenario's box is not yet placed where the simulator can replan around it: \
-                on the motion from home, a box on the coming path blocks the arm's start cell \
-                (stopped safely at 0.15 s); to be placed on a longer motion"]
     fn a_box_drifting_onto_the_path_is_avoided_on_both_cells_with_the_same_actions() {
         let w = common::world("space-lab");
-        let d = the_drop(&w);
-        let ops = plan(&w, "stow-probe");
+        let ops = plan(&w, PLAN);
+        // The plan without the box, on both cells: where the motion across the table runs.
+        let mut nominal = common::session(&w, ops.clone());
+        nominal.run();
+        completed(&nominal, "simulator without the box");
+        let robot = nominal.cell().robot().clone();
+        let across = gross_to(&nominal, ACROSS_TO);
+        let k = (across.motion.len() as f64 * AT_FRACTION) as usize;
+        let centre_m = robot.tool_pose(&across.motion[k].1) * Point3::origin();
+        let sim_drop = drop_on(&across, centre_m);
+        let plain = mujoco::start(&mujoco::scene(&w));
+        let mut mj_nominal = mujoco::session(&w, &plain, ops.clone());
+        mj_nominal.run();
+        completed(&mj_nominal, "MuJoCo without the box");
+        let mj_across = gross_to(&mj_nominal, ACROSS_TO);
+        // The link ends before the process (the cell then reports its real-time factor).
+        drop(mj_nominal);
+        drop(plain);
+        // MuJoCo's clock runs behind the simulator's by the time its physics takes to settle
+        // the earlier fine motions and grips (the same actions, each a little longer): at the
+        // simulator's time the box would appear before MuJoCo's arm leaves the freezer, and
+        // the motion would be planned around it from the start, with no replan. So on each
+        // cell the box appears at 5 % of that cell's own motion, at the same place.
+        let (sim_start, _) = span(&across);
+        let (mj_start, _) = span(&mj_across);
+        assert!(
+            mj_start > sim_drop.appear_s && mj_start - sim_start < 0.5,
+            "the motion across starts at {sim_start:.3} s on the simulator, \
+             {mj_start:.3} s on MuJoCo"
+        );
+        let mj_drop = drop_on(&mj_across, centre_m);
         // The simulator: the box dropped, then pushed every 10 ms as it drifts.
+        let d = &sim_drop;
         let mut sim = common::session(&w, ops.clone());
         let size = Vec3::from(SIZE_M);
         sim.cell_mut().schedule(
@@ -542,15 +583,15 @@ mod moving_box {
                 t,
                 ObstacleChange::Move {
                     name: "box_1".into(),
-                    centre_m: centre_at(&d, t),
+                    centre_m: centre_at(d, t),
                 },
             );
         }
         sim.run();
         completed(&sim, "simulator");
-        let robot = sim.cell().robot().clone();
-        replanned_around_the_box("simulator", &robot, &first_gross(&sim), &d);
+        replanned_around_the_box("simulator", &robot, &gross_to(&sim, ACROSS_TO), d);
         // MuJoCo: the same box as a mocap body, scanned by the cell at the radar's period.
+        let d = &mj_drop;
         let mut scene = mujoco::scene(&w);
         scene.obstacles.push(SceneObstacle {
             name: "box_1".into(),
@@ -562,10 +603,16 @@ mod moving_box {
         });
         scene.perception_period_s = w.radar().map(|r| r.scan_period_s);
         let cell = mujoco::start(&scene);
+        let started = std::time::Instant::now();
         let mut mj = mujoco::session(&w, &cell, ops);
         mj.run();
         completed(&mj, "MuJoCo");
-        replanned_around_the_box("MuJoCo", &robot, &first_gross(&mj), &d);
+        eprintln!(
+            "the moving box on MuJoCo ({PLAN}): {:.1} s wall, {:.1} s simulated",
+            started.elapsed().as_secs_f64(),
+            mj.cell().time_s()
+        );
+        replanned_around_the_box("MuJoCo", &robot, &gross_to(&mj, ACROSS_TO), d);
         // The cell's latest scan is the box where MuJoCo has it: at rest where its drift
         // ended (a mocap body, which the arm cannot push).
         let scan = mj
@@ -575,7 +622,7 @@ mod moving_box {
             .expect("scans came");
         let (id, seen) = scan.boxes.first().expect("the box is seen");
         assert_eq!(id, "box_1");
-        let end = centre_at(&d, f64::INFINITY);
+        let end = centre_at(d, f64::INFINITY);
         assert!(
             (seen.centre() - end).norm() < 1e-6,
             "{:?} vs {end}",
