@@ -408,7 +408,7 @@ mod moving_box {
     use wismo_cell::{Action, ActionLevel, ObstacleChange, SensorBatch};
     use wismo_cspace::{ExactObstacle, JointTrajectory, exact_check};
     use wismo_planning::{Event, Session};
-    use wismo_robot::{Iso3, Joints, Point3, Robot, Vec3, World};
+    use wismo_robot::{Iso3, Joints, Point3, Robot, Vec3};
 
     use super::{actions, common, completed, mujoco, plan};
 
