@@ -17,6 +17,8 @@ import math
 import mujoco
 import numpy as np
 
+from obstacles import Obstacles
+
 # Simulation step: the arm's position control runs at 1 kHz.
 TIMESTEP_S = 0.001
 
@@ -158,6 +160,8 @@ class Physics:
             self.holes.setdefault(h["parent"], []).append(h)
         for b in scene["bodies"]:
             self._add_body(spec, world, b)
+        self.obstacles = Obstacles(scene)
+        self.obstacles.add_to(world)
         # Contacts as stiff as the step allows (MuJoCo's time constant at twice the step): a
         # softer contact lets a squeezed part creep along the jaws under a sustained load, as
         # no rigid jaw does.
@@ -166,6 +170,7 @@ class Physics:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
+        self.obstacles.bind(m)
         self.arm_qpos = [m.jnt_qposadr[m.joint(n).id] for n in self.arm_joints]
         self.arm_dof = [m.jnt_dofadr[m.joint(n).id] for n in self.arm_joints]
         self.jaw_qpos = [m.jnt_qposadr[m.joint(n).id] for n in self.jaw_joints]
@@ -210,6 +215,7 @@ class Physics:
         self.torque_f = self.wrench_f[3:]
         self._wrench_at_rest = True
         self._apply_controls()
+        self.obstacles.update(self.data)
         mujoco.mj_forward(m, self.data)
 
     def _add_body(self, spec, world, b):
@@ -437,7 +443,9 @@ class Physics:
 
     def step(self):
         self._apply_controls()
+        self.obstacles.update(self.data)
         mujoco.mj_step(self.model, self.data)
+        self.obstacles.record_touches(self.model, self.data, self.robot_ids)
         force, torque = self._contact_wrench()
         w = self.wrench_f
         if force is not _ZERO3:
