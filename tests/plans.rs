@@ -42,16 +42,14 @@ async fn call(
 
 /// `POST /api/plans` of `body`, which must create a session: the answer.
 async fn create(app: &Router, body: &Value) -> Value {
-    let (status, created) = call(
-        app,
-        "POST",
-        "/api/plans",
-        "application/json",
-        &body.to_string(),
-    )
-    .await;
+    let (status, created) = post(app, "/api/plans", body).await;
     assert_eq!(status, StatusCode::CREATED, "{created}");
     created
+}
+
+/// A `POST` of a JSON body.
+async fn post(app: &Router, uri: &str, body: &Value) -> (StatusCode, Value) {
+    call(app, "POST", uri, "application/json", &body.to_string()).await
 }
 
 /// A request without a body.
@@ -178,14 +176,7 @@ async fn bad_plans_are_rejected_with_the_line_and_reason() {
 async fn step_pause_and_abort() {
     let app = app();
     let body = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
-    let (_, created) = call(
-        &app,
-        "POST",
-        "/api/plans",
-        "application/json",
-        &body.to_string(),
-    )
-    .await;
+    let (_, created) = post(&app, "/api/plans", &body).await;
     let id = created["session"].as_u64().unwrap();
     assert_eq!(created["state"], "paused");
     let (s, _) = bare(&app, "POST", &format!("/api/sessions/{id}/step")).await;
@@ -415,28 +406,14 @@ async fn caps_in_a_plan_request_bound_the_cycle() {
         json!({"max_time": 5}),
     ] {
         let body = json!({"operations": op, "caps": caps});
-        let (status, v) = call(
-            &app,
-            "POST",
-            "/api/plans",
-            "application/json",
-            &body.to_string(),
-        )
-        .await;
+        let (status, v) = post(&app, "/api/plans", &body).await;
         assert_eq!(status, StatusCode::BAD_REQUEST, "{caps}: {v}");
         assert!(v["error"].as_str().unwrap().contains("caps"), "{caps}: {v}");
     }
     // The planner's time limit is bounded too.
     for limit in [json!(0), json!(60_000), json!("soon")] {
         let body = json!({"from": "probe_1.pre", "to": "freezer.pre", "time_limit_ms": limit});
-        let (status, v) = call(
-            &app,
-            "POST",
-            "/api/plan",
-            "application/json",
-            &body.to_string(),
-        )
-        .await;
+        let (status, v) = post(&app, "/api/plan", &body).await;
         assert!(status.is_client_error(), "{limit}: {status} {v}");
         assert!(v["error"].is_string(), "{v}");
     }

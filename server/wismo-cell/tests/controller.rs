@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::space_lab::{to, world};
+use common::space_lab::{reach_probe_1, to, world};
 use wismo_cell::controller::{
     Clock, Controller, ControllerError, ErrorCode, Feedback, ForceTorqueSensor, GoalStatus,
     Gripper, GripperCommand, GripperState, GuardStop, JointState, JointTrajectoryClient,
@@ -377,16 +377,7 @@ fn the_model_holds_what_the_jaws_close_on_and_plans_with_it_until_released() {
     let w = world();
     let mut c = cell(&w, Script::Follow);
     c.controller_mut().object_width_m = Some(0.04);
-    for action in [
-        Action::GrossMotion {
-            target: to(&w, "probe_1", "pre"),
-        },
-        Action::OpenGripper,
-        Action::FineMotion {
-            target: to(&w, "probe_1", "grip"),
-            guard: Some(ForceGuard { max_force_n: 10.0 }),
-        },
-    ] {
+    for action in reach_probe_1(&w) {
         let b = c.execute(&action);
         assert_eq!(b.state, ActionState::Completed, "{action:?}");
     }

@@ -10,25 +10,17 @@
 
 mod common;
 
-use std::path::Path;
 use std::time::Duration;
 
 use common::peer::{Misbehave, Peer};
+use common::space_lab::{reach_probe_1, to, world};
 use wismo_cell::controller::ControllerError;
 use wismo_cell::protocol::{ClientOptions, DriverClient};
 use wismo_cell::{
     Action, ActionLevel, ActionState, CellConfig, CellScenes, ControlledCell, Fault, ForceGuard,
-    SimController, SimulatedCell, Target, target,
+    SimController, SimulatedCell,
 };
 use wismo_robot::{Vec3, World};
-
-fn world() -> World {
-    World::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/space-lab")).unwrap()
-}
-
-fn to(w: &World, object: &str, position: &str) -> Target {
-    target(w, object, position, Vec3::zeros()).unwrap()
-}
 
 fn options() -> ClientOptions {
     ClientOptions {
@@ -65,15 +57,11 @@ fn over_a_faithful_peer_the_actions_are_the_simulators() {
     let w = world();
     let (peer, mut remote) = over_peer(&w, Misbehave::Nothing, |_| {});
     let mut local = SimulatedCell::new(&w, CellConfig::default()).unwrap();
+    let [reach, open, descend] = reach_probe_1(&w);
     let actions = [
-        Action::GrossMotion {
-            target: to(&w, "probe_1", "pre"),
-        },
-        Action::OpenGripper,
-        Action::FineMotion {
-            target: to(&w, "probe_1", "grip"),
-            guard: Some(ForceGuard { max_force_n: 10.0 }),
-        },
+        reach,
+        open,
+        descend,
         Action::Grip { force_n: 20.0 },
         Action::FineMotion {
             target: to(&w, "probe_1", "pre"),

@@ -1,7 +1,7 @@
 //! What a controller reports: joint state, the wrist wrench, the jaws, feedback of the goal
 //! under way and how it ended.
 
-use crate::error::ErrorCode;
+use crate::error::{ControllerError, ErrorCode};
 
 /// The arm's joints at one instant (ROS 2 `sensor_msgs/JointState`; effort left out).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -51,6 +51,22 @@ pub struct GripperCommand {
     pub position_m: f64,
     /// The most force the jaws squeeze with, newtons.
     pub max_effort_n: f64,
+}
+
+impl GripperCommand {
+    /// Refuses a command no gripper can follow: a position or force limit that is not a
+    /// finite number ≥ 0.
+    pub fn check(&self) -> Result<(), ControllerError> {
+        if !(self.position_m.is_finite() && self.max_effort_n.is_finite())
+            || self.position_m < 0.0
+            || self.max_effort_n < 0.0
+        {
+            return Err(ControllerError::InvalidGripperCommand(
+                "position and max_effort must be finite numbers ≥ 0".into(),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The jaws as they are, and how the last gripper command ended (ROS 2

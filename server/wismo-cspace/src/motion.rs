@@ -140,6 +140,21 @@ pub struct JointTrajectory {
 }
 
 impl JointTrajectory {
+    /// A motion as it was executed, `(time, joints)` samples (a cell's report), for checking
+    /// it: the times as given, a sample at the time of the one before left out, no wrist
+    /// positions.
+    pub fn from_samples(samples: &[(f64, Joints)]) -> JointTrajectory {
+        let mut t = JointTrajectory::default();
+        for (ts, q) in samples {
+            if t.t_s.last().is_some_and(|l| ts - l < 1e-9) {
+                continue;
+            }
+            t.t_s.push(*ts);
+            t.q_rad.push(*q);
+        }
+        t
+    }
+
     /// Duration, seconds.
     pub fn duration_s(&self) -> f64 {
         self.t_s.last().copied().unwrap_or(0.0)

@@ -62,8 +62,8 @@ pub use operator::{CHECKS, Check, Goal, Operator, Role, Want};
 pub use resolve::{Loaded, RuleBase, TemplateId, Tier, load, load_tiered};
 pub use run::{RunError, RunOptions, RunReport, run};
 pub use syntax::{
-    Action, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl, FactsDecl,
-    FunctionDecl, InstanceDecl, Item, Literal, Name, OperatorDecl, RoleDecl, RuleDecl, RuleKind,
-    SourceFile, StateTest, TemplateDecl, Term, parse, print,
+    Action, AttributeTest, BinOp, ClassDecl, CmpOp, Condition, Constraint, Expr, FactDecl,
+    FactsDecl, FunctionDecl, InstanceDecl, Item, Literal, Name, OperatorDecl, RoleDecl, RuleDecl,
+    RuleKind, SourceFile, StateTest, TemplateDecl, Term, parse, parse_rules, print,
 };
 pub use value::{Position, Sym, Symbols, Value};

@@ -8,7 +8,9 @@
 //! them (the planning crate checks a container's free places for [`Check::Room`]).
 
 use crate::diag::{Diagnostic, Span};
-use crate::syntax::{self, CmpOp, Condition, Expr, Literal, OperatorDecl, StateTest, Term};
+use crate::syntax::{
+    self, AttributeTest, CmpOp, Condition, Expr, Literal, OperatorDecl, StateTest, Term,
+};
 
 /// Who a goal condition or a check talks about.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -299,7 +301,7 @@ fn condition_span(c: &Condition) -> Span {
         | Condition::Sensor { span, .. }
         | Condition::Not(span, _)
         | Condition::Test(span, _) => *span,
-        Condition::Isa { var, .. } | Condition::Attribute { var, .. } => var.span,
+        Condition::Isa { var, .. } | Condition::Attribute(AttributeTest { var, .. }) => var.span,
         Condition::Pattern {
             binding, template, ..
         } => binding.as_ref().map_or(template.span, |b| b.span),

@@ -62,15 +62,19 @@ pub(crate) struct SlotTest {
 /// A resolved condition.
 #[derive(Clone, Debug)]
 pub(crate) enum RCond {
-    Pattern {
-        template: TemplateId,
-        negated: bool,
-        /// Tests that read only constants (alpha network).
-        alpha: Vec<SlotTest>,
-        /// Tests that read variables (join network).
-        beta: Vec<SlotTest>,
-    },
+    Pattern(RPattern),
     Test(RExpr),
+}
+
+/// A resolved pattern: facts of a template, with the tests on their slots.
+#[derive(Clone, Debug)]
+pub(crate) struct RPattern {
+    pub(crate) template: TemplateId,
+    pub(crate) negated: bool,
+    /// Tests that read only constants (alpha network).
+    pub(crate) alpha: Vec<SlotTest>,
+    /// Tests that read variables (join network).
+    pub(crate) beta: Vec<SlotTest>,
 }
 
 /// A resolved action.
@@ -218,19 +222,14 @@ impl RuleBase {
             );
             for (i, c) in r.conds.iter().enumerate() {
                 match c {
-                    RCond::Pattern {
-                        template,
-                        negated,
-                        alpha,
-                        beta,
-                    } => {
+                    RCond::Pattern(p) => {
                         let _ = writeln!(
                             out,
                             "  {i}: {}{} alpha={} beta={}  # {}",
-                            if *negated { "not " } else { "" },
-                            self.symbols.name(self.templates[*template as usize].name),
-                            alpha.len(),
-                            beta.len(),
+                            if p.negated { "not " } else { "" },
+                            self.symbols.name(self.templates[p.template as usize].name),
+                            p.alpha.len(),
+                            p.beta.len(),
                             r.cond_text[i]
                         );
                     }

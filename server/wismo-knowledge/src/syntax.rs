@@ -8,7 +8,7 @@ mod lex;
 mod parse;
 mod print;
 
-pub use parse::parse;
+pub use parse::{parse, parse_rules};
 pub use print::print;
 pub(crate) use print::{condition, expr};
 
@@ -245,16 +245,7 @@ pub enum Condition {
         class: Name,
     },
     /// `?x.attribute op expr`: a test on a static frame attribute (inherited).
-    Attribute {
-        /// The object variable.
-        var: Name,
-        /// The attribute.
-        attribute: Name,
-        /// Comparison.
-        op: CmpOp,
-        /// Right-hand side.
-        value: Expr,
-    },
+    Attribute(AttributeTest),
     /// `not condition`.
     Not(Span, Box<Condition>),
     /// `test expr`.
@@ -270,6 +261,19 @@ pub struct StateTest {
     /// Object.
     pub object: Term,
     /// Attribute.
+    pub attribute: Name,
+    /// Comparison.
+    pub op: CmpOp,
+    /// Right-hand side.
+    pub value: Expr,
+}
+
+/// A test of a static frame attribute (inherited): `?x.attribute op expr`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AttributeTest {
+    /// The object variable.
+    pub var: Name,
+    /// The attribute.
     pub attribute: Name,
     /// Comparison.
     pub op: CmpOp,

@@ -37,7 +37,7 @@
 use std::sync::Arc;
 
 use wismo_action::{Action, ActionLevel, ArmedFault, Failure, FaultRecord, SensorBatch, Target};
-use wismo_knowledge::{Item, RuleDecl, Tier, load_tiered, parse};
+use wismo_knowledge::{RuleDecl, Tier, load_tiered, parse_rules};
 use wismo_robot::{Operation, World};
 
 use crate::advise::Suggestion;
@@ -365,14 +365,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     ) -> Result<Self, TeachError> {
         let rules = rule_base(&base, &library)?;
         let session = Session::new(world.clone(), &rules, operators, cell, plan.clone(), caps)?;
-        let base_rules = base
-            .iter()
-            .flat_map(|(n, t)| parse(n, t).0.items)
-            .filter_map(|i| match i {
-                Item::Rule(r) => Some(r),
-                _ => None,
-            })
-            .collect();
+        let base_rules = parse_rules(base.iter().map(|(n, t)| (n.as_str(), t.as_str())));
         let initial = session.state_facts();
         let mut s = InstructionSession {
             session,

@@ -465,15 +465,7 @@ mod moving_box {
     }
 
     fn trajectory(samples: &[(f64, Joints)]) -> JointTrajectory {
-        let mut t = JointTrajectory::default();
-        for (ts, q) in samples {
-            if t.t_s.last().is_some_and(|l| ts - l < 1e-9) {
-                continue;
-            }
-            t.t_s.push(*ts);
-            t.q_rad.push(*q);
-        }
-        t
+        JointTrajectory::from_samples(samples)
     }
 
     /// The motion from the box's appearance on is free of the box where it was, piece by

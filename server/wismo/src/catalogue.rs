@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::{Arc, PoisonError};
 
-use wismo_knowledge::{Item, parse};
+use wismo_knowledge::{Item, parse, parse_rules};
 use wismo_planning::{Demonstration, RuleStats};
 
 use crate::error::AppError;
@@ -74,15 +74,12 @@ pub fn catalogue(
         .iter()
         .map(|(n, t)| (n.clone(), t.clone(), "hand-written"))
         .collect();
-    let hand: Vec<wismo_knowledge::RuleDecl> = library
-        .handwritten
-        .iter()
-        .flat_map(|(n, t)| parse(n, t).0.items)
-        .filter_map(|i| match i {
-            Item::Rule(r) => Some(r),
-            _ => None,
-        })
-        .collect();
+    let hand = parse_rules(
+        library
+            .handwritten
+            .iter()
+            .map(|(n, t)| (n.as_str(), t.as_str())),
+    );
     let mut rules = Vec::new();
     let mut files = Vec::new();
     let mut demonstrations: Vec<DemonstrationDto> = Vec::new();

@@ -50,6 +50,21 @@ pub fn to(w: &World, object: &str, position: &str) -> Target {
     target(w, object, position, Vec3::zeros()).unwrap()
 }
 
+/// Reaching probe_1 to grip it: over it, the jaws open, down onto its grip position guarded
+/// at 10 N.
+pub fn reach_probe_1(w: &World) -> [Action; 3] {
+    [
+        Action::GrossMotion {
+            target: to(w, "probe_1", "pre"),
+        },
+        Action::OpenGripper,
+        Action::FineMotion {
+            target: to(w, "probe_1", "grip"),
+            guard: Some(ForceGuard { max_force_n: 10.0 }),
+        },
+    ]
+}
+
 /// A target 3 m out, hand down: beyond the arm's reach.
 pub fn far_away() -> Target {
     Target {
@@ -76,18 +91,9 @@ pub fn fine(w: &World, object: &str, position: &str, guard_n: Option<f64>) -> Ac
     }
 }
 
-/// An executed motion `(time, joints)` as a trajectory for the exact check, samples at the
-/// same time as the one before left out.
+/// An executed motion `(time, joints)` as a trajectory for the exact check.
 pub fn trajectory(samples: &[(f64, Joints)]) -> JointTrajectory {
-    let mut t = JointTrajectory::default();
-    for (ts, q) in samples {
-        if t.t_s.last().is_some_and(|l| ts - l < 1e-9) {
-            continue;
-        }
-        t.t_s.push(*ts);
-        t.q_rad.push(*q);
-    }
-    t
+    JointTrajectory::from_samples(samples)
 }
 
 /// A box of `size_m` centred at `centre_m`, as the exact check sees obstacles.

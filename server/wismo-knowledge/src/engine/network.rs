@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 
 use crate::expr::{FACT_SLOT, RExpr};
 use crate::frames::Frames;
-use crate::resolve::{Pred, RCond, RuleBase, SlotTest, TemplateId};
+use crate::resolve::{Pred, RCond, RPattern, RuleBase, SlotTest, TemplateId};
 use crate::syntax::CmpOp;
 use crate::value::Value;
 
@@ -114,12 +114,12 @@ impl Engine {
             for (pos, cond) in rule.conds.iter().enumerate() {
                 let terminal = pos + 1 == rule.conds.len();
                 let node = match cond {
-                    RCond::Pattern {
+                    RCond::Pattern(RPattern {
                         template,
                         negated,
                         alpha,
                         beta,
-                    } => {
+                    }) => {
                         let a = self.alpha_for(*template, alpha, &rule.cond_text[pos]);
                         // The hashed join: every equality test against an earlier condition.
                         let mut slots = Vec::new();

@@ -150,7 +150,7 @@ impl Resolver {
     ) -> Option<RCond> {
         let (template, slots): (TemplateId, Vec<(u16, Constraint)>) = match c {
             Condition::Not(span, inner) => {
-                if negated || matches!(**inner, Condition::Test(..) | Condition::Attribute { .. }) {
+                if negated || matches!(**inner, Condition::Test(..) | Condition::Attribute(_)) {
                     self.err(
                         file,
                         *span,
@@ -168,16 +168,11 @@ impl Resolver {
             Condition::Test(_, e) => {
                 return Some(RCond::Test(self.expr(file, e, scope, Some(idx))));
             }
-            Condition::Attribute {
-                var,
-                attribute,
-                op,
-                value,
-            } => {
+            Condition::Attribute(a) => {
                 let e = Expr::Bin(
-                    BinOp::Cmp(*op),
-                    Box::new(Expr::Attr(var.clone(), attribute.clone())),
-                    Box::new(value.clone()),
+                    BinOp::Cmp(a.op),
+                    Box::new(Expr::Attr(a.var.clone(), a.attribute.clone())),
+                    Box::new(a.value.clone()),
                 );
                 return Some(RCond::Test(self.expr(file, &e, scope, Some(idx))));
             }
@@ -260,12 +255,12 @@ impl Resolver {
                 }];
                 let mut beta = Vec::new();
                 self.bind_or_test(file, var, 0, idx, scope, &mut alpha, &mut beta, negated);
-                return Some(RCond::Pattern {
+                return Some(RCond::Pattern(RPattern {
                     template: OBJECT,
                     negated,
                     alpha,
                     beta,
-                });
+                }));
             }
         };
         let mut alpha = Vec::new();
@@ -273,12 +268,12 @@ impl Resolver {
         for (slot, c) in &slots {
             self.slot_constraint(file, c, *slot, idx, scope, &mut alpha, &mut beta, negated);
         }
-        Some(RCond::Pattern {
+        Some(RCond::Pattern(RPattern {
             template,
             negated,
             alpha,
             beta,
-        })
+        }))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -544,7 +539,8 @@ impl Resolver {
             Action::Modify(v, slots) => {
                 let cond = self.fact_var(file, v, scope)?;
                 // The slots are those of the template of the pattern the variable is bound to.
-                let Some(RCond::Pattern { template, .. }) = conds.get(cond as usize) else {
+                let Some(RCond::Pattern(RPattern { template, .. })) = conds.get(cond as usize)
+                else {
                     return None;
                 };
                 let template = *template;

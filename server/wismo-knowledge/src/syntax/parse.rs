@@ -23,6 +23,19 @@ type PResult<T> = Result<T, ()>;
 const ITEM_EXPECTED: &str =
     "`rule`, `template`, `function`, `facts`, `class`, `instance` or `operator`";
 
+/// The rules declared in `(file, text)` sources, in order (what parses of each; diagnostics
+/// are the loader's to report).
+pub fn parse_rules<'a>(sources: impl IntoIterator<Item = (&'a str, &'a str)>) -> Vec<RuleDecl> {
+    sources
+        .into_iter()
+        .flat_map(|(file, text)| parse(file, text).0.items)
+        .filter_map(|i| match i {
+            Item::Rule(r) => Some(r),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Parses one source file. Always returns a (possibly partial) AST plus diagnostics.
 pub fn parse(file: &str, src: &str) -> (SourceFile, Vec<Diagnostic>) {
     let mut diags = Vec::new();

@@ -208,20 +208,13 @@ pub(crate) fn condition(c: &Condition) -> String {
             format!("sensor {} {} {}", name.text, op.text(), expr_prec(value, 5))
         }
         Condition::Isa { var, class } => format!("?{} isa {}", var.text, class.text),
-        Condition::Attribute {
-            var,
-            attribute,
-            op,
-            value,
-        } => {
-            format!(
-                "?{}.{} {} {}",
-                var.text,
-                attribute.text,
-                op.text(),
-                expr_prec(value, 5)
-            )
-        }
+        Condition::Attribute(a) => format!(
+            "?{}.{} {} {}",
+            a.var.text,
+            a.attribute.text,
+            a.op.text(),
+            expr_prec(&a.value, 5)
+        ),
         Condition::Not(_, inner) => format!("not {}", condition(inner)),
         Condition::Test(_, e) => format!("test {}", expr(e)),
     }

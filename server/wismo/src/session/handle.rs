@@ -224,6 +224,20 @@ impl Handle {
         Ok(rx)
     }
 
+    /// Adds this session's firings and successes per rule to `totals`.
+    pub(super) fn add_rule_stats(&self, totals: &mut BTreeMap<String, RuleStats>) {
+        let stats = self
+            .shared
+            .stats
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        for (rule, s) in stats.iter() {
+            let t = totals.entry(rule.clone()).or_default();
+            t.fired += s.fired;
+            t.succeeded += s.succeeded;
+        }
+    }
+
     pub(super) fn is_final(&self) -> bool {
         matches!(self.snapshot().state, "completed" | "failed" | "aborted")
     }

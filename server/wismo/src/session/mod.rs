@@ -258,16 +258,7 @@ impl Sessions {
         let inner = self.lock();
         let mut out = inner.retired.clone();
         for h in inner.sessions.values() {
-            let stats = h
-                .shared
-                .stats
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner);
-            for (rule, s) in stats.iter() {
-                let t = out.entry(rule.clone()).or_default();
-                t.fired += s.fired;
-                t.succeeded += s.succeeded;
-            }
+            h.add_rule_stats(&mut out);
         }
         out
     }
@@ -467,16 +458,7 @@ impl Sessions {
         match finished {
             Some(id) => {
                 if let Some(h) = inner.sessions.remove(&id) {
-                    let stats = h
-                        .shared
-                        .stats
-                        .lock()
-                        .unwrap_or_else(PoisonError::into_inner);
-                    for (rule, s) in stats.iter() {
-                        let t = inner.retired.entry(rule.clone()).or_default();
-                        t.fired += s.fired;
-                        t.succeeded += s.succeeded;
-                    }
+                    h.add_rule_stats(&mut inner.retired);
                 }
                 Ok(())
             }

@@ -131,14 +131,7 @@ impl Gripper for DriverClient {
         &mut self,
         command: GripperCommand,
     ) -> Result<GripperState, ControllerError> {
-        if !(command.position_m.is_finite() && command.max_effort_n.is_finite())
-            || command.position_m < 0.0
-            || command.max_effort_n < 0.0
-        {
-            return Err(ControllerError::InvalidGripperCommand(
-                "position and max_effort must be finite numbers ≥ 0".into(),
-            ));
-        }
+        command.check()?;
         self.ensure_link()?;
         if self.goal.is_some() {
             self.cancel()?;

@@ -480,18 +480,7 @@ impl DriverClient {
         let Some(g) = &self.goal else {
             return Vec::new();
         };
-        g.goal
-            .trajectory
-            .joint_names
-            .iter()
-            .map(|n| {
-                self.joint_names
-                    .iter()
-                    .position(|j| j == n)
-                    .and_then(|i| self.state.positions_rad.get(i).copied())
-                    .unwrap_or(0.0)
-            })
-            .collect()
+        self.positions_in(&g.goal.trajectory.joint_names)
     }
 
     /// A feedback message of the goal under way, checked and taken in.

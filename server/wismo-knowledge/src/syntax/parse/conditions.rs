@@ -85,12 +85,12 @@ impl Parser<'_> {
                         return self.error("a comparison (`==`, `!=`, `<`, `<=`, `>`, `>=`)");
                     };
                     let value = self.expr_no_cmp()?;
-                    return Ok(Condition::Attribute {
+                    return Ok(Condition::Attribute(AttributeTest {
                         var,
                         attribute,
                         op,
                         value,
-                    });
+                    }));
                 }
                 self.error("`<-`, `isa` or `.` after a variable")
             }
