@@ -60,19 +60,24 @@ pub enum Status {
     /// Every operation's goal holds.
     Completed,
     /// Something no rule handles went wrong.
-    Failed {
-        /// Index of the operation.
-        operation: usize,
-        /// What went wrong.
-        reason: String,
-        /// The failed action's cause, when an action's failure ended the session.
-        failure: Option<Failure>,
-    },
+    Failed(FailedAt),
     /// Stopped for good by the operator.
     Aborted {
         /// Index of the operation it stopped in.
         operation: usize,
     },
+}
+
+/// Where and why a session failed (the cycle's [`Status::Failed`] and the instruction
+/// session's [`crate::TeachState::Failed`] alike).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FailedAt {
+    /// Index of the operation.
+    pub operation: usize,
+    /// What went wrong.
+    pub reason: String,
+    /// The failed action's cause, when an action's failure ended the session.
+    pub failure: Option<Failure>,
 }
 
 impl Status {
@@ -83,7 +88,7 @@ impl Status {
             Status::Paused => "paused",
             Status::NeedsInstruction(_) => "needs_instruction",
             Status::Completed => "completed",
-            Status::Failed { .. } => "failed",
+            Status::Failed(_) => "failed",
             Status::Aborted { .. } => "aborted",
         }
     }
@@ -92,7 +97,7 @@ impl Status {
     pub fn is_final(&self) -> bool {
         matches!(
             self,
-            Status::Completed | Status::Failed { .. } | Status::Aborted { .. }
+            Status::Completed | Status::Failed(_) | Status::Aborted { .. }
         )
     }
 }
@@ -533,11 +538,11 @@ impl<A: ActionLevel> Session<A> {
 
     pub(super) fn fail(&mut self, reason: String) {
         let failure = self.last_failure();
-        self.set_status(Status::Failed {
+        self.set_status(Status::Failed(FailedAt {
             operation: self.index,
             reason,
             failure,
-        });
+        }));
     }
 
     /// The symbolic state as plain facts (without the cycle's own `action.*`), sorted by

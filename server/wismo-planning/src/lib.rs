@@ -73,7 +73,7 @@ pub use advise::Suggestion;
 pub use containers::ContainerFull;
 pub use cycle::{
     ACTION_TYPES, AgendaEntry, AgendaView, BreakHit, Breakpoint, Caps, ChosenBy, Deviation,
-    DeviationKind, Event, ExecutedStep, Phase, Question, ReportEntry, RuleStats, Session,
+    DeviationKind, Event, ExecutedStep, FailedAt, Phase, Question, ReportEntry, RuleStats, Session,
     SessionError, Snapshot, Status,
 };
 pub use frames::{attr_value, frames_from_world};

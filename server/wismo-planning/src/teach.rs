@@ -36,12 +36,12 @@
 
 use std::sync::Arc;
 
-use wismo_action::{Action, ActionLevel, ArmedFault, Failure, FaultRecord, SensorBatch, Target};
+use wismo_action::{Action, ActionLevel, ArmedFault, FaultRecord, SensorBatch, Target};
 use wismo_knowledge::{RuleDecl, Tier, load_tiered, parse_rules};
 use wismo_robot::{Operation, World};
 
 use crate::advise::Suggestion;
-use crate::cycle::{Breakpoint, Caps, ExecutedStep, Question, Session, Snapshot, Status};
+use crate::cycle::{Breakpoint, Caps, ExecutedStep, FailedAt, Question, Session, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::learned::{LearnedRule, Library};
 use crate::log::Record;
@@ -80,14 +80,7 @@ pub enum TeachState {
     /// Every operation's goal holds.
     Completed,
     /// Something went wrong that no rule and no operator answer handles.
-    Failed {
-        /// Operation index.
-        operation: usize,
-        /// Why.
-        reason: String,
-        /// The failed action's cause, when an action's failure ended the session.
-        failure: Option<Failure>,
-    },
+    Failed(FailedAt),
     /// Stopped for good.
     Aborted {
         /// Operation index.
@@ -105,7 +98,7 @@ impl TeachState {
             TeachState::Confirming(_) => "confirming",
             TeachState::Reviewing(_) => "reviewing",
             TeachState::Completed => "completed",
-            TeachState::Failed { .. } => "failed",
+            TeachState::Failed(_) => "failed",
             TeachState::Aborted { .. } => "aborted",
         }
     }
@@ -114,7 +107,7 @@ impl TeachState {
     pub fn is_final(&self) -> bool {
         matches!(
             self,
-            TeachState::Completed | TeachState::Failed { .. } | TeachState::Aborted { .. }
+            TeachState::Completed | TeachState::Failed(_) | TeachState::Aborted { .. }
         )
     }
 }
@@ -642,16 +635,8 @@ impl<A: ActionLevel> InstructionSession<A> {
                     });
                     break;
                 }
-                Status::Failed {
-                    operation,
-                    reason,
-                    failure,
-                } => {
-                    self.state = TeachState::Failed {
-                        operation,
-                        reason,
-                        failure,
-                    };
+                Status::Failed(failed) => {
+                    self.state = TeachState::Failed(failed);
                     self.log.push(Record::Finished {
                         status: "failed".into(),
                     });

@@ -276,9 +276,9 @@ fn a_put_into_a_full_freezer_is_refused_at_run_time_before_anything_moves() {
     let arm_before = s.cell().joints();
     s.run();
     match s.status() {
-        Status::Failed {
+        Status::Failed(wismo_planning::FailedAt {
             operation, reason, ..
-        } => {
+        }) => {
             assert_eq!(*operation, 0);
             assert_eq!(
                 reason,
@@ -335,7 +335,7 @@ fn a_rule_that_counts_the_freezer_full_is_heeded_at_run_time() {
     let mut s = common::try_session_on(&w, &loaded.rules, put, Caps::default()).unwrap();
     s.run();
     match s.status() {
-        Status::Failed { reason, .. } => assert!(
+        Status::Failed(wismo_planning::FailedAt { reason, .. }) => assert!(
             reason.contains(
                 "`freezer` is full (capacity 3; it holds nothing the model names (its contents \
                  count is 3: 3 more than named)): no place for `probe_1`"

@@ -317,7 +317,7 @@ fn a_runaway_classification_ends_at_the_firing_cap() {
         try_session_on(&w, &rules, w.plans()[0].operations.clone(), Caps::default()).unwrap();
     s.run();
     match s.status() {
-        Status::Failed { reason, .. } => {
+        Status::Failed(wismo_planning::FailedAt { reason, .. }) => {
             assert!(reason.contains("firing cap"), "{reason}");
             assert!(
                 reason.contains("ping") && reason.contains("pong"),
@@ -345,7 +345,9 @@ fn actions_that_never_reach_the_goal_end_at_the_action_cap() {
     let mut s = try_session_on(&w, &rules, w.plans()[0].operations.clone(), caps).unwrap();
     s.run();
     match s.status() {
-        Status::Failed { reason, .. } => assert!(reason.contains("took 10 actions"), "{reason}"),
+        Status::Failed(wismo_planning::FailedAt { reason, .. }) => {
+            assert!(reason.contains("took 10 actions"), "{reason}")
+        }
         other => panic!("{other:?}"),
     }
 }

@@ -50,7 +50,7 @@ fn fault_mid_motion(fault: &'static str) -> (String, Vec<Event>) {
     let events = s.events().to_vec();
     // The session stops (and asks what to do) with the failed action's cause.
     let reason = match s.status() {
-        Status::Failed { reason, .. } => reason.clone(),
+        Status::Failed(wismo_planning::FailedAt { reason, .. }) => reason.clone(),
         Status::NeedsInstruction(q) => q.failure.as_ref().expect("the cause").reason.clone(),
         other => panic!("{other:?}"),
     };

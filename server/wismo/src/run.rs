@@ -293,9 +293,9 @@ pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
             failure: last_failure.clone(),
             why: q.why.clone(),
         }),
-        TeachState::Failed {
+        TeachState::Failed(wismo_planning::FailedAt {
             operation, reason, ..
-        } => {
+        }) => {
             let op = &plan_of[*operation];
             Some(StoppedAtDto {
                 operation: operation + 1,

@@ -741,9 +741,9 @@ impl Worker {
         };
         let proposal = s.proposal().map(|p| ProposalDto::from_proposal(p, world));
         let (reason, failed_operation) = match state {
-            TeachState::Failed {
+            TeachState::Failed(wismo_planning::FailedAt {
                 operation, reason, ..
-            } => (Some(reason.clone()), Some(*operation)),
+            }) => (Some(reason.clone()), Some(*operation)),
             TeachState::Aborted { operation } => (
                 Some(format!(
                     "aborted by the operator in operation {}",

@@ -572,7 +572,9 @@ pub fn event_body(e: &Event, controller: Option<&str>) -> EventBody {
         Event::Status(s) => EventBody::Status {
             state: s.name(),
             reason: match s {
-                wismo_planning::Status::Failed { reason, .. } => Some(reason.clone()),
+                wismo_planning::Status::Failed(wismo_planning::FailedAt { reason, .. }) => {
+                    Some(reason.clone())
+                }
                 wismo_planning::Status::NeedsInstruction(q) => Some(format!(
                     "operation {} ({}, {}, {}) needs instruction: no action rule applies",
                     q.operation + 1,
