@@ -20,7 +20,7 @@ use wismo_robot::{Operation, Point3, Vec3};
 
 use crate::recorder::RecorderKind;
 use crate::state::{StateFact, StateValue};
-use crate::taught::{Involved, ParamValue};
+use crate::taught::ParamValue;
 
 /// One record of the instruction log.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,8 +42,6 @@ pub enum Record {
         #[cfg_attr(feature = "schema", schema(value_type = String))]
         recorder: RecorderKind,
         /// The initial symbolic state.
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         initial: Vec<StateFact>,
     },
     /// An operator took or released control of the arm.
@@ -62,14 +60,11 @@ pub enum Record {
         /// Action type.
         action: String,
         /// Parameters as model values.
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, LogValue)>))]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, StateValue)>))]
         params: Vec<(String, StateValue)>,
         /// How it ended.
         outcome: String,
         /// State changes of the classification.
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         changes: Vec<StateFact>,
         /// Why the action failed, if it did (absent when it did not, and in logs written before
         /// causes were kept).
@@ -86,26 +81,18 @@ pub enum Record {
         /// Action type.
         action: String,
         /// Parameters relative to the objects.
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, LogParam)>))]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, ParamValue)>))]
         params: Vec<(String, ParamValue)>,
         /// How it ended.
         outcome: String,
         /// The sensor batch in short: name → value.
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, LogValue)>))]
+        #[cfg_attr(feature = "schema", schema(value_type = Vec<(String, StateValue)>))]
         sensor: Vec<(String, StateValue)>,
         /// The classification the rules proposed.
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         proposed: Vec<StateFact>,
         /// The operator's corrections (empty: confirmed as proposed).
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         corrections: Vec<StateFact>,
         /// The symbolic state after, for checking a replay.
-        #[serde(with = "form")]
-        #[cfg_attr(feature = "schema", schema(value_type = Vec<LogFact>))]
         state_after: Vec<StateFact>,
     },
     /// The last taught step was undone.
@@ -266,195 +253,6 @@ impl Form for RecorderKind {
     }
     fn from_logged(name: Self::Logged) -> Result<Self, String> {
         RecorderKind::from_name(&name).ok_or_else(|| format!("unknown recorder `{name}`"))
-    }
-}
-
-/// A value of the symbolic state in the log: `{"sym": …}`, `{"int": …}`, `{"float": …}` or
-/// `{"pos": {"kind", "object", "offset_m"}}`.
-#[derive(Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
-#[serde(rename_all = "lowercase")]
-enum LogValue {
-    /// A symbol.
-    Sym(String),
-    /// An integer.
-    Int(i64),
-    /// A number.
-    Float(f64),
-    /// A symbolic position of an object.
-    Pos {
-        /// Position name (`pre`, `grip`, `place`, …).
-        kind: String,
-        /// The object it belongs to.
-        object: String,
-        /// Offset in the object's frame, metres.
-        offset_m: [f64; 3],
-    },
-}
-
-impl Form for StateValue {
-    type Logged = LogValue;
-    fn logged(&self) -> LogValue {
-        match self {
-            StateValue::Sym(s) => LogValue::Sym(s.clone()),
-            StateValue::Int(i) => LogValue::Int(*i),
-            StateValue::Float(f) => LogValue::Float(*f),
-            StateValue::Pos {
-                kind,
-                object,
-                offset_m,
-            } => LogValue::Pos {
-                kind: kind.clone(),
-                object: object.clone(),
-                offset_m: *offset_m,
-            },
-        }
-    }
-    fn from_logged(logged: LogValue) -> Result<Self, String> {
-        Ok(match logged {
-            LogValue::Sym(s) => StateValue::Sym(s),
-            LogValue::Int(i) => StateValue::Int(i),
-            LogValue::Float(f) => StateValue::Float(f),
-            LogValue::Pos {
-                kind,
-                object,
-                offset_m,
-            } => StateValue::Pos {
-                kind,
-                object,
-                offset_m,
-            },
-        })
-    }
-}
-
-/// A fact of the symbolic state in the log.
-#[derive(Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
-struct LogFact {
-    /// Whose attribute.
-    subject: String,
-    /// The attribute.
-    attribute: String,
-    /// Its value.
-    value: LogValue,
-}
-
-impl Form for StateFact {
-    type Logged = LogFact;
-    fn logged(&self) -> LogFact {
-        LogFact {
-            subject: self.subject.clone(),
-            attribute: self.attribute.clone(),
-            value: self.value.logged(),
-        }
-    }
-    fn from_logged(f: LogFact) -> Result<Self, String> {
-        Ok(StateFact {
-            subject: f.subject,
-            attribute: f.attribute,
-            value: StateValue::from_logged(f.value)?,
-        })
-    }
-}
-
-/// One of the two objects of an operation: `gripped` or `target`.
-#[derive(Clone, Copy, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-enum LogInvolved {
-    /// The gripped object.
-    Gripped,
-    /// The target object.
-    Target,
-}
-
-impl From<Involved> for LogInvolved {
-    fn from(i: Involved) -> LogInvolved {
-        match i {
-            Involved::Gripped => LogInvolved::Gripped,
-            Involved::Target => LogInvolved::Target,
-        }
-    }
-}
-
-impl From<LogInvolved> for Involved {
-    fn from(i: LogInvolved) -> Involved {
-        match i {
-            LogInvolved::Gripped => Involved::Gripped,
-            LogInvolved::Target => Involved::Target,
-        }
-    }
-}
-
-/// A taught parameter in the log: `{"position": {"kind", "of", "offset_m"}}`,
-/// `{"number": …}` or `{"attribute": {"of", "attribute", "factor"}}`.
-#[derive(Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
-#[serde(rename_all = "lowercase")]
-enum LogParam {
-    /// A typed position of an object, offset in its frame.
-    Position {
-        /// Position name.
-        kind: String,
-        /// Whose: `gripped` or `target`.
-        #[cfg_attr(feature = "schema", schema(value_type = String))]
-        of: LogInvolved,
-        /// Offset in the object's frame, metres.
-        offset_m: [f64; 3],
-    },
-    /// A number taught as such.
-    Number(f64),
-    /// A static attribute of an object times a factor.
-    Attribute {
-        /// Whose: `gripped` or `target`.
-        #[cfg_attr(feature = "schema", schema(value_type = String))]
-        of: LogInvolved,
-        /// The attribute.
-        attribute: String,
-        /// The factor.
-        factor: f64,
-    },
-}
-
-impl Form for ParamValue {
-    type Logged = LogParam;
-    fn logged(&self) -> LogParam {
-        match self {
-            ParamValue::Position { kind, of, offset_m } => LogParam::Position {
-                kind: kind.clone(),
-                of: (*of).into(),
-                offset_m: *offset_m,
-            },
-            ParamValue::Number(x) => LogParam::Number(*x),
-            ParamValue::Attribute {
-                of,
-                attribute,
-                factor,
-            } => LogParam::Attribute {
-                of: (*of).into(),
-                attribute: attribute.clone(),
-                factor: *factor,
-            },
-        }
-    }
-    fn from_logged(logged: LogParam) -> Result<Self, String> {
-        Ok(match logged {
-            LogParam::Position { kind, of, offset_m } => ParamValue::Position {
-                kind,
-                of: of.into(),
-                offset_m,
-            },
-            LogParam::Number(x) => ParamValue::Number(x),
-            LogParam::Attribute {
-                of,
-                attribute,
-                factor,
-            } => ParamValue::Attribute {
-                of: of.into(),
-                attribute,
-                factor,
-            },
-        })
     }
 }
 

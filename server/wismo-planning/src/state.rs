@@ -3,8 +3,11 @@
 
 use std::fmt;
 
-/// A value of the symbolic state.
-#[derive(Clone, Debug, PartialEq)]
+/// A value of the symbolic state (in the instruction log: `{"sym": …}`, `{"int": …}`,
+/// `{"float": …}` or `{"pos": {"kind", "object", "offset_m"}}`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(rename_all = "lowercase")]
 pub enum StateValue {
     /// A symbol (`open`, `none`, an object's name).
     Sym(String),
@@ -97,7 +100,8 @@ impl fmt::Display for StateValue {
 }
 
 /// One fact of the symbolic state: `subject.attribute = value`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct StateFact {
     /// Whose attribute (`robot`, `gripper`, an object).
     pub subject: String,

@@ -12,8 +12,11 @@ use crate::hygiene::Finding;
 use crate::state::StateValue;
 use crate::text::{expr_text, name, num};
 
-/// One of the two objects of an operation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+/// One of the two objects of an operation (`gripped` or `target` in the instruction log).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Involved {
     /// The gripped object (`?g`).
     Gripped,
@@ -48,15 +51,19 @@ impl Involved {
 }
 
 /// An action parameter as the operator gives it: always relative to the objects of the
-/// operation, never a bare coordinate.
-#[derive(Clone, Debug, PartialEq)]
+/// operation, never a bare coordinate (in the instruction log: `{"position": {"kind", "of",
+/// "offset_m"}}`, `{"number": …}` or `{"attribute": {"of", "attribute", "factor"}}`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(rename_all = "lowercase")]
 pub enum ParamValue {
     /// A typed position of an object, optionally offset in its frame: `pre(?g)`,
     /// `offset(place(?t), 0, 0, -0.03)`, a tool correction `tip(?g)`.
     Position {
         /// Position name.
         kind: String,
-        /// Whose.
+        /// Whose: `gripped` or `target`.
+        #[cfg_attr(feature = "schema", schema(value_type = String))]
         of: Involved,
         /// Offset in the object's frame, metres.
         offset_m: [f64; 3],
@@ -65,7 +72,8 @@ pub enum ParamValue {
     Number(f64),
     /// A static attribute of an object times a factor: `?g.grip_force_n`, `2 * ?g.grip_force_n`.
     Attribute {
-        /// Whose.
+        /// Whose: `gripped` or `target`.
+        #[cfg_attr(feature = "schema", schema(value_type = String))]
         of: Involved,
         /// The attribute.
         attribute: String,
