@@ -68,8 +68,8 @@ pub enum Status {
     },
 }
 
-/// Where and why a session failed (the cycle's [`Status::Failed`] and the instruction
-/// session's [`crate::TeachState::Failed`] alike).
+/// Where and why a session failed: the cycle's [`Status::Failed`], which an instruction
+/// session's [`crate::TeachState::Cycle`] holds too.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FailedAt {
     /// Index of the operation.

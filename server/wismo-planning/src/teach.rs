@@ -12,6 +12,10 @@
 //!     └──▶ Completed | Failed | Aborted (abort from any state that is not final)
 //! ```
 //!
+//! The states are named as on the wire. Paused, Running, Asking (the cycle's `NeedsInstruction`)
+//! and the three ends are the cycle's own [`Status`], held in [`TeachState::Cycle`]; Confirming
+//! and Reviewing are the instruction session's own.
+//!
 //! `Running` is the state inside `run` and `step` only; every call returns with the session
 //! waiting for someone: paused (for `run`/`step`), asking, confirming, reviewing, or final.
 //! Going on after an answer is the caller's decision (the server goes on running when the
@@ -41,7 +45,7 @@ use wismo_knowledge::{RuleDecl, Tier, load_tiered, parse_rules};
 use wismo_robot::{Operation, World};
 
 use crate::advise::Suggestion;
-use crate::cycle::{Breakpoint, Caps, ExecutedStep, FailedAt, Question, Session, Snapshot, Status};
+use crate::cycle::{Breakpoint, Caps, ExecutedStep, Question, Session, Snapshot, Status};
 use crate::hygiene::{Existing, Finding, FindingKind, Graph, check_rules};
 use crate::learned::{LearnedRule, Library};
 use crate::log::Record;
@@ -62,53 +66,35 @@ mod review;
 
 use answer::*;
 
-/// Where an instruction session stands.
+/// Where an instruction session stands: where its cycle stands, or one of the two states only
+/// an instruction session has (an executed choice to confirm, taught rules to review).
 #[derive(Clone, Debug, PartialEq)]
 pub enum TeachState {
-    /// The cycle executes actions (inside `run` and `step` only: between calls a session is
-    /// never running).
-    Running,
-    /// Between actions, waiting for `run` or `step`: a new session, after `step`, and after
-    /// an answer (confirm, accept, reject).
-    Paused,
-    /// No action rule applies: the operator picks one of the [`InstructionSession::offers`].
-    Asking(Question),
+    /// The cycle's own state. `Running` only inside `run` and `step` (between calls a session
+    /// is never running); `Paused` between actions, waiting for `run` or `step` (a new session,
+    /// after `step`, and after an answer); `NeedsInstruction` while the operator picks one of
+    /// the [`InstructionSession::offers`] (named `asking` on the wire); and the three ends.
+    Cycle(Status),
     /// The chosen action was executed: the operator confirms or corrects its classification.
     Confirming(Box<Outcome>),
     /// An operation with taught steps reached its goal: the generated rules await acceptance.
     Reviewing(Box<Proposal>),
-    /// Every operation's goal holds.
-    Completed,
-    /// Something went wrong that no rule and no operator answer handles.
-    Failed(FailedAt),
-    /// Stopped for good.
-    Aborted {
-        /// Operation index.
-        operation: usize,
-    },
 }
 
 impl TeachState {
     /// Name on the wire.
     pub fn name(&self) -> &'static str {
         match self {
-            TeachState::Running => "running",
-            TeachState::Paused => "paused",
-            TeachState::Asking(_) => "asking",
+            TeachState::Cycle(Status::NeedsInstruction(_)) => "asking",
+            TeachState::Cycle(status) => status.name(),
             TeachState::Confirming(_) => "confirming",
             TeachState::Reviewing(_) => "reviewing",
-            TeachState::Completed => "completed",
-            TeachState::Failed(_) => "failed",
-            TeachState::Aborted { .. } => "aborted",
         }
     }
 
     /// Whether nothing more can happen.
     pub fn is_final(&self) -> bool {
-        matches!(
-            self,
-            TeachState::Completed | TeachState::Failed(_) | TeachState::Aborted { .. }
-        )
+        matches!(self, TeachState::Cycle(status) if status.is_final())
     }
 }
 
@@ -368,7 +354,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             library,
             recorder,
             id: id.to_owned(),
-            state: TeachState::Paused,
+            state: TeachState::Cycle(Status::Paused),
             controller: None,
             log: Vec::new(),
             synced: 0,
@@ -538,8 +524,8 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// runs on action by action (the server after Run) stops doing so.
     pub fn pause<'o>(&mut self, operator: impl Caller<'o>) -> Result<(), TeachError> {
         self.check_driver(operator.operator())?;
-        if self.state == TeachState::Running {
-            self.state = TeachState::Paused;
+        if self.state == TeachState::Cycle(Status::Running) {
+            self.state = TeachState::Cycle(Status::Paused);
         }
         Ok(())
     }
@@ -568,11 +554,11 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// still no rule applies. Nothing is logged: a replay on the same rules does the same.
     pub fn reconsider<'o>(&mut self, operator: impl Caller<'o>) -> Result<(), TeachError> {
         self.check_driver(operator.operator())?;
-        if !matches!(self.state, TeachState::Asking(_)) {
+        if !matches!(self.state, TeachState::Cycle(Status::NeedsInstruction(_))) {
             return Err(self.wrong("reconsider"));
         }
         self.session.withdraw_question();
-        self.state = TeachState::Paused;
+        self.state = TeachState::Cycle(Status::Paused);
         Ok(())
     }
 
@@ -586,9 +572,9 @@ impl<A: ActionLevel> InstructionSession<A> {
         self.check_driver(operator.operator())?;
         if !self.state.is_final() {
             self.session.abort();
-            self.state = TeachState::Aborted {
+            self.state = TeachState::Cycle(Status::Aborted {
                 operation: self.session.operation_index(),
-            };
+            });
             self.log.push(Record::Finished {
                 status: "aborted".into(),
             });
@@ -617,10 +603,10 @@ impl<A: ActionLevel> InstructionSession<A> {
         boundary: bool,
     ) -> Result<&TeachState, TeachError> {
         match self.state {
-            TeachState::Running | TeachState::Paused => {}
+            TeachState::Cycle(Status::Running | Status::Paused) => {}
             _ => return Err(self.wrong("run")),
         }
-        self.state = TeachState::Running;
+        self.state = TeachState::Cycle(Status::Running);
         loop {
             match self.session.status().clone() {
                 Status::NeedsInstruction(q) => {
@@ -628,22 +614,15 @@ impl<A: ActionLevel> InstructionSession<A> {
                     self.ask(q);
                     break;
                 }
-                Status::Completed => {
-                    self.state = TeachState::Completed;
+                ended @ (Status::Completed | Status::Failed(_)) => {
                     self.log.push(Record::Finished {
-                        status: "completed".into(),
+                        status: ended.name().into(),
                     });
+                    self.state = TeachState::Cycle(ended);
                     break;
                 }
-                Status::Failed(failed) => {
-                    self.state = TeachState::Failed(failed);
-                    self.log.push(Record::Finished {
-                        status: "failed".into(),
-                    });
-                    break;
-                }
-                Status::Aborted { operation } => {
-                    self.state = TeachState::Aborted { operation };
+                aborted @ Status::Aborted { .. } => {
+                    self.state = TeachState::Cycle(aborted);
                     break;
                 }
                 Status::Running | Status::Paused => {}
@@ -658,7 +637,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             if self.session.is_suspended() {
                 // A breakpoint paused the step part-way: it continues on the next drive.
                 self.step_snapshot = Some(snapshot);
-                self.state = TeachState::Paused;
+                self.state = TeachState::Cycle(Status::Paused);
                 break;
             }
             let acted = if let Some(step) = self.session.take_last_step() {
@@ -674,14 +653,14 @@ impl<A: ActionLevel> InstructionSession<A> {
                 break;
             }
             if self.session.breakpoint_hit().is_some() {
-                self.state = TeachState::Paused;
+                self.state = TeachState::Cycle(Status::Paused);
                 break;
             }
             if single
                 && (acted || (boundary && self.session.operation_index() > before))
                 && self.session.status() == &Status::Running
             {
-                self.state = TeachState::Paused;
+                self.state = TeachState::Cycle(Status::Paused);
                 break;
             }
         }

@@ -297,7 +297,8 @@ mod taught {
 
     use wismo_cell::{CellConfig, SimulatedCell};
     use wismo_planning::{
-        Acceptance, Caps, InstructionSession, Library, Record, RecorderKind, RuleOracle, TeachState,
+        Acceptance, Caps, InstructionSession, Library, Record, RecorderKind, RuleOracle, Status,
+        TeachState,
     };
     use wismo_robot::World;
 
@@ -338,10 +339,10 @@ mod taught {
         let oracle = RuleOracle::new(w.clone(), &texts).unwrap();
         loop {
             match s.state().clone() {
-                TeachState::Running | TeachState::Paused => {
+                TeachState::Cycle(Status::Running | Status::Paused) => {
                     s.run(ADA).unwrap();
                 }
-                TeachState::Asking(q) => {
+                TeachState::Cycle(Status::NeedsInstruction(q)) => {
                     let chosen = oracle.answer(&q.op, &s.session().state_facts()).unwrap();
                     s.choose(ADA, chosen).unwrap();
                     s.confirm(ADA, vec![]).unwrap();
@@ -357,7 +358,7 @@ mod taught {
                     )
                     .unwrap();
                 }
-                TeachState::Completed => break,
+                TeachState::Cycle(Status::Completed) => break,
                 other => panic!("teaching on the simulator: {other:?}"),
             }
         }
@@ -383,7 +384,7 @@ mod taught {
         )
         .unwrap();
         s.take_control(ADA).unwrap();
-        assert_eq!(s.run(ADA).unwrap(), &TeachState::Completed);
+        assert_eq!(s.run(ADA).unwrap(), &TeachState::Cycle(Status::Completed));
         let questions = s
             .records()
             .iter()

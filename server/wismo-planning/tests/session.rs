@@ -17,8 +17,8 @@ use wismo_cell::{
 };
 use wismo_planning::{
     Chosen, ChosenBy, DeviationKind, Event, InstructionSession, Involved, Library, LibraryChange,
-    ParamValue, Question, Record, RecorderKind, RuleOracle, StateFact, StateValue, TeachError,
-    TeachState, WarningKind, overridden_rules,
+    ParamValue, Question, Record, RecorderKind, RuleOracle, StateFact, StateValue, Status,
+    TeachError, TeachState, WarningKind, overridden_rules,
 };
 use wismo_robot::{Operation, Point3, Vec3, World};
 
@@ -69,7 +69,7 @@ fn resume_unattended(
 
 fn asking(s: &InstructionSession<SimulatedCell>) -> Question {
     match s.state() {
-        TeachState::Asking(q) => q.clone(),
+        TeachState::Cycle(Status::NeedsInstruction(q)) => q.clone(),
         other => panic!("expected a question, found {other:?}"),
     }
 }
@@ -86,7 +86,7 @@ fn nobody_controlling_a_session_may_drive_it_but_teaching_needs_control() {
     let w = world();
     // On the whole library, an unattended session completes.
     let mut s = unattended(&w, hand_written(), Library::new(), put_probe_1());
-    assert_eq!(s.run(None).unwrap(), &TeachState::Completed);
+    assert_eq!(s.run(None).unwrap(), &TeachState::Cycle(Status::Completed));
     // Every action in the report was chosen by a rule.
     assert!(!s.session().report().is_empty());
     assert!(
@@ -107,7 +107,7 @@ fn nobody_controlling_a_session_may_drive_it_but_teaching_needs_control() {
     ));
     // Running on while asking is no answer.
     assert!(matches!(s.run(None), Err(TeachError::WrongState { .. })));
-    assert_eq!(s.state(), &TeachState::Asking(q));
+    assert_eq!(s.state(), &TeachState::Cycle(Status::NeedsInstruction(q)));
     s.take_control(ADA).unwrap();
     // Now driving is the controller's too.
     assert!(matches!(
@@ -224,7 +224,7 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
     assert!(!over.contains(&"set_down_contact".to_owned()), "{over:?}");
     assert!(text.contains("?g.deviation == contact"), "{text}");
     s.accept(ADA, acceptance()).unwrap();
-    assert_eq!(s.run(ADA).unwrap(), &TeachState::Completed);
+    assert_eq!(s.run(ADA).unwrap(), &TeachState::Cycle(Status::Completed));
     assert!(s.session().state_facts().contains(&StateFact::new(
         "probe_1",
         "location",
@@ -241,7 +241,7 @@ fn a_displaced_object_is_asked_about_its_recovery_learned_and_then_handled_alone
     );
     s2.arm_fault(None, displaced("probe_3", Vec3::new(0.0, 0.04, 0.0)))
         .unwrap();
-    assert_eq!(s2.run(None).unwrap(), &TeachState::Completed);
+    assert_eq!(s2.run(None).unwrap(), &TeachState::Cycle(Status::Completed));
     let locate = s2
         .session()
         .report()
@@ -317,7 +317,7 @@ fn one_slip_is_regripped_alone_and_two_in_a_row_end_in_a_question() {
     };
     let mut s = unattended(&w, hand_written(), Library::new(), put_probe_1());
     s.arm_fault(None, slip()).unwrap();
-    assert_eq!(s.run(None).unwrap(), &TeachState::Completed);
+    assert_eq!(s.run(None).unwrap(), &TeachState::Cycle(Status::Completed));
     let grips = s
         .session()
         .report()
@@ -599,10 +599,10 @@ fn teach_put(w: &Arc<World>, id: &str, library: Library) -> InstructionSession<S
     s.take_control(ADA).unwrap();
     loop {
         match s.state().clone() {
-            TeachState::Paused => {
+            TeachState::Cycle(Status::Paused) => {
                 s.run(ADA).unwrap();
             }
-            TeachState::Asking(q) => {
+            TeachState::Cycle(Status::NeedsInstruction(q)) => {
                 let c = oracle.answer(&q.op, &s.session().state_facts()).unwrap();
                 s.choose(ADA, c).unwrap();
                 s.confirm(ADA, vec![]).unwrap();
@@ -610,7 +610,7 @@ fn teach_put(w: &Arc<World>, id: &str, library: Library) -> InstructionSession<S
             TeachState::Reviewing(_) => {
                 s.accept(ADA, acceptance()).unwrap();
             }
-            TeachState::Completed => return s,
+            TeachState::Cycle(Status::Completed) => return s,
             other => panic!("{other:?}"),
         }
     }
@@ -634,7 +634,7 @@ fn learned_rules_win_over_hand_written_ones_and_say_which_they_override() {
         library.clone(),
         vec![op("put", "probe_2", "freezer_b")],
     );
-    assert_eq!(s2.run(None).unwrap(), &TeachState::Completed);
+    assert_eq!(s2.run(None).unwrap(), &TeachState::Cycle(Status::Completed));
     let chosen: Vec<&ChosenBy> = s2.session().report().iter().map(|e| &e.chosen_by).collect();
     assert!(
         chosen
@@ -845,10 +845,10 @@ fn the_suggested_next_step_is_the_handling_rules_step_and_is_not_warned_about() 
     let mut steps = 0;
     loop {
         match s.state().clone() {
-            TeachState::Paused => {
+            TeachState::Cycle(Status::Paused) => {
                 s.run(ADA).unwrap();
             }
-            TeachState::Asking(q) => {
+            TeachState::Cycle(Status::NeedsInstruction(q)) => {
                 steps += 1;
                 let suggested = s.suggestion().expect("a suggestion at every step of a put");
                 let reference = oracle.answer(&q.op, &s.session().state_facts()).unwrap();

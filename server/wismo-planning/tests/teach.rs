@@ -18,7 +18,7 @@ use common::{
 use wismo_cell::{ActionLevel, CellConfig, SimulatedCell};
 use wismo_planning::{
     Acceptance, Chosen, FindingKind, InstructionSession, Library, ParamValue, Question, Record,
-    RecorderKind, RuleOracle, StateFact, StateValue, TeachError, TeachState, decode_log,
+    RecorderKind, RuleOracle, StateFact, StateValue, Status, TeachError, TeachState, decode_log,
     encode_record,
 };
 use wismo_robot::{Operation, World};
@@ -76,10 +76,10 @@ fn teach_through(
     let mut fig = Figures::default();
     loop {
         match s.state().clone() {
-            TeachState::Running | TeachState::Paused => {
+            TeachState::Cycle(Status::Running | Status::Paused) => {
                 s.run(ADA).unwrap();
             }
-            TeachState::Asking(q) => {
+            TeachState::Cycle(Status::NeedsInstruction(q)) => {
                 fig.questions += 1;
                 let chosen = teacher.answer(&q, &s.session().state_facts());
                 choose_and_confirm(s, chosen);
@@ -91,7 +91,7 @@ fn teach_through(
                     panic!("{e}");
                 }
             }
-            TeachState::Completed => break,
+            TeachState::Cycle(Status::Completed) => break,
             other => {
                 let rules: Vec<String> = s
                     .session()
@@ -171,7 +171,7 @@ fn put_taught_once_runs_for_other_instances_of_the_same_classes() {
         vec![op("put", "probe_2", "freezer_b")],
         RecorderKind::Relevant,
     );
-    assert_eq!(s2.run(ADA).unwrap(), &TeachState::Completed);
+    assert_eq!(s2.run(ADA).unwrap(), &TeachState::Cycle(Status::Completed));
     assert_eq!(questions_in(&s2), 0);
     assert!(s2.session().state_facts().contains(&StateFact::new(
         "probe_2",
@@ -204,7 +204,7 @@ fn put_taught_once_runs_for_other_instances_of_the_same_classes() {
         ],
         RecorderKind::Relevant,
     );
-    assert_eq!(s3.run(ADA).unwrap(), &TeachState::Completed);
+    assert_eq!(s3.run(ADA).unwrap(), &TeachState::Cycle(Status::Completed));
     assert_eq!(questions_in(&s3), 0);
 }
 
@@ -248,7 +248,7 @@ fn teach_plan_then_run(
     let end = s2.run(ADA).unwrap().clone();
     assert_eq!(
         end,
-        TeachState::Completed,
+        TeachState::Cycle(Status::Completed),
         "{:?}",
         s2.session().events().last()
     );
@@ -381,10 +381,10 @@ fn a_contradictory_demonstration_is_caught_with_both_rules_shown() {
     let teacher = Teacher::new(&w);
     loop {
         match s.state().clone() {
-            TeachState::Running | TeachState::Paused => {
+            TeachState::Cycle(Status::Running | Status::Paused) => {
                 s.run(ADA).unwrap();
             }
-            TeachState::Asking(q) => {
+            TeachState::Cycle(Status::NeedsInstruction(q)) => {
                 let mut chosen = teacher.answer(&q, &s.session().state_facts());
                 if chosen.action == "grip" {
                     chosen.params = vec![("force_n".into(), ParamValue::Number(12.0))];
@@ -451,7 +451,10 @@ fn only_the_controller_moves_the_arm() {
         s.run("bob"),
         Err(TeachError::NotController { .. })
     ));
-    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        s.run(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     // Watchers can read.
     assert!(!s.offers().is_empty());
     let offers = s.offers();
@@ -490,7 +493,7 @@ fn undo_moves_the_arm_back_and_rolls_the_state_back() {
     let w = world("space-lab");
     let mut s = put_session(&w);
     let teacher = Teacher::new(&w);
-    let TeachState::Asking(q) = s.run(ADA).unwrap().clone() else {
+    let TeachState::Cycle(Status::NeedsInstruction(q)) = s.run(ADA).unwrap().clone() else {
         panic!()
     };
     let state0 = s.session().state_facts();
@@ -500,7 +503,10 @@ fn undo_moves_the_arm_back_and_rolls_the_state_back() {
     s.choose(ADA, chosen.clone()).unwrap();
     assert_ne!(s.session().state_facts(), state0);
     // Undo while confirming.
-    assert!(matches!(s.undo(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        s.undo(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     assert_eq!(s.session().state_facts(), state0);
     let back = s.session().cell().sense().world_from_tool;
     assert!(
@@ -509,8 +515,14 @@ fn undo_moves_the_arm_back_and_rolls_the_state_back() {
     );
     // Undo after confirming: the last taught step.
     choose_and_confirm(&mut s, chosen);
-    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
-    assert!(matches!(s.undo(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        s.run(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
+    assert!(matches!(
+        s.undo(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     assert_eq!(s.session().state_facts(), state0);
     assert!(matches!(s.undo(ADA), Err(TeachError::NothingToUndo)));
     assert!(
@@ -530,10 +542,10 @@ fn a_corrected_classification_becomes_a_classification_rule() {
     let mut corrected = false;
     loop {
         match s.state().clone() {
-            TeachState::Running | TeachState::Paused => {
+            TeachState::Cycle(Status::Running | Status::Paused) => {
                 s.run(ADA).unwrap();
             }
-            TeachState::Asking(q) => {
+            TeachState::Cycle(Status::NeedsInstruction(q)) => {
                 let chosen = teacher.answer(&q, &s.session().state_facts());
                 let sense = chosen.action == "open_gripper" && !corrected;
                 s.choose(ADA, chosen).unwrap();
@@ -570,7 +582,7 @@ fn a_corrected_classification_becomes_a_classification_rule() {
                 );
                 s.accept(ADA, default_acceptance(&p)).unwrap();
             }
-            TeachState::Completed => break,
+            TeachState::Cycle(Status::Completed) => break,
             other => panic!("{other:?}"),
         }
     }
@@ -581,7 +593,7 @@ fn a_corrected_classification_becomes_a_classification_rule() {
         vec![op("put", "probe_2", "freezer_b")],
         RecorderKind::Relevant,
     );
-    assert_eq!(s2.run(ADA).unwrap(), &TeachState::Completed);
+    assert_eq!(s2.run(ADA).unwrap(), &TeachState::Cycle(Status::Completed));
     assert!(s2.session().state_facts().contains(&StateFact::new(
         "freezer_b",
         "contents",
@@ -606,10 +618,10 @@ fn the_log_survives_a_torn_last_record_and_resumes_the_session() {
     let mut acked = Vec::new();
     // Teach four steps, syncing after each acknowledged one.
     for _ in 0..4 {
-        if !matches!(s.state(), TeachState::Asking(_)) {
+        if !matches!(s.state(), TeachState::Cycle(Status::NeedsInstruction(_))) {
             s.run(ADA).unwrap();
         }
-        let TeachState::Asking(q) = s.state().clone() else {
+        let TeachState::Cycle(Status::NeedsInstruction(q)) = s.state().clone() else {
             panic!()
         };
         let chosen = teacher.answer(&q, &s.session().state_facts());

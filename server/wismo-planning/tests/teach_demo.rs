@@ -20,8 +20,8 @@ use common::{ADA, acceptance, op, resumed, root, teaching_base};
 use demonstrator::Demonstrator;
 use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_planning::{
-    Answers, InstructionSession, Library, Record, RecorderKind, StateFact, StateValue, TeachState,
-    substrategy_of,
+    Answers, InstructionSession, Library, Record, RecorderKind, StateFact, StateValue, Status,
+    TeachState, substrategy_of,
 };
 use wismo_robot::{Operation, World};
 
@@ -71,10 +71,10 @@ fn teach_through(s: &mut InstructionSession<SimulatedCell>, person: &Demonstrato
     let mut before = Answers::default();
     loop {
         match s.state().clone() {
-            TeachState::Running | TeachState::Paused => {
+            TeachState::Cycle(Status::Running | Status::Paused) => {
                 s.run(ADA).unwrap();
             }
-            TeachState::Asking(q) => {
+            TeachState::Cycle(Status::NeedsInstruction(q)) => {
                 questions += 1;
                 let state = s.session().state_facts();
                 let mine = person.answer(&q.op, &state);
@@ -121,7 +121,7 @@ fn teach_through(s: &mut InstructionSession<SimulatedCell>, person: &Demonstrato
                 questions = 0;
                 before = now;
             }
-            TeachState::Completed => break,
+            TeachState::Cycle(Status::Completed) => break,
             other => panic!("{other:?}\n{:?}", s.session().events().last()),
         }
     }
@@ -242,7 +242,10 @@ fn the_paper_assembly_is_taught_in_at_most_40_answers_by_a_person_s_demonstratio
 
     // Taught once, the library runs the whole plan again with no question.
     let mut again = session(&w, lib.clone(), plan);
-    assert_eq!(again.run(ADA).unwrap(), &TeachState::Completed);
+    assert_eq!(
+        again.run(ADA).unwrap(),
+        &TeachState::Cycle(Status::Completed)
+    );
     assert_eq!(questions_in(&again), 0);
 }
 
@@ -261,7 +264,7 @@ fn runs_without_question(w: &Arc<World>, library: &Library, plan: Vec<Operation>
     let end = s.run(ADA).unwrap().clone();
     assert_eq!(
         end,
-        TeachState::Completed,
+        TeachState::Cycle(Status::Completed),
         "{plan:?}: {:?}",
         s.session().events().last()
     );
@@ -333,7 +336,7 @@ fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
         let end = r.run(ADA).unwrap().clone();
         assert_eq!(
             end,
-            TeachState::Completed,
+            TeachState::Cycle(Status::Completed),
             "plan {}: {:?}",
             p.name,
             r.session().events().last()
@@ -346,7 +349,10 @@ fn the_taught_assembly_runs_in_a_rearranged_cell_with_other_instances() {
 fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
     let w = world("space-lab");
     let mut s = session(&w, Library::new(), vec![op("put", "probe_1", "freezer")]);
-    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        s.run(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     let offers = s.offers();
     let fit: Vec<&str> = offers
         .iter()
@@ -377,7 +383,10 @@ fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
         Library::new(),
         vec![op("screw", "screwdriver", "thread_1")],
     );
-    assert!(matches!(t.run(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        t.run(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     let offers = t.offers();
     let screw = offers.iter().find(|o| o.action == "screw").unwrap();
     assert!(!screw.more);
@@ -399,7 +408,7 @@ fn offers_fit_the_operation_and_why_lists_every_failed_rule() {
         .filter(|r| r.decl.kind == wismo_knowledge::RuleKind::Action)
         .count();
     let mut m = session(&a, library, vec![op("mate", "peg_1", "hole_3")]);
-    let TeachState::Asking(q) = m.run(ADA).unwrap().clone() else {
+    let TeachState::Cycle(Status::NeedsInstruction(q)) = m.run(ADA).unwrap().clone() else {
         panic!()
     };
     assert_eq!(q.why.len(), actions, "{:#?}", q.why);
@@ -436,7 +445,10 @@ fn a_followed_prediction_runs_the_substrategy_and_can_be_undone_and_resumed() {
         library.clone(),
         vec![op("place", "screw_1", "thread_1")],
     );
-    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        s.run(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     let start = s.session().state_facts();
     let p = s.prediction().unwrap().clone();
     // The grasp learned on a peg, for a screw: its first action, parameters filled in.
@@ -452,7 +464,10 @@ fn a_followed_prediction_runs_the_substrategy_and_can_be_undone_and_resumed() {
     assert!(p.sequence.len() >= 5, "{:?}", p.sequence);
     // Following it runs the whole grasp by the lifted rules, then asks about the rest.
     s.follow(ADA).unwrap();
-    assert!(matches!(s.run(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        s.run(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     assert!(s.session().state_facts().contains(&StateFact::new(
         "gripper",
         "holding",
@@ -462,7 +477,10 @@ fn a_followed_prediction_runs_the_substrategy_and_can_be_undone_and_resumed() {
     assert_eq!(p2.substrategy, "mate_peg_hole");
     assert_eq!(p2.lift.operator.as_deref(), Some("place"));
     // Undo takes the followed substrategy back: the arm returns and the question is the first.
-    assert!(matches!(s.undo(ADA).unwrap(), TeachState::Asking(_)));
+    assert!(matches!(
+        s.undo(ADA).unwrap(),
+        TeachState::Cycle(Status::NeedsInstruction(_))
+    ));
     assert_eq!(s.session().state_facts(), start);
     assert_eq!(
         s.prediction().map(|p| p.substrategy.as_str()),

@@ -9,7 +9,8 @@ use anyhow::{Context, bail};
 
 use wismo_cell::{CellConfig, SimulatedCell};
 use wismo_planning::{
-    Caps, Event, InstructionSession, Library, RecorderKind, TeachState, check_plan, parse_plan_text,
+    Caps, Event, InstructionSession, Library, RecorderKind, Status, TeachState, check_plan,
+    parse_plan_text,
 };
 use wismo_robot::{Operation, World};
 
@@ -225,7 +226,7 @@ pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
             crate::session::log_event(cell, e);
         }
         let state = match session.state() {
-            TeachState::Asking(_) => "needs_instruction",
+            TeachState::Cycle(Status::NeedsInstruction(_)) => "needs_instruction",
             s => s.name(),
         };
         crate::session::checkpoint(cell, state);
@@ -277,7 +278,7 @@ pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
     }
     let plan_of = session.session().plan();
     let stopped_at = match session.state() {
-        TeachState::Asking(q) => Some(StoppedAtDto {
+        TeachState::Cycle(Status::NeedsInstruction(q)) => Some(StoppedAtDto {
             operation: q.operation + 1,
             operator: q.op.operator.clone(),
             gripped: q.op.gripped.clone(),
@@ -293,9 +294,9 @@ pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
             failure: last_failure.clone(),
             why: q.why.clone(),
         }),
-        TeachState::Failed(wismo_planning::FailedAt {
+        TeachState::Cycle(Status::Failed(wismo_planning::FailedAt {
             operation, reason, ..
-        }) => {
+        })) => {
             let op = &plan_of[*operation];
             Some(StoppedAtDto {
                 operation: operation + 1,
@@ -310,7 +311,7 @@ pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
         _ => None,
     };
     let state = match session.state() {
-        TeachState::Asking(_) => "needs_instruction",
+        TeachState::Cycle(Status::NeedsInstruction(_)) => "needs_instruction",
         s => s.name(),
     };
     let operations = plan_of.len();
@@ -359,8 +360,8 @@ pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(match session.state() {
-        TeachState::Completed => ExitCode::SUCCESS,
-        TeachState::Asking(_) => ExitCode::from(EXIT_NEEDS_INSTRUCTION),
+        TeachState::Cycle(Status::Completed) => ExitCode::SUCCESS,
+        TeachState::Cycle(Status::NeedsInstruction(_)) => ExitCode::from(EXIT_NEEDS_INSTRUCTION),
         _ => ExitCode::from(EXIT_FAILED),
     })
 }

@@ -83,7 +83,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// The elementary actions the operator may choose now, with parameters relative to the
     /// operation's objects (empty unless asking).
     pub fn offers(&self) -> Vec<Offer> {
-        let TeachState::Asking(q) = &self.state else {
+        let TeachState::Cycle(Status::NeedsInstruction(q)) = &self.state else {
             return Vec::new();
         };
         crate::offers::offers_for(
@@ -96,7 +96,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// The plausible next step when the operation delivers its gripped object (asking only):
     /// the default the dialog leads with when there is no prediction. See `advise`.
     pub fn suggestion(&self) -> Option<Suggestion> {
-        let TeachState::Asking(q) = &self.state else {
+        let TeachState::Cycle(Status::NeedsInstruction(q)) = &self.state else {
             return None;
         };
         crate::advise::plausible_next(
@@ -114,7 +114,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// exact check). A choice [`InstructionSession::choose`] would refuse is refused here the
     /// same way; an empty list means nothing speaks against it. Reading: open to watchers.
     pub fn warnings(&mut self, chosen: &Chosen) -> Result<Vec<Warning>, TeachError> {
-        let TeachState::Asking(q) = &self.state else {
+        let TeachState::Cycle(Status::NeedsInstruction(q)) = &self.state else {
             return Err(self.wrong("check an action"));
         };
         let op = q.op.clone();
@@ -152,7 +152,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// (asking only): [`InstructionSession::follow`] takes it.
     pub fn prediction(&self) -> Option<&Prediction> {
         match self.state {
-            TeachState::Asking(_) => self.prediction.as_ref(),
+            TeachState::Cycle(Status::NeedsInstruction(_)) => self.prediction.as_ref(),
             _ => None,
         }
     }
@@ -175,13 +175,13 @@ impl<A: ActionLevel> InstructionSession<A> {
             .predictor
             .as_ref()
             .and_then(|(_, p)| p.predict(&self.world, &q.op, &state));
-        self.state = TeachState::Asking(q);
+        self.state = TeachState::Cycle(Status::NeedsInstruction(q));
     }
 
     /// Executes the operator's choice (asking → confirming).
     pub fn choose(&mut self, operator: &str, chosen: Chosen) -> Result<&Outcome, TeachError> {
         self.check(operator)?;
-        let TeachState::Asking(q) = &self.state else {
+        let TeachState::Cycle(Status::NeedsInstruction(q)) = &self.state else {
             return Err(self.wrong("choose an action"));
         };
         let op = q.op.clone();
@@ -239,7 +239,7 @@ impl<A: ActionLevel> InstructionSession<A> {
     /// answer. Logged: sync the log before acknowledging.
     pub fn follow(&mut self, operator: &str) -> Result<&TeachState, TeachError> {
         self.check(operator)?;
-        let TeachState::Asking(q) = &self.state else {
+        let TeachState::Cycle(Status::NeedsInstruction(q)) = &self.state else {
             return Err(self.wrong("follow the prediction"));
         };
         let Some(p) = self.prediction.clone() else {
@@ -282,7 +282,7 @@ impl<A: ActionLevel> InstructionSession<A> {
         });
         self.prediction = None;
         self.session.force_status(Status::Running);
-        self.state = TeachState::Paused;
+        self.state = TeachState::Cycle(Status::Paused);
         Ok(&self.state)
     }
 
@@ -376,7 +376,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             t.snapshots.push(snapshot);
         }
         self.session.force_status(Status::Running);
-        self.state = TeachState::Paused;
+        self.state = TeachState::Cycle(Status::Paused);
         Ok(())
     }
 
@@ -396,7 +396,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                 self.reverse(operator, &executed);
                 self.session.restore(&snapshot)?;
             }
-            TeachState::Asking(_) => {
+            TeachState::Cycle(Status::NeedsInstruction(_)) => {
                 let Some(t) = self.trace.as_mut() else {
                     return Err(TeachError::NothingToUndo);
                 };

@@ -65,7 +65,7 @@ impl<A: ActionLevel> InstructionSession<A> {
                 // An action the rules chose: the cycle and the cell are deterministic, so one
                 // step repeats it. Taught records later drive to their question from here.
                 Record::Auto { rule, .. } => {
-                    if matches!(s.state, TeachState::Paused | TeachState::Running) {
+                    if matches!(s.state, TeachState::Cycle(Status::Paused | Status::Running)) {
                         let driver = controller.clone().unwrap_or_else(|| "api".to_owned());
                         s.step(&driver).map_err(at)?;
                         let replayed = s.session.events().iter().rev().find_map(|e| match e {
@@ -107,7 +107,10 @@ impl<A: ActionLevel> InstructionSession<A> {
                     }
                 }
                 Record::Undone { operator, .. } => {
-                    if !matches!(s.state, TeachState::Asking(_) | TeachState::Confirming(_)) {
+                    if !matches!(
+                        s.state,
+                        TeachState::Cycle(Status::NeedsInstruction(_)) | TeachState::Confirming(_)
+                    ) {
                         s.drive_to_question(operator).map_err(at)?;
                     }
                     s.undo(operator).map_err(at)?;
@@ -144,12 +147,14 @@ impl<A: ActionLevel> InstructionSession<A> {
                 }
                 Record::FaultArmed { at_action, fault } => {
                     // Driven to the same point (or the question before it), then armed.
-                    while matches!(s.state, TeachState::Running | TeachState::Paused)
+                    while matches!(s.state, TeachState::Cycle(Status::Running | Status::Paused))
                         && s.session.actions_executed() < *at_action
                     {
                         let done = s.session.actions_executed();
                         s.drive(true).map_err(at)?;
-                        if s.session.actions_executed() == done && s.state == TeachState::Paused {
+                        if s.session.actions_executed() == done
+                            && s.state == TeachState::Cycle(Status::Paused)
+                        {
                             break;
                         }
                     }
@@ -186,7 +191,10 @@ impl<A: ActionLevel> InstructionSession<A> {
 
     /// Runs until the session waits for the operator (asking, reviewing) or ends.
     pub(super) fn drive_to_question(&mut self, operator: &str) -> Result<(), TeachError> {
-        if matches!(self.state, TeachState::Running | TeachState::Paused) {
+        if matches!(
+            self.state,
+            TeachState::Cycle(Status::Running | Status::Paused)
+        ) {
             self.run(operator)?;
         }
         Ok(())

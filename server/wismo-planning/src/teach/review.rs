@@ -414,7 +414,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             rules: report.installed.clone(),
         });
         self.demonstrations.push(demo);
-        self.state = TeachState::Paused;
+        self.state = TeachState::Cycle(Status::Paused);
         Ok(report)
     }
 
@@ -437,7 +437,7 @@ impl<A: ActionLevel> InstructionSession<A> {
             operator: operator.to_owned(),
         });
         self.demonstrations.push(demo);
-        self.state = TeachState::Paused;
+        self.state = TeachState::Cycle(Status::Paused);
         Ok(())
     }
 }

@@ -13,7 +13,7 @@
 //! refused or only perhaps starting) the worker decides and announces as before.
 
 use wismo_cell::ActionLevel;
-use wismo_planning::{InstructionSession, TeachState};
+use wismo_planning::{InstructionSession, Status, TeachState};
 
 use super::Command;
 
@@ -33,7 +33,7 @@ impl StartState {
     pub(super) fn of<A: ActionLevel>(session: &InstructionSession<A>) -> StartState {
         StartState {
             controller: session.controller().map(str::to_owned),
-            paused: *session.state() == TeachState::Paused,
+            paused: *session.state() == TeachState::Cycle(Status::Paused),
             ended: session.state().is_final(),
         }
     }

@@ -648,7 +648,7 @@ impl Sessions {
         let questions = session.answers().choices
             + usize::from(matches!(
                 session.state(),
-                wismo_planning::TeachState::Asking(_)
+                wismo_planning::TeachState::Cycle(wismo_planning::Status::NeedsInstruction(_))
             ));
         let id = inner.next_id + 1;
         let version = self.library.current().version;

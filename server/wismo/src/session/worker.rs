@@ -6,7 +6,7 @@ use std::sync::{Arc, PoisonError, mpsc};
 use std::time::{Duration, Instant};
 
 use wismo_cell::ActionLevel as _;
-use wismo_planning::{Event, InstructionSession, TeachError, TeachState};
+use wismo_planning::{Event, InstructionSession, Status, TeachError, TeachState};
 
 use super::gate::StartState;
 use super::{Command, Job, RecordedCell, Reply, Shared, StreamItem};
@@ -254,21 +254,31 @@ impl Worker {
     fn keep_running(&mut self, rx: &mpsc::Receiver<Job>) {
         let mut last_publish = Instant::now();
         let mut stepped_any = false;
-        while self.driving == Driving::Run && *self.session.state() == TeachState::Paused {
+        while self.driving == Driving::Run
+            && *self.session.state() == TeachState::Cycle(Status::Paused)
+        {
             stepped_any = true;
             self.refresh_library();
             let driver = self.driver(None);
-            let was_asking = matches!(self.session.state(), TeachState::Asking(_));
+            let was_asking = matches!(
+                self.session.state(),
+                TeachState::Cycle(Status::NeedsInstruction(_))
+            );
             let index = self.session.session().operation_index();
             let stepped = self.session.step_to_boundary(&driver).map(|_| ());
-            if !was_asking && matches!(self.session.state(), TeachState::Asking(_)) {
+            if !was_asking
+                && matches!(
+                    self.session.state(),
+                    TeachState::Cycle(Status::NeedsInstruction(_))
+                )
+            {
                 self.questions += 1;
             }
             if let Err(e) = self.persist_log() {
                 tracing::error!("session {}: {e}", self.id);
                 break;
             }
-            if stepped.is_err() || *self.session.state() != TeachState::Paused {
+            if stepped.is_err() || *self.session.state() != TeachState::Cycle(Status::Paused) {
                 break;
             }
             if self.session.session().breakpoint_hit().is_some() {
@@ -289,7 +299,7 @@ impl Worker {
                 let _ = job.reply.send(reply);
             }
         }
-        if *self.session.state() == TeachState::Paused {
+        if *self.session.state() == TeachState::Cycle(Status::Paused) {
             self.driving = Driving::Step;
         }
         if stepped_any {
@@ -365,7 +375,10 @@ impl Worker {
             }
             _ => {}
         }
-        let was_asking = matches!(self.session.state(), TeachState::Asking(_));
+        let was_asking = matches!(
+            self.session.state(),
+            TeachState::Cycle(Status::NeedsInstruction(_))
+        );
         let mut driving = self.driving;
         let read_only = matches!(cmd, Command::Preview(..));
         let needs_operator = !matches!(
@@ -403,7 +416,10 @@ impl Worker {
         let mut step_ended = false;
         if matches!(cmd, Command::Run | Command::Step)
             && self.refresh_library()
-            && matches!(self.session.state(), TeachState::Asking(_))
+            && matches!(
+                self.session.state(),
+                TeachState::Cycle(Status::NeedsInstruction(_))
+            )
         {
             // Rules accepted elsewhere may answer the open question: try them first.
             self.session.reconsider(&op).map_err(refusal)?;
@@ -427,7 +443,7 @@ impl Worker {
             Command::Control => self.session.take_control(&op).map_err(refusal),
             Command::Release => self.session.release_control(&op).map_err(refusal),
             // Answered at once; `keep_running` goes on one action at a time.
-            Command::Run if *self.session.state() == TeachState::Paused => self
+            Command::Run if *self.session.state() == TeachState::Cycle(Status::Paused) => self
                 .session
                 .pause(&op)
                 .map(|()| driving = Driving::Run)
@@ -491,7 +507,12 @@ impl Worker {
         };
         self.driving = driving;
         self.step_ended |= step_ended;
-        if !was_asking && matches!(self.session.state(), TeachState::Asking(_)) {
+        if !was_asking
+            && matches!(
+                self.session.state(),
+                TeachState::Cycle(Status::NeedsInstruction(_))
+            )
+        {
             self.questions += 1;
         }
         self.persist_log()?;
@@ -610,8 +631,8 @@ impl Worker {
     /// The state as the session really is: `running` while it runs on after a reply.
     fn state_name(&self) -> &'static str {
         match self.session.state() {
-            TeachState::Paused if self.driving == Driving::Run => "running",
-            TeachState::Asking(_) => "needs_instruction",
+            TeachState::Cycle(Status::Paused) if self.driving == Driving::Run => "running",
+            TeachState::Cycle(Status::NeedsInstruction(_)) => "needs_instruction",
             s => s.name(),
         }
     }
@@ -706,7 +727,7 @@ impl Worker {
         let index = s.session().operation_index();
         let state = s.state();
         let question = match state {
-            TeachState::Asking(q) => Some(QuestionDto {
+            TeachState::Cycle(Status::NeedsInstruction(q)) => Some(QuestionDto {
                 operation: q.operation,
                 op: OperationDto::from_op(&q.op),
                 state: q.state.clone(),
@@ -741,17 +762,19 @@ impl Worker {
         };
         let proposal = s.proposal().map(|p| ProposalDto::from_proposal(p, world));
         let (reason, failed_operation) = match state {
-            TeachState::Failed(wismo_planning::FailedAt {
-                operation, reason, ..
-            }) => (Some(reason.clone()), Some(*operation)),
-            TeachState::Aborted { operation } => (
+            TeachState::Cycle(Status::Failed(wismo_planning::FailedAt {
+                operation,
+                reason,
+                ..
+            })) => (Some(reason.clone()), Some(*operation)),
+            TeachState::Cycle(Status::Aborted { operation }) => (
                 Some(format!(
                     "aborted by the operator in operation {}",
                     operation + 1
                 )),
                 Some(*operation),
             ),
-            TeachState::Asking(q) => (
+            TeachState::Cycle(Status::NeedsInstruction(q)) => (
                 Some(match &self.last_failure {
                     Some(f) => format!(
                         "operation {} ({}, {}, {}) needs instruction: the last action failed \
@@ -776,7 +799,7 @@ impl Worker {
             _ => (None, None),
         };
         let operations_completed = match state {
-            TeachState::Completed => plan.len(),
+            TeachState::Cycle(Status::Completed) => plan.len(),
             _ => index.min(plan.len()),
         };
         SessionDto {
