@@ -261,7 +261,7 @@ fn no_cors_headers_and_static_files_stay_in_web() {
 #[test]
 fn oversized_bodies_and_slow_headers_are_cut_off() {
     let server = Server::start("space-lab", &["--no-recording"]);
-    let big = "x".repeat(wismo::MAX_BODY_BYTES + 1);
+    let big = "x".repeat(wismo_runtime::MAX_BODY_BYTES + 1);
     let answer = raw(
         &server.url,
         &format!(

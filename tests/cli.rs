@@ -138,7 +138,7 @@ fn broken_world(edit: impl FnOnce(&mut Value, &Path)) -> tempfile::TempDir {
 fn the_unbroken_copy_loads() {
     // The fixture itself is sound, so the failures below are caused by the breakage alone.
     let dir = broken_world(|_, _| {});
-    wismo::load_world(dir.path()).expect("an unedited copy of space-lab loads");
+    wismo_runtime::load_world(dir.path()).expect("an unedited copy of space-lab loads");
 }
 
 #[test]

@@ -692,7 +692,7 @@ fn kill_9_during_teaching_loses_nothing_acknowledged() {
             } else {
                 // This run's recording, or a live recording of a session this run ran.
                 let live = path.file_name().is_some_and(|f| {
-                    wismo::store::live_file_session(&f.to_string_lossy()).is_some()
+                    wismo_runtime::store::live_file_session(&f.to_string_lossy()).is_some()
                 });
                 assert!(
                     path == this_rrd[0] || live,

@@ -250,7 +250,7 @@ fn the_binary_alone_serves_the_page_the_world_and_a_plan_and_leaves_the_checkout
 
     // Everything it wrote is where the README says, and nothing is anywhere else.
     let cache = files_under(&install.dir("cache"));
-    let assets = format!("wismo/assets/{}/", wismo::assets::folder_name());
+    let assets = format!("wismo/assets/{}/", wismo_runtime::assets::folder_name());
     assert!(
         cache.contains(&format!("{assets}web/index.html"))
             && cache.contains(&format!("{assets}worlds/space-lab/world.json"))
@@ -313,7 +313,7 @@ fn without_xdg_variables_the_folders_are_under_home_and_the_cli_runs_from_the_sh
     };
     let assets = home
         .join(".cache/wismo/assets")
-        .join(wismo::assets::folder_name());
+        .join(wismo_runtime::assets::folder_name());
     assert_eq!(folder("files"), assets, "{text}");
     assert_eq!(folder("ocmem"), home.join(".cache/wismo/ocmem"), "{text}");
     assert_eq!(

@@ -483,7 +483,7 @@ pub fn find_rrd(dir: &Path) -> PathBuf {
     rrds.sort();
     let live = |p: &PathBuf| {
         p.file_name()
-            .and_then(|f| wismo::store::live_file_session(&f.to_string_lossy()).map(|_| ()))
+            .and_then(|f| wismo_runtime::store::live_file_session(&f.to_string_lossy()).map(|_| ()))
             .is_some()
     };
     rrds.iter()
@@ -553,13 +553,15 @@ pub fn learned_rule_names(rules: &serde_json::Value) -> Vec<String> {
 /// there first and read what the server saved.
 pub fn in_process_app_in(dir: &Path, viewer: bool) -> axum::Router {
     let root = repo_root();
-    let world = wismo::load_world(&root.join("worlds/space-lab")).expect("load space-lab");
-    let library = wismo::RuleLibrary::load(&root.join("rules/handling"), &dir.join("learned"))
-        .expect("rule library");
-    let store = wismo::Store::open(dir.join("recordings"), None, "session-test", world.name())
-        .expect("recordings store");
+    let world = wismo_runtime::load_world(&root.join("worlds/space-lab")).expect("load space-lab");
+    let library =
+        wismo_runtime::RuleLibrary::load(&root.join("rules/handling"), &dir.join("learned"))
+            .expect("rule library");
+    let store =
+        wismo_runtime::Store::open(dir.join("recordings"), None, "session-test", world.name())
+            .expect("recordings store");
     wismo::router(
-        wismo::AppState::new(wismo::AppParts {
+        wismo_runtime::AppState::new(wismo_runtime::AppParts {
             world,
             viz: wismo_viz::VizHandle::disabled(),
             viewer: viewer.then(|| wismo_viz::ViewerAssets::load().expect("viewer assets")),

@@ -27,7 +27,9 @@ use axum::http::{HeaderMap, Method, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
-use crate::error::AppError;
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
 
 /// Shortest token accepted on a non-loopback bind.
 pub const MIN_TOKEN_LEN: usize = 32;
@@ -194,21 +196,21 @@ pub async fn guard(State(access): State<Access>, mut request: Request, next: Nex
         .is_some_and(|u| u.as_bytes().eq_ignore_ascii_case(b"websocket"))
         && !same_origin(headers)
     {
-        return AppError::Forbidden(
+        return ApiError(AppError::Forbidden(
             "WebSocket upgrades from another origin are refused".to_owned(),
-        )
+        ))
         .into_response();
     }
     let read = matches!(*request.method(), Method::GET | Method::HEAD);
     if (!read || access.guard_reads) && !authorized {
-        let mut response = AppError::Unauthorized(if read {
+        let mut response = ApiError(AppError::Unauthorized(if read {
             "this server needs `Authorization: Bearer <token>` (see the URL it printed at start)"
                 .to_owned()
         } else {
             "writes and robot control need `Authorization: Bearer <token>` (see the URL the \
              server printed at start)"
                 .to_owned()
-        })
+        }))
         .into_response();
         response.headers_mut().insert(
             header::WWW_AUTHENTICATE,
@@ -242,13 +244,13 @@ pub async fn host_guard(State(access): State<Access>, request: Request, next: Ne
         .map(|h| h.to_str().unwrap_or("\u{fffd}").to_owned())
         .or_else(|| request.uri().authority().map(|a| a.as_str().to_owned()));
     match host {
-        Some(host) if !access.allows_host(&host) => AppError::Forbidden(format!(
+        Some(host) if !access.allows_host(&host) => ApiError(AppError::Forbidden(format!(
             "requests to this workbench must name it as {}, not `{host}` (a page elsewhere \
              cannot read or drive the arm through your browser); start the server with \
              `--allowed-host {}` to allow that name",
             access.hosts.join(", "),
             host_name(&host)
-        ))
+        )))
         .into_response(),
         _ => next.run(request).await,
     }

@@ -11,9 +11,11 @@ use tower_http::services::ServeDir;
 use tower_http::timeout::TimeoutLayer;
 
 use crate::access::Access;
-use crate::error::AppError;
-use crate::limits::{MAX_BODY_BYTES, REQUEST_TIMEOUT};
-use crate::state::AppState;
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::limits::{MAX_BODY_BYTES, REQUEST_TIMEOUT};
+use wismo_runtime::state::AppState;
 
 /// The whole HTTP application.
 ///
@@ -47,7 +49,7 @@ pub fn router(state: AppState, access: Access) -> Router {
         .with_state(state)
 }
 
-async fn viewer_index(state: State<AppState>) -> Result<Response, AppError> {
+async fn viewer_index(state: State<AppState>) -> Result<Response, ApiError> {
     viewer_file(state, Path(String::from("index.html"))).await
 }
 
@@ -57,7 +59,7 @@ async fn viewer_index(state: State<AppState>) -> Result<Response, AppError> {
 async fn viewer_file(
     State(state): State<AppState>,
     Path(file): Path<String>,
-) -> Result<Response, AppError> {
+) -> Result<Response, ApiError> {
     let not_found = || AppError::NotFound(format!("no viewer file {file:?}"));
     let assets = state.viewer().ok_or_else(not_found)?;
     let asset = assets.get(&file).ok_or_else(not_found)?;
@@ -96,7 +98,11 @@ async fn json_errors(request: Request, next: Next) -> Response {
     } else {
         text
     };
-    let mut out = (status, axum::Json(crate::wire::ErrorDto { error: message })).into_response();
+    let mut out = (
+        status,
+        axum::Json(wismo_runtime::wire::ErrorDto { error: message }),
+    )
+        .into_response();
     for (name, value) in &parts.headers {
         if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
             out.headers_mut().insert(name.clone(), value.clone());

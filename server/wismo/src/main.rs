@@ -22,15 +22,15 @@ enum Command {
     /// Serve the workbench (the default): `wismo serve --world space-lab --port 8080`.
     Serve(ServeArgs),
     /// Execute an operation plan headless on the simulated cell: `wismo run --plan stow-probe`.
-    Run(wismo::run::RunArgs),
+    Run(wismo_runtime::run::RunArgs),
     /// Check rule files, or explain why a rule did (not) fire.
     Rules {
         /// What to do.
         #[command(subcommand)]
-        cmd: wismo::cli_rules::RulesCommand,
+        cmd: wismo_runtime::cli_rules::RulesCommand,
     },
     #[command(flatten)]
-    Cspace(wismo::cli_cspace::CspaceCommand),
+    Cspace(wismo_runtime::cli_cspace::CspaceCommand),
     /// Print where the workbench reads its files from and where it writes.
     Paths,
 }
@@ -40,8 +40,8 @@ fn main() -> ExitCode {
     init_tracing();
     let result = match cli.command {
         // `rules` reads only the files it is given; every other command needs the folders.
-        Some(Command::Rules { cmd }) => wismo::cli_rules::run(cmd),
-        command => wismo::paths::Layout::init()
+        Some(Command::Rules { cmd }) => wismo_runtime::cli_rules::run(cmd),
+        command => wismo_runtime::paths::Layout::init()
             .and_then(|layout| with_folders(command, cli.serve, &layout)),
     };
     match result {
@@ -54,14 +54,14 @@ fn main() -> ExitCode {
 fn with_folders(
     command: Option<Command>,
     serve_args: ServeArgs,
-    layout: &wismo::paths::Layout,
+    layout: &wismo_runtime::paths::Layout,
 ) -> anyhow::Result<ExitCode> {
     match command {
         None => serve(serve_args, layout),
         Some(Command::Serve(args)) => serve(args, layout),
-        Some(Command::Run(args)) => wismo::run::run(args, layout),
-        Some(Command::Rules { cmd }) => wismo::cli_rules::run(cmd),
-        Some(Command::Cspace(cmd)) => wismo::cli_cspace::run_command(cmd, layout),
+        Some(Command::Run(args)) => wismo_runtime::run::run(args, layout),
+        Some(Command::Rules { cmd }) => wismo_runtime::cli_rules::run(cmd),
+        Some(Command::Cspace(cmd)) => wismo_runtime::cli_cspace::run_command(cmd, layout),
         Some(Command::Paths) => print_paths(layout),
     }
 }
@@ -73,8 +73,8 @@ fn fail(err: &anyhow::Error) -> ExitCode {
     ExitCode::FAILURE
 }
 
-/// `wismo paths`: the folders of [`wismo::paths`], one `name  path` per line.
-fn print_paths(layout: &wismo::paths::Layout) -> anyhow::Result<ExitCode> {
+/// `wismo paths`: the folders of [`wismo_runtime::paths`], one `name  path` per line.
+fn print_paths(layout: &wismo_runtime::paths::Layout) -> anyhow::Result<ExitCode> {
     let none = || "(none: no $HOME)".to_owned();
     let shown = |p: Option<&std::path::Path>| p.map_or_else(none, |p| p.display().to_string());
     let source = if layout.checkout {
@@ -96,7 +96,7 @@ fn print_paths(layout: &wismo::paths::Layout) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn serve(args: ServeArgs, layout: &wismo::paths::Layout) -> anyhow::Result<ExitCode> {
+fn serve(args: ServeArgs, layout: &wismo_runtime::paths::Layout) -> anyhow::Result<ExitCode> {
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(wismo::serve::run(args, layout))?;
     Ok(ExitCode::SUCCESS)

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use wismo_viz::{GrpcConfig, ViewerAssets, Viz, VizConfig};
 
-use crate::paths::Layout;
-use crate::session_id;
-use crate::state::{AppParts, AppState};
+use wismo_runtime::paths::Layout;
+use wismo_runtime::session_id;
+use wismo_runtime::state::{AppParts, AppState};
 
 /// Options of `wismo serve` (also accepted without the subcommand).
 #[derive(clap::Args, Clone, Debug)]
@@ -104,10 +104,11 @@ pub async fn run(args: ServeArgs, layout: &Layout) -> anyhow::Result<()> {
             None => return Err(e.into()),
         },
     };
-    let world = crate::convert::load_world(&world_path)?;
+    let world = wismo_runtime::convert::load_world(&world_path)?;
     let learned_dir = args.learned.clone().unwrap_or_else(|| layout.learned_dir());
-    let library = crate::library::RuleLibrary::load(&root.join("rules/handling"), &learned_dir)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let library =
+        wismo_runtime::library::RuleLibrary::load(&root.join("rules/handling"), &learned_dir)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
 
     let token_file = args
         .token_file
@@ -149,7 +150,7 @@ pub async fn run(args: ServeArgs, layout: &Layout) -> anyhow::Result<()> {
     } else {
         Some(session_id::reserve_recording(&recordings_dir, &session)?)
     };
-    let store = crate::store::Store::open(
+    let store = wismo_runtime::store::Store::open(
         recordings_dir,
         recording_path.clone(),
         &session,
@@ -181,7 +182,7 @@ pub async fn run(args: ServeArgs, layout: &Layout) -> anyhow::Result<()> {
     state.set_pace((args.speed > 0.0).then_some(args.speed));
     state.set_controller(args.controller.clone());
     state.warm_up();
-    crate::library::watch(state.library(), std::time::Duration::from_secs(1));
+    wismo_runtime::library::watch(state.library(), std::time::Duration::from_secs(1));
     let url = http_url(local);
     // The first line on stdout is the URL; the browser test reads it.
     println!("WISMO workbench on {url}");

@@ -11,10 +11,12 @@ use wismo_planning::{ACTION_TYPES, Breakpoint, DeviationKind};
 
 use super::parse_json;
 use super::sessions::check_operator;
-use crate::error::AppError;
-use crate::session::{Command, FiringFilter, Reply};
-use crate::state::AppState;
-use crate::wire::{
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::session::{Command, FiringFilter, Reply};
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{
     AgendaDto, BreakpointDto, BreakpointsBody, BreakpointsDto, FiringsDto, FiringsQuery,
     SituationDto, SituationQuery,
 };
@@ -35,20 +37,20 @@ fn session_id(text: &str) -> Result<u64, AppError> {
     responses(
         (status = 200, description = "The waiting activations in the order the session's \
                                       cycle will fire them, with the keys of that order", body = AgendaDto),
-        (status = 400, description = "Not a session number", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Not a session number", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn agenda(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<AgendaDto>, AppError> {
+) -> Result<Json<AgendaDto>, ApiError> {
     let h = state.sessions().get(session_id(&id)?)?;
     match h.command(None, Command::Agenda).await? {
         Reply::Agenda(a) => Ok(Json(*a)),
-        _ => Err(AppError::internal(
+        _ => Err(ApiError(AppError::internal(
             "the session did not answer with its agenda",
-        )),
+        ))),
     }
 }
 
@@ -61,19 +63,19 @@ pub(super) async fn agenda(
     params(("id" = u64, Path, description = "The session's number")),
     responses(
         (status = 200, description = "The breakpoints set and the one the session is paused at", body = BreakpointsDto),
-        (status = 400, description = "Not a session number", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Not a session number", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn breakpoints(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<BreakpointsDto>, AppError> {
+) -> Result<Json<BreakpointsDto>, ApiError> {
     let h = state.sessions().get(session_id(&id)?)?;
     Ok(Json(of_document(&h.snapshot())))
 }
 
-fn of_document(doc: &crate::wire::SessionDto) -> BreakpointsDto {
+fn of_document(doc: &wismo_runtime::wire::SessionDto) -> BreakpointsDto {
     BreakpointsDto {
         breakpoints: doc.breakpoints.clone(),
         hit: doc.breakpoint.clone(),
@@ -101,17 +103,17 @@ fn of_document(doc: &crate::wire::SessionDto) -> BreakpointsDto {
     responses(
         (status = 200, description = "The breakpoints now set", body = BreakpointsDto),
         (status = 400, description = "A bad breakpoint (`field` names it: an unknown kind, \
-                                      rule, action type or deviation)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "Someone else controls the session (`controller`)", body = crate::wire::ErrorBodyDto),
-        (status = 429, description = "Too many commands are queued", body = crate::wire::ErrorBodyDto)
+                                      rule, action type or deviation)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "Someone else controls the session (`controller`)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 429, description = "Too many commands are queued", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn set_breakpoints(
     State(state): State<AppState>,
     Path(id): Path<String>,
     body: Bytes,
-) -> Result<Json<BreakpointsDto>, AppError> {
+) -> Result<Json<BreakpointsDto>, ApiError> {
     let h = state.sessions().get(session_id(&id)?)?;
     let b: BreakpointsBody = parse_json(&body)?;
     if let Some(op) = &b.operator {
@@ -170,15 +172,15 @@ fn breakpoint(i: usize, bp: &BreakpointDto) -> Result<Breakpoint, AppError> {
     params(("id" = u64, Path, description = "The session's number"), FiringsQuery),
     responses(
         (status = 200, description = "The firings that pass the filter, oldest first", body = FiringsDto),
-        (status = 400, description = "A bad filter (`field` names it) or not a session number", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "A bad filter (`field` names it) or not a session number", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn firings(
     State(state): State<AppState>,
     Path(id): Path<String>,
     query: Result<Query<FiringsQuery>, QueryRejection>,
-) -> Result<Json<FiringsDto>, AppError> {
+) -> Result<Json<FiringsDto>, ApiError> {
     let h = state.sessions().get(session_id(&id)?)?;
     let Query(q) = query.map_err(|e| AppError::BadRequest(e.body_text()))?;
     let list = |s: &Option<String>| -> Vec<String> {
@@ -194,19 +196,19 @@ pub(super) async fn firings(
         .iter()
         .find(|k| !["action", "parameter", "classify", "update", "general"].contains(&k.as_str()))
     {
-        return Err(AppError::BadField {
+        return Err(ApiError(AppError::BadField {
             field: "kind".into(),
             message: format!(
                 "no rule kind `{k}` (kinds: action, parameter, classify, update, general)"
             ),
-        });
+        }));
     }
     let limit = q.limit.unwrap_or(200);
     if !(1..=10_000).contains(&limit) {
-        return Err(AppError::BadField {
+        return Err(ApiError(AppError::BadField {
             field: "limit".into(),
             message: format!("`limit` must be between 1 and 10 000; it is {limit}"),
-        });
+        }));
     }
     let filter = FiringFilter {
         rules: list(&q.rule),
@@ -217,9 +219,9 @@ pub(super) async fn firings(
     };
     match h.command(None, Command::Firings(filter)).await? {
         Reply::Firings(f) => Ok(Json(f)),
-        _ => Err(AppError::internal(
+        _ => Err(ApiError(AppError::internal(
             "the session did not answer with its firings",
-        )),
+        ))),
     }
 }
 
@@ -234,16 +236,16 @@ pub(super) async fn firings(
         (status = 200, description = "The situation (node) of the demonstration's substrategy \
                                       graph the session's state is in, and the actions from \
                                       there", body = SituationDto),
-        (status = 400, description = "No or a malformed `demonstration`, or not a session number", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session, log or demonstration", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "The demonstration's log cannot be replayed", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "No or a malformed `demonstration`, or not a session number", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session, log or demonstration", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "The demonstration's log cannot be replayed", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn situation(
     State(state): State<AppState>,
     Path(id): Path<String>,
     query: Result<Query<SituationQuery>, QueryRejection>,
-) -> Result<Json<SituationDto>, AppError> {
+) -> Result<Json<SituationDto>, ApiError> {
     let id = session_id(&id)?;
     let h = state.sessions().get(id)?;
     let Query(q) = query.map_err(|e| AppError::BadRequest(e.body_text()))?;
@@ -261,8 +263,8 @@ pub(super) async fn situation(
                 .collect(),
             node,
         })),
-        _ => Err(AppError::internal(
+        _ => Err(ApiError(AppError::internal(
             "the session did not answer with its situation",
-        )),
+        ))),
     }
 }

@@ -1,5 +1,5 @@
 //! `/api/worlds/{name}/arm`, `/jog`, `/capture`: the cell editor's arm as at a teach pendant
-//! ([`crate::jog::EditingArms`]). Jogging and capturing name the operator (`?operator=`) and
+//! ([`wismo_runtime::jog::EditingArms`]). Jogging and capturing name the operator (`?operator=`) and
 //! follow the world's editor rule: anyone while nobody controls its editing, else only its
 //! controller (409 with `controller`).
 
@@ -7,9 +7,11 @@ use axum::Json;
 use axum::body::Bytes;
 use axum::extract::{Path, Query, State};
 
-use crate::error::AppError;
-use crate::state::AppState;
-use crate::wire::{ArmDto, CaptureDto, EditorQuery, JogDto, WorldDocumentDto};
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{ArmDto, CaptureDto, EditorQuery, JogDto, WorldDocumentDto};
 
 /// `GET /api/worlds/{name}/arm`: where the arm of the world's editing cell stands (at home
 /// until someone jogs it).
@@ -21,14 +23,14 @@ use crate::wire::{ArmDto, CaptureDto, EditorQuery, JogDto, WorldDocumentDto};
     params(("name" = String, Path, description = "The world")),
     responses(
         (status = 200, description = "The arm: joints, tool pose, jaws", body = ArmDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn arm(
     State(state): State<AppState>,
     Path(name): Path<String>,
-) -> Result<Json<ArmDto>, AppError> {
-    blocking(move || state.editing().arm(&state.editing_cells(), &name).map(Json)).await
+) -> Result<Json<ArmDto>, ApiError> {
+    Ok(blocking(move || state.editing().arm(&state.editing_cells(), &name).map(Json)).await?)
 }
 
 /// `POST /api/worlds/{name}/jog?operator=`: one jog of the editing cell's arm — a joint by a
@@ -48,10 +50,10 @@ pub(super) async fn arm(
     )),
     responses(
         (status = 200, description = "The arm after the jog", body = ArmDto),
-        (status = 400, description = "A malformed jog, no or a bad operator (`field`)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "Another operator controls the world's editing (`controller`)", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "Refused, the arm where it was: a joint limit, out of reach or a collision (`field`, `cause`: `limits`, `ik`, `contact`)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "A malformed jog, no or a bad operator (`field`)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "Another operator controls the world's editing (`controller`)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "Refused, the arm where it was: a joint limit, out of reach or a collision (`field`, `cause`: `limits`, `ik`, `contact`)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn jog(
@@ -59,16 +61,16 @@ pub(super) async fn jog(
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<Json<ArmDto>, AppError> {
+) -> Result<Json<ArmDto>, ApiError> {
     let req: JogDto = super::parse_json(&body)?;
     let operator = operator(q)?;
-    blocking(move || {
+    Ok(blocking(move || {
         state
             .editing()
             .jog(&state.editing_cells(), &name, &operator, &req)
             .map(Json)
     })
-    .await
+    .await?)
 }
 
 /// `POST /api/worlds/{name}/capture?operator=`: the editing cell's tool pose stored as a typed
@@ -87,9 +89,9 @@ pub(super) async fn jog(
     )),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 400, description = "A bad request or the loader refused it (`field`; nothing stored)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only), or another operator controls it (`controller`)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "A bad request or the loader refused it (`field`; nothing stored)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only), or another operator controls it (`controller`)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn capture(
@@ -97,7 +99,7 @@ pub(super) async fn capture(
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let req: CaptureDto = super::parse_json(&body)?;
     let operator = operator(q)?;
     let stored = blocking({

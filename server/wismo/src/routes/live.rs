@@ -19,8 +19,10 @@ use hyper_util::client::legacy::Client;
 use hyper_util::client::legacy::connect::HttpConnector;
 use hyper_util::rt::TokioExecutor;
 
-use crate::error::AppError;
-use crate::state::AppState;
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::state::AppState;
 
 /// The gRPC service the viewer reads the stream from.
 const SERVICE: &str = "rerun.sdk_comms.v1alpha1.MessageProxyService";
@@ -51,19 +53,23 @@ async fn forward(
     request: Request,
 ) -> Response {
     if !READ_METHODS.contains(&method.as_str()) {
-        return AppError::Forbidden(format!(
+        return ApiError(AppError::Forbidden(format!(
             "the live stream can only be read here ({}), not {method}",
             READ_METHODS.join(", ")
-        ))
+        )))
         .into_response();
     }
     let Some(authority) = state.viz().grpc_url().and_then(grpc_authority) else {
-        return AppError::Unavailable("this server runs without a live stream".to_owned())
-            .into_response();
+        return ApiError(AppError::Unavailable(
+            "this server runs without a live stream".to_owned(),
+        ))
+        .into_response();
     };
     let Ok(uri) = format!("http://{authority}/{SERVICE}/{method}").parse::<Uri>() else {
-        return AppError::Unavailable("the live stream's address is not usable".to_owned())
-            .into_response();
+        return ApiError(AppError::Unavailable(
+            "the live stream's address is not usable".to_owned(),
+        ))
+        .into_response();
     };
     let (mut parts, body) = request.into_parts();
     parts.uri = uri;

@@ -2,7 +2,8 @@
 //! request, call a service, answer with a wire type.
 //!
 //! To add an endpoint: a handler in its resource's module returning `Result<Json<SomeDto>,
-//! AppError>`, and one `.route(...)` line in [`routes`].
+//! ApiError>` (`?` turns the runtime's `AppError` into one), and one `.route(...)` line in
+//! [`routes`].
 
 mod debug;
 mod jog;
@@ -26,19 +27,41 @@ use axum::http::{Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{delete, get, post, put};
 
-use crate::error::AppError;
-use crate::state::AppState;
+use wismo_runtime::error::AppError;
+use wismo_runtime::state::AppState;
 
 pub(crate) use live::live_stream;
 
-impl IntoResponse for AppError {
+/// An [`AppError`] as an HTTP answer: its status and `{"error": "..."}` body. Handlers return
+/// it, and `?` turns every error of the runtime into one.
+pub(crate) struct ApiError(pub(crate) AppError);
+
+impl From<AppError> for ApiError {
+    fn from(e: AppError) -> Self {
+        Self(e)
+    }
+}
+
+impl From<wismo_runtime::worlds::WorldsError> for ApiError {
+    fn from(e: wismo_runtime::worlds::WorldsError) -> Self {
+        Self(e.into())
+    }
+}
+
+impl From<wismo_runtime::motion::PlanFailure> for ApiError {
+    fn from(e: wismo_runtime::motion::PlanFailure) -> Self {
+        Self(e.into())
+    }
+}
+
+impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let status =
-            StatusCode::from_u16(self.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+            StatusCode::from_u16(self.0.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
         if status.is_server_error() {
-            tracing::error!("{self}");
+            tracing::error!("{}", self.0);
         }
-        (status, axum::Json(self.body())).into_response()
+        (status, axum::Json(self.0.body())).into_response()
     }
 }
 
@@ -135,13 +158,19 @@ pub(crate) fn routes() -> Router<AppState> {
 }
 
 /// Every unknown `/api/...` path: a JSON 404, not the static file server's HTML.
-async fn not_found(OriginalUri(uri): OriginalUri) -> AppError {
-    AppError::NotFound(format!("no API endpoint {}", uri.path()))
+async fn not_found(OriginalUri(uri): OriginalUri) -> ApiError {
+    ApiError(AppError::NotFound(format!(
+        "no API endpoint {}",
+        uri.path()
+    )))
 }
 
 /// A known path with the wrong method: a JSON 405.
-async fn method_not_allowed(method: Method, OriginalUri(uri): OriginalUri) -> AppError {
-    AppError::MethodNotAllowed(format!("{method} is not allowed on {}", uri.path()))
+async fn method_not_allowed(method: Method, OriginalUri(uri): OriginalUri) -> ApiError {
+    ApiError(AppError::MethodNotAllowed(format!(
+        "{method} is not allowed on {}",
+        uri.path()
+    )))
 }
 
 /// A JSON body, with the path of the first bad field in the error (`at `x.y`: …`).

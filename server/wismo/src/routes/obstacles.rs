@@ -17,9 +17,9 @@ use axum::response::{IntoResponse, Response};
 use wismo_cell::{SharedTable, TableBox, TableError};
 use wismo_robot::{Point3, Vec3};
 
-use crate::cells::LiveCell;
-use crate::state::AppState;
-use crate::wire::{DropObstacleRequest, MoveObstacleRequest, ObstacleDto, WorldQuery};
+use wismo_runtime::cells::LiveCell;
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{DropObstacleRequest, MoveObstacleRequest, ObstacleDto, WorldQuery};
 
 /// An obstacle API failure: a 4xx status and `{"error": "..."}`.
 #[derive(Debug, PartialEq)]
@@ -48,8 +48,8 @@ impl From<TableError> for ObstacleError {
     }
 }
 
-impl From<crate::AppError> for ObstacleError {
-    fn from(e: crate::AppError) -> Self {
+impl From<wismo_runtime::AppError> for ObstacleError {
+    fn from(e: wismo_runtime::AppError) -> Self {
         let status = StatusCode::from_u16(e.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
         Self::new(status, e.to_string())
     }
@@ -168,7 +168,7 @@ fn valid_position(p: &[f64; 3]) -> Result<(), ObstacleError> {
     params(WorldQuery),
     responses(
         (status = 200, description = "The boxes in the cell", body = Vec<ObstacleDto>),
-        (status = 400, description = "`world` names no world, or one that does not load", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "`world` names no world, or one that does not load", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub async fn list(
@@ -210,9 +210,9 @@ async fn cell(state: &AppState, q: &WorldQuery) -> Result<LiveCell, ObstacleErro
     params(WorldQuery),
     responses(
         (status = 201, description = "The box is in the cell", body = ObstacleDto),
-        (status = 400, description = "Malformed: the message names the field", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A box of that name is in the cell", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "It would land on the arm", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Malformed: the message names the field", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A box of that name is in the cell", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "It would land on the arm", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub async fn drop_obstacle(
@@ -248,9 +248,9 @@ pub async fn drop_obstacle(
     request_body(content = MoveObstacleRequest, example = json!({"position_m": [0.5, -0.3, 0.85]})),
     responses(
         (status = 200, description = "The box at its new place", body = ObstacleDto),
-        (status = 400, description = "Malformed: the message names the field", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No box of that name", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "It would land on the arm", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Malformed: the message names the field", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No box of that name", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "It would land on the arm", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub async fn move_obstacle(
@@ -285,8 +285,8 @@ pub async fn move_obstacle(
     params(("name" = String, Path, description = "The box's name"), WorldQuery),
     responses(
         (status = 204, description = "The box is gone"),
-        (status = 400, description = "Not a box name, or a bad `world`", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No box of that name", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Not a box name, or a bad `world`", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No box of that name", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub async fn remove_obstacle(

@@ -8,7 +8,7 @@
 //! - the bearer scheme: every write needs `Authorization: Bearer <token>`, a read needs it on a
 //!   bind other than loopback ([`crate::access`]);
 //! - the refusals any operation may get from that middleware: 401 (no or a wrong token), 408
-//!   (over [`crate::limits::REQUEST_TIMEOUT`]), 413 (a body over [`crate::MAX_BODY_BYTES`]);
+//!   (over [`wismo_runtime::limits::REQUEST_TIMEOUT`]), 413 (a body over [`wismo_runtime::MAX_BODY_BYTES`]);
 //! - the `/api/teach/...` aliases, which are routed to the handlers of `/api/sessions/...`.
 //!
 //! *Invariant:* every route of [`super::routes`] is a path of the document (a test reads the
@@ -23,7 +23,9 @@ use utoipa::openapi::path::{Operation, PathItem};
 use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityRequirement, SecurityScheme};
 use utoipa::openapi::{Content, Ref, RefOr, ResponseBuilder};
 
-use crate::error::AppError;
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
 
 /// The name of the bearer scheme in `components.securitySchemes`.
 const BEARER: &str = "bearer";
@@ -104,10 +106,10 @@ const TEACH_ALIASES: &[&str] = &[
         document,
     ),
     components(schemas(
-        crate::wire::EventDto,
-        crate::wire::SessionDto,
-        crate::wire::ErrorBodyDto,
-        crate::wire::SessionCommand,
+        wismo_runtime::wire::EventDto,
+        wismo_runtime::wire::SessionDto,
+        wismo_runtime::wire::ErrorBodyDto,
+        wismo_runtime::wire::SessionCommand,
         super::rules::RuleChange,
     )),
     modifiers(&Access, &TeachAliases),
@@ -147,7 +149,7 @@ pub fn document_json() -> Result<String, AppError> {
     tag = "meta",
     responses((status = 200, description = "The OpenAPI 3.1 document", body = serde_json::Value))
 )]
-pub(super) async fn document() -> Result<Response, AppError> {
+pub(super) async fn document() -> Result<Response, ApiError> {
     Ok((
         [(header::CONTENT_TYPE, "application/json")],
         document_json()?,
@@ -226,14 +228,14 @@ impl utoipa::Modify for Access {
                 responses.entry("408".into()).or_insert_with(|| {
                     error_response(&format!(
                         "The request took longer than the server allows ({} s)",
-                        crate::limits::REQUEST_TIMEOUT.as_secs()
+                        wismo_runtime::limits::REQUEST_TIMEOUT.as_secs()
                     ))
                 });
                 if op.request_body.is_some() {
                     responses.entry("413".into()).or_insert_with(|| {
                         error_response(&format!(
                             "The body is larger than the server reads ({} KiB)",
-                            crate::MAX_BODY_BYTES / 1024
+                            wismo_runtime::MAX_BODY_BYTES / 1024
                         ))
                     });
                 }
@@ -285,7 +287,7 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
-    use crate::wire::ErrorBodyDto;
+    use wismo_runtime::wire::ErrorBodyDto;
 
     fn doc() -> serde_json::Value {
         serde_json::from_str(&document_json().unwrap()).unwrap()

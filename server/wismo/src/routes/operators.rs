@@ -1,7 +1,7 @@
 //! The declared operators over REST: `GET /api/operators` lists them (the plan editor's list),
 //! `POST /api/operators` declares a new one from its rule text (writes need the token).
 //!
-//! The operators are the library's ([`crate::library`]): the shipped declarations in
+//! The operators are the library's ([`wismo_runtime::library`]): the shipped declarations in
 //! `rules/operators/` and those declared here, saved in the learned folder's `operators/`. A
 //! declared operator is in the library at once: the next plan may use it.
 
@@ -11,9 +11,11 @@ use axum::extract::{Query, State};
 use axum::http::StatusCode;
 
 use super::parse_json;
-use crate::error::AppError;
-use crate::state::AppState;
-use crate::wire::{ByQuery, DeclareOperatorRequest, OperatorDto, operator_dto};
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{ByQuery, DeclareOperatorRequest, OperatorDto, operator_dto};
 
 /// `GET /api/operators`: every declared operator, in declaration order.
 #[utoipa::path(
@@ -42,15 +44,15 @@ pub(super) async fn list(State(state): State<AppState>) -> Json<Vec<OperatorDto>
     ),
     responses(
         (status = 201, description = "Declared, saved and usable in a plan", body = OperatorDto),
-        (status = 400, description = "Malformed: the diagnostics name `text:line:col`", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "An operator of that name is declared", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Malformed: the diagnostics name `text:line:col`", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "An operator of that name is declared", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn declare(
     State(state): State<AppState>,
     Query(q): Query<ByQuery>,
     body: Bytes,
-) -> Result<(StatusCode, Json<OperatorDto>), AppError> {
+) -> Result<(StatusCode, Json<OperatorDto>), ApiError> {
     let req: DeclareOperatorRequest = parse_json(&body)?;
     let who = q.who();
     let library = state.library().clone();

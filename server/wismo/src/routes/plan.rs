@@ -8,9 +8,11 @@ use std::sync::atomic::Ordering;
 use axum::Json;
 use axum::extract::State;
 
-use crate::error::AppError;
-use crate::state::{AppState, MAX_WAITING_PLANS};
-use crate::wire::{PlanRequestDto, PlanResponseDto};
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::state::{AppState, MAX_WAITING_PLANS};
+use wismo_runtime::wire::{PlanRequestDto, PlanResponseDto};
 
 /// `POST /api/plan`: plans against the shared scene, answers the cell path, waypoints,
 /// trajectory, timings, the exact check and the scene's state. 400 with the reason if there is
@@ -36,22 +38,22 @@ use crate::wire::{PlanRequestDto, PlanResponseDto};
     ),
     responses(
         (status = 200, description = "The motion, its trajectory and the exact check", body = PlanResponseDto),
-        (status = 400, description = "No motion (start or goal forbidden, unreachable) or a malformed request", body = crate::wire::ErrorBodyDto),
-        (status = 415, description = "The body is not `application/json`", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "A field is missing, unknown or of the wrong type", body = crate::wire::ErrorBodyDto),
-        (status = 429, description = "Too many motions are waiting to be planned", body = crate::wire::ErrorBodyDto),
-        (status = 503, description = "No plan within the time limit", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "No motion (start or goal forbidden, unreachable) or a malformed request", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 415, description = "The body is not `application/json`", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "A field is missing, unknown or of the wrong type", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 429, description = "Too many motions are waiting to be planned", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 503, description = "No plan within the time limit", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub async fn plan(
     State(state): State<AppState>,
     Json(req): Json<PlanRequestDto>,
-) -> Result<Json<PlanResponseDto>, AppError> {
+) -> Result<Json<PlanResponseDto>, ApiError> {
     let limit_ms = req.time_limit_ms.unwrap_or(5_000);
     if !(1..=30_000).contains(&limit_ms) {
-        return Err(AppError::BadRequest(format!(
+        return Err(ApiError(AppError::BadRequest(format!(
             "at `time_limit_ms`: {limit_ms} is outside 1..=30000"
-        )));
+        ))));
     }
     let limit = std::time::Duration::from_millis(limit_ms);
     let started = tokio::time::Instant::now();
@@ -69,13 +71,13 @@ pub async fn plan(
     state.plans_waiting().fetch_sub(1, Ordering::AcqRel);
     let Some(_permit) = permit else {
         if waiting >= MAX_WAITING_PLANS {
-            return Err(AppError::TooManyRequests(format!(
+            return Err(ApiError(AppError::TooManyRequests(format!(
                 "{MAX_WAITING_PLANS} motions are waiting to be planned; try again shortly"
-            )));
+            ))));
         }
-        return Err(AppError::Unavailable(format!(
+        return Err(ApiError(AppError::Unavailable(format!(
             "no plan within {limit_ms} ms (waiting for other plans)"
-        )));
+        ))));
     };
     // Synchronous work (the first request of a server may wait for the scene's build): keep it
     // off the reactor.

@@ -8,9 +8,11 @@ use axum::body::Bytes;
 use axum::extract::State;
 use wismo_planning::{check_plan, parse_plan_text};
 
-use crate::error::AppError;
-use crate::state::AppState;
-use crate::wire::{PlanCheckDto, PlanCheckLineDto, PlanCheckRequestDto};
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{PlanCheckDto, PlanCheckLineDto, PlanCheckRequestDto};
 
 /// `POST /api/plans/check`: every line's verdict; 200 whether or not the plan is fine (`ok`).
 #[utoipa::path(
@@ -24,13 +26,13 @@ use crate::wire::{PlanCheckDto, PlanCheckLineDto, PlanCheckRequestDto};
     ),
     responses(
         (status = 200, description = "The verdict, line by line (`ok` says whether a session would accept it)", body = PlanCheckDto),
-        (status = 400, description = "A malformed body, or `world` names no world or one that does not load (`field`)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "A malformed body, or `world` names no world or one that does not load (`field`)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn check(
     State(state): State<AppState>,
     body: Bytes,
-) -> Result<Json<PlanCheckDto>, AppError> {
+) -> Result<Json<PlanCheckDto>, ApiError> {
     let req: PlanCheckRequestDto = super::parse_json(&body)?;
     let operators = state.library().current().operators.clone();
     let other = req.world.clone().filter(|w| w != state.world().name());

@@ -1,5 +1,5 @@
 //! The recordings folder over REST (the listing and the re-creation are
-//! [`crate::recordings`]'s): `GET /api/recordings` lists every session in it,
+//! [`wismo_runtime::recordings`]'s): `GET /api/recordings` lists every session in it,
 //! `GET /api/recordings/{name}.rrd|.log` downloads a file, and `POST /api/recordings/{log}/rrd`
 //! re-creates the `.rrd` of a teaching session from its instruction log.
 
@@ -9,11 +9,13 @@ use axum::extract::{Path as UrlPath, Query, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
-use crate::error::AppError;
-use crate::recordings::{MAX_RECREATE_WAIT_S, Recreation};
-use crate::state::AppState;
-use crate::store::check_name;
-use crate::wire::{RecordingsDto, RecreateQuery, RecreatedDto};
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::recordings::{MAX_RECREATE_WAIT_S, Recreation};
+use wismo_runtime::state::AppState;
+use wismo_runtime::store::check_name;
+use wismo_runtime::wire::{RecordingsDto, RecreateQuery, RecreatedDto};
 
 /// `GET /api/recordings`.
 #[utoipa::path(
@@ -23,8 +25,8 @@ use crate::wire::{RecordingsDto, RecreateQuery, RecreatedDto};
     tag = "recordings",
     responses((status = 200, description = "Every session of the recordings folder, newest first", body = RecordingsDto))
 )]
-pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>, AppError> {
-    let listing = tokio::task::spawn_blocking(move || crate::recordings::listing(&state))
+pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>, ApiError> {
+    let listing = tokio::task::spawn_blocking(move || wismo_runtime::recordings::listing(&state))
         .await
         .map_err(|e| AppError::Internal(anyhow::anyhow!("listing recordings: {e}")))?;
     Ok(Json(listing))
@@ -43,43 +45,45 @@ pub async fn index(State(state): State<AppState>) -> Result<Json<RecordingsDto>,
             ("application/octet-stream"),
             ("text/plain")
         )),
-        (status = 400, description = "Not `<name>.rrd` or `<name>.log`", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such file", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Not `<name>.rrd` or `<name>.log`", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such file", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub async fn download(
     State(state): State<AppState>,
     UrlPath(file): UrlPath<String>,
-) -> Result<Response, AppError> {
+) -> Result<Response, ApiError> {
     let Some((stem, ext)) = file.rsplit_once('.') else {
-        return Err(AppError::BadRequest(format!(
+        return Err(ApiError(AppError::BadRequest(format!(
             "bad recording file {file:?}: ask for `<name>.rrd` or `<name>.log`"
-        )));
+        ))));
     };
     // A session's live recordings (`<session>.live.rrd`, `<session>.live-2.rrd`) are named
     // by their session's name.
-    if !(ext == "rrd" && crate::store::live_file_session(&file).is_some()) {
+    if !(ext == "rrd" && wismo_runtime::store::live_file_session(&file).is_some()) {
         check_name(stem)?;
     }
     let mime = match ext {
         "rrd" => "application/octet-stream",
         "log" => "text/plain; charset=utf-8",
         _ => {
-            return Err(AppError::BadRequest(format!(
+            return Err(ApiError(AppError::BadRequest(format!(
                 "bad recording file {file:?}: ask for `<name>.rrd` or `<name>.log`"
-            )));
+            ))));
         }
     };
     let path = state.store().dir().join(&file);
     let bytes = match tokio::fs::read(&path).await {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(AppError::NotFound(format!("no recording file {file}")));
+            return Err(ApiError(AppError::NotFound(format!(
+                "no recording file {file}"
+            ))));
         }
         Err(e) => {
-            return Err(AppError::Internal(anyhow::anyhow!(
+            return Err(ApiError(AppError::Internal(anyhow::anyhow!(
                 "cannot read {file}: {e}"
-            )));
+            ))));
         }
     };
     let mut response = (StatusCode::OK, Body::from(bytes)).into_response();
@@ -107,17 +111,17 @@ pub async fn download(
         (status = 201, description = "The recording is made", body = RecreatedDto),
         (status = 202, description = "Still replaying; `GET /api/recordings` shows the result",
             body = serde_json::Value, example = json!({"name": "session-20261217-061500", "state": "recreating", "poll": "/api/recordings"})),
-        (status = 400, description = "Not a session name", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such instruction log", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "The recording exists or is being made", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "The log cannot be replayed", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Not a session name", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such instruction log", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "The recording exists or is being made", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "The log cannot be replayed", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub async fn recreate(
     State(state): State<AppState>,
     UrlPath(log): UrlPath<String>,
     Query(q): Query<RecreateQuery>,
-) -> Result<Response, AppError> {
+) -> Result<Response, ApiError> {
     let recreation = Recreation::begin(&state, &log)?;
     let name = recreation.name.clone();
     let wait = std::time::Duration::from_secs(

@@ -2,24 +2,26 @@
 //! provenance and how often it fired; `GET /api/rules/graph?demonstration=<session>/op<N>` draws
 //! the substrategy a demonstration showed as a graph of situations and actions.
 //!
-//! The rules are the server's one library ([`crate::library`]): the hand-written files under
+//! The rules are the server's one library ([`wismo_runtime::library`]): the hand-written files under
 //! `rules/handling/` and the learned folder, whose provenance comments say which demonstration
 //! produced each rule, who taught it and when it was accepted. Firing and success counts are
 //! those of the sessions this server ran. Learned rules are managed here too: disable, enable,
 //! delete a rule or a whole demonstration, undo the last accept (writes need the token).
 //!
-//! A graph comes from replaying the demonstration's instruction log ([`crate::replay`]), so it
+//! A graph comes from replaying the demonstration's instruction log ([`wismo_runtime::replay`]), so it
 //! shows what was done, step by step, generalised to `?g` and `?t` as the recorder saw it. The
-//! listing and the graphs are built by [`crate::catalogue`]; this module parses and answers.
+//! listing and the graphs are built by [`wismo_runtime::catalogue`]; this module parses and answers.
 
 use axum::Json;
 use axum::extract::{Path as UrlPath, Query, State};
 use wismo_planning::{Demonstration, Library};
 
-use crate::error::AppError;
-use crate::library::Change;
-use crate::state::AppState;
-use crate::wire::{ByQuery, GraphDto, GraphQuery, LibraryChangeDto, RulesDto};
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::library::Change;
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{ByQuery, GraphDto, GraphQuery, LibraryChangeDto, RulesDto};
 
 /// `GET /api/rules`.
 #[utoipa::path(
@@ -29,13 +31,13 @@ use crate::wire::{ByQuery, GraphDto, GraphQuery, LibraryChangeDto, RulesDto};
     tag = "rules",
     responses((status = 200, description = "Every rule with its file, provenance and counts", body = RulesDto))
 )]
-pub(super) async fn index(State(state): State<AppState>) -> Result<Json<RulesDto>, AppError> {
+pub(super) async fn index(State(state): State<AppState>) -> Result<Json<RulesDto>, ApiError> {
     let library = state.library().current();
     let counts = state.sessions().rule_totals();
     let recordings = state.store().dir().to_path_buf();
     let world = state.world_arc();
     let dto = tokio::task::spawn_blocking(move || {
-        crate::catalogue::catalogue(&library, &counts, &recordings, &world)
+        wismo_runtime::catalogue::catalogue(&library, &counts, &recordings, &world)
     })
     .await
     .map_err(|e| AppError::Internal(anyhow::anyhow!("reading the rules: {e}")))?;
@@ -114,21 +116,21 @@ pub(super) enum RuleChange {
     ),
     responses(
         (status = 200, description = "The library changed", body = LibraryChangeDto),
-        (status = 404, description = "No rule of that name, or no such change", body = crate::wire::ErrorBodyDto)
+        (status = 404, description = "No rule of that name, or no such change", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn change_rule(
     State(state): State<AppState>,
     UrlPath((name, what)): UrlPath<(String, String)>,
     Query(q): Query<ByQuery>,
-) -> Result<Json<LibraryChangeDto>, AppError> {
+) -> Result<Json<LibraryChangeDto>, ApiError> {
     let enable = match what.as_str() {
         "disable" => false,
         "enable" => true,
         other => {
-            return Err(AppError::NotFound(format!(
+            return Err(ApiError(AppError::NotFound(format!(
                 "no rule change `{other}` (disable, enable)"
-            )));
+            ))));
         }
     };
     let who = q.who();
@@ -152,7 +154,7 @@ pub(super) async fn change_rule(
             version: v.version,
         }));
     }
-    change(&state, move |current| {
+    Ok(change(&state, move |current| {
         learned_rule(current, &name)?;
         let mut next = current.clone();
         let done = if enable {
@@ -164,7 +166,7 @@ pub(super) async fn change_rule(
         let kind = if enable { "enabled" } else { "disabled" };
         Ok((next, Change::new(kind, &who, done.changed(), None), ()))
     })
-    .await
+    .await?)
 }
 
 /// `DELETE /api/rules/{name}`.
@@ -176,22 +178,22 @@ pub(super) async fn change_rule(
     params(("name" = String, Path, description = "A learned rule's name"), ByQuery),
     responses(
         (status = 200, description = "The rule is gone", body = LibraryChangeDto),
-        (status = 404, description = "No learned rule of that name", body = crate::wire::ErrorBodyDto)
+        (status = 404, description = "No learned rule of that name", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn delete_rule(
     State(state): State<AppState>,
     UrlPath(name): UrlPath<String>,
     Query(q): Query<ByQuery>,
-) -> Result<Json<LibraryChangeDto>, AppError> {
+) -> Result<Json<LibraryChangeDto>, ApiError> {
     let who = q.who();
-    change(&state, move |current| {
+    Ok(change(&state, move |current| {
         learned_rule(current, &name)?;
         let mut next = current.clone();
         let done = next.delete(&name).map_err(library_error)?;
         Ok((next, Change::new("deleted", &who, done.changed(), None), ()))
     })
-    .await
+    .await?)
 }
 
 /// `DELETE /api/rules/demonstrations/{demonstration}`: every rule a demonstration produced
@@ -207,16 +209,16 @@ pub(super) async fn delete_rule(
     ),
     responses(
         (status = 200, description = "Its rules are gone", body = LibraryChangeDto),
-        (status = 404, description = "No such demonstration", body = crate::wire::ErrorBodyDto)
+        (status = 404, description = "No such demonstration", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn delete_demonstration(
     State(state): State<AppState>,
     UrlPath(demonstration): UrlPath<String>,
     Query(q): Query<ByQuery>,
-) -> Result<Json<LibraryChangeDto>, AppError> {
+) -> Result<Json<LibraryChangeDto>, ApiError> {
     let who = q.who();
-    change(&state, move |current| {
+    Ok(change(&state, move |current| {
         let mut next = current.clone();
         let done = next
             .delete_demonstration(&demonstration)
@@ -232,7 +234,7 @@ pub(super) async fn delete_demonstration(
             (),
         ))
     })
-    .await
+    .await?)
 }
 
 /// `POST /api/rules/undo-accept`: the rules the last accept added go, the rules it replaced
@@ -245,15 +247,15 @@ pub(super) async fn delete_demonstration(
     params(ByQuery),
     responses(
         (status = 200, description = "The last accept is undone", body = LibraryChangeDto),
-        (status = 409, description = "Nothing was accepted", body = crate::wire::ErrorBodyDto)
+        (status = 409, description = "Nothing was accepted", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn undo_accept(
     State(state): State<AppState>,
     Query(q): Query<ByQuery>,
-) -> Result<Json<LibraryChangeDto>, AppError> {
+) -> Result<Json<LibraryChangeDto>, ApiError> {
     let who = q.who();
-    change(&state, move |current| {
+    Ok(change(&state, move |current| {
         let mut next = current.clone();
         let done = next.undo_last_accept().map_err(library_error)?;
         Ok((
@@ -262,7 +264,7 @@ pub(super) async fn undo_accept(
             (),
         ))
     })
-    .await
+    .await?)
 }
 
 /// `GET /api/rules/graph?demonstration=<session>/op<N>`.
@@ -274,30 +276,30 @@ pub(super) async fn undo_accept(
     params(GraphQuery),
     responses(
         (status = 200, description = "The demonstration's substrategy graph", body = GraphDto),
-        (status = 400, description = "No or a malformed `demonstration`", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such log or demonstration", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "The log cannot be replayed", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "No or a malformed `demonstration`", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such log or demonstration", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "The log cannot be replayed", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn graph(
     State(state): State<AppState>,
     Query(q): Query<GraphQuery>,
-) -> Result<Json<GraphDto>, AppError> {
+) -> Result<Json<GraphDto>, ApiError> {
     let Some(id) = q.demonstration else {
-        return Err(AppError::BadRequest(
+        return Err(ApiError(AppError::BadRequest(
             "give `?demonstration=<session>/op<N>` (GET /api/rules lists them)".into(),
-        ));
+        )));
     };
     Ok(Json(demonstration(&state, &id).await?.0))
 }
 
-/// A demonstration by its id (`<session>/op<N>`) and its graph ([`crate::catalogue::demonstration`]).
+/// A demonstration by its id (`<session>/op<N>`) and its graph ([`wismo_runtime::catalogue::demonstration`]).
 pub(super) async fn demonstration(
     state: &AppState,
     id: &str,
 ) -> Result<(GraphDto, std::sync::Arc<Demonstration>), AppError> {
     let (st, id) = (state.clone(), id.to_owned());
-    tokio::task::spawn_blocking(move || crate::catalogue::demonstration(&st, &id))
+    tokio::task::spawn_blocking(move || wismo_runtime::catalogue::demonstration(&st, &id))
         .await
         .map_err(|e| AppError::Internal(anyhow::anyhow!("replay: {e}")))?
 }
@@ -312,29 +314,29 @@ pub(super) async fn demonstration(
     operation_id = "reload_rules",
     tag = "rules",
     responses(
-        (status = 200, description = "Reloaded (or nothing had changed)", body = crate::wire::ReloadDto),
-        (status = 400, description = "A file does not load: the old library kept (`diagnostics`)", body = crate::wire::ErrorBodyDto),
+        (status = 200, description = "Reloaded (or nothing had changed)", body = wismo_runtime::wire::ReloadDto),
+        (status = 400, description = "A file does not load: the old library kept (`diagnostics`)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn reload(
     State(state): State<AppState>,
-) -> Result<Json<crate::wire::ReloadDto>, AppError> {
+) -> Result<Json<wismo_runtime::wire::ReloadDto>, ApiError> {
     let library = state.library().clone();
-    tokio::task::spawn_blocking(move || library.reload())
+    Ok(tokio::task::spawn_blocking(move || library.reload())
         .await
         .map_err(|e| AppError::internal(format!("rule library: {e}")))?
         .map(|(v, changed)| {
-            Json(crate::wire::ReloadDto {
+            Json(wismo_runtime::wire::ReloadDto {
                 version: v.version,
                 changed,
                 files: v.handwritten.len(),
             })
         })
-        .map_err(reload_refused)
+        .map_err(reload_refused)?)
 }
 
 /// A reload that kept the old library, as a 400 listing the problems.
-pub(crate) fn reload_refused(e: crate::library::ReloadError) -> AppError {
+pub(crate) fn reload_refused(e: wismo_runtime::library::ReloadError) -> AppError {
     let mut detail = serde_json::Map::new();
     detail.insert(
         "diagnostics".into(),
@@ -360,12 +362,12 @@ pub(crate) fn reload_refused(e: crate::library::ReloadError) -> AppError {
     operation_id = "edit_rule",
     tag = "rules",
     params(("name" = String, Path, description = "A learned rule's name"), ByQuery),
-    request_body(content = crate::wire::EditRuleDto),
+    request_body(content = wismo_runtime::wire::EditRuleDto),
     responses(
-        (status = 200, description = "Saved (or checked): the review's findings", body = crate::wire::RuleEditedDto),
-        (status = 400, description = "It does not parse or load (`diagnostics`), or is not one rule of that name (`field`)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No learned rule of that name", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "It conflicts with another rule (`conflicts`: both rules)", body = crate::wire::ErrorBodyDto),
+        (status = 200, description = "Saved (or checked): the review's findings", body = wismo_runtime::wire::RuleEditedDto),
+        (status = 400, description = "It does not parse or load (`diagnostics`), or is not one rule of that name (`field`)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No learned rule of that name", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "It conflicts with another rule (`conflicts`: both rules)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn edit_rule(
@@ -373,8 +375,8 @@ pub(super) async fn edit_rule(
     UrlPath(name): UrlPath<String>,
     Query(q): Query<ByQuery>,
     body: axum::body::Bytes,
-) -> Result<Json<crate::wire::RuleEditedDto>, AppError> {
-    let req: crate::wire::EditRuleDto = super::parse_json(&body)?;
+) -> Result<Json<wismo_runtime::wire::RuleEditedDto>, ApiError> {
+    let req: wismo_runtime::wire::EditRuleDto = super::parse_json(&body)?;
     let who = q.who();
     let library = state.library().clone();
     let world = state.world_arc();
@@ -385,13 +387,13 @@ pub(super) async fn edit_rule(
     })
     .await
     .map_err(|e| AppError::internal(format!("changing the library: {e}")))??;
-    Ok(Json(crate::wire::RuleEditedDto {
+    Ok(Json(wismo_runtime::wire::RuleEditedDto {
         rule: name,
         saved: !check_only,
         version: v.version,
         findings: findings
             .iter()
-            .map(crate::wire::FindingDto::from_finding)
+            .map(wismo_runtime::wire::FindingDto::from_finding)
             .collect(),
     }))
 }

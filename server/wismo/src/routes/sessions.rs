@@ -17,10 +17,12 @@ use wismo_planning::{
 };
 
 use super::parse_json;
-use crate::error::AppError;
-use crate::session::{Command, Handle, Reply, StartRequest, StreamItem};
-use crate::state::AppState;
-use crate::wire::{
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::session::{Command, Handle, Reply, StartRequest, StreamItem};
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{
     CapsDto, CommandBody, CommandReply, CommandRequest, CreatedDto, FaultBody, NamedParam,
     PlanQuery, PlanRequest, SessionCommand, SessionListDto, numbered,
 };
@@ -108,7 +110,7 @@ fn parse_create(
         .unwrap_or("");
     let teaching_rules = || {
         defaults.teaching.then(|| {
-            crate::library::TEACHING_RULES
+            wismo_runtime::library::TEACHING_RULES
                 .iter()
                 .map(|s| (*s).to_owned())
                 .collect::<Vec<_>>()
@@ -206,16 +208,16 @@ fn parse_create(
 enum CreateRefusal {
     /// No interrupted session of that name
     #[response(status = 404)]
-    NoLog(crate::wire::ErrorBodyDto),
+    NoLog(wismo_runtime::wire::ErrorBodyDto),
     /// The interrupted session is being resumed or its world differs
     #[response(status = 409)]
-    Conflict(crate::wire::ErrorBodyDto),
+    Conflict(wismo_runtime::wire::ErrorBodyDto),
     /// The interrupted session's log cannot be resumed
     #[response(status = 422)]
-    Unresumable(crate::wire::ErrorBodyDto),
+    Unresumable(wismo_runtime::wire::ErrorBodyDto),
     /// The server runs as many sessions as it may
     #[response(status = 429)]
-    TooMany(crate::wire::ErrorBodyDto),
+    TooMany(wismo_runtime::wire::ErrorBodyDto),
 }
 
 /// Parses a create request with `defaults` and starts (or resumes) its session.
@@ -275,8 +277,8 @@ async fn start(
         )
     ),
     responses(
-        (status = 201, description = "The session runs (or waits for `run`)", body = crate::wire::CreatedDto),
-        (status = 400, description = "A bad plan or field: the message names it", body = crate::wire::ErrorBodyDto),
+        (status = 201, description = "The session runs (or waits for `run`)", body = wismo_runtime::wire::CreatedDto),
+        (status = 400, description = "A bad plan or field: the message names it", body = wismo_runtime::wire::ErrorBodyDto),
         CreateRefusal
     )
 )]
@@ -285,7 +287,7 @@ pub(super) async fn create(
     query: Result<Query<PlanQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Bytes,
-) -> Result<(StatusCode, Json<CreatedDto>), AppError> {
+) -> Result<(StatusCode, Json<CreatedDto>), ApiError> {
     let defaults = Defaults {
         run: true,
         teaching: false,
@@ -326,8 +328,8 @@ pub(super) async fn create(
         )
     ),
     responses(
-        (status = 201, description = "The session document, paused, the operator in control", body = crate::wire::SessionDto),
-        (status = 400, description = "A bad plan or field, or no operator", body = crate::wire::ErrorBodyDto),
+        (status = 201, description = "The session document, paused, the operator in control", body = wismo_runtime::wire::SessionDto),
+        (status = 400, description = "A bad plan or field, or no operator", body = wismo_runtime::wire::ErrorBodyDto),
         CreateRefusal
     )
 )]
@@ -336,7 +338,7 @@ pub(super) async fn create_teaching(
     query: Result<Query<PlanQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Bytes,
-) -> Result<Response, AppError> {
+) -> Result<Response, ApiError> {
     let defaults = Defaults {
         run: false,
         teaching: true,
@@ -382,15 +384,15 @@ fn json_text(text: String) -> Response {
     tag = "sessions",
     params(("id" = u64, Path, description = "The session's number (`session` of its creation)")),
     responses(
-        (status = 200, description = "The session document, `events` included", body = crate::wire::SessionDto),
-        (status = 400, description = "Not a session number", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto)
+        (status = 200, description = "The session document, `events` included", body = wismo_runtime::wire::SessionDto),
+        (status = 400, description = "Not a session number", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn get(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Response, AppError> {
+) -> Result<Response, ApiError> {
     let h = state.sessions().get(session_id(&id)?)?;
     Ok(json_text(h.full_document()))
 }
@@ -529,19 +531,19 @@ fn fault_of(b: &FaultBody) -> Result<ArmedFault, AppError> {
         (status = 200, description = "The session document (every command but `preview` and \
                                       `check`), the proposal (`preview`), or the warnings \
                                       (`check`)", body = CommandReply),
-        (status = 201, description = "`faults`: the armed fault", body = crate::wire::FaultDto),
-        (status = 400, description = "A bad field (the message and `field` name it) or not a session number", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session or command", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "Not now (the state, another controller: `controller`; conflicting rules: `conflicts`)", body = crate::wire::ErrorBodyDto),
-        (status = 422, description = "The cell cannot do it (a fault that does not fit, an action that cannot be executed)", body = crate::wire::ErrorBodyDto),
-        (status = 429, description = "Too many commands are queued", body = crate::wire::ErrorBodyDto)
+        (status = 201, description = "`faults`: the armed fault", body = wismo_runtime::wire::FaultDto),
+        (status = 400, description = "A bad field (the message and `field` name it) or not a session number", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session or command", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "Not now (the state, another controller: `controller`; conflicting rules: `conflicts`)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 422, description = "The cell cannot do it (a fault that does not fit, an action that cannot be executed)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 429, description = "Too many commands are queued", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn command(
     State(state): State<AppState>,
     Path((id, command)): Path<(String, String)>,
     body: Bytes,
-) -> Result<Response, AppError> {
+) -> Result<Response, ApiError> {
     let id = session_id(&id)?;
     let h = state.sessions().get(id)?;
     if command == "faults" {
@@ -593,15 +595,17 @@ pub(super) async fn command(
             at: String::new(),
         }),
         other => {
-            return Err(AppError::NotFound(format!(
+            return Err(ApiError(AppError::NotFound(format!(
                 "no session command `{other}` (control, release, run, step, pause, abort, \
                  choose, check, confirm, undo, preview, accept, reject, follow, faults)"
-            )));
+            ))));
         }
     };
     Ok(match h.command(b.operator, cmd).await? {
         Reply::Proposal(p) => Json(&*p).into_response(),
-        Reply::Warnings(warnings) => Json(crate::wire::WarningsDto { warnings }).into_response(),
+        Reply::Warnings(warnings) => {
+            Json(wismo_runtime::wire::WarningsDto { warnings }).into_response()
+        }
         Reply::Session(_)
         | Reply::Fault(_)
         | Reply::Agenda(_)
@@ -622,9 +626,9 @@ pub(super) async fn command(
         (status = 101, description = "A WebSocket, read-only: every event so far and then as \
                                       they come (`Event`), and session documents \
                                       (`Session`, `kind: snapshot`) whenever the session changes"),
-        (status = 400, description = "Not a WebSocket upgrade, or not a session number", body = crate::wire::ErrorBodyDto),
-        (status = 403, description = "The page's Origin is not this server", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such session", body = crate::wire::ErrorBodyDto)
+        (status = 400, description = "Not a WebSocket upgrade, or not a session number", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 403, description = "The page's Origin is not this server", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such session", body = wismo_runtime::wire::ErrorBodyDto)
     )
 )]
 pub(super) async fn events(
@@ -632,7 +636,7 @@ pub(super) async fn events(
     Path(id): Path<String>,
     authorized: Option<axum::Extension<crate::access::Authorized>>,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
-) -> Result<Response, AppError> {
+) -> Result<Response, ApiError> {
     let ws = ws.map_err(|e| {
         AppError::BadRequest(format!(
             "the event stream is a WebSocket: {}",
@@ -717,16 +721,16 @@ async fn stream(mut socket: WebSocket, h: std::sync::Arc<Handle>, authorized: bo
 /// The world `name` from the worlds store, for a session (a `world` field naming no world, or
 /// one that does not load, is a 400 on `world`).
 fn other_world(
-    worlds: &crate::worlds::WorldStore,
+    worlds: &wismo_runtime::worlds::WorldStore,
     name: &str,
-) -> Result<crate::session::OtherWorld, AppError> {
+) -> Result<wismo_runtime::session::OtherWorld, AppError> {
     let bad = |message: String| AppError::BadField {
         field: "world".into(),
         message,
     };
     let stored = worlds.read(name).map_err(|e| bad(e.to_string()))?;
     let world = worlds.load(name).map_err(|e| bad(e.to_string()))?;
-    Ok(crate::session::OtherWorld {
+    Ok(wismo_runtime::session::OtherWorld {
         world,
         changes: stored.changes,
     })

@@ -3,9 +3,11 @@
 use axum::Json;
 use axum::extract::{Query, State};
 
-use crate::error::AppError;
-use crate::state::AppState;
-use crate::wire::{RobotStateDto, VizDto, WorldDto, WorldQuery};
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{RobotStateDto, VizDto, WorldDto, WorldQuery};
 
 /// `GET /api/world`: classes, objects with resolved positions, robot joints and limits, the
 /// initial symbolic state, the radar and the boxes users have put into the cell; the robot's
@@ -18,14 +20,14 @@ use crate::wire::{RobotStateDto, VizDto, WorldDto, WorldQuery};
     tag = "world",
     params(WorldQuery),
     responses(
-        (status = 200, description = "The world, the robot and the boxes in the cell", body = crate::wire::WorldDto),
-        (status = 400, description = "`world` names no world, or one that does not load", body = crate::wire::ErrorBodyDto),
+        (status = 200, description = "The world, the robot and the boxes in the cell", body = wismo_runtime::wire::WorldDto),
+        (status = 400, description = "`world` names no world, or one that does not load", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn world(
     State(state): State<AppState>,
     Query(q): Query<WorldQuery>,
-) -> Result<Json<WorldDto>, AppError> {
+) -> Result<Json<WorldDto>, ApiError> {
     if let Some(name) = q.world.filter(|w| w != state.world().name()) {
         let world = other_world(&state, name).await?;
         return Ok(Json(WorldDto::from_world(&world)));
@@ -46,14 +48,14 @@ pub(super) async fn world(
     tag = "world",
     params(WorldQuery),
     responses(
-        (status = 200, description = "Where the arm is", body = crate::wire::RobotStateDto),
-        (status = 400, description = "`world` names no world, or one that does not load", body = crate::wire::ErrorBodyDto),
+        (status = 200, description = "Where the arm is", body = wismo_runtime::wire::RobotStateDto),
+        (status = 400, description = "`world` names no world, or one that does not load", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn robot_state(
     State(state): State<AppState>,
     Query(q): Query<WorldQuery>,
-) -> Result<Json<RobotStateDto>, AppError> {
+) -> Result<Json<RobotStateDto>, ApiError> {
     let Some(name) = q.world.filter(|w| w != state.world().name()) else {
         return Ok(Json(state.robot_state_dto()));
     };
@@ -77,7 +79,7 @@ pub(super) async fn robot_state(
     operation_id = "get_viz",
     tag = "world",
     params(WorldQuery),
-    responses((status = 200, description = "The viewer and the live stream", body = crate::wire::VizDto))
+    responses((status = 200, description = "The viewer and the live stream", body = wismo_runtime::wire::VizDto))
 )]
 pub(super) async fn viz(
     State(state): State<AppState>,

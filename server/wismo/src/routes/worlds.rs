@@ -1,6 +1,6 @@
 //! `/api/worlds`: the shipped worlds (read-only) and the user's, created, read, replaced,
 //! edited by part (classes, objects, their positions, the initial state, plans), undone and
-//! deleted ([`crate::worlds::WorldStore`]). Every change goes through the world loader: a
+//! deleted ([`wismo_runtime::worlds::WorldStore`]). Every change goes through the world loader: a
 //! refused one is a 400 naming the JSON path (`field`), the stored world unchanged.
 
 use axum::Json;
@@ -9,13 +9,15 @@ use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use serde_json::Value;
 
-use crate::error::AppError;
-use crate::state::AppState;
-use crate::wire::{
+use wismo_runtime::error::AppError;
+
+use crate::routes::ApiError;
+use wismo_runtime::state::AppState;
+use wismo_runtime::wire::{
     CreateWorldDto, EditorQuery, WorldChangeDto, WorldDocumentDto, WorldHistoryDto,
     WorldSummaryDto, WorldsDto,
 };
-use crate::worlds::{NewWorld, StoredWorld, WorldsError};
+use wismo_runtime::worlds::{NewWorld, StoredWorld, WorldsError};
 
 /// `GET /api/worlds`: every world the server knows, and the robots an empty cell can use.
 #[utoipa::path(
@@ -52,26 +54,26 @@ pub(super) async fn list(State(state): State<AppState>) -> Json<WorldsDto> {
     )),
     responses(
         (status = 201, description = "The new world", body = WorldDocumentDto),
-        (status = 400, description = "A bad name or document (`field` names it; nothing stored)", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "The name is taken", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "A bad name or document (`field` names it; nothing stored)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "The name is taken", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn create(
     State(state): State<AppState>,
     body: Bytes,
-) -> Result<(StatusCode, Json<WorldDocumentDto>), AppError> {
+) -> Result<(StatusCode, Json<WorldDocumentDto>), ApiError> {
     let req: CreateWorldDto = super::parse_json(&body)?;
     let from = match (req.document, req.from, req.robot) {
         (Some(d), None, None) => NewWorld::Document(d),
         (None, Some(f), None) => NewWorld::CopyOf(f),
         (None, None, Some(r)) => NewWorld::EmptyFor(r),
         _ => {
-            return Err(AppError::BadField {
+            return Err(ApiError(AppError::BadField {
                 field: "document".into(),
                 message: "give exactly one of `document` (a world document), `from` (a world \
                           to copy) and `robot` (a shipped robot for an empty cell)"
                     .into(),
-            });
+            }));
         }
     };
     let store = state.worlds().clone();
@@ -91,13 +93,13 @@ pub(super) async fn create(
     params(("name" = String, Path, description = "The world")),
     responses(
         (status = 200, description = "The world's document", body = WorldDocumentDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn get(
     State(state): State<AppState>,
     Path(name): Path<String>,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let editor = state.worlds().editor(&name);
     Ok(Json(WorldDocumentDto::from_stored(
         state.worlds().read(&name)?,
@@ -115,9 +117,9 @@ pub(super) async fn get(
     request_body(content = Object, description = "A whole world document, as `world.json` holds it"),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 400, description = "The loader refused it (`field` = the JSON path; nothing stored)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "The loader refused it (`field` = the JSON path; nothing stored)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn replace(
@@ -125,13 +127,15 @@ pub(super) async fn replace(
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let document = object_body(&body)?;
-    edit(&state, name, q, "PUT the whole document".into(), move |d| {
-        *d = document;
-        Ok(())
-    })
-    .await
+    Ok(
+        edit(&state, name, q, "PUT the whole document".into(), move |d| {
+            *d = document;
+            Ok(())
+        })
+        .await?,
+    )
 }
 
 /// `DELETE /api/worlds/{name}`: deletes the user's world.
@@ -143,15 +147,15 @@ pub(super) async fn replace(
     params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     responses(
         (status = 204, description = "Deleted"),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn delete(
     State(state): State<AppState>,
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
-) -> Result<StatusCode, AppError> {
+) -> Result<StatusCode, ApiError> {
     let by = operator(q)?;
     let store = state.worlds().clone();
     blocking(move || store.delete(&name, by.as_deref())).await?;
@@ -168,15 +172,15 @@ pub(super) async fn delete(
     params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     responses(
         (status = 200, description = "The world as it was before the change", body = WorldDocumentDto),
-        (status = 409, description = "Nothing left to undo, or a shipped world", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
+        (status = 409, description = "Nothing left to undo, or a shipped world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn undo(
     State(state): State<AppState>,
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let by = operator(q)?;
     let stored = changed(&state, move |store| store.undo(&name, by.as_deref())).await?;
     let editor = state.worlds().editor(&stored.name);
@@ -192,13 +196,13 @@ pub(super) async fn undo(
     params(("name" = String, Path, description = "The world")),
     responses(
         (status = 200, description = "The changes, oldest first", body = WorldHistoryDto),
-        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn history(
     State(state): State<AppState>,
     Path(name): Path<String>,
-) -> Result<Json<WorldHistoryDto>, AppError> {
+) -> Result<Json<WorldHistoryDto>, ApiError> {
     let changes = state.worlds().history(&name)?;
     Ok(Json(WorldHistoryDto {
         name,
@@ -237,9 +241,9 @@ fn check_section(section: &str) -> Result<(), AppError> {
     request_body(content = Object, description = "The class, object or plan as the document holds it"),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 400, description = "The loader refused the change (`field` = the JSON path; nothing stored)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "The loader refused the change (`field` = the JSON path; nothing stored)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_part(
@@ -247,14 +251,14 @@ pub(super) async fn put_part(
     Path((name, section, item)): Path<(String, String, String)>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     check_section(&section)?;
     let value = object_body(&body)?;
     let change = format!("PUT {section}/{item}");
-    edit(&state, name, q, change, move |d| {
+    Ok(edit(&state, name, q, change, move |d| {
         put_named(d, &section, &item, value)
     })
-    .await
+    .await?)
 }
 
 /// `DELETE /api/worlds/{name}/{section}/{item}`: removes one class, object or plan (refused,
@@ -273,26 +277,26 @@ pub(super) async fn put_part(
     ),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 400, description = "The world would not load without it", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such part", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "The world would not load without it", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such part", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn delete_part(
     State(state): State<AppState>,
     Path((name, section, item)): Path<(String, String, String)>,
     Query(q): Query<EditorQuery>,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     check_section(&section)?;
     let change = format!("DELETE {section}/{item}");
-    edit(&state, name, q, change, move |d| {
+    Ok(edit(&state, name, q, change, move |d| {
         let list = section_mut(d, &section)?;
         let i = position_of(list, &item)
             .ok_or_else(|| WorldsError::NotFound(format!("no {section} entry `{item}`")))?;
         list.remove(i);
         Ok(())
     })
-    .await
+    .await?)
 }
 
 /// `PUT /api/worlds/{name}/{section}/{item}/positions/{position}`: adds or replaces a typed
@@ -312,9 +316,9 @@ pub(super) async fn delete_part(
     request_body(content = Object, description = "The position as the document holds it"),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 400, description = "The loader refused it (`field`; nothing stored)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such class or object", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "The loader refused it (`field`; nothing stored)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such class or object", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_position(
@@ -322,11 +326,11 @@ pub(super) async fn put_position(
     Path((name, section, item, position)): Path<(String, String, String, String)>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     check_positions_section(&section)?;
     let value = object_body(&body)?;
     let change = format!("PUT {section}/{item}/positions/{position}");
-    edit(&state, name, q, change, move |d| {
+    Ok(edit(&state, name, q, change, move |d| {
         let entry = entry_mut(d, &section, &item)?;
         let positions = entry
             .as_object_mut()
@@ -339,7 +343,7 @@ pub(super) async fn put_position(
             .insert(position, value);
         Ok(())
     })
-    .await
+    .await?)
 }
 
 /// `DELETE /api/worlds/{name}/{section}/{item}/positions/{position}`.
@@ -357,18 +361,18 @@ pub(super) async fn put_position(
     ),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 404, description = "No such position", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "No such position", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn delete_position(
     State(state): State<AppState>,
     Path((name, section, item, position)): Path<(String, String, String, String)>,
     Query(q): Query<EditorQuery>,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     check_positions_section(&section)?;
     let change = format!("DELETE {section}/{item}/positions/{position}");
-    edit(&state, name, q, change, move |d| {
+    Ok(edit(&state, name, q, change, move |d| {
         let entry = entry_mut(d, &section, &item)?;
         entry
             .get_mut("positions")
@@ -379,7 +383,7 @@ pub(super) async fn delete_position(
                 WorldsError::NotFound(format!("{section} `{item}` has no position `{position}`"))
             })
     })
-    .await
+    .await?)
 }
 
 /// `PUT /api/worlds/{name}/initial_state`: replaces the initial symbolic state (a map of
@@ -393,9 +397,9 @@ pub(super) async fn delete_position(
     request_body(content = Object, description = "`{\"probe_1\": {\"location\": \"rack_1\"}, …}`"),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 400, description = "The loader refused it (`field`; nothing stored)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "The loader refused it (`field`; nothing stored)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_initial_state(
@@ -403,13 +407,13 @@ pub(super) async fn put_initial_state(
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let value = object_body(&body)?;
-    edit(&state, name, q, "PUT initial_state".into(), move |d| {
+    Ok(edit(&state, name, q, "PUT initial_state".into(), move |d| {
         d["initial_state"] = value;
         Ok(())
     })
-    .await
+    .await?)
 }
 
 /// `PUT /api/worlds/{name}/initial_state/{subject}`: one subject's initial attributes.
@@ -426,9 +430,9 @@ pub(super) async fn put_initial_state(
     request_body(content = Object, description = "`{\"location\": \"rack_1\"}`"),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 400, description = "The loader refused it (`field`; nothing stored)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world or part", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "The loader refused it (`field`; nothing stored)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world or part", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_initial_subject(
@@ -436,17 +440,17 @@ pub(super) async fn put_initial_subject(
     Path((name, subject)): Path<(String, String)>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let value = object_body(&body)?;
     let change = format!("PUT initial_state/{subject}");
-    edit(&state, name, q, change, move |d| {
+    Ok(edit(&state, name, q, change, move |d| {
         if !d["initial_state"].is_object() {
             d["initial_state"] = Value::Object(serde_json::Map::new());
         }
         d["initial_state"][subject.as_str()] = value;
         Ok(())
     })
-    .await
+    .await?)
 }
 
 /// `DELETE /api/worlds/{name}/initial_state/{subject}`.
@@ -462,24 +466,24 @@ pub(super) async fn put_initial_subject(
     ),
     responses(
         (status = 200, description = "The world as stored", body = WorldDocumentDto),
-        (status = 404, description = "The subject has no initial state", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world (read-only)", body = crate::wire::ErrorBodyDto),
+        (status = 404, description = "The subject has no initial state", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world (read-only)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn delete_initial_subject(
     State(state): State<AppState>,
     Path((name, subject)): Path<(String, String)>,
     Query(q): Query<EditorQuery>,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let change = format!("DELETE initial_state/{subject}");
-    edit(&state, name, q, change, move |d| {
+    Ok(edit(&state, name, q, change, move |d| {
         d["initial_state"]
             .as_object_mut()
             .and_then(|m| m.remove(&subject))
             .map(drop)
             .ok_or_else(|| WorldsError::NotFound(format!("`{subject}` has no initial state")))
     })
-    .await
+    .await?)
 }
 
 /// Runs a change of the store off the async threads (it writes and syncs files).
@@ -512,7 +516,9 @@ async fn edit(
 /// cell (if the cell editor has one) up to date, so that its viewer shows the change at once.
 async fn changed(
     state: &AppState,
-    f: impl FnOnce(&crate::worlds::WorldStore) -> Result<StoredWorld, WorldsError> + Send + 'static,
+    f: impl FnOnce(&wismo_runtime::worlds::WorldStore) -> Result<StoredWorld, WorldsError>
+    + Send
+    + 'static,
 ) -> Result<StoredWorld, AppError> {
     let state = state.clone();
     tokio::task::spawn_blocking(move || {
@@ -545,16 +551,16 @@ fn operator(q: EditorQuery) -> Result<Option<String>, AppError> {
     params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     responses(
         (status = 200, description = "The world, its editor now the operator", body = WorldDocumentDto),
-        (status = 400, description = "No or a bad operator", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "Another operator controls it (`controller`), or a shipped world", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "No or a bad operator", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "Another operator controls it (`controller`), or a shipped world", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn control(
     State(state): State<AppState>,
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let op = operator(q)?.ok_or_else(|| AppError::BadField {
         field: "operator".into(),
         message: "`?operator=` names who takes control".into(),
@@ -576,16 +582,16 @@ pub(super) async fn control(
     params(("name" = String, Path, description = "The world (the user's)"), EditorQuery),
     responses(
         (status = 200, description = "The world, nobody its editor", body = WorldDocumentDto),
-        (status = 400, description = "No or a bad operator", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "Another operator controls it (`controller`)", body = crate::wire::ErrorBodyDto),
+        (status = 400, description = "No or a bad operator", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "Another operator controls it (`controller`)", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn release(
     State(state): State<AppState>,
     Path(name): Path<String>,
     Query(q): Query<EditorQuery>,
-) -> Result<Json<WorldDocumentDto>, AppError> {
+) -> Result<Json<WorldDocumentDto>, ApiError> {
     let op = operator(q)?.ok_or_else(|| AppError::BadField {
         field: "operator".into(),
         message: "`?operator=` names who releases control".into(),
@@ -696,11 +702,11 @@ fn put_named(
     ),
     request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The file's bytes"),
     responses(
-        (status = 201, description = "Stored: its path in the document's terms, its triangles and warnings", body = crate::wire::StoredPartDto),
-        (status = 400, description = "Not a usable mesh (`field` = `body` or `file`, the reason)", body = crate::wire::ErrorBodyDto),
-        (status = 404, description = "No such world", body = crate::wire::ErrorBodyDto),
-        (status = 409, description = "A shipped world, or another operator controls it", body = crate::wire::ErrorBodyDto),
-        (status = 413, description = "Over 64 MiB", body = crate::wire::ErrorBodyDto),
+        (status = 201, description = "Stored: its path in the document's terms, its triangles and warnings", body = wismo_runtime::wire::StoredPartDto),
+        (status = 400, description = "Not a usable mesh (`field` = `body` or `file`, the reason)", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 404, description = "No such world", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 409, description = "A shipped world, or another operator controls it", body = wismo_runtime::wire::ErrorBodyDto),
+        (status = 413, description = "Over 64 MiB", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn put_mesh(
@@ -708,14 +714,14 @@ pub(super) async fn put_mesh(
     Path((name, file)): Path<(String, String)>,
     Query(q): Query<EditorQuery>,
     body: Bytes,
-) -> Result<(StatusCode, Json<crate::wire::StoredPartDto>), AppError> {
+) -> Result<(StatusCode, Json<wismo_runtime::wire::StoredPartDto>), ApiError> {
     let by = operator(q)?;
     let store = state.worlds().clone();
     let (path, triangles, warnings) =
         blocking(move || store.put_part(&name, by.as_deref(), &file, &body)).await?;
     Ok((
         StatusCode::CREATED,
-        Json(crate::wire::StoredPartDto {
+        Json(wismo_runtime::wire::StoredPartDto {
             file: path,
             triangles,
             warnings,
@@ -736,16 +742,18 @@ pub(super) async fn put_mesh(
         ("file" = String, Path, description = "The part's file name"),
     ),
     responses(
-        (status = 200, description = "The upload's progress or outcome", body = crate::wire::PartUploadDto),
-        (status = 404, description = "No such world, part or upload", body = crate::wire::ErrorBodyDto),
+        (status = 200, description = "The upload's progress or outcome", body = wismo_runtime::wire::PartUploadDto),
+        (status = 404, description = "No such world, part or upload", body = wismo_runtime::wire::ErrorBodyDto),
     )
 )]
 pub(super) async fn part_upload(
     State(state): State<AppState>,
     Path((name, file)): Path<(String, String)>,
-) -> Result<Json<crate::wire::PartUploadDto>, AppError> {
+) -> Result<Json<wismo_runtime::wire::PartUploadDto>, ApiError> {
     let store = state.worlds().clone();
     let f = file.clone();
     let upload = blocking(move || store.part_upload(&name, &f)).await?;
-    Ok(Json(crate::wire::PartUploadDto::from_upload(&file, upload)))
+    Ok(Json(wismo_runtime::wire::PartUploadDto::from_upload(
+        &file, upload,
+    )))
 }

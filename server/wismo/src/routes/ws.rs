@@ -21,9 +21,9 @@ use std::sync::Arc;
 use axum::extract::ws::{CloseFrame, Message, WebSocket, close_code};
 use tokio::sync::{broadcast, mpsc};
 
-use crate::error::AppError;
-use crate::session::{Announce, Command, Handle, Reply};
-use crate::wire::CommandMessage;
+use wismo_runtime::error::AppError;
+use wismo_runtime::session::{Announce, Command, Handle, Reply};
+use wismo_runtime::wire::CommandMessage;
 
 /// Largest message a client may send on an event stream.
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;

@@ -12,8 +12,8 @@ use std::io::{BufRead as _, BufReader};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use wismo::persist::{InstructionLog, interrupted_sessions, write_atomically};
 use wismo_planning::Record;
+use wismo_runtime::persist::{InstructionLog, interrupted_sessions, write_atomically};
 
 const CHILD: &str = "WISMO_PERSIST_CHILD_DIR";
 
