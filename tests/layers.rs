@@ -2,7 +2,9 @@
 //! interface only (neither the simulated cell nor the c-space engine, directly or through
 //! another crate), the knowledge, c-space, action and controller crates stay free of the
 //! server's and the viewer's stacks (rerun, tokio, axum), so that their tests build fast, and
-//! the controller interface depends on nothing of ours and on no geometry crate.
+//! the controller interface depends on nothing of ours and on no geometry crate, and the
+//! session runtime (`wismo-runtime`) sits between the lower crates and the HTTP crate
+//! (`wismo`) with no HTTP stack of its own.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -50,11 +52,21 @@ fn normal_dependencies() -> BTreeMap<String, Vec<String>> {
 
 /// Everything `root` depends on, directly or not, through normal dependencies.
 fn closure(deps: &BTreeMap<String, Vec<String>>, root: &str) -> BTreeSet<String> {
+    closure_without(deps, root, &[])
+}
+
+/// Everything `root` depends on, directly or not, through normal dependencies other than the
+/// packages in `skip` (neither they nor what only they bring in are counted).
+fn closure_without(
+    deps: &BTreeMap<String, Vec<String>>,
+    root: &str,
+    skip: &[&str],
+) -> BTreeSet<String> {
     let mut seen = BTreeSet::new();
     let mut todo = vec![root.to_owned()];
     while let Some(p) = todo.pop() {
         for d in deps.get(&p).into_iter().flatten() {
-            if seen.insert(d.clone()) {
+            if !skip.contains(&d.as_str()) && seen.insert(d.clone()) {
                 todo.push(d.clone());
             }
         }
@@ -67,7 +79,13 @@ fn the_planning_crate_sees_the_action_interface_only_and_the_lower_crates_no_ser
     let deps = normal_dependencies();
     let planning = closure(&deps, "wismo-planning");
     assert!(planning.contains("wismo-action"), "{planning:?}");
-    for forbidden in ["wismo-cell", "wismo-cspace", "wismo-viz", "wismo"] {
+    for forbidden in [
+        "wismo-cell",
+        "wismo-cspace",
+        "wismo-viz",
+        "wismo-runtime",
+        "wismo",
+    ] {
         assert!(
             !planning.contains(forbidden),
             "wismo-planning depends on {forbidden}"
@@ -121,5 +139,48 @@ fn the_controller_interface_depends_on_no_geometry_crate_and_nothing_of_ours() {
             !all.contains(runtime),
             "wismo-controller depends on {runtime}"
         );
+    }
+}
+
+#[test]
+fn the_runtime_sits_between_the_lower_crates_and_the_http_crate_with_no_http_stack() {
+    let deps = normal_dependencies();
+    assert!(
+        deps.get("wismo")
+            .is_some_and(|d| d.iter().any(|d| d == "wismo-runtime")),
+        "the HTTP crate is built on the session runtime"
+    );
+    for lower in [
+        "wismo-knowledge",
+        "wismo-robot",
+        "wismo-cspace",
+        "wismo-action",
+        "wismo-controller",
+        "wismo-cell",
+        "wismo-planning",
+        "wismo-viz",
+        "wismo-runtime",
+    ] {
+        let all = closure(&deps, lower);
+        for upper in ["wismo-runtime", "wismo"] {
+            if upper != lower {
+                assert!(!all.contains(upper), "{lower} depends on {upper}");
+            }
+        }
+    }
+    // The viewer's stack (rerun's gRPC and web-viewer servers, through wismo-viz) brings an HTTP
+    // stack of its own; without it, the runtime reaches none: the HTTP layer is the server's.
+    let own = closure_without(&deps, "wismo-runtime", &["wismo-viz"]);
+    assert!(own.contains("wismo-planning"), "{own:?}");
+    for http in [
+        "axum",
+        "axum-core",
+        "hyper",
+        "hyper-util",
+        "tower",
+        "tower-http",
+        "tonic",
+    ] {
+        assert!(!own.contains(http), "wismo-runtime depends on {http}");
     }
 }

@@ -1,4 +1,4 @@
-//! The WISMO session runtime: sessions, rule library, recordings, worlds and the headless commands, below HTTP.
+//! The WISMO session runtime below HTTP: sessions, rules, recordings, worlds, headless commands.
 //!
 //! Everything of the workbench that is not HTTP lives here, so that the server (`wismo`) and
 //! the headless commands (`wismo run`, `wismo rules`, `wismo cspace`) share one runtime:
