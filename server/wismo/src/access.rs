@@ -29,7 +29,7 @@ use axum::response::{IntoResponse, Response};
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 
 /// Shortest token accepted on a non-loopback bind.
 pub const MIN_TOKEN_LEN: usize = 32;

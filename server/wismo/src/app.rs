@@ -13,7 +13,7 @@ use tower_http::timeout::TimeoutLayer;
 use crate::access::Access;
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::limits::{MAX_BODY_BYTES, REQUEST_TIMEOUT};
 use wismo_runtime::state::AppState;
 

@@ -7,7 +7,7 @@
 //! - [`router`] builds the axum application: REST under `/api` (`wismo_runtime::wire` holds
 //!   every wire type), the embedded Rerun web viewer under `/viewer/`, and the browser
 //!   workbench (`web/`) at `/`. Handlers share one `wismo_runtime::AppState`; every failure is
-//!   a `wismo_runtime::AppError`, which the routes answer as `{"error": "..."}` with a fitting
+//!   a `wismo_runtime::AppError`, which `api_error` answers as `{"error": "..."}` with a fitting
 //!   status.
 //! - [`access`] is the middleware in front of `/api`: the access token, the Origin check and
 //!   the request limits.
@@ -17,6 +17,7 @@
 //! *Architecture invariant:* the server binds to loopback unless told otherwise.
 
 pub mod access;
+mod api_error;
 mod app;
 mod routes;
 pub mod serve;

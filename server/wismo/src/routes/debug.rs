@@ -13,7 +13,7 @@ use super::parse_json;
 use super::sessions::check_operator;
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::session::{Command, FiringFilter, Reply};
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{

@@ -9,7 +9,7 @@ use axum::extract::{Path, Query, State};
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{ArmDto, CaptureDto, EditorQuery, JogDto, WorldDocumentDto};
 

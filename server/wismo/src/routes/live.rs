@@ -21,7 +21,7 @@ use hyper_util::rt::TokioExecutor;
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::state::AppState;
 
 /// The gRPC service the viewer reads the stream from.

@@ -25,7 +25,7 @@ use utoipa::openapi::{Content, Ref, RefOr, ResponseBuilder};
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 
 /// The name of the bearer scheme in `components.securitySchemes`.
 const BEARER: &str = "bearer";

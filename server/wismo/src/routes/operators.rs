@@ -13,7 +13,7 @@ use axum::http::StatusCode;
 use super::parse_json;
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{ByQuery, DeclareOperatorRequest, OperatorDto, operator_dto};
 

@@ -10,7 +10,7 @@ use axum::extract::State;
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::state::{AppState, MAX_WAITING_PLANS};
 use wismo_runtime::wire::{PlanRequestDto, PlanResponseDto};
 

@@ -10,7 +10,7 @@ use wismo_planning::{check_plan, parse_plan_text};
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{PlanCheckDto, PlanCheckLineDto, PlanCheckRequestDto};
 

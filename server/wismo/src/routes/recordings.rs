@@ -11,7 +11,7 @@ use axum::response::{IntoResponse, Response};
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::recordings::{MAX_RECREATE_WAIT_S, Recreation};
 use wismo_runtime::state::AppState;
 use wismo_runtime::store::check_name;

@@ -18,7 +18,7 @@ use wismo_planning::{Demonstration, Library};
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::library::Change;
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{ByQuery, GraphDto, GraphQuery, LibraryChangeDto, RulesDto};

@@ -19,7 +19,7 @@ use wismo_planning::{
 use super::parse_json;
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::session::{Command, Handle, Reply, StartRequest, StreamItem};
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{

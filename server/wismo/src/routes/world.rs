@@ -5,7 +5,7 @@ use axum::extract::{Query, State};
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{RobotStateDto, VizDto, WorldDto, WorldQuery};
 

@@ -11,7 +11,7 @@ use serde_json::Value;
 
 use wismo_runtime::error::AppError;
 
-use crate::routes::ApiError;
+use crate::api_error::ApiError;
 use wismo_runtime::state::AppState;
 use wismo_runtime::wire::{
     CreateWorldDto, EditorQuery, WorldChangeDto, WorldDocumentDto, WorldHistoryDto,
