@@ -175,9 +175,9 @@ async fn bench_plan(host: &str, n: u64) {
 
 /// The same motion planned in this process against a shared scene, without HTTP.
 fn bench_in_process(n: u64) {
-    let world = wismo::load_world(&repo_root().join("worlds/space-lab")).unwrap();
-    let scene = wismo::motion::SharedScene::for_world(Arc::new(world));
-    let req: wismo::wire::PlanRequestDto = serde_json::from_str(REQUEST).unwrap();
+    let world = wismo_runtime::load_world(&repo_root().join("worlds/space-lab")).unwrap();
+    let scene = wismo_runtime::motion::SharedScene::for_world(Arc::new(world));
+    let req: wismo_runtime::wire::PlanRequestDto = serde_json::from_str(REQUEST).unwrap();
     let t = Instant::now();
     scene.snapshot().unwrap();
     let build_ms = t.elapsed().as_secs_f64() * 1e3;
