@@ -3,7 +3,7 @@
 //! README's `cargo run --release`) or with the whole workspace (`cargo test --workspace`, a
 //! workspace build with benches and examples). Otherwise the second build compiles everything
 //! above the crate whose features differ again (ten minutes on two cores for a release build);
-//! `server/wismo/Cargo.toml` asks for the features the workspace turns on.
+//! `server/wismo-runtime/Cargo.toml` asks for the features the workspace turns on.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
@@ -65,7 +65,7 @@ fn the_binary_alone_and_the_workspace_ask_for_the_same_features() {
         .collect();
     assert!(
         differing.is_empty(),
-        "features differ (ask for them in server/wismo/Cargo.toml):\n{}",
+        "features differ (ask for them in server/wismo-runtime/Cargo.toml):\n{}",
         differing.join("\n")
     );
 }
