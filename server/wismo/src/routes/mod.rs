@@ -2,7 +2,8 @@
 //! request, call a service, answer with a wire type.
 //!
 //! To add an endpoint: a handler in its resource's module returning `Result<Json<SomeDto>,
-//! AppError>`, and one `.route(...)` line in [`routes`].
+//! ApiError>` (`?` turns the runtime's `AppError` into one), and one `.route(...)` line in
+//! [`routes`].
 
 mod debug;
 mod jog;
@@ -22,25 +23,15 @@ pub(crate) mod ws;
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::OriginalUri;
-use axum::http::{Method, StatusCode};
-use axum::response::{IntoResponse, Response};
+use axum::http::Method;
 use axum::routing::{delete, get, post, put};
 
-use crate::error::AppError;
-use crate::state::AppState;
+use wismo_runtime::error::AppError;
+
+use crate::api_error::ApiError;
+use wismo_runtime::state::AppState;
 
 pub(crate) use live::live_stream;
-
-impl IntoResponse for AppError {
-    fn into_response(self) -> Response {
-        let status =
-            StatusCode::from_u16(self.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
-        if status.is_server_error() {
-            tracing::error!("{self}");
-        }
-        (status, axum::Json(self.body())).into_response()
-    }
-}
 
 /// The `/api` routes (nested under `/api` by [`crate::router`]).
 pub(crate) fn routes() -> Router<AppState> {
@@ -135,13 +126,19 @@ pub(crate) fn routes() -> Router<AppState> {
 }
 
 /// Every unknown `/api/...` path: a JSON 404, not the static file server's HTML.
-async fn not_found(OriginalUri(uri): OriginalUri) -> AppError {
-    AppError::NotFound(format!("no API endpoint {}", uri.path()))
+async fn not_found(OriginalUri(uri): OriginalUri) -> ApiError {
+    ApiError(AppError::NotFound(format!(
+        "no API endpoint {}",
+        uri.path()
+    )))
 }
 
 /// A known path with the wrong method: a JSON 405.
-async fn method_not_allowed(method: Method, OriginalUri(uri): OriginalUri) -> AppError {
-    AppError::MethodNotAllowed(format!("{method} is not allowed on {}", uri.path()))
+async fn method_not_allowed(method: Method, OriginalUri(uri): OriginalUri) -> ApiError {
+    ApiError(AppError::MethodNotAllowed(format!(
+        "{method} is not allowed on {}",
+        uri.path()
+    )))
 }
 
 /// A JSON body, with the path of the first bad field in the error (`at `x.y`: …`).
