@@ -571,6 +571,7 @@ pub fn in_process_app_in(dir: &Path, viewer: bool) -> axum::Router {
             store,
             shipped_worlds: root.join("worlds"),
             user_worlds: Some(dir.join("worlds")),
+            tables_dir: None,
         }),
         wismo::Access::new(TEST_TOKEN, false),
     )

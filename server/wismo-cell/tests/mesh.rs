@@ -38,11 +38,9 @@ fn ring_world(dir: &Path) -> World {
 
 #[test]
 fn the_arm_reaches_into_a_rings_hole_without_touching_it_and_passes_it() {
-    let _ = wismo_cspace::OcmemTable::set_cache_dir(
-        Path::new(env!("CARGO_TARGET_TMPDIR")).join("ocmem"),
-    );
     let dir = tempfile::tempdir().unwrap();
-    let w = ring_world(dir.path());
+    let mut w = ring_world(dir.path());
+    w.set_tables_dir(Path::new(env!("CARGO_TARGET_TMPDIR")).join("ocmem"));
     let ring = w.object("ring").unwrap();
     let Some(wismo_robot::Geometry::Box { size_m }) = ring.geometry else {
         panic!("{:?}", ring.geometry)

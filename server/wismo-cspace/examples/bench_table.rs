@@ -118,7 +118,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .collect(),
             );
             let table = OcmemTable::build(&arm, spec, cfg.padding_m, false);
-            let path = OcmemTable::cache_path(world.dir(), table.key());
+            let path = OcmemTable::cache_path(&world.tables_dir(), table.key());
             table.save(&path)?;
             let load = time_n(20, || {
                 let _ = OcmemTable::load(&path, Some(table.key()));

@@ -72,12 +72,12 @@ pub struct Refusal {
 /// tables, [`OcmemTable::finer`], so every scene sharing a table shares its finer one).
 #[derive(Debug, Default)]
 pub(crate) struct FineGrids {
-    /// The world folder whose cache holds the tables (none: built in memory only).
+    /// The folder the tables are cached in (none: built in memory only).
     dir: Option<PathBuf>,
 }
 
 impl FineGrids {
-    /// Tables cached in a world's folder (or in memory only).
+    /// Tables cached in the folder `dir` (or in memory only).
     pub(crate) fn new(dir: Option<PathBuf>) -> Self {
         Self { dir }
     }

@@ -14,8 +14,9 @@
 //!   at azimuth index p forbids the same runs shifted by p. A run of obstacle cells along φ maps to
 //!   one widened run per entry, and a ring directly above an already mapped ring with the same
 //!   run needs only its *difference entries* (those the ring below does not cover: the paper's
-//!   difference coding). Built off-line in parallel ([`OcmemTable::build`]), cached in
-//!   `worlds/<world>/cache/` or the application's cache folder ([`OcmemTable::set_cache_dir`]),
+//!   difference coding). Built off-line in parallel ([`OcmemTable::build`]), cached
+//!   in the world's tables folder (`worlds/<world>/cache/`, or the application's cache folder:
+//!   [`wismo_robot::World::set_tables_dir`]),
 //!   keyed by arm, grid and padding ([`TableKey`]).
 //! - **Static mask**: cells forbidden whatever the obstacles ([`StaticReason`]: out of reach,
 //!   joint limits, floor, pedestal, self-collision).

@@ -1,7 +1,6 @@
 //! A robot, its c-space and the world's exact obstacles together: what the action level, the CLI
 //! and the server call.
 
-use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -449,8 +448,8 @@ impl Scene {
         Ok((arms, refused))
     }
 
-    /// The tables for `world`'s robot (one per branch served, loaded from `<world>/cache/` or
-    /// built and stored there) and a scene with every object of the world that has geometry as
+    /// The tables for `world`'s robot (one per branch served, loaded from the world's
+    /// [`World::tables_dir`] or built and stored there) and a scene with every object of the world that has geometry as
     /// an obstacle.
     pub fn from_world(
         world: &World,
@@ -465,8 +464,13 @@ impl Scene {
         let mut stats = None;
         for arm in arms {
             let spec = arm.default_grid(cfg.dr_m, cfg.dz_m, cfg.n_phi);
-            let (table, loaded) =
-                OcmemTable::load_or_build(world.dir(), &arm, spec, cfg.padding_m, progress)?;
+            let (table, loaded) = OcmemTable::load_or_build(
+                &world.tables_dir(),
+                &arm,
+                spec,
+                cfg.padding_m,
+                progress,
+            )?;
             loaded_all &= loaded;
             stats.get_or_insert_with(|| table.stats());
             spaces.push((arm, Arc::new(table)));
@@ -474,7 +478,7 @@ impl Scene {
         let seconds = t.elapsed().as_secs_f64();
         let tables = spaces.len();
         let mut scene = Self::with_branches(robot, spaces);
-        scene.fine = Arc::new(FineGrids::new(Some(world.dir().to_path_buf())));
+        scene.fine = Arc::new(FineGrids::new(Some(world.tables_dir())));
         for o in world.objects() {
             scene.add_world_object(o);
         }
@@ -503,10 +507,10 @@ impl Scene {
         let t = Instant::now();
         let (table, loaded) = if rebuild {
             let table = OcmemTable::build(arm, spec, cfg.padding_m, progress);
-            table.save(&OcmemTable::cache_path(world.dir(), table.key()))?;
+            table.save(&OcmemTable::cache_path(&world.tables_dir(), table.key()))?;
             (table, false)
         } else {
-            OcmemTable::load_or_build(world.dir(), arm, spec, cfg.padding_m, progress)?
+            OcmemTable::load_or_build(&world.tables_dir(), arm, spec, cfg.padding_m, progress)?
         };
         let seconds = t.elapsed().as_secs_f64();
         let stats = table.stats();
@@ -519,11 +523,6 @@ impl Scene {
                 tables: 1,
             },
         ))
-    }
-
-    /// Cache directory of a world's tables ([`OcmemTable::cache_dir`]).
-    pub fn cache_dir(world_dir: &Path) -> std::path::PathBuf {
-        OcmemTable::cache_dir(world_dir)
     }
 
     /// Adds (or replaces) an object with geometry as an obstacle.

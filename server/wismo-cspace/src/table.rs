@@ -211,12 +211,12 @@ impl OcmemTable {
 
     /// The table of [`OcmemTable::finer_spec`] for the same arm (`arm` must be the one this
     /// table was built for) and padding: built once per table (and shared by its clones),
-    /// loaded from or stored in `world_dir`'s cache when given. Returns the table and, when
+    /// loaded from or stored in the folder `tables_dir` when given. Returns the table and, when
     /// this call obtained it, whether it was loaded and the seconds it took.
     pub fn finer(
         &self,
         arm: &ArmModel,
-        world_dir: Option<&Path>,
+        tables_dir: Option<&Path>,
         progress: bool,
     ) -> Result<(Arc<OcmemTable>, Obtained), TableError> {
         let mut slot = self.finer.0.lock().unwrap_or_else(|e| e.into_inner());
@@ -225,7 +225,7 @@ impl OcmemTable {
         }
         let spec = self.finer_spec();
         let t0 = Instant::now();
-        let (table, loaded) = match world_dir {
+        let (table, loaded) = match tables_dir {
             Some(dir) => Self::load_or_build(dir, arm, spec, self.key.padding_m, progress)?,
             None => (Self::build(arm, spec, self.key.padding_m, progress), false),
         };

@@ -187,12 +187,10 @@ fn ring_world(dir: &std::path::Path) -> World {
 #[test]
 fn a_gross_motion_past_a_mesh_obstacle_avoids_it_and_is_exactly_free() {
     let dir = tempfile::tempdir().unwrap();
-    let world = ring_world(dir.path());
+    let mut world = ring_world(dir.path());
+    world.set_tables_dir(std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ocmem"));
     let ring = world.object("ring").unwrap();
     assert_eq!(ring.mesh.as_ref().unwrap().triangles().len(), 12_288);
-    let _ = wismo_cspace::OcmemTable::set_cache_dir(
-        std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ocmem"),
-    );
     let (mut scene, _) = Scene::from_world(&world, &CSpaceConfig::default(), false).unwrap();
     assert!(scene.map().obstacle_layer("ring").unwrap().count() > 0);
     // The ring (a torus of 0.37 m outer radius, 0.52 m up to 0.64 m) stands across the line

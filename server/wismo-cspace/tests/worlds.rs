@@ -52,3 +52,28 @@ fn assembly_pre_positions_plan_collision_free() {
         "planned {planned}, refused {refused}"
     );
 }
+
+/// A world's tables go to the folder the application gave the world (the server: the user's
+/// cache folder) and are found there again; the world's own folder is not written.
+#[test]
+fn a_worlds_tables_go_to_its_tables_folder() {
+    let mut world = common::shipped_world("space-lab");
+    let tables = tempfile::tempdir().expect("temporary folder");
+    world.set_tables_dir(tables.path().to_path_buf());
+    assert_eq!(world.tables_dir(), tables.path());
+    let cfg = CSpaceConfig::default();
+    let (table, first) = Scene::table_for_world(&world, &cfg, false, false).expect("table");
+    assert!(!first.loaded, "a fresh folder has no table to load");
+    let file = wismo_cspace::OcmemTable::cache_path(tables.path(), table.key());
+    assert!(file.is_file(), "{} was not written", file.display());
+    let written: Vec<_> = std::fs::read_dir(tables.path())
+        .expect("reads the folder")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    assert_eq!(written, [file.file_name().expect("a file name").to_owned()]);
+    let (_, again) = Scene::table_for_world(&world, &cfg, false, false).expect("table");
+    assert!(
+        again.loaded,
+        "the table is loaded from the folder it was stored in"
+    );
+}

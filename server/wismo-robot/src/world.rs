@@ -285,6 +285,9 @@ pub struct World {
     name: String,
     description: String,
     dir: PathBuf,
+    /// Where tables derived from the world (the c-space's OCMEM tables) are cached: `None`
+    /// for `<dir>/cache/`.
+    tables_dir: Option<PathBuf>,
     file: PathBuf,
     robot: Robot,
     classes: Vec<Class>,
@@ -472,9 +475,26 @@ impl World {
         &self.description
     }
 
-    /// The folder the world lives in (its cache goes in `cache/` below it).
+    /// The folder the world lives in.
     pub fn dir(&self) -> &Path {
         &self.dir
+    }
+
+    /// The folder tables derived from the world are cached in (the c-space's OCMEM tables):
+    /// the one the application chose ([`World::set_tables_dir`]), else `cache/` in the
+    /// world's folder.
+    pub fn tables_dir(&self) -> PathBuf {
+        self.tables_dir
+            .clone()
+            .unwrap_or_else(|| self.dir.join("cache"))
+    }
+
+    /// Sends the world's derived tables to `dir` instead of `<world>/cache/`, so that the
+    /// world's folder is only read (the `wismo` binary: the user's cache folder). Tables of
+    /// any world may share a folder: a table's file name is all it depends on (arm, grid,
+    /// padding).
+    pub fn set_tables_dir(&mut self, dir: PathBuf) {
+        self.tables_dir = Some(dir);
     }
 
     /// The world file.

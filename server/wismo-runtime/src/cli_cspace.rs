@@ -64,7 +64,9 @@ pub struct PlanArgs {
 fn load(layout: &Layout, world: &str) -> anyhow::Result<World> {
     let root = layout.root.join("worlds");
     let path = World::locate(world, &root)?;
-    crate::load_world(&path).with_context(|| format!("loading world {}", path.display()))
+    layout
+        .load_world(&path)
+        .with_context(|| format!("loading world {}", path.display()))
 }
 
 /// Runs a c-space subcommand.
@@ -86,7 +88,7 @@ pub fn run_command(cmd: CspaceCommand, layout: &Layout) -> anyhow::Result<ExitCo
             );
             println!(
                 "  file       {}",
-                OcmemTable::cache_path(world.dir(), table.key()).display()
+                OcmemTable::cache_path(&world.tables_dir(), table.key()).display()
             );
             println!(
                 "  grid       {} × {} × {} cells of {:.0} cm × {:.0} cm × {:.1}° (padding {:.0} cm)",

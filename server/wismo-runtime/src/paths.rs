@@ -39,17 +39,28 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// Resolves the folders (unpacking the embedded files if there is no checkout) and sends
-    /// OCMEM tables to the cache folder. The binary calls it once and passes the layout to
-    /// every command; an error says what is missing.
+    /// Resolves the folders (unpacking the embedded files if there is no checkout). The
+    /// binary calls it once and passes the layout to every command; an error says what is
+    /// missing.
     pub fn init() -> anyhow::Result<Layout> {
-        let layout = Layout::discover()?;
-        if let Some(cache) = &layout.cache {
-            // The c-space crate's cache folder is set once per process; a second init finds
-            // the same folder.
-            let _ = wismo_cspace::OcmemTable::set_cache_dir(cache.join("ocmem"));
+        Layout::discover()
+    }
+
+    /// Where the OCMEM tables of the worlds this layout loads are cached: `<cache>/ocmem`, so
+    /// that a world's folder is only read; `None` without a cache folder (each world's
+    /// `cache/`).
+    pub fn tables_dir(&self) -> Option<PathBuf> {
+        self.cache.as_ref().map(|c| c.join("ocmem"))
+    }
+
+    /// Loads the world at `path` (a folder or file) with its tables sent to
+    /// [`Layout::tables_dir`]. The error names the file, the JSON path and the reason.
+    pub fn load_world(&self, path: &Path) -> anyhow::Result<wismo_robot::World> {
+        let mut world = crate::convert::load_world(path)?;
+        if let Some(dir) = self.tables_dir() {
+            world.set_tables_dir(dir);
         }
-        Ok(layout)
+        Ok(world)
     }
 
     /// Where recordings and instruction logs go unless `--recordings` says otherwise.

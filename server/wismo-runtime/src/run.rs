@@ -131,7 +131,7 @@ fn read_plan(world: &World, arg: &str) -> anyhow::Result<Vec<(usize, Operation)>
 pub fn run(args: RunArgs, layout: &Layout) -> anyhow::Result<ExitCode> {
     let root = layout.root.clone();
     let world_path = World::locate(&args.world, &root.join("worlds"))?;
-    let world = Arc::new(World::load(&world_path)?);
+    let world = Arc::new(layout.load_world(&world_path)?);
     let plan = read_plan(&world, &args.plan)?;
     let learned_dir = args
         .learned

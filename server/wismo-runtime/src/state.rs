@@ -34,6 +34,10 @@ pub struct AppParts {
     pub shipped_worlds: PathBuf,
     /// The user's worlds folder (`--worlds`), if there is one.
     pub user_worlds: Option<PathBuf>,
+    /// Where the OCMEM tables of the worlds the server loads are cached
+    /// ([`Layout::tables_dir`](crate::paths::Layout::tables_dir)); `None`: each world's own
+    /// `cache/` folder.
+    pub tables_dir: Option<PathBuf>,
 }
 
 /// Recordings being re-created from their logs, by log name: `None` while running, else why
@@ -100,6 +104,7 @@ impl AppState {
             store,
             shipped_worlds,
             user_worlds,
+            tables_dir,
         } = parts;
         let robot = world.robot();
         let arm = ArmPose {
@@ -158,7 +163,11 @@ impl AppState {
                 web_dir,
                 library,
                 store,
-                worlds: Arc::new(crate::worlds::WorldStore::new(shipped_worlds, user_worlds)),
+                worlds: Arc::new(crate::worlds::WorldStore::new(
+                    shipped_worlds,
+                    user_worlds,
+                    tables_dir,
+                )),
                 editing: crate::jog::EditingArms::default(),
                 other_scenes: crate::cells::OtherScenes::default(),
                 sessions,

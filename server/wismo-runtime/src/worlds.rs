@@ -100,6 +100,8 @@ pub enum NewWorld {
 pub struct WorldStore {
     shipped: PathBuf,
     user: Option<PathBuf>,
+    /// Where the loaded worlds' tables are cached (`None`: each world's `cache/`).
+    tables_dir: Option<PathBuf>,
     /// Serialises changes (reads need no lock: files are replaced atomically).
     write: Mutex<()>,
     /// Who edits each user's world (the one-controller rule of sessions): while someone
@@ -226,11 +228,13 @@ pub fn check_name(name: &str) -> Result<(), WorldsError> {
 
 impl WorldStore {
     /// The shipped worlds in `shipped` (a `worlds/` folder, robots in `shipped/robots`) and the
-    /// user's in `user`.
-    pub fn new(shipped: PathBuf, user: Option<PathBuf>) -> WorldStore {
+    /// user's in `user`; the tables of the worlds it loads are cached in `tables_dir` (`None`:
+    /// each world's `cache/` folder).
+    pub fn new(shipped: PathBuf, user: Option<PathBuf>, tables_dir: Option<PathBuf>) -> WorldStore {
         WorldStore {
             shipped,
             user,
+            tables_dir,
             write: Mutex::new(()),
             editors: Mutex::new(std::collections::BTreeMap::new()),
             uploads: Mutex::new(Vec::new()),
@@ -373,8 +377,12 @@ impl WorldStore {
     /// The world model of `name`, loaded from its file.
     pub fn load(&self, name: &str) -> Result<World, WorldsError> {
         let stored = self.read(name)?;
-        crate::convert::load_world(&stored.file)
-            .map_err(|e| WorldsError::Io(anyhow::anyhow!("world `{name}` does not load: {e:#}")))
+        let mut world = crate::convert::load_world(&stored.file)
+            .map_err(|e| WorldsError::Io(anyhow::anyhow!("world `{name}` does not load: {e:#}")))?;
+        if let Some(dir) = &self.tables_dir {
+            world.set_tables_dir(dir.clone());
+        }
+        Ok(world)
     }
 
     /// Creates the user's world `name`.

@@ -104,7 +104,7 @@ pub async fn run(args: ServeArgs, layout: &Layout) -> anyhow::Result<()> {
             None => return Err(e.into()),
         },
     };
-    let world = wismo_runtime::convert::load_world(&world_path)?;
+    let world = layout.load_world(&world_path)?;
     let learned_dir = args.learned.clone().unwrap_or_else(|| layout.learned_dir());
     let library =
         wismo_runtime::library::RuleLibrary::load(&root.join("rules/handling"), &learned_dir)
@@ -178,6 +178,7 @@ pub async fn run(args: ServeArgs, layout: &Layout) -> anyhow::Result<()> {
         store,
         shipped_worlds: root.join("worlds"),
         user_worlds,
+        tables_dir: layout.tables_dir(),
     });
     state.set_pace((args.speed > 0.0).then_some(args.speed));
     state.set_controller(args.controller.clone());

@@ -3,9 +3,6 @@
 
 use super::*;
 
-/// Where cached tables go when the application says so ([`OcmemTable::set_cache_dir`]).
-pub(super) static CACHE_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-
 /// Stable 64-bit FNV-1a (std's hasher is not stable across releases, file keys must be).
 pub(super) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
@@ -63,41 +60,24 @@ pub(super) struct Reader<'a> {
 }
 
 impl OcmemTable {
-    /// Path of the cached table for `key`: `<dir>/<file>` in the folder given to
-    /// [`OcmemTable::set_cache_dir`], else `<world>/cache/<file>`.
-    pub fn cache_path(world_dir: &Path, key: &TableKey) -> PathBuf {
-        Self::cache_dir(world_dir).join(key.file_name())
+    /// Path of the cached table for `key` in the folder `tables_dir` (a world's
+    /// [`World::tables_dir`](wismo_robot::World::tables_dir)): the file name is the
+    /// [`TableKey`] (arm, grid, padding), which is all a table depends on.
+    pub fn cache_path(tables_dir: &Path, key: &TableKey) -> PathBuf {
+        tables_dir.join(key.file_name())
     }
 
-    /// The folder cached tables of a world go to: the process-wide one if set, else
-    /// `<world>/cache/`.
-    pub fn cache_dir(world_dir: &Path) -> PathBuf {
-        CACHE_DIR
-            .get()
-            .cloned()
-            .unwrap_or_else(|| world_dir.join("cache"))
-    }
-
-    /// Sends every cached table of this process to `dir` instead of `<world>/cache/`. The
-    /// application sets it once at start (the `wismo` binary: the user's cache folder), so
-    /// that a world folder is only read. Tables of any world may share a folder: the file name
-    /// is the [`TableKey`] (arm, grid, padding), which is all a table depends on. Returns the
-    /// folder already set, if one was.
-    pub fn set_cache_dir(dir: PathBuf) -> Result<(), PathBuf> {
-        CACHE_DIR.set(dir)
-    }
-
-    /// Loads the cached table for `key`, or builds and stores it. Returns the table and whether it
-    /// was loaded from the cache.
+    /// Loads the cached table for `key` from the folder `tables_dir`, or builds and stores it
+    /// there. Returns the table and whether it was loaded from the cache.
     pub fn load_or_build(
-        world_dir: &Path,
+        tables_dir: &Path,
         arm: &ArmModel,
         spec: GridSpec,
         padding_m: f64,
         progress: bool,
     ) -> Result<(Self, bool), TableError> {
         let key = TableKey::new(arm, spec, padding_m);
-        let path = Self::cache_path(world_dir, &key);
+        let path = Self::cache_path(tables_dir, &key);
         if path.exists() {
             match Self::load(&path, Some(&key)) {
                 Ok(t) => return Ok((t, true)),

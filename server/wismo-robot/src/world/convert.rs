@@ -343,6 +343,7 @@ pub(super) fn convert(
         name: f.name,
         description: f.description,
         dir,
+        tables_dir: None,
         file,
         robot,
         classes,

@@ -7,7 +7,7 @@ use super::*;
 fn store() -> (tempfile::TempDir, WorldStore) {
     let dir = tempfile::tempdir().unwrap();
     let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
-    let store = WorldStore::new(shipped, Some(dir.path().to_path_buf()));
+    let store = WorldStore::new(shipped, Some(dir.path().to_path_buf()), None);
     (dir, store)
 }
 
