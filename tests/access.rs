@@ -40,6 +40,7 @@ fn body_of(answer: &str) -> &str {
 
 #[test]
 fn writes_need_the_token_and_reads_are_open_on_loopback() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -87,6 +88,7 @@ fn writes_need_the_token_and_reads_are_open_on_loopback() {
 
 #[test]
 fn a_non_loopback_bind_guards_reads_and_refuses_a_weak_token() {
+    let _machine = wismo_tests::shared();
     // A weak token: refused before listening.
     let out = Command::new(wismo_bin())
         .current_dir(repo_root())
@@ -122,6 +124,7 @@ fn a_non_loopback_bind_guards_reads_and_refuses_a_weak_token() {
 
 #[test]
 fn a_generated_token_is_printed_in_the_url_and_stored_owner_only() {
+    let _machine = wismo_tests::shared();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("wismo/token");
     let start = |expect_new: bool| {
@@ -165,6 +168,7 @@ fn a_generated_token_is_printed_in_the_url_and_stored_owner_only() {
 
 #[test]
 fn websocket_upgrades_from_another_origin_are_refused() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let rt = tokio::runtime::Runtime::new().unwrap();
     let base = server.url.trim_end_matches('/').to_owned();
@@ -217,6 +221,7 @@ fn websocket_upgrades_from_another_origin_are_refused() {
 
 #[test]
 fn no_cors_headers_and_static_files_stay_in_web() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let preflight = raw(
         &server.url,
@@ -260,6 +265,7 @@ fn no_cors_headers_and_static_files_stay_in_web() {
 
 #[test]
 fn oversized_bodies_and_slow_headers_are_cut_off() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let big = "x".repeat(wismo_runtime::MAX_BODY_BYTES + 1);
     let answer = raw(
@@ -309,6 +315,7 @@ fn oversized_bodies_and_slow_headers_are_cut_off() {
 
 #[test]
 fn a_foreign_host_gets_no_data_on_any_route() {
+    let _machine = wismo_tests::shared();
     let server = Server::start(
         "space-lab",
         &["--no-recording", "--allowed-host", "cell.lab"],

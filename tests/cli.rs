@@ -55,6 +55,7 @@ fn check_error(output: &Output, needles: &[&str]) {
 
 #[test]
 fn unknown_world_name_lists_the_known_worlds() {
+    let _machine = wismo_tests::shared();
     let out = run(&[
         "serve",
         "--port",
@@ -68,6 +69,7 @@ fn unknown_world_name_lists_the_known_worlds() {
 
 #[test]
 fn missing_world_path_is_an_error() {
+    let _machine = wismo_tests::shared();
     let out = run(&[
         "--port",
         "0",
@@ -80,6 +82,7 @@ fn missing_world_path_is_an_error() {
 
 #[test]
 fn port_in_use_is_an_error() {
+    let _machine = wismo_tests::shared();
     let taken = TcpListener::bind("127.0.0.1:0").expect("bind a port");
     let port = taken.local_addr().expect("address").port().to_string();
     let recordings = tempfile::tempdir().expect("temporary folder");
@@ -101,6 +104,7 @@ fn port_in_use_is_an_error() {
 
 #[test]
 fn grpc_port_in_use_is_an_error() {
+    let _machine = wismo_tests::shared();
     let taken = TcpListener::bind("127.0.0.1:0").expect("bind a port");
     let port = taken.local_addr().expect("address").port().to_string();
     let out = run(&["--port", "0", "--no-recording", "--grpc-port", &port]);
@@ -109,6 +113,7 @@ fn grpc_port_in_use_is_an_error() {
 
 #[test]
 fn unknown_option_is_a_usage_error() {
+    let _machine = wismo_tests::shared();
     let out = run(&["serve", "--no-such-option"]);
     // clap's usage errors exit with 2 and explain themselves.
     assert_eq!(out.status.code(), Some(2));
@@ -136,6 +141,7 @@ fn broken_world(edit: impl FnOnce(&mut Value, &Path)) -> tempfile::TempDir {
 
 #[test]
 fn the_unbroken_copy_loads() {
+    let _machine = wismo_tests::shared();
     // The fixture itself is sound, so the failures below are caused by the breakage alone.
     let dir = broken_world(|_, _| {});
     wismo_runtime::load_world(dir.path()).expect("an unedited copy of space-lab loads");
@@ -143,6 +149,7 @@ fn the_unbroken_copy_loads() {
 
 #[test]
 fn malformed_world_file_names_file_field_and_reason() {
+    let _machine = wismo_tests::shared();
     let dir = broken_world(|world, _| {
         world["objects"][0]["colour"] = Value::String("red".to_owned());
     });
@@ -152,6 +159,7 @@ fn malformed_world_file_names_file_field_and_reason() {
 
 #[test]
 fn world_file_that_is_not_json_is_an_error() {
+    let _machine = wismo_tests::shared();
     let dir = broken_world(|_, _| {});
     std::fs::write(dir.path().join("world.json"), "{ \"name\": \"x\", ").expect("write");
     let out = serve_world(dir.path());
@@ -160,6 +168,7 @@ fn world_file_that_is_not_json_is_an_error() {
 
 #[test]
 fn malformed_urdf_names_the_urdf() {
+    let _machine = wismo_tests::shared();
     let dir = broken_world(|world, dir| {
         let urdf = dir.join("broken.urdf");
         std::fs::write(&urdf, "<robot name=\"r3\"><link name=\"base_link\">").expect("write");
@@ -171,6 +180,7 @@ fn malformed_urdf_names_the_urdf() {
 
 #[test]
 fn rule_commands_take_folders_as_well_as_files() {
+    let _machine = wismo_tests::shared();
     // A folder checks as the `*.rules` files under it, named one by one.
     let mut handling: Vec<String> = std::fs::read_dir(repo_root().join("rules/handling"))
         .expect("rules/handling")
@@ -258,6 +268,7 @@ fn rule_commands_take_folders_as_well_as_files() {
 
 #[test]
 fn run_on_a_controller_that_does_not_answer_is_one_clear_line() {
+    let _machine = wismo_tests::shared();
     // A port nobody listens on: the driver protocol's client is refused at once.
     let port = TcpListener::bind("127.0.0.1:0")
         .unwrap()

@@ -18,7 +18,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-mod teach_support;
+use crate::teach_support;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -387,6 +387,7 @@ struct Figures {
 
 #[test]
 fn kill_9_during_teaching_loses_nothing_acknowledged() {
+    let _machine = wismo_tests::alone();
     let started = Instant::now();
     let recordings = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();

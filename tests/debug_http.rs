@@ -33,6 +33,7 @@ fn names(list: &Value, key: &str) -> Vec<String> {
 
 #[test]
 fn a_rule_breakpoint_pauses_a_plan_session_and_the_agenda_tells_what_fires_next() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording", "--speed", "0"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();

@@ -43,6 +43,7 @@ fn features(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
 
 #[test]
 fn the_binary_alone_and_the_workspace_ask_for_the_same_features() {
+    let _machine = wismo_tests::shared();
     let binary = features(&["-p", "wismo", "--edges", "normal,build"]);
     let workspace = features(&["--workspace", "--edges", "normal,build,dev"]);
     assert!(

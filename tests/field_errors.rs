@@ -18,6 +18,7 @@ fn plain(message: &str) {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_bad_value_in_the_dialog_is_refused_in_words_with_units() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let (status, created) = http(
@@ -96,6 +97,7 @@ async fn a_bad_value_in_the_dialog_is_refused_in_words_with_units() {
 /// The same refusal on the page: next to the grip force, in words, cleared by the next answer.
 #[test]
 fn a_bad_grip_force_is_shown_next_to_its_field_on_the_page() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     wismo_tests::run_browser_script("field_errors.mjs", &server);
 }

@@ -64,6 +64,7 @@ async fn get(uri: &str) -> Reply {
 
 #[tokio::test]
 async fn world_lists_robot_classes_objects_and_initial_state() {
+    let _machine = wismo_tests::shared();
     let reply = get("/api/world").await;
     assert_eq!(reply.status, StatusCode::OK);
     assert!(reply.content_type.starts_with("application/json"));
@@ -158,6 +159,7 @@ async fn world_lists_robot_classes_objects_and_initial_state() {
 
 #[tokio::test]
 async fn robot_state_is_the_home_pose() {
+    let _machine = wismo_tests::shared();
     let world = get("/api/world").await.json();
     let state = get("/api/robot/state").await.json();
     let home = world["robot"]["home_rad"].as_array().unwrap();
@@ -184,6 +186,7 @@ async fn robot_state_is_the_home_pose() {
 
 #[tokio::test]
 async fn unknown_api_path_is_a_json_404() {
+    let _machine = wismo_tests::shared();
     let reply = get("/api/no/such/thing").await;
     assert_eq!(reply.status, StatusCode::NOT_FOUND);
     assert!(reply.content_type.starts_with("application/json"));
@@ -192,6 +195,7 @@ async fn unknown_api_path_is_a_json_404() {
 
 #[tokio::test]
 async fn wrong_method_is_a_json_405() {
+    let _machine = wismo_tests::shared();
     let reply = call("POST", "/api/world").await;
     assert_eq!(reply.status, StatusCode::METHOD_NOT_ALLOWED);
     assert!(reply.json()["error"].as_str().unwrap().contains("POST"));
@@ -199,6 +203,7 @@ async fn wrong_method_is_a_json_405() {
 
 #[tokio::test]
 async fn serves_the_page_from_web() {
+    let _machine = wismo_tests::shared();
     let reply = get("/").await;
     assert_eq!(reply.status, StatusCode::OK);
     assert!(reply.content_type.starts_with("text/html"));
@@ -214,6 +219,7 @@ async fn serves_the_page_from_web() {
 
 #[tokio::test]
 async fn static_serving_cannot_escape_web() {
+    let _machine = wismo_tests::shared();
     for uri in [
         "/../Cargo.toml",
         "/%2e%2e/Cargo.toml",
@@ -240,6 +246,7 @@ async fn static_serving_cannot_escape_web() {
 
 #[tokio::test]
 async fn serves_the_embedded_viewer() {
+    let _machine = wismo_tests::shared();
     let wasm = get("/viewer/re_viewer_bg.wasm").await;
     assert_eq!(wasm.status, StatusCode::OK);
     assert_eq!(wasm.content_type, "application/wasm");
@@ -259,6 +266,7 @@ async fn serves_the_embedded_viewer() {
 
 #[tokio::test]
 async fn viz_without_a_live_stream_has_no_viewer_url() {
+    let _machine = wismo_tests::shared();
     let viz = get("/api/viz").await.json();
     assert_eq!(viz["session"], "session-test");
     assert!(viz["viewer_url"].is_null());

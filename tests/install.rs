@@ -192,6 +192,7 @@ fn serve(install: &Install) -> Served {
 
 #[test]
 fn the_binary_alone_serves_the_page_the_world_and_a_plan_and_leaves_the_checkout_alone() {
+    let _machine = wismo_tests::shared();
     let checkout = repo_root().canonicalize().unwrap();
     let before = snapshot(&checkout);
     let install = Install::new();
@@ -296,6 +297,7 @@ fn the_binary_alone_serves_the_page_the_world_and_a_plan_and_leaves_the_checkout
 
 #[test]
 fn without_xdg_variables_the_folders_are_under_home_and_the_cli_runs_from_the_shipped_files() {
+    let _machine = wismo_tests::shared();
     let checkout = repo_root().canonicalize().unwrap();
     let before = snapshot(&checkout);
     let install = Install::new();

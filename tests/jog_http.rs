@@ -50,6 +50,7 @@ async fn jog_to(url: &str, to: [f64; 3]) -> (u16, Value) {
 
 #[test]
 fn the_editing_arm_jogs_refuses_and_captures_positions_as_at_a_pendant() {
+    let _machine = wismo_tests::shared();
     let (_server, _worlds, base) = Server::with_worlds();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {

@@ -9,13 +9,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-mod pages_support;
+use crate::pages_support;
 
 use pages_support::teach_put;
 use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn rules_are_edited_switched_off_and_debugged_on_the_rules_page() {
+    let _machine = wismo_tests::alone();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning(
         "space-lab",
@@ -36,6 +37,7 @@ fn rules_are_edited_switched_off_and_debugged_on_the_rules_page() {
 
 #[test]
 fn a_verb_declared_on_the_rules_page_is_taught_on_the_workbench_and_runs_unasked() {
+    let _machine = wismo_tests::alone();
     let recordings = tempfile::tempdir().unwrap();
     let server = Server::start_in("space-lab", recordings.path(), &[]);
     // The user's world: space-lab whose camera mast has a `pre_view` position, 25 cm in front of

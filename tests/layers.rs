@@ -76,6 +76,7 @@ fn closure_without(
 
 #[test]
 fn the_planning_crate_sees_the_action_interface_only_and_the_lower_crates_no_server_stack() {
+    let _machine = wismo_tests::shared();
     let deps = normal_dependencies();
     let planning = closure(&deps, "wismo-planning");
     assert!(planning.contains("wismo-action"), "{planning:?}");
@@ -107,6 +108,7 @@ fn the_planning_crate_sees_the_action_interface_only_and_the_lower_crates_no_ser
 
 #[test]
 fn the_controller_interface_depends_on_no_geometry_crate_and_nothing_of_ours() {
+    let _machine = wismo_tests::shared();
     let deps = normal_dependencies();
     assert!(
         deps.contains_key("wismo-controller"),
@@ -144,6 +146,7 @@ fn the_controller_interface_depends_on_no_geometry_crate_and_nothing_of_ours() {
 
 #[test]
 fn the_runtime_sits_between_the_lower_crates_and_the_http_crate_with_no_http_stack() {
+    let _machine = wismo_tests::shared();
     let deps = normal_dependencies();
     assert!(
         deps.get("wismo")

@@ -617,3 +617,89 @@ pub fn check_logs_with_one_accept(dir: &Path, sessions: usize) {
         "one accept: {logs:#?}"
     );
 }
+
+/// The machine the tests share. The workspace-level tests are one test binary whose tests run
+/// on parallel threads; a test that drives Chromium, measures the server under load or kills
+/// it on a timer holds the machine [`alone`], every other test holds it [`shared`]. A test
+/// waiting to be alone lets no new test start, so it waits only for the running ones.
+struct Machine {
+    state: std::sync::Mutex<MachineState>,
+    changed: std::sync::Condvar,
+}
+
+struct MachineState {
+    sharing: usize,
+    alone: bool,
+    waiting_alone: usize,
+}
+
+static MACHINE: Machine = Machine {
+    state: std::sync::Mutex::new(MachineState {
+        sharing: 0,
+        alone: false,
+        waiting_alone: 0,
+    }),
+    changed: std::sync::Condvar::new(),
+};
+
+impl Machine {
+    fn lock(&self) -> std::sync::MutexGuard<'_, MachineState> {
+        self.state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn wait<'a>(
+        &self,
+        g: std::sync::MutexGuard<'a, MachineState>,
+    ) -> std::sync::MutexGuard<'a, MachineState> {
+        self.changed
+            .wait(g)
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+/// The machine held by one test with others beside it; released when dropped.
+#[must_use = "the machine is released when this is dropped"]
+pub struct Shared(());
+
+/// The machine held by one test alone; released when dropped (also when the test panics).
+#[must_use = "the machine is released when this is dropped"]
+pub struct Alone(());
+
+/// Holds the machine beside the other shared tests (the first line of such a test).
+pub fn shared() -> Shared {
+    let mut g = MACHINE.lock();
+    while g.alone || g.waiting_alone > 0 {
+        g = MACHINE.wait(g);
+    }
+    g.sharing += 1;
+    Shared(())
+}
+
+/// Holds the machine alone: waits for the running tests to end (the first line of a test
+/// that drives Chromium, measures timing or loads the machine).
+pub fn alone() -> Alone {
+    let mut g = MACHINE.lock();
+    g.waiting_alone += 1;
+    while g.alone || g.sharing > 0 {
+        g = MACHINE.wait(g);
+    }
+    g.waiting_alone -= 1;
+    g.alone = true;
+    Alone(())
+}
+
+impl Drop for Shared {
+    fn drop(&mut self) {
+        MACHINE.lock().sharing -= 1;
+        MACHINE.changed.notify_all();
+    }
+}
+
+impl Drop for Alone {
+    fn drop(&mut self) {
+        MACHINE.lock().alone = false;
+        MACHINE.changed.notify_all();
+    }
+}

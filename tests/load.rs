@@ -251,6 +251,7 @@ fn malformed(rng: &mut ChaCha8Rng, live: u64) -> (&'static str, String, &'static
 
 #[test]
 fn ten_thousand_malformed_inputs_get_json_4xx_and_the_server_keeps_serving() {
+    let _machine = wismo_tests::alone();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let host = base.trim_start_matches("http://").to_owned();
@@ -363,6 +364,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 #[test]
 fn twenty_operators_and_watchers_see_every_event_once_in_order() {
+    let _machine = wismo_tests::alone();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let ws_base = base.replacen("http://", "ws://", 1);

@@ -147,6 +147,7 @@ async fn drop_during_the_crossing(
 
 #[test]
 fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
+    let _machine = wismo_tests::alone();
     let _one_at_a_time = PACED
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -210,6 +211,7 @@ fn a_box_dropped_over_rest_mid_motion_is_avoided_without_stopping() {
 
 #[test]
 fn a_box_over_the_goal_stops_the_arm_safely_and_the_session_says_why() {
+    let _machine = wismo_tests::alone();
     let _one_at_a_time = PACED
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -252,6 +254,7 @@ fn a_box_over_the_goal_stops_the_arm_safely_and_the_session_says_why() {
 
 #[test]
 fn the_obstacle_endpoints_answer_bad_requests_with_json_errors() {
+    let _machine = wismo_tests::alone();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();

@@ -11,6 +11,7 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn a_box_dropped_from_the_page_is_avoided_and_can_be_moved_and_removed() {
+    let _machine = wismo_tests::alone();
     let server = Server::start("space-lab", &["--speed", "1", "--no-recording"]);
     run_browser_script("obstacles.mjs", &server);
     let (status, _) = server.stop();

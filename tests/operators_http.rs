@@ -51,6 +51,7 @@ fn names(list: &Value) -> Vec<String> {
 
 #[tokio::test]
 async fn the_shipped_operators_are_listed_with_roles_goal_and_checks() {
+    let _machine = wismo_tests::shared();
     let dir = tempfile::tempdir().unwrap();
     let app = wismo_tests::in_process_app_in(dir.path(), false);
     let (status, list) = call(&app, "GET", "/api/operators", None).await;
@@ -82,6 +83,7 @@ async fn the_shipped_operators_are_listed_with_roles_goal_and_checks() {
 
 #[tokio::test]
 async fn a_declared_operator_is_saved_listed_and_planned_at_once() {
+    let _machine = wismo_tests::shared();
     let dir = tempfile::tempdir().unwrap();
     let app = wismo_tests::in_process_app_in(dir.path(), false);
 
@@ -167,6 +169,7 @@ async fn a_declared_operator_is_saved_listed_and_planned_at_once() {
 
 #[tokio::test]
 async fn bad_declarations_are_refused_and_change_nothing() {
+    let _machine = wismo_tests::shared();
     let dir = tempfile::tempdir().unwrap();
     let app = wismo_tests::in_process_app_in(dir.path(), false);
     let cases: Vec<(Value, u16, &str)> = vec![
@@ -241,6 +244,7 @@ fn write_learned_rule(dir: &Path) {
 
 #[tokio::test]
 async fn delete_rule_removes_a_learned_rule_and_refuses_the_others() {
+    let _machine = wismo_tests::shared();
     let dir = tempfile::tempdir().unwrap();
     write_learned_rule(dir.path());
     let app = wismo_tests::in_process_app_in(dir.path(), false);

@@ -5,7 +5,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-mod pages_support;
+use crate::pages_support;
 
 use std::collections::BTreeSet;
 
@@ -29,6 +29,7 @@ fn rrd_entities(bytes: &[u8]) -> BTreeSet<String> {
 
 #[test]
 fn bad_names_get_json_errors_and_nothing_outside_the_folder() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &[]);
     let url = &server.url;
     // (method, path, status, part of the error)
@@ -138,6 +139,7 @@ fn bad_names_get_json_errors_and_nothing_outside_the_folder() {
 
 #[test]
 fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted() {
+    let _machine = wismo_tests::shared();
     let dir = tempfile::tempdir().unwrap();
     let first = Server::start_in("space-lab", dir.path(), &[]);
     let done = run_plan(&first.url, "put, probe_1, freezer\n");
@@ -272,6 +274,7 @@ fn plan_runs_are_listed_with_world_plan_and_outcome_and_a_crash_is_interrupted()
 
 #[test]
 fn a_taught_substrategy_has_provenance_a_graph_and_a_recording_recreated_from_its_log() {
+    let _machine = wismo_tests::shared();
     let (dir, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning("space-lab", dir.path(), learned.path(), &[]);
     let url = &server.url;

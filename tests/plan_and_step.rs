@@ -89,6 +89,7 @@ fn along(points: &[[f64; 3]], fraction: f64) -> [f64; 3] {
 
 #[test]
 fn plans_use_one_shared_scene_that_follows_the_table() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -217,6 +218,7 @@ async fn waiting_put(base: &str) -> (u64, String) {
 
 #[test]
 fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -310,6 +312,7 @@ fn a_step_on_the_stream_is_acknowledged_before_its_action_ends() {
 
 #[test]
 fn steps_sent_back_to_back_are_acknowledged_once_each_in_the_order_they_run() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -428,6 +431,7 @@ where
 
 #[test]
 fn a_stepped_gross_motion_reports_its_progress_in_order_to_every_watcher() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();

@@ -14,6 +14,7 @@ fn line(v: &Value, n: usize) -> &Value {
 
 #[test]
 fn a_plan_is_checked_line_by_line_against_a_world() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();

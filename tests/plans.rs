@@ -74,6 +74,7 @@ async fn wait_final(app: &Router, id: u64) -> Value {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_json_plan_runs_to_completion() {
+    let _machine = wismo_tests::shared();
     let app = app();
     let body = json!({"world": "space-lab", "operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}]});
     let created = create(&app, &body).await;
@@ -100,6 +101,7 @@ async fn a_json_plan_runs_to_completion() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn the_papers_text_form_is_accepted() {
+    let _machine = wismo_tests::shared();
     let app = app();
     let (status, created) = call(
         &app,
@@ -116,6 +118,7 @@ async fn the_papers_text_form_is_accepted() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn bad_plans_are_rejected_with_the_line_and_reason() {
+    let _machine = wismo_tests::shared();
     let app = app();
     // (content type, body, status, a part of the JSON error)
     let cases = [
@@ -174,6 +177,7 @@ async fn bad_plans_are_rejected_with_the_line_and_reason() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn step_pause_and_abort() {
+    let _machine = wismo_tests::shared();
     let app = app();
     let body = json!({"operations": [{"operator": "put", "gripped": "probe_1", "target": "freezer"}], "run": false});
     let (_, created) = post(&app, "/api/plans", &body).await;
@@ -203,6 +207,7 @@ async fn step_pause_and_abort() {
 
 #[test]
 fn websocket_streams_every_event_in_order() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
@@ -247,6 +252,7 @@ async fn get_json(url: &str) -> Value {
 
 #[test]
 fn wismo_run_executes_plans_headless() {
+    let _machine = wismo_tests::shared();
     let v = wismo_json(&["run", "--world", "assembly", "--plan", "peg-in-hole"], 0);
     assert_eq!(v["state"], "completed");
     assert_eq!(v["operations_completed"], 2);
@@ -313,6 +319,7 @@ fn wismo_run_executes_plans_headless() {
 /// says how the motions divided among branches.
 #[test]
 fn wismo_run_stows_every_probe_with_every_shipped_arm() {
+    let _machine = wismo_tests::shared();
     for world in ["space-lab", "space-lab-puma", "space-lab-kr6"] {
         let v = wismo_json(&["run", "--world", world, "--plan", "stow-all"], 0);
         assert_eq!(v["state"], "completed", "{world}");
@@ -347,6 +354,7 @@ fn wismo_run_stows_every_probe_with_every_shipped_arm() {
 
 #[test]
 fn a_session_is_recorded_for_the_viewer() {
+    let _machine = wismo_tests::shared();
     let dir = tempfile::tempdir().unwrap();
     let server = Server::start_in("space-lab", dir.path(), &[]);
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -389,6 +397,7 @@ fn a_session_is_recorded_for_the_viewer() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn caps_in_a_plan_request_bound_the_cycle() {
+    let _machine = wismo_tests::shared();
     let app = app();
     let op = json!([{"operator": "put", "gripped": "probe_1", "target": "freezer"}]);
     // Two actions per operation cannot put a probe away: the cap ends the session, saying so.

@@ -7,7 +7,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-mod pages_support;
+use crate::pages_support;
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -320,6 +320,7 @@ fn check_session_recording(server: &Server, dir: &Path, doc: &Value, operations:
 
 #[test]
 fn plan_and_teaching_sessions_record_every_gross_motion_with_its_cspace_and_the_blueprint() {
+    let _machine = wismo_tests::shared();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
 

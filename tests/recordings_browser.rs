@@ -12,13 +12,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-mod pages_support;
+use crate::pages_support;
 
 use pages_support::run_plan;
 use wismo_tests::{Server, run_browser_script_with};
 
 #[test]
 fn the_recordings_page_opens_a_session_at_an_operation_in_the_laid_out_viewer() {
+    let _machine = wismo_tests::alone();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     let done = run_plan(

@@ -41,6 +41,7 @@ fn server_with(files: &[(&str, String)]) -> (tempfile::TempDir, Server) {
 
 #[test]
 fn a_learned_rule_is_edited_checked_and_refused_on_conflict() {
+    let _machine = wismo_tests::shared();
     let (folder, server) = server_with(&[
         ("a.rules", rule("put_probe_open", "home", "open_gripper")),
         (
@@ -103,6 +104,7 @@ fn a_learned_rule_is_edited_checked_and_refused_on_conflict() {
 
 #[test]
 fn a_valid_edit_is_used_by_the_next_action_of_a_running_session() {
+    let _machine = wismo_tests::shared();
     let (_folder, server) =
         server_with(&[("a.rules", rule("put_probe_open", "home", "open_gripper"))]);
     let base = server.url.trim_end_matches('/').to_owned();

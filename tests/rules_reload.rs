@@ -39,6 +39,7 @@ const GOOD: &str = "rule reload_probe kind classify\n  when state action.type ==
 
 #[test]
 fn rule_files_changed_on_disk_are_reloaded_and_a_broken_one_keeps_the_old_library() {
+    let _machine = wismo_tests::shared();
     let root = tempfile::tempdir().unwrap();
     for d in ["worlds", "web", "rules/handling", "rules/operators"] {
         copy_dir(&repo_root().join(d), &root.path().join(d));

@@ -9,7 +9,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-mod teach_support;
+use crate::teach_support;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -214,6 +214,7 @@ fn choosers(doc: &Value) -> Vec<String> {
 #[tokio::test(flavor = "multi_thread")]
 async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_taught_runs_everywhere()
  {
+    let _machine = wismo_tests::shared();
     let b = Bench::start();
 
     // A REST plan on the classification rules and the (empty) learned folder: no action rule.
@@ -403,6 +404,7 @@ async fn a_plan_that_needs_instruction_is_taught_where_it_stands_and_what_is_tau
 
 #[tokio::test(flavor = "multi_thread")]
 async fn the_last_accept_can_be_undone_once_and_a_session_running_on_uses_the_new_library() {
+    let _machine = wismo_tests::shared();
     let b = Bench::start();
     // A session on the teaching set waits, asking, while another session teaches the put.
     let waiting = b.plan("put, probe_3, freezer", Some(TEACHING)).await;
@@ -430,6 +432,7 @@ async fn the_last_accept_can_be_undone_once_and_a_session_running_on_uses_the_ne
 
 #[test]
 fn wismo_run_uses_the_learned_rules_without_being_told() {
+    let _machine = wismo_tests::shared();
     let rt = tokio::runtime::Runtime::new().unwrap();
     let b = Bench::start();
     rt.block_on(async {
@@ -528,6 +531,7 @@ async fn demonstrate(b: &Bench, id: u64, action: &str, params: &[(&str, Value)])
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_displaced_probe_is_taught_once_over_rest_and_then_recovered_alone_on_another() {
+    let _machine = wismo_tests::shared();
     let b = Bench::start();
     // The whole library; the probe lies 45 mm off its place, so that the descent to its grip
     // meets it.
@@ -631,6 +635,7 @@ async fn a_displaced_probe_is_taught_once_over_rest_and_then_recovered_alone_on_
 
 #[tokio::test(flavor = "multi_thread")]
 async fn one_slip_is_regripped_alone_and_two_in_a_row_ask_over_rest() {
+    let _machine = wismo_tests::shared();
     let b = Bench::start();
     let slip = json!({ "kind": "slip", "object": "probe_1" });
     let grips = |doc: &Value| {
@@ -671,6 +676,7 @@ async fn one_slip_is_regripped_alone_and_two_in_a_row_ask_over_rest() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_missing_probe_gets_a_question_saying_where_it_was_expected() {
+    let _machine = wismo_tests::shared();
     let b = Bench::start();
     let id = b.plan_waiting("put, probe_2, freezer", None).await;
     // The first two actions (the approach, the opening), then the probe disappears.
@@ -712,6 +718,7 @@ async fn a_missing_probe_gets_a_question_saying_where_it_was_expected() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn bad_choices_corrections_and_faults_are_refused_with_the_field_and_change_nothing() {
+    let _machine = wismo_tests::shared();
     let b = Bench::start();
     let id = b.plan("put, probe_1, freezer", Some(TEACHING)).await;
     assert_eq!(b.settle(id).await["state"], "needs_instruction");

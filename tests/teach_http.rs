@@ -7,7 +7,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 
-mod teach_support;
+use crate::teach_support;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -254,6 +254,7 @@ fn learned_rules(dir: &std::path::Path) -> (usize, std::collections::BTreeMap<St
 
 #[test]
 fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches() {
+    let _machine = wismo_tests::shared();
     let t = Teach::start("space-lab");
     let w = world("space-lab");
     let oracle = oracle(&w);
@@ -426,6 +427,7 @@ fn put_taught_over_rest_runs_for_another_probe_while_a_second_operator_watches()
 
 #[test]
 fn step_pause_undo_and_abort() {
+    let _machine = wismo_tests::shared();
     let (t, oracle, id) = Teach::ada_puts_probe_1();
     // Nothing to undo before the first question; nothing to confirm.
     let (status, v) = t.command(id, "undo", "ada", json!({}));
@@ -499,6 +501,7 @@ fn step_pause_undo_and_abort() {
 
 #[test]
 fn bad_input_is_a_4xx_with_a_json_error() {
+    let _machine = wismo_tests::shared();
     let t = Teach::start("space-lab");
     let id = t.create("put, probe_1, freezer", "ada")["session"]
         .as_u64()
@@ -583,6 +586,7 @@ fn bad_input_is_a_4xx_with_a_json_error() {
 
 #[test]
 fn the_paper_scale_assembly_is_taught_once_per_substrategy_over_http() {
+    let _machine = wismo_tests::shared();
     let t = Teach::start("paper-assembly");
     let w = world("paper-assembly");
     let oracle = oracle(&w);
@@ -644,6 +648,7 @@ fn teach_then_run(world_name: &str, teach: &str, then: &str) -> (usize, u64, usi
 
 #[test]
 fn peg_in_hole_and_screwing_taught_once_run_on_other_pairs() {
+    let _machine = wismo_tests::shared();
     // The same figures as the engine alone (BENCHMARKS.md).
     let mate = teach_then_run("assembly", "mate, peg_1, hole_3", "mate, peg_2, hole_1");
     assert_eq!(
@@ -667,6 +672,7 @@ fn peg_in_hole_and_screwing_taught_once_run_on_other_pairs() {
 
 #[test]
 fn an_interrupted_session_resumes_where_it_was_acknowledged() {
+    let _machine = wismo_tests::shared();
     let mut t = Teach::start("space-lab");
     let w = world("space-lab");
     let oracle = oracle(&w);
@@ -756,6 +762,7 @@ fn an_interrupted_session_resumes_where_it_was_acknowledged() {
 
 #[test]
 fn pause_stops_a_run_between_actions() {
+    let _machine = wismo_tests::shared();
     let (t, oracle, id) = Teach::ada_puts_probe_1();
     teach_to_the_end(&t, id, "ada", &oracle, &|c| c);
     // Three operations on the learned rules, run once without a pause.
@@ -815,6 +822,7 @@ fn pause_stops_a_run_between_actions() {
 
 #[test]
 fn a_corrected_classification_is_learned_and_applied_to_the_next_probe() {
+    let _machine = wismo_tests::shared();
     let (t, oracle, id) = Teach::ada_puts_probe_1();
     let mut doc = t.act(id, "run", "ada", json!({}));
     let mut corrected = 0;
@@ -855,6 +863,7 @@ fn a_corrected_classification_is_learned_and_applied_to_the_next_probe() {
 /// accepted proposal, an armed fault, steps on the learned rules) still resumes, to where it was.
 #[test]
 fn an_old_instruction_log_still_resumes() {
+    let _machine = wismo_tests::shared();
     let name = "session-20261224-000000-teach-1";
     let t = Teach::start("space-lab");
     let fixture = repo_root().join(format!("tests/fixtures/logs/{name}.log"));

@@ -88,6 +88,7 @@ fn state_of(doc: &Value, key: &str) -> String {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn pointless_and_unsafe_answers_are_asked_about_and_sensible_ones_suggested() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &[]);
     let base = server.url.trim_end_matches('/').to_owned();
 

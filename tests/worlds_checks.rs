@@ -28,6 +28,7 @@ fn open_tetrahedron() -> Vec<u8> {
 
 #[test]
 fn bad_cells_are_refused_with_their_field_and_out_of_reach_positions_warned() {
+    let _machine = wismo_tests::shared();
     let (_server, worlds_dir, base) = Server::with_worlds();
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {

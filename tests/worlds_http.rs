@@ -18,6 +18,7 @@ async fn put_bytes(url: &str, bytes: &[u8]) -> (u16, Value) {
 
 #[test]
 fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
+    let _machine = wismo_tests::shared();
     let (server, worlds_dir, base) = Server::with_worlds();
     let dir = worlds_dir.path().display().to_string();
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -325,6 +326,7 @@ fn worlds_are_listed_created_edited_refused_undone_and_run_side_by_side() {
 
 #[test]
 fn one_operator_edits_a_world_at_a_time() {
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &["--no-recording"]);
     let base = server.url.trim_end_matches('/').to_owned();
     let rt = tokio::runtime::Runtime::new().unwrap();
