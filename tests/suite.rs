@@ -30,6 +30,7 @@ mod knowledge_browser;
 mod layers;
 mod live_browser;
 mod load;
+mod mujoco_cli;
 mod obstacles;
 mod obstacles_browser;
 mod openapi;

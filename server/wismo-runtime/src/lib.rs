@@ -22,6 +22,7 @@
 pub mod assets;
 pub mod catalogue;
 pub mod cells;
+pub mod cli_cell;
 pub mod cli_cspace;
 pub mod cli_rules;
 pub mod convert;

@@ -31,6 +31,9 @@ enum Command {
     },
     #[command(flatten)]
     Cspace(wismo_runtime::cli_cspace::CspaceCommand),
+    /// Write a world's cell scene for a driver that simulates the cell (the MuJoCo cell's
+    /// `--scene`): `wismo cell-scene --world space-lab --out scene.json`.
+    CellScene(wismo_runtime::cli_cell::CellSceneArgs),
     /// Print where the workbench reads its files from and where it writes.
     Paths,
 }
@@ -62,6 +65,7 @@ fn with_folders(
         Some(Command::Run(args)) => wismo_runtime::run::run(args, layout),
         Some(Command::Rules { cmd }) => wismo_runtime::cli_rules::run(cmd),
         Some(Command::Cspace(cmd)) => wismo_runtime::cli_cspace::run_command(cmd, layout),
+        Some(Command::CellScene(args)) => wismo_runtime::cli_cell::run(args, layout),
         Some(Command::Paths) => print_paths(layout),
     }
 }
