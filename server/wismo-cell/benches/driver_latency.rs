@@ -42,6 +42,7 @@ fn goal(client: &DriverClient) -> TrajectoryGoal {
         },
         tolerances: Tolerances::default(),
         guard: None,
+        start_s: 0.0,
     }
 }
 

@@ -45,6 +45,7 @@ fn goal() -> TrajectoryGoal {
             max_force_n: 10.0,
             max_torque_nm: Some(2.5),
         }),
+        start_s: 12.5,
     }
 }
 

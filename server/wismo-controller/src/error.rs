@@ -73,6 +73,15 @@ pub enum ControllerError {
         /// How long, seconds.
         timeout_s: f64,
     },
+    /// The goal's start time (`header.stamp`) had passed when the controller got it; the goal
+    /// under way, if any, goes on. Sent again with a later start, it may be taken.
+    #[error("the goal was to start at {start_s:.3} s, but the controller's clock was at {now_s:.3} s")]
+    StartPassed {
+        /// The goal's start, controller seconds.
+        start_s: f64,
+        /// The controller's time when it got the goal (as far as the caller knows it).
+        now_s: f64,
+    },
     /// The controller itself reports a fault (drives off, emergency stop, …).
     #[error("the controller reports a fault: {0}")]
     Fault(String),

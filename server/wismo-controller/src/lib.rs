@@ -15,14 +15,21 @@
 //!   `control_msgs/FollowJointTrajectory`), path and goal tolerances and the goal-time
 //!   tolerance, and an optional [`WrenchGuard`]: stop as soon as the wrist force or torque
 //!   reaches a limit and report where. Sending a goal while another runs replaces it from the
-//!   arm's current state, as ROS 2's joint trajectory controller does.
+//!   arm's current state (or, stamped ahead, from the stamp on), as ROS 2's joint trajectory
+//!   controller does.
 //! - **Feedback** ([`Feedback`]): one control cycle of the goal under way — the actual joint
 //!   state, the desired positions, the wrench — with the goal's [`GoalStatus`]: executing,
 //!   succeeded, stopped by the guard ([`GuardStop`]), or aborted with an [`ErrorCode`].
 //! - **Gripper** ([`GripperCommand`]: jaw width and force limit, as ROS 2's
 //!   `control_msgs/GripperCommand` `position`/`max_effort`; [`GripperState`]).
 //! - **Readings**: [`JointState`] (names, positions, velocities), [`Wrench`] (force and torque
-//!   at the wrist), the jaws, and the controller's own clock.
+//!   at the wrist), the jaws, and the controller's own clock, with how it moves while the
+//!   caller computes ([`ClockKind`]: stepped by the caller, or free-running at an observed
+//!   rate).
+//! - **Start time** ([`TrajectoryGoal::start_s`], ROS 2's `trajectory.header.stamp`): when a
+//!   goal starts on the controller's clock, 0 for now. A replacement stamped ahead leaves the
+//!   goal under way running until then, so a caller that replans while a free-running arm
+//!   moves on splices its new path in where the arm will be, not where it was.
 //!
 //! # Invariants
 //!
@@ -41,7 +48,7 @@ pub use error::{ControllerError, ErrorCode};
 pub use state::{
     Feedback, GoalStatus, GripperCommand, GripperState, GuardStop, JointState, Wrench,
 };
-pub use traits::{Clock, Controller, ForceTorqueSensor, Gripper, JointTrajectoryClient};
+pub use traits::{Clock, ClockKind, Controller, ForceTorqueSensor, Gripper, JointTrajectoryClient};
 pub use trajectory::{
     JointTolerance, JointTrajectory, Tolerances, TrajectoryGoal, TrajectoryPoint, WrenchGuard,
 };

@@ -79,6 +79,11 @@ pub struct TrajectoryGoal {
     pub tolerances: Tolerances,
     /// The force guard, if the motion is guarded.
     pub guard: Option<WrenchGuard>,
+    /// When the trajectory starts, on the controller's clock (ROS 2's
+    /// `trajectory.header.stamp`), seconds; 0 means now. A goal stamped ahead that replaces
+    /// another leaves the one under way running until the stamp, then starts; one whose stamp
+    /// has passed when it arrives is refused ([`ControllerError::StartPassed`]).
+    pub start_s: f64,
 }
 
 impl TrajectoryGoal {
@@ -164,6 +169,11 @@ impl TrajectoryGoal {
                 "the goal-time tolerance must be a finite time ≥ 0".into(),
             ));
         }
+        if !(self.start_s.is_finite() && self.start_s >= 0.0) {
+            return Err(ControllerError::InvalidGoal(
+                "the start time must be a finite time ≥ 0 (0: now)".into(),
+            ));
+        }
         if let Some(g) = self.guard {
             let positive = |x: f64| x.is_finite() && x > 0.0;
             if !positive(g.max_force_n) || g.max_torque_nm.is_some_and(|t| !positive(t)) {
@@ -195,6 +205,22 @@ impl TrajectoryGoal {
             &last.positions_rad,
             actual,
         )
+    }
+
+    /// Whether the goal starts later than `now_s` on the controller's clock (by more than
+    /// `slack_s`), or has a start time that has already passed (`Err`, with the start), or
+    /// starts now (`Ok(false)`: a zero stamp, or one within `slack_s` of now).
+    pub fn starts_later(&self, now_s: f64, slack_s: f64) -> Result<bool, ControllerError> {
+        if self.start_s == 0.0 || (self.start_s - now_s).abs() <= slack_s {
+            return Ok(false);
+        }
+        if self.start_s < now_s {
+            return Err(ControllerError::StartPassed {
+                start_s: self.start_s,
+                now_s,
+            });
+        }
+        Ok(true)
     }
 
     /// The trajectory's duration: the last point's `time_from_start_s` (0 without points).
@@ -277,6 +303,26 @@ mod tests {
             max_torque_nm: None,
         });
         check(g, "positive");
+        let mut g = goal(&[(0.1, [0.0, 0.0])]);
+        g.start_s = -1.0;
+        check(g, "start time");
+    }
+
+    #[test]
+    fn a_stamp_starts_the_goal_now_later_or_too_late() {
+        let mut g = goal(&[(0.1, [0.0, 0.0])]);
+        assert_eq!(g.starts_later(5.0, 1e-6).unwrap(), false);
+        g.start_s = 5.0 + 1e-9;
+        assert_eq!(g.starts_later(5.0, 1e-6).unwrap(), false);
+        g.start_s = 5.5;
+        assert_eq!(g.starts_later(5.0, 1e-6).unwrap(), true);
+        assert_eq!(
+            g.starts_later(6.0, 1e-6).unwrap_err(),
+            ControllerError::StartPassed {
+                start_s: 5.5,
+                now_s: 6.0
+            }
+        );
     }
 
     #[test]

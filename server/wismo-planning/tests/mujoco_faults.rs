@@ -120,6 +120,7 @@ fn a_motion_the_physical_arm_cannot_follow_is_aborted_on_its_path_tolerance() {
                 ..Tolerances::default()
             },
             guard: None,
+            start_s: 0.0,
         })
         .unwrap();
     let status = loop {

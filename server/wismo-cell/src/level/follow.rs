@@ -96,6 +96,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 goal_time_tolerance_s: 0.0,
             },
             guard,
+            start_s: 0.0,
         }
     }
 

@@ -6,7 +6,7 @@
 use wismo_action::{
     ActionState, Failure, FailureCause, PlannedPath, RadarEvent, RadarReport, Replan, Target,
 };
-use wismo_controller::{Controller, GoalStatus, WrenchGuard};
+use wismo_controller::{ClockKind, Controller, ControllerError, GoalStatus, WrenchGuard};
 use wismo_cspace::{
     ArmState, BoxObstacle, Cyl, JointTrajectory, PlannerKind, Scene, SceneError, SpliceGoal,
     SpliceOptions, brake_along, segment_free, splice,
@@ -19,6 +19,47 @@ use super::{ControlledCell, MotionProgress, Peripherals};
 /// A gross motion stops at the first contact the wrist feels beyond this, newtons: it should
 /// touch nothing.
 const GROSS_CONTACT_N: f64 = 1.0;
+
+/// How many replans' times the lead of a splice allows for (the longest of them).
+const RECENT_REPLANS: usize = 8;
+
+/// The least wall-clock time a replan is assumed to take before one is measured, seconds.
+const REPLAN_FLOOR_S: f64 = 0.03;
+
+/// The lead's margin over the replan and round-trip time it is estimated from.
+const LEAD_MARGIN: f64 = 1.5;
+
+/// How many times a splice the controller found late is sent again from further ahead.
+const SPLICE_TRIES: usize = 3;
+
+/// What answering a blocked path came to.
+enum Respliced {
+    /// A splice (or a safe stop, `stopped` saying why) replaced the goal under way; it starts
+    /// at `start_s` on the controller's clock; whether the arm still moves.
+    Sent {
+        next: JointTrajectory,
+        stopped: Option<String>,
+        wrist_waypoints_m: Vec<[f64; 3]>,
+        start_s: f64,
+        moving: bool,
+    },
+    /// No splice yet, but the arm may go on a step: tried again then.
+    Deferred,
+    /// The controller failed the motion (`reason`), after a safe stop was decided
+    /// (`stopped`: why) or a splice sent.
+    Failed {
+        reason: String,
+        stopped: Option<String>,
+    },
+}
+
+/// Why a replacement goal was not taken.
+enum Replaced {
+    /// Its start had passed on the controller's clock; the goal under way goes on.
+    StartPassed,
+    /// The controller refused it or failed (the arm was stopped), saying why.
+    Failed(String),
+}
 
 /// What a gross motion produced.
 pub(super) struct GrossOutcome {
@@ -175,6 +216,8 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             return GrossOutcome::ended(state, motion, planned, reports, replans);
         }
         let mut moving = points.len() > 1;
+        // The controller time a splice sent ahead starts at (none yet).
+        let mut starts_at_s = f64::NEG_INFINITY;
         while moving {
             let feedback = match self.controller.next_feedback() {
                 Ok(f) => f,
@@ -237,6 +280,12 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             if !moving || stopping.is_some() || t >= traj.duration_s() - 1e-12 {
                 continue;
             }
+            // Until a path spliced in ahead starts, the arm is on the path it replaces, whose
+            // stretch up to the splice was checked: reports are looked at once the new one runs.
+            if time_s < starts_at_s - 1e-9 {
+                deferred |= fresh;
+                continue;
+            }
             // A fresh report, or a block whose splice was deferred, is looked at.
             if !fresh && !deferred {
                 pending_tracks.clear();
@@ -247,79 +296,38 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 pending_tracks.clear();
                 continue;
             };
-            // The arm's velocity is that of its last executed step: the splice's first step
-            // must follow it within the acceleration limits.
-            let (t_prev, q_prev) = motion[motion.len() - 2];
-            let h = (time_s - t_prev).max(1e-9);
-            let state = ArmState {
-                q_rad: q,
-                qdot_rad_s: std::array::from_fn(|j| (q[j] - q_prev[j]) / h),
-            };
-            // Without a load the cell can check a splice exactly, so it may leave and enter
-            // the cells' conservative margins.
-            let branch = kinematic_state(&self.robot, &q);
-            let opts = SpliceOptions {
-                exact_ends: self.held.is_none(),
-                branch,
-                ..self.cfg.splice
-            };
-            let robot = self.robot.clone();
-            let replan_from = std::time::Instant::now();
-            let mut replanner = std::mem::take(&mut self.replanner);
-            let result = splice(
-                &robot,
-                self.scene().map_of(branch).unwrap_or(self.scene().map()),
-                &mut replanner,
-                PlannerKind::Minpot,
-                &state,
-                &goal,
-                &opts,
-            )
-            .map_err(|e| e.to_string())
-            .and_then(|sp| {
-                if sp.exact_check_needed && !self.scene().exact_check(&sp.trajectory).is_free() {
-                    Err("the new path leaves or enters an obstacle's margin and is not exactly free".to_owned())
-                } else {
-                    Ok(sp)
-                }
-            });
-            self.replanner = replanner;
-            // A splice, or else a safe stop along the current path, replaces the goal under way.
-            let (next, stopped, wrist_waypoints_m) = match result {
-                Ok(sp) => {
-                    let replan_s = replan_from.elapsed().as_secs_f64();
-                    self.tell_plan(
-                        &target.name,
-                        branch,
-                        &sp.path,
-                        &sp.waypoints,
-                        replan_s,
-                        true,
-                    );
-                    deferred = false;
-                    let wrist_waypoints_m = sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect();
-                    (sp.trajectory, None, wrist_waypoints_m)
-                }
-                Err(_) if self.stop_stays_free(&traj, t, t + dt, &opts) => {
-                    // No splice from here, but one more step keeps a safe stop open (checked
-                    // exactly against what the radar reported): go on and try again from there,
-                    // where the arm may have left the obstacle's margin or have room to turn.
-                    deferred = true;
-                    continue;
-                }
-                Err(e) => {
-                    let reason = format!(
-                        "stopped safely at {:.2} s: {blocked_by} blocks the path to {} and no \
-                         other path exists ({e})",
-                        time_s, target.name
-                    );
-                    (
-                        brake_along(&robot, &traj, t, &opts),
-                        Some(reason),
-                        Vec::new(),
-                    )
-                }
-            };
+            let (next, stopped, wrist_waypoints_m, start_s) =
+                match self.splice_or_stop(&traj, (t, time_s, dt), &motion, &goal, &blocked_by, target) {
+                    Respliced::Deferred => {
+                        deferred = true;
+                        continue;
+                    }
+                    Respliced::Failed { reason, stopped } => {
+                        // A safe stop the controller failed is still the replan made.
+                        if let Some(stopped) = stopped {
+                            replans.push(Replan {
+                                time_s,
+                                tracks: std::mem::take(&mut pending_tracks),
+                                blocked_by,
+                                stopped: Some(stopped),
+                                wrist_waypoints_m: Vec::new(),
+                            });
+                        }
+                        let state = self.motion_failed(reason);
+                        return GrossOutcome::ended(state, motion, planned, reports, replans);
+                    }
+                    Respliced::Sent {
+                        next,
+                        stopped,
+                        wrist_waypoints_m,
+                        start_s,
+                        moving: m,
+                    } => {
+                        moving = m;
+                        (next, stopped, wrist_waypoints_m, start_s)
+                    }
+                };
+            deferred = false;
             replans.push(Replan {
                 time_s,
                 tracks: std::mem::take(&mut pending_tracks),
@@ -329,15 +337,9 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             });
             traj = next;
             dt = step_of(&traj);
+            starts_at_s = start_s;
             // Not stopping before (the loop goes on above while it is): a stop starts here.
             stopping = stopped;
-            match self.replace_goal(&traj, control_s, guard) {
-                Ok(m) => moving = m,
-                Err(reason) => {
-                    let state = self.motion_failed(reason);
-                    return GrossOutcome::ended(state, motion, planned, reports, replans);
-                }
-            }
         }
         let state = match stopping {
             Some(reason) => {
@@ -350,6 +352,203 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             None => ActionState::Completed,
         };
         GrossOutcome::ended(state, motion, planned, reports, replans)
+    }
+
+    /// The answer to a blocked rest of `traj` at `now` (the trajectory's time, the
+    /// controller's time and the trajectory's step): a new path spliced in, or else a safe
+    /// stop along `traj`, sent to the controller; or, when no splice can be made but one more
+    /// step still leaves a free stop, nothing yet.
+    ///
+    /// The splice starts where `traj` will have the arm when the new goal reaches the
+    /// controller: for a stepped controller, the arm's state now (the last step's velocity);
+    /// for a free-running one, `traj`'s state a lead ahead ([`Self::splice_lead_s`]), sent
+    /// stamped with that time so that the controller switches there. The stretch of `traj`
+    /// up to the splice must stay free of what the radar reported, with a stop open from its
+    /// end; a stamp the controller finds passed is tried again with a larger lead, a few
+    /// times.
+    fn splice_or_stop(
+        &mut self,
+        traj: &JointTrajectory,
+        (t, time_s, dt): (f64, f64, f64),
+        motion: &[(f64, Joints)],
+        goal: &SpliceGoal,
+        blocked_by: &str,
+        target: &Target,
+    ) -> Respliced {
+        let control_s = self.cfg.splice.control_step_s;
+        let guard = Some(WrenchGuard {
+            max_force_n: GROSS_CONTACT_N,
+            max_torque_nm: None,
+        });
+        let q = motion[motion.len() - 1].1;
+        // Without a load the cell can check a splice exactly, so it may leave and enter
+        // the cells' conservative margins.
+        let branch = kinematic_state(&self.robot, &q);
+        let opts = SpliceOptions {
+            exact_ends: self.held.is_none(),
+            branch,
+            ..self.cfg.splice
+        };
+        let robot = self.robot.clone();
+        let mut lead_s = self.splice_lead_s(dt);
+        let mut tries = 0;
+        let failure = loop {
+            // The splice's time on `traj`: whole steps ahead, short of its end.
+            let t_splice = if lead_s > 0.0 {
+                ((t + lead_s) / dt - 1e-9).ceil() * dt
+            } else {
+                t
+            };
+            let state = if lead_s > 0.0 {
+                let (q0, q1) = (traj.sample(t_splice - dt), traj.sample(t_splice));
+                ArmState {
+                    q_rad: q1,
+                    qdot_rad_s: std::array::from_fn(|j| (q1[j] - q0[j]) / dt),
+                }
+            } else {
+                // The arm's velocity is that of its last executed step: the splice's first
+                // step must follow it within the acceleration limits.
+                let (t_prev, q_prev) = motion[motion.len() - 2];
+                let h = (time_s - t_prev).max(1e-9);
+                ArmState {
+                    q_rad: q,
+                    qdot_rad_s: std::array::from_fn(|j| (q[j] - q_prev[j]) / h),
+                }
+            };
+            let ahead_free = lead_s == 0.0
+                || (t_splice < traj.duration_s() - dt
+                    && self.stop_stays_free(traj, t, t_splice, &opts));
+            let replan_from = std::time::Instant::now();
+            let result = if ahead_free {
+                self.splice_from(&robot, &state, goal, &opts)
+            } else {
+                Err("the path up to where a new one could start is not free".to_owned())
+            };
+            let replan_s = replan_from.elapsed().as_secs_f64();
+            if ahead_free {
+                if self.replan_walls_s.len() == RECENT_REPLANS {
+                    self.replan_walls_s.pop_front();
+                }
+                self.replan_walls_s.push_back(replan_s);
+            }
+            let sp = match result {
+                Ok(sp) => sp,
+                Err(e) => break e,
+            };
+            self.tell_plan(&target.name, branch, &sp.path, &sp.waypoints, replan_s, true);
+            let start_s = time_s + (t_splice - t);
+            let stamp_s = if lead_s > 0.0 { start_s } else { 0.0 };
+            match self.replace_goal(&sp.trajectory, control_s, guard, stamp_s) {
+                Ok(moving) => {
+                    return Respliced::Sent {
+                        next: sp.trajectory,
+                        stopped: None,
+                        wrist_waypoints_m: sp.waypoints.iter().map(|w| w.wrist.to_xyz()).collect(),
+                        start_s,
+                        moving,
+                    };
+                }
+                Err(Replaced::StartPassed) if tries < SPLICE_TRIES => {
+                    // The controller was further on than the lead allowed for: again, from
+                    // further ahead (what it has run since included).
+                    tries += 1;
+                    lead_s = 2.0 * lead_s + (self.controller.time_s() - time_s).max(0.0);
+                }
+                Err(Replaced::StartPassed) => {
+                    break "the controller passed every start the new path was sent for"
+                        .to_owned();
+                }
+                Err(Replaced::Failed(reason)) => {
+                    return Respliced::Failed {
+                        reason,
+                        stopped: None,
+                    };
+                }
+            }
+        };
+        if self.stop_stays_free(traj, t, t + dt, &opts) {
+            // No splice from here, but one more step keeps a safe stop open (checked
+            // exactly against what the radar reported): go on and try again from there,
+            // where the arm may have left the obstacle's margin or have room to turn.
+            return Respliced::Deferred;
+        }
+        let reason = format!(
+            "stopped safely at {time_s:.2} s: {blocked_by} blocks the path to {} and no other \
+             path exists ({failure})",
+            target.name
+        );
+        let stop = brake_along(&robot, traj, t, &opts);
+        match self.replace_goal(&stop, control_s, guard, 0.0) {
+            Ok(moving) => Respliced::Sent {
+                next: stop,
+                stopped: Some(reason),
+                wrist_waypoints_m: Vec::new(),
+                start_s: time_s,
+                moving,
+            },
+            Err(Replaced::StartPassed) => Respliced::Failed {
+                reason: "the controller refused the safe stop as late, though it was sent for now"
+                    .into(),
+                stopped: Some(reason),
+            },
+            Err(Replaced::Failed(failed)) => Respliced::Failed {
+                reason: failed,
+                stopped: Some(reason),
+            },
+        }
+    }
+
+    /// A new path from `state` to `goal` in the c-space of the arm's branch, checked exactly
+    /// where it leaves or enters an obstacle's margin.
+    fn splice_from(
+        &mut self,
+        robot: &wismo_robot::Robot,
+        state: &ArmState,
+        goal: &SpliceGoal,
+        opts: &SpliceOptions,
+    ) -> Result<wismo_cspace::Splice, String> {
+        let mut replanner = std::mem::take(&mut self.replanner);
+        let result = splice(
+            robot,
+            self.scene().map_of(opts.branch).unwrap_or(self.scene().map()),
+            &mut replanner,
+            PlannerKind::Minpot,
+            state,
+            goal,
+            opts,
+        )
+        .map_err(|e| e.to_string())
+        .and_then(|sp| {
+            if sp.exact_check_needed && !self.scene().exact_check(&sp.trajectory).is_free() {
+                Err("the new path leaves or enters an obstacle's margin and is not exactly free"
+                    .to_owned())
+            } else {
+                Ok(sp)
+            }
+        });
+        self.replanner = replanner;
+        result
+    }
+
+    /// How far ahead on the controller's clock a splice starts: 0 for a stepped controller
+    /// (nothing moves while the cell plans); for a free-running one, the controller's rate
+    /// times the wall-clock time a replan and the goal's round trip take (the longest recent
+    /// replan, at least [`REPLAN_FLOOR_S`], plus the longest recent round trip), with a margin,
+    /// and at least two steps of `dt`.
+    fn splice_lead_s(&self, dt: f64) -> f64 {
+        match self.controller.clock_kind() {
+            ClockKind::Stepped => 0.0,
+            ClockKind::FreeRunning { rate, round_trip_s } => {
+                let replan_s = self
+                    .replan_walls_s
+                    .iter()
+                    .copied()
+                    .fold(REPLAN_FLOOR_S, f64::max);
+                let wall_s = (replan_s + round_trip_s.max(0.0)) * LEAD_MARGIN;
+                let rate = if rate.is_finite() { rate.max(0.0) } else { 1.0 };
+                (rate * wall_s).max(2.0 * dt)
+            }
+        }
     }
 
     /// Whether going on along `traj` from `t_s` to `t_next_s` and then stopping along it
@@ -447,26 +646,30 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         None
     }
 
-    /// Replaces the goal under way by `traj` from where the arm stands (the arm does not
-    /// stop). Whether the arm still moves: a trajectory with nowhere to go cancels the goal.
+    /// Replaces the goal under way by `traj`, from where the arm stands (`start_s` 0) or from
+    /// `start_s` on the controller's clock (the arm does not stop). Whether the arm still
+    /// moves: a trajectory with nowhere to go cancels the goal.
     fn replace_goal(
         &mut self,
         traj: &JointTrajectory,
         control_s: f64,
         guard: Option<WrenchGuard>,
-    ) -> Result<bool, String> {
+        start_s: f64,
+    ) -> Result<bool, Replaced> {
         let points = control_points(traj, control_s);
         if points.len() < 2 {
             return self
                 .controller
                 .cancel()
                 .map(|_| false)
-                .map_err(|e| format!("the controller did not stop the arm: {e}"));
+                .map_err(|e| Replaced::Failed(format!("the controller did not stop the arm: {e}")));
         }
-        let goal = self.goal(&points, guard);
+        let mut goal = self.goal(&points, guard);
+        goal.start_s = start_s;
         match self.controller.send_goal(goal) {
             Ok(()) => Ok(true),
-            Err(e) => Err(self.stop_after(&e)),
+            Err(ControllerError::StartPassed { .. }) => Err(Replaced::StartPassed),
+            Err(e) => Err(Replaced::Failed(self.stop_after(&e))),
         }
     }
 

@@ -114,6 +114,9 @@ pub struct ControlledCell<C> {
     held: Option<ModelHeld>,
     /// The planner for online replanning.
     replanner: Planner,
+    /// How long the latest replans took, wall-clock seconds (the lead of a splice into a
+    /// free-running controller's motion allows for the longest).
+    replan_walls_s: std::collections::VecDeque<f64>,
     tap: Option<MotionTap>,
     plan_tap: Option<PlanTap>,
     /// Where the motion under way stands (none between motions), for the tap.
@@ -182,6 +185,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             objects,
             held: None,
             replanner: Planner::new(),
+            replan_walls_s: std::collections::VecDeque::new(),
             tap: None,
             plan_tap: None,
             progress: None,

@@ -113,7 +113,10 @@ pub fn goal_message(goal_id: u64, goal: &TrajectoryGoal) -> Result<ClientMessage
         goal_id,
         goal: FollowJointTrajectoryGoal {
             trajectory: JointTrajectoryMsg {
-                header: Header::default(),
+                header: Header {
+                    stamp: duration_from_secs(goal.start_s)?,
+                    frame_id: String::new(),
+                },
                 joint_names: goal.trajectory.joint_names.clone(),
                 points,
             },
@@ -158,6 +161,7 @@ pub fn trajectory_goal(msg: &FollowJointTrajectoryGoal) -> Result<TrajectoryGoal
             max_force_n: g.max_force,
             max_torque_nm: g.max_torque,
         }),
+        start_s: secs_from_duration(msg.trajectory.header.stamp)?,
     })
 }
 

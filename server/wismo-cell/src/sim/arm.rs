@@ -71,6 +71,9 @@ impl JointTrajectoryClient for SimController {
                 goal.trajectory.joint_names.join(", ")
             )));
         }
+        // A stamp that has passed is refused, the goal under way going on; one within a
+        // microsecond of now is now.
+        let later = goal.starts_later(self.time_s, 1e-6)?;
         self.begin_command();
         // A point at time 0 is where the arm stands: the first cycle goes to the next one.
         let next = goal
@@ -79,16 +82,39 @@ impl JointTrajectoryClient for SimController {
             .iter()
             .position(|p| p.time_from_start_s > 0.0)
             .unwrap_or(goal.trajectory.points.len());
-        self.goal = Some(ActiveGoal {
+        let start_s = if later { goal.start_s } else { self.time_s };
+        let active = ActiveGoal {
             goal,
             order,
             next,
-            start_s: self.time_s,
-        });
+            start_s,
+        };
+        // Stamped ahead, it waits for its start while the goal under way runs on; with none
+        // under way the arm stands until then.
+        if later && self.goal.is_some() {
+            self.pending = Some(active);
+        } else {
+            self.pending = None;
+            self.goal = Some(active);
+        }
         Ok(())
     }
 
     fn next_feedback(&mut self) -> Result<Feedback, ControllerError> {
+        // A goal stamped ahead takes over once the one under way has no point before its
+        // start left.
+        if let (Some(pending), Some(active)) = (&self.pending, &self.goal) {
+            let next_s = active
+                .goal
+                .trajectory
+                .points
+                .get(active.next)
+                .map(|p| active.start_s + p.time_from_start_s);
+            if next_s.is_none_or(|s| s > pending.start_s + 1e-9) {
+                self.goal = self.pending.take();
+            }
+        }
+        let replacing = self.pending.is_some();
         let Some(active) = self.goal.as_mut() else {
             return Err(ControllerError::NoGoal);
         };
@@ -107,7 +133,8 @@ impl JointTrajectoryClient for SimController {
         let desired = point.positions_rad.clone();
         let t = point.time_from_start_s;
         let time_s = active.start_s + t;
-        let last = active.next + 1 == points.len();
+        // The goal being replaced does not end: the pending one follows it.
+        let last = active.next + 1 == points.len() && !replacing;
         let guard = active.goal.guard;
         active.next += 1;
         // The wrench at the new joints, before the cell's changes due now.
@@ -159,6 +186,7 @@ impl JointTrajectoryClient for SimController {
         };
         if status.is_final() {
             self.goal = None;
+            self.pending = None;
             self.qdot = [0.0; 6];
         }
         Ok(self.feedback(t, desired, wrench, status))
@@ -166,6 +194,7 @@ impl JointTrajectoryClient for SimController {
 
     fn cancel(&mut self) -> Result<JointState, ControllerError> {
         self.goal = None;
+        self.pending = None;
         self.qdot = [0.0; 6];
         Ok(self.state_now())
     }

@@ -141,6 +141,8 @@ pub struct SimController {
     /// The shared table this cell's unmodelled boxes come from, if attached.
     table: Option<world::Attached>,
     goal: Option<ActiveGoal>,
+    /// A goal stamped ahead that replaces `goal` at its start time.
+    pending: Option<ActiveGoal>,
     /// Wall-clock and simulated time at the start of the current command (for pacing).
     paced_from: Option<(std::time::Instant, f64)>,
     /// Faults armed through [`crate::Peripherals::arm_fault`], in arming order.
@@ -224,6 +226,7 @@ impl SimController {
                 .map(|r| Radar::new(r.clone())),
             table: None,
             goal: None,
+            pending: None,
             paced_from: None,
             armed: Vec::new(),
             slip_now: false,

@@ -196,6 +196,12 @@ impl Clock for DriverClient {
         self.state.time_s
     }
 
+    /// The driver's clock runs on its own, at the rate observed from its feedback stamps
+    /// against the wall clock.
+    fn clock_kind(&self) -> wismo_controller::ClockKind {
+        self.observed_clock()
+    }
+
     /// The arm holds where it stands for `duration_s` of the driver's time: a goal of two
     /// points at the current joints, so that a simulator lets its time pass as a real arm does.
     fn wait(&mut self, duration_s: f64) -> Result<(), ControllerError> {
@@ -222,6 +228,7 @@ impl Clock for DriverClient {
             },
             tolerances: Tolerances::default(),
             guard: None,
+            start_s: 0.0,
         })?;
         loop {
             let f = self.next_feedback()?;

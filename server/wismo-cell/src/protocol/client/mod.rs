@@ -14,6 +14,7 @@
 //! The next call connects again: the driver reports where the arm is, and the session goes on
 //! from there.
 
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use wismo_controller::{
@@ -89,7 +90,25 @@ pub struct DriverClient {
     /// The driver's latest scan, and whether the tracker has yet to see it.
     detection: Option<DetectedScan>,
     detection_fresh: bool,
+    /// Messages read while waiting for another answer, to be read again first (those of a
+    /// goal that a refused replacement leaves running).
+    replay: VecDeque<DriverMessage>,
+    /// The driver's clock as observed: a wall-clock instant and the stamp read then, taken at
+    /// the first feedback of a motion that started from rest, and the rate since (driver
+    /// seconds per wall second).
+    rate_from: Option<(Instant, f64)>,
+    rate: Option<f64>,
+    /// The latest round trips of a goal and its acceptance, wall-clock seconds.
+    round_trips_s: VecDeque<f64>,
 }
+
+/// How many round trips [`ClockKind::FreeRunning`](wismo_controller::ClockKind) takes the
+/// longest of.
+const ROUND_TRIPS_KEPT: usize = 8;
+
+/// The shortest wall-clock span the driver's clock rate is taken over: shorter spans are
+/// dominated by how the messages were batched on the link.
+const RATE_SPAN: Duration = Duration::from_millis(50);
 
 impl DriverClient {
     /// Connects to the driver at `url` (`ws://HOST:PORT/…`): the handshake, then the first
@@ -112,6 +131,10 @@ impl DriverClient {
             radar: None,
             detection: None,
             detection_fresh: false,
+            replay: VecDeque::new(),
+            rate_from: None,
+            rate: None,
+            round_trips_s: VecDeque::new(),
         };
         client.reconnect()?;
         Ok(client)
@@ -182,6 +205,7 @@ impl DriverClient {
         self.link = Some(link);
         self.lost = None;
         self.goal = None;
+        self.replay.clear();
         self.connections += 1;
         // The driver streams its joints right after the handshake.
         let deadline = Instant::now() + self.options.answer_timeout;
@@ -243,6 +267,9 @@ impl DriverClient {
     /// The next message of the driver's before `deadline`; a timeout names `what` was waited
     /// for. Losing the link answers its cause.
     fn recv(&mut self, deadline: Instant, what: &str) -> Result<DriverMessage, ControllerError> {
+        if let Some(m) = self.replay.pop_front() {
+            return Ok(m);
+        }
         let Some(link) = &self.link else {
             return Err(self.down_error());
         };
@@ -386,7 +413,8 @@ impl DriverClient {
         )))
     }
 
-    /// Sends `goal` under a new id and waits for the driver's acceptance.
+    /// Sends `goal` under a new id and waits for the driver's acceptance. A goal under way is
+    /// replaced once the new one is accepted; refused, the one under way goes on.
     fn start_goal(&mut self, goal: TrajectoryGoal) -> Result<(), ControllerError> {
         goal.validate(&self.joint_names)?;
         self.ensure_link()?;
@@ -394,11 +422,17 @@ impl DriverClient {
         self.next_id += 1;
         let msg =
             goal_message(id, &goal).map_err(|e| ControllerError::InvalidGoal(e.to_string()))?;
-        if let Some(old) = self.goal.take() {
-            self.finished.push(old.id);
+        let old = self.goal.take();
+        if old.is_none() {
+            // From rest the driver's clock starts again: its rate is measured anew.
+            self.rate_from = None;
         }
         self.send(&msg)?;
-        let deadline = Instant::now() + self.options.answer_timeout;
+        let sent = Instant::now();
+        let deadline = sent + self.options.answer_timeout;
+        // The old goal's messages meanwhile: dropped once the new goal is accepted, read
+        // again if it is refused (the old goal then goes on).
+        let mut of_old = Vec::new();
         loop {
             let m = self.recv(deadline, &format!("the driver's acceptance of goal {id}"))?;
             let Some(m) = self.absorb_sensor(m)? else {
@@ -412,18 +446,34 @@ impl DriverClient {
                     error_string,
                 } if goal_id == id => {
                     self.finished.push(id);
+                    self.goal = old;
+                    self.replay.extend(of_old);
                     return Err(match ErrorCode::from_code(error_code) {
                         Some(ErrorCode::InvalidJoints) => {
                             ControllerError::InvalidJoints(error_string)
                         }
+                        Some(ErrorCode::OldHeaderTimestamp) => ControllerError::StartPassed {
+                            start_s: goal.start_s,
+                            now_s: self.state.time_s,
+                        },
                         _ => ControllerError::InvalidGoal(format!(
                             "the driver rejected the goal (code {error_code}): {error_string}"
                         )),
                     });
                 }
+                other if old.as_ref().is_some_and(|g| goal_of(&other) == Some(g.id)) => {
+                    of_old.push(other);
+                }
                 other => self.absorb_between_goals(other)?,
             }
         }
+        if let Some(old) = old {
+            self.finished.push(old.id);
+        }
+        if self.round_trips_s.len() == ROUND_TRIPS_KEPT {
+            self.round_trips_s.pop_front();
+        }
+        self.round_trips_s.push_back(sent.elapsed().as_secs_f64());
         self.goal = Some(InFlight {
             id,
             goal,
@@ -433,6 +483,28 @@ impl DriverClient {
             violated: None,
         });
         Ok(())
+    }
+
+    /// How the driver's clock moves as observed: free-running at the measured rate (1 until
+    /// one is measured), with the longest recent round trip.
+    pub(super) fn observed_clock(&self) -> wismo_controller::ClockKind {
+        wismo_controller::ClockKind::FreeRunning {
+            rate: self.rate.unwrap_or(1.0),
+            round_trip_s: self.round_trips_s.iter().copied().fold(0.0, f64::max),
+        }
+    }
+
+    /// Takes a feedback stamp into the clock-rate estimate.
+    fn observe_clock(&mut self, stamp_s: f64) {
+        match self.rate_from {
+            None => self.rate_from = Some((Instant::now(), stamp_s)),
+            Some((wall0, stamp0)) => {
+                let wall = wall0.elapsed();
+                if wall >= RATE_SPAN && stamp_s > stamp0 {
+                    self.rate = Some((stamp_s - stamp0) / wall.as_secs_f64());
+                }
+            }
+        }
     }
 
     /// Our side's checks of the goal under way against the latest readings: the force guard
@@ -533,6 +605,7 @@ impl DriverClient {
             g.last_stamp_s = stamp_s;
             g.last_t_s = time_from_start_s;
         }
+        self.observe_clock(stamp_s);
         self.check_goal(Some(desired), Some(actual))?;
         Ok(Feedback {
             time_from_start_s,
