@@ -53,7 +53,9 @@ GRIPPER_TIMEOUT_S = 2.0
 _encode = json.JSONEncoder(separators=(",", ":")).encode
 
 # Result codes of FollowJointTrajectory.
-SUCCESSFUL, INVALID_GOAL, INVALID_JOINTS = 0, -1, -2
+SUCCESSFUL, INVALID_GOAL, INVALID_JOINTS, OLD_HEADER_TIMESTAMP = 0, -1, -2, -3
+# A goal stamped within this of now starts now.
+STAMP_SLACK_S = 1e-6
 PATH_TOLERANCE_VIOLATED, GOAL_TOLERANCE_VIOLATED = -4, -5
 
 
@@ -107,6 +109,11 @@ class Goal:
         if not self.points:
             raise Rejected(INVALID_GOAL, "the trajectory has no points")
         self.names = names
+        # When the trajectory starts on the cell's clock (`header.stamp`; 0: now).
+        header = traj.get("header") or {}
+        self.stamp_s = seconds(header.get("stamp", {"sec": 0, "nanosec": 0}))
+        if self.stamp_s < 0:
+            raise Rejected(INVALID_GOAL, "header.stamp is negative")
         tol = {t["name"]: t["position"] for t in msg.get("path_tolerance", [])}
         self.path_tol = [
             tol.get(j, 0.0) if tol.get(j, 0.0) != 0 else DEFAULT_PATH_TOLERANCE_RAD for j in joints
@@ -128,6 +135,19 @@ class Goal:
         self._v.flags.writeable = False
         tol = np.array(self.path_tol, dtype=float)
         self.path_tol_checked = np.where(tol > 0, tol, np.inf)
+
+    def starts_later(self, now_s):
+        """Whether the goal's stamp is ahead of `now_s`; Rejected (OLD_HEADER_TIMESTAMP) if it
+        has passed."""
+        if self.stamp_s == 0 or abs(self.stamp_s - now_s) <= STAMP_SLACK_S:
+            return False
+        if self.stamp_s < now_s:
+            raise Rejected(
+                OLD_HEADER_TIMESTAMP,
+                f"the goal was to start at {self.stamp_s:.6f} s; the cell's clock is at "
+                f"{now_s:.6f} s",
+            )
+        return True
 
     @property
     def duration_s(self):
@@ -386,67 +406,84 @@ class Driver:
         the link), if one came."""
         return self.receive(0)
 
+    def reject(self, msg, code, words):
+        self.send(
+            {
+                "type": "goal_rejected",
+                "goal_id": msg.get("goal_id", 0) if isinstance(msg, dict) else 0,
+                "error_code": code,
+                "error_string": words,
+            }
+        )
+
+    def parse_goal(self, msg):
+        """The goal of a `follow_joint_trajectory_goal`, checked against the cell's clock
+        (a stamp that has passed is refused); None, answered with `goal_rejected`, if it is
+        refused."""
+        try:
+            goal = Goal(msg["goal_id"], msg["goal"], self.physics.arm_joints)
+            if goal.max_force is not None and not (goal.max_force > 0):
+                raise Rejected(INVALID_GOAL, "the force guard's limit must be positive")
+            goal.starts_later(self.physics.time_s)
+            return goal
+        except Rejected as e:
+            self.reject(msg, e.code, str(e))
+        except (KeyError, TypeError, ValueError) as e:
+            self.reject(msg, INVALID_GOAL, f"malformed goal: {e}")
+        return None
+
     def follow(self, msg):
         """Follows a goal (and the goals that replace it) to its end."""
-        p = self.physics
-        joints = p.arm_joints
-        while msg is not None:
-            try:
-                goal = Goal(msg["goal_id"], msg["goal"], joints)
-            except Rejected as e:
-                self.send(
-                    {
-                        "type": "goal_rejected",
-                        "goal_id": msg.get("goal_id", 0),
-                        "error_code": e.code,
-                        "error_string": str(e),
-                    }
-                )
-                return True
-            except (KeyError, TypeError, ValueError) as e:
-                self.send(
-                    {
-                        "type": "goal_rejected",
-                        "goal_id": msg.get("goal_id", 0) if isinstance(msg, dict) else 0,
-                        "error_code": INVALID_GOAL,
-                        "error_string": f"malformed goal: {e}",
-                    }
-                )
-                return True
-            if goal.max_force is not None and not (goal.max_force > 0):
-                self.send(
-                    {
-                        "type": "goal_rejected",
-                        "goal_id": goal.id,
-                        "error_code": INVALID_GOAL,
-                        "error_string": "the force guard's limit must be positive",
-                    }
-                )
-                return True
-            self.send({"type": "goal_accepted", "goal_id": goal.id})
+        goal = self.parse_goal(msg)
+        if goal is None:
+            return True
+        self.send({"type": "goal_accepted", "goal_id": goal.id})
+        while goal is not None:
             with self.cell.timing():
                 msg = self.run_goal(goal)
             if msg is False:
                 return False
-            if msg is not None and msg.get("type") != "follow_joint_trajectory_goal":
+            goal = None
+            if isinstance(msg, Goal):
+                # A replacement, accepted, whose start has come.
+                goal = msg
+            elif msg is not None:
                 if not self.handle(msg):
                     return False
-                msg = None
         return True
 
     def run_goal(self, goal):
-        """Runs one goal; returns the message that interrupted it (a replacing goal), None when
-        it ended, False when the link did."""
+        """Runs one goal; returns the goal that replaces it (accepted, its start come), None
+        when it ended, False when the link did, or another message that interrupted it.
+
+        A replacement stamped ahead is accepted and held: this goal runs on until the stamp
+        (its feedback and result go out under the replacement's id, the goal the client now
+        has), then the replacement starts where this one has the arm. A replacement whose
+        stamp has passed is refused (OLD_HEADER_TIMESTAMP) and this goal goes on."""
         p = self.physics
-        goal.start_s = p.time_s
-        goal.start_q = p.arm_positions()
         steps_per_feedback = max(1, int(round(self.options.feedback_period_s / TIMESTEP_S)))
         wall0, sim0 = time.monotonic(), p.time_s
+        if goal.stamp_s > p.time_s + STAMP_SLACK_S:
+            # From rest, stamped ahead: the arm holds where it stands until the stamp.
+            q_hold = p.arm_positions()
+            p.set_arm_target(q_hold, [0.0] * len(q_hold))
+            held = 0
+            while p.time_s < goal.stamp_s - STAMP_SLACK_S:
+                p.step()
+                held += 1
+                if held % steps_per_feedback == 0:
+                    self.feedback(goal, 0.0, q_hold)
+                    self.pace(wall0, sim0)
+        goal.start_s = p.time_s
+        goal.start_q = p.arm_positions()
         step = 0
+        # A replacement stamped ahead, waiting for its start; the goal the client hears of.
+        pending = None
+        told = goal
         # The goal's first feedback, its state at t = 0, as soon as it starts (as a
         # controller's first cycle reports it).
         q_d, v_d = goal.desired(0.0)
-        self.feedback(goal, 0.0, q_d.tolist())
+        self.feedback(told, 0.0, q_d.tolist())
         while True:
             # The target of this step: the goal's desired state now (computed after the
             # previous step, at the same instant).
@@ -455,6 +492,8 @@ class Driver:
             step += 1
             t = p.time_s - goal.start_s
             q = p.arm_q()
+            if pending is not None and p.time_s >= pending.stamp_s - STAMP_SLACK_S:
+                return pending
             q_d, v_d = goal.desired(t)
             # The force guard, every step.
             if goal.max_force is not None:
@@ -462,9 +501,9 @@ class Driver:
                 if f >= goal.max_force or (goal.max_torque is not None and tq >= goal.max_torque):
                     force, torque = p.wrench()
                     p.hold_arm()
-                    at = self.in_goal(goal, q.tolist())
+                    at = self.in_goal(told, q.tolist())
                     self.result(
-                        goal,
+                        told,
                         SUCCESSFUL,
                         "stopped by the force guard",
                         {
@@ -484,16 +523,18 @@ class Driver:
                 i = int(beyond.argmax())
                 p.hold_arm()
                 self.result(
-                    goal,
+                    told,
                     PATH_TOLERANCE_VIOLATED,
                     f"{p.arm_joints[i]} is {float(off[i]):.4f} rad off its path",
                 )
                 return None
-            if t >= goal.duration_s:
+            # Past its end with a replacement waiting, the arm holds the last point.
+            if t >= goal.duration_s and pending is None:
                 done = self.settle(goal)
                 return done
             if step % steps_per_feedback == 0:
-                self.feedback(goal, t, q_d.tolist())
+                # Before its start, the replacement's time is 0.
+                self.feedback(told, t if pending is None else 0.0, q_d.tolist())
                 self.pace(wall0, sim0)
                 interrupt = self.poll()
                 if interrupt is not None:
@@ -501,22 +542,30 @@ class Driver:
                     if kind == "_closed":
                         p.hold_arm()
                         return False
-                    if kind == "cancel_goal" and interrupt.get("goal_id") == goal.id:
+                    if kind == "cancel_goal" and interrupt.get("goal_id") == told.id:
                         p.hold_arm()
-                        self.result(goal, SUCCESSFUL, "cancelled")
+                        self.result(told, SUCCESSFUL, "cancelled")
                         return None
                     if kind == "follow_joint_trajectory_goal":
+                        new = self.parse_goal(interrupt)
+                        if new is None:
+                            # Refused (a stamp that has passed, say): this goal goes on.
+                            continue
+                        self.send({"type": "goal_accepted", "goal_id": new.id})
+                        if new.starts_later(p.time_s):
+                            pending = told = new
+                            continue
                         # Replaced from where the arm is, without stopping.
-                        return interrupt
+                        return new
                     if kind == "stop":
                         p.hold_arm()
-                        self.result(goal, SUCCESSFUL, "stopped")
+                        self.result(told, SUCCESSFUL, "stopped")
                         return None
                     if kind == "cancel_goal":
                         continue
                     # Anything else ends the goal first, then is handled.
                     p.hold_arm()
-                    self.result(goal, SUCCESSFUL, f"interrupted by {kind}")
+                    self.result(told, SUCCESSFUL, f"interrupted by {kind}")
                     return interrupt
             if self.silent():
                 p.hold_arm()

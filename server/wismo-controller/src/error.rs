@@ -75,7 +75,9 @@ pub enum ControllerError {
     },
     /// The goal's start time (`header.stamp`) had passed when the controller got it; the goal
     /// under way, if any, goes on. Sent again with a later start, it may be taken.
-    #[error("the goal was to start at {start_s:.3} s, but the controller's clock was at {now_s:.3} s")]
+    #[error(
+        "the goal was to start at {start_s:.3} s, but the controller's clock was at {now_s:.3} s"
+    )]
     StartPassed {
         /// The goal's start, controller seconds.
         start_s: f64,

@@ -296,37 +296,43 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 pending_tracks.clear();
                 continue;
             };
-            let (next, stopped, wrist_waypoints_m, start_s) =
-                match self.splice_or_stop(&traj, (t, time_s, dt), &motion, &goal, &blocked_by, target) {
-                    Respliced::Deferred => {
-                        deferred = true;
-                        continue;
+            let (next, stopped, wrist_waypoints_m, start_s) = match self.splice_or_stop(
+                &traj,
+                (t, time_s, dt),
+                &motion,
+                &goal,
+                &blocked_by,
+                target,
+            ) {
+                Respliced::Deferred => {
+                    deferred = true;
+                    continue;
+                }
+                Respliced::Failed { reason, stopped } => {
+                    // A safe stop the controller failed is still the replan made.
+                    if let Some(stopped) = stopped {
+                        replans.push(Replan {
+                            time_s,
+                            tracks: std::mem::take(&mut pending_tracks),
+                            blocked_by,
+                            stopped: Some(stopped),
+                            wrist_waypoints_m: Vec::new(),
+                        });
                     }
-                    Respliced::Failed { reason, stopped } => {
-                        // A safe stop the controller failed is still the replan made.
-                        if let Some(stopped) = stopped {
-                            replans.push(Replan {
-                                time_s,
-                                tracks: std::mem::take(&mut pending_tracks),
-                                blocked_by,
-                                stopped: Some(stopped),
-                                wrist_waypoints_m: Vec::new(),
-                            });
-                        }
-                        let state = self.motion_failed(reason);
-                        return GrossOutcome::ended(state, motion, planned, reports, replans);
-                    }
-                    Respliced::Sent {
-                        next,
-                        stopped,
-                        wrist_waypoints_m,
-                        start_s,
-                        moving: m,
-                    } => {
-                        moving = m;
-                        (next, stopped, wrist_waypoints_m, start_s)
-                    }
-                };
+                    let state = self.motion_failed(reason);
+                    return GrossOutcome::ended(state, motion, planned, reports, replans);
+                }
+                Respliced::Sent {
+                    next,
+                    stopped,
+                    wrist_waypoints_m,
+                    start_s,
+                    moving: m,
+                } => {
+                    moving = m;
+                    (next, stopped, wrist_waypoints_m, start_s)
+                }
+            };
             deferred = false;
             replans.push(Replan {
                 time_s,
@@ -435,7 +441,14 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 Ok(sp) => sp,
                 Err(e) => break e,
             };
-            self.tell_plan(&target.name, branch, &sp.path, &sp.waypoints, replan_s, true);
+            self.tell_plan(
+                &target.name,
+                branch,
+                &sp.path,
+                &sp.waypoints,
+                replan_s,
+                true,
+            );
             let start_s = time_s + (t_splice - t);
             let stamp_s = if lead_s > 0.0 { start_s } else { 0.0 };
             match self.replace_goal(&sp.trajectory, control_s, guard, stamp_s) {
@@ -455,8 +468,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                     lead_s = 2.0 * lead_s + (self.controller.time_s() - time_s).max(0.0);
                 }
                 Err(Replaced::StartPassed) => {
-                    break "the controller passed every start the new path was sent for"
-                        .to_owned();
+                    break "the controller passed every start the new path was sent for".to_owned();
                 }
                 Err(Replaced::Failed(reason)) => {
                     return Respliced::Failed {
@@ -508,24 +520,27 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         opts: &SpliceOptions,
     ) -> Result<wismo_cspace::Splice, String> {
         let mut replanner = std::mem::take(&mut self.replanner);
-        let result = splice(
-            robot,
-            self.scene().map_of(opts.branch).unwrap_or(self.scene().map()),
-            &mut replanner,
-            PlannerKind::Minpot,
-            state,
-            goal,
-            opts,
-        )
-        .map_err(|e| e.to_string())
-        .and_then(|sp| {
-            if sp.exact_check_needed && !self.scene().exact_check(&sp.trajectory).is_free() {
-                Err("the new path leaves or enters an obstacle's margin and is not exactly free"
+        let result =
+            splice(
+                robot,
+                self.scene()
+                    .map_of(opts.branch)
+                    .unwrap_or(self.scene().map()),
+                &mut replanner,
+                PlannerKind::Minpot,
+                state,
+                goal,
+                opts,
+            )
+            .map_err(|e| e.to_string())
+            .and_then(|sp| {
+                if sp.exact_check_needed && !self.scene().exact_check(&sp.trajectory).is_free() {
+                    Err("the new path leaves or enters an obstacle's margin and is not exactly free"
                     .to_owned())
-            } else {
-                Ok(sp)
-            }
-        });
+                } else {
+                    Ok(sp)
+                }
+            });
         self.replanner = replanner;
         result
     }
@@ -658,11 +673,9 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
     ) -> Result<bool, Replaced> {
         let points = control_points(traj, control_s);
         if points.len() < 2 {
-            return self
-                .controller
-                .cancel()
-                .map(|_| false)
-                .map_err(|e| Replaced::Failed(format!("the controller did not stop the arm: {e}")));
+            return self.controller.cancel().map(|_| false).map_err(|e| {
+                Replaced::Failed(format!("the controller did not stop the arm: {e}"))
+            });
         }
         let mut goal = self.goal(&points, guard);
         goal.start_s = start_s;

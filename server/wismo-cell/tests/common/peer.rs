@@ -13,7 +13,9 @@ use std::time::{Duration as StdDuration, Instant};
 
 use tungstenite::{Message, WebSocket};
 use wismo_cell::SimController;
-use wismo_cell::controller::{Clock, ForceTorqueSensor, Gripper, JointTrajectoryClient, Wrench};
+use wismo_cell::controller::{
+    Clock, ControllerError, ErrorCode, ForceTorqueSensor, Gripper, JointTrajectoryClient, Wrench,
+};
 use wismo_cell::protocol::{
     ClientMessage, DetectedBoxMsg, DriverMessage, Header, JointTrajectoryPointMsg, PROTOCOL_NAME,
     PROTOCOL_VERSION, duration_from_secs, gripper_command, joint_state_message,
@@ -218,6 +220,8 @@ fn serve(
         .checked_sub(PERIOD)
         .unwrap_or_else(Instant::now);
     let mut active: Option<u64> = None;
+    // When the goal under way starts on the simulator's clock (a replacement stamped ahead).
+    let mut starts_at_s = f64::NEG_INFINITY;
     let mut silent = false;
     let mut hold_until: Option<Instant> = None;
     let mut faulted = false;
@@ -267,17 +271,27 @@ fn serve(
                             g.guard = None;
                             faulted = true;
                         }
+                        let start_s = g.start_s;
                         match sim.send_goal(g) {
                             Ok(()) => {
                                 active = Some(goal_id);
+                                starts_at_s = start_s;
                                 send(&mut ws, &DriverMessage::GoalAccepted { goal_id });
                             }
                             Err(e) => {
+                                let error_code = match e {
+                                    ControllerError::StartPassed { .. } => {
+                                        ErrorCode::OldHeaderTimestamp
+                                    }
+                                    ControllerError::InvalidJoints(_) => ErrorCode::InvalidJoints,
+                                    _ => ErrorCode::InvalidGoal,
+                                }
+                                .code();
                                 send(
                                     &mut ws,
                                     &DriverMessage::GoalRejected {
                                         goal_id,
-                                        error_code: -1,
+                                        error_code,
                                         error_string: e.to_string(),
                                     },
                                 );
@@ -399,7 +413,13 @@ fn serve(
         if !stream(&mut ws, sim) {
             return faulted;
         }
-        let t = duration_from_secs(f.time_from_start_s).unwrap();
+        // Before a replacement's stamp, the motion is the old goal's, at the new one's time 0.
+        let t_s = if sim.time_s() < starts_at_s - 1e-9 {
+            0.0
+        } else {
+            f.time_from_start_s
+        };
+        let t = duration_from_secs(t_s).unwrap();
         let point = |q: Vec<f64>| JointTrajectoryPointMsg {
             positions: q,
             velocities: Vec::new(),

@@ -430,8 +430,10 @@ impl DriverClient {
         self.send(&msg)?;
         let sent = Instant::now();
         let deadline = sent + self.options.answer_timeout;
-        // The old goal's messages meanwhile: dropped once the new goal is accepted, read
-        // again if it is refused (the old goal then goes on).
+        // The old goal's result, if it ended meanwhile: dropped once the new goal is accepted,
+        // read again if it is refused (the old goal then goes on). Its feedback meanwhile is
+        // dropped either way: the joint states streamed with it are already taken in, and
+        // the next feedback is newer.
         let mut of_old = Vec::new();
         loop {
             let m = self.recv(deadline, &format!("the driver's acceptance of goal {id}"))?;
@@ -462,7 +464,9 @@ impl DriverClient {
                     });
                 }
                 other if old.as_ref().is_some_and(|g| goal_of(&other) == Some(g.id)) => {
-                    of_old.push(other);
+                    if matches!(other, DriverMessage::FollowJointTrajectoryResult { .. }) {
+                        of_old.push(other);
+                    }
                 }
                 other => self.absorb_between_goals(other)?,
             }
