@@ -68,6 +68,9 @@ pub enum ClockKind {
         /// Controller seconds per wall-clock second (1 for a real arm; a simulator running
         /// as fast as it can, more), as observed from feedback stamps against the wall clock.
         rate: f64,
+        /// The controller's time now, seconds, as estimated (it may be ahead of the latest
+        /// feedback the caller has read).
+        now_s: f64,
         /// The longest recent round trip of a goal to the controller and its acceptance
         /// back, wall-clock seconds.
         round_trip_s: f64,

@@ -311,11 +311,11 @@ mod tests {
     #[test]
     fn a_stamp_starts_the_goal_now_later_or_too_late() {
         let mut g = goal(&[(0.1, [0.0, 0.0])]);
-        assert_eq!(g.starts_later(5.0, 1e-6).unwrap(), false);
+        assert!(!g.starts_later(5.0, 1e-6).unwrap());
         g.start_s = 5.0 + 1e-9;
-        assert_eq!(g.starts_later(5.0, 1e-6).unwrap(), false);
+        assert!(!g.starts_later(5.0, 1e-6).unwrap());
         g.start_s = 5.5;
-        assert_eq!(g.starts_later(5.0, 1e-6).unwrap(), true);
+        assert!(g.starts_later(5.0, 1e-6).unwrap());
         assert_eq!(
             g.starts_later(6.0, 1e-6).unwrap_err(),
             ControllerError::StartPassed {

@@ -523,7 +523,6 @@ mod moving_box {
     }
 
     #[test]
-    #[ignore = "passed 10 of 11 runs; the failing run's cause is not found (README, MuJoCo cell)"]
     fn a_box_drifting_onto_the_path_is_avoided_on_both_cells_with_the_same_actions() {
         let w = common::world("space-lab");
         let ops = plan(&w, PLAN);

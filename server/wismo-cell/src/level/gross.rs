@@ -24,13 +24,13 @@ const GROSS_CONTACT_N: f64 = 1.0;
 const RECENT_REPLANS: usize = 8;
 
 /// The least wall-clock time a replan is assumed to take before one is measured, seconds.
-const REPLAN_FLOOR_S: f64 = 0.03;
+const REPLAN_FLOOR_S: f64 = 0.002;
 
 /// The lead's margin over the replan and round-trip time it is estimated from.
 const LEAD_MARGIN: f64 = 1.5;
 
 /// How many times a splice the controller found late is sent again from further ahead.
-const SPLICE_TRIES: usize = 3;
+const SPLICE_TRIES: u32 = 3;
 
 /// What answering a blocked path came to.
 enum Respliced {
@@ -396,7 +396,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
             ..self.cfg.splice
         };
         let robot = self.robot.clone();
-        let mut lead_s = self.splice_lead_s(dt);
+        let mut lead_s = self.splice_lead_s(dt, time_s, 1.0);
         let mut tries = 0;
         let failure = loop {
             // The splice's time on `traj`: whole steps ahead, short of its end.
@@ -421,14 +421,16 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                     qdot_rad_s: std::array::from_fn(|j| (q[j] - q_prev[j]) / h),
                 }
             };
-            let ahead_free = lead_s == 0.0
-                || (t_splice < traj.duration_s() - dt
-                    && self.stop_stays_free(traj, t, t_splice, &opts));
             let replan_from = std::time::Instant::now();
+            let ends_first = lead_s > 0.0 && t_splice >= traj.duration_s() - dt;
+            let ahead_free =
+                lead_s == 0.0 || (!ends_first && self.stop_stays_free(traj, t, t_splice, &opts));
             let result = if ahead_free {
                 self.splice_from(&robot, &state, goal, &opts)
+            } else if ends_first {
+                Err("the motion ends before a new path could start".to_owned())
             } else {
-                Err("the path up to where a new one could start is not free".to_owned())
+                Err("the path up to where a new path could start is not free".to_owned())
             };
             let replan_s = replan_from.elapsed().as_secs_f64();
             if ahead_free {
@@ -441,6 +443,16 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 Ok(sp) => sp,
                 Err(e) => break e,
             };
+            let start_s = time_s + (t_splice - t);
+            if lead_s > 0.0 && tries < SPLICE_TRIES && !self.reaches_before(start_s) {
+                // The replan took longer than the lead allowed for: the goal would come too
+                // late. Again from further ahead, with what the replan took counted.
+                tries += 1;
+                lead_s = self
+                    .splice_lead_s(dt, time_s, 1.0 + 0.5 * f64::from(tries))
+                    .max(lead_s + 2.0 * dt);
+                continue;
+            }
             self.tell_plan(
                 &target.name,
                 branch,
@@ -449,7 +461,6 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 replan_s,
                 true,
             );
-            let start_s = time_s + (t_splice - t);
             let stamp_s = if lead_s > 0.0 { start_s } else { 0.0 };
             match self.replace_goal(&sp.trajectory, control_s, guard, stamp_s) {
                 Ok(moving) => {
@@ -465,7 +476,9 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                     // The controller was further on than the lead allowed for: again, from
                     // further ahead (what it has run since included).
                     tries += 1;
-                    lead_s = 2.0 * lead_s + (self.controller.time_s() - time_s).max(0.0);
+                    lead_s = self
+                        .splice_lead_s(dt, time_s, 1.0 + 0.5 * f64::from(tries))
+                        .max(lead_s + 2.0 * dt);
                 }
                 Err(Replaced::StartPassed) => {
                     break "the controller passed every start the new path was sent for".to_owned();
@@ -545,23 +558,48 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         result
     }
 
-    /// How far ahead on the controller's clock a splice starts: 0 for a stepped controller
-    /// (nothing moves while the cell plans); for a free-running one, the controller's rate
-    /// times the wall-clock time a replan and the goal's round trip take (the longest recent
-    /// replan, at least [`REPLAN_FLOOR_S`], plus the longest recent round trip), with a margin,
-    /// and at least two steps of `dt`.
-    fn splice_lead_s(&self, dt: f64) -> f64 {
+    /// Whether a goal sent now reaches the controller before `start_s` on its clock: always
+    /// for a stepped controller; for a free-running one, if its clock now plus its rate times
+    /// the link's latency (half the longest recent round trip), with the margin, is short of
+    /// it.
+    fn reaches_before(&self, start_s: f64) -> bool {
+        match self.controller.clock_kind() {
+            ClockKind::Stepped => true,
+            ClockKind::FreeRunning {
+                rate,
+                now_s,
+                round_trip_s,
+            } => now_s + rate * 0.5 * round_trip_s * LEAD_MARGIN < start_s,
+        }
+    }
+
+    /// How far ahead of the feedback at `time_s` on the controller's clock a splice starts:
+    /// 0 for a stepped controller (nothing moves while the cell plans); for a free-running
+    /// one, how far its clock already is past `time_s`, plus its rate times the wall-clock
+    /// time a replan and the goal's way to it take (the longest recent replan, at least
+    /// [`REPLAN_FLOOR_S`], plus the link's latency, half the longest recent round trip) with
+    /// a margin (`margin` times [`LEAD_MARGIN`]), and at least two steps of `dt`.
+    fn splice_lead_s(&self, dt: f64, time_s: f64, margin: f64) -> f64 {
         match self.controller.clock_kind() {
             ClockKind::Stepped => 0.0,
-            ClockKind::FreeRunning { rate, round_trip_s } => {
+            ClockKind::FreeRunning {
+                rate,
+                now_s,
+                round_trip_s,
+            } => {
                 let replan_s = self
                     .replan_walls_s
                     .iter()
                     .copied()
                     .fold(REPLAN_FLOOR_S, f64::max);
-                let wall_s = (replan_s + round_trip_s.max(0.0)) * LEAD_MARGIN;
+                let wall_s = (replan_s + 0.5 * round_trip_s.max(0.0)) * LEAD_MARGIN * margin;
                 let rate = if rate.is_finite() { rate.max(0.0) } else { 1.0 };
-                (rate * wall_s).max(2.0 * dt)
+                let behind_s = if now_s.is_finite() {
+                    (now_s - time_s).max(0.0)
+                } else {
+                    0.0
+                };
+                (behind_s + rate * wall_s).max(2.0 * dt)
             }
         }
     }

@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use tungstenite::{Message, WebSocket};
 use wismo_controller::ControllerError;
 
+use super::clock::DriverClock;
 use super::convert::{parse_driver_message, secs_from_duration};
 use super::messages::{ClientMessage, DriverMessage, PROTOCOL_NAME, PROTOCOL_VERSION};
 
@@ -50,6 +51,8 @@ pub(super) struct Link {
     out: Sender<String>,
     inbound: Receiver<Inbound>,
     thread: Option<JoinHandle<()>>,
+    /// The driver's clock, as the stamps come in.
+    clock: DriverClock,
 }
 
 impl Drop for Link {
@@ -176,15 +179,18 @@ impl Link {
         let (out, out_rx) = mpsc::channel();
         let (in_tx, inbound) = mpsc::channel();
         let period = Duration::from_secs_f64(welcome.heartbeat_period_s);
+        let clock = DriverClock::default();
+        let watch = clock.clone();
         let thread = std::thread::Builder::new()
             .name("wismo-driver-link".into())
-            .spawn(move || run(ws, period, &out_rx, &in_tx))
+            .spawn(move || run(ws, period, &out_rx, &in_tx, &watch))
             .map_err(|e| io_error("cannot start the link's thread", e))?;
         Ok((
             Link {
                 out,
                 inbound,
                 thread: Some(thread),
+                clock,
             },
             welcome,
         ))
@@ -198,6 +204,11 @@ impl Link {
         self.out
             .send(text)
             .map_err(|_| ControllerError::Disconnected("the link is down".into()))
+    }
+
+    /// The driver's clock as observed on the link.
+    pub(super) fn clock(&self) -> &DriverClock {
+        &self.clock
     }
 
     /// The next thing the link hands over, waiting at most `timeout`; `None` if nothing came.
@@ -243,6 +254,7 @@ fn run(
     period: Duration,
     out: &Receiver<String>,
     inbound: &Sender<Inbound>,
+    clock: &DriverClock,
 ) {
     let mut seq = 0u64;
     let mut last_beat = Instant::now()
@@ -342,6 +354,12 @@ fn run(
                         driver_seq = s;
                     }
                     Ok(m) => {
+                        // The driver's clock when it sent the message, noted as it comes in.
+                        if let DriverMessage::JointState { header, .. } = &m
+                            && let Ok(stamp_s) = secs_from_duration(header.stamp)
+                        {
+                            clock.note(stamp_s);
+                        }
                         if inbound.send(Inbound::Message(Box::new(m))).is_err() {
                             return;
                         }

@@ -10,6 +10,7 @@
 //! protocol's, converted to and from `wismo-controller`'s values at this boundary only.
 
 mod client;
+mod clock;
 mod convert;
 mod link;
 mod messages;

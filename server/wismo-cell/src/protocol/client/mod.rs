@@ -93,22 +93,16 @@ pub struct DriverClient {
     /// Messages read while waiting for another answer, to be read again first (those of a
     /// goal that a refused replacement leaves running).
     replay: VecDeque<DriverMessage>,
-    /// The driver's clock as observed: a wall-clock instant and the stamp read then, taken at
-    /// the first feedback of a motion that started from rest, and the rate since (driver
-    /// seconds per wall second).
-    rate_from: Option<(Instant, f64)>,
-    rate: Option<f64>,
-    /// The latest round trips of a goal and its acceptance, wall-clock seconds.
+    /// The latest round trips of a goal and its acceptance, wall-clock seconds: of goals
+    /// that replaced one under way (what a splice takes), and of goals from rest (which a
+    /// driver may take in later, between its other work).
     round_trips_s: VecDeque<f64>,
+    round_trips_from_rest_s: VecDeque<f64>,
 }
 
 /// How many round trips [`ClockKind::FreeRunning`](wismo_controller::ClockKind) takes the
 /// longest of.
 const ROUND_TRIPS_KEPT: usize = 8;
-
-/// The shortest wall-clock span the driver's clock rate is taken over: shorter spans are
-/// dominated by how the messages were batched on the link.
-const RATE_SPAN: Duration = Duration::from_millis(50);
 
 impl DriverClient {
     /// Connects to the driver at `url` (`ws://HOST:PORT/…`): the handshake, then the first
@@ -132,9 +126,8 @@ impl DriverClient {
             detection: None,
             detection_fresh: false,
             replay: VecDeque::new(),
-            rate_from: None,
-            rate: None,
             round_trips_s: VecDeque::new(),
+            round_trips_from_rest_s: VecDeque::new(),
         };
         client.reconnect()?;
         Ok(client)
@@ -423,10 +416,6 @@ impl DriverClient {
         let msg =
             goal_message(id, &goal).map_err(|e| ControllerError::InvalidGoal(e.to_string()))?;
         let old = self.goal.take();
-        if old.is_none() {
-            // From rest the driver's clock starts again: its rate is measured anew.
-            self.rate_from = None;
-        }
         self.send(&msg)?;
         let sent = Instant::now();
         let deadline = sent + self.options.answer_timeout;
@@ -471,13 +460,18 @@ impl DriverClient {
                 other => self.absorb_between_goals(other)?,
             }
         }
+        let trips = if old.is_some() {
+            &mut self.round_trips_s
+        } else {
+            &mut self.round_trips_from_rest_s
+        };
+        if trips.len() == ROUND_TRIPS_KEPT {
+            trips.pop_front();
+        }
+        trips.push_back(sent.elapsed().as_secs_f64());
         if let Some(old) = old {
             self.finished.push(old.id);
         }
-        if self.round_trips_s.len() == ROUND_TRIPS_KEPT {
-            self.round_trips_s.pop_front();
-        }
-        self.round_trips_s.push_back(sent.elapsed().as_secs_f64());
         self.goal = Some(InFlight {
             id,
             goal,
@@ -489,25 +483,26 @@ impl DriverClient {
         Ok(())
     }
 
-    /// How the driver's clock moves as observed: free-running at the measured rate (1 until
-    /// one is measured), with the longest recent round trip.
+    /// How the driver's clock moves as observed on the link: free-running at the measured
+    /// rate (1 until one is measured), standing where the stamps that have come put it now,
+    /// with the longest recent round trip of a replacing goal (of a goal from rest until one
+    /// was measured).
     pub(super) fn observed_clock(&self) -> wismo_controller::ClockKind {
+        let (rate, now_s) = self
+            .link
+            .as_ref()
+            .map_or((1.0, None), |l| l.clock().estimate());
         wismo_controller::ClockKind::FreeRunning {
-            rate: self.rate.unwrap_or(1.0),
-            round_trip_s: self.round_trips_s.iter().copied().fold(0.0, f64::max),
-        }
-    }
-
-    /// Takes a feedback stamp into the clock-rate estimate.
-    fn observe_clock(&mut self, stamp_s: f64) {
-        match self.rate_from {
-            None => self.rate_from = Some((Instant::now(), stamp_s)),
-            Some((wall0, stamp0)) => {
-                let wall = wall0.elapsed();
-                if wall >= RATE_SPAN && stamp_s > stamp0 {
-                    self.rate = Some((stamp_s - stamp0) / wall.as_secs_f64());
-                }
+            rate,
+            now_s: now_s.unwrap_or(self.state.time_s).max(self.state.time_s),
+            round_trip_s: if self.round_trips_s.is_empty() {
+                &self.round_trips_from_rest_s
+            } else {
+                &self.round_trips_s
             }
+            .iter()
+            .copied()
+            .fold(0.0, f64::max),
         }
     }
 
@@ -609,7 +604,6 @@ impl DriverClient {
             g.last_stamp_s = stamp_s;
             g.last_t_s = time_from_start_s;
         }
-        self.observe_clock(stamp_s);
         self.check_goal(Some(desired), Some(actual))?;
         Ok(Feedback {
             time_from_start_s,
