@@ -71,8 +71,8 @@ pub enum ClockKind {
         /// The controller's time now, seconds, as estimated (it may be ahead of the latest
         /// feedback the caller has read).
         now_s: f64,
-        /// The longest recent round trip of a goal to the controller and its acceptance
-        /// back, wall-clock seconds.
+        /// A typical recent round trip of a goal to the controller and its acceptance back
+        /// (the median of the latest), wall-clock seconds.
         round_trip_s: f64,
     },
 }

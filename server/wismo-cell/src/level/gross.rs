@@ -558,10 +558,10 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
         result
     }
 
-    /// Whether a goal sent now reaches the controller before `start_s` on its clock: always
-    /// for a stepped controller; for a free-running one, if its clock now plus its rate times
-    /// the link's latency (half the longest recent round trip), with the margin, is short of
-    /// it.
+    /// Whether a goal sent now is likely to reach the controller before `start_s` on its
+    /// clock: always for a stepped controller; for a free-running one, if its clock now plus
+    /// its rate times the link's latency (half a typical round trip) is short of it
+    /// (the margin is the lead's; a goal that is late after all the controller refuses).
     fn reaches_before(&self, start_s: f64) -> bool {
         match self.controller.clock_kind() {
             ClockKind::Stepped => true,
@@ -569,7 +569,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                 rate,
                 now_s,
                 round_trip_s,
-            } => now_s + rate * 0.5 * round_trip_s * LEAD_MARGIN < start_s,
+            } => now_s + rate * 0.5 * round_trip_s < start_s,
         }
     }
 
@@ -577,8 +577,8 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
     /// 0 for a stepped controller (nothing moves while the cell plans); for a free-running
     /// one, how far its clock already is past `time_s`, plus its rate times the wall-clock
     /// time a replan and the goal's way to it take (the longest recent replan, at least
-    /// [`REPLAN_FLOOR_S`], plus the link's latency, half the longest recent round trip) with
-    /// a margin (`margin` times [`LEAD_MARGIN`]), and at least two steps of `dt`.
+    /// [`REPLAN_FLOOR_S`], with a margin of `margin` times [`LEAD_MARGIN`], plus the link's
+    /// latency, half a typical round trip), and at least two steps of `dt`.
     fn splice_lead_s(&self, dt: f64, time_s: f64, margin: f64) -> f64 {
         match self.controller.clock_kind() {
             ClockKind::Stepped => 0.0,
@@ -592,7 +592,7 @@ impl<C: Controller + Peripherals> ControlledCell<C> {
                     .iter()
                     .copied()
                     .fold(REPLAN_FLOOR_S, f64::max);
-                let wall_s = (replan_s + 0.5 * round_trip_s.max(0.0)) * LEAD_MARGIN * margin;
+                let wall_s = replan_s * LEAD_MARGIN * margin + 0.5 * round_trip_s.max(0.0);
                 let rate = if rate.is_finite() { rate.max(0.0) } else { 1.0 };
                 let behind_s = if now_s.is_finite() {
                     (now_s - time_s).max(0.0)

@@ -485,8 +485,8 @@ impl DriverClient {
 
     /// How the driver's clock moves as observed on the link: free-running at the measured
     /// rate (1 until one is measured), standing where the stamps that have come put it now,
-    /// with the longest recent round trip of a replacing goal (of a goal from rest until one
-    /// was measured).
+    /// with the median of the recent round trips of replacing goals (of goals from rest until
+    /// one was measured).
     pub(super) fn observed_clock(&self) -> wismo_controller::ClockKind {
         let (rate, now_s) = self
             .link
@@ -495,14 +495,11 @@ impl DriverClient {
         wismo_controller::ClockKind::FreeRunning {
             rate,
             now_s: now_s.unwrap_or(self.state.time_s).max(self.state.time_s),
-            round_trip_s: if self.round_trips_s.is_empty() {
+            round_trip_s: median(if self.round_trips_s.is_empty() {
                 &self.round_trips_from_rest_s
             } else {
                 &self.round_trips_s
-            }
-            .iter()
-            .copied()
-            .fold(0.0, f64::max),
+            }),
         }
     }
 
@@ -680,6 +677,17 @@ impl DriverClient {
                     .unwrap_or(0.0)
             })
             .collect()
+    }
+}
+
+/// The median of `values` (0 without any).
+fn median(values: &VecDeque<f64>) -> f64 {
+    let mut v: Vec<f64> = values.iter().copied().collect();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
     }
 }
 
