@@ -1,7 +1,9 @@
 //! Gross motions: MINPOT plans in the c-space of the current load, the exact check, the
 //! timed trajectory the controller follows, and, while it moves, the radar's reports mapped
-//! into the c-space and a blocked rest of path answered by a splice from the arm's current
-//! state or by a safe stop along it.
+//! into the c-space and a blocked rest of path answered by a splice or by a safe stop along
+//! it. The splice starts where the arm will be when the controller gets it: where it stands
+//! for a stepped controller, a lead ahead on the path for a free-running one, the goal stamped
+//! (`start_s`) with that time so the controller switches there.
 
 use wismo_action::{
     ActionState, Failure, FailureCause, PlannedPath, RadarEvent, RadarReport, Replan, Target,
