@@ -524,7 +524,7 @@ mod moving_box {
     }
 
     #[test]
-    #[ignore = "passed 10 of 11 runs; the failing run's cause is not found (README, MuJoCo cell)"]
+    #[ignore = "with the cell at ~20x real time (a quiet machine) the splice's lead often runs into the box: passed 2 of 5 quiet, 5 of 5 under load (README, MuJoCo cell)"]
     fn a_box_drifting_onto_the_path_is_avoided_on_both_cells_with_the_same_actions() {
         let w = common::world("space-lab");
         let ops = plan(&w, PLAN);

@@ -14,6 +14,7 @@
 //! The next call connects again: the driver reports where the arm is, and the session goes on
 //! from there.
 
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use wismo_controller::{
@@ -89,7 +90,19 @@ pub struct DriverClient {
     /// The driver's latest scan, and whether the tracker has yet to see it.
     detection: Option<DetectedScan>,
     detection_fresh: bool,
+    /// Messages read while waiting for another answer, to be read again first (those of a
+    /// goal that a refused replacement leaves running).
+    replay: VecDeque<DriverMessage>,
+    /// The latest round trips of a goal and its acceptance, wall-clock seconds: of goals
+    /// that replaced one under way (what a splice takes), and of goals from rest (which a
+    /// driver may take in later, between its other work).
+    round_trips_s: VecDeque<f64>,
+    round_trips_from_rest_s: VecDeque<f64>,
 }
+
+/// How many round trips [`ClockKind::FreeRunning`](wismo_controller::ClockKind) takes the
+/// longest of.
+const ROUND_TRIPS_KEPT: usize = 8;
 
 impl DriverClient {
     /// Connects to the driver at `url` (`ws://HOST:PORT/…`): the handshake, then the first
@@ -112,6 +125,9 @@ impl DriverClient {
             radar: None,
             detection: None,
             detection_fresh: false,
+            replay: VecDeque::new(),
+            round_trips_s: VecDeque::new(),
+            round_trips_from_rest_s: VecDeque::new(),
         };
         client.reconnect()?;
         Ok(client)
@@ -182,6 +198,7 @@ impl DriverClient {
         self.link = Some(link);
         self.lost = None;
         self.goal = None;
+        self.replay.clear();
         self.connections += 1;
         // The driver streams its joints right after the handshake.
         let deadline = Instant::now() + self.options.answer_timeout;
@@ -243,6 +260,9 @@ impl DriverClient {
     /// The next message of the driver's before `deadline`; a timeout names `what` was waited
     /// for. Losing the link answers its cause.
     fn recv(&mut self, deadline: Instant, what: &str) -> Result<DriverMessage, ControllerError> {
+        if let Some(m) = self.replay.pop_front() {
+            return Ok(m);
+        }
         let Some(link) = &self.link else {
             return Err(self.down_error());
         };
@@ -386,7 +406,8 @@ impl DriverClient {
         )))
     }
 
-    /// Sends `goal` under a new id and waits for the driver's acceptance.
+    /// Sends `goal` under a new id and waits for the driver's acceptance. A goal under way is
+    /// replaced once the new one is accepted; refused, the one under way goes on.
     fn start_goal(&mut self, goal: TrajectoryGoal) -> Result<(), ControllerError> {
         goal.validate(&self.joint_names)?;
         self.ensure_link()?;
@@ -394,11 +415,15 @@ impl DriverClient {
         self.next_id += 1;
         let msg =
             goal_message(id, &goal).map_err(|e| ControllerError::InvalidGoal(e.to_string()))?;
-        if let Some(old) = self.goal.take() {
-            self.finished.push(old.id);
-        }
+        let old = self.goal.take();
         self.send(&msg)?;
-        let deadline = Instant::now() + self.options.answer_timeout;
+        let sent = Instant::now();
+        let deadline = sent + self.options.answer_timeout;
+        // The old goal's result, if it ended meanwhile: dropped once the new goal is accepted,
+        // read again if it is refused (the old goal then goes on). Its feedback meanwhile is
+        // dropped either way: the joint states streamed with it are already taken in, and
+        // the next feedback is newer.
+        let mut of_old = Vec::new();
         loop {
             let m = self.recv(deadline, &format!("the driver's acceptance of goal {id}"))?;
             let Some(m) = self.absorb_sensor(m)? else {
@@ -412,17 +437,40 @@ impl DriverClient {
                     error_string,
                 } if goal_id == id => {
                     self.finished.push(id);
+                    self.goal = old;
+                    self.replay.extend(of_old);
                     return Err(match ErrorCode::from_code(error_code) {
                         Some(ErrorCode::InvalidJoints) => {
                             ControllerError::InvalidJoints(error_string)
                         }
+                        Some(ErrorCode::OldHeaderTimestamp) => ControllerError::StartPassed {
+                            start_s: goal.start_s,
+                            now_s: self.state.time_s,
+                        },
                         _ => ControllerError::InvalidGoal(format!(
                             "the driver rejected the goal (code {error_code}): {error_string}"
                         )),
                     });
                 }
+                other if old.as_ref().is_some_and(|g| goal_of(&other) == Some(g.id)) => {
+                    if matches!(other, DriverMessage::FollowJointTrajectoryResult { .. }) {
+                        of_old.push(other);
+                    }
+                }
                 other => self.absorb_between_goals(other)?,
             }
+        }
+        let trips = if old.is_some() {
+            &mut self.round_trips_s
+        } else {
+            &mut self.round_trips_from_rest_s
+        };
+        if trips.len() == ROUND_TRIPS_KEPT {
+            trips.pop_front();
+        }
+        trips.push_back(sent.elapsed().as_secs_f64());
+        if let Some(old) = old {
+            self.finished.push(old.id);
         }
         self.goal = Some(InFlight {
             id,
@@ -433,6 +481,26 @@ impl DriverClient {
             violated: None,
         });
         Ok(())
+    }
+
+    /// How the driver's clock moves as observed on the link: free-running at the measured
+    /// rate (1 until one is measured), standing where the stamps that have come put it now,
+    /// with the median of the recent round trips of replacing goals (of goals from rest until
+    /// one was measured).
+    pub(super) fn observed_clock(&self) -> wismo_controller::ClockKind {
+        let (rate, now_s) = self
+            .link
+            .as_ref()
+            .map_or((1.0, None), |l| l.clock().estimate());
+        wismo_controller::ClockKind::FreeRunning {
+            rate,
+            now_s: now_s.unwrap_or(self.state.time_s).max(self.state.time_s),
+            round_trip_s: median(if self.round_trips_s.is_empty() {
+                &self.round_trips_from_rest_s
+            } else {
+                &self.round_trips_s
+            }),
+        }
     }
 
     /// Our side's checks of the goal under way against the latest readings: the force guard
@@ -609,6 +677,17 @@ impl DriverClient {
                     .unwrap_or(0.0)
             })
             .collect()
+    }
+}
+
+/// The median of `values` (0 without any).
+fn median(values: &VecDeque<f64>) -> f64 {
+    let mut v: Vec<f64> = values.iter().copied().collect();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
     }
 }
 
