@@ -424,6 +424,12 @@ mod moving_box {
     const SIZE_M: [f64; 3] = [0.1, 0.1, 0.1];
     const VELOCITY_M_S: [f64; 3] = [0.0, 0.05, 0.0];
     const MOVES_FOR_S: f64 = 0.6;
+    /// The MuJoCo cell with the box runs at twice the wall clock. A robot's controller runs in
+    /// real time and the splice leads it by the planner's reaction time at the controller's
+    /// rate; unpaced, the cell runs 16–22× the wall clock on a quiet machine, so the planner
+    /// would react twenty times slower, relative to the arm and the box, than on a real arm
+    /// (the splice then starts up to 0.3 s of motion later and may no longer turn away).
+    const PACE: f64 = 2.0;
 
     /// Where the box appears and when.
     struct Drop {
@@ -524,7 +530,6 @@ mod moving_box {
     }
 
     #[test]
-    #[ignore = "with the cell at ~20x real time (a quiet machine) the splice's lead often runs into the box: passed 2 of 5 quiet, 5 of 5 under load (README, MuJoCo cell)"]
     fn a_box_drifting_onto_the_path_is_avoided_on_both_cells_with_the_same_actions() {
         let w = common::world("space-lab");
         let ops = plan(&w, PLAN);
@@ -596,7 +601,7 @@ mod moving_box {
             moves_for_s: MOVES_FOR_S,
         });
         scene.perception_period_s = w.radar().map(|r| r.scan_period_s);
-        let cell = mujoco::start(&scene);
+        let cell = mujoco::start_paced(&scene, Some(PACE));
         let started = std::time::Instant::now();
         let mut mj = mujoco::session(&w, &cell, ops);
         mj.run();

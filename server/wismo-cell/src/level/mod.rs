@@ -24,6 +24,7 @@ mod follow;
 mod gross;
 mod jog;
 pub(crate) mod peripherals;
+mod splice;
 
 pub(crate) use fine::radius_m;
 pub(crate) use follow::continuous;

@@ -58,6 +58,12 @@ impl Drop for MujocoProcess {
 /// Starts the MuJoCo cell on `scene`. Fails loudly, saying how to install it, when Python or
 /// MuJoCo is missing (`.ci/run` installs both).
 pub fn start(scene: &CellScene) -> MujocoProcess {
+    start_paced(scene, None)
+}
+
+/// Starts the MuJoCo cell on `scene`, paced to `speed` times the wall clock (`None`: as fast
+/// as it can).
+pub fn start_paced(scene: &CellScene, speed: Option<f64>) -> MujocoProcess {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("scene.json");
     std::fs::write(&path, serde_json::to_string_pretty(scene).unwrap()).unwrap();
@@ -67,6 +73,7 @@ pub fn start(scene: &CellScene) -> MujocoProcess {
         .arg("--scene")
         .arg(&path)
         .args(["--port", "0"])
+        .args(speed.map(|s| format!("--speed={s}")))
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
