@@ -10,7 +10,7 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn workbench_page_lists_the_world_and_renders_the_arm() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &[]);
     run_browser_script("workbench.mjs", &server);
 

@@ -387,7 +387,7 @@ struct Figures {
 
 #[test]
 fn kill_9_during_teaching_loses_nothing_acknowledged() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let started = Instant::now();
     let recordings = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();

@@ -82,7 +82,7 @@ fn arm_rows(rrd: &Path) -> BTreeMap<String, (u64, i64)> {
 
 #[test]
 fn kill_nine_during_an_autonomous_plan_loses_nothing_acknowledged() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let rt = tokio::runtime::Runtime::new().unwrap();
     let recordings = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();

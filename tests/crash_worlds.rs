@@ -47,7 +47,7 @@ fn step_of(doc: &Value) -> u64 {
 
 #[test]
 fn kill_9_during_saves_leaves_the_old_or_the_new_world() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let worlds = tempfile::tempdir().unwrap();
     let dir = worlds.path().display().to_string();
     let args = ["--no-recording", "--worlds", dir.as_str()];

@@ -14,7 +14,7 @@ use wismo_tests::{Server, run_browser_script, wismo_json};
 
 #[test]
 fn a_cell_built_in_the_editor_is_taught_run_and_loads_from_the_command_line() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let worlds = tempfile::tempdir().unwrap();
     let learned = tempfile::tempdir().unwrap();
     let worlds_arg = worlds.path().display().to_string();

@@ -16,7 +16,7 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn rules_are_edited_switched_off_and_debugged_on_the_rules_page() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning(
         "space-lab",
@@ -37,7 +37,7 @@ fn rules_are_edited_switched_off_and_debugged_on_the_rules_page() {
 
 #[test]
 fn a_verb_declared_on_the_rules_page_is_taught_on_the_workbench_and_runs_unasked() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let recordings = tempfile::tempdir().unwrap();
     let server = Server::start_in("space-lab", recordings.path(), &[]);
     // The user's world: space-lab whose camera mast has a `pre_view` position, 25 cm in front of

@@ -619,8 +619,11 @@ pub fn check_logs_with_one_accept(dir: &Path, sessions: usize) {
 }
 
 /// The machine the tests share. The workspace-level tests are one test binary whose tests run
-/// on parallel threads; a test that drives Chromium, measures the server under load or kills
-/// it on a timer holds the machine [`alone`], every other test holds it [`shared`]. A test
+/// on parallel threads; a test whose assertion races the server's clock (an obstacle dropped
+/// mid-motion in real time, twenty clients of the load test, the MuJoCo cell's own clock)
+/// holds the machine [`alone`], every other test holds it [`shared`]. The Chromium and kill -9
+/// tests share it: they wait on pages and servers far more than they compute (the suite used
+/// about a third of two cores while they ran alone), and their waits are generous. A test
 /// waiting to be alone lets no new test start, so it waits only for the running ones.
 struct Machine {
     state: std::sync::Mutex<MachineState>,
@@ -661,25 +664,48 @@ impl Machine {
 
 /// The machine held by one test with others beside it; released when dropped.
 #[must_use = "the machine is released when this is dropped"]
-pub struct Shared(());
+pub struct Shared(Held);
 
 /// The machine held by one test alone; released when dropped (also when the test panics).
 #[must_use = "the machine is released when this is dropped"]
-pub struct Alone(());
+pub struct Alone(Held);
+
+/// When a test asked for the machine and when it got it: on release, one line on stderr says
+/// how long the test waited and ran, so a CI log shows where the suite's time goes.
+struct Held {
+    asked: std::time::Instant,
+    got: std::time::Instant,
+}
+
+impl Held {
+    fn report(&self, how: &str) {
+        let name = std::thread::current().name().unwrap_or("?").to_string();
+        eprintln!(
+            "suite: {name} ran {how} {:.1} s after waiting {:.1} s",
+            self.got.elapsed().as_secs_f64(),
+            (self.got - self.asked).as_secs_f64()
+        );
+    }
+}
 
 /// Holds the machine beside the other shared tests (the first line of such a test).
 pub fn shared() -> Shared {
+    let asked = std::time::Instant::now();
     let mut g = MACHINE.lock();
     while g.alone || g.waiting_alone > 0 {
         g = MACHINE.wait(g);
     }
     g.sharing += 1;
-    Shared(())
+    Shared(Held {
+        asked,
+        got: std::time::Instant::now(),
+    })
 }
 
 /// Holds the machine alone: waits for the running tests to end (the first line of a test
 /// that drives Chromium, measures timing or loads the machine).
 pub fn alone() -> Alone {
+    let asked = std::time::Instant::now();
     let mut g = MACHINE.lock();
     g.waiting_alone += 1;
     while g.alone || g.sharing > 0 {
@@ -687,13 +713,17 @@ pub fn alone() -> Alone {
     }
     g.waiting_alone -= 1;
     g.alone = true;
-    Alone(())
+    Alone(Held {
+        asked,
+        got: std::time::Instant::now(),
+    })
 }
 
 impl Drop for Shared {
     fn drop(&mut self) {
         MACHINE.lock().sharing -= 1;
         MACHINE.changed.notify_all();
+        self.0.report("shared");
     }
 }
 
@@ -701,5 +731,6 @@ impl Drop for Alone {
     fn drop(&mut self) {
         MACHINE.lock().alone = false;
         MACHINE.changed.notify_all();
+        self.0.report("alone");
     }
 }

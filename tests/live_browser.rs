@@ -13,7 +13,7 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn a_late_viewer_sees_the_cell_and_nothing_leaves_the_workbench() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     // 8 MiB of live history: three sessions of the space lab stream more than that, so the
     // gRPC server drops old rows before the page is reloaded (without the keyframes, the
     // second tab then showed the shapes at the origin and no arm).

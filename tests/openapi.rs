@@ -373,7 +373,7 @@ fn validate(doc: &Value, ex: &Exchanges) {
 
 #[test]
 fn the_document_covers_the_router_validates_and_describes_real_answers() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &[]);
     let doc = document(&server);
     assert_eq!(doc["openapi"], "3.1.0");
@@ -653,7 +653,7 @@ fn the_document_covers_the_router_validates_and_describes_real_answers() {
 
 #[test]
 fn the_api_page_renders_every_operation() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let server = Server::start("space-lab", &[]);
     run_browser_script("api.mjs", &server);
     assert!(wismo_tests::output_dir().join("api-page.png").is_file());
@@ -664,7 +664,7 @@ fn the_api_page_renders_every_operation() {
 /// the events and records item by item.
 #[test]
 fn the_session_document_with_events_records_and_progress_validates() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     // Slower than real time, so that the action is still under way when the document is read.
     let server = Server::start("space-lab", &["--speed", "0.2"]);
     let doc = document(&server);

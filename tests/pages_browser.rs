@@ -13,7 +13,7 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn rules_and_recordings_pages_show_provenance_the_graph_and_open_a_recording() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     let done = run_plan(&server.url, "put, probe_2, freezer_b\n");

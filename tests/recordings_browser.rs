@@ -19,7 +19,7 @@ use wismo_tests::{Server, run_browser_script_with};
 
 #[test]
 fn the_recordings_page_opens_a_session_at_an_operation_in_the_laid_out_viewer() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     let done = run_plan(

@@ -17,7 +17,7 @@ use wismo_tests::{Server, run_browser_script};
 
 #[test]
 fn a_rest_plan_taught_on_the_page_completes_and_its_rules_run_until_deleted() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let server = Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     run_browser_script("session.mjs", &server);

@@ -3,9 +3,12 @@
 //! binary, so the server and the viewer's stack are linked once; `cargo test --workspace --test
 //! suite -- <module>::` runs one file's tests.
 //!
-//! Tests of one binary run on parallel threads. The tests that drive Chromium or measure the
-//! server under load run alone ([`wismo_tests::alone`]); every other test shares the machine
-//! with the others ([`wismo_tests::shared`], taken by the server helper and the CLI helpers).
+//! Tests of one binary run on parallel threads. The tests whose assertions race the server's
+//! clock (a box dropped while the arm crosses it, in real time; the twenty-client load; the
+//! MuJoCo cell's own clock) run alone ([`wismo_tests::alone`]); every other test, the
+//! Chromium and kill -9 ones included, shares the machine with one other
+//! ([`wismo_tests::shared`], taken by the server helper and the CLI helpers). Each test's
+//! wait and run times are printed to its stderr when it ends (`-- --nocapture` shows them).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Tests: a failure should stop loudly.
 

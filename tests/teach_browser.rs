@@ -16,7 +16,7 @@ use wismo_tests::{Server, run_browser_script_with};
 
 #[test]
 fn put_taught_in_the_browser_runs_for_another_probe_without_a_question() {
-    let _machine = wismo_tests::alone();
+    let _machine = wismo_tests::shared();
     let (recordings, learned) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let start = || Server::start_learning("space-lab", recordings.path(), learned.path(), &[]);
     let page = |server: &Server, env: &[(&str, &str)]| {
