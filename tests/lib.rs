@@ -622,9 +622,9 @@ pub fn check_logs_with_one_accept(dir: &Path, sessions: usize) {
 /// on parallel threads; a test whose assertion races the server's clock (an obstacle dropped
 /// mid-motion in real time, twenty clients of the load test, the MuJoCo cell's own clock)
 /// holds the machine [`alone`], every other test holds it [`shared`]. The Chromium and kill -9
-/// tests share it: they wait on pages and servers far more than they compute (the suite used
-/// about a third of two cores while they ran alone), and their waits are generous. A test
-/// waiting to be alone lets no new test start, so it waits only for the running ones.
+/// tests share it: they are slower beside another test (the viewer draws in software) but
+/// assert nothing about time, and their waits are generous. A test waiting to be alone lets
+/// no new test start, so it waits only for the running ones.
 struct Machine {
     state: std::sync::Mutex<MachineState>,
     changed: std::sync::Condvar,
@@ -664,24 +664,42 @@ impl Machine {
 
 /// The machine held by one test with others beside it; released when dropped.
 #[must_use = "the machine is released when this is dropped"]
-pub struct Shared(Held);
+pub struct Shared {
+    _held: Held,
+}
 
 /// The machine held by one test alone; released when dropped (also when the test panics).
 #[must_use = "the machine is released when this is dropped"]
-pub struct Alone(Held);
+pub struct Alone {
+    _held: Held,
+}
 
-/// When a test asked for the machine and when it got it: on release, one line on stderr says
-/// how long the test waited and ran, so a CI log shows where the suite's time goes.
+/// When a test asked for the machine and when it got it. Dropped after the machine is
+/// released, it prints one line on stderr saying how long the test waited and ran, so a log
+/// shows where the suite's time goes.
 struct Held {
+    how: &'static str,
     asked: std::time::Instant,
     got: std::time::Instant,
 }
 
 impl Held {
-    fn report(&self, how: &str) {
-        let name = std::thread::current().name().unwrap_or("?").to_string();
+    fn since(how: &'static str, asked: std::time::Instant) -> Held {
+        Held {
+            how,
+            asked,
+            got: std::time::Instant::now(),
+        }
+    }
+}
+
+impl Drop for Held {
+    fn drop(&mut self) {
+        let thread = std::thread::current();
         eprintln!(
-            "suite: {name} ran {how} {:.1} s after waiting {:.1} s",
+            "suite: {} ran {} {:.1} s after waiting {:.1} s",
+            thread.name().unwrap_or("?"),
+            self.how,
             self.got.elapsed().as_secs_f64(),
             (self.got - self.asked).as_secs_f64()
         );
@@ -696,14 +714,13 @@ pub fn shared() -> Shared {
         g = MACHINE.wait(g);
     }
     g.sharing += 1;
-    Shared(Held {
-        asked,
-        got: std::time::Instant::now(),
-    })
+    Shared {
+        _held: Held::since("shared", asked),
+    }
 }
 
-/// Holds the machine alone: waits for the running tests to end (the first line of a test
-/// that drives Chromium, measures timing or loads the machine).
+/// Holds the machine alone: waits for the running tests to end (the first line of a test whose
+/// assertion races the server's clock).
 pub fn alone() -> Alone {
     let asked = std::time::Instant::now();
     let mut g = MACHINE.lock();
@@ -713,17 +730,15 @@ pub fn alone() -> Alone {
     }
     g.waiting_alone -= 1;
     g.alone = true;
-    Alone(Held {
-        asked,
-        got: std::time::Instant::now(),
-    })
+    Alone {
+        _held: Held::since("alone", asked),
+    }
 }
 
 impl Drop for Shared {
     fn drop(&mut self) {
         MACHINE.lock().sharing -= 1;
         MACHINE.changed.notify_all();
-        self.0.report("shared");
     }
 }
 
@@ -731,6 +746,5 @@ impl Drop for Alone {
     fn drop(&mut self) {
         MACHINE.lock().alone = false;
         MACHINE.changed.notify_all();
-        self.0.report("alone");
     }
 }
